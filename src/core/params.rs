@@ -1,0 +1,242 @@
+//! Parameters of a deployment run, in SI units.
+//!
+//! These structs are the public contract of the configuration files in
+//! `config/`: every field is a dotted TOML key (`beam.axial_stiffness`, ...).
+//! Unknown keys are refused (`deny_unknown_fields`) and [`Params::validate`]
+//! names the key and the accepted range of any value that is out of range.
+
+use serde::{Deserialize, Serialize};
+
+/// Everything the solver needs to run one deployment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    pub beam: BeamParams,
+    pub deployment: DeploymentParams,
+    #[serde(default)]
+    pub environment: EnvironmentParams,
+    pub solver: SolverParams,
+}
+
+/// Cross-section properties of the (uniform) boom.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamParams {
+    /// EA, axial stiffness [N].
+    pub axial_stiffness: f64,
+    /// GA, shear stiffness (shear correction included) [N].
+    pub shear_stiffness: f64,
+    /// EI, bending stiffness [N m^2].
+    pub bending_stiffness: f64,
+    /// rhoA, mass per unit reference length [kg/m].
+    pub mass_per_length: f64,
+    /// rhoI, rotary inertia of the cross section per unit length [kg m].
+    pub rotary_inertia_per_length: f64,
+}
+
+/// What happens when the deployed length reaches `max_length`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AtFullLength {
+    /// The root clamp is removed and the beam flies (or falls) freely:
+    /// the paper's example 1.
+    Release,
+    /// The beam stays clamped at the guide exit: the paper's example 2.
+    Hold,
+}
+
+/// The deployment mechanism: lengths and speed limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeploymentParams {
+    /// L0, deployed length at t = 0 [m]. Must be > 0 (the paper's Eq. 40
+    /// would give zero-length elements at t = 0).
+    pub initial_length: f64,
+    /// Shortest length retraction may reach [m].
+    pub min_length: f64,
+    /// Full length [m].
+    pub max_length: f64,
+    /// Commanded deployment speed at t = 0 [m/s]; positive deploys,
+    /// negative retracts. The applied speed at t = 0 is this value limited
+    /// by `max_speed`: the beam starts undeformed and moving with the
+    /// phantom beam, as in the paper's examples.
+    pub speed: f64,
+    /// Largest applied speed magnitude [m/s].
+    pub max_speed: f64,
+    /// Largest applied acceleration magnitude [m/s^2].
+    pub max_acceleration: f64,
+    /// `"release"` or `"hold"`.
+    pub at_full_length: AtFullLength,
+}
+
+/// Uniform body forces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentParams {
+    /// Gravitational acceleration in the plane of motion [m/s^2]; x is the
+    /// deployment direction, y is "up".
+    pub gravity: [f64; 2],
+}
+
+impl Default for EnvironmentParams {
+    fn default() -> Self {
+        Self {
+            gravity: [0.0, -9.80665],
+        }
+    }
+}
+
+/// Discretization and Newton-Raphson settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverParams {
+    /// Number of (variable-length) finite elements.
+    pub elements: usize,
+    /// Time step h [s].
+    pub time_step: f64,
+    /// Simulated time of an offline run [s].
+    pub duration: f64,
+    /// Relative tolerance on the Newton residual and increment.
+    #[serde(default = "default_newton_tolerance")]
+    pub newton_tolerance: f64,
+    /// Newton iterations allowed before the step is cut.
+    #[serde(default = "default_max_newton_iterations")]
+    pub max_newton_iterations: u32,
+    /// Smallest sub-step the step-size control may cut down to [s].
+    /// Default: `time_step / 1024`.
+    #[serde(default)]
+    pub min_time_step: Option<f64>,
+}
+
+fn default_newton_tolerance() -> f64 {
+    1e-10
+}
+
+fn default_max_newton_iterations() -> u32 {
+    25
+}
+
+impl SolverParams {
+    pub fn min_time_step(&self) -> f64 {
+        self.min_time_step.unwrap_or(self.time_step / 1024.0)
+    }
+}
+
+/// A parameter outside its accepted range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{key}` = {value} is not accepted: {accepted}")]
+pub struct ParamError {
+    /// Dotted key of the offending parameter, e.g. `beam.axial_stiffness`.
+    pub key: &'static str,
+    /// The value found, formatted.
+    pub value: String,
+    /// What would be accepted.
+    pub accepted: String,
+}
+
+fn positive(key: &'static str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError {
+            key,
+            value: format!("{v}"),
+            accepted: "a finite number > 0".into(),
+        })
+    }
+}
+
+fn finite(key: &'static str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError {
+            key,
+            value: format!("{v}"),
+            accepted: "a finite number".into(),
+        })
+    }
+}
+
+impl Params {
+    /// Checks every value against its accepted range; the first offending
+    /// key is reported.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let b = &self.beam;
+        positive("beam.axial_stiffness", b.axial_stiffness)?;
+        positive("beam.shear_stiffness", b.shear_stiffness)?;
+        positive("beam.bending_stiffness", b.bending_stiffness)?;
+        positive("beam.mass_per_length", b.mass_per_length)?;
+        positive("beam.rotary_inertia_per_length", b.rotary_inertia_per_length)?;
+        let d = &self.deployment;
+        positive("deployment.min_length", d.min_length)?;
+        positive("deployment.initial_length", d.initial_length)?;
+        positive("deployment.max_length", d.max_length)?;
+        if d.min_length > d.initial_length {
+            return Err(ParamError {
+                key: "deployment.min_length",
+                value: format!("{}", d.min_length),
+                accepted: format!(
+                    "0 < min_length <= deployment.initial_length ({})",
+                    d.initial_length
+                ),
+            });
+        }
+        if d.initial_length >= d.max_length {
+            return Err(ParamError {
+                key: "deployment.initial_length",
+                value: format!("{}", d.initial_length),
+                accepted: format!(
+                    "min_length <= initial_length < deployment.max_length ({})",
+                    d.max_length
+                ),
+            });
+        }
+        finite("deployment.speed", d.speed)?;
+        positive("deployment.max_speed", d.max_speed)?;
+        positive("deployment.max_acceleration", d.max_acceleration)?;
+        finite("environment.gravity[0]", self.environment.gravity[0])?;
+        finite("environment.gravity[1]", self.environment.gravity[1])?;
+        let s = &self.solver;
+        if s.elements == 0 || s.elements > 1_000_000 {
+            return Err(ParamError {
+                key: "solver.elements",
+                value: format!("{}", s.elements),
+                accepted: "an integer from 1 to 1000000".into(),
+            });
+        }
+        positive("solver.time_step", s.time_step)?;
+        if !(s.duration.is_finite() && s.duration >= 0.0) {
+            return Err(ParamError {
+                key: "solver.duration",
+                value: format!("{}", s.duration),
+                accepted: "a finite number >= 0".into(),
+            });
+        }
+        if !(s.newton_tolerance.is_finite() && s.newton_tolerance > 0.0 && s.newton_tolerance < 1.0)
+        {
+            return Err(ParamError {
+                key: "solver.newton_tolerance",
+                value: format!("{}", s.newton_tolerance),
+                accepted: "a number in (0, 1)".into(),
+            });
+        }
+        if s.max_newton_iterations == 0 {
+            return Err(ParamError {
+                key: "solver.max_newton_iterations",
+                value: "0".into(),
+                accepted: "an integer >= 1".into(),
+            });
+        }
+        if let Some(m) = s.min_time_step {
+            if !(m.is_finite() && m > 0.0 && m <= s.time_step) {
+                return Err(ParamError {
+                    key: "solver.min_time_step",
+                    value: format!("{m}"),
+                    accepted: format!("0 < min_time_step <= solver.time_step ({})", s.time_step),
+                });
+            }
+        }
+        Ok(())
+    }
+}
