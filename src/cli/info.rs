@@ -1,0 +1,166 @@
+//! `boomsim info run.mcap`: topics, message counts, time span, the stored
+//! configuration and a one-line summary of the run.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use boomsim::core::Phase;
+use boomsim::record::{run_keys, topics, ReadError, Recording};
+use boomsim::wire::BoomState;
+
+/// Arguments of `info`.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct InfoArgs {
+    /// A recording made by `boomsim simulate --out` (or the ROS 2 node).
+    #[arg(value_name = "FILE.mcap")]
+    pub file: PathBuf,
+    /// Leave out the stored configuration.
+    #[arg(long)]
+    pub no_config: bool,
+}
+
+fn seconds(ns: u64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+/// What `info` prints.
+#[derive(Debug)]
+pub struct InfoReport {
+    pub text: String,
+    /// Set if the file is truncated or damaged.
+    pub warning: Option<String>,
+    /// Set if the run summary cannot be made (no `/boom/state` message):
+    /// `info` then fails after printing the rest.
+    pub summary_error: Option<ReadError>,
+}
+
+/// The report on `args.file`; fails only if the file cannot be read.
+pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
+    let rec = Recording::open(&args.file)?;
+    let warning = rec
+        .damage
+        .as_ref()
+        .map(|d| format!("{}: {d}", args.file.display()));
+    let mut out = String::new();
+    let _ = writeln!(out, "file:      {}", args.file.display());
+    let _ = writeln!(out, "profile:   {} (written by {})", rec.profile, rec.library);
+    let stats = rec.topic_stats();
+    let _ = writeln!(
+        out,
+        "messages:  {} on {} topics",
+        rec.messages.len(),
+        stats.len()
+    );
+    if let Some((first, last)) = rec.time_span() {
+        let _ = writeln!(
+            out,
+            "time span: {:.6} s .. {:.6} s of simulated time ({:.6} s)",
+            seconds(first),
+            seconds(last),
+            seconds(last - first)
+        );
+    }
+    let width = stats.iter().map(|s| s.topic.len()).max().unwrap_or(0);
+    let type_width = stats.iter().map(|s| s.type_name.len()).max().unwrap_or(0);
+    let _ = writeln!(out, "topics:");
+    for s in &stats {
+        let span = match (s.first_log_time, s.last_log_time) {
+            (Some(a), Some(b)) => format!("{:.6} .. {:.6} s", seconds(a), seconds(b)),
+            _ => "-".to_string(),
+        };
+        let _ = writeln!(
+            out,
+            "  {:width$}  {:type_width$}  {:>8} msgs  {span}",
+            s.topic, s.type_name, s.count
+        );
+    }
+    if !args.no_config {
+        match rec.config_toml() {
+            Ok(toml) => {
+                let source = rec.run_value(run_keys::CONFIG_SOURCE).unwrap_or("?");
+                let version = rec.run_value(run_keys::SOLVER_VERSION).unwrap_or("?");
+                let every = rec.run_value(run_keys::RECORD_EVERY).unwrap_or("?");
+                let _ = writeln!(
+                    out,
+                    "configuration (from {source}; {version}; recorded {every}):"
+                );
+                for line in toml.lines() {
+                    let _ = writeln!(out, "  {line}");
+                }
+            }
+            Err(e) => {
+                let _ = writeln!(out, "configuration: none stored ({e})");
+            }
+        }
+    }
+    let states = match rec.decode_nonempty::<BoomState>(topics::STATE) {
+        Ok(s) => s,
+        Err(e) => {
+            return Ok(InfoReport {
+                text: out,
+                warning,
+                summary_error: Some(e),
+            })
+        }
+    };
+    let (_, last) = states.last().expect("decode_nonempty returned a message");
+    let phase = Phase::from_code(last.phase)
+        .map(Phase::name)
+        .unwrap_or("unknown phase code");
+    let (tip_x, tip_y) = (
+        last.x.last().copied().unwrap_or(f64::NAN),
+        last.y.last().copied().unwrap_or(f64::NAN),
+    );
+    let _ = writeln!(
+        out,
+        "summary:   t = {:.6} s (step {}): length {:.6} m, tip at ({:.6}, {:.6}) m, {phase}",
+        last.header.stamp.to_seconds(),
+        last.step,
+        last.deployed_length,
+        tip_x,
+        tip_y
+    );
+    Ok(InfoReport {
+        text: out,
+        warning,
+        summary_error: None,
+    })
+}
+
+/// Prints the report on stdout and any damage warning on stderr.
+pub fn run(args: &InfoArgs) -> Result<(), ReadError> {
+    let report = report(args)?;
+    if let Some(w) = &report.warning {
+        eprintln!("warning: {w}");
+    }
+    print!("{}", report.text);
+    match report.summary_error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        info: InfoArgs,
+    }
+
+    #[test]
+    fn info_parses_a_file_and_the_no_config_flag() {
+        let c = Cmd::try_parse_from(["x", "a.mcap", "--no-config"]).unwrap();
+        assert_eq!(
+            c.info,
+            InfoArgs {
+                file: "a.mcap".into(),
+                no_config: true
+            }
+        );
+        assert!(Cmd::try_parse_from(["x"]).is_err());
+    }
+}

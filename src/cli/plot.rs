@@ -1,0 +1,479 @@
+//! `boomsim plot a.mcap [b.mcap ...] --out FILE.svg|.png [--kind ...]`.
+//!
+//! The figures of Downer & Park's paper, from recordings:
+//! * `orbit`: the tip path (x_tip/L, y_tip/L), normalized by the full
+//!   length L (`deployment.max_length` of the stored configuration), as in
+//!   Figs. 5 and 8;
+//! * `snapshots`: the beam shape (node positions of `/boom/shape`) at a
+//!   fixed interval of simulated time, as in Figs. 6, 7 and 9;
+//! * `tip`: the tip deflection y_tip against time, as in Fig. 10.
+//!
+//! Several files give one curve (colour) each, so that runs at different
+//! deployment speeds can be compared.
+//!
+//! TODO(static overlay): the paper draws the static deflection of the
+//! fully deployed beam in the orbit plot; that needs the core's static
+//! solver (`boomsim::core::solve_static(&params)`), which is not on main
+//! yet. When it is, parse the stored config into `Params` and add its
+//! node curve as a black reference series in `orbit_figure`.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use boomsim::record::{topics, ReadError, Recording};
+use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
+
+/// Which figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum PlotKind {
+    /// Tip orbit normalized by the full length (paper Figs. 5, 8).
+    #[default]
+    Orbit,
+    /// Beam shapes at a fixed interval of simulated time (Figs. 6, 7, 9).
+    Snapshots,
+    /// Tip deflection versus time (Fig. 10).
+    Tip,
+}
+
+/// Arguments of `plot`.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct PlotArgs {
+    /// One or more recordings; each is one curve.
+    #[arg(required = true, value_name = "FILE.mcap")]
+    pub files: Vec<PathBuf>,
+    /// Output image; the extension picks the format: .svg or .png.
+    #[arg(long, short, value_name = "FILE.svg|FILE.png")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = PlotKind::Orbit)]
+    pub kind: PlotKind,
+    /// Interval between snapshots [s of simulated time] (`--kind
+    /// snapshots`); default: a tenth of the longest run.
+    #[arg(long, value_name = "SECONDS")]
+    pub interval: Option<f64>,
+    /// Image width [px].
+    #[arg(long, default_value_t = 1000)]
+    pub width: u32,
+    /// Image height [px].
+    #[arg(long, default_value_t = 750)]
+    pub height: u32,
+}
+
+/// A plot that cannot be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("output `{}`: unknown image format; use a name ending in .svg or .png", path.display())]
+    OutFormat { path: PathBuf },
+    #[error("cannot write output `{}`: {source}", path.display())]
+    OutWrite {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("`{}`: {what}", path.display())]
+    Data { path: PathBuf, what: String },
+    #[error("--interval {value} is not accepted: a finite number > 0 of seconds")]
+    Interval { value: f64 },
+    #[error("no TrueType font found for the text of a PNG plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf, install fonts-dejavu-core, or write .svg")]
+    NoFont { tried: String },
+    #[error("drawing `{}`: {reason}", path.display())]
+    Draw { path: PathBuf, reason: String },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Svg,
+    Png,
+}
+
+fn format_of(path: &Path) -> Result<Format, PlotError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("svg") => Ok(Format::Svg),
+        Some("png") => Ok(Format::Png),
+        _ => Err(PlotError::OutFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// One drawn curve.
+#[derive(Debug, Clone, PartialEq)]
+struct Series {
+    label: Option<String>,
+    /// Index into the run palette; `None` is the black reference style.
+    color: Option<usize>,
+    points: Vec<(f64, f64)>,
+}
+
+/// What to draw: axes labels with units and the curves.
+#[derive(Debug, Clone, PartialEq)]
+struct Figure {
+    title: String,
+    x_label: String,
+    y_label: String,
+    series: Vec<Series>,
+    /// Same scale on both axes (shapes and orbits).
+    equal_aspect: bool,
+}
+
+fn run_label(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Full length L [m]: `deployment.max_length` of the stored config, else
+/// the longest deployed length recorded.
+fn full_length(rec: &Recording) -> Result<f64, PlotError> {
+    if let Ok(text) = rec.config_toml() {
+        if let Ok(table) = text.parse::<toml::Table>() {
+            let max = table
+                .get("deployment")
+                .and_then(|d| d.get("max_length"))
+                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
+            if let Some(l) = max.filter(|l| l.is_finite() && *l > 0.0) {
+                return Ok(l);
+            }
+        }
+    }
+    let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
+    let l = states
+        .iter()
+        .map(|(_, s)| s.deployed_length)
+        .fold(f64::NAN, f64::max);
+    if l.is_finite() && l > 0.0 {
+        Ok(l)
+    } else {
+        Err(PlotError::Data {
+            path: rec.path.clone(),
+            what: "no full length: neither deployment.max_length in the stored configuration nor a positive deployed length on /boom/state".into(),
+        })
+    }
+}
+
+fn open(path: &Path) -> Result<Recording, PlotError> {
+    let rec = Recording::open(path)?;
+    if let Some(d) = &rec.damage {
+        eprintln!("warning: {}: {d}", path.display());
+    }
+    Ok(rec)
+}
+
+fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
+    let mut series = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let rec = open(f)?;
+        let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
+        let l = full_length(&rec)?;
+        series.push(Series {
+            label: Some(format!("{} (L = {l} m)", run_label(f))),
+            color: Some(i),
+            points: tip
+                .iter()
+                .map(|(_, p)| (p.pose.position.x / l, p.pose.position.y / l))
+                .collect(),
+        });
+    }
+    Ok(Figure {
+        title: "Tip orbit".into(),
+        x_label: "x_tip / L [-]".into(),
+        y_label: "y_tip / L [-]".into(),
+        series,
+        equal_aspect: true,
+    })
+}
+
+fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
+    let mut series = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let rec = open(f)?;
+        let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
+        series.push(Series {
+            label: Some(run_label(f)),
+            color: Some(i),
+            points: tip
+                .iter()
+                .map(|(_, p)| (p.header.stamp.to_seconds(), p.pose.position.y))
+                .collect(),
+        });
+    }
+    Ok(Figure {
+        title: "Tip deflection".into(),
+        x_label: "time t [s]".into(),
+        y_label: "tip deflection y_tip [m]".into(),
+        series,
+        equal_aspect: false,
+    })
+}
+
+fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, PlotError> {
+    if let Some(dt) = interval {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PlotError::Interval { value: dt });
+        }
+    }
+    let mut runs = Vec::new();
+    for f in files {
+        let rec = open(f)?;
+        runs.push((f, rec.decode_nonempty::<ShapePath>(topics::SHAPE)?));
+    }
+    let longest = runs
+        .iter()
+        .flat_map(|(_, shapes)| shapes.iter().map(|(_, s)| s.header.stamp.to_seconds()))
+        .fold(0.0, f64::max);
+    let dt = interval.unwrap_or(if longest > 0.0 { longest / 10.0 } else { 1.0 });
+    let mut series = Vec::new();
+    for (i, (f, shapes)) in runs.iter().enumerate() {
+        let mut next = 0.0;
+        let mut first = true;
+        for (_, shape) in shapes {
+            let t = shape.header.stamp.to_seconds();
+            // First shape at or after each multiple of dt (relative slack
+            // for round-off in t = n h).
+            if t + 1e-9 * dt < next {
+                continue;
+            }
+            while next <= t + 1e-9 * dt {
+                next += dt;
+            }
+            series.push(Series {
+                label: first.then(|| run_label(f)),
+                color: Some(i),
+                points: shape
+                    .poses
+                    .iter()
+                    .map(|p| (p.pose.position.x, p.pose.position.y))
+                    .collect(),
+            });
+            first = false;
+        }
+    }
+    Ok(Figure {
+        title: format!("Beam shape every {dt} s"),
+        x_label: "x [m]".into(),
+        y_label: "y [m]".into(),
+        series,
+        equal_aspect: true,
+    })
+}
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+
+fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
+    let pts = fig.series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let widen = |a: f64, b: f64| {
+        let span = b - a;
+        let pad = if span > 0.0 { 0.05 * span } else { a.abs().max(1.0) * 0.05 };
+        (a - pad, b + pad)
+    };
+    let ((mut x0, mut x1), (mut y0, mut y1)) = (widen(x0, x1), widen(y0, y1));
+    if fig.equal_aspect {
+        // Plot area is roughly the image less margins; match data units
+        // per pixel on both axes by growing the shorter span.
+        let (pw, ph) = (f64::from(width.saturating_sub(120).max(1)), f64::from(height.saturating_sub(110).max(1)));
+        let (sx, sy) = ((x1 - x0) / pw, (y1 - y0) / ph);
+        if sx > sy {
+            let grow = 0.5 * (sx * ph - (y1 - y0));
+            y0 -= grow;
+            y1 += grow;
+        } else {
+            let grow = 0.5 * (sy * pw - (x1 - x0));
+            x0 -= grow;
+            x1 += grow;
+        }
+    }
+    ((x0, x1), (y0, y1))
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    fig: &Figure,
+    width: u32,
+    height: u32,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let ((x0, x1), (y0, y1)) = bounds(fig, width, height);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&fig.title, ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(&fig.x_label)
+        .y_desc(&fig.y_label)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 18))
+        .draw()
+        .map_err(e)?;
+    let mut labelled = false;
+    for s in &fig.series {
+        let color = match s.color {
+            Some(i) => PALETTE[i % PALETTE.len()],
+            None => BLACK,
+        };
+        let style = color.stroke_width(2);
+        let drawn = chart
+            .draw_series(LineSeries::new(s.points.iter().copied(), style))
+            .map_err(e)?;
+        if let Some(label) = &s.label {
+            labelled = true;
+            drawn
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
+    }
+    if labelled {
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 15))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+const FONT_PATHS: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/truetype/noto/NotoSans-Regular.ttf",
+    "/System/Library/Fonts/Supplemental/Arial.ttf",
+];
+
+/// Registers a TrueType font as "sans-serif" for the text of plots.
+fn register_font() -> Result<(), PlotError> {
+    use std::sync::OnceLock;
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    let result = FONT.get_or_init(|| {
+        let env = std::env::var("BOOMSIM_FONT").ok();
+        let candidates: Vec<String> = env
+            .iter()
+            .cloned()
+            .chain(FONT_PATHS.iter().map(|s| s.to_string()))
+            .collect();
+        for path in &candidates {
+            if let Ok(bytes) = std::fs::read(path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return Ok(());
+                }
+            }
+        }
+        Err(candidates.join(", "))
+    });
+    result
+        .clone()
+        .map_err(|tried| PlotError::NoFont { tried })
+}
+
+/// Makes the plot; returns the number of curves drawn.
+pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
+    let format = format_of(&args.out)?;
+    // Fail on an unwritable output before reading any input.
+    std::fs::File::create(&args.out).map_err(|source| PlotError::OutWrite {
+        path: args.out.clone(),
+        source,
+    })?;
+    register_font()?;
+    let fig = match args.kind {
+        PlotKind::Orbit => orbit_figure(&args.files)?,
+        PlotKind::Snapshots => snapshots_figure(&args.files, args.interval)?,
+        PlotKind::Tip => tip_figure(&args.files)?,
+    };
+    let size = (args.width.max(200), args.height.max(150));
+    let drawn = match format {
+        Format::Svg => draw(SVGBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
+        Format::Png => draw(BitMapBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
+    };
+    drawn.map_err(|reason| PlotError::Draw {
+        path: args.out.clone(),
+        reason,
+    })?;
+    Ok(fig.series.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        plot: PlotArgs,
+    }
+
+    #[test]
+    fn plot_parses_several_files_kind_and_out() {
+        let c = Cmd::try_parse_from(["x", "a.mcap", "b.mcap", "--out", "f.png", "--kind", "tip"]).unwrap();
+        assert_eq!(
+            c.plot,
+            PlotArgs {
+                files: vec!["a.mcap".into(), "b.mcap".into()],
+                out: "f.png".into(),
+                kind: PlotKind::Tip,
+                interval: None,
+                width: 1000,
+                height: 750,
+            }
+        );
+        assert!(Cmd::try_parse_from(["x", "--out", "f.svg"]).is_err(), "a file is required");
+        assert!(Cmd::try_parse_from(["x", "a.mcap"]).is_err(), "--out is required");
+    }
+
+    #[test]
+    fn output_format_comes_from_the_extension() {
+        assert_eq!(format_of(Path::new("a.SVG")).unwrap(), Format::Svg);
+        assert_eq!(format_of(Path::new("a.png")).unwrap(), Format::Png);
+        let e = format_of(Path::new("a.pdf")).unwrap_err().to_string();
+        assert!(e.contains("a.pdf") && e.contains(".svg or .png"), "{e}");
+    }
+
+    #[test]
+    fn equal_aspect_bounds_give_equal_units_per_pixel() {
+        let fig = Figure {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            series: vec![Series { label: None, color: None, points: vec![(0.0, 0.0), (10.0, 1.0)] }],
+            equal_aspect: true,
+        };
+        let ((x0, x1), (y0, y1)) = bounds(&fig, 1120, 610);
+        // Plot area 1000 x 500 px.
+        assert!(((x1 - x0) / 1000.0 - (y1 - y0) / 500.0).abs() < 1e-12);
+        assert!(x0 < 0.0 && x1 > 10.0 && y0 < 0.0 && y1 > 1.0);
+    }
+}

@@ -1,0 +1,492 @@
+//! MCAP recording of runs in the form ROS 2 tools read, and reading back.
+//!
+//! A recording is an MCAP file in rosbag2's form: profile `ros2`, schemas
+//! `pkg/msg/Type` with encoding `ros2msg` (generated from the `.msg` files,
+//! see [`crate::wire::schema`]), channels with message encoding `cdr` and
+//! the `offered_qos_profiles` metadata, zstd-compressed chunks. Log time
+//! and publish time are the simulated time in nanoseconds.
+//!
+//! A metadata record named [`RUN_METADATA`] holds what reproduces the run:
+//! the exact effective TOML configuration, where it came from, and the
+//! solver version. It is written first, before any chunk, so it survives
+//! any crash.
+//!
+//! Crash safety: a chunk is closed (its header completed) when it reaches
+//! the chunk size and on every [`Recorder::flush`]; a process killed
+//! mid-run loses only the open chunk. [`Recorder::finish`] writes the
+//! summary and footer. A recorder that saw a write error refuses further
+//! writes (the file may still be read up to its last complete chunk).
+
+pub mod qos;
+pub mod reader;
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use crate::core::Snapshot;
+use crate::wire::{self, convert, sim_time_nanos, BoomState, RosMessage, SchemaError, WireError};
+
+pub use qos::{Durability, Qos, Reliability};
+pub use reader::{ReadError, Recording, TopicStats};
+
+/// Topic names of a run.
+pub mod topics {
+    /// `boomsim_msgs/msg/BoomState`
+    pub const STATE: &str = "/boom/state";
+    /// `geometry_msgs/msg/PoseStamped`
+    pub const TIP_POSE: &str = "/boom/tip_pose";
+    /// `nav_msgs/msg/Path`
+    pub const SHAPE: &str = "/boom/shape";
+    /// `tf2_msgs/msg/TFMessage`
+    pub const TF: &str = "/tf";
+    /// `rosgraph_msgs/msg/Clock`
+    pub const CLOCK: &str = "/clock";
+    /// `std_msgs/msg/Float64`: deployment speed commands actually applied [m/s].
+    pub const DEPLOY_SPEED: &str = "/boom/deploy_speed";
+}
+
+/// Name of the metadata record describing the run.
+pub const RUN_METADATA: &str = "boomsim_run";
+/// Keys of the [`RUN_METADATA`] record.
+pub mod run_keys {
+    /// The effective TOML configuration, verbatim.
+    pub const CONFIG_TOML: &str = "config_toml";
+    /// Where the configuration came from (file path, overrides).
+    pub const CONFIG_SOURCE: &str = "config_source";
+    /// `boomsim <crate version>`.
+    pub const SOLVER_VERSION: &str = "solver_version";
+    /// How often states were recorded.
+    pub const RECORD_EVERY: &str = "record_every";
+}
+
+/// `boomsim <version>` of this build.
+pub fn solver_version() -> String {
+    format!("boomsim {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// How often [`Recorder::write_step`] records a snapshot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecordEvery {
+    /// Every k-th step (k >= 1), counting from step 0.
+    Steps(u64),
+    /// At most once per this much simulated time [s] (> 0): the first
+    /// snapshot at or after each multiple of it.
+    SimSeconds(f64),
+}
+
+impl Default for RecordEvery {
+    fn default() -> Self {
+        RecordEvery::Steps(1)
+    }
+}
+
+impl std::fmt::Display for RecordEvery {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RecordEvery::Steps(k) => write!(f, "every {k} steps"),
+            RecordEvery::SimSeconds(dt) => write!(f, "every {dt} s of simulated time"),
+        }
+    }
+}
+
+/// Recorder settings. The defaults record every step in 1 MiB chunks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordOptions {
+    /// Default: every step.
+    pub every: RecordEvery,
+    /// Target uncompressed chunk size [bytes]; a chunk is closed when it
+    /// grows past it. Default: 1 MiB (the mcap crate's default).
+    pub chunk_size: u64,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        RecordOptions {
+            every: RecordEvery::default(),
+            chunk_size: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+        }
+    }
+}
+
+/// What reproduces a run, stored in the [`RUN_METADATA`] record.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunMetadata {
+    pub config_toml: String,
+    pub config_source: String,
+}
+
+/// A recording that cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("cannot create recording `{}`: {source} (give a path in a writable directory)", path.display())]
+    Create {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("recording option {option} = {value} is not accepted: {accepted}")]
+    BadOption {
+        option: &'static str,
+        value: String,
+        accepted: &'static str,
+    },
+    #[error("writing recording `{file}`: {source}")]
+    Mcap { file: String, source: mcap::McapError },
+    #[error("recording `{file}`: topic `{topic}` already carries {existing}, cannot write a {requested} on it")]
+    TopicType {
+        file: String,
+        topic: String,
+        existing: String,
+        requested: String,
+    },
+    #[error("recording `{file}`: no schema for {type_name}: {source}")]
+    Schema {
+        file: String,
+        type_name: String,
+        source: SchemaError,
+    },
+    #[error("recording `{file}`, topic `{topic}`: {source}")]
+    Encode {
+        file: String,
+        topic: String,
+        source: WireError,
+    },
+    #[error("recording `{file}` failed earlier and accepts no more writes (its complete chunks are readable)")]
+    Poisoned { file: String },
+}
+
+struct ChannelEntry {
+    id: u16,
+    type_name: String,
+    sequence: u32,
+}
+
+/// Counts of a finished recording.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordSummary {
+    pub message_count: u64,
+    pub states_recorded: u64,
+}
+
+/// An MCAP writer in rosbag2 form with a typed, general API
+/// ([`Recorder::write`]: a message of a wire type on a topic at a time) and
+/// the convenience [`Recorder::write_step`] for a core [`Snapshot`].
+pub struct Recorder<W: Write + Seek = BufWriter<File>> {
+    writer: mcap::Writer<W>,
+    file: String,
+    schemas: HashMap<String, u16>,
+    channels: HashMap<String, ChannelEntry>,
+    buf: Vec<u8>,
+    state: BoomState,
+    every: RecordEvery,
+    next_record_time: f64,
+    last_recorded_step: Option<u64>,
+    message_count: u64,
+    states_recorded: u64,
+    poisoned: bool,
+}
+
+impl Recorder<BufWriter<File>> {
+    /// Creates (truncates) `path` and writes the header and run metadata.
+    /// Fails at once if the path cannot be written, so callers can check
+    /// before a long simulation starts.
+    pub fn create(
+        path: &Path,
+        options: &RecordOptions,
+        run: &RunMetadata,
+    ) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut rec = Recorder::new(BufWriter::new(file), path.display().to_string(), options, run)?;
+        // Make the header and metadata reach the file now.
+        rec.flush()?;
+        Ok(rec)
+    }
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// A recorder on any seekable writer; `file` names it in errors.
+    pub fn new(
+        writer: W,
+        file: String,
+        options: &RecordOptions,
+        run: &RunMetadata,
+    ) -> Result<Self, RecordError> {
+        match options.every {
+            RecordEvery::Steps(0) => {
+                return Err(RecordError::BadOption {
+                    option: "record every (steps)",
+                    value: "0".into(),
+                    accepted: "an integer >= 1",
+                })
+            }
+            RecordEvery::SimSeconds(dt) if !(dt.is_finite() && dt > 0.0) => {
+                return Err(RecordError::BadOption {
+                    option: "record interval (simulated seconds)",
+                    value: format!("{dt}"),
+                    accepted: "a finite number > 0",
+                })
+            }
+            _ => {}
+        }
+        if options.chunk_size == 0 {
+            return Err(RecordError::BadOption {
+                option: "chunk size (bytes)",
+                value: "0".into(),
+                accepted: "an integer >= 1",
+            });
+        }
+        let mcap_err = |source| RecordError::Mcap {
+            file: file.clone(),
+            source,
+        };
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(format!("{} (mcap-rs)", solver_version()))
+            .compression(Some(mcap::Compression::Zstd))
+            // The simulation thread is the one to use; no zstd worker pool.
+            .compression_threads(0)
+            .chunk_size(Some(options.chunk_size))
+            .create(writer)
+            .map_err(mcap_err)?;
+        let mut rec = Recorder {
+            writer,
+            file: file.clone(),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            buf: Vec::new(),
+            state: BoomState::default(),
+            every: options.every,
+            next_record_time: 0.0,
+            last_recorded_step: None,
+            message_count: 0,
+            states_recorded: 0,
+            poisoned: false,
+        };
+        let mut metadata = BTreeMap::new();
+        metadata.insert(run_keys::CONFIG_TOML.to_string(), run.config_toml.clone());
+        metadata.insert(run_keys::CONFIG_SOURCE.to_string(), run.config_source.clone());
+        metadata.insert(run_keys::SOLVER_VERSION.to_string(), solver_version());
+        metadata.insert(run_keys::RECORD_EVERY.to_string(), options.every.to_string());
+        rec.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: RUN_METADATA.to_string(),
+                metadata,
+            })
+            .map_err(mcap_err)?;
+        Ok(rec)
+    }
+
+    fn check(&self) -> Result<(), RecordError> {
+        if self.poisoned {
+            Err(RecordError::Poisoned {
+                file: self.file.clone(),
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    fn mcap<T>(&mut self, r: mcap::McapResult<T>) -> Result<T, RecordError> {
+        r.map_err(|source| {
+            self.poisoned = true;
+            RecordError::Mcap {
+                file: self.file.clone(),
+                source,
+            }
+        })
+    }
+
+    /// Registers `topic` for messages of type `T` with the given QoS.
+    /// [`Recorder::write`] does this on first use with [`default_qos`];
+    /// calling it again for the same topic and type is a no-op.
+    pub fn add_topic<T: RosMessage>(&mut self, topic: &str, qos: Qos) -> Result<u16, RecordError> {
+        self.check()?;
+        let type_name = T::type_name();
+        if let Some(ch) = self.channels.get(topic) {
+            return if ch.type_name == type_name {
+                Ok(ch.id)
+            } else {
+                Err(RecordError::TopicType {
+                    file: self.file.clone(),
+                    topic: topic.to_string(),
+                    existing: ch.type_name.clone(),
+                    requested: type_name,
+                })
+            };
+        }
+        let schema_id = match self.schemas.get(&type_name) {
+            Some(&id) => id,
+            None => {
+                let text = T::ros2msg_schema().map_err(|source| RecordError::Schema {
+                    file: self.file.clone(),
+                    type_name: type_name.clone(),
+                    source,
+                })?;
+                let r = self.writer.add_schema(&type_name, "ros2msg", text.as_bytes());
+                let id = self.mcap(r)?;
+                self.schemas.insert(type_name.clone(), id);
+                id
+            }
+        };
+        let mut metadata = BTreeMap::new();
+        metadata.insert(
+            "offered_qos_profiles".to_string(),
+            qos.offered_qos_profiles_yaml(),
+        );
+        let r = self.writer.add_channel(schema_id, topic, "cdr", &metadata);
+        let id = self.mcap(r)?;
+        self.channels.insert(
+            topic.to_string(),
+            ChannelEntry {
+                id,
+                type_name,
+                sequence: 0,
+            },
+        );
+        Ok(id)
+    }
+
+    /// Writes one message on `topic` at `log_time` [ns] (also its publish
+    /// time).
+    pub fn write<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        log_time: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let id = self.add_topic::<T>(topic, default_qos(topic))?;
+        wire::encode_into(msg, &mut self.buf).map_err(|source| RecordError::Encode {
+            file: self.file.clone(),
+            topic: topic.to_string(),
+            source,
+        })?;
+        let entry = self
+            .channels
+            .get_mut(topic)
+            .expect("add_topic registered the channel");
+        entry.sequence = entry.sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: entry.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let r = self.writer.write_to_known_channel(&header, &self.buf);
+        self.mcap(r)?;
+        self.message_count += 1;
+        Ok(())
+    }
+
+    /// Records `snap` if the recording rate asks for it (the first snapshot
+    /// always); returns whether it did.
+    pub fn write_step(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
+        let due = match self.last_recorded_step {
+            None => true,
+            Some(last) if last == snap.step => false,
+            Some(_) => match self.every {
+                RecordEvery::Steps(k) => snap.step % k == 0,
+                // A relative slack keeps round-off in t = n h from skipping
+                // a multiple of the interval.
+                RecordEvery::SimSeconds(dt) => snap.time >= self.next_record_time - 1e-9 * dt,
+            },
+        };
+        if due {
+            self.write_snapshot(snap)?;
+        }
+        Ok(due)
+    }
+
+    /// Records `snap` unless this step was recorded already: call it with
+    /// the last state of a run so the file ends with it.
+    pub fn write_final(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
+        if self.last_recorded_step == Some(snap.step) {
+            return Ok(false);
+        }
+        self.write_snapshot(snap)?;
+        Ok(true)
+    }
+
+    /// Records `snap` on all state topics now, whatever the rate.
+    pub fn write_snapshot(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
+        let t = sim_time_nanos(snap.time);
+        let mut state = std::mem::take(&mut self.state);
+        convert::fill_boom_state(snap, &mut state);
+        let result = self.write(topics::STATE, t, &state);
+        self.state = state;
+        result?;
+        self.write(topics::TIP_POSE, t, &convert::tip_pose(snap))?;
+        self.write(topics::SHAPE, t, &convert::shape_path(snap))?;
+        self.write(topics::TF, t, &convert::tip_transform(snap))?;
+        self.write(topics::CLOCK, t, &convert::clock(snap))?;
+        self.last_recorded_step = Some(snap.step);
+        self.states_recorded += 1;
+        if let RecordEvery::SimSeconds(dt) = self.every {
+            while self.next_record_time <= snap.time + 1e-9 * dt {
+                self.next_record_time += dt;
+            }
+        }
+        Ok(())
+    }
+
+    /// Records a deployment speed command [m/s] applied at simulated time
+    /// `time` [s] on `/boom/deploy_speed`.
+    pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
+        self.write(
+            topics::DEPLOY_SPEED,
+            sim_time_nanos(time),
+            &convert::deploy_speed(speed),
+        )
+    }
+
+    /// Closes the open chunk and flushes it to the file: everything written
+    /// so far survives a crash. Cheap enough for once per wall-clock second.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.check()?;
+        let r = self.writer.flush();
+        self.mcap(r)
+    }
+
+    /// Writes the summary and footer and flushes the file.
+    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+        self.finish_into_inner().map(|(summary, _)| summary)
+    }
+
+    /// As [`Recorder::finish`], handing back the underlying writer.
+    pub fn finish_into_inner(mut self) -> Result<(RecordSummary, W), RecordError> {
+        self.check()?;
+        let r = self.writer.finish();
+        self.mcap(r)?;
+        let summary = RecordSummary {
+            message_count: self.message_count,
+            states_recorded: self.states_recorded,
+        };
+        let mut inner = self.writer.into_inner();
+        inner.flush().map_err(|e| RecordError::Mcap {
+            file: self.file.clone(),
+            source: e.into(),
+        })?;
+        Ok((summary, inner))
+    }
+
+    /// The file name used in errors.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    pub fn message_count(&self) -> u64 {
+        self.message_count
+    }
+}
+
+/// The QoS recorded for a topic when none was given.
+pub fn default_qos(topic: &str) -> Qos {
+    match topic {
+        topics::CLOCK => Qos::CLOCK,
+        topics::TF => Qos::TF,
+        _ => Qos::DEFAULT,
+    }
+}

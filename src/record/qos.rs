@@ -1,0 +1,90 @@
+//! The `offered_qos_profiles` channel metadata of rosbag2.
+//!
+//! rosbag2 stores, per topic, the QoS profiles the recorded publishers
+//! offered, as a YAML list; `ros2 bag play` republishes with them. The
+//! layout written here is rosbag2's numeric-enum form (the rmw enum values:
+//! history 1 = keep last, 2 = keep all; reliability 1 = reliable,
+//! 2 = best effort; durability 1 = transient local, 2 = volatile;
+//! liveliness 1 = automatic), with the "unspecified" durations as zero.
+
+/// Delivery guarantee.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reliability {
+    Reliable,
+    BestEffort,
+}
+
+/// Whether late joiners get the last samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    Volatile,
+    TransientLocal,
+}
+
+/// A publisher's QoS, as far as a recording stores it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    pub reliability: Reliability,
+    pub durability: Durability,
+    /// Keep-last depth.
+    pub depth: u32,
+}
+
+impl Qos {
+    /// Reliable, volatile, keep last 10: the ROS 2 default for topics.
+    pub const DEFAULT: Qos = Qos {
+        reliability: Reliability::Reliable,
+        durability: Durability::Volatile,
+        depth: 10,
+    };
+    /// Best effort, keep last 1: rclcpp's `ClockQoS` for `/clock`.
+    pub const CLOCK: Qos = Qos {
+        reliability: Reliability::BestEffort,
+        durability: Durability::Volatile,
+        depth: 1,
+    };
+    /// Reliable, volatile, keep last 100: tf2's `DynamicBroadcasterQoS`.
+    pub const TF: Qos = Qos {
+        reliability: Reliability::Reliable,
+        durability: Durability::Volatile,
+        depth: 100,
+    };
+
+    /// The YAML value of `offered_qos_profiles` for one publisher.
+    pub fn offered_qos_profiles_yaml(&self) -> String {
+        let reliability = match self.reliability {
+            Reliability::Reliable => 1,
+            Reliability::BestEffort => 2,
+        };
+        let durability = match self.durability {
+            Durability::TransientLocal => 1,
+            Durability::Volatile => 2,
+        };
+        let zero = "\n    sec: 0\n    nsec: 0";
+        format!(
+            "- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:{zero}\n  lifespan:{zero}\n  liveliness: 1\n  liveliness_lease_duration:{zero}\n  avoid_ros_namespace_conventions: false",
+            depth = self.depth
+        )
+    }
+}
+
+impl Default for Qos {
+    fn default() -> Self {
+        Qos::DEFAULT
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn yaml_is_a_one_element_list_with_rosbag2_keys() {
+        let y = Qos::CLOCK.offered_qos_profiles_yaml();
+        assert!(y.starts_with("- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n"), "{y}");
+        for key in ["deadline:", "lifespan:", "liveliness: 1", "liveliness_lease_duration:", "avoid_ros_namespace_conventions: false"] {
+            assert!(y.contains(key), "{key} in {y}");
+        }
+        assert_eq!(y.lines().filter(|l| l.starts_with('-')).count(), 1);
+    }
+}

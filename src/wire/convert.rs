@@ -1,0 +1,186 @@
+//! From a core [`Snapshot`] to the messages of a step.
+//!
+//! The boom moves in the x-y plane of the frame `boom_base` (x along the
+//! guide, y up, origin at the guide exit), so every orientation is a
+//! rotation about z by the cross-section angle theta:
+//! q = (0, 0, sin(theta/2), cos(theta/2)). Every stamp is the simulated
+//! time of the snapshot.
+
+use crate::core::Snapshot;
+
+use super::msgs::{
+    BoomState, Clock, Float64, Header, Path, Point, Pose, PoseStamped, Quaternion, TFMessage,
+    Time, Transform, TransformStamped, Vector3,
+};
+
+/// The frame of the guide; all positions are in it.
+pub const BASE_FRAME: &str = "boom_base";
+/// The frame attached to the tip cross section.
+pub const TIP_FRAME: &str = "boom_tip";
+
+fn header(snap: &Snapshot) -> Header {
+    Header {
+        stamp: Time::from_seconds(snap.time),
+        frame_id: BASE_FRAME.to_string(),
+    }
+}
+
+fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
+    Pose {
+        position: Point { x, y, z: 0.0 },
+        orientation: Quaternion::from_yaw(theta),
+    }
+}
+
+/// `/boom/state`.
+pub fn boom_state(snap: &Snapshot) -> BoomState {
+    let mut state = BoomState::default();
+    fill_boom_state(snap, &mut state);
+    state
+}
+
+/// As [`boom_state`], reusing the arrays of `state`.
+pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
+    state.header.stamp = Time::from_seconds(snap.time);
+    state.header.frame_id.clear();
+    state.header.frame_id.push_str(BASE_FRAME);
+    state.step = snap.step;
+    state.deployed_length = snap.deployed_length;
+    state.applied_speed = snap.applied_speed;
+    state.commanded_speed = snap.commanded_speed;
+    state.phase = snap.phase.code();
+    let refill = |dst: &mut Vec<f64>, src: &mut dyn Iterator<Item = f64>| {
+        dst.clear();
+        dst.extend(src);
+    };
+    refill(&mut state.x, &mut snap.nodes.iter().map(|n| n.x));
+    refill(&mut state.y, &mut snap.nodes.iter().map(|n| n.y));
+    refill(&mut state.theta, &mut snap.nodes.iter().map(|n| n.theta));
+    refill(
+        &mut state.axial_force,
+        &mut snap.elements.iter().map(|e| e.axial_force),
+    );
+    refill(
+        &mut state.shear_force,
+        &mut snap.elements.iter().map(|e| e.shear_force),
+    );
+    refill(
+        &mut state.bending_moment,
+        &mut snap.elements.iter().map(|e| e.bending_moment),
+    );
+    state.kinetic_energy = snap.energy.kinetic;
+    state.strain_energy = snap.energy.strain;
+    state.gravitational_energy = snap.energy.gravitational;
+    state.newton_iterations = snap.newton_iterations;
+    state.newton_residual = snap.newton_residual;
+    state.rejected_commands = snap.rejected_commands;
+}
+
+/// `/boom/tip_pose`: the tip cross section in `boom_base`.
+pub fn tip_pose(snap: &Snapshot) -> PoseStamped {
+    PoseStamped {
+        header: header(snap),
+        pose: planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta),
+    }
+}
+
+/// `/boom/shape`: one pose per node, root first, orientation = cross-section
+/// rotation.
+pub fn shape_path(snap: &Snapshot) -> Path {
+    let header = header(snap);
+    Path {
+        poses: snap
+            .nodes
+            .iter()
+            .map(|n| PoseStamped {
+                header: header.clone(),
+                pose: planar_pose(n.x, n.y, n.theta),
+            })
+            .collect(),
+        header,
+    }
+}
+
+/// `/tf`: `boom_base` -> `boom_tip`.
+pub fn tip_transform(snap: &Snapshot) -> TFMessage {
+    TFMessage {
+        transforms: vec![TransformStamped {
+            header: header(snap),
+            child_frame_id: TIP_FRAME.to_string(),
+            transform: Transform {
+                translation: Vector3 {
+                    x: snap.tip.x,
+                    y: snap.tip.y,
+                    z: 0.0,
+                },
+                rotation: Quaternion::from_yaw(snap.tip.theta),
+            },
+        }],
+    }
+}
+
+/// `/clock`: the simulated time.
+pub fn clock(snap: &Snapshot) -> Clock {
+    Clock {
+        clock: Time::from_seconds(snap.time),
+    }
+}
+
+/// `/boom/deploy_speed`: a deployment speed command [m/s].
+pub fn deploy_speed(speed: f64) -> Float64 {
+    Float64 { data: speed }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::{NodePose, Phase, TipState};
+
+    fn snap() -> Snapshot {
+        Snapshot {
+            time: 1.25,
+            step: 5,
+            deployed_length: 2.0,
+            phase: Phase::Released,
+            nodes: vec![
+                NodePose { x: 0.0, y: 0.0, theta: 0.0 },
+                NodePose { x: 1.0, y: -0.1, theta: -0.2 },
+            ],
+            tip: TipState { x: 1.0, y: -0.1, theta: -0.2, ..Default::default() },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn phase_constants_are_the_core_phase_codes() {
+        for (c, p) in [
+            (BoomState::PHASE_DEPLOYING, Phase::Deploying),
+            (BoomState::PHASE_HOLDING, Phase::Holding),
+            (BoomState::PHASE_RETRACTING, Phase::Retracting),
+            (BoomState::PHASE_RELEASED, Phase::Released),
+        ] {
+            assert_eq!(Phase::from_code(c), Some(p));
+        }
+    }
+
+    #[test]
+    fn path_has_one_pose_per_node_rotated_about_z() {
+        let s = snap();
+        let path = shape_path(&s);
+        assert_eq!(path.poses.len(), 2);
+        let q = path.poses[1].pose.orientation;
+        // A rotation about z by theta: unit norm, yaw recovers theta.
+        assert!((q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0).abs() < 1e-15);
+        assert!((q.yaw() - -0.2).abs() < 1e-15);
+        assert_eq!(path.header.stamp, Time { sec: 1, nanosec: 250_000_000 });
+        assert_eq!(path.poses[0].header.frame_id, BASE_FRAME);
+    }
+
+    #[test]
+    fn tf_goes_from_base_to_tip() {
+        let tf = tip_transform(&snap());
+        assert_eq!(tf.transforms[0].header.frame_id, "boom_base");
+        assert_eq!(tf.transforms[0].child_frame_id, "boom_tip");
+        assert_eq!(tf.transforms[0].transform.translation.x, 1.0);
+    }
+}

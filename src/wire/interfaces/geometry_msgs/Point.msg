@@ -1,0 +1,5 @@
+# A position in free space [m].
+
+float64 x
+float64 y
+float64 z

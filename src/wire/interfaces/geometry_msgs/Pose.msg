@@ -1,0 +1,4 @@
+# A pose in free space: position and orientation.
+
+Point position
+Quaternion orientation

@@ -1,0 +1,4 @@
+# The transform between two coordinate frames in free space.
+
+Vector3 translation
+Quaternion rotation

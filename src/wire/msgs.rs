@@ -1,0 +1,237 @@
+//! Rust mirrors of the `.msg` definitions, field for field and in `.msg`
+//! order, as plain serde structs.
+//!
+//! CDR (XCDR1, as RustDDS and the ROS 2 rmw layers write it) encodes a
+//! struct as its fields in declaration order with natural alignment and no
+//! field names, so the declaration order here is the wire format:
+//! `tests/wire_layout.rs` encodes every type a second way, walking the
+//! `.msg` file's field list, and requires identical bytes. Constants of a
+//! `.msg` file are associated constants, not fields.
+
+use serde::{Deserialize, Serialize};
+
+use super::RosMessage;
+
+macro_rules! ros_message {
+    ($ty:ident, $pkg:literal, $name:literal) => {
+        impl RosMessage for $ty {
+            const PACKAGE: &'static str = $pkg;
+            const NAME: &'static str = $name;
+        }
+    };
+}
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Time {
+    /// [s]
+    pub sec: i32,
+    /// [ns], 0 <= nanosec < 10^9.
+    pub nanosec: u32,
+}
+ros_message!(Time, "builtin_interfaces", "Time");
+
+impl Time {
+    /// Splits a non-negative time in nanoseconds (saturating at the largest
+    /// `sec` a `Time` holds, about 68 years).
+    pub fn from_nanos(nanos: u64) -> Time {
+        let sec = (nanos / 1_000_000_000).min(i32::MAX as u64) as i32;
+        Time {
+            sec,
+            nanosec: (nanos % 1_000_000_000) as u32,
+        }
+    }
+
+    /// Simulated time [s] to a stamp; see [`sim_time_nanos`].
+    pub fn from_seconds(seconds: f64) -> Time {
+        Time::from_nanos(sim_time_nanos(seconds))
+    }
+
+    /// Nanoseconds since the epoch; negative stamps give 0.
+    pub fn to_nanos(self) -> u64 {
+        if self.sec < 0 {
+            0
+        } else {
+            self.sec as u64 * 1_000_000_000 + u64::from(self.nanosec)
+        }
+    }
+
+    pub fn to_seconds(self) -> f64 {
+        f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
+    }
+}
+
+/// Simulated time [s] as integer nanoseconds, rounded to nearest; NaN and
+/// negative times give 0. Message stamps and MCAP log times both use this,
+/// so they agree to the nanosecond.
+pub fn sim_time_nanos(seconds: f64) -> u64 {
+    if seconds.is_nan() || seconds <= 0.0 {
+        0
+    } else {
+        // `as` saturates at u64::MAX for huge values.
+        (seconds * 1e9).round() as u64
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+ros_message!(Header, "std_msgs", "Header");
+
+/// `std_msgs/msg/Float64`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Float64 {
+    pub data: f64,
+}
+ros_message!(Float64, "std_msgs", "Float64");
+
+/// `geometry_msgs/msg/Point` [m].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+ros_message!(Point, "geometry_msgs", "Point");
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+ros_message!(Quaternion, "geometry_msgs", "Quaternion");
+
+impl Default for Quaternion {
+    /// The identity, as the `.msg` defaults say.
+    fn default() -> Self {
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+impl Quaternion {
+    /// Rotation by `angle` [rad] about the z axis (the plane of motion is
+    /// x-y, so a cross-section rotation theta is this).
+    pub fn from_yaw(angle: f64) -> Quaternion {
+        let half = 0.5 * angle;
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: half.sin(),
+            w: half.cos(),
+        }
+    }
+
+    /// The rotation angle about z of a rotation about z.
+    pub fn yaw(&self) -> f64 {
+        2.0 * self.z.atan2(self.w)
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: Point,
+    pub orientation: Quaternion,
+}
+ros_message!(Pose, "geometry_msgs", "Pose");
+
+/// `geometry_msgs/msg/PoseStamped`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PoseStamped {
+    pub header: Header,
+    pub pose: Pose,
+}
+ros_message!(PoseStamped, "geometry_msgs", "PoseStamped");
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+ros_message!(Vector3, "geometry_msgs", "Vector3");
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Transform {
+    /// [m]
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+ros_message!(Transform, "geometry_msgs", "Transform");
+
+/// `geometry_msgs/msg/TransformStamped`: `header.frame_id` -> `child_frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+ros_message!(TransformStamped, "geometry_msgs", "TransformStamped");
+
+/// `nav_msgs/msg/Path`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Path {
+    pub header: Header,
+    pub poses: Vec<PoseStamped>,
+}
+ros_message!(Path, "nav_msgs", "Path");
+
+/// `tf2_msgs/msg/TFMessage`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TFMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+ros_message!(TFMessage, "tf2_msgs", "TFMessage");
+
+/// `rosgraph_msgs/msg/Clock`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+ros_message!(Clock, "rosgraph_msgs", "Clock");
+
+/// `boomsim_msgs/msg/BoomState` (`msg/msg/BoomState.msg`): the full state
+/// of the boom after a step. Units are in the `.msg` file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct BoomState {
+    pub header: Header,
+    pub step: u64,
+    pub deployed_length: f64,
+    pub applied_speed: f64,
+    pub commanded_speed: f64,
+    /// One of the `PHASE_*` constants.
+    pub phase: u8,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub axial_force: Vec<f64>,
+    pub shear_force: Vec<f64>,
+    pub bending_moment: Vec<f64>,
+    pub kinetic_energy: f64,
+    pub strain_energy: f64,
+    pub gravitational_energy: f64,
+    pub newton_iterations: u32,
+    pub newton_residual: f64,
+    pub rejected_commands: u64,
+}
+ros_message!(BoomState, "boomsim_msgs", "BoomState");
+
+impl BoomState {
+    pub const PHASE_DEPLOYING: u8 = 0;
+    pub const PHASE_HOLDING: u8 = 1;
+    pub const PHASE_RETRACTING: u8 = 2;
+    pub const PHASE_RELEASED: u8 = 3;
+}

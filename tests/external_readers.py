@@ -1,0 +1,185 @@
+"""Decode every message of boomsim recordings with the Python readers a ROS 2
+user has: `mcap` + `mcap-ros2-support` and `rosbags`.
+
+Oracles, none of them boomsim code:
+* each reader decodes every message without error, using only the schemas
+  stored in the file (rosbags: a type store built from those schemas, no
+  built-in types);
+* per topic, the message counts of the `mcap` reader, of the rosbags reader
+  and of the file's summary statistics (counted by the mcap writer) agree;
+* every message decodes to the same values with both decoders;
+* the six run topics are present with their standard types, every stamp
+  equals the message's log time, and a BoomState has one x, y, theta per
+  node and one force triple per element (nodes = elements + 1).
+
+Any failure exits non-zero. Usage: python external_readers.py FILE.mcap...
+"""
+
+import math
+import sys
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+EXPECTED_TOPICS = {
+    "/boom/state": "boomsim_msgs/msg/BoomState",
+    "/boom/tip_pose": "geometry_msgs/msg/PoseStamped",
+    "/boom/shape": "nav_msgs/msg/Path",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/boom/deploy_speed": "std_msgs/msg/Float64",
+}
+
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+    print(f"FAIL: {msg}", file=sys.stderr)
+
+
+def plain(value):
+    """Decoded message -> nested dicts/lists of Python numbers and strings."""
+    if hasattr(value, "tolist"):  # numpy arrays of rosbags
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, (bool, int, float, str, bytes)) or value is None:
+        return value
+    fields = getattr(value, "__dataclass_fields__", None)
+    if fields is not None:
+        names = [n for n in fields if not n.startswith("__")]
+    else:
+        names = list(getattr(value, "__slots__", ()))
+    if not names:
+        raise TypeError(f"cannot flatten {type(value)!r}")
+    return {n: plain(getattr(value, n)) for n in names}
+
+
+def same(a, b):
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def stamp_ns(stamp):
+    return stamp["sec"] * 1_000_000_000 + stamp["nanosec"]
+
+
+def read_mcap(path):
+    """topic -> list of (log_time, plain message); plus summary counts."""
+    out = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        if header.profile != "ros2":
+            fail(f"{path}: header profile {header.profile!r}, expected 'ros2'")
+        summary = reader.get_summary()
+        stats = {}
+        if summary is None or summary.statistics is None:
+            fail(f"{path}: no summary statistics")
+        else:
+            for cid, count in summary.statistics.channel_message_counts.items():
+                stats[summary.channels[cid].topic] = count
+            for ch in summary.channels.values():
+                schema = summary.schemas[ch.schema_id]
+                if ch.message_encoding != "cdr" or schema.encoding != "ros2msg":
+                    fail(f"{path}: {ch.topic}: encodings {ch.message_encoding}/{schema.encoding}")
+                if "offered_qos_profiles" not in ch.metadata:
+                    fail(f"{path}: {ch.topic}: no offered_qos_profiles metadata")
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            out.setdefault(channel.topic, []).append((message.log_time, plain(decoded), schema.name))
+    return out, stats
+
+
+def read_rosbags(path):
+    out = {}
+    with RosbagsReader(path) as reader:
+        store = get_typestore(Stores.EMPTY)
+        types = {}
+        for conn in reader.connections:
+            types.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        store.register(types)
+        for conn, timestamp, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            out.setdefault(conn.topic, []).append((timestamp, plain(msg), conn.msgtype))
+    return out
+
+
+def check_file(path):
+    try:
+        by_mcap, stats = read_mcap(path)
+    except Exception as e:  # noqa: BLE001 - any decode error fails the check
+        fail(f"{path}: mcap/mcap-ros2-support: {type(e).__name__}: {e}")
+        return
+    try:
+        by_rosbags = read_rosbags(path)
+    except Exception as e:  # noqa: BLE001
+        fail(f"{path}: rosbags: {type(e).__name__}: {e}")
+        return
+
+    for topic, msgtype in EXPECTED_TOPICS.items():
+        msgs = by_mcap.get(topic, [])
+        if not msgs:
+            fail(f"{path}: no messages on {topic}")
+        elif msgs[0][2] != msgtype:
+            fail(f"{path}: {topic} has type {msgs[0][2]}, expected {msgtype}")
+
+    topics = set(by_mcap) | set(by_rosbags) | set(stats)
+    total = 0
+    for topic in sorted(topics):
+        a, b = by_mcap.get(topic, []), by_rosbags.get(topic, [])
+        n_stats = stats.get(topic, 0)
+        if not (len(a) == len(b) == n_stats):
+            fail(f"{path}: {topic}: counts mcap {len(a)}, rosbags {len(b)}, summary {n_stats}")
+            continue
+        total += len(a)
+        for i, ((ta, ma, _), (tb, mb, _)) in enumerate(zip(a, b)):
+            if ta != tb:
+                fail(f"{path}: {topic}[{i}]: log time {ta} vs {tb}")
+            if not same(ma, mb):
+                fail(f"{path}: {topic}[{i}]: decoders disagree:\n  {ma}\n  {mb}")
+                break
+            stamps = []
+            if "header" in ma:
+                stamps.append(ma["header"]["stamp"])
+            if "clock" in ma:
+                stamps.append(ma["clock"])
+            for t in ma.get("transforms", []):
+                stamps.append(t["header"]["stamp"])
+            if any(stamp_ns(s) != ta for s in stamps):
+                fail(f"{path}: {topic}[{i}]: stamp differs from log time {ta}")
+            if topic == "/boom/state":
+                n_nodes = len(ma["x"])
+                n_el = len(ma["axial_force"])
+                if not (n_nodes == len(ma["y"]) == len(ma["theta"]) == n_el + 1
+                        and n_el == len(ma["shear_force"]) == len(ma["bending_moment"])
+                        and n_el >= 1):
+                    fail(f"{path}: /boom/state[{i}]: array lengths {n_nodes} nodes, {n_el} elements")
+                if ma["header"]["frame_id"] != "boom_base":
+                    fail(f"{path}: /boom/state[{i}]: frame {ma['header']['frame_id']!r}")
+        print(f"{path}: {topic}: {len(a)} messages decoded by mcap-ros2-support and rosbags")
+    print(f"{path}: {total} messages, all decoded and equal across readers")
+
+
+def main():
+    if len(sys.argv) < 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    for path in sys.argv[1:]:
+        check_file(path)
+    if failures:
+        print(f"external readers: {len(failures)} failures", file=sys.stderr)
+        return 1
+    print("external readers: all files decoded")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
