@@ -1,1 +1,323 @@
-//! Configuration files.
+//! Configuration files: TOML in `config/`, parsed with serde
+//! (`deny_unknown_fields`), with `--set KEY=VALUE` overrides.
+//!
+//! An override addresses a dotted key of the file (`beam.axial_stiffness`,
+//! `environment.gravity`, ...) and its value is TOML value syntax
+//! (`2.5`, `"hold"`, `[0.0, -9.81]`). Overrides are applied to the parsed
+//! document before it is turned into [`Params`], so they are validated
+//! exactly like the file: unknown keys and wrong types are refused with the
+//! key named. The effective configuration is kept as TOML text, so a
+//! recording can store exactly what ran.
+
+use std::path::{Path, PathBuf};
+
+use crate::core::{ParamError, Params};
+
+/// The embedded default configuration (`config/default.toml`).
+pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
+
+/// A configuration that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read configuration file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{origin}: not valid TOML: {message}")]
+    Syntax { origin: String, message: String },
+    #[error("{origin}: {message}")]
+    Schema { origin: String, message: String },
+    #[error("--set {arg:?}: expected KEY=VALUE with a dotted key such as beam.axial_stiffness=900 ({reason})")]
+    OverrideSyntax { arg: String, reason: String },
+    #[error("--set {key}: unknown key; accepted keys are the dotted keys of the configuration file, e.g. {examples}")]
+    UnknownKey { key: String, examples: String },
+    #[error("{origin}: {source}")]
+    Invalid {
+        origin: String,
+        #[source]
+        source: ParamError,
+    },
+}
+
+/// A loaded, validated configuration.
+#[derive(Debug, Clone)]
+pub struct LoadedConfig {
+    pub params: Params,
+    /// The effective configuration (file plus overrides) as TOML.
+    pub toml_text: String,
+    /// Where it came from: a file path or "embedded default", plus overrides.
+    pub source: String,
+}
+
+/// Loads `path` (or the embedded default) and applies `sets` overrides.
+pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedConfig, ConfigError> {
+    let (text, origin) = match path {
+        Some(p) => (
+            std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
+                path: p.to_path_buf(),
+                source,
+            })?,
+            p.display().to_string(),
+        ),
+        None => (
+            DEFAULT_TOML.to_string(),
+            "embedded default configuration".to_string(),
+        ),
+    };
+    from_toml_str(&text, &origin, sets)
+}
+
+/// Parses configuration text; `origin` names it in error messages.
+pub fn from_toml_str(
+    text: &str,
+    origin: &str,
+    sets: &[String],
+) -> Result<LoadedConfig, ConfigError> {
+    let mut doc: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+        origin: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    // Check the file itself before overrides, so its errors name the file.
+    to_params(&doc, origin)?;
+    for set in sets {
+        apply_override(&mut doc, set)?;
+    }
+    let full_origin = if sets.is_empty() {
+        origin.to_string()
+    } else {
+        format!("{origin} with --set {}", sets.join(" --set "))
+    };
+    let params = to_params(&doc, &full_origin)?;
+    let toml_text = toml::to_string(&params).map_err(|e| ConfigError::Schema {
+        origin: full_origin.clone(),
+        message: e.to_string(),
+    })?;
+    Ok(LoadedConfig {
+        params,
+        toml_text,
+        source: full_origin,
+    })
+}
+
+fn to_params(doc: &toml::Table, origin: &str) -> Result<Params, ConfigError> {
+    let params: Params =
+        toml::Value::Table(doc.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Schema {
+                origin: origin.to_string(),
+                message: e.message().to_string(),
+            })?;
+    params.validate().map_err(|source| ConfigError::Invalid {
+        origin: origin.to_string(),
+        source,
+    })?;
+    Ok(params)
+}
+
+/// Applies one `KEY=VALUE` override to the document.
+fn apply_override(doc: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
+    let (key, value) = set
+        .split_once('=')
+        .ok_or_else(|| ConfigError::OverrideSyntax {
+            arg: set.to_string(),
+            reason: "no '='".into(),
+        })?;
+    let key = key.trim();
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.len() != 2 || parts.iter().any(|p| p.is_empty()) {
+        return Err(ConfigError::OverrideSyntax {
+            arg: set.to_string(),
+            reason: "the key must be SECTION.NAME".into(),
+        });
+    }
+    let value_text = value.trim();
+    let parsed: toml::Value = format!("v = {value_text}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        // A bare word is taken as a string: `at_full_length=hold`.
+        .or_else(|| {
+            value_text
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+                .then(|| toml::Value::String(value_text.to_string()))
+        })
+        .ok_or_else(|| ConfigError::OverrideSyntax {
+            arg: set.to_string(),
+            reason: format!("{value_text:?} is not a TOML value"),
+        })?;
+    if !known_key(parts[0], parts[1]) {
+        return Err(ConfigError::UnknownKey {
+            key: key.to_string(),
+            examples:
+                "beam.axial_stiffness, deployment.speed, environment.gravity, solver.elements"
+                    .into(),
+        });
+    }
+    let section = doc
+        .entry(parts[0].to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    match section {
+        toml::Value::Table(t) => {
+            t.insert(parts[1].to_string(), parsed);
+            Ok(())
+        }
+        _ => Err(ConfigError::OverrideSyntax {
+            arg: set.to_string(),
+            reason: format!("`{}` is not a section", parts[0]),
+        }),
+    }
+}
+
+/// The keys a configuration may hold (those of [`Params`]).
+pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
+    (
+        "beam",
+        &[
+            "axial_stiffness",
+            "shear_stiffness",
+            "bending_stiffness",
+            "mass_per_length",
+            "rotary_inertia_per_length",
+        ],
+    ),
+    (
+        "deployment",
+        &[
+            "initial_length",
+            "min_length",
+            "max_length",
+            "speed",
+            "max_speed",
+            "max_acceleration",
+            "at_full_length",
+        ],
+    ),
+    ("environment", &["gravity"]),
+    (
+        "solver",
+        &[
+            "elements",
+            "time_step",
+            "duration",
+            "newton_tolerance",
+            "max_newton_iterations",
+            "min_time_step",
+            "transport",
+        ],
+    ),
+];
+
+fn known_key(section: &str, name: &str) -> bool {
+    KNOWN_KEYS
+        .iter()
+        .any(|(s, names)| *s == section && names.contains(&name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sets(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn embedded_default_loads() {
+        let c = load(None, &[]).unwrap();
+        assert_eq!(c.params.solver.elements, 24);
+        // The effective text parses back to the same parameters.
+        let again = from_toml_str(&c.toml_text, "roundtrip", &[]).unwrap();
+        assert_eq!(again.params, c.params);
+    }
+
+    #[test]
+    fn every_shipped_config_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+        let mut count = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                load(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
+                count += 1;
+            }
+        }
+        assert!(count >= 5);
+    }
+
+    #[test]
+    fn known_keys_cover_params() {
+        // Every key of a serialized Params is listed in KNOWN_KEYS and back.
+        let c = load(None, &sets(&["solver.min_time_step=1e-6"])).unwrap();
+        let doc: toml::Table = toml::from_str(&c.toml_text).unwrap();
+        let mut n = 0;
+        for (section, v) in &doc {
+            for name in v.as_table().unwrap().keys() {
+                assert!(known_key(section, name), "{section}.{name}");
+                n += 1;
+            }
+        }
+        let listed: usize = KNOWN_KEYS.iter().map(|(_, k)| k.len()).sum();
+        assert_eq!(n, listed);
+    }
+
+    #[test]
+    fn overrides_apply_and_validate() {
+        let c = load(
+            None,
+            &sets(&[
+                "beam.axial_stiffness=900",
+                "deployment.at_full_length=release",
+                "environment.gravity=[0.0, -1.0]",
+                "solver.elements=8",
+            ]),
+        )
+        .unwrap();
+        assert_eq!(c.params.beam.axial_stiffness, 900.0);
+        assert_eq!(c.params.solver.elements, 8);
+        assert_eq!(c.params.environment.gravity, [0.0, -1.0]);
+        let e = load(None, &sets(&["beam.axial_stiffness=-1"])).unwrap_err();
+        assert!(e.to_string().contains("beam.axial_stiffness"), "{e}");
+        assert!(e.to_string().contains("> 0"), "{e}");
+        let e = load(None, &sets(&["beam.stiffness=1"])).unwrap_err();
+        assert!(e.to_string().contains("beam.stiffness"), "{e}");
+        let e = load(None, &sets(&["solver.elements=0"])).unwrap_err();
+        assert!(e.to_string().contains("solver.elements"), "{e}");
+        let e = load(None, &sets(&["deployment.initial_length=2.0"])).unwrap_err();
+        assert!(e.to_string().contains("deployment.initial_length"), "{e}");
+        let e = load(None, &sets(&["noequals"])).unwrap_err();
+        assert!(matches!(e, ConfigError::OverrideSyntax { .. }));
+        let e = load(None, &sets(&["deployment.at_full_length=sideways"])).unwrap_err();
+        assert!(e.to_string().contains("release"), "{e}");
+    }
+
+    #[test]
+    fn unknown_key_in_file_is_named() {
+        let text = DEFAULT_TOML.replace("[beam]", "[beam]\nstiffnes = 3.0");
+        let e = from_toml_str(&text, "my.toml", &[]).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("my.toml") && msg.contains("stiffnes"), "{msg}");
+    }
+
+    #[test]
+    fn zero_or_negative_values_are_refused() {
+        for key in [
+            "beam.axial_stiffness",
+            "beam.shear_stiffness",
+            "beam.bending_stiffness",
+            "beam.mass_per_length",
+            "beam.rotary_inertia_per_length",
+            "deployment.max_length",
+            "solver.time_step",
+        ] {
+            for v in ["0", "-2.5"] {
+                let e = load(None, &sets(&[&format!("{key}={v}")])).unwrap_err();
+                assert!(e.to_string().contains(key), "{key}={v}: {e}");
+            }
+        }
+        let e = load(None, &sets(&["solver.time_step=nan"])).unwrap_err();
+        assert!(e.to_string().contains("solver.time_step"), "{e}");
+    }
+}

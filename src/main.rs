@@ -1,1 +1,26 @@
-fn main() {}
+//! `boomsim`: the command-line front end. The exit code is decided here.
+
+use clap::Parser;
+
+mod cli;
+
+use cli::{Cli, Command};
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::Static(args)) => cli::static_shape::run(args),
+        Some(Command::Simulate(args)) => cli::simulate::run(args),
+        None => cli::simulate::run(&cli::simulate::SimulateArgs {
+            config: cli::ConfigArgs::default(),
+            csv: None,
+        }),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("boomsim: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

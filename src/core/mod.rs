@@ -1,7 +1,29 @@
-//! The solver core.
+//! The solver core: Downer & Park's deploying geometrically exact
+//! Timoshenko beam on a moving finite-element grid, integrated with the
+//! space-time finite-element discretization of Hamilton's law.
+//!
+//! * [`element`]: the two-node convected-frame element, `S_u` and `K_S`.
+//! * [`grid`]: the moving reference grid and the kinetic matrices (Eq. 31),
+//!   with the transport velocity actually used.
+//! * [`dynamics`]: Eqs. (43)-(47), events at the ends of travel, step control.
+//! * [`statics`]: the static reference shape by Newton with load stepping.
+//! * [`linalg`]: the block-tridiagonal solve of the Newton step.
+//!
+//! This module depends on nalgebra and serde only; it knows nothing of ROS,
+//! files or the command line.
 
+pub mod dynamics;
+pub mod element;
+pub mod grid;
+pub mod linalg;
 pub mod params;
 pub mod snapshot;
+pub mod statics;
 
-pub use params::{AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, ParamError, Params, SolverParams};
+pub use dynamics::{CommandError, Simulation, SolverError, StepInfo};
+pub use grid::TransportModel;
+pub use params::{
+    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, ParamError, Params, SolverParams,
+};
 pub use snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
+pub use statics::{solve_static, StaticError, StaticLoad, StaticProblem, StaticSolution};

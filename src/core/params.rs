@@ -106,6 +106,11 @@ pub struct SolverParams {
     /// Default: `time_step / 1024`.
     #[serde(default)]
     pub min_time_step: Option<f64>,
+    /// Transport velocity of the kinetic terms: `"relative_to_grid"` (the
+    /// default, see `core::grid`) or `"paper_literal"` (a verification aid
+    /// only).
+    #[serde(default)]
+    pub transport: crate::core::grid::TransportModel,
 }
 
 fn default_newton_tolerance() -> f64 {
@@ -167,7 +172,10 @@ impl Params {
         positive("beam.shear_stiffness", b.shear_stiffness)?;
         positive("beam.bending_stiffness", b.bending_stiffness)?;
         positive("beam.mass_per_length", b.mass_per_length)?;
-        positive("beam.rotary_inertia_per_length", b.rotary_inertia_per_length)?;
+        positive(
+            "beam.rotary_inertia_per_length",
+            b.rotary_inertia_per_length,
+        )?;
         let d = &self.deployment;
         positive("deployment.min_length", d.min_length)?;
         positive("deployment.initial_length", d.initial_length)?;

@@ -1,0 +1,90 @@
+//! The command line: a thin clap front end over the library.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+pub mod simulate;
+pub mod static_shape;
+
+#[derive(Debug, Parser, PartialEq)]
+#[command(
+    name = "boomsim",
+    version,
+    about = "Deploying flexible boom simulator (Downer & Park)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand, PartialEq)]
+pub enum Command {
+    /// Static shape of the clamped beam at full length under gravity.
+    Static(static_shape::StaticArgs),
+    /// Run the configured deployment for solver.duration as fast as possible.
+    Simulate(simulate::SimulateArgs),
+}
+
+/// `--config FILE` and repeatable `--set KEY=VALUE`.
+#[derive(Debug, Args, Clone, PartialEq, Default)]
+pub struct ConfigArgs {
+    /// Configuration file (TOML); the embedded default when absent.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a configuration key, e.g. --set deployment.speed=0.1
+    /// (TOML value syntax); repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+impl ConfigArgs {
+    pub fn load(&self) -> Result<boomsim::config::LoadedConfig, boomsim::config::ConfigError> {
+        boomsim::config::load(self.config.as_deref(), &self.sets)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_simulate_with_overrides() {
+        let cli = Cli::try_parse_from([
+            "boomsim",
+            "simulate",
+            "--config",
+            "config/paper-ex1-nu100.toml",
+            "--set",
+            "solver.elements=12",
+            "--set",
+            "deployment.speed=1.0",
+            "--csv",
+            "out.csv",
+        ])
+        .unwrap();
+        let Some(Command::Simulate(args)) = cli.command else {
+            panic!("not simulate")
+        };
+        assert_eq!(
+            args.config,
+            ConfigArgs {
+                config: Some("config/paper-ex1-nu100.toml".into()),
+                sets: vec!["solver.elements=12".into(), "deployment.speed=1.0".into()],
+            }
+        );
+        assert_eq!(args.csv, Some(PathBuf::from("out.csv")));
+    }
+
+    #[test]
+    fn parses_static_json() {
+        let cli = Cli::try_parse_from(["boomsim", "static", "--json"]).unwrap();
+        assert_eq!(
+            cli.command,
+            Some(Command::Static(static_shape::StaticArgs {
+                config: ConfigArgs::default(),
+                json: true,
+            }))
+        );
+    }
+}

@@ -1,0 +1,716 @@
+//! The space-time finite-element integrator of Hamilton's law (paper Sec. IV).
+//!
+//! # Discrete equations
+//!
+//! Nodal values `q = (x_I, y_I, theta_I)` are inertial positions and section
+//! angles at the moving grid nodes (see [`super::grid`]). Over a step
+//! `[t1, t2]`, `h = t2 - t1`, they are interpolated bilinearly in space and
+//! time (Eq. 28), so `q_dot = (q2 - q1) / h` along the grid and the midpoint
+//! configuration is `q_bar = (q1 + q2) / 2`. Hamilton's law (Eq. 14) with the
+//! kinetic energy `T = 1/2 q_dot^T M1 q_dot + q_dot^T M2 q + 1/2 q^T M3 q`
+//! (Eqs. 23, 29, 31), the boundary terms with discrete momenta (Eqs. 33-35),
+//! and one-point (midpoint) integration in time of the internal force, the
+//! external force and the `M3` term (Eqs. 36, 41) gives, with
+//!
+//! ```text
+//!   a = M1 q_dot + M2 q_bar                      (momentum of the step)
+//!   b = M2^T q_dot + M3 q_bar - S_u(q_bar) + F_G (force of the step)
+//! ```
+//!
+//! the pair
+//!
+//! ```text
+//!   r(q2) = p1 - a + h/2 b = 0      (Eq. 43: solved for q2 by Newton)
+//!   p2    = a + h/2 b = p1 + h b    (Eq. 44: explicit momentum update)
+//! ```
+//!
+//! Written out, the coefficient matrices are
+//! `A11 = M1/h - (M2 + M2^T)/2 + h/4 M3`, `A12 = -M1/h - M2/2 + M2^T/2 + h/4 M3`,
+//! `A21 = -M1/h + M2/2 - M2^T/2 + h/4 M3`, `A22 = M1/h + (M2 + M2^T)/2 + h/4 M3`:
+//! the structure of Eqs. (30a)-(30d). Our `M2` is defined by
+//! `int N^T rhoA c N' dX` and the factors 1/2 on it are what exact time
+//! integration of the bilinear interpolation gives; the paper's printed
+//! `M2 + M2^T` corresponds to a differently normalised `M2`. The Newton
+//! tangent is `E = dr/dq2 = A12 - h/4 K_S` (Eq. 46). Newton stops when both
+//! the scaled residual and the scaled increment are below
+//! `solver.newton_tolerance` (Eq. 47).
+//!
+//! All matrices are evaluated at the midpoint of the grid motion,
+//! `L_h = (L1 + L2) / 2`, `V_h = (V1 + V2) / 2`, and the length advances by
+//! the trapezoidal rule `L2 = L1 + h (V1 + V2) / 2`; with this pairing a
+//! straight beam deploying without load is an exact discrete solution at any
+//! speed history (`tests/straight_deployment.rs`).
+//!
+//! # Deviations from the paper, each argued by a test
+//!
+//! * Transport velocity `c(X) = V (1 - X/L)` along the material coordinate
+//!   instead of `V^a = T_1j V_j` (Eqs. 25-26): see [`super::grid`] and the
+//!   deploying-cantilever test against an independent Galerkin solution.
+//! * No extrapolation (Eq. 39): the internal force is computed in total form
+//!   from the current midpoint configuration and the current element length
+//!   ([`super::element`]); for an elastic material this is what the paper's
+//!   incremental update integrates to, and the unknowns are defined on the
+//!   moving grid by construction, so there is nothing to map. The static
+//!   elastica tests and the energy-rate test check the stresses.
+//! * Variable speed (notes, Sec. 4): exact through the time-dependent `c`
+//!   in the inertial kinetic energy; checked against the Galerkin solution
+//!   of the full linear equation with a sinusoidal speed.
+//!
+//! # Events and step control
+//!
+//! The applied speed follows the command through the speed and acceleration
+//! limits (and, when the beam is to be held at full length or is retracting,
+//! brakes so as to stop at the end of travel). A sub-step that would cross
+//! `max_length` or `min_length` is shortened to end exactly there; at
+//! `max_length` the root is then released (its momentum is the one of
+//! Eq. 44, which includes the last clamp impulse) or the speed set to zero.
+//! After release `V = 0`, the grid stops and the root node is free. If
+//! Newton fails (too many iterations or a non-finite value) the sub-step is
+//! halved and retried from the saved state; only below
+//! `solver.min_time_step` does [`SolverError::NewtonFailure`] come back, with
+//! the state left at the last converged step.
+
+use nalgebra::{Matrix6, Vector2, Vector6};
+
+use super::element::{self, SectionStiffness};
+use super::grid::GridInstant;
+use super::linalg::{solve_consistent_mass, BlockTridiagonal};
+use super::params::{AtFullLength, ParamError, Params};
+use super::snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
+
+/// Why a step could not be completed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    #[error(
+        "Newton-Raphson did not converge at t = {time:.6} s: scaled residual {residual:.3e} \
+         after {iterations} iterations with the sub-step cut to {sub_step:.3e} s \
+         (minimum {min_step:.3e} s)"
+    )]
+    NewtonFailure {
+        time: f64,
+        residual: f64,
+        iterations: u32,
+        sub_step: f64,
+        min_step: f64,
+    },
+}
+
+/// A command that was refused; the previous command stays in force.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "deployment speed command {value} is not a finite number; the previous command \
+     ({previous} m/s) stays in force"
+)]
+pub struct CommandError {
+    pub value: f64,
+    pub previous: f64,
+}
+
+/// What one call of [`Simulation::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// Newton iterations, summed over sub-steps.
+    pub newton_iterations: u32,
+    /// Scaled residual of the last converged Newton solve.
+    pub residual: f64,
+    /// Sub-steps taken (1 unless cut or split at an event).
+    pub sub_steps: u32,
+    /// Times the step was halved after a Newton failure.
+    pub cuts: u32,
+    /// The root was released during this step.
+    pub released: bool,
+}
+
+/// Why a single Newton solve failed.
+#[derive(Debug, Clone, Copy)]
+struct NewtonFailed {
+    residual: f64,
+    iterations: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum TravelEvent {
+    None,
+    ReachMax,
+    ReachMin,
+}
+
+/// A deploying beam integrated in time.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    params: Params,
+    stiffness: SectionStiffness,
+    /// Density of each nodal field: (rhoA, rhoA, rhoI).
+    density: [f64; 3],
+    gravity: Vector2<f64>,
+    elements: usize,
+
+    time: f64,
+    steps: u64,
+    length: f64,
+    speed: f64,
+    commanded_speed: f64,
+    released: bool,
+    rejected_commands: u64,
+    last: StepInfo,
+
+    q: Vec<f64>,
+    p: Vec<f64>,
+    q_prev: Vec<f64>,
+    prev_h: f64,
+
+    // Workspace, allocated once.
+    q2: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    r: Vec<f64>,
+    jac: BlockTridiagonal,
+}
+
+impl Simulation {
+    /// A beam of length `deployment.initial_length`, straight along x and
+    /// moving with the phantom beam at the initial applied speed.
+    pub fn new(params: Params) -> Result<Self, ParamError> {
+        params.validate()?;
+        let n = params.solver.elements;
+        let dofs = 3 * (n + 1);
+        let b = &params.beam;
+        let d = &params.deployment;
+        let speed = d.speed.clamp(-d.max_speed, d.max_speed);
+        let mut sim = Self {
+            stiffness: SectionStiffness::from(b),
+            density: [
+                b.mass_per_length,
+                b.mass_per_length,
+                b.rotary_inertia_per_length,
+            ],
+            gravity: Vector2::new(params.environment.gravity[0], params.environment.gravity[1]),
+            elements: n,
+            time: 0.0,
+            steps: 0,
+            length: d.initial_length,
+            speed,
+            commanded_speed: d.speed,
+            released: false,
+            rejected_commands: 0,
+            last: StepInfo::default(),
+            q: vec![0.0; dofs],
+            p: vec![0.0; dofs],
+            q_prev: vec![0.0; dofs],
+            prev_h: 0.0,
+            q2: vec![0.0; dofs],
+            a: vec![0.0; dofs],
+            b: vec![0.0; dofs],
+            r: vec![0.0; dofs],
+            jac: BlockTridiagonal::new(n + 1),
+            params,
+        };
+        let grid = sim.grid();
+        let l = grid.element_length();
+        for i in 0..=n {
+            sim.q[3 * i] = grid.node_position(i);
+            // p = int N_i rhoA v dX with v = V e1 (Eq. 34 for the straight beam).
+            let weight = if i == 0 || i == n { 0.5 * l } else { l };
+            sim.p[3 * i] = sim.density[0] * speed * weight;
+        }
+        sim.q_prev.copy_from_slice(&sim.q);
+        Ok(sim)
+    }
+
+    /// Replaces the nodal configuration and momenta (e.g. to start from a
+    /// static shape). Slices hold `(x, y, theta)` / `(px, py, ptheta)` per
+    /// node, root first.
+    pub fn set_state(&mut self, q: &[f64], p: &[f64]) {
+        assert_eq!(q.len(), self.q.len(), "state length");
+        assert_eq!(p.len(), self.p.len(), "momentum length");
+        self.q.copy_from_slice(q);
+        self.p.copy_from_slice(p);
+        self.q_prev.copy_from_slice(q);
+        self.prev_h = 0.0;
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn deployed_length(&self) -> f64 {
+        self.length
+    }
+
+    pub fn applied_speed(&self) -> f64 {
+        self.speed
+    }
+
+    pub fn commanded_speed(&self) -> f64 {
+        self.commanded_speed
+    }
+
+    pub fn is_released(&self) -> bool {
+        self.released
+    }
+
+    pub fn rejected_commands(&self) -> u64 {
+        self.rejected_commands
+    }
+
+    /// Nodal configuration `(x, y, theta)` per node, root first.
+    pub fn configuration(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Nodal momenta per node, root first.
+    pub fn momenta(&self) -> &[f64] {
+        &self.p
+    }
+
+    pub fn phase(&self) -> Phase {
+        if self.released {
+            Phase::Released
+        } else if self.speed > 0.0 {
+            Phase::Deploying
+        } else if self.speed < 0.0 {
+            Phase::Retracting
+        } else {
+            Phase::Holding
+        }
+    }
+
+    /// Sets the commanded deployment speed [m/s]. Values beyond
+    /// `deployment.max_speed` are clamped when applied; non-finite values
+    /// are refused and counted.
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<(), CommandError> {
+        if speed.is_finite() {
+            self.commanded_speed = speed;
+            Ok(())
+        } else {
+            self.rejected_commands += 1;
+            Err(CommandError {
+                value: speed,
+                previous: self.commanded_speed,
+            })
+        }
+    }
+
+    fn grid(&self) -> GridInstant {
+        GridInstant {
+            length: self.length,
+            speed: if self.released { 0.0 } else { self.speed },
+            elements: self.elements,
+            transport: self.params.solver.transport,
+        }
+    }
+
+    fn first_free_node(&self) -> usize {
+        usize::from(!self.released)
+    }
+
+    /// Advances the simulation by `solver.time_step`.
+    pub fn step(&mut self) -> Result<StepInfo, SolverError> {
+        let h_total = self.params.solver.time_step;
+        let min_step = self.params.solver.min_time_step();
+        let t_end = self.time + h_total;
+        let mut info = StepInfo::default();
+        let mut remaining = h_total;
+        let mut sub = h_total;
+        while remaining > 1e-12 * h_total {
+            let h_try = sub.min(remaining);
+            let (h, v2, event) = self.plan_substep(h_try);
+            if h <= 1e-9 * h_total {
+                // Already at the end of travel: apply the event, integrate nothing.
+                self.apply_event(event, &mut info);
+                if event == TravelEvent::None {
+                    break;
+                }
+                continue;
+            }
+            match self.solve_substep(h, v2) {
+                Ok((iterations, residual)) => {
+                    self.commit_substep(h, v2);
+                    info.newton_iterations += iterations;
+                    info.residual = residual;
+                    info.sub_steps += 1;
+                    remaining -= h;
+                    self.apply_event(event, &mut info);
+                    sub = (2.0 * sub).min(h_total);
+                }
+                Err(fail) => {
+                    info.cuts += 1;
+                    sub = 0.5 * h_try;
+                    if sub < min_step {
+                        self.last = info;
+                        return Err(SolverError::NewtonFailure {
+                            time: self.time,
+                            residual: fail.residual,
+                            iterations: fail.iterations,
+                            sub_step: h_try,
+                            min_step,
+                        });
+                    }
+                }
+            }
+        }
+        self.time = t_end;
+        self.steps += 1;
+        self.last = info;
+        Ok(info)
+    }
+
+    /// The applied speed law over a sub-step of length `h`: returns the
+    /// sub-step actually to take (shortened at the end of travel), the speed
+    /// at its end, and the event at its end.
+    fn plan_substep(&self, h: f64) -> (f64, f64, TravelEvent) {
+        if self.released {
+            return (h, 0.0, TravelEvent::None);
+        }
+        let d = &self.params.deployment;
+        let (v1, l1) = (self.speed, self.length);
+        let a_max = d.max_acceleration;
+        let mut target = self.commanded_speed.clamp(-d.max_speed, d.max_speed);
+        if target > 0.0 && d.at_full_length == AtFullLength::Hold {
+            target = target.min((2.0 * a_max * (d.max_length - l1).max(0.0)).sqrt());
+        }
+        if target < 0.0 {
+            target = target.max(-(2.0 * a_max * (l1 - d.min_length).max(0.0)).sqrt());
+        }
+        let v2 = v1 + (target - v1).clamp(-a_max * h, a_max * h);
+        let l2 = l1 + 0.5 * h * (v1 + v2);
+        let acc = (v2 - v1) / h;
+        let (bound, event) = if l2 > d.max_length {
+            (d.max_length, TravelEvent::ReachMax)
+        } else if l2 < d.min_length {
+            (d.min_length, TravelEvent::ReachMin)
+        } else {
+            return (h, v2, TravelEvent::None);
+        };
+        // Time at which L(t) = l1 + v1 t + acc t^2 / 2 reaches the bound:
+        // bisection on the bracket [0, h] (sign change guaranteed).
+        let f = |t: f64| l1 + v1 * t + 0.5 * acc * t * t - bound;
+        let (mut lo, mut hi) = (0.0, h);
+        let f_lo = f(lo);
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if (f(mid) > 0.0) == (f_lo > 0.0) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        (hi, v1 + acc * hi, event)
+    }
+
+    fn apply_event(&mut self, event: TravelEvent, info: &mut StepInfo) {
+        let d = &self.params.deployment;
+        match event {
+            TravelEvent::None => {}
+            TravelEvent::ReachMax => {
+                self.length = d.max_length;
+                self.speed = 0.0;
+                if d.at_full_length == AtFullLength::Release {
+                    self.released = true;
+                    info.released = true;
+                }
+            }
+            TravelEvent::ReachMin => {
+                self.length = d.min_length;
+                self.speed = 0.0;
+            }
+        }
+    }
+
+    fn commit_substep(&mut self, h: f64, v2: f64) {
+        if !self.released {
+            self.length += 0.5 * h * (self.speed + v2);
+            self.speed = v2;
+        }
+        for i in 0..self.q.len() {
+            // Eq. (44): p2 = a + h/2 b for every dof, the clamped root included.
+            self.p[i] = self.a[i] + 0.5 * h * self.b[i];
+        }
+        std::mem::swap(&mut self.q_prev, &mut self.q);
+        self.q.copy_from_slice(&self.q2);
+        self.prev_h = h;
+    }
+
+    /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
+    /// `v2`; on success `q2`, `a`, `b` hold the converged step.
+    fn solve_substep(&mut self, h: f64, v2: f64) -> Result<(u32, f64), NewtonFailed> {
+        let first = self.first_free_node();
+        let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
+        let v2 = if self.released { 0.0 } else { v2 };
+        let l2 = l1 + 0.5 * h * (v1 + v2);
+        let mid = GridInstant {
+            length: 0.5 * (l1 + l2),
+            speed: 0.5 * (v1 + v2),
+            elements: self.elements,
+            transport: self.params.solver.transport,
+        };
+
+        // Predictor: linear extrapolation of the last step.
+        let ratio = if self.prev_h > 0.0 {
+            h / self.prev_h
+        } else {
+            0.0
+        };
+        for i in 0..self.q.len() {
+            self.q2[i] = self.q[i] + ratio * (self.q[i] - self.q_prev[i]);
+        }
+        if first == 1 {
+            self.q2[..3].fill(0.0);
+        }
+
+        let tol = self.params.solver.newton_tolerance;
+        let max_iter = self.params.solver.max_newton_iterations;
+        let length_scale = self.params.deployment.max_length;
+        let mut residual = self.assemble(h, &mid, first, true);
+        let mut iterations = 0;
+        loop {
+            if !residual.is_finite() || iterations >= max_iter {
+                return Err(NewtonFailed {
+                    residual,
+                    iterations,
+                });
+            }
+            // Solve E delta = -r.
+            for v in self.r.iter_mut() {
+                *v = -*v;
+            }
+            if self.jac.solve_in_place(first, &mut self.r).is_err() {
+                return Err(NewtonFailed {
+                    residual: f64::NAN,
+                    iterations,
+                });
+            }
+            let mut inc_pos: f64 = 0.0;
+            let mut inc_rot: f64 = 0.0;
+            for i in 3 * first..self.q2.len() {
+                let d = self.r[i];
+                self.q2[i] += d;
+                if i % 3 == 2 {
+                    inc_rot = inc_rot.max(d.abs());
+                } else {
+                    inc_pos = inc_pos.max(d.abs());
+                }
+            }
+            iterations += 1;
+            residual = self.assemble(h, &mid, first, true);
+            let increment = (inc_pos / length_scale).max(inc_rot);
+            if residual <= tol && increment <= tol {
+                return Ok((iterations, residual));
+            }
+            if !increment.is_finite() {
+                return Err(NewtonFailed {
+                    residual: f64::NAN,
+                    iterations,
+                });
+            }
+        }
+    }
+
+    /// Assembles `a`, `b`, the residual `r` of Eq. (43) and (optionally) the
+    /// tangent `E` at the current iterate `q2`. Returns the scaled residual
+    /// norm over the free dofs: translational and rotational rows are scaled
+    /// separately by the largest of the terms that make them up.
+    fn assemble(&mut self, h: f64, mid: &GridInstant, first: usize, with_jacobian: bool) -> f64 {
+        self.a.fill(0.0);
+        self.b.fill(0.0);
+        if with_jacobian {
+            self.jac.clear();
+        }
+        let l = mid.element_length();
+        let inv_h = 1.0 / h;
+        let gravity_node = self.gravity * (self.density[0] * 0.5 * l);
+        for e in 0..self.elements {
+            let km = mid.element_kinetic(e);
+            let mut local = Matrix6::<f64>::zeros();
+            let base = 3 * e;
+            let mut q_mid = Vector6::<f64>::zeros();
+            for k in 0..3 {
+                let mu = self.density[k];
+                let (ia, ib) = (base + k, base + 3 + k);
+                let (q1a, q1b) = (self.q[ia], self.q[ib]);
+                let (q2a, q2b) = (self.q2[ia], self.q2[ib]);
+                let qd = nalgebra::Vector2::new((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+                let qm = nalgebra::Vector2::new(0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
+                q_mid[k] = qm.x;
+                q_mid[3 + k] = qm.y;
+                let a_loc = (km.m1 * qd + km.m2 * qm) * mu;
+                let b_loc = (km.m2.transpose() * qd + km.m3 * qm) * mu;
+                self.a[ia] += a_loc.x;
+                self.a[ib] += a_loc.y;
+                self.b[ia] += b_loc.x;
+                self.b[ib] += b_loc.y;
+                if with_jacobian {
+                    let g = (km.m1 * (-inv_h)
+                        + km.m2 * (-0.5)
+                        + km.m2.transpose() * 0.5
+                        + km.m3 * (0.25 * h))
+                        * mu;
+                    local[(k, k)] += g[(0, 0)];
+                    local[(k, 3 + k)] += g[(0, 1)];
+                    local[(3 + k, k)] += g[(1, 0)];
+                    local[(3 + k, 3 + k)] += g[(1, 1)];
+                }
+            }
+            if with_jacobian {
+                let (f, kt) = element::internal_force_and_tangent(&self.stiffness, &q_mid, l);
+                for i in 0..6 {
+                    self.b[base + i] -= f[i];
+                }
+                local -= kt * (0.25 * h);
+                self.jac.add_element(e, &local);
+            } else {
+                let f = element::internal_force(&self.stiffness, &q_mid, l);
+                for i in 0..6 {
+                    self.b[base + i] -= f[i];
+                }
+            }
+            for node in [e, e + 1] {
+                self.b[3 * node] += gravity_node.x;
+                self.b[3 * node + 1] += gravity_node.y;
+            }
+        }
+        // r = p1 - a + h/2 b, and its scaled norm.
+        let floor = [
+            1e-5 * self.density[0] * l * self.params.deployment.max_length * inv_h,
+            1e-5 * self.density[0] * l * self.params.deployment.max_length * inv_h,
+            1e-5 * self.density[2] * l * inv_h,
+        ];
+        let mut norm = [0.0f64; 2];
+        let mut scale = [0.0f64; 2];
+        for i in 0..self.q.len() {
+            let half_b = 0.5 * h * self.b[i];
+            self.r[i] = self.p[i] - self.a[i] + half_b;
+            if i >= 3 * first {
+                let kind = usize::from(i % 3 == 2);
+                norm[kind] = norm[kind].max(self.r[i].abs());
+                scale[kind] = scale[kind]
+                    .max(self.p[i].abs())
+                    .max(self.a[i].abs())
+                    .max(half_b.abs())
+                    .max(floor[i % 3]);
+            }
+        }
+        if norm.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        (norm[0] / scale[0].max(f64::MIN_POSITIVE)).max(norm[1] / scale[1].max(f64::MIN_POSITIVE))
+    }
+
+    /// The state after the last step.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut s = Snapshot::default();
+        self.write_snapshot(&mut s);
+        s
+    }
+
+    /// Writes the state after the last step into `out`, reusing its buffers.
+    pub fn write_snapshot(&self, out: &mut Snapshot) {
+        let n = self.elements;
+        let grid = self.grid();
+        let l = grid.element_length();
+        out.time = self.time;
+        out.step = self.steps;
+        out.deployed_length = self.length;
+        out.applied_speed = self.speed;
+        out.commanded_speed = self.commanded_speed;
+        out.phase = self.phase();
+        out.newton_iterations = self.last.newton_iterations;
+        out.newton_residual = self.last.residual;
+        out.rejected_commands = self.rejected_commands;
+        out.nodes.clear();
+        out.momenta.clear();
+        for i in 0..=n {
+            out.nodes.push(NodePose {
+                x: self.q[3 * i],
+                y: self.q[3 * i + 1],
+                theta: self.q[3 * i + 2],
+            });
+            out.momenta.push(NodeMomentum {
+                px: self.p[3 * i],
+                py: self.p[3 * i + 1],
+                ptheta: self.p[3 * i + 2],
+            });
+        }
+        out.elements.clear();
+        let mut strain = 0.0;
+        let mut gravitational = 0.0;
+        for e in 0..n {
+            let qe = Vector6::from_column_slice(&self.q[3 * e..3 * e + 6]);
+            let st = element::convected_strains(&qe, l);
+            let (axial_force, shear_force, bending_moment) =
+                element::resultants(&self.stiffness, &st);
+            out.elements.push(ElementForces {
+                axial_force,
+                shear_force,
+                bending_moment,
+            });
+            strain += element::strain_energy(&self.stiffness, &qe, l);
+            let mid_x = 0.5 * (qe[0] + qe[3]);
+            let mid_y = 0.5 * (qe[1] + qe[4]);
+            gravitational -=
+                self.density[0] * l * (self.gravity.x * mid_x + self.gravity.y * mid_y);
+        }
+
+        // Grid velocities from the momenta: M1 q_dot = p - M2 q (Eq. 34),
+        // on the free nodes (a clamped root has q_dot = 0).
+        let first = self.first_free_node();
+        let mut kinetic = 0.0;
+        let mut tip_velocity = [0.0; 3];
+        let mut rhs = vec![0.0; n + 1];
+        let mut scratch = vec![0.0; n + 1];
+        for k in 0..3 {
+            let mu = self.density[k];
+            rhs.fill(0.0);
+            for (i, r) in rhs.iter_mut().enumerate() {
+                *r = self.p[3 * i + k];
+            }
+            for e in 0..n {
+                let km = grid.element_kinetic(e);
+                let qa = self.q[3 * e + k];
+                let qb = self.q[3 * e + 3 + k];
+                rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
+                rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
+            }
+            if first == 1 {
+                rhs[0] = 0.0;
+            }
+            solve_consistent_mass(l, mu, first, &mut rhs, &mut scratch);
+            if first == 1 {
+                rhs[0] = 0.0;
+            }
+            // Material velocity is linear over each element: exact integral.
+            for e in 0..n {
+                let slope = (self.q[3 * e + 3 + k] - self.q[3 * e + k]) / l;
+                let va = rhs[e] + grid.transport_speed(e) * slope;
+                let vb = rhs[e + 1] + grid.transport_speed(e + 1) * slope;
+                kinetic += 0.5 * mu * l * (va * va + va * vb + vb * vb) / 3.0;
+                if e == n - 1 {
+                    tip_velocity[k] = vb;
+                }
+            }
+        }
+        out.energy = Energies {
+            kinetic,
+            strain,
+            gravitational,
+        };
+        let tip = out.nodes[n];
+        out.tip = TipState {
+            x: tip.x,
+            y: tip.y,
+            theta: tip.theta,
+            vx: tip_velocity[0],
+            vy: tip_velocity[1],
+            omega: tip_velocity[2],
+        };
+    }
+}
