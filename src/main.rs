@@ -1,21 +1,29 @@
-//! TEMPORARY stub (the lead's `src/main.rs` replaces it on merge).
-use std::process::ExitCode;
+//! `boomsim`: the command-line front end. The exit code is decided here.
 
 use clap::Parser;
 
 mod cli;
 
-fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
-    let result: anyhow::Result<()> = match &cli.command {
-        cli::Command::Info(a) => cli::info::run(a).map_err(Into::into),
-        cli::Command::Plot(a) => cli::plot::run(a).map(|_| ()).map_err(Into::into),
+use cli::{Cli, Command};
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::Static(args)) => cli::static_shape::run(args),
+        Some(Command::Simulate(args)) => cli::simulate::run(args),
+        Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
+        Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
+        None => cli::simulate::run(&cli::simulate::SimulateArgs {
+            config: cli::ConfigArgs::default(),
+            csv: None,
+            record: Default::default(),
+        }),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            eprintln!("boomsim: error: {e:#}");
+            std::process::ExitCode::FAILURE
         }
     }
 }

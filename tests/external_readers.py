@@ -15,6 +15,7 @@ Oracles, none of them boomsim code:
 Any failure exits non-zero. Usage: python external_readers.py FILE.mcap...
 """
 
+import dataclasses
 import math
 import sys
 
@@ -48,9 +49,15 @@ def plain(value):
         return [plain(v) for v in value]
     if isinstance(value, (bool, int, float, str, bytes)) or value is None:
         return value
-    fields = getattr(value, "__dataclass_fields__", None)
-    if fields is not None:
-        names = [n for n in fields if not n.startswith("__")]
+    if dataclasses.is_dataclass(value):
+        # rosbags' generated types also carry `__msgtype__` and the .msg
+        # constants (PHASE_*) as fields; ROS field names are lower case,
+        # constant names upper case.
+        names = [
+            f.name
+            for f in dataclasses.fields(value)
+            if not f.name.startswith("__") and f.name != f.name.upper()
+        ]
     else:
         names = list(getattr(value, "__slots__", ()))
     if not names:
@@ -108,11 +115,16 @@ def read_rosbags(path):
         store.register(types)
         for conn, timestamp, raw in reader.messages():
             msg = store.deserialize_cdr(raw, conn.msgtype)
+            if conn.msgtype == "boomsim_msgs/msg/BoomState" and not (
+                msg.PHASE_DEPLOYING, msg.PHASE_HOLDING, msg.PHASE_RETRACTING, msg.PHASE_RELEASED
+            ) == (0, 1, 2, 3):
+                fail(f"{path}: BoomState phase constants in the stored schema are wrong")
             out.setdefault(conn.topic, []).append((timestamp, plain(msg), conn.msgtype))
     return out
 
 
 def check_file(path):
+    failures_before = len(failures)
     try:
         by_mcap, stats = read_mcap(path)
     except Exception as e:  # noqa: BLE001 - any decode error fails the check
@@ -165,7 +177,8 @@ def check_file(path):
                 if ma["header"]["frame_id"] != "boom_base":
                     fail(f"{path}: /boom/state[{i}]: frame {ma['header']['frame_id']!r}")
         print(f"{path}: {topic}: {len(a)} messages decoded by mcap-ros2-support and rosbags")
-    print(f"{path}: {total} messages, all decoded and equal across readers")
+    if len(failures) == failures_before:
+        print(f"{path}: {total} messages, all decoded and equal across readers")
 
 
 def main():

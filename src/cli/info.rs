@@ -15,8 +15,13 @@ pub struct InfoArgs {
     #[arg(value_name = "FILE.mcap")]
     pub file: PathBuf,
     /// Leave out the stored configuration.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "config_only")]
     pub no_config: bool,
+    /// Print only the stored configuration (TOML), to rerun the recorded
+    /// run: `boomsim info --config-only run.mcap > run.toml && boomsim
+    /// simulate --config run.toml`.
+    #[arg(long)]
+    pub config_only: bool,
 }
 
 fn seconds(ns: u64) -> f64 {
@@ -43,7 +48,11 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         .map(|d| format!("{}: {d}", args.file.display()));
     let mut out = String::new();
     let _ = writeln!(out, "file:      {}", args.file.display());
-    let _ = writeln!(out, "profile:   {} (written by {})", rec.profile, rec.library);
+    let _ = writeln!(
+        out,
+        "profile:   {} (written by {})",
+        rec.profile, rec.library
+    );
     let stats = rec.topic_stats();
     let _ = writeln!(
         out,
@@ -129,6 +138,14 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
 
 /// Prints the report on stdout and any damage warning on stderr.
 pub fn run(args: &InfoArgs) -> Result<(), ReadError> {
+    if args.config_only {
+        let rec = Recording::open(&args.file)?;
+        if let Some(d) = &rec.damage {
+            eprintln!("warning: {}: {d}", args.file.display());
+        }
+        print!("{}", rec.config_toml()?);
+        return Ok(());
+    }
     let report = report(args)?;
     if let Some(w) = &report.warning {
         eprintln!("warning: {w}");
@@ -158,9 +175,11 @@ mod tests {
             c.info,
             InfoArgs {
                 file: "a.mcap".into(),
-                no_config: true
+                no_config: true,
+                config_only: false,
             }
         );
         assert!(Cmd::try_parse_from(["x"]).is_err());
+        assert!(Cmd::try_parse_from(["x", "a.mcap", "--no-config", "--config-only"]).is_err());
     }
 }

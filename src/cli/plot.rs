@@ -9,19 +9,18 @@
 //! * `tip`: the tip deflection y_tip against time, as in Fig. 10.
 //!
 //! Several files give one curve (colour) each, so that runs at different
-//! deployment speeds can be compared.
-//!
-//! TODO(static overlay): the paper draws the static deflection of the
-//! fully deployed beam in the orbit plot; that needs the core's static
-//! solver (`boomsim::core::solve_static(&params)`), which is not on main
-//! yet. When it is, parse the stored config into `Params` and add its
-//! node curve as a black reference series in `orbit_figure`.
+//! deployment speeds can be compared. The orbit plot also draws, in black,
+//! the static deflection of the fully deployed cantilever under gravity
+//! (the paper's reference curve), re-solved from each file's stored
+//! configuration with the core's static solver (once per distinct
+//! configuration of beam, length, mesh and gravity).
 
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topics, ReadError, Recording};
 use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
 
@@ -129,19 +128,24 @@ fn run_label(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
+/// The stored configuration of a run, if it has a valid one.
+fn stored_params(rec: &Recording) -> Option<Params> {
+    let text = rec.config_toml().ok()?;
+    let origin = format!("configuration stored in {}", rec.path.display());
+    match boomsim::config::from_toml_str(text, &origin, &[]) {
+        Ok(c) => Some(c.params),
+        Err(e) => {
+            eprintln!("warning: {e}");
+            None
+        }
+    }
+}
+
 /// Full length L [m]: `deployment.max_length` of the stored config, else
 /// the longest deployed length recorded.
-fn full_length(rec: &Recording) -> Result<f64, PlotError> {
-    if let Ok(text) = rec.config_toml() {
-        if let Ok(table) = text.parse::<toml::Table>() {
-            let max = table
-                .get("deployment")
-                .and_then(|d| d.get("max_length"))
-                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
-            if let Some(l) = max.filter(|l| l.is_finite() && *l > 0.0) {
-                return Ok(l);
-            }
-        }
+fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotError> {
+    if let Some(p) = params {
+        return Ok(p.deployment.max_length);
     }
     let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
     let l = states
@@ -168,10 +172,12 @@ fn open(path: &Path) -> Result<Recording, PlotError> {
 
 fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
+    let mut statics: Vec<StaticProblem> = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let rec = open(f)?;
         let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
-        let l = full_length(&rec)?;
+        let params = stored_params(&rec);
+        let l = full_length(&rec, params.as_ref())?;
         series.push(Series {
             label: Some(format!("{} (L = {l} m)", run_label(f))),
             color: Some(i),
@@ -180,6 +186,37 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
                 .map(|(_, p)| (p.pose.position.x / l, p.pose.position.y / l))
                 .collect(),
         });
+        match params {
+            Some(p) => {
+                let problem = StaticProblem::full_length(&p);
+                if !statics.contains(&problem) {
+                    statics.push(problem);
+                }
+            }
+            None => eprintln!(
+                "warning: {}: no stored configuration, so no static shape for comparison",
+                f.display()
+            ),
+        }
+    }
+    let several = statics.len() > 1;
+    for problem in &statics {
+        match solve_static(problem) {
+            Ok(sol) => series.push(Series {
+                label: Some(if several {
+                    format!("static shape, L = {} m", sol.length)
+                } else {
+                    "static shape at full length".to_string()
+                }),
+                color: None,
+                points: sol
+                    .nodes
+                    .iter()
+                    .map(|n| (n.x / sol.length, n.y / sol.length))
+                    .collect(),
+            }),
+            Err(e) => eprintln!("warning: no static shape for comparison: {e}"),
+        }
     }
     Ok(Figure {
         title: "Tip orbit".into(),
@@ -274,8 +311,17 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
-    let pts = fig.series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts = fig
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -287,14 +333,21 @@ fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
     }
     let widen = |a: f64, b: f64| {
         let span = b - a;
-        let pad = if span > 0.0 { 0.05 * span } else { a.abs().max(1.0) * 0.05 };
+        let pad = if span > 0.0 {
+            0.05 * span
+        } else {
+            a.abs().max(1.0) * 0.05
+        };
         (a - pad, b + pad)
     };
     let ((mut x0, mut x1), (mut y0, mut y1)) = (widen(x0, x1), widen(y0, y1));
     if fig.equal_aspect {
         // Plot area is roughly the image less margins; match data units
         // per pixel on both axes by growing the shorter span.
-        let (pw, ph) = (f64::from(width.saturating_sub(120).max(1)), f64::from(height.saturating_sub(110).max(1)));
+        let (pw, ph) = (
+            f64::from(width.saturating_sub(120).max(1)),
+            f64::from(height.saturating_sub(110).max(1)),
+        );
         let (sx, sy) = ((x1 - x0) / pw, (y1 - y0) / ph);
         if sx > sy {
             let grow = 0.5 * (sx * ph - (y1 - y0));
@@ -345,9 +398,9 @@ fn draw<DB: DrawingBackend>(
             .map_err(e)?;
         if let Some(label) = &s.label {
             labelled = true;
-            drawn
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            drawn.label(label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         }
     }
     if labelled {
@@ -394,9 +447,7 @@ fn register_font() -> Result<(), PlotError> {
         }
         Err(candidates.join(", "))
     });
-    result
-        .clone()
-        .map_err(|tried| PlotError::NoFont { tried })
+    result.clone().map_err(|tried| PlotError::NoFont { tried })
 }
 
 /// Makes the plot; returns the number of curves drawn.
@@ -415,8 +466,18 @@ pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
     };
     let size = (args.width.max(200), args.height.max(150));
     let drawn = match format {
-        Format::Svg => draw(SVGBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
-        Format::Png => draw(BitMapBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
+        Format::Svg => draw(
+            SVGBackend::new(&args.out, size).into_drawing_area(),
+            &fig,
+            size.0,
+            size.1,
+        ),
+        Format::Png => draw(
+            BitMapBackend::new(&args.out, size).into_drawing_area(),
+            &fig,
+            size.0,
+            size.1,
+        ),
     };
     drawn.map_err(|reason| PlotError::Draw {
         path: args.out.clone(),
@@ -438,7 +499,8 @@ mod tests {
 
     #[test]
     fn plot_parses_several_files_kind_and_out() {
-        let c = Cmd::try_parse_from(["x", "a.mcap", "b.mcap", "--out", "f.png", "--kind", "tip"]).unwrap();
+        let c = Cmd::try_parse_from(["x", "a.mcap", "b.mcap", "--out", "f.png", "--kind", "tip"])
+            .unwrap();
         assert_eq!(
             c.plot,
             PlotArgs {
@@ -450,8 +512,14 @@ mod tests {
                 height: 750,
             }
         );
-        assert!(Cmd::try_parse_from(["x", "--out", "f.svg"]).is_err(), "a file is required");
-        assert!(Cmd::try_parse_from(["x", "a.mcap"]).is_err(), "--out is required");
+        assert!(
+            Cmd::try_parse_from(["x", "--out", "f.svg"]).is_err(),
+            "a file is required"
+        );
+        assert!(
+            Cmd::try_parse_from(["x", "a.mcap"]).is_err(),
+            "--out is required"
+        );
     }
 
     #[test]
@@ -468,7 +536,11 @@ mod tests {
             title: String::new(),
             x_label: String::new(),
             y_label: String::new(),
-            series: vec![Series { label: None, color: None, points: vec![(0.0, 0.0), (10.0, 1.0)] }],
+            series: vec![Series {
+                label: None,
+                color: None,
+                points: vec![(0.0, 0.0), (10.0, 1.0)],
+            }],
             equal_aspect: true,
         };
         let ((x0, x1), (y0, y1)) = bounds(&fig, 1120, 610);

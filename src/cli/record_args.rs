@@ -13,7 +13,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Snapshot;
-use boomsim::record::{RecordError, RecordEvery, RecordOptions, RecordSummary, Recorder, RunMetadata};
+use boomsim::record::{
+    RecordError, RecordEvery, RecordOptions, RecordSummary, Recorder, RunMetadata,
+};
 
 /// Recording options of `simulate`.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -35,6 +37,17 @@ pub struct RecordArgs {
     /// open chunk (and chunks are also closed once per wall-clock second).
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20, hide = true)]
     pub chunk_size: u64,
+}
+
+impl Default for RecordArgs {
+    fn default() -> Self {
+        RecordArgs {
+            out: None,
+            record_every: None,
+            record_interval: None,
+            chunk_size: 1 << 20,
+        }
+    }
 }
 
 impl RecordArgs {
@@ -86,7 +99,8 @@ impl RunRecorder {
     /// per wall-clock second.
     pub fn on_step(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
         if self.last_command != Some(snap.commanded_speed) {
-            self.recorder.write_command(snap.time, snap.commanded_speed)?;
+            self.recorder
+                .write_command(snap.time, snap.commanded_speed)?;
             self.last_command = Some(snap.commanded_speed);
         }
         self.recorder.write_step(snap)?;
@@ -159,6 +173,8 @@ mod tests {
         assert_eq!(c.rec.options().every, RecordEvery::Steps(5));
         let c = Cmd::try_parse_from(["x", "--record-interval", "0.01"]).unwrap();
         assert_eq!(c.rec.options().every, RecordEvery::SimSeconds(0.01));
-        assert!(Cmd::try_parse_from(["x", "--record-every", "2", "--record-interval", "1"]).is_err());
+        assert!(
+            Cmd::try_parse_from(["x", "--record-every", "2", "--record-interval", "1"]).is_err()
+        );
     }
 }

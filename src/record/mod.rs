@@ -132,7 +132,10 @@ pub enum RecordError {
         accepted: &'static str,
     },
     #[error("writing recording `{file}`: {source}")]
-    Mcap { file: String, source: mcap::McapError },
+    Mcap {
+        file: String,
+        source: mcap::McapError,
+    },
     #[error("recording `{file}`: topic `{topic}` already carries {existing}, cannot write a {requested} on it")]
     TopicType {
         file: String,
@@ -200,7 +203,12 @@ impl Recorder<BufWriter<File>> {
             path: path.to_path_buf(),
             source,
         })?;
-        let mut rec = Recorder::new(BufWriter::new(file), path.display().to_string(), options, run)?;
+        let mut rec = Recorder::new(
+            BufWriter::new(file),
+            path.display().to_string(),
+            options,
+            run,
+        )?;
         // Make the header and metadata reach the file now.
         rec.flush()?;
         Ok(rec)
@@ -268,9 +276,15 @@ impl<W: Write + Seek> Recorder<W> {
         };
         let mut metadata = BTreeMap::new();
         metadata.insert(run_keys::CONFIG_TOML.to_string(), run.config_toml.clone());
-        metadata.insert(run_keys::CONFIG_SOURCE.to_string(), run.config_source.clone());
+        metadata.insert(
+            run_keys::CONFIG_SOURCE.to_string(),
+            run.config_source.clone(),
+        );
         metadata.insert(run_keys::SOLVER_VERSION.to_string(), solver_version());
-        metadata.insert(run_keys::RECORD_EVERY.to_string(), options.every.to_string());
+        metadata.insert(
+            run_keys::RECORD_EVERY.to_string(),
+            options.every.to_string(),
+        );
         rec.writer
             .write_metadata(&mcap::records::Metadata {
                 name: RUN_METADATA.to_string(),
@@ -326,7 +340,9 @@ impl<W: Write + Seek> Recorder<W> {
                     type_name: type_name.clone(),
                     source,
                 })?;
-                let r = self.writer.add_schema(&type_name, "ros2msg", text.as_bytes());
+                let r = self
+                    .writer
+                    .add_schema(&type_name, "ros2msg", text.as_bytes());
                 let id = self.mcap(r)?;
                 self.schemas.insert(type_name.clone(), id);
                 id

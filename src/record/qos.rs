@@ -81,8 +81,17 @@ mod tests {
     #[test]
     fn yaml_is_a_one_element_list_with_rosbag2_keys() {
         let y = Qos::CLOCK.offered_qos_profiles_yaml();
-        assert!(y.starts_with("- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n"), "{y}");
-        for key in ["deadline:", "lifespan:", "liveliness: 1", "liveliness_lease_duration:", "avoid_ros_namespace_conventions: false"] {
+        assert!(
+            y.starts_with("- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n"),
+            "{y}"
+        );
+        for key in [
+            "deadline:",
+            "lifespan:",
+            "liveliness: 1",
+            "liveliness_lease_duration:",
+            "avoid_ros_namespace_conventions: false",
+        ] {
             assert!(y.contains(key), "{key} in {y}");
         }
         assert_eq!(y.lines().filter(|l| l.starts_with('-')).count(), 1);

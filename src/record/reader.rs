@@ -185,7 +185,10 @@ impl Recording {
                             rec.library = h.library;
                         }
                         Record::Schema { header, data } => {
-                            schemas.insert(header.id, (header.name, header.encoding, data.into_owned()));
+                            schemas.insert(
+                                header.id,
+                                (header.name, header.encoding, data.into_owned()),
+                            );
                         }
                         Record::Channel(c) => {
                             let (schema_name, schema_encoding, schema_data) =
@@ -311,7 +314,11 @@ impl Recording {
                 topic: topic.to_string(),
                 found: format!(
                     "`{}` in `{}`",
-                    if ch.schema_name.is_empty() { "(no schema)" } else { &ch.schema_name },
+                    if ch.schema_name.is_empty() {
+                        "(no schema)"
+                    } else {
+                        &ch.schema_name
+                    },
                     ch.message_encoding
                 ),
                 expected: format!("`{expected}` in `cdr`"),

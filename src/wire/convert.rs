@@ -9,8 +9,8 @@
 use crate::core::Snapshot;
 
 use super::msgs::{
-    BoomState, Clock, Float64, Header, Path, Point, Pose, PoseStamped, Quaternion, TFMessage,
-    Time, Transform, TransformStamped, Vector3,
+    BoomState, Clock, Float64, Header, Path, Point, Pose, PoseStamped, Quaternion, TFMessage, Time,
+    Transform, TransformStamped, Vector3,
 };
 
 /// The frame of the guide; all positions are in it.
@@ -143,10 +143,23 @@ mod tests {
             deployed_length: 2.0,
             phase: Phase::Released,
             nodes: vec![
-                NodePose { x: 0.0, y: 0.0, theta: 0.0 },
-                NodePose { x: 1.0, y: -0.1, theta: -0.2 },
+                NodePose {
+                    x: 0.0,
+                    y: 0.0,
+                    theta: 0.0,
+                },
+                NodePose {
+                    x: 1.0,
+                    y: -0.1,
+                    theta: -0.2,
+                },
             ],
-            tip: TipState { x: 1.0, y: -0.1, theta: -0.2, ..Default::default() },
+            tip: TipState {
+                x: 1.0,
+                y: -0.1,
+                theta: -0.2,
+                ..Default::default()
+            },
             ..Default::default()
         }
     }
@@ -172,7 +185,13 @@ mod tests {
         // A rotation about z by theta: unit norm, yaw recovers theta.
         assert!((q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0).abs() < 1e-15);
         assert!((q.yaw() - -0.2).abs() < 1e-15);
-        assert_eq!(path.header.stamp, Time { sec: 1, nanosec: 250_000_000 });
+        assert_eq!(
+            path.header.stamp,
+            Time {
+                sec: 1,
+                nanosec: 250_000_000
+            }
+        );
         assert_eq!(path.poses[0].header.frame_id, BASE_FRAME);
     }
 

@@ -120,5 +120,7 @@ pub fn decode<T: RosMessage>(bytes: &[u8]) -> Result<T, WireError> {
             id[0], id[1]
         )));
     };
-    result.map(|(msg, _consumed)| msg).map_err(|e| fail(e.to_string()))
+    result
+        .map(|(msg, _consumed)| msg)
+        .map_err(|e| fail(e.to_string()))
 }

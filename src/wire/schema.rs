@@ -132,9 +132,7 @@ pub fn split_type_name(name: &str) -> Option<(&str, &str)> {
 /// The embedded definition of `pkg/Type` or `pkg/msg/Type`.
 pub fn interface(name: &str) -> Option<&'static Interface> {
     let (pkg, ty) = split_type_name(name)?;
-    INTERFACES
-        .iter()
-        .find(|i| i.package == pkg && i.name == ty)
+    INTERFACES.iter().find(|i| i.package == pkg && i.name == ty)
 }
 
 fn known_types() -> String {
@@ -158,7 +156,11 @@ fn resolve(base: &str, package: &str) -> String {
 }
 
 /// Parses the field and constant lines of a `.msg` text of `package`.
-pub fn parse_fields(package: &str, type_name: &str, text: &str) -> Result<Vec<FieldDef>, SchemaError> {
+pub fn parse_fields(
+    package: &str,
+    type_name: &str,
+    text: &str,
+) -> Result<Vec<FieldDef>, SchemaError> {
     let mut fields = Vec::new();
     for (index, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
@@ -175,7 +177,10 @@ pub fn parse_fields(package: &str, type_name: &str, text: &str) -> Result<Vec<Fi
         let rest = tokens.collect::<Vec<_>>().join(" ");
         let (name, is_constant) = match rest.split_once('=') {
             Some((name, _value)) => (name.trim().to_string(), true),
-            None => (rest.split_whitespace().next().ok_or_else(bad)?.to_string(), false),
+            None => (
+                rest.split_whitespace().next().ok_or_else(bad)?.to_string(),
+                false,
+            ),
         };
         if name.is_empty() || name.contains(char::is_whitespace) {
             return Err(bad());
@@ -300,7 +305,10 @@ mod tests {
     #[test]
     fn header_and_same_package_names_resolve() {
         let f = parse_fields("geometry_msgs", "x", "Header h\nPoint p\nstd_msgs/msg/Float64[3] a\nstring<=5 s\nint32[<=2] b\nuint8 C=3 # c\nfloat64 w 1\n").unwrap();
-        let types: Vec<_> = f.iter().map(|f| (f.base_type.as_str(), f.repeat, f.is_constant)).collect();
+        let types: Vec<_> = f
+            .iter()
+            .map(|f| (f.base_type.as_str(), f.repeat, f.is_constant))
+            .collect();
         assert_eq!(
             types,
             [
@@ -319,6 +327,9 @@ mod tests {
     fn unknown_type_names_the_type_and_the_known_ones() {
         let e = ros2msg_schema("sensor_msgs/msg/Imu").unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("sensor_msgs/msg/Imu") && msg.contains("nav_msgs/msg/Path"), "{msg}");
+        assert!(
+            msg.contains("sensor_msgs/msg/Imu") && msg.contains("nav_msgs/msg/Path"),
+            "{msg}"
+        );
     }
 }
