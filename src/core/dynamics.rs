@@ -408,19 +408,31 @@ impl Simulation {
     }
 
     fn apply_event(&mut self, event: TravelEvent, info: &mut StepInfo) {
-        let d = &self.params.deployment;
+        let (min_length, max_length, at_full) = {
+            let d = &self.params.deployment;
+            (d.min_length, d.max_length, d.at_full_length)
+        };
         match event {
             TravelEvent::None => {}
             TravelEvent::ReachMax => {
-                self.length = d.max_length;
-                self.speed = 0.0;
-                if d.at_full_length == AtFullLength::Release {
+                self.length = max_length;
+                if at_full == AtFullLength::Release {
+                    // The root node becomes free with the momentum of the
+                    // material there (see `root_momentum`), taken on the grid
+                    // still moving at the speed of the end of the sub-step.
+                    let grid = self.grid();
+                    let mut qdot = vec![0.0; self.q.len()];
+                    self.grid_velocities(&grid, &mut qdot);
+                    if let Some(rm) = self.root_momentum(&grid, &qdot) {
+                        self.p[..3].copy_from_slice(&rm);
+                    }
                     self.released = true;
                     info.released = true;
                 }
+                self.speed = 0.0;
             }
             TravelEvent::ReachMin => {
-                self.length = d.min_length;
+                self.length = min_length;
                 self.speed = 0.0;
             }
         }
@@ -579,10 +591,18 @@ impl Simulation {
             }
         }
         // r = p1 - a + h/2 b, and its scaled norm.
+        // Round-off floors of the scales: an inertia term of a whole-length
+        // displacement per step, and a stiffness term of strain L / l (the
+        // relative round-off of positions of size L over elements of size
+        // l), both times 1e-5, so the tolerance stays above double-precision
+        // noise.
+        let beam = &self.params.beam;
+        let force_floor = h * beam.axial_stiffness.max(beam.shear_stiffness) * self.elements as f64;
+        let inertia_floor = self.density[0] * l * self.params.deployment.max_length * inv_h;
         let floor = [
-            1e-5 * self.density[0] * l * self.params.deployment.max_length * inv_h,
-            1e-5 * self.density[0] * l * self.params.deployment.max_length * inv_h,
-            1e-5 * self.density[2] * l * inv_h,
+            1e-5 * inertia_floor.max(force_floor),
+            1e-5 * inertia_floor.max(force_floor),
+            1e-5 * (self.density[2] * l * inv_h).max(h * beam.bending_stiffness / l),
         ];
         let mut norm = [0.0f64; 2];
         let mut scale = [0.0f64; 2];
@@ -603,6 +623,59 @@ impl Simulation {
             return f64::NAN;
         }
         (norm[0] / scale[0].max(f64::MIN_POSITIVE)).max(norm[1] / scale[1].max(f64::MIN_POSITIVE))
+    }
+
+    /// Grid velocities from the momenta, `M1 q_dot = p - M2 q` (Eq. 34), on
+    /// the free nodes; a clamped root has `q_dot = 0`.
+    fn grid_velocities(&self, grid: &GridInstant, qdot: &mut [f64]) {
+        let n = self.elements;
+        let l = grid.element_length();
+        let first = self.first_free_node();
+        let mut rhs = vec![0.0; n + 1];
+        let mut scratch = vec![0.0; n + 1];
+        for k in 0..3 {
+            let mu = self.density[k];
+            for (i, r) in rhs.iter_mut().enumerate() {
+                *r = self.p[3 * i + k];
+            }
+            for e in 0..n {
+                let km = grid.element_kinetic(e);
+                let qa = self.q[3 * e + k];
+                let qb = self.q[3 * e + 3 + k];
+                rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
+                rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
+            }
+            solve_consistent_mass(l, mu, first, &mut rhs, &mut scratch);
+            if first == 1 {
+                rhs[0] = 0.0;
+            }
+            for i in 0..=n {
+                qdot[3 * i + k] = rhs[i];
+            }
+        }
+    }
+
+    /// Momentum of a clamped root node as the projection of the material
+    /// velocity, `[M1 q_dot + M2 q]_root` (Eq. 34). Eq. (44) gives the root
+    /// row without the clamp's reaction impulse; the dynamics never reads the
+    /// root momentum while clamped, but the reported momenta and the release
+    /// use this value, so that the nodal momenta sum to `int rhoA v dX`.
+    fn root_momentum(&self, grid: &GridInstant, qdot: &[f64]) -> Option<[f64; 3]> {
+        if self.released {
+            return None;
+        }
+        let km = grid.element_kinetic(0);
+        let mut out = [0.0; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let (qa, qb) = (self.q[k], self.q[3 + k]);
+            let (va, vb) = (qdot[k], qdot[3 + k]);
+            *o = self.density[k]
+                * (km.m1[(0, 0)] * va
+                    + km.m1[(0, 1)] * vb
+                    + km.m2[(0, 0)] * qa
+                    + km.m2[(0, 1)] * qb);
+        }
+        Some(out)
     }
 
     /// The state after the last step.
@@ -660,38 +733,25 @@ impl Simulation {
                 self.density[0] * l * (self.gravity.x * mid_x + self.gravity.y * mid_y);
         }
 
-        // Grid velocities from the momenta: M1 q_dot = p - M2 q (Eq. 34),
-        // on the free nodes (a clamped root has q_dot = 0).
-        let first = self.first_free_node();
+        let mut qdot = vec![0.0; self.q.len()];
+        self.grid_velocities(&grid, &mut qdot);
+        let root_momentum = self.root_momentum(&grid, &qdot);
+        if let Some(rm) = root_momentum {
+            out.momenta[0] = NodeMomentum {
+                px: rm[0],
+                py: rm[1],
+                ptheta: rm[2],
+            };
+        }
         let mut kinetic = 0.0;
         let mut tip_velocity = [0.0; 3];
-        let mut rhs = vec![0.0; n + 1];
-        let mut scratch = vec![0.0; n + 1];
         for k in 0..3 {
             let mu = self.density[k];
-            rhs.fill(0.0);
-            for (i, r) in rhs.iter_mut().enumerate() {
-                *r = self.p[3 * i + k];
-            }
-            for e in 0..n {
-                let km = grid.element_kinetic(e);
-                let qa = self.q[3 * e + k];
-                let qb = self.q[3 * e + 3 + k];
-                rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
-                rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
-            }
-            if first == 1 {
-                rhs[0] = 0.0;
-            }
-            solve_consistent_mass(l, mu, first, &mut rhs, &mut scratch);
-            if first == 1 {
-                rhs[0] = 0.0;
-            }
-            // Material velocity is linear over each element: exact integral.
+            // The material velocity is linear over each element: exact integral.
             for e in 0..n {
                 let slope = (self.q[3 * e + 3 + k] - self.q[3 * e + k]) / l;
-                let va = rhs[e] + grid.transport_speed(e) * slope;
-                let vb = rhs[e + 1] + grid.transport_speed(e + 1) * slope;
+                let va = qdot[3 * e + k] + grid.transport_speed(e) * slope;
+                let vb = qdot[3 * e + 3 + k] + grid.transport_speed(e + 1) * slope;
                 kinetic += 0.5 * mu * l * (va * va + va * vb + vb * vb) / 3.0;
                 if e == n - 1 {
                     tip_velocity[k] = vb;

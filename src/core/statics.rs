@@ -186,11 +186,16 @@ fn newton(
 ) -> Result<u32, (f64, u32)> {
     let n = problem.elements;
     let tol = problem.tolerance;
-    // Force scale: the larger of the applied load and a unit-strain force.
-    let load_scale = f_ext
-        .iter()
-        .fold(0.0f64, |acc, v| acc.max(v.abs()))
-        .max(problem.beam.bending_stiffness / (l * problem.length) * 1e-6);
+    // Force scale: the larger of the applied load and the round-off level of
+    // the internal force: positions of size L carry an error of eps L, hence
+    // strains eps L / l; the floor is 1e-5 of EA L / l.
+    let b = &problem.beam;
+    let load_scale = f_ext.iter().fold(0.0f64, |acc, v| acc.max(v.abs())).max(
+        1e-5 * (problem.length / l)
+            * b.axial_stiffness
+                .max(b.shear_stiffness)
+                .max(b.bending_stiffness / l),
+    );
     let mut residual = f64::INFINITY;
     for iteration in 1..=problem.max_iterations {
         jac.clear();
