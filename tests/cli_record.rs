@@ -1,0 +1,435 @@
+//! The built `boomsim` binary records runs that survive crashes and signals,
+//! reproduces a run from its file alone, and fails clearly on bad input.
+//!
+//! Oracles from outside the recorder:
+//! * kill -9: the mcap crate's own chunk-level view of the damaged file
+//!   (the message index records the writer puts after each chunk it
+//!   completed) says how many messages the complete chunks hold; the
+//!   reader must recover exactly that many, and each must decode;
+//! * SIGINT: the file has a summary (mcap crate's `Summary::read`) whose
+//!   statistics count what the reader reads;
+//! * reproduction: rerunning the configuration extracted from a file gives
+//!   bit-identical states (the solver is deterministic), so the stored
+//!   configuration is complete;
+//! * bad input: exit status and the message naming file and what is missing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use boomsim::record::{topics, Recording};
+use boomsim::wire::{BoomState, Clock, Float64, Path as ShapePath, PoseStamped, TFMessage};
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+const BIN: &str = env!("CARGO_BIN_EXE_boomsim");
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_record");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    let _ = std::fs::remove_file(&p);
+    p
+}
+
+fn boomsim(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run boomsim")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A run of example 1 that lasts far longer than any test waits.
+fn spawn_long_run(out: &Path) -> Child {
+    Command::new(BIN)
+        .args([
+            "simulate",
+            "--config",
+            "config/paper-ex1-nu100.toml",
+            "--set",
+            "solver.duration=1000.0",
+            "--out",
+        ])
+        .arg(out)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn boomsim")
+}
+
+/// Waits until `path` has grown past `bytes` (the recorder flushes once
+/// per wall-clock second), failing after a generous limit.
+fn wait_for_size(child: &mut Child, path: &Path, bytes: u64) {
+    let start = Instant::now();
+    loop {
+        let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        if size > bytes {
+            return;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("boomsim exited early with {status}");
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "{} stayed at {size} bytes",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Messages in the chunks the writer completed, counted from the message
+/// index records that follow each complete chunk; and whether the file
+/// ended in an unfinished record.
+fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_skip_end_magic(true)
+            .with_record_length_limit(1 << 30),
+    );
+    let mut input = bytes;
+    let mut count = 0;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Err(_) => return (count, true),
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let n = n.min(input.len());
+                reader.insert(n).copy_from_slice(&input[..n]);
+                reader.notify_read(n);
+                input = &input[n..];
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                if let Ok(Record::MessageIndex(index)) = mcap::parse_record(opcode, data) {
+                    count += index.records.len();
+                }
+            }
+        }
+    }
+    (count, false)
+}
+
+fn decode_all(rec: &Recording) -> usize {
+    rec.decode::<BoomState>(topics::STATE).unwrap().len()
+        + rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap().len()
+        + rec.decode::<ShapePath>(topics::SHAPE).unwrap().len()
+        + rec.decode::<TFMessage>(topics::TF).unwrap().len()
+        + rec.decode::<Clock>(topics::CLOCK).unwrap().len()
+        + rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap().len()
+}
+
+#[test]
+fn kill_9_mid_run_leaves_every_complete_chunk_readable() {
+    let out = tmp("killed.mcap");
+    let mut child = spawn_long_run(&out);
+    // Past the first 1 MiB chunk and a few one-second flushes.
+    wait_for_size(&mut child, &out, 3 << 20);
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+
+    let bytes = std::fs::read(&out).unwrap();
+    let (complete, ended_in_open_record) = messages_in_complete_chunks(&bytes);
+    assert!(
+        ended_in_open_record,
+        "the killed writer left its chunk open"
+    );
+    let rec = Recording::open(&out).unwrap();
+    let damage = rec.damage.clone().expect("a truncation warning");
+    assert!(damage.contains("truncated"), "{damage}");
+    assert_eq!(rec.messages.len(), complete);
+    assert_eq!(
+        decode_all(&rec),
+        complete,
+        "every recovered message decodes"
+    );
+    let steps: Vec<u64> = rec
+        .decode::<BoomState>(topics::STATE)
+        .unwrap()
+        .iter()
+        .map(|(_, s)| s.step)
+        .collect();
+    assert!(steps.len() > 100, "{} states recovered", steps.len());
+    assert!(
+        steps.iter().enumerate().all(|(i, &s)| s == i as u64),
+        "every step from 0 on, none missing"
+    );
+    assert!(rec.config_toml().unwrap().contains("max_length"));
+
+    // `info` reads it too, with a warning, and succeeds.
+    let o = boomsim(&["info", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning") && stderr(&o).contains("truncated"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stdout(&o).contains("summary:"), "{}", stdout(&o));
+}
+
+#[test]
+fn sigint_finishes_the_file_with_summary_and_footer() {
+    let out = tmp("interrupted.mcap");
+    let mut child = spawn_long_run(&out);
+    wait_for_size(&mut child, &out, 1 << 20);
+    let pid = child.id().to_string();
+    let kill = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        !o.status.success(),
+        "an interrupted run does not report success"
+    );
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+
+    let bytes = std::fs::read(&out).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a readable summary")
+        .expect("the file has a summary section");
+    let stats = summary.stats.expect("statistics");
+    let rec = Recording::open(&out).unwrap();
+    assert_eq!(rec.damage, None);
+    assert_eq!(rec.messages.len() as u64, stats.message_count);
+    assert_eq!(decode_all(&rec) as u64, stats.message_count);
+    // The last state is on every state topic.
+    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    let clocks = rec.decode::<Clock>(topics::CLOCK).unwrap();
+    assert_eq!(states.len(), clocks.len());
+    assert_eq!(states.last().unwrap().0, clocks.last().unwrap().0);
+}
+
+#[test]
+fn a_run_is_reproduced_from_its_file_alone() {
+    let first = tmp("repro-1.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--config",
+        "config/paper-ex1-nu100.toml",
+        "--set",
+        "solver.duration=0.02",
+        "--set",
+        "solver.elements=5",
+        "--record-every",
+        "7",
+        "--out",
+        first.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = boomsim(&["info", "--config-only", first.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let config = tmp("repro.toml");
+    std::fs::write(&config, &o.stdout).unwrap();
+    let second = tmp("repro-2.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--config",
+        config.to_str().unwrap(),
+        "--record-every",
+        "7",
+        "--out",
+        second.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a = Recording::open(&first).unwrap();
+    let b = Recording::open(&second).unwrap();
+    let (sa, sb) = (
+        a.decode::<BoomState>(topics::STATE).unwrap(),
+        b.decode::<BoomState>(topics::STATE).unwrap(),
+    );
+    // 200 steps, every 7th plus the last.
+    assert_eq!(
+        sa.iter().map(|(_, s)| s.step).collect::<Vec<_>>().last(),
+        Some(&200)
+    );
+    assert_eq!(sa.len(), 200 / 7 + 2);
+    assert_eq!(sa, sb);
+    assert_eq!(a.config_toml().unwrap(), b.config_toml().unwrap());
+}
+
+#[test]
+fn an_unwritable_output_fails_before_the_simulation_starts() {
+    // A run of 10^7 steps: only an early failure returns at all.
+    let o = boomsim(&[
+        "simulate",
+        "--set",
+        "solver.duration=1.0e4",
+        "--out",
+        "/nonexistent-boomsim-dir/run.mcap",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("/nonexistent-boomsim-dir/run.mcap"), "{e}");
+    assert!(
+        !stdout(&o).contains("steps in"),
+        "no run took place: {}",
+        stdout(&o)
+    );
+
+    let o = boomsim(&[
+        "plot",
+        "tests/data/paper-ex1-nu100.mcap",
+        "--out",
+        "/nonexistent-boomsim-dir/plot.svg",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("/nonexistent-boomsim-dir/plot.svg"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn info_and_plot_refuse_a_file_that_is_not_mcap() {
+    let path = tmp("config-not-mcap.mcap");
+    std::fs::copy(root().join("config/default.toml"), &path).unwrap();
+    let svg = tmp("not-mcap.svg");
+    for args in [
+        vec!["info", path.to_str().unwrap()],
+        vec![
+            "plot",
+            path.to_str().unwrap(),
+            "--out",
+            svg.to_str().unwrap(),
+        ],
+    ] {
+        let o = boomsim(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let e = stderr(&o);
+        assert!(
+            e.contains("config-not-mcap.mcap") && e.contains("not an MCAP file"),
+            "{args:?}: {e}"
+        );
+    }
+    let o = boomsim(&["info", "/nonexistent-boomsim-dir/none.mcap"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent-boomsim-dir/none.mcap"));
+}
+
+#[test]
+fn info_names_the_missing_topic() {
+    // A valid MCAP recording without the boom topics.
+    let path = tmp("only-clock.mcap");
+    let mut rec = boomsim::record::Recorder::create(
+        &path,
+        &Default::default(),
+        &boomsim::record::RunMetadata::default(),
+    )
+    .unwrap();
+    rec.write("/clock", 0, &Clock::default()).unwrap();
+    rec.finish().unwrap();
+    let o = boomsim(&["info", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("only-clock.mcap") && e.contains("/boom/state") && e.contains("/clock"),
+        "{e}"
+    );
+    assert!(
+        stdout(&o).contains("/clock"),
+        "the topic table is still printed"
+    );
+    let out = tmp("only-clock.svg");
+    for kind in ["orbit", "snapshots", "tip"] {
+        let o = boomsim(&[
+            "plot",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--kind",
+            kind,
+        ]);
+        assert!(!o.status.success(), "{kind}");
+        let e = stderr(&o);
+        assert!(
+            e.contains("only-clock.mcap") && e.contains("/boom/"),
+            "{kind}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_truncated_fixture_still_gives_its_complete_chunks_with_a_warning() {
+    let fixture = root().join("tests/data/paper-ex1-nu100.mcap");
+    let bytes = std::fs::read(&fixture).unwrap();
+    let (complete, _) = messages_in_complete_chunks(&bytes[..bytes.len() * 2 / 3]);
+    assert!(complete > 0, "the fixture has more than one chunk");
+    let cut = tmp("fixture-cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let rec = Recording::open(&cut).unwrap();
+    assert!(rec.damage.is_some());
+    assert_eq!(rec.messages.len(), complete);
+    let o = boomsim(&["info", cut.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning"), "{}", stderr(&o));
+    let svg = tmp("fixture-cut.svg");
+    let o = boomsim(&[
+        "plot",
+        cut.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+        "--kind",
+        "tip",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_fixture_reads_whole_and_plots_every_kind() {
+    let fixture = root().join("tests/data/paper-ex1-nu100.mcap");
+    let rec = Recording::open(&fixture).unwrap();
+    assert_eq!(rec.damage, None);
+    assert_eq!(rec.profile, "ros2");
+    let total = decode_all(&rec);
+    assert_eq!(total, rec.messages.len());
+    let o = boomsim(&["info", fixture.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in [
+        "/boom/state",
+        "/boom/deploy_speed",
+        "configuration (from",
+        "summary:",
+        "released",
+    ] {
+        assert!(text.contains(needle), "{needle} in {text}");
+    }
+    for (kind, ext) in [("orbit", "svg"), ("snapshots", "png"), ("tip", "svg")] {
+        let out = tmp(&format!("fixture-{kind}.{ext}"));
+        let o = boomsim(&[
+            "plot",
+            fixture.to_str().unwrap(),
+            fixture.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--kind",
+            kind,
+        ]);
+        assert!(o.status.success(), "{kind}: {}", stderr(&o));
+        let image = std::fs::read(&out).unwrap();
+        match ext {
+            "svg" => {
+                let svg = String::from_utf8(image).unwrap();
+                assert!(
+                    svg.contains("<svg") && (svg.contains("[m]") || svg.contains("[-]")),
+                    "{kind}: axis labels with units"
+                );
+            }
+            _ => assert_eq!(&image[..8], b"\x89PNG\r\n\x1a\n"),
+        }
+    }
+}
