@@ -180,13 +180,15 @@ fn kill_9_mid_run_leaves_every_complete_chunk_readable() {
     assert!(stdout(&o).contains("summary:"), "{}", stdout(&o));
 }
 
-#[test]
-fn sigint_finishes_the_file_with_summary_and_footer() {
-    let out = tmp("interrupted.mcap");
+fn signal_finishes_the_file(signal: &str) {
+    let out = tmp(&format!("interrupted-{signal}.mcap"));
     let mut child = spawn_long_run(&out);
     wait_for_size(&mut child, &out, 1 << 20);
     let pid = child.id().to_string();
-    let kill = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+    let kill = Command::new("kill")
+        .args([&format!("-{signal}"), &pid])
+        .status()
+        .unwrap();
     assert!(kill.success());
     let o = child.wait_with_output().unwrap();
     assert!(
@@ -209,6 +211,16 @@ fn sigint_finishes_the_file_with_summary_and_footer() {
     let clocks = rec.decode::<Clock>(topics::CLOCK).unwrap();
     assert_eq!(states.len(), clocks.len());
     assert_eq!(states.last().unwrap().0, clocks.last().unwrap().0);
+}
+
+#[test]
+fn sigint_finishes_the_file_with_summary_and_footer() {
+    signal_finishes_the_file("INT");
+}
+
+#[test]
+fn sigterm_finishes_the_file_with_summary_and_footer() {
+    signal_finishes_the_file("TERM");
 }
 
 #[test]

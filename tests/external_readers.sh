@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Decodes every message of recorded runs with the Python readers a ROS 2
+# user has (mcap + mcap-ros2-support, rosbags); see external_readers.py for
+# what is checked. Exits non-zero on any decode error or count mismatch.
+#
+#   bash tests/external_readers.sh
+#
+# Records two fresh runs with the built binary (example 1 every step, and
+# example 2 at a sim-time recording rate), then checks them
+# and the committed fixture tests/data/paper-ex1-nu100.mcap. The Python
+# virtual environment lives in $CARGO_TARGET_DIR (default target/) and is
+# reused while its pinned versions match. Needs python3 with venv and PyPI.
+set -euo pipefail
+
+root="$(cd "$(dirname "$0")/.." && pwd)"
+target="${CARGO_TARGET_DIR:-$root/target}"
+venv="$target/pyenv-external-readers"
+pins=(mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9)
+
+if ! "$venv/bin/python" - "${pins[@]}" <<'EOF' 2>/dev/null; then
+import sys
+from importlib.metadata import version
+for pin in sys.argv[1:]:
+    name, want = pin.split("==")
+    if version(name) != want:
+        sys.exit(1)
+EOF
+  echo "external_readers: creating $venv with ${pins[*]}"
+  rm -rf "$venv"
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "${pins[@]}"
+fi
+
+cd "$root"
+cargo build --quiet --no-default-features --bin boomsim
+bin="$target/debug/boomsim"
+
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+"$bin" simulate --config config/paper-ex1-nu100.toml --set solver.duration=0.05 \
+  --out "$work/ex1-every-step.mcap" >/dev/null
+"$bin" simulate --config config/paper-ex2-v40.toml --set solver.duration=0.3 \
+  --record-interval 0.005 --out "$work/ex2-interval.mcap" >/dev/null
+
+"$venv/bin/python" tests/external_readers.py \
+  "$work/ex1-every-step.mcap" "$work/ex2-interval.mcap" tests/data/paper-ex1-nu100.mcap
