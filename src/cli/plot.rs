@@ -75,7 +75,7 @@ pub enum PlotError {
     Data { path: PathBuf, what: String },
     #[error("--interval {value} is not accepted: a finite number > 0 of seconds")]
     Interval { value: f64 },
-    #[error("no TrueType font found for the text of a PNG plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf, install fonts-dejavu-core, or write .svg")]
+    #[error("no TrueType font found to lay out the text of the plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf or install fonts-dejavu-core")]
     NoFont { tried: String },
     #[error("drawing `{}`: {reason}", path.display())]
     Draw { path: PathBuf, reason: String },
@@ -362,6 +362,25 @@ fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
+/// A tick value with as many decimals as ticks about a tenth of `span`
+/// apart need, trailing zeros and the sign of a rounded zero dropped.
+fn tick_label(value: f64, span: f64) -> String {
+    let step = (span / 10.0).abs();
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10().floor() + 1.0).clamp(0.0, 12.0) as usize
+    } else {
+        3
+    };
+    let mut text = format!("{value:.decimals$}");
+    if text.contains('.') {
+        text = text.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    if text == "-0" {
+        text = "0".to_string();
+    }
+    text
+}
+
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
@@ -378,10 +397,15 @@ fn draw<DB: DrawingBackend>(
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
+    let (x_span, y_span) = (x1 - x0, y1 - y0);
+    let x_fmt = move |v: &f64| tick_label(*v, x_span);
+    let y_fmt = move |v: &f64| tick_label(*v, y_span);
     chart
         .configure_mesh()
         .x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 18))
         .draw()
@@ -528,6 +552,15 @@ mod tests {
         assert_eq!(format_of(Path::new("a.png")).unwrap(), Format::Png);
         let e = format_of(Path::new("a.pdf")).unwrap_err().to_string();
         assert!(e.contains("a.pdf") && e.contains(".svg or .png"), "{e}");
+    }
+
+    #[test]
+    fn tick_labels_are_short_and_have_no_negative_zero() {
+        assert_eq!(tick_label(-1e-17, 0.35), "0");
+        assert_eq!(tick_label(0.15000000000000002, 0.35), "0.15");
+        assert_eq!(tick_label(-0.25, 0.3), "-0.25");
+        assert_eq!(tick_label(1.2, 1.7), "1.2");
+        assert_eq!(tick_label(200.0, 1000.0), "200");
     }
 
     #[test]
