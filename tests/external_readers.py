@@ -13,6 +13,11 @@ Oracles, none of them boomsim code:
   node and one force triple per element (nodes = elements + 1).
 
 Any failure exits non-zero. Usage: python external_readers.py FILE.mcap...
+
+With `--recover FILE N`: FILE is a recording whose writer was killed; the
+`mcap` streaming reader (which, like boomsim's reader, needs no footer)
+must find exactly N messages before the damage, N being what
+`boomsim info` recovered.
 """
 
 import dataclasses
@@ -20,6 +25,8 @@ import math
 import sys
 
 from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -181,7 +188,28 @@ def check_file(path):
         print(f"{path}: {total} messages, all decoded and equal across readers")
 
 
+def recover(path, expected):
+    count = 0
+    error = None
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Message):
+                    count += 1
+        except Exception as e:  # noqa: BLE001 - the damage ends the stream
+            error = f"{type(e).__name__}: {e}"
+    if error is None:
+        fail(f"{path}: the stream reader found no damage in a killed recording")
+    if count != expected:
+        fail(f"{path}: the stream reader recovered {count} messages, boomsim {expected}")
+    else:
+        print(f"{path}: {count} messages recovered by both readers (stream ended: {error})")
+
+
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--recover":
+        recover(sys.argv[2], int(sys.argv[3]))
+        return 1 if failures else 0
     if len(sys.argv) < 2:
         print(__doc__, file=sys.stderr)
         return 2

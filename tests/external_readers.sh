@@ -45,3 +45,19 @@ trap 'rm -rf "$work"' EXIT
 
 "$venv/bin/python" tests/external_readers.py \
   "$work/ex1-every-step.mcap" "$work/ex2-interval.mcap" tests/data/paper-ex1-nu100.mcap
+
+# Crash recovery seen by another reader: kill -9 a long run once its file
+# holds a few chunks; the Python stream reader must recover as many
+# messages as `boomsim info` does.
+"$bin" simulate --config config/paper-ex1-nu100.toml --set solver.duration=1000.0 \
+  --out "$work/killed.mcap" >/dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 1200); do
+  size=$(stat -c %s "$work/killed.mcap" 2>/dev/null || echo 0)
+  [ "$size" -gt 3000000 ] && break
+  sleep 0.1
+done
+kill -9 "$pid"
+wait "$pid" || true
+recovered=$("$bin" info --no-config "$work/killed.mcap" 2>/dev/null | sed -n 's/^messages: *\([0-9]*\) on.*/\1/p')
+"$venv/bin/python" tests/external_readers.py --recover "$work/killed.mcap" "$recovered"
