@@ -385,3 +385,22 @@ fn zero_rates_are_refused() {
         assert!(matches!(r, Err(RecordError::BadOption { .. })), "{every:?}");
     }
 }
+
+#[test]
+fn reading_selected_topics_keeps_their_messages_and_counts_all() {
+    let (bytes, expected) = record(30, RecordEvery::Steps(1), 4096);
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("selected-topics.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let all = Recording::open(&path).unwrap();
+    let some = Recording::open_topics(&path, &[topics::STATE]).unwrap();
+    assert_eq!(
+        some.decode::<BoomState>(topics::STATE).unwrap(),
+        expected.states
+    );
+    assert!(some.decode::<Clock>(topics::CLOCK).unwrap().is_empty());
+    assert_eq!(some.messages.len(), 30);
+    assert_eq!(some.topic_stats(), all.topic_stats());
+    assert_eq!(some.message_count(), all.messages.len() as u64);
+    assert_eq!(some.time_span(), all.time_span());
+    assert_eq!(some.time_span(), Some((0, wire::sim_time_nanos(0.29))));
+}

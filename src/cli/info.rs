@@ -41,7 +41,7 @@ pub struct InfoReport {
 
 /// The report on `args.file`; fails only if the file cannot be read.
 pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
-    let rec = Recording::open(&args.file)?;
+    let rec = Recording::open_topics(&args.file, &[topics::STATE])?;
     let warning = rec
         .damage
         .as_ref()
@@ -57,7 +57,7 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
     let _ = writeln!(
         out,
         "messages:  {} on {} topics",
-        rec.messages.len(),
+        rec.message_count(),
         stats.len()
     );
     if let Some((first, last)) = rec.time_span() {
@@ -139,7 +139,7 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
 /// Prints the report on stdout and any damage warning on stderr.
 pub fn run(args: &InfoArgs) -> Result<(), ReadError> {
     if args.config_only {
-        let rec = Recording::open(&args.file)?;
+        let rec = Recording::open_topics(&args.file, &[])?;
         if let Some(d) = &rec.damage {
             eprintln!("warning: {}: {d}", args.file.display());
         }

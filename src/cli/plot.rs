@@ -162,8 +162,8 @@ fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotErro
     }
 }
 
-fn open(path: &Path) -> Result<Recording, PlotError> {
-    let rec = Recording::open(path)?;
+fn open(path: &Path, topics: &[&str]) -> Result<Recording, PlotError> {
+    let rec = Recording::open_topics(path, topics)?;
     if let Some(d) = &rec.damage {
         eprintln!("warning: {}: {d}", path.display());
     }
@@ -174,7 +174,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     let mut statics: Vec<StaticProblem> = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::TIP_POSE, topics::STATE])?;
         let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
         let params = stored_params(&rec);
         let l = full_length(&rec, params.as_ref())?;
@@ -230,7 +230,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::TIP_POSE])?;
         let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
         series.push(Series {
             label: Some(run_label(f)),
@@ -258,7 +258,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     }
     let mut runs = Vec::new();
     for f in files {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::SHAPE])?;
         runs.push((f, rec.decode_nonempty::<ShapePath>(topics::SHAPE)?));
     }
     let longest = runs

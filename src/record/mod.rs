@@ -29,7 +29,7 @@ use crate::core::Snapshot;
 use crate::wire::{self, convert, sim_time_nanos, BoomState, RosMessage, SchemaError, WireError};
 
 pub use qos::{Durability, Qos, Reliability};
-pub use reader::{ReadError, Recording, TopicStats};
+pub use reader::{ChannelCount, Keep, ReadError, Recording, TopicStats};
 
 /// Topic names of a run.
 pub mod topics {

@@ -103,6 +103,22 @@ pub struct TopicStats {
     pub last_log_time: Option<u64>,
 }
 
+/// Message count and log-time span [ns] of one channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ChannelCount {
+    pub count: u64,
+    pub first_log_time: u64,
+    pub last_log_time: u64,
+}
+
+/// Which messages [`Recording::read_with`] keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Keep<'a> {
+    All,
+    /// Only messages on these topics (all are still counted).
+    Topics(&'a [&'a str]),
+}
+
 /// Everything read from a recording.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
@@ -111,8 +127,11 @@ pub struct Recording {
     pub profile: String,
     pub library: String,
     pub channels: BTreeMap<u16, ChannelInfo>,
-    /// In file order.
+    /// In file order; only those of the kept topics (see
+    /// [`Recording::open_topics`]).
     pub messages: Vec<StoredMessage>,
+    /// Count and log-time span of every channel's messages, kept or not.
+    pub counts: BTreeMap<u16, ChannelCount>,
     /// Metadata records by name, in file order.
     pub metadata: Vec<(String, BTreeMap<String, String>)>,
     /// Why the file ended early, if it did: everything before the damage
@@ -123,15 +142,35 @@ pub struct Recording {
 impl Recording {
     /// Reads `path` whole.
     pub fn open(path: &Path) -> Result<Recording, ReadError> {
+        Recording::open_topics_inner(path, Keep::All)
+    }
+
+    /// Reads `path`, keeping only the messages of `topics` in memory (the
+    /// others are counted).
+    pub fn open_topics(path: &Path, topics: &[&str]) -> Result<Recording, ReadError> {
+        Recording::open_topics_inner(path, Keep::Topics(topics))
+    }
+
+    fn open_topics_inner(path: &Path, keep: Keep<'_>) -> Result<Recording, ReadError> {
         let file = File::open(path).map_err(|source| ReadError::Open {
             path: path.to_path_buf(),
             source,
         })?;
-        Recording::read_from(file, path)
+        Recording::read_with(std::io::BufReader::new(file), path, keep)
     }
 
-    /// Reads a recording from `source`; `path` names it in errors.
-    pub fn read_from(mut source: impl Read, path: &Path) -> Result<Recording, ReadError> {
+    /// Reads a recording from `source`, keeping all messages; `path` names
+    /// it in errors.
+    pub fn read_from(source: impl Read, path: &Path) -> Result<Recording, ReadError> {
+        Recording::read_with(source, path, Keep::All)
+    }
+
+    /// Reads a recording from `source`, keeping the messages `keep` asks for.
+    pub fn read_with(
+        mut source: impl Read,
+        path: &Path,
+        keep: Keep<'_>,
+    ) -> Result<Recording, ReadError> {
         let mut rec = Recording {
             path: path.to_path_buf(),
             ..Default::default()
@@ -144,6 +183,9 @@ impl Recording {
         );
         let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
         let mut bytes_read: u64 = 0;
+        let mut message_count: u64 = 0;
+        // Channel id -> whether its messages are kept.
+        let mut kept: BTreeMap<u16, bool> = BTreeMap::new();
         let mut saw_magic = false;
         let mut saw_footer = false;
         let mut failure: Option<String> = None;
@@ -193,6 +235,10 @@ impl Recording {
                         Record::Channel(c) => {
                             let (schema_name, schema_encoding, schema_data) =
                                 schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                            kept.entry(c.id).or_insert(match keep {
+                                Keep::All => true,
+                                Keep::Topics(t) => t.contains(&c.topic.as_str()),
+                            });
                             rec.channels.entry(c.id).or_insert(ChannelInfo {
                                 id: c.id,
                                 topic: c.topic,
@@ -204,13 +250,27 @@ impl Recording {
                             });
                         }
                         Record::Message { header, data } => {
-                            rec.messages.push(StoredMessage {
-                                channel_id: header.channel_id,
-                                sequence: header.sequence,
-                                log_time: header.log_time,
-                                publish_time: header.publish_time,
-                                data: data.into_owned(),
+                            message_count += 1;
+                            let t = header.log_time;
+                            let c = rec.counts.entry(header.channel_id).or_insert(ChannelCount {
+                                count: 0,
+                                first_log_time: t,
+                                last_log_time: t,
                             });
+                            c.count += 1;
+                            c.first_log_time = c.first_log_time.min(t);
+                            c.last_log_time = c.last_log_time.max(t);
+                            // Messages of unknown channels are kept too, so
+                            // that nothing is silently lost.
+                            if kept.get(&header.channel_id).copied().unwrap_or(true) {
+                                rec.messages.push(StoredMessage {
+                                    channel_id: header.channel_id,
+                                    sequence: header.sequence,
+                                    log_time: header.log_time,
+                                    publish_time: header.publish_time,
+                                    data: data.into_owned(),
+                                });
+                            }
                         }
                         Record::Metadata(m) => rec.metadata.push((m.name, m.metadata)),
                         Record::Footer(_) => saw_footer = true,
@@ -233,15 +293,13 @@ impl Recording {
         }
         if let Some(f) = failure {
             rec.damage = Some(format!(
-                "the file is truncated or damaged after {} messages ({f}); \
-                 only the complete chunks before that point were read (was the recorder killed?)",
-                rec.messages.len()
+                "the file is truncated or damaged after {message_count} messages ({f}); \
+                 only the complete chunks before that point were read (was the recorder killed?)"
             ));
         } else if !saw_footer {
             rec.damage = Some(format!(
-                "the file ends without a footer after {} messages; \
-                 it is truncated (was the recorder killed?) but all its records were read",
-                rec.messages.len()
+                "the file ends without a footer after {message_count} messages; \
+                 it is truncated (was the recorder killed?) but all its records were read"
             ));
         }
         Ok(rec)
@@ -259,36 +317,30 @@ impl Recording {
 
     /// Per-topic counts and time spans, in channel id order.
     pub fn topic_stats(&self) -> Vec<TopicStats> {
-        let mut stats: BTreeMap<u16, TopicStats> = self
-            .channels
+        self.channels
             .values()
             .map(|c| {
-                (
-                    c.id,
-                    TopicStats {
-                        topic: c.topic.clone(),
-                        type_name: c.schema_name.clone(),
-                        count: 0,
-                        first_log_time: None,
-                        last_log_time: None,
-                    },
-                )
+                let n = self.counts.get(&c.id);
+                TopicStats {
+                    topic: c.topic.clone(),
+                    type_name: c.schema_name.clone(),
+                    count: n.map_or(0, |n| n.count),
+                    first_log_time: n.map(|n| n.first_log_time),
+                    last_log_time: n.map(|n| n.last_log_time),
+                }
             })
-            .collect();
-        for m in &self.messages {
-            if let Some(s) = stats.get_mut(&m.channel_id) {
-                s.count += 1;
-                s.first_log_time = Some(s.first_log_time.map_or(m.log_time, |t| t.min(m.log_time)));
-                s.last_log_time = Some(s.last_log_time.map_or(m.log_time, |t| t.max(m.log_time)));
-            }
-        }
-        stats.into_values().collect()
+            .collect()
+    }
+
+    /// Number of messages in the file (kept or not).
+    pub fn message_count(&self) -> u64 {
+        self.counts.values().map(|c| c.count).sum()
     }
 
     /// Log-time span of all messages [ns].
     pub fn time_span(&self) -> Option<(u64, u64)> {
-        let first = self.messages.iter().map(|m| m.log_time).min()?;
-        let last = self.messages.iter().map(|m| m.log_time).max()?;
+        let first = self.counts.values().map(|c| c.first_log_time).min()?;
+        let last = self.counts.values().map(|c| c.last_log_time).max()?;
         Some((first, last))
     }
 
