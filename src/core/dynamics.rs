@@ -591,18 +591,19 @@ impl Simulation {
             }
         }
         // r = p1 - a + h/2 b, and its scaled norm.
-        // Round-off floors of the scales: an inertia term of a whole-length
+        // Round-off floors of the scales, so that no tolerance asks for more
+        // than double precision can give: an inertia term of a whole-length
         // displacement per step, and a stiffness term of strain L / l (the
         // relative round-off of positions of size L over elements of size
-        // l), both times 1e-5, so the tolerance stays above double-precision
-        // noise.
+        // l), each known to about 64 machine epsilons.
         let beam = &self.params.beam;
+        let roundoff = 64.0 * f64::EPSILON / self.params.solver.newton_tolerance;
         let force_floor = h * beam.axial_stiffness.max(beam.shear_stiffness) * self.elements as f64;
         let inertia_floor = self.density[0] * l * self.params.deployment.max_length * inv_h;
         let floor = [
-            1e-5 * inertia_floor.max(force_floor),
-            1e-5 * inertia_floor.max(force_floor),
-            1e-5 * (self.density[2] * l * inv_h).max(h * beam.bending_stiffness / l),
+            roundoff * inertia_floor.max(force_floor),
+            roundoff * inertia_floor.max(force_floor),
+            roundoff * (self.density[2] * l * inv_h).max(h * beam.bending_stiffness / l),
         ];
         let mut norm = [0.0f64; 2];
         let mut scale = [0.0f64; 2];

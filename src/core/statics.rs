@@ -188,10 +188,13 @@ fn newton(
     let tol = problem.tolerance;
     // Force scale: the larger of the applied load and the round-off level of
     // the internal force: positions of size L carry an error of eps L, hence
-    // strains eps L / l; the floor is 1e-5 of EA L / l.
+    // strains eps L / l; the floor asks for no more than 64 machine epsilons
+    // of EA L / l.
     let b = &problem.beam;
+    let roundoff = 64.0 * f64::EPSILON / tol;
     let load_scale = f_ext.iter().fold(0.0f64, |acc, v| acc.max(v.abs())).max(
-        1e-5 * (problem.length / l)
+        roundoff
+            * (problem.length / l)
             * b.axial_stiffness
                 .max(b.shear_stiffness)
                 .max(b.bending_stiffness / l),
