@@ -603,7 +603,11 @@ impl Simulation {
         let floor = [
             roundoff * inertia_floor.max(force_floor),
             roundoff * inertia_floor.max(force_floor),
-            roundoff * (self.density[2] * l * inv_h).max(h * beam.bending_stiffness / l),
+            // Moments carry the force round-off times the element length.
+            roundoff
+                * (self.density[2] * l * inv_h)
+                    .max(h * beam.bending_stiffness / l)
+                    .max(force_floor * l),
         ];
         let mut norm = [0.0f64; 2];
         let mut scale = [0.0f64; 2];
