@@ -61,12 +61,14 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     }
     let started = std::time::Instant::now();
     let mut total_iterations: u64 = 0;
+    let mut total_cuts: u64 = 0;
     let mut release: Option<Snapshot> = None;
     let mut failure = None;
     for _ in 0..steps {
         match sim.step() {
             Ok(info) => {
                 total_iterations += u64::from(info.newton_iterations);
+                total_cuts += u64::from(info.cuts);
                 if csv.is_some() || info.released {
                     sim.write_snapshot(&mut snap);
                 }
@@ -89,13 +91,14 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let wall = started.elapsed();
     let fin = sim.snapshot();
     println!(
-        "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step)",
+        "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step, {} step cuts)",
         cfg.source,
         cfg.params.solver.elements,
         h,
         sim.steps(),
         wall.as_secs_f64(),
-        total_iterations as f64 / sim.steps().max(1) as f64
+        total_iterations as f64 / sim.steps().max(1) as f64,
+        total_cuts
     );
     if let Some(r) = &release {
         println!(

@@ -1,0 +1,118 @@
+//! The command line, run as a user would: the real binary, real files.
+
+use std::process::Command;
+
+fn boomsim(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run boomsim");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn simulate_embedded_default_prints_a_summary() {
+    let (ok, out, err) = boomsim(&["simulate", "--set", "solver.duration=0.5"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("embedded default"), "{out}");
+    assert!(out.contains("deploying"), "{out}");
+}
+
+#[test]
+fn static_json_has_the_documented_shape() {
+    let (ok, out, err) = boomsim(&[
+        "static",
+        "--config",
+        "config/paper-ex1-nu100.toml",
+        "--set",
+        "solver.elements=9",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
+    let length = v["length"].as_f64().unwrap();
+    assert!((length - 0.2794).abs() < 1e-9);
+    let nodes = v["nodes"].as_array().unwrap();
+    assert_eq!(nodes.len(), 10);
+    for key in ["x", "y", "theta"] {
+        assert_eq!(v["tip"][key], nodes[9][key]);
+    }
+    assert!(v["tip"]["y"].as_f64().unwrap() < -0.2);
+}
+
+#[test]
+fn csv_has_the_documented_header_and_one_row_per_step() {
+    let dir = std::env::temp_dir().join(format!("boomsim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("run.csv");
+    let (ok, _, err) = boomsim(&[
+        "simulate",
+        "--config",
+        "config/paper-ex1-nu100.toml",
+        "--set",
+        "solver.duration=0.01",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 101); // t = 0 and 100 steps
+    let last: Vec<f64> = rows[100].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((last[0] - 0.01).abs() < 1e-12);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_configuration_is_refused_naming_the_key() {
+    for (args, needle) in [
+        (
+            vec!["simulate", "--set", "beam.axial_stiffness=-1"],
+            "beam.axial_stiffness",
+        ),
+        (
+            vec!["simulate", "--set", "beam.bending_stiffness=0"],
+            "beam.bending_stiffness",
+        ),
+        (
+            vec!["simulate", "--set", "solver.elements=0"],
+            "solver.elements",
+        ),
+        (
+            vec!["simulate", "--set", "deployment.initial_length=5"],
+            "deployment.initial_length",
+        ),
+        (vec!["simulate", "--set", "beam.colour=3"], "beam.colour"),
+        (
+            vec!["static", "--set", "solver.time_step=-1e-3"],
+            "solver.time_step",
+        ),
+        (
+            vec!["simulate", "--config", "no/such/file.toml"],
+            "no/such/file.toml",
+        ),
+    ] {
+        let (ok, _, err) = boomsim(&args);
+        assert!(!ok, "{args:?} was accepted");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn unwritable_csv_path_fails_before_the_run() {
+    let (ok, out, err) = boomsim(&["simulate", "--csv", "/nonexistent-dir/run.csv"]);
+    assert!(!ok);
+    assert!(err.contains("/nonexistent-dir/run.csv"), "{err}");
+    assert!(out.is_empty(), "the simulation ran: {out}");
+}

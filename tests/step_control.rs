@@ -1,0 +1,120 @@
+//! Step-size control, typed Newton failures and refused commands.
+
+mod common;
+
+use boomsim::core::{Simulation, SolverError};
+
+#[test]
+fn newton_failure_comes_back_typed_with_the_state_kept() {
+    // One Newton iteration can never meet a 1e-14 tolerance under gravity:
+    // the step is cut down to the minimum, then a typed error comes back.
+    let p = common::config(
+        "paper-ex1-nu100",
+        &[
+            "solver.max_newton_iterations=1",
+            "solver.newton_tolerance=1e-14",
+            "solver.min_time_step=1e-6",
+        ],
+    );
+    let mut sim = Simulation::new(p).unwrap();
+    let before = sim.snapshot();
+    match sim.step() {
+        Err(SolverError::NewtonFailure {
+            time,
+            residual,
+            iterations,
+            sub_step,
+            min_step,
+        }) => {
+            assert_eq!(time, 0.0);
+            assert_eq!(iterations, 1);
+            assert!(residual.is_finite());
+            assert!(sub_step < 2.0 * min_step && sub_step >= min_step);
+            let msg = SolverError::NewtonFailure {
+                time,
+                residual,
+                iterations,
+                sub_step,
+                min_step,
+            }
+            .to_string();
+            assert!(
+                msg.contains("t = 0.000000 s") && msg.contains("1 iterations"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected a Newton failure, got {other:?}"),
+    }
+    // Nothing moved: the last good state is kept.
+    assert_eq!(sim.snapshot(), before);
+}
+
+#[test]
+fn a_step_too_large_for_newton_is_cut_and_succeeds() {
+    // A 4 ms step with 3 iterations allowed fails at full size on the
+    // strongly nonlinear ejection; halving rescues it and the run matches a
+    // run with small steps to the accuracy of the coarse step.
+    let p = common::config(
+        "paper-ex1-nu20",
+        &["solver.time_step=4e-3", "solver.max_newton_iterations=3"],
+    );
+    let mut sim = Simulation::new(p).unwrap();
+    let mut cuts = 0;
+    for _ in 0..80 {
+        cuts += sim.step().unwrap().cuts;
+    }
+    println!("cuts: {cuts}");
+    assert!(cuts > 0, "the test no longer exercises cutting");
+    let coarse = sim.snapshot();
+    let mut fine =
+        Simulation::new(common::config("paper-ex1-nu20", &["solver.time_step=1e-4"])).unwrap();
+    for _ in 0..3200 {
+        fine.step().unwrap();
+    }
+    let fine = fine.snapshot();
+    assert!((coarse.time - fine.time).abs() < 1e-12);
+    let err = (coarse.tip.x - fine.tip.x).hypot(coarse.tip.y - fine.tip.y);
+    println!("tip difference {err:.3e} m");
+    assert!(err < 0.002 * coarse.deployed_length);
+}
+
+#[test]
+fn non_finite_commands_are_refused_and_counted() {
+    let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
+    sim.set_commanded_speed(1.5).unwrap();
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let e = sim.set_commanded_speed(bad).unwrap_err();
+        assert_eq!(e.previous, 1.5);
+        assert!(e.to_string().contains("1.5"), "{e}");
+    }
+    assert_eq!(sim.commanded_speed(), 1.5);
+    sim.step().unwrap();
+    let s = sim.snapshot();
+    assert_eq!(s.rejected_commands, 3);
+    assert_eq!(s.commanded_speed, 1.5);
+    assert!(s.nodes.iter().all(|n| n.x.is_finite()));
+}
+
+#[test]
+fn speed_beyond_the_limit_is_clamped_and_acceleration_limited() {
+    let p = common::config(
+        "paper-ex2-v40",
+        &[
+            "deployment.speed=0.0",
+            "deployment.max_speed=0.5",
+            "deployment.max_acceleration=10.0",
+        ],
+    );
+    let h = p.solver.time_step;
+    let mut sim = Simulation::new(p).unwrap();
+    sim.set_commanded_speed(3.0).unwrap();
+    let mut prev = 0.0;
+    for _ in 0..1000 {
+        sim.step().unwrap();
+        let v = sim.applied_speed();
+        assert!(v <= 0.5 + 1e-12);
+        assert!((v - prev) <= 10.0 * h + 1e-12);
+        prev = v;
+    }
+    assert!((prev - 0.5).abs() < 1e-12);
+}
