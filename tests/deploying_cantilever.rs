@@ -28,6 +28,9 @@
 //! `dE/dt = -(1/2) V M_root^2 / EI` with
 //! `E = int (1/2 m (Dw/Dt)^2 + 1/2 EI w_xx^2 + m g w) dx`.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 use boomsim::core::{
     AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
     SolverParams, TransportModel,

@@ -17,6 +17,9 @@
 //! elements must converge at second order (observed order within 1.8-2.3),
 //! and be within 0.2 % of L at 32 elements as the issue requires.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 use boomsim::core::{solve_static, BeamParams, StaticLoad, StaticProblem};
 
 /// Paper example 1 in SI (see config/paper-ex1-nu100.toml).
