@@ -506,3 +506,16 @@ pub fn default_qos(topic: &str) -> Qos {
         _ => Qos::DEFAULT,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ROS 2 node may record from a thread of its own.
+    #[test]
+    fn a_recorder_can_move_to_another_thread() {
+        fn assert_send<T: Send>() {}
+        assert_send::<Recorder>();
+        assert_send::<Recording>();
+    }
+}

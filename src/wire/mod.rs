@@ -85,16 +85,14 @@ pub fn encode<T: RosMessage>(msg: &T) -> Result<Vec<u8>, WireError> {
 pub fn encode_into<T: RosMessage>(msg: &T, out: &mut Vec<u8>) -> Result<(), WireError> {
     out.clear();
     out.extend_from_slice(&CDR_LE_HEADER);
-    // Alignment in the body is relative to the body start, which is what a
-    // serializer that starts on its own gives.
-    let body = cdr_encoding::to_vec::<T, byteorder::LittleEndian>(msg).map_err(|source| {
+    // Alignment in the body is relative to the body start: the serializer
+    // counts the bytes it writes itself, from zero, after the header.
+    cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut *out, msg).map_err(|source| {
         WireError::Encode {
             type_name: T::type_name(),
             source,
         }
-    })?;
-    out.extend_from_slice(&body);
-    Ok(())
+    })
 }
 
 /// Decodes encapsulation header + CDR body (little or big endian).
