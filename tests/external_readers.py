@@ -30,6 +30,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from ruamel.yaml import YAML  # a dependency of rosbags
 
 EXPECTED_TOPICS = {
     "/boom/state": "boomsim_msgs/msg/BoomState",
@@ -107,6 +108,14 @@ def read_mcap(path):
                     fail(f"{path}: {ch.topic}: encodings {ch.message_encoding}/{schema.encoding}")
                 if "offered_qos_profiles" not in ch.metadata:
                     fail(f"{path}: {ch.topic}: no offered_qos_profiles metadata")
+                    continue
+                profiles = YAML(typ="safe").load(ch.metadata["offered_qos_profiles"])
+                keys = {"history", "depth", "reliability", "durability", "deadline",
+                        "lifespan", "liveliness", "liveliness_lease_duration",
+                        "avoid_ros_namespace_conventions"}
+                if not (isinstance(profiles, list) and profiles
+                        and all(isinstance(p, dict) and set(p) == keys for p in profiles)):
+                    fail(f"{path}: {ch.topic}: offered_qos_profiles is not a rosbag2 QoS list: {profiles!r}")
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             out.setdefault(channel.topic, []).append((message.log_time, plain(decoded), schema.name))
     return out, stats
