@@ -113,8 +113,15 @@ def read_mcap(path):
                 keys = {"history", "depth", "reliability", "durability", "deadline",
                         "lifespan", "liveliness", "liveliness_lease_duration",
                         "avoid_ros_namespace_conventions"}
+                # rosbag2 (bag version >= 9) reads these policies as rmw strings.
+                values = {"history": {"keep_last", "keep_all"},
+                          "reliability": {"reliable", "best_effort"},
+                          "durability": {"volatile", "transient_local"},
+                          "liveliness": {"automatic", "manual_by_topic"}}
                 if not (isinstance(profiles, list) and profiles
-                        and all(isinstance(p, dict) and set(p) == keys for p in profiles)):
+                        and all(isinstance(p, dict) and set(p) == keys
+                                and all(p[k] in v for k, v in values.items())
+                                for p in profiles)):
                     fail(f"{path}: {ch.topic}: offered_qos_profiles is not a rosbag2 QoS list: {profiles!r}")
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             out.setdefault(channel.topic, []).append((message.log_time, plain(decoded), schema.name))

@@ -199,7 +199,7 @@ fn channels_are_in_rosbag2_form() {
             String::from_utf8(ch.schema_data.clone()).unwrap(),
             wire::schema::ros2msg_schema(ty).unwrap()
         );
-        assert!(ch.metadata["offered_qos_profiles"].starts_with("- history: 1\n"));
+        assert!(ch.metadata["offered_qos_profiles"].starts_with("- history: keep_last\n"));
     }
 }
 

@@ -2,10 +2,13 @@
 //!
 //! rosbag2 stores, per topic, the QoS profiles the recorded publishers
 //! offered, as a YAML list; `ros2 bag play` republishes with them. The
-//! layout written here is rosbag2's numeric-enum form (the rmw enum values:
-//! history 1 = keep last, 2 = keep all; reliability 1 = reliable,
-//! 2 = best effort; durability 1 = transient local, 2 = volatile;
-//! liveliness 1 = automatic), with the "unspecified" durations as zero.
+//! layout written here is the one current rosbag2 writes (bag format
+//! version 9 and later): policies as rmw's strings (`keep_last`,
+//! `reliable` / `best_effort`, `volatile` / `transient_local`, `automatic`),
+//! durations as `{sec, nsec}` with zero meaning "unspecified". rosbag2 reads
+//! `history` as a string or an integer but, from version 9 on,
+//! reliability, durability and liveliness as strings only (older bags,
+//! up to version 8, used the integer enum values).
 
 /// Delivery guarantee.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,16 +56,16 @@ impl Qos {
     /// The YAML value of `offered_qos_profiles` for one publisher.
     pub fn offered_qos_profiles_yaml(&self) -> String {
         let reliability = match self.reliability {
-            Reliability::Reliable => 1,
-            Reliability::BestEffort => 2,
+            Reliability::Reliable => "reliable",
+            Reliability::BestEffort => "best_effort",
         };
         let durability = match self.durability {
-            Durability::TransientLocal => 1,
-            Durability::Volatile => 2,
+            Durability::TransientLocal => "transient_local",
+            Durability::Volatile => "volatile",
         };
         let zero = "\n    sec: 0\n    nsec: 0";
         format!(
-            "- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:{zero}\n  lifespan:{zero}\n  liveliness: 1\n  liveliness_lease_duration:{zero}\n  avoid_ros_namespace_conventions: false",
+            "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:{zero}\n  lifespan:{zero}\n  liveliness: automatic\n  liveliness_lease_duration:{zero}\n  avoid_ros_namespace_conventions: false",
             depth = self.depth
         )
     }
@@ -82,13 +85,15 @@ mod tests {
     fn yaml_is_a_one_element_list_with_rosbag2_keys() {
         let y = Qos::CLOCK.offered_qos_profiles_yaml();
         assert!(
-            y.starts_with("- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n"),
+            y.starts_with(
+                "- history: keep_last\n  depth: 1\n  reliability: best_effort\n  durability: volatile\n"
+            ),
             "{y}"
         );
         for key in [
             "deadline:",
             "lifespan:",
-            "liveliness: 1",
+            "liveliness: automatic",
             "liveliness_lease_duration:",
             "avoid_ros_namespace_conventions: false",
         ] {
