@@ -554,6 +554,49 @@ mod tests {
         assert!(e.contains("a.pdf") && e.contains(".svg or .png"), "{e}");
     }
 
+    fn fixture() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/paper-ex1-nu100.mcap")
+    }
+
+    /// The fixture holds every 1 ms of 0.2 s: shapes at 0, 0.05, ... 0.2 s.
+    #[test]
+    fn snapshots_are_taken_at_each_multiple_of_the_interval() {
+        let fig = snapshots_figure(&[fixture()], Some(0.05)).unwrap();
+        assert_eq!(fig.series.len(), 5);
+        assert!(
+            fig.series.iter().all(|s| s.points.len() == 7),
+            "6 elements, 7 nodes"
+        );
+        // Only the first shape of a run is labelled (one legend entry per run).
+        assert_eq!(fig.series.iter().filter(|s| s.label.is_some()).count(), 1);
+        assert_eq!(
+            (fig.x_label.as_str(), fig.y_label.as_str()),
+            ("x [m]", "y [m]")
+        );
+        assert!(matches!(
+            snapshots_figure(&[fixture()], Some(0.0)),
+            Err(PlotError::Interval { .. })
+        ));
+    }
+
+    #[test]
+    fn orbit_is_normalized_by_the_full_length_with_the_static_shape() {
+        let fig = orbit_figure(&[fixture()]).unwrap();
+        assert_eq!(fig.series.len(), 2);
+        let (run, stat) = (&fig.series[0], &fig.series[1]);
+        assert_eq!(stat.color, None, "the static shape is the black reference");
+        // The static cantilever starts at the root and has length 1 in units of L.
+        assert_eq!(stat.points[0], (0.0, 0.0));
+        let chord: f64 = stat
+            .points
+            .windows(2)
+            .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
+            .sum();
+        assert!(chord <= 1.0 + 1e-3 && chord > 0.9, "{chord}");
+        // The first tip position is L0 / L along x.
+        assert!((run.points[0].0 - 0.0127 / 0.2794).abs() < 1e-12);
+    }
+
     #[test]
     fn tick_labels_are_short_and_have_no_negative_zero() {
         assert_eq!(tick_label(-1e-17, 0.35), "0");
