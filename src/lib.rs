@@ -11,3 +11,5 @@
 
 pub mod config;
 pub mod core;
+#[cfg(feature = "ros2")]
+pub mod node;

@@ -1,0 +1,140 @@
+//! `boomsim node`: run the ROS 2 node.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use ros2_client::ParameterValue;
+
+use boomsim::node::{NodeRequest, NodeSettings};
+
+use super::ConfigArgs;
+
+/// Run the boom as a ROS 2 node: deployment speed commanded on
+/// `boom/deploy_speed`, simulated time on `/clock`, state published.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct NodeArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Record everything published and every command received to this MCAP
+    /// file (ROS 2 bag format; `ros2 bag play FILE`).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Publication rate in simulated time [Hz], rounded to whole steps
+    /// (default 50; ROS parameter `publish_rate`).
+    #[arg(long, value_name = "HZ")]
+    pub publish_rate: Option<f64>,
+    /// Simulated seconds per wall second; 0 = as fast as possible
+    /// (default 1; ROS parameter `real_time_factor`).
+    #[arg(long, value_name = "FACTOR")]
+    pub real_time_factor: Option<f64>,
+    /// Wall seconds without a command before the commanded speed is set to
+    /// zero; 0 disables (default 2; ROS parameter `watchdog_timeout`).
+    #[arg(long, value_name = "SECONDS")]
+    pub watchdog_timeout: Option<f64>,
+    /// Stop by itself at this simulated time [s] (default: run until
+    /// SIGINT/SIGTERM; ROS parameter `stop_time`).
+    #[arg(long, value_name = "SECONDS")]
+    pub stop_time: Option<f64>,
+    /// Keep DDS on the loopback interface (as ROS_LOCALHOST_ONLY=1 or
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST do).
+    #[arg(long)]
+    pub localhost_only: bool,
+    /// ROS arguments: `--ros-args -r __ns:=/sat1 -r __node:=boom2 -p NAME:=VALUE`.
+    #[arg(
+        value_name = "ROS_ARGS",
+        trailing_var_arg = true,
+        allow_hyphen_values = true,
+        num_args = 0..
+    )]
+    pub ros_args: Vec<String>,
+}
+
+impl NodeArgs {
+    pub fn request(&self) -> NodeRequest {
+        NodeRequest {
+            config_source: self
+                .config
+                .config
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            record: self.record.clone(),
+            publish_rate: self.publish_rate,
+            real_time_factor: self.real_time_factor,
+            watchdog_timeout: self.watchdog_timeout,
+            stop_time: self.stop_time,
+            localhost_only: self.localhost_only,
+            ros_args: self.ros_args.clone(),
+        }
+    }
+}
+
+pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
+    // Everything that can be refused is checked before the network is touched.
+    let settings = NodeSettings::resolve(&args.request(), &|k| std::env::var(k).ok())?;
+    let loaded = args.config.load()?;
+    let params = loaded.params;
+    let d = &params.deployment;
+    let extra = [
+        ("deployment.min_length", d.min_length),
+        ("deployment.max_length", d.max_length),
+        ("deployment.max_speed", d.max_speed),
+        ("deployment.max_acceleration", d.max_acceleration),
+    ]
+    .map(|(k, v)| (k.to_owned(), ParameterValue::Double(v)));
+    let sim = boomsim::core::Simulation::new(params.clone())
+        .with_context(|| format!("configuration {}", loaded.source))?;
+    let recorder = match &settings.record {
+        Some(path) => Some(boomsim::node::recorder::open(path, &loaded.toml_text)?),
+        None => None,
+    };
+    let stop = boomsim::node::install_stop_signals()?;
+    let summary = boomsim::node::run(sim, &settings, &extra, recorder, &stop)?;
+    eprintln!(
+        "boomsim node: stopped at t = {:.6} s after {} steps; {} commands received \
+         ({} refused, {} clamped, {} watchdog stops){}",
+        summary.final_time,
+        summary.steps,
+        summary.stats.received,
+        summary.stats.rejected,
+        summary.stats.clamped,
+        summary.stats.watchdog_trips,
+        summary
+            .solver_failure
+            .map(|e| format!("; solver stopped: {e}"))
+            .unwrap_or_default()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        node: NodeArgs,
+    }
+
+    #[test]
+    fn ros_args_are_passed_through_after_the_flags() {
+        let cli = Cli::try_parse_from([
+            "boomsim",
+            "--real-time-factor",
+            "0",
+            "--ros-args",
+            "-r",
+            "__ns:=/sat1",
+            "-p",
+            "publish_rate:=10",
+        ])
+        .unwrap();
+        assert_eq!(cli.node.real_time_factor, Some(0.0));
+        assert_eq!(
+            cli.node.ros_args,
+            ["--ros-args", "-r", "__ns:=/sat1", "-p", "publish_rate:=10"]
+        );
+    }
+}

@@ -1,0 +1,413 @@
+//! The ROS 2 side of the node, on ros2-client (RustDDS).
+//!
+//! Everything the node exchanges with DDS goes through [`RosIo`]: the command
+//! subscription, the five publishers, `/rosout`, and the parameter services.
+//!
+//! # QoS
+//! Every endpoint is set explicitly to reliable, volatile, keep-last 10, the
+//! `rmw_qos_profile_default` that `ros2 topic pub/echo`, rclcpp/rclpy,
+//! RViz and Foxglove use unless told otherwise (ros2-client's own defaults
+//! are best-effort depth 1 for readers and depth 1 for writers). A reliable
+//! writer also matches best-effort readers (e.g. a `/clock` subscriber with
+//! `rclcpp::ClockQoS`); the command reader, being reliable, does not match a
+//! best-effort command publisher. Publishers never block the simulation: a
+//! full send window fails the write at once ([`WhenFull::Fail`]) and the
+//! sample is counted as dropped.
+//!
+//! # Parameters and the two service mappings
+//! ros2-client's built-in parameter services use the "enhanced" RPC mapping
+//! (request id in the RTPS inline QoS), which is what rmw_fastrtps clients
+//! send. rmw_cyclonedds puts a 16-byte header (client GUID half, sequence
+//! number) in front of the request body instead; the built-in servers fail to
+//! deserialize such requests and never answer. So the node runs a second set
+//! of read-only servers on the same service topics with the Cyclone mapping
+//! (`get_parameters`, `get_parameter_types`, `list_parameters`), polled from
+//! the simulation loop. Each request is understood by exactly one of the two
+//! servers: the other fails to deserialize it (the header or the missing
+//! header makes a sequence length out of range) and drops it.
+
+use std::{
+    sync::{Arc, Mutex},
+    thread::JoinHandle,
+};
+
+use ros2_client::{
+    dds::rustdds::{DomainParticipant, DomainParticipantBuilder},
+    log::LogLevel as RosLevel,
+    parameters::raw,
+    qos::{Durability, History, QosProfile, Reliability, WhenFull},
+    rcl_interfaces::{
+        GetParameterTypesRequest, GetParameterTypesResponse, GetParametersRequest,
+        GetParametersResponse, ListParametersRequest, ListParametersResponse,
+        ListParametersResult,
+    },
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
+use serde::Serialize;
+
+use super::args::LogLevel;
+use super::wire_tmp as wire;
+
+/// The QoS of every topic endpoint (see the module doc).
+pub const TOPIC_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability(Reliability::Reliable {
+        when_full: WhenFull::Fail,
+    })
+    .durability(Durability::Volatile)
+    .history(History::KeepLast { depth: 10 });
+
+/// Resolved names and settings the DDS layer needs.
+#[derive(Debug, Clone)]
+pub struct DdsSettings {
+    pub namespace: String,
+    pub node_name: String,
+    pub domain_id: u16,
+    pub localhost_only: bool,
+    pub topics: TopicNames,
+    /// Declared read-only parameters, with their values.
+    pub parameters: Vec<(String, ParameterValue)>,
+    pub log_level: LogLevel,
+}
+
+/// Fully resolved topic names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicNames {
+    pub deploy_speed: String,
+    pub tip_pose: String,
+    pub shape: String,
+    pub state: String,
+    pub clock: String,
+    pub tf: String,
+}
+
+/// Why the DDS side could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum DdsError {
+    #[error("cannot create the DDS participant on domain {domain_id}: {reason}")]
+    Participant { domain_id: u16, reason: String },
+    #[error("bad ROS name `{name}`: {reason}")]
+    Name { name: String, reason: String },
+    #[error("cannot create the ROS node `{name}`: {reason}")]
+    Node { name: String, reason: String },
+    #[error("cannot create the {what} for `{topic}`: {reason}")]
+    Endpoint {
+        what: &'static str,
+        topic: String,
+        reason: String,
+    },
+}
+
+fn topic_name(name: &str) -> Result<Name, DdsError> {
+    Name::parse(name).map_err(|e| DdsError::Name {
+        name: name.to_owned(),
+        reason: e.to_string(),
+    })
+}
+
+/// The messages of one publication tick, kept so the recorder writes the
+/// very structs that went on the wire.
+pub struct Outgoing {
+    pub clock: wire::Clock,
+    pub tip_pose: wire::PoseStamped,
+    pub shape: wire::Path,
+    pub state: wire::BoomState,
+    pub tf: wire::TfMessage,
+}
+
+/// Read-only parameter servers in the rmw_cyclonedds request layout.
+struct CycloneParams {
+    get: Server<GetParametersRequest, GetParametersResponse>,
+    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
+    list: Server<ListParametersRequest, ListParametersResponse>,
+}
+
+pub struct RosIo {
+    node: Option<Node>,
+    context: Option<Context>,
+    spinner: Option<JoinHandle<()>>,
+    commands: Subscription<wire::Float64>,
+    clock: Publisher<wire::Clock>,
+    tip_pose: Publisher<wire::PoseStamped>,
+    shape: Publisher<wire::Path>,
+    state: Publisher<wire::BoomState>,
+    tf: Publisher<wire::TfMessage>,
+    cyclone_params: Option<CycloneParams>,
+    log_level: LogLevel,
+    /// Samples not written (send window full or other write errors).
+    dropped: std::cell::Cell<u64>,
+    last_write_error: Arc<Mutex<Option<String>>>,
+}
+
+fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant, DdsError> {
+    let mut builder = DomainParticipantBuilder::new(domain_id);
+    if localhost_only {
+        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
+    }
+    builder.build().map_err(|e| DdsError::Participant {
+        domain_id,
+        reason: e.to_string(),
+    })
+}
+
+impl RosIo {
+    pub fn open(s: &DdsSettings) -> Result<RosIo, DdsError> {
+        let context = Context::from_domain_participant(participant(s.domain_id, s.localhost_only)?)
+            .map_err(|e| DdsError::Participant {
+                domain_id: s.domain_id,
+                reason: e.to_string(),
+            })?;
+        let node_name = NodeName::new(&s.namespace, &s.node_name).map_err(|e| DdsError::Name {
+            name: format!("{}/{}", s.namespace.trim_end_matches('/'), s.node_name),
+            reason: e.to_string(),
+        })?;
+        let fq_name = node_name.fully_qualified_name();
+
+        let initial: Vec<(String, ParameterValue)> = s.parameters.clone();
+        let mut options = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true)
+            .allow_undeclared_parameters(false);
+        for (name, value) in &s.parameters {
+            options = options.declare_parameter(name, value.clone());
+        }
+        // The node's parameters are fixed at start; the built-in services
+        // answer a set request with this reason.
+        let options = options.parameter_validator(Box::new(move |name, value| {
+            match initial.iter().find(|(n, _)| n == name) {
+                Some((_, v)) if v == value => Ok(()),
+                _ => Err(format!(
+                    "parameter `{name}` is read-only while the node runs; restart it with \
+                     `--ros-args -p {name}:=VALUE`"
+                )),
+            }
+        }));
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| DdsError::Node {
+                name: fq_name.clone(),
+                reason: e.to_string(),
+            })?;
+
+        let endpoint = |what: &'static str, topic: &str| {
+            let topic = topic.to_owned();
+            move |e: ros2_client::CreateError| DdsError::Endpoint {
+                what,
+                topic,
+                reason: e.to_string(),
+            }
+        };
+        let t = &s.topics;
+        macro_rules! publisher {
+            ($name:expr, $pkg:literal, $ty:literal) => {{
+                let topic = node
+                    .create_topic(&topic_name($name)?, MessageTypeName::new($pkg, $ty), &TOPIC_QOS)
+                    .map_err(endpoint("topic", $name))?;
+                node.create_publisher(&topic, Some(TOPIC_QOS))
+                    .map_err(endpoint("publisher", $name))?
+            }};
+        }
+        let clock = publisher!(&t.clock, "rosgraph_msgs", "Clock");
+        let tip_pose = publisher!(&t.tip_pose, "geometry_msgs", "PoseStamped");
+        let shape = publisher!(&t.shape, "nav_msgs", "Path");
+        let state = publisher!(&t.state, "boomsim_msgs", "BoomState");
+        let tf = publisher!(&t.tf, "tf2_msgs", "TFMessage");
+        let cmd_topic = node
+            .create_topic(
+                &topic_name(&t.deploy_speed)?,
+                MessageTypeName::new("std_msgs", "Float64"),
+                &TOPIC_QOS,
+            )
+            .map_err(endpoint("topic", &t.deploy_speed))?;
+        let commands = node
+            .create_subscription(&cmd_topic, Some(TOPIC_QOS))
+            .map_err(endpoint("subscription", &t.deploy_speed))?;
+
+        let service_qos = QosProfile::publisher_default()
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Fail,
+            })
+            .history(History::KeepLast { depth: 10 });
+        macro_rules! cyclone_server {
+            ($svc:literal, $ty:literal) => {{
+                let name = format!("{}/{}", fq_name, $svc);
+                node.create_server(
+                    ServiceMapping::Cyclone,
+                    &topic_name(&name)?,
+                    &ServiceTypeName::new("rcl_interfaces", $ty),
+                    service_qos.clone(),
+                    service_qos.clone(),
+                )
+                .map_err(endpoint("Cyclone-mapping parameter service", &name))?
+            }};
+        }
+        let cyclone_params = CycloneParams {
+            get: cyclone_server!("get_parameters", "GetParameters"),
+            types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
+            list: cyclone_server!("list_parameters", "ListParameters"),
+        };
+
+        // The spinner serves the built-in (enhanced-mapping) parameter
+        // services and the discovery bookkeeping; it stops when the node
+        // is dropped.
+        let spinner = node.spinner().map_err(|e| DdsError::Node {
+            name: fq_name.clone(),
+            reason: e.to_string(),
+        })?;
+        let spinner = std::thread::Builder::new()
+            .name("ros2-spinner".into())
+            .spawn(move || {
+                if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                    eprintln!("boomsim node: ROS spinner stopped: {e}");
+                }
+            })
+            .map_err(|e| DdsError::Node {
+                name: fq_name.clone(),
+                reason: format!("cannot start the spinner thread: {e}"),
+            })?;
+
+        Ok(RosIo {
+            node: Some(node),
+            context: Some(context),
+            spinner: Some(spinner),
+            commands,
+            clock,
+            tip_pose,
+            shape,
+            state,
+            tf,
+            cyclone_params: Some(cyclone_params),
+            log_level: s.log_level,
+            dropped: std::cell::Cell::new(0),
+            last_write_error: Arc::new(Mutex::new(None)),
+        })
+    }
+
+    /// Appends every queued command to `out`, oldest first.
+    pub fn drain_commands(&mut self, out: &mut Vec<f64>) {
+        loop {
+            match self.commands.take() {
+                Ok(Some((msg, _info))) => out.push(msg.data),
+                Ok(None) => break,
+                Err(e) => {
+                    // A sample that does not deserialize is not a command.
+                    self.log(LogLevel::Warn, &format!("undecodable deploy_speed sample: {e}"));
+                    break;
+                }
+            }
+        }
+    }
+
+    fn write<M: Serialize>(&self, p: &Publisher<M>, m: M) {
+        if let Err(e) = p.publish(m) {
+            self.dropped.set(self.dropped.get() + 1);
+            *self
+                .last_write_error
+                .lock()
+                .unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
+        }
+    }
+
+    /// Samples not published since the start.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.get()
+    }
+
+    /// Publishes one tick's messages (clones: the recorder keeps the originals).
+    pub fn publish(&self, out: &Outgoing) {
+        self.write(&self.clock, out.clock);
+        self.write(&self.tf, out.tf.clone());
+        self.write(&self.tip_pose, out.tip_pose.clone());
+        self.write(&self.shape, out.shape.clone());
+        self.write(&self.state, out.state.clone());
+    }
+
+    /// Publishes only the state (while frozen after a solver failure).
+    pub fn publish_state_only(&self, state: &wire::BoomState) {
+        self.write(&self.state, state.clone());
+    }
+
+    /// The reason of the last failed write, once.
+    pub fn take_write_error(&self) -> Option<String> {
+        self.last_write_error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
+    }
+
+    /// A line on /rosout (if at or above the `--log-level`).
+    pub fn log(&self, level: LogLevel, msg: &str) {
+        if level < self.log_level {
+            return;
+        }
+        let Some(node) = &self.node else { return };
+        let ros_level = match level {
+            LogLevel::Debug => RosLevel::Debug,
+            LogLevel::Info => RosLevel::Info,
+            LogLevel::Warn => RosLevel::Warn,
+            LogLevel::Error => RosLevel::Error,
+            LogLevel::Fatal => RosLevel::Fatal,
+        };
+        node.rosout_raw(
+            ros2_client::builtin_interfaces::Time::now(),
+            ros_level,
+            node.base_name(),
+            msg,
+            file!(),
+            "boomsim::node",
+            line!(),
+        );
+    }
+
+    /// Answers pending parameter requests in the Cyclone layout.
+    pub fn serve_cyclone_parameters(&mut self) {
+        let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) else {
+            return;
+        };
+        while let Ok(Some((id, req))) = srv.get.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| raw::ParameterValue::from(node.get_parameter(n).unwrap_or(ParameterValue::NotSet)))
+                .collect();
+            let _ = srv.get.send_response(id, GetParametersResponse { values });
+        }
+        while let Ok(Some((id, req))) = srv.types.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| {
+                    node.get_parameter(n)
+                        .map_or(0, |v| v.to_parameter_type() as u8)
+                })
+                .collect();
+            let _ = srv.types.send_response(id, GetParameterTypesResponse { values });
+        }
+        while let Ok(Some((id, req))) = srv.list.receive_request() {
+            let names = node
+                .list_parameters()
+                .into_iter()
+                .filter(|n| req.prefixes.is_empty() || req.prefixes.iter().any(|p| n.starts_with(p.as_str())))
+                .collect();
+            let result = ListParametersResult {
+                names,
+                prefixes: Vec::new(),
+            };
+            let _ = srv.list.send_response(id, ListParametersResponse { result });
+        }
+    }
+
+    /// Leaves the DDS domain: the node (which stops the spinner), then the
+    /// participant, whose drop announces the departure to the peers.
+    pub fn shutdown(mut self) {
+        self.cyclone_params = None;
+        if let Some(node) = self.node.take() {
+            node.stop_spinner();
+            drop(node);
+        }
+        if let Some(h) = self.spinner.take() {
+            let _ = h.join();
+        }
+        self.context = None;
+    }
+}

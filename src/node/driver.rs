@@ -1,0 +1,473 @@
+//! The node's clockwork, free of any transport: commands in, steps, what to
+//! publish when. The DDS layer ([`super::dds`]) feeds it received commands and
+//! publishes what it says; nothing here knows about ROS.
+//!
+//! Timing contract (what makes a run reproducible offline):
+//! * commands received while step k runs are applied, in arrival order, at
+//!   the boundary before step k+1 (`set_commanded_speed` once per command, so
+//!   the last valid one wins and each refused one is counted by the core);
+//! * the watchdog acts at a boundary too, as a command of 0 m/s;
+//! * states are published after every `publish_every`-th step and at step 0.
+//!
+//! So an offline [`crate::core::Simulation`] that gets the same speeds before
+//! the same steps computes bit-identical states.
+
+use std::time::{Duration, Instant};
+
+use crate::core::Snapshot;
+
+use super::args::LogLevel;
+
+/// What the driver needs from the solver core.
+pub trait SimCore {
+    /// Sets the commanded speed [m/s]; `Err` (with the reason) if the core
+    /// refuses it (non-finite values).
+    fn set_commanded_speed(&mut self, speed: f64) -> Result<(), String>;
+    /// One fixed step; `Err` (with the diagnosis) on an unrecoverable Newton
+    /// failure, after which the state is the last good one.
+    fn step(&mut self) -> Result<(), String>;
+    /// Simulated time [s].
+    fn time(&self) -> f64;
+    /// Fixed step h [s].
+    fn time_step(&self) -> f64;
+    /// Largest applied speed magnitude [m/s].
+    fn max_speed(&self) -> f64;
+    fn write_snapshot(&self, snap: &mut Snapshot);
+}
+
+/// Counters of the command input since the start.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CommandStats {
+    /// Messages received on the command topic.
+    pub received: u64,
+    /// Non-finite commands, refused (the core counts them too).
+    pub rejected: u64,
+    /// Finite commands beyond `deployment.max_speed`, clamped.
+    pub clamped: u64,
+    /// Times the watchdog set the command to zero.
+    pub watchdog_trips: u64,
+}
+
+/// Logs the first bad command of a burst and, when the burst ends (a good
+/// command, or a second without bad ones), how many followed.
+#[derive(Debug, Default)]
+struct BurstLog {
+    in_burst: u64,
+    last: Option<Instant>,
+}
+
+impl BurstLog {
+    const QUIET: Duration = Duration::from_secs(1);
+
+    /// Returns true if this bad command opens a burst (log it).
+    fn bad(&mut self, now: Instant) -> bool {
+        let opens = self.in_burst == 0;
+        self.in_burst += 1;
+        self.last = Some(now);
+        opens
+    }
+
+    /// Ends the burst if it is over; returns how many bad commands it had
+    /// after the first one, if that is worth a line.
+    fn end_if_over(&mut self, now: Instant, good_arrived: bool) -> Option<u64> {
+        let over = self.in_burst > 0
+            && (good_arrived || self.last.is_some_and(|t| now.duration_since(t) >= Self::QUIET));
+        if !over {
+            return None;
+        }
+        let more = self.in_burst - 1;
+        self.in_burst = 0;
+        (more > 0).then_some(more)
+    }
+}
+
+/// How the last [`Driver::advance`] went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Advance {
+    /// A step was taken; `publish` if this step is on the publication grid.
+    Stepped { publish: bool },
+    /// The solver failed earlier; the state is frozen at the last good one.
+    Frozen,
+}
+
+/// Settings of the driver (all already validated).
+#[derive(Debug, Clone)]
+pub struct DriverSettings {
+    /// Publish after every this many steps (>= 1).
+    pub publish_every: u64,
+    /// No command for this long (wall time) sets the command to 0; `None`
+    /// disables the watchdog.
+    pub watchdog: Option<Duration>,
+}
+
+/// The node's state machine around a [`SimCore`].
+pub struct Driver<S: SimCore> {
+    sim: S,
+    settings: DriverSettings,
+    snapshot: Snapshot,
+    stats: CommandStats,
+    last_command: Instant,
+    watchdog_armed: bool,
+    rejected_burst: BurstLog,
+    clamped_burst: BurstLog,
+    failure: Option<String>,
+    /// The speeds applied at the last boundary (for the recorder), in order.
+    applied_now: Vec<f64>,
+}
+
+impl<S: SimCore> Driver<S> {
+    pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
+        let mut snapshot = Snapshot::default();
+        sim.write_snapshot(&mut snapshot);
+        Driver {
+            sim,
+            settings,
+            snapshot,
+            stats: CommandStats::default(),
+            last_command: now,
+            watchdog_armed: true,
+            rejected_burst: BurstLog::default(),
+            clamped_burst: BurstLog::default(),
+            failure: None,
+            applied_now: Vec::new(),
+        }
+    }
+
+    /// The state after the last step.
+    pub fn snapshot(&self) -> &Snapshot {
+        &self.snapshot
+    }
+
+    pub fn stats(&self) -> CommandStats {
+        self.stats
+    }
+
+    pub fn sim(&self) -> &S {
+        &self.sim
+    }
+
+    /// The solver failure that froze the run, if any.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    /// Speeds handed to the core at the last boundary, in order (the
+    /// watchdog's zero included).
+    pub fn applied_commands(&self) -> &[f64] {
+        &self.applied_now
+    }
+
+    /// Applies the commands received since the last boundary, in arrival
+    /// order, then the watchdog. `log` gets the lines for /rosout.
+    pub fn apply_commands(
+        &mut self,
+        commands: &[f64],
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) {
+        self.applied_now.clear();
+        let max_speed = self.sim.max_speed();
+        let mut good_arrived = false;
+        for &speed in commands {
+            self.stats.received += 1;
+            if self.failure.is_some() {
+                continue;
+            }
+            if !speed.is_finite() {
+                self.stats.rejected += 1;
+                if self.rejected_burst.bad(now) {
+                    log(
+                        LogLevel::Warn,
+                        format!(
+                            "deploy_speed {speed} refused: not a finite number; the previous \
+                             command stays in force (logged once per burst)"
+                        ),
+                    );
+                }
+                // The core refuses it as well and counts it in the state.
+                let _ = self.sim.set_commanded_speed(speed);
+                continue;
+            }
+            let mut applied = speed;
+            if speed.abs() > max_speed {
+                applied = speed.clamp(-max_speed, max_speed);
+                self.stats.clamped += 1;
+                if self.clamped_burst.bad(now) {
+                    log(
+                        LogLevel::Warn,
+                        format!(
+                            "deploy_speed {speed} m/s is beyond deployment.max_speed \
+                             ({max_speed} m/s): clamped to {applied} m/s (logged once per burst)"
+                        ),
+                    );
+                }
+            } else {
+                good_arrived = true;
+            }
+            if let Err(e) = self.sim.set_commanded_speed(applied) {
+                log(LogLevel::Warn, format!("deploy_speed {applied} refused by the core: {e}"));
+                continue;
+            }
+            self.applied_now.push(applied);
+            self.last_command = now;
+            self.watchdog_armed = true;
+        }
+        for (burst, what) in [
+            (&mut self.rejected_burst, "non-finite commands refused"),
+            (&mut self.clamped_burst, "over-limit commands clamped"),
+        ] {
+            if let Some(more) = burst.end_if_over(now, good_arrived) {
+                log(LogLevel::Info, format!("burst over: {more} more {what}"));
+            }
+        }
+        self.check_watchdog(now, log);
+    }
+
+    fn check_watchdog(&mut self, now: Instant, log: &mut dyn FnMut(LogLevel, String)) {
+        let Some(timeout) = self.settings.watchdog else {
+            return;
+        };
+        if !self.watchdog_armed
+            || self.failure.is_some()
+            || now.duration_since(self.last_command) < timeout
+        {
+            return;
+        }
+        self.watchdog_armed = false;
+        if self.snapshot.commanded_speed == 0.0 {
+            return;
+        }
+        self.stats.watchdog_trips += 1;
+        log(
+            LogLevel::Warn,
+            format!(
+                "watchdog: no deploy_speed command for {:.3} s; commanded speed set to 0 \
+                 (the applied speed ramps down at deployment.max_acceleration)",
+                timeout.as_secs_f64()
+            ),
+        );
+        if self.sim.set_commanded_speed(0.0).is_ok() {
+            self.applied_now.push(0.0);
+        }
+    }
+
+    /// Takes one step (unless frozen by an earlier failure).
+    pub fn advance(&mut self, log: &mut dyn FnMut(LogLevel, String)) -> Advance {
+        if self.failure.is_some() {
+            return Advance::Frozen;
+        }
+        match self.sim.step() {
+            Ok(()) => {
+                self.sim.write_snapshot(&mut self.snapshot);
+                let publish = self.snapshot.step % self.settings.publish_every == 0;
+                Advance::Stepped { publish }
+            }
+            Err(e) => {
+                log(
+                    LogLevel::Error,
+                    format!(
+                        "solver failure at t = {:.6} s: {e}; deployment stopped at the last \
+                         good state, the node stays up (restart it to run again)",
+                        self.sim.time()
+                    ),
+                );
+                self.sim.write_snapshot(&mut self.snapshot);
+                self.failure = Some(e);
+                Advance::Frozen
+            }
+        }
+    }
+}
+
+/// Paces simulated time to wall time at a real-time factor.
+#[derive(Debug)]
+pub struct Pacer {
+    rtf: f64,
+    wall0: Instant,
+    sim0: f64,
+}
+
+impl Pacer {
+    /// If the node falls behind by more than this, it stops trying to catch
+    /// up (the achieved factor drops instead of a burst of fast steps).
+    const MAX_LAG: Duration = Duration::from_millis(250);
+
+    /// `rtf` = 0 runs as fast as possible.
+    pub fn new(rtf: f64, sim_time: f64, now: Instant) -> Pacer {
+        Pacer {
+            rtf,
+            wall0: now,
+            sim0: sim_time,
+        }
+    }
+
+    /// How long to wait before the step that ends at `sim_time`; None if
+    /// it is due. Re-anchors when too far behind.
+    pub fn wait_before(&mut self, sim_time: f64, now: Instant) -> Option<Duration> {
+        if self.rtf <= 0.0 {
+            return None;
+        }
+        let target = self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.rtf).max(0.0));
+        if target > now {
+            Some(target - now)
+        } else {
+            if now - target > Self::MAX_LAG {
+                self.wall0 = now;
+                self.sim0 = sim_time;
+            }
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A kinematic stand-in: length grows with the commanded speed.
+    struct Kinematic {
+        t: f64,
+        step: u64,
+        commanded: f64,
+        length: f64,
+        rejected: u64,
+        fail_at: Option<u64>,
+    }
+
+    impl SimCore for Kinematic {
+        fn set_commanded_speed(&mut self, speed: f64) -> Result<(), String> {
+            if !speed.is_finite() {
+                self.rejected += 1;
+                return Err("not finite".into());
+            }
+            self.commanded = speed;
+            Ok(())
+        }
+        fn step(&mut self) -> Result<(), String> {
+            if self.fail_at == Some(self.step + 1) {
+                return Err("no convergence".into());
+            }
+            self.t += 0.01;
+            self.step += 1;
+            self.length += 0.01 * self.commanded;
+            Ok(())
+        }
+        fn time(&self) -> f64 {
+            self.t
+        }
+        fn time_step(&self) -> f64 {
+            0.01
+        }
+        fn max_speed(&self) -> f64 {
+            0.1
+        }
+        fn write_snapshot(&self, snap: &mut Snapshot) {
+            snap.time = self.t;
+            snap.step = self.step;
+            snap.commanded_speed = self.commanded;
+            snap.deployed_length = self.length;
+            snap.rejected_commands = self.rejected;
+        }
+    }
+
+    fn kinematic() -> Kinematic {
+        Kinematic {
+            t: 0.0,
+            step: 0,
+            commanded: 0.05,
+            length: 1.0,
+            rejected: 0,
+            fail_at: None,
+        }
+    }
+
+    fn settings(watchdog: Option<f64>) -> DriverSettings {
+        DriverSettings {
+            publish_every: 2,
+            watchdog: watchdog.map(Duration::from_secs_f64),
+        }
+    }
+
+    #[test]
+    fn latest_command_of_a_flood_wins_and_bad_ones_are_counted_and_logged_once() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(None), t0);
+        let mut lines = Vec::new();
+        let mut log = |_l: LogLevel, s: String| lines.push(s);
+        let mut flood: Vec<f64> = (0..5000).map(|i| f64::from(i) * 1e-5).collect();
+        flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
+        d.apply_commands(&flood, t0, &mut log);
+        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: false });
+        let s = d.snapshot();
+        assert_eq!(s.commanded_speed, 0.02);
+        assert_eq!(s.rejected_commands, 3);
+        let st = d.stats();
+        assert_eq!((st.received, st.rejected, st.clamped), (5006, 3, 2));
+        // one line per kind at the start of a burst, one summary each at its end
+        assert_eq!(lines.len(), 4, "{lines:?}");
+    }
+
+    #[test]
+    fn over_limit_commands_are_clamped_to_max_speed() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(None), t0);
+        d.apply_commands(&[-7.0], t0, &mut |_, _| {});
+        d.advance(&mut |_, _| {});
+        assert_eq!(d.snapshot().commanded_speed, -0.1);
+    }
+
+    #[test]
+    fn watchdog_zeroes_the_command_once() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
+        let mut lines = Vec::new();
+        let mut log = |_l: LogLevel, s: String| lines.push(s);
+        d.apply_commands(&[], t0 + Duration::from_millis(400), &mut log);
+        d.advance(&mut log);
+        assert_eq!(d.snapshot().commanded_speed, 0.05);
+        for ms in [600, 700, 800] {
+            d.apply_commands(&[], t0 + Duration::from_millis(ms), &mut log);
+            d.advance(&mut log);
+        }
+        assert_eq!(d.snapshot().commanded_speed, 0.0);
+        assert_eq!(d.stats().watchdog_trips, 1);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        // a new command re-arms it
+        d.apply_commands(&[0.03], t0 + Duration::from_millis(900), &mut log);
+        d.apply_commands(&[], t0 + Duration::from_millis(1500), &mut log);
+        assert_eq!(d.stats().watchdog_trips, 2);
+    }
+
+    #[test]
+    fn solver_failure_freezes_the_state_and_keeps_going() {
+        let t0 = Instant::now();
+        let mut sim = kinematic();
+        sim.fail_at = Some(3);
+        let mut d = Driver::new(sim, settings(None), t0);
+        let mut errors = 0;
+        let mut log = |l: LogLevel, _s: String| errors += usize::from(l == LogLevel::Error);
+        assert!(matches!(d.advance(&mut log), Advance::Stepped { .. }));
+        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
+        assert_eq!(d.advance(&mut log), Advance::Frozen);
+        assert_eq!(d.advance(&mut log), Advance::Frozen);
+        assert_eq!(d.snapshot().step, 2);
+        assert!(d.failure().is_some());
+        d.apply_commands(&[0.01], t0, &mut log);
+        assert_eq!(d.stats().received, 1);
+        assert_eq!(errors, 1);
+    }
+
+    #[test]
+    fn pacer_waits_for_wall_time_and_reanchors_when_late() {
+        let t0 = Instant::now();
+        let mut p = Pacer::new(2.0, 0.0, t0);
+        let w = p.wait_before(1.0, t0).unwrap();
+        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
+        assert_eq!(p.wait_before(1.0, t0 + Duration::from_secs(5)), None);
+        // re-anchored at 5 s: the next sim second is due half a second later
+        let w = p.wait_before(2.0, t0 + Duration::from_secs(5)).unwrap();
+        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
+        let mut fast = Pacer::new(0.0, 0.0, t0);
+        assert_eq!(fast.wait_before(100.0, t0), None);
+    }
+}

@@ -1,0 +1,328 @@
+//! The ROS 2 node (cargo feature `ros2`): a transport shell around the core.
+//!
+//! It turns `std_msgs/Float64` messages on `boom/deploy_speed` into
+//! [`crate::core::Simulation::set_commanded_speed`] calls at step boundaries,
+//! steps the solver in simulated time paced to a real-time factor, and turns
+//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state` and
+//! `/tf` messages stamped with simulated time. No physics lives here.
+//!
+//! * [`args`]: `--ros-args` parsing; [`settings`]: flags, `-p` and the
+//!   environment resolved into [`NodeSettings`];
+//! * [`driver`]: commands, watchdog, stepping, pacing (no DDS);
+//! * [`convert`]: snapshots to messages (no DDS);
+//! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services.
+
+pub mod args;
+pub mod convert;
+pub mod dds;
+pub mod driver;
+pub mod settings;
+pub mod recorder;
+mod status;
+pub mod wire_tmp;
+
+use std::{
+    sync::{
+        atomic::{AtomicBool, Ordering},
+        Arc,
+    },
+    time::{Duration, Instant},
+};
+
+use ros2_client::ParameterValue;
+
+pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
+pub use dds::{DdsError, TopicNames, TOPIC_QOS};
+pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
+pub use settings::{NodeRequest, NodeSettings, SettingsError};
+
+use dds::{DdsSettings, Outgoing, RosIo};
+use status::StatusLine;
+use wire_tmp as wire;
+
+/// Where a run's messages are recorded (the MCAP recorder behind it).
+pub trait RunRecorder {
+    /// A command as received, with the simulated time of the step boundary
+    /// at which it was applied.
+    fn command(&mut self, topic: &str, msg: &wire::Float64, applied_at: f64) -> Result<(), String>;
+    /// Everything published at one tick, at its simulated time.
+    fn tick(&mut self, topics: &TopicNames, out: &Outgoing, time: f64) -> Result<(), String>;
+    /// Makes everything so far recoverable (closes the open chunk).
+    fn flush(&mut self) -> Result<(), String>;
+    /// Writes the index and footer.
+    fn finish(self: Box<Self>) -> Result<(), String>;
+}
+
+/// Why a node run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    #[error(transparent)]
+    Dds(#[from] DdsError),
+    #[error("cannot install the {0} handler: {1}")]
+    Signal(&'static str, std::io::Error),
+    #[error("recording to {path}: {reason}")]
+    Record { path: String, reason: String },
+}
+
+/// How a run ended.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub final_time: f64,
+    pub steps: u64,
+    pub stats: CommandStats,
+    pub dropped_samples: u64,
+    pub solver_failure: Option<String>,
+    pub interrupted: bool,
+}
+
+/// SIGINT/SIGTERM set the returned flag; a second one ends the process at
+/// once (in case the clean shutdown hangs).
+pub fn install_stop_signals() -> Result<Arc<AtomicBool>, NodeError> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicBool::new(false));
+    for (sig, name) in [(SIGINT, "SIGINT"), (SIGTERM, "SIGTERM")] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .map_err(|e| NodeError::Signal(name, e))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| NodeError::Signal(name, e))?;
+    }
+    Ok(stop)
+}
+
+/// The node's declared parameters (read-only; see [`dds`]).
+fn declared_parameters(
+    s: &NodeSettings,
+    time_step: f64,
+    extra: &[(String, ParameterValue)],
+) -> Vec<(String, ParameterValue)> {
+    let mut p = vec![
+        ("config".to_owned(), ParameterValue::String(s.config_source.clone())),
+        ("publish_rate".to_owned(), ParameterValue::Double(s.publish_rate)),
+        ("real_time_factor".to_owned(), ParameterValue::Double(s.real_time_factor)),
+        (
+            "watchdog_timeout".to_owned(),
+            ParameterValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64())),
+        ),
+        (
+            "record".to_owned(),
+            ParameterValue::String(
+                s.record
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+            ),
+        ),
+        ("stop_time".to_owned(), ParameterValue::Double(s.stop_time.unwrap_or(0.0))),
+        ("time_step".to_owned(), ParameterValue::Double(time_step)),
+    ];
+    p.extend(extra.iter().cloned());
+    p
+}
+
+fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
+    let s = d.snapshot();
+    let stats = d.stats();
+    Outgoing {
+        clock: convert::clock(s),
+        tip_pose: convert::tip_pose(s),
+        shape: convert::shape(s),
+        state: convert::state(s, &stats),
+        tf: convert::tf(s),
+    }
+}
+
+/// Runs the node until SIGINT/SIGTERM (`stop`) or `settings.stop_time`.
+/// `extra_parameters` are declared too (e.g. the boom's limits, read-only).
+pub fn run<S: SimCore>(
+    sim: S,
+    settings: &NodeSettings,
+    extra_parameters: &[(String, ParameterValue)],
+    mut recorder: Option<Box<dyn RunRecorder>>,
+    stop: &AtomicBool,
+) -> Result<RunSummary, NodeError> {
+    let time_step = sim.time_step();
+    let dds_settings = DdsSettings {
+        namespace: settings.namespace.clone(),
+        node_name: settings.node_name.clone(),
+        domain_id: settings.domain_id,
+        localhost_only: settings.localhost_only,
+        topics: settings.topics.clone(),
+        parameters: declared_parameters(settings, time_step, extra_parameters),
+        log_level: settings.log_level,
+    };
+    let mut io = RosIo::open(&dds_settings)?;
+    let record_path = settings
+        .record
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+
+    let start = Instant::now();
+    let mut driver = Driver::new(
+        sim,
+        DriverSettings {
+            publish_every: settings.publish_every(time_step),
+            watchdog: settings.watchdog,
+        },
+        start,
+    );
+    let mut pacer = Pacer::new(settings.real_time_factor, driver.sim().time(), start);
+    let mut status = StatusLine::new(start, driver.snapshot().time);
+    let mut record_error: Option<String> = None;
+    let mut last_flush = start;
+
+    io.log(
+        LogLevel::Info,
+        &format!(
+            "boomsim node {}{} up on ROS domain {}{}: h = {} s, publishing every {} steps, \
+             real-time factor {}, watchdog {}",
+            settings.namespace.trim_end_matches('/'),
+            format_args!("/{}", settings.node_name),
+            settings.domain_id,
+            if settings.localhost_only { " (localhost only)" } else { "" },
+            time_step,
+            settings.publish_every(time_step),
+            settings.real_time_factor,
+            settings
+                .watchdog
+                .map_or("off".to_owned(), |d| format!("{} s", d.as_secs_f64())),
+        ),
+    );
+
+    let first = tick_messages(&driver);
+    io.publish(&first);
+    if let Some(r) = recorder.as_mut() {
+        if let Err(e) = r.tick(&settings.topics, &first, driver.snapshot().time) {
+            record_error.get_or_insert(e);
+        }
+    }
+
+    let mut commands: Vec<f64> = Vec::new();
+    let publish_every = settings.publish_every(time_step);
+    let mut last_frozen_publish = start;
+    let interrupted = loop {
+        if stop.load(Ordering::SeqCst) {
+            break true;
+        }
+        if settings
+            .stop_time
+            .is_some_and(|t| driver.snapshot().time >= t - 0.5 * time_step)
+        {
+            break false;
+        }
+        // Wait (in slices, to stay responsive) until the next step is due.
+        let next_time = driver.snapshot().time + time_step;
+        while let Some(wait) = pacer.wait_before(next_time, Instant::now()) {
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            std::thread::sleep(wait.min(Duration::from_millis(20)));
+            io.serve_cyclone_parameters();
+        }
+        let now = Instant::now();
+
+        commands.clear();
+        io.drain_commands(&mut commands);
+        if let Some(r) = recorder.as_mut() {
+            let t = driver.snapshot().time;
+            for &c in &commands {
+                let msg = wire::Float64 { data: c };
+                if let Err(e) = r.command(&settings.topics.deploy_speed, &msg, t) {
+                    record_error.get_or_insert(e);
+                }
+            }
+        }
+        let advance = {
+            let io = &io;
+            let status = &mut status;
+            let mut log = |level: LogLevel, msg: String| {
+                io.log(level, &msg);
+                status.print(&format!("[{level:?}] {msg}"));
+            };
+            driver.apply_commands(&commands, now, &mut log);
+            driver.advance(&mut log)
+        };
+        let publish_now = match advance {
+            Advance::Stepped { publish } => publish,
+            // Frozen after a solver failure: keep the state visible, once a
+            // second, without advancing /clock or /tf.
+            Advance::Frozen => {
+                std::thread::sleep(Duration::from_millis(20));
+                if now.duration_since(last_frozen_publish) >= Duration::from_secs(1) {
+                    last_frozen_publish = now;
+                    io.publish_state_only(&tick_messages(&driver).state);
+                }
+                false
+            }
+        };
+        if publish_now {
+            let out = tick_messages(&driver);
+            io.publish(&out);
+            if let Some(r) = recorder.as_mut() {
+                if let Err(e) = r.tick(&settings.topics, &out, driver.snapshot().time) {
+                    record_error.get_or_insert(e);
+                }
+            }
+        }
+        io.serve_cyclone_parameters();
+        if let Some(e) = io.take_write_error() {
+            io.log(LogLevel::Warn, &format!("a sample was not published: {e}"));
+        }
+        if now.duration_since(last_flush) >= Duration::from_millis(500) {
+            last_flush = now;
+            if let Some(r) = recorder.as_mut() {
+                if let Err(e) = r.flush() {
+                    record_error.get_or_insert(e);
+                }
+            }
+        }
+        if let Some(e) = &record_error {
+            // The recorder poisons itself after a failure; say so once and
+            // stop recording, the node goes on.
+            let msg = format!("recording to {record_path} stopped: {e}");
+            io.log(LogLevel::Error, &msg);
+            status.print(&msg);
+            recorder = None;
+            record_error = None;
+        }
+        let note = match driver.failure() {
+            Some(_) => "  [SOLVER STOPPED]",
+            None => "",
+        };
+        status.update(now, driver.snapshot(), note);
+    };
+
+    status.finish();
+    let mut finish_error = None;
+    if let Some(r) = recorder.take() {
+        if let Err(e) = r.finish() {
+            finish_error = Some(e);
+        }
+    }
+    io.log(
+        LogLevel::Info,
+        &format!(
+            "boomsim node stopping at t = {:.6} s ({})",
+            driver.snapshot().time,
+            if interrupted { "signal" } else { "stop_time reached" }
+        ),
+    );
+    let dropped = io.dropped();
+    io.shutdown();
+    let summary = RunSummary {
+        final_time: driver.snapshot().time,
+        steps: driver.snapshot().step,
+        stats: driver.stats(),
+        dropped_samples: dropped,
+        solver_failure: driver.failure().map(str::to_owned),
+        interrupted,
+    };
+    match finish_error {
+        Some(reason) => Err(NodeError::Record {
+            path: record_path,
+            reason,
+        }),
+        None => Ok(summary),
+    }
+}

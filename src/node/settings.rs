@@ -1,0 +1,323 @@
+//! Resolving the node's settings from its flags, `--ros-args` and the
+//! environment (`ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE`), before anything touches the network.
+
+use std::{path::PathBuf, time::Duration};
+
+use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
+use super::dds::TopicNames;
+
+/// What the command line asked for (flags of `boomsim node`; `None` = not
+/// given, so a `-p` value or the default applies).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NodeRequest {
+    /// The configuration file, as given (`None`: the embedded default).
+    pub config_source: String,
+    pub record: Option<PathBuf>,
+    pub publish_rate: Option<f64>,
+    pub real_time_factor: Option<f64>,
+    pub watchdog_timeout: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub localhost_only: bool,
+    /// Everything after the subcommand's flags (`--ros-args ...`).
+    pub ros_args: Vec<String>,
+}
+
+/// Every setting of a node run, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSettings {
+    pub namespace: String,
+    pub node_name: String,
+    pub domain_id: u16,
+    pub localhost_only: bool,
+    pub topics: TopicNames,
+    /// Publication rate in simulated time [Hz].
+    pub publish_rate: f64,
+    /// Simulated seconds per wall second; 0 = as fast as possible.
+    pub real_time_factor: f64,
+    /// Wall time without a command before the speed is zeroed; None = off.
+    pub watchdog: Option<Duration>,
+    pub record: Option<PathBuf>,
+    /// Simulated time at which the node stops by itself; None = never.
+    pub stop_time: Option<f64>,
+    pub config_source: String,
+    pub log_level: LogLevel,
+}
+
+/// A setting that is refused; the message names where it came from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    #[error(transparent)]
+    RosArgs(#[from] RosArgsError),
+    #[error("{source_name} = {value} is not accepted: {accepted}")]
+    Bad {
+        /// e.g. `-p publish_rate`, `--real-time-factor`, `ROS_DOMAIN_ID`.
+        source_name: String,
+        value: String,
+        accepted: String,
+    },
+    #[error("`-p {0}:=...`: no such parameter; the node declares {known}", known = PARAMS.join(", "))]
+    UnknownParam(String),
+}
+
+/// The parameters `-p` may set (the read-only mirrors of the boom's
+/// configuration are not settable this way: use `--set`).
+pub const PARAMS: &[&str] = &[
+    "publish_rate",
+    "real_time_factor",
+    "watchdog_timeout",
+    "record",
+    "stop_time",
+    "use_sim_time",
+];
+
+pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
+pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
+pub const DEFAULT_NODE_NAME: &str = "boom";
+
+fn number(
+    flag: Option<f64>,
+    flag_name: &str,
+    ros: &RosArgs,
+    param: &str,
+    default: f64,
+    ok: impl Fn(f64) -> bool,
+    accepted: &str,
+) -> Result<f64, SettingsError> {
+    let (value, source_name) = match (ros.param(param), flag) {
+        (Some(p), _) => {
+            let v = p.as_f64().ok_or_else(|| SettingsError::Bad {
+                source_name: format!("-p {param}"),
+                value: p.to_string(),
+                accepted: format!("a number ({accepted}), not a {}", p.type_name()),
+            })?;
+            (v, format!("-p {param}"))
+        }
+        (None, Some(v)) => (v, flag_name.to_owned()),
+        (None, None) => (default, "default".to_owned()),
+    };
+    if !(value.is_finite() && ok(value)) {
+        return Err(SettingsError::Bad {
+            source_name,
+            value: value.to_string(),
+            accepted: accepted.to_owned(),
+        });
+    }
+    Ok(value)
+}
+
+impl NodeSettings {
+    /// `env` reads an environment variable (injected for tests).
+    pub fn resolve(
+        req: &NodeRequest,
+        env: &dyn Fn(&str) -> Option<String>,
+    ) -> Result<NodeSettings, SettingsError> {
+        let ros = RosArgs::parse(&req.ros_args)?;
+        for (name, value) in &ros.params {
+            if !PARAMS.contains(&name.as_str()) {
+                return Err(SettingsError::UnknownParam(name.clone()));
+            }
+            if name == "use_sim_time" && *value != ParamValue::Bool(false) {
+                return Err(SettingsError::Bad {
+                    source_name: "-p use_sim_time".into(),
+                    value: value.to_string(),
+                    accepted: "false: the node is the clock (it publishes /clock)".into(),
+                });
+            }
+        }
+        let publish_rate = number(
+            req.publish_rate,
+            "--publish-rate",
+            &ros,
+            "publish_rate",
+            DEFAULT_PUBLISH_RATE,
+            |v| v > 0.0,
+            "a rate > 0 in Hz of simulated time",
+        )?;
+        let real_time_factor = number(
+            req.real_time_factor,
+            "--real-time-factor",
+            &ros,
+            "real_time_factor",
+            1.0,
+            |v| v >= 0.0,
+            "a factor >= 0 (0 = as fast as possible)",
+        )?;
+        let watchdog = number(
+            req.watchdog_timeout,
+            "--watchdog-timeout",
+            &ros,
+            "watchdog_timeout",
+            DEFAULT_WATCHDOG_TIMEOUT,
+            |v| v >= 0.0,
+            "a wall time >= 0 in seconds (0 = no watchdog)",
+        )?;
+        let stop_time = number(
+            req.stop_time,
+            "--stop-time",
+            &ros,
+            "stop_time",
+            0.0,
+            |v| v >= 0.0,
+            "a simulated time >= 0 in seconds (0 = run until stopped)",
+        )?;
+        let record = match ros.param("record") {
+            Some(ParamValue::String(s)) if s.is_empty() => None,
+            Some(ParamValue::String(s)) => Some(PathBuf::from(s)),
+            Some(other) => {
+                return Err(SettingsError::Bad {
+                    source_name: "-p record".into(),
+                    value: other.to_string(),
+                    accepted: "a file path (a string)".into(),
+                })
+            }
+            None => req.record.clone(),
+        };
+
+        let domain_id = match env("ROS_DOMAIN_ID").as_deref().map(str::trim) {
+            None | Some("") => 0,
+            Some(v) => match v.parse::<u16>() {
+                Ok(d) if d <= 232 => d,
+                _ => {
+                    return Err(SettingsError::Bad {
+                        source_name: "ROS_DOMAIN_ID".into(),
+                        value: v.to_owned(),
+                        accepted: "an integer from 0 to 232".into(),
+                    })
+                }
+            },
+        };
+        let mut localhost_only = req.localhost_only;
+        match env("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
+            None | Some("") | Some("0") => {}
+            Some("1") => localhost_only = true,
+            Some(v) => {
+                return Err(SettingsError::Bad {
+                    source_name: "ROS_LOCALHOST_ONLY".into(),
+                    value: v.to_owned(),
+                    accepted: "0 or 1".into(),
+                })
+            }
+        }
+        match env("ROS_AUTOMATIC_DISCOVERY_RANGE").as_deref().map(str::trim) {
+            None | Some("") | Some("SUBNET") | Some("SYSTEM_DEFAULT") => {}
+            // OFF (no discovery at all) cannot be had from RustDDS; the
+            // closest it offers is loopback only.
+            Some("LOCALHOST") | Some("OFF") => localhost_only = true,
+            Some(v) => {
+                return Err(SettingsError::Bad {
+                    source_name: "ROS_AUTOMATIC_DISCOVERY_RANGE".into(),
+                    value: v.to_owned(),
+                    accepted: "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT".into(),
+                })
+            }
+        }
+
+        let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
+        let node_name = ros
+            .node_name
+            .clone()
+            .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
+        let topic = |n: &str| ros.resolve_topic(n, &namespace, &node_name);
+        let topics = TopicNames {
+            deploy_speed: topic("boom/deploy_speed"),
+            tip_pose: topic("boom/tip_pose"),
+            shape: topic("boom/shape"),
+            state: topic("boom/state"),
+            clock: topic("/clock"),
+            tf: topic("/tf"),
+        };
+        Ok(NodeSettings {
+            namespace,
+            node_name,
+            domain_id,
+            localhost_only,
+            topics,
+            publish_rate,
+            real_time_factor,
+            watchdog: (watchdog > 0.0).then(|| Duration::from_secs_f64(watchdog)),
+            record,
+            stop_time: (stop_time > 0.0).then_some(stop_time),
+            config_source: req.config_source.clone(),
+            log_level: ros.log_level.unwrap_or_default(),
+        })
+    }
+
+    /// Publish after every this many steps of `time_step`: the rate is
+    /// rounded to a whole number of steps (at least one).
+    pub fn publish_every(&self, time_step: f64) -> u64 {
+        ((1.0 / (self.publish_rate * time_step)).round() as u64).max(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_env(_: &str) -> Option<String> {
+        None
+    }
+
+    fn req(args: &[&str]) -> NodeRequest {
+        NodeRequest {
+            ros_args: args.iter().map(|s| s.to_string()).collect(),
+            ..NodeRequest::default()
+        }
+    }
+
+    #[test]
+    fn defaults_and_namespace_remapping() {
+        let s = NodeSettings::resolve(&req(&[]), &no_env).unwrap();
+        assert_eq!(s.node_name, "boom");
+        assert_eq!(s.topics.deploy_speed, "/boom/deploy_speed");
+        assert_eq!(s.real_time_factor, 1.0);
+        assert_eq!(s.watchdog, Some(Duration::from_secs(2)));
+        let s = NodeSettings::resolve(
+            &req(&["--ros-args", "-r", "__ns:=/sat1", "-r", "__node:=boom2"]),
+            &no_env,
+        )
+        .unwrap();
+        assert_eq!((s.namespace.as_str(), s.node_name.as_str()), ("/sat1", "boom2"));
+        assert_eq!(s.topics.tip_pose, "/sat1/boom/tip_pose");
+        assert_eq!(s.topics.clock, "/clock");
+    }
+
+    #[test]
+    fn ros_param_beats_flag_and_bad_values_name_their_source() {
+        let mut r = req(&["--ros-args", "-p", "real_time_factor:=0"]);
+        r.real_time_factor = Some(2.0);
+        assert_eq!(NodeSettings::resolve(&r, &no_env).unwrap().real_time_factor, 0.0);
+        let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "publish_rate:=-1"]), &no_env)
+            .unwrap_err();
+        assert!(e.to_string().starts_with("-p publish_rate = -1"), "{e}");
+        let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "publish_rate:=fast"]), &no_env)
+            .unwrap_err();
+        assert!(e.to_string().contains("not a string"), "{e}");
+        let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "colour:=red"]), &no_env)
+            .unwrap_err();
+        assert!(e.to_string().contains("`-p colour:=...`"), "{e}");
+    }
+
+    #[test]
+    fn environment_sets_domain_and_localhost_only() {
+        let env = |k: &str| match k {
+            "ROS_DOMAIN_ID" => Some("42".to_owned()),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE" => Some("LOCALHOST".to_owned()),
+            _ => None,
+        };
+        let s = NodeSettings::resolve(&req(&[]), &env).unwrap();
+        assert_eq!((s.domain_id, s.localhost_only), (42, true));
+        let env = |k: &str| (k == "ROS_LOCALHOST_ONLY").then(|| "1".to_owned());
+        assert!(NodeSettings::resolve(&req(&[]), &env).unwrap().localhost_only);
+        let env = |k: &str| (k == "ROS_DOMAIN_ID").then(|| "300".to_owned());
+        let e = NodeSettings::resolve(&req(&[]), &env).unwrap_err();
+        assert!(e.to_string().starts_with("ROS_DOMAIN_ID = 300"), "{e}");
+    }
+
+    #[test]
+    fn publish_grid_rounds_to_whole_steps() {
+        let s = NodeSettings::resolve(&req(&[]), &no_env).unwrap();
+        assert_eq!(s.publish_every(1e-3), 20);
+        assert_eq!(s.publish_every(0.1), 1);
+    }
+}

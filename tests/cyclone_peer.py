@@ -1,0 +1,302 @@
+#!/usr/bin/env python3
+"""A Cyclone DDS peer for the boomsim node, as rmw_cyclonedds would see it.
+
+It uses the exact ROS 2 DDS names (topic `rt/boom/deploy_speed`, type
+`std_msgs::msg::dds_::Float64_`, ...) and the rmw_cyclonedds service layout
+(a 16-byte request header in front of the body) for the parameter services,
+so it checks interoperability with an independent DDS implementation.
+It commands a deployment, then asserts on what the node publishes.
+Exit status 0 on success; an assertion message and status 1 otherwise.
+
+Run it only inside a loopback-only network namespace (tests/cyclone_peer.sh
+does that) with CYCLONEDDS_URI restricting Cyclone to `lo`.
+"""
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.util import duration
+
+
+# --- ROS 2 message types, fields in .msg order ------------------------------
+
+@dataclass
+class Float64_(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
+    data: float64
+
+
+@dataclass
+class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Header_(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time_
+    frame_id: str
+
+
+@dataclass
+class Point_(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Quaternion_(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64
+    y: float64
+    z: float64
+    w: float64
+
+
+@dataclass
+class Pose_(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point_
+    orientation: Quaternion_
+
+
+@dataclass
+class PoseStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header_
+    pose: Pose_
+
+
+@dataclass
+class Path_(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    header: Header_
+    poses: sequence[PoseStamped_]
+
+
+@dataclass
+class Clock_(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time_
+
+
+@dataclass
+class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
+    header: Header_
+    step: uint64
+    deployed_length: float64
+    applied_speed: float64
+    commanded_speed: float64
+    phase: uint8
+    tip_x: float64
+    tip_y: float64
+    tip_theta: float64
+    rejected_commands: uint64
+
+
+# rcl_interfaces, with the rmw_cyclonedds request/reply header in front.
+
+@dataclass
+class ParameterValue_(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterValue_"):
+    type: uint8
+    bool_value: bool
+    integer_value: int64
+    double_value: float64
+    string_value: str
+    byte_array_value: sequence[uint8]
+    bool_array_value: sequence[bool]
+    integer_array_value: sequence[int64]
+    double_array_value: sequence[float64]
+    string_array_value: sequence[str]
+
+
+@dataclass
+class GetParametersRequest_(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Request_"):
+    guid: uint64
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class GetParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Response_"):
+    guid: uint64
+    seq: int64
+    values: sequence[ParameterValue_]
+
+
+# --- helpers -----------------------------------------------------------------
+
+def fail(msg):
+    print(f"cyclone_peer: FAIL: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def check(cond, msg):
+    if not cond:
+        fail(msg)
+
+
+def stamp_s(t):
+    return t.sec + 1e-9 * t.nanosec
+
+
+class Inbox:
+    """Keeps every valid sample of a reader."""
+
+    def __init__(self, reader, cls):
+        self.reader = reader
+        self.cls = cls
+        self.samples = []
+
+    def poll(self):
+        for s in self.reader.take(N=1000):
+            # After a remote writer leaves, take() can return an invalid
+            # sample (no data): skip anything that is not the type.
+            if isinstance(s, self.cls):
+                self.samples.append(s)
+        return self.samples
+
+
+def wait_until(what, timeout, cond, inboxes):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        for i in inboxes:
+            i.poll()
+        if cond():
+            return
+        time.sleep(0.02)
+    fail(f"timed out after {timeout} s waiting for {what}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--domain", type=int, default=0)
+    ap.add_argument("--namespace", default="")
+    ap.add_argument("--node", default="boom")
+    ap.add_argument("--max-speed", type=float, required=True)
+    ap.add_argument("--elements", type=int, required=True)
+    args = ap.parse_args()
+    ns = args.namespace.rstrip("/")
+
+    qos = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(10),
+    )
+    deep = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(2000),
+    )
+    dp = DomainParticipant(args.domain)
+
+    def reader(name, cls):
+        return Inbox(DataReader(dp, Topic(dp, name, cls, qos=qos), qos=deep), cls)
+
+    cmd = DataWriter(dp, Topic(dp, f"rt{ns}/boom/deploy_speed", Float64_, qos=qos), qos=qos)
+    states = reader(f"rt{ns}/boom/state", BoomState_)
+    poses = reader(f"rt{ns}/boom/tip_pose", PoseStamped_)
+    shapes = reader(f"rt{ns}/boom/shape", Path_)
+    clocks = reader("rt/clock", Clock_)
+    inboxes = [states, poses, shapes, clocks]
+
+    wait_until("the first /boom/state", 30, lambda: len(states.samples) > 0, inboxes)
+    wait_until("the node to match the command writer", 10,
+               lambda: cmd.get_matched_subscriptions() != [], [])
+    print(f"cyclone_peer: node discovered; first state at t = {stamp_s(states.samples[-1].header.stamp):.3f} s")
+
+    # 1. Deploy at a speed within the limit: the node must take it.
+    v = 0.5 * args.max_speed
+    l0 = states.samples[-1].deployed_length
+    t_end = time.monotonic() + 2.0
+    while time.monotonic() < t_end:
+        cmd.write(Float64_(data=v))
+        for i in inboxes:
+            i.poll()
+        time.sleep(0.1)
+    wait_until(f"commanded_speed == {v}", 10,
+               lambda: states.samples[-1].commanded_speed == v, inboxes)
+    last = states.samples[-1]
+    check(last.deployed_length > l0, f"deployed length did not grow: {l0} -> {last.deployed_length}")
+    check(abs(last.applied_speed) <= args.max_speed * (1 + 1e-12),
+          f"applied speed {last.applied_speed} beyond max_speed {args.max_speed}")
+    print(f"cyclone_peer: deploying, L = {last.deployed_length:.6f} m, v = {last.applied_speed:.6f} m/s")
+
+    # 2. A NaN is refused and counted; the previous command stays.
+    before = states.samples[-1].rejected_commands
+    cmd.write(Float64_(data=math.nan))
+    wait_until("rejected_commands to count the NaN", 10,
+               lambda: states.samples[-1].rejected_commands == before + 1, inboxes)
+    check(states.samples[-1].commanded_speed == v, "a NaN command replaced the previous one")
+
+    # 3. Over the limit: clamped to max_speed.
+    cmd.write(Float64_(data=10.0 * args.max_speed))
+    wait_until("the over-limit command to be clamped", 10,
+               lambda: states.samples[-1].commanded_speed == args.max_speed, inboxes)
+    cmd.write(Float64_(data=0.0))
+    wait_until("the hold command", 10,
+               lambda: states.samples[-1].commanded_speed == 0.0, inboxes)
+
+    # 4. Stamps, clock and the other topics agree.
+    for i in inboxes:
+        i.poll()
+    ts = [stamp_s(c.clock) for c in clocks.samples]
+    check(len(ts) > 10, f"only {len(ts)} /clock messages")
+    check(all(b > a for a, b in zip(ts, ts[1:])), "/clock is not strictly increasing")
+    by_stamp = {(s.header.stamp.sec, s.header.stamp.nanosec): s for s in states.samples}
+    matched = 0
+    for p in poses.samples:
+        check(p.header.frame_id == "boom_base", f"tip_pose frame_id is {p.header.frame_id!r}")
+        s = by_stamp.get((p.header.stamp.sec, p.header.stamp.nanosec))
+        if s is None:
+            continue
+        matched += 1
+        check(p.pose.position.x == s.tip_x and p.pose.position.y == s.tip_y,
+              "tip_pose and state disagree on the tip position at the same stamp")
+        q = p.pose.orientation
+        check(abs(2 * math.atan2(q.z, q.w) - s.tip_theta) < 1e-9, "tip_pose orientation != state tip_theta")
+    check(matched > 10, f"only {matched} tip poses matched a state by stamp")
+    shape = shapes.samples[-1]
+    check(len(shape.poses) == args.elements + 1,
+          f"shape has {len(shape.poses)} poses, expected elements + 1 = {args.elements + 1}")
+    print(f"cyclone_peer: {len(clocks.samples)} clocks, {len(states.samples)} states, "
+          f"{matched} tip poses matched, shape of {len(shape.poses)} nodes")
+
+    # 5. Parameters through the rmw_cyclonedds service layout.
+    svc = f"{ns}/{args.node}/get_parameters"
+    rq = DataWriter(dp, Topic(dp, f"rq{svc}Request", GetParametersRequest_, qos=qos), qos=qos)
+    rr = DataReader(dp, Topic(dp, f"rr{svc}Reply", GetParametersResponse_, qos=qos), qos=deep)
+    t0 = time.monotonic()
+    while not rq.get_matched_subscriptions() or not rr.get_matched_publications():
+        check(time.monotonic() - t0 < 10, "the Cyclone-layout parameter service was not discovered")
+        time.sleep(0.05)
+    guid, seq = 0x1122334455667788, 7
+    names = ["real_time_factor", "publish_rate", "deployment.max_speed"]
+    reply = None
+    t0 = time.monotonic()
+    next_send = 0.0
+    while reply is None and time.monotonic() - t0 < 10:
+        if time.monotonic() >= next_send:
+            rq.write(GetParametersRequest_(guid=guid, seq=seq, names=names))
+            next_send = time.monotonic() + 1.0
+        for r in rr.take(N=10):
+            if isinstance(r, GetParametersResponse_) and r.guid == guid and r.seq == seq:
+                reply = r
+        time.sleep(0.05)
+    check(reply is not None, "no reply to a get_parameters request in the rmw_cyclonedds layout")
+    got = {n: v for n, v in zip(names, reply.values)}
+    check(got["deployment.max_speed"].type == 3 and got["deployment.max_speed"].double_value == args.max_speed,
+          f"deployment.max_speed parameter is {got['deployment.max_speed']}")
+    check(got["real_time_factor"].type == 3, f"real_time_factor parameter is {got['real_time_factor']}")
+    print("cyclone_peer: get_parameters answered: "
+          + ", ".join(f"{n} = {v.double_value}" for n, v in got.items()))
+    print("cyclone_peer: OK")
+
+
+if __name__ == "__main__":
+    main()

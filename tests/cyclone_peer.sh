@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Interoperability test of the boomsim node with an independent DDS
+# implementation (Eclipse Cyclone DDS, through its Python binding).
+#
+#   tests/cyclone_peer.sh [BOOMSIM_BINARY]
+#
+# Creates (once) a virtual environment with cyclonedds==11.0.1, then, inside
+# ONE private network namespace that has only `lo` (unshare --net
+# --map-root-user; multicast on lo, 224.0.0.0/4 routed to it), starts the
+# node and tests/cyclone_peer.py, which commands a deployment and asserts on
+# what it receives. No DDS packet can leave the machine. Exits non-zero on
+# any failure, including when the namespace cannot be made.
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(dirname "$here")"
+target="${CARGO_TARGET_DIR:-$root/target}"
+bin="${1:-$target/debug/boomsim}"
+venv="${BOOMSIM_VENV:-$target/cyclone-venv}"
+domain=23
+max_speed=0.2
+elements=6
+
+if [ -z "${BOOMSIM_NETNS:-}" ]; then
+    # Outside the namespace: prepare, then re-run this script inside one.
+    if ! "$venv/bin/python" -c 'import cyclonedds' 2>/dev/null; then
+        python3 -m venv "$venv"
+        "$venv/bin/pip" install -q cyclonedds==11.0.1
+    fi
+    if [ ! -x "$bin" ]; then
+        (cd "$root" && cargo build --bin boomsim)
+    fi
+    if ! unshare --net --map-root-user true 2>/dev/null; then
+        echo "cyclone_peer.sh: FAIL: cannot create a private network namespace" \
+             "(unshare --net --map-root-user); refusing to run DDS outside one" >&2
+        exit 2
+    fi
+    exec unshare --net --map-root-user env BOOMSIM_NETNS=1 BOOMSIM_VENV="$venv" \
+        bash -c 'ip link set lo up && ip link set lo multicast on &&
+                 ip route add 224.0.0.0/4 dev lo && exec bash "$0" "$@"' \
+        "${BASH_SOURCE[0]}" "$bin"
+fi
+
+# Inside the namespace: make sure it really is loopback-only.
+ifaces="$(ls /sys/class/net)"
+if [ "$ifaces" != "lo" ]; then
+    echo "cyclone_peer.sh: FAIL: BOOMSIM_NETNS set but interfaces are: $ifaces" >&2
+    exit 2
+fi
+
+log="$(mktemp -d)"
+export ROS_DOMAIN_ID=$domain ROS_LOCALHOST_ONLY=1
+"$bin" node --real-time-factor 1 --watchdog-timeout 0 --publish-rate 20 \
+    --set "deployment.max_speed=$max_speed" --set "solver.elements=$elements" \
+    2> "$log/node.err" &
+node_pid=$!
+cleanup() { kill -KILL "$node_pid" 2>/dev/null || true; }
+trap cleanup EXIT
+
+export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>'
+status=0
+"$venv/bin/python" "$here/cyclone_peer.py" --domain $domain \
+    --max-speed $max_speed --elements $elements || status=$?
+
+kill -TERM "$node_pid" 2>/dev/null || true
+node_status=0
+wait "$node_pid" || node_status=$?
+trap - EXIT
+if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
+    echo "cyclone_peer.sh: node stderr (exit $node_status):" >&2
+    tail -n 30 "$log/node.err" >&2
+fi
+[ $node_status -eq 0 ] || { echo "cyclone_peer.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
+[ $status -eq 0 ] || exit $status
+echo "cyclone_peer.sh: 1 passed, 0 failed"

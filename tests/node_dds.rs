@@ -1,0 +1,566 @@
+//! The ROS 2 node over real DDS, against a second ros2-client participant.
+//!
+//! Invariant checked: the node is a transport shell. Given the commands it
+//! reports having applied (the state message carries the step number and
+//! the commanded speed), an offline `Simulation` fed the same speeds before
+//! the same steps produces the same deployed length, applied speed and tip
+//! position. Both run the same code on the same machine in the same order
+//! of floating-point operations, so the match is exact; the tolerance
+//! (1e-12 relative) only absorbs a different inlining choice between the two
+//! binaries.
+//!
+//! # Nothing leaves loopback
+//! DDS discovers peers by UDP multicast. Every test here that opens a DDS
+//! participant first re-executes itself (`current_exe() --exact NAME`)
+//! inside a private network namespace (`unshare --net --map-root-user`)
+//! whose only interface is `lo`, with multicast on and 224.0.0.0/4 routed to
+//! it, and `BOOMSIM_NETNS=1` set; the node binary it starts inherits that
+//! namespace. The child checks that `lo` is its only interface before it
+//! opens anything. If the namespace cannot be made the test fails and says
+//! so: it never runs DDS outside one and never passes silently.
+
+use std::{
+    path::{Path, PathBuf},
+    process::{Child, Command, Stdio},
+    time::{Duration, Instant},
+};
+
+use boomsim::node::wire_tmp as wire;
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    Subscription,
+};
+
+// ---------------------------------------------------------------------------
+// The network-namespace harness
+
+const NETNS_SETUP: &str = "ip link set lo up && ip link set lo multicast on && \
+     ip route add 224.0.0.0/4 dev lo || { echo 'netns harness: cannot set up lo in the \
+     private namespace (is iproute2 installed?)' >&2; exit 97; }; exec \"$@\"";
+
+/// Returns true when the caller is inside the private namespace and should
+/// do the real work; otherwise runs `test_name` in a fresh namespace, asserts
+/// that it passed and returns false.
+fn in_private_netns(test_name: &str) -> bool {
+    if std::env::var_os("BOOMSIM_NETNS").is_some() {
+        let interfaces: Vec<String> = std::fs::read_dir("/sys/class/net")
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        assert_eq!(
+            interfaces,
+            vec!["lo".to_owned()],
+            "BOOMSIM_NETNS is set but this is not a loopback-only network namespace; \
+             refusing to open DDS participants"
+        );
+        return true;
+    }
+    let exe = std::env::current_exe().expect("path of the test binary");
+    let status = Command::new("unshare")
+        .args(["--net", "--map-root-user", "sh", "-c", NETNS_SETUP, "sh"])
+        .arg(&exe)
+        .args(["--exact", test_name, "--nocapture", "--test-threads=1"])
+        .env("BOOMSIM_NETNS", "1")
+        .status();
+    match status {
+        Err(e) => panic!(
+            "cannot create a private network namespace (`unshare --net --map-root-user`: {e}); \
+             this test opens DDS participants and is never run outside one"
+        ),
+        Ok(s) if s.code() == Some(97) => {
+            panic!("the private network namespace was made but its loopback could not be set up")
+        }
+        Ok(s) if !s.success() => panic!(
+            "`{test_name}` failed inside its private network namespace ({s}); if the output \
+             above shows an `unshare` error, the namespace could not be made (user namespaces \
+             disabled?) and the test cannot run here"
+        ),
+        Ok(_) => false,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The peer participant and the node process
+
+const DOMAIN: u16 = 17;
+
+fn qos() -> ros2_client::QosProfile {
+    // Deeper than the node's writers so that the test never drops samples.
+    boomsim::node::TOPIC_QOS.history(ros2_client::qos::History::KeepLast { depth: 5000 })
+}
+
+struct Peer {
+    _context: Context,
+    node: Node,
+}
+
+impl Peer {
+    fn new() -> Peer {
+        let context = Context::with_options(ContextOptions::new().domain_id(DOMAIN)).unwrap();
+        let node = context
+            .new_node(
+                NodeName::new("/", "boomsim_test_peer").unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        Peer {
+            _context: context,
+            node,
+        }
+    }
+
+    fn subscribe<M: serde::de::DeserializeOwned + 'static>(
+        &mut self,
+        topic: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> Subscription<M> {
+        let t = self
+            .node
+            .create_topic(&Name::parse(topic).unwrap(), MessageTypeName::new(pkg, ty), &qos())
+            .unwrap();
+        self.node.create_subscription(&t, Some(qos())).unwrap()
+    }
+
+    fn publisher<M: serde::Serialize>(&mut self, topic: &str, pkg: &str, ty: &str) -> Publisher<M> {
+        let t = self
+            .node
+            .create_topic(&Name::parse(topic).unwrap(), MessageTypeName::new(pkg, ty), &qos())
+            .unwrap();
+        self.node.create_publisher(&t, Some(boomsim::node::TOPIC_QOS)).unwrap()
+    }
+}
+
+fn drain<M>(s: &Subscription<M>, out: &mut Vec<M>) {
+    while let Ok(Some((m, _))) = s.take() {
+        out.push(m);
+    }
+}
+
+/// The node binary in this namespace; killed (SIGKILL) if the test panics.
+struct NodeProcess {
+    child: Option<Child>,
+}
+
+impl NodeProcess {
+    fn start(args: &[&str]) -> NodeProcess {
+        let child = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+            .arg("node")
+            .args(args)
+            .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+            .env("ROS_LOCALHOST_ONLY", "1")
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("start the node binary");
+        NodeProcess { child: Some(child) }
+    }
+
+    /// Waits for the node to exit by itself; returns its exit status.
+    fn wait(mut self, timeout: Duration) -> std::process::ExitStatus {
+        let mut child = self.child.take().unwrap();
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                return s;
+            }
+            if t0.elapsed() > timeout {
+                let _ = child.kill();
+                panic!("the node did not exit within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn terminate(mut self) -> std::process::ExitStatus {
+        let pid = self.child.as_ref().unwrap().id();
+        let sent = Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .expect("run kill");
+        assert!(sent.success(), "kill -TERM {pid} failed");
+        self.wait(Duration::from_secs(20))
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let t0 = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(t0.elapsed() < timeout, "timed out after {timeout:?} waiting for {what}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("node_dds");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn sets(extra: &[&str]) -> Vec<String> {
+    let mut v = vec!["solver.elements=6".to_owned(), "deployment.max_speed=0.2".to_owned()];
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+fn set_args(sets: &[String]) -> Vec<String> {
+    sets.iter().flat_map(|s| ["--set".to_owned(), s.clone()]).collect()
+}
+
+fn stamp_s(t: &wire::Time) -> f64 {
+    f64::from(t.sec) + 1e-9 * f64::from(t.nanosec)
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-3)
+}
+
+/// Sends `speed` a few times over `hold` (wall time), collecting states.
+fn command_for(
+    cmd: &Publisher<wire::Float64>,
+    speed: f64,
+    hold: Duration,
+    states: &Subscription<wire::BoomState>,
+    got: &mut Vec<wire::BoomState>,
+) {
+    let t0 = Instant::now();
+    while t0.elapsed() < hold {
+        cmd.publish(wire::Float64 { data: speed }).unwrap();
+        let t1 = Instant::now();
+        while t1.elapsed() < Duration::from_millis(100) {
+            drain(states, got);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+#[test]
+fn node_follows_speed_commands_like_the_offline_core() {
+    if !in_private_netns("node_follows_speed_commands_like_the_offline_core") {
+        return;
+    }
+    let sets = sets(&[]);
+    let cfg = boomsim::config::load(None, &sets).unwrap();
+    let h = cfg.params.solver.time_step;
+    let stop_time = 2.5;
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let poses: Subscription<wire::PoseStamped> =
+        peer.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+
+    let rate = (1.0 / h).to_string();
+    let stop = stop_time.to_string();
+    let mut args = vec![
+        "--real-time-factor",
+        "1",
+        "--publish-rate",
+        &rate,
+        "--watchdog-timeout",
+        "0",
+        "--stop-time",
+        &stop,
+    ];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        drain(&states, &mut got);
+        (!got.is_empty()).then_some(())
+    });
+    wait_for(Duration::from_secs(10), "the node to match the command publisher", || {
+        (cmd.get_subscription_count(&peer.node) > 0 || peer.node.subscription_count("/boom/deploy_speed") > 0)
+            .then_some(())
+    });
+    let sent = [0.12, -0.05, 0.0];
+    command_for(&cmd, sent[0], Duration::from_millis(700), &states, &mut got);
+    command_for(&cmd, sent[1], Duration::from_millis(500), &states, &mut got);
+    command_for(&cmd, sent[2], Duration::from_millis(300), &states, &mut got);
+    let status = node.wait(Duration::from_secs(30));
+    assert!(status.success(), "node exited with {status}");
+    drain(&states, &mut got);
+
+    // Every step from the first one seen to the end, without gaps.
+    let first = got[0].step;
+    for (i, s) in got.iter().enumerate() {
+        assert_eq!(s.step, first + i as u64, "state of step {} missing", first + i as u64);
+    }
+    let last = got.last().unwrap();
+    assert!(
+        (stamp_s(&last.header.stamp) - stop_time).abs() < 1.5 * h,
+        "last state at {} s, stop_time {stop_time}",
+        stamp_s(&last.header.stamp)
+    );
+    for v in sent {
+        assert!(got.iter().any(|s| s.commanded_speed == v), "command {v} never applied");
+    }
+
+    // Offline replay: the same speeds before the same steps.
+    let mut sim = boomsim::core::Simulation::new(cfg.params.clone()).unwrap();
+    let mut snap = sim.snapshot();
+    let mut compared = 0;
+    for s in &got {
+        while snap.step + 1 < s.step {
+            sim.step().unwrap();
+            sim.write_snapshot(&mut snap);
+        }
+        if snap.step + 1 == s.step {
+            if s.commanded_speed != snap.commanded_speed {
+                sim.set_commanded_speed(s.commanded_speed).unwrap();
+            }
+            sim.step().unwrap();
+            sim.write_snapshot(&mut snap);
+        }
+        assert_eq!(snap.step, s.step);
+        for (what, a, b) in [
+            ("time", snap.time, stamp_s(&s.header.stamp)),
+            ("deployed_length", snap.deployed_length, s.deployed_length),
+            ("applied_speed", snap.applied_speed, s.applied_speed),
+            ("tip x", snap.tip.x, s.tip_x),
+            ("tip y", snap.tip.y, s.tip_y),
+            ("tip theta", snap.tip.theta, s.tip_theta),
+        ] {
+            let tol = if what == "time" { 1e-9 } else { 0.0 };
+            assert!(
+                close(a, b) || (a - b).abs() <= tol,
+                "step {}: {what} offline {a} vs node {b}",
+                s.step
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 100, "only {compared} states compared");
+
+    // /clock advances; tip poses agree with the states of the same stamp.
+    let mut clock_msgs = Vec::new();
+    drain(&clocks, &mut clock_msgs);
+    let ts: Vec<f64> = clock_msgs.iter().map(|c| stamp_s(&c.clock)).collect();
+    assert!(ts.len() > 100, "{} /clock messages", ts.len());
+    assert!(ts.windows(2).all(|w| w[1] > w[0]), "/clock not strictly increasing");
+    let mut pose_msgs = Vec::new();
+    drain(&poses, &mut pose_msgs);
+    let mut matched = 0;
+    for p in &pose_msgs {
+        assert_eq!(p.header.frame_id, "boom_base");
+        if let Some(s) = got.iter().find(|s| s.header.stamp == p.header.stamp) {
+            assert_eq!((p.pose.position.x, p.pose.position.y), (s.tip_x, s.tip_y));
+            matched += 1;
+        }
+    }
+    assert!(matched > 100, "only {matched} tip poses matched states");
+    eprintln!(
+        "compared {compared} states (steps {first}..={}) with the offline core; {} clocks",
+        last.step,
+        ts.len()
+    );
+}
+
+#[test]
+fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
+    if !in_private_netns("bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let sets = sets(&[]);
+    let mut args = vec!["--real-time-factor", "1", "--watchdog-timeout", "0"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        drain(&states, &mut got);
+        (!got.is_empty()).then_some(())
+    });
+    wait_for(Duration::from_secs(10), "the command publisher to match", || {
+        (cmd.get_subscription_count(&peer.node) > 0).then_some(())
+    });
+    cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
+    for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        cmd.publish(wire::Float64 { data: v }).unwrap();
+    }
+    wait_for(Duration::from_secs(10), "4 rejected commands in the state", || {
+        drain(&states, &mut got);
+        (got.last().unwrap().rejected_commands == 4).then_some(())
+    });
+    assert_eq!(got.last().unwrap().commanded_speed, 0.05, "a refused command replaced 0.05");
+    for _ in 0..50 {
+        cmd.publish(wire::Float64 { data: 3.0 }).unwrap();
+    }
+    wait_for(Duration::from_secs(10), "the clamped command", || {
+        drain(&states, &mut got);
+        (got.last().unwrap().commanded_speed == 0.2).then_some(())
+    });
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut logs = Vec::new();
+    drain(&rosout, &mut logs);
+    let refused = logs.iter().filter(|l| l.msg.contains("refused: not a finite")).count();
+    let clamped = logs.iter().filter(|l| l.msg.contains("clamped to")).count();
+    assert_eq!((refused, clamped), (1, 1), "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+#[test]
+fn watchdog_zeroes_the_command_and_says_so_once() {
+    if !in_private_netns("watchdog_zeroes_the_command_and_says_so_once") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let sets = sets(&[]);
+    let mut args = vec!["--watchdog-timeout", "0.3"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the command publisher to match", || {
+        drain(&states, &mut got);
+        (cmd.get_subscription_count(&peer.node) > 0 && !got.is_empty()).then_some(())
+    });
+    cmd.publish(wire::Float64 { data: 0.1 }).unwrap();
+    wait_for(Duration::from_secs(10), "the command to be applied", || {
+        drain(&states, &mut got);
+        (got.last().unwrap().commanded_speed == 0.1).then_some(())
+    });
+    let applied_at = Instant::now();
+    wait_for(Duration::from_secs(10), "the watchdog to zero the command", || {
+        drain(&states, &mut got);
+        (got.last().unwrap().commanded_speed == 0.0).then_some(())
+    });
+    let waited = applied_at.elapsed();
+    assert!(waited >= Duration::from_millis(200), "watchdog fired after {waited:?}");
+    std::thread::sleep(Duration::from_millis(1000));
+    let mut logs = Vec::new();
+    drain(&rosout, &mut logs);
+    let trips = logs.iter().filter(|l| l.msg.starts_with("watchdog:")).count();
+    assert_eq!(trips, 1, "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+#[test]
+fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
+    if !in_private_netns("remapped_node_publishes_under_its_namespace_and_serves_parameters") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/sat1/boom/state", "boomsim_msgs", "BoomState");
+    let sets = sets(&[]);
+    let mut args: Vec<&str> = Vec::new();
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    args.extend([
+        "--ros-args",
+        "-r",
+        "__ns:=/sat1",
+        "-r",
+        "__node:=boom2",
+        "-p",
+        "publish_rate:=10",
+    ]);
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "/sat1/boom/state", || {
+        drain(&states, &mut got);
+        (got.len() >= 3).then_some(())
+    });
+    // 10 Hz of simulated time at a real-time factor of 1.
+    let dt = stamp_s(&got[2].header.stamp) - stamp_s(&got[1].header.stamp);
+    assert!((dt - 0.1).abs() < 1e-6, "publication interval {dt} s");
+
+    // The built-in (enhanced-mapping) parameter service, as a Fast DDS
+    // client would call it.
+    use ros2_client::{rcl_interfaces::*, ServiceMapping, ServiceTypeName};
+    let service_qos = boomsim::node::TOPIC_QOS;
+    let client = peer
+        .node
+        .create_client::<GetParametersRequest, GetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/sat1/boom2/get_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+            service_qos.clone(),
+            service_qos,
+        )
+        .unwrap();
+    let names = vec!["publish_rate".to_owned(), "watchdog_timeout".to_owned(), "nope".to_owned()];
+    let reply = wait_for(Duration::from_secs(20), "a get_parameters reply", || {
+        let id = client
+            .send_request(GetParametersRequest { names: names.clone() })
+            .ok()?;
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(500) {
+            if let Ok(Some((rid, resp))) = client.receive_response() {
+                if rid == id {
+                    return Some(resp);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    });
+    assert_eq!(reply.values.len(), 3);
+    assert_eq!((reply.values[0].ptype, reply.values[0].double_value), (3, 10.0));
+    assert_eq!((reply.values[1].ptype, reply.values[1].double_value), (3, 2.0));
+    assert_eq!(reply.values[2].ptype, 0, "an undeclared name is NOT_SET");
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+#[test]
+fn bad_arguments_are_refused_at_start_naming_them() {
+    if !in_private_netns("bad_arguments_are_refused_at_start_naming_them") {
+        return;
+    }
+    let missing = scratch("no-such-boom.toml");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--ros-args".into(), "-r".into(), "__ns:=/sat-1".into()], "__ns:=/sat-1"),
+        (vec!["--ros-args".into(), "-p".into(), "publish_rate:=-1".into()], "-p publish_rate"),
+        (vec!["--ros-args".into(), "-p".into(), "colour:=red".into()], "colour"),
+        (vec!["--ros-args".into(), "--params-file".into(), "p.yaml".into()], "--params-file"),
+        (vec!["--real-time-factor".into(), "-2".into()], "--real-time-factor"),
+        (vec!["--config".into(), missing.display().to_string()], "no-such-boom.toml"),
+    ];
+    for (args, expected) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+            .arg("node")
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} accepted");
+        assert!(err.contains(expected), "{args:?}: stderr does not name `{expected}`: {err}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .arg("node")
+        .env("ROS_DOMAIN_ID", "999")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
+}
