@@ -11,6 +11,8 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
+        #[cfg(feature = "ros2")]
+        Some(Command::Node(args)) => cli::node::run(args),
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),
             csv: None,

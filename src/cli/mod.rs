@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+#[cfg(feature = "ros2")]
+pub mod node;
 pub mod simulate;
 pub mod static_shape;
 
@@ -24,6 +26,10 @@ pub enum Command {
     Static(static_shape::StaticArgs),
     /// Run the configured deployment for solver.duration as fast as possible.
     Simulate(simulate::SimulateArgs),
+    /// Run the boom as a ROS 2 node (speed on boom/deploy_speed; /clock,
+    /// boom/tip_pose, boom/shape, boom/state and /tf published).
+    #[cfg(feature = "ros2")]
+    Node(node::NodeArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

@@ -84,8 +84,16 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     .map(|(k, v)| (k.to_owned(), ParameterValue::Double(v)));
     let sim = boomsim::core::Simulation::new(params.clone())
         .with_context(|| format!("configuration {}", loaded.source))?;
+    // Opened before the network: an unwritable path fails first.
     let recorder = match &settings.record {
-        Some(path) => Some(boomsim::node::recorder::open(path, &loaded.toml_text)?),
+        Some(path) => Some(boomsim::node::NodeRecorder::create(
+            path,
+            &settings.topics,
+            &boomsim::record::RunMetadata {
+                config_toml: loaded.toml_text.clone(),
+                config_source: loaded.source.clone(),
+            },
+        )?),
         None => None,
     };
     let stop = boomsim::node::install_stop_signals()?;

@@ -44,10 +44,9 @@ use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
 };
-use serde::Serialize;
 
 use super::args::LogLevel;
-use super::wire_tmp as wire;
+use crate::wire::{self, RosMessage};
 
 /// The QoS of every topic endpoint (see the module doc).
 pub const TOPIC_QOS: QosProfile = QosProfile::publisher_default()
@@ -112,7 +111,7 @@ pub struct Outgoing {
     pub tip_pose: wire::PoseStamped,
     pub shape: wire::Path,
     pub state: wire::BoomState,
-    pub tf: wire::TfMessage,
+    pub tf: wire::TFMessage,
 }
 
 /// Read-only parameter servers in the rmw_cyclonedds request layout.
@@ -131,12 +130,34 @@ pub struct RosIo {
     tip_pose: Publisher<wire::PoseStamped>,
     shape: Publisher<wire::Path>,
     state: Publisher<wire::BoomState>,
-    tf: Publisher<wire::TfMessage>,
+    tf: Publisher<wire::TFMessage>,
     cyclone_params: Option<CycloneParams>,
     log_level: LogLevel,
     /// Samples not written (send window full or other write errors).
     dropped: std::cell::Cell<u64>,
     last_write_error: Arc<Mutex<Option<String>>>,
+}
+
+fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
+    let topic = topic.to_owned();
+    move |e| DdsError::Endpoint {
+        what,
+        topic,
+        reason: e.to_string(),
+    }
+}
+
+/// A publisher of `M` on `topic` with [`TOPIC_QOS`].
+fn publisher<M: RosMessage>(node: &mut Node, topic: &str) -> Result<Publisher<M>, DdsError> {
+    let t = node
+        .create_topic(
+            &topic_name(topic)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            &TOPIC_QOS,
+        )
+        .map_err(endpoint("topic", topic))?;
+    node.create_publisher(&t, Some(TOPIC_QOS))
+        .map_err(endpoint("publisher", topic))
 }
 
 fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant, DdsError> {
@@ -189,33 +210,16 @@ impl RosIo {
                 reason: e.to_string(),
             })?;
 
-        let endpoint = |what: &'static str, topic: &str| {
-            let topic = topic.to_owned();
-            move |e: ros2_client::CreateError| DdsError::Endpoint {
-                what,
-                topic,
-                reason: e.to_string(),
-            }
-        };
         let t = &s.topics;
-        macro_rules! publisher {
-            ($name:expr, $pkg:literal, $ty:literal) => {{
-                let topic = node
-                    .create_topic(&topic_name($name)?, MessageTypeName::new($pkg, $ty), &TOPIC_QOS)
-                    .map_err(endpoint("topic", $name))?;
-                node.create_publisher(&topic, Some(TOPIC_QOS))
-                    .map_err(endpoint("publisher", $name))?
-            }};
-        }
-        let clock = publisher!(&t.clock, "rosgraph_msgs", "Clock");
-        let tip_pose = publisher!(&t.tip_pose, "geometry_msgs", "PoseStamped");
-        let shape = publisher!(&t.shape, "nav_msgs", "Path");
-        let state = publisher!(&t.state, "boomsim_msgs", "BoomState");
-        let tf = publisher!(&t.tf, "tf2_msgs", "TFMessage");
+        let clock = publisher::<wire::Clock>(&mut node, &t.clock)?;
+        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose)?;
+        let shape = publisher::<wire::Path>(&mut node, &t.shape)?;
+        let state = publisher::<wire::BoomState>(&mut node, &t.state)?;
+        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf)?;
         let cmd_topic = node
             .create_topic(
                 &topic_name(&t.deploy_speed)?,
-                MessageTypeName::new("std_msgs", "Float64"),
+                MessageTypeName::new(wire::Float64::PACKAGE, wire::Float64::NAME),
                 &TOPIC_QOS,
             )
             .map_err(endpoint("topic", &t.deploy_speed))?;
@@ -298,7 +302,7 @@ impl RosIo {
         }
     }
 
-    fn write<M: Serialize>(&self, p: &Publisher<M>, m: M) {
+    fn write<M: serde::Serialize>(&self, p: &Publisher<M>, m: M) {
         if let Err(e) = p.publish(m) {
             self.dropped.set(self.dropped.get() + 1);
             *self

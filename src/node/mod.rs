@@ -9,17 +9,17 @@
 //! * [`args`]: `--ros-args` parsing; [`settings`]: flags, `-p` and the
 //!   environment resolved into [`NodeSettings`];
 //! * [`driver`]: commands, watchdog, stepping, pacing (no DDS);
-//! * [`convert`]: snapshots to messages (no DDS);
+//! * [`crate::wire`]: snapshots to messages (shared with the recorder);
+//! * [`recorder`]: the run's MCAP recording;
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services.
 
 pub mod args;
-pub mod convert;
 pub mod dds;
 pub mod driver;
 pub mod settings;
+mod core_impl;
 pub mod recorder;
 mod status;
-pub mod wire_tmp;
 
 use std::{
     sync::{
@@ -37,21 +37,8 @@ pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
 pub use settings::{NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, Outgoing, RosIo};
+pub use recorder::NodeRecorder;
 use status::StatusLine;
-use wire_tmp as wire;
-
-/// Where a run's messages are recorded (the MCAP recorder behind it).
-pub trait RunRecorder {
-    /// A command as received, with the simulated time of the step boundary
-    /// at which it was applied.
-    fn command(&mut self, topic: &str, msg: &wire::Float64, applied_at: f64) -> Result<(), String>;
-    /// Everything published at one tick, at its simulated time.
-    fn tick(&mut self, topics: &TopicNames, out: &Outgoing, time: f64) -> Result<(), String>;
-    /// Makes everything so far recoverable (closes the open chunk).
-    fn flush(&mut self) -> Result<(), String>;
-    /// Writes the index and footer.
-    fn finish(self: Box<Self>) -> Result<(), String>;
-}
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -62,8 +49,8 @@ pub enum NodeError {
     Dds(#[from] DdsError),
     #[error("cannot install the {0} handler: {1}")]
     Signal(&'static str, std::io::Error),
-    #[error("recording to {path}: {reason}")]
-    Record { path: String, reason: String },
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
 }
 
 /// How a run ended.
@@ -75,6 +62,8 @@ pub struct RunSummary {
     pub dropped_samples: u64,
     pub solver_failure: Option<String>,
     pub interrupted: bool,
+    /// Messages in the recording, if there was one.
+    pub recorded_messages: u64,
 }
 
 /// SIGINT/SIGTERM set the returned flag; a second one ends the process at
@@ -122,13 +111,12 @@ fn declared_parameters(
 
 fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
     let s = d.snapshot();
-    let stats = d.stats();
     Outgoing {
-        clock: convert::clock(s),
-        tip_pose: convert::tip_pose(s),
-        shape: convert::shape(s),
-        state: convert::state(s, &stats),
-        tf: convert::tf(s),
+        clock: crate::wire::clock(s),
+        tip_pose: crate::wire::tip_pose(s),
+        shape: crate::wire::shape_path(s),
+        state: crate::wire::boom_state(s),
+        tf: crate::wire::tip_transform(s),
     }
 }
 
@@ -138,7 +126,7 @@ pub fn run<S: SimCore>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    mut recorder: Option<Box<dyn RunRecorder>>,
+    mut recorder: Option<NodeRecorder>,
     stop: &AtomicBool,
 ) -> Result<RunSummary, NodeError> {
     let time_step = sim.time_step();
@@ -193,13 +181,12 @@ pub fn run<S: SimCore>(
     let first = tick_messages(&driver);
     io.publish(&first);
     if let Some(r) = recorder.as_mut() {
-        if let Err(e) = r.tick(&settings.topics, &first, driver.snapshot().time) {
-            record_error.get_or_insert(e);
+        if let Err(e) = r.tick(&first, driver.snapshot().time) {
+            record_error.get_or_insert(e.to_string());
         }
     }
 
     let mut commands: Vec<f64> = Vec::new();
-    let publish_every = settings.publish_every(time_step);
     let mut last_frozen_publish = start;
     let interrupted = loop {
         if stop.load(Ordering::SeqCst) {
@@ -227,9 +214,8 @@ pub fn run<S: SimCore>(
         if let Some(r) = recorder.as_mut() {
             let t = driver.snapshot().time;
             for &c in &commands {
-                let msg = wire::Float64 { data: c };
-                if let Err(e) = r.command(&settings.topics.deploy_speed, &msg, t) {
-                    record_error.get_or_insert(e);
+                if let Err(e) = r.command(c, t) {
+                    record_error.get_or_insert(e.to_string());
                 }
             }
         }
@@ -260,8 +246,8 @@ pub fn run<S: SimCore>(
             let out = tick_messages(&driver);
             io.publish(&out);
             if let Some(r) = recorder.as_mut() {
-                if let Err(e) = r.tick(&settings.topics, &out, driver.snapshot().time) {
-                    record_error.get_or_insert(e);
+                if let Err(e) = r.tick(&out, driver.snapshot().time) {
+                    record_error.get_or_insert(e.to_string());
                 }
             }
         }
@@ -273,7 +259,7 @@ pub fn run<S: SimCore>(
             last_flush = now;
             if let Some(r) = recorder.as_mut() {
                 if let Err(e) = r.flush() {
-                    record_error.get_or_insert(e);
+                    record_error.get_or_insert(e.to_string());
                 }
             }
         }
@@ -294,12 +280,7 @@ pub fn run<S: SimCore>(
     };
 
     status.finish();
-    let mut finish_error = None;
-    if let Some(r) = recorder.take() {
-        if let Err(e) = r.finish() {
-            finish_error = Some(e);
-        }
-    }
+    let finish = recorder.take().map(NodeRecorder::finish);
     io.log(
         LogLevel::Info,
         &format!(
@@ -317,11 +298,13 @@ pub fn run<S: SimCore>(
         dropped_samples: dropped,
         solver_failure: driver.failure().map(str::to_owned),
         interrupted,
+        recorded_messages: 0,
     };
-    match finish_error {
-        Some(reason) => Err(NodeError::Record {
-            path: record_path,
-            reason,
+    match finish {
+        Some(Err(e)) => Err(e.into()),
+        Some(Ok(n)) => Ok(RunSummary {
+            recorded_messages: n,
+            ..summary
         }),
         None => Ok(summary),
     }
