@@ -93,9 +93,17 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     applied_speed: float64
     commanded_speed: float64
     phase: uint8
-    tip_x: float64
-    tip_y: float64
-    tip_theta: float64
+    x: sequence[float64]
+    y: sequence[float64]
+    theta: sequence[float64]
+    axial_force: sequence[float64]
+    shear_force: sequence[float64]
+    bending_moment: sequence[float64]
+    kinetic_energy: float64
+    strain_energy: float64
+    gravitational_energy: float64
+    newton_iterations: uint32
+    newton_residual: float64
     rejected_commands: uint64
 
 
@@ -256,12 +264,13 @@ def main():
         if s is None:
             continue
         matched += 1
-        check(p.pose.position.x == s.tip_x and p.pose.position.y == s.tip_y,
+        check(p.pose.position.x == s.x[-1] and p.pose.position.y == s.y[-1],
               "tip_pose and state disagree on the tip position at the same stamp")
         q = p.pose.orientation
-        check(abs(2 * math.atan2(q.z, q.w) - s.tip_theta) < 1e-9, "tip_pose orientation != state tip_theta")
+        check(abs(2 * math.atan2(q.z, q.w) - s.theta[-1]) < 1e-9, "tip_pose orientation != state tip theta")
     check(matched > 10, f"only {matched} tip poses matched a state by stamp")
     shape = shapes.samples[-1]
+    check(len(states.samples[-1].x) == args.elements + 1, "state x has not elements + 1 nodes")
     check(len(shape.poses) == args.elements + 1,
           f"shape has {len(shape.poses)} poses, expected elements + 1 = {args.elements + 1}")
     print(f"cyclone_peer: {len(clocks.samples)} clocks, {len(states.samples)} states, "

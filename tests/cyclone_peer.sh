@@ -42,7 +42,8 @@ if [ -z "${BOOMSIM_NETNS:-}" ]; then
 fi
 
 # Inside the namespace: make sure it really is loopback-only.
-ifaces="$(ls /sys/class/net)"
+# (/proc/self/net/dev is per network namespace; /sys/class/net is not.)
+ifaces="$(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ')"
 if [ "$ifaces" != "lo" ]; then
     echo "cyclone_peer.sh: FAIL: BOOMSIM_NETNS set but interfaces are: $ifaces" >&2
     exit 2

@@ -25,7 +25,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use boomsim::node::wire_tmp as wire;
+use boomsim::wire;
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -43,13 +43,16 @@ const NETNS_SETUP: &str = "ip link set lo up && ip link set lo multicast on && \
 /// that it passed and returns false.
 fn in_private_netns(test_name: &str) -> bool {
     if std::env::var_os("BOOMSIM_NETNS").is_some() {
-        let interfaces: Vec<String> = std::fs::read_dir("/sys/class/net")
-            .map(|d| {
-                d.filter_map(|e| e.ok())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
+        // /proc/self/net/dev lists the interfaces of this process's network
+        // namespace (/sys/class/net would show those of the namespace
+        // sysfs was mounted in).
+        let interfaces: Vec<String> = std::fs::read_to_string("/proc/self/net/dev")
+            .unwrap_or_default()
+            .lines()
+            .skip(2)
+            .filter_map(|l| l.split(':').next())
+            .map(|n| n.trim().to_owned())
+            .collect();
         assert_eq!(
             interfaces,
             vec!["lo".to_owned()],
@@ -134,7 +137,7 @@ impl Peer {
     }
 }
 
-fn drain<M>(s: &Subscription<M>, out: &mut Vec<M>) {
+fn drain<M: serde::de::DeserializeOwned + 'static>(s: &Subscription<M>, out: &mut Vec<M>) {
     while let Ok(Some((m, _))) = s.take() {
         out.push(m);
     }
@@ -174,7 +177,7 @@ impl NodeProcess {
         }
     }
 
-    fn terminate(mut self) -> std::process::ExitStatus {
+    fn terminate(self) -> std::process::ExitStatus {
         let pid = self.child.as_ref().unwrap().id();
         let sent = Command::new("kill")
             .args(["-TERM", &pid.to_string()])
@@ -212,7 +215,14 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn sets(extra: &[&str]) -> Vec<String> {
-    let mut v = vec!["solver.elements=6".to_owned(), "deployment.max_speed=0.2".to_owned()];
+    // Small and quick enough for a real-time factor of 1 on a loaded
+    // machine (a few ms per 5 ms step).
+    let mut v = vec![
+        "solver.elements=6".to_owned(),
+        "solver.time_step=0.005".to_owned(),
+        "solver.newton_tolerance=1e-8".to_owned(),
+        "deployment.max_speed=0.2".to_owned(),
+    ];
     v.extend(extra.iter().map(|s| s.to_string()));
     v
 }
@@ -229,20 +239,19 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-3)
 }
 
-/// Sends `speed` a few times over `hold` (wall time), collecting states.
+/// Sends `speed` every 100 ms for `hold` (wall time), polling meanwhile.
 fn command_for(
     cmd: &Publisher<wire::Float64>,
     speed: f64,
     hold: Duration,
-    states: &Subscription<wire::BoomState>,
-    got: &mut Vec<wire::BoomState>,
+    poll: &mut dyn FnMut() -> f64,
 ) {
     let t0 = Instant::now();
     while t0.elapsed() < hold {
         cmd.publish(wire::Float64 { data: speed }).unwrap();
         let t1 = Instant::now();
         while t1.elapsed() < Duration::from_millis(100) {
-            drain(states, got);
+            poll();
             std::thread::sleep(Duration::from_millis(5));
         }
     }
@@ -290,13 +299,29 @@ fn node_follows_speed_commands_like_the_offline_core() {
         (cmd.get_subscription_count(&peer.node) > 0 || peer.node.subscription_count("/boom/deploy_speed") > 0)
             .then_some(())
     });
+    let (mut clock_msgs, mut pose_msgs) = (Vec::new(), Vec::new());
+    // Returns the stamp of the last state [s].
+    let mut poll = || {
+        drain(&states, &mut got);
+        drain(&clocks, &mut clock_msgs);
+        drain(&poses, &mut pose_msgs);
+        got.last().map_or(-1.0, |s| stamp_s(&s.header.stamp))
+    };
     let sent = [0.12, -0.05, 0.0];
-    command_for(&cmd, sent[0], Duration::from_millis(700), &states, &mut got);
-    command_for(&cmd, sent[1], Duration::from_millis(500), &states, &mut got);
-    command_for(&cmd, sent[2], Duration::from_millis(300), &states, &mut got);
+    command_for(&cmd, sent[0], Duration::from_millis(700), &mut poll);
+    command_for(&cmd, sent[1], Duration::from_millis(500), &mut poll);
+    command_for(&cmd, sent[2], Duration::from_millis(300), &mut poll);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(60) {
+        if poll() >= stop_time - 0.5 * h {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let status = node.wait(Duration::from_secs(30));
     assert!(status.success(), "node exited with {status}");
-    drain(&states, &mut got);
+    poll();
+    drop(poll);
 
     // Every step from the first one seen to the end, without gaps.
     let first = got[0].step;
@@ -334,9 +359,9 @@ fn node_follows_speed_commands_like_the_offline_core() {
             ("time", snap.time, stamp_s(&s.header.stamp)),
             ("deployed_length", snap.deployed_length, s.deployed_length),
             ("applied_speed", snap.applied_speed, s.applied_speed),
-            ("tip x", snap.tip.x, s.tip_x),
-            ("tip y", snap.tip.y, s.tip_y),
-            ("tip theta", snap.tip.theta, s.tip_theta),
+            ("tip x", snap.tip.x, *s.x.last().unwrap()),
+            ("tip y", snap.tip.y, *s.y.last().unwrap()),
+            ("tip theta", snap.tip.theta, *s.theta.last().unwrap()),
         ] {
             let tol = if what == "time" { 1e-9 } else { 0.0 };
             assert!(
@@ -350,18 +375,17 @@ fn node_follows_speed_commands_like_the_offline_core() {
     assert!(compared > 100, "only {compared} states compared");
 
     // /clock advances; tip poses agree with the states of the same stamp.
-    let mut clock_msgs = Vec::new();
-    drain(&clocks, &mut clock_msgs);
     let ts: Vec<f64> = clock_msgs.iter().map(|c| stamp_s(&c.clock)).collect();
     assert!(ts.len() > 100, "{} /clock messages", ts.len());
     assert!(ts.windows(2).all(|w| w[1] > w[0]), "/clock not strictly increasing");
-    let mut pose_msgs = Vec::new();
-    drain(&poses, &mut pose_msgs);
     let mut matched = 0;
     for p in &pose_msgs {
         assert_eq!(p.header.frame_id, "boom_base");
         if let Some(s) = got.iter().find(|s| s.header.stamp == p.header.stamp) {
-            assert_eq!((p.pose.position.x, p.pose.position.y), (s.tip_x, s.tip_y));
+            assert_eq!(
+                (p.pose.position.x, p.pose.position.y),
+                (*s.x.last().unwrap(), *s.y.last().unwrap())
+            );
             matched += 1;
         }
     }

@@ -111,6 +111,8 @@ pub struct Driver<S: SimCore> {
     rejected_burst: BurstLog,
     clamped_burst: BurstLog,
     failure: Option<String>,
+    /// The commanded speed now in force in the core.
+    commanded: f64,
     /// The speeds applied at the last boundary (for the recorder), in order.
     applied_now: Vec<f64>,
 }
@@ -119,7 +121,9 @@ impl<S: SimCore> Driver<S> {
     pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
         let mut snapshot = Snapshot::default();
         sim.write_snapshot(&mut snapshot);
+        let commanded = snapshot.commanded_speed;
         Driver {
+            commanded,
             sim,
             settings,
             snapshot,
@@ -209,6 +213,7 @@ impl<S: SimCore> Driver<S> {
                 continue;
             }
             self.applied_now.push(applied);
+            self.commanded = applied;
             self.last_command = now;
             self.watchdog_armed = true;
         }
@@ -234,7 +239,7 @@ impl<S: SimCore> Driver<S> {
             return;
         }
         self.watchdog_armed = false;
-        if self.snapshot.commanded_speed == 0.0 {
+        if self.commanded == 0.0 {
             return;
         }
         self.stats.watchdog_trips += 1;
@@ -248,6 +253,7 @@ impl<S: SimCore> Driver<S> {
         );
         if self.sim.set_commanded_speed(0.0).is_ok() {
             self.applied_now.push(0.0);
+            self.commanded = 0.0;
         }
     }
 
@@ -433,8 +439,8 @@ mod tests {
         assert_eq!(d.stats().watchdog_trips, 1);
         assert_eq!(lines.len(), 1, "{lines:?}");
         // a new command re-arms it
-        d.apply_commands(&[0.03], t0 + Duration::from_millis(900), &mut log);
-        d.apply_commands(&[], t0 + Duration::from_millis(1500), &mut log);
+        d.apply_commands(&[0.03], t0 + Duration::from_millis(900), &mut |_, _| {});
+        d.apply_commands(&[], t0 + Duration::from_millis(1500), &mut |_, _| {});
         assert_eq!(d.stats().watchdog_trips, 2);
     }
 
