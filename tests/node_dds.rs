@@ -296,7 +296,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
         (!got.is_empty()).then_some(())
     });
     wait_for(Duration::from_secs(10), "the node to match the command publisher", || {
-        (cmd.get_subscription_count(&peer.node) > 0 || peer.node.subscription_count("/boom/deploy_speed") > 0)
+        (peer.node.subscription_count("/boom/deploy_speed") > 0)
             .then_some(())
     });
     let (mut clock_msgs, mut pose_msgs) = (Vec::new(), Vec::new());
@@ -418,7 +418,7 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
         (!got.is_empty()).then_some(())
     });
     wait_for(Duration::from_secs(10), "the command publisher to match", || {
-        (cmd.get_subscription_count(&peer.node) > 0).then_some(())
+        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
     });
     cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
     for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
@@ -464,7 +464,7 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
     let mut got = Vec::new();
     wait_for(Duration::from_secs(30), "the command publisher to match", || {
         drain(&states, &mut got);
-        (cmd.get_subscription_count(&peer.node) > 0 && !got.is_empty()).then_some(())
+        (peer.node.subscription_count("/boom/deploy_speed") > 0 && !got.is_empty()).then_some(())
     });
     cmd.publish(wire::Float64 { data: 0.1 }).unwrap();
     wait_for(Duration::from_secs(10), "the command to be applied", || {
