@@ -53,6 +53,7 @@ log="$(mktemp -d)"
 export ROS_DOMAIN_ID=$domain ROS_LOCALHOST_ONLY=1
 "$bin" node --real-time-factor 1 --watchdog-timeout 0 --publish-rate 20 \
     --set "deployment.max_speed=$max_speed" --set "solver.elements=$elements" \
+    --set solver.time_step=0.005 --set solver.newton_tolerance=1e-8 \
     2> "$log/node.err" &
 node_pid=$!
 cleanup() { kill -KILL "$node_pid" 2>/dev/null || true; }
