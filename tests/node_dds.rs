@@ -245,16 +245,19 @@ fn command_for(
     speed: f64,
     hold: Duration,
     poll: &mut dyn FnMut() -> f64,
-) {
+) -> usize {
     let t0 = Instant::now();
+    let mut sent = 0;
     while t0.elapsed() < hold {
         cmd.publish(wire::Float64 { data: speed }).unwrap();
+        sent += 1;
         let t1 = Instant::now();
         while t1.elapsed() < Duration::from_millis(100) {
             poll();
             std::thread::sleep(Duration::from_millis(5));
         }
     }
+    sent
 }
 
 #[test]
@@ -276,7 +279,12 @@ fn node_follows_speed_commands_like_the_offline_core() {
 
     let rate = (1.0 / h).to_string();
     let stop = stop_time.to_string();
+    let record = scratch("follow.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
     let mut args = vec![
+        "--record",
+        &record_arg,
         "--real-time-factor",
         "1",
         "--publish-rate",
@@ -308,9 +316,9 @@ fn node_follows_speed_commands_like_the_offline_core() {
         got.last().map_or(-1.0, |s| stamp_s(&s.header.stamp))
     };
     let sent = [0.12, -0.05, 0.0];
-    command_for(&cmd, sent[0], Duration::from_millis(700), &mut poll);
-    command_for(&cmd, sent[1], Duration::from_millis(500), &mut poll);
-    command_for(&cmd, sent[2], Duration::from_millis(300), &mut poll);
+    let mut n_sent = command_for(&cmd, sent[0], Duration::from_millis(700), &mut poll);
+    n_sent += command_for(&cmd, sent[1], Duration::from_millis(500), &mut poll);
+    n_sent += command_for(&cmd, sent[2], Duration::from_millis(300), &mut poll);
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(60) {
         if poll() >= stop_time - 0.5 * h {
@@ -390,6 +398,27 @@ fn node_follows_speed_commands_like_the_offline_core() {
         }
     }
     assert!(matched > 100, "only {matched} tip poses matched states");
+    // The recording holds every state published (one per step from step 0)
+    // and every command received, and was finished cleanly.
+    let rec = boomsim::record::Recording::open(&record).unwrap();
+    assert_eq!(rec.damage, None);
+    let recorded: Vec<(u64, wire::BoomState)> = rec.decode("/boom/state").unwrap();
+    assert_eq!(recorded.len() as u64, last.step + 1, "states in the recording");
+    for s in &got {
+        let (t, r) = &recorded[s.step as usize];
+        assert_eq!(r, s, "recorded state of step {} differs from the one received", s.step);
+        assert_eq!(*t, wire::sim_time_nanos(stamp_s(&s.header.stamp)));
+    }
+    for topic in ["/clock", "/boom/tip_pose", "/boom/shape", "/tf"] {
+        let n = rec.topic_stats().iter().find(|t| t.topic == topic).map_or(0, |t| t.count);
+        assert_eq!(n, last.step + 1, "messages on {topic} in the recording");
+    }
+    let commands: Vec<(u64, wire::Float64)> = rec.decode("/boom/deploy_speed").unwrap();
+    assert_eq!(commands.len(), n_sent, "commands in the recording");
+    assert!(
+        commands.windows(2).all(|w| w[0].0 <= w[1].0),
+        "command times not in order"
+    );
     eprintln!(
         "compared {compared} states (steps {first}..={}) with the offline core; {} clocks",
         last.step,
