@@ -525,7 +525,10 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/sat1/boom/state", "boomsim_msgs", "BoomState");
     let sets = sets(&[]);
-    let mut args: Vec<&str> = Vec::new();
+    let record = scratch("remapped.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let mut args: Vec<&str> = vec!["--record", &record_arg];
     let set_args = set_args(&sets);
     args.extend(set_args.iter().map(String::as_str));
     args.extend([
@@ -581,6 +584,51 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     assert_eq!((reply.values[0].ptype, reply.values[0].double_value), (3, 10.0));
     assert_eq!((reply.values[1].ptype, reply.values[1].double_value), (3, 2.0));
     assert_eq!(reply.values[2].ptype, 0, "an undeclared name is NOT_SET");
+
+    // SIGTERM: the recording is finished and the node leaves the domain
+    // (its writers disappear from discovery well before any lease expires).
+    assert!(peer.node.publisher_count("/sat1/boom/state") > 0);
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+    wait_for(Duration::from_secs(5), "the node's writers to leave", || {
+        (peer.node.publisher_count("/sat1/boom/state") == 0).then_some(())
+    });
+    let rec = boomsim::record::Recording::open(&record).unwrap();
+    assert_eq!(rec.damage, None, "recording not finished cleanly");
+    assert!(rec.topic_names().contains(&"/sat1/boom/state"), "{:?}", rec.topic_names());
+}
+
+#[test]
+fn solver_failure_stops_deployment_and_keeps_the_node_up() {
+    if !in_private_netns("solver_failure_stops_deployment_and_keeps_the_node_up") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    // Too coarse a step for this tolerance: Newton fails at the first step
+    // even after step cutting (a property of the core, used here as a way
+    // to provoke a failure).
+    let node = NodeProcess::start(&[
+        "--set",
+        "solver.elements=4",
+        "--set",
+        "solver.time_step=0.01",
+        "--set",
+        "solver.newton_tolerance=1e-10",
+    ]);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "two states a second apart", || {
+        drain(&states, &mut got);
+        (got.len() >= 3).then_some(())
+    });
+    assert!(got.iter().all(|s| s.step == 0), "steps {:?}", got.iter().map(|s| s.step).collect::<Vec<_>>());
+    std::thread::sleep(Duration::from_millis(200));
+    let mut logs = Vec::new();
+    drain(&rosout, &mut logs);
+    let failures = logs.iter().filter(|l| l.msg.starts_with("solver failure")).count();
+    assert_eq!(failures, 1, "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
