@@ -19,6 +19,8 @@
 //! opens anything. If the namespace cannot be made the test fails and says
 //! so: it never runs DDS outside one and never passes silently.
 
+#![cfg(feature = "ros2")]
+
 use std::{
     path::{Path, PathBuf},
     process::{Child, Command, Stdio},
@@ -123,7 +125,11 @@ impl Peer {
     ) -> Subscription<M> {
         let t = self
             .node
-            .create_topic(&Name::parse(topic).unwrap(), MessageTypeName::new(pkg, ty), &qos())
+            .create_topic(
+                &Name::parse(topic).unwrap(),
+                MessageTypeName::new(pkg, ty),
+                &qos(),
+            )
             .unwrap();
         self.node.create_subscription(&t, Some(qos())).unwrap()
     }
@@ -131,9 +137,15 @@ impl Peer {
     fn publisher<M: serde::Serialize>(&mut self, topic: &str, pkg: &str, ty: &str) -> Publisher<M> {
         let t = self
             .node
-            .create_topic(&Name::parse(topic).unwrap(), MessageTypeName::new(pkg, ty), &qos())
+            .create_topic(
+                &Name::parse(topic).unwrap(),
+                MessageTypeName::new(pkg, ty),
+                &qos(),
+            )
             .unwrap();
-        self.node.create_publisher(&t, Some(boomsim::node::TOPIC_QOS)).unwrap()
+        self.node
+            .create_publisher(&t, Some(boomsim::node::TOPIC_QOS))
+            .unwrap()
     }
 }
 
@@ -203,7 +215,10 @@ fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) 
         if let Some(v) = f() {
             return v;
         }
-        assert!(t0.elapsed() < timeout, "timed out after {timeout:?} waiting for {what}");
+        assert!(
+            t0.elapsed() < timeout,
+            "timed out after {timeout:?} waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
 }
@@ -228,7 +243,9 @@ fn sets(extra: &[&str]) -> Vec<String> {
 }
 
 fn set_args(sets: &[String]) -> Vec<String> {
-    sets.iter().flat_map(|s| ["--set".to_owned(), s.clone()]).collect()
+    sets.iter()
+        .flat_map(|s| ["--set".to_owned(), s.clone()])
+        .collect()
 }
 
 fn stamp_s(t: &wire::Time) -> f64 {
@@ -303,10 +320,11 @@ fn node_follows_speed_commands_like_the_offline_core() {
         drain(&states, &mut got);
         (!got.is_empty()).then_some(())
     });
-    wait_for(Duration::from_secs(10), "the node to match the command publisher", || {
-        (peer.node.subscription_count("/boom/deploy_speed") > 0)
-            .then_some(())
-    });
+    wait_for(
+        Duration::from_secs(10),
+        "the node to match the command publisher",
+        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
+    );
     let (mut clock_msgs, mut pose_msgs) = (Vec::new(), Vec::new());
     // Returns the stamp of the last state [s].
     let mut poll = || {
@@ -329,12 +347,16 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let status = node.wait(Duration::from_secs(30));
     assert!(status.success(), "node exited with {status}");
     poll();
-    drop(poll);
 
     // Every step from the first one seen to the end, without gaps.
     let first = got[0].step;
     for (i, s) in got.iter().enumerate() {
-        assert_eq!(s.step, first + i as u64, "state of step {} missing", first + i as u64);
+        assert_eq!(
+            s.step,
+            first + i as u64,
+            "state of step {} missing",
+            first + i as u64
+        );
     }
     let last = got.last().unwrap();
     assert!(
@@ -343,7 +365,10 @@ fn node_follows_speed_commands_like_the_offline_core() {
         stamp_s(&last.header.stamp)
     );
     for v in sent {
-        assert!(got.iter().any(|s| s.commanded_speed == v), "command {v} never applied");
+        assert!(
+            got.iter().any(|s| s.commanded_speed == v),
+            "command {v} never applied"
+        );
     }
 
     // Offline replay: the same speeds before the same steps.
@@ -385,7 +410,10 @@ fn node_follows_speed_commands_like_the_offline_core() {
     // /clock advances; tip poses agree with the states of the same stamp.
     let ts: Vec<f64> = clock_msgs.iter().map(|c| stamp_s(&c.clock)).collect();
     assert!(ts.len() > 100, "{} /clock messages", ts.len());
-    assert!(ts.windows(2).all(|w| w[1] > w[0]), "/clock not strictly increasing");
+    assert!(
+        ts.windows(2).all(|w| w[1] > w[0]),
+        "/clock not strictly increasing"
+    );
     let mut matched = 0;
     for p in &pose_msgs {
         assert_eq!(p.header.frame_id, "boom_base");
@@ -403,14 +431,26 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let rec = boomsim::record::Recording::open(&record).unwrap();
     assert_eq!(rec.damage, None);
     let recorded: Vec<(u64, wire::BoomState)> = rec.decode("/boom/state").unwrap();
-    assert_eq!(recorded.len() as u64, last.step + 1, "states in the recording");
+    assert_eq!(
+        recorded.len() as u64,
+        last.step + 1,
+        "states in the recording"
+    );
     for s in &got {
         let (t, r) = &recorded[s.step as usize];
-        assert_eq!(r, s, "recorded state of step {} differs from the one received", s.step);
+        assert_eq!(
+            r, s,
+            "recorded state of step {} differs from the one received",
+            s.step
+        );
         assert_eq!(*t, wire::sim_time_nanos(stamp_s(&s.header.stamp)));
     }
     for topic in ["/clock", "/boom/tip_pose", "/boom/shape", "/tf"] {
-        let n = rec.topic_stats().iter().find(|t| t.topic == topic).map_or(0, |t| t.count);
+        let n = rec
+            .topic_stats()
+            .iter()
+            .find(|t| t.topic == topic)
+            .map_or(0, |t| t.count);
         assert_eq!(n, last.step + 1, "messages on {topic} in the recording");
     }
     let commands: Vec<(u64, wire::Float64)> = rec.decode("/boom/deploy_speed").unwrap();
@@ -446,18 +486,28 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
         drain(&states, &mut got);
         (!got.is_empty()).then_some(())
     });
-    wait_for(Duration::from_secs(10), "the command publisher to match", || {
-        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
-    });
+    wait_for(
+        Duration::from_secs(10),
+        "the command publisher to match",
+        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
+    );
     cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
     for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
         cmd.publish(wire::Float64 { data: v }).unwrap();
     }
-    wait_for(Duration::from_secs(10), "4 rejected commands in the state", || {
-        drain(&states, &mut got);
-        (got.last().unwrap().rejected_commands == 4).then_some(())
-    });
-    assert_eq!(got.last().unwrap().commanded_speed, 0.05, "a refused command replaced 0.05");
+    wait_for(
+        Duration::from_secs(10),
+        "4 rejected commands in the state",
+        || {
+            drain(&states, &mut got);
+            (got.last().unwrap().rejected_commands == 4).then_some(())
+        },
+    );
+    assert_eq!(
+        got.last().unwrap().commanded_speed,
+        0.05,
+        "a refused command replaced 0.05"
+    );
     for _ in 0..50 {
         cmd.publish(wire::Float64 { data: 3.0 }).unwrap();
     }
@@ -468,9 +518,17 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
     std::thread::sleep(Duration::from_millis(1500));
     let mut logs = Vec::new();
     drain(&rosout, &mut logs);
-    let refused = logs.iter().filter(|l| l.msg.contains("refused: not a finite")).count();
+    let refused = logs
+        .iter()
+        .filter(|l| l.msg.contains("refused: not a finite"))
+        .count();
     let clamped = logs.iter().filter(|l| l.msg.contains("clamped to")).count();
-    assert_eq!((refused, clamped), (1, 1), "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
+    assert_eq!(
+        (refused, clamped),
+        (1, 1),
+        "rosout: {:?}",
+        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+    );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
@@ -491,27 +549,47 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
     args.extend(set_args.iter().map(String::as_str));
     let node = NodeProcess::start(&args);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the command publisher to match", || {
-        drain(&states, &mut got);
-        (peer.node.subscription_count("/boom/deploy_speed") > 0 && !got.is_empty()).then_some(())
-    });
+    wait_for(
+        Duration::from_secs(30),
+        "the command publisher to match",
+        || {
+            drain(&states, &mut got);
+            (peer.node.subscription_count("/boom/deploy_speed") > 0 && !got.is_empty())
+                .then_some(())
+        },
+    );
     cmd.publish(wire::Float64 { data: 0.1 }).unwrap();
     wait_for(Duration::from_secs(10), "the command to be applied", || {
         drain(&states, &mut got);
         (got.last().unwrap().commanded_speed == 0.1).then_some(())
     });
     let applied_at = Instant::now();
-    wait_for(Duration::from_secs(10), "the watchdog to zero the command", || {
-        drain(&states, &mut got);
-        (got.last().unwrap().commanded_speed == 0.0).then_some(())
-    });
+    wait_for(
+        Duration::from_secs(10),
+        "the watchdog to zero the command",
+        || {
+            drain(&states, &mut got);
+            (got.last().unwrap().commanded_speed == 0.0).then_some(())
+        },
+    );
     let waited = applied_at.elapsed();
-    assert!(waited >= Duration::from_millis(200), "watchdog fired after {waited:?}");
+    assert!(
+        waited >= Duration::from_millis(200),
+        "watchdog fired after {waited:?}"
+    );
     std::thread::sleep(Duration::from_millis(1000));
     let mut logs = Vec::new();
     drain(&rosout, &mut logs);
-    let trips = logs.iter().filter(|l| l.msg.starts_with("watchdog:")).count();
-    assert_eq!(trips, 1, "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
+    let trips = logs
+        .iter()
+        .filter(|l| l.msg.starts_with("watchdog:"))
+        .count();
+    assert_eq!(
+        trips,
+        1,
+        "rosout: {:?}",
+        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+    );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
@@ -564,10 +642,16 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
             service_qos,
         )
         .unwrap();
-    let names = vec!["publish_rate".to_owned(), "watchdog_timeout".to_owned(), "nope".to_owned()];
+    let names = vec![
+        "publish_rate".to_owned(),
+        "watchdog_timeout".to_owned(),
+        "nope".to_owned(),
+    ];
     let reply = wait_for(Duration::from_secs(20), "a get_parameters reply", || {
         let id = client
-            .send_request(GetParametersRequest { names: names.clone() })
+            .send_request(GetParametersRequest {
+                names: names.clone(),
+            })
             .ok()?;
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_millis(500) {
@@ -581,8 +665,14 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         None
     });
     assert_eq!(reply.values.len(), 3);
-    assert_eq!((reply.values[0].ptype, reply.values[0].double_value), (3, 10.0));
-    assert_eq!((reply.values[1].ptype, reply.values[1].double_value), (3, 2.0));
+    assert_eq!(
+        (reply.values[0].ptype, reply.values[0].double_value),
+        (3, 10.0)
+    );
+    assert_eq!(
+        (reply.values[1].ptype, reply.values[1].double_value),
+        (3, 2.0)
+    );
     assert_eq!(reply.values[2].ptype, 0, "an undeclared name is NOT_SET");
 
     // SIGTERM: the recording is finished and the node leaves the domain
@@ -590,12 +680,18 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     assert!(peer.node.publisher_count("/sat1/boom/state") > 0);
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
-    wait_for(Duration::from_secs(5), "the node's writers to leave", || {
-        (peer.node.publisher_count("/sat1/boom/state") == 0).then_some(())
-    });
+    wait_for(
+        Duration::from_secs(5),
+        "the node's writers to leave",
+        || (peer.node.publisher_count("/sat1/boom/state") == 0).then_some(()),
+    );
     let rec = boomsim::record::Recording::open(&record).unwrap();
     assert_eq!(rec.damage, None, "recording not finished cleanly");
-    assert!(rec.topic_names().contains(&"/sat1/boom/state"), "{:?}", rec.topic_names());
+    assert!(
+        rec.topic_names().contains(&"/sat1/boom/state"),
+        "{:?}",
+        rec.topic_names()
+    );
 }
 
 #[test]
@@ -623,12 +719,24 @@ fn solver_failure_stops_deployment_and_keeps_the_node_up() {
         drain(&states, &mut got);
         (got.len() >= 3).then_some(())
     });
-    assert!(got.iter().all(|s| s.step == 0), "steps {:?}", got.iter().map(|s| s.step).collect::<Vec<_>>());
+    assert!(
+        got.iter().all(|s| s.step == 0),
+        "steps {:?}",
+        got.iter().map(|s| s.step).collect::<Vec<_>>()
+    );
     std::thread::sleep(Duration::from_millis(200));
     let mut logs = Vec::new();
     drain(&rosout, &mut logs);
-    let failures = logs.iter().filter(|l| l.msg.starts_with("solver failure")).count();
-    assert_eq!(failures, 1, "rosout: {:?}", logs.iter().map(|l| &l.msg).collect::<Vec<_>>());
+    let failures = logs
+        .iter()
+        .filter(|l| l.msg.starts_with("solver failure"))
+        .count();
+    assert_eq!(
+        failures,
+        1,
+        "rosout: {:?}",
+        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+    );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
@@ -640,12 +748,30 @@ fn bad_arguments_are_refused_at_start_naming_them() {
     }
     let missing = scratch("no-such-boom.toml");
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["--ros-args".into(), "-r".into(), "__ns:=/sat-1".into()], "__ns:=/sat-1"),
-        (vec!["--ros-args".into(), "-p".into(), "publish_rate:=-1".into()], "-p publish_rate"),
-        (vec!["--ros-args".into(), "-p".into(), "colour:=red".into()], "colour"),
-        (vec!["--ros-args".into(), "--params-file".into(), "p.yaml".into()], "--params-file"),
-        (vec!["--real-time-factor".into(), "-2".into()], "--real-time-factor"),
-        (vec!["--config".into(), missing.display().to_string()], "no-such-boom.toml"),
+        (
+            vec!["--ros-args".into(), "-r".into(), "__ns:=/sat-1".into()],
+            "__ns:=/sat-1",
+        ),
+        (
+            vec!["--ros-args".into(), "-p".into(), "publish_rate:=-1".into()],
+            "-p publish_rate",
+        ),
+        (
+            vec!["--ros-args".into(), "-p".into(), "colour:=red".into()],
+            "colour",
+        ),
+        (
+            vec!["--ros-args".into(), "--params-file".into(), "p.yaml".into()],
+            "--params-file",
+        ),
+        (
+            vec!["--real-time-factor".into(), "-2".into()],
+            "--real-time-factor",
+        ),
+        (
+            vec!["--config".into(), missing.display().to_string()],
+            "no-such-boom.toml",
+        ),
     ];
     for (args, expected) in cases {
         let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
@@ -655,7 +781,10 @@ fn bad_arguments_are_refused_at_start_naming_them() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} accepted");
-        assert!(err.contains(expected), "{args:?}: stderr does not name `{expected}`: {err}");
+        assert!(
+            err.contains(expected),
+            "{args:?}: stderr does not name `{expected}`: {err}"
+        );
     }
     let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
         .arg("node")

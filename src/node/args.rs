@@ -173,7 +173,9 @@ fn check_namespace(ns: &str) -> Result<String, String> {
     }
     for tok in body.split('/') {
         if tok.is_empty() {
-            return Err("a namespace like /sat1 or /fleet/sat1 (no repeated or trailing `/`)".into());
+            return Err(
+                "a namespace like /sat1 or /fleet/sat1 (no repeated or trailing `/`)".into(),
+            );
         }
         check_token(tok).map_err(|e| format!("a namespace like /sat1 whose parts have {e}"))?;
     }
@@ -225,11 +227,12 @@ impl RosArgs {
                         flag: arg.to_owned(),
                         expected: "NAME:=VALUE, e.g. publish_rate:=20.0",
                     })?;
-                    let (name, value) = v.split_once(":=").ok_or_else(|| RosArgsError::BadValue {
-                        flag: arg.to_owned(),
-                        value: v.to_owned(),
-                        accepted: "NAME:=VALUE".into(),
-                    })?;
+                    let (name, value) =
+                        v.split_once(":=").ok_or_else(|| RosArgsError::BadValue {
+                            flag: arg.to_owned(),
+                            value: v.to_owned(),
+                            accepted: "NAME:=VALUE".into(),
+                        })?;
                     // rcl allows a `node:` prefix on parameters too.
                     let name = name.rsplit_once(':').map_or(name, |(_, n)| n);
                     if name.is_empty() {
@@ -337,7 +340,11 @@ impl RosArgs {
 
     /// The last `-p` value given for `name`.
     pub fn param(&self, name: &str) -> Option<&ParamValue> {
-        self.params.iter().rev().find(|(n, _)| n == name).map(|(_, v)| v)
+        self.params
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
     }
 }
 
@@ -367,7 +374,10 @@ mod tests {
         assert_eq!(a.node_name.as_deref(), Some("boom2"));
         assert_eq!(a.param("publish_rate"), Some(&ParamValue::Double(20.0)));
         assert_eq!(a.param("real_time_factor"), Some(&ParamValue::Integer(0)));
-        assert_eq!(a.param("record"), Some(&ParamValue::String("run.mcap".into())));
+        assert_eq!(
+            a.param("record"),
+            Some(&ParamValue::String("run.mcap".into()))
+        );
         assert_eq!(a.param("verbose"), Some(&ParamValue::Bool(true)));
     }
 
@@ -418,7 +428,10 @@ mod tests {
         .unwrap();
         let ns = a.namespace.clone().unwrap();
         assert_eq!(a.resolve_topic("boom/tip_pose", &ns, "boom"), "/tip");
-        assert_eq!(a.resolve_topic("boom/state", &ns, "boom"), "/sat1/boom/state");
+        assert_eq!(
+            a.resolve_topic("boom/state", &ns, "boom"),
+            "/sat1/boom/state"
+        );
         assert_eq!(a.resolve_topic("/clock", &ns, "boom"), "/clock");
     }
 
@@ -427,7 +440,10 @@ mod tests {
         assert_eq!(ParamValue::parse("1e-3"), ParamValue::Double(1e-3));
         assert_eq!(ParamValue::parse("-2"), ParamValue::Integer(-2));
         assert_eq!(ParamValue::parse("'x y'"), ParamValue::String("x y".into()));
-        assert_eq!(ParamValue::parse("boom.toml"), ParamValue::String("boom.toml".into()));
+        assert_eq!(
+            ParamValue::parse("boom.toml"),
+            ParamValue::String("boom.toml".into())
+        );
         assert_eq!(ParamValue::parse("1.5"), ParamValue::Double(1.5));
     }
 

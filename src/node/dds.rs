@@ -38,8 +38,7 @@ use ros2_client::{
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
     rcl_interfaces::{
         GetParameterTypesRequest, GetParameterTypesResponse, GetParametersRequest,
-        GetParametersResponse, ListParametersRequest, ListParametersResponse,
-        ListParametersResult,
+        GetParametersResponse, ListParametersRequest, ListParametersResponse, ListParametersResult,
     },
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
@@ -295,7 +294,10 @@ impl RosIo {
                 Ok(None) => break,
                 Err(e) => {
                     // A sample that does not deserialize is not a command.
-                    self.log(LogLevel::Warn, &format!("undecodable deploy_speed sample: {e}"));
+                    self.log(
+                        LogLevel::Warn,
+                        &format!("undecodable deploy_speed sample: {e}"),
+                    );
                     break;
                 }
             }
@@ -372,7 +374,11 @@ impl RosIo {
             let values = req
                 .names
                 .iter()
-                .map(|n| raw::ParameterValue::from(node.get_parameter(n).unwrap_or(ParameterValue::NotSet)))
+                .map(|n| {
+                    raw::ParameterValue::from(
+                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
+                    )
+                })
                 .collect();
             let _ = srv.get.send_response(id, GetParametersResponse { values });
         }
@@ -385,19 +391,26 @@ impl RosIo {
                         .map_or(0, |v| v.to_parameter_type() as u8)
                 })
                 .collect();
-            let _ = srv.types.send_response(id, GetParameterTypesResponse { values });
+            let _ = srv
+                .types
+                .send_response(id, GetParameterTypesResponse { values });
         }
         while let Ok(Some((id, req))) = srv.list.receive_request() {
             let names = node
                 .list_parameters()
                 .into_iter()
-                .filter(|n| req.prefixes.is_empty() || req.prefixes.iter().any(|p| n.starts_with(p.as_str())))
+                .filter(|n| {
+                    req.prefixes.is_empty()
+                        || req.prefixes.iter().any(|p| n.starts_with(p.as_str()))
+                })
                 .collect();
             let result = ListParametersResult {
                 names,
                 prefixes: Vec::new(),
             };
-            let _ = srv.list.send_response(id, ListParametersResponse { result });
+            let _ = srv
+                .list
+                .send_response(id, ListParametersResponse { result });
         }
     }
 

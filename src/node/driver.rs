@@ -71,7 +71,10 @@ impl BurstLog {
     /// after the first one, if that is worth a line.
     fn end_if_over(&mut self, now: Instant, good_arrived: bool) -> Option<u64> {
         let over = self.in_burst > 0
-            && (good_arrived || self.last.is_some_and(|t| now.duration_since(t) >= Self::QUIET));
+            && (good_arrived
+                || self
+                    .last
+                    .is_some_and(|t| now.duration_since(t) >= Self::QUIET));
         if !over {
             return None;
         }
@@ -209,7 +212,10 @@ impl<S: SimCore> Driver<S> {
                 good_arrived = true;
             }
             if let Err(e) = self.sim.set_commanded_speed(applied) {
-                log(LogLevel::Warn, format!("deploy_speed {applied} refused by the core: {e}"));
+                log(
+                    LogLevel::Warn,
+                    format!("deploy_speed {applied} refused by the core: {e}"),
+                );
                 continue;
             }
             self.applied_now.push(applied);
@@ -313,7 +319,8 @@ impl Pacer {
         if self.rtf <= 0.0 {
             return None;
         }
-        let target = self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.rtf).max(0.0));
+        let target =
+            self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.rtf).max(0.0));
         if target > now {
             Some(target - now)
         } else {

@@ -14,11 +14,11 @@
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services.
 
 pub mod args;
+mod core_impl;
 pub mod dds;
 pub mod driver;
-pub mod settings;
-mod core_impl;
 pub mod recorder;
+pub mod settings;
 mod status;
 
 use std::{
@@ -74,7 +74,8 @@ pub fn install_stop_signals() -> Result<Arc<AtomicBool>, NodeError> {
     for (sig, name) in [(SIGINT, "SIGINT"), (SIGTERM, "SIGTERM")] {
         signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
             .map_err(|e| NodeError::Signal(name, e))?;
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| NodeError::Signal(name, e))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| NodeError::Signal(name, e))?;
     }
     Ok(stop)
 }
@@ -86,9 +87,18 @@ fn declared_parameters(
     extra: &[(String, ParameterValue)],
 ) -> Vec<(String, ParameterValue)> {
     let mut p = vec![
-        ("config".to_owned(), ParameterValue::String(s.config_source.clone())),
-        ("publish_rate".to_owned(), ParameterValue::Double(s.publish_rate)),
-        ("real_time_factor".to_owned(), ParameterValue::Double(s.real_time_factor)),
+        (
+            "config".to_owned(),
+            ParameterValue::String(s.config_source.clone()),
+        ),
+        (
+            "publish_rate".to_owned(),
+            ParameterValue::Double(s.publish_rate),
+        ),
+        (
+            "real_time_factor".to_owned(),
+            ParameterValue::Double(s.real_time_factor),
+        ),
         (
             "watchdog_timeout".to_owned(),
             ParameterValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64())),
@@ -102,7 +112,10 @@ fn declared_parameters(
                     .unwrap_or_default(),
             ),
         ),
-        ("stop_time".to_owned(), ParameterValue::Double(s.stop_time.unwrap_or(0.0))),
+        (
+            "stop_time".to_owned(),
+            ParameterValue::Double(s.stop_time.unwrap_or(0.0)),
+        ),
         ("time_step".to_owned(), ParameterValue::Double(time_step)),
     ];
     p.extend(extra.iter().cloned());
@@ -168,7 +181,11 @@ pub fn run<S: SimCore>(
             settings.namespace.trim_end_matches('/'),
             format_args!("/{}", settings.node_name),
             settings.domain_id,
-            if settings.localhost_only { " (localhost only)" } else { "" },
+            if settings.localhost_only {
+                " (localhost only)"
+            } else {
+                ""
+            },
             time_step,
             settings.publish_every(time_step),
             settings.real_time_factor,
@@ -286,7 +303,11 @@ pub fn run<S: SimCore>(
         &format!(
             "boomsim node stopping at t = {:.6} s ({})",
             driver.snapshot().time,
-            if interrupted { "signal" } else { "stop_time reached" }
+            if interrupted {
+                "signal"
+            } else {
+                "stop_time reached"
+            }
         ),
     );
     let dropped = io.dropped();

@@ -7,7 +7,9 @@
 use std::path::Path;
 
 use crate::record::{Qos, RecordError, RecordOptions, Recorder, RunMetadata};
-use crate::wire::{self, sim_time_nanos, BoomState, Clock, Float64, Path as PathMsg, PoseStamped, TFMessage};
+use crate::wire::{
+    self, sim_time_nanos, BoomState, Clock, Float64, Path as PathMsg, PoseStamped, TFMessage,
+};
 
 use super::dds::{Outgoing, TopicNames};
 

@@ -199,7 +199,10 @@ impl NodeSettings {
                 })
             }
         }
-        match env("ROS_AUTOMATIC_DISCOVERY_RANGE").as_deref().map(str::trim) {
+        match env("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .as_deref()
+            .map(str::trim)
+        {
             None | Some("") | Some("SUBNET") | Some("SYSTEM_DEFAULT") => {}
             // OFF (no discovery at all) cannot be had from RustDDS; the
             // closest it offers is loopback only.
@@ -277,7 +280,10 @@ mod tests {
             &no_env,
         )
         .unwrap();
-        assert_eq!((s.namespace.as_str(), s.node_name.as_str()), ("/sat1", "boom2"));
+        assert_eq!(
+            (s.namespace.as_str(), s.node_name.as_str()),
+            ("/sat1", "boom2")
+        );
         assert_eq!(s.topics.tip_pose, "/sat1/boom/tip_pose");
         assert_eq!(s.topics.clock, "/clock");
     }
@@ -286,15 +292,18 @@ mod tests {
     fn ros_param_beats_flag_and_bad_values_name_their_source() {
         let mut r = req(&["--ros-args", "-p", "real_time_factor:=0"]);
         r.real_time_factor = Some(2.0);
-        assert_eq!(NodeSettings::resolve(&r, &no_env).unwrap().real_time_factor, 0.0);
+        assert_eq!(
+            NodeSettings::resolve(&r, &no_env).unwrap().real_time_factor,
+            0.0
+        );
         let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "publish_rate:=-1"]), &no_env)
             .unwrap_err();
         assert!(e.to_string().starts_with("-p publish_rate = -1"), "{e}");
         let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "publish_rate:=fast"]), &no_env)
             .unwrap_err();
         assert!(e.to_string().contains("not a string"), "{e}");
-        let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "colour:=red"]), &no_env)
-            .unwrap_err();
+        let e =
+            NodeSettings::resolve(&req(&["--ros-args", "-p", "colour:=red"]), &no_env).unwrap_err();
         assert!(e.to_string().contains("`-p colour:=...`"), "{e}");
     }
 
@@ -308,7 +317,11 @@ mod tests {
         let s = NodeSettings::resolve(&req(&[]), &env).unwrap();
         assert_eq!((s.domain_id, s.localhost_only), (42, true));
         let env = |k: &str| (k == "ROS_LOCALHOST_ONLY").then(|| "1".to_owned());
-        assert!(NodeSettings::resolve(&req(&[]), &env).unwrap().localhost_only);
+        assert!(
+            NodeSettings::resolve(&req(&[]), &env)
+                .unwrap()
+                .localhost_only
+        );
         let env = |k: &str| (k == "ROS_DOMAIN_ID").then(|| "300".to_owned());
         let e = NodeSettings::resolve(&req(&[]), &env).unwrap_err();
         assert!(e.to_string().starts_with("ROS_DOMAIN_ID = 300"), "{e}");
