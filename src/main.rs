@@ -11,11 +11,14 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
+        Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
+        Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         #[cfg(feature = "ros2")]
         Some(Command::Node(args)) => cli::node::run(args),
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),
             csv: None,
+            record: Default::default(),
         }),
     };
     match result {

@@ -13,15 +13,24 @@ Oracles, none of them boomsim code:
   node and one force triple per element (nodes = elements + 1).
 
 Any failure exits non-zero. Usage: python external_readers.py FILE.mcap...
+
+With `--recover FILE N`: FILE is a recording whose writer was killed; the
+`mcap` streaming reader (which, like boomsim's reader, needs no footer)
+must find exactly N messages before the damage, N being what
+`boomsim info` recovered.
 """
 
+import dataclasses
 import math
 import sys
 
 from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from ruamel.yaml import YAML  # a dependency of rosbags
 
 EXPECTED_TOPICS = {
     "/boom/state": "boomsim_msgs/msg/BoomState",
@@ -48,9 +57,15 @@ def plain(value):
         return [plain(v) for v in value]
     if isinstance(value, (bool, int, float, str, bytes)) or value is None:
         return value
-    fields = getattr(value, "__dataclass_fields__", None)
-    if fields is not None:
-        names = [n for n in fields if not n.startswith("__")]
+    if dataclasses.is_dataclass(value):
+        # rosbags' generated types also carry `__msgtype__` and the .msg
+        # constants (PHASE_*) as fields; ROS field names are lower case,
+        # constant names upper case.
+        names = [
+            f.name
+            for f in dataclasses.fields(value)
+            if not f.name.startswith("__") and f.name != f.name.upper()
+        ]
     else:
         names = list(getattr(value, "__slots__", ()))
     if not names:
@@ -93,6 +108,21 @@ def read_mcap(path):
                     fail(f"{path}: {ch.topic}: encodings {ch.message_encoding}/{schema.encoding}")
                 if "offered_qos_profiles" not in ch.metadata:
                     fail(f"{path}: {ch.topic}: no offered_qos_profiles metadata")
+                    continue
+                profiles = YAML(typ="safe").load(ch.metadata["offered_qos_profiles"])
+                keys = {"history", "depth", "reliability", "durability", "deadline",
+                        "lifespan", "liveliness", "liveliness_lease_duration",
+                        "avoid_ros_namespace_conventions"}
+                # rosbag2 (bag version >= 9) reads these policies as rmw strings.
+                values = {"history": {"keep_last", "keep_all"},
+                          "reliability": {"reliable", "best_effort"},
+                          "durability": {"volatile", "transient_local"},
+                          "liveliness": {"automatic", "manual_by_topic"}}
+                if not (isinstance(profiles, list) and profiles
+                        and all(isinstance(p, dict) and set(p) == keys
+                                and all(p[k] in v for k, v in values.items())
+                                for p in profiles)):
+                    fail(f"{path}: {ch.topic}: offered_qos_profiles is not a rosbag2 QoS list: {profiles!r}")
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             out.setdefault(channel.topic, []).append((message.log_time, plain(decoded), schema.name))
     return out, stats
@@ -108,11 +138,16 @@ def read_rosbags(path):
         store.register(types)
         for conn, timestamp, raw in reader.messages():
             msg = store.deserialize_cdr(raw, conn.msgtype)
+            if conn.msgtype == "boomsim_msgs/msg/BoomState" and not (
+                msg.PHASE_DEPLOYING, msg.PHASE_HOLDING, msg.PHASE_RETRACTING, msg.PHASE_RELEASED
+            ) == (0, 1, 2, 3):
+                fail(f"{path}: BoomState phase constants in the stored schema are wrong")
             out.setdefault(conn.topic, []).append((timestamp, plain(msg), conn.msgtype))
     return out
 
 
 def check_file(path):
+    failures_before = len(failures)
     try:
         by_mcap, stats = read_mcap(path)
     except Exception as e:  # noqa: BLE001 - any decode error fails the check
@@ -165,10 +200,32 @@ def check_file(path):
                 if ma["header"]["frame_id"] != "boom_base":
                     fail(f"{path}: /boom/state[{i}]: frame {ma['header']['frame_id']!r}")
         print(f"{path}: {topic}: {len(a)} messages decoded by mcap-ros2-support and rosbags")
-    print(f"{path}: {total} messages, all decoded and equal across readers")
+    if len(failures) == failures_before:
+        print(f"{path}: {total} messages, all decoded and equal across readers")
+
+
+def recover(path, expected):
+    count = 0
+    error = None
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Message):
+                    count += 1
+        except Exception as e:  # noqa: BLE001 - the damage ends the stream
+            error = f"{type(e).__name__}: {e}"
+    if error is None:
+        fail(f"{path}: the stream reader found no damage in a killed recording")
+    if count != expected:
+        fail(f"{path}: the stream reader recovered {count} messages, boomsim {expected}")
+    else:
+        print(f"{path}: {count} messages recovered by both readers (stream ended: {error})")
 
 
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--recover":
+        recover(sys.argv[2], int(sys.argv[3]))
+        return 1 if failures else 0
     if len(sys.argv) < 2:
         print(__doc__, file=sys.stderr)
         return 2

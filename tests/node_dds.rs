@@ -703,16 +703,19 @@ fn solver_failure_stops_deployment_and_keeps_the_node_up() {
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
     let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
-    // Too coarse a step for this tolerance: Newton fails at the first step
-    // even after step cutting (a property of the core, used here as a way
-    // to provoke a failure).
+    // One Newton iteration allowed, a tolerance no iterate meets, no step
+    // cutting: the first step cannot converge.
     let node = NodeProcess::start(&[
         "--set",
         "solver.elements=4",
         "--set",
         "solver.time_step=0.01",
         "--set",
-        "solver.newton_tolerance=1e-10",
+        "solver.min_time_step=0.01",
+        "--set",
+        "solver.max_newton_iterations=1",
+        "--set",
+        "solver.newton_tolerance=1e-15",
     ]);
     let mut got = Vec::new();
     wait_for(Duration::from_secs(30), "two states a second apart", || {

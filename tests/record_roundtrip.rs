@@ -37,7 +37,11 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
         deployed_length: 1.0 + time,
         applied_speed: 0.1,
         commanded_speed: if step < 50 { 0.1 } else { 0.05 },
-        phase: if step < 80 { Phase::Deploying } else { Phase::Released },
+        phase: if step < 80 {
+            Phase::Deploying
+        } else {
+            Phase::Released
+        },
         momenta: vec![Default::default(); n + 1],
         elements: (0..n)
             .map(|e| ElementForces {
@@ -96,11 +100,17 @@ impl Expected {
 
     fn check(&self, rec: &Recording) {
         assert_eq!(rec.decode::<BoomState>(topics::STATE).unwrap(), self.states);
-        assert_eq!(rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap(), self.tips);
+        assert_eq!(
+            rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap(),
+            self.tips
+        );
         assert_eq!(rec.decode::<ShapePath>(topics::SHAPE).unwrap(), self.shapes);
         assert_eq!(rec.decode::<TFMessage>(topics::TF).unwrap(), self.tfs);
         assert_eq!(rec.decode::<Clock>(topics::CLOCK).unwrap(), self.clocks);
-        assert_eq!(rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap(), self.speeds);
+        assert_eq!(
+            rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap(),
+            self.speeds
+        );
     }
 }
 
@@ -118,9 +128,12 @@ fn record(steps: u64, every: RecordEvery, chunk_size: u64) -> (Vec<u8>, Expected
         let s = snapshot(k, 6);
         if last_speed != Some(s.commanded_speed) {
             rec.write_command(s.time, s.commanded_speed).unwrap();
-            expected
-                .speeds
-                .push((wire::sim_time_nanos(s.time), Float64 { data: s.commanded_speed }));
+            expected.speeds.push((
+                wire::sim_time_nanos(s.time),
+                Float64 {
+                    data: s.commanded_speed,
+                },
+            ));
             last_speed = Some(s.commanded_speed);
         }
         if rec.write_step(&s).unwrap() {
@@ -147,10 +160,19 @@ fn every_message_written_reads_back_equal() {
     // 5 state topics x 100 + 2 speed commands.
     assert_eq!(rec.messages.len(), 502);
     assert_eq!(rec.config_toml().unwrap(), run_meta().config_toml);
-    assert_eq!(rec.run_value(run_keys::CONFIG_SOURCE).unwrap(), "test (built in)");
-    assert!(rec.run_value(run_keys::SOLVER_VERSION).unwrap().starts_with("boomsim "));
     assert_eq!(
-        rec.metadata.iter().filter(|(n, _)| n == RUN_METADATA).count(),
+        rec.run_value(run_keys::CONFIG_SOURCE).unwrap(),
+        "test (built in)"
+    );
+    assert!(rec
+        .run_value(run_keys::SOLVER_VERSION)
+        .unwrap()
+        .starts_with("boomsim "));
+    assert_eq!(
+        rec.metadata
+            .iter()
+            .filter(|(n, _)| n == RUN_METADATA)
+            .count(),
         1
     );
 }
@@ -177,7 +199,7 @@ fn channels_are_in_rosbag2_form() {
             String::from_utf8(ch.schema_data.clone()).unwrap(),
             wire::schema::ros2msg_schema(ty).unwrap()
         );
-        assert!(ch.metadata["offered_qos_profiles"].starts_with("- history: 1\n"));
+        assert!(ch.metadata["offered_qos_profiles"].starts_with("- history: keep_last\n"));
     }
 }
 
@@ -233,16 +255,28 @@ fn truncated_file_yields_the_messages_of_its_complete_chunks() {
     }
     rec.flush().unwrap();
     let flushed = std::fs::read(&path).unwrap();
-    for k in 40..60 {
+    // About 0.5 MB more, below the 1 MiB chunk size: the open chunk gets
+    // compressed blocks on disk but is never closed.
+    for k in 40..440 {
         rec.write_step(&snapshot(k, 6)).unwrap();
     }
     // The state of the file on disk when the process is killed here.
     let at_kill = std::fs::read(&path).unwrap();
     // Leak the recorder: no summary, no footer, as under SIGKILL.
     std::mem::forget(rec);
-    assert!(at_kill.len() >= flushed.len());
+    assert!(
+        at_kill.len() > flushed.len() + 4096,
+        "the open chunk must have reached the file: {} vs {}",
+        at_kill.len(),
+        flushed.len()
+    );
 
-    for cut in [flushed.len(), flushed.len() + 7, (flushed.len() + at_kill.len()) / 2, at_kill.len()] {
+    for cut in [
+        flushed.len(),
+        flushed.len() + 7,
+        (flushed.len() + at_kill.len()) / 2,
+        at_kill.len(),
+    ] {
         let cut = cut.min(at_kill.len());
         let rec = Recording::read_from(&at_kill[..cut], &path).unwrap();
         let damage = rec.damage.clone().expect("a warning about the truncation");
@@ -262,7 +296,10 @@ fn a_file_that_is_not_mcap_is_refused_naming_it() {
     let e = Recording::open(&path).unwrap_err();
     assert!(matches!(e, ReadError::NotMcap { .. }), "{e:?}");
     let msg = e.to_string();
-    assert!(msg.contains("not-an-mcap.mcap") && msg.contains("not an MCAP file"), "{msg}");
+    assert!(
+        msg.contains("not-an-mcap.mcap") && msg.contains("not an MCAP file"),
+        "{msg}"
+    );
 
     std::fs::write(&path, "").unwrap();
     let msg = Recording::open(&path).unwrap_err().to_string();
@@ -286,9 +323,15 @@ fn a_missing_topic_is_named_with_the_topics_present() {
     let (_, cursor) = rec.finish_into_inner().unwrap();
     let bytes = cursor.into_inner();
     let rec = Recording::read_from(&bytes[..], Path::new("some.mcap")).unwrap();
-    let e = rec.decode::<BoomState>(topics::STATE).unwrap_err().to_string();
+    let e = rec
+        .decode::<BoomState>(topics::STATE)
+        .unwrap_err()
+        .to_string();
     assert!(
-        e.contains("some.mcap") && e.contains("/boom/state") && e.contains("boomsim_msgs/msg/BoomState") && e.contains("/other"),
+        e.contains("some.mcap")
+            && e.contains("/boom/state")
+            && e.contains("boomsim_msgs/msg/BoomState")
+            && e.contains("/other"),
         "{e}"
     );
     let e = rec.decode::<BoomState>("/other").unwrap_err().to_string();
@@ -317,18 +360,47 @@ fn an_unwritable_output_path_fails_at_create() {
         .err()
         .expect("create must fail");
     let msg = e.to_string();
-    assert!(msg.contains("/nonexistent-dir-for-boomsim/run.mcap"), "{msg}");
+    assert!(
+        msg.contains("/nonexistent-dir-for-boomsim/run.mcap"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn zero_rates_are_refused() {
-    for every in [RecordEvery::Steps(0), RecordEvery::SimSeconds(0.0), RecordEvery::SimSeconds(f64::NAN)] {
+    for every in [
+        RecordEvery::Steps(0),
+        RecordEvery::SimSeconds(0.0),
+        RecordEvery::SimSeconds(f64::NAN),
+    ] {
         let r = Recorder::new(
             Cursor::new(Vec::new()),
             "m".into(),
-            &RecordOptions { every, chunk_size: 1 },
+            &RecordOptions {
+                every,
+                chunk_size: 1,
+            },
             &run_meta(),
         );
         assert!(matches!(r, Err(RecordError::BadOption { .. })), "{every:?}");
     }
+}
+
+#[test]
+fn reading_selected_topics_keeps_their_messages_and_counts_all() {
+    let (bytes, expected) = record(30, RecordEvery::Steps(1), 4096);
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("selected-topics.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let all = Recording::open(&path).unwrap();
+    let some = Recording::open_topics(&path, &[topics::STATE]).unwrap();
+    assert_eq!(
+        some.decode::<BoomState>(topics::STATE).unwrap(),
+        expected.states
+    );
+    assert!(some.decode::<Clock>(topics::CLOCK).unwrap().is_empty());
+    assert_eq!(some.messages.len(), 30);
+    assert_eq!(some.topic_stats(), all.topic_stats());
+    assert_eq!(some.message_count(), all.messages.len() as u64);
+    assert_eq!(some.time_span(), all.time_span());
+    assert_eq!(some.time_span(), Some((0, wire::sim_time_nanos(0.29))));
 }

@@ -33,7 +33,9 @@ fn encode_primitive(base: &str, v: &Value, out: &mut Vec<u8>, ctx: &str) {
         }};
     }
     match base {
-        "bool" => out.push(u8::from(v.as_bool().unwrap_or_else(|| panic!("{ctx}: bool")))),
+        "bool" => out.push(u8::from(
+            v.as_bool().unwrap_or_else(|| panic!("{ctx}: bool")),
+        )),
         "byte" | "uint8" | "char" => int!(u8),
         "int8" => int!(i8),
         "int16" => int!(i16),
@@ -47,12 +49,16 @@ fn encode_primitive(base: &str, v: &Value, out: &mut Vec<u8>, ctx: &str) {
             out.extend_from_slice(&(v.as_f64().unwrap() as f32).to_le_bytes());
         }
         "float64" => {
-            let x = v.as_f64().unwrap_or_else(|| panic!("{ctx}: {v} is not a number"));
+            let x = v
+                .as_f64()
+                .unwrap_or_else(|| panic!("{ctx}: {v} is not a number"));
             align(out, 8);
             out.extend_from_slice(&x.to_le_bytes());
         }
         "string" => {
-            let s = v.as_str().unwrap_or_else(|| panic!("{ctx}: {v} is not a string"));
+            let s = v
+                .as_str()
+                .unwrap_or_else(|| panic!("{ctx}: {v} is not a string"));
             align(out, 4);
             out.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
             out.extend_from_slice(s.as_bytes());
@@ -87,14 +93,19 @@ fn encode_by_msg(type_name: &str, value: &Value, out: &mut Vec<u8>) {
     let mut sorted_msg = msg_names.clone();
     sorted_msg.sort();
     struct_names.sort();
-    assert_eq!(struct_names, sorted_msg, "{type_name}: struct fields vs .msg fields");
+    assert_eq!(
+        struct_names, sorted_msg,
+        "{type_name}: struct fields vs .msg fields"
+    );
     for f in &fields {
         let ctx = format!("{type_name}.{}", f.name);
         let v = &obj[&f.name];
         match f.repeat {
             Repeat::Single => encode_one(f, v, out, &ctx),
             Repeat::Sequence | Repeat::BoundedSequence(_) => {
-                let items = v.as_array().unwrap_or_else(|| panic!("{ctx}: not a sequence"));
+                let items = v
+                    .as_array()
+                    .unwrap_or_else(|| panic!("{ctx}: not a sequence"));
                 align(out, 4);
                 out.extend_from_slice(&(items.len() as u32).to_le_bytes());
                 for item in items {
@@ -102,7 +113,9 @@ fn encode_by_msg(type_name: &str, value: &Value, out: &mut Vec<u8>) {
                 }
             }
             Repeat::Array(n) => {
-                let items = v.as_array().unwrap_or_else(|| panic!("{ctx}: not an array"));
+                let items = v
+                    .as_array()
+                    .unwrap_or_else(|| panic!("{ctx}: not an array"));
                 assert_eq!(items.len(), n, "{ctx}");
                 for item in items {
                     encode_one(f, item, out, &ctx);
@@ -114,10 +127,24 @@ fn encode_by_msg(type_name: &str, value: &Value, out: &mut Vec<u8>) {
 
 fn check<T: RosMessage>(msg: &T) {
     let bytes = encode(msg).unwrap();
-    assert_eq!(&bytes[..4], &[0, 1, 0, 0], "{}: encapsulation header", T::type_name());
+    assert_eq!(
+        &bytes[..4],
+        &[0, 1, 0, 0],
+        "{}: encapsulation header",
+        T::type_name()
+    );
     let mut expected = Vec::new();
-    encode_by_msg(&T::type_name(), &serde_json::to_value(msg).unwrap(), &mut expected);
-    assert_eq!(&bytes[4..], &expected[..], "{}: CDR body vs .msg layout", T::type_name());
+    encode_by_msg(
+        &T::type_name(),
+        &serde_json::to_value(msg).unwrap(),
+        &mut expected,
+    );
+    assert_eq!(
+        &bytes[4..],
+        &expected[..],
+        "{}: CDR body vs .msg layout",
+        T::type_name()
+    );
     let back: T = decode(&bytes).unwrap();
     assert_eq!(&back, msg, "{}: decode(encode(x)) == x", T::type_name());
 }
@@ -136,7 +163,11 @@ fn pose_stamped(frame: &str, k: f64) -> PoseStamped {
     PoseStamped {
         header: header(frame),
         pose: Pose {
-            position: Point { x: k, y: -k, z: 0.5 },
+            position: Point {
+                x: k,
+                y: -k,
+                z: 0.5,
+            },
             orientation: Quaternion::from_yaw(0.3 * k),
         },
     }
@@ -144,19 +175,34 @@ fn pose_stamped(frame: &str, k: f64) -> PoseStamped {
 
 #[test]
 fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
-    check(&Time { sec: -3, nanosec: 4 });
+    check(&Time {
+        sec: -3,
+        nanosec: 4,
+    });
     check(&header("abc"));
     check(&Float64 { data: -0.25 });
-    check(&Point { x: 1.0, y: 2.0, z: 3.0 });
+    check(&Point {
+        x: 1.0,
+        y: 2.0,
+        z: 3.0,
+    });
     check(&Quaternion::from_yaw(1.0));
     check(&pose_stamped("boom_base", 1.0).pose);
     check(&pose_stamped("ab", 1.0));
-    check(&Vector3 { x: 1.0, y: -2.0, z: 3.5 });
+    check(&Vector3 {
+        x: 1.0,
+        y: -2.0,
+        z: 3.5,
+    });
     let tf = TransformStamped {
         header: header("boom_base"),
         child_frame_id: "tip".into(),
         transform: Transform {
-            translation: Vector3 { x: 1.0, y: 2.0, z: 0.0 },
+            translation: Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 0.0,
+            },
             rotation: Quaternion::from_yaw(-0.5),
         },
     };
@@ -164,13 +210,26 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
     check(&tf);
     check(&Path {
         header: header("b"),
-        poses: vec![pose_stamped("a", 1.0), pose_stamped("abcd", 2.0), pose_stamped("", 3.0)],
+        poses: vec![
+            pose_stamped("a", 1.0),
+            pose_stamped("abcd", 2.0),
+            pose_stamped("", 3.0),
+        ],
     });
     check(&TFMessage {
-        transforms: vec![tf.clone(), TransformStamped { child_frame_id: "x".into(), ..tf }],
+        transforms: vec![
+            tf.clone(),
+            TransformStamped {
+                child_frame_id: "x".into(),
+                ..tf
+            },
+        ],
     });
     check(&Clock {
-        clock: Time { sec: 12, nanosec: 5 },
+        clock: Time {
+            sec: 12,
+            nanosec: 5,
+        },
     });
     check(&BoomState {
         header: header("boom"),
@@ -208,7 +267,10 @@ fn pose_stamped_with_short_frame_id_is_84_bytes() {
 #[test]
 fn dds_type_names_follow_the_rmw_mangling() {
     assert_eq!(Float64::dds_type_name(), "std_msgs::msg::dds_::Float64_");
-    assert_eq!(BoomState::dds_type_name(), "boomsim_msgs::msg::dds_::BoomState_");
+    assert_eq!(
+        BoomState::dds_type_name(),
+        "boomsim_msgs::msg::dds_::BoomState_"
+    );
     assert_eq!(PoseStamped::type_name(), "geometry_msgs/msg/PoseStamped");
 }
 
@@ -217,7 +279,10 @@ fn decode_refuses_a_non_cdr_encapsulation() {
     let mut bytes = encode(&Float64 { data: 1.0 }).unwrap();
     bytes[1] = 0x07;
     let e = decode::<Float64>(&bytes).unwrap_err().to_string();
-    assert!(e.contains("std_msgs/msg/Float64") && e.contains("00 07"), "{e}");
+    assert!(
+        e.contains("std_msgs/msg/Float64") && e.contains("00 07"),
+        "{e}"
+    );
     assert!(decode::<Float64>(&[0, 1]).is_err());
     assert!(decode::<BoomState>(&[0, 1, 0, 0, 1]).is_err());
 }

@@ -4,8 +4,11 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+pub mod info;
 #[cfg(feature = "ros2")]
 pub mod node;
+pub mod plot;
+pub mod record_args;
 pub mod simulate;
 pub mod static_shape;
 
@@ -26,6 +29,10 @@ pub enum Command {
     Static(static_shape::StaticArgs),
     /// Run the configured deployment for solver.duration as fast as possible.
     Simulate(simulate::SimulateArgs),
+    /// Topics, counts, time span, stored configuration and summary of a recording.
+    Info(info::InfoArgs),
+    /// Plot recordings: tip orbit, beam snapshots or tip deflection.
+    Plot(plot::PlotArgs),
     /// Run the boom as a ROS 2 node (speed on boom/deploy_speed; /clock,
     /// boom/tip_pose, boom/shape, boom/state and /tf published).
     #[cfg(feature = "ros2")]

@@ -9,19 +9,18 @@
 //! * `tip`: the tip deflection y_tip against time, as in Fig. 10.
 //!
 //! Several files give one curve (colour) each, so that runs at different
-//! deployment speeds can be compared.
-//!
-//! TODO(static overlay): the paper draws the static deflection of the
-//! fully deployed beam in the orbit plot; that needs the core's static
-//! solver (`boomsim::core::solve_static(&params)`), which is not on main
-//! yet. When it is, parse the stored config into `Params` and add its
-//! node curve as a black reference series in `orbit_figure`.
+//! deployment speeds can be compared. The orbit plot also draws, in black,
+//! the static deflection of the fully deployed cantilever under gravity
+//! (the paper's reference curve), re-solved from each file's stored
+//! configuration with the core's static solver (once per distinct
+//! configuration of beam, length, mesh and gravity).
 
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topics, ReadError, Recording};
 use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
 
@@ -76,7 +75,7 @@ pub enum PlotError {
     Data { path: PathBuf, what: String },
     #[error("--interval {value} is not accepted: a finite number > 0 of seconds")]
     Interval { value: f64 },
-    #[error("no TrueType font found for the text of a PNG plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf, install fonts-dejavu-core, or write .svg")]
+    #[error("no TrueType font found to lay out the text of the plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf or install fonts-dejavu-core")]
     NoFont { tried: String },
     #[error("drawing `{}`: {reason}", path.display())]
     Draw { path: PathBuf, reason: String },
@@ -129,19 +128,24 @@ fn run_label(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
+/// The stored configuration of a run, if it has a valid one.
+fn stored_params(rec: &Recording) -> Option<Params> {
+    let text = rec.config_toml().ok()?;
+    let origin = format!("configuration stored in {}", rec.path.display());
+    match boomsim::config::from_toml_str(text, &origin, &[]) {
+        Ok(c) => Some(c.params),
+        Err(e) => {
+            eprintln!("warning: {e}");
+            None
+        }
+    }
+}
+
 /// Full length L [m]: `deployment.max_length` of the stored config, else
 /// the longest deployed length recorded.
-fn full_length(rec: &Recording) -> Result<f64, PlotError> {
-    if let Ok(text) = rec.config_toml() {
-        if let Ok(table) = text.parse::<toml::Table>() {
-            let max = table
-                .get("deployment")
-                .and_then(|d| d.get("max_length"))
-                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
-            if let Some(l) = max.filter(|l| l.is_finite() && *l > 0.0) {
-                return Ok(l);
-            }
-        }
+fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotError> {
+    if let Some(p) = params {
+        return Ok(p.deployment.max_length);
     }
     let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
     let l = states
@@ -158,8 +162,8 @@ fn full_length(rec: &Recording) -> Result<f64, PlotError> {
     }
 }
 
-fn open(path: &Path) -> Result<Recording, PlotError> {
-    let rec = Recording::open(path)?;
+fn open(path: &Path, topics: &[&str]) -> Result<Recording, PlotError> {
+    let rec = Recording::open_topics(path, topics)?;
     if let Some(d) = &rec.damage {
         eprintln!("warning: {}: {d}", path.display());
     }
@@ -168,10 +172,12 @@ fn open(path: &Path) -> Result<Recording, PlotError> {
 
 fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
+    let mut statics: Vec<StaticProblem> = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::TIP_POSE, topics::STATE])?;
         let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
-        let l = full_length(&rec)?;
+        let params = stored_params(&rec);
+        let l = full_length(&rec, params.as_ref())?;
         series.push(Series {
             label: Some(format!("{} (L = {l} m)", run_label(f))),
             color: Some(i),
@@ -180,6 +186,37 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
                 .map(|(_, p)| (p.pose.position.x / l, p.pose.position.y / l))
                 .collect(),
         });
+        match params {
+            Some(p) => {
+                let problem = StaticProblem::full_length(&p);
+                if !statics.contains(&problem) {
+                    statics.push(problem);
+                }
+            }
+            None => eprintln!(
+                "warning: {}: no stored configuration, so no static shape for comparison",
+                f.display()
+            ),
+        }
+    }
+    let several = statics.len() > 1;
+    for problem in &statics {
+        match solve_static(problem) {
+            Ok(sol) => series.push(Series {
+                label: Some(if several {
+                    format!("static shape, L = {} m", sol.length)
+                } else {
+                    "static shape at full length".to_string()
+                }),
+                color: None,
+                points: sol
+                    .nodes
+                    .iter()
+                    .map(|n| (n.x / sol.length, n.y / sol.length))
+                    .collect(),
+            }),
+            Err(e) => eprintln!("warning: no static shape for comparison: {e}"),
+        }
     }
     Ok(Figure {
         title: "Tip orbit".into(),
@@ -193,7 +230,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::TIP_POSE])?;
         let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
         series.push(Series {
             label: Some(run_label(f)),
@@ -221,7 +258,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     }
     let mut runs = Vec::new();
     for f in files {
-        let rec = open(f)?;
+        let rec = open(f, &[topics::SHAPE])?;
         runs.push((f, rec.decode_nonempty::<ShapePath>(topics::SHAPE)?));
     }
     let longest = runs
@@ -274,8 +311,17 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
-    let pts = fig.series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts = fig
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -287,14 +333,21 @@ fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
     }
     let widen = |a: f64, b: f64| {
         let span = b - a;
-        let pad = if span > 0.0 { 0.05 * span } else { a.abs().max(1.0) * 0.05 };
+        let pad = if span > 0.0 {
+            0.05 * span
+        } else {
+            a.abs().max(1.0) * 0.05
+        };
         (a - pad, b + pad)
     };
     let ((mut x0, mut x1), (mut y0, mut y1)) = (widen(x0, x1), widen(y0, y1));
     if fig.equal_aspect {
         // Plot area is roughly the image less margins; match data units
         // per pixel on both axes by growing the shorter span.
-        let (pw, ph) = (f64::from(width.saturating_sub(120).max(1)), f64::from(height.saturating_sub(110).max(1)));
+        let (pw, ph) = (
+            f64::from(width.saturating_sub(120).max(1)),
+            f64::from(height.saturating_sub(110).max(1)),
+        );
         let (sx, sy) = ((x1 - x0) / pw, (y1 - y0) / ph);
         if sx > sy {
             let grow = 0.5 * (sx * ph - (y1 - y0));
@@ -307,6 +360,25 @@ fn bounds(fig: &Figure, width: u32, height: u32) -> ((f64, f64), (f64, f64)) {
         }
     }
     ((x0, x1), (y0, y1))
+}
+
+/// A tick value with as many decimals as ticks about a tenth of `span`
+/// apart need, trailing zeros and the sign of a rounded zero dropped.
+fn tick_label(value: f64, span: f64) -> String {
+    let step = (span / 10.0).abs();
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10().floor() + 1.0).clamp(0.0, 12.0) as usize
+    } else {
+        3
+    };
+    let mut text = format!("{value:.decimals$}");
+    if text.contains('.') {
+        text = text.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    if text == "-0" {
+        text = "0".to_string();
+    }
+    text
 }
 
 fn draw<DB: DrawingBackend>(
@@ -325,10 +397,15 @@ fn draw<DB: DrawingBackend>(
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
+    let (x_span, y_span) = (x1 - x0, y1 - y0);
+    let x_fmt = move |v: &f64| tick_label(*v, x_span);
+    let y_fmt = move |v: &f64| tick_label(*v, y_span);
     chart
         .configure_mesh()
         .x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 18))
         .draw()
@@ -345,9 +422,9 @@ fn draw<DB: DrawingBackend>(
             .map_err(e)?;
         if let Some(label) = &s.label {
             labelled = true;
-            drawn
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            drawn.label(label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         }
     }
     if labelled {
@@ -394,9 +471,7 @@ fn register_font() -> Result<(), PlotError> {
         }
         Err(candidates.join(", "))
     });
-    result
-        .clone()
-        .map_err(|tried| PlotError::NoFont { tried })
+    result.clone().map_err(|tried| PlotError::NoFont { tried })
 }
 
 /// Makes the plot; returns the number of curves drawn.
@@ -415,8 +490,18 @@ pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
     };
     let size = (args.width.max(200), args.height.max(150));
     let drawn = match format {
-        Format::Svg => draw(SVGBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
-        Format::Png => draw(BitMapBackend::new(&args.out, size).into_drawing_area(), &fig, size.0, size.1),
+        Format::Svg => draw(
+            SVGBackend::new(&args.out, size).into_drawing_area(),
+            &fig,
+            size.0,
+            size.1,
+        ),
+        Format::Png => draw(
+            BitMapBackend::new(&args.out, size).into_drawing_area(),
+            &fig,
+            size.0,
+            size.1,
+        ),
     };
     drawn.map_err(|reason| PlotError::Draw {
         path: args.out.clone(),
@@ -438,7 +523,8 @@ mod tests {
 
     #[test]
     fn plot_parses_several_files_kind_and_out() {
-        let c = Cmd::try_parse_from(["x", "a.mcap", "b.mcap", "--out", "f.png", "--kind", "tip"]).unwrap();
+        let c = Cmd::try_parse_from(["x", "a.mcap", "b.mcap", "--out", "f.png", "--kind", "tip"])
+            .unwrap();
         assert_eq!(
             c.plot,
             PlotArgs {
@@ -450,8 +536,14 @@ mod tests {
                 height: 750,
             }
         );
-        assert!(Cmd::try_parse_from(["x", "--out", "f.svg"]).is_err(), "a file is required");
-        assert!(Cmd::try_parse_from(["x", "a.mcap"]).is_err(), "--out is required");
+        assert!(
+            Cmd::try_parse_from(["x", "--out", "f.svg"]).is_err(),
+            "a file is required"
+        );
+        assert!(
+            Cmd::try_parse_from(["x", "a.mcap"]).is_err(),
+            "--out is required"
+        );
     }
 
     #[test]
@@ -462,13 +554,69 @@ mod tests {
         assert!(e.contains("a.pdf") && e.contains(".svg or .png"), "{e}");
     }
 
+    fn fixture() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/paper-ex1-nu100.mcap")
+    }
+
+    /// The fixture holds every 1 ms of 0.2 s: shapes at 0, 0.05, ... 0.2 s.
+    #[test]
+    fn snapshots_are_taken_at_each_multiple_of_the_interval() {
+        let fig = snapshots_figure(&[fixture()], Some(0.05)).unwrap();
+        assert_eq!(fig.series.len(), 5);
+        assert!(
+            fig.series.iter().all(|s| s.points.len() == 7),
+            "6 elements, 7 nodes"
+        );
+        // Only the first shape of a run is labelled (one legend entry per run).
+        assert_eq!(fig.series.iter().filter(|s| s.label.is_some()).count(), 1);
+        assert_eq!(
+            (fig.x_label.as_str(), fig.y_label.as_str()),
+            ("x [m]", "y [m]")
+        );
+        assert!(matches!(
+            snapshots_figure(&[fixture()], Some(0.0)),
+            Err(PlotError::Interval { .. })
+        ));
+    }
+
+    #[test]
+    fn orbit_is_normalized_by_the_full_length_with_the_static_shape() {
+        let fig = orbit_figure(&[fixture()]).unwrap();
+        assert_eq!(fig.series.len(), 2);
+        let (run, stat) = (&fig.series[0], &fig.series[1]);
+        assert_eq!(stat.color, None, "the static shape is the black reference");
+        // The static cantilever starts at the root and has length 1 in units of L.
+        assert_eq!(stat.points[0], (0.0, 0.0));
+        let chord: f64 = stat
+            .points
+            .windows(2)
+            .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
+            .sum();
+        assert!(chord <= 1.0 + 1e-3 && chord > 0.9, "{chord}");
+        // The first tip position is L0 / L along x.
+        assert!((run.points[0].0 - 0.0127 / 0.2794).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tick_labels_are_short_and_have_no_negative_zero() {
+        assert_eq!(tick_label(-1e-17, 0.35), "0");
+        assert_eq!(tick_label(0.15000000000000002, 0.35), "0.15");
+        assert_eq!(tick_label(-0.25, 0.3), "-0.25");
+        assert_eq!(tick_label(1.2, 1.7), "1.2");
+        assert_eq!(tick_label(200.0, 1000.0), "200");
+    }
+
     #[test]
     fn equal_aspect_bounds_give_equal_units_per_pixel() {
         let fig = Figure {
             title: String::new(),
             x_label: String::new(),
             y_label: String::new(),
-            series: vec![Series { label: None, color: None, points: vec![(0.0, 0.0), (10.0, 1.0)] }],
+            series: vec![Series {
+                label: None,
+                color: None,
+                points: vec![(0.0, 0.0), (10.0, 1.0)],
+            }],
             equal_aspect: true,
         };
         let ((x0, x1), (y0, y1)) = bounds(&fig, 1120, 610);

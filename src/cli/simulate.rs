@@ -8,6 +8,7 @@ use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot};
 
+use super::record_args::{RecordArgs, StopFlag};
 use super::ConfigArgs;
 
 #[derive(Debug, Args, PartialEq)]
@@ -17,6 +18,8 @@ pub struct SimulateArgs {
     /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub record: RecordArgs,
 }
 
 pub const CSV_HEADER: &str =
@@ -51,6 +54,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
+    let mut recording = args
+        .record
+        .open(&cfg.toml_text, &cfg.source)
+        .context("--out")?;
+    let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
     let duration = cfg.params.solver.duration;
     let h = cfg.params.solver.time_step;
     let steps = (duration / h).round() as u64;
@@ -59,16 +67,29 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     if let Some(w) = csv.as_mut() {
         writeln!(w, "{}", csv_row(&snap))?;
     }
+    if let Some(r) = recording.as_mut() {
+        r.on_step(&snap)?;
+    }
     let started = std::time::Instant::now();
     let mut total_iterations: u64 = 0;
+    let mut total_cuts: u64 = 0;
     let mut release: Option<Snapshot> = None;
     let mut failure = None;
+    let mut interrupted = false;
     for _ in 0..steps {
+        if stop.is_raised() {
+            interrupted = true;
+            break;
+        }
         match sim.step() {
             Ok(info) => {
                 total_iterations += u64::from(info.newton_iterations);
-                if csv.is_some() || info.released {
+                total_cuts += u64::from(info.cuts);
+                if csv.is_some() || recording.is_some() || info.released {
                     sim.write_snapshot(&mut snap);
+                }
+                if let Some(r) = recording.as_mut() {
+                    r.on_step(&snap)?;
                 }
                 if info.released {
                     release = Some(snap.clone());
@@ -88,14 +109,23 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     }
     let wall = started.elapsed();
     let fin = sim.snapshot();
+    if let Some(r) = recording.take() {
+        let file = r.file().to_string();
+        let summary = r.finish(Some(&fin))?;
+        println!(
+            "recorded {} states ({} messages) to {file}",
+            summary.states_recorded, summary.message_count
+        );
+    }
     println!(
-        "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step)",
+        "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step, {} step cuts)",
         cfg.source,
         cfg.params.solver.elements,
         h,
         sim.steps(),
         wall.as_secs_f64(),
-        total_iterations as f64 / sim.steps().max(1) as f64
+        total_iterations as f64 / sim.steps().max(1) as f64,
+        total_cuts
     );
     if let Some(r) = &release {
         println!(
@@ -117,6 +147,12 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         fin.tip.y,
         fin.tip.theta.to_degrees()
     );
+    if interrupted {
+        anyhow::bail!(
+            "interrupted by a signal at t = {:.4} s; outputs were finished",
+            fin.time
+        );
+    }
     if let Some(e) = failure {
         return Err(e).context("the run stopped at the last converged step");
     }
