@@ -4,6 +4,9 @@
 #
 #   tests/cyclone_peer.sh [BOOMSIM_BINARY]
 #
+# Without an argument it builds the test-profile binary (what `cargo test`
+# builds) and uses it.
+#
 # Creates (once) a virtual environment with cyclonedds==11.0.1, then, inside
 # ONE private network namespace that has only `lo` (unshare --net
 # --map-root-user; multicast on lo, 224.0.0.0/4 routed to it), starts the
@@ -15,7 +18,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
 target="${CARGO_TARGET_DIR:-$root/target}"
-bin="${1:-$target/debug/boomsim}"
+bin="${1:-}"
 venv="${BOOMSIM_VENV:-$target/cyclone-venv}"
 domain=23
 max_speed=0.2
@@ -27,8 +30,10 @@ if [ -z "${BOOMSIM_NETNS:-}" ]; then
         python3 -m venv "$venv"
         "$venv/bin/pip" install -q cyclonedds==11.0.1
     fi
-    if [ ! -x "$bin" ]; then
-        (cd "$root" && cargo build --bin boomsim)
+    if [ -z "$bin" ]; then
+        # The optimized test-profile build `cargo test` makes (and reuses).
+        (cd "$root" && cargo build --profile test --bin boomsim)
+        bin="$target/debug/boomsim"
     fi
     if ! unshare --net --map-root-user true 2>/dev/null; then
         echo "cyclone_peer.sh: FAIL: cannot create a private network namespace" \
