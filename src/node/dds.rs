@@ -22,9 +22,17 @@
 //! deserialize such requests and never answer. So the node runs a second set
 //! of read-only servers on the same service topics with the Cyclone mapping
 //! (`get_parameters`, `get_parameter_types`, `list_parameters`), polled from
-//! the simulation loop. Each request is understood by exactly one of the two
-//! servers: the other fails to deserialize it (the header or the missing
-//! header makes a sequence length out of range) and drops it.
+//! the simulation loop. A request meant for one mapping is expected to fail
+//! to deserialize in the other server (a Cyclone header read as a sequence
+//! length is out of range; an enhanced request read as a Cyclone header
+//! leaves too few bytes or a wild length), and a stray reply would carry a
+//! request id no client is waiting for. Measured: the built-in server
+//! answers ros2-client's enhanced-mapping client (tests/node_dds.rs), the
+//! Cyclone-mapping server answers a Cyclone DDS peer sending the
+//! rmw_cyclonedds layout (tests/cyclone_peer.py). Set and describe are
+//! served in the enhanced mapping only (sets are refused: the parameters
+//! are read-only); a Cyclone client's `ros2 param set/describe` gets no
+//! answer and times out.
 
 use std::{
     sync::{Arc, Mutex},
