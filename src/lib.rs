@@ -13,5 +13,7 @@
 
 pub mod config;
 pub mod core;
+#[cfg(feature = "ros2")]
+pub mod node;
 pub mod record;
 pub mod wire;

@@ -13,6 +13,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
+        #[cfg(feature = "ros2")]
+        Some(Command::Node(args)) => cli::node::run(args),
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),
             csv: None,

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 pub mod info;
+#[cfg(feature = "ros2")]
+pub mod node;
 pub mod plot;
 pub mod record_args;
 pub mod simulate;
@@ -31,6 +33,10 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Plot recordings: tip orbit, beam snapshots or tip deflection.
     Plot(plot::PlotArgs),
+    /// Run the boom as a ROS 2 node (speed on boom/deploy_speed; /clock,
+    /// boom/tip_pose, boom/shape, boom/state and /tf published).
+    #[cfg(feature = "ros2")]
+    Node(node::NodeArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.
