@@ -15,6 +15,11 @@ fn main() -> std::process::ExitCode {
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         #[cfg(feature = "ros2")]
         Some(Command::Node(args)) => cli::node::run(args),
+        // The main job: the ROS 2 node on the embedded default boom (or,
+        // built without ROS, the offline run of it).
+        #[cfg(feature = "ros2")]
+        None => cli::node::run(&cli::node::NodeArgs::default()),
+        #[cfg(not(feature = "ros2"))]
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),
             csv: None,

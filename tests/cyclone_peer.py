@@ -105,6 +105,7 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     newton_iterations: uint32
     newton_residual: float64
     rejected_commands: uint64
+    clamped_commands: uint64
 
 
 # rcl_interfaces, with the rmw_cyclonedds request/reply header in front.
@@ -246,6 +247,8 @@ def main():
     cmd.write(Float64_(data=10.0 * args.max_speed))
     wait_until("the over-limit command to be clamped", 10,
                lambda: states.samples[-1].commanded_speed == args.max_speed, inboxes)
+    check(states.samples[-1].clamped_commands == 1,
+          "the clamped command is counted in the state")
     cmd.write(Float64_(data=0.0))
     wait_until("the hold command", 10,
                lambda: states.samples[-1].commanded_speed == 0.0, inboxes)

@@ -516,6 +516,13 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
         (got.last().unwrap().commanded_speed == 0.2).then_some(())
     });
     std::thread::sleep(Duration::from_millis(1500));
+    drain(&states, &mut got);
+    // Counted in the state; a keep-last-10 reader may drop some of a burst.
+    let clamped_in_state = got.last().unwrap().clamped_commands;
+    assert!(
+        (1..=50).contains(&clamped_in_state),
+        "clamped_commands = {clamped_in_state}"
+    );
     let mut logs = Vec::new();
     drain(&rosout, &mut logs);
     let refused = logs

@@ -66,6 +66,7 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
         newton_iterations: 3 + (step % 4) as u32,
         newton_residual: 1e-11 * (1.0 + step as f64),
         rejected_commands: step / 30,
+        clamped_commands: step / 40,
         nodes,
     }
 }

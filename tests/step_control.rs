@@ -117,4 +117,6 @@ fn speed_beyond_the_limit_is_clamped_and_acceleration_limited() {
         prev = v;
     }
     assert!((prev - 0.5).abs() < 1e-12);
+    let s = sim.snapshot();
+    assert_eq!((s.commanded_speed, s.clamped_commands), (0.5, 1));
 }

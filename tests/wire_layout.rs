@@ -250,6 +250,7 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
         newton_iterations: 3,
         newton_residual: 1e-12,
         rejected_commands: 2,
+        clamped_commands: 5,
     });
 }
 

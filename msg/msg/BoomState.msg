@@ -51,3 +51,5 @@ uint32 newton_iterations
 float64 newton_residual
 # Commands refused since the start (non-finite values).
 uint64 rejected_commands
+# Commands beyond the speed limit since the start (clamped to it).
+uint64 clamped_commands

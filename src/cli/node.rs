@@ -11,7 +11,7 @@ use super::ConfigArgs;
 
 /// Run the boom as a ROS 2 node: deployment speed commanded on
 /// `boom/deploy_speed`, simulated time on `/clock`, state published.
-#[derive(Debug, Clone, PartialEq, clap::Args)]
+#[derive(Debug, Clone, Default, PartialEq, clap::Args)]
 pub struct NodeArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
@@ -36,9 +36,13 @@ pub struct NodeArgs {
     #[arg(long, value_name = "SECONDS")]
     pub stop_time: Option<f64>,
     /// Keep DDS on the loopback interface (as ROS_LOCALHOST_ONLY=1 or
-    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST do).
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST do). This is the default.
     #[arg(long)]
     pub localhost_only: bool,
+    /// Let DDS discover peers on the network, not only on loopback (as
+    /// ROS_LOCALHOST_ONLY=0 or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET do).
+    #[arg(long, conflicts_with = "localhost_only")]
+    pub network: bool,
     /// ROS arguments: `--ros-args -r __ns:=/sat1 -r __node:=boom2 -p NAME:=VALUE`.
     #[arg(
         value_name = "ROS_ARGS",
@@ -64,6 +68,7 @@ impl NodeArgs {
             watchdog_timeout: self.watchdog_timeout,
             stop_time: self.stop_time,
             localhost_only: self.localhost_only,
+            network: self.network,
             ros_args: self.ros_args.clone(),
         }
     }

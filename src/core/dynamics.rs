@@ -152,6 +152,7 @@ pub struct Simulation {
     commanded_speed: f64,
     released: bool,
     rejected_commands: u64,
+    clamped_commands: u64,
     last: StepInfo,
 
     q: Vec<f64>,
@@ -193,6 +194,7 @@ impl Simulation {
             commanded_speed: d.speed,
             released: false,
             rejected_commands: 0,
+            clamped_commands: 0,
             last: StepInfo::default(),
             q: vec![0.0; dofs],
             p: vec![0.0; dofs],
@@ -262,6 +264,10 @@ impl Simulation {
         self.rejected_commands
     }
 
+    pub fn clamped_commands(&self) -> u64 {
+        self.clamped_commands
+    }
+
     /// Nodal configuration `(x, y, theta)` per node, root first.
     pub fn configuration(&self) -> &[f64] {
         &self.q
@@ -285,11 +291,15 @@ impl Simulation {
     }
 
     /// Sets the commanded deployment speed [m/s]. Values beyond
-    /// `deployment.max_speed` are clamped when applied; non-finite values
-    /// are refused and counted.
+    /// `deployment.max_speed` are clamped to it and counted; non-finite
+    /// values are refused and counted, and the previous command stays.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<(), CommandError> {
         if speed.is_finite() {
-            self.commanded_speed = speed;
+            let limit = self.params.deployment.max_speed;
+            if speed.abs() > limit {
+                self.clamped_commands += 1;
+            }
+            self.commanded_speed = speed.clamp(-limit, limit);
             Ok(())
         } else {
             self.rejected_commands += 1;
@@ -704,6 +714,7 @@ impl Simulation {
         out.newton_iterations = self.last.newton_iterations;
         out.newton_residual = self.last.residual;
         out.rejected_commands = self.rejected_commands;
+        out.clamped_commands = self.clamped_commands;
         out.nodes.clear();
         out.momenta.clear();
         for i in 0..=n {

@@ -144,6 +144,8 @@ pub struct Snapshot {
     pub newton_residual: f64,
     /// Commands refused since the start (non-finite values).
     pub rejected_commands: u64,
+    /// Commands beyond `deployment.max_speed` since the start, clamped.
+    pub clamped_commands: u64,
 }
 
 impl Snapshot {

@@ -211,7 +211,9 @@ impl<S: SimCore> Driver<S> {
             } else {
                 good_arrived = true;
             }
-            if let Err(e) = self.sim.set_commanded_speed(applied) {
+            // The core clamps the raw value the same way and counts it in
+            // the state (`clamped_commands`).
+            if let Err(e) = self.sim.set_commanded_speed(speed) {
                 log(
                     LogLevel::Warn,
                     format!("deploy_speed {applied} refused by the core: {e}"),
@@ -353,7 +355,8 @@ mod tests {
                 self.rejected += 1;
                 return Err("not finite".into());
             }
-            self.commanded = speed;
+            // As the core does: clamp to the speed limit.
+            self.commanded = speed.clamp(-self.max_speed(), self.max_speed());
             Ok(())
         }
         fn step(&mut self) -> Result<(), String> {

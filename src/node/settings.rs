@@ -19,6 +19,8 @@ pub struct NodeRequest {
     pub watchdog_timeout: Option<f64>,
     pub stop_time: Option<f64>,
     pub localhost_only: bool,
+    /// `--network`: allow DDS discovery beyond loopback.
+    pub network: bool,
     /// Everything after the subcommand's flags (`--ros-args ...`).
     pub ros_args: Vec<String>,
 }
@@ -187,10 +189,18 @@ impl NodeSettings {
                 }
             },
         };
-        let mut localhost_only = req.localhost_only;
+        // DDS stays on loopback unless the network is asked for explicitly:
+        // `--network`, `ROS_LOCALHOST_ONLY=0` or
+        // `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET|SYSTEM_DEFAULT`. (ROS 2's own
+        // default is the subnet; ours is the safe one, so that trying the
+        // node never sends discovery traffic onto a network by surprise.)
+        // Any request for loopback wins over any request for the network.
+        let mut wants_loopback = req.localhost_only;
+        let mut wants_network = req.network;
         match env("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
-            None | Some("") | Some("0") => {}
-            Some("1") => localhost_only = true,
+            None | Some("") => {}
+            Some("0") => wants_network = true,
+            Some("1") => wants_loopback = true,
             Some(v) => {
                 return Err(SettingsError::Bad {
                     source_name: "ROS_LOCALHOST_ONLY".into(),
@@ -203,10 +213,11 @@ impl NodeSettings {
             .as_deref()
             .map(str::trim)
         {
-            None | Some("") | Some("SUBNET") | Some("SYSTEM_DEFAULT") => {}
+            None | Some("") => {}
+            Some("SUBNET") | Some("SYSTEM_DEFAULT") => wants_network = true,
             // OFF (no discovery at all) cannot be had from RustDDS; the
             // closest it offers is loopback only.
-            Some("LOCALHOST") | Some("OFF") => localhost_only = true,
+            Some("LOCALHOST") | Some("OFF") => wants_loopback = true,
             Some(v) => {
                 return Err(SettingsError::Bad {
                     source_name: "ROS_AUTOMATIC_DISCOVERY_RANGE".into(),
@@ -215,6 +226,7 @@ impl NodeSettings {
                 })
             }
         }
+        let localhost_only = wants_loopback || !wants_network;
 
         let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
         let node_name = ros
@@ -325,6 +337,40 @@ mod tests {
         let env = |k: &str| (k == "ROS_DOMAIN_ID").then(|| "300".to_owned());
         let e = NodeSettings::resolve(&req(&[]), &env).unwrap_err();
         assert!(e.to_string().starts_with("ROS_DOMAIN_ID = 300"), "{e}");
+    }
+
+    #[test]
+    fn loopback_is_the_default_and_the_network_is_opt_in() {
+        assert!(
+            NodeSettings::resolve(&req(&[]), &no_env)
+                .unwrap()
+                .localhost_only
+        );
+        let open = NodeRequest {
+            network: true,
+            ..req(&[])
+        };
+        assert!(
+            !NodeSettings::resolve(&open, &no_env)
+                .unwrap()
+                .localhost_only
+        );
+        for (key, value) in [
+            ("ROS_LOCALHOST_ONLY", "0"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT"),
+        ] {
+            let env = |k: &str| (k == key).then(|| value.to_owned());
+            assert!(
+                !NodeSettings::resolve(&req(&[]), &env)
+                    .unwrap()
+                    .localhost_only,
+                "{key}={value}"
+            );
+        }
+        // A request for loopback wins over one for the network.
+        let env = |k: &str| (k == "ROS_LOCALHOST_ONLY").then(|| "1".to_owned());
+        assert!(NodeSettings::resolve(&open, &env).unwrap().localhost_only);
     }
 
     #[test]

@@ -74,6 +74,7 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.newton_iterations = snap.newton_iterations;
     state.newton_residual = snap.newton_residual;
     state.rejected_commands = snap.rejected_commands;
+    state.clamped_commands = snap.clamped_commands;
 }
 
 /// `/boom/tip_pose`: the tip cross section in `boom_base`.

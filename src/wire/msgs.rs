@@ -226,6 +226,7 @@ pub struct BoomState {
     pub newton_iterations: u32,
     pub newton_residual: f64,
     pub rejected_commands: u64,
+    pub clamped_commands: u64,
 }
 ros_message!(BoomState, "boomsim_msgs", "BoomState");
 
