@@ -112,12 +112,15 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     if let Some(r) = recording.take() {
         let file = r.file().to_string();
         let summary = r.finish(Some(&fin))?;
-        println!(
+        writeln!(
+            std::io::stdout(),
             "recorded {} states ({} messages) to {file}",
-            summary.states_recorded, summary.message_count
-        );
+            summary.states_recorded,
+            summary.message_count
+        )?;
     }
-    println!(
+    writeln!(
+        std::io::stdout(),
         "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step, {} step cuts)",
         cfg.source,
         cfg.params.solver.elements,
@@ -126,18 +129,20 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         wall.as_secs_f64(),
         total_iterations as f64 / sim.steps().max(1) as f64,
         total_cuts
-    );
+    )?;
     if let Some(r) = &release {
-        println!(
+        writeln!(
+            std::io::stdout(),
             "released at t = {:.4} s: tip x = {:.5} m, y = {:.5} m (x/L = {:.4}, y/L = {:.4})",
             r.time,
             r.tip.x,
             r.tip.y,
             r.tip.x / r.deployed_length,
             r.tip.y / r.deployed_length
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        std::io::stdout(),
         "t = {:.4} s: {}, length {:.4} m, speed {:.4} m/s, tip x = {:.5} m, y = {:.5} m, theta = {:.2} deg",
         fin.time,
         fin.phase.name(),
@@ -146,7 +151,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         fin.tip.x,
         fin.tip.y,
         fin.tip.theta.to_degrees()
-    );
+    )?;
     if interrupted {
         anyhow::bail!(
             "interrupted by a signal at t = {:.4} s; outputs were finished",

@@ -1,5 +1,7 @@
 //! `boomsim static`: the static shape at full length.
 
+use std::io::Write;
+
 use clap::Args;
 
 use boomsim::core::{solve_static, StaticProblem};
@@ -31,9 +33,10 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             "tip": {"x": tip.x, "y": tip.y, "theta": tip.theta},
             "nodes": nodes,
         });
-        println!("{out}");
+        writeln!(std::io::stdout(), "{out}")?;
     } else {
-        println!(
+        writeln!(
+            std::io::stdout(),
             "static shape of {} ({} elements, L = {:.4} m): tip at x = {:.6} m, y = {:.6} m, \
              theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {} load steps, {} Newton iterations",
             cfg.source,
@@ -46,7 +49,7 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             tip.y / sol.length,
             sol.load_steps,
             sol.newton_iterations
-        );
+        )?;
     }
     Ok(())
 }
