@@ -3,7 +3,9 @@
 //!
 //! The simulate command flattens [`RecordArgs`] into its arguments, calls
 //! [`RecordArgs::open`] before the first step (so an unwritable path fails
-//! before any work), [`RunRecorder::on_step`] after every step, and
+//! before any work), [`RunRecorder::on_command`] whenever it hands a
+//! command to the core (the initial one at t = 0 included),
+//! [`RunRecorder::on_step`] after every step, and
 //! [`RunRecorder::finish`] at the end or when [`StopFlag::is_raised`]
 //! (SIGINT/SIGTERM) is seen.
 
@@ -81,28 +83,28 @@ impl RecordArgs {
         Ok(Some(RunRecorder {
             recorder,
             last_flush: Instant::now(),
-            last_command: None,
         }))
     }
 }
 
-/// A recorder driven by the simulate loop.
+/// A recorder driven by the simulate (and replay) loop.
 pub struct RunRecorder {
     recorder: Recorder,
     last_flush: Instant,
-    last_command: Option<f64>,
 }
 
 impl RunRecorder {
-    /// Records the step (at the recording rate), the commanded speed
-    /// whenever it changes (the first one too), and closes the chunk once
+    /// Records a command handed to the core at simulated time `time` [s],
+    /// i.e. before the step that starts then (the replay contract of
+    /// [`boomsim::record::replay`]). Call it for the initial command at 0
+    /// too.
+    pub fn on_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
+        self.recorder.write_command(time, speed)
+    }
+
+    /// Records the step (at the recording rate) and closes the chunk once
     /// per wall-clock second.
     pub fn on_step(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        if self.last_command != Some(snap.commanded_speed) {
-            self.recorder
-                .write_command(snap.time, snap.commanded_speed)?;
-            self.last_command = Some(snap.commanded_speed);
-        }
         self.recorder.write_step(snap)?;
         if self.last_flush.elapsed() >= Duration::from_secs(1) {
             self.recorder.flush()?;

@@ -19,6 +19,7 @@
 
 pub mod qos;
 pub mod reader;
+pub mod replay;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -448,8 +449,9 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
-    /// Records a deployment speed command [m/s] applied at simulated time
-    /// `time` [s] on `/boom/deploy_speed`.
+    /// Records a deployment speed command [m/s] handed to the core at
+    /// simulated time `time` [s] (before the step that starts then) on
+    /// `/boom/deploy_speed`; see [`replay`] for the contract.
     pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
         self.write(
             topics::DEPLOY_SPEED,

@@ -1,0 +1,597 @@
+//! Replaying a recorded command stream, and comparing a re-run with the
+//! states of the original.
+//!
+//! # The command contract
+//!
+//! The solver is deterministic: the same [`Params`](crate::core::Params)
+//! and the same sequence of [`Simulation::set_commanded_speed`] calls,
+//! each made between the same two steps, give bit-identical states (same
+//! binary, same platform). A recording is therefore replayable when its
+//! `/boom/deploy_speed` topic holds every command handed to the core and
+//! says before which step it was handed over. The contract, shared by the
+//! recorder (`simulate --out`, the node's `--record`) and the replay:
+//!
+//! * a message on `/boom/deploy_speed` (`std_msgs/msg/Float64`) holds
+//!   exactly the argument of one `set_commanded_speed` call, refused ones
+//!   (non-finite) included, so that the core refuses and counts them again
+//!   (`rejected_commands` is part of the state);
+//! * its log time `t` [ns] is the simulated time at which it was handed
+//!   over; **a command with log time `t` is applied before the first step
+//!   that starts at or after `t`**, i.e. before step `k` where `k` is the
+//!   first step with `sim_time_nanos(t_k) >= t` (`t_k` the simulated time
+//!   at the start of step `k`, [`Simulation::time`] before the call, and
+//!   [`sim_time_nanos`] the rounding the recorder uses for every log time);
+//! * commands due at the same step are applied in file order (the last
+//!   valid one wins, each refused one is counted);
+//! * the initial command (`deployment.speed`) is recorded at log time 0;
+//!   handing it over again before step 0 changes nothing.
+//!
+//! A recorder keeps the contract by writing the command at
+//! `sim.time()` when it calls `set_commanded_speed`, between steps (not
+//! with the state after the next step: that would put it one step late).
+//!
+//! For a command log from elsewhere (`ros2 bag record` of a teleop topic),
+//! log times are wall-clock: [`Offset::FirstToZero`] shifts them so that
+//! the first command is at 0 and is applied before step 0. The initial
+//! motion (the applied speed at t = 0) is still `deployment.speed` of the
+//! configuration given.
+//!
+//! # Comparison
+//!
+//! [`StateComparison`] compares recorded and re-simulated `/boom/state`
+//! messages field by field, first bit for bit (`f64::to_bits`), and keeps
+//! for each quantity the largest deviation and the largest recorded
+//! magnitude (its scale). Against a tolerance `tol`, a floating-point
+//! quantity passes when `max |replayed - recorded| <= tol * scale`;
+//! `tol = 0` demands bit identity of every field. The integer fields
+//! (`step`, `phase`, `rejected_commands`) must always match; the Newton
+//! diagnostics (`newton_iterations`, `newton_residual`) are reported but
+//! only fail under bit identity (a changed solver legitimately changes
+//! them).
+
+use std::path::PathBuf;
+
+use crate::core::{CommandError, Simulation};
+use crate::wire::{sim_time_nanos, BoomState, Float64};
+
+use super::{ReadError, Recording};
+
+/// One command of a schedule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// [ns], already offset (see [`Offset`]).
+    pub log_time: u64,
+    /// Commanded deployment speed [m/s], as handed to the core.
+    pub speed: f64,
+}
+
+/// How log times of a file become command times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offset {
+    /// Log time is simulated time (a boomsim recording).
+    None,
+    /// The first command's log time becomes 0 (a wall-clock command log).
+    FirstToZero,
+}
+
+/// A replay that cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("`{}`, topic `{topic}`: command {index} has log time {log_time} ns, before the previous one ({previous} ns); a command stream must be in time order", path.display())]
+    OutOfOrder {
+        path: PathBuf,
+        topic: String,
+        index: usize,
+        log_time: u64,
+        previous: u64,
+    },
+}
+
+/// Commands in time order, handed to a [`Simulation`] by the contract of
+/// the module docs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CommandSchedule {
+    commands: Vec<Command>,
+    next: usize,
+}
+
+impl CommandSchedule {
+    /// A schedule of `commands`, stably sorted by log time.
+    pub fn new(mut commands: Vec<Command>) -> CommandSchedule {
+        commands.sort_by_key(|c| c.log_time);
+        CommandSchedule { commands, next: 0 }
+    }
+
+    /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
+    /// order, which must be time order (rosbag2 and boomsim write them so).
+    /// An empty topic gives an empty schedule; a missing topic or one of
+    /// another type is an error naming what is there.
+    pub fn from_recording(
+        rec: &Recording,
+        topic: &str,
+        offset: Offset,
+    ) -> Result<CommandSchedule, ReplayError> {
+        let decoded = rec.decode::<Float64>(topic)?;
+        let base = match offset {
+            Offset::None => 0,
+            Offset::FirstToZero => decoded.first().map_or(0, |(t, _)| *t),
+        };
+        let mut commands = Vec::with_capacity(decoded.len());
+        let mut previous = 0u64;
+        for (index, (log_time, msg)) in decoded.into_iter().enumerate() {
+            if index > 0 && log_time < previous {
+                return Err(ReplayError::OutOfOrder {
+                    path: rec.path.clone(),
+                    topic: topic.to_string(),
+                    index,
+                    log_time,
+                    previous,
+                });
+            }
+            previous = log_time;
+            commands.push(Command {
+                log_time: log_time - base,
+                speed: msg.data,
+            });
+        }
+        Ok(CommandSchedule { commands, next: 0 })
+    }
+
+    pub fn commands(&self) -> &[Command] {
+        &self.commands
+    }
+
+    pub fn len(&self) -> usize {
+        self.commands.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.commands.is_empty()
+    }
+
+    /// Commands not yet handed over.
+    pub fn remaining(&self) -> usize {
+        self.commands.len() - self.next
+    }
+
+    /// Log time of the last command [ns].
+    pub fn last_time(&self) -> Option<u64> {
+        self.commands.last().map(|c| c.log_time)
+    }
+
+    /// Hands to `sim` every command due before the step that starts now
+    /// (log time `<= sim_time_nanos(sim.time())`), in order; `on_command`
+    /// sees each with the result of `set_commanded_speed`. Call it before
+    /// every [`Simulation::step`].
+    pub fn apply_due(
+        &mut self,
+        sim: &mut Simulation,
+        mut on_command: impl FnMut(&Command, Result<(), CommandError>),
+    ) {
+        let now = sim_time_nanos(sim.time());
+        while let Some(c) = self.commands.get(self.next) {
+            if c.log_time > now {
+                break;
+            }
+            let result = sim.set_commanded_speed(c.speed);
+            on_command(c, result);
+            self.next += 1;
+        }
+    }
+}
+
+/// The compared fields of `boomsim_msgs/msg/BoomState`, in message order.
+pub const STATE_FIELDS: [&str; 17] = [
+    "header.stamp",
+    "step",
+    "deployed_length",
+    "applied_speed",
+    "commanded_speed",
+    "phase",
+    "x",
+    "y",
+    "theta",
+    "axial_force",
+    "shear_force",
+    "bending_moment",
+    "kinetic_energy",
+    "strain_energy",
+    "gravitational_energy",
+    "newton_iterations",
+    "newton_residual",
+];
+const REJECTED_FIELD: &str = "rejected_commands";
+
+/// How a field is judged against a tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A physical quantity: relative deviation against the tolerance.
+    Quantity,
+    /// Must match exactly (step, phase, stamps, counters, array lengths).
+    Exact,
+    /// Solver diagnostics: reported, fail only under bit identity.
+    Diagnostic,
+}
+
+/// The largest deviation of one field over a comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldDeviation {
+    pub field: &'static str,
+    pub kind: FieldKind,
+    /// max |replayed - recorded| (count of differing values for exact fields).
+    pub max_abs: f64,
+    /// max |recorded| over all compared values.
+    pub scale: f64,
+    /// Step of the largest deviation.
+    pub at_step: u64,
+    /// Any bit differed.
+    pub bits_differ: bool,
+}
+
+impl FieldDeviation {
+    /// `max_abs / scale` (or `max_abs` when the scale is 0).
+    pub fn relative(&self) -> f64 {
+        if self.scale > 0.0 {
+            self.max_abs / self.scale
+        } else {
+            self.max_abs
+        }
+    }
+
+    /// Whether this field passes at `tolerance` (relative; 0 = bit identity).
+    pub fn passes(&self, tolerance: f64) -> bool {
+        if !self.bits_differ {
+            return true;
+        }
+        if tolerance == 0.0 {
+            return false;
+        }
+        match self.kind {
+            FieldKind::Exact => false,
+            FieldKind::Diagnostic => true,
+            FieldKind::Quantity => self.max_abs <= tolerance * self.scale,
+        }
+    }
+}
+
+/// Where a re-run first left the recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Divergence {
+    pub step: u64,
+    /// [s]
+    pub time: f64,
+    pub field: &'static str,
+    /// Array index (node or element), if the field is an array.
+    pub index: Option<usize>,
+    pub recorded: String,
+    pub replayed: String,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "step {} (t = {} s), topic `/boom/state`, field `{}",
+            self.step, self.time, self.field
+        )?;
+        if let Some(i) = self.index {
+            write!(f, "[{i}]")?;
+        }
+        write!(
+            f,
+            "`: recorded {}, replayed {}",
+            self.recorded, self.replayed
+        )
+    }
+}
+
+/// Accumulates the comparison of recorded and re-simulated states.
+#[derive(Debug, Clone)]
+pub struct StateComparison {
+    tolerance: f64,
+    fields: Vec<FieldDeviation>,
+    compared: u64,
+    first_divergence: Option<Divergence>,
+}
+
+impl StateComparison {
+    /// `tolerance`: relative, >= 0; 0 demands bit identity.
+    pub fn new(tolerance: f64) -> StateComparison {
+        let kind = |f: &str| match f {
+            "header.stamp" | "step" | "phase" => FieldKind::Exact,
+            "newton_iterations" | "newton_residual" => FieldKind::Diagnostic,
+            _ => FieldKind::Quantity,
+        };
+        let fields = STATE_FIELDS
+            .iter()
+            .chain(std::iter::once(&REJECTED_FIELD))
+            .map(|&field| FieldDeviation {
+                field,
+                kind: if field == REJECTED_FIELD {
+                    FieldKind::Exact
+                } else {
+                    kind(field)
+                },
+                max_abs: 0.0,
+                scale: 0.0,
+                at_step: 0,
+                bits_differ: false,
+            })
+            .collect();
+        StateComparison {
+            tolerance,
+            fields,
+            compared: 0,
+            first_divergence: None,
+        }
+    }
+
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// Number of states compared.
+    pub fn compared(&self) -> u64 {
+        self.compared
+    }
+
+    /// Every compared field of every state was bit-identical.
+    pub fn bit_identical(&self) -> bool {
+        self.fields.iter().all(|f| !f.bits_differ)
+    }
+
+    /// Every field passes at the tolerance.
+    pub fn passes(&self) -> bool {
+        self.fields.iter().all(|f| f.passes(self.tolerance))
+    }
+
+    /// The first (step, field) that failed at the tolerance.
+    pub fn first_divergence(&self) -> Option<&Divergence> {
+        self.first_divergence.as_ref()
+    }
+
+    pub fn fields(&self) -> &[FieldDeviation] {
+        &self.fields
+    }
+
+    /// Compares one state; returns whether it passes at the tolerance.
+    pub fn compare(&mut self, recorded: &BoomState, replayed: &BoomState) -> bool {
+        self.compared += 1;
+        let step = recorded.step;
+        let time = recorded.header.stamp.to_nanos() as f64 * 1e-9;
+        let mut ok = true;
+        let stamp = |s: &BoomState| s.header.stamp.to_nanos() as f64;
+        let scalars: [(usize, f64, f64); 12] = [
+            (0, stamp(recorded), stamp(replayed)),
+            (1, recorded.step as f64, replayed.step as f64),
+            (2, recorded.deployed_length, replayed.deployed_length),
+            (3, recorded.applied_speed, replayed.applied_speed),
+            (4, recorded.commanded_speed, replayed.commanded_speed),
+            (5, f64::from(recorded.phase), f64::from(replayed.phase)),
+            (12, recorded.kinetic_energy, replayed.kinetic_energy),
+            (13, recorded.strain_energy, replayed.strain_energy),
+            (
+                14,
+                recorded.gravitational_energy,
+                replayed.gravitational_energy,
+            ),
+            (
+                15,
+                f64::from(recorded.newton_iterations),
+                f64::from(replayed.newton_iterations),
+            ),
+            (16, recorded.newton_residual, replayed.newton_residual),
+            (
+                17,
+                recorded.rejected_commands as f64,
+                replayed.rejected_commands as f64,
+            ),
+        ];
+        // Integer fields compared exactly as integers (the f64 above only
+        // measures the deviation).
+        let int_differs = [
+            (0, recorded.header.stamp != replayed.header.stamp),
+            (1, recorded.step != replayed.step),
+            (5, recorded.phase != replayed.phase),
+            (15, recorded.newton_iterations != replayed.newton_iterations),
+            (17, recorded.rejected_commands != replayed.rejected_commands),
+        ];
+        for (i, a, b) in scalars {
+            let differs = int_differs
+                .iter()
+                .find(|(j, _)| *j == i)
+                .map_or(a.to_bits() != b.to_bits(), |(_, d)| *d);
+            ok &= self.record(i, step, time, None, a, b, differs);
+        }
+        let arrays: [(usize, &Vec<f64>, &Vec<f64>); 6] = [
+            (6, &recorded.x, &replayed.x),
+            (7, &recorded.y, &replayed.y),
+            (8, &recorded.theta, &replayed.theta),
+            (9, &recorded.axial_force, &replayed.axial_force),
+            (10, &recorded.shear_force, &replayed.shear_force),
+            (11, &recorded.bending_moment, &replayed.bending_moment),
+        ];
+        for (i, a, b) in arrays {
+            if a.len() != b.len() {
+                // A different node count is a different model: exact failure.
+                self.fields[i].bits_differ = true;
+                self.fields[i].kind = FieldKind::Exact;
+                self.fields[i].max_abs = f64::INFINITY;
+                self.note(Divergence {
+                    step,
+                    time,
+                    field: self.fields[i].field,
+                    index: None,
+                    recorded: format!("{} values", a.len()),
+                    replayed: format!("{} values", b.len()),
+                });
+                ok = false;
+                continue;
+            }
+            for (k, (&x, &y)) in a.iter().zip(b.iter()).enumerate() {
+                ok &= self.record(i, step, time, Some(k), x, y, x.to_bits() != y.to_bits());
+            }
+        }
+        ok
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &mut self,
+        i: usize,
+        step: u64,
+        time: f64,
+        index: Option<usize>,
+        recorded: f64,
+        replayed: f64,
+        differs: bool,
+    ) -> bool {
+        let tolerance = self.tolerance;
+        let f = &mut self.fields[i];
+        f.scale = f.scale.max(recorded.abs());
+        if !differs {
+            return true;
+        }
+        f.bits_differ = true;
+        let dev = if recorded.is_nan() || replayed.is_nan() {
+            f64::INFINITY
+        } else {
+            (replayed - recorded).abs()
+        };
+        if dev > f.max_abs || f.max_abs == 0.0 {
+            f.max_abs = dev;
+            f.at_step = step;
+        }
+        // Judge this value on its own against the scale seen so far.
+        let fails = match f.kind {
+            _ if tolerance == 0.0 => true,
+            FieldKind::Exact => true,
+            FieldKind::Diagnostic => false,
+            FieldKind::Quantity => {
+                let within = dev <= tolerance * f.scale;
+                !within
+            }
+        };
+        if fails {
+            let field = f.field;
+            self.note(Divergence {
+                step,
+                time,
+                field,
+                index,
+                recorded: format!("{recorded:e}"),
+                replayed: format!("{replayed:e}"),
+            });
+        }
+        !fails
+    }
+
+    fn note(&mut self, d: Divergence) {
+        if self.first_divergence.is_none() {
+            self.first_divergence = Some(d);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The command contract against a hand-written loop that calls
+    //! `set_commanded_speed` before explicit step indices (the oracle: the
+    //! contract's own statement, not the schedule code).
+    use super::*;
+    use crate::config;
+    use crate::wire::convert;
+
+    fn sim() -> Simulation {
+        let cfg = config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &[
+                "solver.elements=4".into(),
+                "solver.time_step=0.01".into(),
+                "deployment.max_acceleration=5.0".into(),
+            ],
+        )
+        .unwrap();
+        Simulation::new(cfg.params).unwrap()
+    }
+
+    fn state(sim: &Simulation) -> BoomState {
+        let mut s = BoomState::default();
+        convert::fill_boom_state(&sim.snapshot(), &mut s);
+        s
+    }
+
+    /// A command at a step's start time goes before that step; one a
+    /// nanosecond later waits for the next step; two at once are applied in
+    /// order; a NaN is refused and counted.
+    #[test]
+    fn a_command_is_applied_before_the_first_step_starting_at_or_after_its_time() {
+        let h_ns = 10_000_000u64;
+        let mut schedule = CommandSchedule::new(vec![
+            Command {
+                log_time: 0,
+                speed: 0.05,
+            },
+            Command {
+                log_time: 3 * h_ns,
+                speed: 0.1,
+            },
+            Command {
+                log_time: 5 * h_ns + 1,
+                speed: -0.1,
+            },
+            Command {
+                log_time: 9 * h_ns,
+                speed: f64::NAN,
+            },
+            Command {
+                log_time: 9 * h_ns,
+                speed: 0.0,
+            },
+        ]);
+        // Oracle: (step index, speed) as the contract states it.
+        let by_hand: [(u64, f64); 5] = [(0, 0.05), (3, 0.1), (6, -0.1), (9, f64::NAN), (9, 0.0)];
+        let mut a = sim();
+        let mut b = sim();
+        let mut refused = 0;
+        for k in 0..14u64 {
+            schedule.apply_due(&mut a, |_, r| refused += u32::from(r.is_err()));
+            for &(at, v) in &by_hand {
+                if at == k {
+                    let _ = b.set_commanded_speed(v);
+                }
+            }
+            a.step().unwrap();
+            b.step().unwrap();
+            assert_eq!(state(&a), state(&b), "step {k}");
+        }
+        assert_eq!(refused, 1);
+        assert_eq!(a.rejected_commands(), 1);
+        assert_eq!(schedule.remaining(), 0);
+    }
+
+    #[test]
+    fn identical_states_compare_bit_identical_and_a_changed_one_names_step_and_field() {
+        let mut s = sim();
+        s.step().unwrap();
+        let rec = state(&s);
+        let mut cmp = StateComparison::new(0.0);
+        assert!(cmp.compare(&rec, &rec.clone()));
+        assert!(cmp.bit_identical() && cmp.passes());
+        let mut moved = rec.clone();
+        moved.y[2] = f64::from_bits(moved.y[2].to_bits() + 1);
+        assert!(!cmp.compare(&rec, &moved));
+        let d = cmp.first_divergence().unwrap();
+        assert_eq!((d.step, d.field, d.index), (1, "y", Some(2)));
+        // One ulp passes a 1e-12 relative tolerance, a phase change never.
+        let mut tol = StateComparison::new(1e-12);
+        assert!(tol.compare(&rec, &moved));
+        assert!(tol.passes() && !tol.bit_identical());
+        moved.phase = BoomState::PHASE_RELEASED;
+        assert!(!tol.compare(&rec, &moved));
+        assert_eq!(tol.first_divergence().unwrap().field, "phase");
+    }
+}
