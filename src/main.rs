@@ -12,10 +12,12 @@ fn main() -> std::process::ExitCode {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
+        Some(Command::Replay(args)) => cli::replay::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),
             csv: None,
+            commands: Vec::new(),
             record: Default::default(),
         }),
     };

@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 pub mod info;
 pub mod plot;
 pub mod record_args;
+pub mod replay;
 pub mod simulate;
 pub mod static_shape;
 
@@ -31,6 +32,10 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Plot recordings: tip orbit, beam snapshots or tip deflection.
     Plot(plot::PlotArgs),
+    /// Re-run a recording from its stored configuration and commands
+    /// (--check: compare every state), or drive the simulator from an MCAP
+    /// command log (--config).
+    Replay(replay::ReplayArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

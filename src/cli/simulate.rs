@@ -7,6 +7,8 @@ use anyhow::Context;
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot};
+use boomsim::record::replay::{Command, CommandSchedule};
+use boomsim::wire::sim_time_nanos;
 
 use super::record_args::{RecordArgs, StopFlag};
 use super::ConfigArgs;
@@ -18,14 +20,47 @@ pub struct SimulateArgs {
     /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// At simulated time T [s], command the deployment speed SPEED [m/s]:
+    /// handed to the core before the first step that starts at or after T
+    /// (and recorded on /boom/deploy_speed then); repeatable, e.g.
+    /// --command 2.0=0 --command 3.0=-0.1
+    #[arg(long = "command", value_name = "T=SPEED", value_parser = parse_command)]
+    pub commands: Vec<(f64, f64)>,
     #[command(flatten)]
     pub record: RecordArgs,
+}
+
+/// `T=SPEED` with T >= 0 [s] and SPEED [m/s], both finite.
+pub fn parse_command(text: &str) -> Result<(f64, f64), String> {
+    let accepted =
+        "T=SPEED: a time T >= 0 [s] and a speed [m/s], both finite numbers, e.g. 2.5=-0.1";
+    let (t, v) = text
+        .split_once('=')
+        .ok_or_else(|| format!("`{text}` has no `=`; expected {accepted}"))?;
+    let num = |s: &str| s.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+    match (num(t), num(v)) {
+        (Some(t), Some(v)) if t >= 0.0 => Ok((t, v)),
+        _ => Err(format!("`{text}` is not accepted; expected {accepted}")),
+    }
+}
+
+/// The `--command` list as a schedule (times rounded to ns like log times).
+pub fn schedule_of(commands: &[(f64, f64)]) -> CommandSchedule {
+    CommandSchedule::new(
+        commands
+            .iter()
+            .map(|&(t, speed)| Command {
+                log_time: sim_time_nanos(t),
+                speed,
+            })
+            .collect(),
+    )
 }
 
 pub const CSV_HEADER: &str =
     "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters";
 
-fn csv_row(s: &Snapshot) -> String {
+pub fn csv_row(s: &Snapshot) -> String {
     format!(
         "{},{},{},{},{},{},{},{},{},{}",
         s.time,
@@ -63,11 +98,14 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let h = cfg.params.solver.time_step;
     let steps = (duration / h).round() as u64;
     let mut sim = Simulation::new(cfg.params.clone())?;
+    let mut schedule = schedule_of(&args.commands);
     let mut snap = sim.snapshot();
     if let Some(w) = csv.as_mut() {
         writeln!(w, "{}", csv_row(&snap))?;
     }
     if let Some(r) = recording.as_mut() {
+        // The initial command (deployment.speed) is in force before step 0.
+        r.on_command(0.0, sim.commanded_speed())?;
         r.on_step(&snap)?;
     }
     let started = std::time::Instant::now();
@@ -81,6 +119,16 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             interrupted = true;
             break;
         }
+        let now = sim.time();
+        let mut record_result = Ok(());
+        schedule.apply_due(&mut sim, |c, _| {
+            if let Some(r) = recording.as_mut() {
+                if record_result.is_ok() {
+                    record_result = r.on_command(now, c.speed);
+                }
+            }
+        });
+        record_result?;
         match sim.step() {
             Ok(info) => {
                 total_iterations += u64::from(info.newton_iterations);
