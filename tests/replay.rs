@@ -466,3 +466,24 @@ fn an_empty_or_foreign_file_and_a_missing_topic_or_config_are_refused_by_name() 
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("/boom/state"), "{}", stderr(&o));
 }
+
+/// Regression (found by `fuzz/replay_reader`): mcap 0.26 panics parsing an
+/// attachment record shorter than its header; the reader must not parse
+/// records it does not use, so this is a clear error instead of a panic.
+#[test]
+fn a_short_attachment_record_is_not_a_panic() {
+    // The fuzzer's input: magic, then an attachment (0x09) of 35 bytes.
+    let bytes: [u8; 64] = [
+        137, 77, 67, 65, 80, 48, 13, 10, 9, 35, 0, 0, 0, 0, 0, 0, 0, 4, 0, 0, 0, 114, 116, 105,
+        109, 101, 95, 115, 116, 101, 112, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+        0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 71, 87,
+    ];
+    let path = tmp("short-attachment.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let rec = Recording::open(&path).unwrap();
+    assert!(rec.damage.is_some());
+    let o = boomsim(&["replay", s(&path), "--config", "config/default.toml"]);
+    assert_no_panic(&o, "short attachment");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/boom/deploy_speed"), "{}", stderr(&o));
+}

@@ -214,6 +214,22 @@ impl Recording {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     saw_magic = true;
+                    // Only the records used here are parsed: mcap 0.26's
+                    // parse_record panics on an attachment shorter than its
+                    // header (found by fuzz/replay_reader), and indexes and
+                    // attachments carry nothing a linear read needs.
+                    use mcap::records::op;
+                    if !matches!(
+                        opcode,
+                        op::HEADER
+                            | op::FOOTER
+                            | op::SCHEMA
+                            | op::CHANNEL
+                            | op::MESSAGE
+                            | op::METADATA
+                    ) {
+                        continue;
+                    }
                     let record = match mcap::parse_record(opcode, data) {
                         Ok(r) => r,
                         Err(e) => {
