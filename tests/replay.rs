@@ -479,7 +479,7 @@ fn a_short_attachment_record_is_not_a_panic() {
         0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 71, 87,
     ];
     let path = tmp("short-attachment.mcap");
-    std::fs::write(&path, &bytes).unwrap();
+    std::fs::write(&path, bytes).unwrap();
     let rec = Recording::open(&path).unwrap();
     assert!(rec.damage.is_some());
     let o = boomsim(&["replay", s(&path), "--config", "config/default.toml"]);
