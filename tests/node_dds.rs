@@ -173,6 +173,12 @@ impl NodeProcess {
         NodeProcess { child: Some(child) }
     }
 
+    /// Whether the node has exited (without reaping it for `wait`).
+    fn has_exited(&mut self) -> bool {
+        let child = self.child.as_mut().unwrap();
+        matches!(child.try_wait(), Ok(Some(_)))
+    }
+
     /// Waits for the node to exit by itself; returns its exit status.
     fn wait(mut self, timeout: Duration) -> std::process::ExitStatus {
         let mut child = self.child.take().unwrap();
@@ -313,7 +319,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
     ];
     let set_args = set_args(&sets);
     args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let mut node = NodeProcess::start(&args);
 
     let mut got = Vec::new();
     wait_for(Duration::from_secs(30), "the first /boom/state", || {
@@ -339,7 +345,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
     n_sent += command_for(&cmd, sent[2], Duration::from_millis(300), &mut poll);
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(60) {
-        if poll() >= stop_time - 0.5 * h {
+        if poll() >= stop_time - 0.5 * h || node.has_exited() {
             break;
         }
         std::thread::sleep(Duration::from_millis(5));
@@ -431,9 +437,11 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let rec = boomsim::record::Recording::open(&record).unwrap();
     assert_eq!(rec.damage, None);
     let recorded: Vec<(u64, wire::BoomState)> = rec.decode("/boom/state").unwrap();
+    // (The last sample on the wire may be lost when the node exits right
+    // after publishing it; the recording has it regardless.)
     assert_eq!(
         recorded.len() as u64,
-        last.step + 1,
+        (stop_time / h).round() as u64 + 1,
         "states in the recording"
     );
     for s in &got {
@@ -451,7 +459,11 @@ fn node_follows_speed_commands_like_the_offline_core() {
             .iter()
             .find(|t| t.topic == topic)
             .map_or(0, |t| t.count);
-        assert_eq!(n, last.step + 1, "messages on {topic} in the recording");
+        assert_eq!(
+            n,
+            recorded.len() as u64,
+            "messages on {topic} in the recording"
+        );
     }
     let commands: Vec<(u64, wire::Float64)> = rec.decode("/boom/deploy_speed").unwrap();
     assert_eq!(commands.len(), n_sent, "commands in the recording");

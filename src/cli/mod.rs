@@ -9,6 +9,7 @@ pub mod info;
 pub mod node;
 pub mod plot;
 pub mod record_args;
+pub mod replay;
 pub mod simulate;
 pub mod static_shape;
 
@@ -37,6 +38,10 @@ pub enum Command {
     /// boom/tip_pose, boom/shape, boom/state and /tf published).
     #[cfg(feature = "ros2")]
     Node(node::NodeArgs),
+    /// Re-run a recording from its stored configuration and commands
+    /// (--check: compare every state), or drive the simulator from an MCAP
+    /// command log (--config).
+    Replay(replay::ReplayArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

@@ -228,14 +228,8 @@ pub fn run<S: SimCore>(
 
         commands.clear();
         io.drain_commands(&mut commands);
-        if let Some(r) = recorder.as_mut() {
-            let t = driver.snapshot().time;
-            for &c in &commands {
-                if let Err(e) = r.command(c, t) {
-                    record_error.get_or_insert(e.to_string());
-                }
-            }
-        }
+        let boundary_time = driver.snapshot().time;
+        let trips_before = driver.stats().watchdog_trips;
         let advance = {
             let io = &io;
             let status = &mut status;
@@ -244,6 +238,18 @@ pub fn run<S: SimCore>(
                 status.print(&format!("[{level:?}] {msg}"));
             };
             driver.apply_commands(&commands, now, &mut log);
+            // Record what was handed to the core at this boundary, in order
+            // (raw values: the core clamps and counts them the same way on
+            // replay), then the watchdog's zero: the replay contract of
+            // `record::replay`.
+            if let Some(r) = recorder.as_mut() {
+                let watchdog_zero = (driver.stats().watchdog_trips > trips_before).then_some(0.0);
+                for c in commands.iter().copied().chain(watchdog_zero) {
+                    if let Err(e) = r.command(c, boundary_time) {
+                        record_error.get_or_insert(e.to_string());
+                    }
+                }
+            }
             driver.advance(&mut log)
         };
         let publish_now = match advance {
