@@ -165,6 +165,12 @@ pub struct Simulation {
     b: Vec<f64>,
     r: Vec<f64>,
     jac: BlockTridiagonal,
+    /// Grid velocities at the release event (3 per node).
+    qdot: Vec<f64>,
+    /// Right-hand side and Thomas scratch of the consistent-mass solve
+    /// (one per node).
+    mass_rhs: Vec<f64>,
+    mass_scratch: Vec<f64>,
 }
 
 impl Simulation {
@@ -203,6 +209,9 @@ impl Simulation {
             b: vec![0.0; dofs],
             r: vec![0.0; dofs],
             jac: BlockTridiagonal::new(n + 1),
+            qdot: vec![0.0; dofs],
+            mass_rhs: vec![0.0; n + 1],
+            mass_scratch: vec![0.0; n + 1],
             params,
         };
         let grid = sim.grid();
@@ -420,12 +429,19 @@ impl Simulation {
                     // The root node becomes free with the momentum of the
                     // material there (see `root_momentum`), taken on the grid
                     // still moving at the speed of the end of the sub-step.
+                    // The scratch is taken out of the workspace and put back,
+                    // so that the event allocates nothing.
                     let grid = self.grid();
-                    let mut qdot = vec![0.0; self.q.len()];
-                    self.grid_velocities(&grid, &mut qdot);
+                    let mut qdot = std::mem::take(&mut self.qdot);
+                    let mut rhs = std::mem::take(&mut self.mass_rhs);
+                    let mut scratch = std::mem::take(&mut self.mass_scratch);
+                    self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
                     if let Some(rm) = self.root_momentum(&grid, &qdot) {
                         self.p[..3].copy_from_slice(&rm);
                     }
+                    self.qdot = qdot;
+                    self.mass_rhs = rhs;
+                    self.mass_scratch = scratch;
                     self.released = true;
                     info.released = true;
                 }
@@ -513,8 +529,15 @@ impl Simulation {
                 }
             }
             iterations += 1;
-            residual = self.assemble(h, &mid, first, true);
             let increment = (inc_pos / length_scale).max(inc_rot);
+            // The tangent is needed only if there is a next iteration. An
+            // increment above the tolerance guarantees one; otherwise the
+            // residual alone decides, and in the rare case that it is not
+            // yet small enough the tangent is assembled afterwards (the
+            // force is computed by the same expressions either way, so the
+            // iterates are unchanged).
+            let needs_tangent = (increment > tol || increment.is_nan()) && iterations < max_iter;
+            residual = self.assemble(h, &mid, first, needs_tangent);
             if residual <= tol && increment <= tol {
                 return Ok((iterations, residual));
             }
@@ -523,6 +546,9 @@ impl Simulation {
                     residual: f64::NAN,
                     iterations,
                 });
+            }
+            if !needs_tangent && iterations < max_iter && residual.is_finite() {
+                self.assemble(h, &mid, first, true);
             }
         }
     }
@@ -631,13 +657,18 @@ impl Simulation {
     }
 
     /// Grid velocities from the momenta, `M1 q_dot = p - M2 q` (Eq. 34), on
-    /// the free nodes; a clamped root has `q_dot = 0`.
-    fn grid_velocities(&self, grid: &GridInstant, qdot: &mut [f64]) {
+    /// the free nodes; a clamped root has `q_dot = 0`. `rhs` and `scratch`
+    /// hold one entry per node.
+    fn grid_velocities(
+        &self,
+        grid: &GridInstant,
+        qdot: &mut [f64],
+        rhs: &mut [f64],
+        scratch: &mut [f64],
+    ) {
         let n = self.elements;
         let l = grid.element_length();
         let first = self.first_free_node();
-        let mut rhs = vec![0.0; n + 1];
-        let mut scratch = vec![0.0; n + 1];
         for k in 0..3 {
             let mu = self.density[k];
             for (i, r) in rhs.iter_mut().enumerate() {
@@ -650,7 +681,7 @@ impl Simulation {
                 rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
                 rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
             }
-            solve_consistent_mass(l, mu, first, &mut rhs, &mut scratch);
+            solve_consistent_mass(l, mu, first, rhs, scratch);
             if first == 1 {
                 rhs[0] = 0.0;
             }
@@ -739,7 +770,9 @@ impl Simulation {
         }
 
         let mut qdot = vec![0.0; self.q.len()];
-        self.grid_velocities(&grid, &mut qdot);
+        let mut rhs = vec![0.0; n + 1];
+        let mut scratch = vec![0.0; n + 1];
+        self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
         let root_momentum = self.root_momentum(&grid, &qdot);
         if let Some(rm) = root_momentum {
             out.momenta[0] = NodeMomentum {

@@ -1,0 +1,149 @@
+//! `Simulation::step` allocates nothing once warmed up.
+//!
+//! The time step borrows a workspace that `Simulation::new` allocates once
+//! (the Newton vectors, the block-tridiagonal factorization, the scratch of
+//! the consistent-mass solve used at release). A counting global allocator
+//! proves it: every allocation made *on the test's own thread* is counted,
+//! so the test harness's other threads cannot disturb the count, and the
+//! count must be exactly zero over every step after the first, in each
+//! phase of the deployment (deploying, holding, retracting, released), across
+//! the release event, and through a step that is cut after a Newton failure.
+//! The count is deterministic; nothing here is timed.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use boomsim::core::{Phase, Simulation};
+
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // `try_with`: the slot may already be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the
+// counter is a const-initialised thread-local `Cell` without destructor,
+// whose access never allocates.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// Steps `sim` once and returns the allocations the step made and its phase
+/// after the step.
+fn counted_step(sim: &mut Simulation) -> (u64, Phase, bool, u32) {
+    let before = allocations();
+    let info = sim.step().expect("step");
+    let made = allocations() - before;
+    (made, sim.phase(), info.released, info.cuts)
+}
+
+#[test]
+fn deploying_through_release_into_free_flight_allocates_nothing() {
+    let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
+    sim.step().unwrap(); // warm-up: the first step may allocate (it does not today)
+    let mut seen_deploying = false;
+    let mut seen_release = false;
+    let mut released_steps = 0;
+    // 0.2 s of sim time: full length is reached at about 0.114 s.
+    for step in 1..2000 {
+        let (made, phase, released, _) = counted_step(&mut sim);
+        assert_eq!(made, 0, "step {step} ({phase:?}) allocated {made} times");
+        seen_deploying |= phase == Phase::Deploying;
+        seen_release |= released;
+        if phase == Phase::Released {
+            released_steps += 1;
+        }
+    }
+    assert!(seen_deploying && seen_release, "the run must cross release");
+    assert!(released_steps > 100, "free flight must be exercised");
+}
+
+#[test]
+fn holding_and_retracting_allocate_nothing() {
+    let mut sim = Simulation::new(common::config(
+        "paper-ex2-v40",
+        &["solver.elements=8", "deployment.max_acceleration=200.0"],
+    ))
+    .unwrap();
+    sim.step().unwrap();
+    // Distinct phases in order; capacity reserved so that recording them
+    // allocates nothing inside the counted steps.
+    let mut phases = Vec::with_capacity(8);
+    fn record(phase: Phase, phases: &mut Vec<Phase>) {
+        if phases.last() != Some(&phase) && phases.len() < phases.capacity() {
+            phases.push(phase);
+        }
+    }
+    // Out to full length (0.27 m at 1 m/s: about 0.27 s) and held there.
+    for step in 1..3500 {
+        let (made, phase, _, _) = counted_step(&mut sim);
+        assert_eq!(made, 0, "step {step} ({phase:?}) allocated {made} times");
+        record(phase, &mut phases);
+    }
+    assert_eq!(sim.phase(), Phase::Holding);
+    // Back in, down to the minimum length, where it stops again.
+    sim.set_commanded_speed(-1.0).unwrap();
+    for step in 0..3500 {
+        let (made, phase, _, _) = counted_step(&mut sim);
+        assert_eq!(
+            made, 0,
+            "retraction step {step} ({phase:?}) allocated {made} times"
+        );
+        record(phase, &mut phases);
+    }
+    assert_eq!(
+        phases,
+        [
+            Phase::Deploying,
+            Phase::Holding,
+            Phase::Retracting,
+            Phase::Holding
+        ]
+    );
+}
+
+#[test]
+fn a_step_cut_after_newton_failure_allocates_nothing() {
+    // The configuration of `tests/step_control.rs` whose steps are cut.
+    let mut sim = Simulation::new(common::config(
+        "paper-ex1-nu20",
+        &["solver.time_step=4e-3", "solver.max_newton_iterations=3"],
+    ))
+    .unwrap();
+    sim.step().unwrap();
+    let mut cuts = 0;
+    for step in 1..80 {
+        let (made, phase, _, c) = counted_step(&mut sim);
+        assert_eq!(made, 0, "step {step} ({phase:?}) allocated {made} times");
+        cuts += c;
+    }
+    assert!(cuts > 0, "the test no longer exercises cutting");
+}
