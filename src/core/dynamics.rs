@@ -70,7 +70,7 @@
 //! `solver.min_time_step` does [`SolverError::NewtonFailure`] come back, with
 //! the state left at the last converged step.
 
-use nalgebra::{Matrix6, Vector2, Vector6};
+use nalgebra::{Vector2, Vector6};
 
 use super::element::{self, SectionStiffness};
 use super::grid::GridInstant;
@@ -565,10 +565,22 @@ impl Simulation {
         }
         let l = mid.element_length();
         let inv_h = 1.0 / h;
+        let quarter_h = 0.25 * h;
         let gravity_node = self.gravity * (self.density[0] * 0.5 * l);
+        // The kinetic matrices of Eq. (31) (see `GridInstant::element_kinetic`),
+        // written out: per unit density, `M1 = [l3 l6; l6 l3]`,
+        // `M2 = [[-wa, wa], [-wb, wb]]`, `M3 = s [1 -1; -1 1]`, the same for
+        // the three fields. Their part of the tangent, `G = -M1/h - M2/2 +
+        // M2^T/2 + h/4 M3`, is then `[[g_same, g_ab], [g_ba, g_same]]`.
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let inv_3l = 1.0 / (3.0 * l);
+        let mut cb = mid.transport_speed(0);
         for e in 0..self.elements {
-            let km = mid.element_kinetic(e);
-            let mut local = Matrix6::<f64>::zeros();
+            let ca = cb;
+            cb = mid.transport_speed(e + 1);
+            let wa = ca / 3.0 + cb / 6.0;
+            let wb = ca / 6.0 + cb / 3.0;
+            let s3 = (ca * ca + ca * cb + cb * cb) * inv_3l;
             let base = 3 * e;
             let mut q_mid = Vector6::<f64>::zeros();
             for k in 0..3 {
@@ -576,45 +588,42 @@ impl Simulation {
                 let (ia, ib) = (base + k, base + 3 + k);
                 let (q1a, q1b) = (self.q[ia], self.q[ib]);
                 let (q2a, q2b) = (self.q2[ia], self.q2[ib]);
-                let qd = nalgebra::Vector2::new((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
-                let qm = nalgebra::Vector2::new(0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
-                q_mid[k] = qm.x;
-                q_mid[3 + k] = qm.y;
-                let a_loc = (km.m1 * qd + km.m2 * qm) * mu;
-                let b_loc = (km.m2.transpose() * qd + km.m3 * qm) * mu;
-                self.a[ia] += a_loc.x;
-                self.a[ib] += a_loc.y;
-                self.b[ia] += b_loc.x;
-                self.b[ib] += b_loc.y;
-                if with_jacobian {
-                    let g = (km.m1 * (-inv_h)
-                        + km.m2 * (-0.5)
-                        + km.m2.transpose() * 0.5
-                        + km.m3 * (0.25 * h))
-                        * mu;
-                    local[(k, k)] += g[(0, 0)];
-                    local[(k, 3 + k)] += g[(0, 1)];
-                    local[(3 + k, k)] += g[(1, 0)];
-                    local[(3 + k, 3 + k)] += g[(1, 1)];
-                }
+                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+                let (qma, qmb) = (0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
+                q_mid[k] = qma;
+                q_mid[3 + k] = qmb;
+                let slope = qmb - qma;
+                let transport = wa * qda + wb * qdb;
+                self.a[ia] += mu * (l3 * qda + l6 * qdb + wa * slope);
+                self.a[ib] += mu * (l6 * qda + l3 * qdb + wb * slope);
+                self.b[ia] += mu * (-transport - s3 * slope);
+                self.b[ib] += mu * (transport + s3 * slope);
             }
             if with_jacobian {
                 let (f, kt) = element::internal_force_and_tangent(&self.stiffness, &q_mid, l);
                 for i in 0..6 {
                     self.b[base + i] -= f[i];
                 }
-                local -= kt * (0.25 * h);
-                self.jac.add_element(e, &local);
+                let g_same = -l3 * inv_h + quarter_h * s3;
+                let g_ab = -l6 * inv_h - 0.5 * (wa + wb) - quarter_h * s3;
+                let g_ba = -l6 * inv_h + 0.5 * (wa + wb) - quarter_h * s3;
+                self.jac.add_element_tangent(
+                    e,
+                    &kt,
+                    -quarter_h,
+                    &self.density,
+                    [g_same, g_ab, g_ba],
+                );
             } else {
                 let f = element::internal_force(&self.stiffness, &q_mid, l);
                 for i in 0..6 {
                     self.b[base + i] -= f[i];
                 }
             }
-            for node in [e, e + 1] {
-                self.b[3 * node] += gravity_node.x;
-                self.b[3 * node + 1] += gravity_node.y;
-            }
+            self.b[base] += gravity_node.x;
+            self.b[base + 1] += gravity_node.y;
+            self.b[base + 3] += gravity_node.x;
+            self.b[base + 4] += gravity_node.y;
         }
         // r = p1 - a + h/2 b, and its scaled norm.
         // Round-off floors of the scales, so that no tolerance asks for more
@@ -635,20 +644,34 @@ impl Simulation {
                     .max(h * beam.bending_stiffness / l)
                     .max(force_floor * l),
         ];
+        let half_h = 0.5 * h;
+        for i in 0..3 * first {
+            self.r[i] = self.p[i] - self.a[i] + half_h * self.b[i];
+        }
+        // Per node: translations (kind 0) and rotation (kind 1). The floors
+        // are constants, so they enter the scales once at the end.
         let mut norm = [0.0f64; 2];
         let mut scale = [0.0f64; 2];
-        for i in 0..self.q.len() {
-            let half_b = 0.5 * h * self.b[i];
-            self.r[i] = self.p[i] - self.a[i] + half_b;
-            if i >= 3 * first {
-                let kind = usize::from(i % 3 == 2);
-                norm[kind] = norm[kind].max(self.r[i].abs());
+        let rows = self.r[3 * first..]
+            .chunks_exact_mut(3)
+            .zip(self.p[3 * first..].chunks_exact(3))
+            .zip(self.a[3 * first..].chunks_exact(3))
+            .zip(self.b[3 * first..].chunks_exact(3));
+        for (((r, p), a), b) in rows {
+            for k in 0..3 {
+                let half_b = half_h * b[k];
+                r[k] = p[k] - a[k] + half_b;
+                let kind = usize::from(k == 2);
+                norm[kind] = norm[kind].max(r[k].abs());
                 scale[kind] = scale[kind]
-                    .max(self.p[i].abs())
-                    .max(self.a[i].abs())
-                    .max(half_b.abs())
-                    .max(floor[i % 3]);
+                    .max(p[k].abs())
+                    .max(a[k].abs())
+                    .max(half_b.abs());
             }
+        }
+        if 3 * first < self.r.len() {
+            scale[0] = scale[0].max(floor[0]).max(floor[1]);
+            scale[1] = scale[1].max(floor[2]);
         }
         if norm.iter().any(|v| !v.is_finite()) {
             return f64::NAN;

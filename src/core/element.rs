@@ -40,9 +40,11 @@
 //!   K_theta_a theta_a = K_theta_b theta_b = l GA / 4 + EI / l,  K_theta_a theta_b = l GA / 4 - EI / l
 //! ```
 //!
-//! The shear angle is computed as `atan2(b1 x d, b1 . d)` so that it stays
-//! continuous through any number of full turns of the section (the static
-//! full-circle test rolls the beam through 2 pi).
+//! The shear angle is `atan2(b1 x d, b1 . d)`, computed as the chord angle
+//! `atan2(d_y, d_x)` minus `theta_m` reduced to `(-pi, pi]` (one arctangent,
+//! no sine and cosine), so that it stays continuous through any number of
+//! full turns of the section (the static full-circle test rolls the beam
+//! through 2 pi).
 //!
 //! One-point reduced integration makes the element free of shear locking,
 //! and the strains are invariant to rigid motions by construction, which is
@@ -91,15 +93,36 @@ pub fn convected_strains(q: &ElementDofs, l: f64) -> ConvectedStrains {
     let d = Vector2::new(q[3] - q[0], q[4] - q[1]);
     let chord_length = d.norm();
     let theta_m = 0.5 * (q[2] + q[5]);
-    let (s, c) = theta_m.sin_cos();
-    // b1 = (cos, sin): shear angle from the section normal to the chord.
-    let shear = (c * d.y - s * d.x).atan2(c * d.x + s * d.y);
+    // Shear angle from the section normal b1 = (cos, sin) of theta_m to the
+    // chord, reduced to (-pi, pi]: the chord angle minus theta_m, wrapped.
+    // This equals atan2(b1 x d, b1 . d) up to the round-off of theta_m
+    // itself, without its sine and cosine.
+    let shear = wrap_angle(d.y.atan2(d.x) - theta_m);
     ConvectedStrains {
         membrane: chord_length / l - 1.0,
         shear,
         curvature: (q[5] - q[2]) / l,
         chord_length,
         chord_direction: d / chord_length,
+    }
+}
+
+/// `angle` reduced to `(-pi, pi]` by whole turns.
+#[inline]
+fn wrap_angle(angle: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if angle > PI || angle <= -PI {
+        let wrapped = angle - TAU * (angle / TAU).round();
+        // `round` may leave the value one turn off at the interval ends.
+        if wrapped > PI {
+            wrapped - TAU
+        } else if wrapped <= -PI {
+            wrapped + TAU
+        } else {
+            wrapped
+        }
+    } else {
+        angle
     }
 }
 
