@@ -74,7 +74,7 @@ use nalgebra::{Vector2, Vector6};
 
 use super::element::{self, SectionStiffness};
 use super::grid::GridInstant;
-use super::linalg::{solve_consistent_mass, BlockTridiagonal};
+use super::linalg::{solve_consistent_mass, BlockTridiagonal, LinearSolver, LinearSolverKind};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
 
@@ -165,6 +165,7 @@ pub struct Simulation {
     b: Vec<f64>,
     r: Vec<f64>,
     jac: BlockTridiagonal,
+    linear: LinearSolver,
     /// Grid velocities at the release event (3 per node).
     qdot: Vec<f64>,
     /// Right-hand side and Thomas scratch of the consistent-mass solve
@@ -209,6 +210,7 @@ impl Simulation {
             b: vec![0.0; dofs],
             r: vec![0.0; dofs],
             jac: BlockTridiagonal::new(n + 1),
+            linear: LinearSolver::BlockThomas,
             qdot: vec![0.0; dofs],
             mass_rhs: vec![0.0; n + 1],
             mass_scratch: vec![0.0; n + 1],
@@ -236,6 +238,20 @@ impl Simulation {
         self.p.copy_from_slice(p);
         self.q_prev.copy_from_slice(q);
         self.prev_h = 0.0;
+    }
+
+    /// Chooses the linear solver of the Newton step (the block-tridiagonal
+    /// solve by default; the alternative exists to be measured against it,
+    /// see [`super::linalg`]). Both solve the same system; results agree to
+    /// round-off.
+    pub fn set_linear_solver(&mut self, kind: LinearSolverKind) {
+        if self.linear.kind() != kind {
+            self.linear = LinearSolver::new(kind, self.elements + 1);
+        }
+    }
+
+    pub fn linear_solver(&self) -> LinearSolverKind {
+        self.linear.kind()
     }
 
     pub fn params(&self) -> &Params {
@@ -511,7 +527,11 @@ impl Simulation {
             for v in self.r.iter_mut() {
                 *v = -*v;
             }
-            if self.jac.solve_in_place(first, &mut self.r).is_err() {
+            if self
+                .linear
+                .solve_in_place(&mut self.jac, first, &mut self.r)
+                .is_err()
+            {
                 return Err(NewtonFailed {
                     residual: f64::NAN,
                     iterations,

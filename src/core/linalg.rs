@@ -10,8 +10,76 @@
 //! deployment speed is below the beam's wave speeds (checked in `M_3`, which
 //! scales with `m c^2` against `EA`, `GA`, `EI`); a singular pivot block is
 //! reported as an error, never divided by.
+//!
+//! # Block Thomas against faer's sparse LU
+//!
+//! faer's sparse LU ([`FaerSparseLu`]: symbolic factorization of the fixed
+//! pattern once per run, numeric factorization with partial pivoting per
+//! Newton iteration into preallocated scratch) solves the same assembled
+//! system. Measured with `cargo bench --no-default-features --bench solver`
+//! (`linear_solver/*`, one whole step of paper example 1, 2 Newton
+//! iterations, on the shared 2-core machine under load): 96 elements
+//! 80 us (block Thomas) against 385 us (faer), 1536 elements 1.35 ms against
+//! 6.5 ms. The general sparse LU pays for its pivoting, its permutations and
+//! its indirect addressing on a matrix whose bandwidth is 5 blocks; the
+//! block solve stays the default ([`LinearSolverKind::BlockThomas`]).
 
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Conj, MatMut, Par};
 use nalgebra::{Matrix3, Matrix6, Vector3};
+
+/// Which linear solver the Newton step uses (both solve the same assembled
+/// [`BlockTridiagonal`] system; see the module docs for the measurement).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearSolverKind {
+    /// Block Gaussian elimination without pivoting (the default).
+    #[default]
+    BlockThomas,
+    /// faer's sparse LU with partial pivoting: symbolic factorization once,
+    /// numeric factorization per Newton iteration.
+    FaerSparseLu,
+}
+
+/// The linear solver of a run, with its storage.
+#[derive(Debug, Clone)]
+pub enum LinearSolver {
+    BlockThomas,
+    FaerSparseLu(Box<FaerSparseLu>),
+}
+
+impl LinearSolver {
+    pub fn new(kind: LinearSolverKind, nodes: usize) -> Self {
+        match kind {
+            LinearSolverKind::BlockThomas => LinearSolver::BlockThomas,
+            LinearSolverKind::FaerSparseLu => {
+                LinearSolver::FaerSparseLu(Box::new(FaerSparseLu::new(nodes)))
+            }
+        }
+    }
+
+    pub fn kind(&self) -> LinearSolverKind {
+        match self {
+            LinearSolver::BlockThomas => LinearSolverKind::BlockThomas,
+            LinearSolver::FaerSparseLu(_) => LinearSolverKind::FaerSparseLu,
+        }
+    }
+
+    /// Solves `matrix x = rhs` on the nodes `first..` as
+    /// [`BlockTridiagonal::solve_in_place`] does.
+    pub fn solve_in_place(
+        &mut self,
+        matrix: &mut BlockTridiagonal,
+        first: usize,
+        rhs: &mut [f64],
+    ) -> Result<(), SingularPivot> {
+        match self {
+            LinearSolver::BlockThomas => matrix.solve_in_place(first, rhs),
+            LinearSolver::FaerSparseLu(lu) => lu.solve_in_place(matrix, first, rhs),
+        }
+    }
+}
 
 /// A singular (or non-finite) pivot block at the given node.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -157,6 +225,186 @@ impl BlockTridiagonal {
     }
 }
 
+/// Where a value of the sparse matrix comes from.
+const FROM_ZERO: u32 = u32::MAX;
+const FROM_ONE: u32 = u32::MAX - 1;
+
+/// faer's sparse LU on the block-tridiagonal pattern of all `3 nodes` dofs.
+///
+/// The pattern (every entry of the diagonal and off-diagonal blocks) is
+/// fixed for the run, so its symbolic factorization is computed once here;
+/// each solve copies the block values into the CSC values and refactors
+/// numerically with preallocated scratch. A prescribed root (`first == 1`)
+/// keeps the pattern: its rows and columns become those of the identity and
+/// its right-hand side is set aside.
+pub struct FaerSparseLu {
+    matrix: SparseColMat<usize, f64>,
+    /// For each CSC value, its index into the flattened blocks
+    /// (`diag`, `lower`, `upper`, each node's 3x3 column-major) when all
+    /// nodes are free, and when the root is prescribed.
+    source_free: Vec<u32>,
+    source_clamped: Vec<u32>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, f64>,
+    scratch_req: StackReq,
+    scratch: MemBuffer,
+}
+
+impl Clone for FaerSparseLu {
+    fn clone(&self) -> Self {
+        Self {
+            matrix: self.matrix.clone(),
+            source_free: self.source_free.clone(),
+            source_clamped: self.source_clamped.clone(),
+            symbolic: self.symbolic.clone(),
+            numeric: self.numeric.clone(),
+            scratch_req: self.scratch_req,
+            scratch: MemBuffer::new(self.scratch_req),
+        }
+    }
+}
+
+impl std::fmt::Debug for FaerSparseLu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FaerSparseLu")
+            .field("dofs", &self.matrix.nrows())
+            .field("nonzeros", &self.source_free.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl FaerSparseLu {
+    pub fn new(nodes: usize) -> Self {
+        let block_len = 9 * nodes;
+        let mut triplets = Vec::with_capacity(27 * nodes);
+        for bi in 0..nodes {
+            for bj in bi.saturating_sub(1)..(bi + 2).min(nodes) {
+                let (kind, node) = if bj == bi {
+                    (0, bi)
+                } else if bj + 1 == bi {
+                    (1, bi)
+                } else {
+                    (2, bi)
+                };
+                for j in 0..3 {
+                    for i in 0..3 {
+                        let source = kind * block_len + 9 * node + 3 * j + i;
+                        triplets.push(Triplet::new(3 * bi + i, 3 * bj + j, source as f64));
+                    }
+                }
+            }
+        }
+        let dofs = 3 * nodes;
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(dofs, dofs, &triplets)
+            .expect("block-tridiagonal pattern");
+        let mut source_free = Vec::with_capacity(matrix.val().len());
+        let mut source_clamped = Vec::with_capacity(matrix.val().len());
+        {
+            let m = matrix.as_ref();
+            for col in 0..dofs {
+                let rows = m.symbolic().row_idx_of_col_raw(col);
+                let vals = m.val_of_col(col);
+                for (&row, &v) in rows.iter().zip(vals) {
+                    source_free.push(v as u32);
+                    source_clamped.push(if row < 3 || col < 3 {
+                        if row == col {
+                            FROM_ONE
+                        } else {
+                            FROM_ZERO
+                        }
+                    } else {
+                        v as u32
+                    });
+                }
+            }
+        }
+        let symbolic = factorize_symbolic_lu(matrix.symbolic(), Default::default())
+            .expect("symbolic LU of the block-tridiagonal pattern");
+        let scratch_req = StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        Self {
+            matrix,
+            source_free,
+            source_clamped,
+            symbolic,
+            numeric: NumericLu::new(),
+            scratch_req,
+            scratch: MemBuffer::new(scratch_req),
+        }
+    }
+
+    /// Refactors with the values of `blocks` and solves, with the contract of
+    /// [`BlockTridiagonal::solve_in_place`] for `first` in {0, 1}.
+    pub fn solve_in_place(
+        &mut self,
+        blocks: &BlockTridiagonal,
+        first: usize,
+        rhs: &mut [f64],
+    ) -> Result<(), SingularPivot> {
+        let nodes = blocks.nodes();
+        if first >= nodes {
+            return Ok(());
+        }
+        debug_assert!(first <= 1);
+        let source = if first == 0 {
+            &self.source_free
+        } else {
+            &self.source_clamped
+        };
+        let block_len = 9 * nodes;
+        let value_of = |index: u32| -> f64 {
+            match index {
+                FROM_ZERO => 0.0,
+                FROM_ONE => 1.0,
+                _ => {
+                    let index = index as usize;
+                    let (kind, rest) = (index / block_len, index % block_len);
+                    let m = match kind {
+                        0 => &blocks.diag[rest / 9],
+                        1 => &blocks.lower[rest / 9],
+                        _ => &blocks.upper[rest / 9],
+                    };
+                    m.as_slice()[rest % 9]
+                }
+            }
+        };
+        for (v, &s) in self.matrix.val_mut().iter_mut().zip(source) {
+            *v = value_of(s);
+        }
+        let lu = self
+            .symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                self.matrix.as_ref(),
+                Par::Seq,
+                MemStack::new(&mut self.scratch),
+                Default::default(),
+            )
+            .map_err(|_| SingularPivot { node: first })?;
+        let kept = [rhs[0], rhs[1], rhs[2]];
+        if first == 1 {
+            rhs[..3].fill(0.0);
+        }
+        let len = rhs.len();
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, len, 1),
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+        );
+        if first == 1 {
+            rhs[..3].copy_from_slice(&kept);
+        }
+        if rhs.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(SingularPivot { node: first })
+        }
+    }
+}
+
 /// Solves the scalar tridiagonal system of the consistent mass matrix of a
 /// uniform grid of linear elements (`l/6 [2 1; 1 2]` per element, times a
 /// density) for the nodes `first..n`, in place, with `scratch` of length n.
@@ -228,6 +476,28 @@ mod tests {
             assert!((x[3 + i] - x_ref[i]).abs() < 1e-12);
         }
         assert_eq!(&x[..3], &b[..3]);
+    }
+
+    #[test]
+    fn faer_sparse_lu_matches_block_thomas() {
+        let nodes = 7;
+        let mut a = BlockTridiagonal::new(nodes);
+        for e in 0..nodes - 1 {
+            let mut k = Matrix6::from_fn(|i, j| ((i * 5 + j * 3 + 2 * e) % 7) as f64 * 0.1 - 0.2);
+            k += Matrix6::identity() * 3.0;
+            a.add_element(e, &k);
+        }
+        let b: Vec<f64> = (0..3 * nodes).map(|i| (i as f64 * 0.37).cos()).collect();
+        let mut lu = FaerSparseLu::new(nodes);
+        for first in [0, 1] {
+            let mut x_ref = b.clone();
+            a.clone().solve_in_place(first, &mut x_ref).unwrap();
+            let mut x = b.clone();
+            lu.solve_in_place(&a, first, &mut x).unwrap();
+            for i in 0..x.len() {
+                assert!((x[i] - x_ref[i]).abs() < 1e-12, "first {first}, dof {i}");
+            }
+        }
     }
 
     #[test]

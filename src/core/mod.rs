@@ -7,10 +7,11 @@
 //!   with the transport velocity actually used.
 //! * [`dynamics`]: Eqs. (43)-(47), events at the ends of travel, step control.
 //! * [`statics`]: the static reference shape by Newton with load stepping.
-//! * [`linalg`]: the block-tridiagonal solve of the Newton step.
+//! * [`linalg`]: the block-tridiagonal solve of the Newton step (and faer's
+//!   sparse LU, kept for comparison).
 //!
-//! This module depends on nalgebra and serde only; it knows nothing of ROS,
-//! files or the command line.
+//! This module depends on nalgebra, faer and serde only; it knows nothing of
+//! ROS, files or the command line.
 
 pub mod dynamics;
 pub mod element;
@@ -22,6 +23,7 @@ pub mod statics;
 
 pub use dynamics::{CommandError, Simulation, SolverError, StepInfo};
 pub use grid::TransportModel;
+pub use linalg::LinearSolverKind;
 pub use params::{
     AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, ParamError, Params, SolverParams,
 };

@@ -1,0 +1,118 @@
+//! Solver benchmarks (criterion, `harness = false`).
+//!
+//! * `deployment_step/N`: one `Simulation::step` of the paper's example 1
+//!   (`config/paper-ex1-nu100.toml`, h = 1e-4 s) with N elements, from the
+//!   state 3 ms into the deployment (beam bending under gravity). Setup
+//!   (building and warming the simulation, cloning it per batch) is excluded
+//!   with `iter_batched`.
+//! * `linear_solver/KIND/N`: the same step with the block-tridiagonal solve
+//!   and with faer's sparse LU, on the same assembled systems.
+//! * `static_solve/N`: the static shape of the same beam at full length.
+//!
+//! Each prints the Newton iterations per step (or per static solve), so
+//! that the time per element per Newton iteration is
+//! `time / (iterations * N)`.
+//!
+//! `cargo bench --no-default-features --bench solver`
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+
+use boomsim::core::{solve_static, LinearSolverKind, Params, Simulation, StaticProblem};
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
+
+/// Element counts of the deployment-step benchmark.
+const STEP_SIZES: [usize; 6] = [6, 24, 96, 384, 1536, 6144];
+/// Steps taken before measuring (3 ms of the 114 ms deployment).
+const WARM_STEPS: usize = 30;
+
+fn paper_example(elements: usize) -> Params {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+    boomsim::config::load(Some(&path), &[format!("solver.elements={elements}")])
+        .expect("paper example config")
+        .params
+}
+
+/// A simulation `WARM_STEPS` into the deployment, and the mean Newton
+/// iterations per step over the next steps.
+fn warmed(elements: usize, kind: LinearSolverKind) -> (Simulation, f64) {
+    let mut sim = Simulation::new(paper_example(elements)).expect("valid parameters");
+    sim.set_linear_solver(kind);
+    for _ in 0..WARM_STEPS {
+        sim.step().expect("warm-up step");
+    }
+    let mut probe = sim.clone();
+    let probe_steps = 10;
+    let iterations: u32 = (0..probe_steps)
+        .map(|_| probe.step().expect("probe step").newton_iterations)
+        .sum();
+    (sim, f64::from(iterations) / probe_steps as f64)
+}
+
+fn deployment_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("deployment_step");
+    for n in STEP_SIZES {
+        let (sim, iterations) = warmed(n, LinearSolverKind::BlockThomas);
+        println!("deployment_step/{n}: {iterations:.2} Newton iterations per step");
+        group.bench_with_input(BenchmarkId::from_parameter(n), &sim, |b, sim| {
+            b.iter_batched(
+                || sim.clone(),
+                |mut sim| black_box(sim.step().expect("step")),
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+fn linear_solver(c: &mut Criterion) {
+    let mut group = c.benchmark_group("linear_solver");
+    for n in [96, 1536] {
+        for (name, kind) in [
+            ("block_thomas", LinearSolverKind::BlockThomas),
+            ("faer_sparse_lu", LinearSolverKind::FaerSparseLu),
+        ] {
+            let (sim, iterations) = warmed(n, kind);
+            println!("linear_solver/{name}/{n}: {iterations:.2} Newton iterations per step");
+            group.bench_with_input(BenchmarkId::new(name, n), &sim, |b, sim| {
+                b.iter_batched(
+                    || sim.clone(),
+                    |mut sim| black_box(sim.step().expect("step")),
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
+fn static_solve(c: &mut Criterion) {
+    let mut group = c.benchmark_group("static_solve");
+    for n in [9, 1536] {
+        let problem = StaticProblem::full_length(&paper_example(n));
+        let solution = solve_static(&problem).expect("static solve");
+        println!(
+            "static_solve/{n}: {} Newton iterations in {} load steps",
+            solution.newton_iterations, solution.load_steps
+        );
+        group.bench_with_input(BenchmarkId::from_parameter(n), &problem, |b, problem| {
+            b.iter(|| black_box(solve_static(problem).expect("static solve")))
+        });
+    }
+    group.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = deployment_step, linear_solver, static_solve
+}
+criterion_main!(benches);
