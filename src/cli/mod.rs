@@ -4,6 +4,9 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+pub mod info;
+pub mod plot;
+pub mod record_args;
 pub mod simulate;
 pub mod static_shape;
 
@@ -24,6 +27,10 @@ pub enum Command {
     Static(static_shape::StaticArgs),
     /// Run the configured deployment for solver.duration as fast as possible.
     Simulate(simulate::SimulateArgs),
+    /// Topics, counts, time span, stored configuration and summary of a recording.
+    Info(info::InfoArgs),
+    /// Plot recordings: tip orbit, beam snapshots or tip deflection.
+    Plot(plot::PlotArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.
