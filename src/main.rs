@@ -12,6 +12,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
+        Some(Command::Sweep(args)) => cli::sweep::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         None => cli::simulate::run(&cli::simulate::SimulateArgs {
             config: cli::ConfigArgs::default(),

@@ -9,6 +9,7 @@ pub mod plot;
 pub mod record_args;
 pub mod simulate;
 pub mod static_shape;
+pub mod sweep;
 
 #[derive(Debug, Parser, PartialEq)]
 #[command(
@@ -31,6 +32,8 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Plot recordings: tip orbit, beam snapshots or tip deflection.
     Plot(plot::PlotArgs),
+    /// Parameter sweep: cartesian product of --vary ranges in parallel, one MCAP per case and a summary CSV.
+    Sweep(sweep::SweepArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

@@ -1,0 +1,100 @@
+//! Recording throughput (criterion, `harness = false`): states per second
+//! written to MCAP by `Recorder::write_snapshot` (all state topics: boom
+//! state, tip pose, shape path, tf, clock; CDR-encoded, zstd chunks of the
+//! default 1 MiB) for a beam of N elements. The output goes to a sink that
+//! counts and discards bytes, so the figure is encoding + compression, not
+//! the disk. The snapshot is built in memory from a short simulation of
+//! paper example 1; the recorder is created outside the measurement.
+//!
+//! `cargo bench --no-default-features --bench recording`
+
+use std::hint::black_box;
+use std::io::{Seek, SeekFrom, Write};
+use std::path::Path;
+use std::time::Duration;
+
+use boomsim::core::{Simulation, Snapshot};
+use boomsim::record::{RecordOptions, Recorder, RunMetadata};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+/// A seekable writer that keeps only its length.
+#[derive(Default)]
+struct Sink {
+    position: u64,
+    length: u64,
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.position += buf.len() as u64;
+        self.length = self.length.max(self.position);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for Sink {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.position = match pos {
+            SeekFrom::Start(p) => p,
+            SeekFrom::End(d) => self.length.saturating_add_signed(d),
+            SeekFrom::Current(d) => self.position.saturating_add_signed(d),
+        };
+        Ok(self.position)
+    }
+}
+
+fn snapshot(elements: usize) -> Snapshot {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+    let params = boomsim::config::load(Some(&path), &[format!("solver.elements={elements}")])
+        .expect("paper example config")
+        .params;
+    let mut sim = Simulation::new(params).expect("valid parameters");
+    for _ in 0..100 {
+        sim.step().expect("step");
+    }
+    sim.snapshot()
+}
+
+fn recording(c: &mut Criterion) {
+    let mut group = c.benchmark_group("recording");
+    group.throughput(Throughput::Elements(1));
+    for n in [6, 96, 1536] {
+        let mut snap = snapshot(n);
+        let mut recorder = Recorder::new(
+            Sink::default(),
+            "bench sink".into(),
+            &RecordOptions::default(),
+            &RunMetadata::default(),
+        )
+        .expect("recorder");
+        group.bench_with_input(BenchmarkId::new("write_snapshot", n), &n, |b, _| {
+            b.iter(|| {
+                snap.step += 1;
+                snap.time += 1e-4;
+                recorder.write_snapshot(black_box(&snap)).expect("write")
+            })
+        });
+        println!(
+            "recording/write_snapshot/{n}: {} messages written",
+            recorder.message_count()
+        );
+    }
+    group.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = recording
+}
+criterion_main!(benches);

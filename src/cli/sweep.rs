@@ -1,0 +1,545 @@
+//! `boomsim sweep`: a parameter study over the cartesian product of
+//! `--vary KEY=START:STOP:COUNT` ranges, run in parallel (rayon, all
+//! cores), one MCAP recording per run and one summary CSV.
+//!
+//! Cases are numbered in the order of the product, the last `--vary`
+//! varying fastest; `--shard I/N` runs only the cases whose number is
+//! `I mod N`, so that N independent jobs (a Slurm array, a Kubernetes
+//! indexed job) split a sweep without talking to each other: each writes
+//! `summary-shard-I-of-N.csv` and its own `case-NNNNN.mcap` files into the
+//! same (shared) directory, and the summaries concatenate.
+//!
+//! A case that cannot run (a value the configuration refuses) or whose
+//! Newton iteration fails is recorded as failed in the summary with the
+//! message; the other cases finish.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use boomsim::core::{Phase, Simulation};
+use boomsim::record::{RecordOptions, Recorder, RunMetadata};
+
+use super::ConfigArgs;
+
+#[derive(Debug, Args, PartialEq)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// A parameter range: KEY=START:STOP:COUNT, COUNT values evenly spaced
+    /// from START to STOP inclusive (COUNT = 1: START only); repeatable,
+    /// the sweep is the cartesian product.
+    #[arg(long = "vary", value_name = "KEY=START:STOP:COUNT", required = true, value_parser = parse_vary)]
+    pub vary: Vec<Vary>,
+    /// Output directory for case-NNNNN.mcap and the summary CSV (created).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Run only cases I, I+N, I+2N, ... (0 <= I < N).
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+}
+
+/// One `--vary` range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    pub key: String,
+    pub start: f64,
+    pub stop: f64,
+    pub count: usize,
+}
+
+impl Vary {
+    /// The values of the range, START and STOP included.
+    pub fn values(&self) -> Vec<f64> {
+        if self.count == 1 {
+            return vec![self.start];
+        }
+        let span = self.stop - self.start;
+        (0..self.count)
+            .map(|i| {
+                if i + 1 == self.count {
+                    self.stop
+                } else {
+                    self.start + span * i as f64 / (self.count - 1) as f64
+                }
+            })
+            .collect()
+    }
+}
+
+/// `--shard I/N`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+pub fn parse_vary(s: &str) -> Result<Vary, String> {
+    let accepted = "expected KEY=START:STOP:COUNT, e.g. deployment.speed=0.5:2.0:4";
+    let (key, range) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: no '=' ({accepted})"))?;
+    let key = key.trim();
+    if key.split('.').count() != 2 || key.split('.').any(str::is_empty) {
+        return Err(format!("`{s}`: the key must be SECTION.NAME ({accepted})"));
+    }
+    let parts: Vec<&str> = range.split(':').collect();
+    let [start, stop, count] = parts.as_slice() else {
+        return Err(format!("`{s}`: the range needs three fields ({accepted})"));
+    };
+    let number = |what: &str, text: &str| -> Result<f64, String> {
+        text.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{s}`: {what} `{text}` is not a finite number ({accepted})"))
+    };
+    let start = number("START", start)?;
+    let stop = number("STOP", stop)?;
+    let count = count
+        .trim()
+        .parse::<usize>()
+        .ok()
+        .filter(|&c| c >= 1)
+        .ok_or_else(|| format!("`{s}`: COUNT `{count}` is not an integer >= 1 ({accepted})"))?;
+    Ok(Vary {
+        key: key.to_string(),
+        start,
+        stop,
+        count,
+    })
+}
+
+pub fn parse_shard(s: &str) -> Result<Shard, String> {
+    let accepted = "expected I/N with 0 <= I < N, e.g. 3/16";
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`{s}`: no '/' ({accepted})"))?;
+    let index = i
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("`{s}`: {accepted}"))?;
+    let count = n
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("`{s}`: {accepted}"))?;
+    if count == 0 || index >= count {
+        return Err(format!("`{s}`: {accepted}"));
+    }
+    Ok(Shard { index, count })
+}
+
+/// A value as `--set` text: integral values without a fraction (so that
+/// integer keys such as `solver.elements` accept them; float keys accept
+/// integers too), others in a form TOML reads back exactly.
+fn toml_number(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// The cases of the sweep: each the list of (key, value), in product order.
+pub fn cases(vary: &[Vary]) -> Vec<Vec<(String, f64)>> {
+    let mut out: Vec<Vec<(String, f64)>> = vec![Vec::new()];
+    for v in vary {
+        let values = v.values();
+        out = out
+            .into_iter()
+            .flat_map(|prefix| {
+                values.iter().map(move |&x| {
+                    let mut case = prefix.clone();
+                    case.push((v.key.clone(), x));
+                    case
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// What one case gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseOutcome {
+    pub index: usize,
+    pub values: Vec<f64>,
+    /// `ok`, `newton_failure`, `invalid_parameter` or `record_error`.
+    pub status: &'static str,
+    /// Tip position when the beam first reached full length [m].
+    pub tip_at_full_length: Option<[f64; 2]>,
+    /// Largest |root bending moment| over the run [N m].
+    pub peak_root_moment: f64,
+    pub newton_iterations: u64,
+    pub step_cuts: u64,
+    pub newton_failures: u64,
+    pub mcap: Option<PathBuf>,
+    pub message: String,
+}
+
+fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path) -> CaseOutcome {
+    let mut outcome = CaseOutcome {
+        index,
+        values: case.iter().map(|(_, v)| *v).collect(),
+        status: "ok",
+        tip_at_full_length: None,
+        peak_root_moment: 0.0,
+        newton_iterations: 0,
+        step_cuts: 0,
+        newton_failures: 0,
+        mcap: None,
+        message: String::new(),
+    };
+    let mut sets = base.sets.clone();
+    sets.extend(case.iter().map(|(k, v)| format!("{k}={}", toml_number(*v))));
+    let loaded = boomsim::config::load(base.config.as_deref(), &sets);
+    let (cfg, mut sim) = match loaded.map_err(anyhow::Error::from).and_then(|cfg| {
+        let sim = Simulation::new(cfg.params.clone())?;
+        Ok((cfg, sim))
+    }) {
+        Ok(x) => x,
+        Err(e) => {
+            outcome.status = "invalid_parameter";
+            outcome.message = format!("{e:#}");
+            return outcome;
+        }
+    };
+    let path = out.join(format!("case-{index:05}.mcap"));
+    let run = RunMetadata {
+        config_toml: cfg.toml_text.clone(),
+        config_source: format!("{} (sweep case {index})", cfg.source),
+    };
+    let mut recorder = match Recorder::create(&path, &RecordOptions::default(), &run) {
+        Ok(r) => r,
+        Err(e) => {
+            outcome.status = "record_error";
+            outcome.message = e.to_string();
+            return outcome;
+        }
+    };
+    outcome.mcap = Some(path);
+    let max_length = cfg.params.deployment.max_length;
+    let steps = (cfg.params.solver.duration / cfg.params.solver.time_step).round() as u64;
+    let mut snap = sim.snapshot();
+    fn record(
+        snap: &boomsim::core::Snapshot,
+        recorder: &mut Recorder,
+        last: bool,
+    ) -> Result<(), boomsim::record::RecordError> {
+        if last {
+            recorder.write_final(snap).map(|_| ())
+        } else {
+            recorder.write_step(snap).map(|_| ())
+        }
+    }
+    let mut record_error = record(&snap, &mut recorder, false).err();
+    for _ in 0..steps {
+        if record_error.is_some() {
+            break;
+        }
+        match sim.step() {
+            Ok(info) => {
+                outcome.newton_iterations += u64::from(info.newton_iterations);
+                outcome.step_cuts += u64::from(info.cuts);
+                sim.write_snapshot(&mut snap);
+                outcome.peak_root_moment = outcome.peak_root_moment.max(snap.root_moment().abs());
+                let at_full = info.released
+                    || (snap.phase != Phase::Deploying
+                        && (snap.deployed_length - max_length).abs() <= 1e-12 * max_length);
+                if at_full && outcome.tip_at_full_length.is_none() {
+                    outcome.tip_at_full_length = Some([snap.tip.x, snap.tip.y]);
+                }
+                record_error = record(&snap, &mut recorder, false).err();
+            }
+            Err(e) => {
+                outcome.status = "newton_failure";
+                outcome.newton_failures += 1;
+                outcome.message = e.to_string();
+                break;
+            }
+        }
+    }
+    if record_error.is_none() {
+        sim.write_snapshot(&mut snap);
+        record_error = record(&snap, &mut recorder, true).err();
+    }
+    let finished = recorder.finish().err();
+    if let Some(e) = record_error.or(finished) {
+        if outcome.status == "ok" {
+            outcome.status = "record_error";
+            outcome.message = e.to_string();
+        }
+    }
+    outcome
+}
+
+/// Quotes a CSV field when it needs it.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn summary_header(vary: &[Vary]) -> String {
+    let mut cols = vec!["case".to_string(), "status".to_string()];
+    cols.extend(vary.iter().map(|v| csv_field(&v.key)));
+    cols.extend(
+        [
+            "tip_x_at_full_length",
+            "tip_y_at_full_length",
+            "peak_root_moment",
+            "newton_iterations",
+            "step_cuts",
+            "newton_failures",
+            "mcap",
+            "message",
+        ]
+        .map(String::from),
+    );
+    cols.join(",")
+}
+
+fn summary_row(o: &CaseOutcome) -> String {
+    let mut cols = vec![o.index.to_string(), o.status.to_string()];
+    cols.extend(o.values.iter().map(|v| format!("{v}")));
+    let (tx, ty) = match o.tip_at_full_length {
+        Some([x, y]) => (format!("{x}"), format!("{y}")),
+        None => (String::new(), String::new()),
+    };
+    cols.push(tx);
+    cols.push(ty);
+    cols.push(format!("{}", o.peak_root_moment));
+    cols.push(o.newton_iterations.to_string());
+    cols.push(o.step_cuts.to_string());
+    cols.push(o.newton_failures.to_string());
+    cols.push(
+        o.mcap
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map(|f| csv_field(&f.to_string_lossy()))
+            .unwrap_or_default(),
+    );
+    cols.push(csv_field(&o.message));
+    cols.join(",")
+}
+
+/// File name of the summary of a shard (or of the whole sweep).
+pub fn summary_name(shard: Option<Shard>) -> String {
+    match shard {
+        Some(s) => format!("summary-shard-{}-of-{}.csv", s.index, s.count),
+        None => "summary.csv".to_string(),
+    }
+}
+
+/// Runs the sweep; returns the outcomes of the cases run, in case order.
+pub fn run_sweep(args: &SweepArgs) -> anyhow::Result<Vec<CaseOutcome>> {
+    // Refuse a bad base configuration before any case runs.
+    args.config.load().context("the base configuration")?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
+    let summary_path = args.out.join(summary_name(args.shard));
+    let mut summary = std::io::BufWriter::new(
+        std::fs::File::create(&summary_path)
+            .with_context(|| format!("cannot write {}", summary_path.display()))?,
+    );
+    let all = cases(&args.vary);
+    let selected: Vec<(usize, &Vec<(String, f64)>)> = all
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| args.shard.is_none_or(|s| i % s.count == s.index))
+        .collect();
+    let bar = ProgressBar::with_draw_target(
+        Some(selected.len() as u64),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {elapsed} elapsed, ETA {eta}")
+    {
+        bar.set_style(style);
+    }
+    let mut outcomes: Vec<CaseOutcome> = selected
+        .par_iter()
+        .map(|(index, case)| {
+            let o = run_case(*index, case, &args.config, &args.out);
+            bar.inc(1);
+            o
+        })
+        .collect();
+    bar.finish_and_clear();
+    outcomes.sort_by_key(|o| o.index);
+    writeln!(summary, "{}", summary_header(&args.vary))?;
+    for o in &outcomes {
+        writeln!(summary, "{}", summary_row(o))?;
+    }
+    summary.flush()?;
+    Ok(outcomes)
+}
+
+pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
+    let outcomes = run_sweep(args)?;
+    let failed = outcomes.iter().filter(|o| o.status != "ok").count();
+    println!(
+        "{} cases run, {} failed; summary in {}",
+        outcomes.len(),
+        failed,
+        args.out.join(summary_name(args.shard)).display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+
+    #[test]
+    fn parses_sweep_with_ranges_and_shard() {
+        let cli = Cli::try_parse_from([
+            "boomsim",
+            "sweep",
+            "--config",
+            "config/paper-ex1-nu100.toml",
+            "--set",
+            "solver.duration=0.01",
+            "--vary",
+            "deployment.speed=0.5:2.0:4",
+            "--vary",
+            "solver.elements=6:12:2",
+            "--out",
+            "sweep-out",
+            "--shard",
+            "1/3",
+        ])
+        .unwrap();
+        assert_eq!(
+            cli.command,
+            Some(Command::Sweep(SweepArgs {
+                config: ConfigArgs {
+                    config: Some("config/paper-ex1-nu100.toml".into()),
+                    sets: vec!["solver.duration=0.01".into()],
+                },
+                vary: vec![
+                    Vary {
+                        key: "deployment.speed".into(),
+                        start: 0.5,
+                        stop: 2.0,
+                        count: 4
+                    },
+                    Vary {
+                        key: "solver.elements".into(),
+                        start: 6.0,
+                        stop: 12.0,
+                        count: 2
+                    },
+                ],
+                out: "sweep-out".into(),
+                shard: Some(Shard { index: 1, count: 3 }),
+            }))
+        );
+    }
+
+    #[test]
+    fn bad_ranges_and_shards_are_refused_with_what_is_accepted() {
+        for bad in [
+            "speed=1:2:3",
+            "deployment.speed",
+            "deployment.speed=1:2",
+            "deployment.speed=a:2:3",
+            "deployment.speed=1:inf:3",
+            "deployment.speed=1:2:0",
+        ] {
+            let e = parse_vary(bad).unwrap_err();
+            assert!(e.contains("KEY=START:STOP:COUNT"), "{bad}: {e}");
+        }
+        for bad in ["3", "3/3", "0/0", "-1/2", "a/b"] {
+            let e = parse_shard(bad).unwrap_err();
+            assert!(e.contains("0 <= I < N"), "{bad}: {e}");
+        }
+        assert!(Cli::try_parse_from(["boomsim", "sweep", "--out", "x"]).is_err());
+    }
+
+    #[test]
+    fn ranges_include_both_ends_and_the_product_varies_the_last_fastest() {
+        let v = parse_vary("deployment.speed=0.5:2.0:4").unwrap();
+        assert_eq!(v.values(), vec![0.5, 1.0, 1.5, 2.0]);
+        assert_eq!(parse_vary("a.b=3:9:1").unwrap().values(), vec![3.0]);
+        let c = cases(&[
+            parse_vary("a.x=0:1:2").unwrap(),
+            parse_vary("b.y=5:7:3").unwrap(),
+        ]);
+        let flat: Vec<(f64, f64)> = c.iter().map(|c| (c[0].1, c[1].1)).collect();
+        assert_eq!(
+            flat,
+            [(0., 5.), (0., 6.), (0., 7.), (1., 5.), (1., 6.), (1., 7.)]
+        );
+        assert_eq!(toml_number(12.0), "12");
+        assert_eq!(toml_number(2.5e-4), "0.00025");
+    }
+
+    #[test]
+    fn a_sweep_with_an_invalid_case_records_it_and_finishes_the_others() {
+        let out = std::env::temp_dir().join(format!("boomsim-sweep-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let config =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+        // Element counts 0 (refused by validation) and 6.
+        let args = SweepArgs {
+            config: ConfigArgs {
+                config: Some(config),
+                sets: vec!["solver.duration=0.12".into()],
+            },
+            vary: vec![
+                parse_vary("solver.elements=0:6:2").unwrap(),
+                parse_vary("deployment.speed=2.34093:2.34093:1").unwrap(),
+            ],
+            out: out.clone(),
+            shard: None,
+        };
+        let outcomes = run_sweep(&args).unwrap();
+        assert_eq!(outcomes.len(), 2);
+        assert_eq!(outcomes[0].status, "invalid_parameter");
+        assert!(
+            outcomes[0].message.contains("elements"),
+            "{}",
+            outcomes[0].message
+        );
+        assert_eq!(outcomes[1].status, "ok", "{}", outcomes[1].message);
+        // Full length (0.2794 m) is reached at ~0.114 s and the beam released.
+        let tip = outcomes[1].tip_at_full_length.expect("reached full length");
+        assert!(tip[0] > 0.2 && tip[0] < 0.2794, "{tip:?}");
+        assert!(outcomes[1].peak_root_moment > 0.0);
+        assert!(out.join("case-00001.mcap").exists());
+        assert!(!out.join("case-00000.mcap").exists());
+        let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+        let lines: Vec<&str> = summary.lines().collect();
+        assert_eq!(lines.len(), 3, "{summary}");
+        assert!(lines[0].starts_with("case,status,solver.elements,deployment.speed,"));
+        assert!(
+            lines[1].starts_with("0,invalid_parameter,0,"),
+            "{}",
+            lines[1]
+        );
+        assert!(lines[2].starts_with("1,ok,6,"), "{}", lines[2]);
+
+        // The second of two shards runs only case 1.
+        let shard = SweepArgs {
+            shard: Some(Shard { index: 1, count: 2 }),
+            ..args
+        };
+        let outcomes = run_sweep(&shard).unwrap();
+        assert_eq!(outcomes.iter().map(|o| o.index).collect::<Vec<_>>(), [1]);
+        assert!(out.join("summary-shard-1-of-2.csv").exists());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
