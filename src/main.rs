@@ -13,6 +13,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
         Some(Command::Replay(args)) => cli::replay::run(args),
+        Some(Command::Sweep(args)) => cli::sweep::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         #[cfg(feature = "ros2")]
         Some(Command::Node(args)) => cli::node::run(args),

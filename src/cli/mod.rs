@@ -12,6 +12,7 @@ pub mod record_args;
 pub mod replay;
 pub mod simulate;
 pub mod static_shape;
+pub mod sweep;
 
 #[derive(Debug, Parser, PartialEq)]
 #[command(
@@ -42,6 +43,8 @@ pub enum Command {
     /// (--check: compare every state), or drive the simulator from an MCAP
     /// command log (--config).
     Replay(replay::ReplayArgs),
+    /// Parameter sweep: cartesian product of --vary ranges in parallel, one MCAP per case and a summary CSV.
+    Sweep(sweep::SweepArgs),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

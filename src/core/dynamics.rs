@@ -70,11 +70,11 @@
 //! `solver.min_time_step` does [`SolverError::NewtonFailure`] come back, with
 //! the state left at the last converged step.
 
-use nalgebra::{Matrix6, Vector2, Vector6};
+use nalgebra::{Vector2, Vector6};
 
 use super::element::{self, SectionStiffness};
 use super::grid::GridInstant;
-use super::linalg::{solve_consistent_mass, BlockTridiagonal};
+use super::linalg::{solve_consistent_mass, BlockTridiagonal, LinearSolver, LinearSolverKind};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
 
@@ -166,6 +166,13 @@ pub struct Simulation {
     b: Vec<f64>,
     r: Vec<f64>,
     jac: BlockTridiagonal,
+    linear: LinearSolver,
+    /// Grid velocities at the release event (3 per node).
+    qdot: Vec<f64>,
+    /// Right-hand side and Thomas scratch of the consistent-mass solve
+    /// (one per node).
+    mass_rhs: Vec<f64>,
+    mass_scratch: Vec<f64>,
 }
 
 impl Simulation {
@@ -205,6 +212,10 @@ impl Simulation {
             b: vec![0.0; dofs],
             r: vec![0.0; dofs],
             jac: BlockTridiagonal::new(n + 1),
+            linear: LinearSolver::BlockThomas,
+            qdot: vec![0.0; dofs],
+            mass_rhs: vec![0.0; n + 1],
+            mass_scratch: vec![0.0; n + 1],
             params,
         };
         let grid = sim.grid();
@@ -229,6 +240,20 @@ impl Simulation {
         self.p.copy_from_slice(p);
         self.q_prev.copy_from_slice(q);
         self.prev_h = 0.0;
+    }
+
+    /// Chooses the linear solver of the Newton step (the block-tridiagonal
+    /// solve by default; the alternative exists to be measured against it,
+    /// see [`super::linalg`]). Both solve the same system; results agree to
+    /// round-off.
+    pub fn set_linear_solver(&mut self, kind: LinearSolverKind) {
+        if self.linear.kind() != kind {
+            self.linear = LinearSolver::new(kind, self.elements + 1);
+        }
+    }
+
+    pub fn linear_solver(&self) -> LinearSolverKind {
+        self.linear.kind()
     }
 
     pub fn params(&self) -> &Params {
@@ -430,12 +455,19 @@ impl Simulation {
                     // The root node becomes free with the momentum of the
                     // material there (see `root_momentum`), taken on the grid
                     // still moving at the speed of the end of the sub-step.
+                    // The scratch is taken out of the workspace and put back,
+                    // so that the event allocates nothing.
                     let grid = self.grid();
-                    let mut qdot = vec![0.0; self.q.len()];
-                    self.grid_velocities(&grid, &mut qdot);
+                    let mut qdot = std::mem::take(&mut self.qdot);
+                    let mut rhs = std::mem::take(&mut self.mass_rhs);
+                    let mut scratch = std::mem::take(&mut self.mass_scratch);
+                    self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
                     if let Some(rm) = self.root_momentum(&grid, &qdot) {
                         self.p[..3].copy_from_slice(&rm);
                     }
+                    self.qdot = qdot;
+                    self.mass_rhs = rhs;
+                    self.mass_scratch = scratch;
                     self.released = true;
                     info.released = true;
                 }
@@ -505,7 +537,11 @@ impl Simulation {
             for v in self.r.iter_mut() {
                 *v = -*v;
             }
-            if self.jac.solve_in_place(first, &mut self.r).is_err() {
+            if self
+                .linear
+                .solve_in_place(&mut self.jac, first, &mut self.r)
+                .is_err()
+            {
                 return Err(NewtonFailed {
                     residual: f64::NAN,
                     iterations,
@@ -523,8 +559,15 @@ impl Simulation {
                 }
             }
             iterations += 1;
-            residual = self.assemble(h, &mid, first, true);
             let increment = (inc_pos / length_scale).max(inc_rot);
+            // The tangent is needed only if there is a next iteration. An
+            // increment above the tolerance guarantees one; otherwise the
+            // residual alone decides, and in the rare case that it is not
+            // yet small enough the tangent is assembled afterwards (the
+            // force is computed by the same expressions either way, so the
+            // iterates are unchanged).
+            let needs_tangent = (increment > tol || increment.is_nan()) && iterations < max_iter;
+            residual = self.assemble(h, &mid, first, needs_tangent);
             if residual <= tol && increment <= tol {
                 return Ok((iterations, residual));
             }
@@ -533,6 +576,9 @@ impl Simulation {
                     residual: f64::NAN,
                     iterations,
                 });
+            }
+            if !needs_tangent && iterations < max_iter && residual.is_finite() {
+                self.assemble(h, &mid, first, true);
             }
         }
     }
@@ -549,10 +595,22 @@ impl Simulation {
         }
         let l = mid.element_length();
         let inv_h = 1.0 / h;
+        let quarter_h = 0.25 * h;
         let gravity_node = self.gravity * (self.density[0] * 0.5 * l);
+        // The kinetic matrices of Eq. (31) (see `GridInstant::element_kinetic`),
+        // written out: per unit density, `M1 = [l3 l6; l6 l3]`,
+        // `M2 = [[-wa, wa], [-wb, wb]]`, `M3 = s [1 -1; -1 1]`, the same for
+        // the three fields. Their part of the tangent, `G = -M1/h - M2/2 +
+        // M2^T/2 + h/4 M3`, is then `[[g_same, g_ab], [g_ba, g_same]]`.
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let inv_3l = 1.0 / (3.0 * l);
+        let mut cb = mid.transport_speed(0);
         for e in 0..self.elements {
-            let km = mid.element_kinetic(e);
-            let mut local = Matrix6::<f64>::zeros();
+            let ca = cb;
+            cb = mid.transport_speed(e + 1);
+            let wa = ca / 3.0 + cb / 6.0;
+            let wb = ca / 6.0 + cb / 3.0;
+            let s3 = (ca * ca + ca * cb + cb * cb) * inv_3l;
             let base = 3 * e;
             let mut q_mid = Vector6::<f64>::zeros();
             for k in 0..3 {
@@ -560,45 +618,42 @@ impl Simulation {
                 let (ia, ib) = (base + k, base + 3 + k);
                 let (q1a, q1b) = (self.q[ia], self.q[ib]);
                 let (q2a, q2b) = (self.q2[ia], self.q2[ib]);
-                let qd = nalgebra::Vector2::new((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
-                let qm = nalgebra::Vector2::new(0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
-                q_mid[k] = qm.x;
-                q_mid[3 + k] = qm.y;
-                let a_loc = (km.m1 * qd + km.m2 * qm) * mu;
-                let b_loc = (km.m2.transpose() * qd + km.m3 * qm) * mu;
-                self.a[ia] += a_loc.x;
-                self.a[ib] += a_loc.y;
-                self.b[ia] += b_loc.x;
-                self.b[ib] += b_loc.y;
-                if with_jacobian {
-                    let g = (km.m1 * (-inv_h)
-                        + km.m2 * (-0.5)
-                        + km.m2.transpose() * 0.5
-                        + km.m3 * (0.25 * h))
-                        * mu;
-                    local[(k, k)] += g[(0, 0)];
-                    local[(k, 3 + k)] += g[(0, 1)];
-                    local[(3 + k, k)] += g[(1, 0)];
-                    local[(3 + k, 3 + k)] += g[(1, 1)];
-                }
+                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+                let (qma, qmb) = (0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
+                q_mid[k] = qma;
+                q_mid[3 + k] = qmb;
+                let slope = qmb - qma;
+                let transport = wa * qda + wb * qdb;
+                self.a[ia] += mu * (l3 * qda + l6 * qdb + wa * slope);
+                self.a[ib] += mu * (l6 * qda + l3 * qdb + wb * slope);
+                self.b[ia] += mu * (-transport - s3 * slope);
+                self.b[ib] += mu * (transport + s3 * slope);
             }
             if with_jacobian {
                 let (f, kt) = element::internal_force_and_tangent(&self.stiffness, &q_mid, l);
                 for i in 0..6 {
                     self.b[base + i] -= f[i];
                 }
-                local -= kt * (0.25 * h);
-                self.jac.add_element(e, &local);
+                let g_same = -l3 * inv_h + quarter_h * s3;
+                let g_ab = -l6 * inv_h - 0.5 * (wa + wb) - quarter_h * s3;
+                let g_ba = -l6 * inv_h + 0.5 * (wa + wb) - quarter_h * s3;
+                self.jac.add_element_tangent(
+                    e,
+                    &kt,
+                    -quarter_h,
+                    &self.density,
+                    [g_same, g_ab, g_ba],
+                );
             } else {
                 let f = element::internal_force(&self.stiffness, &q_mid, l);
                 for i in 0..6 {
                     self.b[base + i] -= f[i];
                 }
             }
-            for node in [e, e + 1] {
-                self.b[3 * node] += gravity_node.x;
-                self.b[3 * node + 1] += gravity_node.y;
-            }
+            self.b[base] += gravity_node.x;
+            self.b[base + 1] += gravity_node.y;
+            self.b[base + 3] += gravity_node.x;
+            self.b[base + 4] += gravity_node.y;
         }
         // r = p1 - a + h/2 b, and its scaled norm.
         // Round-off floors of the scales, so that no tolerance asks for more
@@ -619,20 +674,34 @@ impl Simulation {
                     .max(h * beam.bending_stiffness / l)
                     .max(force_floor * l),
         ];
+        let half_h = 0.5 * h;
+        for i in 0..3 * first {
+            self.r[i] = self.p[i] - self.a[i] + half_h * self.b[i];
+        }
+        // Per node: translations (kind 0) and rotation (kind 1). The floors
+        // are constants, so they enter the scales once at the end.
         let mut norm = [0.0f64; 2];
         let mut scale = [0.0f64; 2];
-        for i in 0..self.q.len() {
-            let half_b = 0.5 * h * self.b[i];
-            self.r[i] = self.p[i] - self.a[i] + half_b;
-            if i >= 3 * first {
-                let kind = usize::from(i % 3 == 2);
-                norm[kind] = norm[kind].max(self.r[i].abs());
+        let rows = self.r[3 * first..]
+            .chunks_exact_mut(3)
+            .zip(self.p[3 * first..].chunks_exact(3))
+            .zip(self.a[3 * first..].chunks_exact(3))
+            .zip(self.b[3 * first..].chunks_exact(3));
+        for (((r, p), a), b) in rows {
+            for k in 0..3 {
+                let half_b = half_h * b[k];
+                r[k] = p[k] - a[k] + half_b;
+                let kind = usize::from(k == 2);
+                norm[kind] = norm[kind].max(r[k].abs());
                 scale[kind] = scale[kind]
-                    .max(self.p[i].abs())
-                    .max(self.a[i].abs())
-                    .max(half_b.abs())
-                    .max(floor[i % 3]);
+                    .max(p[k].abs())
+                    .max(a[k].abs())
+                    .max(half_b.abs());
             }
+        }
+        if 3 * first < self.r.len() {
+            scale[0] = scale[0].max(floor[0]).max(floor[1]);
+            scale[1] = scale[1].max(floor[2]);
         }
         if norm.iter().any(|v| !v.is_finite()) {
             return f64::NAN;
@@ -641,13 +710,18 @@ impl Simulation {
     }
 
     /// Grid velocities from the momenta, `M1 q_dot = p - M2 q` (Eq. 34), on
-    /// the free nodes; a clamped root has `q_dot = 0`.
-    fn grid_velocities(&self, grid: &GridInstant, qdot: &mut [f64]) {
+    /// the free nodes; a clamped root has `q_dot = 0`. `rhs` and `scratch`
+    /// hold one entry per node.
+    fn grid_velocities(
+        &self,
+        grid: &GridInstant,
+        qdot: &mut [f64],
+        rhs: &mut [f64],
+        scratch: &mut [f64],
+    ) {
         let n = self.elements;
         let l = grid.element_length();
         let first = self.first_free_node();
-        let mut rhs = vec![0.0; n + 1];
-        let mut scratch = vec![0.0; n + 1];
         for k in 0..3 {
             let mu = self.density[k];
             for (i, r) in rhs.iter_mut().enumerate() {
@@ -660,7 +734,7 @@ impl Simulation {
                 rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
                 rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
             }
-            solve_consistent_mass(l, mu, first, &mut rhs, &mut scratch);
+            solve_consistent_mass(l, mu, first, rhs, scratch);
             if first == 1 {
                 rhs[0] = 0.0;
             }
@@ -750,7 +824,9 @@ impl Simulation {
         }
 
         let mut qdot = vec![0.0; self.q.len()];
-        self.grid_velocities(&grid, &mut qdot);
+        let mut rhs = vec![0.0; n + 1];
+        let mut scratch = vec![0.0; n + 1];
+        self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
         let root_momentum = self.root_momentum(&grid, &qdot);
         if let Some(rm) = root_momentum {
             out.momenta[0] = NodeMomentum {
