@@ -16,13 +16,15 @@
 //! + `mcap-ros2-support`) is `tests/python_command_log.sh`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use boomsim::core::Simulation;
 use boomsim::record::{topics, RecordOptions, Recorder, Recording, RunMetadata};
 use boomsim::wire::{BoomState, Clock, Float64, Time};
 
-const BIN: &str = env!("CARGO_BIN_EXE_boomsim");
+mod common;
+
+use common::{boomsim, root, stderr, stdout};
 
 const GOLDEN: [&str; 4] = [
     "paper-ex1-nu100",
@@ -31,36 +33,12 @@ const GOLDEN: [&str; 4] = [
     "stop-and-retract",
 ];
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn fixture(name: &str) -> PathBuf {
     root().join("tests/data").join(format!("{name}.mcap"))
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("replay");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    let _ = std::fs::remove_file(&p);
-    p
-}
-
-fn boomsim(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run boomsim")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
+    common::tmp_in("replay", name)
 }
 
 /// Exit status 0 or 1 with no panic message.

@@ -1,5 +1,5 @@
-//! Helpers shared by the integration tests: configurations only, no
-//! reference solutions (each test file writes its own oracle).
+//! Helpers shared by the integration tests: configurations and running the
+//! binary; no reference solutions (each test file writes its own oracle).
 #![allow(dead_code)]
 
 use boomsim::core::Params;
@@ -13,4 +13,38 @@ pub fn config(name: &str, sets: &[&str]) -> Params {
     boomsim::config::load(Some(&path), &sets)
         .unwrap_or_else(|e| panic!("{e}"))
         .params
+}
+
+/// The binary under test.
+pub const BIN: &str = env!("CARGO_BIN_EXE_boomsim");
+
+/// The repository root (configs and fixtures are found from here).
+pub fn root() -> &'static std::path::Path {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh path `name` in the test's scratch folder `dir`.
+pub fn tmp_in(dir: &str, name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    let _ = std::fs::remove_file(&p);
+    p
+}
+
+/// Runs the binary from the repository root and collects its output.
+pub fn boomsim(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(BIN)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run boomsim")
+}
+
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
 }
