@@ -711,6 +711,19 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         "{:?}",
         rec.topic_names()
     );
+    // The namespaced run replays bit for bit, given its topics.
+    let check = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(["replay", "--check", "--topic", "/sat1/boom/deploy_speed"])
+        .args(["--state-topic", "/sat1/boom/state"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    assert!(
+        check.status.success() && stdout.contains("bit-identical"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }
 
 #[test]
@@ -815,4 +828,249 @@ fn bad_arguments_are_refused_at_start_naming_them() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
+}
+
+/// Commands of `topic` in a recording: (log time [s], speed), file order.
+fn recorded_commands(path: &Path, topic: &str) -> Vec<(f64, f64)> {
+    let rec = boomsim::record::Recording::open(path).unwrap();
+    rec.decode::<wire::Float64>(topic)
+        .unwrap()
+        .into_iter()
+        .map(|(t, m)| (t as f64 * 1e-9, m.data))
+        .collect()
+}
+
+fn recorded_states(path: &Path) -> Vec<wire::BoomState> {
+    let rec = boomsim::record::Recording::open(path).unwrap();
+    rec.decode::<wire::BoomState>("/boom/state")
+        .unwrap()
+        .into_iter()
+        .map(|(_, s)| s)
+        .collect()
+}
+
+/// `boomsim replay --publish` against a live node held with
+/// `--start-paused`: the node applies the recorded commands, in order, at
+/// their recorded simulated times up to the pacing's lateness, and its run
+/// is the offline run with those application times.
+///
+/// Oracles: (1) the command values and order are the recording's; (2) the
+/// node's recording replays bit for bit offline (`replay --check`), so its
+/// trajectory is the solver's response to the applied commands; (3) the
+/// drive kinematics: with symmetric acceleration ramps, the length at rest
+/// after `extend at v from t0, stop at t1` is `L0 + v (t1 - t0)` whatever
+/// the ramps, so the node's plateau differs from the recording's by exactly
+/// `v` times the difference of the two extension intervals, and both end
+/// braked at the minimum length.
+#[test]
+fn replay_publish_drives_a_live_node_through_a_recorded_run() {
+    if !in_private_netns("replay_publish_drives_a_live_node_through_a_recorded_run") {
+        return;
+    }
+    let bin = env!("CARGO_BIN_EXE_boomsim");
+    let sets = sets(&["deployment.max_acceleration=0.5"]);
+    let set_args = set_args(&sets);
+    let (v, t_extend, t_stop, t_retract, end) = (0.2, 0.0, 0.8, 1.4, 3.0);
+    let recorded = scratch("publish-source.mcap");
+    let _ = std::fs::remove_file(&recorded);
+    let out = Command::new(bin)
+        .arg("simulate")
+        .args(&set_args)
+        .args(["--set", &format!("solver.duration={end}")])
+        .args(["--command", &format!("{t_extend}={v}")])
+        .args(["--command", &format!("{t_stop}=0")])
+        .args(["--command", &format!("{t_retract}=-{v}")])
+        .args(["--record-every", "1", "--out"])
+        .arg(&recorded)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The recording opens with the configured initial speed at t = 0,
+    // then the profile.
+    let source = recorded_commands(&recorded, "/boom/deploy_speed");
+    let initial = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .deployment
+        .speed;
+    let values: Vec<f64> = source.iter().map(|c| c.1).collect();
+    assert_eq!(values, vec![initial, v, 0.0, -v]);
+    let time_of = |commands: &[(f64, f64)], speed: f64| {
+        commands.iter().rev().find(|c| c.1 == speed).unwrap().0
+    };
+
+    let node_rec = scratch("publish-node.mcap");
+    let _ = std::fs::remove_file(&node_rec);
+    let node_rec_arg = node_rec.display().to_string();
+    let h = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .solver
+        .time_step;
+    let rate = (1.0 / h).to_string();
+    let stop = end.to_string();
+    let mut args = vec![
+        "--start-paused",
+        "--record",
+        &node_rec_arg,
+        "--publish-rate",
+        &rate,
+        "--watchdog-timeout",
+        "0",
+        "--stop-time",
+        &stop,
+    ];
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+
+    let replay = Command::new(bin)
+        .args(["replay", "--publish", "--wait", "60"])
+        .arg(&recorded)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    let replay_out = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success(),
+        "replay --publish failed: {}{}",
+        replay_out,
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert!(replay_out.contains("published 4 commands"), "{replay_out}");
+    let status = node.wait(Duration::from_secs(60));
+    assert!(status.success(), "node exit: {status}");
+
+    // (1) Same commands, same order; the first ends the pause at t = 0 and
+    // the others land within the pacing's lateness (DDS delivery plus a
+    // step or two; generous for a loaded 2-core machine: it is timing, not
+    // physics, and the oracles below hold for whatever times were applied).
+    let applied = recorded_commands(&node_rec, "/boom/deploy_speed");
+    assert_eq!(
+        applied.iter().map(|c| c.1).collect::<Vec<_>>(),
+        values,
+        "commands applied by the node: {applied:?}"
+    );
+    assert_eq!(applied[0].0, 0.0, "the pause ends with the first command");
+    for (a, s) in applied.iter().zip(&source) {
+        let late = a.0 - s.0;
+        println!(
+            "command {} m/s: recorded t = {:.3} s, applied t = {:.3} s",
+            s.1, s.0, a.0
+        );
+        assert!(
+            (-1e-9..=0.1).contains(&late),
+            "command {} m/s recorded at {} s was applied at {} s",
+            s.1,
+            s.0,
+            a.0
+        );
+    }
+
+    // (2) The node's run is the offline solver's response to them.
+    let check = Command::new(bin)
+        .args(["replay", "--check"])
+        .arg(&node_rec)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "replay --check of the node's recording: {}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+
+    // (3) Kinematics: the plateau between the stop and the retraction, and
+    // the end at the minimum length.
+    let plateau = |states: &[wire::BoomState], t_stop: f64, t_retract: f64| -> f64 {
+        // At rest: after the stop's braking ramp (v / a), before retraction.
+        let t = 0.5 * (t_stop + v / 0.5 + t_retract);
+        let s = states
+            .iter()
+            .min_by(|a, b| {
+                (stamp_s(&a.header.stamp) - t)
+                    .abs()
+                    .total_cmp(&(stamp_s(&b.header.stamp) - t).abs())
+            })
+            .unwrap();
+        assert_eq!(s.applied_speed, 0.0, "at rest at t = {t}");
+        s.deployed_length
+    };
+    let source_states = recorded_states(&recorded);
+    let node_states = recorded_states(&node_rec);
+    let l_source = plateau(&source_states, time_of(&source, 0.0), time_of(&source, -v));
+    let l_node = plateau(&node_states, time_of(&applied, 0.0), time_of(&applied, -v));
+    // (A start at the initial speed a step before the full one changes
+    // nothing: both are beyond what the acceleration limit reaches in a step.)
+    let interval = |c: &[(f64, f64)]| time_of(c, 0.0) - time_of(c, v);
+    let predicted = v * (interval(&applied) - interval(&source));
+    assert!(
+        (l_node - l_source - predicted).abs() < 1e-9,
+        "plateau: node {l_node} m, recording {l_source} m, predicted difference {predicted} m"
+    );
+    let min_length = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .deployment
+        .min_length;
+    for (who, states) in [("recording", &source_states), ("node", &node_states)] {
+        let last = states.last().unwrap();
+        assert!(
+            (last.deployed_length - min_length).abs() < 1e-12 && last.applied_speed == 0.0,
+            "{who} ends at L = {} m, V = {} m/s",
+            last.deployed_length,
+            last.applied_speed
+        );
+    }
+}
+
+/// `replay --publish` with nothing to publish, or nobody to publish to,
+/// says which and exits non-zero; nothing hangs past `--wait`.
+#[test]
+fn replay_publish_refuses_bad_input_naming_it() {
+    if !in_private_netns("replay_publish_refuses_bad_input_naming_it") {
+        return;
+    }
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/stop-and-retract.mcap");
+    let fixture = fixture.display().to_string();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        // No node on the domain: the wait ends with the topic and domain.
+        (
+            vec!["--publish", "--wait", "1", &fixture],
+            "no subscriber on `/boom/deploy_speed` within 1 s (ROS domain 17, loopback only)",
+        ),
+        // A topic the file does not have.
+        (
+            vec!["--publish", "--topic", "/teleop/speed", &fixture],
+            "/teleop/speed",
+        ),
+        // A topic of another type.
+        (
+            vec!["--publish", "--topic", "/boom/state", &fixture],
+            "/boom/state",
+        ),
+        // Offline options make no sense with a live node.
+        (vec!["--publish", "--check", &fixture], "--check"),
+        (vec!["--wall-clock", &fixture], "--publish"),
+        (vec!["--publish", "--wait", "0", &fixture], "--wait"),
+    ];
+    for (args, expected) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+            .arg("replay")
+            .args(&args)
+            .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} accepted");
+        assert!(
+            err.contains(expected),
+            "{args:?}: stderr does not name `{expected}`: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
 }

@@ -10,6 +10,8 @@ pub mod node;
 pub mod plot;
 pub mod record_args;
 pub mod replay;
+#[cfg(feature = "ros2")]
+pub mod replay_publish;
 pub mod simulate;
 pub mod static_shape;
 pub mod sweep;
@@ -40,8 +42,9 @@ pub enum Command {
     #[cfg(feature = "ros2")]
     Node(node::NodeArgs),
     /// Re-run a recording from its stored configuration and commands
-    /// (--check: compare every state), or drive the simulator from an MCAP
-    /// command log (--config).
+    /// (--check: compare every state), drive the simulator from an MCAP
+    /// command log (--config), or republish the commands to a live node
+    /// (--publish).
     Replay(replay::ReplayArgs),
     /// Parameter sweep: cartesian product of --vary ranges in parallel, one MCAP per case and a summary CSV.
     Sweep(sweep::SweepArgs),

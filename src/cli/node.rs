@@ -35,6 +35,12 @@ pub struct NodeArgs {
     /// SIGINT/SIGTERM; ROS parameter `stop_time`).
     #[arg(long, value_name = "SECONDS")]
     pub stop_time: Option<f64>,
+    /// Hold the simulated clock at t = 0 until the first command arrives on
+    /// `boom/deploy_speed` (the initial state and /clock are published once
+    /// a second meanwhile), so that `boomsim replay --publish` meets the
+    /// boom in its initial state (ROS parameter `start_paused`).
+    #[arg(long)]
+    pub start_paused: bool,
     /// Keep DDS on the loopback interface (as ROS_LOCALHOST_ONLY=1 or
     /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST do). This is the default.
     #[arg(long)]
@@ -67,6 +73,7 @@ impl NodeArgs {
             real_time_factor: self.real_time_factor,
             watchdog_timeout: self.watchdog_timeout,
             stop_time: self.stop_time,
+            start_paused: self.start_paused,
             localhost_only: self.localhost_only,
             network: self.network,
             ros_args: self.ros_args.clone(),

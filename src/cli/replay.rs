@@ -50,6 +50,57 @@ pub struct ReplayArgs {
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub record: RecordArgs,
+    /// Recorded states to compare with --check (a node run under a
+    /// namespace records e.g. `/sat1/boom/state`).
+    #[arg(long, value_name = "TOPIC", default_value = topics::STATE)]
+    pub state_topic: String,
+    #[command(flatten)]
+    pub publish: PublishArgs,
+}
+
+/// `--publish`: send the command stream to a live node instead of
+/// re-simulating (cargo feature `ros2`).
+#[derive(Debug, Args, Clone, PartialEq)]
+pub struct PublishArgs {
+    /// Republish the file's commands (--topic) to a running node at their
+    /// recorded timing, paced by the node's /clock, instead of
+    /// re-simulating; start the node with --start-paused so that it waits
+    /// for the first one.
+    #[arg(long, conflicts_with_all = ["check", "csv", "out"])]
+    pub publish: bool,
+    /// Topic to publish on (default: the --topic the commands were read from).
+    #[arg(long, value_name = "TOPIC", requires = "publish")]
+    pub publish_topic: Option<String>,
+    /// The node's clock topic (rosgraph_msgs/msg/Clock).
+    #[arg(
+        long,
+        value_name = "TOPIC",
+        default_value = "/clock",
+        requires = "publish"
+    )]
+    pub clock_topic: String,
+    /// Pace by wall time, as `ros2 bag play` does, instead of the node's
+    /// /clock (for a node that publishes no clock).
+    #[arg(long, requires = "publish")]
+    pub wall_clock: bool,
+    /// Seconds to wait for the node (a subscriber on the command topic, and
+    /// its first /clock sample).
+    #[arg(long, value_name = "SECONDS", default_value_t = 20.0, value_parser = parse_wait, requires = "publish")]
+    pub wait: f64,
+    /// Let DDS discover the node on the network, not only on loopback
+    /// (as for `boomsim node --network`; ROS_DOMAIN_ID, ROS_LOCALHOST_ONLY
+    /// and ROS_AUTOMATIC_DISCOVERY_RANGE are honoured the same way).
+    #[arg(long, requires = "publish")]
+    pub network: bool,
+}
+
+fn parse_wait(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!(
+            "`{text}` is not accepted: a number of seconds > 0, e.g. 20"
+        )),
+    }
 }
 
 fn parse_tolerance(text: &str) -> Result<f64, String> {
@@ -73,8 +124,15 @@ fn recorded_rate(text: &str) -> (Option<u64>, Option<f64>) {
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
+    if args.publish.publish {
+        #[cfg(feature = "ros2")]
+        return super::replay_publish::run(args);
+        #[cfg(not(feature = "ros2"))]
+        bail!("--publish needs DDS: this boomsim was built without the `ros2` feature");
+    }
     let path = &args.file;
-    let rec = Recording::open_topics(path, &[args.topic.as_str(), topics::STATE])?;
+    let state_topic = args.state_topic.as_str();
+    let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic])?;
     if let Some(d) = &rec.damage {
         eprintln!("boomsim: warning: {}: {d}", path.display());
     }
@@ -98,8 +156,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     };
     let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
     let states: Vec<BoomState> =
-        if (rec.channel(topics::STATE).is_some() && !command_log) || args.check {
-            rec.decode::<BoomState>(topics::STATE)?
+        if (rec.channel(state_topic).is_some() && !command_log) || args.check {
+            rec.decode::<BoomState>(state_topic)?
                 .into_iter()
                 .map(|(_, s)| s)
                 .collect()
@@ -110,7 +168,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         bail!(
             "--check: `{}` has no message on `{}` to compare with",
             path.display(),
-            topics::STATE
+            state_topic
         );
     }
     for w in states.windows(2) {
@@ -118,7 +176,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             bail!(
                 "`{}`, topic `{}`: state of step {} follows step {}; recorded states must be in step order",
                 path.display(),
-                topics::STATE,
+                state_topic,
                 w[1].step,
                 w[0].step
             );
@@ -261,14 +319,14 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         println!(
             "check: all {} recorded states of `{}` are bit-identical to the re-simulation",
             comparison.compared(),
-            topics::STATE
+            state_topic
         );
         return Ok(());
     }
     println!(
         "check: {} recorded states of `{}` compared, tolerance {} (relative to the largest recorded magnitude)",
         comparison.compared(),
-        topics::STATE,
+        state_topic,
         args.tolerance
     );
     println!(
@@ -301,7 +359,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(first) = unreached.first() {
         bail!(
             "the re-simulation stopped before the recorded state of step {first} (topic `{}`)",
-            topics::STATE
+            state_topic
         );
     }
     println!("check: not bit-identical, but every quantity is within the tolerance");
@@ -346,6 +404,15 @@ mod tests {
                 },
                 csv: Some("out.csv".into()),
                 record: RecordArgs::default(),
+                state_topic: "/boom/state".into(),
+                publish: PublishArgs {
+                    publish: false,
+                    publish_topic: None,
+                    clock_topic: "/clock".into(),
+                    wall_clock: false,
+                    wait: 20.0,
+                    network: false,
+                },
             }
         );
     }

@@ -178,13 +178,54 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
     })
 }
 
+/// A subscription to `M` on `topic` with [`TOPIC_QOS`].
+fn subscription<M: RosMessage + 'static>(
+    node: &mut Node,
+    topic: &str,
+) -> Result<Subscription<M>, DdsError> {
+    let t = node
+        .create_topic(
+            &topic_name(topic)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            &TOPIC_QOS,
+        )
+        .map_err(endpoint("topic", topic))?;
+    node.create_subscription(&t, Some(TOPIC_QOS))
+        .map_err(endpoint("subscription", topic))
+}
+
+/// Runs the node's spinner (discovery bookkeeping, built-in services) on
+/// its own thread; it ends when the node is dropped.
+fn spawn_spinner(node: &mut Node, fq_name: &str) -> Result<JoinHandle<()>, DdsError> {
+    let spinner = node.spinner().map_err(|e| DdsError::Node {
+        name: fq_name.to_owned(),
+        reason: e.to_string(),
+    })?;
+    std::thread::Builder::new()
+        .name("ros2-spinner".into())
+        .spawn(move || {
+            if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                eprintln!("boomsim: ROS spinner stopped: {e}");
+            }
+        })
+        .map_err(|e| DdsError::Node {
+            name: fq_name.to_owned(),
+            reason: format!("cannot start the spinner thread: {e}"),
+        })
+}
+
+fn open_context(domain_id: u16, localhost_only: bool) -> Result<Context, DdsError> {
+    Context::from_domain_participant(participant(domain_id, localhost_only)?).map_err(|e| {
+        DdsError::Participant {
+            domain_id,
+            reason: e.to_string(),
+        }
+    })
+}
+
 impl RosIo {
     pub fn open(s: &DdsSettings) -> Result<RosIo, DdsError> {
-        let context = Context::from_domain_participant(participant(s.domain_id, s.localhost_only)?)
-            .map_err(|e| DdsError::Participant {
-                domain_id: s.domain_id,
-                reason: e.to_string(),
-            })?;
+        let context = open_context(s.domain_id, s.localhost_only)?;
         let node_name = NodeName::new(&s.namespace, &s.node_name).map_err(|e| DdsError::Name {
             name: format!("{}/{}", s.namespace.trim_end_matches('/'), s.node_name),
             reason: e.to_string(),
@@ -223,16 +264,7 @@ impl RosIo {
         let shape = publisher::<wire::Path>(&mut node, &t.shape)?;
         let state = publisher::<wire::BoomState>(&mut node, &t.state)?;
         let tf = publisher::<wire::TFMessage>(&mut node, &t.tf)?;
-        let cmd_topic = node
-            .create_topic(
-                &topic_name(&t.deploy_speed)?,
-                MessageTypeName::new(wire::Float64::PACKAGE, wire::Float64::NAME),
-                &TOPIC_QOS,
-            )
-            .map_err(endpoint("topic", &t.deploy_speed))?;
-        let commands = node
-            .create_subscription(&cmd_topic, Some(TOPIC_QOS))
-            .map_err(endpoint("subscription", &t.deploy_speed))?;
+        let commands = subscription::<wire::Float64>(&mut node, &t.deploy_speed)?;
 
         let service_qos = QosProfile::publisher_default()
             .reliability(Reliability::Reliable {
@@ -261,21 +293,7 @@ impl RosIo {
         // The spinner serves the built-in (enhanced-mapping) parameter
         // services and the discovery bookkeeping; it stops when the node
         // is dropped.
-        let spinner = node.spinner().map_err(|e| DdsError::Node {
-            name: fq_name.clone(),
-            reason: e.to_string(),
-        })?;
-        let spinner = std::thread::Builder::new()
-            .name("ros2-spinner".into())
-            .spawn(move || {
-                if let Err(e) = futures::executor::block_on(spinner.spin()) {
-                    eprintln!("boomsim node: ROS spinner stopped: {e}");
-                }
-            })
-            .map_err(|e| DdsError::Node {
-                name: fq_name.clone(),
-                reason: format!("cannot start the spinner thread: {e}"),
-            })?;
+        let spinner = spawn_spinner(&mut node, &fq_name)?;
 
         Ok(RosIo {
             node: Some(node),
@@ -426,6 +444,85 @@ impl RosIo {
     /// participant, whose drop announces the departure to the peers.
     pub fn shutdown(mut self) {
         self.cyclone_params = None;
+        if let Some(node) = self.node.take() {
+            node.stop_spinner();
+            drop(node);
+        }
+        if let Some(h) = self.spinner.take() {
+            let _ = h.join();
+        }
+        self.context = None;
+    }
+}
+
+/// The DDS side of `boomsim replay --publish`: a node `boomsim_replay`
+/// that publishes speed commands (same QoS as the node's reader, so the two
+/// match) and listens to the simulator's `/clock` for pacing.
+pub struct CommandPlayer {
+    node: Option<Node>,
+    context: Option<Context>,
+    spinner: Option<JoinHandle<()>>,
+    commands: Publisher<wire::Float64>,
+    clock: Subscription<wire::Clock>,
+    topic: String,
+}
+
+impl CommandPlayer {
+    pub fn open(
+        domain_id: u16,
+        localhost_only: bool,
+        command_topic: &str,
+        clock_topic: &str,
+    ) -> Result<CommandPlayer, DdsError> {
+        let context = open_context(domain_id, localhost_only)?;
+        let node_name = NodeName::new("/", "boomsim_replay").map_err(|e| DdsError::Name {
+            name: "/boomsim_replay".into(),
+            reason: e.to_string(),
+        })?;
+        let fq_name = node_name.fully_qualified_name();
+        let mut node = context
+            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+            .map_err(|e| DdsError::Node {
+                name: fq_name.clone(),
+                reason: e.to_string(),
+            })?;
+        let commands = publisher::<wire::Float64>(&mut node, command_topic)?;
+        let clock = subscription::<wire::Clock>(&mut node, clock_topic)?;
+        let spinner = spawn_spinner(&mut node, &fq_name)?;
+        Ok(CommandPlayer {
+            node: Some(node),
+            context: Some(context),
+            spinner: Some(spinner),
+            commands,
+            clock,
+            topic: command_topic.to_owned(),
+        })
+    }
+
+    /// Subscriptions matched on the command topic (the node's reader).
+    pub fn matched_subscribers(&self) -> usize {
+        self.node
+            .as_ref()
+            .map_or(0, |n| self.commands.get_subscription_count(n))
+    }
+
+    /// Publishes one speed command [m/s].
+    pub fn publish(&self, speed: f64) -> Result<(), String> {
+        self.commands
+            .publish(wire::deploy_speed(speed))
+            .map_err(|e| format!("cannot publish on `{}`: {e}", self.topic))
+    }
+
+    /// Simulated times [s] of the `/clock` samples received since the last
+    /// call, oldest first.
+    pub fn drain_clock(&self, out: &mut Vec<f64>) {
+        while let Ok(Some((c, _))) = self.clock.take() {
+            out.push(f64::from(c.clock.sec) + 1e-9 * f64::from(c.clock.nanosec));
+        }
+    }
+
+    /// Leaves the domain (node, spinner, then participant).
+    pub fn shutdown(mut self) {
         if let Some(node) = self.node.take() {
             node.stop_spinner();
             drop(node);

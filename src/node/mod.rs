@@ -11,12 +11,15 @@
 //! * [`driver`]: commands, watchdog, stepping, pacing (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the run's MCAP recording;
-//! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services.
+//! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services,
+//!   and the command player of `boomsim replay --publish`;
+//! * [`playback`]: that player's pacing by the node's `/clock`.
 
 pub mod args;
 mod core_impl;
 pub mod dds;
 pub mod driver;
+pub mod playback;
 pub mod recorder;
 pub mod settings;
 mod status;
@@ -32,9 +35,9 @@ use std::{
 use ros2_client::ParameterValue;
 
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-pub use dds::{DdsError, TopicNames, TOPIC_QOS};
+pub use dds::{CommandPlayer, DdsError, TopicNames, TOPIC_QOS};
 pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
-pub use settings::{NodeRequest, NodeSettings, SettingsError};
+pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, Outgoing, RosIo};
 pub use recorder::NodeRecorder;
@@ -115,6 +118,10 @@ fn declared_parameters(
         (
             "stop_time".to_owned(),
             ParameterValue::Double(s.stop_time.unwrap_or(0.0)),
+        ),
+        (
+            "start_paused".to_owned(),
+            ParameterValue::Boolean(s.start_paused),
         ),
         ("time_step".to_owned(), ParameterValue::Double(time_step)),
     ];
@@ -204,6 +211,37 @@ pub fn run<S: SimCore>(
     }
 
     let mut commands: Vec<f64> = Vec::new();
+    if settings.start_paused {
+        // Clock held at its start: the commands that end the pause are
+        // handed to the core at this first boundary, as any others.
+        io.log(
+            LogLevel::Info,
+            &format!(
+                "clock held at t = {} s until the first command on {}",
+                driver.snapshot().time,
+                settings.topics.deploy_speed
+            ),
+        );
+        status.print(&format!(
+            "clock held until the first command on {}",
+            settings.topics.deploy_speed
+        ));
+        let mut last_publish = Instant::now();
+        while commands.is_empty() && !stop.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(2));
+            io.drain_commands(&mut commands);
+            io.serve_cyclone_parameters();
+            // Republished (not recorded again) for late subscribers.
+            if last_publish.elapsed() >= Duration::from_secs(1) {
+                last_publish = Instant::now();
+                io.publish(&first);
+            }
+        }
+        let resumed = Instant::now();
+        pacer = Pacer::new(settings.real_time_factor, driver.sim().time(), resumed);
+        status = StatusLine::new(resumed, driver.snapshot().time);
+    }
+    let mut carried_over = !commands.is_empty();
     let mut last_frozen_publish = start;
     let interrupted = loop {
         if stop.load(Ordering::SeqCst) {
@@ -226,7 +264,9 @@ pub fn run<S: SimCore>(
         }
         let now = Instant::now();
 
-        commands.clear();
+        if !std::mem::take(&mut carried_over) {
+            commands.clear();
+        }
         io.drain_commands(&mut commands);
         let boundary_time = driver.snapshot().time;
         let trips_before = driver.stats().watchdog_trips;

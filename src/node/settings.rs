@@ -18,6 +18,8 @@ pub struct NodeRequest {
     pub real_time_factor: Option<f64>,
     pub watchdog_timeout: Option<f64>,
     pub stop_time: Option<f64>,
+    /// `--start-paused`: hold the clock until the first command.
+    pub start_paused: bool,
     pub localhost_only: bool,
     /// `--network`: allow DDS discovery beyond loopback.
     pub network: bool,
@@ -42,6 +44,10 @@ pub struct NodeSettings {
     pub record: Option<PathBuf>,
     /// Simulated time at which the node stops by itself; None = never.
     pub stop_time: Option<f64>,
+    /// Hold the simulated clock at its start until the first command
+    /// arrives on `deploy_speed` (so that a replayed command stream meets
+    /// the boom in its initial state).
+    pub start_paused: bool,
     pub config_source: String,
     pub log_level: LogLevel,
 }
@@ -70,6 +76,7 @@ pub const PARAMS: &[&str] = &[
     "watchdog_timeout",
     "record",
     "stop_time",
+    "start_paused",
     "use_sim_time",
 ];
 
@@ -106,6 +113,81 @@ fn number(
         });
     }
     Ok(value)
+}
+
+/// Which DDS domain, and whether to stay on loopback: shared by the node
+/// and by `boomsim replay --publish`, so both find each other the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Discovery {
+    pub domain_id: u16,
+    pub localhost_only: bool,
+}
+
+impl Discovery {
+    /// From `ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (read through `env`) and the
+    /// `--localhost-only` / `--network` flags.
+    pub fn resolve(
+        localhost_flag: bool,
+        network_flag: bool,
+        env: &dyn Fn(&str) -> Option<String>,
+    ) -> Result<Discovery, SettingsError> {
+        let domain_id = match env("ROS_DOMAIN_ID").as_deref().map(str::trim) {
+            None | Some("") => 0,
+            Some(v) => match v.parse::<u16>() {
+                Ok(d) if d <= 232 => d,
+                _ => {
+                    return Err(SettingsError::Bad {
+                        source_name: "ROS_DOMAIN_ID".into(),
+                        value: v.to_owned(),
+                        accepted: "an integer from 0 to 232".into(),
+                    })
+                }
+            },
+        };
+        // DDS stays on loopback unless the network is asked for explicitly:
+        // `--network`, `ROS_LOCALHOST_ONLY=0` or
+        // `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET|SYSTEM_DEFAULT`. (ROS 2's own
+        // default is the subnet; ours is the safe one, so that trying the
+        // node never sends discovery traffic onto a network by surprise.)
+        // Any request for loopback wins over any request for the network.
+        let mut wants_loopback = localhost_flag;
+        let mut wants_network = network_flag;
+        match env("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
+            None | Some("") => {}
+            Some("0") => wants_network = true,
+            Some("1") => wants_loopback = true,
+            Some(v) => {
+                return Err(SettingsError::Bad {
+                    source_name: "ROS_LOCALHOST_ONLY".into(),
+                    value: v.to_owned(),
+                    accepted: "0 or 1".into(),
+                })
+            }
+        }
+        match env("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .as_deref()
+            .map(str::trim)
+        {
+            None | Some("") => {}
+            Some("SUBNET") | Some("SYSTEM_DEFAULT") => wants_network = true,
+            // OFF (no discovery at all) cannot be had from RustDDS; the
+            // closest it offers is loopback only.
+            Some("LOCALHOST") | Some("OFF") => wants_loopback = true,
+            Some(v) => {
+                return Err(SettingsError::Bad {
+                    source_name: "ROS_AUTOMATIC_DISCOVERY_RANGE".into(),
+                    value: v.to_owned(),
+                    accepted: "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT".into(),
+                })
+            }
+        }
+        let localhost_only = wants_loopback || !wants_network;
+        Ok(Discovery {
+            domain_id,
+            localhost_only,
+        })
+    }
 }
 
 impl NodeSettings {
@@ -176,57 +258,21 @@ impl NodeSettings {
             None => req.record.clone(),
         };
 
-        let domain_id = match env("ROS_DOMAIN_ID").as_deref().map(str::trim) {
-            None | Some("") => 0,
-            Some(v) => match v.parse::<u16>() {
-                Ok(d) if d <= 232 => d,
-                _ => {
-                    return Err(SettingsError::Bad {
-                        source_name: "ROS_DOMAIN_ID".into(),
-                        value: v.to_owned(),
-                        accepted: "an integer from 0 to 232".into(),
-                    })
-                }
-            },
+        let start_paused = match ros.param("start_paused") {
+            None => req.start_paused,
+            Some(ParamValue::Bool(b)) => *b,
+            Some(other) => {
+                return Err(SettingsError::Bad {
+                    source_name: "-p start_paused".into(),
+                    value: other.to_string(),
+                    accepted: "true or false".into(),
+                })
+            }
         };
-        // DDS stays on loopback unless the network is asked for explicitly:
-        // `--network`, `ROS_LOCALHOST_ONLY=0` or
-        // `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET|SYSTEM_DEFAULT`. (ROS 2's own
-        // default is the subnet; ours is the safe one, so that trying the
-        // node never sends discovery traffic onto a network by surprise.)
-        // Any request for loopback wins over any request for the network.
-        let mut wants_loopback = req.localhost_only;
-        let mut wants_network = req.network;
-        match env("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
-            None | Some("") => {}
-            Some("0") => wants_network = true,
-            Some("1") => wants_loopback = true,
-            Some(v) => {
-                return Err(SettingsError::Bad {
-                    source_name: "ROS_LOCALHOST_ONLY".into(),
-                    value: v.to_owned(),
-                    accepted: "0 or 1".into(),
-                })
-            }
-        }
-        match env("ROS_AUTOMATIC_DISCOVERY_RANGE")
-            .as_deref()
-            .map(str::trim)
-        {
-            None | Some("") => {}
-            Some("SUBNET") | Some("SYSTEM_DEFAULT") => wants_network = true,
-            // OFF (no discovery at all) cannot be had from RustDDS; the
-            // closest it offers is loopback only.
-            Some("LOCALHOST") | Some("OFF") => wants_loopback = true,
-            Some(v) => {
-                return Err(SettingsError::Bad {
-                    source_name: "ROS_AUTOMATIC_DISCOVERY_RANGE".into(),
-                    value: v.to_owned(),
-                    accepted: "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT".into(),
-                })
-            }
-        }
-        let localhost_only = wants_loopback || !wants_network;
+        let Discovery {
+            domain_id,
+            localhost_only,
+        } = Discovery::resolve(req.localhost_only, req.network, env)?;
 
         let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
         let node_name = ros
@@ -253,6 +299,7 @@ impl NodeSettings {
             watchdog: (watchdog > 0.0).then(|| Duration::from_secs_f64(watchdog)),
             record,
             stop_time: (stop_time > 0.0).then_some(stop_time),
+            start_paused,
             config_source: req.config_source.clone(),
             log_level: ros.log_level.unwrap_or_default(),
         })
