@@ -1,34 +1,35 @@
 //! Real-time capacity of the node's loop without DDS (criterion,
-//! `harness = false`).
+//! `harness = false`; needs the `ros2` feature, on by default).
 //!
-//! The node (branch `node`, `src/node/`) was not merged into this branch
-//! when this was written, so its driver is not reachable here; this bench
-//! reproduces its work per publish period instead: ten 1 ms steps of the
-//! default boom (`config/default.toml`, deploying) and, at 100 Hz, the
-//! snapshot (`Simulation::write_snapshot`), the wire messages of every state
-//! topic (`wire::convert`) and their CDR encoding (`wire::encode_into`),
-//! i.e. everything but the DDS send. `node_period/N` is one 10 ms period
-//! with N elements: the real-time factor is 10 ms over its time.
+//! `node_period/N` is one 10 ms publish period of the node's own loop with
+//! N elements: the node's [`Driver`] (commands, watchdog, stepping) takes
+//! ten 1 ms steps of the default boom (`config/default.toml`, deploying),
+//! then [`tick_messages`] builds the period's messages exactly as the node
+//! does and each is CDR-encoded (the serialization the DDS writer does),
+//! i.e. everything but the socket send and the pacing sleep. The real-time
+//! factor is 10 ms over its time.
 //!
 //! Before the criterion measurement of each N, a plain timing over 0.5 s of
 //! simulated time prints the real-time factor, and at the end the largest N
 //! that holds a factor of at least 1 is printed.
 //!
-//! `cargo bench --no-default-features --bench node_capacity`
+//! `cargo bench --bench node_capacity`
 
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use boomsim::core::{Simulation, Snapshot};
-use boomsim::wire::{self, convert, BoomState};
+use boomsim::core::Simulation;
+use boomsim::node::{tick_messages, Advance, Driver, DriverSettings, LogLevel};
+use boomsim::wire;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
 const SIZES: [usize; 6] = [250, 500, 1000, 2000, 3000, 4000];
 /// Steps per publish period: 1 ms steps, 100 Hz publishing.
-const STEPS_PER_PUBLISH: usize = 10;
+const STEPS_PER_PUBLISH: u64 = 10;
 const PERIOD: f64 = 0.010;
 
+/// The default boom 20 steps into its deployment.
 fn default_boom(elements: usize) -> Simulation {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml");
     let params = boomsim::config::load(
@@ -47,65 +48,70 @@ fn default_boom(elements: usize) -> Simulation {
     sim
 }
 
-/// The node's buffers, reused from period to period as the node does.
-#[derive(Default)]
-struct Publisher {
-    snap: Snapshot,
-    state: BoomState,
-    bytes: Vec<u8>,
-    sent: usize,
+/// The node's driver around `sim`, publishing every 10 steps, no watchdog.
+fn driver(sim: Simulation) -> Driver<Simulation> {
+    Driver::new(
+        sim,
+        DriverSettings {
+            publish_every: STEPS_PER_PUBLISH,
+            watchdog: None,
+        },
+        Instant::now(),
+    )
 }
 
-impl Publisher {
-    fn period(&mut self, sim: &mut Simulation) -> u32 {
-        let mut iterations = 0;
-        for _ in 0..STEPS_PER_PUBLISH {
-            iterations += sim.step().expect("step").newton_iterations;
+/// One publish period of the node's loop; returns the bytes encoded.
+fn period(driver: &mut Driver<Simulation>, bytes: &mut Vec<u8>) -> usize {
+    let mut log = |_: LogLevel, msg: String| panic!("the loop logged: {msg}");
+    let mut sent = 0;
+    for _ in 0..STEPS_PER_PUBLISH {
+        driver.apply_commands(&[], Instant::now(), &mut log);
+        match driver.advance(&mut log) {
+            Advance::Stepped { publish: false } => {}
+            Advance::Stepped { publish: true } => {
+                let out = tick_messages(driver);
+                for encoded in [
+                    wire::encode_into(&out.clock, bytes).map(|_| bytes.len()),
+                    wire::encode_into(&out.tf, bytes).map(|_| bytes.len()),
+                    wire::encode_into(&out.tip_pose, bytes).map(|_| bytes.len()),
+                    wire::encode_into(&out.shape, bytes).map(|_| bytes.len()),
+                    wire::encode_into(&out.state, bytes).map(|_| bytes.len()),
+                ] {
+                    sent += encoded.expect("encode");
+                }
+            }
+            Advance::Frozen => panic!("solver failure: {:?}", driver.failure()),
         }
-        sim.write_snapshot(&mut self.snap);
-        convert::fill_boom_state(&self.snap, &mut self.state);
-        wire::encode_into(&self.state, &mut self.bytes).expect("encode");
-        self.sent += self.bytes.len();
-        wire::encode_into(&convert::tip_pose(&self.snap), &mut self.bytes).expect("encode");
-        self.sent += self.bytes.len();
-        wire::encode_into(&convert::shape_path(&self.snap), &mut self.bytes).expect("encode");
-        self.sent += self.bytes.len();
-        wire::encode_into(&convert::tip_transform(&self.snap), &mut self.bytes).expect("encode");
-        self.sent += self.bytes.len();
-        wire::encode_into(&convert::clock(&self.snap), &mut self.bytes).expect("encode");
-        self.sent += self.bytes.len();
-        iterations
     }
+    sent
 }
 
 fn node_period(c: &mut Criterion) {
     let mut group = c.benchmark_group("node_period");
     let mut capacity = None;
+    let mut bytes = Vec::new();
     for n in SIZES {
         let sim = default_boom(n);
+        let mut probe = driver(sim.clone());
         // Plain timing for the real-time factor.
-        let mut probe = sim.clone();
-        let mut publisher = Publisher::default();
         let periods = 50;
         let started = Instant::now();
-        let mut iterations = 0;
         for _ in 0..periods {
-            iterations += publisher.period(&mut probe);
+            period(&mut probe, &mut bytes);
         }
         let wall = started.elapsed().as_secs_f64();
         let rtf = periods as f64 * PERIOD / wall;
         println!(
-            "node_period/{n}: real-time factor {rtf:.2} ({:.2} Newton iterations per step)",
-            f64::from(iterations) / (periods * STEPS_PER_PUBLISH) as f64
+            "node_period/{n}: real-time factor {rtf:.2} ({} Newton iterations in the last step)",
+            probe.snapshot().newton_iterations
         );
         if rtf >= 1.0 {
             capacity = Some(n);
         }
-        group.bench_with_input(BenchmarkId::from_parameter(n), &sim, |b, sim| {
-            let mut publisher = Publisher::default();
+        group.bench_function(BenchmarkId::from_parameter(n), |b| {
             b.iter_batched(
-                || sim.clone(),
-                |mut sim| black_box(publisher.period(&mut sim)),
+                || driver(sim.clone()),
+                |mut driver| black_box(period(&mut driver, &mut bytes)),
                 BatchSize::LargeInput,
             )
         });

@@ -39,7 +39,8 @@ pub use dds::{CommandPlayer, DdsError, TopicNames, TOPIC_QOS};
 pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
-use dds::{DdsSettings, Outgoing, RosIo};
+pub use dds::Outgoing;
+use dds::{DdsSettings, RosIo};
 pub use recorder::NodeRecorder;
 use status::StatusLine;
 
@@ -129,7 +130,10 @@ fn declared_parameters(
     p
 }
 
-fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
+/// The messages of one publication tick, built from the driver's snapshot
+/// (what the loop hands to DDS and the recorder; public for the capacity
+/// benchmark, `benches/node_capacity.rs`).
+pub fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
     let s = d.snapshot();
     Outgoing {
         clock: crate::wire::clock(s),
