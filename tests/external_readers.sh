@@ -12,24 +12,8 @@
 # reused while its pinned versions match. Needs python3 with venv and PyPI.
 set -euo pipefail
 
-root="$(cd "$(dirname "$0")/.." && pwd)"
-target="${CARGO_TARGET_DIR:-$root/target}"
-venv="$target/pyenv-external-readers"
-pins=(mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9)
-
-if ! "$venv/bin/python" - "${pins[@]}" <<'EOF' 2>/dev/null; then
-import sys
-from importlib.metadata import version
-for pin in sys.argv[1:]:
-    name, want = pin.split("==")
-    if version(name) != want:
-        sys.exit(1)
-EOF
-  echo "external_readers: creating $venv with ${pins[*]}"
-  rm -rf "$venv"
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install --quiet --disable-pip-version-check "${pins[@]}"
-fi
+# shellcheck source=tests/python_readers_env.sh
+. "$(dirname "$0")/python_readers_env.sh"
 
 cd "$root"
 cargo build --quiet --no-default-features --bin boomsim
