@@ -776,6 +776,28 @@ fn solver_failure_stops_deployment_and_keeps_the_node_up() {
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
 
+/// `boomsim SUBCOMMAND ARGS` (on the test's domain) exits non-zero, without
+/// a panic, with `expected` in its stderr.
+fn assert_refused<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
+    subcommand: &str,
+    args: &[S],
+    expected: &str,
+) {
+    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .arg(subcommand)
+        .args(args)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{subcommand} {args:?} accepted");
+    assert!(
+        err.contains(expected),
+        "{subcommand} {args:?}: stderr does not name `{expected}`: {err}"
+    );
+    assert!(!err.contains("panicked"), "{subcommand} {args:?}: {err}");
+}
+
 #[test]
 fn bad_arguments_are_refused_at_start_naming_them() {
     if !in_private_netns("bad_arguments_are_refused_at_start_naming_them") {
@@ -809,17 +831,7 @@ fn bad_arguments_are_refused_at_start_naming_them() {
         ),
     ];
     for (args, expected) in cases {
-        let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-            .arg("node")
-            .args(&args)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} accepted");
-        assert!(
-            err.contains(expected),
-            "{args:?}: stderr does not name `{expected}`: {err}"
-        );
+        assert_refused("node", &args, expected);
     }
     let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
         .arg("node")
@@ -1059,18 +1071,6 @@ fn replay_publish_refuses_bad_input_naming_it() {
         (vec!["--publish", "--wait", "0", &fixture], "--wait"),
     ];
     for (args, expected) in cases {
-        let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-            .arg("replay")
-            .args(&args)
-            .env("ROS_DOMAIN_ID", DOMAIN.to_string())
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} accepted");
-        assert!(
-            err.contains(expected),
-            "{args:?}: stderr does not name `{expected}`: {err}"
-        );
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_refused("replay", &args, expected);
     }
 }

@@ -154,15 +154,22 @@ fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateE
     }
 }
 
+/// The ROS topic `topic` of message type `M`, with [`TOPIC_QOS`].
+fn ros_topic<M: RosMessage>(
+    node: &mut Node,
+    topic: &str,
+) -> Result<ros2_client::dds::rustdds::Topic, DdsError> {
+    node.create_topic(
+        &topic_name(topic)?,
+        MessageTypeName::new(M::PACKAGE, M::NAME),
+        &TOPIC_QOS,
+    )
+    .map_err(endpoint("topic", topic))
+}
+
 /// A publisher of `M` on `topic` with [`TOPIC_QOS`].
 fn publisher<M: RosMessage>(node: &mut Node, topic: &str) -> Result<Publisher<M>, DdsError> {
-    let t = node
-        .create_topic(
-            &topic_name(topic)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            &TOPIC_QOS,
-        )
-        .map_err(endpoint("topic", topic))?;
+    let t = ros_topic::<M>(node, topic)?;
     node.create_publisher(&t, Some(TOPIC_QOS))
         .map_err(endpoint("publisher", topic))
 }
@@ -183,13 +190,7 @@ fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
     topic: &str,
 ) -> Result<Subscription<M>, DdsError> {
-    let t = node
-        .create_topic(
-            &topic_name(topic)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            &TOPIC_QOS,
-        )
-        .map_err(endpoint("topic", topic))?;
+    let t = ros_topic::<M>(node, topic)?;
     node.create_subscription(&t, Some(TOPIC_QOS))
         .map_err(endpoint("subscription", topic))
 }
