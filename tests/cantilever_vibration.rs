@@ -15,22 +15,17 @@
 //!   oscillation. The drift over 10^4 steps of a large-amplitude vibration
 //!   (tip swinging 30 % of L) is reported and bounded.
 
+mod common;
+
 use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TransportModel,
+    AtFullLength, DeploymentParams, EnvironmentParams, Params, Simulation, TransportModel,
 };
 
 const BETA: [f64; 2] = [1.875_104_068_711_961, 4.694_091_132_974_175];
 
 fn params(elements: usize, h: f64) -> Params {
     Params {
-        beam: BeamParams {
-            axial_stiffness: 1e6,
-            shear_stiffness: 1e6,
-            bending_stiffness: 1.0,
-            mass_per_length: 1.0,
-            rotary_inertia_per_length: 1e-6,
-        },
+        beam: common::unit_slender_beam(),
         deployment: DeploymentParams {
             initial_length: 1.0,
             min_length: 0.5,
@@ -43,15 +38,7 @@ fn params(elements: usize, h: f64) -> Params {
         environment: EnvironmentParams {
             gravity: [0.0, 0.0],
         },
-        solver: SolverParams {
-            elements,
-            time_step: h,
-            duration: 0.0,
-            newton_tolerance: 1e-10,
-            max_newton_iterations: 25,
-            min_time_step: None,
-            transport: TransportModel::RelativeToGrid,
-        },
+        solver: common::tight_solver(elements, h, TransportModel::RelativeToGrid),
     }
 }
 

@@ -31,9 +31,10 @@
 // Index loops read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
 use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TransportModel,
+    AtFullLength, DeploymentParams, EnvironmentParams, Params, Simulation, TransportModel,
 };
 
 const GRAVITY: f64 = 1e-3;
@@ -284,13 +285,7 @@ impl Galerkin {
 
 fn params(elements: usize, h: f64, l0: f64, v0: f64, transport: TransportModel) -> Params {
     Params {
-        beam: BeamParams {
-            axial_stiffness: 1e6,
-            shear_stiffness: 1e6,
-            bending_stiffness: 1.0,
-            mass_per_length: 1.0,
-            rotary_inertia_per_length: 1e-6,
-        },
+        beam: common::unit_slender_beam(),
         deployment: DeploymentParams {
             initial_length: l0,
             min_length: 0.05,
@@ -303,15 +298,7 @@ fn params(elements: usize, h: f64, l0: f64, v0: f64, transport: TransportModel) 
         environment: EnvironmentParams {
             gravity: [0.0, -GRAVITY],
         },
-        solver: SolverParams {
-            elements,
-            time_step: h,
-            duration: 0.0,
-            newton_tolerance: 1e-10,
-            max_newton_iterations: 25,
-            min_time_step: None,
-            transport,
-        },
+        solver: common::tight_solver(elements, h, transport),
     }
 }
 

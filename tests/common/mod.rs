@@ -48,3 +48,33 @@ pub fn stderr(o: &std::process::Output) -> String {
 pub fn stdout(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
+
+/// A slender beam in units where EI = rhoA = 1 (EA = GA = 1e6, rhoI =
+/// 1e-6): nearly inextensible and shear-rigid, the Euler-Bernoulli limit
+/// the closed-form and Galerkin references assume.
+pub fn unit_slender_beam() -> boomsim::core::BeamParams {
+    boomsim::core::BeamParams {
+        axial_stiffness: 1e6,
+        shear_stiffness: 1e6,
+        bending_stiffness: 1.0,
+        mass_per_length: 1.0,
+        rotary_inertia_per_length: 1e-6,
+    }
+}
+
+/// Solver settings with a tight Newton tolerance (1e-10, 25 iterations).
+pub fn tight_solver(
+    elements: usize,
+    time_step: f64,
+    transport: boomsim::core::TransportModel,
+) -> boomsim::core::SolverParams {
+    boomsim::core::SolverParams {
+        elements,
+        time_step,
+        duration: 0.0,
+        newton_tolerance: 1e-10,
+        max_newton_iterations: 25,
+        min_time_step: None,
+        transport,
+    }
+}
