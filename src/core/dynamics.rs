@@ -35,6 +35,22 @@
 //! the scaled residual and the scaled increment are below
 //! `solver.newton_tolerance` (Eq. 47).
 //!
+//! # Assembly and solve in one pass
+//!
+//! The grid of a sub-step is fixed during its Newton iterations, so the
+//! kinetic coefficients of every element (`M2`, `M3` and the kinetic part
+//! of `E`) are computed once per sub-step (`Simulation::set_kinetics`).
+//! Each Newton assembly then makes two passes over the elements: the first
+//! computes every chord length and shear angle (square root and arctangent,
+//! independent across elements, see [`element::Chord`]); the second
+//! accumulates `a`, `b` and the blocks of `E` of a node while its two
+//! elements are visited and, as soon as a node is complete, writes its
+//! residual and `p2 = a + h/2 b` and hands its block row to the linear
+//! solver. The block Thomas elimination ([`super::linalg::BlockThomas`])
+//! consumes the rows in that order, so `E` is never stored; only the back
+//! substitution is left for after the pass. faer's LU, which needs the
+//! whole matrix, gets the rows stored instead.
+//!
 //! All matrices are evaluated at the midpoint of the grid motion,
 //! `L_h = (L1 + L2) / 2`, `V_h = (V1 + V2) / 2`, and the length advances by
 //! the trapezoidal rule `L2 = L1 + h (V1 + V2) / 2`; with this pairing a
@@ -70,11 +86,14 @@
 //! `solver.min_time_step` does [`SolverError::NewtonFailure`] come back, with
 //! the state left at the last converged step.
 
-use nalgebra::{Vector2, Vector6};
+use nalgebra::{Matrix3, Vector2, Vector3, Vector6};
 
-use super::element::{self, SectionStiffness};
+use super::element::{self, Chord, SectionStiffness};
 use super::grid::GridInstant;
-use super::linalg::{solve_consistent_mass, BlockTridiagonal, LinearSolver, LinearSolverKind};
+use super::linalg::{
+    solve_consistent_mass, BlockThomas, BlockTridiagonal, LinearSolver, LinearSolverKind,
+    SingularPivot,
+};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
 
@@ -128,6 +147,339 @@ struct NewtonFailed {
     iterations: u32,
 }
 
+/// Per-element kinetic coefficients of a sub-step (see
+/// `Simulation::set_kinetics`): `M2 = [[-wa, wa], [-wb, wb]]`,
+/// `M3 = s3 [1 -1; -1 1]` per unit density, and the kinetic part of the
+/// tangent, `[[g_same, g_ab], [g_ba, g_same]]`.
+#[derive(Debug, Clone, Copy, Default)]
+struct ElementKinetics {
+    wa: f64,
+    wb: f64,
+    s3: f64,
+    g_same: f64,
+    g_ab: f64,
+    g_ba: f64,
+}
+
+/// Where the assembly puts each node's block row of the tangent `E` and
+/// the right-hand side `-r` of the Newton system, as soon as the node's two
+/// elements are done: returns what to keep in `r` for that node.
+trait TangentSink {
+    /// Whether the tangent is wanted at all.
+    const WANTS_TANGENT: bool;
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64>;
+}
+
+/// A residual-only assembly: `r` keeps the residual.
+struct NoTangent;
+
+impl TangentSink for NoTangent {
+    const WANTS_TANGENT: bool = false;
+    #[inline]
+    fn row(
+        &mut self,
+        _: usize,
+        _: &Matrix3<f64>,
+        _: &Matrix3<f64>,
+        _: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        residual
+    }
+}
+
+/// The block Thomas solve eliminates each row as it comes.
+impl TangentSink for BlockThomas {
+    const WANTS_TANGENT: bool = true;
+    #[inline]
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.eliminate(node, diag, lower, upper, -residual)
+    }
+}
+
+/// faer's LU needs the whole matrix: the rows are stored.
+impl TangentSink for BlockTridiagonal {
+    const WANTS_TANGENT: bool = true;
+    #[inline]
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.set_row(node, diag, lower, upper);
+        -residual
+    }
+}
+
+/// The data of one sub-step's Newton system (Eqs. 43-46).
+struct StepSystem<'a> {
+    q1: &'a [f64],
+    q2: &'a [f64],
+    p1: &'a [f64],
+    kinetics: &'a [ElementKinetics],
+    stiffness: &'a SectionStiffness,
+    density: &'a [f64; 3],
+    /// Gravity load of half an element, lumped on each of its nodes.
+    gravity_node: Vector2<f64>,
+    element_length: f64,
+    h: f64,
+    first: usize,
+}
+
+/// `acc.max(x)` for an accumulator that is never NaN (a NaN `x` is ignored,
+/// as `f64::max` does), in one instruction.
+#[inline(always)]
+fn max_into(acc: f64, x: f64) -> f64 {
+    if x > acc {
+        x
+    } else {
+        acc
+    }
+}
+
+impl StepSystem<'_> {
+    /// The chord length and shear angle of every element at the midpoint
+    /// configuration `(q1 + q2) / 2`.
+    #[inline]
+    fn chords(&self, chords: &mut [Chord]) {
+        assert!(self.q1.len() == 3 * (chords.len() + 1) && self.q2.len() == self.q1.len());
+        for (e, chord) in chords.iter_mut().enumerate() {
+            let base = 3 * e;
+            let q1: &[f64; 6] = self.q1[base..base + 6].try_into().unwrap();
+            let q2: &[f64; 6] = self.q2[base..base + 6].try_into().unwrap();
+            let q_mid = Vector6::from_fn(|k, _| 0.5 * (q1[k] + q2[k]));
+            *chord = element::chord(&q_mid);
+        }
+    }
+
+    /// One pass over the elements, with their `chords` at the current
+    /// iterate: `a`, `b` (see the module docs) of each
+    /// node are accumulated as its two elements are visited, then the node's
+    /// residual `r = p1 - a + h/2 b` and `p2 = a + h/2 b` are written and its
+    /// block row of `E` goes to `sink`. Returns, over the free nodes, the
+    /// largest residual and the largest of the terms `p1`, `a`, `h/2 b`, for
+    /// translations `[0]` and rotations `[1]`.
+    #[inline]
+    fn assemble<S: TangentSink>(
+        &self,
+        chords: &[Chord],
+        r: &mut [f64],
+        p2: &mut [f64],
+        sink: &mut S,
+    ) -> ([f64; 2], [f64; 2]) {
+        let nodes = self.kinetics.len() + 1;
+        assert!(
+            chords.len() == nodes - 1
+                && self.q1.len() == 3 * nodes
+                && self.q2.len() == 3 * nodes
+                && self.p1.len() == 3 * nodes
+                && r.len() == 3 * nodes
+                && p2.len() == 3 * nodes
+        );
+        let l = self.element_length;
+        let h = self.h;
+        let inv_h = 1.0 / h;
+        let quarter_h = 0.25 * h;
+        let half_h = 0.5 * h;
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let density = *self.density;
+        let mut residual_norm = [0.0f64; 2];
+        let mut residual_scale = [0.0f64; 2];
+        // Accumulators of the node shared with the previous element.
+        let mut carry_a = [0.0f64; 3];
+        let mut carry_b = [0.0f64; 3];
+        let mut carry_diag = Matrix3::zeros();
+        let mut carry_lower = Matrix3::zeros();
+        for (e, (kin, &chord)) in self.kinetics.iter().zip(chords).enumerate() {
+            let base = 3 * e;
+            let q1: &[f64; 6] = self.q1[base..base + 6].try_into().unwrap();
+            let q2: &[f64; 6] = self.q2[base..base + 6].try_into().unwrap();
+            let (mut a_a, mut b_a) = (carry_a, carry_b);
+            let (mut a_b, mut b_b) = ([0.0f64; 3], [0.0f64; 3]);
+            let mut q_mid = Vector6::<f64>::zeros();
+            for k in 0..3 {
+                let mu = density[k];
+                let (q1a, q1b) = (q1[k], q1[3 + k]);
+                let (q2a, q2b) = (q2[k], q2[3 + k]);
+                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+                let (qma, qmb) = (0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
+                q_mid[k] = qma;
+                q_mid[3 + k] = qmb;
+                let slope = qmb - qma;
+                let transport = kin.wa * qda + kin.wb * qdb;
+                a_a[k] += mu * (l3 * qda + l6 * qdb + kin.wa * slope);
+                a_b[k] += mu * (l6 * qda + l3 * qdb + kin.wb * slope);
+                b_a[k] += mu * (-transport - kin.s3 * slope);
+                b_b[k] += mu * (transport + kin.s3 * slope);
+            }
+            let mut diag_a = carry_diag;
+            let mut upper = Matrix3::zeros();
+            let mut lower = Matrix3::zeros();
+            let mut diag_b = Matrix3::zeros();
+            let f = if S::WANTS_TANGENT {
+                let (f, kt) = element::internal_force_and_tangent_with_chord(
+                    self.stiffness,
+                    &q_mid,
+                    l,
+                    chord,
+                );
+                // E = A12 - h/4 K_S (Eq. 46): the element's stiffness scaled
+                // by -h/4 (its blocks from `ElementTangent`) and its kinetic
+                // part, which couples each field with itself only.
+                let s = -quarter_h;
+                let [xx, xy, yy] = kt.kdd;
+                let (kxx, kxy, kyy) = (s * xx, s * xy, s * yy);
+                let (tx, ty) = (s * kt.kdt.x, s * kt.kdt.y);
+                let (same, cross) = (s * kt.ktt_same, s * kt.ktt_cross);
+                let g = |mu: f64| (mu * kin.g_same, mu * kin.g_ab, mu * kin.g_ba);
+                let ((gx, gx_ab, gx_ba), (gy, gy_ab, gy_ba), (gt, gt_ab, gt_ba)) =
+                    (g(density[0]), g(density[1]), g(density[2]));
+                // Column-major.
+                diag_a += Matrix3::new(kxx + gx, kxy, -tx, kxy, kyy + gy, -ty, -tx, -ty, same + gt);
+                upper = Matrix3::new(
+                    -kxx + gx_ab,
+                    -kxy,
+                    -tx,
+                    -kxy,
+                    -kyy + gy_ab,
+                    -ty,
+                    tx,
+                    ty,
+                    cross + gt_ab,
+                );
+                lower = Matrix3::new(
+                    -kxx + gx_ba,
+                    -kxy,
+                    tx,
+                    -kxy,
+                    -kyy + gy_ba,
+                    ty,
+                    -tx,
+                    -ty,
+                    cross + gt_ba,
+                );
+                diag_b = Matrix3::new(kxx + gx, kxy, tx, kxy, kyy + gy, ty, tx, ty, same + gt);
+                f
+            } else {
+                element::internal_force_with_chord(self.stiffness, &q_mid, l, chord)
+            };
+            for i in 0..3 {
+                b_a[i] -= f[i];
+                b_b[i] -= f[3 + i];
+            }
+            b_a[0] += self.gravity_node.x;
+            b_a[1] += self.gravity_node.y;
+            b_b[0] += self.gravity_node.x;
+            b_b[1] += self.gravity_node.y;
+            // Node e has seen both its elements.
+            let row = NodeRow {
+                node: e,
+                a: a_a,
+                b: b_a,
+            };
+            row.finish(
+                self,
+                half_h,
+                r,
+                p2,
+                &mut residual_norm,
+                &mut residual_scale,
+                sink,
+                &diag_a,
+                &carry_lower,
+                &upper,
+            );
+            (carry_a, carry_b) = (a_b, b_b);
+            (carry_diag, carry_lower) = (diag_b, lower);
+        }
+        let row = NodeRow {
+            node: nodes - 1,
+            a: carry_a,
+            b: carry_b,
+        };
+        row.finish(
+            self,
+            half_h,
+            r,
+            p2,
+            &mut residual_norm,
+            &mut residual_scale,
+            sink,
+            &carry_diag,
+            &carry_lower,
+            &Matrix3::zeros(),
+        );
+        (residual_norm, residual_scale)
+    }
+}
+
+/// The sums `a`, `b` of one node, complete.
+struct NodeRow {
+    node: usize,
+    a: [f64; 3],
+    b: [f64; 3],
+}
+
+impl NodeRow {
+    /// Writes the node's residual and `p2`, updates the residual norm and
+    /// scale, and hands the block row to `sink`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn finish<S: TangentSink>(
+        &self,
+        system: &StepSystem,
+        half_h: f64,
+        r: &mut [f64],
+        p2: &mut [f64],
+        norm: &mut [f64; 2],
+        scale: &mut [f64; 2],
+        sink: &mut S,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+    ) {
+        let base = 3 * self.node;
+        let p1: &[f64; 3] = system.p1[base..base + 3].try_into().unwrap();
+        let p2: &mut [f64; 3] = (&mut p2[base..base + 3]).try_into().unwrap();
+        let mut residual = Vector3::zeros();
+        for k in 0..3 {
+            let half_b = half_h * self.b[k];
+            residual[k] = p1[k] - self.a[k] + half_b;
+            p2[k] = self.a[k] + half_b;
+        }
+        if self.node >= system.first {
+            for k in 0..3 {
+                let kind = usize::from(k == 2);
+                norm[kind] = max_into(norm[kind], residual[k].abs());
+                let term = max_into(
+                    max_into(p1[k].abs(), self.a[k].abs()),
+                    (half_h * self.b[k]).abs(),
+                );
+                scale[kind] = max_into(scale[kind], term);
+            }
+        }
+        let kept = sink.row(self.node, diag, lower, upper, residual);
+        r[base..base + 3].copy_from_slice(kept.as_slice());
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum TravelEvent {
     None,
@@ -162,10 +514,18 @@ pub struct Simulation {
 
     // Workspace, allocated once.
     q2: Vec<f64>,
-    a: Vec<f64>,
-    b: Vec<f64>,
+    /// Momenta at the end of the step of the current iterate,
+    /// `p2 = a + h/2 b` (Eq. 44).
+    p2: Vec<f64>,
+    /// The residual of Eq. (43), or after an assembly with the tangent the
+    /// right-hand side `-r` of the Newton system as the linear solver wants
+    /// it (forward-eliminated by the block Thomas solver), and after the
+    /// solve the Newton increment.
     r: Vec<f64>,
-    jac: BlockTridiagonal,
+    /// Kinetic coefficients of each element for the current sub-step.
+    kinetics: Vec<ElementKinetics>,
+    /// Chord length and shear angle of each element at the current iterate.
+    chords: Vec<Chord>,
     linear: LinearSolver,
     /// Grid velocities at the release event (3 per node).
     qdot: Vec<f64>,
@@ -208,11 +568,11 @@ impl Simulation {
             q_prev: vec![0.0; dofs],
             prev_h: 0.0,
             q2: vec![0.0; dofs],
-            a: vec![0.0; dofs],
-            b: vec![0.0; dofs],
+            p2: vec![0.0; dofs],
             r: vec![0.0; dofs],
-            jac: BlockTridiagonal::new(n + 1),
-            linear: LinearSolver::BlockThomas,
+            kinetics: vec![ElementKinetics::default(); n],
+            chords: vec![Chord::default(); n],
+            linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
             qdot: vec![0.0; dofs],
             mass_rhs: vec![0.0; n + 1],
             mass_scratch: vec![0.0; n + 1],
@@ -485,17 +845,15 @@ impl Simulation {
             self.length += 0.5 * h * (self.speed + v2);
             self.speed = v2;
         }
-        for i in 0..self.q.len() {
-            // Eq. (44): p2 = a + h/2 b for every dof, the clamped root included.
-            self.p[i] = self.a[i] + 0.5 * h * self.b[i];
-        }
+        // Eq. (44): p2 = a + h/2 b for every dof, the clamped root included.
+        self.p.copy_from_slice(&self.p2);
         std::mem::swap(&mut self.q_prev, &mut self.q);
         self.q.copy_from_slice(&self.q2);
         self.prev_h = h;
     }
 
     /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
-    /// `v2`; on success `q2`, `a`, `b` hold the converged step.
+    /// `v2`; on success `q2`, `p2` hold the converged step.
     fn solve_substep(&mut self, h: f64, v2: f64) -> Result<(u32, f64), NewtonFailed> {
         let first = self.first_free_node();
         let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
@@ -521,6 +879,10 @@ impl Simulation {
             self.q2[..3].fill(0.0);
         }
 
+        // The grid of the sub-step, hence its kinetic coefficients, stays the
+        // same through the Newton iterations.
+        self.set_kinetics(h, &mid);
+
         let tol = self.params.solver.newton_tolerance;
         let max_iter = self.params.solver.max_newton_iterations;
         let length_scale = self.params.deployment.max_length;
@@ -533,15 +895,9 @@ impl Simulation {
                     iterations,
                 });
             }
-            // Solve E delta = -r.
-            for v in self.r.iter_mut() {
-                *v = -*v;
-            }
-            if self
-                .linear
-                .solve_in_place(&mut self.jac, first, &mut self.r)
-                .is_err()
-            {
+            // Solve E delta = -r (the assembly has left -r in `r`, for the
+            // block Thomas solve already forward-eliminated).
+            if self.solve_assembled(first).is_err() {
                 return Err(NewtonFailed {
                     residual: f64::NAN,
                     iterations,
@@ -549,14 +905,15 @@ impl Simulation {
             }
             let mut inc_pos: f64 = 0.0;
             let mut inc_rot: f64 = 0.0;
-            for i in 3 * first..self.q2.len() {
-                let d = self.r[i];
-                self.q2[i] += d;
-                if i % 3 == 2 {
-                    inc_rot = inc_rot.max(d.abs());
-                } else {
-                    inc_pos = inc_pos.max(d.abs());
+            let nodes = self.q2[3 * first..]
+                .chunks_exact_mut(3)
+                .zip(self.r[3 * first..].chunks_exact(3));
+            for (q2, d) in nodes {
+                for k in 0..3 {
+                    q2[k] += d[k];
                 }
+                inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
+                inc_rot = max_into(inc_rot, d[2].abs());
             }
             iterations += 1;
             let increment = (inc_pos / length_scale).max(inc_rot);
@@ -583,84 +940,73 @@ impl Simulation {
         }
     }
 
-    /// Assembles `a`, `b`, the residual `r` of Eq. (43) and (optionally) the
-    /// tangent `E` at the current iterate `q2`. Returns the scaled residual
-    /// norm over the free dofs: translational and rotational rows are scaled
-    /// separately by the largest of the terms that make them up.
-    fn assemble(&mut self, h: f64, mid: &GridInstant, first: usize, with_jacobian: bool) -> f64 {
-        self.a.fill(0.0);
-        self.b.fill(0.0);
-        if with_jacobian {
-            self.jac.clear();
-        }
-        let l = mid.element_length();
-        let inv_h = 1.0 / h;
-        let quarter_h = 0.25 * h;
-        let gravity_node = self.gravity * (self.density[0] * 0.5 * l);
+    /// The kinetic coefficients of every element over a sub-step of length
+    /// `h` on the midpoint grid `mid`.
+    fn set_kinetics(&mut self, h: f64, mid: &GridInstant) {
         // The kinetic matrices of Eq. (31) (see `GridInstant::element_kinetic`),
         // written out: per unit density, `M1 = [l3 l6; l6 l3]`,
         // `M2 = [[-wa, wa], [-wb, wb]]`, `M3 = s [1 -1; -1 1]`, the same for
         // the three fields. Their part of the tangent, `G = -M1/h - M2/2 +
         // M2^T/2 + h/4 M3`, is then `[[g_same, g_ab], [g_ba, g_same]]`.
+        let l = mid.element_length();
+        let inv_h = 1.0 / h;
+        let quarter_h = 0.25 * h;
         let (l3, l6) = (l / 3.0, l / 6.0);
         let inv_3l = 1.0 / (3.0 * l);
         let mut cb = mid.transport_speed(0);
-        for e in 0..self.elements {
+        for (e, kinetics) in self.kinetics.iter_mut().enumerate() {
             let ca = cb;
             cb = mid.transport_speed(e + 1);
             let wa = ca / 3.0 + cb / 6.0;
             let wb = ca / 6.0 + cb / 3.0;
             let s3 = (ca * ca + ca * cb + cb * cb) * inv_3l;
-            let base = 3 * e;
-            let mut q_mid = Vector6::<f64>::zeros();
-            for k in 0..3 {
-                let mu = self.density[k];
-                let (ia, ib) = (base + k, base + 3 + k);
-                let (q1a, q1b) = (self.q[ia], self.q[ib]);
-                let (q2a, q2b) = (self.q2[ia], self.q2[ib]);
-                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
-                let (qma, qmb) = (0.5 * (q1a + q2a), 0.5 * (q1b + q2b));
-                q_mid[k] = qma;
-                q_mid[3 + k] = qmb;
-                let slope = qmb - qma;
-                let transport = wa * qda + wb * qdb;
-                self.a[ia] += mu * (l3 * qda + l6 * qdb + wa * slope);
-                self.a[ib] += mu * (l6 * qda + l3 * qdb + wb * slope);
-                self.b[ia] += mu * (-transport - s3 * slope);
-                self.b[ib] += mu * (transport + s3 * slope);
-            }
-            if with_jacobian {
-                let (f, kt) = element::internal_force_and_tangent(&self.stiffness, &q_mid, l);
-                for i in 0..6 {
-                    self.b[base + i] -= f[i];
-                }
-                let g_same = -l3 * inv_h + quarter_h * s3;
-                let g_ab = -l6 * inv_h - 0.5 * (wa + wb) - quarter_h * s3;
-                let g_ba = -l6 * inv_h + 0.5 * (wa + wb) - quarter_h * s3;
-                self.jac.add_element_tangent(
-                    e,
-                    &kt,
-                    -quarter_h,
-                    &self.density,
-                    [g_same, g_ab, g_ba],
-                );
-            } else {
-                let f = element::internal_force(&self.stiffness, &q_mid, l);
-                for i in 0..6 {
-                    self.b[base + i] -= f[i];
-                }
-            }
-            self.b[base] += gravity_node.x;
-            self.b[base + 1] += gravity_node.y;
-            self.b[base + 3] += gravity_node.x;
-            self.b[base + 4] += gravity_node.y;
+            *kinetics = ElementKinetics {
+                wa,
+                wb,
+                s3,
+                g_same: -l3 * inv_h + quarter_h * s3,
+                g_ab: -l6 * inv_h - 0.5 * (wa + wb) - quarter_h * s3,
+                g_ba: -l6 * inv_h + 0.5 * (wa + wb) - quarter_h * s3,
+            };
         }
-        // r = p1 - a + h/2 b, and its scaled norm.
+    }
+
+    /// Assembles the residual `r` of Eq. (43) and `p2` (Eq. 44) at the
+    /// current iterate `q2` and, with `with_jacobian`, hands the tangent `E`
+    /// to the linear solver (see [`TangentSink`]). Returns the scaled
+    /// residual norm over the free dofs: translational and rotational rows
+    /// are scaled separately by the largest of the terms that make them up.
+    fn assemble(&mut self, h: f64, mid: &GridInstant, first: usize, with_jacobian: bool) -> f64 {
+        let l = mid.element_length();
+        let system = StepSystem {
+            q1: &self.q,
+            q2: &self.q2,
+            p1: &self.p,
+            kinetics: &self.kinetics,
+            stiffness: &self.stiffness,
+            density: &self.density,
+            gravity_node: self.gravity * (self.density[0] * 0.5 * l),
+            element_length: l,
+            h,
+            first,
+        };
+        let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
+        system.chords(&mut self.chords);
+        let chords = &self.chords[..];
+        let (norm, mut scale) = match (with_jacobian, &mut self.linear) {
+            (false, _) => system.assemble(chords, r, p2, &mut NoTangent),
+            (true, LinearSolver::BlockThomas(thomas)) => {
+                thomas.begin(first);
+                system.assemble(chords, r, p2, thomas)
+            }
+            (true, LinearSolver::FaerSparseLu(_, blocks)) => system.assemble(chords, r, p2, blocks),
+        };
         // Round-off floors of the scales, so that no tolerance asks for more
         // than double precision can give: an inertia term of a whole-length
         // displacement per step, and a stiffness term of strain L / l (the
         // relative round-off of positions of size L over elements of size
         // l), each known to about 64 machine epsilons.
+        let inv_h = 1.0 / h;
         let beam = &self.params.beam;
         let roundoff = 64.0 * f64::EPSILON / self.params.solver.newton_tolerance;
         let force_floor = h * beam.axial_stiffness.max(beam.shear_stiffness) * self.elements as f64;
@@ -674,31 +1020,7 @@ impl Simulation {
                     .max(h * beam.bending_stiffness / l)
                     .max(force_floor * l),
         ];
-        let half_h = 0.5 * h;
-        for i in 0..3 * first {
-            self.r[i] = self.p[i] - self.a[i] + half_h * self.b[i];
-        }
-        // Per node: translations (kind 0) and rotation (kind 1). The floors
-        // are constants, so they enter the scales once at the end.
-        let mut norm = [0.0f64; 2];
-        let mut scale = [0.0f64; 2];
-        let rows = self.r[3 * first..]
-            .chunks_exact_mut(3)
-            .zip(self.p[3 * first..].chunks_exact(3))
-            .zip(self.a[3 * first..].chunks_exact(3))
-            .zip(self.b[3 * first..].chunks_exact(3));
-        for (((r, p), a), b) in rows {
-            for k in 0..3 {
-                let half_b = half_h * b[k];
-                r[k] = p[k] - a[k] + half_b;
-                let kind = usize::from(k == 2);
-                norm[kind] = norm[kind].max(r[k].abs());
-                scale[kind] = scale[kind]
-                    .max(p[k].abs())
-                    .max(a[k].abs())
-                    .max(half_b.abs());
-            }
-        }
+        // The floors are constants, so they enter the scales once here.
         if 3 * first < self.r.len() {
             scale[0] = scale[0].max(floor[0]).max(floor[1]);
             scale[1] = scale[1].max(floor[2]);
@@ -707,6 +1029,15 @@ impl Simulation {
             return f64::NAN;
         }
         (norm[0] / scale[0].max(f64::MIN_POSITIVE)).max(norm[1] / scale[1].max(f64::MIN_POSITIVE))
+    }
+
+    /// Solves the Newton system of the last assembly with the tangent; on
+    /// return `r` holds the increment on the free nodes.
+    fn solve_assembled(&mut self, first: usize) -> Result<(), SingularPivot> {
+        match &mut self.linear {
+            LinearSolver::BlockThomas(thomas) => thomas.back_substitute(&mut self.r),
+            LinearSolver::FaerSparseLu(lu, blocks) => lu.solve_in_place(blocks, first, &mut self.r),
+        }
     }
 
     /// Grid velocities from the momenta, `M1 q_dot = p - M2 q` (Eq. 34), on

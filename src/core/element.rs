@@ -44,7 +44,14 @@
 //! `atan2(d_y, d_x)` minus `theta_m` reduced to `(-pi, pi]` (one arctangent,
 //! no sine and cosine), so that it stays continuous through any number of
 //! full turns of the section (the static full-circle test rolls the beam
-//! through 2 pi).
+//! through 2 pi). The arctangent is [`chord_angle`], fdlibm's `atan`
+//! polynomial with a one-division argument reduction, inlined; it agrees
+//! with the platform's `atan2` to one ulp (unit test) and costs a fraction
+//! of the call. The tangent is returned as the few numbers it is made of
+//! ([`ElementTangent`]: `K_dd`, `K_d,theta`, `K_theta theta`), so that the
+//! Newton assembly writes its 3x3 blocks directly; the 6x6 matrix is
+//! [`ElementTangent::to_matrix`]. Divisions by `l` and `l_c` are
+//! multiplications by their reciprocals.
 //!
 //! One-point reduced integration makes the element free of shear locking,
 //! and the strains are invariant to rigid motions by construction, which is
@@ -87,24 +94,122 @@ pub struct ConvectedStrains {
     pub chord_direction: Vector2<f64>,
 }
 
-/// Strains of the element with nodal values `q` and reference length `l`.
-#[inline]
-pub fn convected_strains(q: &ElementDofs, l: f64) -> ConvectedStrains {
+/// The part of the strains that needs the long-latency operations (a
+/// square root, a division and an arctangent): chord length `l_c` and
+/// shear angle `gamma`. Independent across elements, so the Newton assembly
+/// computes it for all elements in a pass of its own, where the processor
+/// overlaps the elements, before the pass that assembles (see
+/// [`super::dynamics`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Chord {
+    pub length: f64,
+    pub shear: f64,
+}
+
+/// Chord length and shear angle of the element with nodal values `q`.
+#[inline(always)]
+pub fn chord(q: &ElementDofs) -> Chord {
     let d = Vector2::new(q[3] - q[0], q[4] - q[1]);
-    let chord_length = d.norm();
     let theta_m = 0.5 * (q[2] + q[5]);
     // Shear angle from the section normal b1 = (cos, sin) of theta_m to the
     // chord, reduced to (-pi, pi]: the chord angle minus theta_m, wrapped.
     // This equals atan2(b1 x d, b1 . d) up to the round-off of theta_m
     // itself, without its sine and cosine.
-    let shear = wrap_angle(d.y.atan2(d.x) - theta_m);
-    ConvectedStrains {
-        membrane: chord_length / l - 1.0,
-        shear,
-        curvature: (q[5] - q[2]) / l,
-        chord_length,
-        chord_direction: d / chord_length,
+    Chord {
+        length: d.norm(),
+        shear: wrap_angle(chord_angle(d.y, d.x) - theta_m),
     }
+}
+
+/// Strains of the element with nodal values `q` and reference length `l`.
+#[inline(always)]
+pub fn convected_strains(q: &ElementDofs, l: f64) -> ConvectedStrains {
+    strains_with_chord(q, l, chord(q))
+}
+
+/// Strains of the element with nodal values `q`, reference length `l` and
+/// `chord = chord(q)`.
+#[inline(always)]
+pub fn strains_with_chord(q: &ElementDofs, l: f64, chord: Chord) -> ConvectedStrains {
+    let d = Vector2::new(q[3] - q[0], q[4] - q[1]);
+    let inv_l = 1.0 / l;
+    ConvectedStrains {
+        membrane: chord.length * inv_l - 1.0,
+        shear: chord.shear,
+        curvature: (q[5] - q[2]) * inv_l,
+        chord_length: chord.length,
+        chord_direction: d * (1.0 / chord.length),
+    }
+}
+
+/// `atan2(y, x)` for finite `x`, `y`, not both zero, within about one unit
+/// in the last place of the correctly rounded value (the unit tests compare
+/// it with `f64::atan2`).
+///
+/// The argument is reduced to `t = num / den` in `[0, 1]` (swapping the
+/// legs, `atan2 = pi/2 - atan(x/y)` when `|y| > |x|`) and then as in
+/// fdlibm's `atan` (FreeBSD msun s_atan.c, also in Rust's `libm`): above
+/// `t = 7/16` to `atan(t) = atan(1/2) + atan((2t - 1) / (2 + t))`, above
+/// `11/16` to `atan(t) = pi/4 + atan((t - 1) / (t + 1))`, each reduced
+/// argument formed from `num` and `den` with a single division. On the
+/// remaining `|u| <= 7/16` fdlibm's polynomial is accurate to below one
+/// ulp; the constants are split into high and low parts as there. Unlike
+/// the platform's `atan2` it needs no call and no branch on the bit
+/// pattern, and is inlined into the element loop.
+#[inline(always)]
+pub fn chord_angle(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    // fdlibm's constants by their bit patterns (s_atan.c, e_atan2.c):
+    // atan(1/2) and the low parts of pi/4, pi/2, pi.
+    const ATAN_HALF_HI: f64 = f64::from_bits(0x3FDD_AC67_0561_BB4F);
+    const ATAN_HALF_LO: f64 = f64::from_bits(0x3C7A_2B7F_222F_65E2);
+    const PI_4_LO: f64 = f64::from_bits(0x3C81_A626_3314_5C07);
+    const PI_2_LO: f64 = f64::from_bits(0x3C91_A626_3314_5C07);
+    const PI_LO: f64 = f64::from_bits(0x3CA1_A626_3314_5C07);
+    // aT[0..10]: atan(u) = u - u (aT0 u^2 + aT1 u^4 + ...).
+    const AT: [f64; 11] = [
+        f64::from_bits(0x3FD5_5555_5555_550D),
+        f64::from_bits(0xBFC9_9999_9998_EBC4),
+        f64::from_bits(0x3FC2_4924_9200_83FF),
+        f64::from_bits(0xBFBC_71C6_FE23_1671),
+        f64::from_bits(0x3FB7_45CD_C54C_206E),
+        f64::from_bits(0xBFB3_B0F2_AF74_9A6D),
+        f64::from_bits(0x3FB1_0D66_A0D0_3D51),
+        f64::from_bits(0xBFAD_DE2D_52DE_FD9A),
+        f64::from_bits(0x3FA9_7B4B_2476_0DEB),
+        f64::from_bits(0xBFA2_B444_2C6A_6C2F),
+        f64::from_bits(0x3F90_AD3A_E322_DA11),
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let swap = ay > ax;
+    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
+    // Three ranges of t as fdlibm's first three: [0, 7/16] directly,
+    // [7/16, 11/16] about t = 1/2, [11/16, 1] about t = 1.
+    let (u, hi, lo) = if 16.0 * num <= 7.0 * den {
+        (num / den, 0.0, 0.0)
+    } else if 16.0 * num <= 11.0 * den {
+        (
+            (2.0 * num - den) / (2.0 * den + num),
+            ATAN_HALF_HI,
+            ATAN_HALF_LO,
+        )
+    } else {
+        ((num - den) / (num + den), FRAC_PI_4, PI_4_LO)
+    };
+    let z = u * u;
+    let w = z * z;
+    // Odd and even halves of the polynomial, as in fdlibm.
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    // atan(num / den), in [0, pi/4].
+    let mut angle = hi - ((u * (s1 + s2) - lo) - u);
+    if swap {
+        angle = FRAC_PI_2 - (angle - PI_2_LO);
+    }
+    if x < 0.0 {
+        angle = PI - (angle - PI_LO);
+    }
+    angle.copysign(y)
 }
 
 /// `angle` reduced to `(-pi, pi]` by whole turns.
@@ -147,14 +252,130 @@ pub fn strain_energy(k: &SectionStiffness, q: &ElementDofs, l: f64) -> f64 {
 }
 
 /// Internal force `S_u` of the element (gradient of its strain energy).
-#[inline]
+#[inline(always)]
 pub fn internal_force(k: &SectionStiffness, q: &ElementDofs, l: f64) -> ElementDofs {
-    let e = convected_strains(q, l);
-    let (n, qs, m) = resultants(k, &e);
+    internal_force_with_chord(k, q, l, chord(q))
+}
+
+/// [`internal_force`] with `chord = chord(q)` already known.
+#[inline(always)]
+pub fn internal_force_with_chord(
+    k: &SectionStiffness,
+    q: &ElementDofs,
+    l: f64,
+    chord: Chord,
+) -> ElementDofs {
+    internal_force_from_strains(k, &strains_with_chord(q, l, chord), l)
+}
+
+#[inline(always)]
+fn internal_force_from_strains(k: &SectionStiffness, e: &ConvectedStrains, l: f64) -> ElementDofs {
+    let (n, qs, m) = resultants(k, e);
     let a1 = e.chord_direction;
     let a2 = Vector2::new(-a1.y, a1.x);
-    let f = a1 * n + a2 * (l * qs / e.chord_length);
+    let f = a1 * n + a2 * (l * qs * (1.0 / e.chord_length));
     Vector6::new(-f.x, -f.y, -0.5 * l * qs - m, f.x, f.y, -0.5 * l * qs + m)
+}
+
+/// The consistent tangent `K_S` of one element in the few numbers that make
+/// it up (module docs): with `K_dd`, `K_dt = K_d,theta_a = K_d,theta_b`,
+/// `K_tt,same`, `K_tt,cross`, the 3x3 blocks of `K_S` (rows and columns
+/// `x, y, theta` of nodes a, b) are
+///
+/// ```text
+///   K_aa = [ K_dd    -K_dt ]   K_ab = [ -K_dd    -K_dt      ]
+///          [ -K_dt^T  K_tt,same ]     [  K_dt^T  K_tt,cross ]
+///   K_ba = K_ab^T,             K_bb = [ K_dd    K_dt      ]
+///                                     [ K_dt^T  K_tt,same ]
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementTangent {
+    /// `K_dd` (symmetric): `[xx, xy, yy]`.
+    pub kdd: [f64; 3],
+    /// `K_dt`, the derivative of the force on node b by either rotation.
+    pub kdt: Vector2<f64>,
+    pub ktt_same: f64,
+    pub ktt_cross: f64,
+}
+
+impl ElementTangent {
+    /// The full 6x6 matrix, dofs `[x_a, y_a, theta_a, x_b, y_b, theta_b]`.
+    pub fn to_matrix(&self) -> Matrix6<f64> {
+        let [xx, xy, yy] = self.kdd;
+        let kdd = Matrix2::new(xx, xy, xy, yy);
+        let kdt = self.kdt;
+        // d = r_b - r_a: translational blocks are [[Kdd, -Kdd], [-Kdd, Kdd]].
+        let mut t = Matrix6::zeros();
+        for i in 0..2 {
+            for j in 0..2 {
+                t[(i, j)] = kdd[(i, j)];
+                t[(i + 3, j + 3)] = kdd[(i, j)];
+                t[(i, j + 3)] = -kdd[(i, j)];
+                t[(i + 3, j)] = -kdd[(i, j)];
+            }
+            // Force on node b depends on theta_a, theta_b through Q: +kdt; node a: -kdt.
+            t[(i + 3, 2)] = kdt[i];
+            t[(i + 3, 5)] = kdt[i];
+            t[(i, 2)] = -kdt[i];
+            t[(i, 5)] = -kdt[i];
+            // Symmetric counterparts.
+            t[(2, i + 3)] = kdt[i];
+            t[(5, i + 3)] = kdt[i];
+            t[(2, i)] = -kdt[i];
+            t[(5, i)] = -kdt[i];
+        }
+        t[(2, 2)] = self.ktt_same;
+        t[(5, 5)] = self.ktt_same;
+        t[(2, 5)] = self.ktt_cross;
+        t[(5, 2)] = self.ktt_cross;
+        t
+    }
+}
+
+/// Internal force and consistent tangent stiffness `K_S`, the tangent as
+/// its parts (see [`ElementTangent`]).
+#[inline(always)]
+pub fn internal_force_and_tangent_parts(
+    k: &SectionStiffness,
+    q: &ElementDofs,
+    l: f64,
+) -> (ElementDofs, ElementTangent) {
+    internal_force_and_tangent_with_chord(k, q, l, chord(q))
+}
+
+/// [`internal_force_and_tangent_parts`] with `chord = chord(q)` already
+/// known.
+#[inline(always)]
+pub fn internal_force_and_tangent_with_chord(
+    k: &SectionStiffness,
+    q: &ElementDofs,
+    l: f64,
+    chord: Chord,
+) -> (ElementDofs, ElementTangent) {
+    let e = strains_with_chord(q, l, chord);
+    let force = internal_force_from_strains(k, &e, l);
+    let (n, qs, _) = resultants(k, &e);
+    let inv_lc = 1.0 / e.chord_length;
+    let inv_l = 1.0 / l;
+    let a1 = e.chord_direction;
+    let a2 = Vector2::new(-a1.y, a1.x);
+    // K_dd = EA/l a1 a1^T + c22 a2 a2^T - c12 (a1 a2^T + a2 a1^T).
+    let c11 = k.axial * inv_l;
+    let c22 = n * inv_lc + l * k.shear * inv_lc * inv_lc;
+    let c12 = l * qs * inv_lc * inv_lc;
+    let kdd = [
+        c11 * a1.x * a1.x + c22 * a2.x * a2.x - c12 * (2.0 * a1.x * a2.x),
+        c11 * a1.x * a1.y + c22 * a2.x * a2.y - c12 * (a1.x * a2.y + a2.x * a1.y),
+        c11 * a1.y * a1.y + c22 * a2.y * a2.y - c12 * (2.0 * a1.y * a2.y),
+    ];
+    let tangent = ElementTangent {
+        kdd,
+        // dF/dtheta_a = dF/dtheta_b (F = f on node b).
+        kdt: a2 * (-0.5 * l * k.shear * inv_lc),
+        ktt_same: 0.25 * l * k.shear + k.bending * inv_l,
+        ktt_cross: 0.25 * l * k.shear - k.bending * inv_l,
+    };
+    (force, tangent)
 }
 
 /// Internal force and consistent tangent stiffness `K_S`.
@@ -164,48 +385,8 @@ pub fn internal_force_and_tangent(
     q: &ElementDofs,
     l: f64,
 ) -> (ElementDofs, Matrix6<f64>) {
-    let e = convected_strains(q, l);
-    let (n, qs, m) = resultants(k, &e);
-    let lc = e.chord_length;
-    let a1 = e.chord_direction;
-    let a2 = Vector2::new(-a1.y, a1.x);
-    let f = a1 * n + a2 * (l * qs / lc);
-    let force = Vector6::new(-f.x, -f.y, -0.5 * l * qs - m, f.x, f.y, -0.5 * l * qs + m);
-
-    let a1a1 = a1 * a1.transpose();
-    let a2a2 = a2 * a2.transpose();
-    let sym12 = a1 * a2.transpose() + a2 * a1.transpose();
-    let kdd: Matrix2<f64> = a1a1 * (k.axial / l) + a2a2 * (n / lc + l * k.shear / (lc * lc))
-        - sym12 * (l * qs / (lc * lc));
-    let kdt = a2 * (-0.5 * l * k.shear / lc); // dF/dtheta_a = dF/dtheta_b (F = f on node b)
-    let ktt_same = 0.25 * l * k.shear + k.bending / l;
-    let ktt_cross = 0.25 * l * k.shear - k.bending / l;
-
-    // d = r_b - r_a: translational blocks are [[Kdd, -Kdd], [-Kdd, Kdd]].
-    let mut t = Matrix6::zeros();
-    for i in 0..2 {
-        for j in 0..2 {
-            t[(i, j)] = kdd[(i, j)];
-            t[(i + 3, j + 3)] = kdd[(i, j)];
-            t[(i, j + 3)] = -kdd[(i, j)];
-            t[(i + 3, j)] = -kdd[(i, j)];
-        }
-        // Force on node b depends on theta_a, theta_b through Q: +kdt; node a: -kdt.
-        t[(i + 3, 2)] = kdt[i];
-        t[(i + 3, 5)] = kdt[i];
-        t[(i, 2)] = -kdt[i];
-        t[(i, 5)] = -kdt[i];
-        // Symmetric counterparts.
-        t[(2, i + 3)] = kdt[i];
-        t[(5, i + 3)] = kdt[i];
-        t[(2, i)] = -kdt[i];
-        t[(5, i)] = -kdt[i];
-    }
-    t[(2, 2)] = ktt_same;
-    t[(5, 5)] = ktt_same;
-    t[(2, 5)] = ktt_cross;
-    t[(5, 2)] = ktt_cross;
-    (force, t)
+    let (force, tangent) = internal_force_and_tangent_parts(k, q, l);
+    (force, tangent.to_matrix())
 }
 
 #[cfg(test)]
@@ -271,6 +452,65 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `chord_angle` against the platform's `atan2` (glibc's is correctly
+    /// rounded): within 1 ulp of the result over all octants, arguments
+    /// over 40 decades, and the axes and diagonals.
+    #[test]
+    fn chord_angle_is_atan2_to_round_off() {
+        let ulp = |v: f64| {
+            let a = v.abs();
+            f64::from_bits(a.to_bits() + 1) - a
+        };
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut uniform = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut cases = Vec::new();
+        for _ in 0..200_000 {
+            let angle = (2.0 * uniform() - 1.0) * std::f64::consts::PI;
+            let radius = 10f64.powf(40.0 * uniform() - 20.0);
+            cases.push((radius * angle.sin(), radius * angle.cos()));
+        }
+        for _ in 0..50_000 {
+            let y = (2.0 * uniform() - 1.0) * 10f64.powf(6.0 * uniform() - 3.0);
+            let x = (2.0 * uniform() - 1.0) * 10f64.powf(6.0 * uniform() - 3.0);
+            cases.push((y, x));
+        }
+        for (y, x) in [
+            (0.0, 1.0),
+            (-0.0, 1.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (1.0, 1.0),
+            (-1.0, -1.0),
+            (1.0, -1.0),
+            (1e-300, 1.0),
+            (1.0, 1e-300),
+            (7.0, 16.0),
+            (11.0, 16.0),
+            (16.0, 11.0),
+        ] {
+            cases.push((y, x));
+        }
+        let mut worst: f64 = 0.0;
+        for (y, x) in cases {
+            let (ours, reference) = (chord_angle(y, x), y.atan2(x));
+            let error = (ours - reference).abs() / ulp(reference).max(f64::MIN_POSITIVE);
+            assert!(
+                error <= 1.0,
+                "atan2({y:e}, {x:e}): {ours:e} vs {reference:e}"
+            );
+            assert_eq!(ours.is_sign_negative(), reference.is_sign_negative());
+            worst = worst.max(error);
+        }
+        println!("largest deviation from atan2: {worst} ulp");
     }
 
     #[test]

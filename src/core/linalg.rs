@@ -4,8 +4,13 @@
 //! `E = A12 - h/4 K_S` (Eq. 46) is block tridiagonal with 3x3 blocks, and its
 //! pattern never changes during a run because the node count is fixed (the
 //! moving grid of the paper). It is solved by block Gaussian elimination
-//! without inter-block pivoting (block Thomas algorithm), in O(n) work and
-//! in storage allocated once. Pivoting is not needed: the dominant part of
+//! without inter-block pivoting (block Thomas algorithm, [`BlockThomas`]),
+//! in O(n) work and in storage allocated once. The elimination takes the
+//! block rows one at a time in node order, which lets the Newton assembly
+//! feed it each row as soon as it is complete instead of storing the
+//! matrix (see [`super::dynamics`]); [`BlockTridiagonal`] stores the matrix
+//! for the static solve and for faer. Pivot blocks are inverted as adjugate
+//! over determinant with a single division. Pivoting is not needed: the dominant part of
 //! `E` is `-(M_1/h + h/4 K_S)`, definite for any step as long as the
 //! deployment speed is below the beam's wave speeds (checked in `M_3`, which
 //! scales with `m c^2` against `EA`, `GA`, `EI`); a singular pivot block is
@@ -43,40 +48,32 @@ pub enum LinearSolverKind {
 }
 
 /// The linear solver of a run, with its storage.
+///
+/// The block Thomas solver is fed block row by block row while the Newton
+/// system is assembled (see [`BlockThomas`]), so the matrix itself is never
+/// stored; faer's LU needs the whole matrix, which is then kept in a
+/// [`BlockTridiagonal`].
 #[derive(Debug, Clone)]
 pub enum LinearSolver {
-    BlockThomas,
-    FaerSparseLu(Box<FaerSparseLu>),
+    BlockThomas(BlockThomas),
+    FaerSparseLu(Box<FaerSparseLu>, BlockTridiagonal),
 }
 
 impl LinearSolver {
     pub fn new(kind: LinearSolverKind, nodes: usize) -> Self {
         match kind {
-            LinearSolverKind::BlockThomas => LinearSolver::BlockThomas,
-            LinearSolverKind::FaerSparseLu => {
-                LinearSolver::FaerSparseLu(Box::new(FaerSparseLu::new(nodes)))
-            }
+            LinearSolverKind::BlockThomas => LinearSolver::BlockThomas(BlockThomas::new(nodes)),
+            LinearSolverKind::FaerSparseLu => LinearSolver::FaerSparseLu(
+                Box::new(FaerSparseLu::new(nodes)),
+                BlockTridiagonal::new(nodes),
+            ),
         }
     }
 
     pub fn kind(&self) -> LinearSolverKind {
         match self {
-            LinearSolver::BlockThomas => LinearSolverKind::BlockThomas,
-            LinearSolver::FaerSparseLu(_) => LinearSolverKind::FaerSparseLu,
-        }
-    }
-
-    /// Solves `matrix x = rhs` on the nodes `first..` as
-    /// [`BlockTridiagonal::solve_in_place`] does.
-    pub fn solve_in_place(
-        &mut self,
-        matrix: &mut BlockTridiagonal,
-        first: usize,
-        rhs: &mut [f64],
-    ) -> Result<(), SingularPivot> {
-        match self {
-            LinearSolver::BlockThomas => matrix.solve_in_place(first, rhs),
-            LinearSolver::FaerSparseLu(lu) => lu.solve_in_place(matrix, first, rhs),
+            LinearSolver::BlockThomas(_) => LinearSolverKind::BlockThomas,
+            LinearSolver::FaerSparseLu(..) => LinearSolverKind::FaerSparseLu,
         }
     }
 }
@@ -96,10 +93,8 @@ pub struct BlockTridiagonal {
     lower: Vec<Matrix3<f64>>,
     /// `upper[i]` couples row block i to column block i+1 (last unused).
     upper: Vec<Matrix3<f64>>,
-    /// Factorization scratch: `D'_i^{-1} U_i`.
-    w: Vec<Matrix3<f64>>,
-    /// Factorization scratch: inverses of the reduced pivot blocks.
-    pivot_inv: Vec<Matrix3<f64>>,
+    /// Factorization scratch.
+    factor: BlockThomas,
 }
 
 impl BlockTridiagonal {
@@ -108,9 +103,8 @@ impl BlockTridiagonal {
         Self {
             diag: z.clone(),
             lower: z.clone(),
-            upper: z.clone(),
-            w: z.clone(),
-            pivot_inv: z,
+            upper: z,
+            factor: BlockThomas::new(nodes),
         }
     }
 
@@ -179,6 +173,21 @@ impl BlockTridiagonal {
         self.diag[node][(dof, dof)] += value;
     }
 
+    /// Sets the blocks of block row `node` (`lower` is ignored on the first
+    /// node, `upper` on the last).
+    #[inline]
+    pub fn set_row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+    ) {
+        self.diag[node] = *diag;
+        self.lower[node] = *lower;
+        self.upper[node] = *upper;
+    }
+
     /// Solves `A x = b` for the nodes `first..nodes` (the rows and columns
     /// of nodes before `first` are treated as eliminated, i.e. prescribed).
     /// `rhs` holds 3 entries per node for all nodes; the entries of the
@@ -190,31 +199,111 @@ impl BlockTridiagonal {
         if first >= n {
             return Ok(());
         }
-        // Forward elimination.
+        self.factor.begin(first);
         for i in first..n {
-            let mut d = self.diag[i];
-            let mut g = Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]);
-            if i > first {
-                let l = self.lower[i];
-                d -= l * self.w[i - 1];
-                let gp = Vector3::new(rhs[3 * i - 3], rhs[3 * i - 2], rhs[3 * i - 1]);
-                g -= l * gp;
-            }
-            let inv = d
-                .try_inverse()
-                .filter(|m| m.iter().all(|v| v.is_finite()))
-                .ok_or(SingularPivot { node: i })?;
-            self.pivot_inv[i] = inv;
-            if i + 1 < n {
-                self.w[i] = inv * self.upper[i];
-            }
-            let gi = inv * g;
-            rhs[3 * i] = gi.x;
-            rhs[3 * i + 1] = gi.y;
-            rhs[3 * i + 2] = gi.z;
+            let g = self.factor.eliminate(
+                i,
+                &self.diag[i],
+                &self.lower[i],
+                &self.upper[i],
+                Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]),
+            );
+            rhs[3 * i..3 * i + 3].copy_from_slice(g.as_slice());
         }
-        // Back substitution.
-        for i in (first..n.saturating_sub(1)).rev() {
+        self.factor.back_substitute(rhs)
+    }
+}
+
+/// Block Gaussian elimination without pivoting (block Thomas algorithm) of
+/// a block-tridiagonal system `L_i x_{i-1} + D_i x_i + U_i x_{i+1} = b_i`,
+/// fed one block row at a time in node order:
+///
+/// ```text
+///   D'_i = D_i - L_i W_{i-1},   W_i = D'_i^{-1} U_i,   g_i = D'_i^{-1} (b_i - L_i g_{i-1})
+///   x_last = g_last,            x_i = g_i - W_i x_{i+1}
+/// ```
+///
+/// A row needs only its own blocks and what the previous row left behind
+/// (`W_{i-1}`, `g_{i-1}`), so the Newton assembly hands each node's blocks
+/// over as soon as its two elements are done and the matrix is never stored;
+/// only the `W_i` are kept for the back substitution.
+#[derive(Debug, Clone)]
+pub struct BlockThomas {
+    /// `W_i = D'_i^{-1} U_i` per node.
+    w: Vec<Matrix3<f64>>,
+    /// First unknown node (the nodes before it are prescribed).
+    first: usize,
+    /// `g` of the previous row.
+    previous: Vector3<f64>,
+    singular: Option<SingularPivot>,
+}
+
+impl BlockThomas {
+    pub fn new(nodes: usize) -> Self {
+        Self {
+            w: vec![Matrix3::zeros(); nodes],
+            first: 0,
+            previous: Vector3::zeros(),
+            singular: None,
+        }
+    }
+
+    /// Starts a new system whose unknowns are the nodes `first..`.
+    #[inline]
+    pub fn begin(&mut self, first: usize) {
+        self.first = first;
+        self.singular = None;
+    }
+
+    /// Eliminates block row `node` (rows must come in node order; rows before
+    /// `first` are skipped, `lower` is ignored on the row `first` and `upper`
+    /// on the last row) with right-hand side `rhs`, and returns its reduced
+    /// right-hand side `g`, which the caller keeps in the solution vector
+    /// for [`Self::back_substitute`]. After a singular pivot the remaining
+    /// rows are skipped and the back substitution reports it.
+    #[inline]
+    pub fn eliminate(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        rhs: Vector3<f64>,
+    ) -> Vector3<f64> {
+        if node < self.first || self.singular.is_some() {
+            return rhs;
+        }
+        let mut d = *diag;
+        let mut g = rhs;
+        if node > self.first {
+            d -= lower * self.w[node - 1];
+            g -= lower * self.previous;
+        }
+        match inverse(&d) {
+            Some(inv) => {
+                if node + 1 < self.w.len() {
+                    self.w[node] = inv * upper;
+                }
+                self.previous = inv * g;
+                self.previous
+            }
+            None => {
+                self.singular = Some(SingularPivot { node });
+                rhs
+            }
+        }
+    }
+
+    /// Back substitution over `rhs` (3 entries per node, the free ones
+    /// holding the `g` returned by [`Self::eliminate`]); on return the free
+    /// entries hold `x`, the prescribed ones are untouched.
+    pub fn back_substitute(&self, rhs: &mut [f64]) -> Result<(), SingularPivot> {
+        if let Some(singular) = self.singular {
+            return Err(singular);
+        }
+        let n = self.w.len();
+        debug_assert_eq!(rhs.len(), 3 * n);
+        for i in (self.first..n.saturating_sub(1)).rev() {
             let xn = Vector3::new(rhs[3 * i + 3], rhs[3 * i + 4], rhs[3 * i + 5]);
             let corr = self.w[i] * xn;
             rhs[3 * i] -= corr.x;
@@ -223,6 +312,45 @@ impl BlockTridiagonal {
         }
         Ok(())
     }
+}
+
+/// The inverse of a 3x3 block as its adjugate over its determinant (one
+/// division), or `None` if the block is singular or the inverse is not
+/// finite.
+#[inline]
+fn inverse(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let (m00, m01, m02) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (m10, m11, m12) = (m[(1, 0)], m[(1, 1)], m[(1, 2)]);
+    let (m20, m21, m22) = (m[(2, 0)], m[(2, 1)], m[(2, 2)]);
+    // Cofactors of the first row, then the others.
+    let c00 = m11 * m22 - m12 * m21;
+    let c01 = m12 * m20 - m10 * m22;
+    let c02 = m10 * m21 - m11 * m20;
+    let determinant = m00 * c00 + m01 * c01 + m02 * c02;
+    if determinant == 0.0 {
+        return None;
+    }
+    let inv_det = 1.0 / determinant;
+    let c10 = m02 * m21 - m01 * m22;
+    let c11 = m00 * m22 - m02 * m20;
+    let c12 = m01 * m20 - m00 * m21;
+    let c20 = m01 * m12 - m02 * m11;
+    let c21 = m02 * m10 - m00 * m12;
+    let c22 = m00 * m11 - m01 * m10;
+    // inverse = adjugate / det, adjugate = cofactors transposed.
+    let inv = Matrix3::new(
+        c00 * inv_det,
+        c10 * inv_det,
+        c20 * inv_det,
+        c01 * inv_det,
+        c11 * inv_det,
+        c21 * inv_det,
+        c02 * inv_det,
+        c12 * inv_det,
+        c22 * inv_det,
+    );
+    // A non-finite entry makes the sum non-finite.
+    inv.sum().is_finite().then_some(inv)
 }
 
 /// Where a value of the sparse matrix comes from.
