@@ -24,10 +24,11 @@
 //! system. Measured with `cargo bench --no-default-features --bench solver`
 //! (`linear_solver/*`, one whole step of paper example 1, 2 Newton
 //! iterations, on the shared 2-core machine under load): 96 elements
-//! 80 us (block Thomas) against 385 us (faer), 1536 elements 1.35 ms against
-//! 6.5 ms. The general sparse LU pays for its pivoting, its permutations and
-//! its indirect addressing on a matrix whose bandwidth is 5 blocks; the
-//! block solve stays the default ([`LinearSolverKind::BlockThomas`]).
+//! 18 us (block Thomas, fed during the assembly) against 120 us (faer),
+//! 1536 elements 0.31 ms against 2.0 ms. The general sparse LU pays for its
+//! pivoting, its permutations and its indirect addressing on a matrix whose
+//! bandwidth is 5 blocks, and needs the matrix stored; the block solve
+//! stays the default ([`LinearSolverKind::BlockThomas`]).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
