@@ -120,3 +120,50 @@ fn speed_beyond_the_limit_is_clamped_and_acceleration_limited() {
     let s = sim.snapshot();
     assert_eq!((s.commanded_speed, s.clamped_commands), (0.5, 1));
 }
+
+/// A NaN anywhere in the state cannot pass for a converged step: whichever
+/// node carries it, `step` fails with a typed error and reports no NaN
+/// state as a solution. (Oracle: IEEE 754, NaN compares false with
+/// everything, so a maximum norm that skips it would see only the other,
+/// converged nodes; the straight gravity-free beam is otherwise an exact
+/// equilibrium.)
+#[test]
+fn a_nan_in_the_state_is_a_failure_not_a_converged_step() {
+    let p = common::config(
+        "paper-ex1-nu100",
+        &[
+            "environment.gravity=[0.0, 0.0]",
+            "solver.min_time_step=1e-6",
+        ],
+    );
+    let n = p.solver.elements;
+    for (node, dof, in_momentum) in [(n, 1, false), (n / 2, 2, true), (1, 0, true)] {
+        let mut sim = Simulation::new(p.clone()).unwrap();
+        sim.step().unwrap();
+        let snap = sim.snapshot();
+        let mut q: Vec<f64> = snap
+            .nodes
+            .iter()
+            .flat_map(|s| [s.x, s.y, s.theta])
+            .collect();
+        let mut mom: Vec<f64> = snap
+            .momenta
+            .iter()
+            .flat_map(|m| [m.px, m.py, m.ptheta])
+            .collect();
+        if in_momentum {
+            mom[3 * node + dof] = f64::NAN;
+        } else {
+            q[3 * node + dof] = f64::NAN;
+        }
+        sim.set_state(&q, &mom);
+        match sim.step() {
+            Err(SolverError::NewtonFailure { .. }) => {}
+            Ok(_) => panic!(
+                "NaN at node {node}, dof {dof} ({}) accepted as converged; tip now {:?}",
+                if in_momentum { "momentum" } else { "position" },
+                sim.snapshot().tip
+            ),
+        }
+    }
+}

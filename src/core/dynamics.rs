@@ -244,7 +244,11 @@ struct StepSystem<'a> {
 }
 
 /// `acc.max(x)` for an accumulator that is never NaN (a NaN `x` is ignored,
-/// as `f64::max` does), in one instruction.
+/// as `f64::max` does), in one instruction. A NaN must therefore be caught
+/// by a sum beside the maximum (the residual's `[2]` slot, the increment's
+/// `inc_sum`): a NaN confined to a few nodes would otherwise leave the norm
+/// of the converged others, and a broken state could pass the convergence
+/// test (`tests/step_control.rs` checks that it cannot).
 #[inline(always)]
 fn max_into(acc: f64, x: f64) -> f64 {
     if x > acc {
@@ -275,7 +279,8 @@ impl StepSystem<'_> {
     /// residual `r = p1 - a + h/2 b` and `p2 = a + h/2 b` are written and its
     /// block row of `E` goes to `sink`. Returns, over the free nodes, the
     /// largest residual and the largest of the terms `p1`, `a`, `h/2 b`, for
-    /// translations `[0]` and rotations `[1]`.
+    /// translations `[0]` and rotations `[1]`; the norm's `[2]` is the sum of
+    /// all residual components, finite exactly when they all are.
     #[inline]
     fn assemble<S: TangentSink>(
         &self,
@@ -283,7 +288,7 @@ impl StepSystem<'_> {
         r: &mut [f64],
         p2: &mut [f64],
         sink: &mut S,
-    ) -> ([f64; 2], [f64; 2]) {
+    ) -> ([f64; 3], [f64; 2]) {
         let nodes = self.kinetics.len() + 1;
         assert!(
             chords.len() == nodes - 1
@@ -300,7 +305,7 @@ impl StepSystem<'_> {
         let half_h = 0.5 * h;
         let (l3, l6) = (l / 3.0, l / 6.0);
         let density = *self.density;
-        let mut residual_norm = [0.0f64; 2];
+        let mut residual_norm = [0.0f64; 3];
         let mut residual_scale = [0.0f64; 2];
         // Accumulators of the node shared with the previous element.
         let mut carry_a = [0.0f64; 3];
@@ -448,7 +453,7 @@ impl NodeRow {
         half_h: f64,
         r: &mut [f64],
         p2: &mut [f64],
-        norm: &mut [f64; 2],
+        norm: &mut [f64; 3],
         scale: &mut [f64; 2],
         sink: &mut S,
         diag: &Matrix3<f64>,
@@ -468,6 +473,7 @@ impl NodeRow {
             for k in 0..3 {
                 let kind = usize::from(k == 2);
                 norm[kind] = max_into(norm[kind], residual[k].abs());
+                norm[2] += residual[k];
                 let term = max_into(
                     max_into(p1[k].abs(), self.a[k].abs()),
                     (half_h * self.b[k]).abs(),
@@ -905,6 +911,7 @@ impl Simulation {
             }
             let mut inc_pos: f64 = 0.0;
             let mut inc_rot: f64 = 0.0;
+            let mut inc_sum: f64 = 0.0;
             let nodes = self.q2[3 * first..]
                 .chunks_exact_mut(3)
                 .zip(self.r[3 * first..].chunks_exact(3));
@@ -914,9 +921,14 @@ impl Simulation {
                 }
                 inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
                 inc_rot = max_into(inc_rot, d[2].abs());
+                inc_sum += d[0] + d[1] + d[2];
             }
             iterations += 1;
-            let increment = (inc_pos / length_scale).max(inc_rot);
+            let increment = if inc_sum.is_finite() {
+                max_into(inc_pos / length_scale, inc_rot)
+            } else {
+                f64::NAN
+            };
             // The tangent is needed only if there is a next iteration. An
             // increment above the tolerance guarantees one; otherwise the
             // residual alone decides, and in the rare case that it is not
