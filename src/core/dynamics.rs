@@ -1159,7 +1159,7 @@ impl Simulation {
                 shear_force,
                 bending_moment,
             });
-            strain += element::strain_energy(&self.stiffness, &qe, l);
+            strain += element::strain_energy_of_strains(&self.stiffness, &st, l);
             let mid_x = 0.5 * (qe[0] + qe[3]);
             let mid_y = 0.5 * (qe[1] + qe[4]);
             gravitational -=

@@ -244,7 +244,12 @@ pub fn resultants(k: &SectionStiffness, e: &ConvectedStrains) -> (f64, f64, f64)
 /// Strain energy of the element.
 #[inline]
 pub fn strain_energy(k: &SectionStiffness, q: &ElementDofs, l: f64) -> f64 {
-    let e = convected_strains(q, l);
+    strain_energy_of_strains(k, &convected_strains(q, l), l)
+}
+
+/// Strain energy of an element of reference length `l` with strains `e`.
+#[inline]
+pub fn strain_energy_of_strains(k: &SectionStiffness, e: &ConvectedStrains, l: f64) -> f64 {
     0.5 * l
         * (k.axial * e.membrane * e.membrane
             + k.shear * e.shear * e.shear

@@ -107,7 +107,10 @@ pub struct DriverSettings {
 pub struct Driver<S: SimCore> {
     sim: S,
     settings: DriverSettings,
+    /// The state at the last publication tick (or at the failure).
     snapshot: Snapshot,
+    /// Steps completed.
+    steps: u64,
     stats: CommandStats,
     last_command: Instant,
     watchdog_armed: bool,
@@ -127,6 +130,7 @@ impl<S: SimCore> Driver<S> {
         let commanded = snapshot.commanded_speed;
         Driver {
             commanded,
+            steps: snapshot.step,
             sim,
             settings,
             snapshot,
@@ -140,9 +144,22 @@ impl<S: SimCore> Driver<S> {
         }
     }
 
-    /// The state after the last step.
+    /// The state at the last publication tick (or, once frozen, at the
+    /// failure). It is written only when it is published: a full snapshot
+    /// (forces, energies, velocities) costs about 40 % of a step, and the
+    /// node publishes every few steps.
     pub fn snapshot(&self) -> &Snapshot {
         &self.snapshot
+    }
+
+    /// Simulated time after the last step [s].
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Steps completed.
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     pub fn stats(&self) -> CommandStats {
@@ -272,8 +289,11 @@ impl<S: SimCore> Driver<S> {
         }
         match self.sim.step() {
             Ok(()) => {
-                self.sim.write_snapshot(&mut self.snapshot);
-                let publish = self.snapshot.step % self.settings.publish_every == 0;
+                self.steps += 1;
+                let publish = self.steps % self.settings.publish_every == 0;
+                if publish {
+                    self.sim.write_snapshot(&mut self.snapshot);
+                }
                 Advance::Stepped { publish }
             }
             Err(e) => {
@@ -414,6 +434,7 @@ mod tests {
         flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
         d.apply_commands(&flood, t0, &mut log);
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: false });
+        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
         let s = d.snapshot();
         assert_eq!(s.commanded_speed, 0.02);
         assert_eq!(s.rejected_commands, 3);
@@ -429,6 +450,7 @@ mod tests {
         let mut d = Driver::new(kinematic(), settings(None), t0);
         d.apply_commands(&[-7.0], t0, &mut |_, _| {});
         d.advance(&mut |_, _| {});
+        d.advance(&mut |_, _| {});
         assert_eq!(d.snapshot().commanded_speed, -0.1);
     }
 
@@ -439,6 +461,7 @@ mod tests {
         let mut lines = Vec::new();
         let mut log = |_l: LogLevel, s: String| lines.push(s);
         d.apply_commands(&[], t0 + Duration::from_millis(400), &mut log);
+        d.advance(&mut log);
         d.advance(&mut log);
         assert_eq!(d.snapshot().commanded_speed, 0.05);
         for ms in [600, 700, 800] {
@@ -466,7 +489,7 @@ mod tests {
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
         assert_eq!(d.advance(&mut log), Advance::Frozen);
         assert_eq!(d.advance(&mut log), Advance::Frozen);
-        assert_eq!(d.snapshot().step, 2);
+        assert_eq!((d.snapshot().step, d.steps()), (2, 2));
         assert!(d.failure().is_some());
         d.apply_commands(&[0.01], t0, &mut log);
         assert_eq!(d.stats().received, 1);

@@ -253,12 +253,12 @@ pub fn run<S: SimCore>(
         }
         if settings
             .stop_time
-            .is_some_and(|t| driver.snapshot().time >= t - 0.5 * time_step)
+            .is_some_and(|t| driver.time() >= t - 0.5 * time_step)
         {
             break false;
         }
         // Wait (in slices, to stay responsive) until the next step is due.
-        let next_time = driver.snapshot().time + time_step;
+        let next_time = driver.time() + time_step;
         while let Some(wait) = pacer.wait_before(next_time, Instant::now()) {
             if stop.load(Ordering::SeqCst) {
                 break;
@@ -272,7 +272,7 @@ pub fn run<S: SimCore>(
             commands.clear();
         }
         io.drain_commands(&mut commands);
-        let boundary_time = driver.snapshot().time;
+        let boundary_time = driver.time();
         let trips_before = driver.stats().watchdog_trips;
         let advance = {
             let io = &io;
@@ -352,7 +352,7 @@ pub fn run<S: SimCore>(
         LogLevel::Info,
         &format!(
             "boomsim node stopping at t = {:.6} s ({})",
-            driver.snapshot().time,
+            driver.time(),
             if interrupted {
                 "signal"
             } else {
@@ -363,8 +363,8 @@ pub fn run<S: SimCore>(
     let dropped = io.dropped();
     io.shutdown();
     let summary = RunSummary {
-        final_time: driver.snapshot().time,
-        steps: driver.snapshot().step,
+        final_time: driver.time(),
+        steps: driver.steps(),
         stats: driver.stats(),
         dropped_samples: dropped,
         solver_failure: driver.failure().map(str::to_owned),
