@@ -164,7 +164,9 @@ fn play(
     match anchor {
         Some(a) => println!(
             "published {} commands from `{}` on `{out_topic}`, paced by `{}`: node time {a:.4} s \
-             to {:.4} s, each at most {:.1} ms of simulated time after its recorded time",
+             to {:.4} s, each sent at most {:.1} ms of simulated time after its recorded time \
+             (by the node's clock as extrapolated here; delivery adds about a step, and the \
+             node's --record shows when each was applied)",
             commands.len(),
             args.file.display(),
             p.clock_topic,
