@@ -879,11 +879,27 @@ fn replay_publish_drives_a_live_node_through_a_recorded_run() {
     if !in_private_netns("replay_publish_drives_a_live_node_through_a_recorded_run") {
         return;
     }
+    // Paced by the node's /clock: never early.
+    publish_into_a_live_node("clock", &[], -1e-9..=0.1);
+}
+
+/// The same with `--wall-clock` pacing (as `ros2 bag play`): the node runs
+/// at real time, so the commands land near their times, early or late by
+/// the drift between the two clocks.
+#[test]
+fn replay_publish_by_wall_clock_drives_a_live_node_too() {
+    if !in_private_netns("replay_publish_by_wall_clock_drives_a_live_node_too") {
+        return;
+    }
+    publish_into_a_live_node("wall", &["--wall-clock"], -0.1..=0.1);
+}
+
+fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::RangeInclusive<f64>) {
     let bin = env!("CARGO_BIN_EXE_boomsim");
     let sets = sets(&["deployment.max_acceleration=0.5"]);
     let set_args = set_args(&sets);
     let (v, t_extend, t_stop, t_retract, end) = (0.2, 0.0, 0.8, 1.4, 3.0);
-    let recorded = scratch("publish-source.mcap");
+    let recorded = scratch(&format!("publish-source-{tag}.mcap"));
     let _ = std::fs::remove_file(&recorded);
     let out = Command::new(bin)
         .arg("simulate")
@@ -915,7 +931,7 @@ fn replay_publish_drives_a_live_node_through_a_recorded_run() {
         commands.iter().rev().find(|c| c.1 == speed).unwrap().0
     };
 
-    let node_rec = scratch("publish-node.mcap");
+    let node_rec = scratch(&format!("publish-node-{tag}.mcap"));
     let _ = std::fs::remove_file(&node_rec);
     let node_rec_arg = node_rec.display().to_string();
     let h = boomsim::config::load(None, &sets)
@@ -941,6 +957,7 @@ fn replay_publish_drives_a_live_node_through_a_recorded_run() {
 
     let replay = Command::new(bin)
         .args(["replay", "--publish", "--wait", "60"])
+        .args(pacing)
         .arg(&recorded)
         .env("ROS_DOMAIN_ID", DOMAIN.to_string())
         .env("ROS_LOCALHOST_ONLY", "1")
@@ -975,7 +992,7 @@ fn replay_publish_drives_a_live_node_through_a_recorded_run() {
             s.1, s.0, a.0
         );
         assert!(
-            (-1e-9..=0.1).contains(&late),
+            lateness.contains(&late),
             "command {} m/s recorded at {} s was applied at {} s",
             s.1,
             s.0,
