@@ -8,6 +8,9 @@
 //! * `linear_solver/KIND/N`: the same step with the block-tridiagonal solve
 //!   and with faer's sparse LU, on the same assembled systems.
 //! * `static_solve/N`: the static shape of the same beam at full length.
+//! * `paper_case/run`, `paper_case/process`: the 6-element example to
+//!   release and beyond (0.2 s), in process and as a whole `boomsim
+//!   simulate` process.
 //!
 //! Each prints the Newton iterations per step (or per static solve), so
 //! that the time per element per Newton iteration is
@@ -103,6 +106,45 @@ fn static_solve(c: &mut Criterion) {
     group.finish();
 }
 
+/// The whole-run case: the 6-element paper example from
+/// configuration to full ejection, release and free flight (0.2 s of
+/// simulated time at 1e-4 s, 2000 steps), in process (`paper_case/run`)
+/// and as the whole `boomsim simulate` process (`paper_case/process`:
+/// start-up, configuration, run, summary).
+fn paper_case(c: &mut Criterion) {
+    let mut group = c.benchmark_group("paper_case");
+    let params = paper_example(6);
+    let steps = (params.solver.duration / params.solver.time_step).round() as usize;
+    println!("paper_case: {steps} steps of {} s", params.solver.time_step);
+    group.bench_function("run", |b| {
+        b.iter(|| {
+            let mut sim = Simulation::new(params.clone()).expect("valid parameters");
+            for _ in 0..steps {
+                sim.step().expect("step");
+            }
+            black_box(sim.snapshot())
+        })
+    });
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+    group.bench_function("process", |b| {
+        b.iter(|| {
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
+                .arg("simulate")
+                .arg("--config")
+                .arg(&config)
+                .output()
+                .expect("run boomsim");
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            black_box(out.stdout.len())
+        })
+    });
+    group.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .sample_size(10)
@@ -113,6 +155,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = deployment_step, linear_solver, static_solve
+    targets = deployment_step, linear_solver, static_solve, paper_case
 }
 criterion_main!(benches);
