@@ -138,6 +138,72 @@ class GetParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::Get
     values: sequence[ParameterValue_]
 
 
+@dataclass
+class FloatingPointRange_(IdlStruct, typename="rcl_interfaces::msg::dds_::FloatingPointRange_"):
+    from_value: float64
+    to_value: float64
+    step: float64
+
+
+@dataclass
+class IntegerRange_(IdlStruct, typename="rcl_interfaces::msg::dds_::IntegerRange_"):
+    from_value: int64
+    to_value: int64
+    step: uint64
+
+
+@dataclass
+class ParameterDescriptor_(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterDescriptor_"):
+    name: str
+    type: uint8
+    description: str
+    additional_constraints: str
+    read_only: bool
+    dynamic_typing: bool
+    floating_point_range: sequence[FloatingPointRange_, 1]
+    integer_range: sequence[IntegerRange_, 1]
+
+
+@dataclass
+class DescribeParametersRequest_(IdlStruct, typename="rcl_interfaces::srv::dds_::DescribeParameters_Request_"):
+    guid: uint64
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class DescribeParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::DescribeParameters_Response_"):
+    guid: uint64
+    seq: int64
+    descriptors: sequence[ParameterDescriptor_]
+
+
+@dataclass
+class Parameter_(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str
+    value: ParameterValue_
+
+
+@dataclass
+class SetParametersRequest_(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    guid: uint64
+    seq: int64
+    parameters: sequence[Parameter_]
+
+
+@dataclass
+class SetParametersResult_(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool
+    reason: str
+
+
+@dataclass
+class SetParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    guid: uint64
+    seq: int64
+    results: sequence[SetParametersResult_]
+
+
 # --- helpers -----------------------------------------------------------------
 
 def fail(msg):
@@ -280,33 +346,58 @@ def main():
           f"{matched} tip poses matched, shape of {len(shape.poses)} nodes")
 
     # 5. Parameters through the rmw_cyclonedds service layout.
-    svc = f"{ns}/{args.node}/get_parameters"
-    rq = DataWriter(dp, Topic(dp, f"rq{svc}Request", GetParametersRequest_, qos=qos), qos=qos)
-    rr = DataReader(dp, Topic(dp, f"rr{svc}Reply", GetParametersResponse_, qos=qos), qos=deep)
-    t0 = time.monotonic()
-    while not rq.get_matched_subscriptions() or not rr.get_matched_publications():
-        check(time.monotonic() - t0 < 10, "the Cyclone-layout parameter service was not discovered")
-        time.sleep(0.05)
-    guid, seq = 0x1122334455667788, 7
+    guid = 0x1122334455667788
+
+    def call(service, request_cls, response_cls, seq, **fields):
+        """One request in the rmw_cyclonedds layout; returns the reply."""
+        svc = f"{ns}/{args.node}/{service}"
+        rq = DataWriter(dp, Topic(dp, f"rq{svc}Request", request_cls, qos=qos), qos=qos)
+        rr = DataReader(dp, Topic(dp, f"rr{svc}Reply", response_cls, qos=qos), qos=deep)
+        t0 = time.monotonic()
+        while not rq.get_matched_subscriptions() or not rr.get_matched_publications():
+            check(time.monotonic() - t0 < 10, f"the Cyclone-layout {service} service was not discovered")
+            time.sleep(0.05)
+        t0 = time.monotonic()
+        next_send = 0.0
+        while time.monotonic() - t0 < 10:
+            if time.monotonic() >= next_send:
+                rq.write(request_cls(guid=guid, seq=seq, **fields))
+                next_send = time.monotonic() + 1.0
+            for r in rr.take(N=10):
+                if isinstance(r, response_cls) and r.guid == guid and r.seq == seq:
+                    return r
+            time.sleep(0.05)
+        fail(f"no reply to a {service} request in the rmw_cyclonedds layout")
+
     names = ["real_time_factor", "publish_rate", "deployment.max_speed"]
-    reply = None
-    t0 = time.monotonic()
-    next_send = 0.0
-    while reply is None and time.monotonic() - t0 < 10:
-        if time.monotonic() >= next_send:
-            rq.write(GetParametersRequest_(guid=guid, seq=seq, names=names))
-            next_send = time.monotonic() + 1.0
-        for r in rr.take(N=10):
-            if isinstance(r, GetParametersResponse_) and r.guid == guid and r.seq == seq:
-                reply = r
-        time.sleep(0.05)
-    check(reply is not None, "no reply to a get_parameters request in the rmw_cyclonedds layout")
+    reply = call("get_parameters", GetParametersRequest_, GetParametersResponse_, 7, names=names)
     got = {n: v for n, v in zip(names, reply.values)}
     check(got["deployment.max_speed"].type == 3 and got["deployment.max_speed"].double_value == args.max_speed,
           f"deployment.max_speed parameter is {got['deployment.max_speed']}")
     check(got["real_time_factor"].type == 3, f"real_time_factor parameter is {got['real_time_factor']}")
     print("cyclone_peer: get_parameters answered: "
           + ", ".join(f"{n} = {v.double_value}" for n, v in got.items()))
+
+    reply = call("describe_parameters", DescribeParametersRequest_, DescribeParametersResponse_, 8,
+                 names=["deployment.max_speed", "no_such_parameter"])
+    known, unknown = reply.descriptors
+    check(known.name == "deployment.max_speed" and known.type == 3 and known.read_only
+          and "clamped" in known.description, f"descriptor of deployment.max_speed: {known}")
+    check(unknown.type == 0, f"descriptor of an undeclared name: {unknown}")
+    print(f"cyclone_peer: describe_parameters answered: {known.name}: {known.description} (read-only)")
+
+    def double(x):
+        return ParameterValue_(type=3, bool_value=False, integer_value=0, double_value=x, string_value="",
+                               byte_array_value=[], bool_array_value=[], integer_array_value=[],
+                               double_array_value=[], string_array_value=[])
+    reply = call("set_parameters", SetParametersRequest_, SetParametersResponse_, 9,
+                 parameters=[Parameter_(name="publish_rate", value=double(5.0)),
+                             Parameter_(name="deployment.max_speed", value=double(args.max_speed))])
+    changed, unchanged = reply.results
+    check(not changed.successful and "read-only" in changed.reason,
+          f"a set that changes publish_rate was not refused with the reason: {changed}")
+    check(unchanged.successful, f"a set to the current value was refused: {unchanged}")
+    print(f"cyclone_peer: set_parameters answered: publish_rate refused ({changed.reason})")
     print("cyclone_peer: OK")
 
 

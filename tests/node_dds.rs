@@ -229,6 +229,27 @@ fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) 
     }
 }
 
+/// Sends `request()` to `client` until a reply to it arrives (20 s).
+fn call<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 'static>(
+    client: &ros2_client::Client<Req, Resp>,
+    what: &str,
+    request: impl Fn() -> Req,
+) -> Resp {
+    wait_for(Duration::from_secs(20), &format!("a {what} reply"), || {
+        let id = client.send_request(request()).ok()?;
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(500) {
+            if let Ok(Some((rid, resp))) = client.receive_response() {
+                if rid == id {
+                    return Some(resp);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    })
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("node_dds");
     std::fs::create_dir_all(&dir).unwrap();
@@ -666,22 +687,8 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         "watchdog_timeout".to_owned(),
         "nope".to_owned(),
     ];
-    let reply = wait_for(Duration::from_secs(20), "a get_parameters reply", || {
-        let id = client
-            .send_request(GetParametersRequest {
-                names: names.clone(),
-            })
-            .ok()?;
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_millis(500) {
-            if let Ok(Some((rid, resp))) = client.receive_response() {
-                if rid == id {
-                    return Some(resp);
-                }
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        None
+    let reply = call(&client, "get_parameters", || GetParametersRequest {
+        names: names.clone(),
     });
     assert_eq!(reply.values.len(), 3);
     assert_eq!(
@@ -693,6 +700,29 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         (3, 2.0)
     );
     assert_eq!(reply.values[2].ptype, 0, "an undeclared name is NOT_SET");
+
+    // A set that changes a value is refused, naming how to set it at start.
+    let client = peer
+        .node
+        .create_client::<SetParametersRequest, SetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/sat1/boom2/set_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "set_parameters", || SetParametersRequest {
+        parameter: vec![ros2_client::parameters::raw::Parameter {
+            name: "deployment.max_speed".into(),
+            value: ros2_client::ParameterValue::Double(0.5).into(),
+        }],
+    });
+    let result = &reply.results[0];
+    assert!(
+        !result.successful && result.reason.contains("--set deployment.max_speed=VALUE"),
+        "{result:?}"
+    );
 
     // SIGTERM: the recording is finished and the node leaves the domain
     // (its writers disappear from discovery well before any lease expires).

@@ -20,19 +20,21 @@
 //! send. rmw_cyclonedds puts a 16-byte header (client GUID half, sequence
 //! number) in front of the request body instead; the built-in servers fail to
 //! deserialize such requests and never answer. So the node runs a second set
-//! of read-only servers on the same service topics with the Cyclone mapping
-//! (`get_parameters`, `get_parameter_types`, `list_parameters`), polled from
-//! the simulation loop. A request meant for one mapping is expected to fail
-//! to deserialize in the other server (a Cyclone header read as a sequence
-//! length is out of range; an enhanced request read as a Cyclone header
-//! leaves too few bytes or a wild length), and a stray reply would carry a
-//! request id no client is waiting for. Measured: the built-in server
-//! answers ros2-client's enhanced-mapping client (tests/node_dds.rs), the
-//! Cyclone-mapping server answers a Cyclone DDS peer sending the
-//! rmw_cyclonedds layout (tests/cyclone_peer.py). Set and describe are
-//! served in the enhanced mapping only (sets are refused: the parameters
-//! are read-only); a Cyclone client's `ros2 param set/describe` gets no
-//! answer and times out.
+//! of servers on the same service topics with the Cyclone mapping
+//! (`get_parameters`, `get_parameter_types`, `list_parameters`,
+//! `describe_parameters`, `set_parameters`), polled from the simulation
+//! loop. A request meant for one mapping is expected to fail to deserialize
+//! in the other server (a Cyclone header read as a sequence length is out
+//! of range; an enhanced request read as a Cyclone header leaves too few
+//! bytes or a wild length), and a stray reply would carry a request id no
+//! client is waiting for. Measured: the built-in server answers
+//! ros2-client's enhanced-mapping client (tests/node_dds.rs), the
+//! Cyclone-mapping servers answer a Cyclone DDS peer sending the
+//! rmw_cyclonedds layout (tests/cyclone_peer.py). Sets go through the
+//! node's validator in both mappings: a change is refused with its reason
+//! (the parameters are fixed at start), an unchanged value accepted. The
+//! Cyclone-mapping describe says `read_only` with a description; the
+//! built-in one (ros2-client's) says neither.
 
 use std::{
     sync::{Arc, Mutex},
@@ -45,8 +47,10 @@ use ros2_client::{
     parameters::raw,
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
     rcl_interfaces::{
-        GetParameterTypesRequest, GetParameterTypesResponse, GetParametersRequest,
-        GetParametersResponse, ListParametersRequest, ListParametersResponse, ListParametersResult,
+        DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
+        GetParameterTypesResponse, GetParametersRequest, GetParametersResponse,
+        ListParametersRequest, ListParametersResponse, ListParametersResult, SetParametersRequest,
+        SetParametersResponse,
     },
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
@@ -121,11 +125,45 @@ pub struct Outgoing {
     pub tf: wire::TFMessage,
 }
 
-/// Read-only parameter servers in the rmw_cyclonedds request layout.
+/// Parameter servers in the rmw_cyclonedds request layout.
 struct CycloneParams {
     get: Server<GetParametersRequest, GetParametersResponse>,
     types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
     list: Server<ListParametersRequest, ListParametersResponse>,
+    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
+    set: Server<SetParametersRequest, SetParametersResponse>,
+}
+
+/// How a parameter is given at start (the boom's limits and step come
+/// from the configuration, the rest from `-p`).
+fn how_to_set(name: &str) -> String {
+    match name {
+        "config" => "`boomsim node --config FILE`".to_owned(),
+        "time_step" => "`--set solver.time_step=VALUE`".to_owned(),
+        n if n.starts_with("deployment.") => format!("`--set {n}=VALUE`"),
+        n => format!("`--ros-args -p {n}:=VALUE`"),
+    }
+}
+
+/// What `ros2 param describe` says of each of the node's parameters.
+pub fn parameter_description(name: &str) -> &'static str {
+    match name {
+        "config" => "configuration file of the boom (empty: the embedded default)",
+        "publish_rate" => "publication rate in simulated time [Hz], rounded to whole steps",
+        "real_time_factor" => "simulated seconds per wall second (0 = as fast as possible)",
+        "watchdog_timeout" => {
+            "wall seconds without a command before the commanded speed is set to 0 (0 = off)"
+        }
+        "record" => "MCAP file the run is recorded to (empty: not recorded)",
+        "stop_time" => "simulated time at which the node stops by itself [s] (0 = never)",
+        "start_paused" => "the clock was held at its start until the first command",
+        "time_step" => "solver time step [s] (solver.time_step)",
+        "deployment.min_length" => "retraction stops at this deployed length [m]",
+        "deployment.max_length" => "full deployed length [m]",
+        "deployment.max_speed" => "commands beyond this speed are clamped to it [m/s]",
+        "deployment.max_acceleration" => "the drive follows the command at most this fast [m/s^2]",
+        _ => "",
+    }
 }
 
 pub struct RosIo {
@@ -247,8 +285,8 @@ impl RosIo {
             match initial.iter().find(|(n, _)| n == name) {
                 Some((_, v)) if v == value => Ok(()),
                 _ => Err(format!(
-                    "parameter `{name}` is read-only while the node runs; restart it with \
-                     `--ros-args -p {name}:=VALUE`"
+                    "parameter `{name}` is read-only while the node runs; restart it with {}",
+                    how_to_set(name)
                 )),
             }
         }));
@@ -289,6 +327,8 @@ impl RosIo {
             get: cyclone_server!("get_parameters", "GetParameters"),
             types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
             list: cyclone_server!("list_parameters", "ListParameters"),
+            describe: cyclone_server!("describe_parameters", "DescribeParameters"),
+            set: cyclone_server!("set_parameters", "SetParameters"),
         };
 
         // The spinner serves the built-in (enhanced-mapping) parameter
@@ -438,6 +478,55 @@ impl RosIo {
             let _ = srv
                 .list
                 .send_response(id, ListParametersResponse { result });
+        }
+        while let Ok(Some((id, req))) = srv.describe.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| {
+                    let declared = node.get_parameter(n);
+                    raw::ParameterDescriptor {
+                        name: n.clone(),
+                        r#type: declared.as_ref().map_or(0, |v| v.to_parameter_type() as u8),
+                        description: match declared {
+                            Some(_) => parameter_description(n).to_owned(),
+                            None => "no such parameter".to_owned(),
+                        },
+                        additional_constraints: format!(
+                            "read-only while the node runs: set it at start with {}",
+                            how_to_set(n)
+                        ),
+                        read_only: true,
+                        dynamic_typing: false,
+                        floating_point_range: Vec::new(),
+                        integer_range: Vec::new(),
+                    }
+                })
+                .collect();
+            let _ = srv
+                .describe
+                .send_response(id, DescribeParametersResponse { values });
+        }
+        while let Ok(Some((id, req))) = srv.set.receive_request() {
+            // Through the node's validator, as the built-in server does: a
+            // change is refused with the reason, an unchanged value accepted.
+            let results = req
+                .parameter
+                .into_iter()
+                .map(
+                    |p| match node.set_parameter(&p.name, ParameterValue::from(p.value)) {
+                        Ok(()) => raw::SetParametersResult {
+                            successful: true,
+                            reason: String::new(),
+                        },
+                        Err(reason) => raw::SetParametersResult {
+                            successful: false,
+                            reason,
+                        },
+                    },
+                )
+                .collect();
+            let _ = srv.set.send_response(id, SetParametersResponse { results });
         }
     }
 
