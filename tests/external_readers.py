@@ -8,6 +8,9 @@ Oracles, none of them boomsim code:
 * per topic, the message counts of the `mcap` reader, of the rosbags reader
   and of the file's summary statistics (counted by the mcap writer) agree;
 * every message decodes to the same values with both decoders;
+* every channel's `topic_type_hash` metadata equals the REP-2011 hash that
+  rosbags (`Typestore.hash_rihs01`, its own implementation) computes from
+  the schema stored in the file;
 * the six run topics are present with their standard types, every stamp
   equals the message's log time, and a BoomState has one x, y, theta per
   node and one force triple per element (nodes = elements + 1).
@@ -128,6 +131,24 @@ def read_mcap(path):
     return out, stats
 
 
+def check_type_hashes(path):
+    """topic_type_hash of every channel against rosbags' RIHS01 hash."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    store = get_typestore(Stores.EMPTY)
+    types = {}
+    for schema in summary.schemas.values():
+        types.update(get_types_from_msg(schema.data.decode(), schema.name))
+    store.register(types)
+    for ch in summary.channels.values():
+        name = summary.schemas[ch.schema_id].name
+        want = store.hash_rihs01(name)
+        got = ch.metadata.get("topic_type_hash")
+        if got != want:
+            fail(f"{path}: {ch.topic}: topic_type_hash {got!r}, rosbags computes {want!r} for {name}")
+    return len(summary.channels)
+
+
 def read_rosbags(path):
     out = {}
     with RosbagsReader(path) as reader:
@@ -155,9 +176,11 @@ def check_file(path):
         return
     try:
         by_rosbags = read_rosbags(path)
+        hashed = check_type_hashes(path)
     except Exception as e:  # noqa: BLE001
         fail(f"{path}: rosbags: {type(e).__name__}: {e}")
         return
+    print(f"{path}: topic_type_hash of {hashed} channels equals rosbags' RIHS01 hash")
 
     for topic, msgtype in EXPECTED_TOPICS.items():
         msgs = by_mcap.get(topic, [])

@@ -3,8 +3,9 @@
 //! A recording is an MCAP file in rosbag2's form: profile `ros2`, schemas
 //! `pkg/msg/Type` with encoding `ros2msg` (generated from the `.msg` files,
 //! see [`crate::wire::schema`]), channels with message encoding `cdr` and
-//! the `offered_qos_profiles` metadata, zstd-compressed chunks. Log time
-//! and publish time are the simulated time in nanoseconds.
+//! the `offered_qos_profiles` and `topic_type_hash` (REP-2011) metadata,
+//! zstd-compressed chunks. Log time and publish time are the simulated time
+//! in nanoseconds.
 //!
 //! A metadata record named [`RUN_METADATA`] holds what reproduces the run:
 //! the exact effective TOML configuration, where it came from, and the
@@ -349,11 +350,17 @@ impl<W: Write + Seek> Recorder<W> {
                 id
             }
         };
+        let type_hash = T::type_hash().map_err(|source| RecordError::Schema {
+            file: self.file.clone(),
+            type_name: type_name.clone(),
+            source,
+        })?;
         let mut metadata = BTreeMap::new();
         metadata.insert(
             "offered_qos_profiles".to_string(),
             qos.offered_qos_profiles_yaml(),
         );
+        metadata.insert("topic_type_hash".to_string(), type_hash);
         let r = self.writer.add_channel(schema_id, topic, "cdr", &metadata);
         let id = self.mcap(r)?;
         self.channels.insert(

@@ -51,6 +51,11 @@ pub trait RosMessage: Serialize + DeserializeOwned + Clone + Debug + PartialEq {
     fn ros2msg_schema() -> Result<String, SchemaError> {
         schema::ros2msg_schema(&Self::type_name())
     }
+
+    /// The REP-2011 type hash, `RIHS01_...`.
+    fn type_hash() -> Result<String, SchemaError> {
+        schema::rihs01_type_hash(&Self::type_name())
+    }
 }
 
 /// `pkg::msg::dds_::Type_`.

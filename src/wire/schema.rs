@@ -14,6 +14,19 @@
 //! their names, as rosbag2 does (it collects them in an ordered set); the
 //! order matters to no reader, but it makes the text stable.
 //!
+//! The REP-2011 type hash (`RIHS01_<sha256>`, what rosbag2 stores as the
+//! channel metadata `topic_type_hash` and DDS discovery carries since ROS 2
+//! Iron) is the SHA-256 of a JSON text of the type description: the root
+//! type's fields, then every type it refers to (transitively), sorted by
+//! name, each field as its name and `{type_id, capacity, string_capacity,
+//! nested_type_name}`. Constants, comments and default values do not enter
+//! it. `type_id` is the `type_description_interfaces/FieldType` number of
+//! the base type, plus 48 for an array `T[N]`, 96 for a bounded sequence
+//! `T[<=N]`, 144 for a sequence `T[]`; `capacity` is that `N`. The JSON is
+//! laid out as Python's `json.dumps` does by default (`", "` and `": "`
+//! separators, keys in the order above), since the reference
+//! implementation (rosidl) hashes that text.
+//!
 //! Type names in `.msg` files follow the ROS 2 rules: a bare `Type` means
 //! `<same package>/Type`, except `Header`, which means `std_msgs/Header`;
 //! `pkg/Type` and `pkg/msg/Type` are the same type.
@@ -107,6 +120,8 @@ pub struct FieldDef {
     /// A primitive (`float64`, `string`, ...) or a resolved `pkg/Type`.
     pub base_type: String,
     pub repeat: Repeat,
+    /// `N` of a bounded string `string<=N` (0: unbounded).
+    pub string_bound: usize,
     /// `TYPE NAME=VALUE` lines.
     pub is_constant: bool,
 }
@@ -199,12 +214,16 @@ pub fn parse_fields(
                 (base, repeat)
             }
         };
-        // Bounded strings (`string<=10`) are strings.
-        let base = base.split_once("<=").map(|(b, _)| b).unwrap_or(base);
+        // Bounded strings (`string<=10`) are strings with a bound.
+        let (base, string_bound) = match base.split_once("<=") {
+            Some((b, n)) => (b, n.parse().map_err(|_| bad())?),
+            None => (base, 0),
+        };
         fields.push(FieldDef {
             name,
             base_type: resolve(base, package),
             repeat,
+            string_bound,
             is_constant,
         });
     }
@@ -260,6 +279,136 @@ fn append_dependencies(
         append_dependencies(dep_iface, seen, out)?;
     }
     Ok(())
+}
+
+/// `type_description_interfaces/msg/FieldType` number of a `.msg` base type.
+fn field_type_id(f: &FieldDef) -> u8 {
+    match (f.base_type.as_str(), f.string_bound) {
+        ("int8", _) => 2,
+        ("uint8" | "char", _) => 3,
+        ("int16", _) => 4,
+        ("uint16", _) => 5,
+        ("int32", _) => 6,
+        ("uint32", _) => 7,
+        ("int64", _) => 8,
+        ("uint64", _) => 9,
+        ("float32", _) => 10,
+        ("float64", _) => 11,
+        ("bool", _) => 15,
+        ("byte", _) => 16,
+        ("string", 0) => 17,
+        ("wstring", 0) => 18,
+        ("string", _) => 21,
+        ("wstring", _) => 22,
+        _ => 1, // a nested message type
+    }
+}
+
+/// `pkg/Type` to `pkg/msg/Type`.
+fn full_name(name: &str) -> String {
+    match split_type_name(name) {
+        Some((pkg, ty)) => format!("{pkg}/msg/{ty}"),
+        None => name.to_string(),
+    }
+}
+
+/// JSON string literal (type and field names are ASCII identifiers; quotes
+/// and backslashes are escaped all the same).
+fn json_string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if c.is_ascii() && !c.is_ascii_control() => out.push(c),
+            c => out.push_str(&format!("\\u{:04x}", c as u32)),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// The type description of one type, as a JSON object.
+fn description_json(iface: &Interface) -> Result<String, SchemaError> {
+    let type_name = format!("{}/msg/{}", iface.package, iface.name);
+    let fields: Vec<FieldDef> = parse_fields(iface.package, &type_name, iface.text)?
+        .into_iter()
+        .filter(|f| !f.is_constant)
+        .collect();
+    let mut parts = Vec::new();
+    for f in &fields {
+        let (offset, capacity) = match f.repeat {
+            Repeat::Single => (0, 0),
+            Repeat::Array(n) => (48, n),
+            Repeat::BoundedSequence(n) => (96, n),
+            Repeat::Sequence => (144, 0),
+        };
+        let base = field_type_id(f);
+        let nested = if base == 1 {
+            full_name(&f.base_type)
+        } else {
+            String::new()
+        };
+        parts.push(format!(
+            "{{\"name\": {}, \"type\": {{\"type_id\": {}, \"capacity\": {capacity}, \
+             \"string_capacity\": {}, \"nested_type_name\": {}}}}}",
+            json_string(&f.name),
+            u32::from(base) + offset,
+            f.string_bound,
+            json_string(&nested)
+        ));
+    }
+    if parts.is_empty() {
+        // An empty message has one placeholder member (as rosidl adds).
+        parts.push(
+            "{\"name\": \"structure_needs_at_least_one_member\", \"type\": {\"type_id\": 3, \
+             \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}"
+                .to_string(),
+        );
+    }
+    Ok(format!(
+        "{{\"type_name\": {}, \"fields\": [{}]}}",
+        json_string(&type_name),
+        parts.join(", ")
+    ))
+}
+
+/// The REP-2011 hash `RIHS01_<64 hex digits>` of `type_name` (see the
+/// module docs).
+pub fn rihs01_type_hash(type_name: &str) -> Result<String, SchemaError> {
+    use sha2::{Digest, Sha256};
+    let unknown = |name: &str, needed_by: Option<String>| SchemaError::UnknownType {
+        name: name.to_string(),
+        needed_by,
+        known: known_types(),
+    };
+    let root = interface(type_name).ok_or_else(|| unknown(type_name, None))?;
+    // Every referenced type, transitively, by its full name (sorted).
+    let mut referenced = std::collections::BTreeMap::new();
+    let mut pending = vec![root];
+    while let Some(iface) = pending.pop() {
+        for dep in dependencies(iface)? {
+            let dep_iface = interface(&dep).ok_or_else(|| {
+                unknown(&dep, Some(format!("{}/msg/{}", iface.package, iface.name)))
+            })?;
+            if referenced.insert(full_name(&dep), dep_iface).is_none() {
+                pending.push(dep_iface);
+            }
+        }
+    }
+    let referenced: Vec<String> = referenced
+        .values()
+        .map(|i| description_json(i))
+        .collect::<Result<_, _>>()?;
+    let json = format!(
+        "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
+        description_json(root)?,
+        referenced.join(", ")
+    );
+    let digest = Sha256::digest(json.as_bytes());
+    let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+    Ok(format!("RIHS01_{hex}"))
 }
 
 #[cfg(test)]
@@ -331,5 +480,23 @@ mod tests {
             msg.contains("sensor_msgs/msg/Imu") && msg.contains("nav_msgs/msg/Path"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn type_hashes_are_the_published_ones() {
+        // The values ROS 2 Jazzy's rosidl gives these types (its
+        // `std_msgs`/`geometry_msgs` packages; equal to what rosbags
+        // 0.11.9's independent `hash_rihs01` computes, which
+        // tests/external_readers.py checks for every recorded type).
+        assert_eq!(
+            rihs01_type_hash("std_msgs/msg/Float64").unwrap(),
+            "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
+        );
+        assert_eq!(
+            rihs01_type_hash("geometry_msgs/msg/PoseStamped").unwrap(),
+            "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
+        );
+        let unknown = rihs01_type_hash("std_msgs/msg/Nope").unwrap_err();
+        assert!(matches!(unknown, SchemaError::UnknownType { .. }));
     }
 }
