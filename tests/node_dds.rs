@@ -458,8 +458,10 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let rec = boomsim::record::Recording::open(&record).unwrap();
     assert_eq!(rec.damage, None);
     let recorded: Vec<(u64, wire::BoomState)> = rec.decode("/boom/state").unwrap();
-    // (The last sample on the wire may be lost when the node exits right
-    // after publishing it; the recording has it regardless.)
+    // (The last sample on the wire could be lost when the node exits right
+    // after publishing it; the node now lingers before leaving, which made
+    // it arrive in 6 of 6 runs against 3 of 4 before, but the check stays
+    // on the recording, which has it regardless.)
     assert_eq!(
         recorded.len() as u64,
         (stop_time / h).round() as u64 + 1,

@@ -67,6 +67,10 @@ pub const TOPIC_QOS: QosProfile = QosProfile::publisher_default()
     .durability(Durability::Volatile)
     .history(History::KeepLast { depth: 10 });
 
+/// How long the DDS side stays up after the last write before it leaves
+/// (see [`RosIo::shutdown`]).
+pub const LINGER: std::time::Duration = std::time::Duration::from_millis(300);
+
 /// Resolved names and settings the DDS layer needs.
 #[derive(Debug, Clone)]
 pub struct DdsSettings {
@@ -532,7 +536,14 @@ impl RosIo {
 
     /// Leaves the DDS domain: the node (which stops the spinner), then the
     /// participant, whose drop announces the departure to the peers.
+    ///
+    /// First it lingers [`LINGER`]: a sample written just before (the
+    /// state at `stop_time`) is still on its way through RustDDS's event
+    /// loop, and dropping the writer at once lost it about one time in
+    /// four (measured with tests/node_dds.rs); reliable resends need the
+    /// writer alive.
     pub fn shutdown(mut self) {
+        std::thread::sleep(LINGER);
         self.cyclone_params = None;
         if let Some(node) = self.node.take() {
             node.stop_spinner();
