@@ -8,7 +8,9 @@
 //! count must be exactly zero over every step after the first, in each
 //! phase of the deployment (deploying, holding, retracting, released), across
 //! the release event, and through a step that is cut after a Newton failure.
-//! The count is deterministic; nothing here is timed.
+//! The count is deterministic; nothing here is timed. `write_snapshot`
+//! into a reused snapshot (what the node does at every publication) is
+//! held to the same rule.
 
 mod common;
 
@@ -84,6 +86,29 @@ fn deploying_through_release_into_free_flight_allocates_nothing() {
     }
     assert!(seen_deploying && seen_release, "the run must cross release");
     assert!(released_steps > 100, "free flight must be exercised");
+}
+
+#[test]
+fn writing_a_snapshot_into_a_reused_one_allocates_nothing() {
+    let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
+    let mut snap = sim.snapshot(); // sized once
+    for step in 0..2000 {
+        sim.step().unwrap();
+        let before = allocations();
+        sim.write_snapshot(&mut snap);
+        let made = allocations() - before;
+        assert_eq!(
+            made,
+            0,
+            "write_snapshot after step {step} ({:?}) allocated {made} times",
+            sim.phase()
+        );
+    }
+    assert_eq!(
+        snap.phase,
+        Phase::Released,
+        "the run must reach free flight"
+    );
 }
 
 #[test]

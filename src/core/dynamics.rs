@@ -86,6 +86,8 @@
 //! `solver.min_time_step` does [`SolverError::NewtonFailure`] come back, with
 //! the state left at the last converged step.
 
+use std::cell::RefCell;
+
 use nalgebra::{Matrix3, Vector2, Vector3, Vector6};
 
 use super::element::{self, Chord, SectionStiffness};
@@ -533,12 +535,19 @@ pub struct Simulation {
     /// Chord length and shear angle of each element at the current iterate.
     chords: Vec<Chord>,
     linear: LinearSolver,
-    /// Grid velocities at the release event (3 per node).
+    /// The consistent-mass solve for the grid velocities, at the release
+    /// event and in [`Simulation::write_snapshot`] (which takes `&self`,
+    /// hence the cell).
+    velocity: RefCell<VelocityWorkspace>,
+}
+
+/// Grid velocities (3 per node) and the right-hand side and Thomas scratch
+/// of the consistent-mass solve (one per node), allocated once.
+#[derive(Debug, Clone)]
+struct VelocityWorkspace {
     qdot: Vec<f64>,
-    /// Right-hand side and Thomas scratch of the consistent-mass solve
-    /// (one per node).
-    mass_rhs: Vec<f64>,
-    mass_scratch: Vec<f64>,
+    rhs: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl Simulation {
@@ -579,9 +588,11 @@ impl Simulation {
             kinetics: vec![ElementKinetics::default(); n],
             chords: vec![Chord::default(); n],
             linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
-            qdot: vec![0.0; dofs],
-            mass_rhs: vec![0.0; n + 1],
-            mass_scratch: vec![0.0; n + 1],
+            velocity: RefCell::new(VelocityWorkspace {
+                qdot: vec![0.0; dofs],
+                rhs: vec![0.0; n + 1],
+                scratch: vec![0.0; n + 1],
+            }),
             params,
         };
         let grid = sim.grid();
@@ -821,19 +832,13 @@ impl Simulation {
                     // The root node becomes free with the momentum of the
                     // material there (see `root_momentum`), taken on the grid
                     // still moving at the speed of the end of the sub-step.
-                    // The scratch is taken out of the workspace and put back,
-                    // so that the event allocates nothing.
                     let grid = self.grid();
-                    let mut qdot = std::mem::take(&mut self.qdot);
-                    let mut rhs = std::mem::take(&mut self.mass_rhs);
-                    let mut scratch = std::mem::take(&mut self.mass_scratch);
-                    self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
-                    if let Some(rm) = self.root_momentum(&grid, &qdot) {
+                    let mut ws = self.velocity.borrow_mut();
+                    let VelocityWorkspace { qdot, rhs, scratch } = &mut *ws;
+                    self.grid_velocities(&grid, qdot, rhs, scratch);
+                    if let Some(rm) = self.root_momentum(&grid, qdot) {
                         self.p[..3].copy_from_slice(&rm);
                     }
-                    self.qdot = qdot;
-                    self.mass_rhs = rhs;
-                    self.mass_scratch = scratch;
                     self.released = true;
                     info.released = true;
                 }
@@ -1166,11 +1171,10 @@ impl Simulation {
                 self.density[0] * l * (self.gravity.x * mid_x + self.gravity.y * mid_y);
         }
 
-        let mut qdot = vec![0.0; self.q.len()];
-        let mut rhs = vec![0.0; n + 1];
-        let mut scratch = vec![0.0; n + 1];
-        self.grid_velocities(&grid, &mut qdot, &mut rhs, &mut scratch);
-        let root_momentum = self.root_momentum(&grid, &qdot);
+        let mut ws = self.velocity.borrow_mut();
+        let VelocityWorkspace { qdot, rhs, scratch } = &mut *ws;
+        self.grid_velocities(&grid, qdot, rhs, scratch);
+        let root_momentum = self.root_momentum(&grid, qdot);
         if let Some(rm) = root_momentum {
             out.momenta[0] = NodeMomentum {
                 px: rm[0],
