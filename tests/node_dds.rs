@@ -926,6 +926,60 @@ fn replay_publish_by_wall_clock_drives_a_live_node_too() {
     publish_into_a_live_node("wall", &["--wall-clock"], -0.1..=0.1);
 }
 
+/// Starts a node held with `--start-paused` (recording to `node_rec`,
+/// stopping at `end` s, watchdog off, publishing every step), runs
+/// `boomsim replay --publish FILE` into it, waits for the node to stop;
+/// returns the player's stdout.
+fn publish_into_paused_node(
+    file: &Path,
+    node_rec: &Path,
+    set_args: &[String],
+    end: f64,
+    pacing: &[&str],
+) -> String {
+    let _ = std::fs::remove_file(node_rec);
+    let node_rec_arg = node_rec.display().to_string();
+    let sets: Vec<String> = set_args.iter().filter(|a| *a != "--set").cloned().collect();
+    let h = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .solver
+        .time_step;
+    let rate = (1.0 / h).to_string();
+    let stop = end.to_string();
+    let mut args = vec![
+        "--start-paused",
+        "--record",
+        &node_rec_arg,
+        "--publish-rate",
+        &rate,
+        "--watchdog-timeout",
+        "0",
+        "--stop-time",
+        &stop,
+    ];
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let replay = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(["replay", "--publish", "--wait", "60"])
+        .args(pacing)
+        .arg(file)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .output()
+        .unwrap();
+    let replay_out = String::from_utf8_lossy(&replay.stdout).into_owned();
+    assert!(
+        replay.status.success(),
+        "replay --publish failed: {}{}",
+        replay_out,
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let status = node.wait(Duration::from_secs(60));
+    assert!(status.success(), "node exit: {status}");
+    replay_out
+}
+
 fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::RangeInclusive<f64>) {
     let bin = env!("CARGO_BIN_EXE_boomsim");
     let sets = sets(&["deployment.max_acceleration=0.5"]);
@@ -964,47 +1018,8 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     };
 
     let node_rec = scratch(&format!("publish-node-{tag}.mcap"));
-    let _ = std::fs::remove_file(&node_rec);
-    let node_rec_arg = node_rec.display().to_string();
-    let h = boomsim::config::load(None, &sets)
-        .unwrap()
-        .params
-        .solver
-        .time_step;
-    let rate = (1.0 / h).to_string();
-    let stop = end.to_string();
-    let mut args = vec![
-        "--start-paused",
-        "--record",
-        &node_rec_arg,
-        "--publish-rate",
-        &rate,
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &stop,
-    ];
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
-
-    let replay = Command::new(bin)
-        .args(["replay", "--publish", "--wait", "60"])
-        .args(pacing)
-        .arg(&recorded)
-        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
-        .env("ROS_LOCALHOST_ONLY", "1")
-        .output()
-        .unwrap();
-    let replay_out = String::from_utf8_lossy(&replay.stdout);
-    assert!(
-        replay.status.success(),
-        "replay --publish failed: {}{}",
-        replay_out,
-        String::from_utf8_lossy(&replay.stderr)
-    );
+    let replay_out = publish_into_paused_node(&recorded, &node_rec, &set_args, end, pacing);
     assert!(replay_out.contains("published 4 commands"), "{replay_out}");
-    let status = node.wait(Duration::from_secs(60));
-    assert!(status.success(), "node exit: {status}");
 
     // (1) Same commands, same order; the first ends the pause at t = 0 and
     // the others land within the pacing's lateness (DDS delivery plus a
@@ -1122,4 +1137,98 @@ fn replay_publish_refuses_bad_input_naming_it() {
     for (args, expected) in cases {
         assert_refused("replay", &args, expected);
     }
+}
+
+/// A node's own recording (its first command comes after t = 0; the boom
+/// started at the configured speed) republished into a second, paused
+/// node: the player sends the configured initial speed at t = 0, then the
+/// recorded commands at their simulated times.
+///
+/// Oracle: the drive kinematics. Every command lands on a step boundary in
+/// both runs and the acceleration-limited ramps are the same, so the
+/// second run's final length differs from the first's by exactly
+/// `-sum (v_i - v_{i-1}) (t2_i - t1_i)` over the commands that change the
+/// speed (t1, t2: the times the two nodes applied them).
+#[test]
+fn replay_publish_reproduces_a_node_recording() {
+    if !in_private_netns("replay_publish_reproduces_a_node_recording") {
+        return;
+    }
+    let sets = sets(&[]);
+    let set_args = set_args(&sets);
+    let params = boomsim::config::load(None, &sets).unwrap().params;
+    let (h, initial) = (params.solver.time_step, params.deployment.speed);
+    let end = 2.0;
+    let first_rec = scratch("node-run-1.mcap");
+    let _ = std::fs::remove_file(&first_rec);
+    let first_rec_arg = first_rec.display().to_string();
+    let stop = end.to_string();
+    let rate = (1.0 / h).to_string();
+    let mut args = vec![
+        "--record",
+        &first_rec_arg,
+        "--publish-rate",
+        &rate,
+        "--watchdog-timeout",
+        "0",
+        "--stop-time",
+        &stop,
+    ];
+    args.extend(set_args.iter().map(String::as_str));
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the first node's state", || {
+        drain(&states, &mut got);
+        (!got.is_empty()).then_some(())
+    });
+    wait_for(Duration::from_secs(10), "the node to match", || {
+        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
+    });
+    let mut poll = || 0.0;
+    command_for(&cmd, 0.2, Duration::from_millis(400), &mut poll);
+    command_for(&cmd, 0.0, Duration::from_millis(200), &mut poll);
+    assert!(node.wait(Duration::from_secs(60)).success());
+
+    let first = recorded_commands(&first_rec, "/boom/deploy_speed");
+    assert!(first[0].0 > 0.0, "the first run's first command is at 0");
+    let second_rec = scratch("node-run-2.mcap");
+    publish_into_paused_node(&first_rec, &second_rec, &set_args, end, &[]);
+    let second = recorded_commands(&second_rec, "/boom/deploy_speed");
+    assert_eq!(
+        second[0],
+        (0.0, initial),
+        "the initial speed opens the replay"
+    );
+    assert_eq!(
+        second[1..].iter().map(|c| c.1).collect::<Vec<_>>(),
+        first.iter().map(|c| c.1).collect::<Vec<_>>(),
+        "the same commands in the same order"
+    );
+    let mut predicted = 0.0;
+    let mut previous = initial;
+    for (a, b) in first.iter().zip(&second[1..]) {
+        assert!(
+            (b.0 - a.0).abs() <= 0.1,
+            "command {} m/s applied at {} s, recorded at {} s",
+            a.1,
+            b.0,
+            a.0
+        );
+        predicted -= (a.1 - previous) * (b.0 - a.0);
+        previous = a.1;
+    }
+    let length = |p: &Path| recorded_states(p).last().unwrap().deployed_length;
+    let (l1, l2) = (length(&first_rec), length(&second_rec));
+    println!(
+        "{} commands; final length {l1} m and {l2} m, predicted difference {predicted} m",
+        first.len()
+    );
+    assert!(
+        (l2 - l1 - predicted).abs() < 1e-9,
+        "final length {l2} m against {l1} m; predicted difference {predicted} m"
+    );
 }

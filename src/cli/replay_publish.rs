@@ -4,8 +4,14 @@
 //! the commands meet the simulation at their recorded *simulated* times
 //! whatever the node's real-time factor.
 //!
-//! The commands are read as by a command-log replay (log times offset so
-//! the first is 0). For the live node to reproduce the recorded run it has
+//! Which times: in a boomsim recording (it stores its configuration) the
+//! log times are simulated times from the run's start, kept as they are;
+//! if its first command comes after t = 0 (a node run, where the boom
+//! started at the configured `deployment.speed`), that initial speed is
+//! sent first, at 0, which changes nothing in the boom and starts the
+//! replay from the run's start. In any other command log (`ros2 bag
+//! record` of a teleop) log times are wall times, offset so the first
+//! command is at 0. For the live node to reproduce the recorded run it has
 //! to start where the recording started: run it with the recording's
 //! configuration and `--start-paused`, so that the first command is applied
 //! at its first step. The commands then land within the DDS delivery time
@@ -18,7 +24,7 @@ use anyhow::{bail, Context as _};
 
 use boomsim::node::playback::{wait_slice, NodeClock};
 use boomsim::node::{CommandPlayer, Discovery};
-use boomsim::record::replay::{CommandSchedule, Offset};
+use boomsim::record::replay::{Command, CommandSchedule, Offset};
 use boomsim::record::Recording;
 
 use super::replay::ReplayArgs;
@@ -40,7 +46,38 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(d) = &rec.damage {
         eprintln!("boomsim: warning: {}: {d}", path.display());
     }
-    let schedule = CommandSchedule::from_recording(&rec, &args.topic, Offset::FirstToZero)?;
+    // A boomsim recording: simulated times, from the run's start.
+    let initial_speed = match rec.config_toml() {
+        Ok(toml) => {
+            let origin = format!("configuration stored in {}", path.display());
+            Some(
+                boomsim::config::from_toml_str(toml, &origin, &[])?
+                    .params
+                    .deployment
+                    .speed,
+            )
+        }
+        Err(_) => None,
+    };
+    let offset = match initial_speed {
+        Some(_) => Offset::None,
+        None => Offset::FirstToZero,
+    };
+    let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
+    if let (Some(speed), Some(first)) = (initial_speed, schedule.commands().first()) {
+        if first.log_time > 0 {
+            eprintln!(
+                "boomsim replay: the first command of `{}` is at t = {:.6} s; sending the \
+                 configured initial speed {speed} m/s at t = 0 first, so the node runs from \
+                 the recording's start",
+                path.display(),
+                first.log_time as f64 * 1e-9
+            );
+            let mut commands = vec![Command { log_time: 0, speed }];
+            commands.extend_from_slice(schedule.commands());
+            schedule = CommandSchedule::new(commands);
+        }
+    }
     if schedule.is_empty() {
         bail!(
             "`{}` has no command on `{}` to publish (a std_msgs/msg/Float64 topic; choose it with --topic)",
