@@ -1131,6 +1131,10 @@ fn replay_publish_refuses_bad_input_naming_it() {
         ),
         // Offline options make no sense with a live node.
         (vec!["--publish", "--check", &fixture], "--check"),
+        (
+            vec!["--publish", "--config", "config/default.toml", &fixture],
+            "--config",
+        ),
         (vec!["--wall-clock", &fixture], "--publish"),
         (vec!["--publish", "--wait", "0", &fixture], "--wait"),
     ];

@@ -66,7 +66,10 @@ pub struct PublishArgs {
     /// recorded timing, paced by the node's /clock, instead of
     /// re-simulating; start the node with --start-paused so that it waits
     /// for the first one.
-    #[arg(long, conflicts_with_all = ["check", "csv", "out"])]
+    #[arg(long, conflicts_with_all = [
+        "check", "tolerance", "csv", "out", "record_every", "record_interval", "config", "sets",
+        "state_topic",
+    ])]
     pub publish: bool,
     /// Topic to publish on (default: the --topic the commands were read from).
     #[arg(long, value_name = "TOPIC", requires = "publish")]
