@@ -4,7 +4,9 @@
 //! [`crate::core::Simulation::set_commanded_speed`] calls at step boundaries,
 //! steps the solver in simulated time paced to a real-time factor, and turns
 //! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state` and
-//! `/tf` messages stamped with simulated time. No physics lives here.
+//! `/tf` messages stamped with simulated time. No physics lives here. With
+//! `start_paused` the clock is held at its start until the first command
+//! (so that `boomsim replay --publish` meets the boom in its initial state).
 //!
 //! * [`args`]: `--ros-args` parsing; [`settings`]: flags, `-p` and the
 //!   environment resolved into [`NodeSettings`];
