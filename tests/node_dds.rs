@@ -926,6 +926,34 @@ fn replay_publish_by_wall_clock_drives_a_live_node_too() {
     publish_into_a_live_node("wall", &["--wall-clock"], -0.1..=0.1);
 }
 
+/// Arguments of a node that records to `record`, publishes every step of
+/// `h`, has no watchdog and stops at `end` (plus `--start-paused` if
+/// `paused`), with the `--set` arguments `set_args`.
+fn recording_node_args(
+    record: &Path,
+    h: f64,
+    end: f64,
+    set_args: &[String],
+    paused: bool,
+) -> Vec<String> {
+    let flags = [
+        "--record".to_owned(),
+        record.display().to_string(),
+        "--publish-rate".to_owned(),
+        (1.0 / h).to_string(),
+        "--watchdog-timeout".to_owned(),
+        "0".to_owned(),
+        "--stop-time".to_owned(),
+        end.to_string(),
+    ];
+    paused
+        .then(|| "--start-paused".to_owned())
+        .into_iter()
+        .chain(flags)
+        .chain(set_args.iter().cloned())
+        .collect()
+}
+
 /// Starts a node held with `--start-paused` (recording to `node_rec`,
 /// stopping at `end` s, watchdog off, publishing every step), runs
 /// `boomsim replay --publish FILE` into it, waits for the node to stop;
@@ -938,28 +966,14 @@ fn publish_into_paused_node(
     pacing: &[&str],
 ) -> String {
     let _ = std::fs::remove_file(node_rec);
-    let node_rec_arg = node_rec.display().to_string();
     let sets: Vec<String> = set_args.iter().filter(|a| *a != "--set").cloned().collect();
     let h = boomsim::config::load(None, &sets)
         .unwrap()
         .params
         .solver
         .time_step;
-    let rate = (1.0 / h).to_string();
-    let stop = end.to_string();
-    let mut args = vec![
-        "--start-paused",
-        "--record",
-        &node_rec_arg,
-        "--publish-rate",
-        &rate,
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &stop,
-    ];
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = recording_node_args(node_rec, h, end, set_args, true);
+    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let replay = Command::new(env!("CARGO_BIN_EXE_boomsim"))
         .args(["replay", "--publish", "--wait", "60"])
         .args(pacing)
@@ -985,6 +999,11 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     let sets = sets(&["deployment.max_acceleration=0.5"]);
     let set_args = set_args(&sets);
     let (v, t_extend, t_stop, t_retract, end) = (0.2, 0.0, 0.8, 1.4, 3.0);
+    let drive = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .deployment;
+    let max_acceleration = drive.max_acceleration;
     let recorded = scratch(&format!("publish-source-{tag}.mcap"));
     let _ = std::fs::remove_file(&recorded);
     let out = Command::new(bin)
@@ -1006,11 +1025,7 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     // The recording opens with the configured initial speed at t = 0,
     // then the profile.
     let source = recorded_commands(&recorded, "/boom/deploy_speed");
-    let initial = boomsim::config::load(None, &sets)
-        .unwrap()
-        .params
-        .deployment
-        .speed;
+    let initial = drive.speed;
     let values: Vec<f64> = source.iter().map(|c| c.1).collect();
     assert_eq!(values, vec![initial, v, 0.0, -v]);
     let time_of = |commands: &[(f64, f64)], speed: f64| {
@@ -1064,7 +1079,7 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     // the end at the minimum length.
     let plateau = |states: &[wire::BoomState], t_stop: f64, t_retract: f64| -> f64 {
         // At rest: after the stop's braking ramp (v / a), before retraction.
-        let t = 0.5 * (t_stop + v / 0.5 + t_retract);
+        let t = 0.5 * (t_stop + v / max_acceleration + t_retract);
         let s = states
             .iter()
             .min_by(|a, b| {
@@ -1088,11 +1103,7 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
         (l_node - l_source - predicted).abs() < 1e-9,
         "plateau: node {l_node} m, recording {l_source} m, predicted difference {predicted} m"
     );
-    let min_length = boomsim::config::load(None, &sets)
-        .unwrap()
-        .params
-        .deployment
-        .min_length;
+    let min_length = drive.min_length;
     for (who, states) in [("recording", &source_states), ("node", &node_states)] {
         let last = states.last().unwrap();
         assert!(
@@ -1165,25 +1176,12 @@ fn replay_publish_reproduces_a_node_recording() {
     let end = 2.0;
     let first_rec = scratch("node-run-1.mcap");
     let _ = std::fs::remove_file(&first_rec);
-    let first_rec_arg = first_rec.display().to_string();
-    let stop = end.to_string();
-    let rate = (1.0 / h).to_string();
-    let mut args = vec![
-        "--record",
-        &first_rec_arg,
-        "--publish-rate",
-        &rate,
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &stop,
-    ];
-    args.extend(set_args.iter().map(String::as_str));
+    let args = recording_node_args(&first_rec, h, end, &set_args, false);
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
     let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
-    let node = NodeProcess::start(&args);
+    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let mut got = Vec::new();
     wait_for(Duration::from_secs(30), "the first node's state", || {
         drain(&states, &mut got);

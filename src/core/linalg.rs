@@ -133,41 +133,6 @@ impl BlockTridiagonal {
         self.diag[e + 1] += k.fixed_view::<3, 3>(3, 3);
     }
 
-    /// Adds `scale * k` (an element's stiffness, scaled) and the element's
-    /// kinetic tangent of Eq. (46) to the blocks of the element joining
-    /// nodes `e` and `e + 1`. The kinetic part couples each field with
-    /// itself only: for field `f` of density `density[f]` it is
-    /// `density[f] * [[g_same, g_ab], [g_ba, g_same]]` with
-    /// `g = [g_same, g_ab, g_ba]`.
-    #[inline]
-    pub fn add_element_tangent(
-        &mut self,
-        e: usize,
-        k: &Matrix6<f64>,
-        scale: f64,
-        density: &[f64; 3],
-        g: [f64; 3],
-    ) {
-        let [g_same, g_ab, g_ba] = g;
-        let (da, db) = self.diag.split_at_mut(e + 1);
-        let (diag_a, diag_b) = (&mut da[e], &mut db[0]);
-        let upper = &mut self.upper[e];
-        let lower = &mut self.lower[e + 1];
-        for j in 0..3 {
-            for i in 0..3 {
-                diag_a[(i, j)] += scale * k[(i, j)];
-                upper[(i, j)] += scale * k[(i, j + 3)];
-                lower[(i, j)] += scale * k[(i + 3, j)];
-                diag_b[(i, j)] += scale * k[(i + 3, j + 3)];
-            }
-            let mu = density[j];
-            diag_a[(j, j)] += mu * g_same;
-            upper[(j, j)] += mu * g_ab;
-            lower[(j, j)] += mu * g_ba;
-            diag_b[(j, j)] += mu * g_same;
-        }
-    }
-
     /// Adds `value` to the diagonal entry of dof `dof` of node `node`.
     #[inline]
     pub fn add_diagonal(&mut self, node: usize, dof: usize, value: f64) {

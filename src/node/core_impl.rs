@@ -15,6 +15,9 @@ impl SimCore for crate::core::Simulation {
     fn time(&self) -> f64 {
         crate::core::Simulation::time(self)
     }
+    fn steps(&self) -> u64 {
+        crate::core::Simulation::steps(self)
+    }
     fn time_step(&self) -> f64 {
         self.params().solver.time_step
     }

@@ -257,6 +257,23 @@ fn spawn_spinner(node: &mut Node, fq_name: &str) -> Result<JoinHandle<()>, DdsEr
         })
 }
 
+/// Leaves the DDS domain: the node (stopping its spinner), the spinner
+/// thread, then the participant, whose drop announces the departure.
+fn leave_domain(
+    node: &mut Option<Node>,
+    spinner: &mut Option<JoinHandle<()>>,
+    context: &mut Option<Context>,
+) {
+    if let Some(node) = node.take() {
+        node.stop_spinner();
+        drop(node);
+    }
+    if let Some(h) = spinner.take() {
+        let _ = h.join();
+    }
+    *context = None;
+}
+
 fn open_context(domain_id: u16, localhost_only: bool) -> Result<Context, DdsError> {
     Context::from_domain_participant(participant(domain_id, localhost_only)?).map_err(|e| {
         DdsError::Participant {
@@ -545,14 +562,7 @@ impl RosIo {
     pub fn shutdown(mut self) {
         std::thread::sleep(LINGER);
         self.cyclone_params = None;
-        if let Some(node) = self.node.take() {
-            node.stop_spinner();
-            drop(node);
-        }
-        if let Some(h) = self.spinner.take() {
-            let _ = h.join();
-        }
-        self.context = None;
+        leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
     }
 }
 
@@ -624,13 +634,6 @@ impl CommandPlayer {
 
     /// Leaves the domain (node, spinner, then participant).
     pub fn shutdown(mut self) {
-        if let Some(node) = self.node.take() {
-            node.stop_spinner();
-            drop(node);
-        }
-        if let Some(h) = self.spinner.take() {
-            let _ = h.join();
-        }
-        self.context = None;
+        leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
     }
 }

@@ -28,6 +28,8 @@ pub trait SimCore {
     fn step(&mut self) -> Result<(), String>;
     /// Simulated time [s].
     fn time(&self) -> f64;
+    /// Steps completed.
+    fn steps(&self) -> u64;
     /// Fixed step h [s].
     fn time_step(&self) -> f64;
     /// Largest applied speed magnitude [m/s].
@@ -109,8 +111,6 @@ pub struct Driver<S: SimCore> {
     settings: DriverSettings,
     /// The state at the last publication tick (or at the failure).
     snapshot: Snapshot,
-    /// Steps completed.
-    steps: u64,
     stats: CommandStats,
     last_command: Instant,
     watchdog_armed: bool,
@@ -130,7 +130,6 @@ impl<S: SimCore> Driver<S> {
         let commanded = snapshot.commanded_speed;
         Driver {
             commanded,
-            steps: snapshot.step,
             sim,
             settings,
             snapshot,
@@ -159,7 +158,7 @@ impl<S: SimCore> Driver<S> {
 
     /// Steps completed.
     pub fn steps(&self) -> u64 {
-        self.steps
+        self.sim.steps()
     }
 
     pub fn stats(&self) -> CommandStats {
@@ -289,8 +288,7 @@ impl<S: SimCore> Driver<S> {
         }
         match self.sim.step() {
             Ok(()) => {
-                self.steps += 1;
-                let publish = self.steps % self.settings.publish_every == 0;
+                let publish = self.sim.steps() % self.settings.publish_every == 0;
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
                 }
@@ -390,6 +388,9 @@ mod tests {
         }
         fn time(&self) -> f64 {
             self.t
+        }
+        fn steps(&self) -> u64 {
+            self.step
         }
         fn time_step(&self) -> f64 {
             0.01
