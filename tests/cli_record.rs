@@ -70,13 +70,14 @@ fn wait_for_size(child: &mut Child, path: &Path, bytes: u64) {
     }
 }
 
-/// Messages in the chunks the writer completed, counted from the message
-/// index records that follow each complete chunk; and whether the file
-/// ended in an unfinished record.
+/// Messages in the chunks the writer completed, as mcap's own streaming
+/// reader decompresses them; and whether the file ended in an unfinished
+/// record. (Counting the message index records that follow each chunk
+/// instead undercounts when the kill lands between a complete chunk and
+/// its indexes: seen once, 38813 against 40279 recovered.)
 fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
-            .with_emit_chunks(true)
             .with_skip_end_magic(true)
             .with_record_length_limit(1 << 30),
     );
@@ -92,8 +93,8 @@ fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
                 input = &input[n..];
             }
             Ok(LinearReadEvent::Record { opcode, data }) => {
-                if let Ok(Record::MessageIndex(index)) = mcap::parse_record(opcode, data) {
-                    count += index.records.len();
+                if let Ok(Record::Message { .. }) = mcap::parse_record(opcode, data) {
+                    count += 1;
                 }
             }
         }
