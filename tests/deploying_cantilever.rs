@@ -433,7 +433,7 @@ fn energy_balance(l0: f64, v: f64, duration: f64) -> (f64, f64) {
         sim.step().unwrap();
         let s = sim.snapshot();
         // dE/dt = -(1/2) V M_root^2 / EI, trapezoidal in time.
-        let rate = |s: &boomsim::core::Snapshot| -0.5 * v * s.root_moment().powi(2);
+        let rate = |s: &boomsim::core::Snapshot| -0.5 * v * s.reaction.moment.powi(2);
         integral += 0.5 * h * (rate(&prev) + rate(&s));
         scale += 0.5 * h * (rate(&prev).abs() + rate(&s).abs());
         prev = s;

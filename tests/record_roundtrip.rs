@@ -67,6 +67,8 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
         newton_residual: 1e-11 * (1.0 + step as f64),
         rejected_commands: step / 30,
         clamped_commands: step / 40,
+        energy_balance: Default::default(),
+        reaction: Default::default(),
         nodes,
     }
 }

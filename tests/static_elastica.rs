@@ -35,6 +35,7 @@ fn paper_beam() -> (BeamParams, f64) {
             bending_stiffness: ei,
             mass_per_length: m,
             rotary_inertia_per_length: m * ei / ea,
+            damping_time: 0.0,
         },
         length,
     )

@@ -246,7 +246,7 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
                 outcome.newton_iterations += u64::from(info.newton_iterations);
                 outcome.step_cuts += u64::from(info.cuts);
                 sim.write_snapshot(&mut snap);
-                outcome.peak_root_moment = outcome.peak_root_moment.max(snap.root_moment().abs());
+                outcome.peak_root_moment = outcome.peak_root_moment.max(snap.reaction.moment.abs());
                 let at_full = info.released
                     || (snap.phase != Phase::Deploying
                         && (snap.deployed_length - max_length).abs() <= 1e-12 * max_length);

@@ -27,5 +27,8 @@ pub use linalg::LinearSolverKind;
 pub use params::{
     AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, ParamError, Params, SolverParams,
 };
-pub use snapshot::{ElementForces, Energies, NodeMomentum, NodePose, Phase, Snapshot, TipState};
+pub use snapshot::{
+    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
+    TipState,
+};
 pub use statics::{solve_static, StaticError, StaticLoad, StaticProblem, StaticSolution};

@@ -32,6 +32,12 @@ pub struct BeamParams {
     pub mass_per_length: f64,
     /// rhoI, rotary inertia of the cross section per unit length [kg m].
     pub rotary_inertia_per_length: f64,
+    /// eta, the Kelvin-Voigt damping time of the section strains [s]: the
+    /// section stresses gain `eta C dGamma/dt`, which damps a mode of
+    /// angular frequency omega at the ratio `zeta = eta omega / 2`.
+    /// 0 (the default) is the undamped beam of the paper.
+    #[serde(default)]
+    pub damping_time: f64,
 }
 
 /// What happens when the deployed length reaches `max_length`.
@@ -176,6 +182,13 @@ impl Params {
             "beam.rotary_inertia_per_length",
             b.rotary_inertia_per_length,
         )?;
+        if !(b.damping_time.is_finite() && b.damping_time >= 0.0) {
+            return Err(ParamError {
+                key: "beam.damping_time",
+                value: format!("{}", b.damping_time),
+                accepted: "a finite number >= 0 (seconds; 0 = undamped)".into(),
+            });
+        }
         let d = &self.deployment;
         positive("deployment.min_length", d.min_length)?;
         positive("deployment.initial_length", d.initial_length)?;

@@ -78,9 +78,10 @@ pub struct NodeMomentum {
 /// Stress resultants of one element (constant over the element).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ElementForces {
-    /// Axial force along the element chord, tension positive [N].
+    /// Axial force along the section normal (Reissner's `N`), tension
+    /// positive [N].
     pub axial_force: f64,
-    /// Shear force [N].
+    /// Shear force across the section (Reissner's `Q`) [N].
     pub shear_force: f64,
     /// Bending moment [N m].
     pub bending_moment: f64,
@@ -117,6 +118,53 @@ impl Energies {
     }
 }
 
+/// The energy balance of the last step [J], see `core::dynamics::observe`.
+///
+/// With `E = kinetic + strain + gravitational` at the ends of the step,
+///
+/// ```text
+///   change = grid_kinetic + grid_strain + grid_gravity - dissipation + residual
+/// ```
+///
+/// and, for the mechanical part alone,
+/// `delta(kinetic + strain) = gravity_work + grid_kinetic + grid_strain - dissipation + residual`.
+/// The `grid_*` terms are what the moving grid puts in or takes out (zero
+/// while the length is held or after release); `residual` is what no term
+/// explains: zero to Newton tolerance for a step that really solved the
+/// conserving scheme, and the step control refuses a step where it is not.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyBalance {
+    /// `E(t2) - E(t1)`.
+    pub change: f64,
+    /// Work of gravity on the nodal motion over the step, `F_G . (q2 - q1)`.
+    pub gravity_work: f64,
+    /// Explicit change of the kinetic energy on the moving grid, with the
+    /// material carried through the exit (the transport term).
+    pub grid_kinetic: f64,
+    /// Explicit change of the strain energy as the element length changes.
+    pub grid_strain: f64,
+    /// Explicit change of the gravitational energy as the grid moves.
+    pub grid_gravity: f64,
+    /// Energy dissipated by the Kelvin-Voigt damping (>= 0).
+    pub dissipation: f64,
+    /// `change` minus every term above.
+    pub residual: f64,
+}
+
+/// The reaction of the guide on the beam at the exit (the constraint force
+/// and moment on the clamped root node, averaged over the last step), in
+/// the guide frame: x along the guide. Zero after release.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GuideReaction {
+    /// Force along the guide [N]: the axial drive force the deployer
+    /// supplies (positive pushes the beam out).
+    pub axial_force: f64,
+    /// Force across the guide [N].
+    pub transverse_force: f64,
+    /// Moment on the beam, counter-clockwise [N m].
+    pub moment: f64,
+}
+
 /// The full state after a step.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Snapshot {
@@ -138,6 +186,10 @@ pub struct Snapshot {
     pub elements: Vec<ElementForces>,
     pub tip: TipState,
     pub energy: Energies,
+    /// The energy balance of the last step.
+    pub energy_balance: EnergyBalance,
+    /// The guide's reaction over the last step.
+    pub reaction: GuideReaction,
     /// Newton iterations of the last step (summed over its sub-steps).
     pub newton_iterations: u32,
     /// Final scaled residual norm of the last Newton solve.
@@ -146,16 +198,4 @@ pub struct Snapshot {
     pub rejected_commands: u64,
     /// Commands beyond `deployment.max_speed` since the start, clamped.
     pub clamped_commands: u64,
-}
-
-impl Snapshot {
-    /// Bending moment at the root, extrapolated linearly from the first two
-    /// element midpoints (the element values sit at X = l/2 and 3l/2).
-    pub fn root_moment(&self) -> f64 {
-        match self.elements.as_slice() {
-            [] => 0.0,
-            [only] => only.bending_moment,
-            [first, second, ..] => 1.5 * first.bending_moment - 0.5 * second.bending_moment,
-        }
-    }
 }

@@ -59,6 +59,7 @@ pub fn unit_slender_beam() -> boomsim::core::BeamParams {
         bending_stiffness: 1.0,
         mass_per_length: 1.0,
         rotary_inertia_per_length: 1e-6,
+        damping_time: 0.0,
     }
 }
 
