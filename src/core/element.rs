@@ -1,61 +1,109 @@
-//! The two-node constant-strain beam element in its convected frame.
+//! The two-node geometrically exact (Reissner) beam element, and its
+//! energy-conserving discrete internal force.
+//!
+//! # Strains (Reissner 1972; Simo & Vu-Quoc 1986)
 //!
 //! The paper computes the internal force `S_u` (Eq. 37) with incremental
-//! strains in a convected frame whose axis `a1` lies along the element chord,
-//! and defers the details to Refs. 29-31. We use the *total* form of the same
-//! element, which for an elastic material gives the same stress resultants
-//! without the stress-rate bookkeeping of Eqs. (20)-(21):
-//!
-//! With nodes a, b at positions `r_a`, `r_b`, rotations `theta_a`, `theta_b`
-//! and reference (phantom) element length `l`, let `d = r_b - r_a`,
-//! `l_c = |d|`, `a1 = d / l_c`, `a2 = e3 x a1`, `beta` the chord angle and
-//! `theta_m = (theta_a + theta_b) / 2` the cross-section angle at the single
-//! integration point. The convected strains are
+//! strains in a convected frame and defers the details to Refs. 29-31. We
+//! use the planar geometrically exact rod in total form. With nodes a, b at
+//! positions `r_a`, `r_b`, section angles `theta_a`, `theta_b`, reference
+//! (phantom) element length `l`, `d = r_b - r_a` and the section angle at the
+//! element's single integration point `theta = (theta_a + theta_b) / 2`,
 //!
 //! ```text
-//!   eps   = l_c / l - 1                  (membrane, along a1)
-//!   gamma = beta - theta_m               (transverse shear: a1 vs the section normal)
-//!   kappa = (theta_b - theta_a) / l      (bending)
+//!   Gamma = (eps, gamma) = R(-theta) d / l - e1,    kappa = (theta_b - theta_a) / l
 //! ```
 //!
-//! (the element's transverse displacement in its own chord frame is zero at
-//! both nodes, so the shear strain is minus the mean section rotation relative
-//! to the chord). The resultants are `N = EA eps`, `Q = GA gamma`,
-//! `M = EI kappa` (Eq. 19 integrated for an elastic material) and the strain
-//! energy, one-point integrated, `U = l/2 (EA eps^2 + GA gamma^2 + EI kappa^2)`.
+//! with `R(a)` the rotation by `a`, `J = R(pi/2)`. `eps` is the stretch along
+//! the section normal `b1 = R(theta) e1`, `gamma` the shear along
+//! `b2 = R(theta) e2`. The section stresses are `N = EA eps`, `Q = GA gamma`,
+//! `M = EI kappa` (Eq. 19 integrated for an elastic material), the inertial
+//! force resultant `n = R(theta) (N, Q)`, and the one-point strain energy
+//! `W = l/2 (Gamma^T C Gamma + EI kappa^2)`, `C = diag(EA, GA)`.
 //!
-//! `S_u = dU/dq` follows from `d l_c / d d = a1`, `d beta / d d = a2 / l_c`:
+//! The earlier element measured the strains along the chord
+//! (`eps = |d|/l - 1`, `gamma = beta - theta`): the same to first order, but
+//! for a shear-flexible beam it converges to another solution (about 15 % of
+//! L at `GA L^2 / EI = 5` under self-weight); `tests/shear_flexible_statics.rs`
+//! decides against a shooting solution of Reissner's equations. One-point
+//! integration keeps the element free of shear locking; the strains are
+//! invariant to rigid motions, through any number of full turns, with no
+//! angle to unwrap.
+//!
+//! With `x` the planar cross product (`a x b = (J a) . b`), `dW = n . dd -
+//! (d x n) dtheta + M l dkappa`, so the nodal forces are
 //!
 //! ```text
-//!   f_b = -f_a = N a1 + (l / l_c) Q a2
-//!   m_a = -l Q / 2 - M,   m_b = -l Q / 2 + M
+//!   f_b = -f_a = n,   m_a = -(d x n)/2 - M,   m_b = -(d x n)/2 + M.
 //! ```
 //!
-//! and the consistent tangent `K_S = d S_u / d q` (needed in Eq. 46) from
-//! `d a1 / d d = a2 a2^T / l_c`, `d (a2 / l_c) / d d = -(a1 a2^T + a2 a1^T) / l_c^2`:
+//! # The discrete internal force (energy-momentum scheme)
+//!
+//! Evaluating the force at the midpoint configuration (the paper's one-point
+//! time integration of Eqs. 36 and 41) is the implicit midpoint rule, which
+//! neither conserves nor bounds the energy of a nonlinear beam
+//! (`../shared/design/integrator-notes.md`). In its place the step uses a
+//! discrete gradient `f(q_1, q_2)` with `f . (q_2 - q_1) = W(q_2) - W(q_1)`
+//! exactly (Simo & Tarnow 1992; Gonzalez 1996). Write
+//! `theta_m = (theta_1 + theta_2)/2`, `phi = (theta_2 - theta_1)/2` for the
+//! integration-point angles of the two states, `d_m = (d_1 + d_2)/2`. Then
+//! exactly (expand `R(-theta_2) = R(-theta_m) R(-phi)`, `R(-theta_1) =
+//! R(-theta_m) R(phi)`)
 //!
 //! ```text
-//!   K_dd = EA/l a1 a1^T + (N / l_c + l GA / l_c^2) a2 a2^T - l Q / l_c^2 (a1 a2^T + a2 a1^T)
-//!   K_d,theta_a = K_d,theta_b = -(l GA / (2 l_c)) a2
-//!   K_theta_a theta_a = K_theta_b theta_b = l GA / 4 + EI / l,  K_theta_a theta_b = l GA / 4 - EI / l
+//!   l (Gamma_2 - Gamma_1) = R(-theta_m) [ cos(phi) (d_2 - d_1) - sinc(phi) J d_m (theta_2 - theta_1) ]
 //! ```
 //!
-//! The shear angle is `atan2(b1 x d, b1 . d)`, computed as the chord angle
-//! `atan2(d_y, d_x)` minus `theta_m` reduced to `(-pi, pi]` (one arctangent,
-//! no sine and cosine), so that it stays continuous through any number of
-//! full turns of the section (the static full-circle test rolls the beam
-//! through 2 pi). The arctangent is [`chord_angle`], fdlibm's `atan`
-//! polynomial with a one-division argument reduction, inlined; it agrees
-//! with the platform's `atan2` to one ulp (unit test) and costs a fraction
-//! of the call. The tangent is returned as the few numbers it is made of
-//! ([`ElementTangent`]: `K_dd`, `K_d,theta`, `K_theta theta`), so that the
-//! Newton assembly writes its 3x3 blocks directly; the 6x6 matrix is
-//! [`ElementTangent::to_matrix`]. Divisions by `l` and `l_c` are
-//! multiplications by their reciprocals.
+//! (`sinc(x) = sin(x)/x`), linear in the increments. With the averaged
+//! stresses `sigma = C (Gamma_1 + Gamma_2)/2`, `M = EI (kappa_1 + kappa_2)/2`
+//! and `n = R(theta_m) sigma`, the forces
 //!
-//! One-point reduced integration makes the element free of shear locking,
-//! and the strains are invariant to rigid motions by construction, which is
-//! what the paper asks of its incremental scheme.
+//! ```text
+//!   f_b = -f_a = cos(phi) n,   m_a = -T/2 - M,   m_b = -T/2 + M,   T = sinc(phi) (d_m x n)
+//! ```
+//!
+//! satisfy `f . dq = l sigma . dGamma + l M dkappa = W_2 - W_1` to round-off.
+//! They sum to zero (linear momentum is conserved exactly) and rotate with
+//! the element. As `q_2 -> q_1` they become the continuous force at the
+//! midpoint, so the scheme stays second order.
+//!
+//! **Angular momentum.** The midpoint rule conserves `sum r x p + p_theta`
+//! exactly only if `sum r_bar x f + m = 0`, i.e. `f` is orthogonal to the
+//! infinitesimal rotation at the midpoint, `xi = (J r_bar_i, 1)`. Here that
+//! sum is `(cos(phi) - sinc(phi)) (d_m x n) = -(phi^2/3) (d_m x n) + ...`.
+//! No force can do better with these unknowns: an increment `dq = eps xi`
+//! rotates the positions by `2 atan(eps/2)` but the angles by `eps`, so it
+//! changes `W`, and a force orthogonal to `xi` cannot do the work `dW` along
+//! it. The angular momentum error is therefore of second order in the step
+//! (per unit time, `h^2 omega^2 / 12` times the element's shear moment);
+//! `tests/free_flight.rs` measures it and its order.
+//!
+//! **Damping.** Kelvin-Voigt damping adds `eta C (Gamma_2 - Gamma_1)/h` to
+//! `sigma` and `eta EI (kappa_2 - kappa_1)/h` to `M`; the same identity then
+//! gives `f . dq = W_2 - W_1 + D`, `D = l eta/h (dGamma^T C dGamma + EI
+//! dkappa^2) >= 0` exactly (the coefficients `c_2 = 1/2 + eta/h`,
+//! `c_1 = 1/2 - eta/h` on the two states' strains below).
+//!
+//! # Tangents
+//!
+//! Both forces are functions of `(d, theta, kappa)` through `F` (force on b),
+//! `T` (the moment of the pair) and `M`; their derivatives
+//! ([`ForceJacobian`]) give the 6x6 matrices. For the discrete force, with
+//! respect to the end state `q_2` (Newton's unknown, Eq. 46), `C_R =
+//! R(theta_m) C R(-theta_2)`, `y_2 = R(-theta_2) d_2`:
+//!
+//! ```text
+//!   dn/dd_2 = c_2 C_R / l,          dn/dtheta_2 = J n / 2 - c_2 R(theta_m) C J y_2 / l
+//!   dF/dd_2 = cos(phi) dn/dd_2,     dF/dtheta_2 = -sin(phi)/2 n + cos(phi) dn/dtheta_2
+//!   dT/dd_2 = sinc(phi) (-J n / 2 + (dn/dd_2)^T J d_m)
+//!   dT/dtheta_2 = sinc'(phi)/2 (d_m x n) + sinc(phi) (J d_m) . dn/dtheta_2
+//! ```
+//!
+//! (`theta_2` the integration-point angle of `q_2`); the continuous tangent
+//! is the same with `phi = 0`, `c_2 = 1` and `d_m = d`, except that the
+//! rotation `R(theta_m)` then moves with the whole angle (`dn/dtheta =
+//! J n - R C J y / l`). The unit tests check forces and tangents against
+//! finite differences and the energy identity to round-off.
 
 use nalgebra::{Matrix2, Matrix6, Vector2, Vector6};
 
@@ -63,7 +111,7 @@ use super::params::BeamParams;
 
 /// Section stiffnesses of a uniform beam.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SectionStiffness {
+pub(crate) struct SectionStiffness {
     pub axial: f64,
     pub shear: f64,
     pub bending: f64,
@@ -80,326 +128,323 @@ impl From<&BeamParams> for SectionStiffness {
 }
 
 /// Nodal state of one element: `[x_a, y_a, theta_a, x_b, y_b, theta_b]`.
-pub type ElementDofs = Vector6<f64>;
+pub(crate) type ElementDofs = Vector6<f64>;
 
-/// Convected strains of one element.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ConvectedStrains {
+/// `J v`, the rotation of `v` by a quarter turn.
+#[inline(always)]
+fn perp(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+/// `R(angle) v` with `(cos, sin)` of the angle given.
+#[inline(always)]
+fn rotate(cs: (f64, f64), v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(cs.0 * v.x - cs.1 * v.y, cs.1 * v.x + cs.0 * v.y)
+}
+
+/// `R(-angle) v`.
+#[inline(always)]
+fn rotate_back(cs: (f64, f64), v: Vector2<f64>) -> Vector2<f64> {
+    rotate((cs.0, -cs.1), v)
+}
+
+/// The rotation invariants of one element's configuration, everything the
+/// strains at any element length are made of: `y = R(-theta) d` (the chord
+/// in the section frame) and `theta_b - theta_a`. Also the chord `d`, the
+/// integration-point angle `theta` and its cosine and sine, which the
+/// discrete force needs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct ElementShape {
+    pub chord: Vector2<f64>,
+    pub theta: f64,
+    pub cos_sin: (f64, f64),
+    /// `R(-theta) d`.
+    pub section_chord: Vector2<f64>,
+    /// `theta_b - theta_a`.
+    pub twist: f64,
+}
+
+impl ElementShape {
+    #[inline(always)]
+    pub fn of(q: &[f64; 6]) -> Self {
+        let chord = Vector2::new(q[3] - q[0], q[4] - q[1]);
+        let theta = 0.5 * (q[2] + q[5]);
+        let (s, c) = theta.sin_cos();
+        Self {
+            chord,
+            theta,
+            cos_sin: (c, s),
+            section_chord: rotate_back((c, s), chord),
+            twist: q[5] - q[2],
+        }
+    }
+
+    /// Strains at element length `l`.
+    #[inline(always)]
+    pub fn strains(&self, l: f64) -> SectionStrains {
+        let inv_l = 1.0 / l;
+        SectionStrains {
+            membrane: self.section_chord.x * inv_l - 1.0,
+            shear: self.section_chord.y * inv_l,
+            curvature: self.twist * inv_l,
+        }
+    }
+}
+
+/// Reissner's strains of one element.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct SectionStrains {
     pub membrane: f64,
     pub shear: f64,
     pub curvature: f64,
-    /// Chord length l_c.
-    pub chord_length: f64,
-    /// Unit chord direction a1.
-    pub chord_direction: Vector2<f64>,
 }
 
-/// The part of the strains that needs the long-latency operations (a
-/// square root, a division and an arctangent): chord length `l_c` and
-/// shear angle `gamma`. Independent across elements, so the Newton assembly
-/// computes it for all elements in a pass of its own, where the processor
-/// overlaps the elements, before the pass that assembles (see
-/// [`super::dynamics`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Chord {
-    pub length: f64,
-    pub shear: f64,
-}
+impl SectionStrains {
+    /// Stress resultants `(N, Q, M)`.
+    #[inline]
+    pub fn resultants(&self, k: &SectionStiffness) -> (f64, f64, f64) {
+        (
+            k.axial * self.membrane,
+            k.shear * self.shear,
+            k.bending * self.curvature,
+        )
+    }
 
-/// Chord length and shear angle of the element with nodal values `q`.
-#[inline(always)]
-pub fn chord(q: &ElementDofs) -> Chord {
-    let d = Vector2::new(q[3] - q[0], q[4] - q[1]);
-    let theta_m = 0.5 * (q[2] + q[5]);
-    // Shear angle from the section normal b1 = (cos, sin) of theta_m to the
-    // chord, reduced to (-pi, pi]: the chord angle minus theta_m, wrapped.
-    // This equals atan2(b1 x d, b1 . d) up to the round-off of theta_m
-    // itself, without its sine and cosine.
-    Chord {
-        length: d.norm(),
-        shear: wrap_angle(chord_angle(d.y, d.x) - theta_m),
+    /// `1/2 (Gamma^T C Gamma + EI kappa^2)`, the energy per unit length.
+    #[inline]
+    pub fn energy_density(&self, k: &SectionStiffness) -> f64 {
+        0.5 * (k.axial * self.membrane * self.membrane
+            + k.shear * self.shear * self.shear
+            + k.bending * self.curvature * self.curvature)
     }
 }
 
 /// Strains of the element with nodal values `q` and reference length `l`.
-#[inline(always)]
-pub fn convected_strains(q: &ElementDofs, l: f64) -> ConvectedStrains {
-    strains_with_chord(q, l, chord(q))
-}
-
-/// Strains of the element with nodal values `q`, reference length `l` and
-/// `chord = chord(q)`.
-#[inline(always)]
-pub fn strains_with_chord(q: &ElementDofs, l: f64, chord: Chord) -> ConvectedStrains {
-    let d = Vector2::new(q[3] - q[0], q[4] - q[1]);
-    let inv_l = 1.0 / l;
-    ConvectedStrains {
-        membrane: chord.length * inv_l - 1.0,
-        shear: chord.shear,
-        curvature: (q[5] - q[2]) * inv_l,
-        chord_length: chord.length,
-        chord_direction: d * (1.0 / chord.length),
-    }
-}
-
-/// `atan2(y, x)` for finite `x`, `y`, not both zero, within about one unit
-/// in the last place of the correctly rounded value (the unit tests compare
-/// it with `f64::atan2`).
-///
-/// The argument is reduced to `t = num / den` in `[0, 1]` (swapping the
-/// legs, `atan2 = pi/2 - atan(x/y)` when `|y| > |x|`) and then as in
-/// fdlibm's `atan` (FreeBSD msun s_atan.c, also in Rust's `libm`): above
-/// `t = 7/16` to `atan(t) = atan(1/2) + atan((2t - 1) / (2 + t))`, above
-/// `11/16` to `atan(t) = pi/4 + atan((t - 1) / (t + 1))`, each reduced
-/// argument formed from `num` and `den` with a single division. On the
-/// remaining `|u| <= 7/16` fdlibm's polynomial is accurate to below one
-/// ulp; the constants are split into high and low parts as there. Unlike
-/// the platform's `atan2` it needs no call and no branch on the bit
-/// pattern, and is inlined into the element loop.
-#[inline(always)]
-pub fn chord_angle(y: f64, x: f64) -> f64 {
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
-    // fdlibm's constants by their bit patterns (s_atan.c, e_atan2.c):
-    // atan(1/2) and the low parts of pi/4, pi/2, pi.
-    const ATAN_HALF_HI: f64 = f64::from_bits(0x3FDD_AC67_0561_BB4F);
-    const ATAN_HALF_LO: f64 = f64::from_bits(0x3C7A_2B7F_222F_65E2);
-    const PI_4_LO: f64 = f64::from_bits(0x3C81_A626_3314_5C07);
-    const PI_2_LO: f64 = f64::from_bits(0x3C91_A626_3314_5C07);
-    const PI_LO: f64 = f64::from_bits(0x3CA1_A626_3314_5C07);
-    // aT[0..10]: atan(u) = u - u (aT0 u^2 + aT1 u^4 + ...).
-    const AT: [f64; 11] = [
-        f64::from_bits(0x3FD5_5555_5555_550D),
-        f64::from_bits(0xBFC9_9999_9998_EBC4),
-        f64::from_bits(0x3FC2_4924_9200_83FF),
-        f64::from_bits(0xBFBC_71C6_FE23_1671),
-        f64::from_bits(0x3FB7_45CD_C54C_206E),
-        f64::from_bits(0xBFB3_B0F2_AF74_9A6D),
-        f64::from_bits(0x3FB1_0D66_A0D0_3D51),
-        f64::from_bits(0xBFAD_DE2D_52DE_FD9A),
-        f64::from_bits(0x3FA9_7B4B_2476_0DEB),
-        f64::from_bits(0xBFA2_B444_2C6A_6C2F),
-        f64::from_bits(0x3F90_AD3A_E322_DA11),
-    ];
-    let (ax, ay) = (x.abs(), y.abs());
-    let swap = ay > ax;
-    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
-    // Three ranges of t as fdlibm's first three: [0, 7/16] directly,
-    // [7/16, 11/16] about t = 1/2, [11/16, 1] about t = 1.
-    let (u, hi, lo) = if 16.0 * num <= 7.0 * den {
-        (num / den, 0.0, 0.0)
-    } else if 16.0 * num <= 11.0 * den {
-        (
-            (2.0 * num - den) / (2.0 * den + num),
-            ATAN_HALF_HI,
-            ATAN_HALF_LO,
-        )
-    } else {
-        ((num - den) / (num + den), FRAC_PI_4, PI_4_LO)
-    };
-    let z = u * u;
-    let w = z * z;
-    // Odd and even halves of the polynomial, as in fdlibm.
-    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    // atan(num / den), in [0, pi/4].
-    let mut angle = hi - ((u * (s1 + s2) - lo) - u);
-    if swap {
-        angle = FRAC_PI_2 - (angle - PI_2_LO);
-    }
-    if x < 0.0 {
-        angle = PI - (angle - PI_LO);
-    }
-    angle.copysign(y)
-}
-
-/// `angle` reduced to `(-pi, pi]` by whole turns.
 #[inline]
-fn wrap_angle(angle: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    if angle > PI || angle <= -PI {
-        let wrapped = angle - TAU * (angle / TAU).round();
-        // `round` may leave the value one turn off at the interval ends.
-        if wrapped > PI {
-            wrapped - TAU
-        } else if wrapped <= -PI {
-            wrapped + TAU
-        } else {
-            wrapped
-        }
-    } else {
-        angle
-    }
+pub(crate) fn section_strains(q: &ElementDofs, l: f64) -> SectionStrains {
+    ElementShape::of(&dofs_array(q)).strains(l)
 }
 
-/// Stress resultants (N, Q, M) from strains.
-#[inline]
-pub fn resultants(k: &SectionStiffness, e: &ConvectedStrains) -> (f64, f64, f64) {
-    (
-        k.axial * e.membrane,
-        k.shear * e.shear,
-        k.bending * e.curvature,
-    )
+#[inline(always)]
+fn dofs_array(q: &ElementDofs) -> [f64; 6] {
+    [q[0], q[1], q[2], q[3], q[4], q[5]]
 }
 
 /// Strain energy of the element.
-#[inline]
-pub fn strain_energy(k: &SectionStiffness, q: &ElementDofs, l: f64) -> f64 {
-    strain_energy_of_strains(k, &convected_strains(q, l), l)
+#[cfg(test)]
+pub(crate) fn strain_energy(k: &SectionStiffness, q: &ElementDofs, l: f64) -> f64 {
+    l * section_strains(q, l).energy_density(k)
 }
 
-/// Strain energy of an element of reference length `l` with strains `e`.
-#[inline]
-pub fn strain_energy_of_strains(k: &SectionStiffness, e: &ConvectedStrains, l: f64) -> f64 {
-    0.5 * l
-        * (k.axial * e.membrane * e.membrane
-            + k.shear * e.shear * e.shear
-            + k.bending * e.curvature * e.curvature)
-}
-
-/// Internal force `S_u` of the element (gradient of its strain energy).
-#[inline(always)]
-pub fn internal_force(k: &SectionStiffness, q: &ElementDofs, l: f64) -> ElementDofs {
-    internal_force_with_chord(k, q, l, chord(q))
-}
-
-/// [`internal_force`] with `chord = chord(q)` already known.
-#[inline(always)]
-pub fn internal_force_with_chord(
-    k: &SectionStiffness,
-    q: &ElementDofs,
-    l: f64,
-    chord: Chord,
-) -> ElementDofs {
-    internal_force_from_strains(k, &strains_with_chord(q, l, chord), l)
-}
-
-#[inline(always)]
-fn internal_force_from_strains(k: &SectionStiffness, e: &ConvectedStrains, l: f64) -> ElementDofs {
-    let (n, qs, m) = resultants(k, e);
-    let a1 = e.chord_direction;
-    let a2 = Vector2::new(-a1.y, a1.x);
-    let f = a1 * n + a2 * (l * qs * (1.0 / e.chord_length));
-    Vector6::new(-f.x, -f.y, -0.5 * l * qs - m, f.x, f.y, -0.5 * l * qs + m)
-}
-
-/// The consistent tangent `K_S` of one element in the few numbers that make
-/// it up (module docs): with `K_dd`, `K_dt = K_d,theta_a = K_d,theta_b`,
-/// `K_tt,same`, `K_tt,cross`, the 3x3 blocks of `K_S` (rows and columns
-/// `x, y, theta` of nodes a, b) are
-///
-/// ```text
-///   K_aa = [ K_dd    -K_dt ]   K_ab = [ -K_dd    -K_dt      ]
-///          [ -K_dt^T  K_tt,same ]     [  K_dt^T  K_tt,cross ]
-///   K_ba = K_ab^T,             K_bb = [ K_dd    K_dt      ]
-///                                     [ K_dt^T  K_tt,same ]
-/// ```
+/// The derivatives of an element force written as `F` (force on node b),
+/// `T` (moment of the pair) and `M` (bending moment), with respect to the
+/// chord `d`, the integration-point angle `theta` and the twist
+/// `theta_b - theta_a` of one state: the parts of the 6x6 tangent.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ElementTangent {
-    /// `K_dd` (symmetric): `[xx, xy, yy]`.
-    pub kdd: [f64; 3],
-    /// `K_dt`, the derivative of the force on node b by either rotation.
-    pub kdt: Vector2<f64>,
-    pub ktt_same: f64,
-    pub ktt_cross: f64,
+pub(crate) struct ForceJacobian {
+    pub f_d: Matrix2<f64>,
+    pub f_theta: Vector2<f64>,
+    pub t_d: Vector2<f64>,
+    pub t_theta: f64,
+    /// `dM / d(theta_b - theta_a)`.
+    pub m_twist: f64,
 }
 
-impl ElementTangent {
-    /// The full 6x6 matrix, dofs `[x_a, y_a, theta_a, x_b, y_b, theta_b]`.
+impl ForceJacobian {
+    /// The 6x6 matrix, rows the nodal forces `[f_a, m_a, f_b, m_b]`, columns
+    /// `[x_a, y_a, theta_a, x_b, y_b, theta_b]`: `d = r_b - r_a`,
+    /// `theta = (theta_a + theta_b)/2`, forces `f_a = -F`, `f_b = F`,
+    /// `m_a = -T/2 - M`, `m_b = -T/2 + M`.
     pub fn to_matrix(&self) -> Matrix6<f64> {
-        let [xx, xy, yy] = self.kdd;
-        let kdd = Matrix2::new(xx, xy, xy, yy);
-        let kdt = self.kdt;
-        // d = r_b - r_a: translational blocks are [[Kdd, -Kdd], [-Kdd, Kdd]].
-        let mut t = Matrix6::zeros();
-        for i in 0..2 {
-            for j in 0..2 {
-                t[(i, j)] = kdd[(i, j)];
-                t[(i + 3, j + 3)] = kdd[(i, j)];
-                t[(i, j + 3)] = -kdd[(i, j)];
-                t[(i + 3, j)] = -kdd[(i, j)];
+        let mut k = Matrix6::zeros();
+        // Columns of r_b (those of r_a are their negatives).
+        for j in 0..2 {
+            for i in 0..2 {
+                k[(i, 3 + j)] = -self.f_d[(i, j)];
+                k[(3 + i, 3 + j)] = self.f_d[(i, j)];
             }
-            // Force on node b depends on theta_a, theta_b through Q: +kdt; node a: -kdt.
-            t[(i + 3, 2)] = kdt[i];
-            t[(i + 3, 5)] = kdt[i];
-            t[(i, 2)] = -kdt[i];
-            t[(i, 5)] = -kdt[i];
-            // Symmetric counterparts.
-            t[(2, i + 3)] = kdt[i];
-            t[(5, i + 3)] = kdt[i];
-            t[(2, i)] = -kdt[i];
-            t[(5, i)] = -kdt[i];
+            k[(2, 3 + j)] = -0.5 * self.t_d[j];
+            k[(5, 3 + j)] = -0.5 * self.t_d[j];
+            for i in [0, 1, 2, 3, 4, 5] {
+                k[(i, j)] = -k[(i, 3 + j)];
+            }
         }
-        t[(2, 2)] = self.ktt_same;
-        t[(5, 5)] = self.ktt_same;
-        t[(2, 5)] = self.ktt_cross;
-        t[(5, 2)] = self.ktt_cross;
-        t
+        // Columns of theta_a (sign -1 on the twist) and theta_b (+1).
+        for (col, sign) in [(2, -1.0), (5, 1.0)] {
+            for i in 0..2 {
+                k[(i, col)] = -0.5 * self.f_theta[i];
+                k[(3 + i, col)] = 0.5 * self.f_theta[i];
+            }
+            k[(2, col)] = -0.25 * self.t_theta - sign * self.m_twist;
+            k[(5, col)] = -0.25 * self.t_theta + sign * self.m_twist;
+        }
+        k
     }
 }
 
-/// Internal force and consistent tangent stiffness `K_S`, the tangent as
-/// its parts (see [`ElementTangent`]).
+/// The nodal forces from `F`, `T`, `M` (see [`ForceJacobian::to_matrix`]).
 #[inline(always)]
-pub fn internal_force_and_tangent_parts(
-    k: &SectionStiffness,
-    q: &ElementDofs,
-    l: f64,
-) -> (ElementDofs, ElementTangent) {
-    internal_force_and_tangent_with_chord(k, q, l, chord(q))
+fn nodal_forces(f: Vector2<f64>, t: f64, m: f64) -> ElementDofs {
+    Vector6::new(-f.x, -f.y, -0.5 * t - m, f.x, f.y, -0.5 * t + m)
 }
 
-/// [`internal_force_and_tangent_parts`] with `chord = chord(q)` already
-/// known.
-#[inline(always)]
-pub fn internal_force_and_tangent_with_chord(
-    k: &SectionStiffness,
-    q: &ElementDofs,
-    l: f64,
-    chord: Chord,
-) -> (ElementDofs, ElementTangent) {
-    let e = strains_with_chord(q, l, chord);
-    let force = internal_force_from_strains(k, &e, l);
-    let (n, qs, _) = resultants(k, &e);
-    let inv_lc = 1.0 / e.chord_length;
-    let inv_l = 1.0 / l;
-    let a1 = e.chord_direction;
-    let a2 = Vector2::new(-a1.y, a1.x);
-    // K_dd = EA/l a1 a1^T + c22 a2 a2^T - c12 (a1 a2^T + a2 a1^T).
-    let c11 = k.axial * inv_l;
-    let c22 = n * inv_lc + l * k.shear * inv_lc * inv_lc;
-    let c12 = l * qs * inv_lc * inv_lc;
-    let kdd = [
-        c11 * a1.x * a1.x + c22 * a2.x * a2.x - c12 * (2.0 * a1.x * a2.x),
-        c11 * a1.x * a1.y + c22 * a2.x * a2.y - c12 * (a1.x * a2.y + a2.x * a1.y),
-        c11 * a1.y * a1.y + c22 * a2.y * a2.y - c12 * (2.0 * a1.y * a2.y),
-    ];
-    let tangent = ElementTangent {
-        kdd,
-        // dF/dtheta_a = dF/dtheta_b (F = f on node b).
-        kdt: a2 * (-0.5 * l * k.shear * inv_lc),
-        ktt_same: 0.25 * l * k.shear + k.bending * inv_l,
-        ktt_cross: 0.25 * l * k.shear - k.bending * inv_l,
-    };
-    (force, tangent)
+/// Internal force `S_u = dW/dq` of the element at one configuration.
+#[cfg(test)]
+pub(crate) fn internal_force(k: &SectionStiffness, q: &ElementDofs, l: f64) -> ElementDofs {
+    internal_force_and_tangent(k, q, l).0
 }
 
-/// Internal force and consistent tangent stiffness `K_S`.
-#[inline]
-pub fn internal_force_and_tangent(
+/// Internal force and its consistent tangent `K_S = dS_u/dq` (statics).
+pub(crate) fn internal_force_and_tangent(
     k: &SectionStiffness,
     q: &ElementDofs,
     l: f64,
 ) -> (ElementDofs, Matrix6<f64>) {
-    let (force, tangent) = internal_force_and_tangent_parts(k, q, l);
-    (force, tangent.to_matrix())
+    let shape = ElementShape::of(&dofs_array(q));
+    let (n_s, q_s, m) = shape.strains(l).resultants(k);
+    let cs = shape.cos_sin;
+    let n = rotate(cs, Vector2::new(n_s, q_s));
+    let d = shape.chord;
+    let jd = perp(d);
+    let inv_l = 1.0 / l;
+    // C_R = R(theta) C R(-theta) / l.
+    let c_r = rotated_stiffness(k, cs, cs) * inv_l;
+    let y = shape.section_chord;
+    let dn_dtheta = perp(n) - rotate(cs, Vector2::new(-k.axial * y.y, k.shear * y.x)) * inv_l;
+    let jac = ForceJacobian {
+        f_d: c_r,
+        f_theta: dn_dtheta,
+        t_d: -perp(n) + c_r.transpose() * jd,
+        t_theta: jd.dot(&dn_dtheta),
+        m_twist: k.bending * inv_l,
+    };
+    (nodal_forces(n, jd.dot(&n), m), jac.to_matrix())
+}
+
+/// `R(a) C R(-b)` for `(cos, sin)` of `a` and of `b`.
+#[inline(always)]
+fn rotated_stiffness(k: &SectionStiffness, a: (f64, f64), b: (f64, f64)) -> Matrix2<f64> {
+    // R(a) C = [[c EA, -s GA], [s EA, c GA]]; R(-b) = [[cb, sb], [-sb, cb]].
+    let (ca, sa) = a;
+    let (cb, sb) = b;
+    let r_c = Matrix2::new(ca * k.axial, -sa * k.shear, sa * k.axial, ca * k.shear);
+    r_c * Matrix2::new(cb, sb, -sb, cb)
+}
+
+/// `sin(x)/x` and its derivative, by series near 0.
+#[inline(always)]
+fn sinc_and_derivative(x: f64) -> (f64, f64) {
+    let x2 = x * x;
+    if x2 < 1e-6 {
+        // Truncation error below x^6/5040 < 2e-22 and x^5/840.
+        (
+            1.0 - x2 / 6.0 * (1.0 - x2 / 20.0),
+            -x / 3.0 * (1.0 - x2 / 10.0),
+        )
+    } else {
+        let (s, c) = x.sin_cos();
+        (s / x, (x * c - s) / x2)
+    }
+}
+
+/// The discrete internal force of one element over a step and its
+/// tangent with respect to the end state (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DiscreteForce {
+    pub force: ElementDofs,
+    pub jacobian: ForceJacobian,
+    /// `l (Gamma_2 - Gamma_1)`, `l (kappa_2 - kappa_1)`: the strain
+    /// increments times `l`, for the dissipation.
+    pub strain_increment: (Vector2<f64>, f64),
+}
+
+/// Weights of the two states' strains in the step's stresses:
+/// `sigma = C (c_1 Gamma_1 + c_2 Gamma_2)`, `c_1 + c_2 = 1`,
+/// `c_2 - c_1 = 2 eta / h` (module docs: averaged stress plus Kelvin-Voigt).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StressWeights {
+    pub start: f64,
+    pub end: f64,
+}
+
+impl StressWeights {
+    pub fn new(damping_time: f64, h: f64) -> Self {
+        let v = damping_time / h;
+        Self {
+            start: 0.5 - v,
+            end: 0.5 + v,
+        }
+    }
+}
+
+/// The discrete force between the shapes `s1` (start, fixed) and `s2`
+/// (end) at element length `l`.
+#[inline(always)]
+pub(crate) fn discrete_force(
+    k: &SectionStiffness,
+    s1: &ElementShape,
+    s2: &ElementShape,
+    l: f64,
+    w: StressWeights,
+) -> DiscreteForce {
+    let inv_l = 1.0 / l;
+    let phi = 0.5 * (s2.theta - s1.theta);
+    let (sin_phi, cos_phi) = phi.sin_cos();
+    let (sinc, dsinc) = sinc_and_derivative(phi);
+    // cos and sin of theta_m = theta_2 - phi.
+    let (c2, s2_) = s2.cos_sin;
+    let cs_m = (c2 * cos_phi + s2_ * sin_phi, s2_ * cos_phi - c2 * sin_phi);
+    let (y1, y2) = (s1.section_chord, s2.section_chord);
+    let sigma = Vector2::new(
+        k.axial * (w.start * y1.x + w.end * y2.x) * inv_l - k.axial,
+        k.shear * (w.start * y1.y + w.end * y2.y) * inv_l,
+    );
+    let m = k.bending * (w.start * s1.twist + w.end * s2.twist) * inv_l;
+    let n = rotate(cs_m, sigma);
+    let d_m = 0.5 * (s1.chord + s2.chord);
+    let jd_m = perp(d_m);
+    let cross = jd_m.dot(&n);
+    let f = n * cos_phi;
+    let t = sinc * cross;
+    // Derivatives with respect to the end state (module docs).
+    let dn_dd = rotated_stiffness(k, cs_m, s2.cos_sin) * (w.end * inv_l);
+    let dn_dtheta = 0.5 * perp(n)
+        - rotate(cs_m, Vector2::new(-k.axial * y2.y, k.shear * y2.x)) * (w.end * inv_l);
+    let jacobian = ForceJacobian {
+        f_d: dn_dd * cos_phi,
+        f_theta: -0.5 * sin_phi * n + cos_phi * dn_dtheta,
+        t_d: sinc * (-0.5 * perp(n) + dn_dd.transpose() * jd_m),
+        t_theta: 0.5 * dsinc * cross + sinc * jd_m.dot(&dn_dtheta),
+        m_twist: w.end * k.bending * inv_l,
+    };
+    DiscreteForce {
+        force: nodal_forces(f, t, m),
+        jacobian,
+        strain_increment: (y2 - y1, s2.twist - s1.twist),
+    }
+}
+
+/// The energy dissipated over a step of length `h` by Kelvin-Voigt damping
+/// with time `eta` in one element of length `l` whose strain increments
+/// times `l` are `inc` ([`DiscreteForce::strain_increment`]).
+#[inline]
+pub(crate) fn dissipation(
+    k: &SectionStiffness,
+    inc: (Vector2<f64>, f64),
+    l: f64,
+    eta: f64,
+    h: f64,
+) -> f64 {
+    let (g, t) = inc;
+    eta / (h * l) * (k.axial * g.x * g.x + k.shear * g.y * g.y + k.bending * t * t)
 }
 
 #[cfg(test)]
 mod tests {
-    //! The internal force must be the gradient of the strain energy and the
-    //! tangent the gradient of the force: checked against central finite
-    //! differences (an oracle independent of the hand derivation) at a
-    //! strongly deformed, rotated configuration.
+    //! Forces against energy gradients and tangents against force
+    //! gradients, by central finite differences (an oracle independent of
+    //! the hand derivation), at strongly deformed, rotated configurations;
+    //! the discrete force against the energy identity it exists for.
     use super::*;
 
     fn stiffness() -> SectionStiffness {
@@ -414,6 +459,18 @@ mod tests {
         Vector6::new(0.1, -0.2, 2.9, -0.25, 0.83, 3.6)
     }
 
+    fn deformed_later() -> ElementDofs {
+        Vector6::new(0.13, -0.18, 3.3, -0.31, 0.79, 3.45)
+    }
+
+    fn arr(q: &ElementDofs) -> [f64; 6] {
+        dofs_array(q)
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
+    }
+
     #[test]
     fn internal_force_is_energy_gradient() {
         let k = stiffness();
@@ -422,16 +479,11 @@ mod tests {
         let f = internal_force(&k, &q, l);
         for i in 0..6 {
             let h = 1e-6;
-            let mut qp = q;
-            let mut qm = q;
+            let (mut qp, mut qm) = (q, q);
             qp[i] += h;
             qm[i] -= h;
             let fd = (strain_energy(&k, &qp, l) - strain_energy(&k, &qm, l)) / (2.0 * h);
-            assert!(
-                (fd - f[i]).abs() < 1e-6 * (1.0 + f[i].abs()),
-                "dof {i}: fd {fd} vs {}",
-                f[i]
-            );
+            assert!(close(fd, f[i], 1e-7), "dof {i}: fd {fd} vs {}", f[i]);
         }
     }
 
@@ -443,14 +495,13 @@ mod tests {
         let (_, t) = internal_force_and_tangent(&k, &q, l);
         for j in 0..6 {
             let h = 1e-6;
-            let mut qp = q;
-            let mut qm = q;
+            let (mut qp, mut qm) = (q, q);
             qp[j] += h;
             qm[j] -= h;
             let fd = (internal_force(&k, &qp, l) - internal_force(&k, &qm, l)) / (2.0 * h);
             for i in 0..6 {
                 assert!(
-                    (fd[i] - t[(i, j)]).abs() < 1e-5 * (1.0 + t[(i, j)].abs()),
+                    close(fd[i], t[(i, j)], 1e-6),
                     "K[{i},{j}]: fd {} vs {}",
                     fd[i],
                     t[(i, j)]
@@ -459,79 +510,156 @@ mod tests {
         }
     }
 
-    /// `chord_angle` against the platform's `atan2` (glibc's is correctly
-    /// rounded): within 1 ulp of the result over all octants, arguments
-    /// over 40 decades, and the axes and diagonals.
-    #[test]
-    fn chord_angle_is_atan2_to_round_off() {
-        let ulp = |v: f64| {
-            let a = v.abs();
-            f64::from_bits(a.to_bits() + 1) - a
-        };
-        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut uniform = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut cases = Vec::new();
-        for _ in 0..200_000 {
-            let angle = (2.0 * uniform() - 1.0) * std::f64::consts::PI;
-            let radius = 10f64.powf(40.0 * uniform() - 20.0);
-            cases.push((radius * angle.sin(), radius * angle.cos()));
-        }
-        for _ in 0..50_000 {
-            let y = (2.0 * uniform() - 1.0) * 10f64.powf(6.0 * uniform() - 3.0);
-            let x = (2.0 * uniform() - 1.0) * 10f64.powf(6.0 * uniform() - 3.0);
-            cases.push((y, x));
-        }
-        for (y, x) in [
-            (0.0, 1.0),
-            (-0.0, 1.0),
-            (0.0, -1.0),
-            (-0.0, -1.0),
-            (1.0, 0.0),
-            (-1.0, 0.0),
-            (1.0, 1.0),
-            (-1.0, -1.0),
-            (1.0, -1.0),
-            (1e-300, 1.0),
-            (1.0, 1e-300),
-            (7.0, 16.0),
-            (11.0, 16.0),
-            (16.0, 11.0),
-        ] {
-            cases.push((y, x));
-        }
-        let mut worst: f64 = 0.0;
-        for (y, x) in cases {
-            let (ours, reference) = (chord_angle(y, x), y.atan2(x));
-            let error = (ours - reference).abs() / ulp(reference).max(f64::MIN_POSITIVE);
-            assert!(
-                error <= 1.0,
-                "atan2({y:e}, {x:e}): {ours:e} vs {reference:e}"
-            );
-            assert_eq!(ours.is_sign_negative(), reference.is_sign_negative());
-            worst = worst.max(error);
-        }
-        println!("largest deviation from atan2: {worst} ulp");
-    }
-
     #[test]
     fn rigid_motion_gives_no_force() {
         let k = stiffness();
         let l = 0.7;
         let phi: f64 = 2.3;
-        let q = Vector6::new(
-            0.4,
-            -1.0,
-            phi + 4.0 * std::f64::consts::PI,
-            0.4 + l * phi.cos(),
-            -1.0 + l * phi.sin(),
-            phi + 4.0 * std::f64::consts::PI,
-        );
+        for turns in [0.0, 4.0, -6.0] {
+            let angle = phi + turns * std::f64::consts::PI;
+            let q = Vector6::new(
+                0.4,
+                -1.0,
+                angle,
+                0.4 + l * phi.cos(),
+                -1.0 + l * phi.sin(),
+                angle,
+            );
+            let f = internal_force(&k, &q, l);
+            assert!(f.norm() < 1e-10, "{f}");
+        }
+    }
+
+    /// `f(q1, q2) . (q2 - q1) = W(q2) - W(q1) + D` to round-off, for large
+    /// and tiny increments, with and without damping.
+    #[test]
+    fn discrete_force_does_the_exact_work() {
+        let k = stiffness();
+        let l = 1.1;
+        let q1 = deformed();
+        for scale in [1.0, 1e-3, 1e-8] {
+            let q2 = q1 + (deformed_later() - q1) * scale;
+            for (eta, h) in [(0.0, 0.01), (0.003, 0.01)] {
+                let w = StressWeights::new(eta, h);
+                let df = discrete_force(
+                    &k,
+                    &ElementShape::of(&arr(&q1)),
+                    &ElementShape::of(&arr(&q2)),
+                    l,
+                    w,
+                );
+                let work = df.force.dot(&(q2 - q1));
+                let dw = strain_energy(&k, &q2, l) - strain_energy(&k, &q1, l);
+                let diss = dissipation(&k, df.strain_increment, l, eta, h);
+                let energy_scale = strain_energy(&k, &q1, l);
+                assert!(diss >= 0.0);
+                assert!(
+                    (work - dw - diss).abs() < 1e-13 * energy_scale,
+                    "scale {scale}, eta {eta}: work {work:e}, dW {dw:e}, D {diss:e}"
+                );
+            }
+        }
+    }
+
+    /// At `q2 = q1` (undamped) the discrete force is the continuous one.
+    #[test]
+    fn discrete_force_is_consistent() {
+        let k = stiffness();
+        let l = 1.1;
+        let q = deformed();
+        let s = ElementShape::of(&arr(&q));
+        let df = discrete_force(&k, &s, &s, l, StressWeights::new(0.0, 1.0));
         let f = internal_force(&k, &q, l);
-        assert!(f.norm() < 1e-10, "{f}");
+        assert!(
+            (df.force - f).norm() < 1e-12 * f.norm(),
+            "{} vs {}",
+            df.force,
+            f
+        );
+    }
+
+    /// Linear momentum: the forces sum to zero; the discrete force rotates
+    /// with the element (both states rotated alike).
+    #[test]
+    fn discrete_force_is_equivariant() {
+        let k = stiffness();
+        let l = 1.1;
+        let (q1, q2) = (deformed(), deformed_later());
+        let w = StressWeights::new(0.002, 0.01);
+        let df = |a: &ElementDofs, b: &ElementDofs| {
+            discrete_force(
+                &k,
+                &ElementShape::of(&arr(a)),
+                &ElementShape::of(&arr(b)),
+                l,
+                w,
+            )
+            .force
+        };
+        let f = df(&q1, &q2);
+        assert!((f[0] + f[3]).abs() < 1e-12 && (f[1] + f[4]).abs() < 1e-12);
+        let alpha: f64 = 0.77;
+        let (c, s) = (alpha.cos(), alpha.sin());
+        let rot = |q: &ElementDofs| {
+            let mut r = *q;
+            for node in [0, 3] {
+                r[node] = c * q[node] - s * q[node + 1] + 0.3;
+                r[node + 1] = s * q[node] + c * q[node + 1] - 0.1;
+                r[node + 2] = q[node + 2] + alpha;
+            }
+            r
+        };
+        let fr = df(&rot(&q1), &rot(&q2));
+        for node in [0, 3] {
+            let expect = (
+                c * f[node] - s * f[node + 1],
+                s * f[node] + c * f[node + 1],
+                f[node + 2],
+            );
+            assert!(close(fr[node], expect.0, 1e-12));
+            assert!(close(fr[node + 1], expect.1, 1e-12));
+            assert!(close(fr[node + 2], expect.2, 1e-12));
+        }
+    }
+
+    #[test]
+    fn discrete_tangent_is_force_gradient() {
+        let k = stiffness();
+        let l = 1.1;
+        let q1 = deformed();
+        for (q2, eta) in [
+            (deformed_later(), 0.0),
+            (deformed_later(), 0.004),
+            (q1, 0.0),
+        ] {
+            let w = StressWeights::new(eta, 0.01);
+            let s1 = ElementShape::of(&arr(&q1));
+            let force = |q: &ElementDofs| discrete_force(&k, &s1, &ElementShape::of(&arr(q)), l, w);
+            let t = force(&q2).jacobian.to_matrix();
+            for j in 0..6 {
+                let h = 1e-6;
+                let (mut qp, mut qm) = (q2, q2);
+                qp[j] += h;
+                qm[j] -= h;
+                let fd = (force(&qp).force - force(&qm).force) / (2.0 * h);
+                for i in 0..6 {
+                    assert!(
+                        close(fd[i], t[(i, j)], 1e-6),
+                        "eta {eta} K[{i},{j}]: fd {} vs {}",
+                        fd[i],
+                        t[(i, j)]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sinc_series_meets_the_closed_form() {
+        for x in [1e-3f64, 9.99e-4, 1.001e-3, 0.3, -0.5] {
+            let (s, ds) = sinc_and_derivative(x);
+            assert!(close(s, x.sin() / x, 1e-15));
+            assert!(close(ds, (x * x.cos() - x.sin()) / (x * x), 1e-9));
+        }
     }
 }

@@ -133,12 +133,6 @@ impl BlockTridiagonal {
         self.diag[e + 1] += k.fixed_view::<3, 3>(3, 3);
     }
 
-    /// Adds `value` to the diagonal entry of dof `dof` of node `node`.
-    #[inline]
-    pub fn add_diagonal(&mut self, node: usize, dof: usize, value: f64) {
-        self.diag[node][(dof, dof)] += value;
-    }
-
     /// Sets the blocks of block row `node` (`lower` is ignored on the first
     /// node, `upper` on the last).
     #[inline]

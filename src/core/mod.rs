@@ -2,10 +2,13 @@
 //! Timoshenko beam on a moving finite-element grid, integrated with the
 //! space-time finite-element discretization of Hamilton's law.
 //!
-//! * [`element`]: the two-node convected-frame element, `S_u` and `K_S`.
+//! * [`element`]: the two-node geometrically exact (Reissner) element, its
+//!   internal force and tangent, and the energy-conserving discrete force.
 //! * [`grid`]: the moving reference grid and the kinetic matrices (Eq. 31),
 //!   with the transport velocity actually used.
-//! * [`dynamics`]: Eqs. (43)-(47), events at the ends of travel, step control.
+//! * [`dynamics`]: Eqs. (43)-(47) with the discrete force, the energy
+//!   balance and the guide reaction of every step, events at the ends of
+//!   travel, step control that refuses dishonest steps.
 //! * [`statics`]: the static reference shape by Newton with load stepping.
 //! * [`linalg`]: the block-tridiagonal solve of the Newton step (and faer's
 //!   sparse LU, kept for comparison).
@@ -14,14 +17,14 @@
 //! ROS, files or the command line.
 
 pub mod dynamics;
-pub mod element;
-pub mod grid;
-pub mod linalg;
+pub(crate) mod element;
+pub(crate) mod grid;
+pub(crate) mod linalg;
 pub mod params;
 pub mod snapshot;
 pub mod statics;
 
-pub use dynamics::{CommandError, Simulation, SolverError, StepInfo};
+pub use dynamics::{CommandError, Simulation, SolverError, StepInfo, MAX_ELEMENT_STRETCH};
 pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;
 pub use params::{

@@ -108,6 +108,11 @@ pub struct SolverParams {
     /// Newton iterations allowed before the step is cut.
     #[serde(default = "default_max_newton_iterations")]
     pub max_newton_iterations: u32,
+    /// Largest energy-balance residual a step may leave, relative to the
+    /// energy scale of the run (see `core::dynamics`): a step beyond it is
+    /// cut and retried, and refused at the smallest sub-step.
+    #[serde(default = "default_energy_tolerance")]
+    pub energy_tolerance: f64,
     /// Smallest sub-step the step-size control may cut down to [s].
     /// Default: `time_step / 1024`.
     #[serde(default)]
@@ -121,6 +126,10 @@ pub struct SolverParams {
 
 fn default_newton_tolerance() -> f64 {
     1e-10
+}
+
+fn default_energy_tolerance() -> f64 {
+    1e-7
 }
 
 fn default_max_newton_iterations() -> u32 {
@@ -239,6 +248,14 @@ impl Params {
             return Err(ParamError {
                 key: "solver.newton_tolerance",
                 value: format!("{}", s.newton_tolerance),
+                accepted: "a number in (0, 1)".into(),
+            });
+        }
+        if !(s.energy_tolerance.is_finite() && s.energy_tolerance > 0.0 && s.energy_tolerance < 1.0)
+        {
+            return Err(ParamError {
+                key: "solver.energy_tolerance",
+                value: format!("{}", s.energy_tolerance),
                 accepted: "a number in (0, 1)".into(),
             });
         }

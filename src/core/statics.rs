@@ -155,7 +155,7 @@ pub fn solve_static(problem: &StaticProblem) -> Result<StaticSolution, StaticErr
         .map(|e| {
             let qe = Vector6::from_column_slice(&q[3 * e..3 * e + 6]);
             let (axial_force, shear_force, bending_moment) =
-                element::resultants(&k, &element::convected_strains(&qe, l));
+                element::section_strains(&qe, l).resultants(&k);
             ElementForces {
                 axial_force,
                 shear_force,

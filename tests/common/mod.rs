@@ -75,6 +75,7 @@ pub fn tight_solver(
         duration: 0.0,
         newton_tolerance: 1e-10,
         max_newton_iterations: 25,
+        energy_tolerance: 1e-7,
         min_time_step: None,
         transport,
     }

@@ -1,0 +1,376 @@
+//! The Newton system of one sub-step (Eqs. 43-46 with the discrete
+//! internal force of [`crate::core::element`]).
+//!
+//! The grid of a sub-step is fixed during its Newton iterations, so the
+//! kinetic coefficients of every element (`M2`, `M3` and the kinetic part
+//! of `E`) are computed once per sub-step ([`ElementKinetics::of_grid`]),
+//! and so are the start shapes of the elements. Each assembly then makes
+//! two passes over the elements: the first computes every end shape (a
+//! sine and cosine per element, independent across elements, which the
+//! processor overlaps); the second accumulates `a`, `b` and the blocks of
+//! `E` of a node while its two elements are visited and, as soon as a node
+//! is complete, writes its residual and `p2 = a + h/2 b` and hands its block
+//! row to the linear solver. The block Thomas elimination
+//! ([`crate::core::linalg::BlockThomas`]) consumes the rows in that order,
+//! so `E` is never stored; only the back substitution is left for after
+//! the pass. faer's LU, which needs the whole matrix, gets the rows stored.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+use crate::core::element::{self, ElementShape, SectionStiffness, StressWeights};
+use crate::core::grid::GridInstant;
+use crate::core::linalg::{BlockThomas, BlockTridiagonal};
+
+/// Per-element kinetic coefficients of a sub-step: `M2 = [[-wa, wa], [-wb,
+/// wb]]`, `M3 = s3 [1 -1; -1 1]` per unit density, and the kinetic part of
+/// the tangent, `[[g_same, g_ab], [g_ba, g_same]]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct ElementKinetics {
+    wa: f64,
+    wb: f64,
+    s3: f64,
+    g_same: f64,
+    g_ab: f64,
+    g_ba: f64,
+}
+
+impl ElementKinetics {
+    /// The coefficients of every element over a sub-step of length `h` on
+    /// the midpoint grid `mid`: the kinetic matrices of Eq. (31) (see
+    /// [`GridInstant::element_kinetic`]) written out, per unit density,
+    /// `M1 = [l3 l6; l6 l3]`, `M2 = [[-wa, wa], [-wb, wb]]`,
+    /// `M3 = s [1 -1; -1 1]`, the same for the three fields. Their part of
+    /// the tangent, `G = -M1/h - M2/2 + M2^T/2 + h/4 M3`, is
+    /// `[[g_same, g_ab], [g_ba, g_same]]`.
+    pub fn of_grid(out: &mut [ElementKinetics], h: f64, mid: &GridInstant) {
+        let l = mid.element_length();
+        let inv_h = 1.0 / h;
+        let quarter_h = 0.25 * h;
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let inv_3l = 1.0 / (3.0 * l);
+        let mut cb = mid.transport_speed(0);
+        for (e, kinetics) in out.iter_mut().enumerate() {
+            let ca = cb;
+            cb = mid.transport_speed(e + 1);
+            let wa = ca / 3.0 + cb / 6.0;
+            let wb = ca / 6.0 + cb / 3.0;
+            let s3 = (ca * ca + ca * cb + cb * cb) * inv_3l;
+            *kinetics = ElementKinetics {
+                wa,
+                wb,
+                s3,
+                g_same: -l3 * inv_h + quarter_h * s3,
+                g_ab: -l6 * inv_h - 0.5 * (wa + wb) - quarter_h * s3,
+                g_ba: -l6 * inv_h + 0.5 * (wa + wb) - quarter_h * s3,
+            };
+        }
+    }
+}
+
+/// Where the assembly puts each node's block row of the tangent `E` and
+/// the right-hand side `-r` of the Newton system, as soon as the node's two
+/// elements are done: returns what to keep in `r` for that node.
+pub(super) trait TangentSink {
+    /// Whether the tangent is wanted at all.
+    const WANTS_TANGENT: bool;
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64>;
+}
+
+/// A residual-only assembly: `r` keeps the residual.
+pub(super) struct NoTangent;
+
+impl TangentSink for NoTangent {
+    const WANTS_TANGENT: bool = false;
+    #[inline]
+    fn row(
+        &mut self,
+        _: usize,
+        _: &Matrix3<f64>,
+        _: &Matrix3<f64>,
+        _: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        residual
+    }
+}
+
+/// The block Thomas solve eliminates each row as it comes.
+impl TangentSink for BlockThomas {
+    const WANTS_TANGENT: bool = true;
+    #[inline]
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.eliminate(node, diag, lower, upper, -residual)
+    }
+}
+
+/// faer's LU needs the whole matrix: the rows are stored.
+impl TangentSink for BlockTridiagonal {
+    const WANTS_TANGENT: bool = true;
+    #[inline]
+    fn row(
+        &mut self,
+        node: usize,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+        residual: Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.set_row(node, diag, lower, upper);
+        -residual
+    }
+}
+
+/// The data of one sub-step's Newton system (Eqs. 43-46).
+pub(super) struct StepSystem<'a> {
+    pub q1: &'a [f64],
+    pub q2: &'a [f64],
+    pub p1: &'a [f64],
+    pub kinetics: &'a [ElementKinetics],
+    /// Element shapes of `q1`.
+    pub shapes1: &'a [ElementShape],
+    pub stiffness: &'a SectionStiffness,
+    pub weights: StressWeights,
+    pub density: &'a [f64; 3],
+    /// Gravity load of half an element, lumped on each of its nodes.
+    pub gravity_node: Vector2<f64>,
+    pub element_length: f64,
+    pub h: f64,
+    pub first: usize,
+}
+
+/// What an assembly measured: over the free nodes, the largest residual
+/// and the largest of the terms `p1`, `a`, `h/2 b`, for translations `[0]`
+/// and rotations `[1]` (`norm[2]` is the sum of all residual components,
+/// finite exactly when they all are), and the residual of the root row
+/// (the clamp's impulse, see [`super::Simulation`]).
+pub(super) struct Assembled {
+    pub norm: [f64; 3],
+    pub scale: [f64; 2],
+    pub root_residual: [f64; 3],
+}
+
+/// `acc.max(x)` for an accumulator that is never NaN (a NaN `x` is ignored,
+/// as `f64::max` does), in one instruction. A NaN must therefore be caught
+/// by a sum beside the maximum (the residual's `norm[2]`, the increment's
+/// sum): a NaN confined to a few nodes would otherwise leave the norm
+/// of the converged others, and a broken state could pass the convergence
+/// test (`tests/step_control.rs` checks that it cannot).
+#[inline(always)]
+pub(super) fn max_into(acc: f64, x: f64) -> f64 {
+    if x > acc {
+        x
+    } else {
+        acc
+    }
+}
+
+impl StepSystem<'_> {
+    /// The shape of every element at the end state `q2`.
+    #[inline]
+    pub fn end_shapes(&self, shapes: &mut [ElementShape]) {
+        assert!(self.q2.len() == 3 * (shapes.len() + 1));
+        for (e, shape) in shapes.iter_mut().enumerate() {
+            let q2: &[f64; 6] = self.q2[3 * e..3 * e + 6].try_into().unwrap();
+            *shape = ElementShape::of(q2);
+        }
+    }
+
+    /// One pass over the elements, with their end `shapes2` at the current
+    /// iterate: `a`, `b` (see the module docs of [`super`]) of each node are
+    /// accumulated as its two elements are visited, then the node's residual
+    /// `r = p1 - a + h/2 b` and `p2 = a + h/2 b` are written and its block
+    /// row of `E` goes to `sink`.
+    #[inline]
+    pub fn assemble<S: TangentSink>(
+        &self,
+        shapes2: &[ElementShape],
+        r: &mut [f64],
+        p2: &mut [f64],
+        sink: &mut S,
+    ) -> Assembled {
+        let nodes = self.kinetics.len() + 1;
+        assert!(
+            shapes2.len() == nodes - 1
+                && self.shapes1.len() == nodes - 1
+                && self.q1.len() == 3 * nodes
+                && self.q2.len() == 3 * nodes
+                && self.p1.len() == 3 * nodes
+                && r.len() == 3 * nodes
+                && p2.len() == 3 * nodes
+        );
+        let l = self.element_length;
+        let h = self.h;
+        let inv_h = 1.0 / h;
+        let half_h = 0.5 * h;
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let density = *self.density;
+        let mut out = Assembled {
+            norm: [0.0; 3],
+            scale: [0.0; 2],
+            root_residual: [0.0; 3],
+        };
+        // Accumulators of the node shared with the previous element.
+        let mut carry_a = [0.0f64; 3];
+        let mut carry_b = [0.0f64; 3];
+        let mut carry_diag = Matrix3::zeros();
+        let mut carry_lower = Matrix3::zeros();
+        let elements = self.kinetics.iter().zip(self.shapes1).zip(shapes2);
+        for (e, ((kin, s1), s2)) in elements.enumerate() {
+            let base = 3 * e;
+            let q1: &[f64; 6] = self.q1[base..base + 6].try_into().unwrap();
+            let q2: &[f64; 6] = self.q2[base..base + 6].try_into().unwrap();
+            let (mut a_a, mut b_a) = (carry_a, carry_b);
+            let (mut a_b, mut b_b) = ([0.0f64; 3], [0.0f64; 3]);
+            for k in 0..3 {
+                let mu = density[k];
+                let (q1a, q1b) = (q1[k], q1[3 + k]);
+                let (q2a, q2b) = (q2[k], q2[3 + k]);
+                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+                let slope = 0.5 * (q1b + q2b) - 0.5 * (q1a + q2a);
+                let transport = kin.wa * qda + kin.wb * qdb;
+                a_a[k] += mu * (l3 * qda + l6 * qdb + kin.wa * slope);
+                a_b[k] += mu * (l6 * qda + l3 * qdb + kin.wb * slope);
+                b_a[k] += mu * (-transport - kin.s3 * slope);
+                b_b[k] += mu * (transport + kin.s3 * slope);
+            }
+            let discrete = element::discrete_force(self.stiffness, s1, s2, l, self.weights);
+            let f = discrete.force;
+            let mut diag_a = carry_diag;
+            let (mut upper, mut lower, mut diag_b) =
+                (Matrix3::zeros(), Matrix3::zeros(), Matrix3::zeros());
+            if S::WANTS_TANGENT {
+                // E = A12 - h/2 df/dq2 (Eq. 46 with the discrete force): the
+                // element's force Jacobian scaled by -h/2 and its kinetic
+                // part, which couples each field with itself only.
+                let k = discrete.jacobian.to_matrix() * (-half_h);
+                let g = |i: usize| {
+                    let mu = density[i];
+                    (mu * kin.g_same, mu * kin.g_ab, mu * kin.g_ba)
+                };
+                for i in 0..3 {
+                    for j in 0..3 {
+                        diag_a[(i, j)] += k[(i, j)];
+                        upper[(i, j)] = k[(i, 3 + j)];
+                        lower[(i, j)] = k[(3 + i, j)];
+                        diag_b[(i, j)] = k[(3 + i, 3 + j)];
+                    }
+                    let (same, ab, ba) = g(i);
+                    diag_a[(i, i)] += same;
+                    diag_b[(i, i)] += same;
+                    upper[(i, i)] += ab;
+                    lower[(i, i)] += ba;
+                }
+            }
+            for i in 0..3 {
+                b_a[i] -= f[i];
+                b_b[i] -= f[3 + i];
+            }
+            b_a[0] += self.gravity_node.x;
+            b_a[1] += self.gravity_node.y;
+            b_b[0] += self.gravity_node.x;
+            b_b[1] += self.gravity_node.y;
+            // Node e has seen both its elements.
+            let row = NodeRow {
+                node: e,
+                a: a_a,
+                b: b_a,
+            };
+            row.finish(
+                self,
+                half_h,
+                r,
+                p2,
+                &mut out,
+                sink,
+                &diag_a,
+                &carry_lower,
+                &upper,
+            );
+            (carry_a, carry_b) = (a_b, b_b);
+            (carry_diag, carry_lower) = (diag_b, lower);
+        }
+        let row = NodeRow {
+            node: nodes - 1,
+            a: carry_a,
+            b: carry_b,
+        };
+        row.finish(
+            self,
+            half_h,
+            r,
+            p2,
+            &mut out,
+            sink,
+            &carry_diag,
+            &carry_lower,
+            &Matrix3::zeros(),
+        );
+        out
+    }
+}
+
+/// The sums `a`, `b` of one node, complete.
+struct NodeRow {
+    node: usize,
+    a: [f64; 3],
+    b: [f64; 3],
+}
+
+impl NodeRow {
+    /// Writes the node's residual and `p2`, updates the residual norm and
+    /// scale, and hands the block row to `sink`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn finish<S: TangentSink>(
+        &self,
+        system: &StepSystem,
+        half_h: f64,
+        r: &mut [f64],
+        p2: &mut [f64],
+        out: &mut Assembled,
+        sink: &mut S,
+        diag: &Matrix3<f64>,
+        lower: &Matrix3<f64>,
+        upper: &Matrix3<f64>,
+    ) {
+        let base = 3 * self.node;
+        let p1: &[f64; 3] = system.p1[base..base + 3].try_into().unwrap();
+        let p2: &mut [f64; 3] = (&mut p2[base..base + 3]).try_into().unwrap();
+        let mut residual = Vector3::zeros();
+        for k in 0..3 {
+            let half_b = half_h * self.b[k];
+            residual[k] = p1[k] - self.a[k] + half_b;
+            p2[k] = self.a[k] + half_b;
+        }
+        if self.node >= system.first {
+            for k in 0..3 {
+                let kind = usize::from(k == 2);
+                out.norm[kind] = max_into(out.norm[kind], residual[k].abs());
+                out.norm[2] += residual[k];
+                let term = max_into(
+                    max_into(p1[k].abs(), self.a[k].abs()),
+                    (half_h * self.b[k]).abs(),
+                );
+                out.scale[kind] = max_into(out.scale[kind], term);
+            }
+        } else if self.node == 0 {
+            out.root_residual = [residual[0], residual[1], residual[2]];
+        }
+        let kept = sink.row(self.node, diag, lower, upper, residual);
+        r[base..base + 3].copy_from_slice(kept.as_slice());
+    }
+}

@@ -1,0 +1,1069 @@
+//! The space-time finite-element integrator of Hamilton's law (paper Sec. IV),
+//! with an energy-momentum internal force and an energy audit of every step.
+//!
+//! # Discrete equations
+//!
+//! Nodal values `q = (x_I, y_I, theta_I)` are inertial positions and section
+//! angles at the moving grid nodes (see [`super::grid`]). Over a step
+//! `[t1, t2]`, `h = t2 - t1`, they are interpolated bilinearly in space and
+//! time (Eq. 28), so `q_dot = (q2 - q1) / h` along the grid and the midpoint
+//! configuration is `q_bar = (q1 + q2) / 2`. Hamilton's law (Eq. 14) with the
+//! kinetic energy `T = 1/2 q_dot^T M1 q_dot + q_dot^T M2 q + 1/2 q^T M3 q`
+//! (Eqs. 23, 29, 31), the boundary terms with discrete momenta (Eqs. 33-35)
+//! and one-point (midpoint) integration in time of the external force and
+//! the `M3` term (Eqs. 36, 41) gives, with
+//!
+//! ```text
+//!   a = M1 q_dot + M2 q_bar                          (momentum of the step)
+//!   b = M2^T q_dot + M3 q_bar - f(q1, q2) + F_G      (force of the step)
+//! ```
+//!
+//! the pair
+//!
+//! ```text
+//!   r(q2) = p1 - a + h/2 b = 0      (Eq. 43: solved for q2 by Newton)
+//!   p2    = a + h/2 b = p1 + h b    (Eq. 44: explicit momentum update)
+//! ```
+//!
+//! **What replaced the paper's internal force.** Eqs. (36) and (41)
+//! evaluate the internal force at the midpoint, `S_u(q_bar)`: the implicit
+//! midpoint rule, which for a geometrically nonlinear beam neither conserves
+//! nor bounds the energy (measured: a held or retracted boom gained up to
+//! 1e11 J and every step still "converged"; Simo & Tarnow 1992). The step
+//! uses instead the discrete gradient `f(q1, q2)` of [`super::element`],
+//! whose work over the step is exactly the change of strain energy (plus the
+//! Kelvin-Voigt dissipation, if `beam.damping_time > 0`). With the length
+//! held the scheme then conserves `T + W + G` exactly (to Newton
+//! tolerance): the energy is bounded at any step size, for any amplitude,
+//! and the stiff axial and shear modes that no practical step resolves can
+//! no longer pump it up. It stays second order and implicit; Newton uses
+//! the consistent tangent of the new force,
+//! `E = dr/dq2 = A12 - h/2 df/dq2` (Eq. 46 with `h/4 K_S` replaced), and
+//! stops when both the scaled residual and the scaled increment are below
+//! `solver.newton_tolerance` (Eq. 47).
+//!
+//! Written out, the coefficient matrices are
+//! `A11 = M1/h - (M2 + M2^T)/2 + h/4 M3`, `A12 = -M1/h - M2/2 + M2^T/2 + h/4 M3`,
+//! `A21 = -M1/h + M2/2 - M2^T/2 + h/4 M3`, `A22 = M1/h + (M2 + M2^T)/2 + h/4 M3`:
+//! the structure of Eqs. (30a)-(30d). Our `M2` is defined by
+//! `int N^T rhoA c N' dX` and the factors 1/2 on it are what exact time
+//! integration of the bilinear interpolation gives; the paper's printed
+//! `M2 + M2^T` corresponds to a differently normalised `M2`.
+//!
+//! All matrices, the element length of the internal force and the gravity
+//! loads are evaluated at the midpoint of the grid motion,
+//! `L_h = (L1 + L2) / 2`, `V_h = (V1 + V2) / 2`, and the length advances by
+//! the trapezoidal rule `L2 = L1 + h (V1 + V2) / 2`; with this pairing a
+//! straight beam deploying without load is an exact discrete solution at any
+//! speed history (`tests/straight_deployment.rs`). The assembly and the
+//! one-pass solve are in [`assembly`], the drive in [`travel`], the energies
+//! and velocities in [`observe`].
+//!
+//! # The reaction at the guide exit
+//!
+//! The clamped root's row of Eq. (43) is not solved (its `q` is prescribed);
+//! its residual is the clamp's impulse. With the root momentum taken at the
+//! end of every step as the projection of the material velocity,
+//! `p_root = [M1 u + M2 q]_root` (Eq. 34), the guide's average force and
+//! moment over the step are `R = (p_root(t2) - p_root(t1))/h - b_root`.
+//! Since the nodal forces of every element sum to zero and the columns of
+//! `M2^T`, `M3` sum to zero, the total momentum then changes by exactly
+//! `P2 - P1 = h (M_h g + R)` (`M_h = rhoA L_h`) up to the Newton residual
+//! (`tests/guide_reaction.rs`). `R` includes the momentum flux of the
+//! material pushed through the exit (`rhoA V^2` along the guide).
+//!
+//! # Deviations from the paper, each argued by a test
+//!
+//! * Transport velocity `c(X) = V (1 - X/L)` along the material coordinate
+//!   instead of `V^a = T_1j V_j` (Eqs. 25-26): see [`super::grid`] and the
+//!   deploying-cantilever test against an independent Galerkin solution.
+//! * No extrapolation (Eq. 39): the internal force is computed in total form
+//!   from the two states of the step at the step's element length
+//!   ([`super::element`]); the unknowns are defined on the moving grid by
+//!   construction, so there is nothing to map. For an elastic material the
+//!   paper's incremental update agrees with the total form to first order in
+//!   the strain increment; the total form is the geometrically exact one, and
+//!   the static tests against shooting solutions decide.
+//! * Variable speed (notes, Sec. 4): exact through the time-dependent `c`
+//!   in the inertial kinetic energy; checked against the Galerkin solution
+//!   of the full linear equation with a sinusoidal speed.
+//! * The internal force of Eqs. (36), (41): the discrete gradient above.
+//!
+//! # Events and step control
+//!
+//! The applied speed follows the command through the drive's limits
+//! ([`travel`]). A sub-step that would cross `max_length` or `min_length` is
+//! shortened to end exactly there; at `max_length` the root is then released
+//! (its momentum is the material momentum there) or the speed set to zero.
+//! After release `V = 0`, the grid stops and the root node is free.
+//!
+//! A sub-step is accepted only if Newton converged *and* the result is
+//! honest: every value finite, no element stretched beyond
+//! [`MAX_ELEMENT_STRETCH`] times its length (a state that has run away), and
+//! the energy-balance residual ([`super::EnergyBalance`]) within
+//! `solver.energy_tolerance` of the run's energy scale (the largest of
+//! `T + W + |G|` seen so far and `rhoA L (|g| L + V_max^2) + EI / L`). A
+//! sub-step that fails any of these is halved and retried from the saved
+//! state; only below `solver.min_time_step` does the typed error of the last
+//! failure come back ([`SolverError`]), with the state left at the last
+//! accepted step. The round-off floors of Newton's convergence test scale
+//! with the size of the state (the largest node distance from the origin,
+//! at least `max_length`), so that a beam falling freely for minutes keeps
+//! converging.
+
+mod assembly;
+mod observe;
+mod travel;
+
+use nalgebra::Vector2;
+
+use super::element::{self, ElementShape, SectionStiffness, StressWeights};
+use super::grid::GridInstant;
+use super::linalg::{LinearSolver, LinearSolverKind, SingularPivot};
+use super::params::{AtFullLength, ParamError, Params};
+use super::snapshot::{
+    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
+    TipState,
+};
+use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
+use observe::{gravitational_energy, strain_energy, Kinematics};
+use travel::{DrivePlan, TravelEvent};
+
+/// An element whose chord is longer than this many element lengths (a
+/// strain of 100 %) marks a state that has run away: no elastic boom gets
+/// there, a diverged step does.
+pub const MAX_ELEMENT_STRETCH: f64 = 2.0;
+
+/// Why a step could not be completed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    #[error(
+        "Newton-Raphson did not converge at t = {time:.6} s: scaled residual {residual:.3e} \
+         after {iterations} iterations with the sub-step cut to {sub_step:.3e} s \
+         (minimum {min_step:.3e} s)"
+    )]
+    NewtonFailure {
+        time: f64,
+        residual: f64,
+        iterations: u32,
+        sub_step: f64,
+        min_step: f64,
+    },
+    #[error(
+        "the energy balance does not close at t = {time:.6} s: residual {residual:.3e} J \
+         against {allowed:.3e} J allowed (solver.energy_tolerance times the energy scale \
+         {scale:.3e} J) with the sub-step cut to {sub_step:.3e} s (minimum {min_step:.3e} s)"
+    )]
+    EnergyBalance {
+        time: f64,
+        residual: f64,
+        allowed: f64,
+        scale: f64,
+        sub_step: f64,
+        min_step: f64,
+    },
+    #[error(
+        "the state ran away at t = {time:.6} s: element {element} is stretched to {stretch:.3} \
+         times its length (at most {max_stretch} accepted) with the sub-step cut to \
+         {sub_step:.3e} s (minimum {min_step:.3e} s)"
+    )]
+    Runaway {
+        time: f64,
+        element: usize,
+        stretch: f64,
+        max_stretch: f64,
+        sub_step: f64,
+        min_step: f64,
+    },
+}
+
+/// A command that was refused; the previous command stays in force.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "deployment speed command {value} is not a finite number; the previous command \
+     ({previous} m/s) stays in force"
+)]
+pub struct CommandError {
+    pub value: f64,
+    pub previous: f64,
+}
+
+/// What one call of [`Simulation::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// Newton iterations, summed over sub-steps.
+    pub newton_iterations: u32,
+    /// Scaled residual of the last converged Newton solve.
+    pub residual: f64,
+    /// Sub-steps taken (1 unless cut or split at an event).
+    pub sub_steps: u32,
+    /// Times a sub-step was halved (Newton failure, energy balance or
+    /// runaway).
+    pub cuts: u32,
+    /// The root was released during this step.
+    pub released: bool,
+}
+
+/// Why one sub-step was not accepted.
+#[derive(Debug, Clone, Copy)]
+enum Refusal {
+    Newton {
+        residual: f64,
+        iterations: u32,
+    },
+    Energy {
+        residual: f64,
+        allowed: f64,
+        scale: f64,
+    },
+    Runaway {
+        element: usize,
+        stretch: f64,
+    },
+}
+
+impl Refusal {
+    fn into_error(self, time: f64, sub_step: f64, min_step: f64) -> SolverError {
+        match self {
+            Refusal::Newton {
+                residual,
+                iterations,
+            } => SolverError::NewtonFailure {
+                time,
+                residual,
+                iterations,
+                sub_step,
+                min_step,
+            },
+            Refusal::Energy {
+                residual,
+                allowed,
+                scale,
+            } => SolverError::EnergyBalance {
+                time,
+                residual,
+                allowed,
+                scale,
+                sub_step,
+                min_step,
+            },
+            Refusal::Runaway { element, stretch } => SolverError::Runaway {
+                time,
+                element,
+                stretch,
+                max_stretch: MAX_ELEMENT_STRETCH,
+                sub_step,
+                min_step,
+            },
+        }
+    }
+}
+
+/// The energies of the current state on the current grid.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct StateEnergy {
+    kinetic: f64,
+    strain: f64,
+    gravitational: f64,
+}
+
+impl StateEnergy {
+    fn total(&self) -> f64 {
+        self.kinetic + self.strain + self.gravitational
+    }
+
+    fn magnitude(&self) -> f64 {
+        self.kinetic.abs() + self.strain.abs() + self.gravitational.abs()
+    }
+}
+
+/// The audit of a converged sub-step: the end state's energies, the step's
+/// balance and the root's kinematic momentum and impulse.
+struct Audit {
+    end: StateEnergy,
+    balance: EnergyBalance,
+    root_momentum: [f64; 3],
+    root_impulse: [f64; 3],
+}
+
+/// A deploying beam integrated in time.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    params: Params,
+    stiffness: SectionStiffness,
+    /// Density of each nodal field: (rhoA, rhoA, rhoI).
+    density: [f64; 3],
+    gravity: Vector2<f64>,
+    elements: usize,
+
+    time: f64,
+    steps: u64,
+    length: f64,
+    speed: f64,
+    commanded_speed: f64,
+    released: bool,
+    rejected_commands: u64,
+    clamped_commands: u64,
+    last: StepInfo,
+
+    q: Vec<f64>,
+    /// Nodal momenta; the clamped root's is the kinematic one (see the
+    /// module docs on the reaction).
+    p: Vec<f64>,
+    q_prev: Vec<f64>,
+    prev_h: f64,
+
+    /// Element shapes of `q`.
+    shapes: Vec<ElementShape>,
+    /// Energies of `q`, `p` on the current grid.
+    energy: StateEnergy,
+    /// The largest energy magnitude seen, at least the run's characteristic
+    /// energy (module docs).
+    energy_scale: f64,
+    /// Grid velocities of the current state.
+    kinematics: Kinematics,
+    balance: EnergyBalance,
+    reaction: GuideReaction,
+
+    // Workspace, allocated once.
+    q2: Vec<f64>,
+    /// Momenta at the end of the step of the current iterate,
+    /// `p2 = a + h/2 b` (Eq. 44).
+    p2: Vec<f64>,
+    /// The residual of Eq. (43), or after an assembly with the tangent the
+    /// right-hand side `-r` of the Newton system as the linear solver wants
+    /// it (forward-eliminated by the block Thomas solver), and after the
+    /// solve the Newton increment.
+    r: Vec<f64>,
+    /// Residual of the root row at the last assembly.
+    root_residual: [f64; 3],
+    /// Kinetic coefficients of each element for the current sub-step.
+    kinetics: Vec<ElementKinetics>,
+    /// Element shapes of the current iterate `q2`.
+    shapes2: Vec<ElementShape>,
+    linear: LinearSolver,
+}
+
+impl Simulation {
+    /// A beam of length `deployment.initial_length`, straight along x and
+    /// moving with the phantom beam at the initial applied speed.
+    pub fn new(params: Params) -> Result<Self, ParamError> {
+        params.validate()?;
+        let n = params.solver.elements;
+        let dofs = 3 * (n + 1);
+        let b = &params.beam;
+        let d = &params.deployment;
+        let speed = d.speed.clamp(-d.max_speed, d.max_speed);
+        let gravity = Vector2::new(params.environment.gravity[0], params.environment.gravity[1]);
+        let characteristic = b.mass_per_length
+            * d.max_length
+            * (gravity.norm() * d.max_length + d.max_speed * d.max_speed)
+            + b.bending_stiffness / d.max_length;
+        let mut sim = Self {
+            stiffness: SectionStiffness::from(b),
+            density: [
+                b.mass_per_length,
+                b.mass_per_length,
+                b.rotary_inertia_per_length,
+            ],
+            gravity,
+            elements: n,
+            time: 0.0,
+            steps: 0,
+            length: d.initial_length,
+            speed,
+            commanded_speed: d.speed,
+            released: false,
+            rejected_commands: 0,
+            clamped_commands: 0,
+            last: StepInfo::default(),
+            q: vec![0.0; dofs],
+            p: vec![0.0; dofs],
+            q_prev: vec![0.0; dofs],
+            prev_h: 0.0,
+            shapes: vec![ElementShape::default(); n],
+            energy: StateEnergy::default(),
+            energy_scale: characteristic,
+            kinematics: Kinematics::new(n + 1),
+            balance: EnergyBalance::default(),
+            reaction: GuideReaction::default(),
+            q2: vec![0.0; dofs],
+            p2: vec![0.0; dofs],
+            r: vec![0.0; dofs],
+            root_residual: [0.0; 3],
+            kinetics: vec![ElementKinetics::default(); n],
+            shapes2: vec![ElementShape::default(); n],
+            linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
+            params,
+        };
+        let grid = sim.grid();
+        let l = grid.element_length();
+        for i in 0..=n {
+            sim.q[3 * i] = grid.node_position(i);
+            // p = int N_i rhoA v dX with v = V e1 (Eq. 34 for the straight beam).
+            let weight = if i == 0 || i == n { 0.5 * l } else { l };
+            sim.p[3 * i] = sim.density[0] * speed * weight;
+        }
+        sim.q_prev.copy_from_slice(&sim.q);
+        sim.observe_state();
+        Ok(sim)
+    }
+
+    /// Replaces the nodal configuration and momenta (e.g. to start from a
+    /// static shape). Slices hold `(x, y, theta)` / `(px, py, ptheta)` per
+    /// node, root first; a clamped root's momentum is replaced by the
+    /// kinematic one.
+    pub fn set_state(&mut self, q: &[f64], p: &[f64]) {
+        assert_eq!(q.len(), self.q.len(), "state length");
+        assert_eq!(p.len(), self.p.len(), "momentum length");
+        self.q.copy_from_slice(q);
+        self.p.copy_from_slice(p);
+        self.q_prev.copy_from_slice(q);
+        self.prev_h = 0.0;
+        self.observe_state();
+    }
+
+    /// Recomputes everything derived from `q`, `p` on the current grid:
+    /// shapes, velocities, energies and the clamped root's momentum.
+    fn observe_state(&mut self) {
+        for (e, shape) in self.shapes.iter_mut().enumerate() {
+            let qe: &[f64; 6] = self.q[3 * e..3 * e + 6].try_into().unwrap();
+            *shape = ElementShape::of(qe);
+        }
+        let grid = self.grid();
+        self.energy = self.energy_on(&grid);
+        if !self.released {
+            let root = self.kinematics.root_momentum(&self.q, &grid, &self.density);
+            self.p[..3].copy_from_slice(&root);
+        }
+        self.energy_scale = self.energy_scale.max(self.energy.magnitude());
+    }
+
+    /// The energies of the current `q`, `p` (with `shapes`) on `grid`; leaves
+    /// the velocities on `grid` in `kinematics`.
+    fn energy_on(&mut self, grid: &GridInstant) -> StateEnergy {
+        let first = self.first_free_node();
+        self.kinematics
+            .solve(&self.q, &self.p, grid, &self.density, first);
+        let l = grid.element_length();
+        StateEnergy {
+            kinetic: self.kinematics.energy(&self.q, grid, &self.density).kinetic,
+            strain: strain_energy(&self.stiffness, &self.shapes, l),
+            gravitational: gravitational_energy(&self.q, l, self.density[0], self.gravity),
+        }
+    }
+
+    /// Chooses the linear solver of the Newton step (the block-tridiagonal
+    /// solve by default; the alternative exists to be measured against it,
+    /// see [`super::linalg`]). Both solve the same system; results agree to
+    /// round-off.
+    pub fn set_linear_solver(&mut self, kind: LinearSolverKind) {
+        if self.linear.kind() != kind {
+            self.linear = LinearSolver::new(kind, self.elements + 1);
+        }
+    }
+
+    pub fn linear_solver(&self) -> LinearSolverKind {
+        self.linear.kind()
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn deployed_length(&self) -> f64 {
+        self.length
+    }
+
+    pub fn applied_speed(&self) -> f64 {
+        self.speed
+    }
+
+    pub fn commanded_speed(&self) -> f64 {
+        self.commanded_speed
+    }
+
+    pub fn rejected_commands(&self) -> u64 {
+        self.rejected_commands
+    }
+
+    pub fn clamped_commands(&self) -> u64 {
+        self.clamped_commands
+    }
+
+    /// Nodal configuration `(x, y, theta)` per node, root first.
+    pub fn configuration(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Nodal momenta per node, root first.
+    pub fn momenta(&self) -> &[f64] {
+        &self.p
+    }
+
+    pub fn phase(&self) -> Phase {
+        if self.released {
+            Phase::Released
+        } else if self.speed > 0.0 {
+            Phase::Deploying
+        } else if self.speed < 0.0 {
+            Phase::Retracting
+        } else {
+            Phase::Holding
+        }
+    }
+
+    /// Sets the commanded deployment speed [m/s]. Values beyond
+    /// `deployment.max_speed` are clamped to it and counted; non-finite
+    /// values are refused and counted, and the previous command stays.
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<(), CommandError> {
+        if speed.is_finite() {
+            let limit = self.params.deployment.max_speed;
+            if speed.abs() > limit {
+                self.clamped_commands += 1;
+            }
+            self.commanded_speed = speed.clamp(-limit, limit);
+            Ok(())
+        } else {
+            self.rejected_commands += 1;
+            Err(CommandError {
+                value: speed,
+                previous: self.commanded_speed,
+            })
+        }
+    }
+
+    fn grid(&self) -> GridInstant {
+        self.grid_at(self.length, self.speed)
+    }
+
+    fn grid_at(&self, length: f64, speed: f64) -> GridInstant {
+        GridInstant {
+            length,
+            speed: if self.released { 0.0 } else { speed },
+            elements: self.elements,
+            transport: self.params.solver.transport,
+        }
+    }
+
+    fn first_free_node(&self) -> usize {
+        usize::from(!self.released)
+    }
+
+    /// Advances the simulation by `solver.time_step`.
+    pub fn step(&mut self) -> Result<StepInfo, SolverError> {
+        let h_total = self.params.solver.time_step;
+        let min_step = self.params.solver.min_time_step();
+        let t_end = self.time + h_total;
+        let mut info = StepInfo::default();
+        let mut balance = EnergyBalance::default();
+        let mut impulse = [0.0; 3];
+        let mut remaining = h_total;
+        let mut sub = h_total;
+        let mut elapsed = 0.0;
+        while remaining > 1e-12 * h_total {
+            let h_try = sub.min(remaining);
+            let plan = self.plan_substep(h_try);
+            if plan.h <= 1e-9 * h_total {
+                // Already at the end of travel: apply the event, integrate nothing.
+                self.apply_event(plan.event, &mut info, &mut balance);
+                if plan.event == TravelEvent::None {
+                    break;
+                }
+                continue;
+            }
+            let outcome = self
+                .solve_substep(plan.h, plan.end_speed)
+                .and_then(|newton| Ok((newton, self.audit_substep(plan.h, plan.end_speed)?)));
+            match outcome {
+                Ok(((iterations, residual), audit)) => {
+                    self.commit_substep(plan.h, plan.end_speed, &audit);
+                    add_balance(&mut balance, &audit.balance);
+                    for (total, part) in impulse.iter_mut().zip(audit.root_impulse) {
+                        *total += part;
+                    }
+                    info.newton_iterations += iterations;
+                    info.residual = residual;
+                    info.sub_steps += 1;
+                    remaining -= plan.h;
+                    elapsed += plan.h;
+                    self.apply_event(plan.event, &mut info, &mut balance);
+                    sub = (2.0 * sub).min(h_total);
+                }
+                Err(refusal) => {
+                    info.cuts += 1;
+                    sub = 0.5 * h_try;
+                    if sub < min_step {
+                        self.last = info;
+                        return Err(refusal.into_error(self.time + elapsed, h_try, min_step));
+                    }
+                }
+            }
+        }
+        self.time = t_end;
+        self.steps += 1;
+        self.last = info;
+        self.balance = balance;
+        self.reaction = GuideReaction {
+            axial_force: impulse[0] / h_total,
+            transverse_force: impulse[1] / h_total,
+            moment: impulse[2] / h_total,
+        };
+        Ok(info)
+    }
+
+    /// The drive's plan for a sub-step of at most `h`.
+    fn plan_substep(&self, h: f64) -> DrivePlan {
+        if self.released {
+            return DrivePlan {
+                h,
+                end_speed: 0.0,
+                event: TravelEvent::None,
+            };
+        }
+        travel::plan(
+            &self.params.deployment,
+            self.length,
+            self.speed,
+            self.commanded_speed,
+            h,
+        )
+    }
+
+    /// Applies an end-of-travel event; the energy jump of the grid change at
+    /// the fixed state goes into the grid terms of `balance`.
+    fn apply_event(
+        &mut self,
+        event: TravelEvent,
+        info: &mut StepInfo,
+        balance: &mut EnergyBalance,
+    ) {
+        let (min_length, max_length, at_full) = {
+            let d = &self.params.deployment;
+            (d.min_length, d.max_length, d.at_full_length)
+        };
+        match event {
+            TravelEvent::None => return,
+            TravelEvent::ReachMax => {
+                self.length = max_length;
+                if at_full == AtFullLength::Release {
+                    // The root node becomes free with the momentum of the
+                    // material there (the kinematic root momentum it carries).
+                    self.released = true;
+                    info.released = true;
+                }
+                self.speed = 0.0;
+            }
+            TravelEvent::ReachMin => {
+                self.length = min_length;
+                self.speed = 0.0;
+            }
+        }
+        let before = self.energy;
+        self.observe_state();
+        balance.grid_kinetic += self.energy.kinetic - before.kinetic;
+        balance.grid_strain += self.energy.strain - before.strain;
+        balance.grid_gravity += self.energy.gravitational - before.gravitational;
+        balance.change += self.energy.total() - before.total();
+    }
+
+    /// Checks a converged sub-step from `self` to `q2`, `p2` (module docs):
+    /// finite and not run away, and its energy balance closed.
+    fn audit_substep(&mut self, h: f64, v2: f64) -> Result<Audit, Refusal> {
+        let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
+        let v2 = if self.released { 0.0 } else { v2 };
+        let l2 = l1 + 0.5 * h * (v1 + v2);
+        let (g1, gh, g2) = (
+            self.grid_at(l1, v1),
+            self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2)),
+            self.grid_at(l2, v2),
+        );
+        let (lh, l2e) = (gh.element_length(), g2.element_length());
+        // Runaway: an element stretched beyond any elastic state.
+        let mut worst = (0, 0.0f64);
+        for (e, s) in self.shapes2.iter().enumerate() {
+            let stretch = s.chord.norm() / l2e;
+            if !(stretch <= worst.1) {
+                worst = (e, stretch);
+            }
+        }
+        if !(worst.1 <= MAX_ELEMENT_STRETCH) {
+            return Err(Refusal::Runaway {
+                element: worst.0,
+                stretch: worst.1,
+            });
+        }
+        let k = &self.stiffness;
+        let (rho, g) = (self.density[0], self.gravity);
+        let start = self.energy;
+        let strain = (
+            strain_energy(k, &self.shapes, lh),
+            strain_energy(k, &self.shapes2, lh),
+            strain_energy(k, &self.shapes2, l2e),
+        );
+        let gravity = (
+            gravitational_energy(&self.q, lh, rho, g),
+            gravitational_energy(&self.q2, lh, rho, g),
+            gravitational_energy(&self.q2, l2e, rho, g),
+        );
+        let first = self.first_free_node();
+        let grid_moves = g1 != gh || gh != g2;
+        let (kin1h, kin2h) = if grid_moves {
+            self.kinematics
+                .solve(&self.q, &self.p, &gh, &self.density, first);
+            let kin1h = self.kinematics.energy(&self.q, &gh, &self.density);
+            self.kinematics
+                .solve(&self.q2, &self.p2, &gh, &self.density, first);
+            (kin1h, self.kinematics.energy(&self.q2, &gh, &self.density))
+        } else {
+            Default::default()
+        };
+        self.kinematics
+            .solve(&self.q2, &self.p2, &g2, &self.density, first);
+        let kin2 = self.kinematics.energy(&self.q2, &g2, &self.density);
+        let (kin1h, kin2h) = if grid_moves {
+            (kin1h, kin2h)
+        } else {
+            (
+                observe::KineticEnergy {
+                    kinetic: start.kinetic,
+                    transport: 0.0,
+                },
+                kin2,
+            )
+        };
+        let end = StateEnergy {
+            kinetic: kin2.kinetic,
+            strain: strain.2,
+            gravitational: gravity.2,
+        };
+        let eta = self.params.beam.damping_time;
+        let dissipation = if eta > 0.0 {
+            self.shapes
+                .iter()
+                .zip(&self.shapes2)
+                .map(|(s1, s2)| {
+                    let inc = (s2.section_chord - s1.section_chord, s2.twist - s1.twist);
+                    element::dissipation(k, inc, lh, eta, h)
+                })
+                .sum()
+        } else {
+            0.0
+        };
+        let mut balance = EnergyBalance {
+            change: end.total() - start.total(),
+            gravity_work: -(gravity.1 - gravity.0),
+            grid_kinetic: (kin2.kinetic - kin2h.kinetic)
+                + (kin1h.kinetic - start.kinetic)
+                + (kin2h.transport - kin1h.transport),
+            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain),
+            grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravitational),
+            dissipation,
+            residual: 0.0,
+        };
+        balance.residual =
+            balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
+                + balance.dissipation;
+        let scale = self.energy_scale.max(end.magnitude()).max(
+            balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
+        );
+        let allowed = self.params.solver.energy_tolerance * scale;
+        if !(balance.residual.abs() <= allowed) {
+            return Err(Refusal::Energy {
+                residual: balance.residual,
+                allowed,
+                scale,
+            });
+        }
+        // The clamp's impulse (module docs): kinematic root momentum at the
+        // end minus the root row's `p2` and residual.
+        let (root_momentum, root_impulse) = if self.released {
+            ([0.0; 3], [0.0; 3])
+        } else {
+            let root = self.kinematics.root_momentum(&self.q2, &g2, &self.density);
+            let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
+            (root, impulse)
+        };
+        Ok(Audit {
+            end,
+            balance,
+            root_momentum,
+            root_impulse,
+        })
+    }
+
+    fn commit_substep(&mut self, h: f64, v2: f64, audit: &Audit) {
+        if !self.released {
+            self.length += 0.5 * h * (self.speed + v2);
+            self.speed = v2;
+        }
+        // Eq. (44): p2 = a + h/2 b for every free dof; a clamped root
+        // carries its kinematic momentum.
+        self.p.copy_from_slice(&self.p2);
+        if !self.released {
+            self.p[..3].copy_from_slice(&audit.root_momentum);
+        }
+        std::mem::swap(&mut self.q_prev, &mut self.q);
+        self.q.copy_from_slice(&self.q2);
+        std::mem::swap(&mut self.shapes, &mut self.shapes2);
+        self.energy = audit.end;
+        self.energy_scale = self.energy_scale.max(audit.end.magnitude());
+        self.prev_h = h;
+    }
+
+    /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
+    /// `v2`; on success `q2`, `p2`, `shapes2` hold the converged step.
+    fn solve_substep(&mut self, h: f64, v2: f64) -> Result<(u32, f64), Refusal> {
+        let first = self.first_free_node();
+        let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
+        let v2 = if self.released { 0.0 } else { v2 };
+        let l2 = l1 + 0.5 * h * (v1 + v2);
+        let mid = self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2));
+
+        // Predictor: linear extrapolation of the last step.
+        let ratio = if self.prev_h > 0.0 {
+            h / self.prev_h
+        } else {
+            0.0
+        };
+        for i in 0..self.q.len() {
+            self.q2[i] = self.q[i] + ratio * (self.q[i] - self.q_prev[i]);
+        }
+        if first == 1 {
+            self.q2[..3].fill(0.0);
+        }
+
+        // The grid of the sub-step, hence its kinetic coefficients, stays the
+        // same through the Newton iterations.
+        ElementKinetics::of_grid(&mut self.kinetics, h, &mid);
+
+        let tol = self.params.solver.newton_tolerance;
+        let max_iter = self.params.solver.max_newton_iterations;
+        // The size of the state: positions far from the origin (a beam that
+        // has fallen for minutes) carry a round-off of their own size.
+        let reach = self.q.chunks_exact(3).fold(0.0f64, |acc, node| {
+            max_into(acc, node[0].abs().max(node[1].abs()))
+        });
+        let length_scale = self.params.deployment.max_length.max(reach);
+        let newton_failed = |residual, iterations| Refusal::Newton {
+            residual,
+            iterations,
+        };
+        let mut residual = self.assemble(h, &mid, first, length_scale, true);
+        let mut iterations = 0;
+        loop {
+            if !residual.is_finite() || iterations >= max_iter {
+                return Err(newton_failed(residual, iterations));
+            }
+            // Solve E delta = -r (the assembly has left -r in `r`, for the
+            // block Thomas solve already forward-eliminated).
+            if self.solve_assembled(first).is_err() {
+                return Err(newton_failed(f64::NAN, iterations));
+            }
+            let mut inc_pos: f64 = 0.0;
+            let mut inc_rot: f64 = 0.0;
+            let mut inc_sum: f64 = 0.0;
+            let nodes = self.q2[3 * first..]
+                .chunks_exact_mut(3)
+                .zip(self.r[3 * first..].chunks_exact(3));
+            for (q2, d) in nodes {
+                for k in 0..3 {
+                    q2[k] += d[k];
+                }
+                inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
+                inc_rot = max_into(inc_rot, d[2].abs());
+                inc_sum += d[0] + d[1] + d[2];
+            }
+            iterations += 1;
+            let increment = if inc_sum.is_finite() {
+                max_into(inc_pos / length_scale, inc_rot)
+            } else {
+                f64::NAN
+            };
+            // The tangent is needed only if there is a next iteration. An
+            // increment above the tolerance guarantees one; otherwise the
+            // residual alone decides, and in the rare case that it is not
+            // yet small enough the tangent is assembled afterwards (the
+            // force is computed by the same expressions either way, so the
+            // iterates are unchanged).
+            let needs_tangent = (increment > tol || increment.is_nan()) && iterations < max_iter;
+            residual = self.assemble(h, &mid, first, length_scale, needs_tangent);
+            if residual <= tol && increment <= tol {
+                return Ok((iterations, residual));
+            }
+            if !increment.is_finite() {
+                return Err(newton_failed(f64::NAN, iterations));
+            }
+            if !needs_tangent && iterations < max_iter && residual.is_finite() {
+                self.assemble(h, &mid, first, length_scale, true);
+            }
+        }
+    }
+
+    /// Assembles the residual `r` of Eq. (43) and `p2` (Eq. 44) at the
+    /// current iterate `q2` and, with `with_jacobian`, hands the tangent `E`
+    /// to the linear solver. Returns the scaled residual norm over the free
+    /// dofs: translational and rotational rows are scaled separately by the
+    /// largest of the terms that make them up.
+    fn assemble(
+        &mut self,
+        h: f64,
+        mid: &GridInstant,
+        first: usize,
+        length_scale: f64,
+        with_jacobian: bool,
+    ) -> f64 {
+        let l = mid.element_length();
+        let system = StepSystem {
+            q1: &self.q,
+            q2: &self.q2,
+            p1: &self.p,
+            kinetics: &self.kinetics,
+            shapes1: &self.shapes,
+            stiffness: &self.stiffness,
+            weights: StressWeights::new(self.params.beam.damping_time, h),
+            density: &self.density,
+            gravity_node: self.gravity * (self.density[0] * 0.5 * l),
+            element_length: l,
+            h,
+            first,
+        };
+        let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
+        system.end_shapes(&mut self.shapes2);
+        let shapes2 = &self.shapes2[..];
+        let Assembled {
+            norm,
+            mut scale,
+            root_residual,
+        } = match (with_jacobian, &mut self.linear) {
+            (false, _) => system.assemble(shapes2, r, p2, &mut NoTangent),
+            (true, LinearSolver::BlockThomas(thomas)) => {
+                thomas.begin(first);
+                system.assemble(shapes2, r, p2, thomas)
+            }
+            (true, LinearSolver::FaerSparseLu(_, blocks)) => {
+                system.assemble(shapes2, r, p2, blocks)
+            }
+        };
+        self.root_residual = root_residual;
+        // Round-off floors of the scales, so that no tolerance asks for more
+        // than double precision can give: an inertia term of a displacement
+        // of the state's size per step, and a stiffness term of strain R / l
+        // (the relative round-off of positions of size R over elements of
+        // size l), each known to about 64 machine epsilons.
+        let inv_h = 1.0 / h;
+        let beam = &self.params.beam;
+        let roundoff = 64.0 * f64::EPSILON / self.params.solver.newton_tolerance;
+        let force_floor = h * beam.axial_stiffness.max(beam.shear_stiffness) * length_scale / l;
+        let inertia_floor = self.density[0] * l * length_scale * inv_h;
+        let floor = [
+            roundoff * inertia_floor.max(force_floor),
+            // Moments carry the force round-off times the element length.
+            roundoff
+                * (self.density[2] * l * inv_h)
+                    .max(h * beam.bending_stiffness / l)
+                    .max(force_floor * l),
+        ];
+        if 3 * first < self.r.len() {
+            scale[0] = scale[0].max(floor[0]);
+            scale[1] = scale[1].max(floor[1]);
+        }
+        if norm.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        (norm[0] / scale[0].max(f64::MIN_POSITIVE)).max(norm[1] / scale[1].max(f64::MIN_POSITIVE))
+    }
+
+    /// Solves the Newton system of the last assembly with the tangent; on
+    /// return `r` holds the increment on the free nodes.
+    fn solve_assembled(&mut self, first: usize) -> Result<(), SingularPivot> {
+        match &mut self.linear {
+            LinearSolver::BlockThomas(thomas) => thomas.back_substitute(&mut self.r),
+            LinearSolver::FaerSparseLu(lu, blocks) => lu.solve_in_place(blocks, first, &mut self.r),
+        }
+    }
+
+    /// The state after the last step.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut s = Snapshot::default();
+        self.write_snapshot(&mut s);
+        s
+    }
+
+    /// Writes the state after the last step into `out`, reusing its buffers.
+    pub fn write_snapshot(&self, out: &mut Snapshot) {
+        let n = self.elements;
+        let grid = self.grid();
+        let l = grid.element_length();
+        out.time = self.time;
+        out.step = self.steps;
+        out.deployed_length = self.length;
+        out.applied_speed = self.speed;
+        out.commanded_speed = self.commanded_speed;
+        out.phase = self.phase();
+        out.newton_iterations = self.last.newton_iterations;
+        out.newton_residual = self.last.residual;
+        out.rejected_commands = self.rejected_commands;
+        out.clamped_commands = self.clamped_commands;
+        out.nodes.clear();
+        out.momenta.clear();
+        for i in 0..=n {
+            out.nodes.push(NodePose {
+                x: self.q[3 * i],
+                y: self.q[3 * i + 1],
+                theta: self.q[3 * i + 2],
+            });
+            out.momenta.push(NodeMomentum {
+                px: self.p[3 * i],
+                py: self.p[3 * i + 1],
+                ptheta: self.p[3 * i + 2],
+            });
+        }
+        out.elements.clear();
+        for shape in &self.shapes {
+            let (axial_force, shear_force, bending_moment) =
+                shape.strains(l).resultants(&self.stiffness);
+            out.elements.push(ElementForces {
+                axial_force,
+                shear_force,
+                bending_moment,
+            });
+        }
+        out.energy = Energies {
+            kinetic: self.energy.kinetic,
+            strain: self.energy.strain,
+            gravitational: self.energy.gravitational,
+        };
+        out.energy_balance = self.balance;
+        out.reaction = self.reaction;
+        let tip = out.nodes[n];
+        let [vx, vy, omega] = self.kinematics.tip_velocity(&self.q, &grid);
+        out.tip = TipState {
+            x: tip.x,
+            y: tip.y,
+            theta: tip.theta,
+            vx,
+            vy,
+            omega,
+        };
+    }
+}
+
+fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
+    total.change += part.change;
+    total.gravity_work += part.gravity_work;
+    total.grid_kinetic += part.grid_kinetic;
+    total.grid_strain += part.grid_strain;
+    total.grid_gravity += part.grid_gravity;
+    total.dissipation += part.dissipation;
+    total.residual += part.residual;
+}
