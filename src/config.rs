@@ -181,6 +181,7 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
             "bending_stiffness",
             "mass_per_length",
             "rotary_inertia_per_length",
+            "damping_time",
         ],
     ),
     (
@@ -204,6 +205,7 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
             "duration",
             "newton_tolerance",
             "max_newton_iterations",
+            "energy_tolerance",
             "min_time_step",
             "transport",
         ],

@@ -164,6 +164,71 @@ fn a_nan_in_the_state_is_a_failure_not_a_converged_step() {
                 if in_momentum { "momentum" } else { "position" },
                 sim.snapshot().tip
             ),
+            Err(other) => panic!("NaN at node {node}, dof {dof}: {other}, not a Newton failure"),
         }
+    }
+}
+
+/// A step whose energy balance does not close is never accepted: with a
+/// tolerance below round-off every sub-step is refused, down to the
+/// minimum, and the typed error names the residual and what was allowed;
+/// the state stays at the last accepted step.
+#[test]
+fn an_energy_balance_violation_is_a_typed_error_with_the_state_kept() {
+    let p = common::config(
+        "paper-ex2-v40",
+        &[
+            "solver.energy_tolerance=1e-300",
+            "solver.min_time_step=1e-6",
+        ],
+    );
+    let mut sim = Simulation::new(p).unwrap();
+    let before = sim.snapshot();
+    match sim.step() {
+        Err(e @ SolverError::EnergyBalance { .. }) => {
+            let SolverError::EnergyBalance {
+                residual, allowed, ..
+            } = e
+            else {
+                unreachable!()
+            };
+            assert!(residual.abs() > allowed);
+            let msg = e.to_string();
+            assert!(msg.contains("energy balance") && msg.contains("solver.energy_tolerance"));
+        }
+        other => panic!("expected an energy-balance error, got {other:?}"),
+    }
+    assert_eq!(sim.snapshot(), before);
+}
+
+/// A state far outside the reach of the beam (here every element
+/// stretched to three times its length, as a diverged step leaves it) is a
+/// typed error, never a converged step. The axial stiffness is made so soft
+/// that the stretched beam cannot snap back within a step: the converged
+/// step really ends in that state, and only the audit refuses it.
+#[test]
+fn a_runaway_state_is_a_typed_error() {
+    let p = common::config(
+        "paper-ex2-v40",
+        &[
+            "environment.gravity=[0.0, 0.0]",
+            "beam.axial_stiffness=1e-6",
+            "solver.min_time_step=1e-6",
+        ],
+    );
+    let mut sim = Simulation::new(p).unwrap();
+    let mut q = sim.configuration().to_vec();
+    let n = q.len() / 3 - 1;
+    let l = sim.deployed_length() / n as f64;
+    for i in 0..=n {
+        q[3 * i] = 3.0 * l * i as f64;
+    }
+    let mom = vec![0.0; q.len()];
+    sim.set_state(&q, &mom);
+    match sim.step() {
+        Err(e @ SolverError::Runaway { .. }) => {
+            assert!(e.to_string().contains("ran away"), "{e}");
+        }
+        other => panic!("expected a runaway error, got {other:?}"),
     }
 }

@@ -604,6 +604,9 @@ impl Simulation {
                     sub = 0.5 * h_try;
                     if sub < min_step {
                         self.last = info;
+                        // The velocities of the refused state are in the
+                        // workspace: back to the last accepted one.
+                        self.observe_state();
                         return Err(refusal.into_error(self.time + elapsed, h_try, min_step));
                     }
                 }

@@ -29,14 +29,51 @@ pub(super) struct DrivePlan {
 
 /// The drive's plan for a sub-step of at most `h` from length `l1` at
 /// applied speed `v1` under the command `commanded`.
+///
+/// Braking at an end of travel (a hold at full length, or the minimum
+/// length) keeps the speed at the end of every sub-step within what the
+/// acceleration limit can still stop in the distance left,
+/// `v2^2 <= 2 a_max (d - h (v1 + v2)/2)`, whose largest root is
+/// `v2 = (sqrt(a^2 h^2 + 8 a (d - h v1/2)) - a h) / 2`; once the drive can
+/// stop within the sub-step (`v1^2 <= 2 a_max d`, `d <= h v1 / 2`) the
+/// sub-step is shortened to the stop, `t = 2 d / v1`, and ends at the
+/// bound at rest. The boom therefore arrives at an end of travel at zero
+/// speed, without the impulsive stop a speed cap at the start of the step
+/// left (it arrived at `sqrt(2 a_max a_max h^2)`-ish speeds of several cm/s).
 pub(super) fn plan(d: &DeploymentParams, l1: f64, v1: f64, commanded: f64, h: f64) -> DrivePlan {
     let a_max = d.max_acceleration;
-    let mut target = commanded.clamp(-d.max_speed, d.max_speed);
-    if target > 0.0 && d.at_full_length == AtFullLength::Hold {
-        target = target.min((2.0 * a_max * (d.max_length - l1).max(0.0)).sqrt());
-    }
-    if target < 0.0 {
-        target = target.max(-(2.0 * a_max * (l1 - d.min_length).max(0.0)).sqrt());
+    let target = commanded.clamp(-d.max_speed, d.max_speed);
+    // Braking toward the bound ahead, in the direction of travel.
+    let bound_ahead = if target > 0.0 && d.at_full_length == AtFullLength::Hold {
+        Some((d.max_length - l1, 1.0, TravelEvent::ReachMax))
+    } else if target < 0.0 {
+        Some((l1 - d.min_length, -1.0, TravelEvent::ReachMin))
+    } else {
+        None
+    };
+    let mut target = target;
+    if let Some((distance, sign, event)) = bound_ahead {
+        let distance = distance.max(0.0);
+        let speed = sign * v1;
+        // (The braking curve is followed exactly, so `v^2 = 2 a d` holds to
+        // round-off on it.)
+        if speed > 0.0
+            && distance <= 0.5 * h * speed
+            && speed * speed <= 2.0 * a_max * distance * (1.0 + 1e-9)
+        {
+            return DrivePlan {
+                h: 2.0 * distance / speed,
+                end_speed: 0.0,
+                event,
+            };
+        }
+        let left = distance - 0.5 * h * speed.max(0.0);
+        let cap = if left > 0.0 {
+            0.5 * ((a_max * a_max * h * h + 8.0 * a_max * left).sqrt() - a_max * h)
+        } else {
+            0.0
+        };
+        target = sign * (sign * target).min(cap);
     }
     let v2 = v1 + (target - v1).clamp(-a_max * h, a_max * h);
     let l2 = l1 + 0.5 * h * (v1 + v2);
@@ -88,9 +125,10 @@ mod tests {
         }
     }
 
-    /// The braking law stops a hold at full length without overshoot:
-    /// integrated with the plan's own steps, the length ends on the bound
-    /// with the speed brought to (nearly) zero, never past it.
+    /// The braking law stops at both ends of travel without overshoot and
+    /// without an impulsive stop: integrated with the plan's own steps, the
+    /// length ends on the bound at rest, never past it, and the speed never
+    /// changes faster than the acceleration limit.
     #[test]
     fn brakes_to_a_stop_at_both_ends() {
         let d = drive();
@@ -99,21 +137,26 @@ mod tests {
             let mut ended = TravelEvent::None;
             for _ in 0..100_000 {
                 let p = plan(&d, l, v, command, 1e-3);
+                assert!((p.end_speed - v).abs() <= d.max_acceleration * p.h * (1.0 + 1e-12));
                 l += 0.5 * p.h * (v + p.end_speed);
                 v = p.end_speed;
                 assert!(l <= d.max_length + 1e-12 && l >= d.min_length - 1e-12);
-                if p.event != TravelEvent::None {
-                    ended = p.event;
+                let bound = [d.max_length, d.min_length][usize::from(start > 0.5)];
+                if p.event != TravelEvent::None || (v == 0.0 && (l - bound).abs() < 1e-12) {
+                    ended =
+                        [TravelEvent::ReachMax, TravelEvent::ReachMin][usize::from(start > 0.5)];
                     break;
                 }
             }
             assert_ne!(ended, TravelEvent::None, "from {start}: no end of travel");
-            // The last sub-step arrives at the speed one step of braking
-            // leaves: at most a_max h.
+            // At rest, on the bound: within a thousandth of one step's
+            // speed change (the cap at the start of a step used to arrive at
+            // 22 a_max h, 0.045 m/s, then stop impulsively).
             assert!(
-                v.abs() <= d.max_acceleration * 1e-3 + 1e-12,
+                v.abs() <= 1e-3 * d.max_acceleration * 1e-3,
                 "from {start}: {v}"
             );
+            assert!((l - [d.max_length, d.min_length][usize::from(start > 0.5)]).abs() < 1e-12);
         }
     }
 }
