@@ -104,12 +104,20 @@ fn first_two_frequencies_match_closed_form_at_48_elements() {
             println!("mode {}: {elements} elements: period {period:.6} s, exact {exact:.6} s, error {err:.2e}", k + 1);
             errors.push(err);
         }
-        assert!(errors[2] < 0.005, "mode {}: {:.3e}", k + 1, errors[2]);
-        assert!(
-            errors[0] > errors[2],
-            "mode {}: no convergence {errors:?}",
-            k + 1
-        );
+        // Measured at 48 elements: 4.7e-5 (mode 1) and 9.9e-4 (mode 2),
+        // falling by 4.0..4.4 per halving of the element (second order; the
+        // time step's share is far smaller). Bounds: the measured error
+        // with a margin of a quarter, and the order.
+        let bound = [6e-5, 1.25e-3][k];
+        assert!(errors[2] < bound, "mode {}: {:.3e}", k + 1, errors[2]);
+        for pair in errors.windows(2) {
+            let order = (pair[0] / pair[1]).log2();
+            assert!(
+                (order - 2.0).abs() < 0.3,
+                "mode {}: order {order} {errors:?}",
+                k + 1
+            );
+        }
     }
 }
 

@@ -365,14 +365,23 @@ fn compare(name: &str, speed: Speed, duration: f64) -> (f64, f64) {
     let literal = fe_tip_history(24, 4000, duration, l0, speed, TransportModel::PaperLiteral);
     let literal_err = max_diff(&literal, &reference, 4000 / n_out) / peak;
     println!("{name}: literal transport (c = V), 24 elements: max error {literal_err:.3e} of peak");
+    // Measured: 1.7e-4..3.0e-4 of the peak at 24 elements and 4.8e-5..7.3e-5
+    // at 48, falling by 3.5..4.1 per halving (second order in space and
+    // time together, l and h halved at once). The bounds are the measured
+    // errors with a margin of about a third.
     assert!(
-        errors[1] < 0.01,
+        errors[1] < 4e-4,
         "{name}: 24 elements off by {:.3e} of the peak",
         errors[1]
     );
     assert!(
-        errors[0] > errors[1] && errors[1] > errors[2],
-        "{name}: no convergence {errors:?}"
+        errors[2] < 1e-4,
+        "{name}: 48 elements off by {:.3e} of the peak",
+        errors[2]
+    );
+    assert!(
+        errors[0] > 3.0 * errors[1] && errors[1] > 3.0 * errors[2],
+        "{name}: not second order {errors:?}"
     );
     (errors[1], literal_err)
 }
@@ -447,7 +456,9 @@ fn energy_falls_during_extrusion_at_the_exact_rate() {
     let (rel_err, de) = energy_balance(0.1, 10.0, 0.09);
     println!("extrusion: dE = {de:.4e}, relative deviation from -1/2 V M^2/EI: {rel_err:.3e}");
     assert!(de < 0.0);
-    assert!(rel_err < 0.02, "{rel_err}");
+    // The guide's reaction moment (the clamp's impulse of the root row) at
+    // 24 elements: measured 4.1e-3 (extrusion) and 2.9e-3 (retraction).
+    assert!(rel_err < 6e-3, "{rel_err}");
 }
 
 #[test]
@@ -455,5 +466,5 @@ fn energy_grows_during_retraction_at_the_exact_rate() {
     let (rel_err, de) = energy_balance(1.0, -10.0, 0.09);
     println!("retraction: dE = {de:.4e}, relative deviation from -1/2 V M^2/EI: {rel_err:.3e}");
     assert!(de > 0.0);
-    assert!(rel_err < 0.02, "{rel_err}");
+    assert!(rel_err < 6e-3, "{rel_err}");
 }

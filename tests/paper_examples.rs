@@ -9,7 +9,9 @@
 //! the checks are those the paper's text supports: a slower deployment
 //! droops more at ejection and every ejection shape lies above the static
 //! shape of the full length (the moving beam has not had time to sag),
-//! which Figs. 5 and 8 show.
+//! which Figs. 5 and 8 show; and the paper's six elements are measured
+//! against the converged solution (24 elements, a quarter of the step), so
+//! that those comparisons are about the beam and not the mesh.
 
 mod common;
 
@@ -47,6 +49,27 @@ fn example_1_three_speeds_eject_release_and_fall() {
             }
         }
         let r = at_release.unwrap_or_else(|| panic!("{name}: never released"));
+        // The paper's six elements against the converged shape (24
+        // elements at a quarter of the step): the ejection tip.
+        let refined = {
+            let p = common::config(name, &[]);
+            let h = p.solver.time_step / 4.0;
+            let p = common::config(
+                name,
+                &["solver.elements=24", &format!("solver.time_step={h}")],
+            );
+            let mut sim = Simulation::new(p).unwrap();
+            loop {
+                if sim.step().unwrap().released {
+                    break sim.snapshot();
+                }
+            }
+        };
+        let off = (r.tip.x - refined.tip.x).hypot(r.tip.y - refined.tip.y) / length;
+        println!("{name}: six-element ejection tip off the converged one by {off:.2e} L");
+        // Measured 0.7e-3..1.5e-3 L: the droops compared below differ by
+        // 0.13 L and more, so the ordering is the physics, not the mesh.
+        assert!(off < 2e-3, "{name}: {off:e}");
         println!(
             "| {nu2} | {:.0} | {:.4} | {:.4} | {:.1} |",
             v / 0.0254,
@@ -96,30 +119,64 @@ fn example_2_stays_cantilevered_and_vibrates() {
     assert!(lowest < ys && ys < highest);
 }
 
-#[test]
-fn retraction_stays_stable_down_to_min_length() {
-    // The classic spaghetti problem: energy is pumped in while retracting.
+/// Retraction from full length to the minimum length at 1 m/s, then a hold.
+///
+/// The classic spaghetti problem: energy is pumped into the beam while it
+/// retracts (dE/dt = -V M_root^2 / (2 EI) > 0), from 0.05 J to about 7 J
+/// at the 12.7 mm stub. That growth is physics, not the integrator: it is
+/// the same at half the step (measured: 7.14 J at h = 1e-4 s, 7.3 J at
+/// 2.5e-5 s). In the hold that follows, with no damping and the length
+/// fixed, the energy is conserved to Newton tolerance however violent the
+/// stub's vibration (the midpoint rule blew this case up to 5e6 J).
+fn retract_and_hold(h: f64) -> (f64, f64, f64) {
     let p = common::config(
         "paper-ex2-v40",
         &[
             "deployment.initial_length=0.27",
             "deployment.speed=-1.016",
-            "deployment.min_length=0.03",
+            &format!("solver.time_step={h}"),
         ],
     );
+    let min_length = p.deployment.min_length;
     let mut sim = Simulation::new(p).unwrap();
-    let mut reached = false;
-    for _ in 0..4000 {
-        sim.step().unwrap();
+    let mut hold_energy: Option<(f64, f64)> = None;
+    let mut drift: f64 = 0.0;
+    let mut held = 0;
+    while held < 3000 {
+        sim.step().unwrap_or_else(|e| panic!("h = {h}: {e}"));
         let s = sim.snapshot();
         assert!(s.nodes.iter().all(|n| n.x.is_finite() && n.y.is_finite()));
-        if s.deployed_length <= 0.03 + 1e-12 {
-            reached = true;
+        if s.phase == Phase::Holding && (s.deployed_length - min_length).abs() < 1e-12 {
+            let e = s.energy.total();
+            let (e0, scale) = *hold_energy.get_or_insert((
+                e,
+                s.energy.kinetic + s.energy.strain + s.energy.gravitational.abs(),
+            ));
+            drift = drift.max((e - e0).abs() / scale);
+            held += 1;
         }
     }
-    let s = sim.snapshot();
-    assert!(reached);
-    assert_eq!(s.phase, Phase::Holding);
-    assert!((s.deployed_length - 0.03).abs() < 1e-12);
-    assert!(s.tip.x > 0.0 && s.tip.x <= 0.03 + 1e-6);
+    let (e0, _) = hold_energy.unwrap();
+    (e0, drift, sim.snapshot().tip.x)
+}
+
+#[test]
+fn retraction_to_the_minimum_length_and_a_hold() {
+    let (coarse, drift, tip_x) = retract_and_hold(1e-4);
+    let (fine, fine_drift, _) = retract_and_hold(5e-5);
+    println!(
+        "retraction to the stub: energy {coarse:.4} J (h = 1e-4), {fine:.4} J (h = 5e-5); \
+         hold drift {drift:.2e}, {fine_drift:.2e}"
+    );
+    // Energy pumped in: two orders of magnitude, the same at half the step
+    // within the first-order sensitivity of a growth this steep (measured
+    // 2.4 % between h and h/4).
+    assert!(coarse > 5.0, "{coarse}");
+    assert!((coarse - fine).abs() < 0.03 * fine, "{coarse} vs {fine}");
+    // Newton tolerance 1e-10 relative to the momentum terms over 3000 steps.
+    assert!(
+        drift < 1e-9 && fine_drift < 1e-9,
+        "{drift:e} {fine_drift:e}"
+    );
+    assert!(tip_x.is_finite());
 }
