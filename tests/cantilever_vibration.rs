@@ -123,9 +123,13 @@ fn first_two_frequencies_match_closed_form_at_48_elements() {
 
 #[test]
 fn free_vibration_energy_stays_bounded_over_ten_thousand_steps() {
-    // Small amplitude: a linear system, conserved up to the Newton error,
-    // at most tolerance x steps = 1e-6. Large amplitude: bounded oscillation.
-    for (amplitude, bound) in [(1e-4, 1e-6), (1.0, 2e-3)] {
+    // Conserved up to the Newton error at any amplitude (the discrete force
+    // does the exact work of the strain energy): measured 1.8e-10 at the
+    // small amplitude, where the energy is 1e-8 of the large one and the
+    // residual's round-off floors weigh more, and 2.5e-12 with the tip
+    // swinging half a length (the midpoint rule it replaced drifted 3e-5
+    // there). Bounds: the measured drift times ten.
+    for (amplitude, bound) in [(1e-4, 2e-9), (1.0, 3e-11)] {
         let mut sim = excited(24, 1e-3, amplitude, BETA[0]);
         let e0 = sim.snapshot().energy.total();
         let mut worst: f64 = 0.0;

@@ -105,7 +105,7 @@
 //! J n - R C J y / l`). The unit tests check forces and tangents against
 //! finite differences and the energy identity to round-off.
 
-use nalgebra::{Matrix2, Matrix6, Vector2, Vector6};
+use nalgebra::{Matrix2, Matrix3, Matrix6, Vector2, Vector6};
 
 use super::params::BeamParams;
 
@@ -255,7 +255,7 @@ impl ForceJacobian {
     /// `[x_a, y_a, theta_a, x_b, y_b, theta_b]`: `d = r_b - r_a`,
     /// `theta = (theta_a + theta_b)/2`, forces `f_a = -F`, `f_b = F`,
     /// `m_a = -T/2 - M`, `m_b = -T/2 + M`.
-    pub fn to_matrix(&self) -> Matrix6<f64> {
+    pub fn to_matrix(self) -> Matrix6<f64> {
         let mut k = Matrix6::zeros();
         // Columns of r_b (those of r_a are their negatives).
         for j in 0..2 {
@@ -279,6 +279,65 @@ impl ForceJacobian {
             k[(5, col)] = -0.25 * self.t_theta + sign * self.m_twist;
         }
         k
+    }
+}
+
+impl ForceJacobian {
+    /// The four 3x3 blocks of `scale` times [`Self::to_matrix`], written
+    /// directly: `(aa, ab, ba, bb)`, rows of the first node index.
+    #[inline(always)]
+    pub fn blocks(self, scale: f64) -> [Matrix3<f64>; 4] {
+        let fd = self.f_d * scale;
+        let ft = self.f_theta * (0.5 * scale);
+        let td = self.t_d * (0.5 * scale);
+        let tt = -0.25 * self.t_theta * scale;
+        let mt = self.m_twist * scale;
+        [
+            Matrix3::new(
+                fd[(0, 0)],
+                fd[(0, 1)],
+                -ft.x,
+                fd[(1, 0)],
+                fd[(1, 1)],
+                -ft.y,
+                td.x,
+                td.y,
+                tt + mt,
+            ),
+            Matrix3::new(
+                -fd[(0, 0)],
+                -fd[(0, 1)],
+                -ft.x,
+                -fd[(1, 0)],
+                -fd[(1, 1)],
+                -ft.y,
+                -td.x,
+                -td.y,
+                tt - mt,
+            ),
+            Matrix3::new(
+                -fd[(0, 0)],
+                -fd[(0, 1)],
+                ft.x,
+                -fd[(1, 0)],
+                -fd[(1, 1)],
+                ft.y,
+                td.x,
+                td.y,
+                tt - mt,
+            ),
+            Matrix3::new(
+                fd[(0, 0)],
+                fd[(0, 1)],
+                ft.x,
+                fd[(1, 0)],
+                fd[(1, 1)],
+                ft.y,
+                -td.x,
+                -td.y,
+                tt + mt,
+            ),
+        ]
     }
 }
 
@@ -651,6 +710,26 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn blocks_are_the_matrix() {
+        let k = stiffness();
+        let s1 = ElementShape::of(&arr(&deformed()));
+        let s2 = ElementShape::of(&arr(&deformed_later()));
+        let j = discrete_force(&k, &s1, &s2, 1.1, StressWeights::new(0.001, 0.01)).jacobian;
+        let m = j.to_matrix() * -0.37;
+        let [aa, ab, ba, bb] = j.blocks(-0.37);
+        for (block, (r, c)) in [aa, ab, ba, bb]
+            .iter()
+            .zip([(0, 0), (0, 3), (3, 0), (3, 3)])
+        {
+            let expected = m.fixed_view::<3, 3>(r, c).into_owned();
+            assert!(
+                (block - expected).norm() <= 1e-14 * m.norm(),
+                "{block} vs {expected}"
+            );
         }
     }
 

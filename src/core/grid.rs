@@ -91,6 +91,16 @@ impl GridInstant {
         }
     }
 
+    /// `(c_0, dc)` with `transport_speed(i) = c_0 - i dc`, for loops over
+    /// the nodes without a division per node.
+    #[inline]
+    pub fn transport_line(&self) -> (f64, f64) {
+        match self.transport {
+            TransportModel::RelativeToGrid => (self.speed, self.speed / self.elements as f64),
+            TransportModel::PaperLiteral => (self.speed, 0.0),
+        }
+    }
+
     /// The kinetic matrices of element `e` (per unit density).
     #[inline]
     pub fn element_kinetic(&self, e: usize) -> KineticMatrices {

@@ -493,42 +493,6 @@ impl FaerSparseLu {
     }
 }
 
-/// Solves the scalar tridiagonal system of the consistent mass matrix of a
-/// uniform grid of linear elements (`l/6 [2 1; 1 2]` per element, times a
-/// density) for the nodes `first..n`, in place, with `scratch` of length n.
-pub fn solve_consistent_mass(
-    element_length: f64,
-    density: f64,
-    first: usize,
-    rhs: &mut [f64],
-    scratch: &mut [f64],
-) {
-    let n = rhs.len();
-    if first >= n {
-        return;
-    }
-    let off = density * element_length / 6.0;
-    let diag = |i: usize| {
-        let ends = usize::from(i == 0) + usize::from(i == n - 1);
-        // Interior nodes get 2 elements' worth (4 l/6), end nodes one (2 l/6).
-        density * element_length * (2.0 - ends as f64) / 3.0
-    };
-    // Thomas algorithm.
-    let mut prev_c = 0.0;
-    for i in first..n {
-        let a = if i > first { off } else { 0.0 };
-        let denom = diag(i) - a * prev_c;
-        let c = if i + 1 < n { off / denom } else { 0.0 };
-        scratch[i] = c;
-        let prev = if i > first { rhs[i - 1] } else { 0.0 };
-        rhs[i] = (rhs[i] - a * prev) / denom;
-        prev_c = c;
-    }
-    for i in (first..n - 1).rev() {
-        rhs[i] -= scratch[i] * rhs[i + 1];
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -585,23 +549,6 @@ mod tests {
             for i in 0..x.len() {
                 assert!((x[i] - x_ref[i]).abs() < 1e-12, "first {first}, dof {i}");
             }
-        }
-    }
-
-    #[test]
-    fn consistent_mass_solve_inverts_mass() {
-        let n = 6;
-        let (l, rho) = (0.3, 2.0);
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
-        let mut b = vec![0.0; n];
-        for e in 0..n - 1 {
-            b[e] += rho * l * (x[e] / 3.0 + x[e + 1] / 6.0);
-            b[e + 1] += rho * l * (x[e] / 6.0 + x[e + 1] / 3.0);
-        }
-        let mut scratch = vec![0.0; n];
-        solve_consistent_mass(l, rho, 0, &mut b, &mut scratch);
-        for i in 0..n {
-            assert!((b[i] - x[i]).abs() < 1e-12);
         }
     }
 }

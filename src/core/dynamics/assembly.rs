@@ -256,18 +256,14 @@ impl StepSystem<'_> {
                 // E = A12 - h/2 df/dq2 (Eq. 46 with the discrete force): the
                 // element's force Jacobian scaled by -h/2 and its kinetic
                 // part, which couples each field with itself only.
-                let k = discrete.jacobian.to_matrix() * (-half_h);
+                let [aa, ab, ba, bb] = discrete.jacobian.blocks(-half_h);
+                diag_a += aa;
+                (upper, lower, diag_b) = (ab, ba, bb);
                 let g = |i: usize| {
                     let mu = density[i];
                     (mu * kin.g_same, mu * kin.g_ab, mu * kin.g_ba)
                 };
                 for i in 0..3 {
-                    for j in 0..3 {
-                        diag_a[(i, j)] += k[(i, j)];
-                        upper[(i, j)] = k[(i, 3 + j)];
-                        lower[(i, j)] = k[(3 + i, j)];
-                        diag_b[(i, j)] = k[(3 + i, 3 + j)];
-                    }
                     let (same, ab, ba) = g(i);
                     diag_a[(i, i)] += same;
                     diag_b[(i, i)] += same;

@@ -695,11 +695,12 @@ impl Simulation {
         let mut worst = (0, 0.0f64);
         for (e, s) in self.shapes2.iter().enumerate() {
             let stretch = s.chord.norm() / l2e;
-            if !(stretch <= worst.1) {
+            // A NaN stretch is the worst of all.
+            if stretch.is_nan() || stretch > worst.1 {
                 worst = (e, stretch);
             }
         }
-        if !(worst.1 <= MAX_ELEMENT_STRETCH) {
+        if worst.1.is_nan() || worst.1 > MAX_ELEMENT_STRETCH {
             return Err(Refusal::Runaway {
                 element: worst.0,
                 stretch: worst.1,
@@ -780,7 +781,7 @@ impl Simulation {
             balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
         );
         let allowed = self.params.solver.energy_tolerance * scale;
-        if !(balance.residual.abs() <= allowed) {
+        if balance.residual.is_nan() || balance.residual.abs() > allowed {
             return Err(Refusal::Energy {
                 residual: balance.residual,
                 allowed,

@@ -42,7 +42,6 @@ use nalgebra::Vector2;
 
 use crate::core::element::{ElementShape, SectionStiffness};
 use crate::core::grid::GridInstant;
-use crate::core::linalg::solve_consistent_mass;
 
 /// The grid velocities of a state and the workspace of their solve,
 /// allocated once.
@@ -50,8 +49,12 @@ use crate::core::linalg::solve_consistent_mass;
 pub(super) struct Kinematics {
     /// Grid velocities `u`, 3 per node.
     pub u: Vec<f64>,
-    rhs: Vec<f64>,
-    scratch: Vec<f64>,
+    /// The Thomas factors of the unit-density consistent mass matrix for
+    /// the element length and first free node in `factored`: per node the
+    /// reciprocal pivot and the elimination coefficient.
+    inv_pivot: Vec<f64>,
+    coefficient: Vec<f64>,
+    factored: Option<(u64, usize)>,
 }
 
 /// Kinetic energy `T` and transport part `Phi` of a state on a grid.
@@ -65,12 +68,39 @@ impl Kinematics {
     pub fn new(nodes: usize) -> Self {
         Self {
             u: vec![0.0; 3 * nodes],
-            rhs: vec![0.0; nodes],
-            scratch: vec![0.0; nodes],
+            inv_pivot: vec![0.0; nodes],
+            coefficient: vec![0.0; nodes],
+            factored: None,
         }
     }
 
-    /// Solves `M1 u = p - M2 q` on `grid` for the nodes `first..`.
+    /// Factors the consistent mass matrix `l/6 [2 1; 1 2]` per element
+    /// (unit density) on the nodes `first..` (Thomas algorithm), unless it
+    /// already is for this `l` and `first`.
+    fn factor(&mut self, l: f64, first: usize) {
+        if self.factored == Some((l.to_bits(), first)) {
+            return;
+        }
+        let nodes = self.inv_pivot.len();
+        let off = l / 6.0;
+        let mut previous = 0.0;
+        for i in first..nodes {
+            let ends = usize::from(i == 0) + usize::from(i == nodes - 1);
+            let diag = l * (2.0 - ends as f64) / 3.0;
+            let pivot = if i > first {
+                diag - off * previous
+            } else {
+                diag
+            };
+            self.inv_pivot[i] = 1.0 / pivot;
+            previous = off * self.inv_pivot[i];
+            self.coefficient[i] = previous;
+        }
+        self.factored = Some((l.to_bits(), first));
+    }
+
+    /// Solves `M1 u = p - M2 q` on `grid` for the nodes `first..` (the
+    /// three fields in one pass over the nodes; a clamped root has `u = 0`).
     pub fn solve(
         &mut self,
         q: &[f64],
@@ -81,49 +111,74 @@ impl Kinematics {
     ) {
         let n = grid.elements;
         let l = grid.element_length();
-        for k in 0..3 {
-            let mu = density[k];
-            for (i, r) in self.rhs.iter_mut().enumerate() {
-                *r = p[3 * i + k];
-            }
+        self.factor(l, first);
+        let inv_density = density.map(|mu| 1.0 / mu);
+        self.u.copy_from_slice(p);
+        if grid.speed != 0.0 {
+            // M2 = [[-wa, wa], [-wb, wb]] with the transport speeds.
+            let (c0, dc) = grid.transport_line();
             for e in 0..n {
-                let km = grid.element_kinetic(e);
-                let (qa, qb) = (q[3 * e + k], q[3 * e + 3 + k]);
-                self.rhs[e] -= mu * (km.m2[(0, 0)] * qa + km.m2[(0, 1)] * qb);
-                self.rhs[e + 1] -= mu * (km.m2[(1, 0)] * qa + km.m2[(1, 1)] * qb);
+                let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
+                let (wa, wb) = (ca / 3.0 + cb / 6.0, ca / 6.0 + cb / 3.0);
+                for (k, mu) in density.iter().enumerate() {
+                    let slope = q[3 * e + 3 + k] - q[3 * e + k];
+                    self.u[3 * e + k] -= mu * wa * slope;
+                    self.u[3 * e + 3 + k] -= mu * wb * slope;
+                }
             }
-            solve_consistent_mass(l, mu, first, &mut self.rhs, &mut self.scratch);
-            if first == 1 {
-                self.rhs[0] = 0.0;
+        }
+        let off = l / 6.0;
+        for i in first..=n {
+            for (k, inv_mu) in inv_density.iter().enumerate() {
+                let previous = if i > first {
+                    self.u[3 * i - 3 + k]
+                } else {
+                    0.0
+                };
+                self.u[3 * i + k] =
+                    (self.u[3 * i + k] * inv_mu - off * previous) * self.inv_pivot[i];
             }
-            for i in 0..=n {
-                self.u[3 * i + k] = self.rhs[i];
+        }
+        for i in (first..n).rev() {
+            for k in 0..3 {
+                self.u[3 * i + k] -= self.coefficient[i] * self.u[3 * i + 3 + k];
             }
+        }
+        if first == 1 {
+            self.u[..3].fill(0.0);
         }
     }
 
     /// `T` and `Phi` (module docs) of the state `q` with the velocities of
     /// the last [`Self::solve`], on `grid`.
     pub fn energy(&self, q: &[f64], grid: &GridInstant, density: &[f64; 3]) -> KineticEnergy {
-        let n = grid.elements;
         let l = grid.element_length();
         let inv_l = 1.0 / l;
         let (mut kinetic, mut transport) = (0.0, 0.0);
-        let mut cb = grid.transport_speed(0);
-        for e in 0..n {
-            let ca = cb;
-            cb = grid.transport_speed(e + 1);
-            let c2 = (ca * ca + ca * cb + cb * cb) / 3.0;
-            for (k, mu) in density.iter().enumerate() {
-                let slope = (q[3 * e + 3 + k] - q[3 * e + k]) * inv_l;
-                let (ua, ub) = (self.u[3 * e + k], self.u[3 * e + 3 + k]);
-                let (va, vb) = (ua + ca * slope, ub + cb * slope);
-                kinetic += 0.5 * mu * l * (va * va + va * vb + vb * vb) / 3.0;
-                let uc = ua * ca / 3.0 + (ua * cb + ub * ca) / 6.0 + ub * cb / 3.0;
-                transport += mu * l * (uc * slope + c2 * slope * slope);
+        let (c0, dc) = grid.transport_line();
+        let nodes = q.chunks_exact(3).zip(self.u.chunks_exact(3));
+        let mut previous: Option<(&[f64], &[f64])> = None;
+        let mut cb = c0;
+        for (qb, ub) in nodes {
+            if let Some((qa, ua)) = previous {
+                let ca = cb;
+                cb = ca - dc;
+                let c2 = (ca * ca + ca * cb + cb * cb) / 3.0;
+                for k in 0..3 {
+                    let mu = density[k];
+                    let slope = (qb[k] - qa[k]) * inv_l;
+                    let (va, vb) = (ua[k] + ca * slope, ub[k] + cb * slope);
+                    kinetic += mu * (va * va + va * vb + vb * vb);
+                    let uc = (ua[k] * (2.0 * ca + cb) + ub[k] * (ca + 2.0 * cb)) / 6.0;
+                    transport += mu * (uc * slope + c2 * slope * slope);
+                }
             }
+            previous = Some((qb, ub));
         }
-        KineticEnergy { kinetic, transport }
+        KineticEnergy {
+            kinetic: kinetic * l / 6.0,
+            transport: transport * l,
+        }
     }
 
     /// The momentum of the root node, `[M1 u + M2 q]_root` (Eq. 34), with
@@ -180,4 +235,51 @@ pub(super) fn gravitational_energy(
         sum += w * Vector2::new(q[3 * i], q[3 * i + 1]);
     }
     -mass_per_length * l * g.dot(&sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::grid::TransportModel;
+
+    /// `solve` inverts `p = M1 u + M2 q` (Eq. 34), assembled here element by
+    /// element from the matrices of `GridInstant::element_kinetic`, on a
+    /// moving grid, with the root free and clamped.
+    #[test]
+    fn solve_inverts_the_momentum_map() {
+        let n = 7;
+        let grid = GridInstant {
+            length: 0.9,
+            speed: -0.4,
+            elements: n,
+            transport: TransportModel::RelativeToGrid,
+        };
+        let density = [2.0, 2.0, 3e-3];
+        let f = |i: usize, k: usize| ((i * 3 + k) as f64 * 0.37).sin();
+        let q: Vec<f64> = (0..3 * (n + 1)).map(|j| f(j, 1) + 0.1 * j as f64).collect();
+        for first in [0, 1] {
+            let u: Vec<f64> = (0..3 * (n + 1))
+                .map(|j| if j < 3 * first { 0.0 } else { f(j, 2) })
+                .collect();
+            let mut p = vec![0.0; u.len()];
+            for e in 0..n {
+                let km = grid.element_kinetic(e);
+                for (k, mu) in density.iter().enumerate() {
+                    let (a, b) = (3 * e + k, 3 * e + 3 + k);
+                    for (row, node) in [(0, a), (1, b)] {
+                        p[node] += mu
+                            * (km.m1[(row, 0)] * u[a]
+                                + km.m1[(row, 1)] * u[b]
+                                + km.m2[(row, 0)] * q[a]
+                                + km.m2[(row, 1)] * q[b]);
+                    }
+                }
+            }
+            let mut kin = Kinematics::new(n + 1);
+            kin.solve(&q, &p, &grid, &density, first);
+            for (j, (got, want)) in kin.u.iter().zip(&u).enumerate() {
+                assert!((got - want).abs() < 1e-12, "first {first}, dof {j}");
+            }
+        }
+    }
 }
