@@ -102,6 +102,16 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     kinetic_energy: float64
     strain_energy: float64
     gravitational_energy: float64
+    energy_change: float64
+    gravity_work: float64
+    grid_kinetic_work: float64
+    grid_strain_work: float64
+    grid_gravity_work: float64
+    dissipated_energy: float64
+    energy_residual: float64
+    reaction_axial_force: float64
+    reaction_transverse_force: float64
+    reaction_moment: float64
     newton_iterations: uint32
     newton_residual: float64
     rejected_commands: uint64

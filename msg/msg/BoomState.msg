@@ -45,6 +45,33 @@ float64 kinetic_energy
 float64 strain_energy
 float64 gravitational_energy
 
+# Energy balance of the last step [J]. With E = kinetic + strain +
+# gravitational energy, energy_change = grid_kinetic_work + grid_strain_work
+# + grid_gravity_work - dissipated_energy + energy_residual.
+# Change of E over the step, E(t2) - E(t1) [J].
+float64 energy_change
+# Work of gravity on the nodal motion over the step [J].
+float64 gravity_work
+# Kinetic energy the moving grid puts in or takes out, material carried through the guide exit included [J].
+float64 grid_kinetic_work
+# Strain energy change from the change of element length as the grid moves [J].
+float64 grid_strain_work
+# Gravitational energy change as the grid moves [J].
+float64 grid_gravity_work
+# Energy dissipated by the Kelvin-Voigt damping over the step, >= 0 [J].
+float64 dissipated_energy
+# What no term above explains (zero to Newton tolerance for a solved step) [J].
+float64 energy_residual
+
+# Reaction of the guide on the beam at the exit, averaged over the last
+# step, in frame boom_base (x along the guide); zero after release.
+# Force along the guide, the drive force (positive pushes the beam out) [N].
+float64 reaction_axial_force
+# Force across the guide [N].
+float64 reaction_transverse_force
+# Moment on the beam, counter-clockwise [N m].
+float64 reaction_moment
+
 # Newton-Raphson iterations of the last step (summed over its sub-steps).
 uint32 newton_iterations
 # Final scaled residual norm of the last Newton solve (dimensionless).

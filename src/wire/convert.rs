@@ -71,6 +71,17 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.kinetic_energy = snap.energy.kinetic;
     state.strain_energy = snap.energy.strain;
     state.gravitational_energy = snap.energy.gravitational;
+    let balance = &snap.energy_balance;
+    state.energy_change = balance.change;
+    state.gravity_work = balance.gravity_work;
+    state.grid_kinetic_work = balance.grid_kinetic;
+    state.grid_strain_work = balance.grid_strain;
+    state.grid_gravity_work = balance.grid_gravity;
+    state.dissipated_energy = balance.dissipation;
+    state.energy_residual = balance.residual;
+    state.reaction_axial_force = snap.reaction.axial_force;
+    state.reaction_transverse_force = snap.reaction.transverse_force;
+    state.reaction_moment = snap.reaction.moment;
     state.newton_iterations = snap.newton_iterations;
     state.newton_residual = snap.newton_residual;
     state.rejected_commands = snap.rejected_commands;
@@ -135,7 +146,7 @@ pub fn deploy_speed(speed: f64) -> Float64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{NodePose, Phase, TipState};
+    use crate::core::{EnergyBalance, GuideReaction, NodePose, Phase, TipState};
 
     fn snap() -> Snapshot {
         Snapshot {
@@ -194,6 +205,45 @@ mod tests {
             }
         );
         assert_eq!(path.poses[0].header.frame_id, BASE_FRAME);
+    }
+
+    /// Each term of the energy balance and each reaction component lands
+    /// in its own field (distinct values, so a swap is caught).
+    #[test]
+    fn energy_balance_and_reaction_fill_their_own_fields() {
+        let s = Snapshot {
+            energy_balance: EnergyBalance {
+                change: 1.0,
+                gravity_work: 2.0,
+                grid_kinetic: 3.0,
+                grid_strain: 4.0,
+                grid_gravity: 5.0,
+                dissipation: 6.0,
+                residual: 7.0,
+            },
+            reaction: GuideReaction {
+                axial_force: 8.0,
+                transverse_force: 9.0,
+                moment: 10.0,
+            },
+            ..snap()
+        };
+        let m = boom_state(&s);
+        assert_eq!(
+            [
+                m.energy_change,
+                m.gravity_work,
+                m.grid_kinetic_work,
+                m.grid_strain_work,
+                m.grid_gravity_work,
+                m.dissipated_energy,
+                m.energy_residual,
+                m.reaction_axial_force,
+                m.reaction_transverse_force,
+                m.reaction_moment,
+            ],
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
+        );
     }
 
     #[test]
