@@ -333,7 +333,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         args.tolerance
     );
     println!(
-        "  {:<22} {:>12} {:>12} {:>10} {:>8}  verdict",
+        "  {:<25} {:>12} {:>12} {:>10} {:>8}  verdict",
         "field", "max |dev|", "scale", "relative", "at step"
     );
     for f in comparison.fields() {
@@ -345,7 +345,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             "MISMATCH"
         };
         println!(
-            "  {:<22} {:>12.3e} {:>12.3e} {:>10.2e} {:>8}  {verdict}",
+            "  {:<25} {:>12.3e} {:>12.3e} {:>10.2e} {:>8}  {verdict}",
             f.field,
             f.max_abs,
             f.scale,

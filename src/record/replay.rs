@@ -43,11 +43,13 @@
 //! for each quantity the largest deviation and the largest recorded
 //! magnitude (its scale). Against a tolerance `tol`, a floating-point
 //! quantity passes when `max |replayed - recorded| <= tol * scale`;
-//! `tol = 0` demands bit identity of every field. The integer fields
-//! (`step`, `phase`, `rejected_commands`) must always match; the Newton
-//! diagnostics (`newton_iterations`, `newton_residual`) are reported but
-//! only fail under bit identity (a changed solver legitimately changes
-//! them).
+//! `tol = 0` demands bit identity of every field. Every field of the
+//! message is compared except `header.frame_id`. The integer fields
+//! (`header.stamp`, `step`, `phase`, `rejected_commands`,
+//! `clamped_commands`) must always match; the solver diagnostics
+//! (`newton_iterations`, `newton_residual`, and `energy_residual`, which is
+//! zero to the Newton tolerance) are reported but only fail under bit
+//! identity (a changed solver legitimately changes them).
 
 use std::path::PathBuf;
 
@@ -182,27 +184,132 @@ impl CommandSchedule {
     }
 }
 
-/// The compared fields of `boomsim_msgs/msg/BoomState`, in message order.
-pub const STATE_FIELDS: [&str; 17] = [
-    "header.stamp",
-    "step",
-    "deployed_length",
-    "applied_speed",
-    "commanded_speed",
-    "phase",
-    "x",
-    "y",
-    "theta",
-    "axial_force",
-    "shear_force",
-    "bending_moment",
-    "kinetic_energy",
-    "strain_energy",
-    "gravitational_energy",
-    "newton_iterations",
-    "newton_residual",
+/// How a field of `boomsim_msgs/msg/BoomState` is read for the comparison.
+#[derive(Clone, Copy)]
+enum Read {
+    /// `header.stamp`: compared as a `Time`, its deviation in ns.
+    Stamp,
+    /// An integer, compared exactly as an integer.
+    Int(fn(&BoomState) -> u64),
+    /// A float, compared bit for bit.
+    Float(fn(&BoomState) -> f64),
+    /// One value per node or per element, compared bit for bit; a
+    /// different length is a different model.
+    Array(fn(&BoomState) -> &[f64]),
+}
+
+use FieldKind::{Diagnostic, Exact, Quantity};
+
+/// Every compared field, in message order: its name, how it is judged and
+/// how it is read. Every field of `msg/msg/BoomState.msg` but
+/// `header.frame_id` is here (a test checks this against the `.msg`).
+const COMPARED: [(&str, FieldKind, Read); 29] = [
+    ("header.stamp", Exact, Read::Stamp),
+    ("step", Exact, Read::Int(|s| s.step)),
+    (
+        "deployed_length",
+        Quantity,
+        Read::Float(|s| s.deployed_length),
+    ),
+    ("applied_speed", Quantity, Read::Float(|s| s.applied_speed)),
+    (
+        "commanded_speed",
+        Quantity,
+        Read::Float(|s| s.commanded_speed),
+    ),
+    ("phase", Exact, Read::Int(|s| u64::from(s.phase))),
+    ("x", Quantity, Read::Array(|s| &s.x)),
+    ("y", Quantity, Read::Array(|s| &s.y)),
+    ("theta", Quantity, Read::Array(|s| &s.theta)),
+    ("axial_force", Quantity, Read::Array(|s| &s.axial_force)),
+    ("shear_force", Quantity, Read::Array(|s| &s.shear_force)),
+    (
+        "bending_moment",
+        Quantity,
+        Read::Array(|s| &s.bending_moment),
+    ),
+    (
+        "kinetic_energy",
+        Quantity,
+        Read::Float(|s| s.kinetic_energy),
+    ),
+    ("strain_energy", Quantity, Read::Float(|s| s.strain_energy)),
+    (
+        "gravitational_energy",
+        Quantity,
+        Read::Float(|s| s.gravitational_energy),
+    ),
+    ("energy_change", Quantity, Read::Float(|s| s.energy_change)),
+    ("gravity_work", Quantity, Read::Float(|s| s.gravity_work)),
+    (
+        "grid_kinetic_work",
+        Quantity,
+        Read::Float(|s| s.grid_kinetic_work),
+    ),
+    (
+        "grid_strain_work",
+        Quantity,
+        Read::Float(|s| s.grid_strain_work),
+    ),
+    (
+        "grid_gravity_work",
+        Quantity,
+        Read::Float(|s| s.grid_gravity_work),
+    ),
+    (
+        "dissipated_energy",
+        Quantity,
+        Read::Float(|s| s.dissipated_energy),
+    ),
+    // Zero to the Newton tolerance: noise that any solver change moves.
+    (
+        "energy_residual",
+        Diagnostic,
+        Read::Float(|s| s.energy_residual),
+    ),
+    (
+        "reaction_axial_force",
+        Quantity,
+        Read::Float(|s| s.reaction_axial_force),
+    ),
+    (
+        "reaction_transverse_force",
+        Quantity,
+        Read::Float(|s| s.reaction_transverse_force),
+    ),
+    (
+        "reaction_moment",
+        Quantity,
+        Read::Float(|s| s.reaction_moment),
+    ),
+    (
+        "newton_iterations",
+        Diagnostic,
+        Read::Int(|s| u64::from(s.newton_iterations)),
+    ),
+    (
+        "newton_residual",
+        Diagnostic,
+        Read::Float(|s| s.newton_residual),
+    ),
+    (
+        "rejected_commands",
+        Exact,
+        Read::Int(|s| s.rejected_commands),
+    ),
+    ("clamped_commands", Exact, Read::Int(|s| s.clamped_commands)),
 ];
-const REJECTED_FIELD: &str = "rejected_commands";
+
+/// The compared fields of `boomsim_msgs/msg/BoomState`, in message order.
+pub const STATE_FIELDS: [&str; COMPARED.len()] = {
+    let mut names = [""; COMPARED.len()];
+    let mut i = 0;
+    while i < COMPARED.len() {
+        names[i] = COMPARED[i].0;
+        i += 1;
+    }
+    names
+};
 
 /// How a field is judged against a tolerance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -299,21 +406,11 @@ pub struct StateComparison {
 impl StateComparison {
     /// `tolerance`: relative, >= 0; 0 demands bit identity.
     pub fn new(tolerance: f64) -> StateComparison {
-        let kind = |f: &str| match f {
-            "header.stamp" | "step" | "phase" => FieldKind::Exact,
-            "newton_iterations" | "newton_residual" => FieldKind::Diagnostic,
-            _ => FieldKind::Quantity,
-        };
-        let fields = STATE_FIELDS
+        let fields = COMPARED
             .iter()
-            .chain(std::iter::once(&REJECTED_FIELD))
-            .map(|&field| FieldDeviation {
+            .map(|&(field, kind, _)| FieldDeviation {
                 field,
-                kind: if field == REJECTED_FIELD {
-                    FieldKind::Exact
-                } else {
-                    kind(field)
-                },
+                kind,
                 max_abs: 0.0,
                 scale: 0.0,
                 at_step: 0,
@@ -356,82 +453,51 @@ impl StateComparison {
         &self.fields
     }
 
-    /// Compares one state; returns whether it passes at the tolerance.
+    /// Compares one state, field by field in message order; returns
+    /// whether it passes at the tolerance.
     pub fn compare(&mut self, recorded: &BoomState, replayed: &BoomState) -> bool {
         self.compared += 1;
         let step = recorded.step;
         let time = recorded.header.stamp.to_nanos() as f64 * 1e-9;
         let mut ok = true;
-        let stamp = |s: &BoomState| s.header.stamp.to_nanos() as f64;
-        let scalars: [(usize, f64, f64); 12] = [
-            (0, stamp(recorded), stamp(replayed)),
-            (1, recorded.step as f64, replayed.step as f64),
-            (2, recorded.deployed_length, replayed.deployed_length),
-            (3, recorded.applied_speed, replayed.applied_speed),
-            (4, recorded.commanded_speed, replayed.commanded_speed),
-            (5, f64::from(recorded.phase), f64::from(replayed.phase)),
-            (12, recorded.kinetic_energy, replayed.kinetic_energy),
-            (13, recorded.strain_energy, replayed.strain_energy),
-            (
-                14,
-                recorded.gravitational_energy,
-                replayed.gravitational_energy,
-            ),
-            (
-                15,
-                f64::from(recorded.newton_iterations),
-                f64::from(replayed.newton_iterations),
-            ),
-            (16, recorded.newton_residual, replayed.newton_residual),
-            (
-                17,
-                recorded.rejected_commands as f64,
-                replayed.rejected_commands as f64,
-            ),
-        ];
-        // Integer fields compared exactly as integers (the f64 above only
-        // measures the deviation).
-        let int_differs = [
-            (0, recorded.header.stamp != replayed.header.stamp),
-            (1, recorded.step != replayed.step),
-            (5, recorded.phase != replayed.phase),
-            (15, recorded.newton_iterations != replayed.newton_iterations),
-            (17, recorded.rejected_commands != replayed.rejected_commands),
-        ];
-        for (i, a, b) in scalars {
-            let differs = int_differs
-                .iter()
-                .find(|(j, _)| *j == i)
-                .map_or(a.to_bits() != b.to_bits(), |(_, d)| *d);
-            ok &= self.record(i, step, time, None, a, b, differs);
-        }
-        let arrays: [(usize, &Vec<f64>, &Vec<f64>); 6] = [
-            (6, &recorded.x, &replayed.x),
-            (7, &recorded.y, &replayed.y),
-            (8, &recorded.theta, &replayed.theta),
-            (9, &recorded.axial_force, &replayed.axial_force),
-            (10, &recorded.shear_force, &replayed.shear_force),
-            (11, &recorded.bending_moment, &replayed.bending_moment),
-        ];
-        for (i, a, b) in arrays {
-            if a.len() != b.len() {
-                // A different node count is a different model: exact failure.
-                self.fields[i].bits_differ = true;
-                self.fields[i].kind = FieldKind::Exact;
-                self.fields[i].max_abs = f64::INFINITY;
-                self.note(Divergence {
-                    step,
-                    time,
-                    field: self.fields[i].field,
-                    index: None,
-                    recorded: format!("{} values", a.len()),
-                    replayed: format!("{} values", b.len()),
-                });
-                ok = false;
-                continue;
-            }
-            for (k, (&x, &y)) in a.iter().zip(b.iter()).enumerate() {
-                ok &= self.record(i, step, time, Some(k), x, y, x.to_bits() != y.to_bits());
+        for (i, &(_, _, read)) in COMPARED.iter().enumerate() {
+            match read {
+                Read::Stamp => {
+                    let (a, b) = (recorded.header.stamp, replayed.header.stamp);
+                    let ns = |t: crate::wire::Time| t.to_nanos() as f64;
+                    ok &= self.record(i, step, time, None, ns(a), ns(b), a != b);
+                }
+                Read::Int(get) => {
+                    // Compared as integers; the f64 only measures the deviation.
+                    let (a, b) = (get(recorded), get(replayed));
+                    ok &= self.record(i, step, time, None, a as f64, b as f64, a != b);
+                }
+                Read::Float(get) => {
+                    let (a, b) = (get(recorded), get(replayed));
+                    ok &= self.record(i, step, time, None, a, b, a.to_bits() != b.to_bits());
+                }
+                Read::Array(get) => {
+                    let (a, b) = (get(recorded), get(replayed));
+                    if a.len() != b.len() {
+                        // A different node count is a different model: exact failure.
+                        self.fields[i].bits_differ = true;
+                        self.fields[i].kind = FieldKind::Exact;
+                        self.fields[i].max_abs = f64::INFINITY;
+                        self.note(Divergence {
+                            step,
+                            time,
+                            field: self.fields[i].field,
+                            index: None,
+                            recorded: format!("{} values", a.len()),
+                            replayed: format!("{} values", b.len()),
+                        });
+                        ok = false;
+                        continue;
+                    }
+                    for (k, (&x, &y)) in a.iter().zip(b.iter()).enumerate() {
+                        ok &= self.record(i, step, time, Some(k), x, y, x.to_bits() != y.to_bits());
+                    }
+                }
             }
         }
         ok
@@ -593,5 +659,118 @@ mod tests {
         moved.phase = BoomState::PHASE_RELEASED;
         assert!(!tol.compare(&rec, &moved));
         assert_eq!(tol.first_divergence().unwrap().field, "phase");
+    }
+
+    /// The comparison covers the message: every field of
+    /// `msg/msg/BoomState.msg` (but `header.frame_id`) is compared, in
+    /// message order, so that a field added to the message cannot be left
+    /// out of `replay --check`.
+    #[test]
+    fn every_field_of_the_msg_file_is_compared() {
+        let iface = crate::wire::schema::interface("boomsim_msgs/msg/BoomState").unwrap();
+        let mut want = Vec::new();
+        for f in crate::wire::schema::parse_fields(iface.package, "BoomState", iface.text).unwrap()
+        {
+            if f.is_constant {
+                continue;
+            }
+            if f.name == "header" {
+                want.push("header.stamp".to_string());
+            } else {
+                want.push(f.name);
+            }
+        }
+        assert_eq!(STATE_FIELDS.to_vec(), want);
+    }
+
+    /// A state with every field non-zero and distinct.
+    fn varied_state() -> BoomState {
+        let mut s = sim();
+        s.step().unwrap();
+        let mut st = state(&s);
+        for (k, v) in [
+            &mut st.energy_change,
+            &mut st.gravity_work,
+            &mut st.grid_kinetic_work,
+            &mut st.grid_strain_work,
+            &mut st.grid_gravity_work,
+            &mut st.dissipated_energy,
+            &mut st.energy_residual,
+            &mut st.reaction_axial_force,
+            &mut st.reaction_transverse_force,
+            &mut st.reaction_moment,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            *v = 0.25 + k as f64;
+        }
+        st.clamped_commands = 2;
+        st.rejected_commands = 3;
+        st
+    }
+
+    /// Changing any one field (its first value, for an array) is caught
+    /// under bit identity and named as the first divergence. The states
+    /// are changed through their JSON form, so that the test does not
+    /// hold a second field list.
+    #[test]
+    fn a_change_in_any_field_is_named_as_the_divergence() {
+        let rec = varied_state();
+        let json = serde_json::to_value(&rec).unwrap();
+        for field in STATE_FIELDS {
+            let mut moved = json.clone();
+            let slot = match field.split_once('.') {
+                Some((a, b)) => &mut moved[a][b]["nanosec"],
+                None => &mut moved[field],
+            };
+            let slot = match slot {
+                serde_json::Value::Array(items) => &mut items[0],
+                other => other,
+            };
+            *slot = if let Some(i) = slot.as_u64() {
+                serde_json::json!(i + 1)
+            } else {
+                serde_json::json!(slot.as_f64().unwrap() * 1.5 + 1.0)
+            };
+            let moved: BoomState = serde_json::from_value(moved).unwrap();
+            let mut cmp = StateComparison::new(0.0);
+            assert!(!cmp.compare(&rec, &moved), "{field}");
+            assert_eq!(cmp.first_divergence().unwrap().field, field);
+            let differing: Vec<_> = cmp
+                .fields()
+                .iter()
+                .filter(|f| f.bits_differ)
+                .map(|f| f.field)
+                .collect();
+            assert_eq!(differing, [field]);
+        }
+    }
+
+    /// A regression test for the guide reaction: a relative change of 1e-6
+    /// in `reaction_moment` fails bit identity and a 1e-9 tolerance, and
+    /// passes 1e-3, with the deviation reported on that field.
+    #[test]
+    fn a_changed_reaction_moment_is_detected() {
+        let rec = varied_state();
+        let mut moved = rec.clone();
+        moved.reaction_moment *= 1.0 + 1e-6;
+        let mut exact = StateComparison::new(0.0);
+        assert!(!exact.compare(&rec, &moved));
+        let d = exact.first_divergence().unwrap();
+        assert_eq!((d.field, d.index), ("reaction_moment", None));
+        let mut tight = StateComparison::new(1e-9);
+        assert!(!tight.compare(&rec, &moved) && !tight.passes());
+        let mut loose = StateComparison::new(1e-3);
+        assert!(loose.compare(&rec, &moved) && loose.passes());
+        let f = loose
+            .fields()
+            .iter()
+            .find(|f| f.field == "reaction_moment")
+            .unwrap();
+        assert!(
+            f.bits_differ && (f.relative() - 1e-6).abs() < 1e-12,
+            "{f:?}"
+        );
     }
 }
