@@ -55,6 +55,13 @@ pub enum ReadError {
         found: String,
         expected: String,
     },
+    #[error("`{}`, topic `{topic}`: the file's `{type_name}` has another field layout than this build's ({difference}); it was recorded with another version of the message: read it with the boomsim that wrote it, or record it again", path.display())]
+    Layout {
+        path: PathBuf,
+        topic: String,
+        type_name: String,
+        difference: String,
+    },
     #[error("`{}`, topic `{topic}`, message {index}: {source}", path.display())]
     Decode {
         path: PathBuf,
@@ -392,6 +399,14 @@ impl Recording {
                 expected: format!("`{expected}` in `cdr`"),
             });
         }
+        if let Some(difference) = layout_difference(&expected, &ch.schema_data) {
+            return Err(ReadError::Layout {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                type_name: expected,
+                difference,
+            });
+        }
         Ok(ch)
     }
 
@@ -445,5 +460,117 @@ impl Recording {
     /// The effective TOML configuration the run was made with.
     pub fn config_toml(&self) -> Result<&str, ReadError> {
         self.run_value(run_keys::CONFIG_TOML)
+    }
+}
+
+/// How the field list of the root type in a stored `ros2msg` schema
+/// differs from the embedded definition of `type_name`, if it does. CDR
+/// carries no field names, so a message of another layout would decode to
+/// wrong values or fail midway; this names the fields instead. A schema
+/// that is empty, or that the `.msg` parser cannot read, is not judged
+/// (decoding decides); comments, constants and defaults do not count.
+pub fn layout_difference(type_name: &str, schema_data: &[u8]) -> Option<String> {
+    use wire::schema::{self, FieldDef};
+    let ours = schema::interface(type_name)?;
+    let text = std::str::from_utf8(schema_data).ok()?;
+    // The root definition ends at the first delimiter line.
+    let root = text
+        .split('\n')
+        .take_while(|l| l.trim_end() != schema::DELIMITER)
+        .collect::<Vec<_>>()
+        .join("\n");
+    if root.trim().is_empty() {
+        return None;
+    }
+    let fields = |text: &str| -> Option<Vec<FieldDef>> {
+        let all = schema::parse_fields(ours.package, type_name, text).ok()?;
+        Some(all.into_iter().filter(|f| !f.is_constant).collect())
+    };
+    let (theirs, ours) = (fields(&root)?, fields(ours.text)?);
+    if theirs == ours {
+        return None;
+    }
+    let names = |v: &[FieldDef]| v.iter().map(|f| f.name.clone()).collect::<Vec<_>>();
+    let (theirs_n, ours_n) = (names(&theirs), names(&ours));
+    let missing: Vec<&str> = ours_n
+        .iter()
+        .filter(|n| !theirs_n.contains(n))
+        .map(String::as_str)
+        .collect();
+    let extra: Vec<&str> = theirs_n
+        .iter()
+        .filter(|n| !ours_n.contains(n))
+        .map(String::as_str)
+        .collect();
+    let mut parts = Vec::new();
+    if !missing.is_empty() {
+        parts.push(format!("not in the file: {}", missing.join(", ")));
+    }
+    if !extra.is_empty() {
+        parts.push(format!("only in the file: {}", extra.join(", ")));
+    }
+    if parts.is_empty() {
+        parts.push("the same field names in another order or of other types".to_string());
+    }
+    Some(parts.join("; "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::schema::ros2msg_schema;
+
+    const STATE: &str = "boomsim_msgs/msg/BoomState";
+
+    #[test]
+    fn a_schema_of_this_build_has_no_layout_difference() {
+        for i in crate::wire::schema::INTERFACES {
+            let name = format!("{}/msg/{}", i.package, i.name);
+            let text = ros2msg_schema(&name).unwrap();
+            assert_eq!(layout_difference(&name, text.as_bytes()), None, "{name}");
+        }
+        // rosbag2's text of the same type, other comments and a default.
+        let foreign =
+            "# This was originally provided as an example message.\nfloat64 data 0.0 # [m/s]\n";
+        assert_eq!(
+            layout_difference("std_msgs/msg/Float64", foreign.as_bytes()),
+            None
+        );
+        assert_eq!(layout_difference(STATE, b""), None);
+    }
+
+    /// A BoomState recorded before the energy balance and the guide
+    /// reaction were added is refused naming what it lacks.
+    #[test]
+    fn an_older_boom_state_layout_names_the_missing_fields() {
+        let ours = ros2msg_schema(STATE).unwrap();
+        let old: String = ours
+            .lines()
+            .filter(|l| {
+                !(l.starts_with("float64 ")
+                    && (l.contains("energy_change")
+                        || l.contains("_work")
+                        || l.contains("dissipated")
+                        || l.contains("energy_residual")
+                        || l.contains("reaction_")))
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let d = layout_difference(STATE, old.as_bytes()).expect("a difference");
+        assert!(
+            d.starts_with("not in the file: energy_change, gravity_work,")
+                && d.ends_with("reaction_moment")
+                && !d.contains("only in the file"),
+            "{d}"
+        );
+        // Same names, another order.
+        let swapped = ours.replacen(
+            "float64 kinetic_energy\nfloat64 strain_energy",
+            "float64 strain_energy\nfloat64 kinetic_energy",
+            1,
+        );
+        assert_ne!(swapped, ours);
+        let d = layout_difference(STATE, swapped.as_bytes()).expect("a difference");
+        assert!(d.contains("another order"), "{d}");
     }
 }
