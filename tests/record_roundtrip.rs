@@ -10,7 +10,9 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use boomsim::core::{ElementForces, Energies, NodePose, Phase, Snapshot, TipState};
+use boomsim::core::{
+    ElementForces, Energies, EnergyBalance, GuideReaction, NodePose, Phase, Snapshot, TipState,
+};
 use boomsim::record::{
     run_keys, topics, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
     RunMetadata, RUN_METADATA,
@@ -67,8 +69,22 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
         newton_residual: 1e-11 * (1.0 + step as f64),
         rejected_commands: step / 30,
         clamped_commands: step / 40,
-        energy_balance: Default::default(),
-        reaction: Default::default(),
+        // Distinct, non-zero and step-dependent: a field written to the
+        // wrong slot, or dropped, changes what is read back.
+        energy_balance: EnergyBalance {
+            change: 1e-3 * (1.0 + time),
+            gravity_work: -2e-3 * (1.0 + time),
+            grid_kinetic: 3e-3 + time,
+            grid_strain: -4e-3 - time,
+            grid_gravity: 5e-3 * (2.0 + time),
+            dissipation: 6e-4 * (1.0 + step as f64),
+            residual: -7e-13 * (1.0 + step as f64),
+        },
+        reaction: GuideReaction {
+            axial_force: 8.0 + time,
+            transverse_force: -9.0 * (1.0 + time),
+            moment: 0.1 * (1.0 + (step as f64).cos()) + 0.01,
+        },
         nodes,
     }
 }
@@ -178,6 +194,51 @@ fn every_message_written_reads_back_equal() {
             .count(),
         1
     );
+}
+
+/// The energy balance and the guide reaction read back from the file
+/// equal the snapshot's own values, field by field (the oracle is the
+/// snapshot, not the conversion that wrote the message).
+#[test]
+fn energy_balance_and_guide_reaction_read_back_as_the_snapshot_had_them() {
+    let (bytes, _) = record(60, RecordEvery::Steps(1), 4096);
+    let rec = Recording::read_from(&bytes[..], Path::new("memory.mcap")).unwrap();
+    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    assert_eq!(states.len(), 60);
+    for (_, m) in &states {
+        let s = snapshot(m.step, 6);
+        let (b, r) = (s.energy_balance, s.reaction);
+        assert_eq!(
+            [
+                m.energy_change,
+                m.gravity_work,
+                m.grid_kinetic_work,
+                m.grid_strain_work,
+                m.grid_gravity_work,
+                m.dissipated_energy,
+                m.energy_residual,
+                m.reaction_axial_force,
+                m.reaction_transverse_force,
+                m.reaction_moment,
+            ],
+            [
+                b.change,
+                b.gravity_work,
+                b.grid_kinetic,
+                b.grid_strain,
+                b.grid_gravity,
+                b.dissipation,
+                b.residual,
+                r.axial_force,
+                r.transverse_force,
+                r.moment,
+            ],
+            "step {}",
+            m.step
+        );
+        // Values, not the defaults, went through.
+        assert!(m.energy_residual != 0.0 && m.reaction_moment != 0.0);
+    }
 }
 
 #[test]
