@@ -278,7 +278,19 @@ fn a_command_log_drives_the_simulator_like_an_offline_run() {
             snap.energy.kinetic,
             snap.energy.strain,
             snap.energy.gravitational,
+            f64::from(snap.newton_iterations),
+            snap.energy_balance.change,
+            snap.energy_balance.gravity_work,
+            snap.energy_balance.grid_kinetic,
+            snap.energy_balance.grid_strain,
+            snap.energy_balance.grid_gravity,
+            snap.energy_balance.dissipation,
+            snap.energy_balance.residual,
+            snap.reaction.axial_force,
+            snap.reaction.transverse_force,
+            snap.reaction.moment,
         ];
+        assert_eq!(row.len(), want.len(), "step {}", snap.step);
         for (j, (a, b)) in row.iter().zip(want).enumerate() {
             assert_eq!(
                 a.to_bits(),

@@ -17,7 +17,10 @@ use super::ConfigArgs;
 pub struct SimulateArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
-    /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters
+    /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,
+    /// then the energy balance of the step [J] energy_change,gravity_work,grid_kinetic,grid_strain,
+    /// grid_gravity,dissipation,energy_residual and the guide reaction
+    /// reaction_axial,reaction_transverse [N],reaction_moment [N m]
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// At simulated time T [s], command the deployment speed SPEED [m/s]:
@@ -57,12 +60,20 @@ pub fn schedule_of(commands: &[(f64, f64)]) -> CommandSchedule {
     )
 }
 
+/// The columns of `--csv` (and `replay --csv`): scripts read them by name,
+/// so columns are only ever appended.
 pub const CSV_HEADER: &str =
-    "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters";
+    "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,\
+     energy_change,gravity_work,grid_kinetic,grid_strain,grid_gravity,dissipation,energy_residual,\
+     reaction_axial,reaction_transverse,reaction_moment";
 
+/// One row under [`CSV_HEADER`]; f64 values print so that they parse back
+/// exactly.
 pub fn csv_row(s: &Snapshot) -> String {
+    let b = &s.energy_balance;
+    let r = &s.reaction;
     format!(
-        "{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         s.time,
         s.deployed_length,
         s.applied_speed,
@@ -72,7 +83,17 @@ pub fn csv_row(s: &Snapshot) -> String {
         s.energy.kinetic,
         s.energy.strain,
         s.energy.gravitational,
-        s.newton_iterations
+        s.newton_iterations,
+        b.change,
+        b.gravity_work,
+        b.grid_kinetic,
+        b.grid_strain,
+        b.grid_gravity,
+        b.dissipation,
+        b.residual,
+        r.axial_force,
+        r.transverse_force,
+        r.moment
     )
 }
 
