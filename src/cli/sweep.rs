@@ -172,8 +172,17 @@ pub struct CaseOutcome {
     pub status: &'static str,
     /// Tip position when the beam first reached full length [m].
     pub tip_at_full_length: Option<[f64; 2]>,
-    /// Largest |root bending moment| over the run [N m].
+    /// Largest |moment of the guide on the beam| (`reaction.moment`) over
+    /// the run [N m].
     pub peak_root_moment: f64,
+    /// Largest |axial force of the guide on the beam| over the run [N].
+    pub peak_reaction_axial: f64,
+    /// Largest |transverse force of the guide on the beam| over the run [N].
+    pub peak_reaction_transverse: f64,
+    /// Energy dissipated by the damping over the run [J].
+    pub dissipated_energy: f64,
+    /// Largest |energy residual| of a step over the run [J].
+    pub max_energy_residual: f64,
     pub newton_iterations: u64,
     pub step_cuts: u64,
     pub newton_failures: u64,
@@ -188,6 +197,10 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
         status: "ok",
         tip_at_full_length: None,
         peak_root_moment: 0.0,
+        peak_reaction_axial: 0.0,
+        peak_reaction_transverse: 0.0,
+        dissipated_energy: 0.0,
+        max_energy_residual: 0.0,
         newton_iterations: 0,
         step_cuts: 0,
         newton_failures: 0,
@@ -246,7 +259,15 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
                 outcome.newton_iterations += u64::from(info.newton_iterations);
                 outcome.step_cuts += u64::from(info.cuts);
                 sim.write_snapshot(&mut snap);
-                outcome.peak_root_moment = outcome.peak_root_moment.max(snap.reaction.moment.abs());
+                let r = &snap.reaction;
+                outcome.peak_root_moment = outcome.peak_root_moment.max(r.moment.abs());
+                outcome.peak_reaction_axial = outcome.peak_reaction_axial.max(r.axial_force.abs());
+                outcome.peak_reaction_transverse = outcome
+                    .peak_reaction_transverse
+                    .max(r.transverse_force.abs());
+                let b = &snap.energy_balance;
+                outcome.dissipated_energy += b.dissipation;
+                outcome.max_energy_residual = outcome.max_energy_residual.max(b.residual.abs());
                 let at_full = info.released
                     || (snap.phase != Phase::Deploying
                         && (snap.deployed_length - max_length).abs() <= 1e-12 * max_length);
@@ -299,6 +320,10 @@ fn summary_header(vary: &[Vary]) -> String {
             "newton_failures",
             "mcap",
             "message",
+            "peak_reaction_axial",
+            "peak_reaction_transverse",
+            "dissipated_energy",
+            "max_energy_residual",
         ]
         .map(String::from),
     );
@@ -326,6 +351,10 @@ fn summary_row(o: &CaseOutcome) -> String {
             .unwrap_or_default(),
     );
     cols.push(csv_field(&o.message));
+    cols.push(format!("{}", o.peak_reaction_axial));
+    cols.push(format!("{}", o.peak_reaction_transverse));
+    cols.push(format!("{}", o.dissipated_energy));
+    cols.push(format!("{}", o.max_energy_residual));
     cols.join(",")
 }
 
@@ -525,6 +554,17 @@ mod tests {
         let lines: Vec<&str> = summary.lines().collect();
         assert_eq!(lines.len(), 3, "{summary}");
         assert!(lines[0].starts_with("case,status,solver.elements,deployment.speed,"));
+        assert!(lines[0].ends_with(
+            ",peak_root_moment,newton_iterations,step_cuts,newton_failures,mcap,message,\
+             peak_reaction_axial,peak_reaction_transverse,dissipated_energy,max_energy_residual"
+        ));
+        // The ok case has an empty message: no quoted commas, one value a column.
+        assert_eq!(
+            lines[2].split(',').count(),
+            lines[0].split(',').count(),
+            "{}",
+            lines[2]
+        );
         assert!(
             lines[1].starts_with("0,invalid_parameter,0,"),
             "{}",
