@@ -181,6 +181,7 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
             "bending_stiffness",
             "mass_per_length",
             "rotary_inertia_per_length",
+            "damping_time",
         ],
     ),
     (
@@ -228,6 +229,8 @@ mod tests {
     fn embedded_default_loads() {
         let c = load(None, &[]).unwrap();
         assert_eq!(c.params.solver.elements, 24);
+        // config/default.toml itself (include_str!): zeta_1 = 0.5 %.
+        assert_eq!(c.params.beam.damping_time, 2.2e-3);
         // The effective text parses back to the same parameters.
         let again = from_toml_str(&c.toml_text, "roundtrip", &[]).unwrap();
         assert_eq!(again.params, c.params);
@@ -240,11 +243,35 @@ mod tests {
         for entry in std::fs::read_dir(dir).unwrap() {
             let p = entry.unwrap().path();
             if p.extension().is_some_and(|e| e == "toml") {
-                load(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
+                let c = load(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
+                // The paper's beam is undamped.
+                if p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with("paper-")
+                {
+                    assert_eq!(c.params.beam.damping_time, 0.0, "{}", p.display());
+                }
                 count += 1;
             }
         }
         assert!(count >= 5);
+    }
+
+    /// A configuration without `beam.damping_time` (one stored in a
+    /// recording made before the key existed) loads undamped, and the key
+    /// can be set.
+    #[test]
+    fn damping_time_defaults_to_zero_and_can_be_set() {
+        let mut doc: toml::Table = toml::from_str(DEFAULT_TOML).unwrap();
+        doc["beam"].as_table_mut().unwrap().remove("damping_time");
+        let text = toml::to_string(&doc).unwrap();
+        let c = from_toml_str(&text, "old", &[]).unwrap();
+        assert_eq!(c.params.beam.damping_time, 0.0);
+        let c = from_toml_str(&text, "old", &sets(&["beam.damping_time=1e-3"])).unwrap();
+        assert_eq!(c.params.beam.damping_time, 1e-3);
+        let e = from_toml_str(&text, "old", &sets(&["beam.damping_time=-1"])).unwrap_err();
+        assert!(e.to_string().contains("beam.damping_time"), "{e}");
     }
 
     #[test]
