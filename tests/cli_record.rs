@@ -310,6 +310,44 @@ fn info_and_plot_refuse_a_file_that_is_not_mcap() {
     assert!(stderr(&o).contains("/nonexistent-boomsim-dir/none.mcap"));
 }
 
+/// `info` summarizes the last state with its energy balance and the
+/// guide's reaction, read from the file.
+#[test]
+fn info_prints_the_last_energy_balance_and_guide_reaction() {
+    let path = tmp("info-reaction.mcap");
+    let mut rec = boomsim::record::Recorder::create(
+        &path,
+        &Default::default(),
+        &boomsim::record::RunMetadata::default(),
+    )
+    .unwrap();
+    let mut snap = boomsim::core::Snapshot {
+        nodes: vec![Default::default(); 3],
+        elements: vec![Default::default(); 2],
+        ..Default::default()
+    };
+    rec.write_step(&snap).unwrap();
+    snap.time = 0.5;
+    snap.step = 1;
+    snap.energy_balance.change = 1.25e-3;
+    snap.energy_balance.dissipation = 2.5e-4;
+    snap.energy_balance.residual = -3e-13;
+    snap.reaction.axial_force = 4.5;
+    snap.reaction.transverse_force = -0.75;
+    snap.reaction.moment = 0.125;
+    rec.write_step(&snap).unwrap();
+    rec.finish().unwrap();
+    let o = boomsim(&["info", "--no-config", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in [
+        "last step: change 1.2500e-3 J, dissipated 2.5000e-4 J, residual -3.0000e-13 J",
+        "reaction:  axial 4.5000e0 N, transverse -7.5000e-1 N, moment 1.2500e-1 N m",
+    ] {
+        assert!(text.contains(needle), "{needle} in {text}");
+    }
+}
+
 #[test]
 fn info_names_the_missing_topic() {
     // A valid MCAP recording without the boom topics.

@@ -1,5 +1,6 @@
 //! `boomsim info run.mcap`: topics, message counts, time span, the stored
-//! configuration and a one-line summary of the run.
+//! configuration and a summary of the last state (where the boom is, its
+//! energies and last energy balance, the guide's reaction).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -128,6 +129,22 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         last.deployed_length,
         tip_x,
         tip_y
+    );
+    let _ = writeln!(
+        out,
+        "energy:    kinetic {:.4e} J, strain {:.4e} J, gravitational {:.4e} J; \
+         last step: change {:.4e} J, dissipated {:.4e} J, residual {:.4e} J",
+        last.kinetic_energy,
+        last.strain_energy,
+        last.gravitational_energy,
+        last.energy_change,
+        last.dissipated_energy,
+        last.energy_residual
+    );
+    let _ = writeln!(
+        out,
+        "reaction:  axial {:.4e} N, transverse {:.4e} N, moment {:.4e} N m (guide on the beam, last step)",
+        last.reaction_axial_force, last.reaction_transverse_force, last.reaction_moment
     );
     Ok(InfoReport {
         text: out,
