@@ -303,7 +303,10 @@ fn energy_is_conserved_in_the_hold_after_an_abrupt_stop() {
     let name = "hold after the stop at full length";
     audit.report(name);
     audit.check_energy(name, 2e-10);
-    audit.check_newton(name, 10);
+    // A step whose extrapolated start fails counts the 25 iterations of
+    // that try and then converges from the start state in a handful
+    // (measured: at most 32 in all, mean 5.3).
+    audit.check_newton(name, 25 + 10);
 }
 
 /// (c) A retraction at 0.5 m/s from full length (0.2794 m) to 5 cm and a
@@ -439,56 +442,70 @@ fn a_large_free_swing_conserves_energy_for_a_million_steps() {
     );
 }
 
-/// The Newton half of case (d) at a larger amplitude, kept apart (ignored)
-/// because it fails on the current solver: amplitude 8 (tip speed 4.6 L
-/// omega_1) has 11 cut steps in 5000 (the first at step 2573), while the
-/// energy is conserved (drift 3.8e-12).
-///
-/// Reproducer of the underlying failure: amplitude 10, 8 elements, h =
-/// 1e-3, `solver.min_time_step = 1e-3` (no cut allowed): step 1176 fails
-/// with a scaled residual of 1.00, 1.06, 1.06 and 1.03 after 25, 40, 100
-/// and 400 iterations: Newton diverges, it does not approach slowly. The
-/// same state restarted through `set_state` (which resets the
-/// linear-extrapolation predictor to `q2 = q1`) converges in 6 iterations
-/// to 2e-13. The predictor is one cause, not the only one: restarting every
-/// step that way leaves cuts (amplitude 10: step 2132 then fails at 1.00
-/// after 25 and 200 iterations, with 29 J of strain energy at 1 % strain in
-/// the unresolved axial and shear modes); full Newton steps without a line
-/// search leave the basin of the solution.
+/// The Newton half of case (d) at a larger amplitude: amplitude 8 (tip
+/// speed 4.6 L omega_1), 5000 steps, no cut. It had 11 cut steps (the first
+/// at step 2573) when Newton always started from the linear extrapolation
+/// of the last step: in a violent oscillation that reverses within a step
+/// the extrapolated start lies outside the basin of the solution and full
+/// Newton steps diverge (residual 1.00, 1.06, 1.06, 1.03 after 25, 40,
+/// 100, 400 iterations), while the same sub-step started from the start
+/// state converges in 6. The solver now retries such a sub-step once from
+/// the start state before cutting it. (At amplitude 10 steps are still
+/// cut: 29 J of strain energy at 1 % strain sit in the unresolved axial and
+/// shear modes, where an undamped Newton without a line search leaves the
+/// basin from either start; the cut steps conserve energy all the same.)
 #[test]
-#[ignore = "solver defect: undamped Newton diverges at large amplitude and steps are cut, see the doc comment"]
 fn newton_needs_no_step_cuts_in_a_violent_free_swing() {
     let mut sim = free_swing(8, 1e-3, 8.0);
     let audit = HoldAudit::run(&mut sim, 5000);
     let name = "free swing at amplitude 8";
     audit.report(name);
     audit.check_energy(name, 2e-10);
-    audit.check_newton(name, 10);
+    // A step whose extrapolated start fails counts the 25 iterations of
+    // that try and then converges from the start state in a handful
+    // (measured: at most 32 in all, mean 5.3).
+    audit.check_newton(name, 25 + 10);
 }
 
 /// Regression: the default boom (1.5 m spring-steel strip, 24 elements,
 /// h = 1e-3) retracted from 1.49 m at 0.2 m/s to its 0.1 m stub and held
 /// there for 3 s. With the midpoint internal force the tip ended 200
 /// lengths from the root and every step "converged". Now the tip stays
-/// within 1.05 L(t) of the root throughout (measured: at most 1.0026 L in
-/// the retraction, 1.0039 L in the hold, where the stub is stretched and
-/// sheared by up to a few per cent), and the run reports no error.
+/// within 1.05 L(t) of the root throughout, and the run reports no error,
+/// both as shipped (with its Kelvin-Voigt damping, `beam.damping_time =
+/// 2.2e-3 s`, which overdamps the stub's first mode) and undamped.
 ///
-/// The stub's first bending mode, about 1000 rad/s, is not resolved at
-/// this step (h omega ~ 1): Newton needs many iterations and cuts
-/// (measured: 508 cuts in the 7150 steps of the retraction, up to 86
-/// iterations in a step; 5009 cuts in the 3000 held steps, up to 124 and
-/// on average 33 iterations), and they are printed, not asserted. The held
-/// energy is conserved all the same: measured drift 1.5e-10 of the scale
-/// (124 J); bound 2e-9, about ten times that.
+/// Undamped, the held energy is conserved (bound 2e-9 of the scale, ten
+/// times the drift measured, 1.5e-10 of 124 J): the stub's first bending
+/// mode, about 1000 rad/s, is not resolved at this step (h omega ~ 1), and
+/// Newton needs many iterations (with the start-state retry of a failed
+/// extrapolated start, no cuts in the retraction; the count is printed).
+/// Damped, the energy falls by exactly the reported dissipation (the
+/// balance residuals summed over the hold within 1e-9 of the run's energy
+/// scale) and Newton needs a handful of iterations.
 #[test]
 fn regression_default_boom_retracted_to_its_stub_stays_within_reach() {
-    let sets = [
+    for damped in [true, false] {
+        retract_default_boom_to_its_stub(damped);
+    }
+}
+
+fn retract_default_boom_to_its_stub(damped: bool) {
+    let mut sets = vec![
         "deployment.initial_length=1.49".to_string(),
         "deployment.speed=-0.2".to_string(),
     ];
+    if !damped {
+        sets.push("beam.damping_time=0".to_string());
+    }
     let p = boomsim::config::load(None, &sets).unwrap().params;
     let stub = p.deployment.min_length;
+    // The run's characteristic energy (the solver's energy scale, before
+    // any is seen): rhoA L (g L + V_max^2) + EI / L, 10.9 J here.
+    let (d, b) = (&p.deployment, &p.beam);
+    let run_scale =
+        b.mass_per_length * d.max_length * (9.80665 * d.max_length + d.max_speed * d.max_speed)
+            + b.bending_stiffness / d.max_length;
     let mut sim = Simulation::new(p).unwrap();
     let mut s = sim.snapshot();
     let (mut worst, mut cuts, mut iterations, mut steps) = (0.0f64, 0, 0, 0);
@@ -509,14 +526,32 @@ fn regression_default_boom_retracted_to_its_stub_stays_within_reach() {
         steps += 1;
     }
     println!(
-        "retraction to the stub: {steps} steps, tip at most {worst:.4} L from the root, \
-         {cuts} cuts, at most {iterations} Newton iterations"
+        "retraction to the stub (damped: {damped}): {steps} steps, tip at most {worst:.4} L \
+         from the root, {cuts} cuts, at most {iterations} Newton iterations"
     );
     let audit = HoldAudit::run(&mut sim, 3000);
-    let name = "default boom held at its stub";
+    let name = if damped {
+        "default boom held at its stub"
+    } else {
+        "undamped default boom held at its stub"
+    };
     audit.report(name);
     let reach = audit.tip_max / stub;
     println!("  tip at most {reach:.4} L from the root in the hold");
     assert!(reach <= 1.05, "hold: the tip is {reach:.3} L from the root");
-    audit.check_energy(name, 2e-9);
+    if damped {
+        assert_eq!(cuts, 0, "{name}: cuts in the retraction");
+        audit.check_newton(name, 6);
+        // The energy falls, by the dissipation: what is left unexplained
+        // is the balance residual, at Newton tolerance (measured: 8.6e-10
+        // J summed over the hold, 8e-11 of the run's energy scale).
+        assert!(audit.e_end < audit.e0, "{name}: the energy did not fall");
+        assert!(
+            audit.residual_abs_sum < 1e-9 * run_scale,
+            "{name}: {:e} J",
+            audit.residual_abs_sum
+        );
+    } else {
+        audit.check_energy(name, 2e-9);
+    }
 }

@@ -259,6 +259,15 @@ impl Refusal {
     }
 }
 
+/// Where Newton starts a sub-step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Predictor {
+    /// `q2 = q1 + (h / h_prev) (q1 - q_prev)`.
+    Extrapolate,
+    /// `q2 = q1`.
+    Hold,
+}
+
 /// The energies of the current state on the current grid.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct StateEnergy {
@@ -581,8 +590,19 @@ impl Simulation {
                 }
                 continue;
             }
+            // Newton starts from the extrapolated last step; should that
+            // start lie outside the basin of the solution (a violent
+            // oscillation reverses within the step), it is tried once more
+            // from the start state itself before the sub-step is cut.
             let outcome = self
-                .solve_substep(plan.h, plan.end_speed)
+                .solve_substep(plan.h, plan.end_speed, Predictor::Extrapolate)
+                .or_else(|refusal| match refusal {
+                    Refusal::Newton { .. } if self.prev_h > 0.0 => {
+                        info.newton_iterations += self.params.solver.max_newton_iterations;
+                        self.solve_substep(plan.h, plan.end_speed, Predictor::Hold)
+                    }
+                    other => Err(other),
+                })
                 .and_then(|newton| Ok((newton, self.audit_substep(plan.h, plan.end_speed)?)));
             match outcome {
                 Ok(((iterations, residual), audit)) => {
@@ -826,18 +846,22 @@ impl Simulation {
 
     /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
     /// `v2`; on success `q2`, `p2`, `shapes2` hold the converged step.
-    fn solve_substep(&mut self, h: f64, v2: f64) -> Result<(u32, f64), Refusal> {
+    fn solve_substep(
+        &mut self,
+        h: f64,
+        v2: f64,
+        predictor: Predictor,
+    ) -> Result<(u32, f64), Refusal> {
         let first = self.first_free_node();
         let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
         let v2 = if self.released { 0.0 } else { v2 };
         let l2 = l1 + 0.5 * h * (v1 + v2);
         let mid = self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2));
 
-        // Predictor: linear extrapolation of the last step.
-        let ratio = if self.prev_h > 0.0 {
-            h / self.prev_h
-        } else {
-            0.0
+        // Predictor: linear extrapolation of the last step, or the start.
+        let ratio = match predictor {
+            Predictor::Extrapolate if self.prev_h > 0.0 => h / self.prev_h,
+            _ => 0.0,
         };
         for i in 0..self.q.len() {
             self.q2[i] = self.q[i] + ratio * (self.q[i] - self.q_prev[i]);
