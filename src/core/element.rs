@@ -179,6 +179,35 @@ impl ElementShape {
         }
     }
 
+    /// The shape of `q` as an increment from `start`: the sine and cosine of
+    /// the angle are those of `start` rotated by the (small) change of angle,
+    /// with [`sin_cos_small`] in place of two library calls; a change of an
+    /// eighth of a radian or more is computed directly. Agrees with
+    /// [`Self::of`] to a few units in the last place (unit test); the step
+    /// recomputes its accepted end shapes with [`Self::of`], so the
+    /// round-off does not accumulate from step to step.
+    #[inline(always)]
+    pub fn advanced(q: &[f64; 6], start: &ElementShape) -> Self {
+        let chord = Vector2::new(q[3] - q[0], q[4] - q[1]);
+        let theta = 0.5 * (q[2] + q[5]);
+        let change = theta - start.theta;
+        let (c, s) = if change.abs() < 0.125 {
+            let (sd, cd) = sin_cos_small(change);
+            let (c1, s1) = start.cos_sin;
+            (c1 * cd - s1 * sd, s1 * cd + c1 * sd)
+        } else {
+            let (s, c) = theta.sin_cos();
+            (c, s)
+        };
+        Self {
+            chord,
+            theta,
+            cos_sin: (c, s),
+            section_chord: rotate_back((c, s), chord),
+            twist: q[5] - q[2],
+        }
+    }
+
     /// Strains at element length `l`.
     #[inline(always)]
     pub fn strains(&self, l: f64) -> SectionStrains {
@@ -390,9 +419,29 @@ fn rotated_stiffness(k: &SectionStiffness, a: (f64, f64), b: (f64, f64)) -> Matr
     r_c * Matrix2::new(cb, sb, -sb, cb)
 }
 
-/// `sin(x)/x` and its derivative, by series near 0.
+/// `(sin x, cos x)`: Taylor polynomials for `|x| < 1/8` (the first term
+/// left out is below `x^12 / 12! < 1e-19`), the library's `sin_cos`
+/// above. The angle changes of a step are almost always small.
 #[inline(always)]
-fn sinc_and_derivative(x: f64) -> (f64, f64) {
+pub(crate) fn sin_cos_small(x: f64) -> (f64, f64) {
+    if x.abs() < 0.125 {
+        let x2 = x * x;
+        (
+            x * (1.0
+                - x2 / 6.0
+                    * (1.0
+                        - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))))),
+            1.0 - x2 / 2.0
+                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0)))),
+        )
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// `sin(x)/x` and its derivative from `(sin x, cos x)`, by series near 0.
+#[inline(always)]
+fn sinc_and_derivative(x: f64, (s, c): (f64, f64)) -> (f64, f64) {
     let x2 = x * x;
     if x2 < 1e-6 {
         // Truncation error below x^6/5040 < 2e-22 and x^5/840.
@@ -401,7 +450,6 @@ fn sinc_and_derivative(x: f64) -> (f64, f64) {
             -x / 3.0 * (1.0 - x2 / 10.0),
         )
     } else {
-        let (s, c) = x.sin_cos();
         (s / x, (x * c - s) / x2)
     }
 }
@@ -448,8 +496,8 @@ pub(crate) fn discrete_force(
 ) -> DiscreteForce {
     let inv_l = 1.0 / l;
     let phi = 0.5 * (s2.theta - s1.theta);
-    let (sin_phi, cos_phi) = phi.sin_cos();
-    let (sinc, dsinc) = sinc_and_derivative(phi);
+    let (sin_phi, cos_phi) = sin_cos_small(phi);
+    let (sinc, dsinc) = sinc_and_derivative(phi, (sin_phi, cos_phi));
     // cos and sin of theta_m = theta_2 - phi.
     let (c2, s2_) = s2.cos_sin;
     let cs_m = (c2 * cos_phi + s2_ * sin_phi, s2_ * cos_phi - c2 * sin_phi);
@@ -733,10 +781,43 @@ mod tests {
         }
     }
 
+    /// The polynomials against the library within 2 ulp over their range,
+    /// and the advanced shape against the directly computed one.
+    #[test]
+    fn small_angles_agree_with_the_library() {
+        for i in -2000..=2000 {
+            let x = i as f64 * 0.125 / 2000.0 * 0.999_999;
+            let (s, c) = sin_cos_small(x);
+            assert!(
+                (s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(),
+                "sin {x}"
+            );
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+        }
+        let start = ElementShape::of(&arr(&deformed()));
+        for change in [0.0, 1e-9, 1e-4, 0.05, -0.12, 0.3] {
+            let mut q = deformed_later();
+            q[2] = deformed()[2] + change;
+            q[5] = deformed()[5] + change;
+            let (a, b) = (
+                ElementShape::advanced(&arr(&q), &start),
+                ElementShape::of(&arr(&q)),
+            );
+            assert!(
+                (a.cos_sin.0 - b.cos_sin.0).abs() < 4.0 * f64::EPSILON,
+                "{change}"
+            );
+            assert!(
+                (a.cos_sin.1 - b.cos_sin.1).abs() < 4.0 * f64::EPSILON,
+                "{change}"
+            );
+        }
+    }
+
     #[test]
     fn sinc_series_meets_the_closed_form() {
         for x in [1e-3f64, 9.99e-4, 1.001e-3, 0.3, -0.5] {
-            let (s, ds) = sinc_and_derivative(x);
+            let (s, ds) = sinc_and_derivative(x, x.sin_cos());
             assert!(close(s, x.sin() / x, 1e-15));
             assert!(close(ds, (x * x.cos() - x.sin()) / (x * x), 1e-9));
         }

@@ -179,13 +179,14 @@ pub(super) fn max_into(acc: f64, x: f64) -> f64 {
 }
 
 impl StepSystem<'_> {
-    /// The shape of every element at the end state `q2`.
+    /// The shape of every element at the end state `q2`, as an increment
+    /// from its start shape ([`ElementShape::advanced`]).
     #[inline]
     pub fn end_shapes(&self, shapes: &mut [ElementShape]) {
-        assert!(self.q2.len() == 3 * (shapes.len() + 1));
-        for (e, shape) in shapes.iter_mut().enumerate() {
+        assert!(self.q2.len() == 3 * (shapes.len() + 1) && self.shapes1.len() == shapes.len());
+        for (e, (shape, start)) in shapes.iter_mut().zip(self.shapes1).enumerate() {
             let q2: &[f64; 6] = self.q2[3 * e..3 * e + 6].try_into().unwrap();
-            *shape = ElementShape::of(q2);
+            *shape = ElementShape::advanced(q2, start);
         }
     }
 

@@ -435,10 +435,7 @@ impl Simulation {
     /// Recomputes everything derived from `q`, `p` on the current grid:
     /// shapes, velocities, energies and the clamped root's momentum.
     fn observe_state(&mut self) {
-        for (e, shape) in self.shapes.iter_mut().enumerate() {
-            let qe: &[f64; 6] = self.q[3 * e..3 * e + 6].try_into().unwrap();
-            *shape = ElementShape::of(qe);
-        }
+        exact_shapes(&self.q, &mut self.shapes);
         let grid = self.grid();
         self.energy = self.energy_on(&grid);
         if !self.released {
@@ -838,7 +835,9 @@ impl Simulation {
         }
         std::mem::swap(&mut self.q_prev, &mut self.q);
         self.q.copy_from_slice(&self.q2);
-        std::mem::swap(&mut self.shapes, &mut self.shapes2);
+        // The accepted shapes afresh from the library's sine and cosine (the
+        // iterations advanced them from the start shapes).
+        exact_shapes(&self.q, &mut self.shapes);
         self.energy = audit.end;
         self.energy_scale = self.energy_scale.max(audit.end.magnitude());
         self.prev_h = h;
@@ -1083,6 +1082,14 @@ impl Simulation {
             vy,
             omega,
         };
+    }
+}
+
+/// The shape of every element of `q`, directly.
+fn exact_shapes(q: &[f64], shapes: &mut [ElementShape]) {
+    for (e, shape) in shapes.iter_mut().enumerate() {
+        let qe: &[f64; 6] = q[3 * e..3 * e + 6].try_into().unwrap();
+        *shape = ElementShape::of(qe);
     }
 }
 
