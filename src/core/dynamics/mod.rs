@@ -329,8 +329,10 @@ pub struct Simulation {
     /// The largest energy magnitude seen, at least the run's characteristic
     /// energy (module docs).
     energy_scale: f64,
-    /// Grid velocities of the current state.
+    /// Velocities of the current state.
     kinematics: Kinematics,
+    /// Velocities of the candidate end state of a sub-step.
+    kinematics2: Kinematics,
     balance: EnergyBalance,
     reaction: GuideReaction,
 
@@ -394,6 +396,7 @@ impl Simulation {
             energy: StateEnergy::default(),
             energy_scale: characteristic,
             kinematics: Kinematics::new(n + 1),
+            kinematics2: Kinematics::new(n + 1),
             balance: EnergyBalance::default(),
             reaction: GuideReaction::default(),
             q2: vec![0.0; dofs],
@@ -445,15 +448,15 @@ impl Simulation {
         self.energy_scale = self.energy_scale.max(self.energy.magnitude());
     }
 
-    /// The energies of the current `q`, `p` (with `shapes`) on `grid`; leaves
-    /// the velocities on `grid` in `kinematics`.
+    /// The energies of the current `q`, `p` (with `shapes`) on `grid`;
+    /// observes the state's velocities in `kinematics`.
     fn energy_on(&mut self, grid: &GridInstant) -> StateEnergy {
         let first = self.first_free_node();
         self.kinematics
-            .solve(&self.q, &self.p, grid, &self.density, first);
+            .observe(&self.q, &self.p, grid, &self.density, first);
         let l = grid.element_length();
         StateEnergy {
-            kinetic: self.kinematics.energy(&self.q, grid, &self.density).kinetic,
+            kinetic: self.kinematics.energy(grid).kinetic,
             strain: strain_energy(&self.stiffness, &self.shapes, l),
             gravitational: gravitational_energy(&self.q, l, self.density[0], self.gravity),
         }
@@ -621,9 +624,6 @@ impl Simulation {
                     sub = 0.5 * h_try;
                     if sub < min_step {
                         self.last = info;
-                        // The velocities of the refused state are in the
-                        // workspace: back to the last accepted one.
-                        self.observe_state();
                         return Err(refusal.into_error(self.time + elapsed, h_try, min_step));
                     }
                 }
@@ -702,12 +702,17 @@ impl Simulation {
         let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
         let v2 = if self.released { 0.0 } else { v2 };
         let l2 = l1 + 0.5 * h * (v1 + v2);
-        let (g1, gh, g2) = (
-            self.grid_at(l1, v1),
+        // The midpoint and end grids (the start state's energies on the
+        // start grid are `self.energy`).
+        let (gh, g2) = (
             self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2)),
             self.grid_at(l2, v2),
         );
         let (lh, l2e) = (gh.element_length(), g2.element_length());
+        // The end shapes afresh from the library's sine and cosine (the
+        // iterations advanced them from the start shapes), so that the
+        // round-off of the advance does not accumulate from step to step.
+        exact_shapes(&self.q2, &mut self.shapes2);
         // Runaway: an element stretched beyond any elastic state.
         let mut worst = (0, 0.0f64);
         for (e, s) in self.shapes2.iter().enumerate() {
@@ -736,32 +741,16 @@ impl Simulation {
             gravitational_energy(&self.q2, lh, rho, g),
             gravitational_energy(&self.q2, l2e, rho, g),
         );
+        // The velocities of the candidate end state, once; the start
+        // state's are those of `kinematics`.
         let first = self.first_free_node();
-        let grid_moves = g1 != gh || gh != g2;
-        let (kin1h, kin2h) = if grid_moves {
-            self.kinematics
-                .solve(&self.q, &self.p, &gh, &self.density, first);
-            let kin1h = self.kinematics.energy(&self.q, &gh, &self.density);
-            self.kinematics
-                .solve(&self.q2, &self.p2, &gh, &self.density, first);
-            (kin1h, self.kinematics.energy(&self.q2, &gh, &self.density))
-        } else {
-            Default::default()
-        };
-        self.kinematics
-            .solve(&self.q2, &self.p2, &g2, &self.density, first);
-        let kin2 = self.kinematics.energy(&self.q2, &g2, &self.density);
-        let (kin1h, kin2h) = if grid_moves {
-            (kin1h, kin2h)
-        } else {
-            (
-                observe::KineticEnergy {
-                    kinetic: start.kinetic,
-                    transport: 0.0,
-                },
-                kin2,
-            )
-        };
+        self.kinematics2
+            .observe(&self.q2, &self.p2, &g2, &self.density, first);
+        let (kin1h, kin2h, kin2) = (
+            self.kinematics.energy(&gh),
+            self.kinematics2.energy(&gh),
+            self.kinematics2.energy(&g2),
+        );
         let end = StateEnergy {
             kinetic: kin2.kinetic,
             strain: strain.2,
@@ -810,7 +799,7 @@ impl Simulation {
         let (root_momentum, root_impulse) = if self.released {
             ([0.0; 3], [0.0; 3])
         } else {
-            let root = self.kinematics.root_momentum(&self.q2, &g2, &self.density);
+            let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
             let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
             (root, impulse)
         };
@@ -835,9 +824,8 @@ impl Simulation {
         }
         std::mem::swap(&mut self.q_prev, &mut self.q);
         self.q.copy_from_slice(&self.q2);
-        // The accepted shapes afresh from the library's sine and cosine (the
-        // iterations advanced them from the start shapes).
-        exact_shapes(&self.q, &mut self.shapes);
+        std::mem::swap(&mut self.kinematics, &mut self.kinematics2);
+        std::mem::swap(&mut self.shapes, &mut self.shapes2);
         self.energy = audit.end;
         self.energy_scale = self.energy_scale.max(audit.end.magnitude());
         self.prev_h = h;

@@ -43,18 +43,49 @@ use nalgebra::Vector2;
 use crate::core::element::{ElementShape, SectionStiffness};
 use crate::core::grid::GridInstant;
 
-/// The grid velocities of a state and the workspace of their solve,
-/// allocated once.
+/// The velocities of one state `(q, p)` on every grid at once, and the
+/// sums its kinetic energy on any grid is made of.
+///
+/// On a uniform grid of element length `l` moving at `V`, `M1 = l M1^`
+/// and `M2 = V M2^` with `M1^`, `M2^` independent of both (the transport
+/// speeds are `c_i = V c^_i`, `c^_i = 1 - i/n`). Hence the grid velocities
+/// are `u = (a - V b) / l` with `a = M1^^-1 p` and `b = M1^^-1 M2^ q`,
+/// solved once per state (one pass of the Thomas algorithm for the six
+/// right-hand sides), and the material velocity at an element end is
+/// `v = (a + V B) / l` with `B = c^ dq - b`. Then
+///
+/// ```text
+///   T   = (S_aa + V S_ab + V^2 S_bb) / (6 l)
+///   Phi = (V P_a + V^2 (P_c - P_b)) / l
+/// ```
+///
+/// with six sums over the elements ([`KineticSums`]), so that the energy
+/// balance of a step evaluates `T` and `Phi` of both its states on the
+/// start, midpoint and end grids without another solve.
 #[derive(Debug, Clone)]
 pub(super) struct Kinematics {
-    /// Grid velocities `u`, 3 per node.
-    pub u: Vec<f64>,
-    /// The Thomas factors of the unit-density consistent mass matrix for
-    /// the element length and first free node in `factored`: per node the
-    /// reciprocal pivot and the elimination coefficient.
+    /// `a`, 3 per node.
+    a: Vec<f64>,
+    /// `b`, 3 per node.
+    b: Vec<f64>,
+    /// The Thomas factors of `M1^` (unit density, unit length) on the nodes
+    /// `factored..`: per node the reciprocal pivot and the elimination
+    /// coefficient.
     inv_pivot: Vec<f64>,
     coefficient: Vec<f64>,
-    factored: Option<(u64, usize)>,
+    factored: Option<usize>,
+    sums: KineticSums,
+}
+
+/// The state sums of [`Kinematics`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct KineticSums {
+    aa: f64,
+    ab: f64,
+    bb: f64,
+    pa: f64,
+    pb: f64,
+    pc: f64,
 }
 
 /// Kinetic energy `T` and transport part `Phi` of a state on a grid.
@@ -64,29 +95,39 @@ pub(super) struct KineticEnergy {
     pub transport: f64,
 }
 
+/// `(c^_0, c^_i - c^_{i+1})` of the unit transport speeds.
+fn unit_transport(grid: &GridInstant) -> (f64, f64) {
+    GridInstant {
+        speed: 1.0,
+        ..*grid
+    }
+    .transport_line()
+}
+
 impl Kinematics {
     pub fn new(nodes: usize) -> Self {
         Self {
-            u: vec![0.0; 3 * nodes],
+            a: vec![0.0; 3 * nodes],
+            b: vec![0.0; 3 * nodes],
             inv_pivot: vec![0.0; nodes],
             coefficient: vec![0.0; nodes],
             factored: None,
+            sums: KineticSums::default(),
         }
     }
 
-    /// Factors the consistent mass matrix `l/6 [2 1; 1 2]` per element
-    /// (unit density) on the nodes `first..` (Thomas algorithm), unless it
-    /// already is for this `l` and `first`.
-    fn factor(&mut self, l: f64, first: usize) {
-        if self.factored == Some((l.to_bits(), first)) {
+    /// Factors `M1^` (`[1/3 1/6; 1/6 1/3]` per element) on the nodes
+    /// `first..` (Thomas algorithm), unless it already is.
+    fn factor(&mut self, first: usize) {
+        if self.factored == Some(first) {
             return;
         }
         let nodes = self.inv_pivot.len();
-        let off = l / 6.0;
+        let off = 1.0 / 6.0;
         let mut previous = 0.0;
         for i in first..nodes {
             let ends = usize::from(i == 0) + usize::from(i == nodes - 1);
-            let diag = l * (2.0 - ends as f64) / 3.0;
+            let diag = (2.0 - ends as f64) / 3.0;
             let pivot = if i > first {
                 diag - off * previous
             } else {
@@ -96,12 +137,13 @@ impl Kinematics {
             previous = off * self.inv_pivot[i];
             self.coefficient[i] = previous;
         }
-        self.factored = Some((l.to_bits(), first));
+        self.factored = Some(first);
     }
 
-    /// Solves `M1 u = p - M2 q` on `grid` for the nodes `first..` (the
-    /// three fields in one pass over the nodes; a clamped root has `u = 0`).
-    pub fn solve(
+    /// Solves for `a` and `b` of the state `(q, p)` with the nodes `first..`
+    /// free (a clamped root has `u = 0`) and forms its sums; `grid` gives
+    /// the element count and the transport model.
+    pub fn observe(
         &mut self,
         q: &[f64],
         p: &[f64],
@@ -110,105 +152,105 @@ impl Kinematics {
         first: usize,
     ) {
         let n = grid.elements;
-        let l = grid.element_length();
-        self.factor(l, first);
+        self.factor(first);
         let inv_density = density.map(|mu| 1.0 / mu);
-        self.u.copy_from_slice(p);
-        if grid.speed != 0.0 {
-            // M2 = [[-wa, wa], [-wb, wb]] with the transport speeds.
-            let (c0, dc) = grid.transport_line();
-            for e in 0..n {
-                let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
-                let (wa, wb) = (ca / 3.0 + cb / 6.0, ca / 6.0 + cb / 3.0);
-                for (k, mu) in density.iter().enumerate() {
-                    let slope = q[3 * e + 3 + k] - q[3 * e + k];
-                    self.u[3 * e + k] -= mu * wa * slope;
-                    self.u[3 * e + 3 + k] -= mu * wb * slope;
+        let (c0, dc) = unit_transport(grid);
+        let off = 1.0 / 6.0;
+        // Forward elimination, the right-hand sides `p / rho` and `M2^ q`
+        // formed on the way: node i gets `wb dq` of element i - 1 and
+        // `wa dq` of element i.
+        for i in 0..=n {
+            let c = c0 - i as f64 * dc;
+            for k in 0..3 {
+                if i < first {
+                    self.a[3 * i + k] = 0.0;
+                    self.b[3 * i + k] = 0.0;
+                    continue;
                 }
-            }
-        }
-        let off = l / 6.0;
-        for i in first..=n {
-            for (k, inv_mu) in inv_density.iter().enumerate() {
-                let previous = if i > first {
-                    self.u[3 * i - 3 + k]
+                let mut m2q = 0.0;
+                if i > 0 {
+                    m2q += ((c + dc) / 6.0 + c / 3.0) * (q[3 * i + k] - q[3 * i - 3 + k]);
+                }
+                if i < n {
+                    m2q += (c / 3.0 + (c - dc) / 6.0) * (q[3 * i + 3 + k] - q[3 * i + k]);
+                }
+                let (pa, pb) = if i > first {
+                    (self.a[3 * i - 3 + k], self.b[3 * i - 3 + k])
                 } else {
-                    0.0
+                    (0.0, 0.0)
                 };
-                self.u[3 * i + k] =
-                    (self.u[3 * i + k] * inv_mu - off * previous) * self.inv_pivot[i];
+                let inv_pivot = self.inv_pivot[i];
+                self.a[3 * i + k] = (p[3 * i + k] * inv_density[k] - off * pa) * inv_pivot;
+                self.b[3 * i + k] = (m2q - off * pb) * inv_pivot;
             }
         }
         for i in (first..n).rev() {
+            let coefficient = self.coefficient[i];
             for k in 0..3 {
-                self.u[3 * i + k] -= self.coefficient[i] * self.u[3 * i + 3 + k];
+                self.a[3 * i + k] -= coefficient * self.a[3 * i + 3 + k];
+                self.b[3 * i + k] -= coefficient * self.b[3 * i + 3 + k];
             }
         }
-        if first == 1 {
-            self.u[..3].fill(0.0);
+        let mut sums = KineticSums::default();
+        for e in 0..n {
+            let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
+            let (wa, wb) = ((2.0 * ca + cb) / 6.0, (ca + 2.0 * cb) / 6.0);
+            let c2 = (ca * ca + ca * cb + cb * cb) / 3.0;
+            for (k, mu) in density.iter().enumerate() {
+                let dq = q[3 * e + 3 + k] - q[3 * e + k];
+                let (a_a, a_b) = (self.a[3 * e + k], self.a[3 * e + 3 + k]);
+                let (b_a, b_b) = (self.b[3 * e + k], self.b[3 * e + 3 + k]);
+                let (big_a, big_b) = (ca * dq - b_a, cb * dq - b_b);
+                sums.aa += mu * (a_a * a_a + a_a * a_b + a_b * a_b);
+                sums.ab += mu * (2.0 * a_a * big_a + a_a * big_b + a_b * big_a + 2.0 * a_b * big_b);
+                sums.bb += mu * (big_a * big_a + big_a * big_b + big_b * big_b);
+                sums.pa += mu * dq * (a_a * wa + a_b * wb);
+                sums.pb += mu * dq * (b_a * wa + b_b * wb);
+                sums.pc += mu * dq * dq * c2;
+            }
         }
+        self.sums = sums;
     }
 
-    /// `T` and `Phi` (module docs) of the state `q` with the velocities of
-    /// the last [`Self::solve`], on `grid`.
-    pub fn energy(&self, q: &[f64], grid: &GridInstant, density: &[f64; 3]) -> KineticEnergy {
-        let l = grid.element_length();
-        let inv_l = 1.0 / l;
-        let (mut kinetic, mut transport) = (0.0, 0.0);
-        let (c0, dc) = grid.transport_line();
-        let nodes = q.chunks_exact(3).zip(self.u.chunks_exact(3));
-        let mut previous: Option<(&[f64], &[f64])> = None;
-        let mut cb = c0;
-        for (qb, ub) in nodes {
-            if let Some((qa, ua)) = previous {
-                let ca = cb;
-                cb = ca - dc;
-                let c2 = (ca * ca + ca * cb + cb * cb) / 3.0;
-                for k in 0..3 {
-                    let mu = density[k];
-                    let slope = (qb[k] - qa[k]) * inv_l;
-                    let (va, vb) = (ua[k] + ca * slope, ub[k] + cb * slope);
-                    kinetic += mu * (va * va + va * vb + vb * vb);
-                    let uc = (ua[k] * (2.0 * ca + cb) + ub[k] * (ca + 2.0 * cb)) / 6.0;
-                    transport += mu * (uc * slope + c2 * slope * slope);
-                }
-            }
-            previous = Some((qb, ub));
-        }
+    /// `T` and `Phi` (module docs) of the observed state on `grid`.
+    pub fn energy(&self, grid: &GridInstant) -> KineticEnergy {
+        let (l, v) = (grid.element_length(), grid.speed);
+        let s = &self.sums;
         KineticEnergy {
-            kinetic: kinetic * l / 6.0,
-            transport: transport * l,
+            kinetic: (s.aa + v * (s.ab + v * s.bb)) / (6.0 * l),
+            transport: v * (s.pa + v * (s.pc - s.pb)) / l,
         }
     }
 
-    /// The momentum of the root node, `[M1 u + M2 q]_root` (Eq. 34), with
-    /// the velocities of the last [`Self::solve`] on `grid`: the projection
-    /// of the material momentum, so that the nodal momenta sum to
-    /// `int rhoA v dX`.
+    /// The grid velocity of `dof` on `grid`.
+    #[inline]
+    pub fn velocity(&self, dof: usize, grid: &GridInstant) -> f64 {
+        (self.a[dof] - grid.speed * self.b[dof]) / grid.element_length()
+    }
+
+    /// The momentum of the root node on `grid`, `[M1 u + M2 q]_root`
+    /// (Eq. 34): the projection of the material momentum, so that the nodal
+    /// momenta sum to `int rhoA v dX`.
     pub fn root_momentum(&self, q: &[f64], grid: &GridInstant, density: &[f64; 3]) -> [f64; 3] {
         let km = grid.element_kinetic(0);
-        let mut out = [0.0; 3];
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = density[k]
-                * (km.m1[(0, 0)] * self.u[k]
-                    + km.m1[(0, 1)] * self.u[3 + k]
+        std::array::from_fn(|k| {
+            density[k]
+                * (km.m1[(0, 0)] * self.velocity(k, grid)
+                    + km.m1[(0, 1)] * self.velocity(3 + k, grid)
                     + km.m2[(0, 0)] * q[k]
-                    + km.m2[(0, 1)] * q[3 + k]);
-        }
-        out
+                    + km.m2[(0, 1)] * q[3 + k])
+        })
     }
 
-    /// The material velocity of the tip `(vx, vy, omega)`.
+    /// The material velocity of the tip `(vx, vy, omega)` on `grid`.
     pub fn tip_velocity(&self, q: &[f64], grid: &GridInstant) -> [f64; 3] {
         let n = grid.elements;
         let l = grid.element_length();
         let c = grid.transport_speed(n);
-        let mut v = [0.0; 3];
-        for (k, v) in v.iter_mut().enumerate() {
+        std::array::from_fn(|k| {
             let slope = (q[3 * n + k] - q[3 * n - 3 + k]) / l;
-            *v = self.u[3 * n + k] + c * slope;
-        }
-        v
+            self.velocity(3 * n + k, grid) + c * slope
+        })
     }
 }
 
@@ -276,10 +318,43 @@ mod tests {
                 }
             }
             let mut kin = Kinematics::new(n + 1);
-            kin.solve(&q, &p, &grid, &density, first);
-            for (j, (got, want)) in kin.u.iter().zip(&u).enumerate() {
+            kin.observe(&q, &p, &grid, &density, first);
+            for (j, want) in u.iter().enumerate() {
+                let got = kin.velocity(j, &grid);
                 assert!((got - want).abs() < 1e-12, "first {first}, dof {j}");
             }
+            // The kinetic energy and the transport part from the sums
+            // against the integrals of the material velocity u + c q',
+            // linear over each element, written out.
+            let l = grid.element_length();
+            let (mut kinetic, mut transport) = (0.0, 0.0);
+            for e in 0..n {
+                let (ca, cb) = (grid.transport_speed(e), grid.transport_speed(e + 1));
+                for (k, mu) in density.iter().enumerate() {
+                    let (a, b) = (3 * e + k, 3 * e + 3 + k);
+                    let s = (q[b] - q[a]) / l;
+                    let (va, vb) = (u[a] + ca * s, u[b] + cb * s);
+                    kinetic += 0.5 * mu * l * (va * va + va * vb + vb * vb) / 3.0;
+                    // int u c s + c^2 s^2 by Simpson's rule (exact for these
+                    // quadratics).
+                    let f = |t: f64| {
+                        let (uu, cc) = (u[a] + t * (u[b] - u[a]), ca + t * (cb - ca));
+                        uu * cc * s + cc * cc * s * s
+                    };
+                    transport += mu * l * (f(0.0) + 4.0 * f(0.5) + f(1.0)) / 6.0;
+                }
+            }
+            let e = kin.energy(&grid);
+            assert!(
+                (e.kinetic - kinetic).abs() < 1e-12 * kinetic,
+                "{} vs {kinetic}",
+                e.kinetic
+            );
+            assert!(
+                (e.transport - transport).abs() < 1e-12 * transport.abs(),
+                "{} vs {transport}",
+                e.transport
+            );
         }
     }
 }
