@@ -6,7 +6,8 @@
 //!   (building and warming the simulation, cloning it per batch) is excluded
 //!   with `iter_batched`.
 //! * `linear_solver/KIND/N`: the same step with the block-tridiagonal solve
-//!   and with faer's sparse LU, on the same assembled systems.
+//!   and (with `--features faer-lu`) faer's sparse LU, on the same
+//!   assembled systems.
 //! * `static_solve/N`: the static shape of the same beam at full length.
 //! * `paper_case/run`, `paper_case/process`: the 6-element example to
 //!   release and beyond (0.2 s), in process and as a whole `boomsim
@@ -72,10 +73,12 @@ fn deployment_step(c: &mut Criterion) {
 fn linear_solver(c: &mut Criterion) {
     let mut group = c.benchmark_group("linear_solver");
     for n in [96, 1536] {
-        for (name, kind) in [
+        let kinds: &[(&str, LinearSolverKind)] = &[
             ("block_thomas", LinearSolverKind::BlockThomas),
+            #[cfg(feature = "faer-lu")]
             ("faer_sparse_lu", LinearSolverKind::FaerSparseLu),
-        ] {
+        ];
+        for &(name, kind) in kinds {
             let (sim, iterations) = warmed(n, kind);
             println!("linear_solver/{name}/{n}: {iterations:.2} Newton iterations per step");
             group.bench_with_input(BenchmarkId::new(name, n), &sim, |b, sim| {

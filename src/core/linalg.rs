@@ -30,11 +30,10 @@
 //! bandwidth is 5 blocks, and needs the matrix stored; the block solve
 //! stays the default ([`LinearSolverKind::BlockThomas`]).
 
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
-use faer::sparse::{SparseColMat, Triplet};
-use faer::{Conj, MatMut, Par};
 use nalgebra::{Matrix3, Matrix6, Vector3};
+
+#[cfg(feature = "faer-lu")]
+pub use faer_lu::FaerSparseLu;
 
 /// Which linear solver the Newton step uses (both solve the same assembled
 /// [`BlockTridiagonal`] system; see the module docs for the measurement).
@@ -44,7 +43,8 @@ pub enum LinearSolverKind {
     #[default]
     BlockThomas,
     /// faer's sparse LU with partial pivoting: symbolic factorization once,
-    /// numeric factorization per Newton iteration.
+    /// numeric factorization per Newton iteration (feature `faer-lu`).
+    #[cfg(feature = "faer-lu")]
     FaerSparseLu,
 }
 
@@ -57,6 +57,7 @@ pub enum LinearSolverKind {
 #[derive(Debug, Clone)]
 pub enum LinearSolver {
     BlockThomas(BlockThomas),
+    #[cfg(feature = "faer-lu")]
     FaerSparseLu(Box<FaerSparseLu>, BlockTridiagonal),
 }
 
@@ -64,6 +65,7 @@ impl LinearSolver {
     pub fn new(kind: LinearSolverKind, nodes: usize) -> Self {
         match kind {
             LinearSolverKind::BlockThomas => LinearSolver::BlockThomas(BlockThomas::new(nodes)),
+            #[cfg(feature = "faer-lu")]
             LinearSolverKind::FaerSparseLu => LinearSolver::FaerSparseLu(
                 Box::new(FaerSparseLu::new(nodes)),
                 BlockTridiagonal::new(nodes),
@@ -74,6 +76,7 @@ impl LinearSolver {
     pub fn kind(&self) -> LinearSolverKind {
         match self {
             LinearSolver::BlockThomas(_) => LinearSolverKind::BlockThomas,
+            #[cfg(feature = "faer-lu")]
             LinearSolver::FaerSparseLu(..) => LinearSolverKind::FaerSparseLu,
         }
     }
@@ -135,6 +138,7 @@ impl BlockTridiagonal {
 
     /// Sets the blocks of block row `node` (`lower` is ignored on the first
     /// node, `upper` on the last).
+    #[cfg(feature = "faer-lu")]
     #[inline]
     pub fn set_row(
         &mut self,
@@ -313,182 +317,193 @@ fn inverse(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     inv.sum().is_finite().then_some(inv)
 }
 
-/// Where a value of the sparse matrix comes from.
-const FROM_ZERO: u32 = u32::MAX;
-const FROM_ONE: u32 = u32::MAX - 1;
+/// faer's sparse LU, kept to be measured against the block solve.
+#[cfg(feature = "faer-lu")]
+mod faer_lu {
+    use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+    use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+    use faer::sparse::{SparseColMat, Triplet};
+    use faer::{Conj, MatMut, Par};
 
-/// faer's sparse LU on the block-tridiagonal pattern of all `3 nodes` dofs.
-///
-/// The pattern (every entry of the diagonal and off-diagonal blocks) is
-/// fixed for the run, so its symbolic factorization is computed once here;
-/// each solve copies the block values into the CSC values and refactors
-/// numerically with preallocated scratch. A prescribed root (`first == 1`)
-/// keeps the pattern: its rows and columns become those of the identity and
-/// its right-hand side is set aside.
-pub struct FaerSparseLu {
-    matrix: SparseColMat<usize, f64>,
-    /// For each CSC value, its index into the flattened blocks
-    /// (`diag`, `lower`, `upper`, each node's 3x3 column-major) when all
-    /// nodes are free, and when the root is prescribed.
-    source_free: Vec<u32>,
-    source_clamped: Vec<u32>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, f64>,
-    scratch_req: StackReq,
-    scratch: MemBuffer,
-}
+    use super::{BlockTridiagonal, SingularPivot};
 
-impl Clone for FaerSparseLu {
-    fn clone(&self) -> Self {
-        Self {
-            matrix: self.matrix.clone(),
-            source_free: self.source_free.clone(),
-            source_clamped: self.source_clamped.clone(),
-            symbolic: self.symbolic.clone(),
-            numeric: self.numeric.clone(),
-            scratch_req: self.scratch_req,
-            scratch: MemBuffer::new(self.scratch_req),
+    /// Where a value of the sparse matrix comes from.
+    const FROM_ZERO: u32 = u32::MAX;
+    const FROM_ONE: u32 = u32::MAX - 1;
+
+    /// faer's sparse LU on the block-tridiagonal pattern of all `3 nodes` dofs.
+    ///
+    /// The pattern (every entry of the diagonal and off-diagonal blocks) is
+    /// fixed for the run, so its symbolic factorization is computed once here;
+    /// each solve copies the block values into the CSC values and refactors
+    /// numerically with preallocated scratch. A prescribed root (`first == 1`)
+    /// keeps the pattern: its rows and columns become those of the identity and
+    /// its right-hand side is set aside.
+    pub struct FaerSparseLu {
+        matrix: SparseColMat<usize, f64>,
+        /// For each CSC value, its index into the flattened blocks
+        /// (`diag`, `lower`, `upper`, each node's 3x3 column-major) when all
+        /// nodes are free, and when the root is prescribed.
+        source_free: Vec<u32>,
+        source_clamped: Vec<u32>,
+        symbolic: SymbolicLu<usize>,
+        numeric: NumericLu<usize, f64>,
+        scratch_req: StackReq,
+        scratch: MemBuffer,
+    }
+
+    impl Clone for FaerSparseLu {
+        fn clone(&self) -> Self {
+            Self {
+                matrix: self.matrix.clone(),
+                source_free: self.source_free.clone(),
+                source_clamped: self.source_clamped.clone(),
+                symbolic: self.symbolic.clone(),
+                numeric: self.numeric.clone(),
+                scratch_req: self.scratch_req,
+                scratch: MemBuffer::new(self.scratch_req),
+            }
         }
     }
-}
 
-impl std::fmt::Debug for FaerSparseLu {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FaerSparseLu")
-            .field("dofs", &self.matrix.nrows())
-            .field("nonzeros", &self.source_free.len())
-            .finish_non_exhaustive()
+    impl std::fmt::Debug for FaerSparseLu {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.debug_struct("FaerSparseLu")
+                .field("dofs", &self.matrix.nrows())
+                .field("nonzeros", &self.source_free.len())
+                .finish_non_exhaustive()
+        }
     }
-}
 
-impl FaerSparseLu {
-    pub fn new(nodes: usize) -> Self {
-        let block_len = 9 * nodes;
-        let mut triplets = Vec::with_capacity(27 * nodes);
-        for bi in 0..nodes {
-            for bj in bi.saturating_sub(1)..(bi + 2).min(nodes) {
-                let (kind, node) = if bj == bi {
-                    (0, bi)
-                } else if bj + 1 == bi {
-                    (1, bi)
-                } else {
-                    (2, bi)
-                };
-                for j in 0..3 {
-                    for i in 0..3 {
-                        let source = kind * block_len + 9 * node + 3 * j + i;
-                        triplets.push(Triplet::new(3 * bi + i, 3 * bj + j, source as f64));
+    impl FaerSparseLu {
+        pub fn new(nodes: usize) -> Self {
+            let block_len = 9 * nodes;
+            let mut triplets = Vec::with_capacity(27 * nodes);
+            for bi in 0..nodes {
+                for bj in bi.saturating_sub(1)..(bi + 2).min(nodes) {
+                    let (kind, node) = if bj == bi {
+                        (0, bi)
+                    } else if bj + 1 == bi {
+                        (1, bi)
+                    } else {
+                        (2, bi)
+                    };
+                    for j in 0..3 {
+                        for i in 0..3 {
+                            let source = kind * block_len + 9 * node + 3 * j + i;
+                            triplets.push(Triplet::new(3 * bi + i, 3 * bj + j, source as f64));
+                        }
                     }
                 }
             }
-        }
-        let dofs = 3 * nodes;
-        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(dofs, dofs, &triplets)
-            .expect("block-tridiagonal pattern");
-        let mut source_free = Vec::with_capacity(matrix.val().len());
-        let mut source_clamped = Vec::with_capacity(matrix.val().len());
-        {
-            let m = matrix.as_ref();
-            for col in 0..dofs {
-                let rows = m.symbolic().row_idx_of_col_raw(col);
-                let vals = m.val_of_col(col);
-                for (&row, &v) in rows.iter().zip(vals) {
-                    source_free.push(v as u32);
-                    source_clamped.push(if row < 3 || col < 3 {
-                        if row == col {
-                            FROM_ONE
+            let dofs = 3 * nodes;
+            let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(dofs, dofs, &triplets)
+                .expect("block-tridiagonal pattern");
+            let mut source_free = Vec::with_capacity(matrix.val().len());
+            let mut source_clamped = Vec::with_capacity(matrix.val().len());
+            {
+                let m = matrix.as_ref();
+                for col in 0..dofs {
+                    let rows = m.symbolic().row_idx_of_col_raw(col);
+                    let vals = m.val_of_col(col);
+                    for (&row, &v) in rows.iter().zip(vals) {
+                        source_free.push(v as u32);
+                        source_clamped.push(if row < 3 || col < 3 {
+                            if row == col {
+                                FROM_ONE
+                            } else {
+                                FROM_ZERO
+                            }
                         } else {
-                            FROM_ZERO
-                        }
-                    } else {
-                        v as u32
-                    });
+                            v as u32
+                        });
+                    }
                 }
             }
+            let symbolic = factorize_symbolic_lu(matrix.symbolic(), Default::default())
+                .expect("symbolic LU of the block-tridiagonal pattern");
+            let scratch_req = StackReq::any_of(&[
+                symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ]);
+            Self {
+                matrix,
+                source_free,
+                source_clamped,
+                symbolic,
+                numeric: NumericLu::new(),
+                scratch_req,
+                scratch: MemBuffer::new(scratch_req),
+            }
         }
-        let symbolic = factorize_symbolic_lu(matrix.symbolic(), Default::default())
-            .expect("symbolic LU of the block-tridiagonal pattern");
-        let scratch_req = StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]);
-        Self {
-            matrix,
-            source_free,
-            source_clamped,
-            symbolic,
-            numeric: NumericLu::new(),
-            scratch_req,
-            scratch: MemBuffer::new(scratch_req),
-        }
-    }
 
-    /// Refactors with the values of `blocks` and solves, with the contract of
-    /// [`BlockTridiagonal::solve_in_place`] for `first` in {0, 1}.
-    pub fn solve_in_place(
-        &mut self,
-        blocks: &BlockTridiagonal,
-        first: usize,
-        rhs: &mut [f64],
-    ) -> Result<(), SingularPivot> {
-        let nodes = blocks.nodes();
-        if first >= nodes {
-            return Ok(());
-        }
-        debug_assert!(first <= 1);
-        let source = if first == 0 {
-            &self.source_free
-        } else {
-            &self.source_clamped
-        };
-        let block_len = 9 * nodes;
-        let value_of = |index: u32| -> f64 {
-            match index {
-                FROM_ZERO => 0.0,
-                FROM_ONE => 1.0,
-                _ => {
-                    let index = index as usize;
-                    let (kind, rest) = (index / block_len, index % block_len);
-                    let m = match kind {
-                        0 => &blocks.diag[rest / 9],
-                        1 => &blocks.lower[rest / 9],
-                        _ => &blocks.upper[rest / 9],
-                    };
-                    m.as_slice()[rest % 9]
-                }
+        /// Refactors with the values of `blocks` and solves, with the contract of
+        /// [`BlockTridiagonal::solve_in_place`] for `first` in {0, 1}.
+        pub fn solve_in_place(
+            &mut self,
+            blocks: &BlockTridiagonal,
+            first: usize,
+            rhs: &mut [f64],
+        ) -> Result<(), SingularPivot> {
+            let nodes = blocks.nodes();
+            if first >= nodes {
+                return Ok(());
             }
-        };
-        for (v, &s) in self.matrix.val_mut().iter_mut().zip(source) {
-            *v = value_of(s);
-        }
-        let lu = self
-            .symbolic
-            .factorize_numeric_lu(
-                &mut self.numeric,
-                self.matrix.as_ref(),
+            debug_assert!(first <= 1);
+            let source = if first == 0 {
+                &self.source_free
+            } else {
+                &self.source_clamped
+            };
+            let block_len = 9 * nodes;
+            let value_of = |index: u32| -> f64 {
+                match index {
+                    FROM_ZERO => 0.0,
+                    FROM_ONE => 1.0,
+                    _ => {
+                        let index = index as usize;
+                        let (kind, rest) = (index / block_len, index % block_len);
+                        let m = match kind {
+                            0 => &blocks.diag[rest / 9],
+                            1 => &blocks.lower[rest / 9],
+                            _ => &blocks.upper[rest / 9],
+                        };
+                        m.as_slice()[rest % 9]
+                    }
+                }
+            };
+            for (v, &s) in self.matrix.val_mut().iter_mut().zip(source) {
+                *v = value_of(s);
+            }
+            let lu = self
+                .symbolic
+                .factorize_numeric_lu(
+                    &mut self.numeric,
+                    self.matrix.as_ref(),
+                    Par::Seq,
+                    MemStack::new(&mut self.scratch),
+                    Default::default(),
+                )
+                .map_err(|_| SingularPivot { node: first })?;
+            let kept = [rhs[0], rhs[1], rhs[2]];
+            if first == 1 {
+                rhs[..3].fill(0.0);
+            }
+            let len = rhs.len();
+            lu.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(rhs, len, 1),
                 Par::Seq,
                 MemStack::new(&mut self.scratch),
-                Default::default(),
-            )
-            .map_err(|_| SingularPivot { node: first })?;
-        let kept = [rhs[0], rhs[1], rhs[2]];
-        if first == 1 {
-            rhs[..3].fill(0.0);
-        }
-        let len = rhs.len();
-        lu.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, len, 1),
-            Par::Seq,
-            MemStack::new(&mut self.scratch),
-        );
-        if first == 1 {
-            rhs[..3].copy_from_slice(&kept);
-        }
-        if rhs.iter().all(|v| v.is_finite()) {
-            Ok(())
-        } else {
-            Err(SingularPivot { node: first })
+            );
+            if first == 1 {
+                rhs[..3].copy_from_slice(&kept);
+            }
+            if rhs.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(SingularPivot { node: first })
+            }
         }
     }
 }
@@ -531,6 +546,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "faer-lu")]
     fn faer_sparse_lu_matches_block_thomas() {
         let nodes = 7;
         let mut a = BlockTridiagonal::new(nodes);

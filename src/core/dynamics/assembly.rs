@@ -19,7 +19,9 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::core::element::{self, ElementShape, SectionStiffness, StressWeights};
 use crate::core::grid::GridInstant;
-use crate::core::linalg::{BlockThomas, BlockTridiagonal};
+use crate::core::linalg::BlockThomas;
+#[cfg(feature = "faer-lu")]
+use crate::core::linalg::BlockTridiagonal;
 
 /// Per-element kinetic coefficients of a sub-step: `M2 = [[-wa, wa], [-wb,
 /// wb]]`, `M3 = s3 [1 -1; -1 1]` per unit density, and the kinetic part of
@@ -118,6 +120,7 @@ impl TangentSink for BlockThomas {
 }
 
 /// faer's LU needs the whole matrix: the rows are stored.
+#[cfg(feature = "faer-lu")]
 impl TangentSink for BlockTridiagonal {
     const WANTS_TANGENT: bool = true;
     #[inline]

@@ -965,6 +965,7 @@ impl Simulation {
                 thomas.begin(first);
                 system.assemble(shapes2, r, p2, thomas)
             }
+            #[cfg(feature = "faer-lu")]
             (true, LinearSolver::FaerSparseLu(_, blocks)) => {
                 system.assemble(shapes2, r, p2, blocks)
             }
@@ -1000,9 +1001,13 @@ impl Simulation {
 
     /// Solves the Newton system of the last assembly with the tangent; on
     /// return `r` holds the increment on the free nodes.
-    fn solve_assembled(&mut self, first: usize) -> Result<(), SingularPivot> {
+    fn solve_assembled(
+        &mut self,
+        #[cfg_attr(not(feature = "faer-lu"), allow(unused_variables))] first: usize,
+    ) -> Result<(), SingularPivot> {
         match &mut self.linear {
             LinearSolver::BlockThomas(thomas) => thomas.back_substitute(&mut self.r),
+            #[cfg(feature = "faer-lu")]
             LinearSolver::FaerSparseLu(lu, blocks) => lu.solve_in_place(blocks, first, &mut self.r),
         }
     }
