@@ -1,7 +1,8 @@
 //! Linear algebra of the Newton step (Eq. 45).
 //!
 //! With three unknowns per node and two-node elements, the tangent matrix
-//! `E = A12 - h/4 K_S` (Eq. 46) is block tridiagonal with 3x3 blocks, and its
+//! `E = A12 - h/2 df/dq2` (Eq. 46 with the discrete internal force of
+//! [`super::element`]) is block tridiagonal with 3x3 blocks, and its
 //! pattern never changes during a run because the node count is fixed (the
 //! moving grid of the paper). It is solved by block Gaussian elimination
 //! without inter-block pivoting (block Thomas algorithm, [`BlockThomas`]),
@@ -10,18 +11,21 @@
 //! feed it each row as soon as it is complete instead of storing the
 //! matrix (see [`super::dynamics`]); [`BlockTridiagonal`] stores the matrix
 //! for the static solve and for faer. Pivot blocks are inverted as adjugate
-//! over determinant with a single division. Pivoting is not needed: the dominant part of
-//! `E` is `-(M_1/h + h/4 K_S)`, definite for any step as long as the
-//! deployment speed is below the beam's wave speeds (checked in `M_3`, which
-//! scales with `m c^2` against `EA`, `GA`, `EI`); a singular pivot block is
-//! reported as an error, never divided by.
+//! over determinant with a single division. Pivoting is not expected to be
+//! needed: the dominant part of `E` is `-(M_1/h + h/4 K)`, definite while
+//! the stiffness part is (a beam not buckled) and the deployment speed is
+//! below the beam's wave speeds (`M_3` scales with `m c^2` against `EA`,
+//! `GA`, `EI`). Neither is checked beforehand; a singular or non-finite
+//! pivot block is reported as an error, never divided by, and the step
+//! control then cuts the step.
 //!
 //! # Block Thomas against faer's sparse LU
 //!
-//! faer's sparse LU ([`FaerSparseLu`]: symbolic factorization of the fixed
+//! faer's sparse LU (`FaerSparseLu`, feature `faer-lu`: symbolic factorization of the fixed
 //! pattern once per run, numeric factorization with partial pivoting per
 //! Newton iteration into preallocated scratch) solves the same assembled
-//! system. Measured with `cargo bench --no-default-features --bench solver`
+//! system. Measured with `cargo bench --no-default-features --features
+//! faer-lu --bench solver`
 //! (`linear_solver/*`, one whole step of paper example 1, 2 Newton
 //! iterations, on the shared 2-core machine under load): 96 elements
 //! 18 us (block Thomas, fed during the assembly) against 120 us (faer),
