@@ -33,9 +33,9 @@ float64[] y
 float64[] theta
 
 # Stress resultants per element, root element first.
-# Axial force along the element chord, tension positive [N].
+# Axial force N along the section normal (Reissner), tension positive [N].
 float64[] axial_force
-# Shear force [N].
+# Shear force Q across the section [N].
 float64[] shear_force
 # Bending moment [N m].
 float64[] bending_moment
