@@ -4,13 +4,13 @@
 //! The grid of a sub-step is fixed during its Newton iterations, so the
 //! kinetic coefficients of every element (`M2`, `M3` and the kinetic part
 //! of `E`) are computed once per sub-step ([`ElementKinetics::of_grid`]),
-//! and so are the start shapes of the elements. Each assembly then makes
-//! two passes over the elements: the first computes every end shape (a
-//! sine and cosine per element, independent across elements, which the
-//! processor overlaps); the second accumulates `a`, `b` and the blocks of
-//! `E` of a node while its two elements are visited and, as soon as a node
-//! is complete, writes its residual and `p2 = a + h/2 b` and hands its block
-//! row to the linear solver. The block Thomas elimination
+//! and so are the start shapes of the elements. Each assembly is one pass
+//! over the elements: the end shape of an element is advanced from its
+//! start shape (no library call, see `ElementShape::advanced`), `a`, `b`
+//! and the blocks of `E` of a node are accumulated while its two elements
+//! are visited and, as soon as a node is complete, its residual and
+//! `p2 = a + h/2 b` are written and its block row is handed to the linear
+//! solver. The block Thomas elimination
 //! ([`crate::core::linalg::BlockThomas`]) consumes the rows in that order,
 //! so `E` is never stored; only the back substitution is left for after
 //! the pass. faer's LU, which needs the whole matrix, gets the rows stored.
@@ -182,34 +182,22 @@ pub(super) fn max_into(acc: f64, x: f64) -> f64 {
 }
 
 impl StepSystem<'_> {
-    /// The shape of every element at the end state `q2`, as an increment
-    /// from its start shape ([`ElementShape::advanced`]).
-    #[inline]
-    pub fn end_shapes(&self, shapes: &mut [ElementShape]) {
-        assert!(self.q2.len() == 3 * (shapes.len() + 1) && self.shapes1.len() == shapes.len());
-        for (e, (shape, start)) in shapes.iter_mut().zip(self.shapes1).enumerate() {
-            let q2: &[f64; 6] = self.q2[3 * e..3 * e + 6].try_into().unwrap();
-            *shape = ElementShape::advanced(q2, start);
-        }
-    }
-
-    /// One pass over the elements, with their end `shapes2` at the current
-    /// iterate: `a`, `b` (see the module docs of [`super`]) of each node are
+    /// One pass over the elements: with each element's end shape at the
+    /// current iterate (advanced from its start shape,
+    /// [`ElementShape::advanced`]), `a`, `b` (see the module docs of [`super`]) of each node are
     /// accumulated as its two elements are visited, then the node's residual
     /// `r = p1 - a + h/2 b` and `p2 = a + h/2 b` are written and its block
     /// row of `E` goes to `sink`.
     #[inline]
     pub fn assemble<S: TangentSink>(
         &self,
-        shapes2: &[ElementShape],
         r: &mut [f64],
         p2: &mut [f64],
         sink: &mut S,
     ) -> Assembled {
         let nodes = self.kinetics.len() + 1;
         assert!(
-            shapes2.len() == nodes - 1
-                && self.shapes1.len() == nodes - 1
+            self.shapes1.len() == nodes - 1
                 && self.q1.len() == 3 * nodes
                 && self.q2.len() == 3 * nodes
                 && self.p1.len() == 3 * nodes
@@ -232,11 +220,11 @@ impl StepSystem<'_> {
         let mut carry_b = [0.0f64; 3];
         let mut carry_diag = Matrix3::zeros();
         let mut carry_lower = Matrix3::zeros();
-        let elements = self.kinetics.iter().zip(self.shapes1).zip(shapes2);
-        for (e, ((kin, s1), s2)) in elements.enumerate() {
+        for (e, (kin, s1)) in self.kinetics.iter().zip(self.shapes1).enumerate() {
             let base = 3 * e;
             let q1: &[f64; 6] = self.q1[base..base + 6].try_into().unwrap();
             let q2: &[f64; 6] = self.q2[base..base + 6].try_into().unwrap();
+            let s2 = &ElementShape::advanced(q2, s1);
             let (mut a_a, mut b_a) = (carry_a, carry_b);
             let (mut a_b, mut b_b) = ([0.0f64; 3], [0.0f64; 3]);
             for k in 0..3 {

@@ -350,7 +350,7 @@ pub struct Simulation {
     root_residual: [f64; 3],
     /// Kinetic coefficients of each element for the current sub-step.
     kinetics: Vec<ElementKinetics>,
-    /// Element shapes of the current iterate `q2`.
+    /// Element shapes of the candidate end state `q2` (audit).
     shapes2: Vec<ElementShape>,
     linear: LinearSolver,
 }
@@ -832,7 +832,7 @@ impl Simulation {
     }
 
     /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
-    /// `v2`; on success `q2`, `p2`, `shapes2` hold the converged step.
+    /// `v2`; on success `q2`, `p2` hold the converged step.
     fn solve_substep(
         &mut self,
         h: f64,
@@ -953,22 +953,18 @@ impl Simulation {
             first,
         };
         let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
-        system.end_shapes(&mut self.shapes2);
-        let shapes2 = &self.shapes2[..];
         let Assembled {
             norm,
             mut scale,
             root_residual,
         } = match (with_jacobian, &mut self.linear) {
-            (false, _) => system.assemble(shapes2, r, p2, &mut NoTangent),
+            (false, _) => system.assemble(r, p2, &mut NoTangent),
             (true, LinearSolver::BlockThomas(thomas)) => {
                 thomas.begin(first);
-                system.assemble(shapes2, r, p2, thomas)
+                system.assemble(r, p2, thomas)
             }
             #[cfg(feature = "faer-lu")]
-            (true, LinearSolver::FaerSparseLu(_, blocks)) => {
-                system.assemble(shapes2, r, p2, blocks)
-            }
+            (true, LinearSolver::FaerSparseLu(_, blocks)) => system.assemble(r, p2, blocks),
         };
         self.root_residual = root_residual;
         // Round-off floors of the scales, so that no tolerance asks for more
