@@ -17,29 +17,15 @@
 
 mod common;
 
-use boomsim::core::{
-    AtFullLength, DeploymentParams, EnvironmentParams, Params, Simulation, TransportModel,
-};
+use boomsim::core::{Params, Simulation, TransportModel};
 
 const BETA: [f64; 2] = [1.875_104_068_711_961, 4.694_091_132_974_175];
 
 fn params(elements: usize, h: f64) -> Params {
-    Params {
-        beam: common::unit_slender_beam(),
-        deployment: DeploymentParams {
-            initial_length: 1.0,
-            min_length: 0.5,
-            max_length: 1.0 + 1e-9,
-            speed: 0.0,
-            max_speed: 1.0,
-            max_acceleration: 1.0,
-            at_full_length: AtFullLength::Hold,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, 0.0],
-        },
-        solver: common::tight_solver(elements, h, TransportModel::RelativeToGrid),
-    }
+    common::held_unit_beam(
+        common::unit_slender_beam(),
+        common::tight_solver(elements, h, TransportModel::RelativeToGrid),
+    )
 }
 
 /// Clamped-free mode shape (fine for beta <= 5: no cancellation issue).

@@ -25,10 +25,7 @@
 
 mod common;
 
-use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Phase, Simulation,
-    TransportModel,
-};
+use boomsim::core::{BeamParams, Phase, Simulation, TransportModel};
 
 const BETA1: f64 = 1.875_104_068_711_961;
 
@@ -43,22 +40,7 @@ fn mode1(x: f64) -> f64 {
 fn fixed_beam(beam: BeamParams, elements: usize, h: f64, newton_tolerance: f64) -> Simulation {
     let mut solver = common::tight_solver(elements, h, TransportModel::RelativeToGrid);
     solver.newton_tolerance = newton_tolerance;
-    let p = Params {
-        beam,
-        deployment: DeploymentParams {
-            initial_length: 1.0,
-            min_length: 0.5,
-            max_length: 1.0 + 1e-9,
-            speed: 0.0,
-            max_speed: 1.0,
-            max_acceleration: 1.0,
-            at_full_length: AtFullLength::Hold,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, 0.0],
-        },
-        solver,
-    };
+    let p = common::held_unit_beam(beam, solver);
     Simulation::new(p).unwrap()
 }
 

@@ -37,10 +37,7 @@
 
 mod common;
 
-use boomsim::core::{
-    AtFullLength, DeploymentParams, EnvironmentParams, Params, Phase, Simulation, Snapshot,
-    TransportModel,
-};
+use boomsim::core::{Phase, Simulation, Snapshot, TransportModel};
 
 /// The audit of a run at held length: energy drift, balance terms, Newton.
 #[derive(Debug, Clone, Default)]
@@ -363,22 +360,10 @@ fn energy_is_conserved_in_the_hold_after_a_retraction_to_min_length() {
 /// `amplitude` times the first clamped-free mode shape (whose tip value is
 /// 2).
 fn free_swing(elements: usize, h: f64, amplitude: f64) -> Simulation {
-    let p = Params {
-        beam: common::unit_slender_beam(),
-        deployment: DeploymentParams {
-            initial_length: 1.0,
-            min_length: 0.5,
-            max_length: 1.0 + 1e-9,
-            speed: 0.0,
-            max_speed: 1.0,
-            max_acceleration: 1.0,
-            at_full_length: AtFullLength::Hold,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, 0.0],
-        },
-        solver: common::tight_solver(elements, h, TransportModel::RelativeToGrid),
-    };
+    let p = common::held_unit_beam(
+        common::unit_slender_beam(),
+        common::tight_solver(elements, h, TransportModel::RelativeToGrid),
+    );
     let mut sim = Simulation::new(p).unwrap();
     let q = sim.configuration().to_vec();
     let mut p = vec![0.0; q.len()];

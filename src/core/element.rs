@@ -167,14 +167,21 @@ pub(crate) struct ElementShape {
 impl ElementShape {
     #[inline(always)]
     pub fn of(q: &[f64; 6]) -> Self {
-        let chord = Vector2::new(q[3] - q[0], q[4] - q[1]);
         let theta = 0.5 * (q[2] + q[5]);
         let (s, c) = theta.sin_cos();
+        Self::with_angle(q, theta, (c, s))
+    }
+
+    /// The shape of `q` whose integration-point angle `theta` has the
+    /// cosine and sine `cos_sin`.
+    #[inline(always)]
+    fn with_angle(q: &[f64; 6], theta: f64, cos_sin: (f64, f64)) -> Self {
+        let chord = Vector2::new(q[3] - q[0], q[4] - q[1]);
         Self {
             chord,
             theta,
-            cos_sin: (c, s),
-            section_chord: rotate_back((c, s), chord),
+            cos_sin,
+            section_chord: rotate_back(cos_sin, chord),
             twist: q[5] - q[2],
         }
     }
@@ -188,23 +195,14 @@ impl ElementShape {
     /// round-off does not accumulate from step to step.
     #[inline(always)]
     pub fn advanced(q: &[f64; 6], start: &ElementShape) -> Self {
-        let chord = Vector2::new(q[3] - q[0], q[4] - q[1]);
         let theta = 0.5 * (q[2] + q[5]);
         let change = theta - start.theta;
-        let (c, s) = if change.abs() < 0.125 {
+        if change.abs() < 0.125 {
             let (sd, cd) = sin_cos_small(change);
             let (c1, s1) = start.cos_sin;
-            (c1 * cd - s1 * sd, s1 * cd + c1 * sd)
+            Self::with_angle(q, theta, (c1 * cd - s1 * sd, s1 * cd + c1 * sd))
         } else {
-            let (s, c) = theta.sin_cos();
-            (c, s)
-        };
-        Self {
-            chord,
-            theta,
-            cos_sin: (c, s),
-            section_chord: rotate_back((c, s), chord),
-            twist: q[5] - q[2],
+            Self::of(q)
         }
     }
 

@@ -80,3 +80,27 @@ pub fn tight_solver(
         transport,
     }
 }
+
+/// A clamped beam of unit length held at that length, without gravity
+/// (deployment limits that never act).
+pub fn held_unit_beam(
+    beam: boomsim::core::BeamParams,
+    solver: boomsim::core::SolverParams,
+) -> boomsim::core::Params {
+    boomsim::core::Params {
+        beam,
+        deployment: boomsim::core::DeploymentParams {
+            initial_length: 1.0,
+            min_length: 0.5,
+            max_length: 1.0 + 1e-9,
+            speed: 0.0,
+            max_speed: 1.0,
+            max_acceleration: 1.0,
+            at_full_length: boomsim::core::AtFullLength::Hold,
+        },
+        environment: boomsim::core::EnvironmentParams {
+            gravity: [0.0, 0.0],
+        },
+        solver,
+    }
+}
