@@ -597,8 +597,8 @@ impl Simulation {
             let outcome = self
                 .solve_substep(plan.h, plan.end_speed, Predictor::Extrapolate)
                 .or_else(|refusal| match refusal {
-                    Refusal::Newton { .. } if self.prev_h > 0.0 => {
-                        info.newton_iterations += self.params.solver.max_newton_iterations;
+                    Refusal::Newton { iterations, .. } if self.prev_h > 0.0 => {
+                        info.newton_iterations += iterations;
                         self.solve_substep(plan.h, plan.end_speed, Predictor::Hold)
                     }
                     other => Err(other),
