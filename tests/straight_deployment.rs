@@ -16,12 +16,21 @@ mod common;
 
 use boomsim::core::{Phase, Simulation};
 
+/// Also with Kelvin-Voigt damping: the material of a straight beam
+/// deploying at constant speed is not strained, so nothing may be damped
+/// (the damping once saw the grid's stretch as a strain rate and
+/// compressed a deploying beam by `eta V / L`, dissipating
+/// `eta EA V^2 / L`: about 160 W half way out here).
 #[test]
 fn constant_speed_tip_is_at_deployed_length_to_round_off() {
-    for elements in ["solver.elements=6", "solver.elements=24"] {
+    for (elements, damping) in [
+        ("solver.elements=6", "beam.damping_time=0"),
+        ("solver.elements=24", "beam.damping_time=0"),
+        ("solver.elements=24", "beam.damping_time=1e-3"),
+    ] {
         let p = common::config(
             "paper-ex1-nu100",
-            &["environment.gravity=[0.0, 0.0]", elements],
+            &["environment.gravity=[0.0, 0.0]", elements, damping],
         );
         let mut sim = Simulation::new(p).unwrap();
         let mut worst: f64 = 0.0;
@@ -43,8 +52,17 @@ fn constant_speed_tip_is_at_deployed_length_to_round_off() {
                 assert!((s.tip.vx - s.applied_speed).abs() < 1e-9 * s.applied_speed);
             }
             assert!(s.tip.vy.abs() < 1e-12);
+            // Nothing strained, nothing dissipated (round-off of strains
+            // of 1e-16 in the quadratic form).
+            assert!(
+                s.energy_balance.dissipation < 1e-20,
+                "{damping}: {:e}",
+                s.energy_balance.dissipation
+            );
         }
-        println!("{elements}: largest deviation from the straight phantom {worst:.3e} m");
+        println!(
+            "{elements}, {damping}: largest deviation from the straight phantom {worst:.3e} m"
+        );
         assert!(worst < 1e-13, "{worst}");
     }
 }

@@ -79,10 +79,12 @@
 //! `tests/free_flight.rs` measures it and its order.
 //!
 //! **Damping.** Kelvin-Voigt damping adds `eta C (Gamma_2 - Gamma_1)/h` to
-//! `sigma` and `eta EI (kappa_2 - kappa_1)/h` to `M`; the same identity then
-//! gives `f . dq = W_2 - W_1 + D`, `D = l eta/h (dGamma^T C dGamma + EI
-//! dkappa^2) >= 0` exactly (the coefficients `c_2 = 1/2 + eta/h`,
-//! `c_1 = 1/2 - eta/h` on the two states' strains below).
+//! `sigma` and `eta EI (kappa_2 - kappa_1)/h` to `M`, with the strain change
+//! following the grid (each state's strains on its own grid, see
+//! [`StressWeights`]); the same identity then gives `f . dq = W_2 - W_1 +
+//! D_work`, where at a held length `D_work = D = l eta/h (dGamma^T C dGamma
+//! + EI dkappa^2) >= 0` exactly, and on a moving grid `D_work - D` is the
+//! damping stress's work on the grid's stretch ([`damping_work`]).
 //!
 //! # Tangents
 //!
@@ -458,14 +460,18 @@ fn sinc_and_derivative(x: f64, (s, c): (f64, f64)) -> (f64, f64) {
 pub(crate) struct DiscreteForce {
     pub force: ElementDofs,
     pub jacobian: ForceJacobian,
-    /// `l (Gamma_2 - Gamma_1)`, `l (kappa_2 - kappa_1)`: the strain
-    /// increments times `l`, for the dissipation.
-    pub strain_increment: (Vector2<f64>, f64),
 }
 
-/// Weights of the two states' strains in the step's stresses:
-/// `sigma = C (c_1 Gamma_1 + c_2 Gamma_2)`, `c_1 + c_2 = 1`,
-/// `c_2 - c_1 = 2 eta / h` (module docs: averaged stress plus Kelvin-Voigt).
+/// The weights of the two states' section chords `y = R(-theta) d` in the
+/// step's stresses, `sigma = C (w_1 y_1 + w_2 y_2 - e1)` (and likewise
+/// `M = EI (w_1 twist_1 + w_2 twist_2)`): the average of the two states'
+/// strains at the step's element length `l_h`, plus the Kelvin-Voigt
+/// stress `eta C (Gamma_2 - Gamma_1)/h` of the strain change following the
+/// grid, `Gamma_2 = y_2/l_2 - e1` at the end grid and `Gamma_1 = y_1/l_1 -
+/// e1` at the start grid. (With the strains of both states taken at `l_h`
+/// the damping would see the grid's own stretch, `V/L`, as a strain rate:
+/// a straight beam deploying at 0.1 m/s would dissipate 220 W and be
+/// compressed by `eta V/L`.) At a held length the two coincide.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct StressWeights {
     pub start: f64,
@@ -473,26 +479,27 @@ pub(crate) struct StressWeights {
 }
 
 impl StressWeights {
-    pub fn new(damping_time: f64, h: f64) -> Self {
-        let v = damping_time / h;
+    /// With the element lengths `[l_1, l_h, l_2]` of the start, midpoint
+    /// and end grids of a step of length `h`.
+    pub fn new(damping_time: f64, h: f64, lengths: [f64; 3]) -> Self {
+        let [l1, lh, l2] = lengths;
+        let rate = damping_time / h;
         Self {
-            start: 0.5 - v,
-            end: 0.5 + v,
+            start: 0.5 / lh - rate / l1,
+            end: 0.5 / lh + rate / l2,
         }
     }
 }
 
 /// The discrete force between the shapes `s1` (start, fixed) and `s2`
-/// (end) at element length `l`.
+/// (end) with the stress weights `w` (which carry the element lengths).
 #[inline(always)]
 pub(crate) fn discrete_force(
     k: &SectionStiffness,
     s1: &ElementShape,
     s2: &ElementShape,
-    l: f64,
     w: StressWeights,
 ) -> DiscreteForce {
-    let inv_l = 1.0 / l;
     let phi = 0.5 * (s2.theta - s1.theta);
     let (sin_phi, cos_phi) = sin_cos_small(phi);
     let (sinc, dsinc) = sinc_and_derivative(phi, (sin_phi, cos_phi));
@@ -501,10 +508,10 @@ pub(crate) fn discrete_force(
     let cs_m = (c2 * cos_phi + s2_ * sin_phi, s2_ * cos_phi - c2 * sin_phi);
     let (y1, y2) = (s1.section_chord, s2.section_chord);
     let sigma = Vector2::new(
-        k.axial * (w.start * y1.x + w.end * y2.x) * inv_l - k.axial,
-        k.shear * (w.start * y1.y + w.end * y2.y) * inv_l,
+        k.axial * (w.start * y1.x + w.end * y2.x) - k.axial,
+        k.shear * (w.start * y1.y + w.end * y2.y),
     );
-    let m = k.bending * (w.start * s1.twist + w.end * s2.twist) * inv_l;
+    let m = k.bending * (w.start * s1.twist + w.end * s2.twist);
     let n = rotate(cs_m, sigma);
     let d_m = 0.5 * (s1.chord + s2.chord);
     let jd_m = perp(d_m);
@@ -512,36 +519,57 @@ pub(crate) fn discrete_force(
     let f = n * cos_phi;
     let t = sinc * cross;
     // Derivatives with respect to the end state (module docs).
-    let dn_dd = rotated_stiffness(k, cs_m, s2.cos_sin) * (w.end * inv_l);
-    let dn_dtheta = 0.5 * perp(n)
-        - rotate(cs_m, Vector2::new(-k.axial * y2.y, k.shear * y2.x)) * (w.end * inv_l);
+    let dn_dd = rotated_stiffness(k, cs_m, s2.cos_sin) * w.end;
+    let dn_dtheta =
+        0.5 * perp(n) - rotate(cs_m, Vector2::new(-k.axial * y2.y, k.shear * y2.x)) * w.end;
     let jacobian = ForceJacobian {
         f_d: dn_dd * cos_phi,
         f_theta: -0.5 * sin_phi * n + cos_phi * dn_dtheta,
         t_d: sinc * (-0.5 * perp(n) + dn_dd.transpose() * jd_m),
         t_theta: 0.5 * dsinc * cross + sinc * jd_m.dot(&dn_dtheta),
-        m_twist: w.end * k.bending * inv_l,
+        m_twist: w.end * k.bending,
     };
     DiscreteForce {
         force: nodal_forces(f, t, m),
         jacobian,
-        strain_increment: (y2 - y1, s2.twist - s1.twist),
     }
 }
 
-/// The energy dissipated over a step of length `h` by Kelvin-Voigt damping
-/// with time `eta` in one element of length `l` whose strain increments
-/// times `l` are `inc` ([`DiscreteForce::strain_increment`]).
+/// What the Kelvin-Voigt stress of one element does over a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct DampingWork {
+    /// Its work on the nodal increments, `l_h sigma_KV . (y_2 - y_1)/l_h`
+    /// (and the twist's): what the discrete force spends on it.
+    pub work: f64,
+    /// The energy it dissipates, never negative:
+    /// `l_h eta/h (dGamma^T C dGamma + EI dkappa^2)` with the strain changes
+    /// following the grid ([`StressWeights`]);
+    /// `work - dissipation` is its work on the grid's stretch of the
+    /// element (zero at a held length).
+    pub dissipation: f64,
+}
+
+/// The Kelvin-Voigt work of one element between the shapes `s1`, `s2` over
+/// a step of length `h` on grids of element lengths `[l_1, l_h, l_2]`.
 #[inline]
-pub(crate) fn dissipation(
+pub(crate) fn damping_work(
     k: &SectionStiffness,
-    inc: (Vector2<f64>, f64),
-    l: f64,
+    s1: &ElementShape,
+    s2: &ElementShape,
     eta: f64,
     h: f64,
-) -> f64 {
-    let (g, t) = inc;
-    eta / (h * l) * (k.axial * g.x * g.x + k.shear * g.y * g.y + k.bending * t * t)
+    [l1, lh, l2]: [f64; 3],
+) -> DampingWork {
+    let (y1, y2) = (s1.section_chord, s2.section_chord);
+    let strain_rate = (y2 / l2 - y1 / l1, s2.twist / l2 - s1.twist / l1);
+    let nodal = (y2 - y1, s2.twist - s1.twist);
+    let quadratic = |a: (Vector2<f64>, f64), b: (Vector2<f64>, f64)| {
+        k.axial * a.0.x * b.0.x + k.shear * a.0.y * b.0.y + k.bending * a.1 * b.1
+    };
+    DampingWork {
+        work: eta / h * quadratic(strain_rate, nodal),
+        dissipation: eta / h * lh * quadratic(strain_rate, strain_rate),
+    }
 }
 
 #[cfg(test)]
@@ -644,23 +672,29 @@ mod tests {
         let q1 = deformed();
         for scale in [1.0, 1e-3, 1e-8] {
             let q2 = q1 + (deformed_later() - q1) * scale;
-            for (eta, h) in [(0.0, 0.01), (0.003, 0.01)] {
-                let w = StressWeights::new(eta, h);
-                let df = discrete_force(
-                    &k,
-                    &ElementShape::of(&arr(&q1)),
-                    &ElementShape::of(&arr(&q2)),
-                    l,
-                    w,
-                );
+            // Held (equal lengths) and deploying (the start and end grids
+            // differ from the midpoint one).
+            for (eta, h, lengths) in [
+                (0.0, 0.01, [l, l, l]),
+                (0.003, 0.01, [l, l, l]),
+                (0.003, 0.01, [0.99 * l, l, 1.01 * l]),
+            ] {
+                let w = StressWeights::new(eta, h, lengths);
+                let (s1, s2) = (ElementShape::of(&arr(&q1)), ElementShape::of(&arr(&q2)));
+                let df = discrete_force(&k, &s1, &s2, w);
                 let work = df.force.dot(&(q2 - q1));
                 let dw = strain_energy(&k, &q2, l) - strain_energy(&k, &q1, l);
-                let diss = dissipation(&k, df.strain_increment, l, eta, h);
+                let damping = damping_work(&k, &s1, &s2, eta, h, lengths);
                 let energy_scale = strain_energy(&k, &q1, l);
-                assert!(diss >= 0.0);
+                assert!(damping.dissipation >= 0.0);
+                if lengths[0] == lengths[2] {
+                    // The same quadratic form, rounded differently.
+                    let (a, b) = (damping.work, damping.dissipation);
+                    assert!((a - b).abs() <= 1e-13 * energy_scale, "{a} vs {b}");
+                }
                 assert!(
-                    (work - dw - diss).abs() < 1e-13 * energy_scale,
-                    "scale {scale}, eta {eta}: work {work:e}, dW {dw:e}, D {diss:e}"
+                    (work - dw - damping.work).abs() < 1e-13 * energy_scale,
+                    "scale {scale}, eta {eta}: work {work:e}, dW {dw:e}, damping {damping:?}"
                 );
             }
         }
@@ -673,7 +707,7 @@ mod tests {
         let l = 1.1;
         let q = deformed();
         let s = ElementShape::of(&arr(&q));
-        let df = discrete_force(&k, &s, &s, l, StressWeights::new(0.0, 1.0));
+        let df = discrete_force(&k, &s, &s, StressWeights::new(0.0, 1.0, [l, l, l]));
         let f = internal_force(&k, &q, l);
         assert!(
             (df.force - f).norm() < 1e-12 * f.norm(),
@@ -690,13 +724,12 @@ mod tests {
         let k = stiffness();
         let l = 1.1;
         let (q1, q2) = (deformed(), deformed_later());
-        let w = StressWeights::new(0.002, 0.01);
+        let w = StressWeights::new(0.002, 0.01, [l, l, l]);
         let df = |a: &ElementDofs, b: &ElementDofs| {
             discrete_force(
                 &k,
                 &ElementShape::of(&arr(a)),
                 &ElementShape::of(&arr(b)),
-                l,
                 w,
             )
             .force
@@ -737,9 +770,9 @@ mod tests {
             (deformed_later(), 0.004),
             (q1, 0.0),
         ] {
-            let w = StressWeights::new(eta, 0.01);
+            let w = StressWeights::new(eta, 0.01, [0.98 * l, l, 1.02 * l]);
             let s1 = ElementShape::of(&arr(&q1));
-            let force = |q: &ElementDofs| discrete_force(&k, &s1, &ElementShape::of(&arr(q)), l, w);
+            let force = |q: &ElementDofs| discrete_force(&k, &s1, &ElementShape::of(&arr(q)), w);
             let t = force(&q2).jacobian.to_matrix();
             for j in 0..6 {
                 let h = 1e-6;
@@ -764,7 +797,8 @@ mod tests {
         let k = stiffness();
         let s1 = ElementShape::of(&arr(&deformed()));
         let s2 = ElementShape::of(&arr(&deformed_later()));
-        let j = discrete_force(&k, &s1, &s2, 1.1, StressWeights::new(0.001, 0.01)).jacobian;
+        let w = StressWeights::new(0.001, 0.01, [1.1, 1.1, 1.1]);
+        let j = discrete_force(&k, &s1, &s2, w).jacobian;
         let m = j.to_matrix() * -0.37;
         let [aa, ab, ba, bb] = j.blocks(-0.37);
         for (block, (r, c)) in [aa, ab, ba, bb]

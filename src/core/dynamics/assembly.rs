@@ -239,7 +239,7 @@ impl StepSystem<'_> {
                 b_a[k] += mu * (-transport - kin.s3 * slope);
                 b_b[k] += mu * (transport + kin.s3 * slope);
             }
-            let discrete = element::discrete_force(self.stiffness, s1, s2, l, self.weights);
+            let discrete = element::discrete_force(self.stiffness, s1, s2, self.weights);
             let f = discrete.force;
             let mut diag_a = carry_diag;
             let (mut upper, mut lower, mut diag_b) =

@@ -709,6 +709,7 @@ impl Simulation {
             self.grid_at(l2, v2),
         );
         let (lh, l2e) = (gh.element_length(), g2.element_length());
+        let g1_length = l1 / self.elements as f64;
         // The end shapes afresh from the library's sine and cosine (the
         // iterations advanced them from the start shapes), so that the
         // round-off of the advance does not accumulate from step to step.
@@ -756,18 +757,23 @@ impl Simulation {
             strain: strain.2,
             gravitational: gravity.2,
         };
+        // Kelvin-Voigt: what it dissipates, and its work on the grid's
+        // stretch (a strain-energy term of the moving grid).
         let eta = self.params.beam.damping_time;
-        let dissipation = if eta > 0.0 {
+        let damping = if eta > 0.0 {
+            let lengths = [g1_length, lh, l2e];
             self.shapes
                 .iter()
                 .zip(&self.shapes2)
-                .map(|(s1, s2)| {
-                    let inc = (s2.section_chord - s1.section_chord, s2.twist - s1.twist);
-                    element::dissipation(k, inc, lh, eta, h)
+                .map(|(s1, s2)| element::damping_work(k, s1, s2, eta, h, lengths))
+                .fold(element::DampingWork::default(), |a, b| {
+                    element::DampingWork {
+                        work: a.work + b.work,
+                        dissipation: a.dissipation + b.dissipation,
+                    }
                 })
-                .sum()
         } else {
-            0.0
+            element::DampingWork::default()
         };
         let mut balance = EnergyBalance {
             change: end.total() - start.total(),
@@ -775,9 +781,10 @@ impl Simulation {
             grid_kinetic: (kin2.kinetic - kin2h.kinetic)
                 + (kin1h.kinetic - start.kinetic)
                 + (kin2h.transport - kin1h.transport),
-            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain),
+            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain)
+                - (damping.work - damping.dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravitational),
-            dissipation,
+            dissipation: damping.dissipation,
             residual: 0.0,
         };
         balance.residual =
@@ -857,9 +864,15 @@ impl Simulation {
             self.q2[..3].fill(0.0);
         }
 
-        // The grid of the sub-step, hence its kinetic coefficients, stays the
-        // same through the Newton iterations.
+        // The grid of the sub-step, hence its kinetic coefficients and the
+        // stress weights, stays the same through the Newton iterations.
         ElementKinetics::of_grid(&mut self.kinetics, h, &mid);
+        let n = self.elements as f64;
+        let weights = StressWeights::new(
+            self.params.beam.damping_time,
+            h,
+            [l1 / n, mid.element_length(), l2 / n],
+        );
 
         let tol = self.params.solver.newton_tolerance;
         let max_iter = self.params.solver.max_newton_iterations;
@@ -873,7 +886,7 @@ impl Simulation {
             residual,
             iterations,
         };
-        let mut residual = self.assemble(h, &mid, first, length_scale, true);
+        let mut residual = self.assemble(h, &mid, weights, first, length_scale, true);
         let mut iterations = 0;
         loop {
             if !residual.is_finite() || iterations >= max_iter {
@@ -911,7 +924,7 @@ impl Simulation {
             // force is computed by the same expressions either way, so the
             // iterates are unchanged).
             let needs_tangent = (increment > tol || increment.is_nan()) && iterations < max_iter;
-            residual = self.assemble(h, &mid, first, length_scale, needs_tangent);
+            residual = self.assemble(h, &mid, weights, first, length_scale, needs_tangent);
             if residual <= tol && increment <= tol {
                 return Ok((iterations, residual));
             }
@@ -919,7 +932,7 @@ impl Simulation {
                 return Err(newton_failed(f64::NAN, iterations));
             }
             if !needs_tangent && iterations < max_iter && residual.is_finite() {
-                self.assemble(h, &mid, first, length_scale, true);
+                self.assemble(h, &mid, weights, first, length_scale, true);
             }
         }
     }
@@ -929,10 +942,12 @@ impl Simulation {
     /// to the linear solver. Returns the scaled residual norm over the free
     /// dofs: translational and rotational rows are scaled separately by the
     /// largest of the terms that make them up.
+    #[allow(clippy::too_many_arguments)]
     fn assemble(
         &mut self,
         h: f64,
         mid: &GridInstant,
+        weights: StressWeights,
         first: usize,
         length_scale: f64,
         with_jacobian: bool,
@@ -945,7 +960,7 @@ impl Simulation {
             kinetics: &self.kinetics,
             shapes1: &self.shapes,
             stiffness: &self.stiffness,
-            weights: StressWeights::new(self.params.beam.damping_time, h),
+            weights,
             density: &self.density,
             gravity_node: self.gravity * (self.density[0] * 0.5 * l),
             element_length: l,
@@ -971,18 +986,24 @@ impl Simulation {
         // than double precision can give: an inertia term of a displacement
         // of the state's size per step, and a stiffness term of strain R / l
         // (the relative round-off of positions of size R over elements of
-        // size l), each known to about 64 machine epsilons.
+        // size l), each known to about 64 machine epsilons. The stresses of
+        // the step weigh the end state's strains by 1/2 + eta/h (damping),
+        // so the stiffness terms' round-off grows with h/2 + eta, not h/2: a
+        // short sub-step of a damped beam (at an end of travel, or cut)
+        // otherwise stalled Newton just above the tolerance.
         let inv_h = 1.0 / h;
         let beam = &self.params.beam;
         let roundoff = 64.0 * f64::EPSILON / self.params.solver.newton_tolerance;
-        let force_floor = h * beam.axial_stiffness.max(beam.shear_stiffness) * length_scale / l;
+        let stiffness_time = h + 2.0 * beam.damping_time;
+        let force_floor =
+            stiffness_time * beam.axial_stiffness.max(beam.shear_stiffness) * length_scale / l;
         let inertia_floor = self.density[0] * l * length_scale * inv_h;
         let floor = [
             roundoff * inertia_floor.max(force_floor),
             // Moments carry the force round-off times the element length.
             roundoff
                 * (self.density[2] * l * inv_h)
-                    .max(h * beam.bending_stiffness / l)
+                    .max(stiffness_time * beam.bending_stiffness / l)
                     .max(force_floor * l),
         ];
         if 3 * first < self.r.len() {
