@@ -626,16 +626,27 @@ mod tests {
         let q = deformed();
         let l = 1.1;
         let (_, t) = internal_force_and_tangent(&k, &q, l);
+        assert_is_gradient(|q| internal_force(&k, q, l), &q, &t, "continuous");
+    }
+
+    /// `t` against central differences of `force` at `q` (step 1e-6,
+    /// agreement 1e-6 relative).
+    fn assert_is_gradient(
+        force: impl Fn(&ElementDofs) -> ElementDofs,
+        q: &ElementDofs,
+        t: &Matrix6<f64>,
+        what: &str,
+    ) {
         for j in 0..6 {
             let h = 1e-6;
-            let (mut qp, mut qm) = (q, q);
+            let (mut qp, mut qm) = (*q, *q);
             qp[j] += h;
             qm[j] -= h;
-            let fd = (internal_force(&k, &qp, l) - internal_force(&k, &qm, l)) / (2.0 * h);
+            let fd = (force(&qp) - force(&qm)) / (2.0 * h);
             for i in 0..6 {
                 assert!(
                     close(fd[i], t[(i, j)], 1e-6),
-                    "K[{i},{j}]: fd {} vs {}",
+                    "{what} K[{i},{j}]: fd {} vs {}",
                     fd[i],
                     t[(i, j)]
                 );
@@ -774,21 +785,7 @@ mod tests {
             let s1 = ElementShape::of(&arr(&q1));
             let force = |q: &ElementDofs| discrete_force(&k, &s1, &ElementShape::of(&arr(q)), w);
             let t = force(&q2).jacobian.to_matrix();
-            for j in 0..6 {
-                let h = 1e-6;
-                let (mut qp, mut qm) = (q2, q2);
-                qp[j] += h;
-                qm[j] -= h;
-                let fd = (force(&qp).force - force(&qm).force) / (2.0 * h);
-                for i in 0..6 {
-                    assert!(
-                        close(fd[i], t[(i, j)], 1e-6),
-                        "eta {eta} K[{i},{j}]: fd {} vs {}",
-                        fd[i],
-                        t[(i, j)]
-                    );
-                }
-            }
+            assert_is_gradient(|q| force(q).force, &q2, &t, &format!("discrete, eta {eta}"));
         }
     }
 
