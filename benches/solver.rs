@@ -8,6 +8,12 @@
 //! * `linear_solver/KIND/N`: the same step with the block-tridiagonal solve
 //!   and (with `--features faer-lu`) faer's sparse LU, on the same
 //!   assembled systems.
+//! * `hub_step/MODE/N`: the same step with the guide on a hub of radius
+//!   2 in (`base.mode` fixed, prescribed at 2 rad/s, free with the beam's
+//!   own inertia about the axis at full length, turning at 2 rad/s): the
+//!   cost per element per Newton iteration of a turning hub against the
+//!   fixed base (a free hub's step counts every Newton iteration of its
+//!   beam solves).
 //! * `static_solve/N`: the static shape of the same beam at full length.
 //! * `paper_case/run`, `paper_case/process`: the 6-element example to
 //!   release and beyond (0.2 s), in process and as a whole `boomsim
@@ -32,8 +38,14 @@ const STEP_SIZES: [usize; 6] = [6, 24, 96, 384, 1536, 6144];
 const WARM_STEPS: usize = 30;
 
 fn paper_example(elements: usize) -> Params {
+    paper_example_with(elements, &[])
+}
+
+fn paper_example_with(elements: usize, sets: &[&str]) -> Params {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
-    boomsim::config::load(Some(&path), &[format!("solver.elements={elements}")])
+    let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("solver.elements={elements}"));
+    boomsim::config::load(Some(&path), &sets)
         .expect("paper example config")
         .params
 }
@@ -41,7 +53,11 @@ fn paper_example(elements: usize) -> Params {
 /// A simulation `WARM_STEPS` into the deployment, and the mean Newton
 /// iterations per step over the next steps.
 fn warmed(elements: usize, kind: LinearSolverKind) -> (Simulation, f64) {
-    let mut sim = Simulation::new(paper_example(elements)).expect("valid parameters");
+    warmed_params(paper_example(elements), kind)
+}
+
+fn warmed_params(params: Params, kind: LinearSolverKind) -> (Simulation, f64) {
+    let mut sim = Simulation::new(params).expect("valid parameters");
     sim.set_linear_solver(kind);
     for _ in 0..WARM_STEPS {
         sim.step().expect("warm-up step");
@@ -148,6 +164,45 @@ fn paper_case(c: &mut Criterion) {
     group.finish();
 }
 
+fn hub_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("hub_step");
+    let modes: [(&str, &[&str]); 3] = [
+        ("fixed", &[]),
+        (
+            "prescribed",
+            &[
+                "base.mode=prescribed",
+                "base.hub_radius=0.0508",
+                "base.initial_rate=2",
+            ],
+        ),
+        (
+            "free",
+            &[
+                "base.mode=free",
+                "base.hub_radius=0.0508",
+                "base.initial_rate=2",
+                "base.hub_inertia=6e-3",
+            ],
+        ),
+    ];
+    for n in [96, 1536] {
+        for (name, sets) in modes {
+            let (sim, iterations) =
+                warmed_params(paper_example_with(n, sets), LinearSolverKind::BlockThomas);
+            println!("hub_step/{name}/{n}: {iterations:.2} Newton iterations per step");
+            group.bench_with_input(BenchmarkId::new(name, n), &sim, |b, sim| {
+                b.iter_batched(
+                    || sim.clone(),
+                    |mut sim| black_box(sim.step().expect("step")),
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .sample_size(10)
@@ -158,6 +213,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = deployment_step, linear_solver, static_solve, paper_case
+    targets = deployment_step, linear_solver, hub_step, static_solve, paper_case
 }
 criterion_main!(benches);

@@ -210,6 +210,18 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
             "transport",
         ],
     ),
+    (
+        "base",
+        &[
+            "mode",
+            "hub_radius",
+            "initial_rate",
+            "max_rate",
+            "max_angular_acceleration",
+            "spin_up",
+            "hub_inertia",
+        ],
+    ),
 ];
 
 fn known_key(section: &str, name: &str) -> bool {
@@ -277,18 +289,28 @@ mod tests {
 
     #[test]
     fn known_keys_cover_params() {
-        // Every key of a serialized Params is listed in KNOWN_KEYS and back.
-        let c = load(None, &sets(&["solver.min_time_step=1e-6"])).unwrap();
-        let doc: toml::Table = toml::from_str(&c.toml_text).unwrap();
-        let mut n = 0;
-        for (section, v) in &doc {
-            for name in v.as_table().unwrap().keys() {
-                assert!(known_key(section, name), "{section}.{name}");
-                n += 1;
+        // Every key of a serialized Params is listed in KNOWN_KEYS and back:
+        // the default with every optional solver key, and the two hub
+        // configurations (a fixed base is not written out; `spin_up` and
+        // `hub_inertia` belong to different modes).
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+        let mut seen = std::collections::BTreeSet::new();
+        for c in [
+            load(None, &sets(&["solver.min_time_step=1e-6"])).unwrap(),
+            load(Some(&dir.join("spin-up.toml")), &[]).unwrap(),
+            load(Some(&dir.join("spinning-deploy.toml")), &[]).unwrap(),
+        ] {
+            let text = toml::to_string(&c.params).unwrap();
+            let doc: toml::Table = toml::from_str(&text).unwrap();
+            for (section, v) in &doc {
+                for name in v.as_table().unwrap().keys() {
+                    assert!(known_key(section, name), "{section}.{name}");
+                    seen.insert(format!("{section}.{name}"));
+                }
             }
         }
         let listed: usize = KNOWN_KEYS.iter().map(|(_, k)| k.len()).sum();
-        assert_eq!(n, listed);
+        assert_eq!(seen.len(), listed, "{seen:?}");
     }
 
     #[test]

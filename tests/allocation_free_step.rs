@@ -7,7 +7,8 @@
 //! so the test harness's other threads cannot disturb the count, and the
 //! count must be exactly zero over every step after the first, in each
 //! phase of the deployment (deploying, holding, retracting, released), across
-//! the release event, and through a step that is cut after a Newton failure.
+//! the release event, through a step that is cut after a Newton failure,
+//! and on a turning hub (prescribed and free).
 //! The count is deterministic; nothing here is timed. `write_snapshot`
 //! into a reused snapshot (what the node does at every publication) is
 //! held to the same rule.
@@ -171,4 +172,23 @@ fn a_step_cut_after_newton_failure_allocates_nothing() {
         cuts += c;
     }
     assert!(cuts > 0, "the test no longer exercises cutting");
+}
+
+/// A turning hub allocates nothing either: the spin-up manoeuvre
+/// (prescribed), and a free hub spun down by a deploying boom, whose step
+/// solves the beam several times for the hub's balance.
+#[test]
+fn turning_and_free_hubs_allocate_nothing() {
+    for (name, steps) in [("spin-up", 400), ("spinning-deploy", 400)] {
+        let mut sim = Simulation::new(common::config(name, &[])).unwrap();
+        sim.step().unwrap();
+        for step in 1..steps {
+            let (made, phase, _, _) = counted_step(&mut sim);
+            assert_eq!(
+                made, 0,
+                "{name}: step {step} ({phase:?}) allocated {made} times"
+            );
+        }
+        assert!(sim.hub_rate() != 0.0, "{name}: the hub must turn");
+    }
 }

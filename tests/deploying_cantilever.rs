@@ -299,6 +299,7 @@ fn params(elements: usize, h: f64, l0: f64, v0: f64, transport: TransportModel) 
             gravity: [0.0, -GRAVITY],
         },
         solver: common::tight_solver(elements, h, transport),
+        base: Default::default(),
     }
 }
 

@@ -79,12 +79,16 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             grid_gravity: 5e-3 * (2.0 + time),
             dissipation: 6e-4 * (1.0 + step as f64),
             residual: -7e-13 * (1.0 + step as f64),
+            // A fixed base: no hub work (the hub's fields are not on the
+            // wire yet).
+            base_work: 0.0,
         },
         reaction: GuideReaction {
             axial_force: 8.0 + time,
             transverse_force: -9.0 * (1.0 + time),
             moment: 0.1 * (1.0 + (step as f64).cos()) + 0.01,
         },
+        hub: Default::default(),
         nodes,
     }
 }

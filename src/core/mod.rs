@@ -24,14 +24,17 @@ pub mod params;
 pub mod snapshot;
 pub mod statics;
 
-pub use dynamics::{CommandError, Simulation, SolverError, StepInfo, MAX_ELEMENT_STRETCH};
+pub use dynamics::{
+    BaseCommandError, CommandError, Simulation, SolverError, StepInfo, MAX_ELEMENT_STRETCH,
+};
 pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;
 pub use params::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, ParamError, Params, SolverParams,
+    AtFullLength, BaseMode, BaseParams, BeamParams, DeploymentParams, EnvironmentParams,
+    ParamError, Params, SolverParams, SpinUp,
 };
 pub use snapshot::{
-    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
-    TipState,
+    ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
+    Phase, Snapshot, TipState,
 };
 pub use statics::{solve_static, StaticError, StaticLoad, StaticProblem, StaticSolution};

@@ -16,6 +16,11 @@ pub struct Params {
     #[serde(default)]
     pub environment: EnvironmentParams,
     pub solver: SolverParams,
+    /// The base the guide is mounted on; absent means a fixed base (the
+    /// paper's setting), and a fixed base is not written back out, so that
+    /// stored configurations of fixed-base runs are unchanged.
+    #[serde(default, skip_serializing_if = "BaseParams::is_fixed")]
+    pub base: BaseParams,
 }
 
 /// Cross-section properties of the (uniform) boom.
@@ -89,6 +94,196 @@ impl Default for EnvironmentParams {
         Self {
             gravity: [0.0, -9.80665],
         }
+    }
+}
+
+/// How the hub carrying the guide moves (`base.mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaseMode {
+    /// The guide is fixed in inertial space (the paper's setting).
+    #[default]
+    Fixed,
+    /// The hub's angular rate follows a command (`base.initial_rate`, then
+    /// rate commands, or the `base.spin_up` manoeuvre) through
+    /// `base.max_rate` and `base.max_angular_acceleration`.
+    Prescribed,
+    /// The hub has the inertia `base.hub_inertia` and no torque acts on it
+    /// but the beam's: it starts at `base.initial_rate` and turns as the
+    /// beam lets it (deployment spins it down).
+    Free,
+}
+
+/// The planar spin-up manoeuvre of Kane, Ryan & Banerjee (JGCD 1987) and
+/// Simo & Vu-Quoc (J. Appl. Mech. 1986): the hub angle
+/// `psi(t) = (W/T) (t^2/2 + (T/2 pi)^2 (cos(2 pi t/T) - 1))` for `t < T`,
+/// the constant rate `W` after.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpinUp {
+    /// W, the final rate [rad/s].
+    pub rate: f64,
+    /// T, the duration of the manoeuvre [s].
+    pub time: f64,
+}
+
+/// A rigid hub rotating about the z axis (normal to the plane of motion)
+/// through the origin, with the guide exit on its rim pointing radially
+/// outward: at hub angle `psi` the exit is at `r (cos psi, sin psi)` and the
+/// guide points along `(cos psi, sin psi)`. At `psi = 0` this is the fixed
+/// guide of the paper moved out by `r` along x.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseParams {
+    /// `"fixed"` (default), `"prescribed"` or `"free"`.
+    #[serde(default)]
+    pub mode: BaseMode,
+    /// r, the radius of the hub: distance from the rotation axis to the
+    /// guide exit [m].
+    #[serde(default)]
+    pub hub_radius: f64,
+    /// The commanded hub rate at t = 0 [rad/s], counter-clockwise positive;
+    /// the beam starts turning rigidly with the hub at this rate.
+    #[serde(default)]
+    pub initial_rate: f64,
+    /// Largest commanded rate magnitude [rad/s]; commands beyond it are
+    /// clamped and counted.
+    #[serde(default = "default_max_rate")]
+    pub max_rate: f64,
+    /// Largest applied angular acceleration magnitude [rad/s^2].
+    #[serde(default = "default_max_angular_acceleration")]
+    pub max_angular_acceleration: f64,
+    /// A spin-up manoeuvre from rest at t = 0 in place of the commands
+    /// (`initial_rate` must then be 0); rate commands take over after it.
+    #[serde(default)]
+    pub spin_up: Option<SpinUp>,
+    /// J, the hub's moment of inertia about its axis [kg m^2]
+    /// (`mode = "free"` only). The stowed boom is taken to sit on the axis:
+    /// it adds nothing to J.
+    #[serde(default)]
+    pub hub_inertia: f64,
+}
+
+fn default_max_rate() -> f64 {
+    10.0
+}
+
+fn default_max_angular_acceleration() -> f64 {
+    1.0
+}
+
+impl Default for BaseParams {
+    fn default() -> Self {
+        Self {
+            mode: BaseMode::Fixed,
+            hub_radius: 0.0,
+            initial_rate: 0.0,
+            max_rate: default_max_rate(),
+            max_angular_acceleration: default_max_angular_acceleration(),
+            spin_up: None,
+            hub_inertia: 0.0,
+        }
+    }
+}
+
+impl BaseParams {
+    /// The default fixed base (nothing to write out).
+    pub fn is_fixed(&self) -> bool {
+        *self == Self::default()
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        if !(self.hub_radius.is_finite() && self.hub_radius >= 0.0) {
+            return Err(ParamError {
+                key: "base.hub_radius",
+                value: format!("{}", self.hub_radius),
+                accepted: "a finite number >= 0 (metres)".into(),
+            });
+        }
+        positive("base.max_rate", self.max_rate)?;
+        positive(
+            "base.max_angular_acceleration",
+            self.max_angular_acceleration,
+        )?;
+        if !(self.initial_rate.is_finite() && self.initial_rate.abs() <= self.max_rate) {
+            return Err(ParamError {
+                key: "base.initial_rate",
+                value: format!("{}", self.initial_rate),
+                accepted: format!(
+                    "a finite rate with |initial_rate| <= base.max_rate ({} rad/s)",
+                    self.max_rate
+                ),
+            });
+        }
+        if self.mode == BaseMode::Fixed && !self.is_fixed() {
+            let key = if self.hub_radius != 0.0 {
+                "base.hub_radius"
+            } else if self.initial_rate != 0.0 {
+                "base.initial_rate"
+            } else if self.spin_up.is_some() {
+                "base.spin_up"
+            } else if self.hub_inertia != 0.0 {
+                "base.hub_inertia"
+            } else if self.max_rate != default_max_rate() {
+                "base.max_rate"
+            } else {
+                "base.max_angular_acceleration"
+            };
+            return Err(ParamError {
+                key,
+                value: "set".into(),
+                accepted: "only with base.mode = \"prescribed\" or \"free\" (a fixed \
+                           base has no hub to turn)"
+                    .into(),
+            });
+        }
+        match self.mode {
+            BaseMode::Free => {
+                positive("base.hub_inertia", self.hub_inertia).map_err(|e| ParamError {
+                    accepted: "a finite number > 0 (kg m^2) for base.mode = \"free\"".into(),
+                    ..e
+                })?;
+                if self.spin_up.is_some() {
+                    return Err(ParamError {
+                        key: "base.spin_up",
+                        value: "set".into(),
+                        accepted: "only with base.mode = \"prescribed\" (a free hub turns \
+                                   as the beam lets it)"
+                            .into(),
+                    });
+                }
+            }
+            _ if self.hub_inertia != 0.0 => {
+                return Err(ParamError {
+                    key: "base.hub_inertia",
+                    value: format!("{}", self.hub_inertia),
+                    accepted: "only with base.mode = \"free\"".into(),
+                });
+            }
+            _ => {}
+        }
+        if let Some(spin) = self.spin_up {
+            if !(spin.rate.is_finite() && spin.rate.abs() <= self.max_rate) {
+                return Err(ParamError {
+                    key: "base.spin_up.rate",
+                    value: format!("{}", spin.rate),
+                    accepted: format!(
+                        "a finite rate with |rate| <= base.max_rate ({} rad/s)",
+                        self.max_rate
+                    ),
+                });
+            }
+            positive("base.spin_up.time", spin.time)?;
+            if self.initial_rate != 0.0 {
+                return Err(ParamError {
+                    key: "base.initial_rate",
+                    value: format!("{}", self.initial_rate),
+                    accepted: "0 when base.spin_up is given (the manoeuvre starts from rest)"
+                        .into(),
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -225,6 +420,7 @@ impl Params {
         finite("deployment.speed", d.speed)?;
         positive("deployment.max_speed", d.max_speed)?;
         positive("deployment.max_acceleration", d.max_acceleration)?;
+        self.base.validate()?;
         finite("environment.gravity[0]", self.environment.gravity[0])?;
         finite("environment.gravity[1]", self.environment.gravity[1])?;
         let s = &self.solver;

@@ -1,7 +1,9 @@
 //! The state of the boom after a step, as the outside world sees it.
 //!
 //! A [`Snapshot`] is plain data (SI units, angles in radians, inertial frame
-//! with x along the guide and the root at the origin). It is what the
+//! with x along the guide and the root at the origin; with a turning hub,
+//! the origin is on the hub's axis and x is the guide's direction at hub
+//! angle 0). It is what the
 //! recorder, the ROS 2 node and the CSV writer consume; none of them look
 //! inside the solver.
 
@@ -123,7 +125,7 @@ impl Energies {
 /// With `E = kinetic + strain + gravitational` at the ends of the step,
 ///
 /// ```text
-///   change = grid_kinetic + grid_strain + grid_gravity - dissipation + residual
+///   change = grid_kinetic + grid_strain + grid_gravity + base_work - dissipation + residual
 /// ```
 ///
 /// and, for the mechanical part alone,
@@ -147,6 +149,10 @@ pub struct EnergyBalance {
     pub grid_gravity: f64,
     /// Energy dissipated by the Kelvin-Voigt damping (>= 0).
     pub dissipation: f64,
+    /// Work of a turning hub on the beam through the clamped root (zero
+    /// for a fixed base): in `change = ... + base_work`.
+    #[serde(default)]
+    pub base_work: f64,
     /// `change` minus every term above.
     pub residual: f64,
 }
@@ -163,6 +169,18 @@ pub struct GuideReaction {
     pub transverse_force: f64,
     /// Moment on the beam, counter-clockwise [N m].
     pub moment: f64,
+}
+
+/// The hub carrying the guide (`base`), after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct HubSnapshot {
+    /// Hub angle psi, counter-clockwise from the x axis [rad]; the guide
+    /// points along it.
+    pub angle: f64,
+    /// Applied hub rate [rad/s].
+    pub rate: f64,
+    /// Commanded hub rate [rad/s].
+    pub commanded_rate: f64,
 }
 
 /// The full state after a step.
@@ -190,6 +208,9 @@ pub struct Snapshot {
     pub energy_balance: EnergyBalance,
     /// The guide's reaction over the last step.
     pub reaction: GuideReaction,
+    /// The hub carrying the guide (zeros for a fixed base).
+    #[serde(default)]
+    pub hub: HubSnapshot,
     /// Newton iterations of the last step (summed over its sub-steps).
     pub newton_iterations: u32,
     /// Final scaled residual norm of the last Newton solve.

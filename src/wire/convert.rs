@@ -220,6 +220,7 @@ mod tests {
                 grid_gravity: 5.0,
                 dissipation: 6.0,
                 residual: 7.0,
+                ..EnergyBalance::default()
             },
             reaction: GuideReaction {
                 axial_force: 8.0,

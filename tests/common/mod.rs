@@ -102,5 +102,6 @@ pub fn held_unit_beam(
             gravity: [0.0, 0.0],
         },
         solver,
+        base: Default::default(),
     }
 }

@@ -72,6 +72,60 @@
 //! (`tests/guide_reaction.rs`). `R` includes the momentum flux of the
 //! material pushed through the exit (`rhoA V^2` along the guide).
 //!
+//! # A turning hub (`base.mode = "prescribed"` or `"free"`)
+//!
+//! The paper's guide is fixed; [`hub`] mounts it on the rim of a hub of
+//! radius `r` turning about the z axis. The unknowns stay inertial, so the
+//! beam's equations do not change at all: the clamped root node simply sits
+//! where the hub puts it, `q_0 = phi(psi) = (r cos psi, r sin psi, psi)`, at
+//! both ends of every step, and the material leaves the guide with the
+//! guide's velocity `u_0 = phi'(psi) Omega` plus `V q'(0)` (the transport
+//! velocity of [`super::grid`] at the root). Centrifugal stiffening, the
+//! in-plane centrifugal softening, the Coriolis and Euler forces all come out
+//! of the inertial kinetic energy; `tests/rotating_base.rs` checks them
+//! against the rotating-frame equations solved independently.
+//!
+//! What changes is the energy balance: the clamp now moves, and does work.
+//! Repeating the frozen-grid argument of [`observe`] with the root's rows
+//! kept (its grid velocity `u_0` prescribed, the free nodes' solved from
+//! `M1 u = p - M2 q`), the Jacobi integral of the step changes by
+//!
+//! ```text
+//!   dH = -D + J . (q0_2 - q0_1)/h - kappa rho l_h eps . (u0_2 - u0_1),
+//!   eps = (q0_2 - q0_1)/h - (u0_1 + u0_2)/2,
+//! ```
+//!
+//! with `J` the clamp's impulse of the step (the reaction below, times `h`)
+//! and `kappa rho l_h` the Schur complement of `M1` at the root (the inertia
+//! the root's consistent mass drives; `kappa = 1/3 + d_1/6` with `d` the
+//! response of the free grid velocities to a unit root velocity, see
+//! [`observe::Kinematics`]). The first term is the work of the clamp's force
+//! and moment on the root's step velocity; the second corrects for the step
+//! velocity of the root (a chord of the hub's circle) differing from the mean
+//! of its end velocities: zero at `r = 0` with the trapezoidal hub angle,
+//! `O(h^2)` otherwise. Both are reported together as
+//! [`EnergyBalance::base_work`], so that a step's residual still measures
+//! only what the solve failed to conserve, and the step control refuses a
+//! dishonest step on a turning hub exactly as on a fixed one. The reaction is
+//! reported in the guide frame at the sub-step's mid angle.
+//!
+//! A free hub (`"free"`) of inertia `J` is driven only by the beam: its
+//! angular momentum changes by minus the clamp's torque impulse about the
+//! axis, `J (Omega_2 - Omega_1) = -tau`, `tau = J_theta + q0_bar x J_xy`
+//! with the midpoint `q0_bar` of the root's positions, and its angle
+//! follows the trapezoidal rule `psi_2 = psi_1 + h (Omega_1 + Omega_2)/2`.
+//! The end angle `psi_2` is thus one more unknown of the step, coupled to
+//! the beam only through the root; it is found by the secant method on
+//! that scalar balance, each evaluation one beam sub-step solved (warm
+//! started) with the root at `phi(psi_2)`, so the cost stays linear in the
+//! element count. With the lever arm at the midpoint, the hub's and the
+//! beam's angular momenta change by opposite amounts up to the beam's own
+//! second-order defect (see [`super::element`]); the material is brought
+//! from the hub axis, where the stowed boom is taken to sit with no
+//! angular momentum, to the guide's velocity by the clamp, so that the
+//! total of hub and deployed beam is what is conserved, during deployment
+//! too (`tests/rotating_base.rs`).
+//!
 //! # Deviations from the paper, each argued by a test
 //!
 //! * Transport velocity `c(X) = V (1 - X/L)` along the material coordinate
@@ -112,6 +166,7 @@
 //! converging.
 
 mod assembly;
+mod hub;
 mod observe;
 mod travel;
 
@@ -122,10 +177,11 @@ use super::grid::GridInstant;
 use super::linalg::{LinearSolver, LinearSolverKind, SingularPivot};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{
-    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
-    TipState,
+    ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
+    Phase, Snapshot, TipState,
 };
 use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
+use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
 use travel::{DrivePlan, TravelEvent};
 
@@ -186,6 +242,27 @@ pub enum SolverError {
 pub struct CommandError {
     pub value: f64,
     pub previous: f64,
+}
+
+/// A hub rate command that was refused; the previous command stays in
+/// force.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum BaseCommandError {
+    #[error(
+        "hub rate command {value} is not a finite number; the previous command \
+         ({previous} rad/s) stays in force"
+    )]
+    NotFinite { value: f64, previous: f64 },
+    #[error(
+        "hub rate command {value} rad/s refused: the base is fixed (base.mode = \"fixed\"); \
+         set base.mode = \"prescribed\" to turn the hub"
+    )]
+    FixedBase { value: f64 },
+    #[error(
+        "hub rate command {value} rad/s refused: the hub is free (base.mode = \"free\") and \
+         turns as the beam lets it"
+    )]
+    FreeHub { value: f64 },
 }
 
 /// What one call of [`Simulation::step`] did.
@@ -266,7 +343,14 @@ enum Predictor {
     Extrapolate,
     /// `q2 = q1`.
     Hold,
+    /// `q2` as left by the last solve (a free hub's next guess of its
+    /// angle, see [`Simulation::solve_free_hub_substep`]).
+    Current,
 }
+
+/// The most solves a free hub's sub-step may take to balance the hub's
+/// angular momentum before the sub-step is cut.
+const MAX_HUB_ITERATIONS: u32 = 12;
 
 /// The energies of the current state on the current grid.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -290,6 +374,8 @@ impl StateEnergy {
 /// balance and the root's kinematic momentum and impulse.
 struct Audit {
     end: StateEnergy,
+    /// The hub at the end of the sub-step.
+    hub: HubState,
     balance: EnergyBalance,
     root_momentum: [f64; 3],
     root_impulse: [f64; 3],
@@ -314,6 +400,16 @@ pub struct Simulation {
     rejected_commands: u64,
     clamped_commands: u64,
     last: StepInfo,
+
+    /// The hub carrying the guide, its state and its commanded rate.
+    hub: Hub,
+    hub_state: HubState,
+    commanded_rate: f64,
+    /// The hub at the end of the sub-step being solved.
+    hub_end: HubState,
+    /// A free hub's last secant slope `dR/dpsi_2` of its momentum balance
+    /// (0 before the first).
+    hub_slope: f64,
 
     q: Vec<f64>,
     /// Nodal momenta; the clamped root's is the kinematic one (see the
@@ -366,10 +462,18 @@ impl Simulation {
         let d = &params.deployment;
         let speed = d.speed.clamp(-d.max_speed, d.max_speed);
         let gravity = Vector2::new(params.environment.gravity[0], params.environment.gravity[1]);
-        let characteristic = b.mass_per_length
+        let (hub, hub_state) = Hub::new(&params.base);
+        let mut characteristic = b.mass_per_length
             * d.max_length
             * (gravity.norm() * d.max_length + d.max_speed * d.max_speed)
             + b.bending_stiffness / d.max_length;
+        if hub.moving {
+            // The kinetic energy of the beam turning rigidly at the rate
+            // the run is set up for.
+            let reach = hub.radius + d.max_length;
+            let rate = hub.design_rate(hub_state);
+            characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
+        }
         let mut sim = Self {
             stiffness: SectionStiffness::from(b),
             density: [
@@ -388,6 +492,11 @@ impl Simulation {
             rejected_commands: 0,
             clamped_commands: 0,
             last: StepInfo::default(),
+            commanded_rate: hub.initial_command(hub_state),
+            hub,
+            hub_state,
+            hub_end: hub_state,
+            hub_slope: 0.0,
             q: vec![0.0; dofs],
             p: vec![0.0; dofs],
             q_prev: vec![0.0; dofs],
@@ -410,11 +519,35 @@ impl Simulation {
         };
         let grid = sim.grid();
         let l = grid.element_length();
+        let radius = sim.hub.radius;
+        let rate = sim.hub_state.rate;
         for i in 0..=n {
-            sim.q[3 * i] = grid.node_position(i);
+            sim.q[3 * i] = radius + grid.node_position(i);
             // p = int N_i rhoA v dX with v = V e1 (Eq. 34 for the straight beam).
             let weight = if i == 0 || i == n { 0.5 * l } else { l };
             sim.p[3 * i] = sim.density[0] * speed * weight;
+        }
+        if rate != 0.0 {
+            // Turning rigidly with the hub: v = V e1 + Omega x e2 along the
+            // straight beam, omega = Omega. The x momenta above are
+            // unchanged (M2 annihilates the constant r); p_y = rhoA M1 x
+            // (the x velocity profile is linear, so the consistent M1 gives
+            // it exactly), p_theta = rhoI Omega int N_i dX.
+            for i in 0..=n {
+                let x = sim.q[3 * i];
+                let weight = if i == 0 || i == n { 0.5 * l } else { l };
+                // M1 x = int N_i x dX: l x_i inside (x is linear), and
+                // l/6 (2 x_0 + x_1), l/6 (x_{n-1} + 2 x_n) at the ends.
+                let m1x = if i == 0 {
+                    l / 6.0 * (2.0 * x + sim.q[3])
+                } else if i == n {
+                    l / 6.0 * (sim.q[3 * n - 3] + 2.0 * x)
+                } else {
+                    weight * x
+                };
+                sim.p[3 * i + 1] = sim.density[1] * rate * m1x;
+                sim.p[3 * i + 2] = sim.density[2] * rate * weight;
+            }
         }
         sim.q_prev.copy_from_slice(&sim.q);
         sim.observe_state();
@@ -442,6 +575,7 @@ impl Simulation {
         let grid = self.grid();
         self.energy = self.energy_on(&grid);
         if !self.released {
+            // (`kinematics` has the root's velocity from `energy_on`.)
             let root = self.kinematics.root_momentum(&self.q, &grid, &self.density);
             self.p[..3].copy_from_slice(&root);
         }
@@ -452,8 +586,9 @@ impl Simulation {
     /// observes the state's velocities in `kinematics`.
     fn energy_on(&mut self, grid: &GridInstant) -> StateEnergy {
         let first = self.first_free_node();
+        let root_velocity = self.hub.root_velocity(self.hub_state);
         self.kinematics
-            .observe(&self.q, &self.p, grid, &self.density, first);
+            .observe(&self.q, &self.p, grid, &self.density, first, root_velocity);
         let l = grid.element_length();
         StateEnergy {
             kinetic: self.kinematics.energy(grid).kinetic,
@@ -551,6 +686,50 @@ impl Simulation {
         }
     }
 
+    /// The hub's angle [rad] (0 for a fixed base).
+    pub fn hub_angle(&self) -> f64 {
+        self.hub_state.angle
+    }
+
+    /// The hub's applied rate [rad/s].
+    pub fn hub_rate(&self) -> f64 {
+        self.hub_state.rate
+    }
+
+    /// The hub rate in force [rad/s].
+    pub fn commanded_hub_rate(&self) -> f64 {
+        self.commanded_rate
+    }
+
+    /// Sets the commanded hub rate [rad/s] (`base.mode = "prescribed"`),
+    /// with the rules of [`Self::set_commanded_speed`]: beyond
+    /// `base.max_rate` clamped and counted, non-finite refused and counted
+    /// (in the same counters). During a `base.spin_up` manoeuvre the
+    /// command is kept and takes over when the manoeuvre ends.
+    pub fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<(), BaseCommandError> {
+        if !self.hub.moving {
+            self.rejected_commands += 1;
+            return Err(BaseCommandError::FixedBase { value: rate });
+        }
+        if self.hub.free_inertia.is_some() {
+            self.rejected_commands += 1;
+            return Err(BaseCommandError::FreeHub { value: rate });
+        }
+        if !rate.is_finite() {
+            self.rejected_commands += 1;
+            return Err(BaseCommandError::NotFinite {
+                value: rate,
+                previous: self.commanded_rate,
+            });
+        }
+        let limit = self.hub.max_rate;
+        if rate.abs() > limit {
+            self.clamped_commands += 1;
+        }
+        self.commanded_rate = rate.clamp(-limit, limit);
+        Ok(())
+    }
+
     fn grid(&self) -> GridInstant {
         self.grid_at(self.length, self.speed)
     }
@@ -582,6 +761,16 @@ impl Simulation {
         while remaining > 1e-12 * h_total {
             let h_try = sub.min(remaining);
             let plan = self.plan_substep(h_try);
+            self.hub_end = if self.released {
+                Hub::coast(self.hub_state, plan.h)
+            } else {
+                self.hub.advance(
+                    self.hub_state,
+                    self.time + elapsed,
+                    plan.h,
+                    self.commanded_rate,
+                )
+            };
             if plan.h <= 1e-9 * h_total {
                 // Already at the end of travel: apply the event, integrate nothing.
                 self.apply_event(plan.event, &mut info, &mut balance);
@@ -595,11 +784,11 @@ impl Simulation {
             // oscillation reverses within the step), it is tried once more
             // from the start state itself before the sub-step is cut.
             let outcome = self
-                .solve_substep(plan.h, plan.end_speed, Predictor::Extrapolate)
+                .solve_coupled_substep(plan.h, plan.end_speed, Predictor::Extrapolate)
                 .or_else(|refusal| match refusal {
                     Refusal::Newton { iterations, .. } if self.prev_h > 0.0 => {
                         info.newton_iterations += iterations;
-                        self.solve_substep(plan.h, plan.end_speed, Predictor::Hold)
+                        self.solve_coupled_substep(plan.h, plan.end_speed, Predictor::Hold)
                     }
                     other => Err(other),
                 })
@@ -633,6 +822,7 @@ impl Simulation {
         self.steps += 1;
         self.last = info;
         self.balance = balance;
+        // (A turning hub's sub-step impulses are already in the guide frame.)
         self.reaction = GuideReaction {
             axial_force: impulse[0] / h_total,
             transverse_force: impulse[1] / h_total,
@@ -745,8 +935,15 @@ impl Simulation {
         // The velocities of the candidate end state, once; the start
         // state's are those of `kinematics`.
         let first = self.first_free_node();
-        self.kinematics2
-            .observe(&self.q2, &self.p2, &g2, &self.density, first);
+        let hub_end = self.hub_end;
+        self.kinematics2.observe(
+            &self.q2,
+            &self.p2,
+            &g2,
+            &self.density,
+            first,
+            self.hub.root_velocity(hub_end),
+        );
         let (kin1h, kin2h, kin2) = (
             self.kinematics.energy(&gh),
             self.kinematics2.energy(&gh),
@@ -775,6 +972,20 @@ impl Simulation {
         } else {
             element::DampingWork::default()
         };
+        // The clamp's impulse (module docs): kinematic root momentum at the
+        // end minus the root row's `p2` and residual.
+        let (root_momentum, root_impulse) = if self.released {
+            ([0.0; 3], [0.0; 3])
+        } else {
+            let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
+            let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
+            (root, impulse)
+        };
+        let base_work = if self.hub.moving && !self.released {
+            self.base_work(h, &gh)
+        } else {
+            0.0
+        };
         let mut balance = EnergyBalance {
             change: end.total() - start.total(),
             gravity_work: -(gravity.1 - gravity.0),
@@ -785,11 +996,15 @@ impl Simulation {
                 - (damping.work - damping.dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravitational),
             dissipation: damping.dissipation,
+            base_work,
             residual: 0.0,
         };
         balance.residual =
             balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
                 + balance.dissipation;
+        if self.hub.moving {
+            balance.residual -= balance.base_work;
+        }
         let scale = self.energy_scale.max(end.magnitude()).max(
             balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
         );
@@ -801,21 +1016,62 @@ impl Simulation {
                 scale,
             });
         }
-        // The clamp's impulse (module docs): kinematic root momentum at the
-        // end minus the root row's `p2` and residual.
-        let (root_momentum, root_impulse) = if self.released {
-            ([0.0; 3], [0.0; 3])
+        let root_impulse = if self.hub.moving && !self.released {
+            // In the guide frame at the sub-step's mid angle.
+            let mid = 0.5 * (self.hub_state.angle + hub_end.angle);
+            let (sin, cos) = mid.sin_cos();
+            [
+                cos * root_impulse[0] + sin * root_impulse[1],
+                -sin * root_impulse[0] + cos * root_impulse[1],
+                root_impulse[2],
+            ]
         } else {
-            let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
-            let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
-            (root, impulse)
+            root_impulse
         };
         Ok(Audit {
             end,
+            hub: hub_end,
             balance,
             root_momentum,
             root_impulse,
         })
+    }
+
+    /// The work of the turning guide on the beam over a sub-step (module
+    /// docs): the clamp's impulse `J` on the root's step velocity,
+    /// `J . (q0_2 - q0_1) / h`, less `kappa rho l_h eps . du_0`, the
+    /// inertia the root's consistent mass drives through the difference
+    /// `eps = (q0_2 - q0_1)/h - (u0_1 + u0_2)/2` between the root's step
+    /// velocity and the mean of its end velocities (zero for the
+    /// trapezoidal hub angle at r = 0, of order h^2 otherwise). Both are
+    /// taken on the midpoint grid `mid` of the step's frozen matrices: `J`
+    /// with the two states' kinematic root momenta on that grid (their
+    /// difference to the impulse of the reaction, which takes each state's
+    /// own grid, is of the order of `dV` times the root's velocity).
+    /// `kinematics` and `kinematics2` must hold the start and end states.
+    fn base_work(&self, h: f64, mid: &GridInstant) -> f64 {
+        let lh = mid.element_length();
+        let (p_start, p_end) = (
+            self.kinematics.root_momentum(&self.q, mid, &self.density),
+            self.kinematics2.root_momentum(&self.q2, mid, &self.density),
+        );
+        // h b_0 = p2_0 + r_0 - p1_0 of the root row (assembly).
+        let impulse: [f64; 3] = std::array::from_fn(|k| {
+            (p_end[k] - p_start[k]) - (self.p2[k] + self.root_residual[k] - self.p[k])
+        });
+        let (start, end) = (self.hub_state, self.hub_end);
+        let (u1, u2) = (
+            self.hub.root_velocity(start).unwrap_or([0.0; 3]),
+            self.hub.root_velocity(end).unwrap_or([0.0; 3]),
+        );
+        let kappa = self.kinematics.root_schur();
+        (0..3)
+            .map(|k| {
+                let step_velocity = (self.q2[k] - self.q[k]) / h;
+                let eps = step_velocity - 0.5 * (u1[k] + u2[k]);
+                impulse[k] * step_velocity - kappa * self.density[k] * lh * eps * (u2[k] - u1[k])
+            })
+            .sum()
     }
 
     fn commit_substep(&mut self, h: f64, v2: f64, audit: &Audit) {
@@ -836,6 +1092,138 @@ impl Simulation {
         self.energy = audit.end;
         self.energy_scale = self.energy_scale.max(audit.end.magnitude());
         self.prev_h = h;
+        self.hub_state = audit.hub;
+    }
+
+    /// Solves a sub-step: Eq. (43) alone, or with a free hub's balance.
+    fn solve_coupled_substep(
+        &mut self,
+        h: f64,
+        v2: f64,
+        predictor: Predictor,
+    ) -> Result<(u32, f64), Refusal> {
+        match self.hub.free_inertia {
+            Some(inertia) if !self.released => {
+                self.solve_free_hub_substep(h, v2, predictor, inertia)
+            }
+            _ => self.solve_substep(h, v2, predictor),
+        }
+    }
+
+    /// A free hub's sub-step (module docs): the end angle `psi_2` is the
+    /// root of the hub's angular momentum balance
+    /// `R(psi_2) = J (Omega_2 - Omega_1) + tau(psi_2) = 0`, with
+    /// `Omega_2 = 2 (psi_2 - psi_1)/h - Omega_1` and `tau` the torque
+    /// impulse of the clamp on the beam about the axis, each evaluation of
+    /// `R` a beam sub-step solved with the root at `phi(psi_2)`. The root is
+    /// found by the secant method, started from the last step's slope
+    /// (or `2 J / h`, the hub's own inertia); `R` is accepted below
+    /// `solver.newton_tolerance` times the angular momentum scale of the
+    /// hub and the beam.
+    fn solve_free_hub_substep(
+        &mut self,
+        h: f64,
+        v2: f64,
+        predictor: Predictor,
+        inertia: f64,
+    ) -> Result<(u32, f64), Refusal> {
+        let start = self.hub_state;
+        let scale = inertia * start.rate.abs()
+            + self
+                .q
+                .chunks_exact(3)
+                .zip(self.p.chunks_exact(3))
+                .map(|(q, p)| (q[0] * p[1]).abs() + (q[1] * p[0]).abs() + p[2].abs())
+                .sum::<f64>();
+        let tolerance = self.params.solver.newton_tolerance * scale.max(f64::MIN_POSITIVE);
+        let mut slope = if self.hub_slope > 0.0 {
+            self.hub_slope
+        } else {
+            2.0 * inertia / h
+        };
+        let mut angle = start.angle + h * start.rate;
+        let mut previous: Option<(f64, f64)> = None;
+        let mut predictor = predictor;
+        let mut iterations = 0;
+        let mut last_residual = f64::NAN;
+        for _ in 0..MAX_HUB_ITERATIONS {
+            self.hub_end = Hub::free_end(start, h, angle);
+            let (inner, newton_residual) =
+                self.solve_substep(h, v2, predictor)
+                    .map_err(|refusal| match refusal {
+                        Refusal::Newton {
+                            residual,
+                            iterations: more,
+                        } => Refusal::Newton {
+                            residual,
+                            iterations: iterations + more,
+                        },
+                        other => other,
+                    })?;
+            iterations += inner;
+            last_residual = newton_residual;
+            predictor = Predictor::Current;
+            let (torque, torque_scale) = self.hub_torque_impulse(v2, h);
+            let balance = inertia * (self.hub_end.rate - start.rate) + torque;
+            if !balance.is_finite() {
+                break;
+            }
+            // The torque is known to the accuracy of the beam's solve: the
+            // Newton tolerance of the terms it is made of.
+            let allowed = tolerance.max(self.params.solver.newton_tolerance * torque_scale);
+            if let Some((angle0, balance0)) = previous {
+                let secant = (balance - balance0) / (angle - angle0);
+                if secant.is_finite() && secant != 0.0 {
+                    slope = secant;
+                }
+            }
+            let correction = balance / slope;
+            // Converged, or the correction is below what the angle can
+            // resolve (the balance is then at the noise of the solve).
+            if balance.abs() <= allowed
+                || correction.abs() <= 64.0 * f64::EPSILON * angle.abs().max(h * start.rate.abs())
+            {
+                self.hub_slope = slope;
+                return Ok((iterations, newton_residual));
+            }
+            previous = Some((angle, balance));
+            angle -= correction;
+        }
+        Err(Refusal::Newton {
+            residual: last_residual,
+            iterations,
+        })
+    }
+
+    /// The torque impulse about the hub axis of the clamp on the beam over
+    /// the sub-step just solved, `J_theta + q0_bar x J_xy` with `J` the
+    /// clamp's impulse (module docs) and `q0_bar` the midpoint of the
+    /// root's positions (the lever arm that makes the hub's and the beam's
+    /// angular momenta change by opposite amounts).
+    /// Returns the torque impulse and the scale of the terms it is made of.
+    fn hub_torque_impulse(&mut self, v2: f64, h: f64) -> (f64, f64) {
+        let l2 = self.length + 0.5 * h * (self.speed + v2);
+        let g2 = self.grid_at(l2, v2);
+        self.kinematics2.observe(
+            &self.q2,
+            &self.p2,
+            &g2,
+            &self.density,
+            1,
+            self.hub.root_velocity(self.hub_end),
+        );
+        let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
+        let impulse: [f64; 3] =
+            std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
+        let (x, y) = (
+            0.5 * (self.q[0] + self.q2[0]),
+            0.5 * (self.q[1] + self.q2[1]),
+        );
+        let term = |k: usize| root[k].abs() + self.p2[k].abs() + self.root_residual[k].abs();
+        (
+            impulse[2] + x * impulse[1] - y * impulse[0],
+            term(2) + x.abs() * term(1) + y.abs() * term(0),
+        )
     }
 
     /// Solves Eq. (43) for `q2` over a sub-step of length `h` ending at speed
@@ -857,11 +1245,15 @@ impl Simulation {
             Predictor::Extrapolate if self.prev_h > 0.0 => h / self.prev_h,
             _ => 0.0,
         };
-        for i in 0..self.q.len() {
-            self.q2[i] = self.q[i] + ratio * (self.q[i] - self.q_prev[i]);
+        if predictor != Predictor::Current {
+            for i in 0..self.q.len() {
+                self.q2[i] = self.q[i] + ratio * (self.q[i] - self.q_prev[i]);
+            }
         }
         if first == 1 {
-            self.q2[..3].fill(0.0);
+            // The clamped root sits where the hub puts it.
+            let root = self.hub.root_pose(self.hub_end);
+            self.q2[..3].copy_from_slice(&root);
         }
 
         // The grid of the sub-step, hence its kinetic coefficients and the
@@ -1082,6 +1474,11 @@ impl Simulation {
         };
         out.energy_balance = self.balance;
         out.reaction = self.reaction;
+        out.hub = HubSnapshot {
+            angle: self.hub_state.angle,
+            rate: self.hub_state.rate,
+            commanded_rate: self.commanded_rate,
+        };
         let tip = out.nodes[n];
         let [vx, vy, omega] = self.kinematics.tip_velocity(&self.q, &grid);
         out.tip = TipState {
@@ -1110,5 +1507,6 @@ fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
     total.grid_strain += part.grid_strain;
     total.grid_gravity += part.grid_gravity;
     total.dissipation += part.dissipation;
+    total.base_work += part.base_work;
     total.residual += part.residual;
 }

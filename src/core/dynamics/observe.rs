@@ -74,7 +74,25 @@ pub(super) struct Kinematics {
     inv_pivot: Vec<f64>,
     coefficient: Vec<f64>,
     factored: Option<usize>,
+    /// The grid velocities of a unit velocity of a clamped root with zero
+    /// momenta and a straight grid, `d = -M1^_ff^-1 M1^_f0` (`d_0 = 1`), on
+    /// the nodes of the last factorization with the root clamped.
+    root_response: Vec<f64>,
+    /// The velocity `u_0` of a moving clamped root (a turning hub), or
+    /// `None` for a root at rest.
+    root_velocity: Option<[f64; 3]>,
     sums: KineticSums,
+    root_sums: RootSums,
+}
+
+/// The sums of the moving root's part of the material velocity,
+/// `beta = u_0 d` ([`Kinematics`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct RootSums {
+    ra: f64,
+    rb: f64,
+    rc: f64,
+    pbeta: f64,
 }
 
 /// The state sums of [`Kinematics`].
@@ -112,7 +130,10 @@ impl Kinematics {
             inv_pivot: vec![0.0; nodes],
             coefficient: vec![0.0; nodes],
             factored: None,
+            root_response: vec![0.0; nodes],
+            root_velocity: None,
             sums: KineticSums::default(),
+            root_sums: RootSums::default(),
         }
     }
 
@@ -138,11 +159,33 @@ impl Kinematics {
             self.coefficient[i] = previous;
         }
         self.factored = Some(first);
+        if first == 1 {
+            // M1^_ff d_f = -M1^_f0: the only coupling is 1/6 to node 1.
+            let d = &mut self.root_response;
+            d[0] = 1.0;
+            let mut y = 0.0;
+            for (i, (d, inv_pivot)) in d.iter_mut().zip(&self.inv_pivot).enumerate().skip(1) {
+                let rhs = if i == 1 { -off } else { 0.0 };
+                y = (rhs - off * y) * inv_pivot;
+                *d = y;
+            }
+            for i in (1..nodes - 1).rev() {
+                d[i] -= self.coefficient[i] * d[i + 1];
+            }
+        }
+    }
+
+    /// The Schur complement of the unit `M1^` at a clamped root,
+    /// `kappa = M1^_00 - M1^_0f M1^_ff^-1 M1^_f0 = 1/3 + d_1 / 6`: the unit
+    /// inertia a moving root drives (see the balance of a step).
+    pub fn root_schur(&self) -> f64 {
+        1.0 / 3.0 + self.root_response.get(1).copied().unwrap_or(0.0) / 6.0
     }
 
     /// Solves for `a` and `b` of the state `(q, p)` with the nodes `first..`
-    /// free (a clamped root has `u = 0`) and forms its sums; `grid` gives
-    /// the element count and the transport model.
+    /// free and forms its sums; `grid` gives the element count and the
+    /// transport model. A clamped root (`first == 1`) has the velocity
+    /// `root_velocity`, zero if `None`.
     pub fn observe(
         &mut self,
         q: &[f64],
@@ -150,9 +193,11 @@ impl Kinematics {
         grid: &GridInstant,
         density: &[f64; 3],
         first: usize,
+        root_velocity: Option<[f64; 3]>,
     ) {
         let n = grid.elements;
         self.factor(first);
+        self.root_velocity = if first == 1 { root_velocity } else { None };
         let inv_density = density.map(|mu| 1.0 / mu);
         let (c0, dc) = unit_transport(grid);
         let off = 1.0 / 6.0;
@@ -210,22 +255,63 @@ impl Kinematics {
             }
         }
         self.sums = sums;
+        self.root_sums = RootSums::default();
+        if let Some(u0) = self.root_velocity {
+            // The root's part of the material velocity, `beta = u_0 d`, in
+            // `v = (a + V B) / l + beta`.
+            let d = &self.root_response;
+            let mut r = RootSums::default();
+            for e in 0..n {
+                let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
+                let (wa, wb) = ((2.0 * ca + cb) / 6.0, (ca + 2.0 * cb) / 6.0);
+                for (k, mu) in density.iter().enumerate() {
+                    let dq = q[3 * e + 3 + k] - q[3 * e + k];
+                    let (beta_a, beta_b) = (u0[k] * d[e], u0[k] * d[e + 1]);
+                    let (a_a, a_b) = (self.a[3 * e + k], self.a[3 * e + 3 + k]);
+                    let (big_a, big_b) =
+                        (ca * dq - self.b[3 * e + k], cb * dq - self.b[3 * e + 3 + k]);
+                    r.ra += mu
+                        * (2.0 * a_a * beta_a + a_a * beta_b + a_b * beta_a + 2.0 * a_b * beta_b);
+                    r.rb += mu
+                        * (2.0 * big_a * beta_a
+                            + big_a * beta_b
+                            + big_b * beta_a
+                            + 2.0 * big_b * beta_b);
+                    r.rc += mu * (beta_a * beta_a + beta_a * beta_b + beta_b * beta_b);
+                    r.pbeta += mu * dq * (beta_a * wa + beta_b * wb);
+                }
+            }
+            self.root_sums = r;
+        }
     }
 
     /// `T` and `Phi` (module docs) of the observed state on `grid`.
     pub fn energy(&self, grid: &GridInstant) -> KineticEnergy {
         let (l, v) = (grid.element_length(), grid.speed);
         let s = &self.sums;
-        KineticEnergy {
+        let mut energy = KineticEnergy {
             kinetic: (s.aa + v * (s.ab + v * s.bb)) / (6.0 * l),
             transport: v * (s.pa + v * (s.pc - s.pb)) / l,
+        };
+        if self.root_velocity.is_some() {
+            // With `v = x + beta`, `x = (a + V B) / l`, per element
+            // `l/6 (v_a^2 + v_a v_b + v_b^2)` gains the cross terms and the
+            // `beta` terms; `Phi` gains `int rho beta c q'`.
+            let r = &self.root_sums;
+            energy.kinetic += (r.ra + v * r.rb) / 6.0 + l * r.rc / 6.0;
+            energy.transport += v * r.pbeta;
         }
+        energy
     }
 
     /// The grid velocity of `dof` on `grid`.
     #[inline]
     pub fn velocity(&self, dof: usize, grid: &GridInstant) -> f64 {
-        (self.a[dof] - grid.speed * self.b[dof]) / grid.element_length()
+        let u = (self.a[dof] - grid.speed * self.b[dof]) / grid.element_length();
+        match self.root_velocity {
+            Some(u0) => u + u0[dof % 3] * self.root_response[dof / 3],
+            None => u,
+        }
     }
 
     /// The momentum of the root node on `grid`, `[M1 u + M2 q]_root`
@@ -299,10 +385,17 @@ mod tests {
         let density = [2.0, 2.0, 3e-3];
         let f = |i: usize, k: usize| ((i * 3 + k) as f64 * 0.37).sin();
         let q: Vec<f64> = (0..3 * (n + 1)).map(|j| f(j, 1) + 0.1 * j as f64).collect();
-        for first in [0, 1] {
+        // The root free, clamped at rest, and clamped on a moving hub.
+        let root_motion = [0.3, -0.7, 1.9];
+        for (first, moving) in [(0, false), (1, false), (1, true)] {
             let u: Vec<f64> = (0..3 * (n + 1))
-                .map(|j| if j < 3 * first { 0.0 } else { f(j, 2) })
+                .map(|j| match (j < 3 * first, moving) {
+                    (true, false) => 0.0,
+                    (true, true) => root_motion[j],
+                    (false, _) => f(j, 2),
+                })
                 .collect();
+            let root_velocity = moving.then_some(root_motion);
             let mut p = vec![0.0; u.len()];
             for e in 0..n {
                 let km = grid.element_kinetic(e);
@@ -318,10 +411,13 @@ mod tests {
                 }
             }
             let mut kin = Kinematics::new(n + 1);
-            kin.observe(&q, &p, &grid, &density, first);
+            kin.observe(&q, &p, &grid, &density, first, root_velocity);
             for (j, want) in u.iter().enumerate() {
                 let got = kin.velocity(j, &grid);
-                assert!((got - want).abs() < 1e-12, "first {first}, dof {j}");
+                assert!(
+                    (got - want).abs() < 1e-12,
+                    "first {first}, moving {moving}, dof {j}"
+                );
             }
             // The kinetic energy and the transport part from the sums
             // against the integrals of the material velocity u + c q',

@@ -1,0 +1,199 @@
+//! The hub that carries the guide (`base`): its prescribed rotation and the
+//! pose and velocity it gives the clamped root node.
+//!
+//! The hub turns about the z axis through the origin. At hub angle `psi`
+//! the guide exit is at `r e(psi)`, `e = (cos psi, sin psi)`, and points
+//! along `e(psi)`, so the clamped root node has
+//!
+//! ```text
+//!   q_0 = phi(psi) = (r cos psi, r sin psi, psi),
+//!   u_0 = phi'(psi) Omega = (-r Omega sin psi, r Omega cos psi, Omega),
+//! ```
+//!
+//! `u_0` being the root's velocity along the grid (the guide's velocity;
+//! the material leaving the guide moves at `u_0 + V q'(0)`, the guide's
+//! velocity plus the deployment speed along the beam, see
+//! [`crate::core::grid`]). Nothing else of the beam model changes: the
+//! unknowns are inertial, the internal force is objective, and the kinetic
+//! matrices depend on the grid only. The centrifugal and Coriolis forces of
+//! the spinning beam are the inertia of the inertial motion; they appear
+//! as such only in the rotating frame, where the tests' independent
+//! solutions are written.
+//!
+//! The applied rate follows the commanded rate through
+//! `base.max_angular_acceleration` (the drive of [`super::travel`] for the
+//! hub), and the angle advances by the trapezoidal rule,
+//! `psi_2 = psi_1 + h (Omega_1 + Omega_2) / 2`, the rule of the grid. A
+//! `base.spin_up` manoeuvre prescribes both exactly instead.
+
+use std::f64::consts::TAU;
+
+use crate::core::params::{BaseMode, BaseParams, SpinUp};
+
+/// The hub's angle [rad] and rate [rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(super) struct HubState {
+    pub angle: f64,
+    pub rate: f64,
+}
+
+/// The hub's drive.
+#[derive(Debug, Clone)]
+pub(super) struct Hub {
+    /// Whether the hub moves at all (`base.mode` other than fixed).
+    pub moving: bool,
+    /// A free hub's moment of inertia [kg m^2]; `None` for a fixed or
+    /// prescribed one.
+    pub free_inertia: Option<f64>,
+    pub radius: f64,
+    pub max_rate: f64,
+    max_acceleration: f64,
+    spin_up: Option<SpinUp>,
+}
+
+impl Hub {
+    /// The hub of `base` and its state at t = 0.
+    pub fn new(base: &BaseParams) -> (Self, HubState) {
+        let hub = Self {
+            moving: base.mode != BaseMode::Fixed,
+            free_inertia: (base.mode == BaseMode::Free).then_some(base.hub_inertia),
+            radius: base.hub_radius,
+            max_rate: base.max_rate,
+            max_acceleration: base.max_angular_acceleration,
+            spin_up: base.spin_up,
+        };
+        let start = HubState {
+            angle: 0.0,
+            rate: base.initial_rate,
+        };
+        (hub, start)
+    }
+
+    /// The rate commanded at t = 0: the spin-up's final rate, which holds
+    /// after the manoeuvre, or the initial rate.
+    pub fn initial_command(&self, start: HubState) -> f64 {
+        if self.free_inertia.is_some() {
+            return 0.0;
+        }
+        self.spin_up.map_or(start.rate, |s| s.rate)
+    }
+
+    /// The largest rate the run is set up for (for its energy scale).
+    pub fn design_rate(&self, start: HubState) -> f64 {
+        self.initial_command(start).abs().max(start.rate.abs())
+    }
+
+    /// A hub turning freely with its rate unchanged (a free hub after the
+    /// beam's release: nothing acts on it).
+    pub fn coast(start: HubState, h: f64) -> HubState {
+        HubState {
+            angle: start.angle + h * start.rate,
+            rate: start.rate,
+        }
+    }
+
+    /// The free hub's state at the end of a sub-step whose end angle is
+    /// `angle`: the trapezoidal rule gives the rate.
+    pub fn free_end(start: HubState, h: f64, angle: f64) -> HubState {
+        HubState {
+            angle,
+            rate: 2.0 * (angle - start.angle) / h - start.rate,
+        }
+    }
+
+    /// The hub at `t1 + h`, from `start` at `t1` under the command
+    /// `commanded` (already within `max_rate`).
+    pub fn advance(&self, start: HubState, t1: f64, h: f64, commanded: f64) -> HubState {
+        if !self.moving {
+            return start;
+        }
+        if self.free_inertia.is_some() {
+            // The guess of a free hub's sub-step (solved in `super`).
+            return Self::coast(start, h);
+        }
+        if let Some(spin) = self.spin_up {
+            if t1 < spin.time {
+                return spin_up_state(spin, t1 + h);
+            }
+        }
+        let a = self.max_acceleration * h;
+        let rate = start.rate + (commanded - start.rate).clamp(-a, a);
+        HubState {
+            angle: start.angle + 0.5 * h * (start.rate + rate),
+            rate,
+        }
+    }
+
+    /// `phi(psi)`: the pose of the clamped root node.
+    pub fn root_pose(&self, s: HubState) -> [f64; 3] {
+        if !self.moving {
+            return [0.0; 3];
+        }
+        let (sin, cos) = s.angle.sin_cos();
+        [self.radius * cos, self.radius * sin, s.angle]
+    }
+
+    /// `u_0 = phi'(psi) Omega`: the velocity of the clamped root node, or
+    /// `None` for a fixed base.
+    pub fn root_velocity(&self, s: HubState) -> Option<[f64; 3]> {
+        if !self.moving {
+            return None;
+        }
+        let (sin, cos) = s.angle.sin_cos();
+        Some([
+            -self.radius * s.rate * sin,
+            self.radius * s.rate * cos,
+            s.rate,
+        ])
+    }
+}
+
+/// The spin-up manoeuvre at time `t` (exact).
+fn spin_up_state(spin: SpinUp, t: f64) -> HubState {
+    let (w, big_t) = (spin.rate, spin.time);
+    let k = big_t / TAU;
+    if t < big_t {
+        let phase = TAU * t / big_t;
+        HubState {
+            angle: (w / big_t) * (0.5 * t * t + k * k * (phase.cos() - 1.0)),
+            rate: (w / big_t) * (t - k * phase.sin()),
+        }
+    } else {
+        // psi(T) = W T / 2 (the cosine term vanishes at t = T).
+        HubState {
+            angle: 0.5 * w * big_t + w * (t - big_t),
+            rate: w,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The spin-up's rate is the derivative of its angle (central
+    /// differences), it starts at rest with zero acceleration and joins the
+    /// constant rate smoothly.
+    #[test]
+    fn spin_up_rate_is_the_derivative_of_its_angle() {
+        let spin = SpinUp {
+            rate: 4.0,
+            time: 15.0,
+        };
+        let d = 1e-5;
+        for t in [0.5, 3.0, 7.5, 12.0, 14.9, 15.5, 20.0] {
+            let (a, b) = (spin_up_state(spin, t - d), spin_up_state(spin, t + d));
+            let rate = (b.angle - a.angle) / (2.0 * d);
+            let s = spin_up_state(spin, t);
+            assert!(
+                (rate - s.rate).abs() < 1e-8,
+                "t = {t}: {rate} vs {}",
+                s.rate
+            );
+        }
+        let start = spin_up_state(spin, 0.0);
+        assert_eq!((start.angle, start.rate), (0.0, 0.0));
+        let end = spin_up_state(spin, 15.0 - 1e-9);
+        assert!((end.rate - 4.0).abs() < 1e-8 && (end.angle - 30.0).abs() < 1e-7);
+    }
+}
