@@ -16,6 +16,15 @@ use crate::core::{ParamError, Params};
 /// The embedded default configuration (`config/default.toml`).
 pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
 
+/// The largest configuration file read [bytes]: a configuration is a few
+/// kilobytes; anything beyond this (`--config /dev/zero`, a log file given
+/// by mistake) is refused before it is read into memory.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// The longest value quoted back in an error message [characters]; longer
+/// ones are cut, with their length said.
+const MAX_QUOTED_CHARS: usize = 80;
+
 /// A configuration that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -25,10 +34,24 @@ pub enum ConfigError {
         #[source]
         source: std::io::Error,
     },
+    #[error(
+        "configuration file {path} is larger than {limit} bytes (the limit of a configuration \
+         file, MAX_CONFIG_BYTES): is it the right file?"
+    )]
+    TooLarge { path: PathBuf, limit: u64 },
     #[error("{origin}: not valid TOML: {message}")]
     Syntax { origin: String, message: String },
     #[error("{origin}: {message}")]
     Schema { origin: String, message: String },
+    #[error("{origin}{where_}: `{key}`: {message}; accepted: {accepted}")]
+    Type {
+        origin: String,
+        /// `", line N"` when the key is on a line of the file.
+        where_: String,
+        key: String,
+        message: String,
+        accepted: String,
+    },
     #[error("--set {arg:?}: expected KEY=VALUE with a dotted key such as beam.axial_stiffness=900 ({reason})")]
     OverrideSyntax { arg: String, reason: String },
     #[error("--set {key}: unknown key; accepted keys are the dotted keys of the configuration file, e.g. {examples}")]
@@ -54,19 +77,45 @@ pub struct LoadedConfig {
 /// Loads `path` (or the embedded default) and applies `sets` overrides.
 pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedConfig, ConfigError> {
     let (text, origin) = match path {
-        Some(p) => (
-            std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
-                path: p.to_path_buf(),
-                source,
-            })?,
-            p.display().to_string(),
-        ),
+        Some(p) => (read_bounded(p)?, p.display().to_string()),
         None => (
             DEFAULT_TOML.to_string(),
             "embedded default configuration".to_string(),
         ),
     };
     from_toml_str(&text, &origin, sets)
+}
+
+/// Reads a configuration file of at most [`MAX_CONFIG_BYTES`].
+fn read_bounded(path: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let read_error = |source| ConfigError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    if path.is_dir() {
+        return Err(read_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "it is a directory, not a TOML file",
+        )));
+    }
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_CONFIG_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read_error)?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(ConfigError::TooLarge {
+            path: path.to_path_buf(),
+            limit: MAX_CONFIG_BYTES,
+        });
+    }
+    String::from_utf8(bytes).map_err(|_| {
+        read_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "not UTF-8 text",
+        ))
+    })
 }
 
 /// Parses configuration text; `origin` names it in error messages.
@@ -77,19 +126,21 @@ pub fn from_toml_str(
 ) -> Result<LoadedConfig, ConfigError> {
     let mut doc: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
         origin: origin.to_string(),
-        message: e.to_string(),
+        message: quote_bounded(&e.to_string()),
     })?;
-    // Check the file itself before overrides, so its errors name the file.
-    to_params(&doc, origin)?;
+    // Check the file itself before overrides, so its errors name the file
+    // and the line.
+    to_params(&doc, origin, Some(text))?;
     for set in sets {
         apply_override(&mut doc, set)?;
     }
     let full_origin = if sets.is_empty() {
         origin.to_string()
     } else {
+        let sets: Vec<String> = sets.iter().map(|s| quote_bounded(s)).collect();
         format!("{origin} with --set {}", sets.join(" --set "))
     };
-    let params = to_params(&doc, &full_origin)?;
+    let params = to_params(&doc, &full_origin, None)?;
     let toml_text = toml::to_string(&params).map_err(|e| ConfigError::Schema {
         origin: full_origin.clone(),
         message: e.to_string(),
@@ -101,19 +152,82 @@ pub fn from_toml_str(
     })
 }
 
-fn to_params(doc: &toml::Table, origin: &str) -> Result<Params, ConfigError> {
-    let params: Params =
-        toml::Value::Table(doc.clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Schema {
+/// `doc` as [`Params`]; a type error names the dotted key, what was found
+/// and what is accepted, and with the file's `text` the line.
+fn to_params(doc: &toml::Table, origin: &str, text: Option<&str>) -> Result<Params, ConfigError> {
+    let params: Params = serde_path_to_error::deserialize(toml::Value::Table(doc.clone()))
+        .map_err(|e| {
+            let key = e.path().to_string();
+            let message = quote_bounded(e.inner().message());
+            if key.is_empty() || key == "." {
+                return ConfigError::Schema {
+                    origin: origin.to_string(),
+                    message,
+                };
+            }
+            let where_ = text
+                .and_then(|t| line_of_key(t, &key))
+                .map(|line| format!(", line {line}"))
+                .unwrap_or_default();
+            ConfigError::Type {
                 origin: origin.to_string(),
-                message: e.message().to_string(),
-            })?;
+                where_,
+                accepted: accepted_for(&key).to_string(),
+                key,
+                message,
+            }
+        })?;
     params.validate().map_err(|source| ConfigError::Invalid {
         origin: origin.to_string(),
         source,
     })?;
     Ok(params)
+}
+
+/// The line (1-based) of `section.name` in the TOML `text`, if it is
+/// written there as `name = ...` under `[section]`.
+fn line_of_key(text: &str, key: &str) -> Option<usize> {
+    let (section, name) = key.split_once('.')?;
+    // A key inside an inline table or an array is reported at its parent.
+    let name = name.split(['.', '[']).next()?;
+    let mut current = "";
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(header) = line.strip_prefix('[') {
+            current = header.trim_end_matches(']').trim();
+        } else if current == section {
+            if let Some((k, _)) = line.split_once('=') {
+                if k.trim().trim_matches('"') == name {
+                    return Some(i + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// What a key accepts, for error messages.
+fn accepted_for(key: &str) -> &'static str {
+    let name = key.split('.').nth(1).unwrap_or("");
+    match name {
+        "at_full_length" => "\"release\" or \"hold\"",
+        "transport" => "\"relative_to_grid\" or \"paper_literal\"",
+        "mode" => "\"fixed\", \"prescribed\" or \"free\"",
+        "elements" | "max_newton_iterations" => "a whole number, e.g. 24",
+        "gravity" => "two numbers [m/s^2], e.g. [0.0, -9.80665]",
+        "spin_up" => "a table { rate = W, time = T } (rad/s, s)",
+        "min_time_step" => "a number [s], e.g. 1.0e-6",
+        _ => "a number (without quotes), e.g. 1.0e7",
+    }
+}
+
+/// `text` with any quoted value longer than [`MAX_QUOTED_CHARS`] cut.
+fn quote_bounded(text: &str) -> String {
+    if text.chars().count() <= 2 * MAX_QUOTED_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(MAX_QUOTED_CHARS).collect();
+    format!("{head}... ({} characters in all)", text.chars().count())
 }
 
 /// Applies one `KEY=VALUE` override to the document.
@@ -133,9 +247,12 @@ fn apply_override(doc: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
         });
     }
     let value_text = value.trim();
+    // Exactly one TOML value: text after it (a newline and another key)
+    // would otherwise be dropped silently.
     let parsed: toml::Value = format!("v = {value_text}")
         .parse::<toml::Table>()
         .ok()
+        .filter(|t| t.len() == 1)
         .and_then(|mut t| t.remove("v"))
         // A bare word is taken as a string: `at_full_length=hold`.
         .or_else(|| {
@@ -145,8 +262,11 @@ fn apply_override(doc: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
                 .then(|| toml::Value::String(value_text.to_string()))
         })
         .ok_or_else(|| ConfigError::OverrideSyntax {
-            arg: set.to_string(),
-            reason: format!("{value_text:?} is not a TOML value"),
+            arg: quote_bounded(set),
+            reason: format!(
+                "{} is not exactly one TOML value",
+                quote_bounded(&format!("{value_text:?}"))
+            ),
         })?;
     if !known_key(parts[0], parts[1]) {
         return Err(ConfigError::UnknownKey {
@@ -369,5 +489,93 @@ mod tests {
         }
         let e = load(None, &sets(&["solver.time_step=nan"])).unwrap_err();
         assert!(e.to_string().contains("solver.time_step"), "{e}");
+    }
+    /// Hardening (issue 12): a configuration file beyond MAX_CONFIG_BYTES
+    /// (`--config /dev/zero`) is refused without reading it all, and a
+    /// directory is named as such.
+    #[test]
+    fn config_from_dev_zero_is_refused_by_size() {
+        let e = load(Some(Path::new("/dev/zero")), &[]).unwrap_err();
+        assert!(matches!(e, ConfigError::TooLarge { .. }), "{e}");
+        assert!(e.to_string().contains("/dev/zero"), "{e}");
+        let e = load(Some(Path::new(env!("CARGO_MANIFEST_DIR"))), &[]).unwrap_err();
+        assert!(e.to_string().contains("directory"), "{e}");
+    }
+
+    /// Hardening: `--set $'solver.duration=0.2\nelements=-5'` used to apply
+    /// the first value and drop the rest silently.
+    #[test]
+    fn set_with_a_newline_is_refused() {
+        let e = load(None, &sets(&["solver.duration=0.2\nelements=-5"])).unwrap_err();
+        assert!(matches!(e, ConfigError::OverrideSyntax { .. }), "{e}");
+        assert!(e.to_string().contains("exactly one TOML value"), "{e}");
+    }
+
+    /// Hardening: a type error names the dotted key, the line in the file
+    /// and what is accepted, in the file and in an override.
+    #[test]
+    fn type_errors_name_key_line_and_accepted() {
+        let text = DEFAULT_TOML.replace("axial_stiffness = 1.0e7", "axial_stiffness = \"1e7\"");
+        let line = text
+            .lines()
+            .position(|l| l.starts_with("axial_stiffness"))
+            .unwrap()
+            + 1;
+        let e = from_toml_str(&text, "my.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("my.toml")
+                && e.contains(&format!("line {line}"))
+                && e.contains("`beam.axial_stiffness`")
+                && e.contains("a number"),
+            "{e}"
+        );
+        let text = DEFAULT_TOML.replace("at_full_length = \"hold\"", "at_full_length = 1");
+        let e = from_toml_str(&text, "my.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`deployment.at_full_length`") && e.contains("\"release\" or \"hold\""),
+            "{e}"
+        );
+        let e = load(None, &sets(&["solver.elements=2.5"]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`solver.elements`") && e.contains("whole number"),
+            "{e}"
+        );
+    }
+
+    /// Hardening: a 50 MB string in a configuration is not echoed in full.
+    #[test]
+    fn a_huge_value_is_not_echoed_in_full() {
+        let huge = "x".repeat(50_000_000);
+        let text = DEFAULT_TOML.replace(
+            "axial_stiffness = 1.0e7",
+            &format!("axial_stiffness = \"{huge}\""),
+        );
+        let e = from_toml_str(&text, "my.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.len() < 1000 && e.contains("characters in all"),
+            "{} bytes",
+            e.len()
+        );
+        let e = load(None, &[format!("beam.axial_stiffness={huge}")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 1000, "{} bytes", e.len());
+    }
+
+    /// Hardening: 1e308 is quoted as 1e308, not as 309 digits.
+    #[test]
+    fn large_values_are_quoted_short() {
+        let e = load(None, &sets(&["deployment.min_length=1e308"]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1e308") && e.len() < 300, "{e}");
     }
 }

@@ -31,7 +31,7 @@ pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;
 pub use params::{
     AtFullLength, BaseMode, BaseParams, BeamParams, DeploymentParams, EnvironmentParams,
-    ParamError, Params, SolverParams, SpinUp,
+    ParamError, Params, SolverParams, SpinUp, MAX_OFFLINE_STEPS,
 };
 pub use snapshot::{
     ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,

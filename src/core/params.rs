@@ -196,7 +196,7 @@ impl BaseParams {
         if !(self.hub_radius.is_finite() && self.hub_radius >= 0.0) {
             return Err(ParamError {
                 key: "base.hub_radius",
-                value: format!("{}", self.hub_radius),
+                value: format!("{:?}", self.hub_radius),
                 accepted: "a finite number >= 0 (metres)".into(),
             });
         }
@@ -208,7 +208,7 @@ impl BaseParams {
         if !(self.initial_rate.is_finite() && self.initial_rate.abs() <= self.max_rate) {
             return Err(ParamError {
                 key: "base.initial_rate",
-                value: format!("{}", self.initial_rate),
+                value: format!("{:?}", self.initial_rate),
                 accepted: format!(
                     "a finite rate with |initial_rate| <= base.max_rate ({} rad/s)",
                     self.max_rate
@@ -256,7 +256,7 @@ impl BaseParams {
             _ if self.hub_inertia != 0.0 => {
                 return Err(ParamError {
                     key: "base.hub_inertia",
-                    value: format!("{}", self.hub_inertia),
+                    value: format!("{:?}", self.hub_inertia),
                     accepted: "only with base.mode = \"free\"".into(),
                 });
             }
@@ -266,7 +266,7 @@ impl BaseParams {
             if !(spin.rate.is_finite() && spin.rate.abs() <= self.max_rate) {
                 return Err(ParamError {
                     key: "base.spin_up.rate",
-                    value: format!("{}", spin.rate),
+                    value: format!("{:?}", spin.rate),
                     accepted: format!(
                         "a finite rate with |rate| <= base.max_rate ({} rad/s)",
                         self.max_rate
@@ -277,7 +277,7 @@ impl BaseParams {
             if self.initial_rate != 0.0 {
                 return Err(ParamError {
                     key: "base.initial_rate",
-                    value: format!("{}", self.initial_rate),
+                    value: format!("{:?}", self.initial_rate),
                     accepted: "0 when base.spin_up is given (the manoeuvre starts from rest)"
                         .into(),
                 });
@@ -331,9 +331,47 @@ fn default_max_newton_iterations() -> u32 {
     25
 }
 
+/// The most steps an offline run (`solver.duration / solver.time_step`)
+/// may take: a day of simulated time at a millisecond step is 8.64e7; a run
+/// beyond 1e8 steps (`solver.time_step = 1e-12`, `solver.duration = 1e9`)
+/// would not finish in any useful time and is refused with both keys
+/// named.
+pub const MAX_OFFLINE_STEPS: u64 = 100_000_000;
+
 impl SolverParams {
     pub fn min_time_step(&self) -> f64 {
         self.min_time_step.unwrap_or(self.time_step / 1024.0)
+    }
+
+    /// The number of steps of an offline run, `duration / time_step`
+    /// rounded: at least one (a `time_step` beyond the `duration` ran no
+    /// step and reported success) and at most [`MAX_OFFLINE_STEPS`].
+    pub fn offline_steps(&self) -> Result<u64, ParamError> {
+        let steps = (self.duration / self.time_step).round();
+        if !(steps >= 1.0) {
+            return Err(ParamError {
+                key: "solver.duration",
+                value: format!("{:?}", self.duration),
+                accepted: format!(
+                    "at least one solver.time_step ({:?} s) for an offline run",
+                    self.time_step
+                ),
+            });
+        }
+        if steps > MAX_OFFLINE_STEPS as f64 {
+            return Err(ParamError {
+                key: "solver.duration",
+                value: format!("{:?}", self.duration),
+                accepted: format!(
+                    "at most MAX_OFFLINE_STEPS = {MAX_OFFLINE_STEPS} steps of solver.time_step \
+                     ({:?} s) for an offline run, i.e. solver.duration <= {:e} s, or a longer \
+                     solver.time_step; {steps:e} steps were asked",
+                    self.time_step,
+                    MAX_OFFLINE_STEPS as f64 * self.time_step
+                ),
+            });
+        }
+        Ok(steps as u64)
     }
 }
 
@@ -355,7 +393,7 @@ fn positive(key: &'static str, v: f64) -> Result<(), ParamError> {
     } else {
         Err(ParamError {
             key,
-            value: format!("{v}"),
+            value: format!("{v:?}"),
             accepted: "a finite number > 0".into(),
         })
     }
@@ -367,7 +405,7 @@ fn finite(key: &'static str, v: f64) -> Result<(), ParamError> {
     } else {
         Err(ParamError {
             key,
-            value: format!("{v}"),
+            value: format!("{v:?}"),
             accepted: "a finite number".into(),
         })
     }
@@ -389,7 +427,7 @@ impl Params {
         if !(b.damping_time.is_finite() && b.damping_time >= 0.0) {
             return Err(ParamError {
                 key: "beam.damping_time",
-                value: format!("{}", b.damping_time),
+                value: format!("{:?}", b.damping_time),
                 accepted: "a finite number >= 0 (seconds; 0 = undamped)".into(),
             });
         }
@@ -400,7 +438,7 @@ impl Params {
         if d.min_length > d.initial_length {
             return Err(ParamError {
                 key: "deployment.min_length",
-                value: format!("{}", d.min_length),
+                value: format!("{:?}", d.min_length),
                 accepted: format!(
                     "0 < min_length <= deployment.initial_length ({})",
                     d.initial_length
@@ -410,7 +448,7 @@ impl Params {
         if d.initial_length >= d.max_length {
             return Err(ParamError {
                 key: "deployment.initial_length",
-                value: format!("{}", d.initial_length),
+                value: format!("{:?}", d.initial_length),
                 accepted: format!(
                     "min_length <= initial_length < deployment.max_length ({})",
                     d.max_length
@@ -427,7 +465,7 @@ impl Params {
         if s.elements == 0 || s.elements > 1_000_000 {
             return Err(ParamError {
                 key: "solver.elements",
-                value: format!("{}", s.elements),
+                value: format!("{:?}", s.elements),
                 accepted: "an integer from 1 to 1000000".into(),
             });
         }
@@ -435,7 +473,7 @@ impl Params {
         if !(s.duration.is_finite() && s.duration >= 0.0) {
             return Err(ParamError {
                 key: "solver.duration",
-                value: format!("{}", s.duration),
+                value: format!("{:?}", s.duration),
                 accepted: "a finite number >= 0".into(),
             });
         }
@@ -443,7 +481,7 @@ impl Params {
         {
             return Err(ParamError {
                 key: "solver.newton_tolerance",
-                value: format!("{}", s.newton_tolerance),
+                value: format!("{:?}", s.newton_tolerance),
                 accepted: "a number in (0, 1)".into(),
             });
         }
@@ -451,7 +489,7 @@ impl Params {
         {
             return Err(ParamError {
                 key: "solver.energy_tolerance",
-                value: format!("{}", s.energy_tolerance),
+                value: format!("{:?}", s.energy_tolerance),
                 accepted: "a number in (0, 1)".into(),
             });
         }
@@ -466,11 +504,47 @@ impl Params {
             if !(m.is_finite() && m > 0.0 && m <= s.time_step) {
                 return Err(ParamError {
                     key: "solver.min_time_step",
-                    value: format!("{m}"),
+                    value: format!("{m:?}"),
                     accepted: format!("0 < min_time_step <= solver.time_step ({})", s.time_step),
                 });
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn solver(time_step: f64, duration: f64) -> SolverParams {
+        SolverParams {
+            elements: 4,
+            time_step,
+            duration,
+            newton_tolerance: 1e-10,
+            max_newton_iterations: 25,
+            energy_tolerance: 1e-7,
+            min_time_step: None,
+            transport: Default::default(),
+        }
+    }
+
+    /// Hardening (issue 12): a run that cannot finish, or that would run no
+    /// step at all, is refused with both keys named.
+    #[test]
+    fn offline_runs_that_cannot_finish_or_run_nothing_are_refused() {
+        assert_eq!(solver(1e-3, 2.0).offline_steps(), Ok(2000));
+        for (h, duration) in [(1e-12, 32.0), (5e-324, 1.0), (1e-3, 1e9)] {
+            let e = solver(h, duration).offline_steps().unwrap_err();
+            let text = e.to_string();
+            assert!(
+                text.contains("solver.duration") && text.contains("solver.time_step"),
+                "{text}"
+            );
+            assert!(text.contains("MAX_OFFLINE_STEPS"), "{text}");
+        }
+        let e = solver(1.0, 0.2).offline_steps().unwrap_err().to_string();
+        assert!(e.contains("at least one solver.time_step"), "{e}");
     }
 }
