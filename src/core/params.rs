@@ -348,7 +348,7 @@ impl SolverParams {
     /// step and reported success) and at most [`MAX_OFFLINE_STEPS`].
     pub fn offline_steps(&self) -> Result<u64, ParamError> {
         let steps = (self.duration / self.time_step).round();
-        if !(steps >= 1.0) {
+        if steps.is_nan() || steps < 1.0 {
             return Err(ParamError {
                 key: "solver.duration",
                 value: format!("{:?}", self.duration),
