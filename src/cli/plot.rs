@@ -24,6 +24,18 @@ use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topics, ReadError, Recording};
 use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
 
+/// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
+/// plotting backend fails beyond a few GB.
+pub const MAX_PLOT_SIDE: u32 = 16_384;
+
+/// The most shapes `--kind snapshots` draws: more are not readable.
+pub const MAX_SNAPSHOTS: usize = 500;
+
+/// The static reference shape is solved with at most this many elements
+/// (the recording's own count if smaller): at 1024 elements its error is
+/// below 1e-6 of the length, far below a line's width.
+pub const MAX_STATIC_ELEMENTS: usize = 1024;
+
 /// Which figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum PlotKind {
@@ -51,11 +63,11 @@ pub struct PlotArgs {
     /// snapshots`); default: a tenth of the longest run.
     #[arg(long, value_name = "SECONDS")]
     pub interval: Option<f64>,
-    /// Image width [px].
-    #[arg(long, default_value_t = 1000)]
+    /// Image width [px], 16 to 16384 (MAX_PLOT_SIDE).
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(16..=MAX_PLOT_SIDE as i64))]
     pub width: u32,
-    /// Image height [px].
-    #[arg(long, default_value_t = 750)]
+    /// Image height [px], 16 to 16384 (MAX_PLOT_SIDE).
+    #[arg(long, default_value_t = 750, value_parser = clap::value_parser!(u32).range(16..=MAX_PLOT_SIDE as i64))]
     pub height: u32,
 }
 
@@ -75,6 +87,16 @@ pub enum PlotError {
     Data { path: PathBuf, what: String },
     #[error("--interval {value} is not accepted: a finite number > 0 of seconds")]
     Interval { value: f64 },
+    #[error(
+        "--interval {value} s would draw {count:e} shapes over {longest} s: at most \
+         {MAX_SNAPSHOTS} (MAX_SNAPSHOTS) are drawn; give --interval {min} or more"
+    )]
+    TooManySnapshots {
+        value: f64,
+        count: f64,
+        longest: f64,
+        min: f64,
+    },
     #[error("no TrueType font found to lay out the text of the plot (tried {tried}); set BOOMSIM_FONT=/path/to/font.ttf or install fonts-dejavu-core")]
     NoFont { tried: String },
     #[error("drawing `{}`: {reason}", path.display())]
@@ -170,6 +192,15 @@ fn open(path: &Path, topics: &[&str]) -> Result<Recording, PlotError> {
     Ok(rec)
 }
 
+/// The static reference problem of a run: its full-length cantilever, with
+/// at most [`MAX_STATIC_ELEMENTS`] elements (a stored configuration of a
+/// million elements made `plot` run for ever).
+fn reference_problem(params: &Params) -> StaticProblem {
+    let mut problem = StaticProblem::full_length(params);
+    problem.elements = problem.elements.min(MAX_STATIC_ELEMENTS);
+    problem
+}
+
 fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     let mut statics: Vec<StaticProblem> = Vec::new();
@@ -188,7 +219,15 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
         });
         match params {
             Some(p) => {
-                let problem = StaticProblem::full_length(&p);
+                let problem = reference_problem(&p);
+                if problem.elements < p.solver.elements {
+                    eprintln!(
+                        "note: {}: the static shape for comparison is solved with \
+                         {MAX_STATIC_ELEMENTS} elements (MAX_STATIC_ELEMENTS), not the run's {}",
+                        f.display(),
+                        p.solver.elements
+                    );
+                }
                 if !statics.contains(&problem) {
                     statics.push(problem);
                 }
@@ -266,6 +305,15 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
         .flat_map(|(_, shapes)| shapes.iter().map(|(_, s)| s.header.stamp.to_seconds()))
         .fold(0.0, f64::max);
     let dt = interval.unwrap_or(if longest > 0.0 { longest / 10.0 } else { 1.0 });
+    let count = (longest / dt).floor() + 1.0;
+    if count > MAX_SNAPSHOTS as f64 {
+        return Err(PlotError::TooManySnapshots {
+            value: dt,
+            count,
+            longest,
+            min: longest / (MAX_SNAPSHOTS - 1) as f64,
+        });
+    }
     let mut series = Vec::new();
     for (i, (f, shapes)) in runs.iter().enumerate() {
         let mut next = 0.0;
@@ -544,6 +592,51 @@ mod tests {
             Cmd::try_parse_from(["x", "a.mcap"]).is_err(),
             "--out is required"
         );
+    }
+
+    /// Hardening (issue 12): `--width 100000 --height 100000` crashed the
+    /// bitmap backend after 4.2 GB; the canvas is bounded at parse time,
+    /// with the flag and the range named.
+    #[test]
+    fn plot_canvas_is_bounded() {
+        for flag in ["--width", "--height"] {
+            let e = Cmd::try_parse_from(["x", "a.mcap", "--out", "f.png", flag, "100000"])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(flag) && e.contains("16384"), "{e}");
+        }
+        let c = Cmd::try_parse_from(["x", "a.mcap", "--out", "f.png", "--width", "16384"]).unwrap();
+        assert_eq!(c.plot.width, MAX_PLOT_SIDE);
+    }
+
+    /// Hardening: `--kind snapshots --interval 1e-12` ran effectively
+    /// forever; beyond MAX_SNAPSHOTS shapes it is refused, saying what
+    /// interval would do.
+    #[test]
+    fn snapshots_at_a_tiny_interval_are_refused() {
+        let e = snapshots_figure(&[fixture()], Some(1e-12)).unwrap_err();
+        assert!(matches!(e, PlotError::TooManySnapshots { .. }), "{e}");
+        let text = e.to_string();
+        assert!(
+            text.contains("--interval") && text.contains("MAX_SNAPSHOTS"),
+            "{text}"
+        );
+        // The interval it suggests is accepted.
+        let PlotError::TooManySnapshots { min, .. } = e else {
+            unreachable!()
+        };
+        assert!(snapshots_figure(&[fixture()], Some(min)).is_ok());
+    }
+
+    /// Hardening: the stored configuration of a million elements is
+    /// solved for the reference shape at MAX_STATIC_ELEMENTS.
+    #[test]
+    fn static_reference_of_a_huge_mesh_is_bounded() {
+        let mut params = boomsim::config::load(None, &[]).unwrap().params;
+        params.solver.elements = 1_000_000;
+        assert_eq!(reference_problem(&params).elements, MAX_STATIC_ELEMENTS);
+        params.solver.elements = 24;
+        assert_eq!(reference_problem(&params).elements, 24);
     }
 
     #[test]
