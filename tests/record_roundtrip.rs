@@ -79,16 +79,18 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             grid_gravity: 5e-3 * (2.0 + time),
             dissipation: 6e-4 * (1.0 + step as f64),
             residual: -7e-13 * (1.0 + step as f64),
-            // A fixed base: no hub work (the hub's fields are not on the
-            // wire yet).
-            base_work: 0.0,
+            base_work: 8e-3 * (1.0 + time),
         },
         reaction: GuideReaction {
             axial_force: 8.0 + time,
             transverse_force: -9.0 * (1.0 + time),
             moment: 0.1 * (1.0 + (step as f64).cos()) + 0.01,
         },
-        hub: Default::default(),
+        hub: boomsim::core::HubSnapshot {
+            angle: 0.3 * time,
+            rate: 0.3 + 0.01 * step as f64,
+            commanded_rate: if step < 60 { 0.3 } else { 0.5 },
+        },
         nodes,
     }
 }
@@ -200,7 +202,7 @@ fn every_message_written_reads_back_equal() {
     );
 }
 
-/// The energy balance and the guide reaction read back from the file
+/// The energy balance, the guide reaction and the hub read back from the file
 /// equal the snapshot's own values, field by field (the oracle is the
 /// snapshot, not the conversion that wrote the message).
 #[test]
@@ -224,6 +226,10 @@ fn energy_balance_and_guide_reaction_read_back_as_the_snapshot_had_them() {
                 m.reaction_axial_force,
                 m.reaction_transverse_force,
                 m.reaction_moment,
+                m.hub_work,
+                m.hub_angle,
+                m.hub_rate,
+                m.commanded_hub_rate,
             ],
             [
                 b.change,
@@ -236,6 +242,10 @@ fn energy_balance_and_guide_reaction_read_back_as_the_snapshot_had_them() {
                 r.axial_force,
                 r.transverse_force,
                 r.moment,
+                b.base_work,
+                s.hub.angle,
+                s.hub.rate,
+                s.hub.commanded_rate,
             ],
             "step {}",
             m.step

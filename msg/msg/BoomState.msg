@@ -47,7 +47,7 @@ float64 gravitational_energy
 
 # Energy balance of the last step [J]. With E = kinetic + strain +
 # gravitational energy, energy_change = grid_kinetic_work + grid_strain_work
-# + grid_gravity_work - dissipated_energy + energy_residual.
+# + grid_gravity_work + hub_work - dissipated_energy + energy_residual.
 # Change of E over the step, E(t2) - E(t1) [J].
 float64 energy_change
 # Work of gravity on the nodal motion over the step [J].
@@ -60,6 +60,8 @@ float64 grid_strain_work
 float64 grid_gravity_work
 # Energy dissipated by the Kelvin-Voigt damping over the step, >= 0 [J].
 float64 dissipated_energy
+# Work of a turning hub on the beam through the clamped root over the step (0 for a fixed base) [J].
+float64 hub_work
 # What no term above explains (zero to Newton tolerance for a solved step) [J].
 float64 energy_residual
 
@@ -71,6 +73,14 @@ float64 reaction_axial_force
 float64 reaction_transverse_force
 # Moment on the beam, counter-clockwise [N m].
 float64 reaction_moment
+
+# The hub carrying the guide (config [base]; zeros for a fixed base).
+# Hub angle psi, counter-clockwise from x: the guide points along it [rad].
+float64 hub_angle
+# Applied hub rate [rad/s].
+float64 hub_rate
+# Commanded hub rate [rad/s] (0 for a free hub).
+float64 commanded_hub_rate
 
 # Newton-Raphson iterations of the last step (summed over its sub-steps).
 uint32 newton_iterations

@@ -203,7 +203,7 @@ use FieldKind::{Diagnostic, Exact, Quantity};
 /// Every compared field, in message order: its name, how it is judged and
 /// how it is read. Every field of `msg/msg/BoomState.msg` but
 /// `header.frame_id` is here (a test checks this against the `.msg`).
-const COMPARED: [(&str, FieldKind, Read); 29] = [
+const COMPARED: [(&str, FieldKind, Read); 33] = [
     ("header.stamp", Exact, Read::Stamp),
     ("step", Exact, Read::Int(|s| s.step)),
     (
@@ -261,6 +261,7 @@ const COMPARED: [(&str, FieldKind, Read); 29] = [
         Quantity,
         Read::Float(|s| s.dissipated_energy),
     ),
+    ("hub_work", Quantity, Read::Float(|s| s.hub_work)),
     // Zero to the Newton tolerance: noise that any solver change moves.
     (
         "energy_residual",
@@ -281,6 +282,13 @@ const COMPARED: [(&str, FieldKind, Read); 29] = [
         "reaction_moment",
         Quantity,
         Read::Float(|s| s.reaction_moment),
+    ),
+    ("hub_angle", Quantity, Read::Float(|s| s.hub_angle)),
+    ("hub_rate", Quantity, Read::Float(|s| s.hub_rate)),
+    (
+        "commanded_hub_rate",
+        Quantity,
+        Read::Float(|s| s.commanded_hub_rate),
     ),
     (
         "newton_iterations",

@@ -78,10 +78,14 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.grid_strain_work = balance.grid_strain;
     state.grid_gravity_work = balance.grid_gravity;
     state.dissipated_energy = balance.dissipation;
+    state.hub_work = balance.base_work;
     state.energy_residual = balance.residual;
     state.reaction_axial_force = snap.reaction.axial_force;
     state.reaction_transverse_force = snap.reaction.transverse_force;
     state.reaction_moment = snap.reaction.moment;
+    state.hub_angle = snap.hub.angle;
+    state.hub_rate = snap.hub.rate;
+    state.commanded_hub_rate = snap.hub.commanded_rate;
     state.newton_iterations = snap.newton_iterations;
     state.newton_residual = snap.newton_residual;
     state.rejected_commands = snap.rejected_commands;
@@ -146,7 +150,7 @@ pub fn deploy_speed(speed: f64) -> Float64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{EnergyBalance, GuideReaction, NodePose, Phase, TipState};
+    use crate::core::{EnergyBalance, GuideReaction, HubSnapshot, NodePose, Phase, TipState};
 
     fn snap() -> Snapshot {
         Snapshot {
@@ -207,8 +211,9 @@ mod tests {
         assert_eq!(path.poses[0].header.frame_id, BASE_FRAME);
     }
 
-    /// Each term of the energy balance and each reaction component lands
-    /// in its own field (distinct values, so a swap is caught).
+    /// Each term of the energy balance, each reaction component and each
+    /// hub value lands in its own field (distinct values, so a swap is
+    /// caught).
     #[test]
     fn energy_balance_and_reaction_fill_their_own_fields() {
         let s = Snapshot {
@@ -220,12 +225,17 @@ mod tests {
                 grid_gravity: 5.0,
                 dissipation: 6.0,
                 residual: 7.0,
-                ..EnergyBalance::default()
+                base_work: 11.0,
             },
             reaction: GuideReaction {
                 axial_force: 8.0,
                 transverse_force: 9.0,
                 moment: 10.0,
+            },
+            hub: HubSnapshot {
+                angle: 12.0,
+                rate: 13.0,
+                commanded_rate: 14.0,
             },
             ..snap()
         };
@@ -242,8 +252,12 @@ mod tests {
                 m.reaction_axial_force,
                 m.reaction_transverse_force,
                 m.reaction_moment,
+                m.hub_work,
+                m.hub_angle,
+                m.hub_rate,
+                m.commanded_hub_rate,
             ],
-            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0]
         );
     }
 

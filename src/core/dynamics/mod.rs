@@ -761,7 +761,9 @@ impl Simulation {
         while remaining > 1e-12 * h_total {
             let h_try = sub.min(remaining);
             let plan = self.plan_substep(h_try);
-            self.hub_end = if self.released {
+            // (A free hub released from the beam turns on unperturbed; a
+            // prescribed one keeps following its drive.)
+            self.hub_end = if self.released && self.hub.free_inertia.is_some() {
                 Hub::coast(self.hub_state, plan.h)
             } else {
                 self.hub.advance(
