@@ -9,7 +9,9 @@
 //!
 //! Paper example 1 (`config/paper-ex1-nu100.toml`) with ELEMENTS elements,
 //! 30 steps of warm-up (as the bench), then STEPS measured steps; prints the
-//! Newton iterations of the measured steps.
+//! Newton iterations of the measured steps. Further arguments are `--set`
+//! overrides (`base.mode=prescribed base.initial_rate=2`, as the bench's
+//! `hub_step`).
 
 use std::path::Path;
 
@@ -20,7 +22,9 @@ fn main() {
     let elements: usize = args.next().map_or(96, |a| a.parse().expect("ELEMENTS"));
     let steps: usize = args.next().map_or(10, |a| a.parse().expect("STEPS"));
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
-    let params = boomsim::config::load(Some(&path), &[format!("solver.elements={elements}")])
+    let mut sets: Vec<String> = args.collect();
+    sets.push(format!("solver.elements={elements}"));
+    let params = boomsim::config::load(Some(&path), &sets)
         .expect("paper example config")
         .params;
     let mut sim = Simulation::new(params).expect("valid parameters");
