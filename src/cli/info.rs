@@ -146,6 +146,23 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         "reaction:  axial {:.4e} N, transverse {:.4e} N, moment {:.4e} N m (guide on the beam, last step)",
         last.reaction_axial_force, last.reaction_transverse_force, last.reaction_moment
     );
+    // A turning hub (a fixed base leaves the hub's fields zero).
+    let hub_turned = states
+        .iter()
+        .any(|(_, s)| s.hub_angle != 0.0 || s.hub_rate != 0.0);
+    if hub_turned {
+        let (_, first) = &states[0];
+        let _ = writeln!(
+            out,
+            "hub:       angle {:.6} rad ({:.2} turns), rate {:.6} rad/s (commanded {:.6}; {:.6} at the start), last step's work on the beam {:.4e} J",
+            last.hub_angle,
+            last.hub_angle / std::f64::consts::TAU,
+            last.hub_rate,
+            last.commanded_hub_rate,
+            first.hub_rate,
+            last.hub_work
+        );
+    }
     Ok(InfoReport {
         text: out,
         warning,
