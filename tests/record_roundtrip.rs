@@ -79,7 +79,7 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             grid_gravity: 5e-3 * (2.0 + time),
             dissipation: 6e-4 * (1.0 + step as f64),
             residual: -7e-13 * (1.0 + step as f64),
-            base_work: 8e-3 * (1.0 + time),
+            hub_work: 8e-3 * (1.0 + time),
         },
         reaction: GuideReaction {
             axial_force: 8.0 + time,
@@ -242,7 +242,7 @@ fn energy_balance_and_guide_reaction_read_back_as_the_snapshot_had_them() {
                 r.axial_force,
                 r.transverse_force,
                 r.moment,
-                b.base_work,
+                b.hub_work,
                 s.hub.angle,
                 s.hub.rate,
                 s.hub.commanded_rate,

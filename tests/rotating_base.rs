@@ -702,7 +702,7 @@ fn bad_hub_input_is_refused_by_name() {
 /// residual at round-off against the energy scale), and the hub's work on
 /// the beam converges as h halves.
 ///
-/// With the length held, `base_work` is also the power of the reported
+/// With the length held, `hub_work` is also the power of the reported
 /// guide reaction, `Omega (M + r F_transverse)` (the root moves at
 /// `r Omega` across the guide and turns at `Omega`), summed over the run:
 /// two quadratures of the same work, agreeing to second order in h. (While
@@ -741,7 +741,7 @@ fn turning_hub_closes_every_steps_energy_balance() {
             assert_eq!(info.cuts, 0, "h = {h}, V = {speed}: step {k} was cut");
             let s = sim.snapshot();
             let b = s.energy_balance;
-            work += b.base_work;
+            work += b.hub_work;
             let mid_rate = 0.5 * (rate_before + s.hub.rate);
             power_work += h * mid_rate * (s.reaction.moment + radius * s.reaction.transverse_force);
             rate_before = s.hub.rate;

@@ -125,7 +125,7 @@ impl Energies {
 /// With `E = kinetic + strain + gravitational` at the ends of the step,
 ///
 /// ```text
-///   change = grid_kinetic + grid_strain + grid_gravity + base_work - dissipation + residual
+///   change = grid_kinetic + grid_strain + grid_gravity + hub_work - dissipation + residual
 /// ```
 ///
 /// and, for the mechanical part alone,
@@ -150,9 +150,9 @@ pub struct EnergyBalance {
     /// Energy dissipated by the Kelvin-Voigt damping (>= 0).
     pub dissipation: f64,
     /// Work of a turning hub on the beam through the clamped root (zero
-    /// for a fixed base): in `change = ... + base_work`.
+    /// for a fixed base): in `change = ... + hub_work`.
     #[serde(default)]
-    pub base_work: f64,
+    pub hub_work: f64,
     /// `change` minus every term above.
     pub residual: f64,
 }

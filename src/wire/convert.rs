@@ -78,7 +78,7 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.grid_strain_work = balance.grid_strain;
     state.grid_gravity_work = balance.grid_gravity;
     state.dissipated_energy = balance.dissipation;
-    state.hub_work = balance.base_work;
+    state.hub_work = balance.hub_work;
     state.energy_residual = balance.residual;
     state.reaction_axial_force = snap.reaction.axial_force;
     state.reaction_transverse_force = snap.reaction.transverse_force;
@@ -225,7 +225,7 @@ mod tests {
                 grid_gravity: 5.0,
                 dissipation: 6.0,
                 residual: 7.0,
-                base_work: 11.0,
+                hub_work: 11.0,
             },
             reaction: GuideReaction {
                 axial_force: 8.0,

@@ -104,7 +104,7 @@
 //! velocity of the root (a chord of the hub's circle) differing from the mean
 //! of its end velocities: zero at `r = 0` with the trapezoidal hub angle,
 //! `O(h^2)` otherwise. Both are reported together as
-//! [`EnergyBalance::base_work`], so that a step's residual still measures
+//! [`EnergyBalance::hub_work`], so that a step's residual still measures
 //! only what the solve failed to conserve, and the step control refuses a
 //! dishonest step on a turning hub exactly as on a fixed one. The reaction is
 //! reported in the guide frame at the sub-step's mid angle.
@@ -983,8 +983,8 @@ impl Simulation {
             let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
             (root, impulse)
         };
-        let base_work = if self.hub.moving && !self.released {
-            self.base_work(h, &gh)
+        let hub_work = if self.hub.moving && !self.released {
+            self.hub_work(h, &gh)
         } else {
             0.0
         };
@@ -998,14 +998,14 @@ impl Simulation {
                 - (damping.work - damping.dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravitational),
             dissipation: damping.dissipation,
-            base_work,
+            hub_work,
             residual: 0.0,
         };
         balance.residual =
             balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
                 + balance.dissipation;
         if self.hub.moving {
-            balance.residual -= balance.base_work;
+            balance.residual -= balance.hub_work;
         }
         let scale = self.energy_scale.max(end.magnitude()).max(
             balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
@@ -1051,7 +1051,7 @@ impl Simulation {
     /// difference to the impulse of the reaction, which takes each state's
     /// own grid, is of the order of `dV` times the root's velocity).
     /// `kinematics` and `kinematics2` must hold the start and end states.
-    fn base_work(&self, h: f64, mid: &GridInstant) -> f64 {
+    fn hub_work(&self, h: f64, mid: &GridInstant) -> f64 {
         let lh = mid.element_length();
         let (p_start, p_end) = (
             self.kinematics.root_momentum(&self.q, mid, &self.density),
@@ -1509,6 +1509,6 @@ fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
     total.grid_strain += part.grid_strain;
     total.grid_gravity += part.grid_gravity;
     total.dissipation += part.dissipation;
-    total.base_work += part.base_work;
+    total.hub_work += part.hub_work;
     total.residual += part.residual;
 }
