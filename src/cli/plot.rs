@@ -6,7 +6,9 @@
 //!   Figs. 5 and 8;
 //! * `snapshots`: the beam shape (node positions of `/boom/shape`) at a
 //!   fixed interval of simulated time, as in Figs. 6, 7 and 9;
-//! * `tip`: the tip deflection y_tip against time, as in Fig. 10.
+//! * `tip`: the tip deflection y_tip against time, as in Fig. 10;
+//! * `hub`: the hub rate against time (a turning base, `[base]`): the
+//!   spin-up manoeuvre, or a free hub spun down by the deploying boom.
 //!
 //! Several files give one curve (colour) each, so that runs at different
 //! deployment speeds can be compared. The orbit plot also draws, in black,
@@ -46,6 +48,8 @@ pub enum PlotKind {
     Snapshots,
     /// Tip deflection versus time (Fig. 10).
     Tip,
+    /// Hub rate versus time (a turning base).
+    Hub,
 }
 
 /// Arguments of `plot`.
@@ -101,6 +105,8 @@ pub enum PlotError {
     NoFont { tried: String },
     #[error("drawing `{}`: {reason}", path.display())]
     Draw { path: PathBuf, reason: String },
+    #[error("--out `{}` is also an input recording; give another output name (nothing was written)", path.display())]
+    OutIsInput { path: PathBuf },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -284,6 +290,29 @@ fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
         title: "Tip deflection".into(),
         x_label: "time t [s]".into(),
         y_label: "tip deflection y_tip [m]".into(),
+        series,
+        equal_aspect: false,
+    })
+}
+
+fn hub_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
+    let mut series = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let rec = open(f, &[topics::STATE])?;
+        let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
+        series.push(Series {
+            label: Some(run_label(f)),
+            color: Some(i),
+            points: states
+                .iter()
+                .map(|(_, s)| (s.header.stamp.to_seconds(), s.hub_rate))
+                .collect(),
+        });
+    }
+    Ok(Figure {
+        title: "Hub rate".into(),
+        x_label: "time t [s]".into(),
+        y_label: "hub rate [rad/s]".into(),
         series,
         equal_aspect: false,
     })
@@ -525,6 +554,18 @@ fn register_font() -> Result<(), PlotError> {
 /// Makes the plot; returns the number of curves drawn.
 pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
     let format = format_of(&args.out)?;
+    // Never write over an input (creating the output truncates it).
+    if let Ok(out) = std::fs::canonicalize(&args.out) {
+        if args
+            .files
+            .iter()
+            .any(|f| std::fs::canonicalize(f).is_ok_and(|f| f == out))
+        {
+            return Err(PlotError::OutIsInput {
+                path: args.out.clone(),
+            });
+        }
+    }
     // Fail on an unwritable output before reading any input.
     std::fs::File::create(&args.out).map_err(|source| PlotError::OutWrite {
         path: args.out.clone(),
@@ -535,6 +576,7 @@ pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
         PlotKind::Orbit => orbit_figure(&args.files)?,
         PlotKind::Snapshots => snapshots_figure(&args.files, args.interval)?,
         PlotKind::Tip => tip_figure(&args.files)?,
+        PlotKind::Hub => hub_figure(&args.files)?,
     };
     let size = (args.width.max(200), args.height.max(150));
     let drawn = match format {
@@ -637,6 +679,39 @@ mod tests {
         assert_eq!(reference_problem(&params).elements, MAX_STATIC_ELEMENTS);
         params.solver.elements = 24;
         assert_eq!(reference_problem(&params).elements, 24);
+    }
+
+    /// Hardening: `--out` naming an input recording used to truncate it
+    /// before reading; it is refused and the input left whole.
+    #[test]
+    fn plot_out_over_an_input_is_refused() {
+        let dir =
+            std::env::temp_dir().join(format!("boomsim-plot-out-is-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let input = dir.join("run.svg");
+        std::fs::copy(fixture(), &input).unwrap();
+        let before = std::fs::metadata(&input).unwrap().len();
+        let args = PlotArgs {
+            files: vec![input.clone()],
+            out: input.clone(),
+            kind: PlotKind::Orbit,
+            interval: None,
+            width: 1000,
+            height: 750,
+        };
+        assert!(matches!(run(&args), Err(PlotError::OutIsInput { .. })));
+        assert_eq!(std::fs::metadata(&input).unwrap().len(), before);
+    }
+
+    /// The hub figure reads the hub rate of every state (zero for the
+    /// fixed-base fixture).
+    #[test]
+    fn hub_figure_plots_the_rate_against_time() {
+        let fig = hub_figure(&[fixture()]).unwrap();
+        assert_eq!(fig.series.len(), 1);
+        assert!(fig.series[0].points.len() > 10);
+        assert!(fig.series[0].points.iter().all(|&(_, rate)| rate == 0.0));
+        assert_eq!(fig.y_label, "hub rate [rad/s]");
     }
 
     #[test]
