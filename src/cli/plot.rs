@@ -224,6 +224,8 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
                 .collect(),
         });
         match params {
+            // A turning hub has no static reference shape to compare with.
+            Some(p) if p.base.mode != boomsim::core::BaseMode::Fixed => {}
             Some(p) => {
                 let problem = reference_problem(&p);
                 if problem.elements < p.solver.elements {
