@@ -7,12 +7,15 @@ mod cli;
 use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(cli::publish::replay_publish_alias(
+        std::env::args_os().collect(),
+    ));
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
         Some(Command::Replay(args)) => cli::replay::run(args),
+        Some(Command::Publish(args)) => cli::publish::run(args),
         Some(Command::Sweep(args)) => cli::sweep::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         #[cfg(feature = "ros2")]

@@ -462,3 +462,29 @@ fn the_fixture_reads_whole_and_plots_every_kind() {
         }
     }
 }
+
+/// Regression test for the two SIGINT handlers with different exit codes
+/// (the node exited 130 on a second signal, the recording commands 1):
+/// every long-running command installs the one stop flag of
+/// `boomsim::run`, and a second signal ends `simulate` at once with 130.
+/// The process is stopped while SIGINT and SIGTERM (two distinct signals,
+/// so both stay pending) are sent, then continued: the first raises the
+/// flag, the second must exit.
+#[test]
+fn a_second_signal_exits_130_as_in_the_node() {
+    let out = tmp("second-signal.mcap");
+    let mut child = spawn_long_run(&out);
+    wait_for_size(&mut child, &out, 1 << 16);
+    let pid = child.id().to_string();
+    for signal in ["-STOP", "-INT", "-TERM", "-CONT"] {
+        let kill = Command::new("kill").args([signal, &pid]).status().unwrap();
+        assert!(kill.success(), "kill {signal}");
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(boomsim::run::SECOND_SIGNAL_EXIT),
+        "{status}"
+    );
+    assert_eq!(boomsim::run::SECOND_SIGNAL_EXIT, 130);
+}

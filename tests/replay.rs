@@ -477,3 +477,141 @@ fn a_short_attachment_record_is_not_a_panic() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("/boom/deploy_speed"), "{}", stderr(&o));
 }
+
+/// (topic, log time, speed if a command) of every message in file order.
+fn message_order(path: &Path) -> Vec<(String, u64, Option<f64>)> {
+    let rec = Recording::open(path).unwrap();
+    rec.messages
+        .iter()
+        .map(|m| {
+            let topic = rec.channels[&m.channel_id].topic.clone();
+            let speed = (topic == topics::DEPLOY_SPEED)
+                .then(|| boomsim::wire::decode::<Float64>(&m.data).unwrap().data);
+            (topic, m.log_time, speed)
+        })
+        .collect()
+}
+
+/// Regression test for the t = 0 message order: `simulate` wrote the state
+/// of step 0 before a command at t = 0, `replay` the commands first. Both
+/// now follow the order the run room documents (initial command, state 0,
+/// then the commands handed over before step 0), and `replay --out` of a
+/// recording writes the messages in the original's order (not only the
+/// same set).
+#[test]
+fn t0_message_order_is_the_same_in_simulate_and_replay() {
+    let original = tmp("order-simulate.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--set",
+        "solver.elements=4",
+        "--set",
+        "solver.duration=0.05",
+        "--command",
+        "0=0.15",
+        "--command",
+        "0.02=0.1",
+        "--out",
+        s(&original),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let order = message_order(&original);
+    // The documented order at t = 0, written out: the initial command
+    // (deployment.speed of config/default.toml, 0.05 m/s), the five state
+    // topics of step 0, the command of `--command 0=0.15`.
+    let at_zero: Vec<(&str, Option<f64>)> = order
+        .iter()
+        .take_while(|(_, t, _)| *t == 0)
+        .map(|(topic, _, v)| (topic.as_str(), *v))
+        .collect();
+    assert_eq!(
+        at_zero,
+        [
+            (topics::DEPLOY_SPEED, Some(0.05)),
+            (topics::STATE, None),
+            (topics::TIP_POSE, None),
+            (topics::SHAPE, None),
+            (topics::TF, None),
+            (topics::CLOCK, None),
+            (topics::DEPLOY_SPEED, Some(0.15)),
+        ]
+    );
+    let again = tmp("order-replay.mcap");
+    let o = boomsim(&["replay", s(&original), "--out", s(&again)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(message_order(&again), order);
+    // And a replay of the replay: a fixed point.
+    let third = tmp("order-replay-2.mcap");
+    let o = boomsim(&["replay", s(&again), "--out", s(&third)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(message_order(&third), order);
+}
+
+/// Regression test for `replay --check` never comparing `clamped_commands`:
+/// a recording whose commands were rewritten to the speed limit they were
+/// clamped to (so the motion is the same, bit for bit, but the re-run
+/// counts no clamped command) must fail the check on exactly that field.
+#[test]
+fn replay_check_compares_clamped_commands() {
+    let original = tmp("clamped-original.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--set",
+        "solver.elements=4",
+        "--set",
+        "solver.duration=0.05",
+        "--set",
+        "deployment.max_speed=0.1",
+        "--command",
+        "0.01=0.5",
+        "--out",
+        s(&original),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rec = Recording::open(&original).unwrap();
+    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    assert_eq!(states.last().unwrap().1.clamped_commands, 1);
+    // The same file with the clamped command replaced by its clamped value.
+    let edited = tmp("clamped-edited.mcap");
+    {
+        let run = RunMetadata {
+            config_toml: rec.config_toml().unwrap().to_string(),
+            config_source: "edited".into(),
+        };
+        let mut out = Recorder::create(&edited, &RecordOptions::default(), &run).unwrap();
+        for m in &rec.messages {
+            let topic = rec.channels[&m.channel_id].topic.as_str();
+            match topic {
+                topics::DEPLOY_SPEED => {
+                    let v = boomsim::wire::decode::<Float64>(&m.data).unwrap().data;
+                    out.write(topic, m.log_time, &Float64 { data: v.min(0.1) })
+                        .unwrap();
+                }
+                topics::STATE => {
+                    let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
+                    out.write(topic, m.log_time, &st).unwrap();
+                }
+                _ => {}
+            }
+        }
+        out.finish().unwrap();
+    }
+    let o = boomsim(&["replay", "--check", "--tolerance", "1e-3", s(&edited)]);
+    assert_eq!(o.status.code(), Some(1), "{}\n{}", stdout(&o), stderr(&o));
+    assert!(
+        stderr(&o).contains("field `clamped_commands`: recorded 1e0, replayed 0e0"),
+        "{}",
+        stderr(&o)
+    );
+    // Every other field is bit-identical: only that one is a mismatch.
+    let out = stdout(&o);
+    let differing: Vec<&str> = out
+        .lines()
+        .filter(|l| l.ends_with("MISMATCH") || l.ends_with("within tolerance"))
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
+    assert_eq!(differing, ["clamped_commands"], "{out}");
+    // The unedited original passes.
+    let o = boomsim(&["replay", "--check", s(&original)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

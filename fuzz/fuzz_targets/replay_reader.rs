@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use boomsim::record::replay::{CommandSchedule, Offset};
+use boomsim::run::{CommandSchedule, Offset};
 use boomsim::record::{topics, Keep, Recording};
 use boomsim::wire::BoomState;
 use libfuzzer_sys::fuzz_target;

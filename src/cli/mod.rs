@@ -8,10 +8,9 @@ pub mod info;
 #[cfg(feature = "ros2")]
 pub mod node;
 pub mod plot;
+pub mod publish;
 pub mod record_args;
 pub mod replay;
-#[cfg(feature = "ros2")]
-pub mod replay_publish;
 pub mod simulate;
 pub mod static_shape;
 pub mod sweep;
@@ -42,10 +41,12 @@ pub enum Command {
     #[cfg(feature = "ros2")]
     Node(node::NodeArgs),
     /// Re-run a recording from its stored configuration and commands
-    /// (--check: compare every state), drive the simulator from an MCAP
-    /// command log (--config), or republish the commands to a live node
-    /// (--publish).
+    /// (--check: compare every state), or drive the simulator from an MCAP
+    /// command log (--config).
     Replay(replay::ReplayArgs),
+    /// Republish a recording's commands to a running node, paced by its
+    /// /clock (`replay --publish` is an alias); needs the `ros2` feature.
+    Publish(publish::PublishArgs),
     /// Parameter sweep: cartesian product of --vary ranges in parallel, one MCAP per case and a summary CSV.
     Sweep(sweep::SweepArgs),
 }

@@ -108,7 +108,8 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
         )?),
         None => None,
     };
-    let stop = boomsim::node::install_stop_signals()?;
+    let stop =
+        boomsim::run::StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
     let summary = boomsim::node::run(sim, &settings, &extra, recorder, &stop)?;
     eprintln!(
         "boomsim node: stopped at t = {:.6} s after {} steps; {} commands received \

@@ -1,23 +1,12 @@
-//! `simulate --out FILE.mcap`: the recording options and the glue between
-//! the simulate loop and the [`Recorder`].
-//!
-//! The simulate command flattens [`RecordArgs`] into its arguments, calls
-//! [`RecordArgs::open`] before the first step (so an unwritable path fails
-//! before any work), [`RunRecorder::on_command`] whenever it hands a
-//! command to the core (the initial one at t = 0 included),
-//! [`RunRecorder::on_step`] after every step, and
-//! [`RunRecorder::finish`] at the end or when [`StopFlag::is_raised`]
-//! (SIGINT/SIGTERM) is seen.
+//! `--out FILE.mcap` and its rate options, shared by `simulate` and
+//! `replay`: they become the [`CrashSafeRecorder`] of the run
+//! ([`boomsim::run`]), opened before the first step so that an unwritable
+//! path fails before any work.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
 
-use boomsim::core::Snapshot;
-use boomsim::record::{
-    RecordError, RecordEvery, RecordOptions, RecordSummary, Recorder, RunMetadata,
-};
+use boomsim::record::{RecordError, RecordEvery, RecordOptions, RunMetadata};
+use boomsim::run::CrashSafeRecorder;
 
 /// Recording options of `simulate`.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -53,11 +42,13 @@ impl Default for RecordArgs {
 }
 
 impl RecordArgs {
-    pub fn options(&self) -> RecordOptions {
+    /// The options; `stored` is the rate when neither `--record-every` nor
+    /// `--record-interval` is given (every step when `None`).
+    pub fn options(&self, stored: Option<RecordEvery>) -> RecordOptions {
         let every = match (self.record_every, self.record_interval) {
             (_, Some(dt)) => RecordEvery::SimSeconds(dt),
             (Some(k), None) => RecordEvery::Steps(k),
-            (None, None) => RecordEvery::Steps(1),
+            (None, None) => stored.unwrap_or_default(),
         };
         RecordOptions {
             every,
@@ -71,7 +62,8 @@ impl RecordArgs {
         &self,
         config_toml: &str,
         config_source: &str,
-    ) -> Result<Option<RunRecorder>, RecordError> {
+        stored: Option<RecordEvery>,
+    ) -> Result<Option<CrashSafeRecorder>, RecordError> {
         let Some(path) = &self.out else {
             return Ok(None);
         };
@@ -79,73 +71,7 @@ impl RecordArgs {
             config_toml: config_toml.to_string(),
             config_source: config_source.to_string(),
         };
-        let recorder = Recorder::create(path, &self.options(), &run)?;
-        Ok(Some(RunRecorder {
-            recorder,
-            last_flush: Instant::now(),
-        }))
-    }
-}
-
-/// A recorder driven by the simulate (and replay) loop.
-pub struct RunRecorder {
-    recorder: Recorder,
-    last_flush: Instant,
-}
-
-impl RunRecorder {
-    /// Records a command handed to the core at simulated time `time` [s],
-    /// i.e. before the step that starts then (the replay contract of
-    /// [`boomsim::record::replay`]). Call it for the initial command at 0
-    /// too.
-    pub fn on_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
-        self.recorder.write_command(time, speed)
-    }
-
-    /// Records the step (at the recording rate) and closes the chunk once
-    /// per wall-clock second.
-    pub fn on_step(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        self.recorder.write_step(snap)?;
-        if self.last_flush.elapsed() >= Duration::from_secs(1) {
-            self.recorder.flush()?;
-            self.last_flush = Instant::now();
-        }
-        Ok(())
-    }
-
-    /// Records `last` (unless already recorded) and writes summary and footer.
-    pub fn finish(mut self, last: Option<&Snapshot>) -> Result<RecordSummary, RecordError> {
-        if let Some(last) = last {
-            self.recorder.write_final(last)?;
-        }
-        self.recorder.finish()
-    }
-
-    pub fn file(&self) -> &str {
-        self.recorder.file()
-    }
-}
-
-/// Raised by SIGINT or SIGTERM; a second signal of either kind ends the
-/// process at once (exit status 1) as if no handler were installed.
-#[derive(Debug, Clone)]
-pub struct StopFlag(Arc<AtomicBool>);
-
-impl StopFlag {
-    pub fn install() -> std::io::Result<StopFlag> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
-        let flag = Arc::new(AtomicBool::new(false));
-        for sig in [SIGINT, SIGTERM] {
-            // Order matters: the conditional shutdown sees the flag before
-            // this signal raises it, so only a second signal exits.
-            signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&flag))?;
-            signal_hook::flag::register(sig, Arc::clone(&flag))?;
-        }
-        Ok(StopFlag(flag))
-    }
-
-    pub fn is_raised(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
+        CrashSafeRecorder::create(path, &self.options(stored), &run).map(Some)
     }
 }
 
@@ -172,9 +98,9 @@ mod tests {
                 chunk_size: 1 << 20
             }
         );
-        assert_eq!(c.rec.options().every, RecordEvery::Steps(5));
+        assert_eq!(c.rec.options(None).every, RecordEvery::Steps(5));
         let c = Cmd::try_parse_from(["x", "--record-interval", "0.01"]).unwrap();
-        assert_eq!(c.rec.options().every, RecordEvery::SimSeconds(0.01));
+        assert_eq!(c.rec.options(None).every, RecordEvery::SimSeconds(0.01));
         assert!(
             Cmd::try_parse_from(["x", "--record-every", "2", "--record-interval", "1"]).is_err()
         );

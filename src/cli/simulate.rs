@@ -6,11 +6,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use boomsim::core::{Simulation, Snapshot};
-use boomsim::record::replay::{Command, CommandSchedule};
-use boomsim::wire::sim_time_nanos;
+use boomsim::core::{Simulation, Snapshot, StepInfo};
+use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, StopFlag};
 
-use super::record_args::{RecordArgs, StopFlag};
+use super::record_args::RecordArgs;
 use super::ConfigArgs;
 
 #[derive(Debug, Args, PartialEq)]
@@ -45,19 +44,6 @@ pub fn parse_command(text: &str) -> Result<(f64, f64), String> {
         (Some(t), Some(v)) if t >= 0.0 => Ok((t, v)),
         _ => Err(format!("`{text}` is not accepted; expected {accepted}")),
     }
-}
-
-/// The `--command` list as a schedule (times rounded to ns like log times).
-pub fn schedule_of(commands: &[(f64, f64)]) -> CommandSchedule {
-    CommandSchedule::new(
-        commands
-            .iter()
-            .map(|&(t, speed)| Command {
-                log_time: sim_time_nanos(t),
-                speed,
-            })
-            .collect(),
-    )
 }
 
 /// The columns of `--csv` (and `replay --csv`): scripts read them by name,
@@ -97,111 +83,108 @@ pub fn csv_row(s: &Snapshot) -> String {
     )
 }
 
+/// `--csv` rows as the run goes; the first write error stops the run.
+pub struct CsvRows {
+    out: std::io::BufWriter<std::fs::File>,
+    error: Option<std::io::Error>,
+}
+
+impl CsvRows {
+    /// Creates `path` and writes the header.
+    pub fn create(path: &std::path::Path) -> anyhow::Result<CsvRows> {
+        let f = std::fs::File::create(path)
+            .with_context(|| format!("cannot write --csv {}", path.display()))?;
+        let mut out = std::io::BufWriter::new(f);
+        writeln!(out, "{CSV_HEADER}")?;
+        Ok(CsvRows { out, error: None })
+    }
+
+    /// Writes the row of `snap`; `Flow::Stop` after a write error.
+    pub fn row(&mut self, snap: &Snapshot) -> Flow {
+        if let Err(e) = writeln!(self.out, "{}", csv_row(snap)) {
+            self.error = Some(e);
+            return Flow::Stop;
+        }
+        Flow::Continue
+    }
+
+    /// Flushes; the first write error, if there was one.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.out.flush()
+    }
+}
+
+/// What `simulate` does with each state: a CSV row, and the state at the
+/// release kept for the summary.
+struct SimulateObserver {
+    csv: Option<CsvRows>,
+    release: Option<Snapshot>,
+}
+
+impl RunObserver for SimulateObserver {
+    fn wants_state(&self, info: &StepInfo) -> bool {
+        self.csv.is_some() || info.released
+    }
+
+    fn state(&mut self, snap: &Snapshot, info: Option<&StepInfo>) -> Flow {
+        if info.is_some_and(|i| i.released) {
+            self.release = Some(snap.clone());
+        }
+        match self.csv.as_mut() {
+            Some(csv) => csv.row(snap),
+            None => Flow::Continue,
+        }
+    }
+}
+
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let cfg = args.config.load()?;
     // Open outputs before the run so that a bad path fails first.
-    let mut csv = match &args.csv {
-        Some(path) => {
-            let f = std::fs::File::create(path)
-                .with_context(|| format!("cannot write --csv {}", path.display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "{CSV_HEADER}")?;
-            Some(w)
-        }
-        None => None,
-    };
-    let mut recording = args
+    let csv = args.csv.as_deref().map(CsvRows::create).transpose()?;
+    let recording = args
         .record
-        .open(&cfg.toml_text, &cfg.source)
+        .open(&cfg.toml_text, &cfg.source, None)
         .context("--out")?;
     let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
-    let duration = cfg.params.solver.duration;
     let h = cfg.params.solver.time_step;
-    let steps = (duration / h).round() as u64;
-    let mut sim = Simulation::new(cfg.params.clone())?;
-    let mut schedule = schedule_of(&args.commands);
-    let mut snap = sim.snapshot();
-    if let Some(w) = csv.as_mut() {
-        writeln!(w, "{}", csv_row(&snap))?;
+    let steps = OfflineRun::steps_of_duration(&cfg.params);
+    let sim = Simulation::new(cfg.params.clone())?;
+    let mut run = OfflineRun::new(sim, CommandSchedule::from_pairs(&args.commands), steps)
+        .with_recorder(recording)
+        .with_stop(stop);
+    let mut observer = SimulateObserver { csv, release: None };
+    let end = run.run(&mut observer)?;
+    if let Some(csv) = observer.csv.take() {
+        csv.finish()?;
     }
-    if let Some(r) = recording.as_mut() {
-        // The initial command (deployment.speed) is in force before step 0.
-        r.on_command(0.0, sim.commanded_speed())?;
-        r.on_step(&snap)?;
-    }
-    let started = std::time::Instant::now();
-    let mut total_iterations: u64 = 0;
-    let mut total_cuts: u64 = 0;
-    let mut release: Option<Snapshot> = None;
-    let mut failure = None;
-    let mut interrupted = false;
-    for _ in 0..steps {
-        if stop.is_raised() {
-            interrupted = true;
-            break;
-        }
-        let now = sim.time();
-        let mut record_result = Ok(());
-        schedule.apply_due(&mut sim, |c, _| {
-            if let Some(r) = recording.as_mut() {
-                if record_result.is_ok() {
-                    record_result = r.on_command(now, c.speed);
-                }
-            }
-        });
-        record_result?;
-        match sim.step() {
-            Ok(info) => {
-                total_iterations += u64::from(info.newton_iterations);
-                total_cuts += u64::from(info.cuts);
-                if csv.is_some() || recording.is_some() || info.released {
-                    sim.write_snapshot(&mut snap);
-                }
-                if let Some(r) = recording.as_mut() {
-                    r.on_step(&snap)?;
-                }
-                if info.released {
-                    release = Some(snap.clone());
-                }
-                if let Some(w) = csv.as_mut() {
-                    writeln!(w, "{}", csv_row(&snap))?;
-                }
-            }
-            Err(e) => {
-                failure = Some(e);
-                break;
-            }
-        }
-    }
-    if let Some(w) = csv.as_mut() {
-        w.flush()?;
-    }
-    let wall = started.elapsed();
-    let fin = sim.snapshot();
-    if let Some(r) = recording.take() {
-        let file = r.file().to_string();
-        let summary = r.finish(Some(&fin))?;
+    let totals = run.totals();
+    let file = run.recording().map(str::to_owned);
+    let (sim, summary) = run.finish()?;
+    let mut stdout = std::io::stdout();
+    if let (Some(file), Some(summary)) = (file, summary) {
         writeln!(
-            std::io::stdout(),
+            stdout,
             "recorded {} states ({} messages) to {file}",
-            summary.states_recorded,
-            summary.message_count
+            summary.states_recorded, summary.message_count
         )?;
     }
     writeln!(
-        std::io::stdout(),
+        stdout,
         "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step, {} step cuts)",
         cfg.source,
         cfg.params.solver.elements,
         h,
         sim.steps(),
-        wall.as_secs_f64(),
-        total_iterations as f64 / sim.steps().max(1) as f64,
-        total_cuts
+        totals.wall.as_secs_f64(),
+        totals.newton_iterations as f64 / sim.steps().max(1) as f64,
+        totals.step_cuts
     )?;
-    if let Some(r) = &release {
+    if let Some(r) = &observer.release {
         writeln!(
-            std::io::stdout(),
+            stdout,
             "released at t = {:.4} s: tip x = {:.5} m, y = {:.5} m (x/L = {:.4}, y/L = {:.4})",
             r.time,
             r.tip.x,
@@ -210,8 +193,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             r.tip.y / r.deployed_length
         )?;
     }
+    let fin = sim.snapshot();
     writeln!(
-        std::io::stdout(),
+        stdout,
         "t = {:.4} s: {}, length {:.4} m, speed {:.4} m/s, tip x = {:.5} m, y = {:.5} m, theta = {:.2} deg",
         fin.time,
         fin.phase.name(),
@@ -221,14 +205,12 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         fin.tip.y,
         fin.tip.theta.to_degrees()
     )?;
-    if interrupted {
-        anyhow::bail!(
+    match end {
+        RunEnd::Completed | RunEnd::Stopped => Ok(()),
+        RunEnd::Interrupted => anyhow::bail!(
             "interrupted by a signal at t = {:.4} s; outputs were finished",
             fin.time
-        );
+        ),
+        RunEnd::SolverFailed(e) => Err(e).context("the run stopped at the last converged step"),
     }
-    if let Some(e) = failure {
-        return Err(e).context("the run stopped at the last converged step");
-    }
-    Ok(())
 }

@@ -21,8 +21,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use boomsim::core::{Phase, Simulation};
-use boomsim::record::{RecordOptions, Recorder, RunMetadata};
+use boomsim::core::{Phase, Simulation, Snapshot, StepInfo};
+use boomsim::record::{RecordOptions, RunMetadata};
+use boomsim::run::{CommandSchedule, CrashSafeRecorder, Flow, OfflineRun, RunEnd, RunObserver};
 
 use super::ConfigArgs;
 
@@ -190,6 +191,40 @@ pub struct CaseOutcome {
     pub message: String,
 }
 
+/// The peaks and sums of a case, taken from every state.
+struct CaseObserver<'a> {
+    outcome: &'a mut CaseOutcome,
+    max_length: f64,
+}
+
+impl RunObserver for CaseObserver<'_> {
+    fn state(&mut self, snap: &Snapshot, info: Option<&StepInfo>) -> Flow {
+        let Some(info) = info else {
+            return Flow::Continue;
+        };
+        let o = &mut *self.outcome;
+        o.newton_iterations += u64::from(info.newton_iterations);
+        o.step_cuts += u64::from(info.cuts);
+        let r = &snap.reaction;
+        o.peak_root_moment = o.peak_root_moment.max(r.moment.abs());
+        o.peak_reaction_axial = o.peak_reaction_axial.max(r.axial_force.abs());
+        o.peak_reaction_transverse = o.peak_reaction_transverse.max(r.transverse_force.abs());
+        let b = &snap.energy_balance;
+        o.dissipated_energy += b.dissipation;
+        o.max_energy_residual = o.max_energy_residual.max(b.residual.abs());
+        let at_full = info.released
+            || (snap.phase != Phase::Deploying
+                && (snap.deployed_length - self.max_length).abs() <= 1e-12 * self.max_length);
+        if at_full && o.tip_at_full_length.is_none() {
+            o.tip_at_full_length = Some([snap.tip.x, snap.tip.y]);
+        }
+        Flow::Continue
+    }
+}
+
+/// Runs one case through [`OfflineRun`] (so that its file holds the
+/// commands, replays with `replay --check` and is flushed like any other
+/// recording).
 fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path) -> CaseOutcome {
     let mut outcome = CaseOutcome {
         index,
@@ -210,7 +245,7 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
     let mut sets = base.sets.clone();
     sets.extend(case.iter().map(|(k, v)| format!("{k}={}", toml_number(*v))));
     let loaded = boomsim::config::load(base.config.as_deref(), &sets);
-    let (cfg, mut sim) = match loaded.map_err(anyhow::Error::from).and_then(|cfg| {
+    let (cfg, sim) = match loaded.map_err(anyhow::Error::from).and_then(|cfg| {
         let sim = Simulation::new(cfg.params.clone())?;
         Ok((cfg, sim))
     }) {
@@ -226,7 +261,7 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
         config_toml: cfg.toml_text.clone(),
         config_source: format!("{} (sweep case {index})", cfg.source),
     };
-    let mut recorder = match Recorder::create(&path, &RecordOptions::default(), &run) {
+    let recorder = match CrashSafeRecorder::create(&path, &RecordOptions::default(), &run) {
         Ok(r) => r,
         Err(e) => {
             outcome.status = "record_error";
@@ -235,61 +270,28 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
         }
     };
     outcome.mcap = Some(path);
-    let max_length = cfg.params.deployment.max_length;
-    let steps = (cfg.params.solver.duration / cfg.params.solver.time_step).round() as u64;
-    let mut snap = sim.snapshot();
-    fn record(
-        snap: &boomsim::core::Snapshot,
-        recorder: &mut Recorder,
-        last: bool,
-    ) -> Result<(), boomsim::record::RecordError> {
-        if last {
-            recorder.write_final(snap).map(|_| ())
-        } else {
-            recorder.write_step(snap).map(|_| ())
+    let steps = OfflineRun::steps_of_duration(&cfg.params);
+    let mut run =
+        OfflineRun::new(sim, CommandSchedule::default(), steps).with_recorder(Some(recorder));
+    let mut observer = CaseObserver {
+        outcome: &mut outcome,
+        max_length: cfg.params.deployment.max_length,
+    };
+    let end = run.run(&mut observer);
+    let finished = run.finish().err();
+    match end {
+        Ok(RunEnd::SolverFailed(e)) => {
+            outcome.status = "newton_failure";
+            outcome.newton_failures += 1;
+            outcome.message = e.to_string();
+        }
+        Ok(_) => {}
+        Err(e) => {
+            outcome.status = "record_error";
+            outcome.message = e.to_string();
         }
     }
-    let mut record_error = record(&snap, &mut recorder, false).err();
-    for _ in 0..steps {
-        if record_error.is_some() {
-            break;
-        }
-        match sim.step() {
-            Ok(info) => {
-                outcome.newton_iterations += u64::from(info.newton_iterations);
-                outcome.step_cuts += u64::from(info.cuts);
-                sim.write_snapshot(&mut snap);
-                let r = &snap.reaction;
-                outcome.peak_root_moment = outcome.peak_root_moment.max(r.moment.abs());
-                outcome.peak_reaction_axial = outcome.peak_reaction_axial.max(r.axial_force.abs());
-                outcome.peak_reaction_transverse = outcome
-                    .peak_reaction_transverse
-                    .max(r.transverse_force.abs());
-                let b = &snap.energy_balance;
-                outcome.dissipated_energy += b.dissipation;
-                outcome.max_energy_residual = outcome.max_energy_residual.max(b.residual.abs());
-                let at_full = info.released
-                    || (snap.phase != Phase::Deploying
-                        && (snap.deployed_length - max_length).abs() <= 1e-12 * max_length);
-                if at_full && outcome.tip_at_full_length.is_none() {
-                    outcome.tip_at_full_length = Some([snap.tip.x, snap.tip.y]);
-                }
-                record_error = record(&snap, &mut recorder, false).err();
-            }
-            Err(e) => {
-                outcome.status = "newton_failure";
-                outcome.newton_failures += 1;
-                outcome.message = e.to_string();
-                break;
-            }
-        }
-    }
-    if record_error.is_none() {
-        sim.write_snapshot(&mut snap);
-        record_error = record(&snap, &mut recorder, true).err();
-    }
-    let finished = recorder.finish().err();
-    if let Some(e) = record_error.or(finished) {
+    if let Some(e) = finished {
         if outcome.status == "ok" {
             outcome.status = "record_error";
             outcome.message = e.to_string();

@@ -5,7 +5,9 @@ use crate::core::Snapshot;
 
 impl SimCore for crate::core::Simulation {
     fn set_commanded_speed(&mut self, speed: f64) -> Result<(), String> {
-        crate::core::Simulation::set_commanded_speed(self, speed).map_err(|e| e.to_string())
+        crate::core::Simulation::set_commanded_speed(self, speed)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
     }
     fn step(&mut self) -> Result<(), String> {
         crate::core::Simulation::step(self)

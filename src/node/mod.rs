@@ -26,13 +26,7 @@ pub mod recorder;
 pub mod settings;
 mod status;
 
-use std::{
-    sync::{
-        atomic::{AtomicBool, Ordering},
-        Arc,
-    },
-    time::{Duration, Instant},
-};
+use std::time::{Duration, Instant};
 
 use ros2_client::ParameterValue;
 
@@ -46,6 +40,8 @@ use dds::{DdsSettings, RosIo};
 pub use recorder::NodeRecorder;
 use status::StatusLine;
 
+use crate::run::StopFlag;
+
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -53,8 +49,6 @@ pub enum NodeError {
     Settings(#[from] SettingsError),
     #[error(transparent)]
     Dds(#[from] DdsError),
-    #[error("cannot install the {0} handler: {1}")]
-    Signal(&'static str, std::io::Error),
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
 }
@@ -70,20 +64,6 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// Messages in the recording, if there was one.
     pub recorded_messages: u64,
-}
-
-/// SIGINT/SIGTERM set the returned flag; a second one ends the process at
-/// once (in case the clean shutdown hangs).
-pub fn install_stop_signals() -> Result<Arc<AtomicBool>, NodeError> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let stop = Arc::new(AtomicBool::new(false));
-    for (sig, name) in [(SIGINT, "SIGINT"), (SIGTERM, "SIGTERM")] {
-        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
-            .map_err(|e| NodeError::Signal(name, e))?;
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .map_err(|e| NodeError::Signal(name, e))?;
-    }
-    Ok(stop)
 }
 
 /// The node's declared parameters (read-only; see [`dds`]).
@@ -146,14 +126,15 @@ pub fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
     }
 }
 
-/// Runs the node until SIGINT/SIGTERM (`stop`) or `settings.stop_time`.
+/// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
+/// long-running command uses) or `settings.stop_time`.
 /// `extra_parameters` are declared too (e.g. the boom's limits, read-only).
 pub fn run<S: SimCore>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
     mut recorder: Option<NodeRecorder>,
-    stop: &AtomicBool,
+    stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
     let time_step = sim.time_step();
     let dds_settings = DdsSettings {
@@ -233,7 +214,7 @@ pub fn run<S: SimCore>(
             settings.topics.deploy_speed
         ));
         let mut last_publish = Instant::now();
-        while commands.is_empty() && !stop.load(Ordering::SeqCst) {
+        while commands.is_empty() && !stop.is_raised() {
             std::thread::sleep(Duration::from_millis(2));
             io.drain_commands(&mut commands);
             io.serve_cyclone_parameters();
@@ -250,7 +231,7 @@ pub fn run<S: SimCore>(
     let mut carried_over = !commands.is_empty();
     let mut last_frozen_publish = start;
     let interrupted = loop {
-        if stop.load(Ordering::SeqCst) {
+        if stop.is_raised() {
             break true;
         }
         if settings
@@ -262,7 +243,7 @@ pub fn run<S: SimCore>(
         // Wait (in slices, to stay responsive) until the next step is due.
         let next_time = driver.time() + time_step;
         while let Some(wait) = pacer.wait_before(next_time, Instant::now()) {
-            if stop.load(Ordering::SeqCst) {
+            if stop.is_raised() {
                 break;
             }
             std::thread::sleep(wait.min(Duration::from_millis(20)));

@@ -20,7 +20,6 @@
 
 pub mod qos;
 pub mod reader;
-pub mod replay;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -89,6 +88,33 @@ impl std::fmt::Display for RecordEvery {
         match self {
             RecordEvery::Steps(k) => write!(f, "every {k} steps"),
             RecordEvery::SimSeconds(dt) => write!(f, "every {dt} s of simulated time"),
+        }
+    }
+}
+
+/// The [`RecordEvery`] a recording stores under [`run_keys::RECORD_EVERY`]
+/// that does not read back.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("recording rate `{0}` is not `every K steps` (K >= 1) or `every DT s of simulated time` (DT > 0)")]
+pub struct RecordEveryError(pub String);
+
+/// Reads back what [`Display`](std::fmt::Display) writes.
+impl std::str::FromStr for RecordEvery {
+    type Err = RecordEveryError;
+
+    fn from_str(text: &str) -> Result<RecordEvery, RecordEveryError> {
+        let bad = || RecordEveryError(text.to_string());
+        let words: Vec<&str> = text.split_whitespace().collect();
+        match words.as_slice() {
+            ["every", k, "steps"] => match k.parse::<u64>() {
+                Ok(k) if k >= 1 => Ok(RecordEvery::Steps(k)),
+                _ => Err(bad()),
+            },
+            ["every", dt, "s", "of", "simulated", "time"] => match dt.parse::<f64>() {
+                Ok(dt) if dt.is_finite() && dt > 0.0 => Ok(RecordEvery::SimSeconds(dt)),
+                _ => Err(bad()),
+            },
+            _ => Err(bad()),
         }
     }
 }
@@ -458,7 +484,7 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records a deployment speed command [m/s] handed to the core at
     /// simulated time `time` [s] (before the step that starts then) on
-    /// `/boom/deploy_speed`; see [`replay`] for the contract.
+    /// `/boom/deploy_speed`; see [`crate::run`] for the contract.
     pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
         self.write(
             topics::DEPLOY_SPEED,
@@ -521,6 +547,28 @@ mod tests {
     use super::*;
 
     /// The ROS 2 node may record from a thread of its own.
+    /// The stored rate reads back as written (it replaces a re-parse of
+    /// the text by hand in `replay`).
+    #[test]
+    fn record_every_reads_back_what_it_displays() {
+        for every in [
+            RecordEvery::Steps(1),
+            RecordEvery::Steps(10),
+            RecordEvery::SimSeconds(0.005),
+            RecordEvery::SimSeconds(1e-7),
+        ] {
+            assert_eq!(every.to_string().parse::<RecordEvery>(), Ok(every));
+        }
+        for bad in [
+            "whenever",
+            "every 0 steps",
+            "every -1 s of simulated time",
+            "every 2 s",
+        ] {
+            assert!(bad.parse::<RecordEvery>().is_err(), "{bad}");
+        }
+    }
+
     #[test]
     fn a_recorder_can_move_to_another_thread() {
         fn assert_send<T: Send>() {}

@@ -112,6 +112,7 @@
 //! converging.
 
 mod assembly;
+mod command;
 mod observe;
 mod travel;
 
@@ -128,6 +129,8 @@ use super::snapshot::{
 use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
 use observe::{gravitational_energy, strain_energy, Kinematics};
 use travel::{DrivePlan, TravelEvent};
+
+pub use command::CommandOutcome;
 
 /// An element whose chord is longer than this many element lengths (a
 /// strain of 100 %) marks a state that has run away: no elastic boom gets
@@ -534,14 +537,19 @@ impl Simulation {
     /// Sets the commanded deployment speed [m/s]. Values beyond
     /// `deployment.max_speed` are clamped to it and counted; non-finite
     /// values are refused and counted, and the previous command stays.
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<(), CommandError> {
+    /// The outcome says which happened.
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         if speed.is_finite() {
             let limit = self.params.deployment.max_speed;
+            self.commanded_speed = speed.clamp(-limit, limit);
             if speed.abs() > limit {
                 self.clamped_commands += 1;
+                return Ok(CommandOutcome::Clamped {
+                    requested: speed,
+                    applied: self.commanded_speed,
+                });
             }
-            self.commanded_speed = speed.clamp(-limit, limit);
-            Ok(())
+            Ok(CommandOutcome::Applied { speed })
         } else {
             self.rejected_commands += 1;
             Err(CommandError {

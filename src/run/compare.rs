@@ -1,40 +1,4 @@
-//! Replaying a recorded command stream, and comparing a re-run with the
-//! states of the original.
-//!
-//! # The command contract
-//!
-//! The solver is deterministic: the same [`Params`](crate::core::Params)
-//! and the same sequence of [`Simulation::set_commanded_speed`] calls,
-//! each made between the same two steps, give bit-identical states (same
-//! binary, same platform). A recording is therefore replayable when its
-//! `/boom/deploy_speed` topic holds every command handed to the core and
-//! says before which step it was handed over. The contract, shared by the
-//! recorder (`simulate --out`, the node's `--record`) and the replay:
-//!
-//! * a message on `/boom/deploy_speed` (`std_msgs/msg/Float64`) holds
-//!   exactly the argument of one `set_commanded_speed` call, refused ones
-//!   (non-finite) included, so that the core refuses and counts them again
-//!   (`rejected_commands` is part of the state);
-//! * its log time `t` [ns] is the simulated time at which it was handed
-//!   over; **a command with log time `t` is applied before the first step
-//!   that starts at or after `t`**, i.e. before step `k` where `k` is the
-//!   first step with `sim_time_nanos(t_k) >= t` (`t_k` the simulated time
-//!   at the start of step `k`, [`Simulation::time`] before the call, and
-//!   [`sim_time_nanos`] the rounding the recorder uses for every log time);
-//! * commands due at the same step are applied in file order (the last
-//!   valid one wins, each refused one is counted);
-//! * the initial command (`deployment.speed`) is recorded at log time 0;
-//!   handing it over again before step 0 changes nothing.
-//!
-//! A recorder keeps the contract by writing the command at
-//! `sim.time()` when it calls `set_commanded_speed`, between steps (not
-//! with the state after the next step: that would put it one step late).
-//!
-//! For a command log from elsewhere (`ros2 bag record` of a teleop topic),
-//! log times are wall-clock: [`Offset::FirstToZero`] shifts them so that
-//! the first command is at 0 and is applied before step 0. The initial
-//! motion (the applied speed at t = 0) is still `deployment.speed` of the
-//! configuration given.
+//! Comparing a re-run with the states of the original.
 //!
 //! # Comparison
 //!
@@ -51,138 +15,7 @@
 //! zero to the Newton tolerance) are reported but only fail under bit
 //! identity (a changed solver legitimately changes them).
 
-use std::path::PathBuf;
-
-use crate::core::{CommandError, Simulation};
-use crate::wire::{sim_time_nanos, BoomState, Float64};
-
-use super::{ReadError, Recording};
-
-/// One command of a schedule.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Command {
-    /// [ns], already offset (see [`Offset`]).
-    pub log_time: u64,
-    /// Commanded deployment speed [m/s], as handed to the core.
-    pub speed: f64,
-}
-
-/// How log times of a file become command times.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Offset {
-    /// Log time is simulated time (a boomsim recording).
-    None,
-    /// The first command's log time becomes 0 (a wall-clock command log).
-    FirstToZero,
-}
-
-/// A replay that cannot be set up.
-#[derive(Debug, thiserror::Error)]
-pub enum ReplayError {
-    #[error(transparent)]
-    Read(#[from] ReadError),
-    #[error("`{}`, topic `{topic}`: command {index} has log time {log_time} ns, before the previous one ({previous} ns); a command stream must be in time order", path.display())]
-    OutOfOrder {
-        path: PathBuf,
-        topic: String,
-        index: usize,
-        log_time: u64,
-        previous: u64,
-    },
-}
-
-/// Commands in time order, handed to a [`Simulation`] by the contract of
-/// the module docs.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct CommandSchedule {
-    commands: Vec<Command>,
-    next: usize,
-}
-
-impl CommandSchedule {
-    /// A schedule of `commands`, stably sorted by log time.
-    pub fn new(mut commands: Vec<Command>) -> CommandSchedule {
-        commands.sort_by_key(|c| c.log_time);
-        CommandSchedule { commands, next: 0 }
-    }
-
-    /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
-    /// order, which must be time order (rosbag2 and boomsim write them so).
-    /// An empty topic gives an empty schedule; a missing topic or one of
-    /// another type is an error naming what is there.
-    pub fn from_recording(
-        rec: &Recording,
-        topic: &str,
-        offset: Offset,
-    ) -> Result<CommandSchedule, ReplayError> {
-        let decoded = rec.decode::<Float64>(topic)?;
-        let base = match offset {
-            Offset::None => 0,
-            Offset::FirstToZero => decoded.first().map_or(0, |(t, _)| *t),
-        };
-        let mut commands = Vec::with_capacity(decoded.len());
-        let mut previous = 0u64;
-        for (index, (log_time, msg)) in decoded.into_iter().enumerate() {
-            if index > 0 && log_time < previous {
-                return Err(ReplayError::OutOfOrder {
-                    path: rec.path.clone(),
-                    topic: topic.to_string(),
-                    index,
-                    log_time,
-                    previous,
-                });
-            }
-            previous = log_time;
-            commands.push(Command {
-                log_time: log_time - base,
-                speed: msg.data,
-            });
-        }
-        Ok(CommandSchedule { commands, next: 0 })
-    }
-
-    pub fn commands(&self) -> &[Command] {
-        &self.commands
-    }
-
-    pub fn len(&self) -> usize {
-        self.commands.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.commands.is_empty()
-    }
-
-    /// Commands not yet handed over.
-    pub fn remaining(&self) -> usize {
-        self.commands.len() - self.next
-    }
-
-    /// Log time of the last command [ns].
-    pub fn last_time(&self) -> Option<u64> {
-        self.commands.last().map(|c| c.log_time)
-    }
-
-    /// Hands to `sim` every command due before the step that starts now
-    /// (log time `<= sim_time_nanos(sim.time())`), in order; `on_command`
-    /// sees each with the result of `set_commanded_speed`. Call it before
-    /// every [`Simulation::step`].
-    pub fn apply_due(
-        &mut self,
-        sim: &mut Simulation,
-        mut on_command: impl FnMut(&Command, Result<(), CommandError>),
-    ) {
-        let now = sim_time_nanos(sim.time());
-        while let Some(c) = self.commands.get(self.next) {
-            if c.log_time > now {
-                break;
-            }
-            let result = sim.set_commanded_speed(c.speed);
-            on_command(c, result);
-            self.next += 1;
-        }
-    }
-}
+use crate::wire::BoomState;
 
 /// How a field of `boomsim_msgs/msg/BoomState` is read for the comparison.
 #[derive(Clone, Copy)]
@@ -563,11 +396,9 @@ impl StateComparison {
 
 #[cfg(test)]
 mod tests {
-    //! The command contract against a hand-written loop that calls
-    //! `set_commanded_speed` before explicit step indices (the oracle: the
-    //! contract's own statement, not the schedule code).
     use super::*;
     use crate::config;
+    use crate::core::Simulation;
     use crate::wire::convert;
 
     fn sim() -> Simulation {
@@ -588,55 +419,6 @@ mod tests {
         let mut s = BoomState::default();
         convert::fill_boom_state(&sim.snapshot(), &mut s);
         s
-    }
-
-    /// A command at a step's start time goes before that step; one a
-    /// nanosecond later waits for the next step; two at once are applied in
-    /// order; a NaN is refused and counted.
-    #[test]
-    fn a_command_is_applied_before_the_first_step_starting_at_or_after_its_time() {
-        let h_ns = 10_000_000u64;
-        let mut schedule = CommandSchedule::new(vec![
-            Command {
-                log_time: 0,
-                speed: 0.05,
-            },
-            Command {
-                log_time: 3 * h_ns,
-                speed: 0.1,
-            },
-            Command {
-                log_time: 5 * h_ns + 1,
-                speed: -0.1,
-            },
-            Command {
-                log_time: 9 * h_ns,
-                speed: f64::NAN,
-            },
-            Command {
-                log_time: 9 * h_ns,
-                speed: 0.0,
-            },
-        ]);
-        // Oracle: (step index, speed) as the contract states it.
-        let by_hand: [(u64, f64); 5] = [(0, 0.05), (3, 0.1), (6, -0.1), (9, f64::NAN), (9, 0.0)];
-        let mut a = sim();
-        let mut b = sim();
-        let mut refused = 0;
-        for k in 0..14u64 {
-            schedule.apply_due(&mut a, |_, r| refused += u32::from(r.is_err()));
-            for &(at, v) in &by_hand {
-                if at == k {
-                    let _ = b.set_commanded_speed(v);
-                }
-            }
-            a.step().unwrap();
-            b.step().unwrap();
-            assert_eq!(state(&a), state(&b), "step {k}");
-        }
-        assert_eq!(refused, 1);
-        assert_eq!(a.rejected_commands(), 1);
-        assert_eq!(schedule.remaining(), 0);
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! `boomsim replay --publish FILE.mcap`: republish a recorded command
+//! `boomsim publish FILE.mcap` (also spelled `boomsim replay --publish
+//! FILE.mcap`): republish a recorded command
 //! stream to a live node, what `ros2 bag play --topics /boom/deploy_speed`
 //! does, but paced by the node's `/clock` ([`boomsim::node::playback`]), so
 //! the commands meet the simulation at their recorded *simulated* times
@@ -18,62 +19,104 @@
 //! (plus one step) of their recorded times; the node's own `--record` shows
 //! exactly when each was applied, and replays offline bit for bit.
 
+use std::path::PathBuf;
+#[cfg(feature = "ros2")]
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context as _};
+use anyhow::bail;
+#[cfg(feature = "ros2")]
+use anyhow::Context as _;
+use clap::Args;
 
+#[cfg(feature = "ros2")]
 use boomsim::node::playback::{wait_slice, NodeClock};
+#[cfg(feature = "ros2")]
 use boomsim::node::{CommandPlayer, Discovery};
-use boomsim::record::replay::{Command, CommandSchedule, Offset};
-use boomsim::record::Recording;
+use boomsim::record::{topics, Recording};
+use boomsim::run::{stored_config, CommandSchedule, Offset, ScheduledCommand};
 
-use super::replay::ReplayArgs;
+/// Republish a recording's commands to a running node.
+#[derive(Debug, Args, Clone, PartialEq)]
+pub struct PublishArgs {
+    /// A recording (`simulate --out`, the node's `--record`) or any MCAP
+    /// file with std_msgs/msg/Float64 speed commands.
+    #[arg(value_name = "FILE.mcap")]
+    pub file: PathBuf,
+    /// Command topic to read (std_msgs/msg/Float64, m/s).
+    #[arg(long, value_name = "TOPIC", default_value = topics::DEPLOY_SPEED)]
+    pub topic: String,
+    /// Topic to publish on (default: the --topic the commands were read from).
+    #[arg(long, value_name = "TOPIC")]
+    pub publish_topic: Option<String>,
+    /// The node's clock topic (rosgraph_msgs/msg/Clock).
+    #[arg(long, value_name = "TOPIC", default_value = topics::CLOCK)]
+    pub clock_topic: String,
+    /// Pace by wall time, as `ros2 bag play` does, instead of the node's
+    /// /clock (for a node that publishes no clock).
+    #[arg(long)]
+    pub wall_clock: bool,
+    /// Seconds to wait for the node (a subscriber on the command topic, and
+    /// its first /clock sample).
+    #[arg(long, value_name = "SECONDS", default_value_t = 20.0, value_parser = parse_wait)]
+    pub wait: f64,
+    /// Let DDS discover the node on the network, not only on loopback
+    /// (as for `boomsim node --network`; ROS_DOMAIN_ID, ROS_LOCALHOST_ONLY
+    /// and ROS_AUTOMATIC_DISCOVERY_RANGE are honoured the same way).
+    #[arg(long)]
+    pub network: bool,
+}
 
-/// Wall time after the match before the first command, so that the node's
-/// reader has matched the player's writer too (discovery runs both ways).
-const SETTLE: Duration = Duration::from_millis(300);
-/// How long the player stays after the last command, so that a lost
-/// sample is resent (reliable QoS) before the writer goes away.
-const LINGER: Duration = Duration::from_secs(1);
-/// A node clock that stands still this long while commands are due means
-/// the node stopped (or is frozen).
-const STALLED: Duration = Duration::from_secs(5);
-
-pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
-    let path = &args.file;
-    let p = &args.publish;
-    let rec = Recording::open_topics(path, &[args.topic.as_str()])?;
-    if let Some(d) = &rec.damage {
-        eprintln!("boomsim: warning: {}: {d}", path.display());
+fn parse_wait(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!(
+            "`{text}` is not accepted: a number of seconds > 0, e.g. 20"
+        )),
     }
-    // A boomsim recording: simulated times, from the run's start.
-    let initial_speed = match rec.config_toml() {
-        Ok(toml) => {
-            let origin = format!("configuration stored in {}", path.display());
-            Some(
-                boomsim::config::from_toml_str(toml, &origin, &[])?
-                    .params
-                    .deployment
-                    .speed,
-            )
+}
+
+/// `boomsim replay --publish ARGS..` is `boomsim publish ARGS..`: the
+/// command line with the alias rewritten (everything else unchanged).
+pub fn replay_publish_alias(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let is_replay = args.get(1).is_some_and(|a| a == "replay");
+    let publish_at = args.iter().position(|a| a == "--publish");
+    match (is_replay, publish_at) {
+        (true, Some(i)) if i >= 2 => {
+            let mut out = args;
+            out.remove(i);
+            out[1] = "publish".into();
+            out
         }
-        Err(_) => None,
+        _ => args,
+    }
+}
+
+/// The schedule to publish: a boomsim recording's commands at their
+/// simulated times (the configured initial speed first, at 0, if the first
+/// comes later), any other command log's shifted to start at 0.
+fn schedule_to_publish(rec: &Recording, args: &PublishArgs) -> anyhow::Result<CommandSchedule> {
+    let path = &args.file;
+    // A boomsim recording: simulated times, from the run's start.
+    let initial_speed = match stored_config(rec, &[]) {
+        Ok(cfg) => Some(cfg.params.deployment.speed),
+        Err(boomsim::run::StoredConfigError::Missing(_)) => None,
+        Err(e) => return Err(e.into()),
     };
     let offset = match initial_speed {
         Some(_) => Offset::None,
         None => Offset::FirstToZero,
     };
-    let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
+    let mut schedule = CommandSchedule::from_recording(rec, &args.topic, offset)?;
     if let (Some(speed), Some(first)) = (initial_speed, schedule.commands().first()) {
         if first.log_time > 0 {
             eprintln!(
-                "boomsim replay: the first command of `{}` is at t = {:.6} s; sending the \
+                "boomsim publish: the first command of `{}` is at t = {:.6} s; sending the \
                  configured initial speed {speed} m/s at t = 0 first, so the node runs from \
                  the recording's start",
                 path.display(),
                 first.log_time as f64 * 1e-9
             );
-            let mut commands = vec![Command { log_time: 0, speed }];
+            let mut commands = vec![ScheduledCommand { log_time: 0, speed }];
             commands.extend_from_slice(schedule.commands());
             schedule = CommandSchedule::new(commands);
         }
@@ -85,6 +128,41 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             args.topic
         );
     }
+    Ok(schedule)
+}
+
+/// The file's commands, checked (read, in order, not empty).
+fn read_schedule(args: &PublishArgs) -> anyhow::Result<CommandSchedule> {
+    let rec = Recording::open_topics(&args.file, &[args.topic.as_str()])?;
+    if let Some(d) = &rec.damage {
+        eprintln!("boomsim: warning: {}: {d}", args.file.display());
+    }
+    schedule_to_publish(&rec, args)
+}
+
+#[cfg(not(feature = "ros2"))]
+pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
+    read_schedule(args)?;
+    bail!("publish needs DDS: this boomsim was built without the `ros2` feature");
+}
+
+/// Wall time after the match before the first command, so that the node's
+/// reader has matched the player's writer too (discovery runs both ways).
+#[cfg(feature = "ros2")]
+const SETTLE: Duration = Duration::from_millis(300);
+/// How long the player stays after the last command, so that a lost
+/// sample is resent (reliable QoS) before the writer goes away.
+#[cfg(feature = "ros2")]
+const LINGER: Duration = Duration::from_secs(1);
+/// A node clock that stands still this long while commands are due means
+/// the node stopped (or is frozen).
+#[cfg(feature = "ros2")]
+const STALLED: Duration = Duration::from_secs(5);
+
+#[cfg(feature = "ros2")]
+pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
+    let p = args;
+    let schedule = read_schedule(args)?;
     let discovery = Discovery::resolve(false, p.network, &|k| std::env::var(k).ok())?;
     let out_topic = p.publish_topic.as_deref().unwrap_or(&args.topic);
     let player = CommandPlayer::open(
@@ -98,14 +176,15 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     result
 }
 
+#[cfg(feature = "ros2")]
 fn play(
     player: &CommandPlayer,
     schedule: &CommandSchedule,
-    args: &ReplayArgs,
+    args: &PublishArgs,
     out_topic: &str,
     discovery: Discovery,
 ) -> anyhow::Result<()> {
-    let p = &args.publish;
+    let p = args;
     let wait = Duration::from_secs_f64(p.wait);
     let where_ = format!(
         "ROS domain {}{}",
@@ -116,7 +195,7 @@ fn play(
             ""
         }
     );
-    eprintln!("boomsim replay: waiting for a subscriber on `{out_topic}` ({where_})");
+    eprintln!("boomsim publish: waiting for a subscriber on `{out_topic}` ({where_})");
     let start = Instant::now();
     while player.matched_subscribers() == 0 {
         if start.elapsed() > wait {
@@ -220,8 +299,67 @@ fn play(
     }
     if player.matched_subscribers() == 0 {
         eprintln!(
-            "boomsim replay: warning: the subscriber on `{out_topic}` left during the replay"
+            "boomsim publish: warning: the subscriber on `{out_topic}` left during the replay"
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+
+    fn os(args: &[&str]) -> Vec<std::ffi::OsString> {
+        args.iter().map(Into::into).collect()
+    }
+
+    #[test]
+    fn replay_publish_is_an_alias_of_publish() {
+        let alias = replay_publish_alias(os(&[
+            "boomsim",
+            "replay",
+            "--publish",
+            "run.mcap",
+            "--publish-topic",
+            "/sat1/boom/deploy_speed",
+            "--wall-clock",
+        ]));
+        assert_eq!(
+            alias,
+            os(&[
+                "boomsim",
+                "publish",
+                "run.mcap",
+                "--publish-topic",
+                "/sat1/boom/deploy_speed",
+                "--wall-clock"
+            ])
+        );
+        let cli = Cli::try_parse_from(alias).unwrap();
+        assert_eq!(
+            cli.command,
+            Some(Command::Publish(PublishArgs {
+                file: "run.mcap".into(),
+                topic: "/boom/deploy_speed".into(),
+                publish_topic: Some("/sat1/boom/deploy_speed".into()),
+                clock_topic: "/clock".into(),
+                wall_clock: true,
+                wait: 20.0,
+                network: false,
+            }))
+        );
+        // Not an alias: other commands, and replay without --publish.
+        for args in [
+            &["boomsim", "replay", "run.mcap", "--check"][..],
+            &["boomsim", "node", "--publish-rate", "10"][..],
+        ] {
+            assert_eq!(replay_publish_alias(os(args)), os(args));
+        }
+        // What only re-simulating takes is refused by the publish parser.
+        let alias =
+            replay_publish_alias(os(&["boomsim", "replay", "--publish", "a.mcap", "--check"]));
+        assert!(Cli::try_parse_from(alias).is_err());
+    }
 }

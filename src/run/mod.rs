@@ -1,0 +1,478 @@
+//! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
+//!
+//! [`OfflineRun`] owns the [`Simulation`], its [`CommandSchedule`], an
+//! optional [`CrashSafeRecorder`] and the number of steps to run. Its
+//! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
+//! [`StepInfo`] and each command with the core's verdict; the front ends
+//! are observers (CSV rows and the summary of `simulate`, the comparison of
+//! `replay --check`, the peaks of a sweep case). This loop is the only
+//! implementation of the replay contract below; the node keeps the
+//! recorder's side of it at its step boundaries
+//! ([`crate::node::driver`]).
+//!
+//! # The command contract
+//!
+//! The solver is deterministic: the same [`Params`](crate::core::Params)
+//! and the same sequence of [`Simulation::set_commanded_speed`] calls,
+//! each made between the same two steps, give bit-identical states (same
+//! binary, same platform). A recording is therefore replayable when its
+//! `/boom/deploy_speed` topic holds every command handed to the core and
+//! says before which step it was handed over. The contract, shared by the
+//! recorders (`simulate --out`, `sweep`, the node's `--record`) and the
+//! replay:
+//!
+//! * a message on `/boom/deploy_speed` (`std_msgs/msg/Float64`) holds
+//!   exactly the argument of one `set_commanded_speed` call, refused ones
+//!   (non-finite) and clamped ones (beyond `deployment.max_speed`, as
+//!   requested) included, so that the core refuses, clamps and counts them
+//!   again (`rejected_commands`, `clamped_commands` are part of the state);
+//! * its log time `t` [ns] is the simulated time at which it was handed
+//!   over; **a command with log time `t` is applied before the first step
+//!   that starts at or after `t`**, i.e. before step `k` where `k` is the
+//!   first step with `sim_time_nanos(t_k) >= t` (`t_k` the simulated time
+//!   at the start of step `k`, [`Simulation::time`] before the call, and
+//!   [`sim_time_nanos`](crate::wire::sim_time_nanos) the rounding the
+//!   recorder uses for every log time);
+//! * commands due at the same step are applied in file order (the last
+//!   valid one wins, each refused or clamped one is counted);
+//! * the initial command (`deployment.speed`, in force from the
+//!   construction of the simulation) is recorded at log time 0 before the
+//!   state of step 0; handing it over again before step 0 changes nothing.
+//!
+//! # Message order
+//!
+//! Every recording lists, at each step boundary `t_k`, the state after `k`
+//! steps, then the commands handed over before step `k` (the state was
+//! taken before them, so its `commanded_speed` is the one it was computed
+//! with). At t = 0 the initial command comes first: initial command, state
+//! 0, the commands due before step 0, as the node's recording has it too.
+//! A replay of a recording keeps the commands the file holds before its
+//! first state as the initial ones ([`CommandSchedule::mark_initial`]), so
+//! that `replay --out` rewrites a file in its original order.
+
+pub mod compare;
+pub mod schedule;
+mod stop;
+
+use std::time::{Duration, Instant};
+
+use crate::config::{ConfigError, LoadedConfig};
+use crate::core::dynamics::CommandOutcome;
+use crate::core::{CommandError, Simulation, Snapshot, SolverError, StepInfo};
+use crate::record::{
+    ReadError, RecordError, RecordOptions, RecordSummary, Recorder, Recording, RunMetadata,
+};
+
+pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
+pub use schedule::{CommandSchedule, Offset, ScheduleError, ScheduledCommand};
+pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
+
+/// How often a [`CrashSafeRecorder`] closes its chunk (wall time): a killed
+/// run loses at most about this much.
+pub const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+
+/// The [`Recorder`] of an offline run: it closes the open chunk once per
+/// [`FLUSH_INTERVAL`] of wall time, so that a killed run loses at most
+/// about its last second (besides the chunks closed as they fill).
+pub struct CrashSafeRecorder {
+    recorder: Recorder,
+    last_flush: Instant,
+    flush_every: Duration,
+}
+
+impl CrashSafeRecorder {
+    /// Creates (truncates) `path` and writes the header and run metadata.
+    pub fn create(
+        path: &std::path::Path,
+        options: &RecordOptions,
+        run: &RunMetadata,
+    ) -> Result<CrashSafeRecorder, RecordError> {
+        Ok(CrashSafeRecorder {
+            recorder: Recorder::create(path, options, run)?,
+            last_flush: Instant::now(),
+            flush_every: FLUSH_INTERVAL,
+        })
+    }
+
+    /// Closes the chunk after this much wall time instead of
+    /// [`FLUSH_INTERVAL`] (`Duration::ZERO`: after every state).
+    pub fn with_flush_interval(mut self, every: Duration) -> CrashSafeRecorder {
+        self.flush_every = every;
+        self
+    }
+
+    /// Records a command handed to the core at simulated time `time` [s].
+    pub fn command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
+        self.recorder.write_command(time, speed)
+    }
+
+    /// Records the state (at the recording rate) and closes the chunk once
+    /// per flush interval.
+    pub fn state(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
+        self.recorder.write_step(snap)?;
+        if self.last_flush.elapsed() >= self.flush_every {
+            self.recorder.flush()?;
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Records `last` (unless already recorded) and writes summary and footer.
+    pub fn finish(mut self, last: Option<&Snapshot>) -> Result<RecordSummary, RecordError> {
+        if let Some(last) = last {
+            self.recorder.write_final(last)?;
+        }
+        self.recorder.finish()
+    }
+
+    /// The file name, as errors name it.
+    pub fn file(&self) -> &str {
+        self.recorder.file()
+    }
+}
+
+/// Whether the loop goes on after an observer saw a state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+/// What a front end does with the run as it goes.
+pub trait RunObserver {
+    /// Whether the state after this step is wanted (a full snapshot costs
+    /// a good part of a step; a recorded run writes it anyway).
+    fn wants_state(&self, _info: &StepInfo) -> bool {
+        true
+    }
+    /// The state after `snap.step` steps; `info` is `None` for the initial
+    /// state (step 0).
+    fn state(&mut self, snap: &Snapshot, info: Option<&StepInfo>) -> Flow;
+    /// A command handed to the core before the step that starts now, with
+    /// the core's verdict.
+    fn command(
+        &mut self,
+        _command: &ScheduledCommand,
+        _outcome: &Result<CommandOutcome, CommandError>,
+    ) {
+    }
+}
+
+/// Observes nothing (a run that only records).
+impl RunObserver for () {
+    fn wants_state(&self, _info: &StepInfo) -> bool {
+        false
+    }
+    fn state(&mut self, _snap: &Snapshot, _info: Option<&StepInfo>) -> Flow {
+        Flow::Continue
+    }
+}
+
+/// How the loop ended.
+#[derive(Debug)]
+pub enum RunEnd {
+    /// All steps were run.
+    Completed,
+    /// The observer asked to stop.
+    Stopped,
+    /// SIGINT or SIGTERM ([`StopFlag`]).
+    Interrupted,
+    /// A step failed; the state is the last accepted one.
+    SolverFailed(SolverError),
+}
+
+/// Counts of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunTotals {
+    /// Newton iterations over all steps.
+    pub newton_iterations: u64,
+    /// Sub-steps halved over all steps.
+    pub step_cuts: u64,
+    /// Commands handed to the core.
+    pub commands_applied: u64,
+    /// Of those, refused as non-finite.
+    pub commands_refused: u64,
+    /// Wall time of the loop.
+    pub wall: Duration,
+}
+
+/// An offline run (see the module docs).
+pub struct OfflineRun {
+    sim: Simulation,
+    schedule: CommandSchedule,
+    recorder: Option<CrashSafeRecorder>,
+    steps: u64,
+    stop: Option<StopFlag>,
+    totals: RunTotals,
+}
+
+impl OfflineRun {
+    /// A run of `steps` steps of `sim`, handed the commands of `schedule`.
+    pub fn new(sim: Simulation, schedule: CommandSchedule, steps: u64) -> OfflineRun {
+        OfflineRun {
+            sim,
+            schedule,
+            recorder: None,
+            steps,
+            stop: None,
+            totals: RunTotals::default(),
+        }
+    }
+
+    /// The steps `solver.duration` asks for.
+    pub fn steps_of_duration(params: &crate::core::Params) -> u64 {
+        (params.solver.duration / params.solver.time_step).round() as u64
+    }
+
+    /// Records the run (commands and states) with `recorder`.
+    pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun {
+        self.recorder = recorder;
+        self
+    }
+
+    /// Ends the loop (as [`RunEnd::Interrupted`]) once `stop` is raised.
+    pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun {
+        self.stop = Some(stop);
+        self
+    }
+
+    pub fn sim(&self) -> &Simulation {
+        &self.sim
+    }
+
+    pub fn schedule(&self) -> &CommandSchedule {
+        &self.schedule
+    }
+
+    pub fn totals(&self) -> RunTotals {
+        self.totals
+    }
+
+    /// Whether the run is recorded.
+    pub fn recording(&self) -> Option<&str> {
+        self.recorder.as_ref().map(CrashSafeRecorder::file)
+    }
+
+    /// Runs the loop: the initial state, then for each step the commands
+    /// due before it and the state after it, in the order of the module
+    /// docs. A recording error ends the run with that error (the recorder
+    /// refuses further writes; [`OfflineRun::finish`] then fails too).
+    pub fn run(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
+        let started = Instant::now();
+        let result = self.run_loop(observer);
+        self.totals.wall += started.elapsed();
+        result
+    }
+
+    fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
+        let initial = self.schedule.initial();
+        let mut snap = self.sim.snapshot();
+        if let Some(r) = self.recorder.as_mut() {
+            if initial == 0 {
+                r.command(0.0, self.sim.commanded_speed())?;
+            }
+            for c in &self.schedule.commands()[..initial] {
+                r.command(c.log_time as f64 * 1e-9, c.speed)?;
+            }
+            r.state(&snap)?;
+        }
+        if observer.state(&snap, None) == Flow::Stop {
+            return Ok(RunEnd::Stopped);
+        }
+        for _ in 0..self.steps {
+            if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
+                return Ok(RunEnd::Interrupted);
+            }
+            self.hand_over_due_commands(observer)?;
+            let info = match self.sim.step() {
+                Ok(info) => info,
+                Err(e) => return Ok(RunEnd::SolverFailed(e)),
+            };
+            self.totals.newton_iterations += u64::from(info.newton_iterations);
+            self.totals.step_cuts += u64::from(info.cuts);
+            if self.recorder.is_none() && !observer.wants_state(&info) {
+                continue;
+            }
+            self.sim.write_snapshot(&mut snap);
+            if let Some(r) = self.recorder.as_mut() {
+                r.state(&snap)?;
+            }
+            if observer.state(&snap, Some(&info)) == Flow::Stop {
+                return Ok(RunEnd::Stopped);
+            }
+        }
+        Ok(RunEnd::Completed)
+    }
+
+    /// The schedule's commands due before the step that starts now, each
+    /// recorded at this time (the initial ones were recorded before state 0).
+    fn hand_over_due_commands(
+        &mut self,
+        observer: &mut impl RunObserver,
+    ) -> Result<(), RecordError> {
+        let now = self.sim.time();
+        let initial = self.schedule.initial();
+        let mut recorder = self.recorder.as_mut();
+        let totals = &mut self.totals;
+        let mut result = Ok(());
+        self.schedule
+            .apply_due(&mut self.sim, |index, command, outcome| {
+                totals.commands_applied += 1;
+                totals.commands_refused += u64::from(outcome.is_err());
+                if let Some(r) = recorder.as_mut() {
+                    if index >= initial && result.is_ok() {
+                        result = r.command(now, command.speed);
+                    }
+                }
+                observer.command(command, &outcome);
+            });
+        result
+    }
+
+    /// Finishes the recording (if any) with the final state; returns its
+    /// counts and the simulation.
+    pub fn finish(self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
+        let summary = match self.recorder {
+            Some(r) => Some(r.finish(Some(&self.sim.snapshot()))?),
+            None => None,
+        };
+        Ok((self.sim, summary))
+    }
+}
+
+/// A configuration stored in a recording that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum StoredConfigError {
+    #[error(transparent)]
+    Missing(#[from] ReadError),
+    #[error(transparent)]
+    Invalid(#[from] ConfigError),
+}
+
+/// The configuration stored in `rec` (its `boomsim_run` metadata), with
+/// `sets` overrides applied and validated like a file's.
+pub fn stored_config(rec: &Recording, sets: &[String]) -> Result<LoadedConfig, StoredConfigError> {
+    let text = rec.config_toml()?;
+    let origin = format!("configuration stored in {}", rec.path.display());
+    Ok(crate::config::from_toml_str(text, &origin, sets)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::topics;
+
+    fn sim() -> Simulation {
+        let cfg = crate::config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &["solver.elements=4".into(), "solver.time_step=0.01".into()],
+        )
+        .unwrap();
+        Simulation::new(cfg.params).unwrap()
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("boomsim-run-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    /// Records 20 steps of a run and leaves the recorder open (as a killed
+    /// process would); returns how many states a reader finds in the file.
+    fn states_readable_while_open(flush_every: Duration, name: &str) -> usize {
+        let path = scratch(name);
+        let recorder =
+            CrashSafeRecorder::create(&path, &RecordOptions::default(), &RunMetadata::default())
+                .unwrap()
+                .with_flush_interval(flush_every);
+        let mut run =
+            OfflineRun::new(sim(), CommandSchedule::default(), 20).with_recorder(Some(recorder));
+        assert!(matches!(run.run(&mut ()).unwrap(), RunEnd::Completed));
+        // Not finished: the file is what a crash would leave.
+        let rec = Recording::open(&path).unwrap();
+        let n = rec.channel(topics::STATE).map_or(0, |ch| {
+            rec.messages
+                .iter()
+                .filter(|m| m.channel_id == ch.id)
+                .count()
+        });
+        std::mem::forget(run);
+        let _ = std::fs::remove_file(&path);
+        n
+    }
+
+    /// Regression test for sweeps that never flushed: the recorder of an
+    /// offline run (the sweep's cases included) closes its chunk once its
+    /// flush interval has passed, so a crash keeps everything but the
+    /// last interval. With a zero interval every state is on disk while
+    /// the recorder is still open; with an hour, nothing of the open chunk.
+    #[test]
+    fn sweep_recordings_are_flushed_at_the_flush_interval() {
+        assert_eq!(states_readable_while_open(Duration::ZERO, "zero.mcap"), 21);
+        assert_eq!(
+            states_readable_while_open(Duration::from_secs(3600), "hour.mcap"),
+            0
+        );
+    }
+
+    /// An observer sees the initial state, then every step's state with
+    /// its info; each command with the core's verdict, before the step the
+    /// contract names.
+    #[test]
+    fn the_loop_hands_the_observer_states_and_commands_in_order() {
+        #[derive(Default)]
+        struct Log(Vec<String>);
+        impl RunObserver for Log {
+            fn state(&mut self, snap: &Snapshot, info: Option<&StepInfo>) -> Flow {
+                self.0
+                    .push(format!("state {} {}", snap.step, info.is_some()));
+                Flow::Continue
+            }
+            fn command(
+                &mut self,
+                c: &ScheduledCommand,
+                outcome: &Result<CommandOutcome, CommandError>,
+            ) {
+                let verdict = match outcome {
+                    Ok(CommandOutcome::Applied { .. }) => "applied",
+                    Ok(CommandOutcome::Clamped { .. }) => "clamped",
+                    Err(_) => "refused",
+                };
+                self.0.push(format!("command {} {verdict}", c.speed));
+            }
+        }
+        let h = 10_000_000;
+        let schedule = CommandSchedule::new(vec![
+            ScheduledCommand {
+                log_time: 0,
+                speed: 0.1,
+            },
+            ScheduledCommand {
+                log_time: h + 1,
+                speed: f64::NAN,
+            },
+            ScheduledCommand {
+                log_time: 2 * h,
+                speed: 9.0,
+            },
+        ]);
+        let mut run = OfflineRun::new(sim(), schedule, 3);
+        let mut log = Log::default();
+        assert!(matches!(run.run(&mut log).unwrap(), RunEnd::Completed));
+        assert_eq!(
+            log.0,
+            [
+                "state 0 false",
+                "command 0.1 applied",
+                "state 1 true",
+                "state 2 true",
+                "command NaN refused",
+                "command 9 clamped",
+                "state 3 true",
+            ]
+        );
+        let totals = run.totals();
+        assert_eq!((totals.commands_applied, totals.commands_refused), (3, 1));
+    }
+}

@@ -1,0 +1,274 @@
+//! The command schedule of an offline run: speed commands in time order,
+//! handed to a [`Simulation`] by the replay contract of [`crate::run`] (a
+//! command with log time t is applied before the first step that starts at
+//! or after t). Read from a recording's command topic, or made from
+//! `simulate --command T=SPEED`.
+//!
+//! For a command log from elsewhere (`ros2 bag record` of a teleop topic),
+//! log times are wall-clock: [`Offset::FirstToZero`] shifts them so that
+//! the first command is at 0 and is applied before step 0. The initial
+//! motion (the applied speed at t = 0) is still `deployment.speed` of the
+//! configuration given.
+
+use std::path::PathBuf;
+
+use crate::core::dynamics::CommandOutcome;
+use crate::core::{CommandError, Simulation};
+use crate::record::{ReadError, Recording};
+use crate::wire::{sim_time_nanos, Float64};
+
+/// One command of a schedule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledCommand {
+    /// [ns], already offset (see [`Offset`]).
+    pub log_time: u64,
+    /// Commanded deployment speed [m/s], as handed to the core.
+    pub speed: f64,
+}
+
+/// How log times of a file become command times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offset {
+    /// Log time is simulated time (a boomsim recording).
+    None,
+    /// The first command's log time becomes 0 (a wall-clock command log).
+    FirstToZero,
+}
+
+/// A command stream that cannot be scheduled.
+#[derive(Debug, thiserror::Error)]
+pub enum ScheduleError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("`{}`, topic `{topic}`: command {index} has log time {log_time} ns, before the previous one ({previous} ns); a command stream must be in time order", path.display())]
+    OutOfOrder {
+        path: PathBuf,
+        topic: String,
+        index: usize,
+        log_time: u64,
+        previous: u64,
+    },
+}
+
+/// Commands in time order, handed to a [`Simulation`] by the contract of
+/// the module docs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CommandSchedule {
+    commands: Vec<ScheduledCommand>,
+    next: usize,
+    /// The first this many commands are the initial ones (see
+    /// [`CommandSchedule::mark_initial`]).
+    initial: usize,
+}
+
+impl CommandSchedule {
+    /// A schedule of `commands`, stably sorted by log time.
+    pub fn new(mut commands: Vec<ScheduledCommand>) -> CommandSchedule {
+        commands.sort_by_key(|c| c.log_time);
+        CommandSchedule {
+            commands,
+            next: 0,
+            initial: 0,
+        }
+    }
+
+    /// The commands given on the command line (`simulate --command T=SPEED`):
+    /// times [s] rounded to ns as log times are.
+    pub fn from_pairs(commands: &[(f64, f64)]) -> CommandSchedule {
+        CommandSchedule::new(
+            commands
+                .iter()
+                .map(|&(t, speed)| ScheduledCommand {
+                    log_time: sim_time_nanos(t),
+                    speed,
+                })
+                .collect(),
+        )
+    }
+
+    /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
+    /// order, which must be time order (rosbag2 and boomsim write them so).
+    /// An empty topic gives an empty schedule; a missing topic or one of
+    /// another type is an error naming what is there.
+    pub fn from_recording(
+        rec: &Recording,
+        topic: &str,
+        offset: Offset,
+    ) -> Result<CommandSchedule, ScheduleError> {
+        let decoded = rec.decode::<Float64>(topic)?;
+        let base = match offset {
+            Offset::None => 0,
+            Offset::FirstToZero => decoded.first().map_or(0, |(t, _)| *t),
+        };
+        let mut commands = Vec::with_capacity(decoded.len());
+        let mut previous = 0u64;
+        for (index, (log_time, msg)) in decoded.into_iter().enumerate() {
+            if index > 0 && log_time < previous {
+                return Err(ScheduleError::OutOfOrder {
+                    path: rec.path.clone(),
+                    topic: topic.to_string(),
+                    index,
+                    log_time,
+                    previous,
+                });
+            }
+            previous = log_time;
+            commands.push(ScheduledCommand {
+                log_time: log_time - base,
+                speed: msg.data,
+            });
+        }
+        Ok(CommandSchedule {
+            commands,
+            next: 0,
+            initial: 0,
+        })
+    }
+
+    /// Marks as initial the commands at log time 0 that `rec` holds on
+    /// `command_topic` before its first message on `state_topic`: the
+    /// initial command an offline recording writes before the state of
+    /// step 0 (see the message order in [`crate::run`]). A replay records
+    /// them there again.
+    pub fn mark_initial(&mut self, rec: &Recording, command_topic: &str, state_topic: &str) {
+        let (Some(commands), Some(states)) = (rec.channel(command_topic), rec.channel(state_topic))
+        else {
+            return;
+        };
+        let (commands, states) = (commands.id, states.id);
+        let before_first_state = rec
+            .messages
+            .iter()
+            .take_while(|m| m.channel_id != states)
+            .filter(|m| m.channel_id == commands && m.log_time == 0)
+            .count();
+        self.initial =
+            before_first_state.min(self.commands.iter().take_while(|c| c.log_time == 0).count());
+    }
+
+    /// How many of the first commands are the initial ones.
+    pub fn initial(&self) -> usize {
+        self.initial
+    }
+
+    pub fn commands(&self) -> &[ScheduledCommand] {
+        &self.commands
+    }
+
+    pub fn len(&self) -> usize {
+        self.commands.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.commands.is_empty()
+    }
+
+    /// Commands not yet handed over.
+    pub fn remaining(&self) -> usize {
+        self.commands.len() - self.next
+    }
+
+    /// Log time of the last command [ns].
+    pub fn last_time(&self) -> Option<u64> {
+        self.commands.last().map(|c| c.log_time)
+    }
+
+    /// Hands to `sim` every command due before the step that starts now
+    /// (log time `<= sim_time_nanos(sim.time())`), in order; `on_command`
+    /// sees each with its index in the schedule and the outcome of
+    /// `set_commanded_speed`. Call it before every [`Simulation::step`].
+    pub fn apply_due(
+        &mut self,
+        sim: &mut Simulation,
+        mut on_command: impl FnMut(usize, &ScheduledCommand, Result<CommandOutcome, CommandError>),
+    ) {
+        let now = sim_time_nanos(sim.time());
+        while let Some(c) = self.commands.get(self.next) {
+            if c.log_time > now {
+                break;
+            }
+            let result = sim.set_commanded_speed(c.speed);
+            on_command(self.next, c, result);
+            self.next += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The command contract against a hand-written loop that calls
+    //! `set_commanded_speed` before explicit step indices (the oracle: the
+    //! contract's own statement, not the schedule code).
+    use super::*;
+    use crate::config;
+    use crate::wire::{convert, BoomState};
+
+    fn sim() -> Simulation {
+        let cfg = config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &[
+                "solver.elements=4".into(),
+                "solver.time_step=0.01".into(),
+                "deployment.max_acceleration=5.0".into(),
+            ],
+        )
+        .unwrap();
+        Simulation::new(cfg.params).unwrap()
+    }
+
+    fn state(sim: &Simulation) -> BoomState {
+        let mut s = BoomState::default();
+        convert::fill_boom_state(&sim.snapshot(), &mut s);
+        s
+    }
+
+    /// A command at a step's start time goes before that step; one a
+    /// nanosecond later waits for the next step; two at once are applied in
+    /// order; a NaN is refused and counted.
+    #[test]
+    fn a_command_is_applied_before_the_first_step_starting_at_or_after_its_time() {
+        let h_ns = 10_000_000u64;
+        let mut schedule = CommandSchedule::new(vec![
+            ScheduledCommand {
+                log_time: 0,
+                speed: 0.05,
+            },
+            ScheduledCommand {
+                log_time: 3 * h_ns,
+                speed: 0.1,
+            },
+            ScheduledCommand {
+                log_time: 5 * h_ns + 1,
+                speed: -0.1,
+            },
+            ScheduledCommand {
+                log_time: 9 * h_ns,
+                speed: f64::NAN,
+            },
+            ScheduledCommand {
+                log_time: 9 * h_ns,
+                speed: 0.0,
+            },
+        ]);
+        // Oracle: (step index, speed) as the contract states it.
+        let by_hand: [(u64, f64); 5] = [(0, 0.05), (3, 0.1), (6, -0.1), (9, f64::NAN), (9, 0.0)];
+        let mut a = sim();
+        let mut b = sim();
+        let mut refused = 0;
+        for k in 0..14u64 {
+            schedule.apply_due(&mut a, |_, _, r| refused += u32::from(r.is_err()));
+            for &(at, v) in &by_hand {
+                if at == k {
+                    let _ = b.set_commanded_speed(v);
+                }
+            }
+            a.step().unwrap();
+            b.step().unwrap();
+            assert_eq!(state(&a), state(&b), "step {k}");
+        }
+        assert_eq!(refused, 1);
+        assert_eq!(a.rejected_commands(), 1);
+        assert_eq!(schedule.remaining(), 0);
+    }
+}
