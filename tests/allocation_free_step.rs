@@ -10,7 +10,9 @@
 //! the release event, and through a step that is cut after a Newton failure.
 //! The count is deterministic; nothing here is timed. `write_snapshot`
 //! into a reused snapshot (what the node does at every publication) is
-//! held to the same rule.
+//! held to the same rule, and so is refilling a kept set of a step's
+//! messages from it (`StepMessages::fill`, what the recorder does at every
+//! recorded step: no `String` cloned per node of `/boom/shape`).
 
 mod common;
 
@@ -18,6 +20,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use boomsim::core::{Phase, Simulation};
+use boomsim::wire::StepMessages;
 
 struct CountingAllocator;
 
@@ -104,6 +107,30 @@ fn writing_a_snapshot_into_a_reused_one_allocates_nothing() {
             sim.phase()
         );
     }
+    assert_eq!(
+        snap.phase,
+        Phase::Released,
+        "the run must reach free flight"
+    );
+}
+
+#[test]
+fn refilling_a_step_s_messages_allocates_nothing() {
+    let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
+    let mut snap = sim.snapshot();
+    let mut messages = StepMessages::of(&snap); // sized once
+    for step in 0..2000 {
+        sim.step().unwrap();
+        sim.write_snapshot(&mut snap);
+        let before = allocations();
+        messages.fill(&snap);
+        let made = allocations() - before;
+        assert_eq!(
+            made, 0,
+            "StepMessages::fill after step {step} allocated {made} times"
+        );
+    }
+    assert_eq!(messages, StepMessages::of(&snap));
     assert_eq!(
         snap.phase,
         Phase::Released,

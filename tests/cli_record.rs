@@ -488,3 +488,52 @@ fn a_second_signal_exits_130_as_in_the_node() {
     );
     assert_eq!(boomsim::run::SECOND_SIGNAL_EXIT, 130);
 }
+
+/// Regression test for `/clock`'s QoS stated in three places: offline
+/// recordings declared `/clock` best-effort, keep-last 1 (and `/tf`
+/// keep-last 100) while the node offers every topic reliable, volatile,
+/// keep-last 10 (README, "QoS"). Every channel of a `simulate --out` file,
+/// read back from its `offered_qos_profiles` YAML, now declares what the
+/// node offers (`src/node/dds.rs` checks the node's side against the same
+/// table).
+#[test]
+fn clock_qos_is_the_one_the_node_offers() {
+    let out = tmp("qos.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--set",
+        "solver.elements=4",
+        "--set",
+        "solver.duration=0.02",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rec = Recording::open(&out).unwrap();
+    let mut seen = Vec::new();
+    for ch in rec.channels.values() {
+        let yaml = &ch.metadata["offered_qos_profiles"];
+        let lines: Vec<&str> = yaml.lines().map(str::trim).collect();
+        for want in [
+            "- history: keep_last",
+            "depth: 10",
+            "reliability: reliable",
+            "durability: volatile",
+        ] {
+            assert!(lines.contains(&want), "{}: {want} in\n{yaml}", ch.topic);
+        }
+        seen.push(ch.topic.as_str());
+    }
+    seen.sort();
+    assert_eq!(
+        seen,
+        [
+            topics::DEPLOY_SPEED,
+            topics::SHAPE,
+            topics::STATE,
+            topics::TIP_POSE,
+            topics::CLOCK,
+            topics::TF
+        ]
+    );
+}

@@ -4,7 +4,9 @@
 //! subscription, the five publishers, `/rosout`, and the parameter services.
 //!
 //! # QoS
-//! Every endpoint is set explicitly to reliable, volatile, keep-last 10, the
+//! Every endpoint is set explicitly to the QoS of its topic in the table of
+//! [`crate::wire::topics`] (the one place it is stated, which the
+//! recordings declare too): reliable, volatile, keep-last 10, the
 //! `rmw_qos_profile_default` that `ros2 topic pub/echo`, rclcpp/rclpy,
 //! RViz and Foxglove use unless told otherwise (ros2-client's own defaults
 //! are best-effort depth 1 for readers and depth 1 for writers). A reliable
@@ -57,15 +59,30 @@ use ros2_client::{
 };
 
 use super::args::LogLevel;
-use crate::wire::{self, RosMessage};
+use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
-/// The QoS of every topic endpoint (see the module doc).
-pub const TOPIC_QOS: QosProfile = QosProfile::publisher_default()
-    .reliability(Reliability::Reliable {
-        when_full: WhenFull::Fail,
+/// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
+/// blocks (see the module doc).
+pub const fn qos_profile(qos: Qos) -> QosProfile {
+    let profile = QosProfile::publisher_default();
+    let profile = match qos.reliability {
+        wire::Reliability::Reliable => profile.reliability(Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        }),
+        wire::Reliability::BestEffort => profile.reliability(Reliability::BestEffort),
+    };
+    let profile = match qos.durability {
+        wire::Durability::Volatile => profile.durability(Durability::Volatile),
+        wire::Durability::TransientLocal => profile.durability(Durability::TransientLocal),
+    };
+    profile.history(History::KeepLast {
+        depth: qos.depth as usize,
     })
-    .durability(Durability::Volatile)
-    .history(History::KeepLast { depth: 10 });
+}
+
+/// The profile of the ROS default topic QoS, [`Qos::DEFAULT`] (every topic
+/// of the table has it).
+pub const TOPIC_QOS: QosProfile = qos_profile(Qos::DEFAULT);
 
 /// How long the DDS side stays up after the last write before it leaves
 /// (see [`RosIo::shutdown`]).
@@ -82,17 +99,6 @@ pub struct DdsSettings {
     /// Declared read-only parameters, with their values.
     pub parameters: Vec<(String, ParameterValue)>,
     pub log_level: LogLevel,
-}
-
-/// Fully resolved topic names.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TopicNames {
-    pub deploy_speed: String,
-    pub tip_pose: String,
-    pub shape: String,
-    pub state: String,
-    pub clock: String,
-    pub tf: String,
 }
 
 /// Why the DDS side could not be set up.
@@ -117,16 +123,6 @@ fn topic_name(name: &str) -> Result<Name, DdsError> {
         name: name.to_owned(),
         reason: e.to_string(),
     })
-}
-
-/// The messages of one publication tick, kept so the recorder writes the
-/// very structs that went on the wire.
-pub struct Outgoing {
-    pub clock: wire::Clock,
-    pub tip_pose: wire::PoseStamped,
-    pub shape: wire::Path,
-    pub state: wire::BoomState,
-    pub tf: wire::TFMessage,
 }
 
 /// Parameter servers in the rmw_cyclonedds request layout.
@@ -196,24 +192,29 @@ fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateE
     }
 }
 
-/// The ROS topic `topic` of message type `M`, with [`TOPIC_QOS`].
+/// The ROS topic `name` of message type `M`, with the QoS of `which`.
 fn ros_topic<M: RosMessage>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
+    which: Topic,
 ) -> Result<ros2_client::dds::rustdds::Topic, DdsError> {
     node.create_topic(
-        &topic_name(topic)?,
+        &topic_name(name)?,
         MessageTypeName::new(M::PACKAGE, M::NAME),
-        &TOPIC_QOS,
+        &qos_profile(which.qos()),
     )
-    .map_err(endpoint("topic", topic))
+    .map_err(endpoint("topic", name))
 }
 
-/// A publisher of `M` on `topic` with [`TOPIC_QOS`].
-fn publisher<M: RosMessage>(node: &mut Node, topic: &str) -> Result<Publisher<M>, DdsError> {
-    let t = ros_topic::<M>(node, topic)?;
-    node.create_publisher(&t, Some(TOPIC_QOS))
-        .map_err(endpoint("publisher", topic))
+/// A publisher of `M` on `name` with the QoS of `which`.
+fn publisher<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    which: Topic,
+) -> Result<Publisher<M>, DdsError> {
+    let t = ros_topic::<M>(node, name, which)?;
+    node.create_publisher(&t, Some(qos_profile(which.qos())))
+        .map_err(endpoint("publisher", name))
 }
 
 fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant, DdsError> {
@@ -227,14 +228,15 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
     })
 }
 
-/// A subscription to `M` on `topic` with [`TOPIC_QOS`].
+/// A subscription to `M` on `name` with the QoS of `which`.
 fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
+    which: Topic,
 ) -> Result<Subscription<M>, DdsError> {
-    let t = ros_topic::<M>(node, topic)?;
-    node.create_subscription(&t, Some(TOPIC_QOS))
-        .map_err(endpoint("subscription", topic))
+    let t = ros_topic::<M>(node, name, which)?;
+    node.create_subscription(&t, Some(qos_profile(which.qos())))
+        .map_err(endpoint("subscription", name))
 }
 
 /// Runs the node's spinner (discovery bookkeeping, built-in services) on
@@ -319,12 +321,13 @@ impl RosIo {
             })?;
 
         let t = &s.topics;
-        let clock = publisher::<wire::Clock>(&mut node, &t.clock)?;
-        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose)?;
-        let shape = publisher::<wire::Path>(&mut node, &t.shape)?;
-        let state = publisher::<wire::BoomState>(&mut node, &t.state)?;
-        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf)?;
-        let commands = subscription::<wire::Float64>(&mut node, &t.deploy_speed)?;
+        let clock = publisher::<wire::Clock>(&mut node, &t.clock, Topic::Clock)?;
+        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose, Topic::TipPose)?;
+        let shape = publisher::<wire::Path>(&mut node, &t.shape, Topic::Shape)?;
+        let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
+        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
+        let commands =
+            subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
 
         let service_qos = QosProfile::publisher_default()
             .reliability(Reliability::Reliable {
@@ -407,18 +410,25 @@ impl RosIo {
         self.dropped.get()
     }
 
-    /// Publishes one tick's messages (clones: the recorder keeps the originals).
-    pub fn publish(&self, out: &Outgoing) {
-        self.write(&self.clock, out.clock);
-        self.write(&self.tf, out.tf.clone());
-        self.write(&self.tip_pose, out.tip_pose.clone());
-        self.write(&self.shape, out.shape.clone());
-        self.write(&self.state, out.state.clone());
+    /// Publishes one tick's messages (moved to DDS: record them first).
+    pub fn publish(&self, out: StepMessages) {
+        let StepMessages {
+            state,
+            tip_pose,
+            shape,
+            tf,
+            clock,
+        } = out;
+        self.write(&self.clock, clock);
+        self.write(&self.tf, tf);
+        self.write(&self.tip_pose, tip_pose);
+        self.write(&self.shape, shape);
+        self.write(&self.state, state);
     }
 
     /// Publishes only the state (while frozen after a solver failure).
-    pub fn publish_state_only(&self, state: &wire::BoomState) {
-        self.write(&self.state, state.clone());
+    pub fn publish_state_only(&self, state: wire::BoomState) {
+        self.write(&self.state, state);
     }
 
     /// The reason of the last failed write, once.
@@ -597,8 +607,8 @@ impl CommandPlayer {
                 name: fq_name.clone(),
                 reason: e.to_string(),
             })?;
-        let commands = publisher::<wire::Float64>(&mut node, command_topic)?;
-        let clock = subscription::<wire::Clock>(&mut node, clock_topic)?;
+        let commands = publisher::<wire::Float64>(&mut node, command_topic, Topic::DeploySpeed)?;
+        let clock = subscription::<wire::Clock>(&mut node, clock_topic, Topic::Clock)?;
         let spinner = spawn_spinner(&mut node, &fq_name)?;
         Ok(CommandPlayer {
             node: Some(node),
@@ -635,5 +645,34 @@ impl CommandPlayer {
     /// Leaves the domain (node, spinner, then participant).
     pub fn shutdown(mut self) {
         leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression test for `/clock`'s QoS stated in three places (the
+    /// node offered it reliable, offline recordings declared it
+    /// best-effort): every topic's endpoint is made from its row of the
+    /// table, and each is what the README promises for the node: reliable
+    /// (never blocking), volatile, keep-last 10. `tests/cli_record.rs`
+    /// checks that recordings declare the same.
+    #[test]
+    fn clock_qos_is_stated_once_for_dds_and_recordings() {
+        for spec in &wire::TOPICS {
+            let p = qos_profile(spec.qos);
+            assert_eq!(
+                p.reliability,
+                Reliability::Reliable {
+                    when_full: WhenFull::Fail
+                },
+                "{}",
+                spec.name
+            );
+            assert_eq!(p.durability, Durability::Volatile, "{}", spec.name);
+            assert_eq!(p.history, History::KeepLast { depth: 10 }, "{}", spec.name);
+            assert_eq!(p, TOPIC_QOS, "{}", spec.name);
+        }
     }
 }

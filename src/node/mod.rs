@@ -30,17 +30,18 @@ use std::time::{Duration, Instant};
 
 use ros2_client::ParameterValue;
 
+pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-pub use dds::{CommandPlayer, DdsError, TopicNames, TOPIC_QOS};
+pub use dds::{qos_profile, CommandPlayer, DdsError, TOPIC_QOS};
 pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
-pub use dds::Outgoing;
 use dds::{DdsSettings, RosIo};
 pub use recorder::NodeRecorder;
 use status::StatusLine;
 
 use crate::run::StopFlag;
+use crate::wire::StepMessages;
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -113,17 +114,10 @@ fn declared_parameters(
 }
 
 /// The messages of one publication tick, built from the driver's snapshot
-/// (what the loop hands to DDS and the recorder; public for the capacity
-/// benchmark, `benches/node_capacity.rs`).
-pub fn tick_messages(d: &Driver<impl SimCore>) -> Outgoing {
-    let s = d.snapshot();
-    Outgoing {
-        clock: crate::wire::clock(s),
-        tip_pose: crate::wire::tip_pose(s),
-        shape: crate::wire::shape_path(s),
-        state: crate::wire::boom_state(s),
-        tf: crate::wire::tip_transform(s),
-    }
+/// (what the loop hands to the recorder, then to DDS; public for the
+/// capacity benchmark, `benches/node_capacity.rs`).
+pub fn tick_messages(d: &Driver<impl SimCore>) -> StepMessages {
+    StepMessages::of(d.snapshot())
 }
 
 /// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
@@ -190,12 +184,12 @@ pub fn run<S: SimCore>(
     );
 
     let first = tick_messages(&driver);
-    io.publish(&first);
     if let Some(r) = recorder.as_mut() {
         if let Err(e) = r.tick(&first, driver.snapshot().time) {
             record_error.get_or_insert(e.to_string());
         }
     }
+    io.publish(first.clone());
 
     let mut commands: Vec<f64> = Vec::new();
     if settings.start_paused {
@@ -221,7 +215,7 @@ pub fn run<S: SimCore>(
             // Republished (not recorded again) for late subscribers.
             if last_publish.elapsed() >= Duration::from_secs(1) {
                 last_publish = Instant::now();
-                io.publish(&first);
+                io.publish(first.clone());
             }
         }
         let resumed = Instant::now();
@@ -287,19 +281,20 @@ pub fn run<S: SimCore>(
                 std::thread::sleep(Duration::from_millis(20));
                 if now.duration_since(last_frozen_publish) >= Duration::from_secs(1) {
                     last_frozen_publish = now;
-                    io.publish_state_only(&tick_messages(&driver).state);
+                    io.publish_state_only(crate::wire::boom_state(driver.snapshot()));
                 }
                 false
             }
         };
         if publish_now {
+            // Recorded first, then moved to DDS: no copy of the messages.
             let out = tick_messages(&driver);
-            io.publish(&out);
             if let Some(r) = recorder.as_mut() {
                 if let Err(e) = r.tick(&out, driver.snapshot().time) {
                     record_error.get_or_insert(e.to_string());
                 }
             }
+            io.publish(out);
         }
         io.serve_cyclone_parameters();
         if let Some(e) = io.take_write_error() {

@@ -1,17 +1,16 @@
 //! The node's recording, through the shared MCAP recorder
 //! ([`crate::record::Recorder`]): every message published, with the very
-//! structs that went on the wire, and every command received, at the
+//! structs that went on the wire ([`StepMessages`], recorded before they
+//! are handed to DDS), and every command handed to the core, at the
 //! simulated time of the step boundary where it was applied (log time =
 //! publish time = that simulated time, as everything else in the file).
+//! Topics carry the node's names (namespace and remaps applied) and the QoS
+//! of the topic table ([`crate::wire::topics`]), as the node offers them.
 
 use std::path::Path;
 
-use crate::record::{Qos, RecordError, RecordOptions, Recorder, RunMetadata};
-use crate::wire::{
-    self, sim_time_nanos, BoomState, Clock, Float64, Path as PathMsg, PoseStamped, TFMessage,
-};
-
-use super::dds::{Outgoing, TopicNames};
+use crate::record::{RecordError, RecordOptions, Recorder, RunMetadata};
+use crate::wire::{sim_time_nanos, StepMessages, TopicNames};
 
 /// An open recording of a node run.
 pub struct NodeRecorder {
@@ -28,38 +27,23 @@ impl NodeRecorder {
         run: &RunMetadata,
     ) -> Result<NodeRecorder, RecordError> {
         let mut rec = Recorder::create(path, &RecordOptions::default(), run)?;
-        // What the node offers (see `node::dds`): reliable, volatile, depth 10.
-        let qos = Qos::DEFAULT;
-        rec.add_topic::<Clock>(&topics.clock, qos)?;
-        rec.add_topic::<TFMessage>(&topics.tf, qos)?;
-        rec.add_topic::<PoseStamped>(&topics.tip_pose, qos)?;
-        rec.add_topic::<PathMsg>(&topics.shape, qos)?;
-        rec.add_topic::<BoomState>(&topics.state, qos)?;
-        rec.add_topic::<Float64>(&topics.deploy_speed, qos)?;
+        rec.add_topics(topics)?;
         Ok(NodeRecorder {
             rec,
             topics: topics.clone(),
         })
     }
 
-    /// A command as received (refused ones included), applied at `time`.
+    /// A command as handed to the core (refused and clamped ones as
+    /// received), applied at `time`.
     pub fn command(&mut self, speed: f64, time: f64) -> Result<(), RecordError> {
-        self.rec.write(
-            &self.topics.deploy_speed,
-            sim_time_nanos(time),
-            &wire::deploy_speed(speed),
-        )
+        self.rec.write_command(time, speed)
     }
 
     /// Everything published at one tick.
-    pub fn tick(&mut self, out: &Outgoing, time: f64) -> Result<(), RecordError> {
-        let t = sim_time_nanos(time);
-        let topics = &self.topics;
-        self.rec.write(&topics.clock, t, &out.clock)?;
-        self.rec.write(&topics.tf, t, &out.tf)?;
-        self.rec.write(&topics.tip_pose, t, &out.tip_pose)?;
-        self.rec.write(&topics.shape, t, &out.shape)?;
-        self.rec.write(&topics.state, t, &out.state)
+    pub fn tick(&mut self, out: &StepMessages, time: f64) -> Result<(), RecordError> {
+        self.rec
+            .write_messages(&self.topics, sim_time_nanos(time), out)
     }
 
     pub fn flush(&mut self) -> Result<(), RecordError> {

@@ -5,7 +5,7 @@
 use std::{path::PathBuf, time::Duration};
 
 use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-use super::dds::TopicNames;
+use crate::wire::TopicNames;
 
 /// What the command line asked for (flags of `boomsim node`; `None` = not
 /// given, so a `-p` value or the default applies).
@@ -279,15 +279,8 @@ impl NodeSettings {
             .node_name
             .clone()
             .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
-        let topic = |n: &str| ros.resolve_topic(n, &namespace, &node_name);
-        let topics = TopicNames {
-            deploy_speed: topic("boom/deploy_speed"),
-            tip_pose: topic("boom/tip_pose"),
-            shape: topic("boom/shape"),
-            state: topic("boom/state"),
-            clock: topic("/clock"),
-            tf: topic("/tf"),
-        };
+        let topics =
+            TopicNames::from_table(|t| ros.resolve_topic(t.node_name, &namespace, &node_name));
         Ok(NodeSettings {
             namespace,
             node_name,

@@ -18,7 +18,6 @@
 //! summary and footer. A recorder that saw a write error refuses further
 //! writes (the file may still be read up to its last complete chunk).
 
-pub mod qos;
 pub mod reader;
 
 use std::collections::{BTreeMap, HashMap};
@@ -27,25 +26,31 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use crate::core::Snapshot;
-use crate::wire::{self, convert, sim_time_nanos, BoomState, RosMessage, SchemaError, WireError};
+use crate::wire::topics::{self as table, Topic, TopicNames, TOPICS};
+use crate::wire::{
+    self, convert, sim_time_nanos, BoomState, Clock, Float64, Path as PathMsg, PoseStamped,
+    RosMessage, SchemaError, StepMessages, TFMessage, WireError,
+};
 
-pub use qos::{Durability, Qos, Reliability};
+pub use crate::wire::qos::{Durability, Qos, Reliability};
 pub use reader::{ChannelCount, Keep, ReadError, Recording, TopicStats};
 
-/// Topic names of a run.
+/// Topic names of a recording (the rows of [`crate::wire::topics::TOPICS`]).
 pub mod topics {
+    use crate::wire::topics::TOPICS;
+
     /// `boomsim_msgs/msg/BoomState`
-    pub const STATE: &str = "/boom/state";
+    pub const STATE: &str = TOPICS[0].name;
     /// `geometry_msgs/msg/PoseStamped`
-    pub const TIP_POSE: &str = "/boom/tip_pose";
+    pub const TIP_POSE: &str = TOPICS[1].name;
     /// `nav_msgs/msg/Path`
-    pub const SHAPE: &str = "/boom/shape";
+    pub const SHAPE: &str = TOPICS[2].name;
     /// `tf2_msgs/msg/TFMessage`
-    pub const TF: &str = "/tf";
+    pub const TF: &str = TOPICS[3].name;
     /// `rosgraph_msgs/msg/Clock`
-    pub const CLOCK: &str = "/clock";
+    pub const CLOCK: &str = TOPICS[4].name;
     /// `std_msgs/msg/Float64`: deployment speed commands actually applied [m/s].
-    pub const DEPLOY_SPEED: &str = "/boom/deploy_speed";
+    pub const DEPLOY_SPEED: &str = TOPICS[5].name;
 }
 
 /// Name of the metadata record describing the run.
@@ -209,7 +214,10 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     schemas: HashMap<String, u16>,
     channels: HashMap<String, ChannelEntry>,
     buf: Vec<u8>,
-    state: BoomState,
+    /// The messages of the last recorded snapshot (reused, see
+    /// [`StepMessages::fill`]).
+    step: StepMessages,
+    names: TopicNames,
     every: RecordEvery,
     next_record_time: f64,
     last_recorded_step: Option<u64>,
@@ -294,7 +302,8 @@ impl<W: Write + Seek> Recorder<W> {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             buf: Vec::new(),
-            state: BoomState::default(),
+            step: StepMessages::default(),
+            names: TopicNames::default(),
             every: options.every,
             next_record_time: 0.0,
             last_recorded_step: None,
@@ -342,8 +351,27 @@ impl<W: Write + Seek> Recorder<W> {
         })
     }
 
+    /// Registers every topic of the table under `names`, with the table's
+    /// QoS, in table order (the node registers its remapped names up front).
+    pub fn add_topics(&mut self, names: &TopicNames) -> Result<(), RecordError> {
+        for spec in &TOPICS {
+            let name = names.name(spec.topic);
+            match spec.topic {
+                Topic::State => self.add_topic::<BoomState>(name, spec.qos)?,
+                Topic::TipPose => self.add_topic::<PoseStamped>(name, spec.qos)?,
+                Topic::Shape => self.add_topic::<PathMsg>(name, spec.qos)?,
+                Topic::Tf => self.add_topic::<TFMessage>(name, spec.qos)?,
+                Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
+                Topic::DeploySpeed => self.add_topic::<Float64>(name, spec.qos)?,
+            };
+        }
+        self.names = names.clone();
+        Ok(())
+    }
+
     /// Registers `topic` for messages of type `T` with the given QoS.
-    /// [`Recorder::write`] does this on first use with [`default_qos`];
+    /// [`Recorder::write`] does this on first use with the table's QoS
+    /// ([`crate::wire::topics::qos_of`]);
     /// calling it again for the same topic and type is a no-op.
     pub fn add_topic<T: RosMessage>(&mut self, topic: &str, qos: Qos) -> Result<u16, RecordError> {
         self.check()?;
@@ -408,7 +436,7 @@ impl<W: Write + Seek> Recorder<W> {
         log_time: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let id = self.add_topic::<T>(topic, default_qos(topic))?;
+        let id = self.add_topic::<T>(topic, table::qos_of(topic))?;
         wire::encode_into(msg, &mut self.buf).map_err(|source| RecordError::Encode {
             file: self.file.clone(),
             topic: topic.to_string(),
@@ -462,16 +490,13 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records `snap` on all state topics now, whatever the rate.
     pub fn write_snapshot(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        let t = sim_time_nanos(snap.time);
-        let mut state = std::mem::take(&mut self.state);
-        convert::fill_boom_state(snap, &mut state);
-        let result = self.write(topics::STATE, t, &state);
-        self.state = state;
+        let mut step = std::mem::take(&mut self.step);
+        step.fill(snap);
+        let names = std::mem::take(&mut self.names);
+        let result = self.write_messages(&names, sim_time_nanos(snap.time), &step);
+        self.step = step;
+        self.names = names;
         result?;
-        self.write(topics::TIP_POSE, t, &convert::tip_pose(snap))?;
-        self.write(topics::SHAPE, t, &convert::shape_path(snap))?;
-        self.write(topics::TF, t, &convert::tip_transform(snap))?;
-        self.write(topics::CLOCK, t, &convert::clock(snap))?;
         self.last_recorded_step = Some(snap.step);
         self.states_recorded += 1;
         if let RecordEvery::SimSeconds(dt) = self.every {
@@ -482,15 +507,41 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
+    /// Writes one step's messages on the topics `names` gives them, in the
+    /// table's order, at `log_time` [ns] (the node's recording of what it
+    /// published; [`Recorder::write_snapshot`] for a snapshot).
+    pub fn write_messages(
+        &mut self,
+        names: &TopicNames,
+        log_time: u64,
+        m: &StepMessages,
+    ) -> Result<(), RecordError> {
+        for spec in &TOPICS {
+            let name = names.name(spec.topic);
+            match spec.topic {
+                Topic::State => self.write(name, log_time, &m.state)?,
+                Topic::TipPose => self.write(name, log_time, &m.tip_pose)?,
+                Topic::Shape => self.write(name, log_time, &m.shape)?,
+                Topic::Tf => self.write(name, log_time, &m.tf)?,
+                Topic::Clock => self.write(name, log_time, &m.clock)?,
+                Topic::DeploySpeed => {}
+            }
+        }
+        Ok(())
+    }
+
     /// Records a deployment speed command [m/s] handed to the core at
     /// simulated time `time` [s] (before the step that starts then) on
     /// `/boom/deploy_speed`; see [`crate::run`] for the contract.
     pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
-        self.write(
-            topics::DEPLOY_SPEED,
+        let names = std::mem::take(&mut self.names);
+        let result = self.write(
+            &names.deploy_speed,
             sim_time_nanos(time),
             &convert::deploy_speed(speed),
-        )
+        );
+        self.names = names;
+        result
     }
 
     /// Closes the open chunk and flushes it to the file: everything written
@@ -530,15 +581,6 @@ impl<W: Write + Seek> Recorder<W> {
 
     pub fn message_count(&self) -> u64 {
         self.message_count
-    }
-}
-
-/// The QoS recorded for a topic when none was given.
-pub fn default_qos(topic: &str) -> Qos {
-    match topic {
-        topics::CLOCK => Qos::CLOCK,
-        topics::TF => Qos::TF,
-        _ => Qos::DEFAULT,
     }
 }
 

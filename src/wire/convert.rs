@@ -25,7 +25,7 @@ fn header(snap: &Snapshot) -> Header {
     }
 }
 
-fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
+pub(crate) fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
     Pose {
         position: Point { x, y, z: 0.0 },
         orientation: Quaternion::from_yaw(theta),

@@ -7,12 +7,19 @@
 //! `00 01 00 00` (CDR_LE, no options), which is how rosbag2 stores
 //! serialized messages in MCAP.
 //!
+//! The topics of a run, with their message types and their one QoS, are
+//! the table of [`topics`]; the messages of one step are one value,
+//! [`StepMessages`], which the recorders and the node's publisher share.
+//!
 //! The schemas ([`schema`]) are generated from the `.msg` files, the custom
 //! one from the ROS 2 interface package in `msg/`.
 
 pub mod convert;
 pub mod msgs;
+pub mod qos;
 pub mod schema;
+pub mod step;
+pub mod topics;
 
 use std::fmt::Debug;
 
@@ -22,7 +29,10 @@ pub use convert::{
     boom_state, clock, deploy_speed, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
 };
 pub use msgs::*;
+pub use qos::{Durability, Qos, Reliability};
 pub use schema::SchemaError;
+pub use step::StepMessages;
+pub use topics::{Topic, TopicNames, TopicSpec, TOPICS};
 
 /// The RTPS encapsulation header for CDR little endian, options zero.
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];

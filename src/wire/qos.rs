@@ -1,4 +1,6 @@
-//! The `offered_qos_profiles` channel metadata of rosbag2.
+//! A topic's QoS as the project states it once ([`super::topics`]), and
+//! its `offered_qos_profiles` channel metadata of rosbag2. The node turns
+//! it into a ros2-client profile; the recorders write its YAML.
 //!
 //! rosbag2 stores, per topic, the QoS profiles the recorded publishers
 //! offered, as a YAML list; `ros2 bag play` republishes with them. The
@@ -40,19 +42,6 @@ impl Qos {
         durability: Durability::Volatile,
         depth: 10,
     };
-    /// Best effort, keep last 1: rclcpp's `ClockQoS` for `/clock`.
-    pub const CLOCK: Qos = Qos {
-        reliability: Reliability::BestEffort,
-        durability: Durability::Volatile,
-        depth: 1,
-    };
-    /// Reliable, volatile, keep last 100: tf2's `DynamicBroadcasterQoS`.
-    pub const TF: Qos = Qos {
-        reliability: Reliability::Reliable,
-        durability: Durability::Volatile,
-        depth: 100,
-    };
-
     /// The YAML value of `offered_qos_profiles` for one publisher.
     pub fn offered_qos_profiles_yaml(&self) -> String {
         let reliability = match self.reliability {
@@ -83,7 +72,12 @@ mod tests {
 
     #[test]
     fn yaml_is_a_one_element_list_with_rosbag2_keys() {
-        let y = Qos::CLOCK.offered_qos_profiles_yaml();
+        let best_effort = Qos {
+            reliability: Reliability::BestEffort,
+            durability: Durability::Volatile,
+            depth: 1,
+        };
+        let y = best_effort.offered_qos_profiles_yaml();
         assert!(
             y.starts_with(
                 "- history: keep_last\n  depth: 1\n  reliability: best_effort\n  durability: volatile\n"

@@ -1,0 +1,119 @@
+//! The messages of one step, as one value: what the recorders write and
+//! the node publishes, so that a recorded message is the very struct that
+//! went on the wire.
+//!
+//! [`StepMessages::fill`] refills a kept set from a snapshot without
+//! allocating once its arrays have grown to the node count: the frame ids
+//! of the headers (one per pose of `/boom/shape`) are written once, not
+//! cloned per node and step.
+
+use crate::core::Snapshot;
+
+use super::convert::{self, BASE_FRAME, TIP_FRAME};
+use super::msgs::{
+    BoomState, Clock, Path, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
+};
+
+/// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf` and `/clock` of
+/// one step (the order of [`super::topics::TOPICS`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepMessages {
+    pub state: BoomState,
+    pub tip_pose: PoseStamped,
+    pub shape: Path,
+    pub tf: TFMessage,
+    pub clock: Clock,
+}
+
+fn set_frame(frame_id: &mut String, frame: &str) {
+    if frame_id != frame {
+        frame_id.clear();
+        frame_id.push_str(frame);
+    }
+}
+
+impl StepMessages {
+    /// The messages of `snap`.
+    pub fn of(snap: &Snapshot) -> StepMessages {
+        let mut m = StepMessages::default();
+        m.fill(snap);
+        m
+    }
+
+    /// Refills these messages from `snap`, reusing their allocations; the
+    /// result equals [`StepMessages::of`] (the conversions of
+    /// [`super::convert`]).
+    pub fn fill(&mut self, snap: &Snapshot) {
+        let stamp = Time::from_seconds(snap.time);
+        convert::fill_boom_state(snap, &mut self.state);
+
+        let tip = &mut self.tip_pose;
+        tip.header.stamp = stamp;
+        set_frame(&mut tip.header.frame_id, BASE_FRAME);
+        tip.pose = convert::planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta);
+
+        let shape = &mut self.shape;
+        shape.header.stamp = stamp;
+        set_frame(&mut shape.header.frame_id, BASE_FRAME);
+        shape
+            .poses
+            .resize_with(snap.nodes.len(), PoseStamped::default);
+        for (pose, n) in shape.poses.iter_mut().zip(&snap.nodes) {
+            pose.header.stamp = stamp;
+            set_frame(&mut pose.header.frame_id, BASE_FRAME);
+            pose.pose = convert::planar_pose(n.x, n.y, n.theta);
+        }
+
+        self.tf.transforms.resize_with(1, TransformStamped::default);
+        let t = &mut self.tf.transforms[0];
+        t.header.stamp = stamp;
+        set_frame(&mut t.header.frame_id, BASE_FRAME);
+        set_frame(&mut t.child_frame_id, TIP_FRAME);
+        t.transform.translation.x = snap.tip.x;
+        t.transform.translation.y = snap.tip.y;
+        t.transform.translation.z = 0.0;
+        t.transform.rotation = Quaternion::from_yaw(snap.tip.theta);
+
+        self.clock.clock = stamp;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Filled in place, over a set of another step and node count, the
+    /// messages equal the one-message conversions.
+    #[test]
+    fn a_refilled_set_equals_the_conversions() {
+        let cfg = crate::config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &["solver.elements=6".into(), "solver.time_step=0.01".into()],
+        )
+        .unwrap();
+        let mut sim = crate::core::Simulation::new(cfg.params.clone()).unwrap();
+        let other = crate::config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &["solver.elements=9".into()],
+        )
+        .unwrap();
+        let mut set = StepMessages::of(
+            &crate::core::Simulation::new(other.params)
+                .unwrap()
+                .snapshot(),
+        );
+        for _ in 0..3 {
+            sim.step().unwrap();
+        }
+        let snap = sim.snapshot();
+        set.fill(&snap);
+        assert_eq!(set.state, convert::boom_state(&snap));
+        assert_eq!(set.tip_pose, convert::tip_pose(&snap));
+        assert_eq!(set.shape, convert::shape_path(&snap));
+        assert_eq!(set.tf, convert::tip_transform(&snap));
+        assert_eq!(set.clock, convert::clock(&snap));
+        assert_eq!(set, StepMessages::of(&snap));
+    }
+}

@@ -1,0 +1,193 @@
+//! The topics of a run, in one table: name, message type and QoS. The
+//! recorders (offline and the node's) and the node's DDS endpoints all read
+//! it, so a topic has one QoS wherever it appears: a recording declares
+//! (`offered_qos_profiles`) exactly what the node offers on DDS.
+//!
+//! Every topic is reliable, volatile, keep-last 10: the ROS 2 default
+//! (`rmw_qos_profile_default`) that `ros2 topic pub/echo`, rclcpp/rclpy,
+//! RViz and Foxglove use unless told otherwise. A reliable writer also
+//! matches best-effort readers (a `/clock` subscriber with rclcpp's
+//! `ClockQoS`), so `/clock` needs no profile of its own.
+
+use super::qos::Qos;
+
+/// A topic of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// `boomsim_msgs/msg/BoomState`: the full state of a step.
+    State,
+    /// `geometry_msgs/msg/PoseStamped`: the tip pose in `boom_base`.
+    TipPose,
+    /// `nav_msgs/msg/Path`: one pose per node, root first.
+    Shape,
+    /// `tf2_msgs/msg/TFMessage`: `boom_base` -> `boom_tip`.
+    Tf,
+    /// `rosgraph_msgs/msg/Clock`: the simulated time.
+    Clock,
+    /// `std_msgs/msg/Float64`: deployment speed commands [m/s].
+    DeploySpeed,
+}
+
+/// One row of [`TOPICS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicSpec {
+    pub topic: Topic,
+    /// The name in an offline recording.
+    pub name: &'static str,
+    /// The name the node resolves against its namespace and remaps
+    /// (`boom/...` relative, `/clock` and `/tf` absolute).
+    pub node_name: &'static str,
+    /// `pkg/msg/Type`.
+    pub type_name: &'static str,
+    pub qos: Qos,
+}
+
+const fn spec(
+    topic: Topic,
+    name: &'static str,
+    node_name: &'static str,
+    type_name: &'static str,
+) -> TopicSpec {
+    TopicSpec {
+        topic,
+        name,
+        node_name,
+        type_name,
+        qos: Qos::DEFAULT,
+    }
+}
+
+/// Every topic, in the order a step's messages are written.
+pub const TOPICS: [TopicSpec; 6] = [
+    spec(
+        Topic::State,
+        "/boom/state",
+        "boom/state",
+        "boomsim_msgs/msg/BoomState",
+    ),
+    spec(
+        Topic::TipPose,
+        "/boom/tip_pose",
+        "boom/tip_pose",
+        "geometry_msgs/msg/PoseStamped",
+    ),
+    spec(
+        Topic::Shape,
+        "/boom/shape",
+        "boom/shape",
+        "nav_msgs/msg/Path",
+    ),
+    spec(Topic::Tf, "/tf", "/tf", "tf2_msgs/msg/TFMessage"),
+    spec(Topic::Clock, "/clock", "/clock", "rosgraph_msgs/msg/Clock"),
+    spec(
+        Topic::DeploySpeed,
+        "/boom/deploy_speed",
+        "boom/deploy_speed",
+        "std_msgs/msg/Float64",
+    ),
+];
+
+impl Topic {
+    /// Its row of [`TOPICS`].
+    pub fn spec(self) -> &'static TopicSpec {
+        TOPICS
+            .iter()
+            .find(|s| s.topic == self)
+            .expect("every topic has a row")
+    }
+
+    /// The name in a recording.
+    pub fn default_name(self) -> &'static str {
+        self.spec().name
+    }
+
+    pub fn qos(self) -> Qos {
+        self.spec().qos
+    }
+
+    /// The row of the topic recorded under `name` by default, if any.
+    pub fn by_default_name(name: &str) -> Option<&'static TopicSpec> {
+        TOPICS.iter().find(|s| s.name == name)
+    }
+}
+
+/// The QoS of a topic of a recording named `name`: its row's, or the ROS
+/// default for a topic not in the table.
+pub fn qos_of(name: &str) -> Qos {
+    Topic::by_default_name(name).map_or(Qos::DEFAULT, |s| s.qos)
+}
+
+/// The names a run uses for its topics: the table's by default, the
+/// node's after its namespace and remaps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicNames {
+    pub state: String,
+    pub tip_pose: String,
+    pub shape: String,
+    pub tf: String,
+    pub clock: String,
+    pub deploy_speed: String,
+}
+
+impl Default for TopicNames {
+    /// The names of an offline recording.
+    fn default() -> Self {
+        TopicNames::from_table(|spec| spec.name.to_owned())
+    }
+}
+
+impl TopicNames {
+    /// The name of each topic made from its row (the node resolves
+    /// [`TopicSpec::node_name`] against its namespace and remaps).
+    pub fn from_table(mut name: impl FnMut(&TopicSpec) -> String) -> TopicNames {
+        let mut n = |t: Topic| name(t.spec());
+        TopicNames {
+            state: n(Topic::State),
+            tip_pose: n(Topic::TipPose),
+            shape: n(Topic::Shape),
+            tf: n(Topic::Tf),
+            clock: n(Topic::Clock),
+            deploy_speed: n(Topic::DeploySpeed),
+        }
+    }
+
+    pub fn name(&self, topic: Topic) -> &str {
+        match topic {
+            Topic::State => &self.state,
+            Topic::TipPose => &self.tip_pose,
+            Topic::Shape => &self.shape,
+            Topic::Tf => &self.tf,
+            Topic::Clock => &self.clock,
+            Topic::DeploySpeed => &self.deploy_speed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{BoomState, Clock, Float64, Path, PoseStamped, RosMessage, TFMessage};
+
+    /// The message type of each topic, checked against the table.
+    fn type_of(topic: Topic) -> String {
+        match topic {
+            Topic::State => BoomState::type_name(),
+            Topic::TipPose => PoseStamped::type_name(),
+            Topic::Shape => Path::type_name(),
+            Topic::Tf => TFMessage::type_name(),
+            Topic::Clock => Clock::type_name(),
+            Topic::DeploySpeed => Float64::type_name(),
+        }
+    }
+
+    #[test]
+    fn the_table_names_each_topic_once_with_its_message_type() {
+        for (i, s) in TOPICS.iter().enumerate() {
+            assert_eq!(s.type_name, type_of(s.topic), "{:?}", s.topic);
+            assert_eq!(s.topic.spec(), s);
+            assert!(TOPICS[..i]
+                .iter()
+                .all(|o| o.topic != s.topic && o.name != s.name));
+        }
+    }
+}
