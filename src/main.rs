@@ -7,9 +7,13 @@ mod cli;
 use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse_from(cli::publish::replay_publish_alias(
-        std::env::args_os().collect(),
-    ));
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if let Some(msg) = cli::publish::misplaced_publish_option(&args) {
+        eprintln!("boomsim: error: {msg}");
+        // clap's status for a usage error.
+        return std::process::ExitCode::from(2);
+    }
+    let cli = Cli::parse_from(cli::publish::replay_publish_alias(args));
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),

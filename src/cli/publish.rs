@@ -91,6 +91,33 @@ pub fn replay_publish_alias(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsSt
     }
 }
 
+/// Options only `publish` takes.
+const PUBLISH_ONLY: [&str; 5] = [
+    "--publish-topic",
+    "--clock-topic",
+    "--wall-clock",
+    "--wait",
+    "--network",
+];
+
+/// `boomsim replay` given an option of `publish` without `--publish`: the
+/// message that says where it belongs (clap alone would only call it
+/// unexpected).
+pub fn misplaced_publish_option(args: &[std::ffi::OsString]) -> Option<String> {
+    if args.get(1).is_none_or(|a| a != "replay") || args.iter().any(|a| a == "--publish") {
+        return None;
+    }
+    let flag = args[2..].iter().find_map(|a| {
+        let a = a.to_str()?;
+        let name = a.split_once('=').map_or(a, |(n, _)| n);
+        PUBLISH_ONLY.contains(&name).then_some(name)
+    })?;
+    Some(format!(
+        "`{flag}` is an option of `boomsim publish FILE.mcap` (also spelled `boomsim replay \
+         --publish FILE.mcap`); `replay` without --publish re-simulates the file"
+    ))
+}
+
 /// The schedule to publish: a boomsim recording's commands at their
 /// simulated times (the configured initial speed first, at 0, if the first
 /// comes later), any other command log's shifted to start at 0.
@@ -272,7 +299,6 @@ fn play(
         }
         player
             .publish(c.speed)
-            .map_err(anyhow::Error::msg)
             .with_context(|| format!("command {i} ({} m/s at t = {offset:.6} s)", c.speed))?;
     }
     let span = commands.last().map_or(0.0, |c| c.log_time as f64 * 1e-9);
@@ -357,6 +383,13 @@ mod tests {
         ] {
             assert_eq!(replay_publish_alias(os(args)), os(args));
         }
+        // A publish option given to a replay names --publish.
+        let msg = misplaced_publish_option(&os(&["boomsim", "replay", "--wall-clock", "a.mcap"]));
+        assert!(msg.unwrap().contains("--publish"));
+        assert_eq!(
+            misplaced_publish_option(&os(&["boomsim", "replay", "--check", "a.mcap"])),
+            None
+        );
         // What only re-simulating takes is refused by the publish parser.
         let alias =
             replay_publish_alias(os(&["boomsim", "replay", "--publish", "a.mcap", "--check"]));

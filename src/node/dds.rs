@@ -46,19 +46,13 @@ use std::{
 use ros2_client::{
     dds::rustdds::{DomainParticipant, DomainParticipantBuilder},
     log::LogLevel as RosLevel,
-    parameters::raw,
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
-    rcl_interfaces::{
-        DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
-        GetParameterTypesResponse, GetParametersRequest, GetParametersResponse,
-        ListParametersRequest, ListParametersResponse, ListParametersResult, SetParametersRequest,
-        SetParametersResponse,
-    },
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
-    RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
+    RosoutRaw, Subscription,
 };
 
 use super::args::LogLevel;
+use super::params::{self, CycloneParams};
 use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
 /// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
@@ -116,54 +110,15 @@ pub enum DdsError {
         topic: String,
         reason: String,
     },
+    #[error("cannot publish on `{topic}`: {reason}")]
+    Publish { topic: String, reason: String },
 }
 
-fn topic_name(name: &str) -> Result<Name, DdsError> {
+pub(super) fn topic_name(name: &str) -> Result<Name, DdsError> {
     Name::parse(name).map_err(|e| DdsError::Name {
         name: name.to_owned(),
         reason: e.to_string(),
     })
-}
-
-/// Parameter servers in the rmw_cyclonedds request layout.
-struct CycloneParams {
-    get: Server<GetParametersRequest, GetParametersResponse>,
-    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
-    list: Server<ListParametersRequest, ListParametersResponse>,
-    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
-    set: Server<SetParametersRequest, SetParametersResponse>,
-}
-
-/// How a parameter is given at start (the boom's limits and step come
-/// from the configuration, the rest from `-p`).
-fn how_to_set(name: &str) -> String {
-    match name {
-        "config" => "`boomsim node --config FILE`".to_owned(),
-        "time_step" => "`--set solver.time_step=VALUE`".to_owned(),
-        n if n.starts_with("deployment.") => format!("`--set {n}=VALUE`"),
-        n => format!("`--ros-args -p {n}:=VALUE`"),
-    }
-}
-
-/// What `ros2 param describe` says of each of the node's parameters.
-pub fn parameter_description(name: &str) -> &'static str {
-    match name {
-        "config" => "configuration file of the boom (empty: the embedded default)",
-        "publish_rate" => "publication rate in simulated time [Hz], rounded to whole steps",
-        "real_time_factor" => "simulated seconds per wall second (0 = as fast as possible)",
-        "watchdog_timeout" => {
-            "wall seconds without a command before the commanded speed is set to 0 (0 = off)"
-        }
-        "record" => "MCAP file the run is recorded to (empty: not recorded)",
-        "stop_time" => "simulated time at which the node stops by itself [s] (0 = never)",
-        "start_paused" => "the clock was held at its start until the first command",
-        "time_step" => "solver time step [s] (solver.time_step)",
-        "deployment.min_length" => "retraction stops at this deployed length [m]",
-        "deployment.max_length" => "full deployed length [m]",
-        "deployment.max_speed" => "commands beyond this speed are clamped to it [m/s]",
-        "deployment.max_acceleration" => "the drive follows the command at most this fast [m/s^2]",
-        _ => "",
-    }
 }
 
 pub struct RosIo {
@@ -183,7 +138,10 @@ pub struct RosIo {
     last_write_error: Arc<Mutex<Option<String>>>,
 }
 
-fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
+pub(super) fn endpoint(
+    what: &'static str,
+    topic: &str,
+) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
     let topic = topic.to_owned();
     move |e| DdsError::Endpoint {
         what,
@@ -309,7 +267,7 @@ impl RosIo {
                 Some((_, v)) if v == value => Ok(()),
                 _ => Err(format!(
                     "parameter `{name}` is read-only while the node runs; restart it with {}",
-                    how_to_set(name)
+                    params::how_to_set(name)
                 )),
             }
         }));
@@ -329,31 +287,7 @@ impl RosIo {
         let commands =
             subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
 
-        let service_qos = QosProfile::publisher_default()
-            .reliability(Reliability::Reliable {
-                when_full: WhenFull::Fail,
-            })
-            .history(History::KeepLast { depth: 10 });
-        macro_rules! cyclone_server {
-            ($svc:literal, $ty:literal) => {{
-                let name = format!("{}/{}", fq_name, $svc);
-                node.create_server(
-                    ServiceMapping::Cyclone,
-                    &topic_name(&name)?,
-                    &ServiceTypeName::new("rcl_interfaces", $ty),
-                    service_qos.clone(),
-                    service_qos.clone(),
-                )
-                .map_err(endpoint("Cyclone-mapping parameter service", &name))?
-            }};
-        }
-        let cyclone_params = CycloneParams {
-            get: cyclone_server!("get_parameters", "GetParameters"),
-            types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
-            list: cyclone_server!("list_parameters", "ListParameters"),
-            describe: cyclone_server!("describe_parameters", "DescribeParameters"),
-            set: cyclone_server!("set_parameters", "SetParameters"),
-        };
+        let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
 
         // The spinner serves the built-in (enhanced-mapping) parameter
         // services and the discovery bookkeeping; it stops when the node
@@ -465,99 +399,8 @@ impl RosIo {
 
     /// Answers pending parameter requests in the Cyclone layout.
     pub fn serve_cyclone_parameters(&mut self) {
-        let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) else {
-            return;
-        };
-        while let Ok(Some((id, req))) = srv.get.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    raw::ParameterValue::from(
-                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
-                    )
-                })
-                .collect();
-            let _ = srv.get.send_response(id, GetParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.types.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    node.get_parameter(n)
-                        .map_or(0, |v| v.to_parameter_type() as u8)
-                })
-                .collect();
-            let _ = srv
-                .types
-                .send_response(id, GetParameterTypesResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.list.receive_request() {
-            let names = node
-                .list_parameters()
-                .into_iter()
-                .filter(|n| {
-                    req.prefixes.is_empty()
-                        || req.prefixes.iter().any(|p| n.starts_with(p.as_str()))
-                })
-                .collect();
-            let result = ListParametersResult {
-                names,
-                prefixes: Vec::new(),
-            };
-            let _ = srv
-                .list
-                .send_response(id, ListParametersResponse { result });
-        }
-        while let Ok(Some((id, req))) = srv.describe.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    let declared = node.get_parameter(n);
-                    raw::ParameterDescriptor {
-                        name: n.clone(),
-                        r#type: declared.as_ref().map_or(0, |v| v.to_parameter_type() as u8),
-                        description: match declared {
-                            Some(_) => parameter_description(n).to_owned(),
-                            None => "no such parameter".to_owned(),
-                        },
-                        additional_constraints: format!(
-                            "read-only while the node runs: set it at start with {}",
-                            how_to_set(n)
-                        ),
-                        read_only: true,
-                        dynamic_typing: false,
-                        floating_point_range: Vec::new(),
-                        integer_range: Vec::new(),
-                    }
-                })
-                .collect();
-            let _ = srv
-                .describe
-                .send_response(id, DescribeParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.set.receive_request() {
-            // Through the node's validator, as the built-in server does: a
-            // change is refused with the reason, an unchanged value accepted.
-            let results = req
-                .parameter
-                .into_iter()
-                .map(
-                    |p| match node.set_parameter(&p.name, ParameterValue::from(p.value)) {
-                        Ok(()) => raw::SetParametersResult {
-                            successful: true,
-                            reason: String::new(),
-                        },
-                        Err(reason) => raw::SetParametersResult {
-                            successful: false,
-                            reason,
-                        },
-                    },
-                )
-                .collect();
-            let _ = srv.set.send_response(id, SetParametersResponse { results });
+        if let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) {
+            srv.serve(node);
         }
     }
 
@@ -628,10 +471,13 @@ impl CommandPlayer {
     }
 
     /// Publishes one speed command [m/s].
-    pub fn publish(&self, speed: f64) -> Result<(), String> {
+    pub fn publish(&self, speed: f64) -> Result<(), DdsError> {
         self.commands
             .publish(wire::deploy_speed(speed))
-            .map_err(|e| format!("cannot publish on `{}`: {e}", self.topic))
+            .map_err(|e| DdsError::Publish {
+                topic: self.topic.clone(),
+                reason: e.to_string(),
+            })
     }
 
     /// Simulated times [s] of the `/clock` samples received since the last

@@ -11,29 +11,36 @@
 //!
 //! So an offline [`crate::core::Simulation`] that gets the same speeds before
 //! the same steps computes bit-identical states.
+//!
+//! The rules for a command (refused when not finite, clamped to
+//! `deployment.max_speed`) are the core's alone: the driver hands every
+//! received value to [`SimCore::set_commanded_speed`] as it came and reports
+//! what the core's [`CommandOutcome`] says; the values it handed over at a
+//! boundary ([`Driver::handed_over`]) are what the recorder writes.
 
 use std::time::{Duration, Instant};
 
-use crate::core::Snapshot;
+use crate::core::dynamics::CommandOutcome;
+use crate::core::{CommandError, Snapshot, SolverError};
 
 use super::args::LogLevel;
 
 /// What the driver needs from the solver core.
 pub trait SimCore {
-    /// Sets the commanded speed [m/s]; `Err` (with the reason) if the core
-    /// refuses it (non-finite values).
-    fn set_commanded_speed(&mut self, speed: f64) -> Result<(), String>;
-    /// One fixed step; `Err` (with the diagnosis) on an unrecoverable Newton
-    /// failure, after which the state is the last good one.
-    fn step(&mut self) -> Result<(), String>;
+    /// Hands a commanded speed [m/s] to the core: applied or clamped, or
+    /// refused (non-finite values; the previous one stays).
+    fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError>;
+    /// The commanded speed in force [m/s].
+    fn commanded_speed(&self) -> f64;
+    /// One fixed step; `Err` on a failure step cutting could not fix,
+    /// after which the state is the last good one.
+    fn step(&mut self) -> Result<(), SolverError>;
     /// Simulated time [s].
     fn time(&self) -> f64;
     /// Steps completed.
     fn steps(&self) -> u64;
     /// Fixed step h [s].
     fn time_step(&self) -> f64;
-    /// Largest applied speed magnitude [m/s].
-    fn max_speed(&self) -> f64;
     fn write_snapshot(&self, snap: &mut Snapshot);
 }
 
@@ -42,9 +49,9 @@ pub trait SimCore {
 pub struct CommandStats {
     /// Messages received on the command topic.
     pub received: u64,
-    /// Non-finite commands, refused (the core counts them too).
+    /// Non-finite commands, refused by the core (it counts them too).
     pub rejected: u64,
-    /// Finite commands beyond `deployment.max_speed`, clamped.
+    /// Finite commands beyond `deployment.max_speed`, clamped by the core.
     pub clamped: u64,
     /// Times the watchdog set the command to zero.
     pub watchdog_trips: u64,
@@ -116,20 +123,16 @@ pub struct Driver<S: SimCore> {
     watchdog_armed: bool,
     rejected_burst: BurstLog,
     clamped_burst: BurstLog,
-    failure: Option<String>,
-    /// The commanded speed now in force in the core.
-    commanded: f64,
-    /// The speeds applied at the last boundary (for the recorder), in order.
-    applied_now: Vec<f64>,
+    failure: Option<SolverError>,
+    /// The values handed to the core at the last boundary, in order.
+    handed_over: Vec<f64>,
 }
 
 impl<S: SimCore> Driver<S> {
     pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
         let mut snapshot = Snapshot::default();
         sim.write_snapshot(&mut snapshot);
-        let commanded = snapshot.commanded_speed;
         Driver {
-            commanded,
             sim,
             settings,
             snapshot,
@@ -139,7 +142,7 @@ impl<S: SimCore> Driver<S> {
             rejected_burst: BurstLog::default(),
             clamped_burst: BurstLog::default(),
             failure: None,
-            applied_now: Vec::new(),
+            handed_over: Vec::new(),
         }
     }
 
@@ -170,14 +173,22 @@ impl<S: SimCore> Driver<S> {
     }
 
     /// The solver failure that froze the run, if any.
-    pub fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+    pub fn failure(&self) -> Option<&SolverError> {
+        self.failure.as_ref()
     }
 
-    /// Speeds handed to the core at the last boundary, in order (the
-    /// watchdog's zero included).
-    pub fn applied_commands(&self) -> &[f64] {
-        &self.applied_now
+    /// The values handed to the core at the last boundary, in order, as
+    /// received (refused and clamped ones included) and the watchdog's
+    /// zero: what a recording of the run holds (the replay contract of
+    /// [`crate::run`]).
+    pub fn handed_over(&self) -> &[f64] {
+        &self.handed_over
+    }
+
+    /// Hands `speed` to the core and remembers it for the recorder.
+    fn hand_over(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
+        self.handed_over.push(speed);
+        self.sim.set_commanded_speed(speed)
     }
 
     /// Applies the commands received since the last boundary, in arrival
@@ -188,56 +199,43 @@ impl<S: SimCore> Driver<S> {
         now: Instant,
         log: &mut dyn FnMut(LogLevel, String),
     ) {
-        self.applied_now.clear();
-        let max_speed = self.sim.max_speed();
+        self.handed_over.clear();
         let mut good_arrived = false;
         for &speed in commands {
             self.stats.received += 1;
             if self.failure.is_some() {
                 continue;
             }
-            if !speed.is_finite() {
-                self.stats.rejected += 1;
-                if self.rejected_burst.bad(now) {
-                    log(
-                        LogLevel::Warn,
-                        format!(
-                            "deploy_speed {speed} refused: not a finite number; the previous \
-                             command stays in force (logged once per burst)"
-                        ),
-                    );
+            match self.hand_over(speed) {
+                Err(refused) => {
+                    self.stats.rejected += 1;
+                    if self.rejected_burst.bad(now) {
+                        log(
+                            LogLevel::Warn,
+                            format!(
+                                "deploy_speed {} refused: not a finite number; the previous \
+                                 command ({} m/s) stays in force (logged once per burst)",
+                                refused.value, refused.previous
+                            ),
+                        );
+                    }
+                    continue;
                 }
-                // The core refuses it as well and counts it in the state.
-                let _ = self.sim.set_commanded_speed(speed);
-                continue;
-            }
-            let mut applied = speed;
-            if speed.abs() > max_speed {
-                applied = speed.clamp(-max_speed, max_speed);
-                self.stats.clamped += 1;
-                if self.clamped_burst.bad(now) {
-                    log(
-                        LogLevel::Warn,
-                        format!(
-                            "deploy_speed {speed} m/s is beyond deployment.max_speed \
-                             ({max_speed} m/s): clamped to {applied} m/s (logged once per burst)"
-                        ),
-                    );
+                Ok(CommandOutcome::Clamped { requested, applied }) => {
+                    self.stats.clamped += 1;
+                    if self.clamped_burst.bad(now) {
+                        log(
+                            LogLevel::Warn,
+                            format!(
+                                "deploy_speed {requested} m/s is beyond deployment.max_speed \
+                                 ({} m/s): clamped to {applied} m/s (logged once per burst)",
+                                applied.abs()
+                            ),
+                        );
+                    }
                 }
-            } else {
-                good_arrived = true;
+                Ok(CommandOutcome::Applied { .. }) => good_arrived = true,
             }
-            // The core clamps the raw value the same way and counts it in
-            // the state (`clamped_commands`).
-            if let Err(e) = self.sim.set_commanded_speed(speed) {
-                log(
-                    LogLevel::Warn,
-                    format!("deploy_speed {applied} refused by the core: {e}"),
-                );
-                continue;
-            }
-            self.applied_now.push(applied);
-            self.commanded = applied;
             self.last_command = now;
             self.watchdog_armed = true;
         }
@@ -263,7 +261,7 @@ impl<S: SimCore> Driver<S> {
             return;
         }
         self.watchdog_armed = false;
-        if self.commanded == 0.0 {
+        if self.sim.commanded_speed() == 0.0 {
             return;
         }
         self.stats.watchdog_trips += 1;
@@ -275,10 +273,8 @@ impl<S: SimCore> Driver<S> {
                 timeout.as_secs_f64()
             ),
         );
-        if self.sim.set_commanded_speed(0.0).is_ok() {
-            self.applied_now.push(0.0);
-            self.commanded = 0.0;
-        }
+        // Zero is finite and within any limit: the core applies it.
+        let _ = self.hand_over(0.0);
     }
 
     /// Takes one step (unless frozen by an earlier failure).
@@ -368,18 +364,36 @@ mod tests {
     }
 
     impl SimCore for Kinematic {
-        fn set_commanded_speed(&mut self, speed: f64) -> Result<(), String> {
+        fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
             if !speed.is_finite() {
                 self.rejected += 1;
-                return Err("not finite".into());
+                return Err(CommandError {
+                    value: speed,
+                    previous: self.commanded,
+                });
             }
-            // As the core does: clamp to the speed limit.
-            self.commanded = speed.clamp(-self.max_speed(), self.max_speed());
-            Ok(())
+            // As the core does: clamp to the speed limit of 0.1 m/s.
+            self.commanded = speed.clamp(-0.1, 0.1);
+            if speed.abs() > 0.1 {
+                return Ok(CommandOutcome::Clamped {
+                    requested: speed,
+                    applied: self.commanded,
+                });
+            }
+            Ok(CommandOutcome::Applied { speed })
         }
-        fn step(&mut self) -> Result<(), String> {
+        fn commanded_speed(&self) -> f64 {
+            self.commanded
+        }
+        fn step(&mut self) -> Result<(), SolverError> {
             if self.fail_at == Some(self.step + 1) {
-                return Err("no convergence".into());
+                return Err(SolverError::NewtonFailure {
+                    time: self.t,
+                    residual: 1.0,
+                    iterations: 20,
+                    sub_step: 1e-9,
+                    min_step: 1e-9,
+                });
             }
             self.t += 0.01;
             self.step += 1;
@@ -394,9 +408,6 @@ mod tests {
         }
         fn time_step(&self) -> f64 {
             0.01
-        }
-        fn max_speed(&self) -> f64 {
-            0.1
         }
         fn write_snapshot(&self, snap: &mut Snapshot) {
             snap.time = self.t;
@@ -453,6 +464,25 @@ mod tests {
         d.advance(&mut |_, _| {});
         d.advance(&mut |_, _| {});
         assert_eq!(d.snapshot().commanded_speed, -0.1);
+    }
+
+    /// The recorder gets exactly what was handed to the core, as received:
+    /// refused and clamped values raw (the core refuses and clamps them
+    /// again on replay), then the watchdog's zero.
+    #[test]
+    fn the_values_handed_to_the_core_are_the_raw_ones_and_the_watchdog_zero() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
+        d.apply_commands(&[0.03, f64::NAN, -7.0], t0, &mut |_, _| {});
+        let handed = d.handed_over();
+        assert_eq!(handed.len(), 3);
+        assert_eq!((handed[0], handed[2]), (0.03, -7.0));
+        assert!(handed[1].is_nan());
+        assert_eq!(d.sim().commanded_speed(), -0.1);
+        d.apply_commands(&[], t0 + Duration::from_millis(600), &mut |_, _| {});
+        assert_eq!(d.handed_over(), [0.0]);
+        d.apply_commands(&[], t0 + Duration::from_millis(700), &mut |_, _| {});
+        assert!(d.handed_over().is_empty());
     }
 
     #[test]

@@ -21,6 +21,7 @@ pub mod args;
 mod core_impl;
 pub mod dds;
 pub mod driver;
+pub mod params;
 pub mod playback;
 pub mod recorder;
 pub mod settings;
@@ -61,56 +62,10 @@ pub struct RunSummary {
     pub steps: u64,
     pub stats: CommandStats,
     pub dropped_samples: u64,
-    pub solver_failure: Option<String>,
+    pub solver_failure: Option<crate::core::SolverError>,
     pub interrupted: bool,
     /// Messages in the recording, if there was one.
     pub recorded_messages: u64,
-}
-
-/// The node's declared parameters (read-only; see [`dds`]).
-fn declared_parameters(
-    s: &NodeSettings,
-    time_step: f64,
-    extra: &[(String, ParameterValue)],
-) -> Vec<(String, ParameterValue)> {
-    let mut p = vec![
-        (
-            "config".to_owned(),
-            ParameterValue::String(s.config_source.clone()),
-        ),
-        (
-            "publish_rate".to_owned(),
-            ParameterValue::Double(s.publish_rate),
-        ),
-        (
-            "real_time_factor".to_owned(),
-            ParameterValue::Double(s.real_time_factor),
-        ),
-        (
-            "watchdog_timeout".to_owned(),
-            ParameterValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64())),
-        ),
-        (
-            "record".to_owned(),
-            ParameterValue::String(
-                s.record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
-            ),
-        ),
-        (
-            "stop_time".to_owned(),
-            ParameterValue::Double(s.stop_time.unwrap_or(0.0)),
-        ),
-        (
-            "start_paused".to_owned(),
-            ParameterValue::Boolean(s.start_paused),
-        ),
-        ("time_step".to_owned(), ParameterValue::Double(time_step)),
-    ];
-    p.extend(extra.iter().cloned());
-    p
 }
 
 /// The messages of one publication tick, built from the driver's snapshot
@@ -127,234 +82,292 @@ pub fn run<S: SimCore>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    mut recorder: Option<NodeRecorder>,
+    recorder: Option<NodeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
     let time_step = sim.time_step();
-    let dds_settings = DdsSettings {
+    let io = RosIo::open(&DdsSettings {
         namespace: settings.namespace.clone(),
         node_name: settings.node_name.clone(),
         domain_id: settings.domain_id,
         localhost_only: settings.localhost_only,
         topics: settings.topics.clone(),
-        parameters: declared_parameters(settings, time_step, extra_parameters),
+        parameters: params::declared(settings, time_step, extra_parameters),
         log_level: settings.log_level,
-    };
-    let mut io = RosIo::open(&dds_settings)?;
-    let record_path = settings
-        .record
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .unwrap_or_default();
-
-    let start = Instant::now();
-    let mut driver = Driver::new(
-        sim,
-        DriverSettings {
-            publish_every: settings.publish_every(time_step),
-            watchdog: settings.watchdog,
-        },
-        start,
-    );
-    let mut pacer = Pacer::new(settings.real_time_factor, driver.sim().time(), start);
-    let mut status = StatusLine::new(start, driver.snapshot().time);
-    let mut record_error: Option<String> = None;
-    let mut last_flush = start;
-
-    io.log(
-        LogLevel::Info,
-        &format!(
-            "boomsim node {}{} up on ROS domain {}{}: h = {} s, publishing every {} steps, \
-             real-time factor {}, watchdog {}",
-            settings.namespace.trim_end_matches('/'),
-            format_args!("/{}", settings.node_name),
-            settings.domain_id,
-            if settings.localhost_only {
-                " (localhost only)"
-            } else {
-                ""
-            },
-            time_step,
-            settings.publish_every(time_step),
-            settings.real_time_factor,
-            settings
-                .watchdog
-                .map_or("off".to_owned(), |d| format!("{} s", d.as_secs_f64())),
-        ),
-    );
-
-    let first = tick_messages(&driver);
-    if let Some(r) = recorder.as_mut() {
-        if let Err(e) = r.tick(&first, driver.snapshot().time) {
-            record_error.get_or_insert(e.to_string());
-        }
-    }
-    io.publish(first.clone());
-
-    let mut commands: Vec<f64> = Vec::new();
+    })?;
+    let mut node = NodeLoop::new(sim, settings, io, recorder);
+    node.announce();
+    let first = node.publish_first();
     if settings.start_paused {
-        // Clock held at its start: the commands that end the pause are
-        // handed to the core at this first boundary, as any others.
-        io.log(
-            LogLevel::Info,
-            &format!(
-                "clock held at t = {} s until the first command on {}",
-                driver.snapshot().time,
-                settings.topics.deploy_speed
-            ),
-        );
-        status.print(&format!(
-            "clock held until the first command on {}",
-            settings.topics.deploy_speed
-        ));
-        let mut last_publish = Instant::now();
-        while commands.is_empty() && !stop.is_raised() {
-            std::thread::sleep(Duration::from_millis(2));
-            io.drain_commands(&mut commands);
-            io.serve_cyclone_parameters();
-            // Republished (not recorded again) for late subscribers.
-            if last_publish.elapsed() >= Duration::from_secs(1) {
-                last_publish = Instant::now();
-                io.publish(first.clone());
-            }
-        }
-        let resumed = Instant::now();
-        pacer = Pacer::new(settings.real_time_factor, driver.sim().time(), resumed);
-        status = StatusLine::new(resumed, driver.snapshot().time);
+        node.hold_until_first_command(&first, stop);
     }
-    let mut carried_over = !commands.is_empty();
-    let mut last_frozen_publish = start;
     let interrupted = loop {
         if stop.is_raised() {
             break true;
         }
         if settings
             .stop_time
-            .is_some_and(|t| driver.time() >= t - 0.5 * time_step)
+            .is_some_and(|t| node.driver.time() >= t - 0.5 * time_step)
         {
             break false;
         }
-        // Wait (in slices, to stay responsive) until the next step is due.
-        let next_time = driver.time() + time_step;
-        while let Some(wait) = pacer.wait_before(next_time, Instant::now()) {
+        node.wait_for_next_step(stop);
+        let now = Instant::now();
+        let publish = node.step_boundary(now);
+        if publish {
+            node.publish_tick();
+        }
+        node.housekeeping(now);
+    };
+    node.finish(interrupted)
+}
+
+/// The node's main loop, one method per part of a period: the start
+/// (announce, the first publication, the held clock of `start_paused`),
+/// then per step the pacing wait, the step boundary (commands to the core,
+/// recorded, one step), the publication tick, and housekeeping (parameter
+/// services, flushing, status, a failed recording).
+struct NodeLoop<'a, S: SimCore> {
+    settings: &'a NodeSettings,
+    io: RosIo,
+    driver: Driver<S>,
+    pacer: Pacer,
+    status: StatusLine,
+    recorder: Option<NodeRecorder>,
+    /// The first failure of the recording (it is then dropped).
+    record_error: Option<crate::record::RecordError>,
+    record_path: String,
+    last_flush: Instant,
+    last_frozen_publish: Instant,
+    /// Commands received and not yet handed to the core.
+    commands: Vec<f64>,
+}
+
+impl<'a, S: SimCore> NodeLoop<'a, S> {
+    fn new(sim: S, settings: &'a NodeSettings, io: RosIo, recorder: Option<NodeRecorder>) -> Self {
+        let time_step = sim.time_step();
+        let start = Instant::now();
+        let driver = Driver::new(
+            sim,
+            DriverSettings {
+                publish_every: settings.publish_every(time_step),
+                watchdog: settings.watchdog,
+            },
+            start,
+        );
+        NodeLoop {
+            settings,
+            io,
+            pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
+            status: StatusLine::new(start, driver.snapshot().time),
+            driver,
+            recorder,
+            record_error: None,
+            record_path: settings
+                .record
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            last_flush: start,
+            last_frozen_publish: start,
+            commands: Vec::new(),
+        }
+    }
+
+    /// The line on /rosout that says the node is up and how it runs.
+    fn announce(&self) {
+        let s = self.settings;
+        let time_step = self.driver.sim().time_step();
+        self.io.log(
+            LogLevel::Info,
+            &format!(
+                "boomsim node {}/{} up on ROS domain {}{}: h = {} s, publishing every {} steps, \
+                 real-time factor {}, watchdog {}",
+                s.namespace.trim_end_matches('/'),
+                s.node_name,
+                s.domain_id,
+                if s.localhost_only {
+                    " (localhost only)"
+                } else {
+                    ""
+                },
+                time_step,
+                s.publish_every(time_step),
+                s.real_time_factor,
+                s.watchdog
+                    .map_or("off".to_owned(), |d| format!("{} s", d.as_secs_f64())),
+            ),
+        );
+    }
+
+    /// Records, then publishes `out` (moved to DDS).
+    fn record_and_publish(&mut self, out: StepMessages) {
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = r.tick(&out, self.driver.snapshot().time) {
+                self.record_error.get_or_insert(e);
+            }
+        }
+        self.io.publish(out);
+    }
+
+    /// The initial state, recorded and published; returned for the
+    /// republication while the clock is held.
+    fn publish_first(&mut self) -> StepMessages {
+        let first = tick_messages(&self.driver);
+        self.record_and_publish(first.clone());
+        first
+    }
+
+    /// `start_paused`: holds the clock at its start, republishing `first`
+    /// (not recording it again) once a second for late subscribers, until
+    /// a command arrives; it is handed to the core at the first boundary.
+    fn hold_until_first_command(&mut self, first: &StepMessages, stop: &StopFlag) {
+        let topic = &self.settings.topics.deploy_speed;
+        self.io.log(
+            LogLevel::Info,
+            &format!(
+                "clock held at t = {} s until the first command on {topic}",
+                self.driver.snapshot().time
+            ),
+        );
+        self.status
+            .print(&format!("clock held until the first command on {topic}"));
+        let mut last_publish = Instant::now();
+        while self.commands.is_empty() && !stop.is_raised() {
+            std::thread::sleep(Duration::from_millis(2));
+            self.io.drain_commands(&mut self.commands);
+            self.io.serve_cyclone_parameters();
+            if last_publish.elapsed() >= Duration::from_secs(1) {
+                last_publish = Instant::now();
+                self.io.publish(first.clone());
+            }
+        }
+        let resumed = Instant::now();
+        self.pacer = Pacer::new(
+            self.settings.real_time_factor,
+            self.driver.sim().time(),
+            resumed,
+        );
+        self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+    }
+
+    /// Waits (in slices, to stay responsive) until the next step is due.
+    fn wait_for_next_step(&mut self, stop: &StopFlag) {
+        let next_time = self.driver.time() + self.driver.sim().time_step();
+        while let Some(wait) = self.pacer.wait_before(next_time, Instant::now()) {
             if stop.is_raised() {
                 break;
             }
             std::thread::sleep(wait.min(Duration::from_millis(20)));
-            io.serve_cyclone_parameters();
+            self.io.serve_cyclone_parameters();
         }
-        let now = Instant::now();
+    }
 
-        if !std::mem::take(&mut carried_over) {
-            commands.clear();
-        }
-        io.drain_commands(&mut commands);
-        let boundary_time = driver.time();
-        let trips_before = driver.stats().watchdog_trips;
-        let advance = {
-            let io = &io;
-            let status = &mut status;
-            let mut log = |level: LogLevel, msg: String| {
-                io.log(level, &msg);
-                status.print(&format!("[{level:?}] {msg}"));
-            };
-            driver.apply_commands(&commands, now, &mut log);
-            // Record what was handed to the core at this boundary, in order
-            // (raw values: the core clamps and counts them the same way on
-            // replay), then the watchdog's zero: the replay contract of
-            // `record::replay`.
-            if let Some(r) = recorder.as_mut() {
-                let watchdog_zero = (driver.stats().watchdog_trips > trips_before).then_some(0.0);
-                for c in commands.iter().copied().chain(watchdog_zero) {
-                    if let Err(e) = r.command(c, boundary_time) {
-                        record_error.get_or_insert(e.to_string());
-                    }
+    /// Hands the commands received since the last boundary to the core,
+    /// records what was handed over (raw values, the watchdog's zero
+    /// included: the replay contract of [`crate::run`]) and takes the step;
+    /// returns whether this step is published.
+    fn step_boundary(&mut self, now: Instant) -> bool {
+        self.io.drain_commands(&mut self.commands);
+        let boundary_time = self.driver.time();
+        let io = &self.io;
+        let status = &mut self.status;
+        let mut log = |level: LogLevel, msg: String| {
+            io.log(level, &msg);
+            status.print(&format!("[{level:?}] {msg}"));
+        };
+        self.driver.apply_commands(&self.commands, now, &mut log);
+        self.commands.clear();
+        if let Some(r) = self.recorder.as_mut() {
+            for &speed in self.driver.handed_over() {
+                if let Err(e) = r.command(speed, boundary_time) {
+                    self.record_error.get_or_insert(e);
                 }
             }
-            driver.advance(&mut log)
-        };
-        let publish_now = match advance {
+        }
+        match self.driver.advance(&mut log) {
             Advance::Stepped { publish } => publish,
             // Frozen after a solver failure: keep the state visible, once a
             // second, without advancing /clock or /tf.
             Advance::Frozen => {
                 std::thread::sleep(Duration::from_millis(20));
-                if now.duration_since(last_frozen_publish) >= Duration::from_secs(1) {
-                    last_frozen_publish = now;
-                    io.publish_state_only(crate::wire::boom_state(driver.snapshot()));
+                if now.duration_since(self.last_frozen_publish) >= Duration::from_secs(1) {
+                    self.last_frozen_publish = now;
+                    self.io
+                        .publish_state_only(crate::wire::boom_state(self.driver.snapshot()));
                 }
                 false
             }
-        };
-        if publish_now {
-            // Recorded first, then moved to DDS: no copy of the messages.
-            let out = tick_messages(&driver);
-            if let Some(r) = recorder.as_mut() {
-                if let Err(e) = r.tick(&out, driver.snapshot().time) {
-                    record_error.get_or_insert(e.to_string());
-                }
-            }
-            io.publish(out);
         }
-        io.serve_cyclone_parameters();
-        if let Some(e) = io.take_write_error() {
-            io.log(LogLevel::Warn, &format!("a sample was not published: {e}"));
+    }
+
+    /// The messages of this step, recorded, then moved to DDS (no copy).
+    fn publish_tick(&mut self) {
+        let out = tick_messages(&self.driver);
+        self.record_and_publish(out);
+    }
+
+    /// Parameter services, write errors, the recording's flush every
+    /// 0.5 s of wall time (or its end after a failure), the status line.
+    fn housekeeping(&mut self, now: Instant) {
+        self.io.serve_cyclone_parameters();
+        if let Some(e) = self.io.take_write_error() {
+            self.io
+                .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        if now.duration_since(last_flush) >= Duration::from_millis(500) {
-            last_flush = now;
-            if let Some(r) = recorder.as_mut() {
+        if now.duration_since(self.last_flush) >= Duration::from_millis(500) {
+            self.last_flush = now;
+            if let Some(r) = self.recorder.as_mut() {
                 if let Err(e) = r.flush() {
-                    record_error.get_or_insert(e.to_string());
+                    self.record_error.get_or_insert(e);
                 }
             }
         }
-        if let Some(e) = &record_error {
+        if let Some(e) = self.record_error.take() {
             // The recorder poisons itself after a failure; say so once and
             // stop recording, the node goes on.
-            let msg = format!("recording to {record_path} stopped: {e}");
-            io.log(LogLevel::Error, &msg);
-            status.print(&msg);
-            recorder = None;
-            record_error = None;
+            let msg = format!("recording to {} stopped: {e}", self.record_path);
+            self.io.log(LogLevel::Error, &msg);
+            self.status.print(&msg);
+            self.recorder = None;
         }
-        let note = match driver.failure() {
+        let note = match self.driver.failure() {
             Some(_) => "  [SOLVER STOPPED]",
             None => "",
         };
-        status.update(now, driver.snapshot(), note);
-    };
+        self.status.update(now, self.driver.snapshot(), note);
+    }
 
-    status.finish();
-    let finish = recorder.take().map(NodeRecorder::finish);
-    io.log(
-        LogLevel::Info,
-        &format!(
-            "boomsim node stopping at t = {:.6} s ({})",
-            driver.time(),
-            if interrupted {
-                "signal"
-            } else {
-                "stop_time reached"
-            }
-        ),
-    );
-    let dropped = io.dropped();
-    io.shutdown();
-    let summary = RunSummary {
-        final_time: driver.time(),
-        steps: driver.steps(),
-        stats: driver.stats(),
-        dropped_samples: dropped,
-        solver_failure: driver.failure().map(str::to_owned),
-        interrupted,
-        recorded_messages: 0,
-    };
-    match finish {
-        Some(Err(e)) => Err(e.into()),
-        Some(Ok(n)) => Ok(RunSummary {
-            recorded_messages: n,
-            ..summary
-        }),
-        None => Ok(summary),
+    /// Finishes the recording, leaves the DDS domain, sums up.
+    fn finish(mut self, interrupted: bool) -> Result<RunSummary, NodeError> {
+        self.status.finish();
+        let finish = self.recorder.take().map(NodeRecorder::finish);
+        self.io.log(
+            LogLevel::Info,
+            &format!(
+                "boomsim node stopping at t = {:.6} s ({})",
+                self.driver.time(),
+                if interrupted {
+                    "signal"
+                } else {
+                    "stop_time reached"
+                }
+            ),
+        );
+        let dropped = self.io.dropped();
+        self.io.shutdown();
+        let recorded_messages = match finish {
+            Some(result) => result?,
+            None => 0,
+        };
+        Ok(RunSummary {
+            final_time: self.driver.time(),
+            steps: self.driver.steps(),
+            stats: self.driver.stats(),
+            dropped_samples: dropped,
+            solver_failure: self.driver.failure().cloned(),
+            interrupted,
+            recorded_messages,
+        })
     }
 }

@@ -1,0 +1,348 @@
+//! The node's parameters in one table (name, what it means, how it is set)
+//! and the parameter servers in the rmw_cyclonedds request layout.
+//!
+//! The parameters are read-only: they are fixed at start (`-p`, flags, the
+//! configuration) and a `set` that changes one is refused with the reason.
+//! ros2-client's built-in parameter services only understand the Fast DDS
+//! request layout, so [`CycloneParams`] serves the same services in the
+//! layout rmw_cyclonedds clients send (see [`super::dds`] for the two
+//! mappings), answering from the same table.
+
+use ros2_client::{
+    parameters::raw,
+    qos::{History, QosProfile, Reliability, WhenFull},
+    rcl_interfaces::{
+        DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
+        GetParameterTypesResponse, GetParametersRequest, GetParametersResponse,
+        ListParametersRequest, ListParametersResponse, ListParametersResult, SetParametersRequest,
+        SetParametersResponse,
+    },
+    Node, ParameterValue, Server, ServiceMapping, ServiceTypeName,
+};
+
+use super::dds::{endpoint, topic_name, DdsError};
+use super::settings::NodeSettings;
+
+/// How a parameter is given at start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HowToSet {
+    /// `boomsim node --config FILE`.
+    ConfigFile,
+    /// A configuration key, `--set KEY=VALUE`.
+    ConfigKey(&'static str),
+    /// `--ros-args -p NAME:=VALUE` (or the flag of the same meaning).
+    RosArg,
+}
+
+/// One row of [`PARAMETERS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Parameter {
+    pub name: &'static str,
+    /// What `ros2 param describe` says (rmw_cyclonedds layout).
+    pub description: &'static str,
+    pub how: HowToSet,
+}
+
+const fn p(name: &'static str, description: &'static str, how: HowToSet) -> Parameter {
+    Parameter {
+        name,
+        description,
+        how,
+    }
+}
+
+/// Every parameter the node declares, in declaration order.
+pub const PARAMETERS: [Parameter; 12] = [
+    p(
+        "config",
+        "configuration file of the boom (empty: the embedded default)",
+        HowToSet::ConfigFile,
+    ),
+    p(
+        "publish_rate",
+        "publication rate in simulated time [Hz], rounded to whole steps",
+        HowToSet::RosArg,
+    ),
+    p(
+        "real_time_factor",
+        "simulated seconds per wall second (0 = as fast as possible)",
+        HowToSet::RosArg,
+    ),
+    p(
+        "watchdog_timeout",
+        "wall seconds without a command before the commanded speed is set to 0 (0 = off)",
+        HowToSet::RosArg,
+    ),
+    p(
+        "record",
+        "MCAP file the run is recorded to (empty: not recorded)",
+        HowToSet::RosArg,
+    ),
+    p(
+        "stop_time",
+        "simulated time at which the node stops by itself [s] (0 = never)",
+        HowToSet::RosArg,
+    ),
+    p(
+        "start_paused",
+        "the clock was held at its start until the first command",
+        HowToSet::RosArg,
+    ),
+    p(
+        "time_step",
+        "solver time step [s] (solver.time_step)",
+        HowToSet::ConfigKey("solver.time_step"),
+    ),
+    p(
+        "deployment.min_length",
+        "retraction stops at this deployed length [m]",
+        HowToSet::ConfigKey("deployment.min_length"),
+    ),
+    p(
+        "deployment.max_length",
+        "full deployed length [m]",
+        HowToSet::ConfigKey("deployment.max_length"),
+    ),
+    p(
+        "deployment.max_speed",
+        "commands beyond this speed are clamped to it [m/s]",
+        HowToSet::ConfigKey("deployment.max_speed"),
+    ),
+    p(
+        "deployment.max_acceleration",
+        "the drive follows the command at most this fast [m/s^2]",
+        HowToSet::ConfigKey("deployment.max_acceleration"),
+    ),
+];
+
+fn row(name: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// What `ros2 param describe` says of a parameter ("" if it is not one).
+pub fn description(name: &str) -> &'static str {
+    row(name).map_or("", |p| p.description)
+}
+
+/// How a parameter is given at start, as a refused `set` says it.
+pub fn how_to_set(name: &str) -> String {
+    match row(name).map(|p| p.how) {
+        Some(HowToSet::ConfigFile) => "`boomsim node --config FILE`".to_owned(),
+        Some(HowToSet::ConfigKey(key)) => format!("`--set {key}=VALUE`"),
+        Some(HowToSet::RosArg) | None => format!("`--ros-args -p {name}:=VALUE`"),
+    }
+}
+
+/// The node's declared parameters with their values (read-only; the
+/// boom's limits come in `extra`, from the configuration).
+pub fn declared(
+    s: &NodeSettings,
+    time_step: f64,
+    extra: &[(String, ParameterValue)],
+) -> Vec<(String, ParameterValue)> {
+    let mut p = vec![
+        (
+            "config".to_owned(),
+            ParameterValue::String(s.config_source.clone()),
+        ),
+        (
+            "publish_rate".to_owned(),
+            ParameterValue::Double(s.publish_rate),
+        ),
+        (
+            "real_time_factor".to_owned(),
+            ParameterValue::Double(s.real_time_factor),
+        ),
+        (
+            "watchdog_timeout".to_owned(),
+            ParameterValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64())),
+        ),
+        (
+            "record".to_owned(),
+            ParameterValue::String(
+                s.record
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+            ),
+        ),
+        (
+            "stop_time".to_owned(),
+            ParameterValue::Double(s.stop_time.unwrap_or(0.0)),
+        ),
+        (
+            "start_paused".to_owned(),
+            ParameterValue::Boolean(s.start_paused),
+        ),
+        ("time_step".to_owned(), ParameterValue::Double(time_step)),
+    ];
+    p.extend(extra.iter().cloned());
+    p
+}
+
+/// Parameter servers in the rmw_cyclonedds request layout.
+pub struct CycloneParams {
+    get: Server<GetParametersRequest, GetParametersResponse>,
+    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
+    list: Server<ListParametersRequest, ListParametersResponse>,
+    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
+    set: Server<SetParametersRequest, SetParametersResponse>,
+}
+
+impl CycloneParams {
+    /// The five servers on the node `fq_name`'s parameter service topics.
+    pub fn open(node: &mut Node, fq_name: &str) -> Result<CycloneParams, DdsError> {
+        let service_qos = QosProfile::publisher_default()
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Fail,
+            })
+            .history(History::KeepLast { depth: 10 });
+        macro_rules! cyclone_server {
+            ($svc:literal, $ty:literal) => {{
+                let name = format!("{}/{}", fq_name, $svc);
+                node.create_server(
+                    ServiceMapping::Cyclone,
+                    &topic_name(&name)?,
+                    &ServiceTypeName::new("rcl_interfaces", $ty),
+                    service_qos.clone(),
+                    service_qos.clone(),
+                )
+                .map_err(endpoint("Cyclone-mapping parameter service", &name))?
+            }};
+        }
+        Ok(CycloneParams {
+            get: cyclone_server!("get_parameters", "GetParameters"),
+            types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
+            list: cyclone_server!("list_parameters", "ListParameters"),
+            describe: cyclone_server!("describe_parameters", "DescribeParameters"),
+            set: cyclone_server!("set_parameters", "SetParameters"),
+        })
+    }
+
+    /// Answers pending requests from the node's declared parameters.
+    pub fn serve(&self, node: &Node) {
+        while let Ok(Some((id, req))) = self.get.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| {
+                    raw::ParameterValue::from(
+                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
+                    )
+                })
+                .collect();
+            let _ = self.get.send_response(id, GetParametersResponse { values });
+        }
+        while let Ok(Some((id, req))) = self.types.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| {
+                    node.get_parameter(n)
+                        .map_or(0, |v| v.to_parameter_type() as u8)
+                })
+                .collect();
+            let _ = self
+                .types
+                .send_response(id, GetParameterTypesResponse { values });
+        }
+        while let Ok(Some((id, req))) = self.list.receive_request() {
+            let names = node
+                .list_parameters()
+                .into_iter()
+                .filter(|n| {
+                    req.prefixes.is_empty()
+                        || req.prefixes.iter().any(|p| n.starts_with(p.as_str()))
+                })
+                .collect();
+            let result = ListParametersResult {
+                names,
+                prefixes: Vec::new(),
+            };
+            let _ = self
+                .list
+                .send_response(id, ListParametersResponse { result });
+        }
+        while let Ok(Some((id, req))) = self.describe.receive_request() {
+            let values = req
+                .names
+                .iter()
+                .map(|n| {
+                    let declared = node.get_parameter(n);
+                    raw::ParameterDescriptor {
+                        name: n.clone(),
+                        r#type: declared.as_ref().map_or(0, |v| v.to_parameter_type() as u8),
+                        description: match declared {
+                            Some(_) => description(n).to_owned(),
+                            None => "no such parameter".to_owned(),
+                        },
+                        additional_constraints: format!(
+                            "read-only while the node runs: set it at start with {}",
+                            how_to_set(n)
+                        ),
+                        read_only: true,
+                        dynamic_typing: false,
+                        floating_point_range: Vec::new(),
+                        integer_range: Vec::new(),
+                    }
+                })
+                .collect();
+            let _ = self
+                .describe
+                .send_response(id, DescribeParametersResponse { values });
+        }
+        while let Ok(Some((id, req))) = self.set.receive_request() {
+            // Through the node's validator, as the built-in server does: a
+            // change is refused with the reason, an unchanged value accepted.
+            let results = req
+                .parameter
+                .into_iter()
+                .map(
+                    |p| match node.set_parameter(&p.name, ParameterValue::from(p.value)) {
+                        Ok(()) => raw::SetParametersResult {
+                            successful: true,
+                            reason: String::new(),
+                        },
+                        Err(reason) => raw::SetParametersResult {
+                            successful: false,
+                            reason,
+                        },
+                    },
+                )
+                .collect();
+            let _ = self
+                .set
+                .send_response(id, SetParametersResponse { results });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table is the one list: every parameter the node declares has a
+    /// row (with a description), in declaration order, and nothing else.
+    #[test]
+    fn every_declared_parameter_has_one_row() {
+        let settings = NodeSettings::resolve(&Default::default(), &|_| None).unwrap();
+        let extra: Vec<(String, ParameterValue)> = PARAMETERS
+            .iter()
+            .filter(|p| matches!(p.how, HowToSet::ConfigKey(k) if k.starts_with("deployment.")))
+            .map(|p| (p.name.to_owned(), ParameterValue::Double(1.0)))
+            .collect();
+        let names: Vec<String> = declared(&settings, 1e-3, &extra)
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
+        let table: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+        assert_eq!(names, table);
+        assert!(PARAMETERS.iter().all(|p| !p.description.is_empty()));
+        assert_eq!(how_to_set("time_step"), "`--set solver.time_step=VALUE`");
+        assert_eq!(
+            how_to_set("publish_rate"),
+            "`--ros-args -p publish_rate:=VALUE`"
+        );
+        assert_eq!(how_to_set("config"), "`boomsim node --config FILE`");
+    }
+}
