@@ -1,5 +1,6 @@
 //! `boomsim publish FILE.mcap` (also spelled `boomsim replay --publish
-//! FILE.mcap`): republish a recorded command
+//! FILE.mcap`), the front end of [`boomsim::node::playback::play_commands`]:
+//! republish a recorded command
 //! stream to a live node, what `ros2 bag play --topics /boom/deploy_speed`
 //! does, but paced by the node's `/clock` ([`boomsim::node::playback`]), so
 //! the commands meet the simulation at their recorded *simulated* times
@@ -21,15 +22,13 @@
 
 use std::path::PathBuf;
 #[cfg(feature = "ros2")]
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::bail;
-#[cfg(feature = "ros2")]
-use anyhow::Context as _;
 use clap::Args;
 
 #[cfg(feature = "ros2")]
-use boomsim::node::playback::{wait_slice, NodeClock};
+use boomsim::node::playback::{play_commands, Pacing};
 #[cfg(feature = "ros2")]
 use boomsim::node::{CommandPlayer, Discovery};
 use boomsim::record::{topics, Recording};
@@ -173,157 +172,60 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
     bail!("publish needs DDS: this boomsim was built without the `ros2` feature");
 }
 
-/// Wall time after the match before the first command, so that the node's
-/// reader has matched the player's writer too (discovery runs both ways).
-#[cfg(feature = "ros2")]
-const SETTLE: Duration = Duration::from_millis(300);
-/// How long the player stays after the last command, so that a lost
-/// sample is resent (reliable QoS) before the writer goes away.
-#[cfg(feature = "ros2")]
-const LINGER: Duration = Duration::from_secs(1);
-/// A node clock that stands still this long while commands are due means
-/// the node stopped (or is frozen).
-#[cfg(feature = "ros2")]
-const STALLED: Duration = Duration::from_secs(5);
-
 #[cfg(feature = "ros2")]
 pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
-    let p = args;
     let schedule = read_schedule(args)?;
-    let discovery = Discovery::resolve(false, p.network, &|k| std::env::var(k).ok())?;
-    let out_topic = p.publish_topic.as_deref().unwrap_or(&args.topic);
+    let discovery = Discovery::resolve(false, args.network, &|k| std::env::var(k).ok())?;
+    let out_topic = args.publish_topic.as_deref().unwrap_or(&args.topic);
+    let pacing = Pacing {
+        wall_clock: args.wall_clock,
+        wait: Duration::from_secs_f64(args.wait),
+        command_topic: out_topic.to_owned(),
+        clock_topic: args.clock_topic.clone(),
+        domain: format!(
+            "ROS domain {}{}",
+            discovery.domain_id,
+            if discovery.localhost_only {
+                ", loopback only"
+            } else {
+                ""
+            }
+        ),
+    };
     let player = CommandPlayer::open(
         discovery.domain_id,
         discovery.localhost_only,
         out_topic,
-        &p.clock_topic,
+        &args.clock_topic,
     )?;
-    let result = play(&player, &schedule, args, out_topic, discovery);
-    player.shutdown();
-    result
-}
-
-#[cfg(feature = "ros2")]
-fn play(
-    player: &CommandPlayer,
-    schedule: &CommandSchedule,
-    args: &PublishArgs,
-    out_topic: &str,
-    discovery: Discovery,
-) -> anyhow::Result<()> {
-    let p = args;
-    let wait = Duration::from_secs_f64(p.wait);
-    let where_ = format!(
-        "ROS domain {}{}",
-        discovery.domain_id,
-        if discovery.localhost_only {
-            ", loopback only"
-        } else {
-            ""
-        }
+    eprintln!(
+        "boomsim publish: waiting for a subscriber on `{out_topic}` ({})",
+        pacing.domain
     );
-    eprintln!("boomsim publish: waiting for a subscriber on `{out_topic}` ({where_})");
-    let start = Instant::now();
-    while player.matched_subscribers() == 0 {
-        if start.elapsed() > wait {
-            bail!(
-                "no subscriber on `{out_topic}` within {} s ({where_}): is the node running, \
-                 on the same ROS_DOMAIN_ID and (if in a network namespace) in the same one? \
-                 (--publish-topic names another topic, --wait gives it longer)",
-                p.wait
-            );
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    std::thread::sleep(SETTLE);
-
-    let mut clock = NodeClock::new();
-    let mut samples = Vec::new();
-    let mut observe = |clock: &mut NodeClock| {
-        samples.clear();
-        player.drain_clock(&mut samples);
-        let now = Instant::now();
-        for &t in &samples {
-            clock.observe(t, now);
-        }
-    };
-    if !p.wall_clock {
-        while clock.now(Instant::now()).is_none() {
-            if start.elapsed() > wait + SETTLE {
-                bail!(
-                    "a subscriber on `{out_topic}` matched but no sample arrived on `{}` within \
-                     {} s: pace by wall time with --wall-clock if the node publishes no clock",
-                    p.clock_topic,
-                    p.wait
-                );
-            }
-            std::thread::sleep(Duration::from_millis(5));
-            observe(&mut clock);
-        }
-    }
-
-    let commands = schedule.commands();
-    let wall_anchor = Instant::now();
-    let mut anchor: Option<f64> = None;
-    let mut max_late = 0.0f64;
-    for (i, c) in commands.iter().enumerate() {
-        let offset = c.log_time as f64 * 1e-9;
-        if p.wall_clock {
-            let due = wall_anchor + Duration::from_secs_f64(offset);
-            if let Some(w) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(w);
-            }
-            max_late = max_late.max(Instant::now().duration_since(due).as_secs_f64());
-        } else {
-            loop {
-                observe(&mut clock);
-                let now = Instant::now();
-                let t = clock.now(now).expect("a clock sample was seen");
-                let target = *anchor.get_or_insert(t) + offset;
-                if t >= target {
-                    max_late = max_late.max(t - target);
-                    break;
-                }
-                if clock.still_for(now).is_some_and(|d| d > STALLED) {
-                    bail!(
-                        "the node's clock (`{}`) has stood at t = {t:.6} s for {} s; {i} of {} \
-                         commands were published (a node frozen after a solver failure, or \
-                         stopped, does not advance)",
-                        p.clock_topic,
-                        STALLED.as_secs(),
-                        commands.len()
-                    );
-                }
-                std::thread::sleep(wait_slice(t, target, clock.rate()));
-            }
-        }
-        player
-            .publish(c.speed)
-            .with_context(|| format!("command {i} ({} m/s at t = {offset:.6} s)", c.speed))?;
-    }
-    let span = commands.last().map_or(0.0, |c| c.log_time as f64 * 1e-9);
-    std::thread::sleep(LINGER);
-    match anchor {
+    let result = play_commands(&player, schedule.commands(), &pacing);
+    player.shutdown();
+    let report = result?;
+    let file = args.file.display();
+    match report.anchor {
         Some(a) => println!(
-            "published {} commands from `{}` on `{out_topic}`, paced by `{}`: node time {a:.4} s \
-             to {:.4} s, each sent at most {:.1} ms of simulated time after its recorded time \
-             (by the node's clock as extrapolated here; delivery adds about a step, and the \
-             node's --record shows when each was applied)",
-            commands.len(),
-            args.file.display(),
-            p.clock_topic,
-            a + span,
-            1e3 * max_late
+            "published {} commands from `{file}` on `{out_topic}`, paced by `{}`: node time \
+             {a:.4} s to {:.4} s, each sent at most {:.1} ms of simulated time after its \
+             recorded time (by the node's clock as extrapolated here; delivery adds about a \
+             step, and the node's --record shows when each was applied)",
+            report.published,
+            args.clock_topic,
+            a + report.span,
+            1e3 * report.max_late
         ),
         None => println!(
-            "published {} commands from `{}` on `{out_topic}` over {span:.4} s of wall time, \
+            "published {} commands from `{file}` on `{out_topic}` over {:.4} s of wall time, \
              each at most {:.1} ms late",
-            commands.len(),
-            args.file.display(),
-            1e3 * max_late
+            report.published,
+            report.span,
+            1e3 * report.max_late
         ),
     }
-    if player.matched_subscribers() == 0 {
+    if report.subscriber_left {
         eprintln!(
             "boomsim publish: warning: the subscriber on `{out_topic}` left during the replay"
         );

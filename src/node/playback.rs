@@ -17,8 +17,13 @@
 //! extrapolation never runs further than [`MAX_EXTRAPOLATION`] past the
 //! last sample, so a node that stalls or stops does not receive the rest
 //! of the stream early.
+//!
+//! [`play_commands`] is the player's loop, beside its DDS side
+//! ([`super::CommandPlayer`]); `boomsim publish` is its front end.
 
 use std::time::{Duration, Instant};
+
+use crate::run::ScheduledCommand;
 
 /// Longest wall time the clock is extrapolated past its last sample.
 pub const MAX_EXTRAPOLATION: Duration = Duration::from_millis(100);
@@ -110,6 +115,186 @@ pub fn wait_slice(now: f64, target: f64, rate: Option<f64>) -> Duration {
         }
         _ => Duration::from_millis(1),
     }
+}
+
+/// How [`play_commands`] paces a command stream.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pacing {
+    /// By wall time (as `ros2 bag play`) instead of the node's clock.
+    pub wall_clock: bool,
+    /// How long to wait for the node's subscription and first clock sample.
+    pub wait: Duration,
+    /// The topic the commands go out on (for messages).
+    pub command_topic: String,
+    /// The node's clock topic (for messages).
+    pub clock_topic: String,
+    /// Where DDS looks, e.g. `ROS domain 17, loopback only` (for messages).
+    pub domain: String,
+}
+
+/// Why a command stream could not be played.
+#[derive(Debug, thiserror::Error)]
+pub enum PlaybackError {
+    #[error(
+        "no subscriber on `{topic}` within {waited} s ({domain}): is the node running, on the \
+         same ROS_DOMAIN_ID and (if in a network namespace) in the same one? (--publish-topic \
+         names another topic, --wait gives it longer)"
+    )]
+    NoSubscriber {
+        topic: String,
+        waited: f64,
+        domain: String,
+    },
+    #[error(
+        "a subscriber on `{topic}` matched but no sample arrived on `{clock_topic}` within \
+         {waited} s: pace by wall time with --wall-clock if the node publishes no clock"
+    )]
+    NoClock {
+        topic: String,
+        clock_topic: String,
+        waited: f64,
+    },
+    #[error(
+        "the node's clock (`{clock_topic}`) has stood at t = {time:.6} s for {stalled} s; \
+         {published} of {total} commands were published (a node frozen after a solver \
+         failure, or stopped, does not advance)"
+    )]
+    Stalled {
+        clock_topic: String,
+        time: f64,
+        stalled: u64,
+        published: usize,
+        total: usize,
+    },
+    #[error("command {index} ({speed} m/s at t = {time:.6} s): {source}")]
+    Publish {
+        index: usize,
+        speed: f64,
+        time: f64,
+        source: super::DdsError,
+    },
+}
+
+/// How a command stream was played.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaybackReport {
+    pub published: usize,
+    /// The node's time at the first command (paced by its clock).
+    pub anchor: Option<f64>,
+    /// Recorded time of the last command [s].
+    pub span: f64,
+    /// Largest lateness of a command [s] (simulated time by the node's
+    /// clock, or wall time).
+    pub max_late: f64,
+    /// The subscriber was gone at the end.
+    pub subscriber_left: bool,
+}
+
+/// Wall time after the match before the first command, so that the node's
+/// reader has matched the player's writer too (discovery runs both ways).
+const SETTLE: Duration = Duration::from_millis(300);
+/// How long the player stays after the last command, so that a lost
+/// sample is resent (reliable QoS) before the writer goes away.
+const LINGER: Duration = Duration::from_secs(1);
+/// A node clock that stands still this long while commands are due means
+/// the node stopped (or is frozen).
+const STALLED: Duration = Duration::from_secs(5);
+
+/// Waits for the node, then publishes `commands` (log times offset so the
+/// first is 0) through `player`: the first at once, each other when the
+/// node's clock (or the wall clock) has advanced by its recorded interval.
+pub fn play_commands(
+    player: &super::CommandPlayer,
+    commands: &[ScheduledCommand],
+    pacing: &Pacing,
+) -> Result<PlaybackReport, PlaybackError> {
+    let start = Instant::now();
+    while player.matched_subscribers() == 0 {
+        if start.elapsed() > pacing.wait {
+            return Err(PlaybackError::NoSubscriber {
+                topic: pacing.command_topic.clone(),
+                waited: pacing.wait.as_secs_f64(),
+                domain: pacing.domain.clone(),
+            });
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(SETTLE);
+
+    let mut clock = NodeClock::new();
+    let mut samples = Vec::new();
+    let mut observe = |clock: &mut NodeClock| {
+        samples.clear();
+        player.drain_clock(&mut samples);
+        let now = Instant::now();
+        for &t in &samples {
+            clock.observe(t, now);
+        }
+    };
+    if !pacing.wall_clock {
+        while clock.now(Instant::now()).is_none() {
+            if start.elapsed() > pacing.wait + SETTLE {
+                return Err(PlaybackError::NoClock {
+                    topic: pacing.command_topic.clone(),
+                    clock_topic: pacing.clock_topic.clone(),
+                    waited: pacing.wait.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(5));
+            observe(&mut clock);
+        }
+    }
+
+    let wall_anchor = Instant::now();
+    let mut anchor: Option<f64> = None;
+    let mut max_late = 0.0f64;
+    for (i, c) in commands.iter().enumerate() {
+        let offset = c.log_time as f64 * 1e-9;
+        if pacing.wall_clock {
+            let due = wall_anchor + Duration::from_secs_f64(offset);
+            if let Some(w) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(w);
+            }
+            max_late = max_late.max(Instant::now().duration_since(due).as_secs_f64());
+        } else {
+            loop {
+                observe(&mut clock);
+                let now = Instant::now();
+                let t = clock.now(now).expect("a clock sample was seen");
+                let target = *anchor.get_or_insert(t) + offset;
+                if t >= target {
+                    max_late = max_late.max(t - target);
+                    break;
+                }
+                if clock.still_for(now).is_some_and(|d| d > STALLED) {
+                    return Err(PlaybackError::Stalled {
+                        clock_topic: pacing.clock_topic.clone(),
+                        time: t,
+                        stalled: STALLED.as_secs(),
+                        published: i,
+                        total: commands.len(),
+                    });
+                }
+                std::thread::sleep(wait_slice(t, target, clock.rate()));
+            }
+        }
+        player
+            .publish(c.speed)
+            .map_err(|source| PlaybackError::Publish {
+                index: i,
+                speed: c.speed,
+                time: offset,
+                source,
+            })?;
+    }
+    std::thread::sleep(LINGER);
+    Ok(PlaybackReport {
+        published: commands.len(),
+        anchor,
+        span: commands.last().map_or(0.0, |c| c.log_time as f64 * 1e-9),
+        max_late,
+        subscriber_left: player.matched_subscribers() == 0,
+    })
 }
 
 #[cfg(test)]
