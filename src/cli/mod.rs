@@ -48,7 +48,7 @@ pub enum Command {
     /// /clock (`replay --publish` is an alias); needs the `ros2` feature.
     Publish(publish::PublishArgs),
     /// Parameter sweep: cartesian product of --vary ranges in parallel, one MCAP per case and a summary CSV.
-    Sweep(sweep::SweepArgs),
+    Sweep(sweep::SweepCommand),
 }
 
 /// `--config FILE` and repeatable `--set KEY=VALUE`.

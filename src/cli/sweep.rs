@@ -6,14 +6,20 @@
 //! varying fastest; `--shard I/N` runs only the cases whose number is
 //! `I mod N`, so that N independent jobs (a Slurm array, a Kubernetes
 //! indexed job) split a sweep without talking to each other: each writes
-//! `summary-shard-I-of-N.csv` and its own `case-NNNNN.mcap` files into the
-//! same (shared) directory, and the summaries concatenate.
+//! `summary-shard-I-of-N.csv`, `sweep-shard-I-of-N.json` (what the sweep
+//! is: its ranges and number of cases) and its own `case-NNNNN.mcap` files
+//! into the same (shared) directory; no two shards write the same file, and
+//! each summary appears whole (written aside, then renamed). `--shard env`
+//! takes I and N from the scheduler ([`Shard::from_env`]);
+//! `boomsim sweep merge DIR..` combines the shard summaries into one
+//! `summary.csv` and names the cases missing or failed. `deploy/` has a
+//! Slurm array script and a Kubernetes Indexed Job manifest.
 //!
 //! A case that cannot run (a value the configuration refuses) or whose
 //! Newton iteration fails is recorded as failed in the summary with the
 //! message; the other cases finish.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -27,6 +33,38 @@ use boomsim::run::{CommandSchedule, CrashSafeRecorder, Flow, OfflineRun, RunEnd,
 
 use super::ConfigArgs;
 
+pub mod merge;
+
+/// `boomsim sweep ...` runs a sweep; `boomsim sweep merge DIR..` merges
+/// the summaries of its shards.
+#[derive(Debug, Args, PartialEq)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepCommand {
+    #[command(subcommand)]
+    pub merge: Option<SweepSubcommand>,
+    #[command(flatten)]
+    pub run: SweepArgs,
+}
+
+#[derive(Debug, clap::Subcommand, PartialEq)]
+pub enum SweepSubcommand {
+    /// Combine the shard summaries of sweep output directories into one
+    /// summary CSV; name the cases missing (a shard that did not run or
+    /// finish) or failed. Exits non-zero if a case is missing.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args, PartialEq)]
+pub struct MergeArgs {
+    /// Directories holding `summary-shard-I-of-N.csv` files (one shared
+    /// directory, or one per shard).
+    #[arg(value_name = "DIR", required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The merged CSV (default: summary.csv in the first DIR).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
 #[derive(Debug, Args, PartialEq)]
 pub struct SweepArgs {
     #[command(flatten)]
@@ -37,11 +75,23 @@ pub struct SweepArgs {
     #[arg(long = "vary", value_name = "KEY=START:STOP:COUNT", required = true, value_parser = parse_vary)]
     pub vary: Vec<Vary>,
     /// Output directory for case-NNNNN.mcap and the summary CSV (created).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Run only cases I, I+N, I+2N, ... (0 <= I < N).
-    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
-    pub shard: Option<Shard>,
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
+    /// Run only cases I, I+N, I+2N, ... (0 <= I < N); `env` takes I from
+    /// SLURM_ARRAY_TASK_ID (less SLURM_ARRAY_TASK_MIN) or
+    /// JOB_COMPLETION_INDEX and N from SLURM_ARRAY_TASK_COUNT or
+    /// BOOMSIM_SHARD_COUNT; `env/N` gives N explicitly.
+    #[arg(long, value_name = "I/N|env|env/N", value_parser = parse_shard_spec)]
+    pub shard: Option<ShardSpec>,
+}
+
+impl SweepArgs {
+    /// `--out` (clap requires it unless `merge` is given).
+    pub fn out_dir(&self) -> anyhow::Result<&Path> {
+        self.out
+            .as_deref()
+            .context("--out DIR is required: the directory for the case files and summary")
+    }
 }
 
 /// One `--vary` range.
@@ -79,6 +129,79 @@ pub struct Shard {
     pub count: usize,
 }
 
+/// `--shard` as given: explicit, or from the scheduler's environment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShardSpec {
+    Given(Shard),
+    /// `env` (`None`) or `env/N`.
+    FromEnv(Option<usize>),
+}
+
+impl ShardSpec {
+    /// The shard, reading the environment through `env` if asked to.
+    pub fn resolve(self, env: &dyn Fn(&str) -> Option<String>) -> Result<Shard, String> {
+        match self {
+            ShardSpec::Given(s) => Ok(s),
+            ShardSpec::FromEnv(count) => Shard::from_env(count, env),
+        }
+    }
+}
+
+impl Shard {
+    /// The shard of a Slurm array task (`SLURM_ARRAY_TASK_ID` less
+    /// `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`) or of a
+    /// Kubernetes Indexed Job pod (`JOB_COMPLETION_INDEX`, of
+    /// `BOOMSIM_SHARD_COUNT`: Kubernetes does not export `completions`);
+    /// `count` overrides the count variables.
+    pub fn from_env(
+        count: Option<usize>,
+        env: &dyn Fn(&str) -> Option<String>,
+    ) -> Result<Shard, String> {
+        let number =
+            |key: &str| -> Result<Option<usize>, String> {
+                match env(key) {
+                    None => Ok(None),
+                    Some(v) => v.trim().parse::<usize>().map(Some).map_err(|_| {
+                        format!("--shard env: {key}={v} is not a non-negative integer")
+                    }),
+                }
+            };
+        let index = match (
+            number("SLURM_ARRAY_TASK_ID")?,
+            number("JOB_COMPLETION_INDEX")?,
+        ) {
+            (Some(id), _) => id
+                .checked_sub(number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0))
+                .ok_or("--shard env: SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
+            (None, Some(i)) => i,
+            (None, None) => {
+                return Err(
+                    "--shard env: neither SLURM_ARRAY_TASK_ID (a Slurm array task) nor \
+                            JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give \
+                            --shard I/N"
+                        .into(),
+                )
+            }
+        };
+        let count = match count {
+            Some(n) => n,
+            None => number("SLURM_ARRAY_TASK_COUNT")?
+                .or(number("BOOMSIM_SHARD_COUNT")?)
+                .ok_or(
+                    "--shard env: the number of shards is not set: SLURM_ARRAY_TASK_COUNT \
+                     (Slurm) or BOOMSIM_SHARD_COUNT (set it to the Indexed Job's \
+                     completions), or give --shard env/N",
+                )?,
+        };
+        if count == 0 || index >= count {
+            return Err(format!(
+                "--shard env: shard {index} of {count} is not 0 <= I < N"
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
 pub fn parse_vary(s: &str) -> Result<Vary, String> {
     let accepted = "expected KEY=START:STOP:COUNT, e.g. deployment.speed=0.5:2.0:4";
     let (key, range) = s
@@ -113,6 +236,19 @@ pub fn parse_vary(s: &str) -> Result<Vary, String> {
         stop,
         count,
     })
+}
+
+pub fn parse_shard_spec(s: &str) -> Result<ShardSpec, String> {
+    match s.trim() {
+        "env" => Ok(ShardSpec::FromEnv(None)),
+        t => match t.strip_prefix("env/") {
+            Some(n) => match n.trim().parse::<usize>() {
+                Ok(n) if n >= 1 => Ok(ShardSpec::FromEnv(Some(n))),
+                _ => Err(format!("`{s}`: expected env/N with N >= 1, e.g. env/16")),
+            },
+            None => parse_shard(t).map(ShardSpec::Given),
+        },
+    }
 }
 
 pub fn parse_shard(s: &str) -> Result<Shard, String> {
@@ -368,22 +504,75 @@ pub fn summary_name(shard: Option<Shard>) -> String {
     }
 }
 
-/// Runs the sweep; returns the outcomes of the cases run, in case order.
-pub fn run_sweep(args: &SweepArgs) -> anyhow::Result<Vec<CaseOutcome>> {
+/// File name of what a shard's sweep is (its ranges and case count),
+/// beside its summary.
+pub fn manifest_name(shard: Option<Shard>) -> String {
+    match shard {
+        Some(s) => format!("sweep-shard-{}-of-{}.json", s.index, s.count),
+        None => "sweep.json".to_string(),
+    }
+}
+
+/// What a sweep is, as each shard writes it beside its summary (so that a
+/// merge knows the number of cases and that the shards belong together).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepManifest {
+    /// Number of cases of the whole sweep.
+    pub cases: usize,
+    /// Number of shards it was split into (1 without --shard).
+    pub shards: usize,
+    /// The summary's header line.
+    pub header: String,
+    /// The `--vary` ranges, as given.
+    pub vary: Vec<String>,
+    /// The base configuration's `--config` and `--set`s.
+    pub config: Option<PathBuf>,
+    pub sets: Vec<String>,
+}
+
+/// Writes `text` to `path` whole: into a file beside it, then renamed, so
+/// that a reader (a merge) never sees half of it.
+fn write_whole(path: &Path, text: &str) -> anyhow::Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let aside = path.with_file_name(format!(
+        ".{}.{}.tmp",
+        name.unwrap_or_default(),
+        std::process::id()
+    ));
+    std::fs::write(&aside, text).with_context(|| format!("cannot write {}", aside.display()))?;
+    std::fs::rename(&aside, path)
+        .with_context(|| format!("cannot rename {} to {}", aside.display(), path.display()))
+}
+
+/// Runs the sweep (the cases of `shard`, or all); returns the outcomes of
+/// the cases run, in case order.
+pub fn run_sweep(args: &SweepArgs, shard: Option<Shard>) -> anyhow::Result<Vec<CaseOutcome>> {
     // Refuse a bad base configuration before any case runs.
     args.config.load().context("the base configuration")?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
-    let summary_path = args.out.join(summary_name(args.shard));
-    let mut summary = std::io::BufWriter::new(
-        std::fs::File::create(&summary_path)
-            .with_context(|| format!("cannot write {}", summary_path.display()))?,
-    );
+    let out = args.out_dir()?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create --out {}", out.display()))?;
     let all = cases(&args.vary);
+    let manifest = SweepManifest {
+        cases: all.len(),
+        shards: shard.map_or(1, |s| s.count),
+        header: summary_header(&args.vary),
+        vary: args
+            .vary
+            .iter()
+            .map(|v| format!("{}={}:{}:{}", v.key, v.start, v.stop, v.count))
+            .collect(),
+        config: args.config.config.clone(),
+        sets: args.config.sets.clone(),
+    };
+    write_whole(
+        &out.join(manifest_name(shard)),
+        &serde_json::to_string_pretty(&manifest)?,
+    )?;
     let selected: Vec<(usize, &Vec<(String, f64)>)> = all
         .iter()
         .enumerate()
-        .filter(|(i, _)| args.shard.is_none_or(|s| i % s.count == s.index))
+        .filter(|(i, _)| shard.is_none_or(|s| i % s.count == s.index))
         .collect();
     let bar = ProgressBar::with_draw_target(
         Some(selected.len() as u64),
@@ -401,29 +590,40 @@ pub fn run_sweep(args: &SweepArgs) -> anyhow::Result<Vec<CaseOutcome>> {
     let mut outcomes: Vec<CaseOutcome> = selected
         .par_iter()
         .map(|(index, case)| {
-            let o = run_case(*index, case, &args.config, &args.out);
+            let o = run_case(*index, case, &args.config, out);
             bar.inc(1);
             o
         })
         .collect();
     bar.finish_and_clear();
     outcomes.sort_by_key(|o| o.index);
-    writeln!(summary, "{}", summary_header(&args.vary))?;
+    let mut summary = manifest.header.clone();
+    summary.push('\n');
     for o in &outcomes {
-        writeln!(summary, "{}", summary_row(o))?;
+        summary.push_str(&summary_row(o));
+        summary.push('\n');
     }
-    summary.flush()?;
+    write_whole(&out.join(summary_name(shard)), &summary)?;
     Ok(outcomes)
 }
 
-pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
-    let outcomes = run_sweep(args)?;
+pub fn run(cmd: &SweepCommand) -> anyhow::Result<()> {
+    if let Some(SweepSubcommand::Merge(args)) = &cmd.merge {
+        return merge::run(args);
+    }
+    let args = &cmd.run;
+    let shard = args
+        .shard
+        .map(|s| s.resolve(&|k| std::env::var(k).ok()))
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    let outcomes = run_sweep(args, shard)?;
     let failed = outcomes.iter().filter(|o| o.status != "ok").count();
     println!(
         "{} cases run, {} failed; summary in {}",
         outcomes.len(),
         failed,
-        args.out.join(summary_name(args.shard)).display()
+        args.out_dir()?.join(summary_name(shard)).display()
     );
     Ok(())
 }
@@ -455,27 +655,30 @@ mod tests {
         .unwrap();
         assert_eq!(
             cli.command,
-            Some(Command::Sweep(SweepArgs {
-                config: ConfigArgs {
-                    config: Some("config/paper-ex1-nu100.toml".into()),
-                    sets: vec!["solver.duration=0.01".into()],
-                },
-                vary: vec![
-                    Vary {
-                        key: "deployment.speed".into(),
-                        start: 0.5,
-                        stop: 2.0,
-                        count: 4
+            Some(Command::Sweep(SweepCommand {
+                merge: None,
+                run: SweepArgs {
+                    config: ConfigArgs {
+                        config: Some("config/paper-ex1-nu100.toml".into()),
+                        sets: vec!["solver.duration=0.01".into()],
                     },
-                    Vary {
-                        key: "solver.elements".into(),
-                        start: 6.0,
-                        stop: 12.0,
-                        count: 2
-                    },
-                ],
-                out: "sweep-out".into(),
-                shard: Some(Shard { index: 1, count: 3 }),
+                    vary: vec![
+                        Vary {
+                            key: "deployment.speed".into(),
+                            start: 0.5,
+                            stop: 2.0,
+                            count: 4
+                        },
+                        Vary {
+                            key: "solver.elements".into(),
+                            start: 6.0,
+                            stop: 12.0,
+                            count: 2
+                        },
+                    ],
+                    out: Some("sweep-out".into()),
+                    shard: Some(ShardSpec::Given(Shard { index: 1, count: 3 })),
+                }
             }))
         );
     }
@@ -498,6 +701,72 @@ mod tests {
             assert!(e.contains("0 <= I < N"), "{bad}: {e}");
         }
         assert!(Cli::try_parse_from(["boomsim", "sweep", "--out", "x"]).is_err());
+    }
+
+    /// `--shard env` reads the scheduler's variables: a Slurm array (its
+    /// task ids may start above 0) and a Kubernetes Indexed Job (whose
+    /// completions count is not exported, hence BOOMSIM_SHARD_COUNT).
+    #[test]
+    fn shard_env_reads_slurm_and_kubernetes_indices() {
+        let env = |vars: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                vars.iter()
+                    .find(|(name, _)| *name == k)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        assert_eq!(parse_shard_spec("env"), Ok(ShardSpec::FromEnv(None)));
+        assert_eq!(parse_shard_spec("env/16"), Ok(ShardSpec::FromEnv(Some(16))));
+        assert_eq!(
+            parse_shard_spec("3/16"),
+            Ok(ShardSpec::Given(Shard {
+                index: 3,
+                count: 16
+            }))
+        );
+        assert!(parse_shard_spec("env/0").is_err());
+        let slurm = env(&[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+        ]);
+        assert_eq!(
+            Shard::from_env(None, &slurm),
+            Ok(Shard { index: 4, count: 8 })
+        );
+        let k8s = env(&[("JOB_COMPLETION_INDEX", "2"), ("BOOMSIM_SHARD_COUNT", "3")]);
+        assert_eq!(
+            Shard::from_env(None, &k8s),
+            Ok(Shard { index: 2, count: 3 })
+        );
+        assert_eq!(
+            Shard::from_env(Some(4), &env(&[("JOB_COMPLETION_INDEX", "3")])),
+            Ok(Shard { index: 3, count: 4 })
+        );
+        for (vars, says) in [
+            (env(&[]), "JOB_COMPLETION_INDEX"),
+            (env(&[("JOB_COMPLETION_INDEX", "1")]), "BOOMSIM_SHARD_COUNT"),
+            (
+                env(&[("JOB_COMPLETION_INDEX", "3"), ("BOOMSIM_SHARD_COUNT", "3")]),
+                "0 <= I < N",
+            ),
+            (
+                env(&[("SLURM_ARRAY_TASK_ID", "x")]),
+                "SLURM_ARRAY_TASK_ID=x",
+            ),
+        ] {
+            let e = Shard::from_env(None, &vars).unwrap_err();
+            assert!(e.contains(says), "{e}");
+        }
+        let cli = Cli::try_parse_from(["boomsim", "sweep", "merge", "a", "b"]).unwrap();
+        let Some(Command::Sweep(SweepCommand {
+            merge: Some(SweepSubcommand::Merge(m)),
+            ..
+        })) = cli.command
+        else {
+            panic!("not sweep merge")
+        };
+        assert_eq!(m.dirs, [PathBuf::from("a"), PathBuf::from("b")]);
     }
 
     #[test]
@@ -534,10 +803,10 @@ mod tests {
                 parse_vary("solver.elements=0:6:2").unwrap(),
                 parse_vary("deployment.speed=2.34093:2.34093:1").unwrap(),
             ],
-            out: out.clone(),
+            out: Some(out.clone()),
             shard: None,
         };
-        let outcomes = run_sweep(&args).unwrap();
+        let outcomes = run_sweep(&args, None).unwrap();
         assert_eq!(outcomes.len(), 2);
         assert_eq!(outcomes[0].status, "invalid_parameter");
         assert!(
@@ -575,11 +844,7 @@ mod tests {
         assert!(lines[2].starts_with("1,ok,6,"), "{}", lines[2]);
 
         // The second of two shards runs only case 1.
-        let shard = SweepArgs {
-            shard: Some(Shard { index: 1, count: 2 }),
-            ..args
-        };
-        let outcomes = run_sweep(&shard).unwrap();
+        let outcomes = run_sweep(&args, Some(Shard { index: 1, count: 2 })).unwrap();
         assert_eq!(outcomes.iter().map(|o| o.index).collect::<Vec<_>>(), [1]);
         assert!(out.join("summary-shard-1-of-2.csv").exists());
         let _ = std::fs::remove_dir_all(&out);
