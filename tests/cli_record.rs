@@ -18,7 +18,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use boomsim::record::{topics, Recording};
-use boomsim::wire::{BoomState, Clock, Float64, Path as ShapePath, PoseStamped, TFMessage};
+use boomsim::wire::{BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
@@ -105,7 +105,7 @@ fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
 fn decode_all(rec: &Recording) -> usize {
     rec.decode::<BoomState>(topics::STATE).unwrap().len()
         + rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap().len()
-        + rec.decode::<ShapePath>(topics::SHAPE).unwrap().len()
+        + rec.decode::<NavPath>(topics::SHAPE).unwrap().len()
         + rec.decode::<TFMessage>(topics::TF).unwrap().len()
         + rec.decode::<Clock>(topics::CLOCK).unwrap().len()
         + rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap().len()

@@ -17,7 +17,7 @@ use boomsim::record::{
     run_keys, topics, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
     RunMetadata, RUN_METADATA,
 };
-use boomsim::wire::{self, BoomState, Clock, Float64, Path as ShapePath, PoseStamped, TFMessage};
+use boomsim::wire::{self, BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
 
 /// A made-up but varied state: a curling beam of `n` elements at step k.
 fn snapshot(step: u64, n: usize) -> Snapshot {
@@ -101,7 +101,7 @@ fn run_meta() -> RunMetadata {
 struct Expected {
     states: Vec<(u64, BoomState)>,
     tips: Vec<(u64, PoseStamped)>,
-    shapes: Vec<(u64, ShapePath)>,
+    shapes: Vec<(u64, NavPath)>,
     tfs: Vec<(u64, TFMessage)>,
     clocks: Vec<(u64, Clock)>,
     speeds: Vec<(u64, Float64)>,
@@ -123,7 +123,7 @@ impl Expected {
             rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap(),
             self.tips
         );
-        assert_eq!(rec.decode::<ShapePath>(topics::SHAPE).unwrap(), self.shapes);
+        assert_eq!(rec.decode::<NavPath>(topics::SHAPE).unwrap(), self.shapes);
         assert_eq!(rec.decode::<TFMessage>(topics::TF).unwrap(), self.tfs);
         assert_eq!(rec.decode::<Clock>(topics::CLOCK).unwrap(), self.clocks);
         assert_eq!(

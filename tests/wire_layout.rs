@@ -208,7 +208,7 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
     };
     check(&tf.transform);
     check(&tf);
-    check(&Path {
+    check(&NavPath {
         header: header("b"),
         poses: vec![
             pose_stamped("a", 1.0),

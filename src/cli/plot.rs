@@ -22,7 +22,7 @@ use plotters::prelude::*;
 
 use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topics, ReadError, Recording};
-use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
+use boomsim::wire::{BoomState, NavPath, PoseStamped};
 
 /// Which figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -259,7 +259,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     let mut runs = Vec::new();
     for f in files {
         let rec = open(f, &[topics::SHAPE])?;
-        runs.push((f, rec.decode_nonempty::<ShapePath>(topics::SHAPE)?));
+        runs.push((f, rec.decode_nonempty::<NavPath>(topics::SHAPE)?));
     }
     let longest = runs
         .iter()

@@ -117,69 +117,100 @@ fn recorded_states(rec: &Recording, topic: &str) -> anyhow::Result<Vec<BoomState
     Ok(states)
 }
 
+/// What a replay reads from its file: the configuration, the commands, the
+/// recorded states, how many steps to run and the recording rate.
+struct ReplayInput {
+    cfg: boomsim::config::LoadedConfig,
+    schedule: CommandSchedule,
+    states: Vec<BoomState>,
+    steps: u64,
+    stored_rate: Option<RecordEvery>,
+}
+
+impl ReplayInput {
+    fn read(args: &ReplayArgs) -> anyhow::Result<ReplayInput> {
+        let path = &args.file;
+        let state_topic = args.state_topic.as_str();
+        let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic])?;
+        if let Some(d) = &rec.damage {
+            eprintln!("boomsim: warning: {}: {d}", path.display());
+        }
+        let command_log = args.config.config.is_some();
+        let cfg = if command_log {
+            args.config.load()?
+        } else {
+            stored_config(&rec, &args.config.sets).map_err(|e| {
+                anyhow::anyhow!(
+                    "{e}; to drive the simulator from a command log, give its configuration \
+                     with --config FILE"
+                )
+            })?
+        };
+        let offset = if command_log {
+            Offset::FirstToZero
+        } else {
+            Offset::None
+        };
+        let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
+        if !command_log {
+            schedule.mark_initial(&rec, &args.topic, state_topic);
+        }
+        let states = if (rec.channel(state_topic).is_some() && !command_log) || args.check {
+            recorded_states(&rec, state_topic)?
+        } else {
+            Vec::new()
+        };
+        if args.check && states.is_empty() {
+            bail!(
+                "--check: `{}` has no message on `{}` to compare with",
+                path.display(),
+                state_topic
+            );
+        }
+        let steps = match states.last() {
+            Some(s) => s.step,
+            // A damaged file without states: nothing recorded to replay to.
+            None if rec.damage.is_some() => 0,
+            None => OfflineRun::steps_of_duration(&cfg.params),
+        };
+        // Re-record at the original rate, so the two files line up.
+        let mut stored_rate = None;
+        if !command_log {
+            if let Ok(v) = rec.run_value(run_keys::SOLVER_VERSION) {
+                if v != boomsim::record::solver_version() {
+                    eprintln!(
+                        "boomsim: note: `{}` was recorded by {v}; this is {}",
+                        path.display(),
+                        boomsim::record::solver_version()
+                    );
+                }
+            }
+            stored_rate = rec
+                .run_value(run_keys::RECORD_EVERY)
+                .ok()
+                .and_then(|r| r.parse::<RecordEvery>().ok());
+        }
+        Ok(ReplayInput {
+            cfg,
+            schedule,
+            states,
+            steps,
+            stored_rate,
+        })
+    }
+}
+
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let path = &args.file;
     let state_topic = args.state_topic.as_str();
-    let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic])?;
-    if let Some(d) = &rec.damage {
-        eprintln!("boomsim: warning: {}: {d}", path.display());
-    }
-    let command_log = args.config.config.is_some();
-    let cfg = if command_log {
-        args.config.load()?
-    } else {
-        stored_config(&rec, &args.config.sets).map_err(|e| {
-            anyhow::anyhow!(
-                "{e}; to drive the simulator from a command log, give its configuration with \
-                 --config FILE"
-            )
-        })?
-    };
-    let offset = if command_log {
-        Offset::FirstToZero
-    } else {
-        Offset::None
-    };
-    let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
-    if !command_log {
-        schedule.mark_initial(&rec, &args.topic, state_topic);
-    }
-    let states = if (rec.channel(state_topic).is_some() && !command_log) || args.check {
-        recorded_states(&rec, state_topic)?
-    } else {
-        Vec::new()
-    };
-    if args.check && states.is_empty() {
-        bail!(
-            "--check: `{}` has no message on `{}` to compare with",
-            path.display(),
-            state_topic
-        );
-    }
+    let ReplayInput {
+        cfg,
+        schedule,
+        states,
+        steps,
+        stored_rate,
+    } = ReplayInput::read(args)?;
     let h = cfg.params.solver.time_step;
-    let steps = match states.last() {
-        Some(s) => s.step,
-        // A damaged file without states: nothing recorded to replay to.
-        None if rec.damage.is_some() => 0,
-        None => OfflineRun::steps_of_duration(&cfg.params),
-    };
-    // Re-record at the original rate, so the two files line up.
-    let mut stored_rate = None;
-    if !command_log {
-        if let Ok(v) = rec.run_value(run_keys::SOLVER_VERSION) {
-            if v != boomsim::record::solver_version() {
-                eprintln!(
-                    "boomsim: note: `{}` was recorded by {v}; this is {}",
-                    path.display(),
-                    boomsim::record::solver_version()
-                );
-            }
-        }
-        stored_rate = rec
-            .run_value(run_keys::RECORD_EVERY)
-            .ok()
-            .and_then(|r| r.parse::<RecordEvery>().ok());
-    }
     let csv = args.csv.as_deref().map(CsvRows::create).transpose()?;
     let recording = args
         .record

@@ -1,10 +1,10 @@
-//! [`SimCore`] for the real solver core.
+//! [`Solver`] for the real solver core.
 
-use super::driver::SimCore;
+use super::driver::Solver;
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{CommandError, Simulation, Snapshot, SolverError};
 
-impl SimCore for Simulation {
+impl Solver for Simulation {
     fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         Simulation::set_commanded_speed(self, speed)
     }

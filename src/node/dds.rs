@@ -128,7 +128,7 @@ pub struct RosIo {
     commands: Subscription<wire::Float64>,
     clock: Publisher<wire::Clock>,
     tip_pose: Publisher<wire::PoseStamped>,
-    shape: Publisher<wire::Path>,
+    shape: Publisher<wire::NavPath>,
     state: Publisher<wire::BoomState>,
     tf: Publisher<wire::TFMessage>,
     cyclone_params: Option<CycloneParams>,
@@ -281,7 +281,7 @@ impl RosIo {
         let t = &s.topics;
         let clock = publisher::<wire::Clock>(&mut node, &t.clock, Topic::Clock)?;
         let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose, Topic::TipPose)?;
-        let shape = publisher::<wire::Path>(&mut node, &t.shape, Topic::Shape)?;
+        let shape = publisher::<wire::NavPath>(&mut node, &t.shape, Topic::Shape)?;
         let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
         let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
         let commands =

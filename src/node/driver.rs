@@ -14,7 +14,7 @@
 //!
 //! The rules for a command (refused when not finite, clamped to
 //! `deployment.max_speed`) are the core's alone: the driver hands every
-//! received value to [`SimCore::set_commanded_speed`] as it came and reports
+//! received value to [`Solver::set_commanded_speed`] as it came and reports
 //! what the core's [`CommandOutcome`] says; the values it handed over at a
 //! boundary ([`Driver::handed_over`]) are what the recorder writes.
 
@@ -26,7 +26,7 @@ use crate::core::{CommandError, Snapshot, SolverError};
 use super::args::LogLevel;
 
 /// What the driver needs from the solver core.
-pub trait SimCore {
+pub trait Solver {
     /// Hands a commanded speed [m/s] to the core: applied or clamped, or
     /// refused (non-finite values; the previous one stays).
     fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError>;
@@ -112,8 +112,8 @@ pub struct DriverSettings {
     pub watchdog: Option<Duration>,
 }
 
-/// The node's state machine around a [`SimCore`].
-pub struct Driver<S: SimCore> {
+/// The node's state machine around a [`Solver`].
+pub struct Driver<S: Solver> {
     sim: S,
     settings: DriverSettings,
     /// The state at the last publication tick (or at the failure).
@@ -128,7 +128,7 @@ pub struct Driver<S: SimCore> {
     handed_over: Vec<f64>,
 }
 
-impl<S: SimCore> Driver<S> {
+impl<S: Solver> Driver<S> {
     pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
         let mut snapshot = Snapshot::default();
         sim.write_snapshot(&mut snapshot);
@@ -363,7 +363,7 @@ mod tests {
         fail_at: Option<u64>,
     }
 
-    impl SimCore for Kinematic {
+    impl Solver for Kinematic {
         fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
             if !speed.is_finite() {
                 self.rejected += 1;

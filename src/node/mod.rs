@@ -34,7 +34,7 @@ use ros2_client::ParameterValue;
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, CommandPlayer, DdsError, TOPIC_QOS};
-pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, SimCore};
+pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
@@ -71,14 +71,14 @@ pub struct RunSummary {
 /// The messages of one publication tick, built from the driver's snapshot
 /// (what the loop hands to the recorder, then to DDS; public for the
 /// capacity benchmark, `benches/node_capacity.rs`).
-pub fn tick_messages(d: &Driver<impl SimCore>) -> StepMessages {
+pub fn tick_messages(d: &Driver<impl Solver>) -> StepMessages {
     StepMessages::of(d.snapshot())
 }
 
 /// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
 /// long-running command uses) or `settings.stop_time`.
 /// `extra_parameters` are declared too (e.g. the boom's limits, read-only).
-pub fn run<S: SimCore>(
+pub fn run<S: Solver>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
@@ -127,7 +127,7 @@ pub fn run<S: SimCore>(
 /// then per step the pacing wait, the step boundary (commands to the core,
 /// recorded, one step), the publication tick, and housekeeping (parameter
 /// services, flushing, status, a failed recording).
-struct NodeLoop<'a, S: SimCore> {
+struct NodeLoop<'a, S: Solver> {
     settings: &'a NodeSettings,
     io: RosIo,
     driver: Driver<S>,
@@ -143,7 +143,7 @@ struct NodeLoop<'a, S: SimCore> {
     commands: Vec<f64>,
 }
 
-impl<'a, S: SimCore> NodeLoop<'a, S> {
+impl<'a, S: Solver> NodeLoop<'a, S> {
     fn new(sim: S, settings: &'a NodeSettings, io: RosIo, recorder: Option<NodeRecorder>) -> Self {
         let time_step = sim.time_step();
         let start = Instant::now();

@@ -28,8 +28,8 @@ use std::path::{Path, PathBuf};
 use crate::core::Snapshot;
 use crate::wire::topics::{self as table, Topic, TopicNames, TOPICS};
 use crate::wire::{
-    self, convert, sim_time_nanos, BoomState, Clock, Float64, Path as PathMsg, PoseStamped,
-    RosMessage, SchemaError, StepMessages, TFMessage, WireError,
+    self, convert, sim_time_nanos, BoomState, Clock, Float64, NavPath, PoseStamped, RosMessage,
+    SchemaError, StepMessages, TFMessage, WireError,
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
@@ -359,7 +359,7 @@ impl<W: Write + Seek> Recorder<W> {
             match spec.topic {
                 Topic::State => self.add_topic::<BoomState>(name, spec.qos)?,
                 Topic::TipPose => self.add_topic::<PoseStamped>(name, spec.qos)?,
-                Topic::Shape => self.add_topic::<PathMsg>(name, spec.qos)?,
+                Topic::Shape => self.add_topic::<NavPath>(name, spec.qos)?,
                 Topic::Tf => self.add_topic::<TFMessage>(name, spec.qos)?,
                 Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
                 Topic::DeploySpeed => self.add_topic::<Float64>(name, spec.qos)?,

@@ -9,8 +9,8 @@
 use crate::core::Snapshot;
 
 use super::msgs::{
-    BoomState, Clock, Float64, Header, Path, Point, Pose, PoseStamped, Quaternion, TFMessage, Time,
-    Transform, TransformStamped, Vector3,
+    BoomState, Clock, Float64, Header, NavPath, Point, Pose, PoseStamped, Quaternion, TFMessage,
+    Time, Transform, TransformStamped, Vector3,
 };
 
 /// The frame of the guide; all positions are in it.
@@ -98,9 +98,9 @@ pub fn tip_pose(snap: &Snapshot) -> PoseStamped {
 
 /// `/boom/shape`: one pose per node, root first, orientation = cross-section
 /// rotation.
-pub fn shape_path(snap: &Snapshot) -> Path {
+pub fn shape_path(snap: &Snapshot) -> NavPath {
     let header = header(snap);
-    Path {
+    NavPath {
         poses: snap
             .nodes
             .iter()

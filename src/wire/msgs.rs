@@ -181,13 +181,14 @@ pub struct TransformStamped {
 }
 ros_message!(TransformStamped, "geometry_msgs", "TransformStamped");
 
-/// `nav_msgs/msg/Path`.
+/// `nav_msgs/msg/Path` (named for its package: `std::path::Path` is the
+/// other path in this crate).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct Path {
+pub struct NavPath {
     pub header: Header,
     pub poses: Vec<PoseStamped>,
 }
-ros_message!(Path, "nav_msgs", "Path");
+ros_message!(NavPath, "nav_msgs", "Path");
 
 /// `tf2_msgs/msg/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]

@@ -11,7 +11,7 @@ use crate::core::Snapshot;
 
 use super::convert::{self, BASE_FRAME, TIP_FRAME};
 use super::msgs::{
-    BoomState, Clock, Path, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
+    BoomState, Clock, NavPath, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
 };
 
 /// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf` and `/clock` of
@@ -20,7 +20,7 @@ use super::msgs::{
 pub struct StepMessages {
     pub state: BoomState,
     pub tip_pose: PoseStamped,
-    pub shape: Path,
+    pub shape: NavPath,
     pub tf: TFMessage,
     pub clock: Clock,
 }

@@ -166,14 +166,14 @@ impl TopicNames {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::{BoomState, Clock, Float64, Path, PoseStamped, RosMessage, TFMessage};
+    use crate::wire::{BoomState, Clock, Float64, NavPath, PoseStamped, RosMessage, TFMessage};
 
     /// The message type of each topic, checked against the table.
     fn type_of(topic: Topic) -> String {
         match topic {
             Topic::State => BoomState::type_name(),
             Topic::TipPose => PoseStamped::type_name(),
-            Topic::Shape => Path::type_name(),
+            Topic::Shape => NavPath::type_name(),
             Topic::Tf => TFMessage::type_name(),
             Topic::Clock => Clock::type_name(),
             Topic::DeploySpeed => Float64::type_name(),
