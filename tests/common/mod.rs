@@ -4,6 +4,10 @@
 
 use boomsim::core::Params;
 
+/// The DDS harness of `tests/node_dds.rs` (feature `ros2`).
+#[cfg(feature = "ros2")]
+pub mod dds;
+
 /// A shipped configuration file with `--set`-style overrides.
 pub fn config(name: &str, sets: &[&str]) -> Params {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -1,0 +1,344 @@
+//! The DDS harness of `tests/node_dds.rs`: the private network namespace
+//! every DDS test re-runs itself in, the peer participant, the node
+//! process, and the wait and recording helpers. No oracle lives here.
+//!
+//! # Nothing leaves loopback
+//! DDS discovers peers by UDP multicast. Every test that opens a DDS
+//! participant first re-executes itself (`current_exe() --exact NAME`)
+//! inside a private network namespace (`unshare --net --map-root-user`)
+//! whose only interface is `lo`, with multicast on and 224.0.0.0/4 routed to
+//! it, and `BOOMSIM_NETNS=1` set ([`in_private_netns`]); the node binary it
+//! starts inherits that namespace. The child checks that `lo` is its only
+//! interface before it opens anything. If the namespace cannot be made the
+//! test fails and says so: it never runs DDS outside one and never passes
+//! silently.
+#![allow(dead_code)]
+
+use std::{
+    path::{Path, PathBuf},
+    process::{Child, Command, Stdio},
+    time::{Duration, Instant},
+};
+
+use boomsim::wire;
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    Subscription,
+};
+
+// ---------------------------------------------------------------------------
+// The network-namespace harness
+
+pub const NETNS_SETUP: &str = "ip link set lo up && ip link set lo multicast on && \
+     ip route add 224.0.0.0/4 dev lo || { echo 'netns harness: cannot set up lo in the \
+     private namespace (is iproute2 installed?)' >&2; exit 97; }; exec \"$@\"";
+
+/// Returns true when the caller is inside the private namespace and should
+/// do the real work; otherwise runs `test_name` in a fresh namespace, asserts
+/// that it passed and returns false.
+pub fn in_private_netns(test_name: &str) -> bool {
+    if std::env::var_os("BOOMSIM_NETNS").is_some() {
+        // /proc/self/net/dev lists the interfaces of this process's network
+        // namespace (/sys/class/net would show those of the namespace
+        // sysfs was mounted in).
+        let interfaces: Vec<String> = std::fs::read_to_string("/proc/self/net/dev")
+            .unwrap_or_default()
+            .lines()
+            .skip(2)
+            .filter_map(|l| l.split(':').next())
+            .map(|n| n.trim().to_owned())
+            .collect();
+        assert_eq!(
+            interfaces,
+            vec!["lo".to_owned()],
+            "BOOMSIM_NETNS is set but this is not a loopback-only network namespace; \
+             refusing to open DDS participants"
+        );
+        return true;
+    }
+    let exe = std::env::current_exe().expect("path of the test binary");
+    let status = Command::new("unshare")
+        .args(["--net", "--map-root-user", "sh", "-c", NETNS_SETUP, "sh"])
+        .arg(&exe)
+        .args(["--exact", test_name, "--nocapture", "--test-threads=1"])
+        .env("BOOMSIM_NETNS", "1")
+        .status();
+    match status {
+        Err(e) => panic!(
+            "cannot create a private network namespace (`unshare --net --map-root-user`: {e}); \
+             this test opens DDS participants and is never run outside one"
+        ),
+        Ok(s) if s.code() == Some(97) => {
+            panic!("the private network namespace was made but its loopback could not be set up")
+        }
+        Ok(s) if !s.success() => panic!(
+            "`{test_name}` failed inside its private network namespace ({s}); if the output \
+             above shows an `unshare` error, the namespace could not be made (user namespaces \
+             disabled?) and the test cannot run here"
+        ),
+        Ok(_) => false,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The peer participant and the node process
+
+pub const DOMAIN: u16 = 17;
+
+pub fn qos() -> ros2_client::QosProfile {
+    // Deeper than the node's writers so that the test never drops samples.
+    boomsim::node::TOPIC_QOS.history(ros2_client::qos::History::KeepLast { depth: 5000 })
+}
+
+pub struct Peer {
+    _context: Context,
+    pub node: Node,
+}
+
+impl Peer {
+    pub fn new() -> Peer {
+        let context = Context::with_options(ContextOptions::new().domain_id(DOMAIN)).unwrap();
+        let node = context
+            .new_node(
+                NodeName::new("/", "boomsim_test_peer").unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        Peer {
+            _context: context,
+            node,
+        }
+    }
+
+    pub fn subscribe<M: serde::de::DeserializeOwned + 'static>(
+        &mut self,
+        topic: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> Subscription<M> {
+        let t = self
+            .node
+            .create_topic(
+                &Name::parse(topic).unwrap(),
+                MessageTypeName::new(pkg, ty),
+                &qos(),
+            )
+            .unwrap();
+        self.node.create_subscription(&t, Some(qos())).unwrap()
+    }
+
+    pub fn publisher<M: serde::Serialize>(
+        &mut self,
+        topic: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> Publisher<M> {
+        let t = self
+            .node
+            .create_topic(
+                &Name::parse(topic).unwrap(),
+                MessageTypeName::new(pkg, ty),
+                &qos(),
+            )
+            .unwrap();
+        self.node
+            .create_publisher(&t, Some(boomsim::node::TOPIC_QOS))
+            .unwrap()
+    }
+}
+
+pub fn drain<M: serde::de::DeserializeOwned + 'static>(s: &Subscription<M>, out: &mut Vec<M>) {
+    while let Ok(Some((m, _))) = s.take() {
+        out.push(m);
+    }
+}
+
+/// The node binary in this namespace; killed (SIGKILL) if the test panics.
+pub struct NodeProcess {
+    child: Option<Child>,
+}
+
+impl NodeProcess {
+    pub fn start(args: &[&str]) -> NodeProcess {
+        let child = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+            .arg("node")
+            .args(args)
+            .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+            .env("ROS_LOCALHOST_ONLY", "1")
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("start the node binary");
+        NodeProcess { child: Some(child) }
+    }
+
+    /// Whether the node has exited (without reaping it for `wait`).
+    pub fn has_exited(&mut self) -> bool {
+        let child = self.child.as_mut().unwrap();
+        matches!(child.try_wait(), Ok(Some(_)))
+    }
+
+    /// Waits for the node to exit by itself; returns its exit status.
+    pub fn wait(mut self, timeout: Duration) -> std::process::ExitStatus {
+        let mut child = self.child.take().unwrap();
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                return s;
+            }
+            if t0.elapsed() > timeout {
+                let _ = child.kill();
+                panic!("the node did not exit within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    pub fn terminate(self) -> std::process::ExitStatus {
+        let pid = self.child.as_ref().unwrap().id();
+        let sent = Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .expect("run kill");
+        assert!(sent.success(), "kill -TERM {pid} failed");
+        self.wait(Duration::from_secs(20))
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let t0 = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(
+            t0.elapsed() < timeout,
+            "timed out after {timeout:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Sends `request()` to `client` until a reply to it arrives (20 s).
+pub fn call<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 'static>(
+    client: &ros2_client::Client<Req, Resp>,
+    what: &str,
+    request: impl Fn() -> Req,
+) -> Resp {
+    wait_for(Duration::from_secs(20), &format!("a {what} reply"), || {
+        let id = client.send_request(request()).ok()?;
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(500) {
+            if let Ok(Some((rid, resp))) = client.receive_response() {
+                if rid == id {
+                    return Some(resp);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    })
+}
+
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("node_dds");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+pub fn sets(extra: &[&str]) -> Vec<String> {
+    // Small and quick enough for a real-time factor of 1 on a loaded
+    // machine (a few ms per 5 ms step).
+    let mut v = vec![
+        "solver.elements=6".to_owned(),
+        "solver.time_step=0.005".to_owned(),
+        "solver.newton_tolerance=1e-8".to_owned(),
+        "deployment.max_speed=0.2".to_owned(),
+    ];
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+pub fn set_args(sets: &[String]) -> Vec<String> {
+    sets.iter()
+        .flat_map(|s| ["--set".to_owned(), s.clone()])
+        .collect()
+}
+
+pub fn stamp_s(t: &wire::Time) -> f64 {
+    f64::from(t.sec) + 1e-9 * f64::from(t.nanosec)
+}
+
+pub fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-3)
+}
+
+/// Sends `speed` every 100 ms for `hold` (wall time), polling meanwhile.
+pub fn command_for(
+    cmd: &Publisher<wire::Float64>,
+    speed: f64,
+    hold: Duration,
+    poll: &mut dyn FnMut() -> f64,
+) -> usize {
+    let t0 = Instant::now();
+    let mut sent = 0;
+    while t0.elapsed() < hold {
+        cmd.publish(wire::Float64 { data: speed }).unwrap();
+        sent += 1;
+        let t1 = Instant::now();
+        while t1.elapsed() < Duration::from_millis(100) {
+            poll();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    sent
+}
+
+/// `boomsim SUBCOMMAND ARGS` (on the test's domain) exits non-zero, without
+/// a panic, with `expected` in its stderr.
+pub fn assert_refused<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
+    subcommand: &str,
+    args: &[S],
+    expected: &str,
+) {
+    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .arg(subcommand)
+        .args(args)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{subcommand} {args:?} accepted");
+    assert!(
+        err.contains(expected),
+        "{subcommand} {args:?}: stderr does not name `{expected}`: {err}"
+    );
+    assert!(!err.contains("panicked"), "{subcommand} {args:?}: {err}");
+}
+
+/// Commands of `topic` in a recording: (log time [s], speed), file order.
+pub fn recorded_commands(path: &Path, topic: &str) -> Vec<(f64, f64)> {
+    let rec = boomsim::record::Recording::open(path).unwrap();
+    rec.decode::<wire::Float64>(topic)
+        .unwrap()
+        .into_iter()
+        .map(|(t, m)| (t as f64 * 1e-9, m.data))
+        .collect()
+}
+
+pub fn recorded_states(path: &Path) -> Vec<wire::BoomState> {
+    let rec = boomsim::record::Recording::open(path).unwrap();
+    rec.decode::<wire::BoomState>("/boom/state")
+        .unwrap()
+        .into_iter()
+        .map(|(_, s)| s)
+        .collect()
+}
