@@ -107,6 +107,26 @@ fn node_follows_speed_commands_like_the_offline_core() {
     assert!(status.success(), "node exited with {status}");
     poll();
 
+    let first = got[0].step;
+    let last_step = got.last().unwrap().step;
+    every_step_is_published_to_the_stop_time(&got, stop_time, h, &sent);
+    let compared = the_offline_core_fed_the_same_speeds_agrees(&cfg.params, &got);
+    let clocks = clock_advances_and_tip_poses_match_the_states(&clock_msgs, &pose_msgs, &got);
+    the_recording_holds_every_state_and_command(&record, &got, stop_time, h, n_sent);
+    eprintln!(
+        "compared {compared} states (steps {first}..={last_step}) with the offline core; \
+         {clocks} clocks"
+    );
+}
+
+/// Every step from the first one seen to `stop_time` was published, without
+/// gaps, and each command sent was applied.
+fn every_step_is_published_to_the_stop_time(
+    got: &[wire::BoomState],
+    stop_time: f64,
+    h: f64,
+    sent: &[f64],
+) {
     // Every step from the first one seen to the end, without gaps.
     let first = got[0].step;
     for (i, s) in got.iter().enumerate() {
@@ -123,18 +143,25 @@ fn node_follows_speed_commands_like_the_offline_core() {
         "last state at {} s, stop_time {stop_time}",
         stamp_s(&last.header.stamp)
     );
-    for v in sent {
+    for &v in sent {
         assert!(
             got.iter().any(|s| s.commanded_speed == v),
             "command {v} never applied"
         );
     }
+}
 
+/// An offline core fed the same speeds before the same steps computes the
+/// same states (the node is a transport shell); returns how many were compared.
+fn the_offline_core_fed_the_same_speeds_agrees(
+    params: &boomsim::core::Params,
+    got: &[wire::BoomState],
+) -> usize {
     // Offline replay: the same speeds before the same steps.
-    let mut sim = boomsim::core::Simulation::new(cfg.params.clone()).unwrap();
+    let mut sim = boomsim::core::Simulation::new(params.clone()).unwrap();
     let mut snap = sim.snapshot();
     let mut compared = 0;
-    for s in &got {
+    for s in got {
         while snap.step + 1 < s.step {
             sim.step().unwrap();
             sim.write_snapshot(&mut snap);
@@ -165,7 +192,16 @@ fn node_follows_speed_commands_like_the_offline_core() {
         compared += 1;
     }
     assert!(compared > 100, "only {compared} states compared");
+    compared
+}
 
+/// `/clock` advances strictly; tip poses agree with the states of the same
+/// stamp; returns the number of clock messages.
+fn clock_advances_and_tip_poses_match_the_states(
+    clock_msgs: &[wire::Clock],
+    pose_msgs: &[wire::PoseStamped],
+    got: &[wire::BoomState],
+) -> usize {
     // /clock advances; tip poses agree with the states of the same stamp.
     let ts: Vec<f64> = clock_msgs.iter().map(|c| stamp_s(&c.clock)).collect();
     assert!(ts.len() > 100, "{} /clock messages", ts.len());
@@ -174,7 +210,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
         "/clock not strictly increasing"
     );
     let mut matched = 0;
-    for p in &pose_msgs {
+    for p in pose_msgs {
         assert_eq!(p.header.frame_id, "boom_base");
         if let Some(s) = got.iter().find(|s| s.header.stamp == p.header.stamp) {
             assert_eq!(
@@ -185,9 +221,22 @@ fn node_follows_speed_commands_like_the_offline_core() {
         }
     }
     assert!(matched > 100, "only {matched} tip poses matched states");
+    ts.len()
+}
+
+/// The node's recording holds every state published (one per step from
+/// step 0), the other topics at the same rate, and every command received;
+/// it was finished cleanly.
+fn the_recording_holds_every_state_and_command(
+    record: &Path,
+    got: &[wire::BoomState],
+    stop_time: f64,
+    h: f64,
+    n_sent: usize,
+) {
     // The recording holds every state published (one per step from step 0)
     // and every command received, and was finished cleanly.
-    let rec = boomsim::record::Recording::open(&record).unwrap();
+    let rec = boomsim::record::Recording::open(record).unwrap();
     assert_eq!(rec.damage, None);
     let recorded: Vec<(u64, wire::BoomState)> = rec.decode("/boom/state").unwrap();
     // (The last sample on the wire could be lost when the node exits right
@@ -199,7 +248,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
         (stop_time / h).round() as u64 + 1,
         "states in the recording"
     );
-    for s in &got {
+    for s in got {
         let (t, r) = &recorded[s.step as usize];
         assert_eq!(
             r, s,
@@ -225,11 +274,6 @@ fn node_follows_speed_commands_like_the_offline_core() {
     assert!(
         commands.windows(2).all(|w| w[0].0 <= w[1].0),
         "command times not in order"
-    );
-    eprintln!(
-        "compared {compared} states (steps {first}..={}) with the offline core; {} clocks",
-        last.step,
-        ts.len()
     );
 }
 
