@@ -7,12 +7,19 @@ mod cli;
 use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if let Some(msg) = cli::publish::misplaced_publish_option(&args) {
+        eprintln!("boomsim: error: {msg}");
+        // clap's status for a usage error.
+        return std::process::ExitCode::from(2);
+    }
+    let cli = Cli::parse_from(cli::publish::replay_publish_alias(args));
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
         Some(Command::Replay(args)) => cli::replay::run(args),
+        Some(Command::Publish(args)) => cli::publish::run(args),
         Some(Command::Sweep(args)) => cli::sweep::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
         #[cfg(feature = "ros2")]

@@ -18,7 +18,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use boomsim::record::{topics, Recording};
-use boomsim::wire::{BoomState, Clock, Float64, Path as ShapePath, PoseStamped, TFMessage};
+use boomsim::wire::{BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
@@ -105,7 +105,7 @@ fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
 fn decode_all(rec: &Recording) -> usize {
     rec.decode::<BoomState>(topics::STATE).unwrap().len()
         + rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap().len()
-        + rec.decode::<ShapePath>(topics::SHAPE).unwrap().len()
+        + rec.decode::<NavPath>(topics::SHAPE).unwrap().len()
         + rec.decode::<TFMessage>(topics::TF).unwrap().len()
         + rec.decode::<Clock>(topics::CLOCK).unwrap().len()
         + rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap().len()
@@ -461,4 +461,79 @@ fn the_fixture_reads_whole_and_plots_every_kind() {
             _ => assert_eq!(&image[..8], b"\x89PNG\r\n\x1a\n"),
         }
     }
+}
+
+/// Regression test for the two SIGINT handlers with different exit codes
+/// (the node exited 130 on a second signal, the recording commands 1):
+/// every long-running command installs the one stop flag of
+/// `boomsim::run`, and a second signal ends `simulate` at once with 130.
+/// The process is stopped while SIGINT and SIGTERM (two distinct signals,
+/// so both stay pending) are sent, then continued: the first raises the
+/// flag, the second must exit.
+#[test]
+fn a_second_signal_exits_130_as_in_the_node() {
+    let out = tmp("second-signal.mcap");
+    let mut child = spawn_long_run(&out);
+    wait_for_size(&mut child, &out, 1 << 16);
+    let pid = child.id().to_string();
+    for signal in ["-STOP", "-INT", "-TERM", "-CONT"] {
+        let kill = Command::new("kill").args([signal, &pid]).status().unwrap();
+        assert!(kill.success(), "kill {signal}");
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(boomsim::run::SECOND_SIGNAL_EXIT),
+        "{status}"
+    );
+    assert_eq!(boomsim::run::SECOND_SIGNAL_EXIT, 130);
+}
+
+/// Regression test for `/clock`'s QoS stated in three places: offline
+/// recordings declared `/clock` best-effort, keep-last 1 (and `/tf`
+/// keep-last 100) while the node offers every topic reliable, volatile,
+/// keep-last 10 (README, "QoS"). Every channel of a `simulate --out` file,
+/// read back from its `offered_qos_profiles` YAML, now declares what the
+/// node offers (`src/node/dds.rs` checks the node's side against the same
+/// table).
+#[test]
+fn clock_qos_is_the_one_the_node_offers() {
+    let out = tmp("qos.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--set",
+        "solver.elements=4",
+        "--set",
+        "solver.duration=0.02",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rec = Recording::open(&out).unwrap();
+    let mut seen = Vec::new();
+    for ch in rec.channels.values() {
+        let yaml = &ch.metadata["offered_qos_profiles"];
+        let lines: Vec<&str> = yaml.lines().map(str::trim).collect();
+        for want in [
+            "- history: keep_last",
+            "depth: 10",
+            "reliability: reliable",
+            "durability: volatile",
+        ] {
+            assert!(lines.contains(&want), "{}: {want} in\n{yaml}", ch.topic);
+        }
+        seen.push(ch.topic.as_str());
+    }
+    seen.sort();
+    assert_eq!(
+        seen,
+        [
+            topics::DEPLOY_SPEED,
+            topics::SHAPE,
+            topics::STATE,
+            topics::TIP_POSE,
+            topics::CLOCK,
+            topics::TF
+        ]
+    );
 }

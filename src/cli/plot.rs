@@ -24,7 +24,7 @@ use plotters::prelude::*;
 
 use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topics, ReadError, Recording};
-use boomsim::wire::{BoomState, Path as ShapePath, PoseStamped};
+use boomsim::wire::{BoomState, NavPath, PoseStamped};
 
 /// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
 /// plotting backend fails beyond a few GB.
@@ -329,7 +329,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     let mut runs = Vec::new();
     for f in files {
         let rec = open(f, &[topics::SHAPE])?;
-        runs.push((f, rec.decode_nonempty::<ShapePath>(topics::SHAPE)?));
+        runs.push((f, rec.decode_nonempty::<NavPath>(topics::SHAPE)?));
     }
     let longest = runs
         .iter()

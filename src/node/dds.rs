@@ -4,7 +4,9 @@
 //! subscription, the five publishers, `/rosout`, and the parameter services.
 //!
 //! # QoS
-//! Every endpoint is set explicitly to reliable, volatile, keep-last 10, the
+//! Every endpoint is set explicitly to the QoS of its topic in the table of
+//! [`crate::wire::topics`] (the one place it is stated, which the
+//! recordings declare too): reliable, volatile, keep-last 10, the
 //! `rmw_qos_profile_default` that `ros2 topic pub/echo`, rclcpp/rclpy,
 //! RViz and Foxglove use unless told otherwise (ros2-client's own defaults
 //! are best-effort depth 1 for readers and depth 1 for writers). A reliable
@@ -44,28 +46,37 @@ use std::{
 use ros2_client::{
     dds::rustdds::{DomainParticipant, DomainParticipantBuilder},
     log::LogLevel as RosLevel,
-    parameters::raw,
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
-    rcl_interfaces::{
-        DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
-        GetParameterTypesResponse, GetParametersRequest, GetParametersResponse,
-        ListParametersRequest, ListParametersResponse, ListParametersResult, SetParametersRequest,
-        SetParametersResponse,
-    },
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
-    RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
+    RosoutRaw, Subscription,
 };
 
 use super::args::LogLevel;
-use crate::wire::{self, RosMessage};
+use super::params::{self, CycloneParams};
+use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
-/// The QoS of every topic endpoint (see the module doc).
-pub const TOPIC_QOS: QosProfile = QosProfile::publisher_default()
-    .reliability(Reliability::Reliable {
-        when_full: WhenFull::Fail,
+/// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
+/// blocks (see the module doc).
+pub const fn qos_profile(qos: Qos) -> QosProfile {
+    let profile = QosProfile::publisher_default();
+    let profile = match qos.reliability {
+        wire::Reliability::Reliable => profile.reliability(Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        }),
+        wire::Reliability::BestEffort => profile.reliability(Reliability::BestEffort),
+    };
+    let profile = match qos.durability {
+        wire::Durability::Volatile => profile.durability(Durability::Volatile),
+        wire::Durability::TransientLocal => profile.durability(Durability::TransientLocal),
+    };
+    profile.history(History::KeepLast {
+        depth: qos.depth as usize,
     })
-    .durability(Durability::Volatile)
-    .history(History::KeepLast { depth: 10 });
+}
+
+/// The profile of the ROS default topic QoS, [`Qos::DEFAULT`] (every topic
+/// of the table has it).
+pub const TOPIC_QOS: QosProfile = qos_profile(Qos::DEFAULT);
 
 /// How long the DDS side stays up after the last write before it leaves
 /// (see [`RosIo::shutdown`]).
@@ -84,17 +95,6 @@ pub struct DdsSettings {
     pub log_level: LogLevel,
 }
 
-/// Fully resolved topic names.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TopicNames {
-    pub deploy_speed: String,
-    pub tip_pose: String,
-    pub shape: String,
-    pub state: String,
-    pub clock: String,
-    pub tf: String,
-}
-
 /// Why the DDS side could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum DdsError {
@@ -110,64 +110,15 @@ pub enum DdsError {
         topic: String,
         reason: String,
     },
+    #[error("cannot publish on `{topic}`: {reason}")]
+    Publish { topic: String, reason: String },
 }
 
-fn topic_name(name: &str) -> Result<Name, DdsError> {
+pub(super) fn topic_name(name: &str) -> Result<Name, DdsError> {
     Name::parse(name).map_err(|e| DdsError::Name {
         name: name.to_owned(),
         reason: e.to_string(),
     })
-}
-
-/// The messages of one publication tick, kept so the recorder writes the
-/// very structs that went on the wire.
-pub struct Outgoing {
-    pub clock: wire::Clock,
-    pub tip_pose: wire::PoseStamped,
-    pub shape: wire::Path,
-    pub state: wire::BoomState,
-    pub tf: wire::TFMessage,
-}
-
-/// Parameter servers in the rmw_cyclonedds request layout.
-struct CycloneParams {
-    get: Server<GetParametersRequest, GetParametersResponse>,
-    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
-    list: Server<ListParametersRequest, ListParametersResponse>,
-    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
-    set: Server<SetParametersRequest, SetParametersResponse>,
-}
-
-/// How a parameter is given at start (the boom's limits and step come
-/// from the configuration, the rest from `-p`).
-fn how_to_set(name: &str) -> String {
-    match name {
-        "config" => "`boomsim node --config FILE`".to_owned(),
-        "time_step" => "`--set solver.time_step=VALUE`".to_owned(),
-        n if n.starts_with("deployment.") => format!("`--set {n}=VALUE`"),
-        n => format!("`--ros-args -p {n}:=VALUE`"),
-    }
-}
-
-/// What `ros2 param describe` says of each of the node's parameters.
-pub fn parameter_description(name: &str) -> &'static str {
-    match name {
-        "config" => "configuration file of the boom (empty: the embedded default)",
-        "publish_rate" => "publication rate in simulated time [Hz], rounded to whole steps",
-        "real_time_factor" => "simulated seconds per wall second (0 = as fast as possible)",
-        "watchdog_timeout" => {
-            "wall seconds without a command before the commanded speed is set to 0 (0 = off)"
-        }
-        "record" => "MCAP file the run is recorded to (empty: not recorded)",
-        "stop_time" => "simulated time at which the node stops by itself [s] (0 = never)",
-        "start_paused" => "the clock was held at its start until the first command",
-        "time_step" => "solver time step [s] (solver.time_step)",
-        "deployment.min_length" => "retraction stops at this deployed length [m]",
-        "deployment.max_length" => "full deployed length [m]",
-        "deployment.max_speed" => "commands beyond this speed are clamped to it [m/s]",
-        "deployment.max_acceleration" => "the drive follows the command at most this fast [m/s^2]",
-        _ => "",
-    }
 }
 
 pub struct RosIo {
@@ -177,7 +128,7 @@ pub struct RosIo {
     commands: Subscription<wire::Float64>,
     clock: Publisher<wire::Clock>,
     tip_pose: Publisher<wire::PoseStamped>,
-    shape: Publisher<wire::Path>,
+    shape: Publisher<wire::NavPath>,
     state: Publisher<wire::BoomState>,
     tf: Publisher<wire::TFMessage>,
     cyclone_params: Option<CycloneParams>,
@@ -187,7 +138,10 @@ pub struct RosIo {
     last_write_error: Arc<Mutex<Option<String>>>,
 }
 
-fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
+pub(super) fn endpoint(
+    what: &'static str,
+    topic: &str,
+) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
     let topic = topic.to_owned();
     move |e| DdsError::Endpoint {
         what,
@@ -196,24 +150,29 @@ fn endpoint(what: &'static str, topic: &str) -> impl FnOnce(ros2_client::CreateE
     }
 }
 
-/// The ROS topic `topic` of message type `M`, with [`TOPIC_QOS`].
+/// The ROS topic `name` of message type `M`, with the QoS of `which`.
 fn ros_topic<M: RosMessage>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
+    which: Topic,
 ) -> Result<ros2_client::dds::rustdds::Topic, DdsError> {
     node.create_topic(
-        &topic_name(topic)?,
+        &topic_name(name)?,
         MessageTypeName::new(M::PACKAGE, M::NAME),
-        &TOPIC_QOS,
+        &qos_profile(which.qos()),
     )
-    .map_err(endpoint("topic", topic))
+    .map_err(endpoint("topic", name))
 }
 
-/// A publisher of `M` on `topic` with [`TOPIC_QOS`].
-fn publisher<M: RosMessage>(node: &mut Node, topic: &str) -> Result<Publisher<M>, DdsError> {
-    let t = ros_topic::<M>(node, topic)?;
-    node.create_publisher(&t, Some(TOPIC_QOS))
-        .map_err(endpoint("publisher", topic))
+/// A publisher of `M` on `name` with the QoS of `which`.
+fn publisher<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    which: Topic,
+) -> Result<Publisher<M>, DdsError> {
+    let t = ros_topic::<M>(node, name, which)?;
+    node.create_publisher(&t, Some(qos_profile(which.qos())))
+        .map_err(endpoint("publisher", name))
 }
 
 fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant, DdsError> {
@@ -227,14 +186,15 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
     })
 }
 
-/// A subscription to `M` on `topic` with [`TOPIC_QOS`].
+/// A subscription to `M` on `name` with the QoS of `which`.
 fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
+    which: Topic,
 ) -> Result<Subscription<M>, DdsError> {
-    let t = ros_topic::<M>(node, topic)?;
-    node.create_subscription(&t, Some(TOPIC_QOS))
-        .map_err(endpoint("subscription", topic))
+    let t = ros_topic::<M>(node, name, which)?;
+    node.create_subscription(&t, Some(qos_profile(which.qos())))
+        .map_err(endpoint("subscription", name))
 }
 
 /// Runs the node's spinner (discovery bookkeeping, built-in services) on
@@ -307,7 +267,7 @@ impl RosIo {
                 Some((_, v)) if v == value => Ok(()),
                 _ => Err(format!(
                     "parameter `{name}` is read-only while the node runs; restart it with {}",
-                    how_to_set(name)
+                    params::how_to_set(name)
                 )),
             }
         }));
@@ -319,38 +279,15 @@ impl RosIo {
             })?;
 
         let t = &s.topics;
-        let clock = publisher::<wire::Clock>(&mut node, &t.clock)?;
-        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose)?;
-        let shape = publisher::<wire::Path>(&mut node, &t.shape)?;
-        let state = publisher::<wire::BoomState>(&mut node, &t.state)?;
-        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf)?;
-        let commands = subscription::<wire::Float64>(&mut node, &t.deploy_speed)?;
+        let clock = publisher::<wire::Clock>(&mut node, &t.clock, Topic::Clock)?;
+        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose, Topic::TipPose)?;
+        let shape = publisher::<wire::NavPath>(&mut node, &t.shape, Topic::Shape)?;
+        let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
+        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
+        let commands =
+            subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
 
-        let service_qos = QosProfile::publisher_default()
-            .reliability(Reliability::Reliable {
-                when_full: WhenFull::Fail,
-            })
-            .history(History::KeepLast { depth: 10 });
-        macro_rules! cyclone_server {
-            ($svc:literal, $ty:literal) => {{
-                let name = format!("{}/{}", fq_name, $svc);
-                node.create_server(
-                    ServiceMapping::Cyclone,
-                    &topic_name(&name)?,
-                    &ServiceTypeName::new("rcl_interfaces", $ty),
-                    service_qos.clone(),
-                    service_qos.clone(),
-                )
-                .map_err(endpoint("Cyclone-mapping parameter service", &name))?
-            }};
-        }
-        let cyclone_params = CycloneParams {
-            get: cyclone_server!("get_parameters", "GetParameters"),
-            types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
-            list: cyclone_server!("list_parameters", "ListParameters"),
-            describe: cyclone_server!("describe_parameters", "DescribeParameters"),
-            set: cyclone_server!("set_parameters", "SetParameters"),
-        };
+        let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
 
         // The spinner serves the built-in (enhanced-mapping) parameter
         // services and the discovery bookkeeping; it stops when the node
@@ -407,18 +344,25 @@ impl RosIo {
         self.dropped.get()
     }
 
-    /// Publishes one tick's messages (clones: the recorder keeps the originals).
-    pub fn publish(&self, out: &Outgoing) {
-        self.write(&self.clock, out.clock);
-        self.write(&self.tf, out.tf.clone());
-        self.write(&self.tip_pose, out.tip_pose.clone());
-        self.write(&self.shape, out.shape.clone());
-        self.write(&self.state, out.state.clone());
+    /// Publishes one tick's messages (moved to DDS: record them first).
+    pub fn publish(&self, out: StepMessages) {
+        let StepMessages {
+            state,
+            tip_pose,
+            shape,
+            tf,
+            clock,
+        } = out;
+        self.write(&self.clock, clock);
+        self.write(&self.tf, tf);
+        self.write(&self.tip_pose, tip_pose);
+        self.write(&self.shape, shape);
+        self.write(&self.state, state);
     }
 
     /// Publishes only the state (while frozen after a solver failure).
-    pub fn publish_state_only(&self, state: &wire::BoomState) {
-        self.write(&self.state, state.clone());
+    pub fn publish_state_only(&self, state: wire::BoomState) {
+        self.write(&self.state, state);
     }
 
     /// The reason of the last failed write, once.
@@ -455,99 +399,8 @@ impl RosIo {
 
     /// Answers pending parameter requests in the Cyclone layout.
     pub fn serve_cyclone_parameters(&mut self) {
-        let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) else {
-            return;
-        };
-        while let Ok(Some((id, req))) = srv.get.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    raw::ParameterValue::from(
-                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
-                    )
-                })
-                .collect();
-            let _ = srv.get.send_response(id, GetParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.types.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    node.get_parameter(n)
-                        .map_or(0, |v| v.to_parameter_type() as u8)
-                })
-                .collect();
-            let _ = srv
-                .types
-                .send_response(id, GetParameterTypesResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.list.receive_request() {
-            let names = node
-                .list_parameters()
-                .into_iter()
-                .filter(|n| {
-                    req.prefixes.is_empty()
-                        || req.prefixes.iter().any(|p| n.starts_with(p.as_str()))
-                })
-                .collect();
-            let result = ListParametersResult {
-                names,
-                prefixes: Vec::new(),
-            };
-            let _ = srv
-                .list
-                .send_response(id, ListParametersResponse { result });
-        }
-        while let Ok(Some((id, req))) = srv.describe.receive_request() {
-            let values = req
-                .names
-                .iter()
-                .map(|n| {
-                    let declared = node.get_parameter(n);
-                    raw::ParameterDescriptor {
-                        name: n.clone(),
-                        r#type: declared.as_ref().map_or(0, |v| v.to_parameter_type() as u8),
-                        description: match declared {
-                            Some(_) => parameter_description(n).to_owned(),
-                            None => "no such parameter".to_owned(),
-                        },
-                        additional_constraints: format!(
-                            "read-only while the node runs: set it at start with {}",
-                            how_to_set(n)
-                        ),
-                        read_only: true,
-                        dynamic_typing: false,
-                        floating_point_range: Vec::new(),
-                        integer_range: Vec::new(),
-                    }
-                })
-                .collect();
-            let _ = srv
-                .describe
-                .send_response(id, DescribeParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = srv.set.receive_request() {
-            // Through the node's validator, as the built-in server does: a
-            // change is refused with the reason, an unchanged value accepted.
-            let results = req
-                .parameter
-                .into_iter()
-                .map(
-                    |p| match node.set_parameter(&p.name, ParameterValue::from(p.value)) {
-                        Ok(()) => raw::SetParametersResult {
-                            successful: true,
-                            reason: String::new(),
-                        },
-                        Err(reason) => raw::SetParametersResult {
-                            successful: false,
-                            reason,
-                        },
-                    },
-                )
-                .collect();
-            let _ = srv.set.send_response(id, SetParametersResponse { results });
+        if let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) {
+            srv.serve(node);
         }
     }
 
@@ -597,8 +450,8 @@ impl CommandPlayer {
                 name: fq_name.clone(),
                 reason: e.to_string(),
             })?;
-        let commands = publisher::<wire::Float64>(&mut node, command_topic)?;
-        let clock = subscription::<wire::Clock>(&mut node, clock_topic)?;
+        let commands = publisher::<wire::Float64>(&mut node, command_topic, Topic::DeploySpeed)?;
+        let clock = subscription::<wire::Clock>(&mut node, clock_topic, Topic::Clock)?;
         let spinner = spawn_spinner(&mut node, &fq_name)?;
         Ok(CommandPlayer {
             node: Some(node),
@@ -618,10 +471,13 @@ impl CommandPlayer {
     }
 
     /// Publishes one speed command [m/s].
-    pub fn publish(&self, speed: f64) -> Result<(), String> {
+    pub fn publish(&self, speed: f64) -> Result<(), DdsError> {
         self.commands
             .publish(wire::deploy_speed(speed))
-            .map_err(|e| format!("cannot publish on `{}`: {e}", self.topic))
+            .map_err(|e| DdsError::Publish {
+                topic: self.topic.clone(),
+                reason: e.to_string(),
+            })
     }
 
     /// Simulated times [s] of the `/clock` samples received since the last
@@ -635,5 +491,34 @@ impl CommandPlayer {
     /// Leaves the domain (node, spinner, then participant).
     pub fn shutdown(mut self) {
         leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression test for `/clock`'s QoS stated in three places (the
+    /// node offered it reliable, offline recordings declared it
+    /// best-effort): every topic's endpoint is made from its row of the
+    /// table, and each is what the README promises for the node: reliable
+    /// (never blocking), volatile, keep-last 10. `tests/cli_record.rs`
+    /// checks that recordings declare the same.
+    #[test]
+    fn clock_qos_is_stated_once_for_dds_and_recordings() {
+        for spec in &wire::TOPICS {
+            let p = qos_profile(spec.qos);
+            assert_eq!(
+                p.reliability,
+                Reliability::Reliable {
+                    when_full: WhenFull::Fail
+                },
+                "{}",
+                spec.name
+            );
+            assert_eq!(p.durability, Durability::Volatile, "{}", spec.name);
+            assert_eq!(p.history, History::KeepLast { depth: 10 }, "{}", spec.name);
+            assert_eq!(p, TOPIC_QOS, "{}", spec.name);
+        }
     }
 }

@@ -9,8 +9,8 @@
 use crate::core::Snapshot;
 
 use super::msgs::{
-    BoomState, Clock, Float64, Header, Path, Point, Pose, PoseStamped, Quaternion, TFMessage, Time,
-    Transform, TransformStamped, Vector3,
+    BoomState, Clock, Float64, Header, NavPath, Point, Pose, PoseStamped, Quaternion, TFMessage,
+    Time, Transform, TransformStamped, Vector3,
 };
 
 /// The frame of the guide; all positions are in it.
@@ -25,7 +25,7 @@ fn header(snap: &Snapshot) -> Header {
     }
 }
 
-fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
+pub(crate) fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
     Pose {
         position: Point { x, y, z: 0.0 },
         orientation: Quaternion::from_yaw(theta),
@@ -102,9 +102,9 @@ pub fn tip_pose(snap: &Snapshot) -> PoseStamped {
 
 /// `/boom/shape`: one pose per node, root first, orientation = cross-section
 /// rotation.
-pub fn shape_path(snap: &Snapshot) -> Path {
+pub fn shape_path(snap: &Snapshot) -> NavPath {
     let header = header(snap);
-    Path {
+    NavPath {
         poses: snap
             .nodes
             .iter()
