@@ -33,6 +33,7 @@ fn main() -> std::process::ExitCode {
             config: cli::ConfigArgs::default(),
             csv: None,
             commands: Vec::new(),
+            base_commands: Vec::new(),
             record: Default::default(),
         }),
     };

@@ -969,3 +969,76 @@ fn replay_publish_reproduces_a_node_recording() {
         "final length {l2} m against {l1} m; predicted difference {predicted} m"
     );
 }
+
+/// A turning hub over DDS: the node takes hub rate commands on
+/// `/boom/base_rate` with the rules of the speed commands (a NaN refused
+/// and counted, an over-limit rate clamped to `base.max_rate` and
+/// counted), publishes the hub in `/boom/state`, records what it handed
+/// over, and its recording replays bit for bit offline (the oracle: the
+/// offline core fed the recorded commands by the replay contract).
+#[test]
+fn node_turns_its_hub_on_base_rate_commands_and_replays() {
+    if !in_private_netns("node_turns_its_hub_on_base_rate_commands_and_replays") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let rate_cmd: Publisher<wire::Float64> =
+        peer.publisher("/boom/base_rate", "std_msgs", "Float64");
+    let sets = sets(&[
+        "base.mode=prescribed",
+        "base.hub_radius=0.2",
+        "base.max_rate=3",
+        "base.max_angular_acceleration=5",
+    ]);
+    let record = scratch("hub.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let mut args = vec!["--record", &record_arg, "--watchdog-timeout", "0"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(
+        Duration::from_secs(30),
+        "the rate publisher to match",
+        || {
+            drain(&states, &mut got);
+            (peer.node.subscription_count("/boom/base_rate") > 0 && !got.is_empty())
+                .then_some(())
+        },
+    );
+    rate_cmd.publish(wire::Float64 { data: 1.5 }).unwrap();
+    wait_for(Duration::from_secs(10), "the hub to reach 1.5 rad/s", || {
+        drain(&states, &mut got);
+        let s = got.last().unwrap();
+        (s.commanded_hub_rate == 1.5 && s.hub_rate == 1.5).then_some(())
+    });
+    rate_cmd.publish(wire::Float64 { data: f64::NAN }).unwrap();
+    rate_cmd.publish(wire::Float64 { data: 50.0 }).unwrap();
+    wait_for(Duration::from_secs(10), "the clamped rate", || {
+        drain(&states, &mut got);
+        let s = got.last().unwrap();
+        (s.commanded_hub_rate == 3.0 && s.hub_rate == 3.0).then_some(())
+    });
+    let last = got.last().unwrap().clone();
+    assert_eq!((last.rejected_commands, last.clamped_commands), (1, 1));
+    assert!(last.hub_angle > 0.5, "{last:?}");
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+    let rates = recorded_commands(&record, "/boom/base_rate");
+    let values: Vec<f64> = rates.iter().map(|&(_, v)| v).collect();
+    assert_eq!(values.len(), 3, "{rates:?}");
+    assert!(values[0] == 1.5 && values[1].is_nan() && values[2] == 50.0);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(["replay", "--check", &record_arg])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -615,3 +615,89 @@ fn replay_check_compares_clamped_commands() {
     let o = boomsim(&["replay", "--check", s(&original)]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// A turning hub's run replays bit for bit with both command streams: the
+/// hub rate commands of `simulate --base-command` are recorded on
+/// `/boom/base_rate` (a clamped one as requested), the replay hands them to
+/// the core by the same contract as the speed commands, and a replay
+/// without them (the same file with `/boom/base_rate` dropped) diverges
+/// exactly where the first one took effect. The hub fields of the state
+/// are compared too.
+#[test]
+fn a_turning_hub_run_replays_bit_for_bit_with_both_command_streams() {
+    let original = tmp("hub-original.mcap");
+    let o = boomsim(&[
+        "simulate",
+        "--config",
+        "config/spin-up.toml",
+        "--set",
+        "base.spin_up={ rate = 2.0, time = 0.5 }",
+        "--set",
+        "base.max_angular_acceleration=20",
+        "--set",
+        "solver.duration=1.5",
+        "--set",
+        "solver.elements=8",
+        "--base-command",
+        "0.8=3.5",
+        "--base-command",
+        "1.1=99",
+        "--command",
+        "0.9=0",
+        "--out",
+        s(&original),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rec = Recording::open(&original).unwrap();
+    let rates: Vec<(u64, f64)> = rec
+        .decode::<Float64>("/boom/base_rate")
+        .unwrap()
+        .into_iter()
+        .map(|(t, m)| (t, m.data))
+        .collect();
+    assert_eq!(rates, [(800_000_000, 3.5), (1_100_000_000, 99.0)]);
+    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    let last = &states.last().unwrap().1;
+    // Clamped to base.max_rate (10 rad/s in the config) and counted.
+    assert_eq!((last.commanded_hub_rate, last.clamped_commands), (10.0, 1));
+    assert!(last.hub_rate > 3.5 && last.hub_angle > 1.0, "{last:?}");
+
+    let o = boomsim(&["replay", "--check", s(&original)]);
+    assert!(o.status.success(), "{}\n{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("bit-identical"), "{}", stdout(&o));
+
+    // Without the rate commands the replay must diverge, at the first
+    // step after 0.8 s.
+    let stripped = tmp("hub-stripped.mcap");
+    {
+        let run = RunMetadata {
+            config_toml: rec.config_toml().unwrap().to_string(),
+            config_source: "stripped".into(),
+        };
+        let mut out = Recorder::create(&stripped, &RecordOptions::default(), &run).unwrap();
+        for m in &rec.messages {
+            let topic = rec.channels[&m.channel_id].topic.as_str();
+            match topic {
+                topics::DEPLOY_SPEED => {
+                    let v = boomsim::wire::decode::<Float64>(&m.data).unwrap();
+                    out.write(topic, m.log_time, &v).unwrap();
+                }
+                topics::STATE => {
+                    let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
+                    out.write(topic, m.log_time, &st).unwrap();
+                }
+                _ => {}
+            }
+        }
+        out.finish().unwrap();
+    }
+    let o = boomsim(&["replay", "--check", s(&stripped)]);
+    assert_eq!(o.status.code(), Some(1), "{}\n{}", stdout(&o), stderr(&o));
+    let h = 5e-3;
+    let first_diverging = (0.8 / h) as u64 + 1;
+    assert!(
+        stderr(&o).contains(&format!("step {first_diverging}")),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -142,7 +142,11 @@ fn schedule_to_publish(rec: &Recording, args: &PublishArgs) -> anyhow::Result<Co
                 path.display(),
                 first.log_time as f64 * 1e-9
             );
-            let mut commands = vec![ScheduledCommand { log_time: 0, speed }];
+            let mut commands = vec![ScheduledCommand {
+                log_time: 0,
+                target: boomsim::run::CommandTarget::DeploySpeed,
+                value: speed,
+            }];
             commands.extend_from_slice(schedule.commands());
             schedule = CommandSchedule::new(commands);
         }

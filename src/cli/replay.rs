@@ -131,7 +131,8 @@ impl ReplayInput {
     fn read(args: &ReplayArgs) -> anyhow::Result<ReplayInput> {
         let path = &args.file;
         let state_topic = args.state_topic.as_str();
-        let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic])?;
+        let hub_topic = boomsim::wire::topics::Topic::BaseRate.default_name();
+        let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic, hub_topic])?;
         if let Some(d) = &rec.damage {
             eprintln!("boomsim: warning: {}: {d}", path.display());
         }
@@ -151,7 +152,10 @@ impl ReplayInput {
         } else {
             Offset::None
         };
-        let mut schedule = CommandSchedule::from_recording(&rec, &args.topic, offset)?;
+        // The hub rate commands of a turning base ride along on their own
+        // topic (absent in a command log or an older recording: none).
+        let mut schedule =
+            CommandSchedule::from_recording_with_hub(&rec, &args.topic, hub_topic, offset)?;
         if !command_log {
             schedule.mark_initial(&rec, &args.topic, state_topic);
         }
@@ -171,7 +175,7 @@ impl ReplayInput {
             Some(s) => s.step,
             // A damaged file without states: nothing recorded to replay to.
             None if rec.damage.is_some() => 0,
-            None => OfflineRun::steps_of_duration(&cfg.params),
+            None => OfflineRun::steps_of_duration(&cfg.params)?,
         };
         // Re-record at the original rate, so the two files line up.
         let mut stored_rate = None;

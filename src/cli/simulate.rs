@@ -19,7 +19,8 @@ pub struct SimulateArgs {
     /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,
     /// then the energy balance of the step [J] energy_change,gravity_work,grid_kinetic,grid_strain,
     /// grid_gravity,dissipation,energy_residual and the guide reaction
-    /// reaction_axial,reaction_transverse [N],reaction_moment [N m]
+    /// reaction_axial,reaction_transverse [N],reaction_moment [N m], and a
+    /// turning hub's hub_work [J],hub_angle [rad],hub_rate [rad/s]
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// At simulated time T [s], command the deployment speed SPEED [m/s]:
@@ -28,6 +29,11 @@ pub struct SimulateArgs {
     /// --command 2.0=0 --command 3.0=-0.1
     #[arg(long = "command", value_name = "T=SPEED", value_parser = parse_command)]
     pub commands: Vec<(f64, f64)>,
+    /// At simulated time T [s], command the hub rate RATE [rad/s] of a
+    /// turning base (`base.mode = "prescribed"`), by the same rule
+    /// (recorded on /boom/base_rate); repeatable, e.g. --base-command 1.0=2.5
+    #[arg(long = "base-command", value_name = "T=RATE", value_parser = parse_base_command)]
+    pub base_commands: Vec<(f64, f64)>,
     #[command(flatten)]
     pub record: RecordArgs,
 }
@@ -46,12 +52,20 @@ pub fn parse_command(text: &str) -> Result<(f64, f64), String> {
     }
 }
 
+/// `T=RATE` with T >= 0 [s] and RATE [rad/s], both finite.
+pub fn parse_base_command(text: &str) -> Result<(f64, f64), String> {
+    parse_command(text).map_err(|e| {
+        e.replace("T=SPEED", "T=RATE")
+            .replace("a speed [m/s]", "a rate [rad/s]")
+    })
+}
+
 /// The columns of `--csv` (and `replay --csv`): scripts read them by name,
 /// so columns are only ever appended.
 pub const CSV_HEADER: &str =
     "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,\
      energy_change,gravity_work,grid_kinetic,grid_strain,grid_gravity,dissipation,energy_residual,\
-     reaction_axial,reaction_transverse,reaction_moment";
+     reaction_axial,reaction_transverse,reaction_moment,hub_work,hub_angle,hub_rate";
 
 /// One row under [`CSV_HEADER`]; f64 values print so that they parse back
 /// exactly.
@@ -59,7 +73,7 @@ pub fn csv_row(s: &Snapshot) -> String {
     let b = &s.energy_balance;
     let r = &s.reaction;
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         s.time,
         s.deployed_length,
         s.applied_speed,
@@ -79,7 +93,10 @@ pub fn csv_row(s: &Snapshot) -> String {
         b.residual,
         r.axial_force,
         r.transverse_force,
-        r.moment
+        r.moment,
+        b.hub_work,
+        s.hub.angle,
+        s.hub.rate
     )
 }
 
@@ -150,9 +167,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         .context("--out")?;
     let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
     let h = cfg.params.solver.time_step;
-    let steps = OfflineRun::steps_of_duration(&cfg.params);
+    let steps = OfflineRun::steps_of_duration(&cfg.params).with_context(|| cfg.source.clone())?;
     let sim = Simulation::new(cfg.params.clone())?;
-    let mut run = OfflineRun::new(sim, CommandSchedule::from_pairs(&args.commands), steps)
+    let schedule = CommandSchedule::from_targeted_pairs(&args.commands, &args.base_commands);
+    let mut run = OfflineRun::new(sim, schedule, steps)
         .with_recorder(recording)
         .with_stop(stop);
     let mut observer = SimulateObserver { csv, release: None };

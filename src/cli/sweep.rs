@@ -381,9 +381,10 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
     let mut sets = base.sets.clone();
     sets.extend(case.iter().map(|(k, v)| format!("{k}={}", toml_number(*v))));
     let loaded = boomsim::config::load(base.config.as_deref(), &sets);
-    let (cfg, sim) = match loaded.map_err(anyhow::Error::from).and_then(|cfg| {
+    let (cfg, sim, steps) = match loaded.map_err(anyhow::Error::from).and_then(|cfg| {
         let sim = Simulation::new(cfg.params.clone())?;
-        Ok((cfg, sim))
+        let steps = OfflineRun::steps_of_duration(&cfg.params)?;
+        Ok((cfg, sim, steps))
     }) {
         Ok(x) => x,
         Err(e) => {
@@ -406,7 +407,6 @@ fn run_case(index: usize, case: &[(String, f64)], base: &ConfigArgs, out: &Path)
         }
     };
     outcome.mcap = Some(path);
-    let steps = OfflineRun::steps_of_duration(&cfg.params);
     let mut run =
         OfflineRun::new(sim, CommandSchedule::default(), steps).with_recorder(Some(recorder));
     let mut observer = CaseObserver {

@@ -2,11 +2,14 @@
 
 use super::driver::Solver;
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{CommandError, Simulation, Snapshot, SolverError};
+use crate::core::{BaseCommandError, CommandError, Simulation, Snapshot, SolverError};
 
 impl Solver for Simulation {
     fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         Simulation::set_commanded_speed(self, speed)
+    }
+    fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError> {
+        Simulation::set_commanded_hub_rate(self, rate)
     }
     fn commanded_speed(&self) -> f64 {
         Simulation::commanded_speed(self)

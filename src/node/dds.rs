@@ -126,6 +126,8 @@ pub struct RosIo {
     context: Option<Context>,
     spinner: Option<JoinHandle<()>>,
     commands: Subscription<wire::Float64>,
+    /// Hub rate commands (`boom/base_rate`).
+    hub_rates: Subscription<wire::Float64>,
     clock: Publisher<wire::Clock>,
     tip_pose: Publisher<wire::PoseStamped>,
     shape: Publisher<wire::NavPath>,
@@ -286,6 +288,7 @@ impl RosIo {
         let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
         let commands =
             subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
+        let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
 
         let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
 
@@ -299,6 +302,7 @@ impl RosIo {
             context: Some(context),
             spinner: Some(spinner),
             commands,
+            hub_rates,
             clock,
             tip_pose,
             shape,
@@ -309,6 +313,23 @@ impl RosIo {
             dropped: std::cell::Cell::new(0),
             last_write_error: Arc::new(Mutex::new(None)),
         })
+    }
+
+    /// Appends every queued hub rate command to `out`, oldest first.
+    pub fn drain_hub_rate_commands(&mut self, out: &mut Vec<f64>) {
+        loop {
+            match self.hub_rates.take() {
+                Ok(Some((msg, _info))) => out.push(msg.data),
+                Ok(None) => break,
+                Err(e) => {
+                    self.log(
+                        LogLevel::Warn,
+                        &format!("undecodable base_rate sample: {e}"),
+                    );
+                    break;
+                }
+            }
+        }
     }
 
     /// Appends every queued command to `out`, oldest first.

@@ -21,7 +21,7 @@
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{CommandError, Snapshot, SolverError};
+use crate::core::{BaseCommandError, CommandError, Snapshot, SolverError};
 
 use super::args::LogLevel;
 
@@ -30,6 +30,10 @@ pub trait Solver {
     /// Hands a commanded speed [m/s] to the core: applied or clamped, or
     /// refused (non-finite values; the previous one stays).
     fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError>;
+    /// Hands a commanded hub rate [rad/s] to the core (a turning base):
+    /// applied or clamped (outcome values in rad/s), or refused (non-finite,
+    /// or a base that does not take rate commands).
+    fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError>;
     /// The commanded speed in force [m/s].
     fn commanded_speed(&self) -> f64;
     /// One fixed step; `Err` on a failure step cutting could not fix,
@@ -126,6 +130,8 @@ pub struct Driver<S: Solver> {
     failure: Option<SolverError>,
     /// The values handed to the core at the last boundary, in order.
     handed_over: Vec<f64>,
+    /// The hub rate commands handed to the core at the last boundary.
+    handed_over_rates: Vec<f64>,
 }
 
 impl<S: Solver> Driver<S> {
@@ -143,6 +149,7 @@ impl<S: Solver> Driver<S> {
             clamped_burst: BurstLog::default(),
             failure: None,
             handed_over: Vec::new(),
+            handed_over_rates: Vec::new(),
         }
     }
 
@@ -183,6 +190,55 @@ impl<S: Solver> Driver<S> {
     /// [`crate::run`]).
     pub fn handed_over(&self) -> &[f64] {
         &self.handed_over
+    }
+
+    /// The hub rate commands handed to the core at the last boundary.
+    pub fn handed_over_rates(&self) -> &[f64] {
+        &self.handed_over_rates
+    }
+
+    /// Applies the hub rate commands received since the last boundary, in
+    /// arrival order (before the speed commands of the same boundary; the
+    /// two set different things). They are counted with the speed
+    /// commands; the watchdog watches only the deployment speed.
+    pub fn apply_hub_rate_commands(
+        &mut self,
+        rates: &[f64],
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) {
+        self.handed_over_rates.clear();
+        for &rate in rates {
+            self.stats.received += 1;
+            if self.failure.is_some() {
+                continue;
+            }
+            self.handed_over_rates.push(rate);
+            match self.sim.set_commanded_hub_rate(rate) {
+                Err(refused) => {
+                    self.stats.rejected += 1;
+                    if self.rejected_burst.bad(now) {
+                        log(
+                            LogLevel::Warn,
+                            format!("base_rate {refused} (logged once per burst)"),
+                        );
+                    }
+                }
+                Ok(CommandOutcome::Clamped { requested, applied }) => {
+                    self.stats.clamped += 1;
+                    if self.clamped_burst.bad(now) {
+                        log(
+                            LogLevel::Warn,
+                            format!(
+                                "base_rate {requested:?} rad/s is beyond base.max_rate: clamped \
+                                 to {applied:?} rad/s (logged once per burst)"
+                            ),
+                        );
+                    }
+                }
+                Ok(CommandOutcome::Applied { .. }) => {}
+            }
+        }
     }
 
     /// Hands `speed` to the core and remembers it for the recorder.
@@ -381,6 +437,13 @@ mod tests {
                 });
             }
             Ok(CommandOutcome::Applied { speed })
+        }
+        fn set_commanded_hub_rate(
+            &mut self,
+            rate: f64,
+        ) -> Result<CommandOutcome, BaseCommandError> {
+            self.rejected += 1;
+            Err(BaseCommandError::FixedBase { value: rate })
         }
         fn commanded_speed(&self) -> f64 {
             self.commanded

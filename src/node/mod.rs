@@ -141,6 +141,8 @@ struct NodeLoop<'a, S: Solver> {
     last_frozen_publish: Instant,
     /// Commands received and not yet handed to the core.
     commands: Vec<f64>,
+    /// Hub rate commands received and not yet handed to the core.
+    hub_rates: Vec<f64>,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -171,6 +173,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             last_flush: start,
             last_frozen_publish: start,
             commands: Vec::new(),
+            hub_rates: Vec::new(),
         }
     }
 
@@ -269,6 +272,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// returns whether this step is published.
     fn step_boundary(&mut self, now: Instant) -> bool {
         self.io.drain_commands(&mut self.commands);
+        self.io.drain_hub_rate_commands(&mut self.hub_rates);
         let boundary_time = self.driver.time();
         let io = &self.io;
         let status = &mut self.status;
@@ -276,9 +280,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             io.log(level, &msg);
             status.print(&format!("[{level:?}] {msg}"));
         };
+        self.driver
+            .apply_hub_rate_commands(&self.hub_rates, now, &mut log);
+        self.hub_rates.clear();
         self.driver.apply_commands(&self.commands, now, &mut log);
         self.commands.clear();
         if let Some(r) = self.recorder.as_mut() {
+            for &rate in self.driver.handed_over_rates() {
+                if let Err(e) = r.hub_rate_command(rate, boundary_time) {
+                    self.record_error.get_or_insert(e);
+                }
+            }
             for &speed in self.driver.handed_over() {
                 if let Err(e) = r.command(speed, boundary_time) {
                     self.record_error.get_or_insert(e);

@@ -279,10 +279,10 @@ pub fn play_commands(
             }
         }
         player
-            .publish(c.speed)
+            .publish(c.value)
             .map_err(|source| PlaybackError::Publish {
                 index: i,
-                speed: c.speed,
+                speed: c.value,
                 time: offset,
                 source,
             })?;

@@ -40,6 +40,11 @@ impl NodeRecorder {
         self.rec.write_command(time, speed)
     }
 
+    /// A hub rate command as handed to the core, applied at `time`.
+    pub fn hub_rate_command(&mut self, rate: f64, time: f64) -> Result<(), RecordError> {
+        self.rec.write_hub_rate_command(time, rate)
+    }
+
     /// Everything published at one tick.
     pub fn tick(&mut self, out: &StepMessages, time: f64) -> Result<(), RecordError> {
         self.rec

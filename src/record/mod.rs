@@ -362,7 +362,9 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::Shape => self.add_topic::<NavPath>(name, spec.qos)?,
                 Topic::Tf => self.add_topic::<TFMessage>(name, spec.qos)?,
                 Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
-                Topic::DeploySpeed => self.add_topic::<Float64>(name, spec.qos)?,
+                Topic::DeploySpeed | Topic::BaseRate => {
+                    self.add_topic::<Float64>(name, spec.qos)?
+                }
             };
         }
         self.names = names.clone();
@@ -524,7 +526,7 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::Shape => self.write(name, log_time, &m.shape)?,
                 Topic::Tf => self.write(name, log_time, &m.tf)?,
                 Topic::Clock => self.write(name, log_time, &m.clock)?,
-                Topic::DeploySpeed => {}
+                Topic::DeploySpeed | Topic::BaseRate => {}
             }
         }
         Ok(())
@@ -534,11 +536,21 @@ impl<W: Write + Seek> Recorder<W> {
     /// simulated time `time` [s] (before the step that starts then) on
     /// `/boom/deploy_speed`; see [`crate::run`] for the contract.
     pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
+        self.write_command_on(Topic::DeploySpeed, time, speed)
+    }
+
+    /// Records a hub rate command [rad/s] handed to the core at simulated
+    /// time `time` [s] on `/boom/base_rate`, by the same contract.
+    pub fn write_hub_rate_command(&mut self, time: f64, rate: f64) -> Result<(), RecordError> {
+        self.write_command_on(Topic::BaseRate, time, rate)
+    }
+
+    fn write_command_on(&mut self, topic: Topic, time: f64, value: f64) -> Result<(), RecordError> {
         let names = std::mem::take(&mut self.names);
         let result = self.write(
-            &names.deploy_speed,
+            names.name(topic),
             sim_time_nanos(time),
-            &convert::deploy_speed(speed),
+            &convert::deploy_speed(value),
         );
         self.names = names;
         result

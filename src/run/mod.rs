@@ -58,13 +58,15 @@ use std::time::{Duration, Instant};
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{CommandError, Simulation, Snapshot, SolverError, StepInfo};
+use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{
     ReadError, RecordError, RecordOptions, RecordSummary, Recorder, Recording, RunMetadata,
 };
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
-pub use schedule::{CommandSchedule, Offset, ScheduleError, ScheduledCommand};
+pub use schedule::{
+    CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
+};
 pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
 
 /// How often a [`CrashSafeRecorder`] closes its chunk (wall time): a killed
@@ -101,9 +103,18 @@ impl CrashSafeRecorder {
         self
     }
 
-    /// Records a command handed to the core at simulated time `time` [s].
-    pub fn command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
-        self.recorder.write_command(time, speed)
+    /// Records a command handed to the core at simulated time `time` [s]
+    /// on its topic.
+    pub fn command(
+        &mut self,
+        time: f64,
+        target: CommandTarget,
+        value: f64,
+    ) -> Result<(), RecordError> {
+        match target {
+            CommandTarget::DeploySpeed => self.recorder.write_command(time, value),
+            CommandTarget::HubRate => self.recorder.write_hub_rate_command(time, value),
+        }
     }
 
     /// Records the state (at the recording rate) and closes the chunk once
@@ -153,7 +164,7 @@ pub trait RunObserver {
     fn command(
         &mut self,
         _command: &ScheduledCommand,
-        _outcome: &Result<CommandOutcome, CommandError>,
+        _outcome: &Result<CommandOutcome, CommandRefusal>,
     ) {
     }
 }
@@ -219,9 +230,11 @@ impl OfflineRun {
         }
     }
 
-    /// The steps `solver.duration` asks for.
-    pub fn steps_of_duration(params: &crate::core::Params) -> u64 {
-        (params.solver.duration / params.solver.time_step).round() as u64
+    /// The steps `solver.duration` asks for: at least one, at most
+    /// [`crate::core::MAX_OFFLINE_STEPS`] (a run that cannot finish, or one
+    /// that runs nothing, is refused with both keys named).
+    pub fn steps_of_duration(params: &crate::core::Params) -> Result<u64, crate::core::ParamError> {
+        params.solver.offline_steps()
     }
 
     /// Records the run (commands and states) with `recorder`.
@@ -269,10 +282,10 @@ impl OfflineRun {
         let mut snap = self.sim.snapshot();
         if let Some(r) = self.recorder.as_mut() {
             if initial == 0 {
-                r.command(0.0, self.sim.commanded_speed())?;
+                r.command(0.0, CommandTarget::DeploySpeed, self.sim.commanded_speed())?;
             }
             for c in &self.schedule.commands()[..initial] {
-                r.command(c.log_time as f64 * 1e-9, c.speed)?;
+                r.command(c.log_time as f64 * 1e-9, c.target, c.value)?;
             }
             r.state(&snap)?;
         }
@@ -321,7 +334,7 @@ impl OfflineRun {
                 totals.commands_refused += u64::from(outcome.is_err());
                 if let Some(r) = recorder.as_mut() {
                     if index >= initial && result.is_ok() {
-                        result = r.command(now, command.speed);
+                        result = r.command(now, command.target, command.value);
                     }
                 }
                 observer.command(command, &outcome);
@@ -432,29 +445,32 @@ mod tests {
             fn command(
                 &mut self,
                 c: &ScheduledCommand,
-                outcome: &Result<CommandOutcome, CommandError>,
+                outcome: &Result<CommandOutcome, CommandRefusal>,
             ) {
                 let verdict = match outcome {
                     Ok(CommandOutcome::Applied { .. }) => "applied",
                     Ok(CommandOutcome::Clamped { .. }) => "clamped",
                     Err(_) => "refused",
                 };
-                self.0.push(format!("command {} {verdict}", c.speed));
+                self.0.push(format!("command {} {verdict}", c.value));
             }
         }
         let h = 10_000_000;
         let schedule = CommandSchedule::new(vec![
             ScheduledCommand {
                 log_time: 0,
-                speed: 0.1,
+                target: CommandTarget::DeploySpeed,
+                value: 0.1,
             },
             ScheduledCommand {
                 log_time: h + 1,
-                speed: f64::NAN,
+                target: CommandTarget::DeploySpeed,
+                value: f64::NAN,
             },
             ScheduledCommand {
                 log_time: 2 * h,
-                speed: 9.0,
+                target: CommandTarget::DeploySpeed,
+                value: 9.0,
             },
         ]);
         let mut run = OfflineRun::new(sim(), schedule, 3);

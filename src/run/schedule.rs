@@ -13,17 +13,39 @@
 use std::path::PathBuf;
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{CommandError, Simulation};
+use crate::core::{BaseCommandError, CommandError, Simulation};
 use crate::record::{ReadError, Recording};
 use crate::wire::{sim_time_nanos, Float64};
+
+/// What a command sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CommandTarget {
+    /// The deployment speed [m/s] (`/boom/deploy_speed`,
+    /// [`Simulation::set_commanded_speed`]).
+    #[default]
+    DeploySpeed,
+    /// The hub rate [rad/s] of a turning base (`/boom/base_rate`,
+    /// [`Simulation::set_commanded_hub_rate`]).
+    HubRate,
+}
 
 /// One command of a schedule.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduledCommand {
     /// [ns], already offset (see [`Offset`]).
     pub log_time: u64,
-    /// Commanded deployment speed [m/s], as handed to the core.
-    pub speed: f64,
+    pub target: CommandTarget,
+    /// The value as handed to the core: a speed [m/s] or a rate [rad/s].
+    pub value: f64,
+}
+
+/// A command the core refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum CommandRefusal {
+    #[error(transparent)]
+    Speed(#[from] CommandError),
+    #[error(transparent)]
+    HubRate(#[from] BaseCommandError),
 }
 
 /// How log times of a file become command times.
@@ -72,18 +94,52 @@ impl CommandSchedule {
         }
     }
 
-    /// The commands given on the command line (`simulate --command T=SPEED`):
-    /// times [s] rounded to ns as log times are.
+    /// The commands given on the command line (`simulate --command
+    /// T=SPEED`, `--base-command T=RATE`): times [s] rounded to ns as log
+    /// times are.
     pub fn from_pairs(commands: &[(f64, f64)]) -> CommandSchedule {
+        CommandSchedule::from_targeted_pairs(commands, &[])
+    }
+
+    /// As [`CommandSchedule::from_pairs`] with hub rate commands as well
+    /// (a speed command before a rate command at the same time: the two
+    /// set different things, so their order does not matter).
+    pub fn from_targeted_pairs(speeds: &[(f64, f64)], rates: &[(f64, f64)]) -> CommandSchedule {
+        let of = |target| {
+            move |&(t, value): &(f64, f64)| ScheduledCommand {
+                log_time: sim_time_nanos(t),
+                target,
+                value,
+            }
+        };
         CommandSchedule::new(
-            commands
+            speeds
                 .iter()
-                .map(|&(t, speed)| ScheduledCommand {
-                    log_time: sim_time_nanos(t),
-                    speed,
-                })
+                .map(of(CommandTarget::DeploySpeed))
+                .chain(rates.iter().map(of(CommandTarget::HubRate)))
                 .collect(),
         )
+    }
+
+    /// The deployment speed commands on `topic` of `rec` and, if `rec` has
+    /// the topic `hub_topic`, its hub rate commands, merged in time order.
+    pub fn from_recording_with_hub(
+        rec: &Recording,
+        topic: &str,
+        hub_topic: &str,
+        offset: Offset,
+    ) -> Result<CommandSchedule, ScheduleError> {
+        let speeds = Self::from_recording(rec, topic, offset)?;
+        if rec.channel(hub_topic).is_none() {
+            return Ok(speeds);
+        }
+        let mut rates = Self::from_recording(rec, hub_topic, offset)?;
+        for c in &mut rates.commands {
+            c.target = CommandTarget::HubRate;
+        }
+        let mut commands = speeds.commands;
+        commands.extend(rates.commands);
+        Ok(CommandSchedule::new(commands))
     }
 
     /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
@@ -115,7 +171,8 @@ impl CommandSchedule {
             previous = log_time;
             commands.push(ScheduledCommand {
                 log_time: log_time - base,
-                speed: msg.data,
+                target: CommandTarget::DeploySpeed,
+                value: msg.data,
             });
         }
         Ok(CommandSchedule {
@@ -129,7 +186,8 @@ impl CommandSchedule {
     /// `command_topic` before its first message on `state_topic`: the
     /// initial command an offline recording writes before the state of
     /// step 0 (see the message order in [`crate::run`]). A replay records
-    /// them there again.
+    /// them there again. (Only deployment speed commands are initial: a
+    /// recording writes no initial hub rate command.)
     pub fn mark_initial(&mut self, rec: &Recording, command_topic: &str, state_topic: &str) {
         let (Some(commands), Some(states)) = (rec.channel(command_topic), rec.channel(state_topic))
         else {
@@ -142,8 +200,12 @@ impl CommandSchedule {
             .take_while(|m| m.channel_id != states)
             .filter(|m| m.channel_id == commands && m.log_time == 0)
             .count();
-        self.initial =
-            before_first_state.min(self.commands.iter().take_while(|c| c.log_time == 0).count());
+        self.initial = before_first_state.min(
+            self.commands
+                .iter()
+                .take_while(|c| c.log_time == 0 && c.target == CommandTarget::DeploySpeed)
+                .count(),
+        );
     }
 
     /// How many of the first commands are the initial ones.
@@ -176,18 +238,26 @@ impl CommandSchedule {
     /// Hands to `sim` every command due before the step that starts now
     /// (log time `<= sim_time_nanos(sim.time())`), in order; `on_command`
     /// sees each with its index in the schedule and the outcome of
-    /// `set_commanded_speed`. Call it before every [`Simulation::step`].
+    /// `set_commanded_speed` or `set_commanded_hub_rate`. Call it before
+    /// every [`Simulation::step`].
     pub fn apply_due(
         &mut self,
         sim: &mut Simulation,
-        mut on_command: impl FnMut(usize, &ScheduledCommand, Result<CommandOutcome, CommandError>),
+        mut on_command: impl FnMut(usize, &ScheduledCommand, Result<CommandOutcome, CommandRefusal>),
     ) {
         let now = sim_time_nanos(sim.time());
         while let Some(c) = self.commands.get(self.next) {
             if c.log_time > now {
                 break;
             }
-            let result = sim.set_commanded_speed(c.speed);
+            let result = match c.target {
+                CommandTarget::DeploySpeed => sim
+                    .set_commanded_speed(c.value)
+                    .map_err(CommandRefusal::from),
+                CommandTarget::HubRate => sim
+                    .set_commanded_hub_rate(c.value)
+                    .map_err(CommandRefusal::from),
+            };
             on_command(self.next, c, result);
             self.next += 1;
         }
@@ -217,6 +287,14 @@ mod tests {
         Simulation::new(cfg.params).unwrap()
     }
 
+    fn speed(log_time: u64, value: f64) -> ScheduledCommand {
+        ScheduledCommand {
+            log_time,
+            target: CommandTarget::DeploySpeed,
+            value,
+        }
+    }
+
     fn state(sim: &Simulation) -> BoomState {
         let mut s = BoomState::default();
         convert::fill_boom_state(&sim.snapshot(), &mut s);
@@ -230,26 +308,11 @@ mod tests {
     fn a_command_is_applied_before_the_first_step_starting_at_or_after_its_time() {
         let h_ns = 10_000_000u64;
         let mut schedule = CommandSchedule::new(vec![
-            ScheduledCommand {
-                log_time: 0,
-                speed: 0.05,
-            },
-            ScheduledCommand {
-                log_time: 3 * h_ns,
-                speed: 0.1,
-            },
-            ScheduledCommand {
-                log_time: 5 * h_ns + 1,
-                speed: -0.1,
-            },
-            ScheduledCommand {
-                log_time: 9 * h_ns,
-                speed: f64::NAN,
-            },
-            ScheduledCommand {
-                log_time: 9 * h_ns,
-                speed: 0.0,
-            },
+            speed(0, 0.05),
+            speed(3 * h_ns, 0.1),
+            speed(5 * h_ns + 1, -0.1),
+            speed(9 * h_ns, f64::NAN),
+            speed(9 * h_ns, 0.0),
         ]);
         // Oracle: (step index, speed) as the contract states it.
         let by_hand: [(u64, f64); 5] = [(0, 0.05), (3, 0.1), (6, -0.1), (9, f64::NAN), (9, 0.0)];

@@ -26,6 +26,8 @@ pub enum Topic {
     Clock,
     /// `std_msgs/msg/Float64`: deployment speed commands [m/s].
     DeploySpeed,
+    /// `std_msgs/msg/Float64`: hub rate commands [rad/s] (a turning base).
+    BaseRate,
 }
 
 /// One row of [`TOPICS`].
@@ -58,7 +60,7 @@ const fn spec(
 }
 
 /// Every topic, in the order a step's messages are written.
-pub const TOPICS: [TopicSpec; 6] = [
+pub const TOPICS: [TopicSpec; 7] = [
     spec(
         Topic::State,
         "/boom/state",
@@ -83,6 +85,12 @@ pub const TOPICS: [TopicSpec; 6] = [
         Topic::DeploySpeed,
         "/boom/deploy_speed",
         "boom/deploy_speed",
+        "std_msgs/msg/Float64",
+    ),
+    spec(
+        Topic::BaseRate,
+        "/boom/base_rate",
+        "boom/base_rate",
         "std_msgs/msg/Float64",
     ),
 ];
@@ -127,6 +135,7 @@ pub struct TopicNames {
     pub tf: String,
     pub clock: String,
     pub deploy_speed: String,
+    pub base_rate: String,
 }
 
 impl Default for TopicNames {
@@ -148,6 +157,7 @@ impl TopicNames {
             tf: n(Topic::Tf),
             clock: n(Topic::Clock),
             deploy_speed: n(Topic::DeploySpeed),
+            base_rate: n(Topic::BaseRate),
         }
     }
 
@@ -159,6 +169,7 @@ impl TopicNames {
             Topic::Tf => &self.tf,
             Topic::Clock => &self.clock,
             Topic::DeploySpeed => &self.deploy_speed,
+            Topic::BaseRate => &self.base_rate,
         }
     }
 }
@@ -176,7 +187,7 @@ mod tests {
             Topic::Shape => NavPath::type_name(),
             Topic::Tf => TFMessage::type_name(),
             Topic::Clock => Clock::type_name(),
-            Topic::DeploySpeed => Float64::type_name(),
+            Topic::DeploySpeed | Topic::BaseRate => Float64::type_name(),
         }
     }
 

@@ -714,7 +714,11 @@ impl Simulation {
     /// `base.max_rate` clamped and counted, non-finite refused and counted
     /// (in the same counters). During a `base.spin_up` manoeuvre the
     /// command is kept and takes over when the manoeuvre ends.
-    pub fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<(), BaseCommandError> {
+    /// The outcome's values are rates [rad/s].
+    pub fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, BaseCommandError> {
         if !self.hub.moving {
             self.rejected_commands += 1;
             return Err(BaseCommandError::FixedBase { value: rate });
@@ -731,11 +735,15 @@ impl Simulation {
             });
         }
         let limit = self.hub.max_rate;
+        self.commanded_rate = rate.clamp(-limit, limit);
         if rate.abs() > limit {
             self.clamped_commands += 1;
+            return Ok(CommandOutcome::Clamped {
+                requested: rate,
+                applied: self.commanded_rate,
+            });
         }
-        self.commanded_rate = rate.clamp(-limit, limit);
-        Ok(())
+        Ok(CommandOutcome::Applied { speed: rate })
     }
 
     fn grid(&self) -> GridInstant {
