@@ -1005,16 +1005,19 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
         "the rate publisher to match",
         || {
             drain(&states, &mut got);
-            (peer.node.subscription_count("/boom/base_rate") > 0 && !got.is_empty())
-                .then_some(())
+            (peer.node.subscription_count("/boom/base_rate") > 0 && !got.is_empty()).then_some(())
         },
     );
     rate_cmd.publish(wire::Float64 { data: 1.5 }).unwrap();
-    wait_for(Duration::from_secs(10), "the hub to reach 1.5 rad/s", || {
-        drain(&states, &mut got);
-        let s = got.last().unwrap();
-        (s.commanded_hub_rate == 1.5 && s.hub_rate == 1.5).then_some(())
-    });
+    wait_for(
+        Duration::from_secs(10),
+        "the hub to reach 1.5 rad/s",
+        || {
+            drain(&states, &mut got);
+            let s = got.last().unwrap();
+            (s.commanded_hub_rate == 1.5 && s.hub_rate == 1.5).then_some(())
+        },
+    );
     rate_cmd.publish(wire::Float64 { data: f64::NAN }).unwrap();
     rate_cmd.publish(wire::Float64 { data: 50.0 }).unwrap();
     wait_for(Duration::from_secs(10), "the clamped rate", || {

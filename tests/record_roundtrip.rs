@@ -87,6 +87,8 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             moment: 0.1 * (1.0 + (step as f64).cos()) + 0.01,
         },
         hub: boomsim::core::HubSnapshot {
+            turning: true,
+            radius: 0.2,
             angle: 0.3 * time,
             rate: 0.3 + 0.01 * step as f64,
             commanded_rate: if step < 60 { 0.3 } else { 0.5 },

@@ -775,3 +775,44 @@ fn turning_hub_closes_every_steps_energy_balance() {
         }
     }
 }
+
+/// The frames of a turning base: positions are in `boom_hub`, and `/tf`'s
+/// `boom_hub` -> `boom_base` puts the guide frame exactly where the
+/// clamped root node is (translation = root position, yaw = root angle;
+/// the oracle is the solver's own root node, not the conversion), so that
+/// the guide turns in RViz and Foxglove with the hub.
+#[test]
+fn the_guide_frame_turns_with_the_hub_on_tf() {
+    use boomsim::wire::step::StepMessages;
+    let mut sim = Simulation::new(spinning_beam(8, 1e-3, 0.4, 2.0)).unwrap();
+    for _ in 0..700 {
+        sim.step().unwrap();
+    }
+    let snap = sim.snapshot();
+    let m = StepMessages::of(&snap);
+    assert_eq!(m.state.header.frame_id, "boom_hub");
+    assert!(m
+        .shape
+        .poses
+        .iter()
+        .all(|p| p.header.frame_id == "boom_hub"));
+    let guide =
+        m.tf.transforms
+            .iter()
+            .find(|t| t.child_frame_id == "boom_base")
+            .expect("boom_hub -> boom_base on /tf");
+    assert_eq!(guide.header.frame_id, "boom_hub");
+    let root = snap.nodes[0];
+    assert!((guide.transform.translation.x - root.x).abs() < 1e-12);
+    assert!((guide.transform.translation.y - root.y).abs() < 1e-12);
+    let q = guide.transform.rotation;
+    let yaw = 2.0 * q.z.atan2(q.w);
+    let wrapped = (yaw - root.theta).rem_euclid(std::f64::consts::TAU);
+    assert!(
+        wrapped.min(std::f64::consts::TAU - wrapped) < 1e-12,
+        "{yaw} vs {}",
+        root.theta
+    );
+    // 1.4 rad turned: the guide is far from its start.
+    assert!(root.theta > 1.3);
+}

@@ -2,6 +2,8 @@
 #
 # Plane of motion: frame header.frame_id ("boom_base"), x along the guide
 # (deployment direction), y up, origin at the guide exit (the root node).
+# On a turning base (config [base]) the frame is "boom_hub": the hub's
+# non-rotating frame, origin on its axis; /tf turns boom_base in it.
 # All quantities in SI units; angles in radians, counter-clockwise from x.
 
 # Values of `phase`.

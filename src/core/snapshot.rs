@@ -174,6 +174,13 @@ pub struct GuideReaction {
 /// The hub carrying the guide (`base`), after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct HubSnapshot {
+    /// Whether the base turns (`base.mode` other than fixed): positions
+    /// are then in the hub's non-rotating frame, origin on its axis.
+    #[serde(default)]
+    pub turning: bool,
+    /// r, the hub radius [m].
+    #[serde(default)]
+    pub radius: f64,
     /// Hub angle psi, counter-clockwise from the x axis [rad]; the guide
     /// points along it.
     pub angle: f64,

@@ -5,6 +5,12 @@
 //! rotation about z by the cross-section angle theta:
 //! q = (0, 0, sin(theta/2), cos(theta/2)). Every stamp is the simulated
 //! time of the snapshot.
+//!
+//! On a turning base (`[base]`) the guide turns with the hub, so positions
+//! are given in the hub's non-rotating frame `boom_hub` (origin on the hub
+//! axis, x the guide's direction at hub angle 0), and `/tf` carries, besides
+//! `boom_hub` -> `boom_tip`, the turning guide frame `boom_hub` ->
+//! `boom_base`: translation `r (cos psi, sin psi)`, rotation `psi` about z.
 
 use crate::core::Snapshot;
 
@@ -17,11 +23,37 @@ use super::msgs::{
 pub const BASE_FRAME: &str = "boom_base";
 /// The frame attached to the tip cross section.
 pub const TIP_FRAME: &str = "boom_tip";
+/// The non-rotating frame of a turning hub, origin on its axis.
+pub const HUB_FRAME: &str = "boom_hub";
+
+/// The frame positions are given in: `boom_base`, or `boom_hub` on a
+/// turning base.
+pub fn position_frame(snap: &Snapshot) -> &'static str {
+    if snap.hub.turning {
+        HUB_FRAME
+    } else {
+        BASE_FRAME
+    }
+}
+
+/// The transform `boom_hub` -> `boom_base` of a turning base: the guide
+/// exit at `r (cos psi, sin psi)`, turned by `psi`.
+pub(crate) fn guide_transform(snap: &Snapshot) -> Transform {
+    let (sin, cos) = snap.hub.angle.sin_cos();
+    Transform {
+        translation: Vector3 {
+            x: snap.hub.radius * cos,
+            y: snap.hub.radius * sin,
+            z: 0.0,
+        },
+        rotation: Quaternion::from_yaw(snap.hub.angle),
+    }
+}
 
 fn header(snap: &Snapshot) -> Header {
     Header {
         stamp: Time::from_seconds(snap.time),
-        frame_id: BASE_FRAME.to_string(),
+        frame_id: position_frame(snap).to_string(),
     }
 }
 
@@ -43,7 +75,7 @@ pub fn boom_state(snap: &Snapshot) -> BoomState {
 pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.header.stamp = Time::from_seconds(snap.time);
     state.header.frame_id.clear();
-    state.header.frame_id.push_str(BASE_FRAME);
+    state.header.frame_id.push_str(position_frame(snap));
     state.step = snap.step;
     state.deployed_length = snap.deployed_length;
     state.applied_speed = snap.applied_speed;
@@ -117,9 +149,10 @@ pub fn shape_path(snap: &Snapshot) -> NavPath {
     }
 }
 
-/// `/tf`: `boom_base` -> `boom_tip`.
+/// `/tf`: `boom_base` -> `boom_tip`; on a turning base `boom_hub` ->
+/// `boom_tip` and `boom_hub` -> `boom_base`.
 pub fn tip_transform(snap: &Snapshot) -> TFMessage {
-    TFMessage {
+    let mut tf = TFMessage {
         transforms: vec![TransformStamped {
             header: header(snap),
             child_frame_id: TIP_FRAME.to_string(),
@@ -132,7 +165,15 @@ pub fn tip_transform(snap: &Snapshot) -> TFMessage {
                 rotation: Quaternion::from_yaw(snap.tip.theta),
             },
         }],
+    };
+    if snap.hub.turning {
+        tf.transforms.push(TransformStamped {
+            header: header(snap),
+            child_frame_id: BASE_FRAME.to_string(),
+            transform: guide_transform(snap),
+        });
     }
+    tf
 }
 
 /// `/clock`: the simulated time.
@@ -233,6 +274,8 @@ mod tests {
                 moment: 10.0,
             },
             hub: HubSnapshot {
+                turning: true,
+                radius: 0.5,
                 angle: 12.0,
                 rate: 13.0,
                 commanded_rate: 14.0,

@@ -9,6 +9,7 @@
 
 use crate::core::Snapshot;
 
+use super::convert::position_frame;
 use super::convert::{self, BASE_FRAME, TIP_FRAME};
 use super::msgs::{
     BoomState, Clock, NavPath, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
@@ -45,29 +46,40 @@ impl StepMessages {
     /// [`super::convert`]).
     pub fn fill(&mut self, snap: &Snapshot) {
         let stamp = Time::from_seconds(snap.time);
+        let frame = position_frame(snap);
         convert::fill_boom_state(snap, &mut self.state);
 
         let tip = &mut self.tip_pose;
         tip.header.stamp = stamp;
-        set_frame(&mut tip.header.frame_id, BASE_FRAME);
+        set_frame(&mut tip.header.frame_id, frame);
         tip.pose = convert::planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta);
 
         let shape = &mut self.shape;
         shape.header.stamp = stamp;
-        set_frame(&mut shape.header.frame_id, BASE_FRAME);
+        set_frame(&mut shape.header.frame_id, frame);
         shape
             .poses
             .resize_with(snap.nodes.len(), PoseStamped::default);
         for (pose, n) in shape.poses.iter_mut().zip(&snap.nodes) {
             pose.header.stamp = stamp;
-            set_frame(&mut pose.header.frame_id, BASE_FRAME);
+            set_frame(&mut pose.header.frame_id, frame);
             pose.pose = convert::planar_pose(n.x, n.y, n.theta);
         }
 
-        self.tf.transforms.resize_with(1, TransformStamped::default);
+        let transforms = if snap.hub.turning { 2 } else { 1 };
+        self.tf
+            .transforms
+            .resize_with(transforms, TransformStamped::default);
+        if snap.hub.turning {
+            let g = &mut self.tf.transforms[1];
+            g.header.stamp = stamp;
+            set_frame(&mut g.header.frame_id, frame);
+            set_frame(&mut g.child_frame_id, BASE_FRAME);
+            g.transform = convert::guide_transform(snap);
+        }
         let t = &mut self.tf.transforms[0];
         t.header.stamp = stamp;
-        set_frame(&mut t.header.frame_id, BASE_FRAME);
+        set_frame(&mut t.header.frame_id, frame);
         set_frame(&mut t.child_frame_id, TIP_FRAME);
         t.transform.translation.x = snap.tip.x;
         t.transform.translation.y = snap.tip.y;
@@ -115,5 +127,36 @@ mod tests {
         assert_eq!(set.tf, convert::tip_transform(&snap));
         assert_eq!(set.clock, convert::clock(&snap));
         assert_eq!(set, StepMessages::of(&snap));
+    }
+
+    /// On a turning hub the same holds, refilled over a fixed-base set and
+    /// back: frames and the second transform come and go with the base.
+    #[test]
+    fn a_refilled_set_equals_the_conversions_on_a_turning_hub() {
+        let load = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            let cfg = crate::config::from_toml_str(crate::config::DEFAULT_TOML, "default", &sets)
+                .unwrap();
+            crate::core::Simulation::new(cfg.params).unwrap()
+        };
+        let mut turning = load(&[
+            "solver.elements=6",
+            "base.mode=prescribed",
+            "base.hub_radius=0.3",
+            "base.initial_rate=1.0",
+        ]);
+        for _ in 0..5 {
+            turning.step().unwrap();
+        }
+        let fixed = load(&["solver.elements=6"]).snapshot();
+        let snap = turning.snapshot();
+        let mut set = StepMessages::of(&fixed);
+        set.fill(&snap);
+        assert_eq!(set, StepMessages::of(&snap));
+        assert_eq!(set.tf, convert::tip_transform(&snap));
+        assert_eq!(set.tf.transforms.len(), 2);
+        set.fill(&fixed);
+        assert_eq!(set, StepMessages::of(&fixed));
+        assert_eq!(set.tf.transforms.len(), 1);
     }
 }

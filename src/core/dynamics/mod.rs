@@ -1493,6 +1493,8 @@ impl Simulation {
         out.energy_balance = self.balance;
         out.reaction = self.reaction;
         out.hub = HubSnapshot {
+            turning: self.hub.moving,
+            radius: self.hub.radius,
             angle: self.hub_state.angle,
             rate: self.hub_state.rate,
             commanded_rate: self.commanded_rate,
