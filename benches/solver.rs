@@ -75,15 +75,24 @@ fn deployment_step(c: &mut Criterion) {
     for n in STEP_SIZES {
         let (sim, iterations) = warmed(n, LinearSolverKind::BlockThomas);
         println!("deployment_step/{n}: {iterations:.2} Newton iterations per step");
-        group.bench_with_input(BenchmarkId::from_parameter(n), &sim, |b, sim| {
-            b.iter_batched(
-                || sim.clone(),
-                |mut sim| black_box(sim.step().expect("step")),
-                BatchSize::LargeInput,
-            )
-        });
+        bench_one_step(&mut group, BenchmarkId::from_parameter(n), &sim);
     }
     group.finish();
+}
+
+/// One `Simulation::step` from `sim`, cloned per batch (setup excluded).
+fn bench_one_step(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    sim: &Simulation,
+) {
+    group.bench_with_input(id, sim, |b, sim| {
+        b.iter_batched(
+            || sim.clone(),
+            |mut sim| black_box(sim.step().expect("step")),
+            BatchSize::LargeInput,
+        )
+    });
 }
 
 fn linear_solver(c: &mut Criterion) {
@@ -97,13 +106,7 @@ fn linear_solver(c: &mut Criterion) {
         for &(name, kind) in kinds {
             let (sim, iterations) = warmed(n, kind);
             println!("linear_solver/{name}/{n}: {iterations:.2} Newton iterations per step");
-            group.bench_with_input(BenchmarkId::new(name, n), &sim, |b, sim| {
-                b.iter_batched(
-                    || sim.clone(),
-                    |mut sim| black_box(sim.step().expect("step")),
-                    BatchSize::LargeInput,
-                )
-            });
+            bench_one_step(&mut group, BenchmarkId::new(name, n), &sim);
         }
     }
     group.finish();
@@ -191,13 +194,7 @@ fn hub_step(c: &mut Criterion) {
             let (sim, iterations) =
                 warmed_params(paper_example_with(n, sets), LinearSolverKind::BlockThomas);
             println!("hub_step/{name}/{n}: {iterations:.2} Newton iterations per step");
-            group.bench_with_input(BenchmarkId::new(name, n), &sim, |b, sim| {
-                b.iter_batched(
-                    || sim.clone(),
-                    |mut sim| black_box(sim.step().expect("step")),
-                    BatchSize::LargeInput,
-                )
-            });
+            bench_one_step(&mut group, BenchmarkId::new(name, n), &sim);
         }
     }
     group.finish();

@@ -551,6 +551,33 @@ fn t0_message_order_is_the_same_in_simulate_and_replay() {
 /// a recording whose commands were rewritten to the speed limit they were
 /// clamped to (so the motion is the same, bit for bit, but the re-run
 /// counts no clamped command) must fail the check on exactly that field.
+/// Writes `out` with the stored configuration, the speed commands of `rec`
+/// passed through `speed` and its states, in file order: every other topic
+/// (the hub rate commands among them) is left out.
+fn rewrite_commands_and_states(rec: &Recording, out: &Path, speed: impl Fn(f64) -> f64) {
+    let run = RunMetadata {
+        config_toml: rec.config_toml().unwrap().to_string(),
+        config_source: "rewritten".into(),
+    };
+    let mut w = Recorder::create(out, &RecordOptions::default(), &run).unwrap();
+    for m in &rec.messages {
+        let topic = rec.channels[&m.channel_id].topic.as_str();
+        match topic {
+            topics::DEPLOY_SPEED => {
+                let v = boomsim::wire::decode::<Float64>(&m.data).unwrap().data;
+                w.write(topic, m.log_time, &Float64 { data: speed(v) })
+                    .unwrap();
+            }
+            topics::STATE => {
+                let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
+                w.write(topic, m.log_time, &st).unwrap();
+            }
+            _ => {}
+        }
+    }
+    w.finish().unwrap();
+}
+
 #[test]
 fn replay_check_compares_clamped_commands() {
     let original = tmp("clamped-original.mcap");
@@ -573,29 +600,7 @@ fn replay_check_compares_clamped_commands() {
     assert_eq!(states.last().unwrap().1.clamped_commands, 1);
     // The same file with the clamped command replaced by its clamped value.
     let edited = tmp("clamped-edited.mcap");
-    {
-        let run = RunMetadata {
-            config_toml: rec.config_toml().unwrap().to_string(),
-            config_source: "edited".into(),
-        };
-        let mut out = Recorder::create(&edited, &RecordOptions::default(), &run).unwrap();
-        for m in &rec.messages {
-            let topic = rec.channels[&m.channel_id].topic.as_str();
-            match topic {
-                topics::DEPLOY_SPEED => {
-                    let v = boomsim::wire::decode::<Float64>(&m.data).unwrap().data;
-                    out.write(topic, m.log_time, &Float64 { data: v.min(0.1) })
-                        .unwrap();
-                }
-                topics::STATE => {
-                    let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
-                    out.write(topic, m.log_time, &st).unwrap();
-                }
-                _ => {}
-            }
-        }
-        out.finish().unwrap();
-    }
+    rewrite_commands_and_states(&rec, &edited, |v| v.min(0.1));
     let o = boomsim(&["replay", "--check", "--tolerance", "1e-3", s(&edited)]);
     assert_eq!(o.status.code(), Some(1), "{}\n{}", stdout(&o), stderr(&o));
     assert!(
@@ -669,28 +674,7 @@ fn a_turning_hub_run_replays_bit_for_bit_with_both_command_streams() {
     // Without the rate commands the replay must diverge, at the first
     // step after 0.8 s.
     let stripped = tmp("hub-stripped.mcap");
-    {
-        let run = RunMetadata {
-            config_toml: rec.config_toml().unwrap().to_string(),
-            config_source: "stripped".into(),
-        };
-        let mut out = Recorder::create(&stripped, &RecordOptions::default(), &run).unwrap();
-        for m in &rec.messages {
-            let topic = rec.channels[&m.channel_id].topic.as_str();
-            match topic {
-                topics::DEPLOY_SPEED => {
-                    let v = boomsim::wire::decode::<Float64>(&m.data).unwrap();
-                    out.write(topic, m.log_time, &v).unwrap();
-                }
-                topics::STATE => {
-                    let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
-                    out.write(topic, m.log_time, &st).unwrap();
-                }
-                _ => {}
-            }
-        }
-        out.finish().unwrap();
-    }
+    rewrite_commands_and_states(&rec, &stripped, |v| v);
     let o = boomsim(&["replay", "--check", s(&stripped)]);
     assert_eq!(o.status.code(), Some(1), "{}\n{}", stdout(&o), stderr(&o));
     let h = 5e-3;
