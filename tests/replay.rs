@@ -289,6 +289,9 @@ fn a_command_log_drives_the_simulator_like_an_offline_run() {
             snap.reaction.axial_force,
             snap.reaction.transverse_force,
             snap.reaction.moment,
+            snap.energy_balance.hub_work,
+            snap.hub.angle,
+            snap.hub.rate,
         ];
         assert_eq!(row.len(), want.len(), "step {}", snap.step);
         for (j, (a, b)) in row.iter().zip(want).enumerate() {
