@@ -108,10 +108,14 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     grid_strain_work: float64
     grid_gravity_work: float64
     dissipated_energy: float64
+    hub_work: float64
     energy_residual: float64
     reaction_axial_force: float64
     reaction_transverse_force: float64
     reaction_moment: float64
+    hub_angle: float64
+    hub_rate: float64
+    commanded_hub_rate: float64
     newton_iterations: uint32
     newton_residual: float64
     rejected_commands: uint64
