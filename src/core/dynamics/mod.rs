@@ -996,7 +996,7 @@ impl Simulation {
             ([0.0; 3], [0.0; 3])
         } else {
             let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
-            let impulse = std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
+            let impulse = self.clamp_impulse(&root);
             (root, impulse)
         };
         let hub_work = if self.hub.moving && !self.released {
@@ -1218,6 +1218,13 @@ impl Simulation {
     /// clamp's impulse (module docs) and `q0_bar` the midpoint of the
     /// root's positions (the lever arm that makes the hub's and the beam's
     /// angular momenta change by opposite amounts).
+    /// The clamp's impulse over the sub-step just solved (module docs): the
+    /// end state's kinematic root momentum `root` minus the root row's
+    /// `p2` and residual.
+    fn clamp_impulse(&self, root: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k])
+    }
+
     /// Returns the torque impulse and the scale of the terms it is made of.
     fn hub_torque_impulse(&mut self, v2: f64, h: f64) -> (f64, f64) {
         let l2 = self.length + 0.5 * h * (self.speed + v2);
@@ -1231,8 +1238,7 @@ impl Simulation {
             self.hub.root_velocity(self.hub_end),
         );
         let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
-        let impulse: [f64; 3] =
-            std::array::from_fn(|k| root[k] - self.p2[k] - self.root_residual[k]);
+        let impulse = self.clamp_impulse(&root);
         let (x, y) = (
             0.5 * (self.q[0] + self.q2[0]),
             0.5 * (self.q[1] + self.q2[1]),
