@@ -278,8 +278,10 @@ fn the_recording_holds_every_state_and_command(
 }
 
 #[test]
-fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
-    if !in_private_netns("bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst") {
+fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second() {
+    if !in_private_netns(
+        "bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second",
+    ) {
         return;
     }
     let mut peer = Peer::new();
@@ -349,6 +351,104 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_once_per_burst() {
     );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+/// Issue 12: a `std_msgs/String` sent under Float64's type name used to
+/// be read as a speed (a 1000-character string as 2.07e284 m/s, clamped,
+/// full-speed deployment), and a refused NaN started a `--start-paused`
+/// node. The oracle is the held clock (it must stay at 0 until the good
+/// command) and the counts: both bad samples refused and counted, recorded
+/// as the refused NaN the replay refuses too, then the good one applied.
+#[test]
+fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
+    if !in_private_netns(
+        "malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom",
+    ) {
+        return;
+    }
+    #[derive(Debug, serde::Serialize)]
+    struct StringMsg {
+        data: String,
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let impostor: Publisher<StringMsg> =
+        peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let record = scratch("malformed.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let sets = sets(&[]);
+    let mut args = vec![
+        "--start-paused",
+        "--record",
+        &record_arg,
+        "--real-time-factor",
+        "1",
+        "--watchdog-timeout",
+        "0",
+    ];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        drain(&states, &mut got);
+        (!got.is_empty()).then_some(())
+    });
+    wait_for(
+        Duration::from_secs(10),
+        "the command publishers to match",
+        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
+    );
+    cmd.publish(wire::Float64 { data: f64::NAN }).unwrap();
+    impostor
+        .publish(StringMsg {
+            data: "x".repeat(1000),
+        })
+        .unwrap();
+    // Held for 2.5 s of wall time: the clock republished, never advanced.
+    let mut ticks = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(2500) {
+        drain(&clocks, &mut ticks);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!ticks.is_empty(), "no /clock while held");
+    assert!(
+        ticks.iter().all(|c| stamp_s(&c.clock) == 0.0),
+        "a refused command started the clock: {:?}",
+        ticks.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
+    );
+    cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
+    wait_for(Duration::from_secs(10), "the good command applied", || {
+        drain(&states, &mut got);
+        let s = got.last().unwrap();
+        (s.commanded_speed == 0.05 && stamp_s(&s.header.stamp) > 0.2).then_some(())
+    });
+    let last = got.last().unwrap();
+    assert_eq!(last.rejected_commands, 2, "both bad samples counted");
+    // the boom never moved faster than the good command allows
+    assert!(got.iter().all(|s| s.applied_speed.abs() <= 0.05 + 1e-12));
+    std::thread::sleep(Duration::from_millis(300));
+    let mut logs = Vec::new();
+    drain(&rosout, &mut logs);
+    assert!(
+        logs.iter().any(|l| l.msg.contains(
+            "deploy_speed sample refused: more than 8 bytes after the encapsulation header"
+        )),
+        "rosout: {:?}",
+        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+    );
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status}");
+    let commands = recorded_commands(&record, "/boom/deploy_speed");
+    assert_eq!(commands.len(), 3, "{commands:?}");
+    assert!(commands[..2].iter().all(|&(t, v)| t == 0.0 && v.is_nan()));
+    assert_eq!(commands[2], (0.0, 0.05));
 }
 
 #[test]

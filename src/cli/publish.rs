@@ -65,11 +65,15 @@ pub struct PublishArgs {
     pub network: bool,
 }
 
+/// The longest `--wait` accepted [s]: a day. (`--wait 1e300` used to pass
+/// the check and panic converting to a Duration.)
+pub const MAX_WAIT: f64 = 86_400.0;
+
 fn parse_wait(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        Ok(t) if t > 0.0 && t <= MAX_WAIT => Ok(t),
         _ => Err(format!(
-            "`{text}` is not accepted: a number of seconds > 0, e.g. 20"
+            "`{text}` is not accepted: a number of seconds > 0 and at most {MAX_WAIT:?} (a day), e.g. 20"
         )),
     }
 }
@@ -300,5 +304,27 @@ mod tests {
         let alias =
             replay_publish_alias(os(&["boomsim", "replay", "--publish", "a.mcap", "--check"]));
         assert!(Cli::try_parse_from(alias).is_err());
+    }
+
+    /// Issue 12: `replay --publish FILE --wait 1e300` panicked converting
+    /// the wait to a Duration; it is now refused at parse time, flag named.
+    #[test]
+    fn a_wait_beyond_a_day_is_refused_at_parse_time() {
+        for bad in ["1e300", "86400.5", "inf", "NaN", "0", "-1"] {
+            let flag = format!("--wait={bad}");
+            let e = Cli::try_parse_from(["boomsim", "publish", "run.mcap", &flag])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("--wait") && e.contains("at most 86400.0"),
+                "{bad}: {e}"
+            );
+        }
+        let ok =
+            Cli::try_parse_from(["boomsim", "publish", "run.mcap", "--wait", "86400"]).unwrap();
+        let Some(Command::Publish(p)) = ok.command else {
+            panic!("not publish")
+        };
+        assert_eq!(p.wait, MAX_WAIT);
     }
 }

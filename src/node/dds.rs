@@ -125,9 +125,11 @@ pub struct RosIo {
     node: Option<Node>,
     context: Option<Context>,
     spinner: Option<JoinHandle<()>>,
-    commands: Subscription<wire::Float64>,
+    commands: Subscription<wire::Float64Command>,
     /// Hub rate commands (`boom/base_rate`).
-    hub_rates: Subscription<wire::Float64>,
+    hub_rates: Subscription<wire::Float64Command>,
+    /// Malformed command payloads since the start, and their log limit.
+    malformed: MalformedCommands,
     clock: Publisher<wire::Clock>,
     tip_pose: Publisher<wire::PoseStamped>,
     shape: Publisher<wire::NavPath>,
@@ -138,6 +140,13 @@ pub struct RosIo {
     /// Samples not written (send window full or other write errors).
     dropped: std::cell::Cell<u64>,
     last_write_error: Arc<Mutex<Option<String>>>,
+}
+
+/// Malformed command payloads seen, and the rate limit of their log line.
+#[derive(Debug, Default)]
+struct MalformedCommands {
+    count: u64,
+    log: super::driver::LogRateLimit,
 }
 
 pub(super) fn endpoint(
@@ -189,12 +198,26 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
 }
 
 /// A subscription to `M` on `name` with the QoS of `which`.
+/// A subscription of `M` on `name` with the QoS of `which`.
 fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
     name: &str,
     which: Topic,
 ) -> Result<Subscription<M>, DdsError> {
     let t = ros_topic::<M>(node, name, which)?;
+    node.create_subscription(&t, Some(qos_profile(which.qos())))
+        .map_err(endpoint("subscription", name))
+}
+
+/// A command subscription on `name` (type `std_msgs/msg/Float64`), read
+/// as [`wire::Float64Command`] so that a payload that is not one double is
+/// seen as such (issue 12), with the QoS of `which`.
+fn command_subscription(
+    node: &mut Node,
+    name: &str,
+    which: Topic,
+) -> Result<Subscription<wire::Float64Command>, DdsError> {
+    let t = ros_topic::<wire::Float64>(node, name, which)?;
     node.create_subscription(&t, Some(qos_profile(which.qos())))
         .map_err(endpoint("subscription", name))
 }
@@ -286,9 +309,8 @@ impl RosIo {
         let shape = publisher::<wire::NavPath>(&mut node, &t.shape, Topic::Shape)?;
         let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
         let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
-        let commands =
-            subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
-        let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
+        let commands = command_subscription(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
+        let hub_rates = command_subscription(&mut node, &t.base_rate, Topic::BaseRate)?;
 
         let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
 
@@ -310,6 +332,7 @@ impl RosIo {
             tf,
             cyclone_params: Some(cyclone_params),
             log_level: s.log_level,
+            malformed: MalformedCommands::default(),
             dropped: std::cell::Cell::new(0),
             last_write_error: Arc::new(Mutex::new(None)),
         })
@@ -317,37 +340,75 @@ impl RosIo {
 
     /// Appends every queued hub rate command to `out`, oldest first.
     pub fn drain_hub_rate_commands(&mut self, out: &mut Vec<f64>) {
-        loop {
-            match self.hub_rates.take() {
-                Ok(Some((msg, _info))) => out.push(msg.data),
-                Ok(None) => break,
-                Err(e) => {
-                    self.log(
-                        LogLevel::Warn,
-                        &format!("undecodable base_rate sample: {e}"),
-                    );
-                    break;
-                }
-            }
-        }
+        let bad = Self::drain(&self.hub_rates, out);
+        self.report_malformed("base_rate", bad);
     }
 
     /// Appends every queued command to `out`, oldest first.
     pub fn drain_commands(&mut self, out: &mut Vec<f64>) {
+        let bad = Self::drain(&self.commands, out);
+        self.report_malformed("deploy_speed", bad);
+    }
+
+    /// Appends every queued sample of `from` to `out`, oldest first, and
+    /// returns how many were malformed (and why the first was). A payload
+    /// that is not one double goes in as NaN: the core refuses it and
+    /// counts it in `rejected_commands`, the recording holds the NaN at
+    /// that boundary, and a replay refuses it the same way.
+    fn drain(
+        from: &Subscription<wire::Float64Command>,
+        out: &mut Vec<f64>,
+    ) -> (u64, Option<String>) {
+        let (mut bad, mut why) = (0, None);
         loop {
-            match self.commands.take() {
-                Ok(Some((msg, _info))) => out.push(msg.data),
+            match from.take() {
+                Ok(Some((sample, _info))) => match sample.value() {
+                    Ok(v) => out.push(v),
+                    Err(reason) => {
+                        bad += 1;
+                        why.get_or_insert_with(|| reason.to_owned());
+                        out.push(f64::NAN);
+                    }
+                },
                 Ok(None) => break,
                 Err(e) => {
-                    // A sample that does not deserialize is not a command.
-                    self.log(
-                        LogLevel::Warn,
-                        &format!("undecodable deploy_speed sample: {e}"),
-                    );
+                    // Float64Command's decoder never fails; a reader error
+                    // is still said, not swallowed.
+                    why.get_or_insert_with(|| format!("the reader failed: {e}"));
                     break;
                 }
             }
         }
+        (bad, why)
+    }
+
+    /// Counts malformed commands and logs them at most once a second.
+    fn report_malformed(&mut self, topic: &str, (bad, why): (u64, Option<String>)) {
+        let Some(why) = why else { return };
+        self.malformed.count += bad;
+        let now = std::time::Instant::now();
+        let mut line = None;
+        for _ in 0..bad.max(1) {
+            if let Some(n) = self.malformed.log.event(now) {
+                line = Some(n);
+            }
+        }
+        if let Some(n) = line {
+            self.log(
+                LogLevel::Warn,
+                &format!(
+                    "{topic} sample refused: {why} (accepted: {}); counted in \
+                     rejected_commands{}",
+                    wire::Float64Command::ACCEPTED,
+                    super::driver::suppressed_note(n)
+                ),
+            );
+        }
+    }
+
+    /// Malformed command payloads (not one double) since the start.
+    pub fn malformed_commands(&self) -> u64 {
+        self.malformed.count
     }
 
     fn write<M: serde::Serialize>(&self, p: &Publisher<M>, m: M) {

@@ -61,39 +61,59 @@ pub struct CommandStats {
     pub watchdog_trips: u64,
 }
 
-/// Logs the first bad command of a burst and, when the burst ends (a good
-/// command, or a second without bad ones), how many followed.
+/// Rate-limits the log lines of one kind of bad command (refused speeds,
+/// clamped speeds, refused or clamped hub rates): at most one line per
+/// [`Self::INTERVAL`] of wall time, each line saying how many of the kind
+/// were not logged since the previous one, and a closing count once the
+/// kind has been quiet for an interval. A flood of any mix (good and bad
+/// alternating included) gives at most two lines per kind per interval,
+/// and the counts in the lines add up to every bad command (the counters
+/// in [`CommandStats`] and `/boom/state` count them all in any case).
 #[derive(Debug, Default)]
-struct BurstLog {
-    in_burst: u64,
-    last: Option<Instant>,
+pub(crate) struct LogRateLimit {
+    last_line: Option<Instant>,
+    suppressed: u64,
 }
 
-impl BurstLog {
-    const QUIET: Duration = Duration::from_secs(1);
+impl LogRateLimit {
+    /// The shortest wall time between two lines of one kind.
+    const INTERVAL: Duration = Duration::from_secs(1);
 
-    /// Returns true if this bad command opens a burst (log it).
-    fn bad(&mut self, now: Instant) -> bool {
-        let opens = self.in_burst == 0;
-        self.in_burst += 1;
-        self.last = Some(now);
-        opens
-    }
-
-    /// Ends the burst if it is over; returns how many bad commands it had
-    /// after the first one, if that is worth a line.
-    fn end_if_over(&mut self, now: Instant, good_arrived: bool) -> Option<u64> {
-        let over = self.in_burst > 0
-            && (good_arrived
-                || self
-                    .last
-                    .is_some_and(|t| now.duration_since(t) >= Self::QUIET));
-        if !over {
+    /// A bad command of this kind at `now`: `Some(n)` if it is to be logged
+    /// now, `n` being how many of the kind were suppressed before it.
+    pub(crate) fn event(&mut self, now: Instant) -> Option<u64> {
+        if self
+            .last_line
+            .is_some_and(|t| now.duration_since(t) < Self::INTERVAL)
+        {
+            self.suppressed += 1;
             return None;
         }
-        let more = self.in_burst - 1;
-        self.in_burst = 0;
-        (more > 0).then_some(more)
+        self.last_line = Some(now);
+        Some(std::mem::take(&mut self.suppressed))
+    }
+
+    /// The count of suppressed ones, once an interval has passed since the
+    /// last line (so that the count is reported even if the flood stops).
+    fn quiet_count(&mut self, now: Instant) -> Option<u64> {
+        let due = self.suppressed > 0
+            && self
+                .last_line
+                .is_some_and(|t| now.duration_since(t) >= Self::INTERVAL);
+        if !due {
+            return None;
+        }
+        self.last_line = Some(now);
+        Some(std::mem::take(&mut self.suppressed))
+    }
+}
+
+/// " (N more since the last line)" when some were suppressed.
+pub(crate) fn suppressed_note(n: u64) -> String {
+    if n == 0 {
+        String::new()
+    } else {
+        format!(" ({n} more not logged since the last such line)")
     }
 }
 
@@ -125,8 +145,11 @@ pub struct Driver<S: Solver> {
     stats: CommandStats,
     last_command: Instant,
     watchdog_armed: bool,
-    rejected_burst: BurstLog,
-    clamped_burst: BurstLog,
+    /// One log rate limit per kind of bad command.
+    speed_refused_log: LogRateLimit,
+    speed_clamped_log: LogRateLimit,
+    rate_refused_log: LogRateLimit,
+    rate_clamped_log: LogRateLimit,
     failure: Option<SolverError>,
     /// The values handed to the core at the last boundary, in order.
     handed_over: Vec<f64>,
@@ -145,8 +168,10 @@ impl<S: Solver> Driver<S> {
             stats: CommandStats::default(),
             last_command: now,
             watchdog_armed: true,
-            rejected_burst: BurstLog::default(),
-            clamped_burst: BurstLog::default(),
+            speed_refused_log: LogRateLimit::default(),
+            speed_clamped_log: LogRateLimit::default(),
+            rate_refused_log: LogRateLimit::default(),
+            rate_clamped_log: LogRateLimit::default(),
             failure: None,
             handed_over: Vec::new(),
             handed_over_rates: Vec::new(),
@@ -217,26 +242,51 @@ impl<S: Solver> Driver<S> {
             match self.sim.set_commanded_hub_rate(rate) {
                 Err(refused) => {
                     self.stats.rejected += 1;
-                    if self.rejected_burst.bad(now) {
+                    if let Some(n) = self.rate_refused_log.event(now) {
                         log(
                             LogLevel::Warn,
-                            format!("base_rate {refused} (logged once per burst)"),
+                            format!("base_rate {refused}{}", suppressed_note(n)),
                         );
                     }
                 }
                 Ok(CommandOutcome::Clamped { requested, applied }) => {
                     self.stats.clamped += 1;
-                    if self.clamped_burst.bad(now) {
+                    if let Some(n) = self.rate_clamped_log.event(now) {
                         log(
                             LogLevel::Warn,
                             format!(
                                 "base_rate {requested:?} rad/s is beyond base.max_rate: clamped \
-                                 to {applied:?} rad/s (logged once per burst)"
+                                 to {applied:?} rad/s{}",
+                                suppressed_note(n)
                             ),
                         );
                     }
                 }
                 Ok(CommandOutcome::Applied { .. }) => {}
+            }
+        }
+        Self::log_quiet_counts(
+            [
+                (&mut self.rate_refused_log, "base_rate commands refused"),
+                (&mut self.rate_clamped_log, "base_rate commands clamped"),
+            ],
+            now,
+            log,
+        );
+    }
+
+    /// Closing counts of the kinds that fell quiet.
+    fn log_quiet_counts<const N: usize>(
+        kinds: [(&mut LogRateLimit, &str); N],
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) {
+        for (limit, what) in kinds {
+            if let Some(n) = limit.quiet_count(now) {
+                log(
+                    LogLevel::Info,
+                    format!("{n} more {what} since the last such line"),
+                );
             }
         }
     }
@@ -256,7 +306,6 @@ impl<S: Solver> Driver<S> {
         log: &mut dyn FnMut(LogLevel, String),
     ) {
         self.handed_over.clear();
-        let mut good_arrived = false;
         for &speed in commands {
             self.stats.received += 1;
             if self.failure.is_some() {
@@ -265,13 +314,15 @@ impl<S: Solver> Driver<S> {
             match self.hand_over(speed) {
                 Err(refused) => {
                     self.stats.rejected += 1;
-                    if self.rejected_burst.bad(now) {
+                    if let Some(n) = self.speed_refused_log.event(now) {
                         log(
                             LogLevel::Warn,
                             format!(
-                                "deploy_speed {} refused: not a finite number; the previous \
-                                 command ({} m/s) stays in force (logged once per burst)",
-                                refused.value, refused.previous
+                                "deploy_speed {:?} refused: not a finite number; the previous \
+                                 command ({:?} m/s) stays in force{}",
+                                refused.value,
+                                refused.previous,
+                                suppressed_note(n)
                             ),
                         );
                     }
@@ -279,30 +330,37 @@ impl<S: Solver> Driver<S> {
                 }
                 Ok(CommandOutcome::Clamped { requested, applied }) => {
                     self.stats.clamped += 1;
-                    if self.clamped_burst.bad(now) {
+                    if let Some(n) = self.speed_clamped_log.event(now) {
                         log(
                             LogLevel::Warn,
                             format!(
-                                "deploy_speed {requested} m/s is beyond deployment.max_speed \
-                                 ({} m/s): clamped to {applied} m/s (logged once per burst)",
-                                applied.abs()
+                                "deploy_speed {requested:?} m/s is beyond deployment.max_speed \
+                                 ({:?} m/s): clamped to {applied:?} m/s{}",
+                                applied.abs(),
+                                suppressed_note(n)
                             ),
                         );
                     }
                 }
-                Ok(CommandOutcome::Applied { .. }) => good_arrived = true,
+                Ok(CommandOutcome::Applied { .. }) => {}
             }
             self.last_command = now;
             self.watchdog_armed = true;
         }
-        for (burst, what) in [
-            (&mut self.rejected_burst, "non-finite commands refused"),
-            (&mut self.clamped_burst, "over-limit commands clamped"),
-        ] {
-            if let Some(more) = burst.end_if_over(now, good_arrived) {
-                log(LogLevel::Info, format!("burst over: {more} more {what}"));
-            }
-        }
+        Self::log_quiet_counts(
+            [
+                (
+                    &mut self.speed_refused_log,
+                    "non-finite deploy_speed commands refused",
+                ),
+                (
+                    &mut self.speed_clamped_log,
+                    "over-limit deploy_speed commands clamped",
+                ),
+            ],
+            now,
+            log,
+        );
         self.check_watchdog(now, log);
     }
 
@@ -503,8 +561,8 @@ mod tests {
     fn latest_command_of_a_flood_wins_and_bad_ones_are_counted_and_logged_once() {
         let t0 = Instant::now();
         let mut d = Driver::new(kinematic(), settings(None), t0);
-        let mut lines = Vec::new();
-        let mut log = |_l: LogLevel, s: String| lines.push(s);
+        let lines = std::cell::RefCell::new(Vec::<String>::new());
+        let mut log = |_l: LogLevel, s: String| lines.borrow_mut().push(s);
         let mut flood: Vec<f64> = (0..5000).map(|i| f64::from(i) * 1e-5).collect();
         flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
         d.apply_commands(&flood, t0, &mut log);
@@ -515,8 +573,74 @@ mod tests {
         assert_eq!(s.rejected_commands, 3);
         let st = d.stats();
         assert_eq!((st.received, st.rejected, st.clamped), (5006, 3, 2));
-        // one line per kind at the start of a burst, one summary each at its end
+        // one line per kind; the rest are counted when the kind falls quiet
+        assert_eq!(lines.borrow().len(), 2, "{lines:?}");
+        d.apply_commands(&[0.01], t0 + Duration::from_secs(1), &mut log);
+        let lines = lines.into_inner();
         assert_eq!(lines.len(), 4, "{lines:?}");
+        assert!(lines[2].starts_with("2 more non-finite"), "{lines:?}");
+        assert!(lines[3].starts_with("1 more over-limit"), "{lines:?}");
+    }
+
+    /// Issue 12: good and bad commands alternating (34,593 lines in a 20 s
+    /// flood under the old once-per-burst rule). The oracle: at most two
+    /// lines per kind per second of wall time, and the counts the lines
+    /// give add up to every bad command sent.
+    #[test]
+    fn a_flood_of_alternating_good_and_bad_commands_is_rate_limited_with_counts() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(None), t0);
+        let mut lines: Vec<String> = Vec::new();
+        let mut log = |_l: LogLevel, s: String| lines.push(s);
+        let (seconds, per_second) = (20u32, 1730u32);
+        for i in 0..seconds * per_second {
+            let now = t0 + Duration::from_secs_f64(f64::from(i) / f64::from(per_second));
+            let bad = if i % 4 == 1 { f64::NAN } else { 1e308 };
+            d.apply_commands(&[0.01, bad], now, &mut log);
+        }
+        // quiet afterwards: the closing counts
+        d.apply_commands(
+            &[0.01],
+            t0 + Duration::from_secs(u64::from(seconds) + 2),
+            &mut log,
+        );
+        assert!(
+            lines.len() <= 2 * 2 * (seconds as usize + 2),
+            "{} lines",
+            lines.len()
+        );
+        let counted = |kind: &str| -> u64 {
+            lines
+                .iter()
+                .filter(|l| l.contains(kind))
+                .map(|l| {
+                    let n = |t: &str| t.split(' ').next().unwrap().parse::<u64>().unwrap();
+                    if l.starts_with("deploy_speed") {
+                        1 + l
+                            .split(" (")
+                            .find_map(|p| {
+                                p.strip_suffix(" more not logged since the last such line)")
+                            })
+                            .map_or(0, n)
+                    } else {
+                        n(l)
+                    }
+                })
+                .sum()
+        };
+        let sent = u64::from(seconds * per_second);
+        assert_eq!(counted("refused"), sent / 4, "{:?}", &lines[..6]);
+        assert_eq!(counted("clamped"), sent - sent / 4);
+        assert_eq!(d.stats().rejected, sent / 4);
+        assert_eq!(d.stats().clamped, sent - sent / 4);
+        // 1e308 is written as 1e308, not as 309 digits
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with("deploy_speed 1e308 m/s")),
+            "{:?}",
+            &lines[..4]
+        );
     }
 
     #[test]

@@ -223,7 +223,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// `start_paused`: holds the clock at its start, republishing `first`
     /// (not recording it again) once a second for late subscribers, until
-    /// a command arrives; it is handed to the core at the first boundary.
+    /// an accepted command arrives; it is handed to the core at the first
+    /// boundary, after any refused ones that came before it.
     fn hold_until_first_command(&mut self, first: &StepMessages, stop: &StopFlag) {
         let topic = &self.settings.topics.deploy_speed;
         self.io.log(
@@ -236,7 +237,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.status
             .print(&format!("clock held until the first command on {topic}"));
         let mut last_publish = Instant::now();
-        while self.commands.is_empty() && !stop.is_raised() {
+        // Only an accepted command starts the clock (issue 12: a refused NaN
+        // used to); refused ones wait in the queue and are handed over,
+        // refused and recorded, at the first boundary with it.
+        let accepted = |c: &[f64]| {
+            c.iter()
+                .any(|&v| crate::core::Simulation::accepts_speed_command(v))
+        };
+        while !accepted(&self.commands) && !stop.is_raised() {
             std::thread::sleep(Duration::from_millis(2));
             self.io.drain_commands(&mut self.commands);
             self.io.serve_cyclone_parameters();

@@ -82,6 +82,20 @@ pub const PARAMS: &[&str] = &[
 
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
 pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
+
+/// The publication rates accepted [Hz of simulated time]. Below 0.01 Hz a
+/// subscriber waits minutes of simulated time for a sample; above 10 kHz
+/// the rate exceeds any time step the solver is run with, and a rate above
+/// `1 / time_step` is in any case rounded down to every step.
+pub const PUBLISH_RATE_RANGE: (f64, f64) = (0.01, 1.0e4);
+/// The real-time factors accepted besides 0 (as fast as possible). Below
+/// 1e-3 one simulated second takes over a quarter of an hour of wall time,
+/// and the pacing's wall-time targets leave the range a clock can hold;
+/// above 1e6 the pacing never waits, which is what 0 says more plainly.
+pub const REAL_TIME_FACTOR_RANGE: (f64, f64) = (1.0e-3, 1.0e6);
+/// The longest watchdog accepted [s of wall time]: a day. A longer one is
+/// no watchdog; 0 says so.
+pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
 pub const DEFAULT_NODE_NAME: &str = "boom";
 
 fn number(
@@ -108,7 +122,7 @@ fn number(
     if !(value.is_finite() && ok(value)) {
         return Err(SettingsError::Bad {
             source_name,
-            value: value.to_string(),
+            value: format!("{value:?}"),
             accepted: accepted.to_owned(),
         });
     }
@@ -204,7 +218,7 @@ impl NodeSettings {
             if name == "use_sim_time" && *value != ParamValue::Bool(false) {
                 return Err(SettingsError::Bad {
                     source_name: "-p use_sim_time".into(),
-                    value: value.to_string(),
+                    value: format!("{value:?}"),
                     accepted: "false: the node is the clock (it publishes /clock)".into(),
                 });
             }
@@ -215,8 +229,11 @@ impl NodeSettings {
             &ros,
             "publish_rate",
             DEFAULT_PUBLISH_RATE,
-            |v| v > 0.0,
-            "a rate > 0 in Hz of simulated time",
+            |v| (PUBLISH_RATE_RANGE.0..=PUBLISH_RATE_RANGE.1).contains(&v),
+            &format!(
+                "a rate from {:?} to {:?} Hz of simulated time",
+                PUBLISH_RATE_RANGE.0, PUBLISH_RATE_RANGE.1
+            ),
         )?;
         let real_time_factor = number(
             req.real_time_factor,
@@ -224,8 +241,11 @@ impl NodeSettings {
             &ros,
             "real_time_factor",
             1.0,
-            |v| v >= 0.0,
-            "a factor >= 0 (0 = as fast as possible)",
+            |v| v == 0.0 || (REAL_TIME_FACTOR_RANGE.0..=REAL_TIME_FACTOR_RANGE.1).contains(&v),
+            &format!(
+                "0 (as fast as possible) or a factor from {:?} to {:?}",
+                REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1
+            ),
         )?;
         let watchdog = number(
             req.watchdog_timeout,
@@ -233,8 +253,8 @@ impl NodeSettings {
             &ros,
             "watchdog_timeout",
             DEFAULT_WATCHDOG_TIMEOUT,
-            |v| v >= 0.0,
-            "a wall time >= 0 in seconds (0 = no watchdog)",
+            |v| (0.0..=MAX_WATCHDOG_TIMEOUT).contains(&v),
+            &format!("a wall time from 0 (no watchdog) to {MAX_WATCHDOG_TIMEOUT:?} s (a day)"),
         )?;
         let stop_time = number(
             req.stop_time,
@@ -418,5 +438,54 @@ mod tests {
         let s = NodeSettings::resolve(&req(&[]), &no_env).unwrap();
         assert_eq!(s.publish_every(1e-3), 20);
         assert_eq!(s.publish_every(0.1), 1);
+    }
+
+    /// Issue 12: `--watchdog-timeout 2e19` and `--real-time-factor 1e-300`
+    /// passed the old checks and then panicked converting to a Duration.
+    #[test]
+    fn durations_and_factors_beyond_their_named_limits_are_refused() {
+        let flagged = |f: &dyn Fn(&mut NodeRequest)| {
+            let mut r = req(&[]);
+            f(&mut r);
+            NodeSettings::resolve(&r, &no_env)
+        };
+        let e = flagged(&|r| r.watchdog_timeout = Some(2e19)).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--watchdog-timeout = 2e19 is not accepted: a wall time from 0"),
+            "{e}"
+        );
+        let e = flagged(&|r| r.real_time_factor = Some(1e-300)).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--real-time-factor = 1e-300 is not accepted: 0 (as fast"),
+            "{e}"
+        );
+        let e = flagged(&|r| r.publish_rate = Some(1e-300)).unwrap_err();
+        assert!(e.to_string().starts_with("--publish-rate = 1e-300"), "{e}");
+        let e = NodeSettings::resolve(
+            &req(&["--ros-args", "-p", "watchdog_timeout:=1e300"]),
+            &no_env,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().starts_with("-p watchdog_timeout = 1e300"),
+            "{e}"
+        );
+        // The ends of each range are accepted, and turn into a Duration.
+        let s = flagged(&|r| {
+            r.watchdog_timeout = Some(MAX_WATCHDOG_TIMEOUT);
+            r.real_time_factor = Some(REAL_TIME_FACTOR_RANGE.0);
+            r.publish_rate = Some(PUBLISH_RATE_RANGE.1);
+        })
+        .unwrap();
+        assert_eq!(s.watchdog, Some(Duration::from_secs(86_400)));
+        assert_eq!(s.real_time_factor, 1e-3);
+        assert_eq!(
+            flagged(&|r| r.real_time_factor = Some(0.0))
+                .unwrap()
+                .real_time_factor,
+            0.0
+        );
     }
 }

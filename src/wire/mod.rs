@@ -14,6 +14,7 @@
 //! The schemas ([`schema`]) are generated from the `.msg` files, the custom
 //! one from the ROS 2 interface package in `msg/`.
 
+pub mod command;
 pub mod convert;
 pub mod msgs;
 pub mod qos;
@@ -25,6 +26,7 @@ use std::fmt::Debug;
 
 use serde::{de::DeserializeOwned, Serialize};
 
+pub use command::Float64Command;
 pub use convert::{
     boom_state, clock, deploy_speed, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
 };

@@ -669,12 +669,20 @@ impl Simulation {
         }
     }
 
+    /// Whether a deployment speed command is accepted (applied, or clamped
+    /// to `deployment.max_speed`) rather than refused: any finite value.
+    /// The one statement of the rule; the node's held clock
+    /// (`--start-paused`) starts only on a command that passes it.
+    pub fn accepts_speed_command(speed: f64) -> bool {
+        speed.is_finite()
+    }
+
     /// Sets the commanded deployment speed [m/s]. Values beyond
     /// `deployment.max_speed` are clamped to it and counted; non-finite
     /// values are refused and counted, and the previous command stays.
     /// The outcome says which happened.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        if speed.is_finite() {
+        if Self::accepts_speed_command(speed) {
             let limit = self.params.deployment.max_speed;
             self.commanded_speed = speed.clamp(-limit, limit);
             if speed.abs() > limit {
