@@ -344,6 +344,14 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
     ),
 ];
 
+/// Whether `SECTION.NAME` is a key of the configuration file (so that a
+/// command that applies keys later, `sweep --vary`, refuses a typo at once).
+pub fn is_known_key(dotted: &str) -> bool {
+    dotted
+        .split_once('.')
+        .is_some_and(|(section, name)| known_key(section, name))
+}
+
 fn known_key(section: &str, name: &str) -> bool {
     KNOWN_KEYS
         .iter()

@@ -189,3 +189,53 @@ fn sharded_sweeps_merge_into_the_unsharded_summary() {
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&shared);
 }
+
+/// Issue 12: a sweep in which every case failed exited 0, and an unknown
+/// `--vary` key made every case fail instead of being refused at once.
+#[test]
+fn a_failed_case_fails_the_sweep_and_an_unknown_key_runs_no_case() {
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("sweep-failures");
+    let _ = std::fs::remove_dir_all(&out);
+    let dir = out.to_str().unwrap();
+    let o = boomsim(&[
+        "sweep",
+        "--set",
+        "solver.duration=0.01",
+        "--vary",
+        "deployment.sped=0.1:0.2:3",
+        "--out",
+        dir,
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("--vary deployment.sped: unknown key"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists(), "a case ran or --out was created");
+
+    // elements = 0 is refused by the configuration; elements = 4 runs.
+    let o = boomsim(&[
+        "sweep",
+        "--set",
+        "solver.duration=0.01",
+        "--vary",
+        "solver.elements=0:4:2",
+        "--out",
+        dir,
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("2 cases run, 1 failed"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(stderr(&o).contains("1 of 2 cases failed"), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let status: Vec<&str> = summary
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(status, ["invalid_parameter", "ok"], "{summary}");
+}

@@ -104,21 +104,85 @@ pub struct Vary {
 }
 
 impl Vary {
-    /// The values of the range, START and STOP included.
-    pub fn values(&self) -> Vec<f64> {
-        if self.count == 1 {
-            return vec![self.start];
+    /// The `i`-th value of the range (0 <= i < count), START and STOP
+    /// included.
+    pub fn value(&self, i: usize) -> f64 {
+        if self.count == 1 || i == 0 {
+            self.start
+        } else if i + 1 == self.count {
+            self.stop
+        } else {
+            self.start + (self.stop - self.start) * i as f64 / (self.count - 1) as f64
         }
-        let span = self.stop - self.start;
-        (0..self.count)
-            .map(|i| {
-                if i + 1 == self.count {
-                    self.stop
-                } else {
-                    self.start + span * i as f64 / (self.count - 1) as f64
-                }
+    }
+}
+
+/// The most cases a sweep may have: a billion. At a millisecond a case
+/// that is eleven days of one core; beyond it a sweep cannot finish, and a
+/// typo in a COUNT is the likelier cause.
+pub const MAX_SWEEP_CASES: usize = 1_000_000_000;
+
+/// The cases of a sweep: the cartesian product of the ranges, numbered in
+/// product order (the last `--vary` varying fastest). Each case is made
+/// from its number when it runs, so that a shard touches only its own
+/// cases and no list of every case is ever held (issue 12: 1e7 cases took
+/// 2 GB up front even with `--shard` selecting one).
+#[derive(Debug, Clone)]
+pub struct CaseGrid<'a> {
+    vary: &'a [Vary],
+    len: usize,
+}
+
+impl<'a> CaseGrid<'a> {
+    /// Refuses a product beyond [`MAX_SWEEP_CASES`] and a key the
+    /// configuration does not have, before any case runs.
+    pub fn new(vary: &'a [Vary]) -> anyhow::Result<CaseGrid<'a>> {
+        if let Some(v) = vary.iter().find(|v| !boomsim::config::is_known_key(&v.key)) {
+            anyhow::bail!(
+                "--vary {}: unknown key; accepted keys are the dotted keys of the \
+                 configuration file, e.g. deployment.speed, solver.elements, beam.axial_stiffness",
+                v.key
+            );
+        }
+        let len = vary
+            .iter()
+            .try_fold(1usize, |n, v| n.checked_mul(v.count))
+            .filter(|&n| n <= MAX_SWEEP_CASES)
+            .ok_or_else(|| {
+                let counts: Vec<String> = vary.iter().map(|v| v.count.to_string()).collect();
+                anyhow::anyhow!(
+                    "--vary: {} cases is beyond the limit of {MAX_SWEEP_CASES} \
+                     (MAX_SWEEP_CASES); lower a COUNT",
+                    counts.join(" x ")
+                )
+            })?;
+        Ok(CaseGrid { vary, len })
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// The (key, value) pairs of case `index` (< len).
+    pub fn case(&self, mut index: usize) -> Vec<(String, f64)> {
+        let mut case: Vec<(String, f64)> = self
+            .vary
+            .iter()
+            .rev()
+            .map(|v| {
+                let i = index % v.count;
+                index /= v.count;
+                (v.key.clone(), v.value(i))
             })
-            .collect()
+            .collect();
+        case.reverse();
+        case
+    }
+
+    /// The case numbers of `shard` (all without one), in order.
+    pub fn numbers(&self, shard: Option<Shard>) -> std::iter::StepBy<std::ops::Range<usize>> {
+        let (first, every) = shard.map_or((0, 1), |s| (s.index, s.count));
+        (first.min(self.len)..self.len).step_by(every)
     }
 }
 
@@ -279,25 +343,6 @@ fn toml_number(v: f64) -> String {
     } else {
         format!("{v:?}")
     }
-}
-
-/// The cases of the sweep: each the list of (key, value), in product order.
-pub fn cases(vary: &[Vary]) -> Vec<Vec<(String, f64)>> {
-    let mut out: Vec<Vec<(String, f64)>> = vec![Vec::new()];
-    for v in vary {
-        let values = v.values();
-        out = out
-            .into_iter()
-            .flat_map(|prefix| {
-                values.iter().map(move |&x| {
-                    let mut case = prefix.clone();
-                    case.push((v.key.clone(), x));
-                    case
-                })
-            })
-            .collect();
-    }
-    out
 }
 
 /// What one case gave.
@@ -533,28 +578,49 @@ pub struct SweepManifest {
 /// Writes `text` to `path` whole: into a file beside it, then renamed, so
 /// that a reader (a merge) never sees half of it.
 fn write_whole(path: &Path, text: &str) -> anyhow::Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let aside = path.with_file_name(format!(
-        ".{}.{}.tmp",
-        name.unwrap_or_default(),
-        std::process::id()
-    ));
+    let aside = aside_path(path);
     std::fs::write(&aside, text).with_context(|| format!("cannot write {}", aside.display()))?;
     std::fs::rename(&aside, path)
         .with_context(|| format!("cannot rename {} to {}", aside.display(), path.display()))
 }
 
-/// Runs the sweep (the cases of `shard`, or all); returns the outcomes of
-/// the cases run, in case order.
-pub fn run_sweep(args: &SweepArgs, shard: Option<Shard>) -> anyhow::Result<Vec<CaseOutcome>> {
-    // Refuse a bad base configuration before any case runs.
+/// The file beside `path` that it is written into before the rename.
+fn aside_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(
+        ".{}.{}.tmp",
+        name.unwrap_or_default(),
+        std::process::id()
+    ))
+}
+
+/// How many cases of a sweep ran, and how many of them failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SweepTally {
+    pub run: usize,
+    pub failed: usize,
+}
+
+/// Cases run in parallel between two writes of the summary: the outcomes
+/// held at once (the summary is written as the sweep goes, in case order).
+const CASES_PER_BATCH: usize = 256;
+
+/// Runs the sweep (the cases of `shard`, or all), handing each outcome to
+/// `each` in case order as its summary row is written.
+pub fn run_sweep(
+    args: &SweepArgs,
+    shard: Option<Shard>,
+    each: &mut dyn FnMut(&CaseOutcome),
+) -> anyhow::Result<SweepTally> {
+    // Refuse a bad base configuration, an unknown key and an impossible
+    // number of cases before any case runs.
     args.config.load().context("the base configuration")?;
+    let grid = CaseGrid::new(&args.vary)?;
     let out = args.out_dir()?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create --out {}", out.display()))?;
-    let all = cases(&args.vary);
     let manifest = SweepManifest {
-        cases: all.len(),
+        cases: grid.len(),
         shards: shard.map_or(1, |s| s.count),
         header: summary_header(&args.vary),
         vary: args
@@ -569,13 +635,9 @@ pub fn run_sweep(args: &SweepArgs, shard: Option<Shard>) -> anyhow::Result<Vec<C
         &out.join(manifest_name(shard)),
         &serde_json::to_string_pretty(&manifest)?,
     )?;
-    let selected: Vec<(usize, &Vec<(String, f64)>)> = all
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|s| i % s.count == s.index))
-        .collect();
+    let numbers = grid.numbers(shard);
     let bar = ProgressBar::with_draw_target(
-        Some(selected.len() as u64),
+        Some(numbers.len() as u64),
         if std::io::stderr().is_terminal() {
             ProgressDrawTarget::stderr()
         } else {
@@ -587,24 +649,75 @@ pub fn run_sweep(args: &SweepArgs, shard: Option<Shard>) -> anyhow::Result<Vec<C
     {
         bar.set_style(style);
     }
-    let mut outcomes: Vec<CaseOutcome> = selected
-        .par_iter()
-        .map(|(index, case)| {
-            let o = run_case(*index, case, &args.config, out);
-            bar.inc(1);
-            o
-        })
-        .collect();
-    bar.finish_and_clear();
-    outcomes.sort_by_key(|o| o.index);
-    let mut summary = manifest.header.clone();
-    summary.push('\n');
-    for o in &outcomes {
-        summary.push_str(&summary_row(o));
-        summary.push('\n');
+    let summary_path = out.join(summary_name(shard));
+    let mut summary = WholeFile::create(&summary_path)?;
+    summary.line(&manifest.header)?;
+    let mut tally = SweepTally { run: 0, failed: 0 };
+    let mut numbers = numbers.peekable();
+    while numbers.peek().is_some() {
+        let batch: Vec<usize> = numbers.by_ref().take(CASES_PER_BATCH).collect();
+        let outcomes: Vec<CaseOutcome> = batch
+            .par_iter()
+            .map(|&index| {
+                let o = run_case(index, &grid.case(index), &args.config, out);
+                bar.inc(1);
+                o
+            })
+            .collect();
+        for o in &outcomes {
+            summary.line(&summary_row(o))?;
+            tally.run += 1;
+            tally.failed += usize::from(o.status != "ok");
+            each(o);
+        }
     }
-    write_whole(&out.join(summary_name(shard)), &summary)?;
-    Ok(outcomes)
+    bar.finish_and_clear();
+    summary.finish()?;
+    Ok(tally)
+}
+
+/// A text file written aside and renamed into place when finished, so
+/// that it appears whole; errors name the file.
+struct WholeFile {
+    path: PathBuf,
+    aside: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+}
+
+impl WholeFile {
+    fn create(path: &Path) -> anyhow::Result<WholeFile> {
+        let aside = aside_path(path);
+        let file = std::fs::File::create(&aside)
+            .with_context(|| format!("cannot create {}", aside.display()))?;
+        Ok(WholeFile {
+            path: path.to_owned(),
+            aside,
+            out: std::io::BufWriter::new(file),
+        })
+    }
+
+    fn line(&mut self, text: &str) -> anyhow::Result<()> {
+        use std::io::Write;
+        writeln!(self.out, "{text}")
+            .with_context(|| format!("cannot write {}", self.aside.display()))
+    }
+
+    fn finish(self) -> anyhow::Result<()> {
+        let file = self
+            .out
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .with_context(|| format!("cannot write {}", self.aside.display()))?;
+        file.sync_all()
+            .with_context(|| format!("cannot write {}", self.aside.display()))?;
+        std::fs::rename(&self.aside, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.aside.display(),
+                self.path.display()
+            )
+        })
+    }
 }
 
 pub fn run(cmd: &SweepCommand) -> anyhow::Result<()> {
@@ -617,14 +730,24 @@ pub fn run(cmd: &SweepCommand) -> anyhow::Result<()> {
         .map(|s| s.resolve(&|k| std::env::var(k).ok()))
         .transpose()
         .map_err(anyhow::Error::msg)?;
-    let outcomes = run_sweep(args, shard)?;
-    let failed = outcomes.iter().filter(|o| o.status != "ok").count();
+    let tally = run_sweep(args, shard, &mut |_| {})?;
+    let summary = args.out_dir()?.join(summary_name(shard));
     println!(
         "{} cases run, {} failed; summary in {}",
-        outcomes.len(),
-        failed,
-        args.out_dir()?.join(summary_name(shard)).display()
+        tally.run,
+        tally.failed,
+        summary.display()
     );
+    // A failed case fails the sweep (its status and message are in the
+    // summary); the other cases have finished.
+    if tally.failed > 0 {
+        anyhow::bail!(
+            "{} of {} cases failed; their status and message are in {}",
+            tally.failed,
+            tally.run,
+            summary.display()
+        );
+    }
     Ok(())
 }
 
@@ -772,13 +895,19 @@ mod tests {
     #[test]
     fn ranges_include_both_ends_and_the_product_varies_the_last_fastest() {
         let v = parse_vary("deployment.speed=0.5:2.0:4").unwrap();
-        assert_eq!(v.values(), vec![0.5, 1.0, 1.5, 2.0]);
-        assert_eq!(parse_vary("a.b=3:9:1").unwrap().values(), vec![3.0]);
-        let c = cases(&[
-            parse_vary("a.x=0:1:2").unwrap(),
-            parse_vary("b.y=5:7:3").unwrap(),
-        ]);
-        let flat: Vec<(f64, f64)> = c.iter().map(|c| (c[0].1, c[1].1)).collect();
+        let values: Vec<f64> = (0..4).map(|i| v.value(i)).collect();
+        assert_eq!(values, vec![0.5, 1.0, 1.5, 2.0]);
+        assert_eq!(parse_vary("a.b=3:9:1").unwrap().value(0), 3.0);
+        let vary = [
+            parse_vary("deployment.speed=0:1:2").unwrap(),
+            parse_vary("solver.elements=5:7:3").unwrap(),
+        ];
+        let grid = CaseGrid::new(&vary).unwrap();
+        let flat: Vec<(f64, f64)> = grid
+            .numbers(None)
+            .map(|i| grid.case(i))
+            .map(|c| (c[0].1, c[1].1))
+            .collect();
         assert_eq!(
             flat,
             [(0., 5.), (0., 6.), (0., 7.), (1., 5.), (1., 6.), (1., 7.)]
@@ -806,7 +935,9 @@ mod tests {
             out: Some(out.clone()),
             shard: None,
         };
-        let outcomes = run_sweep(&args, None).unwrap();
+        let mut outcomes = Vec::new();
+        let tally = run_sweep(&args, None, &mut |o| outcomes.push(o.clone())).unwrap();
+        assert_eq!(tally, SweepTally { run: 2, failed: 1 });
         assert_eq!(outcomes.len(), 2);
         assert_eq!(outcomes[0].status, "invalid_parameter");
         assert!(
@@ -844,9 +975,74 @@ mod tests {
         assert!(lines[2].starts_with("1,ok,6,"), "{}", lines[2]);
 
         // The second of two shards runs only case 1.
-        let outcomes = run_sweep(&args, Some(Shard { index: 1, count: 2 })).unwrap();
-        assert_eq!(outcomes.iter().map(|o| o.index).collect::<Vec<_>>(), [1]);
+        let mut outcomes = Vec::new();
+        run_sweep(&args, Some(Shard { index: 1, count: 2 }), &mut |o| {
+            outcomes.push(o.index)
+        })
+        .unwrap();
+        assert_eq!(outcomes, [1]);
         assert!(out.join("summary-shard-1-of-2.csv").exists());
         let _ = std::fs::remove_dir_all(&out);
+    }
+
+    /// Issue 12: every case used to be allocated up front (2 GB at 1e7
+    /// cases, abort at 1e8, with --shard selecting one). The oracle for
+    /// the numbering is a nested loop over the ranges written here.
+    #[test]
+    fn cases_are_made_from_their_number_and_a_shard_touches_only_its_own() {
+        let vary = [
+            parse_vary("deployment.speed=0.1:0.2:3").unwrap(),
+            parse_vary("solver.elements=4:8:2").unwrap(),
+            parse_vary("beam.axial_stiffness=1e6:3e6:3").unwrap(),
+        ];
+        let grid = CaseGrid::new(&vary).unwrap();
+        let mut nested = Vec::new();
+        for a in 0..3 {
+            for b in 0..2 {
+                for c in 0..3 {
+                    nested.push([vary[0].value(a), vary[1].value(b), vary[2].value(c)]);
+                }
+            }
+        }
+        assert_eq!(grid.len(), nested.len());
+        for (i, want) in nested.iter().enumerate() {
+            let got: Vec<f64> = grid.case(i).iter().map(|(_, v)| *v).collect();
+            assert_eq!(got, want, "case {i}");
+        }
+        let shard: Vec<usize> = grid.numbers(Some(Shard { index: 2, count: 5 })).collect();
+        assert_eq!(shard, [2, 7, 12, 17]);
+
+        // 1e8 cases, one shard of 1e8: one case, made without the others.
+        let huge = [parse_vary("deployment.speed=0.1:0.2:100000000").unwrap()];
+        let grid = CaseGrid::new(&huge).unwrap();
+        let mut mine = grid.numbers(Some(Shard {
+            index: 99_999_999,
+            count: 100_000_000,
+        }));
+        assert_eq!(mine.len(), 1);
+        assert_eq!(
+            grid.case(mine.next().unwrap()),
+            [("deployment.speed".into(), 0.2)]
+        );
+    }
+
+    #[test]
+    fn unknown_keys_and_impossible_case_counts_are_refused_before_any_case() {
+        let e = CaseGrid::new(&[parse_vary("deployment.sped=0.1:0.2:2").unwrap()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--vary deployment.sped: unknown key"),
+            "{e}"
+        );
+        let big = parse_vary("deployment.speed=0.1:0.2:100000").unwrap();
+        let e = CaseGrid::new(&[big.clone(), big.clone()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("100000 x 100000 cases is beyond the limit of 1000000000"),
+            "{e}"
+        );
+        // usize overflow of the product is the same refusal, not a wrap.
+        let e = CaseGrid::new(&vec![big; 4]).unwrap_err();
+        assert!(e.to_string().contains("beyond the limit"), "{e}");
     }
 }
