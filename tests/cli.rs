@@ -123,3 +123,84 @@ fn unwritable_csv_path_fails_before_the_run() {
     assert!(err.contains("/nonexistent-dir/run.csv"), "{err}");
     assert!(out.is_empty(), "the simulation ran: {out}");
 }
+
+/// Issue 12: `--out` (or `--csv`) naming the `--config` file, the replayed
+/// recording or the other output truncated it; options that do nothing
+/// without `--out` were accepted silently.
+#[test]
+fn outputs_over_inputs_and_options_without_their_output_are_refused() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("out-over-input");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("boom.toml");
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml");
+    std::fs::copy(&shipped, &config).unwrap();
+    let before = std::fs::read(&config).unwrap();
+    let cfg = config.to_str().unwrap();
+    // The same file through another spelling (`dir/./boom.toml`).
+    let other_spelling = dir.join(".").join("boom.toml");
+    for args in [
+        vec!["simulate", "--config", cfg, "--out", cfg],
+        vec![
+            "simulate",
+            "--config",
+            cfg,
+            "--csv",
+            other_spelling.to_str().unwrap(),
+        ],
+    ] {
+        let (ok, out, err) = boomsim(&args);
+        assert!(!ok, "{args:?} was accepted: {out}");
+        assert!(
+            err.contains("is the same file as --config"),
+            "{args:?}: {err}"
+        );
+    }
+    assert_eq!(
+        std::fs::read(&config).unwrap(),
+        before,
+        "the configuration was touched"
+    );
+
+    let run = dir.join("run.mcap");
+    let (ok, _, err) = boomsim(&[
+        "simulate",
+        "--config",
+        cfg,
+        "--set",
+        "solver.duration=0.05",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let recorded = std::fs::read(&run).unwrap();
+    let csv_over_out = [
+        "simulate",
+        "--out",
+        run.to_str().unwrap(),
+        "--csv",
+        run.to_str().unwrap(),
+    ];
+    let (ok, _, err) = boomsim(&csv_over_out);
+    assert!(
+        !ok && err.contains("--csv") && err.contains("same file as --out"),
+        "{err}"
+    );
+    let (ok, _, err) = boomsim(&[
+        "replay",
+        run.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("same file as FILE"), "{err}");
+    assert_eq!(
+        std::fs::read(&run).unwrap(),
+        recorded,
+        "the recording was touched"
+    );
+
+    for flag in [["--record-every", "2"], ["--record-interval", "0.1"]] {
+        let (ok, _, err) = boomsim(&["simulate", flag[0], flag[1]]);
+        assert!(!ok, "{flag:?} without --out was accepted");
+        assert!(err.contains(flag[0]) && err.contains("--out"), "{err}");
+    }
+}

@@ -51,6 +51,51 @@ pub enum Command {
     Sweep(sweep::SweepCommand),
 }
 
+/// Refuses an output that names an input or another output (creating an
+/// output truncates it: `simulate --config run.toml --out run.toml` used
+/// to destroy the configuration). Each path is given with its flag, and
+/// paths are compared after resolving links and `..`, so two spellings of
+/// one file are caught. Call it before any output is created.
+pub fn refuse_outputs_over_inputs(
+    outputs: &[(&str, Option<&std::path::Path>)],
+    inputs: &[(&str, Option<&std::path::Path>)],
+) -> anyhow::Result<()> {
+    // An output that does not exist yet cannot be an input; its directory
+    // decides whether two outputs are one file.
+    let resolve = |p: &std::path::Path| -> Option<PathBuf> {
+        std::fs::canonicalize(p).ok().or_else(|| {
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            let dir = std::fs::canonicalize(dir.unwrap_or(std::path::Path::new("."))).ok()?;
+            Some(dir.join(p.file_name()?))
+        })
+    };
+    let given = |list: &[(&str, Option<&std::path::Path>)]| -> Vec<(String, PathBuf, PathBuf)> {
+        list.iter()
+            .filter_map(|(flag, p)| {
+                let p = (*p)?;
+                Some((flag.to_string(), p.to_owned(), resolve(p)?))
+            })
+            .collect()
+    };
+    let outs = given(outputs);
+    let ins = given(inputs);
+    for (i, (flag, path, real)) in outs.iter().enumerate() {
+        let clash = ins
+            .iter()
+            .chain(&outs[..i])
+            .find(|(_, _, other)| other == real);
+        if let Some((other_flag, other_path, _)) = clash {
+            anyhow::bail!(
+                "{flag} `{}` is the same file as {other_flag} `{}`; give another output \
+                 name (nothing was written)",
+                path.display(),
+                other_path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// `--config FILE` and repeatable `--set KEY=VALUE`.
 #[derive(Debug, Args, Clone, PartialEq, Default)]
 pub struct ConfigArgs {

@@ -18,11 +18,16 @@ pub struct RecordArgs {
     pub out: Option<PathBuf>,
     /// Record every K-th step (K >= 1; the first and last state are always
     /// recorded).
-    #[arg(long, value_name = "K", conflicts_with = "record_interval")]
+    #[arg(
+        long,
+        value_name = "K",
+        conflicts_with = "record_interval",
+        requires = "out"
+    )]
     pub record_every: Option<u64>,
     /// Record at most once per this much simulated time [s] (> 0), instead
     /// of every K-th step.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", requires = "out")]
     pub record_interval: Option<f64>,
     /// Target uncompressed chunk size [bytes]; a crash loses at most the
     /// open chunk (and chunks are also closed once per wall-clock second).

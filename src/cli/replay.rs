@@ -205,6 +205,16 @@ impl ReplayInput {
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
+    super::refuse_outputs_over_inputs(
+        &[
+            ("--out", args.record.out.as_deref()),
+            ("--csv", args.csv.as_deref()),
+        ],
+        &[
+            ("FILE", Some(&args.file)),
+            ("--config", args.config.config.as_deref()),
+        ],
+    )?;
     let path = &args.file;
     let state_topic = args.state_topic.as_str();
     let ReplayInput {

@@ -159,6 +159,14 @@ impl RunObserver for SimulateObserver {
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let cfg = args.config.load()?;
+    let steps = OfflineRun::steps_of_duration(&cfg.params).with_context(|| cfg.source.clone())?;
+    super::refuse_outputs_over_inputs(
+        &[
+            ("--out", args.record.out.as_deref()),
+            ("--csv", args.csv.as_deref()),
+        ],
+        &[("--config", args.config.config.as_deref())],
+    )?;
     // Open outputs before the run so that a bad path fails first.
     let csv = args.csv.as_deref().map(CsvRows::create).transpose()?;
     let recording = args
@@ -167,7 +175,6 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         .context("--out")?;
     let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
     let h = cfg.params.solver.time_step;
-    let steps = OfflineRun::steps_of_duration(&cfg.params).with_context(|| cfg.source.clone())?;
     let sim = Simulation::new(cfg.params.clone())?;
     let schedule = CommandSchedule::from_targeted_pairs(&args.commands, &args.base_commands);
     let mut run = OfflineRun::new(sim, schedule, steps)
