@@ -9,7 +9,7 @@ use cli::{Cli, Command};
 fn main() -> std::process::ExitCode {
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     if let Some(msg) = cli::publish::misplaced_publish_option(&args) {
-        eprintln!("boomsim: error: {msg}");
+        cli::note!("boomsim: error: {msg}");
         // clap's status for a usage error.
         return std::process::ExitCode::from(2);
     }
@@ -49,7 +49,7 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("boomsim: error: {e:#}");
+            cli::note!("boomsim: error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }

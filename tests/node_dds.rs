@@ -451,6 +451,55 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
     assert_eq!(commands[2], (0.0, 0.05));
 }
 
+/// Issue 12: SIGHUP (the terminal closed) killed the node with exit 129
+/// and a recording without its footer; a closed stderr made the first log
+/// line panic. The oracle is the recording read back whole (no damage, a
+/// footer) after both, and the exit status 0.
+#[test]
+fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
+    if !in_private_netns("sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let record = scratch("sighup.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let sets = sets(&[]);
+    let mut args = vec!["--record", &record_arg, "--real-time-factor", "1"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let mut node = NodeProcess::start_with_stderr(&args, std::process::Stdio::piped());
+    drop(node.take_stderr());
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        drain(&states, &mut got);
+        (!got.is_empty()).then_some(())
+    });
+    wait_for(
+        Duration::from_secs(10),
+        "the command publisher to match",
+        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
+    );
+    // Refused and clamped commands: log lines onto the closed stderr.
+    for v in [f64::NAN, 5.0, 0.02] {
+        cmd.publish(wire::Float64 { data: v }).unwrap();
+    }
+    wait_for(Duration::from_secs(10), "the commands applied", || {
+        drain(&states, &mut got);
+        (got.last().unwrap().commanded_speed == 0.02).then_some(())
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(!node.has_exited(), "the node died on its closed stderr");
+    let status = node.signal("-HUP");
+    assert!(status.success(), "SIGHUP: {status}");
+    let rec = boomsim::record::Recording::open(&record).unwrap();
+    assert_eq!(rec.damage, None, "the recording is not whole");
+    assert!(recorded_states(&record).len() > 10);
+}
+
 #[test]
 fn watchdog_zeroes_the_command_and_says_so_once() {
     if !in_private_netns("watchdog_zeroes_the_command_and_says_so_once") {

@@ -4,6 +4,17 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+/// `eprintln!` that never panics: with stderr closed (`boomsim node 2>&1 |
+/// head -1`) the line is lost but the run, and its recording, go on
+/// (`eprintln!` panics on a write error, which ended a recording unfinished).
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+pub(crate) use note;
+
 pub mod info;
 #[cfg(feature = "ros2")]
 pub mod node;

@@ -111,7 +111,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     let stop =
         boomsim::run::StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
     let summary = boomsim::node::run(sim, &settings, &extra, recorder, &stop)?;
-    eprintln!(
+    super::note!(
         "boomsim node: stopped at t = {:.6} s after {} steps; {} commands received \
          ({} refused, {} clamped, {} watchdog stops){}",
         summary.final_time,

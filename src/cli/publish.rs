@@ -20,6 +20,7 @@
 //! (plus one step) of their recorded times; the node's own `--record` shows
 //! exactly when each was applied, and replays offline bit for bit.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 #[cfg(feature = "ros2")]
 use std::time::Duration;
@@ -139,7 +140,7 @@ fn schedule_to_publish(rec: &Recording, args: &PublishArgs) -> anyhow::Result<Co
     let mut schedule = CommandSchedule::from_recording(rec, &args.topic, offset)?;
     if let (Some(speed), Some(first)) = (initial_speed, schedule.commands().first()) {
         if first.log_time > 0 {
-            eprintln!(
+            super::note!(
                 "boomsim publish: the first command of `{}` is at t = {:.6} s; sending the \
                  configured initial speed {speed} m/s at t = 0 first, so the node runs from \
                  the recording's start",
@@ -169,7 +170,7 @@ fn schedule_to_publish(rec: &Recording, args: &PublishArgs) -> anyhow::Result<Co
 fn read_schedule(args: &PublishArgs) -> anyhow::Result<CommandSchedule> {
     let rec = Recording::open_topics(&args.file, &[args.topic.as_str()])?;
     if let Some(d) = &rec.damage {
-        eprintln!("boomsim: warning: {}: {d}", args.file.display());
+        super::note!("boomsim: warning: {}: {d}", args.file.display());
     }
     schedule_to_publish(&rec, args)
 }
@@ -206,7 +207,7 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
         out_topic,
         &args.clock_topic,
     )?;
-    eprintln!(
+    super::note!(
         "boomsim publish: waiting for a subscriber on `{out_topic}` ({})",
         pacing.domain
     );
@@ -215,7 +216,8 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
     let report = result?;
     let file = args.file.display();
     match report.anchor {
-        Some(a) => println!(
+        Some(a) => writeln!(
+            std::io::stdout(),
             "published {} commands from `{file}` on `{out_topic}`, paced by `{}`: node time \
              {a:.4} s to {:.4} s, each sent at most {:.1} ms of simulated time after its \
              recorded time (by the node's clock as extrapolated here; delivery adds about a \
@@ -224,17 +226,18 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
             args.clock_topic,
             a + report.span,
             1e3 * report.max_late
-        ),
-        None => println!(
+        )?,
+        None => writeln!(
+            std::io::stdout(),
             "published {} commands from `{file}` on `{out_topic}` over {:.4} s of wall time, \
              each at most {:.1} ms late",
             report.published,
             report.span,
             1e3 * report.max_late
-        ),
+        )?,
     }
     if report.subscriber_left {
-        eprintln!(
+        super::note!(
             "boomsim publish: warning: the subscriber on `{out_topic}` left during the replay"
         );
     }

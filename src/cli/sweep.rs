@@ -20,6 +20,7 @@
 //! message; the other cases finish.
 
 use std::io::IsTerminal;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -732,12 +733,13 @@ pub fn run(cmd: &SweepCommand) -> anyhow::Result<()> {
         .map_err(anyhow::Error::msg)?;
     let tally = run_sweep(args, shard, &mut |_| {})?;
     let summary = args.out_dir()?.join(summary_name(shard));
-    println!(
+    writeln!(
+        std::io::stdout(),
         "{} cases run, {} failed; summary in {}",
         tally.run,
         tally.failed,
         summary.display()
-    );
+    )?;
     // A failed case fails the sweep (its status and message are in the
     // summary); the other cases have finished.
     if tally.failed > 0 {

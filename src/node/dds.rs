@@ -233,7 +233,8 @@ fn spawn_spinner(node: &mut Node, fq_name: &str) -> Result<JoinHandle<()>, DdsEr
         .name("ros2-spinner".into())
         .spawn(move || {
             if let Err(e) = futures::executor::block_on(spinner.spin()) {
-                eprintln!("boomsim: ROS spinner stopped: {e}");
+                use std::io::Write as _;
+                let _ = writeln!(std::io::stderr(), "boomsim: ROS spinner stopped: {e}");
             }
         })
         .map_err(|e| DdsError::Node {

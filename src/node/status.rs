@@ -73,16 +73,19 @@ impl StatusLine {
     /// Ends an in-place line so the next output starts on a fresh line.
     pub fn finish(&mut self) {
         if self.wrote_in_place {
-            eprintln!();
+            let _ = writeln!(std::io::stderr());
             self.wrote_in_place = false;
         }
     }
 
     /// Prints a log line without mangling the in-place status line.
     pub fn print(&mut self, line: &str) {
+        // Never `eprintln!`: it panics when stderr is a closed pipe, and the
+        // node (and its recording) must outlive its terminal.
+        let mut err = std::io::stderr().lock();
         if self.wrote_in_place {
-            eprint!("\r\x1b[2K");
+            let _ = write!(err, "\r\x1b[2K");
         }
-        eprintln!("{line}");
+        let _ = writeln!(err, "{line}");
     }
 }

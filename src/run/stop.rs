@@ -1,7 +1,14 @@
 //! The one stop flag of every long-running command (`simulate`, `replay`,
-//! the node): SIGINT or SIGTERM raises it, the run finishes its outputs and
-//! ends; a second signal (of either kind) ends the process at once with
-//! [`SECOND_SIGNAL_EXIT`], in case the clean shutdown hangs.
+//! the node): SIGINT, SIGTERM or SIGHUP raises it, the run finishes its
+//! outputs and ends; a second signal (of any of them) ends the process at
+//! once with [`SECOND_SIGNAL_EXIT`], in case the clean shutdown hangs.
+//!
+//! SIGHUP is a stop like SIGTERM (issue 12: a node whose terminal closed
+//! died with exit 129 and a recording without its footer). SIGPIPE needs
+//! nothing here: the Rust runtime ignores it, so a write to a closed pipe
+//! is an `EPIPE` error, which the commands treat as the end of that output
+//! (`note!` and the status line drop the line; a report on a closed stdout
+//! ends the command with status 0 after its recording is finished).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -10,16 +17,16 @@ use std::sync::Arc;
 /// as a shell reports a process killed by Ctrl-C.
 pub const SECOND_SIGNAL_EXIT: i32 = 130;
 
-/// Raised by SIGINT or SIGTERM (see the module docs).
+/// Raised by SIGINT, SIGTERM or SIGHUP (see the module docs).
 #[derive(Debug, Clone)]
 pub struct StopFlag(Arc<AtomicBool>);
 
 impl StopFlag {
-    /// Installs the handlers of SIGINT and SIGTERM.
+    /// Installs the handlers of SIGINT, SIGTERM and SIGHUP.
     pub fn install() -> std::io::Result<StopFlag> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
         let flag = Arc::new(AtomicBool::new(false));
-        for sig in [SIGINT, SIGTERM] {
+        for sig in [SIGINT, SIGTERM, SIGHUP] {
             // Order matters: the conditional shutdown sees the flag before
             // this signal raises it, so only a second signal exits.
             signal_hook::flag::register_conditional_shutdown(

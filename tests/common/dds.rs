@@ -160,15 +160,26 @@ pub struct NodeProcess {
 
 impl NodeProcess {
     pub fn start(args: &[&str]) -> NodeProcess {
+        Self::start_with_stderr(args, Stdio::inherit())
+    }
+
+    /// As [`NodeProcess::start`], with stderr going to `stderr` (e.g.
+    /// `Stdio::piped()`, taken with [`NodeProcess::take_stderr`]).
+    pub fn start_with_stderr(args: &[&str], stderr: Stdio) -> NodeProcess {
         let child = Command::new(env!("CARGO_BIN_EXE_boomsim"))
             .arg("node")
             .args(args)
             .env("ROS_DOMAIN_ID", DOMAIN.to_string())
             .env("ROS_LOCALHOST_ONLY", "1")
             .stdin(Stdio::null())
+            .stderr(stderr)
             .spawn()
             .expect("start the node binary");
         NodeProcess { child: Some(child) }
+    }
+
+    pub fn take_stderr(&mut self) -> Option<std::process::ChildStderr> {
+        self.child.as_mut().unwrap().stderr.take()
     }
 
     /// Whether the node has exited (without reaping it for `wait`).
@@ -194,12 +205,17 @@ impl NodeProcess {
     }
 
     pub fn terminate(self) -> std::process::ExitStatus {
+        self.signal("-TERM")
+    }
+
+    /// Sends `signal` (e.g. `-HUP`) and waits for the exit.
+    pub fn signal(self, signal: &str) -> std::process::ExitStatus {
         let pid = self.child.as_ref().unwrap().id();
         let sent = Command::new("kill")
-            .args(["-TERM", &pid.to_string()])
+            .args([signal, &pid.to_string()])
             .status()
             .expect("run kill");
-        assert!(sent.success(), "kill -TERM {pid} failed");
+        assert!(sent.success(), "kill {signal} {pid} failed");
         self.wait(Duration::from_secs(20))
     }
 }

@@ -9,6 +9,7 @@
 //! cases that ran but failed. A missing case makes it exit non-zero.
 
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -190,7 +191,8 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| args.dirs[0].join(summary_name(None)));
     let r = merge(&args.dirs, &out)?;
-    println!(
+    writeln!(
+        std::io::stdout(),
         "merged {} of {} shards into {}: {} of {} cases, {} failed",
         r.shards - r.missing_shards.len(),
         r.shards,
@@ -198,9 +200,9 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
         r.cases - r.missing_cases.len(),
         r.cases,
         r.failed.len()
-    );
+    )?;
     for (case, status) in &r.failed {
-        println!("  case {case}: {status}");
+        writeln!(std::io::stdout(), "  case {case}: {status}")?;
     }
     if !r.missing_cases.is_empty() {
         bail!(
