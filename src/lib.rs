@@ -24,3 +24,47 @@ pub mod node;
 pub mod record;
 pub mod run;
 pub mod wire;
+
+/// An error and its causes (`source()` chain), each said once: an error
+/// that writes its source into its own message (mcap's, ours with
+/// `{source}`) is not followed by that source again. The one way errors
+/// are turned into text for a user (the binary's exit message, the node's
+/// log lines), so that the cause that matters (`No space left on device`)
+/// is never cut off and never said twice.
+pub fn error_text(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let part = c.to_string();
+        if !text.contains(&part) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&part);
+        }
+        cause = c.source();
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    /// Issue 12: "I/O error from writing, or reading a compression stream"
+    /// was printed twice for a recording on a full disk, and the node's
+    /// line left out the cause.
+    #[test]
+    fn each_cause_is_said_once_and_none_is_left_out() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("writing recording `x.mcap`: {0}")]
+        struct Embeds(#[source] std::io::Error);
+        #[derive(Debug, thiserror::Error)]
+        #[error("writing recording `x.mcap`")]
+        struct Hides(#[source] std::io::Error);
+        let full = || std::io::Error::other("No space left on device");
+        let want = "writing recording `x.mcap`: No space left on device";
+        assert_eq!(super::error_text(&Embeds(full())), want);
+        assert_eq!(super::error_text(&Hides(full())), want);
+        let e = anyhow::Error::new(Embeds(full())).context("--out");
+        assert_eq!(super::error_text(e.as_ref()), format!("--out: {want}"));
+    }
+}

@@ -49,7 +49,7 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::SUCCESS
         }
         Err(e) => {
-            cli::note!("boomsim: error: {e:#}");
+            cli::note!("boomsim: error: {}", boomsim::error_text(e.as_ref()));
             std::process::ExitCode::FAILURE
         }
     }

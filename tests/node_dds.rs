@@ -500,6 +500,87 @@ fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
     assert!(recorded_states(&record).len() > 10);
 }
 
+/// Issue 12: a node whose recording failed on a full disk kept publishing
+/// (right) but said nothing and exited 0. The full disk is real: a 64 KiB
+/// tmpfs mounted in a private mount namespace of the node (inside the
+/// test's network namespace, where the mapped root may mount one).
+#[test]
+fn a_recording_on_a_full_disk_is_said_at_once_and_at_exit_and_fails_the_run() {
+    if !in_private_netns("a_recording_on_a_full_disk_is_said_at_once_and_at_exit_and_fails_the_run")
+    {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let disk = scratch("full-disk");
+    std::fs::create_dir_all(&disk).unwrap();
+    let record = disk.join("run.mcap");
+    let record_arg = record.display().to_string();
+    let sets = sets(&[]);
+    let mut args = vec![
+        "node",
+        "--record",
+        &record_arg,
+        "--real-time-factor",
+        "1",
+        "--stop-time",
+        "4",
+    ];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let child = Command::new("unshare")
+        .args([
+            "--mount",
+            "sh",
+            "-c",
+            "mount -t tmpfs -o size=64k tmpfs \"$0\" && exec \"$@\"",
+        ])
+        .arg(&disk)
+        .arg(env!("CARGO_BIN_EXE_boomsim"))
+        .args(&args)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .stdin(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start the node under unshare --mount");
+    let mut node = NodeProcess::from_child(child);
+    let mut stderr = node.take_stderr().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut text).unwrap();
+        text
+    });
+    let mut got = Vec::new();
+    let t0 = Instant::now();
+    while !node.has_exited() && t0.elapsed() < Duration::from_secs(60) {
+        drain(&states, &mut got);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drain(&states, &mut got);
+    let status = node.wait(Duration::from_secs(5));
+    let text = reader.join().unwrap();
+    assert_eq!(status.code(), Some(1), "{status}: {text}");
+    let at_once = text
+        .lines()
+        .position(|l| l.contains(&format!("recording to {record_arg} stopped at t = ")))
+        .unwrap_or_else(|| panic!("not said at once: {text}"));
+    let at_exit = text.lines().last().unwrap();
+    assert!(
+        at_exit.starts_with("boomsim: error: recording to ") && at_once + 1 < text.lines().count(),
+        "not said at exit: {text}"
+    );
+    assert!(text.contains("No space left on device"), "{text}");
+    // published to the stop time all the same
+    let last = got.last().expect("states were published");
+    assert!(
+        stamp_s(&last.header.stamp) > 3.9,
+        "last state at {}",
+        stamp_s(&last.header.stamp)
+    );
+}
+
 #[test]
 fn watchdog_zeroes_the_command_and_says_so_once() {
     if !in_private_netns("watchdog_zeroes_the_command_and_says_so_once") {

@@ -125,6 +125,11 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
             .map(|e| format!("; solver stopped: {e}"))
             .unwrap_or_default()
     );
+    // A recording that stopped early fails the run (the node published to
+    // the end; the file holds the run up to the failure).
+    if let Some(failure) = summary.recording_failure {
+        anyhow::bail!("{failure} (the node published to the end without it)");
+    }
     Ok(())
 }
 

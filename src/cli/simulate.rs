@@ -102,6 +102,7 @@ pub fn csv_row(s: &Snapshot) -> String {
 
 /// `--csv` rows as the run goes; the first write error stops the run.
 pub struct CsvRows {
+    path: std::path::PathBuf,
     out: std::io::BufWriter<std::fs::File>,
     error: Option<std::io::Error>,
 }
@@ -112,8 +113,13 @@ impl CsvRows {
         let f = std::fs::File::create(path)
             .with_context(|| format!("cannot write --csv {}", path.display()))?;
         let mut out = std::io::BufWriter::new(f);
-        writeln!(out, "{CSV_HEADER}")?;
-        Ok(CsvRows { out, error: None })
+        writeln!(out, "{CSV_HEADER}")
+            .with_context(|| format!("cannot write --csv {}", path.display()))?;
+        Ok(CsvRows {
+            path: path.to_owned(),
+            out,
+            error: None,
+        })
     }
 
     /// Writes the row of `snap`; `Flow::Stop` after a write error.
@@ -125,12 +131,13 @@ impl CsvRows {
         Flow::Continue
     }
 
-    /// Flushes; the first write error, if there was one.
-    pub fn finish(mut self) -> std::io::Result<()> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        self.out.flush()
+    /// Flushes; the first write error, if there was one, naming the file.
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        let result = match self.error.take() {
+            Some(e) => Err(e),
+            None => self.out.flush(),
+        };
+        result.with_context(|| format!("cannot write --csv {}", self.path.display()))
     }
 }
 

@@ -66,6 +66,9 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// Messages in the recording, if there was one.
     pub recorded_messages: u64,
+    /// Why the recording stopped before the end (a full disk, say), with
+    /// the simulated time it stopped at; the node went on publishing.
+    pub recording_failure: Option<String>,
 }
 
 /// The messages of one publication tick, built from the driver's snapshot
@@ -137,6 +140,8 @@ struct NodeLoop<'a, S: Solver> {
     /// The first failure of the recording (it is then dropped).
     record_error: Option<crate::record::RecordError>,
     record_path: String,
+    /// Set when the recording failed (said at once and in the summary).
+    recording_failure: Option<String>,
     last_flush: Instant,
     last_frozen_publish: Instant,
     /// Commands received and not yet handed to the core.
@@ -165,6 +170,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             driver,
             recorder,
             record_error: None,
+            recording_failure: None,
             record_path: settings
                 .record
                 .as_ref()
@@ -346,9 +352,16 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         if let Some(e) = self.record_error.take() {
             // The recorder poisons itself after a failure; say so once and
             // stop recording, the node goes on.
-            let msg = format!("recording to {} stopped: {e}", self.record_path);
+            let failure = format!(
+                "recording to {} stopped at t = {:.6} s: {}",
+                self.record_path,
+                self.driver.time(),
+                crate::error_text(&e)
+            );
+            let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
             self.status.print(&msg);
+            self.recording_failure.get_or_insert(failure);
             self.recorder = None;
         }
         let note = match self.driver.failure() {
@@ -380,6 +393,15 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             Some(result) => result?,
             None => 0,
         };
+        // A failure at the last boundaries, after the last housekeeping.
+        if let Some(e) = self.record_error.take() {
+            self.recording_failure.get_or_insert(format!(
+                "recording to {} stopped at t = {:.6} s: {}",
+                self.record_path,
+                self.driver.time(),
+                crate::error_text(&e)
+            ));
+        }
         Ok(RunSummary {
             final_time: self.driver.time(),
             steps: self.driver.steps(),
@@ -388,6 +410,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             solver_failure: self.driver.failure().cloned(),
             interrupted,
             recorded_messages,
+            recording_failure: self.recording_failure,
         })
     }
 }

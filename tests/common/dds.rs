@@ -178,6 +178,12 @@ impl NodeProcess {
         NodeProcess { child: Some(child) }
     }
 
+    /// The node started by hand (e.g. through a wrapper such as
+    /// `unshare --mount`), with the test's domain in its environment.
+    pub fn from_child(child: Child) -> NodeProcess {
+        NodeProcess { child: Some(child) }
+    }
+
     pub fn take_stderr(&mut self) -> Option<std::process::ChildStderr> {
         self.child.as_mut().unwrap().stderr.take()
     }
