@@ -1275,3 +1275,135 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Not a test of its own: the stalled reader of
+/// `a_stalled_reliable_reader_leaves_the_node_memory_flat`, run by it as a
+/// second process (this binary, `BOOMSIM_STALLED_READER=1`, inside the same
+/// private network namespace). It subscribes reliably to the two large
+/// topics, says so on stdout, and is then stopped with SIGSTOP: a matched
+/// reliable reader that never acknowledges again (a RustDDS participant
+/// announces an infinite lease, so the node never drops it).
+#[test]
+#[ignore = "run by a_stalled_reliable_reader_leaves_the_node_memory_flat"]
+fn stalled_reader_process() {
+    if std::env::var_os("BOOMSIM_STALLED_READER").is_none()
+        || !in_private_netns("stalled_reader_process")
+    {
+        return;
+    }
+    let mut peer = Peer::new();
+    let _states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let _shape: Subscription<wire::NavPath> = peer.subscribe("/boom/shape", "nav_msgs", "Path");
+    println!("STALLED_READER_SUBSCRIBED");
+    loop {
+        std::thread::sleep(Duration::from_secs(1));
+    }
+}
+
+/// Resident memory of process `pid` [bytes] (VmRSS of /proc/PID/status).
+fn resident_bytes(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().strip_suffix("kB"))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("VmRSS in /proc/PID/status");
+    kb * 1024
+}
+
+/// Issue 12: the node's memory grew without bound while a reliable
+/// subscriber stopped reading (+350 kB/s; a 20,000-element node 56 -> 353
+/// MB in 28 s). RustDDS keeps every unacknowledged sample of a reliable
+/// writer up to 8192 of them, whatever the KEEP_LAST depth; the node's
+/// writers now state a resource limit of their depth. Oracle: the node's
+/// resident memory, read from the kernel, over a minute of a stalled
+/// reader, against the bound the depth gives (depth x one tick's large
+/// messages, doubled for the allocator), where the unbounded cache would
+/// have grown by the whole minute's traffic.
+#[test]
+fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
+    if !in_private_netns("a_stalled_reliable_reader_leaves_the_node_memory_flat") {
+        return;
+    }
+    let elements = 1500usize;
+    let rate = 50.0;
+    let elements_set = format!("solver.elements={elements}");
+    let sets = sets(&[&elements_set]);
+    let rate_arg = rate.to_string();
+    let mut args = vec![
+        "--real-time-factor",
+        "1",
+        "--publish-rate",
+        &rate_arg,
+        "--watchdog-timeout",
+        "0",
+    ];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let node_pid = node.pid();
+    let mut reader = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "stalled_reader_process",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("BOOMSIM_NETNS", "1")
+        .env("BOOMSIM_STALLED_READER", "1")
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(reader.stdout.take().unwrap());
+    let mut line = String::new();
+    while !line.contains("STALLED_READER_SUBSCRIBED") {
+        line.clear();
+        assert!(
+            std::io::BufRead::read_line(&mut out, &mut line).unwrap() > 0,
+            "reader ended"
+        );
+    }
+    // Matched and reading for a few seconds, then stalled.
+    std::thread::sleep(Duration::from_secs(5));
+    let stop = Command::new("kill")
+        .args(["-STOP", &reader.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(stop.success());
+    std::thread::sleep(Duration::from_secs(5));
+    let before = resident_bytes(node_pid);
+    let mut peak = before;
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_secs(1));
+        peak = peak.max(resident_bytes(node_pid));
+    }
+    let _ = reader.kill();
+    let _ = reader.wait();
+    // One tick's large messages: the state's six per-node arrays and the
+    // shape's poses (7 doubles, header and frame per pose), CDR-encoded.
+    let nodes = elements as u64 + 1;
+    let tick = nodes * 6 * 8 + nodes * (7 * 8 + 24);
+    let depth = u64::from(boomsim::wire::Topic::State.qos().depth);
+    let bound = 2 * depth * tick + (8 << 20);
+    let minute_of_traffic = (60.0 * rate) as u64 * tick;
+    eprintln!(
+        "node memory over a minute of a stalled reader: {:.1} MB -> peak {:.1} MB (bound +{:.1} MB)",
+        before as f64 / 1e6,
+        peak as f64 / 1e6,
+        bound as f64 / 1e6
+    );
+    assert!(
+        peak - before <= bound,
+        "node memory grew by {} MB over a minute with a stalled reader (bound {} MB; the \
+         minute's traffic is {} MB)",
+        (peak - before) >> 20,
+        bound >> 20,
+        minute_of_traffic >> 20
+    );
+    let status = node.terminate();
+    assert!(status.success(), "{status}");
+}

@@ -16,6 +16,14 @@
 //! full send window fails the write at once ([`WhenFull::Fail`]) and the
 //! sample is counted as dropped.
 //!
+//! # Memory
+//! A writer keeps at most its topic's keep-last depth of samples
+//! ([`writer_resource_limits`]): RustDDS would otherwise keep every sample
+//! a reliable reader has not acknowledged (up to 8192), so a subscriber
+//! that stops reading, or a process stopped with its participant still
+//! announced, grew the node without bound (`tests/node_dds.rs`,
+//! `a_stalled_reliable_reader_leaves_the_node_memory_flat`).
+//!
 //! # Parameters and the two service mappings
 //! ros2-client's built-in parameter services use the "enhanced" RPC mapping
 //! (request id in the RTPS inline QoS), which is what rmw_fastrtps clients
@@ -44,9 +52,10 @@ use std::{
 };
 
 use ros2_client::{
-    dds::rustdds::{DomainParticipant, DomainParticipantBuilder},
+    dds::rustdds::{DomainParticipant, DomainParticipantBuilder, TopicKind},
     log::LogLevel as RosLevel,
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
+    ros2::{policy, QosPolicies, QosPolicyBuilder},
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     RosoutRaw, Subscription,
 };
@@ -175,15 +184,56 @@ fn ros_topic<M: RosMessage>(
     .map_err(endpoint("topic", name))
 }
 
-/// A publisher of `M` on `name` with the QoS of `which`.
+/// A publisher of `M` on `name` with the QoS of `which`, its writer's
+/// history bounded to the topic's depth (see "Memory" in the module docs).
 fn publisher<M: RosMessage>(
     node: &mut Node,
+    context: &Context,
     name: &str,
     which: Topic,
 ) -> Result<Publisher<M>, DdsError> {
-    let t = ros_topic::<M>(node, name, which)?;
+    let ros_name = topic_name(name)?;
+    let in_namespace = NodeName::new(node.namespace(), "boomsim").map_err(|e| DdsError::Name {
+        name: node.namespace().to_owned(),
+        reason: e.to_string(),
+    })?;
+    let dds_qos = QosPolicies::from(&qos_profile(which.qos())).modify_by(
+        &QosPolicyBuilder::new()
+            .resource_limits(writer_resource_limits(which.qos()))
+            .build(),
+    );
+    // As ros2-client's own `create_topic` does, with the resource limit
+    // its QosProfile cannot express; the writer's QoS is the topic's
+    // modified by the profile, so the limit stays.
+    let t = context
+        .domain_participant()
+        .create_topic(
+            ros_name.to_dds_name("rt", &in_namespace, ""),
+            MessageTypeName::new(M::PACKAGE, M::NAME).dds_msg_type(),
+            &dds_qos,
+            TopicKind::NoKey,
+        )
+        .map_err(|e| DdsError::Endpoint {
+            what: "topic",
+            topic: name.to_owned(),
+            reason: e.to_string(),
+        })?;
     node.create_publisher(&t, Some(qos_profile(which.qos())))
         .map_err(endpoint("publisher", name))
+}
+
+/// The resource limit of a writer of `qos`: as many samples as its
+/// keep-last depth. RustDDS otherwise keeps every sample a reliable reader
+/// has not acknowledged, up to 8192 of them, whatever the depth (a stalled
+/// reader of a 1500-element node's state and shape grew the node by 500 MB
+/// in a minute); with the limit it keeps the last `depth`, which is what
+/// KEEP_LAST promises a late or slow reader and no more.
+pub const fn writer_resource_limits(qos: Qos) -> policy::ResourceLimits {
+    policy::ResourceLimits {
+        max_samples: qos.depth as i32,
+        max_instances: 1,
+        max_samples_per_instance: qos.depth as i32,
+    }
 }
 
 fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant, DdsError> {
@@ -305,11 +355,12 @@ impl RosIo {
             })?;
 
         let t = &s.topics;
-        let clock = publisher::<wire::Clock>(&mut node, &t.clock, Topic::Clock)?;
-        let tip_pose = publisher::<wire::PoseStamped>(&mut node, &t.tip_pose, Topic::TipPose)?;
-        let shape = publisher::<wire::NavPath>(&mut node, &t.shape, Topic::Shape)?;
-        let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
-        let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
+        let clock = publisher::<wire::Clock>(&mut node, &context, &t.clock, Topic::Clock)?;
+        let tip_pose =
+            publisher::<wire::PoseStamped>(&mut node, &context, &t.tip_pose, Topic::TipPose)?;
+        let shape = publisher::<wire::NavPath>(&mut node, &context, &t.shape, Topic::Shape)?;
+        let state = publisher::<wire::BoomState>(&mut node, &context, &t.state, Topic::State)?;
+        let tf = publisher::<wire::TFMessage>(&mut node, &context, &t.tf, Topic::Tf)?;
         let commands = command_subscription(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
         let hub_rates = command_subscription(&mut node, &t.base_rate, Topic::BaseRate)?;
 
@@ -533,7 +584,8 @@ impl CommandPlayer {
                 name: fq_name.clone(),
                 reason: e.to_string(),
             })?;
-        let commands = publisher::<wire::Float64>(&mut node, command_topic, Topic::DeploySpeed)?;
+        let commands =
+            publisher::<wire::Float64>(&mut node, &context, command_topic, Topic::DeploySpeed)?;
         let clock = subscription::<wire::Clock>(&mut node, clock_topic, Topic::Clock)?;
         let spinner = spawn_spinner(&mut node, &fq_name)?;
         Ok(CommandPlayer {

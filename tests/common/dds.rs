@@ -184,6 +184,10 @@ impl NodeProcess {
         NodeProcess { child: Some(child) }
     }
 
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().unwrap().id()
+    }
+
     pub fn take_stderr(&mut self) -> Option<std::process::ChildStderr> {
         self.child.as_mut().unwrap().stderr.take()
     }
