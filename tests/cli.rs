@@ -204,3 +204,30 @@ fn outputs_over_inputs_and_options_without_their_output_are_refused() {
         assert!(err.contains(flag[0]) && err.contains("--out"), "{err}");
     }
 }
+
+/// Issue 12: long offline runs showed no progress. On a terminal (a real
+/// pty, made by util-linux `script`) the bar is drawn on stderr; piped,
+/// stderr gets no bar and no control characters.
+#[test]
+fn a_long_run_shows_progress_on_a_terminal_only() {
+    let bin = env!("CARGO_BIN_EXE_boomsim");
+    let command = format!("{bin} simulate --set solver.duration=3");
+    let tty = Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run util-linux script (a pty for the child)");
+    assert!(tty.status.success(), "{tty:?}");
+    let text = String::from_utf8_lossy(&tty.stdout);
+    assert!(
+        text.contains("/3000 steps,") && text.contains("ETA"),
+        "{text}"
+    );
+    let (ok, out, err) = boomsim(&["simulate", "--set", "solver.duration=3"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("3000 steps"), "{out}");
+    assert!(
+        !err.contains("steps,") && !err.contains('\u{1b}'),
+        "{err:?}"
+    );
+}

@@ -62,6 +62,26 @@ pub enum Command {
     Sweep(sweep::SweepCommand),
 }
 
+/// The progress bar of a long offline run (`simulate`, `replay`): drawn
+/// on stderr when it is a terminal, hidden otherwise (logs and pipes get
+/// no control characters). Ctrl-C stops the run cleanly, its outputs
+/// finished ([`boomsim::run::StopFlag`]).
+pub fn step_progress(steps: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    let target = if std::io::stderr().is_terminal() {
+        indicatif::ProgressDrawTarget::stderr()
+    } else {
+        indicatif::ProgressDrawTarget::hidden()
+    };
+    let bar = indicatif::ProgressBar::with_draw_target(Some(steps), target);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta} (Ctrl-C stops, outputs finished)",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
 /// Refuses an output that names an input or another output (creating an
 /// output truncates it: `simulate --config run.toml --out run.toml` used
 /// to destroy the configuration). Each path is given with its flag, and

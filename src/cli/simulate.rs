@@ -184,11 +184,16 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let h = cfg.params.solver.time_step;
     let sim = Simulation::new(cfg.params.clone())?;
     let schedule = CommandSchedule::from_targeted_pairs(&args.commands, &args.base_commands);
+    let bar = super::step_progress(steps);
+    let ticks = bar.clone();
     let mut run = OfflineRun::new(sim, schedule, steps)
         .with_recorder(recording)
-        .with_stop(stop);
+        .with_stop(stop)
+        .with_progress(move |done| ticks.set_position(done));
     let mut observer = SimulateObserver { csv, release: None };
-    let end = run.run(&mut observer)?;
+    let end = run.run(&mut observer);
+    bar.finish_and_clear();
+    let end = end?;
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }

@@ -214,8 +214,14 @@ pub struct OfflineRun {
     recorder: Option<CrashSafeRecorder>,
     steps: u64,
     stop: Option<StopFlag>,
+    /// Called with the steps done every [`PROGRESS_EVERY`] steps (a
+    /// progress bar; the front end decides whether one is drawn).
+    progress: Option<Box<dyn FnMut(u64)>>,
     totals: RunTotals,
 }
+
+/// Steps between two progress reports of an [`OfflineRun`].
+pub const PROGRESS_EVERY: u64 = 256;
 
 impl OfflineRun {
     /// A run of `steps` steps of `sim`, handed the commands of `schedule`.
@@ -226,6 +232,7 @@ impl OfflineRun {
             recorder: None,
             steps,
             stop: None,
+            progress: None,
             totals: RunTotals::default(),
         }
     }
@@ -247,6 +254,17 @@ impl OfflineRun {
     pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun {
         self.stop = Some(stop);
         self
+    }
+
+    /// Reports the steps done to `progress` as the run goes.
+    pub fn with_progress(mut self, progress: impl FnMut(u64) + 'static) -> OfflineRun {
+        self.progress = Some(Box::new(progress));
+        self
+    }
+
+    /// The steps the run takes (unless stopped).
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     pub fn sim(&self) -> &Simulation {
@@ -292,9 +310,14 @@ impl OfflineRun {
         if observer.state(&snap, None) == Flow::Stop {
             return Ok(RunEnd::Stopped);
         }
-        for _ in 0..self.steps {
+        for done in 0..self.steps {
             if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
                 return Ok(RunEnd::Interrupted);
+            }
+            if done % PROGRESS_EVERY == 0 {
+                if let Some(progress) = self.progress.as_mut() {
+                    progress(done);
+                }
             }
             self.hand_over_due_commands(observer)?;
             let info = match self.sim.step() {
