@@ -1,12 +1,13 @@
 //! `boomsim info run.mcap`: topics, message counts, time span, the stored
 //! configuration and a summary of the last state (where the boom is, its
-//! energies and last energy balance, the guide's reaction).
+//! energies and last energy balance, the guide's reaction). The file is
+//! read as a stream: only the first and last states are kept.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use boomsim::core::Phase;
-use boomsim::record::{run_keys, topics, ReadError, Recording};
+use boomsim::record::{run_keys, topics, Keep, ReadError, RecordingStream, TopicStream};
 use boomsim::wire::BoomState;
 
 /// Arguments of `info`.
@@ -40,9 +41,62 @@ pub struct InfoReport {
     pub summary_error: Option<ReadError>,
 }
 
-/// The report on `args.file`; fails only if the file cannot be read.
+/// Whether `e` is about the file as a whole (then nothing is reported)
+/// rather than about its states (then the rest is still reported).
+fn is_file_error(e: &ReadError) -> bool {
+    matches!(
+        e,
+        ReadError::Open { .. }
+            | ReadError::IsDirectory { .. }
+            | ReadError::NotMcap { .. }
+            | ReadError::DecompressionBomb { .. }
+    )
+}
+
+/// What the summary needs of the recorded states, gathered as they stream
+/// past: the first and the last, and whether the hub ever turned.
+#[derive(Debug, Default)]
+struct StateSummary {
+    first: Option<BoomState>,
+    last: Option<BoomState>,
+    hub_turned: bool,
+}
+
+impl StateSummary {
+    fn add(&mut self, state: BoomState) {
+        self.hub_turned |= state.hub_angle != 0.0 || state.hub_rate != 0.0;
+        if self.first.is_none() {
+            self.first = Some(state);
+        } else {
+            self.last = Some(state);
+        }
+    }
+
+    fn last(&self) -> Option<&BoomState> {
+        self.last.as_ref().or(self.first.as_ref())
+    }
+}
+
+/// The report on `args.file`; fails only if the file cannot be read. The
+/// states are read as a stream (one at a time, in file order), so the
+/// memory does not grow with the length of the recording.
 pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
-    let rec = Recording::open_topics(&args.file, &[topics::STATE])?;
+    let mut states = TopicStream::<BoomState, _>::open(&args.file, topics::STATE)?.nonempty();
+    let mut summary = StateSummary::default();
+    let mut summary_error = None;
+    for item in states.by_ref() {
+        match item {
+            Ok((_, state)) => summary.add(state),
+            Err(e) if is_file_error(&e) => return Err(e),
+            Err(e) => {
+                summary_error = Some(e);
+                break;
+            }
+        }
+    }
+    // The rest of the file, for the counts (after a state that cannot be
+    // decoded, say).
+    let rec = states.finish()?;
     let warning = rec
         .damage
         .as_ref()
@@ -61,6 +115,13 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         rec.message_count(),
         stats.len()
     );
+    if rec.undeclared_messages > 0 {
+        let _ = writeln!(
+            out,
+            "undeclared: {} messages on channel ids that no channel record declares (not read)",
+            rec.undeclared_messages
+        );
+    }
     if let Some((first, last)) = rec.time_span() {
         let _ = writeln!(
             out,
@@ -103,17 +164,16 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
             }
         }
     }
-    let states = match rec.decode_nonempty::<BoomState>(topics::STATE) {
-        Ok(s) => s,
-        Err(e) => {
+    let last = match (summary_error, summary.last()) {
+        (None, Some(last)) => last,
+        (e, _) => {
             return Ok(InfoReport {
                 text: out,
                 warning,
-                summary_error: Some(e),
+                summary_error: e,
             })
         }
     };
-    let (_, last) = states.last().expect("decode_nonempty returned a message");
     let phase = Phase::from_code(last.phase)
         .map(Phase::name)
         .unwrap_or("unknown phase code");
@@ -147,11 +207,7 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         last.reaction_axial_force, last.reaction_transverse_force, last.reaction_moment
     );
     // A turning hub (a fixed base leaves the hub's fields zero).
-    let hub_turned = states
-        .iter()
-        .any(|(_, s)| s.hub_angle != 0.0 || s.hub_rate != 0.0);
-    if hub_turned {
-        let (_, first) = &states[0];
+    if let (true, Some(first)) = (summary.hub_turned, summary.first.as_ref()) {
         let _ = writeln!(
             out,
             "hub:       angle {:.6} rad ({:.2} turns), rate {:.6} rad/s (commanded {:.6}; {:.6} at the start), last step's work on the beam {:.4e} J",
@@ -173,7 +229,8 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
 /// Prints the report on stdout and any damage warning on stderr.
 pub fn run(args: &InfoArgs) -> Result<(), ReadError> {
     if args.config_only {
-        let rec = Recording::open_topics(&args.file, &[])?;
+        // No message is kept: only the metadata is needed.
+        let rec = RecordingStream::open(&args.file, Keep::Topics(&[]))?.finish()?;
         if let Some(d) = &rec.damage {
             eprintln!("warning: {}: {d}", args.file.display());
         }

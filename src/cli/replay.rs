@@ -7,6 +7,13 @@
 //! chunks hold, with a warning), otherwise `solver.duration`. The run, the
 //! command contract and the comparison are [`boomsim::run`]'s; this is the
 //! front end (reading the file, CSV, printing the comparison).
+//!
+//! The file is read twice, as a stream both times, so that a day-long
+//! recording replays in bounded memory: a first pass keeps the commands
+//! (the schedule) and the stored configuration and checks and counts the
+//! recorded states without keeping them; the second hands the recorded
+//! states to the comparison one at a time as the re-simulation reaches
+//! their steps.
 
 use std::path::PathBuf;
 
@@ -14,7 +21,10 @@ use anyhow::{bail, Context};
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
-use boomsim::record::{run_keys, topics, RecordEvery, Recording};
+use boomsim::record::reader::StoredMessage;
+use boomsim::record::{
+    run_keys, topics, Keep, ReadError, RecordEvery, Recording, RecordingStream, TopicStream,
+};
 use boomsim::run::{
     stored_config, CommandSchedule, Flow, OfflineRun, Offset, RunEnd, RunObserver, StateComparison,
     StopFlag,
@@ -68,75 +78,177 @@ fn parse_tolerance(text: &str) -> Result<f64, String> {
     }
 }
 
+/// The recorded states a replay compares with, pulled from the file one at
+/// a time as the re-simulation reaches their steps (the file is read a
+/// second time for them, so that no state is held but the next one).
+struct ExpectedStates {
+    stream: Option<TopicStream<BoomState, std::io::BufReader<std::fs::File>>>,
+    next: Option<BoomState>,
+    /// A read error of this second pass (the first pass read the same
+    /// states without one, so the file changed in between).
+    error: Option<ReadError>,
+}
+
+impl ExpectedStates {
+    fn none() -> ExpectedStates {
+        ExpectedStates {
+            stream: None,
+            next: None,
+            error: None,
+        }
+    }
+
+    fn open(path: &std::path::Path, topic: &str) -> anyhow::Result<ExpectedStates> {
+        let mut states = ExpectedStates {
+            stream: Some(TopicStream::open(path, topic)?),
+            next: None,
+            error: None,
+        };
+        states.pull();
+        Ok(states)
+    }
+
+    fn pull(&mut self) {
+        self.next = match self.stream.as_mut().and_then(Iterator::next) {
+            Some(Ok((_, s))) => Some(s),
+            Some(Err(e)) => {
+                self.error = Some(e);
+                None
+            }
+            None => None,
+        };
+    }
+
+    /// The recorded state of `step`, if the next one is of that step.
+    fn take_if_step(&mut self, step: u64) -> Option<BoomState> {
+        if self.next.as_ref().is_some_and(|s| s.step == step) {
+            let taken = self.next.take();
+            self.pull();
+            taken
+        } else {
+            None
+        }
+    }
+
+    /// The step of the first recorded state not reached.
+    fn first_unreached(&self) -> Option<u64> {
+        self.next.as_ref().map(|s| s.step)
+    }
+}
+
 /// What `replay` does with each re-simulated state: a CSV row, and the
 /// comparison with the recorded state of the same step.
-struct ReplayObserver<'a> {
+struct ReplayObserver {
     csv: Option<CsvRows>,
-    expected: std::iter::Peekable<std::slice::Iter<'a, BoomState>>,
+    expected: ExpectedStates,
     comparison: StateComparison,
     replayed: BoomState,
     /// Under bit identity the first difference decides: stop there.
     stop_at_first_difference: bool,
 }
 
-impl RunObserver for ReplayObserver<'_> {
+impl RunObserver for ReplayObserver {
     fn state(&mut self, snap: &Snapshot, _info: Option<&StepInfo>) -> Flow {
         if let Some(csv) = self.csv.as_mut() {
             if csv.row(snap) == Flow::Stop {
                 return Flow::Stop;
             }
         }
-        if let Some(expected) = self.expected.next_if(|s| s.step == snap.step) {
+        if let Some(expected) = self.expected.take_if_step(snap.step) {
             convert::fill_boom_state(snap, &mut self.replayed);
-            if !self.comparison.compare(expected, &self.replayed) && self.stop_at_first_difference {
+            if !self.comparison.compare(&expected, &self.replayed) && self.stop_at_first_difference
+            {
                 return Flow::Stop;
             }
+        }
+        if self.expected.error.is_some() {
+            return Flow::Stop;
         }
         Flow::Continue
     }
 }
 
-/// The recorded states of `topic` (in step order, or an error saying where not).
-fn recorded_states(rec: &Recording, topic: &str) -> anyhow::Result<Vec<BoomState>> {
-    let states: Vec<BoomState> = rec
-        .decode::<BoomState>(topic)?
-        .into_iter()
-        .map(|(_, s)| s)
-        .collect();
-    for w in states.windows(2) {
-        if w[1].step <= w[0].step {
-            bail!(
-                "`{}`, topic `{}`: state of step {} follows step {}; recorded states must be in step order",
-                rec.path.display(),
-                topic,
-                w[1].step,
-                w[0].step
-            );
+/// What a first pass over the file learns of its recorded states: how
+/// many, the step of the last, in step order (or an error saying where
+/// not). Each state is decoded and dropped.
+#[derive(Debug, Default)]
+struct StateScan {
+    count: u64,
+    last_step: Option<u64>,
+}
+
+impl StateScan {
+    fn add(&mut self, rec: &Recording, topic: &str, state: &BoomState) -> anyhow::Result<()> {
+        if let Some(previous) = self.last_step {
+            if state.step <= previous {
+                bail!(
+                    "`{}`, topic `{}`: state of step {} follows step {}; recorded states must be in step order",
+                    rec.path.display(),
+                    topic,
+                    state.step,
+                    previous
+                );
+            }
         }
+        self.count += 1;
+        self.last_step = Some(state.step);
+        Ok(())
     }
-    Ok(states)
 }
 
 /// What a replay reads from its file: the configuration, the commands, the
-/// recorded states, how many steps to run and the recording rate.
+/// recorded states' extent, how many steps to run and the recording rate.
 struct ReplayInput {
     cfg: boomsim::config::LoadedConfig,
     schedule: CommandSchedule,
-    states: Vec<BoomState>,
+    states: StateScan,
     steps: u64,
     stored_rate: Option<RecordEvery>,
 }
 
 impl ReplayInput {
+    /// The first pass over the file: commands are kept (with the first
+    /// state, which tells the initial commands apart), states are checked
+    /// and counted but not kept.
     fn read(args: &ReplayArgs) -> anyhow::Result<ReplayInput> {
         let path = &args.file;
         let state_topic = args.state_topic.as_str();
         let hub_topic = boomsim::wire::topics::Topic::BaseRate.default_name();
-        let rec = Recording::open_topics(path, &[args.topic.as_str(), state_topic, hub_topic])?;
+        let command_log = args.config.config.is_some();
+        let mut stream = RecordingStream::open(
+            path,
+            Keep::Topics(&[args.topic.as_str(), state_topic, hub_topic]),
+        )?;
+        let mut kept: Vec<StoredMessage> = Vec::new();
+        let mut states = StateScan::default();
+        let mut state_channel_checked = false;
+        let mut first_state_kept = false;
+        while let Some(m) = stream.next_message()? {
+            let rec = stream.recording();
+            let on = |topic: &str| rec.channel(topic).is_some_and(|c| c.id == m.channel_id);
+            if on(state_topic) {
+                if !command_log || args.check {
+                    if !state_channel_checked {
+                        rec.typed_channel::<BoomState>(state_topic)?;
+                        state_channel_checked = true;
+                    }
+                    let index = usize::try_from(states.count).unwrap_or(usize::MAX);
+                    let state = rec.decode_message::<BoomState>(state_topic, index, &m)?;
+                    states.add(rec, state_topic, &state)?;
+                }
+                if !first_state_kept {
+                    kept.push(m);
+                    first_state_kept = true;
+                }
+            } else if on(&args.topic) || on(hub_topic) {
+                kept.push(m);
+            }
+        }
+        let mut rec = stream.finish()?;
+        rec.messages = kept;
         if let Some(d) = &rec.damage {
             eprintln!("boomsim: warning: {}: {d}", path.display());
         }
-        let command_log = args.config.config.is_some();
         let cfg = if command_log {
             args.config.load()?
         } else {
@@ -159,20 +271,17 @@ impl ReplayInput {
         if !command_log {
             schedule.mark_initial(&rec, &args.topic, state_topic);
         }
-        let states = if (rec.channel(state_topic).is_some() && !command_log) || args.check {
-            recorded_states(&rec, state_topic)?
-        } else {
-            Vec::new()
-        };
-        if args.check && states.is_empty() {
+        if args.check && states.count == 0 {
+            // A missing topic or one of another type says so.
+            rec.typed_channel::<BoomState>(state_topic)?;
             bail!(
                 "--check: `{}` has no message on `{}` to compare with",
                 path.display(),
                 state_topic
             );
         }
-        let steps = match states.last() {
-            Some(s) => s.step,
+        let steps = match states.last_step {
+            Some(s) => s,
             // A damaged file without states: nothing recorded to replay to.
             None if rec.damage.is_some() => 0,
             None => OfflineRun::steps_of_duration(&cfg.params)?,
@@ -229,12 +338,19 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         .with_stop(stop);
     let mut observer = ReplayObserver {
         csv,
-        expected: states.iter().peekable(),
+        expected: if states.count > 0 {
+            ExpectedStates::open(path, state_topic)?
+        } else {
+            ExpectedStates::none()
+        },
         comparison: StateComparison::new(args.tolerance),
         replayed: BoomState::default(),
         stop_at_first_difference: args.check && args.tolerance == 0.0,
     };
     let end = run.run(&mut observer)?;
+    if let Some(e) = observer.expected.error.take() {
+        return Err(e).context("reading the recorded states a second time, to compare");
+    }
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }
@@ -278,13 +394,12 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     if !args.check {
         return Ok(());
     }
-    let unreached: Vec<u64> = observer.expected.map(|s| s.step).collect();
     report_check(
         path,
         state_topic,
         args.tolerance,
         &observer.comparison,
-        &unreached,
+        observer.expected.first_unreached(),
     )
 }
 
@@ -294,9 +409,9 @@ fn report_check(
     state_topic: &str,
     tolerance: f64,
     comparison: &StateComparison,
-    unreached: &[u64],
+    first_unreached: Option<u64>,
 ) -> anyhow::Result<()> {
-    if comparison.bit_identical() && unreached.is_empty() {
+    if comparison.bit_identical() && first_unreached.is_none() {
         println!(
             "check: all {} recorded states of `{}` are bit-identical to the re-simulation",
             comparison.compared(),
@@ -337,7 +452,7 @@ fn report_check(
             path.display()
         );
     }
-    if let Some(first) = unreached.first() {
+    if let Some(first) = first_unreached {
         bail!(
             "the re-simulation stopped before the recorded state of step {first} (topic `{}`)",
             state_topic

@@ -33,7 +33,10 @@ use crate::wire::{
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
-pub use reader::{ChannelCount, Keep, ReadError, Recording, TopicStats};
+pub use reader::{
+    decompressed_bytes_allowed, ChannelCount, Keep, ReadError, Recording, RecordingStream,
+    TopicStats, TopicStream, DECOMPRESSED_BYTES_SLACK, MAX_EXPANSION_RATIO, MAX_RECORD_BYTES,
+};
 
 /// Topic names of a recording (the rows of [`crate::wire::topics::TOPICS`]).
 pub mod topics {

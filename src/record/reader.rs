@@ -1,5 +1,5 @@
-//! Reading a recording back: every message, the run metadata, and what a
-//! damaged file still holds.
+//! Reading a recording back: as a stream of messages in file order, the
+//! run metadata, and what a damaged file still holds.
 //!
 //! The file is read front to back with the mcap crate's sans-I/O linear
 //! reader, so no summary is needed. Chunks are decompressed and their CRC
@@ -7,23 +7,84 @@
 //! a file whose writer was killed ends in a chunk with placeholder lengths
 //! (`u64::MAX`), and everything before it, i.e. every complete chunk, is
 //! recovered, with a warning in [`Recording::damage`]. A file that does not
-//! start with the MCAP magic is refused.
+//! start with the MCAP magic is refused, and so is a directory.
+//!
+//! # A stream, in bounded memory
+//!
+//! [`RecordingStream`] hands out the messages of the topics a command asks
+//! for ([`Keep`]) one at a time; everything else is only counted. What it
+//! holds at any time is the channels, schemas and metadata records read so
+//! far, per-channel counts, and the one chunk being read (at most
+//! [`MAX_RECORD_BYTES`]). Messages on channels the command does not need,
+//! and messages whose channel was never declared (the MCAP specification
+//! puts a channel before its messages; such a message cannot be decoded),
+//! are never kept: they are counted in [`Recording::counts`] and
+//! [`Recording::undeclared_messages`]. `info`, `plot` and `replay` consume
+//! states this way, in file (= log-time) order, so a day-long recording
+//! is read in the memory of one chunk plus what the command itself keeps.
+//! [`Recording`] (every kept message in memory) is built on the stream,
+//! for small files and tests.
+//!
+//! # Decompressed bytes per file
+//!
+//! Streaming bounds memory, not work: zstd turns a few kilobytes of zeros
+//! into gigabytes (a 90 KB file expanded to 1.6 GB). Chunks are therefore
+//! decompressed by a zstd decoder that counts what it writes and stops when
+//! the file's total would exceed [`decompressed_bytes_allowed`] of the
+//! bytes read so far, `MAX_EXPANSION_RATIO` times the file bytes plus
+//! `DECOMPRESSED_BYTES_SLACK`. The file is then refused with
+//! [`ReadError::DecompressionBomb`], which names the file, how far
+//! decompression had got and what is allowed. Uncompressed records cost
+//! no more than their file bytes and are not counted.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 
 use mcap::records::Record;
+use mcap::sans_io::decompressor::{DecompressResult, Decompressor};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::wire::{self, RosMessage, WireError};
 
 use super::{run_keys, RUN_METADATA};
 
-/// Largest record or chunk accepted [bytes]; recordings use 1 MiB chunks,
-/// so only damage comes near it.
-const RECORD_LENGTH_LIMIT: usize = 1 << 30;
+/// Largest record or chunk accepted, compressed or decompressed [bytes]:
+/// the most memory the reader itself holds at once. boomsim closes a chunk
+/// once it passes 1 MiB, so a chunk is at most 1 MiB plus one message; the
+/// largest message is the `/boom/shape` path of a step, about 80 MB at the
+/// configuration's limit of 10^6 elements (its `BoomState` is 48 MB).
+/// 256 MiB leaves three times that; only damage comes near it. A larger
+/// record ends the read as damage (everything before it is kept).
+pub const MAX_RECORD_BYTES: usize = 256 << 20;
+
+/// The largest ratio of decompressed bytes to file bytes a recording may
+/// have (see [`decompressed_bytes_allowed`]). Measured on boomsim's zstd
+/// chunks: 2.6 to 3.7 for deploying runs (the fixtures in `tests/data/`),
+/// 7.7 for a boom held still for 20 s, and 40 for a synthetic stream of
+/// identical states that differ only in step and stamp (the most
+/// repetitive recording boomsim can make, e.g. a node idling for a day).
+/// 1000 leaves 25 times that; a compression bomb (zeros) reaches 10^4 and
+/// more.
+pub const MAX_EXPANSION_RATIO: u64 = 1000;
+
+/// Decompressed bytes a file may have beyond `MAX_EXPANSION_RATIO` times
+/// its size [bytes], so that a small file is not judged by its first
+/// chunk's ratio alone: 64 MiB (a quarter of [`MAX_RECORD_BYTES`]).
+pub const DECOMPRESSED_BYTES_SLACK: u64 = 64 << 20;
+
+/// Decompressed bytes allowed once `file_bytes` bytes of a file have been
+/// read: `MAX_EXPANSION_RATIO * file_bytes + DECOMPRESSED_BYTES_SLACK`.
+/// Reading stops with [`ReadError::DecompressionBomb`] beyond it, so the
+/// work of reading a file is bounded by its size.
+pub fn decompressed_bytes_allowed(file_bytes: u64) -> u64 {
+    MAX_EXPANSION_RATIO
+        .saturating_mul(file_bytes)
+        .saturating_add(DECOMPRESSED_BYTES_SLACK)
+}
 
 /// A recording that cannot be read (or lacks what was asked for).
 #[derive(Debug, thiserror::Error)]
@@ -33,8 +94,24 @@ pub enum ReadError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("`{}` is a directory, not a recording: give the path of an MCAP file in it (e.g. `{}/NAME.mcap`)", path.display(), path.display())]
+    IsDirectory { path: PathBuf },
     #[error("`{}` is not an MCAP file: {reason} (expected a recording written by `boomsim simulate --out FILE.mcap` or rosbag2's MCAP storage)", path.display())]
     NotMcap { path: PathBuf, reason: String },
+    #[error(
+        "`{}`: its compressed chunks expand to more than {allowed} bytes after {file_bytes} bytes \
+         of the file ({decompressed} bytes decompressed so far); at most MAX_EXPANSION_RATIO = \
+         {MAX_EXPANSION_RATIO} times the file bytes plus DECOMPRESSED_BYTES_SLACK = \
+         {DECOMPRESSED_BYTES_SLACK} bytes are decompressed (boomsim's recordings expand about \
+         3 to 40 times): the file is damaged or built to exhaust the reader",
+        path.display()
+    )]
+    DecompressionBomb {
+        path: PathBuf,
+        file_bytes: u64,
+        decompressed: u64,
+        allowed: u64,
+    },
     #[error("`{}` has no topic `{topic}` ({expected}); topics present: {present}", path.display())]
     MissingTopic {
         path: PathBuf,
@@ -83,6 +160,9 @@ pub struct ChannelInfo {
     /// `pkg/msg/Type`, empty when the channel has no schema.
     pub schema_name: String,
     pub schema_encoding: String,
+    /// The schema text; only for the channels whose messages are kept
+    /// (empty for the others, so that many channels of one large schema
+    /// do not copy it many times).
     pub schema_data: Vec<u8>,
 }
 
@@ -118,7 +198,7 @@ pub struct ChannelCount {
     pub last_log_time: u64,
 }
 
-/// Which messages [`Recording::read_with`] keeps.
+/// Which messages a read keeps (or a stream hands out).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Keep<'a> {
     All,
@@ -135,10 +215,15 @@ pub struct Recording {
     pub library: String,
     pub channels: BTreeMap<u16, ChannelInfo>,
     /// In file order; only those of the kept topics (see
-    /// [`Recording::open_topics`]).
+    /// [`Recording::open_topics`]); always empty in a
+    /// [`RecordingStream`]'s [`RecordingStream::recording`].
     pub messages: Vec<StoredMessage>,
-    /// Count and log-time span of every channel's messages, kept or not.
+    /// Count and log-time span of every channel's messages, kept or not,
+    /// declared or not.
     pub counts: BTreeMap<u16, ChannelCount>,
+    /// Messages whose channel id no channel record declared before them:
+    /// counted, never kept.
+    pub undeclared_messages: u64,
     /// Metadata records by name, in file order.
     pub metadata: Vec<(String, BTreeMap<String, String>)>,
     /// Why the file ended early, if it did: everything before the damage
@@ -146,81 +231,248 @@ pub struct Recording {
     pub damage: Option<String>,
 }
 
-impl Recording {
-    /// Reads `path` whole.
-    pub fn open(path: &Path) -> Result<Recording, ReadError> {
-        Recording::open_topics_inner(path, Keep::All)
+/// What the counting zstd decoder and the read loop share: the bytes
+/// decompressed so far in this file and how many are allowed now.
+#[derive(Debug)]
+struct DecompressionBudget {
+    decompressed: AtomicU64,
+    allowed: AtomicU64,
+    exceeded: AtomicBool,
+}
+
+/// The `zstd` chunk decoder of a read: zstd's streaming decoder that stops
+/// (with an error the read loop turns into [`ReadError::DecompressionBomb`])
+/// before the file's decompressed total passes its budget. It never writes
+/// more than one byte past the budget.
+struct BudgetedZstd {
+    stream: Option<zstd::zstd_safe::DStream<'static>>,
+    next_read: usize,
+    budget: Arc<DecompressionBudget>,
+}
+
+fn zstd_error(code: zstd::zstd_safe::ErrorCode) -> mcap::McapError {
+    mcap::McapError::DecompressionError(zstd::zstd_safe::get_error_name(code).to_string())
+}
+
+impl Decompressor for BudgetedZstd {
+    fn next_read_size(&self) -> usize {
+        self.next_read
     }
 
-    /// Reads `path`, keeping only the messages of `topics` in memory (the
-    /// others are counted).
-    pub fn open_topics(path: &Path, topics: &[&str]) -> Result<Recording, ReadError> {
-        Recording::open_topics_inner(path, Keep::Topics(topics))
+    fn decompress(&mut self, src: &[u8], dst: &mut [u8]) -> mcap::McapResult<DecompressResult> {
+        let done = self.budget.decompressed.load(Ordering::Relaxed);
+        let allowed = self.budget.allowed.load(Ordering::Relaxed);
+        // One byte more than the budget shows that it is exceeded.
+        let room = allowed.saturating_sub(done).saturating_add(1);
+        let dst_len = dst.len().min(usize::try_from(room).unwrap_or(usize::MAX));
+        if self.stream.is_none() {
+            let mut stream = zstd::zstd_safe::DStream::create();
+            stream.init().map_err(zstd_error)?;
+            self.stream = Some(stream);
+        }
+        let stream = self.stream.as_mut().expect("created above");
+        let mut input = zstd::zstd_safe::InBuffer::around(src);
+        let mut output = zstd::zstd_safe::OutBuffer::around(&mut dst[..dst_len]);
+        self.next_read = stream
+            .decompress_stream(&mut output, &mut input)
+            .map_err(zstd_error)?;
+        let wrote = output.pos();
+        let total = done + wrote as u64;
+        self.budget.decompressed.store(total, Ordering::Relaxed);
+        if total > allowed {
+            self.budget.exceeded.store(true, Ordering::Relaxed);
+            return Err(mcap::McapError::DecompressionError(
+                "the file's decompressed bytes exceed their budget".to_string(),
+            ));
+        }
+        Ok(DecompressResult {
+            consumed: input.pos,
+            wrote,
+        })
     }
 
-    fn open_topics_inner(path: &Path, keep: Keep<'_>) -> Result<Recording, ReadError> {
+    fn reset(&mut self) -> mcap::McapResult<()> {
+        self.next_read = 0;
+        if let Some(stream) = self.stream.as_mut() {
+            stream
+                .reset(zstd::zstd_safe::ResetDirective::SessionOnly)
+                .map_err(zstd_error)?;
+        }
+        Ok(())
+    }
+
+    fn name(&self) -> &'static str {
+        "zstd"
+    }
+}
+
+/// A recording read front to back, one message of the kept topics at a
+/// time (see the module docs); the channels, metadata and counts read so
+/// far are in [`RecordingStream::recording`].
+pub struct RecordingStream<R: Read> {
+    source: R,
+    reader: LinearReader,
+    budget: Arc<DecompressionBudget>,
+    rec: Recording,
+    /// `None`: every topic.
+    keep: Option<Vec<String>>,
+    /// Channel id -> whether its messages are handed out.
+    kept: BTreeMap<u16, bool>,
+    schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
+    bytes_read: u64,
+    message_count: u64,
+    saw_magic: bool,
+    saw_footer: bool,
+    failure: Option<String>,
+    ended: bool,
+}
+
+impl RecordingStream<std::io::BufReader<File>> {
+    /// Opens `path` for a stream of the messages `keep` asks for.
+    pub fn open(path: &Path, keep: Keep<'_>) -> Result<Self, ReadError> {
+        // A directory opens (and then fails to read) on Linux.
+        if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
+            return Err(ReadError::IsDirectory {
+                path: path.to_path_buf(),
+            });
+        }
         let file = File::open(path).map_err(|source| ReadError::Open {
             path: path.to_path_buf(),
             source,
         })?;
-        Recording::read_with(std::io::BufReader::new(file), path, keep)
+        Ok(RecordingStream::new(
+            std::io::BufReader::new(file),
+            path,
+            keep,
+        ))
     }
+}
 
-    /// Reads a recording from `source`, keeping all messages; `path` names
-    /// it in errors.
-    pub fn read_from(source: impl Read, path: &Path) -> Result<Recording, ReadError> {
-        Recording::read_with(source, path, Keep::All)
-    }
-
-    /// Reads a recording from `source`, keeping the messages `keep` asks for.
-    pub fn read_with(
-        mut source: impl Read,
-        path: &Path,
-        keep: Keep<'_>,
-    ) -> Result<Recording, ReadError> {
-        let mut rec = Recording {
-            path: path.to_path_buf(),
-            ..Default::default()
-        };
+impl<R: Read> RecordingStream<R> {
+    /// A stream of the messages `keep` asks for, read from `source`;
+    /// `path` names it in errors.
+    pub fn new(source: R, path: &Path, keep: Keep<'_>) -> Self {
+        let budget = Arc::new(DecompressionBudget {
+            decompressed: AtomicU64::new(0),
+            allowed: AtomicU64::new(decompressed_bytes_allowed(0)),
+            exceeded: AtomicBool::new(false),
+        });
         let mut reader = LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_skip_end_magic(true)
                 .with_prevalidate_chunk_crcs(true)
-                .with_record_length_limit(RECORD_LENGTH_LIMIT),
+                .with_record_length_limit(MAX_RECORD_BYTES),
         );
-        let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
-        let mut bytes_read: u64 = 0;
-        let mut message_count: u64 = 0;
-        // Channel id -> whether its messages are kept.
-        let mut kept: BTreeMap<u16, bool> = BTreeMap::new();
-        let mut saw_magic = false;
-        let mut saw_footer = false;
-        let mut failure: Option<String> = None;
-        while let Some(event) = reader.next_event() {
+        reader
+            .add_decompressor(BudgetedZstd {
+                stream: None,
+                next_read: 0,
+                budget: budget.clone(),
+            })
+            .expect("the name `zstd` is not empty");
+        RecordingStream {
+            source,
+            reader,
+            budget,
+            rec: Recording {
+                path: path.to_path_buf(),
+                ..Default::default()
+            },
+            keep: match keep {
+                Keep::All => None,
+                Keep::Topics(t) => Some(t.iter().map(|s| s.to_string()).collect()),
+            },
+            kept: BTreeMap::new(),
+            schemas: BTreeMap::new(),
+            bytes_read: 0,
+            message_count: 0,
+            saw_magic: false,
+            saw_footer: false,
+            failure: None,
+            ended: false,
+        }
+    }
+
+    /// What has been read so far: header, channels, metadata, counts (no
+    /// messages).
+    pub fn recording(&self) -> &Recording {
+        &self.rec
+    }
+
+    /// The next message of a kept topic, in file order; `None` at the end
+    /// of the file or at damage (then [`Recording::damage`] says what).
+    pub fn next_message(&mut self) -> Result<Option<StoredMessage>, ReadError> {
+        if self.ended {
+            return Ok(None);
+        }
+        match self.advance() {
+            Ok(Some(m)) => Ok(Some(m)),
+            Ok(None) => {
+                self.ended = true;
+                self.conclude().map(|()| None)
+            }
+            Err(e) => {
+                self.ended = true;
+                Err(e)
+            }
+        }
+    }
+
+    /// Reads the rest of the file (handing nothing out) and returns what
+    /// was read, without messages.
+    pub fn finish(mut self) -> Result<Recording, ReadError> {
+        while self.next_message()?.is_some() {}
+        Ok(self.rec)
+    }
+
+    /// Reads records until a kept message; `None` at the end.
+    fn advance(&mut self) -> Result<Option<StoredMessage>, ReadError> {
+        while let Some(event) = self.reader.next_event() {
             let event = match event {
                 Ok(e) => e,
                 Err(e) => {
-                    failure = Some(e.to_string());
-                    break;
+                    if self.budget.exceeded.load(Ordering::Relaxed) {
+                        return Err(ReadError::DecompressionBomb {
+                            path: self.rec.path.clone(),
+                            file_bytes: self.bytes_read,
+                            decompressed: self.budget.decompressed.load(Ordering::Relaxed),
+                            allowed: self.budget.allowed.load(Ordering::Relaxed),
+                        });
+                    }
+                    self.failure = Some(match e {
+                        mcap::McapError::ChunkTooLarge(n) => format!(
+                            "a chunk of {n} bytes, more than MAX_RECORD_BYTES = {MAX_RECORD_BYTES}"
+                        ),
+                        mcap::McapError::RecordTooLarge { opcode, len } => format!(
+                            "a record (opcode 0x{opcode:02x}) of {len} bytes, more than \
+                             MAX_RECORD_BYTES = {MAX_RECORD_BYTES}"
+                        ),
+                        e => e.to_string(),
+                    });
+                    return Ok(None);
                 }
             };
             match event {
                 LinearReadEvent::ReadRequest(need) => {
-                    let buf = reader.insert(need.min(1 << 20));
-                    match source.read(buf) {
+                    let buf = self.reader.insert(need.min(1 << 20));
+                    match self.source.read(buf) {
                         Ok(n) => {
-                            bytes_read += n as u64;
-                            reader.notify_read(n);
+                            self.bytes_read += n as u64;
+                            self.reader.notify_read(n);
+                            self.budget.allowed.store(
+                                decompressed_bytes_allowed(self.bytes_read),
+                                Ordering::Relaxed,
+                            );
                         }
                         Err(e) => {
-                            reader.notify_read(0);
-                            failure = Some(format!("read error: {e}"));
-                            break;
+                            self.reader.notify_read(0);
+                            self.failure = Some(format!("read error: {e}"));
+                            return Ok(None);
                         }
                     }
                 }
                 LinearReadEvent::Record { opcode, data } => {
-                    saw_magic = true;
+                    self.saw_magic = true;
                     // Only the records used here are parsed: mcap 0.26's
                     // parse_record panics on an attachment shorter than its
                     // header (found by fuzz/replay_reader), and indexes and
@@ -240,40 +492,55 @@ impl Recording {
                     let record = match mcap::parse_record(opcode, data) {
                         Ok(r) => r,
                         Err(e) => {
-                            failure = Some(format!("bad record (opcode 0x{opcode:02x}): {e}"));
-                            break;
+                            self.failure = Some(format!("bad record (opcode 0x{opcode:02x}): {e}"));
+                            return Ok(None);
                         }
                     };
+                    let rec = &mut self.rec;
                     match record {
                         Record::Header(h) => {
                             rec.profile = h.profile;
                             rec.library = h.library;
                         }
                         Record::Schema { header, data } => {
-                            schemas.insert(
+                            self.schemas.insert(
                                 header.id,
                                 (header.name, header.encoding, data.into_owned()),
                             );
                         }
                         Record::Channel(c) => {
+                            if rec.channels.contains_key(&c.id) {
+                                continue;
+                            }
+                            let keep = match &self.keep {
+                                None => true,
+                                Some(t) => t.contains(&c.topic),
+                            };
+                            self.kept.insert(c.id, keep);
                             let (schema_name, schema_encoding, schema_data) =
-                                schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                            kept.entry(c.id).or_insert(match keep {
-                                Keep::All => true,
-                                Keep::Topics(t) => t.contains(&c.topic.as_str()),
-                            });
-                            rec.channels.entry(c.id).or_insert(ChannelInfo {
-                                id: c.id,
-                                topic: c.topic,
-                                message_encoding: c.message_encoding,
-                                metadata: c.metadata,
-                                schema_name,
-                                schema_encoding,
-                                schema_data,
-                            });
+                                match self.schemas.get(&c.schema_id) {
+                                    Some((name, encoding, data)) => (
+                                        name.clone(),
+                                        encoding.clone(),
+                                        if keep { data.clone() } else { Vec::new() },
+                                    ),
+                                    None => Default::default(),
+                                };
+                            rec.channels.insert(
+                                c.id,
+                                ChannelInfo {
+                                    id: c.id,
+                                    topic: c.topic,
+                                    message_encoding: c.message_encoding,
+                                    metadata: c.metadata,
+                                    schema_name,
+                                    schema_encoding,
+                                    schema_data,
+                                },
+                            );
                         }
                         Record::Message { header, data } => {
-                            message_count += 1;
+                            self.message_count += 1;
                             let t = header.log_time;
                             let c = rec.counts.entry(header.channel_id).or_insert(ChannelCount {
                                 count: 0,
@@ -283,48 +550,222 @@ impl Recording {
                             c.count += 1;
                             c.first_log_time = c.first_log_time.min(t);
                             c.last_log_time = c.last_log_time.max(t);
-                            // Messages of unknown channels are kept too, so
-                            // that nothing is silently lost.
-                            if kept.get(&header.channel_id).copied().unwrap_or(true) {
-                                rec.messages.push(StoredMessage {
-                                    channel_id: header.channel_id,
-                                    sequence: header.sequence,
-                                    log_time: header.log_time,
-                                    publish_time: header.publish_time,
-                                    data: data.into_owned(),
-                                });
+                            match self.kept.get(&header.channel_id) {
+                                Some(true) => {
+                                    return Ok(Some(StoredMessage {
+                                        channel_id: header.channel_id,
+                                        sequence: header.sequence,
+                                        log_time: header.log_time,
+                                        publish_time: header.publish_time,
+                                        data: data.into_owned(),
+                                    }))
+                                }
+                                Some(false) => {}
+                                None => rec.undeclared_messages += 1,
                             }
                         }
                         Record::Metadata(m) => rec.metadata.push((m.name, m.metadata)),
-                        Record::Footer(_) => saw_footer = true,
+                        Record::Footer(_) => self.saw_footer = true,
                         _ => {}
                     }
                 }
             }
         }
-        if !saw_magic {
-            let reason = match (&failure, bytes_read) {
-                (_, 0) => "the file is empty".to_string(),
+        Ok(None)
+    }
+
+    /// At the end: a file with no MCAP record is refused; an early end is
+    /// recorded as damage.
+    fn conclude(&mut self) -> Result<(), ReadError> {
+        let (failure, n) = (&self.failure, self.bytes_read);
+        if !self.saw_magic {
+            let reason = match (failure, n) {
+                (None, 0) => "the file is empty".to_string(),
+                (Some(f), 0) => format!("nothing could be read ({f})"),
                 (Some(f), n) if n < 8 => format!("only {n} bytes ({f})"),
                 (Some(f), _) => format!("it does not start with the MCAP magic bytes ({f})"),
                 (None, n) => format!("{n} bytes and no MCAP record"),
             };
             return Err(ReadError::NotMcap {
-                path: path.to_path_buf(),
+                path: self.rec.path.clone(),
                 reason,
             });
         }
+        let count = self.message_count;
         if let Some(f) = failure {
-            rec.damage = Some(format!(
-                "the file is truncated or damaged after {message_count} messages ({f}); \
+            self.rec.damage = Some(format!(
+                "the file is truncated or damaged after {count} messages ({f}); \
                  only the complete chunks before that point were read (was the recorder killed?)"
             ));
-        } else if !saw_footer {
-            rec.damage = Some(format!(
-                "the file ends without a footer after {message_count} messages; \
+        } else if !self.saw_footer {
+            self.rec.damage = Some(format!(
+                "the file ends without a footer after {count} messages; \
                  it is truncated (was the recorder killed?) but all its records were read"
             ));
         }
+        Ok(())
+    }
+}
+
+/// The messages of one topic of a [`RecordingStream`], decoded as `T`
+/// with their log time [ns], in file order. The topic's channel is checked
+/// to carry `T` (type name, encoding, field layout) when its first message
+/// arrives; at the end, a topic that never appeared is
+/// [`ReadError::MissingTopic`] (and, with [`TopicStream::nonempty`], one
+/// without messages [`ReadError::NoMessages`]).
+pub struct TopicStream<T: RosMessage, R: Read> {
+    stream: RecordingStream<R>,
+    topic: String,
+    channel: Option<u16>,
+    index: usize,
+    require_messages: bool,
+    done: bool,
+    _type: std::marker::PhantomData<fn() -> T>,
+}
+
+impl<T: RosMessage> TopicStream<T, std::io::BufReader<File>> {
+    /// The messages of `topic` in `path`.
+    pub fn open(path: &Path, topic: &str) -> Result<Self, ReadError> {
+        Ok(TopicStream::new(
+            RecordingStream::open(path, Keep::Topics(&[topic]))?,
+            topic,
+        ))
+    }
+}
+
+impl<T: RosMessage, R: Read> TopicStream<T, R> {
+    /// The messages of `topic` out of `stream` (which must keep `topic`;
+    /// messages of other kept topics are skipped).
+    pub fn new(stream: RecordingStream<R>, topic: &str) -> Self {
+        TopicStream {
+            stream,
+            topic: topic.to_string(),
+            channel: None,
+            index: 0,
+            require_messages: false,
+            done: false,
+            _type: std::marker::PhantomData,
+        }
+    }
+
+    /// At least one message is required: an empty topic ends the stream
+    /// with [`ReadError::NoMessages`].
+    pub fn nonempty(mut self) -> Self {
+        self.require_messages = true;
+        self
+    }
+
+    /// What has been read so far (see [`RecordingStream::recording`]).
+    pub fn recording(&self) -> &Recording {
+        self.stream.recording()
+    }
+
+    /// Messages handed out so far.
+    pub fn count(&self) -> usize {
+        self.index
+    }
+
+    /// Reads the rest of the file and returns what was read.
+    pub fn finish(self) -> Result<Recording, ReadError> {
+        self.stream.finish()
+    }
+
+    fn next_decoded(&mut self) -> Result<Option<(u64, T)>, ReadError> {
+        while let Some(m) = self.stream.next_message()? {
+            let id = match self.channel {
+                Some(id) => id,
+                None => match self.stream.recording().channel(&self.topic) {
+                    Some(ch) if ch.id == m.channel_id => {
+                        self.stream.recording().typed_channel::<T>(&self.topic)?;
+                        self.channel = Some(ch.id);
+                        ch.id
+                    }
+                    _ => continue,
+                },
+            };
+            if m.channel_id != id {
+                continue;
+            }
+            let index = self.index;
+            self.index += 1;
+            return wire::decode::<T>(&m.data)
+                .map(|msg| Some((m.log_time, msg)))
+                .map_err(|source| ReadError::Decode {
+                    path: self.stream.recording().path.clone(),
+                    topic: self.topic.clone(),
+                    index,
+                    source,
+                });
+        }
+        // The end: a topic that is not there at all, or has no message.
+        let rec = self.stream.recording();
+        if self.channel.is_none() {
+            rec.typed_channel::<T>(&self.topic)?;
+            if self.require_messages {
+                return Err(ReadError::NoMessages {
+                    path: rec.path.clone(),
+                    topic: self.topic.clone(),
+                    expected: T::type_name(),
+                });
+            }
+        }
+        Ok(None)
+    }
+}
+
+impl<T: RosMessage, R: Read> Iterator for TopicStream<T, R> {
+    type Item = Result<(u64, T), ReadError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let item = self.next_decoded().transpose();
+        if !matches!(item, Some(Ok(_))) {
+            self.done = true;
+        }
+        item
+    }
+}
+
+impl Recording {
+    /// Reads `path` whole.
+    pub fn open(path: &Path) -> Result<Recording, ReadError> {
+        Recording::open_topics_inner(path, Keep::All)
+    }
+
+    /// Reads `path`, keeping only the messages of `topics` in memory (the
+    /// others are counted).
+    pub fn open_topics(path: &Path, topics: &[&str]) -> Result<Recording, ReadError> {
+        Recording::open_topics_inner(path, Keep::Topics(topics))
+    }
+
+    fn open_topics_inner(path: &Path, keep: Keep<'_>) -> Result<Recording, ReadError> {
+        Recording::collect(RecordingStream::open(path, keep)?)
+    }
+
+    /// Reads a recording from `source`, keeping all messages; `path` names
+    /// it in errors.
+    pub fn read_from(source: impl Read, path: &Path) -> Result<Recording, ReadError> {
+        Recording::read_with(source, path, Keep::All)
+    }
+
+    /// Reads a recording from `source`, keeping the messages `keep` asks for.
+    pub fn read_with(
+        source: impl Read,
+        path: &Path,
+        keep: Keep<'_>,
+    ) -> Result<Recording, ReadError> {
+        Recording::collect(RecordingStream::new(source, path, keep))
+    }
+
+    fn collect<R: Read>(mut stream: RecordingStream<R>) -> Result<Recording, ReadError> {
+        let mut messages = Vec::new();
+        while let Some(m) = stream.next_message()? {
+            messages.push(m);
+        }
+        let mut rec = stream.finish()?;
+        rec.messages = messages;
         Ok(rec)
     }
 
@@ -429,6 +870,22 @@ impl Recording {
                     })
             })
             .collect()
+    }
+
+    /// Decodes `m`, the message number `index` (from 0) on `topic`, as `T`
+    /// (the channel checked with [`Recording::typed_channel`] before).
+    pub fn decode_message<T: RosMessage>(
+        &self,
+        topic: &str,
+        index: usize,
+        m: &StoredMessage,
+    ) -> Result<T, ReadError> {
+        wire::decode::<T>(&m.data).map_err(|source| ReadError::Decode {
+            path: self.path.clone(),
+            topic: topic.to_string(),
+            index,
+            source,
+        })
     }
 
     /// As [`Recording::decode`], but at least one message is required.
