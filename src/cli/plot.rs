@@ -16,6 +16,18 @@
 //! (the paper's reference curve), re-solved from each file's stored
 //! configuration with the core's static solver (once per distinct
 //! configuration of beam, length, mesh and gravity).
+//!
+//! Recordings are read as streams ([`TopicStream`]), one message at a time,
+//! and every curve goes through a [`Decimated`] series: up to
+//! [`MAX_BUCKETS_PER_SERIES`] samples are kept as they are; beyond, the
+//! samples are grouped into at most that many buckets of consecutive
+//! samples, and each bucket keeps its first and last sample and those
+//! where x and where y are smallest and largest, in sample order. A curve
+//! therefore keeps its extent and every spike (a one-sample excursion is
+//! an extreme of its bucket) in at most 6 points per bucket, which is the
+//! min/max-per-pixel-column rule at a bucket or so per column, and a
+//! day-long recording plots in bounded memory. (`snapshots` reads a file
+//! twice: the first pass finds the time span that fixes the interval.)
 
 use std::path::{Path, PathBuf};
 
@@ -23,8 +35,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use boomsim::core::{solve_static, Params, StaticProblem};
-use boomsim::record::{topics, ReadError, Recording};
-use boomsim::wire::{BoomState, NavPath, PoseStamped};
+use boomsim::record::{topics, ReadError, Recording, TopicStream};
+use boomsim::wire::{BoomState, NavPath, PoseStamped, RosMessage};
 
 /// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
 /// plotting backend fails beyond a few GB.
@@ -32,6 +44,14 @@ pub const MAX_PLOT_SIDE: u32 = 16_384;
 
 /// The most shapes `--kind snapshots` draws: more are not readable.
 pub const MAX_SNAPSHOTS: usize = 500;
+
+/// The most buckets of consecutive samples a plotted series is reduced to
+/// (see the module docs): each keeps at most 6 points, so a series has at
+/// most 24576 points, about 400 kB, whatever the length of the recording.
+/// 4096 buckets are 4 per pixel column of the default 1000 px width, and
+/// still one per 4 columns at the largest canvas (`MAX_PLOT_SIDE`), where
+/// the extremes kept per bucket still show every spike.
+pub const MAX_BUCKETS_PER_SERIES: usize = 4096;
 
 /// The static reference shape is solved with at most this many elements
 /// (the recording's own count if smaller): at 1024 elements its error is
@@ -139,6 +159,156 @@ struct Series {
     points: Vec<(f64, f64)>,
 }
 
+/// A sample of a series with its index in the series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Indexed {
+    index: u64,
+    point: (f64, f64),
+}
+
+/// Consecutive samples of a series, by their extremes (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Bucket {
+    samples: u64,
+    first: Indexed,
+    last: Indexed,
+    min_x: Indexed,
+    max_x: Indexed,
+    min_y: Indexed,
+    max_y: Indexed,
+}
+
+impl Bucket {
+    fn new(s: Indexed) -> Bucket {
+        Bucket {
+            samples: 1,
+            first: s,
+            last: s,
+            min_x: s,
+            max_x: s,
+            min_y: s,
+            max_y: s,
+        }
+    }
+
+    /// `self` followed by `next` (later samples).
+    fn merge(mut self, next: &Bucket) -> Bucket {
+        self.samples += next.samples;
+        self.last = next.last;
+        // Ties keep the earlier sample.
+        if next.min_x.point.0 < self.min_x.point.0 {
+            self.min_x = next.min_x;
+        }
+        if next.max_x.point.0 > self.max_x.point.0 {
+            self.max_x = next.max_x;
+        }
+        if next.min_y.point.1 < self.min_y.point.1 {
+            self.min_y = next.min_y;
+        }
+        if next.max_y.point.1 > self.max_y.point.1 {
+            self.max_y = next.max_y;
+        }
+        self
+    }
+
+    /// The distinct kept samples, in sample order.
+    fn points(&self, out: &mut Vec<(f64, f64)>) {
+        let mut kept = [
+            self.first, self.min_x, self.max_x, self.min_y, self.max_y, self.last,
+        ];
+        kept.sort_by_key(|s| s.index);
+        let mut previous = None;
+        for s in kept {
+            if previous != Some(s.index) {
+                out.push(s.point);
+                previous = Some(s.index);
+            }
+        }
+    }
+}
+
+/// A series reduced as it streams in to at most
+/// [`MAX_BUCKETS_PER_SERIES`] buckets of consecutive samples, each of
+/// `per_bucket` samples (a power of two, doubled by merging neighbours
+/// whenever the buckets are full).
+#[derive(Debug, Clone, Default)]
+struct Decimated {
+    buckets: Vec<Bucket>,
+    per_bucket: u64,
+    samples: u64,
+}
+
+impl Decimated {
+    fn push(&mut self, point: (f64, f64)) {
+        let s = Indexed {
+            index: self.samples,
+            point,
+        };
+        self.samples += 1;
+        self.per_bucket = self.per_bucket.max(1);
+        if let Some(last) = self.buckets.last_mut() {
+            if last.samples < self.per_bucket {
+                *last = last.merge(&Bucket::new(s));
+                return;
+            }
+        }
+        if self.buckets.len() == MAX_BUCKETS_PER_SERIES {
+            self.buckets = self
+                .buckets
+                .chunks(2)
+                .map(|pair| match pair {
+                    [a, b] => a.merge(b),
+                    [a] => *a,
+                    _ => unreachable!("chunks(2) of a non-empty vector"),
+                })
+                .collect();
+            self.per_bucket *= 2;
+        }
+        self.buckets.push(Bucket::new(s));
+    }
+
+    /// The points to draw: every sample while there are at most
+    /// [`MAX_BUCKETS_PER_SERIES`], else the kept extremes of each bucket.
+    fn points(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::with_capacity(self.buckets.len());
+        for b in &self.buckets {
+            b.points(&mut out);
+        }
+        out
+    }
+
+    /// [`Decimated::points`] scaled by `sx`, `sy` (> 0).
+    fn scaled(&self, sx: f64, sy: f64) -> Vec<(f64, f64)> {
+        self.points()
+            .into_iter()
+            .map(|(x, y)| (x * sx, y * sy))
+            .collect()
+    }
+}
+
+/// Streams the messages of `topic` of `path` (at least one is required)
+/// through `each`; returns what else was read (metadata, counts), after
+/// printing a damage warning if `warn`.
+fn stream_topic<T: RosMessage>(
+    path: &Path,
+    topic: &str,
+    warn: bool,
+    mut each: impl FnMut(T),
+) -> Result<Recording, PlotError> {
+    let mut stream = TopicStream::<T, _>::open(path, topic)?.nonempty();
+    for item in stream.by_ref() {
+        let (_, msg) = item?;
+        each(msg);
+    }
+    let rec = stream.finish()?;
+    if warn {
+        if let Some(d) = &rec.damage {
+            eprintln!("warning: {}: {d}", path.display());
+        }
+    }
+    Ok(rec)
+}
+
 /// What to draw: axes labels with units and the curves.
 #[derive(Debug, Clone, PartialEq)]
 struct Figure {
@@ -170,16 +340,15 @@ fn stored_params(rec: &Recording) -> Option<Params> {
 }
 
 /// Full length L [m]: `deployment.max_length` of the stored config, else
-/// the longest deployed length recorded.
+/// the longest deployed length recorded (the states streamed for it).
 fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotError> {
     if let Some(p) = params {
         return Ok(p.deployment.max_length);
     }
-    let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
-    let l = states
-        .iter()
-        .map(|(_, s)| s.deployed_length)
-        .fold(f64::NAN, f64::max);
+    let mut l = f64::NAN;
+    stream_topic::<BoomState>(&rec.path, topics::STATE, false, |s| {
+        l = l.max(s.deployed_length)
+    })?;
     if l.is_finite() && l > 0.0 {
         Ok(l)
     } else {
@@ -188,14 +357,6 @@ fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotErro
             what: "no full length: neither deployment.max_length in the stored configuration nor a positive deployed length on /boom/state".into(),
         })
     }
-}
-
-fn open(path: &Path, topics: &[&str]) -> Result<Recording, PlotError> {
-    let rec = Recording::open_topics(path, topics)?;
-    if let Some(d) = &rec.damage {
-        eprintln!("warning: {}: {d}", path.display());
-    }
-    Ok(rec)
 }
 
 /// The static reference problem of a run: its full-length cantilever, with
@@ -211,17 +372,18 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     let mut statics: Vec<StaticProblem> = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f, &[topics::TIP_POSE, topics::STATE])?;
-        let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
+        // Decimated before the normalization: the extremes of a bucket are
+        // the same after a division by L > 0.
+        let mut tip = Decimated::default();
+        let rec = stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
+            tip.push((p.pose.position.x, p.pose.position.y))
+        })?;
         let params = stored_params(&rec);
         let l = full_length(&rec, params.as_ref())?;
         series.push(Series {
             label: Some(format!("{} (L = {l} m)", run_label(f))),
             color: Some(i),
-            points: tip
-                .iter()
-                .map(|(_, p)| (p.pose.position.x / l, p.pose.position.y / l))
-                .collect(),
+            points: tip.scaled(1.0 / l, 1.0 / l),
         });
         match params {
             // A turning hub has no static reference shape to compare with.
@@ -277,15 +439,14 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f, &[topics::TIP_POSE])?;
-        let tip = rec.decode_nonempty::<PoseStamped>(topics::TIP_POSE)?;
+        let mut tip = Decimated::default();
+        stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
+            tip.push((p.header.stamp.to_seconds(), p.pose.position.y))
+        })?;
         series.push(Series {
             label: Some(run_label(f)),
             color: Some(i),
-            points: tip
-                .iter()
-                .map(|(_, p)| (p.header.stamp.to_seconds(), p.pose.position.y))
-                .collect(),
+            points: tip.points(),
         });
     }
     Ok(Figure {
@@ -300,15 +461,14 @@ fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 fn hub_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let rec = open(f, &[topics::STATE])?;
-        let states = rec.decode_nonempty::<BoomState>(topics::STATE)?;
+        let mut rate = Decimated::default();
+        stream_topic::<BoomState>(f, topics::STATE, true, |s| {
+            rate.push((s.header.stamp.to_seconds(), s.hub_rate))
+        })?;
         series.push(Series {
             label: Some(run_label(f)),
             color: Some(i),
-            points: states
-                .iter()
-                .map(|(_, s)| (s.header.stamp.to_seconds(), s.hub_rate))
-                .collect(),
+            points: rate.points(),
         });
     }
     Ok(Figure {
@@ -326,15 +486,13 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
             return Err(PlotError::Interval { value: dt });
         }
     }
-    let mut runs = Vec::new();
+    // First pass: the time span of the shapes, which fixes the interval.
+    let mut longest: f64 = 0.0;
     for f in files {
-        let rec = open(f, &[topics::SHAPE])?;
-        runs.push((f, rec.decode_nonempty::<NavPath>(topics::SHAPE)?));
+        stream_topic::<NavPath>(f, topics::SHAPE, true, |s| {
+            longest = longest.max(s.header.stamp.to_seconds())
+        })?;
     }
-    let longest = runs
-        .iter()
-        .flat_map(|(_, shapes)| shapes.iter().map(|(_, s)| s.header.stamp.to_seconds()))
-        .fold(0.0, f64::max);
     let dt = interval.unwrap_or(if longest > 0.0 { longest / 10.0 } else { 1.0 });
     let count = (longest / dt).floor() + 1.0;
     if count > MAX_SNAPSHOTS as f64 {
@@ -345,31 +503,33 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
             min: longest / (MAX_SNAPSHOTS - 1) as f64,
         });
     }
+    // Second pass: the shapes at the interval, each decimated (a mesh of
+    // up to 10^6 elements).
     let mut series = Vec::new();
-    for (i, (f, shapes)) in runs.iter().enumerate() {
+    for (i, f) in files.iter().enumerate() {
         let mut next = 0.0;
         let mut first = true;
-        for (_, shape) in shapes {
+        stream_topic::<NavPath>(f, topics::SHAPE, false, |shape| {
             let t = shape.header.stamp.to_seconds();
             // First shape at or after each multiple of dt (relative slack
             // for round-off in t = n h).
             if t + 1e-9 * dt < next {
-                continue;
+                return;
             }
             while next <= t + 1e-9 * dt {
                 next += dt;
             }
+            let mut points = Decimated::default();
+            for p in &shape.poses {
+                points.push((p.pose.position.x, p.pose.position.y));
+            }
             series.push(Series {
                 label: first.then(|| run_label(f)),
                 color: Some(i),
-                points: shape
-                    .poses
-                    .iter()
-                    .map(|p| (p.pose.position.x, p.pose.position.y))
-                    .collect(),
+                points: points.points(),
             });
             first = false;
-        }
+        })?;
     }
     Ok(Figure {
         title: format!("Beam shape every {dt} s"),
@@ -714,6 +874,65 @@ mod tests {
         assert!(fig.series[0].points.len() > 10);
         assert!(fig.series[0].points.iter().all(|&(_, rate)| rate == 0.0));
         assert_eq!(fig.y_label, "hub rate [rad/s]");
+    }
+
+    /// Issue 12: a plot of a long recording kept every sample. A decimated
+    /// series keeps every sample up to MAX_BUCKETS_PER_SERIES, and beyond
+    /// it at most 6 points per bucket, among them, checked against a
+    /// brute-force pass over the same samples (the oracle: each run of
+    /// `per` consecutive samples, `per` the smallest power of two giving at
+    /// most MAX_BUCKETS_PER_SERIES runs), each run's smallest and largest y
+    /// and its first and last sample; a one-sample spike survives.
+    #[test]
+    fn decimated_series_keep_every_spike_in_bounded_points() {
+        let short: Vec<(f64, f64)> = (0..MAX_BUCKETS_PER_SERIES)
+            .map(|i| (i as f64, (i as f64 * 0.01).sin()))
+            .collect();
+        let mut d = Decimated::default();
+        short.iter().for_each(|&p| d.push(p));
+        assert_eq!(d.points(), short, "a short series is kept as it is");
+
+        for n in [MAX_BUCKETS_PER_SERIES + 1, 100_003, 1_000_000] {
+            let spike = n * 2 / 3 + 1;
+            let sample = |i: usize| {
+                let y = if i == spike {
+                    50.0
+                } else {
+                    (i as f64 * 1e-3).sin() + 1e-3 * ((i * 7919) % 13) as f64
+                };
+                (i as f64, y)
+            };
+            let mut d = Decimated::default();
+            (0..n).for_each(|i| d.push(sample(i)));
+            let points = d.points();
+            assert!(
+                points.len() <= 6 * MAX_BUCKETS_PER_SERIES,
+                "{n}: {}",
+                points.len()
+            );
+            // In sample order, every point a sample.
+            assert!(points.windows(2).all(|w| w[0].0 < w[1].0));
+            assert!(points.iter().all(|&(x, y)| sample(x as usize) == (x, y)));
+            assert!(points.contains(&sample(spike)), "{n}: the spike survives");
+            let mut per = 1;
+            while n.div_ceil(per) > MAX_BUCKETS_PER_SERIES {
+                per *= 2;
+            }
+            for start in (0..n).step_by(per) {
+                let run: Vec<(f64, f64)> = (start..(start + per).min(n)).map(sample).collect();
+                let lowest = run
+                    .iter()
+                    .copied()
+                    .reduce(|a, b| if b.1 < a.1 { b } else { a });
+                let highest = run
+                    .iter()
+                    .copied()
+                    .reduce(|a, b| if b.1 > a.1 { b } else { a });
+                for p in [lowest, highest, run.first().copied(), run.last().copied()] {
+                    assert!(points.contains(&p.unwrap()), "{n}: run at {start}");
+                }
+            }
+        }
     }
 
     #[test]
