@@ -63,12 +63,13 @@ pub const MAX_RECORD_BYTES: usize = 256 << 20;
 
 /// The largest ratio of decompressed bytes to file bytes a recording may
 /// have (see [`decompressed_bytes_allowed`]). Measured on boomsim's zstd
-/// chunks: 2.6 to 3.7 for deploying runs (the fixtures in `tests/data/`),
-/// 7.7 for a boom held still for 20 s, and 40 for a synthetic stream of
-/// identical states that differ only in step and stamp (the most
-/// repetitive recording boomsim can make, e.g. a node idling for a day).
-/// 1000 leaves 25 times that; a compression bomb (zeros) reaches 10^4 and
-/// more.
+/// chunks of 1 MiB: 2.6 to 3.7 for deploying runs (the fixtures in
+/// `tests/data/`), 7.7 for a boom held still for 20 s, and for the most
+/// repetitive recording there can be, identical states that differ only in
+/// step and stamp (`tests/streaming_memory.rs`), 22 at 8 elements, 90 at
+/// 100, 24 at 1000 and 6.6 at 4000 (a chunk holds fewer messages to match
+/// against as they grow). 1000 leaves 11 times the largest; a compression
+/// bomb (runs of zeros) reaches 10^4, and zstd's limit is about 3 10^4.
 pub const MAX_EXPANSION_RATIO: u64 = 1000;
 
 /// Decompressed bytes a file may have beyond `MAX_EXPANSION_RATIO` times
@@ -102,8 +103,8 @@ pub enum ReadError {
         "`{}`: its compressed chunks expand to more than {allowed} bytes after {file_bytes} bytes \
          of the file ({decompressed} bytes decompressed so far); at most MAX_EXPANSION_RATIO = \
          {MAX_EXPANSION_RATIO} times the file bytes plus DECOMPRESSED_BYTES_SLACK = \
-         {DECOMPRESSED_BYTES_SLACK} bytes are decompressed (boomsim's recordings expand about \
-         3 to 40 times): the file is damaged or built to exhaust the reader",
+         {DECOMPRESSED_BYTES_SLACK} bytes are decompressed (boomsim's recordings expand 3 to \
+         90 times): the file is damaged or built to exhaust the reader",
         path.display()
     )]
     DecompressionBomb {

@@ -9,6 +9,20 @@
 //! the first command is at 0 and is applied before step 0. The initial
 //! motion (the applied speed at t = 0) is still `deployment.speed` of the
 //! configuration given.
+//!
+//! # The payload of a recorded command
+//!
+//! A `std_msgs/msg/Float64` in CDR is the 4-byte encapsulation header
+//! (representation `00 01` little or `00 00` big endian, then two option
+//! bytes) and the body: one float64 at body offset 0, where its 8-byte
+//! alignment (counted from the body start) needs no padding. The body is 8
+//! bytes; the payload, 12 bytes, is a multiple of 4, so the serialized
+//! payload padding of XTypes 7.6.3.1.2 (whose count the two low bits of the
+//! options carry) is zero. A command whose payload is not exactly those 12
+//! bytes (a string or a sequence recorded under the type name, trailing
+//! bytes, a nonzero padding count) is not a Float64 and is refused with
+//! [`ScheduleError::CommandPayload`], naming topic, log time and length,
+//! instead of being read as a speed from its first bytes.
 
 use std::path::PathBuf;
 
@@ -57,11 +71,50 @@ pub enum Offset {
     FirstToZero,
 }
 
+/// The length [bytes] of a `std_msgs/msg/Float64` payload: encapsulation
+/// header and one float64 (module docs).
+pub const FLOAT64_PAYLOAD_BYTES: usize = crate::wire::CDR_LE_HEADER.len() + 8;
+
+/// Why `payload` is not exactly a `std_msgs/msg/Float64` in CDR, if it is not
+/// (module docs; the representation itself is [`crate::wire::decode`]'s).
+pub fn float64_payload_problem(payload: &[u8]) -> Option<String> {
+    if payload.len() != FLOAT64_PAYLOAD_BYTES {
+        return Some(format!(
+            "{} bytes, not {FLOAT64_PAYLOAD_BYTES}",
+            payload.len()
+        ));
+    }
+    let padding = payload[3] & 0b11;
+    if padding != 0 {
+        return Some(format!(
+            "its encapsulation options declare {padding} padding bytes, which a float64 body \
+             does not have"
+        ));
+    }
+    None
+}
+
 /// A command stream that cannot be scheduled.
 #[derive(Debug, thiserror::Error)]
 pub enum ScheduleError {
     #[error(transparent)]
     Read(#[from] ReadError),
+    #[error(
+        "`{}`, topic `{topic}`: command {index} at log time {log_time} ns has a payload of \
+         {len} bytes that is not a std_msgs/msg/Float64 ({problem}); accepted is exactly \
+         {FLOAT64_PAYLOAD_BYTES} bytes: the 4-byte CDR encapsulation header (00 01 00 00 or \
+         00 00 00 00) and one 8-byte float64 [m/s] (was something else recorded under that \
+         type name?)",
+        path.display()
+    )]
+    CommandPayload {
+        path: PathBuf,
+        topic: String,
+        index: usize,
+        log_time: u64,
+        len: usize,
+        problem: String,
+    },
     #[error("`{}`, topic `{topic}`: command {index} has log time {log_time} ns, before the previous one ({previous} ns); a command stream must be in time order", path.display())]
     OutOfOrder {
         path: PathBuf,
@@ -145,13 +198,34 @@ impl CommandSchedule {
     /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
     /// order, which must be time order (rosbag2 and boomsim write them so).
     /// An empty topic gives an empty schedule; a missing topic or one of
-    /// another type is an error naming what is there.
+    /// another type is an error naming what is there, and so is a command
+    /// whose payload is not exactly a Float64 (module docs).
     pub fn from_recording(
         rec: &Recording,
         topic: &str,
         offset: Offset,
     ) -> Result<CommandSchedule, ScheduleError> {
-        let decoded = rec.decode::<Float64>(topic)?;
+        let id = rec.typed_channel::<Float64>(topic)?.id;
+        let decoded = rec
+            .messages
+            .iter()
+            .filter(|m| m.channel_id == id)
+            .enumerate()
+            .map(|(index, m)| {
+                if let Some(problem) = float64_payload_problem(&m.data) {
+                    return Err(ScheduleError::CommandPayload {
+                        path: rec.path.clone(),
+                        topic: topic.to_string(),
+                        index,
+                        log_time: m.log_time,
+                        len: m.data.len(),
+                        problem,
+                    });
+                }
+                let msg = rec.decode_message::<Float64>(topic, index, m)?;
+                Ok((m.log_time, msg))
+            })
+            .collect::<Result<Vec<_>, ScheduleError>>()?;
         let base = match offset {
             Offset::None => 0,
             Offset::FirstToZero => decoded.first().map_or(0, |(t, _)| *t),
