@@ -13,6 +13,13 @@
 //! within 64 KiB (the states themselves take 10 times more between the
 //! two), while every state is read, in order, as written.
 //!
+//! The command line itself is measured from outside by the kernel: the
+//! peak resident set (`ru_maxrss` of `wait4`) of `info`, `replay --check`,
+//! `replay --csv` and `plot` of every kind on a recording of 5,000 and one
+//! of 50,000 steps; ten times the states must not take more than 4 MiB
+//! more (the reader before this change took 50 MB more for `info` and
+//! `replay --check`, 11.5 MB more for `plot --kind tip`).
+//!
 //! The command line's own results on the shipped recordings are checked
 //! against the in-memory reader ([`Recording::open`], which keeps every
 //! message): `info`'s summary and `replay --check`'s count.
@@ -157,6 +164,76 @@ fn info_and_replay_check_agree_with_the_in_memory_reader_on_the_fixtures() {
             )),
             "{name}: {}",
             common::stdout(&check)
+        );
+    }
+}
+
+/// Runs the binary with `args` and returns the peak resident set of that
+/// process [KiB], as the kernel counted it.
+fn peak_rss_kib(args: &[&str]) -> i64 {
+    let child = std::process::Command::new(common::BIN)
+        .args(args)
+        .current_dir(common::root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: `rusage` is plain data, zero is a valid value of it; wait4
+    // reaps the child just spawned (std's `Child` does not wait on drop).
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t);
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "boomsim {args:?} failed ({status})"
+    );
+    usage.ru_maxrss
+}
+
+#[test]
+fn info_replay_and_plot_of_ten_times_the_states_take_the_same_memory() {
+    let mut runs = Vec::new();
+    for steps in [5_000u64, 50_000] {
+        let out = common::tmp_in("streaming_memory", &format!("run-{steps}.mcap"));
+        let csv = common::tmp_in("streaming_memory", &format!("run-{steps}.csv"));
+        let svg = common::tmp_in("streaming_memory", &format!("run-{steps}.svg"));
+        let run = common::boomsim(&[
+            "simulate",
+            "--set",
+            "solver.elements=2",
+            "--set",
+            &format!("solver.duration={}", steps as f64 * 1e-3),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(run.status.success(), "{}", common::stderr(&run));
+        let (file, csv, svg) = (
+            out.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            svg.to_str().unwrap(),
+        );
+        let commands: Vec<Vec<&str>> = vec![
+            vec!["info", file],
+            vec!["replay", "--check", file],
+            vec!["replay", file, "--csv", csv],
+            vec!["plot", file, "--out", svg, "--kind", "orbit"],
+            vec!["plot", file, "--out", svg, "--kind", "tip"],
+            vec!["plot", file, "--out", svg, "--kind", "hub"],
+            vec!["plot", file, "--out", svg, "--kind", "snapshots"],
+        ];
+        runs.push(
+            commands
+                .iter()
+                .map(|c| (c.join(" "), peak_rss_kib(c)))
+                .collect::<Vec<_>>(),
+        );
+    }
+    for ((command, small), (_, large)) in runs[0].iter().zip(&runs[1]) {
+        eprintln!("{command}: peak resident {small} KiB at 5,000 steps, {large} KiB at 50,000");
+        assert!(
+            *large <= small + 4096,
+            "{command}: {large} KiB at 50,000 steps, {small} KiB at 5,000"
         );
     }
 }
