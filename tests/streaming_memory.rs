@@ -170,6 +170,9 @@ fn info_and_replay_check_agree_with_the_in_memory_reader_on_the_fixtures() {
 
 /// Runs the binary with `args` and returns the peak resident set of that
 /// process [KiB], as the kernel counted it.
+// The child is reaped by `wait4`, which std's `wait` cannot replace (it
+// drops the resource usage).
+#[allow(clippy::zombie_processes)]
 fn peak_rss_kib(args: &[&str]) -> i64 {
     let child = std::process::Command::new(common::BIN)
         .args(args)
