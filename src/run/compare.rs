@@ -14,6 +14,11 @@
 //! (`newton_iterations`, `newton_residual`, and `energy_residual`, which is
 //! zero to the Newton tolerance) are reported but only fail under bit
 //! identity (a changed solver legitimately changes them).
+//!
+//! The comparison takes one pair of states at a time, in step order, and
+//! keeps only the per-field maxima: `replay --check` streams the recorded
+//! states into it as the re-simulation reaches them, so its memory does not
+//! grow with the length of the recording.
 
 use crate::wire::BoomState;
 
