@@ -84,6 +84,10 @@ fn parse_tolerance(text: &str) -> Result<f64, String> {
 struct ExpectedStates {
     stream: Option<TopicStream<BoomState, std::io::BufReader<std::fs::File>>>,
     next: Option<BoomState>,
+    /// States the first pass counted and not yet pulled: a file that grew
+    /// in between (a recording still being written) is compared over what
+    /// the first pass saw.
+    remaining: u64,
     /// A read error of this second pass (the first pass read the same
     /// states without one, so the file changed in between).
     error: Option<ReadError>,
@@ -94,14 +98,16 @@ impl ExpectedStates {
         ExpectedStates {
             stream: None,
             next: None,
+            remaining: 0,
             error: None,
         }
     }
 
-    fn open(path: &std::path::Path, topic: &str) -> anyhow::Result<ExpectedStates> {
+    fn open(path: &std::path::Path, topic: &str, count: u64) -> anyhow::Result<ExpectedStates> {
         let mut states = ExpectedStates {
             stream: Some(TopicStream::open(path, topic)?),
             next: None,
+            remaining: count,
             error: None,
         };
         states.pull();
@@ -109,6 +115,11 @@ impl ExpectedStates {
     }
 
     fn pull(&mut self) {
+        if self.remaining == 0 {
+            self.next = None;
+            return;
+        }
+        self.remaining -= 1;
         self.next = match self.stream.as_mut().and_then(Iterator::next) {
             Some(Ok((_, s))) => Some(s),
             Some(Err(e)) => {
@@ -339,7 +350,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let mut observer = ReplayObserver {
         csv,
         expected: if states.count > 0 {
-            ExpectedStates::open(path, state_topic)?
+            ExpectedStates::open(path, state_topic, states.count)?
         } else {
             ExpectedStates::none()
         },
