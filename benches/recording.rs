@@ -6,6 +6,12 @@
 //! the disk. The snapshot is built in memory from a short simulation of
 //! paper example 1; the recorder is created outside the measurement.
 //!
+//! Reading throughput: states per second read back from an in-memory
+//! recording of 2000 steps (all state topics), `/boom/state` decoded, by the
+//! stream `info`, `plot` and `replay` use (`TopicStream`, one state at a
+//! time) and by the in-memory reader (`Recording::read_with` keeping the
+//! topic, then `decode`), for the same N.
+//!
 //! `cargo bench --no-default-features --bench recording`
 
 use std::hint::black_box;
@@ -14,7 +20,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use boomsim::core::{Simulation, Snapshot};
-use boomsim::record::{RecordOptions, Recorder, RunMetadata};
+use boomsim::record::{
+    topics, Keep, RecordOptions, Recorder, Recording, RecordingStream, RunMetadata, TopicStream,
+};
+use boomsim::wire::BoomState;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 /// A seekable writer that keeps only its length.
@@ -85,6 +94,51 @@ fn recording(c: &mut Criterion) {
     group.finish();
 }
 
+/// A finished recording of `steps` snapshots of an `elements`-element beam.
+fn recorded(elements: usize, steps: u64) -> Vec<u8> {
+    let mut snap = snapshot(elements);
+    let mut recorder = Recorder::new(
+        std::io::Cursor::new(Vec::new()),
+        "bench buffer".into(),
+        &RecordOptions::default(),
+        &RunMetadata::default(),
+    )
+    .expect("recorder");
+    for _ in 0..steps {
+        snap.step += 1;
+        snap.time += 1e-4;
+        recorder.write_snapshot(&snap).expect("write");
+    }
+    let (_, cursor) = recorder.finish_into_inner().expect("finish");
+    cursor.into_inner()
+}
+
+fn reading(c: &mut Criterion) {
+    const STEPS: u64 = 2000;
+    let path = Path::new("bench.mcap");
+    let mut group = c.benchmark_group("reading");
+    group.throughput(Throughput::Elements(STEPS));
+    for n in [6, 96] {
+        let bytes = recorded(n, STEPS);
+        group.bench_with_input(BenchmarkId::new("stream", n), &n, |b, _| {
+            b.iter(|| {
+                let stream = RecordingStream::new(&bytes[..], path, Keep::Topics(&[topics::STATE]));
+                let states = TopicStream::<BoomState, _>::new(stream, topics::STATE);
+                states.fold(0u64, |sum, s| sum + s.expect("state").1.step)
+            })
+        });
+        group.bench_with_input(BenchmarkId::new("in_memory", n), &n, |b, _| {
+            b.iter(|| {
+                let rec = Recording::read_with(&bytes[..], path, Keep::Topics(&[topics::STATE]))
+                    .expect("read");
+                let states = rec.decode::<BoomState>(topics::STATE).expect("decode");
+                states.iter().fold(0u64, |sum, s| sum + s.1.step)
+            })
+        });
+    }
+    group.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .sample_size(10)
@@ -95,6 +149,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = recording
+    targets = recording, reading
 }
 criterion_main!(benches);
