@@ -17,7 +17,7 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
-        Some(Command::Info(args)) => cli::info::run(args).map_err(Into::into),
+        Some(Command::Info(args)) => cli::info::run(args),
         Some(Command::Replay(args)) => cli::replay::run(args),
         Some(Command::Publish(args)) => cli::publish::run(args),
         Some(Command::Sweep(args)) => cli::sweep::run(args),

@@ -231,3 +231,33 @@ fn a_long_run_shows_progress_on_a_terminal_only() {
         "{err:?}"
     );
 }
+
+/// Issue 12: `replay --set solver.duration=..` did nothing (a replay runs
+/// to the recording's last state) and was accepted; reports on a closed
+/// stdout panicked (`println!`).
+#[test]
+fn a_duration_for_a_replay_is_refused_and_a_closed_stdout_is_no_panic() {
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/paper-ex1-nu100.mcap"
+    );
+    let (ok, _, err) = boomsim(&["replay", fixture, "--set", "solver.duration=0.01"]);
+    assert!(!ok, "accepted");
+    assert!(
+        err.contains("--set solver.duration=0.01: a replay of a recording runs to its last"),
+        "{err}"
+    );
+    for args in [vec!["info", fixture], vec!["replay", "--check", fixture]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(out.status.success(), "{args:?}: {} {err}", out.status);
+    }
+}

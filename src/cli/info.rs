@@ -227,23 +227,25 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
 }
 
 /// Prints the report on stdout and any damage warning on stderr.
-pub fn run(args: &InfoArgs) -> Result<(), ReadError> {
+/// (A closed stdout ends it with an `EPIPE` error, never a panic.)
+pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
+    use std::io::Write as _;
     if args.config_only {
         // No message is kept: only the metadata is needed.
         let rec = RecordingStream::open(&args.file, Keep::Topics(&[]))?.finish()?;
         if let Some(d) = &rec.damage {
-            eprintln!("warning: {}: {d}", args.file.display());
+            super::note!("warning: {}: {d}", args.file.display());
         }
-        print!("{}", rec.config_toml()?);
+        write!(std::io::stdout(), "{}", rec.config_toml()?)?;
         return Ok(());
     }
     let report = report(args)?;
     if let Some(w) = &report.warning {
-        eprintln!("warning: {w}");
+        super::note!("warning: {w}");
     }
-    print!("{}", report.text);
+    write!(std::io::stdout(), "{}", report.text)?;
     match report.summary_error {
-        Some(e) => Err(e),
+        Some(e) => Err(e.into()),
         None => Ok(()),
     }
 }

@@ -303,7 +303,7 @@ fn stream_topic<T: RosMessage>(
     let rec = stream.finish()?;
     if warn {
         if let Some(d) = &rec.damage {
-            eprintln!("warning: {}: {d}", path.display());
+            super::note!("warning: {}: {d}", path.display());
         }
     }
     Ok(rec)
@@ -333,7 +333,7 @@ fn stored_params(rec: &Recording) -> Option<Params> {
     match boomsim::config::from_toml_str(text, &origin, &[]) {
         Ok(c) => Some(c.params),
         Err(e) => {
-            eprintln!("warning: {e}");
+            super::note!("warning: {e}");
             None
         }
     }
@@ -391,7 +391,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
             Some(p) => {
                 let problem = reference_problem(&p);
                 if problem.elements < p.solver.elements {
-                    eprintln!(
+                    super::note!(
                         "note: {}: the static shape for comparison is solved with \
                          {MAX_STATIC_ELEMENTS} elements (MAX_STATIC_ELEMENTS), not the run's {}",
                         f.display(),
@@ -402,7 +402,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
                     statics.push(problem);
                 }
             }
-            None => eprintln!(
+            None => super::note!(
                 "warning: {}: no stored configuration, so no static shape for comparison",
                 f.display()
             ),
@@ -424,7 +424,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
                     .map(|n| (n.x / sol.length, n.y / sol.length))
                     .collect(),
             }),
-            Err(e) => eprintln!("warning: no static shape for comparison: {e}"),
+            Err(e) => super::note!("warning: no static shape for comparison: {e}"),
         }
     }
     Ok(Figure {

@@ -15,6 +15,7 @@
 //! states to the comparison one at a time as the re-simulation reaches
 //! their steps.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
@@ -258,7 +259,7 @@ impl ReplayInput {
         let mut rec = stream.finish()?;
         rec.messages = kept;
         if let Some(d) = &rec.damage {
-            eprintln!("boomsim: warning: {}: {d}", path.display());
+            super::note!("boomsim: warning: {}: {d}", path.display());
         }
         let cfg = if command_log {
             args.config.load()?
@@ -291,6 +292,21 @@ impl ReplayInput {
                 state_topic
             );
         }
+        if let Some(last) = states.last_step {
+            // The recording decides how far a replay runs: a duration given
+            // with --set would do nothing (issue 12), so it is refused.
+            if let Some(set) = args.config.sets.iter().find(|s| {
+                s.split_once('=')
+                    .is_some_and(|(k, _)| k.trim() == "solver.duration")
+            }) {
+                bail!(
+                    "--set {}: a replay of a recording runs to its last recorded state \
+                     (step {last}); solver.duration applies only to a command log given \
+                     with --config",
+                    boomsim::config::quote_bounded(set)
+                );
+            }
+        }
         let steps = match states.last_step {
             Some(s) => s,
             // A damaged file without states: nothing recorded to replay to.
@@ -302,7 +318,7 @@ impl ReplayInput {
         if !command_log {
             if let Ok(v) = rec.run_value(run_keys::SOLVER_VERSION) {
                 if v != boomsim::record::solver_version() {
-                    eprintln!(
+                    super::note!(
                         "boomsim: note: `{}` was recorded by {v}; this is {}",
                         path.display(),
                         boomsim::record::solver_version()
@@ -354,9 +370,12 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
 
     let sim = Simulation::new(cfg.params.clone())?;
     let commands = schedule.len();
+    let bar = super::step_progress(steps);
+    let ticks = bar.clone();
     let mut run = OfflineRun::new(sim, schedule, steps)
         .with_recorder(recording)
-        .with_stop(stop);
+        .with_stop(stop)
+        .with_progress(move |done| ticks.set_position(done));
     let mut observer = ReplayObserver {
         csv,
         expected: if states.count > 0 {
@@ -368,7 +387,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         replayed: BoomState::default(),
         stop_at_first_difference: args.check && args.tolerance == 0.0,
     };
-    let end = run.run(&mut observer)?;
+    let end = run.run(&mut observer);
+    bar.finish_and_clear();
+    let end = end?;
     if let Some(e) = observer.expected.error.take() {
         return Err(e).context("reading the recorded states a second time, to compare");
     }
@@ -379,12 +400,14 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let file = run.recording().map(str::to_owned);
     let (sim, summary) = run.finish()?;
     if let (Some(file), Some(summary)) = (file, summary) {
-        println!(
+        writeln!(
+            std::io::stdout(),
             "recorded {} states ({} messages) to {file}",
-            summary.states_recorded, summary.message_count
-        );
+            summary.states_recorded,
+            summary.message_count
+        )?;
     }
-    println!(
+    writeln!(std::io::stdout(),
         "replayed {} steps of {} (h = {:.1e} s, to t = {:.4} s) with {} of {commands} commands from `{}`{}",
         sim.steps(),
         cfg.source,
@@ -397,7 +420,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         } else {
             String::new()
         }
-    );
+    )?;
     match end {
         RunEnd::SolverFailed(e) => {
             let (at_step, at_time) = (sim.steps(), sim.time());
@@ -433,23 +456,29 @@ fn report_check(
     first_unreached: Option<u64>,
 ) -> anyhow::Result<()> {
     if comparison.bit_identical() && first_unreached.is_none() {
-        println!(
+        writeln!(
+            std::io::stdout(),
             "check: all {} recorded states of `{}` are bit-identical to the re-simulation",
             comparison.compared(),
             state_topic
-        );
+        )?;
         return Ok(());
     }
-    println!(
+    writeln!(std::io::stdout(),
         "check: {} recorded states of `{}` compared, tolerance {} (relative to the largest recorded magnitude)",
         comparison.compared(),
         state_topic,
         tolerance
-    );
-    println!(
+    )?;
+    writeln!(
+        std::io::stdout(),
         "  {:<25} {:>12} {:>12} {:>10} {:>8}  verdict",
-        "field", "max |dev|", "scale", "relative", "at step"
-    );
+        "field",
+        "max |dev|",
+        "scale",
+        "relative",
+        "at step"
+    )?;
     for f in comparison.fields() {
         let verdict = if !f.bits_differ {
             "bit-identical"
@@ -458,14 +487,15 @@ fn report_check(
         } else {
             "MISMATCH"
         };
-        println!(
+        writeln!(
+            std::io::stdout(),
             "  {:<25} {:>12.3e} {:>12.3e} {:>10.2e} {:>8}  {verdict}",
             f.field,
             f.max_abs,
             f.scale,
             f.relative(),
             f.at_step
-        );
+        )?;
     }
     if let Some(d) = comparison.first_divergence() {
         bail!(
@@ -479,7 +509,10 @@ fn report_check(
             state_topic
         );
     }
-    println!("check: not bit-identical, but every quantity is within the tolerance");
+    writeln!(
+        std::io::stdout(),
+        "check: not bit-identical, but every quantity is within the tolerance"
+    )?;
     Ok(())
 }
 
