@@ -104,8 +104,10 @@ mod tests {
             }
         );
         assert_eq!(c.rec.options(None).every, RecordEvery::Steps(5));
-        let c = Cmd::try_parse_from(["x", "--record-interval", "0.01"]).unwrap();
+        let c = Cmd::try_parse_from(["x", "--out", "a.mcap", "--record-interval", "0.01"]).unwrap();
         assert_eq!(c.rec.options(None).every, RecordEvery::SimSeconds(0.01));
+        // Without --out they would do nothing: refused (issue 12).
+        assert!(Cmd::try_parse_from(["x", "--record-interval", "0.01"]).is_err());
         assert!(
             Cmd::try_parse_from(["x", "--record-every", "2", "--record-interval", "1"]).is_err()
         );
