@@ -239,7 +239,7 @@ fn many_compressed_chunks_are_bounded_per_file() {
         file.len(),
         decompressed_bytes_allowed(file.len() as u64)
     );
-    assert!(total > 4 * decompressed_bytes_allowed(file.len() as u64));
+    assert!(total > 3 * decompressed_bytes_allowed(file.len() as u64));
     let path = write("many-chunk-bomb.mcap", &file);
     let (result, handed_out, peak) = read_states(&path);
     assert!(handed_out > 100, "messages before the limit are read");

@@ -63,14 +63,18 @@ pub const MAX_RECORD_BYTES: usize = 256 << 20;
 
 /// The largest ratio of decompressed bytes to file bytes a recording may
 /// have (see [`decompressed_bytes_allowed`]). Measured on boomsim's zstd
-/// chunks of 1 MiB: 2.6 to 3.7 for deploying runs (the fixtures in
-/// `tests/data/`), 7.7 for a boom held still for 20 s, and for the most
-/// repetitive recording there can be, identical states that differ only in
-/// step and stamp (`tests/streaming_memory.rs`), 22 at 8 elements, 90 at
-/// 100, 24 at 1000 and 6.6 at 4000 (a chunk holds fewer messages to match
-/// against as they grow). 1000 leaves 11 times the largest; a compression
-/// bomb (runs of zeros) reaches 10^4, and zstd's limit is about 3 10^4.
-pub const MAX_EXPANSION_RATIO: u64 = 1000;
+/// chunks of the default 1 MiB: 2.6 to 3.7 for deploying runs (the
+/// fixtures in `tests/data/`), 7.7 for a boom held still for 20 s, and for
+/// the most repetitive recording there can be, identical states that
+/// differ only in step and stamp (`tests/streaming_memory.rs`), 22 at 8
+/// elements, 90 at 100, 24 at 1000 and 6.6 at 4000 (a chunk holds fewer
+/// messages to match against as they grow). Larger chunks (`--chunk-size`)
+/// give such states more to match: 143 and 280 at 100 and 1000 elements in
+/// 16 MiB chunks, 738 at 1000 elements in 256 MiB chunks. 2000 leaves 22
+/// times the largest at the default chunk size and 2.7 times that extreme;
+/// a compression bomb (runs of zeros) reaches 10^4, and zstd's own limit
+/// is about 3 10^4.
+pub const MAX_EXPANSION_RATIO: u64 = 2000;
 
 /// Decompressed bytes a file may have beyond `MAX_EXPANSION_RATIO` times
 /// its size [bytes], so that a small file is not judged by its first
@@ -104,7 +108,7 @@ pub enum ReadError {
          of the file ({decompressed} bytes decompressed so far); at most MAX_EXPANSION_RATIO = \
          {MAX_EXPANSION_RATIO} times the file bytes plus DECOMPRESSED_BYTES_SLACK = \
          {DECOMPRESSED_BYTES_SLACK} bytes are decompressed (boomsim's recordings expand 3 to \
-         90 times): the file is damaged or built to exhaust the reader",
+         90 times in chunks of the default size, 740 at most in 256 MiB chunks): the file is damaged or built to exhaust the reader",
         path.display()
     )]
     DecompressionBomb {
