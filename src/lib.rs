@@ -14,11 +14,15 @@
 //!   its recording; `simulate`, `replay` and `sweep` are front ends of it.
 //! * [`node`]: the ROS 2 node, behind the `ros2` cargo feature: a transport
 //!   shell over the core.
+//! * [`live`]: the live view, a Foxglove WebSocket server on the same
+//!   messages (and a source of commands from the GUI), for offline runs
+//!   and the node alike.
 //!
 //! The command line (clap) is the binary's (`src/cli/`), thinly over these.
 
 pub mod config;
 pub mod core;
+pub mod live;
 #[cfg(feature = "ros2")]
 pub mod node;
 pub mod record;

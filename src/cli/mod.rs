@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 pub mod info;
+pub mod live_args;
 #[cfg(feature = "ros2")]
 pub mod node;
 pub mod plot;

@@ -14,6 +14,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
+use boomsim::live::{LiveParameter, LiveView};
 use boomsim::record::{run_keys, topics, RecordEvery, Recording};
 use boomsim::run::{
     stored_config, CommandSchedule, Flow, OfflineRun, Offset, RunEnd, RunObserver, StateComparison,
@@ -21,8 +22,9 @@ use boomsim::run::{
 };
 use boomsim::wire::{convert, BoomState};
 
+use super::live_args::{config_parameters, LiveArgs};
 use super::record_args::RecordArgs;
-use super::simulate::CsvRows;
+use super::simulate::{CsvRows, LIVE_GRACE};
 use super::ConfigArgs;
 
 #[derive(Debug, Args, PartialEq)]
@@ -57,6 +59,9 @@ pub struct ReplayArgs {
     /// namespace records e.g. `/sat1/boom/state`).
     #[arg(long, value_name = "TOPIC", default_value = topics::STATE)]
     pub state_topic: String,
+    /// The re-run, live (view only: a replay takes no commands).
+    #[command(flatten)]
+    pub live: LiveArgs,
 }
 
 fn parse_tolerance(text: &str) -> Result<f64, String> {
@@ -224,9 +229,30 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
 
     let sim = Simulation::new(cfg.params.clone())?;
     let commands = schedule.len();
+    let rtf = args.live.real_time_factor();
+    let live = args
+        .live
+        .start(
+            "replay",
+            &boomsim::wire::TopicNames::default(),
+            false,
+            config_parameters(
+                &cfg.toml_text,
+                vec![
+                    (
+                        "recording".into(),
+                        LiveParameter::Text(path.display().to_string()),
+                    ),
+                    ("real_time_factor".into(), LiveParameter::Float(rtf)),
+                ],
+            ),
+        )?
+        .map(|server| LiveView::new(server, args.record.options(stored_rate).every));
     let mut run = OfflineRun::new(sim, schedule, steps)
         .with_recorder(recording)
-        .with_stop(stop);
+        .with_stop(stop)
+        .with_live(live.as_ref().map(LiveView::sink))
+        .with_real_time_factor(rtf);
     let mut observer = ReplayObserver {
         csv,
         expected: states.iter().peekable(),
@@ -241,6 +267,11 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let totals = run.totals();
     let file = run.recording().map(str::to_owned);
     let (sim, summary) = run.finish()?;
+    if let Some(view) = &live {
+        let counts = view.counts();
+        view.stop(LIVE_GRACE);
+        println!("live view: {counts}");
+    }
     if let (Some(file), Some(summary)) = (file, summary) {
         println!(
             "recorded {} states ({} messages) to {file}",

@@ -7,8 +7,11 @@ use anyhow::Context;
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
+use boomsim::live::{LiveParameter, LiveView};
 use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, StopFlag};
+use boomsim::wire::TopicNames;
 
+use super::live_args::{config_parameters, LiveArgs};
 use super::record_args::RecordArgs;
 use super::ConfigArgs;
 
@@ -36,7 +39,13 @@ pub struct SimulateArgs {
     pub base_commands: Vec<(f64, f64)>,
     #[command(flatten)]
     pub record: RecordArgs,
+    #[command(flatten)]
+    pub live: LiveArgs,
 }
+
+/// How long the end of a run waits for the live server's connections to
+/// close.
+pub const LIVE_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// `T=SPEED` with T >= 0 [s] and SPEED [m/s], both finite.
 pub fn parse_command(text: &str) -> Result<(f64, f64), String> {
@@ -170,9 +179,30 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let steps = OfflineRun::steps_of_duration(&cfg.params).with_context(|| cfg.source.clone())?;
     let sim = Simulation::new(cfg.params.clone())?;
     let schedule = CommandSchedule::from_targeted_pairs(&args.commands, &args.base_commands);
+    let rtf = args.live.real_time_factor();
+    let live = args
+        .live
+        .start(
+            "simulate",
+            &TopicNames::default(),
+            true,
+            config_parameters(
+                &cfg.toml_text,
+                vec![
+                    (
+                        "config_source".into(),
+                        LiveParameter::Text(cfg.source.clone()),
+                    ),
+                    ("real_time_factor".into(), LiveParameter::Float(rtf)),
+                ],
+            ),
+        )?
+        .map(|server| LiveView::new(server, args.record.options(None).every));
     let mut run = OfflineRun::new(sim, schedule, steps)
         .with_recorder(recording)
-        .with_stop(stop);
+        .with_stop(stop)
+        .with_live(live.as_ref().map(LiveView::sink))
+        .with_real_time_factor(rtf);
     let mut observer = SimulateObserver { csv, release: None };
     let end = run.run(&mut observer)?;
     if let Some(csv) = observer.csv.take() {
@@ -182,6 +212,18 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let file = run.recording().map(str::to_owned);
     let (sim, summary) = run.finish()?;
     let mut stdout = std::io::stdout();
+    if let Some(view) = &live {
+        let counts = view.counts();
+        view.stop(LIVE_GRACE);
+        writeln!(
+            stdout,
+            "live view: {counts}; {} of them handed to the core",
+            totals.live_commands
+        )?;
+        if let Some(e) = view.error() {
+            writeln!(stdout, "live view: a message was not sent: {e}")?;
+        }
+    }
     if let (Some(file), Some(summary)) = (file, summary) {
         writeln!(
             stdout,

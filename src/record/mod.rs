@@ -124,6 +124,58 @@ impl std::str::FromStr for RecordEvery {
     }
 }
 
+/// Which states a recording keeps under a [`RecordEvery`]: the first one,
+/// then those the rate asks for, each step at most once. The recorder
+/// uses it, and so does the live view ([`crate::live`]), so that a live
+/// stream holds the very states of the recording made in the same run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSampler {
+    every: RecordEvery,
+    next_record_time: f64,
+    last_taken_step: Option<u64>,
+}
+
+impl StateSampler {
+    pub fn new(every: RecordEvery) -> StateSampler {
+        StateSampler {
+            every,
+            next_record_time: 0.0,
+            last_taken_step: None,
+        }
+    }
+
+    /// Whether the rate asks for `snap` (the first state always). Call
+    /// [`StateSampler::taken`] when it is taken.
+    pub fn is_due(&self, snap: &Snapshot) -> bool {
+        match self.last_taken_step {
+            None => true,
+            Some(last) if last == snap.step => false,
+            Some(_) => match self.every {
+                RecordEvery::Steps(k) => snap.step % k == 0,
+                // A relative slack keeps round-off in t = n h from skipping
+                // a multiple of the interval.
+                RecordEvery::SimSeconds(dt) => snap.time >= self.next_record_time - 1e-9 * dt,
+            },
+        }
+    }
+
+    /// Whether `snap`, the last state of a run, is still to be taken (it
+    /// is, unless its step was taken already).
+    pub fn is_final_due(&self, snap: &Snapshot) -> bool {
+        self.last_taken_step != Some(snap.step)
+    }
+
+    /// `snap` was taken.
+    pub fn taken(&mut self, snap: &Snapshot) {
+        self.last_taken_step = Some(snap.step);
+        if let RecordEvery::SimSeconds(dt) = self.every {
+            while self.next_record_time <= snap.time + 1e-9 * dt {
+                self.next_record_time += dt;
+            }
+        }
+    }
+}
+
 /// Recorder settings. The defaults record every step in 1 MiB chunks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordOptions {
@@ -218,9 +270,7 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     /// [`StepMessages::fill`]).
     step: StepMessages,
     names: TopicNames,
-    every: RecordEvery,
-    next_record_time: f64,
-    last_recorded_step: Option<u64>,
+    sampler: StateSampler,
     message_count: u64,
     states_recorded: u64,
     poisoned: bool,
@@ -304,9 +354,7 @@ impl<W: Write + Seek> Recorder<W> {
             buf: Vec::new(),
             step: StepMessages::default(),
             names: TopicNames::default(),
-            every: options.every,
-            next_record_time: 0.0,
-            last_recorded_step: None,
+            sampler: StateSampler::new(options.every),
             message_count: 0,
             states_recorded: 0,
             poisoned: false,
@@ -464,16 +512,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// Records `snap` if the recording rate asks for it (the first snapshot
     /// always); returns whether it did.
     pub fn write_step(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
-        let due = match self.last_recorded_step {
-            None => true,
-            Some(last) if last == snap.step => false,
-            Some(_) => match self.every {
-                RecordEvery::Steps(k) => snap.step % k == 0,
-                // A relative slack keeps round-off in t = n h from skipping
-                // a multiple of the interval.
-                RecordEvery::SimSeconds(dt) => snap.time >= self.next_record_time - 1e-9 * dt,
-            },
-        };
+        let due = self.sampler.is_due(snap);
         if due {
             self.write_snapshot(snap)?;
         }
@@ -483,7 +522,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// Records `snap` unless this step was recorded already: call it with
     /// the last state of a run so the file ends with it.
     pub fn write_final(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
-        if self.last_recorded_step == Some(snap.step) {
+        if !self.sampler.is_final_due(snap) {
             return Ok(false);
         }
         self.write_snapshot(snap)?;
@@ -499,13 +538,8 @@ impl<W: Write + Seek> Recorder<W> {
         self.step = step;
         self.names = names;
         result?;
-        self.last_recorded_step = Some(snap.step);
+        self.sampler.taken(snap);
         self.states_recorded += 1;
-        if let RecordEvery::SimSeconds(dt) = self.every {
-            while self.next_record_time <= snap.time + 1e-9 * dt {
-                self.next_record_time += dt;
-            }
-        }
         Ok(())
     }
 

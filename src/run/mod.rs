@@ -49,8 +49,31 @@
 //! A replay of a recording keeps the commands the file holds before its
 //! first state as the initial ones ([`CommandSchedule::mark_initial`]), so
 //! that `replay --out` rewrites a file in its original order.
+//!
+//! # The live sink and pacing
+//!
+//! A run may have a second sink beside its recorder, a [`LiveSink`] (the
+//! live view, [`crate::live`]). The loop hands it the commands and states
+//! at the very points where it hands them to the recorder, in the same
+//! order (the initial command, state 0, then per boundary the commands,
+//! per step the state), so that the live stream is the recording as it
+//! is written. The sink is also a source of commands from outside the run
+//! (a GUI): at each step boundary, after the schedule's due commands, the
+//! loop takes the commands it received since the last boundary and hands
+//! them to the core in arrival order exactly as schedule commands are
+//! handed over (the core refuses, clamps and counts them), records each at
+//! the simulated time of that boundary, and shows it to the observer. By
+//! the contract above a replay of that recording applies each before the
+//! same step: a run steered live replays bit for bit, as a node's does.
+//!
+//! [`OfflineRun::with_real_time_factor`] paces the loop: the step that
+//! ends at simulated time t starts no earlier than t / X of wall time
+//! after the run began (re-anchored when it falls more than
+//! [`pace::MAX_LAG`] behind, so that a slow stretch is not followed by a
+//! burst), checking the stop flag at least every 20 ms while it waits.
 
 pub mod compare;
+pub mod pace;
 pub mod schedule;
 mod stop;
 
@@ -62,8 +85,10 @@ use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{
     ReadError, RecordError, RecordOptions, RecordSummary, Recorder, Recording, RunMetadata,
 };
+use crate::wire::sim_time_nanos;
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
+pub use pace::Pacer;
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
 };
@@ -179,6 +204,22 @@ impl RunObserver for () {
     }
 }
 
+/// The second sink of a run and its source of outside commands (see the
+/// module docs): the live view.
+pub trait LiveSink {
+    /// A command handed to the core at simulated time `time` [s] (and
+    /// recorded then), raw as handed over.
+    fn command(&mut self, time: f64, target: CommandTarget, value: f64);
+    /// A state of the run (every step's; the sink keeps those its rate
+    /// asks for).
+    fn state(&mut self, snap: &Snapshot);
+    /// The last state of the run, unless the sink has it already.
+    fn final_state(&mut self, snap: &Snapshot);
+    /// Moves the commands received since the last call into `out`, in
+    /// arrival order.
+    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>);
+}
+
 /// How the loop ended.
 #[derive(Debug)]
 pub enum RunEnd {
@@ -203,6 +244,8 @@ pub struct RunTotals {
     pub commands_applied: u64,
     /// Of those, refused as non-finite.
     pub commands_refused: u64,
+    /// Of the commands applied, those that came from the live sink.
+    pub live_commands: u64,
     /// Wall time of the loop.
     pub wall: Duration,
 }
@@ -215,6 +258,10 @@ pub struct OfflineRun {
     steps: u64,
     stop: Option<StopFlag>,
     totals: RunTotals,
+    live: Option<Box<dyn LiveSink>>,
+    pacer: Option<Pacer>,
+    /// Commands taken from the live sink at a boundary (kept allocated).
+    incoming: Vec<(CommandTarget, f64)>,
 }
 
 impl OfflineRun {
@@ -227,7 +274,23 @@ impl OfflineRun {
             steps,
             stop: None,
             totals: RunTotals::default(),
+            live: None,
+            pacer: None,
+            incoming: Vec::new(),
         }
+    }
+
+    /// Hands the run to `live` as well (see the module docs).
+    pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun {
+        self.live = live;
+        self
+    }
+
+    /// Paces the loop to `factor` times wall time (see the module docs);
+    /// 0 runs as fast as it can (the default).
+    pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun {
+        self.pacer = (factor > 0.0).then(|| Pacer::new(factor));
+        self
     }
 
     /// The steps `solver.duration` asks for: at least one, at most
@@ -280,21 +343,40 @@ impl OfflineRun {
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
         let initial = self.schedule.initial();
         let mut snap = self.sim.snapshot();
+        let mut initial_commands: Vec<(f64, CommandTarget, f64)> = Vec::new();
+        if initial == 0 {
+            initial_commands.push((0.0, CommandTarget::DeploySpeed, self.sim.commanded_speed()));
+        }
+        for c in &self.schedule.commands()[..initial] {
+            initial_commands.push((c.log_time as f64 * 1e-9, c.target, c.value));
+        }
         if let Some(r) = self.recorder.as_mut() {
-            if initial == 0 {
-                r.command(0.0, CommandTarget::DeploySpeed, self.sim.commanded_speed())?;
-            }
-            for c in &self.schedule.commands()[..initial] {
-                r.command(c.log_time as f64 * 1e-9, c.target, c.value)?;
+            for &(time, target, value) in &initial_commands {
+                r.command(time, target, value)?;
             }
             r.state(&snap)?;
+        }
+        if let Some(live) = self.live.as_mut() {
+            for &(time, target, value) in &initial_commands {
+                live.command(time, target, value);
+            }
+            live.state(&snap);
         }
         if observer.state(&snap, None) == Flow::Stop {
             return Ok(RunEnd::Stopped);
         }
+        if let Some(p) = self.pacer.as_mut() {
+            p.start(self.sim.time());
+        }
+        let h = self.sim.params().solver.time_step;
         for _ in 0..self.steps {
             if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
                 return Ok(RunEnd::Interrupted);
+            }
+            if let Some(p) = self.pacer.as_mut() {
+                if p.wait_until_due(self.sim.time() + h, self.stop.as_ref()) {
+                    return Ok(RunEnd::Interrupted);
+                }
             }
             self.hand_over_due_commands(observer)?;
             let info = match self.sim.step() {
@@ -303,12 +385,15 @@ impl OfflineRun {
             };
             self.totals.newton_iterations += u64::from(info.newton_iterations);
             self.totals.step_cuts += u64::from(info.cuts);
-            if self.recorder.is_none() && !observer.wants_state(&info) {
+            if self.recorder.is_none() && self.live.is_none() && !observer.wants_state(&info) {
                 continue;
             }
             self.sim.write_snapshot(&mut snap);
             if let Some(r) = self.recorder.as_mut() {
                 r.state(&snap)?;
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.state(&snap);
             }
             if observer.state(&snap, Some(&info)) == Flow::Stop {
                 return Ok(RunEnd::Stopped);
@@ -326,27 +411,67 @@ impl OfflineRun {
         let now = self.sim.time();
         let initial = self.schedule.initial();
         let mut recorder = self.recorder.as_mut();
+        let mut live = self.live.as_mut();
         let totals = &mut self.totals;
         let mut result = Ok(());
         self.schedule
             .apply_due(&mut self.sim, |index, command, outcome| {
                 totals.commands_applied += 1;
                 totals.commands_refused += u64::from(outcome.is_err());
-                if let Some(r) = recorder.as_mut() {
-                    if index >= initial && result.is_ok() {
-                        result = r.command(now, command.target, command.value);
+                if index >= initial {
+                    if let Some(r) = recorder.as_mut() {
+                        if result.is_ok() {
+                            result = r.command(now, command.target, command.value);
+                        }
+                    }
+                    if let Some(l) = live.as_mut() {
+                        l.command(now, command.target, command.value);
                     }
                 }
                 observer.command(command, &outcome);
             });
-        result
+        result?;
+        let Some(live) = self.live.as_mut() else {
+            return Ok(());
+        };
+        live.received(&mut self.incoming);
+        for (target, value) in self.incoming.drain(..) {
+            let outcome = match target {
+                CommandTarget::DeploySpeed => self
+                    .sim
+                    .set_commanded_speed(value)
+                    .map_err(CommandRefusal::from),
+                CommandTarget::HubRate => self
+                    .sim
+                    .set_commanded_hub_rate(value)
+                    .map_err(CommandRefusal::from),
+            };
+            self.totals.commands_applied += 1;
+            self.totals.live_commands += 1;
+            self.totals.commands_refused += u64::from(outcome.is_err());
+            if let Some(r) = self.recorder.as_mut() {
+                r.command(now, target, value)?;
+            }
+            live.command(now, target, value);
+            let command = ScheduledCommand {
+                log_time: sim_time_nanos(now),
+                target,
+                value,
+            };
+            observer.command(&command, &outcome);
+        }
+        Ok(())
     }
 
     /// Finishes the recording (if any) with the final state; returns its
     /// counts and the simulation.
-    pub fn finish(self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
+    pub fn finish(mut self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
+        let last = self.sim.snapshot();
+        if let Some(live) = self.live.as_mut() {
+            live.final_state(&last);
+        }
         let summary = match self.recorder {
-            Some(r) => Some(r.finish(Some(&self.sim.snapshot()))?),
+            Some(r) => Some(r.finish(Some(&last))?),
             None => None,
         };
         Ok((self.sim, summary))

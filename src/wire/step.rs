@@ -14,6 +14,8 @@ use super::convert::{self, BASE_FRAME, TIP_FRAME};
 use super::msgs::{
     BoomState, Clock, NavPath, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
 };
+use super::topics::Topic;
+use super::{encode_into, WireError};
 
 /// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf` and `/clock` of
 /// one step (the order of [`super::topics::TOPICS`]).
@@ -87,6 +89,22 @@ impl StepMessages {
         t.transform.rotation = Quaternion::from_yaw(snap.tip.theta);
 
         self.clock.clock = stamp;
+    }
+
+    /// Encodes this step's message on `topic` into `out` (encapsulation
+    /// header + CDR body, what the recorder writes for it); `Ok(false)`
+    /// for a topic that is not a step's (the command topics). The live
+    /// view sends these bytes ([`crate::live`]).
+    pub fn encode_topic(&self, topic: Topic, out: &mut Vec<u8>) -> Result<bool, WireError> {
+        match topic {
+            Topic::State => encode_into(&self.state, out)?,
+            Topic::TipPose => encode_into(&self.tip_pose, out)?,
+            Topic::Shape => encode_into(&self.shape, out)?,
+            Topic::Tf => encode_into(&self.tf, out)?,
+            Topic::Clock => encode_into(&self.clock, out)?,
+            Topic::DeploySpeed | Topic::BaseRate => return Ok(false),
+        }
+        Ok(true)
     }
 }
 

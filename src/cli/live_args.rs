@@ -1,0 +1,177 @@
+//! `--live [ADDR]` and `--real-time-factor X`, shared by `simulate`,
+//! `replay` and `node`: the live view's server ([`boomsim::live`]) bound
+//! before the run starts, so that a taken port fails first.
+
+use std::net::SocketAddr;
+
+use boomsim::live::{self, LiveOptions, LiveParameter, LiveServer};
+use boomsim::wire::TopicNames;
+
+/// `--live` of the offline commands.
+#[derive(Debug, Clone, PartialEq, Default, clap::Args)]
+pub struct LiveArgs {
+    /// Serve the run live to Foxglove over its WebSocket protocol at ADDR
+    /// (HOST:PORT, default 127.0.0.1:8765, loopback; port 0 takes a free
+    /// port): the recording's topics, simulated time, the parameters, and
+    /// speed commands from the GUI. Give it after a positional FILE.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = live::DEFAULT_ADDR,
+          value_parser = parse_live_addr)]
+    pub live: Option<SocketAddr>,
+    /// Pace the run: simulated seconds per wall second (> 0), 0 = as fast
+    /// as possible; default 1 with --live (a run as fast as possible cannot
+    /// be watched), 0 without.
+    #[arg(long, value_name = "X", value_parser = parse_real_time_factor)]
+    pub real_time_factor: Option<f64>,
+}
+
+/// HOST:PORT with an IP address.
+pub fn parse_live_addr(text: &str) -> Result<SocketAddr, String> {
+    text.parse::<SocketAddr>().map_err(|_| {
+        format!(
+            "`{text}` is not accepted for --live: HOST:PORT with an IP address, e.g. {} \
+             (0.0.0.0:8765 serves every interface; port 0 any free port); put a recording \
+             before --live",
+            live::DEFAULT_ADDR
+        )
+    })
+}
+
+/// A finite factor >= 0.
+pub fn parse_real_time_factor(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!(
+            "`{text}` is not accepted: a real-time factor, a finite number >= 0 (simulated \
+             seconds per wall second; 0 = as fast as possible), e.g. 1 or 0.25"
+        )),
+    }
+}
+
+impl LiveArgs {
+    /// The pace of the run (see the flag).
+    pub fn real_time_factor(&self) -> f64 {
+        self.real_time_factor
+            .unwrap_or(if self.live.is_some() { 1.0 } else { 0.0 })
+    }
+
+    /// Starts the server if `--live` was given and says where on stderr.
+    pub fn start(
+        &self,
+        what: &str,
+        names: &TopicNames,
+        accept_commands: bool,
+        parameters: Vec<(String, LiveParameter)>,
+    ) -> anyhow::Result<Option<LiveServer>> {
+        let Some(addr) = self.live else {
+            return Ok(None);
+        };
+        let server = LiveServer::start(&LiveOptions {
+            addr,
+            names: names.clone(),
+            accept_commands,
+            parameters,
+            server_name: format!("boomsim {what}"),
+        })?;
+        eprintln!(
+            "boomsim: live view on ws://{} ({}; open it in Foxglove as a Foxglove WebSocket \
+             connection)",
+            server.local_addr(),
+            if accept_commands {
+                "speed commands accepted on /boom/deploy_speed"
+            } else {
+                "view only"
+            }
+        );
+        Ok(Some(server))
+    }
+}
+
+/// Every key of a configuration's effective TOML, dotted, as read-only
+/// parameters (arrays as their TOML text), then `extra`.
+pub fn config_parameters(
+    toml_text: &str,
+    extra: Vec<(String, LiveParameter)>,
+) -> Vec<(String, LiveParameter)> {
+    fn walk_table(prefix: &str, table: &toml::Table, out: &mut Vec<(String, LiveParameter)>) {
+        for (k, v) in table {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            walk(&key, v, out);
+        }
+    }
+    fn walk(prefix: &str, value: &toml::Value, out: &mut Vec<(String, LiveParameter)>) {
+        let p = match value {
+            toml::Value::Table(t) => return walk_table(prefix, t, out),
+            toml::Value::Float(x) => LiveParameter::Float(*x),
+            toml::Value::Integer(i) => LiveParameter::Integer(*i),
+            toml::Value::Boolean(b) => LiveParameter::Bool(*b),
+            toml::Value::String(s) => LiveParameter::Text(s.clone()),
+            other => LiveParameter::Text(other.to_string()),
+        };
+        out.push((prefix.to_string(), p));
+    }
+    let mut out = Vec::new();
+    if let Ok(table) = toml_text.parse::<toml::Table>() {
+        walk_table("", &table, &mut out);
+    }
+    out.extend(extra);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        live: LiveArgs,
+    }
+
+    #[test]
+    fn live_takes_an_optional_address_and_paces_at_one_by_default() {
+        let c = Cmd::try_parse_from(["x", "--live"]).unwrap();
+        assert_eq!(c.live.live, Some("127.0.0.1:8765".parse().unwrap()));
+        assert_eq!(c.live.real_time_factor(), 1.0);
+        let c =
+            Cmd::try_parse_from(["x", "--live", "127.0.0.1:0", "--real-time-factor", "0"]).unwrap();
+        assert_eq!(c.live.live, Some("127.0.0.1:0".parse().unwrap()));
+        assert_eq!(c.live.real_time_factor(), 0.0);
+        assert_eq!(
+            Cmd::try_parse_from(["x"]).unwrap().live.real_time_factor(),
+            0.0
+        );
+    }
+
+    #[test]
+    fn a_bad_address_or_factor_is_refused_naming_the_flag() {
+        let e = Cmd::try_parse_from(["x", "--live", "localhost"]).unwrap_err();
+        assert!(e.to_string().contains("--live"), "{e}");
+        let e = Cmd::try_parse_from(["x", "--real-time-factor", "-1"]).unwrap_err();
+        assert!(e.to_string().contains("real-time factor"), "{e}");
+    }
+
+    #[test]
+    fn every_configuration_key_becomes_a_parameter() {
+        let p = config_parameters(
+            "[solver]\ntime_step = 0.001\nelements = 24\n[environment]\ngravity = [0.0, -9.8]\n",
+            vec![("real_time_factor".into(), LiveParameter::Float(1.0))],
+        );
+        assert_eq!(
+            p,
+            [
+                (
+                    "environment.gravity".into(),
+                    LiveParameter::Text("[0.0, -9.8]".into())
+                ),
+                ("solver.elements".into(), LiveParameter::Integer(24)),
+                ("solver.time_step".into(), LiveParameter::Float(0.001)),
+                ("real_time_factor".into(), LiveParameter::Float(1.0)),
+            ]
+        );
+    }
+}

@@ -1,0 +1,318 @@
+//! The live view: a Foxglove WebSocket server on the messages of a run
+//! (`simulate --live`, `replay --live`, `node --live`).
+//!
+//! # What it serves
+//!
+//! One channel per row of the topic table ([`crate::wire::topics::TOPICS`]),
+//! under the run's topic names, with the schema and encodings the recorder
+//! writes: schema name `pkg/msg/Type`, schema encoding `ros2msg` (the text
+//! of [`crate::wire::schema::ros2msg_schema`]), message encoding `cdr`, and
+//! the channel metadata `offered_qos_profiles` and `topic_type_hash` of an
+//! MCAP channel. So Foxglove decodes the live messages exactly as it
+//! decodes our recordings, and a layout made on a recording works live.
+//! Channels are made by iterating the table: a topic added to it is served
+//! without a change here.
+//!
+//! Each message is sent as the bytes the recorder writes for it: the same
+//! [`StepMessages`] value, encoded by [`StepMessages::encode_topic`] (4-byte
+//! CDR little-endian encapsulation header, then the CDR body), with the
+//! simulated time of the step [ns] as its log time. The protocol's time
+//! capability broadcasts that time after each step, so Foxglove's clock
+//! follows the simulation.
+//!
+//! # Commands from the GUI
+//!
+//! With commands accepted (`simulate`, `node`; a replay is view-only), the
+//! server offers the client-publish capability with `cdr` as its only
+//! supported encoding (Foxglove's Publish panel then writes CDR, not JSON).
+//! A client advertises a channel and sends messages on it; each message is
+//! sorted by [`route`] and [`decode_command`]:
+//!
+//! * a topic other than the run's deployment speed or hub rate topic is
+//!   refused ([`Refusal::UnknownTopic`]);
+//! * an encoding other than `cdr` ([`Refusal::WrongEncoding`]), a schema
+//!   other than `std_msgs/msg/Float64` ([`Refusal::WrongType`]);
+//! * a payload that is not exactly a `std_msgs/msg/Float64` in CDR: 12
+//!   bytes, the encapsulation header `00 01 00 00` (little endian) or
+//!   `00 00 00 00` (big endian), then the 8-byte double
+//!   ([`Refusal::Malformed`]); a longer or shorter payload is refused
+//!   whole, never truncated or padded;
+//! * a well-formed command waits in a bounded inbox
+//!   ([`MAX_PENDING_COMMANDS`]; beyond it [`Refusal::InboxFull`]) for the
+//!   next step boundary.
+//!
+//! A refused message never reaches the solver and is not recorded: it
+//! never became a command. It is counted per reason ([`LiveCounts`], in
+//! the run's closing summary) and the sending client gets a warning
+//! status naming the reason and what is accepted (at most one per reason
+//! and second, so that a flood of bad input cannot fill the client's
+//! control queue). A well-formed command, NaN and infinities included,
+//! goes the same typed path as a DDS command: at the next boundary it is
+//! handed as received to `set_commanded_speed` / `set_commanded_hub_rate`,
+//! which refuse non-finite values and clamp over-limit ones and count
+//! both in the state (`rejected_commands`, `clamped_commands`), and it is
+//! recorded raw at the simulated time of that boundary. So a run steered
+//! live replays bit for bit (`boomsim replay --check`).
+//!
+//! # Slow and vanished clients
+//!
+//! The foxglove crate (0.30) queues the messages for each client in a
+//! bounded queue of `message_backlog_size` entries ([`BACKLOG`] here) and
+//! drops the oldest when it is full; control messages (time, status) have
+//! a queue of the same size, and a client whose control queue fills is
+//! disconnected. Logging only ever tries to enqueue (it never waits on a
+//! socket), so a client that never reads costs at most [`BACKLOG`] copies
+//! of the largest messages and cannot stall the simulation; one that
+//! disconnects is forgotten. With no subscriber on a channel nothing is
+//! encoded for it.
+//!
+//! # Subprotocols
+//!
+//! The crate accepts only the subprotocols `foxglove.sdk.v1` and
+//! `foxglove.sdk.v1.1` (the same Foxglove WebSocket protocol as the older
+//! name `foxglove.websocket.v1`); a client that offers only the older name
+//! gets HTTP 400.
+
+mod listener;
+mod view;
+
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use foxglove::websocket::{Capability, Parameter};
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+
+use crate::run::CommandTarget;
+use crate::wire::topics::{Topic, TopicNames, TOPICS};
+use crate::wire::{self, convert, StepMessages, WireError};
+
+pub use listener::{decode_command, route, LiveCounts, MalformedCommand, Refusal};
+pub use view::LiveView;
+
+use listener::{Inbox, Listener, ReadOnlyParameters};
+
+/// The address `--live` serves on when given without one: loopback only.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+
+/// Messages queued per client before the oldest are dropped (the crate's
+/// `message_backlog_size`; its default is 1024). A step is five messages,
+/// so this holds about 100 steps: a client further behind than that sees
+/// a gap, not a growing delay.
+pub const BACKLOG: usize = 512;
+
+/// Commands received and not yet handed to the core, at most.
+pub const MAX_PENDING_COMMANDS: usize = 1024;
+
+/// A parameter of the run, shown read-only in Foxglove's Parameters panel.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LiveParameter {
+    Float(f64),
+    Integer(i64),
+    Bool(bool),
+    Text(String),
+}
+
+/// What to serve.
+#[derive(Debug, Clone)]
+pub struct LiveOptions {
+    /// Where to listen (`--live`); port 0 takes any free port.
+    pub addr: SocketAddr,
+    /// The run's topic names.
+    pub names: TopicNames,
+    /// Whether clients may publish commands (client publish); false for a
+    /// replay.
+    pub accept_commands: bool,
+    /// Name and value of each parameter, in order.
+    pub parameters: Vec<(String, LiveParameter)>,
+    /// The server's name, as Foxglove shows it.
+    pub server_name: String,
+}
+
+/// A live view that cannot be served.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    #[error("--live {addr}: cannot serve the live view there: {reason} (give a free HOST:PORT, e.g. {DEFAULT_ADDR}, or port 0 for any free port)")]
+    Bind { addr: SocketAddr, reason: String },
+    #[error("live view: no channel for topic `{topic}`: {reason}")]
+    Channel { topic: String, reason: String },
+}
+
+/// A command received from a client, in arrival order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveCommand {
+    pub target: CommandTarget,
+    /// As received (NaN and over-limit values included: the core decides).
+    pub value: f64,
+}
+
+/// The running server (see the module docs).
+pub struct LiveServer {
+    handle: Option<foxglove::WebSocketServerHandle>,
+    addr: SocketAddr,
+    /// The channel of each topic, by table row.
+    channels: HashMap<Topic, Arc<RawChannel>>,
+    inbox: Arc<Inbox>,
+    buf: Vec<u8>,
+    // Keeps the channels' context alive as long as the server.
+    _context: Arc<Context>,
+}
+
+impl LiveServer {
+    /// Binds `options.addr` and advertises the channels of the table.
+    pub fn start(options: &LiveOptions) -> Result<LiveServer, LiveError> {
+        let context = Context::new();
+        let mut channels = HashMap::new();
+        for spec in &TOPICS {
+            let topic = options.names.name(spec.topic).to_string();
+            let fail = |reason: String| LiveError::Channel {
+                topic: topic.clone(),
+                reason,
+            };
+            let schema =
+                wire::schema::ros2msg_schema(spec.type_name).map_err(|e| fail(e.to_string()))?;
+            let hash =
+                wire::schema::rihs01_type_hash(spec.type_name).map_err(|e| fail(e.to_string()))?;
+            let channel = ChannelBuilder::new(topic.clone())
+                .context(&context)
+                .message_encoding("cdr")
+                .schema(Schema::new(spec.type_name, "ros2msg", schema.into_bytes()))
+                .add_metadata(
+                    "offered_qos_profiles",
+                    &spec.qos.offered_qos_profiles_yaml(),
+                )
+                .add_metadata("topic_type_hash", &hash)
+                .build_raw()
+                .map_err(|e| fail(e.to_string()))?;
+            channels.insert(spec.topic, channel);
+        }
+        let inbox = Arc::new(Inbox::new(&options.names, options.accept_commands));
+        let parameters: Vec<Parameter> = options
+            .parameters
+            .iter()
+            .map(|(name, value)| match value {
+                LiveParameter::Float(x) => Parameter::float64(name, *x),
+                LiveParameter::Integer(i) => Parameter::integer(name, *i),
+                LiveParameter::Bool(b) => Parameter::bool(name, *b),
+                LiveParameter::Text(s) => Parameter::string(name, s),
+            })
+            .collect();
+        let mut capabilities = vec![Capability::Time];
+        if options.accept_commands {
+            capabilities.push(Capability::ClientPublish);
+        }
+        let mut server = WebSocketServer::new()
+            .context(&context)
+            .name(options.server_name.clone())
+            .bind(options.addr.ip().to_string(), options.addr.port())
+            .capabilities(capabilities)
+            .message_backlog_size(BACKLOG)
+            .listener(Arc::new(Listener(Arc::clone(&inbox))))
+            .parameter_handler(Arc::new(ReadOnlyParameters::new(parameters)));
+        if options.accept_commands {
+            server = server.supported_encodings(["cdr"]);
+        }
+        let handle = server.start_blocking().map_err(|e| LiveError::Bind {
+            addr: options.addr,
+            reason: e.to_string(),
+        })?;
+        let addr = SocketAddr::new(options.addr.ip(), handle.port());
+        Ok(LiveServer {
+            handle: Some(handle),
+            addr,
+            channels,
+            inbox,
+            buf: Vec::new(),
+            _context: context,
+        })
+    }
+
+    /// The address it listens on (the port chosen when 0 was asked).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Clients connected now.
+    pub fn client_count(&self) -> usize {
+        self.handle.as_ref().map_or(0, |h| h.client_count())
+    }
+
+    /// Sends the messages of a step at `log_time` [ns] (the simulated time
+    /// of the step), in table order, to the clients subscribed to them,
+    /// then broadcasts that time.
+    pub fn publish_step(&mut self, log_time: u64, step: &StepMessages) -> Result<(), WireError> {
+        for spec in &TOPICS {
+            let Some(channel) = self.channels.get(&spec.topic) else {
+                continue;
+            };
+            if !channel.has_sinks() {
+                continue;
+            }
+            if step.encode_topic(spec.topic, &mut self.buf)? {
+                channel.log_with_meta(
+                    &self.buf,
+                    PartialMetadata {
+                        log_time: Some(log_time),
+                    },
+                );
+            }
+        }
+        if let Some(h) = &self.handle {
+            h.broadcast_time(log_time);
+        }
+        Ok(())
+    }
+
+    /// Sends a command as the recording holds it (handed to the core at
+    /// `log_time` [ns], raw value) on its topic.
+    pub fn publish_command(
+        &mut self,
+        log_time: u64,
+        target: CommandTarget,
+        value: f64,
+    ) -> Result<(), WireError> {
+        let topic = match target {
+            CommandTarget::DeploySpeed => Topic::DeploySpeed,
+            CommandTarget::HubRate => Topic::BaseRate,
+        };
+        let Some(channel) = self.channels.get(&topic) else {
+            return Ok(());
+        };
+        if channel.has_sinks() {
+            wire::encode_into(&convert::deploy_speed(value), &mut self.buf)?;
+            channel.log_with_meta(
+                &self.buf,
+                PartialMetadata {
+                    log_time: Some(log_time),
+                },
+            );
+        }
+        Ok(())
+    }
+
+    /// Moves the commands received since the last call into `out`, in
+    /// arrival order.
+    pub fn take_commands(&self, out: &mut Vec<LiveCommand>) {
+        self.inbox.drain_into(out);
+    }
+
+    /// What was received and refused so far.
+    pub fn counts(&self) -> LiveCounts {
+        self.inbox.counts()
+    }
+
+    /// Closes the connections; waits at most `grace` for the server's tasks
+    /// (a client that never reads cannot hold the process).
+    pub fn stop(mut self, grace: Duration) {
+        if let Some(h) = self.handle.take() {
+            let shutdown = h.stop();
+            let (done_tx, done_rx) = std::sync::mpsc::channel();
+            std::thread::spawn(move || {
+                shutdown.wait_blocking();
+                let _ = done_tx.send(());
+            });
+            let _ = done_rx.recv_timeout(grace);
+        }
+    }
+}

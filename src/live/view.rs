@@ -1,0 +1,124 @@
+//! The live view of an offline run: a [`LiveServer`] as the run's
+//! [`LiveSink`]. It keeps the states the run's recording rate keeps (the
+//! recorder's own [`StateSampler`]), so that the stream is the recording
+//! of the same run, message for message and in its order.
+
+use std::sync::{Arc, Mutex};
+
+use super::{LiveCommand, LiveCounts, LiveServer};
+use crate::core::Snapshot;
+use crate::record::{RecordEvery, StateSampler};
+use crate::run::{CommandTarget, LiveSink};
+use crate::wire::{sim_time_nanos, StepMessages};
+
+/// A live server fed by an offline run; shared so that the front end can
+/// read its counts and stop it after the run.
+#[derive(Clone)]
+pub struct LiveView(Arc<Mutex<ViewInner>>);
+
+struct ViewInner {
+    server: Option<LiveServer>,
+    sampler: StateSampler,
+    step: StepMessages,
+    commands: Vec<LiveCommand>,
+    /// The first message that could not be encoded (it is then skipped).
+    error: Option<String>,
+}
+
+impl LiveView {
+    /// Streams `server` the states `every` keeps.
+    pub fn new(server: LiveServer, every: RecordEvery) -> LiveView {
+        LiveView(Arc::new(Mutex::new(ViewInner {
+            server: Some(server),
+            sampler: StateSampler::new(every),
+            step: StepMessages::default(),
+            commands: Vec::new(),
+            error: None,
+        })))
+    }
+
+    fn inner(&self) -> std::sync::MutexGuard<'_, ViewInner> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The run's sink (a handle on the same view).
+    pub fn sink(&self) -> Box<dyn LiveSink> {
+        Box::new(self.clone())
+    }
+
+    /// Client input so far.
+    pub fn counts(&self) -> LiveCounts {
+        self.inner()
+            .server
+            .as_ref()
+            .map_or_else(LiveCounts::default, LiveServer::counts)
+    }
+
+    /// The first encoding failure, if any.
+    pub fn error(&self) -> Option<String> {
+        self.inner().error.clone()
+    }
+
+    /// Stops the server (waiting at most `grace` for its tasks).
+    pub fn stop(&self, grace: std::time::Duration) {
+        let server = self.inner().server.take();
+        if let Some(s) = server {
+            s.stop(grace);
+        }
+    }
+
+    fn send_state(inner: &mut ViewInner, snap: &Snapshot) {
+        let ViewInner {
+            server,
+            sampler,
+            step,
+            error,
+            ..
+        } = inner;
+        let Some(server) = server.as_mut() else {
+            return;
+        };
+        step.fill(snap);
+        if let Err(e) = server.publish_step(sim_time_nanos(snap.time), step) {
+            error.get_or_insert(e.to_string());
+        }
+        sampler.taken(snap);
+    }
+}
+
+impl LiveSink for LiveView {
+    fn command(&mut self, time: f64, target: CommandTarget, value: f64) {
+        let mut inner = self.inner();
+        let ViewInner { server, error, .. } = &mut *inner;
+        if let Some(s) = server.as_mut() {
+            if let Err(e) = s.publish_command(sim_time_nanos(time), target, value) {
+                error.get_or_insert(e.to_string());
+            }
+        }
+    }
+
+    fn state(&mut self, snap: &Snapshot) {
+        let mut inner = self.inner();
+        if inner.sampler.is_due(snap) {
+            LiveView::send_state(&mut inner, snap);
+        }
+    }
+
+    fn final_state(&mut self, snap: &Snapshot) {
+        let mut inner = self.inner();
+        if inner.sampler.is_final_due(snap) {
+            LiveView::send_state(&mut inner, snap);
+        }
+    }
+
+    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>) {
+        let mut inner = self.inner();
+        let ViewInner {
+            server, commands, ..
+        } = &mut *inner;
+        if let Some(s) = server.as_ref() {
+            s.take_commands(commands);
+            out.extend(commands.drain(..).map(|c| (c.target, c.value)));
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! Pacing of an offline run to a real-time factor (`simulate --live
+//! --real-time-factor X`, `replay --live`): the step that ends at
+//! simulated time t is due t / X of wall time after the anchor. (The node
+//! paces the same way, `node::driver::Pacer`; this one also watches the
+//! stop flag while it waits.)
+
+use std::time::{Duration, Instant};
+
+use super::StopFlag;
+
+/// A run more than this far behind its pace is re-anchored: the achieved
+/// factor drops instead of a burst of steps to catch up.
+pub const MAX_LAG: Duration = Duration::from_millis(250);
+
+/// The longest single sleep, so that a stop is seen within it.
+const SLICE: Duration = Duration::from_millis(20);
+
+/// Paces simulated time to wall time at a real-time factor.
+#[derive(Debug, Clone)]
+pub struct Pacer {
+    factor: f64,
+    wall0: Instant,
+    sim0: f64,
+}
+
+impl Pacer {
+    /// `factor` > 0: simulated seconds per wall second.
+    pub fn new(factor: f64) -> Pacer {
+        Pacer {
+            factor,
+            wall0: Instant::now(),
+            sim0: 0.0,
+        }
+    }
+
+    /// Anchors the pace: simulated time `sim_time` is now.
+    pub fn start(&mut self, sim_time: f64) {
+        self.anchor(sim_time, Instant::now());
+    }
+
+    fn anchor(&mut self, sim_time: f64, now: Instant) {
+        self.wall0 = now;
+        self.sim0 = sim_time;
+    }
+
+    /// How long to wait at wall time `now` before the step that ends at
+    /// `sim_time`; `None` if it is due (re-anchoring when too late).
+    pub fn wait_before(&mut self, sim_time: f64, now: Instant) -> Option<Duration> {
+        let due =
+            self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.factor).max(0.0));
+        if due > now {
+            return Some(due - now);
+        }
+        if now - due > MAX_LAG {
+            self.anchor(sim_time, now);
+        }
+        None
+    }
+
+    /// Sleeps until the step that ends at `sim_time` is due; true if
+    /// `stop` was raised meanwhile.
+    pub fn wait_until_due(&mut self, sim_time: f64, stop: Option<&StopFlag>) -> bool {
+        while let Some(wait) = self.wait_before(sim_time, Instant::now()) {
+            if stop.is_some_and(StopFlag::is_raised) {
+                return true;
+            }
+            std::thread::sleep(wait.min(SLICE));
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// At factor 2 a simulated second is due half a wall second after
+    /// the anchor; far behind, the pacer re-anchors at the late step.
+    #[test]
+    fn a_step_is_due_at_its_simulated_time_over_the_factor() {
+        let mut p = Pacer::new(2.0);
+        let t0 = Instant::now();
+        p.anchor(0.0, t0);
+        let w = p.wait_before(1.0, t0).unwrap();
+        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
+        assert_eq!(p.wait_before(1.0, t0 + Duration::from_secs(5)), None);
+        let w = p.wait_before(2.0, t0 + Duration::from_secs(5)).unwrap();
+        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_raised_stop_ends_the_wait() {
+        let stop = StopFlag::manual();
+        stop.raise();
+        let mut p = Pacer::new(1e-6);
+        p.start(0.0);
+        assert!(p.wait_until_due(1.0, Some(&stop)));
+    }
+}
