@@ -35,6 +35,7 @@ fn main() -> std::process::ExitCode {
             commands: Vec::new(),
             base_commands: Vec::new(),
             record: Default::default(),
+            live: Default::default(),
         }),
     };
     match result {

@@ -417,6 +417,7 @@ mod tests {
                 csv: Some("out.csv".into()),
                 record: RecordArgs::default(),
                 state_topic: "/boom/state".into(),
+                live: LiveArgs::default(),
             }
         );
     }

@@ -132,7 +132,7 @@ main.on("message", ({ subscriptionId, timestamp, data }) => {
         commanded_speed: msg.commanded_speed,
         rejected_commands: msg.rejected_commands,
         clamped_commands: msg.clamped_commands,
-        x: msg.x,
+        x: Array.from(msg.x),
       });
     } else if (topic === "/boom/deploy_speed" || topic === "/boom/base_rate") {
       entry.decoded = { data: Number.isNaN(msg.data) ? "NaN" : msg.data };

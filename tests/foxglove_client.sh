@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# The live view against real Foxglove protocol clients and an independent
+# MCAP reader:
+#
+#   bash tests/foxglove_client.sh
+#
+# 1. `boomsim simulate --live 127.0.0.1:0 --out run.mcap` (loopback, a
+#    free port, paced at real time, every 10 ms of simulated time);
+# 2. tests/foxglove_client/client.mjs: @foxglove/ws-protocol's
+#    FoxgloveClient and @foxglove/rosmsg2-serialization (pinned by
+#    tests/foxglove_client/package-lock.json, installed with `npm ci` into
+#    a prefix this script owns under the target directory) subscribes to
+#    every channel, decodes every message from the advertised schema,
+#    publishes a speed command and bad input; beside it a client that
+#    never reads, one that vanishes mid-run and one that offers only the
+#    old subprotocol name;
+# 3. tests/foxglove_client.py compares the stream with run.mcap read by
+#    the Python `mcap` + `mcap-ros2-support` (the venv of
+#    tests/python_readers_env.sh): same bytes, same log times, same order;
+#    the command applied and recorded; the refusals counted;
+# 4. `boomsim replay --check run.mcap`: the run steered live replays bit
+#    for bit.
+#
+# Without npm the script says SKIPPED in capitals and exits 0; anything
+# else missing (node, the registry, python3 venv) fails.
+set -euo pipefail
+
+if ! command -v npm >/dev/null 2>&1; then
+  echo "======================================================================" >&2
+  echo "foxglove_client: SKIPPED: npm is not installed, so the live view was" >&2
+  echo "foxglove_client: SKIPPED: NOT tested against a real Foxglove client." >&2
+  echo "======================================================================" >&2
+  exit 0
+fi
+command -v node >/dev/null || { echo "foxglove_client: FAIL: npm without node" >&2; exit 1; }
+
+# shellcheck source=tests/python_readers_env.sh
+. "$(dirname "$0")/python_readers_env.sh"
+cd "$root"
+
+prefix="$target/foxglove-client-npm"
+if ! cmp -s tests/foxglove_client/package-lock.json "$prefix/package-lock.json" \
+  || [ ! -d "$prefix/node_modules" ]; then
+  echo "foxglove_client: npm ci into $prefix"
+  rm -rf "$prefix"
+  mkdir -p "$prefix"
+  cp tests/foxglove_client/package.json tests/foxglove_client/package-lock.json "$prefix/"
+  (cd "$prefix" && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error)
+fi
+cp tests/foxglove_client/client.mjs "$prefix/client.mjs"
+
+cargo build --quiet --no-default-features --bin boomsim
+bin="$target/debug/boomsim"
+
+work="$(mktemp -d)"
+pid=""
+cleanup() {
+  [ -n "$pid" ] && kill "$pid" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+
+speed=0.15
+"$bin" simulate --live 127.0.0.1:0 --set solver.duration=3 --record-interval 0.01 \
+  --out "$work/run.mcap" >"$work/run.out" 2>"$work/run.err" &
+pid=$!
+port=""
+for _ in $(seq 1 300); do
+  port=$(grep -o 'ws://127\.0\.0\.1:[0-9]*' "$work/run.err" | sed 's/.*://' || true)
+  [ -n "$port" ] && break
+  kill -0 "$pid" 2>/dev/null || break
+  sleep 0.1
+done
+if [ -z "$port" ]; then
+  cat "$work/run.err" >&2
+  echo "foxglove_client: FAIL: simulate --live did not say where it listens" >&2
+  exit 1
+fi
+# The server's peak resident memory, sampled while it runs.
+(
+  while kill -0 "$pid" 2>/dev/null; do
+    grep VmHWM "/proc/$pid/status" 2>/dev/null | awk '{print $2}' >"$work/hwm.tmp" \
+      && mv "$work/hwm.tmp" "$work/hwm"
+    sleep 0.2
+  done
+) &
+node "$prefix/client.mjs" "ws://127.0.0.1:$port" "$work/client.json" "$speed"
+status=0
+wait "$pid" || status=$?
+pid=""
+if [ "$status" != 0 ]; then
+  cat "$work/run.err" >&2
+  echo "foxglove_client: FAIL: simulate --live exited with $status" >&2
+  exit 1
+fi
+wait
+"$venv/bin/python" tests/foxglove_client.py "$work/client.json" "$work/run.mcap" \
+  "$work/run.out" "$speed" "$(cat "$work/hwm" 2>/dev/null || echo 0)"
+"$bin" replay --check "$work/run.mcap"
+echo "foxglove_client: OK"
