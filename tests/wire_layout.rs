@@ -15,7 +15,7 @@ use boomsim::wire::*;
 use serde_json::Value;
 
 fn align(out: &mut Vec<u8>, n: usize) {
-    while out.len() % n != 0 {
+    while !out.len().is_multiple_of(n) {
         out.push(0);
     }
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use ros2_client::ParameterValue;
 
+use boomsim::live::LiveParameter;
 use boomsim::node::{NodeRequest, NodeSettings};
 
 use super::ConfigArgs;
@@ -57,6 +58,13 @@ pub struct NodeArgs {
         num_args = 0..
     )]
     pub ros_args: Vec<String>,
+    /// Serve the node's run live to Foxglove over its WebSocket protocol at
+    /// ADDR (HOST:PORT, default 127.0.0.1:8765, loopback), speed commands
+    /// from the GUI included. Give it before --ros-args.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = boomsim::live::DEFAULT_ADDR,
+          value_parser = super::live_args::parse_live_addr)]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 impl NodeArgs {
@@ -110,7 +118,30 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     };
     let stop =
         boomsim::run::StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
-    let summary = boomsim::node::run(sim, &settings, &extra, recorder, &stop)?;
+    let live = super::live_args::LiveArgs {
+        live: args.live,
+        real_time_factor: None,
+    }
+    .start(
+        "node",
+        &settings.topics,
+        true,
+        super::live_args::config_parameters(
+            &loaded.toml_text,
+            vec![
+                ("config".into(), LiveParameter::Text(loaded.source.clone())),
+                (
+                    "real_time_factor".into(),
+                    LiveParameter::Float(settings.real_time_factor),
+                ),
+                (
+                    "publish_rate".into(),
+                    LiveParameter::Float(settings.publish_rate),
+                ),
+            ],
+        ),
+    )?;
+    let summary = boomsim::node::run_with_live(sim, &settings, &extra, recorder, live, &stop)?;
     eprintln!(
         "boomsim node: stopped at t = {:.6} s after {} steps; {} commands received \
          ({} refused, {} clamped, {} watchdog stops){}",

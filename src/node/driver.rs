@@ -340,7 +340,7 @@ impl<S: Solver> Driver<S> {
         }
         match self.sim.step() {
             Ok(()) => {
-                let publish = self.sim.steps() % self.settings.publish_every == 0;
+                let publish = self.sim.steps().is_multiple_of(self.settings.publish_every);
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
                 }

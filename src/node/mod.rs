@@ -16,6 +16,14 @@
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services,
 //!   and the command player of `boomsim replay --publish`;
 //! * [`playback`]: that player's pacing by the node's `/clock`.
+//!
+//! With `--live` the node also serves its run to Foxglove
+//! ([`crate::live`]): each published tick goes to the live server after
+//! the recorder (the same [`StepMessages`]), each command handed to the
+//! core at a boundary too, and the speed and hub rate commands a GUI sends
+//! join the DDS commands of the same boundary (after them) on the one
+//! path through the [`Driver`]: refused, clamped, counted and recorded as
+//! DDS commands are.
 
 pub mod args;
 mod core_impl;
@@ -41,8 +49,9 @@ use dds::{DdsSettings, RosIo};
 pub use recorder::NodeRecorder;
 use status::StatusLine;
 
-use crate::run::StopFlag;
-use crate::wire::StepMessages;
+use crate::live::{LiveCommand, LiveServer};
+use crate::run::{CommandTarget, StopFlag};
+use crate::wire::{sim_time_nanos, StepMessages};
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -85,6 +94,19 @@ pub fn run<S: Solver>(
     recorder: Option<NodeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
+    run_with_live(sim, settings, extra_parameters, recorder, None, stop)
+}
+
+/// As [`run`], serving the run to Foxglove on `live` as well (see the
+/// module docs); the server is stopped at the end.
+pub fn run_with_live<S: Solver>(
+    sim: S,
+    settings: &NodeSettings,
+    extra_parameters: &[(String, ParameterValue)],
+    recorder: Option<NodeRecorder>,
+    live: Option<LiveServer>,
+    stop: &StopFlag,
+) -> Result<RunSummary, NodeError> {
     let time_step = sim.time_step();
     let io = RosIo::open(&DdsSettings {
         namespace: settings.namespace.clone(),
@@ -96,6 +118,7 @@ pub fn run<S: Solver>(
         log_level: settings.log_level,
     })?;
     let mut node = NodeLoop::new(sim, settings, io, recorder);
+    node.live = live;
     node.announce();
     let first = node.publish_first();
     if settings.start_paused {
@@ -143,6 +166,9 @@ struct NodeLoop<'a, S: Solver> {
     commands: Vec<f64>,
     /// Hub rate commands received and not yet handed to the core.
     hub_rates: Vec<f64>,
+    /// The live view, if any, and the commands taken from it.
+    live: Option<LiveServer>,
+    live_commands: Vec<LiveCommand>,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -174,6 +200,22 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             last_frozen_publish: start,
             commands: Vec::new(),
             hub_rates: Vec::new(),
+            live: None,
+            live_commands: Vec::new(),
+        }
+    }
+
+    /// The commands a GUI sent since the last boundary, after the DDS ones.
+    fn drain_live_commands(&mut self) {
+        let Some(live) = self.live.as_ref() else {
+            return;
+        };
+        live.take_commands(&mut self.live_commands);
+        for c in self.live_commands.drain(..) {
+            match c.target {
+                CommandTarget::DeploySpeed => self.commands.push(c.value),
+                CommandTarget::HubRate => self.hub_rates.push(c.value),
+            }
         }
     }
 
@@ -210,6 +252,10 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 self.record_error.get_or_insert(e);
             }
         }
+        if let Some(live) = self.live.as_mut() {
+            // The messages encoded here are the ones just recorded.
+            let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
+        }
         self.io.publish(out);
     }
 
@@ -239,6 +285,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         while self.commands.is_empty() && !stop.is_raised() {
             std::thread::sleep(Duration::from_millis(2));
             self.io.drain_commands(&mut self.commands);
+            self.drain_live_commands();
             self.io.serve_cyclone_parameters();
             if last_publish.elapsed() >= Duration::from_secs(1) {
                 last_publish = Instant::now();
@@ -273,6 +320,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     fn step_boundary(&mut self, now: Instant) -> bool {
         self.io.drain_commands(&mut self.commands);
         self.io.drain_hub_rate_commands(&mut self.hub_rates);
+        self.drain_live_commands();
         let boundary_time = self.driver.time();
         let io = &self.io;
         let status = &mut self.status;
@@ -295,6 +343,15 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 if let Err(e) = r.command(speed, boundary_time) {
                     self.record_error.get_or_insert(e);
                 }
+            }
+        }
+        if let Some(live) = self.live.as_mut() {
+            let t = sim_time_nanos(boundary_time);
+            for &rate in self.driver.handed_over_rates() {
+                let _ = live.publish_command(t, CommandTarget::HubRate, rate);
+            }
+            for &speed in self.driver.handed_over() {
+                let _ = live.publish_command(t, CommandTarget::DeploySpeed, speed);
             }
         }
         match self.driver.advance(&mut log) {
@@ -367,6 +424,11 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             ),
         );
         let dropped = self.io.dropped();
+        if let Some(live) = self.live.take() {
+            self.io
+                .log(LogLevel::Info, &format!("live view: {}", live.counts()));
+            live.stop(Duration::from_secs(1));
+        }
         self.io.shutdown();
         let recorded_messages = match finish {
             Some(result) => result?,

@@ -151,7 +151,7 @@ impl StateSampler {
             None => true,
             Some(last) if last == snap.step => false,
             Some(_) => match self.every {
-                RecordEvery::Steps(k) => snap.step % k == 0,
+                RecordEvery::Steps(k) => snap.step.is_multiple_of(k),
                 // A relative slack keeps round-off in t = n h from skipping
                 // a multiple of the interval.
                 RecordEvery::SimSeconds(dt) => snap.time >= self.next_record_time - 1e-9 * dt,
