@@ -20,7 +20,11 @@ are not the project's):
 * the old subprotocol name alone is refused (HTTP 400), the slow and
   vanishing clients did not cost the recording a state.
 
-Usage: foxglove_client.py CLIENT.json RUN.mcap RUN.out SPEED PEAK_RSS_KB
+Usage: foxglove_client.py simulate|node CLIENT.json RUN.mcap RUN.out SPEED PEAK_RSS_KB
+
+`simulate`: a 3 s `simulate --live --record-interval 0.01` (301 states,
+its closing `live view:` line); `node`: a 3 s `node --live --record` at
+the default 50 Hz (151 states, its closing line on stderr).
 """
 
 import base64
@@ -31,7 +35,8 @@ import sys
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-client_path, mcap_path, out_path, speed_text, hwm_text = sys.argv[1:]
+mode, client_path, mcap_path, out_path, speed_text, hwm_text = sys.argv[1:]
+expected_states = {"simulate": 301, "node": 151}[mode]
 speed = float(speed_text)
 client = json.load(open(client_path))
 failures = []
@@ -92,8 +97,8 @@ check(all(matched[k] < matched[k + 1] for k in range(len(matched) - 1) if None n
       "the stream's order differs from the recording's")
 states_rec = [r for r in recorded if r[0] == "/boom/state"]
 states_got = [g for g in received if g[0] == "/boom/state"]
-check(len(states_rec) == 301, f"recording holds {len(states_rec)} states, not 301 (3 s every 10 ms)")
-check(len(states_got) >= 150, f"only {len(states_got)} states streamed")
+check(len(states_rec) == expected_states, f"recording holds {len(states_rec)} states, not {expected_states}")
+check(len(states_got) >= expected_states // 2, f"only {len(states_got)} states streamed")
 for topic in schemas:
     if topic != "/boom/base_rate":
         check(topic in by_topic_got, f"nothing received on {topic}")
@@ -139,8 +144,11 @@ if ours:
 
 # ---- refusals: counted and told ----
 out = open(out_path).read()
-want = ("live view: 6 client messages: 2 commands accepted, 4 refused (unknown topic 1, wrong encoding 1, "
-        "wrong type 1, malformed 1, inbox full 0, view only 0); 2 of them handed to the core")
+if mode == "simulate":
+    want = ("live view: 6 client messages: 2 commands accepted, 4 refused (unknown topic 1, wrong encoding 1, "
+            "wrong type 1, malformed 1, inbox full 0, view only 0); 2 of them handed to the core")
+else:
+    want = "2 commands received (1 refused, 0 clamped, 0 watchdog stops)"
 check(want in out, f"summary line missing: {want!r} in {out!r}")
 told = " | ".join(s["message"] for s in client["statuses"] if s["level"] == 1)
 for words in ["is not a command topic", "is not cdr", "is not std_msgs/msg/Float64", "10 bytes, not 12", "read-only"]:
@@ -148,7 +156,7 @@ for words in ["is not a command topic", "is not cdr", "is not std_msgs/msg/Float
 
 # ---- parameters ----
 params = {p["name"]: p.get("value") for p in client["parameters"] or []}
-check(params.get("solver.time_step") == 0.001 and params.get("solver.duration") == 3.0,
+check(params.get("solver.time_step") == 0.001 and params.get("deployment.max_speed") == 0.2,
       f"parameters: {sorted(params)[:8]}")
 after_set = {p["name"]: p.get("value") for p in client["parametersAfterSet"] or []}
 check(after_set == {"solver.time_step": 0.001}, f"a set changed a parameter: {after_set}")

@@ -19,7 +19,10 @@
 #    tests/python_readers_env.sh): same bytes, same log times, same order;
 #    the command applied and recorded; the refusals counted;
 # 4. `boomsim replay --check run.mcap`: the run steered live replays bit
-#    for bit.
+#    for bit;
+# 5. the same client against `boomsim node --live --record` inside a
+#    private network namespace with only loopback (the node opens DDS),
+#    and its recording replayed with --check.
 #
 # Without npm the script says SKIPPED in capitals and exits 0; anything
 # else missing (node, the registry, python3 venv) fails.
@@ -61,29 +64,38 @@ cleanup() {
 trap cleanup EXIT
 
 speed=0.15
+
+# Waits for the live address on $1 (stderr of process $2), prints the port.
+live_port() {
+  local port=""
+  for _ in $(seq 1 300); do
+    port=$(grep -o 'ws://127\.0\.0\.1:[0-9]*' "$1" | sed 's/.*://' || true)
+    [ -n "$port" ] && break
+    kill -0 "$2" 2>/dev/null || break
+    sleep 0.1
+  done
+  if [ -z "$port" ]; then
+    cat "$1" >&2
+    echo "foxglove_client: FAIL: --live did not say where it listens" >&2
+    return 1
+  fi
+  echo "$port"
+}
+
+# Samples the peak resident memory of process $1 into $2 while it runs.
+sample_peak_rss() {
+  while kill -0 "$1" 2>/dev/null; do
+    grep VmHWM "/proc/$1/status" 2>/dev/null | awk '{print $2}' >"$2.tmp" && mv "$2.tmp" "$2"
+    sleep 0.2
+  done
+}
+
+# 1. simulate --live (no DDS involved).
 "$bin" simulate --live 127.0.0.1:0 --set solver.duration=3 --record-interval 0.01 \
   --out "$work/run.mcap" >"$work/run.out" 2>"$work/run.err" &
 pid=$!
-port=""
-for _ in $(seq 1 300); do
-  port=$(grep -o 'ws://127\.0\.0\.1:[0-9]*' "$work/run.err" | sed 's/.*://' || true)
-  [ -n "$port" ] && break
-  kill -0 "$pid" 2>/dev/null || break
-  sleep 0.1
-done
-if [ -z "$port" ]; then
-  cat "$work/run.err" >&2
-  echo "foxglove_client: FAIL: simulate --live did not say where it listens" >&2
-  exit 1
-fi
-# The server's peak resident memory, sampled while it runs.
-(
-  while kill -0 "$pid" 2>/dev/null; do
-    grep VmHWM "/proc/$pid/status" 2>/dev/null | awk '{print $2}' >"$work/hwm.tmp" \
-      && mv "$work/hwm.tmp" "$work/hwm"
-    sleep 0.2
-  done
-) &
+port=$(live_port "$work/run.err" "$pid")
+sample_peak_rss "$pid" "$work/hwm" &
 node "$prefix/client.mjs" "ws://127.0.0.1:$port" "$work/client.json" "$speed"
 status=0
 wait "$pid" || status=$?
@@ -94,7 +106,34 @@ if [ "$status" != 0 ]; then
   exit 1
 fi
 wait
-"$venv/bin/python" tests/foxglove_client.py "$work/client.json" "$work/run.mcap" \
+"$venv/bin/python" tests/foxglove_client.py simulate "$work/client.json" "$work/run.mcap" \
   "$work/run.out" "$speed" "$(cat "$work/hwm" 2>/dev/null || echo 0)"
 "$bin" replay --check "$work/run.mcap"
+
+# 2. node --live: the node opens a DDS participant, so it and its client
+# run inside a private network namespace with only loopback, as every DDS
+# test does.
+cargo build --quiet --bin boomsim
+export FOXGLOVE_CLIENT_WORK="$work" FOXGLOVE_CLIENT_PREFIX="$prefix" FOXGLOVE_CLIENT_SPEED="$speed"
+export -f live_port sample_peak_rss
+unshare --net --map-root-user bash -c '
+  set -euo pipefail
+  ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo
+  # /proc/self/net/dev is per network namespace (/sys/class/net is not).
+  ifaces="$(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d " ")"
+  [ "$ifaces" = lo ] || { echo "foxglove_client: FAIL: interfaces $ifaces" >&2; exit 1; }
+  w=$FOXGLOVE_CLIENT_WORK
+  "'"$target"'/debug/boomsim" node --live 127.0.0.1:0 --stop-time 3 --watchdog-timeout 0 \
+    --record "$w/node.mcap" >"$w/node.out" 2>"$w/node.err" &
+  npid=$!
+  port=$(live_port "$w/node.err" "$npid")
+  sample_peak_rss "$npid" "$w/node-hwm" &
+  node "$FOXGLOVE_CLIENT_PREFIX/client.mjs" "ws://127.0.0.1:$port" "$w/node-client.json" \
+    "$FOXGLOVE_CLIENT_SPEED"
+  wait "$npid" || { cat "$w/node.err" >&2; echo "foxglove_client: FAIL: node --live failed" >&2; exit 1; }
+  wait
+' || { echo "foxglove_client: FAIL: the node run" >&2; exit 1; }
+"$venv/bin/python" tests/foxglove_client.py node "$work/node-client.json" "$work/node.mcap" \
+  "$work/node.err" "$speed" "$(cat "$work/node-hwm" 2>/dev/null || echo 0)"
+"$bin" replay --check "$work/node.mcap"
 echo "foxglove_client: OK"

@@ -1,0 +1,176 @@
+//! The live view's cost per step on the simulation thread (criterion,
+//! `harness = false`): `LiveServer::publish_step` of one step's messages
+//! (state, tip pose, shape, tf, clock: CDR-encoded once per subscribed
+//! channel, copied into each client's queue) and the time broadcast, for a
+//! beam of N elements, with no client connected (nothing is encoded) and
+//! with one client subscribed to every channel that reads and discards in
+//! a thread of its own (loopback, `tungstenite`). The server and the
+//! client are set up outside the measurement; the snapshot comes from a
+//! short simulation of paper example 1.
+//!
+//! `cargo bench --no-default-features --bench live -- --warm-up-time 0.5 --measurement-time 2`
+//!
+//! It also prints the delivery latency, from just before `publish_step`
+//! to the client having the step's `/boom/state` message (median and 99th
+//! percentile of 2000 steps at 1 ms intervals).
+
+use std::hint::black_box;
+use std::net::TcpStream;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use boomsim::core::{Simulation, Snapshot};
+use boomsim::live::{LiveOptions, LiveServer};
+use boomsim::wire::{StepMessages, TopicNames};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+
+fn snapshot(elements: usize) -> Snapshot {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+    let params = boomsim::config::load(Some(&path), &[format!("solver.elements={elements}")])
+        .expect("paper example config")
+        .params;
+    let mut sim = Simulation::new(params).expect("valid parameters");
+    for _ in 0..100 {
+        sim.step().expect("step");
+    }
+    sim.snapshot()
+}
+
+fn server() -> LiveServer {
+    LiveServer::start(&LiveOptions {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        names: TopicNames::default(),
+        accept_commands: false,
+        parameters: Vec::new(),
+        server_name: "bench".into(),
+    })
+    .expect("loopback server")
+}
+
+/// A client subscribed to every channel; `on_state` sees the log time of
+/// each `/boom/state` message it reads. Returns once subscribed.
+fn reading_client(port: u16, on_state: impl Fn(u64) + Send + 'static) {
+    use tungstenite::client::IntoClientRequest;
+    let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
+    request
+        .headers_mut()
+        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
+    let stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    let (mut ws, _) = tungstenite::client(request, stream).unwrap();
+    let mut state_channel = None;
+    loop {
+        if let tungstenite::Message::Text(text) = ws.read().unwrap() {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            if v["op"] == "advertise" {
+                let channels = v["channels"].as_array().unwrap();
+                let subs: Vec<_> = channels
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        if c["topic"] == "/boom/state" {
+                            state_channel = Some(i as u32);
+                        }
+                        serde_json::json!({"id": i, "channelId": c["id"]})
+                    })
+                    .collect();
+                ws.send(tungstenite::Message::text(
+                    serde_json::json!({"op": "subscribe", "subscriptions": subs}).to_string(),
+                ))
+                .unwrap();
+                break;
+            }
+        }
+    }
+    let state_subscription = state_channel.expect("a /boom/state channel");
+    std::thread::spawn(move || {
+        // Binary message data: opcode 1, subscription id u32, log time u64, payload.
+        while let Ok(msg) = ws.read() {
+            if let tungstenite::Message::Binary(b) = msg {
+                if b.len() >= 13 && b[0] == 1 {
+                    let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+                    if sub == state_subscription {
+                        on_state(u64::from_le_bytes(b[5..13].try_into().unwrap()));
+                    }
+                }
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(300));
+}
+
+fn publish_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("live_publish_step");
+    for elements in [24usize, 384] {
+        let step = StepMessages::of(&snapshot(elements));
+        let mut idle = server();
+        let mut t = 0u64;
+        group.bench_with_input(BenchmarkId::new("no_client", elements), &step, |b, step| {
+            b.iter(|| {
+                t += 1_000_000;
+                idle.publish_step(t, black_box(step)).unwrap();
+            })
+        });
+        let mut watched = server();
+        reading_client(watched.local_addr().port(), |_| {});
+        group.bench_with_input(
+            BenchmarkId::new("one_reading_client", elements),
+            &step,
+            |b, step| {
+                b.iter(|| {
+                    t += 1_000_000;
+                    watched.publish_step(t, black_box(step)).unwrap();
+                })
+            },
+        );
+        idle.stop(Duration::from_secs(1));
+        watched.stop(Duration::from_secs(1));
+    }
+    group.finish();
+}
+
+/// Delivery latency, printed (not a criterion measurement: it is the time
+/// to another thread through a socket, not a cost on this one).
+fn latency(_c: &mut Criterion) {
+    let steps = 2000usize;
+    let sent: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; steps]));
+    let got: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; steps]));
+    let mut live = server();
+    let g = Arc::clone(&got);
+    reading_client(live.local_addr().port(), move |log_time| {
+        let k = (log_time / 1_000_000) as usize;
+        if let Some(slot) = g.lock().unwrap().get_mut(k) {
+            *slot = Some(Instant::now());
+        }
+    });
+    let step = StepMessages::of(&snapshot(24));
+    for k in 0..steps {
+        sent.lock().unwrap()[k] = Some(Instant::now());
+        live.publish_step(k as u64 * 1_000_000, &step).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let sent = sent.lock().unwrap();
+    let got = got.lock().unwrap();
+    let mut us: Vec<f64> = sent
+        .iter()
+        .zip(got.iter())
+        .filter_map(|(s, g)| Some(g.as_ref()?.duration_since(*s.as_ref()?).as_secs_f64() * 1e6))
+        .collect();
+    us.sort_by(f64::total_cmp);
+    if us.is_empty() {
+        println!("live latency: no state arrived");
+    } else {
+        println!(
+            "live latency step -> client (24 elements, {} of {steps} states arrived): median {:.0} us, p99 {:.0} us, max {:.0} us",
+            us.len(),
+            us[us.len() / 2],
+            us[us.len() * 99 / 100],
+            us[us.len() - 1]
+        );
+    }
+    live.stop(Duration::from_secs(1));
+}
+
+criterion_group!(benches, publish_step, latency);
+criterion_main!(benches);
