@@ -52,7 +52,9 @@ fn server() -> LiveServer {
 /// each `/boom/state` message it reads. Returns once subscribed.
 fn reading_client(port: u16, on_state: impl Fn(u64) + Send + 'static) {
     use tungstenite::client::IntoClientRequest;
-    let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
+    let mut request = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .unwrap();
     request
         .headers_mut()
         .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());

@@ -151,7 +151,7 @@ mod tests {
     fn a_bad_address_or_factor_is_refused_naming_the_flag() {
         let e = Cmd::try_parse_from(["x", "--live", "localhost"]).unwrap_err();
         assert!(e.to_string().contains("--live"), "{e}");
-        let e = Cmd::try_parse_from(["x", "--real-time-factor", "-1"]).unwrap_err();
+        let e = Cmd::try_parse_from(["x", "--real-time-factor=-1"]).unwrap_err();
         assert!(e.to_string().contains("real-time factor"), "{e}");
     }
 
