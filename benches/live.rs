@@ -2,17 +2,17 @@
 //! `harness = false`): `LiveServer::publish_step` of one step's messages
 //! (state, tip pose, shape, tf, clock: CDR-encoded once per subscribed
 //! channel, copied into each client's queue) and the time broadcast, for a
-//! beam of N elements, with no client connected (nothing is encoded) and
-//! with one client subscribed to every channel that reads and discards in
-//! a thread of its own (loopback, `tungstenite`). The server and the
-//! client are set up outside the measurement; the snapshot comes from a
-//! short simulation of paper example 1.
+//! beam of N elements, with no client connected (nothing is encoded); and,
+//! printed, the same with one client subscribed to every channel that
+//! reads and discards in a thread of its own (loopback, `tungstenite`).
+//! The server and the client are set up outside the measurement; the
+//! snapshot comes from a short simulation of paper example 1.
 //!
 //! `cargo bench --no-default-features --bench live -- --warm-up-time 0.5 --measurement-time 2`
 //!
-//! It also prints the delivery latency, from just before `publish_step`
-//! to the client having the step's `/boom/state` message (median and 99th
-//! percentile of 2000 steps at 1 ms intervals).
+//! The printed part also gives the delivery latency, from just before
+//! `publish_step` to the client having the step's `/boom/state` message
+//! (median and 99th percentile of 2000 steps at 1 ms intervals).
 
 use std::hint::black_box;
 use std::net::TcpStream;
@@ -113,66 +113,67 @@ fn publish_step(c: &mut Criterion) {
                 idle.publish_step(t, black_box(step)).unwrap();
             })
         });
-        let mut watched = server();
-        reading_client(watched.local_addr().port(), |_| {});
-        group.bench_with_input(
-            BenchmarkId::new("one_reading_client", elements),
-            &step,
-            |b, step| {
-                b.iter(|| {
-                    t += 1_000_000;
-                    watched.publish_step(t, black_box(step)).unwrap();
-                })
-            },
-        );
         idle.stop(Duration::from_secs(1));
-        watched.stop(Duration::from_secs(1));
     }
     group.finish();
 }
 
-/// Delivery latency, printed (not a criterion measurement: it is the time
-/// to another thread through a socket, not a cost on this one).
-fn latency(_c: &mut Criterion) {
-    let steps = 2000usize;
-    let sent: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; steps]));
-    let got: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; steps]));
-    let mut live = server();
-    let g = Arc::clone(&got);
-    reading_client(live.local_addr().port(), move |log_time| {
-        let k = (log_time / 1_000_000) as usize;
-        if let Some(slot) = g.lock().unwrap().get_mut(k) {
-            *slot = Some(Instant::now());
+/// With a client, paced (printed, not a criterion measurement): a tight
+/// loop would outrun any client, and the crate then drops it (its control
+/// queue of time broadcasts fills), so this publishes one step per
+/// millisecond, as a run at h = 1 ms and real time does, and times each
+/// `publish_step` call (the cost on the simulation thread) and the
+/// delivery to the client, from just before the call to the client having
+/// the step's `/boom/state` (another thread, through the socket).
+fn with_a_reading_client(_c: &mut Criterion) {
+    for elements in [24usize, 384] {
+        let steps = 2000usize;
+        let got: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; steps]));
+        let mut live = server();
+        let g = Arc::clone(&got);
+        reading_client(live.local_addr().port(), move |log_time| {
+            let k = (log_time / 1_000_000) as usize;
+            if let Some(slot) = g.lock().unwrap().get_mut(k) {
+                *slot = Some(Instant::now());
+            }
+        });
+        let step = StepMessages::of(&snapshot(elements));
+        let mut sent = Vec::with_capacity(steps);
+        let mut cost_us = Vec::with_capacity(steps);
+        for k in 0..steps {
+            let before = Instant::now();
+            live.publish_step(k as u64 * 1_000_000, &step).unwrap();
+            cost_us.push(before.elapsed().as_secs_f64() * 1e6);
+            sent.push(before);
+            std::thread::sleep(Duration::from_millis(1));
         }
-    });
-    let step = StepMessages::of(&snapshot(24));
-    for k in 0..steps {
-        sent.lock().unwrap()[k] = Some(Instant::now());
-        live.publish_step(k as u64 * 1_000_000, &step).unwrap();
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    std::thread::sleep(Duration::from_millis(300));
-    let sent = sent.lock().unwrap();
-    let got = got.lock().unwrap();
-    let mut us: Vec<f64> = sent
-        .iter()
-        .zip(got.iter())
-        .filter_map(|(s, g)| Some(g.as_ref()?.duration_since(*s.as_ref()?).as_secs_f64() * 1e6))
-        .collect();
-    us.sort_by(f64::total_cmp);
-    if us.is_empty() {
-        println!("live latency: no state arrived");
-    } else {
+        std::thread::sleep(Duration::from_millis(300));
+        let connected = live.client_count();
+        let got = got.lock().unwrap();
+        let mut latency_us: Vec<f64> = sent
+            .iter()
+            .zip(got.iter())
+            .filter_map(|(s, g)| Some(g.as_ref()?.duration_since(*s).as_secs_f64() * 1e6))
+            .collect();
+        let arrived = latency_us.len();
+        let pct = |v: &mut Vec<f64>, p: usize| {
+            v.sort_by(f64::total_cmp);
+            v.get((v.len() * p / 100).min(v.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
         println!(
-            "live latency step -> client (24 elements, {} of {steps} states arrived): median {:.0} us, p99 {:.0} us, max {:.0} us",
-            us.len(),
-            us[us.len() / 2],
-            us[us.len() * 99 / 100],
-            us[us.len() - 1]
+            "live, one reading client, {elements} elements, 1 step/ms: publish_step median {:.1} us, \
+             p99 {:.1} us; step -> client median {:.0} us, p99 {:.0} us ({arrived} of {steps} \
+             states arrived, {connected} client still connected)",
+            pct(&mut cost_us, 50),
+            pct(&mut cost_us, 99),
+            pct(&mut latency_us, 50),
+            pct(&mut latency_us, 99),
         );
+        live.stop(Duration::from_secs(1));
     }
-    live.stop(Duration::from_secs(1));
 }
 
-criterion_group!(benches, publish_step, latency);
+criterion_group!(benches, publish_step, with_a_reading_client);
 criterion_main!(benches);
