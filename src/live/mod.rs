@@ -102,6 +102,10 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 /// a gap, not a growing delay.
 pub const BACKLOG: usize = 512;
 
+/// How long [`LiveServer::stop`] leaves connected clients to take what is
+/// queued for them before it closes the connections.
+pub const DRAIN: Duration = Duration::from_millis(250);
+
 /// Commands received and not yet handed to the core, at most.
 pub const MAX_PENDING_COMMANDS: usize = 1024;
 
@@ -303,9 +307,15 @@ impl LiveServer {
     }
 
     /// Closes the connections; waits at most `grace` for the server's tasks
-    /// (a client that never reads cannot hold the process).
+    /// (a client that never reads cannot hold the process). The crate
+    /// drops what is still queued for a client when it stops, so with
+    /// clients connected this first gives them [`DRAIN`] to take the run's
+    /// last messages.
     pub fn stop(mut self, grace: Duration) {
         if let Some(h) = self.handle.take() {
+            if h.client_count() > 0 {
+                std::thread::sleep(DRAIN);
+            }
             let shutdown = h.stop();
             let (done_tx, done_rx) = std::sync::mpsc::channel();
             std::thread::spawn(move || {
