@@ -22,7 +22,10 @@
 //!
 //! # Commands from the GUI
 //!
-//! With commands accepted (`simulate`, `node`; a replay is view-only), the
+//! With commands accepted (`simulate`, `node`; a replay is view-only: it
+//! offers no client publish, and the crate then refuses advertisements
+//! and client messages itself, telling the client, so that
+//! [`Refusal::ViewOnly`] only guards the listener), the
 //! server offers the client-publish capability with `cdr` as its only
 //! supported encoding (Foxglove's Publish panel then writes CDR, not JSON).
 //! A client advertises a channel and sends messages on it; each message is
