@@ -16,6 +16,7 @@ macro_rules! note {
 pub(crate) use note;
 
 pub mod info;
+pub mod live_args;
 #[cfg(feature = "ros2")]
 pub mod node;
 pub mod plot;
