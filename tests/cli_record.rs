@@ -18,7 +18,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use boomsim::record::{topics, Recording};
-use boomsim::wire::{BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
+use boomsim::wire::{
+    BoomState, Clock, Float64, JointState, MarkerArray, NavPath, PoseStamped, TFMessage,
+};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
@@ -109,6 +111,12 @@ fn decode_all(rec: &Recording) -> usize {
         + rec.decode::<TFMessage>(topics::TF).unwrap().len()
         + rec.decode::<Clock>(topics::CLOCK).unwrap().len()
         + rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap().len()
+        + rec.decode::<TFMessage>(topics::TF_STATIC).unwrap().len()
+        + rec
+            .decode::<JointState>(topics::JOINT_STATES)
+            .unwrap()
+            .len()
+        + rec.decode::<MarkerArray>(topics::MARKERS).unwrap().len()
 }
 
 #[test]
@@ -495,7 +503,8 @@ fn a_second_signal_exits_130_as_in_the_node() {
 /// keep-last 10 (README, "QoS"). Every channel of a `simulate --out` file,
 /// read back from its `offered_qos_profiles` YAML, now declares what the
 /// node offers (`src/node/dds.rs` checks the node's side against the same
-/// table).
+/// table); `/tf_static` is the one transient-local, keep-last 1 topic, as
+/// `tf2_ros`'s static broadcaster offers it.
 #[test]
 fn clock_qos_is_the_one_the_node_offers() {
     let out = tmp("qos.mcap");
@@ -514,11 +523,16 @@ fn clock_qos_is_the_one_the_node_offers() {
     for ch in rec.channels.values() {
         let yaml = &ch.metadata["offered_qos_profiles"];
         let lines: Vec<&str> = yaml.lines().map(str::trim).collect();
+        let (depth, durability) = if ch.topic == topics::TF_STATIC {
+            ("depth: 1", "durability: transient_local")
+        } else {
+            ("depth: 10", "durability: volatile")
+        };
         for want in [
             "- history: keep_last",
-            "depth: 10",
+            depth,
             "reliability: reliable",
-            "durability: volatile",
+            durability,
         ] {
             assert!(lines.contains(&want), "{}: {want} in\n{yaml}", ch.topic);
         }
@@ -529,11 +543,14 @@ fn clock_qos_is_the_one_the_node_offers() {
         seen,
         [
             topics::DEPLOY_SPEED,
+            topics::MARKERS,
             topics::SHAPE,
             topics::STATE,
             topics::TIP_POSE,
             topics::CLOCK,
-            topics::TF
+            topics::JOINT_STATES,
+            topics::TF,
+            topics::TF_STATIC,
         ]
     );
 }

@@ -24,7 +24,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.idl.types import float32, float64, int32, int64, sequence, uint8, uint32, uint64
 from cyclonedds.util import duration
 
 
@@ -120,6 +120,113 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     newton_residual: float64
     rejected_commands: uint64
     clamped_commands: uint64
+
+
+@dataclass
+class Log_(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
+    stamp: Time_
+    level: uint8
+    name: str
+    msg: str
+    file: str
+    function: str
+    line: uint32
+
+
+@dataclass
+class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Transform_(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3_
+    rotation: Quaternion_
+
+
+@dataclass
+class TransformStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header_
+    child_frame_id: str
+    transform: Transform_
+
+
+@dataclass
+class TFMessage_(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped_]
+
+
+@dataclass
+class JointState_(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header_
+    name: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    effort: sequence[float64]
+
+
+@dataclass
+class ColorRGBA_(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: float32
+    g: float32
+    b: float32
+    a: float32
+
+
+@dataclass
+class Duration_(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class CompressedImage_(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header_
+    format: str
+    data: sequence[uint8]
+
+
+@dataclass
+class UVCoordinate_(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32
+    v: float32
+
+
+@dataclass
+class MeshFile_(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str
+    data: sequence[uint8]
+
+
+# visualization_msgs/msg/Marker as ROS 2 Iron and later define it.
+@dataclass
+class Marker_(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header_
+    ns: str
+    id: int32
+    type: int32
+    action: int32
+    pose: Pose_
+    scale: Vector3_
+    color: ColorRGBA_
+    lifetime: Duration_
+    frame_locked: bool
+    points: sequence[Point_]
+    colors: sequence[ColorRGBA_]
+    texture_resource: str
+    texture: CompressedImage_
+    uv_coordinates: sequence[UVCoordinate_]
+    text: str
+    mesh_resource: str
+    mesh_file: MeshFile_
+    mesh_use_embedded_materials: bool
+
+
+@dataclass
+class MarkerArray_(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
+    markers: sequence[Marker_]
 
 
 # rcl_interfaces, with the rmw_cyclonedds request/reply header in front.
@@ -262,6 +369,100 @@ def wait_until(what, timeout, cond, inboxes):
     fail(f"timed out after {timeout} s waiting for {what}")
 
 
+def stamp_key(h):
+    return (h.stamp.sec, h.stamp.nanosec)
+
+
+def moment_colour(s):
+    """The documented colour scale of /boom/markers (README, src/wire/markers.rs)."""
+    s = 0.0 if math.isnan(s) else max(-1.0, min(1.0, s))
+    zero, pos, neg = (0.55, 0.55, 0.55), (0.85, 0.10, 0.10), (0.10, 0.30, 0.90)
+    end = pos if s >= 0 else neg
+    t = abs(s)
+    return tuple((1 - t) * z + t * e for z, e in zip(zero, end))
+
+
+def check_joints_and_markers(states, joints, markers, args):
+    by_stamp = {stamp_key(s.header): s for s in states.samples}
+    matched = 0
+    for j in joints.samples:
+        s = by_stamp.get(stamp_key(j.header))
+        if s is None:
+            continue
+        matched += 1
+        check(list(j.name) == ["boom_deploy"], f"joint names {j.name}")
+        check((j.position[0], j.velocity[0], j.effort[0])
+              == (s.deployed_length, s.applied_speed, s.reaction_axial_force),
+              f"joint state {j} differs from the state's length, speed and axial reaction")
+    check(matched > 10, f"only {matched} joint states matched a state by stamp")
+    moving = [j for j in joints.samples if j.velocity[0] > 0]
+    check(moving and all(math.isfinite(j.effort[0]) and j.effort[0] != 0 for j in moving),
+          "the drive force (effort) of a deploying boom is not a finite non-zero number")
+    matched = 0
+    for m in markers.samples:
+        s = by_stamp.get(stamp_key(m.markers[0].header))
+        if s is None:
+            continue
+        matched += 1
+        beam, guide, tip = m.markers
+        check((beam.type, guide.type, tip.type) == (4, 1, 0),
+              f"marker types {beam.type}, {guide.type}, {tip.type}: expected LINE_STRIP, CUBE, ARROW")
+        check(all(x.header.frame_id == "boom_base" and x.ns == "boom" for x in m.markers),
+              "markers not in frame boom_base, namespace boom")
+        check([(p.x, p.y) for p in beam.points] == list(zip(s.x, s.y)),
+              "the beam's points are not the state's nodes")
+        check(beam.scale.x == 0.025, f"line width {beam.scale.x}, expected the 25 mm section")
+        bm = list(s.bending_moment)
+        largest = max(abs(v) for v in bm)
+        n = len(bm)
+        for i, c in enumerate(beam.colors):
+            mi = bm[0] if i == 0 else bm[n - 1] if i >= n else 0.5 * (bm[i - 1] + bm[i])
+            want = moment_colour(mi / largest if largest > 0 else 0.0)
+            # float32 channels: within half an ulp of 1.
+            check(all(abs(a - b) < 1e-6 for a, b in zip((c.r, c.g, c.b), want)) and c.a == 1.0,
+                  f"colour of node {i}: {c}, the scale gives {want}")
+        check((tip.pose.position.x, tip.pose.position.y) == (s.x[-1], s.y[-1]),
+              "the tip arrow is not at the tip")
+    check(matched > 10, f"only {matched} marker arrays matched a state by stamp")
+    print(f"cyclone_peer: {len(joints.samples)} joint states and {len(markers.samples)} marker arrays "
+          "agree with the states of the same stamp")
+
+
+def quat_mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def rotate(q, v):
+    """q v q* with quaternions (w, x, y, z)."""
+    w, x, y, z = quat_mul(quat_mul(q, (0.0,) + tuple(v)), (q[0], -q[1], -q[2], -q[3]))
+    return (x, y, z)
+
+
+def check_tf_static(msg, args):
+    check(len(msg.transforms) == 1, f"/tf_static has {len(msg.transforms)} transforms")
+    t = msg.transforms[0]
+    check((t.header.frame_id, t.child_frame_id) == (args.parent_frame, "boom_base"),
+          f"/tf_static goes {t.header.frame_id} -> {t.child_frame_id}")
+    tr, r = t.transform.translation, t.transform.rotation
+    check((tr.x, tr.y, tr.z) == (0.0, 0.0, args.mount_z), f"mount translation {tr}")
+    q = (r.w, r.x, r.y, r.z)
+    # REP 103: gravity (-y in the model plane, the default config) points
+    # along -z of the parent frame, and the guide (model x) is the
+    # horizontal direction at the mount's heading.
+    down = rotate(q, (0.0, -1.0, 0.0))
+    guide = rotate(q, (1.0, 0.0, 0.0))
+    want = (math.cos(args.mount_yaw), math.sin(args.mount_yaw), 0.0)
+    check(all(abs(a - b) < 1e-12 for a, b in zip(down, (0.0, 0.0, -1.0))), f"gravity maps to {down}")
+    check(all(abs(a - b) < 1e-12 for a, b in zip(guide, want)), f"the guide maps to {guide}, not {want}")
+    print(f"cyclone_peer: late subscriber got /tf_static {t.header.frame_id} -> {t.child_frame_id}: "
+          f"gravity -> {tuple(round(c, 12) for c in down)}, guide -> {tuple(round(c, 12) for c in guide)}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--domain", type=int, default=0)
@@ -269,6 +470,9 @@ def main():
     ap.add_argument("--node", default="boom")
     ap.add_argument("--max-speed", type=float, required=True)
     ap.add_argument("--elements", type=int, required=True)
+    ap.add_argument("--parent-frame", default="world")
+    ap.add_argument("--mount-z", type=float, default=0.0)
+    ap.add_argument("--mount-yaw", type=float, default=0.0)
     args = ap.parse_args()
     ns = args.namespace.rstrip("/")
 
@@ -292,7 +496,10 @@ def main():
     poses = reader(f"rt{ns}/boom/tip_pose", PoseStamped_)
     shapes = reader(f"rt{ns}/boom/shape", Path_)
     clocks = reader("rt/clock", Clock_)
-    inboxes = [states, poses, shapes, clocks]
+    joints = reader(f"rt{ns}/joint_states", JointState_)
+    markers = reader(f"rt{ns}/boom/markers", MarkerArray_)
+    logs = reader("rt/rosout", Log_)
+    inboxes = [states, poses, shapes, clocks, joints, markers, logs]
 
     wait_until("the first /boom/state", 30, lambda: len(states.samples) > 0, inboxes)
     wait_until("the node to match the command writer", 10,
@@ -322,6 +529,12 @@ def main():
     wait_until("rejected_commands to count the NaN", 10,
                lambda: states.samples[-1].rejected_commands == before + 1, inboxes)
     check(states.samples[-1].commanded_speed == v, "a NaN command replaced the previous one")
+    # ... and said so on /rosout (rcl_interfaces/msg/Log, WARN = 30).
+    wait_until("the refusal on /rosout", 10,
+               lambda: any(l.level == 30 and "refused" in l.msg and l.name == args.node
+                           for l in logs.samples), inboxes)
+    refusal = next(l for l in logs.samples if "refused" in l.msg)
+    print(f"cyclone_peer: /rosout: [{refusal.level}] {refusal.name}: {refusal.msg}")
 
     # 3. Over the limit: clamped to max_speed.
     cmd.write(Float64_(data=10.0 * args.max_speed))
@@ -359,7 +572,23 @@ def main():
     print(f"cyclone_peer: {len(clocks.samples)} clocks, {len(states.samples)} states, "
           f"{matched} tip poses matched, shape of {len(shape.poses)} nodes")
 
-    # 5. Parameters through the rmw_cyclonedds service layout.
+    # 5. /joint_states and /boom/markers against the state of the same stamp.
+    check_joints_and_markers(states, joints, markers, args)
+
+    # 6. /tf_static reaches a subscriber that joins now, long after the
+    # node published it once (transient local, depth 1, as tf2_ros's
+    # static broadcaster and listeners use).
+    static_qos = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1),
+    )
+    late = Inbox(DataReader(dp, Topic(dp, "rt/tf_static", TFMessage_, qos=static_qos),
+                            qos=static_qos), TFMessage_)
+    wait_until("/tf_static for a late-joining subscriber", 10, lambda: len(late.samples) > 0, [late])
+    check_tf_static(late.samples[-1], args)
+
+    # 7. Parameters through the rmw_cyclonedds service layout.
     guid = 0x1122334455667788
 
     def call(service, request_cls, response_cls, seq, **fields):

@@ -10,8 +10,9 @@ Oracles, none of them boomsim code:
 * every message decodes to the same values with both decoders;
 * every channel's `topic_type_hash` metadata equals the REP-2011 hash that
   rosbags (`Typestore.hash_rihs01`, its own implementation) computes from
-  the schema stored in the file;
-* the six run topics are present with their standard types, every stamp
+  the schema stored in the file, and, for a standard type, the hash of
+  rosbags' built-in ROS 2 Jazzy definition of it;
+* the nine run topics are present with their standard types, every stamp
   equals the message's log time, and a BoomState has one x, y, theta per
   node and one force triple per element (nodes = elements + 1).
 
@@ -42,6 +43,9 @@ EXPECTED_TOPICS = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/clock": "rosgraph_msgs/msg/Clock",
     "/boom/deploy_speed": "std_msgs/msg/Float64",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/boom/markers": "visualization_msgs/msg/MarkerArray",
 }
 
 failures = []
@@ -58,7 +62,9 @@ def plain(value):
         return value.tolist()
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
-    if isinstance(value, (bool, int, float, str, bytes)) or value is None:
+    if isinstance(value, bytes):  # uint8[]: bytes in mcap-ros2, an array in rosbags
+        return list(value)
+    if isinstance(value, (bool, int, float, str)) or value is None:
         return value
     if dataclasses.is_dataclass(value):
         # rosbags' generated types also carry `__msgtype__` and the .msg
@@ -140,12 +146,18 @@ def check_type_hashes(path):
     for schema in summary.schemas.values():
         types.update(get_types_from_msg(schema.data.decode(), schema.name))
     store.register(types)
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
     for ch in summary.channels.values():
         name = summary.schemas[ch.schema_id].name
         want = store.hash_rihs01(name)
         got = ch.metadata.get("topic_type_hash")
         if got != want:
             fail(f"{path}: {ch.topic}: topic_type_hash {got!r}, rosbags computes {want!r} for {name}")
+        # A standard type's fields must be ROS 2 Jazzy's: rosbags' own
+        # built-in definition of it gives the same hash.
+        if name in jazzy.fielddefs and jazzy.hash_rihs01(name) != got:
+            fail(f"{path}: {ch.topic}: {name} hashes to {got!r}, ROS 2 Jazzy's definition "
+                 f"(rosbags' built-in store) to {jazzy.hash_rihs01(name)!r}")
     return len(summary.channels)
 
 

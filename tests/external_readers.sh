@@ -30,6 +30,12 @@ trap 'rm -rf "$work"' EXIT
 "$venv/bin/python" tests/external_readers.py \
   "$work/ex1-every-step.mcap" "$work/ex2-interval.mcap" tests/data/paper-ex1-nu100.mcap
 
+# The shipped Foxglove layout against a recording of the default boom
+# deploying: every topic and message path it names must be there.
+"$bin" simulate --set solver.duration=1.0 --record-interval 0.05 \
+  --out "$work/default.mcap" >/dev/null
+"$venv/bin/python" tests/foxglove_layout.py foxglove/boomsim-layout.json "$work/default.mcap"
+
 # Crash recovery seen by another reader: kill -9 a long run once its file
 # holds a few chunks; the Python stream reader must recover as many
 # messages as `boomsim info` does.

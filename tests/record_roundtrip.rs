@@ -184,8 +184,8 @@ fn every_message_written_reads_back_equal() {
     assert_eq!(rec.profile, "ros2");
     assert_eq!(expected.states.len(), 100);
     expected.check(&rec);
-    // 5 state topics x 100 + 2 speed commands.
-    assert_eq!(rec.messages.len(), 502);
+    // 7 state topics x 100 + 2 speed commands.
+    assert_eq!(rec.messages.len(), 702);
     assert_eq!(rec.config_toml().unwrap(), run_meta().config_toml);
     assert_eq!(
         rec.run_value(run_keys::CONFIG_SOURCE).unwrap(),
@@ -268,6 +268,8 @@ fn channels_are_in_rosbag2_form() {
         (topics::SHAPE, "nav_msgs/msg/Path"),
         (topics::TF, "tf2_msgs/msg/TFMessage"),
         (topics::CLOCK, "rosgraph_msgs/msg/Clock"),
+        (topics::JOINT_STATES, "sensor_msgs/msg/JointState"),
+        (topics::MARKERS, "visualization_msgs/msg/MarkerArray"),
     ];
     assert_eq!(rec.channels.len(), want.len());
     for (topic, ty) in want {
@@ -335,9 +337,10 @@ fn truncated_file_yields_the_messages_of_its_complete_chunks() {
     }
     rec.flush().unwrap();
     let flushed = std::fs::read(&path).unwrap();
-    // About 0.5 MB more, below the 1 MiB chunk size: the open chunk gets
-    // compressed blocks on disk but is never closed.
-    for k in 40..440 {
+    // About 0.5 MB more (with the markers and joint states of each step),
+    // below the 1 MiB chunk size: the open chunk gets compressed blocks on
+    // disk but is never closed.
+    for k in 40..240 {
         rec.write_step(&snapshot(k, 6)).unwrap();
     }
     // The state of the file on disk when the process is killed here.

@@ -231,6 +231,63 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
             nanosec: 5,
         },
     });
+    check(&JointState {
+        header: header("abc"),
+        name: vec!["boom_deploy".into(), "x".into()],
+        position: vec![1.5, 2.0],
+        velocity: vec![0.05],
+        effort: vec![-3.0, 4.0, 5.0],
+    });
+    let marker = Marker {
+        header: header("boom_base"),
+        ns: "boom".into(),
+        id: 7,
+        r#type: Marker::LINE_STRIP,
+        action: Marker::ADD,
+        pose: pose_stamped("a", 0.5).pose,
+        scale: Vector3 {
+            x: 0.025,
+            y: 0.0,
+            z: 0.0,
+        },
+        color: ColorRGBA {
+            r: 0.5,
+            g: 0.25,
+            b: 1.0,
+            a: 0.75,
+        },
+        lifetime: Duration { sec: 1, nanosec: 3 },
+        frame_locked: true,
+        points: vec![Point {
+            x: 1.0,
+            y: 2.0,
+            z: 3.0,
+        }],
+        colors: vec![ColorRGBA {
+            r: 0.125,
+            g: 0.5,
+            b: 0.0,
+            a: 1.0,
+        }],
+        texture_resource: "t".into(),
+        texture: CompressedImage {
+            header: header("cam"),
+            format: "png".into(),
+            data: vec![1, 2, 3],
+        },
+        uv_coordinates: vec![UVCoordinate { u: 0.5, v: 0.25 }],
+        text: "tip".into(),
+        mesh_resource: "m".into(),
+        mesh_file: MeshFile {
+            filename: "a.stl".into(),
+            data: vec![9],
+        },
+        mesh_use_embedded_materials: true,
+    };
+    check(&marker);
+    check(&MarkerArray {
+        markers: vec![marker.clone(), Marker::default()],
+    });
     check(&BoomState {
         header: header("boom"),
         step: 42,

@@ -29,4 +29,7 @@ impl Solver for Simulation {
     fn write_snapshot(&self, snap: &mut Snapshot) {
         Simulation::write_snapshot(self, snap)
     }
+    fn gravity(&self) -> [f64; 2] {
+        self.params().environment.gravity
+    }
 }

@@ -133,6 +133,9 @@ pub struct RosIo {
     shape: Publisher<wire::NavPath>,
     state: Publisher<wire::BoomState>,
     tf: Publisher<wire::TFMessage>,
+    tf_static: Publisher<wire::TFMessage>,
+    joint_states: Publisher<wire::JointState>,
+    markers: Publisher<wire::MarkerArray>,
     cyclone_params: Option<CycloneParams>,
     log_level: LogLevel,
     /// Samples not written (send window full or other write errors).
@@ -286,6 +289,10 @@ impl RosIo {
         let shape = publisher::<wire::NavPath>(&mut node, &t.shape, Topic::Shape)?;
         let state = publisher::<wire::BoomState>(&mut node, &t.state, Topic::State)?;
         let tf = publisher::<wire::TFMessage>(&mut node, &t.tf, Topic::Tf)?;
+        let tf_static = publisher::<wire::TFMessage>(&mut node, &t.tf_static, Topic::TfStatic)?;
+        let joint_states =
+            publisher::<wire::JointState>(&mut node, &t.joint_states, Topic::JointStates)?;
+        let markers = publisher::<wire::MarkerArray>(&mut node, &t.markers, Topic::Markers)?;
         let commands =
             subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
         let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
@@ -308,6 +315,9 @@ impl RosIo {
             shape,
             state,
             tf,
+            tf_static,
+            joint_states,
+            markers,
             cyclone_params: Some(cyclone_params),
             log_level: s.log_level,
             dropped: std::cell::Cell::new(0),
@@ -373,12 +383,23 @@ impl RosIo {
             shape,
             tf,
             clock,
+            joint_states,
+            markers,
+            style: _,
         } = out;
         self.write(&self.clock, clock);
         self.write(&self.tf, tf);
         self.write(&self.tip_pose, tip_pose);
         self.write(&self.shape, shape);
         self.write(&self.state, state);
+        self.write(&self.joint_states, joint_states);
+        self.write(&self.markers, markers);
+    }
+
+    /// Publishes the static transform (once: the writer is transient
+    /// local, late subscribers get it from its history).
+    pub fn publish_tf_static(&self, msg: wire::TFMessage) {
+        self.write(&self.tf_static, msg);
     }
 
     /// Publishes only the state (while frozen after a solver failure).
@@ -523,11 +544,15 @@ mod tests {
     /// node offered it reliable, offline recordings declared it
     /// best-effort): every topic's endpoint is made from its row of the
     /// table, and each is what the README promises for the node: reliable
-    /// (never blocking), volatile, keep-last 10. `tests/cli_record.rs`
-    /// checks that recordings declare the same.
+    /// (never blocking), volatile, keep-last 10, but `/tf_static`:
+    /// transient local, keep-last 1. `tests/cli_record.rs` checks that
+    /// recordings declare the same.
     #[test]
     fn clock_qos_is_stated_once_for_dds_and_recordings() {
-        for spec in &wire::TOPICS {
+        let p = qos_profile(Topic::TfStatic.qos());
+        assert_eq!(p.durability, Durability::TransientLocal);
+        assert_eq!(p.history, History::KeepLast { depth: 1 });
+        for spec in wire::TOPICS.iter().filter(|s| s.topic != Topic::TfStatic) {
             let p = qos_profile(spec.qos);
             assert_eq!(
                 p.reliability,

@@ -46,6 +46,12 @@ pub trait Solver {
     /// Fixed step h [s].
     fn time_step(&self) -> f64;
     fn write_snapshot(&self, snap: &mut Snapshot);
+    /// Gravity in the model plane [m/s^2] (the orientation of
+    /// `/tf_static`, [`crate::wire::frames`]); the usual `[0, -g]` unless
+    /// the solver says otherwise.
+    fn gravity(&self) -> [f64; 2] {
+        [0.0, -9.80665]
+    }
 }
 
 /// Counters of the command input since the start.

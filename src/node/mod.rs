@@ -3,8 +3,9 @@
 //! It turns `std_msgs/Float64` messages on `boom/deploy_speed` into
 //! [`crate::core::Simulation::set_commanded_speed`] calls at step boundaries,
 //! steps the solver in simulated time paced to a real-time factor, and turns
-//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state` and
-//! `/tf` messages stamped with simulated time. No physics lives here. With
+//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state`,
+//! `/tf`, `joint_states` and `boom/markers` messages stamped with simulated
+//! time, after `/tf_static` once at the start. No physics lives here. With
 //! `start_paused` the clock is held at its start until the first command
 //! (so that `boomsim replay --publish` meets the boom in its initial state).
 //!
@@ -216,9 +217,29 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// The initial state, recorded and published; returned for the
     /// republication while the clock is held.
     fn publish_first(&mut self) -> StepMessages {
-        let first = tick_messages(&self.driver);
+        let snap = self.driver.snapshot();
+        let tf_static = crate::wire::frames::tf_static(
+            &self.settings.mount,
+            crate::wire::convert::position_frame(snap),
+            self.driver.sim().gravity(),
+            crate::wire::Time::from_seconds(snap.time),
+        );
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = r.tf_static(&tf_static, snap.time) {
+                self.record_error.get_or_insert(e);
+            }
+        }
+        self.io.publish_tf_static(tf_static);
+        let first = self.tick_messages();
         self.record_and_publish(first.clone());
         first
+    }
+
+    /// The messages of this tick, markers in the node's style.
+    fn tick_messages(&self) -> StepMessages {
+        let mut out = StepMessages::with_style(self.settings.marker_style);
+        out.fill(self.driver.snapshot());
+        out
     }
 
     /// `start_paused`: holds the clock at its start, republishing `first`
@@ -315,7 +336,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// The messages of this step, recorded, then moved to DDS (no copy).
     fn publish_tick(&mut self) {
-        let out = tick_messages(&self.driver);
+        let out = self.tick_messages();
         self.record_and_publish(out);
     }
 

@@ -52,7 +52,7 @@ const fn p(name: &'static str, description: &'static str, how: HowToSet) -> Para
 }
 
 /// Every parameter the node declares, in declaration order.
-pub const PARAMETERS: [Parameter; 12] = [
+pub const PARAMETERS: [Parameter; 18] = [
     p(
         "config",
         "configuration file of the boom (empty: the embedded default)",
@@ -86,6 +86,36 @@ pub const PARAMETERS: [Parameter; 12] = [
     p(
         "start_paused",
         "the clock was held at its start until the first command",
+        HowToSet::RosArg,
+    ),
+    p(
+        "parent_frame",
+        "parent frame of the static transform on /tf_static (REP 105 world frame)",
+        HowToSet::RosArg,
+    ),
+    p(
+        "mount_x",
+        "guide exit in the parent frame, x [m]",
+        HowToSet::RosArg,
+    ),
+    p(
+        "mount_y",
+        "guide exit in the parent frame, y [m]",
+        HowToSet::RosArg,
+    ),
+    p(
+        "mount_z",
+        "guide exit in the parent frame, z (up) [m]",
+        HowToSet::RosArg,
+    ),
+    p(
+        "mount_yaw",
+        "heading of the deploy direction about the parent's z [rad]",
+        HowToSet::RosArg,
+    ),
+    p(
+        "section_width",
+        "width of the beam's section drawn on /boom/markers [m]",
         HowToSet::RosArg,
     ),
     p(
@@ -173,6 +203,27 @@ pub fn declared(
         (
             "start_paused".to_owned(),
             ParameterValue::Boolean(s.start_paused),
+        ),
+        (
+            "parent_frame".to_owned(),
+            ParameterValue::String(s.mount.parent_frame.clone()),
+        ),
+        (
+            "mount_x".to_owned(),
+            ParameterValue::Double(s.mount.position[0]),
+        ),
+        (
+            "mount_y".to_owned(),
+            ParameterValue::Double(s.mount.position[1]),
+        ),
+        (
+            "mount_z".to_owned(),
+            ParameterValue::Double(s.mount.position[2]),
+        ),
+        ("mount_yaw".to_owned(), ParameterValue::Double(s.mount.yaw)),
+        (
+            "section_width".to_owned(),
+            ParameterValue::Double(s.marker_style.section_width),
         ),
         ("time_step".to_owned(), ParameterValue::Double(time_step)),
     ];

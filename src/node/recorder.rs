@@ -45,6 +45,15 @@ impl NodeRecorder {
         self.rec.write_hub_rate_command(time, rate)
     }
 
+    /// The static transform published at the start.
+    pub fn tf_static(
+        &mut self,
+        msg: &crate::wire::TFMessage,
+        time: f64,
+    ) -> Result<(), RecordError> {
+        self.rec.write_tf_static(time, msg)
+    }
+
     /// Everything published at one tick.
     pub fn tick(&mut self, out: &StepMessages, time: f64) -> Result<(), RecordError> {
         self.rec

@@ -5,7 +5,7 @@
 use std::{path::PathBuf, time::Duration};
 
 use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-use crate::wire::TopicNames;
+use crate::wire::{MarkerStyle, Mount, TopicNames};
 
 /// What the command line asked for (flags of `boomsim node`; `None` = not
 /// given, so a `-p` value or the default applies).
@@ -50,6 +50,10 @@ pub struct NodeSettings {
     pub start_paused: bool,
     pub config_source: String,
     pub log_level: LogLevel,
+    /// Where the guide is mounted (`/tf_static`, [`crate::wire::frames`]).
+    pub mount: Mount,
+    /// How `/boom/markers` draws the boom.
+    pub marker_style: MarkerStyle,
 }
 
 /// A setting that is refused; the message names where it came from.
@@ -78,6 +82,12 @@ pub const PARAMS: &[&str] = &[
     "stop_time",
     "start_paused",
     "use_sim_time",
+    "parent_frame",
+    "mount_x",
+    "mount_y",
+    "mount_z",
+    "mount_yaw",
+    "section_width",
 ];
 
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
@@ -190,6 +200,14 @@ impl Discovery {
     }
 }
 
+/// A frame id tf2 accepts (it refuses a leading `/`).
+fn valid_frame_id(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('/')
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+}
+
 impl NodeSettings {
     /// `env` reads an environment variable (injected for tests).
     pub fn resolve(
@@ -273,6 +291,38 @@ impl NodeSettings {
             domain_id,
             localhost_only,
         } = Discovery::resolve(req.localhost_only, req.network, env)?;
+        let parent_frame = match ros.param("parent_frame") {
+            None => crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned(),
+            Some(ParamValue::String(s)) if valid_frame_id(s) => s.clone(),
+            Some(other) => {
+                return Err(SettingsError::Bad {
+                    source_name: "-p parent_frame".into(),
+                    value: other.to_string(),
+                    accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / \
+                               (no leading /)"
+                        .into(),
+                })
+            }
+        };
+        let coordinate = |name: &str, what: &str| number(None, "", &ros, name, 0.0, |_| true, what);
+        let mount = Mount {
+            parent_frame,
+            position: [
+                coordinate("mount_x", "a finite x [m] in the parent frame")?,
+                coordinate("mount_y", "a finite y [m] in the parent frame")?,
+                coordinate("mount_z", "a finite z [m] in the parent frame")?,
+            ],
+            yaw: coordinate("mount_yaw", "a finite angle [rad]")?,
+        };
+        let section_width = number(
+            None,
+            "",
+            &ros,
+            "section_width",
+            crate::wire::markers::DEFAULT_SECTION_WIDTH,
+            |v| v > 0.0,
+            "a width > 0 in metres",
+        )?;
 
         let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
         let node_name = ros
@@ -295,6 +345,8 @@ impl NodeSettings {
             start_paused,
             config_source: req.config_source.clone(),
             log_level: ros.log_level.unwrap_or_default(),
+            mount,
+            marker_style: MarkerStyle { section_width },
         })
     }
 

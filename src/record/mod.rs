@@ -28,8 +28,8 @@ use std::path::{Path, PathBuf};
 use crate::core::Snapshot;
 use crate::wire::topics::{self as table, Topic, TopicNames, TOPICS};
 use crate::wire::{
-    self, convert, sim_time_nanos, BoomState, Clock, Float64, NavPath, PoseStamped, RosMessage,
-    SchemaError, StepMessages, TFMessage, WireError,
+    self, convert, sim_time_nanos, BoomState, Clock, Float64, JointState, MarkerArray, NavPath,
+    PoseStamped, RosMessage, SchemaError, StepMessages, TFMessage, WireError,
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
@@ -51,6 +51,12 @@ pub mod topics {
     pub const CLOCK: &str = TOPICS[4].name;
     /// `std_msgs/msg/Float64`: deployment speed commands actually applied [m/s].
     pub const DEPLOY_SPEED: &str = TOPICS[5].name;
+    /// `tf2_msgs/msg/TFMessage`, once at the start (transient local).
+    pub const TF_STATIC: &str = TOPICS[7].name;
+    /// `sensor_msgs/msg/JointState`
+    pub const JOINT_STATES: &str = TOPICS[8].name;
+    /// `visualization_msgs/msg/MarkerArray`
+    pub const MARKERS: &str = TOPICS[9].name;
 }
 
 /// Name of the metadata record describing the run.
@@ -360,8 +366,10 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::State => self.add_topic::<BoomState>(name, spec.qos)?,
                 Topic::TipPose => self.add_topic::<PoseStamped>(name, spec.qos)?,
                 Topic::Shape => self.add_topic::<NavPath>(name, spec.qos)?,
-                Topic::Tf => self.add_topic::<TFMessage>(name, spec.qos)?,
+                Topic::Tf | Topic::TfStatic => self.add_topic::<TFMessage>(name, spec.qos)?,
                 Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
+                Topic::JointStates => self.add_topic::<JointState>(name, spec.qos)?,
+                Topic::Markers => self.add_topic::<MarkerArray>(name, spec.qos)?,
                 Topic::DeploySpeed | Topic::BaseRate => {
                     self.add_topic::<Float64>(name, spec.qos)?
                 }
@@ -526,10 +534,23 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::Shape => self.write(name, log_time, &m.shape)?,
                 Topic::Tf => self.write(name, log_time, &m.tf)?,
                 Topic::Clock => self.write(name, log_time, &m.clock)?,
-                Topic::DeploySpeed | Topic::BaseRate => {}
+                Topic::JointStates => self.write(name, log_time, &m.joint_states)?,
+                Topic::Markers => self.write(name, log_time, &m.markers)?,
+                // Written once, at the start (`write_tf_static`).
+                Topic::DeploySpeed | Topic::BaseRate | Topic::TfStatic => {}
             }
         }
         Ok(())
+    }
+
+    /// Records the static transform of the run (`/tf_static`, see
+    /// [`crate::wire::frames`]) at simulated time `time` [s]: once, before
+    /// the first state.
+    pub fn write_tf_static(&mut self, time: f64, msg: &TFMessage) -> Result<(), RecordError> {
+        let names = std::mem::take(&mut self.names);
+        let result = self.write(&names.tf_static, sim_time_nanos(time), msg);
+        self.names = names;
+        result
     }
 
     /// Records a deployment speed command [m/s] handed to the core at

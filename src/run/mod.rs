@@ -117,6 +117,18 @@ impl CrashSafeRecorder {
         }
     }
 
+    /// Records the run's static transform (`/tf_static`: the default
+    /// mount, `world` -> the position frame, see [`crate::wire::frames`]).
+    pub fn static_frames(&mut self, sim: &Simulation, snap: &Snapshot) -> Result<(), RecordError> {
+        let msg = crate::wire::frames::tf_static(
+            &crate::wire::Mount::default(),
+            crate::wire::convert::position_frame(snap),
+            sim.params().environment.gravity,
+            crate::wire::Time::from_seconds(snap.time),
+        );
+        self.recorder.write_tf_static(snap.time, &msg)
+    }
+
     /// Records the state (at the recording rate) and closes the chunk once
     /// per flush interval.
     pub fn state(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
@@ -281,6 +293,7 @@ impl OfflineRun {
         let initial = self.schedule.initial();
         let mut snap = self.sim.snapshot();
         if let Some(r) = self.recorder.as_mut() {
+            r.static_frames(&self.sim, &snap)?;
             if initial == 0 {
                 r.command(0.0, CommandTarget::DeploySpeed, self.sim.commanded_speed())?;
             }

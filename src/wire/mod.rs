@@ -15,6 +15,8 @@
 //! one from the ROS 2 interface package in `msg/`.
 
 pub mod convert;
+pub mod frames;
+pub mod markers;
 pub mod msgs;
 pub mod qos;
 pub mod schema;
@@ -28,6 +30,8 @@ use serde::{de::DeserializeOwned, Serialize};
 pub use convert::{
     boom_state, clock, deploy_speed, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
 };
+pub use frames::Mount;
+pub use markers::MarkerStyle;
 pub use msgs::*;
 pub use qos::{Durability, Qos, Reliability};
 pub use schema::SchemaError;

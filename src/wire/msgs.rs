@@ -251,3 +251,105 @@ impl BoomState {
     pub const PHASE_RETRACTING: u8 = 2;
     pub const PHASE_RELEASED: u8 = 3;
 }
+
+/// `builtin_interfaces/msg/Duration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Duration {
+    /// [s]
+    pub sec: i32,
+    /// [ns], 0 <= nanosec < 10^9.
+    pub nanosec: u32,
+}
+ros_message!(Duration, "builtin_interfaces", "Duration");
+
+/// `std_msgs/msg/ColorRGBA`, each channel in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ColorRGBA {
+    pub r: f32,
+    pub g: f32,
+    pub b: f32,
+    pub a: f32,
+}
+ros_message!(ColorRGBA, "std_msgs", "ColorRGBA");
+
+/// `sensor_msgs/msg/JointState`: one entry per joint in each array.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    /// [m] for a prismatic joint.
+    pub position: Vec<f64>,
+    /// [m/s]
+    pub velocity: Vec<f64>,
+    /// [N]
+    pub effort: Vec<f64>,
+}
+ros_message!(JointState, "sensor_msgs", "JointState");
+
+/// `sensor_msgs/msg/CompressedImage` (only as the empty texture of a
+/// [`Marker`]).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CompressedImage {
+    pub header: Header,
+    pub format: String,
+    pub data: Vec<u8>,
+}
+ros_message!(CompressedImage, "sensor_msgs", "CompressedImage");
+
+/// `visualization_msgs/msg/UVCoordinate`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct UVCoordinate {
+    pub u: f32,
+    pub v: f32,
+}
+ros_message!(UVCoordinate, "visualization_msgs", "UVCoordinate");
+
+/// `visualization_msgs/msg/MeshFile`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MeshFile {
+    pub filename: String,
+    pub data: Vec<u8>,
+}
+ros_message!(MeshFile, "visualization_msgs", "MeshFile");
+
+/// `visualization_msgs/msg/Marker` (the ROS 2 Iron/Jazzy definition, with
+/// texture and mesh file fields).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Marker {
+    pub header: Header,
+    pub ns: String,
+    pub id: i32,
+    /// One of the type constants (`Marker::LINE_STRIP`, ...).
+    pub r#type: i32,
+    pub action: i32,
+    pub pose: Pose,
+    /// [m]; its meaning depends on the type.
+    pub scale: Vector3,
+    pub color: ColorRGBA,
+    pub lifetime: Duration,
+    pub frame_locked: bool,
+    pub points: Vec<Point>,
+    pub colors: Vec<ColorRGBA>,
+    pub texture_resource: String,
+    pub texture: CompressedImage,
+    pub uv_coordinates: Vec<UVCoordinate>,
+    pub text: String,
+    pub mesh_resource: String,
+    pub mesh_file: MeshFile,
+    pub mesh_use_embedded_materials: bool,
+}
+ros_message!(Marker, "visualization_msgs", "Marker");
+
+impl Marker {
+    pub const ARROW: i32 = 0;
+    pub const CUBE: i32 = 1;
+    pub const LINE_STRIP: i32 = 4;
+    pub const ADD: i32 = 0;
+}
+
+/// `visualization_msgs/msg/MarkerArray`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MarkerArray {
+    pub markers: Vec<Marker>,
+}
+ros_message!(MarkerArray, "visualization_msgs", "MarkerArray");

@@ -9,8 +9,12 @@
 //! The schema of an MCAP channel in rosbag2 form ("complete message
 //! definition", encoding `ros2msg`) is the root type's text followed, for
 //! each type it depends on (transitively, each type once, depth first), by
-//! a delimiter line of 80 `=`, a line `MSG: <package>/<Type>` and that
-//! type's text. The dependencies of one type are visited in sorted order of
+//! a newline, a delimiter line of 80 `=`, a line `MSG: <package>/<Type>`
+//! and that type's text, exactly as rosbag2's
+//! `LocalMessageDefinitionSource` writes it: since every `.msg` text ends
+//! with its own newline, a blank line stands before each delimiter. The
+//! REP-2011 hashes do not depend on this text (they hash the type
+//! description: fields and types only). The dependencies of one type are visited in sorted order of
 //! their names, as rosbag2 does (it collects them in an ordered set); the
 //! order matters to no reader, but it makes the text stable.
 //!
@@ -66,6 +70,14 @@ pub const INTERFACES: &[Interface] = &[
     std_interface!("nav_msgs", "Path"),
     std_interface!("tf2_msgs", "TFMessage"),
     std_interface!("rosgraph_msgs", "Clock"),
+    std_interface!("builtin_interfaces", "Duration"),
+    std_interface!("std_msgs", "ColorRGBA"),
+    std_interface!("sensor_msgs", "JointState"),
+    std_interface!("sensor_msgs", "CompressedImage"),
+    std_interface!("visualization_msgs", "UVCoordinate"),
+    std_interface!("visualization_msgs", "MeshFile"),
+    std_interface!("visualization_msgs", "Marker"),
+    std_interface!("visualization_msgs", "MarkerArray"),
     Interface {
         package: "boomsim_msgs",
         name: "BoomState",
@@ -268,9 +280,9 @@ fn append_dependencies(
             needed_by: Some(format!("{}/msg/{}", iface.package, iface.name)),
             known: known_types(),
         })?;
-        if !out.ends_with('\n') {
-            out.push('\n');
-        }
+        // rosbag2 appends "\n" + delimiter after each definition, whose
+        // text ends with its own newline: a blank line before the `=`s.
+        out.push('\n');
         out.push_str(DELIMITER);
         out.push_str("\nMSG: ");
         out.push_str(&dep);
@@ -448,6 +460,12 @@ mod tests {
         for block in text.split(DELIMITER).skip(1) {
             assert!(block.starts_with("\nMSG: "), "{block:?}");
         }
+        // The blank line rosbag2 leaves before each delimiter.
+        assert_eq!(
+            text.matches(&format!("\n\n{DELIMITER}\nMSG: ")).count(),
+            6,
+            "{text}"
+        );
         assert_eq!(text.matches(DELIMITER).count(), 6);
     }
 
@@ -496,6 +514,25 @@ mod tests {
             rihs01_type_hash("geometry_msgs/msg/PoseStamped").unwrap(),
             "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
         );
+        // rosbags 0.11.9's built-in ROS 2 Jazzy type store
+        // (`get_typestore(Stores.ROS2_JAZZY).hash_rihs01(name)`), an
+        // independent definition of these types.
+        for (name, hash) in [
+            (
+                "sensor_msgs/msg/JointState",
+                "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+            ),
+            (
+                "visualization_msgs/msg/MarkerArray",
+                "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf",
+            ),
+            (
+                "tf2_msgs/msg/TFMessage",
+                "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+            ),
+        ] {
+            assert_eq!(rihs01_type_hash(name).unwrap(), hash, "{name}");
+        }
         let unknown = rihs01_type_hash("std_msgs/msg/Nope").unwrap_err();
         assert!(matches!(unknown, SchemaError::UnknownType { .. }));
     }

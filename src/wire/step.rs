@@ -11,12 +11,15 @@ use crate::core::Snapshot;
 
 use super::convert::position_frame;
 use super::convert::{self, BASE_FRAME, TIP_FRAME};
+use super::markers::{self, MarkerStyle};
 use super::msgs::{
-    BoomState, Clock, NavPath, PoseStamped, Quaternion, TFMessage, Time, TransformStamped,
+    BoomState, Clock, JointState, MarkerArray, NavPath, PoseStamped, Quaternion, TFMessage, Time,
+    TransformStamped,
 };
 
-/// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf` and `/clock` of
-/// one step (the order of [`super::topics::TOPICS`]).
+/// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf`, `/clock`,
+/// `/joint_states` and `/boom/markers` of one step (the order of
+/// [`super::topics::TOPICS`]), and the style the markers are drawn in.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepMessages {
     pub state: BoomState,
@@ -24,6 +27,10 @@ pub struct StepMessages {
     pub shape: NavPath,
     pub tf: TFMessage,
     pub clock: Clock,
+    pub joint_states: JointState,
+    pub markers: MarkerArray,
+    /// Kept across refills ([`StepMessages::with_style`]).
+    pub style: MarkerStyle,
 }
 
 fn set_frame(frame_id: &mut String, frame: &str) {
@@ -39,6 +46,14 @@ impl StepMessages {
         let mut m = StepMessages::default();
         m.fill(snap);
         m
+    }
+
+    /// An empty set whose markers are drawn in `style`.
+    pub fn with_style(style: MarkerStyle) -> StepMessages {
+        StepMessages {
+            style,
+            ..StepMessages::default()
+        }
     }
 
     /// Refills these messages from `snap`, reusing their allocations; the
@@ -87,6 +102,8 @@ impl StepMessages {
         t.transform.rotation = Quaternion::from_yaw(snap.tip.theta);
 
         self.clock.clock = stamp;
+        markers::fill_joint_state(snap, &mut self.joint_states);
+        markers::fill_markers(snap, &self.style, &mut self.markers);
     }
 }
 
@@ -126,6 +143,11 @@ mod tests {
         assert_eq!(set.shape, convert::shape_path(&snap));
         assert_eq!(set.tf, convert::tip_transform(&snap));
         assert_eq!(set.clock, convert::clock(&snap));
+        assert_eq!(
+            set.markers,
+            super::markers::markers(&snap, &MarkerStyle::default())
+        );
+        assert_eq!(set.joint_states, super::markers::joint_state(&snap));
         assert_eq!(set, StepMessages::of(&snap));
     }
 

@@ -8,6 +8,12 @@
 //! RViz and Foxglove use unless told otherwise. A reliable writer also
 //! matches best-effort readers (a `/clock` subscriber with rclcpp's
 //! `ClockQoS`), so `/clock` needs no profile of its own.
+//!
+//! The one exception is `/tf_static`: reliable, transient-local, keep-last
+//! 1, the QoS of `tf2_ros::StaticTransformBroadcaster` and of the
+//! listeners of RViz, Foxglove and `tf2_ros` (a transient-local reader
+//! does not match a volatile writer), so that a subscriber joining late
+//! still gets the transform published once at the start.
 
 use super::qos::Qos;
 
@@ -28,6 +34,13 @@ pub enum Topic {
     DeploySpeed,
     /// `std_msgs/msg/Float64`: hub rate commands [rad/s] (a turning base).
     BaseRate,
+    /// `tf2_msgs/msg/TFMessage`: the parent frame -> the position frame,
+    /// once at the start (see [`super::frames`]).
+    TfStatic,
+    /// `sensor_msgs/msg/JointState`: the prismatic joint `boom_deploy`.
+    JointStates,
+    /// `visualization_msgs/msg/MarkerArray`: beam, guide and tip.
+    Markers,
 }
 
 /// One row of [`TOPICS`].
@@ -59,8 +72,15 @@ const fn spec(
     }
 }
 
+/// The QoS of `/tf_static` (see the module docs).
+pub const STATIC_QOS: Qos = Qos {
+    reliability: super::qos::Reliability::Reliable,
+    durability: super::qos::Durability::TransientLocal,
+    depth: 1,
+};
+
 /// Every topic, in the order a step's messages are written.
-pub const TOPICS: [TopicSpec; 7] = [
+pub const TOPICS: [TopicSpec; 10] = [
     spec(
         Topic::State,
         "/boom/state",
@@ -92,6 +112,27 @@ pub const TOPICS: [TopicSpec; 7] = [
         "/boom/base_rate",
         "boom/base_rate",
         "std_msgs/msg/Float64",
+    ),
+    TopicSpec {
+        qos: STATIC_QOS,
+        ..spec(
+            Topic::TfStatic,
+            "/tf_static",
+            "/tf_static",
+            "tf2_msgs/msg/TFMessage",
+        )
+    },
+    spec(
+        Topic::JointStates,
+        "/joint_states",
+        "joint_states",
+        "sensor_msgs/msg/JointState",
+    ),
+    spec(
+        Topic::Markers,
+        "/boom/markers",
+        "boom/markers",
+        "visualization_msgs/msg/MarkerArray",
     ),
 ];
 
@@ -136,6 +177,9 @@ pub struct TopicNames {
     pub clock: String,
     pub deploy_speed: String,
     pub base_rate: String,
+    pub tf_static: String,
+    pub joint_states: String,
+    pub markers: String,
 }
 
 impl Default for TopicNames {
@@ -158,6 +202,9 @@ impl TopicNames {
             clock: n(Topic::Clock),
             deploy_speed: n(Topic::DeploySpeed),
             base_rate: n(Topic::BaseRate),
+            tf_static: n(Topic::TfStatic),
+            joint_states: n(Topic::JointStates),
+            markers: n(Topic::Markers),
         }
     }
 
@@ -170,6 +217,9 @@ impl TopicNames {
             Topic::Clock => &self.clock,
             Topic::DeploySpeed => &self.deploy_speed,
             Topic::BaseRate => &self.base_rate,
+            Topic::TfStatic => &self.tf_static,
+            Topic::JointStates => &self.joint_states,
+            Topic::Markers => &self.markers,
         }
     }
 }
@@ -177,7 +227,10 @@ impl TopicNames {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::{BoomState, Clock, Float64, NavPath, PoseStamped, RosMessage, TFMessage};
+    use crate::wire::{
+        BoomState, Clock, Float64, JointState, MarkerArray, NavPath, PoseStamped, RosMessage,
+        TFMessage,
+    };
 
     /// The message type of each topic, checked against the table.
     fn type_of(topic: Topic) -> String {
@@ -185,7 +238,9 @@ mod tests {
             Topic::State => BoomState::type_name(),
             Topic::TipPose => PoseStamped::type_name(),
             Topic::Shape => NavPath::type_name(),
-            Topic::Tf => TFMessage::type_name(),
+            Topic::Tf | Topic::TfStatic => TFMessage::type_name(),
+            Topic::JointStates => JointState::type_name(),
+            Topic::Markers => MarkerArray::type_name(),
             Topic::Clock => Clock::type_name(),
             Topic::DeploySpeed | Topic::BaseRate => Float64::type_name(),
         }
