@@ -325,6 +325,38 @@ class SetParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::Set
     results: sequence[SetParametersResult_]
 
 
+# std_srvs, with the rmw_cyclonedds request/reply header in front.
+
+@dataclass
+class TriggerRequest_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
+    guid: uint64
+    seq: int64
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class TriggerResponse_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
+    guid: uint64
+    seq: int64
+    success: bool
+    message: str
+
+
+@dataclass
+class SetBoolRequest_(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Request_"):
+    guid: uint64
+    seq: int64
+    data: bool
+
+
+@dataclass
+class SetBoolResponse_(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Response_"):
+    guid: uint64
+    seq: int64
+    success: bool
+    message: str
+
+
 # --- helpers -----------------------------------------------------------------
 
 def fail(msg):
@@ -471,6 +503,7 @@ def main():
     ap.add_argument("--max-speed", type=float, required=True)
     ap.add_argument("--elements", type=int, required=True)
     ap.add_argument("--parent-frame", default="world")
+    ap.add_argument("--initial-length", type=float, required=True)
     ap.add_argument("--mount-z", type=float, default=0.0)
     ap.add_argument("--mount-yaw", type=float, default=0.0)
     args = ap.parse_args()
@@ -641,6 +674,51 @@ def main():
           f"a set that changes publish_rate was not refused with the reason: {changed}")
     check(unchanged.successful, f"a set to the current value was refused: {unchanged}")
     print(f"cyclone_peer: set_parameters answered: publish_rate refused ({changed.reason})")
+
+    # 8. ~/set_paused holds /clock and /boom/state; releasing it lets them go on.
+    reply = call("set_paused", SetBoolRequest_, SetBoolResponse_, 10, data=True)
+    check(reply.success and "paused" in reply.message, f"set_paused(true) answered {reply}")
+    time.sleep(0.3)
+    for i in inboxes:
+        i.poll()
+    held = stamp_s(clocks.samples[-1].clock)
+    n_before = len(clocks.samples)
+    time.sleep(2.5)
+    for i in inboxes:
+        i.poll()
+    during = [stamp_s(c.clock) for c in clocks.samples[n_before:]]
+    check(during and all(t == held for t in during),
+          f"/clock while paused: {during}, expected it republished and held at {held}")
+    check(stamp_s(states.samples[-1].header.stamp) == held, "/boom/state moved while paused")
+    print(f"cyclone_peer: set_paused(true): {reply.message}; /clock held at {held:.3f} s "
+          f"({len(during)} republications in 2.5 s)")
+    reply = call("set_paused", SetBoolRequest_, SetBoolResponse_, 11, data=False)
+    check(reply.success and "resumed" in reply.message, f"set_paused(false) answered {reply}")
+    wait_until("/clock to go on after the pause", 10,
+               lambda: stamp_s(clocks.samples[-1].clock) > held + 0.2, inboxes)
+    print(f"cyclone_peer: set_paused(false): {reply.message}")
+
+    # 9. ~/reset: the boom back at its initial length, the clock going on.
+    cmd.write(Float64_(data=args.max_speed))
+    wait_until("the boom to deploy before the reset", 10,
+               lambda: states.samples[-1].deployed_length > args.initial_length + 0.05, inboxes)
+    before = states.samples[-1]
+    t_before = stamp_s(before.header.stamp)
+    reply = call("reset", TriggerRequest_, TriggerResponse_, 12, structure_needs_at_least_one_member=0)
+    check(reply.success and "reset" in reply.message, f"reset answered {reply}")
+    wait_until("a state after the reset", 10,
+               lambda: stamp_s(states.samples[-1].header.stamp) > t_before + 0.5, inboxes)
+    after = [s for s in states.samples if stamp_s(s.header.stamp) > t_before]
+    shortest = min(after, key=lambda s: s.deployed_length)
+    # Back to the initial length, then at most the configured initial
+    # speed (0.05 m/s, the speed a reset commands) for the time since.
+    check(abs(shortest.deployed_length - args.initial_length) <= 0.05 * 0.2,
+          f"after the reset the shortest length is {shortest.deployed_length}, "
+          f"initial {args.initial_length} (was {before.deployed_length})")
+    stamps = [stamp_s(s.header.stamp) for s in states.samples]
+    check(all(b >= a for a, b in zip(stamps, stamps[1:])), "/boom/state stamps went back in time")
+    print(f"cyclone_peer: reset: {reply.message}; length {before.deployed_length:.4f} -> "
+          f"{shortest.deployed_length:.4f} m at t = {stamp_s(shortest.header.stamp):.3f} s")
     print("cyclone_peer: OK")
 
 

@@ -23,6 +23,7 @@ venv="${BOOMSIM_VENV:-$target/cyclone-venv}"
 domain=23
 max_speed=0.2
 elements=6
+initial_length=0.3
 parent_frame=odom
 mount_z=1.5
 mount_yaw=0.5
@@ -62,6 +63,7 @@ export ROS_DOMAIN_ID=$domain ROS_LOCALHOST_ONLY=1
 "$bin" node --real-time-factor 1 --watchdog-timeout 0 --publish-rate 20 \
     --set "deployment.max_speed=$max_speed" --set "solver.elements=$elements" \
     --set solver.time_step=0.005 --set solver.newton_tolerance=1e-8 \
+    --set deployment.initial_length=$initial_length --set deployment.speed=0.05 \
     --ros-args -p parent_frame:=$parent_frame -p mount_z:=$mount_z -p mount_yaw:=$mount_yaw \
     2> "$log/node.err" &
 node_pid=$!
@@ -72,7 +74,7 @@ export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><Networ
 status=0
 "$venv/bin/python" "$here/cyclone_peer.py" --domain $domain \
     --max-speed $max_speed --elements $elements \
-    --parent-frame $parent_frame --mount-z $mount_z --mount-yaw $mount_yaw || status=$?
+    --initial-length $initial_length --parent-frame $parent_frame --mount-z $mount_z --mount-yaw $mount_yaw || status=$?
 
 kill -TERM "$node_pid" 2>/dev/null || true
 node_status=0

@@ -1045,3 +1045,115 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// `~/set_paused` and `~/reset` through the enhanced (rmw_fastrtps)
+/// request layout, with ros2-client's own client as the Fast DDS-layout
+/// caller (`tests/cyclone_peer.py` calls them in the rmw_cyclonedds
+/// layout). Oracles: the node's own `/clock` (held while paused, exactly
+/// at the paused state's stamp, then going on) and the configured initial
+/// length (what a reset returns to), with the clock never going back.
+#[test]
+fn pause_and_reset_answer_enhanced_layout_clients() {
+    if !in_private_netns("pause_and_reset_answer_enhanced_layout_clients") {
+        return;
+    }
+    use boomsim::node::services::{
+        SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse,
+    };
+    use ros2_client::{ServiceMapping, ServiceTypeName};
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
+    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "/boom/state", || {
+        drain(&states, &mut got);
+        (got.len() >= 3).then_some(())
+    });
+    let qos = boomsim::node::TOPIC_QOS;
+    let pause = peer
+        .node
+        .create_client::<SetBoolRequest, SetBoolResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/set_paused").unwrap(),
+            &ServiceTypeName::new("std_srvs", "SetBool"),
+            qos.clone(),
+            qos.clone(),
+        )
+        .unwrap();
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
+    assert!(
+        reply.success && reply.message.contains("paused"),
+        "{reply:?}"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let mut seen = Vec::new();
+    drain(&clocks, &mut seen);
+    let held = stamp_s(&seen.last().expect("a /clock sample").clock);
+    seen.clear();
+    std::thread::sleep(Duration::from_millis(2500));
+    drain(&clocks, &mut seen);
+    assert!(
+        !seen.is_empty() && seen.iter().all(|c| stamp_s(&c.clock) == held),
+        "/clock while paused: {:?}, expected it held at {held}",
+        seen.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
+    );
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
+    assert!(
+        reply.success && reply.message.contains("resumed"),
+        "{reply:?}"
+    );
+    wait_for(Duration::from_secs(10), "/clock to go on", || {
+        drain(&clocks, &mut seen);
+        (stamp_s(&seen.last()?.clock) > held + 0.2).then_some(())
+    });
+
+    drain(&states, &mut got);
+    let before = got.last().unwrap().clone();
+    assert!(
+        before.deployed_length > 0.2 + 0.01,
+        "{}",
+        before.deployed_length
+    );
+    let reset = peer
+        .node
+        .create_client::<TriggerRequest, TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/reset").unwrap(),
+            &ServiceTypeName::new("std_srvs", "Trigger"),
+            qos.clone(),
+            qos,
+        )
+        .unwrap();
+    let reply = call(&reset, "reset", TriggerRequest::default);
+    assert!(
+        reply.success && reply.message.contains("reset"),
+        "{reply:?}"
+    );
+    let t_before = stamp_s(&before.header.stamp);
+    wait_for(Duration::from_secs(10), "a state after the reset", || {
+        drain(&states, &mut got);
+        (stamp_s(&got.last()?.header.stamp) > t_before + 0.3).then_some(())
+    });
+    let after: Vec<_> = got
+        .iter()
+        .filter(|s| stamp_s(&s.header.stamp) > t_before)
+        .collect();
+    let shortest = after
+        .iter()
+        .map(|s| s.deployed_length)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(shortest, 0.2, "the reset state is the initial length");
+    let stamps: Vec<f64> = got.iter().map(|s| stamp_s(&s.header.stamp)).collect();
+    assert!(
+        stamps.windows(2).all(|w| w[1] >= w[0]),
+        "the clock went back"
+    );
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+}

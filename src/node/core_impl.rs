@@ -29,6 +29,9 @@ impl Solver for Simulation {
     fn write_snapshot(&self, snap: &mut Snapshot) {
         Simulation::write_snapshot(self, snap)
     }
+    fn restart_keeping_clock(&mut self) {
+        Simulation::restart_keeping_clock(self)
+    }
     fn gravity(&self) -> [f64; 2] {
         self.params().environment.gravity
     }

@@ -53,6 +53,7 @@ use ros2_client::{
 
 use super::args::LogLevel;
 use super::params::{self, CycloneParams};
+use super::services::{NodeServices, ReplyTo, ServiceRequest};
 use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
 /// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
@@ -137,6 +138,7 @@ pub struct RosIo {
     joint_states: Publisher<wire::JointState>,
     markers: Publisher<wire::MarkerArray>,
     cyclone_params: Option<CycloneParams>,
+    services: Option<NodeServices>,
     log_level: LogLevel,
     /// Samples not written (send window full or other write errors).
     dropped: std::cell::Cell<u64>,
@@ -298,6 +300,7 @@ impl RosIo {
         let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
 
         let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
+        let services = NodeServices::open(&mut node, &fq_name)?;
 
         // The spinner serves the built-in (enhanced-mapping) parameter
         // services and the discovery bookkeeping; it stops when the node
@@ -319,6 +322,7 @@ impl RosIo {
             joint_states,
             markers,
             cyclone_params: Some(cyclone_params),
+            services: Some(services),
             log_level: s.log_level,
             dropped: std::cell::Cell::new(0),
             last_write_error: Arc::new(Mutex::new(None)),
@@ -446,6 +450,31 @@ impl RosIo {
         }
     }
 
+    /// Takes the `~/reset` and `~/set_paused` requests that arrived.
+    pub fn poll_services(&mut self, now: std::time::Instant) {
+        if let Some(srv) = self.services.as_mut() {
+            srv.poll(now);
+        }
+    }
+
+    /// The service requests to act on now, in arrival order.
+    pub fn due_services(&mut self, now: std::time::Instant) -> Vec<(ServiceRequest, ReplyTo)> {
+        self.services.as_mut().map_or_else(Vec::new, |s| s.due(now))
+    }
+
+    /// Replies to a request of [`RosIo::due_services`].
+    pub fn answer_service(
+        &self,
+        request: ServiceRequest,
+        to: ReplyTo,
+        success: bool,
+        message: String,
+    ) {
+        if let Some(srv) = &self.services {
+            srv.answer(request, to, success, message);
+        }
+    }
+
     /// Leaves the DDS domain: the node (which stops the spinner), then the
     /// participant, whose drop announces the departure to the peers.
     ///
@@ -457,6 +486,7 @@ impl RosIo {
     pub fn shutdown(mut self) {
         std::thread::sleep(LINGER);
         self.cyclone_params = None;
+        self.services = None;
         leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
     }
 }

@@ -52,6 +52,8 @@ pub trait Solver {
     fn gravity(&self) -> [f64; 2] {
         [0.0, -9.80665]
     }
+    /// Back to the initial state, the clock going on (`~/reset`).
+    fn restart_keeping_clock(&mut self);
 }
 
 /// Counters of the command input since the start.
@@ -157,6 +159,29 @@ impl<S: Solver> Driver<S> {
             handed_over: Vec::new(),
             handed_over_rates: Vec::new(),
         }
+    }
+
+    /// `~/reset`: the solver back to its initial state with the clock
+    /// going on, a failure forgotten, the watchdog restarted from `now`;
+    /// the snapshot is rewritten (publish it).
+    pub fn reset(&mut self, now: Instant) {
+        self.sim.restart_keeping_clock();
+        self.failure = None;
+        self.last_command = now;
+        self.watchdog_armed = true;
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Writes the snapshot of the current state now (between publication
+    /// ticks: the state a pause holds).
+    pub fn refresh_snapshot(&mut self) {
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Restarts the watchdog's count from `now` (after a pause: the time
+    /// the clock was held does not count as time without commands).
+    pub fn restart_watchdog(&mut self, now: Instant) {
+        self.last_command = now;
     }
 
     /// The state at the last publication tick (or, once frozen, at the
@@ -477,6 +502,11 @@ mod tests {
         }
         fn time_step(&self) -> f64 {
             0.01
+        }
+        fn restart_keeping_clock(&mut self) {
+            self.length = 0.0;
+            self.commanded = 0.0;
+            self.fail_at = None;
         }
         fn write_snapshot(&self, snap: &mut Snapshot) {
             snap.time = self.t;

@@ -17,6 +17,8 @@
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services,
 //!   and the command player of `boomsim replay --publish`;
 //! * [`playback`]: that player's pacing by the node's `/clock`.
+//! * [`services`]: `~/reset` and `~/set_paused` in both request layouts,
+//!   acted on at step boundaries by the loop.
 
 pub mod args;
 mod core_impl;
@@ -25,6 +27,7 @@ pub mod driver;
 pub mod params;
 pub mod playback;
 pub mod recorder;
+pub mod services;
 pub mod settings;
 mod status;
 
@@ -112,6 +115,10 @@ pub fn run<S: Solver>(
         {
             break false;
         }
+        if node.paused {
+            node.hold_while_paused(stop);
+            continue;
+        }
         node.wait_for_next_step(stop);
         let now = Instant::now();
         let publish = node.step_boundary(now);
@@ -144,6 +151,8 @@ struct NodeLoop<'a, S: Solver> {
     commands: Vec<f64>,
     /// Hub rate commands received and not yet handed to the core.
     hub_rates: Vec<f64>,
+    /// Held by `~/set_paused` (no steps until it is released).
+    paused: bool,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -175,6 +184,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             last_frozen_publish: start,
             commands: Vec::new(),
             hub_rates: Vec::new(),
+            paused: false,
         }
     }
 
@@ -284,7 +294,84 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
             std::thread::sleep(wait.min(Duration::from_millis(20)));
             self.io.serve_cyclone_parameters();
+            self.io.poll_services(Instant::now());
         }
+    }
+
+    /// Acts on the `~/reset` and `~/set_paused` requests that are due (at a
+    /// step boundary or while paused) and answers them.
+    fn serve_requests(&mut self, now: Instant) {
+        self.io.poll_services(now);
+        for (request, to) in self.io.due_services(now) {
+            let t = self.driver.time();
+            let (success, message) = match request {
+                services::ServiceRequest::Reset => {
+                    self.driver.reset(now);
+                    let msg = format!(
+                        "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
+                        self.driver.snapshot().deployed_length
+                    );
+                    self.io.log(LogLevel::Info, &msg);
+                    let out = self.tick_messages();
+                    self.record_and_publish(out);
+                    (true, msg)
+                }
+                services::ServiceRequest::SetPaused(pause) => {
+                    let msg = match (pause, self.paused) {
+                        (true, false) => format!("paused at t = {t:.6} s"),
+                        (false, true) => format!("resumed at t = {t:.6} s"),
+                        (true, true) => format!("already paused at t = {t:.6} s"),
+                        (false, false) => format!("not paused (t = {t:.6} s)"),
+                    };
+                    if pause != self.paused {
+                        self.io.log(LogLevel::Info, &msg);
+                    }
+                    if pause && !self.paused && self.driver.failure().is_none() {
+                        // The held state is this one, not the last tick's.
+                        self.driver.refresh_snapshot();
+                        let out = self.tick_messages();
+                        self.record_and_publish(out);
+                    }
+                    self.paused = pause;
+                    (true, msg)
+                }
+            };
+            self.io.answer_service(request, to, success, message);
+        }
+    }
+
+    /// `~/set_paused(true)`: no steps, `/clock` held; the state republished
+    /// once a second; commands received are kept for the first boundary
+    /// after the pause; services and parameters served. Returns when
+    /// released (or on a signal), with the pacing and the watchdog
+    /// restarted so that the pause counts for neither.
+    fn hold_while_paused(&mut self, stop: &StopFlag) {
+        let topic = self.settings.topics.state.clone();
+        self.status.print(&format!(
+            "paused (~/set_paused); {topic} republished once a second"
+        ));
+        let mut last_publish = Instant::now();
+        while self.paused && !stop.is_raised() {
+            std::thread::sleep(Duration::from_millis(2));
+            let now = Instant::now();
+            self.io.drain_commands(&mut self.commands);
+            self.io.drain_hub_rate_commands(&mut self.hub_rates);
+            self.io.serve_cyclone_parameters();
+            self.serve_requests(now);
+            if now.duration_since(last_publish) >= Duration::from_secs(1) {
+                last_publish = now;
+                let out = self.tick_messages();
+                self.io.publish(out);
+            }
+        }
+        let resumed = Instant::now();
+        self.pacer = Pacer::new(
+            self.settings.real_time_factor,
+            self.driver.sim().time(),
+            resumed,
+        );
+        self.driver.restart_watchdog(resumed);
+        self.status = StatusLine::new(resumed, self.driver.snapshot().time);
     }
 
     /// Hands the commands received since the last boundary to the core,
@@ -292,6 +379,10 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// included: the replay contract of [`crate::run`]) and takes the step;
     /// returns whether this step is published.
     fn step_boundary(&mut self, now: Instant) -> bool {
+        self.serve_requests(now);
+        if self.paused {
+            return false;
+        }
         self.io.drain_commands(&mut self.commands);
         self.io.drain_hub_rate_commands(&mut self.hub_rates);
         let boundary_time = self.driver.time();

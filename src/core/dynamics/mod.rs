@@ -614,6 +614,23 @@ impl Simulation {
         self.linear.kind()
     }
 
+    /// Returns the beam, the drive and the hub to the initial state of
+    /// [`Simulation::new`] while the clock goes on: time and step count
+    /// are kept, as are the counts of refused and clamped commands (they
+    /// count since the start) and the linear solver. The commanded speed
+    /// is the configured initial one again. A prescribed spin-up, being a
+    /// function of the clock, continues where it is.
+    pub fn restart_keeping_clock(&mut self) {
+        let mut fresh = Simulation::new(self.params.clone())
+            .expect("the parameters were validated when this simulation was made");
+        fresh.time = self.time;
+        fresh.steps = self.steps;
+        fresh.rejected_commands = self.rejected_commands;
+        fresh.clamped_commands = self.clamped_commands;
+        fresh.set_linear_solver(self.linear.kind());
+        *self = fresh;
+    }
+
     pub fn params(&self) -> &Params {
         &self.params
     }

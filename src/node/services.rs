@@ -1,0 +1,243 @@
+//! The node's services: `~/reset` (`std_srvs/srv/Trigger`) and
+//! `~/set_paused` (`std_srvs/srv/SetBool`), each served in both request
+//! layouts (see [`super::dds`] on the two service mappings): the
+//! rmw_fastrtps ("enhanced", request id in the inline QoS) and the
+//! rmw_cyclonedds one (a 16-byte header in front of the body).
+//!
+//! # One request, two servers
+//! Both servers read the same DDS topic, so each request reaches both. An
+//! enhanced-layout request (a 1-byte body) is too short for the Cyclone
+//! server's header and never decodes there. The reverse is not so: the
+//! enhanced server reads the first byte of a Cyclone request's header as
+//! the body, and for `SetBool` that byte (of the client's GUID) can be a
+//! valid `bool` of either value. So an enhanced-layout request is acted on
+//! only if no Cyclone-layout request arrived within [`SHADOW_WINDOW`]
+//! before or after it: it is held for that long, then dropped as the
+//! shadow of a Cyclone request or answered. The cost is that latency for
+//! rmw_fastrtps clients; the risk left is a genuine rmw_fastrtps request
+//! arriving within that window of a genuine rmw_cyclonedds one (two
+//! clients of different middlewares calling the node at once), whose
+//! answer would then be lost (the client times out; nothing is applied
+//! twice or wrongly).
+//!
+//! # When requests take effect
+//! The node applies them at its next step boundary, in arrival order,
+//! like commands: a reset returns the boom to its initial state with the
+//! clock going on (`Simulation::restart_keeping_clock`); a pause holds the
+//! clock (no steps, the state and `/clock` republished once a second) until
+//! `set_paused(false)`. A reply says what was done (`success` false only
+//! for a request that cannot be honoured, e.g. pausing a paused node is
+//! fine and says so).
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use ros2_client::{
+    qos::{History, QosProfile, Reliability, WhenFull},
+    Node, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+};
+use serde::{Deserialize, Serialize};
+
+use super::dds::{endpoint, topic_name, DdsError};
+
+/// How long an enhanced-layout request is held to tell it from the shadow
+/// of a Cyclone-layout one (module docs).
+pub const SHADOW_WINDOW: Duration = Duration::from_millis(150);
+
+/// `std_srvs/srv/Trigger` request: empty, so one placeholder byte on the
+/// wire (what rosidl generates for an empty structure).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}
+
+/// `std_srvs/srv/SetBool` request.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolRequest {
+    pub data: bool,
+}
+
+/// `std_srvs/srv/SetBool` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolResponse {
+    pub success: bool,
+    pub message: String,
+}
+
+impl ros2_client::Message for TriggerRequest {}
+impl ros2_client::Message for TriggerResponse {}
+impl ros2_client::Message for SetBoolRequest {}
+impl ros2_client::Message for SetBoolResponse {}
+
+/// A request for the node's loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServiceRequest {
+    Reset,
+    SetPaused(bool),
+}
+
+/// Which server a request came through (its reply goes back the same way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layout {
+    Enhanced,
+    Cyclone,
+}
+
+/// A request taken from DDS, waiting for the loop (and, if enhanced, for
+/// its shadow window to pass).
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    request: ServiceRequest,
+    id: RmwRequestId,
+    layout: Layout,
+    arrived: Instant,
+}
+
+/// The four servers and the requests taken but not yet answered.
+pub struct NodeServices {
+    reset: [Server<TriggerRequest, TriggerResponse>; 2],
+    set_paused: [Server<SetBoolRequest, SetBoolResponse>; 2],
+    pending: VecDeque<Pending>,
+    last_cyclone: Option<Instant>,
+}
+
+const LAYOUTS: [Layout; 2] = [Layout::Enhanced, Layout::Cyclone];
+
+impl NodeServices {
+    /// `FQ_NAME/reset` and `FQ_NAME/set_paused` in both layouts.
+    pub fn open(node: &mut Node, fq_name: &str) -> Result<NodeServices, DdsError> {
+        let qos = QosProfile::publisher_default()
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Fail,
+            })
+            .history(History::KeepLast { depth: 10 });
+        let reset_name = format!("{fq_name}/reset");
+        let pause_name = format!("{fq_name}/set_paused");
+        let mapping = |l: Layout| match l {
+            Layout::Enhanced => ServiceMapping::Enhanced,
+            Layout::Cyclone => ServiceMapping::Cyclone,
+        };
+        let mut reset = Vec::new();
+        let mut set_paused = Vec::new();
+        for layout in LAYOUTS {
+            reset.push(
+                node.create_server(
+                    mapping(layout),
+                    &topic_name(&reset_name)?,
+                    &ServiceTypeName::new("std_srvs", "Trigger"),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .map_err(endpoint("reset service", &reset_name))?,
+            );
+            set_paused.push(
+                node.create_server(
+                    mapping(layout),
+                    &topic_name(&pause_name)?,
+                    &ServiceTypeName::new("std_srvs", "SetBool"),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .map_err(endpoint("set_paused service", &pause_name))?,
+            );
+        }
+        Ok(NodeServices {
+            reset: two(reset),
+            set_paused: two(set_paused),
+            pending: VecDeque::new(),
+            last_cyclone: None,
+        })
+    }
+
+    /// Takes the requests that arrived since the last call (not yet acted
+    /// on: see [`NodeServices::due`]).
+    pub fn poll(&mut self, now: Instant) {
+        for (i, layout) in LAYOUTS.into_iter().enumerate() {
+            while let Ok(Some((id, _))) = self.reset[i].receive_request() {
+                self.take(ServiceRequest::Reset, id, layout, now);
+            }
+            while let Ok(Some((id, req))) = self.set_paused[i].receive_request() {
+                self.take(ServiceRequest::SetPaused(req.data), id, layout, now);
+            }
+        }
+    }
+
+    fn take(&mut self, request: ServiceRequest, id: RmwRequestId, layout: Layout, now: Instant) {
+        if layout == Layout::Cyclone {
+            self.last_cyclone = Some(now);
+            // Enhanced ones taken just before are its shadow.
+            self.pending
+                .retain(|p| p.layout == Layout::Cyclone || now - p.arrived > SHADOW_WINDOW);
+        } else if self
+            .last_cyclone
+            .is_some_and(|t| now.saturating_duration_since(t) <= SHADOW_WINDOW)
+        {
+            return;
+        }
+        self.pending.push_back(Pending {
+            request,
+            id,
+            layout,
+            arrived: now,
+        });
+    }
+
+    /// The requests to act on now, in arrival order; answer each with
+    /// [`NodeServices::answer`].
+    pub fn due(&mut self, now: Instant) -> Vec<(ServiceRequest, ReplyTo)> {
+        let mut out = Vec::new();
+        while let Some(p) = self.pending.front() {
+            if p.layout == Layout::Enhanced
+                && now.saturating_duration_since(p.arrived) < SHADOW_WINDOW
+            {
+                break;
+            }
+            let p = self.pending.pop_front().expect("a front element");
+            out.push((
+                p.request,
+                ReplyTo {
+                    id: p.id,
+                    layout: p.layout,
+                },
+            ));
+        }
+        out
+    }
+
+    /// Sends the reply to a request taken from [`NodeServices::due`].
+    pub fn answer(&self, request: ServiceRequest, to: ReplyTo, success: bool, message: String) {
+        let i = LAYOUTS
+            .iter()
+            .position(|l| *l == to.layout)
+            .expect("a layout of the list");
+        // A client that left cannot be answered; nothing to do about it.
+        let _ = match request {
+            ServiceRequest::Reset => self.reset[i]
+                .send_response(to.id, TriggerResponse { success, message })
+                .map_err(|_| ()),
+            ServiceRequest::SetPaused(_) => self.set_paused[i]
+                .send_response(to.id, SetBoolResponse { success, message })
+                .map_err(|_| ()),
+        };
+    }
+}
+
+/// The two servers of a service, enhanced first.
+fn two<T>(v: Vec<T>) -> [T; 2] {
+    v.try_into()
+        .unwrap_or_else(|_| unreachable!("one server per layout"))
+}
+
+/// Where the reply to a request goes.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplyTo {
+    id: RmwRequestId,
+    layout: Layout,
+}
