@@ -655,25 +655,56 @@ def main():
           + ", ".join(f"{n} = {v.double_value}" for n, v in got.items()))
 
     reply = call("describe_parameters", DescribeParametersRequest_, DescribeParametersResponse_, 8,
-                 names=["deployment.max_speed", "no_such_parameter"])
-    known, unknown = reply.descriptors
-    check(known.name == "deployment.max_speed" and known.type == 3 and known.read_only
-          and "clamped" in known.description, f"descriptor of deployment.max_speed: {known}")
+                 names=["deployment.max_speed", "time_step", "no_such_parameter"])
+    known, fixed, unknown = reply.descriptors
+    check(known.name == "deployment.max_speed" and known.type == 3 and not known.read_only
+          and "clamped" in known.description and len(known.floating_point_range) == 1
+          and (known.floating_point_range[0].from_value, known.floating_point_range[0].to_value)
+          == (0.001, 10.0), f"descriptor of deployment.max_speed: {known}")
+    check(fixed.read_only and "--set solver.time_step" in fixed.additional_constraints,
+          f"descriptor of time_step: {fixed}")
     check(unknown.type == 0, f"descriptor of an undeclared name: {unknown}")
-    print(f"cyclone_peer: describe_parameters answered: {known.name}: {known.description} (read-only)")
+    print(f"cyclone_peer: describe_parameters answered: {known.name}: {known.description}, range "
+          f"[{known.floating_point_range[0].from_value}, {known.floating_point_range[0].to_value}]")
 
     def double(x):
         return ParameterValue_(type=3, bool_value=False, integer_value=0, double_value=x, string_value="",
                                byte_array_value=[], bool_array_value=[], integer_array_value=[],
                                double_array_value=[], string_array_value=[])
+    new_limit = 0.5 * args.max_speed
     reply = call("set_parameters", SetParametersRequest_, SetParametersResponse_, 9,
-                 parameters=[Parameter_(name="publish_rate", value=double(5.0)),
-                             Parameter_(name="deployment.max_speed", value=double(args.max_speed))])
-    changed, unchanged = reply.results
-    check(not changed.successful and "read-only" in changed.reason,
-          f"a set that changes publish_rate was not refused with the reason: {changed}")
-    check(unchanged.successful, f"a set to the current value was refused: {unchanged}")
-    print(f"cyclone_peer: set_parameters answered: publish_rate refused ({changed.reason})")
+                 parameters=[Parameter_(name="time_step", value=double(0.001)),
+                             Parameter_(name="deployment.max_speed", value=double(50.0)),
+                             Parameter_(name="deployment.max_speed", value=double(new_limit)),
+                             Parameter_(name="publish_rate", value=double(5.0))])
+    fixed, too_fast, limit, rate = reply.results
+    check(not fixed.successful and "read-only" in fixed.reason,
+          f"a set of time_step was not refused as read-only: {fixed}")
+    check(not too_fast.successful and "range" in too_fast.reason,
+          f"deployment.max_speed = 50 was not refused as out of range: {too_fast}")
+    check(limit.successful and rate.successful, f"in-range sets refused: {limit}, {rate}")
+    print(f"cyclone_peer: set_parameters answered: time_step refused ({fixed.reason}); "
+          f"max_speed 50 refused ({too_fast.reason}); max_speed {new_limit} and publish_rate 5 accepted")
+    # The new limit is in force: a command at the old limit is clamped to
+    # the new one, and the boom does not go faster; states come every 0.2 s.
+    # Samples published before the set are still in the reader: take them
+    # first, and judge the interval on the last of several later ones.
+    time.sleep(0.3)
+    for i in inboxes:
+        i.poll()
+    n = len(states.samples)
+    cmd.write(Float64_(data=args.max_speed))
+    wait_until("the command to be clamped to the new limit", 10,
+               lambda: states.samples[-1].commanded_speed == new_limit, inboxes)
+    wait_until("five states at the new rate", 10, lambda: len(states.samples) > n + 5, inboxes)
+    late = states.samples[n:]
+    check(all(abs(s.applied_speed) <= new_limit * (1 + 1e-12) for s in late),
+          f"applied speeds {[s.applied_speed for s in late]} beyond the new limit {new_limit}")
+    gaps = [stamp_s(b.header.stamp) - stamp_s(a.header.stamp) for a, b in zip(late[-3:], late[-2:])]
+    check(all(abs(g - 0.2) < 1e-6 for g in gaps), f"publication interval {gaps}, expected 0.2 s")
+    cmd.write(Float64_(data=0.0))
+    print(f"cyclone_peer: new limit in force (commanded {states.samples[-1].commanded_speed} m/s), "
+          f"states every {gaps[-1]:.3f} s")
 
     # 8. ~/set_paused holds /clock and /boom/state; releasing it lets them go on.
     reply = call("set_paused", SetBoolRequest_, SetBoolResponse_, 10, data=True)

@@ -59,12 +59,22 @@ if [ "$ifaces" != "lo" ]; then
 fi
 
 log="$(mktemp -d)"
+# The mount pose through a ROS 2 parameter file (the peer checks it on
+# /tf_static).
+cat > "$log/params.yaml" <<EOF
+# boomsim node parameters, ROS 2 form
+/**:
+  ros__parameters:
+    parent_frame: $parent_frame
+    mount_z: $mount_z
+    mount_yaw: $mount_yaw
+EOF
 export ROS_DOMAIN_ID=$domain ROS_LOCALHOST_ONLY=1
 "$bin" node --real-time-factor 1 --watchdog-timeout 0 --publish-rate 20 \
     --set "deployment.max_speed=$max_speed" --set "solver.elements=$elements" \
     --set solver.time_step=0.005 --set solver.newton_tolerance=1e-8 \
     --set deployment.initial_length=$initial_length --set deployment.speed=0.05 \
-    --ros-args -p parent_frame:=$parent_frame -p mount_z:=$mount_z -p mount_yaw:=$mount_yaw \
+    --ros-args --params-file "$log/params.yaml" \
     2> "$log/node.err" &
 node_pid=$!
 cleanup() { kill -KILL "$node_pid" 2>/dev/null || true; }

@@ -490,17 +490,56 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
             boomsim::node::TOPIC_QOS,
         )
         .unwrap();
+    let param = |name: &str, v: f64| ros2_client::parameters::raw::Parameter {
+        name: name.into(),
+        value: ros2_client::ParameterValue::Double(v).into(),
+    };
+    // Refused sets change nothing (the run below still replays bit for
+    // bit); an accepted one is checked in
+    // `pause_and_reset_answer_enhanced_layout_clients`.
     let reply = call(&client, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "deployment.max_speed".into(),
-            value: ros2_client::ParameterValue::Double(0.5).into(),
-        }],
+        parameter: vec![
+            param("time_step", 0.001),
+            param("deployment.max_speed", 50.0),
+        ],
     });
-    let result = &reply.results[0];
+    let [fixed, too_fast] = &reply.results[..] else {
+        panic!("two results: {reply:?}")
+    };
     assert!(
-        !result.successful && result.reason.contains("--set deployment.max_speed=VALUE"),
-        "{result:?}"
+        !fixed.successful && fixed.reason.contains("--set solver.time_step=VALUE"),
+        "{fixed:?}"
     );
+    assert!(
+        !too_fast.successful && too_fast.reason.contains("out of its range [0.001, 10] m/s"),
+        "{too_fast:?}"
+    );
+    // The descriptor gives the range, in this (enhanced) layout too.
+    let client = peer
+        .node
+        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/sat1/boom2/describe_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "DescribeParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "describe_parameters", || {
+        DescribeParametersRequest {
+            names: vec!["deployment.max_speed".into(), "time_step".into()],
+        }
+    });
+    let d = &reply.values[0];
+    assert!(!d.read_only && d.floating_point_range.len() == 1, "{d:?}");
+    assert_eq!(
+        (
+            d.floating_point_range[0].from_value,
+            d.floating_point_range[0].to_value
+        ),
+        (0.001, 10.0)
+    );
+    assert!(reply.values[1].read_only, "{:?}", reply.values[1]);
 
     // SIGTERM: the recording is finished and the node leaves the domain
     // (its writers disappear from discovery well before any lease expires).
@@ -1153,6 +1192,59 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     assert!(
         stamps.windows(2).all(|w| w[1] >= w[0]),
         "the clock went back"
+    );
+
+    // A run-time set of the speed limit (enhanced layout) takes effect: a
+    // command at the old limit is clamped to the new one, the drive brakes
+    // to it and never goes faster from then on.
+    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+    let client = peer
+        .node
+        .create_client::<SetParametersRequest, SetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/set_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "set_parameters", || SetParametersRequest {
+        parameter: vec![ros2_client::parameters::raw::Parameter {
+            name: "deployment.max_speed".into(),
+            value: ros2_client::ParameterValue::Double(0.05).into(),
+        }],
+    });
+    assert!(reply.results[0].successful, "{reply:?}");
+    let commands: Publisher<wire::Float64> =
+        peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let n = got.len();
+    wait_for(
+        Duration::from_secs(10),
+        "the command clamped to 0.05",
+        || {
+            let _ = commands.publish(wire::Float64 { data: 0.2 });
+            std::thread::sleep(Duration::from_millis(200));
+            drain(&states, &mut got);
+            (got.last()?.commanded_speed == 0.05).then_some(())
+        },
+    );
+    let clamped_at = n + got[n..]
+        .iter()
+        .position(|s| s.commanded_speed == 0.05)
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    drain(&states, &mut got);
+    assert!(
+        got[clamped_at..]
+            .windows(2)
+            .all(|w| w[1].applied_speed <= w[0].applied_speed.max(0.05)),
+        "the applied speed rose above the new limit"
+    );
+    let last = got.last().unwrap();
+    assert!(
+        (last.applied_speed - 0.05).abs() < 1e-12,
+        "{}",
+        last.applied_speed
     );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");

@@ -14,7 +14,10 @@
 //! * `--log-level LEVEL` (`debug`, `info`, `warn`, `error`, `fatal`), with an
 //!   optional `NAME:=` prefix, sets the lowest level sent to `/rosout`.
 //!
-//! Everything else inside a ROS section (`--params-file`, `--enclave`,
+//! * `--params-file FILE`: a ROS 2 parameter file (`/**:` or the node's
+//!   name, `ros__parameters:`), read by [`super::params_file`]; `-p` wins.
+//!
+//! Everything else inside a ROS section (`--enclave`,
 //! unknown flags) is refused with an error that names it: silently ignoring
 //! an argument the user believes is in force is worse than refusing to start.
 
@@ -115,6 +118,9 @@ pub struct RosArgs {
     /// `-p NAME:=VALUE`, in command-line order (a later one wins).
     pub params: Vec<(String, ParamValue)>,
     pub log_level: Option<LogLevel>,
+    /// `--params-file FILE`, in command-line order (read by
+    /// [`super::params_file`]; `-p` wins over them).
+    pub params_files: Vec<String>,
 }
 
 /// One `-r FROM:=TO` rule.
@@ -243,6 +249,13 @@ impl RosArgs {
                         });
                     }
                     out.params.push((name.to_owned(), ParamValue::parse(value)));
+                }
+                "--params-file" => {
+                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
+                        flag: arg.to_owned(),
+                        expected: "a ROS 2 parameter file, e.g. params.yaml",
+                    })?;
+                    out.params_files.push(v.to_owned());
                 }
                 "--log-level" => {
                     let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
@@ -400,8 +413,10 @@ mod tests {
     fn missing_values_and_unknown_flags_are_refused() {
         let e = RosArgs::parse(&["--ros-args", "-p"]).unwrap_err();
         assert!(matches!(e, RosArgsError::MissingValue { .. }), "{e}");
-        let e = RosArgs::parse(&["--ros-args", "--params-file", "x.yaml"]).unwrap_err();
-        assert_eq!(e, RosArgsError::Unsupported("--params-file".into()));
+        let e = RosArgs::parse(&["--ros-args", "--enclave", "/x"]).unwrap_err();
+        assert_eq!(e, RosArgsError::Unsupported("--enclave".into()));
+        let a = RosArgs::parse(&["--ros-args", "--params-file", "x.yaml"]).unwrap();
+        assert_eq!(a.params_files, ["x.yaml"]);
         let e = RosArgs::parse(&["--ros-args", "-p", "rate=3"]).unwrap_err();
         assert!(e.to_string().contains("rate=3"), "{e}");
         let e = RosArgs::parse(&["oops"]).unwrap_err();

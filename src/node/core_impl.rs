@@ -32,6 +32,13 @@ impl Solver for Simulation {
     fn restart_keeping_clock(&mut self) {
         Simulation::restart_keeping_clock(self)
     }
+    fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String> {
+        Simulation::set_drive_limits(self, max_speed, max_acceleration).map_err(|e| e.to_string())
+    }
     fn gravity(&self) -> [f64; 2] {
         self.params().environment.gravity
     }

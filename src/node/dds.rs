@@ -17,26 +17,27 @@
 //! sample is counted as dropped.
 //!
 //! # Parameters and the two service mappings
-//! ros2-client's built-in parameter services use the "enhanced" RPC mapping
-//! (request id in the RTPS inline QoS), which is what rmw_fastrtps clients
-//! send. rmw_cyclonedds puts a 16-byte header (client GUID half, sequence
-//! number) in front of the request body instead; the built-in servers fail to
-//! deserialize such requests and never answer. So the node runs a second set
-//! of servers on the same service topics with the Cyclone mapping
-//! (`get_parameters`, `get_parameter_types`, `list_parameters`,
-//! `describe_parameters`, `set_parameters`), polled from the simulation
-//! loop. A request meant for one mapping is expected to fail to deserialize
-//! in the other server (a Cyclone header read as a sequence length is out
-//! of range; an enhanced request read as a Cyclone header leaves too few
+//! rmw_fastrtps clients use the "enhanced" RPC mapping (request id in the
+//! RTPS inline QoS); rmw_cyclonedds puts a 16-byte header (client GUID
+//! half, sequence number) in front of the request body instead.
+//! ros2-client's built-in parameter services understand only the first,
+//! and their `describe` carries neither descriptions nor ranges, so they
+//! are turned off and the node serves `get_parameters`,
+//! `get_parameter_types`, `list_parameters`, `describe_parameters` and
+//! `set_parameters` itself, once per mapping on the same service topics
+//! ([`super::params::ParamServers`]), polled from the simulation loop. A
+//! request meant for one mapping is expected to fail to deserialize in the
+//! other server (a Cyclone header read as a sequence length is out of
+//! range; an enhanced request read as a Cyclone header leaves too few
 //! bytes or a wild length), and a stray reply would carry a request id no
-//! client is waiting for. Measured: the built-in server answers
-//! ros2-client's enhanced-mapping client (tests/node_dds.rs), the
-//! Cyclone-mapping servers answer a Cyclone DDS peer sending the
-//! rmw_cyclonedds layout (tests/cyclone_peer.py). Sets go through the
-//! node's validator in both mappings: a change is refused with its reason
-//! (the parameters are fixed at start), an unchanged value accepted. The
-//! Cyclone-mapping describe says `read_only` with a description; the
-//! built-in one (ros2-client's) says neither.
+//! client is waiting for. Measured: the enhanced servers answer
+//! ros2-client's enhanced-mapping client (tests/node_dds.rs), the Cyclone
+//! ones a Cyclone DDS peer sending the rmw_cyclonedds layout
+//! (tests/cyclone_peer.py). Every set goes through the node's validator
+//! ([`super::params::check_set`]): a run-time parameter within its range
+//! is accepted and queued for the loop ([`RosIo::take_parameter_changes`]),
+//! anything else refused with its reason. (`~/reset` and `~/set_paused`,
+//! whose bodies are one byte, need more care: [`super::services`].)
 
 use std::{
     sync::{Arc, Mutex},
@@ -52,7 +53,7 @@ use ros2_client::{
 };
 
 use super::args::LogLevel;
-use super::params::{self, CycloneParams};
+use super::params::{self, ParamServers};
 use super::services::{NodeServices, ReplyTo, ServiceRequest};
 use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
@@ -137,7 +138,10 @@ pub struct RosIo {
     tf_static: Publisher<wire::TFMessage>,
     joint_states: Publisher<wire::JointState>,
     markers: Publisher<wire::MarkerArray>,
-    cyclone_params: Option<CycloneParams>,
+    /// Parameter servers, enhanced and Cyclone layouts.
+    param_servers: Vec<ParamServers>,
+    /// Run-time parameter changes accepted and not yet applied.
+    parameter_changes: Arc<Mutex<Vec<(String, f64)>>>,
     services: Option<NodeServices>,
     log_level: LogLevel,
     /// Samples not written (send window full or other write errors).
@@ -259,24 +263,32 @@ impl RosIo {
         })?;
         let fq_name = node_name.fully_qualified_name();
 
-        let initial: Vec<(String, ParameterValue)> = s.parameters.clone();
+        let current = Mutex::new(s.parameters.clone());
+        let parameter_changes = Arc::new(Mutex::new(Vec::new()));
+        let changes = Arc::clone(&parameter_changes);
+        // The built-in services are off: the node serves them in both
+        // layouts with descriptors (`params::ParamServers`).
         let mut options = NodeOptions::new()
             .enable_rosout(true)
-            .start_parameter_services(true)
+            .start_parameter_services(false)
             .allow_undeclared_parameters(false);
         for (name, value) in &s.parameters {
             options = options.declare_parameter(name, value.clone());
         }
-        // The node's parameters are fixed at start; the built-in services
-        // answer a set request with this reason.
+        // Every set, in either layout, is judged here (`params::check_set`);
+        // an accepted change is queued for the loop to apply.
         let options = options.parameter_validator(Box::new(move |name, value| {
-            match initial.iter().find(|(n, _)| n == name) {
-                Some((_, v)) if v == value => Ok(()),
-                _ => Err(format!(
-                    "parameter `{name}` is read-only while the node runs; restart it with {}",
-                    params::how_to_set(name)
-                )),
+            let mut current = current.lock().unwrap_or_else(|p| p.into_inner());
+            let slot = current.iter_mut().find(|(n, _)| n == name);
+            let verdict = params::check_set(name, value, slot.as_ref().map(|(_, v)| v))?;
+            if let (Some(v), Some((_, held))) = (verdict, slot) {
+                *held = value.clone();
+                changes
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((name.to_owned(), v));
             }
+            Ok(())
         }));
         let mut node = context
             .new_node(node_name, options)
@@ -299,7 +311,10 @@ impl RosIo {
             subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
         let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
 
-        let cyclone_params = CycloneParams::open(&mut node, &fq_name)?;
+        let param_servers = vec![
+            ParamServers::open(&mut node, &fq_name, ros2_client::ServiceMapping::Enhanced)?,
+            ParamServers::open(&mut node, &fq_name, ros2_client::ServiceMapping::Cyclone)?,
+        ];
         let services = NodeServices::open(&mut node, &fq_name)?;
 
         // The spinner serves the built-in (enhanced-mapping) parameter
@@ -321,7 +336,8 @@ impl RosIo {
             tf_static,
             joint_states,
             markers,
-            cyclone_params: Some(cyclone_params),
+            param_servers,
+            parameter_changes,
             services: Some(services),
             log_level: s.log_level,
             dropped: std::cell::Cell::new(0),
@@ -443,11 +459,23 @@ impl RosIo {
         );
     }
 
-    /// Answers pending parameter requests in the Cyclone layout.
+    /// Answers pending parameter requests (both layouts).
     pub fn serve_cyclone_parameters(&mut self) {
-        if let (Some(node), Some(srv)) = (&self.node, &self.cyclone_params) {
-            srv.serve(node);
+        if let Some(node) = &self.node {
+            for srv in &self.param_servers {
+                srv.serve(node);
+            }
         }
+    }
+
+    /// Run-time parameter changes accepted since the last call, in order.
+    pub fn take_parameter_changes(&self) -> Vec<(String, f64)> {
+        std::mem::take(
+            &mut *self
+                .parameter_changes
+                .lock()
+                .unwrap_or_else(|p| p.into_inner()),
+        )
     }
 
     /// Takes the `~/reset` and `~/set_paused` requests that arrived.
@@ -485,7 +513,7 @@ impl RosIo {
     /// writer alive.
     pub fn shutdown(mut self) {
         std::thread::sleep(LINGER);
-        self.cyclone_params = None;
+        self.param_servers.clear();
         self.services = None;
         leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
     }

@@ -54,6 +54,13 @@ pub trait Solver {
     }
     /// Back to the initial state, the clock going on (`~/reset`).
     fn restart_keeping_clock(&mut self);
+    /// New drive limits [m/s], [m/s^2] (a run-time parameter set); the
+    /// reason if the core refuses them.
+    fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String>;
 }
 
 /// Counters of the command input since the start.
@@ -170,6 +177,28 @@ impl<S: Solver> Driver<S> {
         self.last_command = now;
         self.watchdog_armed = true;
         self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Publishes every this many steps from now on (a run-time
+    /// `publish_rate`).
+    pub fn set_publish_every(&mut self, steps: u64) {
+        self.settings.publish_every = steps.max(1);
+    }
+
+    /// A new watchdog timeout (`None`: off), counted from `now`.
+    pub fn set_watchdog(&mut self, watchdog: Option<Duration>, now: Instant) {
+        self.settings.watchdog = watchdog;
+        self.last_command = now;
+        self.watchdog_armed = true;
+    }
+
+    /// New drive limits, passed to the core (see [`Solver::set_drive_limits`]).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String> {
+        self.sim.set_drive_limits(max_speed, max_acceleration)
     }
 
     /// Writes the snapshot of the current state now (between publication
@@ -507,6 +536,9 @@ mod tests {
             self.length = 0.0;
             self.commanded = 0.0;
             self.fail_at = None;
+        }
+        fn set_drive_limits(&mut self, _: Option<f64>, _: Option<f64>) -> Result<(), String> {
+            Err("the kinematic stand-in has fixed limits".into())
         }
         fn write_snapshot(&self, snap: &mut Snapshot) {
             snap.time = self.t;

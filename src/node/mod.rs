@@ -25,6 +25,7 @@ mod core_impl;
 pub mod dds;
 pub mod driver;
 pub mod params;
+pub mod params_file;
 pub mod playback;
 pub mod recorder;
 pub mod services;
@@ -153,6 +154,8 @@ struct NodeLoop<'a, S: Solver> {
     hub_rates: Vec<f64>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
+    /// The pacing target in force (`real_time_factor`, settable).
+    real_time_factor: f64,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -185,6 +188,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             commands: Vec::new(),
             hub_rates: Vec::new(),
             paused: false,
+            real_time_factor: settings.real_time_factor,
         }
     }
 
@@ -277,11 +281,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
         }
         let resumed = Instant::now();
-        self.pacer = Pacer::new(
-            self.settings.real_time_factor,
-            self.driver.sim().time(),
-            resumed,
-        );
+        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
         self.status = StatusLine::new(resumed, self.driver.snapshot().time);
     }
 
@@ -357,6 +357,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             self.io.drain_commands(&mut self.commands);
             self.io.drain_hub_rate_commands(&mut self.hub_rates);
             self.io.serve_cyclone_parameters();
+            self.apply_parameter_changes(now);
             self.serve_requests(now);
             if now.duration_since(last_publish) >= Duration::from_secs(1) {
                 last_publish = now;
@@ -365,11 +366,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
         }
         let resumed = Instant::now();
-        self.pacer = Pacer::new(
-            self.settings.real_time_factor,
-            self.driver.sim().time(),
-            resumed,
-        );
+        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
         self.driver.restart_watchdog(resumed);
         self.status = StatusLine::new(resumed, self.driver.snapshot().time);
     }
@@ -431,10 +428,50 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.record_and_publish(out);
     }
 
+    /// Applies the run-time parameter sets accepted since the last call
+    /// (checked against their ranges already, [`params::check_set`]).
+    fn apply_parameter_changes(&mut self, now: Instant) {
+        for (name, value) in self.io.take_parameter_changes() {
+            let applied = match name.as_str() {
+                "publish_rate" => {
+                    let h = self.driver.sim().time_step();
+                    self.driver
+                        .set_publish_every(((1.0 / (value * h)).round() as u64).max(1));
+                    Ok(())
+                }
+                "real_time_factor" => {
+                    self.real_time_factor = value;
+                    self.pacer = Pacer::new(value, self.driver.sim().time(), now);
+                    Ok(())
+                }
+                "watchdog_timeout" => {
+                    self.driver
+                        .set_watchdog((value > 0.0).then(|| Duration::from_secs_f64(value)), now);
+                    Ok(())
+                }
+                "deployment.max_speed" => self.driver.set_drive_limits(Some(value), None),
+                "deployment.max_acceleration" => self.driver.set_drive_limits(None, Some(value)),
+                other => Err(format!("`{other}` is not a run-time parameter")),
+            };
+            let t = self.driver.time();
+            match applied {
+                Ok(()) => self.io.log(
+                    LogLevel::Info,
+                    &format!("parameter {name} set to {value} at t = {t:.6} s"),
+                ),
+                Err(e) => self.io.log(
+                    LogLevel::Error,
+                    &format!("parameter {name} = {value} accepted but not applied: {e}"),
+                ),
+            }
+        }
+    }
+
     /// Parameter services, write errors, the recording's flush every
     /// 0.5 s of wall time (or its end after a failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
         self.io.serve_cyclone_parameters();
+        self.apply_parameter_changes(now);
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));

@@ -1,12 +1,21 @@
 //! The node's parameters in one table (name, what it means, how it is set)
 //! and the parameter servers in the rmw_cyclonedds request layout.
 //!
-//! The parameters are read-only: they are fixed at start (`-p`, flags, the
-//! configuration) and a `set` that changes one is refused with the reason.
+//! Five parameters can be set while the node runs (`ros2 param set`):
+//! `publish_rate`, `real_time_factor`, `watchdog_timeout`,
+//! `deployment.max_speed` and `deployment.max_acceleration`, each within
+//! the range of its row ([`Range`], what `describe` gives as its
+//! `FloatingPointRange`); a value out of range or of another type is
+//! refused with the reason. The others are read-only: fixed at start
+//! (`-p`, flags, the configuration), and a `set` that changes one is
+//! refused saying how to give it at start ([`check_set`]).
+//!
 //! ros2-client's built-in parameter services only understand the Fast DDS
-//! request layout, so [`CycloneParams`] serves the same services in the
-//! layout rmw_cyclonedds clients send (see [`super::dds`] for the two
-//! mappings), answering from the same table.
+//! request layout, and its `describe` gives neither descriptions nor
+//! ranges, so the node turns them off and serves the five services itself
+//! with [`ParamServers`], once per request layout (see [`super::dds`] for
+//! the two mappings), answering from the same table; sets go through the
+//! node's validator ([`check_set`]) either way.
 
 use ros2_client::{
     parameters::raw,
@@ -34,13 +43,25 @@ pub enum HowToSet {
     RosArg,
 }
 
+/// The range of a parameter settable while the node runs (inclusive, as
+/// `rcl_interfaces/FloatingPointRange`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    pub from: f64,
+    pub to: f64,
+    /// The unit, for the refusal.
+    pub unit: &'static str,
+}
+
 /// One row of [`PARAMETERS`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Parameter {
     pub name: &'static str,
-    /// What `ros2 param describe` says (rmw_cyclonedds layout).
+    /// What `ros2 param describe` says.
     pub description: &'static str,
     pub how: HowToSet,
+    /// `Some`: settable while the node runs, within this range.
+    pub runtime: Option<Range>,
 }
 
 const fn p(name: &'static str, description: &'static str, how: HowToSet) -> Parameter {
@@ -48,6 +69,22 @@ const fn p(name: &'static str, description: &'static str, how: HowToSet) -> Para
         name,
         description,
         how,
+        runtime: None,
+    }
+}
+
+/// A row settable at run time within `[from, to]`.
+const fn rt(
+    name: &'static str,
+    description: &'static str,
+    how: HowToSet,
+    (from, to, unit): (f64, f64, &'static str),
+) -> Parameter {
+    Parameter {
+        name,
+        description,
+        how,
+        runtime: Some(Range { from, to, unit }),
     }
 }
 
@@ -58,20 +95,23 @@ pub const PARAMETERS: [Parameter; 18] = [
         "configuration file of the boom (empty: the embedded default)",
         HowToSet::ConfigFile,
     ),
-    p(
+    rt(
         "publish_rate",
         "publication rate in simulated time [Hz], rounded to whole steps",
         HowToSet::RosArg,
+        (0.1, 1000.0, "Hz"),
     ),
-    p(
+    rt(
         "real_time_factor",
         "simulated seconds per wall second (0 = as fast as possible)",
         HowToSet::RosArg,
+        (0.0, 100.0, ""),
     ),
-    p(
+    rt(
         "watchdog_timeout",
         "wall seconds without a command before the commanded speed is set to 0 (0 = off)",
         HowToSet::RosArg,
+        (0.0, 3600.0, "s"),
     ),
     p(
         "record",
@@ -133,20 +173,106 @@ pub const PARAMETERS: [Parameter; 18] = [
         "full deployed length [m]",
         HowToSet::ConfigKey("deployment.max_length"),
     ),
-    p(
+    rt(
         "deployment.max_speed",
         "commands beyond this speed are clamped to it [m/s]",
         HowToSet::ConfigKey("deployment.max_speed"),
+        (0.001, 10.0, "m/s"),
     ),
-    p(
+    rt(
         "deployment.max_acceleration",
         "the drive follows the command at most this fast [m/s^2]",
         HowToSet::ConfigKey("deployment.max_acceleration"),
+        (0.001, 100.0, "m/s^2"),
     ),
 ];
 
 fn row(name: &str) -> Option<&'static Parameter> {
     PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// The verdict on `ros2 param set NAME VALUE` while the node runs, given
+/// the value in force: `Ok(Some(v))` a change to apply, `Ok(None)` the
+/// value unchanged, `Err` the reason of a refusal (read-only, wrong type,
+/// out of range).
+pub fn check_set(
+    name: &str,
+    value: &ParameterValue,
+    current: Option<&ParameterValue>,
+) -> Result<Option<f64>, String> {
+    let Some(row) = row(name) else {
+        return Err(format!("no parameter `{name}` on this node"));
+    };
+    if current == Some(value) {
+        return Ok(None);
+    }
+    let Some(range) = row.runtime else {
+        return Err(format!(
+            "parameter `{name}` is read-only while the node runs; restart it with {}",
+            how_to_set(name)
+        ));
+    };
+    // As rclcpp: a double parameter is not set from an integer (`ros2
+    // param set /boom publish_rate 10.0`, not `10`).
+    let v = match value {
+        ParameterValue::Double(v) => *v,
+        other => {
+            return Err(format!(
+                "parameter `{name}` is a double; {other:?} is not one (write e.g. 1.0, not 1)"
+            ))
+        }
+    };
+    if !(v >= range.from && v <= range.to) {
+        return Err(format!(
+            "parameter `{name}` = {v} is out of its range [{}, {}]{}",
+            range.from,
+            range.to,
+            if range.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", range.unit)
+            }
+        ));
+    }
+    Ok(Some(v))
+}
+
+/// The descriptor `ros2 param describe` gives (both layouts).
+pub fn descriptor(name: &str, declared: Option<&ParameterValue>) -> raw::ParameterDescriptor {
+    let row = row(name);
+    let runtime = row.and_then(|r| r.runtime);
+    raw::ParameterDescriptor {
+        name: name.to_owned(),
+        r#type: declared.map_or(0, |v| v.to_parameter_type() as u8),
+        description: match (declared, row) {
+            (Some(_), Some(r)) => r.description.to_owned(),
+            _ => "no such parameter".to_owned(),
+        },
+        additional_constraints: match runtime {
+            Some(r) => format!(
+                "settable while the node runs, within [{}, {}] {}; at start with {}",
+                r.from,
+                r.to,
+                r.unit,
+                how_to_set(name)
+            ),
+            None => format!(
+                "read-only while the node runs: set it at start with {}",
+                how_to_set(name)
+            ),
+        },
+        read_only: runtime.is_none(),
+        dynamic_typing: false,
+        floating_point_range: runtime
+            .map(|r| raw::FloatingPointRange {
+                from_value: r.from,
+                to_value: r.to,
+                step: 0.0,
+            })
+            .into_iter()
+            .collect(),
+        integer_range: Vec::new(),
+    }
 }
 
 /// What `ros2 param describe` says of a parameter ("" if it is not one).
@@ -231,8 +357,8 @@ pub fn declared(
     p
 }
 
-/// Parameter servers in the rmw_cyclonedds request layout.
-pub struct CycloneParams {
+/// The parameter servers of one request layout.
+pub struct ParamServers {
     get: Server<GetParametersRequest, GetParametersResponse>,
     types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
     list: Server<ListParametersRequest, ListParametersResponse>,
@@ -240,9 +366,14 @@ pub struct CycloneParams {
     set: Server<SetParametersRequest, SetParametersResponse>,
 }
 
-impl CycloneParams {
-    /// The five servers on the node `fq_name`'s parameter service topics.
-    pub fn open(node: &mut Node, fq_name: &str) -> Result<CycloneParams, DdsError> {
+impl ParamServers {
+    /// The five servers on the node `fq_name`'s parameter service topics,
+    /// in the layout of `mapping`.
+    pub fn open(
+        node: &mut Node,
+        fq_name: &str,
+        mapping: ServiceMapping,
+    ) -> Result<ParamServers, DdsError> {
         let service_qos = QosProfile::publisher_default()
             .reliability(Reliability::Reliable {
                 when_full: WhenFull::Fail,
@@ -252,16 +383,16 @@ impl CycloneParams {
             ($svc:literal, $ty:literal) => {{
                 let name = format!("{}/{}", fq_name, $svc);
                 node.create_server(
-                    ServiceMapping::Cyclone,
+                    mapping,
                     &topic_name(&name)?,
                     &ServiceTypeName::new("rcl_interfaces", $ty),
                     service_qos.clone(),
                     service_qos.clone(),
                 )
-                .map_err(endpoint("Cyclone-mapping parameter service", &name))?
+                .map_err(endpoint("parameter service", &name))?
             }};
         }
-        Ok(CycloneParams {
+        Ok(ParamServers {
             get: cyclone_server!("get_parameters", "GetParameters"),
             types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
             list: cyclone_server!("list_parameters", "ListParameters"),
@@ -318,25 +449,7 @@ impl CycloneParams {
             let values = req
                 .names
                 .iter()
-                .map(|n| {
-                    let declared = node.get_parameter(n);
-                    raw::ParameterDescriptor {
-                        name: n.clone(),
-                        r#type: declared.as_ref().map_or(0, |v| v.to_parameter_type() as u8),
-                        description: match declared {
-                            Some(_) => description(n).to_owned(),
-                            None => "no such parameter".to_owned(),
-                        },
-                        additional_constraints: format!(
-                            "read-only while the node runs: set it at start with {}",
-                            how_to_set(n)
-                        ),
-                        read_only: true,
-                        dynamic_typing: false,
-                        floating_point_range: Vec::new(),
-                        integer_range: Vec::new(),
-                    }
-                })
+                .map(|n| descriptor(n, node.get_parameter(n).as_ref()))
                 .collect();
             let _ = self
                 .describe

@@ -70,6 +70,8 @@ pub enum SettingsError {
     },
     #[error("`-p {0}:=...`: no such parameter; the node declares {known}", known = PARAMS.join(", "))]
     UnknownParam(String),
+    #[error(transparent)]
+    ParamsFile(#[from] super::params_file::ParamsFileError),
 }
 
 /// The parameters `-p` may set (the read-only mirrors of the boom's
@@ -214,7 +216,33 @@ impl NodeSettings {
         req: &NodeRequest,
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<NodeSettings, SettingsError> {
-        let ros = RosArgs::parse(&req.ros_args)?;
+        let mut ros = RosArgs::parse(&req.ros_args)?;
+        // Parameter files first, so that `-p` (later in the list) wins.
+        let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
+        let node_name = ros
+            .node_name
+            .clone()
+            .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
+        let mut from_files = Vec::new();
+        for file in &ros.params_files {
+            let params = super::params_file::read(file.as_ref(), &namespace, &node_name)?;
+            for (name, _) in &params {
+                if !PARAMS.contains(&name.as_str()) {
+                    return Err(SettingsError::Bad {
+                        source_name: format!("--params-file {file}"),
+                        value: name.clone(),
+                        accepted: format!(
+                            "parameters of the node: {} (the boom's own keys go in \
+                             --config or --set)",
+                            PARAMS.join(", ")
+                        ),
+                    });
+                }
+            }
+            from_files.extend(params);
+        }
+        from_files.append(&mut ros.params);
+        ros.params = from_files;
         for (name, value) in &ros.params {
             if !PARAMS.contains(&name.as_str()) {
                 return Err(SettingsError::UnknownParam(name.clone()));
@@ -324,11 +352,6 @@ impl NodeSettings {
             "a width > 0 in metres",
         )?;
 
-        let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
-        let node_name = ros
-            .node_name
-            .clone()
-            .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
         let topics =
             TopicNames::from_table(|t| ros.resolve_topic(t.node_name, &namespace, &node_name));
         Ok(NodeSettings {
@@ -370,6 +393,52 @@ mod tests {
             ros_args: args.iter().map(|s| s.to_string()).collect(),
             ..NodeRequest::default()
         }
+    }
+
+    /// A parameter file sets the node's parameters; `-p` wins over it,
+    /// whatever the order; an unknown name in it is refused naming the
+    /// file; a file for another node changes nothing.
+    #[test]
+    fn a_params_file_sets_parameters_and_p_wins() {
+        let dir = std::env::temp_dir().join(format!("boomsim-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("params.yaml");
+        std::fs::write(
+            &file,
+            "/**:\n  ros__parameters:\n    publish_rate: 20.0\n    parent_frame: odom\n\
+             /boom:\n  ros__parameters:\n    real_time_factor: 2.0\n\
+             other:\n  ros__parameters:\n    watchdog_timeout: 9.0\n",
+        )
+        .unwrap();
+        let f = file.to_str().unwrap();
+        let s = NodeSettings::resolve(
+            &req(&["--ros-args", "-p", "publish_rate:=5.0", "--params-file", f]),
+            &no_env,
+        )
+        .unwrap();
+        assert_eq!(s.publish_rate, 5.0);
+        assert_eq!(s.real_time_factor, 2.0);
+        assert_eq!(s.mount.parent_frame, "odom");
+        assert_eq!(s.watchdog, Some(Duration::from_secs(2)));
+        std::fs::write(&file, "/**:\n  ros__parameters:\n    stiffness: 1.0\n").unwrap();
+        let e = NodeSettings::resolve(&req(&["--ros-args", "--params-file", f]), &no_env)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(f) && e.contains("stiffness") && e.contains("--set"),
+            "{e}"
+        );
+        let e = NodeSettings::resolve(
+            &req(&["--ros-args", "--params-file", "/nonexistent.yaml"]),
+            &no_env,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("/nonexistent.yaml") && e.contains("cannot be read"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -686,6 +686,29 @@ impl Simulation {
         }
     }
 
+    /// Changes the drive's limits `deployment.max_speed` [m/s] and
+    /// `deployment.max_acceleration` [m/s^2] from the next step on (a
+    /// limit not given stays). Refused, with nothing changed, if the
+    /// parameters would not validate. A command in force beyond the new
+    /// speed limit is followed up to the limit only (the drive clamps its
+    /// target every step).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        if let Some(v) = max_speed {
+            params.deployment.max_speed = v;
+        }
+        if let Some(a) = max_acceleration {
+            params.deployment.max_acceleration = a;
+        }
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
     /// Sets the commanded deployment speed [m/s]. Values beyond
     /// `deployment.max_speed` are clamped to it and counted; non-finite
     /// values are refused and counted, and the previous command stays.
