@@ -134,6 +134,27 @@ class Log_(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
 
 
 @dataclass
+class KeyValue_(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str
+    value: str
+
+
+@dataclass
+class DiagnosticStatus_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8
+    name: str
+    message: str
+    hardware_id: str
+    values: sequence[KeyValue_]
+
+
+@dataclass
+class DiagnosticArray_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header_
+    status: sequence[DiagnosticStatus_]
+
+
+@dataclass
 class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
     x: float64
     y: float64
@@ -532,7 +553,8 @@ def main():
     joints = reader(f"rt{ns}/joint_states", JointState_)
     markers = reader(f"rt{ns}/boom/markers", MarkerArray_)
     logs = reader("rt/rosout", Log_)
-    inboxes = [states, poses, shapes, clocks, joints, markers, logs]
+    diags = reader("rt/diagnostics", DiagnosticArray_)
+    inboxes = [states, poses, shapes, clocks, joints, markers, logs, diags]
 
     wait_until("the first /boom/state", 30, lambda: len(states.samples) > 0, inboxes)
     wait_until("the node to match the command writer", 10,
@@ -607,6 +629,29 @@ def main():
 
     # 5. /joint_states and /boom/markers against the state of the same stamp.
     check_joints_and_markers(states, joints, markers, args)
+
+    # 5b. /diagnostics: its level is the documented function of its own
+    # values, and it counts the refused NaN.
+    n_diag = len(diags.samples)
+    wait_until("two more /diagnostics", 10, lambda: len(diags.samples) >= n_diag + 2, inboxes)
+    for d in diags.samples:
+        check(len(d.status) == 1 and d.status[0].name == "boomsim: simulation",
+              f"/diagnostics status {d.status}")
+        st = d.status[0]
+        v = {kv.key: kv.value for kv in st.values}
+        for key in ("real_time_factor", "real_time_factor_target", "newton_iterations", "step_cuts",
+                    "energy_residual_J", "watchdog", "refused_commands", "clamped_commands", "paused"):
+            check(key in v, f"/diagnostics lacks {key}: {v}")
+        slow = float(v["real_time_factor"]) < 0.9 * float(v["real_time_factor_target"]) \
+            and v["paused"] == "false"
+        want = 1 if slow or v["watchdog"] == "tripped" else 0
+        check(st.level == want, f"/diagnostics level {st.level} with {v}: expected {want} ({st.message})")
+    last = diags.samples[-1].status[0]
+    lv = {kv.key: kv.value for kv in last.values}
+    check(lv["refused_commands"] == "1" and lv["watchdog"] == "off",
+          f"/diagnostics after one refused NaN, watchdog off: {lv}")
+    print(f"cyclone_peer: {len(diags.samples)} /diagnostics, last level {last.level} ({last.message}): "
+          f"rtf {lv['real_time_factor']}, newton {lv['newton_iterations']}, refused {lv['refused_commands']}")
 
     # 6. /tf_static reaches a subscriber that joins now, long after the
     # node published it once (transient local, depth 1, as tf2_ros's

@@ -285,6 +285,19 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
         mesh_use_embedded_materials: true,
     };
     check(&marker);
+    check(&DiagnosticArray {
+        header: header("x"),
+        status: vec![DiagnosticStatus {
+            level: DiagnosticStatus::WARN,
+            name: "boomsim: simulation".into(),
+            message: "slow".into(),
+            hardware_id: "b".into(),
+            values: vec![KeyValue {
+                key: "real_time_factor".into(),
+                value: "0.5".into(),
+            }],
+        }],
+    });
     check(&MarkerArray {
         markers: vec![marker.clone(), Marker::default()],
     });

@@ -14,8 +14,8 @@ impl Solver for Simulation {
     fn commanded_speed(&self) -> f64 {
         Simulation::commanded_speed(self)
     }
-    fn step(&mut self) -> Result<(), SolverError> {
-        Simulation::step(self).map(|_| ())
+    fn step(&mut self) -> Result<u32, SolverError> {
+        Simulation::step(self).map(|info| info.cuts)
     }
     fn time(&self) -> f64 {
         Simulation::time(self)

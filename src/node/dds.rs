@@ -138,6 +138,7 @@ pub struct RosIo {
     tf_static: Publisher<wire::TFMessage>,
     joint_states: Publisher<wire::JointState>,
     markers: Publisher<wire::MarkerArray>,
+    diagnostics: Publisher<wire::DiagnosticArray>,
     /// Parameter servers, enhanced and Cyclone layouts.
     param_servers: Vec<ParamServers>,
     /// Run-time parameter changes accepted and not yet applied.
@@ -307,6 +308,8 @@ impl RosIo {
         let joint_states =
             publisher::<wire::JointState>(&mut node, &t.joint_states, Topic::JointStates)?;
         let markers = publisher::<wire::MarkerArray>(&mut node, &t.markers, Topic::Markers)?;
+        let diagnostics =
+            publisher::<wire::DiagnosticArray>(&mut node, &t.diagnostics, Topic::Diagnostics)?;
         let commands =
             subscription::<wire::Float64>(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
         let hub_rates = subscription::<wire::Float64>(&mut node, &t.base_rate, Topic::BaseRate)?;
@@ -336,6 +339,7 @@ impl RosIo {
             tf_static,
             joint_states,
             markers,
+            diagnostics,
             param_servers,
             parameter_changes,
             services: Some(services),
@@ -414,6 +418,11 @@ impl RosIo {
         self.write(&self.state, state);
         self.write(&self.joint_states, joint_states);
         self.write(&self.markers, markers);
+    }
+
+    /// Publishes a `/diagnostics` message.
+    pub fn publish_diagnostics(&self, msg: wire::DiagnosticArray) {
+        self.write(&self.diagnostics, msg);
     }
 
     /// Publishes the static transform (once: the writer is transient

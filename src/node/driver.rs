@@ -36,9 +36,10 @@ pub trait Solver {
     fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError>;
     /// The commanded speed in force [m/s].
     fn commanded_speed(&self) -> f64;
-    /// One fixed step; `Err` on a failure step cutting could not fix,
-    /// after which the state is the last good one.
-    fn step(&mut self) -> Result<(), SolverError>;
+    /// One fixed step, returning how many times it was cut; `Err` on a
+    /// failure step cutting could not fix, after which the state is the
+    /// last good one.
+    fn step(&mut self) -> Result<u32, SolverError>;
     /// Simulated time [s].
     fn time(&self) -> f64;
     /// Steps completed.
@@ -147,6 +148,8 @@ pub struct Driver<S: Solver> {
     handed_over: Vec<f64>,
     /// The hub rate commands handed to the core at the last boundary.
     handed_over_rates: Vec<f64>,
+    /// Step cuts since the start.
+    step_cuts: u64,
 }
 
 impl<S: Solver> Driver<S> {
@@ -165,6 +168,7 @@ impl<S: Solver> Driver<S> {
             failure: None,
             handed_over: Vec::new(),
             handed_over_rates: Vec::new(),
+            step_cuts: 0,
         }
     }
 
@@ -177,6 +181,17 @@ impl<S: Solver> Driver<S> {
         self.last_command = now;
         self.watchdog_armed = true;
         self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Step cuts since the start (`/diagnostics`).
+    pub fn step_cuts(&self) -> u64 {
+        self.step_cuts
+    }
+
+    /// The watchdog's timeout in force, and whether it has stopped the
+    /// boom since the last command.
+    pub fn watchdog_state(&self) -> (Option<Duration>, bool) {
+        (self.settings.watchdog, !self.watchdog_armed)
     }
 
     /// Publishes every this many steps from now on (a run-time
@@ -399,7 +414,8 @@ impl<S: Solver> Driver<S> {
             return Advance::Frozen;
         }
         match self.sim.step() {
-            Ok(()) => {
+            Ok(cuts) => {
+                self.step_cuts += u64::from(cuts);
                 let publish = self.sim.steps() % self.settings.publish_every == 0;
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
@@ -508,7 +524,7 @@ mod tests {
         fn commanded_speed(&self) -> f64 {
             self.commanded
         }
-        fn step(&mut self) -> Result<(), SolverError> {
+        fn step(&mut self) -> Result<u32, SolverError> {
             if self.fail_at == Some(self.step + 1) {
                 return Err(SolverError::NewtonFailure {
                     time: self.t,
@@ -521,7 +537,7 @@ mod tests {
             self.t += 0.01;
             self.step += 1;
             self.length += 0.01 * self.commanded;
-            Ok(())
+            Ok(0)
         }
         fn time(&self) -> f64 {
             self.t

@@ -23,6 +23,7 @@
 pub mod args;
 mod core_impl;
 pub mod dds;
+pub mod diagnostics;
 pub mod driver;
 pub mod params;
 pub mod params_file;
@@ -156,6 +157,8 @@ struct NodeLoop<'a, S: Solver> {
     paused: bool,
     /// The pacing target in force (`real_time_factor`, settable).
     real_time_factor: f64,
+    /// The real-time factor of `/diagnostics`, measured once a second.
+    rate_meter: diagnostics::RateMeter,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -189,6 +192,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             hub_rates: Vec::new(),
             paused: false,
             real_time_factor: settings.real_time_factor,
+            rate_meter: diagnostics::RateMeter::new(start, 0.0),
         }
     }
 
@@ -283,6 +287,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let resumed = Instant::now();
         self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
         self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
     }
 
     /// Waits (in slices, to stay responsive) until the next step is due.
@@ -358,6 +363,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             self.io.drain_hub_rate_commands(&mut self.hub_rates);
             self.io.serve_cyclone_parameters();
             self.apply_parameter_changes(now);
+            self.publish_diagnostics(now);
             self.serve_requests(now);
             if now.duration_since(last_publish) >= Duration::from_secs(1) {
                 last_publish = now;
@@ -369,6 +375,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
         self.driver.restart_watchdog(resumed);
         self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
     }
 
     /// Hands the commands received since the last boundary to the core,
@@ -428,6 +435,35 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.record_and_publish(out);
     }
 
+    /// `/diagnostics`, once a wall second (recorded too).
+    fn publish_diagnostics(&mut self, now: Instant) {
+        let Some(achieved_rtf) = self.rate_meter.tick(now, self.driver.time()) else {
+            return;
+        };
+        let snap = self.driver.snapshot();
+        let (watchdog, watchdog_tripped) = self.driver.watchdog_state();
+        let msg = diagnostics::diagnostics(&diagnostics::Inputs {
+            sim_time: self.driver.time(),
+            target_rtf: self.real_time_factor,
+            achieved_rtf,
+            newton_iterations: snap.newton_iterations,
+            step_cuts: self.driver.step_cuts(),
+            energy_residual: snap.energy_balance.residual,
+            watchdog,
+            watchdog_tripped,
+            refused: snap.rejected_commands,
+            clamped: snap.clamped_commands,
+            paused: self.paused,
+            failure: self.driver.failure().map(|e| e.to_string()),
+        });
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = r.diagnostics(&msg, self.driver.time()) {
+                self.record_error.get_or_insert(e);
+            }
+        }
+        self.io.publish_diagnostics(msg);
+    }
+
     /// Applies the run-time parameter sets accepted since the last call
     /// (checked against their ranges already, [`params::check_set`]).
     fn apply_parameter_changes(&mut self, now: Instant) {
@@ -472,6 +508,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     fn housekeeping(&mut self, now: Instant) {
         self.io.serve_cyclone_parameters();
         self.apply_parameter_changes(now);
+        self.publish_diagnostics(now);
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));

@@ -54,6 +54,16 @@ impl NodeRecorder {
         self.rec.write_tf_static(time, msg)
     }
 
+    /// A `/diagnostics` message, at simulated time `time`.
+    pub fn diagnostics(
+        &mut self,
+        msg: &crate::wire::DiagnosticArray,
+        time: f64,
+    ) -> Result<(), RecordError> {
+        self.rec
+            .write(&self.topics.diagnostics, sim_time_nanos(time), msg)
+    }
+
     /// Everything published at one tick.
     pub fn tick(&mut self, out: &StepMessages, time: f64) -> Result<(), RecordError> {
         self.rec

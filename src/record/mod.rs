@@ -28,8 +28,8 @@ use std::path::{Path, PathBuf};
 use crate::core::Snapshot;
 use crate::wire::topics::{self as table, Topic, TopicNames, TOPICS};
 use crate::wire::{
-    self, convert, sim_time_nanos, BoomState, Clock, Float64, JointState, MarkerArray, NavPath,
-    PoseStamped, RosMessage, SchemaError, StepMessages, TFMessage, WireError,
+    self, convert, sim_time_nanos, BoomState, Clock, DiagnosticArray, Float64, JointState,
+    MarkerArray, NavPath, PoseStamped, RosMessage, SchemaError, StepMessages, TFMessage, WireError,
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
@@ -370,6 +370,7 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
                 Topic::JointStates => self.add_topic::<JointState>(name, spec.qos)?,
                 Topic::Markers => self.add_topic::<MarkerArray>(name, spec.qos)?,
+                Topic::Diagnostics => self.add_topic::<DiagnosticArray>(name, spec.qos)?,
                 Topic::DeploySpeed | Topic::BaseRate => {
                     self.add_topic::<Float64>(name, spec.qos)?
                 }
@@ -536,8 +537,8 @@ impl<W: Write + Seek> Recorder<W> {
                 Topic::Clock => self.write(name, log_time, &m.clock)?,
                 Topic::JointStates => self.write(name, log_time, &m.joint_states)?,
                 Topic::Markers => self.write(name, log_time, &m.markers)?,
-                // Written once, at the start (`write_tf_static`).
-                Topic::DeploySpeed | Topic::BaseRate | Topic::TfStatic => {}
+                // Written once, or by the node alone.
+                Topic::DeploySpeed | Topic::BaseRate | Topic::TfStatic | Topic::Diagnostics => {}
             }
         }
         Ok(())

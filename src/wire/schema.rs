@@ -78,6 +78,9 @@ pub const INTERFACES: &[Interface] = &[
     std_interface!("visualization_msgs", "MeshFile"),
     std_interface!("visualization_msgs", "Marker"),
     std_interface!("visualization_msgs", "MarkerArray"),
+    std_interface!("diagnostic_msgs", "KeyValue"),
+    std_interface!("diagnostic_msgs", "DiagnosticStatus"),
+    std_interface!("diagnostic_msgs", "DiagnosticArray"),
     Interface {
         package: "boomsim_msgs",
         name: "BoomState",
@@ -525,6 +528,10 @@ mod tests {
             (
                 "visualization_msgs/msg/MarkerArray",
                 "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf",
+            ),
+            (
+                "diagnostic_msgs/msg/DiagnosticArray",
+                "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
             ),
             (
                 "tf2_msgs/msg/TFMessage",

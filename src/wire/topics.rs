@@ -41,6 +41,9 @@ pub enum Topic {
     JointStates,
     /// `visualization_msgs/msg/MarkerArray`: beam, guide and tip.
     Markers,
+    /// `diagnostic_msgs/msg/DiagnosticArray`: the node's health, 1 Hz of
+    /// wall time (the node only).
+    Diagnostics,
 }
 
 /// One row of [`TOPICS`].
@@ -80,7 +83,7 @@ pub const STATIC_QOS: Qos = Qos {
 };
 
 /// Every topic, in the order a step's messages are written.
-pub const TOPICS: [TopicSpec; 10] = [
+pub const TOPICS: [TopicSpec; 11] = [
     spec(
         Topic::State,
         "/boom/state",
@@ -134,6 +137,12 @@ pub const TOPICS: [TopicSpec; 10] = [
         "boom/markers",
         "visualization_msgs/msg/MarkerArray",
     ),
+    spec(
+        Topic::Diagnostics,
+        "/diagnostics",
+        "/diagnostics",
+        "diagnostic_msgs/msg/DiagnosticArray",
+    ),
 ];
 
 impl Topic {
@@ -180,6 +189,7 @@ pub struct TopicNames {
     pub tf_static: String,
     pub joint_states: String,
     pub markers: String,
+    pub diagnostics: String,
 }
 
 impl Default for TopicNames {
@@ -205,6 +215,7 @@ impl TopicNames {
             tf_static: n(Topic::TfStatic),
             joint_states: n(Topic::JointStates),
             markers: n(Topic::Markers),
+            diagnostics: n(Topic::Diagnostics),
         }
     }
 
@@ -220,6 +231,7 @@ impl TopicNames {
             Topic::TfStatic => &self.tf_static,
             Topic::JointStates => &self.joint_states,
             Topic::Markers => &self.markers,
+            Topic::Diagnostics => &self.diagnostics,
         }
     }
 }
@@ -228,8 +240,8 @@ impl TopicNames {
 mod tests {
     use super::*;
     use crate::wire::{
-        BoomState, Clock, Float64, JointState, MarkerArray, NavPath, PoseStamped, RosMessage,
-        TFMessage,
+        BoomState, Clock, DiagnosticArray, Float64, JointState, MarkerArray, NavPath, PoseStamped,
+        RosMessage, TFMessage,
     };
 
     /// The message type of each topic, checked against the table.
@@ -241,6 +253,7 @@ mod tests {
             Topic::Tf | Topic::TfStatic => TFMessage::type_name(),
             Topic::JointStates => JointState::type_name(),
             Topic::Markers => MarkerArray::type_name(),
+            Topic::Diagnostics => DiagnosticArray::type_name(),
             Topic::Clock => Clock::type_name(),
             Topic::DeploySpeed | Topic::BaseRate => Float64::type_name(),
         }
