@@ -519,9 +519,10 @@ fn t0_message_order_is_the_same_in_simulate_and_replay() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let order = message_order(&original);
-    // The documented order at t = 0, written out: the initial command
-    // (deployment.speed of config/default.toml, 0.05 m/s), the five state
-    // topics of step 0, the command of `--command 0=0.15`.
+    // The documented order at t = 0, written out: the static transform,
+    // the initial command (deployment.speed of config/default.toml,
+    // 0.05 m/s), the seven state topics of step 0, the command of
+    // `--command 0=0.15`.
     let at_zero: Vec<(&str, Option<f64>)> = order
         .iter()
         .take_while(|(_, t, _)| *t == 0)
@@ -530,12 +531,15 @@ fn t0_message_order_is_the_same_in_simulate_and_replay() {
     assert_eq!(
         at_zero,
         [
+            (topics::TF_STATIC, None),
             (topics::DEPLOY_SPEED, Some(0.05)),
             (topics::STATE, None),
             (topics::TIP_POSE, None),
             (topics::SHAPE, None),
             (topics::TF, None),
             (topics::CLOCK, None),
+            (topics::JOINT_STATES, None),
+            (topics::MARKERS, None),
             (topics::DEPLOY_SPEED, Some(0.15)),
         ]
     );

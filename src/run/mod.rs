@@ -44,8 +44,10 @@
 //! Every recording lists, at each step boundary `t_k`, the state after `k`
 //! steps, then the commands handed over before step `k` (the state was
 //! taken before them, so its `commanded_speed` is the one it was computed
-//! with). At t = 0 the initial command comes first: initial command, state
-//! 0, the commands due before step 0, as the node's recording has it too.
+//! with). At t = 0 the static transform (`/tf_static`, once) and the
+//! initial command come first: `/tf_static`, initial command, state 0, the
+//! commands due before step 0, as the node's recording has it too (without
+//! the initial command).
 //! A replay of a recording keeps the commands the file holds before its
 //! first state as the initial ones ([`CommandSchedule::mark_initial`]), so
 //! that `replay --out` rewrites a file in its original order.
