@@ -93,19 +93,72 @@ enum Layout {
 /// A request taken from DDS, waiting for the loop (and, if enhanced, for
 /// its shadow window to pass).
 #[derive(Debug, Clone, Copy)]
-struct Pending {
-    request: ServiceRequest,
-    id: RmwRequestId,
+struct Pending<T> {
+    item: T,
     layout: Layout,
     arrived: Instant,
+}
+
+/// The rule of the module docs, apart from DDS: enhanced-layout requests
+/// wait [`SHADOW_WINDOW`] and are dropped if a Cyclone-layout one arrives
+/// within that window before or after them.
+#[derive(Debug)]
+struct ShadowQueue<T> {
+    pending: VecDeque<Pending<T>>,
+    last_cyclone: Option<Instant>,
+}
+
+impl<T> ShadowQueue<T> {
+    fn new() -> Self {
+        ShadowQueue {
+            pending: VecDeque::new(),
+            last_cyclone: None,
+        }
+    }
+
+    fn take(&mut self, item: T, layout: Layout, now: Instant) {
+        if layout == Layout::Cyclone {
+            self.last_cyclone = Some(now);
+            // Enhanced ones taken just before are its shadow.
+            self.pending.retain(|p| {
+                p.layout == Layout::Cyclone
+                    || now.saturating_duration_since(p.arrived) > SHADOW_WINDOW
+            });
+        } else if self
+            .last_cyclone
+            .is_some_and(|t| now.saturating_duration_since(t) <= SHADOW_WINDOW)
+        {
+            return;
+        }
+        self.pending.push_back(Pending {
+            item,
+            layout,
+            arrived: now,
+        });
+    }
+
+    /// The items to act on now, in arrival order (an enhanced one blocks
+    /// those behind it until its window has passed).
+    fn due(&mut self, now: Instant) -> Vec<(T, Layout)> {
+        let mut out = Vec::new();
+        while let Some(p) = self.pending.front() {
+            if p.layout == Layout::Enhanced
+                && now.saturating_duration_since(p.arrived) < SHADOW_WINDOW
+            {
+                break;
+            }
+            let p = self.pending.pop_front().expect("a front element");
+            out.push((p.item, p.layout));
+        }
+        out
+    }
 }
 
 /// The four servers and the requests taken but not yet answered.
 pub struct NodeServices {
     reset: [Server<TriggerRequest, TriggerResponse>; 2],
     set_paused: [Server<SetBoolRequest, SetBoolResponse>; 2],
-    pending: VecDeque<Pending>,
-    last_cyclone: Option<Instant>,
+    queue: ShadowQueue<(ServiceRequest, RmwRequestId)>,
 }
 
 const LAYOUTS: [Layout; 2] = [Layout::Enhanced, Layout::Cyclone];
@@ -151,8 +204,7 @@ impl NodeServices {
         Ok(NodeServices {
             reset: two(reset),
             set_paused: two(set_paused),
-            pending: VecDeque::new(),
-            last_cyclone: None,
+            queue: ShadowQueue::new(),
         })
     }
 
@@ -170,45 +222,17 @@ impl NodeServices {
     }
 
     fn take(&mut self, request: ServiceRequest, id: RmwRequestId, layout: Layout, now: Instant) {
-        if layout == Layout::Cyclone {
-            self.last_cyclone = Some(now);
-            // Enhanced ones taken just before are its shadow.
-            self.pending
-                .retain(|p| p.layout == Layout::Cyclone || now - p.arrived > SHADOW_WINDOW);
-        } else if self
-            .last_cyclone
-            .is_some_and(|t| now.saturating_duration_since(t) <= SHADOW_WINDOW)
-        {
-            return;
-        }
-        self.pending.push_back(Pending {
-            request,
-            id,
-            layout,
-            arrived: now,
-        });
+        self.queue.take((request, id), layout, now);
     }
 
     /// The requests to act on now, in arrival order; answer each with
     /// [`NodeServices::answer`].
     pub fn due(&mut self, now: Instant) -> Vec<(ServiceRequest, ReplyTo)> {
-        let mut out = Vec::new();
-        while let Some(p) = self.pending.front() {
-            if p.layout == Layout::Enhanced
-                && now.saturating_duration_since(p.arrived) < SHADOW_WINDOW
-            {
-                break;
-            }
-            let p = self.pending.pop_front().expect("a front element");
-            out.push((
-                p.request,
-                ReplyTo {
-                    id: p.id,
-                    layout: p.layout,
-                },
-            ));
-        }
-        out
+        self.queue
+            .due(now)
+            .into_iter()
+            .map(|((request, id), layout)| (request, ReplyTo { id, layout }))
+            .collect()
     }
 
     /// Sends the reply to a request taken from [`NodeServices::due`].
@@ -240,4 +264,55 @@ fn two<T>(v: Vec<T>) -> [T; 2] {
 pub struct ReplyTo {
     id: RmwRequestId,
     layout: Layout,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    /// An rmw_fastrtps request alone is acted on once its window has passed.
+    #[test]
+    fn an_enhanced_request_waits_its_window() {
+        let t0 = Instant::now();
+        let mut q = ShadowQueue::new();
+        q.take(1, Layout::Enhanced, t0);
+        assert!(q.due(t0 + 100 * MS).is_empty());
+        assert_eq!(q.due(t0 + 151 * MS), [(1, Layout::Enhanced)]);
+    }
+
+    /// A Cyclone request's shadow in the enhanced server, before or after
+    /// it within the window, is dropped; the Cyclone one is due at once.
+    #[test]
+    fn the_shadow_of_a_cyclone_request_is_dropped_either_way() {
+        let t0 = Instant::now();
+        let mut q = ShadowQueue::new();
+        q.take(1, Layout::Cyclone, t0);
+        q.take(2, Layout::Enhanced, t0 + 5 * MS);
+        assert_eq!(q.due(t0 + 5 * MS), [(1, Layout::Cyclone)]);
+        assert!(q.due(t0 + 500 * MS).is_empty());
+
+        let mut q = ShadowQueue::new();
+        q.take(3, Layout::Enhanced, t0);
+        q.take(4, Layout::Cyclone, t0 + 10 * MS);
+        assert_eq!(q.due(t0 + 10 * MS), [(4, Layout::Cyclone)]);
+        assert!(q.due(t0 + 500 * MS).is_empty());
+    }
+
+    /// Requests of the two layouts well apart are all answered, in order.
+    #[test]
+    fn requests_apart_are_all_answered_in_order() {
+        let t0 = Instant::now();
+        let mut q = ShadowQueue::new();
+        q.take(1, Layout::Enhanced, t0);
+        q.take(2, Layout::Cyclone, t0 + 400 * MS);
+        q.take(3, Layout::Enhanced, t0 + 800 * MS);
+        assert_eq!(
+            q.due(t0 + 400 * MS),
+            [(1, Layout::Enhanced), (2, Layout::Cyclone)]
+        );
+        assert!(q.due(t0 + 900 * MS).is_empty());
+        assert_eq!(q.due(t0 + 951 * MS), [(3, Layout::Enhanced)]);
+    }
 }
