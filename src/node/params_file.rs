@@ -6,9 +6,12 @@
 //!   ros__parameters:
 //!     publish_rate: 20.0
 //!     parent_frame: odom
-//!     mount:              # nested keys make dotted names (`mount.x`)
-//!       x: 1.0
+//!     mount_z: 1.5
 //! ```
+//!
+//! Nested keys make dotted names (`a:` then `b: 1` under it gives `a.b`),
+//! as rcl reads them; the node's own parameters have none today, so such a
+//! name is refused as unknown, naming the file.
 //!
 //! Only what the node's parameters need is read: block mappings of
 //! scalars (the scalar rules of `-p` values, [`ParamValue::parse`]),
