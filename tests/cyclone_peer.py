@@ -24,7 +24,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.idl.types import float32, float64, int32, int64, sequence, uint8, uint32, uint64
 from cyclonedds.util import duration
 
 
@@ -120,6 +120,134 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     newton_residual: float64
     rejected_commands: uint64
     clamped_commands: uint64
+
+
+@dataclass
+class Log_(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
+    stamp: Time_
+    level: uint8
+    name: str
+    msg: str
+    file: str
+    function: str
+    line: uint32
+
+
+@dataclass
+class KeyValue_(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str
+    value: str
+
+
+@dataclass
+class DiagnosticStatus_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8
+    name: str
+    message: str
+    hardware_id: str
+    values: sequence[KeyValue_]
+
+
+@dataclass
+class DiagnosticArray_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header_
+    status: sequence[DiagnosticStatus_]
+
+
+@dataclass
+class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Transform_(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3_
+    rotation: Quaternion_
+
+
+@dataclass
+class TransformStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header_
+    child_frame_id: str
+    transform: Transform_
+
+
+@dataclass
+class TFMessage_(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped_]
+
+
+@dataclass
+class JointState_(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header_
+    name: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    effort: sequence[float64]
+
+
+@dataclass
+class ColorRGBA_(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: float32
+    g: float32
+    b: float32
+    a: float32
+
+
+@dataclass
+class Duration_(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class CompressedImage_(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header_
+    format: str
+    data: sequence[uint8]
+
+
+@dataclass
+class UVCoordinate_(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32
+    v: float32
+
+
+@dataclass
+class MeshFile_(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str
+    data: sequence[uint8]
+
+
+# visualization_msgs/msg/Marker as ROS 2 Iron and later define it.
+@dataclass
+class Marker_(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header_
+    ns: str
+    id: int32
+    type: int32
+    action: int32
+    pose: Pose_
+    scale: Vector3_
+    color: ColorRGBA_
+    lifetime: Duration_
+    frame_locked: bool
+    points: sequence[Point_]
+    colors: sequence[ColorRGBA_]
+    texture_resource: str
+    texture: CompressedImage_
+    uv_coordinates: sequence[UVCoordinate_]
+    text: str
+    mesh_resource: str
+    mesh_file: MeshFile_
+    mesh_use_embedded_materials: bool
+
+
+@dataclass
+class MarkerArray_(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
+    markers: sequence[Marker_]
 
 
 # rcl_interfaces, with the rmw_cyclonedds request/reply header in front.
@@ -218,6 +346,38 @@ class SetParametersResponse_(IdlStruct, typename="rcl_interfaces::srv::dds_::Set
     results: sequence[SetParametersResult_]
 
 
+# std_srvs, with the rmw_cyclonedds request/reply header in front.
+
+@dataclass
+class TriggerRequest_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
+    guid: uint64
+    seq: int64
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class TriggerResponse_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
+    guid: uint64
+    seq: int64
+    success: bool
+    message: str
+
+
+@dataclass
+class SetBoolRequest_(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Request_"):
+    guid: uint64
+    seq: int64
+    data: bool
+
+
+@dataclass
+class SetBoolResponse_(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Response_"):
+    guid: uint64
+    seq: int64
+    success: bool
+    message: str
+
+
 # --- helpers -----------------------------------------------------------------
 
 def fail(msg):
@@ -262,6 +422,100 @@ def wait_until(what, timeout, cond, inboxes):
     fail(f"timed out after {timeout} s waiting for {what}")
 
 
+def stamp_key(h):
+    return (h.stamp.sec, h.stamp.nanosec)
+
+
+def moment_colour(s):
+    """The documented colour scale of /boom/markers (README, src/wire/markers.rs)."""
+    s = 0.0 if math.isnan(s) else max(-1.0, min(1.0, s))
+    zero, pos, neg = (0.55, 0.55, 0.55), (0.85, 0.10, 0.10), (0.10, 0.30, 0.90)
+    end = pos if s >= 0 else neg
+    t = abs(s)
+    return tuple((1 - t) * z + t * e for z, e in zip(zero, end))
+
+
+def check_joints_and_markers(states, joints, markers, args):
+    by_stamp = {stamp_key(s.header): s for s in states.samples}
+    matched = 0
+    for j in joints.samples:
+        s = by_stamp.get(stamp_key(j.header))
+        if s is None:
+            continue
+        matched += 1
+        check(list(j.name) == ["boom_deploy"], f"joint names {j.name}")
+        check((j.position[0], j.velocity[0], j.effort[0])
+              == (s.deployed_length, s.applied_speed, s.reaction_axial_force),
+              f"joint state {j} differs from the state's length, speed and axial reaction")
+    check(matched > 10, f"only {matched} joint states matched a state by stamp")
+    moving = [j for j in joints.samples if j.velocity[0] > 0]
+    check(moving and all(math.isfinite(j.effort[0]) and j.effort[0] != 0 for j in moving),
+          "the drive force (effort) of a deploying boom is not a finite non-zero number")
+    matched = 0
+    for m in markers.samples:
+        s = by_stamp.get(stamp_key(m.markers[0].header))
+        if s is None:
+            continue
+        matched += 1
+        beam, guide, tip = m.markers
+        check((beam.type, guide.type, tip.type) == (4, 1, 0),
+              f"marker types {beam.type}, {guide.type}, {tip.type}: expected LINE_STRIP, CUBE, ARROW")
+        check(all(x.header.frame_id == "boom_base" and x.ns == "boom" for x in m.markers),
+              "markers not in frame boom_base, namespace boom")
+        check([(p.x, p.y) for p in beam.points] == list(zip(s.x, s.y)),
+              "the beam's points are not the state's nodes")
+        check(beam.scale.x == 0.025, f"line width {beam.scale.x}, expected the 25 mm section")
+        bm = list(s.bending_moment)
+        largest = max(abs(v) for v in bm)
+        n = len(bm)
+        for i, c in enumerate(beam.colors):
+            mi = bm[0] if i == 0 else bm[n - 1] if i >= n else 0.5 * (bm[i - 1] + bm[i])
+            want = moment_colour(mi / largest if largest > 0 else 0.0)
+            # float32 channels: within half an ulp of 1.
+            check(all(abs(a - b) < 1e-6 for a, b in zip((c.r, c.g, c.b), want)) and c.a == 1.0,
+                  f"colour of node {i}: {c}, the scale gives {want}")
+        check((tip.pose.position.x, tip.pose.position.y) == (s.x[-1], s.y[-1]),
+              "the tip arrow is not at the tip")
+    check(matched > 10, f"only {matched} marker arrays matched a state by stamp")
+    print(f"cyclone_peer: {len(joints.samples)} joint states and {len(markers.samples)} marker arrays "
+          "agree with the states of the same stamp")
+
+
+def quat_mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def rotate(q, v):
+    """q v q* with quaternions (w, x, y, z)."""
+    w, x, y, z = quat_mul(quat_mul(q, (0.0,) + tuple(v)), (q[0], -q[1], -q[2], -q[3]))
+    return (x, y, z)
+
+
+def check_tf_static(msg, args):
+    check(len(msg.transforms) == 1, f"/tf_static has {len(msg.transforms)} transforms")
+    t = msg.transforms[0]
+    check((t.header.frame_id, t.child_frame_id) == (args.parent_frame, "boom_base"),
+          f"/tf_static goes {t.header.frame_id} -> {t.child_frame_id}")
+    tr, r = t.transform.translation, t.transform.rotation
+    check((tr.x, tr.y, tr.z) == (0.0, 0.0, args.mount_z), f"mount translation {tr}")
+    q = (r.w, r.x, r.y, r.z)
+    # REP 103: gravity (-y in the model plane, the default config) points
+    # along -z of the parent frame, and the guide (model x) is the
+    # horizontal direction at the mount's heading.
+    down = rotate(q, (0.0, -1.0, 0.0))
+    guide = rotate(q, (1.0, 0.0, 0.0))
+    want = (math.cos(args.mount_yaw), math.sin(args.mount_yaw), 0.0)
+    check(all(abs(a - b) < 1e-12 for a, b in zip(down, (0.0, 0.0, -1.0))), f"gravity maps to {down}")
+    check(all(abs(a - b) < 1e-12 for a, b in zip(guide, want)), f"the guide maps to {guide}, not {want}")
+    print(f"cyclone_peer: late subscriber got /tf_static {t.header.frame_id} -> {t.child_frame_id}: "
+          f"gravity -> {tuple(round(c, 12) for c in down)}, guide -> {tuple(round(c, 12) for c in guide)}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--domain", type=int, default=0)
@@ -269,6 +523,10 @@ def main():
     ap.add_argument("--node", default="boom")
     ap.add_argument("--max-speed", type=float, required=True)
     ap.add_argument("--elements", type=int, required=True)
+    ap.add_argument("--parent-frame", default="world")
+    ap.add_argument("--initial-length", type=float, required=True)
+    ap.add_argument("--mount-z", type=float, default=0.0)
+    ap.add_argument("--mount-yaw", type=float, default=0.0)
     args = ap.parse_args()
     ns = args.namespace.rstrip("/")
 
@@ -292,7 +550,11 @@ def main():
     poses = reader(f"rt{ns}/boom/tip_pose", PoseStamped_)
     shapes = reader(f"rt{ns}/boom/shape", Path_)
     clocks = reader("rt/clock", Clock_)
-    inboxes = [states, poses, shapes, clocks]
+    joints = reader(f"rt{ns}/joint_states", JointState_)
+    markers = reader(f"rt{ns}/boom/markers", MarkerArray_)
+    logs = reader("rt/rosout", Log_)
+    diags = reader("rt/diagnostics", DiagnosticArray_)
+    inboxes = [states, poses, shapes, clocks, joints, markers, logs, diags]
 
     wait_until("the first /boom/state", 30, lambda: len(states.samples) > 0, inboxes)
     wait_until("the node to match the command writer", 10,
@@ -322,6 +584,12 @@ def main():
     wait_until("rejected_commands to count the NaN", 10,
                lambda: states.samples[-1].rejected_commands == before + 1, inboxes)
     check(states.samples[-1].commanded_speed == v, "a NaN command replaced the previous one")
+    # ... and said so on /rosout (rcl_interfaces/msg/Log, WARN = 30).
+    wait_until("the refusal on /rosout", 10,
+               lambda: any(l.level == 30 and "refused" in l.msg and l.name == args.node
+                           for l in logs.samples), inboxes)
+    refusal = next(l for l in logs.samples if "refused" in l.msg)
+    print(f"cyclone_peer: /rosout: [{refusal.level}] {refusal.name}: {refusal.msg}")
 
     # 3. Over the limit: clamped to max_speed.
     cmd.write(Float64_(data=10.0 * args.max_speed))
@@ -359,7 +627,46 @@ def main():
     print(f"cyclone_peer: {len(clocks.samples)} clocks, {len(states.samples)} states, "
           f"{matched} tip poses matched, shape of {len(shape.poses)} nodes")
 
-    # 5. Parameters through the rmw_cyclonedds service layout.
+    # 5. /joint_states and /boom/markers against the state of the same stamp.
+    check_joints_and_markers(states, joints, markers, args)
+
+    # 5b. /diagnostics: its level is the documented function of its own
+    # values, and it counts the refused NaN.
+    n_diag = len(diags.samples)
+    wait_until("two more /diagnostics", 10, lambda: len(diags.samples) >= n_diag + 2, inboxes)
+    for d in diags.samples:
+        check(len(d.status) == 1 and d.status[0].name == "boomsim: simulation",
+              f"/diagnostics status {d.status}")
+        st = d.status[0]
+        v = {kv.key: kv.value for kv in st.values}
+        for key in ("real_time_factor", "real_time_factor_target", "newton_iterations", "step_cuts",
+                    "energy_residual_J", "watchdog", "refused_commands", "clamped_commands", "paused"):
+            check(key in v, f"/diagnostics lacks {key}: {v}")
+        slow = float(v["real_time_factor"]) < 0.9 * float(v["real_time_factor_target"]) \
+            and v["paused"] == "false"
+        want = 1 if slow or v["watchdog"] == "tripped" else 0
+        check(st.level == want, f"/diagnostics level {st.level} with {v}: expected {want} ({st.message})")
+    last = diags.samples[-1].status[0]
+    lv = {kv.key: kv.value for kv in last.values}
+    check(lv["refused_commands"] == "1" and lv["watchdog"] == "off",
+          f"/diagnostics after one refused NaN, watchdog off: {lv}")
+    print(f"cyclone_peer: {len(diags.samples)} /diagnostics, last level {last.level} ({last.message}): "
+          f"rtf {lv['real_time_factor']}, newton {lv['newton_iterations']}, refused {lv['refused_commands']}")
+
+    # 6. /tf_static reaches a subscriber that joins now, long after the
+    # node published it once (transient local, depth 1, as tf2_ros's
+    # static broadcaster and listeners use).
+    static_qos = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1),
+    )
+    late = Inbox(DataReader(dp, Topic(dp, "rt/tf_static", TFMessage_, qos=static_qos),
+                            qos=static_qos), TFMessage_)
+    wait_until("/tf_static for a late-joining subscriber", 10, lambda: len(late.samples) > 0, [late])
+    check_tf_static(late.samples[-1], args)
+
+    # 7. Parameters through the rmw_cyclonedds service layout.
     guid = 0x1122334455667788
 
     def call(service, request_cls, response_cls, seq, **fields):
@@ -393,25 +700,101 @@ def main():
           + ", ".join(f"{n} = {v.double_value}" for n, v in got.items()))
 
     reply = call("describe_parameters", DescribeParametersRequest_, DescribeParametersResponse_, 8,
-                 names=["deployment.max_speed", "no_such_parameter"])
-    known, unknown = reply.descriptors
-    check(known.name == "deployment.max_speed" and known.type == 3 and known.read_only
-          and "clamped" in known.description, f"descriptor of deployment.max_speed: {known}")
+                 names=["deployment.max_speed", "time_step", "no_such_parameter"])
+    known, fixed, unknown = reply.descriptors
+    check(known.name == "deployment.max_speed" and known.type == 3 and not known.read_only
+          and "clamped" in known.description and len(known.floating_point_range) == 1
+          and (known.floating_point_range[0].from_value, known.floating_point_range[0].to_value)
+          == (0.001, 10.0), f"descriptor of deployment.max_speed: {known}")
+    check(fixed.read_only and "--set solver.time_step" in fixed.additional_constraints,
+          f"descriptor of time_step: {fixed}")
     check(unknown.type == 0, f"descriptor of an undeclared name: {unknown}")
-    print(f"cyclone_peer: describe_parameters answered: {known.name}: {known.description} (read-only)")
+    print(f"cyclone_peer: describe_parameters answered: {known.name}: {known.description}, range "
+          f"[{known.floating_point_range[0].from_value}, {known.floating_point_range[0].to_value}]")
 
     def double(x):
         return ParameterValue_(type=3, bool_value=False, integer_value=0, double_value=x, string_value="",
                                byte_array_value=[], bool_array_value=[], integer_array_value=[],
                                double_array_value=[], string_array_value=[])
+    new_limit = 0.5 * args.max_speed
     reply = call("set_parameters", SetParametersRequest_, SetParametersResponse_, 9,
-                 parameters=[Parameter_(name="publish_rate", value=double(5.0)),
-                             Parameter_(name="deployment.max_speed", value=double(args.max_speed))])
-    changed, unchanged = reply.results
-    check(not changed.successful and "read-only" in changed.reason,
-          f"a set that changes publish_rate was not refused with the reason: {changed}")
-    check(unchanged.successful, f"a set to the current value was refused: {unchanged}")
-    print(f"cyclone_peer: set_parameters answered: publish_rate refused ({changed.reason})")
+                 parameters=[Parameter_(name="time_step", value=double(0.001)),
+                             Parameter_(name="deployment.max_speed", value=double(50.0)),
+                             Parameter_(name="deployment.max_speed", value=double(new_limit)),
+                             Parameter_(name="publish_rate", value=double(5.0))])
+    fixed, too_fast, limit, rate = reply.results
+    check(not fixed.successful and "read-only" in fixed.reason,
+          f"a set of time_step was not refused as read-only: {fixed}")
+    check(not too_fast.successful and "range" in too_fast.reason,
+          f"deployment.max_speed = 50 was not refused as out of range: {too_fast}")
+    check(limit.successful and rate.successful, f"in-range sets refused: {limit}, {rate}")
+    print(f"cyclone_peer: set_parameters answered: time_step refused ({fixed.reason}); "
+          f"max_speed 50 refused ({too_fast.reason}); max_speed {new_limit} and publish_rate 5 accepted")
+    # The new limit is in force: a command at the old limit is clamped to
+    # the new one, and the boom does not go faster; states come every 0.2 s.
+    # Samples published before the set are still in the reader: take them
+    # first, and judge the interval on the last of several later ones.
+    time.sleep(0.3)
+    for i in inboxes:
+        i.poll()
+    n = len(states.samples)
+    cmd.write(Float64_(data=args.max_speed))
+    wait_until("the command to be clamped to the new limit", 10,
+               lambda: states.samples[-1].commanded_speed == new_limit, inboxes)
+    wait_until("five states at the new rate", 10, lambda: len(states.samples) > n + 5, inboxes)
+    late = states.samples[n:]
+    check(all(abs(s.applied_speed) <= new_limit * (1 + 1e-12) for s in late),
+          f"applied speeds {[s.applied_speed for s in late]} beyond the new limit {new_limit}")
+    gaps = [stamp_s(b.header.stamp) - stamp_s(a.header.stamp) for a, b in zip(late[-3:], late[-2:])]
+    check(all(abs(g - 0.2) < 1e-6 for g in gaps), f"publication interval {gaps}, expected 0.2 s")
+    cmd.write(Float64_(data=0.0))
+    print(f"cyclone_peer: new limit in force (commanded {states.samples[-1].commanded_speed} m/s), "
+          f"states every {gaps[-1]:.3f} s")
+
+    # 8. ~/set_paused holds /clock and /boom/state; releasing it lets them go on.
+    reply = call("set_paused", SetBoolRequest_, SetBoolResponse_, 10, data=True)
+    check(reply.success and "paused" in reply.message, f"set_paused(true) answered {reply}")
+    time.sleep(0.3)
+    for i in inboxes:
+        i.poll()
+    held = stamp_s(clocks.samples[-1].clock)
+    n_before = len(clocks.samples)
+    time.sleep(2.5)
+    for i in inboxes:
+        i.poll()
+    during = [stamp_s(c.clock) for c in clocks.samples[n_before:]]
+    check(during and all(t == held for t in during),
+          f"/clock while paused: {during}, expected it republished and held at {held}")
+    check(stamp_s(states.samples[-1].header.stamp) == held, "/boom/state moved while paused")
+    print(f"cyclone_peer: set_paused(true): {reply.message}; /clock held at {held:.3f} s "
+          f"({len(during)} republications in 2.5 s)")
+    reply = call("set_paused", SetBoolRequest_, SetBoolResponse_, 11, data=False)
+    check(reply.success and "resumed" in reply.message, f"set_paused(false) answered {reply}")
+    wait_until("/clock to go on after the pause", 10,
+               lambda: stamp_s(clocks.samples[-1].clock) > held + 0.2, inboxes)
+    print(f"cyclone_peer: set_paused(false): {reply.message}")
+
+    # 9. ~/reset: the boom back at its initial length, the clock going on.
+    cmd.write(Float64_(data=args.max_speed))
+    wait_until("the boom to deploy before the reset", 10,
+               lambda: states.samples[-1].deployed_length > args.initial_length + 0.05, inboxes)
+    before = states.samples[-1]
+    t_before = stamp_s(before.header.stamp)
+    reply = call("reset", TriggerRequest_, TriggerResponse_, 12, structure_needs_at_least_one_member=0)
+    check(reply.success and "reset" in reply.message, f"reset answered {reply}")
+    wait_until("a state after the reset", 10,
+               lambda: stamp_s(states.samples[-1].header.stamp) > t_before + 0.5, inboxes)
+    after = [s for s in states.samples if stamp_s(s.header.stamp) > t_before]
+    shortest = min(after, key=lambda s: s.deployed_length)
+    # Back to the initial length, then at most the configured initial
+    # speed (0.05 m/s, the speed a reset commands) for the time since.
+    check(abs(shortest.deployed_length - args.initial_length) <= 0.05 * 0.2,
+          f"after the reset the shortest length is {shortest.deployed_length}, "
+          f"initial {args.initial_length} (was {before.deployed_length})")
+    stamps = [stamp_s(s.header.stamp) for s in states.samples]
+    check(all(b >= a for a, b in zip(stamps, stamps[1:])), "/boom/state stamps went back in time")
+    print(f"cyclone_peer: reset: {reply.message}; length {before.deployed_length:.4f} -> "
+          f"{shortest.deployed_length:.4f} m at t = {stamp_s(shortest.header.stamp):.3f} s")
     print("cyclone_peer: OK")
 
 

@@ -720,17 +720,56 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
             boomsim::node::TOPIC_QOS,
         )
         .unwrap();
+    let param = |name: &str, v: f64| ros2_client::parameters::raw::Parameter {
+        name: name.into(),
+        value: ros2_client::ParameterValue::Double(v).into(),
+    };
+    // Refused sets change nothing (the run below still replays bit for
+    // bit); an accepted one is checked in
+    // `pause_and_reset_answer_enhanced_layout_clients`.
     let reply = call(&client, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "deployment.max_speed".into(),
-            value: ros2_client::ParameterValue::Double(0.5).into(),
-        }],
+        parameter: vec![
+            param("time_step", 0.001),
+            param("deployment.max_speed", 50.0),
+        ],
     });
-    let result = &reply.results[0];
+    let [fixed, too_fast] = &reply.results[..] else {
+        panic!("two results: {reply:?}")
+    };
     assert!(
-        !result.successful && result.reason.contains("--set deployment.max_speed=VALUE"),
-        "{result:?}"
+        !fixed.successful && fixed.reason.contains("--set solver.time_step=VALUE"),
+        "{fixed:?}"
     );
+    assert!(
+        !too_fast.successful && too_fast.reason.contains("out of its range [0.001, 10] m/s"),
+        "{too_fast:?}"
+    );
+    // The descriptor gives the range, in this (enhanced) layout too.
+    let client = peer
+        .node
+        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/sat1/boom2/describe_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "DescribeParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "describe_parameters", || {
+        DescribeParametersRequest {
+            names: vec!["deployment.max_speed".into(), "time_step".into()],
+        }
+    });
+    let d = &reply.values[0];
+    assert!(!d.read_only && d.floating_point_range.len() == 1, "{d:?}");
+    assert_eq!(
+        (
+            d.floating_point_range[0].from_value,
+            d.floating_point_range[0].to_value
+        ),
+        (0.001, 10.0)
+    );
+    assert!(reply.values[1].read_only, "{:?}", reply.values[1]);
 
     // SIGTERM: the recording is finished and the node leaves the domain
     // (its writers disappear from discovery well before any lease expires).
@@ -1406,4 +1445,169 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
     );
     let status = node.terminate();
     assert!(status.success(), "{status}");
+}
+
+/// `~/set_paused` and `~/reset` through the enhanced (rmw_fastrtps)
+/// request layout, with ros2-client's own client as the Fast DDS-layout
+/// caller (`tests/cyclone_peer.py` calls them in the rmw_cyclonedds
+/// layout). Oracles: the node's own `/clock` (held while paused, exactly
+/// at the paused state's stamp, then going on) and the configured initial
+/// length (what a reset returns to), with the clock never going back.
+#[test]
+fn pause_and_reset_answer_enhanced_layout_clients() {
+    if !in_private_netns("pause_and_reset_answer_enhanced_layout_clients") {
+        return;
+    }
+    use boomsim::node::services::{
+        SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse,
+    };
+    use ros2_client::{ServiceMapping, ServiceTypeName};
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
+    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for(Duration::from_secs(30), "/boom/state", || {
+        drain(&states, &mut got);
+        (got.len() >= 3).then_some(())
+    });
+    let qos = boomsim::node::TOPIC_QOS;
+    let pause = peer
+        .node
+        .create_client::<SetBoolRequest, SetBoolResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/set_paused").unwrap(),
+            &ServiceTypeName::new("std_srvs", "SetBool"),
+            qos.clone(),
+            qos.clone(),
+        )
+        .unwrap();
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
+    assert!(
+        reply.success && reply.message.contains("paused"),
+        "{reply:?}"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let mut seen = Vec::new();
+    drain(&clocks, &mut seen);
+    let held = stamp_s(&seen.last().expect("a /clock sample").clock);
+    seen.clear();
+    std::thread::sleep(Duration::from_millis(2500));
+    drain(&clocks, &mut seen);
+    assert!(
+        !seen.is_empty() && seen.iter().all(|c| stamp_s(&c.clock) == held),
+        "/clock while paused: {:?}, expected it held at {held}",
+        seen.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
+    );
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
+    assert!(
+        reply.success && reply.message.contains("resumed"),
+        "{reply:?}"
+    );
+    wait_for(Duration::from_secs(10), "/clock to go on", || {
+        drain(&clocks, &mut seen);
+        (stamp_s(&seen.last()?.clock) > held + 0.2).then_some(())
+    });
+
+    drain(&states, &mut got);
+    let before = got.last().unwrap().clone();
+    assert!(
+        before.deployed_length > 0.2 + 0.01,
+        "{}",
+        before.deployed_length
+    );
+    let reset = peer
+        .node
+        .create_client::<TriggerRequest, TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/reset").unwrap(),
+            &ServiceTypeName::new("std_srvs", "Trigger"),
+            qos.clone(),
+            qos,
+        )
+        .unwrap();
+    let reply = call(&reset, "reset", TriggerRequest::default);
+    assert!(
+        reply.success && reply.message.contains("reset"),
+        "{reply:?}"
+    );
+    let t_before = stamp_s(&before.header.stamp);
+    wait_for(Duration::from_secs(10), "a state after the reset", || {
+        drain(&states, &mut got);
+        (stamp_s(&got.last()?.header.stamp) > t_before + 0.3).then_some(())
+    });
+    let after: Vec<_> = got
+        .iter()
+        .filter(|s| stamp_s(&s.header.stamp) > t_before)
+        .collect();
+    let shortest = after
+        .iter()
+        .map(|s| s.deployed_length)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(shortest, 0.2, "the reset state is the initial length");
+    let stamps: Vec<f64> = got.iter().map(|s| stamp_s(&s.header.stamp)).collect();
+    assert!(
+        stamps.windows(2).all(|w| w[1] >= w[0]),
+        "the clock went back"
+    );
+
+    // A run-time set of the speed limit (enhanced layout) takes effect: a
+    // command at the old limit is clamped to the new one, the drive brakes
+    // to it and never goes faster from then on.
+    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+    let client = peer
+        .node
+        .create_client::<SetParametersRequest, SetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/set_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "set_parameters", || SetParametersRequest {
+        parameter: vec![ros2_client::parameters::raw::Parameter {
+            name: "deployment.max_speed".into(),
+            value: ros2_client::ParameterValue::Double(0.05).into(),
+        }],
+    });
+    assert!(reply.results[0].successful, "{reply:?}");
+    let commands: Publisher<wire::Float64> =
+        peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let n = got.len();
+    wait_for(
+        Duration::from_secs(10),
+        "the command clamped to 0.05",
+        || {
+            let _ = commands.publish(wire::Float64 { data: 0.2 });
+            std::thread::sleep(Duration::from_millis(200));
+            drain(&states, &mut got);
+            (got.last()?.commanded_speed == 0.05).then_some(())
+        },
+    );
+    let clamped_at = n + got[n..]
+        .iter()
+        .position(|s| s.commanded_speed == 0.05)
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    drain(&states, &mut got);
+    assert!(
+        got[clamped_at..]
+            .windows(2)
+            .all(|w| w[1].applied_speed <= w[0].applied_speed.max(0.05)),
+        "the applied speed rose above the new limit"
+    );
+    let last = got.last().unwrap();
+    assert!(
+        (last.applied_speed - 0.05).abs() < 1e-12,
+        "{}",
+        last.applied_speed
+    );
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
 }

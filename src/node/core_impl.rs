@@ -14,8 +14,8 @@ impl Solver for Simulation {
     fn commanded_speed(&self) -> f64 {
         Simulation::commanded_speed(self)
     }
-    fn step(&mut self) -> Result<(), SolverError> {
-        Simulation::step(self).map(|_| ())
+    fn step(&mut self) -> Result<u32, SolverError> {
+        Simulation::step(self).map(|info| info.cuts)
     }
     fn time(&self) -> f64 {
         Simulation::time(self)
@@ -28,5 +28,18 @@ impl Solver for Simulation {
     }
     fn write_snapshot(&self, snap: &mut Snapshot) {
         Simulation::write_snapshot(self, snap)
+    }
+    fn restart_keeping_clock(&mut self) {
+        Simulation::restart_keeping_clock(self)
+    }
+    fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String> {
+        Simulation::set_drive_limits(self, max_speed, max_acceleration).map_err(|e| e.to_string())
+    }
+    fn gravity(&self) -> [f64; 2] {
+        self.params().environment.gravity
     }
 }

@@ -36,9 +36,10 @@ pub trait Solver {
     fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError>;
     /// The commanded speed in force [m/s].
     fn commanded_speed(&self) -> f64;
-    /// One fixed step; `Err` on a failure step cutting could not fix,
-    /// after which the state is the last good one.
-    fn step(&mut self) -> Result<(), SolverError>;
+    /// One fixed step, returning how many times it was cut; `Err` on a
+    /// failure step cutting could not fix, after which the state is the
+    /// last good one.
+    fn step(&mut self) -> Result<u32, SolverError>;
     /// Simulated time [s].
     fn time(&self) -> f64;
     /// Steps completed.
@@ -46,6 +47,21 @@ pub trait Solver {
     /// Fixed step h [s].
     fn time_step(&self) -> f64;
     fn write_snapshot(&self, snap: &mut Snapshot);
+    /// Gravity in the model plane [m/s^2] (the orientation of
+    /// `/tf_static`, [`crate::wire::frames`]); the usual `[0, -g]` unless
+    /// the solver says otherwise.
+    fn gravity(&self) -> [f64; 2] {
+        [0.0, -9.80665]
+    }
+    /// Back to the initial state, the clock going on (`~/reset`).
+    fn restart_keeping_clock(&mut self);
+    /// New drive limits [m/s], [m/s^2] (a run-time parameter set); the
+    /// reason if the core refuses them.
+    fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String>;
 }
 
 /// Counters of the command input since the start.
@@ -155,6 +171,8 @@ pub struct Driver<S: Solver> {
     handed_over: Vec<f64>,
     /// The hub rate commands handed to the core at the last boundary.
     handed_over_rates: Vec<f64>,
+    /// Step cuts since the start.
+    step_cuts: u64,
 }
 
 impl<S: Solver> Driver<S> {
@@ -175,7 +193,64 @@ impl<S: Solver> Driver<S> {
             failure: None,
             handed_over: Vec::new(),
             handed_over_rates: Vec::new(),
+            step_cuts: 0,
         }
+    }
+
+    /// `~/reset`: the solver back to its initial state with the clock
+    /// going on, a failure forgotten, the watchdog restarted from `now`;
+    /// the snapshot is rewritten (publish it).
+    pub fn reset(&mut self, now: Instant) {
+        self.sim.restart_keeping_clock();
+        self.failure = None;
+        self.last_command = now;
+        self.watchdog_armed = true;
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Step cuts since the start (`/diagnostics`).
+    pub fn step_cuts(&self) -> u64 {
+        self.step_cuts
+    }
+
+    /// The watchdog's timeout in force, and whether it has stopped the
+    /// boom since the last command.
+    pub fn watchdog_state(&self) -> (Option<Duration>, bool) {
+        (self.settings.watchdog, !self.watchdog_armed)
+    }
+
+    /// Publishes every this many steps from now on (a run-time
+    /// `publish_rate`).
+    pub fn set_publish_every(&mut self, steps: u64) {
+        self.settings.publish_every = steps.max(1);
+    }
+
+    /// A new watchdog timeout (`None`: off), counted from `now`.
+    pub fn set_watchdog(&mut self, watchdog: Option<Duration>, now: Instant) {
+        self.settings.watchdog = watchdog;
+        self.last_command = now;
+        self.watchdog_armed = true;
+    }
+
+    /// New drive limits, passed to the core (see [`Solver::set_drive_limits`]).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String> {
+        self.sim.set_drive_limits(max_speed, max_acceleration)
+    }
+
+    /// Writes the snapshot of the current state now (between publication
+    /// ticks: the state a pause holds).
+    pub fn refresh_snapshot(&mut self) {
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Restarts the watchdog's count from `now` (after a pause: the time
+    /// the clock was held does not count as time without commands).
+    pub fn restart_watchdog(&mut self, now: Instant) {
+        self.last_command = now;
     }
 
     /// The state at the last publication tick (or, once frozen, at the
@@ -397,7 +472,8 @@ impl<S: Solver> Driver<S> {
             return Advance::Frozen;
         }
         match self.sim.step() {
-            Ok(()) => {
+            Ok(cuts) => {
+                self.step_cuts += u64::from(cuts);
                 let publish = self.sim.steps().is_multiple_of(self.settings.publish_every);
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
@@ -506,7 +582,7 @@ mod tests {
         fn commanded_speed(&self) -> f64 {
             self.commanded
         }
-        fn step(&mut self) -> Result<(), SolverError> {
+        fn step(&mut self) -> Result<u32, SolverError> {
             if self.fail_at == Some(self.step + 1) {
                 return Err(SolverError::NewtonFailure {
                     time: self.t,
@@ -519,7 +595,7 @@ mod tests {
             self.t += 0.01;
             self.step += 1;
             self.length += 0.01 * self.commanded;
-            Ok(())
+            Ok(0)
         }
         fn time(&self) -> f64 {
             self.t
@@ -529,6 +605,14 @@ mod tests {
         }
         fn time_step(&self) -> f64 {
             0.01
+        }
+        fn restart_keeping_clock(&mut self) {
+            self.length = 0.0;
+            self.commanded = 0.0;
+            self.fail_at = None;
+        }
+        fn set_drive_limits(&mut self, _: Option<f64>, _: Option<f64>) -> Result<(), String> {
+            Err("the kinematic stand-in has fixed limits".into())
         }
         fn write_snapshot(&self, snap: &mut Snapshot) {
             snap.time = self.t;

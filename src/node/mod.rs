@@ -3,8 +3,9 @@
 //! It turns `std_msgs/Float64` messages on `boom/deploy_speed` into
 //! [`crate::core::Simulation::set_commanded_speed`] calls at step boundaries,
 //! steps the solver in simulated time paced to a real-time factor, and turns
-//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state` and
-//! `/tf` messages stamped with simulated time. No physics lives here. With
+//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state`,
+//! `/tf`, `joint_states` and `boom/markers` messages stamped with simulated
+//! time, after `/tf_static` once at the start. No physics lives here. With
 //! `start_paused` the clock is held at its start until the first command
 //! (so that `boomsim replay --publish` meets the boom in its initial state).
 //!
@@ -16,6 +17,8 @@
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services,
 //!   and the command player of `boomsim replay --publish`;
 //! * [`playback`]: that player's pacing by the node's `/clock`.
+//! * [`services`]: `~/reset` and `~/set_paused` in both request layouts,
+//!   acted on at step boundaries by the loop.
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
@@ -28,10 +31,13 @@
 pub mod args;
 mod core_impl;
 pub mod dds;
+pub mod diagnostics;
 pub mod driver;
 pub mod params;
+pub mod params_file;
 pub mod playback;
 pub mod recorder;
+pub mod services;
 pub mod settings;
 mod status;
 
@@ -137,6 +143,10 @@ pub fn run_with_live<S: Solver>(
         {
             break false;
         }
+        if node.paused {
+            node.hold_while_paused(stop);
+            continue;
+        }
         node.wait_for_next_step(stop);
         let now = Instant::now();
         let publish = node.step_boundary(now);
@@ -174,6 +184,12 @@ struct NodeLoop<'a, S: Solver> {
     /// The live view, if any, and the commands taken from it.
     live: Option<LiveServer>,
     live_commands: Vec<LiveCommand>,
+    /// Held by `~/set_paused` (no steps until it is released).
+    paused: bool,
+    /// The pacing target in force (`real_time_factor`, settable).
+    real_time_factor: f64,
+    /// The real-time factor of `/diagnostics`, measured once a second.
+    rate_meter: diagnostics::RateMeter,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -208,6 +224,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             hub_rates: Vec::new(),
             live: None,
             live_commands: Vec::new(),
+            paused: false,
+            real_time_factor: settings.real_time_factor,
+            rate_meter: diagnostics::RateMeter::new(start, 0.0),
         }
     }
 
@@ -268,9 +287,29 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// The initial state, recorded and published; returned for the
     /// republication while the clock is held.
     fn publish_first(&mut self) -> StepMessages {
-        let first = tick_messages(&self.driver);
+        let snap = self.driver.snapshot();
+        let tf_static = crate::wire::frames::tf_static(
+            &self.settings.mount,
+            crate::wire::convert::position_frame(snap),
+            self.driver.sim().gravity(),
+            crate::wire::Time::from_seconds(snap.time),
+        );
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = r.tf_static(&tf_static, snap.time) {
+                self.record_error.get_or_insert(e);
+            }
+        }
+        self.io.publish_tf_static(tf_static);
+        let first = self.tick_messages();
         self.record_and_publish(first.clone());
         first
+    }
+
+    /// The messages of this tick, markers in the node's style.
+    fn tick_messages(&self) -> StepMessages {
+        let mut out = StepMessages::with_style(self.settings.marker_style);
+        out.fill(self.driver.snapshot());
+        out
     }
 
     /// `start_paused`: holds the clock at its start, republishing `first`
@@ -307,12 +346,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
         }
         let resumed = Instant::now();
-        self.pacer = Pacer::new(
-            self.settings.real_time_factor,
-            self.driver.sim().time(),
-            resumed,
-        );
+        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
         self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
     }
 
     /// Waits (in slices, to stay responsive) until the next step is due.
@@ -324,7 +360,83 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
             std::thread::sleep(wait.min(Duration::from_millis(20)));
             self.io.serve_cyclone_parameters();
+            self.io.poll_services(Instant::now());
         }
+    }
+
+    /// Acts on the `~/reset` and `~/set_paused` requests that are due (at a
+    /// step boundary or while paused) and answers them.
+    fn serve_requests(&mut self, now: Instant) {
+        self.io.poll_services(now);
+        for (request, to) in self.io.due_services(now) {
+            let t = self.driver.time();
+            let (success, message) = match request {
+                services::ServiceRequest::Reset => {
+                    self.driver.reset(now);
+                    let msg = format!(
+                        "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
+                        self.driver.snapshot().deployed_length
+                    );
+                    self.io.log(LogLevel::Info, &msg);
+                    let out = self.tick_messages();
+                    self.record_and_publish(out);
+                    (true, msg)
+                }
+                services::ServiceRequest::SetPaused(pause) => {
+                    let msg = match (pause, self.paused) {
+                        (true, false) => format!("paused at t = {t:.6} s"),
+                        (false, true) => format!("resumed at t = {t:.6} s"),
+                        (true, true) => format!("already paused at t = {t:.6} s"),
+                        (false, false) => format!("not paused (t = {t:.6} s)"),
+                    };
+                    if pause != self.paused {
+                        self.io.log(LogLevel::Info, &msg);
+                    }
+                    if pause && !self.paused && self.driver.failure().is_none() {
+                        // The held state is this one, not the last tick's.
+                        self.driver.refresh_snapshot();
+                        let out = self.tick_messages();
+                        self.record_and_publish(out);
+                    }
+                    self.paused = pause;
+                    (true, msg)
+                }
+            };
+            self.io.answer_service(request, to, success, message);
+        }
+    }
+
+    /// `~/set_paused(true)`: no steps, `/clock` held; the state republished
+    /// once a second; commands received are kept for the first boundary
+    /// after the pause; services and parameters served. Returns when
+    /// released (or on a signal), with the pacing and the watchdog
+    /// restarted so that the pause counts for neither.
+    fn hold_while_paused(&mut self, stop: &StopFlag) {
+        let topic = self.settings.topics.state.clone();
+        self.status.print(&format!(
+            "paused (~/set_paused); {topic} republished once a second"
+        ));
+        let mut last_publish = Instant::now();
+        while self.paused && !stop.is_raised() {
+            std::thread::sleep(Duration::from_millis(2));
+            let now = Instant::now();
+            self.io.drain_commands(&mut self.commands);
+            self.io.drain_hub_rate_commands(&mut self.hub_rates);
+            self.io.serve_cyclone_parameters();
+            self.apply_parameter_changes(now);
+            self.publish_diagnostics(now);
+            self.serve_requests(now);
+            if now.duration_since(last_publish) >= Duration::from_secs(1) {
+                last_publish = now;
+                let out = self.tick_messages();
+                self.io.publish(out);
+            }
+        }
+        let resumed = Instant::now();
+        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
+        self.driver.restart_watchdog(resumed);
+        self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
     }
 
     /// Hands the commands received since the last boundary to the core,
@@ -332,6 +444,10 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// included: the replay contract of [`crate::run`]) and takes the step;
     /// returns whether this step is published.
     fn step_boundary(&mut self, now: Instant) -> bool {
+        self.serve_requests(now);
+        if self.paused {
+            return false;
+        }
         self.io.drain_commands(&mut self.commands);
         self.io.drain_hub_rate_commands(&mut self.hub_rates);
         self.drain_live_commands();
@@ -386,14 +502,84 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// The messages of this step, recorded, then moved to DDS (no copy).
     fn publish_tick(&mut self) {
-        let out = tick_messages(&self.driver);
+        let out = self.tick_messages();
         self.record_and_publish(out);
+    }
+
+    /// `/diagnostics`, once a wall second (recorded too).
+    fn publish_diagnostics(&mut self, now: Instant) {
+        let Some(achieved_rtf) = self.rate_meter.tick(now, self.driver.time()) else {
+            return;
+        };
+        let snap = self.driver.snapshot();
+        let (watchdog, watchdog_tripped) = self.driver.watchdog_state();
+        let msg = diagnostics::diagnostics(&diagnostics::Inputs {
+            sim_time: self.driver.time(),
+            target_rtf: self.real_time_factor,
+            achieved_rtf,
+            newton_iterations: snap.newton_iterations,
+            step_cuts: self.driver.step_cuts(),
+            energy_residual: snap.energy_balance.residual,
+            watchdog,
+            watchdog_tripped,
+            refused: snap.rejected_commands,
+            clamped: snap.clamped_commands,
+            paused: self.paused,
+            failure: self.driver.failure().map(|e| e.to_string()),
+        });
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = r.diagnostics(&msg, self.driver.time()) {
+                self.record_error.get_or_insert(e);
+            }
+        }
+        self.io.publish_diagnostics(msg);
+    }
+
+    /// Applies the run-time parameter sets accepted since the last call
+    /// (checked against their ranges already, [`params::check_set`]).
+    fn apply_parameter_changes(&mut self, now: Instant) {
+        for (name, value) in self.io.take_parameter_changes() {
+            let applied = match name.as_str() {
+                "publish_rate" => {
+                    let h = self.driver.sim().time_step();
+                    self.driver
+                        .set_publish_every(((1.0 / (value * h)).round() as u64).max(1));
+                    Ok(())
+                }
+                "real_time_factor" => {
+                    self.real_time_factor = value;
+                    self.pacer = Pacer::new(value, self.driver.sim().time(), now);
+                    Ok(())
+                }
+                "watchdog_timeout" => {
+                    self.driver
+                        .set_watchdog((value > 0.0).then(|| Duration::from_secs_f64(value)), now);
+                    Ok(())
+                }
+                "deployment.max_speed" => self.driver.set_drive_limits(Some(value), None),
+                "deployment.max_acceleration" => self.driver.set_drive_limits(None, Some(value)),
+                other => Err(format!("`{other}` is not a run-time parameter")),
+            };
+            let t = self.driver.time();
+            match applied {
+                Ok(()) => self.io.log(
+                    LogLevel::Info,
+                    &format!("parameter {name} set to {value} at t = {t:.6} s"),
+                ),
+                Err(e) => self.io.log(
+                    LogLevel::Error,
+                    &format!("parameter {name} = {value} accepted but not applied: {e}"),
+                ),
+            }
+        }
     }
 
     /// Parameter services, write errors, the recording's flush every
     /// 0.5 s of wall time (or its end after a failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
         self.io.serve_cyclone_parameters();
+        self.apply_parameter_changes(now);
+        self.publish_diagnostics(now);
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));

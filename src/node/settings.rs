@@ -5,7 +5,7 @@
 use std::{path::PathBuf, time::Duration};
 
 use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-use crate::wire::TopicNames;
+use crate::wire::{MarkerStyle, Mount, TopicNames};
 
 /// What the command line asked for (flags of `boomsim node`; `None` = not
 /// given, so a `-p` value or the default applies).
@@ -50,6 +50,10 @@ pub struct NodeSettings {
     pub start_paused: bool,
     pub config_source: String,
     pub log_level: LogLevel,
+    /// Where the guide is mounted (`/tf_static`, [`crate::wire::frames`]).
+    pub mount: Mount,
+    /// How `/boom/markers` draws the boom.
+    pub marker_style: MarkerStyle,
 }
 
 /// A setting that is refused; the message names where it came from.
@@ -66,6 +70,8 @@ pub enum SettingsError {
     },
     #[error("`-p {0}:=...`: no such parameter; the node declares {known}", known = PARAMS.join(", "))]
     UnknownParam(String),
+    #[error(transparent)]
+    ParamsFile(#[from] super::params_file::ParamsFileError),
 }
 
 /// The parameters `-p` may set (the read-only mirrors of the boom's
@@ -78,6 +84,12 @@ pub const PARAMS: &[&str] = &[
     "stop_time",
     "start_paused",
     "use_sim_time",
+    "parent_frame",
+    "mount_x",
+    "mount_y",
+    "mount_z",
+    "mount_yaw",
+    "section_width",
 ];
 
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
@@ -204,13 +216,47 @@ impl Discovery {
     }
 }
 
+/// A frame id tf2 accepts (it refuses a leading `/`).
+fn valid_frame_id(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('/')
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+}
+
 impl NodeSettings {
     /// `env` reads an environment variable (injected for tests).
     pub fn resolve(
         req: &NodeRequest,
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<NodeSettings, SettingsError> {
-        let ros = RosArgs::parse(&req.ros_args)?;
+        let mut ros = RosArgs::parse(&req.ros_args)?;
+        // Parameter files first, so that `-p` (later in the list) wins.
+        let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
+        let node_name = ros
+            .node_name
+            .clone()
+            .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
+        let mut from_files = Vec::new();
+        for file in &ros.params_files {
+            let params = super::params_file::read(file.as_ref(), &namespace, &node_name)?;
+            for (name, _) in &params {
+                if !PARAMS.contains(&name.as_str()) {
+                    return Err(SettingsError::Bad {
+                        source_name: format!("--params-file {file}"),
+                        value: name.clone(),
+                        accepted: format!(
+                            "parameters of the node: {} (the boom's own keys go in \
+                             --config or --set)",
+                            PARAMS.join(", ")
+                        ),
+                    });
+                }
+            }
+            from_files.extend(params);
+        }
+        from_files.append(&mut ros.params);
+        ros.params = from_files;
         for (name, value) in &ros.params {
             if !PARAMS.contains(&name.as_str()) {
                 return Err(SettingsError::UnknownParam(name.clone()));
@@ -293,12 +339,39 @@ impl NodeSettings {
             domain_id,
             localhost_only,
         } = Discovery::resolve(req.localhost_only, req.network, env)?;
+        let parent_frame = match ros.param("parent_frame") {
+            None => crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned(),
+            Some(ParamValue::String(s)) if valid_frame_id(s) => s.clone(),
+            Some(other) => {
+                return Err(SettingsError::Bad {
+                    source_name: "-p parent_frame".into(),
+                    value: other.to_string(),
+                    accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / \
+                               (no leading /)"
+                        .into(),
+                })
+            }
+        };
+        let coordinate = |name: &str, what: &str| number(None, "", &ros, name, 0.0, |_| true, what);
+        let mount = Mount {
+            parent_frame,
+            position: [
+                coordinate("mount_x", "a finite x [m] in the parent frame")?,
+                coordinate("mount_y", "a finite y [m] in the parent frame")?,
+                coordinate("mount_z", "a finite z [m] in the parent frame")?,
+            ],
+            yaw: coordinate("mount_yaw", "a finite angle [rad]")?,
+        };
+        let section_width = number(
+            None,
+            "",
+            &ros,
+            "section_width",
+            crate::wire::markers::DEFAULT_SECTION_WIDTH,
+            |v| v > 0.0,
+            "a width > 0 in metres",
+        )?;
 
-        let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
-        let node_name = ros
-            .node_name
-            .clone()
-            .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
         let topics =
             TopicNames::from_table(|t| ros.resolve_topic(t.node_name, &namespace, &node_name));
         Ok(NodeSettings {
@@ -315,6 +388,8 @@ impl NodeSettings {
             start_paused,
             config_source: req.config_source.clone(),
             log_level: ros.log_level.unwrap_or_default(),
+            mount,
+            marker_style: MarkerStyle { section_width },
         })
     }
 
@@ -338,6 +413,52 @@ mod tests {
             ros_args: args.iter().map(|s| s.to_string()).collect(),
             ..NodeRequest::default()
         }
+    }
+
+    /// A parameter file sets the node's parameters; `-p` wins over it,
+    /// whatever the order; an unknown name in it is refused naming the
+    /// file; a file for another node changes nothing.
+    #[test]
+    fn a_params_file_sets_parameters_and_p_wins() {
+        let dir = std::env::temp_dir().join(format!("boomsim-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("params.yaml");
+        std::fs::write(
+            &file,
+            "/**:\n  ros__parameters:\n    publish_rate: 20.0\n    parent_frame: odom\n\
+             /boom:\n  ros__parameters:\n    real_time_factor: 2.0\n\
+             other:\n  ros__parameters:\n    watchdog_timeout: 9.0\n",
+        )
+        .unwrap();
+        let f = file.to_str().unwrap();
+        let s = NodeSettings::resolve(
+            &req(&["--ros-args", "-p", "publish_rate:=5.0", "--params-file", f]),
+            &no_env,
+        )
+        .unwrap();
+        assert_eq!(s.publish_rate, 5.0);
+        assert_eq!(s.real_time_factor, 2.0);
+        assert_eq!(s.mount.parent_frame, "odom");
+        assert_eq!(s.watchdog, Some(Duration::from_secs(2)));
+        std::fs::write(&file, "/**:\n  ros__parameters:\n    stiffness: 1.0\n").unwrap();
+        let e = NodeSettings::resolve(&req(&["--ros-args", "--params-file", f]), &no_env)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(f) && e.contains("stiffness") && e.contains("--set"),
+            "{e}"
+        );
+        let e = NodeSettings::resolve(
+            &req(&["--ros-args", "--params-file", "/nonexistent.yaml"]),
+            &no_env,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("/nonexistent.yaml") && e.contains("cannot be read"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -44,8 +44,10 @@
 //! Every recording lists, at each step boundary `t_k`, the state after `k`
 //! steps, then the commands handed over before step `k` (the state was
 //! taken before them, so its `commanded_speed` is the one it was computed
-//! with). At t = 0 the initial command comes first: initial command, state
-//! 0, the commands due before step 0, as the node's recording has it too.
+//! with). At t = 0 the static transform (`/tf_static`, once) and the
+//! initial command come first: `/tf_static`, initial command, state 0, the
+//! commands due before step 0, as the node's recording has it too (without
+//! the initial command).
 //! A replay of a recording keeps the commands the file holds before its
 //! first state as the initial ones ([`CommandSchedule::mark_initial`]), so
 //! that `replay --out` rewrites a file in its original order.
@@ -140,6 +142,18 @@ impl CrashSafeRecorder {
             CommandTarget::DeploySpeed => self.recorder.write_command(time, value),
             CommandTarget::HubRate => self.recorder.write_hub_rate_command(time, value),
         }
+    }
+
+    /// Records the run's static transform (`/tf_static`: the default
+    /// mount, `world` -> the position frame, see [`crate::wire::frames`]).
+    pub fn static_frames(&mut self, sim: &Simulation, snap: &Snapshot) -> Result<(), RecordError> {
+        let msg = crate::wire::frames::tf_static(
+            &crate::wire::Mount::default(),
+            crate::wire::convert::position_frame(snap),
+            sim.params().environment.gravity,
+            crate::wire::Time::from_seconds(snap.time),
+        );
+        self.recorder.write_tf_static(snap.time, &msg)
     }
 
     /// Records the state (at the recording rate) and closes the chunk once
@@ -369,6 +383,7 @@ impl OfflineRun {
             initial_commands.push((c.log_time as f64 * 1e-9, c.target, c.value));
         }
         if let Some(r) = self.recorder.as_mut() {
+            r.static_frames(&self.sim, &snap)?;
             for &(time, target, value) in &initial_commands {
                 r.command(time, target, value)?;
             }

@@ -16,6 +16,8 @@
 
 pub mod command;
 pub mod convert;
+pub mod frames;
+pub mod markers;
 pub mod msgs;
 pub mod qos;
 pub mod schema;
@@ -30,6 +32,8 @@ pub use command::Float64Command;
 pub use convert::{
     boom_state, clock, deploy_speed, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
 };
+pub use frames::Mount;
+pub use markers::MarkerStyle;
 pub use msgs::*;
 pub use qos::{Durability, Qos, Reliability};
 pub use schema::SchemaError;

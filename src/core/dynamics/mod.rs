@@ -614,6 +614,23 @@ impl Simulation {
         self.linear.kind()
     }
 
+    /// Returns the beam, the drive and the hub to the initial state of
+    /// [`Simulation::new`] while the clock goes on: time and step count
+    /// are kept, as are the counts of refused and clamped commands (they
+    /// count since the start) and the linear solver. The commanded speed
+    /// is the configured initial one again. A prescribed spin-up, being a
+    /// function of the clock, continues where it is.
+    pub fn restart_keeping_clock(&mut self) {
+        let mut fresh = Simulation::new(self.params.clone())
+            .expect("the parameters were validated when this simulation was made");
+        fresh.time = self.time;
+        fresh.steps = self.steps;
+        fresh.rejected_commands = self.rejected_commands;
+        fresh.clamped_commands = self.clamped_commands;
+        fresh.set_linear_solver(self.linear.kind());
+        *self = fresh;
+    }
+
     pub fn params(&self) -> &Params {
         &self.params
     }
@@ -675,6 +692,29 @@ impl Simulation {
     /// (`--start-paused`) starts only on a command that passes it.
     pub fn accepts_speed_command(speed: f64) -> bool {
         speed.is_finite()
+    }
+
+    /// Changes the drive's limits `deployment.max_speed` [m/s] and
+    /// `deployment.max_acceleration` [m/s^2] from the next step on (a
+    /// limit not given stays). Refused, with nothing changed, if the
+    /// parameters would not validate. A command in force beyond the new
+    /// speed limit is followed up to the limit only (the drive clamps its
+    /// target every step).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        if let Some(v) = max_speed {
+            params.deployment.max_speed = v;
+        }
+        if let Some(a) = max_acceleration {
+            params.deployment.max_acceleration = a;
+        }
+        params.validate()?;
+        self.params = params;
+        Ok(())
     }
 
     /// Sets the commanded deployment speed [m/s]. Values beyond
