@@ -20,6 +20,7 @@
 //! (plus one step) of their recorded times; the node's own `--record` shows
 //! exactly when each was applied, and replays offline bit for bit.
 
+#[cfg(feature = "ros2")]
 use std::io::Write as _;
 use std::path::PathBuf;
 #[cfg(feature = "ros2")]
