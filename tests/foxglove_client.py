@@ -81,6 +81,17 @@ for i, r in enumerate(recorded):
     by_topic_rec.setdefault(r[0], []).append(i)
 for j, g in enumerate(received):
     by_topic_got.setdefault(g[0], []).append(j)
+# /tf_static is latched: sent again when a client subscribes to it (as a
+# transient-local DDS writer serves a late reader), so a client may get it
+# more than once and when it asked for it, not at its log time; each copy
+# is the recorded message (same bytes, same log time).
+static_rec = [recorded[i] for i in by_topic_rec.get("/tf_static", [])]
+static_got = [received[j] for j in by_topic_got.pop("/tf_static", [])]
+check(len(static_rec) == 1, f"the recording holds {len(static_rec)} /tf_static messages, not 1")
+check(len(static_got) >= 1, "nothing received on /tf_static (latched)")
+for g in static_got:
+    check(static_rec and (g[1], g[2]) == (static_rec[0][1], static_rec[0][2]),
+          f"/tf_static received at log time {g[1]} differs from the recorded one")
 # index in `recorded` of each received message
 matched = [None] * len(received)
 for topic, got in by_topic_got.items():
@@ -93,14 +104,16 @@ for topic, got in by_topic_got.items():
             failures.append(f"{topic}: received message {j} (log time {received[j][1]}) is not the recording's message at log time {recorded[i][1]}")
             break
         matched[j] = i
-check(all(matched[k] < matched[k + 1] for k in range(len(matched) - 1) if None not in matched[k:k + 2]),
+# every topic but the latched /tf_static keeps the file's order
+in_order = [m for m, g in zip(matched, received) if m is not None and g[0] != "/tf_static"]
+check(all(in_order[k] < in_order[k + 1] for k in range(len(in_order) - 1)),
       "the stream's order differs from the recording's")
 states_rec = [r for r in recorded if r[0] == "/boom/state"]
 states_got = [g for g in received if g[0] == "/boom/state"]
 check(len(states_rec) == expected_states, f"recording holds {len(states_rec)} states, not {expected_states}")
 check(len(states_got) >= expected_states // 2, f"only {len(states_got)} states streamed")
 for topic in schemas:
-    if topic != "/boom/base_rate":
+    if topic not in ("/boom/base_rate", "/tf_static"):
         check(topic in by_topic_got, f"nothing received on {topic}")
 
 # the client's decoding against mcap-ros2-support's
@@ -162,7 +175,7 @@ after_set = {p["name"]: p.get("value") for p in client["parametersAfterSet"] or 
 check(after_set == {"solver.time_step": 0.001}, f"a set changed a parameter: {after_set}")
 
 # ---- slow and vanished clients ----
-check(client["stall"]["subscribed"] == 7, f"stalled client: {client['stall']}")
+check(client["stall"]["subscribed"] == len(advertised), f"stalled client: {client['stall']}")
 check(client["vanish"]["cut"] and client["vanish"]["received"] > 0, f"vanishing client: {client['vanish']}")
 hwm_mb = int(hwm_text) / 1024
 check(0 < hwm_mb < 256, f"peak resident memory {hwm_mb:.1f} MB")

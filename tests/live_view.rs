@@ -47,6 +47,10 @@ impl LiveSink for ScriptedSink {
         self.step = snap.step;
     }
     fn final_state(&mut self, _snap: &Snapshot) {}
+    fn static_frames(&mut self, time: f64, msg: &boomsim::wire::TFMessage) {
+        // Once, before any state, with the one world -> boom_base transform.
+        assert_eq!((self.step, time, msg.transforms.len()), (0, 0.0, 1));
+    }
     fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>) {
         let step = self.step;
         out.extend(

@@ -158,6 +158,9 @@ pub(super) struct Inbox {
     refused: [AtomicU64; 6],
     /// When each kind of refusal was last told to a client.
     last_told: Mutex<[Option<Instant>; 6]>,
+    /// A client subscribed to `/tf_static` since the latched message was
+    /// last sent ([`super::LiveServer::publish_message`]).
+    pub(super) latched_due: std::sync::atomic::AtomicBool,
 }
 
 impl Inbox {
@@ -170,6 +173,7 @@ impl Inbox {
             accepted: AtomicU64::new(0),
             refused: Default::default(),
             last_told: Mutex::new([None; 6]),
+            latched_due: std::sync::atomic::AtomicBool::new(false),
         }
     }
 
@@ -285,6 +289,12 @@ impl Inbox {
 pub(super) struct Listener(pub(super) std::sync::Arc<Inbox>);
 
 impl ServerListener for Listener {
+    fn on_subscribe(&self, _client: Client, channel: foxglove::websocket::ChannelView) {
+        if channel.topic() == self.0.names.tf_static {
+            self.0.latched_due.store(true, Ordering::SeqCst);
+        }
+    }
+
     fn on_message_data(&self, client: Client, channel: &ClientChannel, payload: &[u8]) {
         if let Err((kind, why)) = self.0.receive(channel, payload) {
             if self.0.tell_now(kind) {

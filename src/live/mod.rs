@@ -162,6 +162,8 @@ pub struct LiveServer {
     channels: HashMap<Topic, Arc<RawChannel>>,
     inbox: Arc<Inbox>,
     buf: Vec<u8>,
+    /// `/tf_static` as last sent (log time [ns], bytes), latched.
+    latched: Option<(u64, Vec<u8>)>,
     // Keeps the channels' context alive as long as the server.
     _context: Arc<Context>,
 }
@@ -231,6 +233,7 @@ impl LiveServer {
             channels,
             inbox,
             buf: Vec::new(),
+            latched: None,
             _context: context,
         })
     }
@@ -249,6 +252,7 @@ impl LiveServer {
     /// of the step), in table order, to the clients subscribed to them,
     /// then broadcasts that time.
     pub fn publish_step(&mut self, log_time: u64, step: &StepMessages) -> Result<(), WireError> {
+        self.send_latched_if_due();
         for spec in &TOPICS {
             let Some(channel) = self.channels.get(&spec.topic) else {
                 continue;
@@ -269,6 +273,62 @@ impl LiveServer {
             h.broadcast_time(log_time);
         }
         Ok(())
+    }
+
+    /// Sends `msg` on `topic` at `log_time` [ns]: the messages that are not
+    /// a step's (`/tf_static` once at the start, the node's `/diagnostics`).
+    /// `/tf_static` is latched, as a transient-local DDS writer keeps it for
+    /// late readers: kept, and sent again (with its own log time) to the
+    /// channel whenever a client subscribes to it, so that a client joining
+    /// a run under way has the world frame. Clients already subscribed then
+    /// get it again, which a static transform allows.
+    pub fn publish_message<M: wire::RosMessage>(
+        &mut self,
+        topic: Topic,
+        log_time: u64,
+        msg: &M,
+    ) -> Result<(), WireError> {
+        wire::encode_into(msg, &mut self.buf)?;
+        if topic == Topic::TfStatic {
+            self.latched = Some((log_time, self.buf.clone()));
+            self.inbox
+                .latched_due
+                .store(false, std::sync::atomic::Ordering::SeqCst);
+        }
+        if let Some(channel) = self.channels.get(&topic) {
+            if channel.has_sinks() {
+                channel.log_with_meta(
+                    &self.buf,
+                    PartialMetadata {
+                        log_time: Some(log_time),
+                    },
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends the latched `/tf_static` again if a client subscribed to it
+    /// since it was last sent.
+    fn send_latched_if_due(&mut self) {
+        if !self
+            .inbox
+            .latched_due
+            .swap(false, std::sync::atomic::Ordering::SeqCst)
+        {
+            return;
+        }
+        let (Some((log_time, bytes)), Some(channel)) =
+            (self.latched.as_ref(), self.channels.get(&Topic::TfStatic))
+        else {
+            return;
+        };
+        channel.log_with_meta(
+            bytes,
+            PartialMetadata {
+                log_time: Some(*log_time),
+            },
+        );
     }
 
     /// Sends a command as the recording holds it (handed to the core at

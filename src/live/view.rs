@@ -3,6 +3,7 @@
 //! recorder's own [`StateSampler`]), so that the stream is the recording
 //! of the same run, message for message and in its order.
 
+use crate::wire::Topic;
 use std::sync::{Arc, Mutex};
 
 use super::{LiveCommand, LiveCounts, LiveServer};
@@ -108,6 +109,16 @@ impl LiveSink for LiveView {
         let mut inner = self.inner();
         if inner.sampler.is_final_due(snap) {
             LiveView::send_state(&mut inner, snap);
+        }
+    }
+
+    fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage) {
+        let mut inner = self.inner();
+        let ViewInner { server, error, .. } = &mut *inner;
+        if let Some(s) = server.as_mut() {
+            if let Err(e) = s.publish_message(Topic::TfStatic, sim_time_nanos(time), msg) {
+                error.get_or_insert(e.to_string());
+            }
         }
     }
 

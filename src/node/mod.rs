@@ -299,6 +299,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 self.record_error.get_or_insert(e);
             }
         }
+        if let Some(live) = self.live.as_mut() {
+            let _ = live.publish_message(
+                crate::wire::Topic::TfStatic,
+                sim_time_nanos(snap.time),
+                &tf_static,
+            );
+        }
         self.io.publish_tf_static(tf_static);
         let first = self.tick_messages();
         self.record_and_publish(first.clone());
@@ -531,6 +538,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             if let Err(e) = r.diagnostics(&msg, self.driver.time()) {
                 self.record_error.get_or_insert(e);
             }
+        }
+        if let Some(live) = self.live.as_mut() {
+            let _ = live.publish_message(
+                crate::wire::Topic::Diagnostics,
+                sim_time_nanos(self.driver.time()),
+                &msg,
+            );
         }
         self.io.publish_diagnostics(msg);
     }

@@ -144,16 +144,14 @@ impl CrashSafeRecorder {
         }
     }
 
-    /// Records the run's static transform (`/tf_static`: the default
-    /// mount, `world` -> the position frame, see [`crate::wire::frames`]).
-    pub fn static_frames(&mut self, sim: &Simulation, snap: &Snapshot) -> Result<(), RecordError> {
-        let msg = crate::wire::frames::tf_static(
-            &crate::wire::Mount::default(),
-            crate::wire::convert::position_frame(snap),
-            sim.params().environment.gravity,
-            crate::wire::Time::from_seconds(snap.time),
-        );
-        self.recorder.write_tf_static(snap.time, &msg)
+    /// Records the run's static transform ([`static_frames_of`]) at
+    /// simulated time `time`.
+    pub fn static_frames(
+        &mut self,
+        time: f64,
+        msg: &crate::wire::TFMessage,
+    ) -> Result<(), RecordError> {
+        self.recorder.write_tf_static(time, msg)
     }
 
     /// Records the state (at the recording rate) and closes the chunk once
@@ -232,6 +230,20 @@ pub trait LiveSink {
     /// Moves the commands received since the last call into `out`, in
     /// arrival order.
     fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>);
+    /// The run's static transform (`/tf_static`), once at the start.
+    fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage);
+}
+
+/// The static transform of an offline run (`/tf_static`: the default
+/// mount, `world` -> the position frame, see [`crate::wire::frames`]), what
+/// its recording and its live view carry.
+pub fn static_frames_of(sim: &Simulation, snap: &Snapshot) -> crate::wire::TFMessage {
+    crate::wire::frames::tf_static(
+        &crate::wire::Mount::default(),
+        crate::wire::convert::position_frame(snap),
+        sim.params().environment.gravity,
+        crate::wire::Time::from_seconds(snap.time),
+    )
 }
 
 /// How the loop ended.
@@ -382,14 +394,16 @@ impl OfflineRun {
         for c in &self.schedule.commands()[..initial] {
             initial_commands.push((c.log_time as f64 * 1e-9, c.target, c.value));
         }
+        let tf_static = static_frames_of(&self.sim, &snap);
         if let Some(r) = self.recorder.as_mut() {
-            r.static_frames(&self.sim, &snap)?;
+            r.static_frames(snap.time, &tf_static)?;
             for &(time, target, value) in &initial_commands {
                 r.command(time, target, value)?;
             }
             r.state(&snap)?;
         }
         if let Some(live) = self.live.as_mut() {
+            live.static_frames(snap.time, &tf_static);
             for &(time, target, value) in &initial_commands {
                 live.command(time, target, value);
             }
