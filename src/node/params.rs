@@ -30,7 +30,9 @@ use ros2_client::{
 };
 
 use super::dds::{endpoint, topic_name, DdsError};
-use super::settings::NodeSettings;
+use super::settings::{
+    NodeSettings, MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE, REAL_TIME_FACTOR_RANGE,
+};
 
 /// How a parameter is given at start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,19 +101,19 @@ pub const PARAMETERS: [Parameter; 18] = [
         "publish_rate",
         "publication rate in simulated time [Hz], rounded to whole steps",
         HowToSet::RosArg,
-        (0.1, 1000.0, "Hz"),
+        (PUBLISH_RATE_RANGE.0, PUBLISH_RATE_RANGE.1, "Hz"),
     ),
     rt(
         "real_time_factor",
-        "simulated seconds per wall second (0 = as fast as possible)",
+        "simulated seconds per wall second (0 = as fast as possible; otherwise at least 0.001)",
         HowToSet::RosArg,
-        (0.0, 100.0, ""),
+        (0.0, REAL_TIME_FACTOR_RANGE.1, ""),
     ),
     rt(
         "watchdog_timeout",
         "wall seconds without a command before the commanded speed is set to 0 (0 = off)",
         HowToSet::RosArg,
-        (0.0, 3600.0, "s"),
+        (0.0, MAX_WATCHDOG_TIMEOUT, "s"),
     ),
     p(
         "record",
@@ -232,6 +234,16 @@ pub fn check_set(
             } else {
                 format!(" {}", range.unit)
             }
+        ));
+    }
+    // The one gap a FloatingPointRange cannot say: a real-time factor is 0
+    // (as fast as possible) or at least REAL_TIME_FACTOR_RANGE.0, as at
+    // start (a tiny factor overflowed the pacing's wall-clock wait).
+    if name == "real_time_factor" && v > 0.0 && v < REAL_TIME_FACTOR_RANGE.0 {
+        return Err(format!(
+            "parameter `{name}` = {v:?} is not accepted: 0 (as fast as possible) or a factor \
+             from {:?} to {:?}",
+            REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1
         ));
     }
     Ok(Some(v))
@@ -508,5 +520,46 @@ mod tests {
             "`--ros-args -p publish_rate:=VALUE`"
         );
         assert_eq!(how_to_set("config"), "`boomsim node --config FILE`");
+    }
+
+    /// A run-time set obeys the same named limits as the start (issue 12:
+    /// `real_time_factor` 1e-300 and `watchdog_timeout` 2e19 panicked
+    /// converting to a wall-clock Duration; two tables had let them drift).
+    #[test]
+    fn run_time_sets_obey_the_start_time_limits() {
+        let set = |name: &str, v: f64| check_set(name, &ParameterValue::Double(v), None);
+        for (name, bad) in [
+            ("real_time_factor", 1e-300),
+            ("real_time_factor", 2e6),
+            ("watchdog_timeout", 2e19),
+            ("watchdog_timeout", MAX_WATCHDOG_TIMEOUT * 1.5),
+            ("publish_rate", 1e-300),
+            ("publish_rate", PUBLISH_RATE_RANGE.1 * 2.0),
+        ] {
+            let e = set(name, bad).unwrap_err();
+            assert!(e.contains(name), "{e}");
+        }
+        for (name, good) in [
+            ("real_time_factor", 0.0),
+            ("real_time_factor", REAL_TIME_FACTOR_RANGE.0),
+            ("real_time_factor", REAL_TIME_FACTOR_RANGE.1),
+            ("watchdog_timeout", MAX_WATCHDOG_TIMEOUT),
+            ("publish_rate", PUBLISH_RATE_RANGE.0),
+        ] {
+            assert_eq!(set(name, good), Ok(Some(good)), "{name} = {good}");
+            // and the same value is accepted at start
+            let r = super::super::settings::NodeRequest {
+                ros_args: vec![
+                    "--ros-args".into(),
+                    "-p".into(),
+                    format!("{name}:={good:?}"),
+                ],
+                ..Default::default()
+            };
+            assert!(
+                NodeSettings::resolve(&r, &|_| None).is_ok(),
+                "{name} = {good} at start"
+            );
+        }
     }
 }
