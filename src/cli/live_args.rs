@@ -38,11 +38,13 @@ pub fn parse_live_addr(text: &str) -> Result<SocketAddr, String> {
 
 /// A finite factor >= 0.
 pub fn parse_real_time_factor(text: &str) -> Result<f64, String> {
+    use boomsim::run::pace::{accepts_real_time_factor, REAL_TIME_FACTOR_RANGE};
     match text.parse::<f64>() {
-        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        Ok(x) if accepts_real_time_factor(x) => Ok(x),
         _ => Err(format!(
-            "`{text}` is not accepted: a real-time factor, a finite number >= 0 (simulated \
-             seconds per wall second; 0 = as fast as possible), e.g. 1 or 0.25"
+            "`{text}` is not accepted: a real-time factor (simulated seconds per wall second), \
+             0 = as fast as possible or from {:?} to {:?}, e.g. 1 or 0.25",
+            REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1
         )),
     }
 }
@@ -153,6 +155,21 @@ mod tests {
         assert!(e.to_string().contains("--live"), "{e}");
         let e = Cmd::try_parse_from(["x", "--real-time-factor=-1"]).unwrap_err();
         assert!(e.to_string().contains("real-time factor"), "{e}");
+        // Issue 12's panic (a Duration from 1/1e-300) through this flag too:
+        // the node's named range holds for offline runs.
+        for bad in ["1e-300", "5e-4", "2e6", "inf", "NaN"] {
+            let e = Cmd::try_parse_from(["x", &format!("--real-time-factor={bad}")]).unwrap_err();
+            assert!(
+                e.to_string().contains("from 0.001 to 1000000.0"),
+                "{bad}: {e}"
+            );
+        }
+        for good in ["0", "0.001", "1e6"] {
+            assert!(
+                Cmd::try_parse_from(["x", "--real-time-factor", good]).is_ok(),
+                "{good}"
+            );
+        }
     }
 
     #[test]

@@ -100,11 +100,9 @@ pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
 /// the rate exceeds any time step the solver is run with, and a rate above
 /// `1 / time_step` is in any case rounded down to every step.
 pub const PUBLISH_RATE_RANGE: (f64, f64) = (0.01, 1.0e4);
-/// The real-time factors accepted besides 0 (as fast as possible). Below
-/// 1e-3 one simulated second takes over a quarter of an hour of wall time,
-/// and the pacing's wall-time targets leave the range a clock can hold;
-/// above 1e6 the pacing never waits, which is what 0 says more plainly.
-pub const REAL_TIME_FACTOR_RANGE: (f64, f64) = (1.0e-3, 1.0e6);
+/// The real-time factors accepted besides 0: one statement for every run
+/// (see [`crate::run::pace::REAL_TIME_FACTOR_RANGE`]).
+pub use crate::run::pace::REAL_TIME_FACTOR_RANGE;
 /// The longest watchdog accepted [s of wall time]: a day. A longer one is
 /// no watchdog; 0 says so.
 pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
@@ -287,7 +285,7 @@ impl NodeSettings {
             &ros,
             "real_time_factor",
             1.0,
-            |v| v == 0.0 || (REAL_TIME_FACTOR_RANGE.0..=REAL_TIME_FACTOR_RANGE.1).contains(&v),
+            crate::run::pace::accepts_real_time_factor,
             &format!(
                 "0 (as fast as possible) or a factor from {:?} to {:?}",
                 REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1

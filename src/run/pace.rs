@@ -8,6 +8,20 @@ use std::time::{Duration, Instant};
 
 use super::StopFlag;
 
+/// The real-time factors accepted besides 0 (as fast as possible), by
+/// `simulate`/`replay --real-time-factor` and by the node (flag, `-p` and
+/// run-time set alike). Below 1e-3 one simulated second takes over a
+/// quarter of an hour of wall time, and the pacing's wall-time targets
+/// leave the range a clock can hold (1e-300 panicked converting to a
+/// Duration); above 1e6 the pacing never waits, which 0 says plainly.
+pub const REAL_TIME_FACTOR_RANGE: (f64, f64) = (1.0e-3, 1.0e6);
+
+/// Whether `factor` is a real-time factor a run accepts (see
+/// [`REAL_TIME_FACTOR_RANGE`]).
+pub fn accepts_real_time_factor(factor: f64) -> bool {
+    factor == 0.0 || (REAL_TIME_FACTOR_RANGE.0..=REAL_TIME_FACTOR_RANGE.1).contains(&factor)
+}
+
 /// A run more than this far behind its pace is re-anchored: the achieved
 /// factor drops instead of a burst of steps to catch up.
 pub const MAX_LAG: Duration = Duration::from_millis(250);
