@@ -14,7 +14,7 @@ use foxglove::websocket::{
 
 use super::{LiveCommand, MAX_PENDING_COMMANDS};
 use crate::run::CommandTarget;
-use crate::wire::{self, Float64, RosMessage, TopicNames};
+use crate::wire::{Float64, RosMessage, TopicNames};
 
 /// Why a client message was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -48,34 +48,9 @@ impl Refusal {
     }
 }
 
-/// A payload that is not a CDR `std_msgs/msg/Float64`.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum MalformedCommand {
-    #[error("{len} bytes, not 12 (the 4-byte CDR encapsulation header and an 8-byte float64)")]
-    Length { len: usize },
-    #[error("encapsulation header {header:02x?} is not CDR (00 01 00 00 little endian or 00 00 00 00 big endian)")]
-    Header { header: [u8; 4] },
-}
-
-/// The value of a command payload: exactly the 4-byte encapsulation
-/// header `00 01 00 00` (CDR little endian) or `00 00 00 00` (CDR big
-/// endian) and one 8-byte IEEE double, as any ROS 2 CDR writer (and
-/// Foxglove's Publish panel with `cdr`) encodes a `std_msgs/msg/Float64`.
-/// Any other payload is refused whole. NaN and infinities are well-formed
-/// here: the core refuses them (and counts them), as for a DDS command.
-pub fn decode_command(payload: &[u8]) -> Result<f64, MalformedCommand> {
-    if payload.len() != 12 {
-        return Err(MalformedCommand::Length { len: payload.len() });
-    }
-    let header = [payload[0], payload[1], payload[2], payload[3]];
-    if header != wire::CDR_LE_HEADER && header != [0, 0, 0, 0] {
-        return Err(MalformedCommand::Header { header });
-    }
-    wire::decode::<Float64>(payload)
-        .map(|m| m.data)
-        // A 12-byte payload with a CDR header always holds a double.
-        .map_err(|_| MalformedCommand::Length { len: payload.len() })
-}
+// One rule for a command payload, with the MCAP path: see
+// [`crate::wire::command`].
+pub use crate::wire::command::{decode_float64_payload as decode_command, MalformedCommand};
 
 /// What a client channel's messages are: commands on `target`, or refused.
 pub fn route(

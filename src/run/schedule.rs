@@ -71,27 +71,14 @@ pub enum Offset {
     FirstToZero,
 }
 
-/// The length [bytes] of a `std_msgs/msg/Float64` payload: encapsulation
-/// header and one float64 (module docs).
-pub const FLOAT64_PAYLOAD_BYTES: usize = crate::wire::CDR_LE_HEADER.len() + 8;
+pub use crate::wire::command::FLOAT64_PAYLOAD_BYTES;
 
-/// Why `payload` is not exactly a `std_msgs/msg/Float64` in CDR, if it is not
-/// (module docs; the representation itself is [`crate::wire::decode`]'s).
+/// Why `payload` is not a `std_msgs/msg/Float64` command, or `None` if it
+/// is one ([`crate::wire::command::decode_float64_payload`], the one rule).
 pub fn float64_payload_problem(payload: &[u8]) -> Option<String> {
-    if payload.len() != FLOAT64_PAYLOAD_BYTES {
-        return Some(format!(
-            "{} bytes, not {FLOAT64_PAYLOAD_BYTES}",
-            payload.len()
-        ));
-    }
-    let padding = payload[3] & 0b11;
-    if padding != 0 {
-        return Some(format!(
-            "its encapsulation options declare {padding} padding bytes, which a float64 body \
-             does not have"
-        ));
-    }
-    None
+    crate::wire::command::decode_float64_payload(payload)
+        .err()
+        .map(|e| e.to_string())
 }
 
 /// A command stream that cannot be scheduled.

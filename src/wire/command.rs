@@ -12,13 +12,51 @@
 //! on a 4-byte boundary). Anything else is refused by the command path as a
 //! malformed command, counted with the refused ones.
 //!
-//! [`Float64Command`] is the reader's view: its serde impl reads the double
+//! [`decode_float64_payload`] is the rule on a raw payload (header and
+//! body: an MCAP message, a live-view client's message);
+//! [`Float64Command`] is the DDS reader's view: its serde impl reads the double
 //! and then checks that nothing follows, through the CDR deserializer RustDDS
 //! hands it (which has already taken the encapsulation header and the byte
 //! order from it). It never fails, so a bad sample is taken out of the
 //! reader's cache and accounted for, not left there or dropped unseen.
 
 use serde::de::{Deserialize, Deserializer, SeqAccess, Visitor};
+
+use super::msgs::Float64;
+
+/// The bytes of a `std_msgs/msg/Float64` payload with its header.
+pub const FLOAT64_PAYLOAD_BYTES: usize = super::CDR_LE_HEADER.len() + 8;
+
+/// A raw payload (encapsulation header and body, as an MCAP message holds
+/// it and the live view receives it) that is not a CDR `std_msgs/msg/Float64`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MalformedCommand {
+    #[error("{len} bytes, not 12 (the 4-byte CDR encapsulation header and an 8-byte float64)")]
+    Length { len: usize },
+    #[error("encapsulation header {header:02x?} is not CDR (00 01 00 00 little endian or 00 00 00 00 big endian)")]
+    Header { header: [u8; 4] },
+}
+
+/// The value of a raw command payload: exactly the header `00 01 00 00`
+/// (CDR little endian) or `00 00 00 00` (big endian; options zero, so no
+/// padding count, which 12 bytes could not hold) and one 8-byte double.
+/// Anything else is refused whole. NaN and infinities are well-formed here:
+/// the core refuses them and counts them. The one rule of the recorded
+/// command path (`run::schedule`) and the live view's (`live`); the DDS
+/// reader, which is handed the body only, is [`Float64Command`].
+pub fn decode_float64_payload(payload: &[u8]) -> Result<f64, MalformedCommand> {
+    if payload.len() != FLOAT64_PAYLOAD_BYTES {
+        return Err(MalformedCommand::Length { len: payload.len() });
+    }
+    let header = [payload[0], payload[1], payload[2], payload[3]];
+    if header != super::CDR_LE_HEADER && header != [0, 0, 0, 0] {
+        return Err(MalformedCommand::Header { header });
+    }
+    super::decode::<Float64>(payload)
+        .map(|m| m.data)
+        // A 12-byte payload with a CDR header always holds a double.
+        .map_err(|_| MalformedCommand::Length { len: payload.len() })
+}
 
 /// One sample of a `std_msgs/msg/Float64` command topic.
 #[derive(Debug, Clone, Copy, PartialEq)]
