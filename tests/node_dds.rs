@@ -75,10 +75,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let mut node = NodeProcess::start(&args);
 
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the first /boom/state", || {
-        drain(&states, &mut got);
-        (!got.is_empty()).then_some(())
-    });
+    wait_for_first_state(&states, &mut got);
     wait_for(
         Duration::from_secs(10),
         "the node to match the command publisher",
@@ -295,15 +292,8 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
     args.extend(set_args.iter().map(String::as_str));
     let node = NodeProcess::start(&args);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the first /boom/state", || {
-        drain(&states, &mut got);
-        (!got.is_empty()).then_some(())
-    });
-    wait_for(
-        Duration::from_secs(10),
-        "the command publisher to match",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
+    wait_for_first_state(&states, &mut got);
+    wait_for_command_subscriber(&peer);
     cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
     for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
         cmd.publish(wire::Float64 { data: v }).unwrap();
@@ -395,15 +385,8 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
     args.extend(set_args.iter().map(String::as_str));
     let node = NodeProcess::start(&args);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the first /boom/state", || {
-        drain(&states, &mut got);
-        (!got.is_empty()).then_some(())
-    });
-    wait_for(
-        Duration::from_secs(10),
-        "the command publishers to match",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
+    wait_for_first_state(&states, &mut got);
+    wait_for_command_subscriber(&peer);
     cmd.publish(wire::Float64 { data: f64::NAN }).unwrap();
     impostor
         .publish(StringMsg {
@@ -474,15 +457,8 @@ fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
     let mut node = NodeProcess::start_with_stderr(&args, std::process::Stdio::piped());
     drop(node.take_stderr());
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the first /boom/state", || {
-        drain(&states, &mut got);
-        (!got.is_empty()).then_some(())
-    });
-    wait_for(
-        Duration::from_secs(10),
-        "the command publisher to match",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
+    wait_for_first_state(&states, &mut got);
+    wait_for_command_subscriber(&peer);
     // Refused and clamped commands: log lines onto the closed stderr.
     for v in [f64::NAN, 5.0, 0.02] {
         cmd.publish(wire::Float64 { data: v }).unwrap();

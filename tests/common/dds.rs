@@ -274,6 +274,27 @@ pub fn call<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 's
     })
 }
 
+/// Waits (30 s at most) for the node's first `/boom/state` into `got`.
+pub fn wait_for_first_state(
+    states: &Subscription<wire::BoomState>,
+    got: &mut Vec<wire::BoomState>,
+) {
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        drain(states, got);
+        (!got.is_empty()).then_some(())
+    });
+}
+
+/// Waits (10 s at most) until the node's command subscription matches the
+/// peer's publisher, so that a command sent next is not lost.
+pub fn wait_for_command_subscriber(peer: &Peer) {
+    wait_for(
+        Duration::from_secs(10),
+        "the command publisher to match",
+        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
+    );
+}
+
 pub fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("node_dds");
     std::fs::create_dir_all(&dir).unwrap();
