@@ -232,3 +232,85 @@ fn a_runaway_state_is_a_typed_error() {
         other => panic!("expected a runaway error, got {other:?}"),
     }
 }
+
+/// A length goal on the flexible beam under gravity (the default boom,
+/// deploying then retracting): the boom arrives at rest exactly on the
+/// target, never past it, with every step accepted by the energy audit; a
+/// goal it cannot stop at, one outside the travel and a NaN are refused
+/// with nothing changed; an accepted speed command replaces a goal.
+/// (Oracle: the kinematic bound `v^2 <= 2 a_max d` of the drive, checked
+/// here against the state the solver reports each step.)
+#[test]
+fn a_length_goal_stops_the_beam_on_its_target_and_never_past_it() {
+    use boomsim::core::LengthGoalError;
+    let p = common::config("default", &["deployment.speed=0.0"]);
+    let a = p.deployment.max_acceleration;
+    let (min, max) = (p.deployment.min_length, p.deployment.max_length);
+    let mut sim = Simulation::new(p).unwrap();
+    let start = sim.deployed_length();
+    for (target, speed) in [
+        (start + 0.3 * (max - start), Some(0.05)),
+        (min + 0.01, None),
+    ] {
+        let goal = sim.set_length_goal(target, speed).unwrap();
+        let toward = (target - sim.deployed_length()).signum();
+        let mut steps = 0;
+        loop {
+            let info = sim.step().unwrap();
+            steps += 1;
+            let (l, v) = (sim.deployed_length(), sim.applied_speed());
+            assert!((l - target) * toward <= 1e-12, "passed {target} at {l}");
+            assert!(v.abs() <= goal.speed + 1e-12);
+            // Still able to stop short of the target.
+            assert!(v * v <= 2.0 * a * (target - l).abs() * (1.0 + 1e-6) + 1e-12);
+            if info.reached_target {
+                break;
+            }
+            assert!(steps < 200_000, "never arrived at {target}");
+        }
+        assert_eq!(sim.deployed_length(), target);
+        assert_eq!((sim.applied_speed(), sim.commanded_speed()), (0.0, 0.0));
+        assert!(sim.length_goal().is_none());
+        // Resting there afterwards.
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+        assert_eq!(sim.deployed_length(), target);
+    }
+    // Refusals change nothing.
+    let here = sim.deployed_length();
+    assert!(matches!(
+        sim.set_length_goal(max + 0.1, None),
+        Err(LengthGoalError::OutsideTravel { .. })
+    ));
+    assert!(matches!(
+        sim.set_length_goal(f64::NAN, None),
+        Err(LengthGoalError::NotFinite { .. })
+    ));
+    assert!(matches!(
+        sim.set_length_goal(here + 0.1, Some(-1.0)),
+        Err(LengthGoalError::BadSpeed { .. })
+    ));
+    // Moving fast toward a target just ahead: it cannot stop there.
+    sim.set_commanded_speed(0.2).unwrap();
+    while sim.applied_speed() < 0.2 {
+        sim.step().unwrap();
+    }
+    let l = sim.deployed_length();
+    let refused = sim.set_length_goal(l + 1e-4, None).unwrap_err();
+    assert!(
+        matches!(refused, LengthGoalError::CannotStop { .. }),
+        "{refused}"
+    );
+    assert!(
+        refused.to_string().contains("deployment.max_acceleration"),
+        "{refused}"
+    );
+    assert_eq!(sim.commanded_speed(), 0.2);
+    // A goal far enough ahead is taken; a speed command then replaces it.
+    sim.set_length_goal((l + 0.3).min(max), None).unwrap();
+    sim.step().unwrap();
+    sim.set_commanded_speed(-0.1).unwrap();
+    assert!(sim.length_goal().is_none());
+    assert_eq!(sim.commanded_speed(), -0.1);
+}

@@ -25,7 +25,8 @@ pub mod snapshot;
 pub mod statics;
 
 pub use dynamics::{
-    BaseCommandError, CommandError, Simulation, SolverError, StepInfo, MAX_ELEMENT_STRETCH,
+    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation, SolverError, StepInfo,
+    MAX_ELEMENT_STRETCH,
 };
 pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;

@@ -31,3 +31,65 @@ impl CommandOutcome {
         matches!(self, CommandOutcome::Clamped { .. })
     }
 }
+
+/// A length goal in force ([`Simulation::set_length_goal`](super::Simulation::set_length_goal)):
+/// the drive heads for `target` at up to `speed` and stops there at rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LengthGoal {
+    /// [m], within `[deployment.min_length, deployment.max_length]`.
+    pub target: f64,
+    /// [m/s], at most `deployment.max_speed` (a lower limit set while the
+    /// goal runs is obeyed too).
+    pub speed: f64,
+    /// The side the boom started on: `true` if it was shorter than the target.
+    pub(super) from_below: bool,
+    /// How far past the target the boom has been [m]: 0 unless the
+    /// acceleration limit was lowered under a goal below what its stop
+    /// needed (the drive then passes the target, turns and comes back).
+    pub passed_by: f64,
+}
+
+/// A length goal the core refused; the command in force stays.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum LengthGoalError {
+    #[error("target length {target} is not a finite number")]
+    NotFinite { target: f64 },
+    #[error(
+        "target length {target} m is outside the travel [{min}, {max}] m \
+         (deployment.min_length, deployment.max_length)"
+    )]
+    OutsideTravel { target: f64, min: f64, max: f64 },
+    #[error(
+        "speed limit {speed} m/s of the goal is not a positive finite number \
+         (0 or none means deployment.max_speed)"
+    )]
+    BadSpeed { speed: f64 },
+    #[error(
+        "target length {target} m cannot be reached without passing it: at {speed} m/s the \
+         drive needs {stopping:.6} m to stop at deployment.max_acceleration = {acceleration} \
+         m/s^2 and the target is {distance:.6} m ahead"
+    )]
+    CannotStop {
+        target: f64,
+        speed: f64,
+        stopping: f64,
+        acceleration: f64,
+        distance: f64,
+    },
+    #[error("the root was released at full length: the drive no longer moves the beam")]
+    Released,
+}
+
+impl LengthGoal {
+    /// The speed the goal heads with from `length` [m/s]: its speed, signed
+    /// toward the target (0 on it). Reported as the commanded speed.
+    pub fn heading(&self, length: f64) -> f64 {
+        if length < self.target {
+            self.speed
+        } else if length > self.target {
+            -self.speed
+        } else {
+            0.0
+        }
+    }
+}

@@ -184,9 +184,9 @@ use super::snapshot::{
 use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
 use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
-use travel::{DrivePlan, TravelEvent};
+use travel::{DriveCommand, DrivePlan, TravelEvent};
 
-pub use command::CommandOutcome;
+pub use command::{CommandOutcome, LengthGoal, LengthGoalError};
 
 /// An element whose chord is longer than this many element lengths (a
 /// strain of 100 %) marks a state that has run away: no elastic boom gets
@@ -282,6 +282,9 @@ pub struct StepInfo {
     pub cuts: u32,
     /// The root was released during this step.
     pub released: bool,
+    /// The length goal in force was reached during this step (the boom is
+    /// at rest on its target; the commanded speed is 0 from here on).
+    pub reached_target: bool,
 }
 
 /// Why one sub-step was not accepted.
@@ -399,6 +402,7 @@ pub struct Simulation {
     length: f64,
     speed: f64,
     commanded_speed: f64,
+    length_goal: Option<LengthGoal>,
     released: bool,
     rejected_commands: u64,
     clamped_commands: u64,
@@ -491,6 +495,7 @@ impl Simulation {
             length: d.initial_length,
             speed,
             commanded_speed: d.speed,
+            length_goal: None,
             released: false,
             rejected_commands: 0,
             clamped_commands: 0,
@@ -720,9 +725,11 @@ impl Simulation {
     /// Sets the commanded deployment speed [m/s]. Values beyond
     /// `deployment.max_speed` are clamped to it and counted; non-finite
     /// values are refused and counted, and the previous command stays.
-    /// The outcome says which happened.
+    /// The outcome says which happened. An accepted command replaces a
+    /// length goal in force; a refused one leaves it.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         if Self::accepts_speed_command(speed) {
+            self.length_goal = None;
             let limit = self.params.deployment.max_speed;
             self.commanded_speed = speed.clamp(-limit, limit);
             if speed.abs() > limit {
@@ -740,6 +747,71 @@ impl Simulation {
                 previous: self.commanded_speed,
             })
         }
+    }
+
+    /// Drive to `target` [m] and stop there at rest, travelling at most
+    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
+    /// limit), within the drive's acceleration limit ([`travel`]). Replaces
+    /// the command in force (speed or goal) from the next step on; a later
+    /// accepted speed command or goal replaces it, and reaching the target
+    /// ends it with the commanded speed 0 ([`StepInfo::reached_target`]).
+    ///
+    /// Refused, with nothing changed: a target that is not finite or lies
+    /// outside `[min_length, max_length]`, a speed that is negative or not
+    /// finite, a released root, and a target the drive cannot stop at
+    /// without passing it (moving toward it faster than
+    /// `v^2 <= 2 a_max d` allows). Refusals are not counted as commands.
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        let d = &self.params.deployment;
+        if !target.is_finite() {
+            return Err(LengthGoalError::NotFinite { target });
+        }
+        if target < d.min_length || target > d.max_length {
+            return Err(LengthGoalError::OutsideTravel {
+                target,
+                min: d.min_length,
+                max: d.max_length,
+            });
+        }
+        let speed = match speed {
+            None => d.max_speed,
+            Some(v) if v == 0.0 => d.max_speed,
+            Some(v) if v.is_finite() && v > 0.0 => v.min(d.max_speed),
+            Some(v) => return Err(LengthGoalError::BadSpeed { speed: v }),
+        };
+        if self.released {
+            return Err(LengthGoalError::Released);
+        }
+        let gap = target - self.length;
+        let a = d.max_acceleration;
+        let stopping = self.speed * self.speed / (2.0 * a);
+        if self.speed * gap > 0.0 && stopping > gap.abs() * (1.0 + 1e-9) {
+            return Err(LengthGoalError::CannotStop {
+                target,
+                speed: self.speed,
+                stopping,
+                acceleration: a,
+                distance: gap.abs(),
+            });
+        }
+        let goal = LengthGoal {
+            target,
+            speed,
+            from_below: gap > 0.0,
+            passed_by: 0.0,
+        };
+        self.length_goal = Some(goal);
+        self.commanded_speed = goal.heading(self.length);
+        Ok(goal)
+    }
+
+    /// The length goal in force, if any.
+    pub fn length_goal(&self) -> Option<LengthGoal> {
+        self.length_goal
     }
 
     /// The hub's angle [rad] (0 for a fixed base).
@@ -871,6 +943,7 @@ impl Simulation {
                     info.sub_steps += 1;
                     remaining -= plan.h;
                     elapsed += plan.h;
+                    self.track_length_goal();
                     self.apply_event(plan.event, &mut info, &mut balance);
                     sub = (2.0 * sub).min(h_total);
                 }
@@ -897,6 +970,21 @@ impl Simulation {
         Ok(info)
     }
 
+    /// Keeps a length goal's `passed_by` and the heading it reports as the
+    /// commanded speed, after a sub-step.
+    fn track_length_goal(&mut self) {
+        let length = self.length;
+        if let Some(goal) = self.length_goal.as_mut() {
+            let past = if goal.from_below {
+                length - goal.target
+            } else {
+                goal.target - length
+            };
+            goal.passed_by = goal.passed_by.max(past);
+            self.commanded_speed = goal.heading(length);
+        }
+    }
+
     /// The drive's plan for a sub-step of at most `h`.
     fn plan_substep(&self, h: f64) -> DrivePlan {
         if self.released {
@@ -906,13 +994,14 @@ impl Simulation {
                 event: TravelEvent::None,
             };
         }
-        travel::plan(
-            &self.params.deployment,
-            self.length,
-            self.speed,
-            self.commanded_speed,
-            h,
-        )
+        let command = match self.length_goal {
+            Some(goal) => DriveCommand::StopAt {
+                target: goal.target,
+                speed: goal.speed,
+            },
+            None => DriveCommand::Speed(self.commanded_speed),
+        };
+        travel::plan(&self.params.deployment, self.length, self.speed, command, h)
     }
 
     /// Applies an end-of-travel event; the energy jump of the grid change at
@@ -942,6 +1031,14 @@ impl Simulation {
             TravelEvent::ReachMin => {
                 self.length = min_length;
                 self.speed = 0.0;
+            }
+            TravelEvent::ReachTarget => {
+                if let Some(goal) = self.length_goal.take() {
+                    self.length = goal.target;
+                }
+                self.speed = 0.0;
+                self.commanded_speed = 0.0;
+                info.reached_target = true;
             }
         }
         let before = self.energy;

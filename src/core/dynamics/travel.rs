@@ -7,6 +7,12 @@
 //! `max_length` or `min_length` is shortened to end exactly there, and the
 //! event at its end is reported; the length advances by the trapezoidal
 //! rule, `L2 = L1 + h (V1 + V2)/2`, as in the grid of the step.
+//!
+//! A length goal ([`super::Simulation::set_length_goal`]) is one more place
+//! to stop at rest: the drive heads for the target at the goal's speed and
+//! brakes toward it by the same law as toward an end of travel, so it
+//! arrives there at rest, never past it (the tests integrate the plan and
+//! compare with the minimum-time profile worked out independently).
 
 use crate::core::params::{AtFullLength, DeploymentParams};
 
@@ -16,6 +22,17 @@ pub(super) enum TravelEvent {
     None,
     ReachMax,
     ReachMin,
+    /// At rest on the target of a length goal.
+    ReachTarget,
+}
+
+/// What the drive follows: a commanded speed, or a length to stop at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum DriveCommand {
+    /// [m/s], clamped to `max_speed` here.
+    Speed(f64),
+    /// Stop at rest at `target` [m], travelling at most `speed` [m/s].
+    StopAt { target: f64, speed: f64 },
 }
 
 /// One sub-step of the drive: its length, the applied speed at its end and
@@ -28,7 +45,7 @@ pub(super) struct DrivePlan {
 }
 
 /// The drive's plan for a sub-step of at most `h` from length `l1` at
-/// applied speed `v1` under the command `commanded`.
+/// applied speed `v1` under `command`.
 ///
 /// Braking at an end of travel (a hold at full length, or the minimum
 /// length) keeps the speed at the end of every sub-step within what the
@@ -40,11 +57,41 @@ pub(super) struct DrivePlan {
 /// bound at rest. The boom therefore arrives at an end of travel at zero
 /// speed, without the impulsive stop a speed cap at the start of the step
 /// left (it arrived at `sqrt(2 a_max a_max h^2)`-ish speeds of several cm/s).
-pub(super) fn plan(d: &DeploymentParams, l1: f64, v1: f64, commanded: f64, h: f64) -> DrivePlan {
+///
+/// For [`DriveCommand::StopAt`] the stop is the bound ahead, in the
+/// direction of the target (which lies within the travel, so it comes
+/// before either end); a drive at rest on it ends the goal at once.
+pub(super) fn plan(
+    d: &DeploymentParams,
+    l1: f64,
+    v1: f64,
+    command: DriveCommand,
+    h: f64,
+) -> DrivePlan {
     let a_max = d.max_acceleration;
-    let target = commanded.clamp(-d.max_speed, d.max_speed);
+    let (target, stop_at) = match command {
+        DriveCommand::Speed(commanded) => (commanded.clamp(-d.max_speed, d.max_speed), None),
+        DriveCommand::StopAt { target, speed } => {
+            let gap = target - l1;
+            if on_target(target, l1, v1, a_max, h) {
+                return DrivePlan {
+                    h: 0.0,
+                    end_speed: 0.0,
+                    event: TravelEvent::ReachTarget,
+                };
+            }
+            let sign = if gap >= 0.0 { 1.0 } else { -1.0 };
+            let speed = speed.min(d.max_speed);
+            (
+                sign * speed,
+                Some((gap.abs(), sign, TravelEvent::ReachTarget)),
+            )
+        }
+    };
     // Braking toward the bound ahead, in the direction of travel.
-    let bound_ahead = if target > 0.0 && d.at_full_length == AtFullLength::Hold {
+    let bound_ahead = if stop_at.is_some() {
+        stop_at
+    } else if target > 0.0 && d.at_full_length == AtFullLength::Hold {
         Some((d.max_length - l1, 1.0, TravelEvent::ReachMax))
     } else if target < 0.0 {
         Some((l1 - d.min_length, -1.0, TravelEvent::ReachMin))
@@ -56,10 +103,19 @@ pub(super) fn plan(d: &DeploymentParams, l1: f64, v1: f64, commanded: f64, h: f6
         let distance = distance.max(0.0);
         let speed = sign * v1;
         // (The braking curve is followed exactly, so `v^2 = 2 a d` holds to
-        // round-off on it.)
+        // round-off on it. For a goal that round-off is allowed for in
+        // length too: the length is a sum of thousands of increments, and
+        // `v^2 - 2 a d`, constant along the curve, drifts by their
+        // rounding, about 1e-12 m after 10^4 steps; without the allowance the
+        // last sub-step ends a few nm past the target.)
+        let slack = if event == TravelEvent::ReachTarget {
+            GOAL_ROUND_OFF
+        } else {
+            0.0
+        };
         if speed > 0.0
             && distance <= 0.5 * h * speed
-            && speed * speed <= 2.0 * a_max * distance * (1.0 + 1e-9)
+            && speed * speed <= 2.0 * a_max * (distance + slack) * (1.0 + 1e-9)
         {
             return DrivePlan {
                 h: 2.0 * distance / speed,
@@ -77,8 +133,27 @@ pub(super) fn plan(d: &DeploymentParams, l1: f64, v1: f64, commanded: f64, h: f6
     }
     let v2 = v1 + (target - v1).clamp(-a_max * h, a_max * h);
     let l2 = l1 + 0.5 * h * (v1 + v2);
+    if let DriveCommand::StopAt { target, .. } = command {
+        // The braking curve ends at rest on the target to round-off (the
+        // stop of the branch above missed by an ulp): that is the arrival.
+        if on_target(target, l2, v2, a_max, h) {
+            return DrivePlan {
+                h,
+                end_speed: 0.0,
+                event: TravelEvent::ReachTarget,
+            };
+        }
+    }
     let acc = (v2 - v1) / h;
-    let (bound, event) = if l2 > d.max_length {
+    // A goal's target passed (by round-off: the braking law keeps the
+    // drive short of it) ends the sub-step on it, as a bound would.
+    let passed_target = match command {
+        DriveCommand::StopAt { target, .. } if (l2 - target) * (target - l1) > 0.0 => Some(target),
+        _ => None,
+    };
+    let (bound, event) = if let Some(target) = passed_target {
+        (target, TravelEvent::ReachTarget)
+    } else if l2 > d.max_length {
         (d.max_length, TravelEvent::ReachMax)
     } else if l2 < d.min_length {
         (d.min_length, TravelEvent::ReachMin)
@@ -109,6 +184,18 @@ pub(super) fn plan(d: &DeploymentParams, l1: f64, v1: f64, commanded: f64, h: f6
     }
 }
 
+/// The length round-off [m] allowed for when a goal's last sub-step
+/// stops on its target (see the stop in [`plan`]): far above the drift of
+/// the summed length (~1e-16 m a step), far below anything a drive or a
+/// test resolves.
+const GOAL_ROUND_OFF: f64 = 1e-9;
+
+/// At rest on `target` to round-off: within `1e-12` of it (relative to
+/// lengths of a metre) at a speed below `1e-9` of one sub-step's change.
+fn on_target(target: f64, l: f64, v: f64, a_max: f64, h: f64) -> bool {
+    (l - target).abs() <= 1e-12 * target.abs().max(1.0) && v.abs() <= 1e-9 * a_max * h
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,7 +223,7 @@ mod tests {
             let (mut l, mut v) = (start, 0.0);
             let mut ended = TravelEvent::None;
             for _ in 0..100_000 {
-                let p = plan(&d, l, v, command, 1e-3);
+                let p = plan(&d, l, v, DriveCommand::Speed(command), 1e-3);
                 assert!((p.end_speed - v).abs() <= d.max_acceleration * p.h * (1.0 + 1e-12));
                 l += 0.5 * p.h * (v + p.end_speed);
                 v = p.end_speed;
@@ -158,5 +245,131 @@ mod tests {
             );
             assert!((l - [d.max_length, d.min_length][usize::from(start > 0.5)]).abs() < 1e-12);
         }
+    }
+
+    /// Least time from `v0 >= 0` toward a target `gap` ahead to rest on it,
+    /// with `|v| <= vmax` and `|dv/dt| <= a` (accelerate, perhaps cruise,
+    /// brake): the independent closed form the drive is held to.
+    fn least_time(gap: f64, v0: f64, vmax: f64, a: f64) -> f64 {
+        let peak = ((2.0 * a * gap + v0 * v0) / 2.0).sqrt();
+        if peak <= vmax {
+            (peak - v0) / a + peak / a
+        } else {
+            let ramps = (2.0 * vmax * vmax - v0 * v0) / (2.0 * a);
+            (vmax - v0) / a + vmax / a + (gap - ramps) / vmax
+        }
+    }
+
+    /// A length goal, from many starts (at rest, moving toward the target
+    /// slowly enough to stop, moving away from it), coarse and fine steps:
+    /// integrated with the plan's own sub-steps, the boom never passes the
+    /// target, never changes speed faster than the limit, ends on the
+    /// target at rest with the goal's event, and, starting toward the
+    /// target, takes at most two steps longer than the least time.
+    #[test]
+    fn a_length_goal_stops_on_its_target_never_past_it_in_near_least_time() {
+        let d = drive();
+        let a = d.max_acceleration;
+        let mut cases = 0;
+        for &h in &[1e-4, 1e-3, 1e-2, 5e-2] {
+            for &(l0, target) in &[
+                (0.2f64, 0.9f64),
+                (0.9, 0.2),
+                (0.5, 0.5001),
+                (0.5, 0.4999),
+                (0.1, 1.0),
+            ] {
+                for &speed in &[0.5, 0.05, 0.01] {
+                    for &v0_fraction in &[0.0, 0.5, 1.0, -1.0] {
+                        let gap = (target - l0).abs();
+                        let toward = (target - l0).signum();
+                        // Fastest start from which the stop is still possible.
+                        let v_stop = (2.0 * a * gap).sqrt().min(speed);
+                        let v0 = toward * v0_fraction * v_stop;
+                        cases += 1;
+                        if v0_fraction < 0.0 && (l0 == d.min_length || l0 == d.max_length) {
+                            continue; // moving out of the travel
+                        }
+                        let cmd = DriveCommand::StopAt { target, speed };
+                        let (mut l, mut v, mut t) = (l0, v0, 0.0);
+                        let mut reached = false;
+                        // Generous: turning back, then the way from rest.
+                        let turn = 2.0 * v0.abs() / a;
+                        let most = (turn + least_time(gap + v0 * v0 / a, 0.0, speed, a)) / h;
+                        for _ in 0..(2.0 * most) as usize + 1000 {
+                            let p = plan(&d, l, v, cmd, h);
+                            // (The stop sub-step `2 d / v` divides a
+                            // distance of ~1e-8 m known to ~1e-16 m: its
+                            // speed change is exact to ~1e-12 m/s.)
+                            // The last sub-step stops within the change one
+                            // step allows (it may be shorter than a step).
+                            let allowed = if p.event == TravelEvent::ReachTarget {
+                                h
+                            } else {
+                                p.h
+                            };
+                            assert!(
+                                (p.end_speed - v).abs() <= a * allowed * (1.0 + 1e-9) + 1e-11,
+                                "h {h} from {l0} at {v0}: speed jump {} in {}",
+                                p.end_speed - v,
+                                p.h
+                            );
+                            l += 0.5 * p.h * (v + p.end_speed);
+                            v = p.end_speed;
+                            t += p.h;
+                            let past = (l - target) * toward;
+                            assert!(
+                                past <= 1e-12,
+                                "h {h} from {l0} at {v0} to {target}: passed by {past}"
+                            );
+                            if p.event == TravelEvent::ReachTarget {
+                                // The event leaves the boom at rest there
+                                // (the core's `apply_event`): a change
+                                // within what one step allows.
+                                assert!(v.abs() <= a * h * (1.0 + 1e-9), "arrived at {v}");
+                                v = 0.0;
+                                reached = true;
+                                break;
+                            }
+                            assert_eq!(p.event, TravelEvent::None, "h {h} from {l0} at {v0}");
+                        }
+                        assert!(
+                            reached,
+                            "h {h} from {l0} at {v0} to {target} at {speed}: never arrived \
+                             (at {l}, {v} after {t} s)"
+                        );
+                        assert!((l - target).abs() <= 1e-12 && v == 0.0, "{l} {v}");
+                        if v0 * toward >= 0.0 {
+                            let least = least_time(gap, v0.abs(), speed, a);
+                            assert!(
+                                t >= least * (1.0 - 1e-9) - 1e-12 && t <= least + 2.0 * h,
+                                "h {h} from {l0} at {v0} to {target} at {speed}: \
+                                 {t} s, least {least} s"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(cases, 4 * 5 * 3 * 4);
+    }
+
+    /// On its target at rest, a goal ends at once, taking no time.
+    #[test]
+    fn a_goal_on_the_spot_ends_at_once() {
+        let p = plan(
+            &drive(),
+            0.5,
+            0.0,
+            DriveCommand::StopAt {
+                target: 0.5,
+                speed: 0.1,
+            },
+            1e-3,
+        );
+        assert_eq!(
+            (p.h, p.end_speed, p.event),
+            (0.0, 0.0, TravelEvent::ReachTarget)
+        );
     }
 }
