@@ -85,6 +85,13 @@ status=0
 "$venv/bin/python" "$here/cyclone_peer.py" --domain $domain \
     --max-speed $max_speed --elements $elements \
     --initial-length $initial_length --parent-frame $parent_frame --mount-z $mount_z --mount-yaw $mount_yaw || status=$?
+# The action against the same node; the first peer left the speed limit at
+# half of max_speed (its parameter set) and the default drive otherwise.
+if [ $status -eq 0 ]; then
+    "$venv/bin/python" "$here/cyclone_action.py" --domain $domain \
+        --max-speed "$(awk "BEGIN { print $max_speed / 2 }")" \
+        --max-acceleration 0.5 --max-length 1.5 || status=$?
+fi
 
 kill -TERM "$node_pid" 2>/dev/null || true
 node_status=0
@@ -96,4 +103,4 @@ if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
 fi
 [ $node_status -eq 0 ] || { echo "cyclone_peer.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
 [ $status -eq 0 ] || exit $status
-echo "cyclone_peer.sh: 1 passed, 0 failed"
+echo "cyclone_peer.sh: 2 passed (the peer, the deploy_to action), 0 failed"

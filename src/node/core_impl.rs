@@ -2,7 +2,9 @@
 
 use super::driver::Solver;
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{BaseCommandError, CommandError, Simulation, Snapshot, SolverError};
+use crate::core::{
+    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation, Snapshot, SolverError,
+};
 
 impl Solver for Simulation {
     fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
@@ -38,6 +40,22 @@ impl Solver for Simulation {
         max_acceleration: Option<f64>,
     ) -> Result<(), String> {
         Simulation::set_drive_limits(self, max_speed, max_acceleration).map_err(|e| e.to_string())
+    }
+    fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        Simulation::set_length_goal(self, target, speed)
+    }
+    fn has_length_goal(&self) -> bool {
+        self.length_goal().is_some()
+    }
+    fn applied_speed(&self) -> f64 {
+        Simulation::applied_speed(self)
+    }
+    fn deployed_length(&self) -> f64 {
+        Simulation::deployed_length(self)
     }
     fn gravity(&self) -> [f64; 2] {
         self.params().environment.gravity

@@ -155,6 +155,8 @@ pub struct RosIo {
     /// Run-time parameter changes accepted and not yet applied.
     parameter_changes: Arc<Mutex<Vec<(String, f64)>>>,
     services: Option<NodeServices>,
+    /// `~/deploy_to` in both layouts.
+    deploy_to: Option<super::deploy_to::DeployToServer>,
     log_level: LogLevel,
     /// Samples not written (send window full or other write errors).
     dropped: std::cell::Cell<u64>,
@@ -403,6 +405,7 @@ impl RosIo {
             ParamServers::open(&mut node, &fq_name, ros2_client::ServiceMapping::Cyclone)?,
         ];
         let services = NodeServices::open(&mut node, &fq_name)?;
+        let deploy_to = super::deploy_to::DeployToServer::open(&mut node, &fq_name)?;
 
         // The spinner serves the built-in (enhanced-mapping) parameter
         // services and the discovery bookkeeping; it stops when the node
@@ -427,6 +430,7 @@ impl RosIo {
             param_servers,
             parameter_changes,
             services: Some(services),
+            deploy_to: Some(deploy_to),
             log_level: s.log_level,
             malformed: MalformedCommands::default(),
             dropped: std::cell::Cell::new(0),
@@ -622,6 +626,11 @@ impl RosIo {
         self.services.as_mut().map_or_else(Vec::new, |s| s.due(now))
     }
 
+    /// The `~/deploy_to` action's endpoints.
+    pub fn deploy_to(&mut self) -> Option<&mut super::deploy_to::DeployToServer> {
+        self.deploy_to.as_mut()
+    }
+
     /// Replies to a request of [`RosIo::due_services`].
     pub fn answer_service(
         &self,
@@ -647,6 +656,7 @@ impl RosIo {
         std::thread::sleep(LINGER);
         self.param_servers.clear();
         self.services = None;
+        self.deploy_to = None;
         leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
     }
 }

@@ -21,7 +21,9 @@
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{BaseCommandError, CommandError, Snapshot, SolverError};
+use crate::core::{
+    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Snapshot, SolverError,
+};
 
 use super::args::LogLevel;
 
@@ -62,6 +64,27 @@ pub trait Solver {
         max_speed: Option<f64>,
         max_acceleration: Option<f64>,
     ) -> Result<(), String>;
+    /// Drive to a length and stop there (`~/deploy_to`); the core's rules.
+    /// A solver without a drive of its own refuses.
+    fn set_length_goal(
+        &mut self,
+        _target: f64,
+        _speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        Err(LengthGoalError::Released)
+    }
+    /// Whether a length goal is in force.
+    fn has_length_goal(&self) -> bool {
+        false
+    }
+    /// Applied speed [m/s].
+    fn applied_speed(&self) -> f64 {
+        0.0
+    }
+    /// Deployed length now [m].
+    fn deployed_length(&self) -> f64 {
+        0.0
+    }
 }
 
 /// Counters of the command input since the start.
@@ -173,6 +196,8 @@ pub struct Driver<S: Solver> {
     handed_over_rates: Vec<f64>,
     /// Step cuts since the start.
     step_cuts: u64,
+    /// A stop (0 m/s) to hand over at the next boundary (a cancelled goal).
+    stop_requested: bool,
 }
 
 impl<S: Solver> Driver<S> {
@@ -194,7 +219,34 @@ impl<S: Solver> Driver<S> {
             handed_over: Vec::new(),
             handed_over_rates: Vec::new(),
             step_cuts: 0,
+            stop_requested: false,
         }
+    }
+
+    /// A length goal for the core (`~/deploy_to`), refused after a solver
+    /// failure; the reason if refused.
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, String> {
+        if let Some(f) = &self.failure {
+            return Err(format!("the solver has stopped: {f}"));
+        }
+        let goal = self
+            .sim
+            .set_length_goal(target, speed)
+            .map_err(|e| e.to_string())?;
+        // A stop asked for a goal this one preempts is void.
+        self.stop_requested = false;
+        Ok(goal)
+    }
+
+    /// Brakes to a stop: a command of 0 m/s handed over at the next
+    /// boundary, after the commands received (recorded like the
+    /// watchdog's zero).
+    pub fn request_stop(&mut self) {
+        self.stop_requested = true;
     }
 
     /// `~/reset`: the solver back to its initial state with the clock
@@ -203,6 +255,7 @@ impl<S: Solver> Driver<S> {
     pub fn reset(&mut self, now: Instant) {
         self.sim.restart_keeping_clock();
         self.failure = None;
+        self.stop_requested = false;
         self.last_command = now;
         self.watchdog_armed = true;
         self.sim.write_snapshot(&mut self.snapshot);
@@ -422,6 +475,11 @@ impl<S: Solver> Driver<S> {
             self.last_command = now;
             self.watchdog_armed = true;
         }
+        if std::mem::take(&mut self.stop_requested) && self.failure.is_none() {
+            // Zero is finite and within any limit: the core applies it.
+            let _ = self.hand_over(0.0);
+            self.last_command = now;
+        }
         Self::log_quiet_counts(
             [
                 (
@@ -443,6 +501,11 @@ impl<S: Solver> Driver<S> {
         let Some(timeout) = self.settings.watchdog else {
             return;
         };
+        if self.sim.has_length_goal() {
+            // A goal is the boom's command: the count starts at its end.
+            self.last_command = now;
+            return;
+        }
         if !self.watchdog_armed
             || self.failure.is_some()
             || now.duration_since(self.last_command) < timeout

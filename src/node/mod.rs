@@ -31,6 +31,7 @@
 pub mod args;
 mod core_impl;
 pub mod dds;
+pub mod deploy_to;
 pub mod diagnostics;
 pub mod driver;
 pub mod params;
@@ -52,7 +53,10 @@ pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
+use deploy_to::ActionRequest;
 pub use recorder::NodeRecorder;
+use ros2_client::action::{GoalId, GoalStatusEnum};
+use ros2_client::builtin_interfaces::Time as RosTime;
 use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
@@ -190,6 +194,9 @@ struct NodeLoop<'a, S: Solver> {
     real_time_factor: f64,
     /// The real-time factor of `/diagnostics`, measured once a second.
     rate_meter: diagnostics::RateMeter,
+    /// `~/deploy_to` goals, and result requests waiting for their goal.
+    goals: deploy_to::GoalBook,
+    pending_results: Vec<(GoalId, deploy_to::ActionReplyTo)>,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -227,6 +234,183 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
+            goals: deploy_to::GoalBook::default(),
+            pending_results: Vec::new(),
+        }
+    }
+
+    /// Acts on the `~/deploy_to` requests that are due (the rules of
+    /// [`deploy_to`]) and answers them.
+    fn serve_deploy_to(&mut self, now: Instant) {
+        let due = match self.io.deploy_to() {
+            Some(server) => {
+                server.poll(now);
+                server.due(now)
+            }
+            None => return,
+        };
+        for (request, to) in due {
+            match request {
+                ActionRequest::Goal(id, goal) => self.take_goal(id, goal, to),
+                ActionRequest::Cancel(info) => {
+                    let (code, canceling) = self.goals.cancel(&info);
+                    if !canceling.is_empty() {
+                        self.driver.request_stop();
+                        for g in &canceling {
+                            self.io.log(
+                                LogLevel::Info,
+                                &format!(
+                                    "deploy_to goal {}: cancel requested at t = {:.6} s; braking \
+                                     to a stop at deployment.max_acceleration",
+                                    deploy_to::id_text(&g.goal_id),
+                                    self.driver.time()
+                                ),
+                            );
+                        }
+                        self.publish_goal_status();
+                    }
+                    if let Some(s) = self.io.deploy_to() {
+                        s.answer_cancel(to, code, canceling);
+                    }
+                }
+                ActionRequest::Result(id) => match self.goals.result(&id) {
+                    deploy_to::ResultLookup::Done(status, result) => {
+                        if let Some(s) = self.io.deploy_to() {
+                            s.answer_result(to, status, result);
+                        }
+                    }
+                    deploy_to::ResultLookup::Pending => self.pending_results.push((id, to)),
+                    deploy_to::ResultLookup::Unknown => {
+                        if let Some(s) = self.io.deploy_to() {
+                            s.answer_result(to, GoalStatusEnum::Unknown, Default::default());
+                        }
+                    }
+                },
+            }
+        }
+    }
+
+    /// A `deploy_to` goal: accepted if the core takes it (ending the
+    /// running goal, preempted), rejected with the reason on `/rosout`.
+    fn take_goal(
+        &mut self,
+        id: GoalId,
+        goal: deploy_to::DeployToGoal,
+        to: deploy_to::ActionReplyTo,
+    ) {
+        let t = self.driver.time();
+        let stamp = RosTime::from_nanos(sim_time_nanos(t) as i64);
+        let speed = (goal.max_speed != 0.0).then_some(goal.max_speed);
+        let from = self.driver.sim().deployed_length();
+        let taken = if self.goals.knows(&id) {
+            Err("its goal id is already in use".to_owned())
+        } else {
+            self.driver.set_length_goal(goal.target_length, speed)
+        };
+        match taken {
+            Ok(accepted) => {
+                if self.goals.active().is_some() {
+                    self.end_goal(
+                        GoalStatusEnum::Aborted,
+                        false,
+                        format!("preempted by goal {}", deploy_to::id_text(&id)),
+                    );
+                }
+                self.goals.accept(id, stamp);
+                if let Some(s) = self.io.deploy_to() {
+                    s.answer_goal(to, true, stamp);
+                }
+                self.io.log(
+                    LogLevel::Info,
+                    &format!(
+                        "deploy_to goal {}: from {from} m to {} m at up to {} m/s, t = {t:.6} s",
+                        deploy_to::id_text(&id),
+                        accepted.target,
+                        accepted.speed
+                    ),
+                );
+                self.publish_goal_status();
+            }
+            Err(reason) => {
+                if let Some(s) = self.io.deploy_to() {
+                    s.answer_goal(to, false, stamp);
+                }
+                self.io.log(
+                    LogLevel::Warn,
+                    &format!(
+                        "deploy_to goal {} to {} m rejected: {reason}",
+                        deploy_to::id_text(&id),
+                        goal.target_length
+                    ),
+                );
+            }
+        }
+    }
+
+    /// Ends the running goal with the length now, answers the result
+    /// requests waiting for it, says so on `/rosout`.
+    fn end_goal(&mut self, status: GoalStatusEnum, reached: bool, reason: String) {
+        let length = self.driver.sim().deployed_length();
+        let result = deploy_to::result(length, reached, reason.clone());
+        let Some(id) = self.goals.end(status, result.clone()) else {
+            return;
+        };
+        let outcome = match status {
+            GoalStatusEnum::Succeeded => "reached".to_owned(),
+            GoalStatusEnum::Canceled => "canceled".to_owned(),
+            _ => format!("aborted: {reason}"),
+        };
+        self.io.log(
+            LogLevel::Info,
+            &format!(
+                "deploy_to goal {}: {outcome}, at {length} m, t = {:.6} s",
+                deploy_to::id_text(&id),
+                self.driver.time()
+            ),
+        );
+        let waiting: Vec<_> = self
+            .pending_results
+            .iter()
+            .filter(|(g, _)| *g == id)
+            .map(|(_, to)| *to)
+            .collect();
+        self.pending_results.retain(|(g, _)| *g != id);
+        if let Some(s) = self.io.deploy_to() {
+            for to in waiting {
+                s.answer_result(to, status, result.clone());
+            }
+        }
+        self.publish_goal_status();
+    }
+
+    /// The goals' status array (transient local: late clients get it).
+    fn publish_goal_status(&mut self) {
+        let statuses = self.goals.status_array();
+        if let Some(s) = self.io.deploy_to() {
+            s.status(statuses);
+        }
+    }
+
+    /// After a step: the running goal reached, stopped (cancelled) or
+    /// ended by a solver failure.
+    fn follow_goal(&mut self) {
+        let Some((_, status)) = self.goals.active() else {
+            return;
+        };
+        if let Some(f) = self.driver.failure() {
+            let reason = format!("solver failure: {f}");
+            self.end_goal(GoalStatusEnum::Aborted, false, reason);
+            return;
+        }
+        let sim = self.driver.sim();
+        match status {
+            GoalStatusEnum::Executing if !sim.has_length_goal() => {
+                self.end_goal(GoalStatusEnum::Succeeded, true, String::new());
+            }
+            GoalStatusEnum::Canceling if !sim.has_length_goal() && sim.applied_speed() == 0.0 => {
+                self.end_goal(GoalStatusEnum::Canceled, false, "cancelled".to_owned());
+            }
+            _ => {}
         }
     }
 
@@ -342,8 +526,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             c.iter()
                 .any(|&v| crate::core::Simulation::accepts_speed_command(v))
         };
-        while !accepted(&self.commands) && !stop.is_raised() {
+        while !accepted(&self.commands) && self.goals.active().is_none() && !stop.is_raised() {
             std::thread::sleep(Duration::from_millis(2));
+            self.serve_deploy_to(Instant::now());
             self.io.drain_commands(&mut self.commands);
             self.drain_live_commands();
             self.io.serve_cyclone_parameters();
@@ -380,6 +565,11 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             let (success, message) = match request {
                 services::ServiceRequest::Reset => {
                     self.driver.reset(now);
+                    self.end_goal(
+                        GoalStatusEnum::Aborted,
+                        false,
+                        format!("reset (~/reset) at t = {t:.6} s"),
+                    );
                     let msg = format!(
                         "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
                         self.driver.snapshot().deployed_length
@@ -411,6 +601,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             };
             self.io.answer_service(request, to, success, message);
         }
+        self.serve_deploy_to(now);
     }
 
     /// `~/set_paused(true)`: no steps, `/clock` held; the state republished
@@ -468,8 +659,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.driver
             .apply_hub_rate_commands(&self.hub_rates, now, &mut log);
         self.hub_rates.clear();
+        let had_goal = self.driver.sim().has_length_goal();
         self.driver.apply_commands(&self.commands, now, &mut log);
         self.commands.clear();
+        // (Ended after the step: `log` holds the status line till then.)
+        let taken_over = had_goal
+            && !self.driver.sim().has_length_goal()
+            && matches!(self.goals.active(), Some((_, GoalStatusEnum::Executing)));
         if let Some(r) = self.recorder.as_mut() {
             for &rate in self.driver.handed_over_rates() {
                 if let Err(e) = r.hub_rate_command(rate, boundary_time) {
@@ -491,7 +687,16 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 let _ = live.publish_command(t, CommandTarget::DeploySpeed, speed);
             }
         }
-        match self.driver.advance(&mut log) {
+        let advanced = self.driver.advance(&mut log);
+        if taken_over {
+            let reason = format!(
+                "a speed command on {} took over",
+                self.settings.topics.deploy_speed
+            );
+            self.end_goal(GoalStatusEnum::Aborted, false, reason);
+        }
+        self.follow_goal();
+        match advanced {
             Advance::Stepped { publish } => publish,
             // Frozen after a solver failure: keep the state visible, once a
             // second, without advancing /clock or /tf.
@@ -510,6 +715,12 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// The messages of this step, recorded, then moved to DDS (no copy).
     fn publish_tick(&mut self) {
         let out = self.tick_messages();
+        if let Some((id, _)) = self.goals.active() {
+            let feedback = deploy_to::feedback_of(&out, self.driver.snapshot());
+            if let Some(s) = self.io.deploy_to() {
+                s.feedback(id, feedback);
+            }
+        }
         self.record_and_publish(out);
     }
 

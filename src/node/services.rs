@@ -85,7 +85,7 @@ pub enum ServiceRequest {
 
 /// Which server a request came through (its reply goes back the same way).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Layout {
+pub(super) enum Layout {
     Enhanced,
     Cyclone,
 }
@@ -103,20 +103,20 @@ struct Pending<T> {
 /// wait [`SHADOW_WINDOW`] and are dropped if a Cyclone-layout one arrives
 /// within that window before or after them.
 #[derive(Debug)]
-struct ShadowQueue<T> {
+pub(super) struct ShadowQueue<T> {
     pending: VecDeque<Pending<T>>,
     last_cyclone: Option<Instant>,
 }
 
 impl<T> ShadowQueue<T> {
-    fn new() -> Self {
+    pub(super) fn new() -> Self {
         ShadowQueue {
             pending: VecDeque::new(),
             last_cyclone: None,
         }
     }
 
-    fn take(&mut self, item: T, layout: Layout, now: Instant) {
+    pub(super) fn take(&mut self, item: T, layout: Layout, now: Instant) {
         if layout == Layout::Cyclone {
             self.last_cyclone = Some(now);
             // Enhanced ones taken just before are its shadow.
@@ -139,7 +139,7 @@ impl<T> ShadowQueue<T> {
 
     /// The items to act on now, in arrival order (an enhanced one blocks
     /// those behind it until its window has passed).
-    fn due(&mut self, now: Instant) -> Vec<(T, Layout)> {
+    pub(super) fn due(&mut self, now: Instant) -> Vec<(T, Layout)> {
         let mut out = Vec::new();
         while let Some(p) = self.pending.front() {
             if p.layout == Layout::Enhanced
@@ -161,22 +161,32 @@ pub struct NodeServices {
     queue: ShadowQueue<(ServiceRequest, RmwRequestId)>,
 }
 
-const LAYOUTS: [Layout; 2] = [Layout::Enhanced, Layout::Cyclone];
+pub(super) const LAYOUTS: [Layout; 2] = [Layout::Enhanced, Layout::Cyclone];
+
+/// The ros2-client mapping of a layout.
+pub(super) fn mapping(layout: Layout) -> ServiceMapping {
+    match layout {
+        Layout::Enhanced => ServiceMapping::Enhanced,
+        Layout::Cyclone => ServiceMapping::Cyclone,
+    }
+}
+
+/// The QoS of the node's services (rmw's services default: reliable,
+/// volatile, keep last 10).
+pub(super) fn service_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        })
+        .history(History::KeepLast { depth: 10 })
+}
 
 impl NodeServices {
     /// `FQ_NAME/reset` and `FQ_NAME/set_paused` in both layouts.
     pub fn open(node: &mut Node, fq_name: &str) -> Result<NodeServices, DdsError> {
-        let qos = QosProfile::publisher_default()
-            .reliability(Reliability::Reliable {
-                when_full: WhenFull::Fail,
-            })
-            .history(History::KeepLast { depth: 10 });
+        let qos = service_qos();
         let reset_name = format!("{fq_name}/reset");
         let pause_name = format!("{fq_name}/set_paused");
-        let mapping = |l: Layout| match l {
-            Layout::Enhanced => ServiceMapping::Enhanced,
-            Layout::Cyclone => ServiceMapping::Cyclone,
-        };
         let mut reset = Vec::new();
         let mut set_paused = Vec::new();
         for layout in LAYOUTS {
@@ -254,7 +264,7 @@ impl NodeServices {
 }
 
 /// The two servers of a service, enhanced first.
-fn two<T>(v: Vec<T>) -> [T; 2] {
+pub(super) fn two<T>(v: Vec<T>) -> [T; 2] {
     v.try_into()
         .unwrap_or_else(|_| unreachable!("one server per layout"))
 }
