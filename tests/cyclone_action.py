@@ -12,7 +12,7 @@ speed command taking over (ABORTED), a target outside the travel (rejected),
 a result request for an unknown goal (UNKNOWN). The oracle for "never past
 it" is every /boom/state the node published while the goal ran.
 
-Run by tests/cyclone_peer.sh inside its loopback-only network namespace,
+Run by tests/dds_peers.sh inside its loopback-only network namespace,
 against the node the first peer (cyclone_peer.py) already checked.
 """
 

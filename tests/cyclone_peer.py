@@ -8,7 +8,7 @@ so it checks interoperability with an independent DDS implementation.
 It commands a deployment, then asserts on what the node publishes.
 Exit status 0 on success; an assertion message and status 1 otherwise.
 
-Run it only inside a loopback-only network namespace (tests/cyclone_peer.sh
+Run it only inside a loopback-only network namespace (tests/dds_peers.sh
 does that) with CYCLONEDDS_URI restricting Cyclone to `lo`.
 """
 

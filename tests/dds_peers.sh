@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
-# Interoperability test of the boomsim node with an independent DDS
-# implementation (Eclipse Cyclone DDS, through its Python binding).
+# Interoperability test of the boomsim node with independent DDS
+# implementations, one after the other against one node: Eclipse Cyclone DDS
+# through its Python binding (tests/cyclone_peer.py, then the deploy_to
+# action, tests/cyclone_action.py), and a real ROS 2 Jazzy rclpy on Fast DDS
+# (rmw_fastrtps_cpp, from the ros-jazzy-* wheels; tests/fastdds_peer.py).
 #
-#   tests/cyclone_peer.sh [BOOMSIM_BINARY]
+#   tests/dds_peers.sh [BOOMSIM_BINARY]
 #
 # Without an argument it builds the test-profile binary (what `cargo test`
 # builds) and uses it.
 #
-# Creates (once) a virtual environment with cyclonedds==11.0.1, then, inside
+# Creates (once) two virtual environments, cyclonedds==11.0.1 and the pinned
+# rclpy wheels (ROS_WHEELS below), then, inside
 # ONE private network namespace that has only `lo` (unshare --net
 # --map-root-user; multicast on lo, 224.0.0.0/4 routed to it), starts the
 # node and tests/cyclone_peer.py, which commands a deployment and asserts on
@@ -20,6 +24,9 @@ root="$(dirname "$here")"
 target="${CARGO_TARGET_DIR:-$root/target}"
 bin="${1:-}"
 venv="${BOOMSIM_VENV:-$target/cyclone-venv}"
+rosvenv="${BOOMSIM_ROS_VENV:-$target/rclpy-fastdds-venv}"
+ROS_WHEELS="ros-jazzy-rclpy==7.1.6 ros-jazzy-rmw-fastrtps-cpp==8.4.3 ros-jazzy-std-srvs==5.3.6
+ ros-jazzy-std-msgs==5.3.6 ros-jazzy-sensor-msgs==5.3.6 ros-jazzy-rosgraph-msgs==2.0.3"
 domain=23
 max_speed=0.2
 elements=6
@@ -34,17 +41,23 @@ if [ -z "${BOOMSIM_NETNS:-}" ]; then
         python3 -m venv "$venv"
         "$venv/bin/pip" install -q cyclonedds==11.0.1
     fi
+    if ! "$rosvenv/bin/python" -c 'import rclpy, std_srvs.srv, sensor_msgs.msg' 2>/dev/null; then
+        python3 -m venv "$rosvenv"
+        # shellcheck disable=SC2086
+        "$rosvenv/bin/pip" install -q $ROS_WHEELS
+    fi
     if [ -z "$bin" ]; then
         # The optimized test-profile build `cargo test` makes (and reuses).
         (cd "$root" && cargo build --profile test --bin boomsim)
         bin="$target/debug/boomsim"
     fi
     if ! unshare --net --map-root-user true 2>/dev/null; then
-        echo "cyclone_peer.sh: FAIL: cannot create a private network namespace" \
+        echo "dds_peers.sh: FAIL: cannot create a private network namespace" \
              "(unshare --net --map-root-user); refusing to run DDS outside one" >&2
         exit 2
     fi
     exec unshare --net --map-root-user env BOOMSIM_NETNS=1 BOOMSIM_VENV="$venv" \
+        BOOMSIM_ROS_VENV="$rosvenv" \
         bash -c 'ip link set lo up && ip link set lo multicast on &&
                  ip route add 224.0.0.0/4 dev lo && exec bash "$0" "$@"' \
         "${BASH_SOURCE[0]}" "$bin"
@@ -54,7 +67,7 @@ fi
 # (/proc/self/net/dev is per network namespace; /sys/class/net is not.)
 ifaces="$(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ')"
 if [ "$ifaces" != "lo" ]; then
-    echo "cyclone_peer.sh: FAIL: BOOMSIM_NETNS set but interfaces are: $ifaces" >&2
+    echo "dds_peers.sh: FAIL: BOOMSIM_NETNS set but interfaces are: $ifaces" >&2
     exit 2
 fi
 
@@ -92,15 +105,21 @@ if [ $status -eq 0 ]; then
         --max-speed "$(awk "BEGIN { print $max_speed / 2 }")" \
         --max-acceleration 0.5 --max-length 1.5 || status=$?
 fi
+# rclpy on Fast DDS: the rmw_fastrtps layout, parameters, pause, reset.
+if [ $status -eq 0 ]; then
+    RMW_IMPLEMENTATION=rmw_fastrtps_cpp "$rosvenv/bin/python" "$here/fastdds_peer.py" \
+        --max-speed "$(awk "BEGIN { print $max_speed / 2 }")" \
+        --initial-length $initial_length --parent-frame $parent_frame || status=$?
+fi
 
 kill -TERM "$node_pid" 2>/dev/null || true
 node_status=0
 wait "$node_pid" || node_status=$?
 trap - EXIT
 if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
-    echo "cyclone_peer.sh: node stderr (exit $node_status):" >&2
+    echo "dds_peers.sh: node stderr (exit $node_status):" >&2
     tail -n 30 "$log/node.err" >&2
 fi
-[ $node_status -eq 0 ] || { echo "cyclone_peer.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
+[ $node_status -eq 0 ] || { echo "dds_peers.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
 [ $status -eq 0 ] || exit $status
-echo "cyclone_peer.sh: 2 passed (the peer, the deploy_to action), 0 failed"
+echo "dds_peers.sh: 3 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS), 0 failed"
