@@ -46,6 +46,16 @@ if [ -z "${BOOMSIM_NETNS:-}" ]; then
         # shellcheck disable=SC2086
         "$rosvenv/bin/pip" install -q $ROS_WHEELS
     fi
+    # The Fast DDS action client (C++, against the wheels' Fast DDS 2.14):
+    # its shared libraries' own dependencies sit in ros_fastrtps.libs.
+    fastlibs="$(echo "$rosvenv"/lib/python3*/site-packages/ros_fastrtps.libs)"
+    peer_src="$here/fastdds_action/peer.cpp"
+    peer_bin="$target/fastdds-action-peer"
+    if [ ! -x "$peer_bin" ] || [ "$peer_src" -nt "$peer_bin" ]; then
+        g++ -std=c++17 -O1 -o "$peer_bin" "$peer_src" -I"$rosvenv/include" \
+            -L"$rosvenv/lib" -lfastrtps -lfastcdr -Wl,-rpath-link,"$fastlibs" \
+            -Wl,--disable-new-dtags -Wl,-rpath,"$rosvenv/lib:$fastlibs"
+    fi
     if [ -z "$bin" ]; then
         # The optimized test-profile build `cargo test` makes (and reuses).
         (cd "$root" && cargo build --profile test --bin boomsim)
@@ -111,6 +121,13 @@ if [ $status -eq 0 ]; then
         --max-speed "$(awk "BEGIN { print $max_speed / 2 }")" \
         --initial-length $initial_length --parent-frame $parent_frame || status=$?
 fi
+# A Fast DDS action client (rmw_fastrtps layout) drives deploy_to: from
+# near the initial length (the rclpy peer reset the boom and stopped it) to
+# 0.45 m at the limit it left (a quarter of max_speed).
+if [ $status -eq 0 ]; then
+    "$target/fastdds-action-peer" boom 0.45 "$(awk "BEGIN { print $max_speed / 8 }")" 1.5 \
+        || status=$?
+fi
 
 kill -TERM "$node_pid" 2>/dev/null || true
 node_status=0
@@ -122,4 +139,4 @@ if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
 fi
 [ $node_status -eq 0 ] || { echo "dds_peers.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
 [ $status -eq 0 ] || exit $status
-echo "dds_peers.sh: 3 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS), 0 failed"
+echo "dds_peers.sh: 4 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS, Fast DDS deploy_to action), 0 failed"
