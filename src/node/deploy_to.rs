@@ -387,7 +387,7 @@ pub fn feedback_of(out: &wire::StepMessages, snap: &crate::core::Snapshot) -> De
     DeployToFeedback {
         length: snap.deployed_length,
         speed: snap.applied_speed,
-        tip_pose: out.tip_pose.pose.clone(),
+        tip_pose: out.tip_pose.pose,
     }
 }
 
@@ -410,11 +410,8 @@ mod tests {
     use super::*;
 
     fn id(n: u8) -> GoalId {
-        let mut g = GoalId::ZERO;
         // (Through serde: the id's bytes are its CDR form.)
-        let v = serde_json::json!({ "uuid": [n; 16] });
-        g = serde_json::from_value(v).unwrap_or(g);
-        g
+        serde_json::from_value(serde_json::json!({ "uuid": vec![n; 16] })).unwrap()
     }
 
     fn info(goal: GoalId, sec: i32) -> GoalInfo {

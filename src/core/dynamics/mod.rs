@@ -779,7 +779,7 @@ impl Simulation {
         }
         let speed = match speed {
             None => d.max_speed,
-            Some(v) if v == 0.0 => d.max_speed,
+            Some(0.0) => d.max_speed,
             Some(v) if v.is_finite() && v > 0.0 => v.min(d.max_speed),
             Some(v) => return Err(LengthGoalError::BadSpeed { speed: v }),
         };
