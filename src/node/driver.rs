@@ -842,6 +842,50 @@ mod tests {
         assert_eq!(d.stats().watchdog_trips, 2);
     }
 
+    /// Under a length goal the watchdog stays quiet however long no
+    /// command comes (the goal is the command), and counts from the goal's
+    /// end; a requested stop is handed over, and recorded, as a 0 m/s
+    /// command after those received. The real core, a coarse default boom.
+    #[test]
+    fn a_goal_holds_off_the_watchdog_and_a_stop_is_handed_over_as_zero() {
+        let p = crate::config::load(None, &["solver.elements=6".to_owned()])
+            .expect("the embedded default")
+            .params;
+        let mut sim = crate::core::Simulation::new(p).unwrap();
+        sim.set_commanded_speed(0.0).unwrap();
+        let t0 = Instant::now();
+        let mut d = Driver::new(sim, settings(Some(0.05)), t0);
+        let target = d.sim().deployed_length() + 0.05;
+        d.set_length_goal(target, None).unwrap();
+        let mut log = |_: LogLevel, m: String| panic!("nothing to log: {m}");
+        let mut wall = t0;
+        for _ in 0..100_000 {
+            wall += Duration::from_secs(1);
+            d.apply_commands(&[], wall, &mut log);
+            assert!(
+                d.handed_over().is_empty(),
+                "the watchdog acted under a goal"
+            );
+            d.advance(&mut log);
+            if !d.sim().has_length_goal() {
+                break;
+            }
+        }
+        assert_eq!(d.sim().deployed_length(), target);
+        assert_eq!(d.stats().watchdog_trips, 0);
+        // A stop asked for: 0 handed over after the commands received.
+        d.set_length_goal(target + 0.05, None).unwrap();
+        d.request_stop();
+        d.apply_commands(&[0.01], wall, &mut |_, _| {});
+        assert_eq!(d.handed_over(), [0.01, 0.0]);
+        assert!(!d.sim().has_length_goal());
+        // A goal accepted after the request voids it.
+        d.request_stop();
+        d.set_length_goal(target, None).unwrap();
+        d.apply_commands(&[], wall, &mut |_, _| {});
+        assert!(d.handed_over().is_empty() && d.sim().has_length_goal());
+    }
+
     #[test]
     fn solver_failure_freezes_the_state_and_keeps_going() {
         let t0 = Instant::now();

@@ -18,7 +18,9 @@
 //!   and the command player of `boomsim replay --publish`;
 //! * [`playback`]: that player's pacing by the node's `/clock`.
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts,
-//!   acted on at step boundaries by the loop.
+//!   acted on at step boundaries by the loop;
+//! * [`deploy_to`]: the `~/deploy_to` action (a length goal of the core),
+//!   its rules, its goal book and its servers in both layouts.
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after

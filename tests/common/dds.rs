@@ -33,6 +33,24 @@ pub const NETNS_SETUP: &str = "ip link set lo up && ip link set lo multicast on 
      ip route add 224.0.0.0/4 dev lo || { echo 'netns harness: cannot set up lo in the \
      private namespace (is iproute2 installed?)' >&2; exit 97; }; exec \"$@\"";
 
+/// The node's writers keep a KEEP_LAST history of the topic's depth (issue
+/// 12: a stalled reliable reader must not grow the node), so a reader that
+/// falls that many samples behind loses some, as DDS allows. The tests that
+/// count every published step need a reader that keeps up; the test that
+/// runs a 1500-element node flat out for a minute starved them (steps
+/// 17..197 lost once on 2 cores). It holds the machine alone; the others
+/// share it among themselves.
+static MACHINE: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+/// The tests that hold [`MACHINE`] alone.
+const LOADS_THE_MACHINE: &[&str] = &["a_stalled_reliable_reader_leaves_the_node_memory_flat"];
+
+/// A hold on [`MACHINE`] (kept alive until the test's child ends).
+enum Machine {
+    Alone(#[allow(dead_code)] std::sync::RwLockWriteGuard<'static, ()>),
+    Shared(#[allow(dead_code)] std::sync::RwLockReadGuard<'static, ()>),
+}
+
 /// Returns true when the caller is inside the private namespace and should
 /// do the real work; otherwise runs `test_name` in a fresh namespace, asserts
 /// that it passed and returns false.
@@ -56,6 +74,12 @@ pub fn in_private_netns(test_name: &str) -> bool {
         );
         return true;
     }
+    // A test that loads the machine runs alone (see [`MACHINE`]).
+    let _machine = if LOADS_THE_MACHINE.contains(&test_name) {
+        Machine::Alone(MACHINE.write().unwrap_or_else(|e| e.into_inner()))
+    } else {
+        Machine::Shared(MACHINE.read().unwrap_or_else(|e| e.into_inner()))
+    };
     let exe = std::env::current_exe().expect("path of the test binary");
     let status = Command::new("unshare")
         .args(["--net", "--map-root-user", "sh", "-c", NETNS_SETUP, "sh"])
