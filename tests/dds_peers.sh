@@ -129,7 +129,19 @@ if [ $status -eq 0 ]; then
         || status=$?
 fi
 
-kill -TERM "$node_pid" 2>/dev/null || true
+# A goal running when the node stops ends ABORTED, its result answered.
+if [ $status -eq 0 ]; then
+    "$target/fastdds-action-peer" boom 1.4 0.001 1.5 --until-the-node-stops > "$log/last.out" &
+    last_pid=$!
+    for _ in $(seq 100); do grep -q "waiting for the node" "$log/last.out" && break; sleep 0.1; done
+    sleep 0.5
+    kill -TERM "$node_pid" 2>/dev/null || true
+    termed=1
+    wait "$last_pid" || status=$?
+    cat "$log/last.out"
+fi
+# (One SIGTERM only: a second one exits the node at once, status 130.)
+[ -n "${termed:-}" ] || kill -TERM "$node_pid" 2>/dev/null || true
 node_status=0
 wait "$node_pid" || node_status=$?
 trap - EXIT
@@ -139,4 +151,4 @@ if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
 fi
 [ $node_status -eq 0 ] || { echo "dds_peers.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
 [ $status -eq 0 ] || exit $status
-echo "dds_peers.sh: 4 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS, Fast DDS deploy_to action), 0 failed"
+echo "dds_peers.sh: 4 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS, Fast DDS deploy_to action and its end with the node), 0 failed"

@@ -26,7 +26,8 @@
 //!   live view) during a goal ends the goal *aborted* (`a speed command
 //!   took over`), and the command is followed. A refused command (NaN)
 //!   changes nothing, as everywhere.
-//! * **Aborted** too by `~/reset` and by a solver failure, with the reason.
+//! * **Aborted** too by `~/reset`, by a solver failure and by the node's
+//!   end (a signal, `stop_time`), with the reason.
 //! * The watchdog does not stop a boom under a goal (the goal is its
 //!   command); it counts from the goal's end.
 //!

@@ -857,6 +857,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 }
             ),
         );
+        // A goal still running ends with the node, its waiting result
+        // requests answered before the participant leaves.
+        let why = if interrupted { "a signal" } else { "stop_time" };
+        self.end_goal(
+            GoalStatusEnum::Aborted,
+            false,
+            format!("the node stopped ({why})"),
+        );
         let dropped = self.io.dropped();
         if let Some(live) = self.live.take() {
             self.io

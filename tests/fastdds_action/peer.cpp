@@ -8,11 +8,14 @@
 // TopicDataType, since no generated type support for boomsim_msgs exists.
 //
 //   peer NODE_NAME TARGET_LENGTH MAX_SPEED MAX_LENGTH
+//   peer NODE_NAME TARGET_LENGTH MAX_SPEED MAX_LENGTH --until-the-node-stops
 //
 // Sends a goal to TARGET_LENGTH, asks for its result, and checks: accepted,
 // SUCCEEDED, reached, final_length == TARGET_LENGTH exactly, feedback
 // arriving and never past the target; then a goal beyond MAX_LENGTH is
-// rejected. Exit status 0 on success, 1 with a message otherwise. Run only
+// rejected. With --until-the-node-stops it sends the goal, asks for its
+// result and expects the node (stopped meanwhile by the caller) to end it
+// ABORTED, "the node stopped (a signal)", before it leaves. Exit status 0 on success, 1 with a message otherwise. Run only
 // inside the loopback-only namespace of tests/dds_peers.sh.
 //
 // Built against the Fast DDS 2.14 of the ros-jazzy-* wheels (ros-fastrtps).
@@ -231,7 +234,9 @@ struct Goal {
 }  // namespace
 
 int main(int argc, char** argv) {
-    check(argc == 5, "usage: peer NODE_NAME TARGET_LENGTH MAX_SPEED MAX_LENGTH");
+    check(argc == 5 || argc == 6,
+          "usage: peer NODE_NAME TARGET_LENGTH MAX_SPEED MAX_LENGTH [--until-the-node-stops]");
+    const bool until_stop = argc == 6 && std::string(argv[5]) == "--until-the-node-stops";
     const std::string node = argv[1];
     const double target = std::atof(argv[2]), max_speed = std::atof(argv[3]),
                  max_length = std::atof(argv[4]);
@@ -284,12 +289,21 @@ int main(int argc, char** argv) {
 
     Writer rq;
     rq.bytes(g.id, 16);
+    if (until_stop) std::printf("fastdds_action: waiting for the node to stop\n");
+    std::fflush(stdout);
     Bytes res = get_result.call(rq.b, 60);
     Reader rr{res};
     int status = static_cast<int8_t>(rr.u8());
     double final_length = rr.f64();
     bool reached = rr.u8() != 0;
     std::string reason = rr.str();
+    if (until_stop) {
+        check(status == 6 && !reached && reason == "the node stopped (a signal)",
+              "a goal running at the node's end: status " + std::to_string(status) + ", " + reason);
+        std::printf("fastdds_action: the node's end aborted the goal at %.6f m (%s); OK\n",
+                    final_length, reason.c_str());
+        return 0;
+    }
     check(status == 4, "the goal ended with status " + std::to_string(status) + ": " + reason);
     check(reached && reason.empty(), "the goal's result is not reached: " + reason);
     check(final_length == target, "final length " + std::to_string(final_length) +
