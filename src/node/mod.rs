@@ -311,12 +311,18 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         };
         match taken {
             Ok(accepted) => {
-                if self.goals.active().is_some() {
-                    self.end_goal(
+                // The running goal ends: preempted, or cancelled if a
+                // cancel was under way.
+                match self.goals.active() {
+                    Some((_, GoalStatusEnum::Canceling)) => {
+                        self.end_goal(GoalStatusEnum::Canceled, false, "cancelled".to_owned())
+                    }
+                    Some(_) => self.end_goal(
                         GoalStatusEnum::Aborted,
                         false,
                         format!("preempted by goal {}", deploy_to::id_text(&id)),
-                    );
+                    ),
+                    None => {}
                 }
                 self.goals.accept(id, stamp);
                 if let Some(s) = self.io.deploy_to() {
