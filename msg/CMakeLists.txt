@@ -8,6 +8,7 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BoomState.msg"
+  "msg/LengthGoal.msg"
   "action/DeployTo.action"
   DEPENDENCIES std_msgs geometry_msgs action_msgs
 )

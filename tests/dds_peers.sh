@@ -151,4 +151,26 @@ if [ $status -ne 0 ] || [ $node_status -ne 0 ]; then
 fi
 [ $node_status -eq 0 ] || { echo "dds_peers.sh: FAIL: node exited with $node_status after SIGTERM" >&2; exit 1; }
 [ $status -eq 0 ] || exit $status
-echo "dds_peers.sh: 4 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS, Fast DDS deploy_to action and its end with the node), 0 failed"
+
+# A goal-driven run replays bit for bit: a fresh recording node, a goal from
+# the Fast DDS client while it deploys, then `replay --check` re-runs the
+# recording offline (its goal on /boom/length_goal) and compares every state.
+"$bin" node --real-time-factor 1 --watchdog-timeout 0 --publish-rate 20 --stop-time 8 \
+    --set "deployment.max_speed=$max_speed" --set "solver.elements=$elements" \
+    --set solver.time_step=0.005 --set solver.newton_tolerance=1e-8 \
+    --set deployment.initial_length=$initial_length --set deployment.speed=0.05 \
+    --record "$log/goal.mcap" 2> "$log/node2.err" &
+node_pid=$!
+trap cleanup EXIT
+"$target/fastdds-action-peer" boom 0.6 0.1 1.5 || status=$?
+node_status=0
+wait "$node_pid" || node_status=$?
+trap - EXIT
+[ $node_status -eq 0 ] || { tail -n 20 "$log/node2.err" >&2; echo "dds_peers.sh: FAIL: recording node exited with $node_status" >&2; exit 1; }
+[ $status -eq 0 ] || exit $status
+"$bin" replay --check "$log/goal.mcap" > "$log/replay.out" \
+    || { cat "$log/replay.out"; echo "dds_peers.sh: FAIL: the goal-driven recording does not replay bit for bit" >&2; exit 1; }
+cat "$log/replay.out"
+grep -q "and 1 deploy_to goals from \`/boom/length_goal\`" "$log/replay.out" \
+    || { echo "dds_peers.sh: FAIL: the replay did not hand over the recorded goal" >&2; exit 1; }
+echo "dds_peers.sh: 5 passed (Cyclone peer, Cyclone deploy_to action, rclpy on Fast DDS, Fast DDS deploy_to action and its end with the node, a goal-driven recording replayed), 0 failed"

@@ -231,10 +231,11 @@ impl ReplayInput {
         let path = &args.file;
         let state_topic = args.state_topic.as_str();
         let hub_topic = boomsim::wire::topics::Topic::BaseRate.default_name();
+        let goal_topic = boomsim::wire::topics::length_goal_topic(&args.topic);
         let command_log = args.config.config.is_some();
         let mut stream = RecordingStream::open(
             path,
-            Keep::Topics(&[args.topic.as_str(), state_topic, hub_topic]),
+            Keep::Topics(&[args.topic.as_str(), state_topic, hub_topic, &goal_topic]),
         )?;
         let mut kept: Vec<StoredMessage> = Vec::new();
         let mut states = StateScan::default();
@@ -257,7 +258,7 @@ impl ReplayInput {
                     kept.push(m);
                     first_state_kept = true;
                 }
-            } else if on(&args.topic) || on(hub_topic) {
+            } else if on(&args.topic) || on(hub_topic) || on(&goal_topic) {
                 kept.push(m);
             }
         }
@@ -452,6 +453,19 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             String::new()
         }
     )?;
+    if totals.goals_applied > 0 {
+        writeln!(
+            std::io::stdout(),
+            "and {} deploy_to goals from `{}`{}",
+            totals.goals_applied,
+            boomsim::wire::topics::length_goal_topic(&args.topic),
+            if totals.goals_refused > 0 {
+                format!(" ({} refused)", totals.goals_refused)
+            } else {
+                String::new()
+            }
+        )?;
+    }
     match end {
         RunEnd::SolverFailed(e) => {
             let (at_step, at_time) = (sim.steps(), sim.time());

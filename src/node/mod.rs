@@ -328,6 +328,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 if let Some(s) = self.io.deploy_to() {
                     s.answer_goal(to, true, stamp);
                 }
+                // Recorded as handed over, before this boundary's commands
+                // (the replay contract of `crate::run`).
+                if let Some(r) = self.recorder.as_mut() {
+                    let recorded = crate::wire::LengthGoal {
+                        target_length: goal.target_length,
+                        max_speed: goal.max_speed,
+                    };
+                    if let Err(e) = r.length_goal(&recorded, t) {
+                        self.record_error.get_or_insert(e);
+                    }
+                }
                 self.io.log(
                     LogLevel::Info,
                     &format!(

@@ -40,6 +40,15 @@ impl NodeRecorder {
         self.rec.write_command(time, speed)
     }
 
+    /// A `~/deploy_to` goal as handed to the core at `time`.
+    pub fn length_goal(
+        &mut self,
+        goal: &crate::wire::LengthGoal,
+        time: f64,
+    ) -> Result<(), RecordError> {
+        self.rec.write_length_goal(time, goal)
+    }
+
     /// A hub rate command as handed to the core, applied at `time`.
     pub fn hub_rate_command(&mut self, rate: f64, time: f64) -> Result<(), RecordError> {
         self.rec.write_hub_rate_command(time, rate)

@@ -604,6 +604,18 @@ impl<W: Write + Seek> Recorder<W> {
         self.write_command_on(Topic::BaseRate, time, rate)
     }
 
+    /// Records a `~/deploy_to` goal handed to the core at simulated time
+    /// `time` [s] (before the commands of that boundary), on the topic
+    /// beside the speed command's ([`table::length_goal_topic`]).
+    pub fn write_length_goal(
+        &mut self,
+        time: f64,
+        goal: &crate::wire::LengthGoal,
+    ) -> Result<(), RecordError> {
+        let topic = table::length_goal_topic(&self.names.deploy_speed);
+        self.write(&topic, sim_time_nanos(time), goal)
+    }
+
     fn write_command_on(&mut self, topic: Topic, time: f64, value: f64) -> Result<(), RecordError> {
         let names = std::mem::take(&mut self.names);
         let result = self.write(

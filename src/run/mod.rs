@@ -93,6 +93,7 @@ pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_
 pub use pace::Pacer;
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
+    ScheduledGoal,
 };
 pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
 
@@ -142,6 +143,17 @@ impl CrashSafeRecorder {
             CommandTarget::DeploySpeed => self.recorder.write_command(time, value),
             CommandTarget::HubRate => self.recorder.write_hub_rate_command(time, value),
         }
+    }
+
+    /// Records a length goal handed to the core at simulated time `time`.
+    pub fn length_goal(&mut self, time: f64, goal: &ScheduledGoal) -> Result<(), RecordError> {
+        self.recorder.write_length_goal(
+            time,
+            &crate::wire::LengthGoal {
+                target_length: goal.target_length,
+                max_speed: goal.max_speed,
+            },
+        )
     }
 
     /// Records the run's static transform ([`static_frames_of`]) at
@@ -272,6 +284,10 @@ pub struct RunTotals {
     pub commands_refused: u64,
     /// Of the commands applied, those that came from the live sink.
     pub live_commands: u64,
+    /// Length goals (`~/deploy_to` of a node's recording) handed to the
+    /// core, and of those refused (none, in a replay on the same binary).
+    pub goals_applied: u64,
+    pub goals_refused: u64,
     /// Wall time of the loop.
     pub wall: Duration,
 }
@@ -466,6 +482,17 @@ impl OfflineRun {
         let mut live = self.live.as_mut();
         let totals = &mut self.totals;
         let mut result = Ok(());
+        // Goals first: the node took them before the commands of a boundary.
+        self.schedule
+            .apply_due_goals(&mut self.sim, |goal, outcome| {
+                totals.goals_applied += 1;
+                totals.goals_refused += u64::from(outcome.is_err());
+                if let Some(r) = recorder.as_mut() {
+                    if result.is_ok() {
+                        result = r.length_goal(now, goal);
+                    }
+                }
+            });
         self.schedule
             .apply_due(&mut self.sim, |index, command, outcome| {
                 totals.commands_applied += 1;

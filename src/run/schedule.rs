@@ -27,7 +27,7 @@
 use std::path::PathBuf;
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{BaseCommandError, CommandError, Simulation};
+use crate::core::{BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation};
 use crate::record::{ReadError, Recording};
 use crate::wire::{sim_time_nanos, Float64};
 
@@ -112,6 +112,20 @@ pub enum ScheduleError {
     },
 }
 
+/// A `~/deploy_to` goal of a node's recording (`boomsim_msgs/msg/LengthGoal`
+/// on the topic beside the speed commands'): handed to
+/// [`Simulation::set_length_goal`] before the commands of the same time, as
+/// the node handed it over before the commands of that boundary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledGoal {
+    /// [ns]
+    pub log_time: u64,
+    /// [m]
+    pub target_length: f64,
+    /// [m/s], 0: `deployment.max_speed`.
+    pub max_speed: f64,
+}
+
 /// Commands in time order, handed to a [`Simulation`] by the contract of
 /// the module docs.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -121,6 +135,9 @@ pub struct CommandSchedule {
     /// The first this many commands are the initial ones (see
     /// [`CommandSchedule::mark_initial`]).
     initial: usize,
+    /// Length goals in time order, and the next one to hand over.
+    goals: Vec<ScheduledGoal>,
+    next_goal: usize,
 }
 
 impl CommandSchedule {
@@ -129,8 +146,7 @@ impl CommandSchedule {
         commands.sort_by_key(|c| c.log_time);
         CommandSchedule {
             commands,
-            next: 0,
-            initial: 0,
+            ..CommandSchedule::default()
         }
     }
 
@@ -170,16 +186,55 @@ impl CommandSchedule {
         offset: Offset,
     ) -> Result<CommandSchedule, ScheduleError> {
         let speeds = Self::from_recording(rec, topic, offset)?;
-        if rec.channel(hub_topic).is_none() {
-            return Ok(speeds);
+        let mut schedule = if rec.channel(hub_topic).is_none() {
+            speeds
+        } else {
+            let mut rates = Self::from_recording(rec, hub_topic, offset)?;
+            for c in &mut rates.commands {
+                c.target = CommandTarget::HubRate;
+            }
+            let mut commands = speeds.commands;
+            commands.extend(rates.commands);
+            CommandSchedule::new(commands)
+        };
+        // A node's recording: its deploy_to goals (log times are simulated).
+        let goal_topic = crate::wire::topics::length_goal_topic(topic);
+        if offset == Offset::None && rec.channel(&goal_topic).is_some() {
+            schedule.goals = rec
+                .decode::<crate::wire::LengthGoal>(&goal_topic)?
+                .into_iter()
+                .map(|(log_time, g)| ScheduledGoal {
+                    log_time,
+                    target_length: g.target_length,
+                    max_speed: g.max_speed,
+                })
+                .collect();
         }
-        let mut rates = Self::from_recording(rec, hub_topic, offset)?;
-        for c in &mut rates.commands {
-            c.target = CommandTarget::HubRate;
+        Ok(schedule)
+    }
+
+    /// The length goals, in time order.
+    pub fn goals(&self) -> &[ScheduledGoal] {
+        &self.goals
+    }
+
+    /// Hands to `sim` every length goal due before the step that starts
+    /// now, in order, before [`CommandSchedule::apply_due`] hands over the
+    /// commands of the same time; `on_goal` sees each with its outcome.
+    pub fn apply_due_goals(
+        &mut self,
+        sim: &mut Simulation,
+        mut on_goal: impl FnMut(&ScheduledGoal, Result<LengthGoal, LengthGoalError>),
+    ) {
+        let now = sim_time_nanos(sim.time());
+        while let Some(g) = self.goals.get(self.next_goal) {
+            if g.log_time > now {
+                break;
+            }
+            let speed = (g.max_speed != 0.0).then_some(g.max_speed);
+            on_goal(g, sim.set_length_goal(g.target_length, speed));
+            self.next_goal += 1;
         }
-        let mut commands = speeds.commands;
-        commands.extend(rates.commands);
-        Ok(CommandSchedule::new(commands))
     }
 
     /// The `std_msgs/msg/Float64` commands on `topic` of `rec`, in file
@@ -238,8 +293,7 @@ impl CommandSchedule {
         }
         Ok(CommandSchedule {
             commands,
-            next: 0,
-            initial: 0,
+            ..CommandSchedule::default()
         })
     }
 

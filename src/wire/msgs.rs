@@ -88,6 +88,17 @@ pub struct Float64 {
 }
 ros_message!(Float64, "std_msgs", "Float64");
 
+/// `boomsim_msgs/msg/LengthGoal`: a `~/deploy_to` goal as recorded
+/// (`msg/msg/LengthGoal.msg`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LengthGoal {
+    /// [m]
+    pub target_length: f64,
+    /// [m/s], 0: `deployment.max_speed`.
+    pub max_speed: f64,
+}
+ros_message!(LengthGoal, "boomsim_msgs", "LengthGoal");
+
 /// `geometry_msgs/msg/Point` [m].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point {

@@ -86,6 +86,11 @@ pub const INTERFACES: &[Interface] = &[
         name: "BoomState",
         text: include_str!("../../msg/msg/BoomState.msg"),
     },
+    Interface {
+        package: "boomsim_msgs",
+        name: "LengthGoal",
+        text: include_str!("../../msg/msg/LengthGoal.msg"),
+    },
 ];
 
 /// The `.msg` primitive types (ROS 2 interface definition rules).

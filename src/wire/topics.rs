@@ -169,6 +169,16 @@ impl Topic {
     }
 }
 
+/// The topic a run's `~/deploy_to` goals are recorded on: beside its
+/// speed command topic (`/boom/deploy_speed` -> `/boom/length_goal`).
+/// Not in the table: a recording has it only if a goal was taken.
+pub fn length_goal_topic(deploy_speed_topic: &str) -> String {
+    match deploy_speed_topic.rsplit_once('/') {
+        Some((parent, _)) => format!("{parent}/length_goal"),
+        None => "length_goal".to_owned(),
+    }
+}
+
 /// The QoS of a topic of a recording named `name`: its row's, or the ROS
 /// default for a topic not in the table.
 pub fn qos_of(name: &str) -> Qos {
