@@ -122,18 +122,27 @@ fn decode_all(rec: &Recording) -> usize {
 #[test]
 fn kill_9_mid_run_leaves_every_complete_chunk_readable() {
     let out = tmp("killed.mcap");
-    let mut child = spawn_long_run(&out);
-    // Past the first 1 MiB chunk and a few one-second flushes.
-    wait_for_size(&mut child, &out, 3 << 20);
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-
-    let bytes = std::fs::read(&out).unwrap();
-    let (complete, ended_in_open_record) = messages_in_complete_chunks(&bytes);
-    assert!(
-        ended_in_open_record,
-        "the killed writer left its chunk open"
-    );
+    // The kill must land while a chunk is open for the test to say
+    // anything; on a loaded machine it can land on a record boundary, and
+    // then the run is repeated (a few times at most).
+    let mut attempts = 0;
+    let complete = loop {
+        attempts += 1;
+        let mut child = spawn_long_run(&out);
+        // Past the first 1 MiB chunk and a few one-second flushes.
+        wait_for_size(&mut child, &out, 3 << 20);
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let bytes = std::fs::read(&out).unwrap();
+        let (complete, ended_in_open_record) = messages_in_complete_chunks(&bytes);
+        if ended_in_open_record {
+            break complete;
+        }
+        assert!(
+            attempts < 5,
+            "the killed writer never left its chunk open in {attempts} runs"
+        );
+    };
     let rec = Recording::open(&out).unwrap();
     let damage = rec.damage.clone().expect("a truncation warning");
     assert!(damage.contains("truncated"), "{damage}");
