@@ -1,18 +1,10 @@
-//! [`Solver`] for the real solver core.
+//! [`Solver`] for the real solver core (its [`crate::run::CommandSink`]
+//! is in [`crate::run::inbox`], shared with the offline runs).
 
 use super::driver::Solver;
-use crate::core::dynamics::CommandOutcome;
-use crate::core::{
-    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation, Snapshot, SolverError,
-};
+use crate::core::{LengthGoal, LengthGoalError, Simulation, Snapshot, SolverError};
 
 impl Solver for Simulation {
-    fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        Simulation::set_commanded_speed(self, speed)
-    }
-    fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError> {
-        Simulation::set_commanded_hub_rate(self, rate)
-    }
     fn commanded_speed(&self) -> f64 {
         Simulation::commanded_speed(self)
     }

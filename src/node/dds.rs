@@ -1,14 +1,19 @@
 //! The ROS 2 side of the node, on ros2-client (RustDDS).
 //!
-//! Everything the node exchanges with DDS goes through [`RosIo`]: the command
-//! subscription, the five publishers, `/rosout`, and the parameter services
-//! (the player of `boomsim publish` is [`super::player`], on the same helpers).
+//! Everything the node exchanges with DDS goes through [`RosIo`]: the two
+//! command subscriptions (`boom/deploy_speed`, `boom/base_rate`), the nine
+//! publishers (`/clock`, `boom/tip_pose`, `boom/shape`, `boom/state`,
+//! `/tf`, `/tf_static`, `joint_states`, `boom/markers`, `/diagnostics`),
+//! `/rosout`, the parameter services, `~/reset` and `~/set_paused`
+//! ([`super::services`]) and `~/deploy_to` ([`super::deploy_to`]). The
+//! player of `boomsim publish` is [`super::player`], on the same helpers.
 //!
 //! # QoS
 //! Every endpoint is set explicitly to the QoS of its topic in the table of
 //! [`crate::wire::topics`] (the one place it is stated, which the
-//! recordings declare too): reliable, volatile, keep-last 10, the
-//! `rmw_qos_profile_default` that `ros2 topic pub/echo`, rclcpp/rclpy,
+//! recordings declare too): reliable, volatile, keep-last 10 for every
+//! topic but `/tf_static` (transient local, keep-last 1, so that a late
+//! subscriber gets it), the `rmw_qos_profile_default` that `ros2 topic pub/echo`, rclcpp/rclpy,
 //! RViz and Foxglove use unless told otherwise (ros2-client's own defaults
 //! are best-effort depth 1 for readers and depth 1 for writers). A reliable
 //! writer also matches best-effort readers (e.g. a `/clock` subscriber with
@@ -96,13 +101,17 @@ use ros2_client::{
     log::LogLevel as RosLevel,
     qos::{Durability, History, QosProfile, Reliability, WhenFull},
     ros2::{policy, QosPolicies, QosPolicyBuilder},
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
-    RosoutRaw, Subscription,
+    Context, MessageTypeName, Node, NodeName, NodeOptions, ParameterValue, Publisher, RosoutRaw,
+    Subscription,
 };
 
 use super::args::LogLevel;
+// (Re-exported for the modules that still import them from here.)
+pub use super::endpoint::DdsError;
+pub(super) use super::endpoint::{endpoint, topic_name};
 use super::params::{self, ParamServers};
 use super::services::{NodeServices, ReplyTo, ServiceRequest};
+use crate::run::Command;
 use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
 
 /// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
@@ -125,7 +134,8 @@ pub const fn qos_profile(qos: Qos) -> QosProfile {
 }
 
 /// The profile of the ROS default topic QoS, [`Qos::DEFAULT`] (every topic
-/// of the table has it).
+/// of the table has it but `/tf_static`; what a peer's endpoints and
+/// service clients use).
 pub const TOPIC_QOS: QosProfile = qos_profile(Qos::DEFAULT);
 
 /// How long the DDS side stays up after the last write before it leaves
@@ -143,32 +153,6 @@ pub struct DdsSettings {
     /// Declared read-only parameters, with their values.
     pub parameters: Vec<(String, ParameterValue)>,
     pub log_level: LogLevel,
-}
-
-/// Why the DDS side could not be set up.
-#[derive(Debug, thiserror::Error)]
-pub enum DdsError {
-    #[error("cannot create the DDS participant on domain {domain_id}: {reason}")]
-    Participant { domain_id: u16, reason: String },
-    #[error("bad ROS name `{name}`: {reason}")]
-    Name { name: String, reason: String },
-    #[error("cannot create the ROS node `{name}`: {reason}")]
-    Node { name: String, reason: String },
-    #[error("cannot create the {what} for `{topic}`: {reason}")]
-    Endpoint {
-        what: &'static str,
-        topic: String,
-        reason: String,
-    },
-    #[error("cannot publish on `{topic}`: {reason}")]
-    Publish { topic: String, reason: String },
-}
-
-pub(super) fn topic_name(name: &str) -> Result<Name, DdsError> {
-    Name::parse(name).map_err(|e| DdsError::Name {
-        name: name.to_owned(),
-        reason: e.to_string(),
-    })
 }
 
 pub struct RosIo {
@@ -201,23 +185,11 @@ pub struct RosIo {
     last_write_error: Arc<Mutex<Option<String>>>,
 }
 
-/// Malformed command payloads seen, and the rate limit of their log line.
+/// The rate limit of the log line of malformed command payloads (they are
+/// counted by the core, as the refused NaN each becomes).
 #[derive(Debug, Default)]
 struct MalformedCommands {
-    count: u64,
     log: super::driver::LogRateLimit,
-}
-
-pub(super) fn endpoint(
-    what: &'static str,
-    topic: &str,
-) -> impl FnOnce(ros2_client::CreateError) -> DdsError {
-    let topic = topic.to_owned();
-    move |e| DdsError::Endpoint {
-        what,
-        topic,
-        reason: e.to_string(),
-    }
 }
 
 /// The ROS topic `name` of message type `M`, with the QoS of `which`.
@@ -471,16 +443,13 @@ impl RosIo {
         })
     }
 
-    /// Appends every queued hub rate command to `out`, oldest first.
-    pub fn drain_hub_rate_commands(&mut self, out: &mut Vec<f64>) {
-        let bad = Self::drain(&self.hub_rates, out);
-        self.report_malformed("base_rate", bad);
-    }
-
-    /// Appends every queued command to `out`, oldest first.
-    pub fn drain_commands(&mut self, out: &mut Vec<f64>) {
-        let bad = Self::drain(&self.commands, out);
+    /// Appends every queued command to `out`: the deployment speeds, then
+    /// the hub rates, each oldest first (the two set different things).
+    pub fn drain_commands(&mut self, out: &mut Vec<Command>) {
+        let bad = Self::drain(&self.commands, Command::Speed, out);
         self.report_malformed("deploy_speed", bad);
+        let bad = Self::drain(&self.hub_rates, Command::HubRate, out);
+        self.report_malformed("base_rate", bad);
     }
 
     /// Appends every queued sample of `from` to `out`, oldest first, and
@@ -490,17 +459,18 @@ impl RosIo {
     /// that boundary, and a replay refuses it the same way.
     fn drain(
         from: &Subscription<wire::Float64Command>,
-        out: &mut Vec<f64>,
+        command: fn(f64) -> Command,
+        out: &mut Vec<Command>,
     ) -> (u64, Option<String>) {
         let (mut bad, mut why) = (0, None);
         loop {
             match from.take() {
                 Ok(Some((sample, _info))) => match sample.value() {
-                    Ok(v) => out.push(v),
+                    Ok(v) => out.push(command(v)),
                     Err(reason) => {
                         bad += 1;
                         why.get_or_insert_with(|| reason.to_owned());
-                        out.push(f64::NAN);
+                        out.push(command(f64::NAN));
                     }
                 },
                 Ok(None) => break,
@@ -518,7 +488,6 @@ impl RosIo {
     /// Counts malformed commands and logs them at most once a second.
     fn report_malformed(&mut self, topic: &str, (bad, why): (u64, Option<String>)) {
         let Some(why) = why else { return };
-        self.malformed.count += bad;
         let now = std::time::Instant::now();
         let mut line = None;
         for _ in 0..bad.max(1) {
@@ -537,11 +506,6 @@ impl RosIo {
                 ),
             );
         }
-    }
-
-    /// Malformed command payloads (not one double) since the start.
-    pub fn malformed_commands(&self) -> u64 {
-        self.malformed.count
     }
 
     fn write<M: serde::Serialize>(&self, p: &Publisher<M>, m: M) {
@@ -629,7 +593,7 @@ impl RosIo {
     }
 
     /// Answers pending parameter requests (both layouts).
-    pub fn serve_cyclone_parameters(&mut self) {
+    pub fn serve_parameters(&mut self) {
         if let Some(node) = &self.node {
             for srv in &self.param_servers {
                 srv.serve(node);

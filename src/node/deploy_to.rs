@@ -67,7 +67,7 @@ use ros2_client::qos::{Durability, History};
 use ros2_client::{ActionTypeName, Node, RmwRequestId};
 use serde::{Deserialize, Serialize};
 
-use super::dds::{endpoint, topic_name, DdsError};
+use super::endpoint::{endpoint, topic_name, DdsError};
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
 use crate::wire;
 

@@ -3,9 +3,10 @@
 //! publishes what it says; nothing here knows about ROS.
 //!
 //! Timing contract (what makes a run reproducible offline):
-//! * commands received while step k runs are applied, in arrival order, at
-//!   the boundary before step k+1 (`set_commanded_speed` once per command, so
-//!   the last valid one wins and each refused one is counted by the core);
+//! * commands ([`Command`]: speeds and hub rates) received while step k
+//!   runs are applied, in arrival order, at the boundary before step k+1
+//!   (one setter call per command, so the last valid one wins and each
+//!   refused one is counted by the core);
 //! * the watchdog acts at a boundary too, as a command of 0 m/s;
 //! * states are published after every `publish_every`-th step and at step 0.
 //!
@@ -13,29 +14,24 @@
 //! the same steps computes bit-identical states.
 //!
 //! The rules for a command (refused when not finite, clamped to
-//! `deployment.max_speed`) are the core's alone: the driver hands every
-//! received value to [`Solver::set_commanded_speed`] as it came and reports
-//! what the core's [`CommandOutcome`] says; the values it handed over at a
-//! boundary ([`Driver::handed_over`]) are what the recorder writes.
+//! `deployment.max_speed` or `base.max_rate`) are the core's alone: the
+//! driver hands every received command to the core as it came
+//! ([`Command::hand_to`]) and reports what the core's [`CommandOutcome`]
+//! says; the commands it handed over at a boundary
+//! ([`Driver::handed_over`]) are what the recorder writes.
 
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{
-    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Snapshot, SolverError,
-};
+use crate::core::{LengthGoal, LengthGoalError, Snapshot, SolverError};
+use crate::run::{Command, CommandRefusal, CommandSink};
 
 use super::args::LogLevel;
 
-/// What the driver needs from the solver core.
-pub trait Solver {
-    /// Hands a commanded speed [m/s] to the core: applied or clamped, or
-    /// refused (non-finite values; the previous one stays).
-    fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError>;
-    /// Hands a commanded hub rate [rad/s] to the core (a turning base):
-    /// applied or clamped (outcome values in rad/s), or refused (non-finite,
-    /// or a base that does not take rate commands).
-    fn set_commanded_hub_rate(&mut self, rate: f64) -> Result<CommandOutcome, BaseCommandError>;
+/// What the driver needs from the solver core, besides taking commands
+/// ([`CommandSink`]: a speed applied, clamped or refused, the previous one
+/// staying; a hub rate likewise, refused by a base that takes none).
+pub trait Solver: CommandSink {
     /// The commanded speed in force [m/s].
     fn commanded_speed(&self) -> f64;
     /// One fixed step, returning how many times it was cut; `Err` on a
@@ -50,11 +46,8 @@ pub trait Solver {
     fn time_step(&self) -> f64;
     fn write_snapshot(&self, snap: &mut Snapshot);
     /// Gravity in the model plane [m/s^2] (the orientation of
-    /// `/tf_static`, [`crate::wire::frames`]); the usual `[0, -g]` unless
-    /// the solver says otherwise.
-    fn gravity(&self) -> [f64; 2] {
-        [0.0, -9.80665]
-    }
+    /// `/tf_static`, [`crate::wire::frames`]).
+    fn gravity(&self) -> [f64; 2];
     /// Back to the initial state, the clock going on (`~/reset`).
     fn restart_keeping_clock(&mut self);
     /// New drive limits [m/s], [m/s^2] (a run-time parameter set); the
@@ -65,26 +58,17 @@ pub trait Solver {
         max_acceleration: Option<f64>,
     ) -> Result<(), String>;
     /// Drive to a length and stop there (`~/deploy_to`); the core's rules.
-    /// A solver without a drive of its own refuses.
     fn set_length_goal(
         &mut self,
-        _target: f64,
-        _speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        Err(LengthGoalError::Released)
-    }
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError>;
     /// Whether a length goal is in force.
-    fn has_length_goal(&self) -> bool {
-        false
-    }
+    fn has_length_goal(&self) -> bool;
     /// Applied speed [m/s].
-    fn applied_speed(&self) -> f64 {
-        0.0
-    }
+    fn applied_speed(&self) -> f64;
     /// Deployed length now [m].
-    fn deployed_length(&self) -> f64 {
-        0.0
-    }
+    fn deployed_length(&self) -> f64;
 }
 
 /// Counters of the command input since the start.
@@ -190,10 +174,8 @@ pub struct Driver<S: Solver> {
     rate_refused_log: LogRateLimit,
     rate_clamped_log: LogRateLimit,
     failure: Option<SolverError>,
-    /// The values handed to the core at the last boundary, in order.
-    handed_over: Vec<f64>,
-    /// The hub rate commands handed to the core at the last boundary.
-    handed_over_rates: Vec<f64>,
+    /// The commands handed to the core at the last boundary, in order.
+    handed_over: Vec<Command>,
     /// Step cuts since the start.
     step_cuts: u64,
     /// A stop (0 m/s) to hand over at the next boundary (a cancelled goal).
@@ -219,7 +201,6 @@ impl<S: Solver> Driver<S> {
             rate_clamped_log: LogRateLimit::default(),
             failure: None,
             handed_over: Vec::new(),
-            handed_over_rates: Vec::new(),
             step_cuts: 0,
             stop_requested: false,
             stop_handed_over: false,
@@ -340,11 +321,11 @@ impl<S: Solver> Driver<S> {
         self.failure.as_ref()
     }
 
-    /// The values handed to the core at the last boundary, in order, as
+    /// The commands handed to the core at the last boundary, in order, as
     /// received (refused and clamped ones included) and the watchdog's
     /// zero: what a recording of the run holds (the replay contract of
     /// [`crate::run`]).
-    pub fn handed_over(&self) -> &[f64] {
+    pub fn handed_over(&self) -> &[Command] {
         &self.handed_over
     }
 
@@ -352,64 +333,6 @@ impl<S: Solver> Driver<S> {
     /// asked with [`Driver::request_stop`] (a cancel's brake).
     pub fn stop_handed_over(&self) -> bool {
         self.stop_handed_over
-    }
-
-    /// The hub rate commands handed to the core at the last boundary.
-    pub fn handed_over_rates(&self) -> &[f64] {
-        &self.handed_over_rates
-    }
-
-    /// Applies the hub rate commands received since the last boundary, in
-    /// arrival order (before the speed commands of the same boundary; the
-    /// two set different things). They are counted with the speed
-    /// commands; the watchdog watches only the deployment speed.
-    pub fn apply_hub_rate_commands(
-        &mut self,
-        rates: &[f64],
-        now: Instant,
-        log: &mut dyn FnMut(LogLevel, String),
-    ) {
-        self.handed_over_rates.clear();
-        for &rate in rates {
-            self.stats.received += 1;
-            if self.failure.is_some() {
-                continue;
-            }
-            self.handed_over_rates.push(rate);
-            match self.sim.set_commanded_hub_rate(rate) {
-                Err(refused) => {
-                    self.stats.rejected += 1;
-                    if let Some(n) = self.rate_refused_log.event(now) {
-                        log(
-                            LogLevel::Warn,
-                            format!("base_rate {refused}{}", suppressed_note(n)),
-                        );
-                    }
-                }
-                Ok(CommandOutcome::Clamped { requested, applied }) => {
-                    self.stats.clamped += 1;
-                    if let Some(n) = self.rate_clamped_log.event(now) {
-                        log(
-                            LogLevel::Warn,
-                            format!(
-                                "base_rate {requested:?} rad/s is beyond base.max_rate: clamped \
-                                 to {applied:?} rad/s{}",
-                                suppressed_note(n)
-                            ),
-                        );
-                    }
-                }
-                Ok(CommandOutcome::Applied { .. }) => {}
-            }
-        }
-        Self::log_quiet_counts(
-            [
-                (&mut self.rate_refused_log, "base_rate commands refused"),
-                (&mut self.rate_clamped_log, "base_rate commands clamped"),
-            ],
-            now,
-            log,
-        );
     }
 
     /// Closing counts of the kinds that fell quiet.
@@ -428,66 +351,34 @@ impl<S: Solver> Driver<S> {
         }
     }
 
-    /// Hands `speed` to the core and remembers it for the recorder.
-    fn hand_over(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        self.handed_over.push(speed);
-        self.sim.set_commanded_speed(speed)
+    /// Hands `command` to the core and remembers it for the recorder.
+    fn hand_over(&mut self, command: Command) -> Result<CommandOutcome, CommandRefusal> {
+        self.handed_over.push(command);
+        command.hand_to(&mut self.sim)
     }
 
     /// Applies the commands received since the last boundary, in arrival
-    /// order, then the watchdog. `log` gets the lines for /rosout.
+    /// order, then a requested stop and the watchdog (which watches only
+    /// the deployment speed). `log` gets the lines for /rosout.
     pub fn apply_commands(
         &mut self,
-        commands: &[f64],
+        commands: &[Command],
         now: Instant,
         log: &mut dyn FnMut(LogLevel, String),
     ) {
         self.handed_over.clear();
         self.stop_handed_over = false;
-        for &speed in commands {
+        for &command in commands {
             self.stats.received += 1;
             if self.failure.is_some() {
                 continue;
             }
-            match self.hand_over(speed) {
-                Err(refused) => {
-                    self.stats.rejected += 1;
-                    if let Some(n) = self.speed_refused_log.event(now) {
-                        log(
-                            LogLevel::Warn,
-                            format!(
-                                "deploy_speed {:?} refused: not a finite number; the previous \
-                                 command ({:?} m/s) stays in force{}",
-                                refused.value,
-                                refused.previous,
-                                suppressed_note(n)
-                            ),
-                        );
-                    }
-                    continue;
-                }
-                Ok(CommandOutcome::Clamped { requested, applied }) => {
-                    self.stats.clamped += 1;
-                    if let Some(n) = self.speed_clamped_log.event(now) {
-                        log(
-                            LogLevel::Warn,
-                            format!(
-                                "deploy_speed {requested:?} m/s is beyond deployment.max_speed \
-                                 ({:?} m/s): clamped to {applied:?} m/s{}",
-                                applied.abs(),
-                                suppressed_note(n)
-                            ),
-                        );
-                    }
-                }
-                Ok(CommandOutcome::Applied { .. }) => {}
-            }
-            self.last_command = now;
-            self.watchdog_armed = true;
+            let outcome = self.hand_over(command);
+            self.report(command, outcome, now, log);
         }
         if std::mem::take(&mut self.stop_requested) && self.failure.is_none() {
             // Zero is finite and within any limit: the core applies it.
-            let _ = self.hand_over(0.0);
+            let _ = self.hand_over(Command::Speed(0.0));
             self.stop_handed_over = true;
             self.last_command = now;
         }
@@ -501,11 +392,75 @@ impl<S: Solver> Driver<S> {
                     &mut self.speed_clamped_log,
                     "over-limit deploy_speed commands clamped",
                 ),
+                (&mut self.rate_refused_log, "base_rate commands refused"),
+                (&mut self.rate_clamped_log, "base_rate commands clamped"),
             ],
             now,
             log,
         );
         self.check_watchdog(now, log);
+    }
+
+    /// Counts the core's verdict on a command handed over and logs a
+    /// refused or clamped one (rate-limited per kind); an accepted speed
+    /// re-arms the watchdog.
+    fn report(
+        &mut self,
+        command: Command,
+        outcome: Result<CommandOutcome, CommandRefusal>,
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) {
+        let speed = matches!(command, Command::Speed(_));
+        let line = match outcome {
+            Err(refused) => {
+                self.stats.rejected += 1;
+                let limit = match speed {
+                    true => &mut self.speed_refused_log,
+                    false => &mut self.rate_refused_log,
+                };
+                limit.event(now).map(|n| match refused {
+                    CommandRefusal::Speed(refused) => format!(
+                        "deploy_speed {:?} refused: not a finite number; the previous \
+                         command ({:?} m/s) stays in force{}",
+                        refused.value,
+                        refused.previous,
+                        suppressed_note(n)
+                    ),
+                    CommandRefusal::HubRate(refused) => {
+                        format!("base_rate {refused}{}", suppressed_note(n))
+                    }
+                })
+            }
+            Ok(CommandOutcome::Clamped { requested, applied }) => {
+                self.stats.clamped += 1;
+                let limit = match speed {
+                    true => &mut self.speed_clamped_log,
+                    false => &mut self.rate_clamped_log,
+                };
+                limit.event(now).map(|n| match speed {
+                    true => format!(
+                        "deploy_speed {requested:?} m/s is beyond deployment.max_speed \
+                         ({:?} m/s): clamped to {applied:?} m/s{}",
+                        applied.abs(),
+                        suppressed_note(n)
+                    ),
+                    false => format!(
+                        "base_rate {requested:?} rad/s is beyond base.max_rate: clamped \
+                         to {applied:?} rad/s{}",
+                        suppressed_note(n)
+                    ),
+                })
+            }
+            Ok(CommandOutcome::Applied { .. }) => None,
+        };
+        if let Some(line) = line {
+            log(LogLevel::Warn, line);
+        }
+        if speed && outcome.is_ok() {
+            self.last_command = now;
+            self.watchdog_armed = true;
+        }
     }
 
     fn check_watchdog(&mut self, now: Instant, log: &mut dyn FnMut(LogLevel, String)) {
@@ -537,7 +492,7 @@ impl<S: Solver> Driver<S> {
             ),
         );
         // Zero is finite and within any limit: the core applies it.
-        let _ = self.hand_over(0.0);
+        let _ = self.hand_over(Command::Speed(0.0));
     }
 
     /// Takes one step (unless frozen by an earlier failure).
@@ -571,51 +526,10 @@ impl<S: Solver> Driver<S> {
     }
 }
 
-/// Paces simulated time to wall time at a real-time factor.
-#[derive(Debug)]
-pub struct Pacer {
-    rtf: f64,
-    wall0: Instant,
-    sim0: f64,
-}
-
-impl Pacer {
-    /// If the node falls behind by more than this, it stops trying to catch
-    /// up (the achieved factor drops instead of a burst of fast steps).
-    const MAX_LAG: Duration = Duration::from_millis(250);
-
-    /// `rtf` = 0 runs as fast as possible.
-    pub fn new(rtf: f64, sim_time: f64, now: Instant) -> Pacer {
-        Pacer {
-            rtf,
-            wall0: now,
-            sim0: sim_time,
-        }
-    }
-
-    /// How long to wait before the step that ends at `sim_time`; None if
-    /// it is due. Re-anchors when too far behind.
-    pub fn wait_before(&mut self, sim_time: f64, now: Instant) -> Option<Duration> {
-        if self.rtf <= 0.0 {
-            return None;
-        }
-        let target =
-            self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.rtf).max(0.0));
-        if target > now {
-            Some(target - now)
-        } else {
-            if now - target > Self::MAX_LAG {
-                self.wall0 = now;
-                self.sim0 = sim_time;
-            }
-            None
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::{BaseCommandError, CommandError};
 
     /// A kinematic stand-in: length grows with the commanded speed.
     struct Kinematic {
@@ -627,7 +541,11 @@ mod tests {
         fail_at: Option<u64>,
     }
 
-    impl Solver for Kinematic {
+    fn speeds(values: &[f64]) -> Vec<Command> {
+        values.iter().map(|&v| Command::Speed(v)).collect()
+    }
+
+    impl CommandSink for Kinematic {
         fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
             if !speed.is_finite() {
                 self.rejected += 1;
@@ -653,6 +571,9 @@ mod tests {
             self.rejected += 1;
             Err(BaseCommandError::FixedBase { value: rate })
         }
+    }
+
+    impl Solver for Kinematic {
         fn commanded_speed(&self) -> f64 {
             self.commanded
         }
@@ -687,6 +608,25 @@ mod tests {
         }
         fn set_drive_limits(&mut self, _: Option<f64>, _: Option<f64>) -> Result<(), String> {
             Err("the kinematic stand-in has fixed limits".into())
+        }
+        fn gravity(&self) -> [f64; 2] {
+            [0.0, -9.80665]
+        }
+        fn set_length_goal(
+            &mut self,
+            _: f64,
+            _: Option<f64>,
+        ) -> Result<LengthGoal, LengthGoalError> {
+            Err(LengthGoalError::Released)
+        }
+        fn has_length_goal(&self) -> bool {
+            false
+        }
+        fn applied_speed(&self) -> f64 {
+            self.commanded
+        }
+        fn deployed_length(&self) -> f64 {
+            self.length
         }
         fn write_snapshot(&self, snap: &mut Snapshot) {
             snap.time = self.t;
@@ -723,7 +663,7 @@ mod tests {
         let mut log = |_l: LogLevel, s: String| lines.borrow_mut().push(s);
         let mut flood: Vec<f64> = (0..5000).map(|i| f64::from(i) * 1e-5).collect();
         flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
-        d.apply_commands(&flood, t0, &mut log);
+        d.apply_commands(&speeds(&flood), t0, &mut log);
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: false });
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
         let s = d.snapshot();
@@ -733,7 +673,7 @@ mod tests {
         assert_eq!((st.received, st.rejected, st.clamped), (5006, 3, 2));
         // one line per kind; the rest are counted when the kind falls quiet
         assert_eq!(lines.borrow().len(), 2, "{lines:?}");
-        d.apply_commands(&[0.01], t0 + Duration::from_secs(1), &mut log);
+        d.apply_commands(&speeds(&[0.01]), t0 + Duration::from_secs(1), &mut log);
         let lines = lines.into_inner();
         assert_eq!(lines.len(), 4, "{lines:?}");
         assert!(lines[2].starts_with("2 more non-finite"), "{lines:?}");
@@ -754,11 +694,11 @@ mod tests {
         for i in 0..seconds * per_second {
             let now = t0 + Duration::from_secs_f64(f64::from(i) / f64::from(per_second));
             let bad = if i % 4 == 1 { f64::NAN } else { 1e308 };
-            d.apply_commands(&[0.01, bad], now, &mut log);
+            d.apply_commands(&speeds(&[0.01, bad]), now, &mut log);
         }
         // quiet afterwards: the closing counts
         d.apply_commands(
-            &[0.01],
+            &speeds(&[0.01]),
             t0 + Duration::from_secs(u64::from(seconds) + 2),
             &mut log,
         );
@@ -805,7 +745,7 @@ mod tests {
     fn over_limit_commands_are_clamped_to_max_speed() {
         let t0 = Instant::now();
         let mut d = Driver::new(kinematic(), settings(None), t0);
-        d.apply_commands(&[-7.0], t0, &mut |_, _| {});
+        d.apply_commands(&speeds(&[-7.0]), t0, &mut |_, _| {});
         d.advance(&mut |_, _| {});
         d.advance(&mut |_, _| {});
         assert_eq!(d.snapshot().commanded_speed, -0.1);
@@ -818,14 +758,17 @@ mod tests {
     fn the_values_handed_to_the_core_are_the_raw_ones_and_the_watchdog_zero() {
         let t0 = Instant::now();
         let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
-        d.apply_commands(&[0.03, f64::NAN, -7.0], t0, &mut |_, _| {});
+        d.apply_commands(&speeds(&[0.03, f64::NAN, -7.0]), t0, &mut |_, _| {});
         let handed = d.handed_over();
         assert_eq!(handed.len(), 3);
-        assert_eq!((handed[0], handed[2]), (0.03, -7.0));
-        assert!(handed[1].is_nan());
+        assert_eq!(
+            (handed[0], handed[2]),
+            (Command::Speed(0.03), Command::Speed(-7.0))
+        );
+        assert!(handed[1].value().is_nan());
         assert_eq!(d.sim().commanded_speed(), -0.1);
         d.apply_commands(&[], t0 + Duration::from_millis(600), &mut |_, _| {});
-        assert_eq!(d.handed_over(), [0.0]);
+        assert_eq!(d.handed_over(), [Command::Speed(0.0)]);
         d.apply_commands(&[], t0 + Duration::from_millis(700), &mut |_, _| {});
         assert!(d.handed_over().is_empty());
     }
@@ -848,7 +791,11 @@ mod tests {
         assert_eq!(d.stats().watchdog_trips, 1);
         assert_eq!(lines.len(), 1, "{lines:?}");
         // a new command re-arms it
-        d.apply_commands(&[0.03], t0 + Duration::from_millis(900), &mut |_, _| {});
+        d.apply_commands(
+            &speeds(&[0.03]),
+            t0 + Duration::from_millis(900),
+            &mut |_, _| {},
+        );
         d.apply_commands(&[], t0 + Duration::from_millis(1500), &mut |_, _| {});
         assert_eq!(d.stats().watchdog_trips, 2);
     }
@@ -887,8 +834,8 @@ mod tests {
         // A stop asked for: 0 handed over after the commands received.
         d.set_length_goal(target + 0.05, None).unwrap();
         d.request_stop();
-        d.apply_commands(&[0.01], wall, &mut |_, _| {});
-        assert_eq!(d.handed_over(), [0.01, 0.0]);
+        d.apply_commands(&speeds(&[0.01]), wall, &mut |_, _| {});
+        assert_eq!(d.handed_over(), speeds(&[0.01, 0.0]));
         assert!(d.stop_handed_over(), "the last 0 is the stop's");
         assert!(!d.sim().has_length_goal());
         // A goal accepted after the request voids it.
@@ -898,8 +845,8 @@ mod tests {
         assert!(d.handed_over().is_empty() && d.sim().has_length_goal());
         assert!(!d.stop_handed_over());
         // A 0 m/s received is not a stop's.
-        d.apply_commands(&[0.0], wall, &mut |_, _| {});
-        assert_eq!(d.handed_over(), [0.0]);
+        d.apply_commands(&speeds(&[0.0]), wall, &mut |_, _| {});
+        assert_eq!(d.handed_over(), [Command::Speed(0.0)]);
         assert!(!d.stop_handed_over());
     }
 
@@ -917,22 +864,8 @@ mod tests {
         assert_eq!(d.advance(&mut log), Advance::Frozen);
         assert_eq!((d.snapshot().step, d.steps()), (2, 2));
         assert!(d.failure().is_some());
-        d.apply_commands(&[0.01], t0, &mut log);
+        d.apply_commands(&speeds(&[0.01]), t0, &mut log);
         assert_eq!(d.stats().received, 1);
         assert_eq!(errors, 1);
-    }
-
-    #[test]
-    fn pacer_waits_for_wall_time_and_reanchors_when_late() {
-        let t0 = Instant::now();
-        let mut p = Pacer::new(2.0, 0.0, t0);
-        let w = p.wait_before(1.0, t0).unwrap();
-        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
-        assert_eq!(p.wait_before(1.0, t0 + Duration::from_secs(5)), None);
-        // re-anchored at 5 s: the next sim second is due half a second later
-        let w = p.wait_before(2.0, t0 + Duration::from_secs(5)).unwrap();
-        assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
-        let mut fast = Pacer::new(0.0, 0.0, t0);
-        assert_eq!(fast.wait_before(100.0, t0), None);
     }
 }

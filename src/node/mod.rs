@@ -1,34 +1,45 @@
 //! The ROS 2 node (cargo feature `ros2`): a transport shell around the core.
 //!
-//! It turns `std_msgs/Float64` messages on `boom/deploy_speed` into
-//! [`crate::core::Simulation::set_commanded_speed`] calls at step boundaries,
-//! steps the solver in simulated time paced to a real-time factor, and turns
-//! snapshots into `/clock`, `boom/tip_pose`, `boom/shape`, `boom/state`,
-//! `/tf`, `joint_states` and `boom/markers` messages stamped with simulated
-//! time, after `/tf_static` once at the start. No physics lives here. With
-//! `start_paused` the clock is held at its start until the first command
-//! (so that `boomsim replay --publish` meets the boom in its initial state).
+//! It turns `std_msgs/Float64` messages on `boom/deploy_speed` and
+//! `boom/base_rate` into typed [`Command`]s, which wait in one [`Inbox`]
+//! (with those a GUI sends through the live view, after them) until the
+//! next step boundary, where the [`Driver`] hands each to the core
+//! ([`crate::core::Simulation::set_commanded_speed`],
+//! [`crate::core::Simulation::set_commanded_hub_rate`]) and the same
+//! values go to the recorder and the live view. It steps the solver in
+//! simulated time paced to a real-time factor ([`crate::run::Pacer`]) and
+//! turns snapshots into `/clock`, `boom/tip_pose`, `boom/shape`,
+//! `boom/state`, `/tf`, `joint_states` and `boom/markers` messages stamped
+//! with simulated time, after `/tf_static` once at the start, and
+//! `/diagnostics` once a wall second. No physics lives here. With
+//! `start_paused` the clock is held at its start until the first accepted
+//! speed command or goal (so that `boomsim replay --publish` meets the
+//! boom in its initial state).
+//!
+//! The loop has one wait (the pacing's, a held clock's, a pause's), and
+//! every wait polls every input: commands, parameter sets, `~/reset`,
+//! `~/set_paused`, `~/deploy_to` (issue 20: each wait used to poll another
+//! subset, so a held node left `~/set_paused` unanswered and a paused one
+//! turned a GUI's commands away when its inbox filled).
 //!
 //! * [`args`]: `--ros-args` parsing; [`settings`]: flags, `-p` and the
 //!   environment resolved into [`NodeSettings`];
-//! * [`driver`]: commands, watchdog, stepping, pacing (no DDS);
+//! * [`driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the run's MCAP recording;
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
+//!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`player`]: the DDS side of `boomsim publish` (alias `replay
 //!   --publish`), [`playback`]: its pacing by the node's `/clock`.
-//! * [`services`]: `~/reset` and `~/set_paused` in both request layouts,
-//!   acted on at step boundaries by the loop;
+//! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
 //! * [`deploy_to`]: the `~/deploy_to` action (a length goal of the core),
 //!   its rules, its goal book and its servers in both layouts.
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
 //! the recorder (the same [`StepMessages`]), each command handed to the
-//! core at a boundary too, and the speed and hub rate commands a GUI sends
-//! join the DDS commands of the same boundary (after them) on the one
-//! path through the [`Driver`]: refused, clamped, counted and recorded as
-//! DDS commands are.
+//! core at a boundary too; the commands a GUI sends are refused, clamped,
+//! counted and recorded as DDS commands are.
 
 pub mod args;
 mod core_impl;
@@ -36,6 +47,7 @@ pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
 pub mod driver;
+mod endpoint;
 pub mod params;
 pub mod params_file;
 pub mod playback;
@@ -52,7 +64,7 @@ use ros2_client::ParameterValue;
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
-pub use driver::{Advance, CommandStats, Driver, DriverSettings, Pacer, Solver};
+pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
@@ -63,7 +75,7 @@ use ros2_client::builtin_interfaces::Time as RosTime;
 use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
-use crate::run::{CommandTarget, StopFlag};
+use crate::run::{Command, Inbox, Pacer, StopFlag};
 use crate::wire::{sim_time_nanos, StepMessages};
 
 /// Why a node run failed.
@@ -98,6 +110,17 @@ pub struct RunSummary {
 /// capacity benchmark, `benches/node_capacity.rs`).
 pub fn tick_messages(d: &Driver<impl Solver>) -> StepMessages {
     StepMessages::of(d.snapshot())
+}
+
+/// What [`NodeLoop::wait`] waits for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Until {
+    /// The pacing's due time of the next step (or a pause).
+    StepDue,
+    /// `start_paused`: an accepted speed command, or a `~/deploy_to` goal.
+    FirstCommand,
+    /// The end of a `~/set_paused(true)`.
+    Resumed,
 }
 
 /// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
@@ -136,9 +159,10 @@ pub fn run_with_live<S: Solver>(
     let mut node = NodeLoop::new(sim, settings, io, recorder);
     node.live = live;
     node.announce();
-    let first = node.publish_first();
+    node.publish_first();
     if settings.start_paused {
-        node.hold_until_first_command(&first, stop);
+        node.say_held();
+        node.wait(Until::FirstCommand, stop);
     }
     let interrupted = loop {
         if stop.is_raised() {
@@ -151,10 +175,11 @@ pub fn run_with_live<S: Solver>(
             break false;
         }
         if node.paused {
-            node.hold_while_paused(stop);
+            node.say_paused();
+            node.wait(Until::Resumed, stop);
             continue;
         }
-        node.wait_for_next_step(stop);
+        node.wait(Until::StepDue, stop);
         let now = Instant::now();
         let publish = node.step_boundary(now);
         if publish {
@@ -184,10 +209,9 @@ struct NodeLoop<'a, S: Solver> {
     recording_failure: Option<String>,
     last_flush: Instant,
     last_frozen_publish: Instant,
-    /// Commands received and not yet handed to the core.
-    commands: Vec<f64>,
-    /// Hub rate commands received and not yet handed to the core.
-    hub_rates: Vec<f64>,
+    /// Commands received (DDS, the live view) and not yet handed to the
+    /// core.
+    inbox: Inbox,
     /// The live view, if any, and the commands taken from it.
     live: Option<LiveServer>,
     live_commands: Vec<LiveCommand>,
@@ -235,8 +259,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 .unwrap_or_default(),
             last_flush: start,
             last_frozen_publish: start,
-            commands: Vec::new(),
-            hub_rates: Vec::new(),
+            inbox: Inbox::default(),
             live: None,
             live_commands: Vec::new(),
             paused: false,
@@ -347,7 +370,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 // Recorded as handed over, before this boundary's commands
                 // (the replay contract of `crate::run`).
                 if let Some(r) = self.recorder.as_mut() {
-                    if let Err(e) = r.length_goal(&recorded, t) {
+                    if let Err(e) = r.length_goal(t, &recorded) {
                         self.record_error.get_or_insert(e);
                     }
                 }
@@ -445,17 +468,76 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// The commands a GUI sent since the last boundary, after the DDS ones.
+    /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
         let Some(live) = self.live.as_ref() else {
             return;
         };
         live.take_commands(&mut self.live_commands);
-        for c in self.live_commands.drain(..) {
-            match c.target {
-                CommandTarget::DeploySpeed => self.commands.push(c.value),
-                CommandTarget::HubRate => self.hub_rates.push(c.value),
+        let commands = self.live_commands.drain(..);
+        (self.inbox.sink()).extend(commands.map(|c| Command::new(c.target, c.value)));
+    }
+
+    /// Takes in everything that came since the last call, whatever the
+    /// loop is waiting for: commands (DDS, the live view) into the inbox,
+    /// parameter requests answered and accepted changes applied,
+    /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
+    /// `/diagnostics` once a second.
+    fn poll_inputs(&mut self, now: Instant) {
+        self.io.drain_commands(self.inbox.sink());
+        self.drain_live_commands();
+        self.io.serve_parameters();
+        self.apply_parameter_changes(now);
+        self.publish_diagnostics(now);
+        self.serve_requests(now);
+    }
+
+    /// The one wait of the loop: until `until` (or a signal), in short
+    /// sleeps, polling every input after each ([`NodeLoop::poll_inputs`]).
+    /// While the clock is held (the first command, a pause) the state is
+    /// republished, not recorded, once a second for late subscribers, and
+    /// at the end the pacing, the watchdog, the status line and the rate
+    /// meter start again from now, so that the held time counts for none.
+    fn wait(&mut self, until: Until, stop: &StopFlag) {
+        let mut last_publish = Instant::now();
+        loop {
+            let now = Instant::now();
+            let slice = match until {
+                Until::StepDue if self.paused => break,
+                Until::StepDue => {
+                    let next_time = self.driver.time() + self.driver.sim().time_step();
+                    match self.pacer.wait_before(next_time, now) {
+                        Some(wait) => wait.min(Duration::from_millis(20)),
+                        None => break,
+                    }
+                }
+                Until::FirstCommand
+                    if self.inbox.has_accepted_speed() || self.goals.active().is_some() =>
+                {
+                    break
+                }
+                Until::Resumed if !self.paused => break,
+                Until::FirstCommand | Until::Resumed => Duration::from_millis(2),
+            };
+            if stop.is_raised() {
+                break;
             }
+            std::thread::sleep(slice);
+            let now = Instant::now();
+            self.poll_inputs(now);
+            if until != Until::StepDue && now.duration_since(last_publish) >= Duration::from_secs(1)
+            {
+                last_publish = now;
+                let out = self.step_messages();
+                self.io.publish(out);
+            }
+        }
+        if until != Until::StepDue {
+            let resumed = Instant::now();
+            self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
+            self.driver.restart_watchdog(resumed);
+            self.status = StatusLine::new(resumed, self.driver.snapshot().time);
+            self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
         }
     }
 
@@ -508,18 +590,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.io.publish(out);
     }
 
-    /// The initial state, recorded and published; returned for the
-    /// republication while the clock is held.
-    fn publish_first(&mut self) -> StepMessages {
+    /// The static transform and the initial state, recorded and published.
+    fn publish_first(&mut self) {
         let snap = self.driver.snapshot();
-        let tf_static = crate::wire::frames::tf_static(
-            &self.settings.mount,
-            crate::wire::convert::position_frame(snap),
-            self.driver.sim().gravity(),
-            crate::wire::Time::from_seconds(snap.time),
-        );
+        let tf_static =
+            crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
         if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.tf_static(&tf_static, snap.time) {
+            if let Err(e) = r.tf_static(snap.time, &tf_static) {
                 self.record_error.get_or_insert(e);
             }
         }
@@ -531,23 +608,20 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             );
         }
         self.io.publish_tf_static(tf_static);
-        let first = self.tick_messages();
-        self.record_and_publish(first.clone());
-        first
+        let first = self.step_messages();
+        self.record_and_publish(first);
     }
 
-    /// The messages of this tick, markers in the node's style.
-    fn tick_messages(&self) -> StepMessages {
+    /// The messages of the snapshot, markers in the node's style.
+    fn step_messages(&self) -> StepMessages {
         let mut out = StepMessages::with_style(self.settings.marker_style);
         out.fill(self.driver.snapshot());
         out
     }
 
-    /// `start_paused`: holds the clock at its start, republishing `first`
-    /// (not recording it again) once a second for late subscribers, until
-    /// an accepted command arrives; it is handed to the core at the first
-    /// boundary, after any refused ones that came before it.
-    fn hold_until_first_command(&mut self, first: &StepMessages, stop: &StopFlag) {
+    /// `start_paused`: says that the clock is held at its start until an
+    /// accepted speed command arrives (or a goal: [`Until::FirstCommand`]).
+    fn say_held(&mut self) {
         let topic = &self.settings.topics.deploy_speed;
         self.io.log(
             LogLevel::Info,
@@ -558,42 +632,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         );
         self.status
             .print(&format!("clock held until the first command on {topic}"));
-        let mut last_publish = Instant::now();
-        // Only an accepted command starts the clock (issue 12: a refused NaN
-        // used to); refused ones wait in the queue and are handed over,
-        // refused and recorded, at the first boundary with it.
-        let accepted = |c: &[f64]| {
-            c.iter()
-                .any(|&v| crate::core::Simulation::accepts_speed_command(v))
-        };
-        while !accepted(&self.commands) && self.goals.active().is_none() && !stop.is_raised() {
-            std::thread::sleep(Duration::from_millis(2));
-            self.serve_deploy_to(Instant::now());
-            self.io.drain_commands(&mut self.commands);
-            self.drain_live_commands();
-            self.io.serve_cyclone_parameters();
-            if last_publish.elapsed() >= Duration::from_secs(1) {
-                last_publish = Instant::now();
-                self.io.publish(first.clone());
-            }
-        }
-        let resumed = Instant::now();
-        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
-        self.status = StatusLine::new(resumed, self.driver.snapshot().time);
-        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
-    }
-
-    /// Waits (in slices, to stay responsive) until the next step is due.
-    fn wait_for_next_step(&mut self, stop: &StopFlag) {
-        let next_time = self.driver.time() + self.driver.sim().time_step();
-        while let Some(wait) = self.pacer.wait_before(next_time, Instant::now()) {
-            if stop.is_raised() {
-                break;
-            }
-            std::thread::sleep(wait.min(Duration::from_millis(20)));
-            self.io.serve_cyclone_parameters();
-            self.io.poll_services(Instant::now());
-        }
     }
 
     /// Acts on the `~/reset` and `~/set_paused` requests that are due (at a
@@ -615,7 +653,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         self.driver.snapshot().deployed_length
                     );
                     self.io.log(LogLevel::Info, &msg);
-                    let out = self.tick_messages();
+                    let out = self.step_messages();
                     self.record_and_publish(out);
                     (true, msg)
                 }
@@ -638,7 +676,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         // before it whenever no step came between: issue 22,
                         // a burst of toggles made the file unreplayable).
                         self.driver.refresh_snapshot();
-                        let out = self.tick_messages();
+                        let out = self.step_messages();
                         self.publish_unrecorded(out);
                     }
                     self.paused = pause;
@@ -650,37 +688,12 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.serve_deploy_to(now);
     }
 
-    /// `~/set_paused(true)`: no steps, `/clock` held; the state republished
-    /// once a second; commands received are kept for the first boundary
-    /// after the pause; services and parameters served. Returns when
-    /// released (or on a signal), with the pacing and the watchdog
-    /// restarted so that the pause counts for neither.
-    fn hold_while_paused(&mut self, stop: &StopFlag) {
+    /// `~/set_paused(true)` taken: says so ([`Until::Resumed`] holds it).
+    fn say_paused(&mut self) {
         let topic = self.settings.topics.state.clone();
         self.status.print(&format!(
             "paused (~/set_paused); {topic} republished once a second"
         ));
-        let mut last_publish = Instant::now();
-        while self.paused && !stop.is_raised() {
-            std::thread::sleep(Duration::from_millis(2));
-            let now = Instant::now();
-            self.io.drain_commands(&mut self.commands);
-            self.io.drain_hub_rate_commands(&mut self.hub_rates);
-            self.io.serve_cyclone_parameters();
-            self.apply_parameter_changes(now);
-            self.publish_diagnostics(now);
-            self.serve_requests(now);
-            if now.duration_since(last_publish) >= Duration::from_secs(1) {
-                last_publish = now;
-                let out = self.tick_messages();
-                self.io.publish(out);
-            }
-        }
-        let resumed = Instant::now();
-        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
-        self.driver.restart_watchdog(resumed);
-        self.status = StatusLine::new(resumed, self.driver.snapshot().time);
-        self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
     }
 
     /// Hands the commands received since the last boundary to the core,
@@ -688,13 +701,10 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// included: the replay contract of [`crate::run`]) and takes the step;
     /// returns whether this step is published.
     fn step_boundary(&mut self, now: Instant) -> bool {
-        self.serve_requests(now);
+        self.poll_inputs(now);
         if self.paused {
             return false;
         }
-        self.io.drain_commands(&mut self.commands);
-        self.io.drain_hub_rate_commands(&mut self.hub_rates);
-        self.drain_live_commands();
         let boundary_time = self.driver.time();
         let io = &self.io;
         let status = &mut self.status;
@@ -702,24 +712,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             io.log(level, &msg);
             status.print(&format!("[{level:?}] {msg}"));
         };
-        self.driver
-            .apply_hub_rate_commands(&self.hub_rates, now, &mut log);
-        self.hub_rates.clear();
         let had_goal = self.driver.sim().has_length_goal();
-        self.driver.apply_commands(&self.commands, now, &mut log);
-        self.commands.clear();
+        self.driver
+            .apply_commands(self.inbox.waiting(), now, &mut log);
+        self.inbox.clear();
         // (Ended after the step: `log` holds the status line till then.)
         let taken_over = had_goal
             && !self.driver.sim().has_length_goal()
             && matches!(self.goals.active(), Some((_, GoalStatusEnum::Executing)));
         if let Some(r) = self.recorder.as_mut() {
-            for &rate in self.driver.handed_over_rates() {
-                if let Err(e) = r.hub_rate_command(rate, boundary_time) {
-                    self.record_error.get_or_insert(e);
-                }
-            }
-            for &speed in self.driver.handed_over() {
-                if let Err(e) = r.command(speed, boundary_time) {
+            for &command in self.driver.handed_over() {
+                if let Err(e) = r.command(boundary_time, command) {
                     self.record_error.get_or_insert(e);
                 }
             }
@@ -736,17 +739,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 target_length: goal.target_length,
                 max_speed: goal.max_speed,
             };
-            if let Err(e) = r.goal_cancel(&cancel, boundary_time) {
+            if let Err(e) = r.goal_cancel(boundary_time, &cancel) {
                 self.record_error.get_or_insert(e);
             }
         }
         if let Some(live) = self.live.as_mut() {
             let t = sim_time_nanos(boundary_time);
-            for &rate in self.driver.handed_over_rates() {
-                let _ = live.publish_command(t, CommandTarget::HubRate, rate);
-            }
-            for &speed in self.driver.handed_over() {
-                let _ = live.publish_command(t, CommandTarget::DeploySpeed, speed);
+            for &c in self.driver.handed_over() {
+                let _ = live.publish_command(t, c.target(), c.value());
             }
         }
         let advanced = self.driver.advance(&mut log);
@@ -776,7 +776,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// The messages of this step, recorded, then moved to DDS (no copy).
     fn publish_tick(&mut self) {
-        let out = self.tick_messages();
+        let out = self.step_messages();
         if let Some((id, _)) = self.goals.active() {
             let feedback = deploy_to::feedback_of(&out, self.driver.snapshot());
             if let Some(s) = self.io.deploy_to() {
@@ -808,7 +808,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             failure: self.driver.failure().map(|e| e.to_string()),
         });
         if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.diagnostics(&msg, self.driver.time()) {
+            if let Err(e) = r.diagnostics(self.driver.time(), &msg) {
                 self.record_error.get_or_insert(e);
             }
         }
@@ -861,12 +861,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Parameter services, write errors, the recording's flush every
-    /// 0.5 s of wall time (or its end after a failure), the status line.
+    /// Write errors, the recording's flush every 0.5 s of wall time (or
+    /// its end after a failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
-        self.io.serve_cyclone_parameters();
-        self.apply_parameter_changes(now);
-        self.publish_diagnostics(now);
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));

@@ -10,6 +10,7 @@
 use std::path::Path;
 
 use crate::record::{RecordError, RecordOptions, Recorder, RunMetadata};
+use crate::run::Command;
 use crate::wire::{sim_time_nanos, StepMessages, TopicNames};
 
 /// An open recording of a node run.
@@ -35,16 +36,19 @@ impl NodeRecorder {
     }
 
     /// A command as handed to the core (refused and clamped ones as
-    /// received), applied at `time`.
-    pub fn command(&mut self, speed: f64, time: f64) -> Result<(), RecordError> {
-        self.rec.write_command(time, speed)
+    /// received) at simulated time `time`, on its topic.
+    pub fn command(&mut self, time: f64, command: Command) -> Result<(), RecordError> {
+        match command {
+            Command::Speed(speed) => self.rec.write_command(time, speed),
+            Command::HubRate(rate) => self.rec.write_hub_rate_command(time, rate),
+        }
     }
 
     /// A `~/deploy_to` goal as handed to the core at `time`.
     pub fn length_goal(
         &mut self,
-        goal: &crate::wire::LengthGoal,
         time: f64,
+        goal: &crate::wire::LengthGoal,
     ) -> Result<(), RecordError> {
         self.rec.write_length_goal(time, goal)
     }
@@ -53,22 +57,17 @@ impl NodeRecorder {
     /// [`NodeRecorder::command`]) was handed to the core at `time`.
     pub fn goal_cancel(
         &mut self,
-        cancel: &crate::wire::GoalCancel,
         time: f64,
+        cancel: &crate::wire::GoalCancel,
     ) -> Result<(), RecordError> {
         self.rec.write_goal_cancel(time, cancel)
-    }
-
-    /// A hub rate command as handed to the core, applied at `time`.
-    pub fn hub_rate_command(&mut self, rate: f64, time: f64) -> Result<(), RecordError> {
-        self.rec.write_hub_rate_command(time, rate)
     }
 
     /// The static transform published at the start.
     pub fn tf_static(
         &mut self,
-        msg: &crate::wire::TFMessage,
         time: f64,
+        msg: &crate::wire::TFMessage,
     ) -> Result<(), RecordError> {
         self.rec.write_tf_static(time, msg)
     }
@@ -76,8 +75,8 @@ impl NodeRecorder {
     /// A `/diagnostics` message, at simulated time `time`.
     pub fn diagnostics(
         &mut self,
-        msg: &crate::wire::DiagnosticArray,
         time: f64,
+        msg: &crate::wire::DiagnosticArray,
     ) -> Result<(), RecordError> {
         self.rec
             .write(&self.topics.diagnostics, sim_time_nanos(time), msg)

@@ -38,7 +38,7 @@ use ros2_client::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::dds::{endpoint, topic_name, DdsError};
+use super::endpoint::{endpoint, topic_name, DdsError};
 
 /// How long an enhanced-layout request is held to tell it from the shadow
 /// of a Cyclone-layout one (module docs).

@@ -73,8 +73,18 @@
 //! after the run began (re-anchored when it falls more than
 //! [`pace::MAX_LAG`] behind, so that a slow stretch is not followed by a
 //! burst), checking the stop flag at least every 20 ms while it waits.
+//! The node paces its loop with the same [`Pacer`].
+//!
+//! # Commands as values
+//!
+//! A command is a [`Command`] from whichever source it came, handed to the
+//! core by [`Command::hand_to`], the one match from a command to the
+//! core's setter (the schedule's, the live sink's, and the node's through
+//! its driver). The node keeps what it receives between two boundaries in
+//! an [`Inbox`].
 
 pub mod compare;
+pub mod inbox;
 pub mod pace;
 pub mod playlist;
 pub mod schedule;
@@ -91,6 +101,7 @@ use crate::record::{
 use crate::wire::sim_time_nanos;
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
+pub use inbox::{Command, CommandSink, Inbox};
 pub use pace::Pacer;
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
@@ -263,10 +274,25 @@ pub trait LiveSink {
 /// mount, `world` -> the position frame, see [`crate::wire::frames`]), what
 /// its recording and its live view carry.
 pub fn static_frames_of(sim: &Simulation, snap: &Snapshot) -> crate::wire::TFMessage {
-    crate::wire::frames::tf_static(
+    static_frames(
         &crate::wire::Mount::default(),
-        crate::wire::convert::position_frame(snap),
         sim.params().environment.gravity,
+        snap,
+    )
+}
+
+/// The static transform of a run whose boom is mounted at `mount`, with
+/// `gravity` in the model plane [m/s^2], stamped with the time of `snap`
+/// (the one builder of `/tf_static`, for the offline runs and the node).
+pub fn static_frames(
+    mount: &crate::wire::Mount,
+    gravity: [f64; 2],
+    snap: &Snapshot,
+) -> crate::wire::TFMessage {
+    crate::wire::frames::tf_static(
+        mount,
+        crate::wire::convert::position_frame(snap),
+        gravity,
         crate::wire::Time::from_seconds(snap.time),
     )
 }
@@ -351,7 +377,7 @@ impl OfflineRun {
     /// Paces the loop to `factor` times wall time (see the module docs);
     /// 0 runs as fast as it can (the default).
     pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun {
-        self.pacer = (factor > 0.0).then(|| Pacer::new(factor));
+        self.pacer = (factor > 0.0).then(|| Pacer::new(factor, 0.0, Instant::now()));
         self
     }
 
@@ -442,7 +468,7 @@ impl OfflineRun {
             return Ok(RunEnd::Stopped);
         }
         if let Some(p) = self.pacer.as_mut() {
-            p.start(self.sim.time());
+            *p = Pacer::new(p.factor(), self.sim.time(), Instant::now());
         }
         let h = self.sim.params().solver.time_step;
         for done in 0..self.steps {
@@ -528,16 +554,7 @@ impl OfflineRun {
         };
         live.received(&mut self.incoming);
         for (target, value) in self.incoming.drain(..) {
-            let outcome = match target {
-                CommandTarget::DeploySpeed => self
-                    .sim
-                    .set_commanded_speed(value)
-                    .map_err(CommandRefusal::from),
-                CommandTarget::HubRate => self
-                    .sim
-                    .set_commanded_hub_rate(value)
-                    .map_err(CommandRefusal::from),
-            };
+            let outcome = Command::new(target, value).hand_to(&mut self.sim);
             self.totals.commands_applied += 1;
             self.totals.live_commands += 1;
             self.totals.commands_refused += u64::from(outcome.is_err());

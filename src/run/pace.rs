@@ -1,8 +1,8 @@
-//! Pacing of an offline run to a real-time factor (`simulate --live
-//! --real-time-factor X`, `replay --live`): the step that ends at
-//! simulated time t is due t / X of wall time after the anchor. (The node
-//! paces the same way, `node::driver::Pacer`; this one also watches the
-//! stop flag while it waits.)
+//! Pacing of a run to a real-time factor, the one pacer of the offline
+//! runs (`simulate --live --real-time-factor X`, `replay --live`) and the
+//! node (its `real_time_factor`): the step that ends at simulated time t
+//! is due (t - t0) / X of wall time after the anchor (wall time, t0);
+//! factor 0 never waits.
 
 use std::time::{Duration, Instant};
 
@@ -38,18 +38,19 @@ pub struct Pacer {
 }
 
 impl Pacer {
-    /// `factor` > 0: simulated seconds per wall second.
-    pub fn new(factor: f64) -> Pacer {
+    /// `factor`: simulated seconds per wall second (0: as fast as
+    /// possible), anchored at simulated time `sim_time` = wall time `now`.
+    pub fn new(factor: f64, sim_time: f64, now: Instant) -> Pacer {
         Pacer {
             factor,
-            wall0: Instant::now(),
-            sim0: 0.0,
+            wall0: now,
+            sim0: sim_time,
         }
     }
 
-    /// Anchors the pace: simulated time `sim_time` is now.
-    pub fn start(&mut self, sim_time: f64) {
-        self.anchor(sim_time, Instant::now());
+    /// The real-time factor paced to.
+    pub fn factor(&self) -> f64 {
+        self.factor
     }
 
     fn anchor(&mut self, sim_time: f64, now: Instant) {
@@ -60,6 +61,9 @@ impl Pacer {
     /// How long to wait at wall time `now` before the step that ends at
     /// `sim_time`; `None` if it is due (re-anchoring when too late).
     pub fn wait_before(&mut self, sim_time: f64, now: Instant) -> Option<Duration> {
+        if self.factor <= 0.0 {
+            return None;
+        }
         let due =
             self.wall0 + Duration::from_secs_f64(((sim_time - self.sim0) / self.factor).max(0.0));
         if due > now {
@@ -92,22 +96,24 @@ mod tests {
     /// the anchor; far behind, the pacer re-anchors at the late step.
     #[test]
     fn a_step_is_due_at_its_simulated_time_over_the_factor() {
-        let mut p = Pacer::new(2.0);
         let t0 = Instant::now();
-        p.anchor(0.0, t0);
+        let mut p = Pacer::new(2.0, 0.0, t0);
         let w = p.wait_before(1.0, t0).unwrap();
         assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
         assert_eq!(p.wait_before(1.0, t0 + Duration::from_secs(5)), None);
+        // re-anchored at 5 s: the next simulated second is due half a
+        // wall second later
         let w = p.wait_before(2.0, t0 + Duration::from_secs(5)).unwrap();
         assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
+        let mut fast = Pacer::new(0.0, 0.0, t0);
+        assert_eq!(fast.wait_before(100.0, t0), None);
     }
 
     #[test]
     fn a_raised_stop_ends_the_wait() {
         let stop = StopFlag::manual();
         stop.raise();
-        let mut p = Pacer::new(1e-6);
-        p.start(0.0);
+        let mut p = Pacer::new(1e-6, 0.0, Instant::now());
         assert!(p.wait_until_due(1.0, Some(&stop)));
     }
 }

@@ -1,8 +1,9 @@
-//! The command schedule of an offline run: speed commands in time order,
-//! handed to a [`Simulation`] by the replay contract of [`crate::run`] (a
-//! command with log time t is applied before the first step that starts at
-//! or after t). Read from a recording's command topic, or made from
-//! `simulate --command T=SPEED`.
+//! The command schedule of an offline run: deployment speed and hub rate
+//! commands, and a node recording's `~/deploy_to` length goals, each in
+//! time order, handed to a [`Simulation`] by the replay contract of
+//! [`crate::run`] (a command with log time t is applied before the first
+//! step that starts at or after t). Read from a recording's command topics,
+//! or made from `simulate --command T=SPEED` and `--base-command T=RATE`.
 //!
 //! For a command log from elsewhere (`ros2 bag record` of a teleop topic),
 //! log times are wall-clock: [`Offset::FirstToZero`] shifts them so that
@@ -30,6 +31,8 @@ use crate::core::dynamics::CommandOutcome;
 use crate::core::{BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation};
 use crate::record::{ReadError, Recording};
 use crate::wire::{sim_time_nanos, Float64};
+
+use super::inbox::Command;
 
 /// What a command sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -360,15 +363,7 @@ impl CommandSchedule {
             if c.log_time > now {
                 break;
             }
-            let result = match c.target {
-                CommandTarget::DeploySpeed => sim
-                    .set_commanded_speed(c.value)
-                    .map_err(CommandRefusal::from),
-                CommandTarget::HubRate => sim
-                    .set_commanded_hub_rate(c.value)
-                    .map_err(CommandRefusal::from),
-            };
-            on_command(self.next, c, result);
+            on_command(self.next, c, Command::new(c.target, c.value).hand_to(sim));
             self.next += 1;
         }
     }

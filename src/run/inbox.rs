@@ -1,0 +1,170 @@
+//! The commands of a run as one typed value, from whichever source they
+//! came (a node's `/boom/deploy_speed` and `/boom/base_rate`, the live
+//! view's client publish, the watchdog, a cancelled goal's brake), and
+//! the one inbox they wait in until the next step boundary.
+//!
+//! The sources push; the step boundary takes the inbox whole, in arrival
+//! order, and hands each command to the core with [`Command::hand_to`]
+//! (the one match from a command to the core's setter) and to the
+//! recorder and the live view as the same value: what is recorded is what
+//! was handed to the core (the replay contract of [`crate::run`]).
+
+use crate::core::dynamics::CommandOutcome;
+use crate::core::Simulation;
+
+use super::schedule::{CommandRefusal, CommandTarget};
+
+/// One command for the core, raw as received (refused and over-limit
+/// values included: the core refuses, clamps and counts them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// A deployment speed [m/s] (`set_commanded_speed`).
+    Speed(f64),
+    /// A hub rate [rad/s] of a turning base (`set_commanded_hub_rate`).
+    HubRate(f64),
+}
+
+impl Command {
+    /// The command setting `target` to `value`.
+    pub fn new(target: CommandTarget, value: f64) -> Command {
+        match target {
+            CommandTarget::DeploySpeed => Command::Speed(value),
+            CommandTarget::HubRate => Command::HubRate(value),
+        }
+    }
+
+    /// What it sets (its topic).
+    pub fn target(self) -> CommandTarget {
+        match self {
+            Command::Speed(_) => CommandTarget::DeploySpeed,
+            Command::HubRate(_) => CommandTarget::HubRate,
+        }
+    }
+
+    /// The value as handed over: [m/s] or [rad/s].
+    pub fn value(self) -> f64 {
+        match self {
+            Command::Speed(v) | Command::HubRate(v) => v,
+        }
+    }
+
+    /// Hands the command to `core` (the one match from a command to the
+    /// core's setter), with the core's verdict.
+    pub fn hand_to(self, core: &mut impl CommandSink) -> Result<CommandOutcome, CommandRefusal> {
+        match self {
+            Command::Speed(v) => core.set_commanded_speed(v).map_err(CommandRefusal::from),
+            Command::HubRate(v) => core.set_commanded_hub_rate(v).map_err(CommandRefusal::from),
+        }
+    }
+}
+
+/// What takes [`Command`]s: the core ([`Simulation`]), or a stand-in of
+/// it in a test.
+pub trait CommandSink {
+    fn set_commanded_speed(
+        &mut self,
+        speed: f64,
+    ) -> Result<CommandOutcome, crate::core::CommandError>;
+    fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, crate::core::BaseCommandError>;
+}
+
+impl CommandSink for Simulation {
+    fn set_commanded_speed(
+        &mut self,
+        speed: f64,
+    ) -> Result<CommandOutcome, crate::core::CommandError> {
+        Simulation::set_commanded_speed(self, speed)
+    }
+    fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, crate::core::BaseCommandError> {
+        Simulation::set_commanded_hub_rate(self, rate)
+    }
+}
+
+/// The commands received and not yet handed over, in arrival order.
+#[derive(Debug, Default)]
+pub struct Inbox {
+    waiting: Vec<Command>,
+}
+
+impl Inbox {
+    /// A command received now.
+    pub fn push(&mut self, command: Command) {
+        self.waiting.push(command);
+    }
+
+    /// The commands waiting, oldest first.
+    pub fn waiting(&self) -> &[Command] {
+        &self.waiting
+    }
+
+    /// The place the sources append to (kept allocated between boundaries).
+    pub fn sink(&mut self) -> &mut Vec<Command> {
+        &mut self.waiting
+    }
+
+    /// Whether a speed command the core accepts is waiting (what starts a
+    /// held clock, [`Simulation::accepts_speed_command`]).
+    pub fn has_accepted_speed(&self) -> bool {
+        self.waiting.iter().any(|c| match *c {
+            Command::Speed(v) => Simulation::accepts_speed_command(v),
+            Command::HubRate(_) => false,
+        })
+    }
+
+    /// Empties the inbox (after its commands were handed over).
+    pub fn clear(&mut self) {
+        self.waiting.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A command keeps its target and raw value (NaN included) through
+    /// the typed form, and the core's verdict on it is the one its own
+    /// setter gives.
+    #[test]
+    fn a_command_hands_its_raw_value_to_the_setter_of_its_target() {
+        for target in [CommandTarget::DeploySpeed, CommandTarget::HubRate] {
+            for value in [0.01, -3.0, f64::NAN] {
+                let c = Command::new(target, value);
+                assert_eq!(c.target(), target);
+                assert_eq!(c.value().to_bits(), value.to_bits());
+            }
+        }
+        let p = crate::config::load(None, &["solver.elements=4".to_owned()])
+            .expect("the embedded default")
+            .params;
+        let mut sim = Simulation::new(p.clone()).unwrap();
+        let mut oracle = Simulation::new(p).unwrap();
+        let speed = Command::Speed(0.02).hand_to(&mut sim);
+        assert_eq!(speed.ok(), oracle.set_commanded_speed(0.02).ok());
+        assert!(Command::Speed(f64::NAN).hand_to(&mut sim).is_err());
+        // The default boom has a fixed base: a hub rate is refused.
+        assert_eq!(
+            Command::HubRate(0.1).hand_to(&mut sim).is_err(),
+            oracle.set_commanded_hub_rate(0.1).is_err()
+        );
+        assert_eq!(sim.commanded_speed(), oracle.commanded_speed());
+    }
+
+    #[test]
+    fn only_an_accepted_speed_starts_a_held_clock() {
+        let mut inbox = Inbox::default();
+        inbox.push(Command::Speed(f64::NAN));
+        inbox.push(Command::HubRate(0.1));
+        assert!(!inbox.has_accepted_speed());
+        inbox.push(Command::Speed(0.0));
+        assert!(inbox.has_accepted_speed());
+        assert_eq!(inbox.waiting().len(), 3);
+        inbox.clear();
+        assert!(inbox.waiting().is_empty());
+    }
+}
