@@ -39,6 +39,10 @@
 //! for a running goal is answered when it ends; for an unknown goal at
 //! once with status UNKNOWN.
 //!
+//! The rules are kept by `GoalDesk`, between the action's endpoints
+//! ([`DeployToServer`], through `ActionIo`) and the node's driver; the
+//! node's loop calls it at its step boundaries and in its waits.
+//!
 //! # Two layouts
 //! As the node's other services ([`super::services`]), each of the three
 //! action services is served in the rmw_fastrtps and the rmw_cyclonedds
@@ -67,6 +71,8 @@ use ros2_client::qos::{Durability, History};
 use ros2_client::{ActionTypeName, Node, RmwRequestId};
 use serde::{Deserialize, Serialize};
 
+use super::args::LogLevel;
+use super::driver::{Driver, Solver};
 use super::endpoint::{endpoint, topic_name, DdsError};
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
 use crate::wire;
@@ -406,6 +412,300 @@ pub fn result(final_length: f64, reached: bool, reason: impl Into<String>) -> De
 /// The goal id as `ros2 action` prints it (hex).
 pub fn id_text(id: &GoalId) -> String {
     format!("{id:?}")
+}
+
+// ---------------------------------------------------------------------------
+// The goal desk: the rules above, between the action's endpoints and the
+// driver (the node's loop calls it at its step boundaries and waits).
+
+/// What the goal desk needs of the node's DDS side: the action's
+/// endpoints and `/rosout` (implemented by [`super::dds::RosIo`]).
+pub(super) trait ActionIo {
+    /// The action's endpoints, if the node serves the action.
+    fn server(&mut self) -> Option<&mut DeployToServer>;
+    /// A line on `/rosout`.
+    fn log(&self, level: LogLevel, msg: &str);
+}
+
+/// The node's `~/deploy_to` goals (the rules of the module docs): the goal
+/// book, the result requests waiting for their goal, the goal running as
+/// it was sent, and the goal a cancel is braking until its brake is handed
+/// over (then recorded beside it).
+#[derive(Default)]
+pub(super) struct GoalDesk {
+    book: GoalBook,
+    pending_results: Vec<(GoalId, ActionReplyTo)>,
+    running: Option<wire::LengthGoal>,
+    cancelled: Option<wire::LengthGoal>,
+}
+
+impl GoalDesk {
+    /// The goal executing or canceling, if any.
+    pub(super) fn active(&self) -> Option<(GoalId, GoalStatusEnum)> {
+        self.book.active()
+    }
+
+    /// Acts on the requests that are due and answers them; `record` gets
+    /// each goal handed to the core, with the simulated time.
+    pub(super) fn serve<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &mut Driver<S>,
+        now: Instant,
+        record: &mut dyn FnMut(f64, &wire::LengthGoal),
+    ) {
+        let due = match io.server() {
+            Some(server) => {
+                server.poll(now);
+                server.due(now)
+            }
+            None => return,
+        };
+        for (request, to) in due {
+            match request {
+                ActionRequest::Goal(id, goal) => self.take(io, driver, id, goal, to, record),
+                ActionRequest::Cancel(info) => self.cancel(io, driver, &info, to),
+                ActionRequest::Result(id) => match self.book.result(&id) {
+                    ResultLookup::Done(status, result) => {
+                        if let Some(s) = io.server() {
+                            s.answer_result(to, status, result);
+                        }
+                    }
+                    ResultLookup::Pending => self.pending_results.push((id, to)),
+                    ResultLookup::Unknown => {
+                        if let Some(s) = io.server() {
+                            s.answer_result(to, GoalStatusEnum::Unknown, Default::default());
+                        }
+                    }
+                },
+            }
+        }
+    }
+
+    /// A cancel request: the running goal braked to a stop (a 0 m/s
+    /// command at the next boundary), CANCELING until the boom is at rest.
+    fn cancel<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &mut Driver<S>,
+        info: &GoalInfo,
+        to: ActionReplyTo,
+    ) {
+        let (code, canceling) = self.book.cancel(info);
+        if !canceling.is_empty() {
+            driver.request_stop();
+            self.cancelled = self.running;
+            for g in &canceling {
+                io.log(
+                    LogLevel::Info,
+                    &format!(
+                        "deploy_to goal {}: cancel requested at t = {:.6} s; braking to a stop \
+                         at deployment.max_acceleration",
+                        id_text(&g.goal_id),
+                        driver.time()
+                    ),
+                );
+            }
+            self.publish_status(io);
+        }
+        if let Some(s) = io.server() {
+            s.answer_cancel(to, code, canceling);
+        }
+    }
+
+    /// A goal: accepted if the core takes it (ending the running goal,
+    /// preempted), rejected with the reason on `/rosout`.
+    fn take<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &mut Driver<S>,
+        id: GoalId,
+        goal: DeployToGoal,
+        to: ActionReplyTo,
+        record: &mut dyn FnMut(f64, &wire::LengthGoal),
+    ) {
+        let t = driver.time();
+        let stamp = RosTime::from_nanos(wire::sim_time_nanos(t) as i64);
+        let speed = (goal.max_speed != 0.0).then_some(goal.max_speed);
+        let from = driver.sim().deployed_length();
+        let taken = if self.book.knows(&id) {
+            Err("its goal id is already in use".to_owned())
+        } else {
+            driver.set_length_goal(goal.target_length, speed)
+        };
+        let accepted = match taken {
+            Ok(accepted) => accepted,
+            Err(reason) => {
+                if let Some(s) = io.server() {
+                    s.answer_goal(to, false, stamp);
+                }
+                let msg = format!(
+                    "deploy_to goal {} to {} m rejected: {reason}",
+                    id_text(&id),
+                    goal.target_length
+                );
+                io.log(LogLevel::Warn, &msg);
+                return;
+            }
+        };
+        // The running goal ends: preempted, or cancelled if a cancel was
+        // under way.
+        match self.book.active() {
+            Some((_, GoalStatusEnum::Canceling)) => self.end(
+                io,
+                driver,
+                GoalStatusEnum::Canceled,
+                false,
+                "cancelled".to_owned(),
+            ),
+            Some(_) => self.end(
+                io,
+                driver,
+                GoalStatusEnum::Aborted,
+                false,
+                format!("preempted by goal {}", id_text(&id)),
+            ),
+            None => {}
+        }
+        self.book.accept(id, stamp);
+        if let Some(s) = io.server() {
+            s.answer_goal(to, true, stamp);
+        }
+        let recorded = wire::LengthGoal {
+            target_length: goal.target_length,
+            max_speed: goal.max_speed,
+        };
+        // (A stop asked for the goal this one preempts is void.)
+        self.running = Some(recorded);
+        self.cancelled = None;
+        // Recorded as handed over, before this boundary's commands (the
+        // replay contract of `crate::run`).
+        record(t, &recorded);
+        io.log(
+            LogLevel::Info,
+            &format!(
+                "deploy_to goal {}: from {from} m to {} m at up to {} m/s, t = {t:.6} s",
+                id_text(&id),
+                accepted.target,
+                accepted.speed
+            ),
+        );
+        self.publish_status(io);
+    }
+
+    /// Ends the running goal with the length now, answers the result
+    /// requests waiting for it, says so on `/rosout`.
+    pub(super) fn end<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &Driver<S>,
+        status: GoalStatusEnum,
+        reached: bool,
+        reason: String,
+    ) {
+        let length = driver.sim().deployed_length();
+        let result = result(length, reached, reason.clone());
+        let Some(id) = self.book.end(status, result.clone()) else {
+            return;
+        };
+        let outcome = match status {
+            GoalStatusEnum::Succeeded => "reached".to_owned(),
+            GoalStatusEnum::Canceled => "canceled".to_owned(),
+            _ => format!("aborted: {reason}"),
+        };
+        io.log(
+            LogLevel::Info,
+            &format!(
+                "deploy_to goal {}: {outcome}, at {length} m, t = {:.6} s",
+                id_text(&id),
+                driver.time()
+            ),
+        );
+        let waiting: Vec<_> = self
+            .pending_results
+            .iter()
+            .filter(|(g, _)| *g == id)
+            .map(|(_, to)| *to)
+            .collect();
+        self.pending_results.retain(|(g, _)| *g != id);
+        if let Some(s) = io.server() {
+            for to in waiting {
+                s.answer_result(to, status, result.clone());
+            }
+        }
+        self.publish_status(io);
+    }
+
+    /// The goals' status array (transient local: late clients get it).
+    fn publish_status(&self, io: &mut impl ActionIo) {
+        let statuses = self.book.status_array();
+        if let Some(s) = io.server() {
+            s.status(statuses);
+        }
+    }
+
+    /// Whether the commands just handed over ended an executing goal (an
+    /// accepted speed command takes over; `had_goal`: the core had a goal
+    /// before them).
+    pub(super) fn taken_over<S: Solver>(&self, had_goal: bool, driver: &Driver<S>) -> bool {
+        had_goal
+            && !driver.sim().has_length_goal()
+            && matches!(self.book.active(), Some((_, GoalStatusEnum::Executing)))
+    }
+
+    /// The cancel to record after the commands just handed over, if they
+    /// end with its brake: naming the goal, for `boomsim publish` to play
+    /// as a cancel (the core had only the 0 m/s command).
+    pub(super) fn cancel_handed_over<S: Solver>(
+        &mut self,
+        driver: &Driver<S>,
+    ) -> Option<wire::GoalCancel> {
+        if !driver.stop_handed_over() {
+            return None;
+        }
+        self.cancelled.take().map(|goal| wire::GoalCancel {
+            target_length: goal.target_length,
+            max_speed: goal.max_speed,
+        })
+    }
+
+    /// After a step: the running goal reached, stopped (cancelled) or
+    /// ended by a solver failure.
+    pub(super) fn follow<S: Solver>(&mut self, io: &mut impl ActionIo, driver: &Driver<S>) {
+        let Some((_, status)) = self.book.active() else {
+            return;
+        };
+        if let Some(f) = driver.failure() {
+            let reason = format!("solver failure: {f}");
+            self.end(io, driver, GoalStatusEnum::Aborted, false, reason);
+            return;
+        }
+        let sim = driver.sim();
+        match status {
+            GoalStatusEnum::Executing if !sim.has_length_goal() => {
+                self.end(io, driver, GoalStatusEnum::Succeeded, true, String::new());
+            }
+            GoalStatusEnum::Canceling if !sim.has_length_goal() && sim.applied_speed() == 0.0 => {
+                let reason = "cancelled".to_owned();
+                self.end(io, driver, GoalStatusEnum::Canceled, false, reason);
+            }
+            _ => {}
+        }
+    }
+
+    /// The running goal's feedback from a published tick's messages.
+    pub(super) fn feedback(
+        &self,
+        io: &mut impl ActionIo,
+        out: &wire::StepMessages,
+        snap: &crate::core::Snapshot,
+    ) {
+        if let Some((id, _)) = self.book.active() {
+            if let Some(s) = io.server() {
+                s.feedback(id, feedback_of(out, snap));
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -68,10 +68,8 @@ pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
-use deploy_to::ActionRequest;
 pub use recorder::NodeRecorder;
-use ros2_client::action::{GoalId, GoalStatusEnum};
-use ros2_client::builtin_interfaces::Time as RosTime;
+use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
@@ -110,6 +108,15 @@ pub struct RunSummary {
 /// capacity benchmark, `benches/node_capacity.rs`).
 pub fn tick_messages(d: &Driver<impl Solver>) -> StepMessages {
     StepMessages::of(d.snapshot())
+}
+
+impl deploy_to::ActionIo for RosIo {
+    fn server(&mut self) -> Option<&mut deploy_to::DeployToServer> {
+        self.deploy_to()
+    }
+    fn log(&self, level: LogLevel, msg: &str) {
+        RosIo::log(self, level, msg)
+    }
 }
 
 /// What [`NodeLoop::wait`] waits for.
@@ -221,14 +228,8 @@ struct NodeLoop<'a, S: Solver> {
     real_time_factor: f64,
     /// The real-time factor of `/diagnostics`, measured once a second.
     rate_meter: diagnostics::RateMeter,
-    /// `~/deploy_to` goals, and result requests waiting for their goal.
-    goals: deploy_to::GoalBook,
-    pending_results: Vec<(GoalId, deploy_to::ActionReplyTo)>,
-    /// The last goal accepted, as it was sent.
-    running_goal: Option<crate::wire::LengthGoal>,
-    /// The goal a cancel is braking, until its brake is handed over (then
-    /// recorded beside it).
-    cancelled_goal: Option<crate::wire::LengthGoal>,
+    /// `~/deploy_to` goals ([`deploy_to::GoalDesk`]).
+    goals: deploy_to::GoalDesk,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -265,207 +266,27 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
-            goals: deploy_to::GoalBook::default(),
-            pending_results: Vec::new(),
-            running_goal: None,
-            cancelled_goal: None,
+            goals: deploy_to::GoalDesk::default(),
         }
     }
 
     /// Acts on the `~/deploy_to` requests that are due (the rules of
-    /// [`deploy_to`]) and answers them.
+    /// [`deploy_to`]), each goal handed to the core recorded.
     fn serve_deploy_to(&mut self, now: Instant) {
-        let due = match self.io.deploy_to() {
-            Some(server) => {
-                server.poll(now);
-                server.due(now)
-            }
-            None => return,
-        };
-        for (request, to) in due {
-            match request {
-                ActionRequest::Goal(id, goal) => self.take_goal(id, goal, to),
-                ActionRequest::Cancel(info) => {
-                    let (code, canceling) = self.goals.cancel(&info);
-                    if !canceling.is_empty() {
-                        self.driver.request_stop();
-                        self.cancelled_goal = self.running_goal;
-                        for g in &canceling {
-                            self.io.log(
-                                LogLevel::Info,
-                                &format!(
-                                    "deploy_to goal {}: cancel requested at t = {:.6} s; braking \
-                                     to a stop at deployment.max_acceleration",
-                                    deploy_to::id_text(&g.goal_id),
-                                    self.driver.time()
-                                ),
-                            );
-                        }
-                        self.publish_goal_status();
-                    }
-                    if let Some(s) = self.io.deploy_to() {
-                        s.answer_cancel(to, code, canceling);
-                    }
+        let (recorder, record_error) = (&mut self.recorder, &mut self.record_error);
+        let mut record = |t: f64, goal: &crate::wire::LengthGoal| {
+            if let Some(r) = recorder.as_mut() {
+                if let Err(e) = r.length_goal(t, goal) {
+                    record_error.get_or_insert(e);
                 }
-                ActionRequest::Result(id) => match self.goals.result(&id) {
-                    deploy_to::ResultLookup::Done(status, result) => {
-                        if let Some(s) = self.io.deploy_to() {
-                            s.answer_result(to, status, result);
-                        }
-                    }
-                    deploy_to::ResultLookup::Pending => self.pending_results.push((id, to)),
-                    deploy_to::ResultLookup::Unknown => {
-                        if let Some(s) = self.io.deploy_to() {
-                            s.answer_result(to, GoalStatusEnum::Unknown, Default::default());
-                        }
-                    }
-                },
             }
-        }
+        };
+        (self.goals).serve(&mut self.io, &mut self.driver, now, &mut record);
     }
 
-    /// A `deploy_to` goal: accepted if the core takes it (ending the
-    /// running goal, preempted), rejected with the reason on `/rosout`.
-    fn take_goal(
-        &mut self,
-        id: GoalId,
-        goal: deploy_to::DeployToGoal,
-        to: deploy_to::ActionReplyTo,
-    ) {
-        let t = self.driver.time();
-        let stamp = RosTime::from_nanos(sim_time_nanos(t) as i64);
-        let speed = (goal.max_speed != 0.0).then_some(goal.max_speed);
-        let from = self.driver.sim().deployed_length();
-        let taken = if self.goals.knows(&id) {
-            Err("its goal id is already in use".to_owned())
-        } else {
-            self.driver.set_length_goal(goal.target_length, speed)
-        };
-        match taken {
-            Ok(accepted) => {
-                // The running goal ends: preempted, or cancelled if a
-                // cancel was under way.
-                match self.goals.active() {
-                    Some((_, GoalStatusEnum::Canceling)) => {
-                        self.end_goal(GoalStatusEnum::Canceled, false, "cancelled".to_owned())
-                    }
-                    Some(_) => self.end_goal(
-                        GoalStatusEnum::Aborted,
-                        false,
-                        format!("preempted by goal {}", deploy_to::id_text(&id)),
-                    ),
-                    None => {}
-                }
-                self.goals.accept(id, stamp);
-                if let Some(s) = self.io.deploy_to() {
-                    s.answer_goal(to, true, stamp);
-                }
-                let recorded = crate::wire::LengthGoal {
-                    target_length: goal.target_length,
-                    max_speed: goal.max_speed,
-                };
-                // (A stop asked for the goal this one preempts is void.)
-                self.running_goal = Some(recorded);
-                self.cancelled_goal = None;
-                // Recorded as handed over, before this boundary's commands
-                // (the replay contract of `crate::run`).
-                if let Some(r) = self.recorder.as_mut() {
-                    if let Err(e) = r.length_goal(t, &recorded) {
-                        self.record_error.get_or_insert(e);
-                    }
-                }
-                self.io.log(
-                    LogLevel::Info,
-                    &format!(
-                        "deploy_to goal {}: from {from} m to {} m at up to {} m/s, t = {t:.6} s",
-                        deploy_to::id_text(&id),
-                        accepted.target,
-                        accepted.speed
-                    ),
-                );
-                self.publish_goal_status();
-            }
-            Err(reason) => {
-                if let Some(s) = self.io.deploy_to() {
-                    s.answer_goal(to, false, stamp);
-                }
-                self.io.log(
-                    LogLevel::Warn,
-                    &format!(
-                        "deploy_to goal {} to {} m rejected: {reason}",
-                        deploy_to::id_text(&id),
-                        goal.target_length
-                    ),
-                );
-            }
-        }
-    }
-
-    /// Ends the running goal with the length now, answers the result
-    /// requests waiting for it, says so on `/rosout`.
+    /// Ends the running goal, if any (see [`deploy_to::GoalDesk::end`]).
     fn end_goal(&mut self, status: GoalStatusEnum, reached: bool, reason: String) {
-        let length = self.driver.sim().deployed_length();
-        let result = deploy_to::result(length, reached, reason.clone());
-        let Some(id) = self.goals.end(status, result.clone()) else {
-            return;
-        };
-        let outcome = match status {
-            GoalStatusEnum::Succeeded => "reached".to_owned(),
-            GoalStatusEnum::Canceled => "canceled".to_owned(),
-            _ => format!("aborted: {reason}"),
-        };
-        self.io.log(
-            LogLevel::Info,
-            &format!(
-                "deploy_to goal {}: {outcome}, at {length} m, t = {:.6} s",
-                deploy_to::id_text(&id),
-                self.driver.time()
-            ),
-        );
-        let waiting: Vec<_> = self
-            .pending_results
-            .iter()
-            .filter(|(g, _)| *g == id)
-            .map(|(_, to)| *to)
-            .collect();
-        self.pending_results.retain(|(g, _)| *g != id);
-        if let Some(s) = self.io.deploy_to() {
-            for to in waiting {
-                s.answer_result(to, status, result.clone());
-            }
-        }
-        self.publish_goal_status();
-    }
-
-    /// The goals' status array (transient local: late clients get it).
-    fn publish_goal_status(&mut self) {
-        let statuses = self.goals.status_array();
-        if let Some(s) = self.io.deploy_to() {
-            s.status(statuses);
-        }
-    }
-
-    /// After a step: the running goal reached, stopped (cancelled) or
-    /// ended by a solver failure.
-    fn follow_goal(&mut self) {
-        let Some((_, status)) = self.goals.active() else {
-            return;
-        };
-        if let Some(f) = self.driver.failure() {
-            let reason = format!("solver failure: {f}");
-            self.end_goal(GoalStatusEnum::Aborted, false, reason);
-            return;
-        }
-        let sim = self.driver.sim();
-        match status {
-            GoalStatusEnum::Executing if !sim.has_length_goal() => {
-                self.end_goal(GoalStatusEnum::Succeeded, true, String::new());
-            }
-            GoalStatusEnum::Canceling if !sim.has_length_goal() && sim.applied_speed() == 0.0 => {
-                self.end_goal(GoalStatusEnum::Canceled, false, "cancelled".to_owned());
-            }
-            _ => {}
-        }
+        (self.goals).end(&mut self.io, &self.driver, status, reached, reason);
     }
 
     /// The commands a GUI sent since the last call, after the DDS ones.
@@ -717,9 +538,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             .apply_commands(self.inbox.waiting(), now, &mut log);
         self.inbox.clear();
         // (Ended after the step: `log` holds the status line till then.)
-        let taken_over = had_goal
-            && !self.driver.sim().has_length_goal()
-            && matches!(self.goals.active(), Some((_, GoalStatusEnum::Executing)));
+        let taken_over = self.goals.taken_over(had_goal, &self.driver);
         if let Some(r) = self.recorder.as_mut() {
             for &command in self.driver.handed_over() {
                 if let Err(e) = r.command(boundary_time, command) {
@@ -727,18 +546,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 }
             }
         }
-        // A cancel's brake handed over: the cancel recorded after it,
-        // naming the goal, for `boomsim publish` to play as a cancel (the
-        // core had only the 0 m/s command).
-        let cancelled = match self.driver.stop_handed_over() {
-            true => self.cancelled_goal.take(),
-            false => None,
-        };
-        if let (Some(goal), Some(r)) = (cancelled, self.recorder.as_mut()) {
-            let cancel = crate::wire::GoalCancel {
-                target_length: goal.target_length,
-                max_speed: goal.max_speed,
-            };
+        // A cancel's brake handed over: the cancel recorded after it.
+        let cancelled = self.goals.cancel_handed_over(&self.driver);
+        if let (Some(cancel), Some(r)) = (cancelled, self.recorder.as_mut()) {
             if let Err(e) = r.goal_cancel(boundary_time, &cancel) {
                 self.record_error.get_or_insert(e);
             }
@@ -757,7 +567,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             );
             self.end_goal(GoalStatusEnum::Aborted, false, reason);
         }
-        self.follow_goal();
+        self.goals.follow(&mut self.io, &self.driver);
         match advanced {
             Advance::Stepped { publish } => publish,
             // Frozen after a solver failure: keep the state visible, once a
@@ -777,12 +587,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// The messages of this step, recorded, then moved to DDS (no copy).
     fn publish_tick(&mut self) {
         let out = self.step_messages();
-        if let Some((id, _)) = self.goals.active() {
-            let feedback = deploy_to::feedback_of(&out, self.driver.snapshot());
-            if let Some(s) = self.io.deploy_to() {
-                s.feedback(id, feedback);
-            }
-        }
+        (self.goals).feedback(&mut self.io, &out, self.driver.snapshot());
         self.record_and_publish(out);
     }
 
