@@ -292,7 +292,7 @@ fn a_paused_node_takes_every_live_view_command() {
         return;
     }
     const LIVE_BURST: usize = 1100;
-    assert!(LIVE_BURST > boomsim::live::MAX_PENDING_COMMANDS);
+    const { assert!(LIVE_BURST > boomsim::live::MAX_PENDING_COMMANDS) };
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
