@@ -208,13 +208,8 @@ struct NodeLoop<'a, S: Solver> {
     driver: Driver<S>,
     pacer: Pacer,
     status: StatusLine,
-    recorder: Option<NodeRecorder>,
-    /// The first failure of the recording (it is then dropped).
-    record_error: Option<crate::record::RecordError>,
-    record_path: String,
-    /// Set when the recording failed (said at once and in the summary).
-    recording_failure: Option<String>,
-    last_flush: Instant,
+    /// The recording, if any, its first failure and its flushes.
+    recording: recorder::NodeRecording,
     last_frozen_publish: Instant,
     /// Commands received (DDS, the live view) and not yet handed to the
     /// core.
@@ -250,15 +245,15 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
             status: StatusLine::new(start, driver.snapshot().time),
             driver,
-            recorder,
-            record_error: None,
-            recording_failure: None,
-            record_path: settings
-                .record
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            last_flush: start,
+            recording: recorder::NodeRecording::new(
+                recorder,
+                settings
+                    .record
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+                start,
+            ),
             last_frozen_publish: start,
             inbox: Inbox::default(),
             live: None,
@@ -273,13 +268,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// Acts on the `~/deploy_to` requests that are due (the rules of
     /// [`deploy_to`]), each goal handed to the core recorded.
     fn serve_deploy_to(&mut self, now: Instant) {
-        let (recorder, record_error) = (&mut self.recorder, &mut self.record_error);
+        let recording = &mut self.recording;
         let mut record = |t: f64, goal: &crate::wire::LengthGoal| {
-            if let Some(r) = recorder.as_mut() {
-                if let Err(e) = r.length_goal(t, goal) {
-                    record_error.get_or_insert(e);
-                }
-            }
+            recording.write(|r| r.length_goal(t, goal));
         };
         (self.goals).serve(&mut self.io, &mut self.driver, now, &mut record);
     }
@@ -390,11 +381,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// Records, then publishes `out` (moved to DDS).
     fn record_and_publish(&mut self, out: StepMessages) {
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.tick(&out, self.driver.snapshot().time) {
-                self.record_error.get_or_insert(e);
-            }
-        }
+        let time = self.driver.snapshot().time;
+        self.recording.write(|r| r.tick(&out, time));
         if let Some(live) = self.live.as_mut() {
             // The messages encoded here are the ones just recorded.
             let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
@@ -416,11 +404,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.tf_static(snap.time, &tf_static) {
-                self.record_error.get_or_insert(e);
-            }
-        }
+        self.recording.write(|r| r.tf_static(snap.time, &tf_static));
         if let Some(live) = self.live.as_mut() {
             let _ = live.publish_message(
                 crate::wire::Topic::TfStatic,
@@ -539,19 +523,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.inbox.clear();
         // (Ended after the step: `log` holds the status line till then.)
         let taken_over = self.goals.taken_over(had_goal, &self.driver);
-        if let Some(r) = self.recorder.as_mut() {
-            for &command in self.driver.handed_over() {
-                if let Err(e) = r.command(boundary_time, command) {
-                    self.record_error.get_or_insert(e);
-                }
-            }
+        for &command in self.driver.handed_over() {
+            self.recording.write(|r| r.command(boundary_time, command));
         }
         // A cancel's brake handed over: the cancel recorded after it.
         let cancelled = self.goals.cancel_handed_over(&self.driver);
-        if let (Some(cancel), Some(r)) = (cancelled, self.recorder.as_mut()) {
-            if let Err(e) = r.goal_cancel(boundary_time, &cancel) {
-                self.record_error.get_or_insert(e);
-            }
+        if let Some(cancel) = cancelled {
+            self.recording
+                .write(|r| r.goal_cancel(boundary_time, &cancel));
         }
         if let Some(live) = self.live.as_mut() {
             let t = sim_time_nanos(boundary_time);
@@ -612,11 +591,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             paused: self.paused,
             failure: self.driver.failure().map(|e| e.to_string()),
         });
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.diagnostics(self.driver.time(), &msg) {
-                self.record_error.get_or_insert(e);
-            }
-        }
+        let time = self.driver.time();
+        self.recording.write(|r| r.diagnostics(time, &msg));
         if let Some(live) = self.live.as_mut() {
             let _ = live.publish_message(
                 crate::wire::Topic::Diagnostics,
@@ -666,35 +642,19 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Write errors, the recording's flush every 0.5 s of wall time (or
-    /// its end after a failure), the status line.
+    /// Write errors, the recording's flush every
+    /// [`recorder::FLUSH_EVERY`] of wall time (or its end after a
+    /// failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        if now.duration_since(self.last_flush) >= Duration::from_millis(500) {
-            self.last_flush = now;
-            if let Some(r) = self.recorder.as_mut() {
-                if let Err(e) = r.flush() {
-                    self.record_error.get_or_insert(e);
-                }
-            }
-        }
-        if let Some(e) = self.record_error.take() {
-            // The recorder poisons itself after a failure; say so once and
-            // stop recording, the node goes on.
-            let failure = format!(
-                "recording to {} stopped at t = {:.6} s: {}",
-                self.record_path,
-                self.driver.time(),
-                crate::error_text(&e)
-            );
+        if let Some(failure) = self.recording.housekeeping(now, self.driver.time()) {
+            // Said once; the node goes on without the recording.
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
             self.status.print(&msg);
-            self.recording_failure.get_or_insert(failure);
-            self.recorder = None;
         }
         let note = match self.driver.failure() {
             Some(_) => "  [SOLVER STOPPED]",
@@ -706,7 +666,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// Finishes the recording, leaves the DDS domain, sums up.
     fn finish(mut self, interrupted: bool) -> Result<RunSummary, NodeError> {
         self.status.finish();
-        let finish = self.recorder.take().map(NodeRecorder::finish);
+        let finish = self.recording.finish(self.driver.time());
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -722,10 +682,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         // A goal still running ends with the node, its waiting result
         // requests answered before the participant leaves.
         let why = if interrupted { "a signal" } else { "stop_time" };
-        self.end_goal(
+        let reason = format!("the node stopped ({why})");
+        (self.goals).end(
+            &mut self.io,
+            &self.driver,
             GoalStatusEnum::Aborted,
             false,
-            format!("the node stopped ({why})"),
+            reason,
         );
         let dropped = self.io.dropped();
         if let Some(live) = self.live.take() {
@@ -734,19 +697,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             live.stop(Duration::from_secs(1));
         }
         self.io.shutdown();
-        let recorded_messages = match finish {
-            Some(result) => result?,
-            None => 0,
-        };
-        // A failure at the last boundaries, after the last housekeeping.
-        if let Some(e) = self.record_error.take() {
-            self.recording_failure.get_or_insert(format!(
-                "recording to {} stopped at t = {:.6} s: {}",
-                self.record_path,
-                self.driver.time(),
-                crate::error_text(&e)
-            ));
-        }
+        let (recorded_messages, recording_failure) = finish?;
         Ok(RunSummary {
             final_time: self.driver.time(),
             steps: self.driver.steps(),
@@ -755,7 +706,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             solver_failure: self.driver.failure().cloned(),
             interrupted,
             recorded_messages,
-            recording_failure: self.recording_failure,
+            recording_failure,
         })
     }
 }

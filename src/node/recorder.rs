@@ -8,6 +8,7 @@
 //! of the topic table ([`crate::wire::topics`]), as the node offers them.
 
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use crate::record::{RecordError, RecordOptions, Recorder, RunMetadata};
 use crate::run::Command;
@@ -95,5 +96,83 @@ impl NodeRecorder {
     /// Writes the summary and footer; returns the number of messages.
     pub fn finish(self) -> Result<u64, RecordError> {
         self.rec.finish().map(|s| s.message_count)
+    }
+}
+
+/// How often the node's recording closes its open chunk, in wall time (a
+/// killed node loses at most this much of its run).
+pub const FLUSH_EVERY: Duration = Duration::from_millis(500);
+
+/// The recording as the node's loop holds it: the recorder while it
+/// works, the first failure of a write (the recorder poisons itself after
+/// one; the node then goes on without it), a flush every [`FLUSH_EVERY`].
+pub(super) struct NodeRecording {
+    recorder: Option<NodeRecorder>,
+    error: Option<RecordError>,
+    /// The file, as the failure names it.
+    path: String,
+    /// Why the recording stopped before the end, with the time it did.
+    failure: Option<String>,
+    last_flush: Instant,
+}
+
+impl NodeRecording {
+    pub(super) fn new(recorder: Option<NodeRecorder>, path: String, now: Instant) -> Self {
+        NodeRecording {
+            recorder,
+            error: None,
+            path,
+            failure: None,
+            last_flush: now,
+        }
+    }
+
+    /// Writes with the recorder, if there still is one; the first failure
+    /// is kept for [`NodeRecording::housekeeping`].
+    pub(super) fn write(
+        &mut self,
+        write: impl FnOnce(&mut NodeRecorder) -> Result<(), RecordError>,
+    ) {
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = write(r) {
+                self.error.get_or_insert(e);
+            }
+        }
+    }
+
+    /// The flush, when due; after a failure (at simulated time `time`,
+    /// about), the recorder dropped and what to say about it.
+    pub(super) fn housekeeping(&mut self, now: Instant, time: f64) -> Option<String> {
+        if now.duration_since(self.last_flush) >= FLUSH_EVERY {
+            self.last_flush = now;
+            self.write(NodeRecorder::flush);
+        }
+        let failure = self.take_failure(time)?;
+        self.recorder = None;
+        Some(failure)
+    }
+
+    /// The failure kept, said as the summary says it (and kept for it).
+    fn take_failure(&mut self, time: f64) -> Option<String> {
+        let e = self.error.take()?;
+        let failure = format!(
+            "recording to {} stopped at t = {time:.6} s: {}",
+            self.path,
+            crate::error_text(&e)
+        );
+        self.failure.get_or_insert(failure.clone());
+        Some(failure)
+    }
+
+    /// Finishes the recording: the messages in it (0 without one) and why
+    /// it stopped before the end, if it did.
+    pub(super) fn finish(mut self, time: f64) -> Result<(u64, Option<String>), RecordError> {
+        let messages = match self.recorder.take() {
+            Some(r) => r.finish()?,
+            None => 0,
+        };
+        // A failure at the last boundaries, after the last housekeeping.
+        let _ = self.take_failure(time);
+        Ok((messages, self.failure))
     }
 }
