@@ -3,9 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use ros2_client::ParameterValue;
 
-use boomsim::live::LiveParameter;
 use boomsim::node::{NodeRequest, NodeSettings};
 
 use super::ConfigArgs;
@@ -94,14 +92,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     let settings = NodeSettings::resolve(&args.request(), &|k| std::env::var(k).ok())?;
     let loaded = args.config.load()?;
     let params = loaded.params;
-    let d = &params.deployment;
-    let extra = [
-        ("deployment.min_length", d.min_length),
-        ("deployment.max_length", d.max_length),
-        ("deployment.max_speed", d.max_speed),
-        ("deployment.max_acceleration", d.max_acceleration),
-    ]
-    .map(|(k, v)| (k.to_owned(), ParameterValue::Double(v)));
+    let extra = boomsim::node::params::config_parameters(&params);
     let sim = boomsim::core::Simulation::new(params.clone())
         .with_context(|| format!("configuration {}", loaded.source))?;
     // Opened before the network: an unwritable path fails first.
@@ -126,19 +117,9 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
         "node",
         &settings.topics,
         true,
-        super::live_args::config_parameters(
-            &loaded.toml_text,
-            vec![
-                ("config".into(), LiveParameter::Text(loaded.source.clone())),
-                (
-                    "real_time_factor".into(),
-                    LiveParameter::Float(settings.real_time_factor),
-                ),
-                (
-                    "publish_rate".into(),
-                    LiveParameter::Float(settings.publish_rate),
-                ),
-            ],
+        boomsim::node::params::live_parameters(
+            &boomsim::node::params::declared(&settings, params.solver.time_step, &extra),
+            super::live_args::config_parameters(&loaded.toml_text, Vec::new()),
         ),
     )?;
     let summary = boomsim::node::run_with_live(sim, &settings, &extra, recorder, live, &stop)?;

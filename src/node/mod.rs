@@ -36,6 +36,7 @@ pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
 pub mod driver;
+pub mod param_table;
 pub mod params;
 pub mod params_file;
 pub mod playback;
@@ -823,29 +824,30 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     }
 
     /// Applies the run-time parameter sets accepted since the last call
-    /// (checked against their ranges already, [`params::check_set`]).
+    /// (checked already, [`params::check_set`]): each is the typed change
+    /// of its row of [`param_table`], one lookup.
     fn apply_parameter_changes(&mut self, now: Instant) {
+        use param_table::ParameterChange as Change;
         for (name, value) in self.io.take_parameter_changes() {
-            let applied = match name.as_str() {
-                "publish_rate" => {
-                    let h = self.driver.sim().time_step();
-                    self.driver
-                        .set_publish_every(((1.0 / (value * h)).round() as u64).max(1));
+            let applied = match param_table::change(&name, value) {
+                Some(Change::PublishRate(rate)) => {
+                    let every = settings::publish_every(rate, self.driver.sim().time_step());
+                    self.driver.set_publish_every(every);
                     Ok(())
                 }
-                "real_time_factor" => {
-                    self.real_time_factor = value;
-                    self.pacer = Pacer::new(value, self.driver.sim().time(), now);
+                Some(Change::RealTimeFactor(factor)) => {
+                    self.real_time_factor = factor;
+                    self.pacer = Pacer::new(factor, self.driver.sim().time(), now);
                     Ok(())
                 }
-                "watchdog_timeout" => {
-                    self.driver
-                        .set_watchdog((value > 0.0).then(|| Duration::from_secs_f64(value)), now);
+                Some(Change::WatchdogTimeout(timeout)) => {
+                    let timeout = (timeout > 0.0).then(|| Duration::from_secs_f64(timeout));
+                    self.driver.set_watchdog(timeout, now);
                     Ok(())
                 }
-                "deployment.max_speed" => self.driver.set_drive_limits(Some(value), None),
-                "deployment.max_acceleration" => self.driver.set_drive_limits(None, Some(value)),
-                other => Err(format!("`{other}` is not a run-time parameter")),
+                Some(Change::MaxSpeed(v)) => self.driver.set_drive_limits(Some(v), None),
+                Some(Change::MaxAcceleration(a)) => self.driver.set_drive_limits(None, Some(a)),
+                None => Err(format!("`{name}` is not a run-time parameter")),
             };
             let t = self.driver.time();
             match applied {

@@ -1,14 +1,13 @@
-//! The node's parameters in one table (name, what it means, how it is set)
-//! and the parameter servers in the rmw_cyclonedds request layout.
+//! The node's parameter services, answering from the one parameter table
+//! ([`super::param_table`]), in both request layouts.
 //!
-//! Five parameters can be set while the node runs (`ros2 param set`):
-//! `publish_rate`, `real_time_factor`, `watchdog_timeout`,
-//! `deployment.max_speed` and `deployment.max_acceleration`, each within
-//! the range of its row ([`Range`], what `describe` gives as its
-//! `FloatingPointRange`); a value out of range or of another type is
-//! refused with the reason. The others are read-only: fixed at start
-//! (`-p`, flags, the configuration), and a `set` that changes one is
-//! refused saying how to give it at start ([`check_set`]).
+//! Five parameters can be set while the node runs (`ros2 param set`),
+//! the rows of the table that apply at run time, each within what its row
+//! accepts (what `describe` gives as its `FloatingPointRange`, the same
+//! check as at start); a value out of range or of another type is refused
+//! with the reason. The others are read-only: fixed at start (`-p`, flags,
+//! the configuration), and a `set` that changes one is refused saying how
+//! to give it at start ([`check_set`]).
 //!
 //! ros2-client's built-in parameter services only understand the Fast DDS
 //! request layout, and its `describe` gives neither descriptions nor
@@ -19,7 +18,10 @@
 //! [`refuse_before_store`] (what ros2-client's store would take without
 //! asking the validator: `use_sim_time`, and names over
 //! [`MAX_PARAMETER_NAME_BYTES`]). No reply grows with the request
-//! ([`MAX_NAMES_PER_REQUEST`]).
+//! ([`MAX_NAMES_PER_REQUEST`]). `list_parameters` answers as rclcpp's
+//! `NodeParameters::list_parameters` does ([`list`]: a prefix matches a
+//! name equal to it or followed by `.`, `depth` counts the `.`s below it,
+//! and the result names the prefixes of the names it gives).
 //!
 //! `set_parameters_atomically` is all or nothing: every parameter of the
 //! request is judged first ([`judge_atomic_set`]: the rules of a single
@@ -42,165 +44,11 @@ use ros2_client::{
     Node, ParameterValue, Server, ServiceMapping, ServiceTypeName,
 };
 
+use super::args::ParamValue;
 use super::dds::{endpoint, topic_name, DdsError};
-use super::settings::{
-    NodeSettings, MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE, REAL_TIME_FACTOR_RANGE,
-};
-
-/// How a parameter is given at start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HowToSet {
-    /// `boomsim node --config FILE`.
-    ConfigFile,
-    /// A configuration key, `--set KEY=VALUE`.
-    ConfigKey(&'static str),
-    /// `--ros-args -p NAME:=VALUE` (or the flag of the same meaning).
-    RosArg,
-}
-
-/// The range of a parameter settable while the node runs (inclusive, as
-/// `rcl_interfaces/FloatingPointRange`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Range {
-    pub from: f64,
-    pub to: f64,
-    /// The unit, for the refusal.
-    pub unit: &'static str,
-}
-
-/// One row of [`PARAMETERS`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Parameter {
-    pub name: &'static str,
-    /// What `ros2 param describe` says.
-    pub description: &'static str,
-    pub how: HowToSet,
-    /// `Some`: settable while the node runs, within this range.
-    pub runtime: Option<Range>,
-}
-
-const fn p(name: &'static str, description: &'static str, how: HowToSet) -> Parameter {
-    Parameter {
-        name,
-        description,
-        how,
-        runtime: None,
-    }
-}
-
-/// A row settable at run time within `[from, to]`.
-const fn rt(
-    name: &'static str,
-    description: &'static str,
-    how: HowToSet,
-    (from, to, unit): (f64, f64, &'static str),
-) -> Parameter {
-    Parameter {
-        name,
-        description,
-        how,
-        runtime: Some(Range { from, to, unit }),
-    }
-}
-
-/// Every parameter the node declares, in declaration order.
-pub const PARAMETERS: [Parameter; 18] = [
-    p(
-        "config",
-        "configuration file of the boom (empty: the embedded default)",
-        HowToSet::ConfigFile,
-    ),
-    rt(
-        "publish_rate",
-        "publication rate in simulated time [Hz], rounded to whole steps",
-        HowToSet::RosArg,
-        (PUBLISH_RATE_RANGE.0, PUBLISH_RATE_RANGE.1, "Hz"),
-    ),
-    rt(
-        "real_time_factor",
-        "simulated seconds per wall second (0 = as fast as possible; otherwise at least 0.001)",
-        HowToSet::RosArg,
-        (0.0, REAL_TIME_FACTOR_RANGE.1, ""),
-    ),
-    rt(
-        "watchdog_timeout",
-        "wall seconds without a command before the commanded speed is set to 0 (0 = off)",
-        HowToSet::RosArg,
-        (0.0, MAX_WATCHDOG_TIMEOUT, "s"),
-    ),
-    p(
-        "record",
-        "MCAP file the run is recorded to (empty: not recorded)",
-        HowToSet::RosArg,
-    ),
-    p(
-        "stop_time",
-        "simulated time at which the node stops by itself [s] (0 = never)",
-        HowToSet::RosArg,
-    ),
-    p(
-        "start_paused",
-        "the clock was held at its start until the first command",
-        HowToSet::RosArg,
-    ),
-    p(
-        "parent_frame",
-        "parent frame of the static transform on /tf_static (REP 105 world frame)",
-        HowToSet::RosArg,
-    ),
-    p(
-        "mount_x",
-        "guide exit in the parent frame, x [m]",
-        HowToSet::RosArg,
-    ),
-    p(
-        "mount_y",
-        "guide exit in the parent frame, y [m]",
-        HowToSet::RosArg,
-    ),
-    p(
-        "mount_z",
-        "guide exit in the parent frame, z (up) [m]",
-        HowToSet::RosArg,
-    ),
-    p(
-        "mount_yaw",
-        "heading of the deploy direction about the parent's z [rad]",
-        HowToSet::RosArg,
-    ),
-    p(
-        "section_width",
-        "width of the beam's section drawn on /boom/markers [m]",
-        HowToSet::RosArg,
-    ),
-    p(
-        "time_step",
-        "solver time step [s] (solver.time_step)",
-        HowToSet::ConfigKey("solver.time_step"),
-    ),
-    p(
-        "deployment.min_length",
-        "retraction stops at this deployed length [m]",
-        HowToSet::ConfigKey("deployment.min_length"),
-    ),
-    p(
-        "deployment.max_length",
-        "full deployed length [m]",
-        HowToSet::ConfigKey("deployment.max_length"),
-    ),
-    rt(
-        "deployment.max_speed",
-        "commands beyond this speed are clamped to it [m/s]",
-        HowToSet::ConfigKey("deployment.max_speed"),
-        (0.001, 10.0, "m/s"),
-    ),
-    rt(
-        "deployment.max_acceleration",
-        "the drive follows the command at most this fast [m/s^2]",
-        HowToSet::ConfigKey("deployment.max_acceleration"),
-        (0.001, 100.0, "m/s^2"),
-    ),
-];
+use super::param_table::{self, Value, PARAMETERS};
+use super::settings::NodeSettings;
+use crate::live::LiveParameter;
 
 /// The longest parameter name a request may carry [bytes]. The node's own
 /// names are at most 27 bytes (ROS 2 sets no limit); a reply echoes the
@@ -258,31 +106,27 @@ pub fn refuse_before_store(name: &str, value: &ParameterValue) -> Option<String>
     })
 }
 
-fn row(name: &str) -> Option<&'static Parameter> {
-    PARAMETERS.iter().find(|p| p.name == name)
-}
-
 /// The verdict on `ros2 param set NAME VALUE` while the node runs, given
 /// the value in force: `Ok(Some(v))` a change to apply, `Ok(None)` the
 /// value unchanged, `Err` the reason of a refusal (read-only, wrong type,
-/// out of range).
+/// out of what its row accepts).
 pub fn check_set(
     name: &str,
     value: &ParameterValue,
     current: Option<&ParameterValue>,
 ) -> Result<Option<f64>, String> {
-    let Some(row) = row(name) else {
+    let Some(row) = param_table::row(name) else {
         return Err(format!("no parameter `{name}` on this node"));
     };
     if current == Some(value) {
         return Ok(None);
     }
-    let Some(range) = row.runtime else {
+    if !row.is_run_time() {
         return Err(format!(
             "parameter `{name}` is read-only while the node runs; restart it with {}",
-            how_to_set(name)
+            row.how_to_set()
         ));
-    };
+    }
     // As rclcpp: a double parameter is not set from an integer (`ros2
     // param set /boom publish_rate 10.0`, not `10`).
     let v = match value {
@@ -293,61 +137,59 @@ pub fn check_set(
             ))
         }
     };
-    if !(v >= range.from && v <= range.to) {
-        return Err(format!(
-            "parameter `{name}` = {v} is out of its range [{}, {}]{}",
-            range.from,
-            range.to,
-            if range.unit.is_empty() {
+    if row.accepts.admits(v) {
+        return Ok(Some(v));
+    }
+    match row.accepts.floating_point_range() {
+        // Out of the range `describe` states.
+        Some((from, to)) if !(v >= from && v <= to) => Err(format!(
+            "parameter `{name}` = {v} is out of its range [{from}, {to}]{}",
+            if row.unit.is_empty() {
                 String::new()
             } else {
-                format!(" {}", range.unit)
+                format!(" {}", row.unit)
             }
-        ));
+        )),
+        // In the gap a FloatingPointRange cannot state (a real-time
+        // factor between 0 and its least, as at start: a tiny factor
+        // overflowed the pacing's wall-clock wait).
+        _ => Err(format!(
+            "parameter `{name}` = {v:?} is not accepted: {}",
+            row.accepted()
+        )),
     }
-    // The one gap a FloatingPointRange cannot say: a real-time factor is 0
-    // (as fast as possible) or at least REAL_TIME_FACTOR_RANGE.0, as at
-    // start (a tiny factor overflowed the pacing's wall-clock wait).
-    if name == "real_time_factor" && v > 0.0 && v < REAL_TIME_FACTOR_RANGE.0 {
-        return Err(format!(
-            "parameter `{name}` = {v:?} is not accepted: 0 (as fast as possible) or a factor \
-             from {:?} to {:?}",
-            REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1
-        ));
-    }
-    Ok(Some(v))
 }
 
 /// The descriptor `ros2 param describe` gives (both layouts).
 pub fn descriptor(name: &str, declared: Option<&ParameterValue>) -> raw::ParameterDescriptor {
-    let row = row(name);
-    let runtime = row.and_then(|r| r.runtime);
+    let row = param_table::row(name).filter(|_| declared.is_some());
+    let range = row
+        .filter(|r| r.is_run_time())
+        .and_then(|r| r.accepts.floating_point_range());
     raw::ParameterDescriptor {
         name: name.to_owned(),
         r#type: declared.map_or(0, |v| v.to_parameter_type() as u8),
-        description: match (declared, row) {
-            (Some(_), Some(r)) => r.description.to_owned(),
-            _ => "no such parameter".to_owned(),
-        },
-        additional_constraints: match runtime {
-            Some(r) => format!(
-                "settable while the node runs, within [{}, {}] {}; at start with {}",
-                r.from,
-                r.to,
+        description: row
+            .map_or("no such parameter", |r| r.description)
+            .to_owned(),
+        additional_constraints: match (row, range) {
+            (Some(r), Some((from, to))) => format!(
+                "settable while the node runs, within [{from}, {to}] {}; at start with {}",
                 r.unit,
-                how_to_set(name)
+                r.how_to_set()
             ),
-            None => format!(
+            (Some(r), None) => format!(
                 "read-only while the node runs: set it at start with {}",
-                how_to_set(name)
+                r.how_to_set()
             ),
+            (None, _) => String::new(),
         },
-        read_only: runtime.is_none(),
+        read_only: range.is_none(),
         dynamic_typing: false,
-        floating_point_range: runtime
-            .map(|r| raw::FloatingPointRange {
-                from_value: r.from,
-                to_value: r.to,
+        floating_point_range: range
+            .map(|(from_value, to_value)| raw::FloatingPointRange {
+                from_value,
+                to_value,
                 step: 0.0,
             })
             .into_iter()
@@ -356,86 +198,108 @@ pub fn descriptor(name: &str, declared: Option<&ParameterValue>) -> raw::Paramet
     }
 }
 
-/// What `ros2 param describe` says of a parameter ("" if it is not one).
-pub fn description(name: &str) -> &'static str {
-    row(name).map_or("", |p| p.description)
-}
-
-/// How a parameter is given at start, as a refused `set` says it.
-pub fn how_to_set(name: &str) -> String {
-    match row(name).map(|p| p.how) {
-        Some(HowToSet::ConfigFile) => "`boomsim node --config FILE`".to_owned(),
-        Some(HowToSet::ConfigKey(key)) => format!("`--set {key}=VALUE`"),
-        Some(HowToSet::RosArg) | None => format!("`--ros-args -p {name}:=VALUE`"),
+/// A value of the table as ros2-client holds it.
+fn ros_value(value: ParamValue) -> ParameterValue {
+    match value {
+        ParamValue::Bool(b) => ParameterValue::Boolean(b),
+        ParamValue::Integer(i) => ParameterValue::Integer(i),
+        ParamValue::Double(x) => ParameterValue::Double(x),
+        ParamValue::String(s) => ParameterValue::String(s),
     }
 }
 
-/// The node's declared parameters with their values (read-only; the
-/// boom's limits come in `extra`, from the configuration).
+/// The node's declared parameters with their values, in the table's
+/// order: from the settings, the solver's `time_step`, and the boom's
+/// configuration from `extra` ([`config_parameters`]; a row missing there
+/// is not declared). `use_sim_time` is left to ros2-client, which declares
+/// it itself.
 pub fn declared(
     s: &NodeSettings,
     time_step: f64,
     extra: &[(String, ParameterValue)],
 ) -> Vec<(String, ParameterValue)> {
-    let mut p = vec![
-        (
-            "config".to_owned(),
-            ParameterValue::String(s.config_source.clone()),
-        ),
-        (
-            "publish_rate".to_owned(),
-            ParameterValue::Double(s.publish_rate),
-        ),
-        (
-            "real_time_factor".to_owned(),
-            ParameterValue::Double(s.real_time_factor),
-        ),
-        (
-            "watchdog_timeout".to_owned(),
-            ParameterValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64())),
-        ),
-        (
-            "record".to_owned(),
-            ParameterValue::String(
-                s.record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
-            ),
-        ),
-        (
-            "stop_time".to_owned(),
-            ParameterValue::Double(s.stop_time.unwrap_or(0.0)),
-        ),
-        (
-            "start_paused".to_owned(),
-            ParameterValue::Boolean(s.start_paused),
-        ),
-        (
-            "parent_frame".to_owned(),
-            ParameterValue::String(s.mount.parent_frame.clone()),
-        ),
-        (
-            "mount_x".to_owned(),
-            ParameterValue::Double(s.mount.position[0]),
-        ),
-        (
-            "mount_y".to_owned(),
-            ParameterValue::Double(s.mount.position[1]),
-        ),
-        (
-            "mount_z".to_owned(),
-            ParameterValue::Double(s.mount.position[2]),
-        ),
-        ("mount_yaw".to_owned(), ParameterValue::Double(s.mount.yaw)),
-        (
-            "section_width".to_owned(),
-            ParameterValue::Double(s.marker_style.section_width),
-        ),
-        ("time_step".to_owned(), ParameterValue::Double(time_step)),
-    ];
-    p.extend(extra.iter().cloned());
-    p
+    PARAMETERS
+        .iter()
+        .filter_map(|p| {
+            let value = match p.value {
+                Value::Setting(value) => ros_value(value(s)),
+                Value::SolverTimeStep => ParameterValue::Double(time_step),
+                Value::Config(_) => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
+                Value::RosClient => return None,
+            };
+            Some((p.name.to_owned(), value))
+        })
+        .collect()
+}
+
+/// The configuration's values of the rows that mirror it: the `extra` of
+/// [`declared`] (and of [`super::run`]).
+pub fn config_parameters(params: &crate::core::Params) -> Vec<(String, ParameterValue)> {
+    param_table::config_values(params)
+        .into_iter()
+        .map(|(name, v)| (name, ParameterValue::Double(v)))
+        .collect()
+}
+
+/// The live view's parameter list of the node: the declared parameters,
+/// then the configuration's keys (`config`, dotted) not declared under the
+/// same name (`solver.time_step` stays beside `time_step`).
+pub fn live_parameters(
+    declared: &[(String, ParameterValue)],
+    config: Vec<(String, LiveParameter)>,
+) -> Vec<(String, LiveParameter)> {
+    let mut list: Vec<(String, LiveParameter)> = declared
+        .iter()
+        .map(|(name, value)| {
+            let live = match value {
+                ParameterValue::Boolean(b) => LiveParameter::Bool(*b),
+                ParameterValue::Integer(i) => LiveParameter::Integer(*i),
+                ParameterValue::Double(x) => LiveParameter::Float(*x),
+                ParameterValue::String(s) => LiveParameter::Text(s.clone()),
+                other => LiveParameter::Text(format!("{other:?}")),
+            };
+            (name.clone(), live)
+        })
+        .collect();
+    let declared_too = |key: &str| declared.iter().any(|(name, _)| name == key);
+    list.extend(config.into_iter().filter(|(key, _)| !declared_too(key)));
+    list
+}
+
+/// The answer to `list_parameters` over `names`, as rclcpp gives it
+/// (`NodeParameters::list_parameters`): with no prefixes and depth 0
+/// (`DEPTH_RECURSIVE`) every name; otherwise the names equal to a prefix
+/// or under it (`prefix.`) with fewer than `depth` dots below it, or, with
+/// no prefixes, the names with fewer than `depth` dots. `prefixes` holds,
+/// once each, the part before the last dot of every name given.
+pub fn list(names: Vec<String>, prefixes: &[String], depth: u64) -> ListParametersResult {
+    const RECURSIVE: u64 = 0;
+    let shallow = |rest: &str| depth == RECURSIVE || (rest.matches('.').count() as u64) < depth;
+    let wanted = |name: &str| {
+        if prefixes.is_empty() {
+            return shallow(name);
+        }
+        prefixes.iter().any(|prefix| {
+            name == prefix
+                || name
+                    .strip_prefix(prefix.as_str())
+                    .and_then(|rest| rest.strip_prefix('.'))
+                    .is_some_and(shallow)
+        })
+    };
+    let mut result = ListParametersResult {
+        names: Vec::new(),
+        prefixes: Vec::new(),
+    };
+    for name in names.into_iter().filter(|n| wanted(n)) {
+        if let Some((prefix, _)) = name.rsplit_once('.') {
+            if !result.prefixes.iter().any(|p| p == prefix) {
+                result.prefixes.push(prefix.to_owned());
+            }
+        }
+        result.names.push(name);
+    }
+    result
 }
 
 /// The verdict on a `set_parameters_atomically` request: `Ok` if every
@@ -532,7 +396,7 @@ impl ParamServers {
                 when_full: WhenFull::Fail,
             })
             .history(History::KeepLast { depth: 10 });
-        macro_rules! cyclone_server {
+        macro_rules! server {
             ($svc:literal, $ty:literal) => {{
                 let name = format!("{}/{}", fq_name, $svc);
                 node.create_server(
@@ -546,12 +410,12 @@ impl ParamServers {
             }};
         }
         Ok(ParamServers {
-            get: cyclone_server!("get_parameters", "GetParameters"),
-            types: cyclone_server!("get_parameter_types", "GetParameterTypes"),
-            list: cyclone_server!("list_parameters", "ListParameters"),
-            describe: cyclone_server!("describe_parameters", "DescribeParameters"),
-            set: cyclone_server!("set_parameters", "SetParameters"),
-            set_atomically: cyclone_server!("set_parameters_atomically", "SetParametersAtomically"),
+            get: server!("get_parameters", "GetParameters"),
+            types: server!("get_parameter_types", "GetParameterTypes"),
+            list: server!("list_parameters", "ListParameters"),
+            describe: server!("describe_parameters", "DescribeParameters"),
+            set: server!("set_parameters", "SetParameters"),
+            set_atomically: server!("set_parameters_atomically", "SetParametersAtomically"),
         })
     }
 
@@ -561,27 +425,26 @@ impl ParamServers {
     /// [`MAX_PARAMETER_NAME_BYTES`] is no parameter (a set: refused with
     /// the reason). So no reply grows with what a client sends.
     pub fn serve(&self, node: &Node) {
+        // The names of a request, none if there are too many.
+        fn bounded(names: &[String]) -> &[String] {
+            match request_refusal(names.len()) {
+                Some(_) => &[],
+                None => names,
+            }
+        }
         while let Ok(Some((id, req))) = self.get.receive_request() {
-            let values = match request_refusal(req.names.len()) {
-                Some(_) => Vec::new(),
-                None => req
-                    .names
-                    .iter()
-                    .map(|n| {
-                        raw::ParameterValue::from(
-                            node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
-                        )
-                    })
-                    .collect(),
-            };
+            let values = bounded(&req.names)
+                .iter()
+                .map(|n| {
+                    raw::ParameterValue::from(
+                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
+                    )
+                })
+                .collect();
             let _ = self.get.send_response(id, GetParametersResponse { values });
         }
         while let Ok(Some((id, req))) = self.types.receive_request() {
-            let names = match request_refusal(req.names.len()) {
-                Some(_) => &[][..],
-                None => &req.names[..],
-            };
-            let values = names
+            let values = bounded(&req.names)
                 .iter()
                 .map(|n| {
                     node.get_parameter(n)
@@ -593,34 +456,18 @@ impl ParamServers {
                 .send_response(id, GetParameterTypesResponse { values });
         }
         while let Ok(Some((id, req))) = self.list.receive_request() {
-            let names = node
-                .list_parameters()
-                .into_iter()
-                .filter(|n| {
-                    req.prefixes.is_empty()
-                        || req.prefixes.iter().any(|p| n.starts_with(p.as_str()))
-                })
-                .collect();
-            let result = ListParametersResult {
-                names,
-                prefixes: Vec::new(),
-            };
+            let result = list(node.list_parameters(), &req.prefixes, req.depth);
             let _ = self
                 .list
                 .send_response(id, ListParametersResponse { result });
         }
         while let Ok(Some((id, req))) = self.describe.receive_request() {
-            let names = match request_refusal(req.names.len()) {
-                Some(_) => &[][..],
-                None => &req.names[..],
-            };
-            let values = names
+            let values = bounded(&req.names)
                 .iter()
                 .map(|n| match name_refusal(n) {
                     Some(refusal) => raw::ParameterDescriptor {
                         name: String::new(),
                         description: refusal,
-                        additional_constraints: String::new(),
                         ..descriptor("", None)
                     },
                     None => descriptor(n, node.get_parameter(n).as_ref()),
@@ -684,6 +531,9 @@ fn set_one(node: &Node, p: raw::Parameter) -> raw::SetParametersResult {
 
 #[cfg(test)]
 mod tests {
+    use super::super::settings::{
+        MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE, REAL_TIME_FACTOR_RANGE,
+    };
     use super::*;
 
     /// Issue 22: what ros2-client's store takes before the node's
@@ -713,28 +563,124 @@ mod tests {
     }
 
     /// The table is the one list: every parameter the node declares has a
-    /// row (with a description), in declaration order, and nothing else.
+    /// row, in declaration order, with the configuration's values where it
+    /// mirrors it, and nothing else (`use_sim_time`, ros2-client's own, is
+    /// the one row not declared here).
     #[test]
     fn every_declared_parameter_has_one_row() {
         let settings = NodeSettings::resolve(&Default::default(), &|_| None).unwrap();
-        let extra: Vec<(String, ParameterValue)> = PARAMETERS
+        let loaded =
+            crate::config::from_toml_str(crate::config::DEFAULT_TOML, "default", &[]).unwrap();
+        let extra = config_parameters(&loaded.params);
+        let declared = declared(&settings, 1e-3, &extra);
+        let names: Vec<&str> = declared.iter().map(|(n, _)| n.as_str()).collect();
+        let table: Vec<&str> = PARAMETERS
             .iter()
-            .filter(|p| matches!(p.how, HowToSet::ConfigKey(k) if k.starts_with("deployment.")))
-            .map(|p| (p.name.to_owned(), ParameterValue::Double(1.0)))
+            .map(|p| p.name)
+            .filter(|n| *n != "use_sim_time")
             .collect();
-        let names: Vec<String> = declared(&settings, 1e-3, &extra)
+        assert_eq!(names, table);
+        let value = |name: &str| declared.iter().find(|(n, _)| n == name).unwrap().1.clone();
+        let d = &loaded.params.deployment;
+        assert_eq!(
+            value("deployment.max_speed"),
+            ParameterValue::Double(d.max_speed)
+        );
+        assert_eq!(
+            value("deployment.min_length"),
+            ParameterValue::Double(d.min_length)
+        );
+        assert_eq!(value("time_step"), ParameterValue::Double(1e-3));
+        assert_eq!(value("publish_rate"), ParameterValue::Double(50.0));
+        let how = |name: &str| param_table::row(name).unwrap().how_to_set();
+        assert_eq!(how("time_step"), "`--set solver.time_step=VALUE`");
+        assert_eq!(how("publish_rate"), "`--ros-args -p publish_rate:=VALUE`");
+        assert_eq!(how("config"), "`boomsim node --config FILE`");
+    }
+
+    /// `list_parameters` as rclcpp answers it (`NodeParameters::
+    /// list_parameters`, rclcpp/src/rclcpp/node_interfaces/
+    /// node_parameters.cpp): a prefix is a whole dotted component, `depth`
+    /// counts the dots below the prefix, and the result's `prefixes` name
+    /// the dotted groups. The node matched any leading characters (`mount`
+    /// listed `mount_x`..`mount_yaw`), ignored `depth` and gave no
+    /// prefixes.
+    #[test]
+    fn list_parameters_matches_prefixes_and_depth_as_rclcpp() {
+        let names = || {
+            [
+                "publish_rate",
+                "mount_x",
+                "deployment.max_speed",
+                "deployment.min_length",
+                "a.b.c",
+            ]
+            .map(String::from)
+            .to_vec()
+        };
+        let ask = |prefixes: &[&str], depth: u64| {
+            let prefixes: Vec<String> = prefixes.iter().map(|p| p.to_string()).collect();
+            list(names(), &prefixes, depth)
+        };
+        let all = ask(&[], 0);
+        assert_eq!(all.names, names());
+        assert_eq!(all.prefixes, ["deployment", "a.b"]);
+        assert!(ask(&["mount"], 0).names.is_empty());
+        assert!(ask(&["publish"], 0).names.is_empty());
+        assert_eq!(ask(&["mount_x"], 0).names, ["mount_x"]);
+        assert_eq!(
+            ask(&["deployment"], 0).names,
+            ["deployment.max_speed", "deployment.min_length"]
+        );
+        // depth 1: no dots below the prefix (or in the name, without one).
+        assert_eq!(ask(&[], 1).names, ["publish_rate", "mount_x"]);
+        assert_eq!(ask(&["a"], 1).names, Vec::<String>::new());
+        assert_eq!(ask(&["a"], 2).names, ["a.b.c"]);
+        assert_eq!(ask(&["a.b"], 1).names, ["a.b.c"]);
+    }
+
+    /// `ros2 param describe /boom use_sim_time` said "no such parameter":
+    /// the parameter is declared (by ros2-client) but had no row.
+    #[test]
+    fn use_sim_time_is_described() {
+        let d = descriptor("use_sim_time", Some(&ParameterValue::Boolean(false)));
+        assert!(d.description.contains("the node is the clock"), "{d:?}");
+        assert!(d.read_only && d.r#type == 1, "{d:?}");
+        let nope = descriptor("nope", None);
+        assert_eq!(nope.description, "no such parameter");
+    }
+
+    /// The live view lists what DDS declares, then the configuration's
+    /// other keys, each name once.
+    #[test]
+    fn the_live_view_lists_the_declared_parameters_then_the_rest_of_the_configuration() {
+        let declared = vec![
+            ("publish_rate".to_owned(), ParameterValue::Double(50.0)),
+            ("time_step".to_owned(), ParameterValue::Double(1e-3)),
+            (
+                "deployment.max_speed".to_owned(),
+                ParameterValue::Double(0.2),
+            ),
+        ];
+        let config = vec![
+            ("solver.time_step".to_owned(), LiveParameter::Float(1e-3)),
+            ("solver.elements".to_owned(), LiveParameter::Integer(24)),
+            ("deployment.max_speed".to_owned(), LiveParameter::Float(0.2)),
+        ];
+        let names: Vec<String> = live_parameters(&declared, config)
             .into_iter()
             .map(|(n, _)| n)
             .collect();
-        let table: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
-        assert_eq!(names, table);
-        assert!(PARAMETERS.iter().all(|p| !p.description.is_empty()));
-        assert_eq!(how_to_set("time_step"), "`--set solver.time_step=VALUE`");
         assert_eq!(
-            how_to_set("publish_rate"),
-            "`--ros-args -p publish_rate:=VALUE`"
+            names,
+            [
+                "publish_rate",
+                "time_step",
+                "deployment.max_speed",
+                "solver.time_step",
+                "solver.elements"
+            ]
         );
-        assert_eq!(how_to_set("config"), "`boomsim node --config FILE`");
     }
 
     /// Issue 20: `set_parameters_atomically` was not served at all (rclpy's

@@ -58,83 +58,32 @@ pub fn parameters_for(
     // (indent, key) of the open mappings, outermost first.
     let mut open: Vec<(usize, String)> = Vec::new();
     let mut out = Vec::new();
-    let mut saw_node = false;
     // The line of each key seen, by its path (`key_path`).
     let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for (index, raw) in text.lines().enumerate() {
         let line_no = index + 1;
-        let line = strip_comment(raw);
-        if line.trim().is_empty() || line.trim() == "---" {
+        let Some((indent, key, value)) = entry(raw).map_err(|e| err(line_no, e))? else {
             continue;
-        }
-        let indent = line.len() - line.trim_start().len();
-        if line[..indent].contains('\t') {
-            return Err(err(
-                line_no,
-                "tabs in indentation; indent with spaces".into(),
-            ));
-        }
-        let body = line.trim();
-        if body.starts_with('-') || body.starts_with('[') || body.starts_with('{') {
-            return Err(err(
-                line_no,
-                "sequences and flow collections are not read; give each parameter as \
-                 `name: value` under `ros__parameters:`"
-                    .into(),
-            ));
-        }
-        let Some((key, value)) = split_key(body) else {
-            return Err(err(
-                line_no,
-                format!("`{body}` is not `key: value` or `key:`"),
-            ));
         };
         while open.last().is_some_and(|(i, _)| *i >= indent) {
             open.pop();
         }
-        let depth = open.len();
-        if let Some(reason) = repeated(&mut seen, &open, key, line_no) {
+        if let Some(reason) =
+            repeated(&mut seen, &open, key, line_no).or_else(|| misplaced(open.len(), key, value))
+        {
             return Err(err(line_no, reason));
         }
-        match (depth, value.is_empty()) {
-            (0, true) | (1, true) => {}
-            (0, false) | (1, false) => {
-                return Err(err(
-                    line_no,
-                    "expected a node key (`/**:`, `boom:`, `/ns/boom:`) holding \
-                     `ros__parameters:`"
-                        .into(),
-                ))
-            }
-            _ => {}
-        }
-        if depth == 1 && key != "ros__parameters" {
-            return Err(err(
-                line_no,
-                format!("`{key}:` under a node key; expected `ros__parameters:`"),
-            ));
-        }
-        if !value.is_empty() {
-            if let Some(reason) = not_scalar(value) {
-                return Err(err(line_no, reason));
-            }
-            let node_key = &open[0].1;
-            if node_matches(node_key, namespace, node_name) {
-                saw_node = true;
-                let mut name: Vec<&str> = open[2..].iter().map(|(_, k)| k.as_str()).collect();
-                name.push(key);
-                out.push((name.join("."), ParamValue::parse(value)));
-            }
-        } else {
-            if depth == 1 && node_matches(&open[0].1, namespace, node_name) {
-                saw_node = true;
-            }
+        if value.is_empty() {
             open.push((indent, key.to_owned()));
+        } else if node_matches(&open[0].1, namespace, node_name) {
+            let mut name: Vec<&str> = open[2..].iter().map(|(_, k)| k.as_str()).collect();
+            name.push(key);
+            out.push((name.join("."), ParamValue::parse(value)));
         }
     }
     // A file for other nodes is fine (rcl ignores it too), but say so if
     // it holds nothing at all for anyone.
-    if !saw_node && out.is_empty() && is_empty(text) {
+    if is_empty(text) {
         let fq = format!("{}/{node_name}", namespace.trim_end_matches('/'));
         return Err(err(
             0,
@@ -142,6 +91,48 @@ pub fn parameters_for(
         ));
     }
     Ok(out)
+}
+
+/// One line read: its indent, key and value (empty for `key:`, which
+/// opens a mapping), `None` for a blank line, a comment or `---`, or why
+/// it is not read (tabs, sequences, flow collections, no `key:`).
+fn entry(raw: &str) -> Result<Option<(usize, &str, &str)>, String> {
+    let line = strip_comment(raw);
+    if line.trim().is_empty() || line.trim() == "---" {
+        return Ok(None);
+    }
+    let indent = line.len() - line.trim_start().len();
+    if line[..indent].contains('\t') {
+        return Err("tabs in indentation; indent with spaces".into());
+    }
+    let body = line.trim();
+    if body.starts_with('-') || body.starts_with('[') || body.starts_with('{') {
+        return Err(
+            "sequences and flow collections are not read; give each parameter as \
+                    `name: value` under `ros__parameters:`"
+                .into(),
+        );
+    }
+    let (key, value) =
+        split_key(body).ok_or_else(|| format!("`{body}` is not `key: value` or `key:`"))?;
+    Ok(Some((indent, key, value)))
+}
+
+/// Why a key at `depth` (0: a node key, 1: the one key under it,
+/// `ros__parameters`; deeper: a parameter or a group of them) with
+/// `value` (empty: it opens a mapping) is refused, if it is.
+fn misplaced(depth: usize, key: &str, value: &str) -> Option<String> {
+    if depth <= 1 && !value.is_empty() {
+        return Some(
+            "expected a node key (`/**:`, `boom:`, `/ns/boom:`) holding `ros__parameters:`".into(),
+        );
+    }
+    if depth == 1 && key != "ros__parameters" {
+        return Some(format!(
+            "`{key}:` under a node key; expected `ros__parameters:`"
+        ));
+    }
+    not_scalar(value)
 }
 
 /// Why a value is not read, if it is not a scalar (a flow collection, an

@@ -5,6 +5,7 @@
 use std::{path::PathBuf, time::Duration};
 
 use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
+use super::param_table::{self, Accepts, Given, Parameter};
 use crate::wire::{MarkerStyle, Mount, TopicNames};
 
 /// What the command line asked for (flags of `boomsim node`; `None` = not
@@ -68,29 +69,11 @@ pub enum SettingsError {
         value: String,
         accepted: String,
     },
-    #[error("`-p {0}:=...`: no such parameter; the node declares {known}", known = PARAMS.join(", "))]
-    UnknownParam(String),
+    #[error("`-p {name}:=...`: {reason}")]
+    UnknownParam { name: String, reason: String },
     #[error(transparent)]
     ParamsFile(#[from] super::params_file::ParamsFileError),
 }
-
-/// The parameters `-p` may set (the read-only mirrors of the boom's
-/// configuration are not settable this way: use `--set`).
-pub const PARAMS: &[&str] = &[
-    "publish_rate",
-    "real_time_factor",
-    "watchdog_timeout",
-    "record",
-    "stop_time",
-    "start_paused",
-    "use_sim_time",
-    "parent_frame",
-    "mount_x",
-    "mount_y",
-    "mount_z",
-    "mount_yaw",
-    "section_width",
-];
 
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
 pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
@@ -108,35 +91,11 @@ pub use crate::run::pace::REAL_TIME_FACTOR_RANGE;
 pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
 pub const DEFAULT_NODE_NAME: &str = "boom";
 
-fn number(
-    flag: Option<f64>,
-    flag_name: &str,
-    ros: &RosArgs,
-    param: &str,
-    default: f64,
-    ok: impl Fn(f64) -> bool,
-    accepted: &str,
-) -> Result<f64, SettingsError> {
-    let (value, source_name) = match (ros.param(param), flag) {
-        (Some(p), _) => {
-            let v = p.as_f64().ok_or_else(|| SettingsError::Bad {
-                source_name: format!("-p {param}"),
-                value: p.to_string(),
-                accepted: format!("a number ({accepted}), not a {}", p.type_name()),
-            })?;
-            (v, format!("-p {param}"))
-        }
-        (None, Some(v)) => (v, flag_name.to_owned()),
-        (None, None) => (default, "default".to_owned()),
-    };
-    if !(value.is_finite() && ok(value)) {
-        return Err(SettingsError::Bad {
-            source_name,
-            value: format!("{value:?}"),
-            accepted: accepted.to_owned(),
-        });
-    }
-    Ok(value)
+/// Publish after every this many steps of `time_step` at `publish_rate`
+/// [Hz]: the rate rounded to a whole number of steps (at least one), at
+/// start and after a run-time set alike.
+pub fn publish_every(publish_rate: f64, time_step: f64) -> u64 {
+    ((1.0 / (publish_rate * time_step)).round() as u64).max(1)
 }
 
 /// Which DDS domain, and whether to stay on loopback: shared by the node
@@ -214,12 +173,156 @@ impl Discovery {
     }
 }
 
-/// A frame id tf2 accepts (it refuses a leading `/`).
-fn valid_frame_id(s: &str) -> bool {
-    !s.is_empty()
-        && !s.starts_with('/')
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+/// Why `name` cannot be given with `-p` or in a parameter file, if it
+/// cannot: not a parameter of the node, or one given another way (the
+/// configuration's, the configuration file).
+fn not_a_ros_arg(name: &str) -> Option<String> {
+    match param_table::row(name) {
+        Some(p) if p.is_ros_arg() => None,
+        Some(p) => Some(format!(
+            "`{name}` is read-only here, it is given with {}",
+            p.how_to_set()
+        )),
+        None => Some(format!(
+            "no such parameter; -p and --params-file set {} (the boom's own keys go in \
+             --config or --set)",
+            param_table::ros_arg_names()
+        )),
+    }
+}
+
+/// The `--ros-args` of the request, the parameter files' values put
+/// before the `-p` ones (so that `-p`, later in the list, wins), every
+/// name and every value that no field checks (`use_sim_time`) checked.
+fn ros_args(req: &NodeRequest) -> Result<RosArgs, SettingsError> {
+    let mut ros = RosArgs::parse(&req.ros_args)?;
+    let namespace = ros.namespace.as_deref().unwrap_or("/");
+    let node_name = ros.node_name.as_deref().unwrap_or(DEFAULT_NODE_NAME);
+    let mut from_files = Vec::new();
+    for file in &ros.params_files {
+        let params = super::params_file::read(file.as_ref(), namespace, node_name)?;
+        for (name, _) in &params {
+            if let Some(reason) = not_a_ros_arg(name) {
+                return Err(SettingsError::Bad {
+                    source_name: format!("--params-file {file}"),
+                    value: name.clone(),
+                    accepted: reason,
+                });
+            }
+        }
+        from_files.extend(params);
+    }
+    from_files.append(&mut ros.params);
+    ros.params = from_files;
+    for (name, value) in &ros.params {
+        if let Some(reason) = not_a_ros_arg(name) {
+            return Err(SettingsError::UnknownParam {
+                name: name.clone(),
+                reason,
+            });
+        }
+        let row = param_table::row(name).filter(|p| p.accepts == Accepts::False);
+        if let Some(row) = row.filter(|_| *value != ParamValue::Bool(false)) {
+            return Err(SettingsError::Bad {
+                source_name: format!("-p {name}"),
+                value: format!("{value:?}"),
+                accepted: row.accepted(),
+            });
+        }
+    }
+    Ok(ros)
+}
+
+/// The values given at start: `-p` (and parameter files) over the flags
+/// over the defaults, each checked by its row of the table.
+struct Start<'a> {
+    ros: &'a RosArgs,
+}
+
+impl Start<'_> {
+    fn row(name: &str) -> Result<&'static Parameter, SettingsError> {
+        param_table::row(name).ok_or_else(|| SettingsError::UnknownParam {
+            name: name.to_owned(),
+            reason: "no such parameter".into(),
+        })
+    }
+
+    fn bad(source_name: String, value: String, row: &Parameter) -> SettingsError {
+        SettingsError::Bad {
+            source_name,
+            value,
+            accepted: row.accepted(),
+        }
+    }
+
+    /// A number: `-p NAME`, else the flag's value, else `default`.
+    fn number(&self, name: &str, flag: Option<f64>, default: f64) -> Result<f64, SettingsError> {
+        let row = Self::row(name)?;
+        let (value, source_name) = match (self.ros.param(name), flag) {
+            (Some(p), _) => {
+                let v = p.as_f64().ok_or_else(|| SettingsError::Bad {
+                    source_name: format!("-p {name}"),
+                    value: p.to_string(),
+                    accepted: format!("a number ({}), not a {}", row.accepted(), p.type_name()),
+                })?;
+                (v, format!("-p {name}"))
+            }
+            (None, Some(v)) => {
+                let flag = match row.given {
+                    Given::RosArg { flag: Some(flag) } => flag,
+                    _ => name,
+                };
+                (v, flag.to_owned())
+            }
+            (None, None) => (default, "default".to_owned()),
+        };
+        if !row.accepts.admits(value) {
+            return Err(Self::bad(source_name, format!("{value:?}"), row));
+        }
+        Ok(value)
+    }
+
+    /// A boolean: `-p NAME`, else the flag.
+    fn boolean(&self, name: &str, flag: bool) -> Result<bool, SettingsError> {
+        match self.ros.param(name) {
+            None => Ok(flag),
+            Some(ParamValue::Bool(b)) => Ok(*b),
+            Some(other) => Err(Self::bad(
+                format!("-p {name}"),
+                other.to_string(),
+                Self::row(name)?,
+            )),
+        }
+    }
+
+    /// A string `-p NAME` that `ok` accepts, if given.
+    fn text(&self, name: &str, ok: impl Fn(&str) -> bool) -> Result<Option<String>, SettingsError> {
+        match self.ros.param(name) {
+            None => Ok(None),
+            Some(ParamValue::String(s)) if ok(s) => Ok(Some(s.clone())),
+            Some(other) => Err(Self::bad(
+                format!("-p {name}"),
+                other.to_string(),
+                Self::row(name)?,
+            )),
+        }
+    }
+
+    fn mount(&self) -> Result<Mount, SettingsError> {
+        let parent_frame = self
+            .text("parent_frame", Accepts::admits_frame_id)?
+            .unwrap_or_else(|| crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned());
+        let coordinate = |name: &str| self.number(name, None, 0.0);
+        Ok(Mount {
+            parent_frame,
+            position: [
+                coordinate("mount_x")?,
+                coordinate("mount_y")?,
+                coordinate("mount_z")?,
+            ],
+            yaw: coordinate("mount_yaw")?,
+        })
+    }
 }
 
 impl NodeSettings {
@@ -228,153 +331,40 @@ impl NodeSettings {
         req: &NodeRequest,
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<NodeSettings, SettingsError> {
-        let mut ros = RosArgs::parse(&req.ros_args)?;
-        // Parameter files first, so that `-p` (later in the list) wins.
+        let ros = ros_args(req)?;
         let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
         let node_name = ros
             .node_name
             .clone()
             .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
-        let mut from_files = Vec::new();
-        for file in &ros.params_files {
-            let params = super::params_file::read(file.as_ref(), &namespace, &node_name)?;
-            for (name, _) in &params {
-                if !PARAMS.contains(&name.as_str()) {
-                    return Err(SettingsError::Bad {
-                        source_name: format!("--params-file {file}"),
-                        value: name.clone(),
-                        accepted: format!(
-                            "parameters of the node: {} (the boom's own keys go in \
-                             --config or --set)",
-                            PARAMS.join(", ")
-                        ),
-                    });
-                }
-            }
-            from_files.extend(params);
-        }
-        from_files.append(&mut ros.params);
-        ros.params = from_files;
-        for (name, value) in &ros.params {
-            if !PARAMS.contains(&name.as_str()) {
-                return Err(SettingsError::UnknownParam(name.clone()));
-            }
-            if name == "use_sim_time" && *value != ParamValue::Bool(false) {
-                return Err(SettingsError::Bad {
-                    source_name: "-p use_sim_time".into(),
-                    value: format!("{value:?}"),
-                    accepted: "false: the node is the clock (it publishes /clock)".into(),
-                });
-            }
-        }
-        let publish_rate = number(
-            req.publish_rate,
-            "--publish-rate",
-            &ros,
-            "publish_rate",
-            DEFAULT_PUBLISH_RATE,
-            |v| (PUBLISH_RATE_RANGE.0..=PUBLISH_RATE_RANGE.1).contains(&v),
-            &format!(
-                "a rate from {:?} to {:?} Hz of simulated time",
-                PUBLISH_RATE_RANGE.0, PUBLISH_RATE_RANGE.1
-            ),
-        )?;
-        let real_time_factor = number(
-            req.real_time_factor,
-            "--real-time-factor",
-            &ros,
-            "real_time_factor",
-            1.0,
-            crate::run::pace::accepts_real_time_factor,
-            &format!(
-                "0 (as fast as possible) or a factor from {:?} to {:?}",
-                REAL_TIME_FACTOR_RANGE.0, REAL_TIME_FACTOR_RANGE.1
-            ),
-        )?;
-        let watchdog = number(
-            req.watchdog_timeout,
-            "--watchdog-timeout",
-            &ros,
+        let start = Start { ros: &ros };
+        // In the order of the table (the first refusal is the one said).
+        let publish_rate = start.number("publish_rate", req.publish_rate, DEFAULT_PUBLISH_RATE)?;
+        let real_time_factor = start.number("real_time_factor", req.real_time_factor, 1.0)?;
+        let watchdog = start.number(
             "watchdog_timeout",
+            req.watchdog_timeout,
             DEFAULT_WATCHDOG_TIMEOUT,
-            |v| (0.0..=MAX_WATCHDOG_TIMEOUT).contains(&v),
-            &format!("a wall time from 0 (no watchdog) to {MAX_WATCHDOG_TIMEOUT:?} s (a day)"),
         )?;
-        let stop_time = number(
-            req.stop_time,
-            "--stop-time",
-            &ros,
-            "stop_time",
-            0.0,
-            |v| v >= 0.0,
-            "a simulated time >= 0 in seconds (0 = run until stopped)",
-        )?;
-        let record = match ros.param("record") {
-            Some(ParamValue::String(s)) if s.is_empty() => None,
-            Some(ParamValue::String(s)) => Some(PathBuf::from(s)),
-            Some(other) => {
-                return Err(SettingsError::Bad {
-                    source_name: "-p record".into(),
-                    value: other.to_string(),
-                    accepted: "a file path (a string)".into(),
-                })
-            }
+        let stop_time = start.number("stop_time", req.stop_time, 0.0)?;
+        let record = match start.text("record", |_| true)? {
+            Some(path) => (!path.is_empty()).then(|| PathBuf::from(path)),
             None => req.record.clone(),
         };
-
-        let start_paused = match ros.param("start_paused") {
-            None => req.start_paused,
-            Some(ParamValue::Bool(b)) => *b,
-            Some(other) => {
-                return Err(SettingsError::Bad {
-                    source_name: "-p start_paused".into(),
-                    value: other.to_string(),
-                    accepted: "true or false".into(),
-                })
-            }
-        };
+        let start_paused = start.boolean("start_paused", req.start_paused)?;
         let Discovery {
             domain_id,
             localhost_only,
         } = Discovery::resolve(req.localhost_only, req.network, env)?;
-        let parent_frame = match ros.param("parent_frame") {
-            None => crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned(),
-            Some(ParamValue::String(s)) if valid_frame_id(s) => s.clone(),
-            Some(other) => {
-                return Err(SettingsError::Bad {
-                    source_name: "-p parent_frame".into(),
-                    value: other.to_string(),
-                    accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / \
-                               (no leading /)"
-                        .into(),
-                })
-            }
-        };
-        let coordinate = |name: &str, what: &str| number(None, "", &ros, name, 0.0, |_| true, what);
-        let mount = Mount {
-            parent_frame,
-            position: [
-                coordinate("mount_x", "a finite x [m] in the parent frame")?,
-                coordinate("mount_y", "a finite y [m] in the parent frame")?,
-                coordinate("mount_z", "a finite z [m] in the parent frame")?,
-            ],
-            yaw: coordinate("mount_yaw", "a finite angle [rad]")?,
-        };
-        let section_width = number(
-            None,
-            "",
-            &ros,
+        let mount = start.mount()?;
+        let section_width = start.number(
             "section_width",
+            None,
             crate::wire::markers::DEFAULT_SECTION_WIDTH,
-            |v| v > 0.0,
-            "a width > 0 in metres",
         )?;
-
         let topics =
             TopicNames::from_table(|t| ros.resolve_topic(t.node_name, &namespace, &node_name));
         Ok(NodeSettings {
-            namespace,
-            node_name,
             domain_id,
             localhost_only,
             topics,
@@ -388,13 +378,14 @@ impl NodeSettings {
             log_level: ros.log_level.unwrap_or_default(),
             mount,
             marker_style: MarkerStyle { section_width },
+            namespace,
+            node_name,
         })
     }
 
-    /// Publish after every this many steps of `time_step`: the rate is
-    /// rounded to a whole number of steps (at least one).
+    /// Publish after every this many steps of `time_step` ([`publish_every`]).
     pub fn publish_every(&self, time_step: f64) -> u64 {
-        ((1.0 / (self.publish_rate * time_step)).round() as u64).max(1)
+        publish_every(self.publish_rate, time_step)
     }
 }
 
@@ -496,6 +487,35 @@ mod tests {
         let e =
             NodeSettings::resolve(&req(&["--ros-args", "-p", "colour:=red"]), &no_env).unwrap_err();
         assert!(e.to_string().contains("`-p colour:=...`"), "{e}");
+    }
+
+    /// `-p time_step:=0.002` was refused as "no such parameter; the node
+    /// declares publish_rate, ..." although the node declares `time_step`:
+    /// a parameter given another way is refused saying how to give it.
+    #[test]
+    fn a_parameter_given_another_way_is_refused_saying_how() {
+        for (name, how) in [
+            ("time_step", "--set solver.time_step=VALUE"),
+            ("deployment.max_speed", "--set deployment.max_speed=VALUE"),
+            ("config", "--config FILE"),
+        ] {
+            let e = NodeSettings::resolve(
+                &req(&["--ros-args", "-p", &format!("{name}:=1.0")]),
+                &no_env,
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains(how) && !e.contains("no such parameter"), "{e}");
+        }
+        // `use_sim_time` may be given, false only.
+        assert!(
+            NodeSettings::resolve(&req(&["--ros-args", "-p", "use_sim_time:=false"]), &no_env)
+                .is_ok()
+        );
+        let e = NodeSettings::resolve(&req(&["--ros-args", "-p", "use_sim_time:=true"]), &no_env)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the node is the clock"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,620 @@
+//! The node's parameters in one table: [`PARAMETERS`], one row a
+//! parameter, in declaration order (name, type, unit, what it accepts,
+//! what it means, how it is given at start, where its value comes from,
+//! and whether and how it changes while the node runs).
+//!
+//! Everything that speaks of a parameter reads it from here:
+//!
+//! * the start-time settings ([`super::settings`]): which names `-p` and a
+//!   parameter file may set, their flags, and the check of each value
+//!   ([`Accepts`]);
+//! * the parameter services ([`super::params`]): the values declared, the
+//!   check of a run-time set (the same [`Accepts`] as at start), what
+//!   `describe_parameters` says (description, `FloatingPointRange`,
+//!   read-only);
+//! * the node's loop: an accepted run-time set becomes a typed
+//!   [`ParameterChange`] by one lookup ([`change`]), the row's
+//!   [`Applies::RunTime`];
+//! * the live view's parameter list ([`super::params::live_parameters`]);
+//! * the README's parameter table ([`markdown_table`], held to the README
+//!   by `tests/param_table.rs`).
+//!
+//! A row given with `-p` ([`Given::RosArg`]) is checked when the node
+//! starts; a row that mirrors the boom's configuration
+//! ([`Given::ConfigKey`]) is checked by the configuration's own rules when
+//! it is loaded (`--set`), and its [`Accepts`] is what a run-time set of it
+//! accepts.
+
+use super::args::ParamValue;
+use super::settings::{NodeSettings, MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
+use crate::core::{Params, MIN_GOAL_SPEED};
+use crate::run::pace::REAL_TIME_FACTOR_RANGE;
+
+/// The type of a parameter (its `rcl_interfaces/ParameterType`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Double,
+    Bool,
+    String,
+}
+
+impl Kind {
+    /// As `ros2 param describe` names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Double => "double",
+            Kind::Bool => "bool",
+            Kind::String => "string",
+        }
+    }
+}
+
+/// The values a parameter accepts, at start and (if it changes at run
+/// time) in a run-time set: the one statement of its range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accepts {
+    /// A number in `[from, to]` (a `FloatingPointRange`).
+    Range { from: f64, to: f64 },
+    /// 0, or a number in `[from, to]`: a `FloatingPointRange` of
+    /// `[0, to]` and the gap below `from` checked besides.
+    ZeroOrRange { from: f64, to: f64 },
+    /// A finite number > 0.
+    Positive,
+    /// A finite number >= 0.
+    NonNegative,
+    /// Any finite number.
+    Finite,
+    /// `true` or `false`.
+    Bool,
+    /// `false` only.
+    False,
+    /// A frame id tf2 accepts: letters, digits, `_` and `/`, no leading `/`.
+    FrameId,
+    /// A file path; empty: none.
+    Path,
+    /// What the boom's configuration accepts, checked when it is loaded.
+    Configuration,
+}
+
+impl Accepts {
+    /// Whether a number is accepted (`false` for a row of another type).
+    pub fn admits(self, x: f64) -> bool {
+        let within = |from: f64, to: f64| x >= from && x <= to;
+        x.is_finite()
+            && match self {
+                Accepts::Range { from, to } => within(from, to),
+                Accepts::ZeroOrRange { from, to } => x == 0.0 || within(from, to),
+                Accepts::Positive => x > 0.0,
+                Accepts::NonNegative => x >= 0.0,
+                Accepts::Finite | Accepts::Configuration => true,
+                _ => false,
+            }
+    }
+
+    /// The inclusive range a `FloatingPointRange` can state, if any.
+    pub fn floating_point_range(self) -> Option<(f64, f64)> {
+        match self {
+            Accepts::Range { from, to } => Some((from, to)),
+            Accepts::ZeroOrRange { to, .. } => Some((0.0, to)),
+            _ => None,
+        }
+    }
+
+    /// Whether a frame id is accepted ([`Accepts::FrameId`]).
+    pub fn admits_frame_id(s: &str) -> bool {
+        !s.is_empty()
+            && !s.starts_with('/')
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+    }
+
+    /// A short form for the README's table.
+    fn short(self) -> String {
+        match self {
+            Accepts::Range { from, to } => format!("[{from}, {to}]"),
+            Accepts::ZeroOrRange { from, to } => format!("0 or [{from}, {to}]"),
+            Accepts::Positive => "> 0".into(),
+            Accepts::NonNegative => ">= 0".into(),
+            Accepts::Finite => "finite".into(),
+            Accepts::Bool => "true, false".into(),
+            Accepts::False => "false".into(),
+            Accepts::FrameId => "a tf2 frame id".into(),
+            Accepts::Path => "a path".into(),
+            Accepts::Configuration => "as the configuration".into(),
+        }
+    }
+}
+
+/// How a parameter is given at start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Given {
+    /// `boomsim node --config FILE`.
+    ConfigFile,
+    /// A key of the boom's configuration, `--set KEY=VALUE` (or the file).
+    ConfigKey(&'static str),
+    /// `--ros-args -p NAME:=VALUE`, a parameter file, or the flag (`-p`
+    /// and the file win over the flag).
+    RosArg { flag: Option<&'static str> },
+}
+
+/// Where the node's value of a parameter comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum Value {
+    /// The resolved settings.
+    Setting(fn(&NodeSettings) -> ParamValue),
+    /// The solver's time step.
+    SolverTimeStep,
+    /// The boom's configuration.
+    Config(fn(&Params) -> f64),
+    /// Declared by ros2-client's parameter store itself (`use_sim_time`),
+    /// always `false` here.
+    RosClient,
+}
+
+/// A run-time change of a parameter, typed, as the node's loop applies it
+/// (from the next step on).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParameterChange {
+    /// `publish_rate` [Hz of simulated time].
+    PublishRate(f64),
+    /// `real_time_factor` (0: as fast as possible).
+    RealTimeFactor(f64),
+    /// `watchdog_timeout` [s of wall time] (0: off).
+    WatchdogTimeout(f64),
+    /// `deployment.max_speed` [m/s].
+    MaxSpeed(f64),
+    /// `deployment.max_acceleration` [m/s^2].
+    MaxAcceleration(f64),
+}
+
+impl ParameterChange {
+    /// What the change does, as the README's table says it.
+    pub fn effect(self) -> &'static str {
+        match self {
+            ParameterChange::PublishRate(_) => {
+                "publication every round(1 / (rate time_step)) steps (at least 1)"
+            }
+            ParameterChange::RealTimeFactor(_) => "the pace, counted again from the change",
+            ParameterChange::WatchdogTimeout(_) => {
+                "the watchdog's timeout, counted again from the change"
+            }
+            ParameterChange::MaxSpeed(_) | ParameterChange::MaxAcceleration(_) => {
+                "the drive's limit in the core (`Simulation::set_drive_limits`)"
+            }
+        }
+    }
+}
+
+/// Whether and how a parameter changes while the node runs.
+#[derive(Debug, Clone, Copy)]
+pub enum Applies {
+    /// Fixed at start; a set that would change it is refused.
+    ReadOnly,
+    /// Settable (`ros2 param set`) within [`Parameter::accepts`]; an
+    /// accepted value becomes this change.
+    RunTime(fn(f64) -> ParameterChange),
+}
+
+/// One row of [`PARAMETERS`].
+#[derive(Debug, Clone, Copy)]
+pub struct Parameter {
+    pub name: &'static str,
+    pub kind: Kind,
+    /// SI unit ("" for none).
+    pub unit: &'static str,
+    pub accepts: Accepts,
+    /// What a refusal says is accepted: `{from}` and `{to}` stand for the
+    /// ends of the range of [`Parameter::accepts`].
+    pub accepted: &'static str,
+    /// What `ros2 param describe` says.
+    pub description: &'static str,
+    pub given: Given,
+    pub value: Value,
+    pub applies: Applies,
+}
+
+impl Parameter {
+    /// Whether it can be set while the node runs.
+    pub fn is_run_time(&self) -> bool {
+        matches!(self.applies, Applies::RunTime(_))
+    }
+
+    /// What would be accepted, in words, with the numbers of the range.
+    pub fn accepted(&self) -> String {
+        let (from, to) = match self.accepts {
+            Accepts::Range { from, to } | Accepts::ZeroOrRange { from, to } => (from, to),
+            _ => (0.0, 0.0),
+        };
+        self.accepted
+            .replace("{from}", &format!("{from:?}"))
+            .replace("{to}", &format!("{to:?}"))
+    }
+
+    /// How it is given at start, as a refusal says it.
+    pub fn how_to_set(&self) -> String {
+        match self.given {
+            Given::ConfigFile => "`boomsim node --config FILE`".to_owned(),
+            Given::ConfigKey(key) => format!("`--set {key}=VALUE`"),
+            Given::RosArg { .. } => format!("`--ros-args -p {}:=VALUE`", self.name),
+        }
+    }
+
+    /// Whether `-p` and a parameter file may set it.
+    pub fn is_ros_arg(&self) -> bool {
+        matches!(self.given, Given::RosArg { .. })
+    }
+}
+
+const fn double(name: &'static str, unit: &'static str) -> Parameter {
+    Parameter {
+        name,
+        kind: Kind::Double,
+        unit,
+        accepts: Accepts::Finite,
+        accepted: "",
+        description: "",
+        given: Given::RosArg { flag: None },
+        value: Value::RosClient,
+        applies: Applies::ReadOnly,
+    }
+}
+
+/// A row of the boom's configuration, read-only unless made run-time.
+const fn config(
+    name: &'static str,
+    key: &'static str,
+    unit: &'static str,
+    value: fn(&Params) -> f64,
+    description: &'static str,
+) -> Parameter {
+    Parameter {
+        accepts: Accepts::Configuration,
+        accepted: "what the configuration accepts",
+        description,
+        given: Given::ConfigKey(key),
+        value: Value::Config(value),
+        ..double(name, unit)
+    }
+}
+
+/// Every parameter of the node, in declaration order.
+pub const PARAMETERS: [Parameter; 19] = [
+    Parameter {
+        kind: Kind::String,
+        accepts: Accepts::Path,
+        accepted: "a configuration file (`--config`)",
+        description: "configuration file of the boom (empty: the embedded default)",
+        given: Given::ConfigFile,
+        value: Value::Setting(|s| ParamValue::String(s.config_source.clone())),
+        ..double("config", "")
+    },
+    Parameter {
+        accepts: Accepts::Range {
+            from: PUBLISH_RATE_RANGE.0,
+            to: PUBLISH_RATE_RANGE.1,
+        },
+        accepted: "a rate from {from} to {to} Hz of simulated time",
+        description: "publication rate in simulated time [Hz], rounded to whole steps",
+        given: Given::RosArg {
+            flag: Some("--publish-rate"),
+        },
+        value: Value::Setting(|s| ParamValue::Double(s.publish_rate)),
+        applies: Applies::RunTime(ParameterChange::PublishRate),
+        ..double("publish_rate", "Hz")
+    },
+    Parameter {
+        accepts: Accepts::ZeroOrRange {
+            from: REAL_TIME_FACTOR_RANGE.0,
+            to: REAL_TIME_FACTOR_RANGE.1,
+        },
+        accepted: "0 (as fast as possible) or a factor from {from} to {to}",
+        description: "simulated seconds per wall second (0 = as fast as possible; otherwise at \
+                      least 0.001)",
+        given: Given::RosArg {
+            flag: Some("--real-time-factor"),
+        },
+        value: Value::Setting(|s| ParamValue::Double(s.real_time_factor)),
+        applies: Applies::RunTime(ParameterChange::RealTimeFactor),
+        ..double("real_time_factor", "")
+    },
+    Parameter {
+        accepts: Accepts::Range {
+            from: 0.0,
+            to: MAX_WATCHDOG_TIMEOUT,
+        },
+        accepted: "a wall time from 0 (no watchdog) to {to} s (a day)",
+        description: "wall seconds without a command before the commanded speed is set to 0 \
+                      (0 = off)",
+        given: Given::RosArg {
+            flag: Some("--watchdog-timeout"),
+        },
+        value: Value::Setting(|s| ParamValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64()))),
+        applies: Applies::RunTime(ParameterChange::WatchdogTimeout),
+        ..double("watchdog_timeout", "s")
+    },
+    Parameter {
+        kind: Kind::String,
+        accepts: Accepts::Path,
+        accepted: "a file path (a string)",
+        description: "MCAP file the run is recorded to (empty: not recorded)",
+        given: Given::RosArg {
+            flag: Some("--record"),
+        },
+        value: Value::Setting(|s| {
+            ParamValue::String(
+                s.record
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+            )
+        }),
+        ..double("record", "")
+    },
+    Parameter {
+        accepts: Accepts::NonNegative,
+        accepted: "a simulated time >= 0 in seconds (0 = run until stopped)",
+        description: "simulated time at which the node stops by itself [s] (0 = never)",
+        given: Given::RosArg {
+            flag: Some("--stop-time"),
+        },
+        value: Value::Setting(|s| ParamValue::Double(s.stop_time.unwrap_or(0.0))),
+        ..double("stop_time", "s")
+    },
+    Parameter {
+        kind: Kind::Bool,
+        accepts: Accepts::Bool,
+        accepted: "true or false",
+        description: "the clock was held at its start until the first command",
+        given: Given::RosArg {
+            flag: Some("--start-paused"),
+        },
+        value: Value::Setting(|s| ParamValue::Bool(s.start_paused)),
+        ..double("start_paused", "")
+    },
+    Parameter {
+        kind: Kind::Bool,
+        accepts: Accepts::False,
+        accepted: "false: the node is the clock (it publishes /clock)",
+        description: "false: the node is the clock (it publishes /clock)",
+        value: Value::RosClient,
+        ..double("use_sim_time", "")
+    },
+    Parameter {
+        kind: Kind::String,
+        accepts: Accepts::FrameId,
+        accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / (no leading /)",
+        description: "parent frame of the static transform on /tf_static (REP 105 world frame)",
+        value: Value::Setting(|s| ParamValue::String(s.mount.parent_frame.clone())),
+        ..double("parent_frame", "")
+    },
+    Parameter {
+        accepted: "a finite x [m] in the parent frame",
+        description: "guide exit in the parent frame, x [m]",
+        value: Value::Setting(|s| ParamValue::Double(s.mount.position[0])),
+        ..double("mount_x", "m")
+    },
+    Parameter {
+        accepted: "a finite y [m] in the parent frame",
+        description: "guide exit in the parent frame, y [m]",
+        value: Value::Setting(|s| ParamValue::Double(s.mount.position[1])),
+        ..double("mount_y", "m")
+    },
+    Parameter {
+        accepted: "a finite z [m] in the parent frame",
+        description: "guide exit in the parent frame, z (up) [m]",
+        value: Value::Setting(|s| ParamValue::Double(s.mount.position[2])),
+        ..double("mount_z", "m")
+    },
+    Parameter {
+        accepted: "a finite angle [rad]",
+        description: "heading of the deploy direction about the parent's z [rad]",
+        value: Value::Setting(|s| ParamValue::Double(s.mount.yaw)),
+        ..double("mount_yaw", "rad")
+    },
+    Parameter {
+        accepts: Accepts::Positive,
+        accepted: "a width > 0 in metres",
+        description: "width of the beam's section drawn on /boom/markers [m]",
+        value: Value::Setting(|s| ParamValue::Double(s.marker_style.section_width)),
+        ..double("section_width", "m")
+    },
+    Parameter {
+        value: Value::SolverTimeStep,
+        ..config(
+            "time_step",
+            "solver.time_step",
+            "s",
+            |p| p.solver.time_step,
+            "solver time step [s] (solver.time_step)",
+        )
+    },
+    config(
+        "deployment.min_length",
+        "deployment.min_length",
+        "m",
+        |p| p.deployment.min_length,
+        "retraction stops at this deployed length [m]",
+    ),
+    config(
+        "deployment.max_length",
+        "deployment.max_length",
+        "m",
+        |p| p.deployment.max_length,
+        "full deployed length [m]",
+    ),
+    Parameter {
+        // A length goal's speed limit is at least MIN_GOAL_SPEED, so the
+        // drive's limit is too (a goal must finish).
+        accepts: Accepts::Range {
+            from: MIN_GOAL_SPEED,
+            to: 10.0,
+        },
+        accepted: "a speed from {from} to {to} m/s",
+        applies: Applies::RunTime(ParameterChange::MaxSpeed),
+        ..config(
+            "deployment.max_speed",
+            "deployment.max_speed",
+            "m/s",
+            |p| p.deployment.max_speed,
+            "commands beyond this speed are clamped to it [m/s]",
+        )
+    },
+    Parameter {
+        accepts: Accepts::Range {
+            from: 0.001,
+            to: 100.0,
+        },
+        accepted: "an acceleration from {from} to {to} m/s^2",
+        applies: Applies::RunTime(ParameterChange::MaxAcceleration),
+        ..config(
+            "deployment.max_acceleration",
+            "deployment.max_acceleration",
+            "m/s^2",
+            |p| p.deployment.max_acceleration,
+            "the drive follows the command at most this fast [m/s^2]",
+        )
+    },
+];
+
+/// The row of a parameter.
+pub fn row(name: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// The typed change an accepted run-time set of `name` to `value` makes:
+/// the one lookup between a set and its effect (`None`: not a run-time
+/// parameter).
+pub fn change(name: &str, value: f64) -> Option<ParameterChange> {
+    match row(name)?.applies {
+        Applies::RunTime(change) => Some(change(value)),
+        Applies::ReadOnly => None,
+    }
+}
+
+/// The names `-p` and a parameter file may set, for a refusal.
+pub fn ros_arg_names() -> String {
+    let names: Vec<&str> = PARAMETERS
+        .iter()
+        .filter(|p| p.is_ros_arg())
+        .map(|p| p.name)
+        .collect();
+    names.join(", ")
+}
+
+/// The configuration's values of the rows that mirror it (except the
+/// time step, which the solver gives): what [`super::params::declared`]
+/// takes as `extra`.
+pub fn config_values(params: &Params) -> Vec<(String, f64)> {
+    PARAMETERS
+        .iter()
+        .filter_map(|p| match p.value {
+            Value::Config(value) => Some((p.name.to_owned(), value(params))),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The README's parameter table (markdown), one line a row.
+pub fn markdown_table() -> String {
+    let mut text = String::from(
+        "| parameter | type | unit | accepts | given at start | while the node runs | meaning |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for p in &PARAMETERS {
+        let given = match p.given {
+            Given::ConfigFile => "`--config FILE`".to_owned(),
+            Given::ConfigKey(key) => format!("`--set {key}=`"),
+            Given::RosArg { flag: Some(flag) } => format!("`-p`, file, `{flag}`"),
+            Given::RosArg { flag: None } => "`-p`, file".to_owned(),
+        };
+        let runs = match p.applies {
+            Applies::ReadOnly => "read-only".to_owned(),
+            Applies::RunTime(change) => format!("settable: {}", change(0.0).effect()),
+        };
+        let accepts = match p.given {
+            Given::ConfigKey(_) if p.is_run_time() => {
+                format!("{} (a run-time set)", p.accepts.short())
+            }
+            _ => p.accepts.short(),
+        };
+        text.push_str(&format!(
+            "| `{}` | {} | {} | {accepts} | {given} | {runs} | {} |\n",
+            p.name,
+            p.kind.name(),
+            p.unit,
+            p.description,
+        ));
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each row is consistent with itself: a refusal's words carry the
+    /// numbers of its range, a run-time row has a range a
+    /// `FloatingPointRange` can state, the kind matches the check, and
+    /// the names are unique.
+    #[test]
+    fn every_row_says_what_it_checks() {
+        for (i, p) in PARAMETERS.iter().enumerate() {
+            assert!(
+                !p.description.is_empty() && !p.accepted.is_empty(),
+                "{}",
+                p.name
+            );
+            if let Accepts::Range { .. } | Accepts::ZeroOrRange { .. } = p.accepts {
+                assert!(p.accepted.contains("{to}"), "{}", p.name);
+            }
+            if p.is_run_time() {
+                assert!(p.accepts.floating_point_range().is_some(), "{}", p.name);
+                assert_eq!(p.kind, Kind::Double, "{}", p.name);
+            }
+            let numeric = matches!(
+                p.accepts,
+                Accepts::Range { .. }
+                    | Accepts::ZeroOrRange { .. }
+                    | Accepts::Positive
+                    | Accepts::NonNegative
+                    | Accepts::Finite
+                    | Accepts::Configuration
+            );
+            assert_eq!(numeric, p.kind == Kind::Double, "{}", p.name);
+            assert!(
+                PARAMETERS[..i].iter().all(|q| q.name != p.name),
+                "{} twice",
+                p.name
+            );
+        }
+    }
+
+    #[test]
+    fn a_run_time_set_is_one_lookup_to_its_change() {
+        assert_eq!(
+            change("publish_rate", 10.0),
+            Some(ParameterChange::PublishRate(10.0))
+        );
+        assert_eq!(
+            change("deployment.max_acceleration", 0.5),
+            Some(ParameterChange::MaxAcceleration(0.5))
+        );
+        assert_eq!(change("time_step", 1e-3), None);
+        assert_eq!(change("nope", 1.0), None);
+        let run_time: Vec<&str> = PARAMETERS
+            .iter()
+            .filter(|p| p.is_run_time())
+            .map(|p| p.name)
+            .collect();
+        assert_eq!(
+            run_time,
+            [
+                "publish_rate",
+                "real_time_factor",
+                "watchdog_timeout",
+                "deployment.max_speed",
+                "deployment.max_acceleration"
+            ]
+        );
+    }
+}
