@@ -629,7 +629,7 @@ impl RosIo {
     }
 
     /// Answers pending parameter requests (both layouts).
-    pub fn serve_cyclone_parameters(&mut self) {
+    pub fn serve_parameters(&mut self) {
         if let Some(node) = &self.node {
             for srv in &self.param_servers {
                 srv.serve(node);

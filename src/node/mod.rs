@@ -572,7 +572,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             self.serve_deploy_to(Instant::now());
             self.io.drain_commands(&mut self.commands);
             self.drain_live_commands();
-            self.io.serve_cyclone_parameters();
+            self.io.serve_parameters();
             if last_publish.elapsed() >= Duration::from_secs(1) {
                 last_publish = Instant::now();
                 self.io.publish(first.clone());
@@ -592,7 +592,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 break;
             }
             std::thread::sleep(wait.min(Duration::from_millis(20)));
-            self.io.serve_cyclone_parameters();
+            self.io.serve_parameters();
             self.io.poll_services(Instant::now());
         }
     }
@@ -667,7 +667,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             let now = Instant::now();
             self.io.drain_commands(&mut self.commands);
             self.io.drain_hub_rate_commands(&mut self.hub_rates);
-            self.io.serve_cyclone_parameters();
+            self.io.serve_parameters();
             self.apply_parameter_changes(now);
             self.publish_diagnostics(now);
             self.serve_requests(now);
@@ -866,7 +866,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// Parameter services, write errors, the recording's flush every
     /// 0.5 s of wall time (or its end after a failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
-        self.io.serve_cyclone_parameters();
+        self.io.serve_parameters();
         self.apply_parameter_changes(now);
         self.publish_diagnostics(now);
         if let Some(e) = self.io.take_write_error() {
