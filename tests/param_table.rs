@@ -9,9 +9,25 @@
 //! renamed, retyped, given another range, or made run-time in the code
 //! and not in the README (or the other way round) fails here, naming the
 //! first differing line and printing the table to paste.
+//!
+//! And the node's live view lists what DDS declares, a run-time set
+//! included: after `set_parameters` of `publish_rate` over DDS, a
+//! Foxglove client (`tungstenite`, the protocol's JSON `getParameters`)
+//! reads the new value. Exact equality: the value set is the value read.
 #![cfg(feature = "ros2")]
 
+use std::io::BufRead;
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
 use boomsim::node::param_table::{markdown_table, PARAMETERS};
+use ros2_client::{
+    rcl_interfaces::{SetParametersRequest, SetParametersResponse},
+    Name, ServiceMapping, ServiceTypeName,
+};
+
+mod common;
+use common::dds::*;
 
 #[test]
 fn readme_parameter_table_is_the_node_s_table() {
@@ -43,4 +59,109 @@ fn readme_parameter_table_is_the_node_s_table() {
     );
     // Two lines of header, one a parameter.
     assert_eq!(wanted.len(), PARAMETERS.len() + 2);
+}
+
+/// The value of `name` a Foxglove client gets from the live view.
+fn live_value(ws: &mut tungstenite::WebSocket<TcpStream>, name: &str) -> serde_json::Value {
+    ws.send(tungstenite::Message::text(
+        serde_json::json!({"op": "getParameters", "parameterNames": [name], "id": "get"})
+            .to_string(),
+    ))
+    .unwrap();
+    loop {
+        let tungstenite::Message::Text(text) = ws.read().unwrap() else {
+            continue;
+        };
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        if v["op"] == "parameterValues" && v["id"] == "get" {
+            let p = v["parameters"].as_array().unwrap();
+            return p
+                .iter()
+                .find(|p| p["name"] == name)
+                .map_or(serde_json::Value::Null, |p| p["value"].clone());
+        }
+    }
+}
+
+/// The live view listed the start value of a parameter after a run-time
+/// set over DDS had changed it (its list was fixed when it started).
+#[test]
+fn the_live_view_shows_a_run_time_set_made_over_dds() {
+    if !in_private_netns("the_live_view_shows_a_run_time_set_made_over_dds") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let mut node = NodeProcess::start_with_stderr(
+        &["--live", "127.0.0.1:0", "--watchdog-timeout", "0"],
+        std::process::Stdio::piped(),
+    );
+    // The banner names the port; the rest of stderr is drained so that
+    // the node never blocks on it.
+    let (port_tx, port_rx) = std::sync::mpsc::channel();
+    let stderr = node.take_stderr().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(rest) = line.split("live view on ws://").nth(1) {
+                let addr = rest
+                    .split_whitespace()
+                    .next()
+                    .unwrap_or_default()
+                    .to_owned();
+                let _ = port_tx.send(addr);
+            }
+        }
+    });
+    let addr = port_rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the live banner");
+    let stream = TcpStream::connect(&addr).unwrap();
+    use tungstenite::client::IntoClientRequest;
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request
+        .headers_mut()
+        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::client(request, stream).unwrap();
+    assert_eq!(live_value(&mut ws, "publish_rate"), serde_json::json!(50.0));
+    // The table's rows, not only the configuration's keys.
+    assert_eq!(
+        live_value(&mut ws, "watchdog_timeout"),
+        serde_json::json!(0.0)
+    );
+
+    let client = peer
+        .node
+        .create_client::<SetParametersRequest, SetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/set_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+            boomsim::node::TOPIC_QOS,
+            boomsim::node::TOPIC_QOS,
+        )
+        .unwrap();
+    let reply = call(&client, "set_parameters", || SetParametersRequest {
+        parameter: vec![ros2_client::parameters::raw::Parameter {
+            name: "publish_rate".into(),
+            value: ros2_client::ParameterValue::Double(10.0).into(),
+        }],
+    });
+    assert!(reply.results[0].successful, "{reply:?}");
+    // Applied at the loop's next housekeeping, well within a second.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let value = live_value(&mut ws, "publish_rate");
+        if value == serde_json::json!(10.0) {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the live view still says {value}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    drop(ws);
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
 }

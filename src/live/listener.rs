@@ -313,19 +313,32 @@ impl ServerListener for Listener {
     }
 }
 
-/// The run's parameters, read-only: a set is answered with the values
-/// unchanged and a warning.
+/// The run's parameters, read-only for clients: a set is answered with
+/// the values unchanged and a warning. The run itself may change one
+/// ([`ReadOnlyParameters::update`]: the node's run-time sets).
 pub(super) struct ReadOnlyParameters {
-    parameters: Vec<Parameter>,
+    parameters: std::sync::Mutex<Vec<Parameter>>,
 }
 
 impl ReadOnlyParameters {
     pub(super) fn new(parameters: Vec<Parameter>) -> ReadOnlyParameters {
-        ReadOnlyParameters { parameters }
+        ReadOnlyParameters {
+            parameters: std::sync::Mutex::new(parameters),
+        }
+    }
+
+    /// Replaces the parameter of the same name (none: nothing changes).
+    pub(super) fn update(&self, parameter: Parameter) {
+        let mut parameters = self.parameters.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(held) = parameters.iter_mut().find(|p| p.name == parameter.name) {
+            *held = parameter;
+        }
     }
 
     fn named(&self, names: &[String]) -> Vec<Parameter> {
         self.parameters
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
             .iter()
             .filter(|p| names.is_empty() || names.contains(&p.name))
             .cloned()

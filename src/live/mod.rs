@@ -95,7 +95,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-use foxglove::websocket::{Capability, Parameter};
+use foxglove::websocket::{Capability, Parameter, ParameterHandler};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
 use crate::run::CommandTarget;
@@ -134,6 +134,17 @@ pub enum LiveParameter {
     Integer(i64),
     Bool(bool),
     Text(String),
+}
+
+impl LiveParameter {
+    fn parameter(&self, name: &str) -> Parameter {
+        match self {
+            LiveParameter::Float(x) => Parameter::float64(name, *x),
+            LiveParameter::Integer(i) => Parameter::integer(name, *i),
+            LiveParameter::Bool(b) => Parameter::bool(name, *b),
+            LiveParameter::Text(s) => Parameter::string(name, s),
+        }
+    }
 }
 
 /// What to serve.
@@ -182,6 +193,8 @@ pub struct LiveServer {
     buf: Vec<u8>,
     /// `/tf_static` as last sent (log time [ns], bytes), latched.
     latched: Option<(u64, Vec<u8>)>,
+    /// The parameters clients get (see [`LiveServer::update_parameter`]).
+    parameters: Arc<ReadOnlyParameters>,
     // Keeps the channels' context alive as long as the server.
     _context: Arc<Context>,
 }
@@ -215,16 +228,13 @@ impl LiveServer {
             channels.insert(spec.topic, channel);
         }
         let inbox = Arc::new(Inbox::new(&options.names, options.accept_commands));
-        let parameters: Vec<Parameter> = options
-            .parameters
-            .iter()
-            .map(|(name, value)| match value {
-                LiveParameter::Float(x) => Parameter::float64(name, *x),
-                LiveParameter::Integer(i) => Parameter::integer(name, *i),
-                LiveParameter::Bool(b) => Parameter::bool(name, *b),
-                LiveParameter::Text(s) => Parameter::string(name, s),
-            })
-            .collect();
+        let parameters = Arc::new(ReadOnlyParameters::new(
+            options
+                .parameters
+                .iter()
+                .map(|(name, value)| value.parameter(name))
+                .collect(),
+        ));
         let mut capabilities = vec![Capability::Time];
         if options.accept_commands {
             capabilities.push(Capability::ClientPublish);
@@ -237,7 +247,7 @@ impl LiveServer {
             .capabilities(capabilities)
             .message_backlog_size(BACKLOG)
             .listener(Arc::new(Listener(Arc::clone(&inbox))))
-            .parameter_handler(Arc::new(ReadOnlyParameters::new(parameters)));
+            .parameter_handler(Arc::clone(&parameters) as Arc<dyn ParameterHandler>);
         if options.accept_commands {
             server = server.supported_encodings(["cdr"]);
         }
@@ -265,8 +275,21 @@ impl LiveServer {
             inbox,
             buf: Vec::new(),
             latched: None,
+            parameters,
             _context: context,
         })
+    }
+
+    /// A parameter's new value (a run-time set of the node's, so that the
+    /// live view shows what DDS does): what a client asking from now on
+    /// gets, and sent to the clients subscribed to it. A name the server
+    /// was not started with changes nothing.
+    pub fn update_parameter(&self, name: &str, value: &LiveParameter) {
+        let parameter = value.parameter(name);
+        self.parameters.update(parameter.clone());
+        if let Some(handle) = &self.handle {
+            handle.publish_parameter_values(vec![parameter]);
+        }
     }
 
     /// The address it listens on (the port chosen when 0 was asked).

@@ -851,10 +851,16 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             };
             let t = self.driver.time();
             match applied {
-                Ok(()) => self.io.log(
-                    LogLevel::Info,
-                    &format!("parameter {name} set to {value} at t = {t:.6} s"),
-                ),
+                Ok(()) => {
+                    // The live view lists what DDS declares: the new value too.
+                    if let Some(live) = self.live.as_ref() {
+                        live.update_parameter(&name, &crate::live::LiveParameter::Float(value));
+                    }
+                    self.io.log(
+                        LogLevel::Info,
+                        &format!("parameter {name} set to {value} at t = {t:.6} s"),
+                    )
+                }
                 Err(e) => self.io.log(
                     LogLevel::Error,
                     &format!("parameter {name} = {value} accepted but not applied: {e}"),
