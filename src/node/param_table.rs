@@ -77,6 +77,15 @@ pub enum Accepts {
 }
 
 impl Accepts {
+    /// The type of the values accepted.
+    pub fn kind(self) -> Kind {
+        match self {
+            Accepts::Bool | Accepts::False => Kind::Bool,
+            Accepts::FrameId | Accepts::Path => Kind::String,
+            _ => Kind::Double,
+        }
+    }
+
     /// Whether a number is accepted (`false` for a row of another type).
     pub fn admits(self, x: f64) -> bool {
         let within = |from: f64, to: f64| x >= from && x <= to;
@@ -199,7 +208,6 @@ pub enum Applies {
 #[derive(Debug, Clone, Copy)]
 pub struct Parameter {
     pub name: &'static str,
-    pub kind: Kind,
     /// SI unit ("" for none).
     pub unit: &'static str,
     pub accepts: Accepts,
@@ -214,6 +222,10 @@ pub struct Parameter {
 }
 
 impl Parameter {
+    pub fn kind(&self) -> Kind {
+        self.accepts.kind()
+    }
+
     /// Whether it can be set while the node runs.
     pub fn is_run_time(&self) -> bool {
         matches!(self.applies, Applies::RunTime(_))
@@ -245,10 +257,19 @@ impl Parameter {
     }
 }
 
+/// A parameter given at start with `-p`, a parameter file or `flag`.
+const fn flag(flag: &'static str) -> Given {
+    Given::RosArg { flag: Some(flag) }
+}
+
+/// The inclusive range `(from, to)`.
+const fn range((from, to): (f64, f64)) -> Accepts {
+    Accepts::Range { from, to }
+}
+
 const fn double(name: &'static str, unit: &'static str) -> Parameter {
     Parameter {
         name,
-        kind: Kind::Double,
         unit,
         accepts: Accepts::Finite,
         accepted: "",
@@ -280,7 +301,6 @@ const fn config(
 /// Every parameter of the node, in declaration order.
 pub const PARAMETERS: [Parameter; 19] = [
     Parameter {
-        kind: Kind::String,
         accepts: Accepts::Path,
         accepted: "a configuration file (`--config`)",
         description: "configuration file of the boom (empty: the embedded default)",
@@ -289,15 +309,10 @@ pub const PARAMETERS: [Parameter; 19] = [
         ..double("config", "")
     },
     Parameter {
-        accepts: Accepts::Range {
-            from: PUBLISH_RATE_RANGE.0,
-            to: PUBLISH_RATE_RANGE.1,
-        },
+        accepts: range(PUBLISH_RATE_RANGE),
         accepted: "a rate from {from} to {to} Hz of simulated time",
         description: "publication rate in simulated time [Hz], rounded to whole steps",
-        given: Given::RosArg {
-            flag: Some("--publish-rate"),
-        },
+        given: flag("--publish-rate"),
         value: Value::Setting(|s| ParamValue::Double(s.publish_rate)),
         applies: Applies::RunTime(ParameterChange::PublishRate),
         ..double("publish_rate", "Hz")
@@ -310,36 +325,26 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "0 (as fast as possible) or a factor from {from} to {to}",
         description: "simulated seconds per wall second (0 = as fast as possible; otherwise at \
                       least 0.001)",
-        given: Given::RosArg {
-            flag: Some("--real-time-factor"),
-        },
+        given: flag("--real-time-factor"),
         value: Value::Setting(|s| ParamValue::Double(s.real_time_factor)),
         applies: Applies::RunTime(ParameterChange::RealTimeFactor),
         ..double("real_time_factor", "")
     },
     Parameter {
-        accepts: Accepts::Range {
-            from: 0.0,
-            to: MAX_WATCHDOG_TIMEOUT,
-        },
+        accepts: range((0.0, MAX_WATCHDOG_TIMEOUT)),
         accepted: "a wall time from 0 (no watchdog) to {to} s (a day)",
         description: "wall seconds without a command before the commanded speed is set to 0 \
                       (0 = off)",
-        given: Given::RosArg {
-            flag: Some("--watchdog-timeout"),
-        },
+        given: flag("--watchdog-timeout"),
         value: Value::Setting(|s| ParamValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64()))),
         applies: Applies::RunTime(ParameterChange::WatchdogTimeout),
         ..double("watchdog_timeout", "s")
     },
     Parameter {
-        kind: Kind::String,
         accepts: Accepts::Path,
         accepted: "a file path (a string)",
         description: "MCAP file the run is recorded to (empty: not recorded)",
-        given: Given::RosArg {
-            flag: Some("--record"),
-        },
+        given: flag("--record"),
         value: Value::Setting(|s| {
             ParamValue::String(
                 s.record
@@ -354,25 +359,19 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepts: Accepts::NonNegative,
         accepted: "a simulated time >= 0 in seconds (0 = run until stopped)",
         description: "simulated time at which the node stops by itself [s] (0 = never)",
-        given: Given::RosArg {
-            flag: Some("--stop-time"),
-        },
+        given: flag("--stop-time"),
         value: Value::Setting(|s| ParamValue::Double(s.stop_time.unwrap_or(0.0))),
         ..double("stop_time", "s")
     },
     Parameter {
-        kind: Kind::Bool,
         accepts: Accepts::Bool,
         accepted: "true or false",
         description: "the clock was held at its start until the first command",
-        given: Given::RosArg {
-            flag: Some("--start-paused"),
-        },
+        given: flag("--start-paused"),
         value: Value::Setting(|s| ParamValue::Bool(s.start_paused)),
         ..double("start_paused", "")
     },
     Parameter {
-        kind: Kind::Bool,
         accepts: Accepts::False,
         accepted: "false: the node is the clock (it publishes /clock)",
         description: "false: the node is the clock (it publishes /clock)",
@@ -380,7 +379,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         ..double("use_sim_time", "")
     },
     Parameter {
-        kind: Kind::String,
         accepts: Accepts::FrameId,
         accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / (no leading /)",
         description: "parent frame of the static transform on /tf_static (REP 105 world frame)",
@@ -445,10 +443,7 @@ pub const PARAMETERS: [Parameter; 19] = [
     Parameter {
         // A length goal's speed limit is at least MIN_GOAL_SPEED, so the
         // drive's limit is too (a goal must finish).
-        accepts: Accepts::Range {
-            from: MIN_GOAL_SPEED,
-            to: 10.0,
-        },
+        accepts: range((MIN_GOAL_SPEED, 10.0)),
         accepted: "a speed from {from} to {to} m/s",
         applies: Applies::RunTime(ParameterChange::MaxSpeed),
         ..config(
@@ -460,10 +455,7 @@ pub const PARAMETERS: [Parameter; 19] = [
         )
     },
     Parameter {
-        accepts: Accepts::Range {
-            from: 0.001,
-            to: 100.0,
-        },
+        accepts: range((0.001, 100.0)),
         accepted: "an acceleration from {from} to {to} m/s^2",
         applies: Applies::RunTime(ParameterChange::MaxAcceleration),
         ..config(
@@ -540,7 +532,7 @@ pub fn markdown_table() -> String {
         text.push_str(&format!(
             "| `{}` | {} | {} | {accepts} | {given} | {runs} | {} |\n",
             p.name,
-            p.kind.name(),
+            p.kind().name(),
             p.unit,
             p.description,
         ));
@@ -554,8 +546,8 @@ mod tests {
 
     /// Each row is consistent with itself: a refusal's words carry the
     /// numbers of its range, a run-time row has a range a
-    /// `FloatingPointRange` can state, the kind matches the check, and
-    /// the names are unique.
+    /// `FloatingPointRange` can state (a double's), and the names are
+    /// unique.
     #[test]
     fn every_row_says_what_it_checks() {
         for (i, p) in PARAMETERS.iter().enumerate() {
@@ -569,18 +561,8 @@ mod tests {
             }
             if p.is_run_time() {
                 assert!(p.accepts.floating_point_range().is_some(), "{}", p.name);
-                assert_eq!(p.kind, Kind::Double, "{}", p.name);
+                assert_eq!(p.kind(), Kind::Double, "{}", p.name);
             }
-            let numeric = matches!(
-                p.accepts,
-                Accepts::Range { .. }
-                    | Accepts::ZeroOrRange { .. }
-                    | Accepts::Positive
-                    | Accepts::NonNegative
-                    | Accepts::Finite
-                    | Accepts::Configuration
-            );
-            assert_eq!(numeric, p.kind == Kind::Double, "{}", p.name);
             assert!(
                 PARAMETERS[..i].iter().all(|q| q.name != p.name),
                 "{} twice",
