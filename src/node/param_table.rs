@@ -298,6 +298,19 @@ const fn config(
     }
 }
 
+/// The row of the guide exit's coordinate `$axis` (index `$i` of
+/// `Mount::position`) in the parent frame.
+macro_rules! mount_coordinate {
+    ($axis:literal, $i:literal, $note:literal) => {
+        Parameter {
+            accepted: concat!("a finite ", $axis, " [m] in the parent frame"),
+            description: concat!("guide exit in the parent frame, ", $axis, $note, " [m]"),
+            value: Value::Setting(|s| ParamValue::Double(s.mount.position[$i])),
+            ..double(concat!("mount_", $axis), "m")
+        }
+    };
+}
+
 /// Every parameter of the node, in declaration order.
 pub const PARAMETERS: [Parameter; 19] = [
     Parameter {
@@ -385,24 +398,9 @@ pub const PARAMETERS: [Parameter; 19] = [
         value: Value::Setting(|s| ParamValue::String(s.mount.parent_frame.clone())),
         ..double("parent_frame", "")
     },
-    Parameter {
-        accepted: "a finite x [m] in the parent frame",
-        description: "guide exit in the parent frame, x [m]",
-        value: Value::Setting(|s| ParamValue::Double(s.mount.position[0])),
-        ..double("mount_x", "m")
-    },
-    Parameter {
-        accepted: "a finite y [m] in the parent frame",
-        description: "guide exit in the parent frame, y [m]",
-        value: Value::Setting(|s| ParamValue::Double(s.mount.position[1])),
-        ..double("mount_y", "m")
-    },
-    Parameter {
-        accepted: "a finite z [m] in the parent frame",
-        description: "guide exit in the parent frame, z (up) [m]",
-        value: Value::Setting(|s| ParamValue::Double(s.mount.position[2])),
-        ..double("mount_z", "m")
-    },
+    mount_coordinate!("x", 0, ""),
+    mount_coordinate!("y", 1, ""),
+    mount_coordinate!("z", 2, " (up)"),
     Parameter {
         accepted: "a finite angle [rad]",
         description: "heading of the deploy direction about the parent's z [rad]",
