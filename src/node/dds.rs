@@ -106,7 +106,8 @@ use ros2_client::{
 };
 
 use super::args::LogLevel;
-// (Re-exported for the modules that still import them from here.)
+// (Re-exported for the player, which opens its endpoints with this
+// module's helpers; the servers import them from `endpoint`.)
 pub use super::endpoint::DdsError;
 pub(super) use super::endpoint::{endpoint, topic_name};
 use super::params::{self, ParamServers};
