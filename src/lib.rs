@@ -12,6 +12,9 @@
 //! * [`run`]: an offline run (simulation, command schedule, recorder, the
 //!   one loop and the replay contract) and the comparison of a re-run with
 //!   its recording; `simulate`, `replay` and `sweep` are front ends of it.
+//! * [`sweep`]: a parameter sweep over runs: the grid of ranges, shards
+//!   of it for a scheduler's array tasks, the cases run in parallel, the
+//!   summary CSV and the merge of shard summaries.
 //! * [`node`]: the ROS 2 node, behind the `ros2` cargo feature: a transport
 //!   shell over the core.
 //! * [`live`]: the live view, a Foxglove WebSocket server on the same
@@ -27,6 +30,7 @@ pub mod live;
 pub mod node;
 pub mod record;
 pub mod run;
+pub mod sweep;
 pub mod wire;
 
 /// An error and its causes (`source()` chain), each said once: an error

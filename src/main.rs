@@ -7,18 +7,15 @@ mod cli;
 use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
-    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    if let Some(msg) = cli::publish::misplaced_publish_option(&args) {
-        cli::note!("boomsim: error: {msg}");
-        // clap's status for a usage error.
-        return std::process::ExitCode::from(2);
-    }
-    let cli = Cli::parse_from(cli::publish::replay_publish_alias(args));
+    let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Static(args)) => cli::static_shape::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Info(args)) => cli::info::run(args),
-        Some(Command::Replay(args)) => cli::replay::run(args),
+        Some(Command::Replay(args)) => match args.publish_args() {
+            Some(publish) => cli::publish::run(&publish),
+            None => cli::replay::run(args),
+        },
         Some(Command::Publish(args)) => cli::publish::run(args),
         Some(Command::Sweep(args)) => cli::sweep::run(args),
         Some(Command::Plot(args)) => cli::plot::run(args).map(|_| ()).map_err(Into::into),
@@ -52,7 +49,7 @@ fn main() -> std::process::ExitCode {
         Err(e) => {
             cli::note!("boomsim: error: {}", boomsim::error_text(e.as_ref()));
             // `sweep` and `sweep merge` tell a scheduler more than failure.
-            match e.downcast_ref::<cli::sweep::SweepExit>() {
+            match e.downcast_ref::<boomsim::sweep::SweepExit>() {
                 Some(exit) => std::process::ExitCode::from(exit.code()),
                 None => std::process::ExitCode::FAILURE,
             }

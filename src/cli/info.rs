@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use boomsim::core::Phase;
-use boomsim::record::{run_keys, topics, Keep, ReadError, RecordingStream, TopicStream};
+use boomsim::record::{run_keys, topics, Keep, ReadError, Recording, RecordingStream, TopicStream};
 use boomsim::wire::BoomState;
 
 /// Arguments of `info`.
@@ -102,7 +102,25 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         .as_ref()
         .map(|d| format!("{}: {d}", args.file.display()));
     let mut out = String::new();
-    let _ = writeln!(out, "file:      {}", args.file.display());
+    write_contents(&mut out, &args.file, &rec);
+    if !args.no_config {
+        write_configuration(&mut out, &rec);
+    }
+    if summary_error.is_none() {
+        if let Some(last) = summary.last() {
+            write_last_state(&mut out, last, summary.hub_turned, summary.first.as_ref());
+        }
+    }
+    Ok(InfoReport {
+        text: out,
+        warning,
+        summary_error,
+    })
+}
+
+/// The file's profile, message counts, time span and topics.
+fn write_contents(out: &mut String, file: &std::path::Path, rec: &Recording) {
+    let _ = writeln!(out, "file:      {}", file.display());
     let _ = writeln!(
         out,
         "profile:   {} (written by {})",
@@ -145,35 +163,37 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
             s.topic, s.type_name, s.count
         );
     }
-    if !args.no_config {
-        match rec.config_toml() {
-            Ok(toml) => {
-                let source = rec.run_value(run_keys::CONFIG_SOURCE).unwrap_or("?");
-                let version = rec.run_value(run_keys::SOLVER_VERSION).unwrap_or("?");
-                let every = rec.run_value(run_keys::RECORD_EVERY).unwrap_or("?");
-                let _ = writeln!(
-                    out,
-                    "configuration (from {source}; {version}; recorded {every}):"
-                );
-                for line in toml.lines() {
-                    let _ = writeln!(out, "  {line}");
-                }
+}
+
+/// The stored configuration, with where it came from, or why there is none.
+fn write_configuration(out: &mut String, rec: &Recording) {
+    match rec.config_toml() {
+        Ok(toml) => {
+            let source = rec.run_value(run_keys::CONFIG_SOURCE).unwrap_or("?");
+            let version = rec.run_value(run_keys::SOLVER_VERSION).unwrap_or("?");
+            let every = rec.run_value(run_keys::RECORD_EVERY).unwrap_or("?");
+            let _ = writeln!(
+                out,
+                "configuration (from {source}; {version}; recorded {every}):"
+            );
+            for line in toml.lines() {
+                let _ = writeln!(out, "  {line}");
             }
-            Err(e) => {
-                let _ = writeln!(out, "configuration: none stored ({e})");
-            }
+        }
+        Err(e) => {
+            let _ = writeln!(out, "configuration: none stored ({e})");
         }
     }
-    let last = match (summary_error, summary.last()) {
-        (None, Some(last)) => last,
-        (e, _) => {
-            return Ok(InfoReport {
-                text: out,
-                warning,
-                summary_error: e,
-            })
-        }
-    };
+}
+
+/// The last recorded state: time, length, tip, phase, energies, the guide's
+/// reaction and, for a hub that turned, the hub (`first`: the first state).
+fn write_last_state(
+    out: &mut String,
+    last: &BoomState,
+    hub_turned: bool,
+    first: Option<&BoomState>,
+) {
     let phase = Phase::from_code(last.phase)
         .map(Phase::name)
         .unwrap_or("unknown phase code");
@@ -207,7 +227,7 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         last.reaction_axial_force, last.reaction_transverse_force, last.reaction_moment
     );
     // A turning hub (a fixed base leaves the hub's fields zero).
-    if let (true, Some(first)) = (summary.hub_turned, summary.first.as_ref()) {
+    if let (true, Some(first)) = (hub_turned, first) {
         let _ = writeln!(
             out,
             "hub:       angle {:.6} rad ({:.2} turns), rate {:.6} rad/s (commanded {:.6}; {:.6} at the start), last step's work on the beam {:.4e} J",
@@ -219,11 +239,6 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
             last.hub_work
         );
     }
-    Ok(InfoReport {
-        text: out,
-        warning,
-        summary_error: None,
-    })
 }
 
 /// Prints the report on stdout and any damage warning on stderr.

@@ -19,6 +19,7 @@ pub mod info;
 pub mod live_args;
 #[cfg(feature = "ros2")]
 pub mod node;
+pub mod offline;
 pub mod plot;
 pub mod publish;
 pub mod record_args;

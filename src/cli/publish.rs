@@ -63,6 +63,14 @@ pub struct PublishArgs {
     /// rates (`base_rate`) and goals (`length_goal`) are read beside it.
     #[arg(long, value_name = "TOPIC", default_value = topics::DEPLOY_SPEED)]
     pub topic: String,
+    #[command(flatten)]
+    pub node: LiveNodeArgs,
+}
+
+/// The live node a recording is played into, and how: the options of
+/// `publish` that `replay` takes only with `--publish`.
+#[derive(Debug, Args, Clone, PartialEq)]
+pub struct LiveNodeArgs {
     /// Topic to publish the speed commands on (default: the node's
     /// `boom/deploy_speed` under the --ros-args namespace and remaps).
     #[arg(long, value_name = "TOPIC")]
@@ -96,6 +104,31 @@ pub struct PublishArgs {
     pub ros_args: Vec<String>,
 }
 
+impl Default for LiveNodeArgs {
+    /// As parsed from no option.
+    fn default() -> LiveNodeArgs {
+        LiveNodeArgs {
+            publish_topic: None,
+            clock_topic: None,
+            wall_clock: false,
+            wait: 20.0,
+            network: false,
+            ros_args: Vec::new(),
+        }
+    }
+}
+
+/// The ids of [`LiveNodeArgs`]' arguments, for `replay`, which takes them
+/// only with `--publish`.
+pub const LIVE_NODE_ARGS: [&str; 6] = [
+    "publish_topic",
+    "clock_topic",
+    "wall_clock",
+    "wait",
+    "network",
+    "ros_args",
+];
+
 /// The longest `--wait` accepted [s]: a day. (`--wait 1e300` used to pass
 /// the check and panic converting to a Duration.)
 pub const MAX_WAIT: f64 = 86_400.0;
@@ -109,54 +142,10 @@ fn parse_wait(text: &str) -> Result<f64, String> {
     }
 }
 
-/// `boomsim replay --publish ARGS..` is `boomsim publish ARGS..`: the
-/// command line with the alias rewritten (everything else unchanged).
-pub fn replay_publish_alias(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
-    let is_replay = args.get(1).is_some_and(|a| a == "replay");
-    let publish_at = args.iter().position(|a| a == "--publish");
-    match (is_replay, publish_at) {
-        (true, Some(i)) if i >= 2 => {
-            let mut out = args;
-            out.remove(i);
-            out[1] = "publish".into();
-            out
-        }
-        _ => args,
-    }
-}
-
-/// Options only `publish` takes.
-const PUBLISH_ONLY: [&str; 6] = [
-    "--publish-topic",
-    "--clock-topic",
-    "--wall-clock",
-    "--wait",
-    "--network",
-    "--ros-args",
-];
-
-/// `boomsim replay` given an option of `publish` without `--publish`: the
-/// message that says where it belongs (clap alone would only call it
-/// unexpected).
-pub fn misplaced_publish_option(args: &[std::ffi::OsString]) -> Option<String> {
-    if args.get(1).is_none_or(|a| a != "replay") || args.iter().any(|a| a == "--publish") {
-        return None;
-    }
-    let flag = args[2..].iter().find_map(|a| {
-        let a = a.to_str()?;
-        let name = a.split_once('=').map_or(a, |(n, _)| n);
-        PUBLISH_ONLY.contains(&name).then_some(name)
-    })?;
-    Some(format!(
-        "`{flag}` is an option of `boomsim publish FILE.mcap` (also spelled `boomsim replay \
-         --publish FILE.mcap`); `replay` without --publish re-simulates the file"
-    ))
-}
-
 /// Everything after the file and the options must be a `--ros-args`
 /// section (clap takes any word there as the node's ROS arguments).
 fn unexpected_before_ros_args(args: &PublishArgs) -> anyhow::Result<()> {
-    match args.ros_args.first() {
+    match args.node.ros_args.first() {
         Some(word) if word != "--ros-args" => bail!(
             "unexpected argument `{word}`: publish takes FILE.mcap and its options, then the \
              node's `--ros-args -r __ns:=NS ..`; `{word}` is not one of them (`replay` without \
@@ -229,7 +218,7 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
 /// The node's names from `--ros-args`, with the two topic overrides.
 #[cfg(feature = "ros2")]
 fn node_names(args: &PublishArgs) -> anyhow::Result<PlayerNames> {
-    let ros = RosArgs::parse(&args.ros_args)?;
+    let ros = RosArgs::parse(&args.node.ros_args)?;
     if let Some((what, _)) = [
         ("-p", !ros.params.is_empty()),
         ("--params-file", !ros.params_files.is_empty()),
@@ -244,10 +233,10 @@ fn node_names(args: &PublishArgs) -> anyhow::Result<PlayerNames> {
         );
     }
     let mut names = PlayerNames::of_node(&ros);
-    if let Some(t) = &args.publish_topic {
+    if let Some(t) = &args.node.publish_topic {
         names.speed = t.clone();
     }
-    if let Some(t) = &args.clock_topic {
+    if let Some(t) = &args.node.clock_topic {
         names.clock = t.clone();
     }
     Ok(names)
@@ -258,10 +247,10 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
     unexpected_before_ros_args(args)?;
     let (list, step) = read_playlist(args)?;
     let names = node_names(args)?;
-    let discovery = Discovery::resolve(false, args.network, &|k| std::env::var(k).ok())?;
+    let discovery = Discovery::resolve(false, args.node.network, &|k| std::env::var(k).ok())?;
     let pacing = Pacing {
-        wall_clock: args.wall_clock,
-        wait: Duration::from_secs_f64(args.wait),
+        wall_clock: args.node.wall_clock,
+        wait: Duration::from_secs_f64(args.node.wait),
         domain: format!(
             "ROS domain {}{}",
             discovery.domain_id,
@@ -343,71 +332,84 @@ mod tests {
     use crate::cli::{Cli, Command};
     use clap::Parser;
 
-    fn os(args: &[&str]) -> Vec<std::ffi::OsString> {
-        args.iter().map(Into::into).collect()
+    /// The command a line parses to, with `replay --publish` taken as the
+    /// `publish` it is.
+    fn parsed(line: &[&str]) -> Result<PublishArgs, String> {
+        match Cli::try_parse_from(line)
+            .map_err(|e| e.to_string())?
+            .command
+        {
+            Some(Command::Publish(p)) => Ok(p),
+            Some(Command::Replay(r)) => r
+                .publish_args()
+                .ok_or_else(|| format!("{line:?} is a replay without --publish")),
+            other => Err(format!("{line:?} parsed as {other:?}")),
+        }
     }
 
+    /// `replay --publish` is `publish`: each line, with `--publish`
+    /// anywhere among the options, parses to what the `publish` line it
+    /// spells does (the oracle: the `publish` line, parsed by clap).
     #[test]
     fn replay_publish_is_an_alias_of_publish() {
-        let alias = replay_publish_alias(os(&[
-            "boomsim",
-            "replay",
-            "--publish",
-            "run.mcap",
-            "--publish-topic",
-            "/sat1/boom/deploy_speed",
-            "--wall-clock",
-        ]));
-        assert_eq!(
-            alias,
-            os(&[
-                "boomsim",
-                "publish",
-                "run.mcap",
-                "--publish-topic",
-                "/sat1/boom/deploy_speed",
-                "--wall-clock"
-            ])
-        );
-        let cli = Cli::try_parse_from(alias).unwrap();
-        assert_eq!(
-            cli.command,
-            Some(Command::Publish(PublishArgs {
-                file: "run.mcap".into(),
-                topic: "/boom/deploy_speed".into(),
+        let publish = PublishArgs {
+            file: "run.mcap".into(),
+            topic: "/boom/deploy_speed".into(),
+            node: LiveNodeArgs {
                 publish_topic: Some("/sat1/boom/deploy_speed".into()),
                 clock_topic: None,
                 wall_clock: true,
                 wait: 20.0,
                 network: false,
                 ros_args: vec![],
-            }))
-        );
-        // Not an alias: other commands, and replay without --publish.
-        for args in [
-            &["boomsim", "replay", "run.mcap", "--check"][..],
-            &["boomsim", "node", "--publish-rate", "10"][..],
-        ] {
-            assert_eq!(replay_publish_alias(os(args)), os(args));
+            },
+        };
+        let options = ["--publish-topic", "/sat1/boom/deploy_speed", "--wall-clock"];
+        let spelled = |before: &[&str], after: &[&str]| -> Vec<String> {
+            ["boomsim"]
+                .iter()
+                .chain(before)
+                .chain(&["run.mcap"])
+                .chain(after)
+                .map(|w| w.to_string())
+                .collect()
+        };
+        let lines = [
+            spelled(&["publish"], &options),
+            spelled(&["replay", "--publish"], &options),
+            spelled(&["replay"], &[&["--publish"][..], &options].concat()),
+            spelled(&["replay"], &[&options[..], &["--publish"]].concat()),
+            spelled(&["replay", "--wall-clock", "--publish"], &options[..2]),
+        ];
+        for line in lines {
+            let line: Vec<&str> = line.iter().map(String::as_str).collect();
+            assert_eq!(parsed(&line), Ok(publish.clone()), "{line:?}");
         }
+        // Not an alias: replay without --publish re-simulates.
+        let Some(Command::Replay(r)) =
+            Cli::try_parse_from(["boomsim", "replay", "run.mcap", "--check"])
+                .unwrap()
+                .command
+        else {
+            panic!("not replay")
+        };
+        assert!(r.check && r.publish_args().is_none());
         // A publish option given to a replay names --publish.
-        let msg = misplaced_publish_option(&os(&["boomsim", "replay", "--wall-clock", "a.mcap"]));
-        assert!(msg.unwrap().contains("--publish"));
-        let msg = misplaced_publish_option(&os(&[
-            "boomsim",
-            "replay",
-            "a.mcap",
-            "--ros-args",
-            "-r",
-            "__ns:=/sat1",
-        ]));
-        assert!(msg
-            .unwrap()
-            .contains("`--ros-args` is an option of `boomsim publish"));
-        assert_eq!(
-            misplaced_publish_option(&os(&["boomsim", "replay", "--check", "a.mcap"])),
-            None
-        );
+        for line in [
+            &["boomsim", "replay", "--wall-clock", "a.mcap"][..],
+            &["boomsim", "replay", "a.mcap", "--wait", "3"][..],
+            &[
+                "boomsim",
+                "replay",
+                "a.mcap",
+                "--ros-args",
+                "-r",
+                "__ns:=/sat1",
+            ][..],
+        ] {
+            let e = parsed(line).unwrap_err();
+            assert!(e.contains("--publish"), "{line:?}: {e}");
+        }
         // What only re-simulating takes is refused, named, before anything
         // is read.
         for (line, word) in [
@@ -415,15 +417,22 @@ mod tests {
                 &["boomsim", "replay", "--publish", "a.mcap", "--check"][..],
                 "--check",
             ),
+            (
+                &[
+                    "boomsim",
+                    "replay",
+                    "--config",
+                    "x.toml",
+                    "a.mcap",
+                    "--publish",
+                ][..],
+                "--config",
+            ),
             (&["boomsim", "publish", "a.mcap", "--csv", "x"][..], "--csv"),
         ] {
-            let e = match Cli::try_parse_from(replay_publish_alias(os(line))) {
-                Err(clap) => clap.to_string(),
-                Ok(Cli {
-                    command: Some(Command::Publish(p)),
-                    ..
-                }) => unexpected_before_ros_args(&p).unwrap_err().to_string(),
-                Ok(other) => panic!("{line:?} parsed as {other:?}"),
+            let e = match parsed(line) {
+                Err(clap) => clap,
+                Ok(p) => unexpected_before_ros_args(&p).unwrap_err().to_string(),
             };
             assert!(e.contains(word), "{e}");
         }
@@ -433,28 +442,30 @@ mod tests {
     /// node`, through the alias too.
     #[test]
     fn ros_args_follow_the_file_and_the_options() {
-        let args = replay_publish_alias(os(&[
-            "boomsim",
-            "replay",
-            "--publish",
-            "run.mcap",
-            "--wait",
-            "5",
-            "--ros-args",
-            "-r",
-            "__ns:=/sat1",
-            "-r",
-            "__node:=boom2",
-        ]));
-        let Some(Command::Publish(p)) = Cli::try_parse_from(args).unwrap().command else {
-            panic!("not publish")
-        };
-        assert_eq!(p.file, PathBuf::from("run.mcap"));
-        assert_eq!(p.wait, 5.0);
-        assert_eq!(
-            p.ros_args,
-            ["--ros-args", "-r", "__ns:=/sat1", "-r", "__node:=boom2"]
-        );
+        for verb in [&["publish"][..], &["replay", "--publish"]] {
+            let line: Vec<&str> = ["boomsim"]
+                .iter()
+                .chain(verb)
+                .chain(&[
+                    "run.mcap",
+                    "--wait",
+                    "5",
+                    "--ros-args",
+                    "-r",
+                    "__ns:=/sat1",
+                    "-r",
+                    "__node:=boom2",
+                ])
+                .copied()
+                .collect();
+            let p = parsed(&line).unwrap();
+            assert_eq!(p.file, PathBuf::from("run.mcap"));
+            assert_eq!(p.node.wait, 5.0);
+            assert_eq!(
+                p.node.ros_args,
+                ["--ros-args", "-r", "__ns:=/sat1", "-r", "__node:=boom2"]
+            );
+        }
     }
 
     /// Issue 12: `replay --publish FILE --wait 1e300` panicked converting
@@ -476,6 +487,6 @@ mod tests {
         let Some(Command::Publish(p)) = ok.command else {
             panic!("not publish")
         };
-        assert_eq!(p.wait, MAX_WAIT);
+        assert_eq!(p.node.wait, MAX_WAIT);
     }
 }

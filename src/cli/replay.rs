@@ -22,28 +22,40 @@ use anyhow::{bail, Context};
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
-use boomsim::live::{LiveParameter, LiveView};
 use boomsim::record::reader::StoredMessage;
 use boomsim::record::{
     run_keys, topics, Keep, ReadError, RecordEvery, Recording, RecordingStream, TopicStream,
 };
 use boomsim::run::{
-    stored_config, CommandSchedule, Flow, OfflineRun, Offset, RunEnd, RunObserver, StateComparison,
-    StopFlag,
+    stored_config, CommandSchedule, Flow, OfflineRun, Offset, RunEnd, RunObserver, RunTotals,
+    StateComparison,
 };
 use boomsim::wire::{convert, BoomState};
 
-use super::live_args::{config_parameters, LiveArgs};
+use super::live_args::LiveArgs;
+use super::offline::{interrupted, print_recorded, OfflineStart};
+use super::publish::{LiveNodeArgs, PublishArgs, LIVE_NODE_ARGS};
 use super::record_args::RecordArgs;
 use super::simulate::{CsvRows, LIVE_GRACE};
 use super::ConfigArgs;
 
 #[derive(Debug, Args, PartialEq)]
+#[command(group(
+    clap::ArgGroup::new("publish_only")
+        .args(LIVE_NODE_ARGS)
+        .multiple(true)
+        .requires("publish")
+))]
 pub struct ReplayArgs {
     /// A recording (`simulate --out`, the node's `--record`) or, with
     /// --config, any MCAP file with std_msgs/msg/Float64 speed commands.
     #[arg(value_name = "FILE.mcap")]
     pub file: PathBuf,
+    /// Play the file's commands into a running node instead of
+    /// re-simulating it: `replay --publish` is `boomsim publish`, with the
+    /// options under "Publish" (and --topic) and none of the others.
+    #[arg(long, conflicts_with_all = RESIMULATE_ONLY)]
+    pub publish: bool,
     /// Compare every recorded /boom/state with the re-simulated one; exit
     /// non-zero on a mismatch, naming the first diverging step and field.
     #[arg(long)]
@@ -75,9 +87,41 @@ pub struct ReplayArgs {
     /// The re-run, live (view only: a replay takes no commands).
     #[command(flatten)]
     pub live: LiveArgs,
+    #[command(flatten, next_help_heading = "Publish (with --publish)")]
+    pub node: LiveNodeArgs,
 }
 
+/// The ids of the arguments only a re-simulation takes (`--publish`
+/// refuses them, naming them).
+const RESIMULATE_ONLY: [&str; 12] = [
+    "check",
+    "tolerance",
+    "config",
+    "sets",
+    "csv",
+    "state_topic",
+    "out",
+    "record_every",
+    "record_interval",
+    "chunk_size",
+    "live",
+    "real_time_factor",
+];
+
 impl ReplayArgs {
+    /// `replay --publish`: the `publish` it spells (`None` without
+    /// `--publish`).
+    pub fn publish_args(&self) -> Option<PublishArgs> {
+        self.publish.then(|| PublishArgs {
+            file: self.file.clone(),
+            topic: self
+                .topic
+                .clone()
+                .unwrap_or_else(|| topics::DEPLOY_SPEED.to_owned()),
+            node: self.node.clone(),
+        })
+    }
+
     /// The namespace `--state-topic` is under: `/sat1` of `/sat1/boom/state`;
     /// "" for `/boom/state` or a state topic remapped to another name.
     fn namespace(&self) -> &str {
@@ -256,39 +300,8 @@ impl ReplayInput {
         // Beside the speed topic, as the goals (a node under a namespace
         // records `/sat1/boom/base_rate`).
         let hub_topic = &boomsim::run::playlist::PlaylistTopics::beside(&topic).hub_rate;
-        let goal_topic = boomsim::wire::topics::length_goal_topic(&topic);
         let command_log = args.config.config.is_some();
-        let mut stream = RecordingStream::open(
-            path,
-            Keep::Topics(&[topic.as_str(), state_topic, hub_topic, &goal_topic]),
-        )?;
-        let mut kept: Vec<StoredMessage> = Vec::new();
-        let mut states = StateScan::default();
-        let mut state_channel_checked = false;
-        let mut first_state_kept = false;
-        while let Some(m) = stream.next_message()? {
-            let rec = stream.recording();
-            let on = |topic: &str| rec.channel(topic).is_some_and(|c| c.id == m.channel_id);
-            if on(state_topic) {
-                if !command_log || args.check {
-                    if !state_channel_checked {
-                        rec.typed_channel::<BoomState>(state_topic)?;
-                        state_channel_checked = true;
-                    }
-                    let index = usize::try_from(states.count).unwrap_or(usize::MAX);
-                    let state = rec.decode_message::<BoomState>(state_topic, index, &m)?;
-                    states.add(rec, state_topic, &state)?;
-                }
-                if !first_state_kept {
-                    kept.push(m);
-                    first_state_kept = true;
-                }
-            } else if on(&topic) || on(hub_topic) || on(&goal_topic) {
-                kept.push(m);
-            }
-        }
-        let mut rec = stream.finish()?;
-        rec.messages = kept;
+        let (rec, states) = first_pass(args, &topic, hub_topic)?;
         if let Some(d) = &rec.damage {
             super::note!("boomsim: warning: {}: {d}", path.display());
         }
@@ -323,44 +336,21 @@ impl ReplayInput {
                 state_topic
             );
         }
-        if let Some(last) = states.last_step {
-            // The recording decides how far a replay runs: a duration given
-            // with --set would do nothing (issue 12), so it is refused.
-            if let Some(set) = args.config.sets.iter().find(|s| {
-                s.split_once('=')
-                    .is_some_and(|(k, _)| k.trim() == "solver.duration")
-            }) {
-                bail!(
-                    "--set {}: a replay of a recording runs to its last recorded state \
-                     (step {last}); solver.duration applies only to a command log given \
-                     with --config",
-                    boomsim::config::quote_bounded(set)
-                );
-            }
-        }
         let steps = match states.last_step {
-            Some(s) => s,
+            Some(last) => {
+                refuse_a_duration(&args.config.sets, last)?;
+                last
+            }
             // A damaged file without states: nothing recorded to replay to.
             None if rec.damage.is_some() => 0,
             None => OfflineRun::steps_of_duration(&cfg.params)?,
         };
         // Re-record at the original rate, so the two files line up.
-        let mut stored_rate = None;
-        if !command_log {
-            if let Ok(v) = rec.run_value(run_keys::SOLVER_VERSION) {
-                if v != boomsim::record::solver_version() {
-                    super::note!(
-                        "boomsim: note: `{}` was recorded by {v}; this is {}",
-                        path.display(),
-                        boomsim::record::solver_version()
-                    );
-                }
-            }
-            stored_rate = rec
-                .run_value(run_keys::RECORD_EVERY)
-                .ok()
-                .and_then(|r| r.parse::<RecordEvery>().ok());
-        }
+        let stored_rate = if command_log {
+            None
+        } else {
+            recorded_rate(&rec, path)
+        };
         Ok(ReplayInput {
             cfg,
             schedule,
@@ -369,6 +359,86 @@ impl ReplayInput {
             stored_rate,
         })
     }
+}
+
+/// Streams the file once: the messages on the command topics are kept,
+/// with the first state; the states are checked and counted (for a
+/// recording, or with --check) but not kept.
+fn first_pass(
+    args: &ReplayArgs,
+    topic: &str,
+    hub_topic: &str,
+) -> anyhow::Result<(Recording, StateScan)> {
+    let state_topic = args.state_topic.as_str();
+    let goal_topic = boomsim::wire::topics::length_goal_topic(topic);
+    let scan_states = args.config.config.is_none() || args.check;
+    let mut stream = RecordingStream::open(
+        &args.file,
+        Keep::Topics(&[topic, state_topic, hub_topic, &goal_topic]),
+    )?;
+    let mut kept: Vec<StoredMessage> = Vec::new();
+    let mut states = StateScan::default();
+    let mut state_channel_checked = false;
+    let mut first_state_kept = false;
+    while let Some(m) = stream.next_message()? {
+        let rec = stream.recording();
+        let on = |topic: &str| rec.channel(topic).is_some_and(|c| c.id == m.channel_id);
+        if on(state_topic) {
+            if scan_states {
+                if !state_channel_checked {
+                    rec.typed_channel::<BoomState>(state_topic)?;
+                    state_channel_checked = true;
+                }
+                let index = usize::try_from(states.count).unwrap_or(usize::MAX);
+                let state = rec.decode_message::<BoomState>(state_topic, index, &m)?;
+                states.add(rec, state_topic, &state)?;
+            }
+            if !first_state_kept {
+                kept.push(m);
+                first_state_kept = true;
+            }
+        } else if on(topic) || on(hub_topic) || on(&goal_topic) {
+            kept.push(m);
+        }
+    }
+    let mut rec = stream.finish()?;
+    rec.messages = kept;
+    Ok((rec, states))
+}
+
+/// The recording decides how far a replay runs (to its state of step
+/// `last`): a duration given with --set would do nothing (issue 12), so it
+/// is refused.
+fn refuse_a_duration(sets: &[String], last: u64) -> anyhow::Result<()> {
+    if let Some(set) = sets.iter().find(|s| {
+        s.split_once('=')
+            .is_some_and(|(k, _)| k.trim() == "solver.duration")
+    }) {
+        bail!(
+            "--set {}: a replay of a recording runs to its last recorded state \
+             (step {last}); solver.duration applies only to a command log given \
+             with --config",
+            boomsim::config::quote_bounded(set)
+        );
+    }
+    Ok(())
+}
+
+/// The rate a recording was made at (to re-record at it), with a note
+/// when another version of the solver made it.
+fn recorded_rate(rec: &Recording, path: &std::path::Path) -> Option<RecordEvery> {
+    if let Ok(v) = rec.run_value(run_keys::SOLVER_VERSION) {
+        if v != boomsim::record::solver_version() {
+            super::note!(
+                "boomsim: note: `{}` was recorded by {v}; this is {}",
+                path.display(),
+                boomsim::record::solver_version()
+            );
+        }
+    }
+    rec.run_value(run_keys::RECORD_EVERY)
+        .ok()
+        .and_then(|r| r.parse::<RecordEvery>().ok())
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
@@ -391,43 +461,18 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         steps,
         stored_rate,
     } = ReplayInput::read(args)?;
-    let h = cfg.params.solver.time_step;
     let csv = args.csv.as_deref().map(CsvRows::create).transpose()?;
-    let recording = args
-        .record
-        .open(&cfg.toml_text, &cfg.source, stored_rate)
-        .context("--out")?;
-    let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
-
-    let sim = Simulation::new(cfg.params.clone())?;
     let commands = schedule.len();
-    let rtf = args.live.real_time_factor();
-    let live = args
-        .live
-        .start(
-            "replay",
-            &boomsim::wire::TopicNames::default(),
-            false,
-            config_parameters(
-                &cfg.toml_text,
-                vec![
-                    (
-                        "recording".into(),
-                        LiveParameter::Text(path.display().to_string()),
-                    ),
-                    ("real_time_factor".into(), LiveParameter::Float(rtf)),
-                ],
-            ),
-        )?
-        .map(|server| LiveView::new(server, args.record.options(stored_rate).every));
-    let bar = super::step_progress(steps);
-    let ticks = bar.clone();
-    let mut run = OfflineRun::new(sim, schedule, steps)
-        .with_recorder(recording)
-        .with_stop(stop)
-        .with_live(live.as_ref().map(LiveView::sink))
-        .with_real_time_factor(rtf)
-        .with_progress(move |done| ticks.set_position(done));
+    let mut started = OfflineStart {
+        what: "replay",
+        cfg: &cfg,
+        record: &args.record,
+        stored_rate,
+        live: &args.live,
+        accepts_commands: false,
+        source: ("recording", path.display().to_string()),
+    }
+    .start(schedule, steps)?;
     let mut observer = ReplayObserver {
         csv,
         expected: if states.count > 0 {
@@ -439,58 +484,23 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         replayed: BoomState::default(),
         stop_at_first_difference: args.check && args.tolerance == 0.0,
     };
-    let end = run.run(&mut observer);
-    bar.finish_and_clear();
-    let end = end?;
+    let end = started.run_to_end(&mut observer)?;
     if let Some(e) = observer.expected.error.take() {
         return Err(e).context("reading the recorded states a second time, to compare");
     }
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }
-    let totals = run.totals();
-    let file = run.recording().map(str::to_owned);
-    let (sim, summary) = run.finish()?;
-    if let Some(view) = &live {
+    let totals = started.run.totals();
+    let file = started.run.recording().map(str::to_owned);
+    let (sim, summary) = started.run.finish()?;
+    if let Some(view) = &started.live {
         let counts = view.counts();
         view.stop(LIVE_GRACE);
         println!("live view: {counts}");
     }
-    if let (Some(file), Some(summary)) = (file, summary) {
-        writeln!(
-            std::io::stdout(),
-            "recorded {} states ({} messages) to {file}",
-            summary.states_recorded,
-            summary.message_count
-        )?;
-    }
-    writeln!(std::io::stdout(),
-        "replayed {} steps of {} (h = {:.1e} s, to t = {:.4} s) with {} of {commands} commands from `{}`{}",
-        sim.steps(),
-        cfg.source,
-        h,
-        sim.time(),
-        totals.commands_applied,
-        args.command_topic(),
-        if totals.commands_refused > 0 {
-            format!(" ({} refused as non-finite)", totals.commands_refused)
-        } else {
-            String::new()
-        }
-    )?;
-    if totals.goals_applied > 0 {
-        writeln!(
-            std::io::stdout(),
-            "and {} deploy_to goals from `{}`{}",
-            totals.goals_applied,
-            boomsim::wire::topics::length_goal_topic(&args.command_topic()),
-            if totals.goals_refused > 0 {
-                format!(" ({} refused)", totals.goals_refused)
-            } else {
-                String::new()
-            }
-        )?;
-    }
+    print_recorded(file, summary)?;
+    report_replayed(args, &cfg.source, &sim, &totals, commands)?;
     match end {
         RunEnd::SolverFailed(e) => {
             let (at_step, at_time) = (sim.steps(), sim.time());
@@ -499,10 +509,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
                  {steps} steps to replay"
             ));
         }
-        RunEnd::Interrupted => bail!(
-            "interrupted by a signal at t = {:.4} s; outputs were finished",
-            sim.time()
-        ),
+        RunEnd::Interrupted => return Err(interrupted(sim.time())),
         RunEnd::Completed | RunEnd::Stopped => {}
     }
     if !args.check {
@@ -515,6 +522,42 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         &observer.comparison,
         observer.expected.first_unreached(),
     )
+}
+
+/// What was replayed: the steps, the commands and the goals handed over.
+fn report_replayed(
+    args: &ReplayArgs,
+    source: &str,
+    sim: &Simulation,
+    totals: &RunTotals,
+    commands: usize,
+) -> std::io::Result<()> {
+    let refused = |n: u64, what: &str| {
+        if n > 0 {
+            format!(" ({n} refused{what})")
+        } else {
+            String::new()
+        }
+    };
+    writeln!(std::io::stdout(),
+        "replayed {} steps of {source} (h = {:.1e} s, to t = {:.4} s) with {} of {commands} commands from `{}`{}",
+        sim.steps(),
+        sim.params().solver.time_step,
+        sim.time(),
+        totals.commands_applied,
+        args.command_topic(),
+        refused(totals.commands_refused, " as non-finite")
+    )?;
+    if totals.goals_applied > 0 {
+        writeln!(
+            std::io::stdout(),
+            "and {} deploy_to goals from `{}`{}",
+            totals.goals_applied,
+            boomsim::wire::topics::length_goal_topic(&args.command_topic()),
+            refused(totals.goals_refused, "")
+        )?;
+    }
+    Ok(())
 }
 
 /// Prints the comparison and fails on a divergence or a state not reached.
@@ -569,8 +612,9 @@ fn report_check(
     }
     if let Some(d) = comparison.first_divergence() {
         bail!(
-            "the re-simulation diverges from `{}` first at {d}",
-            path.display()
+            "the re-simulation diverges from `{}` first at {}",
+            path.display(),
+            d.on_topic(state_topic)
         );
     }
     if let Some(first) = first_unreached {
@@ -591,6 +635,33 @@ mod tests {
     use super::*;
     use crate::cli::{Cli, Command};
     use clap::Parser;
+
+    /// Regression test: under `--state-topic /sat1/boom/state` a
+    /// divergence was reported on topic `/boom/state`, a topic the
+    /// recording may not even have. The oracle: the topic the states were
+    /// read from.
+    #[test]
+    fn a_divergence_names_the_state_topic_compared_not_boom_state() {
+        let recorded = BoomState::default();
+        let mut replayed = recorded.clone();
+        replayed.deployed_length = 1.0;
+        let mut comparison = StateComparison::new(0.0);
+        assert!(!comparison.compare(&recorded, &replayed));
+        let e = report_check(
+            std::path::Path::new("sat1.mcap"),
+            "/sat1/boom/state",
+            0.0,
+            &comparison,
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("topic `/sat1/boom/state`, field `deployed_length`"),
+            "{e}"
+        );
+        assert!(!e.contains("`/boom/state`"), "{e}");
+    }
 
     #[test]
     fn parses_a_command_log_replay() {
@@ -626,6 +697,8 @@ mod tests {
                 record: RecordArgs::default(),
                 state_topic: "/boom/state".into(),
                 live: LiveArgs::default(),
+                publish: false,
+                node: LiveNodeArgs::default(),
             }
         );
     }

@@ -7,11 +7,11 @@ use anyhow::Context;
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
-use boomsim::live::{LiveParameter, LiveView};
-use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, StopFlag};
-use boomsim::wire::TopicNames;
+use boomsim::live::LiveView;
+use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, RunTotals};
 
-use super::live_args::{config_parameters, LiveArgs};
+use super::live_args::LiveArgs;
+use super::offline::{interrupted, print_recorded, OfflineStart};
 use super::record_args::RecordArgs;
 use super::ConfigArgs;
 
@@ -185,83 +185,72 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     )?;
     // Open outputs before the run so that a bad path fails first.
     let csv = args.csv.as_deref().map(CsvRows::create).transpose()?;
-    let recording = args
-        .record
-        .open(&cfg.toml_text, &cfg.source, None)
-        .context("--out")?;
-    let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
-    let h = cfg.params.solver.time_step;
-    let sim = Simulation::new(cfg.params.clone())?;
     let schedule = CommandSchedule::from_targeted_pairs(&args.commands, &args.base_commands);
-    let rtf = args.live.real_time_factor();
-    let live = args
-        .live
-        .start(
-            "simulate",
-            &TopicNames::default(),
-            true,
-            config_parameters(
-                &cfg.toml_text,
-                vec![
-                    (
-                        "config_source".into(),
-                        LiveParameter::Text(cfg.source.clone()),
-                    ),
-                    ("real_time_factor".into(), LiveParameter::Float(rtf)),
-                ],
-            ),
-        )?
-        .map(|server| LiveView::new(server, args.record.options(None).every));
-    let bar = super::step_progress(steps);
-    let ticks = bar.clone();
-    let mut run = OfflineRun::new(sim, schedule, steps)
-        .with_recorder(recording)
-        .with_stop(stop)
-        .with_live(live.as_ref().map(LiveView::sink))
-        .with_real_time_factor(rtf)
-        .with_progress(move |done| ticks.set_position(done));
+    let mut started = OfflineStart {
+        what: "simulate",
+        cfg: &cfg,
+        record: &args.record,
+        stored_rate: None,
+        live: &args.live,
+        accepts_commands: true,
+        source: ("config_source", cfg.source.clone()),
+    }
+    .start(schedule, steps)?;
     let mut observer = SimulateObserver { csv, release: None };
-    let end = run.run(&mut observer);
-    bar.finish_and_clear();
-    let end = end?;
+    let end = started.run_to_end(&mut observer)?;
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }
-    let totals = run.totals();
-    let file = run.recording().map(str::to_owned);
-    let (sim, summary) = run.finish()?;
+    let totals = started.run.totals();
+    let file = started.run.recording().map(str::to_owned);
+    let (sim, summary) = started.run.finish()?;
+    if let Some(view) = &started.live {
+        report_live_view(view, totals.live_commands)?;
+    }
+    print_recorded(file, summary)?;
+    report_run(&cfg, &sim, &totals, observer.release.as_ref())?;
+    match end {
+        RunEnd::Completed | RunEnd::Stopped => Ok(()),
+        RunEnd::Interrupted => Err(interrupted(sim.time())),
+        RunEnd::SolverFailed(e) => Err(e).context("the run stopped at the last converged step"),
+    }
+}
+
+/// Stops the live view and says what it served and took.
+fn report_live_view(view: &LiveView, handed_over: u64) -> std::io::Result<()> {
     let mut stdout = std::io::stdout();
-    if let Some(view) = &live {
-        let counts = view.counts();
-        view.stop(LIVE_GRACE);
-        writeln!(
-            stdout,
-            "live view: {counts}; {} of them handed to the core",
-            totals.live_commands
-        )?;
-        if let Some(e) = view.error() {
-            writeln!(stdout, "live view: a message was not sent: {e}")?;
-        }
+    let counts = view.counts();
+    view.stop(LIVE_GRACE);
+    writeln!(
+        stdout,
+        "live view: {counts}; {handed_over} of them handed to the core"
+    )?;
+    if let Some(e) = view.error() {
+        writeln!(stdout, "live view: a message was not sent: {e}")?;
     }
-    if let (Some(file), Some(summary)) = (file, summary) {
-        writeln!(
-            stdout,
-            "recorded {} states ({} messages) to {file}",
-            summary.states_recorded, summary.message_count
-        )?;
-    }
+    Ok(())
+}
+
+/// The run's lines: its solver work, the release and the final state.
+fn report_run(
+    cfg: &boomsim::config::LoadedConfig,
+    sim: &Simulation,
+    totals: &RunTotals,
+    release: Option<&Snapshot>,
+) -> std::io::Result<()> {
+    let mut stdout = std::io::stdout();
     writeln!(
         stdout,
         "{}: {} elements, h = {:.1e} s, {} steps in {:.3} s wall ({:.2} Newton iterations/step, {} step cuts)",
         cfg.source,
         cfg.params.solver.elements,
-        h,
+        cfg.params.solver.time_step,
         sim.steps(),
         totals.wall.as_secs_f64(),
         totals.newton_iterations as f64 / sim.steps().max(1) as f64,
         totals.step_cuts
     )?;
-    if let Some(r) = &observer.release {
+    if let Some(r) = release {
         writeln!(
             stdout,
             "released at t = {:.4} s: tip x = {:.5} m, y = {:.5} m (x/L = {:.4}, y/L = {:.4})",
@@ -283,13 +272,5 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         fin.tip.x,
         fin.tip.y,
         fin.tip.theta.to_degrees()
-    )?;
-    match end {
-        RunEnd::Completed | RunEnd::Stopped => Ok(()),
-        RunEnd::Interrupted => anyhow::bail!(
-            "interrupted by a signal at t = {:.4} s; outputs were finished",
-            fin.time
-        ),
-        RunEnd::SolverFailed(e) => Err(e).context("the run stopped at the last converged step"),
-    }
+    )
 }

@@ -311,6 +311,95 @@ impl Decompressor for BudgetedZstd {
     }
 }
 
+/// The record of `opcode`, parsed, if a linear read uses it (`None`:
+/// skipped); the failure's text if it cannot be parsed. Only the records
+/// used here are parsed: mcap 0.26's parse_record panics on an attachment
+/// shorter than its header (found by fuzz/replay_reader), and indexes and
+/// attachments carry nothing a linear read needs.
+fn parse_used_record(opcode: u8, data: &[u8]) -> Result<Option<Record<'_>>, String> {
+    use mcap::records::op;
+    if !matches!(
+        opcode,
+        op::HEADER | op::FOOTER | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::METADATA
+    ) {
+        return Ok(None);
+    }
+    mcap::parse_record(opcode, data)
+        .map(Some)
+        .map_err(|e| format!("bad record (opcode 0x{opcode:02x}): {e}"))
+}
+
+/// Declares channel `c` (the first declaration of an id counts), with its
+/// schema, kept if `keep` (`None`: every topic) names its topic; the
+/// schema's text is held only for a kept channel.
+fn add_channel(
+    rec: &mut Recording,
+    kept: &mut BTreeMap<u16, bool>,
+    schemas: &BTreeMap<u16, (String, String, Vec<u8>)>,
+    keep: Option<&[String]>,
+    c: mcap::records::Channel,
+) {
+    if rec.channels.contains_key(&c.id) {
+        return;
+    }
+    let keep = keep.is_none_or(|t| t.contains(&c.topic));
+    kept.insert(c.id, keep);
+    let (schema_name, schema_encoding, schema_data) = match schemas.get(&c.schema_id) {
+        Some((name, encoding, data)) => (
+            name.clone(),
+            encoding.clone(),
+            if keep { data.clone() } else { Vec::new() },
+        ),
+        None => Default::default(),
+    };
+    rec.channels.insert(
+        c.id,
+        ChannelInfo {
+            id: c.id,
+            topic: c.topic,
+            message_encoding: c.message_encoding,
+            metadata: c.metadata,
+            schema_name,
+            schema_encoding,
+            schema_data,
+        },
+    );
+}
+
+/// Counts a message on its channel (count, first and last log time) and
+/// hands it out if its channel is kept; a message on an undeclared channel
+/// is counted as such.
+fn count_message(
+    rec: &mut Recording,
+    kept: &BTreeMap<u16, bool>,
+    header: &mcap::records::MessageHeader,
+    data: std::borrow::Cow<'_, [u8]>,
+) -> Option<StoredMessage> {
+    let t = header.log_time;
+    let c = rec.counts.entry(header.channel_id).or_insert(ChannelCount {
+        count: 0,
+        first_log_time: t,
+        last_log_time: t,
+    });
+    c.count += 1;
+    c.first_log_time = c.first_log_time.min(t);
+    c.last_log_time = c.last_log_time.max(t);
+    match kept.get(&header.channel_id) {
+        Some(true) => Some(StoredMessage {
+            channel_id: header.channel_id,
+            sequence: header.sequence,
+            log_time: header.log_time,
+            publish_time: header.publish_time,
+            data: data.into_owned(),
+        }),
+        Some(false) => None,
+        None => {
+            rec.undeclared_messages += 1;
+            None
+        }
+    }
+}
+
 /// A recording read front to back, one message of the kept topics at a
 /// time (see the module docs); the channels, metadata and counts read so
 /// far are in [`RecordingStream::recording`].
@@ -435,69 +524,21 @@ impl<R: Read> RecordingStream<R> {
         while let Some(event) = self.reader.next_event() {
             let event = match event {
                 Ok(e) => e,
-                Err(e) => {
-                    if self.budget.exceeded.load(Ordering::Relaxed) {
-                        return Err(ReadError::DecompressionBomb {
-                            path: self.rec.path.clone(),
-                            file_bytes: self.bytes_read,
-                            decompressed: self.budget.decompressed.load(Ordering::Relaxed),
-                            allowed: self.budget.allowed.load(Ordering::Relaxed),
-                        });
-                    }
-                    self.failure = Some(match e {
-                        mcap::McapError::ChunkTooLarge(n) => format!(
-                            "a chunk of {n} bytes, more than MAX_RECORD_BYTES = {MAX_RECORD_BYTES}"
-                        ),
-                        mcap::McapError::RecordTooLarge { opcode, len } => format!(
-                            "a record (opcode 0x{opcode:02x}) of {len} bytes, more than \
-                             MAX_RECORD_BYTES = {MAX_RECORD_BYTES}"
-                        ),
-                        e => e.to_string(),
-                    });
-                    return Ok(None);
-                }
+                Err(e) => return self.reader_failed(e).map(|()| None),
             };
             match event {
                 LinearReadEvent::ReadRequest(need) => {
-                    let buf = self.reader.insert(need.min(1 << 20));
-                    match self.source.read(buf) {
-                        Ok(n) => {
-                            self.bytes_read += n as u64;
-                            self.reader.notify_read(n);
-                            self.budget.allowed.store(
-                                decompressed_bytes_allowed(self.bytes_read),
-                                Ordering::Relaxed,
-                            );
-                        }
-                        Err(e) => {
-                            self.reader.notify_read(0);
-                            self.failure = Some(format!("read error: {e}"));
-                            return Ok(None);
-                        }
+                    if !self.fill(need) {
+                        return Ok(None);
                     }
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     self.saw_magic = true;
-                    // Only the records used here are parsed: mcap 0.26's
-                    // parse_record panics on an attachment shorter than its
-                    // header (found by fuzz/replay_reader), and indexes and
-                    // attachments carry nothing a linear read needs.
-                    use mcap::records::op;
-                    if !matches!(
-                        opcode,
-                        op::HEADER
-                            | op::FOOTER
-                            | op::SCHEMA
-                            | op::CHANNEL
-                            | op::MESSAGE
-                            | op::METADATA
-                    ) {
-                        continue;
-                    }
-                    let record = match mcap::parse_record(opcode, data) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            self.failure = Some(format!("bad record (opcode 0x{opcode:02x}): {e}"));
+                    let record = match parse_used_record(opcode, data) {
+                        Ok(Some(r)) => r,
+                        Ok(None) => continue,
+                        Err(why) => {
+                            self.failure = Some(why);
                             return Ok(None);
                         }
                     };
@@ -514,59 +555,12 @@ impl<R: Read> RecordingStream<R> {
                             );
                         }
                         Record::Channel(c) => {
-                            if rec.channels.contains_key(&c.id) {
-                                continue;
-                            }
-                            let keep = match &self.keep {
-                                None => true,
-                                Some(t) => t.contains(&c.topic),
-                            };
-                            self.kept.insert(c.id, keep);
-                            let (schema_name, schema_encoding, schema_data) =
-                                match self.schemas.get(&c.schema_id) {
-                                    Some((name, encoding, data)) => (
-                                        name.clone(),
-                                        encoding.clone(),
-                                        if keep { data.clone() } else { Vec::new() },
-                                    ),
-                                    None => Default::default(),
-                                };
-                            rec.channels.insert(
-                                c.id,
-                                ChannelInfo {
-                                    id: c.id,
-                                    topic: c.topic,
-                                    message_encoding: c.message_encoding,
-                                    metadata: c.metadata,
-                                    schema_name,
-                                    schema_encoding,
-                                    schema_data,
-                                },
-                            );
+                            add_channel(rec, &mut self.kept, &self.schemas, self.keep.as_deref(), c)
                         }
                         Record::Message { header, data } => {
                             self.message_count += 1;
-                            let t = header.log_time;
-                            let c = rec.counts.entry(header.channel_id).or_insert(ChannelCount {
-                                count: 0,
-                                first_log_time: t,
-                                last_log_time: t,
-                            });
-                            c.count += 1;
-                            c.first_log_time = c.first_log_time.min(t);
-                            c.last_log_time = c.last_log_time.max(t);
-                            match self.kept.get(&header.channel_id) {
-                                Some(true) => {
-                                    return Ok(Some(StoredMessage {
-                                        channel_id: header.channel_id,
-                                        sequence: header.sequence,
-                                        log_time: header.log_time,
-                                        publish_time: header.publish_time,
-                                        data: data.into_owned(),
-                                    }))
-                                }
-                                Some(false) => {}
-                                None => rec.undeclared_messages += 1,
+                            if let Some(m) = count_message(rec, &self.kept, &header, data) {
+                                return Ok(Some(m));
                             }
                         }
                         Record::Metadata(m) => rec.metadata.push((m.name, m.metadata)),
@@ -577,6 +571,53 @@ impl<R: Read> RecordingStream<R> {
             }
         }
         Ok(None)
+    }
+
+    /// The reader refused the file: a decompression bomb is an error; any
+    /// other failure ends the read there, as damage.
+    fn reader_failed(&mut self, e: mcap::McapError) -> Result<(), ReadError> {
+        if self.budget.exceeded.load(Ordering::Relaxed) {
+            return Err(ReadError::DecompressionBomb {
+                path: self.rec.path.clone(),
+                file_bytes: self.bytes_read,
+                decompressed: self.budget.decompressed.load(Ordering::Relaxed),
+                allowed: self.budget.allowed.load(Ordering::Relaxed),
+            });
+        }
+        self.failure = Some(match e {
+            mcap::McapError::ChunkTooLarge(n) => {
+                format!("a chunk of {n} bytes, more than MAX_RECORD_BYTES = {MAX_RECORD_BYTES}")
+            }
+            mcap::McapError::RecordTooLarge { opcode, len } => format!(
+                "a record (opcode 0x{opcode:02x}) of {len} bytes, more than \
+                 MAX_RECORD_BYTES = {MAX_RECORD_BYTES}"
+            ),
+            e => e.to_string(),
+        });
+        Ok(())
+    }
+
+    /// Reads up to `need` bytes (at most 1 MiB) from the source into the
+    /// reader and raises the decompression allowance with them; `false`
+    /// after a read error (recorded as the failure).
+    fn fill(&mut self, need: usize) -> bool {
+        let buf = self.reader.insert(need.min(1 << 20));
+        match self.source.read(buf) {
+            Ok(n) => {
+                self.bytes_read += n as u64;
+                self.reader.notify_read(n);
+                self.budget.allowed.store(
+                    decompressed_bytes_allowed(self.bytes_read),
+                    Ordering::Relaxed,
+                );
+                true
+            }
+            Err(e) => {
+                self.reader.notify_read(0);
+                self.failure = Some(format!("read error: {e}"));
+                false
+            }
+        }
     }
 
     /// At the end: a file with no MCAP record is refused; an early end is

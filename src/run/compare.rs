@@ -2,9 +2,10 @@
 //!
 //! # Comparison
 //!
-//! [`StateComparison`] compares recorded and re-simulated `/boom/state`
-//! messages field by field, first bit for bit (`f64::to_bits`), and keeps
-//! for each quantity the largest deviation and the largest recorded
+//! [`StateComparison`] compares recorded and re-simulated `BoomState`
+//! messages (of `/boom/state`, or the topic a node under a namespace
+//! wrote: [`Divergence::on_topic`] names it) field by field, first bit for
+//! bit (`f64::to_bits`), and keeps for each quantity the largest deviation and the largest recorded
 //! magnitude (its scale). Against a tolerance `tol`, a floating-point
 //! quantity passes when `max |replayed - recorded| <= tol * scale`;
 //! `tol = 0` demands bit identity of every field. Every field of the
@@ -41,109 +42,67 @@ use FieldKind::{Diagnostic, Exact, Quantity};
 /// Every compared field, in message order: its name, how it is judged and
 /// how it is read. Every field of `msg/msg/BoomState.msg` but
 /// `header.frame_id` is here (a test checks this against the `.msg`).
+/// A row of [`COMPARED`]: the field `$field` of `BoomState`, judged as
+/// `$kind`, read as a float, an array or an integer (`as u64::from`: a
+/// narrower integer, widened).
+macro_rules! float {
+    ($kind:ident, $field:ident) => {
+        (stringify!($field), $kind, Read::Float(|s| s.$field))
+    };
+}
+macro_rules! array {
+    ($kind:ident, $field:ident) => {
+        (stringify!($field), $kind, Read::Array(|s| &s.$field))
+    };
+}
+macro_rules! int {
+    ($kind:ident, $field:ident) => {
+        (stringify!($field), $kind, Read::Int(|s| s.$field))
+    };
+    ($kind:ident, $field:ident as u64::from) => {
+        (
+            stringify!($field),
+            $kind,
+            Read::Int(|s| u64::from(s.$field)),
+        )
+    };
+}
+
 const COMPARED: [(&str, FieldKind, Read); 33] = [
     ("header.stamp", Exact, Read::Stamp),
-    ("step", Exact, Read::Int(|s| s.step)),
-    (
-        "deployed_length",
-        Quantity,
-        Read::Float(|s| s.deployed_length),
-    ),
-    ("applied_speed", Quantity, Read::Float(|s| s.applied_speed)),
-    (
-        "commanded_speed",
-        Quantity,
-        Read::Float(|s| s.commanded_speed),
-    ),
-    ("phase", Exact, Read::Int(|s| u64::from(s.phase))),
-    ("x", Quantity, Read::Array(|s| &s.x)),
-    ("y", Quantity, Read::Array(|s| &s.y)),
-    ("theta", Quantity, Read::Array(|s| &s.theta)),
-    ("axial_force", Quantity, Read::Array(|s| &s.axial_force)),
-    ("shear_force", Quantity, Read::Array(|s| &s.shear_force)),
-    (
-        "bending_moment",
-        Quantity,
-        Read::Array(|s| &s.bending_moment),
-    ),
-    (
-        "kinetic_energy",
-        Quantity,
-        Read::Float(|s| s.kinetic_energy),
-    ),
-    ("strain_energy", Quantity, Read::Float(|s| s.strain_energy)),
-    (
-        "gravitational_energy",
-        Quantity,
-        Read::Float(|s| s.gravitational_energy),
-    ),
-    ("energy_change", Quantity, Read::Float(|s| s.energy_change)),
-    ("gravity_work", Quantity, Read::Float(|s| s.gravity_work)),
-    (
-        "grid_kinetic_work",
-        Quantity,
-        Read::Float(|s| s.grid_kinetic_work),
-    ),
-    (
-        "grid_strain_work",
-        Quantity,
-        Read::Float(|s| s.grid_strain_work),
-    ),
-    (
-        "grid_gravity_work",
-        Quantity,
-        Read::Float(|s| s.grid_gravity_work),
-    ),
-    (
-        "dissipated_energy",
-        Quantity,
-        Read::Float(|s| s.dissipated_energy),
-    ),
-    ("hub_work", Quantity, Read::Float(|s| s.hub_work)),
+    int!(Exact, step),
+    float!(Quantity, deployed_length),
+    float!(Quantity, applied_speed),
+    float!(Quantity, commanded_speed),
+    int!(Exact, phase as u64::from),
+    array!(Quantity, x),
+    array!(Quantity, y),
+    array!(Quantity, theta),
+    array!(Quantity, axial_force),
+    array!(Quantity, shear_force),
+    array!(Quantity, bending_moment),
+    float!(Quantity, kinetic_energy),
+    float!(Quantity, strain_energy),
+    float!(Quantity, gravitational_energy),
+    float!(Quantity, energy_change),
+    float!(Quantity, gravity_work),
+    float!(Quantity, grid_kinetic_work),
+    float!(Quantity, grid_strain_work),
+    float!(Quantity, grid_gravity_work),
+    float!(Quantity, dissipated_energy),
+    float!(Quantity, hub_work),
     // Zero to the Newton tolerance: noise that any solver change moves.
-    (
-        "energy_residual",
-        Diagnostic,
-        Read::Float(|s| s.energy_residual),
-    ),
-    (
-        "reaction_axial_force",
-        Quantity,
-        Read::Float(|s| s.reaction_axial_force),
-    ),
-    (
-        "reaction_transverse_force",
-        Quantity,
-        Read::Float(|s| s.reaction_transverse_force),
-    ),
-    (
-        "reaction_moment",
-        Quantity,
-        Read::Float(|s| s.reaction_moment),
-    ),
-    ("hub_angle", Quantity, Read::Float(|s| s.hub_angle)),
-    ("hub_rate", Quantity, Read::Float(|s| s.hub_rate)),
-    (
-        "commanded_hub_rate",
-        Quantity,
-        Read::Float(|s| s.commanded_hub_rate),
-    ),
-    (
-        "newton_iterations",
-        Diagnostic,
-        Read::Int(|s| u64::from(s.newton_iterations)),
-    ),
-    (
-        "newton_residual",
-        Diagnostic,
-        Read::Float(|s| s.newton_residual),
-    ),
-    (
-        "rejected_commands",
-        Exact,
-        Read::Int(|s| s.rejected_commands),
-    ),
-    ("clamped_commands", Exact, Read::Int(|s| s.clamped_commands)),
+    float!(Diagnostic, energy_residual),
+    float!(Quantity, reaction_axial_force),
+    float!(Quantity, reaction_transverse_force),
+    float!(Quantity, reaction_moment),
+    float!(Quantity, hub_angle),
+    float!(Quantity, hub_rate),
+    float!(Quantity, commanded_hub_rate),
+    int!(Diagnostic, newton_iterations as u64::from),
+    float!(Diagnostic, newton_residual),
+    int!(Exact, rejected_commands),
+    int!(Exact, clamped_commands),
 ];
 
 /// The compared fields of `boomsim_msgs/msg/BoomState`, in message order.
@@ -222,20 +181,15 @@ pub struct Divergence {
     pub replayed: String,
 }
 
-impl std::fmt::Display for Divergence {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "step {} (t = {} s), topic `/boom/state`, field `{}",
-            self.step, self.time, self.field
-        )?;
-        if let Some(i) = self.index {
-            write!(f, "[{i}]")?;
-        }
-        write!(
-            f,
-            "`: recorded {}, replayed {}",
-            self.recorded, self.replayed
+impl Divergence {
+    /// Says where, naming `topic`, the topic the recorded states were read
+    /// from (`/sat1/boom/state` under a namespace: the comparison does not
+    /// know it).
+    pub fn on_topic(&self, topic: &str) -> String {
+        let index = self.index.map(|i| format!("[{i}]")).unwrap_or_default();
+        format!(
+            "step {} (t = {} s), topic `{topic}`, field `{}{index}`: recorded {}, replayed {}",
+            self.step, self.time, self.field, self.recorded, self.replayed
         )
     }
 }

@@ -1,4 +1,5 @@
-//! `boomsim sweep merge DIR..`: the shard summaries of a sweep as one CSV.
+//! The merge of a sharded sweep (`boomsim sweep merge DIR..`): the shard
+//! summaries of a sweep as one CSV.
 //!
 //! Each shard wrote `summary-shard-I-of-N.csv` and, beside it,
 //! `sweep-shard-I-of-N.json` (the sweep's ranges, case count and summary
@@ -21,14 +22,14 @@
 //! beside it. The exit status ([`SweepExit`]) says which of these it was.
 
 use std::collections::BTreeMap;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
+use super::files::{read_limited, WholeFile, MAX_MANIFEST_BYTES};
+use super::outputs::summary_header;
 use super::{
-    manifest_name, parse_vary, read_limited, summary_header, summary_name, CaseGrid, MergeArgs,
-    Shard, SweepExit, SweepManifest, WholeFile, MAX_MANIFEST_BYTES, MAX_SHARDS,
+    manifest_name, parse_vary, summary_name, CaseGrid, Shard, SweepExit, SweepManifest, MAX_SHARDS,
 };
 
 /// The most bytes of shard summaries one merge reads, all shards
@@ -409,74 +410,3 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<MergeReport> {
 /// 10^9 cases with one shard merged misses nearly all of them); the
 /// counts are always given.
 pub const LISTED: usize = 20;
-
-/// `items` (the first of `total`), with `, ...` when some are not listed.
-fn list(items: &[usize], total: usize) -> String {
-    let mut text = items
-        .iter()
-        .map(usize::to_string)
-        .collect::<Vec<_>>()
-        .join(", ");
-    if total > items.len() {
-        text.push_str(&format!(", ... ({} more)", total - items.len()));
-    }
-    text
-}
-
-pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.dirs[0].join(summary_name(None)));
-    let r = merge(&args.dirs, &out)?;
-    writeln!(
-        std::io::stdout(),
-        "merged {} of {} shards into {}: {} of {} cases, {} failed",
-        r.shards - r.missing_shards.len(),
-        r.shards,
-        r.written.display(),
-        r.cases - r.missing_cases,
-        r.cases,
-        r.failed.len()
-    )?;
-    for (case, status) in r.failed.iter().take(LISTED) {
-        writeln!(std::io::stdout(), "  case {case}: {status}")?;
-    }
-    if r.failed.len() > LISTED {
-        writeln!(
-            std::io::stdout(),
-            "  ... and {} more (the summary has each status)",
-            r.failed.len() - LISTED
-        )?;
-    }
-    if r.missing_cases > 0 {
-        return Err(anyhow::anyhow!(
-            "{} cases missing: {} (shards without a summary: {}; rerun them with --shard I/{}); \
-             {} not written, the rows found are in {}",
-            r.missing_cases,
-            list(&r.first_missing_cases, r.missing_cases),
-            if r.missing_shards.is_empty() {
-                "none".to_owned()
-            } else {
-                list(
-                    &r.missing_shards[..r.missing_shards.len().min(LISTED)],
-                    r.missing_shards.len(),
-                )
-            },
-            r.shards,
-            out.display(),
-            r.written.display()
-        )
-        .context(SweepExit::CasesMissing));
-    }
-    if !r.failed.is_empty() {
-        return Err(anyhow::anyhow!(
-            "{} of {} cases failed (listed above; their status and message are in {})",
-            r.failed.len(),
-            r.cases,
-            r.written.display()
-        )
-        .context(SweepExit::CasesFailed));
-    }
-    Ok(())
-}
