@@ -555,3 +555,55 @@ fn publish_stops_at_a_goal_the_node_rejects_naming_it() {
     assert_eq!(rates, vec![recorded.hub_rates[0].1]);
     assert!(live.goals.is_empty(), "{live:?}");
 }
+
+/// Issue 20: `boomsim publish` ran ros2-client's spinner, whose
+/// best-effort `builtin_interfaces/msg/Time` reader on `/clock` gave the
+/// topic a second type beside `rosgraph_msgs/msg/Clock` (the node was
+/// fixed alone: `clock_has_one_type_in_the_graph` in tests/node_dds.rs).
+/// Oracle: a peer participant's DDS discovery data (what any DDS tool
+/// sees): the publish node's endpoints on `rt/clock` are its one
+/// `Clock` reader. Opened as `boomsim publish` opens it, for a play list
+/// with every stream.
+#[test]
+fn the_publish_node_puts_one_type_on_clock() {
+    if !in_private_netns("the_publish_node_puts_one_type_on_clock") {
+        return;
+    }
+    use boomsim::node::player::{Needs, NodePlayer, PlayerNames};
+    let peer = Peer::new();
+    let no_args: [&str; 0] = [];
+    let ros = boomsim::node::RosArgs::parse(&no_args).unwrap();
+    let names = PlayerNames::of_node(&ros);
+    let needs = Needs {
+        hub_rates: true,
+        goals: true,
+    };
+    let player = NodePlayer::open(DOMAIN, true, &names, needs).unwrap();
+    let dp = peer.context.domain_participant();
+    let on_clock = || -> Vec<String> {
+        dp.discovered_readers()
+            .iter()
+            .filter(|r| r.subscription_topic_data.topic_name() == "rt/clock")
+            .map(|r| r.subscription_topic_data.type_name().clone())
+            .collect()
+    };
+    // Discovery goes on after the first endpoint is known: wait for the
+    // player's speed writer and clock reader, then a little more.
+    wait_for(
+        Duration::from_secs(10),
+        "the publish node's discovery",
+        || {
+            (peer.node.publisher_count("/boom/deploy_speed") > 0 && !on_clock().is_empty())
+                .then_some(())
+        },
+    );
+    std::thread::sleep(Duration::from_millis(1000));
+    assert_eq!(on_clock(), ["rosgraph_msgs::msg::dds_::Clock_"]);
+    let writers = dp
+        .discovered_writers()
+        .iter()
+        .filter(|w| w.publication_topic_data.topic_name == "rt/clock")
+        .count();
+    assert_eq!(writers, 0, "the publish node writes no clock");
+    player.shutdown();
+}

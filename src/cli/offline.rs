@@ -8,9 +8,9 @@ use anyhow::Context;
 
 use boomsim::config::LoadedConfig;
 use boomsim::core::Simulation;
-use boomsim::live::{LiveParameter, LiveView};
+use boomsim::live::{LiveCounts, LiveParameter, LiveView};
 use boomsim::record::{RecordEvery, RecordSummary};
-use boomsim::run::{CommandSchedule, OfflineRun, RunEnd, RunObserver, StopFlag};
+use boomsim::run::{CommandSchedule, OfflineRun, RunEnd, RunObserver, RunTotals, StopFlag};
 use boomsim::wire::TopicNames;
 
 use super::live_args::{config_parameters, LiveArgs};
@@ -88,8 +88,34 @@ impl Started {
     }
 }
 
+impl Started {
+    /// Finishes the run and its recording, stops the live view (if any)
+    /// and hands it, with what it served and the run's totals, to
+    /// `report_live`; then prints the recording's line. The simulation and
+    /// the totals are returned.
+    pub fn finish(
+        self,
+        report_live: impl FnOnce(&LiveView, LiveCounts, &RunTotals) -> std::io::Result<()>,
+    ) -> anyhow::Result<(Simulation, RunTotals)> {
+        let totals = self.run.totals();
+        let file = self.run.recording().map(str::to_owned);
+        let (sim, summary) = self.run.finish()?;
+        if let Some(view) = &self.live {
+            let counts = view.counts();
+            view.stop(LIVE_GRACE);
+            report_live(view, counts, &totals)?;
+        }
+        print_recorded(file, summary)?;
+        Ok((sim, totals))
+    }
+}
+
+/// How long the end of a run waits for the live server's connections to
+/// close.
+pub const LIVE_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// `recorded N states (M messages) to FILE`, for a run that recorded.
-pub fn print_recorded(file: Option<String>, summary: Option<RecordSummary>) -> std::io::Result<()> {
+fn print_recorded(file: Option<String>, summary: Option<RecordSummary>) -> std::io::Result<()> {
     if let (Some(file), Some(summary)) = (file, summary) {
         writeln!(
             std::io::stdout(),

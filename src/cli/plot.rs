@@ -437,44 +437,47 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 }
 
 fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
-    let mut series = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let mut tip = Decimated::default();
-        stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
-            tip.push((p.header.stamp.to_seconds(), p.pose.position.y))
-        })?;
-        series.push(Series {
-            label: Some(run_label(f)),
-            color: Some(i),
-            points: tip.points(),
-        });
-    }
-    Ok(Figure {
-        title: "Tip deflection".into(),
-        x_label: "time t [s]".into(),
-        y_label: "tip deflection y_tip [m]".into(),
-        series,
-        equal_aspect: false,
-    })
+    time_series_figure::<PoseStamped>(
+        files,
+        topics::TIP_POSE,
+        |p| (p.header.stamp.to_seconds(), p.pose.position.y),
+        "Tip deflection",
+        "tip deflection y_tip [m]",
+    )
 }
 
 fn hub_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
+    time_series_figure::<BoomState>(
+        files,
+        topics::STATE,
+        |s| (s.header.stamp.to_seconds(), s.hub_rate),
+        "Hub rate",
+        "hub rate [rad/s]",
+    )
+}
+
+/// One quantity of `topic` against time, one decimated series per file.
+fn time_series_figure<T: RosMessage>(
+    files: &[PathBuf],
+    topic: &str,
+    point: impl Fn(&T) -> (f64, f64),
+    title: &str,
+    y_label: &str,
+) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let mut rate = Decimated::default();
-        stream_topic::<BoomState>(f, topics::STATE, true, |s| {
-            rate.push((s.header.stamp.to_seconds(), s.hub_rate))
-        })?;
+        let mut values = Decimated::default();
+        stream_topic::<T>(f, topic, true, |m| values.push(point(&m)))?;
         series.push(Series {
             label: Some(run_label(f)),
             color: Some(i),
-            points: rate.points(),
+            points: values.points(),
         });
     }
     Ok(Figure {
-        title: "Hub rate".into(),
+        title: title.into(),
         x_label: "time t [s]".into(),
-        y_label: "hub rate [rad/s]".into(),
+        y_label: y_label.into(),
         series,
         equal_aspect: false,
     })

@@ -242,42 +242,15 @@ fn node_names(args: &PublishArgs) -> anyhow::Result<PlayerNames> {
     Ok(names)
 }
 
+/// What was published, where, and how close to its recorded time.
 #[cfg(feature = "ros2")]
-pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
-    unexpected_before_ros_args(args)?;
-    let (list, step) = read_playlist(args)?;
-    let names = node_names(args)?;
-    let discovery = Discovery::resolve(false, args.node.network, &|k| std::env::var(k).ok())?;
-    let pacing = Pacing {
-        wall_clock: args.node.wall_clock,
-        wait: Duration::from_secs_f64(args.node.wait),
-        domain: format!(
-            "ROS domain {}{}",
-            discovery.domain_id,
-            if discovery.localhost_only {
-                ", loopback only"
-            } else {
-                ""
-            }
-        ),
-        step,
-    };
-    let counts = list.counts();
-    let needs = Needs {
-        hub_rates: counts.hub_rates > 0,
-        goals: counts.goals + counts.cancels > 0,
-    };
-    let player = NodePlayer::open(discovery.domain_id, discovery.localhost_only, &names, needs)?;
-    super::note!(
-        "boomsim publish: waiting for the node `{}` (a subscriber on `{}`; {})",
-        names.node,
-        names.speed,
-        pacing.domain
-    );
-    let result = play(&player, &list, &pacing);
-    player.shutdown();
-    let report = result?;
-    let file = args.file.display();
+fn report_published(
+    file: &std::path::Path,
+    names: &PlayerNames,
+    counts: &boomsim::run::playlist::StreamCounts,
+    report: &boomsim::node::playback::PlaybackReport,
+) -> std::io::Result<()> {
+    let file = file.display();
     let mut streams = vec![format!(
         "{} speed commands on `{}`",
         counts.speeds, names.speed
@@ -317,6 +290,45 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
             1e3 * report.max_late
         )?,
     }
+    Ok(())
+}
+
+#[cfg(feature = "ros2")]
+pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
+    unexpected_before_ros_args(args)?;
+    let (list, step) = read_playlist(args)?;
+    let names = node_names(args)?;
+    let discovery = Discovery::resolve(false, args.node.network, &|k| std::env::var(k).ok())?;
+    let pacing = Pacing {
+        wall_clock: args.node.wall_clock,
+        wait: Duration::from_secs_f64(args.node.wait),
+        domain: format!(
+            "ROS domain {}{}",
+            discovery.domain_id,
+            if discovery.localhost_only {
+                ", loopback only"
+            } else {
+                ""
+            }
+        ),
+        step,
+    };
+    let counts = list.counts();
+    let needs = Needs {
+        hub_rates: counts.hub_rates > 0,
+        goals: counts.goals + counts.cancels > 0,
+    };
+    let player = NodePlayer::open(discovery.domain_id, discovery.localhost_only, &names, needs)?;
+    super::note!(
+        "boomsim publish: waiting for the node `{}` (a subscriber on `{}`; {})",
+        names.node,
+        names.speed,
+        pacing.domain
+    );
+    let result = play(&player, &list, &pacing);
+    player.shutdown();
+    let report = result?;
+    report_published(&args.file, &names, &counts, &report)?;
     if report.subscriber_left {
         super::note!(
             "boomsim publish: warning: the subscriber on `{}` left during the replay",

@@ -33,10 +33,10 @@ use boomsim::run::{
 use boomsim::wire::{convert, BoomState};
 
 use super::live_args::LiveArgs;
-use super::offline::{interrupted, print_recorded, OfflineStart};
+use super::offline::{interrupted, OfflineStart};
 use super::publish::{LiveNodeArgs, PublishArgs, LIVE_NODE_ARGS};
 use super::record_args::RecordArgs;
-use super::simulate::{CsvRows, LIVE_GRACE};
+use super::simulate::CsvRows;
 use super::ConfigArgs;
 
 #[derive(Debug, Args, PartialEq)]
@@ -491,15 +491,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }
-    let totals = started.run.totals();
-    let file = started.run.recording().map(str::to_owned);
-    let (sim, summary) = started.run.finish()?;
-    if let Some(view) = &started.live {
-        let counts = view.counts();
-        view.stop(LIVE_GRACE);
-        println!("live view: {counts}");
-    }
-    print_recorded(file, summary)?;
+    let (sim, totals) =
+        started.finish(|_, counts, _| writeln!(std::io::stdout(), "live view: {counts}"))?;
     report_replayed(args, &cfg.source, &sim, &totals, commands)?;
     match end {
         RunEnd::SolverFailed(e) => {

@@ -7,11 +7,11 @@ use anyhow::Context;
 use clap::Args;
 
 use boomsim::core::{Simulation, Snapshot, StepInfo};
-use boomsim::live::LiveView;
+use boomsim::live::{LiveCounts, LiveView};
 use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, RunTotals};
 
 use super::live_args::LiveArgs;
-use super::offline::{interrupted, print_recorded, OfflineStart};
+use super::offline::{interrupted, OfflineStart};
 use super::record_args::RecordArgs;
 use super::ConfigArgs;
 
@@ -42,10 +42,6 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub live: LiveArgs,
 }
-
-/// How long the end of a run waits for the live server's connections to
-/// close.
-pub const LIVE_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// `T=SPEED` with T >= 0 [s] and SPEED [m/s], both finite.
 pub fn parse_command(text: &str) -> Result<(f64, f64), String> {
@@ -201,13 +197,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     if let Some(csv) = observer.csv.take() {
         csv.finish()?;
     }
-    let totals = started.run.totals();
-    let file = started.run.recording().map(str::to_owned);
-    let (sim, summary) = started.run.finish()?;
-    if let Some(view) = &started.live {
-        report_live_view(view, totals.live_commands)?;
-    }
-    print_recorded(file, summary)?;
+    let (sim, totals) = started.finish(report_live_view)?;
     report_run(&cfg, &sim, &totals, observer.release.as_ref())?;
     match end {
         RunEnd::Completed | RunEnd::Stopped => Ok(()),
@@ -216,14 +206,17 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     }
 }
 
-/// Stops the live view and says what it served and took.
-fn report_live_view(view: &LiveView, handed_over: u64) -> std::io::Result<()> {
+/// What the live view served and took.
+fn report_live_view(
+    view: &LiveView,
+    counts: LiveCounts,
+    totals: &RunTotals,
+) -> std::io::Result<()> {
     let mut stdout = std::io::stdout();
-    let counts = view.counts();
-    view.stop(LIVE_GRACE);
     writeln!(
         stdout,
-        "live view: {counts}; {handed_over} of them handed to the core"
+        "live view: {counts}; {} of them handed to the core",
+        totals.live_commands
     )?;
     if let Some(e) = view.error() {
         writeln!(stdout, "live view: a message was not sent: {e}")?;

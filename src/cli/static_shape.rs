@@ -69,7 +69,7 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
         writeln!(
             std::io::stdout(),
             "static shape of {} ({} elements, L = {:.4} m): tip at x = {:.6} m, y = {:.6} m, \
-             theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {}; {} load steps, {} Newton iterations",
+             theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {}",
             cfg.source,
             problem.elements,
             sol.length,
@@ -78,16 +78,21 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             tip.theta.to_degrees(),
             tip.x / sol.length,
             tip.y / sol.length,
-            if sol.is_stable() {
-                "stable"
-            } else {
-                "UNSTABLE"
-            },
-            sol.load_steps,
-            sol.newton_iterations
+            solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
         )?;
     }
     Ok(())
+}
+
+/// The end of the text line: whether the equilibrium is stable, and what
+/// the solve took.
+fn solve_summary(
+    stable: bool,
+    load_steps: impl std::fmt::Display,
+    newton_iterations: impl std::fmt::Display,
+) -> String {
+    let stability = if stable { "stable" } else { "UNSTABLE" };
+    format!("{stability}; {load_steps} load steps, {newton_iterations} Newton iterations")
 }
 
 /// `boomsim static` in the spatial model.
@@ -121,21 +126,14 @@ fn run_spatial(
         writeln!(
             std::io::stdout(),
             "static shape of {} (spatial model, {} elements, L = {:.4} m): tip at x = {x:.6} m, \
-             y = {y:.6} m, z = {z:.6} m (x/L = {:.4}, y/L = {:.4}, z/L = {:.4}); {}; {} load \
-             steps, {} Newton iterations",
+             y = {y:.6} m, z = {z:.6} m (x/L = {:.4}, y/L = {:.4}, z/L = {:.4}); {}",
             cfg.source,
             problem.elements,
             sol.length,
             x / sol.length,
             y / sol.length,
             z / sol.length,
-            if sol.is_stable() {
-                "stable"
-            } else {
-                "UNSTABLE"
-            },
-            sol.load_steps,
-            sol.newton_iterations
+            solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
         )?;
     }
     Ok(())

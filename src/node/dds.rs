@@ -322,27 +322,6 @@ fn command_subscription(
         .map_err(endpoint("subscription", name))
 }
 
-/// Runs the node's spinner (discovery bookkeeping, built-in services) on
-/// its own thread; it ends when the node is dropped.
-pub(super) fn spawn_spinner(node: &mut Node, fq_name: &str) -> Result<JoinHandle<()>, DdsError> {
-    let spinner = node.spinner().map_err(|e| DdsError::Node {
-        name: fq_name.to_owned(),
-        reason: e.to_string(),
-    })?;
-    std::thread::Builder::new()
-        .name("ros2-spinner".into())
-        .spawn(move || {
-            if let Err(e) = futures::executor::block_on(spinner.spin()) {
-                use std::io::Write as _;
-                let _ = writeln!(std::io::stderr(), "boomsim: ROS spinner stopped: {e}");
-            }
-        })
-        .map_err(|e| DdsError::Node {
-            name: fq_name.to_owned(),
-            reason: format!("cannot start the spinner thread: {e}"),
-        })
-}
-
 /// Leaves the DDS domain: the node (stopping its spinner), the spinner
 /// thread, then the participant, whose drop announces the departure.
 pub(super) fn leave_domain(

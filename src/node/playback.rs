@@ -273,21 +273,6 @@ const STALLED: Duration = Duration::from_secs(5);
 /// item.
 const GOAL_ANSWER_WAIT: Duration = Duration::from_secs(5);
 
-/// What an item is, for messages.
-pub fn describe(action: &PlayAction) -> String {
-    match action {
-        PlayAction::Speed(v) => format!("speed command {v} m/s"),
-        PlayAction::HubRate(r) => format!("hub rate command {r} rad/s"),
-        PlayAction::Goal(g) if g.max_speed == 0.0 => {
-            format!("goal to {} m at deployment.max_speed", g.target_length)
-        }
-        PlayAction::Goal(g) => {
-            format!("goal to {} m at up to {} m/s", g.target_length, g.max_speed)
-        }
-        PlayAction::Cancel(c) => format!("cancel of the goal to {} m", c.target_length),
-    }
-}
-
 /// Waits until `ready` says yes (polled every 10 ms) or `until` passes.
 fn wait_until(until: Instant, mut ready: impl FnMut() -> bool) -> bool {
     loop {
@@ -399,7 +384,7 @@ fn take_goal_answers(
             let item = &list.items()[index];
             return Err(PlaybackError::GoalRejected {
                 index,
-                what: describe(&item.action),
+                what: item.action.to_string(),
                 time: item.log_time as f64 * 1e-9,
                 action: player.names().action.clone(),
             });
@@ -444,7 +429,7 @@ fn send(
     };
     sent.map_err(|source| PlaybackError::Send {
         index,
-        what: describe(&item.action),
+        what: item.action.to_string(),
         time: item.log_time as f64 * 1e-9,
         source,
     })

@@ -19,11 +19,18 @@
 //!   positions in `boom_hub`, a fixed one in `boom_base`
 //!   ([`crate::wire::convert::position_frame`]).
 //!
-//! Whether the node is there is read off DDS discovery: a matched reader
-//! on each command topic, the action's goal request reader and reply
-//! writer.
-
-use std::thread::JoinHandle;
+//! Whether the node is there is read off DDS discovery: a discovered
+//! reader on each command topic, the action's goal request reader and
+//! reply writer.
+//!
+//! No spinner is run, as for the node (see "No spinner" in
+//! [`super::dds`]): ros2-client's `Spinner` would put a best-effort
+//! `builtin_interfaces/msg/Time` reader on `/clock` beside the player's
+//! `rosgraph_msgs/msg/Clock` one, two types on one topic (issue 20). What
+//! the player used it for, the readers matched on its command topics
+//! (`Publisher::get_subscription_count`, kept by the spinner), is read
+//! from the participant's discovery data instead
+//! (`Node::subscription_count`), as the action server is.
 
 use ros2_client::action::{ActionClient, ActionClientQosPolicies, GoalId};
 use ros2_client::{
@@ -32,9 +39,7 @@ use ros2_client::{
 };
 
 use super::args::{resolve_name, RosArgs};
-use super::dds::{
-    leave_domain, open_context, publisher, spawn_spinner, subscription, topic_name, DdsError,
-};
+use super::dds::{leave_domain, open_context, publisher, subscription, topic_name, DdsError};
 use super::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
 use super::services::service_qos;
 use super::settings::DEFAULT_NODE_NAME;
@@ -89,7 +94,6 @@ type GoalClient = ActionClient<DeployToGoal, DeployToResult, DeployToFeedback>;
 pub struct NodePlayer {
     node: Option<Node>,
     context: Option<Context>,
-    spinner: Option<JoinHandle<()>>,
     speeds: Publisher<wire::Float64>,
     hub_rates: Option<Publisher<wire::Float64>>,
     goals: Option<GoalClient>,
@@ -118,6 +122,7 @@ impl NodePlayer {
             reason: e.to_string(),
         })?;
         let fq_name = node_name.fully_qualified_name();
+        // No spinner (module docs).
         let mut node = context
             .new_node(node_name, NodeOptions::new().enable_rosout(true))
             .map_err(|e| DdsError::Node {
@@ -148,11 +153,9 @@ impl NodePlayer {
             false => None,
         };
         let clock = subscription::<wire::Clock>(&mut node, &names.clock, Topic::Clock)?;
-        let spinner = spawn_spinner(&mut node, &fq_name)?;
         Ok(NodePlayer {
             node: Some(node),
             context: Some(context),
-            spinner: Some(spinner),
             speeds,
             hub_rates,
             goals,
@@ -166,17 +169,17 @@ impl NodePlayer {
         &self.names
     }
 
-    /// Readers matched on the speed topic (the node's).
+    /// Readers discovered on the speed topic (the node's).
     pub fn speed_subscribers(&self) -> usize {
         self.node
             .as_ref()
-            .map_or(0, |n| self.speeds.get_subscription_count(n))
+            .map_or(0, |n| n.subscription_count(&self.names.speed))
     }
 
-    /// Readers matched on the hub rate topic (0 if it is not needed).
+    /// Readers discovered on the hub rate topic (0 if it is not needed).
     pub fn hub_rate_subscribers(&self) -> usize {
         match (self.node.as_ref(), self.hub_rates.as_ref()) {
-            (Some(n), Some(p)) => p.get_subscription_count(n),
+            (Some(n), Some(_)) => n.subscription_count(&self.names.hub_rate),
             _ => 0,
         }
     }
@@ -293,10 +296,10 @@ impl NodePlayer {
         }
     }
 
-    /// Leaves the domain (node, spinner, then participant).
+    /// Leaves the domain (node, then participant).
     pub fn shutdown(mut self) {
         self.goals = None;
-        leave_domain(&mut self.node, &mut self.spinner, &mut self.context);
+        leave_domain(&mut self.node, &mut None, &mut self.context);
     }
 }
 

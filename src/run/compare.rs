@@ -369,17 +369,13 @@ mod tests {
     use crate::wire::convert;
 
     fn sim() -> Simulation {
-        let cfg = config::from_toml_str(
-            crate::config::DEFAULT_TOML,
-            "default",
-            &[
-                "solver.elements=4".into(),
-                "solver.time_step=0.01".into(),
-                "deployment.max_acceleration=5.0".into(),
-            ],
-        )
-        .unwrap();
-        Simulation::new(cfg.params).unwrap()
+        let sets = [
+            "solver.elements=4",
+            "solver.time_step=0.01",
+            "deployment.max_acceleration=5.0",
+        ]
+        .map(String::from);
+        Simulation::new(config::load(None, &sets).unwrap().params).unwrap()
     }
 
     fn state(sim: &Simulation) -> BoomState {

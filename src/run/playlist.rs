@@ -66,6 +66,27 @@ impl PlayAction {
     }
 }
 
+/// What an item is, for messages (`speed command 0.1 m/s`).
+impl std::fmt::Display for PlayAction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlayAction::Speed(v) => write!(f, "speed command {v} m/s"),
+            PlayAction::HubRate(r) => write!(f, "hub rate command {r} rad/s"),
+            PlayAction::Goal(g) if g.max_speed == 0.0 => {
+                write!(f, "goal to {} m at deployment.max_speed", g.target_length)
+            }
+            PlayAction::Goal(g) => {
+                write!(
+                    f,
+                    "goal to {} m at up to {} m/s",
+                    g.target_length, g.max_speed
+                )
+            }
+            PlayAction::Cancel(c) => write!(f, "cancel of the goal to {} m", c.target_length),
+        }
+    }
+}
+
 /// One item: its log time [ns] (simulated time from the run's start, or
 /// offset, see [`Offset`]) and what it does.
 #[derive(Debug, Clone, Copy, PartialEq)]

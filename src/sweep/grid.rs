@@ -76,8 +76,15 @@ impl<'a> CaseGrid<'a> {
         Ok(CaseGrid { vary, len })
     }
 
+    /// The number of cases.
     pub fn len(&self) -> usize {
         self.len
+    }
+
+    /// Never true as built: every COUNT is >= 1, and no ranges at all is
+    /// one case, the base configuration.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 
     /// The (key, value) pairs of case `index` (< len).
