@@ -24,6 +24,12 @@
 //! message; the other cases finish. The exit status ([`SweepExit`]) tells
 //! a scheduler a complete shard (0, failed cases included) from one to
 //! rerun (1) and from a refusal (2).
+//!
+//! This room came from the binary (`src/cli/sweep.rs`, now only the flags,
+//! the progress bar and what is printed); its errors are still
+//! `anyhow::Error`s, each saying what was refused or failed, with a
+//! [`SweepExit`] context where the exit status is more than 1. A typed
+//! error enum, as the other rooms have, is yet to be written.
 
 use anyhow::Context;
 use rayon::prelude::*;
