@@ -49,7 +49,12 @@ fn main() -> std::process::ExitCode {
         Err(e) => {
             cli::note!("boomsim: error: {}", boomsim::error_text(e.as_ref()));
             // `sweep` and `sweep merge` tell a scheduler more than failure.
-            match e.downcast_ref::<boomsim::sweep::SweepExit>() {
+            use boomsim::sweep::{SweepError, SweepExit};
+            let exit = e
+                .downcast_ref::<SweepExit>()
+                .copied()
+                .or_else(|| e.downcast_ref::<SweepError>().and_then(SweepError::exit));
+            match exit {
                 Some(exit) => std::process::ExitCode::from(exit.code()),
                 None => std::process::ExitCode::FAILURE,
             }

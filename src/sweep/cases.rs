@@ -105,7 +105,7 @@ impl CaseOutcome {
 fn configure_case(
     case: &[(String, f64)],
     base: &SweepPlan,
-) -> anyhow::Result<(crate::config::LoadedConfig, Simulation, u64)> {
+) -> Result<(crate::config::LoadedConfig, Simulation, u64), Box<dyn std::error::Error>> {
     let mut sets = base.sets.clone();
     sets.extend(case.iter().map(|(k, v)| format!("{k}={}", toml_number(*v))));
     let cfg = crate::config::load(base.config.as_deref(), &sets)?;
@@ -132,7 +132,7 @@ pub(crate) fn run_case(
     let (cfg, sim, steps) = match configure_case(case, base) {
         Ok(x) => x,
         Err(e) => {
-            outcome.fail("invalid_parameter", format!("{e:#}"));
+            outcome.fail("invalid_parameter", crate::error_text(e.as_ref()));
             return outcome;
         }
     };

@@ -3,11 +3,29 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use super::SweepError;
+
+/// An I/O error of `action` on `path`.
+fn file_error(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> SweepError {
+    let path = path.to_owned();
+    move |source| SweepError::File {
+        action,
+        path,
+        source,
+    }
+}
+
+/// `path` is no file a sweep writes, for the reason `why`.
+fn not_sweep_file(path: &Path, why: String) -> SweepError {
+    SweepError::NotSweepFile {
+        path: path.to_owned(),
+        why,
+    }
+}
 
 /// Writes `text` to `path` whole: into a file beside it, then renamed, so
 /// that a reader (a merge) never sees half of it.
-pub(crate) fn write_whole(path: &Path, text: &str) -> anyhow::Result<()> {
+pub(crate) fn write_whole(path: &Path, text: &str) -> Result<(), SweepError> {
     let mut file = WholeFile::create(path)?;
     file.line(text.strip_suffix('\n').unwrap_or(text))?;
     file.finish()
@@ -30,38 +48,38 @@ pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 /// Reads `path` as text, refusing more than `limit` bytes (named `name`)
 /// before holding them: a link to `/dev/zero` is refused, not read until
 /// the memory is gone (issue 22).
-pub(crate) fn read_limited(path: &Path, limit: u64, name: &str) -> anyhow::Result<String> {
+pub(crate) fn read_limited(path: &Path, limit: u64, name: &str) -> Result<String, SweepError> {
     use std::io::Read as _;
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let meta = file
-        .metadata()
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let file = std::fs::File::open(path).map_err(file_error("read", path))?;
+    let meta = file.metadata().map_err(file_error("read", path))?;
     if !meta.is_file() {
-        anyhow::bail!(
-            "{} is not a regular file (a device, a pipe or a directory): not a file a sweep writes",
-            path.display()
-        );
+        return Err(not_sweep_file(
+            path,
+            "is not a regular file (a device, a pipe or a directory): not a file a sweep writes"
+                .into(),
+        ));
     }
     if meta.len() > limit {
-        anyhow::bail!(
-            "{} has {} bytes, more than {limit} ({name}): not a file a sweep writes",
-            path.display(),
-            meta.len()
-        );
+        return Err(not_sweep_file(
+            path,
+            format!(
+                "has {} bytes, more than {limit} ({name}): not a file a sweep writes",
+                meta.len()
+            ),
+        ));
     }
     // It may still grow while it is read.
     let mut bytes = Vec::new();
     file.take(limit + 1)
         .read_to_end(&mut bytes)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+        .map_err(file_error("read", path))?;
     if bytes.len() as u64 > limit {
-        anyhow::bail!(
-            "{} is larger than {limit} bytes ({name}): not a file a sweep writes",
-            path.display()
-        );
+        return Err(not_sweep_file(
+            path,
+            format!("is larger than {limit} bytes ({name}): not a file a sweep writes"),
+        ));
     }
-    String::from_utf8(bytes).map_err(|_| anyhow::anyhow!("{} is not UTF-8 text", path.display()))
+    String::from_utf8(bytes).map_err(|_| not_sweep_file(path, "is not UTF-8 text".into()))
 }
 
 /// A text file written aside and renamed into place when finished, so
@@ -76,10 +94,9 @@ pub(crate) struct WholeFile {
 }
 
 impl WholeFile {
-    pub(crate) fn create(path: &Path) -> anyhow::Result<WholeFile> {
+    pub(crate) fn create(path: &Path) -> Result<WholeFile, SweepError> {
         let aside = aside_path(path);
-        let file = std::fs::File::create(&aside)
-            .with_context(|| format!("cannot create {}", aside.display()))?;
+        let file = std::fs::File::create(&aside).map_err(file_error("create", &aside))?;
         Ok(WholeFile {
             path: path.to_owned(),
             aside,
@@ -87,26 +104,27 @@ impl WholeFile {
         })
     }
 
-    pub(crate) fn line(&mut self, text: &str) -> anyhow::Result<()> {
+    pub(crate) fn line(&mut self, text: &str) -> Result<(), SweepError> {
         use std::io::Write;
-        let out = self.out.as_mut().context("the file is finished")?;
-        writeln!(out, "{text}").with_context(|| format!("cannot write {}", self.aside.display()))
+        let written = match self.out.as_mut() {
+            Some(out) => writeln!(out, "{text}"),
+            None => Err(std::io::Error::other("the file is finished")),
+        };
+        written.map_err(file_error("write", &self.aside))
     }
 
-    pub(crate) fn finish(mut self) -> anyhow::Result<()> {
-        let out = self.out.take().context("the file is finished")?;
-        let file = out
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .with_context(|| format!("cannot write {}", self.aside.display()))?;
-        file.sync_all()
-            .with_context(|| format!("cannot write {}", self.aside.display()))?;
-        std::fs::rename(&self.aside, &self.path).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.aside.display(),
-                self.path.display()
-            )
+    pub(crate) fn finish(mut self) -> Result<(), SweepError> {
+        let out = self.out.take();
+        let file = match out {
+            Some(out) => out.into_inner().map_err(|e| e.into_error()),
+            None => Err(std::io::Error::other("the file is finished")),
+        }
+        .map_err(file_error("write", &self.aside))?;
+        file.sync_all().map_err(file_error("write", &self.aside))?;
+        std::fs::rename(&self.aside, &self.path).map_err(|source| SweepError::Rename {
+            from: self.aside.clone(),
+            to: self.path.clone(),
+            source,
         })
     }
 }

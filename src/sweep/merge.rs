@@ -24,12 +24,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
-
 use super::files::{read_limited, WholeFile, MAX_MANIFEST_BYTES};
 use super::outputs::summary_header;
 use super::{
-    manifest_name, parse_vary, summary_name, CaseGrid, Shard, SweepExit, SweepManifest, MAX_SHARDS,
+    manifest_name, parse_vary, summary_name, CaseGrid, Shard, SweepError, SweepManifest, MAX_SHARDS,
 };
 
 /// The most bytes of shard summaries one merge reads, all shards
@@ -181,54 +179,57 @@ fn check_row(fields: &[String], want_case: usize, grid: &CaseGrid) -> Result<(),
 
 /// Reads and checks the summary of `shard` in `dir`, reading at most
 /// `budget` bytes (what is left of [`MAX_MERGE_BYTES`]).
-fn read_shard(dir: &Path, shard: Shard, budget: &mut u64) -> anyhow::Result<ShardSummary> {
+fn read_shard(dir: &Path, shard: Shard, budget: &mut u64) -> Result<ShardSummary, SweepError> {
     let path = dir.join(summary_name(Some(shard)));
     if shard.count > MAX_SHARDS {
-        bail!(
+        return Err(SweepError::MergeInputs(format!(
             "{}: a shard of {} shards, more than a sweep may have (MAX_SHARDS = {MAX_SHARDS})",
             path.display(),
             shard.count
-        );
+        )));
     }
     let manifest_path = dir.join(manifest_name(Some(shard)));
+    let not_manifest = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::NotManifest {
+        path: manifest_path.clone(),
+        source,
+    };
     let manifest: SweepManifest = serde_json::from_str(&read_limited(
         &manifest_path,
         MAX_MANIFEST_BYTES,
         "MAX_MANIFEST_BYTES",
     )?)
-    .with_context(|| format!("{} is not a sweep manifest", manifest_path.display()))?;
+    .map_err(|e| not_manifest(e.into()))?;
     let vary = manifest
         .vary
         .iter()
         .map(|v| parse_vary(v))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(anyhow::Error::msg)
-        .and_then(|vary| {
-            let grid = CaseGrid::new(&vary)?;
-            let whole = grid.len() == manifest.cases
-                && manifest.shards == shard.count
-                && manifest.header == summary_header(&vary);
-            anyhow::ensure!(
-                whole,
-                "its case count, shards or header are not its ranges'"
-            );
-            Ok(vary)
-        })
-        .with_context(|| format!("{} is not a sweep manifest", manifest_path.display()))?;
-    let grid = CaseGrid::new(&vary)?;
+        .map_err(|e| not_manifest(e.into()))?;
+    let grid = CaseGrid::new(&vary).map_err(|e| not_manifest(e.into()))?;
+    let whole = grid.len() == manifest.cases
+        && manifest.shards == shard.count
+        && manifest.header == summary_header(&vary);
+    if !whole {
+        return Err(not_manifest(
+            "its case count, shards or header are not its ranges'".into(),
+        ));
+    }
     let text = read_limited(
         &path,
         *budget,
         "MAX_MERGE_BYTES, all shard summaries together",
     )?;
     *budget -= text.len() as u64;
-    let refuse = |why: String| anyhow::anyhow!("{}: {why}; rerun the shard", path.display());
+    let refuse = |why: String| SweepError::DamagedShard {
+        path: path.clone(),
+        why,
+    };
     let records = csv_records(&text).ok_or_else(|| {
         refuse("its last row is incomplete (no newline at its end: the file was cut)".into())
     })?;
     let mut records = records.into_iter();
     if records.next().map(|(_, line)| line) != Some(manifest.header.as_str()) {
-        bail!(refuse(format!(
+        return Err(refuse(format!(
             "its header is not the one its manifest {} gives",
             manifest_path.display()
         )));
@@ -237,7 +238,7 @@ fn read_shard(dir: &Path, shard: Shard, budget: &mut u64) -> anyhow::Result<Shar
     let mut rows = Vec::with_capacity(cases.len());
     for (n, (fields, line)) in records.enumerate() {
         let Some(case) = cases.next() else {
-            bail!(refuse(format!(
+            return Err(refuse(format!(
                 "line {}: a row beyond the shard's {} cases",
                 n + 2,
                 rows.len()
@@ -247,7 +248,7 @@ fn read_shard(dir: &Path, shard: Shard, budget: &mut u64) -> anyhow::Result<Shar
         rows.push((case, fields[1].clone(), line.to_owned()));
     }
     if let Some(case) = cases.next() {
-        bail!(refuse(format!(
+        return Err(refuse(format!(
             "it ends after {} rows, without case {case} and the {} after it",
             rows.len(),
             cases.len()
@@ -263,31 +264,33 @@ fn read_shard(dir: &Path, shard: Shard, budget: &mut u64) -> anyhow::Result<Shar
 }
 
 /// The shard summaries in `dirs`, at least one.
-fn find_shards(dirs: &[PathBuf]) -> anyhow::Result<Vec<ShardSummary>> {
+fn find_shards(dirs: &[PathBuf]) -> Result<Vec<ShardSummary>, SweepError> {
     let mut found = Vec::new();
     let mut budget = MAX_MERGE_BYTES;
     for dir in dirs {
-        let entries =
-            std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+        let entries = std::fs::read_dir(dir).map_err(|source| SweepError::File {
+            action: "read",
+            path: dir.clone(),
+            source,
+        })?;
         let mut shards: Vec<Shard> = entries
             .filter_map(|e| e.ok())
             .filter_map(|e| shard_of_name(&e.file_name().to_string_lossy()))
             .collect();
         shards.sort_by_key(|s| (s.count, s.index));
         for shard in shards {
-            found.push(read_shard(dir, shard, &mut budget).context(SweepExit::Refused)?);
+            found.push(read_shard(dir, shard, &mut budget).map_err(SweepError::refused)?);
         }
     }
     if found.is_empty() {
-        return Err(anyhow::anyhow!(
+        return Err(SweepError::MergeInputs(format!(
             "no summary-shard-I-of-N.csv in {}: give the --out directories of `boomsim sweep \
              --shard`",
             dirs.iter()
                 .map(|d| d.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
-        )
-        .context(SweepExit::Refused));
+        )));
     }
     Ok(found)
 }
@@ -321,7 +324,7 @@ pub fn partial_path(out: &Path) -> PathBuf {
 
 /// Refuses an `--out` that is one of the merge's inputs (issue 22: it
 /// overwrote a shard summary silently).
-fn refuse_out_over_inputs(out: &Path, found: &[ShardSummary]) -> anyhow::Result<()> {
+fn refuse_out_over_inputs(out: &Path, found: &[ShardSummary]) -> Result<(), SweepError> {
     let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
         (Ok(a), Ok(b)) => a == b,
         _ => false,
@@ -329,12 +332,12 @@ fn refuse_out_over_inputs(out: &Path, found: &[ShardSummary]) -> anyhow::Result<
     for s in found {
         for input in [&s.path, &s.manifest_path] {
             if same(out, input) || same(&partial_path(out), input) {
-                bail!(
+                return Err(SweepError::MergeInputs(format!(
                     "--out {} is {}, an input of this merge: give a file that is not a shard's \
                      summary or manifest (the default is summary.csv in the first DIR)",
                     out.display(),
                     input.display()
-                );
+                )));
             }
         }
     }
@@ -343,18 +346,17 @@ fn refuse_out_over_inputs(out: &Path, found: &[ShardSummary]) -> anyhow::Result<
 
 /// Merges the shard summaries of `dirs` into `out` (all cases there) or
 /// its [`partial_path`] (cases missing); a refused shard writes nothing.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<MergeReport> {
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     let found = find_shards(dirs)?;
-    refuse_out_over_inputs(out, &found).context(SweepExit::Refused)?;
+    refuse_out_over_inputs(out, &found)?;
     let first = &found[0];
     for other in &found[1..] {
         if other.manifest != first.manifest || other.shard.count != first.shard.count {
-            return Err(anyhow::anyhow!(
+            return Err(SweepError::MergeInputs(format!(
                 "{} and {} are not shards of the same sweep (their manifests differ)",
                 first.path.display(),
                 other.path.display()
-            )
-            .context(SweepExit::Refused));
+            )));
         }
     }
     let manifest = &first.manifest;
@@ -363,13 +365,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<MergeReport> {
     let mut present = vec![false; first.shard.count];
     for s in &found {
         if std::mem::replace(&mut present[s.shard.index], true) {
-            return Err(anyhow::anyhow!(
+            return Err(SweepError::MergeInputs(format!(
                 "shard {} of {} is there twice (a second copy is {})",
                 s.shard.index,
                 s.shard.count,
                 s.path.display()
-            )
-            .context(SweepExit::Refused));
+            )));
         }
         for (case, status, line) in &s.rows {
             rows.insert(*case, line);

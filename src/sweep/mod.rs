@@ -25,18 +25,16 @@
 //! a scheduler a complete shard (0, failed cases included) from one to
 //! rerun (1) and from a refusal (2).
 //!
-//! This room came from the binary (`src/cli/sweep.rs`, now only the flags,
-//! the progress bar and what is printed); its errors are still
-//! `anyhow::Error`s, each saying what was refused or failed, with a
-//! [`SweepExit`] context where the exit status is more than 1. A typed
-//! error enum, as the other rooms have, is yet to be written.
+//! Its errors ([`SweepError`]) name the file, flag or shard; a refusal
+//! says so ([`SweepError::exit`]). The command line (`src/cli/sweep.rs`)
+//! is the flags, the progress bar and what is printed.
 
-use anyhow::Context;
 use rayon::prelude::*;
 
 use crate::run::StopFlag;
 
 mod cases;
+mod error;
 mod files;
 mod grid;
 pub mod merge;
@@ -44,6 +42,7 @@ mod outputs;
 mod shard;
 
 pub use cases::CaseOutcome;
+pub use error::SweepError;
 pub use grid::{parse_vary, CaseGrid, GridError, Vary, MAX_SWEEP_CASES};
 pub use outputs::{manifest_name, summary_name, SweepManifest};
 pub use shard::{parse_shard, parse_shard_spec, Shard, ShardSpec, MAX_SHARDS};
@@ -87,14 +86,15 @@ const CASES_PER_BATCH: usize = 256;
 fn prepare<'a>(
     plan: &'a SweepPlan,
     shard: Option<Shard>,
-) -> anyhow::Result<(CaseGrid<'a>, SweepManifest)> {
-    crate::config::load(plan.config.as_deref(), &plan.sets)
-        .context("the base configuration")
-        .context(SweepExit::Refused)?;
-    let grid = CaseGrid::new(&plan.vary).context(SweepExit::Refused)?;
+) -> Result<(CaseGrid<'a>, SweepManifest), SweepError> {
+    crate::config::load(plan.config.as_deref(), &plan.sets).map_err(SweepError::BaseConfig)?;
+    let grid = CaseGrid::new(&plan.vary)?;
     let out = &plan.out;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create --out {}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|source| SweepError::File {
+        action: "create --out",
+        path: out.clone(),
+        source,
+    })?;
     let manifest = SweepManifest {
         cases: grid.len(),
         shards: shard.map_or(1, |s| s.count),
@@ -107,10 +107,10 @@ fn prepare<'a>(
         config: plan.config.clone(),
         sets: plan.sets.clone(),
     };
-    outputs::refuse_other_sweeps(out, shard, &manifest).context(SweepExit::Refused)?;
+    outputs::refuse_other_sweeps(out, shard, &manifest).map_err(SweepError::refused)?;
     files::write_whole(
         &out.join(manifest_name(shard)),
-        &serde_json::to_string_pretty(&manifest)?,
+        &serde_json::to_string_pretty(&manifest).map_err(SweepError::ManifestText)?,
     )?;
     Ok((grid, manifest))
 }
@@ -126,7 +126,7 @@ pub fn run_sweep(
     stop: &StopFlag,
     progress: &dyn SweepProgress,
     each: &mut dyn FnMut(&CaseOutcome),
-) -> anyhow::Result<SweepTally> {
+) -> Result<SweepTally, SweepError> {
     let (grid, manifest) = prepare(plan, shard)?;
     let numbers = grid.numbers(shard);
     let total = numbers.len();
@@ -147,14 +147,13 @@ pub fn run_sweep(
             .collect();
         if stop.is_raised() {
             // `summary` is dropped unfinished: its file aside is removed.
-            anyhow::bail!(
-                "interrupted (a signal) after {} of {total} cases: no summary written; rerun {}",
-                tally.run,
-                shard.map_or("the sweep".to_owned(), |s| format!(
-                    "this shard (--shard {}/{})",
-                    s.index, s.count
-                ))
-            );
+            return Err(SweepError::Interrupted {
+                run: tally.run,
+                total,
+                rerun: shard.map_or("the sweep".to_owned(), |s| {
+                    format!("this shard (--shard {}/{})", s.index, s.count)
+                }),
+            });
         }
         for o in &outcomes {
             summary.line(&outputs::summary_row(o))?;
@@ -172,8 +171,9 @@ pub fn run_sweep(
 /// scheduler (`main` decides it from this): a refusal will refuse again,
 /// failed cases are results, missing cases need their shards rerun. The
 /// Kubernetes Job's `podFailurePolicy` in `deploy/k8s/` acts on them.
-/// It is a context on the error that says what happened, and displays as
-/// nothing (`error_text` leaves an empty part out).
+/// A refusal is what [`SweepError::exit`] says; failed and missing cases
+/// are the command line's context on its error, which displays as nothing
+/// (`error_text` leaves an empty part out).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum SweepExit {
     /// 2 (as clap's usage errors): refused before any case ran (the base

@@ -4,11 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
-
 use super::cases::CaseOutcome;
 use super::files::{read_limited, MAX_MANIFEST_BYTES};
-use super::{Shard, Vary};
+use super::{Shard, SweepError, Vary};
 
 /// Quotes a CSV field when it needs it.
 fn csv_field(s: &str) -> String {
@@ -114,9 +112,12 @@ pub(crate) fn refuse_other_sweeps(
     out: &Path,
     shard: Option<Shard>,
     ours: &SweepManifest,
-) -> anyhow::Result<()> {
-    let entries =
-        std::fs::read_dir(out).with_context(|| format!("cannot read --out {}", out.display()))?;
+) -> Result<(), SweepError> {
+    let entries = std::fs::read_dir(out).map_err(|source| SweepError::File {
+        action: "read --out",
+        path: out.to_owned(),
+        source,
+    })?;
     let this = match shard {
         Some(s) => format!("shard {} of {}", s.index, s.count),
         None => "an unsharded sweep".to_owned(),
@@ -133,25 +134,27 @@ pub(crate) fn refuse_other_sweeps(
                 format!("a sweep split into {} shards", s.count)
             })
         };
+        let other = |why: String| SweepError::OtherSweep {
+            out: out.to_owned(),
+            name: name.clone(),
+            why,
+        };
         if !same_sharding {
-            anyhow::bail!(
-                "--out {} holds {name}, the manifest of {}; this run is {this}: shards of \
-                 different shardings cannot share a directory (a resubmitted array task: set \
-                 BOOMSIM_SHARD=I/N with the original N; otherwise give another --out)",
-                out.display(),
+            return Err(other(format!(
+                "the manifest of {}; this run is {this}: shards of different shardings cannot \
+                 share a directory (a resubmitted array task: set BOOMSIM_SHARD=I/N with the \
+                 original N; otherwise give another --out)",
                 how(theirs)
-            );
+            )));
         }
         let text = read_limited(&path, MAX_MANIFEST_BYTES, "MAX_MANIFEST_BYTES")?;
         let same_sweep = serde_json::from_str::<SweepManifest>(&text).is_ok_and(|m| &m == ours);
         if !same_sweep {
-            anyhow::bail!(
-                "--out {} holds {name}, the manifest of another sweep (other ranges, \
-                 configuration or --set); this run is {this} of {}: give another --out, or \
-                 remove that sweep's files",
-                out.display(),
+            return Err(other(format!(
+                "the manifest of another sweep (other ranges, configuration or --set); this run \
+                 is {this} of {}: give another --out, or remove that sweep's files",
                 ours.vary.join(" ")
-            );
+            )));
         }
     }
     Ok(())
