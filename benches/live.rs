@@ -1,8 +1,8 @@
 //! The live view's cost per step on the simulation thread (criterion,
 //! `harness = false`): `LiveServer::publish_step` of one step's messages
-//! (state, tip pose, shape, tf, clock: CDR-encoded once per subscribed
-//! channel, copied into each client's queue) and the time broadcast, for a
-//! beam of N elements, with no client connected (nothing is encoded); and,
+//! (the seven streamed topics, encoded once for every output beforehand,
+//! copied into the queue of each client subscribed) and the time
+//! broadcast, for a beam of N elements, with no client connected; and,
 //! printed, the same with one client subscribed to every channel that
 //! reads and discards in a thread of its own (loopback, `tungstenite`).
 //! The server and the client are set up outside the measurement; the
@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use boomsim::core::{Simulation, Snapshot};
 use boomsim::live::{LiveOptions, LiveServer};
-use boomsim::wire::{StepMessages, TopicNames};
+use boomsim::wire::{StepEncoding, StepMessages, TopicNames};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
 fn snapshot(elements: usize) -> Snapshot {
@@ -104,13 +104,13 @@ fn reading_client(port: u16, on_state: impl Fn(u64) + Send + 'static) {
 fn publish_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("live_publish_step");
     for elements in [24usize, 384] {
-        let step = StepMessages::of(&snapshot(elements));
+        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements))).unwrap();
         let mut idle = server();
         let mut t = 0u64;
         group.bench_with_input(BenchmarkId::new("no_client", elements), &step, |b, step| {
             b.iter(|| {
                 t += 1_000_000;
-                idle.publish_step(t, black_box(step)).unwrap();
+                idle.publish_step(t, black_box(step));
             })
         });
         idle.stop(Duration::from_secs(1));
@@ -137,12 +137,12 @@ fn with_a_reading_client(_c: &mut Criterion) {
                 *slot = Some(Instant::now());
             }
         });
-        let step = StepMessages::of(&snapshot(elements));
+        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements))).unwrap();
         let mut sent = Vec::with_capacity(steps);
         let mut cost_us = Vec::with_capacity(steps);
         for k in 0..steps {
             let before = Instant::now();
-            live.publish_step(k as u64 * 1_000_000, &step).unwrap();
+            live.publish_step(k as u64 * 1_000_000, &step);
             cost_us.push(before.elapsed().as_secs_f64() * 1e6);
             sent.push(before);
             std::thread::sleep(Duration::from_millis(1));

@@ -4,10 +4,12 @@
 //! `node_period/N` is one 10 ms publish period of the node's own loop with
 //! N elements: the node's [`Driver`] (commands, watchdog, stepping) takes
 //! ten 1 ms steps of the default boom (`config/default.toml`, deploying),
-//! then [`tick_messages`] builds the period's messages exactly as the node
-//! does and each is CDR-encoded (the serialization the DDS writer does),
-//! i.e. everything but the socket send and the pacing sleep. The real-time
-//! factor is 10 ms over its time.
+//! then the period's messages are refilled and CDR-encoded once, as the
+//! node does ([`PublishedStep::fill`]; the node draws its markers in its
+//! configured style, this the default one, at the same cost), i.e.
+//! everything but the recording, the copy into the DDS writers and the
+//! socket send, and the pacing sleep (`benches/output_path.rs` measures
+//! those). The real-time factor is 10 ms over its time.
 //!
 //! Before the criterion measurement of each N, a plain timing over 0.5 s of
 //! simulated time prints the real-time factor, and at the end the largest N
@@ -20,8 +22,8 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Simulation;
-use boomsim::node::{tick_messages, Advance, Driver, DriverSettings, LogLevel};
-use boomsim::wire;
+use boomsim::node::{Advance, Driver, DriverSettings, LogLevel};
+use boomsim::wire::PublishedStep;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
 const SIZES: [usize; 6] = [250, 500, 1000, 2000, 3000, 4000];
@@ -61,7 +63,7 @@ fn driver(sim: Simulation) -> Driver<Simulation> {
 }
 
 /// One publish period of the node's loop; returns the bytes encoded.
-fn period(driver: &mut Driver<Simulation>, bytes: &mut Vec<u8>) -> usize {
+fn period(driver: &mut Driver<Simulation>, out: &mut PublishedStep) -> usize {
     let mut log = |_: LogLevel, msg: String| panic!("the loop logged: {msg}");
     let mut sent = 0;
     for _ in 0..STEPS_PER_PUBLISH {
@@ -69,16 +71,8 @@ fn period(driver: &mut Driver<Simulation>, bytes: &mut Vec<u8>) -> usize {
         match driver.advance(&mut log) {
             Advance::Stepped { publish: false } => {}
             Advance::Stepped { publish: true } => {
-                let out = tick_messages(driver);
-                for encoded in [
-                    wire::encode_into(&out.clock, bytes).map(|_| bytes.len()),
-                    wire::encode_into(&out.tf, bytes).map(|_| bytes.len()),
-                    wire::encode_into(&out.tip_pose, bytes).map(|_| bytes.len()),
-                    wire::encode_into(&out.shape, bytes).map(|_| bytes.len()),
-                    wire::encode_into(&out.state, bytes).map(|_| bytes.len()),
-                ] {
-                    sent += encoded.expect("encode");
-                }
+                out.fill(driver.snapshot()).expect("encode");
+                sent += out.encoding.iter().map(|(_, b)| b.len()).sum::<usize>();
             }
             Advance::Frozen => panic!("solver failure: {:?}", driver.failure()),
         }
@@ -89,7 +83,7 @@ fn period(driver: &mut Driver<Simulation>, bytes: &mut Vec<u8>) -> usize {
 fn node_period(c: &mut Criterion) {
     let mut group = c.benchmark_group("node_period");
     let mut capacity = None;
-    let mut bytes = Vec::new();
+    let mut out = PublishedStep::default();
     for n in SIZES {
         let sim = default_boom(n);
         let mut probe = driver(sim.clone());
@@ -97,7 +91,7 @@ fn node_period(c: &mut Criterion) {
         let periods = 50;
         let started = Instant::now();
         for _ in 0..periods {
-            period(&mut probe, &mut bytes);
+            period(&mut probe, &mut out);
         }
         let wall = started.elapsed().as_secs_f64();
         let rtf = periods as f64 * PERIOD / wall;
@@ -111,7 +105,7 @@ fn node_period(c: &mut Criterion) {
         group.bench_function(BenchmarkId::from_parameter(n), |b| {
             b.iter_batched(
                 || driver(sim.clone()),
-                |mut driver| black_box(period(&mut driver, &mut bytes)),
+                |mut driver| black_box(period(&mut driver, &mut out)),
                 BatchSize::LargeInput,
             )
         });

@@ -5,21 +5,21 @@
 //! `output_path/{part}/N`, for a beam of N elements (the default boom,
 //! 1 ms steps, 20 steps into its deployment):
 //!
-//! * `messages`: the step's messages made from the snapshot, as the node's
-//!   loop makes them (its marker style);
-//! * `record`: those messages written to MCAP by the node's recorder
-//!   (`Recorder::write_messages` on the node's topics, zstd chunks of
-//!   1 MiB, to a sink that counts and discards bytes);
-//! * `live`: the CDR encoding the live view does for a client subscribed
-//!   to every channel (`LiveServer::publish_step` encodes each message for
-//!   the channels that have a subscriber; the crate's copy of the bytes
-//!   into each client's queue is left out: it is the same before and
-//!   after);
-//! * `dds`: the serialization the DDS writer performs on
-//!   `Publisher::publish`, one call of RustDDS's
-//!   `CDRSerializerAdapter::to_bytes` per message (the rest of a DDS write,
-//!   the cache and the socket, needs a participant and is left out);
-//! * `total`: the four in a row, the figure to compare.
+//! * `messages`: the step's messages refilled from the snapshot in the
+//!   node's kept set (`StepMessages::fill`);
+//! * `encode`: their CDR encoding, once for every output
+//!   (`StepEncoding::encode`);
+//! * `record`: those bytes written to MCAP by the node's recorder
+//!   (`Recorder::write_step_encoding` on the table's channels, zstd chunks
+//!   of 1 MiB, to a sink that counts and discards bytes);
+//! * `live`: `LiveServer::publish_step` with no client connected (the
+//!   bytes are the ones encoded; with a subscriber the crate copies them
+//!   into its queue, which is not measured here, before or after);
+//! * `dds`: what the node's DDS writers do with the bytes on
+//!   `Publisher::publish`: a `CdrBody` copy of each body and RustDDS's
+//!   `CDRSerializerAdapter::to_bytes` of it (the rest of a DDS write, the
+//!   cache and the socket, needs a participant and is left out);
+//! * `total`: all of them in a row, the figure to compare.
 //!
 //! `cargo bench --bench output_path -- --warm-up-time 0.5 --measurement-time 2`
 //!
@@ -43,12 +43,12 @@ use std::path::Path;
 use std::time::Duration;
 
 use boomsim::core::{Simulation, Snapshot};
+use boomsim::live::{LiveOptions, LiveServer};
 use boomsim::record::{RecordOptions, Recorder, RunMetadata};
-use boomsim::wire::{sim_time_nanos, MarkerStyle, StepMessages, TopicNames, TOPICS};
+use boomsim::wire::{sim_time_nanos, CdrBody, PublishedStep, StepEncoding, Topic, TopicNames};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ros2_client::dds::rustdds::no_key::SerializerAdapter;
 use ros2_client::dds::rustdds::CDRSerializerAdapter;
-use serde::Serialize;
 
 const SIZES: [usize; 2] = [24, 384];
 
@@ -112,85 +112,78 @@ fn recorder() -> Recorder<Sink> {
     rec
 }
 
-/// What the DDS writer does with a message handed to `publish`.
-fn dds_bytes<M: Serialize>(m: &M) -> usize {
-    CDRSerializerAdapter::<M>::to_bytes(m)
-        .expect("serialize")
-        .len()
+fn live_server() -> LiveServer {
+    LiveServer::start(&LiveOptions {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        names: TopicNames::default(),
+        accept_commands: false,
+        parameters: Vec::new(),
+        server_name: "bench".into(),
+    })
+    .expect("loopback server")
 }
 
-/// The messages of a step as the node's loop makes them.
-fn messages(snap: &Snapshot) -> StepMessages {
-    let mut out = StepMessages::with_style(MarkerStyle::default());
-    out.fill(snap);
-    out
-}
-
-fn record(rec: &mut Recorder<Sink>, names: &TopicNames, snap: &Snapshot, out: &StepMessages) {
-    rec.write_messages(names, sim_time_nanos(snap.time), out)
-        .expect("record");
-}
-
-fn live(out: &StepMessages, buf: &mut Vec<u8>) -> usize {
-    let mut sent = 0;
-    for spec in &TOPICS {
-        if out.encode_topic(spec.topic, buf).expect("encode") {
-            sent += buf.len();
-        }
-    }
-    sent
-}
-
-fn dds(out: StepMessages) -> usize {
-    dds_bytes(&out.clock)
-        + dds_bytes(&out.tf)
-        + dds_bytes(&out.tip_pose)
-        + dds_bytes(&out.shape)
-        + dds_bytes(&out.state)
-        + dds_bytes(&out.joint_states)
-        + dds_bytes(&out.markers)
+/// What the node's DDS writers do with a step's bytes on `publish`.
+fn dds(out: &StepEncoding) -> usize {
+    Topic::streamed()
+        .map(|topic| {
+            let body = CdrBody::copy_of(out.body(topic));
+            CDRSerializerAdapter::<CdrBody>::to_bytes(&body)
+                .expect("serialize")
+                .len()
+        })
+        .sum()
 }
 
 fn output_path(c: &mut Criterion) {
     let mut group = c.benchmark_group("output_path");
-    let names = TopicNames::default();
     for n in SIZES {
         let mut snap = snapshot(n);
         let mut rec = recorder();
-        let mut buf = Vec::new();
+        let mut live = live_server();
+        let mut out = PublishedStep::default();
+        out.fill(&snap).expect("encode");
         let next = |snap: &mut Snapshot| {
             snap.step += 1;
             snap.time += 1e-3;
         };
         group.bench_function(BenchmarkId::new("messages", n), |b| {
-            b.iter(|| black_box(messages(black_box(&snap))))
+            b.iter(|| out.messages.fill(black_box(&snap)))
         });
-        let out = messages(&snap);
+        group.bench_function(BenchmarkId::new("encode", n), |b| {
+            b.iter(|| {
+                out.encoding
+                    .encode(black_box(&out.messages))
+                    .expect("encode")
+            })
+        });
         group.bench_function(BenchmarkId::new("record", n), |b| {
             b.iter(|| {
                 next(&mut snap);
-                record(&mut rec, &names, &snap, black_box(&out))
+                rec.write_step_encoding(sim_time_nanos(snap.time), black_box(&out.encoding))
+                    .expect("record")
             })
         });
         group.bench_function(BenchmarkId::new("live", n), |b| {
-            b.iter(|| black_box(live(black_box(&out), &mut buf)))
+            b.iter(|| {
+                next(&mut snap);
+                live.publish_step(sim_time_nanos(snap.time), black_box(&out.encoding))
+            })
         });
         group.bench_function(BenchmarkId::new("dds", n), |b| {
-            b.iter_batched(
-                || out.clone(),
-                |out| black_box(dds(out)),
-                criterion::BatchSize::LargeInput,
-            )
+            b.iter(|| black_box(dds(black_box(&out.encoding))))
         });
         group.bench_function(BenchmarkId::new("total", n), |b| {
             b.iter(|| {
                 next(&mut snap);
-                let out = messages(&snap);
-                record(&mut rec, &names, &snap, &out);
-                black_box(live(&out, &mut buf));
-                black_box(dds(out))
+                out.fill(&snap).expect("encode");
+                let t = sim_time_nanos(snap.time);
+                rec.write_step_encoding(t, &out.encoding).expect("record");
+                live.publish_step(t, &out.encoding);
+                black_box(dds(&out.encoding))
             })
         });
+        live.stop(Duration::from_secs(1));
     }
     group.finish();
 }

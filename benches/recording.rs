@@ -21,7 +21,8 @@ use std::time::Duration;
 
 use boomsim::core::{Simulation, Snapshot};
 use boomsim::record::{
-    topics, Keep, RecordOptions, Recorder, Recording, RecordingStream, RunMetadata, TopicStream,
+    topic_names, Keep, RecordOptions, Recorder, Recording, RecordingStream, RunMetadata,
+    TopicStream,
 };
 use boomsim::wire::BoomState;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -122,16 +123,18 @@ fn reading(c: &mut Criterion) {
         let bytes = recorded(n, STEPS);
         group.bench_with_input(BenchmarkId::new("stream", n), &n, |b, _| {
             b.iter(|| {
-                let stream = RecordingStream::new(&bytes[..], path, Keep::Topics(&[topics::STATE]));
-                let states = TopicStream::<BoomState, _>::new(stream, topics::STATE);
+                let stream =
+                    RecordingStream::new(&bytes[..], path, Keep::Topics(&[topic_names::STATE]));
+                let states = TopicStream::<BoomState, _>::new(stream, topic_names::STATE);
                 states.fold(0u64, |sum, s| sum + s.expect("state").1.step)
             })
         });
         group.bench_with_input(BenchmarkId::new("in_memory", n), &n, |b, _| {
             b.iter(|| {
-                let rec = Recording::read_with(&bytes[..], path, Keep::Topics(&[topics::STATE]))
-                    .expect("read");
-                let states = rec.decode::<BoomState>(topics::STATE).expect("decode");
+                let rec =
+                    Recording::read_with(&bytes[..], path, Keep::Topics(&[topic_names::STATE]))
+                        .expect("read");
+                let states = rec.decode::<BoomState>(topic_names::STATE).expect("decode");
                 states.iter().fold(0u64, |sum, s| sum + s.1.step)
             })
         });

@@ -14,6 +14,18 @@
 //! held to the same rule, and so is refilling a kept set of a step's
 //! messages from it (`StepMessages::fill`, what the recorder does at every
 //! recorded step: no `String` cloned per node of `/boom/shape`).
+//!
+//! The whole output path of a published step is held to it too
+//! (`a_published_step_s_output_path_allocates_nothing`): the messages
+//! refilled and encoded once (`PublishedStep::fill`), written to MCAP
+//! (`Recorder::write_step_encoding`) and sent to the live view
+//! (`LiveServer::publish_step`, no client connected). The one part that
+//! does allocate is the mcap crate's writer, whose message indexes grow
+//! (doubling) within a chunk and which opens and closes chunks; the oracle
+//! for the recorder is therefore mcap itself: a bare `mcap::Writer` given
+//! the same records in the same order (checked: both files are the same
+//! bytes), whose allocations per step the recorder's must equal. The DDS
+//! writers are not in it: RustDDS allocates the payload of every write.
 
 mod common;
 
@@ -21,7 +33,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use boomsim::core::{Phase, Simulation};
-use boomsim::wire::StepMessages;
+use boomsim::wire::{sim_time_nanos, PublishedStep, StepMessages, TopicNames, TOPICS};
 
 struct CountingAllocator;
 
@@ -218,4 +230,147 @@ fn turning_and_free_hubs_allocate_nothing() {
         }
         assert!(sim.hub_rate() != 0.0, "{name}: the hub must turn");
     }
+}
+
+/// A bare mcap writer given what `Recorder::new` and `add_topics` write
+/// (header, run metadata, a schema per type and a channel per row of the
+/// topic table, in table order), for the oracle of the recorder.
+fn bare_mcap(chunk_size: u64) -> (mcap::Writer<std::io::Cursor<Vec<u8>>>, Vec<u16>) {
+    use boomsim::record::{run_keys, solver_version, RecordEvery, RUN_METADATA};
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(format!("{} (mcap-rs)", solver_version()))
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .chunk_size(Some(chunk_size))
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    let metadata = [
+        (run_keys::CONFIG_TOML, String::new()),
+        (run_keys::CONFIG_SOURCE, String::new()),
+        (run_keys::SOLVER_VERSION, solver_version()),
+        (run_keys::RECORD_EVERY, RecordEvery::default().to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    w.write_metadata(&mcap::records::Metadata {
+        name: RUN_METADATA.to_string(),
+        metadata,
+    })
+    .unwrap();
+    let mut schemas = std::collections::HashMap::new();
+    let mut channels = Vec::new();
+    for spec in &TOPICS {
+        let schema = *schemas.entry(spec.type_name).or_insert_with(|| {
+            let text = boomsim::wire::schema::ros2msg_schema(spec.type_name).unwrap();
+            w.add_schema(spec.type_name, "ros2msg", text.as_bytes())
+                .unwrap()
+        });
+        let metadata = [
+            (
+                "offered_qos_profiles".to_string(),
+                spec.qos.offered_qos_profiles_yaml(),
+            ),
+            (
+                "topic_type_hash".to_string(),
+                boomsim::wire::schema::rihs01_type_hash(spec.type_name).unwrap(),
+            ),
+        ]
+        .into_iter()
+        .collect();
+        channels.push(w.add_channel(schema, spec.name, "cdr", &metadata).unwrap());
+    }
+    (w, channels)
+}
+
+#[test]
+fn a_published_step_s_output_path_allocates_nothing() {
+    use boomsim::live::{LiveOptions, LiveServer};
+    use boomsim::record::{RecordOptions, Recorder, RunMetadata};
+    // Small chunks: the run closes and opens many.
+    let chunk_size = 64 * 1024;
+    let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
+    let mut snap = sim.snapshot();
+    let mut out = PublishedStep::default();
+    out.fill(&snap).unwrap(); // sized once
+    let options = RecordOptions {
+        chunk_size,
+        ..RecordOptions::default()
+    };
+    let mut rec = Recorder::new(
+        std::io::Cursor::new(Vec::new()),
+        "in memory".into(),
+        &options,
+        &RunMetadata::default(),
+    )
+    .unwrap();
+    rec.add_topics(&TopicNames::default()).unwrap();
+    let (mut bare, channels) = bare_mcap(chunk_size);
+    let mut sequence = 0u32;
+    let mut live = LiveServer::start(&LiveOptions {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        names: TopicNames::default(),
+        accept_commands: false,
+        parameters: Vec::new(),
+        server_name: "allocation test".into(),
+    })
+    .unwrap();
+    let (mut mcap_allocations, mut steps_with_mcap_allocations) = (0, 0);
+    for step in 0..1500 {
+        sim.step().unwrap();
+        sim.write_snapshot(&mut snap);
+        let log_time = sim_time_nanos(snap.time);
+
+        let before = allocations();
+        out.fill(&snap).unwrap();
+        let encoding = allocations() - before;
+
+        let before = allocations();
+        rec.write_step_encoding(log_time, &out.encoding).unwrap();
+        let recorder = allocations() - before;
+
+        let before = allocations();
+        live.publish_step(log_time, &out.encoding);
+        let live_view = allocations() - before;
+
+        sequence += 1;
+        let before = allocations();
+        for (topic, bytes) in out.encoding.iter() {
+            let header = mcap::records::MessageHeader {
+                channel_id: channels[topic.index()],
+                sequence,
+                log_time,
+                publish_time: log_time,
+            };
+            bare.write_to_known_channel(&header, bytes).unwrap();
+        }
+        let mcap_alone = allocations() - before;
+
+        assert_eq!(
+            (encoding, live_view),
+            (0, 0),
+            "after step {step}: allocations in fill + encode, live view"
+        );
+        assert_eq!(
+            recorder, mcap_alone,
+            "after step {step}: the recorder allocated {recorder} times, mcap alone {mcap_alone}"
+        );
+        mcap_allocations += mcap_alone;
+        steps_with_mcap_allocations += u64::from(mcap_alone > 0);
+    }
+    live.stop(std::time::Duration::from_secs(1));
+    let (_, recorded) = rec.finish_into_inner().unwrap();
+    bare.finish().unwrap();
+    let bare = bare.into_inner().into_inner();
+    assert!(
+        recorded.get_ref() == &bare,
+        "the recorder and the bare writer wrote different files ({} and {} bytes)",
+        recorded.get_ref().len(),
+        bare.len()
+    );
+    // mcap's own share (index growth, chunk turnover), for the log.
+    eprintln!(
+        "mcap alone allocated {mcap_allocations} times, in {steps_with_mcap_allocations} of 1500 steps"
+    );
 }

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use boomsim::record::{topics, Recording};
+use boomsim::record::{topic_names, Recording};
 use boomsim::wire::{
     BoomState, Clock, Float64, JointState, MarkerArray, NavPath, PoseStamped, TFMessage,
 };
@@ -105,18 +105,30 @@ fn messages_in_complete_chunks(bytes: &[u8]) -> (usize, bool) {
 }
 
 fn decode_all(rec: &Recording) -> usize {
-    rec.decode::<BoomState>(topics::STATE).unwrap().len()
-        + rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap().len()
-        + rec.decode::<NavPath>(topics::SHAPE).unwrap().len()
-        + rec.decode::<TFMessage>(topics::TF).unwrap().len()
-        + rec.decode::<Clock>(topics::CLOCK).unwrap().len()
-        + rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap().len()
-        + rec.decode::<TFMessage>(topics::TF_STATIC).unwrap().len()
+    rec.decode::<BoomState>(topic_names::STATE).unwrap().len()
         + rec
-            .decode::<JointState>(topics::JOINT_STATES)
+            .decode::<PoseStamped>(topic_names::TIP_POSE)
             .unwrap()
             .len()
-        + rec.decode::<MarkerArray>(topics::MARKERS).unwrap().len()
+        + rec.decode::<NavPath>(topic_names::SHAPE).unwrap().len()
+        + rec.decode::<TFMessage>(topic_names::TF).unwrap().len()
+        + rec.decode::<Clock>(topic_names::CLOCK).unwrap().len()
+        + rec
+            .decode::<Float64>(topic_names::DEPLOY_SPEED)
+            .unwrap()
+            .len()
+        + rec
+            .decode::<TFMessage>(topic_names::TF_STATIC)
+            .unwrap()
+            .len()
+        + rec
+            .decode::<JointState>(topic_names::JOINT_STATES)
+            .unwrap()
+            .len()
+        + rec
+            .decode::<MarkerArray>(topic_names::MARKERS)
+            .unwrap()
+            .len()
 }
 
 #[test]
@@ -153,7 +165,7 @@ fn kill_9_mid_run_leaves_every_complete_chunk_readable() {
         "every recovered message decodes"
     );
     let steps: Vec<u64> = rec
-        .decode::<BoomState>(topics::STATE)
+        .decode::<BoomState>(topic_names::STATE)
         .unwrap()
         .iter()
         .map(|(_, s)| s.step)
@@ -203,8 +215,8 @@ fn signal_finishes_the_file(signal: &str) {
     assert_eq!(rec.messages.len() as u64, stats.message_count);
     assert_eq!(decode_all(&rec) as u64, stats.message_count);
     // The last state is on every state topic.
-    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
-    let clocks = rec.decode::<Clock>(topics::CLOCK).unwrap();
+    let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
+    let clocks = rec.decode::<Clock>(topic_names::CLOCK).unwrap();
     assert_eq!(states.len(), clocks.len());
     assert_eq!(states.last().unwrap().0, clocks.last().unwrap().0);
 }
@@ -254,8 +266,8 @@ fn a_run_is_reproduced_from_its_file_alone() {
     let a = Recording::open(&first).unwrap();
     let b = Recording::open(&second).unwrap();
     let (sa, sb) = (
-        a.decode::<BoomState>(topics::STATE).unwrap(),
-        b.decode::<BoomState>(topics::STATE).unwrap(),
+        a.decode::<BoomState>(topic_names::STATE).unwrap(),
+        b.decode::<BoomState>(topic_names::STATE).unwrap(),
     );
     // 200 steps, every 7th plus the last.
     assert_eq!(
@@ -532,7 +544,7 @@ fn clock_qos_is_the_one_the_node_offers() {
     for ch in rec.channels.values() {
         let yaml = &ch.metadata["offered_qos_profiles"];
         let lines: Vec<&str> = yaml.lines().map(str::trim).collect();
-        let (depth, durability) = if ch.topic == topics::TF_STATIC {
+        let (depth, durability) = if ch.topic == topic_names::TF_STATIC {
             ("depth: 1", "durability: transient_local")
         } else {
             ("depth: 10", "durability: volatile")
@@ -551,15 +563,15 @@ fn clock_qos_is_the_one_the_node_offers() {
     assert_eq!(
         seen,
         [
-            topics::DEPLOY_SPEED,
-            topics::MARKERS,
-            topics::SHAPE,
-            topics::STATE,
-            topics::TIP_POSE,
-            topics::CLOCK,
-            topics::JOINT_STATES,
-            topics::TF,
-            topics::TF_STATIC,
+            topic_names::DEPLOY_SPEED,
+            topic_names::MARKERS,
+            topic_names::SHAPE,
+            topic_names::STATE,
+            topic_names::TIP_POSE,
+            topic_names::CLOCK,
+            topic_names::JOINT_STATES,
+            topic_names::TF,
+            topic_names::TF_STATIC,
         ]
     );
 }

@@ -23,7 +23,7 @@ mod peak;
 use std::path::Path;
 
 use boomsim::record::{
-    decompressed_bytes_allowed, topics, Keep, ReadError, Recording, RecordingStream,
+    decompressed_bytes_allowed, topic_names, Keep, ReadError, Recording, RecordingStream,
     MAX_EXPANSION_RATIO,
 };
 use boomsim::run::{CommandSchedule, Offset, ScheduleError};
@@ -140,7 +140,7 @@ fn write(name: &str, bytes: &[u8]) -> std::path::PathBuf {
 /// read ended, the messages handed out and the peak live heap of the read.
 fn read_states(path: &Path) -> (Result<Recording, ReadError>, u64, u64) {
     let ((result, handed_out), peak) = peak::peak_during(|| {
-        let mut stream = match RecordingStream::open(path, Keep::Topics(&[topics::STATE])) {
+        let mut stream = match RecordingStream::open(path, Keep::Topics(&[topic_names::STATE])) {
             Ok(s) => s,
             Err(e) => return (Err(e), 0),
         };
@@ -193,7 +193,7 @@ fn a_zstd_chunk_that_expands_far_past_the_limit_is_refused_by_name() {
     let declared = 200 << 20;
     let mut file = MAGIC.to_vec();
     header(&mut file);
-    schema_and_channel::<BoomState>(&mut file, 1, topics::STATE);
+    schema_and_channel::<BoomState>(&mut file, 1, topic_names::STATE);
     chunk(&mut file, &message_records(1, declared));
     end(&mut file);
     assert!(file.len() < 64 << 10, "{} bytes", file.len());
@@ -227,7 +227,7 @@ fn many_compressed_chunks_are_bounded_per_file() {
     drop(records);
     let mut file = MAGIC.to_vec();
     header(&mut file);
-    schema_and_channel::<BoomState>(&mut file, 1, topics::STATE);
+    schema_and_channel::<BoomState>(&mut file, 1, topic_names::STATE);
     for _ in 0..1000 {
         file.extend_from_slice(&one);
     }
@@ -257,7 +257,7 @@ fn many_compressed_chunks_are_bounded_per_file() {
 fn messages_on_undeclared_channels_are_counted_never_kept() {
     let mut file = MAGIC.to_vec();
     header(&mut file);
-    schema_and_channel::<BoomState>(&mut file, 1, topics::STATE);
+    schema_and_channel::<BoomState>(&mut file, 1, topic_names::STATE);
     let n = 20_000u32;
     for i in 0..n {
         message(&mut file, 3 + (i % 7) as u16, i, u64::from(i), &[7u8; 1024]);
@@ -305,7 +305,7 @@ fn info_on_a_directory_says_it_is_a_directory() {
 fn command_log(name: &str, payload: &[u8]) -> std::path::PathBuf {
     let mut file = MAGIC.to_vec();
     header(&mut file);
-    schema_and_channel::<Float64>(&mut file, 1, topics::DEPLOY_SPEED);
+    schema_and_channel::<Float64>(&mut file, 1, topic_names::DEPLOY_SPEED);
     message(&mut file, 1, 1, 2_000_000_000, payload);
     end(&mut file);
     write(name, &file)
@@ -324,8 +324,9 @@ fn recorded_float64_commands_must_be_exactly_header_and_one_double() {
     big_endian.extend_from_slice(&0.05f64.to_be_bytes());
     for (name, payload) in [("exact.mcap", &exact), ("big-endian.mcap", &big_endian)] {
         let rec = Recording::open(&command_log(name, payload)).unwrap();
-        let s = CommandSchedule::from_recording(&rec, topics::DEPLOY_SPEED, Offset::FirstToZero)
-            .unwrap();
+        let s =
+            CommandSchedule::from_recording(&rec, topic_names::DEPLOY_SPEED, Offset::FirstToZero)
+                .unwrap();
         assert_eq!(s.commands()[0].value, 0.05, "{name}");
     }
     let mut trailing = exact.clone();
@@ -349,8 +350,9 @@ fn recorded_float64_commands_must_be_exactly_header_and_one_double() {
     for (name, payload) in cases {
         let path = command_log(name, payload);
         let rec = Recording::open(&path).unwrap();
-        let e = CommandSchedule::from_recording(&rec, topics::DEPLOY_SPEED, Offset::FirstToZero)
-            .unwrap_err();
+        let e =
+            CommandSchedule::from_recording(&rec, topic_names::DEPLOY_SPEED, Offset::FirstToZero)
+                .unwrap_err();
         let ScheduleError::CommandPayload {
             index,
             log_time,

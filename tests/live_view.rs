@@ -30,7 +30,7 @@ use boomsim::record::{RecordOptions, RunMetadata};
 use boomsim::run::{
     CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
 };
-use boomsim::wire::{convert, BoomState, PoseStamped, StepMessages, TopicNames};
+use boomsim::wire::{convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames};
 
 /// Commands to hand over before given steps, as a GUI would send them.
 struct ScriptedSink {
@@ -235,11 +235,12 @@ fn a_client_that_never_reads_or_vanishes_holds_up_nothing_and_costs_bounded_memo
     let mut shape = Vec::new();
     step.encode_topic(boomsim::wire::Topic::Shape, &mut shape)
         .unwrap();
+    let encoded = StepEncoding::of(&step).unwrap();
     let before = peak_rss_kb();
     let steps = 9000u64;
     drop(vanishing);
     for k in 0..steps {
-        server.publish_step(k * 1_000_000, &step).unwrap();
+        server.publish_step(k * 1_000_000, &encoded);
     }
     let grown_mb = (peak_rss_kb() - before) as f64 / 1024.0;
     let sent_mb = (steps * shape.len() as u64) as f64 / 1e6;
@@ -254,7 +255,7 @@ fn a_client_that_never_reads_or_vanishes_holds_up_nothing_and_costs_bounded_memo
     // The vanished client is gone from the server's count.
     let deadline = Instant::now() + Duration::from_secs(10);
     while server.client_count() > 1 && Instant::now() < deadline {
-        server.publish_step(steps * 1_000_000, &step).unwrap();
+        server.publish_step(steps * 1_000_000, &encoded);
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(
@@ -386,8 +387,8 @@ fn a_client_over_the_channel_or_message_limits_is_closed_with_the_reason() {
     assert!(reason.contains("MAX_CLIENT_MESSAGE_BYTES"), "{reason}");
     // The bystander is still served: a time broadcast reaches it.
     let mut server = server;
-    let step = StepMessages::default();
-    server.publish_step(7, &step).unwrap();
+    let step = StepEncoding::of(&StepMessages::default()).unwrap();
+    server.publish_step(7, &step);
     loop {
         if let tungstenite::Message::Binary(b) = bystander.read().unwrap() {
             if b.first() == Some(&2) {

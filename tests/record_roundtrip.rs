@@ -14,7 +14,7 @@ use boomsim::core::{
     ElementForces, Energies, EnergyBalance, GuideReaction, NodePose, Phase, Snapshot, TipState,
 };
 use boomsim::record::{
-    run_keys, topics, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
+    run_keys, topic_names, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
     RunMetadata, RUN_METADATA,
 };
 use boomsim::wire::{self, BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
@@ -128,16 +128,25 @@ impl Expected {
     }
 
     fn check(&self, rec: &Recording) {
-        assert_eq!(rec.decode::<BoomState>(topics::STATE).unwrap(), self.states);
         assert_eq!(
-            rec.decode::<PoseStamped>(topics::TIP_POSE).unwrap(),
+            rec.decode::<BoomState>(topic_names::STATE).unwrap(),
+            self.states
+        );
+        assert_eq!(
+            rec.decode::<PoseStamped>(topic_names::TIP_POSE).unwrap(),
             self.tips
         );
-        assert_eq!(rec.decode::<NavPath>(topics::SHAPE).unwrap(), self.shapes);
-        assert_eq!(rec.decode::<TFMessage>(topics::TF).unwrap(), self.tfs);
-        assert_eq!(rec.decode::<Clock>(topics::CLOCK).unwrap(), self.clocks);
         assert_eq!(
-            rec.decode::<Float64>(topics::DEPLOY_SPEED).unwrap(),
+            rec.decode::<NavPath>(topic_names::SHAPE).unwrap(),
+            self.shapes
+        );
+        assert_eq!(rec.decode::<TFMessage>(topic_names::TF).unwrap(), self.tfs);
+        assert_eq!(
+            rec.decode::<Clock>(topic_names::CLOCK).unwrap(),
+            self.clocks
+        );
+        assert_eq!(
+            rec.decode::<Float64>(topic_names::DEPLOY_SPEED).unwrap(),
             self.speeds
         );
     }
@@ -213,7 +222,7 @@ fn every_message_written_reads_back_equal() {
 fn energy_balance_and_guide_reaction_read_back_as_the_snapshot_had_them() {
     let (bytes, _) = record(60, RecordEvery::Steps(1), 4096);
     let rec = Recording::read_from(&bytes[..], Path::new("memory.mcap")).unwrap();
-    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
     assert_eq!(states.len(), 60);
     for (_, m) in &states {
         let s = snapshot(m.step, 6);
@@ -264,14 +273,14 @@ fn channels_are_in_rosbag2_form() {
     let (bytes, _) = record(3, RecordEvery::Steps(1), 4096);
     let rec = Recording::read_from(&bytes[..], Path::new("memory.mcap")).unwrap();
     let want = [
-        (topics::DEPLOY_SPEED, "std_msgs/msg/Float64"),
-        (topics::STATE, "boomsim_msgs/msg/BoomState"),
-        (topics::TIP_POSE, "geometry_msgs/msg/PoseStamped"),
-        (topics::SHAPE, "nav_msgs/msg/Path"),
-        (topics::TF, "tf2_msgs/msg/TFMessage"),
-        (topics::CLOCK, "rosgraph_msgs/msg/Clock"),
-        (topics::JOINT_STATES, "sensor_msgs/msg/JointState"),
-        (topics::MARKERS, "visualization_msgs/msg/MarkerArray"),
+        (topic_names::DEPLOY_SPEED, "std_msgs/msg/Float64"),
+        (topic_names::STATE, "boomsim_msgs/msg/BoomState"),
+        (topic_names::TIP_POSE, "geometry_msgs/msg/PoseStamped"),
+        (topic_names::SHAPE, "nav_msgs/msg/Path"),
+        (topic_names::TF, "tf2_msgs/msg/TFMessage"),
+        (topic_names::CLOCK, "rosgraph_msgs/msg/Clock"),
+        (topic_names::JOINT_STATES, "sensor_msgs/msg/JointState"),
+        (topic_names::MARKERS, "visualization_msgs/msg/MarkerArray"),
     ];
     assert_eq!(rec.channels.len(), want.len());
     for (topic, ty) in want {
@@ -292,7 +301,7 @@ fn record_every_k_steps_keeps_steps_divisible_by_k_and_the_last() {
     let (bytes, expected) = record(23, RecordEvery::Steps(5), 1 << 20);
     let rec = Recording::read_from(&bytes[..], Path::new("m")).unwrap();
     let steps: Vec<u64> = rec
-        .decode::<BoomState>(topics::STATE)
+        .decode::<BoomState>(topic_names::STATE)
         .unwrap()
         .iter()
         .map(|(_, s)| s.step)
@@ -308,7 +317,7 @@ fn record_interval_in_sim_time_keeps_one_state_per_interval() {
     let (bytes, _) = record(31, RecordEvery::SimSeconds(0.05), 1 << 20);
     let rec = Recording::read_from(&bytes[..], Path::new("m")).unwrap();
     let steps: Vec<u64> = rec
-        .decode::<BoomState>(topics::STATE)
+        .decode::<BoomState>(topic_names::STATE)
         .unwrap()
         .iter()
         .map(|(_, s)| s.step)
@@ -367,9 +376,12 @@ fn truncated_file_yields_the_messages_of_its_complete_chunks() {
         let damage = rec.damage.clone().expect("a warning about the truncation");
         assert!(damage.contains("truncated"), "{damage}");
         assert_eq!(rec.config_toml().unwrap(), run_meta().config_toml);
-        let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+        let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
         assert_eq!(states, expected.states, "cut at {cut} of {}", at_kill.len());
-        assert_eq!(rec.decode::<Clock>(topics::CLOCK).unwrap(), expected.clocks);
+        assert_eq!(
+            rec.decode::<Clock>(topic_names::CLOCK).unwrap(),
+            expected.clocks
+        );
     }
 }
 
@@ -409,7 +421,7 @@ fn a_missing_topic_is_named_with_the_topics_present() {
     let bytes = cursor.into_inner();
     let rec = Recording::read_from(&bytes[..], Path::new("some.mcap")).unwrap();
     let e = rec
-        .decode::<BoomState>(topics::STATE)
+        .decode::<BoomState>(topic_names::STATE)
         .unwrap_err()
         .to_string();
     assert!(
@@ -477,12 +489,12 @@ fn reading_selected_topics_keeps_their_messages_and_counts_all() {
     let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("selected-topics.mcap");
     std::fs::write(&path, &bytes).unwrap();
     let all = Recording::open(&path).unwrap();
-    let some = Recording::open_topics(&path, &[topics::STATE]).unwrap();
+    let some = Recording::open_topics(&path, &[topic_names::STATE]).unwrap();
     assert_eq!(
-        some.decode::<BoomState>(topics::STATE).unwrap(),
+        some.decode::<BoomState>(topic_names::STATE).unwrap(),
         expected.states
     );
-    assert!(some.decode::<Clock>(topics::CLOCK).unwrap().is_empty());
+    assert!(some.decode::<Clock>(topic_names::CLOCK).unwrap().is_empty());
     assert_eq!(some.messages.len(), 30);
     assert_eq!(some.topic_stats(), all.topic_stats());
     assert_eq!(some.message_count(), all.messages.len() as u64);

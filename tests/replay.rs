@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use boomsim::core::Simulation;
-use boomsim::record::{topics, RecordOptions, Recorder, Recording, RunMetadata};
+use boomsim::record::{topic_names, RecordOptions, Recorder, Recording, RunMetadata};
 use boomsim::wire::{BoomState, Clock, Float64, Time};
 
 mod common;
@@ -67,8 +67,8 @@ fn every_golden_run_replays_bit_identically() {
             stdout(&o)
         );
         // Every state recorded was compared: the count printed equals the file's.
-        let rec = Recording::open_topics(&path, &[topics::STATE]).unwrap();
-        let n = rec.decode::<BoomState>(topics::STATE).unwrap().len();
+        let rec = Recording::open_topics(&path, &[topic_names::STATE]).unwrap();
+        let n = rec.decode::<BoomState>(topic_names::STATE).unwrap().len();
         assert!(
             stdout(&o).contains(&format!("all {n} recorded states")),
             "{name}: {}",
@@ -82,9 +82,9 @@ fn every_golden_run_replays_bit_identically() {
 #[test]
 fn the_golden_runs_hold_the_phases_they_are_named_for() {
     let phases = |name: &str| -> Vec<u8> {
-        let rec = Recording::open_topics(&fixture(name), &[topics::STATE]).unwrap();
+        let rec = Recording::open_topics(&fixture(name), &[topic_names::STATE]).unwrap();
         let mut p: Vec<u8> = rec
-            .decode::<BoomState>(topics::STATE)
+            .decode::<BoomState>(topic_names::STATE)
             .unwrap()
             .into_iter()
             .map(|(_, s)| s.phase)
@@ -109,9 +109,9 @@ fn the_golden_runs_hold_the_phases_they_are_named_for() {
     );
     assert_eq!(retract.last(), Some(&BoomState::PHASE_HOLDING));
     let rec =
-        Recording::open_topics(&fixture("stop-and-retract"), &[topics::DEPLOY_SPEED]).unwrap();
+        Recording::open_topics(&fixture("stop-and-retract"), &[topic_names::DEPLOY_SPEED]).unwrap();
     let commands: Vec<f64> = rec
-        .decode::<Float64>(topics::DEPLOY_SPEED)
+        .decode::<Float64>(topic_names::DEPLOY_SPEED)
         .unwrap()
         .into_iter()
         .map(|(_, c)| c.data)
@@ -214,7 +214,7 @@ fn a_command_log_drives_the_simulator_like_an_offline_run() {
                 clock: Time::from_nanos(base + t),
             };
             if i % 2 == 0 {
-                rec.write(topics::CLOCK, base + t, &clock).unwrap();
+                rec.write(topic_names::CLOCK, base + t, &clock).unwrap();
             }
         }
         rec.finish().unwrap();
@@ -385,7 +385,7 @@ fn the_wrong_message_type_on_the_command_topic_is_refused_with_both_types_named(
         let mut rec =
             Recorder::create(&path, &RecordOptions::default(), &RunMetadata::default()).unwrap();
         rec.write(
-            topics::DEPLOY_SPEED,
+            topic_names::DEPLOY_SPEED,
             5,
             &Clock {
                 clock: Time::from_nanos(5),
@@ -435,7 +435,7 @@ fn an_empty_or_foreign_file_and_a_missing_topic_or_config_are_refused_by_name() 
     {
         let mut rec =
             Recorder::create(&log, &RecordOptions::default(), &RunMetadata::default()).unwrap();
-        rec.write(topics::DEPLOY_SPEED, 7, &Float64 { data: 0.1 })
+        rec.write(topic_names::DEPLOY_SPEED, 7, &Float64 { data: 0.1 })
             .unwrap();
         rec.finish().unwrap();
     }
@@ -488,7 +488,7 @@ fn message_order(path: &Path) -> Vec<(String, u64, Option<f64>)> {
         .iter()
         .map(|m| {
             let topic = rec.channels[&m.channel_id].topic.clone();
-            let speed = (topic == topics::DEPLOY_SPEED)
+            let speed = (topic == topic_names::DEPLOY_SPEED)
                 .then(|| boomsim::wire::decode::<Float64>(&m.data).unwrap().data);
             (topic, m.log_time, speed)
         })
@@ -531,16 +531,16 @@ fn t0_message_order_is_the_same_in_simulate_and_replay() {
     assert_eq!(
         at_zero,
         [
-            (topics::TF_STATIC, None),
-            (topics::DEPLOY_SPEED, Some(0.05)),
-            (topics::STATE, None),
-            (topics::TIP_POSE, None),
-            (topics::SHAPE, None),
-            (topics::TF, None),
-            (topics::CLOCK, None),
-            (topics::JOINT_STATES, None),
-            (topics::MARKERS, None),
-            (topics::DEPLOY_SPEED, Some(0.15)),
+            (topic_names::TF_STATIC, None),
+            (topic_names::DEPLOY_SPEED, Some(0.05)),
+            (topic_names::STATE, None),
+            (topic_names::TIP_POSE, None),
+            (topic_names::SHAPE, None),
+            (topic_names::TF, None),
+            (topic_names::CLOCK, None),
+            (topic_names::JOINT_STATES, None),
+            (topic_names::MARKERS, None),
+            (topic_names::DEPLOY_SPEED, Some(0.15)),
         ]
     );
     let again = tmp("order-replay.mcap");
@@ -570,12 +570,12 @@ fn rewrite_commands_and_states(rec: &Recording, out: &Path, speed: impl Fn(f64) 
     for m in &rec.messages {
         let topic = rec.channels[&m.channel_id].topic.as_str();
         match topic {
-            topics::DEPLOY_SPEED => {
+            topic_names::DEPLOY_SPEED => {
                 let v = boomsim::wire::decode::<Float64>(&m.data).unwrap().data;
                 w.write(topic, m.log_time, &Float64 { data: speed(v) })
                     .unwrap();
             }
-            topics::STATE => {
+            topic_names::STATE => {
                 let st = boomsim::wire::decode::<BoomState>(&m.data).unwrap();
                 w.write(topic, m.log_time, &st).unwrap();
             }
@@ -603,7 +603,7 @@ fn replay_check_compares_clamped_commands() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let rec = Recording::open(&original).unwrap();
-    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
     assert_eq!(states.last().unwrap().1.clamped_commands, 1);
     // The same file with the clamped command replaced by its clamped value.
     let edited = tmp("clamped-edited.mcap");
@@ -668,7 +668,7 @@ fn a_turning_hub_run_replays_bit_for_bit_with_both_command_streams() {
         .map(|(t, m)| (t, m.data))
         .collect();
     assert_eq!(rates, [(800_000_000, 3.5), (1_100_000_000, 99.0)]);
-    let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+    let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
     let last = &states.last().unwrap().1;
     // Clamped to base.max_rate (10 rad/s in the config) and counted.
     assert_eq!((last.commanded_hub_rate, last.clamped_commands), (10.0, 1));

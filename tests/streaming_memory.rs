@@ -30,7 +30,7 @@ mod peak;
 use std::path::PathBuf;
 
 use boomsim::core::Simulation;
-use boomsim::record::{topics, RecordOptions, Recorder, Recording, RunMetadata, TopicStream};
+use boomsim::record::{topic_names, RecordOptions, Recorder, Recording, RunMetadata, TopicStream};
 use boomsim::wire::{convert, sim_time_nanos, BoomState};
 
 #[global_allocator]
@@ -61,7 +61,7 @@ fn write_states(n: u64, template: &BoomState) -> PathBuf {
         Recorder::create(&path, &RecordOptions::default(), &RunMetadata::default()).unwrap();
     for k in 0..n {
         rec.write(
-            topics::STATE,
+            topic_names::STATE,
             sim_time_nanos(k as f64 * H),
             &state_at(template, k),
         )
@@ -75,7 +75,7 @@ fn write_states(n: u64, template: &BoomState) -> PathBuf {
 /// returns how many, the last, and the peak live heap of the read.
 fn stream_states(path: &std::path::Path) -> (u64, BoomState, u64) {
     let ((count, last), peak) = peak::peak_during(|| {
-        let mut states = TopicStream::<BoomState, _>::open(path, topics::STATE)
+        let mut states = TopicStream::<BoomState, _>::open(path, topic_names::STATE)
             .unwrap()
             .nonempty();
         let mut count = 0u64;
@@ -142,7 +142,7 @@ fn info_and_replay_check_agree_with_the_in_memory_reader_on_the_fixtures() {
     ] {
         let file = format!("tests/data/{name}.mcap");
         let rec = Recording::open(&common::root().join(&file)).unwrap();
-        let states = rec.decode::<BoomState>(topics::STATE).unwrap();
+        let states = rec.decode::<BoomState>(topic_names::STATE).unwrap();
         let (_, last) = states.last().unwrap();
         let info = common::boomsim(&["info", "--no-config", &file]);
         assert!(info.status.success(), "{}", common::stderr(&info));

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use boomsim::record::{topics, Recording};
+use boomsim::record::{topic_names, Recording};
 use boomsim::wire::Float64;
 
 mod common;
@@ -40,7 +40,7 @@ fn sweep_case_files_replay_with_their_commands() {
         let file = out.join(format!("case-{case:05}.mcap"));
         let rec = Recording::open(&file).unwrap();
         let commands: Vec<(u64, f64)> = rec
-            .decode::<Float64>(topics::DEPLOY_SPEED)
+            .decode::<Float64>(topic_names::DEPLOY_SPEED)
             .unwrap()
             .into_iter()
             .map(|(t, c)| (t, c.data))

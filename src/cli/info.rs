@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use boomsim::core::Phase;
-use boomsim::record::{run_keys, topics, Keep, ReadError, RecordingStream, TopicStream};
+use boomsim::record::{run_keys, topic_names, Keep, ReadError, RecordingStream, TopicStream};
 use boomsim::wire::BoomState;
 
 /// Arguments of `info`.
@@ -81,7 +81,7 @@ impl StateSummary {
 /// states are read as a stream (one at a time, in file order), so the
 /// memory does not grow with the length of the recording.
 pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
-    let mut states = TopicStream::<BoomState, _>::open(&args.file, topics::STATE)?.nonempty();
+    let mut states = TopicStream::<BoomState, _>::open(&args.file, topic_names::STATE)?.nonempty();
     let mut summary = StateSummary::default();
     let mut summary_error = None;
     for item in states.by_ref() {

@@ -91,7 +91,8 @@ pub fn banner(addr: SocketAddr, names: &TopicNames, accept_commands: bool) -> St
         if accept_commands {
             format!(
                 "speed commands accepted on {}, hub rate commands on {}",
-                names.deploy_speed, names.base_rate
+                &names[boomsim::wire::Topic::DeploySpeed],
+                &names[boomsim::wire::Topic::BaseRate]
             )
         } else {
             "view only".to_owned()

@@ -35,7 +35,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use boomsim::core::{solve_static, Params, StaticProblem};
-use boomsim::record::{topics, ReadError, Recording, TopicStream};
+use boomsim::record::{topic_names, ReadError, Recording, TopicStream};
 use boomsim::wire::{BoomState, NavPath, PoseStamped, RosMessage};
 
 /// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
@@ -346,7 +346,7 @@ fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotErro
         return Ok(p.deployment.max_length);
     }
     let mut l = f64::NAN;
-    stream_topic::<BoomState>(&rec.path, topics::STATE, false, |s| {
+    stream_topic::<BoomState>(&rec.path, topic_names::STATE, false, |s| {
         l = l.max(s.deployed_length)
     })?;
     if l.is_finite() && l > 0.0 {
@@ -375,7 +375,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
         // Decimated before the normalization: the extremes of a bucket are
         // the same after a division by L > 0.
         let mut tip = Decimated::default();
-        let rec = stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
+        let rec = stream_topic::<PoseStamped>(f, topic_names::TIP_POSE, true, |p| {
             tip.push((p.pose.position.x, p.pose.position.y))
         })?;
         let params = stored_params(&rec);
@@ -440,7 +440,7 @@ fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let mut tip = Decimated::default();
-        stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
+        stream_topic::<PoseStamped>(f, topic_names::TIP_POSE, true, |p| {
             tip.push((p.header.stamp.to_seconds(), p.pose.position.y))
         })?;
         series.push(Series {
@@ -462,7 +462,7 @@ fn hub_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let mut rate = Decimated::default();
-        stream_topic::<BoomState>(f, topics::STATE, true, |s| {
+        stream_topic::<BoomState>(f, topic_names::STATE, true, |s| {
             rate.push((s.header.stamp.to_seconds(), s.hub_rate))
         })?;
         series.push(Series {
@@ -489,7 +489,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     // First pass: the time span of the shapes, which fixes the interval.
     let mut longest: f64 = 0.0;
     for f in files {
-        stream_topic::<NavPath>(f, topics::SHAPE, true, |s| {
+        stream_topic::<NavPath>(f, topic_names::SHAPE, true, |s| {
             longest = longest.max(s.header.stamp.to_seconds())
         })?;
     }
@@ -509,7 +509,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     for (i, f) in files.iter().enumerate() {
         let mut next = 0.0;
         let mut first = true;
-        stream_topic::<NavPath>(f, topics::SHAPE, false, |shape| {
+        stream_topic::<NavPath>(f, topic_names::SHAPE, false, |shape| {
             let t = shape.header.stamp.to_seconds();
             // First shape at or after each multiple of dt (relative slack
             // for round-off in t = n h).

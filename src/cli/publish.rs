@@ -48,7 +48,7 @@ use boomsim::node::playback::{play, Pacing};
 use boomsim::node::player::{Needs, NodePlayer, PlayerNames};
 #[cfg(feature = "ros2")]
 use boomsim::node::{Discovery, RosArgs};
-use boomsim::record::{topics, Recording};
+use boomsim::record::{topic_names, Recording};
 use boomsim::run::playlist::{Playlist, PlaylistTopics};
 use boomsim::run::{stored_config, Offset};
 
@@ -61,7 +61,7 @@ pub struct PublishArgs {
     pub file: PathBuf,
     /// Speed command topic to read (std_msgs/msg/Float64, m/s); the hub
     /// rates (`base_rate`) and goals (`length_goal`) are read beside it.
-    #[arg(long, value_name = "TOPIC", default_value = topics::DEPLOY_SPEED)]
+    #[arg(long, value_name = "TOPIC", default_value = topic_names::DEPLOY_SPEED)]
     pub topic: String,
     /// Topic to publish the speed commands on (default: the node's
     /// `boom/deploy_speed` under the --ros-args namespace and remaps).

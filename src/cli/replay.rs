@@ -25,7 +25,7 @@ use boomsim::core::{Simulation, Snapshot, StepInfo};
 use boomsim::live::{LiveParameter, LiveView};
 use boomsim::record::reader::StoredMessage;
 use boomsim::record::{
-    run_keys, topics, Keep, ReadError, RecordEvery, Recording, RecordingStream, TopicStream,
+    run_keys, topic_names, Keep, ReadError, RecordEvery, Recording, RecordingStream, TopicStream,
 };
 use boomsim::run::{
     stored_config, CommandSchedule, Flow, OfflineRun, Offset, RunEnd, RunObserver, StateComparison,
@@ -70,7 +70,7 @@ pub struct ReplayArgs {
     pub record: RecordArgs,
     /// Recorded states to compare with --check (a node run under a
     /// namespace records e.g. `/sat1/boom/state`).
-    #[arg(long, value_name = "TOPIC", default_value = topics::STATE)]
+    #[arg(long, value_name = "TOPIC", default_value = topic_names::STATE)]
     pub state_topic: String,
     /// The re-run, live (view only: a replay takes no commands).
     #[command(flatten)]
@@ -82,7 +82,7 @@ impl ReplayArgs {
     /// "" for `/boom/state` or a state topic remapped to another name.
     fn namespace(&self) -> &str {
         self.state_topic
-            .strip_suffix(topics::STATE)
+            .strip_suffix(topic_names::STATE)
             .filter(|ns| ns.starts_with('/'))
             .unwrap_or("")
     }
@@ -93,7 +93,7 @@ impl ReplayArgs {
     pub fn command_topic(&self) -> String {
         self.topic
             .clone()
-            .unwrap_or_else(|| format!("{}{}", self.namespace(), topics::DEPLOY_SPEED))
+            .unwrap_or_else(|| format!("{}{}", self.namespace(), topic_names::DEPLOY_SPEED))
     }
 }
 

@@ -14,7 +14,7 @@ use foxglove::websocket::{
 
 use super::{LiveCommand, MAX_PENDING_COMMANDS};
 use crate::run::CommandTarget;
-use crate::wire::{Float64, RosMessage, TopicNames};
+use crate::wire::{Float64, RosMessage, Topic, TopicNames};
 
 /// Why a client message was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -59,9 +59,9 @@ pub fn route(
     encoding: &str,
     schema_name: &str,
 ) -> Result<CommandTarget, Refusal> {
-    let target = if topic == names.deploy_speed {
+    let target = if topic == &names[Topic::DeploySpeed] {
         CommandTarget::DeploySpeed
-    } else if topic == names.base_rate {
+    } else if topic == &names[Topic::BaseRate] {
         CommandTarget::HubRate
     } else {
         return Err(Refusal::UnknownTopic);
@@ -208,7 +208,8 @@ impl Inbox {
             Err(r) => {
                 let accepted = format!(
                     "accepted: std_msgs/msg/Float64 in cdr on {} or {}",
-                    self.names.deploy_speed, self.names.base_rate
+                    &self.names[Topic::DeploySpeed],
+                    &self.names[Topic::BaseRate]
                 );
                 let why = match r {
                     Refusal::UnknownTopic => {
@@ -299,7 +300,7 @@ pub(super) struct Listener(pub(super) std::sync::Arc<Inbox>);
 
 impl ServerListener for Listener {
     fn on_subscribe(&self, _client: Client, channel: foxglove::websocket::ChannelView) {
-        if channel.topic() == self.0.names.tf_static {
+        if channel.topic() == &self.0.names[Topic::TfStatic] {
             self.0.latched_due.store(true, Ordering::SeqCst);
         }
     }

@@ -13,10 +13,10 @@
 //! Channels are made by iterating the table: a topic added to it is served
 //! without a change here.
 //!
-//! Each message is sent as the bytes the recorder writes for it: the same
-//! [`StepMessages`] value, encoded by [`StepMessages::encode_topic`] (4-byte
-//! CDR little-endian encapsulation header, then the CDR body), with the
-//! simulated time of the step [ns] as its log time. The protocol's time
+//! Each message is sent as the bytes the recorder writes for it: the
+//! step's [`StepEncoding`], encoded once for the recorder, the live view
+//! and DDS (4-byte CDR little-endian encapsulation header, then the CDR
+//! body), with the simulated time of the step [ns] as its log time. The protocol's time
 //! capability broadcasts that time after each step, so Foxglove's clock
 //! follows the simulation.
 //!
@@ -90,7 +90,6 @@ mod gate;
 mod listener;
 mod view;
 
-use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
@@ -100,7 +99,7 @@ use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, Web
 
 use crate::run::CommandTarget;
 use crate::wire::topics::{Topic, TopicNames, TOPICS};
-use crate::wire::{self, convert, StepMessages, WireError};
+use crate::wire::{self, convert, StepEncoding, WireError};
 
 pub use gate::{
     ACCEPT_BACKOFF, HANDSHAKE_TIMEOUT, MAX_CLIENT_CHANNELS, MAX_CLIENT_MESSAGE_BYTES,
@@ -115,9 +114,9 @@ use listener::{Inbox, Listener, ReadOnlyParameters};
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 
 /// Messages queued per client before the oldest are dropped (the crate's
-/// `message_backlog_size`; its default is 1024). A step is five messages,
-/// so this holds about 100 steps: a client further behind than that sees
-/// a gap, not a growing delay.
+/// `message_backlog_size`; its default is 1024). A step is seven messages
+/// (the streamed rows of the topic table), so this holds about 70 steps:
+/// a client further behind than that sees a gap, not a growing delay.
 pub const BACKLOG: usize = 512;
 
 /// How long [`LiveServer::stop`] leaves connected clients to take what is
@@ -177,7 +176,7 @@ pub struct LiveServer {
     gate: Option<gate::Gate>,
     addr: SocketAddr,
     /// The channel of each topic, by table row.
-    channels: HashMap<Topic, Arc<RawChannel>>,
+    channels: [Arc<RawChannel>; Topic::COUNT],
     inbox: Arc<Inbox>,
     buf: Vec<u8>,
     /// `/tf_static` as last sent (log time [ns], bytes), latched.
@@ -190,7 +189,7 @@ impl LiveServer {
     /// Binds `options.addr` and advertises the channels of the table.
     pub fn start(options: &LiveOptions) -> Result<LiveServer, LiveError> {
         let context = Context::new();
-        let mut channels = HashMap::new();
+        let mut channels = Vec::with_capacity(Topic::COUNT);
         for spec in &TOPICS {
             let topic = options.names.name(spec.topic).to_string();
             let fail = |reason: String| LiveError::Channel {
@@ -212,8 +211,11 @@ impl LiveServer {
                 .add_metadata("topic_type_hash", &hash)
                 .build_raw()
                 .map_err(|e| fail(e.to_string()))?;
-            channels.insert(spec.topic, channel);
+            channels.push(channel);
         }
+        let channels: [Arc<RawChannel>; Topic::COUNT] = channels
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("one channel per row"));
         let inbox = Arc::new(Inbox::new(&options.names, options.accept_commands));
         let parameters: Vec<Parameter> = options
             .parameters
@@ -280,30 +282,30 @@ impl LiveServer {
     }
 
     /// Sends the messages of a step at `log_time` [ns] (the simulated time
-    /// of the step), in table order, to the clients subscribed to them,
-    /// then broadcasts that time.
-    pub fn publish_step(&mut self, log_time: u64, step: &StepMessages) -> Result<(), WireError> {
+    /// of the step), as encoded once for every output ([`StepEncoding`]),
+    /// in table order, to the clients subscribed to them, then broadcasts
+    /// that time.
+    pub fn publish_step(&mut self, log_time: u64, step: &StepEncoding) {
         self.send_latched_if_due();
-        for spec in &TOPICS {
-            let Some(channel) = self.channels.get(&spec.topic) else {
-                continue;
-            };
-            if !channel.has_sinks() {
-                continue;
-            }
-            if step.encode_topic(spec.topic, &mut self.buf)? {
-                channel.log_with_meta(
-                    &self.buf,
-                    PartialMetadata {
-                        log_time: Some(log_time),
-                    },
-                );
-            }
+        for (topic, bytes) in step.iter() {
+            self.send(topic, log_time, bytes);
         }
         if let Some(h) = &self.handle {
             h.broadcast_time(log_time);
         }
-        Ok(())
+    }
+
+    /// Sends `bytes` on `topic`'s channel if a client subscribes to it.
+    fn send(&self, topic: Topic, log_time: u64, bytes: &[u8]) {
+        let channel = &self.channels[topic.index()];
+        if channel.has_sinks() {
+            channel.log_with_meta(
+                bytes,
+                PartialMetadata {
+                    log_time: Some(log_time),
+                },
+            );
+        }
     }
 
     /// Sends `msg` on `topic` at `log_time` [ns]: the messages that are not
@@ -320,22 +322,13 @@ impl LiveServer {
         msg: &M,
     ) -> Result<(), WireError> {
         wire::encode_into(msg, &mut self.buf)?;
-        if topic == Topic::TfStatic {
+        if topic.spec().delivery == wire::Delivery::Latched {
             self.latched = Some((log_time, self.buf.clone()));
             self.inbox
                 .latched_due
                 .store(false, std::sync::atomic::Ordering::SeqCst);
         }
-        if let Some(channel) = self.channels.get(&topic) {
-            if channel.has_sinks() {
-                channel.log_with_meta(
-                    &self.buf,
-                    PartialMetadata {
-                        log_time: Some(log_time),
-                    },
-                );
-            }
-        }
+        self.send(topic, log_time, &self.buf);
         Ok(())
     }
 
@@ -349,12 +342,10 @@ impl LiveServer {
         {
             return;
         }
-        let (Some((log_time, bytes)), Some(channel)) =
-            (self.latched.as_ref(), self.channels.get(&Topic::TfStatic))
-        else {
+        let Some((log_time, bytes)) = self.latched.as_ref() else {
             return;
         };
-        channel.log_with_meta(
+        self.channels[Topic::TfStatic.index()].log_with_meta(
             bytes,
             PartialMetadata {
                 log_time: Some(*log_time),
@@ -374,17 +365,9 @@ impl LiveServer {
             CommandTarget::DeploySpeed => Topic::DeploySpeed,
             CommandTarget::HubRate => Topic::BaseRate,
         };
-        let Some(channel) = self.channels.get(&topic) else {
-            return Ok(());
-        };
-        if channel.has_sinks() {
-            wire::encode_into(&convert::deploy_speed(value), &mut self.buf)?;
-            channel.log_with_meta(
-                &self.buf,
-                PartialMetadata {
-                    log_time: Some(log_time),
-                },
-            );
+        if self.channels[topic.index()].has_sinks() {
+            wire::encode_into(&convert::float64_command(value), &mut self.buf)?;
+            self.send(topic, log_time, &self.buf);
         }
         Ok(())
     }

@@ -10,7 +10,7 @@ use super::{LiveCommand, LiveCounts, LiveServer};
 use crate::core::Snapshot;
 use crate::record::{RecordEvery, StateSampler};
 use crate::run::{CommandTarget, LiveSink};
-use crate::wire::{sim_time_nanos, StepMessages};
+use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// A live server fed by an offline run; shared so that the front end can
 /// read its counts and stop it after the run.
@@ -20,7 +20,7 @@ pub struct LiveView(Arc<Mutex<ViewInner>>);
 struct ViewInner {
     server: Option<LiveServer>,
     sampler: StateSampler,
-    step: StepMessages,
+    step: PublishedStep,
     commands: Vec<LiveCommand>,
     /// The first message that could not be encoded (it is then skipped).
     error: Option<String>,
@@ -32,7 +32,7 @@ impl LiveView {
         LiveView(Arc::new(Mutex::new(ViewInner {
             server: Some(server),
             sampler: StateSampler::new(every),
-            step: StepMessages::default(),
+            step: PublishedStep::default(),
             commands: Vec::new(),
             error: None,
         })))
@@ -79,9 +79,11 @@ impl LiveView {
         let Some(server) = server.as_mut() else {
             return;
         };
-        step.fill(snap);
-        if let Err(e) = server.publish_step(sim_time_nanos(snap.time), step) {
-            error.get_or_insert(e.to_string());
+        match step.fill(snap) {
+            Ok(()) => server.publish_step(sim_time_nanos(snap.time), &step.encoding),
+            Err(e) => {
+                error.get_or_insert(e.to_string());
+            }
         }
         sampler.taken(snap);
     }

@@ -1,8 +1,11 @@
 //! The ROS 2 side of the node, on ros2-client (RustDDS).
 //!
-//! Everything the node exchanges with DDS goes through [`RosIo`]: the command
-//! subscription, the five publishers, `/rosout`, and the parameter services
-//! (the player of `boomsim publish` is [`super::player`], on the same helpers).
+//! Everything the node exchanges with DDS goes through [`RosIo`]: the two
+//! command subscriptions, the nine publishers (the seven of a step's topics,
+//! which publish the bytes encoded once for the recorder and the live view,
+//! [`crate::wire::encoded`]; `/tf_static` and `/diagnostics`), `/rosout`,
+//! and the parameter services (the player of `boomsim publish` is
+//! [`super::player`], on the same helpers).
 //!
 //! # QoS
 //! Every endpoint is set explicitly to the QoS of its topic in the table of
@@ -103,7 +106,7 @@ use ros2_client::{
 use super::args::LogLevel;
 use super::params::{self, ParamServers};
 use super::services::{NodeServices, ReplyTo, ServiceRequest};
-use crate::wire::{self, Qos, RosMessage, StepMessages, Topic, TopicNames};
+use crate::wire::{self, CdrBody, Qos, RosMessage, StepEncoding, Topic, TopicNames};
 
 /// The ros2-client profile of a topic's [`Qos`]; a reliable writer never
 /// blocks (see the module doc).
@@ -179,14 +182,11 @@ pub struct RosIo {
     hub_rates: Subscription<wire::Float64Command>,
     /// Malformed command payloads since the start, and their log limit.
     malformed: MalformedCommands,
-    clock: Publisher<wire::Clock>,
-    tip_pose: Publisher<wire::PoseStamped>,
-    shape: Publisher<wire::NavPath>,
-    state: Publisher<wire::BoomState>,
-    tf: Publisher<wire::TFMessage>,
+    /// The writers of a step's topics ([`Topic::streamed`]), in table
+    /// order, publishing the step's bytes as encoded once
+    /// ([`crate::wire::encoded`]).
+    steps: Vec<(Topic, Publisher<CdrBody>)>,
     tf_static: Publisher<wire::TFMessage>,
-    joint_states: Publisher<wire::JointState>,
-    markers: Publisher<wire::MarkerArray>,
     diagnostics: Publisher<wire::DiagnosticArray>,
     /// Parameter servers, enhanced and Cyclone layouts.
     param_servers: Vec<ParamServers>,
@@ -242,6 +242,40 @@ pub(super) fn publisher<M: RosMessage>(
     name: &str,
     which: Topic,
 ) -> Result<Publisher<M>, DdsError> {
+    typed_publisher(
+        node,
+        context,
+        name,
+        which,
+        MessageTypeName::new(M::PACKAGE, M::NAME),
+    )
+}
+
+/// A publisher of `which`'s pre-encoded messages on `name`, as
+/// [`publisher`] of its table type.
+fn encoded_publisher(
+    node: &mut Node,
+    context: &Context,
+    name: &str,
+    which: Topic,
+) -> Result<Publisher<CdrBody>, DdsError> {
+    let (package, type_name) = which.spec().package_and_type();
+    typed_publisher(
+        node,
+        context,
+        name,
+        which,
+        MessageTypeName::new(package, type_name),
+    )
+}
+
+fn typed_publisher<D: serde::Serialize>(
+    node: &mut Node,
+    context: &Context,
+    name: &str,
+    which: Topic,
+    type_name: MessageTypeName,
+) -> Result<Publisher<D>, DdsError> {
     let ros_name = topic_name(name)?;
     let in_namespace = NodeName::new(node.namespace(), "boomsim").map_err(|e| DdsError::Name {
         name: node.namespace().to_owned(),
@@ -259,7 +293,7 @@ pub(super) fn publisher<M: RosMessage>(
         .domain_participant()
         .create_topic(
             ros_name.to_dds_name("rt", &in_namespace, ""),
-            MessageTypeName::new(M::PACKAGE, M::NAME).dds_msg_type(),
+            type_name.dds_msg_type(),
             &dds_qos,
             TopicKind::NoKey,
         )
@@ -413,30 +447,28 @@ impl RosIo {
             })?;
 
         let t = &s.topics;
-        let clock = publisher::<wire::Clock>(&mut node, &context, &t.clock, Topic::Clock)?;
-        let tip_pose =
-            publisher::<wire::PoseStamped>(&mut node, &context, &t.tip_pose, Topic::TipPose)?;
-        let shape = publisher::<wire::NavPath>(&mut node, &context, &t.shape, Topic::Shape)?;
-        let state = publisher::<wire::BoomState>(&mut node, &context, &t.state, Topic::State)?;
-        let tf = publisher::<wire::TFMessage>(&mut node, &context, &t.tf, Topic::Tf)?;
-        let tf_static =
-            publisher::<wire::TFMessage>(&mut node, &context, &t.tf_static, Topic::TfStatic)?;
-        let joint_states = publisher::<wire::JointState>(
+        let steps = Topic::streamed()
+            .map(|topic| {
+                Ok((
+                    topic,
+                    encoded_publisher(&mut node, &context, &t[topic], topic)?,
+                ))
+            })
+            .collect::<Result<Vec<_>, DdsError>>()?;
+        let tf_static = publisher::<wire::TFMessage>(
             &mut node,
             &context,
-            &t.joint_states,
-            Topic::JointStates,
+            &t[Topic::TfStatic],
+            Topic::TfStatic,
         )?;
-        let markers =
-            publisher::<wire::MarkerArray>(&mut node, &context, &t.markers, Topic::Markers)?;
         let diagnostics = publisher::<wire::DiagnosticArray>(
             &mut node,
             &context,
-            &t.diagnostics,
+            &t[Topic::Diagnostics],
             Topic::Diagnostics,
         )?;
-        let commands = command_subscription(&mut node, &t.deploy_speed, Topic::DeploySpeed)?;
-        let hub_rates = command_subscription(&mut node, &t.base_rate, Topic::BaseRate)?;
+        let commands = command_subscription(&mut node, &t[Topic::DeploySpeed], Topic::DeploySpeed)?;
+        let hub_rates = command_subscription(&mut node, &t[Topic::BaseRate], Topic::BaseRate)?;
 
         let param_servers = vec![
             ParamServers::open(&mut node, &fq_name, ros2_client::ServiceMapping::Enhanced)?,
@@ -451,14 +483,8 @@ impl RosIo {
             context: Some(context),
             commands,
             hub_rates,
-            clock,
-            tip_pose,
-            shape,
-            state,
-            tf,
+            steps,
             tf_static,
-            joint_states,
-            markers,
             diagnostics,
             param_servers,
             parameter_changes,
@@ -559,25 +585,12 @@ impl RosIo {
         self.dropped.get()
     }
 
-    /// Publishes one tick's messages (moved to DDS: record them first).
-    pub fn publish(&self, out: StepMessages) {
-        let StepMessages {
-            state,
-            tip_pose,
-            shape,
-            tf,
-            clock,
-            joint_states,
-            markers,
-            style: _,
-        } = out;
-        self.write(&self.clock, clock);
-        self.write(&self.tf, tf);
-        self.write(&self.tip_pose, tip_pose);
-        self.write(&self.shape, shape);
-        self.write(&self.state, state);
-        self.write(&self.joint_states, joint_states);
-        self.write(&self.markers, markers);
+    /// Publishes one tick's messages, as encoded for the recorder and the
+    /// live view (the DDS writer copies each body once).
+    pub fn publish(&self, out: &StepEncoding) {
+        for (topic, publisher) in &self.steps {
+            self.write(publisher, CdrBody::copy_of(out.body(*topic)));
+        }
     }
 
     /// Publishes a `/diagnostics` message.
@@ -592,8 +605,12 @@ impl RosIo {
     }
 
     /// Publishes only the state (while frozen after a solver failure).
-    pub fn publish_state_only(&self, state: wire::BoomState) {
-        self.write(&self.state, state);
+    pub fn publish_state_only(&self, out: &StepEncoding) {
+        for (topic, publisher) in &self.steps {
+            if *topic == Topic::State {
+                self.write(publisher, CdrBody::copy_of(out.body(*topic)));
+            }
+        }
     }
 
     /// The reason of the last failed write, once.

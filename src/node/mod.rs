@@ -24,7 +24,7 @@
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
-//! the recorder (the same [`StepMessages`]), each command handed to the
+//! the recorder (the same bytes, [`PublishedStep`]), each command handed to the
 //! core at a boundary too, and the speed and hub rate commands a GUI sends
 //! join the DDS commands of the same boundary (after them) on the one
 //! path through the [`Driver`]: refused, clamped, counted and recorded as
@@ -64,7 +64,7 @@ use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
 use crate::run::{CommandTarget, StopFlag};
-use crate::wire::{sim_time_nanos, StepMessages};
+use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -91,13 +91,6 @@ pub struct RunSummary {
     /// Why the recording stopped before the end (a full disk, say), with
     /// the simulated time it stopped at; the node went on publishing.
     pub recording_failure: Option<String>,
-}
-
-/// The messages of one publication tick, built from the driver's snapshot
-/// (what the loop hands to the recorder, then to DDS; public for the
-/// capacity benchmark, `benches/node_capacity.rs`).
-pub fn tick_messages(d: &Driver<impl Solver>) -> StepMessages {
-    StepMessages::of(d.snapshot())
 }
 
 /// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
@@ -136,9 +129,9 @@ pub fn run_with_live<S: Solver>(
     let mut node = NodeLoop::new(sim, settings, io, recorder);
     node.live = live;
     node.announce();
-    let first = node.publish_first();
+    node.publish_first();
     if settings.start_paused {
-        node.hold_until_first_command(&first, stop);
+        node.hold_until_first_command(stop);
     }
     let interrupted = loop {
         if stop.is_raised() {
@@ -205,6 +198,9 @@ struct NodeLoop<'a, S: Solver> {
     /// The goal a cancel is braking, until its brake is handed over (then
     /// recorded beside it).
     cancelled_goal: Option<crate::wire::LengthGoal>,
+    /// The messages of the last tick and their encoding, refilled in place
+    /// (the bytes recorded, served live and published).
+    out: PublishedStep,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -246,6 +242,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             pending_results: Vec::new(),
             running_goal: None,
             cancelled_goal: None,
+            out: PublishedStep::with_style(settings.marker_style),
         }
     }
 
@@ -486,31 +483,32 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     }
 
     /// Records, then publishes `out` (moved to DDS).
-    fn record_and_publish(&mut self, out: StepMessages) {
+    fn record_and_publish(&mut self) {
         if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.tick(&out, self.driver.snapshot().time) {
+            if let Err(e) = r.tick(&self.out.encoding, self.driver.snapshot().time) {
                 self.record_error.get_or_insert(e);
             }
         }
-        if let Some(live) = self.live.as_mut() {
-            // The messages encoded here are the ones just recorded.
-            let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
-        }
-        self.io.publish(out);
+        self.publish_unrecorded();
     }
 
-    /// Publishes `out` (DDS and the live view) without recording it: the
-    /// state a pause holds, which is not a step of the run.
-    fn publish_unrecorded(&mut self, out: StepMessages) {
+    /// Publishes this tick's messages (DDS and the live view) without
+    /// recording them: the state a pause holds, which is not a step of the
+    /// run.
+    fn publish_unrecorded(&mut self) {
         if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
+            // The bytes recorded, if recorded.
+            live.publish_step(
+                sim_time_nanos(self.driver.snapshot().time),
+                &self.out.encoding,
+            );
         }
-        self.io.publish(out);
+        self.io.publish(&self.out.encoding);
     }
 
-    /// The initial state, recorded and published; returned for the
-    /// republication while the clock is held.
-    fn publish_first(&mut self) -> StepMessages {
+    /// The initial state, recorded and published (and republished while
+    /// the clock is held).
+    fn publish_first(&mut self) {
         let snap = self.driver.snapshot();
         let tf_static = crate::wire::frames::tf_static(
             &self.settings.mount,
@@ -531,24 +529,25 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             );
         }
         self.io.publish_tf_static(tf_static);
-        let first = self.tick_messages();
-        self.record_and_publish(first.clone());
-        first
+        self.refill();
+        self.record_and_publish();
     }
 
-    /// The messages of this tick, markers in the node's style.
-    fn tick_messages(&self) -> StepMessages {
-        let mut out = StepMessages::with_style(self.settings.marker_style);
-        out.fill(self.driver.snapshot());
-        out
+    /// Refills this tick's messages from the driver's snapshot, markers in
+    /// the node's style, and encodes them once.
+    fn refill(&mut self) {
+        if let Err(e) = self.out.fill(self.driver.snapshot()) {
+            self.io
+                .log(LogLevel::Error, &format!("a step's message: {e}"));
+        }
     }
 
     /// `start_paused`: holds the clock at its start, republishing `first`
     /// (not recording it again) once a second for late subscribers, until
     /// an accepted command arrives; it is handed to the core at the first
     /// boundary, after any refused ones that came before it.
-    fn hold_until_first_command(&mut self, first: &StepMessages, stop: &StopFlag) {
-        let topic = &self.settings.topics.deploy_speed;
+    fn hold_until_first_command(&mut self, stop: &StopFlag) {
+        let topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -574,7 +573,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             self.io.serve_cyclone_parameters();
             if last_publish.elapsed() >= Duration::from_secs(1) {
                 last_publish = Instant::now();
-                self.io.publish(first.clone());
+                self.io.publish(&self.out.encoding);
             }
         }
         let resumed = Instant::now();
@@ -615,8 +614,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         self.driver.snapshot().deployed_length
                     );
                     self.io.log(LogLevel::Info, &msg);
-                    let out = self.tick_messages();
-                    self.record_and_publish(out);
+                    self.refill();
+                    self.record_and_publish();
                     (true, msg)
                 }
                 services::ServiceRequest::SetPaused(pause) => {
@@ -638,8 +637,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         // before it whenever no step came between: issue 22,
                         // a burst of toggles made the file unreplayable).
                         self.driver.refresh_snapshot();
-                        let out = self.tick_messages();
-                        self.publish_unrecorded(out);
+                        self.refill();
+                        self.publish_unrecorded();
                     }
                     self.paused = pause;
                     (true, msg)
@@ -656,7 +655,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// released (or on a signal), with the pacing and the watchdog
     /// restarted so that the pause counts for neither.
     fn hold_while_paused(&mut self, stop: &StopFlag) {
-        let topic = self.settings.topics.state.clone();
+        let topic = self.settings.topics[crate::wire::Topic::State].to_owned();
         self.status.print(&format!(
             "paused (~/set_paused); {topic} republished once a second"
         ));
@@ -672,8 +671,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             self.serve_requests(now);
             if now.duration_since(last_publish) >= Duration::from_secs(1) {
                 last_publish = now;
-                let out = self.tick_messages();
-                self.io.publish(out);
+                self.refill();
+                self.io.publish(&self.out.encoding);
             }
         }
         let resumed = Instant::now();
@@ -753,7 +752,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         if taken_over {
             let reason = format!(
                 "a speed command on {} took over",
-                self.settings.topics.deploy_speed
+                &self.settings.topics[crate::wire::Topic::DeploySpeed]
             );
             self.end_goal(GoalStatusEnum::Aborted, false, reason);
         }
@@ -766,24 +765,24 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 std::thread::sleep(Duration::from_millis(20));
                 if now.duration_since(self.last_frozen_publish) >= Duration::from_secs(1) {
                     self.last_frozen_publish = now;
-                    self.io
-                        .publish_state_only(crate::wire::boom_state(self.driver.snapshot()));
+                    self.refill();
+                    self.io.publish_state_only(&self.out.encoding);
                 }
                 false
             }
         }
     }
 
-    /// The messages of this step, recorded, then moved to DDS (no copy).
+    /// The messages of this step, encoded once, recorded and published.
     fn publish_tick(&mut self) {
-        let out = self.tick_messages();
+        self.refill();
         if let Some((id, _)) = self.goals.active() {
-            let feedback = deploy_to::feedback_of(&out, self.driver.snapshot());
+            let feedback = deploy_to::feedback_of(&self.out.messages, self.driver.snapshot());
             if let Some(s) = self.io.deploy_to() {
                 s.feedback(id, feedback);
             }
         }
-        self.record_and_publish(out);
+        self.record_and_publish();
     }
 
     /// `/diagnostics`, once a wall second (recorded too).

@@ -223,7 +223,7 @@ impl NodePlayer {
     /// Publishes a speed command [m/s].
     pub fn speed(&self, speed: f64) -> Result<(), DdsError> {
         self.speeds
-            .publish(wire::deploy_speed(speed))
+            .publish(wire::float64_command(speed))
             .map_err(|e| DdsError::Publish {
                 topic: self.names.speed.clone(),
                 reason: e.to_string(),
@@ -236,7 +236,7 @@ impl NodePlayer {
             topic: self.names.hub_rate.clone(),
             reason: "the player was opened without hub rate commands".into(),
         })?;
-        p.publish(wire::deploy_speed(rate))
+        p.publish(wire::float64_command(rate))
             .map_err(|e| DdsError::Publish {
                 topic: self.names.hub_rate.clone(),
                 reason: e.to_string(),
@@ -358,8 +358,18 @@ mod tests {
             .unwrap();
             let t = &node.topics;
             assert_eq!(
-                (&names.speed, &names.hub_rate, &names.clock, &names.tip_pose),
-                (&t.deploy_speed, &t.base_rate, &t.clock, &t.tip_pose)
+                (
+                    names.speed.as_str(),
+                    names.hub_rate.as_str(),
+                    names.clock.as_str(),
+                    names.tip_pose.as_str()
+                ),
+                (
+                    &t[Topic::DeploySpeed],
+                    &t[Topic::BaseRate],
+                    &t[Topic::Clock],
+                    &t[Topic::TipPose]
+                )
             );
             let fq = format!(
                 "{}/{}",

@@ -1,7 +1,7 @@
 //! The node's recording, through the shared MCAP recorder
 //! ([`crate::record::Recorder`]): every message published, with the very
-//! structs that went on the wire ([`StepMessages`], recorded before they
-//! are handed to DDS), and every command handed to the core, at the
+//! bytes that went on the wire ([`StepEncoding`], encoded once for the
+//! recorder, the live view and DDS), and every command handed to the core, at the
 //! simulated time of the step boundary where it was applied (log time =
 //! publish time = that simulated time, as everything else in the file).
 //! Topics carry the node's names (namespace and remaps applied) and the QoS
@@ -10,12 +10,11 @@
 use std::path::Path;
 
 use crate::record::{RecordError, RecordOptions, Recorder, RunMetadata};
-use crate::wire::{sim_time_nanos, StepMessages, TopicNames};
+use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames};
 
 /// An open recording of a node run.
 pub struct NodeRecorder {
     rec: Recorder,
-    topics: TopicNames,
 }
 
 impl NodeRecorder {
@@ -28,10 +27,7 @@ impl NodeRecorder {
     ) -> Result<NodeRecorder, RecordError> {
         let mut rec = Recorder::create(path, &RecordOptions::default(), run)?;
         rec.add_topics(topics)?;
-        Ok(NodeRecorder {
-            rec,
-            topics: topics.clone(),
-        })
+        Ok(NodeRecorder { rec })
     }
 
     /// A command as handed to the core (refused and clamped ones as
@@ -80,13 +76,12 @@ impl NodeRecorder {
         time: f64,
     ) -> Result<(), RecordError> {
         self.rec
-            .write(&self.topics.diagnostics, sim_time_nanos(time), msg)
+            .write_topic(Topic::Diagnostics, sim_time_nanos(time), msg)
     }
 
     /// Everything published at one tick.
-    pub fn tick(&mut self, out: &StepMessages, time: f64) -> Result<(), RecordError> {
-        self.rec
-            .write_messages(&self.topics, sim_time_nanos(time), out)
+    pub fn tick(&mut self, out: &StepEncoding, time: f64) -> Result<(), RecordError> {
+        self.rec.write_step_encoding(sim_time_nanos(time), out)
     }
 
     pub fn flush(&mut self) -> Result<(), RecordError> {

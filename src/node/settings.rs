@@ -463,7 +463,10 @@ mod tests {
     fn defaults_and_namespace_remapping() {
         let s = NodeSettings::resolve(&req(&[]), &no_env).unwrap();
         assert_eq!(s.node_name, "boom");
-        assert_eq!(s.topics.deploy_speed, "/boom/deploy_speed");
+        assert_eq!(
+            &s.topics[crate::wire::Topic::DeploySpeed],
+            "/boom/deploy_speed"
+        );
         assert_eq!(s.real_time_factor, 1.0);
         assert_eq!(s.watchdog, Some(Duration::from_secs(2)));
         let s = NodeSettings::resolve(
@@ -475,8 +478,11 @@ mod tests {
             (s.namespace.as_str(), s.node_name.as_str()),
             ("/sat1", "boom2")
         );
-        assert_eq!(s.topics.tip_pose, "/sat1/boom/tip_pose");
-        assert_eq!(s.topics.clock, "/clock");
+        assert_eq!(
+            &s.topics[crate::wire::Topic::TipPose],
+            "/sat1/boom/tip_pose"
+        );
+        assert_eq!(&s.topics[crate::wire::Topic::Clock], "/clock");
     }
 
     #[test]

@@ -26,10 +26,10 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use crate::core::Snapshot;
-use crate::wire::topics::{self as table, Topic, TopicNames, TOPICS};
+use crate::wire::topics::{self as table, Topic, TopicNames};
 use crate::wire::{
-    self, convert, sim_time_nanos, BoomState, Clock, DiagnosticArray, Float64, JointState,
-    MarkerArray, NavPath, PoseStamped, RosMessage, SchemaError, StepMessages, TFMessage, WireError,
+    self, convert, schema, sim_time_nanos, PublishedStep, RosMessage, SchemaError, StepEncoding,
+    TFMessage, WireError,
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
@@ -38,28 +38,33 @@ pub use reader::{
     TopicStats, TopicStream, DECOMPRESSED_BYTES_SLACK, MAX_EXPANSION_RATIO, MAX_RECORD_BYTES,
 };
 
-/// Topic names of a recording (the rows of [`crate::wire::topics::TOPICS`]).
-pub mod topics {
-    use crate::wire::topics::TOPICS;
+/// The topic names of an offline recording, by name: each is the default
+/// name of its row of the topic table ([`crate::wire::topics`]).
+pub mod topic_names {
+    use crate::wire::Topic;
 
     /// `boomsim_msgs/msg/BoomState`
-    pub const STATE: &str = TOPICS[0].name;
+    pub const STATE: &str = Topic::State.default_name();
     /// `geometry_msgs/msg/PoseStamped`
-    pub const TIP_POSE: &str = TOPICS[1].name;
+    pub const TIP_POSE: &str = Topic::TipPose.default_name();
     /// `nav_msgs/msg/Path`
-    pub const SHAPE: &str = TOPICS[2].name;
+    pub const SHAPE: &str = Topic::Shape.default_name();
     /// `tf2_msgs/msg/TFMessage`
-    pub const TF: &str = TOPICS[3].name;
+    pub const TF: &str = Topic::Tf.default_name();
     /// `rosgraph_msgs/msg/Clock`
-    pub const CLOCK: &str = TOPICS[4].name;
+    pub const CLOCK: &str = Topic::Clock.default_name();
     /// `std_msgs/msg/Float64`: deployment speed commands actually applied [m/s].
-    pub const DEPLOY_SPEED: &str = TOPICS[5].name;
+    pub const DEPLOY_SPEED: &str = Topic::DeploySpeed.default_name();
+    /// `std_msgs/msg/Float64`: hub rate commands actually applied [rad/s].
+    pub const BASE_RATE: &str = Topic::BaseRate.default_name();
     /// `tf2_msgs/msg/TFMessage`, once at the start (transient local).
-    pub const TF_STATIC: &str = TOPICS[7].name;
+    pub const TF_STATIC: &str = Topic::TfStatic.default_name();
     /// `sensor_msgs/msg/JointState`
-    pub const JOINT_STATES: &str = TOPICS[8].name;
+    pub const JOINT_STATES: &str = Topic::JointStates.default_name();
     /// `visualization_msgs/msg/MarkerArray`
-    pub const MARKERS: &str = TOPICS[9].name;
+    pub const MARKERS: &str = Topic::Markers.default_name();
+    /// `diagnostic_msgs/msg/DiagnosticArray` (the node's recordings only).
+    pub const DIAGNOSTICS: &str = Topic::Diagnostics.default_name();
 }
 
 /// Name of the metadata record describing the run.
@@ -253,10 +258,17 @@ pub enum RecordError {
     Poisoned { file: String },
 }
 
-struct ChannelEntry {
+/// A registered channel of a table topic.
+#[derive(Debug, Clone, Copy)]
+struct Channel {
     id: u16,
-    type_name: String,
     sequence: u32,
+}
+
+/// A registered channel of a topic outside the table (goals, cancels).
+struct OtherChannel {
+    channel: Channel,
+    type_name: String,
 }
 
 /// Counts of a finished recording.
@@ -269,15 +281,24 @@ pub struct RecordSummary {
 /// An MCAP writer in rosbag2 form with a typed, general API
 /// ([`Recorder::write`]: a message of a wire type on a topic at a time) and
 /// the convenience [`Recorder::write_step`] for a core [`Snapshot`].
+///
+/// A topic of the table ([`Topic`]) has its channel by row: registered on
+/// first use (or up front, [`Recorder::add_topics`]) under the recorder's
+/// [`TopicNames`], then written to by its id (mcap's
+/// `write_to_known_channel`), with no name formatted or looked up per
+/// message. Other topics (the goals beside the commands) are found by name.
 pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     writer: mcap::Writer<W>,
     file: String,
     schemas: HashMap<String, u16>,
-    channels: HashMap<String, ChannelEntry>,
+    /// The channel of each table topic, by row, once registered.
+    table: [Option<Channel>; Topic::COUNT],
+    /// Channels of topics outside the table, by name.
+    others: HashMap<String, OtherChannel>,
     buf: Vec<u8>,
-    /// The messages of the last recorded snapshot (reused, see
-    /// [`StepMessages::fill`]).
-    step: StepMessages,
+    /// The messages of the last recorded snapshot and their encoding
+    /// (reused, see [`StepMessages::fill`]).
+    step: PublishedStep,
     names: TopicNames,
     sampler: StateSampler,
     message_count: u64,
@@ -359,9 +380,10 @@ impl<W: Write + Seek> Recorder<W> {
             writer,
             file: file.clone(),
             schemas: HashMap::new(),
-            channels: HashMap::new(),
+            table: [None; Topic::COUNT],
+            others: HashMap::new(),
             buf: Vec::new(),
-            step: StepMessages::default(),
+            step: PublishedStep::default(),
             names: TopicNames::default(),
             sampler: StateSampler::new(options.every),
             message_count: 0,
@@ -409,116 +431,216 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Registers every topic of the table under `names`, with the table's
-    /// QoS, in table order (the node registers its remapped names up front).
+    /// QoS, in table order (the node registers its remapped names up
+    /// front). Call it before writing: a table topic already registered
+    /// keeps its channel.
     pub fn add_topics(&mut self, names: &TopicNames) -> Result<(), RecordError> {
-        for spec in &TOPICS {
-            let name = names.name(spec.topic);
-            match spec.topic {
-                Topic::State => self.add_topic::<BoomState>(name, spec.qos)?,
-                Topic::TipPose => self.add_topic::<PoseStamped>(name, spec.qos)?,
-                Topic::Shape => self.add_topic::<NavPath>(name, spec.qos)?,
-                Topic::Tf | Topic::TfStatic => self.add_topic::<TFMessage>(name, spec.qos)?,
-                Topic::Clock => self.add_topic::<Clock>(name, spec.qos)?,
-                Topic::JointStates => self.add_topic::<JointState>(name, spec.qos)?,
-                Topic::Markers => self.add_topic::<MarkerArray>(name, spec.qos)?,
-                Topic::Diagnostics => self.add_topic::<DiagnosticArray>(name, spec.qos)?,
-                Topic::DeploySpeed | Topic::BaseRate => {
-                    self.add_topic::<Float64>(name, spec.qos)?
-                }
-            };
-        }
         self.names = names.clone();
+        for topic in Topic::ALL {
+            self.table_channel(topic)?;
+        }
         Ok(())
     }
 
-    /// Registers `topic` for messages of type `T` with the given QoS.
-    /// [`Recorder::write`] does this on first use with the table's QoS
-    /// ([`crate::wire::topics::qos_of`]);
-    /// calling it again for the same topic and type is a no-op.
-    pub fn add_topic<T: RosMessage>(&mut self, topic: &str, qos: Qos) -> Result<u16, RecordError> {
-        self.check()?;
-        let type_name = T::type_name();
-        if let Some(ch) = self.channels.get(topic) {
-            return if ch.type_name == type_name {
-                Ok(ch.id)
-            } else {
-                Err(RecordError::TopicType {
-                    file: self.file.clone(),
-                    topic: topic.to_string(),
-                    existing: ch.type_name.clone(),
-                    requested: type_name,
-                })
-            };
+    /// The schema id of the type `type_name` (`pkg/msg/Type`), registered
+    /// on first use.
+    fn schema_id(&mut self, type_name: &str) -> Result<u16, RecordError> {
+        if let Some(&id) = self.schemas.get(type_name) {
+            return Ok(id);
         }
-        let schema_id = match self.schemas.get(&type_name) {
-            Some(&id) => id,
-            None => {
-                let text = T::ros2msg_schema().map_err(|source| RecordError::Schema {
-                    file: self.file.clone(),
-                    type_name: type_name.clone(),
-                    source,
-                })?;
-                let r = self
-                    .writer
-                    .add_schema(&type_name, "ros2msg", text.as_bytes());
-                let id = self.mcap(r)?;
-                self.schemas.insert(type_name.clone(), id);
-                id
-            }
-        };
-        let type_hash = T::type_hash().map_err(|source| RecordError::Schema {
+        let text = schema::ros2msg_schema(type_name).map_err(|source| RecordError::Schema {
             file: self.file.clone(),
-            type_name: type_name.clone(),
+            type_name: type_name.to_owned(),
             source,
         })?;
+        let r = self
+            .writer
+            .add_schema(type_name, "ros2msg", text.as_bytes());
+        let id = self.mcap(r)?;
+        self.schemas.insert(type_name.to_owned(), id);
+        Ok(id)
+    }
+
+    /// Registers a channel of type `type_name` (`pkg/msg/Type`) on `name`
+    /// with rosbag2's metadata for `qos`.
+    fn add_channel(
+        &mut self,
+        name: &str,
+        type_name: &str,
+        qos: Qos,
+    ) -> Result<Channel, RecordError> {
+        self.check()?;
+        let schema_id = self.schema_id(type_name)?;
+        let type_hash =
+            schema::rihs01_type_hash(type_name).map_err(|source| RecordError::Schema {
+                file: self.file.clone(),
+                type_name: type_name.to_owned(),
+                source,
+            })?;
         let mut metadata = BTreeMap::new();
         metadata.insert(
             "offered_qos_profiles".to_string(),
             qos.offered_qos_profiles_yaml(),
         );
         metadata.insert("topic_type_hash".to_string(), type_hash);
-        let r = self.writer.add_channel(schema_id, topic, "cdr", &metadata);
+        let r = self.writer.add_channel(schema_id, name, "cdr", &metadata);
         let id = self.mcap(r)?;
-        self.channels.insert(
-            topic.to_string(),
-            ChannelEntry {
-                id,
-                type_name,
-                sequence: 0,
-            },
-        );
-        Ok(id)
+        Ok(Channel { id, sequence: 0 })
+    }
+
+    /// The channel of a table topic, registered on first use under the
+    /// recorder's name for it, with its row's type and QoS.
+    fn table_channel(&mut self, topic: Topic) -> Result<&mut Channel, RecordError> {
+        if self.table[topic.index()].is_none() {
+            let spec = topic.spec();
+            let name = self.names.name(topic).to_owned();
+            if let Some(other) = self.others.get(&name) {
+                return Err(self.type_error(&name, &other.type_name, spec.type_name.to_owned()));
+            }
+            self.table[topic.index()] = Some(self.add_channel(&name, spec.type_name, spec.qos)?);
+        }
+        Ok(self.table[topic.index()]
+            .as_mut()
+            .expect("registered just now"))
+    }
+
+    /// Registers `topic` for messages of type `T` with the given QoS.
+    /// [`Recorder::write`] does this on first use with the table's QoS
+    /// ([`crate::wire::topics::qos_of`]);
+    /// calling it again for the same topic and type is a no-op. A topic
+    /// named as a table topic of this recorder, with the row's type, is
+    /// that topic's channel; with another type (a file made to be refused
+    /// by its readers, say) it is a topic of its own, unless the table
+    /// topic has its channel already.
+    pub fn add_topic<T: RosMessage>(&mut self, topic: &str, qos: Qos) -> Result<u16, RecordError> {
+        self.check()?;
+        if let Some(t) = self.names.topic_named(topic) {
+            if t.spec().carries::<T>() || self.table[t.index()].is_some() {
+                self.check_type::<T>(t)?;
+                return Ok(self.table_channel(t)?.id);
+            }
+        }
+        let type_name = T::type_name();
+        if let Some(ch) = self.others.get(topic) {
+            return if ch.type_name == type_name {
+                Ok(ch.channel.id)
+            } else {
+                Err(self.type_error(topic, &ch.type_name, type_name))
+            };
+        }
+        let channel = self.add_channel(topic, &type_name, qos)?;
+        self.others
+            .insert(topic.to_string(), OtherChannel { channel, type_name });
+        Ok(channel.id)
+    }
+
+    fn type_error(&self, topic: &str, existing: &str, requested: String) -> RecordError {
+        RecordError::TopicType {
+            file: self.file.clone(),
+            topic: topic.to_string(),
+            existing: existing.to_owned(),
+            requested,
+        }
+    }
+
+    /// Refuses a `T` on a table topic of another type.
+    fn check_type<T: RosMessage>(&self, topic: Topic) -> Result<(), RecordError> {
+        if topic.spec().carries::<T>() {
+            Ok(())
+        } else {
+            Err(self.type_error(
+                self.names.name(topic),
+                topic.spec().type_name,
+                T::type_name(),
+            ))
+        }
+    }
+
+    /// Writes `data` (encapsulation header + CDR body) on `channel`.
+    fn write_on(
+        &mut self,
+        channel: Channel,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.id,
+            sequence: channel.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let r = self.writer.write_to_known_channel(&header, data);
+        self.mcap(r)?;
+        self.message_count += 1;
+        Ok(())
+    }
+
+    /// Writes the encoded message `data` (encapsulation header + CDR body,
+    /// see [`crate::wire::encode`]) on the table topic `topic` at
+    /// `log_time` [ns].
+    pub fn write_encoded(
+        &mut self,
+        topic: Topic,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        self.check()?;
+        let channel = self.table_channel(topic)?;
+        channel.sequence = channel.sequence.wrapping_add(1);
+        let channel = *channel;
+        self.write_on(channel, log_time, data)
+    }
+
+    /// Writes one message on the table topic `topic` at `log_time` [ns]
+    /// (also its publish time).
+    pub fn write_topic<T: RosMessage>(
+        &mut self,
+        topic: Topic,
+        log_time: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        self.check()?;
+        self.check_type::<T>(topic)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        let encoded = wire::encode_into(msg, &mut buf).map_err(|source| RecordError::Encode {
+            file: self.file.clone(),
+            topic: self.names.name(topic).to_owned(),
+            source,
+        });
+        let result = encoded.and_then(|()| self.write_encoded(topic, log_time, &buf));
+        self.buf = buf;
+        result
     }
 
     /// Writes one message on `topic` at `log_time` [ns] (also its publish
-    /// time).
+    /// time): a table topic by its name here, or any other topic.
     pub fn write<T: RosMessage>(
         &mut self,
         topic: &str,
         log_time: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let id = self.add_topic::<T>(topic, table::qos_of(topic))?;
+        if let Some(t) = self.names.topic_named(topic) {
+            if t.spec().carries::<T>() {
+                return self.write_topic(t, log_time, msg);
+            }
+        }
+        self.add_topic::<T>(topic, table::qos_of(topic))?;
         wire::encode_into(msg, &mut self.buf).map_err(|source| RecordError::Encode {
             file: self.file.clone(),
             topic: topic.to_string(),
             source,
         })?;
         let entry = self
-            .channels
+            .others
             .get_mut(topic)
             .expect("add_topic registered the channel");
-        entry.sequence = entry.sequence.wrapping_add(1);
-        let header = mcap::records::MessageHeader {
-            channel_id: id,
-            sequence: entry.sequence,
-            log_time,
-            publish_time: log_time,
-        };
-        let r = self.writer.write_to_known_channel(&header, &self.buf);
-        self.mcap(r)?;
-        self.message_count += 1;
-        Ok(())
+        entry.channel.sequence = entry.channel.sequence.wrapping_add(1);
+        let channel = entry.channel;
+        let buf = std::mem::take(&mut self.buf);
+        let result = self.write_on(channel, log_time, &buf);
+        self.buf = buf;
+        result
     }
 
     /// Records `snap` if the recording rate asks for it (the first snapshot
@@ -543,40 +665,39 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records `snap` on all state topics now, whatever the rate.
     pub fn write_snapshot(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        let mut step = std::mem::take(&mut self.step);
-        step.fill(snap);
-        let names = std::mem::take(&mut self.names);
-        let result = self.write_messages(&names, sim_time_nanos(snap.time), &step);
-        self.step = step;
-        self.names = names;
+        if let Err(source) = self.step.fill(snap) {
+            return Err(self.step_encode_error(source));
+        }
+        // Taken out for the writes and put back: an empty encoding holds
+        // no allocation.
+        let encoding = std::mem::take(&mut self.step.encoding);
+        let result = self.write_step_encoding(sim_time_nanos(snap.time), &encoding);
+        self.step.encoding = encoding;
         result?;
         self.sampler.taken(snap);
         self.states_recorded += 1;
         Ok(())
     }
 
-    /// Writes one step's messages on the topics `names` gives them, in the
-    /// table's order, at `log_time` [ns] (the node's recording of what it
-    /// published; [`Recorder::write_snapshot`] for a snapshot).
-    pub fn write_messages(
+    /// A message of a step that could not be encoded.
+    pub fn step_encode_error(&self, source: WireError) -> RecordError {
+        RecordError::Encode {
+            file: self.file.clone(),
+            topic: "a step's".to_owned(),
+            source,
+        }
+    }
+
+    /// Writes one step's encoded messages ([`StepEncoding`]) on their
+    /// topics, in the table's order, at `log_time` [ns]: the node's
+    /// recording of what it published, the bytes it published.
+    pub fn write_step_encoding(
         &mut self,
-        names: &TopicNames,
         log_time: u64,
-        m: &StepMessages,
+        step: &StepEncoding,
     ) -> Result<(), RecordError> {
-        for spec in &TOPICS {
-            let name = names.name(spec.topic);
-            match spec.topic {
-                Topic::State => self.write(name, log_time, &m.state)?,
-                Topic::TipPose => self.write(name, log_time, &m.tip_pose)?,
-                Topic::Shape => self.write(name, log_time, &m.shape)?,
-                Topic::Tf => self.write(name, log_time, &m.tf)?,
-                Topic::Clock => self.write(name, log_time, &m.clock)?,
-                Topic::JointStates => self.write(name, log_time, &m.joint_states)?,
-                Topic::Markers => self.write(name, log_time, &m.markers)?,
-                // Written once, or by the node alone.
-                Topic::DeploySpeed | Topic::BaseRate | Topic::TfStatic | Topic::Diagnostics => {}
-            }
+        for (topic, bytes) in step.iter() {
+            self.write_encoded(topic, log_time, bytes)?;
         }
         Ok(())
     }
@@ -585,10 +706,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// [`crate::wire::frames`]) at simulated time `time` [s]: once, before
     /// the first state.
     pub fn write_tf_static(&mut self, time: f64, msg: &TFMessage) -> Result<(), RecordError> {
-        let names = std::mem::take(&mut self.names);
-        let result = self.write(&names.tf_static, sim_time_nanos(time), msg);
-        self.names = names;
-        result
+        self.write_topic(Topic::TfStatic, sim_time_nanos(time), msg)
     }
 
     /// Records a deployment speed command [m/s] handed to the core at
@@ -612,7 +730,7 @@ impl<W: Write + Seek> Recorder<W> {
         time: f64,
         goal: &crate::wire::LengthGoal,
     ) -> Result<(), RecordError> {
-        let topic = table::length_goal_topic(&self.names.deploy_speed);
+        let topic = table::length_goal_topic(&self.names[Topic::DeploySpeed]);
         self.write(&topic, sim_time_nanos(time), goal)
     }
 
@@ -626,19 +744,16 @@ impl<W: Write + Seek> Recorder<W> {
         time: f64,
         cancel: &crate::wire::GoalCancel,
     ) -> Result<(), RecordError> {
-        let topic = table::goal_cancel_topic(&self.names.deploy_speed);
+        let topic = table::goal_cancel_topic(&self.names[Topic::DeploySpeed]);
         self.write(&topic, sim_time_nanos(time), cancel)
     }
 
     fn write_command_on(&mut self, topic: Topic, time: f64, value: f64) -> Result<(), RecordError> {
-        let names = std::mem::take(&mut self.names);
-        let result = self.write(
-            names.name(topic),
+        self.write_topic(
+            topic,
             sim_time_nanos(time),
-            &convert::deploy_speed(value),
-        );
-        self.names = names;
-        result
+            &convert::float64_command(value),
+        )
     }
 
     /// Closes the open chunk and flushes it to the file: everything written

@@ -590,7 +590,7 @@ pub fn stored_config(rec: &Recording, sets: &[String]) -> Result<LoadedConfig, S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::topics;
+    use crate::record::topic_names;
 
     fn sim() -> Simulation {
         let cfg = crate::config::from_toml_str(
@@ -622,7 +622,7 @@ mod tests {
         assert!(matches!(run.run(&mut ()).unwrap(), RunEnd::Completed));
         // Not finished: the file is what a crash would leave.
         let rec = Recording::open(&path).unwrap();
-        let n = rec.channel(topics::STATE).map_or(0, |ch| {
+        let n = rec.channel(topic_names::STATE).map_or(0, |ch| {
             rec.messages
                 .iter()
                 .filter(|m| m.channel_id == ch.id)

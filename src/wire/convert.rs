@@ -183,9 +183,10 @@ pub fn clock(snap: &Snapshot) -> Clock {
     }
 }
 
-/// `/boom/deploy_speed`: a deployment speed command [m/s].
-pub fn deploy_speed(speed: f64) -> Float64 {
-    Float64 { data: speed }
+/// A command value as its `std_msgs/msg/Float64`: a deployment speed
+/// [m/s] on `/boom/deploy_speed`, a hub rate [rad/s] on `/boom/base_rate`.
+pub fn float64_command(value: f64) -> Float64 {
+    Float64 { data: value }
 }
 
 #[cfg(test)]

@@ -7,15 +7,18 @@
 //! `00 01 00 00` (CDR_LE, no options), which is how rosbag2 stores
 //! serialized messages in MCAP.
 //!
-//! The topics of a run, with their message types and their one QoS, are
-//! the table of [`topics`]; the messages of one step are one value,
-//! [`StepMessages`], which the recorders and the node's publisher share.
+//! The topics of a run, with their message types, their one QoS and how
+//! their messages come about, are the table of [`topics`] ([`Topic`] names
+//! a row); the messages of one step are one value, [`StepMessages`],
+//! encoded once into a [`StepEncoding`] whose bytes the recorder, the live
+//! view and the node's DDS writers share ([`encoded`]).
 //!
 //! The schemas ([`schema`]) are generated from the `.msg` files, the custom
 //! one from the ROS 2 interface package in `msg/`.
 
 pub mod command;
 pub mod convert;
+pub mod encoded;
 pub mod frames;
 pub mod markers;
 pub mod msgs;
@@ -30,15 +33,16 @@ use serde::{de::DeserializeOwned, Serialize};
 
 pub use command::Float64Command;
 pub use convert::{
-    boom_state, clock, deploy_speed, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
+    boom_state, clock, float64_command, shape_path, tip_pose, tip_transform, BASE_FRAME, TIP_FRAME,
 };
+pub use encoded::{CdrBody, PublishedStep, StepEncoding};
 pub use frames::Mount;
 pub use markers::MarkerStyle;
 pub use msgs::*;
 pub use qos::{Durability, Qos, Reliability};
 pub use schema::SchemaError;
 pub use step::StepMessages;
-pub use topics::{Topic, TopicNames, TopicSpec, TOPICS};
+pub use topics::{Delivery, Topic, TopicNames, TopicSpec, TOPICS};
 
 /// The RTPS encapsulation header for CDR little endian, options zero.
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];

@@ -17,8 +17,9 @@
 
 use super::qos::Qos;
 
-/// A topic of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// A topic of a run. The discriminant is the topic's row in [`TOPICS`]
+/// (held there by a test): a topic is found by name, never by position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
     /// `boomsim_msgs/msg/BoomState`: the full state of a step.
     State,
@@ -46,6 +47,20 @@ pub enum Topic {
     Diagnostics,
 }
 
+/// How a topic's messages come about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delivery {
+    /// Streamed: one message per published step, from the step's snapshot
+    /// ([`super::StepMessages`]).
+    Step,
+    /// Latched: once at the start, kept for subscribers that join later.
+    Latched,
+    /// A command coming in, recorded as it was handed to the core.
+    Command,
+    /// The node's own status, on wall-clock time (not a step's).
+    Status,
+}
+
 /// One row of [`TOPICS`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TopicSpec {
@@ -58,20 +73,40 @@ pub struct TopicSpec {
     /// `pkg/msg/Type`.
     pub type_name: &'static str,
     pub qos: Qos,
+    pub delivery: Delivery,
 }
 
-const fn spec(
+impl TopicSpec {
+    /// The ROS package and the type within it (`pkg`, `Type` of
+    /// `pkg/msg/Type`), the parts of a DDS type name.
+    pub fn package_and_type(&self) -> (&'static str, &'static str) {
+        let (package, rest) = self
+            .type_name
+            .split_once("/msg/")
+            .expect("a table type name is pkg/msg/Type");
+        (package, rest)
+    }
+
+    /// Whether `T` is this topic's message type (compared in parts: no
+    /// name is formatted).
+    pub fn carries<T: super::RosMessage>(&self) -> bool {
+        self.package_and_type() == (T::PACKAGE, T::NAME)
+    }
+}
+
+const fn row(
     topic: Topic,
-    name: &'static str,
-    node_name: &'static str,
+    names: (&'static str, &'static str),
     type_name: &'static str,
+    delivery: Delivery,
 ) -> TopicSpec {
     TopicSpec {
         topic,
-        name,
-        node_name,
+        name: names.0,
+        node_name: names.1,
         type_name,
         qos: Qos::DEFAULT,
+        delivery,
     }
 }
 
@@ -82,85 +117,122 @@ pub const STATIC_QOS: Qos = Qos {
     depth: 1,
 };
 
-/// Every topic, in the order a step's messages are written.
-pub const TOPICS: [TopicSpec; 11] = [
-    spec(
+use Delivery::{Command, Latched, Status, Step};
+
+/// Every topic, one row each, in the order of [`Topic`] (the order a
+/// step's messages are written in). Adding a topic is a variant, a row
+/// here and, for a step's topic, its message in [`super::StepMessages`].
+pub const TOPICS: [TopicSpec; Topic::COUNT] = [
+    row(
         Topic::State,
-        "/boom/state",
-        "boom/state",
+        ("/boom/state", "boom/state"),
         "boomsim_msgs/msg/BoomState",
+        Step,
     ),
-    spec(
+    row(
         Topic::TipPose,
-        "/boom/tip_pose",
-        "boom/tip_pose",
+        ("/boom/tip_pose", "boom/tip_pose"),
         "geometry_msgs/msg/PoseStamped",
+        Step,
     ),
-    spec(
+    row(
         Topic::Shape,
-        "/boom/shape",
-        "boom/shape",
+        ("/boom/shape", "boom/shape"),
         "nav_msgs/msg/Path",
+        Step,
     ),
-    spec(Topic::Tf, "/tf", "/tf", "tf2_msgs/msg/TFMessage"),
-    spec(Topic::Clock, "/clock", "/clock", "rosgraph_msgs/msg/Clock"),
-    spec(
+    row(Topic::Tf, ("/tf", "/tf"), "tf2_msgs/msg/TFMessage", Step),
+    row(
+        Topic::Clock,
+        ("/clock", "/clock"),
+        "rosgraph_msgs/msg/Clock",
+        Step,
+    ),
+    row(
         Topic::DeploySpeed,
-        "/boom/deploy_speed",
-        "boom/deploy_speed",
+        ("/boom/deploy_speed", "boom/deploy_speed"),
         "std_msgs/msg/Float64",
+        Command,
     ),
-    spec(
+    row(
         Topic::BaseRate,
-        "/boom/base_rate",
-        "boom/base_rate",
+        ("/boom/base_rate", "boom/base_rate"),
         "std_msgs/msg/Float64",
+        Command,
     ),
     TopicSpec {
         qos: STATIC_QOS,
-        ..spec(
+        ..row(
             Topic::TfStatic,
-            "/tf_static",
-            "/tf_static",
+            ("/tf_static", "/tf_static"),
             "tf2_msgs/msg/TFMessage",
+            Latched,
         )
     },
-    spec(
+    row(
         Topic::JointStates,
-        "/joint_states",
-        "joint_states",
+        ("/joint_states", "joint_states"),
         "sensor_msgs/msg/JointState",
+        Step,
     ),
-    spec(
+    row(
         Topic::Markers,
-        "/boom/markers",
-        "boom/markers",
+        ("/boom/markers", "boom/markers"),
         "visualization_msgs/msg/MarkerArray",
+        Step,
     ),
-    spec(
+    row(
         Topic::Diagnostics,
-        "/diagnostics",
-        "/diagnostics",
+        ("/diagnostics", "/diagnostics"),
         "diagnostic_msgs/msg/DiagnosticArray",
+        Status,
     ),
 ];
 
 impl Topic {
+    /// How many topics the table has.
+    pub const COUNT: usize = 11;
+
+    /// Every topic, in table order.
+    pub const ALL: [Topic; Topic::COUNT] = [
+        Topic::State,
+        Topic::TipPose,
+        Topic::Shape,
+        Topic::Tf,
+        Topic::Clock,
+        Topic::DeploySpeed,
+        Topic::BaseRate,
+        Topic::TfStatic,
+        Topic::JointStates,
+        Topic::Markers,
+        Topic::Diagnostics,
+    ];
+
+    /// Its row's index in [`TOPICS`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
     /// Its row of [`TOPICS`].
-    pub fn spec(self) -> &'static TopicSpec {
-        TOPICS
-            .iter()
-            .find(|s| s.topic == self)
-            .expect("every topic has a row")
+    pub const fn spec(self) -> &'static TopicSpec {
+        &TOPICS[self as usize]
     }
 
     /// The name in a recording.
-    pub fn default_name(self) -> &'static str {
+    pub const fn default_name(self) -> &'static str {
         self.spec().name
     }
 
-    pub fn qos(self) -> Qos {
+    pub const fn qos(self) -> Qos {
         self.spec().qos
+    }
+
+    /// The topics whose messages come with each published step, in table
+    /// order.
+    pub fn streamed() -> impl Iterator<Item = Topic> {
+        Topic::ALL
+            .into_iter()
+            .filter(|t| t.spec().delivery == Delivery::Step)
     }
 
     /// The row of the topic recorded under `name` by default, if any.
@@ -193,22 +265,11 @@ pub fn qos_of(name: &str) -> Qos {
     Topic::by_default_name(name).map_or(Qos::DEFAULT, |s| s.qos)
 }
 
-/// The names a run uses for its topics: the table's by default, the
-/// node's after its namespace and remaps.
+/// The names a run uses for its topics, one per row of [`TOPICS`]: the
+/// table's by default, the node's after its namespace and remaps. Read
+/// one with [`TopicNames::name`] or `names[topic]`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TopicNames {
-    pub state: String,
-    pub tip_pose: String,
-    pub shape: String,
-    pub tf: String,
-    pub clock: String,
-    pub deploy_speed: String,
-    pub base_rate: String,
-    pub tf_static: String,
-    pub joint_states: String,
-    pub markers: String,
-    pub diagnostics: String,
-}
+pub struct TopicNames([String; Topic::COUNT]);
 
 impl Default for TopicNames {
     /// The names of an offline recording.
@@ -221,36 +282,24 @@ impl TopicNames {
     /// The name of each topic made from its row (the node resolves
     /// [`TopicSpec::node_name`] against its namespace and remaps).
     pub fn from_table(mut name: impl FnMut(&TopicSpec) -> String) -> TopicNames {
-        let mut n = |t: Topic| name(t.spec());
-        TopicNames {
-            state: n(Topic::State),
-            tip_pose: n(Topic::TipPose),
-            shape: n(Topic::Shape),
-            tf: n(Topic::Tf),
-            clock: n(Topic::Clock),
-            deploy_speed: n(Topic::DeploySpeed),
-            base_rate: n(Topic::BaseRate),
-            tf_static: n(Topic::TfStatic),
-            joint_states: n(Topic::JointStates),
-            markers: n(Topic::Markers),
-            diagnostics: n(Topic::Diagnostics),
-        }
+        TopicNames(Topic::ALL.map(|t| name(t.spec())))
     }
 
     pub fn name(&self, topic: Topic) -> &str {
-        match topic {
-            Topic::State => &self.state,
-            Topic::TipPose => &self.tip_pose,
-            Topic::Shape => &self.shape,
-            Topic::Tf => &self.tf,
-            Topic::Clock => &self.clock,
-            Topic::DeploySpeed => &self.deploy_speed,
-            Topic::BaseRate => &self.base_rate,
-            Topic::TfStatic => &self.tf_static,
-            Topic::JointStates => &self.joint_states,
-            Topic::Markers => &self.markers,
-            Topic::Diagnostics => &self.diagnostics,
-        }
+        &self.0[topic.index()]
+    }
+
+    /// The table topic named `name` here, if any.
+    pub fn topic_named(&self, name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|&t| self.name(t) == name)
+    }
+}
+
+impl std::ops::Index<Topic> for TopicNames {
+    type Output = str;
+
+    fn index(&self, topic: Topic) -> &str {
+        self.name(topic)
     }
 }
 
@@ -281,6 +330,8 @@ mod tests {
     fn the_table_names_each_topic_once_with_its_message_type() {
         for (i, s) in TOPICS.iter().enumerate() {
             assert_eq!(s.type_name, type_of(s.topic), "{:?}", s.topic);
+            assert_eq!(s.topic.index(), i, "{:?} is not in its row", s.topic);
+            assert_eq!(Topic::ALL[i], s.topic);
             assert_eq!(s.topic.spec(), s);
             assert!(TOPICS[..i]
                 .iter()
