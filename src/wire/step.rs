@@ -1,6 +1,6 @@
 //! The messages of one step, as one value: what the recorders write and
-//! the node publishes, so that a recorded message is the very struct that
-//! went on the wire.
+//! the node publishes, encoded once ([`super::encoded`]), so that a
+//! recorded message is the very bytes that went on the wire.
 //!
 //! [`StepMessages::fill`] refills a kept set from a snapshot without
 //! allocating once its arrays have grown to the node count: the frame ids
@@ -110,8 +110,9 @@ impl StepMessages {
 
     /// Encodes this step's message on `topic` into `out` (encapsulation
     /// header + CDR body, what the recorder writes for it); `Ok(false)`
-    /// for a topic that is not a step's (the command topics). The live
-    /// view sends these bytes ([`crate::live`]).
+    /// for a topic that is not a step's (the command topics).
+    /// [`super::StepEncoding`] keeps them, once per step, for the
+    /// recorder, the live view and DDS.
     pub fn encode_topic(&self, topic: Topic, out: &mut Vec<u8>) -> Result<bool, WireError> {
         match topic {
             Topic::State => encode_into(&self.state, out)?,

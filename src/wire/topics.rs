@@ -1,7 +1,13 @@
-//! The topics of a run, in one table: name, message type and QoS. The
-//! recorders (offline and the node's) and the node's DDS endpoints all read
-//! it, so a topic has one QoS wherever it appears: a recording declares
-//! (`offered_qos_profiles`) exactly what the node offers on DDS.
+//! The topics of a run, in one table: name, message type, QoS and how its
+//! messages come about ([`Delivery`]: streamed with each published step,
+//! latched once at the start, a command, the node's status). A [`Topic`]
+//! names its row (its discriminant is the row's index), so code says
+//! `Topic::State`, never a position; [`TopicNames`] holds a run's name for
+//! each row. The recorders (offline and the node's), the live view and the
+//! node's DDS endpoints all read the table, so a topic has one QoS
+//! wherever it appears: a recording declares (`offered_qos_profiles`)
+//! exactly what the node offers on DDS. Adding a topic is a variant, a row
+//! and, for a streamed one, its message in [`super::StepMessages`].
 //!
 //! Every topic is reliable, volatile, keep-last 10: the ROS 2 default
 //! (`rmw_qos_profile_default`) that `ros2 topic pub/echo`, rclcpp/rclpy,
