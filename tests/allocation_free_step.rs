@@ -307,7 +307,6 @@ fn a_published_step_s_output_path_allocates_nothing() {
     .unwrap();
     rec.add_topics(&TopicNames::default()).unwrap();
     let (mut bare, channels) = bare_mcap(chunk_size);
-    let mut sequence = 0u32;
     let mut live = LiveServer::start(&LiveOptions {
         addr: "127.0.0.1:0".parse().unwrap(),
         names: TopicNames::default(),
@@ -317,7 +316,7 @@ fn a_published_step_s_output_path_allocates_nothing() {
     })
     .unwrap();
     let (mut mcap_allocations, mut steps_with_mcap_allocations) = (0, 0);
-    for step in 0..1500 {
+    for step in 0..1500u32 {
         sim.step().unwrap();
         sim.write_snapshot(&mut snap);
         let log_time = sim_time_nanos(snap.time);
@@ -334,7 +333,8 @@ fn a_published_step_s_output_path_allocates_nothing() {
         live.publish_step(log_time, &out.encoding);
         let live_view = allocations() - before;
 
-        sequence += 1;
+        // Each channel's message sequence counts from 1.
+        let sequence = step + 1;
         let before = allocations();
         for (topic, bytes) in out.encoding.iter() {
             let header = mcap::records::MessageHeader {
