@@ -542,7 +542,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// `start_paused`: holds the clock at its start, republishing `first`
+    /// `start_paused`: holds the clock at its start, republishing the first state
     /// (not recording it again) once a second for late subscribers, until
     /// an accepted command arrives; it is handed to the core at the first
     /// boundary, after any refused ones that came before it.

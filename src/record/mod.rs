@@ -297,7 +297,7 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     others: HashMap<String, OtherChannel>,
     buf: Vec<u8>,
     /// The messages of the last recorded snapshot and their encoding
-    /// (reused, see [`StepMessages::fill`]).
+    /// (reused, see [`PublishedStep::fill`]).
     step: PublishedStep,
     names: TopicNames,
     sampler: StateSampler,
@@ -730,8 +730,7 @@ impl<W: Write + Seek> Recorder<W> {
         time: f64,
         goal: &crate::wire::LengthGoal,
     ) -> Result<(), RecordError> {
-        let topic = table::length_goal_topic(&self.names[Topic::DeploySpeed]);
-        self.write(&topic, sim_time_nanos(time), goal)
+        self.write_beside_speed(table::length_goal_topic, time, goal)
     }
 
     /// Records a `~/deploy_to` cancel that braked the running goal, at
@@ -744,8 +743,19 @@ impl<W: Write + Seek> Recorder<W> {
         time: f64,
         cancel: &crate::wire::GoalCancel,
     ) -> Result<(), RecordError> {
-        let topic = table::goal_cancel_topic(&self.names[Topic::DeploySpeed]);
-        self.write(&topic, sim_time_nanos(time), cancel)
+        self.write_beside_speed(table::goal_cancel_topic, time, cancel)
+    }
+
+    /// Writes `msg` at simulated time `time` [s] on the topic `beside`
+    /// names after the run's speed command topic.
+    fn write_beside_speed<T: RosMessage>(
+        &mut self,
+        beside: fn(&str) -> String,
+        time: f64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let topic = beside(&self.names[Topic::DeploySpeed]);
+        self.write(&topic, sim_time_nanos(time), msg)
     }
 
     fn write_command_on(&mut self, topic: Topic, time: f64, value: f64) -> Result<(), RecordError> {
