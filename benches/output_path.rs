@@ -23,19 +23,30 @@
 //!
 //! `cargo bench --bench output_path -- --warm-up-time 0.5 --measurement-time 2`
 //!
-//! Before (commit 47976fc, this machine, 2 cores shared with other
-//! builds; criterion's point estimates, `total` is not the sum of the parts
-//! on a loaded machine): each message encoded by the recorder, again by
-//! the live view and again by the DDS writer, from a fresh set of messages
-//! per tick.
+//! Before (the bench at commit 440609a, on the code of 47976fc): each
+//! message encoded by the recorder, again by the live view and again by the
+//! DDS writer, from a fresh set of messages per tick; its parts were
+//! `messages` (a fresh set filled), `record` (encode + write), `live` (the
+//! encoding for a subscribed client) and `dds` (each struct serialized).
+//! After (this code): the kept set refilled, encoded once, the bytes
+//! written, sent and copied. Both binaries were run alternately, five
+//! times each, on this machine (2 cores shared with five other builds,
+//! load average 7 to 14); the figures are the smallest of criterion's
+//! point estimates over the runs, in µs, and swing by a factor of 2 to 4
+//! between runs:
 //!
-//! | part | 24 elements | 384 elements |
-//! |---|---|---|
-//! | messages | 3.96 µs | 33.4 µs |
-//! | record | 10.3 µs | 57.8 µs |
-//! | live | 2.76 µs | 23.8 µs |
-//! | dds | 5.50 µs | 43.4 µs |
-//! | total | 23.0 µs | 97.1 µs |
+//! | part | before, 24 | after, 24 | before, 384 | after, 384 |
+//! |---|---|---|---|---|
+//! | messages | 3.59 | 0.66 | 33.1 | 11.3 |
+//! | encode | (in each output) | 1.79 | (in each output) | 23.7 |
+//! | record | 7.78 | 7.24 | 57.3 | 37.7 |
+//! | live | 2.55 | 0.25 | 11.8 | 0.20 |
+//! | dds | 3.27 | 4.33 | 23.1 | 8.54 |
+//! | total | 16.1 | 19.2 | 97.1 | 63.5 |
+//!
+//! At 384 elements a published step costs about a third less; at 24 the
+//! totals differ by less than the runs do (the seven small messages cost
+//! about as much encoded once and copied as encoded three times).
 
 use std::hint::black_box;
 use std::io::{Seek, SeekFrom, Write};
