@@ -131,6 +131,8 @@ impl ElementState {
 /// exp(dtheta) R` (the consistent tangent).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ElementTangent {
+    /// The energy `W` (the jet's value).
+    pub energy: f64,
     pub force: SVector<f64, 12>,
     pub hessian: SMatrix<f64, 12, 12>,
     pub skew_a: Matrix3<f64>,
@@ -139,7 +141,6 @@ pub(crate) struct ElementTangent {
 
 impl ElementTangent {
     /// The consistent tangent `H + diag(0, skew_a, 0, skew_b)`.
-    #[cfg(test)]
     pub fn consistent(&self) -> SMatrix<f64, 12, 12> {
         let mut k = self.hessian;
         for i in 0..3 {
@@ -188,6 +189,7 @@ pub(crate) fn force_and_tangent(
     let force = p.transpose() * g;
     let hessian = p.transpose() * h * p;
     ElementTangent {
+        energy: w.v,
         force,
         hessian,
         skew_a: half_negative_cross(&[w.g[3], w.g[4], w.g[5]]),

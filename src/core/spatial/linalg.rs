@@ -77,6 +77,14 @@ impl SpatialTridiagonal {
         }
     }
 
+    /// Adds `block` to the rotation rows and columns of node `node`'s
+    /// diagonal block (the nodal rigid body's part of the dynamics'
+    /// tangent; no symmetry assumed).
+    pub fn add_rotation_block(&mut self, node: usize, block: &nalgebra::Matrix3<f64>) {
+        let mut view = self.diag[node].fixed_view_mut::<3, 3>(3, 3);
+        view += block;
+    }
+
     /// Solves `A x = b` in place for the nodes `first..` (the blocks and
     /// entries of the nodes before `first` are ignored and left as they
     /// are), with `A` the full (consistent, nonsymmetric) matrix.

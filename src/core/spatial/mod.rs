@@ -124,6 +124,8 @@
 //! and flatten; the rod with an equivalent `GJ` and `EI` is the usual first
 //! model, Vlasov warping and shell models are beyond it.
 
+pub(crate) mod discrete;
+pub mod dynamics;
 pub(crate) mod element;
 pub(crate) mod jet;
 pub(crate) mod linalg;
@@ -131,6 +133,10 @@ pub mod params;
 pub(crate) mod rotation;
 pub mod statics;
 
+pub use dynamics::{
+    SpatialDynamicsError, SpatialDynamicsProblem, SpatialEnergies, SpatialNodeState, SpatialRod,
+    SpatialRoot, SpatialStepInfo,
+};
 pub use element::{SectionStrains, SpatialSection};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{

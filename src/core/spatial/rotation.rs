@@ -137,6 +137,30 @@ impl Quat<f64> {
         }
     }
 
+    /// The Cayley rotation `cay(tau) = (I - [tau]x/2)^-1 (I + [tau]x/2)`, the
+    /// rotation by `2 atan(|tau|/2)` about `tau / |tau|`: the quaternion
+    /// `(1, tau/2) / sqrt(1 + |tau|^2/4)` (no trigonometry). It is the
+    /// rotation increment of the time step ([`super::dynamics`]): for a
+    /// rigid rotation `x2 = cay(tau) x1`, exactly `x2 - x1 = tau x (x1 +
+    /// x2)/2`.
+    pub fn cayley(tau: &[f64; 3]) -> Self {
+        let s = 1.0 / (1.0 + 0.25 * dot(tau, tau)).sqrt();
+        Self {
+            w: s,
+            v: [0.5 * s * tau[0], 0.5 * s * tau[1], 0.5 * s * tau[2]],
+        }
+    }
+
+    /// The rotation as a matrix (columns: the rotated axes).
+    pub fn matrix(&self) -> nalgebra::Matrix3<f64> {
+        let c = |a: [f64; 3]| nalgebra::Vector3::from(self.rotate(&a));
+        nalgebra::Matrix3::from_columns(&[
+            c([1.0, 0.0, 0.0]),
+            c([0.0, 1.0, 0.0]),
+            c([0.0, 0.0, 1.0]),
+        ])
+    }
+
     pub fn normalized(&self) -> Self {
         let n = (self.w * self.w + dot(&self.v, &self.v)).sqrt();
         Self {
@@ -149,6 +173,26 @@ impl Quat<f64> {
     pub fn to_array(self) -> [f64; 4] {
         [self.w, self.v[0], self.v[1], self.v[2]]
     }
+}
+
+/// The spatial angular variation of `cay(tau)` per variation of `tau`:
+/// `dcay(tau) cay(tau)^T = [A dtau]x` with `A = (I + [tau]x/2) / (1 +
+/// |tau|^2/4)` (from the quaternion `(1, tau/2)/sqrt(1 + |tau|^2/4)`:
+/// `omega = 2 vec(dq q*)`).
+pub(crate) fn cayley_spatial_differential(tau: &[f64; 3]) -> nalgebra::Matrix3<f64> {
+    let s = 1.0 / (1.0 + 0.25 * dot(tau, tau));
+    let h = 0.5 * s;
+    nalgebra::Matrix3::new(
+        s,
+        -h * tau[2],
+        h * tau[1],
+        h * tau[2],
+        s,
+        -h * tau[0],
+        -h * tau[1],
+        h * tau[0],
+        s,
+    )
 }
 
 /// `exp(theta)` to second order in a rotation vector `theta` whose value is
@@ -180,6 +224,42 @@ mod tests {
                     (back[k] - psi[k]).abs() < 4e-15 * (1.0 + psi[k].abs()),
                     "{psi:?} {back:?}"
                 );
+            }
+        }
+    }
+
+    /// `cay(tau)` rotates by `2 atan(|tau|/2)`, satisfies the midpoint
+    /// identity `x2 - x1 = tau x (x1 + x2)/2`, and its differential matches
+    /// central differences of the quaternion (O(eps^2)).
+    #[test]
+    fn cayley_rotation_its_midpoint_identity_and_its_differential() {
+        let tau = [0.8, -1.7, 0.4];
+        let q = Quat::cayley(&tau);
+        let angle = 2.0 * (0.5 * dot(&tau, &tau).sqrt()).atan();
+        let e = Quat::exp(&[0, 1, 2].map(|k| tau[k] * angle / dot(&tau, &tau).sqrt()));
+        assert!((q.w - e.w).abs() < 1e-15);
+        let x1 = [0.3, 2.0, -1.1];
+        let x2 = q.rotate(&x1);
+        let c = cross(&tau, &[0, 1, 2].map(|k| 0.5 * (x1[k] + x2[k])));
+        for k in 0..3 {
+            assert!((x2[k] - x1[k] - c[k]).abs() < 1e-15, "{k}");
+        }
+        let a = cayley_spatial_differential(&tau);
+        let eps = 1e-6;
+        for j in 0..3 {
+            let mut tp = tau;
+            let mut tm = tau;
+            tp[j] += eps;
+            tm[j] -= eps;
+            let (qp, qm) = (Quat::cayley(&tp), Quat::cayley(&tm));
+            // omega = 2 vec(dq q*), dq by central differences.
+            let dq = Quat {
+                w: (qp.w - qm.w) / (2.0 * eps),
+                v: [0, 1, 2].map(|k| (qp.v[k] - qm.v[k]) / (2.0 * eps)),
+            };
+            let omega = (dq * q.conj()).v.map(|x| 2.0 * x);
+            for i in 0..3 {
+                assert!((omega[i] - a[(i, j)]).abs() < 1e-9, "{i} {j}");
             }
         }
     }

@@ -1,0 +1,369 @@
+//! The discrete internal force of one element over a time step: a discrete
+//! gradient of the element's strain energy that conserves energy, linear
+//! and angular momentum exactly (the construction is in the module docs of
+//! [`super::dynamics`]), with its exact Jacobian in the step's unknowns.
+//!
+//! The Jacobian is carried by first-order dual numbers in the element's
+//! twelve unknowns ([`Dual`]): the two jets of the element at the end of
+//! the step give the derivatives of its energy and force, the projection
+//! and the ratio of the construction are then differentiated through.
+
+use std::ops::{Add, Mul, Neg, Sub};
+
+use nalgebra::{SMatrix, SVector};
+
+use super::element::{force_and_tangent, ElementState, SpatialSection};
+use super::rotation::{cayley_spatial_differential, Quat};
+
+/// The unknowns of one element in a step: `(dx_a, tau_a, dx_b, tau_b)`.
+pub(crate) const N: usize = 12;
+
+/// A value and its gradient in the element's twelve unknowns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Dual {
+    pub v: f64,
+    pub g: [f64; N],
+}
+
+impl Dual {
+    fn constant(v: f64) -> Self {
+        Self { v, g: [0.0; N] }
+    }
+    fn variable(i: usize, v: f64) -> Self {
+        let mut d = Self::constant(v);
+        d.g[i] = 1.0;
+        d
+    }
+    fn recip(self) -> Self {
+        let r = 1.0 / self.v;
+        let mut out = Self::constant(r);
+        for i in 0..N {
+            out.g[i] = -r * r * self.g[i];
+        }
+        out
+    }
+}
+
+impl Add for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, b: Self) -> Self {
+        self.v += b.v;
+        for i in 0..N {
+            self.g[i] += b.g[i];
+        }
+        self
+    }
+}
+
+impl Sub for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, b: Self) -> Self {
+        self.v -= b.v;
+        for i in 0..N {
+            self.g[i] -= b.g[i];
+        }
+        self
+    }
+}
+
+impl Neg for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self * -1.0
+    }
+}
+
+impl Mul for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        let mut out = Self::constant(self.v * b.v);
+        for i in 0..N {
+            out.g[i] = self.v * b.g[i] + b.v * self.g[i];
+        }
+        out
+    }
+}
+
+impl Mul<f64> for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(mut self, b: f64) -> Self {
+        self.v *= b;
+        for i in 0..N {
+            self.g[i] *= b;
+        }
+        self
+    }
+}
+
+type V3 = [Dual; 3];
+
+fn cross(a: &V3, b: &V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: &V3, b: &V3) -> Dual {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn add(a: &V3, b: &V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: &V3, b: &V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn scale(a: &V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// `m^-1 b` for the symmetric positive definite `m = 2 ((1 + |u|^2/l^2) I
+/// - u u^T / l^2)` (the Gram block of the rotations), by the adjugate.
+fn solve_gram(u: &V3, inv_l2: f64, b: &V3) -> V3 {
+    let uu = dot(u, u) * inv_l2;
+    let one = Dual::constant(1.0);
+    let m = |i: usize, j: usize| {
+        let d = if i == j {
+            one + uu
+        } else {
+            Dual::constant(0.0)
+        };
+        (d - u[i] * u[j] * inv_l2) * 2.0
+    };
+    let a = [0, 1, 2].map(|i| [0, 1, 2].map(|j| m(i, j)));
+    let cof = |i: usize, j: usize| {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+        a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1]
+    };
+    let det = a[0][0] * cof(0, 0) + a[0][1] * cof(0, 1) + a[0][2] * cof(0, 2);
+    let inv_det = det.recip();
+    // The inverse is adj / det, adj[i][j] = cof(j, i) (symmetric here).
+    [0, 1, 2].map(|i| (cof(0, i) * b[0] + cof(1, i) * b[1] + cof(2, i) * b[2]) * inv_det)
+}
+
+/// The discrete force of one element and what the step needs from it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DiscreteForce {
+    /// The discrete gradient `g` (force and moment on a, then on b).
+    pub force: SVector<f64, N>,
+    /// `dg / d(dx_a, tau_a, dx_b, tau_b)`, exact.
+    pub jacobian: SMatrix<f64, N, N>,
+}
+
+/// The end state of an element: `r2 = r1 + dx`, `R2 = cay(tau) R1` at both
+/// nodes.
+pub(crate) fn end_state(start: &ElementState, inc: &[f64; N]) -> ElementState {
+    let t = |k: usize| [inc[k], inc[k + 1], inc[k + 2]];
+    ElementState {
+        ra: [0, 1, 2].map(|k| start.ra[k] + inc[k]),
+        qa: (Quat::cayley(&t(3)) * start.qa).normalized(),
+        rb: [0, 1, 2].map(|k| start.rb[k] + inc[6 + k]),
+        qb: (Quat::cayley(&t(9)) * start.qb).normalized(),
+    }
+}
+
+/// Below this value of `|P v|_G^2` (dimensionless: translations in element
+/// lengths) the increment is rigid to round-off and the ratio of the
+/// construction is not formed: its numerator is then of the order of the
+/// round-off of the energy difference (module docs of [`super::dynamics`]).
+const RIGID_INCREMENT: f64 = 1e-28;
+
+/// The discrete gradient of the element between the start state (whose
+/// force `start_force` and energy `start_energy` are given) and the end
+/// state reached by the increments `inc`, with its Jacobian.
+pub(crate) fn discrete_force(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_energy: f64,
+    inc: &[f64; N],
+) -> DiscreteForce {
+    let end = end_state(start, inc);
+    let t2 = force_and_tangent(section, &end, l);
+    // The variation of the end state per unknown, in the jets' variables
+    // (position, exponential-map rotation at the end state).
+    let mut map = SMatrix::<f64, N, N>::identity();
+    for k in [3usize, 9] {
+        let a = cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]);
+        map.fixed_view_mut::<3, 3>(k, k).copy_from(&a);
+    }
+    let k2 = t2.consistent() * map;
+    let dw_row = t2.force.transpose() * map;
+    // Duals: the unknowns, the mean force, the energy difference.
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+    let g0: [Dual; N] = std::array::from_fn(|i| Dual {
+        v: 0.5 * (start_force[i] + t2.force[i]),
+        g: std::array::from_fn(|j| 0.5 * k2[(i, j)]),
+    });
+    let dw = Dual {
+        v: t2.energy - start_energy,
+        g: std::array::from_fn(|j| dw_row[j]),
+    };
+    let g = project(l, start, &v, &g0, dw);
+    let mut force = SVector::<f64, N>::zeros();
+    let mut jacobian = SMatrix::<f64, N, N>::zeros();
+    for i in 0..N {
+        force[i] = g[i].v;
+        for j in 0..N {
+            jacobian[(i, j)] = g[i].g[j];
+        }
+    }
+    DiscreteForce { force, jacobian }
+}
+
+/// `g = P^T g0 + beta G P v`, `beta = (dW - g0 . P v) / (P v . G P v)`
+/// with `P` the `G`-orthogonal projection off the rigid increments at the
+/// midpoint positions (module docs of [`super::dynamics`]).
+fn project(l: f64, start: &ElementState, v: &[Dual; N], g0: &[Dual; N], dw: Dual) -> [Dual; N] {
+    let inv_l2 = 1.0 / (l * l);
+    let part = |x: &[Dual; N], k: usize| -> V3 { [x[k], x[k + 1], x[k + 2]] };
+    let (dxa, ta, dxb, tb) = (part(v, 0), part(v, 3), part(v, 6), part(v, 9));
+    // Half the midpoint chord, u = (r_b + dx_b/2 - r_a - dx_a/2) / 2.
+    let u: V3 = std::array::from_fn(|k| {
+        Dual::constant(0.5 * (start.rb[k] - start.ra[k])) + (dxb[k] - dxa[k]) * 0.25
+    });
+    // Coefficients of v on the rigid increments: translation and rotation.
+    let alpha_t = scale(&add(&dxa, &dxb), 0.5);
+    let rhs = add(&scale(&cross(&sub(&dxa, &dxb), &u), inv_l2), &add(&ta, &tb));
+    let alpha_r = solve_gram(&u, inv_l2, &rhs);
+    let ua = cross(&u, &alpha_r);
+    // P v.
+    let pv: [Dual; N] = {
+        let a = sub(&sub(&dxa, &alpha_t), &ua);
+        let b = add(&sub(&dxb, &alpha_t), &ua);
+        let ra = sub(&ta, &alpha_r);
+        let rb = sub(&tb, &alpha_r);
+        std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
+    };
+    // P^T g0 = g0 - G R (R^T G R)^-1 R^T g0.
+    let (fa, ma, fb, mb) = (part(g0, 0), part(g0, 3), part(g0, 6), part(g0, 9));
+    let gamma_t = scale(&add(&fa, &fb), 0.5 / inv_l2);
+    let gamma_r = solve_gram(&u, inv_l2, &add(&cross(&sub(&fa, &fb), &u), &add(&ma, &mb)));
+    let ug = cross(&u, &gamma_r);
+    let ptg: [Dual; N] = {
+        let a = sub(&fa, &scale(&add(&gamma_t, &ug), inv_l2));
+        let b = sub(&fb, &scale(&sub(&gamma_t, &ug), inv_l2));
+        let ra = sub(&ma, &gamma_r);
+        let rb = sub(&mb, &gamma_r);
+        std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
+    };
+    let metric = |i: usize| if i % 6 < 3 { inv_l2 } else { 1.0 };
+    let mut norm = Dual::constant(0.0);
+    let mut g0_pv = Dual::constant(0.0);
+    for i in 0..N {
+        norm = norm + pv[i] * pv[i] * metric(i);
+        g0_pv = g0_pv + g0[i] * pv[i];
+    }
+    if norm.v <= RIGID_INCREMENT {
+        return ptg;
+    }
+    let beta = (dw - g0_pv) * norm.recip();
+    std::array::from_fn(|i| ptg[i] + beta * pv[i] * metric(i))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn section() -> SpatialSection {
+        SpatialSection {
+            axial: 50.0,
+            shear_y: 20.0,
+            shear_z: 30.0,
+            torsion: 0.7,
+            bending_y: 1.3,
+            bending_z: 0.9,
+        }
+    }
+
+    fn start() -> ElementState {
+        ElementState {
+            ra: [0.1, -0.2, 0.05],
+            qa: Quat::exp(&[0.3, -0.5, 0.8]),
+            rb: [0.35, 0.02, -0.11],
+            qb: Quat::exp(&[-0.2, 0.4, 1.6]),
+        }
+    }
+
+    fn force_of(inc: &[f64; N]) -> DiscreteForce {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        discrete_force(&sec, l, &s, &t1.force, t1.energy, inc)
+    }
+
+    const INC: [f64; N] = [
+        0.02, -0.01, 0.03, 0.2, -0.1, 0.15, -0.01, 0.04, 0.02, -0.3, 0.25, 0.1,
+    ];
+
+    /// The three conservation properties, for a large increment (rotations
+    /// of 0.3-0.4 rad): `g . v = W2 - W1`, `sum f = 0`, `sum rbar x f + m =
+    /// 0`, each to round-off of its terms.
+    #[test]
+    fn discrete_force_does_the_energy_change_and_balances() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let d = force_of(&INC);
+        let w2 = end_state(&s, &INC).energy(&sec, l);
+        let w1 = s.energy(&sec, l);
+        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let scale = d.force.amax() * 0.5;
+        assert!(
+            (work - (w2 - w1)).abs() < 1e-14 * scale,
+            "{work} {}",
+            w2 - w1
+        );
+        let f = |k: usize| nalgebra::Vector3::new(d.force[k], d.force[k + 1], d.force[k + 2]);
+        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
+        let mid = |r: &[f64; 3], k: usize| {
+            nalgebra::Vector3::new(
+                r[0] + 0.5 * INC[k],
+                r[1] + 0.5 * INC[k + 1],
+                r[2] + 0.5 * INC[k + 2],
+            )
+        };
+        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
+        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+    }
+
+    /// The Jacobian is the derivative of the force: central differences in
+    /// each unknown, O(eps^2).
+    #[test]
+    fn jacobian_matches_central_differences_of_the_discrete_force() {
+        let d = force_of(&INC);
+        let eps = 1e-6;
+        for j in 0..N {
+            let (mut p, mut m) = (INC, INC);
+            p[j] += eps;
+            m[j] -= eps;
+            let fd = (force_of(&p).force - force_of(&m).force) / (2.0 * eps);
+            let err = (fd - d.jacobian.column(j)).amax();
+            assert!(err < 1e-6 * d.jacobian.amax(), "column {j}: {err:e}");
+        }
+    }
+
+    /// As the increment goes to zero the discrete force tends to the
+    /// continuous one at the start, linearly (it is the force at the
+    /// midpoint to second order).
+    #[test]
+    fn discrete_force_tends_to_the_continuous_force() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        let mut errs = Vec::new();
+        for k in [1e-2, 5e-3] {
+            let inc = INC.map(|x| x * k);
+            errs.push((force_of(&inc).force - t1.force).amax());
+        }
+        let ratio = errs[0] / errs[1];
+        assert!((ratio - 2.0).abs() < 0.05, "{errs:?}");
+    }
+}
