@@ -100,9 +100,9 @@
 //! 12x6 matrix of the rigid increments at `rbar` (rotations about the
 //! element's midpoint centre), `G = diag(I/l^2, I, I/l^2, I)` a metric that
 //! makes translations and rotations commensurate, and `P = I - R (R^T G
-//! R)^-1 R^T G` the `G`-orthogonal projection off them. With `g0 = (g(s_1)
-//! + g(s_2))/2`, the mean of the continuous forces of [`super::element`] at
-//! the two states,
+//! R)^-1 R^T G` the `G`-orthogonal projection off them. With `g0 =
+//! (g(s_1) + g(s_2))/2`, the mean of the continuous forces of
+//! [`super::element`] at the two states,
 //!
 //! ```text
 //!   g = P^T g0 + beta G P v,    beta = (W_2 - W_1 - g0 . P v) / (P v . G P v).       (D6)
@@ -229,7 +229,13 @@ pub struct SpatialStepInfo {
     pub residual: f64,
     /// `E_2 - E_1` of the step [J] (zero in exact arithmetic).
     pub energy_residual: f64,
+    /// The scaled residual before each of the first
+    /// [`RESIDUAL_HISTORY`] Newton updates (0 beyond the last).
+    pub residual_history: [f64; RESIDUAL_HISTORY],
 }
+
+/// How many of a step's Newton residuals [`SpatialStepInfo`] keeps.
+pub const RESIDUAL_HISTORY: usize = 8;
 
 /// A problem that cannot be set up, or a step that was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -300,8 +306,11 @@ impl SpatialRod {
         let mut node_inertia = vec![[0.0; 3]; n + 1];
         for e in 0..n {
             for node in [e, e + 1] {
-                for k in 0..3 {
-                    node_inertia[node][k] += 0.5 * l * problem.rotary_inertia_per_length[k];
+                for (j, rho) in node_inertia[node]
+                    .iter_mut()
+                    .zip(problem.rotary_inertia_per_length)
+                {
+                    *j += 0.5 * l * rho;
                 }
             }
         }
@@ -515,14 +524,15 @@ impl SpatialRod {
         let h = self.problem.time_step;
         let before = self.energies();
         self.prepare(h);
-        let (iterations, residual) = self.newton(h)?;
+        let mut residual_history = [0.0; RESIDUAL_HISTORY];
+        let (iterations, residual) = self.newton(h, &mut residual_history)?;
         let saved = self.accept(h);
         let after = self.energies();
         let energy_residual = after.total() - before.total();
         let magnitude = after.kinetic + after.strain + after.gravity.abs();
         let scale = self.energy_scale.max(magnitude);
         let allowed = self.problem.energy_tolerance * scale;
-        if !(energy_residual.abs() <= allowed) {
+        if energy_residual.is_nan() || energy_residual.abs() > allowed {
             self.restore(saved);
             return Err(SpatialDynamicsError::EnergyBalance {
                 time: self.time,
@@ -537,6 +547,7 @@ impl SpatialRod {
             newton_iterations: iterations,
             residual,
             energy_residual,
+            residual_history,
         })
     }
 
@@ -556,16 +567,20 @@ impl SpatialRod {
             let jw = [0, 1, 2].map(|k| self.node_inertia[i][k] * self.w[i][k]);
             self.spin[i] = Vector3::from(self.q[i].rotate(&jw));
             let omega = self.q[i].rotate(&self.w[i]);
-            for k in 0..3 {
-                let free = i >= first;
-                self.z[6 * i + k] = if free { h * self.v[i][k] } else { 0.0 };
-                self.z[6 * i + 3 + k] = if free { h * omega[k] } else { 0.0 };
+            let free = if i >= first { h } else { 0.0 };
+            for (k, (v, w)) in self.v[i].iter().zip(omega).enumerate() {
+                self.z[6 * i + k] = free * v;
+                self.z[6 * i + 3 + k] = free * w;
             }
         }
     }
 
     /// Newton on (D4); returns iterations and the last scaled residual.
-    fn newton(&mut self, h: f64) -> Result<(u32, f64), SpatialDynamicsError> {
+    fn newton(
+        &mut self,
+        h: f64,
+        history: &mut [f64; RESIDUAL_HISTORY],
+    ) -> Result<(u32, f64), SpatialDynamicsError> {
         let tol = self.problem.newton_tolerance;
         let first = self.first_free();
         let length_scale = self.r.iter().fold(self.problem.length, |a, r| {
@@ -574,6 +589,9 @@ impl SpatialRod {
         let mut residual = f64::INFINITY;
         for iteration in 1..=self.problem.max_newton_iterations {
             residual = self.assemble(h);
+            if let Some(slot) = history.get_mut(iteration as usize - 1) {
+                *slot = residual;
+            }
             if !residual.is_finite() {
                 break;
             }
@@ -687,10 +705,29 @@ impl SpatialRod {
                     .max(self.spin[i][c].abs() / h);
             }
         }
+        // Forces and moments are commensurate through the element length:
+        // each row's round-off is that of the larger of the two scales. The
+        // internal force carries a round-off of about `eps` times the
+        // stiffest section constant (the strains' absolute round-off is
+        // `eps`); as in the static solve, the scale is at least the level
+        // at which that round-off is `tol / 64` of it.
+        let sec = &self.problem.section;
+        let stiffest = sec
+            .axial
+            .max(sec.shear_y)
+            .max(sec.shear_z)
+            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
+        let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
+            * (self.problem.length / l)
+            * stiffest;
+        let scale = [
+            scale[0].max(scale[1] / l).max(floor),
+            scale[1].max(scale[0] * l).max(floor * l),
+        ];
         let mut worst = 0.0f64;
         let mut sum = 0.0;
         for i in 6 * first..self.res.len() {
-            let s = scale[usize::from(i % 6 >= 3)].max(f64::MIN_POSITIVE);
+            let s = scale[usize::from(i % 6 >= 3)];
             worst = worst.max(self.res[i].abs() / s);
             sum += self.res[i];
         }

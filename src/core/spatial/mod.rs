@@ -135,7 +135,7 @@ pub mod statics;
 
 pub use dynamics::{
     SpatialDynamicsError, SpatialDynamicsProblem, SpatialEnergies, SpatialNodeState, SpatialRod,
-    SpatialRoot, SpatialStepInfo,
+    SpatialRoot, SpatialStepInfo, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};

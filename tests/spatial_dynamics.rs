@@ -1,0 +1,603 @@
+//! The spatial rod's energy-momentum time step (`core::spatial::dynamics`)
+//! against oracles from outside its code:
+//!
+//! * free flight of a tumbling, deformed rod (spin about a non-principal
+//!   axis, bent and twisted): energy, linear and angular momentum are
+//!   conserved by the scheme exactly, so over `N` steps each may drift only
+//!   by round-off. The bound used: every step's identities (D5) and the
+//!   momentum balances hold to the round-off of their terms, a few `eps`
+//!   times each of the `6 (n + 1)` nodal terms, and each quantity is
+//!   evaluated as a sum of as many terms, so after `N` steps the drift is
+//!   at most `N * 6 (n + 1) * eps * S`, `S` the sum of the magnitudes of the
+//!   quantity's terms (worst case: every step's error of one sign; a
+//!   random walk would give `sqrt(N)`);
+//! * torsional free vibration of a clamped-free rod: the closed form
+//!   `omega_k = (2k-1) pi / (2L) sqrt(GJ / rho J)`, and, for the discrete
+//!   rod, the frequency of the fixed-free chain of lumped inertias, `2/l
+//!   sqrt(GJ/rho J) sin((2k-1) pi / (4n))`, seen through the midpoint
+//!   rule, `omega_h = 2/h atan(omega h / 2)`: the time error `-(omega
+//!   h)^2/12`, of second order;
+//! * out-of-plane bending: the Euler-Bernoulli cantilever, `beta L =
+//!   1.8751` with `EI_y` (the in-plane `EI_z` is 4 times larger, so the
+//!   wrong axis would show as a factor 2), and second order in the step
+//!   (`2/h tan(omega_h h/2)` recovers the same semi-discrete frequency at
+//!   every step);
+//! * a long hold with the root clamped under gravity, large out-of-plane
+//!   motion: energy to round-off times the step count;
+//! * planar in spatial: in-plane initial conditions and loads keep `z`,
+//!   `qx`, `qy` exact zeros, and the motion matches the planar core's
+//!   fixed-length `Simulation` (`core::dynamics`) to its discretization
+//!   difference: both are second-order schemes on the same elements (the
+//!   spatial strains are the planar ones in the plane, the translational
+//!   mass and the nodal weights are the same), so the difference falls by 4
+//!   when the step is halved;
+//! * Newton's quadratic convergence with the exact tangent, and the typed
+//!   refusals.
+
+mod common;
+
+use boomsim::core::spatial::{
+    SpatialDynamicsError, SpatialDynamicsProblem, SpatialNodeState, SpatialRod, SpatialRoot,
+    SpatialSection,
+};
+use boomsim::core::{Simulation, TransportModel};
+use nalgebra::{UnitQuaternion, Vector3};
+
+const EPS: f64 = f64::EPSILON;
+
+fn problem(
+    section: SpatialSection,
+    elements: usize,
+    root: SpatialRoot,
+    h: f64,
+) -> SpatialDynamicsProblem {
+    SpatialDynamicsProblem {
+        section,
+        mass_per_length: 1.0,
+        rotary_inertia_per_length: [2e-3, 1e-3, 1e-3],
+        length: 1.0,
+        elements,
+        root,
+        gravity: [0.0; 3],
+        time_step: h,
+        newton_tolerance: 1e-12,
+        max_newton_iterations: 25,
+        energy_tolerance: 1e-9,
+    }
+}
+
+fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    [q.w, q.i, q.j, q.k]
+}
+
+fn node(position: Vector3<f64>, rotation: UnitQuaternion<f64>) -> SpatialNodeState {
+    SpatialNodeState {
+        position: position.into(),
+        rotation: quat(&rotation),
+        velocity: [0.0; 3],
+        angular_velocity: [0.0; 3],
+    }
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    Vector3::from(a).norm()
+}
+
+fn diff(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (Vector3::from(a) - Vector3::from(b)).norm()
+}
+
+/// Sums of the magnitudes of the terms of `E`, `P`, `L` (the scales of
+/// their round-off).
+fn term_scales(rod: &SpatialRod, mass: f64, inertia: [f64; 3]) -> (f64, f64, f64) {
+    let e = rod.energies();
+    let n = rod.nodes() - 1;
+    let l = rod.problem().length / n as f64;
+    let (mut p, mut ang) = (0.0, 0.0);
+    for i in 0..=n {
+        let s = rod.node(i);
+        let w = if i == 0 || i == n { 0.5 * l } else { l };
+        let pi = mass * w * norm(s.velocity) * 2.0;
+        p += pi;
+        ang += norm(s.position) * pi
+            + w * inertia.iter().fold(0.0f64, |a, b| a.max(*b)) * norm(s.angular_velocity);
+    }
+    (e.kinetic + e.strain + e.gravity.abs(), p, ang)
+}
+
+/// A rod bent into an arc of curvature `kappa` about z, twisted at the
+/// rate `twist` about its axis, spinning rigidly at `omega` about the
+/// origin (the node velocities `omega x r`).
+fn tumbling_state(n: usize, kappa: f64, twist: f64, omega: Vector3<f64>) -> Vec<SpatialNodeState> {
+    let l = 1.0 / n as f64;
+    (0..=n)
+        .map(|i| {
+            let s = i as f64 * l;
+            let pos = Vector3::new(
+                (kappa * s).sin() / kappa,
+                (1.0 - (kappa * s).cos()) / kappa,
+                0.0,
+            );
+            let rot = UnitQuaternion::from_scaled_axis(Vector3::z() * kappa * s)
+                * UnitQuaternion::from_scaled_axis(Vector3::x() * twist * s);
+            let mut st = node(pos, rot);
+            st.velocity = omega.cross(&pos).into();
+            st.angular_velocity = omega.into();
+            st
+        })
+        .collect()
+}
+
+fn tumbling_section() -> SpatialSection {
+    SpatialSection {
+        axial: 1e3,
+        shear_y: 5e2,
+        shear_z: 4e2,
+        torsion: 1.0,
+        bending_y: 2.0,
+        bending_z: 1.5,
+    }
+}
+
+struct Drift {
+    energy: f64,
+    momentum: f64,
+    angular: f64,
+    bounds: (f64, f64, f64),
+    steps: u64,
+    energy0: f64,
+    angular0: f64,
+}
+
+fn tumble(seconds: f64, h: f64) -> Drift {
+    let n = 6;
+    let p = problem(tumbling_section(), n, SpatialRoot::Free, h);
+    let (mass, inertia) = (p.mass_per_length, p.rotary_inertia_per_length);
+    let mut rod = SpatialRod::new(p).unwrap();
+    rod.set_state(&tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5)))
+        .unwrap();
+    let (e0, p0, l0) = (
+        rod.energies().total(),
+        rod.linear_momentum(),
+        rod.angular_momentum(),
+    );
+    let (mut de, mut dp, mut dl) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut se, mut sp, mut sl) = (0.0f64, 0.0f64, 0.0f64);
+    let steps = (seconds / h).round() as u64;
+    for _ in 0..steps {
+        let info = rod.step().unwrap();
+        assert!(info.newton_iterations <= 8, "{info:?}");
+        de = de.max((rod.energies().total() - e0).abs());
+        dp = dp.max(diff(rod.linear_momentum(), p0));
+        dl = dl.max(diff(rod.angular_momentum(), l0));
+        let (a, b, c) = term_scales(&rod, mass, inertia);
+        (se, sp, sl) = (se.max(a), sp.max(b), sl.max(c));
+    }
+    let k = steps as f64 * 6.0 * (n + 1) as f64 * EPS;
+    Drift {
+        energy: de,
+        momentum: dp,
+        angular: dl,
+        bounds: (k * se, k * sp, k * sl),
+        steps,
+        energy0: e0,
+        angular0: norm(l0),
+    }
+}
+
+/// 60 s of free flight, 12,000 steps: the rod turns about 25 times and
+/// vibrates in bending, torsion and stretch (centrifugal stiffening).
+#[test]
+fn a_tumbling_deformed_rod_in_free_flight_conserves_energy_and_both_momenta_to_round_off() {
+    let d = tumble(60.0, 5e-3);
+    println!(
+        "free flight, {} steps: |dE| = {:.2e} J of E = {:.3} J (bound {:.2e}); |dP| = {:.2e} \
+         (bound {:.2e}); |dL| = {:.2e} of |L| = {:.3} (bound {:.2e})",
+        d.steps,
+        d.energy,
+        d.energy0,
+        d.bounds.0,
+        d.momentum,
+        d.bounds.1,
+        d.angular,
+        d.angular0,
+        d.bounds.2
+    );
+    assert!(
+        d.energy <= d.bounds.0,
+        "energy drift {:e} > {:e}",
+        d.energy,
+        d.bounds.0
+    );
+    assert!(
+        d.momentum <= d.bounds.1,
+        "momentum drift {:e} > {:e}",
+        d.momentum,
+        d.bounds.1
+    );
+    assert!(
+        d.angular <= d.bounds.2,
+        "angular momentum drift {:e} > {:e}",
+        d.angular,
+        d.bounds.2
+    );
+}
+
+/// Newton with the exact tangent converges quadratically: from the
+/// predictor of a large, fast step (the tumbling rod at h = 0.02 s, four
+/// times the step of the flight above), each residual above round-off is
+/// at most 100 times the square of the one before once below 1e-2 (a
+/// linearly converging iteration would keep `r_{k+1} / r_k` constant; here
+/// it falls by orders of magnitude).
+#[test]
+fn newton_converges_quadratically_with_the_exact_tangent() {
+    let n = 6;
+    let mut rod = SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, 0.02)).unwrap();
+    rod.set_state(&tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5)))
+        .unwrap();
+    let mut checked = 0;
+    for _ in 0..5 {
+        let info = rod.step().unwrap();
+        let r = &info.residual_history[..info.newton_iterations as usize];
+        println!("residuals {r:?}");
+        for w in r.windows(2) {
+            if w[0] < 1e-2 && w[1] > 1e-13 {
+                assert!(w[1] <= 100.0 * w[0] * w[0], "{r:?}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 3, "too few iterations in the quadratic range");
+}
+
+/// The least-squares estimate of `cos(omega h)` from a sampled sinusoid:
+/// `x_{k+1} + x_{k-1} = 2 cos(omega h) x_k` holds exactly for every sample
+/// of `A cos(omega k h + phi)`.
+fn sampled_frequency(x: &[f64], h: f64) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 1..x.len() - 1 {
+        num += x[k] * (x[k + 1] + x[k - 1]);
+        den += 2.0 * x[k] * x[k];
+    }
+    (num / den).acos() / h
+}
+
+fn torsion_section() -> SpatialSection {
+    SpatialSection {
+        axial: 1e3,
+        shear_y: 1e3,
+        shear_z: 1e3,
+        torsion: 1.0,
+        bending_y: 1.0,
+        bending_z: 1.0,
+    }
+}
+
+/// The measured torsional frequency of mode `k` of the clamped-free rod.
+fn torsion_frequency(n: usize, k: usize, h: f64) -> f64 {
+    let mut p = problem(torsion_section(), n, SpatialRoot::Clamped, h);
+    p.rotary_inertia_per_length = [1.0, 0.5, 0.5];
+    let mut rod = SpatialRod::new(p).unwrap();
+    let alpha = (2 * k - 1) as f64 * std::f64::consts::PI / 2.0;
+    let state: Vec<_> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let mut st = node(Vector3::new(s, 0.0, 0.0), UnitQuaternion::identity());
+            st.angular_velocity = [1e-5 * (alpha * s).sin(), 0.0, 0.0];
+            st
+        })
+        .collect();
+    rod.set_state(&state).unwrap();
+    let omega = alpha;
+    let steps = (6.0 * 2.0 * std::f64::consts::PI / omega / h) as usize;
+    let mut tip = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        rod.step().unwrap();
+        let q = rod.node(n).rotation;
+        tip.push(2.0 * q[1].atan2(q[0]));
+    }
+    sampled_frequency(&tip, h)
+}
+
+#[test]
+fn torsional_frequencies_match_the_closed_form_and_the_midpoint_rule_of_the_discrete_rod() {
+    let n = 40;
+    for k in [1usize, 2] {
+        // GJ = rho J = L = 1.
+        let exact = (2 * k - 1) as f64 * std::f64::consts::PI / 2.0;
+        let chain =
+            2.0 * n as f64 * ((2 * k - 1) as f64 * std::f64::consts::PI / (4.0 * n as f64)).sin();
+        let mut errors = Vec::new();
+        for h in [0.2 / k as f64, 0.1 / k as f64, 0.05 / k as f64] {
+            let measured = torsion_frequency(n, k, h);
+            let midpoint = 2.0 / h * (chain * h / 2.0).atan();
+            println!(
+                "torsion mode {k}, h = {h}: {measured:.9} (discrete rod through the midpoint \
+                 rule {midpoint:.9}, closed form {exact:.9})"
+            );
+            // The amplitude (1e-5 rad/s) leaves nonlinear terms of 1e-10.
+            assert!(
+                (measured / midpoint - 1.0).abs() < 1e-7,
+                "{measured} {midpoint}"
+            );
+            errors.push(measured / chain - 1.0);
+            // Against the closed form: the chain's error ((2k-1) pi/4n)^2/6
+            // and the time error (omega h)^2/12, within 10 %.
+            let bound = 1.1
+                * (((2 * k - 1) as f64 * std::f64::consts::PI / (4.0 * n as f64)).powi(2) / 6.0
+                    + (exact * h).powi(2) / 12.0);
+            assert!(
+                (measured / exact - 1.0).abs() < bound,
+                "{measured} {exact} {bound}"
+            );
+        }
+        for w in errors.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((ratio - 4.0).abs() < 0.2, "second order: {errors:?}");
+        }
+    }
+}
+
+fn bending_section() -> SpatialSection {
+    // EI_y = 1 (out of the plane), EI_z = 4: the wrong axis would double
+    // the frequency. Nearly inextensible and shear-rigid.
+    SpatialSection {
+        axial: 1e6,
+        shear_y: 1e6,
+        shear_z: 1e6,
+        torsion: 1.0,
+        bending_y: 1.0,
+        bending_z: 4.0,
+    }
+}
+
+/// Clamped-free mode shape.
+fn cantilever_mode(beta: f64, x: f64) -> f64 {
+    let sigma = (beta.cosh() + beta.cos()) / (beta.sinh() + beta.sin());
+    let b = beta * x;
+    b.cosh() - b.cos() - sigma * (b.sinh() - b.sin())
+}
+
+const BETA1: f64 = 1.875_104_068_711_961;
+
+fn bending_frequency(n: usize, h: f64) -> f64 {
+    let mut p = problem(bending_section(), n, SpatialRoot::Clamped, h);
+    p.rotary_inertia_per_length = [1e-6, 1e-6, 1e-6];
+    let mut rod = SpatialRod::new(p).unwrap();
+    let state: Vec<_> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let mut st = node(Vector3::new(s, 0.0, 0.0), UnitQuaternion::identity());
+            if i > 0 {
+                st.velocity = [0.0, 0.0, 1e-5 * cantilever_mode(BETA1, s)];
+            }
+            st
+        })
+        .collect();
+    rod.set_state(&state).unwrap();
+    let omega = BETA1 * BETA1;
+    let steps = (6.0 * 2.0 * std::f64::consts::PI / omega / h) as usize;
+    let l = 1.0 / n as f64;
+    let mut modal = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        rod.step().unwrap();
+        let m: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n { 0.5 * l } else { l };
+                let s = rod.node(i);
+                assert_eq!(s.position[1], 0.0, "out-of-plane motion left its plane");
+                w * cantilever_mode(BETA1, i as f64 * l) * s.position[2]
+            })
+            .sum();
+        modal.push(m);
+    }
+    sampled_frequency(&modal, h)
+}
+
+#[test]
+fn out_of_plane_bending_frequency_matches_euler_bernoulli_with_ei_y_at_second_order_in_time() {
+    let n = 24;
+    let exact = BETA1 * BETA1; // EI_y = rhoA = L = 1
+    let mut semi = Vec::new();
+    let mut measured = Vec::new();
+    for h in [0.1, 0.05, 0.025] {
+        let w = bending_frequency(n, h);
+        // The frequency of the semi-discrete rod that the midpoint rule
+        // turns into w: the same at every step if the step is the
+        // midpoint rule to the measurement's precision.
+        let s = 2.0 / h * (w * h / 2.0).tan();
+        println!(
+            "bending about y, h = {h}: {w:.9} (semi-discrete {s:.9}, Euler-Bernoulli {exact:.9})"
+        );
+        semi.push(s);
+        measured.push(w);
+    }
+    for s in &semi {
+        assert!((s / semi[2] - 1.0).abs() < 1e-6, "{semi:?}");
+        // Space: 24 one-point Timoshenko elements, consistent mass.
+        assert!((s / exact - 1.0).abs() < 2e-3, "{s} vs {exact}");
+    }
+    let e: Vec<f64> = measured.iter().map(|w| w / semi[2] - 1.0).collect();
+    for w in e.windows(2) {
+        assert!((w[0] / w[1] - 4.0).abs() < 0.2, "second order: {e:?}");
+    }
+}
+
+/// A clamped rod under gravity, started bent out of its plane and
+/// twisting, swinging with large amplitude: `steps` steps.
+fn clamped_hold(steps: u64) -> (f64, f64, u64) {
+    let n = 8;
+    let mut p = problem(tumbling_section(), n, SpatialRoot::Clamped, 5e-3);
+    p.gravity = [0.0, -9.81, 0.0];
+    let (mass, inertia) = (p.mass_per_length, p.rotary_inertia_per_length);
+    let mut rod = SpatialRod::new(p).unwrap();
+    let state: Vec<_> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let mut st = node(Vector3::new(s, 0.0, 0.0), UnitQuaternion::identity());
+            if i > 0 {
+                st.velocity = [0.0, 0.5 * s * s, 3.0 * s * s];
+                st.angular_velocity = [4.0 * s, -6.0 * s, 1.0 * s];
+            }
+            st
+        })
+        .collect();
+    rod.set_state(&state).unwrap();
+    let e0 = rod.energies().total();
+    let (mut de, mut scale) = (0.0f64, 0.0f64);
+    let mut max_tip_z = 0.0f64;
+    for _ in 0..steps {
+        rod.step().unwrap();
+        de = de.max((rod.energies().total() - e0).abs());
+        scale = scale.max(term_scales(&rod, mass, inertia).0);
+        max_tip_z = max_tip_z.max(rod.node(n).position[2].abs());
+    }
+    assert!(
+        max_tip_z > 0.2,
+        "the motion is large: tip z up to {max_tip_z}"
+    );
+    let bound = steps as f64 * 6.0 * (n + 1) as f64 * EPS * scale;
+    (de, bound, steps)
+}
+
+#[test]
+fn a_clamped_rod_swinging_out_of_its_plane_keeps_its_energy_to_round_off() {
+    let (de, bound, steps) = clamped_hold(4_000);
+    println!("clamped hold, {steps} steps: |dE| = {de:.2e} J (bound {bound:.2e})");
+    assert!(de <= bound, "{de:e} > {bound:e}");
+}
+
+/// The long version: 10 minutes simulated, 120,000 steps (a few minutes
+/// at the test profile's opt-level; `cargo test --release --test
+/// spatial_dynamics -- --ignored`).
+#[test]
+#[ignore = "long: 120,000 steps; run with --ignored"]
+fn a_clamped_rod_held_for_ten_minutes_keeps_its_energy_to_round_off() {
+    let (de, bound, steps) = clamped_hold(120_000);
+    println!("clamped hold, {steps} steps: |dE| = {de:.2e} J (bound {bound:.2e})");
+    assert!(de <= bound, "{de:e} > {bound:e}");
+}
+
+/// In-plane: the unit slender cantilever of the planar tests dropped from
+/// straight under gravity along -y, 16 elements, 1 s.
+fn planar_and_spatial_tips(h: f64, rotary_inertia: f64) -> (f64, f64, f64) {
+    let n = 16;
+    let mut beam = common::unit_slender_beam();
+    // The axial and shear modes resolved by the steps (omega h < 1 at h =
+    // 0.005), so that both schemes are in their asymptotic range.
+    beam.axial_stiffness = 1e4;
+    beam.shear_stiffness = 1e4;
+    beam.rotary_inertia_per_length = rotary_inertia;
+    let mut params = common::held_unit_beam(
+        beam,
+        common::tight_solver(n, h, TransportModel::RelativeToGrid),
+    );
+    params.environment.gravity = [0.0, -1.0];
+    params.solver.newton_tolerance = 1e-12;
+    let beam = params.beam.clone();
+    let mut planar = Simulation::new(params).unwrap();
+    let section = SpatialSection {
+        axial: beam.axial_stiffness,
+        shear_y: beam.shear_stiffness,
+        shear_z: beam.shear_stiffness,
+        torsion: beam.bending_stiffness,
+        bending_y: beam.bending_stiffness,
+        bending_z: beam.bending_stiffness,
+    };
+    let mut p = problem(section, n, SpatialRoot::Clamped, h);
+    p.rotary_inertia_per_length = [beam.rotary_inertia_per_length; 3];
+    p.mass_per_length = beam.mass_per_length;
+    p.gravity = [0.0, -1.0, 0.0];
+    let mut rod = SpatialRod::new(p).unwrap();
+    let steps = (1.0 / h).round() as usize;
+    let mut worst = 0.0f64;
+    let mut amplitude = 0.0f64;
+    for _ in 0..steps {
+        planar.step().unwrap();
+        rod.step().unwrap();
+        for i in 0..=n {
+            let s = rod.node(i);
+            assert_eq!(s.position[2], 0.0, "node {i} left the plane");
+            assert_eq!(
+                (s.rotation[1], s.rotation[2]),
+                (0.0, 0.0),
+                "node {i} turned out of the plane"
+            );
+            let q = planar.configuration();
+            let d = ((s.position[0] - q[3 * i]).powi(2) + (s.position[1] - q[3 * i + 1]).powi(2))
+                .sqrt();
+            worst = worst.max(d);
+            amplitude = amplitude.max(s.position[1].abs());
+        }
+    }
+    let tip_difference = rod.node(n).position[1] - planar.configuration()[3 * n + 1];
+    (worst, amplitude, tip_difference)
+}
+
+/// The difference of the two schemes has two parts: `O(h^2)` from their
+/// different (both second-order) time discretizations, and an
+/// `h`-independent one from the rotary inertia (lumped here, consistent in
+/// the planar core), of the relative order `rhoI / (rhoA L^2)` of the
+/// rotary terms. With `rhoI = 1e-8` the first dominates and the largest
+/// node distance falls by 4 per halving of the step; with the planar
+/// tests' `rhoI = 1e-6` the second shows as a floor of a few 1e-8 m, below
+/// `rhoI / (rhoA L^2)` times the drop.
+#[test]
+fn in_plane_motion_stays_in_the_plane_exactly_and_matches_the_planar_core_at_second_order() {
+    let runs: Vec<_> = [0.02, 0.01, 0.005]
+        .iter()
+        .map(|&h| planar_and_spatial_tips(h, 1e-8))
+        .collect();
+    let d: Vec<f64> = runs.iter().map(|r| r.0).collect();
+    let drop = runs[0].1;
+    let lumping = planar_and_spatial_tips(0.005, 1e-6).0;
+    println!(
+        "planar vs spatial, tip drop {drop:.4} m, rhoI = 1e-8: largest node distance {d:?} m \
+         at h = 0.02 / 0.01 / 0.005 (ratios {:.3}, {:.3}); rhoI = 1e-6 at h = 0.005: {lumping:.3e} m",
+        d[0] / d[1],
+        d[1] / d[2]
+    );
+    assert!(drop > 0.05, "the cantilever falls: {drop}");
+    assert!(d[0] < 1e-5 * drop, "{d:?}");
+    for w in d.windows(2) {
+        assert!((w[0] / w[1] - 4.0).abs() < 0.6, "second order: {d:?}");
+    }
+    assert!(lumping < 1e-6 * drop, "{lumping}");
+}
+
+#[test]
+fn bad_input_and_failed_steps_are_refused_by_name() {
+    let mut p = problem(torsion_section(), 4, SpatialRoot::Clamped, 0.01);
+    p.section.torsion = -1.0;
+    let e = SpatialRod::new(p).unwrap_err();
+    assert!(e.to_string().contains("section.torsion"), "{e}");
+    let mut rod =
+        SpatialRod::new(problem(torsion_section(), 4, SpatialRoot::Clamped, 0.01)).unwrap();
+    let mut state: Vec<_> = (0..=4)
+        .map(|i| {
+            node(
+                Vector3::new(i as f64 / 4.0, 0.0, 0.0),
+                UnitQuaternion::identity(),
+            )
+        })
+        .collect();
+    state[0].velocity = [1.0, 0.0, 0.0];
+    let e = rod.set_state(&state).unwrap_err();
+    assert!(e.to_string().contains("clamped root"), "{e}");
+    let e = rod.set_state(&state[..3]).unwrap_err();
+    assert!(e.to_string().contains("number of node states"), "{e}");
+    // One Newton iteration cannot meet the tolerance: a typed failure and
+    // the state left as it was.
+    let mut p = problem(tumbling_section(), 4, SpatialRoot::Free, 0.05);
+    p.max_newton_iterations = 1;
+    let mut rod = SpatialRod::new(p).unwrap();
+    rod.set_state(&tumbling_state(4, 1.0, 0.5, Vector3::new(1.0, 0.0, 2.0)))
+        .unwrap();
+    let before = rod.node(4);
+    match rod.step() {
+        Err(SpatialDynamicsError::NewtonFailure { iterations: 1, .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(rod.node(4), before);
+    assert_eq!(rod.steps(), 0);
+}
