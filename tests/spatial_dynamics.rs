@@ -23,7 +23,12 @@
 //!   (`2/h tan(omega_h h/2)` recovers the same semi-discrete frequency at
 //!   every step);
 //! * a long hold with the root clamped under gravity, large out-of-plane
-//!   motion: energy to round-off times the step count;
+//!   motion: energy to round-off times the step count (4,000 steps here,
+//!   120,000 in the ignored long version);
+//! * Kelvin-Voigt damping: a torsional mode decays per step exactly as the
+//!   trapezoidal rule applied to `x'' + eta omega^2 x' + omega^2 x = 0`
+//!   does (damping ratio `eta omega / 2`), and in a damped free flight the
+//!   momenta stay conserved and `E + D` stays at `E_0`;
 //! * planar in spatial: in-plane initial conditions and loads keep `z`,
 //!   `qx`, `qy` exact zeros, and the motion matches the planar core's
 //!   fixed-length `Simulation` (`core::dynamics`) to its discretization
@@ -59,6 +64,7 @@ fn problem(
         elements,
         root,
         gravity: [0.0; 3],
+        damping_time: 0.0,
         time_step: h,
         newton_tolerance: 1e-12,
         max_newton_iterations: 25,
@@ -147,11 +153,19 @@ struct Drift {
     steps: u64,
     energy0: f64,
     angular0: f64,
+    dissipated: f64,
 }
 
-fn tumble(seconds: f64, h: f64) -> Drift {
+fn tumble(seconds: f64, h: f64, damping_time: f64) -> Drift {
     let n = 6;
-    let p = problem(tumbling_section(), n, SpatialRoot::Free, h);
+    let mut p = problem(tumbling_section(), n, SpatialRoot::Free, h);
+    p.damping_time = damping_time;
+    if damping_time > 0.0 {
+        // The damped residual has a round-off floor of a few 1e-12 of its
+        // scale (measured here); Newton stops at 1e-10.
+        p.newton_tolerance = 1e-10;
+    }
+    let tol = p.newton_tolerance;
     let (mass, inertia) = (p.mass_per_length, p.rotary_inertia_per_length);
     let mut rod = SpatialRod::new(p).unwrap();
     rod.set_state(&tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5)))
@@ -167,21 +181,34 @@ fn tumble(seconds: f64, h: f64) -> Drift {
     for _ in 0..steps {
         let info = rod.step().unwrap();
         assert!(info.newton_iterations <= 8, "{info:?}");
-        de = de.max((rod.energies().total() - e0).abs());
+        de = de.max((rod.energies().total() + rod.dissipated_energy() - e0).abs());
         dp = dp.max(diff(rod.linear_momentum(), p0));
         dl = dl.max(diff(rod.angular_momentum(), l0));
         let (a, b, c) = term_scales(&rod, mass, inertia);
         (se, sp, sl) = (se.max(a), sp.max(b), sl.max(c));
     }
     let k = steps as f64 * 6.0 * (n + 1) as f64 * EPS;
+    // The momenta change per step by h times the residual Newton leaves,
+    // at most tol times its scale (the largest inertial term, `2 p / h` for
+    // a node of momentum p, bounded by twice the momentum scale S over h):
+    // over N steps `N tol 2 S` (for the angular momentum with the lever arms
+    // of its scale's terms).
+    // Without damping Newton's last update leaves far less (quadratic
+    // convergence), so only the round-off term is used.
+    let newton = if damping_time > 0.0 {
+        steps as f64 * tol * 2.0
+    } else {
+        0.0
+    };
     Drift {
         energy: de,
         momentum: dp,
         angular: dl,
-        bounds: (k * se, k * sp, k * sl),
+        bounds: (k * se, (k + newton) * sp, (k + newton) * sl),
         steps,
         energy0: e0,
         angular0: norm(l0),
+        dissipated: rod.dissipated_energy(),
     }
 }
 
@@ -189,7 +216,7 @@ fn tumble(seconds: f64, h: f64) -> Drift {
 /// vibrates in bending, torsion and stretch (centrifugal stiffening).
 #[test]
 fn a_tumbling_deformed_rod_in_free_flight_conserves_energy_and_both_momenta_to_round_off() {
-    let d = tumble(60.0, 5e-3);
+    let d = tumble(60.0, 5e-3, 0.0);
     println!(
         "free flight, {} steps: |dE| = {:.2e} J of E = {:.3} J (bound {:.2e}); |dP| = {:.2e} \
          (bound {:.2e}); |dL| = {:.2e} of |L| = {:.3} (bound {:.2e})",
@@ -220,6 +247,41 @@ fn a_tumbling_deformed_rod_in_free_flight_conserves_energy_and_both_momenta_to_r
         "angular momentum drift {:e} > {:e}",
         d.angular,
         d.bounds.2
+    );
+}
+
+/// With Kelvin-Voigt damping (`eta = 0.01 s`, which takes most of the
+/// elastic energy in 10 s) the momenta stay conserved to round-off (the
+/// damping force annihilates the rigid increments too), and the energy
+/// balance `E_0 = E + D` closes to round-off times the step count.
+#[test]
+fn damped_free_flight_keeps_both_momenta_and_closes_its_energy_balance() {
+    let d = tumble(10.0, 5e-3, 0.01);
+    println!(
+        "damped free flight, {} steps: dissipated {:.4} J of {:.4} J; |E + D - E0| = {:.2e} \
+         (bound {:.2e}); |dP| = {:.2e} (bound {:.2e}); |dL| = {:.2e} (bound {:.2e})",
+        d.steps,
+        d.dissipated,
+        d.energy0,
+        d.energy,
+        d.bounds.0,
+        d.momentum,
+        d.bounds.1,
+        d.angular,
+        d.bounds.2
+    );
+    assert!(d.dissipated > 0.01 * d.energy0, "{}", d.dissipated);
+    assert!(
+        d.energy <= d.bounds.0,
+        "energy balance {:e} > {:e}",
+        d.energy,
+        d.bounds.0
+    );
+    assert!(d.momentum <= d.bounds.1, "momentum drift {:e}", d.momentum);
+    assert!(
+        d.angular <= d.bounds.2,
+        "angular momentum drift {:e}",
+        d.angular
     );
 }
 
@@ -336,6 +398,78 @@ fn torsional_frequencies_match_the_closed_form_and_the_midpoint_rule_of_the_disc
             assert!((ratio - 4.0).abs() < 0.2, "second order: {errors:?}");
         }
     }
+}
+
+/// `x_{k+1} = a x_k + b x_{k-1}` fitted by least squares: for samples of
+/// `A r^k cos(theta k + phi)`, exactly `a = 2 r cos(theta)`, `b = -r^2`;
+/// returns `r`.
+fn sampled_decay(x: &[f64]) -> f64 {
+    let (mut s11, mut s12, mut s22, mut t1, mut t2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 1..x.len() - 1 {
+        let (p, q, y) = (x[k], x[k - 1], x[k + 1]);
+        s11 += p * p;
+        s12 += p * q;
+        s22 += q * q;
+        t1 += p * y;
+        t2 += q * y;
+    }
+    let b = (s11 * t2 - s12 * t1) / (s11 * s22 - s12 * s12);
+    (-b).sqrt()
+}
+
+/// Kelvin-Voigt damping of time `eta` damps mode k at `zeta = eta omega_k
+/// / 2`; the step applies it with the trapezoidal rule, so the discrete
+/// rod's mode decays per step by `|lambda|`, `lambda = (1 + h s/2) / (1 -
+/// h s/2)`, `s = omega (-zeta + i sqrt(1 - zeta^2))` with the chain's
+/// `omega`. Measured on the first torsional mode (amplitude 1e-5 rad/s).
+#[test]
+fn kelvin_voigt_damping_decays_a_torsional_mode_as_the_trapezoidal_rule_does() {
+    let (n, h, eta) = (40, 0.05, 0.02);
+    let mut p = problem(torsion_section(), n, SpatialRoot::Clamped, h);
+    p.rotary_inertia_per_length = [1.0, 0.5, 0.5];
+    p.damping_time = eta;
+    let mut rod = SpatialRod::new(p).unwrap();
+    let alpha = std::f64::consts::PI / 2.0;
+    let state: Vec<_> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let mut st = node(Vector3::new(s, 0.0, 0.0), UnitQuaternion::identity());
+            st.angular_velocity = [1e-5 * (alpha * s).sin(), 0.0, 0.0];
+            st
+        })
+        .collect();
+    rod.set_state(&state).unwrap();
+    let e0 = rod.energies().total();
+    let steps = (4.0 * 2.0 * std::f64::consts::PI / alpha / h) as usize;
+    let mut tip = Vec::with_capacity(steps);
+    let mut balance = 0.0f64;
+    for _ in 0..steps {
+        rod.step().unwrap();
+        let q = rod.node(n).rotation;
+        tip.push(2.0 * q[1].atan2(q[0]));
+        balance = balance.max((rod.energies().total() + rod.dissipated_energy() - e0).abs());
+    }
+    let r = sampled_decay(&tip);
+    let omega = 2.0 * n as f64 * (std::f64::consts::PI / (4.0 * n as f64)).sin();
+    let zeta = eta * omega / 2.0;
+    let (re, im) = (
+        -zeta * omega * h / 2.0,
+        omega * (1.0 - zeta * zeta).sqrt() * h / 2.0,
+    );
+    let lambda = (((1.0 + re).powi(2) + im * im) / ((1.0 - re).powi(2) + im * im)).sqrt();
+    // The continuous rod: zeta = eta omega_1 / 2 with the closed form omega_1.
+    let zeta_measured = -r.ln() / (h * alpha);
+    println!(
+        "damped torsion: decay per step {r:.9} against the trapezoidal rule's {lambda:.9}; \
+         zeta {zeta_measured:.5} against eta omega_1 / 2 = {:.5}; energy balance {balance:.2e} J of {e0:.2e} J",
+        eta * alpha / 2.0
+    );
+    assert!((r / lambda - 1.0).abs() < 1e-7, "{r} {lambda}");
+    assert!(
+        (zeta_measured / (eta * alpha / 2.0) - 1.0).abs() < 0.01,
+        "{zeta_measured}"
+    );
+    assert!(balance < 1e-9 * e0, "{balance} {e0}");
 }
 
 fn bending_section() -> SpatialSection {
@@ -467,9 +601,10 @@ fn a_clamped_rod_swinging_out_of_its_plane_keeps_its_energy_to_round_off() {
     assert!(de <= bound, "{de:e} > {bound:e}");
 }
 
-/// The long version: 10 minutes simulated, 120,000 steps (a few minutes
-/// at the test profile's opt-level; `cargo test --release --test
-/// spatial_dynamics -- --ignored`).
+/// The long version: 10 minutes simulated, 120,000 steps (13 minutes at
+/// the test profile's opt-level on the shared build machine; `cargo test
+/// --no-default-features --test spatial_dynamics -- --ignored`). Measured:
+/// 1.6e-13 J against the bound 1.2e-8 J.
 #[test]
 #[ignore = "long: 120,000 steps; run with --ignored"]
 fn a_clamped_rod_held_for_ten_minutes_keeps_its_energy_to_round_off() {

@@ -8,11 +8,12 @@
 //! the step give the derivatives of its energy and force, the projection
 //! and the ratio of the construction are then differentiated through.
 
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use nalgebra::{SMatrix, SVector};
 
-use super::element::{force_and_tangent, ElementState, SpatialSection};
+use super::element::{force_and_tangent, strains_generic, ElementState, SpatialSection};
+use super::jet::{atan_sqrt_ratio_derivatives, Real};
 use super::rotation::{cayley_spatial_differential, Quat};
 
 /// The unknowns of one element in a step: `(dx_a, tau_a, dx_b, tau_b)`.
@@ -88,6 +89,23 @@ impl Mul for Dual {
     }
 }
 
+impl Add<f64> for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, b: f64) -> Self {
+        self.v += b;
+        self
+    }
+}
+
+impl Div for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        b.recip().mul(self)
+    }
+}
+
 impl Mul<f64> for Dual {
     type Output = Self;
     #[inline(always)]
@@ -156,7 +174,8 @@ fn solve_gram(u: &V3, inv_l2: f64, b: &V3) -> V3 {
 pub(crate) struct DiscreteForce {
     /// The discrete gradient `g` (force and moment on a, then on b).
     pub force: SVector<f64, N>,
-    /// `dg / d(dx_a, tau_a, dx_b, tau_b)`, exact.
+    /// `dg / d(dx_a, tau_a, dx_b, tau_b)`: exact without damping (with
+    /// damping see [`KelvinVoigt`]).
     pub jacobian: SMatrix<f64, N, N>,
 }
 
@@ -187,6 +206,7 @@ pub(crate) fn discrete_force(
     start: &ElementState,
     start_force: &SVector<f64, N>,
     start_energy: f64,
+    damping: Option<&KelvinVoigt>,
     inc: &[f64; N],
 ) -> DiscreteForce {
     let end = end_state(start, inc);
@@ -210,7 +230,14 @@ pub(crate) fn discrete_force(
         v: t2.energy - start_energy,
         g: std::array::from_fn(|j| dw_row[j]),
     };
-    let g = project(l, start, &v, &g0, dw);
+    let projection = Projection::new(l, start, &v);
+    let mut g = project(&projection, &g0, dw);
+    if let Some(kv) = damping {
+        let (gd, _) = damping_force(&projection, kv, start, l, inc);
+        for (gi, di) in g.iter_mut().zip(gd) {
+            *gi = *gi + di;
+        }
+    }
     let mut force = SVector::<f64, N>::zeros();
     let mut jacobian = SMatrix::<f64, N, N>::zeros();
     for i in 0..N {
@@ -222,54 +249,213 @@ pub(crate) fn discrete_force(
     DiscreteForce { force, jacobian }
 }
 
-/// `g = P^T g0 + beta G P v`, `beta = (dW - g0 . P v) / (P v . G P v)`
-/// with `P` the `G`-orthogonal projection off the rigid increments at the
-/// midpoint positions (module docs of [`super::dynamics`]).
-fn project(l: f64, start: &ElementState, v: &[Dual; N], g0: &[Dual; N], dw: Dual) -> [Dual; N] {
-    let inv_l2 = 1.0 / (l * l);
-    let part = |x: &[Dual; N], k: usize| -> V3 { [x[k], x[k + 1], x[k + 2]] };
-    let (dxa, ta, dxb, tb) = (part(v, 0), part(v, 3), part(v, 6), part(v, 9));
-    // Half the midpoint chord, u = (r_b + dx_b/2 - r_a - dx_a/2) / 2.
-    let u: V3 = std::array::from_fn(|k| {
-        Dual::constant(0.5 * (start.rb[k] - start.ra[k])) + (dxb[k] - dxa[k]) * 0.25
-    });
-    // Coefficients of v on the rigid increments: translation and rotation.
-    let alpha_t = scale(&add(&dxa, &dxb), 0.5);
-    let rhs = add(&scale(&cross(&sub(&dxa, &dxb), &u), inv_l2), &add(&ta, &tb));
-    let alpha_r = solve_gram(&u, inv_l2, &rhs);
-    let ua = cross(&u, &alpha_r);
-    // P v.
-    let pv: [Dual; N] = {
-        let a = sub(&sub(&dxa, &alpha_t), &ua);
-        let b = add(&sub(&dxb, &alpha_t), &ua);
-        let ra = sub(&ta, &alpha_r);
-        let rb = sub(&tb, &alpha_r);
-        std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
-    };
-    // P^T g0 = g0 - G R (R^T G R)^-1 R^T g0.
-    let (fa, ma, fb, mb) = (part(g0, 0), part(g0, 3), part(g0, 6), part(g0, 9));
-    let gamma_t = scale(&add(&fa, &fb), 0.5 / inv_l2);
-    let gamma_r = solve_gram(&u, inv_l2, &add(&cross(&sub(&fa, &fb), &u), &add(&ma, &mb)));
-    let ug = cross(&u, &gamma_r);
-    let ptg: [Dual; N] = {
-        let a = sub(&fa, &scale(&add(&gamma_t, &ug), inv_l2));
-        let b = sub(&fb, &scale(&sub(&gamma_t, &ug), inv_l2));
-        let ra = sub(&ma, &gamma_r);
-        let rb = sub(&mb, &gamma_r);
-        std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
-    };
-    let metric = |i: usize| if i % 6 < 3 { inv_l2 } else { 1.0 };
-    let mut norm = Dual::constant(0.0);
-    let mut g0_pv = Dual::constant(0.0);
-    for i in 0..N {
-        norm = norm + pv[i] * pv[i] * metric(i);
-        g0_pv = g0_pv + g0[i] * pv[i];
+/// The `G`-orthogonal projection `P` off the rigid increments at the
+/// midpoint positions (module docs of [`super::dynamics`]), applied to the
+/// unknowns: `P v` and `|P v|_G^2`.
+struct Projection {
+    inv_l2: f64,
+    /// Half the midpoint chord, `u = (r_b + dx_b/2 - r_a - dx_a/2) / 2`.
+    u: V3,
+    pv: [Dual; N],
+    norm: Dual,
+}
+
+fn part(x: &[Dual; N], k: usize) -> V3 {
+    [x[k], x[k + 1], x[k + 2]]
+}
+
+fn join(a: V3, ra: V3, b: V3, rb: V3) -> [Dual; N] {
+    std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
+}
+
+impl Projection {
+    fn new(l: f64, start: &ElementState, v: &[Dual; N]) -> Self {
+        let inv_l2 = 1.0 / (l * l);
+        let (dxa, ta, dxb, tb) = (part(v, 0), part(v, 3), part(v, 6), part(v, 9));
+        let u: V3 = std::array::from_fn(|k| {
+            Dual::constant(0.5 * (start.rb[k] - start.ra[k])) + (dxb[k] - dxa[k]) * 0.25
+        });
+        // Coefficients of v on the rigid increments: translation and rotation.
+        let alpha_t = scale(&add(&dxa, &dxb), 0.5);
+        let rhs = add(&scale(&cross(&sub(&dxa, &dxb), &u), inv_l2), &add(&ta, &tb));
+        let alpha_r = solve_gram(&u, inv_l2, &rhs);
+        let ua = cross(&u, &alpha_r);
+        let pv = join(
+            sub(&sub(&dxa, &alpha_t), &ua),
+            sub(&ta, &alpha_r),
+            add(&sub(&dxb, &alpha_t), &ua),
+            sub(&tb, &alpha_r),
+        );
+        let mut norm = Dual::constant(0.0);
+        for (i, x) in pv.iter().enumerate() {
+            norm = norm + *x * *x * Self::metric_of(inv_l2, i);
+        }
+        Self {
+            inv_l2,
+            u,
+            pv,
+            norm,
+        }
     }
-    if norm.v <= RIGID_INCREMENT {
+
+    fn metric_of(inv_l2: f64, i: usize) -> f64 {
+        if i % 6 < 3 {
+            inv_l2
+        } else {
+            1.0
+        }
+    }
+
+    fn metric(&self, i: usize) -> f64 {
+        Self::metric_of(self.inv_l2, i)
+    }
+
+    /// Whether `P v` is a rigid increment to round-off (the ratios of the
+    /// construction are then not formed).
+    fn is_rigid(&self) -> bool {
+        self.norm.v <= RIGID_INCREMENT
+    }
+
+    /// `P^T x = x - G R (R^T G R)^-1 R^T x`.
+    fn transpose_apply(&self, x: &[Dual; N]) -> [Dual; N] {
+        let (inv_l2, u) = (self.inv_l2, &self.u);
+        let (fa, ma, fb, mb) = (part(x, 0), part(x, 3), part(x, 6), part(x, 9));
+        let gamma_t = scale(&add(&fa, &fb), 0.5 / inv_l2);
+        let gamma_r = solve_gram(u, inv_l2, &add(&cross(&sub(&fa, &fb), u), &add(&ma, &mb)));
+        let ug = cross(u, &gamma_r);
+        join(
+            sub(&fa, &scale(&add(&gamma_t, &ug), inv_l2)),
+            sub(&ma, &gamma_r),
+            sub(&fb, &scale(&sub(&gamma_t, &ug), inv_l2)),
+            sub(&mb, &gamma_r),
+        )
+    }
+}
+
+/// `g = P^T g0 + beta G P v`, `beta = (dW - g0 . P v) / (P v . G P v)`
+/// (Eq. D6 of [`super::dynamics`]).
+fn project(p: &Projection, g0: &[Dual; N], dw: Dual) -> [Dual; N] {
+    let ptg = p.transpose_apply(g0);
+    if p.is_rigid() {
         return ptg;
     }
-    let beta = (dw - g0_pv) * norm.recip();
-    std::array::from_fn(|i| ptg[i] + beta * pv[i] * metric(i))
+    let g0_pv = g0
+        .iter()
+        .zip(&p.pv)
+        .fold(Dual::constant(0.0), |acc, (g, v)| acc + *g * *v);
+    let beta = (dw - g0_pv) * p.norm.recip();
+    std::array::from_fn(|i| ptg[i] + beta * p.pv[i] * p.metric(i))
+}
+
+/// Kelvin-Voigt damping of one element over a step (Eq. D8 of
+/// [`super::dynamics`]): the weight `l eta / h`, the section stiffnesses
+/// `diag(C, D)`, and the strains `E_1 = (Gamma_1, K_1)` of the start state
+/// with their derivative `B_1` in the unknowns at zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct KelvinVoigt {
+    pub weight: f64,
+    pub stiffness: [f64; 6],
+    pub start_strains: [f64; 6],
+    pub start_operator: [[f64; N]; 6],
+}
+
+impl KelvinVoigt {
+    /// The start state's strains and their derivative.
+    pub fn at_start(section: &SpatialSection, l: f64, start: &ElementState, weight: f64) -> Self {
+        let e = strains_of_increment(start, l, &[0.0; N]);
+        let (c, d) = (section.force_stiffness(), section.moment_stiffness());
+        Self {
+            weight,
+            stiffness: [c[0], c[1], c[2], d[0], d[1], d[2]],
+            start_strains: e.map(|x| x.v),
+            start_operator: e.map(|x| x.g),
+        }
+    }
+}
+
+impl Real for Dual {
+    fn constant(v: f64) -> Self {
+        Dual::constant(v)
+    }
+    fn value(&self) -> f64 {
+        self.v
+    }
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        let mut out = Dual::constant(s);
+        for i in 0..N {
+            out.g[i] = 0.5 / s * self.g[i];
+        }
+        out
+    }
+    fn atan_sqrt_ratio(self) -> Self {
+        let (f0, f1, _) = atan_sqrt_ratio_derivatives(self.v);
+        let mut out = Dual::constant(f0);
+        for i in 0..N {
+            out.g[i] = f1 * self.g[i];
+        }
+        out
+    }
+}
+
+/// The strains `(Gamma, K)` of the end state reached by the increments
+/// `inc` (`r + dx`, `cay(tau) R` at both nodes), with their derivatives in
+/// the increments.
+fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 6] {
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+    let cayley = |k: usize| {
+        let t = part(&v, k);
+        let s = (dot(&t, &t) * 0.25 + 1.0).sqrt().recip();
+        Quat {
+            w: s,
+            v: [t[0] * s * 0.5, t[1] * s * 0.5, t[2] * s * 0.5],
+        }
+    };
+    let lift = |q: &Quat<f64>| Quat {
+        w: Dual::constant(q.w),
+        v: q.v.map(Dual::constant),
+    };
+    let qa = cayley(3) * lift(&start.qa);
+    let qb = cayley(9) * lift(&start.qb);
+    let d: V3 =
+        std::array::from_fn(|k| Dual::constant(start.rb[k] - start.ra[k]) + v[6 + k] - v[k]);
+    let (gamma, kappa) = strains_generic(&d, &qa, &qb, l);
+    [gamma[0], gamma[1], gamma[2], kappa[0], kappa[1], kappa[2]]
+}
+
+/// The damping force `l eta/h Bbar^T diag(C, D) (E_2 - E_1)` with `Bbar =
+/// B_m P + (E_2 - E_1 - B_m P v) (G P v)^T / |P v|_G^2`, `B_m = (B_1 +
+/// B_2)/2`, and the energy it dissipates, `l eta/h dE . diag(C, D) dE`.
+/// The Jacobian carries every derivative except that of `B_2` (the second
+/// derivative of the strains), a term of the order of `eta dE / h` times
+/// the curvature of the strains.
+fn damping_force(
+    p: &Projection,
+    kv: &KelvinVoigt,
+    start: &ElementState,
+    l: f64,
+    inc: &[f64; N],
+) -> ([Dual; N], f64) {
+    let e2 = strains_of_increment(start, l, inc);
+    let de: [Dual; 6] = std::array::from_fn(|r| e2[r] + (-kv.start_strains[r]));
+    let y: [Dual; 6] = std::array::from_fn(|r| de[r] * kv.stiffness[r]);
+    let bm = |r: usize, j: usize| 0.5 * (kv.start_operator[r][j] + e2[r].g[j]);
+    let bty: [Dual; N] =
+        std::array::from_fn(|j| (0..6).fold(Dual::constant(0.0), |acc, r| acc + y[r] * bm(r, j)));
+    let mut g = p.transpose_apply(&bty);
+    let dissipation = kv.weight * (0..6).map(|r| de[r].v * y[r].v).sum::<f64>();
+    if !p.is_rigid() {
+        let mut c = Dual::constant(0.0);
+        for r in 0..6 {
+            let bm_pv = (0..N).fold(Dual::constant(0.0), |acc, j| acc + p.pv[j] * bm(r, j));
+            c = c + (de[r] - bm_pv) * y[r];
+        }
+        let ratio = c * p.norm.recip();
+        for (i, gi) in g.iter_mut().enumerate() {
+            *gi = *gi + ratio * p.pv[i] * p.metric(i);
+        }
+    }
+    (g.map(|x| x * kv.weight), dissipation)
 }
 
 #[cfg(test)]
@@ -299,7 +485,7 @@ mod tests {
     fn force_of(inc: &[f64; N]) -> DiscreteForce {
         let (sec, s, l) = (section(), start(), 0.3);
         let t1 = force_and_tangent(&sec, &s, l);
-        discrete_force(&sec, l, &s, &t1.force, t1.energy, inc)
+        discrete_force(&sec, l, &s, &t1.force, t1.energy, None, inc)
     }
 
     const INC: [f64; N] = [
@@ -320,6 +506,39 @@ mod tests {
         assert!(
             (work - (w2 - w1)).abs() < 1e-14 * scale,
             "{work} {}",
+            w2 - w1
+        );
+        let f = |k: usize| nalgebra::Vector3::new(d.force[k], d.force[k + 1], d.force[k + 2]);
+        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
+        let mid = |r: &[f64; 3], k: usize| {
+            nalgebra::Vector3::new(
+                r[0] + 0.5 * INC[k],
+                r[1] + 0.5 * INC[k + 1],
+                r[2] + 0.5 * INC[k + 2],
+            )
+        };
+        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
+        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+    }
+
+    /// With Kelvin-Voigt damping the force does the energy change plus the
+    /// dissipation `l eta/h dE . diag(C, D) dE >= 0`, and still balances.
+    #[test]
+    fn damped_discrete_force_does_the_energy_change_plus_the_dissipation() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        let kv = KelvinVoigt::at_start(&sec, l, &s, l * 0.05 / 0.01);
+        let d = discrete_force(&sec, l, &s, &t1.force, t1.energy, Some(&kv), &INC);
+        let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, INC[i]));
+        let (_, dissipation) = damping_force(&Projection::new(l, &s, &v), &kv, &s, l, &INC);
+        let w2 = end_state(&s, &INC).energy(&sec, l);
+        let w1 = s.energy(&sec, l);
+        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let scale = d.force.amax();
+        assert!(dissipation > 0.1 * (w2 - w1).abs(), "{dissipation}");
+        assert!(
+            (work - (w2 - w1) - dissipation).abs() < 1e-14 * scale,
+            "{work} {} {dissipation}",
             w2 - w1
         );
         let f = |k: usize| nalgebra::Vector3::new(d.force[k], d.force[k + 1], d.force[k + 2]);

@@ -1,7 +1,9 @@
 //! The spatial rod's dynamics at a fixed length: an implicit time step that
 //! conserves energy exactly and linear and angular momentum exactly (in
 //! free flight; with the root clamped, energy), for the Simo-Reissner rod
-//! of [`super::element`], the root either clamped (the guide exit) or free.
+//! of [`super::element`], the root either clamped (the guide exit) or free,
+//! with optional Kelvin-Voigt damping whose dissipation the energy balance
+//! books exactly.
 //!
 //! # Inertia (Eq. D1)
 //!
@@ -137,25 +139,66 @@
 //! ([`super::discrete::Dual`]). Newton's quadratic convergence is measured
 //! by a test.
 //!
+//! # Kelvin-Voigt damping (Eq. D8)
+//!
+//! With `eta = damping_time > 0` the section stresses gain `eta diag(C, D)`
+//! times the strain rate. Over a step, with the strains `E = (Gamma, K)`
+//! of the two states, `dE = E_2 - E_1`, their derivatives `B_1`, `B_2` in
+//! the unknowns (first-order duals of the strain functions of
+//! [`super::element`]) and `B_m = (B_1 + B_2)/2`, the damping force is
+//!
+//! ```text
+//!   g_d = l eta/h Bbar^T diag(C, D) dE,
+//!   Bbar = B_m P + (dE - B_m P v) (G P v)^T / (P v . G P v),                         (D8)
+//! ```
+//!
+//! a discrete strain operator with `Bbar v = dE` exactly and `Bbar R = 0`,
+//! so that `g_d . v = D = l eta/h dE . diag(C, D) dE >= 0` exactly and the
+//! damping force, too, sums to zero and has no moment about the midpoint:
+//! the momenta stay conserved, and the energy balance is `E_2 - E_1 + D =
+//! 0` (the audit books `D`, [`SpatialStepInfo::dissipated`]). For a linear
+//! mode `B v` is `dE` and the force is `eta K (v_1 + v_2)/2`: the
+//! trapezoidal rule of `x'' + eta omega^2 x' + omega^2 x = 0`, damping
+//! ratio `eta omega / 2` as in the planar core (`tests/spatial_dynamics.rs`
+//! measures the decay per step against that rule's). The Jacobian of `g_d`
+//! carries every derivative except that of `B_2` (the second derivative of
+//! the strains), a relative error of the order of the strain increment:
+//! Newton then converges linearly at that rate (measured: residuals 1e-3,
+//! 3e-8, 2e-12), and the damped residual has a round-off floor of a few
+//! 1e-12 of its scale (its source, somewhere in the ratio of (D8), is not
+//! pinned down), so a damped run wants `newton_tolerance` of 1e-10 or more.
+//!
 //! # The energy audit and errors
 //!
 //! After Newton has converged, the step computes `T + W + V` of the new
-//! state from scratch and books `energy_residual = E_2 - E_1`; a step whose
-//! residual exceeds `energy_tolerance` times the run's energy scale (the
-//! largest `T + W + |V|` seen, at least `rhoA L |g| L + max(D)/L`), or whose
-//! Newton iteration does not converge, is refused with a
+//! state from scratch and books `energy_residual = E_2 - E_1 + D`; a step
+//! whose residual exceeds `energy_tolerance` times the run's energy scale
+//! (the largest `T + W + |V|` seen, at least `rhoA L |g| L + max(D)/L`), or
+//! whose Newton iteration does not converge, is refused with a
 //! [`SpatialDynamicsError`] and the state is left at the last accepted
 //! step (no step control here: the caller may retry with a shorter step).
 //!
+//! # Cost
+//!
+//! Each Newton iteration evaluates one second-order jet per element (the
+//! end state's force and tangent, [`super::jet`]) and each step one more
+//! (the start state's force): measured in `benches/spatial_step.rs` at
+//! about 120 times the planar core's cost per element per Newton iteration
+//! (2.4 ms against 19 us for a step of 6 elements, 149 ms against 0.68 ms
+//! for 384, on the shared build machine), far above issue 21's bound of 3.
+//! The jets are the cost; a hand-derived force and tangent checked against
+//! them to round-off is what would bring it down.
+//!
 //! # Not here yet
 //!
-//! Kelvin-Voigt damping, the moving grid (deployment, retraction: the
-//! transport terms of the planar model), a turning hub, a tip body and the
-//! high-frequency dissipation.
+//! The moving grid (deployment, retraction: the transport terms of the
+//! planar model, `../shared/design/formulation-notes.md`), a turning hub,
+//! a tip body and the high-frequency dissipation; the step is not wired
+//! into `Simulation`, the node or the recordings.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::discrete::{discrete_force, N};
+use super::discrete::{discrete_force, end_state, KelvinVoigt, N};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::{cayley_spatial_differential, Quat};
@@ -183,6 +226,9 @@ pub struct SpatialDynamicsProblem {
     pub root: SpatialRoot,
     /// [m/s^2]
     pub gravity: [f64; 3],
+    /// Kelvin-Voigt damping time `eta` [s] (`beam.damping_time`; 0: none):
+    /// the section stresses gain `eta diag(C, D)` times the strain rate.
+    pub damping_time: f64,
     /// [s]
     pub time_step: f64,
     /// Relative Newton tolerance on residual and increment.
@@ -227,8 +273,10 @@ pub struct SpatialStepInfo {
     pub newton_iterations: u32,
     /// The scaled residual of the last Newton iteration.
     pub residual: f64,
-    /// `E_2 - E_1` of the step [J] (zero in exact arithmetic).
+    /// `E_2 - E_1 + D` of the step [J] (zero in exact arithmetic).
     pub energy_residual: f64,
+    /// `D`, the energy the Kelvin-Voigt damping dissipated in the step [J].
+    pub dissipated: f64,
     /// The scaled residual before each of the first
     /// [`RESIDUAL_HISTORY`] Newton updates (0 beyond the last).
     pub residual_history: [f64; RESIDUAL_HISTORY],
@@ -291,6 +339,10 @@ pub struct SpatialRod {
     jac: SpatialTridiagonal,
     start_force: Vec<SVector<f64, N>>,
     start_energy: Vec<f64>,
+    /// The damping of each element over the step (empty without damping).
+    damping: Vec<KelvinVoigt>,
+    /// The energy dissipated by damping since the start [J].
+    dissipated: f64,
     /// `I_i1` and `pi_i1`.
     spatial_inertia: Vec<Matrix3<f64>>,
     spin: Vec<Vector3<f64>>,
@@ -336,6 +388,20 @@ impl SpatialRod {
             jac: SpatialTridiagonal::new(n + 1),
             start_force: vec![SVector::zeros(); n],
             start_energy: vec![0.0; n],
+            damping: if problem.damping_time > 0.0 {
+                vec![
+                    KelvinVoigt {
+                        weight: 0.0,
+                        stiffness: [0.0; 6],
+                        start_strains: [0.0; 6],
+                        start_operator: [[0.0; N]; 6],
+                    };
+                    n
+                ]
+            } else {
+                Vec::new()
+            },
+            dissipated: 0.0,
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             spin: vec![Vector3::zeros(); n + 1],
             problem,
@@ -526,9 +592,10 @@ impl SpatialRod {
         self.prepare(h);
         let mut residual_history = [0.0; RESIDUAL_HISTORY];
         let (iterations, residual) = self.newton(h, &mut residual_history)?;
+        let dissipated = self.dissipation();
         let saved = self.accept(h);
         let after = self.energies();
-        let energy_residual = after.total() - before.total();
+        let energy_residual = after.total() - before.total() + dissipated;
         let magnitude = after.kinetic + after.strain + after.gravity.abs();
         let scale = self.energy_scale.max(magnitude);
         let allowed = self.problem.energy_tolerance * scale;
@@ -541,12 +608,14 @@ impl SpatialRod {
             });
         }
         self.energy_scale = scale;
+        self.dissipated += dissipated;
         self.time += h;
         self.steps += 1;
         Ok(SpatialStepInfo {
             newton_iterations: iterations,
             residual,
             energy_residual,
+            dissipated,
             residual_history,
         })
     }
@@ -558,6 +627,11 @@ impl SpatialRod {
             let t = force_and_tangent(&self.problem.section, &self.element(e), self.l);
             self.start_force[e] = t.force;
             self.start_energy[e] = t.energy;
+        }
+        let weight = self.l * self.problem.damping_time / h;
+        for e in 0..self.damping.len() {
+            let start = self.element(e);
+            self.damping[e] = KelvinVoigt::at_start(&self.problem.section, self.l, &start, weight);
         }
         let first = self.first_free();
         for i in 0..self.r.len() {
@@ -627,6 +701,27 @@ impl SpatialRod {
         })
     }
 
+    /// The energy dissipated by damping since the start [J].
+    pub fn dissipated_energy(&self) -> f64 {
+        self.dissipated
+    }
+
+    /// `D = sum_e l eta/h dE . diag(C, D) dE` of the converged increments
+    /// (Eq. D8), before they are accepted.
+    fn dissipation(&self) -> f64 {
+        let mut total = 0.0;
+        for (e, kv) in self.damping.iter().enumerate() {
+            let start = self.element(e);
+            let end = end_state(&start, &self.element_unknowns(e)).strains(self.l);
+            let e1 = start.strains(self.l);
+            for k in 0..3 {
+                let (dg, dk) = (end.gamma[k] - e1.gamma[k], end.kappa[k] - e1.kappa[k]);
+                total += kv.weight * (kv.stiffness[k] * dg * dg + kv.stiffness[3 + k] * dk * dk);
+            }
+        }
+        total
+    }
+
     /// The increments of element `e`.
     fn element_unknowns(&self, e: usize) -> [f64; N] {
         std::array::from_fn(|k| self.z[6 * e + k])
@@ -653,6 +748,7 @@ impl SpatialRod {
                 &start,
                 &self.start_force[e],
                 self.start_energy[e],
+                self.damping.get(e),
                 &inc,
             );
             let mut k = d.jacobian;
@@ -709,8 +805,9 @@ impl SpatialRod {
         // each row's round-off is that of the larger of the two scales. The
         // internal force carries a round-off of about `eps` times the
         // stiffest section constant (the strains' absolute round-off is
-        // `eps`); as in the static solve, the scale is at least the level
-        // at which that round-off is `tol / 64` of it.
+        // `eps`), the damping stress `eta/h` times that; as in the static
+        // solve, the scale is at least the level at which that round-off is
+        // `tol / 64` of it.
         let sec = &self.problem.section;
         let stiffest = sec
             .axial
@@ -719,7 +816,8 @@ impl SpatialRod {
             .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
         let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
             * (self.problem.length / l)
-            * stiffest;
+            * stiffest
+            * (1.0 + self.problem.damping_time / h);
         let scale = [
             scale[0].max(scale[1] / l).max(floor),
             scale[1].max(scale[0] * l).max(floor * l),
@@ -801,6 +899,13 @@ fn validate(p: &SpatialDynamicsProblem) -> Result<(), SpatialDynamicsError> {
     positive("time_step", p.time_step)?;
     positive("newton_tolerance", p.newton_tolerance)?;
     positive("energy_tolerance", p.energy_tolerance)?;
+    if !(p.damping_time.is_finite() && p.damping_time >= 0.0) {
+        return Err(SpatialDynamicsError::Invalid {
+            what: "damping_time",
+            value: format!("{:?}", p.damping_time),
+            accepted: "a finite number >= 0 [s]",
+        });
+    }
     if p.elements == 0 {
         return Err(SpatialDynamicsError::Invalid {
             what: "elements",

@@ -1,6 +1,8 @@
 //! The spatial boom's core, first layer: the geometrically exact
-//! (Simo-Reissner) rod in three dimensions, its two-node element, and the
-//! static solve of the clamped rod. The planar core ([`super::element`],
+//! (Simo-Reissner) rod in three dimensions, its two-node element, the
+//! static solve of the clamped rod, and its time step at a fixed length,
+//! root clamped or free, conserving energy and linear and angular momentum
+//! exactly ([`dynamics`], with its discrete force in [`discrete`]). The planar core ([`super::element`],
 //! [`super::statics`], [`super::dynamics`]) is untouched by it; the planar
 //! element is this one's special case (below).
 //!
@@ -103,8 +105,11 @@
 //! rotation, composed with `R_m`'s dependence on both nodes: long,
 //! error-prone, and no more exact. The jet costs more per element (about 90
 //! numbers per intermediate); for the static solve that is immaterial. The
-//! dynamics, whose cost per element is bounded by the issue, should replace
-//! it by a hand-derived tangent checked against this one to round-off. The
+//! time step ([`dynamics`]) uses it too, once per element and Newton
+//! iteration, which makes its cost per element per Newton iteration about
+//! 120 times the planar one (`benches/spatial_step.rs`); the issue's bound
+//! of 3 on that cost needs a hand-derived force and tangent checked against
+//! this one to round-off. The
 //! unit tests check `g` against central differences of `W` and `K_T`
 //! against central differences of `g` along `exp(eps dtheta) R`.
 //!

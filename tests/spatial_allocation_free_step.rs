@@ -1,0 +1,119 @@
+//! `SpatialRod::step` allocates nothing: all its storage is allocated in
+//! `SpatialRod::new`. A counting global allocator counts every allocation
+//! made on the test's own thread (the harness's other threads cannot
+//! disturb the count), and the count over steps must be exactly zero, with
+//! the root clamped and in free flight, with and without Kelvin-Voigt
+//! damping, and through a refused step (Newton failure, the state
+//! restored). Nothing is timed.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use boomsim::core::spatial::{
+    SpatialDynamicsProblem, SpatialNodeState, SpatialRod, SpatialRoot, SpatialSection,
+};
+
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the
+// counter is a const-initialised thread-local `Cell` without destructor,
+// whose access never allocates.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+fn rod(root: SpatialRoot, max_newton_iterations: u32, damping_time: f64) -> SpatialRod {
+    let n = 12;
+    let mut rod = SpatialRod::new(SpatialDynamicsProblem {
+        section: SpatialSection {
+            axial: 1e3,
+            shear_y: 5e2,
+            shear_z: 4e2,
+            torsion: 1.0,
+            bending_y: 2.0,
+            bending_z: 1.5,
+        },
+        mass_per_length: 1.0,
+        rotary_inertia_per_length: [2e-3, 1e-3, 1e-3],
+        length: 1.0,
+        elements: n,
+        root,
+        gravity: [0.0, -9.81, 0.0],
+        damping_time,
+        time_step: 5e-3,
+        newton_tolerance: 1e-12,
+        max_newton_iterations,
+        energy_tolerance: 1e-9,
+    })
+    .unwrap();
+    let state: Vec<_> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let moving = root == SpatialRoot::Free || i > 0;
+            SpatialNodeState {
+                position: [s, 0.0, 0.0],
+                rotation: [1.0, 0.0, 0.0, 0.0],
+                velocity: if moving {
+                    [0.0, 0.3 * s, 2.0 * s]
+                } else {
+                    [0.0; 3]
+                },
+                angular_velocity: if moving { [3.0, -2.0, 0.5] } else { [0.0; 3] },
+            }
+        })
+        .collect();
+    rod.set_state(&state).unwrap();
+    rod
+}
+
+#[test]
+fn the_spatial_step_allocates_nothing_clamped_free_and_refused() {
+    for root in [SpatialRoot::Clamped, SpatialRoot::Free] {
+        for damping_time in [0.0, 0.01] {
+            let mut r = rod(root, 25, damping_time);
+            let before = allocations();
+            for _ in 0..50 {
+                r.step().unwrap();
+            }
+            assert_eq!(
+                allocations() - before,
+                0,
+                "{root:?}, damping {damping_time}"
+            );
+        }
+        // A refused step (one Newton iteration cannot converge).
+        let mut r = rod(root, 1, 0.0);
+        let before = allocations();
+        assert!(r.step().is_err());
+        assert_eq!(allocations() - before, 0, "{root:?}, refused step");
+    }
+}
