@@ -783,24 +783,7 @@ impl SpatialRod {
                 }
             }
         }
-        for i in first..self.r.len() {
-            let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let cay = Quat::cayley(&tau);
-            let rot = cay.matrix();
-            let inertia = &self.spatial_inertia[i];
-            let a = 2.0 / h * (inertia * Vector3::from(tau)) - self.spin[i];
-            let spin2 = rot * a;
-            let jr = (2.0 / h * rot * inertia
-                - spin2.cross_matrix() * cayley_spatial_differential(&tau))
-                / h;
-            self.jac.add_rotation_block(i, &jr);
-            for c in 0..3 {
-                self.res[6 * i + 3 + c] += (spin2[c] - self.spin[i][c]) / h;
-                scale[1] = scale[1]
-                    .max(spin2[c].abs() / h)
-                    .max(self.spin[i][c].abs() / h);
-            }
-        }
+        self.assemble_rotations(h, first, &mut scale[1]);
         // Forces and moments are commensurate through the element length:
         // each row's round-off is that of the larger of the two scales. The
         // internal force carries a round-off of about `eps` times the
@@ -833,6 +816,28 @@ impl SpatialRod {
             worst
         } else {
             f64::NAN
+        }
+    }
+
+    /// The nodal rigid bodies' part of (D4): `(pi_2 - pi_1)/h` into the
+    /// rotation rows of `res` and its exact derivative into `jac`; `scale`
+    /// grows to the largest of those terms.
+    fn assemble_rotations(&mut self, h: f64, first: usize, scale: &mut f64) {
+        for i in first..self.r.len() {
+            let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
+            let cay = Quat::cayley(&tau);
+            let rot = cay.matrix();
+            let inertia = &self.spatial_inertia[i];
+            let a = 2.0 / h * (inertia * Vector3::from(tau)) - self.spin[i];
+            let spin2 = rot * a;
+            let jr = (2.0 / h * rot * inertia
+                - spin2.cross_matrix() * cayley_spatial_differential(&tau))
+                / h;
+            self.jac.add_rotation_block(i, &jr);
+            for c in 0..3 {
+                self.res[6 * i + 3 + c] += (spin2[c] - self.spin[i][c]) / h;
+                *scale = scale.max(spin2[c].abs() / h).max(self.spin[i][c].abs() / h);
+            }
         }
     }
 
