@@ -12,7 +12,9 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use nalgebra::{SMatrix, SVector};
 
-use super::element::{force_and_tangent, strains_generic, ElementState, SpatialSection};
+use super::element::{
+    energy_generic, force_and_tangent, strains_generic, ElementState, SpatialSection,
+};
 use super::jet::{atan_sqrt_ratio_derivatives, Real};
 use super::rotation::{cayley_spatial_differential, Quat};
 
@@ -398,13 +400,11 @@ impl Real for Dual {
     }
 }
 
-/// The strains `(Gamma, K)` of the end state reached by the increments
-/// `inc` (`r + dx`, `cay(tau) R` at both nodes), with their derivatives in
-/// the increments.
-fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 6] {
-    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+/// The chord and the nodal rotations of the end state reached by the
+/// increments `v` (`r + dx`, `cay(tau) R` at both nodes), in duals.
+fn state_of_increment(start: &ElementState, v: &[Dual; N]) -> (V3, Quat<Dual>, Quat<Dual>) {
     let cayley = |k: usize| {
-        let t = part(&v, k);
+        let t = part(v, k);
         let s = (dot(&t, &t) * 0.25 + 1.0).sqrt().recip();
         Quat {
             w: s,
@@ -419,8 +419,31 @@ fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 
     let qb = cayley(9) * lift(&start.qb);
     let d: V3 =
         std::array::from_fn(|k| Dual::constant(start.rb[k] - start.ra[k]) + v[6 + k] - v[k]);
+    (d, qa, qb)
+}
+
+/// The strains `(Gamma, K)` of the end state reached by the increments
+/// `inc`, with their derivatives in the increments.
+fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 6] {
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+    let (d, qa, qb) = state_of_increment(start, &v);
     let (gamma, kappa) = strains_generic(&d, &qa, &qb, l);
     [gamma[0], gamma[1], gamma[2], kappa[0], kappa[1], kappa[2]]
+}
+
+/// The continuous force and the energy of an element state, by first-order
+/// duals (at zero increment the Cayley differential is the identity, so
+/// the gradient is the force conjugate to `(dr, dtheta)` of
+/// [`force_and_tangent`], at a seventh of its cost: no Hessian).
+pub(crate) fn force_and_energy(
+    section: &SpatialSection,
+    l: f64,
+    state: &ElementState,
+) -> (SVector<f64, N>, f64) {
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, 0.0));
+    let (d, qa, qb) = state_of_increment(state, &v);
+    let w = energy_generic(section, &d, &qa, &qb, l);
+    (SVector::<f64, N>::from_column_slice(&w.g), w.v)
 }
 
 /// The damping force `l eta/h Bbar^T diag(C, D) (E_2 - E_1)` with `Bbar =
@@ -552,6 +575,20 @@ mod tests {
         };
         let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
         assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+    }
+
+    /// The duals' force and energy are the jets' to round-off.
+    #[test]
+    fn first_order_force_agrees_with_the_jet() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t = force_and_tangent(&sec, &s, l);
+        let (f, w) = force_and_energy(&sec, l, &s);
+        assert!(
+            (f - t.force).amax() < 1e-14 * t.force.amax(),
+            "{f} {}",
+            t.force
+        );
+        assert!((w - t.energy).abs() < 1e-15 * t.energy.abs());
     }
 
     /// The Jacobian is the derivative of the force: central differences in

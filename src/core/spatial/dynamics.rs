@@ -198,8 +198,8 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::discrete::{discrete_force, end_state, KelvinVoigt, N};
-use super::element::{force_and_tangent, ElementState, SpatialSection};
+use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
+use super::element::{ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::{cayley_spatial_differential, Quat};
 
@@ -624,9 +624,9 @@ impl SpatialRod {
     /// spins, and the predictor `z = h (v, omega)`.
     fn prepare(&mut self, h: f64) {
         for e in 0..self.problem.elements {
-            let t = force_and_tangent(&self.problem.section, &self.element(e), self.l);
-            self.start_force[e] = t.force;
-            self.start_energy[e] = t.energy;
+            let (force, energy) = force_and_energy(&self.problem.section, self.l, &self.element(e));
+            self.start_force[e] = force;
+            self.start_energy[e] = energy;
         }
         let weight = self.l * self.problem.damping_time / h;
         for e in 0..self.damping.len() {

@@ -185,7 +185,7 @@ pub(crate) fn force_and_tangent(
         p[(6 + k, 9 + k)] = 1.0;
     }
     let g = SVector::<f64, VARS>::from_column_slice(&w.g);
-    let h = SMatrix::<f64, VARS, VARS>::from_fn(|i, j| 0.5 * (w.h[i][j] + w.h[j][i]));
+    let h = SMatrix::<f64, VARS, VARS>::from_fn(|i, j| w.hessian(i, j));
     let force = p.transpose() * g;
     let hessian = p.transpose() * h * p;
     ElementTangent {

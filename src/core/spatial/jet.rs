@@ -97,6 +97,9 @@ impl Real for f64 {
 }
 
 /// A value with its gradient and (symmetric) Hessian in [`VARS`] variables.
+/// Only the upper triangle of `h` (`h[i][j]`, `j >= i`) is carried: every
+/// operation is symmetric in `i, j`, so the lower one is never formed (it
+/// stays zero); [`Jet::hessian`] reads the full matrix.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Jet {
     pub v: f64,
@@ -112,13 +115,22 @@ impl Jet {
         jet
     }
 
+    /// The Hessian entry `(i, j)` from the upper triangle.
+    pub fn hessian(&self, i: usize, j: usize) -> f64 {
+        if j >= i {
+            self.h[i][j]
+        } else {
+            self.h[j][i]
+        }
+    }
+
     /// `f(self)` given `f`, `f'`, `f''` at `self.v` (the chain rule).
     #[inline(always)]
     fn map(self, f0: f64, f1: f64, f2: f64) -> Self {
         let mut out = Self::constant(f0);
         for i in 0..VARS {
             out.g[i] = f1 * self.g[i];
-            for j in 0..VARS {
+            for j in i..VARS {
                 out.h[i][j] = f1 * self.h[i][j] + f2 * self.g[i] * self.g[j];
             }
         }
@@ -161,7 +173,7 @@ impl Add for Jet {
         self.v += b.v;
         for i in 0..VARS {
             self.g[i] += b.g[i];
-            for j in 0..VARS {
+            for j in i..VARS {
                 self.h[i][j] += b.h[i][j];
             }
         }
@@ -192,7 +204,7 @@ impl Mul for Jet {
         let mut out = Self::constant(self.v * b.v);
         for i in 0..VARS {
             out.g[i] = self.v * b.g[i] + b.v * self.g[i];
-            for j in 0..VARS {
+            for j in i..VARS {
                 out.h[i][j] = self.v * b.h[i][j]
                     + b.v * self.h[i][j]
                     + self.g[i] * b.g[j]
@@ -227,7 +239,7 @@ impl Mul<f64> for Jet {
         self.v *= b;
         for i in 0..VARS {
             self.g[i] *= b;
-            for j in 0..VARS {
+            for j in i..VARS {
                 self.h[i][j] *= b;
             }
         }
@@ -280,7 +292,8 @@ mod tests {
         assert!((f.g[1] - s).abs() < 1e-15);
         assert!((f.h[0][0] + 3.0 / (4.0 * 2.0 * s)).abs() < 1e-15);
         assert!((f.h[0][1] - 1.0 / (2.0 * s)).abs() < 1e-15);
-        assert!((f.h[1][0] - f.h[0][1]).abs() < 1e-16);
+        assert_eq!(f.hessian(1, 0), f.h[0][1]);
+        assert_eq!(f.h[1][0], 0.0, "the lower triangle is never formed");
         assert_eq!(f.h[1][1], 0.0);
     }
 }
