@@ -735,4 +735,31 @@ fn bad_input_and_failed_steps_are_refused_by_name() {
     }
     assert_eq!(rod.node(4), before);
     assert_eq!(rod.steps(), 0);
+    // An audit that admits nothing: the step's round-off residual (not
+    // exactly zero within a few steps of a large motion) is refused by
+    // type, and the state stays at the last accepted step.
+    let mut p = problem(tumbling_section(), 4, SpatialRoot::Free, 0.01);
+    p.energy_tolerance = 1e-300;
+    let mut rod = SpatialRod::new(p).unwrap();
+    rod.set_state(&tumbling_state(4, 1.0, 0.5, Vector3::new(1.0, 0.0, 2.0)))
+        .unwrap();
+    let refused = (0..20).find_map(|_| {
+        let before = (rod.node(4), rod.steps());
+        match rod.step() {
+            Ok(_) => None,
+            Err(e) => Some((e, before)),
+        }
+    });
+    match refused {
+        Some((
+            SpatialDynamicsError::EnergyBalance {
+                residual, allowed, ..
+            },
+            before,
+        )) => {
+            assert!(residual.abs() > allowed);
+            assert_eq!((rod.node(4), rod.steps()), before);
+        }
+        other => panic!("{other:?}"),
+    }
 }

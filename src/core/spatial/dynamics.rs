@@ -346,6 +346,8 @@ pub struct SpatialRod {
     /// `I_i1` and `pi_i1`.
     spatial_inertia: Vec<Matrix3<f64>>,
     spin: Vec<Vector3<f64>>,
+    /// The start state while a step is audited.
+    saved: SavedState,
 }
 
 impl SpatialRod {
@@ -404,6 +406,12 @@ impl SpatialRod {
             dissipated: 0.0,
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             spin: vec![Vector3::zeros(); n + 1],
+            saved: SavedState {
+                r: vec![[0.0; 3]; n + 1],
+                q: vec![Quat::identity(); n + 1],
+                v: vec![[0.0; 3]; n + 1],
+                w: vec![[0.0; 3]; n + 1],
+            },
             problem,
         })
     }
@@ -593,14 +601,14 @@ impl SpatialRod {
         let mut residual_history = [0.0; RESIDUAL_HISTORY];
         let (iterations, residual) = self.newton(h, &mut residual_history)?;
         let dissipated = self.dissipation();
-        let saved = self.accept(h);
+        self.accept(h);
         let after = self.energies();
         let energy_residual = after.total() - before.total() + dissipated;
         let magnitude = after.kinetic + after.strain + after.gravity.abs();
         let scale = self.energy_scale.max(magnitude);
         let allowed = self.problem.energy_tolerance * scale;
         if energy_residual.is_nan() || energy_residual.abs() > allowed {
-            self.restore(saved);
+            self.restore();
             return Err(SpatialDynamicsError::EnergyBalance {
                 time: self.time,
                 residual: energy_residual,
@@ -841,11 +849,14 @@ impl SpatialRod {
         }
     }
 
-    /// Moves the converged increments into the state (D2); returns the
-    /// first free node, for [`Self::restore`].
-    fn accept(&mut self, h: f64) -> usize {
-        let first = self.first_free();
-        for i in first..self.r.len() {
+    /// Moves the converged increments into the state (D2), keeping the
+    /// start state for [`Self::restore`].
+    fn accept(&mut self, h: f64) {
+        self.saved.r.copy_from_slice(&self.r);
+        self.saved.q.copy_from_slice(&self.q);
+        self.saved.v.copy_from_slice(&self.v);
+        self.saved.w.copy_from_slice(&self.w);
+        for i in self.first_free()..self.r.len() {
             let dx = [self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]];
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
             // Body: W2 = 2 R1^T tau / h - W1.
@@ -857,24 +868,24 @@ impl SpatialRod {
             }
             self.q[i] = (Quat::cayley(&tau) * self.q[i]).normalized();
         }
-        first
     }
 
-    /// Undoes [`Self::accept`] from the increments still in `z`.
-    fn restore(&mut self, first: usize) {
-        let h = self.problem.time_step;
-        for i in first..self.r.len() {
-            let dx = [self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]];
-            let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            self.q[i] = (Quat::cayley(&tau).conj() * self.q[i]).normalized();
-            let body = self.q[i].rotate_back(&tau);
-            for k in 0..3 {
-                self.r[i][k] -= dx[k];
-                self.v[i][k] = 2.0 * dx[k] / h - self.v[i][k];
-                self.w[i][k] = 2.0 * body[k] / h - self.w[i][k];
-            }
-        }
+    /// Puts back the state [`Self::accept`] kept, bit for bit.
+    fn restore(&mut self) {
+        self.r.copy_from_slice(&self.saved.r);
+        self.q.copy_from_slice(&self.saved.q);
+        self.v.copy_from_slice(&self.saved.v);
+        self.w.copy_from_slice(&self.saved.w);
     }
+}
+
+/// A copy of the nodal state, allocated once.
+#[derive(Debug, Clone)]
+struct SavedState {
+    r: Vec<[f64; 3]>,
+    q: Vec<Quat<f64>>,
+    v: Vec<[f64; 3]>,
+    w: Vec<[f64; 3]>,
 }
 
 fn validate(p: &SpatialDynamicsProblem) -> Result<(), SpatialDynamicsError> {
