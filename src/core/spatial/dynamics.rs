@@ -181,13 +181,15 @@
 //! # Cost
 //!
 //! Each Newton iteration evaluates one second-order jet per element (the
-//! end state's force and tangent, [`super::jet`]) and each step one more
-//! (the start state's force): measured in `benches/spatial_step.rs` at
-//! about 120 times the planar core's cost per element per Newton iteration
-//! (2.4 ms against 19 us for a step of 6 elements, 149 ms against 0.68 ms
-//! for 384, on the shared build machine), far above issue 21's bound of 3.
-//! The jets are the cost; a hand-derived force and tangent checked against
-//! them to round-off is what would bring it down.
+//! end state's force and tangent, [`super::jet`]), each step one
+//! first-order dual per element (the start state's force): measured in
+//! `benches/spatial_step.rs` (the paper's example-1 beam held at full
+//! length) at 15-24 us per element per Newton iteration against the planar
+//! core's 0.22-0.42 us, 55 to 80 times its cost (6 to 384 elements; 291 us
+//! against 5.0 us for a step of 6 elements, 14.7 ms against 0.17 ms for
+//! 384), far above issue 21's bound of 3. The jets are the cost; a
+//! hand-derived force and tangent checked against them to round-off is
+//! what would bring it down.
 //!
 //! # Not here yet
 //!

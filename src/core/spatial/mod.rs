@@ -106,8 +106,8 @@
 //! error-prone, and no more exact. The jet costs more per element (about 90
 //! numbers per intermediate); for the static solve that is immaterial. The
 //! time step ([`dynamics`]) uses it too, once per element and Newton
-//! iteration, which makes its cost per element per Newton iteration about
-//! 120 times the planar one (`benches/spatial_step.rs`); the bound
+//! iteration, which makes its cost per element per Newton iteration 55 to
+//! 80 times the planar one (`benches/spatial_step.rs`); the bound
 //! of 3 on that cost needs a hand-derived force and tangent checked against
 //! this one to round-off. The
 //! unit tests check `g` against central differences of `W` and `K_T`
