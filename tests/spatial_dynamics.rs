@@ -335,10 +335,13 @@ fn torsion_section() -> SpatialSection {
     }
 }
 
-/// The measured torsional frequency of mode `k` of the clamped-free rod.
-fn torsion_frequency(n: usize, k: usize, h: f64) -> f64 {
+/// The clamped-free rod (`GJ = rho J = L = 1`) started in the shape of
+/// its torsional mode `k`, angular velocity `1e-5 sin((2k-1) pi s / 2)`
+/// (the chain's exact discrete mode, sampled).
+fn torsion_rod(n: usize, k: usize, h: f64, damping_time: f64) -> SpatialRod {
     let mut p = problem(torsion_section(), n, SpatialRoot::Clamped, h);
     p.rotary_inertia_per_length = [1.0, 0.5, 0.5];
+    p.damping_time = damping_time;
     let mut rod = SpatialRod::new(p).unwrap();
     let alpha = (2 * k - 1) as f64 * std::f64::consts::PI / 2.0;
     let state: Vec<_> = (0..=n)
@@ -350,7 +353,13 @@ fn torsion_frequency(n: usize, k: usize, h: f64) -> f64 {
         })
         .collect();
     rod.set_state(&state).unwrap();
-    let omega = alpha;
+    rod
+}
+
+/// The measured torsional frequency of mode `k` of the clamped-free rod.
+fn torsion_frequency(n: usize, k: usize, h: f64) -> f64 {
+    let mut rod = torsion_rod(n, k, h, 0.0);
+    let omega = (2 * k - 1) as f64 * std::f64::consts::PI / 2.0;
     let steps = (6.0 * 2.0 * std::f64::consts::PI / omega / h) as usize;
     let mut tip = Vec::with_capacity(steps);
     for _ in 0..steps {
@@ -425,20 +434,8 @@ fn sampled_decay(x: &[f64]) -> f64 {
 #[test]
 fn kelvin_voigt_damping_decays_a_torsional_mode_as_the_trapezoidal_rule_does() {
     let (n, h, eta) = (40, 0.05, 0.02);
-    let mut p = problem(torsion_section(), n, SpatialRoot::Clamped, h);
-    p.rotary_inertia_per_length = [1.0, 0.5, 0.5];
-    p.damping_time = eta;
-    let mut rod = SpatialRod::new(p).unwrap();
+    let mut rod = torsion_rod(n, 1, h, eta);
     let alpha = std::f64::consts::PI / 2.0;
-    let state: Vec<_> = (0..=n)
-        .map(|i| {
-            let s = i as f64 / n as f64;
-            let mut st = node(Vector3::new(s, 0.0, 0.0), UnitQuaternion::identity());
-            st.angular_velocity = [1e-5 * (alpha * s).sin(), 0.0, 0.0];
-            st
-        })
-        .collect();
-    rod.set_state(&state).unwrap();
     let e0 = rod.energies().total();
     let steps = (4.0 * 2.0 * std::f64::consts::PI / alpha / h) as usize;
     let mut tip = Vec::with_capacity(steps);

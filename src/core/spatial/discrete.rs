@@ -515,6 +515,22 @@ mod tests {
         0.02, -0.01, 0.03, 0.2, -0.1, 0.15, -0.01, 0.04, 0.02, -0.3, 0.25, 0.1,
     ];
 
+    /// The forces of `force` sum to zero and have no moment about the
+    /// midpoint positions of the increment `INC` from `s`, to round-off.
+    fn assert_balanced(force: &SVector<f64, N>, s: &ElementState, scale: f64) {
+        let f = |k: usize| nalgebra::Vector3::new(force[k], force[k + 1], force[k + 2]);
+        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
+        let mid = |r: &[f64; 3], k: usize| {
+            nalgebra::Vector3::new(
+                r[0] + 0.5 * INC[k],
+                r[1] + 0.5 * INC[k + 1],
+                r[2] + 0.5 * INC[k + 2],
+            )
+        };
+        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
+        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+    }
+
     /// The three conservation properties, for a large increment (rotations
     /// of 0.3-0.4 rad): `g . v = W2 - W1`, `sum f = 0`, `sum rbar x f + m =
     /// 0`, each to round-off of its terms.
@@ -531,17 +547,7 @@ mod tests {
             "{work} {}",
             w2 - w1
         );
-        let f = |k: usize| nalgebra::Vector3::new(d.force[k], d.force[k + 1], d.force[k + 2]);
-        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
-        let mid = |r: &[f64; 3], k: usize| {
-            nalgebra::Vector3::new(
-                r[0] + 0.5 * INC[k],
-                r[1] + 0.5 * INC[k + 1],
-                r[2] + 0.5 * INC[k + 2],
-            )
-        };
-        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
-        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+        assert_balanced(&d.force, &s, d.force.amax());
     }
 
     /// With Kelvin-Voigt damping the force does the energy change plus the
@@ -564,17 +570,7 @@ mod tests {
             "{work} {} {dissipation}",
             w2 - w1
         );
-        let f = |k: usize| nalgebra::Vector3::new(d.force[k], d.force[k + 1], d.force[k + 2]);
-        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
-        let mid = |r: &[f64; 3], k: usize| {
-            nalgebra::Vector3::new(
-                r[0] + 0.5 * INC[k],
-                r[1] + 0.5 * INC[k + 1],
-                r[2] + 0.5 * INC[k + 2],
-            )
-        };
-        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
-        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+        assert_balanced(&d.force, &s, d.force.amax());
     }
 
     /// The duals' force and energy are the jets' to round-off.
