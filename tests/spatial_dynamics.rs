@@ -598,10 +598,10 @@ fn a_clamped_rod_swinging_out_of_its_plane_keeps_its_energy_to_round_off() {
     assert!(de <= bound, "{de:e} > {bound:e}");
 }
 
-/// The long version: 10 minutes simulated, 120,000 steps (13 minutes at
-/// the test profile's opt-level on the shared build machine; `cargo test
-/// --no-default-features --test spatial_dynamics -- --ignored`). Measured:
-/// 1.6e-13 J against the bound 1.2e-8 J.
+/// The long version: 10 minutes simulated, 120,000 steps (2 to 13 minutes
+/// at the test profile's opt-level on the shared build machine, with its
+/// load; `cargo test --no-default-features --test spatial_dynamics --
+/// --ignored`). Measured: 2.9e-13 J against the bound 1.2e-8 J.
 #[test]
 #[ignore = "long: 120,000 steps; run with --ignored"]
 fn a_clamped_rod_held_for_ten_minutes_keeps_its_energy_to_round_off() {
