@@ -35,7 +35,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use boomsim::core::{solve_static, Params, StaticProblem};
-use boomsim::record::{topics, ReadError, Recording, TopicStream};
+use boomsim::record::{topic_names, ReadError, Recording, TopicStream};
 use boomsim::wire::{BoomState, NavPath, PoseStamped, RosMessage};
 
 /// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
@@ -346,7 +346,7 @@ fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotErro
         return Ok(p.deployment.max_length);
     }
     let mut l = f64::NAN;
-    stream_topic::<BoomState>(&rec.path, topics::STATE, false, |s| {
+    stream_topic::<BoomState>(&rec.path, topic_names::STATE, false, |s| {
         l = l.max(s.deployed_length)
     })?;
     if l.is_finite() && l > 0.0 {
@@ -375,7 +375,7 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
         // Decimated before the normalization: the extremes of a bucket are
         // the same after a division by L > 0.
         let mut tip = Decimated::default();
-        let rec = stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
+        let rec = stream_topic::<PoseStamped>(f, topic_names::TIP_POSE, true, |p| {
             tip.push((p.pose.position.x, p.pose.position.y))
         })?;
         let params = stored_params(&rec);
@@ -437,44 +437,47 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
 }
 
 fn tip_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
-    let mut series = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let mut tip = Decimated::default();
-        stream_topic::<PoseStamped>(f, topics::TIP_POSE, true, |p| {
-            tip.push((p.header.stamp.to_seconds(), p.pose.position.y))
-        })?;
-        series.push(Series {
-            label: Some(run_label(f)),
-            color: Some(i),
-            points: tip.points(),
-        });
-    }
-    Ok(Figure {
-        title: "Tip deflection".into(),
-        x_label: "time t [s]".into(),
-        y_label: "tip deflection y_tip [m]".into(),
-        series,
-        equal_aspect: false,
-    })
+    time_series_figure::<PoseStamped>(
+        files,
+        topic_names::TIP_POSE,
+        |p| (p.header.stamp.to_seconds(), p.pose.position.y),
+        "Tip deflection",
+        "tip deflection y_tip [m]",
+    )
 }
 
 fn hub_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
+    time_series_figure::<BoomState>(
+        files,
+        topic_names::STATE,
+        |s| (s.header.stamp.to_seconds(), s.hub_rate),
+        "Hub rate",
+        "hub rate [rad/s]",
+    )
+}
+
+/// One quantity of `topic` against time, one decimated series per file.
+fn time_series_figure<T: RosMessage>(
+    files: &[PathBuf],
+    topic: &str,
+    point: impl Fn(&T) -> (f64, f64),
+    title: &str,
+    y_label: &str,
+) -> Result<Figure, PlotError> {
     let mut series = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let mut rate = Decimated::default();
-        stream_topic::<BoomState>(f, topics::STATE, true, |s| {
-            rate.push((s.header.stamp.to_seconds(), s.hub_rate))
-        })?;
+        let mut values = Decimated::default();
+        stream_topic::<T>(f, topic, true, |m| values.push(point(&m)))?;
         series.push(Series {
             label: Some(run_label(f)),
             color: Some(i),
-            points: rate.points(),
+            points: values.points(),
         });
     }
     Ok(Figure {
-        title: "Hub rate".into(),
+        title: title.into(),
         x_label: "time t [s]".into(),
-        y_label: "hub rate [rad/s]".into(),
+        y_label: y_label.into(),
         series,
         equal_aspect: false,
     })
@@ -489,7 +492,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     // First pass: the time span of the shapes, which fixes the interval.
     let mut longest: f64 = 0.0;
     for f in files {
-        stream_topic::<NavPath>(f, topics::SHAPE, true, |s| {
+        stream_topic::<NavPath>(f, topic_names::SHAPE, true, |s| {
             longest = longest.max(s.header.stamp.to_seconds())
         })?;
     }
@@ -509,7 +512,7 @@ fn snapshots_figure(files: &[PathBuf], interval: Option<f64>) -> Result<Figure, 
     for (i, f) in files.iter().enumerate() {
         let mut next = 0.0;
         let mut first = true;
-        stream_topic::<NavPath>(f, topics::SHAPE, false, |shape| {
+        stream_topic::<NavPath>(f, topic_names::SHAPE, false, |shape| {
             let t = shape.header.stamp.to_seconds();
             // First shape at or after each multiple of dt (relative slack
             // for round-off in t = n h).

@@ -37,9 +37,9 @@
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
-//! the recorder (the same [`StepMessages`]), each command handed to the
-//! core at a boundary too; the commands a GUI sends are refused, clamped,
-//! counted and recorded as DDS commands are.
+//! the recorder (the same bytes, [`PublishedStep`]), each command handed
+//! to the core at a boundary too; the commands a GUI sends are refused,
+//! clamped, counted and recorded as DDS commands are.
 
 pub mod args;
 mod core_impl;
@@ -75,7 +75,7 @@ use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
 use crate::run::{Command, Inbox, Pacer, StopFlag};
-use crate::wire::{sim_time_nanos, StepMessages};
+use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -102,13 +102,6 @@ pub struct RunSummary {
     /// Why the recording stopped before the end (a full disk, say), with
     /// the simulated time it stopped at; the node went on publishing.
     pub recording_failure: Option<String>,
-}
-
-/// The messages of one publication tick, built from the driver's snapshot
-/// (what the loop hands to the recorder, then to DDS; public for the
-/// capacity benchmark, `benches/node_capacity.rs`).
-pub fn tick_messages(d: &Driver<impl Solver>) -> StepMessages {
-    StepMessages::of(d.snapshot())
 }
 
 impl deploy_to::ActionIo for RosIo {
@@ -226,6 +219,9 @@ struct NodeLoop<'a, S: Solver> {
     rate_meter: diagnostics::RateMeter,
     /// `~/deploy_to` goals ([`deploy_to::GoalDesk`]).
     goals: deploy_to::GoalDesk,
+    /// The messages of the last tick and their encoding, refilled in place
+    /// (the bytes recorded, served live and published).
+    out: PublishedStep,
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
@@ -263,6 +259,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
             goals: deploy_to::GoalDesk::default(),
+            out: PublishedStep::with_style(settings.marker_style),
         }
     }
 
@@ -341,8 +338,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             if until != Until::StepDue && now.duration_since(last_publish) >= Duration::from_secs(1)
             {
                 last_publish = now;
-                let out = self.step_messages();
-                self.io.publish(out);
+                self.refill();
+                self.io.publish(&self.out.encoding);
             }
         }
         if until != Until::StepDue {
@@ -380,24 +377,25 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         );
     }
 
-    /// Records, then publishes `out` (moved to DDS).
-    fn record_and_publish(&mut self, out: StepMessages) {
+    /// Records this tick's messages, then publishes them.
+    fn record_and_publish(&mut self) {
         let time = self.driver.snapshot().time;
-        self.recording.write(|r| r.tick(&out, time));
-        if let Some(live) = self.live.as_mut() {
-            // The messages encoded here are the ones just recorded.
-            let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
-        }
-        self.io.publish(out);
+        self.recording.write(|r| r.tick(&self.out.encoding, time));
+        self.publish_unrecorded();
     }
 
-    /// Publishes `out` (DDS and the live view) without recording it: the
-    /// state a pause holds, which is not a step of the run.
-    fn publish_unrecorded(&mut self, out: StepMessages) {
+    /// Publishes this tick's messages (DDS and the live view) without
+    /// recording them: the state a pause holds, which is not a step of the
+    /// run.
+    fn publish_unrecorded(&mut self) {
         if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_step(sim_time_nanos(self.driver.snapshot().time), &out);
+            // The bytes recorded, if recorded.
+            live.publish_step(
+                sim_time_nanos(self.driver.snapshot().time),
+                &self.out.encoding,
+            );
         }
-        self.io.publish(out);
+        self.io.publish(&self.out.encoding);
     }
 
     /// The static transform and the initial state, recorded and published.
@@ -414,21 +412,23 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             );
         }
         self.io.publish_tf_static(tf_static);
-        let first = self.step_messages();
-        self.record_and_publish(first);
+        self.refill();
+        self.record_and_publish();
     }
 
-    /// The messages of the snapshot, markers in the node's style.
-    fn step_messages(&self) -> StepMessages {
-        let mut out = StepMessages::with_style(self.settings.marker_style);
-        out.fill(self.driver.snapshot());
-        out
+    /// Refills this tick's messages from the driver's snapshot, markers in
+    /// the node's style, and encodes them once.
+    fn refill(&mut self) {
+        if let Err(e) = self.out.fill(self.driver.snapshot()) {
+            self.io
+                .log(LogLevel::Error, &format!("a step's message: {e}"));
+        }
     }
 
     /// `start_paused`: says that the clock is held at its start until an
     /// accepted speed command arrives (or a goal: [`Until::FirstCommand`]).
     fn say_held(&mut self) {
-        let topic = &self.settings.topics.deploy_speed;
+        let topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -459,8 +459,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         self.driver.snapshot().deployed_length
                     );
                     self.io.log(LogLevel::Info, &msg);
-                    let out = self.step_messages();
-                    self.record_and_publish(out);
+                    self.refill();
+                    self.record_and_publish();
                     (true, msg)
                 }
                 services::ServiceRequest::SetPaused(pause) => {
@@ -482,8 +482,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                         // before it whenever no step came between: issue 22,
                         // a burst of toggles made the file unreplayable).
                         self.driver.refresh_snapshot();
-                        let out = self.step_messages();
-                        self.publish_unrecorded(out);
+                        self.refill();
+                        self.publish_unrecorded();
                     }
                     self.paused = pause;
                     (true, msg)
@@ -496,7 +496,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// `~/set_paused(true)` taken: says so ([`Until::Resumed`] holds it).
     fn say_paused(&mut self) {
-        let topic = self.settings.topics.state.clone();
+        let topic = self.settings.topics[crate::wire::Topic::State].to_owned();
         self.status.print(&format!(
             "paused (~/set_paused); {topic} republished once a second"
         ));
@@ -543,7 +543,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         if taken_over {
             let reason = format!(
                 "a speed command on {} took over",
-                self.settings.topics.deploy_speed
+                &self.settings.topics[crate::wire::Topic::DeploySpeed]
             );
             self.end_goal(GoalStatusEnum::Aborted, false, reason);
         }
@@ -556,19 +556,19 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 std::thread::sleep(Duration::from_millis(20));
                 if now.duration_since(self.last_frozen_publish) >= Duration::from_secs(1) {
                     self.last_frozen_publish = now;
-                    self.io
-                        .publish_state_only(crate::wire::boom_state(self.driver.snapshot()));
+                    self.refill();
+                    self.io.publish_state_only(&self.out.encoding);
                 }
                 false
             }
         }
     }
 
-    /// The messages of this step, recorded, then moved to DDS (no copy).
+    /// The messages of this step, encoded once, recorded and published.
     fn publish_tick(&mut self) {
-        let out = self.step_messages();
-        (self.goals).feedback(&mut self.io, &out, self.driver.snapshot());
-        self.record_and_publish(out);
+        self.refill();
+        (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
+        self.record_and_publish();
     }
 
     /// `/diagnostics`, once a wall second (recorded too).
