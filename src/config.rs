@@ -273,6 +273,13 @@ fn to_params_and_model(
             })?,
         };
     }
+    if doc.contains_key("tip") {
+        return Err(type_error(
+            "tip.mass",
+            "the spatial model carries no tip body yet".into(),
+            "no [tip] table with solver.model = \"spatial\" (the planar model carries one)",
+        ));
+    }
     let gravity = spatial_gravity(&mut doc)
         .map_err(|found| type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
     let params = to_params(&doc, origin, text)?;
@@ -401,6 +408,7 @@ fn accepted_for(key: &str) -> &'static str {
             "two numbers [m/s^2], e.g. [0.0, -9.80665] (three with solver.model = \"spatial\")"
         }
         "model" => "\"planar\" (the default) or \"spatial\"",
+        "inertia" => "three numbers [Jx, Jy, Jz] [kg m^2], e.g. [0.0, 0.0, 0.01]",
         "spin_up" => "a table { rate = W, time = T } (rad/s, s)",
         "min_time_step" => "a number [s], e.g. 1.0e-6",
         _ => "a number (without quotes), e.g. 1.0e7",
@@ -531,6 +539,7 @@ pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
             "hub_inertia",
         ],
     ),
+    ("tip", &["mass", "inertia"]),
 ];
 
 /// Whether `SECTION.NAME` is a key of the configuration file (so that a
@@ -723,6 +732,7 @@ mod tests {
             .unwrap(),
             load(Some(&dir.join("spin-up.toml")), &[]).unwrap(),
             load(Some(&dir.join("spinning-deploy.toml")), &[]).unwrap(),
+            load(Some(&dir.join("tip-magnetometer.toml")), &[]).unwrap(),
         ] {
             let text = toml::to_string(&c.params).unwrap();
             let doc: toml::Table = toml::from_str(&text).unwrap();
@@ -765,6 +775,71 @@ mod tests {
         assert!(matches!(e, ConfigError::OverrideSyntax { .. }));
         let e = load(None, &sets(&["deployment.at_full_length=sideways"])).unwrap_err();
         assert!(e.to_string().contains("release"), "{e}");
+    }
+
+    /// `[tip]`: absent means no body and is not written out; the keys load
+    /// from a file and by `--set`; bad values are refused naming the file
+    /// and the key; the spatial model refuses the table by name.
+    #[test]
+    fn tip_body_keys_load_and_bad_values_are_refused_by_name() {
+        let plain = load(None, &[]).unwrap();
+        assert_eq!(plain.params.tip, None);
+        assert!(!plain.toml_text.contains("[tip]"), "{}", plain.toml_text);
+        let c = load(
+            None,
+            &sets(&["tip.mass=0.3", "tip.inertia=[0.0, 0.0, 2e-4]"]),
+        )
+        .unwrap();
+        let tip = c.params.tip.unwrap();
+        assert_eq!((tip.mass, tip.inertia), (0.3, [0.0, 0.0, 2e-4]));
+        // A point mass by default; the effective text loads back.
+        let c = load(None, &sets(&["tip.mass=0.3"])).unwrap();
+        assert_eq!(c.params.tip.unwrap().inertia, [0.0; 3]);
+        let again = from_toml_str(&c.toml_text, "again", &[]).unwrap();
+        assert_eq!(again.params, c.params);
+        let file = |table: &str| format!("{DEFAULT_TOML}\n[tip]\n{table}\n");
+        for (table, key, says) in [
+            ("mass = -0.1", "tip.mass", ">= 0"),
+            (
+                "mass = 0.1\ninertia = [0.0, 1e-3, 1e-3]",
+                "tip.inertia",
+                "Jx and Jy",
+            ),
+            (
+                "mass = 0.1\ninertia = [0.0, 0.0, -1e-3]",
+                "tip.inertia",
+                "Jz",
+            ),
+            (
+                "mass = 0.1\ninertia = [0.0, 1e-3]",
+                "tip.inertia",
+                "[Jx, Jy, Jz]",
+            ),
+            ("mass = \"heavy\"", "tip.mass", "a number"),
+            ("inertia = [0.0, 0.0, 1e-3]", "tip", "mass"),
+            ("mass = 0.1\ncentre = 2.0", "tip", "centre"),
+        ] {
+            let e = from_toml_str(&file(table), "boom.toml", &[]).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.contains("boom.toml") && msg.contains(key) && msg.contains(says),
+                "{table}: {msg}"
+            );
+        }
+        let e = load(
+            None,
+            &sets(&["tip.mass=1", "solver.transport=paper_literal"]),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("tip.mass"), "{e}");
+        let mut spatial = SPATIAL_SETS.to_vec();
+        spatial.push("tip.mass=0.1");
+        let e = from_toml_str_model(DEFAULT_TOML, "d", &sets(&spatial)).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("`tip.mass`") && msg.contains("spatial model"),
+            "{msg}"
+        );
     }
 
     #[test]

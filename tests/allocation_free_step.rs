@@ -203,10 +203,15 @@ fn a_step_cut_after_newton_failure_allocates_nothing() {
 
 /// A turning hub allocates nothing either: the spin-up manoeuvre
 /// (prescribed), and a free hub spun down by a deploying boom, whose step
-/// solves the beam several times for the hub's balance.
+/// solves the beam several times for the hub's balance, without and with
+/// a tip body.
 #[test]
 fn turning_and_free_hubs_allocate_nothing() {
-    for (name, steps) in [("spin-up", 400), ("spinning-deploy", 400)] {
+    for (name, steps) in [
+        ("spin-up", 400),
+        ("spinning-deploy", 400),
+        ("tip-magnetometer", 400),
+    ] {
         let mut sim = Simulation::new(common::config(name, &[])).unwrap();
         sim.step().unwrap();
         for step in 1..steps {

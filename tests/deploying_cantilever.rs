@@ -300,6 +300,7 @@ fn params(elements: usize, h: f64, l0: f64, v0: f64, transport: TransportModel) 
         },
         solver: common::tight_solver(elements, h, transport),
         base: Default::default(),
+        tip: None,
     }
 }
 

@@ -37,7 +37,7 @@ pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;
 pub use params::{
     AtFullLength, BaseMode, BaseParams, BeamParams, DeploymentParams, EnvironmentParams,
-    ParamError, Params, SolverParams, SpinUp, MAX_OFFLINE_STEPS,
+    ParamError, Params, SolverParams, SpinUp, TipParams, MAX_OFFLINE_STEPS,
 };
 pub use snapshot::{
     ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,

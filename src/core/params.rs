@@ -21,6 +21,70 @@ pub struct Params {
     /// stored configurations of fixed-base runs are unchanged.
     #[serde(default, skip_serializing_if = "BaseParams::is_fixed")]
     pub base: BaseParams,
+    /// A rigid body carried by the tip node (`[tip]`); absent means none,
+    /// and an absent table is not written back out, so that stored
+    /// configurations of runs without one are unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip: Option<TipParams>,
+}
+
+/// A rigid body fixed to the tip node, its centre of mass on the node (a
+/// payload: a magnetometer, an antenna feed, a sail corner). It moves with
+/// the tip node, the one material point of the moving grid that never
+/// streams through it (`core::grid`), through deployment, retraction and
+/// release: its mass and rotary inertia are lumped on the tip node's rows
+/// of `M1`, its weight on the tip node's load (`core::dynamics`, "The tip
+/// body").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TipParams {
+    /// m, the body's mass [kg], >= 0.
+    pub mass: f64,
+    /// `[Jx, Jy, Jz]`, the body's moments of inertia about the section
+    /// axes at the tip through the tip node [kg m^2] (x along the beam, z
+    /// normal to the plane of motion). The planar model turns about z
+    /// only: it uses `Jz` and refuses nonzero `Jx`, `Jy`. Default: a point
+    /// mass, `[0, 0, 0]`.
+    #[serde(default)]
+    pub inertia: [f64; 3],
+}
+
+impl TipParams {
+    /// The body's inertia on the planar nodal fields `(x, y, theta)`:
+    /// `(m, m, Jz)`.
+    pub fn planar_inertia(&self) -> [f64; 3] {
+        [self.mass, self.mass, self.inertia[2]]
+    }
+
+    fn validate(&self, transport: crate::core::grid::TransportModel) -> Result<(), ParamError> {
+        if !(self.mass.is_finite() && self.mass >= 0.0) {
+            return Err(ParamError {
+                key: "tip.mass",
+                value: format!("{:?}", self.mass),
+                accepted: "a finite number >= 0 (kilograms)".into(),
+            });
+        }
+        let [jx, jy, jz] = self.inertia;
+        if jx != 0.0 || jy != 0.0 || !(jz.is_finite() && jz >= 0.0) {
+            return Err(ParamError {
+                key: "tip.inertia",
+                value: format!("{:?}", self.inertia),
+                accepted: "[0.0, 0.0, Jz] with Jz a finite number >= 0 (kg m^2): the planar \
+                           model turns about z only, so Jx and Jy must be 0"
+                    .into(),
+            });
+        }
+        if transport != crate::core::grid::TransportModel::RelativeToGrid {
+            return Err(ParamError {
+                key: "tip.mass",
+                value: format!("{:?}", self.mass),
+                accepted: "a [tip] table only with solver.transport = \"relative_to_grid\" \
+                           (with \"paper_literal\" the tip node is not a material point)"
+                    .into(),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Cross-section properties of the (uniform) boom.
@@ -473,6 +537,9 @@ impl Params {
         positive("deployment.max_speed", d.max_speed)?;
         positive("deployment.max_acceleration", d.max_acceleration)?;
         self.base.validate()?;
+        if let Some(tip) = &self.tip {
+            tip.validate(self.solver.transport)?;
+        }
         finite("environment.gravity[0]", self.environment.gravity[0])?;
         finite("environment.gravity[1]", self.environment.gravity[1])?;
         let s = &self.solver;

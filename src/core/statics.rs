@@ -74,15 +74,20 @@ pub struct StaticProblem {
 }
 
 impl StaticProblem {
-    /// The fully deployed cantilever of a configuration under its gravity.
+    /// The fully deployed cantilever of a configuration under its gravity,
+    /// the weight of its tip body (`[tip]`) a dead tip force.
     pub fn full_length(params: &Params) -> Self {
+        let g = params.environment.gravity;
+        let tip_force = params
+            .tip
+            .map_or([0.0; 2], |tip| [tip.mass * g[0], tip.mass * g[1]]);
         Self {
             beam: params.beam.clone(),
             length: params.deployment.max_length,
             elements: params.solver.elements,
             load: StaticLoad {
-                gravity: params.environment.gravity,
-                tip_force: [0.0; 2],
+                gravity: g,
+                tip_force,
                 tip_moment: 0.0,
             },
             tolerance: params.solver.newton_tolerance,

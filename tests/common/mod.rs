@@ -108,5 +108,6 @@ pub fn held_unit_beam(
         },
         solver,
         base: Default::default(),
+        tip: None,
     }
 }

@@ -143,6 +143,16 @@ impl TangentSink for BlockTridiagonal {
     }
 }
 
+/// A tip body's part of the tip node's row (module docs of [`super`],
+/// "The tip body").
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TipLoad {
+    /// `(m, m, Jz)`, lumped on the tip node's diagonal of `M1`.
+    pub inertia: [f64; 3],
+    /// Its weight `m g` [N].
+    pub weight: Vector2<f64>,
+}
+
 /// The data of one sub-step's Newton system (Eqs. 43-46).
 pub(super) struct StepSystem<'a> {
     pub q1: &'a [f64],
@@ -156,6 +166,8 @@ pub(super) struct StepSystem<'a> {
     pub density: &'a [f64; 3],
     /// Gravity load of half an element, lumped on each of its nodes.
     pub gravity_node: Vector2<f64>,
+    /// The tip body, if any.
+    pub tip: Option<TipLoad>,
     pub element_length: f64,
     pub h: f64,
     /// `theta h`, the weight of `b` in the residual (`h/2` for the
@@ -316,6 +328,20 @@ impl StepSystem<'_> {
             );
             (carry_a, carry_b, carry_m2) = (a_b, b_b, m2_b);
             (carry_diag, carry_lower) = (diag_b, lower);
+        }
+        if let Some(tip) = &self.tip {
+            // `T (q2 - q1)/h` in `a`, the weight in `b`, `-T/h` in the
+            // tangent's diagonal block.
+            let base = 3 * (nodes - 1);
+            for k in 0..3 {
+                let velocity = (self.q2[base + k] - self.q1[base + k]) * inv_h;
+                carry_a[k] += tip.inertia[k] * velocity;
+                if S::WANTS_TANGENT {
+                    carry_diag[(k, k)] -= tip.inertia[k] * inv_h;
+                }
+            }
+            carry_b[0] += tip.weight.x;
+            carry_b[1] += tip.weight.y;
         }
         let row = NodeRow {
             node: nodes - 1,
@@ -486,7 +512,17 @@ mod tests {
             bending: 0.8,
         };
         let density = [0.4, 0.4, 2e-4];
-        for (chi, eta) in [(0.0, 0.0), (0.6, 0.0), (1.0, 3e-3)] {
+        let tip = Some(TipLoad {
+            inertia: [0.3, 0.3, 5e-4],
+            weight: Vector2::new(0.03, -2.9),
+        });
+        for (chi, eta, tip) in [
+            (0.0, 0.0, None),
+            (0.6, 0.0, None),
+            (1.0, 3e-3, None),
+            (0.0, 0.0, tip),
+            (0.6, 3e-3, tip),
+        ] {
             let mut kinetics = vec![ElementKinetics::default(); n];
             ElementKinetics::of_grid(&mut kinetics, h, &mid, 0.5 * (1.0 + chi));
             let lh = mid.element_length();
@@ -503,6 +539,7 @@ mod tests {
                     weights,
                     density: &density,
                     gravity_node: Vector2::new(0.1, -0.5),
+                    tip,
                     element_length: lh,
                     h,
                     theta_h: 0.5 * (1.0 + chi) * h,
@@ -533,7 +570,8 @@ mod tests {
                     let scale = 1.0 + fd.abs().max(exact.abs());
                     assert!(
                         (fd - exact).abs() <= 1e-6 * scale,
-                        "chi {chi}, eta {eta}: E[{i},{j}] = {exact} against {fd} by differences"
+                        "chi {chi}, eta {eta}, tip {}: E[{i},{j}] = {exact} against {fd} by differences",
+                        tip.is_some()
                     );
                 }
             }

@@ -255,6 +255,24 @@
 //! the clamp's impulse with the conserving velocity relation, is refused
 //! with `chi > 0` until its balance is derived.
 //!
+//! # The tip body (`[tip]`)
+//!
+//! A rigid body of mass `m` and rotary inertia `Jz` with its centre of
+//! mass on the tip node. The tip node is a material point (its transport
+//! speed `c(L)` is 0, [`super::grid`]), so the body's velocity is the tip
+//! node's grid velocity and its kinetic energy `1/2 (m |u_n|^2 + Jz
+//! omega_n^2)` is `1/2 u^T T u` with `T = diag(m, m, Jz)` on the tip node's
+//! rows: the body adds `T` to `M1` there and nothing to `M2`, `M3`. In
+//! the step that is `a_n += T (q2_n - q1_n)/h`, `b_n += (m g, 0)` and the
+//! tangent's diagonal block of the tip `-T/h`; the momenta `p` then carry
+//! the body's momentum in the tip node's entries, so that the total linear
+//! momentum and the reaction above include it unchanged, and the energy
+//! argument of [`observe`] holds as it stands (`T` is constant: a part of
+//! `M1` that does not move with the grid). The energies gain `1/2 u^T T
+//! u` and `-m g . r_n` ([`observe`], "A tip body"); a released beam flies
+//! with the body on. Without a `[tip]` table none of this is computed and
+//! every number is what it was before the table existed.
+//!
 //! # Events and step control
 //!
 //! The applied speed follows the command through the drive's limits
@@ -293,7 +311,7 @@ use super::snapshot::{
     ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
     Phase, Snapshot, TipState,
 };
-use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
+use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem, TipLoad};
 use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
 use travel::{DriveCommand, DrivePlan, TravelEvent};
@@ -507,6 +525,8 @@ pub struct Simulation {
     /// Density of each nodal field: (rhoA, rhoA, rhoI).
     density: [f64; 3],
     gravity: Vector2<f64>,
+    /// The tip body's inertia `(m, m, Jz)` on the tip node's fields.
+    tip: Option<[f64; 3]>,
     elements: usize,
 
     time: f64,
@@ -593,6 +613,16 @@ impl Simulation {
             let rate = hub.design_rate(hub_state);
             characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
         }
+        let tip = params.tip.map(|t| t.planar_inertia());
+        if let Some([mass, _, inertia]) = tip {
+            // Its weight's work over the length and its kinetic energy at
+            // the largest speeds of the run.
+            let reach = hub.radius + d.max_length;
+            let rate = hub.design_rate(hub_state);
+            characteristic += mass
+                * (gravity.norm() * d.max_length + d.max_speed.powi(2) + (reach * rate).powi(2))
+                + inertia * rate * rate;
+        }
         let mut sim = Self {
             stiffness: SectionStiffness::from(b),
             density: [
@@ -601,6 +631,7 @@ impl Simulation {
                 b.rotary_inertia_per_length,
             ],
             gravity,
+            tip,
             elements: n,
             time: 0.0,
             steps: 0,
@@ -624,8 +655,8 @@ impl Simulation {
             shapes: vec![ElementShape::default(); n],
             energy: StateEnergy::default(),
             energy_scale: characteristic,
-            kinematics: Kinematics::new(n + 1),
-            kinematics2: Kinematics::new(n + 1),
+            kinematics: Kinematics::new(n + 1, tip),
+            kinematics2: Kinematics::new(n + 1, tip),
             balance: EnergyBalance::default(),
             reaction: GuideReaction::default(),
             q2: vec![0.0; dofs],
@@ -667,6 +698,15 @@ impl Simulation {
                 };
                 sim.p[3 * i + 1] = sim.density[1] * rate * m1x;
                 sim.p[3 * i + 2] = sim.density[2] * rate * weight;
+            }
+        }
+        if let Some(inertia) = tip {
+            // The body moves with the tip node: `V e1 + Omega x_n e2`,
+            // `omega = Omega` (the tip's grid velocity is its material one).
+            let x = sim.q[3 * n];
+            let velocity = [speed, rate * x, rate];
+            for k in 0..3 {
+                sim.p[3 * n + k] += inertia[k] * velocity[k];
             }
         }
         sim.q_prev.copy_from_slice(&sim.q);
@@ -713,7 +753,20 @@ impl Simulation {
         StateEnergy {
             kinetic: self.kinematics.energy(grid).kinetic,
             strain: strain_energy(&self.stiffness, &self.shapes, l),
-            gravitational: gravitational_energy(&self.q, l, self.density[0], self.gravity),
+            gravitational: self.gravitational(&self.q, l),
+        }
+    }
+
+    /// The gravitational energy of the state `q` at element length `l`,
+    /// the tip body's `-m g . r_n` included.
+    fn gravitational(&self, q: &[f64], l: f64) -> f64 {
+        let beam = gravitational_energy(q, l, self.density[0], self.gravity);
+        match self.tip {
+            None => beam,
+            Some([mass, ..]) => {
+                let n = self.elements;
+                beam - mass * self.gravity.dot(&Vector2::new(q[3 * n], q[3 * n + 1]))
+            }
         }
     }
 
@@ -1188,7 +1241,6 @@ impl Simulation {
         exact_shapes(&self.q2, &mut self.shapes2);
         refuse_runaway(&self.shapes2, l2e)?;
         let k = &self.stiffness;
-        let (rho, g) = (self.density[0], self.gravity);
         let start = self.energy;
         let strain = (
             strain_energy(k, &self.shapes, lh),
@@ -1196,9 +1248,9 @@ impl Simulation {
             strain_energy(k, &self.shapes2, l2e),
         );
         let gravity = (
-            gravitational_energy(&self.q, lh, rho, g),
-            gravitational_energy(&self.q2, lh, rho, g),
-            gravitational_energy(&self.q2, l2e, rho, g),
+            self.gravitational(&self.q, lh),
+            self.gravitational(&self.q2, lh),
+            self.gravitational(&self.q2, l2e),
         );
         // The velocities of the candidate end state, once; the start
         // state's are those of `kinematics`.
@@ -1345,7 +1397,19 @@ impl Simulation {
                 sum += mu * (du_a * du_a + du_a * du_b + du_b * du_b);
             }
         }
-        0.5 * chi * l / 3.0 * sum
+        let beam = 0.5 * chi * l / 3.0 * sum;
+        match self.tip {
+            None => beam,
+            // The tip body's share of `du^T M1 du`.
+            Some(inertia) => {
+                let n = self.elements;
+                beam + 0.5
+                    * chi
+                    * (0..3)
+                        .map(|k| inertia[k] * change(3 * n + k).powi(2))
+                        .sum::<f64>()
+            }
+        }
     }
 
     /// The work of the turning guide on the beam over a sub-step (module
@@ -1375,9 +1439,9 @@ impl Simulation {
             self.hub.root_velocity(start).unwrap_or([0.0; 3]),
             self.hub.root_velocity(end).unwrap_or([0.0; 3]),
         );
-        let kappa = self.kinematics.root_schur();
         (0..3)
             .map(|k| {
+                let kappa = self.kinematics.root_schur(k, mid);
                 let step_velocity = (self.q2[k] - self.q[k]) / h;
                 let eps = step_velocity - 0.5 * (u1[k] + u2[k]);
                 impulse[k] * step_velocity - kappa * self.density[k] * lh * eps * (u2[k] - u1[k])
@@ -1685,6 +1749,10 @@ impl Simulation {
             weights,
             density: &self.density,
             gravity_node: self.gravity * (self.density[0] * 0.5 * l),
+            tip: self.tip.map(|inertia| TipLoad {
+                inertia,
+                weight: self.gravity * inertia[0],
+            }),
             element_length: l,
             h,
             theta_h: 0.5 * (1.0 + chi) * h,

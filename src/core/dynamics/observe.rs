@@ -37,6 +37,23 @@
 //! energy is conserved. Events between sub-steps (the stop at an end of
 //! travel, the release) change the grid at a fixed state: their jump
 //! `E(z, g_after) - E(z, g_before)` is added to the grid terms.
+//!
+//! # A tip body
+//!
+//! A tip body of inertia `t = (m, m, Jz)` on the nodal fields adds `t` to
+//! the tip node's diagonal of `M1` (the tip node is a material point: its
+//! transport speed is 0, so `M2`, `M3` gain nothing), and `1/2 t u_n^2` to
+//! `T`. `M1` is then no longer `l M1^`: per field, with `tau = t / rho`
+//! (a length), `M1 = rho (l M1^ + tau e_n e_n^T)`, and by Sherman-Morrison
+//! the grid velocities are those without the body corrected along one
+//! vector, `u = u^ - sigma u^_n z` with `z = M1^^-1 e_n` (on the free
+//! nodes) and `sigma = tau / (l + tau z_n)`: one more right-hand side of
+//! the factorization, solved once per factorization, and `sigma` per
+//! grid. The energy sums above do not carry that correction, so with a tip
+//! body `T` and `Phi` are integrated on each grid asked for directly from
+//! the nodal velocities, element by element (exact for the linear
+//! velocities), `O(n)` per grid. The balance of a step is the same
+//! identity: the body is part of `M1`, constant in time.
 
 use nalgebra::Vector2;
 
@@ -83,6 +100,34 @@ pub(super) struct Kinematics {
     root_velocity: Option<[f64; 3]>,
     sums: KineticSums,
     root_sums: RootSums,
+    /// The tip body's part, if there is one.
+    tip: Option<TipKinematics>,
+}
+
+/// What a tip body adds to [`Kinematics`] (module docs, "A tip body").
+#[derive(Debug, Clone)]
+struct TipKinematics {
+    /// `(m, m, Jz)` on the nodal fields.
+    inertia: [f64; 3],
+    /// `tau = inertia / density` per field, of the last observed state.
+    tau: [f64; 3],
+    /// The densities of the last observed state.
+    density: [f64; 3],
+    /// `z = M1^_ff^-1 e_n` on the nodes of the last factorization (0 on a
+    /// clamped root).
+    response: Vec<f64>,
+    /// The nodal differences `q_{i+1} - q_i`, 3 per element, of the last
+    /// observed state.
+    differences: Vec<f64>,
+}
+
+impl TipKinematics {
+    /// `sigma` of field `k` on elements of length `l`.
+    #[inline]
+    fn sigma(&self, k: usize, l: f64) -> f64 {
+        let n = self.response.len() - 1;
+        self.tau[k] / (l + self.tau[k] * self.response[n])
+    }
 }
 
 /// The sums of the moving root's part of the material velocity,
@@ -123,7 +168,9 @@ fn unit_transport(grid: &GridInstant) -> (f64, f64) {
 }
 
 impl Kinematics {
-    pub fn new(nodes: usize) -> Self {
+    /// The kinematics of `nodes` nodes, with a tip body of inertia
+    /// `(m, m, Jz)` on the last one if `tip` is given.
+    pub fn new(nodes: usize, tip: Option<[f64; 3]>) -> Self {
         Self {
             a: vec![0.0; 3 * nodes],
             b: vec![0.0; 3 * nodes],
@@ -134,6 +181,13 @@ impl Kinematics {
             root_velocity: None,
             sums: KineticSums::default(),
             root_sums: RootSums::default(),
+            tip: tip.map(|inertia| TipKinematics {
+                inertia,
+                tau: [0.0; 3],
+                density: [0.0; 3],
+                response: vec![0.0; nodes],
+                differences: vec![0.0; 3 * (nodes - 1)],
+            }),
         }
     }
 
@@ -173,13 +227,39 @@ impl Kinematics {
                 d[i] -= self.coefficient[i] * d[i + 1];
             }
         }
+        if let Some(tip) = self.tip.as_mut() {
+            // M1^_ff z = e_n.
+            let z = &mut tip.response;
+            z[..first].fill(0.0);
+            let mut y = 0.0;
+            for (i, (z, inv_pivot)) in z.iter_mut().zip(&self.inv_pivot).enumerate().skip(first) {
+                let rhs = if i == nodes - 1 { 1.0 } else { 0.0 };
+                y = (rhs - off * y) * inv_pivot;
+                *z = y;
+            }
+            for i in (first..nodes - 1).rev() {
+                z[i] -= self.coefficient[i] * z[i + 1];
+            }
+        }
     }
 
     /// The Schur complement of the unit `M1^` at a clamped root,
     /// `kappa = M1^_00 - M1^_0f M1^_ff^-1 M1^_f0 = 1/3 + d_1 / 6`: the unit
-    /// inertia a moving root drives (see the balance of a step).
-    pub fn root_schur(&self) -> f64 {
-        1.0 / 3.0 + self.root_response.get(1).copied().unwrap_or(0.0) / 6.0
+    /// inertia a moving root drives (see the balance of a step), of field
+    /// `k` on `grid`. With a tip body the response `d` is the corrected
+    /// one, `d - sigma d_n z` (module docs), which depends on the field and
+    /// the element length.
+    pub fn root_schur(&self, k: usize, grid: &GridInstant) -> f64 {
+        let d1 = self.root_response.get(1).copied().unwrap_or(0.0);
+        match &self.tip {
+            None => 1.0 / 3.0 + d1 / 6.0,
+            Some(tip) => {
+                let n = grid.elements;
+                let sigma = tip.sigma(k, grid.element_length());
+                let corrected = d1 - sigma * self.root_response[n] * tip.response[1];
+                1.0 / 3.0 + corrected / 6.0
+            }
+        }
     }
 
     /// Solves for `a` and `b` of the state `(q, p)` with the nodes `first..`
@@ -255,6 +335,13 @@ impl Kinematics {
             }
         }
         self.sums = sums;
+        if let Some(tip) = self.tip.as_mut() {
+            tip.density = *density;
+            tip.tau = std::array::from_fn(|k| tip.inertia[k] / density[k]);
+            for (j, difference) in tip.differences.iter_mut().enumerate() {
+                *difference = q[j + 3] - q[j];
+            }
+        }
         self.root_sums = RootSums::default();
         if let Some(u0) = self.root_velocity {
             // The root's part of the material velocity, `beta = u_0 d`, in
@@ -287,6 +374,9 @@ impl Kinematics {
 
     /// `T` and `Phi` (module docs) of the observed state on `grid`.
     pub fn energy(&self, grid: &GridInstant) -> KineticEnergy {
+        if let Some(tip) = &self.tip {
+            return self.energy_with_tip(tip, grid);
+        }
         let (l, v) = (grid.element_length(), grid.speed);
         let s = &self.sums;
         let mut energy = KineticEnergy {
@@ -304,9 +394,54 @@ impl Kinematics {
         energy
     }
 
+    /// `T` and `Phi` with a tip body (module docs, "A tip body"): the
+    /// integrals of `1/2 rho v^2` and `rho (u c q' + c^2 q'^2)` with the
+    /// material velocity `v = u + c q'` linear over each element, written
+    /// out, and the body's `1/2 t u_n^2`.
+    fn energy_with_tip(&self, tip: &TipKinematics, grid: &GridInstant) -> KineticEnergy {
+        let n = grid.elements;
+        let l = grid.element_length();
+        let mut energy = KineticEnergy::default();
+        let mut u_a: [f64; 3] = std::array::from_fn(|k| self.velocity(k, grid));
+        for e in 0..n {
+            let (ca, cb) = (grid.transport_speed(e), grid.transport_speed(e + 1));
+            let u_b: [f64; 3] = std::array::from_fn(|k| self.velocity(3 * e + 3 + k, grid));
+            for k in 0..3 {
+                let mu = tip.density[k];
+                let slope = tip.differences[3 * e + k] / l;
+                let (va, vb) = (u_a[k] + ca * slope, u_b[k] + cb * slope);
+                energy.kinetic += mu * l * (va * va + va * vb + vb * vb) / 6.0;
+                let uc = (2.0 * u_a[k] * ca + u_a[k] * cb + u_b[k] * ca + 2.0 * u_b[k] * cb) / 6.0;
+                let cc = (ca * ca + ca * cb + cb * cb) / 3.0;
+                energy.transport += mu * l * slope * (uc + cc * slope);
+            }
+            u_a = u_b;
+        }
+        for (inertia, u) in tip.inertia.iter().zip(u_a) {
+            energy.kinetic += 0.5 * inertia * u * u;
+        }
+        energy
+    }
+
     /// The grid velocity of `dof` on `grid`.
     #[inline]
     pub fn velocity(&self, dof: usize, grid: &GridInstant) -> f64 {
+        let u = self.velocity_without_tip(dof, grid);
+        match &self.tip {
+            None => u,
+            Some(tip) => {
+                let k = dof % 3;
+                let tip_dof = 3 * grid.elements + k;
+                let u_n = self.velocity_without_tip(tip_dof, grid);
+                u - tip.sigma(k, grid.element_length()) * u_n * tip.response[dof / 3]
+            }
+        }
+    }
+
+    /// The grid velocity of `dof` on `grid` were there no tip body, `u^`
+    /// of the module docs.
+    #[inline]
+    fn velocity_without_tip(&self, dof: usize, grid: &GridInstant) -> f64 {
         let u = (self.a[dof] - grid.speed * self.b[dof]) / grid.element_length();
         match self.root_velocity {
             Some(u0) => u + u0[dof % 3] * self.root_response[dof / 3],
@@ -385,9 +520,16 @@ mod tests {
         let density = [2.0, 2.0, 3e-3];
         let f = |i: usize, k: usize| ((i * 3 + k) as f64 * 0.37).sin();
         let q: Vec<f64> = (0..3 * (n + 1)).map(|j| f(j, 1) + 0.1 * j as f64).collect();
-        // The root free, clamped at rest, and clamped on a moving hub.
+        // The root free, clamped at rest, and clamped on a moving hub,
+        // without and with a tip body (a lumped `(m, m, Jz)` on the tip
+        // node's diagonal of `M1`).
         let root_motion = [0.3, -0.7, 1.9];
-        for (first, moving) in [(0, false), (1, false), (1, true)] {
+        let cases = [(0, false), (1, false), (1, true)];
+        let tips = [None, Some([0.7, 0.7, 4e-3])];
+        for ((first, moving), tip) in tips
+            .iter()
+            .flat_map(|tip| cases.iter().map(move |case| (*case, *tip)))
+        {
             let u: Vec<f64> = (0..3 * (n + 1))
                 .map(|j| match (j < 3 * first, moving) {
                     (true, false) => 0.0,
@@ -410,13 +552,18 @@ mod tests {
                     }
                 }
             }
-            let mut kin = Kinematics::new(n + 1);
+            if let Some(t) = tip {
+                for (k, inertia) in t.iter().enumerate() {
+                    p[3 * n + k] += inertia * u[3 * n + k];
+                }
+            }
+            let mut kin = Kinematics::new(n + 1, tip);
             kin.observe(&q, &p, &grid, &density, first, root_velocity);
             for (j, want) in u.iter().enumerate() {
                 let got = kin.velocity(j, &grid);
                 assert!(
                     (got - want).abs() < 1e-12,
-                    "first {first}, moving {moving}, dof {j}"
+                    "first {first}, moving {moving}, tip {tip:?}, dof {j}"
                 );
             }
             // The kinetic energy and the transport part from the sums
@@ -438,6 +585,11 @@ mod tests {
                         uu * cc * s + cc * cc * s * s
                     };
                     transport += mu * l * (f(0.0) + 4.0 * f(0.5) + f(1.0)) / 6.0;
+                }
+            }
+            if let Some(t) = tip {
+                for (k, inertia) in t.iter().enumerate() {
+                    kinetic += 0.5 * inertia * u[3 * n + k] * u[3 * n + k];
                 }
             }
             let e = kin.energy(&grid);
