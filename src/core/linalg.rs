@@ -140,20 +140,14 @@ impl BlockTridiagonal {
         self.diag[e + 1] += k.fixed_view::<3, 3>(3, 3);
     }
 
-    /// Sets the blocks of block row `node` (`lower` is ignored on the first
+    /// Sets the blocks of a block row (`lower` is ignored on the first
     /// node, `upper` on the last).
     #[cfg(feature = "faer-lu")]
     #[inline]
-    pub fn set_row(
-        &mut self,
-        node: usize,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
-    ) {
-        self.diag[node] = *diag;
-        self.lower[node] = *lower;
-        self.upper[node] = *upper;
+    pub fn set_row(&mut self, row: BlockRow) {
+        self.diag[row.node] = *row.diag;
+        self.lower[row.node] = *row.lower;
+        self.upper[row.node] = *row.upper;
     }
 
     /// Solves `A x = b` for the nodes `first..nodes` (the rows and columns
@@ -169,11 +163,14 @@ impl BlockTridiagonal {
         }
         self.factor.begin(first);
         for i in first..n {
+            let row = BlockRow {
+                node: i,
+                diag: &self.diag[i],
+                lower: &self.lower[i],
+                upper: &self.upper[i],
+            };
             let g = self.factor.eliminate(
-                i,
-                &self.diag[i],
-                &self.lower[i],
-                &self.upper[i],
+                row,
                 Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]),
             );
             rhs[3 * i..3 * i + 3].copy_from_slice(g.as_slice());
@@ -284,6 +281,16 @@ pub struct BlockThomas {
     singular: Option<SingularPivot>,
 }
 
+/// Block row `node` of a block-tridiagonal matrix: the blocks left of
+/// (`lower`), on (`diag`) and right of (`upper`) its diagonal.
+#[derive(Debug, Clone, Copy)]
+pub struct BlockRow<'a> {
+    pub node: usize,
+    pub diag: &'a Matrix3<f64>,
+    pub lower: &'a Matrix3<f64>,
+    pub upper: &'a Matrix3<f64>,
+}
+
 impl BlockThomas {
     pub fn new(nodes: usize) -> Self {
         Self {
@@ -301,21 +308,20 @@ impl BlockThomas {
         self.singular = None;
     }
 
-    /// Eliminates block row `node` (rows must come in node order; rows before
+    /// Eliminates a block row (rows must come in node order; rows before
     /// `first` are skipped, `lower` is ignored on the row `first` and `upper`
     /// on the last row) with right-hand side `rhs`, and returns its reduced
     /// right-hand side `g`, which the caller keeps in the solution vector
     /// for [`Self::back_substitute`]. After a singular pivot the remaining
     /// rows are skipped and the back substitution reports it.
     #[inline]
-    pub fn eliminate(
-        &mut self,
-        node: usize,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
-        rhs: Vector3<f64>,
-    ) -> Vector3<f64> {
+    pub fn eliminate(&mut self, row: BlockRow, rhs: Vector3<f64>) -> Vector3<f64> {
+        let BlockRow {
+            node,
+            diag,
+            lower,
+            upper,
+        } = row;
         if node < self.first || self.singular.is_some() {
             return rhs;
         }

@@ -19,9 +19,9 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::core::element::{self, ElementShape, SectionStiffness, StressWeights};
 use crate::core::grid::GridInstant;
-use crate::core::linalg::BlockThomas;
 #[cfg(feature = "faer-lu")]
 use crate::core::linalg::BlockTridiagonal;
+use crate::core::linalg::{BlockRow, BlockThomas};
 
 /// Per-element kinetic coefficients of a sub-step: `M2 = [[-wa, wa], [-wb,
 /// wb]]`, `M3 = s3 [1 -1; -1 1]` per unit density, and the kinetic part of
@@ -81,14 +81,7 @@ impl ElementKinetics {
 pub(super) trait TangentSink {
     /// Whether the tangent is wanted at all.
     const WANTS_TANGENT: bool;
-    fn row(
-        &mut self,
-        node: usize,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
-        residual: Vector3<f64>,
-    ) -> Vector3<f64>;
+    fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64>;
 }
 
 /// A residual-only assembly: `r` keeps the residual.
@@ -97,14 +90,7 @@ pub(super) struct NoTangent;
 impl TangentSink for NoTangent {
     const WANTS_TANGENT: bool = false;
     #[inline]
-    fn row(
-        &mut self,
-        _: usize,
-        _: &Matrix3<f64>,
-        _: &Matrix3<f64>,
-        _: &Matrix3<f64>,
-        residual: Vector3<f64>,
-    ) -> Vector3<f64> {
+    fn row(&mut self, _: BlockRow, residual: Vector3<f64>) -> Vector3<f64> {
         residual
     }
 }
@@ -113,15 +99,8 @@ impl TangentSink for NoTangent {
 impl TangentSink for BlockThomas {
     const WANTS_TANGENT: bool = true;
     #[inline]
-    fn row(
-        &mut self,
-        node: usize,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
-        residual: Vector3<f64>,
-    ) -> Vector3<f64> {
-        self.eliminate(node, diag, lower, upper, -residual)
+    fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64> {
+        self.eliminate(row, -residual)
     }
 }
 
@@ -130,15 +109,8 @@ impl TangentSink for BlockThomas {
 impl TangentSink for BlockTridiagonal {
     const WANTS_TANGENT: bool = true;
     #[inline]
-    fn row(
-        &mut self,
-        node: usize,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
-        residual: Vector3<f64>,
-    ) -> Vector3<f64> {
-        self.set_row(node, diag, lower, upper);
+    fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64> {
+        self.set_row(row);
         -residual
     }
 }
@@ -447,7 +419,13 @@ impl NodeRow {
         } else if self.node == 0 {
             out.root_residual = [residual[0], residual[1], residual[2]];
         }
-        let kept = sink.row(self.node, diag, lower, upper, residual);
+        let row = BlockRow {
+            node: self.node,
+            diag,
+            lower,
+            upper,
+        };
+        let kept = sink.row(row, residual);
         r[base..base + 3].copy_from_slice(kept.as_slice());
     }
 }
@@ -466,15 +444,8 @@ mod tests {
 
     impl TangentSink for Rows {
         const WANTS_TANGENT: bool = true;
-        fn row(
-            &mut self,
-            node: usize,
-            diag: &Matrix3<f64>,
-            lower: &Matrix3<f64>,
-            upper: &Matrix3<f64>,
-            residual: Vector3<f64>,
-        ) -> Vector3<f64> {
-            self.0[node] = [*lower, *diag, *upper];
+        fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64> {
+            self.0[row.node] = [*row.lower, *row.diag, *row.upper];
             residual
         }
     }

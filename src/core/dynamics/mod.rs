@@ -896,15 +896,9 @@ impl Simulation {
         if Self::accepts_speed_command(speed) {
             self.length_goal = None;
             let limit = self.params.deployment.max_speed;
-            self.commanded_speed = speed.clamp(-limit, limit);
-            if speed.abs() > limit {
-                self.clamped_commands += 1;
-                return Ok(CommandOutcome::Clamped {
-                    requested: speed,
-                    applied: self.commanded_speed,
-                });
-            }
-            Ok(CommandOutcome::Applied { speed })
+            let outcome = self.clamp_command(speed, limit);
+            self.commanded_speed = outcome.applied();
+            Ok(outcome)
         } else {
             self.rejected_commands += 1;
             Err(CommandError {
@@ -1026,16 +1020,23 @@ impl Simulation {
                 previous: self.commanded_rate,
             });
         }
-        let limit = self.hub.max_rate;
-        self.commanded_rate = rate.clamp(-limit, limit);
-        if rate.abs() > limit {
+        let outcome = self.clamp_command(rate, self.hub.max_rate);
+        self.commanded_rate = outcome.applied();
+        Ok(outcome)
+    }
+
+    /// An accepted command `value` within `±limit`: in force as given, or
+    /// clamped to the limit and counted.
+    fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
+        if value.abs() > limit {
             self.clamped_commands += 1;
-            return Ok(CommandOutcome::Clamped {
-                requested: rate,
-                applied: self.commanded_rate,
-            });
+            CommandOutcome::Clamped {
+                requested: value,
+                applied: value.clamp(-limit, limit),
+            }
+        } else {
+            CommandOutcome::Applied { speed: value }
         }
-        Ok(CommandOutcome::Applied { speed: rate })
     }
 
     fn grid(&self) -> GridInstant {
