@@ -57,13 +57,12 @@ impl TipParams {
     }
 
     fn validate(&self, transport: crate::core::grid::TransportModel) -> Result<(), ParamError> {
-        if !(self.mass.is_finite() && self.mass >= 0.0) {
-            return Err(ParamError {
-                key: "tip.mass",
-                value: format!("{:?}", self.mass),
-                accepted: "a finite number >= 0 (kilograms)".into(),
-            });
-        }
+        require(
+            self.mass.is_finite() && self.mass >= 0.0,
+            "tip.mass",
+            self.mass,
+            || "a finite number >= 0 (kilograms)".into(),
+        )?;
         let [jx, jy, jz] = self.inertia;
         if jx != 0.0 || jy != 0.0 || !(jz.is_finite() && jz >= 0.0) {
             return Err(ParamError {
@@ -74,16 +73,16 @@ impl TipParams {
                     .into(),
             });
         }
-        if transport != crate::core::grid::TransportModel::RelativeToGrid {
-            return Err(ParamError {
-                key: "tip.mass",
-                value: format!("{:?}", self.mass),
-                accepted: "a [tip] table only with solver.transport = \"relative_to_grid\" \
-                           (with \"paper_literal\" the tip node is not a material point)"
-                    .into(),
-            });
-        }
-        Ok(())
+        require(
+            transport == crate::core::grid::TransportModel::RelativeToGrid,
+            "tip.mass",
+            self.mass,
+            || {
+                "a [tip] table only with solver.transport = \"relative_to_grid\" (with \
+                 \"paper_literal\" the tip node is not a material point)"
+                    .into()
+            },
+        )
     }
 }
 
@@ -257,28 +256,30 @@ impl BaseParams {
     }
 
     fn validate(&self) -> Result<(), ParamError> {
-        if !(self.hub_radius.is_finite() && self.hub_radius >= 0.0) {
-            return Err(ParamError {
-                key: "base.hub_radius",
-                value: format!("{:?}", self.hub_radius),
-                accepted: "a finite number >= 0 (metres)".into(),
-            });
-        }
+        let radius = self.hub_radius;
+        require(
+            radius.is_finite() && radius >= 0.0,
+            "base.hub_radius",
+            radius,
+            || "a finite number >= 0 (metres)".into(),
+        )?;
         positive("base.max_rate", self.max_rate)?;
         positive(
             "base.max_angular_acceleration",
             self.max_angular_acceleration,
         )?;
-        if !(self.initial_rate.is_finite() && self.initial_rate.abs() <= self.max_rate) {
-            return Err(ParamError {
-                key: "base.initial_rate",
-                value: format!("{:?}", self.initial_rate),
-                accepted: format!(
+        let rate = self.initial_rate;
+        require(
+            rate.is_finite() && rate.abs() <= self.max_rate,
+            "base.initial_rate",
+            rate,
+            || {
+                format!(
                     "a finite rate with |initial_rate| <= base.max_rate ({} rad/s)",
                     self.max_rate
-                ),
-            });
-        }
+                )
+            },
+        )?;
         if self.mode == BaseMode::Fixed && !self.is_fixed() {
             let key = if self.hub_radius != 0.0 {
                 "base.hub_radius"
@@ -317,35 +318,29 @@ impl BaseParams {
                     });
                 }
             }
-            _ if self.hub_inertia != 0.0 => {
-                return Err(ParamError {
-                    key: "base.hub_inertia",
-                    value: format!("{:?}", self.hub_inertia),
-                    accepted: "only with base.mode = \"free\"".into(),
-                });
-            }
-            _ => {}
+            _ => require(
+                self.hub_inertia == 0.0,
+                "base.hub_inertia",
+                self.hub_inertia,
+                || "only with base.mode = \"free\"".into(),
+            )?,
         }
         if let Some(spin) = self.spin_up {
-            if !(spin.rate.is_finite() && spin.rate.abs() <= self.max_rate) {
-                return Err(ParamError {
-                    key: "base.spin_up.rate",
-                    value: format!("{:?}", spin.rate),
-                    accepted: format!(
+            require(
+                spin.rate.is_finite() && spin.rate.abs() <= self.max_rate,
+                "base.spin_up.rate",
+                spin.rate,
+                || {
+                    format!(
                         "a finite rate with |rate| <= base.max_rate ({} rad/s)",
                         self.max_rate
-                    ),
-                });
-            }
+                    )
+                },
+            )?;
             positive("base.spin_up.time", spin.time)?;
-            if self.initial_rate != 0.0 {
-                return Err(ParamError {
-                    key: "base.initial_rate",
-                    value: format!("{:?}", self.initial_rate),
-                    accepted: "0 when base.spin_up is given (the manoeuvre starts from rest)"
-                        .into(),
-                });
-            }
+            require(self.initial_rate == 0.0, "base.initial_rate", rate, || {
+                "0 when base.spin_up is given (the manoeuvre starts from rest)".into()
+            })?;
         }
         Ok(())
     }
@@ -465,27 +460,150 @@ pub struct ParamError {
     pub accepted: String,
 }
 
-fn positive(key: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 {
+/// `Ok` if `holds`, else the error naming `key`, its value `value` and
+/// what would be accepted.
+fn require(
+    holds: bool,
+    key: &'static str,
+    value: f64,
+    accepted: impl FnOnce() -> String,
+) -> Result<(), ParamError> {
+    if holds {
         Ok(())
     } else {
         Err(ParamError {
             key,
-            value: format!("{v:?}"),
-            accepted: "a finite number > 0".into(),
+            value: format!("{value:?}"),
+            accepted: accepted(),
         })
     }
 }
 
+fn positive(key: &'static str, v: f64) -> Result<(), ParamError> {
+    require(v.is_finite() && v > 0.0, key, v, || {
+        "a finite number > 0".into()
+    })
+}
+
 fn finite(key: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() {
+    require(v.is_finite(), key, v, || "a finite number".into())
+}
+
+/// A number in the open interval (0, 1).
+fn fraction(key: &'static str, v: f64) -> Result<(), ParamError> {
+    require(v.is_finite() && v > 0.0 && v < 1.0, key, v, || {
+        "a number in (0, 1)".into()
+    })
+}
+
+impl BeamParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        positive("beam.axial_stiffness", self.axial_stiffness)?;
+        positive("beam.shear_stiffness", self.shear_stiffness)?;
+        positive("beam.bending_stiffness", self.bending_stiffness)?;
+        positive("beam.mass_per_length", self.mass_per_length)?;
+        positive(
+            "beam.rotary_inertia_per_length",
+            self.rotary_inertia_per_length,
+        )?;
+        let eta = self.damping_time;
+        require(
+            eta.is_finite() && eta >= 0.0,
+            "beam.damping_time",
+            eta,
+            || "a finite number >= 0 (seconds; 0 = undamped)".into(),
+        )
+    }
+}
+
+impl DeploymentParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        positive("deployment.min_length", self.min_length)?;
+        positive("deployment.initial_length", self.initial_length)?;
+        positive("deployment.max_length", self.max_length)?;
+        require(
+            self.min_length <= self.initial_length,
+            "deployment.min_length",
+            self.min_length,
+            || {
+                format!(
+                    "0 < min_length <= deployment.initial_length ({})",
+                    self.initial_length
+                )
+            },
+        )?;
+        require(
+            self.initial_length < self.max_length,
+            "deployment.initial_length",
+            self.initial_length,
+            || {
+                format!(
+                    "min_length <= initial_length < deployment.max_length ({})",
+                    self.max_length
+                )
+            },
+        )?;
+        finite("deployment.speed", self.speed)?;
+        positive("deployment.max_speed", self.max_speed)?;
+        positive("deployment.max_acceleration", self.max_acceleration)
+    }
+}
+
+impl SolverParams {
+    /// Checks the solver's values; `base` is the base they run with (the
+    /// high-frequency dissipation is refused on a turning hub).
+    fn validate(&self, base: BaseMode) -> Result<(), ParamError> {
+        if self.elements == 0 || self.elements > 1_000_000 {
+            return Err(ParamError {
+                key: "solver.elements",
+                value: format!("{:?}", self.elements),
+                accepted: "an integer from 1 to 1000000".into(),
+            });
+        }
+        positive("solver.time_step", self.time_step)?;
+        let duration = self.duration;
+        require(
+            duration.is_finite() && duration >= 0.0,
+            "solver.duration",
+            duration,
+            || "a finite number >= 0".into(),
+        )?;
+        fraction("solver.newton_tolerance", self.newton_tolerance)?;
+        fraction("solver.energy_tolerance", self.energy_tolerance)?;
+        if self.max_newton_iterations == 0 {
+            return Err(ParamError {
+                key: "solver.max_newton_iterations",
+                value: "0".into(),
+                accepted: "an integer >= 1".into(),
+            });
+        }
+        let chi = self.high_frequency_dissipation;
+        require(
+            (0.0..=1.0).contains(&chi),
+            "solver.high_frequency_dissipation",
+            chi,
+            || "a number in [0, 1] (0 = the energy-conserving scheme)".into(),
+        )?;
+        require(
+            chi == 0.0 || base == BaseMode::Fixed,
+            "solver.high_frequency_dissipation",
+            chi,
+            || {
+                "0 with base.mode = \"prescribed\" or \"free\" (the dissipative \
+                 scheme's energy balance on a turning hub is not derived yet); any \
+                 value in [0, 1] with base.mode = \"fixed\""
+                    .into()
+            },
+        )?;
+        if let Some(m) = self.min_time_step {
+            require(
+                m.is_finite() && m > 0.0 && m <= self.time_step,
+                "solver.min_time_step",
+                m,
+                || format!("0 < min_time_step <= solver.time_step ({})", self.time_step),
+            )?;
+        }
         Ok(())
-    } else {
-        Err(ParamError {
-            key,
-            value: format!("{v:?}"),
-            accepted: "a finite number".into(),
-        })
     }
 }
 
@@ -493,121 +611,15 @@ impl Params {
     /// Checks every value against its accepted range; the first offending
     /// key is reported.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let b = &self.beam;
-        positive("beam.axial_stiffness", b.axial_stiffness)?;
-        positive("beam.shear_stiffness", b.shear_stiffness)?;
-        positive("beam.bending_stiffness", b.bending_stiffness)?;
-        positive("beam.mass_per_length", b.mass_per_length)?;
-        positive(
-            "beam.rotary_inertia_per_length",
-            b.rotary_inertia_per_length,
-        )?;
-        if !(b.damping_time.is_finite() && b.damping_time >= 0.0) {
-            return Err(ParamError {
-                key: "beam.damping_time",
-                value: format!("{:?}", b.damping_time),
-                accepted: "a finite number >= 0 (seconds; 0 = undamped)".into(),
-            });
-        }
-        let d = &self.deployment;
-        positive("deployment.min_length", d.min_length)?;
-        positive("deployment.initial_length", d.initial_length)?;
-        positive("deployment.max_length", d.max_length)?;
-        if d.min_length > d.initial_length {
-            return Err(ParamError {
-                key: "deployment.min_length",
-                value: format!("{:?}", d.min_length),
-                accepted: format!(
-                    "0 < min_length <= deployment.initial_length ({})",
-                    d.initial_length
-                ),
-            });
-        }
-        if d.initial_length >= d.max_length {
-            return Err(ParamError {
-                key: "deployment.initial_length",
-                value: format!("{:?}", d.initial_length),
-                accepted: format!(
-                    "min_length <= initial_length < deployment.max_length ({})",
-                    d.max_length
-                ),
-            });
-        }
-        finite("deployment.speed", d.speed)?;
-        positive("deployment.max_speed", d.max_speed)?;
-        positive("deployment.max_acceleration", d.max_acceleration)?;
+        self.beam.validate()?;
+        self.deployment.validate()?;
         self.base.validate()?;
         if let Some(tip) = &self.tip {
             tip.validate(self.solver.transport)?;
         }
         finite("environment.gravity[0]", self.environment.gravity[0])?;
         finite("environment.gravity[1]", self.environment.gravity[1])?;
-        let s = &self.solver;
-        if s.elements == 0 || s.elements > 1_000_000 {
-            return Err(ParamError {
-                key: "solver.elements",
-                value: format!("{:?}", s.elements),
-                accepted: "an integer from 1 to 1000000".into(),
-            });
-        }
-        positive("solver.time_step", s.time_step)?;
-        if !(s.duration.is_finite() && s.duration >= 0.0) {
-            return Err(ParamError {
-                key: "solver.duration",
-                value: format!("{:?}", s.duration),
-                accepted: "a finite number >= 0".into(),
-            });
-        }
-        if !(s.newton_tolerance.is_finite() && s.newton_tolerance > 0.0 && s.newton_tolerance < 1.0)
-        {
-            return Err(ParamError {
-                key: "solver.newton_tolerance",
-                value: format!("{:?}", s.newton_tolerance),
-                accepted: "a number in (0, 1)".into(),
-            });
-        }
-        if !(s.energy_tolerance.is_finite() && s.energy_tolerance > 0.0 && s.energy_tolerance < 1.0)
-        {
-            return Err(ParamError {
-                key: "solver.energy_tolerance",
-                value: format!("{:?}", s.energy_tolerance),
-                accepted: "a number in (0, 1)".into(),
-            });
-        }
-        if s.max_newton_iterations == 0 {
-            return Err(ParamError {
-                key: "solver.max_newton_iterations",
-                value: "0".into(),
-                accepted: "an integer >= 1".into(),
-            });
-        }
-        if !(s.high_frequency_dissipation >= 0.0 && s.high_frequency_dissipation <= 1.0) {
-            return Err(ParamError {
-                key: "solver.high_frequency_dissipation",
-                value: format!("{:?}", s.high_frequency_dissipation),
-                accepted: "a number in [0, 1] (0 = the energy-conserving scheme)".into(),
-            });
-        }
-        if s.high_frequency_dissipation > 0.0 && self.base.mode != BaseMode::Fixed {
-            return Err(ParamError {
-                key: "solver.high_frequency_dissipation",
-                value: format!("{:?}", s.high_frequency_dissipation),
-                accepted: "0 with base.mode = \"prescribed\" or \"free\" (the dissipative \
-                           scheme's energy balance on a turning hub is not derived yet); any \
-                           value in [0, 1] with base.mode = \"fixed\""
-                    .into(),
-            });
-        }
-        if let Some(m) = s.min_time_step {
-            if !(m.is_finite() && m > 0.0 && m <= s.time_step) {
-                return Err(ParamError {
-                    key: "solver.min_time_step",
-                    value: format!("{m:?}"),
-                    accepted: format!("0 < min_time_step <= solver.time_step ({})", s.time_step),
-                });
-            }
-        }
-        Ok(())
+        self.solver.validate(self.base.mode)
     }
 }
 

@@ -217,53 +217,31 @@ impl StepSystem<'_> {
                 && r.len() == 3 * nodes
                 && p2.len() == 3 * nodes
         );
-        let l = self.element_length;
-        let h = self.h;
-        let inv_h = 1.0 / h;
-        let theta_h = self.theta_h;
-        let (l3, l6) = (l / 3.0, l / 6.0);
-        let density = *self.density;
         let mut out = Assembled {
             norm: [0.0; 3],
             scale: [0.0; 2],
             root_residual: [0.0; 3],
         };
-        // Accumulators of the node shared with the previous element.
-        let mut carry_a = [0.0f64; 3];
-        let mut carry_b = [0.0f64; 3];
+        let mut output = RowOutput {
+            r,
+            p2,
+            out: &mut out,
+        };
+        // The sums of the node shared with the previous element, and its
+        // diagonal and lower blocks.
+        let mut carry = NodeSums::default();
         let mut carry_diag = Matrix3::zeros();
         let mut carry_lower = Matrix3::zeros();
-        // `M2 (q2 - q1)` of the node shared with the previous element (the
-        // dissipative scheme only).
-        let mut carry_m2 = [0.0f64; 3];
         for (e, (kin, s1)) in self.kinetics.iter().zip(self.shapes1).enumerate() {
             let base = 3 * e;
             let q1: &[f64; 6] = self.q1[base..base + 6].try_into().unwrap();
             let q2: &[f64; 6] = self.q2[base..base + 6].try_into().unwrap();
             let s2 = &ElementShape::advanced(q2, s1);
-            let (mut a_a, mut b_a) = (carry_a, carry_b);
-            let (mut a_b, mut b_b) = ([0.0f64; 3], [0.0f64; 3]);
-            let (mut m2_a, mut m2_b) = (carry_m2, [0.0f64; 3]);
-            for k in 0..3 {
-                let mu = density[k];
-                let (q1a, q1b) = (q1[k], q1[3 + k]);
-                let (q2a, q2b) = (q2[k], q2[3 + k]);
-                let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
-                let slope = 0.5 * (q1b + q2b) - 0.5 * (q1a + q2a);
-                let transport = kin.wa * qda + kin.wb * qdb;
-                a_a[k] += mu * (l3 * qda + l6 * qdb + kin.wa * slope);
-                a_b[k] += mu * (l6 * qda + l3 * qdb + kin.wb * slope);
-                b_a[k] += mu * (-transport - kin.s3 * slope);
-                b_b[k] += mu * (transport + kin.s3 * slope);
-                if DISSIPATIVE {
-                    let change = (q2b - q1b) - (q2a - q1a);
-                    (m2_a[k], m2_b[k]) = (m2_a[k] + mu * kin.wa * change, mu * kin.wb * change);
-                }
-            }
+            let mut sums = [carry, NodeSums::default()];
+            self.add_kinetic_terms::<DISSIPATIVE>(kin, q1, q2, &mut sums);
             let discrete = element::discrete_force(self.stiffness, s1, s2, self.weights);
-            let f = discrete.force;
             let [diag_a, upper, lower, diag_b] = if S::WANTS_TANGENT {
-                element_tangent(&discrete, kin, &density, theta_h, carry_diag)
+                element_tangent(&discrete, kin, self.density, self.theta_h, carry_diag)
             } else {
                 [
                     carry_diag,
@@ -272,67 +250,103 @@ impl StepSystem<'_> {
                     Matrix3::zeros(),
                 ]
             };
-            for i in 0..3 {
-                b_a[i] -= f[i];
-                b_b[i] -= f[3 + i];
-            }
-            b_a[0] += self.gravity_node.x;
-            b_a[1] += self.gravity_node.y;
-            b_b[0] += self.gravity_node.x;
-            b_b[1] += self.gravity_node.y;
+            self.add_force_and_weight(&discrete.force, &mut sums);
             // Node e has seen both its elements.
-            let row = NodeRow {
+            let row = BlockRow {
                 node: e,
-                a: a_a,
-                b: b_a,
-                m2_change: m2_a,
+                diag: &diag_a,
+                lower: &carry_lower,
+                upper: &upper,
             };
-            row.finish::<S, DISSIPATIVE>(
-                self,
-                theta_h,
-                r,
-                p2,
-                &mut out,
-                sink,
-                &diag_a,
-                &carry_lower,
-                &upper,
-            );
-            (carry_a, carry_b, carry_m2) = (a_b, b_b, m2_b);
+            sums[0].finish::<S, DISSIPATIVE>(self, row, &mut output, sink);
+            carry = sums[1];
             (carry_diag, carry_lower) = (diag_b, lower);
         }
         if let Some(tip) = &self.tip {
-            // `T (q2 - q1)/h` in `a`, the weight in `b`, `-T/h` in the
-            // tangent's diagonal block.
-            let base = 3 * (nodes - 1);
-            for k in 0..3 {
-                let velocity = (self.q2[base + k] - self.q1[base + k]) * inv_h;
-                carry_a[k] += tip.inertia[k] * velocity;
-                if S::WANTS_TANGENT {
-                    carry_diag[(k, k)] -= tip.inertia[k] * inv_h;
-                }
-            }
-            carry_b[0] += tip.weight.x;
-            carry_b[1] += tip.weight.y;
+            self.add_tip_body::<S>(tip, &mut carry, &mut carry_diag);
         }
-        let row = NodeRow {
+        let row = BlockRow {
             node: nodes - 1,
-            a: carry_a,
-            b: carry_b,
-            m2_change: carry_m2,
+            diag: &carry_diag,
+            lower: &carry_lower,
+            upper: &Matrix3::zeros(),
         };
-        row.finish::<S, DISSIPATIVE>(
-            self,
-            theta_h,
-            r,
-            p2,
-            &mut out,
-            sink,
-            &carry_diag,
-            &carry_lower,
-            &Matrix3::zeros(),
-        );
+        carry.finish::<S, DISSIPATIVE>(self, row, &mut output, sink);
         out
+    }
+
+    /// Adds the kinetic terms of element `kin` between the states `q1`,
+    /// `q2` of its nodes to `a`, `b` (and, dissipative, `M2 (q2 - q1)`) of
+    /// its first node (`sums[0]`) and its second (`sums[1]`).
+    #[inline(always)]
+    fn add_kinetic_terms<const DISSIPATIVE: bool>(
+        &self,
+        kin: &ElementKinetics,
+        q1: &[f64; 6],
+        q2: &[f64; 6],
+        sums: &mut [NodeSums; 2],
+    ) {
+        let l = self.element_length;
+        let inv_h = 1.0 / self.h;
+        let (l3, l6) = (l / 3.0, l / 6.0);
+        let [node_a, node_b] = sums;
+        for k in 0..3 {
+            let mu = self.density[k];
+            let (q1a, q1b) = (q1[k], q1[3 + k]);
+            let (q2a, q2b) = (q2[k], q2[3 + k]);
+            let (qda, qdb) = ((q2a - q1a) * inv_h, (q2b - q1b) * inv_h);
+            let slope = 0.5 * (q1b + q2b) - 0.5 * (q1a + q2a);
+            let transport = kin.wa * qda + kin.wb * qdb;
+            node_a.a[k] += mu * (l3 * qda + l6 * qdb + kin.wa * slope);
+            node_b.a[k] += mu * (l6 * qda + l3 * qdb + kin.wb * slope);
+            node_a.b[k] += mu * (-transport - kin.s3 * slope);
+            node_b.b[k] += mu * (transport + kin.s3 * slope);
+            if DISSIPATIVE {
+                let change = (q2b - q1b) - (q2a - q1a);
+                (node_a.m2_change[k], node_b.m2_change[k]) = (
+                    node_a.m2_change[k] + mu * kin.wa * change,
+                    mu * kin.wb * change,
+                );
+            }
+        }
+    }
+
+    /// Subtracts an element's internal force `force` from `b` of its two
+    /// nodes and adds the lumped weight.
+    #[inline(always)]
+    fn add_force_and_weight(&self, force: &nalgebra::Vector6<f64>, sums: &mut [NodeSums; 2]) {
+        let [node_a, node_b] = sums;
+        for i in 0..3 {
+            node_a.b[i] -= force[i];
+            node_b.b[i] -= force[3 + i];
+        }
+        node_a.b[0] += self.gravity_node.x;
+        node_a.b[1] += self.gravity_node.y;
+        node_b.b[0] += self.gravity_node.x;
+        node_b.b[1] += self.gravity_node.y;
+    }
+
+    /// The tip body's part of the tip node (module docs of [`super`], "The
+    /// tip body"): `T (q2 - q1)/h` in `a`, the weight in `b`, `-T/h` in the
+    /// tangent's diagonal block `diag`.
+    #[inline(always)]
+    fn add_tip_body<S: TangentSink>(
+        &self,
+        tip: &TipLoad,
+        sums: &mut NodeSums,
+        diag: &mut Matrix3<f64>,
+    ) {
+        let inv_h = 1.0 / self.h;
+        let base = self.q1.len() - 3;
+        for k in 0..3 {
+            let velocity = (self.q2[base + k] - self.q1[base + k]) * inv_h;
+            sums.a[k] += tip.inertia[k] * velocity;
+            if S::WANTS_TANGENT {
+                diag[(k, k)] -= tip.inertia[k] * inv_h;
+            }
+        }
+        sums.b[0] += tip.weight.x;
+        sums.b[1] += tip.weight.y;
     }
 }
 
@@ -362,35 +376,38 @@ fn element_tangent(
     [aa, ab, ba, bb]
 }
 
-/// The sums `a`, `b` of one node, complete.
-struct NodeRow {
-    node: usize,
+/// The sums `a`, `b` of one node, as its elements are visited.
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeSums {
     a: [f64; 3],
     b: [f64; 3],
     /// `[M2 (q2 - q1)]` of the node (zero unless dissipative).
     m2_change: [f64; 3],
 }
 
-impl NodeRow {
-    /// Writes the node's residual and `p2`, updates the residual norm and
-    /// scale, and hands the block row to `sink`.
+/// Where the assembly writes: the residual (or what the sink keeps of
+/// it), `p2`, and the norms.
+struct RowOutput<'a> {
+    r: &'a mut [f64],
+    p2: &'a mut [f64],
+    out: &'a mut Assembled,
+}
+
+impl NodeSums {
+    /// With the node complete: writes its residual and `p2`, updates the
+    /// residual norm and scale, and hands its block row to `sink`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn finish<S: TangentSink, const DISSIPATIVE: bool>(
         &self,
         system: &StepSystem,
-        theta_h: f64,
-        r: &mut [f64],
-        p2: &mut [f64],
-        out: &mut Assembled,
+        row: BlockRow,
+        output: &mut RowOutput,
         sink: &mut S,
-        diag: &Matrix3<f64>,
-        lower: &Matrix3<f64>,
-        upper: &Matrix3<f64>,
     ) {
-        let base = 3 * self.node;
+        let theta_h = system.theta_h;
+        let base = 3 * row.node;
         let p1: &[f64; 3] = system.p1[base..base + 3].try_into().unwrap();
-        let p2: &mut [f64; 3] = (&mut p2[base..base + 3]).try_into().unwrap();
+        let p2: &mut [f64; 3] = (&mut output.p2[base..base + 3]).try_into().unwrap();
         let mut residual = Vector3::zeros();
         let rest_h = system.h - theta_h;
         for k in 0..3 {
@@ -405,7 +422,8 @@ impl NodeRow {
                 p2[k] += kinematic;
             }
         }
-        if self.node >= system.first {
+        let out = &mut *output.out;
+        if row.node >= system.first {
             for k in 0..3 {
                 let kind = usize::from(k == 2);
                 out.norm[kind] = max_into(out.norm[kind], residual[k].abs());
@@ -416,17 +434,11 @@ impl NodeRow {
                 );
                 out.scale[kind] = max_into(out.scale[kind], term);
             }
-        } else if self.node == 0 {
+        } else if row.node == 0 {
             out.root_residual = [residual[0], residual[1], residual[2]];
         }
-        let row = BlockRow {
-            node: self.node,
-            diag,
-            lower,
-            upper,
-        };
         let kept = sink.row(row, residual);
-        r[base..base + 3].copy_from_slice(kept.as_slice());
+        output.r[base..base + 3].copy_from_slice(kept.as_slice());
     }
 }
 

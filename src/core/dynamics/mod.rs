@@ -602,27 +602,8 @@ impl Simulation {
         let speed = d.speed.clamp(-d.max_speed, d.max_speed);
         let gravity = Vector2::new(params.environment.gravity[0], params.environment.gravity[1]);
         let (hub, hub_state) = Hub::new(&params.base);
-        let mut characteristic = b.mass_per_length
-            * d.max_length
-            * (gravity.norm() * d.max_length + d.max_speed * d.max_speed)
-            + b.bending_stiffness / d.max_length;
-        if hub.moving {
-            // The kinetic energy of the beam turning rigidly at the rate
-            // the run is set up for.
-            let reach = hub.radius + d.max_length;
-            let rate = hub.design_rate(hub_state);
-            characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
-        }
         let tip = params.tip.map(|t| t.planar_inertia());
-        if let Some([mass, _, inertia]) = tip {
-            // Its weight's work over the length and its kinetic energy at
-            // the largest speeds of the run.
-            let reach = hub.radius + d.max_length;
-            let rate = hub.design_rate(hub_state);
-            characteristic += mass
-                * (gravity.norm() * d.max_length + d.max_speed.powi(2) + (reach * rate).powi(2))
-                + inertia * rate * rate;
-        }
+        let characteristic = characteristic_energy(&params, &hub, hub_state, gravity.norm());
         let mut sim = Self {
             stiffness: SectionStiffness::from(b),
             density: [
@@ -668,15 +649,26 @@ impl Simulation {
             linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
             params,
         };
-        let grid = sim.grid();
+        sim.move_with_the_phantom(speed);
+        sim.q_prev.copy_from_slice(&sim.q);
+        sim.observe_state();
+        Ok(sim)
+    }
+
+    /// The initial state of [`Self::new`]: the beam straight along the
+    /// guide, moving with the phantom beam at `speed` and turning rigidly
+    /// with the hub, the tip body with the tip node.
+    fn move_with_the_phantom(&mut self, speed: f64) {
+        let n = self.elements;
+        let grid = self.grid();
         let l = grid.element_length();
-        let radius = sim.hub.radius;
-        let rate = sim.hub_state.rate;
+        let radius = self.hub.radius;
+        let rate = self.hub_state.rate;
         for i in 0..=n {
-            sim.q[3 * i] = radius + grid.node_position(i);
+            self.q[3 * i] = radius + grid.node_position(i);
             // p = int N_i rhoA v dX with v = V e1 (Eq. 34 for the straight beam).
             let weight = if i == 0 || i == n { 0.5 * l } else { l };
-            sim.p[3 * i] = sim.density[0] * speed * weight;
+            self.p[3 * i] = self.density[0] * speed * weight;
         }
         if rate != 0.0 {
             // Turning rigidly with the hub: v = V e1 + Omega x e2 along the
@@ -685,33 +677,30 @@ impl Simulation {
             // (the x velocity profile is linear, so the consistent M1 gives
             // it exactly), p_theta = rhoI Omega int N_i dX.
             for i in 0..=n {
-                let x = sim.q[3 * i];
+                let x = self.q[3 * i];
                 let weight = if i == 0 || i == n { 0.5 * l } else { l };
                 // M1 x = int N_i x dX: l x_i inside (x is linear), and
                 // l/6 (2 x_0 + x_1), l/6 (x_{n-1} + 2 x_n) at the ends.
                 let m1x = if i == 0 {
-                    l / 6.0 * (2.0 * x + sim.q[3])
+                    l / 6.0 * (2.0 * x + self.q[3])
                 } else if i == n {
-                    l / 6.0 * (sim.q[3 * n - 3] + 2.0 * x)
+                    l / 6.0 * (self.q[3 * n - 3] + 2.0 * x)
                 } else {
                     weight * x
                 };
-                sim.p[3 * i + 1] = sim.density[1] * rate * m1x;
-                sim.p[3 * i + 2] = sim.density[2] * rate * weight;
+                self.p[3 * i + 1] = self.density[1] * rate * m1x;
+                self.p[3 * i + 2] = self.density[2] * rate * weight;
             }
         }
-        if let Some(inertia) = tip {
+        if let Some(inertia) = self.tip {
             // The body moves with the tip node: `V e1 + Omega x_n e2`,
             // `omega = Omega` (the tip's grid velocity is its material one).
-            let x = sim.q[3 * n];
+            let x = self.q[3 * n];
             let velocity = [speed, rate * x, rate];
             for k in 0..3 {
-                sim.p[3 * n + k] += inertia[k] * velocity[k];
+                self.p[3 * n + k] += inertia[k] * velocity[k];
             }
         }
-        sim.q_prev.copy_from_slice(&sim.q);
-        sim.observe_state();
-        Ok(sim)
     }
 
     /// Replaces the nodal configuration and momenta (e.g. to start from a
@@ -1241,6 +1230,51 @@ impl Simulation {
         // round-off of the advance does not accumulate from step to step.
         exact_shapes(&self.q2, &mut self.shapes2);
         refuse_runaway(&self.shapes2, l2e)?;
+        let (end, balance) = self.substep_balance(h, [g1_length, lh, l2e], &gh, &g2);
+        self.refuse_open_balance(&end, &balance)?;
+        // The clamp's impulse (module docs): kinematic root momentum at the
+        // end minus the root row's `p2` and residual.
+        let (root_momentum, root_impulse) = if self.released {
+            ([0.0; 3], [0.0; 3])
+        } else {
+            let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
+            let impulse = self.clamp_impulse(&root);
+            (root, impulse)
+        };
+        let root_impulse = if self.hub.moving && !self.released {
+            // In the guide frame at the sub-step's mid angle.
+            let mid = 0.5 * (self.hub_state.angle + self.hub_end.angle);
+            let (sin, cos) = mid.sin_cos();
+            [
+                cos * root_impulse[0] + sin * root_impulse[1],
+                -sin * root_impulse[0] + cos * root_impulse[1],
+                root_impulse[2],
+            ]
+        } else {
+            root_impulse
+        };
+        Ok(Audit {
+            end,
+            hub: self.hub_end,
+            balance,
+            root_momentum,
+            root_impulse,
+        })
+    }
+
+    /// The energies of the candidate end state and the energy balance of
+    /// the sub-step of length `h` to it (module docs, and those of
+    /// [`observe`]), on the grids of element lengths `lengths` (start,
+    /// midpoint `mid`, end `end`); observes the end state's velocities in
+    /// `kinematics2`.
+    fn substep_balance(
+        &mut self,
+        h: f64,
+        lengths: [f64; 3],
+        mid: &GridInstant,
+        end_grid: &GridInstant,
+    ) -> (StateEnergy, EnergyBalance) {
+        let [_, lh, l2e] = lengths;
         let k = &self.stiffness;
         let start = self.energy;
         let strain = (
@@ -1256,19 +1290,18 @@ impl Simulation {
         // The velocities of the candidate end state, once; the start
         // state's are those of `kinematics`.
         let first = self.first_free_node();
-        let hub_end = self.hub_end;
         self.kinematics2.observe(
             &self.q2,
             &self.p2,
-            &g2,
+            end_grid,
             &self.density,
             first,
-            self.hub.root_velocity(hub_end),
+            self.hub.root_velocity(self.hub_end),
         );
         let (kin1h, kin2h, kin2) = (
-            self.kinematics.energy(&gh),
-            self.kinematics2.energy(&gh),
-            self.kinematics2.energy(&g2),
+            self.kinematics.energy(mid),
+            self.kinematics2.energy(mid),
+            self.kinematics2.energy(end_grid),
         );
         let end = StateEnergy {
             kinetic: kin2.kinetic,
@@ -1277,7 +1310,6 @@ impl Simulation {
         };
         // Kelvin-Voigt: what it dissipates, and its work on the grid's
         // stretch (a strain-energy term of the moving grid).
-        let lengths = [g1_length, lh, l2e];
         let damping = self.damping_work(self.params.beam.damping_time, h, lengths);
         // The scheme's own dissipation (module docs): its stress term, a
         // Kelvin-Voigt stress of damping time chi h / 2, and its kinematic
@@ -1286,22 +1318,13 @@ impl Simulation {
         let (numerical, kinematic) = if chi > 0.0 {
             (
                 self.damping_work(0.5 * chi * h, h, lengths),
-                self.kinematic_dissipation(chi, &gh),
+                self.kinematic_dissipation(chi, mid),
             )
         } else {
             (element::DampingWork::default(), 0.0)
         };
-        // The clamp's impulse (module docs): kinematic root momentum at the
-        // end minus the root row's `p2` and residual.
-        let (root_momentum, root_impulse) = if self.released {
-            ([0.0; 3], [0.0; 3])
-        } else {
-            let root = self.kinematics2.root_momentum(&self.q2, &g2, &self.density);
-            let impulse = self.clamp_impulse(&root);
-            (root, impulse)
-        };
         let hub_work = if self.hub.moving && !self.released {
-            self.hub_work(h, &gh)
+            self.hub_work(h, mid)
         } else {
             0.0
         };
@@ -1329,6 +1352,16 @@ impl Simulation {
         if self.hub.moving {
             balance.residual -= balance.hub_work;
         }
+        (end, balance)
+    }
+
+    /// Refuses a sub-step whose balance residual is beyond
+    /// `solver.energy_tolerance` of the energy scale (module docs).
+    fn refuse_open_balance(
+        &self,
+        end: &StateEnergy,
+        balance: &EnergyBalance,
+    ) -> Result<(), Refusal> {
         let scale = self.energy_scale.max(end.magnitude()).max(
             balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
         );
@@ -1340,25 +1373,7 @@ impl Simulation {
                 scale,
             });
         }
-        let root_impulse = if self.hub.moving && !self.released {
-            // In the guide frame at the sub-step's mid angle.
-            let mid = 0.5 * (self.hub_state.angle + hub_end.angle);
-            let (sin, cos) = mid.sin_cos();
-            [
-                cos * root_impulse[0] + sin * root_impulse[1],
-                -sin * root_impulse[0] + cos * root_impulse[1],
-                root_impulse[2],
-            ]
-        } else {
-            root_impulse
-        };
-        Ok(Audit {
-            end,
-            hub: hub_end,
-            balance,
-            root_momentum,
-            root_impulse,
-        })
+        Ok(())
     }
 
     /// The Kelvin-Voigt work, summed over the elements, of a stress of
@@ -1672,26 +1687,8 @@ impl Simulation {
             if self.solve_assembled(first).is_err() {
                 return Err(newton_failed(f64::NAN, iterations));
             }
-            let mut inc_pos: f64 = 0.0;
-            let mut inc_rot: f64 = 0.0;
-            let mut inc_sum: f64 = 0.0;
-            let nodes = self.q2[3 * first..]
-                .chunks_exact_mut(3)
-                .zip(self.r[3 * first..].chunks_exact(3));
-            for (q2, d) in nodes {
-                for k in 0..3 {
-                    q2[k] += d[k];
-                }
-                inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
-                inc_rot = max_into(inc_rot, d[2].abs());
-                inc_sum += d[0] + d[1] + d[2];
-            }
+            let increment = self.apply_newton_increment(first, length_scale);
             iterations += 1;
-            let increment = if inc_sum.is_finite() {
-                max_into(inc_pos / length_scale, inc_rot)
-            } else {
-                f64::NAN
-            };
             // The tangent is needed only if there is a next iteration. An
             // increment above the tolerance guarantees one; otherwise the
             // residual alone decides, and in the rare case that it is not
@@ -1709,6 +1706,31 @@ impl Simulation {
             if !needs_tangent && iterations < max_iter && residual.is_finite() {
                 self.assemble(h, &mid, weights, first, length_scale, true);
             }
+        }
+    }
+
+    /// Adds the Newton increment left in `r` to the free nodes of `q2`;
+    /// returns its scaled size (positions over `length_scale`, angles as
+    /// they are), NaN if any component is not finite.
+    fn apply_newton_increment(&mut self, first: usize, length_scale: f64) -> f64 {
+        let mut inc_pos: f64 = 0.0;
+        let mut inc_rot: f64 = 0.0;
+        let mut inc_sum: f64 = 0.0;
+        let nodes = self.q2[3 * first..]
+            .chunks_exact_mut(3)
+            .zip(self.r[3 * first..].chunks_exact(3));
+        for (q2, d) in nodes {
+            for k in 0..3 {
+                q2[k] += d[k];
+            }
+            inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
+            inc_rot = max_into(inc_rot, d[2].abs());
+            inc_sum += d[0] + d[1] + d[2];
+        }
+        if inc_sum.is_finite() {
+            max_into(inc_pos / length_scale, inc_rot)
+        } else {
+            f64::NAN
         }
     }
 
@@ -1893,6 +1915,30 @@ impl Simulation {
             omega,
         };
     }
+}
+
+/// The run's characteristic energy, the floor of its energy scale (module
+/// docs): `rhoA L (|g| L + V_max^2) + EI / L` at full length, plus the
+/// kinetic energy of the beam turning rigidly at the hub's design rate,
+/// plus the tip body's weight's work over the length and its kinetic
+/// energy at the largest speeds of the run.
+fn characteristic_energy(params: &Params, hub: &Hub, hub_state: HubState, g: f64) -> f64 {
+    let (b, d) = (&params.beam, &params.deployment);
+    let mut characteristic =
+        b.mass_per_length * d.max_length * (g * d.max_length + d.max_speed * d.max_speed)
+            + b.bending_stiffness / d.max_length;
+    if hub.moving {
+        let reach = hub.radius + d.max_length;
+        let rate = hub.design_rate(hub_state);
+        characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
+    }
+    if let Some([mass, _, inertia]) = params.tip.map(|t| t.planar_inertia()) {
+        let reach = hub.radius + d.max_length;
+        let rate = hub.design_rate(hub_state);
+        characteristic += mass * (g * d.max_length + d.max_speed.powi(2) + (reach * rate).powi(2))
+            + inertia * rate * rate;
+    }
+    characteristic
 }
 
 /// Refuses a state with an element stretched beyond any elastic state

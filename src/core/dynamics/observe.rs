@@ -122,6 +122,15 @@ struct TipKinematics {
 }
 
 impl TipKinematics {
+    /// Keeps what the energies of the state `q` need on any grid.
+    fn observe(&mut self, q: &[f64], density: &[f64; 3]) {
+        self.density = *density;
+        self.tau = std::array::from_fn(|k| self.inertia[k] / density[k]);
+        for (j, difference) in self.differences.iter_mut().enumerate() {
+            *difference = q[j + 3] - q[j];
+        }
+    }
+
     /// `sigma` of field `k` on elements of length `l`.
     #[inline]
     fn sigma(&self, k: usize, l: f64) -> f64 {
@@ -336,40 +345,48 @@ impl Kinematics {
         }
         self.sums = sums;
         if let Some(tip) = self.tip.as_mut() {
-            tip.density = *density;
-            tip.tau = std::array::from_fn(|k| tip.inertia[k] / density[k]);
-            for (j, difference) in tip.differences.iter_mut().enumerate() {
-                *difference = q[j + 3] - q[j];
+            tip.observe(q, density);
+        }
+        self.root_sums = match self.root_velocity {
+            Some(u0) => self.root_sums_of(u0, q, density, n, (c0, dc)),
+            None => RootSums::default(),
+        };
+    }
+
+    /// The sums of the moving root's part of the material velocity,
+    /// `beta = u_0 d`, in `v = (a + V B) / l + beta`, of the state `q`
+    /// whose `a`, `b` are solved, with the unit transport speeds
+    /// `c^_i = c0 - i dc`.
+    fn root_sums_of(
+        &self,
+        u0: [f64; 3],
+        q: &[f64],
+        density: &[f64; 3],
+        n: usize,
+        (c0, dc): (f64, f64),
+    ) -> RootSums {
+        let d = &self.root_response;
+        let mut r = RootSums::default();
+        for e in 0..n {
+            let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
+            let (wa, wb) = ((2.0 * ca + cb) / 6.0, (ca + 2.0 * cb) / 6.0);
+            for (k, mu) in density.iter().enumerate() {
+                let dq = q[3 * e + 3 + k] - q[3 * e + k];
+                let (beta_a, beta_b) = (u0[k] * d[e], u0[k] * d[e + 1]);
+                let (a_a, a_b) = (self.a[3 * e + k], self.a[3 * e + 3 + k]);
+                let (big_a, big_b) = (ca * dq - self.b[3 * e + k], cb * dq - self.b[3 * e + 3 + k]);
+                r.ra +=
+                    mu * (2.0 * a_a * beta_a + a_a * beta_b + a_b * beta_a + 2.0 * a_b * beta_b);
+                r.rb += mu
+                    * (2.0 * big_a * beta_a
+                        + big_a * beta_b
+                        + big_b * beta_a
+                        + 2.0 * big_b * beta_b);
+                r.rc += mu * (beta_a * beta_a + beta_a * beta_b + beta_b * beta_b);
+                r.pbeta += mu * dq * (beta_a * wa + beta_b * wb);
             }
         }
-        self.root_sums = RootSums::default();
-        if let Some(u0) = self.root_velocity {
-            // The root's part of the material velocity, `beta = u_0 d`, in
-            // `v = (a + V B) / l + beta`.
-            let d = &self.root_response;
-            let mut r = RootSums::default();
-            for e in 0..n {
-                let (ca, cb) = (c0 - e as f64 * dc, c0 - (e + 1) as f64 * dc);
-                let (wa, wb) = ((2.0 * ca + cb) / 6.0, (ca + 2.0 * cb) / 6.0);
-                for (k, mu) in density.iter().enumerate() {
-                    let dq = q[3 * e + 3 + k] - q[3 * e + k];
-                    let (beta_a, beta_b) = (u0[k] * d[e], u0[k] * d[e + 1]);
-                    let (a_a, a_b) = (self.a[3 * e + k], self.a[3 * e + 3 + k]);
-                    let (big_a, big_b) =
-                        (ca * dq - self.b[3 * e + k], cb * dq - self.b[3 * e + 3 + k]);
-                    r.ra += mu
-                        * (2.0 * a_a * beta_a + a_a * beta_b + a_b * beta_a + 2.0 * a_b * beta_b);
-                    r.rb += mu
-                        * (2.0 * big_a * beta_a
-                            + big_a * beta_b
-                            + big_b * beta_a
-                            + 2.0 * big_b * beta_b);
-                    r.rc += mu * (beta_a * beta_a + beta_a * beta_b + beta_b * beta_b);
-                    r.pbeta += mu * dq * (beta_a * wa + beta_b * wb);
-                }
-            }
-            self.root_sums = r;
-        }
+        r
     }
 
     /// `T` and `Phi` (module docs) of the observed state on `grid`.

@@ -69,24 +69,9 @@ pub(super) fn plan(
     h: f64,
 ) -> DrivePlan {
     let a_max = d.max_acceleration;
-    let (target, stop_at) = match command {
-        DriveCommand::Speed(commanded) => (commanded.clamp(-d.max_speed, d.max_speed), None),
-        DriveCommand::StopAt { target, speed } => {
-            let gap = target - l1;
-            if on_target(target, l1, v1, a_max, h) {
-                return DrivePlan {
-                    h: 0.0,
-                    end_speed: 0.0,
-                    event: TravelEvent::ReachTarget,
-                };
-            }
-            let sign = if gap >= 0.0 { 1.0 } else { -1.0 };
-            let speed = speed.min(d.max_speed);
-            (
-                sign * speed,
-                Some((gap.abs(), sign, TravelEvent::ReachTarget)),
-            )
-        }
+    let (target, stop_at) = match aim(d, l1, v1, command, h) {
+        Ok(aim) => aim,
+        Err(arrived) => return arrived,
     };
     // Braking toward the bound ahead, in the direction of travel.
     let bound_ahead = if stop_at.is_some() {
@@ -98,39 +83,13 @@ pub(super) fn plan(
     } else {
         None
     };
-    let mut target = target;
-    if let Some((distance, sign, event)) = bound_ahead {
-        let distance = distance.max(0.0);
-        let speed = sign * v1;
-        // (The braking curve is followed exactly, so `v^2 = 2 a d` holds to
-        // round-off on it. For a goal that round-off is allowed for in
-        // length too: the length is a sum of thousands of increments, and
-        // `v^2 - 2 a d`, constant along the curve, drifts by their
-        // rounding, about 1e-12 m after 10^4 steps; without the allowance the
-        // last sub-step ends a few nm past the target.)
-        let slack = if event == TravelEvent::ReachTarget {
-            GOAL_ROUND_OFF
-        } else {
-            0.0
-        };
-        if speed > 0.0
-            && distance <= 0.5 * h * speed
-            && speed * speed <= 2.0 * a_max * (distance + slack) * (1.0 + 1e-9)
-        {
-            return DrivePlan {
-                h: 2.0 * distance / speed,
-                end_speed: 0.0,
-                event,
-            };
-        }
-        let left = distance - 0.5 * h * speed.max(0.0);
-        let cap = if left > 0.0 {
-            0.5 * ((a_max * a_max * h * h + 8.0 * a_max * left).sqrt() - a_max * h)
-        } else {
-            0.0
-        };
-        target = sign * (sign * target).min(cap);
-    }
+    let target = match bound_ahead {
+        Some(bound) => match brake(bound, target, v1, a_max, h) {
+            Ok(target) => target,
+            Err(stop) => return stop,
+        },
+        None => target,
+    };
     let v2 = v1 + (target - v1).clamp(-a_max * h, a_max * h);
     let l2 = l1 + 0.5 * h * (v1 + v2);
     if let DriveCommand::StopAt { target, .. } = command {
@@ -144,7 +103,6 @@ pub(super) fn plan(
             };
         }
     }
-    let acc = (v2 - v1) / h;
     // A goal's target passed (by round-off: the braking law keeps the
     // drive short of it) ends the sub-step on it, as a bound would.
     let passed_target = match command {
@@ -164,8 +122,87 @@ pub(super) fn plan(
             event: TravelEvent::None,
         };
     };
-    // Time at which L(t) = l1 + v1 t + acc t^2 / 2 reaches the bound:
-    // bisection on the bracket [0, h] (sign change guaranteed).
+    end_on_bound(l1, v1, (v2 - v1) / h, h, bound, event)
+}
+
+/// A bound the drive brakes toward: the distance to it [m], the
+/// direction of travel toward it (+1 or -1) and the event there.
+type BoundAhead = (f64, f64, TravelEvent);
+
+/// The speed the drive heads for under `command` from `l1`, `v1`, and for
+/// a length goal the bound it stops at; or, for a goal already reached at
+/// rest, the plan that ends it at once.
+fn aim(
+    d: &DeploymentParams,
+    l1: f64,
+    v1: f64,
+    command: DriveCommand,
+    h: f64,
+) -> Result<(f64, Option<BoundAhead>), DrivePlan> {
+    match command {
+        DriveCommand::Speed(commanded) => Ok((commanded.clamp(-d.max_speed, d.max_speed), None)),
+        DriveCommand::StopAt { target, speed } => {
+            let gap = target - l1;
+            if on_target(target, l1, v1, d.max_acceleration, h) {
+                return Err(DrivePlan {
+                    h: 0.0,
+                    end_speed: 0.0,
+                    event: TravelEvent::ReachTarget,
+                });
+            }
+            let sign = if gap >= 0.0 { 1.0 } else { -1.0 };
+            let speed = speed.min(d.max_speed);
+            Ok((
+                sign * speed,
+                Some((gap.abs(), sign, TravelEvent::ReachTarget)),
+            ))
+        }
+    }
+}
+
+/// The braking law toward `bound` (see [`plan`]): the speed to head for,
+/// `target` capped so that the drive can still stop in the distance left;
+/// or, once it can stop within the sub-step, the shortened sub-step that
+/// ends at the bound at rest.
+fn brake(bound: BoundAhead, target: f64, v1: f64, a_max: f64, h: f64) -> Result<f64, DrivePlan> {
+    let (distance, sign, event) = bound;
+    let distance = distance.max(0.0);
+    let speed = sign * v1;
+    // (The braking curve is followed exactly, so `v^2 = 2 a d` holds to
+    // round-off on it. For a goal that round-off is allowed for in
+    // length too: the length is a sum of thousands of increments, and
+    // `v^2 - 2 a d`, constant along the curve, drifts by their
+    // rounding, about 1e-12 m after 10^4 steps; without the allowance the
+    // last sub-step ends a few nm past the target.)
+    let slack = if event == TravelEvent::ReachTarget {
+        GOAL_ROUND_OFF
+    } else {
+        0.0
+    };
+    if speed > 0.0
+        && distance <= 0.5 * h * speed
+        && speed * speed <= 2.0 * a_max * (distance + slack) * (1.0 + 1e-9)
+    {
+        return Err(DrivePlan {
+            h: 2.0 * distance / speed,
+            end_speed: 0.0,
+            event,
+        });
+    }
+    let left = distance - 0.5 * h * speed.max(0.0);
+    let cap = if left > 0.0 {
+        0.5 * ((a_max * a_max * h * h + 8.0 * a_max * left).sqrt() - a_max * h)
+    } else {
+        0.0
+    };
+    Ok(sign * (sign * target).min(cap))
+}
+
+/// The sub-step from `l1` at `v1` with the acceleration `acc` shortened to
+/// end on `bound`, which it would cross within `h`: the time at which
+/// `L(t) = l1 + v1 t + acc t^2 / 2` reaches it, by bisection on the
+/// bracket `[0, h]` (sign change guaranteed).
+fn end_on_bound(l1: f64, v1: f64, acc: f64, h: f64, bound: f64, event: TravelEvent) -> DrivePlan {
     let f = |t: f64| l1 + v1 * t + 0.5 * acc * t * t - bound;
     let (mut lo, mut hi) = (0.0, h);
     let f_lo = f(lo);
