@@ -30,6 +30,10 @@
 //!   hold, a retraction to the stub and a hold there; in the holds the
 //!   energy (the body's kinetic and gravitational energy included) is
 //!   conserved.
+//! * **Angular momentum.** A beam deployed from a turning hub and
+//!   released tumbles without gravity: the angular momentum about the axis,
+//!   the body's included, is kept to the scheme's second order in the
+//!   step, as without the body.
 //! * **Rigid limit.** A very stiff beam deployed from a free hub: the
 //!   body must act as a point mass at the tip plus its own `Jz`, so the hub
 //!   rate follows angular momentum conservation with the rigid inertia
@@ -497,4 +501,82 @@ fn a_stiff_beam_on_a_free_hub_spins_down_with_the_body_as_a_point_mass_at_the_ti
     assert_eq!(cuts, 0);
     assert!(worst < 2.5e-6, "{worst:e}");
     assert!(residual < 1e-9 * scale, "{residual:e} against {scale}");
+}
+
+// ------------------------------------------------------------ angular momentum
+
+/// The angular momentum about the axis of the state: with the nodal
+/// momenta the projections `p_i = int N_i rho v dX` (Eq. 34) plus the
+/// body's `m u_n`, `Jz omega_n` in the tip node's entries,
+/// `sum_i (x_i p_y,i - y_i p_x,i + p_theta,i)`.
+fn angular_momentum(sim: &Simulation) -> f64 {
+    sim.configuration()
+        .chunks_exact(3)
+        .zip(sim.momenta().chunks_exact(3))
+        .map(|(q, p)| q[0] * p[1] - q[1] * p[0] + p[2])
+        .sum()
+}
+
+/// A beam deployed from a hub turning at 2 rad/s and released at full
+/// length, without gravity, with the tip body `tip` or without: the
+/// largest relative drift of the angular momentum about the axis over 2 s
+/// of tumbling flight, and that momentum.
+fn tumbling_flight(tip: Option<TipParams>, h: f64) -> (f64, f64) {
+    let mut params = deploying_beam_with_tip([0.0, 0.0], 0.5);
+    params.solver.time_step = h;
+    params.tip = tip;
+    params.base = BaseParams {
+        mode: BaseMode::Prescribed,
+        hub_radius: 0.2,
+        initial_rate: 2.0,
+        ..BaseParams::default()
+    };
+    let mut sim = Simulation::new(params).unwrap();
+    while sim.phase() != Phase::Released {
+        sim.step().unwrap();
+    }
+    let start = angular_momentum(&sim);
+    let mut worst = 0.0f64;
+    for _ in 0..(2.0 / h).round() as usize {
+        sim.step().unwrap();
+        worst = worst.max((angular_momentum(&sim) - start).abs() / start.abs());
+    }
+    (worst, start)
+}
+
+/// In free flight the beam with its body keeps its angular momentum: the
+/// body's `m r x u + Jz omega` is part of it. The planar energy-conserving
+/// force keeps angular momentum to second order in the step only
+/// (`core::element`; `tests/free_flight.rs`), so the drift must fall as
+/// h^2 and stay at the level of the same flight without the body.
+///
+/// Measured (hub at r = 0.2 m turning at 2 rad/s, released at 1 m): the
+/// body doubles the angular momentum (2.126 against 1.085 kg m^2/s); its
+/// drift over 2 s of flight is 6.3e-8 at h = 1 ms and 1.2e-8 at 0.5 ms
+/// (order 2.4), 1.6e-8 without the body at 1 ms. Bounds: order above 1.7,
+/// within ten times the body-less drift.
+#[test]
+fn a_tumbling_release_keeps_the_angular_momentum_of_beam_and_body() {
+    let body = Some(TipParams {
+        mass: 0.4,
+        inertia: [0.0, 0.0, 0.01],
+    });
+    let (bare, bare_momentum) = tumbling_flight(None, 1e-3);
+    let (coarse, momentum) = tumbling_flight(body, 1e-3);
+    let (fine, _) = tumbling_flight(body, 5e-4);
+    println!(
+        "angular momentum {momentum:.6} kg m^2/s with the body ({bare_momentum:.6} without); \
+         drift over 2 s of flight {coarse:.2e} at h = 1 ms, {fine:.2e} at 0.5 ms (without the \
+         body {bare:.2e} at 1 ms)"
+    );
+    assert!(
+        momentum > 1.5 * bare_momentum,
+        "the body must carry a share"
+    );
+    let order = (coarse / fine).log2();
+    assert!(order > 1.7, "order {order}: {coarse:e} {fine:e}");
+    assert!(
+        coarse < 10.0 * bare.max(1e-12),
+        "{coarse:e} against {bare:e}"
+    );
 }
