@@ -474,34 +474,12 @@ fn beam_angular_momentum(sim: &Simulation) -> f64 {
         .sum()
 }
 
-/// A very stiff unit beam (EI = EA = GA = 1e6 against rhoA = 1) deployed at
+/// [`common::stiff_beam_on_a_free_hub`] (a very stiff unit beam deployed at
 /// 0.2 m/s from 0.2 m to 1 m, without gravity, from a free hub of inertia
-/// `inertia` and radius `radius` turning at 1 rad/s at the start. Returns
+/// `inertia` and radius `radius` turning at 1 rad/s at the start). Returns
 /// (time, hub rate, deployed length, total angular momentum) per step.
 fn free_hub_deployment(radius: f64, inertia: f64, h: f64) -> Vec<[f64; 4]> {
-    let beam = boomsim::core::BeamParams {
-        axial_stiffness: 1e8,
-        shear_stiffness: 1e8,
-        bending_stiffness: 1e6,
-        mass_per_length: 1.0,
-        rotary_inertia_per_length: 1e-6,
-        // Overdamps the (very fast) bending modes the start excites; the
-        // internal forces' damping exerts no net torque.
-        damping_time: 1e-3,
-    };
-    let mut solver = common::tight_solver(16, h, TransportModel::RelativeToGrid);
-    solver.newton_tolerance = 1e-12;
-    let mut params = common::held_unit_beam(beam, solver);
-    params.deployment.initial_length = 0.2;
-    params.deployment.min_length = 0.1;
-    params.deployment.speed = 0.2;
-    params.base = BaseParams {
-        mode: BaseMode::Free,
-        hub_radius: radius,
-        initial_rate: 1.0,
-        hub_inertia: inertia,
-        ..BaseParams::default()
-    };
+    let params = common::stiff_beam_on_a_free_hub(radius, inertia, h);
     let mut sim = Simulation::new(params).unwrap();
     let mut out = Vec::new();
     let record = |sim: &Simulation| {

@@ -427,28 +427,8 @@ fn energy_balance_closes_with_the_tip_body_through_a_stop_and_a_retraction() {
 /// energy balance against the largest `T + W` seen, and the cuts.
 fn free_hub_deployment(tip: Option<TipParams>) -> (f64, f64, f64, f64, u32) {
     let (radius, hub_inertia) = (0.3, 2.0);
-    let beam = boomsim::core::BeamParams {
-        axial_stiffness: 1e8,
-        shear_stiffness: 1e8,
-        bending_stiffness: 1e6,
-        mass_per_length: 1.0,
-        rotary_inertia_per_length: 1e-6,
-        // Overdamps the very fast bending modes the start excites.
-        damping_time: 1e-3,
-    };
-    let mut solver = common::tight_solver(16, 1e-3, TransportModel::RelativeToGrid);
-    solver.newton_tolerance = 1e-12;
-    let mut params = common::held_unit_beam(beam.clone(), solver);
-    params.deployment.initial_length = 0.2;
-    params.deployment.min_length = 0.1;
-    params.deployment.speed = 0.2;
-    params.base = BaseParams {
-        mode: BaseMode::Free,
-        hub_radius: radius,
-        initial_rate: 1.0,
-        hub_inertia,
-        ..BaseParams::default()
-    };
+    let mut params = common::stiff_beam_on_a_free_hub(radius, hub_inertia, 1e-3);
+    let beam = params.beam.clone();
     params.tip = tip;
     let (mass, jz) = tip.map_or((0.0, 0.0), |t| (t.mass, t.inertia[2]));
     let rigid = |length: f64| {

@@ -111,3 +111,35 @@ pub fn held_unit_beam(
         tip: None,
     }
 }
+
+/// A very stiff unit beam (EA = GA = 1e8, EI = 1e6 against rhoA = 1,
+/// rhoI = 1e-6; 16 elements, Newton tolerance 1e-12, time step `h`)
+/// deployed at 0.2 m/s from 0.2 m to 1 m without gravity from a free hub
+/// of radius `radius` and inertia `inertia` turning at 1 rad/s: the
+/// rigid-limit deployment. A Kelvin-Voigt damping time of 1 ms overdamps
+/// the very fast bending modes the start excites (the internal forces'
+/// damping exerts no net torque).
+pub fn stiff_beam_on_a_free_hub(radius: f64, inertia: f64, h: f64) -> boomsim::core::Params {
+    let beam = boomsim::core::BeamParams {
+        axial_stiffness: 1e8,
+        shear_stiffness: 1e8,
+        bending_stiffness: 1e6,
+        mass_per_length: 1.0,
+        rotary_inertia_per_length: 1e-6,
+        damping_time: 1e-3,
+    };
+    let mut solver = tight_solver(16, h, boomsim::core::TransportModel::RelativeToGrid);
+    solver.newton_tolerance = 1e-12;
+    let mut params = held_unit_beam(beam, solver);
+    params.deployment.initial_length = 0.2;
+    params.deployment.min_length = 0.1;
+    params.deployment.speed = 0.2;
+    params.base = boomsim::core::BaseParams {
+        mode: boomsim::core::BaseMode::Free,
+        hub_radius: radius,
+        initial_rate: 1.0,
+        hub_inertia: inertia,
+        ..boomsim::core::BaseParams::default()
+    };
+    params
+}
