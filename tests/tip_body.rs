@@ -34,6 +34,9 @@
 //!   released tumbles without gravity: the angular momentum about the axis,
 //!   the body's included, is kept to the scheme's second order in the
 //!   step, as without the body.
+//! * **Statics.** The static shape under a small load against the
+//!   Euler-Bernoulli superposition of the beam's weight and the body's,
+//!   `q L^4 / (8 EI) + m g L^3 / (3 EI)`.
 //! * **Rigid limit.** A very stiff beam deployed from a free hub: the
 //!   body must act as a point mass at the tip plus its own `Jz`, so the hub
 //!   rate follows angular momentum conservation with the rigid inertia
@@ -559,4 +562,34 @@ fn a_tumbling_release_keeps_the_angular_momentum_of_beam_and_body() {
         coarse < 10.0 * bare.max(1e-12),
         "{coarse:e} against {bare:e}"
     );
+}
+
+// ------------------------------------------------------------ statics
+
+/// `boomsim static` takes the body's weight as a dead tip force: under a
+/// small load the tip deflection of the slender unit beam is the
+/// superposition of the uniform load and the tip force of Euler-Bernoulli
+/// beam theory, `q L^4 / (8 EI) + m g L^3 / (3 EI)` (shear adds 1e-6 of
+/// it at GA = 1e6 EI / L^2).
+///
+/// Measured at 64 elements: 3.1e-5 relative (the body's weight is 57 %
+/// of the deflection). Bound: 1e-3, the order of the element's
+/// second-order error at this mesh.
+#[test]
+fn the_static_shape_carries_the_weight_of_the_body_at_the_tip() {
+    let mut params = held_beam_with_tip(64, 1e-3, 0.5, 0.01);
+    params.environment.gravity = [0.0, -1e-4];
+    let problem = boomsim::core::StaticProblem::full_length(&params);
+    let solution = boomsim::core::solve_static(&problem).unwrap();
+    let (q, tip_force) = (1e-4, 0.5 * 1e-4);
+    let length = params.deployment.max_length;
+    let expected = q * length.powi(4) / 8.0 + tip_force * length.powi(3) / 3.0;
+    let deflection = -solution.tip().y;
+    let error = (deflection - expected).abs() / expected;
+    println!(
+        "tip deflection {deflection:.6e} m, Euler-Bernoulli {expected:.6e} m (the beam alone \
+         {:.6e} m), error {error:.2e}",
+        q * length.powi(4) / 8.0
+    );
+    assert!(error < 1e-3, "{error:e}");
 }
