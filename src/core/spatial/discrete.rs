@@ -1,0 +1,621 @@
+//! The discrete internal force of one element over a time step: a discrete
+//! gradient of the element's strain energy that conserves energy, linear
+//! and angular momentum exactly (the construction is in the module docs of
+//! [`super::dynamics`]), with its exact Jacobian in the step's unknowns.
+//!
+//! The Jacobian is carried by first-order dual numbers in the element's
+//! twelve unknowns ([`Dual`]): the two jets of the element at the end of
+//! the step give the derivatives of its energy and force, the projection
+//! and the ratio of the construction are then differentiated through.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use nalgebra::{SMatrix, SVector};
+
+use super::element::{
+    energy_generic, force_and_tangent, strains_generic, ElementState, SpatialSection,
+};
+use super::jet::{atan_sqrt_ratio_derivatives, Real};
+use super::rotation::{cayley_spatial_differential, Quat};
+
+/// The unknowns of one element in a step: `(dx_a, tau_a, dx_b, tau_b)`.
+pub(crate) const N: usize = 12;
+
+/// A value and its gradient in the element's twelve unknowns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Dual {
+    pub v: f64,
+    pub g: [f64; N],
+}
+
+impl Dual {
+    fn constant(v: f64) -> Self {
+        Self { v, g: [0.0; N] }
+    }
+    fn variable(i: usize, v: f64) -> Self {
+        let mut d = Self::constant(v);
+        d.g[i] = 1.0;
+        d
+    }
+    fn recip(self) -> Self {
+        let r = 1.0 / self.v;
+        let mut out = Self::constant(r);
+        for i in 0..N {
+            out.g[i] = -r * r * self.g[i];
+        }
+        out
+    }
+}
+
+impl Add for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, b: Self) -> Self {
+        self.v += b.v;
+        for i in 0..N {
+            self.g[i] += b.g[i];
+        }
+        self
+    }
+}
+
+impl Sub for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, b: Self) -> Self {
+        self.v -= b.v;
+        for i in 0..N {
+            self.g[i] -= b.g[i];
+        }
+        self
+    }
+}
+
+impl Neg for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self * -1.0
+    }
+}
+
+impl Mul for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        let mut out = Self::constant(self.v * b.v);
+        for i in 0..N {
+            out.g[i] = self.v * b.g[i] + b.v * self.g[i];
+        }
+        out
+    }
+}
+
+impl Add<f64> for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, b: f64) -> Self {
+        self.v += b;
+        self
+    }
+}
+
+impl Div for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        b.recip().mul(self)
+    }
+}
+
+impl Mul<f64> for Dual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(mut self, b: f64) -> Self {
+        self.v *= b;
+        for i in 0..N {
+            self.g[i] *= b;
+        }
+        self
+    }
+}
+
+type V3 = [Dual; 3];
+
+fn cross(a: &V3, b: &V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: &V3, b: &V3) -> Dual {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn add(a: &V3, b: &V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: &V3, b: &V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn scale(a: &V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// `m^-1 b` for the symmetric positive definite `m = 2 ((1 + |u|^2/l^2) I
+/// - u u^T / l^2)` (the Gram block of the rotations), by the adjugate.
+fn solve_gram(u: &V3, inv_l2: f64, b: &V3) -> V3 {
+    let uu = dot(u, u) * inv_l2;
+    let one = Dual::constant(1.0);
+    let m = |i: usize, j: usize| {
+        let d = if i == j {
+            one + uu
+        } else {
+            Dual::constant(0.0)
+        };
+        (d - u[i] * u[j] * inv_l2) * 2.0
+    };
+    let a = [0, 1, 2].map(|i| [0, 1, 2].map(|j| m(i, j)));
+    let cof = |i: usize, j: usize| {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+        a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1]
+    };
+    let det = a[0][0] * cof(0, 0) + a[0][1] * cof(0, 1) + a[0][2] * cof(0, 2);
+    let inv_det = det.recip();
+    // The inverse is adj / det, adj[i][j] = cof(j, i) (symmetric here).
+    [0, 1, 2].map(|i| (cof(0, i) * b[0] + cof(1, i) * b[1] + cof(2, i) * b[2]) * inv_det)
+}
+
+/// The discrete force of one element and what the step needs from it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DiscreteForce {
+    /// The discrete gradient `g` (force and moment on a, then on b).
+    pub force: SVector<f64, N>,
+    /// `dg / d(dx_a, tau_a, dx_b, tau_b)`: exact without damping (with
+    /// damping see [`KelvinVoigt`]).
+    pub jacobian: SMatrix<f64, N, N>,
+}
+
+/// The end state of an element: `r2 = r1 + dx`, `R2 = cay(tau) R1` at both
+/// nodes.
+pub(crate) fn end_state(start: &ElementState, inc: &[f64; N]) -> ElementState {
+    let t = |k: usize| [inc[k], inc[k + 1], inc[k + 2]];
+    ElementState {
+        ra: [0, 1, 2].map(|k| start.ra[k] + inc[k]),
+        qa: (Quat::cayley(&t(3)) * start.qa).normalized(),
+        rb: [0, 1, 2].map(|k| start.rb[k] + inc[6 + k]),
+        qb: (Quat::cayley(&t(9)) * start.qb).normalized(),
+    }
+}
+
+/// Below this value of `|P v|_G^2` (dimensionless: translations in element
+/// lengths) the increment is rigid to round-off and the ratio of the
+/// construction is not formed: its numerator is then of the order of the
+/// round-off of the energy difference (module docs of [`super::dynamics`]).
+const RIGID_INCREMENT: f64 = 1e-28;
+
+/// The discrete gradient of the element between the start state (whose
+/// force `start_force` and energy `start_energy` are given) and the end
+/// state reached by the increments `inc`, with its Jacobian.
+pub(crate) fn discrete_force(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_energy: f64,
+    damping: Option<&KelvinVoigt>,
+    inc: &[f64; N],
+) -> DiscreteForce {
+    let end = end_state(start, inc);
+    let t2 = force_and_tangent(section, &end, l);
+    // The variation of the end state per unknown, in the jets' variables
+    // (position, exponential-map rotation at the end state).
+    let mut map = SMatrix::<f64, N, N>::identity();
+    for k in [3usize, 9] {
+        let a = cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]);
+        map.fixed_view_mut::<3, 3>(k, k).copy_from(&a);
+    }
+    let k2 = t2.consistent() * map;
+    let dw_row = t2.force.transpose() * map;
+    // Duals: the unknowns, the mean force, the energy difference.
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+    let g0: [Dual; N] = std::array::from_fn(|i| Dual {
+        v: 0.5 * (start_force[i] + t2.force[i]),
+        g: std::array::from_fn(|j| 0.5 * k2[(i, j)]),
+    });
+    let dw = Dual {
+        v: t2.energy - start_energy,
+        g: std::array::from_fn(|j| dw_row[j]),
+    };
+    let projection = Projection::new(l, start, &v);
+    let mut g = project(&projection, &g0, dw);
+    if let Some(kv) = damping {
+        let (gd, _) = damping_force(&projection, kv, start, l, inc);
+        for (gi, di) in g.iter_mut().zip(gd) {
+            *gi = *gi + di;
+        }
+    }
+    let mut force = SVector::<f64, N>::zeros();
+    let mut jacobian = SMatrix::<f64, N, N>::zeros();
+    for i in 0..N {
+        force[i] = g[i].v;
+        for j in 0..N {
+            jacobian[(i, j)] = g[i].g[j];
+        }
+    }
+    DiscreteForce { force, jacobian }
+}
+
+/// The `G`-orthogonal projection `P` off the rigid increments at the
+/// midpoint positions (module docs of [`super::dynamics`]), applied to the
+/// unknowns: `P v` and `|P v|_G^2`.
+struct Projection {
+    inv_l2: f64,
+    /// Half the midpoint chord, `u = (r_b + dx_b/2 - r_a - dx_a/2) / 2`.
+    u: V3,
+    pv: [Dual; N],
+    norm: Dual,
+}
+
+fn part(x: &[Dual; N], k: usize) -> V3 {
+    [x[k], x[k + 1], x[k + 2]]
+}
+
+fn join(a: V3, ra: V3, b: V3, rb: V3) -> [Dual; N] {
+    std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
+}
+
+impl Projection {
+    fn new(l: f64, start: &ElementState, v: &[Dual; N]) -> Self {
+        let inv_l2 = 1.0 / (l * l);
+        let (dxa, ta, dxb, tb) = (part(v, 0), part(v, 3), part(v, 6), part(v, 9));
+        let u: V3 = std::array::from_fn(|k| {
+            Dual::constant(0.5 * (start.rb[k] - start.ra[k])) + (dxb[k] - dxa[k]) * 0.25
+        });
+        // Coefficients of v on the rigid increments: translation and rotation.
+        let alpha_t = scale(&add(&dxa, &dxb), 0.5);
+        let rhs = add(&scale(&cross(&sub(&dxa, &dxb), &u), inv_l2), &add(&ta, &tb));
+        let alpha_r = solve_gram(&u, inv_l2, &rhs);
+        let ua = cross(&u, &alpha_r);
+        let pv = join(
+            sub(&sub(&dxa, &alpha_t), &ua),
+            sub(&ta, &alpha_r),
+            add(&sub(&dxb, &alpha_t), &ua),
+            sub(&tb, &alpha_r),
+        );
+        let mut norm = Dual::constant(0.0);
+        for (i, x) in pv.iter().enumerate() {
+            norm = norm + *x * *x * Self::metric_of(inv_l2, i);
+        }
+        Self {
+            inv_l2,
+            u,
+            pv,
+            norm,
+        }
+    }
+
+    fn metric_of(inv_l2: f64, i: usize) -> f64 {
+        if i % 6 < 3 {
+            inv_l2
+        } else {
+            1.0
+        }
+    }
+
+    fn metric(&self, i: usize) -> f64 {
+        Self::metric_of(self.inv_l2, i)
+    }
+
+    /// Whether `P v` is a rigid increment to round-off (the ratios of the
+    /// construction are then not formed).
+    fn is_rigid(&self) -> bool {
+        self.norm.v <= RIGID_INCREMENT
+    }
+
+    /// `P^T x = x - G R (R^T G R)^-1 R^T x`.
+    fn transpose_apply(&self, x: &[Dual; N]) -> [Dual; N] {
+        let (inv_l2, u) = (self.inv_l2, &self.u);
+        let (fa, ma, fb, mb) = (part(x, 0), part(x, 3), part(x, 6), part(x, 9));
+        let gamma_t = scale(&add(&fa, &fb), 0.5 / inv_l2);
+        let gamma_r = solve_gram(u, inv_l2, &add(&cross(&sub(&fa, &fb), u), &add(&ma, &mb)));
+        let ug = cross(u, &gamma_r);
+        join(
+            sub(&fa, &scale(&add(&gamma_t, &ug), inv_l2)),
+            sub(&ma, &gamma_r),
+            sub(&fb, &scale(&sub(&gamma_t, &ug), inv_l2)),
+            sub(&mb, &gamma_r),
+        )
+    }
+}
+
+/// `g = P^T g0 + beta G P v`, `beta = (dW - g0 . P v) / (P v . G P v)`
+/// (Eq. D6 of [`super::dynamics`]).
+fn project(p: &Projection, g0: &[Dual; N], dw: Dual) -> [Dual; N] {
+    let ptg = p.transpose_apply(g0);
+    if p.is_rigid() {
+        return ptg;
+    }
+    let g0_pv = g0
+        .iter()
+        .zip(&p.pv)
+        .fold(Dual::constant(0.0), |acc, (g, v)| acc + *g * *v);
+    let beta = (dw - g0_pv) * p.norm.recip();
+    std::array::from_fn(|i| ptg[i] + beta * p.pv[i] * p.metric(i))
+}
+
+/// Kelvin-Voigt damping of one element over a step (Eq. D8 of
+/// [`super::dynamics`]): the weight `l eta / h`, the section stiffnesses
+/// `diag(C, D)`, and the strains `E_1 = (Gamma_1, K_1)` of the start state
+/// with their derivative `B_1` in the unknowns at zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct KelvinVoigt {
+    pub weight: f64,
+    pub stiffness: [f64; 6],
+    pub start_strains: [f64; 6],
+    pub start_operator: [[f64; N]; 6],
+}
+
+impl KelvinVoigt {
+    /// The start state's strains and their derivative.
+    pub fn at_start(section: &SpatialSection, l: f64, start: &ElementState, weight: f64) -> Self {
+        let e = strains_of_increment(start, l, &[0.0; N]);
+        let (c, d) = (section.force_stiffness(), section.moment_stiffness());
+        Self {
+            weight,
+            stiffness: [c[0], c[1], c[2], d[0], d[1], d[2]],
+            start_strains: e.map(|x| x.v),
+            start_operator: e.map(|x| x.g),
+        }
+    }
+}
+
+impl Real for Dual {
+    fn constant(v: f64) -> Self {
+        Dual::constant(v)
+    }
+    fn value(&self) -> f64 {
+        self.v
+    }
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        let mut out = Dual::constant(s);
+        for i in 0..N {
+            out.g[i] = 0.5 / s * self.g[i];
+        }
+        out
+    }
+    fn atan_sqrt_ratio(self) -> Self {
+        let (f0, f1, _) = atan_sqrt_ratio_derivatives(self.v);
+        let mut out = Dual::constant(f0);
+        for i in 0..N {
+            out.g[i] = f1 * self.g[i];
+        }
+        out
+    }
+}
+
+/// The chord and the nodal rotations of the end state reached by the
+/// increments `v` (`r + dx`, `cay(tau) R` at both nodes), in duals.
+fn state_of_increment(start: &ElementState, v: &[Dual; N]) -> (V3, Quat<Dual>, Quat<Dual>) {
+    let cayley = |k: usize| {
+        let t = part(v, k);
+        let s = (dot(&t, &t) * 0.25 + 1.0).sqrt().recip();
+        Quat {
+            w: s,
+            v: [t[0] * s * 0.5, t[1] * s * 0.5, t[2] * s * 0.5],
+        }
+    };
+    let lift = |q: &Quat<f64>| Quat {
+        w: Dual::constant(q.w),
+        v: q.v.map(Dual::constant),
+    };
+    let qa = cayley(3) * lift(&start.qa);
+    let qb = cayley(9) * lift(&start.qb);
+    let d: V3 =
+        std::array::from_fn(|k| Dual::constant(start.rb[k] - start.ra[k]) + v[6 + k] - v[k]);
+    (d, qa, qb)
+}
+
+/// The strains `(Gamma, K)` of the end state reached by the increments
+/// `inc`, with their derivatives in the increments.
+fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 6] {
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+    let (d, qa, qb) = state_of_increment(start, &v);
+    let (gamma, kappa) = strains_generic(&d, &qa, &qb, l);
+    [gamma[0], gamma[1], gamma[2], kappa[0], kappa[1], kappa[2]]
+}
+
+/// The continuous force and the energy of an element state, by first-order
+/// duals (at zero increment the Cayley differential is the identity, so
+/// the gradient is the force conjugate to `(dr, dtheta)` of
+/// [`force_and_tangent`], at a seventh of its cost: no Hessian).
+pub(crate) fn force_and_energy(
+    section: &SpatialSection,
+    l: f64,
+    state: &ElementState,
+) -> (SVector<f64, N>, f64) {
+    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, 0.0));
+    let (d, qa, qb) = state_of_increment(state, &v);
+    let w = energy_generic(section, &d, &qa, &qb, l);
+    (SVector::<f64, N>::from_column_slice(&w.g), w.v)
+}
+
+/// The damping force `l eta/h Bbar^T diag(C, D) (E_2 - E_1)` with `Bbar =
+/// B_m P + (E_2 - E_1 - B_m P v) (G P v)^T / |P v|_G^2`, `B_m = (B_1 +
+/// B_2)/2`, and the energy it dissipates, `l eta/h dE . diag(C, D) dE`.
+/// The Jacobian carries every derivative except that of `B_2` (the second
+/// derivative of the strains), a term of the order of `eta dE / h` times
+/// the curvature of the strains.
+fn damping_force(
+    p: &Projection,
+    kv: &KelvinVoigt,
+    start: &ElementState,
+    l: f64,
+    inc: &[f64; N],
+) -> ([Dual; N], f64) {
+    let e2 = strains_of_increment(start, l, inc);
+    let de: [Dual; 6] = std::array::from_fn(|r| e2[r] + (-kv.start_strains[r]));
+    let y: [Dual; 6] = std::array::from_fn(|r| de[r] * kv.stiffness[r]);
+    let bm = |r: usize, j: usize| 0.5 * (kv.start_operator[r][j] + e2[r].g[j]);
+    let bty: [Dual; N] =
+        std::array::from_fn(|j| (0..6).fold(Dual::constant(0.0), |acc, r| acc + y[r] * bm(r, j)));
+    let mut g = p.transpose_apply(&bty);
+    let dissipation = kv.weight * (0..6).map(|r| de[r].v * y[r].v).sum::<f64>();
+    if !p.is_rigid() {
+        let mut c = Dual::constant(0.0);
+        for r in 0..6 {
+            let bm_pv = (0..N).fold(Dual::constant(0.0), |acc, j| acc + p.pv[j] * bm(r, j));
+            c = c + (de[r] - bm_pv) * y[r];
+        }
+        let ratio = c * p.norm.recip();
+        for (i, gi) in g.iter_mut().enumerate() {
+            *gi = *gi + ratio * p.pv[i] * p.metric(i);
+        }
+    }
+    (g.map(|x| x * kv.weight), dissipation)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn section() -> SpatialSection {
+        SpatialSection {
+            axial: 50.0,
+            shear_y: 20.0,
+            shear_z: 30.0,
+            torsion: 0.7,
+            bending_y: 1.3,
+            bending_z: 0.9,
+        }
+    }
+
+    fn start() -> ElementState {
+        ElementState {
+            ra: [0.1, -0.2, 0.05],
+            qa: Quat::exp(&[0.3, -0.5, 0.8]),
+            rb: [0.35, 0.02, -0.11],
+            qb: Quat::exp(&[-0.2, 0.4, 1.6]),
+        }
+    }
+
+    fn force_of(inc: &[f64; N]) -> DiscreteForce {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        discrete_force(&sec, l, &s, &t1.force, t1.energy, None, inc)
+    }
+
+    const INC: [f64; N] = [
+        0.02, -0.01, 0.03, 0.2, -0.1, 0.15, -0.01, 0.04, 0.02, -0.3, 0.25, 0.1,
+    ];
+
+    /// The forces of `force` sum to zero and have no moment about the
+    /// midpoint positions of the increment `INC` from `s`, to round-off.
+    fn assert_balanced(force: &SVector<f64, N>, s: &ElementState, scale: f64) {
+        let f = |k: usize| nalgebra::Vector3::new(force[k], force[k + 1], force[k + 2]);
+        assert!((f(0) + f(6)).amax() < 1e-14 * scale);
+        let mid = |r: &[f64; 3], k: usize| {
+            nalgebra::Vector3::new(
+                r[0] + 0.5 * INC[k],
+                r[1] + 0.5 * INC[k + 1],
+                r[2] + 0.5 * INC[k + 2],
+            )
+        };
+        let torque = mid(&s.ra, 0).cross(&f(0)) + mid(&s.rb, 6).cross(&f(6)) + f(3) + f(9);
+        assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
+    }
+
+    /// The three conservation properties, for a large increment (rotations
+    /// of 0.3-0.4 rad): `g . v = W2 - W1`, `sum f = 0`, `sum rbar x f + m =
+    /// 0`, each to round-off of its terms.
+    #[test]
+    fn discrete_force_does_the_energy_change_and_balances() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let d = force_of(&INC);
+        let w2 = end_state(&s, &INC).energy(&sec, l);
+        let w1 = s.energy(&sec, l);
+        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let scale = d.force.amax() * 0.5;
+        assert!(
+            (work - (w2 - w1)).abs() < 1e-14 * scale,
+            "{work} {}",
+            w2 - w1
+        );
+        assert_balanced(&d.force, &s, d.force.amax());
+    }
+
+    /// With Kelvin-Voigt damping the force does the energy change plus the
+    /// dissipation `l eta/h dE . diag(C, D) dE >= 0`, and still balances.
+    #[test]
+    fn damped_discrete_force_does_the_energy_change_plus_the_dissipation() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        let kv = KelvinVoigt::at_start(&sec, l, &s, l * 0.05 / 0.01);
+        let d = discrete_force(&sec, l, &s, &t1.force, t1.energy, Some(&kv), &INC);
+        let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, INC[i]));
+        let (_, dissipation) = damping_force(&Projection::new(l, &s, &v), &kv, &s, l, &INC);
+        let w2 = end_state(&s, &INC).energy(&sec, l);
+        let w1 = s.energy(&sec, l);
+        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let scale = d.force.amax();
+        assert!(dissipation > 0.1 * (w2 - w1).abs(), "{dissipation}");
+        assert!(
+            (work - (w2 - w1) - dissipation).abs() < 1e-14 * scale,
+            "{work} {} {dissipation}",
+            w2 - w1
+        );
+        assert_balanced(&d.force, &s, d.force.amax());
+    }
+
+    /// The duals' force and energy are the jets' to round-off.
+    #[test]
+    fn first_order_force_agrees_with_the_jet() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t = force_and_tangent(&sec, &s, l);
+        let (f, w) = force_and_energy(&sec, l, &s);
+        assert!(
+            (f - t.force).amax() < 1e-14 * t.force.amax(),
+            "{f} {}",
+            t.force
+        );
+        assert!((w - t.energy).abs() < 1e-15 * t.energy.abs());
+    }
+
+    /// The Jacobian is the derivative of the force: central differences in
+    /// each unknown, O(eps^2).
+    #[test]
+    fn jacobian_matches_central_differences_of_the_discrete_force() {
+        let d = force_of(&INC);
+        let eps = 1e-6;
+        for j in 0..N {
+            let (mut p, mut m) = (INC, INC);
+            p[j] += eps;
+            m[j] -= eps;
+            let fd = (force_of(&p).force - force_of(&m).force) / (2.0 * eps);
+            let err = (fd - d.jacobian.column(j)).amax();
+            assert!(err < 1e-6 * d.jacobian.amax(), "column {j}: {err:e}");
+        }
+    }
+
+    /// As the increment goes to zero the discrete force tends to the
+    /// continuous one at the start, linearly (it is the force at the
+    /// midpoint to second order).
+    #[test]
+    fn discrete_force_tends_to_the_continuous_force() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        let mut errs = Vec::new();
+        for k in [1e-2, 5e-3] {
+            let inc = INC.map(|x| x * k);
+            errs.push((force_of(&inc).force - t1.force).amax());
+        }
+        let ratio = errs[0] / errs[1];
+        assert!((ratio - 2.0).abs() < 0.05, "{errs:?}");
+    }
+}
