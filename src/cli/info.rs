@@ -7,7 +7,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use boomsim::core::Phase;
-use boomsim::record::{run_keys, topic_names, Keep, ReadError, Recording, RecordingStream, TopicStream};
+use boomsim::record::{
+    run_keys, topic_names, Keep, ReadError, Recording, RecordingStream, TopicStream,
+};
 use boomsim::wire::BoomState;
 
 /// Arguments of `info`.
