@@ -255,6 +255,24 @@
 //! the clamp's impulse with the conserving velocity relation, is refused
 //! with `chi > 0` until its balance is derived.
 //!
+//! # The tip body (`[tip]`)
+//!
+//! A rigid body of mass `m` and rotary inertia `Jz` with its centre of
+//! mass on the tip node. The tip node is a material point (its transport
+//! speed `c(L)` is 0, [`super::grid`]), so the body's velocity is the tip
+//! node's grid velocity and its kinetic energy `1/2 (m |u_n|^2 + Jz
+//! omega_n^2)` is `1/2 u^T T u` with `T = diag(m, m, Jz)` on the tip node's
+//! rows: the body adds `T` to `M1` there and nothing to `M2`, `M3`. In
+//! the step that is `a_n += T (q2_n - q1_n)/h`, `b_n += (m g, 0)` and the
+//! tangent's diagonal block of the tip `-T/h`; the momenta `p` then carry
+//! the body's momentum in the tip node's entries, so that the total linear
+//! momentum and the reaction above include it unchanged, and the energy
+//! argument of [`observe`] holds as it stands (`T` is constant: a part of
+//! `M1` that does not move with the grid). The energies gain `1/2 u^T T
+//! u` and `-m g . r_n` ([`observe`], "A tip body"); a released beam flies
+//! with the body on. Without a `[tip]` table none of this is computed and
+//! every number is what it was before the table existed.
+//!
 //! # Events and step control
 //!
 //! The applied speed follows the command through the drive's limits
@@ -293,7 +311,7 @@ use super::snapshot::{
     ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
     Phase, Snapshot, TipState,
 };
-use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem};
+use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem, TipLoad};
 use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
 use travel::{DriveCommand, DrivePlan, TravelEvent};
@@ -507,6 +525,8 @@ pub struct Simulation {
     /// Density of each nodal field: (rhoA, rhoA, rhoI).
     density: [f64; 3],
     gravity: Vector2<f64>,
+    /// The tip body's inertia `(m, m, Jz)` on the tip node's fields.
+    tip: Option<[f64; 3]>,
     elements: usize,
 
     time: f64,
@@ -582,17 +602,8 @@ impl Simulation {
         let speed = d.speed.clamp(-d.max_speed, d.max_speed);
         let gravity = Vector2::new(params.environment.gravity[0], params.environment.gravity[1]);
         let (hub, hub_state) = Hub::new(&params.base);
-        let mut characteristic = b.mass_per_length
-            * d.max_length
-            * (gravity.norm() * d.max_length + d.max_speed * d.max_speed)
-            + b.bending_stiffness / d.max_length;
-        if hub.moving {
-            // The kinetic energy of the beam turning rigidly at the rate
-            // the run is set up for.
-            let reach = hub.radius + d.max_length;
-            let rate = hub.design_rate(hub_state);
-            characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
-        }
+        let tip = params.tip.map(|t| t.planar_inertia());
+        let characteristic = characteristic_energy(&params, &hub, hub_state, gravity.norm());
         let mut sim = Self {
             stiffness: SectionStiffness::from(b),
             density: [
@@ -601,6 +612,7 @@ impl Simulation {
                 b.rotary_inertia_per_length,
             ],
             gravity,
+            tip,
             elements: n,
             time: 0.0,
             steps: 0,
@@ -624,8 +636,8 @@ impl Simulation {
             shapes: vec![ElementShape::default(); n],
             energy: StateEnergy::default(),
             energy_scale: characteristic,
-            kinematics: Kinematics::new(n + 1),
-            kinematics2: Kinematics::new(n + 1),
+            kinematics: Kinematics::new(n + 1, tip),
+            kinematics2: Kinematics::new(n + 1, tip),
             balance: EnergyBalance::default(),
             reaction: GuideReaction::default(),
             q2: vec![0.0; dofs],
@@ -637,15 +649,26 @@ impl Simulation {
             linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
             params,
         };
-        let grid = sim.grid();
+        sim.move_with_the_phantom(speed);
+        sim.q_prev.copy_from_slice(&sim.q);
+        sim.observe_state();
+        Ok(sim)
+    }
+
+    /// The initial state of [`Self::new`]: the beam straight along the
+    /// guide, moving with the phantom beam at `speed` and turning rigidly
+    /// with the hub, the tip body with the tip node.
+    fn move_with_the_phantom(&mut self, speed: f64) {
+        let n = self.elements;
+        let grid = self.grid();
         let l = grid.element_length();
-        let radius = sim.hub.radius;
-        let rate = sim.hub_state.rate;
+        let radius = self.hub.radius;
+        let rate = self.hub_state.rate;
         for i in 0..=n {
-            sim.q[3 * i] = radius + grid.node_position(i);
+            self.q[3 * i] = radius + grid.node_position(i);
             // p = int N_i rhoA v dX with v = V e1 (Eq. 34 for the straight beam).
             let weight = if i == 0 || i == n { 0.5 * l } else { l };
-            sim.p[3 * i] = sim.density[0] * speed * weight;
+            self.p[3 * i] = self.density[0] * speed * weight;
         }
         if rate != 0.0 {
             // Turning rigidly with the hub: v = V e1 + Omega x e2 along the
@@ -654,24 +677,30 @@ impl Simulation {
             // (the x velocity profile is linear, so the consistent M1 gives
             // it exactly), p_theta = rhoI Omega int N_i dX.
             for i in 0..=n {
-                let x = sim.q[3 * i];
+                let x = self.q[3 * i];
                 let weight = if i == 0 || i == n { 0.5 * l } else { l };
                 // M1 x = int N_i x dX: l x_i inside (x is linear), and
                 // l/6 (2 x_0 + x_1), l/6 (x_{n-1} + 2 x_n) at the ends.
                 let m1x = if i == 0 {
-                    l / 6.0 * (2.0 * x + sim.q[3])
+                    l / 6.0 * (2.0 * x + self.q[3])
                 } else if i == n {
-                    l / 6.0 * (sim.q[3 * n - 3] + 2.0 * x)
+                    l / 6.0 * (self.q[3 * n - 3] + 2.0 * x)
                 } else {
                     weight * x
                 };
-                sim.p[3 * i + 1] = sim.density[1] * rate * m1x;
-                sim.p[3 * i + 2] = sim.density[2] * rate * weight;
+                self.p[3 * i + 1] = self.density[1] * rate * m1x;
+                self.p[3 * i + 2] = self.density[2] * rate * weight;
             }
         }
-        sim.q_prev.copy_from_slice(&sim.q);
-        sim.observe_state();
-        Ok(sim)
+        if let Some(inertia) = self.tip {
+            // The body moves with the tip node: `V e1 + Omega x_n e2`,
+            // `omega = Omega` (the tip's grid velocity is its material one).
+            let x = self.q[3 * n];
+            let velocity = [speed, rate * x, rate];
+            for k in 0..3 {
+                self.p[3 * n + k] += inertia[k] * velocity[k];
+            }
+        }
     }
 
     /// Replaces the nodal configuration and momenta (e.g. to start from a
@@ -713,7 +742,20 @@ impl Simulation {
         StateEnergy {
             kinetic: self.kinematics.energy(grid).kinetic,
             strain: strain_energy(&self.stiffness, &self.shapes, l),
-            gravitational: gravitational_energy(&self.q, l, self.density[0], self.gravity),
+            gravitational: self.gravitational(&self.q, l),
+        }
+    }
+
+    /// The gravitational energy of the state `q` at element length `l`,
+    /// the tip body's `-m g . r_n` included.
+    fn gravitational(&self, q: &[f64], l: f64) -> f64 {
+        let beam = gravitational_energy(q, l, self.density[0], self.gravity);
+        match self.tip {
+            None => beam,
+            Some([mass, ..]) => {
+                let n = self.elements;
+                beam - mass * self.gravity.dot(&Vector2::new(q[3 * n], q[3 * n + 1]))
+            }
         }
     }
 
@@ -843,15 +885,9 @@ impl Simulation {
         if Self::accepts_speed_command(speed) {
             self.length_goal = None;
             let limit = self.params.deployment.max_speed;
-            self.commanded_speed = speed.clamp(-limit, limit);
-            if speed.abs() > limit {
-                self.clamped_commands += 1;
-                return Ok(CommandOutcome::Clamped {
-                    requested: speed,
-                    applied: self.commanded_speed,
-                });
-            }
-            Ok(CommandOutcome::Applied { speed })
+            let outcome = self.clamp_command(speed, limit);
+            self.commanded_speed = outcome.applied();
+            Ok(outcome)
         } else {
             self.rejected_commands += 1;
             Err(CommandError {
@@ -973,16 +1009,23 @@ impl Simulation {
                 previous: self.commanded_rate,
             });
         }
-        let limit = self.hub.max_rate;
-        self.commanded_rate = rate.clamp(-limit, limit);
-        if rate.abs() > limit {
+        let outcome = self.clamp_command(rate, self.hub.max_rate);
+        self.commanded_rate = outcome.applied();
+        Ok(outcome)
+    }
+
+    /// An accepted command `value` within `±limit`: in force as given, or
+    /// clamped to the limit and counted.
+    fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
+        if value.abs() > limit {
             self.clamped_commands += 1;
-            return Ok(CommandOutcome::Clamped {
-                requested: rate,
-                applied: self.commanded_rate,
-            });
+            CommandOutcome::Clamped {
+                requested: value,
+                applied: value.clamp(-limit, limit),
+            }
+        } else {
+            CommandOutcome::Applied { speed: value }
         }
-        Ok(CommandOutcome::Applied { speed: rate })
     }
 
     fn grid(&self) -> GridInstant {
@@ -1187,57 +1230,8 @@ impl Simulation {
         // round-off of the advance does not accumulate from step to step.
         exact_shapes(&self.q2, &mut self.shapes2);
         refuse_runaway(&self.shapes2, l2e)?;
-        let k = &self.stiffness;
-        let (rho, g) = (self.density[0], self.gravity);
-        let start = self.energy;
-        let strain = (
-            strain_energy(k, &self.shapes, lh),
-            strain_energy(k, &self.shapes2, lh),
-            strain_energy(k, &self.shapes2, l2e),
-        );
-        let gravity = (
-            gravitational_energy(&self.q, lh, rho, g),
-            gravitational_energy(&self.q2, lh, rho, g),
-            gravitational_energy(&self.q2, l2e, rho, g),
-        );
-        // The velocities of the candidate end state, once; the start
-        // state's are those of `kinematics`.
-        let first = self.first_free_node();
-        let hub_end = self.hub_end;
-        self.kinematics2.observe(
-            &self.q2,
-            &self.p2,
-            &g2,
-            &self.density,
-            first,
-            self.hub.root_velocity(hub_end),
-        );
-        let (kin1h, kin2h, kin2) = (
-            self.kinematics.energy(&gh),
-            self.kinematics2.energy(&gh),
-            self.kinematics2.energy(&g2),
-        );
-        let end = StateEnergy {
-            kinetic: kin2.kinetic,
-            strain: strain.2,
-            gravitational: gravity.2,
-        };
-        // Kelvin-Voigt: what it dissipates, and its work on the grid's
-        // stretch (a strain-energy term of the moving grid).
-        let lengths = [g1_length, lh, l2e];
-        let damping = self.damping_work(self.params.beam.damping_time, h, lengths);
-        // The scheme's own dissipation (module docs): its stress term, a
-        // Kelvin-Voigt stress of damping time chi h / 2, and its kinematic
-        // term.
-        let chi = self.params.solver.high_frequency_dissipation;
-        let (numerical, kinematic) = if chi > 0.0 {
-            (
-                self.damping_work(0.5 * chi * h, h, lengths),
-                self.kinematic_dissipation(chi, &gh),
-            )
-        } else {
-            (element::DampingWork::default(), 0.0)
-        };
+        let (end, balance) = self.substep_balance(h, [g1_length, lh, l2e], &gh, &g2);
+        self.refuse_open_balance(&end, &balance)?;
         // The clamp's impulse (module docs): kinematic root momentum at the
         // end minus the root row's `p2` and residual.
         let (root_momentum, root_impulse) = if self.released {
@@ -1247,8 +1241,90 @@ impl Simulation {
             let impulse = self.clamp_impulse(&root);
             (root, impulse)
         };
+        let root_impulse = if self.hub.moving && !self.released {
+            // In the guide frame at the sub-step's mid angle.
+            let mid = 0.5 * (self.hub_state.angle + self.hub_end.angle);
+            let (sin, cos) = mid.sin_cos();
+            [
+                cos * root_impulse[0] + sin * root_impulse[1],
+                -sin * root_impulse[0] + cos * root_impulse[1],
+                root_impulse[2],
+            ]
+        } else {
+            root_impulse
+        };
+        Ok(Audit {
+            end,
+            hub: self.hub_end,
+            balance,
+            root_momentum,
+            root_impulse,
+        })
+    }
+
+    /// The energies of the candidate end state and the energy balance of
+    /// the sub-step of length `h` to it (module docs, and those of
+    /// [`observe`]), on the grids of element lengths `lengths` (start,
+    /// midpoint `mid`, end `end`); observes the end state's velocities in
+    /// `kinematics2`.
+    fn substep_balance(
+        &mut self,
+        h: f64,
+        lengths: [f64; 3],
+        mid: &GridInstant,
+        end_grid: &GridInstant,
+    ) -> (StateEnergy, EnergyBalance) {
+        let [_, lh, l2e] = lengths;
+        let k = &self.stiffness;
+        let start = self.energy;
+        let strain = (
+            strain_energy(k, &self.shapes, lh),
+            strain_energy(k, &self.shapes2, lh),
+            strain_energy(k, &self.shapes2, l2e),
+        );
+        let gravity = (
+            self.gravitational(&self.q, lh),
+            self.gravitational(&self.q2, lh),
+            self.gravitational(&self.q2, l2e),
+        );
+        // The velocities of the candidate end state, once; the start
+        // state's are those of `kinematics`.
+        let first = self.first_free_node();
+        self.kinematics2.observe(
+            &self.q2,
+            &self.p2,
+            end_grid,
+            &self.density,
+            first,
+            self.hub.root_velocity(self.hub_end),
+        );
+        let (kin1h, kin2h, kin2) = (
+            self.kinematics.energy(mid),
+            self.kinematics2.energy(mid),
+            self.kinematics2.energy(end_grid),
+        );
+        let end = StateEnergy {
+            kinetic: kin2.kinetic,
+            strain: strain.2,
+            gravitational: gravity.2,
+        };
+        // Kelvin-Voigt: what it dissipates, and its work on the grid's
+        // stretch (a strain-energy term of the moving grid).
+        let damping = self.damping_work(self.params.beam.damping_time, h, lengths);
+        // The scheme's own dissipation (module docs): its stress term, a
+        // Kelvin-Voigt stress of damping time chi h / 2, and its kinematic
+        // term.
+        let chi = self.params.solver.high_frequency_dissipation;
+        let (numerical, kinematic) = if chi > 0.0 {
+            (
+                self.damping_work(0.5 * chi * h, h, lengths),
+                self.kinematic_dissipation(chi, mid),
+            )
+        } else {
+            (element::DampingWork::default(), 0.0)
+        };
         let hub_work = if self.hub.moving && !self.released {
-            self.hub_work(h, &gh)
+            self.hub_work(h, mid)
         } else {
             0.0
         };
@@ -1276,6 +1352,16 @@ impl Simulation {
         if self.hub.moving {
             balance.residual -= balance.hub_work;
         }
+        (end, balance)
+    }
+
+    /// Refuses a sub-step whose balance residual is beyond
+    /// `solver.energy_tolerance` of the energy scale (module docs).
+    fn refuse_open_balance(
+        &self,
+        end: &StateEnergy,
+        balance: &EnergyBalance,
+    ) -> Result<(), Refusal> {
         let scale = self.energy_scale.max(end.magnitude()).max(
             balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.grid_gravity.abs(),
         );
@@ -1287,25 +1373,7 @@ impl Simulation {
                 scale,
             });
         }
-        let root_impulse = if self.hub.moving && !self.released {
-            // In the guide frame at the sub-step's mid angle.
-            let mid = 0.5 * (self.hub_state.angle + hub_end.angle);
-            let (sin, cos) = mid.sin_cos();
-            [
-                cos * root_impulse[0] + sin * root_impulse[1],
-                -sin * root_impulse[0] + cos * root_impulse[1],
-                root_impulse[2],
-            ]
-        } else {
-            root_impulse
-        };
-        Ok(Audit {
-            end,
-            hub: hub_end,
-            balance,
-            root_momentum,
-            root_impulse,
-        })
+        Ok(())
     }
 
     /// The Kelvin-Voigt work, summed over the elements, of a stress of
@@ -1345,7 +1413,19 @@ impl Simulation {
                 sum += mu * (du_a * du_a + du_a * du_b + du_b * du_b);
             }
         }
-        0.5 * chi * l / 3.0 * sum
+        let beam = 0.5 * chi * l / 3.0 * sum;
+        match self.tip {
+            None => beam,
+            // The tip body's share of `du^T M1 du`.
+            Some(inertia) => {
+                let n = self.elements;
+                beam + 0.5
+                    * chi
+                    * (0..3)
+                        .map(|k| inertia[k] * change(3 * n + k).powi(2))
+                        .sum::<f64>()
+            }
+        }
     }
 
     /// The work of the turning guide on the beam over a sub-step (module
@@ -1375,9 +1455,9 @@ impl Simulation {
             self.hub.root_velocity(start).unwrap_or([0.0; 3]),
             self.hub.root_velocity(end).unwrap_or([0.0; 3]),
         );
-        let kappa = self.kinematics.root_schur();
         (0..3)
             .map(|k| {
+                let kappa = self.kinematics.root_schur(k, mid);
                 let step_velocity = (self.q2[k] - self.q[k]) / h;
                 let eps = step_velocity - 0.5 * (u1[k] + u2[k]);
                 impulse[k] * step_velocity - kappa * self.density[k] * lh * eps * (u2[k] - u1[k])
@@ -1607,26 +1687,8 @@ impl Simulation {
             if self.solve_assembled(first).is_err() {
                 return Err(newton_failed(f64::NAN, iterations));
             }
-            let mut inc_pos: f64 = 0.0;
-            let mut inc_rot: f64 = 0.0;
-            let mut inc_sum: f64 = 0.0;
-            let nodes = self.q2[3 * first..]
-                .chunks_exact_mut(3)
-                .zip(self.r[3 * first..].chunks_exact(3));
-            for (q2, d) in nodes {
-                for k in 0..3 {
-                    q2[k] += d[k];
-                }
-                inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
-                inc_rot = max_into(inc_rot, d[2].abs());
-                inc_sum += d[0] + d[1] + d[2];
-            }
+            let increment = self.apply_newton_increment(first, length_scale);
             iterations += 1;
-            let increment = if inc_sum.is_finite() {
-                max_into(inc_pos / length_scale, inc_rot)
-            } else {
-                f64::NAN
-            };
             // The tangent is needed only if there is a next iteration. An
             // increment above the tolerance guarantees one; otherwise the
             // residual alone decides, and in the rare case that it is not
@@ -1644,6 +1706,31 @@ impl Simulation {
             if !needs_tangent && iterations < max_iter && residual.is_finite() {
                 self.assemble(h, &mid, weights, first, length_scale, true);
             }
+        }
+    }
+
+    /// Adds the Newton increment left in `r` to the free nodes of `q2`;
+    /// returns its scaled size (positions over `length_scale`, angles as
+    /// they are), NaN if any component is not finite.
+    fn apply_newton_increment(&mut self, first: usize, length_scale: f64) -> f64 {
+        let mut inc_pos: f64 = 0.0;
+        let mut inc_rot: f64 = 0.0;
+        let mut inc_sum: f64 = 0.0;
+        let nodes = self.q2[3 * first..]
+            .chunks_exact_mut(3)
+            .zip(self.r[3 * first..].chunks_exact(3));
+        for (q2, d) in nodes {
+            for k in 0..3 {
+                q2[k] += d[k];
+            }
+            inc_pos = max_into(max_into(inc_pos, d[0].abs()), d[1].abs());
+            inc_rot = max_into(inc_rot, d[2].abs());
+            inc_sum += d[0] + d[1] + d[2];
+        }
+        if inc_sum.is_finite() {
+            max_into(inc_pos / length_scale, inc_rot)
+        } else {
+            f64::NAN
         }
     }
 
@@ -1685,6 +1772,10 @@ impl Simulation {
             weights,
             density: &self.density,
             gravity_node: self.gravity * (self.density[0] * 0.5 * l),
+            tip: self.tip.map(|inertia| TipLoad {
+                inertia,
+                weight: self.gravity * inertia[0],
+            }),
             element_length: l,
             h,
             theta_h: 0.5 * (1.0 + chi) * h,
@@ -1824,6 +1915,30 @@ impl Simulation {
             omega,
         };
     }
+}
+
+/// The run's characteristic energy, the floor of its energy scale (module
+/// docs): `rhoA L (|g| L + V_max^2) + EI / L` at full length, plus the
+/// kinetic energy of the beam turning rigidly at the hub's design rate,
+/// plus the tip body's weight's work over the length and its kinetic
+/// energy at the largest speeds of the run.
+fn characteristic_energy(params: &Params, hub: &Hub, hub_state: HubState, g: f64) -> f64 {
+    let (b, d) = (&params.beam, &params.deployment);
+    let mut characteristic =
+        b.mass_per_length * d.max_length * (g * d.max_length + d.max_speed * d.max_speed)
+            + b.bending_stiffness / d.max_length;
+    if hub.moving {
+        let reach = hub.radius + d.max_length;
+        let rate = hub.design_rate(hub_state);
+        characteristic += b.mass_per_length * d.max_length * (reach * rate).powi(2);
+    }
+    if let Some([mass, _, inertia]) = params.tip.map(|t| t.planar_inertia()) {
+        let reach = hub.radius + d.max_length;
+        let rate = hub.design_rate(hub_state);
+        characteristic += mass * (g * d.max_length + d.max_speed.powi(2) + (reach * rate).powi(2))
+            + inertia * rate * rate;
+    }
+    characteristic
 }
 
 /// Refuses a state with an element stretched beyond any elastic state
