@@ -10,8 +10,10 @@
 //!   interfaces, their CDR encoding and `ros2msg` schemas.
 //! * [`record`]: MCAP recording in rosbag2 form and reading back.
 //! * [`run`]: an offline run (simulation, command schedule, recorder, the
-//!   one loop and the replay contract) and the comparison of a re-run with
-//!   its recording; `simulate`, `replay` and `sweep` are front ends of it.
+//!   one loop and the replay contract), the typed commands and the one
+//!   match that hands them to the core (shared with the node), the one
+//!   pacer, and the comparison of a re-run with its recording; `simulate`,
+//!   `replay` and `sweep` are front ends of it.
 //! * [`sweep`]: a parameter sweep over runs: the grid of ranges, shards
 //!   of it for a scheduler's array tasks, the cases run in parallel, the
 //!   summary CSV and the merge of shard summaries.
