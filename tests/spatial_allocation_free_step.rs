@@ -3,7 +3,8 @@
 //! made on the test's own thread (the harness's other threads cannot
 //! disturb the count), and the count over steps must be exactly zero, with
 //! the root clamped and in free flight, with and without Kelvin-Voigt
-//! damping, and through a refused step (Newton failure, the state
+//! damping, through steps the step control cuts into sub-steps, and
+//! through a step refused after the last cut (Newton failure, the state
 //! restored). Nothing is timed.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -51,7 +52,12 @@ fn allocations() -> u64 {
     ALLOCATIONS.with(|c| c.get())
 }
 
-fn rod(root: SpatialRoot, max_newton_iterations: u32, damping_time: f64) -> SpatialRod {
+fn rod(
+    root: SpatialRoot,
+    max_newton_iterations: u32,
+    damping_time: f64,
+    time_step: f64,
+) -> SpatialRod {
     let n = 12;
     let mut rod = SpatialRod::new(SpatialDynamicsProblem {
         section: SpatialSection {
@@ -69,7 +75,7 @@ fn rod(root: SpatialRoot, max_newton_iterations: u32, damping_time: f64) -> Spat
         root,
         gravity: [0.0, -9.81, 0.0],
         damping_time,
-        time_step: 5e-3,
+        time_step,
         newton_tolerance: 1e-12,
         max_newton_iterations,
         energy_tolerance: 1e-9,
@@ -99,7 +105,7 @@ fn rod(root: SpatialRoot, max_newton_iterations: u32, damping_time: f64) -> Spat
 fn the_spatial_step_allocates_nothing_clamped_free_and_refused() {
     for root in [SpatialRoot::Clamped, SpatialRoot::Free] {
         for damping_time in [0.0, 0.01] {
-            let mut r = rod(root, 25, damping_time);
+            let mut r = rod(root, 25, damping_time, 5e-3);
             let before = allocations();
             for _ in 0..50 {
                 r.step().unwrap();
@@ -110,8 +116,17 @@ fn the_spatial_step_allocates_nothing_clamped_free_and_refused() {
                 "{root:?}, damping {damping_time}"
             );
         }
-        // A refused step (one Newton iteration cannot converge).
-        let mut r = rod(root, 1, 0.0);
+        // Steps too long for Newton, cut into sub-steps.
+        let mut r = rod(root, 25, 0.0, 0.5);
+        let before = allocations();
+        for _ in 0..5 {
+            r.step().unwrap();
+        }
+        assert_eq!(allocations() - before, 0, "{root:?}, cut steps");
+        assert!(r.cuts() > 0, "{root:?}: no step was cut");
+        // A refused step (one Newton iteration cannot converge at any
+        // sub-step).
+        let mut r = rod(root, 1, 0.0, 5e-3);
         let before = allocations();
         assert!(r.step().is_err());
         assert_eq!(allocations() - before, 0, "{root:?}, refused step");

@@ -36,6 +36,13 @@
 //!   spatial strains are the planar ones in the plane, the translational
 //!   mass and the nodal weights are the same), so the difference falls by 4
 //!   when the step is halved;
+//! * step control: the tumbling rod at h = 0.05 s (Newton diverges on
+//!   most whole steps) is cut into 2 or 4 sub-steps and conserves to the
+//!   same round-off bound, counted in sub-steps; a cut step is bit for bit
+//!   the `2^k` steps of a rod whose step is the sub-step, and a cut step
+//!   replayed from a state read back through the API agrees to within
+//!   Newton's tolerance (bound derived at the test); a step that cannot
+//!   succeed is refused after the last cut with the state unchanged;
 //! * Newton's quadratic convergence with the exact tangent, and the typed
 //!   refusals.
 
@@ -146,17 +153,21 @@ fn tumbling_section() -> SpatialSection {
 }
 
 struct Drift {
+    /// The steps' cut counts, in order.
+    cuts: Vec<u32>,
     energy: f64,
     momentum: f64,
     angular: f64,
     bounds: (f64, f64, f64),
+    /// Sub-steps taken (steps, if none was cut).
     steps: u64,
     energy0: f64,
     angular0: f64,
     dissipated: f64,
 }
 
-fn tumble(seconds: f64, h: f64, damping_time: f64) -> Drift {
+/// `iterations`: the most Newton iterations a sub-step may take.
+fn tumble(seconds: f64, h: f64, damping_time: f64, iterations: u32) -> Drift {
     let n = 6;
     let mut p = problem(tumbling_section(), n, SpatialRoot::Free, h);
     p.damping_time = damping_time;
@@ -178,16 +189,25 @@ fn tumble(seconds: f64, h: f64, damping_time: f64) -> Drift {
     let (mut de, mut dp, mut dl) = (0.0f64, 0.0f64, 0.0f64);
     let (mut se, mut sp, mut sl) = (0.0f64, 0.0f64, 0.0f64);
     let steps = (seconds / h).round() as u64;
+    let mut cuts = Vec::new();
+    let mut sub_steps = 0u64;
     for _ in 0..steps {
         let info = rod.step().unwrap();
-        assert!(info.newton_iterations <= 8, "{info:?}");
+        assert!(
+            info.newton_iterations <= iterations * info.sub_steps,
+            "{info:?}"
+        );
+        assert_eq!(info.sub_steps, 1 << info.cuts);
+        cuts.push(info.cuts);
+        sub_steps += u64::from(info.sub_steps);
         de = de.max((rod.energies().total() + rod.dissipated_energy() - e0).abs());
         dp = dp.max(diff(rod.linear_momentum(), p0));
         dl = dl.max(diff(rod.angular_momentum(), l0));
         let (a, b, c) = term_scales(&rod, mass, inertia);
         (se, sp, sl) = (se.max(a), sp.max(b), sl.max(c));
     }
-    let k = steps as f64 * 6.0 * (n + 1) as f64 * EPS;
+    // Every sub-step is a conserving step of its own: `N` counts them.
+    let k = sub_steps as f64 * 6.0 * (n + 1) as f64 * EPS;
     // The momenta change per step by h times the residual Newton leaves,
     // at most tol times its scale (the largest inertial term, `2 p / h` for
     // a node of momentum p, bounded by twice the momentum scale S over h):
@@ -196,16 +216,17 @@ fn tumble(seconds: f64, h: f64, damping_time: f64) -> Drift {
     // Without damping Newton's last update leaves far less (quadratic
     // convergence), so only the round-off term is used.
     let newton = if damping_time > 0.0 {
-        steps as f64 * tol * 2.0
+        sub_steps as f64 * tol * 2.0
     } else {
         0.0
     };
     Drift {
+        cuts,
         energy: de,
         momentum: dp,
         angular: dl,
         bounds: (k * se, (k + newton) * sp, (k + newton) * sl),
-        steps,
+        steps: sub_steps,
         energy0: e0,
         angular0: norm(l0),
         dissipated: rod.dissipated_energy(),
@@ -216,7 +237,7 @@ fn tumble(seconds: f64, h: f64, damping_time: f64) -> Drift {
 /// vibrates in bending, torsion and stretch (centrifugal stiffening).
 #[test]
 fn a_tumbling_deformed_rod_in_free_flight_conserves_energy_and_both_momenta_to_round_off() {
-    let d = tumble(60.0, 5e-3, 0.0);
+    let d = tumble(60.0, 5e-3, 0.0, 8);
     println!(
         "free flight, {} steps: |dE| = {:.2e} J of E = {:.3} J (bound {:.2e}); |dP| = {:.2e} \
          (bound {:.2e}); |dL| = {:.2e} of |L| = {:.3} (bound {:.2e})",
@@ -256,7 +277,7 @@ fn a_tumbling_deformed_rod_in_free_flight_conserves_energy_and_both_momenta_to_r
 /// balance `E_0 = E + D` closes to round-off times the step count.
 #[test]
 fn damped_free_flight_keeps_both_momenta_and_closes_its_energy_balance() {
-    let d = tumble(10.0, 5e-3, 0.01);
+    let d = tumble(10.0, 5e-3, 0.01, 8);
     println!(
         "damped free flight, {} steps: dissipated {:.4} J of {:.4} J; |E + D - E0| = {:.2e} \
          (bound {:.2e}); |dP| = {:.2e} (bound {:.2e}); |dL| = {:.2e} (bound {:.2e})",
@@ -718,20 +739,29 @@ fn bad_input_and_failed_steps_are_refused_by_name() {
     assert!(e.to_string().contains("clamped root"), "{e}");
     let e = rod.set_state(&state[..3]).unwrap_err();
     assert!(e.to_string().contains("number of node states"), "{e}");
-    // One Newton iteration cannot meet the tolerance: a typed failure and
-    // the state left as it was.
+    // One Newton iteration cannot meet the tolerance at any sub-step: a
+    // typed failure after the last cut (to `time_step / 1024`) and the
+    // state left as it was.
     let mut p = problem(tumbling_section(), 4, SpatialRoot::Free, 0.05);
     p.max_newton_iterations = 1;
     let mut rod = SpatialRod::new(p).unwrap();
     rod.set_state(&tumbling_state(4, 1.0, 0.5, Vector3::new(1.0, 0.0, 2.0)))
         .unwrap();
-    let before = rod.node(4);
+    let before: Vec<_> = (0..=4).map(|i| rod.node(i)).collect();
+    let min_step = rod.min_time_step();
+    assert_eq!(min_step, 0.05 / 1024.0);
     match rod.step() {
-        Err(SpatialDynamicsError::NewtonFailure { iterations: 1, .. }) => {}
+        Err(SpatialDynamicsError::NewtonFailure {
+            iterations: 1,
+            sub_step,
+            min_step: named,
+            ..
+        }) => assert_eq!((sub_step, named), (min_step, min_step)),
         other => panic!("{other:?}"),
     }
-    assert_eq!(rod.node(4), before);
-    assert_eq!(rod.steps(), 0);
+    let after: Vec<_> = (0..=4).map(|i| rod.node(i)).collect();
+    assert_eq!(after, before);
+    assert_eq!((rod.time(), rod.steps(), rod.cuts()), (0.0, 0, 0));
     // An audit that admits nothing: the step's round-off residual (not
     // exactly zero within a few steps of a large motion) is refused by
     // type, and the state stays at the last accepted step.
@@ -759,4 +789,177 @@ fn bad_input_and_failed_steps_are_refused_by_name() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// Regression (issue 21): the tumbling rod at h = 0.05 s, ten times the
+/// step of the flight above, made Newton diverge and the step was refused.
+/// The step control cuts such a step into 2 or 4 sub-steps (about half the
+/// steps here); every sub-step conserves exactly, so the drift bound is the
+/// one of the uncut flight with `N` the number of sub-steps taken.
+#[test]
+fn a_tumbling_step_of_h_0_05_that_newton_cannot_take_whole_is_cut_and_conserves_to_round_off() {
+    let d = tumble(60.0, 0.05, 0.0, 25);
+    let cut = d.cuts.iter().filter(|c| **c > 0).count();
+    println!(
+        "h = 0.05 s, {} steps, {} cut ({} twice), {} sub-steps: |dE| = {:.2e} J (bound {:.2e}); \
+         |dP| = {:.2e} (bound {:.2e}); |dL| = {:.2e} (bound {:.2e})",
+        d.cuts.len(),
+        cut,
+        d.cuts.iter().filter(|c| **c > 1).count(),
+        d.steps,
+        d.energy,
+        d.bounds.0,
+        d.momentum,
+        d.bounds.1,
+        d.angular,
+        d.bounds.2
+    );
+    assert!(
+        cut > 0,
+        "no step was cut: the case no longer exercises the control"
+    );
+    assert!(d.energy <= d.bounds.0, "energy drift {:e}", d.energy);
+    assert!(d.momentum <= d.bounds.1, "momentum drift {:e}", d.momentum);
+    assert!(
+        d.angular <= d.bounds.2,
+        "angular momentum drift {:e}",
+        d.angular
+    );
+}
+
+/// A step cut `k` times is `2^k` steps of `h / 2^k` from its start.
+///
+/// * Bit for bit: the first step from the tumbling state at h = 0.2, 0.4,
+///   0.8 and 1.6 s (cut 3 to 7 times; at 0.1 s it is not cut) against `2^k` steps of a rod whose time step is the
+///   sub-step, from the same state: the same computation, so the same
+///   bits.
+/// * Each cut step of the h = 0.05 s flight, replayed by such a rod from
+///   its start state read back through `node`/`set_state` (which round
+///   the rotation and the body angular velocity by an ulp or so): the two
+///   solve the same equations from starts a few `eps` apart, and each
+///   Newton solve stops within its tolerance `tol` of the root (the
+///   increments to `tol` of the length scale `L_s`, the positions' largest
+///   coordinate), so per sub-step of `h_s` the ends may differ by `tol
+///   L_s` in position and `2 tol L_s / h_s` in velocity (`v_2 = 2 dx/h -
+///   v_1`; the rotations' increments, to `tol`, give `2 tol / h_s` in
+///   angular velocity), accumulated over the `2^k` sub-steps.
+#[test]
+fn a_cut_step_is_the_same_computation_as_steps_of_the_sub_step() {
+    let n = 6;
+    let start_state = tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5));
+    for h in [0.2, 0.4, 0.8, 1.6] {
+        let mut rod =
+            SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, h)).unwrap();
+        rod.set_state(&start_state).unwrap();
+        let info = rod.step().unwrap();
+        assert!(info.cuts > 0, "h = {h}: {info:?}");
+        let sub = h / f64::from(info.sub_steps);
+        let mut fine =
+            SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, sub)).unwrap();
+        fine.set_state(&start_state).unwrap();
+        for _ in 0..info.sub_steps {
+            assert_eq!(fine.step().unwrap().cuts, 0);
+        }
+        println!(
+            "h = {h}: cut {} times, bit-identical to {} steps of {sub}",
+            info.cuts, info.sub_steps
+        );
+        for i in 0..=n {
+            assert_eq!(rod.node(i), fine.node(i), "h = {h}, node {i}");
+        }
+        assert_eq!(rod.energies(), fine.energies());
+    }
+    let h = 0.05;
+    let tol = problem(tumbling_section(), n, SpatialRoot::Free, h).newton_tolerance;
+    let mut rod = SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, h)).unwrap();
+    rod.set_state(&start_state).unwrap();
+    let mut replayed = 0;
+    let mut worst = [0.0f64; 3];
+    let mut ratio = 0.0f64;
+    for _ in 0..40 {
+        let start: Vec<_> = (0..=n).map(|i| rod.node(i)).collect();
+        let info = rod.step().unwrap();
+        if info.cuts == 0 {
+            continue;
+        }
+        let sub = h / f64::from(info.sub_steps);
+        let mut replay =
+            SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, sub)).unwrap();
+        replay.set_state(&start).unwrap();
+        for _ in 0..info.sub_steps {
+            assert_eq!(replay.step().unwrap().cuts, 0);
+        }
+        let reach = (0..=n).fold(1.0f64, |a, i| {
+            a.max(
+                rod.node(i)
+                    .position
+                    .iter()
+                    .fold(0.0f64, |b, x| b.max(x.abs())),
+            )
+        });
+        let k = f64::from(info.sub_steps);
+        let bound = [
+            k * tol * reach,
+            k * 2.0 * tol * reach / sub,
+            k * 2.0 * tol / sub,
+        ];
+        for i in 0..=n {
+            let (a, b) = (rod.node(i), replay.node(i));
+            let d = [
+                diff(a.position, b.position),
+                diff(a.velocity, b.velocity),
+                diff(a.angular_velocity, b.angular_velocity),
+            ];
+            for c in 0..3 {
+                worst[c] = worst[c].max(d[c]);
+                ratio = ratio.max(d[c] / bound[c]);
+            }
+        }
+        replayed += 1;
+    }
+    println!(
+        "{replayed} cut steps replayed: largest differences {worst:?} (position, velocity, \
+         angular velocity), at most {ratio:.2e} of their bounds"
+    );
+    assert!(replayed > 5);
+    assert!(ratio <= 1.0, "{ratio}");
+}
+
+/// A step that cannot succeed at any sub-step (an absurd time step of
+/// 1e4 s) is refused after `MAX_STEP_CUTS` cuts, naming the smallest
+/// sub-step, with the state, time and step count unchanged.
+#[test]
+fn an_absurd_step_is_refused_after_the_cut_limit_with_the_state_unchanged() {
+    let n = 6;
+    let mut rod = SpatialRod::new(problem(tumbling_section(), n, SpatialRoot::Free, 1e4)).unwrap();
+    rod.set_state(&tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5)))
+        .unwrap();
+    let before: Vec<_> = (0..=n).map(|i| rod.node(i)).collect();
+    let e0 = rod.energies();
+    let e = rod.step().unwrap_err();
+    println!("{e}");
+    let min_step = 1e4 / 1024.0;
+    match e {
+        SpatialDynamicsError::NewtonFailure {
+            sub_step,
+            min_step: named,
+            ..
+        }
+        | SpatialDynamicsError::EnergyBalance {
+            sub_step,
+            min_step: named,
+            ..
+        }
+        | SpatialDynamicsError::SingularTangent {
+            sub_step,
+            min_step: named,
+            ..
+        } => assert_eq!((sub_step, named), (min_step, min_step)),
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().contains("minimum 9.766e0 s"), "{e}");
+    let after: Vec<_> = (0..=n).map(|i| rod.node(i)).collect();
+    assert_eq!(after, before);
+    assert_eq!(rod.energies(), e0);
+    assert_eq!((rod.time(), rod.steps(), rod.cuts()), (0.0, 0, 0));
 }

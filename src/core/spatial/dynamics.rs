@@ -168,15 +168,37 @@
 //! 1e-12 of its scale (its source, somewhere in the ratio of (D8), is not
 //! pinned down), so a damped run wants `newton_tolerance` of 1e-10 or more.
 //!
-//! # The energy audit and errors
+//! # The energy audit, step control and errors
 //!
 //! After Newton has converged, the step computes `T + W + V` of the new
-//! state from scratch and books `energy_residual = E_2 - E_1 + D`; a step
-//! whose residual exceeds `energy_tolerance` times the run's energy scale
-//! (the largest `T + W + |V|` seen, at least `rhoA L |g| L + max(D)/L`), or
-//! whose Newton iteration does not converge, is refused with a
-//! [`SpatialDynamicsError`] and the state is left at the last accepted
-//! step (no step control here: the caller may retry with a shorter step).
+//! state from scratch and books `energy_residual = E_2 - E_1 + D`; a
+//! sub-step whose residual exceeds `energy_tolerance` times the run's
+//! energy scale (the largest `T + W + |V|` seen, at least `rhoA L |g| L +
+//! max(D)/L`), whose Newton iteration does not converge (a non-finite
+//! residual included), or whose tangent is singular, fails.
+//!
+//! A step that fails is retried from its start as 2, then 4, 8, ... equal
+//! sub-steps of `time_step / 2^k`, at most [`MAX_STEP_CUTS`] = 10 times
+//! (the smallest sub-step `time_step / 1024`, [`SpatialRod::min_time_step`],
+//! the planar core's default `solver.min_time_step`); every sub-step is the
+//! step above with `h` the sub-step, so each conserves energy and both
+//! momenta exactly in free flight and is audited on its own.
+//! [`SpatialStepInfo`] reports `cuts` (`k`) and `sub_steps` (`2^k`),
+//! [`SpatialRod::cuts`] their sum over the run. Only when the sub-steps of
+//! `time_step / 1024` fail too is the step refused, with the typed
+//! [`SpatialDynamicsError`] of that last failure (its sub-step and the
+//! minimum named), and the state, time and energy books are put back bit
+//! for bit to where they were before the call.
+//!
+//! Unlike the planar core, which halves only the sub-step that failed and
+//! doubles again after a success, a cut step here is always `2^k` equal
+//! sub-steps from its start: the same computation, bit for bit, as `2^k`
+//! steps of a rod whose `time_step` is the sub-step (the predictor, the
+//! Newton floors and the audit depend only on the state and `h`, and
+//! `time_step / 2^k` is exact); `tests/spatial_dynamics.rs` checks this.
+//! The failed attempts' work is thrown away: at most `2^k - 1` longer
+//! sub-steps for the `2^k` accepted, each failing attempt stopping at its
+//! first failed sub-step.
 //!
 //! # Cost
 //!
@@ -272,17 +294,28 @@ impl SpatialEnergies {
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SpatialStepInfo {
+    /// Newton iterations, summed over the sub-steps accepted.
     pub newton_iterations: u32,
     /// The scaled residual of the last Newton iteration.
     pub residual: f64,
-    /// `E_2 - E_1 + D` of the step [J] (zero in exact arithmetic).
+    /// `E_2 - E_1 + D` of the step [J], summed over its sub-steps (zero
+    /// in exact arithmetic).
     pub energy_residual: f64,
     /// `D`, the energy the Kelvin-Voigt damping dissipated in the step [J].
     pub dissipated: f64,
     /// The scaled residual before each of the first
-    /// [`RESIDUAL_HISTORY`] Newton updates (0 beyond the last).
+    /// [`RESIDUAL_HISTORY`] Newton updates of the last sub-step (0 beyond
+    /// its last).
     pub residual_history: [f64; RESIDUAL_HISTORY],
+    /// Equal sub-steps the step was taken in, `2^cuts`.
+    pub sub_steps: u32,
+    /// Times the step was halved before its sub-steps all passed.
+    pub cuts: u32,
 }
+
+/// The most times a step is halved: its smallest sub-step is `time_step /
+/// 1024`, as the planar core's default `solver.min_time_step`.
+pub const MAX_STEP_CUTS: u32 = 10;
 
 /// How many of a step's Newton residuals [`SpatialStepInfo`] keeps.
 pub const RESIDUAL_HISTORY: usize = 8;
@@ -298,25 +331,38 @@ pub enum SpatialDynamicsError {
     },
     #[error(
         "spatial rod: Newton-Raphson did not converge at t = {time:.6} s: scaled residual \
-         {residual:.3e} after {iterations} iterations (time step {time_step:.3e} s)"
+         {residual:.3e} after {iterations} iterations with the sub-step cut to {sub_step:.3e} s \
+         (minimum {min_step:.3e} s)"
     )]
     NewtonFailure {
         time: f64,
         residual: f64,
         iterations: u32,
-        time_step: f64,
+        sub_step: f64,
+        min_step: f64,
     },
     #[error(
         "spatial rod: the energy balance does not close at t = {time:.6} s: residual \
-         {residual:.3e} J against {allowed:.3e} J allowed"
+         {residual:.3e} J against {allowed:.3e} J allowed (energy_tolerance times the energy \
+         scale) with the sub-step cut to {sub_step:.3e} s (minimum {min_step:.3e} s)"
     )]
     EnergyBalance {
         time: f64,
         residual: f64,
         allowed: f64,
+        sub_step: f64,
+        min_step: f64,
     },
-    #[error("spatial rod: singular tangent at node {node}, t = {time:.6} s")]
-    SingularTangent { time: f64, node: usize },
+    #[error(
+        "spatial rod: singular tangent at node {node}, t = {time:.6} s, with the sub-step cut \
+         to {sub_step:.3e} s (minimum {min_step:.3e} s)"
+    )]
+    SingularTangent {
+        time: f64,
+        node: usize,
+        sub_step: f64,
+        min_step: f64,
+    },
 }
 
 /// The rod and its time step; all storage is allocated in [`Self::new`].
@@ -333,6 +379,8 @@ pub struct SpatialRod {
     w: Vec<[f64; 3]>,
     time: f64,
     steps: u64,
+    /// Cuts summed over the steps accepted.
+    cuts: u64,
     energy_scale: f64,
     // Step workspace.
     /// The unknowns `(dx, tau)` per node.
@@ -348,7 +396,7 @@ pub struct SpatialRod {
     /// `I_i1` and `pi_i1`.
     spatial_inertia: Vec<Matrix3<f64>>,
     spin: Vec<Vector3<f64>>,
-    /// The start state while a step is audited.
+    /// The state at the start of a step, put back if it is refused.
     saved: SavedState,
 }
 
@@ -386,6 +434,7 @@ impl SpatialRod {
             w: vec![[0.0; 3]; n + 1],
             time: 0.0,
             steps: 0,
+            cuts: 0,
             energy_scale,
             z: vec![0.0; 6 * (n + 1)],
             res: vec![0.0; 6 * (n + 1)],
@@ -594,14 +643,81 @@ impl SpatialRod {
         }
     }
 
-    /// One time step (Eqs. D2-D4); refused with the state unchanged if
-    /// Newton does not converge or the energy audit fails.
+    /// The smallest sub-step the step control cuts down to, `time_step /
+    /// 2^MAX_STEP_CUTS` [s].
+    pub fn min_time_step(&self) -> f64 {
+        self.problem.time_step / f64::from(1u32 << MAX_STEP_CUTS)
+    }
+
+    /// The times a step was cut (halved) since the start, summed over the
+    /// steps accepted.
+    pub fn cuts(&self) -> u64 {
+        self.cuts
+    }
+
+    /// One time step of `time_step` (Eqs. D2-D4), cut into 2, 4, ...
+    /// equal sub-steps while a sub-step fails (Newton, a singular tangent
+    /// or the energy audit), at most [`MAX_STEP_CUTS`] times; refused with
+    /// the last sub-step's error and the state, time and energy books as
+    /// they were before the call.
     pub fn step(&mut self) -> Result<SpatialStepInfo, SpatialDynamicsError> {
-        let h = self.problem.time_step;
+        self.save();
+        let (time, energy_scale, dissipated) = (self.time, self.energy_scale, self.dissipated);
+        let mut cuts = 0;
+        loop {
+            let sub_steps = 1u32 << cuts;
+            let h = self.problem.time_step / f64::from(sub_steps);
+            match self.sub_steps(h, sub_steps) {
+                Ok(mut info) => {
+                    info.cuts = cuts;
+                    self.time = time + self.problem.time_step;
+                    self.steps += 1;
+                    self.cuts += u64::from(cuts);
+                    return Ok(info);
+                }
+                Err(error) => {
+                    self.restore();
+                    self.time = time;
+                    self.energy_scale = energy_scale;
+                    self.dissipated = dissipated;
+                    if cuts == MAX_STEP_CUTS {
+                        return Err(error);
+                    }
+                    cuts += 1;
+                }
+            }
+        }
+    }
+
+    /// `count` sub-steps of `h`, each audited; stops at the first failure
+    /// (the state is then part-way, for [`Self::restore`]).
+    fn sub_steps(&mut self, h: f64, count: u32) -> Result<SpatialStepInfo, SpatialDynamicsError> {
+        let mut info = SpatialStepInfo {
+            sub_steps: count,
+            ..Default::default()
+        };
+        for _ in 0..count {
+            let (iterations, residual, energy_residual, dissipated) =
+                self.sub_step(h, &mut info.residual_history)?;
+            info.newton_iterations += iterations;
+            info.residual = residual;
+            info.energy_residual += energy_residual;
+            info.dissipated += dissipated;
+        }
+        Ok(info)
+    }
+
+    /// One audited sub-step of `h`: Newton iterations, last scaled
+    /// residual, energy residual and dissipation.
+    fn sub_step(
+        &mut self,
+        h: f64,
+        residual_history: &mut [f64; RESIDUAL_HISTORY],
+    ) -> Result<(u32, f64, f64, f64), SpatialDynamicsError> {
         let before = self.energies();
         self.prepare(h);
-        let mut residual_history = [0.0; RESIDUAL_HISTORY];
-        let (iterations, residual) = self.newton(h, &mut residual_history)?;
+        *residual_history = [0.0; RESIDUAL_HISTORY];
+        let (iterations, residual) = self.newton(h, residual_history)?;
         let dissipated = self.dissipation();
         self.accept(h);
         let after = self.energies();
@@ -610,24 +726,18 @@ impl SpatialRod {
         let scale = self.energy_scale.max(magnitude);
         let allowed = self.problem.energy_tolerance * scale;
         if energy_residual.is_nan() || energy_residual.abs() > allowed {
-            self.restore();
             return Err(SpatialDynamicsError::EnergyBalance {
                 time: self.time,
                 residual: energy_residual,
                 allowed,
+                sub_step: h,
+                min_step: self.min_time_step(),
             });
         }
         self.energy_scale = scale;
         self.dissipated += dissipated;
         self.time += h;
-        self.steps += 1;
-        Ok(SpatialStepInfo {
-            newton_iterations: iterations,
-            residual,
-            energy_residual,
-            dissipated,
-            residual_history,
-        })
+        Ok((iterations, residual, energy_residual, dissipated))
     }
 
     /// The start state's element forces and energies, nodal inertias and
@@ -686,6 +796,8 @@ impl SpatialRod {
                 return Err(SpatialDynamicsError::SingularTangent {
                     time: self.time,
                     node: e.node,
+                    sub_step: h,
+                    min_step: self.min_time_step(),
                 });
             }
             let mut inc = 0.0f64;
@@ -707,7 +819,8 @@ impl SpatialRod {
             time: self.time,
             residual,
             iterations: self.problem.max_newton_iterations,
-            time_step: h,
+            sub_step: h,
+            min_step: self.min_time_step(),
         })
     }
 
@@ -851,13 +964,16 @@ impl SpatialRod {
         }
     }
 
-    /// Moves the converged increments into the state (D2), keeping the
-    /// start state for [`Self::restore`].
-    fn accept(&mut self, h: f64) {
+    /// Keeps the state at the start of a step for [`Self::restore`].
+    fn save(&mut self) {
         self.saved.r.copy_from_slice(&self.r);
         self.saved.q.copy_from_slice(&self.q);
         self.saved.v.copy_from_slice(&self.v);
         self.saved.w.copy_from_slice(&self.w);
+    }
+
+    /// Moves the converged increments into the state (D2).
+    fn accept(&mut self, h: f64) {
         for i in self.first_free()..self.r.len() {
             let dx = [self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]];
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
@@ -872,7 +988,7 @@ impl SpatialRod {
         }
     }
 
-    /// Puts back the state [`Self::accept`] kept, bit for bit.
+    /// Puts back the state [`Self::save`] kept, bit for bit.
     fn restore(&mut self) {
         self.r.copy_from_slice(&self.saved.r);
         self.q.copy_from_slice(&self.saved.q);

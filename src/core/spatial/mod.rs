@@ -140,7 +140,7 @@ pub mod statics;
 
 pub use dynamics::{
     SpatialDynamicsError, SpatialDynamicsProblem, SpatialEnergies, SpatialNodeState, SpatialRod,
-    SpatialRoot, SpatialStepInfo, RESIDUAL_HISTORY,
+    SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
