@@ -1,4 +1,4 @@
-//! The live view's two contracts that need no browser:
+//! The live view's contracts that need no browser:
 //!
 //! * Commands from outside an offline run ([`boomsim::run::LiveSink`]) go
 //!   the typed command path and are recorded where they are applied: the
@@ -18,6 +18,10 @@
 //!   times the data queue, a quarter of what an unbounded queue would
 //!   hold. Both clients are real WebSocket clients
 //!   (`tungstenite`) on loopback, offering `foxglove.sdk.v1`.
+//! * An offline run encodes each state once for its recorder and its live
+//!   view: a real WebSocket client receives, byte for byte and in order,
+//!   the messages the recording holds, read back from the file (both at
+//!   one recording rate, the last state included).
 
 mod common;
 
@@ -30,7 +34,9 @@ use boomsim::record::{RecordOptions, RunMetadata};
 use boomsim::run::{
     CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
 };
-use boomsim::wire::{convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames};
+use boomsim::wire::{
+    convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames, WireError,
+};
 
 /// Commands to hand over before given steps, as a GUI would send them.
 struct ScriptedSink {
@@ -43,10 +49,13 @@ impl LiveSink for ScriptedSink {
     fn command(&mut self, time: f64, target: CommandTarget, value: f64) {
         self.recorded.push((time, target, value));
     }
-    fn state(&mut self, snap: &Snapshot) {
+    fn wants_state(&self, _snap: &Snapshot, last: bool) -> bool {
+        !last
+    }
+    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>) {
+        assert!(step.is_ok(), "{snap:?}");
         self.step = snap.step;
     }
-    fn final_state(&mut self, _snap: &Snapshot) {}
     fn static_frames(&mut self, time: f64, msg: &boomsim::wire::TFMessage) {
         // Once, before any state, with the one world -> boom_base transform.
         assert_eq!((self.step, time, msg.transforms.len()), (0, 0.0, 1));
@@ -170,6 +179,16 @@ fn live_commands_are_recorded_where_applied_and_replay_bit_for_bit() {
 /// A WebSocket client of the live server offering `foxglove.sdk.v1`,
 /// subscribed to every channel the server advertised.
 fn subscribed_client(port: u16) -> tungstenite::WebSocket<TcpStream> {
+    subscribed_client_with_topics(port).0
+}
+
+/// As [`subscribed_client`], with the topic of each subscription id.
+fn subscribed_client_with_topics(
+    port: u16,
+) -> (
+    tungstenite::WebSocket<TcpStream>,
+    std::collections::HashMap<u32, String>,
+) {
     use tungstenite::client::IntoClientRequest;
     let mut request = format!("ws://127.0.0.1:{port}")
         .into_client_request()
@@ -198,7 +217,14 @@ fn subscribed_client(port: u16) -> tungstenite::WebSocket<TcpStream> {
                 serde_json::json!({"op": "subscribe", "subscriptions": subs}).to_string(),
             ))
             .unwrap();
-            return ws;
+            let topics = v["channels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (i as u32, c["topic"].as_str().unwrap().to_owned()))
+                .collect();
+            return (ws, topics);
         }
     }
 }
@@ -500,4 +526,129 @@ fn raw_upgrade(port: u16) -> String {
     let mut answer = String::new();
     let _ = s.read_to_string(&mut answer);
     answer
+}
+
+/// A message as a client received it or a recording holds it: topic, log
+/// time [ns], bytes (encapsulation header + CDR body).
+type Sent = (String, u64, Vec<u8>);
+
+/// Reads `ws` until the server closes it: every message-data frame
+/// (Foxglove WebSocket protocol, binary opcode 1: subscription id `u32`,
+/// log time `u64`, both little endian, then the payload) with its topic.
+fn read_until_closed(
+    mut ws: tungstenite::WebSocket<TcpStream>,
+    topics: &std::collections::HashMap<u32, String>,
+) -> Vec<Sent> {
+    ws.get_mut()
+        .set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let mut got = Vec::new();
+    while let Ok(msg) = ws.read() {
+        let tungstenite::Message::Binary(b) = msg else {
+            continue;
+        };
+        if b.first() != Some(&1) {
+            continue;
+        }
+        let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+        let log_time = u64::from_le_bytes(b[5..13].try_into().unwrap());
+        got.push((topics[&sub].clone(), log_time, b[13..].to_vec()));
+    }
+    got
+}
+
+/// Issue 20 (item 5, encode once): an offline run with a live view fills
+/// and encodes each state once and hands the same bytes to its recorder
+/// and its live view. Oracle: the recording as read back from the file,
+/// against what a real WebSocket client (`tungstenite`, subscribed to
+/// every channel before the run starts) received: the same messages,
+/// byte for byte, with the same log times, in the file's order (the
+/// latched `/tf_static` may come again when a client subscribes, each time
+/// the recorded bytes). The recording rate is every 3rd step of 100, so
+/// both outputs keep states 0, 3, ..., 99 and the last one, 100: 35
+/// states of the 7 messages of a step.
+#[test]
+fn the_live_view_sends_the_very_bytes_the_recording_holds() {
+    use boomsim::live::LiveView;
+    use boomsim::record::{RecordEvery, Recording};
+    use boomsim::run::ScheduledCommand;
+    let sets = [
+        "solver.elements=6",
+        "solver.time_step=0.002",
+        "solver.duration=0.2",
+    ];
+    let params = common::config("default", &sets);
+    let path = common::tmp_in("live_view", "encoded_once.mcap");
+    let every = RecordEvery::Steps(3);
+    let options = RecordOptions {
+        every,
+        ..RecordOptions::default()
+    };
+    let recorder = CrashSafeRecorder::create(&path, &options, &RunMetadata::default()).unwrap();
+    let server = live_server();
+    let (ws, topics) = subscribed_client_with_topics(server.local_addr().port());
+    let reader = std::thread::spawn(move || read_until_closed(ws, &topics));
+    // Let the subscriptions arrive.
+    std::thread::sleep(Duration::from_millis(300));
+    let view = LiveView::new(server, every);
+    let command = |step: u64, target, value| ScheduledCommand {
+        log_time: step * 2_000_000,
+        target,
+        value,
+    };
+    let schedule = CommandSchedule::new(vec![
+        command(10, CommandTarget::DeploySpeed, 0.08),
+        command(40, CommandTarget::DeploySpeed, f64::NAN),
+        command(41, CommandTarget::HubRate, 0.5),
+        command(70, CommandTarget::DeploySpeed, -0.02),
+    ]);
+    let steps = OfflineRun::steps_of_duration(&params).unwrap();
+    assert_eq!(steps, 100);
+    let mut run = OfflineRun::new(Simulation::new(params).unwrap(), schedule, steps)
+        .with_recorder(Some(recorder))
+        .with_live(Some(view.sink()))
+        .with_real_time_factor(1.0);
+    assert!(matches!(run.run(&mut ()).unwrap(), RunEnd::Completed));
+    let (_, summary) = run.finish().unwrap();
+    assert_eq!(summary.unwrap().states_recorded, 35);
+    assert_eq!(view.error(), None);
+    view.stop(Duration::from_secs(1));
+    let received = reader.join().unwrap();
+
+    let rec = Recording::open(&path).unwrap();
+    let recorded: Vec<Sent> = rec
+        .messages
+        .iter()
+        .map(|m| {
+            let topic = rec.channels[&m.channel_id].topic.clone();
+            (topic, m.log_time, m.data.clone())
+        })
+        .collect();
+    let tf_static = |m: &Sent| m.0 == "/tf_static";
+    let recorded_tf: Vec<&Sent> = recorded.iter().filter(|m| tf_static(m)).collect();
+    assert_eq!(recorded_tf.len(), 1);
+    let mut seen_tf = false;
+    let mut stream = Vec::new();
+    for m in received {
+        if tf_static(&m) {
+            assert_eq!(&m, recorded_tf[0], "a /tf_static sent again");
+            if std::mem::replace(&mut seen_tf, true) {
+                continue;
+            }
+        }
+        stream.push(m);
+    }
+    let states = |ms: &[Sent]| ms.iter().filter(|m| m.0 == "/boom/state").count();
+    assert_eq!(states(&recorded), 35);
+    let commands = |ms: &[Sent]| {
+        ms.iter()
+            .filter(|m| m.0 == "/boom/deploy_speed" || m.0 == "/boom/base_rate")
+            .count()
+    };
+    // The initial command and the schedule's four.
+    assert_eq!(commands(&recorded), 5);
+    assert_eq!(stream.len(), recorded.len());
+    for (k, (live, file)) in stream.iter().zip(&recorded).enumerate() {
+        assert_eq!(live, file, "message {k}");
+    }
 }

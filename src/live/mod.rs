@@ -15,10 +15,12 @@
 //!
 //! Each message is sent as the bytes the recorder writes for it: the
 //! step's [`StepEncoding`], encoded once for the recorder, the live view
-//! and DDS (4-byte CDR little-endian encapsulation header, then the CDR
-//! body), with the simulated time of the step [ns] as its log time. The protocol's time
-//! capability broadcasts that time after each step, so Foxglove's clock
-//! follows the simulation.
+//! and (in the node) DDS, by the node's loop or by the offline run
+//! ([`crate::run`]; [`LiveServer::publish_step`] encodes nothing itself),
+//! 4-byte CDR little-endian encapsulation header, then the CDR body, with
+//! the simulated time of the step [ns] as its log time. The protocol's
+//! time capability broadcasts that time after each step, so Foxglove's
+//! clock follows the simulation.
 //!
 //! # Commands from the GUI
 //!

@@ -1,7 +1,10 @@
 //! The live view of an offline run: a [`LiveServer`] as the run's
 //! [`LiveSink`]. It keeps the states the run's recording rate keeps (the
 //! recorder's own [`StateSampler`]), so that the stream is the recording
-//! of the same run, message for message and in its order.
+//! of the same run, message for message and in its order. It encodes no
+//! state itself: the run fills and encodes each state's messages once
+//! ([`crate::wire::PublishedStep`]) and hands the same bytes to its
+//! recorder and here ([`LiveServer::publish_step`]).
 
 use crate::wire::Topic;
 use std::sync::{Arc, Mutex};
@@ -10,7 +13,7 @@ use super::{LiveCommand, LiveCounts, LiveServer};
 use crate::core::Snapshot;
 use crate::record::{RecordEvery, StateSampler};
 use crate::run::{CommandTarget, LiveSink};
-use crate::wire::{sim_time_nanos, PublishedStep};
+use crate::wire::{sim_time_nanos, StepEncoding, WireError};
 
 /// A live server fed by an offline run; shared so that the front end can
 /// read its counts and stop it after the run.
@@ -20,7 +23,6 @@ pub struct LiveView(Arc<Mutex<ViewInner>>);
 struct ViewInner {
     server: Option<LiveServer>,
     sampler: StateSampler,
-    step: PublishedStep,
     commands: Vec<LiveCommand>,
     /// The first message that could not be encoded (it is then skipped).
     error: Option<String>,
@@ -32,7 +34,6 @@ impl LiveView {
         LiveView(Arc::new(Mutex::new(ViewInner {
             server: Some(server),
             sampler: StateSampler::new(every),
-            step: PublishedStep::default(),
             commands: Vec::new(),
             error: None,
         })))
@@ -67,26 +68,6 @@ impl LiveView {
             s.stop(grace);
         }
     }
-
-    fn send_state(inner: &mut ViewInner, snap: &Snapshot) {
-        let ViewInner {
-            server,
-            sampler,
-            step,
-            error,
-            ..
-        } = inner;
-        let Some(server) = server.as_mut() else {
-            return;
-        };
-        match step.fill(snap) {
-            Ok(()) => server.publish_step(sim_time_nanos(snap.time), &step.encoding),
-            Err(e) => {
-                error.get_or_insert(e.to_string());
-            }
-        }
-        sampler.taken(snap);
-    }
 }
 
 impl LiveSink for LiveView {
@@ -100,18 +81,34 @@ impl LiveSink for LiveView {
         }
     }
 
-    fn state(&mut self, snap: &Snapshot) {
-        let mut inner = self.inner();
-        if inner.sampler.is_due(snap) {
-            LiveView::send_state(&mut inner, snap);
-        }
+    fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
+        let inner = self.inner();
+        inner.server.is_some()
+            && if last {
+                inner.sampler.is_final_due(snap)
+            } else {
+                inner.sampler.is_due(snap)
+            }
     }
 
-    fn final_state(&mut self, snap: &Snapshot) {
+    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>) {
         let mut inner = self.inner();
-        if inner.sampler.is_final_due(snap) {
-            LiveView::send_state(&mut inner, snap);
+        let ViewInner {
+            server,
+            sampler,
+            error,
+            ..
+        } = &mut *inner;
+        let Some(server) = server.as_mut() else {
+            return;
+        };
+        match step {
+            Ok(step) => server.publish_step(sim_time_nanos(snap.time), step),
+            Err(e) => {
+                error.get_or_insert(e.to_string());
+            }
         }
+        sampler.taken(snap);
     }
 
     fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage) {

@@ -59,7 +59,17 @@
 //! at the very points where it hands them to the recorder, in the same
 //! order (the initial command, state 0, then per boundary the commands,
 //! per step the state), so that the live stream is the recording as it
-//! is written. The sink is also a source of commands from outside the run
+//! is written.
+//!
+//! Each state is encoded once: the run keeps one [`PublishedStep`] and,
+//! when the recorder or the sink keeps a state (each by its own rate, the
+//! same one in `simulate --live`: a [`StateSampler`] each), refills it from
+//! the snapshot and hands the same bytes ([`StepEncoding`]) to both, as the
+//! node does for its recorder, live view and DDS writers. The recorder
+//! writes them as they are (`Recorder::write_step_encoding`), so that a
+//! recording made with or without a live view is the same file.
+//!
+//! The sink is also a source of commands from outside the run
 //! (a GUI): at each step boundary, after the schedule's due commands, the
 //! loop takes the commands it received since the last boundary and hands
 //! them to the core in arrival order exactly as schedule commands are
@@ -97,8 +107,9 @@ use crate::core::dynamics::CommandOutcome;
 use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{
     ReadError, RecordError, RecordOptions, RecordSummary, Recorder, Recording, RunMetadata,
+    StateSampler,
 };
-use crate::wire::sim_time_nanos;
+use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox};
@@ -122,12 +133,18 @@ pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
 /// second differed from run to run, their states the same).
 pub const FLUSH_ELEMENT_STEPS: u64 = 1_000_000;
 
-/// The [`Recorder`] of an offline run: it closes the open chunk after
-/// every [`FLUSH_ELEMENT_STEPS`] of work, so that a killed run loses at
-/// most about its last second (besides the chunks closed as they fill),
-/// and its file is the same, byte for byte, whenever the run is repeated.
+/// The [`Recorder`] of an offline run: it keeps the states of its
+/// recording rate (its own [`StateSampler`]), writes each as the bytes the
+/// run encoded once for all its outputs ([`PublishedStep`]), closes the
+/// open chunk after every [`FLUSH_ELEMENT_STEPS`] of work, so that a killed
+/// run loses at most about its last second (besides the chunks closed as
+/// they fill), and its file is the same, byte for byte, whenever the run is
+/// repeated.
 pub struct CrashSafeRecorder {
     recorder: Recorder,
+    /// Which states the recording keeps (the first, then its rate's).
+    sampler: StateSampler,
+    states_recorded: u64,
     /// Element-steps since the chunk was last closed.
     since_flush: u64,
     flush_every: u64,
@@ -142,6 +159,8 @@ impl CrashSafeRecorder {
     ) -> Result<CrashSafeRecorder, RecordError> {
         Ok(CrashSafeRecorder {
             recorder: Recorder::create(path, options, run)?,
+            sampler: StateSampler::new(options.every),
+            states_recorded: 0,
             since_flush: 0,
             flush_every: FLUSH_ELEMENT_STEPS,
         })
@@ -189,10 +208,29 @@ impl CrashSafeRecorder {
         self.recorder.write_tf_static(time, msg)
     }
 
-    /// Records the state (at the recording rate) and closes the chunk once
+    /// Whether the recording keeps the state `snap`: `last` (the last
+    /// state of the run) unless its step was recorded already, any other
+    /// when the recording rate asks for it (the first state always).
+    pub fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
+        if last {
+            self.sampler.is_final_due(snap)
+        } else {
+            self.sampler.is_due(snap)
+        }
+    }
+
+    /// A step was run and its state is `snap`: records it as `step` (its
+    /// messages, encoded) when [`CrashSafeRecorder::wants_state`] asked for
+    /// it (`None` otherwise), and closes the chunk once
     /// [`FLUSH_ELEMENT_STEPS`] have been run since it was last closed.
-    pub fn state(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        self.recorder.write_step(snap)?;
+    pub fn state(
+        &mut self,
+        snap: &Snapshot,
+        step: Option<&StepEncoding>,
+    ) -> Result<(), RecordError> {
+        if let Some(step) = step {
+            self.write_state(snap, step)?;
+        }
         self.since_flush += snap.elements.len().max(1) as u64;
         if self.since_flush >= self.flush_every {
             self.recorder.flush()?;
@@ -201,12 +239,37 @@ impl CrashSafeRecorder {
         Ok(())
     }
 
-    /// Records `last` (unless already recorded) and writes summary and footer.
-    pub fn finish(mut self, last: Option<&Snapshot>) -> Result<RecordSummary, RecordError> {
-        if let Some(last) = last {
-            self.recorder.write_final(last)?;
+    /// Writes the messages of the state `snap`, encoded as `step`, at its
+    /// simulated time.
+    fn write_state(&mut self, snap: &Snapshot, step: &StepEncoding) -> Result<(), RecordError> {
+        self.recorder
+            .write_step_encoding(sim_time_nanos(snap.time), step)?;
+        self.sampler.taken(snap);
+        self.states_recorded += 1;
+        Ok(())
+    }
+
+    /// The error of a state whose messages could not be encoded.
+    pub fn encode_error(&self, source: WireError) -> RecordError {
+        self.recorder.step_encode_error(source)
+    }
+
+    /// Records the last state `last` (encoded, when
+    /// [`CrashSafeRecorder::wants_state`] asked for it) and writes summary
+    /// and footer.
+    pub fn finish(
+        mut self,
+        last: Option<(&Snapshot, &StepEncoding)>,
+    ) -> Result<RecordSummary, RecordError> {
+        if let Some((snap, step)) = last {
+            self.write_state(snap, step)?;
         }
-        self.recorder.finish()
+        let states_recorded = self.states_recorded;
+        let summary = self.recorder.finish()?;
+        Ok(RecordSummary {
+            states_recorded,
+            ..summary
+        })
     }
 
     /// The file name, as errors name it.
@@ -258,11 +321,14 @@ pub trait LiveSink {
     /// A command handed to the core at simulated time `time` [s] (and
     /// recorded then), raw as handed over.
     fn command(&mut self, time: f64, target: CommandTarget, value: f64);
-    /// A state of the run (every step's; the sink keeps those its rate
-    /// asks for).
-    fn state(&mut self, snap: &Snapshot);
-    /// The last state of the run, unless the sink has it already.
-    fn final_state(&mut self, snap: &Snapshot);
+    /// Whether the sink keeps the state `snap` (its rate asks for it; the
+    /// first state always); `last`: the last state of the run, kept unless
+    /// the sink has it already.
+    fn wants_state(&self, snap: &Snapshot, last: bool) -> bool;
+    /// A state the sink wanted, with its messages as the run encoded them
+    /// once for all its outputs (the bytes its recording holds), or the
+    /// error that kept them from being encoded.
+    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>);
     /// Moves the commands received since the last call into `out`, in
     /// arrival order.
     fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>);
@@ -346,6 +412,9 @@ pub struct OfflineRun {
     pacer: Option<Pacer>,
     /// Commands taken from the live sink at a boundary (kept allocated).
     incoming: Vec<(CommandTarget, f64)>,
+    /// The messages of the last state handed out and their encoding,
+    /// refilled once per state for the recorder and the live sink.
+    out: PublishedStep,
 }
 
 /// Steps between two progress reports of an [`OfflineRun`].
@@ -365,6 +434,7 @@ impl OfflineRun {
             live: None,
             pacer: None,
             incoming: Vec::new(),
+            out: PublishedStep::default(),
         }
     }
 
@@ -455,15 +525,14 @@ impl OfflineRun {
             for &(time, target, value) in &initial_commands {
                 r.command(time, target, value)?;
             }
-            r.state(&snap)?;
         }
         if let Some(live) = self.live.as_mut() {
             live.static_frames(snap.time, &tf_static);
             for &(time, target, value) in &initial_commands {
                 live.command(time, target, value);
             }
-            live.state(&snap);
         }
+        self.hand_out_state(&snap, false)?;
         if observer.state(&snap, None) == Flow::Stop {
             return Ok(RunEnd::Stopped);
         }
@@ -496,12 +565,7 @@ impl OfflineRun {
                 continue;
             }
             self.sim.write_snapshot(&mut snap);
-            if let Some(r) = self.recorder.as_mut() {
-                r.state(&snap)?;
-            }
-            if let Some(live) = self.live.as_mut() {
-                live.state(&snap);
-            }
+            self.hand_out_state(&snap, false)?;
             if observer.state(&snap, Some(&info)) == Flow::Stop {
                 return Ok(RunEnd::Stopped);
             }
@@ -572,15 +636,50 @@ impl OfflineRun {
         Ok(())
     }
 
+    /// Hands the state `snap` (`last`: the run's last) to the live sink
+    /// and the recorder, each if it keeps it, its messages filled and
+    /// encoded once for both (see the module docs); a step's state goes to
+    /// the recorder in any case, for its flush policy. The last state is
+    /// recorded by [`OfflineRun::finish`], with the same encoding.
+    fn hand_out_state(&mut self, snap: &Snapshot, last: bool) -> Result<(), RecordError> {
+        let recorded = self
+            .recorder
+            .as_ref()
+            .is_some_and(|r| r.wants_state(snap, last));
+        let live = self
+            .live
+            .as_ref()
+            .is_some_and(|l| l.wants_state(snap, last));
+        let mut encoded = Ok(());
+        if recorded || live {
+            encoded = self.out.fill(snap);
+        }
+        if let (Some(l), true) = (self.live.as_mut(), live) {
+            l.state(snap, encoded.as_ref().map(|()| &self.out.encoding));
+        }
+        let Some(r) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        if let (true, Err(e)) = (recorded, encoded) {
+            return Err(r.encode_error(e));
+        }
+        if last {
+            return Ok(());
+        }
+        r.state(snap, recorded.then_some(&self.out.encoding))
+    }
+
     /// Finishes the recording (if any) with the final state; returns its
     /// counts and the simulation.
     pub fn finish(mut self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
         let last = self.sim.snapshot();
-        if let Some(live) = self.live.as_mut() {
-            live.final_state(&last);
-        }
+        let recorded = self
+            .recorder
+            .as_ref()
+            .is_some_and(|r| r.wants_state(&last, true));
+        self.hand_out_state(&last, true)?;
         let summary = match self.recorder {
-            Some(r) => Some(r.finish(Some(&last))?),
+            Some(r) => Some(r.finish(recorded.then_some((&last, &self.out.encoding)))?),
             None => None,
         };
         Ok((self.sim, summary))
