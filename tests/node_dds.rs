@@ -778,20 +778,8 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     assert_eq!(reply.values[2].ptype, 0, "an undeclared name is NOT_SET");
 
     // A set that changes a value is refused, naming how to set it at start.
-    let client = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/sat1/boom2/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
-    let param = |name: &str, v: f64| ros2_client::parameters::raw::Parameter {
-        name: name.into(),
-        value: ros2_client::ParameterValue::Double(v).into(),
-    };
+    let client = peer.set_parameters_client("/sat1/boom2");
+    let param = double_parameter;
     // Refused sets change nothing (the run below still replays bit for
     // bit); an accepted one is checked in
     // `pause_and_reset_answer_enhanced_layout_clients`.
@@ -1632,23 +1620,8 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     // A run-time set of the speed limit (enhanced layout) takes effect: a
     // command at the old limit is clamped to the new one, the drive brakes
     // to it and never goes faster from then on.
-    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
-    let client = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
-    let reply = call(&client, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "deployment.max_speed".into(),
-            value: ros2_client::ParameterValue::Double(0.05).into(),
-        }],
-    });
+    let client = peer.set_parameters_client("/boom");
+    let reply = set_double(&client, "deployment.max_speed", 0.05);
     assert!(reply.results[0].successful, "{reply:?}");
     let commands: Publisher<wire::Float64> =
         peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
@@ -1810,16 +1783,7 @@ fn use_sim_time_and_an_over_long_parameter_name_are_refused_and_replies_go_on() 
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     let qos = boomsim::node::TOPIC_QOS;
-    let set = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            qos.clone(),
-            qos.clone(),
-        )
-        .unwrap();
+    let set = peer.set_parameters_client("/boom");
     let get = peer
         .node
         .create_client::<GetParametersRequest, GetParametersResponse>(

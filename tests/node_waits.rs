@@ -120,23 +120,8 @@ fn a_held_clock_reads_base_rate_answers_set_paused_and_applies_parameters() {
         reply.success && reply.message.contains("not paused"),
         "{reply:?}"
     );
-    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
-    let params = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
-    let reply = call(&params, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "watchdog_timeout".into(),
-            value: ros2_client::ParameterValue::Double(5.0).into(),
-        }],
-    });
+    let params = peer.set_parameters_client("/boom");
+    let reply = set_double(&params, "watchdog_timeout", 5.0);
     assert!(reply.results[0].successful, "{reply:?}");
     let mut logs = Vec::new();
     let said = |l: &ros2_client::Log| {
@@ -217,23 +202,8 @@ fn a_node_between_two_slow_steps_answers_set_paused_and_keeps_every_command() {
         reply.success && reply.message.contains("paused at t = 0.000000 s"),
         "{reply:?}"
     );
-    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
-    let params = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
-    let reply = call(&params, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "real_time_factor".into(),
-            value: ros2_client::ParameterValue::Double(1.0).into(),
-        }],
-    });
+    let params = peer.set_parameters_client("/boom");
+    let reply = set_double(&params, "real_time_factor", 1.0);
     assert!(reply.results[0].successful, "{reply:?}");
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
     assert!(

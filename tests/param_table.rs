@@ -21,10 +21,6 @@ use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
 use boomsim::node::param_table::{markdown_table, PARAMETERS};
-use ros2_client::{
-    rcl_interfaces::{SetParametersRequest, SetParametersResponse},
-    Name, ServiceMapping, ServiceTypeName,
-};
 
 mod common;
 use common::dds::*;
@@ -131,22 +127,8 @@ fn the_live_view_shows_a_run_time_set_made_over_dds() {
         serde_json::json!(0.0)
     );
 
-    let client = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
-    let reply = call(&client, "set_parameters", || SetParametersRequest {
-        parameter: vec![ros2_client::parameters::raw::Parameter {
-            name: "publish_rate".into(),
-            value: ros2_client::ParameterValue::Double(10.0).into(),
-        }],
-    });
+    let client = peer.set_parameters_client("/boom");
+    let reply = set_double(&client, "publish_rate", 10.0);
     assert!(reply.results[0].successful, "{reply:?}");
     // Applied at the loop's next housekeeping, well within a second.
     let deadline = Instant::now() + Duration::from_secs(10);

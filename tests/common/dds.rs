@@ -370,6 +370,49 @@ pub fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<
     }
 }
 
+/// The rcl_interfaces parameter-set service of the node `node` (for
+/// example `/boom`), in the enhanced (Fast DDS) request layout.
+pub type SetParametersClient = ros2_client::Client<
+    ros2_client::rcl_interfaces::SetParametersRequest,
+    ros2_client::rcl_interfaces::SetParametersResponse,
+>;
+
+impl Peer {
+    /// A client of `NODE/set_parameters` (enhanced layout).
+    pub fn set_parameters_client(&mut self, node: &str) -> SetParametersClient {
+        self.node
+            .create_client(
+                ros2_client::ServiceMapping::Enhanced,
+                &Name::parse(&format!("{node}/set_parameters")).unwrap(),
+                &ros2_client::ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+                boomsim::node::TOPIC_QOS,
+                boomsim::node::TOPIC_QOS,
+            )
+            .unwrap()
+    }
+}
+
+/// One double-valued parameter of a set request.
+pub fn double_parameter(name: &str, value: f64) -> ros2_client::parameters::raw::Parameter {
+    ros2_client::parameters::raw::Parameter {
+        name: name.into(),
+        value: ros2_client::ParameterValue::Double(value).into(),
+    }
+}
+
+/// Sets the one double parameter `name` through `client`; the reply.
+pub fn set_double(
+    client: &SetParametersClient,
+    name: &str,
+    value: f64,
+) -> ros2_client::rcl_interfaces::SetParametersResponse {
+    call(client, "set_parameters", || {
+        ros2_client::rcl_interfaces::SetParametersRequest {
+            parameter: vec![double_parameter(name, value)],
+        }
+    })
+}
+
 /// Sends `request()` to `client` until a reply to it arrives (20 s).
 pub fn call<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 'static>(
     client: &ros2_client::Client<Req, Resp>,
