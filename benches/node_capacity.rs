@@ -17,8 +17,10 @@
 //!
 //! `cargo bench --bench node_capacity`
 
+mod common;
+use common::*;
+
 use std::hint::black_box;
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Simulation;
@@ -30,25 +32,6 @@ const SIZES: [usize; 6] = [250, 500, 1000, 2000, 3000, 4000];
 /// Steps per publish period: 1 ms steps, 100 Hz publishing.
 const STEPS_PER_PUBLISH: u64 = 10;
 const PERIOD: f64 = 0.010;
-
-/// The default boom 20 steps into its deployment.
-fn default_boom(elements: usize) -> Simulation {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml");
-    let params = boomsim::config::load(
-        Some(&path),
-        &[
-            format!("solver.elements={elements}"),
-            "solver.time_step=1e-3".to_string(),
-        ],
-    )
-    .expect("default config")
-    .params;
-    let mut sim = Simulation::new(params).expect("valid parameters");
-    for _ in 0..20 {
-        sim.step().expect("warm-up step");
-    }
-    sim
-}
 
 /// The node's driver around `sim`, publishing every 10 steps, no watchdog.
 fn driver(sim: Simulation) -> Driver<Simulation> {

@@ -48,12 +48,14 @@
 //! totals differ by less than the runs do (the seven small messages cost
 //! about as much encoded once and copied as encoded three times).
 
+mod common;
+use common::*;
+
 use std::hint::black_box;
-use std::io::{Seek, SeekFrom, Write};
-use std::path::Path;
+
 use std::time::Duration;
 
-use boomsim::core::{Simulation, Snapshot};
+use boomsim::core::Snapshot;
 use boomsim::live::{LiveOptions, LiveServer};
 use boomsim::record::{RecordOptions, Recorder, RunMetadata};
 use boomsim::wire::{sim_time_nanos, CdrBody, PublishedStep, StepEncoding, Topic, TopicNames};
@@ -63,52 +65,9 @@ use ros2_client::dds::rustdds::CDRSerializerAdapter;
 
 const SIZES: [usize; 2] = [24, 384];
 
-/// A seekable writer that keeps only its length.
-#[derive(Default)]
-struct Sink {
-    position: u64,
-    length: u64,
-}
-
-impl Write for Sink {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.position += buf.len() as u64;
-        self.length = self.length.max(self.position);
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
-impl Seek for Sink {
-    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        self.position = match pos {
-            SeekFrom::Start(p) => p,
-            SeekFrom::End(d) => self.length.saturating_add_signed(d),
-            SeekFrom::Current(d) => self.position.saturating_add_signed(d),
-        };
-        Ok(self.position)
-    }
-}
-
 /// The default boom 20 steps into its deployment, 1 ms steps.
 fn snapshot(elements: usize) -> Snapshot {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml");
-    let params = boomsim::config::load(
-        Some(&path),
-        &[
-            format!("solver.elements={elements}"),
-            "solver.time_step=1e-3".to_string(),
-        ],
-    )
-    .expect("default config")
-    .params;
-    let mut sim = Simulation::new(params).expect("valid parameters");
-    for _ in 0..20 {
-        sim.step().expect("warm-up step");
-    }
-    sim.snapshot()
+    default_boom(elements).snapshot()
 }
 
 fn recorder() -> Recorder<Sink> {

@@ -14,8 +14,11 @@
 //!
 //! `cargo bench --no-default-features --bench recording`
 
+mod common;
+use common::*;
+
 use std::hint::black_box;
-use std::io::{Seek, SeekFrom, Write};
+
 use std::path::Path;
 use std::time::Duration;
 
@@ -26,35 +29,6 @@ use boomsim::record::{
 };
 use boomsim::wire::BoomState;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-
-/// A seekable writer that keeps only its length.
-#[derive(Default)]
-struct Sink {
-    position: u64,
-    length: u64,
-}
-
-impl Write for Sink {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.position += buf.len() as u64;
-        self.length = self.length.max(self.position);
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
-impl Seek for Sink {
-    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        self.position = match pos {
-            SeekFrom::Start(p) => p,
-            SeekFrom::End(d) => self.length.saturating_add_signed(d),
-            SeekFrom::Current(d) => self.position.saturating_add_signed(d),
-        };
-        Ok(self.position)
-    }
-}
 
 fn snapshot(elements: usize) -> Snapshot {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
