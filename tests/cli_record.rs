@@ -134,28 +134,61 @@ fn decode_all(rec: &Recording) -> usize {
 #[test]
 fn kill_9_mid_run_leaves_every_complete_chunk_readable() {
     let out = tmp("killed.mcap");
-    // The kill must land while a chunk is open for the test to say
-    // anything; on a loaded machine it can land on a record boundary, and
-    // then the run is repeated (a few times at most).
-    let mut attempts = 0;
-    let complete = loop {
-        attempts += 1;
-        let mut child = spawn_long_run(&out);
-        // Past the first 1 MiB chunk and a few one-second flushes.
-        wait_for_size(&mut child, &out, 3 << 20);
-        child.kill().unwrap(); // SIGKILL
-        child.wait().unwrap();
-        let bytes = std::fs::read(&out).unwrap();
-        let (complete, ended_in_open_record) = messages_in_complete_chunks(&bytes);
-        if ended_in_open_record {
-            break complete;
-        }
-        assert!(
-            attempts < 5,
-            "the killed writer never left its chunk open in {attempts} runs"
-        );
-    };
-    let rec = Recording::open(&out).unwrap();
+    let mut child = spawn_long_run(&out);
+    // Past the first 1 MiB chunk and a few one-second flushes.
+    wait_for_size(&mut child, &out, 3 << 20);
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let bytes = std::fs::read(&out).unwrap();
+    // Where the kill lands is the scheduler's choice: inside a chunk the
+    // writer was streaming (the usual case) or on a record boundary, right
+    // after a flush (seen five times in a row on a fast CI machine). Both
+    // are what a crash leaves, and the killed file is checked as it is.
+    // The inside-a-record case is then made certain by cutting the same
+    // file inside its last record, as a kill a few bytes earlier would.
+    let (complete, _) = messages_in_complete_chunks(&bytes);
+    recovers_exactly(&out, complete);
+
+    let cut = tmp("killed-mid-record.mcap");
+    let last_record = last_record_start(&bytes);
+    let inside = last_record + (bytes.len() - last_record) / 2;
+    std::fs::write(&cut, &bytes[..inside]).unwrap();
+    let (complete_cut, ended_in_open_record) = messages_in_complete_chunks(&bytes[..inside]);
+    assert!(
+        ended_in_open_record,
+        "cut at {inside} of {} inside the record at {last_record}",
+        bytes.len()
+    );
+    recovers_exactly(&cut, complete_cut);
+}
+
+/// The offset of the last whole record of `bytes` that mcap's streaming
+/// reader parses (past the 8 magic bytes; records are opcode u8, length
+/// u64, body).
+fn last_record_start(bytes: &[u8]) -> usize {
+    let mut at = 8;
+    let mut last = at;
+    while at + 9 <= bytes.len() {
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap());
+        // An open chunk's length is still the writer's placeholder.
+        let end = usize::try_from(len)
+            .ok()
+            .and_then(|len| (at + 9).checked_add(len));
+        let Some(end) = end.filter(|&end| end <= bytes.len()) else {
+            break;
+        };
+        last = at;
+        at = end;
+    }
+    assert!(bytes.len() - last > 9, "the last record has a body to cut");
+    last
+}
+
+/// A killed recording at `out` gives back exactly the `complete` messages
+/// of its complete chunks, each decoding, every step from 0 on, with a
+/// truncation warning; `info` reads it too.
+fn recovers_exactly(out: &Path, complete: usize) {
+    let rec = Recording::open(out).unwrap();
     let damage = rec.damage.clone().expect("a truncation warning");
     assert!(damage.contains("truncated"), "{damage}");
     assert_eq!(rec.messages.len(), complete);
