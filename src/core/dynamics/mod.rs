@@ -298,8 +298,8 @@
 mod assembly;
 mod command;
 mod hub;
-mod observe;
-mod travel;
+pub(crate) mod observe;
+pub(crate) mod travel;
 
 use nalgebra::Vector2;
 

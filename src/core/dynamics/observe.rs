@@ -80,7 +80,7 @@ use crate::core::grid::GridInstant;
 /// balance of a step evaluates `T` and `Phi` of both its states on the
 /// start, midpoint and end grids without another solve.
 #[derive(Debug, Clone)]
-pub(super) struct Kinematics {
+pub(crate) struct Kinematics {
     /// `a`, 3 per node.
     a: Vec<f64>,
     /// `b`, 3 per node.
@@ -162,7 +162,7 @@ struct KineticSums {
 
 /// Kinetic energy `T` and transport part `Phi` of a state on a grid.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(super) struct KineticEnergy {
+pub(crate) struct KineticEnergy {
     pub kinetic: f64,
     pub transport: f64,
 }

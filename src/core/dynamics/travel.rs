@@ -18,7 +18,7 @@ use crate::core::params::{AtFullLength, DeploymentParams};
 
 /// What happens at the end of a sub-step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum TravelEvent {
+pub(crate) enum TravelEvent {
     None,
     ReachMax,
     ReachMin,
@@ -28,7 +28,7 @@ pub(super) enum TravelEvent {
 
 /// What the drive follows: a commanded speed, or a length to stop at.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum DriveCommand {
+pub(crate) enum DriveCommand {
     /// [m/s], clamped to `max_speed` here.
     Speed(f64),
     /// Stop at rest at `target` [m], travelling at most `speed` [m/s].
@@ -38,7 +38,7 @@ pub(super) enum DriveCommand {
 /// One sub-step of the drive: its length, the applied speed at its end and
 /// the event there.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct DrivePlan {
+pub(crate) struct DrivePlan {
     pub h: f64,
     pub end_speed: f64,
     pub event: TravelEvent,
@@ -61,7 +61,7 @@ pub(super) struct DrivePlan {
 /// For [`DriveCommand::StopAt`] the stop is the bound ahead, in the
 /// direction of the target (which lies within the travel, so it comes
 /// before either end); a drive at rest on it ends the goal at once.
-pub(super) fn plan(
+pub(crate) fn plan(
     d: &DeploymentParams,
     l1: f64,
     v1: f64,

@@ -375,6 +375,21 @@ impl KelvinVoigt {
     }
 }
 
+impl KelvinVoigt {
+    /// `D = l eta/h dE . diag(C, D) dE` of the increments `inc` from
+    /// `start`, strains at the element length `l` (Eq. D8).
+    pub fn dissipation(&self, start: &ElementState, inc: &[f64; N], l: f64) -> f64 {
+        let end = end_state(start, inc).strains(l);
+        let e1 = start.strains(l);
+        let mut total = 0.0;
+        for k in 0..3 {
+            let (dg, dk) = (end.gamma[k] - e1.gamma[k], end.kappa[k] - e1.kappa[k]);
+            total += self.weight * (self.stiffness[k] * dg * dg + self.stiffness[3 + k] * dk * dk);
+        }
+        total
+    }
+}
+
 impl Real for Dual {
     fn constant(v: f64) -> Self {
         Dual::constant(v)

@@ -222,7 +222,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
+use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
 use super::element::{ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::{cayley_spatial_differential, Quat};
@@ -832,17 +832,11 @@ impl SpatialRod {
     /// `D = sum_e l eta/h dE . diag(C, D) dE` of the converged increments
     /// (Eq. D8), before they are accepted.
     fn dissipation(&self) -> f64 {
-        let mut total = 0.0;
-        for (e, kv) in self.damping.iter().enumerate() {
-            let start = self.element(e);
-            let end = end_state(&start, &self.element_unknowns(e)).strains(self.l);
-            let e1 = start.strains(self.l);
-            for k in 0..3 {
-                let (dg, dk) = (end.gamma[k] - e1.gamma[k], end.kappa[k] - e1.kappa[k]);
-                total += kv.weight * (kv.stiffness[k] * dg * dg + kv.stiffness[3 + k] * dk * dk);
-            }
-        }
-        total
+        self.damping
+            .iter()
+            .enumerate()
+            .map(|(e, kv)| kv.dissipation(&self.element(e), &self.element_unknowns(e), self.l))
+            .sum()
     }
 
     /// The increments of element `e`.
@@ -948,14 +942,7 @@ impl SpatialRod {
     fn assemble_rotations(&mut self, h: f64, first: usize, scale: &mut f64) {
         for i in first..self.r.len() {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let cay = Quat::cayley(&tau);
-            let rot = cay.matrix();
-            let inertia = &self.spatial_inertia[i];
-            let a = 2.0 / h * (inertia * Vector3::from(tau)) - self.spin[i];
-            let spin2 = rot * a;
-            let jr = (2.0 / h * rot * inertia
-                - spin2.cross_matrix() * cayley_spatial_differential(&tau))
-                / h;
+            let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.spin[i], h);
             self.jac.add_rotation_block(i, &jr);
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.spin[i][c]) / h;
@@ -995,6 +982,24 @@ impl SpatialRod {
         self.v.copy_from_slice(&self.saved.v);
         self.w.copy_from_slice(&self.saved.w);
     }
+}
+
+/// A nodal rigid body's step (D4): with the Cayley increment `tau`, the
+/// spatial inertia `I_1` and the angular momentum `pi_1` at the start,
+/// the end momentum `pi_2 = cay(tau) (2 I_1 tau / h - pi_1)` and the exact
+/// derivative of `(pi_2 - pi_1)/h` in `tau`.
+pub(super) fn nodal_rigid_body(
+    tau: &[f64; 3],
+    inertia: &Matrix3<f64>,
+    spin: &Vector3<f64>,
+    h: f64,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let rot = Quat::cayley(tau).matrix();
+    let a = 2.0 / h * (inertia * Vector3::from(*tau)) - spin;
+    let spin2 = rot * a;
+    let jr =
+        (2.0 / h * rot * inertia - spin2.cross_matrix() * cayley_spatial_differential(tau)) / h;
+    (spin2, jr)
 }
 
 /// A copy of the nodal state, allocated once.

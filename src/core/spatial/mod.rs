@@ -129,6 +129,7 @@
 //! and flatten; the rod with an equivalent `GJ` and `EI` is the usual first
 //! model, Vlasov warping and shell models are beyond it.
 
+pub mod deploy;
 pub(crate) mod discrete;
 pub mod dynamics;
 pub(crate) mod element;
@@ -138,6 +139,7 @@ pub mod params;
 pub(crate) mod rotation;
 pub mod statics;
 
+pub use deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
 pub use dynamics::{
     SpatialDynamicsError, SpatialDynamicsProblem, SpatialEnergies, SpatialNodeState, SpatialRod,
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,

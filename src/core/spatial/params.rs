@@ -6,6 +6,7 @@
 
 use crate::core::params::{BeamParams, ParamError, Params};
 
+use super::deploy::SpatialDeploymentProblem;
 use super::element::SpatialSection;
 use super::statics::{SpatialLoad, SpatialStaticProblem};
 
@@ -113,6 +114,33 @@ impl SpatialStaticProblem {
             },
             tolerance: params.solver.newton_tolerance,
             max_iterations: params.solver.max_newton_iterations,
+        }
+    }
+}
+
+impl SpatialDeploymentProblem {
+    /// The deploying spatial rod of a configuration: its beam, drive,
+    /// gravity (three components), damping, tip body and solver settings.
+    pub fn from_params(params: &Params, spatial: &SpatialParams) -> Self {
+        let (b, s) = (&params.beam, &params.solver);
+        Self {
+            section: spatial.section(b),
+            mass_per_length: b.mass_per_length,
+            rotary_inertia_per_length: [
+                spatial.beam.polar_inertia_per_length,
+                spatial.beam.lateral_rotary_inertia_per_length,
+                b.rotary_inertia_per_length,
+            ],
+            elements: s.elements,
+            deployment: params.deployment.clone(),
+            gravity: spatial.gravity,
+            damping_time: b.damping_time,
+            tip: params.tip,
+            time_step: s.time_step,
+            min_time_step: s.min_time_step(),
+            newton_tolerance: s.newton_tolerance,
+            max_newton_iterations: s.max_newton_iterations,
+            energy_tolerance: s.energy_tolerance,
         }
     }
 }

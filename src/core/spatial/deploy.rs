@@ -1,0 +1,1269 @@
+//! The spatial rod on the Downer & Park moving grid: variable-length
+//! elements between the guide exit and the tip, deployed and retracted by
+//! the planar core's drive, held or released at the ends of travel, with a
+//! tip body, every step audited by its energy balance.
+//!
+//! # What is the planar core's, and called from it
+//!
+//! * The phantom grid and its kinetic matrices `M1`, `M2`, `M3` per element
+//!   ([`GridInstant::element_kinetic`], Eq. 31), with the transport
+//!   velocity `c(X) = V (1 - X/L)` of the material relative to the grid.
+//! * The drive: the applied speed law under the command, the speed and
+//!   acceleration limits, the braking toward the ends of travel and the
+//!   sub-step shortened to end on them ([`travel::plan`]), with the length
+//!   advanced by the trapezoidal rule `L2 = L1 + h (V1 + V2)/2`.
+//! * The grid velocities and the kinetic energy of the translations on any
+//!   grid, the transport part `Phi` and the clamped root's kinematic
+//!   momentum (`core::dynamics::observe::Kinematics`, three fields per node:
+//!   here `x, y, z`, all of density `rhoA`, the tip body's `(m, m, m)` on
+//!   the tip node).
+//!
+//! # The step
+//!
+//! **Translations** are the planar core's Hamilton's-law step (its Eqs.
+//! 43-44, `core::dynamics`) in each of the three components: with the
+//! nodal positions `q` (inertial) and momenta `p`, over a sub-step `h` on
+//! the midpoint grid (`L_h`, `V_h`),
+//!
+//! ```text
+//!   a = M1 q_dot + M2 q_bar,   b = M2^T q_dot + M3 q_bar - f + F,
+//!   2/h (a - p1) - b = 0,      p2 = p1 + h b,                           (G1)
+//! ```
+//!
+//! `f` the translational part of the spatial discrete force
+//! ([`super::discrete`]) at the midpoint element length `l_h`, `F` the
+//! weights `rhoA g l_h/2` per element end (plus `m g` of a tip body on the
+//! tip node). A tip body of mass `m` is a part of `M1` on the tip node's
+//! diagonal (`a_n += m q_dot_n`): the tip node is a material point (its
+//! transport speed is 0), as in the planar core.
+//!
+//! **Rotations** are nodal rigid bodies as in the fixed-length step
+//! ([`super::dynamics`], Eqs. D2-D4): the Cayley increment `tau_i`,
+//! `R_i2 = cay(tau_i) R_i1`, the spatial angular momentum
+//! `pi_i2 = cay(tau_i) (2 I_i tau_i / h - pi_i1)` with `I_i = R_i1 J_i
+//! R_i1^T` and `(pi_i2 - pi_i1)/h + m_i = 0`. The body inertia `J_i =
+//! l_i diag(rho J, rho I_y, rho I_z)` (`l_i` the node's share of the
+//! element lengths) is taken on the midpoint grid; a tip body adds its
+//! `diag(Jx, Jy, Jz)` to the tip node's. The angular momenta `pi_i` are the
+//! state (as `p` is for the translations): the angular velocity of a state
+//! on a grid is `W_i = J_i(l)^-1 R_i^T pi_i`.
+//!
+//! **What is left out: the rotary transport.** The material angular
+//! velocity on the moving grid is `W = W_grid + c K` (`K` the curvature);
+//! the nodal rigid bodies carry `W_grid` only. The term is of the order of
+//! the rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a
+//! boom); the planar core's consistent rotary inertia carries it. So the
+//! spatial run differs from the planar one, besides the different (both
+//! second-order) discrete gradients, by this and the lumping of the rotary
+//! inertia (`tests/spatial_deploy.rs` measures it).
+//!
+//! The unknowns of a sub-step are `(dx_i, tau_i)` per free node (the
+//! clamped root is the guide's: at the origin with the axes of
+//! `boom_base`); the system is block tridiagonal in 6x6 blocks, solved by
+//! Newton with its exact tangent (the kinetic part of (G1) is
+//! `2/h (M1/h + M2/2) - M2^T/h - M3/2` per component).
+//!
+//! # The energy balance
+//!
+//! With the grid frozen at the midpoint, the step conserves the Jacobi
+//! integral `H = E - Phi` exactly: the translations by the planar core's
+//! argument (`core::dynamics::observe`), the rotations by the rigid-body
+//! identity `T_rot,2 - T_rot,1 = tau . (pi_2 - pi_1)/h` at the midpoint
+//! inertia, the discrete force by `g . v = W_2 - W_1 + D` at `l_h`. Hence,
+//! exactly, with the grids `g_1`, `g_h`, `g_2`,
+//!
+//! ```text
+//!   E(z2, g2) - E(z1, g1) = [E(z2, g2) - E(z2, gh)] + [E(z1, gh) - E(z1, g1)]
+//!                           + Phi(z2, gh) - Phi(z1, gh) - D + residual
+//! ```
+//!
+//! booked in the planar core's [`EnergyBalance`] with the same meaning:
+//! `grid_kinetic` (the explicit change of `T` as the grid moves, the
+//! rotational part included, and the `Phi` terms), `grid_strain`,
+//! `grid_gravity`, `dissipation` (Kelvin-Voigt, with the strains of both
+//! states on the midpoint grid, so that its work is its dissipation) and
+//! the `residual`. Events (an end of travel, the release) change the grid
+//! at a fixed state; their jump goes into the grid terms.
+//!
+//! # Events and step control
+//!
+//! As the planar core: a sub-step that fails (Newton, a singular tangent,
+//! the energy audit beyond `energy_tolerance` of the run's energy scale) is
+//! halved and retried; after a success the sub-step doubles again, up to
+//! `time_step`. Below `min_time_step` the step is refused with the typed
+//! [`SpatialDynamicsError`] of the last failure, and (unlike the planar
+//! core, which keeps the sub-steps accepted before) the state, time and
+//! books are put back to where the step started. At `max_length` the
+//! speed is set to zero or (`at_full_length = "release"`) the root is
+//! released: it becomes free with the material momentum it carries and no
+//! spin, the grid stops, and the rod flies on with the tip body.
+//!
+//! # Not here
+//!
+//! A turning hub, length goals, the high-frequency dissipation, the guide
+//! reaction; the wiring into `Simulation`, the node and the outputs.
+
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
+
+use crate::core::dynamics::observe::Kinematics;
+use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
+use crate::core::dynamics::{CommandError, CommandOutcome};
+use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
+use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
+use crate::core::snapshot::EnergyBalance;
+
+use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
+use super::dynamics::{
+    nodal_rigid_body, SpatialDynamicsError, SpatialEnergies, SpatialNodeState, RESIDUAL_HISTORY,
+};
+use super::element::{ElementState, SpatialSection};
+use super::linalg::SpatialTridiagonal;
+use super::rotation::Quat;
+
+/// A uniform spatial rod deployed from a guide, and the settings of its
+/// time step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpatialDeploymentProblem {
+    pub section: SpatialSection,
+    /// rhoA [kg/m].
+    pub mass_per_length: f64,
+    /// `[rho J, rho I_y, rho I_z]` about the section axes [kg m].
+    pub rotary_inertia_per_length: [f64; 3],
+    pub elements: usize,
+    /// The drive and the travel (the planar model's `[deployment]`).
+    pub deployment: DeploymentParams,
+    /// [m/s^2], x along the guide, y up, z out of the plane.
+    pub gravity: [f64; 3],
+    /// Kelvin-Voigt damping time [s] (0: none).
+    pub damping_time: f64,
+    /// The tip body (`[tip]`: mass, `[Jx, Jy, Jz]` about the section axes
+    /// at the tip), if any.
+    pub tip: Option<TipParams>,
+    /// [s]
+    pub time_step: f64,
+    /// The smallest sub-step the step control cuts down to [s].
+    pub min_time_step: f64,
+    /// Relative Newton tolerance on residual and increment.
+    pub newton_tolerance: f64,
+    pub max_newton_iterations: u32,
+    /// The largest energy-balance residual of a sub-step accepted, relative
+    /// to the run's energy scale.
+    pub energy_tolerance: f64,
+}
+
+/// What one [`SpatialDeployment::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpatialDeployStepInfo {
+    /// Newton iterations (solves), summed over the sub-steps accepted.
+    pub newton_iterations: u32,
+    /// The scaled residual of the last converged sub-step.
+    pub residual: f64,
+    /// The scaled residual at each of the first [`RESIDUAL_HISTORY`]
+    /// assemblies of the last sub-step accepted (0 beyond its last).
+    pub residual_history: [f64; RESIDUAL_HISTORY],
+    pub sub_steps: u32,
+    /// Times a sub-step was halved.
+    pub cuts: u32,
+    /// The root was released in this step.
+    pub released: bool,
+    /// The energy balance of the step, summed over its sub-steps and
+    /// events.
+    pub balance: EnergyBalance,
+}
+
+/// The state at the start of a step, put back if the step is refused.
+#[derive(Debug, Clone)]
+struct Saved {
+    r: Vec<f64>,
+    q: Vec<Quat<f64>>,
+    p: Vec<f64>,
+    pi: Vec<Vector3<f64>>,
+    length: f64,
+    speed: f64,
+    released: bool,
+    energy: SpatialEnergies,
+    energy_scale: f64,
+    dissipated: f64,
+    time: f64,
+}
+
+/// The deploying spatial rod; all storage is allocated in [`Self::new`].
+#[derive(Debug, Clone)]
+pub struct SpatialDeployment {
+    problem: SpatialDeploymentProblem,
+    density: [f64; 3],
+    time: f64,
+    steps: u64,
+    cuts: u64,
+    length: f64,
+    speed: f64,
+    commanded_speed: f64,
+    released: bool,
+    rejected_commands: u64,
+    clamped_commands: u64,
+    /// Positions, 3 per node.
+    r: Vec<f64>,
+    q: Vec<Quat<f64>>,
+    /// Translational momenta, 3 per node (the clamped root's: kinematic).
+    p: Vec<f64>,
+    /// Spatial angular momenta.
+    pi: Vec<Vector3<f64>>,
+    energy: SpatialEnergies,
+    energy_scale: f64,
+    dissipated: f64,
+    kinematics: Kinematics,
+    // Workspace.
+    kinematics2: Kinematics,
+    r2: Vec<f64>,
+    q2: Vec<Quat<f64>>,
+    p2: Vec<f64>,
+    pi2: Vec<Vector3<f64>>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    z: Vec<f64>,
+    /// The increments of the last sub-step accepted and its length (0:
+    /// none since the start or a restore).
+    z_prev: Vec<f64>,
+    prev_h: f64,
+    res: Vec<f64>,
+    jac: SpatialTridiagonal,
+    kinetic: Vec<KineticMatrices>,
+    start_force: Vec<SVector<f64, N>>,
+    start_energy: Vec<f64>,
+    damping: Vec<KelvinVoigt>,
+    spatial_inertia: Vec<Matrix3<f64>>,
+    saved: Saved,
+}
+
+impl SpatialDeployment {
+    /// The rod of `deployment.initial_length`, straight along x, moving
+    /// with the phantom beam at the initial applied speed (the tip body
+    /// with it), without spin.
+    pub fn new(problem: SpatialDeploymentProblem) -> Result<Self, SpatialDynamicsError> {
+        validate(&problem)?;
+        let n = problem.elements;
+        let d = &problem.deployment;
+        let speed = d.speed.clamp(-d.max_speed, d.max_speed);
+        let density = [problem.mass_per_length; 3];
+        let tip = problem.tip.map(|t| [t.mass; 3]);
+        let energy_scale = characteristic_energy(&problem);
+        let unit = Quat::identity();
+        let vec3 = vec![Vector3::zeros(); n + 1];
+        let mut rod = Self {
+            density,
+            time: 0.0,
+            steps: 0,
+            cuts: 0,
+            length: d.initial_length,
+            speed,
+            commanded_speed: d.speed,
+            released: false,
+            rejected_commands: 0,
+            clamped_commands: 0,
+            r: vec![0.0; 3 * (n + 1)],
+            q: vec![unit; n + 1],
+            p: vec![0.0; 3 * (n + 1)],
+            pi: vec3.clone(),
+            energy: SpatialEnergies::default(),
+            energy_scale,
+            dissipated: 0.0,
+            kinematics: Kinematics::new(n + 1, tip),
+            kinematics2: Kinematics::new(n + 1, tip),
+            r2: vec![0.0; 3 * (n + 1)],
+            q2: vec![unit; n + 1],
+            p2: vec![0.0; 3 * (n + 1)],
+            pi2: vec3.clone(),
+            a: vec![0.0; 3 * (n + 1)],
+            b: vec![0.0; 3 * (n + 1)],
+            z: vec![0.0; 6 * (n + 1)],
+            z_prev: vec![0.0; 6 * (n + 1)],
+            prev_h: 0.0,
+            res: vec![0.0; 6 * (n + 1)],
+            jac: SpatialTridiagonal::new(n + 1),
+            kinetic: vec![
+                KineticMatrices {
+                    m1: Matrix2::zeros(),
+                    m2: Matrix2::zeros(),
+                    m3: Matrix2::zeros(),
+                };
+                n
+            ],
+            start_force: vec![SVector::zeros(); n],
+            start_energy: vec![0.0; n],
+            damping: if problem.damping_time > 0.0 {
+                vec![
+                    KelvinVoigt {
+                        weight: 0.0,
+                        stiffness: [0.0; 6],
+                        start_strains: [0.0; 6],
+                        start_operator: [[0.0; N]; 6],
+                    };
+                    n
+                ]
+            } else {
+                Vec::new()
+            },
+            spatial_inertia: vec![Matrix3::zeros(); n + 1],
+            saved: Saved {
+                r: vec![0.0; 3 * (n + 1)],
+                q: vec![unit; n + 1],
+                p: vec![0.0; 3 * (n + 1)],
+                pi: vec3,
+                length: 0.0,
+                speed: 0.0,
+                released: false,
+                energy: SpatialEnergies::default(),
+                energy_scale: 0.0,
+                dissipated: 0.0,
+                time: 0.0,
+            },
+            problem,
+        };
+        let l = rod.length / n as f64;
+        for i in 0..=n {
+            rod.r[3 * i] = i as f64 * l;
+            // p = int N_i rhoA v dX with v = V e1 (the planar core's start).
+            rod.p[3 * i] = rod.density[0] * speed * rod.share(i, l);
+        }
+        if let Some(t) = &rod.problem.tip {
+            rod.p[3 * n] += t.mass * speed;
+        }
+        rod.observe_state();
+        Ok(rod)
+    }
+
+    pub fn problem(&self) -> &SpatialDeploymentProblem {
+        &self.problem
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Sub-step halvings summed over the steps accepted.
+    pub fn cuts(&self) -> u64 {
+        self.cuts
+    }
+
+    pub fn deployed_length(&self) -> f64 {
+        self.length
+    }
+
+    pub fn applied_speed(&self) -> f64 {
+        self.speed
+    }
+
+    pub fn commanded_speed(&self) -> f64 {
+        self.commanded_speed
+    }
+
+    pub fn released(&self) -> bool {
+        self.released
+    }
+
+    pub fn rejected_commands(&self) -> u64 {
+        self.rejected_commands
+    }
+
+    pub fn clamped_commands(&self) -> u64 {
+        self.clamped_commands
+    }
+
+    pub fn nodes(&self) -> usize {
+        self.q.len()
+    }
+
+    /// The energy dissipated by the Kelvin-Voigt damping since the start [J].
+    pub fn dissipated_energy(&self) -> f64 {
+        self.dissipated
+    }
+
+    /// Sets the commanded deployment speed [m/s] with the planar
+    /// `Simulation`'s rules: beyond `deployment.max_speed` clamped and
+    /// counted, not finite refused and counted (the previous command
+    /// stays); the drive follows it within the acceleration limit.
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
+        if !speed.is_finite() {
+            self.rejected_commands += 1;
+            return Err(CommandError {
+                value: speed,
+                previous: self.commanded_speed,
+            });
+        }
+        let limit = self.problem.deployment.max_speed;
+        let outcome = if speed.abs() > limit {
+            self.clamped_commands += 1;
+            CommandOutcome::Clamped {
+                requested: speed,
+                applied: speed.clamp(-limit, limit),
+            }
+        } else {
+            CommandOutcome::Applied { speed }
+        };
+        self.commanded_speed = outcome.applied();
+        Ok(outcome)
+    }
+
+    /// The state of node `i`: position, rotation, the grid velocity (the
+    /// velocity of the grid point, `u` of `core::grid`; the material's is
+    /// `u + c r'`) and the spatial angular velocity `R W` of its rigid body.
+    pub fn node(&self, i: usize) -> SpatialNodeState {
+        let grid = self.grid();
+        let l = grid.element_length();
+        let first = self.first_free();
+        let body = self.q[i].rotate_back(&self.pi[i].into());
+        let j = self.body_inertia(i, l);
+        let w = [0, 1, 2].map(|k| body[k] / j[k]);
+        SpatialNodeState {
+            position: [self.r[3 * i], self.r[3 * i + 1], self.r[3 * i + 2]],
+            rotation: self.q[i].with_positive_scalar().to_array(),
+            velocity: if i >= first {
+                [0, 1, 2].map(|k| self.kinematics.velocity(3 * i + k, &grid))
+            } else {
+                [0.0; 3]
+            },
+            angular_velocity: self.q[i].rotate(&w),
+        }
+    }
+
+    /// The material velocity of the tip [m/s] (its grid velocity: the tip
+    /// is a material point).
+    pub fn tip_velocity(&self) -> [f64; 3] {
+        let grid = self.grid();
+        let n = self.problem.elements;
+        [0, 1, 2].map(|k| self.kinematics.velocity(3 * n + k, &grid))
+    }
+
+    /// Kinetic (translations and rotations, the tip body's included),
+    /// strain and gravitational energy of the state on its grid [J].
+    pub fn energies(&self) -> SpatialEnergies {
+        self.energy
+    }
+
+    /// `P = sum_i p_i` [kg m/s], the tip body's included (a clamped root's
+    /// momentum is the material momentum there).
+    pub fn linear_momentum(&self) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for node in self.p.chunks_exact(3) {
+            for k in 0..3 {
+                out[k] += node[k];
+            }
+        }
+        out
+    }
+
+    /// `L = sum_i r_i x p_i + pi_i` about the origin [kg m^2/s].
+    pub fn angular_momentum(&self) -> [f64; 3] {
+        let mut out = Vector3::zeros();
+        for (i, pi) in self.pi.iter().enumerate() {
+            let r = Vector3::new(self.r[3 * i], self.r[3 * i + 1], self.r[3 * i + 2]);
+            let p = Vector3::new(self.p[3 * i], self.p[3 * i + 1], self.p[3 * i + 2]);
+            out += r.cross(&p) + pi;
+        }
+        out.into()
+    }
+
+    /// The nodal weights of the current state's grid, `rhoA g l_i` (plus
+    /// `m g` on the tip node), [N].
+    pub fn nodal_weight(&self, i: usize) -> [f64; 3] {
+        let l = self.length / self.problem.elements as f64;
+        self.weight(i, l)
+    }
+
+    fn weight(&self, i: usize, l: f64) -> [f64; 3] {
+        let mut mass = self.density[0] * self.share(i, l);
+        if i == self.problem.elements {
+            mass += self.problem.tip.map_or(0.0, |t| t.mass);
+        }
+        self.problem.gravity.map(|g| mass * g)
+    }
+
+    /// The node's share of the element lengths `l`.
+    fn share(&self, i: usize, l: f64) -> f64 {
+        if i == 0 || i == self.problem.elements {
+            0.5 * l
+        } else {
+            l
+        }
+    }
+
+    /// The body inertia `J_i` of node `i` on elements of length `l`.
+    fn body_inertia(&self, i: usize, l: f64) -> [f64; 3] {
+        let share = self.share(i, l);
+        let mut j = self
+            .problem
+            .rotary_inertia_per_length
+            .map(|rho| rho * share);
+        if i == self.problem.elements {
+            if let Some(t) = &self.problem.tip {
+                for (jk, tk) in j.iter_mut().zip(t.inertia) {
+                    *jk += tk;
+                }
+            }
+        }
+        j
+    }
+
+    fn first_free(&self) -> usize {
+        usize::from(!self.released)
+    }
+
+    fn grid(&self) -> GridInstant {
+        self.grid_at(self.length, self.speed)
+    }
+
+    fn grid_at(&self, length: f64, speed: f64) -> GridInstant {
+        GridInstant {
+            length,
+            speed: if self.released { 0.0 } else { speed },
+            elements: self.problem.elements,
+            transport: TransportModel::RelativeToGrid,
+        }
+    }
+
+    fn element_of(r: &[f64], q: &[Quat<f64>], e: usize) -> ElementState {
+        ElementState {
+            ra: [r[3 * e], r[3 * e + 1], r[3 * e + 2]],
+            qa: q[e],
+            rb: [r[3 * e + 3], r[3 * e + 4], r[3 * e + 5]],
+            qb: q[e + 1],
+        }
+    }
+
+    /// `1/2 sum W . J W` of the rotations `q`, momenta `pi` on elements of
+    /// length `l`.
+    fn rotational_energy(&self, q: &[Quat<f64>], pi: &[Vector3<f64>], l: f64) -> f64 {
+        let mut sum = 0.0;
+        for (i, (q, pi)) in q.iter().zip(pi).enumerate() {
+            let body = q.rotate_back(&(*pi).into());
+            let j = self.body_inertia(i, l);
+            sum += 0.5 * (0..3).map(|k| body[k] * body[k] / j[k]).sum::<f64>();
+        }
+        sum
+    }
+
+    fn strain_energy(&self, r: &[f64], q: &[Quat<f64>], l: f64) -> f64 {
+        (0..self.problem.elements)
+            .map(|e| Self::element_of(r, q, e).energy(&self.problem.section, l))
+            .sum()
+    }
+
+    /// `-sum_i F_i . r_i` on elements of length `l`.
+    fn gravitational_energy(&self, r: &[f64], l: f64) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..self.q.len() {
+            let f = self.weight(i, l);
+            sum -= (0..3).map(|k| f[k] * r[3 * i + k]).sum::<f64>();
+        }
+        sum
+    }
+
+    /// Observes the state on its grid: velocities, energies, and a clamped
+    /// root's kinematic momentum.
+    fn observe_state(&mut self) {
+        let grid = self.grid();
+        let first = self.first_free();
+        self.kinematics
+            .observe(&self.r, &self.p, &grid, &self.density, first, None);
+        if !self.released {
+            let root = self.kinematics.root_momentum(&self.r, &grid, &self.density);
+            self.p[..3].copy_from_slice(&root);
+        }
+        let l = grid.element_length();
+        self.energy = SpatialEnergies {
+            kinetic: self.kinematics.energy(&grid).kinetic
+                + self.rotational_energy(&self.q, &self.pi, l),
+            strain: self.strain_energy(&self.r, &self.q, l),
+            gravity: self.gravitational_energy(&self.r, l),
+        };
+        let e = &self.energy;
+        self.energy_scale = self
+            .energy_scale
+            .max(e.kinetic + e.strain + e.gravity.abs());
+    }
+
+    /// One time step of `time_step` (module docs): sub-steps planned by the
+    /// drive, halved while they fail, events applied at their ends; refused
+    /// below `min_time_step` with the state as it was before the call.
+    pub fn step(&mut self) -> Result<SpatialDeployStepInfo, SpatialDynamicsError> {
+        self.save();
+        let h_total = self.problem.time_step;
+        let min_step = self.problem.min_time_step;
+        let mut info = SpatialDeployStepInfo::default();
+        let mut remaining = h_total;
+        let mut sub = h_total;
+        while remaining > 1e-12 * h_total {
+            let h_try = sub.min(remaining);
+            let plan = self.plan_substep(h_try);
+            if plan.h <= 1e-9 * h_total {
+                // At the end of travel already: the event, no integration.
+                self.apply_event(plan.event, &mut info);
+                if plan.event == TravelEvent::None {
+                    break;
+                }
+                continue;
+            }
+            match self.sub_step(plan.h, plan.end_speed, &mut info.residual_history) {
+                Ok((iterations, residual, balance)) => {
+                    add_balance(&mut info.balance, &balance);
+                    info.newton_iterations += iterations;
+                    info.residual = residual;
+                    info.sub_steps += 1;
+                    remaining -= plan.h;
+                    self.time += plan.h;
+                    self.apply_event(plan.event, &mut info);
+                    sub = (2.0 * sub).min(h_total);
+                }
+                Err(error) => {
+                    info.cuts += 1;
+                    sub = 0.5 * h_try;
+                    if sub < min_step {
+                        self.restore();
+                        return Err(error);
+                    }
+                }
+            }
+        }
+        self.time = self.saved.time + h_total;
+        self.steps += 1;
+        self.cuts += u64::from(info.cuts);
+        Ok(info)
+    }
+}
+
+impl SpatialDeployment {
+    /// The drive's plan for a sub-step of at most `h` (the planar core's).
+    fn plan_substep(&self, h: f64) -> DrivePlan {
+        if self.released {
+            return DrivePlan {
+                h,
+                end_speed: 0.0,
+                event: TravelEvent::None,
+            };
+        }
+        let command = DriveCommand::Speed(self.commanded_speed);
+        travel::plan(
+            &self.problem.deployment,
+            self.length,
+            self.speed,
+            command,
+            h,
+        )
+    }
+
+    /// Applies an end-of-travel event; the energy jump of the grid change
+    /// at the fixed state goes into the grid terms.
+    fn apply_event(&mut self, event: TravelEvent, info: &mut SpatialDeployStepInfo) {
+        let d = &self.problem.deployment;
+        let (min_length, max_length, at_full) = (d.min_length, d.max_length, d.at_full_length);
+        match event {
+            TravelEvent::None | TravelEvent::ReachTarget => return,
+            TravelEvent::ReachMax => {
+                self.length = max_length;
+                if at_full == AtFullLength::Release {
+                    // Free, with the material momentum it carries and (a
+                    // clamped node) no spin.
+                    self.released = true;
+                    info.released = true;
+                }
+            }
+            TravelEvent::ReachMin => self.length = min_length,
+        }
+        self.speed = 0.0;
+        let before = self.energy;
+        self.observe_state();
+        let after = self.energy;
+        let balance = &mut info.balance;
+        balance.grid_kinetic += after.kinetic - before.kinetic;
+        balance.grid_strain += after.strain - before.strain;
+        balance.grid_gravity += after.gravity - before.gravity;
+        balance.change += after.total() - before.total();
+    }
+
+    /// One audited sub-step of `h` ending at the applied speed `v2`: Newton
+    /// iterations, last scaled residual and the balance; on success the
+    /// state is advanced, on failure it is untouched.
+    fn sub_step(
+        &mut self,
+        h: f64,
+        v2: f64,
+        history: &mut [f64; RESIDUAL_HISTORY],
+    ) -> Result<(u32, f64, EnergyBalance), SpatialDynamicsError> {
+        let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
+        let v2 = if self.released { 0.0 } else { v2 };
+        let l2 = l1 + 0.5 * h * (v1 + v2);
+        let start_grid = self.grid();
+        let mid = self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2));
+        let end = self.grid_at(l2, v2);
+        self.prepare(h, &mid);
+        // Newton starts from the last sub-step's increments scaled to this
+        // one (the planar core's extrapolation), or from the velocities of
+        // the start; should that lie outside the basin of the solution
+        // (an unresolved mode reverses within the step), once more from
+        // the start state itself.
+        self.predict(h, &start_grid, true);
+        *history = [0.0; RESIDUAL_HISTORY];
+        let (iterations, residual) = match self.newton(h, &mid, history) {
+            Ok(done) => done,
+            Err(SpatialDynamicsError::NewtonFailure { iterations, .. }) => {
+                self.predict(h, &start_grid, false);
+                let (more, residual) = self.newton(h, &mid, history)?;
+                (iterations + more, residual)
+            }
+            Err(other) => return Err(other),
+        };
+        self.end_state();
+        let (end_energy, balance) = self.audit(h, &mid, &end)?;
+        // Commit.
+        if !self.released {
+            self.length = l2;
+            self.speed = v2;
+        }
+        std::mem::swap(&mut self.r, &mut self.r2);
+        std::mem::swap(&mut self.q, &mut self.q2);
+        std::mem::swap(&mut self.p, &mut self.p2);
+        std::mem::swap(&mut self.pi, &mut self.pi2);
+        std::mem::swap(&mut self.kinematics, &mut self.kinematics2);
+        self.z_prev.copy_from_slice(&self.z);
+        self.prev_h = h;
+        if !self.released {
+            let root = self.kinematics.root_momentum(&self.r, &end, &self.density);
+            self.p[..3].copy_from_slice(&root);
+        }
+        self.energy = end_energy;
+        self.dissipated += balance.dissipation;
+        let e = &end_energy;
+        self.energy_scale = self
+            .energy_scale
+            .max(e.kinetic + e.strain + e.gravity.abs());
+        Ok((iterations, residual, balance))
+    }
+
+    /// The start state's element forces and energies and the damping on
+    /// the midpoint grid `mid`, the kinetic matrices and the nodal
+    /// inertias.
+    fn prepare(&mut self, h: f64, mid: &GridInstant) {
+        let n = self.problem.elements;
+        let lh = mid.element_length();
+        let weight = lh * self.problem.damping_time / h;
+        for e in 0..n {
+            let start = Self::element_of(&self.r, &self.q, e);
+            let (force, energy) = force_and_energy(&self.problem.section, lh, &start);
+            self.start_force[e] = force;
+            self.start_energy[e] = energy;
+            self.kinetic[e] = mid.element_kinetic(e);
+            if let Some(kv) = self.damping.get_mut(e) {
+                *kv = KelvinVoigt::at_start(&self.problem.section, lh, &start, weight);
+            }
+        }
+        for i in 0..=n {
+            let rot = self.q[i].matrix();
+            let j = Matrix3::from_diagonal(&Vector3::from(self.body_inertia(i, lh)));
+            self.spatial_inertia[i] = rot * j * rot.transpose();
+        }
+    }
+
+    /// Newton's start `z`: `extrapolate`, the last sub-step's increments
+    /// times `h / h_prev` (if there was one since the start, else `h (u,
+    /// omega)` from the start grid's velocities); otherwise zero.
+    fn predict(&mut self, h: f64, start_grid: &GridInstant, extrapolate: bool) {
+        let first = self.first_free();
+        if !extrapolate {
+            self.z.fill(0.0);
+            return;
+        }
+        if self.prev_h > 0.0 {
+            let ratio = h / self.prev_h;
+            for (i, (z, prev)) in self.z.iter_mut().zip(&self.z_prev).enumerate() {
+                *z = if i >= 6 * first { ratio * prev } else { 0.0 };
+            }
+            return;
+        }
+        let l1 = start_grid.element_length();
+        for i in 0..self.q.len() {
+            let free = if i >= first { h } else { 0.0 };
+            let body = self.q[i].rotate_back(&self.pi[i].into());
+            let j1 = self.body_inertia(i, l1);
+            let omega = self.q[i].rotate(&[0, 1, 2].map(|k| body[k] / j1[k]));
+            for (k, omega) in omega.iter().enumerate() {
+                let u = if i >= first {
+                    self.kinematics.velocity(3 * i + k, start_grid)
+                } else {
+                    0.0
+                };
+                self.z[6 * i + k] = free * u;
+                self.z[6 * i + 3 + k] = free * omega;
+            }
+        }
+    }
+
+    /// Newton on (G1) and the rigid bodies; returns the solves and the last
+    /// scaled residual.
+    fn newton(
+        &mut self,
+        h: f64,
+        mid: &GridInstant,
+        history: &mut [f64; RESIDUAL_HISTORY],
+    ) -> Result<(u32, f64), SpatialDynamicsError> {
+        let tol = self.problem.newton_tolerance;
+        let first = self.first_free();
+        let length_scale = self
+            .r
+            .iter()
+            .fold(self.problem.deployment.max_length, |a, x| a.max(x.abs()));
+        let max_iterations = self.problem.max_newton_iterations;
+        let mut increment = f64::INFINITY;
+        let mut residual = f64::INFINITY;
+        for iteration in 0..=max_iterations {
+            residual = self.assemble(h, mid);
+            if let Some(slot) = history.get_mut(iteration as usize) {
+                *slot = residual;
+            }
+            if !residual.is_finite() {
+                break;
+            }
+            if iteration > 0 && residual <= tol && increment <= tol {
+                return Ok((iteration, residual));
+            }
+            if iteration == max_iterations {
+                break;
+            }
+            for x in self.res.iter_mut() {
+                *x = -*x;
+            }
+            if let Err(e) = self.jac.solve_in_place(first, &mut self.res) {
+                return Err(SpatialDynamicsError::SingularTangent {
+                    time: self.time,
+                    node: e.node,
+                    sub_step: h,
+                    min_step: self.problem.min_time_step,
+                });
+            }
+            increment = 0.0;
+            let mut sum = 0.0;
+            for i in 6 * first..self.z.len() {
+                let scale = if i % 6 < 3 { length_scale } else { 1.0 };
+                increment = increment.max(self.res[i].abs() / scale);
+                sum += self.res[i];
+                self.z[i] += self.res[i];
+            }
+            if !sum.is_finite() {
+                break;
+            }
+        }
+        Err(SpatialDynamicsError::NewtonFailure {
+            time: self.time,
+            residual,
+            iterations: max_iterations,
+            sub_step: h,
+            min_step: self.problem.min_time_step,
+        })
+    }
+
+    fn element_unknowns(&self, e: usize) -> [f64; N] {
+        std::array::from_fn(|k| self.z[6 * e + k])
+    }
+
+    /// Assembles the residual of (G1) and of the rigid bodies into `res`,
+    /// its tangent into `jac`, `p2` and `pi2` of the iterate; returns the
+    /// largest residual of the free nodes, translations and rotations each
+    /// scaled by the largest of their terms.
+    fn assemble(&mut self, h: f64, mid: &GridInstant) -> f64 {
+        let n = self.problem.elements;
+        let mu = self.density[0];
+        let lh = mid.element_length();
+        let first = self.first_free();
+        self.jac.clear();
+        self.res.fill(0.0);
+        self.a.fill(0.0);
+        self.b.fill(0.0);
+        let mut scale = [0.0f64; 2];
+        let zero = Matrix3::zeros();
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        for e in 0..n {
+            let inc = self.element_unknowns(e);
+            let start = Self::element_of(&self.r, &self.q, e);
+            let d = discrete_force(
+                &self.problem.section,
+                lh,
+                &start,
+                &self.start_force[e],
+                self.start_energy[e],
+                self.damping.get(e),
+                &inc,
+            );
+            let km = self.kinetic[e];
+            let mut k = d.jacobian;
+            add_kinetic_tangent(&mut k, &km, mu, h);
+            if e + 1 == n && tip_mass > 0.0 {
+                for c in 0..3 {
+                    k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
+                }
+            }
+            self.jac.add_element(e, &k, [&zero, &zero]);
+            for c in 0..3 {
+                let q1 = [self.r[3 * e + c], self.r[3 * e + 3 + c]];
+                let dq = [self.z[6 * e + c], self.z[6 * e + 6 + c]];
+                let qbar = [q1[0] + 0.5 * dq[0], q1[1] + 0.5 * dq[1]];
+                let qdot = [dq[0] / h, dq[1] / h];
+                for side in 0..2 {
+                    let node = e + side;
+                    let (m1, m2, m3) = (&km.m1, &km.m2, &km.m3);
+                    self.a[3 * node + c] += mu
+                        * (m1[(side, 0)] * qdot[0]
+                            + m1[(side, 1)] * qdot[1]
+                            + m2[(side, 0)] * qbar[0]
+                            + m2[(side, 1)] * qbar[1]);
+                    self.b[3 * node + c] += mu
+                        * (m2[(0, side)] * qdot[0]
+                            + m2[(1, side)] * qdot[1]
+                            + m3[(side, 0)] * qbar[0]
+                            + m3[(side, 1)] * qbar[1])
+                        - d.force[6 * side + c];
+                    self.res[6 * node + 3 + c] += d.force[6 * side + 3 + c];
+                    if node >= first {
+                        scale[0] = scale[0].max(d.force[6 * side + c].abs());
+                        scale[1] = scale[1].max(d.force[6 * side + 3 + c].abs());
+                    }
+                }
+            }
+        }
+        for i in 0..=n {
+            for (c, weight) in self.weight(i, lh).into_iter().enumerate() {
+                let dof = 3 * i + c;
+                if i == n {
+                    self.a[dof] += tip_mass * self.z[6 * i + c] / h;
+                }
+                self.b[dof] += weight;
+                self.res[6 * i + c] = 2.0 / h * (self.a[dof] - self.p[dof]) - self.b[dof];
+                self.p2[dof] = self.p[dof] + h * self.b[dof];
+                if i >= first {
+                    let terms = [2.0 * self.a[dof] / h, 2.0 * self.p[dof] / h, weight];
+                    for t in terms {
+                        scale[0] = scale[0].max(t.abs());
+                    }
+                }
+            }
+        }
+        self.pi2[0] = self.pi[0];
+        for i in first..=n {
+            let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
+            let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h);
+            self.jac.add_rotation_block(i, &jr);
+            for c in 0..3 {
+                self.res[6 * i + 3 + c] += (spin2[c] - self.pi[i][c]) / h;
+                scale[1] = scale[1]
+                    .max(spin2[c].abs() / h)
+                    .max(self.pi[i][c].abs() / h);
+            }
+            self.pi2[i] = spin2;
+        }
+        self.scaled_residual(scale, lh, h)
+    }
+
+    /// The largest residual of the free rows over its scale (as the
+    /// fixed-length step: forces and moments commensurate through the
+    /// element length, at least the level at which the round-off of the
+    /// stiffest section constant is `tol / 64` of it); NaN if any is not
+    /// finite.
+    fn scaled_residual(&self, scale: [f64; 2], l: f64, h: f64) -> f64 {
+        let sec = &self.problem.section;
+        let stiffest = sec
+            .axial
+            .max(sec.shear_y)
+            .max(sec.shear_z)
+            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
+        let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
+            * self.problem.elements as f64
+            * stiffest
+            * (1.0 + self.problem.damping_time / h);
+        let scale = [
+            scale[0].max(scale[1] / l).max(floor),
+            scale[1].max(scale[0] * l).max(floor * l),
+        ];
+        let mut worst = 0.0f64;
+        let mut sum = 0.0;
+        for i in 6 * self.first_free()..self.res.len() {
+            worst = worst.max(self.res[i].abs() / scale[usize::from(i % 6 >= 3)]);
+            sum += self.res[i];
+        }
+        if sum.is_finite() {
+            worst
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// The converged end state's positions and rotations into `r2`, `q2`
+    /// (`p2`, `pi2` are the last assembly's).
+    fn end_state(&mut self) {
+        let first = self.first_free();
+        for i in 0..self.q.len() {
+            let free = i >= first;
+            for k in 0..3 {
+                let dx = if free { self.z[6 * i + k] } else { 0.0 };
+                self.r2[3 * i + k] = self.r[3 * i + k] + dx;
+            }
+            self.q2[i] = if free {
+                let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
+                (Quat::cayley(&tau) * self.q[i]).normalized()
+            } else {
+                self.q[i]
+            };
+        }
+    }
+
+    /// The energy balance of the converged sub-step (module docs) and the
+    /// end state's energies; observes the end state's velocities in
+    /// `kinematics2`. Refused if the residual is beyond
+    /// `energy_tolerance` of the energy scale.
+    fn audit(
+        &mut self,
+        h: f64,
+        mid: &GridInstant,
+        end: &GridInstant,
+    ) -> Result<(SpatialEnergies, EnergyBalance), SpatialDynamicsError> {
+        let (lh, l2) = (mid.element_length(), end.element_length());
+        let first = self.first_free();
+        self.kinematics2
+            .observe(&self.r2, &self.p2, end, &self.density, first, None);
+        let (k1h, k2h, k2) = (
+            self.kinematics.energy(mid),
+            self.kinematics2.energy(mid),
+            self.kinematics2.energy(end),
+        );
+        let rot = (
+            self.rotational_energy(&self.q, &self.pi, lh),
+            self.rotational_energy(&self.q2, &self.pi2, lh),
+            self.rotational_energy(&self.q2, &self.pi2, l2),
+        );
+        let strain = (
+            self.strain_energy(&self.r, &self.q, lh),
+            self.strain_energy(&self.r2, &self.q2, lh),
+            self.strain_energy(&self.r2, &self.q2, l2),
+        );
+        let gravity = (
+            self.gravitational_energy(&self.r, lh),
+            self.gravitational_energy(&self.r2, lh),
+            self.gravitational_energy(&self.r2, l2),
+        );
+        let dissipation: f64 = self
+            .damping
+            .iter()
+            .enumerate()
+            .map(|(e, kv)| {
+                let start = Self::element_of(&self.r, &self.q, e);
+                kv.dissipation(&start, &self.element_unknowns(e), lh)
+            })
+            .sum();
+        let start = self.energy;
+        let end_energy = SpatialEnergies {
+            kinetic: k2.kinetic + rot.2,
+            strain: strain.2,
+            gravity: gravity.2,
+        };
+        let mut balance = EnergyBalance {
+            change: end_energy.total() - start.total(),
+            gravity_work: -(gravity.1 - gravity.0),
+            grid_kinetic: (end_energy.kinetic - (k2h.kinetic + rot.1))
+                + ((k1h.kinetic + rot.0) - start.kinetic)
+                + (k2h.transport - k1h.transport),
+            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain),
+            grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravity),
+            dissipation,
+            ..EnergyBalance::default()
+        };
+        balance.residual =
+            balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
+                + balance.dissipation;
+        let magnitude = end_energy.kinetic + end_energy.strain + end_energy.gravity.abs();
+        let grid = balance.grid_kinetic.abs() + balance.grid_strain.abs();
+        let scale = self
+            .energy_scale
+            .max(magnitude)
+            .max(grid + balance.grid_gravity.abs());
+        let allowed = self.problem.energy_tolerance * scale;
+        if balance.residual.is_nan() || balance.residual.abs() > allowed {
+            return Err(SpatialDynamicsError::EnergyBalance {
+                time: self.time,
+                residual: balance.residual,
+                allowed,
+                sub_step: h,
+                min_step: self.problem.min_time_step,
+            });
+        }
+        Ok((end_energy, balance))
+    }
+
+    fn save(&mut self) {
+        let s = &mut self.saved;
+        s.r.copy_from_slice(&self.r);
+        s.q.copy_from_slice(&self.q);
+        s.p.copy_from_slice(&self.p);
+        s.pi.copy_from_slice(&self.pi);
+        s.length = self.length;
+        s.speed = self.speed;
+        s.released = self.released;
+        s.energy = self.energy;
+        s.energy_scale = self.energy_scale;
+        s.dissipated = self.dissipated;
+        s.time = self.time;
+    }
+
+    /// Puts back what [`Self::save`] kept and observes it again.
+    fn restore(&mut self) {
+        let s = &self.saved;
+        self.r.copy_from_slice(&s.r);
+        self.q.copy_from_slice(&s.q);
+        self.p.copy_from_slice(&s.p);
+        self.pi.copy_from_slice(&s.pi);
+        self.length = s.length;
+        self.speed = s.speed;
+        self.released = s.released;
+        self.dissipated = s.dissipated;
+        self.time = s.time;
+        self.prev_h = 0.0;
+        let (energy, scale) = (s.energy, s.energy_scale);
+        self.observe_state();
+        self.energy = energy;
+        self.energy_scale = scale;
+    }
+}
+
+/// The run's characteristic energy, the least energy scale of the audit
+/// (as the planar core's): `rhoA L (|g| L + V_max^2) + EI / L`, the
+/// stiffest bending, plus the tip body's `m (|g| L + V_max^2)`.
+fn characteristic_energy(problem: &SpatialDeploymentProblem) -> f64 {
+    let d = &problem.deployment;
+    let g = problem.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let s = &problem.section;
+    let stiffest = s.torsion.max(s.bending_y).max(s.bending_z);
+    let (length_max, v_max) = (d.max_length, d.max_speed);
+    let mut energy = problem.mass_per_length * length_max * (g * length_max + v_max * v_max)
+        + stiffest / length_max;
+    if let Some(t) = &problem.tip {
+        energy += t.mass * (g * length_max + v_max * v_max);
+    }
+    energy
+}
+
+/// Adds the kinetic part of the tangent of (G1), `rhoA (2/h (M1/h + M2/2)
+/// - M2^T/h - M3/2)` per component, to an element's 12x12 tangent.
+fn add_kinetic_tangent(k: &mut SMatrix<f64, N, N>, km: &KineticMatrices, mu: f64, h: f64) {
+    for i in 0..2 {
+        for j in 0..2 {
+            let c = mu
+                * (2.0 / h * (km.m1[(i, j)] / h + 0.5 * km.m2[(i, j)])
+                    - km.m2[(j, i)] / h
+                    - 0.5 * km.m3[(i, j)]);
+            for comp in 0..3 {
+                k[(6 * i + comp, 6 * j + comp)] += c;
+            }
+        }
+    }
+}
+
+fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
+    total.change += part.change;
+    total.gravity_work += part.gravity_work;
+    total.grid_kinetic += part.grid_kinetic;
+    total.grid_strain += part.grid_strain;
+    total.grid_gravity += part.grid_gravity;
+    total.dissipation += part.dissipation;
+    total.residual += part.residual;
+}
+
+fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
+    let invalid = |what: &'static str, value: String, accepted: &'static str| {
+        Err(SpatialDynamicsError::Invalid {
+            what,
+            value,
+            accepted,
+        })
+    };
+    let s = &p.section;
+    let d = &p.deployment;
+    let positive = [
+        ("section.axial", s.axial),
+        ("section.shear_y", s.shear_y),
+        ("section.shear_z", s.shear_z),
+        ("section.torsion", s.torsion),
+        ("section.bending_y", s.bending_y),
+        ("section.bending_z", s.bending_z),
+        ("mass_per_length", p.mass_per_length),
+        (
+            "rotary_inertia_per_length[0]",
+            p.rotary_inertia_per_length[0],
+        ),
+        (
+            "rotary_inertia_per_length[1]",
+            p.rotary_inertia_per_length[1],
+        ),
+        (
+            "rotary_inertia_per_length[2]",
+            p.rotary_inertia_per_length[2],
+        ),
+        ("deployment.min_length", d.min_length),
+        ("deployment.max_speed", d.max_speed),
+        ("deployment.max_acceleration", d.max_acceleration),
+        ("time_step", p.time_step),
+        ("min_time_step", p.min_time_step),
+        ("newton_tolerance", p.newton_tolerance),
+        ("energy_tolerance", p.energy_tolerance),
+    ];
+    for (what, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return invalid(what, format!("{v:?}"), "a finite number > 0");
+        }
+    }
+    if !(d.min_length <= d.initial_length && d.initial_length <= d.max_length) {
+        return invalid(
+            "deployment.initial_length",
+            format!("{:?}", d.initial_length),
+            "within [deployment.min_length, deployment.max_length]",
+        );
+    }
+    if !d.speed.is_finite() {
+        return invalid(
+            "deployment.speed",
+            format!("{:?}", d.speed),
+            "a finite number",
+        );
+    }
+    if !(p.damping_time.is_finite() && p.damping_time >= 0.0) {
+        return invalid(
+            "damping_time",
+            format!("{:?}", p.damping_time),
+            "a finite number >= 0 [s]",
+        );
+    }
+    if p.elements == 0 || p.max_newton_iterations == 0 {
+        return invalid(
+            "elements, max_newton_iterations",
+            format!("{}, {}", p.elements, p.max_newton_iterations),
+            "at least 1 each",
+        );
+    }
+    if !p.gravity.iter().all(|g| g.is_finite()) {
+        return invalid(
+            "gravity",
+            format!("{:?}", p.gravity),
+            "three finite numbers [m/s^2]",
+        );
+    }
+    if let Some(t) = &p.tip {
+        let all = std::iter::once(t.mass).chain(t.inertia);
+        if !all.into_iter().all(|x| x.is_finite() && x >= 0.0) {
+            return invalid(
+                "tip",
+                format!("mass {:?}, inertia {:?}", t.mass, t.inertia),
+                "finite numbers >= 0 [kg], [kg m^2]",
+            );
+        }
+    }
+    Ok(())
+}
