@@ -210,24 +210,52 @@ fn in_plane_deployment_stays_in_the_plane_exactly_and_matches_the_planar_core() 
 }
 
 /// The deploy / stop / deploy / retract schedule with `max_acceleration =
-/// 1e4` (abrupt stops within a step), gravity out of the plane, at step
-/// `h`: the largest step residual over its scale (the largest of the
+/// 1e4` (abrupt stops within a step), gravity out of the plane, a tip
+/// body, at step `h`: the largest step residual over its scale (the largest of the
 /// state's energy magnitude and the balance terms' magnitudes), the
 /// largest |z|, and the largest energy change in a step with the length
 /// held over the same scale.
 fn out_of_plane_balance(h: f64) -> (f64, f64, f64) {
     let n = 12;
-    let p = params(n, h, [0.0, -1.0], AtFullLength::Hold);
-    let mut rod = SpatialDeployment::new(spatial(&p, 0.5)).unwrap();
+    let mut p = params(n, h, [0.0, -1.0], AtFullLength::Hold);
+    let tip_mass = 0.1;
+    p.tip = Some(TipParams {
+        mass: tip_mass,
+        inertia: [1e-4, 2e-4, 1e-4],
+    });
+    let gravity = [0.0, -1.0, 0.5];
+    let mut rod = SpatialDeployment::new(spatial(&p, gravity[2])).unwrap();
     let steps = (SCHEDULE_END / h).round() as usize;
     let (mut worst, mut z, mut held) = (0.0f64, 0.0f64, 0.0f64);
-    let mut reached_stub = false;
+    let (mut reached_stub, mut momentum_checks) = (false, 0);
     for k in 0..steps {
         rod.set_commanded_speed(schedule(k as f64 * h)).unwrap();
         let before = rod.energies();
         let (l1, v1) = (rod.deployed_length(), rod.applied_speed());
+        let p1 = rod.linear_momentum();
         let info = rod.step().unwrap();
         let after = rod.energies();
+        let l2 = rod.deployed_length();
+        let inside = |l: f64| l > 0.2 && l < 1.0;
+        if info.sub_steps == 1 && inside(l1) && inside(l2) {
+            // The momentum balance of the whole rod, tip body included:
+            // `P2 - P1 = h ((rhoA L_h + m) g + R)` (the kinetic terms'
+            // columns sum to zero, the internal forces balance), to
+            // round-off of the nodes' momentum terms.
+            let p2 = rod.linear_momentum();
+            let mass = 0.5 * (l1 + l2) + tip_mass;
+            for c in 0..3 {
+                let expected = h * (mass * gravity[c] + info.reaction.force[c]);
+                let scale = p1[c]
+                    .abs()
+                    .max(p2[c].abs())
+                    .max(expected.abs())
+                    .max(h * mass);
+                let off = (p2[c] - p1[c] - expected).abs();
+                assert!(off <= 16.0 * (n as f64) * EPS * scale, "step {k}: {off:e}");
+            }
+            momentum_checks += 1;
+        }
         let b = info.balance;
         let scale = [
             b.change,
@@ -258,6 +286,7 @@ fn out_of_plane_balance(h: f64) -> (f64, f64, f64) {
         }
     }
     assert!(reached_stub, "h = {h}: retracted to the stub");
+    assert!(momentum_checks > steps / 2, "{momentum_checks} of {steps}");
     (worst, z, held)
 }
 
@@ -287,7 +316,10 @@ fn energy_balance_closes_every_step_out_of_the_plane_through_stops_and_retractio
 /// the nodes on the grid `X_i = i L / n` of the x axis, and the kinetic
 /// energy that of the rigid translation, `(rhoA L + m) V^2 / 2`; released
 /// at full length at full speed, it flies on with the momentum `(rhoA L +
-/// m) V e1` of the material and the body, kept exactly. At a varying speed
+/// m) V e1` of the material and the body, kept exactly; until then the
+/// guide's reaction is the momentum flux `rhoA V^2` of the material pushed
+/// out along the guide (the tip body, at constant speed, needs no force),
+/// with no force across and no moment. At a varying speed
 /// the guide's push strains the rod axially (`N = -m dV/dt (L - x)`), but
 /// it stays straight on the x axis without turning, exactly. Tolerances:
 /// Newton stops at `1e-12` of each row's terms, to which the discrete
@@ -309,6 +341,7 @@ fn straight_deployment_is_exact_and_the_tip_body_flies_off_with_its_momentum_at_
         });
         let mut rod = SpatialDeployment::new(spatial(&p, 0.0)).unwrap();
         let mut released_at = None;
+        let mut axial_error = 0.0f64;
         for k in 0..800 {
             let t = k as f64 * 2e-3;
             let v = if varying && t > 0.2 && t < 0.5 {
@@ -328,6 +361,19 @@ fn straight_deployment_is_exact_and_the_tip_body_flies_off_with_its_momentum_at_
             }
             if varying {
                 continue;
+            }
+            if !rod.released() {
+                // The guide pushes the material out: the momentum flux
+                // `rhoA V^2` along the guide, nothing across, no moment.
+                // (The nodes are on the grid to the 1e-12 m asserted below,
+                // so the axial force is known to `EA 2e-12 / l`; measured:
+                // 3.5e-10 N.)
+                let r = info.reaction;
+                let bound = 1e4 * 2e-12 * n as f64;
+                axial_error = axial_error.max((r.force[0] - 0.25).abs());
+                assert!((r.force[0] - 0.25).abs() <= bound, "step {k}: {r:?}");
+                assert_eq!((r.force[1], r.force[2]), (0.0, 0.0), "step {k}");
+                assert!(r.moment.iter().all(|m| m.abs() <= 1e-12), "step {k}: {r:?}");
             }
             let (length, speed) = (rod.deployed_length(), rod.applied_speed());
             let e = rod.energies();
@@ -361,6 +407,9 @@ fn straight_deployment_is_exact_and_the_tip_body_flies_off_with_its_momentum_at_
             }
         }
         assert!(released_at.is_some(), "released at full length");
+        if !varying {
+            println!("reaction's axial force off rhoA V^2 by at most {axial_error:.2e} N");
+        }
     }
 }
 

@@ -100,8 +100,9 @@
 //!
 //! # Not here
 //!
-//! A turning hub, length goals, the high-frequency dissipation, the guide
-//! reaction; the wiring into `Simulation`, the node and the outputs.
+//! A turning hub, length goals, the high-frequency dissipation, the rotary
+//! transport term; the wiring into `Simulation`, the node and the outputs
+//! (`solver.model = "spatial"` stays refused there).
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
@@ -169,6 +170,23 @@ pub struct SpatialDeployStepInfo {
     /// The energy balance of the step, summed over its sub-steps and
     /// events.
     pub balance: EnergyBalance,
+    /// The guide's reaction on the rod over the step (zero after release).
+    pub reaction: SpatialGuideReaction,
+}
+
+/// The reaction of the guide on the clamped root, averaged over a step, in
+/// the axes of `boom_base` (x along the guide): the clamp's impulse over
+/// the step divided by the step. The force is the root row's of (G1),
+/// `(p_root(t2) - p_root(t1))/h - b_root`, the momentum flux of the
+/// material pushed out (`rhoA V^2` along the guide) included; the moment is
+/// the element's internal moment on the root (whose rigid body is held at
+/// rest).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpatialGuideReaction {
+    /// [N]
+    pub force: [f64; 3],
+    /// [N m]
+    pub moment: [f64; 3],
 }
 
 /// The state at the start of a step, put back if the step is refused.
@@ -608,8 +626,12 @@ impl SpatialDeployment {
                 continue;
             }
             match self.sub_step(plan.h, plan.end_speed, &mut info.residual_history) {
-                Ok((iterations, residual, balance)) => {
+                Ok((iterations, residual, balance, impulse)) => {
                     add_balance(&mut info.balance, &balance);
+                    for k in 0..3 {
+                        info.reaction.force[k] += impulse.force[k];
+                        info.reaction.moment[k] += impulse.moment[k];
+                    }
                     info.newton_iterations += iterations;
                     info.residual = residual;
                     info.sub_steps += 1;
@@ -627,6 +649,10 @@ impl SpatialDeployment {
                     }
                 }
             }
+        }
+        for k in 0..3 {
+            info.reaction.force[k] /= h_total;
+            info.reaction.moment[k] /= h_total;
         }
         self.time = self.saved.time + h_total;
         self.steps += 1;
@@ -685,14 +711,15 @@ impl SpatialDeployment {
     }
 
     /// One audited sub-step of `h` ending at the applied speed `v2`: Newton
-    /// iterations, last scaled residual and the balance; on success the
-    /// state is advanced, on failure it is untouched.
+    /// iterations, last scaled residual, the balance and the clamp's
+    /// impulse; on success the state is advanced, on failure it is
+    /// untouched.
     fn sub_step(
         &mut self,
         h: f64,
         v2: f64,
         history: &mut [f64; RESIDUAL_HISTORY],
-    ) -> Result<(u32, f64, EnergyBalance), SpatialDynamicsError> {
+    ) -> Result<(u32, f64, EnergyBalance, SpatialGuideReaction), SpatialDynamicsError> {
         let (l1, v1) = (self.length, if self.released { 0.0 } else { self.speed });
         let v2 = if self.released { 0.0 } else { v2 };
         let l2 = l1 + 0.5 * h * (v1 + v2);
@@ -718,6 +745,15 @@ impl SpatialDeployment {
         };
         self.end_state();
         let (end_energy, balance) = self.audit(h, &mid, &end)?;
+        // The root's row at the converged iterate (module docs of
+        // [`SpatialGuideReaction`]): `b_0`, and the element's moment on it
+        // (the root's rotation rows hold only that while it is clamped).
+        let root_b = [self.b[0], self.b[1], self.b[2]];
+        let root_p = [self.p[0], self.p[1], self.p[2]];
+        let mut impulse = SpatialGuideReaction::default();
+        if !self.released {
+            impulse.moment = [3, 4, 5].map(|k| h * self.res[k]);
+        }
         // Commit.
         if !self.released {
             self.length = l2;
@@ -733,6 +769,7 @@ impl SpatialDeployment {
         if !self.released {
             let root = self.kinematics.root_momentum(&self.r, &end, &self.density);
             self.p[..3].copy_from_slice(&root);
+            impulse.force = [0, 1, 2].map(|k| root[k] - root_p[k] - h * root_b[k]);
         }
         self.energy = end_energy;
         self.dissipated += balance.dissipation;
@@ -740,7 +777,7 @@ impl SpatialDeployment {
         self.energy_scale = self
             .energy_scale
             .max(e.kinetic + e.strain + e.gravity.abs());
-        Ok((iterations, residual, balance))
+        Ok((iterations, residual, balance, impulse))
     }
 
     /// The start state's element forces and energies and the damping on

@@ -213,12 +213,13 @@
 //! hand-derived force and tangent checked against them to round-off is
 //! what would bring it down.
 //!
-//! # Not here yet
+//! # Not here
 //!
-//! The moving grid (deployment, retraction: the transport terms of the
-//! planar model, `../shared/design/formulation-notes.md`), a turning hub,
-//! a tip body and the high-frequency dissipation; the step is not wired
-//! into `Simulation`, the node or the recordings.
+//! The moving grid (deployment, retraction, the ends of travel, release,
+//! a tip body) is [`super::deploy`], which reuses this step's nodal rigid
+//! bodies ([`nodal_rigid_body`]) and discrete force. A turning hub and the
+//! high-frequency dissipation are in neither; neither step is wired into
+//! `Simulation`, the node or the recordings.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 

@@ -2,7 +2,10 @@
 //! (Simo-Reissner) rod in three dimensions, its two-node element, the
 //! static solve of the clamped rod, and its time step at a fixed length,
 //! root clamped or free, conserving energy and linear and angular momentum
-//! exactly ([`dynamics`], with its discrete force in [`discrete`]). The planar core ([`super::element`],
+//! exactly ([`dynamics`], with its discrete force in [`discrete`]), and on
+//! the Downer & Park moving grid: deployment, retraction, the ends of
+//! travel, release and a tip body, with the planar core's grid and drive
+//! ([`deploy`]). The planar core ([`super::element`],
 //! [`super::statics`], [`super::dynamics`]) is untouched by it; the planar
 //! element is this one's special case (below).
 //!
@@ -139,7 +142,9 @@ pub mod params;
 pub(crate) mod rotation;
 pub mod statics;
 
-pub use deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
+pub use deploy::{
+    SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem, SpatialGuideReaction,
+};
 pub use dynamics::{
     SpatialDynamicsError, SpatialDynamicsProblem, SpatialEnergies, SpatialNodeState, SpatialRod,
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
