@@ -30,10 +30,13 @@
 //!   2/h (a - p1) - b = 0,      p2 = p1 + h b,                           (G1)
 //! ```
 //!
-//! `f` the translational part of the spatial discrete force
-//! ([`super::discrete`]) at the midpoint element length `l_h`, `F` the
-//! weights `rhoA g l_h/2` per element end (plus `m g` of a tip body on the
-//! tip node). A tip body of mass `m` is a part of `M1` on the tip node's
+//! (the planar core's `r = p1 - a + h/2 b` times `-2/h`, commensurate with
+//! the rotations' rows; its `p2 = a + h/2 b` is taken as `p1 + h b`, equal
+//! at the solution, so that the momentum changes by `h b` exactly,
+//! whatever Newton's residual), `f` the translational part of the spatial
+//! discrete force ([`super::discrete`]) at the midpoint element length
+//! `l_h`, `F` the weights `rhoA g l_h/2` per element end (plus `m g` of a
+//! tip body on the tip node). A tip body of mass `m` is a part of `M1` on the tip node's
 //! diagonal (`a_n += m q_dot_n`): the tip node is a material point (its
 //! transport speed is 0), as in the planar core.
 //!
