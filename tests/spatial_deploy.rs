@@ -215,9 +215,10 @@ fn in_plane_deployment_stays_in_the_plane_exactly_and_matches_the_planar_core() 
 /// state's energy magnitude and the balance terms' magnitudes), the
 /// largest |z|, and the largest energy change in a step with the length
 /// held over the same scale.
-fn out_of_plane_balance(h: f64) -> (f64, f64, f64) {
+fn out_of_plane_balance(h: f64, damping_time: f64) -> (f64, f64, f64, f64) {
     let n = 12;
     let mut p = params(n, h, [0.0, -1.0], AtFullLength::Hold);
+    p.beam.damping_time = damping_time;
     let tip_mass = 0.1;
     p.tip = Some(TipParams {
         mass: tip_mass,
@@ -287,26 +288,34 @@ fn out_of_plane_balance(h: f64) -> (f64, f64, f64) {
     }
     assert!(reached_stub, "h = {h}: retracted to the stub");
     assert!(momentum_checks > steps / 2, "{momentum_checks} of {steps}");
-    (worst, z, held)
+    (worst, z, held, rod.dissipated_energy())
 }
 
 /// Newton stops at the relative tolerance `1e-12` of each row's terms, so
 /// a step's balance closes to about that fraction of the energies it
-/// moves; asserted: `1e-10` of the scale (measured below).
+/// moves; asserted: `1e-10` of the scale (measured below). With
+/// Kelvin-Voigt damping (`eta = 1e-3` s) the dissipation is booked and the
+/// balance closes as well (its Newton converges linearly, module docs of
+/// `core::spatial::dynamics`, to the same tolerance).
 #[test]
 fn energy_balance_closes_every_step_out_of_the_plane_through_stops_and_retraction() {
-    for h in [1e-3, 1e-2] {
-        let (worst, z, held) = out_of_plane_balance(h);
+    for (h, eta) in [(1e-3, 0.0), (1e-2, 0.0), (1e-3, 1e-3)] {
+        let (worst, z, held, dissipated) = out_of_plane_balance(h, eta);
         println!(
-            "h = {h}: largest step residual {worst:.2e} of its scale, held steps' energy \
-             change {held:.2e}, largest |z| {z:.3} m"
+            "h = {h}, eta = {eta}: largest step residual {worst:.2e} of its scale, held steps' \
+             energy change {held:.2e}, largest |z| {z:.3} m, dissipated {dissipated:.3e} J"
         );
         assert!(z > 0.05, "out of the plane: {z}");
         assert!(worst < 1e-10, "h = {h}: residual {worst:e} of the scale");
-        assert!(
-            held < 1e-10,
-            "h = {h}: held energy change {held:e} of the scale"
-        );
+        if eta == 0.0 {
+            assert_eq!(dissipated, 0.0);
+            assert!(
+                held < 1e-10,
+                "h = {h}: held energy change {held:e} of the scale"
+            );
+        } else {
+            assert!(dissipated > 1e-3, "damped: {dissipated}");
+        }
     }
 }
 
@@ -542,7 +551,8 @@ fn a_step_that_cannot_converge_is_refused_with_the_state_put_back() {
 
 /// The deploying step allocates nothing (all storage is allocated in
 /// `SpatialDeployment::new`): counted on this thread over steps of
-/// deployment, the release, free flight, and a refused step.
+/// deployment (also with Kelvin-Voigt damping), the release, free flight,
+/// and a refused step.
 #[test]
 fn the_deploying_step_allocates_nothing() {
     let mut rod = released_rod(2e-3, 25);
@@ -552,7 +562,15 @@ fn the_deploying_step_allocates_nothing() {
         p.min_time_step = p.time_step / 4.0;
         SpatialDeployment::new(p).unwrap()
     };
+    let mut damped = {
+        let mut p = rod.problem().clone();
+        p.damping_time = 1e-3;
+        SpatialDeployment::new(p).unwrap()
+    };
     let start = allocations();
+    for _ in 0..50 {
+        damped.step().unwrap();
+    }
     let mut released = false;
     for _ in 0..600 {
         rod.set_commanded_speed(0.5).unwrap();
@@ -562,4 +580,41 @@ fn the_deploying_step_allocates_nothing() {
     let counted = allocations() - start;
     assert!(released && rod.released());
     assert_eq!(counted, 0, "allocations in the steps");
+}
+
+/// Regression (found while writing this file): the Kelvin-Voigt damping
+/// took both states' strains on the midpoint grid, so it saw the grid's
+/// stretch of an unstrained deploying rod as a strain rate and dissipated
+/// `eta EA V^2 / L` (5 W here: about 1 J in the first 0.2 s). The material
+/// strain rate is that of each state on its own grid: a straight rod
+/// deploying at constant speed is not strained, so nothing may be damped
+/// (bound: strains at the Newton level 1e-12, squared, times `eta EA L /
+/// h` per step), and the balance still closes.
+#[test]
+fn damping_does_not_see_the_grid_stretch_of_a_straight_deploying_rod() {
+    let h = 2e-3;
+    let mut p = params(12, h, [0.0, 0.0], AtFullLength::Hold);
+    p.deployment.speed = 0.5;
+    p.beam.damping_time = 1e-3;
+    p.tip = Some(TipParams {
+        mass: 0.3,
+        inertia: [1e-4, 2e-4, 3e-4],
+    });
+    let mut rod = SpatialDeployment::new(spatial(&p, 0.0)).unwrap();
+    let mut worst = 0.0f64;
+    for _ in 0..200 {
+        rod.set_commanded_speed(0.5).unwrap();
+        let info = rod.step().unwrap();
+        worst = worst.max(info.balance.residual.abs());
+    }
+    let dissipated = rod.dissipated_energy();
+    println!(
+        "straight damped deployment: dissipated {dissipated:.2e} J, worst residual {worst:.2e} J"
+    );
+    assert!(rod.deployed_length() > 0.6);
+    assert!(
+        dissipated <= 200.0 * 1e-3 * 1e4 * 1.0 / h * 1e-24,
+        "{dissipated:e} J"
+    );
+    assert!(worst <= 1e-12, "{worst:e} J");
 }

@@ -83,9 +83,12 @@
 //! booked in the planar core's [`EnergyBalance`] with the same meaning:
 //! `grid_kinetic` (the explicit change of `T` as the grid moves, the
 //! rotational part included, and the `Phi` terms), `grid_strain`,
-//! `grid_gravity`, `dissipation` (Kelvin-Voigt, with the strains of both
-//! states on the midpoint grid, so that its work is its dissipation) and
-//! the `residual`. Events (an end of travel, the release) change the grid
+//! `grid_gravity`, `dissipation` (Kelvin-Voigt on the material strain
+//! rate, each state's strains on its own grid, so that the grid's stretch
+//! of an unstrained rod is not damped; its stress works on the step's
+//! increments through the strains on the midpoint grid, and the difference
+//! of that work and the dissipation, its work on the grid's stretch, goes
+//! to `grid_strain`, as in the planar core) and the `residual`. Events (an end of travel, the release) change the grid
 //! at a fixed state; their jump goes into the grid terms.
 //!
 //! # Events and step control
@@ -318,6 +321,7 @@ impl SpatialDeployment {
                         stiffness: [0.0; 6],
                         start_strains: [0.0; 6],
                         start_operator: [[0.0; N]; 6],
+                        length_ratios: [1.0, 1.0],
                     };
                     n
                 ]
@@ -729,7 +733,7 @@ impl SpatialDeployment {
         let start_grid = self.grid();
         let mid = self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2));
         let end = self.grid_at(l2, v2);
-        self.prepare(h, &mid);
+        self.prepare(h, &mid, [start_grid.element_length(), end.element_length()]);
         // Newton starts from the last sub-step's increments scaled to this
         // one (the planar core's extrapolation), or from the velocities of
         // the start; should that lie outside the basin of the solution
@@ -784,9 +788,10 @@ impl SpatialDeployment {
     }
 
     /// The start state's element forces and energies and the damping on
-    /// the midpoint grid `mid`, the kinetic matrices and the nodal
-    /// inertias.
-    fn prepare(&mut self, h: f64, mid: &GridInstant) {
+    /// the midpoint grid `mid` (the material strain rate from the start
+    /// and end element lengths `[l1, l2]`), the kinetic matrices and the
+    /// nodal inertias.
+    fn prepare(&mut self, h: f64, mid: &GridInstant, [l1, l2]: [f64; 2]) {
         let n = self.problem.elements;
         let lh = mid.element_length();
         let weight = lh * self.problem.damping_time / h;
@@ -797,7 +802,8 @@ impl SpatialDeployment {
             self.start_energy[e] = energy;
             self.kinetic[e] = mid.element_kinetic(e);
             if let Some(kv) = self.damping.get_mut(e) {
-                *kv = KelvinVoigt::at_start(&self.problem.section, lh, &start, weight);
+                *kv = KelvinVoigt::at_start(&self.problem.section, lh, &start, weight)
+                    .on_moving_grid([lh / l1, lh / l2]);
             }
         }
         for i in 0..=n {
@@ -1091,15 +1097,13 @@ impl SpatialDeployment {
             self.gravitational_energy(&self.r2, lh),
             self.gravitational_energy(&self.r2, l2),
         );
-        let dissipation: f64 = self
-            .damping
-            .iter()
-            .enumerate()
-            .map(|(e, kv)| {
-                let start = Self::element_of(&self.r, &self.q, e);
-                kv.dissipation(&start, &self.element_unknowns(e), lh)
-            })
-            .sum();
+        let (mut damping_work, mut dissipation) = (0.0, 0.0);
+        for (e, kv) in self.damping.iter().enumerate() {
+            let start = Self::element_of(&self.r, &self.q, e);
+            let (work, d) = kv.work_and_dissipation(&start, &self.element_unknowns(e), lh);
+            damping_work += work;
+            dissipation += d;
+        }
         let start = self.energy;
         let end_energy = SpatialEnergies {
             kinetic: k2.kinetic + rot.2,
@@ -1112,7 +1116,8 @@ impl SpatialDeployment {
             grid_kinetic: (end_energy.kinetic - (k2h.kinetic + rot.1))
                 + ((k1h.kinetic + rot.0) - start.kinetic)
                 + (k2h.transport - k1h.transport),
-            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain),
+            grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain)
+                - (damping_work - dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravity),
             dissipation,
             ..EnergyBalance::default()

@@ -359,6 +359,12 @@ pub(crate) struct KelvinVoigt {
     pub stiffness: [f64; 6],
     pub start_strains: [f64; 6],
     pub start_operator: [[f64; N]; 6],
+    /// `[l / l_1, l / l_2]`: on a moving grid ([`super::deploy`]) the
+    /// strains above and the operator are taken at the step's element
+    /// length `l`, but the material's strain rate is that of each state on
+    /// its own grid, `E(l_i) = (l / l_i) E(l) + (l / l_i - 1) e_1` (in the
+    /// stretch; the strains scale as `1/l`). `[1, 1]` at a fixed length.
+    pub length_ratios: [f64; 2],
 }
 
 impl KelvinVoigt {
@@ -371,7 +377,26 @@ impl KelvinVoigt {
             stiffness: [c[0], c[1], c[2], d[0], d[1], d[2]],
             start_strains: e.map(|x| x.v),
             start_operator: e.map(|x| x.g),
+            length_ratios: [1.0, 1.0],
         }
+    }
+
+    /// The same on a moving grid: the states' element lengths are `l /
+    /// ratios[0]` and `l / ratios[1]` (see [`Self::length_ratios`]).
+    pub fn on_moving_grid(self, ratios: [f64; 2]) -> Self {
+        Self {
+            length_ratios: ratios,
+            ..self
+        }
+    }
+
+    /// The material strain change `E_2(l_2) - E_1(l_1)` of component `r`
+    /// from the end strain `end` and the start strain `start`, both at the
+    /// step's element length.
+    fn material_change<T: Real>(&self, r: usize, end: T, start: f64) -> T {
+        let [s1, s2] = self.length_ratios;
+        let stretch = if r == 0 { s2 - s1 } else { 0.0 };
+        end * s2 + (stretch - s1 * start)
     }
 }
 
@@ -379,14 +404,26 @@ impl KelvinVoigt {
     /// `D = l eta/h dE . diag(C, D) dE` of the increments `inc` from
     /// `start`, strains at the element length `l` (Eq. D8).
     pub fn dissipation(&self, start: &ElementState, inc: &[f64; N], l: f64) -> f64 {
+        self.work_and_dissipation(start, inc, l).1
+    }
+
+    /// The damping force's work on the increments, `l eta/h dE_l .
+    /// diag(C, D) dE` (`dE_l` the strain change at the step's length `l`),
+    /// and the dissipation `D = l eta/h dE . diag(C, D) dE` of the material
+    /// strain change `dE` (equal at a fixed length; on a moving grid their
+    /// difference is the damping's work on the grid's stretch).
+    pub fn work_and_dissipation(&self, start: &ElementState, inc: &[f64; N], l: f64) -> (f64, f64) {
         let end = end_state(start, inc).strains(l);
         let e1 = start.strains(l);
-        let mut total = 0.0;
-        for k in 0..3 {
-            let (dg, dk) = (end.gamma[k] - e1.gamma[k], end.kappa[k] - e1.kappa[k]);
-            total += self.weight * (self.stiffness[k] * dg * dg + self.stiffness[3 + k] * dk * dk);
+        let six = |g: [f64; 3], k: [f64; 3]| [g[0], g[1], g[2], k[0], k[1], k[2]];
+        let (e1, e2) = (six(e1.gamma, e1.kappa), six(end.gamma, end.kappa));
+        let (mut work, mut dissipation) = (0.0, 0.0);
+        for r in 0..6 {
+            let material = self.material_change(r, e2[r], e1[r]);
+            work += self.weight * self.stiffness[r] * (e2[r] - e1[r]) * material;
+            dissipation += self.weight * self.stiffness[r] * material * material;
         }
-        total
+        (work, dissipation)
     }
 }
 
@@ -476,12 +513,14 @@ fn damping_force(
 ) -> ([Dual; N], f64) {
     let e2 = strains_of_increment(start, l, inc);
     let de: [Dual; 6] = std::array::from_fn(|r| e2[r] + (-kv.start_strains[r]));
-    let y: [Dual; 6] = std::array::from_fn(|r| de[r] * kv.stiffness[r]);
+    let material: [Dual; 6] =
+        std::array::from_fn(|r| kv.material_change(r, e2[r], kv.start_strains[r]));
+    let y: [Dual; 6] = std::array::from_fn(|r| material[r] * kv.stiffness[r]);
     let bm = |r: usize, j: usize| 0.5 * (kv.start_operator[r][j] + e2[r].g[j]);
     let bty: [Dual; N] =
         std::array::from_fn(|j| (0..6).fold(Dual::constant(0.0), |acc, r| acc + y[r] * bm(r, j)));
     let mut g = p.transpose_apply(&bty);
-    let dissipation = kv.weight * (0..6).map(|r| de[r].v * y[r].v).sum::<f64>();
+    let dissipation = kv.weight * (0..6).map(|r| material[r].v * y[r].v).sum::<f64>();
     if !p.is_rigid() {
         let mut c = Dual::constant(0.0);
         for r in 0..6 {

@@ -449,6 +449,7 @@ impl SpatialRod {
                         stiffness: [0.0; 6],
                         start_strains: [0.0; 6],
                         start_operator: [[0.0; N]; 6],
+                        length_ratios: [1.0, 1.0],
                     };
                     n
                 ]
