@@ -91,6 +91,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     // Everything that can be refused is checked before the network is touched.
     let settings = NodeSettings::resolve(&args.request(), &|k| std::env::var(k).ok())?;
     let loaded = args.config.load()?;
+    boomsim::node::settings::check_configuration(&loaded.params, &loaded.source)?;
     let params = loaded.params;
     let extra = boomsim::node::params::config_parameters(&params);
     let sim = boomsim::core::Simulation::new(params.clone())

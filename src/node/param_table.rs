@@ -3,11 +3,13 @@
 //! what it means, how it is given at start, where its value comes from,
 //! and whether and how it changes while the node runs).
 //!
-//! Everything that speaks of a parameter reads it from here:
+//! Everything that speaks of a parameter reads it from here; this module
+//! imports none of them:
 //!
 //! * the start-time settings ([`super::settings`]): which names `-p` and a
-//!   parameter file may set, their flags, and the check of each value
-//!   ([`Accepts`]);
+//!   parameter file may set, their flags, the check of each value
+//!   ([`Accepts`]), and the check of the configuration's values of the
+//!   rows that mirror it ([`configuration_refusal`]);
 //! * the parameter services ([`super::params`]): the values declared, the
 //!   check of a run-time set (the same [`Accepts`] as at start), what
 //!   `describe_parameters` says (description, `FloatingPointRange`,
@@ -19,16 +21,38 @@
 //! * the README's parameter table ([`markdown_table`], held to the README
 //!   by `tests/param_table.rs`).
 //!
-//! A row given with `-p` ([`Given::RosArg`]) is checked when the node
-//! starts; a row that mirrors the boom's configuration
-//! ([`Given::ConfigKey`]) is checked by the configuration's own rules when
-//! it is loaded (`--set`), and its [`Accepts`] is what a run-time set of it
-//! accepts.
+//! A row's [`Accepts`] is checked wherever its value enters: `-p`, a
+//! parameter file or the flag for a row given that way ([`Given::RosArg`]);
+//! the configuration (its file and `--set`) for a row that mirrors it
+//! ([`Given::ConfigKey`]), after the configuration's own rules; and a
+//! run-time set. A mirrored row the node adds nothing to accepts what the
+//! configuration accepts ([`Accepts::Configuration`]).
 
-use super::args::ParamValue;
-use super::settings::{NodeSettings, MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
 use crate::core::{Params, MIN_GOAL_SPEED};
 use crate::run::pace::REAL_TIME_FACTOR_RANGE;
+
+/// The publication rates accepted [Hz of simulated time]. Below 0.01 Hz a
+/// subscriber waits minutes of simulated time for a sample; above 10 kHz
+/// the rate exceeds any time step the solver is run with, and a rate above
+/// `1 / time_step` is in any case rounded down to every step.
+pub const PUBLISH_RATE_RANGE: (f64, f64) = (0.01, 1.0e4);
+
+/// The longest watchdog accepted [s of wall time]: a day. A longer one is
+/// no watchdog; 0 says so.
+pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
+
+/// The fastest `deployment.max_speed` the node accepts [m/s]: the upper
+/// end `describe_parameters` has stated since the limit became settable.
+/// Every shipped configuration lies within it (the fastest, the paper's
+/// examples, at 5 m/s).
+pub const MAX_DRIVE_SPEED: f64 = 10.0;
+
+/// The slowest `deployment.max_acceleration` the node accepts [m/s^2]. A
+/// cancelled goal brakes at it: from [`MAX_DRIVE_SPEED`] it stops within
+/// three hours, the bound [`MIN_GOAL_SPEED`] puts on a goal. There is no
+/// upper end but the configuration's (finite): the paper's examples
+/// approximate a prescribed speed with 10^4 m/s^2.
+pub const MIN_DRIVE_ACCELERATION: f64 = 1e-3;
 
 /// The type of a parameter (its `rcl_interfaces/ParameterType`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,6 +82,8 @@ pub enum Accepts {
     /// 0, or a number in `[from, to]`: a `FloatingPointRange` of
     /// `[0, to]` and the gap below `from` checked besides.
     ZeroOrRange { from: f64, to: f64 },
+    /// A finite number >= `from` (a `FloatingPointRange` up to `f64::MAX`).
+    AtLeast { from: f64 },
     /// A finite number > 0.
     Positive,
     /// A finite number >= 0.
@@ -93,6 +119,7 @@ impl Accepts {
             && match self {
                 Accepts::Range { from, to } => within(from, to),
                 Accepts::ZeroOrRange { from, to } => x == 0.0 || within(from, to),
+                Accepts::AtLeast { from } => x >= from,
                 Accepts::Positive => x > 0.0,
                 Accepts::NonNegative => x >= 0.0,
                 Accepts::Finite | Accepts::Configuration => true,
@@ -105,6 +132,7 @@ impl Accepts {
         match self {
             Accepts::Range { from, to } => Some((from, to)),
             Accepts::ZeroOrRange { to, .. } => Some((0.0, to)),
+            Accepts::AtLeast { from } => Some((from, f64::MAX)),
             _ => None,
         }
     }
@@ -122,6 +150,7 @@ impl Accepts {
         match self {
             Accepts::Range { from, to } => format!("[{from}, {to}]"),
             Accepts::ZeroOrRange { from, to } => format!("0 or [{from}, {to}]"),
+            Accepts::AtLeast { from } => format!(">= {from}"),
             Accepts::Positive => "> 0".into(),
             Accepts::NonNegative => ">= 0".into(),
             Accepts::Finite => "finite".into(),
@@ -149,8 +178,9 @@ pub enum Given {
 /// Where the node's value of a parameter comes from.
 #[derive(Debug, Clone, Copy)]
 pub enum Value {
-    /// The resolved settings.
-    Setting(fn(&NodeSettings) -> ParamValue),
+    /// The value the start-time settings resolved for it (`-p`, a file,
+    /// the flag or the default; `NodeSettings::start_values`).
+    Setting,
     /// The solver's time step.
     SolverTimeStep,
     /// The boom's configuration.
@@ -235,6 +265,7 @@ impl Parameter {
     pub fn accepted(&self) -> String {
         let (from, to) = match self.accepts {
             Accepts::Range { from, to } | Accepts::ZeroOrRange { from, to } => (from, to),
+            Accepts::AtLeast { from } => (from, f64::MAX),
             _ => (0.0, 0.0),
         };
         self.accepted
@@ -267,6 +298,8 @@ const fn range((from, to): (f64, f64)) -> Accepts {
     Accepts::Range { from, to }
 }
 
+/// A finite double given with `-p` or a parameter file, its value the
+/// one the settings resolved, read-only: what the other rows start from.
 const fn double(name: &'static str, unit: &'static str) -> Parameter {
     Parameter {
         name,
@@ -275,14 +308,14 @@ const fn double(name: &'static str, unit: &'static str) -> Parameter {
         accepted: "",
         description: "",
         given: Given::RosArg { flag: None },
-        value: Value::RosClient,
+        value: Value::Setting,
         applies: Applies::ReadOnly,
     }
 }
 
-/// A row of the boom's configuration, read-only unless made run-time.
+/// A row that mirrors the configuration's `key` (its name too),
+/// read-only unless made run-time.
 const fn config(
-    name: &'static str,
     key: &'static str,
     unit: &'static str,
     value: fn(&Params) -> f64,
@@ -294,18 +327,16 @@ const fn config(
         description,
         given: Given::ConfigKey(key),
         value: Value::Config(value),
-        ..double(name, unit)
+        ..double(key, unit)
     }
 }
 
-/// The row of the guide exit's coordinate `$axis` (index `$i` of
-/// `Mount::position`) in the parent frame.
+/// The row of the guide exit's coordinate `$axis` in the parent frame.
 macro_rules! mount_coordinate {
-    ($axis:literal, $i:literal, $note:literal) => {
+    ($axis:literal, $note:literal) => {
         Parameter {
             accepted: concat!("a finite ", $axis, " [m] in the parent frame"),
             description: concat!("guide exit in the parent frame, ", $axis, $note, " [m]"),
-            value: Value::Setting(|s| ParamValue::Double(s.mount.position[$i])),
             ..double(concat!("mount_", $axis), "m")
         }
     };
@@ -318,7 +349,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "a configuration file (`--config`)",
         description: "configuration file of the boom (empty: the embedded default)",
         given: Given::ConfigFile,
-        value: Value::Setting(|s| ParamValue::String(s.config_source.clone())),
         ..double("config", "")
     },
     Parameter {
@@ -326,7 +356,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "a rate from {from} to {to} Hz of simulated time",
         description: "publication rate in simulated time [Hz], rounded to whole steps",
         given: flag("--publish-rate"),
-        value: Value::Setting(|s| ParamValue::Double(s.publish_rate)),
         applies: Applies::RunTime(ParameterChange::PublishRate),
         ..double("publish_rate", "Hz")
     },
@@ -339,7 +368,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         description: "simulated seconds per wall second (0 = as fast as possible; otherwise at \
                       least 0.001)",
         given: flag("--real-time-factor"),
-        value: Value::Setting(|s| ParamValue::Double(s.real_time_factor)),
         applies: Applies::RunTime(ParameterChange::RealTimeFactor),
         ..double("real_time_factor", "")
     },
@@ -349,7 +377,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         description: "wall seconds without a command before the commanded speed is set to 0 \
                       (0 = off)",
         given: flag("--watchdog-timeout"),
-        value: Value::Setting(|s| ParamValue::Double(s.watchdog.map_or(0.0, |d| d.as_secs_f64()))),
         applies: Applies::RunTime(ParameterChange::WatchdogTimeout),
         ..double("watchdog_timeout", "s")
     },
@@ -358,14 +385,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "a file path (a string)",
         description: "MCAP file the run is recorded to (empty: not recorded)",
         given: flag("--record"),
-        value: Value::Setting(|s| {
-            ParamValue::String(
-                s.record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
-            )
-        }),
         ..double("record", "")
     },
     Parameter {
@@ -373,7 +392,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "a simulated time >= 0 in seconds (0 = run until stopped)",
         description: "simulated time at which the node stops by itself [s] (0 = never)",
         given: flag("--stop-time"),
-        value: Value::Setting(|s| ParamValue::Double(s.stop_time.unwrap_or(0.0))),
         ..double("stop_time", "s")
     },
     Parameter {
@@ -381,7 +399,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepted: "true or false",
         description: "the clock was held at its start until the first command",
         given: flag("--start-paused"),
-        value: Value::Setting(|s| ParamValue::Bool(s.start_paused)),
         ..double("start_paused", "")
     },
     Parameter {
@@ -395,29 +412,26 @@ pub const PARAMETERS: [Parameter; 19] = [
         accepts: Accepts::FrameId,
         accepted: "a tf2 frame id: a non-empty string of letters, digits and _ / (no leading /)",
         description: "parent frame of the static transform on /tf_static (REP 105 world frame)",
-        value: Value::Setting(|s| ParamValue::String(s.mount.parent_frame.clone())),
         ..double("parent_frame", "")
     },
-    mount_coordinate!("x", 0, ""),
-    mount_coordinate!("y", 1, ""),
-    mount_coordinate!("z", 2, " (up)"),
+    mount_coordinate!("x", ""),
+    mount_coordinate!("y", ""),
+    mount_coordinate!("z", " (up)"),
     Parameter {
         accepted: "a finite angle [rad]",
         description: "heading of the deploy direction about the parent's z [rad]",
-        value: Value::Setting(|s| ParamValue::Double(s.mount.yaw)),
         ..double("mount_yaw", "rad")
     },
     Parameter {
         accepts: Accepts::Positive,
         accepted: "a width > 0 in metres",
         description: "width of the beam's section drawn on /boom/markers [m]",
-        value: Value::Setting(|s| ParamValue::Double(s.marker_style.section_width)),
         ..double("section_width", "m")
     },
     Parameter {
+        name: "time_step",
         value: Value::SolverTimeStep,
         ..config(
-            "time_step",
             "solver.time_step",
             "s",
             |p| p.solver.time_step,
@@ -426,26 +440,24 @@ pub const PARAMETERS: [Parameter; 19] = [
     },
     config(
         "deployment.min_length",
-        "deployment.min_length",
         "m",
         |p| p.deployment.min_length,
         "retraction stops at this deployed length [m]",
     ),
     config(
         "deployment.max_length",
-        "deployment.max_length",
         "m",
         |p| p.deployment.max_length,
         "full deployed length [m]",
     ),
     Parameter {
-        // A length goal's speed limit is at least MIN_GOAL_SPEED, so the
-        // drive's limit is too (a goal must finish).
-        accepts: range((MIN_GOAL_SPEED, 10.0)),
+        // A length goal's speed limit is at least MIN_GOAL_SPEED, and a
+        // goal without one (0) takes this limit: below it a goal would
+        // creep for ever (issue 22).
+        accepts: range((MIN_GOAL_SPEED, MAX_DRIVE_SPEED)),
         accepted: "a speed from {from} to {to} m/s",
         applies: Applies::RunTime(ParameterChange::MaxSpeed),
         ..config(
-            "deployment.max_speed",
             "deployment.max_speed",
             "m/s",
             |p| p.deployment.max_speed,
@@ -453,11 +465,12 @@ pub const PARAMETERS: [Parameter; 19] = [
         )
     },
     Parameter {
-        accepts: range((0.001, 100.0)),
-        accepted: "an acceleration from {from} to {to} m/s^2",
+        accepts: Accepts::AtLeast {
+            from: MIN_DRIVE_ACCELERATION,
+        },
+        accepted: "a finite acceleration of at least {from} m/s^2",
         applies: Applies::RunTime(ParameterChange::MaxAcceleration),
         ..config(
-            "deployment.max_acceleration",
             "deployment.max_acceleration",
             "m/s^2",
             |p| p.deployment.max_acceleration,
@@ -504,6 +517,18 @@ pub fn config_values(params: &Params) -> Vec<(String, f64)> {
         .collect()
 }
 
+/// The first row that mirrors the configuration and does not accept its
+/// value in `params` (the row and the value), if any: the node's check of
+/// `--config` and `--set` beyond the configuration's own rules (issue 20:
+/// `deployment.max_speed` was taken at any value above 0 at start while
+/// `describe_parameters` stated, and a run-time set kept to, [0.001, 10]).
+pub fn configuration_refusal(params: &Params) -> Option<(&'static Parameter, f64)> {
+    PARAMETERS.iter().find_map(|p| match p.value {
+        Value::Config(value) if !p.accepts.admits(value(params)) => Some((p, value(params))),
+        _ => None,
+    })
+}
+
 /// The README's parameter table (markdown), one line a row.
 pub fn markdown_table() -> String {
     let mut text = String::from(
@@ -521,17 +546,12 @@ pub fn markdown_table() -> String {
             Applies::ReadOnly => "read-only".to_owned(),
             Applies::RunTime(change) => format!("settable: {}", change(0.0).effect()),
         };
-        let accepts = match p.given {
-            Given::ConfigKey(_) if p.is_run_time() => {
-                format!("{} (a run-time set)", p.accepts.short())
-            }
-            _ => p.accepts.short(),
-        };
         text.push_str(&format!(
-            "| `{}` | {} | {} | {accepts} | {given} | {runs} | {} |\n",
+            "| `{}` | {} | {} | {} | {given} | {runs} | {} |\n",
             p.name,
             p.kind().name(),
             p.unit,
+            p.accepts.short(),
             p.description,
         ));
     }

@@ -209,7 +209,7 @@ fn ros_value(value: ParamValue) -> ParameterValue {
 }
 
 /// The node's declared parameters with their values, in the table's
-/// order: from the settings, the solver's `time_step`, and the boom's
+/// order: the settings' start values, the solver's `time_step`, and the boom's
 /// configuration from `extra` ([`config_parameters`]; a row missing there
 /// is not declared). `use_sim_time` is left to ros2-client, which declares
 /// it itself.
@@ -222,7 +222,10 @@ pub fn declared(
         .iter()
         .filter_map(|p| {
             let value = match p.value {
-                Value::Setting(value) => ros_value(value(s)),
+                Value::Setting => {
+                    let (_, value) = s.start_values.iter().find(|(n, _)| *n == p.name)?;
+                    ros_value(value.clone())
+                }
                 Value::SolverTimeStep => ParameterValue::Double(time_step),
                 Value::Config(_) => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
                 Value::RosClient => return None,

@@ -1,6 +1,10 @@
 //! Resolving the node's settings from its flags, `--ros-args` and the
 //! environment (`ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
-//! `ROS_AUTOMATIC_DISCOVERY_RANGE`), before anything touches the network.
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE`), before anything touches the network:
+//! each parameter's value checked by its row of the parameter table
+//! ([`super::param_table`], which this module reads and which imports
+//! nothing of it), and the configuration's values of the rows that mirror
+//! it by [`check_configuration`].
 
 use std::{path::PathBuf, time::Duration};
 
@@ -55,6 +59,10 @@ pub struct NodeSettings {
     pub mount: Mount,
     /// How `/boom/markers` draws the boom.
     pub marker_style: MarkerStyle,
+    /// The value each parameter of the table given at start took (`-p`, a
+    /// parameter file, the flag or the default), as checked: what the node
+    /// declares for the rows whose value is [`param_table::Value::Setting`].
+    pub start_values: Vec<(&'static str, ParamValue)>,
 }
 
 /// A setting that is refused; the message names where it came from.
@@ -78,17 +86,10 @@ pub enum SettingsError {
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
 pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
 
-/// The publication rates accepted [Hz of simulated time]. Below 0.01 Hz a
-/// subscriber waits minutes of simulated time for a sample; above 10 kHz
-/// the rate exceeds any time step the solver is run with, and a rate above
-/// `1 / time_step` is in any case rounded down to every step.
-pub const PUBLISH_RATE_RANGE: (f64, f64) = (0.01, 1.0e4);
+pub use super::param_table::{MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
 /// The real-time factors accepted besides 0: one statement for every run
 /// (see [`crate::run::pace::REAL_TIME_FACTOR_RANGE`]).
 pub use crate::run::pace::REAL_TIME_FACTOR_RANGE;
-/// The longest watchdog accepted [s of wall time]: a day. A longer one is
-/// no watchdog; 0 says so.
-pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
 pub const DEFAULT_NODE_NAME: &str = "boom";
 
 /// Publish after every this many steps of `time_step` at `publish_rate`
@@ -234,9 +235,11 @@ fn ros_args(req: &NodeRequest) -> Result<RosArgs, SettingsError> {
 }
 
 /// The values given at start: `-p` (and parameter files) over the flags
-/// over the defaults, each checked by its row of the table.
+/// over the defaults, each checked by its row of the table and kept, as
+/// checked, in `values` (the [`NodeSettings::start_values`]).
 struct Start<'a> {
     ros: &'a RosArgs,
+    values: Vec<(&'static str, ParamValue)>,
 }
 
 impl Start<'_> {
@@ -255,8 +258,19 @@ impl Start<'_> {
         }
     }
 
+    /// Keeps `value` as the start value of `row`, and gives it back.
+    fn keep<T>(&mut self, row: &Parameter, value: T, kept: ParamValue) -> T {
+        self.values.push((row.name, kept));
+        value
+    }
+
     /// A number: `-p NAME`, else the flag's value, else `default`.
-    fn number(&self, name: &str, flag: Option<f64>, default: f64) -> Result<f64, SettingsError> {
+    fn number(
+        &mut self,
+        name: &str,
+        flag: Option<f64>,
+        default: f64,
+    ) -> Result<f64, SettingsError> {
         let row = Self::row(name)?;
         let (value, source_name) = match (self.ros.param(name), flag) {
             (Some(p), _) => {
@@ -279,48 +293,51 @@ impl Start<'_> {
         if !row.accepts.admits(value) {
             return Err(Self::bad(source_name, format!("{value:?}"), row));
         }
-        Ok(value)
+        Ok(self.keep(row, value, ParamValue::Double(value)))
     }
 
     /// A boolean: `-p NAME`, else the flag.
-    fn boolean(&self, name: &str, flag: bool) -> Result<bool, SettingsError> {
-        match self.ros.param(name) {
-            None => Ok(flag),
-            Some(ParamValue::Bool(b)) => Ok(*b),
-            Some(other) => Err(Self::bad(
-                format!("-p {name}"),
-                other.to_string(),
-                Self::row(name)?,
-            )),
-        }
+    fn boolean(&mut self, name: &str, flag: bool) -> Result<bool, SettingsError> {
+        let row = Self::row(name)?;
+        let value = match self.ros.param(name) {
+            None => flag,
+            Some(ParamValue::Bool(b)) => *b,
+            Some(other) => return Err(Self::bad(format!("-p {name}"), other.to_string(), row)),
+        };
+        Ok(self.keep(row, value, ParamValue::Bool(value)))
     }
 
-    /// A string `-p NAME` that `ok` accepts, if given.
-    fn text(&self, name: &str, ok: impl Fn(&str) -> bool) -> Result<Option<String>, SettingsError> {
-        match self.ros.param(name) {
-            None => Ok(None),
-            Some(ParamValue::String(s)) if ok(s) => Ok(Some(s.clone())),
-            Some(other) => Err(Self::bad(
-                format!("-p {name}"),
-                other.to_string(),
-                Self::row(name)?,
-            )),
-        }
+    /// A string: `-p NAME` if `ok` accepts it, else `default`.
+    fn text(
+        &mut self,
+        name: &str,
+        ok: impl Fn(&str) -> bool,
+        default: String,
+    ) -> Result<String, SettingsError> {
+        let row = Self::row(name)?;
+        let value = match self.ros.param(name) {
+            None => default,
+            Some(ParamValue::String(s)) if ok(s) => s.clone(),
+            Some(other) => return Err(Self::bad(format!("-p {name}"), other.to_string(), row)),
+        };
+        Ok(self.keep(row, value.clone(), ParamValue::String(value)))
     }
 
-    fn mount(&self) -> Result<Mount, SettingsError> {
-        let parent_frame = self
-            .text("parent_frame", Accepts::admits_frame_id)?
-            .unwrap_or_else(|| crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned());
-        let coordinate = |name: &str| self.number(name, None, 0.0);
+    fn mount(&mut self) -> Result<Mount, SettingsError> {
+        let parent_frame = self.text(
+            "parent_frame",
+            Accepts::admits_frame_id,
+            crate::wire::frames::DEFAULT_PARENT_FRAME.to_owned(),
+        )?;
+        let position = [
+            self.number("mount_x", None, 0.0)?,
+            self.number("mount_y", None, 0.0)?,
+            self.number("mount_z", None, 0.0)?,
+        ];
         Ok(Mount {
             parent_frame,
-            position: [
-                coordinate("mount_x")?,
-                coordinate("mount_y")?,
-                coordinate("mount_z")?,
-            ],
-            yaw: coordinate("mount_yaw")?,
+            position,
+            yaw: self.number("mount_yaw", None, 0.0)?,
         })
     }
 }
@@ -337,7 +354,10 @@ impl NodeSettings {
             .node_name
             .clone()
             .unwrap_or_else(|| DEFAULT_NODE_NAME.into());
-        let start = Start { ros: &ros };
+        let mut start = Start {
+            ros: &ros,
+            values: vec![("config", ParamValue::String(req.config_source.clone()))],
+        };
         // In the order of the table (the first refusal is the one said).
         let publish_rate = start.number("publish_rate", req.publish_rate, DEFAULT_PUBLISH_RATE)?;
         let real_time_factor = start.number("real_time_factor", req.real_time_factor, 1.0)?;
@@ -346,11 +366,15 @@ impl NodeSettings {
             req.watchdog_timeout,
             DEFAULT_WATCHDOG_TIMEOUT,
         )?;
-        let stop_time = start.number("stop_time", req.stop_time, 0.0)?;
-        let record = match start.text("record", |_| true)? {
-            Some(path) => (!path.is_empty()).then(|| PathBuf::from(path)),
+        let flag_record = req.record.as_ref().map(|p| p.display().to_string());
+        let record_given = start.text("record", |_| true, flag_record.unwrap_or_default())?;
+        // The flag's path as given (not through a string), unless `-p`
+        // gave one (empty: none).
+        let record = match ros.param("record") {
+            Some(_) => (!record_given.is_empty()).then(|| PathBuf::from(record_given)),
             None => req.record.clone(),
         };
+        let stop_time = start.number("stop_time", req.stop_time, 0.0)?;
         let start_paused = start.boolean("start_paused", req.start_paused)?;
         let Discovery {
             domain_id,
@@ -380,12 +404,34 @@ impl NodeSettings {
             marker_style: MarkerStyle { section_width },
             namespace,
             node_name,
+            start_values: start.values,
         })
     }
 
     /// Publish after every this many steps of `time_step` ([`publish_every`]).
     pub fn publish_every(&self, time_step: f64) -> u64 {
         publish_every(self.publish_rate, time_step)
+    }
+}
+
+/// Checks the configuration's values of the rows that mirror it
+/// ([`param_table::configuration_refusal`]) after the configuration's own
+/// rules; `source` names the configuration (its file, with its `--set`s).
+pub fn check_configuration(
+    params: &crate::core::Params,
+    source: &str,
+) -> Result<(), SettingsError> {
+    match param_table::configuration_refusal(params) {
+        None => Ok(()),
+        Some((row, value)) => Err(SettingsError::Bad {
+            source_name: format!(
+                "`{}` of the configuration {source} (given with {} or in the file)",
+                row.name,
+                row.how_to_set()
+            ),
+            value: format!("{value:?}"),
+            accepted: format!("{}, the node's range of it", row.accepted()),
+        }),
     }
 }
 
