@@ -50,37 +50,38 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             sol.negative_eigenvalues
         );
     }
-    if args.json {
-        let pose =
-            |n: &boomsim::core::NodePose| serde_json::json!({"x": n.x, "y": n.y, "theta": n.theta});
-        let nodes: Vec<_> = sol.nodes.iter().map(pose).collect();
-        let left_unstable = sol.left_unstable.map(|u| {
-            serde_json::json!({"negative_eigenvalues": u.negative_eigenvalues, "tip": pose(&u.tip)})
-        });
-        let out = shape_json(
-            sol.length,
-            pose(&tip),
-            nodes,
-            sol.negative_eigenvalues,
-            left_unstable,
-        );
-        writeln!(std::io::stdout(), "{out}")?;
-    } else {
-        writeln!(
-            std::io::stdout(),
-            "static shape of {} ({} elements, L = {:.4} m): tip at x = {:.6} m, y = {:.6} m, \
-             theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {}",
-            cfg.source,
-            problem.elements,
-            sol.length,
-            tip.x,
-            tip.y,
-            tip.theta.to_degrees(),
-            tip.x / sol.length,
-            tip.y / sol.length,
-            solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
-        )?;
-    }
+    let pose =
+        |n: &boomsim::core::NodePose| serde_json::json!({"x": n.x, "y": n.y, "theta": n.theta});
+    let left_unstable = sol.left_unstable.map(|u| {
+        serde_json::json!({"negative_eigenvalues": u.negative_eigenvalues, "tip": pose(&u.tip)})
+    });
+    let json = shape_json(
+        sol.length,
+        pose(&tip),
+        sol.nodes.iter().map(pose).collect(),
+        sol.negative_eigenvalues,
+        left_unstable,
+    );
+    let text = format!(
+        "static shape of {} ({} elements, L = {:.4} m): tip at x = {:.6} m, y = {:.6} m, \
+         theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {}",
+        cfg.source,
+        problem.elements,
+        sol.length,
+        tip.x,
+        tip.y,
+        tip.theta.to_degrees(),
+        tip.x / sol.length,
+        tip.y / sol.length,
+        solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
+    );
+    print_shape(args, json, text)
+}
+
+/// Prints the shape: its JSON with `--json`, else its text line.
+fn print_shape(args: &StaticArgs, json: serde_json::Value, text: String) -> anyhow::Result<()> {
+    let out = if args.json { json.to_string() } else { text };
+    writeln!(std::io::stdout(), "{out}")?;
     Ok(())
 }
 
@@ -111,32 +112,26 @@ fn run_spatial(
             sol.negative_eigenvalues
         );
     }
-    if args.json {
-        let nodes: Vec<_> = sol.nodes.iter().map(spatial_pose_json).collect();
-        let out = shape_json(
-            sol.length,
-            spatial_pose_json(&tip),
-            nodes,
-            sol.negative_eigenvalues,
-            None,
-        );
-        writeln!(std::io::stdout(), "{out}")?;
-    } else {
-        let [x, y, z] = tip.position;
-        writeln!(
-            std::io::stdout(),
-            "static shape of {} (spatial model, {} elements, L = {:.4} m): tip at x = {x:.6} m, \
-             y = {y:.6} m, z = {z:.6} m (x/L = {:.4}, y/L = {:.4}, z/L = {:.4}); {}",
-            cfg.source,
-            problem.elements,
-            sol.length,
-            x / sol.length,
-            y / sol.length,
-            z / sol.length,
-            solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
-        )?;
-    }
-    Ok(())
+    let json = shape_json(
+        sol.length,
+        spatial_pose_json(&tip),
+        sol.nodes.iter().map(spatial_pose_json).collect(),
+        sol.negative_eigenvalues,
+        None,
+    );
+    let [x, y, z] = tip.position;
+    let text = format!(
+        "static shape of {} (spatial model, {} elements, L = {:.4} m): tip at x = {x:.6} m, \
+         y = {y:.6} m, z = {z:.6} m (x/L = {:.4}, y/L = {:.4}, z/L = {:.4}); {}",
+        cfg.source,
+        problem.elements,
+        sol.length,
+        x / sol.length,
+        y / sol.length,
+        z / sol.length,
+        solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
+    );
+    print_shape(args, json, text)
 }
 
 /// A spatial node's pose: position, quaternion, and the angle about z of the

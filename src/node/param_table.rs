@@ -183,8 +183,8 @@ pub enum Value {
     Setting,
     /// The solver's time step.
     SolverTimeStep,
-    /// The boom's configuration.
-    Config(fn(&Params) -> f64),
+    /// The boom's configuration: the value of its key ([`Given::ConfigKey`]).
+    Config,
     /// Declared by ros2-client's parameter store itself (`use_sim_time`),
     /// always `false` here.
     RosClient,
@@ -315,18 +315,13 @@ const fn double(name: &'static str, unit: &'static str) -> Parameter {
 
 /// A row that mirrors the configuration's `key` (its name too),
 /// read-only unless made run-time.
-const fn config(
-    key: &'static str,
-    unit: &'static str,
-    value: fn(&Params) -> f64,
-    description: &'static str,
-) -> Parameter {
+const fn config(key: &'static str, unit: &'static str, description: &'static str) -> Parameter {
     Parameter {
         accepts: Accepts::Configuration,
         accepted: "what the configuration accepts",
         description,
         given: Given::ConfigKey(key),
-        value: Value::Config(value),
+        value: Value::Config,
         ..double(key, unit)
     }
 }
@@ -434,22 +429,15 @@ pub const PARAMETERS: [Parameter; 19] = [
         ..config(
             "solver.time_step",
             "s",
-            |p| p.solver.time_step,
             "solver time step [s] (solver.time_step)",
         )
     },
     config(
         "deployment.min_length",
         "m",
-        |p| p.deployment.min_length,
         "retraction stops at this deployed length [m]",
     ),
-    config(
-        "deployment.max_length",
-        "m",
-        |p| p.deployment.max_length,
-        "full deployed length [m]",
-    ),
+    config("deployment.max_length", "m", "full deployed length [m]"),
     Parameter {
         // A length goal's speed limit is at least MIN_GOAL_SPEED, and a
         // goal without one (0) takes this limit: below it a goal would
@@ -460,7 +448,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         ..config(
             "deployment.max_speed",
             "m/s",
-            |p| p.deployment.max_speed,
             "commands beyond this speed are clamped to it [m/s]",
         )
     },
@@ -473,7 +460,6 @@ pub const PARAMETERS: [Parameter; 19] = [
         ..config(
             "deployment.max_acceleration",
             "m/s^2",
-            |p| p.deployment.max_acceleration,
             "the drive follows the command at most this fast [m/s^2]",
         )
     },
@@ -505,13 +491,18 @@ pub fn ros_arg_names() -> String {
 }
 
 /// The configuration's values of the rows that mirror it (except the
-/// time step, which the solver gives): what [`super::params::declared`]
-/// takes as `extra`.
-pub fn config_values(params: &Params) -> Vec<(String, f64)> {
+/// time step, which the solver gives), each read by its key (a row whose
+/// key the configuration does not hold as a number is left out, and so
+/// not declared): what [`super::params::declared`] takes as `extra`.
+pub fn config_values(params: &Params) -> Vec<(&'static Parameter, f64)> {
+    let config = serde_json::to_value(params).unwrap_or_default();
     PARAMETERS
         .iter()
-        .filter_map(|p| match p.value {
-            Value::Config(value) => Some((p.name.to_owned(), value(params))),
+        .filter_map(|p| match (p.value, p.given) {
+            (Value::Config, Given::ConfigKey(key)) => {
+                let value = config.pointer(&format!("/{}", key.replace('.', "/")))?;
+                Some((p, value.as_f64()?))
+            }
             _ => None,
         })
         .collect()
@@ -523,10 +514,9 @@ pub fn config_values(params: &Params) -> Vec<(String, f64)> {
 /// `deployment.max_speed` was taken at any value above 0 at start while
 /// `describe_parameters` stated, and a run-time set kept to, [0.001, 10]).
 pub fn configuration_refusal(params: &Params) -> Option<(&'static Parameter, f64)> {
-    PARAMETERS.iter().find_map(|p| match p.value {
-        Value::Config(value) if !p.accepts.admits(value(params)) => Some((p, value(params))),
-        _ => None,
-    })
+    config_values(params)
+        .into_iter()
+        .find(|(p, value)| !p.accepts.admits(*value))
 }
 
 /// The README's parameter table (markdown), one line a row.

@@ -227,7 +227,7 @@ pub fn declared(
                     ros_value(value.clone())
                 }
                 Value::SolverTimeStep => ParameterValue::Double(time_step),
-                Value::Config(_) => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
+                Value::Config => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
                 Value::RosClient => return None,
             };
             Some((p.name.to_owned(), value))
@@ -240,7 +240,7 @@ pub fn declared(
 pub fn config_parameters(params: &crate::core::Params) -> Vec<(String, ParameterValue)> {
     param_table::config_values(params)
         .into_iter()
-        .map(|(name, v)| (name, ParameterValue::Double(v)))
+        .map(|(row, v)| (row.name.to_owned(), ParameterValue::Double(v)))
         .collect()
 }
 

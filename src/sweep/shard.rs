@@ -188,13 +188,6 @@ mod tests {
     /// completions count is not exported, hence BOOMSIM_SHARD_COUNT).
     #[test]
     fn shard_env_reads_slurm_and_kubernetes_indices() {
-        let env = |vars: &'static [(&'static str, &'static str)]| {
-            move |k: &str| {
-                vars.iter()
-                    .find(|(name, _)| *name == k)
-                    .map(|(_, v)| v.to_string())
-            }
-        };
         assert_eq!(parse_shard_spec("env"), Ok(ShardSpec::FromEnv(None)));
         assert_eq!(parse_shard_spec("env/16"), Ok(ShardSpec::FromEnv(Some(16))));
         assert_eq!(
@@ -205,33 +198,43 @@ mod tests {
             }))
         );
         assert!(parse_shard_spec("env/0").is_err());
-        let slurm = env(&[
-            ("SLURM_ARRAY_TASK_ID", "5"),
-            ("SLURM_ARRAY_TASK_MIN", "1"),
-            ("SLURM_ARRAY_TASK_COUNT", "8"),
-        ]);
-        assert_eq!(
-            Shard::from_env(None, &slurm),
-            Ok(Shard { index: 4, count: 8 })
-        );
-        let k8s = env(&[("JOB_COMPLETION_INDEX", "2"), ("BOOMSIM_SHARD_COUNT", "3")]);
-        assert_eq!(
-            Shard::from_env(None, &k8s),
-            Ok(Shard { index: 2, count: 3 })
-        );
-        assert_eq!(
-            Shard::from_env(Some(4), &env(&[("JOB_COMPLETION_INDEX", "3")])),
-            Ok(Shard { index: 3, count: 4 })
-        );
-        for (vars, says) in [
-            (env(&[]), "JOB_COMPLETION_INDEX"),
-            (env(&[("JOB_COMPLETION_INDEX", "1")]), "BOOMSIM_SHARD_COUNT"),
+        for (count, env, index, of) in [
             (
-                env(&[("JOB_COMPLETION_INDEX", "3"), ("BOOMSIM_SHARD_COUNT", "3")]),
+                None,
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "5"),
+                    ("SLURM_ARRAY_TASK_MIN", "1"),
+                    ("SLURM_ARRAY_TASK_COUNT", "8"),
+                ][..],
+                4,
+                8,
+            ),
+            (
+                None,
+                &[("JOB_COMPLETION_INDEX", "2"), ("BOOMSIM_SHARD_COUNT", "3")],
+                2,
+                3,
+            ),
+            (Some(4), &[("JOB_COMPLETION_INDEX", "3")], 3, 4),
+        ] {
+            assert_eq!(
+                Shard::from_env(count, &vars(env)),
+                Ok(Shard { index, count: of }),
+                "{env:?}"
+            );
+        }
+        for (vars, says) in [
+            (vars(&[]), "JOB_COMPLETION_INDEX"),
+            (
+                vars(&[("JOB_COMPLETION_INDEX", "1")]),
+                "BOOMSIM_SHARD_COUNT",
+            ),
+            (
+                vars(&[("JOB_COMPLETION_INDEX", "3"), ("BOOMSIM_SHARD_COUNT", "3")]),
                 "0 <= I < N",
             ),
             (
-                env(&[("SLURM_ARRAY_TASK_ID", "x")]),
+                vars(&[("SLURM_ARRAY_TASK_ID", "x")]),
                 "SLURM_ARRAY_TASK_ID=x",
             ),
         ] {
@@ -240,6 +243,7 @@ mod tests {
         }
     }
 
+    /// An environment holding `list` (name, value).
     fn vars(list: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
         let list: Vec<(String, String)> = list
             .iter()
