@@ -2,28 +2,35 @@
 //! problem") simulated with a space-time finite-element discretization of
 //! Hamilton's law, with MCAP recording and a ROS 2 node.
 //!
-//! The crate has these rooms:
-//! * [`core`]: the solver (nalgebra, serde only): beam model, moving grid,
-//!   integrator, static solve. It knows nothing of ROS, files or clap.
-//! * [`config`]: TOML configuration files and `--set KEY=VALUE` overrides.
+//! The crate has these rooms, from the bottom up; each imports only rooms
+//! above it in this list (its tests may use more):
+//! * [`core`]: the solver (nalgebra, serde, thiserror; faer behind the
+//!   `faer-lu` feature): beam model, moving grid, integrator, static
+//!   solve, planar and spatial. It knows nothing of ROS, files or clap.
+//! * [`config`]: TOML configuration files and `--set KEY=VALUE` overrides,
+//!   into the core's parameter types.
 //! * [`wire`]: ROS 2 message structs mirroring `msg/` and the standard
-//!   interfaces, their CDR encoding and `ros2msg` schemas.
-//! * [`record`]: MCAP recording in rosbag2 form and reading back.
-//! * [`run`]: an offline run (simulation, command schedule, recorder, the
-//!   one loop and the replay contract), the typed commands and the one
-//!   match that hands them to the core (shared with the node), the one
-//!   pacer, and the comparison of a re-run with its recording; `simulate`,
-//!   `replay` and `sweep` are front ends of it.
-//! * [`sweep`]: a parameter sweep over runs: the grid of ranges, shards
-//!   of it for a scheduler's array tasks, the cases run in parallel, the
-//!   summary CSV and the merge of shard summaries.
-//! * [`node`]: the ROS 2 node, behind the `ros2` cargo feature: a transport
-//!   shell over the core.
+//!   interfaces, the topic table, the core's snapshots turned into
+//!   messages, their CDR encoding and `ros2msg` schemas.
+//! * [`record`]: MCAP recording in rosbag2 form (mcap) and reading back.
+//! * [`run`]: a run of the simulation (the one step loop, the command
+//!   schedule and the typed commands, the replay contract, the pacer, the
+//!   stop flag), the comparison of a re-run with its recording, and the
+//!   play list that `boomsim publish` sends; `simulate`, `replay` and
+//!   `sweep` are front ends of it.
 //! * [`live`]: the live view, a Foxglove WebSocket server on the same
 //!   messages (and a source of commands from the GUI), for offline runs
 //!   and the node alike.
+//! * [`sweep`]: a parameter sweep over runs: the grid of ranges, shards
+//!   of it for a scheduler's array tasks, the cases run in parallel, the
+//!   summary CSV and the merge of shard summaries.
+//! * [`node`], behind the `ros2` cargo feature (ros2-client): the ROS 2
+//!   node, a transport shell over the run, with its parameter table,
+//!   settings and services; and the DDS side of `boomsim publish`, which
+//!   plays a recording's commands into a running node.
 //!
-//! The command line (clap) is the binary's (`src/cli/`), thinly over these.
+//! The command line (clap) is the binary's (`src/cli/`), thinly over these;
+//! [`error_text`] is how each of them turns an error into a user's text.
 
 pub mod config;
 pub mod core;

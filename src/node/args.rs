@@ -219,49 +219,41 @@ impl RosArgs {
             if !in_ros {
                 return Err(RosArgsError::Stray(arg.to_owned()));
             }
+            // The value after `arg`, or what it needed.
+            let mut value = |expected: &'static str| {
+                it.next().ok_or_else(|| RosArgsError::MissingValue {
+                    flag: arg.to_owned(),
+                    expected,
+                })
+            };
+            let bad = |value: &str, accepted: &str| RosArgsError::BadValue {
+                flag: arg.to_owned(),
+                value: value.to_owned(),
+                accepted: accepted.to_owned(),
+            };
             match arg {
                 "--" => in_ros = false,
                 "-r" | "--remap" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
-                        flag: arg.to_owned(),
-                        expected: "FROM:=TO, e.g. __ns:=/sat1",
-                    })?;
+                    let v = value("FROM:=TO, e.g. __ns:=/sat1")?;
                     out.add_remap(arg, v)?;
                 }
                 "-p" | "--param" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
-                        flag: arg.to_owned(),
-                        expected: "NAME:=VALUE, e.g. publish_rate:=20.0",
-                    })?;
-                    let (name, value) =
-                        v.split_once(":=").ok_or_else(|| RosArgsError::BadValue {
-                            flag: arg.to_owned(),
-                            value: v.to_owned(),
-                            accepted: "NAME:=VALUE".into(),
-                        })?;
+                    let v = value("NAME:=VALUE, e.g. publish_rate:=20.0")?;
+                    let (name, text) = v.split_once(":=").ok_or_else(|| bad(v, "NAME:=VALUE"))?;
                     // rcl allows a `node:` prefix on parameters too.
                     let name = name.rsplit_once(':').map_or(name, |(_, n)| n);
                     if name.is_empty() {
-                        return Err(RosArgsError::BadValue {
-                            flag: arg.to_owned(),
-                            value: v.to_owned(),
-                            accepted: "a non-empty parameter name before `:=`".into(),
-                        });
+                        return Err(bad(v, "a non-empty parameter name before `:=`"));
                     }
-                    out.params.push((name.to_owned(), ParamValue::parse(value)));
+                    out.params.push((name.to_owned(), ParamValue::parse(text)));
                 }
                 "--params-file" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
-                        flag: arg.to_owned(),
-                        expected: "a ROS 2 parameter file, e.g. params.yaml",
-                    })?;
+                    let v = value("a ROS 2 parameter file, e.g. params.yaml")?;
                     out.params_files.push(v.to_owned());
                 }
                 "--log-level" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue {
-                        flag: arg.to_owned(),
-                        expected: "one of debug, info, warn, error, fatal",
-                    })?;
+                    const LEVELS: &str = "one of debug, info, warn, error, fatal";
+                    let v = value(LEVELS)?;
                     let level = v.rsplit_once(":=").map_or(v, |(_, l)| l);
                     out.log_level = Some(match level.to_ascii_lowercase().as_str() {
                         "debug" => LogLevel::Debug,
@@ -269,13 +261,7 @@ impl RosArgs {
                         "warn" | "warning" => LogLevel::Warn,
                         "error" => LogLevel::Error,
                         "fatal" => LogLevel::Fatal,
-                        _ => {
-                            return Err(RosArgsError::BadValue {
-                                flag: arg.to_owned(),
-                                value: v.to_owned(),
-                                accepted: "one of debug, info, warn, error, fatal".into(),
-                            })
-                        }
+                        _ => return Err(bad(v, LEVELS)),
                     });
                 }
                 other => return Err(RosArgsError::Unsupported(other.to_owned())),

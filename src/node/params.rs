@@ -435,37 +435,30 @@ impl ParamServers {
                 None => names,
             }
         }
-        while let Ok(Some((id, req))) = self.get.receive_request() {
-            let values = bounded(&req.names)
+        answer(&self.get, |req| GetParametersResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| {
-                    raw::ParameterValue::from(
-                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
-                    )
+                    node.get_parameter(n)
+                        .unwrap_or(ParameterValue::NotSet)
+                        .into()
                 })
-                .collect();
-            let _ = self.get.send_response(id, GetParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = self.types.receive_request() {
-            let values = bounded(&req.names)
+                .collect(),
+        });
+        answer(&self.types, |req| GetParameterTypesResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| {
                     node.get_parameter(n)
                         .map_or(0, |v| v.to_parameter_type() as u8)
                 })
-                .collect();
-            let _ = self
-                .types
-                .send_response(id, GetParameterTypesResponse { values });
-        }
-        while let Ok(Some((id, req))) = self.list.receive_request() {
-            let result = list(node.list_parameters(), &req.prefixes, req.depth);
-            let _ = self
-                .list
-                .send_response(id, ListParametersResponse { result });
-        }
-        while let Ok(Some((id, req))) = self.describe.receive_request() {
-            let values = bounded(&req.names)
+                .collect(),
+        });
+        answer(&self.list, |req| ListParametersResponse {
+            result: list(node.list_parameters(), &req.prefixes, req.depth),
+        });
+        answer(&self.describe, |req| DescribeParametersResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| match name_refusal(n) {
                     Some(refusal) => raw::ParameterDescriptor {
@@ -475,21 +468,13 @@ impl ParamServers {
                     },
                     None => descriptor(n, node.get_parameter(n).as_ref()),
                 })
-                .collect();
-            let _ = self
-                .describe
-                .send_response(id, DescribeParametersResponse { values });
-        }
-        self.serve_sets(node);
-    }
-
-    /// Answers pending `set_parameters` and `set_parameters_atomically`
-    /// requests.
-    fn serve_sets(&self, node: &Node) {
-        while let Ok(Some((id, req))) = self.set.receive_request() {
-            // Through the node's validator, as the built-in server does: a
-            // change is refused with the reason, an unchanged value accepted.
-            let results = match request_refusal(req.parameter.len()) {
+                .collect(),
+        });
+        // Sets go through the node's validator, as the built-in server
+        // does: a change is refused with the reason, an unchanged value
+        // accepted.
+        answer(&self.set, |req| SetParametersResponse {
+            results: match request_refusal(req.parameter.len()) {
                 Some(reason) => vec![raw::SetParametersResult {
                     successful: false,
                     reason,
@@ -499,17 +484,24 @@ impl ParamServers {
                     .into_iter()
                     .map(|p| set_one(node, p))
                     .collect(),
-            };
-            let _ = self
-                .set
-                .send_response(id, SetParametersResponse { results });
-        }
-        while let Ok(Some((id, req))) = self.set_atomically.receive_request() {
-            let result = set_atomically(node, req.parameter);
-            let _ = self
-                .set_atomically
-                .send_response(id, SetParametersAtomicallyResponse { result });
-        }
+            },
+        });
+        answer(&self.set_atomically, |req| {
+            SetParametersAtomicallyResponse {
+                result: set_atomically(node, req.parameter),
+            }
+        });
+    }
+}
+
+/// Answers every pending request of `server` with `reply`'s response (a
+/// response that cannot be sent is the client's loss: it asks again).
+fn answer<Q: ros2_client::Message + 'static, R: ros2_client::Message + 'static>(
+    server: &Server<Q, R>,
+    reply: impl Fn(Q) -> R,
+) {
+    while let Ok(Some((id, req))) = server.receive_request() {
+        let _ = server.send_response(id, reply(req));
     }
 }
 

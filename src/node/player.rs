@@ -131,27 +131,18 @@ impl NodePlayer {
             })?;
         let speeds =
             publisher::<wire::Float64>(&mut node, &context, &names.speed, Topic::DeploySpeed)?;
-        let hub_rates = match needs.hub_rates {
-            true => Some(publisher::<wire::Float64>(
-                &mut node,
-                &context,
-                &names.hub_rate,
-                Topic::BaseRate,
-            )?),
-            false => None,
-        };
-        let tip_pose = match needs.hub_rates {
-            true => Some(subscription::<wire::PoseStamped>(
-                &mut node,
-                &names.tip_pose,
-                Topic::TipPose,
-            )?),
-            false => None,
-        };
-        let goals = match needs.goals {
-            true => Some(goal_client(&mut node, &names.action)?),
-            false => None,
-        };
+        let hub_rates = needs
+            .hub_rates
+            .then(|| publisher(&mut node, &context, &names.hub_rate, Topic::BaseRate))
+            .transpose()?;
+        let tip_pose = needs
+            .hub_rates
+            .then(|| subscription(&mut node, &names.tip_pose, Topic::TipPose))
+            .transpose()?;
+        let goals = needs
+            .goals
+            .then(|| goal_client(&mut node, &names.action))
+            .transpose()?;
         let clock = subscription::<wire::Clock>(&mut node, &names.clock, Topic::Clock)?;
         Ok(NodePlayer {
             node: Some(node),
@@ -225,39 +216,30 @@ impl NodePlayer {
 
     /// Publishes a speed command [m/s].
     pub fn speed(&self, speed: f64) -> Result<(), DdsError> {
-        self.speeds
-            .publish(wire::float64_command(speed))
-            .map_err(|e| DdsError::Publish {
-                topic: self.names.speed.clone(),
-                reason: e.to_string(),
-            })
+        let publish = self.speeds.publish(wire::float64_command(speed));
+        publish.map_err(|e| failed(&self.names.speed, e))
     }
 
     /// Publishes a hub rate command [rad/s].
     pub fn hub_rate(&self, rate: f64) -> Result<(), DdsError> {
-        let p = self.hub_rates.as_ref().ok_or_else(|| DdsError::Publish {
-            topic: self.names.hub_rate.clone(),
-            reason: "the player was opened without hub rate commands".into(),
-        })?;
+        let topic = &self.names.hub_rate;
+        let p = self
+            .hub_rates
+            .as_ref()
+            .ok_or_else(|| failed(topic, "the player was opened without hub rate commands"))?;
         p.publish(wire::float64_command(rate))
-            .map_err(|e| DdsError::Publish {
-                topic: self.names.hub_rate.clone(),
-                reason: e.to_string(),
-            })
+            .map_err(|e| failed(topic, e))
     }
 
     fn goal_client(&self) -> Result<&GoalClient, DdsError> {
-        self.goals.as_ref().ok_or_else(|| DdsError::Publish {
-            topic: self.names.action.clone(),
-            reason: "the player was opened without goals".into(),
-        })
+        let action = &self.names.action;
+        self.goals
+            .as_ref()
+            .ok_or_else(|| failed(action, "the player was opened without goals"))
     }
 
     fn action_error(&self, e: impl std::fmt::Debug) -> DdsError {
-        DdsError::Publish {
-            topic: self.names.action.clone(),
-            reason: format!("{e:?}"),
-        }
+        failed(&self.names.action, format!("{e:?}"))
     }
 
     /// Sends a goal; its answer comes through [`NodePlayer::goal_answers`].
@@ -300,6 +282,14 @@ impl NodePlayer {
     pub fn shutdown(mut self) {
         self.goals = None;
         leave_domain(&mut self.node, &mut None, &mut self.context);
+    }
+}
+
+/// A publication on `topic` that failed, and why.
+fn failed(topic: &str, reason: impl std::fmt::Display) -> DdsError {
+    DdsError::Publish {
+        topic: topic.to_owned(),
+        reason: reason.to_string(),
     }
 }
 

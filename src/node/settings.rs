@@ -116,17 +116,17 @@ impl Discovery {
         network_flag: bool,
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<Discovery, SettingsError> {
-        let domain_id = match env("ROS_DOMAIN_ID").as_deref().map(str::trim) {
+        let var = |name: &str| env(name).map(|v| v.trim().to_owned());
+        let refused = |name: &str, value: &str, accepted: &str| SettingsError::Bad {
+            source_name: name.into(),
+            value: value.to_owned(),
+            accepted: accepted.into(),
+        };
+        let domain_id = match var("ROS_DOMAIN_ID").as_deref() {
             None | Some("") => 0,
             Some(v) => match v.parse::<u16>() {
                 Ok(d) if d <= 232 => d,
-                _ => {
-                    return Err(SettingsError::Bad {
-                        source_name: "ROS_DOMAIN_ID".into(),
-                        value: v.to_owned(),
-                        accepted: "an integer from 0 to 232".into(),
-                    })
-                }
+                _ => return Err(refused("ROS_DOMAIN_ID", v, "an integer from 0 to 232")),
             },
         };
         // DDS stays on loopback unless the network is asked for explicitly:
@@ -137,33 +137,22 @@ impl Discovery {
         // Any request for loopback wins over any request for the network.
         let mut wants_loopback = localhost_flag;
         let mut wants_network = network_flag;
-        match env("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
+        match var("ROS_LOCALHOST_ONLY").as_deref() {
             None | Some("") => {}
             Some("0") => wants_network = true,
             Some("1") => wants_loopback = true,
-            Some(v) => {
-                return Err(SettingsError::Bad {
-                    source_name: "ROS_LOCALHOST_ONLY".into(),
-                    value: v.to_owned(),
-                    accepted: "0 or 1".into(),
-                })
-            }
+            Some(v) => return Err(refused("ROS_LOCALHOST_ONLY", v, "0 or 1")),
         }
-        match env("ROS_AUTOMATIC_DISCOVERY_RANGE")
-            .as_deref()
-            .map(str::trim)
-        {
+        const RANGE: &str = "ROS_AUTOMATIC_DISCOVERY_RANGE";
+        match var(RANGE).as_deref() {
             None | Some("") => {}
             Some("SUBNET") | Some("SYSTEM_DEFAULT") => wants_network = true,
             // OFF (no discovery at all) cannot be had from RustDDS; the
             // closest it offers is loopback only.
             Some("LOCALHOST") | Some("OFF") => wants_loopback = true,
             Some(v) => {
-                return Err(SettingsError::Bad {
-                    source_name: "ROS_AUTOMATIC_DISCOVERY_RANGE".into(),
-                    value: v.to_owned(),
-                    accepted: "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT".into(),
-                })
+                let accepted = "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT";
+                return Err(refused(RANGE, v, accepted));
             }
         }
         let localhost_only = wants_loopback || !wants_network;
