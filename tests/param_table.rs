@@ -312,6 +312,16 @@ fn the_paper_examples_acceleration_is_within_its_described_range() {
     );
     let r = &d.floating_point_range[0];
     assert!(r.from_value <= a && a <= r.to_value, "{r:?}");
+    // A range with no upper end is said in words, not as [.., 1.8e308].
+    assert!(
+        d.additional_constraints.contains("at least 0.001 m/s^2")
+            && !d.additional_constraints.contains("e308"),
+        "{}",
+        d.additional_constraints
+    );
+    let slow = ParameterValue::Double(1e-4);
+    let e = params::check_set("deployment.max_acceleration", &slow, None).unwrap_err();
+    assert!(e.contains("at least 0.001") && !e.contains("e308"), "{e}");
 }
 
 /// The value of `name` a Foxglove client gets from the live view.

@@ -142,7 +142,7 @@ pub fn check_set(
     }
     match row.accepts.floating_point_range() {
         // Out of the range `describe` states.
-        Some((from, to)) if !(v >= from && v <= to) => Err(format!(
+        Some((from, to)) if !(v >= from && v <= to) && to < f64::MAX => Err(format!(
             "parameter `{name}` = {v} is out of its range [{from}, {to}]{}",
             if row.unit.is_empty() {
                 String::new()
@@ -152,7 +152,8 @@ pub fn check_set(
         )),
         // In the gap a FloatingPointRange cannot state (a real-time
         // factor between 0 and its least, as at start: a tiny factor
-        // overflowed the pacing's wall-clock wait).
+        // overflowed the pacing's wall-clock wait), or below a range with
+        // no upper end: in the row's words.
         _ => Err(format!(
             "parameter `{name}` = {v:?} is not accepted: {}",
             row.accepted()
@@ -173,9 +174,11 @@ pub fn descriptor(name: &str, declared: Option<&ParameterValue>) -> raw::Paramet
             .map_or("no such parameter", |r| r.description)
             .to_owned(),
         additional_constraints: match (row, range) {
-            (Some(r), Some((from, to))) => format!(
-                "settable while the node runs, within [{from}, {to}] {}; at start with {}",
-                r.unit,
+            // In the row's words: a range without an upper end is not
+            // given as [from, 1.7976931348623157e308].
+            (Some(r), Some(_)) => format!(
+                "settable while the node runs: {}; at start with {}",
+                r.accepted(),
                 r.how_to_set()
             ),
             (Some(r), None) => format!(
