@@ -385,7 +385,7 @@ fn take_goal_answers(
             return Err(PlaybackError::GoalRejected {
                 index,
                 what: item.action.to_string(),
-                time: item.log_time as f64 * 1e-9,
+                time: item.time(),
                 action: player.names().action.clone(),
             });
         }
@@ -430,7 +430,7 @@ fn send(
     sent.map_err(|source| PlaybackError::Send {
         index,
         what: item.action.to_string(),
-        time: item.log_time as f64 * 1e-9,
+        time: item.time(),
         source,
     })
 }
@@ -474,7 +474,7 @@ pub fn play(
     let mut goals = SentGoals::default();
     let items = list.items();
     for (i, item) in items.iter().enumerate() {
-        let offset = item.log_time as f64 * 1e-9;
+        let offset = item.time();
         if pacing.wall_clock {
             let due = wall_anchor + Duration::from_secs_f64(offset);
             while let Some(w) = due.checked_duration_since(Instant::now()) {
@@ -525,7 +525,7 @@ pub fn play(
     Ok(PlaybackReport {
         published: list.counts(),
         anchor,
-        span: items.last().map_or(0.0, |c| c.log_time as f64 * 1e-9),
+        span: items.last().map_or(0.0, PlayItem::time),
         max_late,
         subscriber_left: player.speed_subscribers() == 0,
     })

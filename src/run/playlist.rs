@@ -95,6 +95,13 @@ pub struct PlayItem {
     pub action: PlayAction,
 }
 
+impl PlayItem {
+    /// Its log time in seconds (`log_time` is in ns).
+    pub fn time(&self) -> f64 {
+        self.log_time as f64 * 1e-9
+    }
+}
+
 /// The topics of the file the streams were read from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PlaylistTopics {
