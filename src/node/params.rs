@@ -142,7 +142,7 @@ pub fn check_set(
     }
     match row.accepts.floating_point_range() {
         // Out of the range `describe` states.
-        Some((from, to)) if !(v >= from && v <= to) => Err(format!(
+        Some((from, to)) if !(v >= from && v <= to) && to < f64::MAX => Err(format!(
             "parameter `{name}` = {v} is out of its range [{from}, {to}]{}",
             if row.unit.is_empty() {
                 String::new()
@@ -152,7 +152,8 @@ pub fn check_set(
         )),
         // In the gap a FloatingPointRange cannot state (a real-time
         // factor between 0 and its least, as at start: a tiny factor
-        // overflowed the pacing's wall-clock wait).
+        // overflowed the pacing's wall-clock wait), or below a range with
+        // no upper end: in the row's words.
         _ => Err(format!(
             "parameter `{name}` = {v:?} is not accepted: {}",
             row.accepted()
@@ -173,9 +174,11 @@ pub fn descriptor(name: &str, declared: Option<&ParameterValue>) -> raw::Paramet
             .map_or("no such parameter", |r| r.description)
             .to_owned(),
         additional_constraints: match (row, range) {
-            (Some(r), Some((from, to))) => format!(
-                "settable while the node runs, within [{from}, {to}] {}; at start with {}",
-                r.unit,
+            // In the row's words: a range without an upper end is not
+            // given as [from, 1.7976931348623157e308].
+            (Some(r), Some(_)) => format!(
+                "settable while the node runs: {}; at start with {}",
+                r.accepted(),
                 r.how_to_set()
             ),
             (Some(r), None) => format!(
@@ -209,7 +212,7 @@ fn ros_value(value: ParamValue) -> ParameterValue {
 }
 
 /// The node's declared parameters with their values, in the table's
-/// order: from the settings, the solver's `time_step`, and the boom's
+/// order: the settings' start values, the solver's `time_step`, and the boom's
 /// configuration from `extra` ([`config_parameters`]; a row missing there
 /// is not declared). `use_sim_time` is left to ros2-client, which declares
 /// it itself.
@@ -222,9 +225,12 @@ pub fn declared(
         .iter()
         .filter_map(|p| {
             let value = match p.value {
-                Value::Setting(value) => ros_value(value(s)),
+                Value::Setting => {
+                    let (_, value) = s.start_values.iter().find(|(n, _)| *n == p.name)?;
+                    ros_value(value.clone())
+                }
                 Value::SolverTimeStep => ParameterValue::Double(time_step),
-                Value::Config(_) => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
+                Value::Config => extra.iter().find(|(n, _)| n == p.name)?.1.clone(),
                 Value::RosClient => return None,
             };
             Some((p.name.to_owned(), value))
@@ -237,7 +243,7 @@ pub fn declared(
 pub fn config_parameters(params: &crate::core::Params) -> Vec<(String, ParameterValue)> {
     param_table::config_values(params)
         .into_iter()
-        .map(|(name, v)| (name, ParameterValue::Double(v)))
+        .map(|(row, v)| (row.name.to_owned(), ParameterValue::Double(v)))
         .collect()
 }
 
@@ -432,37 +438,30 @@ impl ParamServers {
                 None => names,
             }
         }
-        while let Ok(Some((id, req))) = self.get.receive_request() {
-            let values = bounded(&req.names)
+        answer(&self.get, |req| GetParametersResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| {
-                    raw::ParameterValue::from(
-                        node.get_parameter(n).unwrap_or(ParameterValue::NotSet),
-                    )
+                    node.get_parameter(n)
+                        .unwrap_or(ParameterValue::NotSet)
+                        .into()
                 })
-                .collect();
-            let _ = self.get.send_response(id, GetParametersResponse { values });
-        }
-        while let Ok(Some((id, req))) = self.types.receive_request() {
-            let values = bounded(&req.names)
+                .collect(),
+        });
+        answer(&self.types, |req| GetParameterTypesResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| {
                     node.get_parameter(n)
                         .map_or(0, |v| v.to_parameter_type() as u8)
                 })
-                .collect();
-            let _ = self
-                .types
-                .send_response(id, GetParameterTypesResponse { values });
-        }
-        while let Ok(Some((id, req))) = self.list.receive_request() {
-            let result = list(node.list_parameters(), &req.prefixes, req.depth);
-            let _ = self
-                .list
-                .send_response(id, ListParametersResponse { result });
-        }
-        while let Ok(Some((id, req))) = self.describe.receive_request() {
-            let values = bounded(&req.names)
+                .collect(),
+        });
+        answer(&self.list, |req| ListParametersResponse {
+            result: list(node.list_parameters(), &req.prefixes, req.depth),
+        });
+        answer(&self.describe, |req| DescribeParametersResponse {
+            values: bounded(&req.names)
                 .iter()
                 .map(|n| match name_refusal(n) {
                     Some(refusal) => raw::ParameterDescriptor {
@@ -472,21 +471,13 @@ impl ParamServers {
                     },
                     None => descriptor(n, node.get_parameter(n).as_ref()),
                 })
-                .collect();
-            let _ = self
-                .describe
-                .send_response(id, DescribeParametersResponse { values });
-        }
-        self.serve_sets(node);
-    }
-
-    /// Answers pending `set_parameters` and `set_parameters_atomically`
-    /// requests.
-    fn serve_sets(&self, node: &Node) {
-        while let Ok(Some((id, req))) = self.set.receive_request() {
-            // Through the node's validator, as the built-in server does: a
-            // change is refused with the reason, an unchanged value accepted.
-            let results = match request_refusal(req.parameter.len()) {
+                .collect(),
+        });
+        // Sets go through the node's validator, as the built-in server
+        // does: a change is refused with the reason, an unchanged value
+        // accepted.
+        answer(&self.set, |req| SetParametersResponse {
+            results: match request_refusal(req.parameter.len()) {
                 Some(reason) => vec![raw::SetParametersResult {
                     successful: false,
                     reason,
@@ -496,17 +487,24 @@ impl ParamServers {
                     .into_iter()
                     .map(|p| set_one(node, p))
                     .collect(),
-            };
-            let _ = self
-                .set
-                .send_response(id, SetParametersResponse { results });
-        }
-        while let Ok(Some((id, req))) = self.set_atomically.receive_request() {
-            let result = set_atomically(node, req.parameter);
-            let _ = self
-                .set_atomically
-                .send_response(id, SetParametersAtomicallyResponse { result });
-        }
+            },
+        });
+        answer(&self.set_atomically, |req| {
+            SetParametersAtomicallyResponse {
+                result: set_atomically(node, req.parameter),
+            }
+        });
+    }
+}
+
+/// Answers every pending request of `server` with `reply`'s response (a
+/// response that cannot be sent is the client's loss: it asks again).
+fn answer<Q: ros2_client::Message + 'static, R: ros2_client::Message + 'static>(
+    server: &Server<Q, R>,
+    reply: impl Fn(Q) -> R,
+) {
+    while let Ok(Some((id, req))) = server.receive_request() {
+        let _ = server.send_response(id, reply(req));
     }
 }
 
