@@ -618,3 +618,33 @@ fn damping_does_not_see_the_grid_stretch_of_a_straight_deploying_rod() {
     );
     assert!(worst <= 1e-12, "{worst:e} J");
 }
+
+/// The tangent is exact, transport terms included: while deploying and
+/// retracting out of the plane, Newton's scaled residual falls faster
+/// than linearly, `r_{k+1} <= max(r_k^1.5, tol)` (`tol = 1e-12`, about
+/// where the round-off floor of the scaled residual lies, 2e-14 to 5e-14
+/// measured) for every residual above `1e-11` (a tangent off by a relative
+/// `delta` converges linearly at the rate `delta`: the kinetic tangent's
+/// `M2^T` term with its sign flipped fails here at the third step).
+#[test]
+fn newton_converges_superlinearly_on_the_moving_grid() {
+    let mut checked = 0;
+    let h = 1e-3;
+    let mut p = params(12, h, [0.0, -1.0], AtFullLength::Hold);
+    p.deployment.max_acceleration = 20.0;
+    let mut rod = SpatialDeployment::new(spatial(&p, 0.5)).unwrap();
+    let steps = (1.4 / h) as usize;
+    for k in 0..steps {
+        let v = if k < steps / 2 { 0.5 } else { -0.5 };
+        rod.set_commanded_speed(v).unwrap();
+        let info = rod.step().unwrap();
+        let r = info.residual_history;
+        for w in r.windows(2) {
+            if w[0] > 1e-11 && w[1] > 0.0 {
+                assert!(w[1] <= w[0].powf(1.5).max(1e-12), "step {k}: {r:?}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 1400, "{checked}");
+}
