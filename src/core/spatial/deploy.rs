@@ -121,7 +121,8 @@ use crate::core::snapshot::EnergyBalance;
 
 use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
 use super::dynamics::{
-    nodal_rigid_body, SpatialDynamicsError, SpatialEnergies, SpatialNodeState, RESIDUAL_HISTORY,
+    nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
+    RESIDUAL_HISTORY,
 };
 use super::element::{ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
@@ -1012,36 +1013,17 @@ impl SpatialDeployment {
     }
 
     /// The largest residual of the free rows over its scale (as the
-    /// fixed-length step: forces and moments commensurate through the
-    /// element length, at least the level at which the round-off of the
-    /// stiffest section constant is `tol / 64` of it); NaN if any is not
-    /// finite.
+    /// fixed-length step, [`NewtonScale`]).
     fn scaled_residual(&self, scale: [f64; 2], l: f64, h: f64) -> f64 {
-        let sec = &self.problem.section;
-        let stiffest = sec
-            .axial
-            .max(sec.shear_y)
-            .max(sec.shear_z)
-            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
-        let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
-            * self.problem.elements as f64
-            * stiffest
-            * (1.0 + self.problem.damping_time / h);
-        let scale = [
-            scale[0].max(scale[1] / l).max(floor),
-            scale[1].max(scale[0] * l).max(floor * l),
-        ];
-        let mut worst = 0.0f64;
-        let mut sum = 0.0;
-        for i in 6 * self.first_free()..self.res.len() {
-            worst = worst.max(self.res[i].abs() / scale[usize::from(i % 6 >= 3)]);
-            sum += self.res[i];
-        }
-        if sum.is_finite() {
-            worst
-        } else {
-            f64::NAN
-        }
+        let newton = NewtonScale {
+            section: &self.problem.section,
+            element_length: l,
+            elements: self.problem.elements as f64,
+            tolerance: self.problem.newton_tolerance,
+            damping_time: self.problem.damping_time,
+            h,
+        };
+        newton.scaled_residual(&self.res, self.first_free(), scale)
     }
 
     /// The converged end state's positions and rotations into `r2`, `q2`

@@ -903,39 +903,15 @@ impl SpatialRod {
             }
         }
         self.assemble_rotations(h, first, &mut scale[1]);
-        // Forces and moments are commensurate through the element length:
-        // each row's round-off is that of the larger of the two scales. The
-        // internal force carries a round-off of about `eps` times the
-        // stiffest section constant (the strains' absolute round-off is
-        // `eps`), the damping stress `eta/h` times that; as in the static
-        // solve, the scale is at least the level at which that round-off is
-        // `tol / 64` of it.
-        let sec = &self.problem.section;
-        let stiffest = sec
-            .axial
-            .max(sec.shear_y)
-            .max(sec.shear_z)
-            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
-        let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
-            * (self.problem.length / l)
-            * stiffest
-            * (1.0 + self.problem.damping_time / h);
-        let scale = [
-            scale[0].max(scale[1] / l).max(floor),
-            scale[1].max(scale[0] * l).max(floor * l),
-        ];
-        let mut worst = 0.0f64;
-        let mut sum = 0.0;
-        for i in 6 * first..self.res.len() {
-            let s = scale[usize::from(i % 6 >= 3)];
-            worst = worst.max(self.res[i].abs() / s);
-            sum += self.res[i];
-        }
-        if sum.is_finite() {
-            worst
-        } else {
-            f64::NAN
-        }
+        let newton = NewtonScale {
+            section: &self.problem.section,
+            element_length: l,
+            elements: self.problem.length / l,
+            tolerance: self.problem.newton_tolerance,
+            damping_time: self.problem.damping_time,
+            h,
+        };
+        newton.scaled_residual(&self.res, first, scale)
     }
 
     /// The nodal rigid bodies' part of (D4): `(pi_2 - pi_1)/h` into the
@@ -1002,6 +978,56 @@ pub(super) fn nodal_rigid_body(
     let jr =
         (2.0 / h * rot * inertia - spin2.cross_matrix() * cayley_spatial_differential(tau)) / h;
     (spin2, jr)
+}
+
+/// What the scaled Newton residual of a step depends on.
+pub(super) struct NewtonScale<'a> {
+    pub section: &'a SpatialSection,
+    pub element_length: f64,
+    /// `L / l`.
+    pub elements: f64,
+    pub tolerance: f64,
+    pub damping_time: f64,
+    pub h: f64,
+}
+
+impl NewtonScale<'_> {
+    /// The largest residual of the free nodes (`first..`) over its scale:
+    /// `scale` holds the largest terms of the translation and rotation
+    /// rows. Forces and moments are commensurate through the element
+    /// length: each row's round-off is that of the larger of the two
+    /// scales. The internal force carries a round-off of about `eps` times
+    /// the stiffest section constant (the strains' absolute round-off is
+    /// `eps`), the damping stress `eta/h` times that; as in the static
+    /// solve, the scale is at least the level at which that round-off is
+    /// `tol / 64` of it. NaN if any residual is not finite.
+    pub fn scaled_residual(&self, res: &[f64], first: usize, scale: [f64; 2]) -> f64 {
+        let (sec, l) = (self.section, self.element_length);
+        let stiffest = sec
+            .axial
+            .max(sec.shear_y)
+            .max(sec.shear_z)
+            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
+        let floor = 64.0 * f64::EPSILON / self.tolerance
+            * self.elements
+            * stiffest
+            * (1.0 + self.damping_time / self.h);
+        let scale = [
+            scale[0].max(scale[1] / l).max(floor),
+            scale[1].max(scale[0] * l).max(floor * l),
+        ];
+        let mut worst = 0.0f64;
+        let mut sum = 0.0;
+        for (i, r) in res.iter().enumerate().skip(6 * first) {
+            worst = worst.max(r.abs() / scale[usize::from(i % 6 >= 3)]);
+            sum += r;
+        }
+        if sum.is_finite() {
+            worst
+        } else {
+            f64::NAN
+        }
+    }
 }
 
 /// A copy of the nodal state, allocated once.
