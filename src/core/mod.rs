@@ -13,7 +13,10 @@
 //!   its stability from the inertia of the tangent stiffness, and the way
 //!   off an unstable equilibrium to a stable one.
 //! * [`spatial`]: the spatial (Simo-Reissner) rod: its objective element,
-//!   and the static solve of the clamped rod in three dimensions.
+//!   the static solve of the clamped rod in three dimensions, its
+//!   energy- and momentum-conserving step at a fixed length, and the rod on
+//!   the moving grid (deployment, retraction, release, a tip body), which
+//!   calls the planar core's grid and drive. Not yet behind `Simulation`.
 //! * [`linalg`]: the block-tridiagonal solve of the Newton step (and faer's
 //!   sparse LU, kept for comparison).
 //!
