@@ -327,7 +327,7 @@ fn recorded_float64_commands_must_be_exactly_header_and_one_double() {
         let s =
             CommandSchedule::from_recording(&rec, topic_names::DEPLOY_SPEED, Offset::FirstToZero)
                 .unwrap();
-        assert_eq!(s.commands()[0].value, 0.05, "{name}");
+        assert_eq!(s.commands()[0].command.value(), 0.05, "{name}");
     }
     let mut trailing = exact.clone();
     trailing.push(0);

@@ -591,11 +591,7 @@ fn the_live_view_sends_the_very_bytes_the_recording_holds() {
     // Let the subscriptions arrive.
     std::thread::sleep(Duration::from_millis(300));
     let view = LiveView::new(server, every);
-    let command = |step: u64, target, value| ScheduledCommand {
-        log_time: step * 2_000_000,
-        target,
-        value,
-    };
+    let command = |step: u64, target, value| ScheduledCommand::new(step * 2_000_000, target, value);
     let schedule = CommandSchedule::new(vec![
         command(10, CommandTarget::DeploySpeed, 0.08),
         command(40, CommandTarget::DeploySpeed, f64::NAN),

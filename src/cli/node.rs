@@ -97,7 +97,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
         .with_context(|| format!("configuration {}", loaded.source))?;
     // Opened before the network: an unwritable path fails first.
     let recorder = match &settings.record {
-        Some(path) => Some(boomsim::node::NodeRecorder::create(
+        Some(path) => Some(boomsim::run::CrashSafeRecorder::create_for_node(
             path,
             &settings.topics,
             &boomsim::record::RunMetadata {

@@ -69,12 +69,11 @@ pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
-pub use recorder::NodeRecorder;
 use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
-use crate::run::{Command, Inbox, Pacer, StopFlag};
+use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
@@ -131,7 +130,7 @@ pub fn run<S: Solver>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    recorder: Option<NodeRecorder>,
+    recorder: Option<CrashSafeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
     run_with_live(sim, settings, extra_parameters, recorder, None, stop)
@@ -143,7 +142,7 @@ pub fn run_with_live<S: Solver>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    recorder: Option<NodeRecorder>,
+    recorder: Option<CrashSafeRecorder>,
     live: Option<LiveServer>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
@@ -225,7 +224,12 @@ struct NodeLoop<'a, S: Solver> {
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
-    fn new(sim: S, settings: &'a NodeSettings, io: RosIo, recorder: Option<NodeRecorder>) -> Self {
+    fn new(
+        sim: S,
+        settings: &'a NodeSettings,
+        io: RosIo,
+        recorder: Option<CrashSafeRecorder>,
+    ) -> Self {
         let time_step = sim.time_step();
         let start = Instant::now();
         let driver = Driver::new(
@@ -249,7 +253,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                     .as_ref()
                     .map(|p| p.display().to_string())
                     .unwrap_or_default(),
-                start,
             ),
             last_frozen_publish: start,
             inbox: Inbox::default(),
@@ -379,8 +382,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// Records this tick's messages, then publishes them.
     fn record_and_publish(&mut self) {
-        let time = self.driver.snapshot().time;
-        self.recording.write(|r| r.tick(&self.out.encoding, time));
+        let snap = self.driver.snapshot();
+        self.recording
+            .write(|r| r.write_state(snap, &self.out.encoding));
         self.publish_unrecorded();
     }
 
@@ -403,7 +407,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
-        self.recording.write(|r| r.tf_static(snap.time, &tf_static));
+        self.recording
+            .write(|r| r.static_frames(snap.time, &tf_static));
         if let Some(live) = self.live.as_mut() {
             let _ = live.publish_message(
                 crate::wire::Topic::TfStatic,
@@ -651,14 +656,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     }
 
     /// Write errors, the recording's flush every
-    /// [`recorder::FLUSH_EVERY`] of wall time (or its end after a
+    /// [`crate::run::FLUSH_WALL_TIME`] of wall time (or its end after a
     /// failure), the status line.
     fn housekeeping(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        if let Some(failure) = self.recording.housekeeping(now, self.driver.time()) {
+        if let Some(failure) = self
+            .recording
+            .housekeeping(self.driver.snapshot().elements.len(), self.driver.time())
+        {
             // Said once; the node goes on without the recording.
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);

@@ -1,7 +1,9 @@
 //! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
 //!
 //! [`OfflineRun`] owns the [`Simulation`], its [`CommandSchedule`], an
-//! optional [`CrashSafeRecorder`] and the number of steps to run. Its
+//! optional [`CrashSafeRecorder`] (the one recorder of every run, the
+//! node's too, [`recording`]: its flush policy is the run's clock's) and
+//! the number of steps to run. Its
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
@@ -63,7 +65,7 @@
 //!
 //! Each state is encoded once: the run keeps one [`PublishedStep`] and,
 //! when the recorder or the sink keeps a state (each by its own rate, the
-//! same one in `simulate --live`: a [`StateSampler`] each), refills it from
+//! same one in `simulate --live`: a [`crate::record::StateSampler`] each), refills it from
 //! the snapshot and hands the same bytes ([`StepEncoding`]) to both, as the
 //! node does for its recorder, live view and DDS writers. The recorder
 //! writes them as they are (`Recorder::write_step_encoding`), so that a
@@ -87,7 +89,8 @@
 //!
 //! # Commands as values
 //!
-//! A command is a [`Command`] from whichever source it came, handed to the
+//! A command is a [`Command`] from whichever source it came (a
+//! [`ScheduledCommand`] is one with its log time), handed to the
 //! core by [`Command::hand_to`], the one match from a command to the
 //! core's setter (the schedule's, the live sink's, and the node's through
 //! its driver). The node keeps what it receives between two boundaries in
@@ -97,6 +100,7 @@ pub mod compare;
 pub mod inbox;
 pub mod pace;
 pub mod playlist;
+pub mod recording;
 pub mod schedule;
 mod stop;
 
@@ -105,178 +109,18 @@ use std::time::{Duration, Instant};
 use crate::config::{ConfigError, LoadedConfig};
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
-use crate::record::{
-    ReadError, RecordError, RecordOptions, RecordSummary, Recorder, Recording, RunMetadata,
-    StateSampler,
-};
+use crate::record::{ReadError, RecordError, RecordSummary, Recording};
 use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox};
 pub use pace::Pacer;
+pub use recording::{CrashSafeRecorder, FlushPolicy, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
 };
 pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
-
-/// How often a [`CrashSafeRecorder`] closes its chunk, in element-steps
-/// (steps run times the elements of the grid, a step's work): 10^6 is
-/// about a second of steps of the optimized build on this machine
-/// (measured: 0.7 us an element-step at 48 and 384 elements, 1.4 us at
-/// 6; 20,000 steps each, every 100th recorded). A killed run loses at most
-/// this many element-steps, or the open chunk when it fills first (1 MiB
-/// of messages by default, which recording every step fills sooner).
-///
-/// The boundary comes from the run, not the wall clock, so that the same
-/// run gives the same bytes (issue 22: case files of a run longer than a
-/// second differed from run to run, their states the same).
-pub const FLUSH_ELEMENT_STEPS: u64 = 1_000_000;
-
-/// The [`Recorder`] of an offline run: it keeps the states of its
-/// recording rate (its own [`StateSampler`]), writes each as the bytes the
-/// run encoded once for all its outputs ([`PublishedStep`]), closes the
-/// open chunk after every [`FLUSH_ELEMENT_STEPS`] of work, so that a killed
-/// run loses at most about its last second (besides the chunks closed as
-/// they fill), and its file is the same, byte for byte, whenever the run is
-/// repeated.
-pub struct CrashSafeRecorder {
-    recorder: Recorder,
-    /// Which states the recording keeps (the first, then its rate's).
-    sampler: StateSampler,
-    states_recorded: u64,
-    /// Element-steps since the chunk was last closed.
-    since_flush: u64,
-    flush_every: u64,
-}
-
-impl CrashSafeRecorder {
-    /// Creates (truncates) `path` and writes the header and run metadata.
-    pub fn create(
-        path: &std::path::Path,
-        options: &RecordOptions,
-        run: &RunMetadata,
-    ) -> Result<CrashSafeRecorder, RecordError> {
-        Ok(CrashSafeRecorder {
-            recorder: Recorder::create(path, options, run)?,
-            sampler: StateSampler::new(options.every),
-            states_recorded: 0,
-            since_flush: 0,
-            flush_every: FLUSH_ELEMENT_STEPS,
-        })
-    }
-
-    /// Closes the chunk after this many element-steps instead of
-    /// [`FLUSH_ELEMENT_STEPS`] (0: after every state).
-    pub fn with_flush_element_steps(mut self, every: u64) -> CrashSafeRecorder {
-        self.flush_every = every;
-        self
-    }
-
-    /// Records a command handed to the core at simulated time `time` [s]
-    /// on its topic.
-    pub fn command(
-        &mut self,
-        time: f64,
-        target: CommandTarget,
-        value: f64,
-    ) -> Result<(), RecordError> {
-        match target {
-            CommandTarget::DeploySpeed => self.recorder.write_command(time, value),
-            CommandTarget::HubRate => self.recorder.write_hub_rate_command(time, value),
-        }
-    }
-
-    /// Records a length goal handed to the core at simulated time `time`.
-    pub fn length_goal(&mut self, time: f64, goal: &ScheduledGoal) -> Result<(), RecordError> {
-        self.recorder.write_length_goal(
-            time,
-            &crate::wire::LengthGoal {
-                target_length: goal.target_length,
-                max_speed: goal.max_speed,
-            },
-        )
-    }
-
-    /// Records the run's static transform ([`static_frames_of`]) at
-    /// simulated time `time`.
-    pub fn static_frames(
-        &mut self,
-        time: f64,
-        msg: &crate::wire::TFMessage,
-    ) -> Result<(), RecordError> {
-        self.recorder.write_tf_static(time, msg)
-    }
-
-    /// Whether the recording keeps the state `snap`: `last` (the last
-    /// state of the run) unless its step was recorded already, any other
-    /// when the recording rate asks for it (the first state always).
-    pub fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
-        if last {
-            self.sampler.is_final_due(snap)
-        } else {
-            self.sampler.is_due(snap)
-        }
-    }
-
-    /// A step was run and its state is `snap`: records it as `step` (its
-    /// messages, encoded) when [`CrashSafeRecorder::wants_state`] asked for
-    /// it (`None` otherwise), and closes the chunk once
-    /// [`FLUSH_ELEMENT_STEPS`] have been run since it was last closed.
-    pub fn state(
-        &mut self,
-        snap: &Snapshot,
-        step: Option<&StepEncoding>,
-    ) -> Result<(), RecordError> {
-        if let Some(step) = step {
-            self.write_state(snap, step)?;
-        }
-        self.since_flush += snap.elements.len().max(1) as u64;
-        if self.since_flush >= self.flush_every {
-            self.recorder.flush()?;
-            self.since_flush = 0;
-        }
-        Ok(())
-    }
-
-    /// Writes the messages of the state `snap`, encoded as `step`, at its
-    /// simulated time.
-    fn write_state(&mut self, snap: &Snapshot, step: &StepEncoding) -> Result<(), RecordError> {
-        self.recorder
-            .write_step_encoding(sim_time_nanos(snap.time), step)?;
-        self.sampler.taken(snap);
-        self.states_recorded += 1;
-        Ok(())
-    }
-
-    /// The error of a state whose messages could not be encoded.
-    pub fn encode_error(&self, source: WireError) -> RecordError {
-        self.recorder.step_encode_error(source)
-    }
-
-    /// Records the last state `last` (encoded, when
-    /// [`CrashSafeRecorder::wants_state`] asked for it) and writes summary
-    /// and footer.
-    pub fn finish(
-        mut self,
-        last: Option<(&Snapshot, &StepEncoding)>,
-    ) -> Result<RecordSummary, RecordError> {
-        if let Some((snap, step)) = last {
-            self.write_state(snap, step)?;
-        }
-        let states_recorded = self.states_recorded;
-        let summary = self.recorder.finish()?;
-        Ok(RecordSummary {
-            states_recorded,
-            ..summary
-        })
-    }
-
-    /// The file name, as errors name it.
-    pub fn file(&self) -> &str {
-        self.recorder.file()
-    }
-}
 
 /// Whether the loop goes on after an observer saw a state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -512,24 +356,24 @@ impl OfflineRun {
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
         let initial = self.schedule.initial();
         let mut snap = self.sim.snapshot();
-        let mut initial_commands: Vec<(f64, CommandTarget, f64)> = Vec::new();
+        let mut initial_commands: Vec<(f64, Command)> = Vec::new();
         if initial == 0 {
-            initial_commands.push((0.0, CommandTarget::DeploySpeed, self.sim.commanded_speed()));
+            initial_commands.push((0.0, Command::Speed(self.sim.commanded_speed())));
         }
         for c in &self.schedule.commands()[..initial] {
-            initial_commands.push((c.log_time as f64 * 1e-9, c.target, c.value));
+            initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
         let tf_static = static_frames_of(&self.sim, &snap);
         if let Some(r) = self.recorder.as_mut() {
             r.static_frames(snap.time, &tf_static)?;
-            for &(time, target, value) in &initial_commands {
-                r.command(time, target, value)?;
+            for &(time, command) in &initial_commands {
+                r.command(time, command)?;
             }
         }
         if let Some(live) = self.live.as_mut() {
             live.static_frames(snap.time, &tf_static);
-            for &(time, target, value) in &initial_commands {
-                live.command(time, target, value);
+            for &(time, command) in &initial_commands {
+                live.command(time, command.target(), command.value());
             }
         }
         self.hand_out_state(&snap, false)?;
@@ -592,7 +436,13 @@ impl OfflineRun {
                 totals.goals_refused += u64::from(outcome.is_err());
                 if let Some(r) = recorder.as_mut() {
                     if result.is_ok() {
-                        result = r.length_goal(now, goal);
+                        result = r.length_goal(
+                            now,
+                            &crate::wire::LengthGoal {
+                                target_length: goal.target_length,
+                                max_speed: goal.max_speed,
+                            },
+                        );
                     }
                 }
             });
@@ -603,11 +453,11 @@ impl OfflineRun {
                 if index >= initial {
                     if let Some(r) = recorder.as_mut() {
                         if result.is_ok() {
-                            result = r.command(now, command.target, command.value);
+                            result = r.command(now, command.command);
                         }
                     }
                     if let Some(l) = live.as_mut() {
-                        l.command(now, command.target, command.value);
+                        l.command(now, command.command.target(), command.command.value());
                     }
                 }
                 observer.command(command, &outcome);
@@ -623,14 +473,10 @@ impl OfflineRun {
             self.totals.live_commands += 1;
             self.totals.commands_refused += u64::from(outcome.is_err());
             if let Some(r) = self.recorder.as_mut() {
-                r.command(now, target, value)?;
+                r.command(now, Command::new(target, value))?;
             }
             live.command(now, target, value);
-            let command = ScheduledCommand {
-                log_time: sim_time_nanos(now),
-                target,
-                value,
-            };
+            let command = ScheduledCommand::new(sim_time_nanos(now), target, value);
             observer.command(&command, &outcome);
         }
         Ok(())
@@ -706,7 +552,7 @@ pub fn stored_config(rec: &Recording, sets: &[String]) -> Result<LoadedConfig, S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::topic_names;
+    use crate::record::{topic_names, RecordOptions, RunMetadata};
 
     fn sim() -> Simulation {
         let cfg = crate::config::from_toml_str(
@@ -732,7 +578,7 @@ mod tests {
         let recorder =
             CrashSafeRecorder::create(&path, &RecordOptions::default(), &RunMetadata::default())
                 .unwrap()
-                .with_flush_element_steps(flush_every);
+                .with_flush(FlushPolicy::ElementSteps(flush_every));
         let mut run =
             OfflineRun::new(sim(), CommandSchedule::default(), 20).with_recorder(Some(recorder));
         assert!(matches!(run.run(&mut ()).unwrap(), RunEnd::Completed));
@@ -791,7 +637,7 @@ mod tests {
                 &RunMetadata::default(),
             )
             .unwrap()
-            .with_flush_element_steps(4 * 8);
+            .with_flush(FlushPolicy::ElementSteps(4 * 8));
             let mut run = OfflineRun::new(sim(), CommandSchedule::default(), 20)
                 .with_recorder(Some(recorder));
             assert!(matches!(
@@ -836,25 +682,23 @@ mod tests {
                     Ok(CommandOutcome::Clamped { .. }) => "clamped",
                     Err(_) => "refused",
                 };
-                self.0.push(format!("command {} {verdict}", c.value));
+                self.0
+                    .push(format!("command {} {verdict}", c.command.value()));
             }
         }
         let h = 10_000_000;
         let schedule = CommandSchedule::new(vec![
             ScheduledCommand {
                 log_time: 0,
-                target: CommandTarget::DeploySpeed,
-                value: 0.1,
+                command: Command::Speed(0.1),
             },
             ScheduledCommand {
                 log_time: h + 1,
-                target: CommandTarget::DeploySpeed,
-                value: f64::NAN,
+                command: Command::Speed(f64::NAN),
             },
             ScheduledCommand {
                 log_time: 2 * h,
-                target: CommandTarget::DeploySpeed,
-                value: 9.0,
+                command: Command::Speed(9.0),
             },
         ]);
         let mut run = OfflineRun::new(sim(), schedule, 3);

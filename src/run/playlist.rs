@@ -161,9 +161,9 @@ impl Playlist {
         let command = |c: &ScheduledCommand, hub: bool| PlayItem {
             log_time: c.log_time,
             action: if hub {
-                PlayAction::HubRate(c.value)
+                PlayAction::HubRate(c.command.value())
             } else {
-                PlayAction::Speed(c.value)
+                PlayAction::Speed(c.command.value())
             },
         };
         let speeds = CommandSchedule::from_recording(rec, &topics.speed, Offset::None)?;

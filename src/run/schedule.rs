@@ -46,14 +46,23 @@ pub enum CommandTarget {
     HubRate,
 }
 
-/// One command of a schedule.
+/// One command of a schedule: the [`Command`] (what it sets and the
+/// value as handed to the core) and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduledCommand {
     /// [ns], already offset (see [`Offset`]).
     pub log_time: u64,
-    pub target: CommandTarget,
-    /// The value as handed to the core: a speed [m/s] or a rate [rad/s].
-    pub value: f64,
+    pub command: Command,
+}
+
+impl ScheduledCommand {
+    /// The command setting `target` to `value` at `log_time` [ns].
+    pub fn new(log_time: u64, target: CommandTarget, value: f64) -> ScheduledCommand {
+        ScheduledCommand {
+            log_time,
+            command: Command::new(target, value),
+        }
+    }
 }
 
 /// A command the core refused.
@@ -165,11 +174,7 @@ impl CommandSchedule {
     /// set different things, so their order does not matter).
     pub fn from_targeted_pairs(speeds: &[(f64, f64)], rates: &[(f64, f64)]) -> CommandSchedule {
         let of = |target| {
-            move |&(t, value): &(f64, f64)| ScheduledCommand {
-                log_time: sim_time_nanos(t),
-                target,
-                value,
-            }
+            move |&(t, value): &(f64, f64)| ScheduledCommand::new(sim_time_nanos(t), target, value)
         };
         CommandSchedule::new(
             speeds
@@ -194,7 +199,7 @@ impl CommandSchedule {
         } else {
             let mut rates = Self::from_recording(rec, hub_topic, offset)?;
             for c in &mut rates.commands {
-                c.target = CommandTarget::HubRate;
+                c.command = Command::HubRate(c.command.value());
             }
             let mut commands = speeds.commands;
             commands.extend(rates.commands);
@@ -290,8 +295,7 @@ impl CommandSchedule {
             previous = log_time;
             commands.push(ScheduledCommand {
                 log_time: log_time - base,
-                target: CommandTarget::DeploySpeed,
-                value: msg.data,
+                command: Command::Speed(msg.data),
             });
         }
         Ok(CommandSchedule {
@@ -321,7 +325,7 @@ impl CommandSchedule {
         self.initial = before_first_state.min(
             self.commands
                 .iter()
-                .take_while(|c| c.log_time == 0 && c.target == CommandTarget::DeploySpeed)
+                .take_while(|c| c.log_time == 0 && matches!(c.command, Command::Speed(_)))
                 .count(),
         );
     }
@@ -363,7 +367,7 @@ impl CommandSchedule {
             if c.log_time > now {
                 break;
             }
-            on_command(self.next, c, Command::new(c.target, c.value).hand_to(sim));
+            on_command(self.next, c, c.command.hand_to(sim));
             self.next += 1;
         }
     }
@@ -395,8 +399,7 @@ mod tests {
     fn speed(log_time: u64, value: f64) -> ScheduledCommand {
         ScheduledCommand {
             log_time,
-            target: CommandTarget::DeploySpeed,
-            value,
+            command: Command::Speed(value),
         }
     }
 

@@ -1,0 +1,322 @@
+//! The one crash-safe recorder of every run, offline or the node's, and
+//! its one flush policy.
+//!
+//! A [`CrashSafeRecorder`] wraps the MCAP [`Recorder`] with what a run
+//! needs of it: which states it keeps (its own [`StateSampler`]), the
+//! commands, goals and cancels as handed to the core (one argument order:
+//! the simulated time, then what was handed over), and when it closes its
+//! open chunk, so that a killed run loses at most that stretch.
+//!
+//! When it flushes is a [`FlushPolicy`], a value the run's clock chooses:
+//!
+//! * a run in simulated time as fast as it can (`simulate`, `replay`,
+//!   `sweep`, also when paced for a live view) closes its chunk after
+//!   [`FLUSH_ELEMENT_STEPS`] of work, a boundary that comes from the run
+//!   and not from the wall clock, so that the same run gives the same bytes
+//!   (issue 22: case files of a run longer than a second differed from run
+//!   to run, their states the same);
+//! * the node, paced to wall time and driven from outside, closes it every
+//!   [`FLUSH_WALL_TIME`] of wall time (its file is not reproducible byte
+//!   for byte anyway: what arrives when is not).
+
+use std::time::{Duration, Instant};
+
+use crate::core::Snapshot;
+use crate::record::{
+    RecordError, RecordOptions, RecordSummary, Recorder, RunMetadata, StateSampler,
+};
+use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames, WireError};
+
+use super::inbox::Command;
+
+/// Element-steps (steps run times the elements of the grid, a step's
+/// work) between two flushes of [`FlushPolicy::ElementSteps`]: 10^6 is
+/// about a second of steps of the optimized build on this machine
+/// (measured: 0.7 us an element-step at 48 and 384 elements, 1.4 us at 6;
+/// 20,000 steps each, every 100th recorded). A killed run loses at most
+/// this many element-steps, or the open chunk when it fills first (1 MiB
+/// of messages by default, which recording every step fills sooner).
+pub const FLUSH_ELEMENT_STEPS: u64 = 1_000_000;
+
+/// Wall time between two flushes of [`FlushPolicy::WallClock`], the
+/// node's: a killed node loses at most this much of its run.
+pub const FLUSH_WALL_TIME: Duration = Duration::from_millis(500);
+
+/// When a [`CrashSafeRecorder`] closes its open chunk (see the module
+/// docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FlushPolicy {
+    /// After this much work, in element-steps (0: after every state): a
+    /// run in simulated time, whose files are the same bytes whenever it
+    /// is repeated.
+    ElementSteps(u64),
+    /// After this much wall time: a run paced to the wall clock and driven
+    /// from outside (the node).
+    WallClock(Duration),
+}
+
+impl FlushPolicy {
+    /// The policy of a run in simulated time.
+    pub const SIMULATED: FlushPolicy = FlushPolicy::ElementSteps(FLUSH_ELEMENT_STEPS);
+    /// The policy of the node.
+    pub const WALL_CLOCK: FlushPolicy = FlushPolicy::WallClock(FLUSH_WALL_TIME);
+}
+
+/// Where a [`FlushPolicy`] stands since the last flush.
+#[derive(Debug, Clone, Copy)]
+enum SinceFlush {
+    Work(u64),
+    Since(Instant),
+}
+
+/// The recorder of a run (see the module docs).
+pub struct CrashSafeRecorder {
+    recorder: Recorder,
+    /// Which states the recording keeps (the first, then its rate's).
+    sampler: StateSampler,
+    states_recorded: u64,
+    policy: FlushPolicy,
+    since_flush: SinceFlush,
+}
+
+impl CrashSafeRecorder {
+    /// Creates (truncates) `path` and writes the header and run metadata;
+    /// flushes by [`FlushPolicy::SIMULATED`].
+    pub fn create(
+        path: &std::path::Path,
+        options: &RecordOptions,
+        run: &RunMetadata,
+    ) -> Result<CrashSafeRecorder, RecordError> {
+        Ok(CrashSafeRecorder {
+            recorder: Recorder::create(path, options, run)?,
+            sampler: StateSampler::new(options.every),
+            states_recorded: 0,
+            policy: FlushPolicy::SIMULATED,
+            since_flush: SinceFlush::Work(0),
+        })
+    }
+
+    /// The node's recording: `path` created (it fails at once if it cannot
+    /// be written), every step the node publishes recorded, the topics
+    /// registered up front under the node's names (namespace and remaps
+    /// applied) with the QoS the node offers on them, flushed by
+    /// [`FlushPolicy::WALL_CLOCK`].
+    pub fn create_for_node(
+        path: &std::path::Path,
+        topics: &TopicNames,
+        run: &RunMetadata,
+    ) -> Result<CrashSafeRecorder, RecordError> {
+        let mut recorder = CrashSafeRecorder::create(path, &RecordOptions::default(), run)?;
+        recorder.recorder.add_topics(topics)?;
+        Ok(recorder.with_flush(FlushPolicy::WALL_CLOCK))
+    }
+
+    /// Flushes by `policy` from now on.
+    pub fn with_flush(mut self, policy: FlushPolicy) -> CrashSafeRecorder {
+        self.policy = policy;
+        self.since_flush = match policy {
+            FlushPolicy::ElementSteps(_) => SinceFlush::Work(0),
+            FlushPolicy::WallClock(_) => SinceFlush::Since(Instant::now()),
+        };
+        self
+    }
+
+    /// Records a command handed to the core at simulated time `time` [s],
+    /// raw as handed over, on its topic.
+    pub fn command(&mut self, time: f64, command: Command) -> Result<(), RecordError> {
+        match command {
+            Command::Speed(speed) => self.recorder.write_command(time, speed),
+            Command::HubRate(rate) => self.recorder.write_hub_rate_command(time, rate),
+        }
+    }
+
+    /// Records a length goal (`~/deploy_to`) handed to the core at
+    /// simulated time `time` [s].
+    pub fn length_goal(
+        &mut self,
+        time: f64,
+        goal: &crate::wire::LengthGoal,
+    ) -> Result<(), RecordError> {
+        self.recorder.write_length_goal(time, goal)
+    }
+
+    /// Records a `~/deploy_to` cancel whose brake (a 0 m/s command,
+    /// recorded with [`CrashSafeRecorder::command`]) was handed to the core
+    /// at simulated time `time` [s].
+    pub fn goal_cancel(
+        &mut self,
+        time: f64,
+        cancel: &crate::wire::GoalCancel,
+    ) -> Result<(), RecordError> {
+        self.recorder.write_goal_cancel(time, cancel)
+    }
+
+    /// Records the run's static transform ([`super::static_frames`]) at
+    /// simulated time `time` [s].
+    pub fn static_frames(
+        &mut self,
+        time: f64,
+        msg: &crate::wire::TFMessage,
+    ) -> Result<(), RecordError> {
+        self.recorder.write_tf_static(time, msg)
+    }
+
+    /// Records a `/diagnostics` message at simulated time `time` [s].
+    pub fn diagnostics(
+        &mut self,
+        time: f64,
+        msg: &crate::wire::DiagnosticArray,
+    ) -> Result<(), RecordError> {
+        self.recorder
+            .write_topic(Topic::Diagnostics, sim_time_nanos(time), msg)
+    }
+
+    /// Whether the recording keeps the state `snap`: `last` (the last
+    /// state of the run) unless its step was recorded already, any other
+    /// when the recording rate asks for it (the first state always).
+    pub fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
+        if last {
+            self.sampler.is_final_due(snap)
+        } else {
+            self.sampler.is_due(snap)
+        }
+    }
+
+    /// A step was run and its state is `snap`: records it as `step` (its
+    /// messages, encoded) when [`CrashSafeRecorder::wants_state`] asked for
+    /// it (`None` otherwise), and counts the step's work for the flush
+    /// policy ([`CrashSafeRecorder::worked`]).
+    pub fn state(
+        &mut self,
+        snap: &Snapshot,
+        step: Option<&StepEncoding>,
+    ) -> Result<(), RecordError> {
+        if let Some(step) = step {
+            self.write_state(snap, step)?;
+        }
+        self.worked(snap.elements.len().max(1) as u64)
+    }
+
+    /// `element_steps` of work were done since the last call: closes the
+    /// open chunk when the flush policy says it is time (by the work done,
+    /// or by the wall clock).
+    pub fn worked(&mut self, element_steps: u64) -> Result<(), RecordError> {
+        let due = match (self.policy, &mut self.since_flush) {
+            (FlushPolicy::ElementSteps(every), SinceFlush::Work(done)) => {
+                *done += element_steps;
+                *done >= every
+            }
+            (FlushPolicy::WallClock(every), SinceFlush::Since(last)) => last.elapsed() >= every,
+            // `with_flush` keeps the two in step.
+            _ => false,
+        };
+        if !due {
+            return Ok(());
+        }
+        self.since_flush = match self.policy {
+            FlushPolicy::ElementSteps(_) => SinceFlush::Work(0),
+            FlushPolicy::WallClock(_) => SinceFlush::Since(Instant::now()),
+        };
+        self.recorder.flush()
+    }
+
+    /// Writes the messages of the state `snap`, encoded as `step`, at its
+    /// simulated time, whatever the recording rate (the node records every
+    /// state it publishes).
+    pub fn write_state(&mut self, snap: &Snapshot, step: &StepEncoding) -> Result<(), RecordError> {
+        self.recorder
+            .write_step_encoding(sim_time_nanos(snap.time), step)?;
+        self.sampler.taken(snap);
+        self.states_recorded += 1;
+        Ok(())
+    }
+
+    /// The error of a state whose messages could not be encoded.
+    pub fn encode_error(&self, source: WireError) -> RecordError {
+        self.recorder.step_encode_error(source)
+    }
+
+    /// Records the last state `last` (encoded, when
+    /// [`CrashSafeRecorder::wants_state`] asked for it) and writes summary
+    /// and footer.
+    pub fn finish(
+        mut self,
+        last: Option<(&Snapshot, &StepEncoding)>,
+    ) -> Result<RecordSummary, RecordError> {
+        if let Some((snap, step)) = last {
+            self.write_state(snap, step)?;
+        }
+        let states_recorded = self.states_recorded;
+        let summary = self.recorder.finish()?;
+        Ok(RecordSummary {
+            states_recorded,
+            ..summary
+        })
+    }
+
+    /// The file name, as errors name it.
+    pub fn file(&self) -> &str {
+        self.recorder.file()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{topic_names, Recording};
+    use crate::wire::PublishedStep;
+
+    /// Records `states` states of a 4-element boom with `policy`, leaves
+    /// the recorder open (as a killed process would) and returns how many
+    /// states a reader finds in the file: what a crash keeps.
+    fn states_kept_by_a_crash(policy: FlushPolicy, states: u64, name: &str) -> usize {
+        let dir = std::env::temp_dir().join(format!("boomsim-recording-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        let p = crate::config::load(None, &["solver.elements=4".to_owned()])
+            .expect("the embedded default")
+            .params;
+        let mut sim = crate::core::Simulation::new(p).unwrap();
+        let mut recorder = CrashSafeRecorder::create_for_node(
+            &path,
+            &TopicNames::default(),
+            &RunMetadata::default(),
+        )
+        .unwrap()
+        .with_flush(policy);
+        let mut out = PublishedStep::default();
+        for _ in 0..states {
+            sim.step().unwrap();
+            let snap = sim.snapshot();
+            out.fill(&snap).unwrap();
+            recorder.write_state(&snap, &out.encoding).unwrap();
+            recorder.worked(4).unwrap();
+        }
+        let rec = Recording::open(&path).unwrap();
+        // Channels are written in the chunk of their first message.
+        let n = rec.channel(topic_names::STATE).map_or(0, |ch| {
+            rec.messages
+                .iter()
+                .filter(|m| m.channel_id == ch.id)
+                .count()
+        });
+        std::mem::forget(recorder);
+        let _ = std::fs::remove_file(&path);
+        n
+    }
+
+    /// The node's policy flushes by the wall clock, whatever the work: a
+    /// zero interval after every state (all on disk), one of an hour never
+    /// within the test (none on disk, the 1 MiB chunk not full); the
+    /// offline policy by the work, 12 element-steps being 3 states here.
+    #[test]
+    fn the_flush_policy_decides_what_a_crash_keeps() {
+        let hour = Duration::from_secs(3600);
+        let zero = FlushPolicy::WallClock(Duration::ZERO);
+        assert_eq!(states_kept_by_a_crash(zero, 5, "wall0.mcap"), 5);
+        let never = FlushPolicy::WallClock(hour);
+        assert_eq!(states_kept_by_a_crash(never, 5, "wall1h.mcap"), 0);
+        let work = FlushPolicy::ElementSteps(12);
+        assert_eq!(states_kept_by_a_crash(work, 7, "work.mcap"), 6);
+    }
+}
