@@ -16,15 +16,15 @@
 //! The rules for a command (refused when not finite, clamped to
 //! `deployment.max_speed` or `base.max_rate`) are the core's alone: the
 //! driver hands every received command to the core as it came
-//! ([`Command::hand_to`]) and reports what the core's [`CommandOutcome`]
-//! says; the commands it handed over at a boundary
-//! ([`Driver::handed_over`]) are what the recorder writes.
+//! ([`Inbox::hand_over`]) and reports what the core's [`CommandOutcome`]
+//! says; the commands it hands over at a boundary go, as it hands them
+//! over, to the recorder and the live view.
 
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{LengthGoal, LengthGoalError, Snapshot, SolverError};
-use crate::run::{Command, CommandRefusal, CommandSink};
+use crate::run::{Command, CommandRefusal, CommandSink, Inbox};
 
 use super::args::LogLevel;
 
@@ -159,12 +159,10 @@ pub struct DriverSettings {
     pub watchdog: Option<Duration>,
 }
 
-/// The node's state machine around a [`Solver`].
-pub struct Driver<S: Solver> {
-    sim: S,
-    settings: DriverSettings,
-    /// The state at the last publication tick (or at the failure).
-    snapshot: Snapshot,
+/// The core's verdicts on the commands handed over, counted and logged
+/// (rate-limited per kind), and the time since the last accepted speed
+/// (the watchdog's count).
+struct Verdicts {
     stats: CommandStats,
     last_command: Instant,
     watchdog_armed: bool,
@@ -173,234 +171,9 @@ pub struct Driver<S: Solver> {
     speed_clamped_log: LogRateLimit,
     rate_refused_log: LogRateLimit,
     rate_clamped_log: LogRateLimit,
-    failure: Option<SolverError>,
-    /// The commands handed to the core at the last boundary, in order.
-    handed_over: Vec<Command>,
-    /// Step cuts since the start.
-    step_cuts: u64,
-    /// A stop (0 m/s) to hand over at the next boundary (a cancelled goal).
-    stop_requested: bool,
-    /// The last boundary's handed-over commands end with a stop's 0 m/s.
-    stop_handed_over: bool,
 }
 
-impl<S: Solver> Driver<S> {
-    pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
-        let mut snapshot = Snapshot::default();
-        sim.write_snapshot(&mut snapshot);
-        Driver {
-            sim,
-            settings,
-            snapshot,
-            stats: CommandStats::default(),
-            last_command: now,
-            watchdog_armed: true,
-            speed_refused_log: LogRateLimit::default(),
-            speed_clamped_log: LogRateLimit::default(),
-            rate_refused_log: LogRateLimit::default(),
-            rate_clamped_log: LogRateLimit::default(),
-            failure: None,
-            handed_over: Vec::new(),
-            step_cuts: 0,
-            stop_requested: false,
-            stop_handed_over: false,
-        }
-    }
-
-    /// A length goal for the core (`~/deploy_to`), refused after a solver
-    /// failure; the reason if refused.
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, String> {
-        if let Some(f) = &self.failure {
-            return Err(format!("the solver has stopped: {f}"));
-        }
-        let goal = self
-            .sim
-            .set_length_goal(target, speed)
-            .map_err(|e| e.to_string())?;
-        // A stop asked for a goal this one preempts is void.
-        self.stop_requested = false;
-        Ok(goal)
-    }
-
-    /// Brakes to a stop: a command of 0 m/s handed over at the next
-    /// boundary, after the commands received (recorded like the
-    /// watchdog's zero).
-    pub fn request_stop(&mut self) {
-        self.stop_requested = true;
-    }
-
-    /// `~/reset`: the solver back to its initial state with the clock
-    /// going on, a failure forgotten, the watchdog restarted from `now`;
-    /// the snapshot is rewritten (publish it).
-    pub fn reset(&mut self, now: Instant) {
-        self.sim.restart_keeping_clock();
-        self.failure = None;
-        self.stop_requested = false;
-        self.last_command = now;
-        self.watchdog_armed = true;
-        self.sim.write_snapshot(&mut self.snapshot);
-    }
-
-    /// Step cuts since the start (`/diagnostics`).
-    pub fn step_cuts(&self) -> u64 {
-        self.step_cuts
-    }
-
-    /// The watchdog's timeout in force, and whether it has stopped the
-    /// boom since the last command.
-    pub fn watchdog_state(&self) -> (Option<Duration>, bool) {
-        (self.settings.watchdog, !self.watchdog_armed)
-    }
-
-    /// Publishes every this many steps from now on (a run-time
-    /// `publish_rate`).
-    pub fn set_publish_every(&mut self, steps: u64) {
-        self.settings.publish_every = steps.max(1);
-    }
-
-    /// A new watchdog timeout (`None`: off), counted from `now`.
-    pub fn set_watchdog(&mut self, watchdog: Option<Duration>, now: Instant) {
-        self.settings.watchdog = watchdog;
-        self.last_command = now;
-        self.watchdog_armed = true;
-    }
-
-    /// New drive limits, passed to the core (see [`Solver::set_drive_limits`]).
-    pub fn set_drive_limits(
-        &mut self,
-        max_speed: Option<f64>,
-        max_acceleration: Option<f64>,
-    ) -> Result<(), String> {
-        self.sim.set_drive_limits(max_speed, max_acceleration)
-    }
-
-    /// Writes the snapshot of the current state now (between publication
-    /// ticks: the state a pause holds).
-    pub fn refresh_snapshot(&mut self) {
-        self.sim.write_snapshot(&mut self.snapshot);
-    }
-
-    /// Restarts the watchdog's count from `now` (after a pause: the time
-    /// the clock was held does not count as time without commands).
-    pub fn restart_watchdog(&mut self, now: Instant) {
-        self.last_command = now;
-    }
-
-    /// The state at the last publication tick (or, once frozen, at the
-    /// failure). It is written only when it is published: a full snapshot
-    /// (forces, energies, velocities) costs about 40 % of a step, and the
-    /// node publishes every few steps.
-    pub fn snapshot(&self) -> &Snapshot {
-        &self.snapshot
-    }
-
-    /// Simulated time after the last step [s].
-    pub fn time(&self) -> f64 {
-        self.sim.time()
-    }
-
-    /// Steps completed.
-    pub fn steps(&self) -> u64 {
-        self.sim.steps()
-    }
-
-    pub fn stats(&self) -> CommandStats {
-        self.stats
-    }
-
-    pub fn sim(&self) -> &S {
-        &self.sim
-    }
-
-    /// The solver failure that froze the run, if any.
-    pub fn failure(&self) -> Option<&SolverError> {
-        self.failure.as_ref()
-    }
-
-    /// The commands handed to the core at the last boundary, in order, as
-    /// received (refused and clamped ones included) and the watchdog's
-    /// zero: what a recording of the run holds (the replay contract of
-    /// [`crate::run`]).
-    pub fn handed_over(&self) -> &[Command] {
-        &self.handed_over
-    }
-
-    /// Whether the last of [`Driver::handed_over`] is the 0 m/s of a stop
-    /// asked with [`Driver::request_stop`] (a cancel's brake).
-    pub fn stop_handed_over(&self) -> bool {
-        self.stop_handed_over
-    }
-
-    /// Closing counts of the kinds that fell quiet.
-    fn log_quiet_counts<const N: usize>(
-        kinds: [(&mut LogRateLimit, &str); N],
-        now: Instant,
-        log: &mut dyn FnMut(LogLevel, String),
-    ) {
-        for (limit, what) in kinds {
-            if let Some(n) = limit.quiet_count(now) {
-                log(
-                    LogLevel::Info,
-                    format!("{n} more {what} since the last such line"),
-                );
-            }
-        }
-    }
-
-    /// Hands `command` to the core and remembers it for the recorder.
-    fn hand_over(&mut self, command: Command) -> Result<CommandOutcome, CommandRefusal> {
-        self.handed_over.push(command);
-        command.hand_to(&mut self.sim)
-    }
-
-    /// Applies the commands received since the last boundary, in arrival
-    /// order, then a requested stop and the watchdog (which watches only
-    /// the deployment speed). `log` gets the lines for /rosout.
-    pub fn apply_commands(
-        &mut self,
-        commands: &[Command],
-        now: Instant,
-        log: &mut dyn FnMut(LogLevel, String),
-    ) {
-        self.handed_over.clear();
-        self.stop_handed_over = false;
-        for &command in commands {
-            self.stats.received += 1;
-            if self.failure.is_some() {
-                continue;
-            }
-            let outcome = self.hand_over(command);
-            self.report(command, outcome, now, log);
-        }
-        if std::mem::take(&mut self.stop_requested) && self.failure.is_none() {
-            // Zero is finite and within any limit: the core applies it.
-            let _ = self.hand_over(Command::Speed(0.0));
-            self.stop_handed_over = true;
-            self.last_command = now;
-        }
-        Self::log_quiet_counts(
-            [
-                (
-                    &mut self.speed_refused_log,
-                    "non-finite deploy_speed commands refused",
-                ),
-                (
-                    &mut self.speed_clamped_log,
-                    "over-limit deploy_speed commands clamped",
-                ),
-                (&mut self.rate_refused_log, "base_rate commands refused"),
-                (&mut self.rate_clamped_log, "base_rate commands clamped"),
-            ],
-            now,
-            log,
-        );
-        self.check_watchdog(now, log);
-    }
-
+impl Verdicts {
     /// Counts the core's verdict on a command handed over and logs a
     /// refused or clamped one (rate-limited per kind); an accepted speed
     /// re-arms the watchdog.
@@ -463,26 +236,253 @@ impl<S: Solver> Driver<S> {
         }
     }
 
-    fn check_watchdog(&mut self, now: Instant, log: &mut dyn FnMut(LogLevel, String)) {
+    /// Closing counts of the kinds that fell quiet.
+    fn log_quiet_counts(&mut self, now: Instant, log: &mut dyn FnMut(LogLevel, String)) {
+        for (limit, what) in [
+            (
+                &mut self.speed_refused_log,
+                "non-finite deploy_speed commands refused",
+            ),
+            (
+                &mut self.speed_clamped_log,
+                "over-limit deploy_speed commands clamped",
+            ),
+            (&mut self.rate_refused_log, "base_rate commands refused"),
+            (&mut self.rate_clamped_log, "base_rate commands clamped"),
+        ] {
+            if let Some(n) = limit.quiet_count(now) {
+                log(
+                    LogLevel::Info,
+                    format!("{n} more {what} since the last such line"),
+                );
+            }
+        }
+    }
+}
+
+/// The node's state machine around a [`Solver`].
+pub struct Driver<S: Solver> {
+    sim: S,
+    settings: DriverSettings,
+    /// The state at the last publication tick (or at the failure).
+    snapshot: Snapshot,
+    /// The core's verdicts on the commands, counted and logged, and the
+    /// watchdog's count.
+    verdicts: Verdicts,
+    failure: Option<SolverError>,
+    /// Step cuts since the start.
+    step_cuts: u64,
+    /// A stop (0 m/s) to hand over at the next boundary (a cancelled goal).
+    stop_requested: bool,
+    /// The last boundary's handed-over commands end with a stop's 0 m/s.
+    stop_handed_over: bool,
+}
+
+impl<S: Solver> Driver<S> {
+    pub fn new(sim: S, settings: DriverSettings, now: Instant) -> Self {
+        let mut snapshot = Snapshot::default();
+        sim.write_snapshot(&mut snapshot);
+        Driver {
+            sim,
+            settings,
+            snapshot,
+            verdicts: Verdicts {
+                stats: CommandStats::default(),
+                last_command: now,
+                watchdog_armed: true,
+                speed_refused_log: LogRateLimit::default(),
+                speed_clamped_log: LogRateLimit::default(),
+                rate_refused_log: LogRateLimit::default(),
+                rate_clamped_log: LogRateLimit::default(),
+            },
+            failure: None,
+            step_cuts: 0,
+            stop_requested: false,
+            stop_handed_over: false,
+        }
+    }
+
+    /// A length goal for the core (`~/deploy_to`), refused after a solver
+    /// failure; the reason if refused.
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, String> {
+        if let Some(f) = &self.failure {
+            return Err(format!("the solver has stopped: {f}"));
+        }
+        let goal = self
+            .sim
+            .set_length_goal(target, speed)
+            .map_err(|e| e.to_string())?;
+        // A stop asked for a goal this one preempts is void.
+        self.stop_requested = false;
+        Ok(goal)
+    }
+
+    /// Brakes to a stop: a command of 0 m/s handed over at the next
+    /// boundary, after the commands received (recorded like the
+    /// watchdog's zero).
+    pub fn request_stop(&mut self) {
+        self.stop_requested = true;
+    }
+
+    /// `~/reset`: the solver back to its initial state with the clock
+    /// going on, a failure forgotten, the watchdog restarted from `now`;
+    /// the snapshot is rewritten (publish it).
+    pub fn reset(&mut self, now: Instant) {
+        self.sim.restart_keeping_clock();
+        self.failure = None;
+        self.stop_requested = false;
+        self.verdicts.last_command = now;
+        self.verdicts.watchdog_armed = true;
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Step cuts since the start (`/diagnostics`).
+    pub fn step_cuts(&self) -> u64 {
+        self.step_cuts
+    }
+
+    /// The watchdog's timeout in force, and whether it has stopped the
+    /// boom since the last command.
+    pub fn watchdog_state(&self) -> (Option<Duration>, bool) {
+        (self.settings.watchdog, !self.verdicts.watchdog_armed)
+    }
+
+    /// Publishes every this many steps from now on (a run-time
+    /// `publish_rate`).
+    pub fn set_publish_every(&mut self, steps: u64) {
+        self.settings.publish_every = steps.max(1);
+    }
+
+    /// A new watchdog timeout (`None`: off), counted from `now`.
+    pub fn set_watchdog(&mut self, watchdog: Option<Duration>, now: Instant) {
+        self.settings.watchdog = watchdog;
+        self.verdicts.last_command = now;
+        self.verdicts.watchdog_armed = true;
+    }
+
+    /// New drive limits, passed to the core (see [`Solver::set_drive_limits`]).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), String> {
+        self.sim.set_drive_limits(max_speed, max_acceleration)
+    }
+
+    /// Writes the snapshot of the current state now (between publication
+    /// ticks: the state a pause holds).
+    pub fn refresh_snapshot(&mut self) {
+        self.sim.write_snapshot(&mut self.snapshot);
+    }
+
+    /// Restarts the watchdog's count from `now` (after a pause: the time
+    /// the clock was held does not count as time without commands).
+    pub fn restart_watchdog(&mut self, now: Instant) {
+        self.verdicts.last_command = now;
+    }
+
+    /// The state at the last publication tick (or, once frozen, at the
+    /// failure). It is written only when it is published: a full snapshot
+    /// (forces, energies, velocities) costs about 40 % of a step, and the
+    /// node publishes every few steps.
+    pub fn snapshot(&self) -> &Snapshot {
+        &self.snapshot
+    }
+
+    /// Simulated time after the last step [s].
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Steps completed.
+    pub fn steps(&self) -> u64 {
+        self.sim.steps()
+    }
+
+    pub fn stats(&self) -> CommandStats {
+        self.verdicts.stats
+    }
+
+    pub fn sim(&self) -> &S {
+        &self.sim
+    }
+
+    /// The solver failure that froze the run, if any.
+    pub fn failure(&self) -> Option<&SolverError> {
+        self.failure.as_ref()
+    }
+
+    /// Whether the last command the last boundary handed over is the 0 m/s
+    /// of a stop asked with [`Driver::request_stop`] (a cancel's brake).
+    pub fn stop_handed_over(&self) -> bool {
+        self.stop_handed_over
+    }
+
+    /// Hands the commands received since the last boundary to the core,
+    /// in arrival order ([`Inbox::hand_over`], the one hand-over of every
+    /// run), then a requested stop and the watchdog's zero (which watches
+    /// only the deployment speed), and empties `inbox`; after a solver
+    /// failure they are counted and dropped. `handed` sees every command
+    /// the core was handed, as handed over (what the recorder and the live
+    /// view get: the replay contract of [`crate::run`]); `log` gets the
+    /// lines for /rosout.
+    pub fn apply_commands(
+        &mut self,
+        inbox: &mut Inbox,
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+        handed: &mut dyn FnMut(Command),
+    ) {
+        self.stop_handed_over = false;
+        self.verdicts.stats.received += inbox.waiting().len() as u64;
+        if self.failure.is_some() {
+            inbox.clear();
+        } else {
+            let verdicts = &mut self.verdicts;
+            inbox.hand_over(&mut self.sim, |command, outcome| {
+                verdicts.report(command, outcome, now, log);
+                handed(command);
+            });
+        }
+        if std::mem::take(&mut self.stop_requested) && self.failure.is_none() {
+            // Zero is finite and within any limit: the core applies it.
+            let _ = Command::Speed(0.0).hand_to(&mut self.sim);
+            handed(Command::Speed(0.0));
+            self.stop_handed_over = true;
+            self.verdicts.last_command = now;
+        }
+        self.verdicts.log_quiet_counts(now, log);
+        self.check_watchdog(now, log, handed);
+    }
+    fn check_watchdog(
+        &mut self,
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+        handed: &mut dyn FnMut(Command),
+    ) {
         let Some(timeout) = self.settings.watchdog else {
             return;
         };
         if self.sim.has_length_goal() {
             // A goal is the boom's command: the count starts at its end.
-            self.last_command = now;
+            self.verdicts.last_command = now;
             return;
         }
-        if !self.watchdog_armed
+        if !self.verdicts.watchdog_armed
             || self.failure.is_some()
-            || now.duration_since(self.last_command) < timeout
+            || now.duration_since(self.verdicts.last_command) < timeout
         {
             return;
         }
-        self.watchdog_armed = false;
+        self.verdicts.watchdog_armed = false;
         if self.sim.commanded_speed() == 0.0 {
             return;
         }
-        self.stats.watchdog_trips += 1;
+        self.verdicts.stats.watchdog_trips += 1;
         log(
             LogLevel::Warn,
             format!(
@@ -492,7 +492,8 @@ impl<S: Solver> Driver<S> {
             ),
         );
         // Zero is finite and within any limit: the core applies it.
-        let _ = self.hand_over(Command::Speed(0.0));
+        let _ = Command::Speed(0.0).hand_to(&mut self.sim);
+        handed(Command::Speed(0.0));
     }
 
     /// Takes one step (unless frozen by an earlier failure).
@@ -543,6 +544,24 @@ mod tests {
 
     fn speeds(values: &[f64]) -> Vec<Command> {
         values.iter().map(|&v| Command::Speed(v)).collect()
+    }
+
+    /// The boundary at `now` with `commands` received: what was handed to
+    /// the core, in order.
+    fn apply<S: Solver>(
+        d: &mut Driver<S>,
+        commands: &[Command],
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) -> Vec<Command> {
+        let mut inbox = Inbox::default();
+        for &c in commands {
+            inbox.push(c);
+        }
+        let mut handed = Vec::new();
+        d.apply_commands(&mut inbox, now, log, &mut |c| handed.push(c));
+        assert!(inbox.waiting().is_empty());
+        handed
     }
 
     impl CommandSink for Kinematic {
@@ -663,7 +682,7 @@ mod tests {
         let mut log = |_l: LogLevel, s: String| lines.borrow_mut().push(s);
         let mut flood: Vec<f64> = (0..5000).map(|i| f64::from(i) * 1e-5).collect();
         flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
-        d.apply_commands(&speeds(&flood), t0, &mut log);
+        apply(&mut d, &speeds(&flood), t0, &mut log);
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: false });
         assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
         let s = d.snapshot();
@@ -673,7 +692,12 @@ mod tests {
         assert_eq!((st.received, st.rejected, st.clamped), (5006, 3, 2));
         // one line per kind; the rest are counted when the kind falls quiet
         assert_eq!(lines.borrow().len(), 2, "{lines:?}");
-        d.apply_commands(&speeds(&[0.01]), t0 + Duration::from_secs(1), &mut log);
+        apply(
+            &mut d,
+            &speeds(&[0.01]),
+            t0 + Duration::from_secs(1),
+            &mut log,
+        );
         let lines = lines.into_inner();
         assert_eq!(lines.len(), 4, "{lines:?}");
         assert!(lines[2].starts_with("2 more non-finite"), "{lines:?}");
@@ -694,10 +718,11 @@ mod tests {
         for i in 0..seconds * per_second {
             let now = t0 + Duration::from_secs_f64(f64::from(i) / f64::from(per_second));
             let bad = if i % 4 == 1 { f64::NAN } else { 1e308 };
-            d.apply_commands(&speeds(&[0.01, bad]), now, &mut log);
+            apply(&mut d, &speeds(&[0.01, bad]), now, &mut log);
         }
         // quiet afterwards: the closing counts
-        d.apply_commands(
+        apply(
+            &mut d,
             &speeds(&[0.01]),
             t0 + Duration::from_secs(u64::from(seconds) + 2),
             &mut log,
@@ -745,7 +770,7 @@ mod tests {
     fn over_limit_commands_are_clamped_to_max_speed() {
         let t0 = Instant::now();
         let mut d = Driver::new(kinematic(), settings(None), t0);
-        d.apply_commands(&speeds(&[-7.0]), t0, &mut |_, _| {});
+        apply(&mut d, &speeds(&[-7.0]), t0, &mut |_, _| {});
         d.advance(&mut |_, _| {});
         d.advance(&mut |_, _| {});
         assert_eq!(d.snapshot().commanded_speed, -0.1);
@@ -758,8 +783,7 @@ mod tests {
     fn the_values_handed_to_the_core_are_the_raw_ones_and_the_watchdog_zero() {
         let t0 = Instant::now();
         let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
-        d.apply_commands(&speeds(&[0.03, f64::NAN, -7.0]), t0, &mut |_, _| {});
-        let handed = d.handed_over();
+        let handed = apply(&mut d, &speeds(&[0.03, f64::NAN, -7.0]), t0, &mut |_, _| {});
         assert_eq!(handed.len(), 3);
         assert_eq!(
             (handed[0], handed[2]),
@@ -767,10 +791,10 @@ mod tests {
         );
         assert!(handed[1].value().is_nan());
         assert_eq!(d.sim().commanded_speed(), -0.1);
-        d.apply_commands(&[], t0 + Duration::from_millis(600), &mut |_, _| {});
-        assert_eq!(d.handed_over(), [Command::Speed(0.0)]);
-        d.apply_commands(&[], t0 + Duration::from_millis(700), &mut |_, _| {});
-        assert!(d.handed_over().is_empty());
+        let handed = apply(&mut d, &[], t0 + Duration::from_millis(600), &mut |_, _| {});
+        assert_eq!(handed, [Command::Speed(0.0)]);
+        let handed = apply(&mut d, &[], t0 + Duration::from_millis(700), &mut |_, _| {});
+        assert!(handed.is_empty());
     }
 
     #[test]
@@ -779,24 +803,30 @@ mod tests {
         let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
         let mut lines = Vec::new();
         let mut log = |_l: LogLevel, s: String| lines.push(s);
-        d.apply_commands(&[], t0 + Duration::from_millis(400), &mut log);
+        apply(&mut d, &[], t0 + Duration::from_millis(400), &mut log);
         d.advance(&mut log);
         d.advance(&mut log);
         assert_eq!(d.snapshot().commanded_speed, 0.05);
         for ms in [600, 700, 800] {
-            d.apply_commands(&[], t0 + Duration::from_millis(ms), &mut log);
+            apply(&mut d, &[], t0 + Duration::from_millis(ms), &mut log);
             d.advance(&mut log);
         }
         assert_eq!(d.snapshot().commanded_speed, 0.0);
         assert_eq!(d.stats().watchdog_trips, 1);
         assert_eq!(lines.len(), 1, "{lines:?}");
         // a new command re-arms it
-        d.apply_commands(
+        apply(
+            &mut d,
             &speeds(&[0.03]),
             t0 + Duration::from_millis(900),
             &mut |_, _| {},
         );
-        d.apply_commands(&[], t0 + Duration::from_millis(1500), &mut |_, _| {});
+        apply(
+            &mut d,
+            &[],
+            t0 + Duration::from_millis(1500),
+            &mut |_, _| {},
+        );
         assert_eq!(d.stats().watchdog_trips, 2);
     }
 
@@ -819,11 +849,8 @@ mod tests {
         let mut wall = t0;
         for _ in 0..100_000 {
             wall += Duration::from_secs(1);
-            d.apply_commands(&[], wall, &mut log);
-            assert!(
-                d.handed_over().is_empty(),
-                "the watchdog acted under a goal"
-            );
+            let handed = apply(&mut d, &[], wall, &mut log);
+            assert!(handed.is_empty(), "the watchdog acted under a goal");
             d.advance(&mut log);
             if !d.sim().has_length_goal() {
                 break;
@@ -834,19 +861,19 @@ mod tests {
         // A stop asked for: 0 handed over after the commands received.
         d.set_length_goal(target + 0.05, None).unwrap();
         d.request_stop();
-        d.apply_commands(&speeds(&[0.01]), wall, &mut |_, _| {});
-        assert_eq!(d.handed_over(), speeds(&[0.01, 0.0]));
+        let handed = apply(&mut d, &speeds(&[0.01]), wall, &mut |_, _| {});
+        assert_eq!(handed, speeds(&[0.01, 0.0]));
         assert!(d.stop_handed_over(), "the last 0 is the stop's");
         assert!(!d.sim().has_length_goal());
         // A goal accepted after the request voids it.
         d.request_stop();
         d.set_length_goal(target, None).unwrap();
-        d.apply_commands(&[], wall, &mut |_, _| {});
-        assert!(d.handed_over().is_empty() && d.sim().has_length_goal());
+        let handed = apply(&mut d, &[], wall, &mut |_, _| {});
+        assert!(handed.is_empty() && d.sim().has_length_goal());
         assert!(!d.stop_handed_over());
         // A 0 m/s received is not a stop's.
-        d.apply_commands(&speeds(&[0.0]), wall, &mut |_, _| {});
-        assert_eq!(d.handed_over(), [Command::Speed(0.0)]);
+        let handed = apply(&mut d, &speeds(&[0.0]), wall, &mut |_, _| {});
+        assert_eq!(handed, [Command::Speed(0.0)]);
         assert!(!d.stop_handed_over());
     }
 
@@ -864,7 +891,7 @@ mod tests {
         assert_eq!(d.advance(&mut log), Advance::Frozen);
         assert_eq!((d.snapshot().step, d.steps()), (2, 2));
         assert!(d.failure().is_some());
-        d.apply_commands(&speeds(&[0.01]), t0, &mut log);
+        apply(&mut d, &speeds(&[0.01]), t0, &mut log);
         assert_eq!(d.stats().received, 1);
         assert_eq!(errors, 1);
     }

@@ -4,9 +4,10 @@
 //! `boom/base_rate` into typed [`Command`]s, which wait in one [`Inbox`]
 //! (with those a GUI sends through the live view, after them) until the
 //! next step boundary, where the [`Driver`] hands each to the core
-//! ([`crate::core::Simulation::set_commanded_speed`],
-//! [`crate::core::Simulation::set_commanded_hub_rate`]) and the same
-//! values go to the recorder and the live view. It steps the solver in
+//! ([`crate::run::Inbox::hand_over`], the hand-over of the offline runs
+//! too) and the same values go to the recorder (the run's one
+//! [`crate::run::CrashSafeRecorder`], flushed by the wall clock) and the
+//! live view. It steps the solver in
 //! simulated time paced to a real-time factor ([`crate::run::Pacer`]) and
 //! turns snapshots into `/clock`, `boom/tip_pose`, `boom/shape`,
 //! `boom/state`, `/tf`, `joint_states` and `boom/markers` messages stamped
@@ -26,7 +27,8 @@
 //!   environment resolved into [`NodeSettings`];
 //! * [`driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
-//! * [`recorder`]: the run's MCAP recording;
+//! * [`recorder`]: the recording as the loop holds it (the run's
+//!   recorder and its first failure);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`player`]: the DDS side of `boomsim publish` (alias `replay
@@ -524,25 +526,23 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             status.print(&format!("[{level:?}] {msg}"));
         };
         let had_goal = self.driver.sim().has_length_goal();
-        self.driver
-            .apply_commands(self.inbox.waiting(), now, &mut log);
-        self.inbox.clear();
+        let (recording, live) = (&mut self.recording, &mut self.live);
+        let t = sim_time_nanos(boundary_time);
+        // Each command as handed to the core: recorded, then shown live.
+        let mut handed = |command: Command| {
+            recording.write(|r| r.command(boundary_time, command));
+            if let Some(live) = live.as_mut() {
+                let _ = live.publish_command(t, command.target(), command.value());
+            }
+        };
+        (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
         // (Ended after the step: `log` holds the status line till then.)
         let taken_over = self.goals.taken_over(had_goal, &self.driver);
-        for &command in self.driver.handed_over() {
-            self.recording.write(|r| r.command(boundary_time, command));
-        }
         // A cancel's brake handed over: the cancel recorded after it.
         let cancelled = self.goals.cancel_handed_over(&self.driver);
         if let Some(cancel) = cancelled {
             self.recording
                 .write(|r| r.goal_cancel(boundary_time, &cancel));
-        }
-        if let Some(live) = self.live.as_mut() {
-            let t = sim_time_nanos(boundary_time);
-            for &c in self.driver.handed_over() {
-                let _ = live.publish_command(t, c.target(), c.value());
-            }
         }
         let advanced = self.driver.advance(&mut log);
         if taken_over {

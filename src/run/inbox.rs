@@ -4,10 +4,11 @@
 //! the one inbox they wait in until the next step boundary.
 //!
 //! The sources push; the step boundary takes the inbox whole, in arrival
-//! order, and hands each command to the core with [`Command::hand_to`]
-//! (the one match from a command to the core's setter) and to the
-//! recorder and the live view as the same value: what is recorded is what
-//! was handed to the core (the replay contract of [`crate::run`]).
+//! order ([`Inbox::hand_over`]), and hands each command to the core with
+//! [`Command::hand_to`] (the one match from a command to the core's
+//! setter) and to the recorder and the live view as the same value: what
+//! is recorded is what was handed to the core (the replay contract of
+//! [`crate::run`]).
 
 use crate::core::dynamics::CommandOutcome;
 use crate::core::Simulation;
@@ -117,9 +118,26 @@ impl Inbox {
         })
     }
 
-    /// Empties the inbox (after its commands were handed over).
+    /// Empties the inbox without handing its commands over (a frozen
+    /// run's boundary).
     pub fn clear(&mut self) {
         self.waiting.clear();
+    }
+
+    /// The hand-over of a step boundary, the one of every run (offline and
+    /// the node's): each waiting command to `core` in arrival order, then
+    /// with the core's verdict to `handed` (which records it and shows it
+    /// live: what is recorded is what was handed over), and the inbox
+    /// emptied.
+    pub fn hand_over<C: CommandSink>(
+        &mut self,
+        core: &mut C,
+        mut handed: impl FnMut(Command, Result<CommandOutcome, CommandRefusal>),
+    ) {
+        for command in self.waiting.drain(..) {
+            let outcome = command.hand_to(core);
+            handed(command, outcome);
+        }
     }
 }
 

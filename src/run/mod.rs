@@ -7,10 +7,12 @@
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
-//! `replay --check`, the peaks of a sweep case). This loop is the only
-//! implementation of the replay contract below; the node keeps the
-//! recorder's side of it at its step boundaries
-//! ([`crate::node::driver`]).
+//! `replay --check`, the peaks of a sweep case). The replay contract below
+//! is this loop's and the node's alike: both hand the commands that came
+//! from outside to the core, the recorder and the live view through the
+//! one [`Inbox::hand_over`] (the node through its
+//! [`crate::node::driver`]), and record with the one
+//! [`CrashSafeRecorder`].
 //!
 //! # The command contract
 //!
@@ -73,8 +75,9 @@
 //!
 //! The sink is also a source of commands from outside the run
 //! (a GUI): at each step boundary, after the schedule's due commands, the
-//! loop takes the commands it received since the last boundary and hands
-//! them to the core in arrival order exactly as schedule commands are
+//! loop puts the commands it received since the last boundary into its
+//! [`Inbox`] and hands them over ([`Inbox::hand_over`], as the node
+//! does) to the core in arrival order exactly as schedule commands are
 //! handed over (the core refuses, clamps and counts them), records each at
 //! the simulated time of that boundary, and shows it to the observer. By
 //! the contract above a replay of that recording applies each before the
@@ -93,8 +96,8 @@
 //! [`ScheduledCommand`] is one with its log time), handed to the
 //! core by [`Command::hand_to`], the one match from a command to the
 //! core's setter (the schedule's, the live sink's, and the node's through
-//! its driver). The node keeps what it receives between two boundaries in
-//! an [`Inbox`].
+//! its driver). What comes from outside a run (the live sink's, the node's
+//! DDS topics) waits in an [`Inbox`] until the next boundary.
 
 pub mod compare;
 pub mod inbox;
@@ -254,8 +257,10 @@ pub struct OfflineRun {
     totals: RunTotals,
     live: Option<Box<dyn LiveSink>>,
     pacer: Option<Pacer>,
-    /// Commands taken from the live sink at a boundary (kept allocated).
+    /// Commands taken from the live sink at a boundary (kept allocated),
+    /// waiting in the inbox until they are handed over.
     incoming: Vec<(CommandTarget, f64)>,
+    inbox: Inbox,
     /// The messages of the last state handed out and their encoding,
     /// refilled once per state for the recorder and the live sink.
     out: PublishedStep,
@@ -278,6 +283,7 @@ impl OfflineRun {
             live: None,
             pacer: None,
             incoming: Vec::new(),
+            inbox: Inbox::default(),
             out: PublishedStep::default(),
         }
     }
@@ -467,19 +473,25 @@ impl OfflineRun {
             return Ok(());
         };
         live.received(&mut self.incoming);
-        for (target, value) in self.incoming.drain(..) {
-            let outcome = Command::new(target, value).hand_to(&mut self.sim);
-            self.totals.commands_applied += 1;
-            self.totals.live_commands += 1;
-            self.totals.commands_refused += u64::from(outcome.is_err());
-            if let Some(r) = self.recorder.as_mut() {
-                r.command(now, Command::new(target, value))?;
+        let commands = self.incoming.drain(..);
+        (self.inbox.sink()).extend(commands.map(|(target, value)| Command::new(target, value)));
+        let (recorder, totals) = (&mut self.recorder, &mut self.totals);
+        let mut result = Ok(());
+        self.inbox.hand_over(&mut self.sim, |command, outcome| {
+            totals.commands_applied += 1;
+            totals.live_commands += 1;
+            totals.commands_refused += u64::from(outcome.is_err());
+            if let (Some(r), true) = (recorder.as_mut(), result.is_ok()) {
+                result = r.command(now, command);
             }
-            live.command(now, target, value);
-            let command = ScheduledCommand::new(sim_time_nanos(now), target, value);
-            observer.command(&command, &outcome);
-        }
-        Ok(())
+            live.command(now, command.target(), command.value());
+            let scheduled = ScheduledCommand {
+                log_time: sim_time_nanos(now),
+                command,
+            };
+            observer.command(&scheduled, &outcome);
+        });
+        result
     }
 
     /// Hands the state `snap` (`last`: the run's last) to the live sink
