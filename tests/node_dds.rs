@@ -568,6 +568,49 @@ fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
     assert!(recorded_states(&record).len() > 10);
 }
 
+/// Regression test for the recording of a held node that no flush closed:
+/// the node flushed its recording only between steps, so one killed
+/// (SIGKILL) while its clock was held (`--start-paused`, as `replay
+/// --publish` starts it) lost its `/tf_static`, its first state and every
+/// `/diagnostics` since the start: the file held its header alone. The
+/// oracle is the killed node's file read back by the reader of complete
+/// chunks: the static transform, state 0 and the diagnostics of the first
+/// second are there (the wall-clock flush every 0.5 s closed them).
+#[test]
+fn a_node_killed_while_its_clock_is_held_keeps_what_it_recorded() {
+    if !in_private_netns("a_node_killed_while_its_clock_is_held_keeps_what_it_recorded") {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let record = scratch("held-kill.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let sets = sets(&[]);
+    let mut args = vec!["--record", &record_arg, "--start-paused"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for_first_state(&states, &mut got);
+    // /diagnostics once a wall second, then a flush within 0.5 s.
+    std::thread::sleep(Duration::from_millis(2500));
+    let _ = node.signal("-KILL");
+    let rec = boomsim::record::Recording::open(&record).unwrap();
+    let count = |topic: &str| {
+        rec.channel(topic).map_or(0, |ch| {
+            rec.messages
+                .iter()
+                .filter(|m| m.channel_id == ch.id)
+                .count()
+        })
+    };
+    assert_eq!(count("/tf_static"), 1, "the static transform was lost");
+    assert_eq!(count("/boom/state"), 1, "state 0 was lost (held: no step)");
+    assert!(count("/diagnostics") >= 1, "the diagnostics were lost");
+}
+
 /// Issue 12: a node whose recording failed on a full disk kept publishing
 /// (right) but said nothing and exited 0. The full disk is real: a 64 KiB
 /// tmpfs mounted in a private mount namespace of the node (inside the

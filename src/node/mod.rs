@@ -297,7 +297,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// loop is waiting for: commands (DDS, the live view) into the inbox,
     /// parameter requests answered and accepted changes applied,
     /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
-    /// `/diagnostics` once a second.
+    /// `/diagnostics` once a second, the recording flushed when due.
     fn poll_inputs(&mut self, now: Instant) {
         self.io.drain_commands(self.inbox.sink());
         self.drain_live_commands();
@@ -305,6 +305,22 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.apply_parameter_changes(now);
         self.publish_diagnostics(now);
         self.serve_requests(now);
+        self.keep_recording();
+    }
+
+    /// The recording's flush when its policy says so, at every poll (a
+    /// held or paused clock included: the recording of a node killed while
+    /// held lost its `/tf_static`, its first state and every
+    /// `/diagnostics` since the start, which no flush had closed), and a
+    /// failed recording said once and dropped.
+    fn keep_recording(&mut self) {
+        let elements = self.driver.snapshot().elements.len();
+        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time()) {
+            // Said once; the node goes on without the recording.
+            let msg = format!("{failure}; the node goes on publishing without it");
+            self.io.log(LogLevel::Error, &msg);
+            self.status.print(&msg);
+        }
     }
 
     /// The one wait of the loop: until `until` (or a signal), in short
@@ -655,22 +671,12 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Write errors, the recording's flush every
-    /// [`crate::run::FLUSH_WALL_TIME`] of wall time (or its end after a
-    /// failure), the status line.
+    /// Write errors and the status line (the recording's flush is
+    /// [`NodeLoop::keep_recording`]'s, at every poll).
     fn housekeeping(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
-        }
-        if let Some(failure) = self
-            .recording
-            .housekeeping(self.driver.snapshot().elements.len(), self.driver.time())
-        {
-            // Said once; the node goes on without the recording.
-            let msg = format!("{failure}; the node goes on publishing without it");
-            self.io.log(LogLevel::Error, &msg);
-            self.status.print(&msg);
         }
         let note = match self.driver.failure() {
             Some(_) => "  [SOLVER STOPPED]",
