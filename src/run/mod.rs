@@ -564,7 +564,7 @@ pub fn stored_config(rec: &Recording, sets: &[String]) -> Result<LoadedConfig, S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{topic_names, RecordOptions, RunMetadata};
+    use crate::record::{RecordOptions, RunMetadata};
 
     fn sim() -> Simulation {
         let cfg = crate::config::from_toml_str(
@@ -595,13 +595,7 @@ mod tests {
             OfflineRun::new(sim(), CommandSchedule::default(), 20).with_recorder(Some(recorder));
         assert!(matches!(run.run(&mut ()).unwrap(), RunEnd::Completed));
         // Not finished: the file is what a crash would leave.
-        let rec = Recording::open(&path).unwrap();
-        let n = rec.channel(topic_names::STATE).map_or(0, |ch| {
-            rec.messages
-                .iter()
-                .filter(|m| m.channel_id == ch.id)
-                .count()
-        });
+        let n = recording::states_on_disk(&path);
         std::mem::forget(run);
         let _ = std::fs::remove_file(&path);
         n

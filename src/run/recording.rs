@@ -260,10 +260,24 @@ impl CrashSafeRecorder {
     }
 }
 
+/// The states a reader finds in the recording at `path`, finished or
+/// not (what a crash keeps: channels are written in the chunk of their
+/// first message, so a file with no closed chunk has none).
+#[cfg(test)]
+pub(super) fn states_on_disk(path: &std::path::Path) -> usize {
+    let rec = crate::record::Recording::open(path).unwrap();
+    rec.channel(crate::record::topic_names::STATE)
+        .map_or(0, |ch| {
+            rec.messages
+                .iter()
+                .filter(|m| m.channel_id == ch.id)
+                .count()
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{topic_names, Recording};
     use crate::wire::PublishedStep;
 
     /// Records `states` states of a 4-element boom with `policy`, leaves
@@ -292,14 +306,7 @@ mod tests {
             recorder.write_state(&snap, &out.encoding).unwrap();
             recorder.worked(4).unwrap();
         }
-        let rec = Recording::open(&path).unwrap();
-        // Channels are written in the chunk of their first message.
-        let n = rec.channel(topic_names::STATE).map_or(0, |ch| {
-            rec.messages
-                .iter()
-                .filter(|m| m.channel_id == ch.id)
-                .count()
-        });
+        let n = states_on_disk(&path);
         std::mem::forget(recorder);
         let _ = std::fs::remove_file(&path);
         n
