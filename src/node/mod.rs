@@ -297,7 +297,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     /// loop is waiting for: commands (DDS, the live view) into the inbox,
     /// parameter requests answered and accepted changes applied,
     /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
-    /// `/diagnostics` once a second, the recording flushed when due.
+    /// `/diagnostics` once a second.
     fn poll_inputs(&mut self, now: Instant) {
         self.io.drain_commands(self.inbox.sink());
         self.drain_live_commands();
@@ -305,14 +305,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.apply_parameter_changes(now);
         self.publish_diagnostics(now);
         self.serve_requests(now);
-        self.keep_recording();
     }
 
-    /// The recording's flush when its policy says so, at every poll (a
-    /// held or paused clock included: the recording of a node killed while
-    /// held lost its `/tf_static`, its first state and every
+    /// The recording's flush when its policy says so, after every step
+    /// and at every poll of a held or paused clock (the recording of a node
+    /// killed while held lost its `/tf_static`, its first state and every
     /// `/diagnostics` since the start, which no flush had closed), and a
-    /// failed recording said once and dropped.
+    /// failed recording said once and dropped. (Not in the pacing's wait:
+    /// there the first flush came before the first step and delayed it, so
+    /// that a command sent after state 0 was handed over before step 1, as
+    /// `replay_publish_reproduces_a_node_recording` saw in two runs of
+    /// three on a loaded machine.)
     fn keep_recording(&mut self) {
         let elements = self.driver.snapshot().elements.len();
         if let Some(failure) = self.recording.housekeeping(elements, self.driver.time()) {
@@ -356,6 +359,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             std::thread::sleep(slice);
             let now = Instant::now();
             self.poll_inputs(now);
+            if until != Until::StepDue {
+                self.keep_recording();
+            }
             if until != Until::StepDue && now.duration_since(last_publish) >= Duration::from_secs(1)
             {
                 last_publish = now;
@@ -671,13 +677,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Write errors and the status line (the recording's flush is
-    /// [`NodeLoop::keep_recording`]'s, at every poll).
+    /// Write errors, the recording ([`NodeLoop::keep_recording`]), the
+    /// status line.
     fn housekeeping(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
+        self.keep_recording();
         let note = match self.driver.failure() {
             Some(_) => "  [SOLVER STOPPED]",
             None => "",
