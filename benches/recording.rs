@@ -1,6 +1,8 @@
 //! Recording throughput (criterion, `harness = false`): states per second
-//! written to MCAP by `Recorder::write_snapshot` (all state topics: boom
-//! state, tip pose, shape path, tf, clock; CDR-encoded, zstd chunks of the
+//! filled and encoded once (`PublishedStep::fill`) and written to MCAP by
+//! the run's recorder (`CrashSafeRecorder::write_state`; all state topics:
+//! boom state, tip pose, shape path, tf, clock, joint states, markers;
+//! CDR-encoded, zstd chunks of the
 //! default 1 MiB) for a beam of N elements. The output goes to a sink that
 //! counts and discards bytes, so the figure is encoding + compression, not
 //! the disk. The snapshot is built in memory from a short simulation of
@@ -24,10 +26,10 @@ use std::time::Duration;
 
 use boomsim::core::{Simulation, Snapshot};
 use boomsim::record::{
-    topic_names, Keep, RecordOptions, Recorder, Recording, RecordingStream, RunMetadata,
-    TopicStream,
+    topic_names, Keep, RecordOptions, Recording, RecordingStream, RunMetadata, TopicStream,
 };
-use boomsim::wire::BoomState;
+use boomsim::run::CrashSafeRecorder;
+use boomsim::wire::{BoomState, PublishedStep};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 fn snapshot(elements: usize) -> Snapshot {
@@ -47,7 +49,8 @@ fn recording(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for n in [6, 96, 1536] {
         let mut snap = snapshot(n);
-        let mut recorder = Recorder::new(
+        let mut out = PublishedStep::default();
+        let mut recorder = CrashSafeRecorder::new(
             Sink::default(),
             "bench sink".into(),
             &RecordOptions::default(),
@@ -58,13 +61,10 @@ fn recording(c: &mut Criterion) {
             b.iter(|| {
                 snap.step += 1;
                 snap.time += 1e-4;
-                recorder.write_snapshot(black_box(&snap)).expect("write")
+                out.fill(black_box(&snap)).expect("encode");
+                recorder.write_state(&snap, &out.encoding).expect("write")
             })
         });
-        println!(
-            "recording/write_snapshot/{n}: {} messages written",
-            recorder.message_count()
-        );
     }
     group.finish();
 }
@@ -72,7 +72,8 @@ fn recording(c: &mut Criterion) {
 /// A finished recording of `steps` snapshots of an `elements`-element beam.
 fn recorded(elements: usize, steps: u64) -> Vec<u8> {
     let mut snap = snapshot(elements);
-    let mut recorder = Recorder::new(
+    let mut out = PublishedStep::default();
+    let mut recorder = CrashSafeRecorder::new(
         std::io::Cursor::new(Vec::new()),
         "bench buffer".into(),
         &RecordOptions::default(),
@@ -82,9 +83,10 @@ fn recorded(elements: usize, steps: u64) -> Vec<u8> {
     for _ in 0..steps {
         snap.step += 1;
         snap.time += 1e-4;
-        recorder.write_snapshot(&snap).expect("write");
+        out.fill(&snap).expect("encode");
+        recorder.write_state(&snap, &out.encoding).expect("write");
     }
-    let (_, cursor) = recorder.finish_into_inner().expect("finish");
+    let (_, cursor) = recorder.finish_into_inner(None).expect("finish");
     cursor.into_inner()
 }
 

@@ -377,7 +377,8 @@ fn info_and_plot_refuse_a_file_that_is_not_mcap() {
 #[test]
 fn info_prints_the_last_energy_balance_and_guide_reaction() {
     let path = tmp("info-reaction.mcap");
-    let mut rec = boomsim::record::Recorder::create(
+    let mut out = boomsim::wire::PublishedStep::default();
+    let mut rec = boomsim::run::CrashSafeRecorder::create(
         &path,
         &Default::default(),
         &boomsim::record::RunMetadata::default(),
@@ -388,7 +389,8 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
         elements: vec![Default::default(); 2],
         ..Default::default()
     };
-    rec.write_step(&snap).unwrap();
+    out.fill(&snap).unwrap();
+    rec.write_state(&snap, &out.encoding).unwrap();
     snap.time = 0.5;
     snap.step = 1;
     snap.energy_balance.change = 1.25e-3;
@@ -397,8 +399,8 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
     snap.reaction.axial_force = 4.5;
     snap.reaction.transverse_force = -0.75;
     snap.reaction.moment = 0.125;
-    rec.write_step(&snap).unwrap();
-    rec.finish().unwrap();
+    out.fill(&snap).unwrap();
+    rec.finish(Some((&snap, &out.encoding))).unwrap();
     let o = boomsim(&["info", "--no-config", path.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);

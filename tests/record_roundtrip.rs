@@ -1,13 +1,13 @@
 //! Recording and reading back give back exactly what was written.
 //!
 //! Oracle: the messages themselves. Every message put into a recording
-//! (through the general `write` API and the `write_step` convenience) is
+//! (through the general `write` API and the run's recorder) is
 //! kept on the side; reading the file back must give the same topics,
 //! types, log times and, after CDR decoding, messages equal to the kept
 //! ones. Equality is exact: CDR stores f64 bit for bit. Damaged files must
 //! give back exactly the messages of their complete chunks.
 
-use std::io::Cursor;
+use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
 use boomsim::core::{
@@ -17,7 +17,27 @@ use boomsim::record::{
     run_keys, topic_names, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
     RunMetadata, RUN_METADATA,
 };
-use boomsim::wire::{self, BoomState, Clock, Float64, NavPath, PoseStamped, TFMessage};
+use boomsim::run::{Command, CrashSafeRecorder};
+use boomsim::wire::{
+    self, BoomState, Clock, Float64, NavPath, PoseStamped, PublishedStep, TFMessage,
+};
+
+/// Records `s` with the run's recorder if its rate asks for it (`last`:
+/// the run's last state), its messages encoded once as a run encodes
+/// them; whether it did.
+fn record_state<W: Write + Seek>(
+    rec: &mut CrashSafeRecorder<W>,
+    out: &mut PublishedStep,
+    s: &Snapshot,
+    last: bool,
+) -> bool {
+    if !rec.wants_state(s, last) {
+        return false;
+    }
+    out.fill(s).unwrap();
+    rec.write_state(s, &out.encoding).unwrap();
+    true
+}
 
 /// A made-up but varied state: a curling beam of `n` elements at step k.
 fn snapshot(step: u64, n: usize) -> Snapshot {
@@ -153,7 +173,8 @@ impl Expected {
 }
 
 fn record(steps: u64, every: RecordEvery, chunk_size: u64) -> (Vec<u8>, Expected) {
-    let mut rec = Recorder::new(
+    let mut out = PublishedStep::default();
+    let mut rec = CrashSafeRecorder::new(
         Cursor::new(Vec::new()),
         "memory".into(),
         &RecordOptions { every, chunk_size },
@@ -165,7 +186,8 @@ fn record(steps: u64, every: RecordEvery, chunk_size: u64) -> (Vec<u8>, Expected
     for k in 0..steps {
         let s = snapshot(k, 6);
         if last_speed != Some(s.commanded_speed) {
-            rec.write_command(s.time, s.commanded_speed).unwrap();
+            rec.command(s.time, Command::Speed(s.commanded_speed))
+                .unwrap();
             expected.speeds.push((
                 wire::sim_time_nanos(s.time),
                 Float64 {
@@ -174,15 +196,15 @@ fn record(steps: u64, every: RecordEvery, chunk_size: u64) -> (Vec<u8>, Expected
             ));
             last_speed = Some(s.commanded_speed);
         }
-        if rec.write_step(&s).unwrap() {
+        if record_state(&mut rec, &mut out, &s, false) {
             expected.add(&s);
         }
     }
     let last = snapshot(steps - 1, 6);
-    if rec.write_final(&last).unwrap() {
+    if record_state(&mut rec, &mut out, &last, true) {
         expected.add(&last);
     }
-    let (summary, cursor) = rec.finish_into_inner().unwrap();
+    let (summary, cursor) = rec.finish_into_inner(None).unwrap();
     assert_eq!(summary.states_recorded as usize, expected.states.len());
     (cursor.into_inner(), expected)
 }
@@ -331,7 +353,8 @@ fn record_interval_in_sim_time_keeps_one_state_per_interval() {
 fn truncated_file_yields_the_messages_of_its_complete_chunks() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
     let path = dir.join("truncated-source.mcap");
-    let mut rec = Recorder::create(
+    let mut out = PublishedStep::default();
+    let mut rec = CrashSafeRecorder::create(
         &path,
         &RecordOptions {
             every: RecordEvery::Steps(1),
@@ -343,7 +366,7 @@ fn truncated_file_yields_the_messages_of_its_complete_chunks() {
     let mut expected = Expected::default();
     for k in 0..40 {
         let s = snapshot(k, 6);
-        rec.write_step(&s).unwrap();
+        assert!(record_state(&mut rec, &mut out, &s, false));
         expected.add(&s);
     }
     rec.flush().unwrap();
@@ -352,7 +375,7 @@ fn truncated_file_yields_the_messages_of_its_complete_chunks() {
     // below the 1 MiB chunk size: the open chunk gets compressed blocks on
     // disk but is never closed.
     for k in 40..240 {
-        rec.write_step(&snapshot(k, 6)).unwrap();
+        assert!(record_state(&mut rec, &mut out, &snapshot(k, 6), false));
     }
     // The state of the file on disk when the process is killed here.
     let at_kill = std::fs::read(&path).unwrap();

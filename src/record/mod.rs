@@ -28,8 +28,8 @@ use std::path::{Path, PathBuf};
 use crate::core::Snapshot;
 use crate::wire::topics::{self as table, Topic, TopicNames};
 use crate::wire::{
-    self, convert, schema, sim_time_nanos, PublishedStep, RosMessage, SchemaError, StepEncoding,
-    TFMessage, WireError,
+    self, convert, schema, sim_time_nanos, RosMessage, SchemaError, StepEncoding, TFMessage,
+    WireError,
 };
 
 pub use crate::wire::qos::{Durability, Qos, Reliability};
@@ -86,7 +86,8 @@ pub fn solver_version() -> String {
     format!("boomsim {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// How often [`Recorder::write_step`] records a snapshot.
+/// How often a run's recorder ([`crate::run::CrashSafeRecorder`]) records
+/// a state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RecordEvery {
     /// Every k-th step (k >= 1), counting from step 0.
@@ -271,7 +272,7 @@ struct OtherChannel {
     type_name: String,
 }
 
-/// Counts of a finished recording.
+/// Counts of a finished recording of a run.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RecordSummary {
     pub message_count: u64,
@@ -280,7 +281,10 @@ pub struct RecordSummary {
 
 /// An MCAP writer in rosbag2 form with a typed, general API
 /// ([`Recorder::write`]: a message of a wire type on a topic at a time) and
-/// the convenience [`Recorder::write_step`] for a core [`Snapshot`].
+/// [`Recorder::write_step_encoding`] for the messages of a step, encoded
+/// once by the run ([`crate::wire::PublishedStep`]). Which states are
+/// recorded, and when the chunk is closed, is the run's recorder's
+/// ([`crate::run::CrashSafeRecorder`]).
 ///
 /// A topic of the table ([`Topic`]) has its channel by row: registered on
 /// first use (or up front, [`Recorder::add_topics`]) under the recorder's
@@ -296,13 +300,8 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     /// Channels of topics outside the table, by name.
     others: HashMap<String, OtherChannel>,
     buf: Vec<u8>,
-    /// The messages of the last recorded snapshot and their encoding
-    /// (reused, see [`PublishedStep::fill`]).
-    step: PublishedStep,
     names: TopicNames,
-    sampler: StateSampler,
     message_count: u64,
-    states_recorded: u64,
     poisoned: bool,
 }
 
@@ -383,11 +382,8 @@ impl<W: Write + Seek> Recorder<W> {
             table: [None; Topic::COUNT],
             others: HashMap::new(),
             buf: Vec::new(),
-            step: PublishedStep::default(),
             names: TopicNames::default(),
-            sampler: StateSampler::new(options.every),
             message_count: 0,
-            states_recorded: 0,
             poisoned: false,
         };
         let mut metadata = BTreeMap::new();
@@ -643,42 +639,6 @@ impl<W: Write + Seek> Recorder<W> {
         result
     }
 
-    /// Records `snap` if the recording rate asks for it (the first snapshot
-    /// always); returns whether it did.
-    pub fn write_step(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
-        let due = self.sampler.is_due(snap);
-        if due {
-            self.write_snapshot(snap)?;
-        }
-        Ok(due)
-    }
-
-    /// Records `snap` unless this step was recorded already: call it with
-    /// the last state of a run so the file ends with it.
-    pub fn write_final(&mut self, snap: &Snapshot) -> Result<bool, RecordError> {
-        if !self.sampler.is_final_due(snap) {
-            return Ok(false);
-        }
-        self.write_snapshot(snap)?;
-        Ok(true)
-    }
-
-    /// Records `snap` on all state topics now, whatever the rate.
-    pub fn write_snapshot(&mut self, snap: &Snapshot) -> Result<(), RecordError> {
-        if let Err(source) = self.step.fill(snap) {
-            return Err(self.step_encode_error(source));
-        }
-        // Taken out for the writes and put back: an empty encoding holds
-        // no allocation.
-        let encoding = std::mem::take(&mut self.step.encoding);
-        let result = self.write_step_encoding(sim_time_nanos(snap.time), &encoding);
-        self.step.encoding = encoding;
-        result?;
-        self.sampler.taken(snap);
-        self.states_recorded += 1;
-        Ok(())
-    }
-
     /// A message of a step that could not be encoded.
     pub fn step_encode_error(&self, source: WireError) -> RecordError {
         RecordError::Encode {
@@ -775,20 +735,18 @@ impl<W: Write + Seek> Recorder<W> {
         self.mcap(r)
     }
 
-    /// Writes the summary and footer and flushes the file.
-    pub fn finish(self) -> Result<RecordSummary, RecordError> {
-        self.finish_into_inner().map(|(summary, _)| summary)
+    /// Writes the summary and footer and flushes the file; returns the
+    /// number of messages written.
+    pub fn finish(self) -> Result<u64, RecordError> {
+        self.finish_into_inner().map(|(messages, _)| messages)
     }
 
     /// As [`Recorder::finish`], handing back the underlying writer.
-    pub fn finish_into_inner(mut self) -> Result<(RecordSummary, W), RecordError> {
+    pub fn finish_into_inner(mut self) -> Result<(u64, W), RecordError> {
         self.check()?;
         let r = self.writer.finish();
         self.mcap(r)?;
-        let summary = RecordSummary {
-            message_count: self.message_count,
-            states_recorded: self.states_recorded,
-        };
+        let summary = self.message_count;
         let mut inner = self.writer.into_inner();
         inner.flush().map_err(|e| RecordError::Mcap {
             file: self.file.clone(),

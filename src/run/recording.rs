@@ -19,6 +19,8 @@
 //!   [`FLUSH_WALL_TIME`] of wall time (its file is not reproducible byte
 //!   for byte anyway: what arrives when is not).
 
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
 use std::time::{Duration, Instant};
 
 use crate::core::Snapshot;
@@ -69,9 +71,10 @@ enum SinceFlush {
     Since(Instant),
 }
 
-/// The recorder of a run (see the module docs).
-pub struct CrashSafeRecorder {
-    recorder: Recorder,
+/// The recorder of a run (see the module docs), on a file or, for tests
+/// and benches, any seekable writer.
+pub struct CrashSafeRecorder<W: Write + Seek = BufWriter<File>> {
+    recorder: Recorder<W>,
     /// Which states the recording keeps (the first, then its rate's).
     sampler: StateSampler,
     states_recorded: u64,
@@ -87,13 +90,8 @@ impl CrashSafeRecorder {
         options: &RecordOptions,
         run: &RunMetadata,
     ) -> Result<CrashSafeRecorder, RecordError> {
-        Ok(CrashSafeRecorder {
-            recorder: Recorder::create(path, options, run)?,
-            sampler: StateSampler::new(options.every),
-            states_recorded: 0,
-            policy: FlushPolicy::SIMULATED,
-            since_flush: SinceFlush::Work(0),
-        })
+        let recorder = Recorder::create(path, options, run)?;
+        Ok(CrashSafeRecorder::around(recorder, options))
     }
 
     /// The node's recording: `path` created (it fails at once if it cannot
@@ -110,9 +108,33 @@ impl CrashSafeRecorder {
         recorder.recorder.add_topics(topics)?;
         Ok(recorder.with_flush(FlushPolicy::WALL_CLOCK))
     }
+}
+
+impl<W: Write + Seek> CrashSafeRecorder<W> {
+    /// A recorder on `writer` (`file` names it in errors), flushed by
+    /// [`FlushPolicy::SIMULATED`].
+    pub fn new(
+        writer: W,
+        file: String,
+        options: &RecordOptions,
+        run: &RunMetadata,
+    ) -> Result<CrashSafeRecorder<W>, RecordError> {
+        let recorder = Recorder::new(writer, file, options, run)?;
+        Ok(CrashSafeRecorder::around(recorder, options))
+    }
+
+    fn around(recorder: Recorder<W>, options: &RecordOptions) -> CrashSafeRecorder<W> {
+        CrashSafeRecorder {
+            recorder,
+            sampler: StateSampler::new(options.every),
+            states_recorded: 0,
+            policy: FlushPolicy::SIMULATED,
+            since_flush: SinceFlush::Work(0),
+        }
+    }
 
     /// Flushes by `policy` from now on.
-    pub fn with_flush(mut self, policy: FlushPolicy) -> CrashSafeRecorder {
+    pub fn with_flush(mut self, policy: FlushPolicy) -> CrashSafeRecorder<W> {
         self.policy = policy;
         self.since_flush = match policy {
             FlushPolicy::ElementSteps(_) => SinceFlush::Work(0),
@@ -240,18 +262,42 @@ impl CrashSafeRecorder {
     /// [`CrashSafeRecorder::wants_state`] asked for it) and writes summary
     /// and footer.
     pub fn finish(
-        mut self,
+        self,
         last: Option<(&Snapshot, &StepEncoding)>,
     ) -> Result<RecordSummary, RecordError> {
+        self.finish_into_inner(last).map(|(summary, _)| summary)
+    }
+
+    /// As [`CrashSafeRecorder::finish`], handing back the writer.
+    pub fn finish_into_inner(
+        mut self,
+        last: Option<(&Snapshot, &StepEncoding)>,
+    ) -> Result<(RecordSummary, W), RecordError> {
         if let Some((snap, step)) = last {
             self.write_state(snap, step)?;
         }
-        let states_recorded = self.states_recorded;
-        let summary = self.recorder.finish()?;
-        Ok(RecordSummary {
-            states_recorded,
-            ..summary
-        })
+        let (message_count, writer) = self.recorder.finish_into_inner()?;
+        let summary = RecordSummary {
+            message_count,
+            states_recorded: self.states_recorded,
+        };
+        Ok((summary, writer))
+    }
+
+    /// Writes `msg` on `topic` at `log_time` [ns], a topic of the table or
+    /// any other ([`Recorder::write`]).
+    pub fn write<T: crate::wire::RosMessage>(
+        &mut self,
+        topic: &str,
+        log_time: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        self.recorder.write(topic, log_time, msg)
+    }
+
+    /// Closes the open chunk now, whatever the policy.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.recorder.flush()
     }
 
     /// The file name, as errors name it.
