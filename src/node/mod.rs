@@ -4,9 +4,10 @@
 //! `boom/base_rate` into typed [`Command`]s, which wait in one [`Inbox`]
 //! (with those a GUI sends through the live view, after them) until the
 //! next step boundary, where the [`Driver`] hands each to the core
-//! ([`crate::core::Simulation::set_commanded_speed`],
-//! [`crate::core::Simulation::set_commanded_hub_rate`]) and the same
-//! values go to the recorder and the live view. It steps the solver in
+//! ([`crate::run::Inbox::hand_over`], the hand-over of the offline runs
+//! too) and the same values go to the recorder (the run's one
+//! [`crate::run::CrashSafeRecorder`], flushed by the wall clock) and the
+//! live view. It steps the solver in
 //! simulated time paced to a real-time factor ([`crate::run::Pacer`]) and
 //! turns snapshots into `/clock`, `boom/tip_pose`, `boom/shape`,
 //! `boom/state`, `/tf`, `joint_states` and `boom/markers` messages stamped
@@ -26,7 +27,8 @@
 //!   environment resolved into [`NodeSettings`];
 //! * [`driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
-//! * [`recorder`]: the run's MCAP recording;
+//! * [`recorder`]: the recording as the loop holds it (the run's
+//!   recorder and its first failure);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`player`]: the DDS side of `boomsim publish` (alias `replay
@@ -69,12 +71,11 @@ pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
-pub use recorder::NodeRecorder;
 use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
 use crate::live::{LiveCommand, LiveServer};
-use crate::run::{Command, Inbox, Pacer, StopFlag};
+use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
@@ -131,7 +132,7 @@ pub fn run<S: Solver>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    recorder: Option<NodeRecorder>,
+    recorder: Option<CrashSafeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
     run_with_live(sim, settings, extra_parameters, recorder, None, stop)
@@ -143,7 +144,7 @@ pub fn run_with_live<S: Solver>(
     sim: S,
     settings: &NodeSettings,
     extra_parameters: &[(String, ParameterValue)],
-    recorder: Option<NodeRecorder>,
+    recorder: Option<CrashSafeRecorder>,
     live: Option<LiveServer>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
@@ -225,7 +226,12 @@ struct NodeLoop<'a, S: Solver> {
 }
 
 impl<'a, S: Solver> NodeLoop<'a, S> {
-    fn new(sim: S, settings: &'a NodeSettings, io: RosIo, recorder: Option<NodeRecorder>) -> Self {
+    fn new(
+        sim: S,
+        settings: &'a NodeSettings,
+        io: RosIo,
+        recorder: Option<CrashSafeRecorder>,
+    ) -> Self {
         let time_step = sim.time_step();
         let start = Instant::now();
         let driver = Driver::new(
@@ -249,7 +255,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                     .as_ref()
                     .map(|p| p.display().to_string())
                     .unwrap_or_default(),
-                start,
             ),
             last_frozen_publish: start,
             inbox: Inbox::default(),
@@ -302,6 +307,25 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.serve_requests(now);
     }
 
+    /// The recording's flush when its policy says so, after every step
+    /// and at every poll of a held or paused clock (the recording of a node
+    /// killed while held lost its `/tf_static`, its first state and every
+    /// `/diagnostics` since the start, which no flush had closed), and a
+    /// failed recording said once and dropped. (Not in the pacing's wait:
+    /// there the first flush came before the first step and delayed it, so
+    /// that a command sent after state 0 was handed over before step 1, as
+    /// `replay_publish_reproduces_a_node_recording` saw in two runs of
+    /// three on a loaded machine.)
+    fn keep_recording(&mut self) {
+        let elements = self.driver.snapshot().elements.len();
+        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time()) {
+            // Said once; the node goes on without the recording.
+            let msg = format!("{failure}; the node goes on publishing without it");
+            self.io.log(LogLevel::Error, &msg);
+            self.status.print(&msg);
+        }
+    }
+
     /// The one wait of the loop: until `until` (or a signal), in short
     /// sleeps, polling every input after each ([`NodeLoop::poll_inputs`]).
     /// While the clock is held (the first command, a pause) the state is
@@ -335,6 +359,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             std::thread::sleep(slice);
             let now = Instant::now();
             self.poll_inputs(now);
+            if until != Until::StepDue {
+                self.keep_recording();
+            }
             if until != Until::StepDue && now.duration_since(last_publish) >= Duration::from_secs(1)
             {
                 last_publish = now;
@@ -379,8 +406,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// Records this tick's messages, then publishes them.
     fn record_and_publish(&mut self) {
-        let time = self.driver.snapshot().time;
-        self.recording.write(|r| r.tick(&self.out.encoding, time));
+        let snap = self.driver.snapshot();
+        self.recording
+            .write(|r| r.write_state(snap, &self.out.encoding));
         self.publish_unrecorded();
     }
 
@@ -403,7 +431,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
-        self.recording.write(|r| r.tf_static(snap.time, &tf_static));
+        self.recording
+            .write(|r| r.static_frames(snap.time, &tf_static));
         if let Some(live) = self.live.as_mut() {
             let _ = live.publish_message(
                 crate::wire::Topic::TfStatic,
@@ -519,25 +548,23 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             status.print(&format!("[{level:?}] {msg}"));
         };
         let had_goal = self.driver.sim().has_length_goal();
-        self.driver
-            .apply_commands(self.inbox.waiting(), now, &mut log);
-        self.inbox.clear();
+        let (recording, live) = (&mut self.recording, &mut self.live);
+        let t = sim_time_nanos(boundary_time);
+        // Each command as handed to the core: recorded, then shown live.
+        let mut handed = |command: Command| {
+            recording.write(|r| r.command(boundary_time, command));
+            if let Some(live) = live.as_mut() {
+                let _ = live.publish_command(t, command.target(), command.value());
+            }
+        };
+        (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
         // (Ended after the step: `log` holds the status line till then.)
         let taken_over = self.goals.taken_over(had_goal, &self.driver);
-        for &command in self.driver.handed_over() {
-            self.recording.write(|r| r.command(boundary_time, command));
-        }
         // A cancel's brake handed over: the cancel recorded after it.
         let cancelled = self.goals.cancel_handed_over(&self.driver);
         if let Some(cancel) = cancelled {
             self.recording
                 .write(|r| r.goal_cancel(boundary_time, &cancel));
-        }
-        if let Some(live) = self.live.as_mut() {
-            let t = sim_time_nanos(boundary_time);
-            for &c in self.driver.handed_over() {
-                let _ = live.publish_command(t, c.target(), c.value());
-            }
         }
         let advanced = self.driver.advance(&mut log);
         if taken_over {
@@ -650,20 +677,14 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Write errors, the recording's flush every
-    /// [`recorder::FLUSH_EVERY`] of wall time (or its end after a
-    /// failure), the status line.
+    /// Write errors, the recording ([`NodeLoop::keep_recording`]), the
+    /// status line.
     fn housekeeping(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        if let Some(failure) = self.recording.housekeeping(now, self.driver.time()) {
-            // Said once; the node goes on without the recording.
-            let msg = format!("{failure}; the node goes on publishing without it");
-            self.io.log(LogLevel::Error, &msg);
-            self.status.print(&msg);
-        }
+        self.keep_recording();
         let note = match self.driver.failure() {
             Some(_) => "  [SOLVER STOPPED]",
             None => "",
