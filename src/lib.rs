@@ -13,9 +13,10 @@
 //!   interfaces, the topic table, the core's snapshots turned into
 //!   messages, their CDR encoding and `ros2msg` schemas.
 //! * [`record`]: MCAP recording in rosbag2 form (mcap) and reading back.
-//! * [`run`]: a run of the simulation (the one step loop, the command
-//!   schedule and the typed commands, the replay contract, the pacer, the
-//!   stop flag), the comparison of a re-run with its recording, and the
+//! * [`run`]: a run of the simulation (the offline step loop, the command
+//!   schedule, the typed commands and their one hand-over to the core, the
+//!   replay contract, the crash-safe recorder and its flush policy, the
+//!   pacer, the stop flag; the node still steps through its own driver), the comparison of a re-run with its recording, and the
 //!   play list that `boomsim publish` sends; `simulate`, `replay` and
 //!   `sweep` are front ends of it.
 //! * [`live`]: the live view, a Foxglove WebSocket server on the same
