@@ -12,9 +12,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use nalgebra::{SMatrix, SVector};
 
-use super::element::{
-    energy_generic, force_and_tangent, strains_generic, ElementState, SpatialSection,
-};
+use super::element::{force_and_tangent, strains_generic, ElementState, SpatialSection};
 use super::jet::{atan_sqrt_ratio_derivatives, Real};
 use super::rotation::{cayley_spatial_differential, Quat};
 
@@ -431,19 +429,17 @@ fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 
     [gamma[0], gamma[1], gamma[2], kappa[0], kappa[1], kappa[2]]
 }
 
-/// The continuous force and the energy of an element state, by first-order
-/// duals (at zero increment the Cayley differential is the identity, so
-/// the gradient is the force conjugate to `(dr, dtheta)` of
-/// [`force_and_tangent`], at a seventh of its cost: no Hessian).
+/// The continuous force and the energy of an element state, in the closed
+/// form of [`super::element`]: the same evaluation as the end state's in
+/// [`force_and_tangent`], so that `W_2 - W_1` in (D6) carries no round-off
+/// from two different formulas (its ratio would amplify it as the step
+/// shrinks).
 pub(crate) fn force_and_energy(
     section: &SpatialSection,
     l: f64,
     state: &ElementState,
 ) -> (SVector<f64, N>, f64) {
-    let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, 0.0));
-    let (d, qa, qb) = state_of_increment(state, &v);
-    let w = energy_generic(section, &d, &qa, &qb, l);
-    (SVector::<f64, N>::from_column_slice(&w.g), w.v)
+    super::element::force_and_energy(section, state, l)
 }
 
 /// The damping force `l eta/h Bbar^T diag(C, D) (E_2 - E_1)` with `Bbar =

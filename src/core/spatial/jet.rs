@@ -1,17 +1,21 @@
-//! Second-order jets in nine variables: a value with its exact gradient and
-//! Hessian, carried through every arithmetic operation (forward-mode
-//! automatic differentiation of second order, written out by hand).
+//! The scalar trait the element's energy is written in, and second-order
+//! jets in nine variables: a value with its exact gradient and Hessian,
+//! carried through every arithmetic operation (forward-mode automatic
+//! differentiation of second order, written out by hand).
 //!
 //! The element's energy is written once, generic over [`Real`]; evaluated
-//! in `f64` it gives strains and energy, evaluated in [`Jet`] seeded with
-//! the nine independent increments of an element (the chord and the two
-//! nodal rotation vectors) it gives the internal force and the tangent
-//! stiffness exact to round-off (the module docs of [`super`] say why this
-//! route was taken over a hand-derived tangent).
+//! in `f64` it gives strains and energy, in the first-order duals of
+//! [`super::discrete`] their derivatives, and evaluated in `Jet` seeded
+//! with the nine independent increments of an element (the chord and the
+//! two nodal rotation vectors) the internal force and the tangent
+//! stiffness exact to round-off. The step and the static solve use the
+//! closed form of [`super::element`] (thirty times cheaper); the jet is
+//! built for the tests only, as that closed form's oracle.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// The number of independent variables of a [`Jet`].
+/// The number of independent variables of a `Jet`.
+#[cfg(test)]
 pub(crate) const VARS: usize = 9;
 
 /// The scalar operations the element's energy needs.
@@ -100,6 +104,7 @@ impl Real for f64 {
 /// Only the upper triangle of `h` (`h[i][j]`, `j >= i`) is carried: every
 /// operation is symmetric in `i, j`, so the lower one is never formed (it
 /// stays zero); [`Jet::hessian`] reads the full matrix.
+#[cfg(test)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Jet {
     pub v: f64,
@@ -107,6 +112,7 @@ pub(crate) struct Jet {
     pub h: [[f64; VARS]; VARS],
 }
 
+#[cfg(test)]
 impl Jet {
     /// The variable number `i` at the value `v`.
     pub fn variable(i: usize, v: f64) -> Self {
@@ -143,6 +149,7 @@ impl Jet {
     }
 }
 
+#[cfg(test)]
 impl Real for Jet {
     #[inline(always)]
     fn constant(v: f64) -> Self {
@@ -166,6 +173,7 @@ impl Real for Jet {
     }
 }
 
+#[cfg(test)]
 impl Add for Jet {
     type Output = Self;
     #[inline(always)]
@@ -181,6 +189,7 @@ impl Add for Jet {
     }
 }
 
+#[cfg(test)]
 impl Sub for Jet {
     type Output = Self;
     #[inline(always)]
@@ -189,6 +198,7 @@ impl Sub for Jet {
     }
 }
 
+#[cfg(test)]
 impl Neg for Jet {
     type Output = Self;
     #[inline(always)]
@@ -197,6 +207,7 @@ impl Neg for Jet {
     }
 }
 
+#[cfg(test)]
 impl Mul for Jet {
     type Output = Self;
     #[inline(always)]
@@ -215,6 +226,7 @@ impl Mul for Jet {
     }
 }
 
+#[cfg(test)]
 impl Div for Jet {
     type Output = Self;
     #[inline(always)]
@@ -223,6 +235,7 @@ impl Div for Jet {
     }
 }
 
+#[cfg(test)]
 impl Add<f64> for Jet {
     type Output = Self;
     #[inline(always)]
@@ -232,6 +245,7 @@ impl Add<f64> for Jet {
     }
 }
 
+#[cfg(test)]
 impl Mul<f64> for Jet {
     type Output = Self;
     #[inline(always)]

@@ -196,8 +196,9 @@ pub(crate) fn cayley_spatial_differential(tau: &[f64; 3]) -> nalgebra::Matrix3<f
 }
 
 /// `exp(theta)` to second order in a rotation vector `theta` whose value is
-/// zero: `(1 - |theta|^2 / 8, theta / 2)`. Exact for a [`super::jet::Jet`]
-/// seeded at zero, which keeps no term beyond the second.
+/// zero: `(1 - |theta|^2 / 8, theta / 2)`. Exact for a `super::jet::Jet`
+/// seeded at zero, which keeps no term beyond the second (the tests' oracle).
+#[cfg(test)]
 pub(crate) fn exp_at_zero<T: Real>(theta: &Vec3<T>) -> Quat<T> {
     Quat {
         w: T::constant(1.0) - dot(theta, theta) * 0.125,
