@@ -8,12 +8,17 @@
 //!   steps in; the planar `Simulation` and the spatial `SpatialRod` with the
 //!   same section in both planes (`GJ = EI`, the spatial keys set to the
 //!   planar ones) and the same Newton tolerance. Setup (cloning the state
-//!   per batch) is excluded with `iter_batched`.
+//!   per batch) is excluded with `iter_batched`; each rod is built and
+//!   warmed only when its benchmark is selected (so a filter, or a run
+//!   under `valgrind --tool=callgrind`, pays for no other size).
 //!
-//! Each prints the Newton iterations per step, so that the cost per element
-//! per Newton iteration is `time / (iterations * N)`.
+//! Each prints the Newton iterations per step of the next ten steps, so
+//! that the cost per element per Newton iteration is `time / (iterations *
+//! N)`; the figures of the closed-form element against the former jet are
+//! in the docs of `src/core/spatial/element.rs` and in the README.
 //!
-//! `cargo bench --no-default-features --bench spatial_step`
+//! `cargo bench --no-default-features --bench spatial_step -- --warm-up-time 1
+//! --measurement-time 3 'held_step/(planar|spatial)/(24|384)$'`
 
 use std::hint::black_box;
 use std::path::Path;
@@ -68,36 +73,56 @@ fn spatial_of(params: &Params) -> SpatialRod {
     SpatialRod::new(problem).expect("valid spatial problem")
 }
 
+/// The planar beam of `n` elements after the warm-up steps, and its mean
+/// Newton iterations per step over the probe steps.
+fn warmed_planar(n: usize) -> (Simulation, f64) {
+    let mut sim = Simulation::new(held_paper_beam(n)).expect("valid parameters");
+    for _ in 0..WARM_STEPS {
+        sim.step().expect("planar warm-up step");
+    }
+    let mut probe = sim.clone();
+    let iterations: u32 = (0..PROBE_STEPS)
+        .map(|_| probe.step().expect("planar probe").newton_iterations)
+        .sum();
+    (sim, f64::from(iterations) / PROBE_STEPS as f64)
+}
+
+/// The same for the spatial rod.
+fn warmed_spatial(n: usize) -> (SpatialRod, f64) {
+    let mut rod = spatial_of(&held_paper_beam(n));
+    for _ in 0..WARM_STEPS {
+        rod.step().expect("spatial warm-up step");
+    }
+    let mut probe = rod.clone();
+    let iterations: u32 = (0..PROBE_STEPS)
+        .map(|_| probe.step().expect("spatial probe").newton_iterations)
+        .sum();
+    (rod, f64::from(iterations) / PROBE_STEPS as f64)
+}
+
 fn held_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("held_step");
     for n in SIZES {
-        let params = held_paper_beam(n);
-        let mut planar = Simulation::new(params.clone()).expect("valid parameters");
-        let mut spatial = spatial_of(&params);
-        for _ in 0..WARM_STEPS {
-            planar.step().expect("planar warm-up step");
-            spatial.step().expect("spatial warm-up step");
-        }
-        let (mut p, mut s) = (planar.clone(), spatial.clone());
-        let planar_iterations: u32 = (0..PROBE_STEPS)
-            .map(|_| p.step().expect("planar probe").newton_iterations)
-            .sum();
-        let spatial_iterations: u32 = (0..PROBE_STEPS)
-            .map(|_| s.step().expect("spatial probe").newton_iterations)
-            .sum();
-        println!(
-            "held_step/{n}: Newton iterations per step: planar {:.2}, spatial {:.2}",
-            f64::from(planar_iterations) / PROBE_STEPS as f64,
-            f64::from(spatial_iterations) / PROBE_STEPS as f64
-        );
-        group.bench_with_input(BenchmarkId::new("planar", n), &planar, |b, sim| {
+        let mut planar: Option<Simulation> = None;
+        group.bench_function(BenchmarkId::new("planar", n), |b| {
+            let sim = planar.get_or_insert_with(|| {
+                let (sim, iterations) = warmed_planar(n);
+                println!("held_step/planar/{n}: {iterations:.2} Newton iterations per step");
+                sim
+            });
             b.iter_batched(
                 || sim.clone(),
                 |mut sim| black_box(sim.step().expect("planar step")),
                 BatchSize::LargeInput,
             )
         });
-        group.bench_with_input(BenchmarkId::new("spatial", n), &spatial, |b, rod| {
+        let mut spatial: Option<SpatialRod> = None;
+        group.bench_function(BenchmarkId::new("spatial", n), |b| {
+            let rod = spatial.get_or_insert_with(|| {
+                let (rod, iterations) = warmed_spatial(n);
+                println!("held_step/spatial/{n}: {iterations:.2} Newton iterations per step");
+                rod
+            });
             b.iter_batched(
                 || rod.clone(),
                 |mut rod| black_box(rod.step().expect("spatial step")),

@@ -151,14 +151,25 @@ impl Quat<f64> {
         }
     }
 
-    /// The rotation as a matrix (columns: the rotated axes).
+    /// The rotation as a matrix (columns: the rotated axes), `I + 2 w [v]x
+    /// + 2 [v]x^2` of a unit quaternion, written out.
     pub fn matrix(&self) -> nalgebra::Matrix3<f64> {
-        let c = |a: [f64; 3]| nalgebra::Vector3::from(self.rotate(&a));
-        nalgebra::Matrix3::from_columns(&[
-            c([1.0, 0.0, 0.0]),
-            c([0.0, 1.0, 0.0]),
-            c([0.0, 0.0, 1.0]),
-        ])
+        let (w, [x, y, z]) = (self.w, self.v);
+        let (x2, y2, z2) = (2.0 * x, 2.0 * y, 2.0 * z);
+        let (xx, yy, zz) = (x * x2, y * y2, z * z2);
+        let (xy, xz, yz) = (x * y2, x * z2, y * z2);
+        let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+        nalgebra::Matrix3::new(
+            1.0 - yy - zz,
+            xy - wz,
+            xz + wy,
+            xy + wz,
+            1.0 - xx - zz,
+            yz - wx,
+            xz - wy,
+            yz + wx,
+            1.0 - xx - yy,
+        )
     }
 
     pub fn normalized(&self) -> Self {
@@ -262,6 +273,29 @@ mod tests {
             for i in 0..3 {
                 assert!((omega[i] - a[(i, j)]).abs() < 1e-9, "{i} {j}");
             }
+        }
+    }
+
+    /// The written-out matrix rotates as the quaternion does, and is
+    /// orthogonal with determinant 1, to round-off.
+    #[test]
+    fn matrix_agrees_with_the_quaternion_rotation() {
+        for psi in [
+            [0.0, 0.0, 0.0],
+            [0.7, -1.1, 0.4],
+            [0.0, 3.1, 0.0],
+            [-2.0, 1.0, 2.5],
+        ] {
+            let q = Quat::exp(&psi);
+            let m = q.matrix();
+            let a = [0.3, -1.2, 2.0];
+            let b = m * nalgebra::Vector3::from(a);
+            let c = q.rotate(&a);
+            for k in 0..3 {
+                assert!((b[k] - c[k]).abs() < 1e-15 * 4.0, "{psi:?}");
+            }
+            assert!((m.transpose() * m - nalgebra::Matrix3::identity()).amax() < 1e-15);
+            assert!((m.determinant() - 1.0).abs() < 1e-15);
         }
     }
 
