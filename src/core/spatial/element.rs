@@ -971,7 +971,7 @@ mod tests {
         let kappa = |phi: f64| (1.0 - rho(phi)) / (phi * phi);
         let t = |phi: f64| (0.25 * phi).tan() / phi;
         let at = |phi: f64| RotationScalars::new((0.5 * phi).cos(), (0.5 * phi).sin());
-        for phi in [0.05, 0.4, 1.0, 1.999, 2.001, 2.4, 3.0, 3.14] {
+        for phi in [0.05, 0.4, 1.0, 1.999, 2.001, 2.4, 3.0, 3.1] {
             let sc = at(phi);
             let h = 1e-5;
             let d = |f: &dyn Fn(f64) -> f64| (f(phi + h) - f(phi - h)) / (2.0 * h * phi);

@@ -1,11 +1,8 @@
 //! The block-tridiagonal Newton system of the spatial rod: one 6x6 block
 //! per node and neighbour (position and rotation increments), solved by
-//! block Gaussian elimination without pivoting between blocks (the block
-//! Thomas algorithm, the 6x6 counterpart of
-//! [`crate::core::linalg::BlockThomas`]; each pivot block `D'_i` is
-//! factored by a partially pivoted LU that solves for `W_i` and `g_i`
-//! together, no inverse formed), with the inertia of its symmetric part
-//! from the same factorization.
+//! block Gaussian elimination without pivoting (the block Thomas algorithm,
+//! the 6x6 counterpart of [`crate::core::linalg::BlockThomas`]), with the
+//! inertia of its symmetric part from the same factorization.
 //!
 //! ```text
 //!   D'_i = D_i - L_i W_{i-1},   W_i = D'_i^{-1} U_i,   g_i = D'_i^{-1} (b_i - L_i g_{i-1})
@@ -101,18 +98,12 @@ impl SpatialTridiagonal {
                 d -= self.lower[i] * self.w[i - 1];
                 rhs -= self.lower[i] * self.g[i - 1];
             }
-            // `W_i` and `g_i` from one LU of `D'_i` applied to `[U_i | rhs]`
-            // (no inverse is formed).
-            let mut cols = SMatrix::<f64, 6, 7>::zeros();
+            let lu = d.lu();
+            let inv = lu.try_inverse().ok_or(SingularPivot { node: i })?;
             if i + 1 < n {
-                cols.fixed_columns_mut::<6>(0).copy_from(&self.upper[i]);
+                self.w[i] = inv * self.upper[i];
             }
-            cols.set_column(6, &rhs);
-            if !d.lu().solve_mut(&mut cols) {
-                return Err(SingularPivot { node: i });
-            }
-            self.w[i] = cols.fixed_columns::<6>(0).into_owned();
-            self.g[i] = cols.column(6).into_owned();
+            self.g[i] = inv * rhs;
         }
         let mut next = Vector6::zeros();
         for i in (first..n).rev() {
@@ -161,6 +152,18 @@ impl SpatialTridiagonal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A singular pivot block is refused with its node.
+    #[test]
+    fn a_singular_pivot_block_is_refused_with_its_node() {
+        let mut a = SpatialTridiagonal::new(3);
+        let h = SMatrix::<f64, 12, 12>::identity();
+        let z = nalgebra::Matrix3::zeros();
+        a.add_element(0, &h, [&z, &z]);
+        let mut b = vec![1.0; 18];
+        let err = a.solve_in_place(1, &mut b).unwrap_err();
+        assert_eq!(err.node, 2, "the last node has no element of its own");
+    }
 
     /// A random diagonally dominant block-tridiagonal system: the block
     /// Thomas solve agrees with nalgebra's dense LU of the same matrix, and
