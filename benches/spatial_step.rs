@@ -19,6 +19,14 @@
 //!
 //! `cargo bench --no-default-features --bench spatial_step -- --warm-up-time 1
 //! --measurement-time 3 'held_step/(planar|spatial)/(24|384)$'`
+//!
+//! Instruction counts, where the shared machine makes times noisy: run the
+//! bench binary (`target/release/deps/spatial_step-*`) under `valgrind
+//! --tool=callgrind` with `--bench --profile-time 1 'held_step/spatial/24$'`
+//! and divide the inclusive count of `SpatialRod::step` times its calls by
+//! the calls of `SpatialTridiagonal::solve_in_place` (one per Newton
+//! iteration; `BlockThomas::back_substitute` for the planar
+//! `Simulation::step`) and by N.
 
 use std::hint::black_box;
 use std::path::Path;
