@@ -81,31 +81,25 @@ fn spatial_of(params: &Params) -> SpatialRod {
     SpatialRod::new(problem).expect("valid spatial problem")
 }
 
-/// The planar beam of `n` elements after the warm-up steps, and its mean
-/// Newton iterations per step over the probe steps.
-fn warmed_planar(n: usize) -> (Simulation, f64) {
-    let mut sim = Simulation::new(held_paper_beam(n)).expect("valid parameters");
+/// `system` after the warm-up steps, and its mean Newton iterations per
+/// step over the probe steps (`step` returns a step's iterations).
+fn warmed<S: Clone>(mut system: S, step: impl Fn(&mut S) -> u32) -> (S, f64) {
     for _ in 0..WARM_STEPS {
-        sim.step().expect("planar warm-up step");
+        step(&mut system);
     }
-    let mut probe = sim.clone();
-    let iterations: u32 = (0..PROBE_STEPS)
-        .map(|_| probe.step().expect("planar probe").newton_iterations)
-        .sum();
-    (sim, f64::from(iterations) / PROBE_STEPS as f64)
+    let mut probe = system.clone();
+    let iterations: u32 = (0..PROBE_STEPS).map(|_| step(&mut probe)).sum();
+    (system, f64::from(iterations) / PROBE_STEPS as f64)
 }
 
-/// The same for the spatial rod.
+fn warmed_planar(n: usize) -> (Simulation, f64) {
+    let sim = Simulation::new(held_paper_beam(n)).expect("valid parameters");
+    warmed(sim, |s| s.step().expect("planar step").newton_iterations)
+}
+
 fn warmed_spatial(n: usize) -> (SpatialRod, f64) {
-    let mut rod = spatial_of(&held_paper_beam(n));
-    for _ in 0..WARM_STEPS {
-        rod.step().expect("spatial warm-up step");
-    }
-    let mut probe = rod.clone();
-    let iterations: u32 = (0..PROBE_STEPS)
-        .map(|_| probe.step().expect("spatial probe").newton_iterations)
-        .sum();
-    (rod, f64::from(iterations) / PROBE_STEPS as f64)
+    let rod = spatial_of(&held_paper_beam(n));
+    warmed(rod, |r| r.step().expect("spatial step").newton_iterations)
 }
 
 fn held_step(c: &mut Criterion) {

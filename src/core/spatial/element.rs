@@ -629,6 +629,16 @@ mod tests {
         }
     }
 
+    /// The element turned rigidly by `q` about the origin.
+    fn rigidly_rotated(s: &ElementState, q: &Quat<f64>) -> ElementState {
+        ElementState {
+            ra: q.rotate(&s.ra),
+            qa: *q * s.qa,
+            rb: q.rotate(&s.rb),
+            qb: *q * s.qb,
+        }
+    }
+
     /// `R -> exp(eps dtheta) R`, `r -> r + eps dr` along the 12-vector `dir`.
     fn perturbed(s: &ElementState, dir: &SVector<f64, 12>, eps: f64) -> ElementState {
         let at = |k: usize| [dir[k] * eps, dir[k + 1] * eps, dir[k + 2] * eps];
@@ -669,13 +679,7 @@ mod tests {
             [0.0, 0.0, 6.0],
             [-7.0, 4.0, 11.0],
         ] {
-            let q = Quat::exp(&psi);
-            let rotated = ElementState {
-                ra: q.rotate(&s.ra),
-                qa: q * s.qa,
-                rb: q.rotate(&s.rb),
-                qb: q * s.qb,
-            };
+            let rotated = rigidly_rotated(&s, &Quat::exp(&psi));
             let strains = rotated.strains(l);
             for k in 0..3 {
                 assert!(
@@ -937,12 +941,7 @@ mod tests {
                 [-7.0, 4.0, 11.0],
             ] {
                 let q = Quat::exp(&psi);
-                let rotated = ElementState {
-                    ra: q.rotate(&s.ra),
-                    qa: q * s.qa,
-                    rb: q.rotate(&s.rb),
-                    qb: q * s.qb,
-                };
+                let rotated = rigidly_rotated(&s, &q);
                 let k = Kinematics::new(&sec, &rotated, l);
                 assert!((k.gamma - base.gamma).amax() < 1e-14, "{angle} {psi:?}");
                 assert!((k.kappa - base.kappa).amax() < 1e-13, "{angle} {psi:?}");
