@@ -153,6 +153,18 @@ impl SpatialTridiagonal {
 mod tests {
     use super::*;
 
+    /// A singular pivot block is refused with its node.
+    #[test]
+    fn a_singular_pivot_block_is_refused_with_its_node() {
+        let mut a = SpatialTridiagonal::new(3);
+        let h = SMatrix::<f64, 12, 12>::identity();
+        let z = nalgebra::Matrix3::zeros();
+        a.add_element(0, &h, [&z, &z]);
+        let mut b = vec![1.0; 18];
+        let err = a.solve_in_place(1, &mut b).unwrap_err();
+        assert_eq!(err.node, 2, "the last node has no element of its own");
+    }
+
     /// A random diagonally dominant block-tridiagonal system: the block
     /// Thomas solve agrees with nalgebra's dense LU of the same matrix, and
     /// the inertia of a shifted symmetric matrix with nalgebra's dense
