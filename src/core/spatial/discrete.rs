@@ -4,8 +4,9 @@
 //! [`super::dynamics`]), with its exact Jacobian in the step's unknowns.
 //!
 //! The Jacobian is carried by first-order dual numbers in the element's
-//! twelve unknowns ([`Dual`]): the two jets of the element at the end of
-//! the step give the derivatives of its energy and force, the projection
+//! twelve unknowns ([`Dual`]): the element's closed-form force and tangent
+//! at the end of the step ([`super::element`]) give the derivatives of its
+//! energy and force, the projection
 //! and the ratio of the construction are then differentiated through.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -623,11 +624,14 @@ mod tests {
         assert_balanced(&d.force, &s, d.force.amax());
     }
 
-    /// The duals' force and energy are the jets' to round-off.
+    /// The closed-form force and energy of the discrete step are the jet's
+    /// to round-off.
     #[test]
     fn first_order_force_agrees_with_the_jet() {
         let (sec, s, l) = (section(), start(), 0.3);
-        let t = force_and_tangent(&sec, &s, l);
+        // The jet of the generic energy: independent of the closed form
+        // that `force_and_energy` evaluates.
+        let t = crate::core::spatial::element::force_and_tangent_by_jet(&sec, &s, l);
         let (f, w) = force_and_energy(&sec, l, &s);
         assert!(
             (f - t.force).amax() < 1e-14 * t.force.amax(),

@@ -131,8 +131,8 @@
 //! is `log(R_a^T R_b)/l`, no such linear form is at hand, and (D6) gives
 //! the same three properties for any objective element energy.)
 //!
-//! **The Jacobian (D7)** of `g` in `v` is exact: the jet of the element at
-//! the end state gives `dg(s_2)` along the exponential-map variation (the
+//! **The Jacobian (D7)** of `g` in `v` is exact: the element's closed-form
+//! force and tangent at the end state give `dg(s_2)` along the exponential-map variation (the
 //! consistent tangent of [`super`]) and `dW_2 = g(s_2) . A`, composed with
 //! the Cayley differentials `A(tau_a)`, `A(tau_b)`; the projection and the
 //! ratio are differentiated by first-order dual numbers
@@ -202,16 +202,16 @@
 //!
 //! # Cost
 //!
-//! Each Newton iteration evaluates one second-order jet per element (the
-//! end state's force and tangent, [`super::jet`]), each step one
-//! first-order dual per element (the start state's force): measured in
-//! `benches/spatial_step.rs` (the paper's example-1 beam held at full
-//! length) at 15-24 us per element per Newton iteration against the planar
-//! core's 0.22-0.42 us, 55 to 80 times its cost (6 to 384 elements; 291 us
-//! against 5.0 us for a step of 6 elements, 14.7 ms against 0.17 ms for
-//! 384), far above issue 21's bound of 3. The jets are the cost; a
-//! hand-derived force and tangent checked against them to round-off is
-//! what would bring it down.
+//! Each Newton iteration evaluates the closed-form force and tangent per
+//! element at the end state ([`super::element`]), each step the force at
+//! the start state, and the dual-number projection of (D6)-(D7) per
+//! element: measured in `benches/spatial_step.rs` (the paper's example-1
+//! beam held at full length) at 33,000 instructions per element per Newton
+//! iteration against the planar core's 1,950 (17 times; 4.5-4.9 us against
+//! 0.17-0.22 us in wall time at 24 and 384 elements, 21 to 28 times), still
+//! above issue 21's bound of 3. Two thirds of it is the projection in
+//! [`super::discrete`]; its Jacobian in closed form is what would bring it
+//! down further.
 //!
 //! # Not here
 //!

@@ -95,24 +95,22 @@
 //! stability (the dead moment does no work of second order in these
 //! variables).
 //!
-//! **How `g` and `H` are computed.** Not by hand: the energy above is
-//! written once, generic over the scalar ([`element`]), and evaluated in
-//! second-order jets in the nine variables that matter (`dd = du_b - du_a`,
-//! `dtheta_a`, `dtheta_b`; [`jet`]), with `exp(theta)` taken to second order
-//! at zero (`(1 - |theta|^2/8, theta/2)`, exact for a jet that keeps no
-//! third-order term). This gives `g` and `H` exact to round-off through the
-//! logarithm, the square root and the quaternion products. The analytic
-//! route needs the first and second derivatives of `log` (the inverse of the
-//! tangent operator `T(psi)^{-1}` and its derivative, Crisfield & Jelenic
-//! 1999, Eqs. 5.4-5.12; Simo & Vu-Quoc 1986, Box 1) at the relative
-//! rotation, composed with `R_m`'s dependence on both nodes: long,
-//! error-prone, and no more exact. The jet costs more per element (about 90
-//! numbers per intermediate); for the static solve that is immaterial. The
-//! time step ([`dynamics`]) uses it too, once per element and Newton
-//! iteration, which makes its cost per element per Newton iteration 55 to
-//! 80 times the planar one (`benches/spatial_step.rs`); the issue's bound
-//! of 3 on that cost needs a hand-derived force and tangent checked against
-//! this one to round-off. The
+//! **How `g` and `H` are computed.** In closed form ([`element`], its
+//! Eqs. E1-E10: the inverse tangent operator of the relative rotation
+//! composed with the half rotation is the symmetric `S = rho I + kappa psi
+//! psi^T`, and the midpoint frame turns by `(I + [tau]x) dtheta_a / 2 + (I
+//! - [tau]x) dtheta_b / 2` with `tau = tan(phi/4) n`), assembled from 3x3
+//! blocks. The energy is also written once generic over the scalar and
+//! evaluated in second-order jets in the nine variables that matter
+//! (`jet`, test builds only): the tests hold the closed form to it to
+//! round-off at random states, and near `pi`, where the jet loses digits,
+//! to Richardson-extrapolated central differences. Measured
+//! (`benches/spatial_step.rs`, callgrind): the element alone went from
+//! 68,700 to 3,700 instructions; the whole time step ([`dynamics`]) costs
+//! 33,000 instructions per element and Newton iteration against the planar
+//! core's 1,950 (17 times; it was 53), two thirds of it the dual-number
+//! projection of the discrete gradient ([`discrete`], D6-D7). Issue 21's
+//! bound of 3 needs that projection's Jacobian in closed form too. The
 //! unit tests check `g` against central differences of `W` and `K_T`
 //! against central differences of `g` along `exp(eps dtheta) R`.
 //!
