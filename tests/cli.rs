@@ -70,11 +70,11 @@ fn csv_has_the_documented_header_and_one_row_per_step() {
         "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,\
          energy_change,gravity_work,grid_kinetic,grid_strain,grid_gravity,dissipation,\
          energy_residual,reaction_axial,reaction_transverse,reaction_moment,\
-         hub_work,hub_angle,hub_rate"
+         hub_work,hub_angle,hub_rate,tip_z,tip_qw,tip_qx,tip_qy,tip_qz,numerical_dissipation"
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 101); // t = 0 and 100 steps
-    assert!(rows.iter().all(|r| r.split(',').count() == 23));
+    assert!(rows.iter().all(|r| r.split(',').count() == 29));
     let last: Vec<f64> = rows[100].split(',').map(|v| v.parse().unwrap()).collect();
     assert!((last[0] - 0.01).abs() < 1e-12);
     std::fs::remove_dir_all(&dir).ok();

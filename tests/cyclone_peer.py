@@ -120,6 +120,18 @@ class BoomState_(IdlStruct, typename="boomsim_msgs::msg::dds_::BoomState_"):
     newton_residual: float64
     rejected_commands: uint64
     clamped_commands: uint64
+    z: sequence[float64]
+    qw: sequence[float64]
+    qx: sequence[float64]
+    qy: sequence[float64]
+    qz: sequence[float64]
+    lateral_shear_force: sequence[float64]
+    torsional_moment: sequence[float64]
+    lateral_bending_moment: sequence[float64]
+    reaction_lateral_force: float64
+    reaction_torsional_moment: float64
+    reaction_lateral_moment: float64
+    numerical_dissipation: float64
 
 
 @dataclass
@@ -473,9 +485,11 @@ def check_joints_and_markers(states, joints, markers, args):
         if s is None:
             continue
         matched += 1
-        beam, guide, tip = m.markers
-        check((beam.type, guide.type, tip.type) == (4, 1, 0),
-              f"marker types {beam.type}, {guide.type}, {tip.type}: expected LINE_STRIP, CUBE, ARROW")
+        beam, guide, tip, ribbon = m.markers
+        check((beam.type, guide.type, tip.type, ribbon.type) == (4, 1, 0, 11),
+              f"marker types {beam.type}, {guide.type}, {tip.type}, {ribbon.type}: "
+              "expected LINE_STRIP, CUBE, ARROW, TRIANGLE_LIST")
+        check_ribbon(ribbon, s, beam.scale.x)
         check(all(x.header.frame_id == "boom_base" and x.ns == "boom" for x in m.markers),
               "markers not in frame boom_base, namespace boom")
         check([(p.x, p.y) for p in beam.points] == list(zip(s.x, s.y)),
@@ -510,6 +524,42 @@ def rotate(q, v):
     """q v q* with quaternions (w, x, y, z)."""
     w, x, y, z = quat_mul(quat_mul(q, (0.0,) + tuple(v)), (q[0], -q[1], -q[2], -q[3]))
     return (x, y, z)
+
+
+def check_planar_3d(s):
+    """The planar node's 3-D fields: z = 0 and the rotation about z by theta
+    (qw = cos(theta/2), qz = sin(theta/2)), zero lateral and torsional terms."""
+    n, e = len(s.x), len(s.axial_force)
+    check(all(len(a) == n for a in (s.z, s.qw, s.qx, s.qy, s.qz)), "3-D node arrays not one per node")
+    check(all(len(a) == e for a in (s.lateral_shear_force, s.torsional_moment, s.lateral_bending_moment)),
+          "3-D element arrays not one per element")
+    for t, w, z in zip(s.theta, s.qw, s.qz):
+        check(abs(w - math.cos(0.5 * t)) < 1e-15 and abs(z - math.sin(0.5 * t)) < 1e-15,
+              f"quaternion ({w}, {z}) is not the rotation about z by theta = {t}")
+    check(not any(s.z) and not any(s.qx) and not any(s.qy), "a planar state leaves the plane")
+    check(not any(s.lateral_shear_force) and not any(s.torsional_moment)
+          and not any(s.lateral_bending_moment), "a planar state has lateral or torsional resultants")
+    check((s.reaction_lateral_force, s.reaction_torsional_moment, s.reaction_lateral_moment) == (0, 0, 0),
+          "a planar state has a lateral reaction")
+
+
+def check_ribbon(ribbon, s, width):
+    """The ribbon (README, src/wire/markers.rs): per element, the two triangles
+    (l_i, r_i, l_i+1), (r_i, r_i+1, l_i+1) of the edges p_i -/+ (w/2) e3_i,
+    e3 the section's 3-axis from the state's quaternion."""
+    n = len(s.x)
+    check(len(ribbon.points) == 6 * (n - 1) and len(ribbon.colors) == len(ribbon.points),
+          f"ribbon of {len(ribbon.points)} points for {n} nodes")
+
+    def edge(i, sign):
+        e3 = rotate((s.qw[i], s.qx[i], s.qy[i], s.qz[i]), (0.0, 0.0, 1.0))
+        return tuple(p + sign * 0.5 * width * c for p, c in zip((s.x[i], s.y[i], s.z[i]), e3))
+
+    for i in range(n - 1):
+        want = [edge(i, -1), edge(i, 1), edge(i + 1, -1), edge(i, 1), edge(i + 1, 1), edge(i + 1, -1)]
+        got = [(p.x, p.y, p.z) for p in ribbon.points[6 * i:6 * i + 6]]
+        check(all(abs(a - b) < 1e-12 for gp, wp in zip(got, want) for a, b in zip(gp, wp)),
+              f"ribbon of element {i}: {got}, expected {want}")
 
 
 def check_tf_static(msg, args):
@@ -631,10 +681,13 @@ def main():
         if s is None:
             continue
         matched += 1
-        check(p.pose.position.x == s.x[-1] and p.pose.position.y == s.y[-1],
+        check((p.pose.position.x, p.pose.position.y, p.pose.position.z) == (s.x[-1], s.y[-1], s.z[-1]),
               "tip_pose and state disagree on the tip position at the same stamp")
         q = p.pose.orientation
+        check((q.w, q.x, q.y, q.z) == (s.qw[-1], s.qx[-1], s.qy[-1], s.qz[-1]),
+              "tip_pose orientation != the state's tip quaternion")
         check(abs(2 * math.atan2(q.z, q.w) - s.theta[-1]) < 1e-9, "tip_pose orientation != state tip theta")
+        check_planar_3d(s)
     check(matched > 10, f"only {matched} tip poses matched a state by stamp")
     shape = shapes.samples[-1]
     check(len(states.samples[-1].x) == args.elements + 1, "state x has not elements + 1 nodes")

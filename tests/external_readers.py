@@ -14,7 +14,10 @@ Oracles, none of them boomsim code:
   rosbags' built-in ROS 2 Jazzy definition of it;
 * the nine run topics are present with their standard types, every stamp
   equals the message's log time, and a BoomState has one x, y, theta per
-  node and one force triple per element (nodes = elements + 1).
+  node and one force triple per element (nodes = elements + 1); where it has
+  the 3-D fields (a recording of this build), they are the planar model's
+  closed form: z = 0, qw = cos(theta/2), qz = sin(theta/2), zero lateral
+  terms.
 
 Any failure exits non-zero. Usage: python external_readers.py FILE.mcap...
 
@@ -234,9 +237,38 @@ def check_file(path):
                     fail(f"{path}: /boom/state[{i}]: array lengths {n_nodes} nodes, {n_el} elements")
                 if ma["header"]["frame_id"] != "boom_base":
                     fail(f"{path}: /boom/state[{i}]: frame {ma['header']['frame_id']!r}")
+                if "z" in ma:
+                    check_planar_3d(path, i, ma)
         print(f"{path}: {topic}: {len(a)} messages decoded by mcap-ros2-support and rosbags")
     if len(failures) == failures_before:
         print(f"{path}: {total} messages, all decoded and equal across readers")
+
+
+def check_planar_3d(path, i, ma):
+    """A planar model's 3-D fields of BoomState (msg/msg/BoomState.msg): z = 0
+    and the rotation about z by theta (qw = cos(theta/2), qz = sin(theta/2))
+    per node, zero lateral and torsional resultants per element, zero
+    lateral reaction; numerical_dissipation >= 0."""
+    n, e = len(ma["x"]), len(ma["axial_force"])
+    where = f"{path}: /boom/state[{i}]"
+    if any(len(ma[k]) != n for k in ("z", "qw", "qx", "qy", "qz")):
+        fail(f"{where}: z, qw..qz are not one per node")
+        return
+    if any(len(ma[k]) != e for k in ("lateral_shear_force", "torsional_moment", "lateral_bending_moment")):
+        fail(f"{where}: the lateral resultants are not one per element")
+        return
+    for t, w, z in zip(ma["theta"], ma["qw"], ma["qz"]):
+        if abs(w - math.cos(0.5 * t)) > 1e-15 or abs(z - math.sin(0.5 * t)) > 1e-15:
+            fail(f"{where}: quaternion ({w}, {z}) is not the rotation about z by theta {t}")
+            return
+    out_of_plane = [ma[k] for k in ("z", "qx", "qy", "lateral_shear_force", "torsional_moment",
+                                     "lateral_bending_moment")]
+    if any(v != 0.0 for a in out_of_plane for v in a) or any(
+            ma[k] != 0.0 for k in ("reaction_lateral_force", "reaction_torsional_moment",
+                                   "reaction_lateral_moment")):
+        fail(f"{where}: a planar state leaves the plane")
+    if not ma["numerical_dissipation"] >= 0.0:
+        fail(f"{where}: numerical_dissipation {ma['numerical_dissipation']} < 0")
 
 
 def recover(path, expected):

@@ -113,13 +113,19 @@ def check_state_consistency(p):
               == (s.deployed_length, s.applied_speed, s.reaction_axial_force),
               f"joint state {j} against state step {s.step}")
         pos, q = t.pose.position, t.pose.orientation
-        check((pos.x, pos.y, pos.z) == (s.x[-1], s.y[-1], 0.0),
-              f"tip pose {pos} against the last node ({s.x[-1]}, {s.y[-1]})")
+        check((pos.x, pos.y, pos.z) == (s.x[-1], s.y[-1], s.z[-1]) and s.z[-1] == 0.0,
+              f"tip pose {pos} against the last node ({s.x[-1]}, {s.y[-1]}, {s.z[-1]})")
+        check((q.w, q.x, q.y, q.z) == (s.qw[-1], s.qx[-1], s.qy[-1], s.qz[-1]),
+              f"tip orientation {q} against the state's tip quaternion")
         half = 0.5 * s.theta[-1]
         check(abs(q.z - math.sin(half)) < 1e-12 and abs(q.w - math.cos(half)) < 1e-12
               and q.x == 0.0 and q.y == 0.0, f"tip orientation {q} against theta {s.theta[-1]}")
+        check(len(s.qw) == n and len(s.torsional_moment) == n - 1
+              and not any(s.torsional_moment) and not any(s.lateral_bending_moment),
+              f"3-D arrays of a planar state: {len(s.qw)} quaternions, torques {list(s.torsional_moment)}")
         explained = (s.grid_kinetic_work + s.grid_strain_work + s.grid_gravity_work
-                     + s.hub_work - s.dissipated_energy + s.energy_residual)
+                     + s.hub_work - s.dissipated_energy - s.numerical_dissipation
+                     + s.energy_residual)
         scale = 1e-12 * max(1.0, abs(s.kinetic_energy) + abs(s.strain_energy)
                             + abs(s.gravitational_energy))
         check(abs(s.energy_change - explained) <= scale,

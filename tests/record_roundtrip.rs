@@ -96,6 +96,7 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             commanded_rate: if step < 60 { 0.3 } else { 0.5 },
         },
         nodes,
+        out_of_plane: None,
     }
 }
 

@@ -292,6 +292,12 @@ fn a_command_log_drives_the_simulator_like_an_offline_run() {
             snap.energy_balance.hub_work,
             snap.hub.angle,
             snap.hub.rate,
+            snap.tip_position()[2],
+            snap.tip_rotation().w,
+            snap.tip_rotation().x,
+            snap.tip_rotation().y,
+            snap.tip_rotation().z,
+            snap.energy_balance.numerical_dissipation,
         ];
         assert_eq!(row.len(), want.len(), "step {}", snap.step);
         for (j, (a, b)) in row.iter().zip(want).enumerate() {

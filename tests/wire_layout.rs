@@ -343,6 +343,18 @@ fn every_wire_struct_has_the_byte_layout_of_its_msg_file() {
         newton_residual: 1e-12,
         rejected_commands: 2,
         clamped_commands: 5,
+        z: vec![0.0, 0.01, -0.02],
+        qw: vec![1.0, 0.5, 0.25],
+        qx: vec![0.0, 0.5, -0.25],
+        qy: vec![0.0, -0.5, 0.5],
+        qz: vec![0.0, 0.5, 0.75],
+        lateral_shear_force: vec![13.0, -14.0],
+        torsional_moment: vec![0.125, 0.0625],
+        lateral_bending_moment: vec![-15.0, 16.0],
+        reaction_lateral_force: 17.0,
+        reaction_torsional_moment: -18.0,
+        reaction_lateral_moment: 19.0,
+        numerical_dissipation: 1.5e-4,
     });
 }
 

@@ -1,7 +1,8 @@
 # Full state of the deploying boom after one solver step.
 #
-# Plane of motion: frame header.frame_id ("boom_base"), x along the guide
-# (deployment direction), y up, origin at the guide exit (the root node).
+# Frame header.frame_id ("boom_base"): x along the guide (deployment
+# direction), y up, z out of the plane of the planar model, origin at the
+# guide exit (the root node).
 # On a turning base (config [base]) the frame is "boom_hub": the hub's
 # non-rotating frame, origin on its axis; /tf turns boom_base in it.
 # All quantities in SI units; angles in radians, counter-clockwise from x.
@@ -31,7 +32,9 @@ uint8 phase
 # Position [m].
 float64[] x
 float64[] y
-# Cross-section rotation [rad].
+# Cross-section rotation about z [rad]: the planar model's section angle;
+# in the spatial model the rotation about z of the section normal
+# projected on the x-y plane (z, qw..qz below give the full pose).
 float64[] theta
 
 # Stress resultants per element, root element first.
@@ -64,7 +67,9 @@ float64 grid_gravity_work
 float64 dissipated_energy
 # Work of a turning hub on the beam through the clamped root over the step (0 for a fixed base) [J].
 float64 hub_work
-# What no term above explains (zero to Newton tolerance for a solved step) [J].
+# What no term above explains (zero to Newton tolerance for a solved step;
+# numerical_dissipation, appended below, is one more term of the balance:
+# energy_change = ... - dissipated_energy - numerical_dissipation + energy_residual) [J].
 float64 energy_residual
 
 # Reaction of the guide on the beam at the exit, averaged over the last
@@ -92,3 +97,36 @@ float64 newton_residual
 uint64 rejected_commands
 # Commands beyond the speed limit since the start (clamped to it).
 uint64 clamped_commands
+
+# Appended for the spatial model (older recordings end above; a reader
+# gives them the planar values below).
+# Per node, root first: position out of the plane [m] (0 in the planar model).
+float64[] z
+# Per node: the section orientation, the unit quaternion qw + qx i + qy j + qz k
+# turning the axes of header.frame_id onto the section axes (1: the section
+# normal, 2 and 3: y and z at the guide exit). The planar model: the rotation
+# about z by theta, qw = cos(theta/2), qz = sin(theta/2), qx = qy = 0.
+float64[] qw
+float64[] qx
+float64[] qy
+float64[] qz
+
+# Per element, root element first, in the section frame (0 in the planar model).
+# Shear force along the section's 3-axis [N].
+float64[] lateral_shear_force
+# Torque about the section normal [N m].
+float64[] torsional_moment
+# Bending moment about the section's 2-axis (out of the plane) [N m].
+float64[] lateral_bending_moment
+
+# The guide's reaction out of the plane, as the reaction_* above (0 in the planar model).
+# Force along z [N].
+float64 reaction_lateral_force
+# Moment about x, the guide's axis [N m].
+float64 reaction_torsional_moment
+# Moment about y [N m].
+float64 reaction_lateral_moment
+
+# Energy taken out by the scheme's high-frequency dissipation over the last
+# step (solver.high_frequency_dissipation; >= 0, 0 for the conserving scheme) [J].
+float64 numerical_dissipation

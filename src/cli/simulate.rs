@@ -65,45 +65,8 @@ pub fn parse_base_command(text: &str) -> Result<(f64, f64), String> {
     })
 }
 
-/// The columns of `--csv` (and `replay --csv`): scripts read them by name,
-/// so columns are only ever appended.
-pub const CSV_HEADER: &str =
-    "t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,\
-     energy_change,gravity_work,grid_kinetic,grid_strain,grid_gravity,dissipation,energy_residual,\
-     reaction_axial,reaction_transverse,reaction_moment,hub_work,hub_angle,hub_rate";
-
-/// One row under [`CSV_HEADER`]; f64 values print so that they parse back
-/// exactly.
-pub fn csv_row(s: &Snapshot) -> String {
-    let b = &s.energy_balance;
-    let r = &s.reaction;
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.time,
-        s.deployed_length,
-        s.applied_speed,
-        s.tip.x,
-        s.tip.y,
-        s.tip.theta,
-        s.energy.kinetic,
-        s.energy.strain,
-        s.energy.gravitational,
-        s.newton_iterations,
-        b.change,
-        b.gravity_work,
-        b.grid_kinetic,
-        b.grid_strain,
-        b.grid_gravity,
-        b.dissipation,
-        b.residual,
-        r.axial_force,
-        r.transverse_force,
-        r.moment,
-        b.hub_work,
-        s.hub.angle,
-        s.hub.rate
-    )
-}
+/// The columns of `--csv` and one row under them (`boomsim::wire::csv`).
+pub use boomsim::wire::csv::{csv_row, CSV_HEADER};
 
 /// `--csv` rows as the run goes; the first write error stops the run.
 pub struct CsvRows {

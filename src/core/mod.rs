@@ -40,8 +40,9 @@ pub use params::{
     ParamError, Params, SolverParams, SpinUp, TipParams, MAX_OFFLINE_STEPS,
 };
 pub use snapshot::{
-    ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
-    Phase, Snapshot, TipState,
+    ElementForces, ElementOutOfPlane, Energies, EnergyBalance, GuideReaction, HubSnapshot,
+    NodeMomentum, NodeOutOfPlane, NodePose, OutOfPlane, Phase, ReactionOutOfPlane, SectionRotation,
+    Snapshot, TipState,
 };
 pub use statics::{
     solve_static, StaticError, StaticLoad, StaticProblem, StaticSolution, UnstableEquilibrium,

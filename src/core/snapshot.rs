@@ -6,6 +6,29 @@
 //! angle 0). It is what the
 //! recorder, the ROS 2 node and the CSV writer consume; none of them look
 //! inside the solver.
+//!
+//! # Planar and spatial states
+//!
+//! The planar model's state is (x, y, theta) per node and (N, Q, M) per
+//! element: [`NodePose`], [`ElementForces`], [`TipState`],
+//! [`GuideReaction`]. The spatial model has, besides those (theta then
+//! being the rotation about z of the section axis projected on the x-y
+//! plane), what leaves the plane: a node's z and its full section
+//! orientation, an element's lateral shear, torque and lateral bending
+//! moment, the reaction's lateral force, torque and lateral moment. That
+//! part is [`Snapshot::out_of_plane`], `None` for the planar model.
+//!
+//! The outputs (`BoomState`, `/boom/shape`, `/tf`, the markers, the CSV)
+//! read the 3-D quantities through the accessors of [`Snapshot`]
+//! ([`Snapshot::node_position`], [`Snapshot::node_rotation`], ...), which
+//! give the spatial values where a spatial model filled them and the
+//! planar model's exact 3-D form where not: z = 0, the rotation about z by
+//! theta (`qw = cos(theta/2)`, `qz = sin(theta/2)`), zero lateral and
+//! torsional terms. The rule lives here, beside the state, rather than in
+//! the wire code, so that every consumer (and a spatial model filling its
+//! own part) meets one definition, and so that the planar core, whose
+//! snapshot writer is frozen with its golden runs, needs no change to
+//! feed the 3-D outputs.
 
 use serde::{Deserialize, Serialize};
 
@@ -64,6 +87,114 @@ pub struct NodePose {
     pub y: f64,
     /// Cross-section rotation from the x axis, counter-clockwise [rad].
     pub theta: f64,
+}
+
+/// A section's orientation in the frame positions are given in: the unit
+/// quaternion `w + x i + y j + z k` turning the axes of that frame onto
+/// the section's axes (1: the section normal, along the beam; 2: in the
+/// section, y at the guide exit; 3: z at the guide exit).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SectionRotation {
+    pub w: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+impl Default for SectionRotation {
+    /// The identity: the section axes are the frame's.
+    fn default() -> Self {
+        SectionRotation {
+            w: 1.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        }
+    }
+}
+
+impl SectionRotation {
+    /// The rotation by `angle` [rad] about z, counter-clockwise:
+    /// `(cos(angle/2), 0, 0, sin(angle/2))`. The planar model's section
+    /// rotation theta is this; the sign of `w` follows `angle` (no
+    /// hemisphere is chosen), so the quaternion of a node turns
+    /// continuously with it.
+    pub fn about_z(angle: f64) -> SectionRotation {
+        let half = 0.5 * angle;
+        SectionRotation {
+            w: half.cos(),
+            x: 0.0,
+            y: 0.0,
+            z: half.sin(),
+        }
+    }
+
+    /// The section's axis `k` (0: normal, 1, 2) in the frame: column `k`
+    /// of the rotation matrix of the quaternion.
+    pub fn axis(&self, k: usize) -> [f64; 3] {
+        let SectionRotation { w, x, y, z } = *self;
+        match k {
+            0 => [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y + w * z),
+                2.0 * (x * z - w * y),
+            ],
+            1 => [
+                2.0 * (x * y - w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z + w * x),
+            ],
+            _ => [
+                2.0 * (x * z + w * y),
+                2.0 * (y * z - w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+        }
+    }
+}
+
+/// What a node of the spatial model has beyond its [`NodePose`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct NodeOutOfPlane {
+    /// Position out of the plane [m].
+    pub z: f64,
+    /// The section's full orientation.
+    pub rotation: SectionRotation,
+}
+
+/// What an element of the spatial model has beyond its [`ElementForces`],
+/// in its section frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ElementOutOfPlane {
+    /// Shear force along the section's 3-axis [N].
+    pub lateral_shear_force: f64,
+    /// Torque about the section normal [N m].
+    pub torsional_moment: f64,
+    /// Bending moment about the section's 2-axis (out of the plane) [N m].
+    pub lateral_bending_moment: f64,
+}
+
+/// What the guide's reaction has beyond [`GuideReaction`], in the guide
+/// frame (x along the guide, z out of the plane).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ReactionOutOfPlane {
+    /// Force along z [N].
+    pub lateral_force: f64,
+    /// Moment about x, the guide's axis [N m].
+    pub torsional_moment: f64,
+    /// Moment about y [N m].
+    pub lateral_moment: f64,
+}
+
+/// The out-of-plane part of a spatial model's state (see the module
+/// docs); the planar model has none.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OutOfPlane {
+    /// One per node, root first (as [`Snapshot::nodes`]).
+    pub nodes: Vec<NodeOutOfPlane>,
+    /// One per element, root element first (as [`Snapshot::elements`]).
+    pub elements: Vec<ElementOutOfPlane>,
+    pub reaction: ReactionOutOfPlane,
 }
 
 /// Generalized nodal momenta conjugate to (x, y, theta) (Eq. 44).
@@ -231,4 +362,178 @@ pub struct Snapshot {
     pub rejected_commands: u64,
     /// Commands beyond `deployment.max_speed` since the start, clamped.
     pub clamped_commands: u64,
+    /// What leaves the plane, filled by a spatial model; `None` for the
+    /// planar one (see the module docs and the accessors below).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub out_of_plane: Option<OutOfPlane>,
+}
+
+impl Snapshot {
+    /// The position of node `i` (root 0) [m].
+    pub fn node_position(&self, i: usize) -> [f64; 3] {
+        let n = self.nodes[i];
+        [n.x, n.y, self.node_out_of_plane(i).map_or(0.0, |o| o.z)]
+    }
+
+    /// The section orientation at node `i`: the spatial model's, or the
+    /// rotation about z by theta.
+    pub fn node_rotation(&self, i: usize) -> SectionRotation {
+        match self.node_out_of_plane(i) {
+            Some(o) => o.rotation,
+            None => SectionRotation::about_z(self.nodes[i].theta),
+        }
+    }
+
+    /// The lateral and torsional resultants of element `e` (root 0); zero
+    /// in the planar model.
+    pub fn element_out_of_plane(&self, e: usize) -> ElementOutOfPlane {
+        self.out_of_plane
+            .as_ref()
+            .and_then(|o| o.elements.get(e).copied())
+            .unwrap_or_default()
+    }
+
+    /// The guide reaction's lateral force and moments; zero in the planar
+    /// model.
+    pub fn reaction_out_of_plane(&self) -> ReactionOutOfPlane {
+        self.out_of_plane
+            .as_ref()
+            .map(|o| o.reaction)
+            .unwrap_or_default()
+    }
+
+    /// The tip's position [m]: `tip.x`, `tip.y` and the tip node's z.
+    pub fn tip_position(&self) -> [f64; 3] {
+        let z = self.tip_out_of_plane().map_or(0.0, |o| o.z);
+        [self.tip.x, self.tip.y, z]
+    }
+
+    /// The tip section's orientation: the spatial model's, or the rotation
+    /// about z by `tip.theta`.
+    pub fn tip_rotation(&self) -> SectionRotation {
+        match self.tip_out_of_plane() {
+            Some(o) => o.rotation,
+            None => SectionRotation::about_z(self.tip.theta),
+        }
+    }
+
+    fn node_out_of_plane(&self, i: usize) -> Option<&NodeOutOfPlane> {
+        self.out_of_plane.as_ref()?.nodes.get(i)
+    }
+
+    fn tip_out_of_plane(&self) -> Option<&NodeOutOfPlane> {
+        self.out_of_plane.as_ref()?.nodes.last()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `q v q*` computed as a quaternion product, independently of
+    /// [`SectionRotation::axis`].
+    fn rotate(q: SectionRotation, v: [f64; 3]) -> [f64; 3] {
+        let mul = |a: [f64; 4], b: [f64; 4]| {
+            [
+                a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+            ]
+        };
+        let p = mul(
+            mul([q.w, q.x, q.y, q.z], [0.0, v[0], v[1], v[2]]),
+            [q.w, -q.x, -q.y, -q.z],
+        );
+        [p[1], p[2], p[3]]
+    }
+
+    /// Closed form: the rotation about z by theta takes the section
+    /// normal to (cos theta, sin theta, 0) and leaves z alone; every axis
+    /// is the quaternion product's image of the frame's axis.
+    #[test]
+    fn a_rotation_about_z_turns_the_normal_by_theta() {
+        for theta in [0.0, 0.3, -1.2, 2.9, 4.0, -7.5] {
+            let q = SectionRotation::about_z(theta);
+            let close =
+                |a: [f64; 3], b: [f64; 3]| a.iter().zip(&b).all(|(p, q)| (p - q).abs() < 1e-15);
+            assert!(close(q.axis(0), [theta.cos(), theta.sin(), 0.0]), "{theta}");
+            assert!(
+                close(q.axis(1), [-theta.sin(), theta.cos(), 0.0]),
+                "{theta}"
+            );
+            assert!(close(q.axis(2), [0.0, 0.0, 1.0]), "{theta}");
+            let general = SectionRotation {
+                w: 0.5,
+                x: 0.5,
+                y: -0.5,
+                z: 0.5,
+            };
+            for k in 0..3 {
+                let mut e = [0.0; 3];
+                e[k] = 1.0;
+                assert!(close(general.axis(k), rotate(general, e)), "{k}");
+                assert!(close(q.axis(k), rotate(q, e)), "{theta} {k}");
+            }
+        }
+    }
+
+    /// The planar snapshot's 3-D form (z = 0, rotation about z by theta,
+    /// zero lateral terms), and a spatial part taking precedence.
+    #[test]
+    fn a_planar_snapshot_has_its_exact_3d_form_and_a_spatial_part_wins() {
+        let mut s = Snapshot {
+            nodes: vec![
+                NodePose::default(),
+                NodePose {
+                    x: 1.0,
+                    y: 0.5,
+                    theta: 0.7,
+                },
+            ],
+            elements: vec![ElementForces::default()],
+            tip: TipState {
+                x: 1.0,
+                y: 0.5,
+                theta: 0.7,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        assert_eq!(s.node_position(1), [1.0, 0.5, 0.0]);
+        let q = s.node_rotation(1);
+        assert_eq!(
+            (q.w, q.x, q.y, q.z),
+            (0.35f64.cos(), 0.0, 0.0, 0.35f64.sin())
+        );
+        assert_eq!(s.tip_rotation(), q);
+        assert_eq!(s.tip_position(), [1.0, 0.5, 0.0]);
+        assert_eq!(s.element_out_of_plane(0), ElementOutOfPlane::default());
+        let twisted = SectionRotation::about_z(0.0);
+        let lateral = ElementOutOfPlane {
+            lateral_shear_force: 1.0,
+            torsional_moment: 2.0,
+            lateral_bending_moment: 3.0,
+        };
+        s.out_of_plane = Some(OutOfPlane {
+            nodes: vec![
+                NodeOutOfPlane::default(),
+                NodeOutOfPlane {
+                    z: -0.25,
+                    rotation: twisted,
+                },
+            ],
+            elements: vec![lateral],
+            reaction: ReactionOutOfPlane {
+                lateral_force: 4.0,
+                ..Default::default()
+            },
+        });
+        assert_eq!(s.node_position(1), [1.0, 0.5, -0.25]);
+        assert_eq!(s.tip_position(), [1.0, 0.5, -0.25]);
+        assert_eq!(s.node_rotation(1), twisted);
+        assert_eq!(s.tip_rotation(), twisted);
+        assert_eq!(s.element_out_of_plane(0), lateral);
+        assert_eq!(s.reaction_out_of_plane().lateral_force, 4.0);
+    }
 }

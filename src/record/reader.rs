@@ -980,6 +980,10 @@ pub fn layout_difference(type_name: &str, schema_data: &[u8]) -> Option<String> 
     if theirs == ours {
         return None;
     }
+    // An older layout, the first fields of ours, that the decoder reads.
+    if ours.starts_with(&theirs) && schema::older_layouts(type_name).contains(&theirs.len()) {
+        return None;
+    }
     let names = |v: &[FieldDef]| v.iter().map(|f| f.name.clone()).collect::<Vec<_>>();
     let (theirs_n, ours_n) = (names(&theirs), names(&ours));
     let missing: Vec<&str> = ours_n
@@ -1042,7 +1046,9 @@ mod tests {
                         || l.contains("_work")
                         || l.contains("dissipated")
                         || l.contains("energy_residual")
-                        || l.contains("reaction_")))
+                        || (l.contains("reaction_")
+                            && !l.contains("lateral")
+                            && !l.contains("torsional"))))
             })
             .map(|l| format!("{l}\n"))
             .collect();

@@ -68,7 +68,7 @@ macro_rules! int {
     };
 }
 
-const COMPARED: [(&str, FieldKind, Read); 33] = [
+const COMPARED: [(&str, FieldKind, Read); 45] = [
     ("header.stamp", Exact, Read::Stamp),
     int!(Exact, step),
     float!(Quantity, deployed_length),
@@ -103,6 +103,18 @@ const COMPARED: [(&str, FieldKind, Read); 33] = [
     float!(Diagnostic, newton_residual),
     int!(Exact, rejected_commands),
     int!(Exact, clamped_commands),
+    array!(Quantity, z),
+    array!(Quantity, qw),
+    array!(Quantity, qx),
+    array!(Quantity, qy),
+    array!(Quantity, qz),
+    array!(Quantity, lateral_shear_force),
+    array!(Quantity, torsional_moment),
+    array!(Quantity, lateral_bending_moment),
+    float!(Quantity, reaction_lateral_force),
+    float!(Quantity, reaction_torsional_moment),
+    float!(Quantity, reaction_lateral_moment),
+    float!(Quantity, numerical_dissipation),
 ];
 
 /// The compared fields of `boomsim_msgs/msg/BoomState`, in message order.

@@ -1,10 +1,14 @@
 //! From a core [`Snapshot`] to the messages of a step.
 //!
-//! The boom moves in the x-y plane of the frame `boom_base` (x along the
-//! guide, y up, origin at the guide exit), so every orientation is a
-//! rotation about z by the cross-section angle theta:
-//! q = (0, 0, sin(theta/2), cos(theta/2)). Every stamp is the simulated
-//! time of the snapshot.
+//! Positions are in the frame `boom_base` (x along the guide, y up, z out
+//! of the planar model's plane, origin at the guide exit); every pose
+//! carries the node's full 3-D position and section orientation, read
+//! through the snapshot's model-neutral accessors
+//! ([`Snapshot::node_position`], [`Snapshot::node_rotation`]). For the
+//! planar model that is z = 0 and the rotation about z by the
+//! cross-section angle theta, q = (0, 0, sin(theta/2), cos(theta/2)), the
+//! very values (and bytes) these messages had before they were 3-D. Every
+//! stamp is the simulated time of the snapshot.
 //!
 //! On a turning base (`[base]`) the guide turns with the hub, so positions
 //! are given in the hub's non-rotating frame `boom_hub` (origin on the hub
@@ -12,7 +16,7 @@
 //! `boom_hub` -> `boom_tip`, the turning guide frame `boom_hub` ->
 //! `boom_base`: translation `r (cos psi, sin psi)`, rotation `psi` about z.
 
-use crate::core::Snapshot;
+use crate::core::{SectionRotation, Snapshot};
 
 use super::msgs::{
     BoomState, Clock, Float64, Header, NavPath, Point, Pose, PoseStamped, Quaternion, TFMessage,
@@ -57,10 +61,42 @@ fn header(snap: &Snapshot) -> Header {
     }
 }
 
-pub(crate) fn planar_pose(x: f64, y: f64, theta: f64) -> Pose {
+impl From<SectionRotation> for Quaternion {
+    fn from(q: SectionRotation) -> Quaternion {
+        Quaternion {
+            x: q.x,
+            y: q.y,
+            z: q.z,
+            w: q.w,
+        }
+    }
+}
+
+/// The pose at `position` [m] turned by `rotation`.
+pub(crate) fn pose(position: [f64; 3], rotation: SectionRotation) -> Pose {
+    let [x, y, z] = position;
     Pose {
-        position: Point { x, y, z: 0.0 },
-        orientation: Quaternion::from_yaw(theta),
+        position: Point { x, y, z },
+        orientation: rotation.into(),
+    }
+}
+
+/// The pose of node `i`.
+pub(crate) fn node_pose(snap: &Snapshot, i: usize) -> Pose {
+    pose(snap.node_position(i), snap.node_rotation(i))
+}
+
+/// The pose of the tip section.
+pub(crate) fn tip_section_pose(snap: &Snapshot) -> Pose {
+    pose(snap.tip_position(), snap.tip_rotation())
+}
+
+/// The transform `frame` -> `boom_tip` (the tip section).
+pub(crate) fn tip_section_transform(snap: &Snapshot) -> Transform {
+    let [x, y, z] = snap.tip_position();
+    Transform {
+        translation: Vector3 { x, y, z },
+        rotation: snap.tip_rotation().into(),
     }
 }
 
@@ -100,6 +136,7 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
         &mut state.bending_moment,
         &mut snap.elements.iter().map(|e| e.bending_moment),
     );
+    fill_boom_state_3d(snap, state);
     state.kinetic_energy = snap.energy.kinetic;
     state.strain_energy = snap.energy.strain;
     state.gravitational_energy = snap.energy.gravitational;
@@ -124,11 +161,57 @@ pub fn fill_boom_state(snap: &Snapshot, state: &mut BoomState) {
     state.clamped_commands = snap.clamped_commands;
 }
 
+/// The fields appended for the spatial model: per node z and the section
+/// quaternion, per element the lateral and torsional resultants, the
+/// reaction out of the plane and the numerical dissipation.
+fn fill_boom_state_3d(snap: &Snapshot, state: &mut BoomState) {
+    let BoomState {
+        z,
+        qw,
+        qx,
+        qy,
+        qz,
+        lateral_shear_force,
+        torsional_moment,
+        lateral_bending_moment,
+        ..
+    } = state;
+    for v in [&mut *z, &mut *qw, &mut *qx, &mut *qy, &mut *qz] {
+        v.clear();
+    }
+    for i in 0..snap.nodes.len() {
+        let q = snap.node_rotation(i);
+        z.push(snap.node_position(i)[2]);
+        qw.push(q.w);
+        qx.push(q.x);
+        qy.push(q.y);
+        qz.push(q.z);
+    }
+    for v in [
+        &mut *lateral_shear_force,
+        &mut *torsional_moment,
+        &mut *lateral_bending_moment,
+    ] {
+        v.clear();
+    }
+    for e in 0..snap.elements.len() {
+        let l = snap.element_out_of_plane(e);
+        lateral_shear_force.push(l.lateral_shear_force);
+        torsional_moment.push(l.torsional_moment);
+        lateral_bending_moment.push(l.lateral_bending_moment);
+    }
+    let reaction = snap.reaction_out_of_plane();
+    state.reaction_lateral_force = reaction.lateral_force;
+    state.reaction_torsional_moment = reaction.torsional_moment;
+    state.reaction_lateral_moment = reaction.lateral_moment;
+    state.numerical_dissipation = snap.energy_balance.numerical_dissipation;
+}
+
 /// `/boom/tip_pose`: the tip cross section in `boom_base`.
 pub fn tip_pose(snap: &Snapshot) -> PoseStamped {
     PoseStamped {
         header: header(snap),
-        pose: planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta),
+        pose: tip_section_pose(snap),
     }
 }
 
@@ -137,12 +220,10 @@ pub fn tip_pose(snap: &Snapshot) -> PoseStamped {
 pub fn shape_path(snap: &Snapshot) -> NavPath {
     let header = header(snap);
     NavPath {
-        poses: snap
-            .nodes
-            .iter()
-            .map(|n| PoseStamped {
+        poses: (0..snap.nodes.len())
+            .map(|i| PoseStamped {
                 header: header.clone(),
-                pose: planar_pose(n.x, n.y, n.theta),
+                pose: node_pose(snap, i),
             })
             .collect(),
         header,
@@ -156,14 +237,7 @@ pub fn tip_transform(snap: &Snapshot) -> TFMessage {
         transforms: vec![TransformStamped {
             header: header(snap),
             child_frame_id: TIP_FRAME.to_string(),
-            transform: Transform {
-                translation: Vector3 {
-                    x: snap.tip.x,
-                    y: snap.tip.y,
-                    z: 0.0,
-                },
-                rotation: Quaternion::from_yaw(snap.tip.theta),
-            },
+            transform: tip_section_transform(snap),
         }],
     };
     if snap.hub.turning {

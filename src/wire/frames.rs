@@ -1,12 +1,13 @@
 //! REP 103/105 frames: the static transform from a world frame to the
 //! frame the boom's plane is given in, on `/tf_static`.
 //!
-//! The model is planar: in `boom_base` the boom moves in the x-y plane, x
-//! along the guide, y "up" (against gravity when `environment.gravity` is
-//! `[0, -g]`), origin at the guide exit. Every existing output (tip pose,
-//! shape, `/tf`, `BoomState`) keeps that plane; the plane is put upright in
-//! the ROS world *through the static transform*, not by rewriting the
-//! coordinates of every message:
+//! In `boom_base` the planar model moves in the x-y plane, x along the
+//! guide, y "up" (against gravity when `environment.gravity` is `[0,
+//! -g]`), z out of the plane, origin at the guide exit; the outputs (tip
+//! pose, shape, `/tf`, markers, `BoomState`) carry full 3-D poses in that
+//! frame (z = 0 and rotations about z for the planar model). The frame is
+//! put upright in the ROS world *through the static transform*, not by
+//! rewriting the coordinates of every message:
 //!
 //! ```text
 //!   parent frame (REP 103: z up)           boom_base (the model plane)

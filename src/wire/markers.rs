@@ -2,9 +2,10 @@
 //! (`sensor_msgs/JointState`) of a snapshot.
 //!
 //! # Markers
-//! Three markers in namespace `boom`, in the frame positions are given in
+//! Four markers in namespace `boom`, in the frame positions are given in
 //! (`boom_base`, or `boom_hub` on a turning base), stamped with simulated
-//! time, lifetime 0 (kept until replaced):
+//! time, lifetime 0 (kept until replaced), every pose the full 3-D one
+//! (position and section quaternion, [`Snapshot::node_rotation`]):
 //!
 //! * id 0, `LINE_STRIP`: the beam, one point per node, root first, the line
 //!   as wide as the section ([`MarkerStyle::section_width`]), each point
@@ -12,7 +13,18 @@
 //! * id 1, `CUBE`: the guide, a block `4w x 2w x 2w` (w the section
 //!   width) ending at the root node and aligned with the root section;
 //! * id 2, `ARROW`: the tip, at the tip pose, pointing along the tip
-//!   section's tangent, `4w` long.
+//!   section's tangent, `4w` long;
+//! * id 3, `TRIANGLE_LIST`: the strip as a ribbon, so that a twist shows.
+//!   At node i (position `p_i`, section axes `e1, e2, e3` of its
+//!   quaternion) the ribbon's edges are `p_i -/+ (w/2) e3_i`, the section's
+//!   width along its 3-axis (out of the plane of bending, as the default
+//!   strip's width is); element i (nodes i, i + 1) is the quad of those
+//!   four points as two triangles, `(l_i, r_i, l_i+1)` and
+//!   `(r_i, r_i+1, l_i+1)` (`l` the `-` edge, `r` the `+` edge): six
+//!   points per element, each coloured as its node on the beam line. A
+//!   planar boom's ribbon stands across the plane, of constant width; a
+//!   section turned by phi about the beam's axis turns its edges by phi
+//!   about it.
 //!
 //! **Colour scale.** A node's moment is the mean of the bending moments of
 //! the elements that meet there (the element's own at the root and the
@@ -34,7 +46,7 @@
 
 use crate::core::Snapshot;
 
-use super::convert::{planar_pose, position_frame};
+use super::convert::{pose, position_frame, tip_section_pose};
 use super::msgs::{ColorRGBA, JointState, Marker, MarkerArray, Point, Time, Vector3};
 
 /// The joint name on `/joint_states`.
@@ -101,9 +113,9 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
     let stamp = Time::from_seconds(snap.time);
     let frame = position_frame(snap);
     let w = style.section_width;
-    out.markers.resize_with(3, Marker::default);
-    let [beam, guide, tip] = &mut out.markers[..] else {
-        unreachable!("three markers")
+    out.markers.resize_with(4, Marker::default);
+    let [beam, guide, tip, ribbon] = &mut out.markers[..] else {
+        unreachable!("four markers")
     };
 
     set_header(beam, stamp, frame, 0, Marker::LINE_STRIP);
@@ -115,10 +127,9 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
     };
     beam.color = moment_colour(0.0);
     beam.points.clear();
-    beam.points.extend(snap.nodes.iter().map(|n| Point {
-        x: n.x,
-        y: n.y,
-        z: 0.0,
+    beam.points.extend((0..snap.nodes.len()).map(|i| {
+        let [x, y, z] = snap.node_position(i);
+        Point { x, y, z }
     }));
     let moments = &snap.elements;
     let largest = moments
@@ -140,9 +151,13 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
     }));
 
     set_header(guide, stamp, frame, 1, Marker::CUBE);
-    let root = snap.nodes.first().copied().unwrap_or_default();
-    let (sin, cos) = root.theta.sin_cos();
-    guide.pose = planar_pose(root.x - 2.0 * w * cos, root.y - 2.0 * w * sin, root.theta);
+    guide.pose = if snap.nodes.is_empty() {
+        Default::default()
+    } else {
+        let (root, rotation) = (snap.node_position(0), snap.node_rotation(0));
+        let normal = rotation.axis(0);
+        pose([0, 1, 2].map(|k| root[k] - 2.0 * w * normal[k]), rotation)
+    };
     guide.scale = Vector3 {
         x: 4.0 * w,
         y: 2.0 * w,
@@ -156,7 +171,7 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
     };
 
     set_header(tip, stamp, frame, 2, Marker::ARROW);
-    tip.pose = planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta);
+    tip.pose = tip_section_pose(snap);
     tip.scale = Vector3 {
         x: 4.0 * w,
         y: 0.5 * w,
@@ -168,6 +183,39 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
         b: 0.1,
         a: 1.0,
     };
+
+    set_header(ribbon, stamp, frame, 3, Marker::TRIANGLE_LIST);
+    fill_ribbon(snap, w, &beam.colors, ribbon);
+}
+
+/// The ribbon of the section's width along each section's 3-axis (see the
+/// module docs), with the beam line's node colours.
+fn fill_ribbon(snap: &Snapshot, w: f64, node_colours: &[ColorRGBA], ribbon: &mut Marker) {
+    ribbon.pose = Default::default();
+    // A TRIANGLE_LIST's scale multiplies its points: 1 keeps them.
+    ribbon.scale = Vector3 {
+        x: 1.0,
+        y: 1.0,
+        z: 1.0,
+    };
+    ribbon.color = moment_colour(0.0);
+    ribbon.points.clear();
+    ribbon.colors.clear();
+    let edges = |i: usize| {
+        let (p, e3) = (snap.node_position(i), snap.node_rotation(i).axis(2));
+        let at = |sign: f64| {
+            let [x, y, z] = [0, 1, 2].map(|k| p[k] + sign * 0.5 * w * e3[k]);
+            Point { x, y, z }
+        };
+        (at(-1.0), at(1.0))
+    };
+    let colour = |i: usize| node_colours.get(i).copied().unwrap_or(moment_colour(0.0));
+    for i in 1..snap.nodes.len() {
+        let ((l0, r0), (l1, r1)) = (edges(i - 1), edges(i));
+        ribbon.points.extend([l0, r0, l1, r0, r1, l1]);
+        let (c0, c1) = (colour(i - 1), colour(i));
+        ribbon.colors.extend([c0, c0, c1, c0, c1, c1]);
+    }
 }
 
 /// `/boom/markers` of `snap`.

@@ -18,6 +18,7 @@
 
 pub mod command;
 pub mod convert;
+pub mod csv;
 pub mod encoded;
 pub mod frames;
 pub mod markers;
@@ -75,6 +76,18 @@ pub trait RosMessage: Serialize + DeserializeOwned + Clone + Debug + PartialEq {
     /// The REP-2011 type hash, `RIHS01_...`.
     fn type_hash() -> Result<String, SchemaError> {
         schema::rihs01_type_hash(&Self::type_name())
+    }
+
+    /// The field counts of older layouts of this type, each the first
+    /// fields of today's (fields were appended since), that
+    /// [`RosMessage::from_cdr_body`] reads; none by default.
+    const OLDER_LAYOUTS: &'static [usize] = &[];
+
+    /// Decodes a CDR body (no encapsulation header) in byte order `BO`:
+    /// the struct's own layout, and for a type with [`Self::OLDER_LAYOUTS`]
+    /// those too.
+    fn from_cdr_body<BO: byteorder::ByteOrder>(body: &[u8]) -> Result<Self, cdr_encoding::Error> {
+        cdr_encoding::from_bytes::<Self, BO>(body).map(|(msg, _consumed)| msg)
     }
 }
 
@@ -134,16 +147,14 @@ pub fn decode<T: RosMessage>(bytes: &[u8]) -> Result<T, WireError> {
     }
     let (id, body) = (&bytes[..2], &bytes[4..]);
     let result = if id == &CDR_LE_HEADER[..2] {
-        cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(body)
+        T::from_cdr_body::<byteorder::LittleEndian>(body)
     } else if id == CDR_BE_ID {
-        cdr_encoding::from_bytes::<T, byteorder::BigEndian>(body)
+        T::from_cdr_body::<byteorder::BigEndian>(body)
     } else {
         return Err(fail(format!(
             "encapsulation {:02x} {:02x} is not CDR (00 01 little endian or 00 00 big endian)",
             id[0], id[1]
         )));
     };
-    result
-        .map(|(msg, _consumed)| msg)
-        .map_err(|e| fail(e.to_string()))
+    result.map_err(|e| fail(e.to_string()))
 }

@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::RosMessage;
+use crate::core::SectionRotation;
 
 macro_rules! ros_message {
     ($ty:ident, $pkg:literal, $name:literal) => {
@@ -227,52 +228,158 @@ pub struct Clock {
 }
 ros_message!(Clock, "rosgraph_msgs", "Clock");
 
-/// `boomsim_msgs/msg/BoomState` (`msg/msg/BoomState.msg`): the full state
-/// of the boom after a step. Units are in the `.msg` file.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct BoomState {
-    pub header: Header,
-    pub step: u64,
-    pub deployed_length: f64,
-    pub applied_speed: f64,
-    pub commanded_speed: f64,
-    /// One of the `PHASE_*` constants.
-    pub phase: u8,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub theta: Vec<f64>,
-    pub axial_force: Vec<f64>,
-    pub shear_force: Vec<f64>,
-    pub bending_moment: Vec<f64>,
-    pub kinetic_energy: f64,
-    pub strain_energy: f64,
-    pub gravitational_energy: f64,
-    pub energy_change: f64,
-    pub gravity_work: f64,
-    pub grid_kinetic_work: f64,
-    pub grid_strain_work: f64,
-    pub grid_gravity_work: f64,
-    pub dissipated_energy: f64,
-    pub hub_work: f64,
-    pub energy_residual: f64,
-    pub reaction_axial_force: f64,
-    pub reaction_transverse_force: f64,
-    pub reaction_moment: f64,
-    pub hub_angle: f64,
-    pub hub_rate: f64,
-    pub commanded_hub_rate: f64,
-    pub newton_iterations: u32,
-    pub newton_residual: f64,
-    pub rejected_commands: u64,
-    pub clamped_commands: u64,
+/// Declares [`BoomState`] from its fields before the 3-D ones and those
+/// appended, and [`BoomStateBefore3d`], the older layout (the first list
+/// alone), so that the two lists are written once.
+macro_rules! boom_state {
+    (
+        before_3d { $($(#[$m:meta])* $old:ident: $old_ty:ty,)* }
+        appended { $($(#[$n:meta])* $new:ident: $new_ty:ty,)* }
+    ) => {
+        /// `boomsim_msgs/msg/BoomState` (`msg/msg/BoomState.msg`): the full
+        /// state of the boom after a step. Units are in the `.msg` file.
+        #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+        pub struct BoomState {
+            $($(#[$m])* pub $old: $old_ty,)*
+            $($(#[$n])* pub $new: $new_ty,)*
+        }
+
+        /// A `BoomState` as recorded before the 3-D fields were appended:
+        /// the same fields, in the same order, without them.
+        #[derive(Deserialize)]
+        struct BoomStateBefore3d {
+            $($old: $old_ty,)*
+        }
+
+        impl BoomStateBefore3d {
+            /// The fields of this layout.
+            const FIELDS: usize = [$(stringify!($old)),*].len();
+
+            fn into_boom_state(self) -> BoomState {
+                BoomState {
+                    $($old: self.$old,)*
+                    ..BoomState::default()
+                }
+            }
+        }
+    };
 }
-ros_message!(BoomState, "boomsim_msgs", "BoomState");
+
+boom_state! {
+    before_3d {
+        header: Header,
+        step: u64,
+        deployed_length: f64,
+        applied_speed: f64,
+        commanded_speed: f64,
+        /// One of the `PHASE_*` constants.
+        phase: u8,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        theta: Vec<f64>,
+        axial_force: Vec<f64>,
+        shear_force: Vec<f64>,
+        bending_moment: Vec<f64>,
+        kinetic_energy: f64,
+        strain_energy: f64,
+        gravitational_energy: f64,
+        energy_change: f64,
+        gravity_work: f64,
+        grid_kinetic_work: f64,
+        grid_strain_work: f64,
+        grid_gravity_work: f64,
+        dissipated_energy: f64,
+        hub_work: f64,
+        energy_residual: f64,
+        reaction_axial_force: f64,
+        reaction_transverse_force: f64,
+        reaction_moment: f64,
+        hub_angle: f64,
+        hub_rate: f64,
+        commanded_hub_rate: f64,
+        newton_iterations: u32,
+        newton_residual: f64,
+        rejected_commands: u64,
+        clamped_commands: u64,
+    }
+    appended {
+        z: Vec<f64>,
+        qw: Vec<f64>,
+        qx: Vec<f64>,
+        qy: Vec<f64>,
+        qz: Vec<f64>,
+        lateral_shear_force: Vec<f64>,
+        torsional_moment: Vec<f64>,
+        lateral_bending_moment: Vec<f64>,
+        reaction_lateral_force: f64,
+        reaction_torsional_moment: f64,
+        reaction_lateral_moment: f64,
+        numerical_dissipation: f64,
+    }
+}
+
+impl RosMessage for BoomState {
+    const PACKAGE: &'static str = "boomsim_msgs";
+    const NAME: &'static str = "BoomState";
+    const OLDER_LAYOUTS: &'static [usize] = &[BoomStateBefore3d::FIELDS];
+
+    /// The current layout, or the one before the 3-D fields (a body that
+    /// ends, exactly, after `clamped_commands`): that one came from the
+    /// planar model, so its 3-D fields are given the planar model's values
+    /// ([`BoomState::fill_planar_3d`]), as a run of this build would
+    /// record them. `numerical_dissipation` was not recorded then: 0.
+    fn from_cdr_body<BO: byteorder::ByteOrder>(body: &[u8]) -> Result<Self, cdr_encoding::Error> {
+        match cdr_encoding::from_bytes::<BoomState, BO>(body) {
+            Err(cdr_encoding::Error::Eof) => {
+                let (old, used) = cdr_encoding::from_bytes::<BoomStateBefore3d, BO>(body)?;
+                if used != body.len() {
+                    return Err(cdr_encoding::Error::Message(format!(
+                        "{} bytes after the fields before the 3-D ones and too few for the rest",
+                        body.len() - used
+                    )));
+                }
+                let mut state = old.into_boom_state();
+                state.fill_planar_3d();
+                Ok(state)
+            }
+            other => other.map(|(state, _)| state),
+        }
+    }
+}
 
 impl BoomState {
     pub const PHASE_DEPLOYING: u8 = 0;
     pub const PHASE_HOLDING: u8 = 1;
     pub const PHASE_RETRACTING: u8 = 2;
     pub const PHASE_RELEASED: u8 = 3;
+
+    /// Sets the 3-D fields to the planar model's values for the in-plane
+    /// state held (the rule of [`crate::core::snapshot`]): z = 0 and the
+    /// rotation about z by theta per node, zero lateral shear, torque and
+    /// lateral moment per element, zero lateral reaction.
+    pub fn fill_planar_3d(&mut self) {
+        let nodes = self.theta.len();
+        let elements = self.axial_force.len();
+        let zeros = |v: &mut Vec<f64>, n: usize| {
+            v.clear();
+            v.resize(n, 0.0);
+        };
+        zeros(&mut self.z, nodes);
+        zeros(&mut self.qx, nodes);
+        zeros(&mut self.qy, nodes);
+        let rotations = self.theta.iter().map(|&t| SectionRotation::about_z(t));
+        self.qw.clear();
+        self.qw.extend(rotations.clone().map(|q| q.w));
+        self.qz.clear();
+        self.qz.extend(rotations.map(|q| q.z));
+        zeros(&mut self.lateral_shear_force, elements);
+        zeros(&mut self.torsional_moment, elements);
+        zeros(&mut self.lateral_bending_moment, elements);
+        self.reaction_lateral_force = 0.0;
+        self.reaction_torsional_moment = 0.0;
+        self.reaction_lateral_moment = 0.0;
+        self.numerical_dissipation = 0.0;
+    }
 }
 
 /// `builtin_interfaces/msg/Duration`.
@@ -367,6 +474,7 @@ impl Marker {
     pub const ARROW: i32 = 0;
     pub const CUBE: i32 = 1;
     pub const LINE_STRIP: i32 = 4;
+    pub const TRIANGLE_LIST: i32 = 11;
     pub const ADD: i32 = 0;
 }
 

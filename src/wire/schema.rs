@@ -169,6 +169,19 @@ pub fn split_type_name(name: &str) -> Option<(&str, &str)> {
     .filter(|(p, t)| !p.is_empty() && !t.is_empty())
 }
 
+/// The field counts of the older layouts of `type_name` (`pkg/msg/Type`)
+/// that its decoder reads ([`super::RosMessage::OLDER_LAYOUTS`]: each the
+/// first fields of today's layout, fields having been appended since), by
+/// name for the recording reader's layout check.
+pub fn older_layouts(type_name: &str) -> &'static [usize] {
+    use super::{BoomState, RosMessage};
+    if type_name == format!("{}/msg/{}", BoomState::PACKAGE, BoomState::NAME) {
+        BoomState::OLDER_LAYOUTS
+    } else {
+        &[]
+    }
+}
+
 /// The embedded definition of `pkg/Type` or `pkg/msg/Type`.
 pub fn interface(name: &str) -> Option<&'static Interface> {
     let (pkg, ty) = split_type_name(name)?;

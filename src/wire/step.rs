@@ -13,7 +13,7 @@ use super::convert::position_frame;
 use super::convert::{self, BASE_FRAME, TIP_FRAME};
 use super::markers::{self, MarkerStyle};
 use super::msgs::{
-    BoomState, Clock, JointState, MarkerArray, NavPath, PoseStamped, Quaternion, TFMessage, Time,
+    BoomState, Clock, JointState, MarkerArray, NavPath, PoseStamped, TFMessage, Time,
     TransformStamped,
 };
 use super::topics::Topic;
@@ -69,7 +69,7 @@ impl StepMessages {
         let tip = &mut self.tip_pose;
         tip.header.stamp = stamp;
         set_frame(&mut tip.header.frame_id, frame);
-        tip.pose = convert::planar_pose(snap.tip.x, snap.tip.y, snap.tip.theta);
+        tip.pose = convert::tip_section_pose(snap);
 
         let shape = &mut self.shape;
         shape.header.stamp = stamp;
@@ -77,10 +77,10 @@ impl StepMessages {
         shape
             .poses
             .resize_with(snap.nodes.len(), PoseStamped::default);
-        for (pose, n) in shape.poses.iter_mut().zip(&snap.nodes) {
+        for (i, pose) in shape.poses.iter_mut().enumerate() {
             pose.header.stamp = stamp;
             set_frame(&mut pose.header.frame_id, frame);
-            pose.pose = convert::planar_pose(n.x, n.y, n.theta);
+            pose.pose = convert::node_pose(snap, i);
         }
 
         let transforms = if snap.hub.turning { 2 } else { 1 };
@@ -98,10 +98,7 @@ impl StepMessages {
         t.header.stamp = stamp;
         set_frame(&mut t.header.frame_id, frame);
         set_frame(&mut t.child_frame_id, TIP_FRAME);
-        t.transform.translation.x = snap.tip.x;
-        t.transform.translation.y = snap.tip.y;
-        t.transform.translation.z = 0.0;
-        t.transform.rotation = Quaternion::from_yaw(snap.tip.theta);
+        t.transform = convert::tip_section_transform(snap);
 
         self.clock.clock = stamp;
         markers::fill_joint_state(snap, &mut self.joint_states);

@@ -46,7 +46,8 @@ pub enum Topic {
     TfStatic,
     /// `sensor_msgs/msg/JointState`: the prismatic joint `boom_deploy`.
     JointStates,
-    /// `visualization_msgs/msg/MarkerArray`: beam, guide and tip.
+    /// `visualization_msgs/msg/MarkerArray`: beam, guide, tip and the
+    /// strip's ribbon.
     Markers,
     /// `diagnostic_msgs/msg/DiagnosticArray`: the node's health, 1 Hz of
     /// wall time (the node only).

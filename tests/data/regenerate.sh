@@ -20,6 +20,10 @@
 # stop-and-retract.mcap: the default strip (12 elements) commanded to full
 #   speed, stopped at 1.0 s, retracted at 1.5 s until it brakes to a stop at
 #   its minimum length.
+# release-free-flight-before-3d.mcap is not remade here: it is
+#   release-free-flight.mcap as the build before BoomState's 3-D fields
+#   (z, qw..qz, the lateral resultants, numerical_dissipation) recorded it,
+#   kept so that tests/wire_older_recordings.rs reads a real older layout.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$root"
