@@ -548,7 +548,7 @@ def check_ribbon(ribbon, s, width):
     (l_i, r_i, l_i+1), (r_i, r_i+1, l_i+1) of the edges p_i -/+ (w/2) e3_i,
     e3 the section's 3-axis from the state's quaternion."""
     n = len(s.x)
-    check(len(ribbon.points) == 6 * (n - 1) and len(ribbon.colors) == len(ribbon.points),
+    check(len(ribbon.points) == 6 * (n - 1) and len(ribbon.colors) == 0,
           f"ribbon of {len(ribbon.points)} points for {n} nodes")
 
     def edge(i, sign):

@@ -105,7 +105,7 @@ fn the_ribbon_of_a_twisted_strip_has_its_edges_where_the_twist_puts_them() {
         .find(|m| m.r#type == Marker::TRIANGLE_LIST)
         .expect("a TRIANGLE_LIST ribbon");
     assert_eq!(ribbon.points.len(), 6 * ELEMENTS);
-    assert_eq!(ribbon.colors.len(), ribbon.points.len());
+    assert!(ribbon.colors.is_empty(), "one colour for the ribbon");
     let edge = |i: usize, sign: f64| {
         let (s, c) = twist(i).sin_cos();
         let h = 0.5 * width;

@@ -21,10 +21,12 @@
 //!   strip's width is); element i (nodes i, i + 1) is the quad of those
 //!   four points as two triangles, `(l_i, r_i, l_i+1)` and
 //!   `(r_i, r_i+1, l_i+1)` (`l` the `-` edge, `r` the `+` edge): six
-//!   points per element, each coloured as its node on the beam line. A
-//!   planar boom's ribbon stands across the plane, of constant width; a
-//!   section turned by phi about the beam's axis turns its edges by phi
-//!   about it.
+//!   points per element (144 bytes on the wire), in one colour, the
+//!   beam line's grey at 60 % opacity over the line's moment colours (no
+//!   colour per point: that would add 96 bytes per element to every
+//!   published step). A planar boom's ribbon stands across the plane, of
+//!   constant width; a section turned by phi about the beam's axis turns
+//!   its edges by phi about it.
 //!
 //! **Colour scale.** A node's moment is the mean of the bending moments of
 //! the elements that meet there (the element's own at the root and the
@@ -185,12 +187,12 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
     };
 
     set_header(ribbon, stamp, frame, 3, Marker::TRIANGLE_LIST);
-    fill_ribbon(snap, w, &beam.colors, ribbon);
+    fill_ribbon(snap, w, ribbon);
 }
 
 /// The ribbon of the section's width along each section's 3-axis (see the
-/// module docs), with the beam line's node colours.
-fn fill_ribbon(snap: &Snapshot, w: f64, node_colours: &[ColorRGBA], ribbon: &mut Marker) {
+/// module docs).
+fn fill_ribbon(snap: &Snapshot, w: f64, ribbon: &mut Marker) {
     ribbon.pose = Default::default();
     // A TRIANGLE_LIST's scale multiplies its points: 1 keeps them.
     ribbon.scale = Vector3 {
@@ -198,7 +200,10 @@ fn fill_ribbon(snap: &Snapshot, w: f64, node_colours: &[ColorRGBA], ribbon: &mut
         y: 1.0,
         z: 1.0,
     };
-    ribbon.color = moment_colour(0.0);
+    ribbon.color = ColorRGBA {
+        a: 0.6,
+        ..moment_colour(0.0)
+    };
     ribbon.points.clear();
     ribbon.colors.clear();
     let edges = |i: usize| {
@@ -209,12 +214,9 @@ fn fill_ribbon(snap: &Snapshot, w: f64, node_colours: &[ColorRGBA], ribbon: &mut
         };
         (at(-1.0), at(1.0))
     };
-    let colour = |i: usize| node_colours.get(i).copied().unwrap_or(moment_colour(0.0));
     for i in 1..snap.nodes.len() {
         let ((l0, r0), (l1, r1)) = (edges(i - 1), edges(i));
         ribbon.points.extend([l0, r0, l1, r0, r1, l1]);
-        let (c0, c1) = (colour(i - 1), colour(i));
-        ribbon.colors.extend([c0, c0, c1, c0, c1, c1]);
     }
 }
 
