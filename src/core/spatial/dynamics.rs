@@ -213,16 +213,17 @@
 //! hand-derived force and tangent checked against them to round-off is
 //! what would bring it down.
 //!
-//! # Not here yet
+//! # Not here
 //!
-//! The moving grid (deployment, retraction: the transport terms of the
-//! planar model, `../shared/design/formulation-notes.md`), a turning hub,
-//! a tip body and the high-frequency dissipation; the step is not wired
-//! into `Simulation`, the node or the recordings.
+//! The moving grid (deployment, retraction, the ends of travel, release,
+//! a tip body) is [`super::deploy`], which reuses this step's nodal rigid
+//! bodies ([`nodal_rigid_body`]) and discrete force. A turning hub and the
+//! high-frequency dissipation are in neither; neither step is wired into
+//! `Simulation`, the node or the recordings.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
+use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
 use super::element::{ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::{cayley_spatial_differential, Quat};
@@ -448,6 +449,7 @@ impl SpatialRod {
                         stiffness: [0.0; 6],
                         start_strains: [0.0; 6],
                         start_operator: [[0.0; N]; 6],
+                        length_ratios: [1.0, 1.0],
                     };
                     n
                 ]
@@ -832,17 +834,11 @@ impl SpatialRod {
     /// `D = sum_e l eta/h dE . diag(C, D) dE` of the converged increments
     /// (Eq. D8), before they are accepted.
     fn dissipation(&self) -> f64 {
-        let mut total = 0.0;
-        for (e, kv) in self.damping.iter().enumerate() {
-            let start = self.element(e);
-            let end = end_state(&start, &self.element_unknowns(e)).strains(self.l);
-            let e1 = start.strains(self.l);
-            for k in 0..3 {
-                let (dg, dk) = (end.gamma[k] - e1.gamma[k], end.kappa[k] - e1.kappa[k]);
-                total += kv.weight * (kv.stiffness[k] * dg * dg + kv.stiffness[3 + k] * dk * dk);
-            }
-        }
-        total
+        self.damping
+            .iter()
+            .enumerate()
+            .map(|(e, kv)| kv.dissipation(&self.element(e), &self.element_unknowns(e), self.l))
+            .sum()
     }
 
     /// The increments of element `e`.
@@ -907,39 +903,15 @@ impl SpatialRod {
             }
         }
         self.assemble_rotations(h, first, &mut scale[1]);
-        // Forces and moments are commensurate through the element length:
-        // each row's round-off is that of the larger of the two scales. The
-        // internal force carries a round-off of about `eps` times the
-        // stiffest section constant (the strains' absolute round-off is
-        // `eps`), the damping stress `eta/h` times that; as in the static
-        // solve, the scale is at least the level at which that round-off is
-        // `tol / 64` of it.
-        let sec = &self.problem.section;
-        let stiffest = sec
-            .axial
-            .max(sec.shear_y)
-            .max(sec.shear_z)
-            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
-        let floor = 64.0 * f64::EPSILON / self.problem.newton_tolerance
-            * (self.problem.length / l)
-            * stiffest
-            * (1.0 + self.problem.damping_time / h);
-        let scale = [
-            scale[0].max(scale[1] / l).max(floor),
-            scale[1].max(scale[0] * l).max(floor * l),
-        ];
-        let mut worst = 0.0f64;
-        let mut sum = 0.0;
-        for i in 6 * first..self.res.len() {
-            let s = scale[usize::from(i % 6 >= 3)];
-            worst = worst.max(self.res[i].abs() / s);
-            sum += self.res[i];
-        }
-        if sum.is_finite() {
-            worst
-        } else {
-            f64::NAN
-        }
+        let newton = NewtonScale {
+            section: &self.problem.section,
+            element_length: l,
+            elements: self.problem.length / l,
+            tolerance: self.problem.newton_tolerance,
+            damping_time: self.problem.damping_time,
+            h,
+        };
+        newton.scaled_residual(&self.res, first, scale)
     }
 
     /// The nodal rigid bodies' part of (D4): `(pi_2 - pi_1)/h` into the
@@ -948,14 +920,7 @@ impl SpatialRod {
     fn assemble_rotations(&mut self, h: f64, first: usize, scale: &mut f64) {
         for i in first..self.r.len() {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let cay = Quat::cayley(&tau);
-            let rot = cay.matrix();
-            let inertia = &self.spatial_inertia[i];
-            let a = 2.0 / h * (inertia * Vector3::from(tau)) - self.spin[i];
-            let spin2 = rot * a;
-            let jr = (2.0 / h * rot * inertia
-                - spin2.cross_matrix() * cayley_spatial_differential(&tau))
-                / h;
+            let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.spin[i], h);
             self.jac.add_rotation_block(i, &jr);
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.spin[i][c]) / h;
@@ -994,6 +959,74 @@ impl SpatialRod {
         self.q.copy_from_slice(&self.saved.q);
         self.v.copy_from_slice(&self.saved.v);
         self.w.copy_from_slice(&self.saved.w);
+    }
+}
+
+/// A nodal rigid body's step (D4): with the Cayley increment `tau`, the
+/// spatial inertia `I_1` and the angular momentum `pi_1` at the start,
+/// the end momentum `pi_2 = cay(tau) (2 I_1 tau / h - pi_1)` and the exact
+/// derivative of `(pi_2 - pi_1)/h` in `tau`.
+pub(super) fn nodal_rigid_body(
+    tau: &[f64; 3],
+    inertia: &Matrix3<f64>,
+    spin: &Vector3<f64>,
+    h: f64,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let rot = Quat::cayley(tau).matrix();
+    let a = 2.0 / h * (inertia * Vector3::from(*tau)) - spin;
+    let spin2 = rot * a;
+    let jr =
+        (2.0 / h * rot * inertia - spin2.cross_matrix() * cayley_spatial_differential(tau)) / h;
+    (spin2, jr)
+}
+
+/// What the scaled Newton residual of a step depends on.
+pub(super) struct NewtonScale<'a> {
+    pub section: &'a SpatialSection,
+    pub element_length: f64,
+    /// `L / l`.
+    pub elements: f64,
+    pub tolerance: f64,
+    pub damping_time: f64,
+    pub h: f64,
+}
+
+impl NewtonScale<'_> {
+    /// The largest residual of the free nodes (`first..`) over its scale:
+    /// `scale` holds the largest terms of the translation and rotation
+    /// rows. Forces and moments are commensurate through the element
+    /// length: each row's round-off is that of the larger of the two
+    /// scales. The internal force carries a round-off of about `eps` times
+    /// the stiffest section constant (the strains' absolute round-off is
+    /// `eps`), the damping stress `eta/h` times that; as in the static
+    /// solve, the scale is at least the level at which that round-off is
+    /// `tol / 64` of it. NaN if any residual is not finite.
+    pub fn scaled_residual(&self, res: &[f64], first: usize, scale: [f64; 2]) -> f64 {
+        let (sec, l) = (self.section, self.element_length);
+        let stiffest = sec
+            .axial
+            .max(sec.shear_y)
+            .max(sec.shear_z)
+            .max(sec.torsion.max(sec.bending_y).max(sec.bending_z) / l);
+        let floor = 64.0 * f64::EPSILON / self.tolerance
+            * self.elements
+            * stiffest
+            * (1.0 + self.damping_time / self.h);
+        let scale = [
+            scale[0].max(scale[1] / l).max(floor),
+            scale[1].max(scale[0] * l).max(floor * l),
+        ];
+        let mut worst = 0.0f64;
+        let mut sum = 0.0;
+        for (i, r) in res.iter().enumerate().skip(6 * first) {
+            worst = worst.max(r.abs() / scale[usize::from(i % 6 >= 3)]);
+            sum += r;
+        }
+        if sum.is_finite() {
+            worst
+        } else {
+            f64::NAN
+        }
     }
 }
 
