@@ -100,8 +100,7 @@ fn snapshot(step: u64, n: usize) -> Snapshot {
             dissipation: 6e-4 * (1.0 + step as f64),
             residual: -7e-13 * (1.0 + step as f64),
             hub_work: 8e-3 * (1.0 + time),
-            // Not carried by BoomState (yet): zero, as a conserving run has it.
-            numerical_dissipation: 0.0,
+            numerical_dissipation: 9e-4 * (1.0 + time),
         },
         reaction: GuideReaction {
             axial_force: 8.0 + time,

@@ -22,8 +22,10 @@ pub struct SimulateArgs {
     /// Write one row per step: t,length,speed,tip_x,tip_y,tip_theta,kinetic,strain,gravity,newton_iters,
     /// then the energy balance of the step [J] energy_change,gravity_work,grid_kinetic,grid_strain,
     /// grid_gravity,dissipation,energy_residual and the guide reaction
-    /// reaction_axial,reaction_transverse [N],reaction_moment [N m], and a
-    /// turning hub's hub_work [J],hub_angle [rad],hub_rate [rad/s]
+    /// reaction_axial,reaction_transverse [N],reaction_moment [N m], a
+    /// turning hub's hub_work [J],hub_angle [rad],hub_rate [rad/s], the
+    /// tip's out-of-plane tip_z [m] and section quaternion
+    /// tip_qw,tip_qx,tip_qy,tip_qz, and numerical_dissipation [J]
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// At simulated time T [s], command the deployment speed SPEED [m/s]:
