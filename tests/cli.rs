@@ -39,10 +39,18 @@ fn static_json_has_the_documented_shape() {
     assert!((length - 0.2794).abs() < 1e-9);
     let nodes = v["nodes"].as_array().unwrap();
     assert_eq!(nodes.len(), 10);
-    for key in ["x", "y", "theta"] {
+    for key in ["x", "y", "z", "qw", "qx", "qy", "qz", "theta"] {
         assert_eq!(v["tip"][key], nodes[9][key]);
     }
     assert!(v["tip"]["y"].as_f64().unwrap() < -0.2);
+    // Each pose's quaternion is the rotation about z by its theta, z = 0.
+    for n in nodes {
+        let f = |k: &str| n[k].as_f64().unwrap();
+        let half = 0.5 * f("theta");
+        assert_eq!((f("z"), f("qx"), f("qy")), (0.0, 0.0, 0.0), "{n}");
+        assert!((f("qw") - half.cos()).abs() < 1e-15, "{n}");
+        assert!((f("qz") - half.sin()).abs() < 1e-15, "{n}");
+    }
 }
 
 #[test]

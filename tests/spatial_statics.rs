@@ -494,7 +494,7 @@ fn static_json_of_the_spatial_model_matches_the_planar_one_for_in_plane_gravity(
         }
         let (qw, qz) = (s["qw"].as_f64().unwrap(), s["qz"].as_f64().unwrap());
         assert!((qw * qw + qz * qz - 1.0).abs() < 1e-15);
-        for key in ["x", "y", "theta"] {
+        for key in ["x", "y", "z", "qw", "qx", "qy", "qz", "theta"] {
             let (a, b) = (p[key].as_f64().unwrap(), s[key].as_f64().unwrap());
             assert!((a - b).abs() < 1e-12, "{key}: planar {a}, spatial {b}");
         }

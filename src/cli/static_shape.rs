@@ -16,12 +16,13 @@ use super::ConfigArgs;
 pub struct StaticArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
-    /// Print the shape as JSON: {"length", "tip": {x, y, theta}, "nodes": [...],
-    /// "stable", "negative_eigenvalues", "left_unstable": null or
-    /// {"negative_eigenvalues", "tip"}}. In the spatial model (solver.model =
-    /// "spatial") each pose is {x, y, z, qw, qx, qy, qz, theta}: the section's
-    /// orientation as a unit quaternion (qw >= 0) and theta the angle about z
-    /// of its axis projected on the x-y plane; "left_unstable" is null.
+    /// Print the shape as JSON: {"length", "tip", "nodes": [...], "stable",
+    /// "negative_eigenvalues", "left_unstable": null or
+    /// {"negative_eigenvalues", "tip"}}, each pose {x, y, z, qw, qx, qy, qz,
+    /// theta}: the section's orientation as a unit quaternion and theta the
+    /// angle about z of its axis projected on the x-y plane. The planar
+    /// model gives z = 0 and the rotation about z by theta; in the spatial
+    /// model (solver.model = "spatial") qw >= 0 and "left_unstable" is null.
     #[arg(long)]
     pub json: bool,
 }
@@ -50,8 +51,7 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             sol.negative_eigenvalues
         );
     }
-    let pose =
-        |n: &boomsim::core::NodePose| serde_json::json!({"x": n.x, "y": n.y, "theta": n.theta});
+    let pose = planar_pose_json;
     let left_unstable = sol.left_unstable.map(|u| {
         serde_json::json!({"negative_eigenvalues": u.negative_eigenvalues, "tip": pose(&u.tip)})
     });
@@ -132,6 +132,17 @@ fn run_spatial(
         solve_summary(sol.is_stable(), sol.load_steps, sol.newton_iterations)
     );
     print_shape(args, json, text)
+}
+
+/// A planar node's pose in the spatial model's form: z = 0 and the
+/// rotation about z by theta (`SectionRotation::about_z`, the quaternion
+/// the recordings carry), with theta itself.
+fn planar_pose_json(n: &boomsim::core::NodePose) -> serde_json::Value {
+    let q = boomsim::core::SectionRotation::about_z(n.theta);
+    serde_json::json!({
+        "x": n.x, "y": n.y, "z": 0.0, "qw": q.w, "qx": q.x, "qy": q.y, "qz": q.z,
+        "theta": n.theta,
+    })
 }
 
 /// A spatial node's pose: position, quaternion, and the angle about z of the
