@@ -3,15 +3,88 @@
 //! and angular momentum exactly (the construction is in the module docs of
 //! [`super::dynamics`]), with its exact Jacobian in the step's unknowns.
 //!
-//! The Jacobian is carried by first-order dual numbers in the element's
-//! twelve unknowns ([`Dual`]): the element's closed-form force and tangent
-//! at the end of the step ([`super::element`]) give the derivatives of its
-//! energy and force, the projection
-//! and the ratio of the construction are then differentiated through.
+//! # The Jacobian in closed form (Eqs. J1-J6)
+//!
+//! The unknowns are `v = (dx_a, tau_a, dx_b, tau_b)`; (D6) is `g = P^T g0 +
+//! beta G P v`, `beta = (W_2 - W_1 - g0 . P v) / n`, `n = P v . G P v`.
+//!
+//! **The end state (J1).** Only `s_2` depends on `v`. Along `tau -> tau +
+//! dtau` the end rotation moves by `exp(A(tau) dtau) R_2` to first order,
+//! `A` the Cayley differential ([`cayley_spatial_differential`]); the
+//! positions move by `dx`. With `map = diag(I, A(tau_a), I, A(tau_b))`,
+//! the consistent tangent `K_2` and the force `g(s_2)` of
+//! [`super::element`],
+//!
+//! ```text
+//!   dg0/dv = K_2 map / 2,     dW_2/dv = g(s_2)^T map,                          (J1)
+//! ```
+//!
+//! evaluated blockwise: only the columns (rows) 3-5 and 9-11 change, by a
+//! 12x3 times 3x3 product each.
+//!
+//! **The projection (J2).** With `u = (rbar_b - rbar_a)/2` half the
+//! midpoint chord, the rigid increments are `R = [[I, [u]x], [0, I], [I,
+//! -[u]x], [0, I]]` (translation, rotation about the midpoint centre), and
+//! `R^T G R = diag(2 I / l^2, M_r)`, `M_r = 2 ((1 + |u|^2/l^2) I - u
+//! u^T/l^2)`, block diagonal. So `P v = v - R alpha`, `alpha_t = (dx_a +
+//! dx_b)/2`, `alpha_r = M_r^-1 ((dx_a - dx_b) x u / l^2 + tau_a + tau_b)`,
+//! and `P^T x = x - G R gamma`, `gamma_t = l^2 (f_a + f_b)/2`, `gamma_r =
+//! M_r^-1 ((f_a - f_b) x u + m_a + m_b)`:
+//!
+//! ```text
+//!   P v   = (dx_a - alpha_t - u x alpha_r, tau_a - alpha_r,
+//!            dx_b - alpha_t + u x alpha_r, tau_b - alpha_r),
+//!   P^T x = (f_a - (gamma_t + u x gamma_r)/l^2, m_a - gamma_r,
+//!            f_b - (gamma_t - u x gamma_r)/l^2, m_b - gamma_r).                (J2)
+//! ```
+//!
+//! `P` depends on `v` only through `u`, `du/dv = U = (-I, 0, I, 0)/4`.
+//!
+//! **The derivatives in `u` (J3).** Along `u -> u + e_k` (at fixed `v`,
+//! `x`), `dM_r y = (4 u_k y - 2 u y_k - 2 e_k (u . y))/l^2`, `dalpha_t =
+//! dgamma_t = 0` and
+//!
+//! ```text
+//!   dalpha_r = M_r^-1 ((dx_a - dx_b) x e_k / l^2 - dM_r alpha_r),
+//!   d(P v)   = -(e_k x alpha_r + u x dalpha_r, dalpha_r,
+//!                -(e_k x alpha_r + u x dalpha_r), dalpha_r),
+//!   dgamma_r = M_r^-1 ((f_a - f_b) x e_k - dM_r gamma_r),
+//!   d(P^T x) = -((e_k x gamma_r + u x dgamma_r)/l^2, dgamma_r,
+//!                -(e_k x gamma_r + u x dgamma_r)/l^2, dgamma_r),             (J3)
+//! ```
+//!
+//! the columns of the 12x3 matrices `D_v = d(P v)/du`, `D_g = d(P^T
+//! g0)/du`.
+//!
+//! **The product rule (J4-J6).** `P` is a `G`-orthogonal projection: `G P
+//! = P^T G` and `(G P v)^T P = (G P v)^T`. Differentiating (D6),
+//!
+//! ```text
+//!   dg/dv = P^T (dg0/dv + beta G)                                              (J4)
+//!         + (D_g + beta G D_v) U                                               (J5)
+//!         + G P v (dbeta/dv),
+//!   n dbeta/dv = dW_2/dv - (P v)^T dg0/dv - (P^T g0)^T - 2 beta (G P v)^T
+//!                - (g0^T D_v + 2 beta (G P v)^T D_v) U,                        (J6)
+//! ```
+//!
+//! using `d(g0 . P v) = (P v)^T dg0 + g0^T (P + D_v U)` and `dn = 2 (G P
+//! v)^T (P + D_v U)`. (J4) is (J2)'s `P^T` applied to the twelve columns
+//! (`M_r^-1` by the adjugate, formed once), (J5) three columns
+//! each of (J3) spread by `U` onto the columns of `dx_a` and `dx_b`, (J6)
+//! a rank-one update. Where `n <= 1e-28` (a rigid increment to round-off)
+//! the ratio is not formed: `beta = 0` and (J6) is dropped, the dual
+//! evaluation's branch exactly.
+//!
+//! The tests hold (J1)-(J6) to the former evaluation, first-order dual
+//! numbers ([`Dual`]) in the twelve unknowns carried through the
+//! projection and the ratio (kept as their oracle), at random states and
+//! increments on both sides of the guard, and to central differences of
+//! the discrete force. Kelvin-Voigt damping ((D8) of [`super::dynamics`])
+//! is still differentiated by the dual numbers.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::element::{force_and_tangent, strains_generic, ElementState, SpatialSection};
 use super::jet::{atan_sqrt_ratio_derivatives, Real};
@@ -200,7 +273,8 @@ const RIGID_INCREMENT: f64 = 1e-28;
 
 /// The discrete gradient of the element between the start state (whose
 /// force `start_force` and energy `start_energy` are given) and the end
-/// state reached by the increments `inc`, with its Jacobian.
+/// state reached by the increments `inc`, with its Jacobian (Eqs. J1-J6 of
+/// the module docs).
 pub(crate) fn discrete_force(
     section: &SpatialSection,
     l: f64,
@@ -212,8 +286,239 @@ pub(crate) fn discrete_force(
 ) -> DiscreteForce {
     let end = end_state(start, inc);
     let t2 = force_and_tangent(section, &end, l);
-    // The variation of the end state per unknown, in the jets' variables
-    // (position, exponential-map rotation at the end state).
+    // (J1): half the end tangent and dW_2 along the unknowns, blockwise.
+    let mut half_tangent = t2.consistent() * 0.5;
+    let mut dw_row = t2.force;
+    for k in [3usize, 9] {
+        let a = cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]);
+        let columns = half_tangent.fixed_view::<N, 3>(0, k) * a;
+        half_tangent
+            .fixed_view_mut::<N, 3>(0, k)
+            .copy_from(&columns);
+        let row = a.transpose() * dw_row.fixed_rows::<3>(k);
+        dw_row.fixed_rows_mut::<3>(k).copy_from(&row);
+    }
+    let g0 = (start_force + t2.force) * 0.5;
+    let ends = EndTerms {
+        g0,
+        half_tangent,
+        dw: t2.energy - start_energy,
+        dw_row,
+    };
+    let mut out = projected_force(&Projector::new(l, start, inc), &ends, inc);
+    if let Some(kv) = damping {
+        let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+        let (gd, _) = damping_force(&Projection::new(l, start, &v), kv, start, l, inc);
+        for (i, di) in gd.iter().enumerate() {
+            out.force[i] += di.v;
+            for j in 0..N {
+                out.jacobian[(i, j)] += di.g[j];
+            }
+        }
+    }
+    out
+}
+
+/// What (D6) takes from the two states: `g0`, `dg0/dv` (half the end
+/// tangent along the unknowns), `W_2 - W_1` and `dW_2/dv`.
+struct EndTerms {
+    g0: SVector<f64, N>,
+    half_tangent: SMatrix<f64, N, N>,
+    dw: f64,
+    dw_row: SVector<f64, N>,
+}
+
+type V12 = SVector<f64, N>;
+
+fn block(x: &V12, k: usize) -> Vector3<f64> {
+    Vector3::new(x[k], x[k + 1], x[k + 2])
+}
+
+fn blocks(a: Vector3<f64>, ra: Vector3<f64>, b: Vector3<f64>, rb: Vector3<f64>) -> V12 {
+    V12::from_fn(|i, _| [a, ra, b, rb][i / 3][i % 3])
+}
+
+/// The projection `P` of (D6) at the midpoint chord of one increment, in
+/// plain numbers: `u` half the midpoint chord and the inverse of the
+/// rotations' Gram block `M_r = 2 ((1 + |u|^2/l^2) I - u u^T/l^2)`.
+struct Projector {
+    inv_l2: f64,
+    u: Vector3<f64>,
+    /// The adjugate of `M_r` and the inverse of its determinant.
+    adjugate: Matrix3<f64>,
+    inv_det: f64,
+}
+
+impl Projector {
+    fn new(l: f64, start: &ElementState, inc: &[f64; N]) -> Self {
+        let inv_l2 = 1.0 / (l * l);
+        let u = Vector3::from_fn(|k, _| {
+            0.5 * (start.rb[k] - start.ra[k]) + (inc[6 + k] - inc[k]) * 0.25
+        });
+        let uu = u.dot(&u) * inv_l2;
+        let m = Matrix3::from_fn(|i, j| {
+            let d = if i == j { 1.0 + uu } else { 0.0 };
+            (d - u[i] * u[j] * inv_l2) * 2.0
+        });
+        // By the adjugate, as the dual path (positive definite: det >= 8).
+        let cof = |i: usize, j: usize| {
+            let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            m[(i1, j1)] * m[(i2, j2)] - m[(i1, j2)] * m[(i2, j1)]
+        };
+        let det = m[(0, 0)] * cof(0, 0) + m[(0, 1)] * cof(0, 1) + m[(0, 2)] * cof(0, 2);
+        Self {
+            inv_l2,
+            u,
+            adjugate: Matrix3::from_fn(|i, j| cof(j, i)),
+            inv_det: 1.0 / det,
+        }
+    }
+
+    /// `M_r^-1 b`, rounded as [`solve_gram`] rounds it (so that the force
+    /// is the dual evaluation's to the last bit: the ratio of (D6)
+    /// amplifies its round-off for a nearly rigid increment).
+    fn solve_gram(&self, b: &Vector3<f64>) -> Vector3<f64> {
+        let a = &self.adjugate;
+        Vector3::from_fn(|i, _| {
+            (a[(i, 0)] * b[0] + a[(i, 1)] * b[1] + a[(i, 2)] * b[2]) * self.inv_det
+        })
+    }
+
+    fn metric(&self, i: usize) -> f64 {
+        Projection::metric_of(self.inv_l2, i)
+    }
+
+    /// `dM_r y` along `u -> u + e_k` (Eq. J3).
+    fn gram_change(&self, k: usize, y: &Vector3<f64>) -> Vector3<f64> {
+        let mut out = y * (4.0 * self.u[k]) - self.u * (2.0 * y[k]);
+        out[k] -= 2.0 * self.u.dot(y);
+        out * self.inv_l2
+    }
+
+    /// `P v` and the rigid rotation `alpha_r` taken off (Eq. J2).
+    fn apply(&self, v: &V12) -> (V12, Vector3<f64>) {
+        let (dxa, ta, dxb, tb) = (block(v, 0), block(v, 3), block(v, 6), block(v, 9));
+        let alpha_t = (dxa + dxb) * 0.5;
+        let rhs = (dxa - dxb).cross(&self.u) * self.inv_l2 + (ta + tb);
+        let alpha_r = self.solve_gram(&rhs);
+        let ua = self.u.cross(&alpha_r);
+        let pv = blocks(
+            dxa - alpha_t - ua,
+            ta - alpha_r,
+            dxb - alpha_t + ua,
+            tb - alpha_r,
+        );
+        (pv, alpha_r)
+    }
+
+    /// `d(P v)/du_k` at fixed `v` (Eq. J3).
+    fn apply_du(&self, v: &V12, alpha_r: &Vector3<f64>, k: usize) -> V12 {
+        let e = Vector3::ith(k, 1.0);
+        let d = block(v, 0) - block(v, 6);
+        let dar = self.solve_gram(&(d.cross(&e) * self.inv_l2 - self.gram_change(k, alpha_r)));
+        let da = e.cross(alpha_r) + self.u.cross(&dar);
+        blocks(-da, -dar, da, -dar)
+    }
+
+    /// `P^T x` and the rigid rotation `gamma_r` of `x` (Eq. J2).
+    fn transpose_apply(&self, x: &V12) -> (V12, Vector3<f64>) {
+        let (fa, ma, fb, mb) = (block(x, 0), block(x, 3), block(x, 6), block(x, 9));
+        let gamma_t = (fa + fb) * (0.5 / self.inv_l2);
+        let gamma_r = self.solve_gram(&((fa - fb).cross(&self.u) + (ma + mb)));
+        let ug = self.u.cross(&gamma_r);
+        let ptx = blocks(
+            fa - (gamma_t + ug) * self.inv_l2,
+            ma - gamma_r,
+            fb - (gamma_t - ug) * self.inv_l2,
+            mb - gamma_r,
+        );
+        (ptx, gamma_r)
+    }
+
+    /// `d(P^T x)/du_k` at fixed `x` (Eq. J3).
+    fn transpose_apply_du(&self, x: &V12, gamma_r: &Vector3<f64>, k: usize) -> V12 {
+        let e = Vector3::ith(k, 1.0);
+        let d = block(x, 0) - block(x, 6);
+        let dgr = self.solve_gram(&(d.cross(&e) - self.gram_change(k, gamma_r)));
+        let da = (e.cross(gamma_r) + self.u.cross(&dgr)) * self.inv_l2;
+        blocks(-da, -dgr, da, -dgr)
+    }
+}
+
+/// (D6) and its Jacobian (J4-J6) from the end terms at the increment `inc`.
+fn projected_force(p: &Projector, ends: &EndTerms, inc: &[f64; N]) -> DiscreteForce {
+    let v = V12::from_column_slice(inc);
+    let (pv, alpha_r) = p.apply(&v);
+    let (ptg, gamma_r) = p.transpose_apply(&ends.g0);
+    let gpv = V12::from_fn(|i, _| pv[i] * p.metric(i));
+    let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
+    let rigid = norm <= RIGID_INCREMENT;
+    let inv_norm = 1.0 / norm;
+    let beta = if rigid {
+        0.0
+    } else {
+        let g0_pv = (0..N).fold(0.0, |acc, i| acc + ends.g0[i] * pv[i]);
+        (ends.dw - g0_pv) * inv_norm
+    };
+    let force = if rigid {
+        ptg
+    } else {
+        V12::from_fn(|i, _| ptg[i] + beta * pv[i] * p.metric(i))
+    };
+    // (J4): P^T (dg0/dv + beta G), column by column.
+    let mut jacobian = ends.half_tangent;
+    for i in 0..N {
+        jacobian[(i, i)] += beta * p.metric(i);
+    }
+    for j in 0..N {
+        let (column, _) = p.transpose_apply(&jacobian.column(j).into_owned());
+        jacobian.set_column(j, &column);
+    }
+    // (J5): the motion of the midpoint chord, du/dv = (-I, 0, I, 0)/4.
+    let mut chord_row = [0.0; 3];
+    for k in 0..3 {
+        let dpv = p.apply_du(&v, &alpha_r, k);
+        let dptg = p.transpose_apply_du(&ends.g0, &gamma_r, k);
+        let column = dptg + gdv(p, &dpv) * beta;
+        chord_row[k] = ends.g0.dot(&dpv) + 2.0 * beta * gpv.dot(&dpv);
+        for i in 0..N {
+            jacobian[(i, k)] -= 0.25 * column[i];
+            jacobian[(i, 6 + k)] += 0.25 * column[i];
+        }
+    }
+    if !rigid {
+        // (J6): G P v times the gradient of beta.
+        let mut dbeta =
+            (ends.dw_row - ends.half_tangent.tr_mul(&pv) - ptg - gpv * (2.0 * beta)) * inv_norm;
+        for k in 0..3 {
+            dbeta[k] += 0.25 * chord_row[k] * inv_norm;
+            dbeta[6 + k] -= 0.25 * chord_row[k] * inv_norm;
+        }
+        jacobian += gpv * dbeta.transpose();
+    }
+    DiscreteForce { force, jacobian }
+}
+
+/// `G x`.
+fn gdv(p: &Projector, x: &V12) -> V12 {
+    V12::from_fn(|i, _| x[i] * p.metric(i))
+}
+
+/// The former evaluation of [`discrete_force`]: the projection and the
+/// ratio of (D6) carried by first-order dual numbers, the tests' oracle for
+/// the closed-form Jacobian.
+#[cfg(test)]
+fn discrete_force_by_duals(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_energy: f64,
+    inc: &[f64; N],
+) -> DiscreteForce {
+    let end = end_state(start, inc);
+    let t2 = force_and_tangent(section, &end, l);
     let mut map = SMatrix::<f64, N, N>::identity();
     for k in [3usize, 9] {
         let a = cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]);
@@ -221,7 +526,6 @@ pub(crate) fn discrete_force(
     }
     let k2 = t2.consistent() * map;
     let dw_row = t2.force.transpose() * map;
-    // Duals: the unknowns, the mean force, the energy difference.
     let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
     let g0: [Dual; N] = std::array::from_fn(|i| Dual {
         v: 0.5 * (start_force[i] + t2.force[i]),
@@ -231,23 +535,11 @@ pub(crate) fn discrete_force(
         v: t2.energy - start_energy,
         g: std::array::from_fn(|j| dw_row[j]),
     };
-    let projection = Projection::new(l, start, &v);
-    let mut g = project(&projection, &g0, dw);
-    if let Some(kv) = damping {
-        let (gd, _) = damping_force(&projection, kv, start, l, inc);
-        for (gi, di) in g.iter_mut().zip(gd) {
-            *gi = *gi + di;
-        }
+    let g = project(&Projection::new(l, start, &v), &g0, dw);
+    DiscreteForce {
+        force: SVector::from_fn(|i, _| g[i].v),
+        jacobian: SMatrix::from_fn(|i, j| g[i].g[j]),
     }
-    let mut force = SVector::<f64, N>::zeros();
-    let mut jacobian = SMatrix::<f64, N, N>::zeros();
-    for i in 0..N {
-        force[i] = g[i].v;
-        for j in 0..N {
-            jacobian[(i, j)] = g[i].g[j];
-        }
-    }
-    DiscreteForce { force, jacobian }
 }
 
 /// The `G`-orthogonal projection `P` off the rigid increments at the
@@ -334,7 +626,8 @@ impl Projection {
 }
 
 /// `g = P^T g0 + beta G P v`, `beta = (dW - g0 . P v) / (P v . G P v)`
-/// (Eq. D6 of [`super::dynamics`]).
+/// (Eq. D6 of [`super::dynamics`]), in duals.
+#[cfg(test)]
 fn project(p: &Projection, g0: &[Dual; N], dw: Dual) -> [Dual; N] {
     let ptg = p.transpose_apply(g0);
     if p.is_rigid() {
@@ -654,6 +947,153 @@ mod tests {
             let fd = (force_of(&p).force - force_of(&m).force) / (2.0 * eps);
             let err = (fd - d.jacobian.column(j)).amax();
             assert!(err < 1e-6 * d.jacobian.amax(), "column {j}: {err:e}");
+        }
+    }
+
+    /// Uniform numbers in `[-1, 1)` from a fixed seed (xorshift64).
+    struct Numbers(u64);
+
+    impl Numbers {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+        fn three(&mut self, s: f64) -> [f64; 3] {
+            [self.next() * s, self.next() * s, self.next() * s]
+        }
+        /// An element state of length near `l`: any nodal rotations, the
+        /// chord turned and stretched by up to a fifth.
+        fn state(&mut self, l: f64) -> ElementState {
+            let ra = self.three(1.0);
+            let d = self.three(0.2 * l);
+            let axis = Quat::exp(&self.three(3.0)).rotate(&[l, 0.0, 0.0]);
+            ElementState {
+                ra,
+                qa: Quat::exp(&self.three(3.0)),
+                rb: [0, 1, 2].map(|k| ra[k] + axis[k] + d[k]),
+                qb: Quat::exp(&self.three(3.0)),
+            }
+        }
+    }
+
+    fn both_ways(s: &ElementState, inc: &[f64; N]) -> (DiscreteForce, DiscreteForce) {
+        let (sec, l) = (section(), 0.3);
+        let t1 = force_and_tangent(&sec, s, l);
+        (
+            discrete_force(&sec, l, s, &t1.force, t1.energy, None, inc),
+            discrete_force_by_duals(&sec, l, s, &t1.force, t1.energy, inc),
+        )
+    }
+
+    /// The round-off of (D6)'s Jacobian: that of its terms, and that of
+    /// the gradient of `beta`, whose terms are divided by `|P v|_G^2` and
+    /// multiplied by `G P v` (large for a small but not rigid increment).
+    fn round_off(s: &ElementState, inc: &[f64; N], d: &DiscreteForce) -> f64 {
+        let p = Projector::new(0.3, s, inc);
+        let (pv, _) = p.apply(&V12::from_column_slice(inc));
+        let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
+        let t2 = force_and_tangent(&section(), &end_state(s, inc), 0.3);
+        let ratio = if norm <= RIGID_INCREMENT {
+            0.0
+        } else {
+            gdv(&p, &pv).amax() * t2.consistent().amax() * (1.0 + pv.amax()) / norm
+        };
+        1e-15 * (d.jacobian.amax() + ratio)
+    }
+
+    /// The closed-form Jacobian (J1-J6) equals the dual numbers'
+    /// evaluation of (D6) to round-off and the force equals it bit for bit,
+    /// at random states and increments from large (rotations near a
+    /// radian) to small.
+    #[test]
+    fn closed_form_jacobian_equals_the_dual_numbers_at_random_states() {
+        let mut rng = Numbers(0x9e37_79b9_7f4a_7c15);
+        for trial in 0..40 {
+            let s = rng.state(0.3);
+            let size = [1.0, 1e-2, 1e-5, 1e-9][trial % 4];
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * size * if i % 6 < 3 { 0.1 } else { 1.0 });
+            let (closed, duals) = both_ways(&s, &inc);
+            let tol = round_off(&s, &inc, &duals);
+            // Bit for bit: the damped free flight's Newton floor
+            // (`tests/spatial_dynamics.rs`) rose fiftyfold with a force
+            // that differed from this one by round-off only.
+            assert_eq!(closed.force, duals.force, "trial {trial}");
+            let err = (closed.jacobian - duals.jacobian).amax();
+            assert!(
+                err < tol,
+                "trial {trial}, size {size:e}: {err:e} against {tol:e}"
+            );
+        }
+    }
+
+    /// Either side of the guard `|P v|_G^2 <= 1e-28`: a rigid increment
+    /// (`P v` round-off, the ratio not formed), and deformations so small
+    /// that `|P v|_G^2` is just above and just below the guard: the closed
+    /// form takes the same branch as the dual numbers and agrees with them
+    /// (the force bit for bit).
+    #[test]
+    fn closed_form_jacobian_keeps_the_rigid_increment_guard() {
+        let s = start();
+        let (c, w) = ([0.01, -0.02, 0.005], [0.1, 0.2, -0.15]);
+        let mid = |r: &[f64; 3]| {
+            let (u, rb, ra) = (nalgebra::Vector3::from(w), s.rb, s.ra);
+            let centre = nalgebra::Vector3::from_fn(|k, _| 0.5 * (ra[k] + rb[k]));
+            let arm = nalgebra::Vector3::from(*r) - centre;
+            u.cross(&arm) + nalgebra::Vector3::from(c)
+        };
+        // Rigid increment about the start chord's centre: the midpoint
+        // chord is then rotated, so P v is of the second order in w; scale
+        // it down until that is below the guard.
+        let rigid = |k: f64| -> [f64; N] {
+            let (a, b) = (mid(&s.ra) * k, mid(&s.rb) * k);
+            let t = [w[0] * k, w[1] * k, w[2] * k];
+            [
+                a[0], a[1], a[2], t[0], t[1], t[2], b[0], b[1], b[2], t[0], t[1], t[2],
+            ]
+        };
+        let mut branches = Vec::new();
+        for inc in [rigid(1e-9), INC.map(|x| x * 1e-13), INC.map(|x| x * 1e-15)] {
+            let p = Projector::new(0.3, &s, &inc);
+            let (pv, _) = p.apply(&V12::from_column_slice(&inc));
+            let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
+            branches.push(norm <= RIGID_INCREMENT);
+            let (closed, duals) = both_ways(&s, &inc);
+            let tol = round_off(&s, &inc, &duals);
+            assert_eq!(closed.force, duals.force, "{norm:e}");
+            let err = (closed.jacobian - duals.jacobian).amax();
+            assert!(err < tol, "{norm:e}: {err:e} against {tol:e}");
+        }
+        assert_eq!(branches, [true, false, true]);
+    }
+
+    /// The closed-form Jacobian is the derivative of the discrete force at
+    /// random states: central differences, O(eps^2).
+    #[test]
+    fn closed_form_jacobian_matches_central_differences_at_random_states() {
+        let (sec, l) = (section(), 0.3);
+        let mut rng = Numbers(0x2545_f491_4f6c_dd1d);
+        for trial in 0..6 {
+            let s = rng.state(l);
+            let t1 = force_and_tangent(&sec, &s, l);
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * if i % 6 < 3 { 0.03 } else { 0.3 });
+            let at = |x: &[f64; N]| discrete_force(&sec, l, &s, &t1.force, t1.energy, None, x);
+            let d = at(&inc);
+            let eps = 1e-6;
+            for j in 0..N {
+                let (mut p, mut m) = (inc, inc);
+                p[j] += eps;
+                m[j] -= eps;
+                let fd = (at(&p).force - at(&m).force) / (2.0 * eps);
+                let err = (fd - d.jacobian.column(j)).amax();
+                assert!(
+                    err < 1e-6 * d.jacobian.amax(),
+                    "{trial}, column {j}: {err:e}"
+                );
+            }
         }
     }
 
