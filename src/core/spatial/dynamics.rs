@@ -204,14 +204,17 @@
 //!
 //! Each Newton iteration evaluates the closed-form force and tangent per
 //! element at the end state ([`super::element`]), each step the force at
-//! the start state, and the dual-number projection of (D6)-(D7) per
+//! the start state, and the projection of (D6) with its Jacobian in closed
+//! form (Eqs. J1-J6 of [`super::discrete`]; the dual numbers of (D7) are
+//! now the tests' oracle, and still differentiate the damping of (D8)) per
 //! element: measured in `benches/spatial_step.rs` (the paper's example-1
-//! beam held at full length) at 33,000 instructions per element per Newton
-//! iteration against the planar core's 1,950 (17 times; 4.5-4.9 us against
-//! 0.17-0.22 us in wall time at 24 and 384 elements, 21 to 28 times), still
-//! above issue 21's bound of 3. Two thirds of it is the projection in
-//! [`super::discrete`]; its Jacobian in closed form is what would bring it
-//! down further.
+//! beam held at full length, 24 elements, callgrind) at 18,100
+//! instructions per element per Newton iteration against the planar
+//! core's 1,950, 9.3 times (31,500 and 16 times with the dual-number
+//! projection), still above issue 21's bound of 3. Of the 18,100, the
+//! discrete force is 10,900 (3,650 of it the element's force and
+//! tangent, 7,300 the projection and its Jacobian, from 20,600) and the
+//! block solve 3,400; the rest is the assembly and the nodal bodies.
 //!
 //! # Not here
 //!

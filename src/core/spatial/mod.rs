@@ -107,10 +107,11 @@
 //! to Richardson-extrapolated central differences. Measured
 //! (`benches/spatial_step.rs`, callgrind): the element alone went from
 //! 68,700 to 3,700 instructions; the whole time step ([`dynamics`]) costs
-//! 33,000 instructions per element and Newton iteration against the planar
-//! core's 1,950 (17 times; it was 53), two thirds of it the dual-number
-//! projection of the discrete gradient ([`discrete`], D6-D7). Issue 21's
-//! bound of 3 needs that projection's Jacobian in closed form too. The
+//! 18,100 instructions per element and Newton iteration (24 elements)
+//! against the planar core's 1,950: 9.3 times (16 with the projection of
+//! the discrete gradient in dual numbers, 53 with the jet's element), now
+//! that the projection's Jacobian is in closed form too ([`discrete`],
+//! J1-J6), 7,300 of it. Issue 21's bound of 3 is not reached. The
 //! unit tests check `g` against central differences of `W` and `K_T`
 //! against central differences of `g` along `exp(eps dtheta) R`.
 //!
