@@ -938,15 +938,28 @@ mod tests {
     /// each unknown, O(eps^2).
     #[test]
     fn jacobian_matches_central_differences_of_the_discrete_force() {
-        let d = force_of(&INC);
+        assert_central_differences(force_of, &INC, "INC");
+    }
+
+    /// Each column of the Jacobian of `at` at `inc` against the central
+    /// difference of its force with step 1e-6, O(eps^2).
+    fn assert_central_differences(
+        at: impl Fn(&[f64; N]) -> DiscreteForce,
+        inc: &[f64; N],
+        what: &str,
+    ) {
+        let d = at(inc);
         let eps = 1e-6;
         for j in 0..N {
-            let (mut p, mut m) = (INC, INC);
+            let (mut p, mut m) = (*inc, *inc);
             p[j] += eps;
             m[j] -= eps;
-            let fd = (force_of(&p).force - force_of(&m).force) / (2.0 * eps);
+            let fd = (at(&p).force - at(&m).force) / (2.0 * eps);
             let err = (fd - d.jacobian.column(j)).amax();
-            assert!(err < 1e-6 * d.jacobian.amax(), "column {j}: {err:e}");
+            assert!(
+                err < 1e-6 * d.jacobian.amax(),
+                "{what}, column {j}: {err:e}"
+            );
         }
     }
 
@@ -1081,19 +1094,7 @@ mod tests {
             let inc: [f64; N] =
                 std::array::from_fn(|i| rng.next() * if i % 6 < 3 { 0.03 } else { 0.3 });
             let at = |x: &[f64; N]| discrete_force(&sec, l, &s, &t1.force, t1.energy, None, x);
-            let d = at(&inc);
-            let eps = 1e-6;
-            for j in 0..N {
-                let (mut p, mut m) = (inc, inc);
-                p[j] += eps;
-                m[j] -= eps;
-                let fd = (at(&p).force - at(&m).force) / (2.0 * eps);
-                let err = (fd - d.jacobian.column(j)).amax();
-                assert!(
-                    err < 1e-6 * d.jacobian.amax(),
-                    "{trial}, column {j}: {err:e}"
-                );
-            }
+            assert_central_differences(at, &inc, &format!("trial {trial}"));
         }
     }
 
