@@ -135,9 +135,9 @@
 //! force and tangent at the end state give `dg(s_2)` along the exponential-map variation (the
 //! consistent tangent of [`super`]) and `dW_2 = g(s_2) . A`, composed with
 //! the Cayley differentials `A(tau_a)`, `A(tau_b)`; the projection and the
-//! ratio are differentiated by first-order dual numbers
-//! ([`super::discrete::Dual`]). Newton's quadratic convergence is measured
-//! by a test.
+//! ratio are differentiated in closed form ([`super::discrete`], its Eqs.
+//! J1-J6; the first-order dual numbers of the tests are its oracle).
+//! Newton's quadratic convergence is measured by a test.
 //!
 //! # Kelvin-Voigt damping (Eq. D8)
 //!
