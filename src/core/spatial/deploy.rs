@@ -315,20 +315,7 @@ impl SpatialDeployment {
             ],
             start_force: vec![SVector::zeros(); n],
             start_energy: vec![0.0; n],
-            damping: if problem.damping_time > 0.0 {
-                vec![
-                    KelvinVoigt {
-                        weight: 0.0,
-                        stiffness: [0.0; 6],
-                        start_strains: [0.0; 6],
-                        start_operator: [[0.0; N]; 6],
-                        length_ratios: [1.0, 1.0],
-                    };
-                    n
-                ]
-            } else {
-                Vec::new()
-            },
+            damping: KelvinVoigt::buffers(n, problem.damping_time),
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             saved: Saved {
                 r: vec![0.0; 3 * (n + 1)],

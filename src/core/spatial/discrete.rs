@@ -660,6 +660,24 @@ pub(crate) struct KelvinVoigt {
 }
 
 impl KelvinVoigt {
+    /// One unset entry per element of `elements` when the rod is damped
+    /// (`damping_time > 0`), none otherwise: the step fills them at its
+    /// start ([`KelvinVoigt::at_start`]), so it allocates nothing.
+    pub fn buffers(elements: usize, damping_time: f64) -> Vec<KelvinVoigt> {
+        let unset = KelvinVoigt {
+            weight: 0.0,
+            stiffness: [0.0; 6],
+            start_strains: [0.0; 6],
+            start_operator: [[0.0; N]; 6],
+            length_ratios: [1.0, 1.0],
+        };
+        if damping_time > 0.0 {
+            vec![unset; elements]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// The start state's strains and their derivative.
     pub fn at_start(section: &SpatialSection, l: f64, start: &ElementState, weight: f64) -> Self {
         let e = strains_of_increment(start, l, &[0.0; N]);

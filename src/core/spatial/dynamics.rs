@@ -445,20 +445,7 @@ impl SpatialRod {
             jac: SpatialTridiagonal::new(n + 1),
             start_force: vec![SVector::zeros(); n],
             start_energy: vec![0.0; n],
-            damping: if problem.damping_time > 0.0 {
-                vec![
-                    KelvinVoigt {
-                        weight: 0.0,
-                        stiffness: [0.0; 6],
-                        start_strains: [0.0; 6],
-                        start_operator: [[0.0; N]; 6],
-                        length_ratios: [1.0, 1.0],
-                    };
-                    n
-                ]
-            } else {
-                Vec::new()
-            },
+            damping: KelvinVoigt::buffers(n, problem.damping_time),
             dissipated: 0.0,
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             spin: vec![Vector3::zeros(); n + 1],
