@@ -98,12 +98,18 @@ impl SpatialTridiagonal {
                 d -= self.lower[i] * self.w[i - 1];
                 rhs -= self.lower[i] * self.g[i - 1];
             }
+            // Forward and back substitution with the LU factors, not the
+            // inverse: half the work of forming `D'^-1` and multiplying.
             let lu = d.lu();
-            let inv = lu.try_inverse().ok_or(SingularPivot { node: i })?;
-            if i + 1 < n {
-                self.w[i] = inv * self.upper[i];
+            if !lu.is_invertible() {
+                return Err(SingularPivot { node: i });
             }
-            self.g[i] = inv * rhs;
+            if i + 1 < n {
+                self.w[i] = self.upper[i];
+                lu.solve_mut(&mut self.w[i]);
+            }
+            lu.solve_mut(&mut rhs);
+            self.g[i] = rhs;
         }
         let mut next = Vector6::zeros();
         for i in (first..n).rev() {
