@@ -40,7 +40,15 @@ fn rod(
         gravity: [0.0, -9.81, 0.0],
         damping_time,
         time_step,
-        newton_tolerance: 1e-12,
+        // Damped, the free flight's Newton residual has a round-off floor
+        // of 1e-12 to 3e-12 from step 37 on (measured with the dual-number
+        // damping and with the closed form alike: the vibration has decayed
+        // and the ratios of (D6) and (D8) divide the strains' absolute
+        // round-off by a vanishing deformation increment); at 1e-12 the
+        // steps converged only when the noise dipped below it, after up to
+        // 24 iterations. `core::spatial::dynamics` (D8) asks 1e-10 of a
+        // damped run.
+        newton_tolerance: if damping_time > 0.0 { 1e-10 } else { 1e-12 },
         max_newton_iterations,
         energy_tolerance: 1e-9,
     })

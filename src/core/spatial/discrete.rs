@@ -75,24 +75,77 @@
 //! the ratio is not formed: `beta = 0` and (J6) is dropped, the dual
 //! evaluation's branch exactly.
 //!
-//! The tests hold (J1)-(J6) to the former evaluation, first-order dual
-//! numbers ([`Dual`]) in the twelve unknowns carried through the
-//! projection and the ratio (kept as their oracle), at random states and
-//! increments on both sides of the guard, and to central differences of
-//! the discrete force. Kelvin-Voigt damping ((D8) of [`super::dynamics`])
-//! is still differentiated by the dual numbers.
+//! # Kelvin-Voigt damping in closed form (Eqs. K1-K3)
+//!
+//! (D8) of [`super::dynamics`]: `g_d = w (Bbar^T y)`, `w = l eta/h`, `y =
+//! diag(C, D) dE_m` (`dE_m` the material strain change, `dE` at a fixed
+//! length), `Bbar = B_m P + (dE - B_m P v) (G P v)^T / n`.
+//!
+//! **The strain operators (K1).** `B` of a state is the derivative of its
+//! strains along the nodal variations, (E5) of [`super::element`]
+//! ([`StrainOperator`]): `dGamma = R_m^T (dd + [d]x omega) / l` with
+//! `omega = Omega_a dtheta_a + Omega_b dtheta_b`, `dK = R_m^T S (dtheta_b -
+//! dtheta_a) / l`. At the start of the step (`v = 0`) the rotations vary
+//! by `dtheta = dtau`, so `B_1` is `B(s_1)`; at the end by `dtheta = A(tau)
+//! dtau` (J1), so `B_2 = B(s_2) map`. Both are formed from the 3x3 blocks
+//! the element's force already computes, the end one beside the end
+//! tangent from one evaluation of the kinematics. Then
+//!
+//! ```text
+//!   g_d = w (P^T B_m^T y + (c / n) G P v),    c = (dE - B_m P v) . y.        (K1)
+//! ```
+//!
+//! **(D8) is (D6) again (K2).** Since `c = w^-1 (w dE . y - (w B_m^T y) .
+//! P v)`, the damping force is (D6) with `g0 -> w B_m^T y` and `W_2 - W_1 ->
+//! w dE . y`, and (D6) is linear in its pair `(g0, W_2 - W_1)` at a fixed
+//! `P`: the damped force is (D6) of the sums. Its Jacobian is therefore
+//! (J4)-(J6) with the summed terms:
+//!
+//! ```text
+//!   g0     -> g0 + w B_m^T y,              dg0/dv -> dg0/dv + w B_m^T Y,
+//!   dW     -> dW + w dE . y,                dW/dv  -> dW/dv + w B_2^T (y + s_2 diag(C, D) dE),   (K2)
+//! ```
+//!
+//! with `Y = dy/dv = s_2 diag(C, D) B_2` (`s_2 = l / l_2` on a moving
+//! grid, [`KelvinVoigt::length_ratios`]). As in the dual evaluation,
+//! `dB_m/dv` (the second derivative of the strains) is left out: the
+//! Jacobian differs from the exact one by a term proportional to `y`,
+//! first order in the increment (a test measures this).
+//!
+//! **The force (K3)** is evaluated as (K1), term by term in the dual
+//! evaluation's order, and added to (D6)'s: only the Jacobian takes the
+//! sums of (K2), so one projection of twelve columns serves both.
+//!
+//! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
+//! first-order dual numbers ([`Dual`], test builds only) in the twelve
+//! unknowns carried through the projection and the ratio, and through the
+//! strain functions of [`super::element`] for `B_1`, `B_2` (kept as their
+//! oracle), at random states and increments on both sides of the guard,
+//! and to central differences of the discrete force. The undamped force
+//! is the dual evaluation's bit for bit; the damped one equals it to
+//! round-off (its `B_2` and `E_2` come from the closed-form kinematics,
+//! not from the quaternion formulas in duals).
 
+#[cfg(test)]
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::element::{force_and_tangent, strains_generic, ElementState, SpatialSection};
-use super::jet::{atan_sqrt_ratio_derivatives, Real};
+#[cfg(test)]
+use super::element::strains_generic;
+use super::element::{
+    force_and_tangent, force_tangent_and_strains, strain_operator, ElementState, SpatialSection,
+    StrainOperator,
+};
+#[cfg(test)]
+use super::jet::atan_sqrt_ratio_derivatives;
+use super::jet::Real;
 use super::rotation::{cayley_spatial_differential, Quat};
 
 /// The unknowns of one element in a step: `(dx_a, tau_a, dx_b, tau_b)`.
 pub(crate) const N: usize = 12;
 
+#[cfg(test)]
 /// A value and its gradient in the element's twelve unknowns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Dual {
@@ -100,6 +153,7 @@ pub(crate) struct Dual {
     pub g: [f64; N],
 }
 
+#[cfg(test)]
 impl Dual {
     fn constant(v: f64) -> Self {
         Self { v, g: [0.0; N] }
@@ -119,6 +173,7 @@ impl Dual {
     }
 }
 
+#[cfg(test)]
 impl Add for Dual {
     type Output = Self;
     #[inline(always)]
@@ -131,6 +186,7 @@ impl Add for Dual {
     }
 }
 
+#[cfg(test)]
 impl Sub for Dual {
     type Output = Self;
     #[inline(always)]
@@ -143,6 +199,7 @@ impl Sub for Dual {
     }
 }
 
+#[cfg(test)]
 impl Neg for Dual {
     type Output = Self;
     #[inline(always)]
@@ -151,6 +208,7 @@ impl Neg for Dual {
     }
 }
 
+#[cfg(test)]
 impl Mul for Dual {
     type Output = Self;
     #[inline(always)]
@@ -163,6 +221,7 @@ impl Mul for Dual {
     }
 }
 
+#[cfg(test)]
 impl Add<f64> for Dual {
     type Output = Self;
     #[inline(always)]
@@ -172,6 +231,7 @@ impl Add<f64> for Dual {
     }
 }
 
+#[cfg(test)]
 impl Div for Dual {
     type Output = Self;
     #[inline(always)]
@@ -180,6 +240,7 @@ impl Div for Dual {
     }
 }
 
+#[cfg(test)]
 impl Mul<f64> for Dual {
     type Output = Self;
     #[inline(always)]
@@ -192,8 +253,10 @@ impl Mul<f64> for Dual {
     }
 }
 
+#[cfg(test)]
 type V3 = [Dual; 3];
 
+#[cfg(test)]
 fn cross(a: &V3, b: &V3) -> V3 {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -202,22 +265,27 @@ fn cross(a: &V3, b: &V3) -> V3 {
     ]
 }
 
+#[cfg(test)]
 fn dot(a: &V3, b: &V3) -> Dual {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+#[cfg(test)]
 fn add(a: &V3, b: &V3) -> V3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
+#[cfg(test)]
 fn sub(a: &V3, b: &V3) -> V3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+#[cfg(test)]
 fn scale(a: &V3, s: f64) -> V3 {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 
+#[cfg(test)]
 /// `m^-1 b` for the symmetric positive definite `m = 2 ((1 + |u|^2/l^2) I
 /// - u u^T / l^2)` (the Gram block of the rotations), by the adjugate.
 fn solve_gram(u: &V3, inv_l2: f64, b: &V3) -> V3 {
@@ -285,12 +353,22 @@ pub(crate) fn discrete_force(
     inc: &[f64; N],
 ) -> DiscreteForce {
     let end = end_state(start, inc);
-    let t2 = force_and_tangent(section, &end, l);
+    let (t2, strains) = if damping.is_some() {
+        let (t2, strains) = force_tangent_and_strains(section, &end, l);
+        (t2, Some(strains))
+    } else {
+        (force_and_tangent(section, &end, l), None)
+    };
     // (J1): half the end tangent and dW_2 along the unknowns, blockwise.
-    let mut half_tangent = t2.consistent() * 0.5;
+    let cayley =
+        [3usize, 9].map(|k| cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]));
+    let mut half_tangent = t2.hessian * 0.5;
+    for (k, skew) in [(3, &t2.skew_a), (9, &t2.skew_b)] {
+        let mut block = half_tangent.fixed_view_mut::<3, 3>(k, k);
+        block += skew * 0.5;
+    }
     let mut dw_row = t2.force;
-    for k in [3usize, 9] {
-        let a = cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]);
+    for (k, a) in [3usize, 9].into_iter().zip(&cayley) {
         let columns = half_tangent.fixed_view::<N, 3>(0, k) * a;
         half_tangent
             .fixed_view_mut::<N, 3>(0, k)
@@ -305,18 +383,18 @@ pub(crate) fn discrete_force(
         dw: t2.energy - start_energy,
         dw_row,
     };
-    let mut out = projected_force(&Projector::new(l, start, inc), &ends, inc);
-    if let Some(kv) = damping {
-        let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
-        let (gd, _) = damping_force(&Projection::new(l, start, &v), kv, start, l, inc);
-        for (i, di) in gd.iter().enumerate() {
-            out.force[i] += di.v;
-            for j in 0..N {
-                out.jacobian[(i, j)] += di.g[j];
-            }
+    let p = Projector::new(l, start, inc);
+    let v = V12::from_column_slice(inc);
+    let (mut force, projected) = projected_force(&p, &ends, &v);
+    let jacobian = match (damping, strains) {
+        (Some(kv), Some(strains)) => {
+            let terms = DampingTerms::new(kv, &strains, &cayley);
+            force += terms.force(&p, &projected);
+            projected_jacobian(&p, &terms.with_elastic(ends), &projected, &v)
         }
-    }
-    out
+        _ => projected_jacobian(&p, &ends, &projected, &v),
+    };
+    DiscreteForce { force, jacobian }
 }
 
 /// What (D6) takes from the two states: `g0`, `dg0/dv` (half the end
@@ -335,7 +413,9 @@ fn block(x: &V12, k: usize) -> Vector3<f64> {
 }
 
 fn blocks(a: Vector3<f64>, ra: Vector3<f64>, b: Vector3<f64>, rb: Vector3<f64>) -> V12 {
-    V12::from_fn(|i, _| [a, ra, b, rb][i / 3][i % 3])
+    V12::from_column_slice(&[
+        a[0], a[1], a[2], ra[0], ra[1], ra[2], b[0], b[1], b[2], rb[0], rb[1], rb[2],
+    ])
 }
 
 /// The projection `P` of (D6) at the midpoint chord of one increment, in
@@ -386,7 +466,7 @@ impl Projector {
     }
 
     fn metric(&self, i: usize) -> f64 {
-        Projection::metric_of(self.inv_l2, i)
+        metric_of(self.inv_l2, i)
     }
 
     /// `dM_r y` along `u -> u + e_k` (Eq. J3).
@@ -436,6 +516,27 @@ impl Projector {
         (ptx, gamma_r)
     }
 
+    /// `P^T X` of every column of `x` in place (Eq. J2 blockwise): with
+    /// the row blocks `F_a, M_a, F_b, M_b` of `x` and `F_d = F_a - F_b`,
+    /// `Gamma_r = M_r^-1 (M_a + M_b - [u]x F_d)`, `P^T X = (F_d/2 - [u]x
+    /// Gamma_r / l^2, M_a - Gamma_r, -F_d/2 + [u]x Gamma_r / l^2, M_b -
+    /// Gamma_r)`: three 3x3 by 3x12 products in place of twelve
+    /// applications of [`Self::transpose_apply`].
+    fn transpose_apply_columns(&self, x: &mut SMatrix<f64, N, N>) {
+        let u_x = self.u.cross_matrix();
+        let fd = x.fixed_rows::<3>(0) - x.fixed_rows::<3>(6);
+        let moments = x.fixed_rows::<3>(3) + x.fixed_rows::<3>(9) - u_x * fd;
+        let gamma_r = self.adjugate * moments * self.inv_det;
+        let shift = u_x * gamma_r * self.inv_l2;
+        let half = fd * 0.5;
+        x.fixed_rows_mut::<3>(0).copy_from(&(half - shift));
+        x.fixed_rows_mut::<3>(6).copy_from(&(shift - half));
+        let mut ma = x.fixed_rows_mut::<3>(3);
+        ma -= &gamma_r;
+        let mut mb = x.fixed_rows_mut::<3>(9);
+        mb -= &gamma_r;
+    }
+
     /// `d(P^T x)/du_k` at fixed `x` (Eq. J3).
     fn transpose_apply_du(&self, x: &V12, gamma_r: &Vector3<f64>, k: usize) -> V12 {
         let e = Vector3::ith(k, 1.0);
@@ -446,58 +547,176 @@ impl Projector {
     }
 }
 
-/// (D6) and its Jacobian (J4-J6) from the end terms at the increment `inc`.
-fn projected_force(p: &Projector, ends: &EndTerms, inc: &[f64; N]) -> DiscreteForce {
-    let v = V12::from_column_slice(inc);
-    let (pv, alpha_r) = p.apply(&v);
-    let (ptg, gamma_r) = p.transpose_apply(&ends.g0);
+/// The projected increment `P v` of (D6), with what its Jacobian reuses.
+struct ProjectedIncrement {
+    pv: V12,
+    /// The rigid rotation taken off, `alpha_r` (Eq. J2).
+    alpha_r: Vector3<f64>,
+    /// `G P v` and `|P v|_G^2`.
+    gpv: V12,
+    norm: f64,
+    /// `|P v|_G^2 <= RIGID_INCREMENT`: the ratio of (D6) is not formed.
+    rigid: bool,
+}
+
+/// The force of (D6) from the end terms at the increment `v`, and the
+/// projected increment.
+fn projected_force(p: &Projector, ends: &EndTerms, v: &V12) -> (V12, ProjectedIncrement) {
+    let (pv, alpha_r) = p.apply(v);
+    let (ptg, _) = p.transpose_apply(&ends.g0);
     let gpv = V12::from_fn(|i, _| pv[i] * p.metric(i));
     let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
     let rigid = norm <= RIGID_INCREMENT;
-    let inv_norm = 1.0 / norm;
-    let beta = if rigid {
-        0.0
-    } else {
-        let g0_pv = (0..N).fold(0.0, |acc, i| acc + ends.g0[i] * pv[i]);
-        (ends.dw - g0_pv) * inv_norm
-    };
     let force = if rigid {
         ptg
     } else {
+        let g0_pv = (0..N).fold(0.0, |acc, i| acc + ends.g0[i] * pv[i]);
+        let beta = (ends.dw - g0_pv) * (1.0 / norm);
         V12::from_fn(|i, _| ptg[i] + beta * pv[i] * p.metric(i))
     };
-    // (J4): P^T (dg0/dv + beta G), column by column.
+    let projected = ProjectedIncrement {
+        pv,
+        alpha_r,
+        gpv,
+        norm,
+        rigid,
+    };
+    (force, projected)
+}
+
+/// The Jacobian (J4-J6) of (D6) formed from the end terms `ends` at the
+/// projected increment `pi` of `v`.
+fn projected_jacobian(
+    p: &Projector,
+    ends: &EndTerms,
+    pi: &ProjectedIncrement,
+    v: &V12,
+) -> SMatrix<f64, N, N> {
+    let (pv, gpv) = (&pi.pv, &pi.gpv);
+    let (ptg, gamma_r) = p.transpose_apply(&ends.g0);
+    let inv_norm = 1.0 / pi.norm;
+    let beta = if pi.rigid {
+        0.0
+    } else {
+        (ends.dw - ends.g0.dot(pv)) * inv_norm
+    };
+    // (J4): P^T (dg0/dv + beta G), blockwise.
     let mut jacobian = ends.half_tangent;
     for i in 0..N {
         jacobian[(i, i)] += beta * p.metric(i);
     }
-    for j in 0..N {
-        let (column, _) = p.transpose_apply(&jacobian.column(j).into_owned());
-        jacobian.set_column(j, &column);
-    }
+    p.transpose_apply_columns(&mut jacobian);
     // (J5): the motion of the midpoint chord, du/dv = (-I, 0, I, 0)/4.
     let mut chord_row = [0.0; 3];
     for k in 0..3 {
-        let dpv = p.apply_du(&v, &alpha_r, k);
+        let dpv = p.apply_du(v, &pi.alpha_r, k);
         let dptg = p.transpose_apply_du(&ends.g0, &gamma_r, k);
         let column = dptg + gdv(p, &dpv) * beta;
         chord_row[k] = ends.g0.dot(&dpv) + 2.0 * beta * gpv.dot(&dpv);
-        for i in 0..N {
-            jacobian[(i, k)] -= 0.25 * column[i];
-            jacobian[(i, 6 + k)] += 0.25 * column[i];
-        }
+        let quarter = column * 0.25;
+        let mut at_a = jacobian.column_mut(k);
+        at_a -= &quarter;
+        let mut at_b = jacobian.column_mut(6 + k);
+        at_b += &quarter;
     }
-    if !rigid {
+    if !pi.rigid {
         // (J6): G P v times the gradient of beta.
         let mut dbeta =
-            (ends.dw_row - ends.half_tangent.tr_mul(&pv) - ptg - gpv * (2.0 * beta)) * inv_norm;
+            (ends.dw_row - ends.half_tangent.tr_mul(pv) - ptg - gpv * (2.0 * beta)) * inv_norm;
         for k in 0..3 {
             dbeta[k] += 0.25 * chord_row[k] * inv_norm;
             dbeta[6 + k] -= 0.25 * chord_row[k] * inv_norm;
         }
         jacobian += gpv * dbeta.transpose();
     }
-    DiscreteForce { force, jacobian }
+    jacobian
+}
+
+/// Kelvin-Voigt damping over one step (Eq. D8) in closed form (Eqs.
+/// K1-K3 of the module docs): the strains of the two states, their
+/// operators and the material strain change.
+struct DampingTerms {
+    weight: f64,
+    /// `B_m = (B_1 + B_2)/2` on the unknowns.
+    mean_operator: SMatrix<f64, 6, N>,
+    /// `B_2`, the end operator on the unknowns.
+    end_operator: SMatrix<f64, 6, N>,
+    /// `dE = E_2 - E_1` at the step's length, and `y = diag(C, D) dE_m`
+    /// of the material change `dE_m`.
+    de: [f64; 6],
+    y: [f64; 6],
+    /// `diag(C, D) s_2`: `dy / dE_2`.
+    stiffness: [f64; 6],
+    /// `B_m^T y`.
+    bty: V12,
+}
+
+impl DampingTerms {
+    fn new(kv: &KelvinVoigt, end: &StrainOperator, cayley: &[Matrix3<f64>; 2]) -> Self {
+        let end_operator = end.matrix(&cayley[0], &cayley[1]);
+        let mean_operator = (kv.start_operator + end_operator) * 0.5;
+        let e2 = end.strains;
+        let de: [f64; 6] = std::array::from_fn(|r| e2[r] - kv.start_strains[r]);
+        let y: [f64; 6] = std::array::from_fn(|r| {
+            kv.material_change(r, e2[r], kv.start_strains[r]) * kv.stiffness[r]
+        });
+        let bty =
+            V12::from_fn(|j, _| (0..6).fold(0.0, |acc, r| acc + y[r] * mean_operator[(r, j)]));
+        Self {
+            weight: kv.weight,
+            mean_operator,
+            end_operator,
+            de,
+            y,
+            stiffness: std::array::from_fn(|r| kv.stiffness[r] * kv.length_ratios[1]),
+            bty,
+        }
+    }
+
+    /// The damping force (D8), `l eta/h (P^T B_m^T y + c G P v / |P v|_G^2)`
+    /// with `c = (dE - B_m P v) . y` (K1).
+    fn force(&self, p: &Projector, pi: &ProjectedIncrement) -> V12 {
+        let (mut g, _) = p.transpose_apply(&self.bty);
+        if !pi.rigid {
+            let mut c = 0.0;
+            for r in 0..6 {
+                let bm_pv = (0..N).fold(0.0, |acc, j| acc + pi.pv[j] * self.mean_operator[(r, j)]);
+                c += (self.de[r] - bm_pv) * self.y[r];
+            }
+            let ratio = c * (1.0 / pi.norm);
+            for i in 0..N {
+                g[i] += ratio * pi.pv[i] * p.metric(i);
+            }
+        }
+        g * self.weight
+    }
+
+    /// The end terms of (D6) with the damping's added (K2, K3): (D8) has
+    /// the form of (D6) with `g0 -> l eta/h B_m^T y` and `W_2 - W_1 -> l
+    /// eta/h dE . y`, and (J4)-(J6) are linear in these terms.
+    fn with_elastic(&self, ends: EndTerms) -> EndTerms {
+        let w = self.weight;
+        let dy =
+            SMatrix::<f64, 6, N>::from_fn(|r, j| self.stiffness[r] * self.end_operator[(r, j)]);
+        let dg = self.mean_operator.tr_mul(&dy) * w;
+        let z = nalgebra::Vector6::from_fn(|r, _| self.y[r] + self.stiffness[r] * self.de[r]);
+        let de_y: f64 = (0..6).map(|r| self.de[r] * self.y[r]).sum();
+        EndTerms {
+            g0: ends.g0 + self.bty * w,
+            half_tangent: ends.half_tangent + dg,
+            dw: ends.dw + w * de_y,
+            dw_row: ends.dw_row + self.end_operator.tr_mul(&z) * w,
+        }
+    }
+}
+
+/// The diagonal of `G = diag(I/l^2, I, I/l^2, I)` at unknown `i`.
+fn metric_of(inv_l2: f64, i: usize) -> f64 {
+    if i % 6 < 3 {
+        inv_l2
+    } else {
+        1.0
+    }
 }
 
 /// `G x`.
@@ -542,6 +761,7 @@ fn discrete_force_by_duals(
     }
 }
 
+#[cfg(test)]
 /// The `G`-orthogonal projection `P` off the rigid increments at the
 /// midpoint positions (module docs of [`super::dynamics`]), applied to the
 /// unknowns: `P v` and `|P v|_G^2`.
@@ -553,14 +773,17 @@ struct Projection {
     norm: Dual,
 }
 
+#[cfg(test)]
 fn part(x: &[Dual; N], k: usize) -> V3 {
     [x[k], x[k + 1], x[k + 2]]
 }
 
+#[cfg(test)]
 fn join(a: V3, ra: V3, b: V3, rb: V3) -> [Dual; N] {
     std::array::from_fn(|i| [a, ra, b, rb][i / 3][i % 3])
 }
 
+#[cfg(test)]
 impl Projection {
     fn new(l: f64, start: &ElementState, v: &[Dual; N]) -> Self {
         let inv_l2 = 1.0 / (l * l);
@@ -581,7 +804,7 @@ impl Projection {
         );
         let mut norm = Dual::constant(0.0);
         for (i, x) in pv.iter().enumerate() {
-            norm = norm + *x * *x * Self::metric_of(inv_l2, i);
+            norm = norm + *x * *x * metric_of(inv_l2, i);
         }
         Self {
             inv_l2,
@@ -591,16 +814,8 @@ impl Projection {
         }
     }
 
-    fn metric_of(inv_l2: f64, i: usize) -> f64 {
-        if i % 6 < 3 {
-            inv_l2
-        } else {
-            1.0
-        }
-    }
-
     fn metric(&self, i: usize) -> f64 {
-        Self::metric_of(self.inv_l2, i)
+        metric_of(self.inv_l2, i)
     }
 
     /// Whether `P v` is a rigid increment to round-off (the ratios of the
@@ -650,7 +865,7 @@ pub(crate) struct KelvinVoigt {
     pub weight: f64,
     pub stiffness: [f64; 6],
     pub start_strains: [f64; 6],
-    pub start_operator: [[f64; N]; 6],
+    pub start_operator: SMatrix<f64, 6, N>,
     /// `[l / l_1, l / l_2]`: on a moving grid ([`super::deploy`]) the
     /// strains above and the operator are taken at the step's element
     /// length `l`, but the material's strain rate is that of each state on
@@ -668,7 +883,7 @@ impl KelvinVoigt {
             weight: 0.0,
             stiffness: [0.0; 6],
             start_strains: [0.0; 6],
-            start_operator: [[0.0; N]; 6],
+            start_operator: SMatrix::zeros(),
             length_ratios: [1.0, 1.0],
         };
         if damping_time > 0.0 {
@@ -678,15 +893,42 @@ impl KelvinVoigt {
         }
     }
 
-    /// The start state's strains and their derivative.
+    /// The start state's strains and their derivative, in closed form
+    /// ([`StrainOperator`]).
     pub fn at_start(section: &SpatialSection, l: f64, start: &ElementState, weight: f64) -> Self {
+        let e = strain_operator(section, start, l);
+        let identity = Matrix3::identity();
+        Self {
+            start_strains: e.strains,
+            start_operator: e.matrix(&identity, &identity),
+            ..Self::unset(section, weight)
+        }
+    }
+
+    /// The start state's strains and their derivative by first-order dual
+    /// numbers: the oracle of [`Self::at_start`].
+    #[cfg(test)]
+    fn at_start_by_duals(
+        section: &SpatialSection,
+        l: f64,
+        start: &ElementState,
+        weight: f64,
+    ) -> Self {
         let e = strains_of_increment(start, l, &[0.0; N]);
+        Self {
+            start_strains: e.map(|x| x.v),
+            start_operator: SMatrix::from_fn(|r, j| e[r].g[j]),
+            ..Self::unset(section, weight)
+        }
+    }
+
+    fn unset(section: &SpatialSection, weight: f64) -> Self {
         let (c, d) = (section.force_stiffness(), section.moment_stiffness());
         Self {
             weight,
             stiffness: [c[0], c[1], c[2], d[0], d[1], d[2]],
-            start_strains: e.map(|x| x.v),
-            start_operator: e.map(|x| x.g),
+            start_strains: [0.0; 6],
+            start_operator: SMatrix::zeros(),
             length_ratios: [1.0, 1.0],
         }
     }
@@ -737,6 +979,7 @@ impl KelvinVoigt {
     }
 }
 
+#[cfg(test)]
 impl Real for Dual {
     fn constant(v: f64) -> Self {
         Dual::constant(v)
@@ -762,6 +1005,7 @@ impl Real for Dual {
     }
 }
 
+#[cfg(test)]
 /// The chord and the nodal rotations of the end state reached by the
 /// increments `v` (`r + dx`, `cay(tau) R` at both nodes), in duals.
 fn state_of_increment(start: &ElementState, v: &[Dual; N]) -> (V3, Quat<Dual>, Quat<Dual>) {
@@ -784,6 +1028,7 @@ fn state_of_increment(start: &ElementState, v: &[Dual; N]) -> (V3, Quat<Dual>, Q
     (d, qa, qb)
 }
 
+#[cfg(test)]
 /// The strains `(Gamma, K)` of the end state reached by the increments
 /// `inc`, with their derivatives in the increments.
 fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 6] {
@@ -806,6 +1051,7 @@ pub(crate) fn force_and_energy(
     super::element::force_and_energy(section, state, l)
 }
 
+#[cfg(test)]
 /// The damping force `l eta/h Bbar^T diag(C, D) (E_2 - E_1)` with `Bbar =
 /// B_m P + (E_2 - E_1 - B_m P v) (G P v)^T / |P v|_G^2`, `B_m = (B_1 +
 /// B_2)/2`, and the energy it dissipates, `l eta/h dE . diag(C, D) dE`.
@@ -824,7 +1070,7 @@ fn damping_force(
     let material: [Dual; 6] =
         std::array::from_fn(|r| kv.material_change(r, e2[r], kv.start_strains[r]));
     let y: [Dual; 6] = std::array::from_fn(|r| material[r] * kv.stiffness[r]);
-    let bm = |r: usize, j: usize| 0.5 * (kv.start_operator[r][j] + e2[r].g[j]);
+    let bm = |r: usize, j: usize| 0.5 * (kv.start_operator[(r, j)] + e2[r].g[j]);
     let bty: [Dual; N] =
         std::array::from_fn(|j| (0..6).fold(Dual::constant(0.0), |acc, r| acc + y[r] * bm(r, j)));
     let mut g = p.transpose_apply(&bty);
@@ -1130,5 +1376,209 @@ mod tests {
         }
         let ratio = errs[0] / errs[1];
         assert!((ratio - 2.0).abs() < 0.05, "{errs:?}");
+    }
+
+    /// The damped element both ways: the closed form (K1-K3) with its
+    /// closed-form start operator, and the former evaluation, dual numbers
+    /// through (D6) and (D8) with the start operator of the dual numbers.
+    /// `ratios` are the moving grid's `[l/l_1, l/l_2]`.
+    fn damped_both_ways(
+        s: &ElementState,
+        inc: &[f64; N],
+        ratios: [f64; 2],
+    ) -> (DiscreteForce, DiscreteForce) {
+        let (sec, l) = (section(), 0.3);
+        let weight = l * 0.05 / 0.01;
+        let t1 = force_and_tangent(&sec, s, l);
+        let kv = KelvinVoigt::at_start(&sec, l, s, weight).on_moving_grid(ratios);
+        let closed = discrete_force(&sec, l, s, &t1.force, t1.energy, Some(&kv), inc);
+        let kv_duals = KelvinVoigt::at_start_by_duals(&sec, l, s, weight).on_moving_grid(ratios);
+        let mut duals = discrete_force_by_duals(&sec, l, s, &t1.force, t1.energy, inc);
+        let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, inc[i]));
+        let (gd, _) = damping_force(&Projection::new(l, s, &v), &kv_duals, s, l, inc);
+        for (i, di) in gd.iter().enumerate() {
+            duals.force[i] += di.v;
+            for j in 0..N {
+                duals.jacobian[(i, j)] += di.g[j];
+            }
+        }
+        (closed, duals)
+    }
+
+    /// The round-off of the damped force and Jacobian, from the sizes of
+    /// their terms, 16 eps of each (sums of up to 72 products): the
+    /// elastic part's ([`round_off`]); the damping's Jacobian, whose size
+    /// `K_d` enters the gradient of the ratio as the elastic tangent does;
+    /// and the damping's ratio `c / |P v|_G^2` times `G P v`, whose
+    /// numerator `c = (dE - B_m P v) . y` carries the strains' absolute
+    /// round-off `eps (1 + |E|)` (the stretch is `|R^T d|/l - 1`) and that
+    /// of `B_m P v`, times `y`; the ratio's round-off enters the
+    /// Jacobian once more through the gradient of the ratio.
+    fn damped_round_off(
+        s: &ElementState,
+        inc: &[f64; N],
+        ratios: [f64; 2],
+        duals: &DiscreteForce,
+    ) -> [f64; 2] {
+        let (sec, l) = (section(), 0.3);
+        let eps16 = 16.0 * f64::EPSILON;
+        let p = Projector::new(l, s, inc);
+        let v = V12::from_column_slice(inc);
+        let (pv, _) = p.apply(&v);
+        let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
+        let weight = l * 0.05 / 0.01;
+        let kv = KelvinVoigt::at_start(&sec, l, s, weight).on_moving_grid(ratios);
+        let end = strain_operator(&sec, &end_state(s, inc), l);
+        let cayley =
+            [3usize, 9].map(|k| cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]));
+        let terms = DampingTerms::new(&kv, &end, &cayley);
+        let y = terms.y.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let e = end.strains.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let bm_pv = (terms.mean_operator * pv).amax();
+        let terms_b = terms.mean_operator.amax();
+        let t1 = force_and_tangent(&sec, s, l);
+        let undamped = discrete_force_by_duals(&sec, l, s, &t1.force, t1.energy, inc);
+        let damping_tangent = (duals.jacobian - undamped.jacobian).amax();
+        let t2 = force_and_tangent(&sec, &end_state(s, inc), l);
+        let (ratio_force, ratio_jacobian) = if norm <= RIGID_INCREMENT {
+            (0.0, 0.0)
+        } else {
+            let gpv = gdv(&p, &pv).amax();
+            let ratio_force = weight * y * (1.0 + e + bm_pv) * gpv / norm;
+            // The ratio's round-off again in the gradient of the ratio,
+            // through `c dn / n^2` (`|dn| ~ 2 |G P v|`): it dominates
+            // where `y` does not vanish with the increment (a moving
+            // grid's stretch).
+            (
+                ratio_force,
+                gpv * (t2.consistent().amax() + damping_tangent) * (1.0 + pv.amax()) / norm
+                    + ratio_force * 2.0 * gpv / norm,
+            )
+        };
+        // The terms summed into the Jacobian: the end tangent and the
+        // damping's `w B_m^T Y`, whatever the sum.
+        let tangents = t2.consistent().amax() + damping_tangent;
+        // `y` itself carries the strains' round-off, `max(C, D) eps (1 +
+        // |E|)`, into `w B_m^T y` (at a nearly rigid increment, where `y`
+        // is all round-off, that is the whole damping force).
+        let y_round_off = weight * terms_b * 50.0 * (1.0 + e);
+        [
+            eps16 * (duals.force.amax() + ratio_force + y_round_off),
+            eps16 * (duals.jacobian.amax() + tangents + ratio_jacobian),
+        ]
+    }
+
+    /// The closed-form start operator `B_1` and strains `E_1` of
+    /// Kelvin-Voigt damping equal the dual numbers' derivative of the
+    /// strain functions, at random states, to round-off (`B ~ 1/l`).
+    #[test]
+    fn kelvin_voigt_start_operator_in_closed_form_equals_the_dual_numbers() {
+        let (sec, l) = (section(), 0.3);
+        let mut rng = Numbers(0x5851_f42d_4c95_7f2d);
+        for trial in 0..20 {
+            let s = rng.state(l);
+            let closed = KelvinVoigt::at_start(&sec, l, &s, 1.0);
+            let duals = KelvinVoigt::at_start_by_duals(&sec, l, &s, 1.0);
+            let err = (closed.start_operator - duals.start_operator).amax();
+            assert!(err < 1e-14 / l, "trial {trial}: operator {err:e}");
+            // The strains to a few eps of `1 + |E|` (the stretch's `- 1`).
+            for r in 0..6 {
+                let e = duals.start_strains[r];
+                let err = (closed.start_strains[r] - e).abs();
+                assert!(
+                    err < 8.0 * f64::EPSILON * (1.0 + e.abs()),
+                    "trial {trial}: strain {r} {err:e}"
+                );
+            }
+        }
+    }
+
+    /// The closed-form damping (K1-K3) equals the dual numbers'
+    /// evaluation of (D8), force and Jacobian, to round-off, at random
+    /// states and increments from large to small, at a fixed length and
+    /// on a moving grid.
+    #[test]
+    fn damped_jacobian_in_closed_form_equals_the_dual_numbers_at_random_states() {
+        let mut rng = Numbers(0x1405_7b7e_f767_814f);
+        let mut worst = [0.0f64; 2];
+        for trial in 0..40 {
+            let s = rng.state(0.3);
+            let size = [1.0, 1e-2, 1e-5, 1e-9][trial % 4];
+            let ratios = if trial % 8 < 4 {
+                [1.0, 1.0]
+            } else {
+                [1.0 + 0.02 * rng.next(), 1.0 + 0.02 * rng.next()]
+            };
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * size * if i % 6 < 3 { 0.1 } else { 1.0 });
+            let (closed, duals) = damped_both_ways(&s, &inc, ratios);
+            let [force_tol, jac_tol] = damped_round_off(&s, &inc, ratios, &duals);
+            let force_err = (closed.force - duals.force).amax();
+            let jac_err = (closed.jacobian - duals.jacobian).amax();
+            worst[0] = worst[0].max(force_err / force_tol);
+            worst[1] = worst[1].max(jac_err / jac_tol);
+            assert!(
+                force_err < force_tol && jac_err < jac_tol,
+                "trial {trial}, size {size:e}: force {force_err:e} against {force_tol:e}, \
+                 Jacobian {jac_err:e} against {jac_tol:e}"
+            );
+        }
+        println!("worst error over its round-off bound (force, Jacobian): {worst:?}");
+    }
+
+    /// Either side of the guard `|P v|_G^2 <= 1e-28` the damped closed
+    /// form takes the dual numbers' branch and agrees with them.
+    #[test]
+    fn damped_jacobian_in_closed_form_keeps_the_rigid_increment_guard() {
+        let s = start();
+        for inc in [INC.map(|x| x * 1e-13), INC.map(|x| x * 1e-15), [0.0; N]] {
+            let (closed, duals) = damped_both_ways(&s, &inc, [1.0, 1.0]);
+            let [force_tol, jac_tol] = damped_round_off(&s, &inc, [1.0, 1.0], &duals);
+            let force_err = (closed.force - duals.force).amax();
+            let jac_err = (closed.jacobian - duals.jacobian).amax();
+            assert!(
+                force_err <= force_tol,
+                "{:e}: {force_err:e} against {force_tol:e}",
+                inc[0]
+            );
+            assert!(
+                jac_err < jac_tol,
+                "{:e}: {jac_err:e} against {jac_tol:e}",
+                inc[0]
+            );
+        }
+    }
+
+    /// The damped Jacobian against central differences of the damped
+    /// force: it leaves out only the derivative of `B_2` (module docs of
+    /// [`super::dynamics`], D8), a term proportional to `y = diag(C, D)
+    /// dE`, so its distance to the differences is first order in the
+    /// increment: halving the increment halves it (the differences' own
+    /// error, O(eps^2), is far below).
+    #[test]
+    fn damped_jacobian_misses_central_differences_only_by_the_second_derivative_of_the_strains() {
+        let (sec, s, l) = (section(), start(), 0.3);
+        let t1 = force_and_tangent(&sec, &s, l);
+        let kv = KelvinVoigt::at_start(&sec, l, &s, l * 0.05 / 0.01);
+        let at = |x: &[f64; N]| discrete_force(&sec, l, &s, &t1.force, t1.energy, Some(&kv), x);
+        let miss = |inc: &[f64; N]| {
+            let d = at(inc);
+            let eps = 1e-6;
+            let mut worst = 0.0f64;
+            for j in 0..N {
+                let (mut p, mut m) = (*inc, *inc);
+                p[j] += eps;
+                m[j] -= eps;
+                let fd = (at(&p).force - at(&m).force) / (2.0 * eps);
+                worst = worst.max((fd - d.jacobian.column(j)).amax());
+            }
+            worst / d.jacobian.amax()
+        };
+        let misses = [1e-2, 5e-3, 2.5e-3].map(|k| miss(&INC.map(|x| x * k)));
+        for pair in misses.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!((ratio - 2.0).abs() < 0.1, "{misses:?}");
+        }
+        println!("relative distance to the differences: {misses:?}");
     }
 }

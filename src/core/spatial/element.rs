@@ -262,6 +262,7 @@ pub(crate) struct ElementTangent {
 
 impl ElementTangent {
     /// The consistent tangent `H + diag(0, skew_a, 0, skew_b)`.
+    #[cfg(test)]
     pub fn consistent(&self) -> SMatrix<f64, 12, 12> {
         let mut k = self.hessian;
         for i in 0..3 {
@@ -475,6 +476,75 @@ pub(crate) fn force_and_energy(
     (k.nodal_force(&k.s_matrix()), k.energy(l))
 }
 
+/// The strains `E = (Gamma, K)` of an element state and their derivative
+/// along the nodal variations `(du_a, dtheta_a, du_b, dtheta_b)` (Eq. E5):
+///
+/// ```text
+///   dGamma = R_m^T (du_b - du_a + [d]x (Omega_a dtheta_a + Omega_b dtheta_b)) / l,
+///   dK     = R_m^T S (dtheta_b - dtheta_a) / l,
+/// ```
+///
+/// the strain operator `B` of Kelvin-Voigt damping ([`super::discrete`],
+/// Eq. D8), kept as its 3x3 blocks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StrainOperator {
+    /// `(Gamma, K)`, in the section frame.
+    pub strains: [f64; 6],
+    /// `R_m^T / l`: `dGamma / du_b` (and `-dGamma / du_a`).
+    pub chord: Matrix3<f64>,
+    /// `R_m^T [d]x Omega_a / l` and `R_m^T [d]x Omega_b / l`: `dGamma /
+    /// dtheta_a`, `dGamma / dtheta_b`.
+    pub shear_a: Matrix3<f64>,
+    pub shear_b: Matrix3<f64>,
+    /// `R_m^T S / l`: `dK / dtheta_b` (and `-dK / dtheta_a`).
+    pub bend: Matrix3<f64>,
+}
+
+impl StrainOperator {
+    fn new(k: &Kinematics, s: &Matrix3<f64>, l: f64) -> Self {
+        let inv_l = 1.0 / l;
+        let chord = k.rm.transpose() * inv_l;
+        let tau_x = (k.psi * k.scalars.t).cross_matrix();
+        let d_x = chord * k.d.cross_matrix();
+        let (g, kk) = (k.gamma, k.kappa);
+        Self {
+            strains: [g[0], g[1], g[2], kk[0], kk[1], kk[2]],
+            chord,
+            shear_a: (d_x + d_x * tau_x) * 0.5,
+            shear_b: (d_x - d_x * tau_x) * 0.5,
+            bend: chord * s,
+        }
+    }
+
+    /// `B A`: the operator as a 6x12 matrix on `(du_a, tau_a, du_b, tau_b)`
+    /// when the rotations vary as `dtheta = A_a dtau_a`, `A_b dtau_b` (the
+    /// Cayley differentials of a step's end state; the identity at its
+    /// start).
+    pub fn matrix(&self, a_a: &Matrix3<f64>, a_b: &Matrix3<f64>) -> SMatrix<f64, 6, 12> {
+        let mut b = SMatrix::<f64, 6, 12>::zeros();
+        let (bend_a, bend_b) = (-(self.bend * a_a), self.bend * a_b);
+        b.fixed_view_mut::<3, 3>(0, 0).copy_from(&-self.chord);
+        b.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(self.shear_a * a_a));
+        b.fixed_view_mut::<3, 3>(0, 6).copy_from(&self.chord);
+        b.fixed_view_mut::<3, 3>(0, 9)
+            .copy_from(&(self.shear_b * a_b));
+        b.fixed_view_mut::<3, 3>(3, 3).copy_from(&bend_a);
+        b.fixed_view_mut::<3, 3>(3, 9).copy_from(&bend_b);
+        b
+    }
+}
+
+/// The strain operator of an element state (Eq. E5), without its force.
+pub(crate) fn strain_operator(
+    section: &SpatialSection,
+    state: &ElementState,
+    l: f64,
+) -> StrainOperator {
+    let k = Kinematics::new(section, state, l);
+    StrainOperator::new(&k, &k.s_matrix(), l)
+}
+
 /// Internal force, Hessian and consistent tangent of one element in closed
 /// form (Eqs. E1-E10 of the module docs).
 pub(crate) fn force_and_tangent(
@@ -483,7 +553,32 @@ pub(crate) fn force_and_tangent(
     l: f64,
 ) -> ElementTangent {
     let k = Kinematics::new(section, state, l);
+    tangent_of(section, &k, &k.s_matrix(), l)
+}
+
+/// [`force_and_tangent`] and the [`StrainOperator`] of the same state, from
+/// one evaluation of its kinematics.
+pub(crate) fn force_tangent_and_strains(
+    section: &SpatialSection,
+    state: &ElementState,
+    l: f64,
+) -> (ElementTangent, StrainOperator) {
+    let k = Kinematics::new(section, state, l);
     let s = k.s_matrix();
+    (
+        tangent_of(section, &k, &s, l),
+        StrainOperator::new(&k, &s, l),
+    )
+}
+
+/// Eqs. E6-E10 from the kinematics `k` and `S` of the state.
+fn tangent_of(
+    section: &SpatialSection,
+    k: &Kinematics,
+    s: &Matrix3<f64>,
+    l: f64,
+) -> ElementTangent {
+    let s = *s;
     let force = k.nodal_force(&s);
     let sc = &k.scalars;
     let inv_l = 1.0 / l;
