@@ -12,6 +12,14 @@
 //!   warmed only when its benchmark is selected (so a filter, or a run
 //!   under `valgrind --tool=callgrind`, pays for no other size).
 //!
+//! * `deploy_step/spatial/1000` and `deploy_step/planar/1000`: one step of
+//!   h = 1 ms of the STEM boom (`config/spatial-stem-boom.toml`, its
+//!   handbook section) deploying at 0.02 m/s, 1,000 elements, from the
+//!   state 0.45 m out (started at 0.45 m, 30 steps in); the planar one the
+//!   same boom in the planar model (its in-plane keys), for the ratio.
+//!   Issue 21 asks the node to hold real time with at least 1,000 spatial
+//!   elements at 1 ms steps: the spatial figure is to be under 1 ms.
+//!
 //! Each prints the Newton iterations per step of the next ten steps, so
 //! that the cost per element per Newton iteration is `time / (iterations *
 //! N)`; the figures of the closed-form element against the former jet are
@@ -31,7 +39,11 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use boomsim::core::spatial::{SpatialDynamicsProblem, SpatialRod, SpatialRoot, SpatialSection};
+use boomsim::config::Model;
+use boomsim::core::spatial::{
+    SpatialDeployment, SpatialDeploymentProblem, SpatialDynamicsProblem, SpatialRod, SpatialRoot,
+    SpatialSection,
+};
 use boomsim::core::{Params, Simulation};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
@@ -135,5 +147,63 @@ fn held_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, held_step);
+/// The STEM boom of `config/spatial-stem-boom.toml` with `elements`
+/// elements, started `0.45` m out, in its own (spatial) model.
+fn stem_boom(elements: usize) -> (Params, boomsim::core::spatial::SpatialParams) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/spatial-stem-boom.toml");
+    let sets = [
+        "deployment.initial_length=0.45".to_string(),
+        format!("solver.elements={elements}"),
+    ];
+    let (loaded, model) = boomsim::config::load_model(Some(&path), &sets).expect("STEM config");
+    match model {
+        Model::Spatial(spatial) => (loaded.params, spatial),
+        Model::Planar => panic!("config/spatial-stem-boom.toml is of the spatial model"),
+    }
+}
+
+const DEPLOY_ELEMENTS: usize = 1000;
+
+fn deploy_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("deploy_step");
+    group.sample_size(10);
+    let n = DEPLOY_ELEMENTS;
+    let mut spatial: Option<SpatialDeployment> = None;
+    group.bench_function(BenchmarkId::new("spatial", n), |b| {
+        let rod = spatial.get_or_insert_with(|| {
+            let (params, sp) = stem_boom(n);
+            let problem = SpatialDeploymentProblem::from_params(&params, &sp);
+            let rod = SpatialDeployment::new(problem).expect("valid spatial problem");
+            let (rod, iterations) = warmed(rod, |r| {
+                r.step().expect("spatial deploying step").newton_iterations
+            });
+            println!("deploy_step/spatial/{n}: {iterations:.2} Newton iterations per step");
+            rod
+        });
+        b.iter_batched(
+            || rod.clone(),
+            |mut rod| black_box(rod.step().expect("spatial deploying step")),
+            BatchSize::LargeInput,
+        )
+    });
+    let mut planar: Option<Simulation> = None;
+    group.bench_function(BenchmarkId::new("planar", n), |b| {
+        let sim = planar.get_or_insert_with(|| {
+            let (params, _) = stem_boom(n);
+            let sim = Simulation::new(params).expect("valid parameters");
+            let (sim, iterations) =
+                warmed(sim, |s| s.step().expect("planar step").newton_iterations);
+            println!("deploy_step/planar/{n}: {iterations:.2} Newton iterations per step");
+            sim
+        });
+        b.iter_batched(
+            || sim.clone(),
+            |mut sim| black_box(sim.step().expect("planar step")),
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, held_step, deploy_step);
 criterion_main!(benches);
