@@ -523,18 +523,30 @@ impl Projector {
     /// Gamma_r)`: three 3x3 by 3x12 products in place of twelve
     /// applications of [`Self::transpose_apply`].
     fn transpose_apply_columns(&self, x: &mut SMatrix<f64, N, N>) {
-        let u_x = self.u.cross_matrix();
-        let fd = x.fixed_rows::<3>(0) - x.fixed_rows::<3>(6);
-        let moments = x.fixed_rows::<3>(3) + x.fixed_rows::<3>(9) - u_x * fd;
-        let gamma_r = self.adjugate * moments * self.inv_det;
-        let shift = u_x * gamma_r * self.inv_l2;
-        let half = fd * 0.5;
-        x.fixed_rows_mut::<3>(0).copy_from(&(half - shift));
-        x.fixed_rows_mut::<3>(6).copy_from(&(shift - half));
-        let mut ma = x.fixed_rows_mut::<3>(3);
-        ma -= &gamma_r;
-        let mut mb = x.fixed_rows_mut::<3>(9);
-        mb -= &gamma_r;
+        let (u, a) = (&self.u, &self.adjugate);
+        let cross = |p: [f64; 3]| {
+            [
+                u[1] * p[2] - u[2] * p[1],
+                u[2] * p[0] - u[0] * p[2],
+                u[0] * p[1] - u[1] * p[0],
+            ]
+        };
+        // Column-major storage: each chunk of twelve is one column.
+        for c in x.as_mut_slice().chunks_exact_mut(N) {
+            let fd = [c[0] - c[6], c[1] - c[7], c[2] - c[8]];
+            let ufd = cross(fd);
+            let m = [0, 1, 2].map(|k| c[3 + k] + c[9 + k] - ufd[k]);
+            let gamma_r = [0, 1, 2]
+                .map(|i| (a[(i, 0)] * m[0] + a[(i, 1)] * m[1] + a[(i, 2)] * m[2]) * self.inv_det);
+            let shift = cross(gamma_r);
+            for k in 0..3 {
+                let (half, shift) = (0.5 * fd[k], shift[k] * self.inv_l2);
+                c[k] = half - shift;
+                c[6 + k] = shift - half;
+                c[3 + k] -= gamma_r[k];
+                c[9 + k] -= gamma_r[k];
+            }
+        }
     }
 
     /// `d(P^T x)/du_k` at fixed `x` (Eq. J3).
