@@ -535,9 +535,14 @@ impl Projector {
         for c in x.as_mut_slice().chunks_exact_mut(N) {
             let fd = [c[0] - c[6], c[1] - c[7], c[2] - c[8]];
             let ufd = cross(fd);
-            let m = [0, 1, 2].map(|k| c[3 + k] + c[9 + k] - ufd[k]);
-            let gamma_r = [0, 1, 2]
-                .map(|i| (a[(i, 0)] * m[0] + a[(i, 1)] * m[1] + a[(i, 2)] * m[2]) * self.inv_det);
+            let m = [
+                c[3] + c[9] - ufd[0],
+                c[4] + c[10] - ufd[1],
+                c[5] + c[11] - ufd[2],
+            ];
+            let solve =
+                |i: usize| (a[(i, 0)] * m[0] + a[(i, 1)] * m[1] + a[(i, 2)] * m[2]) * self.inv_det;
+            let gamma_r = [solve(0), solve(1), solve(2)];
             let shift = cross(gamma_r);
             for k in 0..3 {
                 let (half, shift) = (0.5 * fd[k], shift[k] * self.inv_l2);
