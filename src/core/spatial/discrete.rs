@@ -116,6 +116,36 @@
 //! evaluation's order, and added to (D6)'s: only the Jacobian takes the
 //! sums of (K2), so one projection of twelve columns serves both.
 //!
+//! # Cost (measured)
+//!
+//! Callgrind instruction counts of `benches/spatial_step.rs`
+//! (`held_step/spatial/24`: the paper's example 1 beam held at full
+//! length, 24 elements, 3 Newton iterations per step, undamped), per
+//! element and Newton iteration, the inclusive count of `SpatialRod::step`
+//! over its element evaluations:
+//!
+//! ```text
+//!                                     before     now
+//!   discrete_force                    10,923    9,835
+//!     element force and tangent        3,647    3,625   (super::element)
+//!     Jacobian (J4)-(J6)               6,146    3,754   (P^T of 12 columns: 1,508 -> ~700)
+//!     copies of 12x12 matrices           692      544
+//!   block solve (super::linalg)        3,437    2,935   (LU solves, not the inverse)
+//!   assembly, prepare and audit        3,700    3,700   (super::dynamics)
+//!   total                             18,059   16,470   planar core 1,952: 9.25x -> 8.44x
+//! ```
+//!
+//! Issue 21 asks at most 3x (5,856): the block solve and the assembly
+//! alone are above it, so the bound needs work outside this module too:
+//! the assembly adding the element's blocks in place of copying 12x12
+//! matrices (and its mass blocks formed once per step), an unrolled 6x6
+//! factorization, and here the reduced form that translation invariance
+//! allows (the rows of `f_a` are minus those of `f_b` and, after the
+//! projection, the columns of `dx_a` minus those of `dx_b`: 9x9 in place of
+//! 12x12). Kelvin-Voigt damping costs the strain operators and three
+//! 6x12 products beside that, in place of the dual numbers' evaluation of
+//! the strains and of (D8) in twelve-wide duals.
+//!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve
 //! unknowns carried through the projection and the ratio, and through the
