@@ -106,7 +106,7 @@
 //!
 //! # Not here
 //!
-//! A turning hub, length goals, the high-frequency dissipation, the rotary
+//! A turning hub, the high-frequency dissipation, the rotary
 //! transport term; the wiring into `Simulation`, the node and the outputs
 //! (`solver.model = "spatial"` stays refused there).
 
@@ -114,7 +114,7 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
-use crate::core::dynamics::{CommandError, CommandOutcome};
+use crate::core::dynamics::{CommandError, CommandOutcome, LengthGoalError};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
@@ -125,6 +125,7 @@ use super::dynamics::{
     RESIDUAL_HISTORY,
 };
 use super::element::{ElementState, SpatialSection};
+use super::goal::{self, SpatialLengthGoal};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
@@ -174,6 +175,9 @@ pub struct SpatialDeployStepInfo {
     pub cuts: u32,
     /// The root was released in this step.
     pub released: bool,
+    /// The length goal in force was reached in this step (the rod at rest
+    /// on its target, the goal ended).
+    pub reached_target: bool,
     /// The energy balance of the step, summed over its sub-steps and
     /// events.
     pub balance: EnergyBalance,
@@ -205,6 +209,8 @@ struct Saved {
     pi: Vec<Vector3<f64>>,
     length: f64,
     speed: f64,
+    commanded_speed: f64,
+    length_goal: Option<SpatialLengthGoal>,
     released: bool,
     energy: SpatialEnergies,
     energy_scale: f64,
@@ -223,6 +229,8 @@ pub struct SpatialDeployment {
     length: f64,
     speed: f64,
     commanded_speed: f64,
+    /// The length goal in force, if any (the drive stops at its target).
+    length_goal: Option<SpatialLengthGoal>,
     released: bool,
     rejected_commands: u64,
     clamped_commands: u64,
@@ -282,6 +290,7 @@ impl SpatialDeployment {
             length: d.initial_length,
             speed,
             commanded_speed: d.speed,
+            length_goal: None,
             released: false,
             rejected_commands: 0,
             clamped_commands: 0,
@@ -324,6 +333,8 @@ impl SpatialDeployment {
                 pi: vec3,
                 length: 0.0,
                 speed: 0.0,
+                commanded_speed: 0.0,
+                length_goal: None,
                 released: false,
                 energy: SpatialEnergies::default(),
                 energy_scale: 0.0,
@@ -398,7 +409,9 @@ impl SpatialDeployment {
     /// Sets the commanded deployment speed [m/s] with the planar
     /// `Simulation`'s rules: beyond `deployment.max_speed` clamped and
     /// counted, not finite refused and counted (the previous command
-    /// stays); the drive follows it within the acceleration limit.
+    /// stays); the drive follows it within the acceleration limit. An
+    /// accepted command replaces a length goal in force; a refused one
+    /// leaves it.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         if !speed.is_finite() {
             self.rejected_commands += 1;
@@ -407,6 +420,7 @@ impl SpatialDeployment {
                 previous: self.commanded_speed,
             });
         }
+        self.length_goal = None;
         let limit = self.problem.deployment.max_speed;
         let outcome = if speed.abs() > limit {
             self.clamped_commands += 1;
@@ -419,6 +433,34 @@ impl SpatialDeployment {
         };
         self.commanded_speed = outcome.applied();
         Ok(outcome)
+    }
+
+    /// Drive to `target` [m] and stop there at rest, travelling at most
+    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
+    /// limit), with the planar `Simulation::set_length_goal`'s semantics
+    /// ([`super::goal`]): the planar drive plans every sub-step toward the
+    /// target, the arrival puts the length on it exactly and ends the goal
+    /// with the commanded speed 0 ([`SpatialDeployStepInfo::reached_target`]);
+    /// a later accepted speed command or goal replaces it. Refused, with
+    /// nothing changed and nothing counted, as the planar ones: a target
+    /// not finite or outside `[min_length, max_length]`, a speed negative,
+    /// not finite or below `MIN_GOAL_SPEED`, a released root, a target the
+    /// drive cannot stop at without passing it.
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<SpatialLengthGoal, LengthGoalError> {
+        let state = (self.length, self.speed, self.released);
+        let goal = goal::accept(&self.problem.deployment, state, target, speed)?;
+        self.length_goal = Some(goal);
+        self.commanded_speed = goal.heading(self.length);
+        Ok(goal)
+    }
+
+    /// The length goal in force, if any.
+    pub fn length_goal(&self) -> Option<SpatialLengthGoal> {
+        self.length_goal
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the
@@ -632,6 +674,7 @@ impl SpatialDeployment {
                     info.sub_steps += 1;
                     remaining -= plan.h;
                     self.time += plan.h;
+                    self.track_length_goal();
                     self.apply_event(plan.event, &mut info);
                     sub = (2.0 * sub).min(h_total);
                 }
@@ -666,7 +709,13 @@ impl SpatialDeployment {
                 event: TravelEvent::None,
             };
         }
-        let command = DriveCommand::Speed(self.commanded_speed);
+        let command = match self.length_goal {
+            Some(goal) => DriveCommand::StopAt {
+                target: goal.target,
+                speed: goal.speed,
+            },
+            None => DriveCommand::Speed(self.commanded_speed),
+        };
         travel::plan(
             &self.problem.deployment,
             self.length,
@@ -676,13 +725,30 @@ impl SpatialDeployment {
         )
     }
 
-    /// Applies an end-of-travel event; the energy jump of the grid change
+    /// Keeps a length goal's `passed_by` and the heading it reports as the
+    /// commanded speed, after a sub-step (the planar core's rule).
+    fn track_length_goal(&mut self) {
+        let length = self.length;
+        if let Some(goal) = self.length_goal.as_mut() {
+            goal.track(length);
+            self.commanded_speed = goal.heading(length);
+        }
+    }
+
+    /// Applies an end-of-travel event or a goal's arrival; the energy jump of the grid change
     /// at the fixed state goes into the grid terms.
     fn apply_event(&mut self, event: TravelEvent, info: &mut SpatialDeployStepInfo) {
         let d = &self.problem.deployment;
         let (min_length, max_length, at_full) = (d.min_length, d.max_length, d.at_full_length);
         match event {
-            TravelEvent::None | TravelEvent::ReachTarget => return,
+            TravelEvent::None => return,
+            TravelEvent::ReachTarget => {
+                if let Some(goal) = self.length_goal.take() {
+                    self.length = goal.target;
+                }
+                self.commanded_speed = 0.0;
+                info.reached_target = true;
+            }
             TravelEvent::ReachMax => {
                 self.length = max_length;
                 if at_full == AtFullLength::Release {
@@ -1121,6 +1187,8 @@ impl SpatialDeployment {
         s.pi.copy_from_slice(&self.pi);
         s.length = self.length;
         s.speed = self.speed;
+        s.commanded_speed = self.commanded_speed;
+        s.length_goal = self.length_goal;
         s.released = self.released;
         s.energy = self.energy;
         s.energy_scale = self.energy_scale;
@@ -1137,6 +1205,8 @@ impl SpatialDeployment {
         self.pi.copy_from_slice(&s.pi);
         self.length = s.length;
         self.speed = s.speed;
+        self.commanded_speed = s.commanded_speed;
+        self.length_goal = s.length_goal;
         self.released = s.released;
         self.dissipated = s.dissipated;
         self.time = s.time;

@@ -135,6 +135,7 @@ pub mod deploy;
 pub(crate) mod discrete;
 pub mod dynamics;
 pub(crate) mod element;
+pub mod goal;
 pub(crate) mod jet;
 pub(crate) mod linalg;
 pub mod params;
@@ -149,6 +150,7 @@ pub use dynamics::{
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
+pub use goal::SpatialLengthGoal;
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{
     solve_spatial_static, SpatialElementForces, SpatialLoad, SpatialNodePose, SpatialStaticError,
