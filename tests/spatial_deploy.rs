@@ -184,7 +184,8 @@ fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64) {
 /// of 17 mm elements, the spaghetti problem's growth) is not matched at
 /// these steps: 5.8e-3, 5.5e-3, 8.6e-4 m / 8.9e-4, 1.5e-3, 5.9e-4 m
 /// against a sag of 0.16-0.18 m; it is checked for exact planarity and the
-/// same drive only.
+/// same drive only. (Why, and the retraction converging at second order
+/// once the step resolves it: `tests/spatial_deploy_retraction.rs`.)
 #[test]
 fn in_plane_deployment_stays_in_the_plane_exactly_and_matches_the_planar_core() {
     for acceleration in [1e4, 20.0] {

@@ -53,12 +53,15 @@
 //!
 //! **What is left out: the rotary transport.** The material angular
 //! velocity on the moving grid is `W = W_grid + c K` (`K` the curvature);
-//! the nodal rigid bodies carry `W_grid` only. The term is of the order of
-//! the rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a
-//! boom); the planar core's consistent rotary inertia carries it. So the
-//! spatial run differs from the planar one, besides the different (both
-//! second-order) discrete gradients, by this and the lumping of the rotary
-//! inertia (`tests/spatial_deploy.rs` measures it).
+//! the nodal rigid bodies carry `W_grid` only (see "The rotary transport"
+//! below for what carrying it takes). The term is of the order of the
+//! rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a boom);
+//! the planar core's consistent rotary inertia carries it. So the spatial
+//! run differs from the planar one, besides the different (both
+//! second-order) time steps, by this and the lumping of the rotary
+//! inertia, a difference of the two semi-discrete models that does not
+//! fall with the step: below the tests' other differences at `rhoI <=
+//! 1e-8`, as large as them at 1e-6 (`tests/spatial_deploy_retraction.rs`).
 //!
 //! The unknowns of a sub-step are `(dx_i, tau_i)` per free node (the
 //! clamped root is the guide's: at the origin with the axes of
@@ -103,6 +106,101 @@
 //! speed is set to zero or (`at_full_length = "release"`) the root is
 //! released: it becomes free with the material momentum it carries and no
 //! spin, the grid stops, and the rod flies on with the tip body.
+//!
+//! The sub-step cannot be cut much below 1e-4 s (measured: Newton stalls
+//! at a scaled residual of 1e-12 to 1e-10, above its tolerance, from h =
+//! 1.25e-4 s down, on a straight rod accelerating from rest, n = 12,
+//! `EA = 1e4`): the stalled rows are translations, and their floor rose
+//! as `1/h` (2e-9 N at 1.25e-4 s to 1.5e-6 N at 5e-7 s), as the round-off
+//! of the `beta` term of (D6) (`core::spatial::discrete`) would: a
+//! difference of energies `W_2 - W_1 - g0 . P v` divided by the squared
+//! non-rigid part of the increment, which falls with `h` (not verified
+//! term by term).
+//!
+//! # Length goals
+//!
+//! [`SpatialDeployment::set_length_goal`] with the planar semantics: the
+//! planar drive's `StopAt` plan, the planar refusals ([`super::goal`]).
+//!
+//! # The retraction to the stub against the planar model (measured)
+//!
+//! In the plane the two models converge toward each other at second order
+//! in the deployment, the stop and the hold, and (from rest) in the
+//! retraction to the stub. After a deployment, an abrupt stop and a hold,
+//! the retraction did not converge at h = 4 to 0.5 ms. The cause is not
+//! the rotary inertia nor its missing transport term (the difference is
+//! the same to 1 % for `rhoI` 1e-10 and 1e-8), nor the stub event (it
+//! grows before the stub, also with the drive braking gently): the
+//! retraction multiplies the vibration energy (0.08 J at full length, 1.2
+//! to 1.5 J on the 0.2 m stub) and raises the frequencies (`1/L^2` in
+//! bending, `1/L` axially) until, on the stub's 17 mm elements, the
+//! strain energy alternates from step to step (`omega h > 2`). Two
+//! energy-conserving schemes represent the modes the step does not
+//! resolve with O(1) differences of phase, so their shapes differ there
+//! at the modes' amplitude; their energies still converge (12 % and 4 %
+//! apart at 1 and 0.5 ms). With the modes resolved (the retraction from
+//! rest at h = 1, 0.5, 0.25 ms) the shapes and energies converge at second
+//! order (`tests/spatial_deploy_retraction.rs`).
+//!
+//! # In-plane agreement with the planar model: convergence, not round-off
+//!
+//! With all loads in the plane the spatial run stays in the plane exactly
+//! (`z`, `qx`, `qy` exact zeros) and its drive is the planar one bit for
+//! bit, but its shape cannot equal the planar `Simulation`'s to round-off:
+//! the two are different second-order schemes of the same equations.
+//!
+//! 1. *The rotation update.* A node's rigid body steps by the Cayley map:
+//!    in the plane `tau = 2 tan(dtheta/2) e3` and (D4) gives `(pi_1 +
+//!    pi_2)/2 = J 2 tan(dtheta/2) / h`; the planar angle field steps
+//!    linearly, `(p_1 + p_2)/2 = M1 dtheta/h + M2 theta_bar`. The discrete
+//!    angular velocities differ by the factor `1 + dtheta^2/12`.
+//! 2. *The rotary inertia.* Lumped per node and without its transport
+//!    term here, consistent (`rhoI M1`, `M2`, `M3`) in the planar core: a
+//!    difference of the semi-discrete models, of order `rhoI`, that stays
+//!    as `h` falls.
+//! 3. *The discrete gradient.* Here (D6), `g = P^T g0 + beta G P v`;
+//!    in the planar core the averaged stress on the exact strain difference
+//!    `B_bar` (`core::element`). Both give `g . dq = W_2 - W_1` exactly and
+//!    are the midpoint gradient to O(h^2), but they are different
+//!    functions of the two states.
+//! 4. *Newton* stops at the relative tolerance 1e-12 in both, not at
+//!    `eps`, from different starts and in different unknowns: even one
+//!    scheme in two codes would agree per step to the tolerance, not to
+//!    round-off, and the retraction amplifies differences.
+//!
+//! Agreement to round-off would take the exponential map with `(pi_1 +
+//! pi_2)/2 = J log(R_1^T R_2)/h`, the consistent rotary inertia with its
+//! transport, a spatial discrete gradient whose planar reduction is the
+//! planar force term for term, and Newton to `eps` in both: a different
+//! spatial scheme (and (D6) is the one whose momentum exactness is
+//! proven). What the tests measure instead: the same drive bit for bit,
+//! exact planarity, and convergence of shapes and energies to each other
+//! at second order (`tests/spatial_deploy.rs`,
+//! `tests/spatial_deploy_retraction.rs`), up to the model difference 2
+//! above.
+//!
+//! # The rotary transport (not implemented: what it takes)
+//!
+//! With lumped nodal inertias `J_i` and a nodal curvature `K_i` (the mean
+//! of the two elements' `psi / l`), the rotational kinetic energy of the
+//! material and the momentum it carries through a grid node are
+//!
+//! ```text
+//!   T_rot = 1/2 sum_i (W_i + c_i K_i) . J_i (W_i + c_i K_i),             (R1)
+//!   pi_i  = R_i J_i (W_i + c_i K_i),                                      (R2)
+//! ```
+//!
+//! (at the root `W_0 = 0`: the material leaving through the guide takes
+//! `J_0 c_0 K_0` with it). On a frozen grid the Jacobi integral's
+//! rotational part is `1/2 W . J W - 1/2 c^2 K . J K` (R3): the `c^2`
+//! term is a negative bending stiffness `-c^2 J` on the curvature, which
+//! the element's discrete gradient could carry as `D - c^2 J` (W in
+//! (D6) is any quadratic form of the strains), and the term `c W . J K`,
+//! linear in the velocity, does no work there; the step must keep that
+//! exactly with `K` nonlinear in the rotations (a discrete gyroscopic
+//! force), which the midpoint rule of the translations' `M2` does not do
+//! for a nonlinear `K`. Not done here; its size is bounded by the
+//! `rhoI`-dependence above.
 //!
 //! # Not here
 //!
