@@ -121,7 +121,7 @@ const SCHEDULE_END: f64 = 3.4;
 /// schedule at step `h` and the drive's `acceleration` limit, in the three
 /// phases (first deployment; stop, second deployment and hold at full
 /// length; retraction to the stub and hold there), and the largest |y|.
-fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64) {
+fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64, [f64; 2]) {
     let n = 12;
     let mut p = params(n, h, [0.0, -1.0], AtFullLength::Hold);
     p.deployment.max_acceleration = acceleration;
@@ -167,7 +167,8 @@ fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64) {
         [true, true],
         "full length and the stub both reached"
     );
-    (phases, amplitude)
+    let e = planar.snapshot().energy;
+    (phases, amplitude, [e.total(), rod.energies().total()])
 }
 
 /// The two schemes share the drive, the grid, the translational kinetic
@@ -184,8 +185,13 @@ fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64) {
 /// of 17 mm elements, the spaghetti problem's growth) is not matched at
 /// these steps: 5.8e-3, 5.5e-3, 8.6e-4 m / 8.9e-4, 1.5e-3, 5.9e-4 m
 /// against a sag of 0.16-0.18 m; it is checked for exact planarity and the
-/// same drive only. (Why, and the retraction converging at second order
-/// once the step resolves it: `tests/spatial_deploy_retraction.rs`.)
+/// same drive only. Why: the energy on the stub at the end is not
+/// converged at these steps in either model alone (planar 3.7, 6.4, 2.5 J,
+/// spatial 4.7, 7.3, 2.8 J at h = 4, 2, 1 ms / planar 0.94, 1.50, 1.37 J
+/// at 20 m/s^2, from 0.08 J in the hold at full length): the retraction
+/// pumps the modes the step does not resolve. The retraction converging
+/// at second order once the step resolves it:
+/// `tests/spatial_deploy_retraction.rs`.
 #[test]
 fn in_plane_deployment_stays_in_the_plane_exactly_and_matches_the_planar_core() {
     for acceleration in [1e4, 20.0] {
@@ -198,6 +204,10 @@ fn in_plane_deployment_stays_in_the_plane_exactly_and_matches_the_planar_core() 
              (deploy, stop/deploy/hold, retract/stub) at h = 4, 2, 1 ms: {:?}; largest |y| {:.4} m",
             runs.iter().map(|r| r.0).collect::<Vec<_>>(),
             runs[0].1
+        );
+        println!(
+            "  energies at the end on the stub (planar, spatial) [J]: {:?}",
+            runs.iter().map(|r| r.2).collect::<Vec<_>>()
         );
         assert!(runs[0].1 > 0.1, "the boom sags: {}", runs[0].1);
         for phase in 0..2 {

@@ -14,7 +14,9 @@
 //! event (it grows before the stub, and with the drive braking gently).
 //! Its cause is the energy the retraction puts into the vibration: after
 //! the deployment, the abrupt stop and the hold of that test the rod
-//! carries 0.08 J at full length and 1.2-1.5 J on the stub (the vibration
+//! carries 0.08 J at full length and on the stub 0.9-1.5 J braking at
+//! 20 m/s^2, 2.5-6.4 J stopping abruptly, varying with `h` in each model
+//! alone, so not converged at those steps (the vibration
 //! energy grows as the length shrinks, the frequencies rise as `1/L^2` in
 //! bending and `1/L` axially), and on the 17 mm elements of the stub the
 //! strain energy alternates from step to step (0.2 to 1.0 J at h = 1 ms):

@@ -131,8 +131,10 @@
 //! the rotary inertia nor its missing transport term (the difference is
 //! the same to 1 % for `rhoI` 1e-10 and 1e-8), nor the stub event (it
 //! grows before the stub, also with the drive braking gently): the
-//! retraction multiplies the vibration energy (0.08 J at full length, 1.2
-//! to 1.5 J on the 0.2 m stub) and raises the frequencies (`1/L^2` in
+//! retraction multiplies the vibration energy (0.08 J at full length;
+//! on the 0.2 m stub 0.9 to 1.5 J braking at 20 m/s^2, 2.5 to 6.4 J
+//! stopping abruptly, varying with `h` in each model alone: not
+//! converged at these steps) and raises the frequencies (`1/L^2` in
 //! bending, `1/L` axially) until, on the stub's 17 mm elements, the
 //! strain energy alternates from step to step (`omega h > 2`). Two
 //! energy-conserving schemes represent the modes the step does not
