@@ -27,8 +27,11 @@
 //!   summary CSV and the merge of shard summaries.
 //! * [`node`], behind the `ros2` cargo feature (ros2-client): the ROS 2
 //!   node, a transport shell over the run, with its parameter table,
-//!   settings and services; and the DDS side of `boomsim publish`, which
-//!   plays a recording's commands into a running node.
+//!   settings and services.
+//! * [`publish`], behind the `ros2` cargo feature: `boomsim publish`, a
+//!   second DDS application (a player of recordings, no simulation) that
+//!   plays a recording's commands into a running node, paced by its
+//!   `/clock`; it shares the node's names, endpoint helpers and QoS.
 //!
 //! The command line (clap) is the binary's (`src/cli/`), thinly over these;
 //! [`error_text`] is how each of them turns an error into a user's text.
@@ -38,6 +41,8 @@ pub mod core;
 pub mod live;
 #[cfg(feature = "ros2")]
 pub mod node;
+#[cfg(feature = "ros2")]
+pub mod publish;
 pub mod record;
 pub mod run;
 pub mod sweep;

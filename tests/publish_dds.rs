@@ -24,7 +24,7 @@
 //!
 //! Where an item lands is timing: on the recorded boundary when its
 //! delivery fits in the node's wait between two steps (see
-//! `boomsim::node::playback`). The second node runs at a real-time factor
+//! `boomsim::publish::playback`). The second node runs at a real-time factor
 //! of 0.25, a 20 ms wait per 5 ms step (at 0.5, two busy loops beside the
 //! test on 2 cores made an item late by a step in about half the runs); a
 //! loaded machine can still miss one, and then (1) fails on that item
@@ -569,7 +569,7 @@ fn the_publish_node_puts_one_type_on_clock() {
     if !in_private_netns("the_publish_node_puts_one_type_on_clock") {
         return;
     }
-    use boomsim::node::player::{Needs, NodePlayer, PlayerNames};
+    use boomsim::publish::player::{Needs, NodePlayer, PlayerNames};
     let peer = Peer::new();
     let no_args: [&str; 0] = [];
     let ros = boomsim::node::RosArgs::parse(&no_args).unwrap();

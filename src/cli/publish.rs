@@ -1,7 +1,7 @@
 //! `boomsim publish FILE.mcap` (also spelled `boomsim replay --publish
-//! FILE.mcap`), the front end of [`boomsim::node::playback::play`]: play
+//! FILE.mcap`), the front end of [`boomsim::publish::playback::play`]: play
 //! every command stream a recording holds into a live node, what `ros2 bag
-//! play` does, but paced by the node's `/clock` ([`boomsim::node::playback`])
+//! play` does, but paced by the node's `/clock` ([`boomsim::publish::playback`])
 //! so that the commands meet the simulation at their recorded *simulated*
 //! times whatever the node's real-time factor.
 //!
@@ -16,7 +16,7 @@
 //! command); a preempting goal as the goal it is.
 //! The live node is named by the same `--ros-args` it was started with
 //! (`-r __ns:=/sat1`, `-r __node:=boom2`, topic remaps): its speed and
-//! hub rate topics, its action and its clock ([`boomsim::node::player`]).
+//! hub rate topics, its action and its clock ([`boomsim::publish::player`]).
 //!
 //! Which times: in a boomsim recording (it stores its configuration) the
 //! log times are simulated times from the run's start, kept as they are;
@@ -29,7 +29,7 @@
 //! the recording started: run it with the recording's configuration and
 //! `--start-paused`, so that the first item is applied at its first step.
 //! Each item then lands on its recorded boundary when its delivery fits in
-//! the node's wait between two steps (see [`boomsim::node::playback`]),
+//! the node's wait between two steps (see [`boomsim::publish::playback`]),
 //! and on the next one otherwise; the node's own `--record` shows exactly
 //! when each was applied, and replays offline bit for bit.
 
@@ -43,11 +43,11 @@ use anyhow::bail;
 use clap::Args;
 
 #[cfg(feature = "ros2")]
-use boomsim::node::playback::{play, Pacing};
-#[cfg(feature = "ros2")]
-use boomsim::node::player::{Needs, NodePlayer, PlayerNames};
-#[cfg(feature = "ros2")]
 use boomsim::node::{Discovery, RosArgs};
+#[cfg(feature = "ros2")]
+use boomsim::publish::playback::{play, Pacing};
+#[cfg(feature = "ros2")]
+use boomsim::publish::player::{Needs, NodePlayer, PlayerNames};
 use boomsim::record::{topic_names, Recording};
 use boomsim::run::playlist::{Playlist, PlaylistTopics};
 use boomsim::run::{stored_config, Offset};
@@ -248,7 +248,7 @@ fn report_published(
     file: &std::path::Path,
     names: &PlayerNames,
     counts: &boomsim::run::playlist::StreamCounts,
-    report: &boomsim::node::playback::PlaybackReport,
+    report: &boomsim::publish::playback::PlaybackReport,
 ) -> std::io::Result<()> {
     let file = file.display();
     let mut streams = vec![format!(

@@ -8,7 +8,7 @@
 //! view, [`crate::wire::encoded`]; `/tf_static` and `/diagnostics`),
 //! `/rosout`, the parameter services, `~/reset` and `~/set_paused`
 //! ([`super::services`]) and `~/deploy_to` ([`super::deploy_to`]). The
-//! player of `boomsim publish` is [`super::player`], on the same helpers.
+//! player of `boomsim publish` is [`crate::publish::player`], on the same helpers.
 //!
 //! # QoS
 //! Every endpoint is set explicitly to the QoS of its topic in the table of
@@ -111,7 +111,7 @@ use super::args::LogLevel;
 // (Re-exported for the player, which opens its endpoints with this
 // module's helpers; the servers import them from `endpoint`.)
 pub use super::endpoint::DdsError;
-pub(super) use super::endpoint::{endpoint, topic_name};
+pub(crate) use super::endpoint::{endpoint, topic_name};
 use super::params::{self, ParamServers};
 use super::services::{NodeServices, ReplyTo, ServiceRequest};
 use crate::run::Command;
@@ -208,7 +208,7 @@ fn ros_topic<M: RosMessage>(
 
 /// A publisher of `M` on `name` with the QoS of `which`, its writer's
 /// history bounded to the topic's depth (see "Memory" in the module docs).
-pub(super) fn publisher<M: RosMessage>(
+pub(crate) fn publisher<M: RosMessage>(
     node: &mut Node,
     context: &Context,
     name: &str,
@@ -305,7 +305,7 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
 
 /// A subscription to `M` on `name` with the QoS of `which`.
 /// A subscription of `M` on `name` with the QoS of `which`.
-pub(super) fn subscription<M: RosMessage + 'static>(
+pub(crate) fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
     name: &str,
     which: Topic,
@@ -330,7 +330,7 @@ fn command_subscription(
 
 /// Leaves the DDS domain: the node (stopping its spinner), the spinner
 /// thread, then the participant, whose drop announces the departure.
-pub(super) fn leave_domain(
+pub(crate) fn leave_domain(
     node: &mut Option<Node>,
     spinner: &mut Option<JoinHandle<()>>,
     context: &mut Option<Context>,
@@ -345,7 +345,7 @@ pub(super) fn leave_domain(
     *context = None;
 }
 
-pub(super) fn open_context(domain_id: u16, localhost_only: bool) -> Result<Context, DdsError> {
+pub(crate) fn open_context(domain_id: u16, localhost_only: bool) -> Result<Context, DdsError> {
     Context::from_domain_participant(participant(domain_id, localhost_only)?).map_err(|e| {
         DdsError::Participant {
             domain_id,

@@ -1,6 +1,6 @@
 //! The errors of the node's DDS endpoints and the two helpers every
 //! module that opens one uses ([`super::dds`], [`super::deploy_to`],
-//! [`super::params`], [`super::services`], [`super::player`]): kept apart
+//! [`super::params`], [`super::services`], [`crate::publish::player`]): kept apart
 //! so that those modules need not import each other.
 
 use ros2_client::Name;
@@ -25,7 +25,7 @@ pub enum DdsError {
 }
 
 /// `name` as a ROS name, or the error naming it.
-pub(super) fn topic_name(name: &str) -> Result<Name, DdsError> {
+pub(crate) fn topic_name(name: &str) -> Result<Name, DdsError> {
     Name::parse(name).map_err(|e| DdsError::Name {
         name: name.to_owned(),
         reason: e.to_string(),
@@ -34,7 +34,7 @@ pub(super) fn topic_name(name: &str) -> Result<Name, DdsError> {
 
 /// The error of a failed creation of the `what` (topic, publisher, ...)
 /// for `topic`, for `map_err`.
-pub(super) fn endpoint(
+pub(crate) fn endpoint(
     what: &'static str,
     topic: &str,
 ) -> impl FnOnce(ros2_client::CreateError) -> DdsError {

@@ -31,8 +31,6 @@
 //!   recorder and its first failure);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
-//! * [`player`]: the DDS side of `boomsim publish` (alias `replay
-//!   --publish`), [`playback`]: its pacing by the node's `/clock`.
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
 //! * [`deploy_to`]: the `~/deploy_to` action (a length goal of the core),
 //!   its rules, its goal book and its servers in both layouts.
@@ -53,8 +51,6 @@ mod endpoint;
 pub mod param_table;
 pub mod params;
 pub mod params_file;
-pub mod playback;
-pub mod player;
 pub mod recorder;
 pub mod services;
 pub mod settings;

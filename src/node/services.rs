@@ -173,7 +173,7 @@ pub(super) fn mapping(layout: Layout) -> ServiceMapping {
 
 /// The QoS of the node's services (rmw's services default: reliable,
 /// volatile, keep last 10).
-pub(super) fn service_qos() -> QosProfile {
+pub(crate) fn service_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::Fail,

@@ -12,7 +12,7 @@
 //! * goals as `~/deploy_to` goals, and cancels as its cancel requests,
 //!   through an action client in the rmw_cyclonedds request layout, which the node acts on as soon as a
 //!   request arrives (a request in the rmw_fastrtps layout is held
-//!   [`super::services::SHADOW_WINDOW`], [`super::deploy_to`]), so that a
+//!   [`crate::node::services::SHADOW_WINDOW`], [`crate::node::deploy_to`]), so that a
 //!   goal is paced as tightly as a command;
 //! * the node's `/clock` for the pacing, and its `boom/tip_pose` to learn,
 //!   before anything is sent, whether its base turns: a turning base gives
@@ -24,7 +24,7 @@
 //! reply writer.
 //!
 //! No spinner is run, as for the node (see "No spinner" in
-//! [`super::dds`]): ros2-client's `Spinner` would put a best-effort
+//! [`crate::node::dds`]): ros2-client's `Spinner` would put a best-effort
 //! `builtin_interfaces/msg/Time` reader on `/clock` beside the player's
 //! `rosgraph_msgs/msg/Clock` one, two types on one topic (issue 20). What
 //! the player used it for, the readers matched on its command topics
@@ -38,11 +38,11 @@ use ros2_client::{
     Subscription,
 };
 
-use super::args::{resolve_name, RosArgs};
-use super::dds::{leave_domain, open_context, publisher, subscription, topic_name, DdsError};
-use super::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
-use super::services::service_qos;
-use super::settings::DEFAULT_NODE_NAME;
+use crate::node::args::{resolve_name, RosArgs};
+use crate::node::dds::{leave_domain, open_context, publisher, subscription, topic_name, DdsError};
+use crate::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
+use crate::node::services::service_qos;
+use crate::node::settings::DEFAULT_NODE_NAME;
 use crate::wire::{self, Topic};
 
 /// The names the player uses: the node's, after its namespace and remaps.
@@ -311,7 +311,10 @@ fn goal_client(node: &mut Node, action: &str) -> Result<GoalClient, DdsError> {
         &ActionTypeName::new("boomsim_msgs", "DeployTo"),
         qos,
     )
-    .map_err(super::dds::endpoint("deploy_to action client", action))
+    .map_err(crate::node::dds::endpoint(
+        "deploy_to action client",
+        action,
+    ))
 }
 
 #[cfg(test)]
@@ -341,8 +344,8 @@ mod tests {
             let ros_args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
             let ros = RosArgs::parse(&ros_args).unwrap();
             let names = PlayerNames::of_node(&ros);
-            let node = super::super::NodeSettings::resolve(
-                &super::super::NodeRequest {
+            let node = crate::node::NodeSettings::resolve(
+                &crate::node::NodeRequest {
                     ros_args,
                     ..Default::default()
                 },

@@ -224,7 +224,7 @@ pub enum PlaybackError {
         index: usize,
         what: String,
         time: f64,
-        source: super::DdsError,
+        source: crate::node::DdsError,
     },
     #[error(
         "item {index} ({what} at t = {time:.6} s) was rejected by `{action}` (the node says \
