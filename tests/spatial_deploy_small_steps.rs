@@ -1,0 +1,113 @@
+//! Two failures at small steps found while measuring the retraction
+//! (`tests/spatial_deploy_retraction.rs`), kept as ignored tests for the
+//! owners of the code they fail in: each must pass once its cause is
+//! fixed (run with `--ignored`; both fail today).
+//!
+//! * The spatial deploying step refuses every step at `h = 1.25e-4` s and
+//!   below on a straight rod accelerating from rest: Newton stalls at a
+//!   scaled residual of 1e-12 to 1e-10 (tolerance 1e-12) in translation
+//!   rows, a floor that rises as `1/h` (module docs of
+//!   `core::spatial::deploy`, "Events and step control"), as the round-off
+//!   of the discrete force's `beta` term of (D6) would.
+//! * The planar `Simulation` refuses a step at `h = 2.5e-4` s when it
+//!   arrives at full length (t = 1.225 s): a sub-step of 3e-13 s fails its
+//!   energy audit (residual 2.3e-6 J against 2.25e-7 J allowed) and is
+//!   below `min_time_step`, so it cannot be cut.
+//!
+//! The oracle is that a conserving implicit step must succeed at every
+//! step smaller than one it succeeds at (1e-3 and 5e-4 s do here).
+
+use boomsim::core::spatial::{
+    SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialParams,
+};
+use boomsim::core::{
+    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
+    SolverParams, TransportModel,
+};
+
+fn params(h: f64) -> Params {
+    Params {
+        beam: BeamParams {
+            axial_stiffness: 1e4,
+            shear_stiffness: 1e4,
+            bending_stiffness: 1.0,
+            mass_per_length: 1.0,
+            rotary_inertia_per_length: 1e-8,
+            damping_time: 0.0,
+        },
+        deployment: DeploymentParams {
+            initial_length: 0.5,
+            min_length: 0.2,
+            max_length: 1.0,
+            speed: 0.0,
+            max_speed: 0.5,
+            max_acceleration: 20.0,
+            at_full_length: AtFullLength::Hold,
+        },
+        environment: EnvironmentParams {
+            gravity: [0.0, -1.0],
+        },
+        solver: SolverParams {
+            elements: 12,
+            time_step: h,
+            duration: 0.0,
+            newton_tolerance: 1e-12,
+            max_newton_iterations: 25,
+            energy_tolerance: 1e-7,
+            min_time_step: None,
+            transport: TransportModel::RelativeToGrid,
+            high_frequency_dissipation: 0.0,
+        },
+        base: Default::default(),
+        tip: None,
+    }
+}
+
+fn spatial(p: &Params) -> SpatialDeploymentProblem {
+    let b = &p.beam;
+    let sp = SpatialParams {
+        beam: SpatialBeamParams {
+            lateral_bending_stiffness: 0.5 * b.bending_stiffness,
+            lateral_shear_stiffness: b.shear_stiffness,
+            torsional_stiffness: 0.3 * b.bending_stiffness,
+            lateral_rotary_inertia_per_length: b.rotary_inertia_per_length,
+            polar_inertia_per_length: 2.0 * b.rotary_inertia_per_length,
+        },
+        gravity: [0.0, -1.0, 0.0],
+    };
+    SpatialDeploymentProblem::from_params(p, &sp)
+}
+
+/// 20 ms of deployment from rest at each step: the coarse ones succeed,
+/// the fine ones must too.
+#[test]
+#[ignore = "fails: the spatial step's Newton floor at h <= 1.25e-4 s (core::spatial::discrete)"]
+fn spatial_deploying_step_succeeds_at_sub_steps_below_1e_4_s() {
+    for h in [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5] {
+        let mut rod = SpatialDeployment::new(spatial(&params(h))).unwrap();
+        for k in 0..(0.02 / h).round() as usize {
+            rod.set_commanded_speed(0.5).unwrap();
+            if let Err(e) = rod.step() {
+                panic!("h = {h:e}, step {k}: {e:?}");
+            }
+        }
+    }
+}
+
+/// Deploy, stop, deploy to full length and hold (the schedule of
+/// `tests/spatial_deploy.rs` to 1.3 s) at 2.5e-4 s with the planar core.
+#[test]
+#[ignore = "fails: the planar step's audit on a 3e-13 s sub-step at full length (core::dynamics)"]
+fn planar_step_arrives_at_full_length_at_a_quarter_millisecond() {
+    let h = 2.5e-4;
+    let mut planar = Simulation::new(params(h)).unwrap();
+    for k in 0..(1.3 / h).round() as usize {
+        let t = k as f64 * h;
+        let v = if (0.5..0.7).contains(&t) { 0.0 } else { 0.5 };
+        planar.set_commanded_speed(v).unwrap();
+        if let Err(e) = planar.step() {
+            panic!("step {k}, t = {t}: {e:?}");
+        }
+    }
+    assert_eq!(planar.deployed_length(), 1.0);
+}
