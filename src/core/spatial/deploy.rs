@@ -136,7 +136,13 @@
 //! stopping abruptly, varying with `h` in each model alone: not
 //! converged at these steps) and raises the frequencies (`1/L^2` in
 //! bending, `1/L` axially) until, on the stub's 17 mm elements, the
-//! strain energy alternates from step to step (`omega h > 2`). Two
+//! strain energy alternates from step to step (`omega h > 2`). What
+//! departs first is the energy (h = 1 ms, 20 m/s^2): the two runs agree to
+//! 3 digits down to L = 0.5 m (40 mm elements), then the spatial one
+//! gains more from the grid (0.526 against 0.518 J at 0.4 m, 1.47 against
+//! 1.33 J at 0.2 m), and the shapes part at every node alike (1e-6 m at
+//! 0.7 m to 1e-4 m at 0.2 m), not first at the root, where the material
+//! leaves, nor at the tip. Two
 //! energy-conserving schemes represent the modes the step does not
 //! resolve with O(1) differences of phase, so their shapes differ there
 //! at the modes' amplitude; their energies still converge (12 % and 4 %
