@@ -10,7 +10,9 @@
 //!   the same step, exactly (`==`);
 //! * the refusals are the planar ones for the same requests (compared by
 //!   their full `Debug` text, the numbers in them included) and change
-//!   nothing; an accepted speed command ends a goal in both.
+//!   nothing; an accepted speed command ends a goal in both;
+//! * a step the spatial rod refuses puts its drive back (length, speeds,
+//!   the goal in force) bit for bit.
 //!
 //! No tolerance appears: every comparison is exact, because the drive's
 //! arithmetic is the same code on the same numbers.
@@ -260,4 +262,38 @@ fn goals_are_refused_as_the_planar_model_refuses_them() {
     }
     assert_eq!(refusals, 18);
     assert_eq!(rod.rejected_commands(), planar.rejected_commands());
+}
+
+/// A refused step puts the goal back with the state: a rod that cannot
+/// converge (one Newton iteration allowed) keeps its goal, its length,
+/// speeds and commanded speed bit for bit after the refusal, and the goal
+/// still arrives once the rod can step again.
+#[test]
+fn a_refused_step_keeps_the_goal_in_force() {
+    let p = params(AtFullLength::Hold);
+    let mut problem = spatial(&p);
+    let good = problem.clone();
+    problem.max_newton_iterations = 1;
+    problem.min_time_step = problem.time_step / 4.0;
+    let mut stiff = SpatialDeployment::new(problem).unwrap();
+    let goal = stiff.set_length_goal(0.55, None).unwrap();
+    let before = (
+        stiff.deployed_length(),
+        stiff.applied_speed(),
+        stiff.commanded_speed(),
+        stiff.length_goal(),
+    );
+    assert!(stiff.step().is_err());
+    let after = (
+        stiff.deployed_length(),
+        stiff.applied_speed(),
+        stiff.commanded_speed(),
+        stiff.length_goal(),
+    );
+    assert_eq!(before, after);
+    assert_eq!(after.3, Some(goal));
+    let mut rod = SpatialDeployment::new(good).unwrap();
+    rod.set_length_goal(0.55, None).unwrap();
+    let arrived = (0..1000).any(|_| rod.step().unwrap().reached_target);
+    assert!(arrived && rod.deployed_length() == 0.55);
 }
