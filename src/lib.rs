@@ -16,22 +16,28 @@
 //! * [`run`]: a run of the simulation (the offline step loop, the command
 //!   schedule, the typed commands and their one hand-over to the core, the
 //!   replay contract, the crash-safe recorder and its flush policy, the
-//!   pacer, the stop flag; the node still steps through its own driver), the comparison of a re-run with its recording, and the
-//!   play list that `boomsim publish` sends; `simulate`, `replay` and
-//!   `sweep` are front ends of it.
+//!   pacer, the stop flag; the node still steps through its own driver),
+//!   the comparison of a re-run with its recording, and the play list that
+//!   `boomsim publish` sends; `simulate`, `replay` and `sweep` are front
+//!   ends of it.
 //! * [`live`]: the live view, a Foxglove WebSocket server on the same
 //!   messages (and a source of commands from the GUI), for offline runs
 //!   and the node alike.
 //! * [`sweep`]: a parameter sweep over runs: the grid of ranges, shards
 //!   of it for a scheduler's array tasks, the cases run in parallel, the
 //!   summary CSV and the merge of shard summaries.
+//! * [`settings`]: the settings of a ROS run, without DDS: `--ros-args`
+//!   and ROS name resolution, parameter files, the node's one parameter
+//!   table, and the node's flags, parameters and environment resolved
+//!   into its settings; read by the node and by `boomsim publish`.
 //! * [`node`], behind the `ros2` cargo feature (ros2-client): the ROS 2
-//!   node, a transport shell over the run, with its parameter table,
-//!   settings and services.
+//!   node, a transport shell over the run: its loop, driver, DDS
+//!   endpoints, parameter services, `~/reset`, `~/set_paused` and the
+//!   `~/deploy_to` action.
 //! * [`publish`], behind the `ros2` cargo feature: `boomsim publish`, a
 //!   second DDS application (a player of recordings, no simulation) that
 //!   plays a recording's commands into a running node, paced by its
-//!   `/clock`; it shares the node's names, endpoint helpers and QoS.
+//!   `/clock`; it shares the node's settings, endpoint helpers and QoS.
 //!
 //! The command line (clap) is the binary's (`src/cli/`), thinly over these;
 //! [`error_text`] is how each of them turns an error into a user's text.
@@ -45,6 +51,7 @@ pub mod node;
 pub mod publish;
 pub mod record;
 pub mod run;
+pub mod settings;
 pub mod sweep;
 pub mod wire;
 

@@ -3,7 +3,7 @@
 //! Invariant: the markdown table under the README's **Parameters** (the
 //! lines from the header `| parameter | type | ...` to the first line
 //! that is not a table row) equals, line for line, what
-//! `boomsim::node::param_table::markdown_table` renders from
+//! `boomsim::settings::param_table::markdown_table` renders from
 //! `PARAMETERS`, the one table the settings, the parameter services,
 //! `describe_parameters` and the live view read. A parameter added,
 //! renamed, retyped, given another range, or made run-time in the code
@@ -28,8 +28,9 @@ use std::io::BufRead;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use boomsim::node::param_table::{markdown_table, Given, Kind, Parameter, PARAMETERS};
-use boomsim::node::{params, settings, NodeRequest, NodeSettings};
+use boomsim::node::params;
+use boomsim::settings::param_table::{markdown_table, Given, Kind, Parameter, PARAMETERS};
+use boomsim::settings::{self, NodeRequest, NodeSettings};
 use ros2_client::ParameterValue;
 
 mod common;

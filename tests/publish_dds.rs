@@ -572,7 +572,7 @@ fn the_publish_node_puts_one_type_on_clock() {
     use boomsim::publish::player::{Needs, NodePlayer, PlayerNames};
     let peer = Peer::new();
     let no_args: [&str; 0] = [];
-    let ros = boomsim::node::RosArgs::parse(&no_args).unwrap();
+    let ros = boomsim::settings::RosArgs::parse(&no_args).unwrap();
     let names = PlayerNames::of_node(&ros);
     let needs = Needs {
         hub_rates: true,

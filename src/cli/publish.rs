@@ -43,14 +43,14 @@ use anyhow::bail;
 use clap::Args;
 
 #[cfg(feature = "ros2")]
-use boomsim::node::{Discovery, RosArgs};
-#[cfg(feature = "ros2")]
 use boomsim::publish::playback::{play, Pacing};
 #[cfg(feature = "ros2")]
 use boomsim::publish::player::{Needs, NodePlayer, PlayerNames};
 use boomsim::record::{topic_names, Recording};
 use boomsim::run::playlist::{Playlist, PlaylistTopics};
 use boomsim::run::{stored_config, Offset};
+#[cfg(feature = "ros2")]
+use boomsim::settings::{Discovery, RosArgs};
 
 /// Play a recording's commands, hub rates and goals into a running node.
 #[derive(Debug, Args, Clone, PartialEq)]

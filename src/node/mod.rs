@@ -23,8 +23,9 @@
 //! subset, so a held node left `~/set_paused` unanswered and a paused one
 //! turned a GUI's commands away when its inbox filled).
 //!
-//! * [`args`]: `--ros-args` parsing; [`settings`]: flags, `-p` and the
-//!   environment resolved into [`NodeSettings`];
+//! * [`crate::settings`] (re-exported here with its `args`,
+//!   `param_table` and `params_file`): flags, `--ros-args`, `-p` and the
+//!   environment resolved into [`NodeSettings`], without DDS;
 //! * [`driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the recording as the loop holds it (the run's
@@ -41,20 +42,19 @@
 //! to the core at a boundary too; the commands a GUI sends are refused,
 //! clamped, counted and recorded as DDS commands are.
 
-pub mod args;
 mod core_impl;
 pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
 pub mod driver;
 mod endpoint;
-pub mod param_table;
 pub mod params;
-pub mod params_file;
 pub mod recorder;
 pub mod services;
-pub mod settings;
 mod status;
+
+// The settings room under the names the node's modules use.
+pub use crate::settings::{self, args, param_table, params_file};
 
 use std::time::{Duration, Instant};
 

@@ -13,8 +13,8 @@
 //!
 //! What it shares with the node, so that the two meet on the same names
 //! and QoS: the `--ros-args` parsing and name resolution
-//! ([`crate::node::args`], the node's default name in
-//! [`crate::node::settings`]), the endpoint helpers and their errors
+//! ([`crate::settings::args`], the node's default name and the DDS
+//! domain in [`crate::settings`]), the endpoint helpers and their errors
 //! ([`crate::node::dds`], the service QoS of [`crate::node::services`]),
 //! the action's message types ([`crate::node::deploy_to`]) and the topic
 //! table ([`crate::wire::topics`]). It shares no state with a node in the

@@ -38,11 +38,11 @@ use ros2_client::{
     Subscription,
 };
 
-use crate::node::args::{resolve_name, RosArgs};
 use crate::node::dds::{leave_domain, open_context, publisher, subscription, topic_name, DdsError};
 use crate::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
 use crate::node::services::service_qos;
-use crate::node::settings::DEFAULT_NODE_NAME;
+use crate::settings::args::{resolve_name, RosArgs};
+use crate::settings::DEFAULT_NODE_NAME;
 use crate::wire::{self, Topic};
 
 /// The names the player uses: the node's, after its namespace and remaps.
@@ -344,8 +344,8 @@ mod tests {
             let ros_args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
             let ros = RosArgs::parse(&ros_args).unwrap();
             let names = PlayerNames::of_node(&ros);
-            let node = crate::node::NodeSettings::resolve(
-                &crate::node::NodeRequest {
+            let node = crate::settings::NodeSettings::resolve(
+                &crate::settings::NodeRequest {
                     ros_args,
                     ..Default::default()
                 },

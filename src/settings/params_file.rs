@@ -30,7 +30,7 @@
 
 use std::path::Path;
 
-use super::args::ParamValue;
+use super::args::{resolve_name, ParamValue};
 
 /// A parameter file that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -84,7 +84,7 @@ pub fn parameters_for(
     // A file for other nodes is fine (rcl ignores it too), but say so if
     // it holds nothing at all for anyone.
     if is_empty(text) {
-        let fq = format!("{}/{node_name}", namespace.trim_end_matches('/'));
+        let fq = resolve_name("~", namespace, node_name);
         return Err(err(
             0,
             format!("empty; expected parameters for {fq} or /**"),
@@ -212,7 +212,8 @@ fn split_key(body: &str) -> Option<(&str, &str)> {
 
 /// Whether a node key of the file applies to `namespace`/`node_name`.
 fn node_matches(key: &str, namespace: &str, node_name: &str) -> bool {
-    let fq = format!("{}/{node_name}", namespace.trim_end_matches('/'));
+    // `~` is the node's fully qualified name.
+    let fq = resolve_name("~", namespace, node_name);
     match key {
         "/**" | "**" => true,
         k if k == node_name => namespace == "/" || namespace.is_empty(),
@@ -365,7 +366,7 @@ other_node:
             std::fs::create_dir_all(&dir).unwrap();
             let file = dir.join("p.yaml");
             std::fs::write(&file, text).unwrap();
-            let r = super::super::settings::NodeRequest {
+            let r = super::super::NodeRequest {
                 ros_args: vec![
                     "--ros-args".into(),
                     "-r".into(),
@@ -375,7 +376,7 @@ other_node:
                 ],
                 ..Default::default()
             };
-            let s = super::super::settings::NodeSettings::resolve(&r, &|_| None).unwrap();
+            let s = super::super::NodeSettings::resolve(&r, &|_| None).unwrap();
             assert_eq!(s.mount.position[2], wins, "{text}");
             std::fs::remove_dir_all(&dir).unwrap();
         }

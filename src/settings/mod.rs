@@ -1,16 +1,33 @@
-//! Resolving the node's settings from its flags, `--ros-args` and the
-//! environment (`ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
-//! `ROS_AUTOMATIC_DISCOVERY_RANGE`), before anything touches the network:
-//! each parameter's value checked by its row of the parameter table
-//! ([`super::param_table`], which this module reads and which imports
-//! nothing of it), and the configuration's values of the rows that mirror
-//! it by [`check_configuration`].
+//! The settings of a ROS run, resolved before anything touches the
+//! network, and the ROS conventions they are given in. No DDS here
+//! (nothing of ros2-client): what the user asked for, checked, which the
+//! two DDS applications read, the simulator node ([`crate::node`], behind
+//! the `ros2` feature) and the player of recordings (`crate::publish`),
+//! so that both resolve the same names the same way.
+//!
+//! * [`args`]: the `--ros-args` sections (remaps, `-p`, `--params-file`,
+//!   `--log-level`) and ROS name resolution;
+//! * [`params_file`]: the ROS 2 parameter file form of `--params-file`;
+//! * [`param_table`]: the node's parameters in one table (name, type,
+//!   unit, range, meaning, how given, how applied), which the settings,
+//!   the node's parameter services, the live view and the README read;
+//! * this module: the node's flags, `--ros-args` and the environment
+//!   (`ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
+//!   `ROS_AUTOMATIC_DISCOVERY_RANGE`) resolved into [`NodeSettings`] and
+//!   [`Discovery`]: each parameter's value checked by its row of the
+//!   table (which imports nothing of this module), and the
+//!   configuration's values of the rows that mirror it by
+//!   [`check_configuration`].
+
+pub mod args;
+pub mod param_table;
+pub mod params_file;
 
 use std::{path::PathBuf, time::Duration};
 
-use super::args::{LogLevel, ParamValue, RosArgs, RosArgsError};
-use super::param_table::{self, Accepts, Given, Parameter};
 use crate::wire::{MarkerStyle, Mount, TopicNames};
+pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
+use param_table::{Accepts, Given, Parameter};
 
 /// What the command line asked for (flags of `boomsim node`; `None` = not
 /// given, so a `-p` value or the default applies).
@@ -80,16 +97,31 @@ pub enum SettingsError {
     #[error("`-p {name}:=...`: {reason}")]
     UnknownParam { name: String, reason: String },
     #[error(transparent)]
-    ParamsFile(#[from] super::params_file::ParamsFileError),
+    ParamsFile(#[from] params_file::ParamsFileError),
+}
+
+impl SettingsError {
+    /// `value` from `source_name` refused: `accepted` says what would be.
+    fn bad(
+        source_name: impl Into<String>,
+        value: impl Into<String>,
+        accepted: impl Into<String>,
+    ) -> Self {
+        SettingsError::Bad {
+            source_name: source_name.into(),
+            value: value.into(),
+            accepted: accepted.into(),
+        }
+    }
 }
 
 pub const DEFAULT_PUBLISH_RATE: f64 = 50.0;
 pub const DEFAULT_WATCHDOG_TIMEOUT: f64 = 2.0;
 
-pub use super::param_table::{MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
 /// The real-time factors accepted besides 0: one statement for every run
 /// (see [`crate::run::pace::REAL_TIME_FACTOR_RANGE`]).
 pub use crate::run::pace::REAL_TIME_FACTOR_RANGE;
+pub use param_table::{MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
 pub const DEFAULT_NODE_NAME: &str = "boom";
 
 /// Publish after every this many steps of `time_step` at `publish_rate`
@@ -117,16 +149,17 @@ impl Discovery {
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<Discovery, SettingsError> {
         let var = |name: &str| env(name).map(|v| v.trim().to_owned());
-        let refused = |name: &str, value: &str, accepted: &str| SettingsError::Bad {
-            source_name: name.into(),
-            value: value.to_owned(),
-            accepted: accepted.into(),
-        };
         let domain_id = match var("ROS_DOMAIN_ID").as_deref() {
             None | Some("") => 0,
             Some(v) => match v.parse::<u16>() {
                 Ok(d) if d <= 232 => d,
-                _ => return Err(refused("ROS_DOMAIN_ID", v, "an integer from 0 to 232")),
+                _ => {
+                    return Err(SettingsError::bad(
+                        "ROS_DOMAIN_ID",
+                        v,
+                        "an integer from 0 to 232",
+                    ))
+                }
             },
         };
         // DDS stays on loopback unless the network is asked for explicitly:
@@ -141,7 +174,7 @@ impl Discovery {
             None | Some("") => {}
             Some("0") => wants_network = true,
             Some("1") => wants_loopback = true,
-            Some(v) => return Err(refused("ROS_LOCALHOST_ONLY", v, "0 or 1")),
+            Some(v) => return Err(SettingsError::bad("ROS_LOCALHOST_ONLY", v, "0 or 1")),
         }
         const RANGE: &str = "ROS_AUTOMATIC_DISCOVERY_RANGE";
         match var(RANGE).as_deref() {
@@ -152,7 +185,7 @@ impl Discovery {
             Some("LOCALHOST") | Some("OFF") => wants_loopback = true,
             Some(v) => {
                 let accepted = "SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT";
-                return Err(refused(RANGE, v, accepted));
+                return Err(SettingsError::bad(RANGE, v, accepted));
             }
         }
         let localhost_only = wants_loopback || !wants_network;
@@ -190,14 +223,14 @@ fn ros_args(req: &NodeRequest) -> Result<RosArgs, SettingsError> {
     let node_name = ros.node_name.as_deref().unwrap_or(DEFAULT_NODE_NAME);
     let mut from_files = Vec::new();
     for file in &ros.params_files {
-        let params = super::params_file::read(file.as_ref(), namespace, node_name)?;
+        let params = params_file::read(file.as_ref(), namespace, node_name)?;
         for (name, _) in &params {
             if let Some(reason) = not_a_ros_arg(name) {
-                return Err(SettingsError::Bad {
-                    source_name: format!("--params-file {file}"),
-                    value: name.clone(),
-                    accepted: reason,
-                });
+                return Err(SettingsError::bad(
+                    format!("--params-file {file}"),
+                    name,
+                    reason,
+                ));
             }
         }
         from_files.extend(params);
@@ -213,11 +246,11 @@ fn ros_args(req: &NodeRequest) -> Result<RosArgs, SettingsError> {
         }
         let row = param_table::row(name).filter(|p| p.accepts == Accepts::False);
         if let Some(row) = row.filter(|_| *value != ParamValue::Bool(false)) {
-            return Err(SettingsError::Bad {
-                source_name: format!("-p {name}"),
-                value: format!("{value:?}"),
-                accepted: row.accepted(),
-            });
+            return Err(SettingsError::bad(
+                format!("-p {name}"),
+                format!("{value:?}"),
+                row.accepted(),
+            ));
         }
     }
     Ok(ros)
@@ -240,11 +273,7 @@ impl Start<'_> {
     }
 
     fn bad(source_name: String, value: String, row: &Parameter) -> SettingsError {
-        SettingsError::Bad {
-            source_name,
-            value,
-            accepted: row.accepted(),
-        }
+        SettingsError::bad(source_name, value, row.accepted())
     }
 
     /// Keeps `value` as the start value of `row`, and gives it back.
@@ -263,10 +292,10 @@ impl Start<'_> {
         let row = Self::row(name)?;
         let (value, source_name) = match (self.ros.param(name), flag) {
             (Some(p), _) => {
-                let v = p.as_f64().ok_or_else(|| SettingsError::Bad {
-                    source_name: format!("-p {name}"),
-                    value: p.to_string(),
-                    accepted: format!("a number ({}), not a {}", row.accepted(), p.type_name()),
+                let v = p.as_f64().ok_or_else(|| {
+                    let accepted =
+                        format!("a number ({}), not a {}", row.accepted(), p.type_name());
+                    SettingsError::bad(format!("-p {name}"), p.to_string(), accepted)
                 })?;
                 (v, format!("-p {name}"))
             }
@@ -412,15 +441,15 @@ pub fn check_configuration(
 ) -> Result<(), SettingsError> {
     match param_table::configuration_refusal(params) {
         None => Ok(()),
-        Some((row, value)) => Err(SettingsError::Bad {
-            source_name: format!(
+        Some((row, value)) => Err(SettingsError::bad(
+            format!(
                 "`{}` of the configuration {source} (given with {} or in the file)",
                 row.name,
                 row.how_to_set()
             ),
-            value: format!("{value:?}"),
-            accepted: format!("{}, the node's range of it", row.accepted()),
-        }),
+            format!("{value:?}"),
+            format!("{}, the node's range of it", row.accepted()),
+        )),
     }
 }
 

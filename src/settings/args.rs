@@ -148,7 +148,8 @@ pub enum RosArgsError {
     },
     #[error(
         "`{0}` is not supported inside --ros-args; accepted: -r/--remap FROM:=TO, \
-         -p/--param NAME:=VALUE, --log-level LEVEL, and `--` to end the section"
+         -p/--param NAME:=VALUE, --params-file FILE, --log-level LEVEL, and `--` to end the \
+         section"
     )]
     Unsupported(String),
     #[error("`{0}` appears outside a --ros-args section; ROS arguments go after `--ros-args`")]
@@ -407,6 +408,27 @@ mod tests {
         assert!(e.to_string().contains("rate=3"), "{e}");
         let e = RosArgs::parse(&["oops"]).unwrap_err();
         assert_eq!(e, RosArgsError::Stray("oops".into()));
+    }
+
+    /// The refusal of an unsupported argument listed what is accepted
+    /// without `--params-file`, which is (the oracle: the arguments
+    /// `parse` takes, each tried).
+    #[test]
+    fn an_unsupported_argument_is_refused_naming_every_accepted_one() {
+        let e = RosArgs::parse(&["--ros-args", "--enclave", "/x"])
+            .unwrap_err()
+            .to_string();
+        for accepted in [
+            ["-r", "__ns:=/a"],
+            ["--remap", "__ns:=/a"],
+            ["-p", "a:=1"],
+            ["--param", "a:=1"],
+            ["--params-file", "p.yaml"],
+            ["--log-level", "info"],
+        ] {
+            RosArgs::parse(&["--ros-args", accepted[0], accepted[1]]).unwrap();
+            assert!(e.contains(accepted[0]), "{e} omits {}", accepted[0]);
+        }
     }
 
     #[test]

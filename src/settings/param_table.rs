@@ -6,18 +6,18 @@
 //! Everything that speaks of a parameter reads it from here; this module
 //! imports none of them:
 //!
-//! * the start-time settings ([`super::settings`]): which names `-p` and a
+//! * the start-time settings ([`super`]): which names `-p` and a
 //!   parameter file may set, their flags, the check of each value
 //!   ([`Accepts`]), and the check of the configuration's values of the
 //!   rows that mirror it ([`configuration_refusal`]);
-//! * the parameter services ([`super::params`]): the values declared, the
+//! * the parameter services (`crate::node::params`): the values declared, the
 //!   check of a run-time set (the same [`Accepts`] as at start), what
 //!   `describe_parameters` says (description, `FloatingPointRange`,
 //!   read-only);
 //! * the node's loop: an accepted run-time set becomes a typed
 //!   [`ParameterChange`] by one lookup ([`change`]), the row's
 //!   [`Applies::RunTime`];
-//! * the live view's parameter list ([`super::params::live_parameters`]);
+//! * the live view's parameter list (`crate::node::params::live_parameters`);
 //! * the README's parameter table ([`markdown_table`], held to the README
 //!   by `tests/param_table.rs`).
 //!
@@ -493,7 +493,7 @@ pub fn ros_arg_names() -> String {
 /// The configuration's values of the rows that mirror it (except the
 /// time step, which the solver gives), each read by its key (a row whose
 /// key the configuration does not hold as a number is left out, and so
-/// not declared): what [`super::params::declared`] takes as `extra`.
+/// not declared): what `crate::node::params::declared` takes as `extra`.
 pub fn config_values(params: &Params) -> Vec<(&'static Parameter, f64)> {
     let config = serde_json::to_value(params).unwrap_or_default();
     PARAMETERS
