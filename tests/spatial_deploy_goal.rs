@@ -17,65 +17,26 @@
 //! No tolerance appears: every comparison is exact, because the drive's
 //! arithmetic is the same code on the same numbers.
 
-use boomsim::core::spatial::{
-    SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialParams,
-};
-use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TransportModel,
-};
+#[path = "common/spatial_rod.rs"]
+mod spatial_rod;
 
-fn params(at_full: AtFullLength) -> Params {
-    Params {
-        beam: BeamParams {
-            axial_stiffness: 1e4,
-            shear_stiffness: 1e4,
-            bending_stiffness: 1.0,
-            mass_per_length: 1.0,
-            rotary_inertia_per_length: 1e-8,
-            damping_time: 0.0,
-        },
-        deployment: DeploymentParams {
-            initial_length: 0.5,
-            min_length: 0.2,
-            max_length: 1.0,
-            speed: 0.0,
-            max_speed: 0.5,
-            max_acceleration: 2.0,
-            at_full_length: at_full,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, -1.0],
-        },
-        solver: SolverParams {
-            elements: 8,
-            time_step: 2e-3,
-            duration: 0.0,
-            newton_tolerance: 1e-12,
-            max_newton_iterations: 25,
-            energy_tolerance: 1e-7,
-            min_time_step: None,
-            transport: TransportModel::RelativeToGrid,
-            high_frequency_dissipation: 0.0,
-        },
-        base: Default::default(),
-        tip: None,
-    }
+use boomsim::core::spatial::{SpatialDeployment, SpatialDeploymentProblem};
+use boomsim::core::{AtFullLength, Params, Simulation};
+use spatial_rod::Rod;
+
+fn params(at_full_length: AtFullLength) -> Params {
+    spatial_rod::params(&Rod {
+        elements: 8,
+        time_step: 2e-3,
+        rotary_inertia: 1e-8,
+        max_acceleration: 2.0,
+        at_full_length,
+    })
 }
 
+/// Gravity out of the plane too: the drive does not care.
 fn spatial(p: &Params) -> SpatialDeploymentProblem {
-    let b = &p.beam;
-    let sp = SpatialParams {
-        beam: SpatialBeamParams {
-            lateral_bending_stiffness: 0.5 * b.bending_stiffness,
-            lateral_shear_stiffness: b.shear_stiffness,
-            torsional_stiffness: 0.3 * b.bending_stiffness,
-            lateral_rotary_inertia_per_length: b.rotary_inertia_per_length,
-            polar_inertia_per_length: 2.0 * b.rotary_inertia_per_length,
-        },
-        gravity: [0.0, -1.0, 0.3],
-    };
-    SpatialDeploymentProblem::from_params(p, &sp)
+    spatial_rod::spatial(p, 0.3)
 }
 
 /// What a run asks of the drive at a step.

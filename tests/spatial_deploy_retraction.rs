@@ -37,65 +37,21 @@
 //! in-plane run is also checked to stay in the plane exactly and the
 //! drives to agree bit for bit.
 
-use boomsim::core::spatial::{
-    SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialParams,
-};
-use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TransportModel,
-};
+#[path = "common/spatial_rod.rs"]
+mod spatial_rod;
+
+use boomsim::core::spatial::SpatialDeployment;
+use boomsim::core::{AtFullLength, Params, Simulation};
+use spatial_rod::{spatial, Rod};
 
 fn params(h: f64, rotary: f64) -> Params {
-    Params {
-        beam: BeamParams {
-            axial_stiffness: 1e4,
-            shear_stiffness: 1e4,
-            bending_stiffness: 1.0,
-            mass_per_length: 1.0,
-            rotary_inertia_per_length: rotary,
-            damping_time: 0.0,
-        },
-        deployment: DeploymentParams {
-            initial_length: 0.5,
-            min_length: 0.2,
-            max_length: 1.0,
-            speed: 0.0,
-            max_speed: 0.5,
-            max_acceleration: 20.0,
-            at_full_length: AtFullLength::Hold,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, -1.0],
-        },
-        solver: SolverParams {
-            elements: 12,
-            time_step: h,
-            duration: 0.0,
-            newton_tolerance: 1e-12,
-            max_newton_iterations: 25,
-            energy_tolerance: 1e-7,
-            min_time_step: None,
-            transport: TransportModel::RelativeToGrid,
-            high_frequency_dissipation: 0.0,
-        },
-        base: Default::default(),
-        tip: None,
-    }
-}
-
-fn spatial(p: &Params) -> SpatialDeploymentProblem {
-    let b = &p.beam;
-    let sp = SpatialParams {
-        beam: SpatialBeamParams {
-            lateral_bending_stiffness: 0.5 * b.bending_stiffness,
-            lateral_shear_stiffness: b.shear_stiffness,
-            torsional_stiffness: 0.3 * b.bending_stiffness,
-            lateral_rotary_inertia_per_length: b.rotary_inertia_per_length,
-            polar_inertia_per_length: 2.0 * b.rotary_inertia_per_length,
-        },
-        gravity: [0.0, -1.0, 0.0],
-    };
-    SpatialDeploymentProblem::from_params(p, &sp)
+    spatial_rod::params(&Rod {
+        elements: 12,
+        time_step: h,
+        rotary_inertia: rotary,
+        max_acceleration: 20.0,
+        at_full_length: AtFullLength::Hold,
+    })
 }
 
 const END: f64 = 0.9;
@@ -108,7 +64,7 @@ fn retraction(h: f64, rotary: f64) -> (f64, [f64; 2]) {
     let n = 12;
     let p = params(h, rotary);
     let mut planar = Simulation::new(p.clone()).unwrap();
-    let mut rod = SpatialDeployment::new(spatial(&p)).unwrap();
+    let mut rod = SpatialDeployment::new(spatial(&p, 0.0)).unwrap();
     let mut on_stub = 0.0f64;
     let mut held = 0;
     for k in 0..(END / h).round() as usize {

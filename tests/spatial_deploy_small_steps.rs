@@ -17,65 +17,21 @@
 //! The oracle is that a conserving implicit step must succeed at every
 //! step smaller than one it succeeds at (1e-3 and 5e-4 s do here).
 
-use boomsim::core::spatial::{
-    SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialParams,
-};
-use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TransportModel,
-};
+#[path = "common/spatial_rod.rs"]
+mod spatial_rod;
+
+use boomsim::core::spatial::SpatialDeployment;
+use boomsim::core::{AtFullLength, Params, Simulation};
+use spatial_rod::{spatial, Rod};
 
 fn params(h: f64) -> Params {
-    Params {
-        beam: BeamParams {
-            axial_stiffness: 1e4,
-            shear_stiffness: 1e4,
-            bending_stiffness: 1.0,
-            mass_per_length: 1.0,
-            rotary_inertia_per_length: 1e-8,
-            damping_time: 0.0,
-        },
-        deployment: DeploymentParams {
-            initial_length: 0.5,
-            min_length: 0.2,
-            max_length: 1.0,
-            speed: 0.0,
-            max_speed: 0.5,
-            max_acceleration: 20.0,
-            at_full_length: AtFullLength::Hold,
-        },
-        environment: EnvironmentParams {
-            gravity: [0.0, -1.0],
-        },
-        solver: SolverParams {
-            elements: 12,
-            time_step: h,
-            duration: 0.0,
-            newton_tolerance: 1e-12,
-            max_newton_iterations: 25,
-            energy_tolerance: 1e-7,
-            min_time_step: None,
-            transport: TransportModel::RelativeToGrid,
-            high_frequency_dissipation: 0.0,
-        },
-        base: Default::default(),
-        tip: None,
-    }
-}
-
-fn spatial(p: &Params) -> SpatialDeploymentProblem {
-    let b = &p.beam;
-    let sp = SpatialParams {
-        beam: SpatialBeamParams {
-            lateral_bending_stiffness: 0.5 * b.bending_stiffness,
-            lateral_shear_stiffness: b.shear_stiffness,
-            torsional_stiffness: 0.3 * b.bending_stiffness,
-            lateral_rotary_inertia_per_length: b.rotary_inertia_per_length,
-            polar_inertia_per_length: 2.0 * b.rotary_inertia_per_length,
-        },
-        gravity: [0.0, -1.0, 0.0],
-    };
-    SpatialDeploymentProblem::from_params(p, &sp)
+    spatial_rod::params(&Rod {
+        elements: 12,
+        time_step: h,
+        rotary_inertia: 1e-8,
+        max_acceleration: 20.0,
+        at_full_length: AtFullLength::Hold,
+    })
 }
 
 /// 20 ms of deployment from rest at each step: the coarse ones succeed,
@@ -84,7 +40,7 @@ fn spatial(p: &Params) -> SpatialDeploymentProblem {
 #[ignore = "fails: the spatial step's Newton floor at h <= 1.25e-4 s (core::spatial::discrete)"]
 fn spatial_deploying_step_succeeds_at_sub_steps_below_1e_4_s() {
     for h in [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5] {
-        let mut rod = SpatialDeployment::new(spatial(&params(h))).unwrap();
+        let mut rod = SpatialDeployment::new(spatial(&params(h), 0.0)).unwrap();
         for k in 0..(0.02 / h).round() as usize {
             rod.set_commanded_speed(0.5).unwrap();
             if let Err(e) = rod.step() {
