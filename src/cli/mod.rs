@@ -1,9 +1,10 @@
 //! The command line: clap derive, one file per subcommand, each parsing
 //! its flags (unit-tested by comparing parsed structs), calling the
 //! library and printing what it gives; the exit code is decided in
-//! `main`. Runs, sweeps, recordings, the live view and the node are the
-//! library's; the one subcommand with logic of its own is `plot`, which
-//! draws the paper's figures from recordings (plotters).
+//! `main`. Runs, sweeps, recordings, the live view, the node's settings,
+//! the node and the player of recordings (`publish`) are the library's;
+//! the one subcommand with logic of its own is `plot`, which draws the
+//! paper's figures from recordings (plotters).
 
 use std::path::PathBuf;
 
