@@ -53,12 +53,15 @@
 //!
 //! **What is left out: the rotary transport.** The material angular
 //! velocity on the moving grid is `W = W_grid + c K` (`K` the curvature);
-//! the nodal rigid bodies carry `W_grid` only. The term is of the order of
-//! the rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a
-//! boom); the planar core's consistent rotary inertia carries it. So the
-//! spatial run differs from the planar one, besides the different (both
-//! second-order) discrete gradients, by this and the lumping of the rotary
-//! inertia (`tests/spatial_deploy.rs` measures it).
+//! the nodal rigid bodies carry `W_grid` only (see "The rotary transport"
+//! below for what carrying it takes). The term is of the order of the
+//! rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a boom);
+//! the planar core's consistent rotary inertia carries it. So the spatial
+//! run differs from the planar one, besides the different (both
+//! second-order) time steps, by this and the lumping of the rotary
+//! inertia, a difference of the two semi-discrete models that does not
+//! fall with the step: below the tests' other differences at `rhoI <=
+//! 1e-8`, as large as them at 1e-6 (`tests/spatial_deploy_retraction.rs`).
 //!
 //! The unknowns of a sub-step are `(dx_i, tau_i)` per free node (the
 //! clamped root is the guide's: at the origin with the axes of
@@ -104,9 +107,112 @@
 //! released: it becomes free with the material momentum it carries and no
 //! spin, the grid stops, and the rod flies on with the tip body.
 //!
+//! The sub-step cannot be cut much below 1e-4 s (measured: Newton stalls
+//! at a scaled residual of 1e-12 to 1e-10, above its tolerance, from h =
+//! 1.25e-4 s down, on a straight rod accelerating from rest, n = 12,
+//! `EA = 1e4`): the stalled rows are translations, and their floor rose
+//! as `1/h` (2e-9 N at 1.25e-4 s to 1.5e-6 N at 5e-7 s), as the round-off
+//! of the `beta` term of (D6) (`core::spatial::discrete`) would: a
+//! difference of energies `W_2 - W_1 - g0 . P v` divided by the squared
+//! non-rigid part of the increment, which falls with `h` (not verified
+//! term by term).
+//!
+//! # Length goals
+//!
+//! [`SpatialDeployment::set_length_goal`] with the planar semantics: the
+//! planar drive's `StopAt` plan, the planar refusals ([`super::goal`]).
+//!
+//! # The retraction to the stub against the planar model (measured)
+//!
+//! In the plane the two models converge toward each other at second order
+//! in the deployment, the stop and the hold, and (from rest) in the
+//! retraction to the stub. After a deployment, an abrupt stop and a hold,
+//! the retraction did not converge at h = 4 to 0.5 ms. The cause is not
+//! the rotary inertia nor its missing transport term (the difference is
+//! the same to 1 % for `rhoI` 1e-10 and 1e-8), nor the stub event (it
+//! grows before the stub, also with the drive braking gently): the
+//! retraction multiplies the vibration energy (0.08 J at full length;
+//! on the 0.2 m stub 0.9 to 1.5 J braking at 20 m/s^2, 2.5 to 6.4 J
+//! stopping abruptly, varying with `h` in each model alone: not
+//! converged at these steps) and raises the frequencies (`1/L^2` in
+//! bending, `1/L` axially) until, on the stub's 17 mm elements, the
+//! strain energy alternates from step to step (`omega h > 2`). What
+//! departs first is the energy (h = 1 ms, 20 m/s^2): the two runs agree to
+//! 3 digits down to L = 0.5 m (40 mm elements), then the spatial one
+//! gains more from the grid (0.526 against 0.518 J at 0.4 m, 1.47 against
+//! 1.33 J at 0.2 m), and the shapes part at every node alike (1e-6 m at
+//! 0.7 m to 1e-4 m at 0.2 m), not first at the root, where the material
+//! leaves, nor at the tip. Two
+//! energy-conserving schemes represent the modes the step does not
+//! resolve with O(1) differences of phase, so their shapes differ there
+//! at the modes' amplitude; their energies still converge (12 % and 4 %
+//! apart at 1 and 0.5 ms). With the modes resolved (the retraction from
+//! rest at h = 1, 0.5, 0.25 ms) the shapes and energies converge at second
+//! order (`tests/spatial_deploy_retraction.rs`).
+//!
+//! # In-plane agreement with the planar model: convergence, not round-off
+//!
+//! With all loads in the plane the spatial run stays in the plane exactly
+//! (`z`, `qx`, `qy` exact zeros) and its drive is the planar one bit for
+//! bit, but its shape cannot equal the planar `Simulation`'s to round-off:
+//! the two are different second-order schemes of the same equations.
+//!
+//! 1. *The rotation update.* A node's rigid body steps by the Cayley map:
+//!    in the plane `tau = 2 tan(dtheta/2) e3` and (D4) gives `(pi_1 +
+//!    pi_2)/2 = J 2 tan(dtheta/2) / h`; the planar angle field steps
+//!    linearly, `(p_1 + p_2)/2 = M1 dtheta/h + M2 theta_bar`. The discrete
+//!    angular velocities differ by the factor `1 + dtheta^2/12`.
+//! 2. *The rotary inertia.* Lumped per node and without its transport
+//!    term here, consistent (`rhoI M1`, `M2`, `M3`) in the planar core: a
+//!    difference of the semi-discrete models, of order `rhoI`, that stays
+//!    as `h` falls.
+//! 3. *The discrete gradient.* Here (D6), `g = P^T g0 + beta G P v`;
+//!    in the planar core the averaged stress on the exact strain difference
+//!    `B_bar` (`core::element`). Both give `g . dq = W_2 - W_1` exactly and
+//!    are the midpoint gradient to O(h^2), but they are different
+//!    functions of the two states.
+//! 4. *Newton* stops at the relative tolerance 1e-12 in both, not at
+//!    `eps`, from different starts and in different unknowns: even one
+//!    scheme in two codes would agree per step to the tolerance, not to
+//!    round-off, and the retraction amplifies differences.
+//!
+//! Agreement to round-off would take the exponential map with `(pi_1 +
+//! pi_2)/2 = J log(R_1^T R_2)/h`, the consistent rotary inertia with its
+//! transport, a spatial discrete gradient whose planar reduction is the
+//! planar force term for term, and Newton to `eps` in both: a different
+//! spatial scheme (and (D6) is the one whose momentum exactness is
+//! proven). What the tests measure instead: the same drive bit for bit,
+//! exact planarity, and convergence of shapes and energies to each other
+//! at second order (`tests/spatial_deploy.rs`,
+//! `tests/spatial_deploy_retraction.rs`), up to the model difference 2
+//! above.
+//!
+//! # The rotary transport (not implemented: what it takes)
+//!
+//! With lumped nodal inertias `J_i` and a nodal curvature `K_i` (the mean
+//! of the two elements' `psi / l`), the rotational kinetic energy of the
+//! material and the momentum it carries through a grid node are
+//!
+//! ```text
+//!   T_rot = 1/2 sum_i (W_i + c_i K_i) . J_i (W_i + c_i K_i),             (R1)
+//!   pi_i  = R_i J_i (W_i + c_i K_i),                                      (R2)
+//! ```
+//!
+//! (at the root `W_0 = 0`: the material leaving through the guide takes
+//! `J_0 c_0 K_0` with it). On a frozen grid the Jacobi integral's
+//! rotational part is `1/2 W . J W - 1/2 c^2 K . J K` (R3): the `c^2`
+//! term is a negative bending stiffness `-c^2 J` on the curvature, which
+//! the element's discrete gradient could carry as `D - c^2 J` (W in
+//! (D6) is any quadratic form of the strains), and the term `c W . J K`,
+//! linear in the velocity, does no work there; the step must keep that
+//! exactly with `K` nonlinear in the rotations (a discrete gyroscopic
+//! force), which the midpoint rule of the translations' `M2` does not do
+//! for a nonlinear `K`. Not done here; its size is bounded by the
+//! `rhoI`-dependence above.
+//!
 //! # Not here
 //!
-//! A turning hub, length goals, the high-frequency dissipation, the rotary
+//! A turning hub, the high-frequency dissipation, the rotary
 //! transport term; the wiring into `Simulation`, the node and the outputs
 //! (`solver.model = "spatial"` stays refused there).
 
@@ -114,7 +220,7 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
-use crate::core::dynamics::{CommandError, CommandOutcome};
+use crate::core::dynamics::{CommandError, CommandOutcome, LengthGoalError};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
@@ -125,6 +231,7 @@ use super::dynamics::{
     RESIDUAL_HISTORY,
 };
 use super::element::{ElementState, SpatialSection};
+use super::goal::{self, SpatialLengthGoal};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
@@ -174,6 +281,9 @@ pub struct SpatialDeployStepInfo {
     pub cuts: u32,
     /// The root was released in this step.
     pub released: bool,
+    /// The length goal in force was reached in this step (the rod at rest
+    /// on its target, the goal ended).
+    pub reached_target: bool,
     /// The energy balance of the step, summed over its sub-steps and
     /// events.
     pub balance: EnergyBalance,
@@ -205,6 +315,8 @@ struct Saved {
     pi: Vec<Vector3<f64>>,
     length: f64,
     speed: f64,
+    commanded_speed: f64,
+    length_goal: Option<SpatialLengthGoal>,
     released: bool,
     energy: SpatialEnergies,
     energy_scale: f64,
@@ -223,6 +335,8 @@ pub struct SpatialDeployment {
     length: f64,
     speed: f64,
     commanded_speed: f64,
+    /// The length goal in force, if any (the drive stops at its target).
+    length_goal: Option<SpatialLengthGoal>,
     released: bool,
     rejected_commands: u64,
     clamped_commands: u64,
@@ -282,6 +396,7 @@ impl SpatialDeployment {
             length: d.initial_length,
             speed,
             commanded_speed: d.speed,
+            length_goal: None,
             released: false,
             rejected_commands: 0,
             clamped_commands: 0,
@@ -324,6 +439,8 @@ impl SpatialDeployment {
                 pi: vec3,
                 length: 0.0,
                 speed: 0.0,
+                commanded_speed: 0.0,
+                length_goal: None,
                 released: false,
                 energy: SpatialEnergies::default(),
                 energy_scale: 0.0,
@@ -398,7 +515,9 @@ impl SpatialDeployment {
     /// Sets the commanded deployment speed [m/s] with the planar
     /// `Simulation`'s rules: beyond `deployment.max_speed` clamped and
     /// counted, not finite refused and counted (the previous command
-    /// stays); the drive follows it within the acceleration limit.
+    /// stays); the drive follows it within the acceleration limit. An
+    /// accepted command replaces a length goal in force; a refused one
+    /// leaves it.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
         if !speed.is_finite() {
             self.rejected_commands += 1;
@@ -407,6 +526,7 @@ impl SpatialDeployment {
                 previous: self.commanded_speed,
             });
         }
+        self.length_goal = None;
         let limit = self.problem.deployment.max_speed;
         let outcome = if speed.abs() > limit {
             self.clamped_commands += 1;
@@ -419,6 +539,34 @@ impl SpatialDeployment {
         };
         self.commanded_speed = outcome.applied();
         Ok(outcome)
+    }
+
+    /// Drive to `target` [m] and stop there at rest, travelling at most
+    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
+    /// limit), with the planar `Simulation::set_length_goal`'s semantics
+    /// ([`super::goal`]): the planar drive plans every sub-step toward the
+    /// target, the arrival puts the length on it exactly and ends the goal
+    /// with the commanded speed 0 ([`SpatialDeployStepInfo::reached_target`]);
+    /// a later accepted speed command or goal replaces it. Refused, with
+    /// nothing changed and nothing counted, as the planar ones: a target
+    /// not finite or outside `[min_length, max_length]`, a speed negative,
+    /// not finite or below `MIN_GOAL_SPEED`, a released root, a target the
+    /// drive cannot stop at without passing it.
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<SpatialLengthGoal, LengthGoalError> {
+        let state = (self.length, self.speed, self.released);
+        let goal = goal::accept(&self.problem.deployment, state, target, speed)?;
+        self.length_goal = Some(goal);
+        self.commanded_speed = goal.heading(self.length);
+        Ok(goal)
+    }
+
+    /// The length goal in force, if any.
+    pub fn length_goal(&self) -> Option<SpatialLengthGoal> {
+        self.length_goal
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the
@@ -632,6 +780,7 @@ impl SpatialDeployment {
                     info.sub_steps += 1;
                     remaining -= plan.h;
                     self.time += plan.h;
+                    self.track_length_goal();
                     self.apply_event(plan.event, &mut info);
                     sub = (2.0 * sub).min(h_total);
                 }
@@ -666,7 +815,13 @@ impl SpatialDeployment {
                 event: TravelEvent::None,
             };
         }
-        let command = DriveCommand::Speed(self.commanded_speed);
+        let command = match self.length_goal {
+            Some(goal) => DriveCommand::StopAt {
+                target: goal.target,
+                speed: goal.speed,
+            },
+            None => DriveCommand::Speed(self.commanded_speed),
+        };
         travel::plan(
             &self.problem.deployment,
             self.length,
@@ -676,13 +831,30 @@ impl SpatialDeployment {
         )
     }
 
-    /// Applies an end-of-travel event; the energy jump of the grid change
+    /// Keeps a length goal's `passed_by` and the heading it reports as the
+    /// commanded speed, after a sub-step (the planar core's rule).
+    fn track_length_goal(&mut self) {
+        let length = self.length;
+        if let Some(goal) = self.length_goal.as_mut() {
+            goal.track(length);
+            self.commanded_speed = goal.heading(length);
+        }
+    }
+
+    /// Applies an end-of-travel event or a goal's arrival; the energy jump of the grid change
     /// at the fixed state goes into the grid terms.
     fn apply_event(&mut self, event: TravelEvent, info: &mut SpatialDeployStepInfo) {
         let d = &self.problem.deployment;
         let (min_length, max_length, at_full) = (d.min_length, d.max_length, d.at_full_length);
         match event {
-            TravelEvent::None | TravelEvent::ReachTarget => return,
+            TravelEvent::None => return,
+            TravelEvent::ReachTarget => {
+                if let Some(goal) = self.length_goal.take() {
+                    self.length = goal.target;
+                }
+                self.commanded_speed = 0.0;
+                info.reached_target = true;
+            }
             TravelEvent::ReachMax => {
                 self.length = max_length;
                 if at_full == AtFullLength::Release {
@@ -1121,6 +1293,8 @@ impl SpatialDeployment {
         s.pi.copy_from_slice(&self.pi);
         s.length = self.length;
         s.speed = self.speed;
+        s.commanded_speed = self.commanded_speed;
+        s.length_goal = self.length_goal;
         s.released = self.released;
         s.energy = self.energy;
         s.energy_scale = self.energy_scale;
@@ -1137,6 +1311,8 @@ impl SpatialDeployment {
         self.pi.copy_from_slice(&s.pi);
         self.length = s.length;
         self.speed = s.speed;
+        self.commanded_speed = s.commanded_speed;
+        self.length_goal = s.length_goal;
         self.released = s.released;
         self.dissipated = s.dissipated;
         self.time = s.time;
