@@ -142,7 +142,26 @@
 //! factorization, and here the reduced form that translation invariance
 //! allows (the rows of `f_a` are minus those of `f_b` and, after the
 //! projection, the columns of `dx_a` minus those of `dx_b`: 9x9 in place of
-//! 12x12). Kelvin-Voigt damping costs the strain operators and three
+//! 12x12).
+//!
+//! Criterion (`--warm-up-time 1 --measurement-time 3`, two shared cores:
+//! noisy, the ratio from one run), per element and Newton iteration:
+//! spatial 2.25 us against planar 0.19 us at 24 elements (11.9x; before
+//! 2.65 us, 11.3x against that run's planar), 2.60 us against 0.22 us at
+//! 384 (11.9x; before 3.22 us, 13.2x): the wall-time ratio is above the
+//! instruction ratio (the 12x12 and 6x6 blocks' memory traffic).
+//! One deploying step of the STEM boom at 1,000 elements and h = 1 ms
+//! (`deploy_step/spatial/1000`, 2.8 Newton iterations, 3.8 assemblies with
+//! the converged check) takes 11.6 ms (before 11.7 ms; planar 0.60 ms):
+//! 11.6 times too slow for real time. By callgrind it is 61 million
+//! instructions, 16,000 per element and assembly; real time at 1,000
+//! elements needs about 1,300 per element and assembly on one core at
+//! this rate, planar territory: the reduced 9x9 form, the assembly and
+//! solve above, no Jacobian at the converged check, and the elements
+//! assembled on both cores. At today's cost about 85 elements hold real
+//! time at h = 1 ms.
+//!
+//! Kelvin-Voigt damping costs the strain operators and three
 //! 6x12 products beside that, in place of the dual numbers' evaluation of
 //! the strains and of (D8) in twelve-wide duals.
 //!
@@ -655,11 +674,11 @@ fn projected_jacobian(
     p.transpose_apply_columns(&mut jacobian);
     // (J5): the motion of the midpoint chord, du/dv = (-I, 0, I, 0)/4.
     let mut chord_row = [0.0; 3];
-    for k in 0..3 {
+    for (k, chord) in chord_row.iter_mut().enumerate() {
         let dpv = p.apply_du(v, &pi.alpha_r, k);
         let dptg = p.transpose_apply_du(&ends.g0, &gamma_r, k);
         let column = dptg + gdv(p, &dpv) * beta;
-        chord_row[k] = ends.g0.dot(&dpv) + 2.0 * beta * gpv.dot(&dpv);
+        *chord = ends.g0.dot(&dpv) + 2.0 * beta * gpv.dot(&dpv);
         let quarter = column * 0.25;
         let mut at_a = jacobian.column_mut(k);
         at_a -= &quarter;
