@@ -159,7 +159,7 @@
 //! this rate, planar territory: the reduced 9x9 form, the assembly and
 //! solve above, no Jacobian at the converged check, and the elements
 //! assembled on both cores. At today's cost about 85 elements hold real
-//! time at h = 1 ms.
+//! time at h = 1 ms (scaling linearly).
 //!
 //! Kelvin-Voigt damping costs the strain operators and three
 //! 6x12 products beside that, in place of the dual numbers' evaluation of
