@@ -12,6 +12,9 @@
 //!   warmed only when its benchmark is selected (so a filter, or a run
 //!   under `valgrind --tool=callgrind`, pays for no other size).
 //!
+//! * `held_step/spatial_damped/N`: the same spatial rod with Kelvin-Voigt
+//!   damping, `damping_time` = h (its cost: the strain operators and
+//!   (D8) of `src/core/spatial/discrete.rs`).
 //! * `deploy_step/spatial/1000` and `deploy_step/planar/1000`: one step of
 //!   h = 1 ms of the STEM boom (`config/spatial-stem-boom.toml`, its
 //!   handbook section) deploying at 0.02 m/s, 1,000 elements, from the
@@ -48,6 +51,9 @@ use boomsim::core::{Params, Simulation};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
 const SIZES: [usize; 4] = [6, 24, 96, 384];
+/// Kelvin-Voigt damping of `held_step/spatial_damped` [s]: the step's
+/// length, the paper beam's other parameters as they are.
+const DAMPING_TIME: f64 = 1e-4;
 const WARM_STEPS: usize = 30;
 const PROBE_STEPS: usize = 10;
 
@@ -127,6 +133,25 @@ fn held_step(c: &mut Criterion) {
             b.iter_batched(
                 || sim.clone(),
                 |mut sim| black_box(sim.step().expect("planar step")),
+                BatchSize::LargeInput,
+            )
+        });
+        let mut damped: Option<SpatialRod> = None;
+        group.bench_function(BenchmarkId::new("spatial_damped", n), |b| {
+            let rod = damped.get_or_insert_with(|| {
+                let mut params = held_paper_beam(n);
+                params.beam.damping_time = DAMPING_TIME;
+                let rod = spatial_of(&params);
+                let (rod, iterations) =
+                    warmed(rod, |r| r.step().expect("spatial step").newton_iterations);
+                println!(
+                    "held_step/spatial_damped/{n}: {iterations:.2} Newton iterations per step"
+                );
+                rod
+            });
+            b.iter_batched(
+                || rod.clone(),
+                |mut rod| black_box(rod.step().expect("spatial step")),
                 BatchSize::LargeInput,
             )
         });

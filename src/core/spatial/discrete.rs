@@ -144,6 +144,12 @@
 //! projection, the columns of `dx_a` minus those of `dx_b`: 9x9 in place of
 //! 12x12).
 //!
+//! With Kelvin-Voigt damping (`held_step/spatial_damped/24`, `damping_time`
+//! = h) the step cost 53,600 instructions per element and Newton
+//! iteration with (D8) in dual numbers (its discrete force 43,400), and
+//! costs 22,400 with (K1)-(K3) (the discrete force 14,800): 27.5x the
+//! planar core before, 11.5x now.
+//!
 //! Criterion (`--warm-up-time 1 --measurement-time 3`, two shared cores:
 //! noisy, the ratio from one run), per element and Newton iteration:
 //! spatial 2.25 us against planar 0.19 us at 24 elements (11.9x; before
@@ -160,10 +166,6 @@
 //! solve above, no Jacobian at the converged check, and the elements
 //! assembled on both cores. At today's cost about 85 elements hold real
 //! time at h = 1 ms (scaling linearly).
-//!
-//! Kelvin-Voigt damping costs the strain operators and three
-//! 6x12 products beside that, in place of the dual numbers' evaluation of
-//! the strains and of (D8) in twelve-wide duals.
 //!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve
