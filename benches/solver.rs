@@ -58,7 +58,7 @@ fn warmed(elements: usize, kind: LinearSolverKind) -> (Simulation, f64) {
 
 fn warmed_params(params: Params, kind: LinearSolverKind) -> (Simulation, f64) {
     let mut sim = Simulation::new(params).expect("valid parameters");
-    sim.set_linear_solver(kind);
+    sim.set_linear_solver(kind).expect("the planar model");
     for _ in 0..WARM_STEPS {
         sim.step().expect("warm-up step");
     }

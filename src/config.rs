@@ -11,8 +11,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::core::spatial::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
-use crate::core::{ParamError, Params};
+use crate::core::spatial::{
+    check_spatial_support, SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS,
+};
+use crate::core::{ParamError, Params, Simulation};
+
+pub use crate::core::spatial::Model;
 
 /// The embedded default configuration (`config/default.toml`).
 pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
@@ -73,28 +77,27 @@ pub struct LoadedConfig {
     pub toml_text: String,
     /// Where it came from: a file path or "embedded default", plus overrides.
     pub source: String,
+    /// The model it asks for (`solver.model`) and what that model adds to
+    /// [`Self::params`].
+    pub model: Model,
 }
 
-/// The model a configuration asks for (`solver.model`, `"planar"` when
-/// absent).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Model {
-    /// The planar model: [`LoadedConfig::params`] is all there is.
-    Planar,
-    /// The spatial model: what it adds to [`LoadedConfig::params`].
-    Spatial(SpatialParams),
+impl LoadedConfig {
+    /// The simulation of this configuration, in its model
+    /// ([`Simulation::of_model`]).
+    pub fn simulation(&self) -> Result<Simulation, ParamError> {
+        Simulation::of_model(self.params.clone(), &self.model)
+    }
 }
 
-/// Loads `path` (or the embedded default) and applies `sets` overrides; a
-/// configuration of the spatial model is refused, with the key named (so
-/// far only `boomsim static` runs it, through [`load_model`]).
+/// Loads `path` (or the embedded default) and applies `sets` overrides,
+/// in either model ([`LoadedConfig::model`]).
 pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedConfig, ConfigError> {
     let (text, origin) = read_config(path)?;
     from_toml_str(&text, &origin, sets)
 }
 
-/// Loads `path` (or the embedded default) with `sets` overrides, in either
-/// model.
+/// [`load`], the model also returned apart.
 pub fn load_model(
     path: Option<&Path>,
     sets: &[String],
@@ -145,30 +148,17 @@ fn read_bounded(path: &Path) -> Result<String, ConfigError> {
     })
 }
 
-/// Parses configuration text of the planar model; `origin` names it in
-/// error messages. A configuration of the spatial model is refused.
+/// Parses configuration text of either model; `origin` names it in
+/// error messages.
 pub fn from_toml_str(
     text: &str,
     origin: &str,
     sets: &[String],
 ) -> Result<LoadedConfig, ConfigError> {
-    let (loaded, model) = from_toml_str_model(text, origin, sets)?;
-    match model {
-        Model::Planar => Ok(loaded),
-        Model::Spatial(_) => Err(ConfigError::Type {
-            origin: loaded.source,
-            where_: line_of_key(text, "solver.model")
-                .map(|line| format!(", line {line}"))
-                .unwrap_or_default(),
-            key: "solver.model".into(),
-            message: "the spatial model is so far run by `boomsim static` only".into(),
-            accepted: "\"planar\" (the default) for this command".into(),
-        }),
-    }
+    Ok(from_toml_str_model(text, origin, sets)?.0)
 }
 
-/// Parses configuration text of either model; `origin` names it in error
-/// messages.
+/// [`from_toml_str`], the model also returned apart.
 pub fn from_toml_str_model(
     text: &str,
     origin: &str,
@@ -204,6 +194,7 @@ pub fn from_toml_str_model(
         params,
         toml_text,
         source: full_origin,
+        model: model.clone(),
     };
     Ok((loaded, model))
 }
@@ -283,6 +274,13 @@ fn to_params_and_model(
     let gravity = spatial_gravity(&mut doc)
         .map_err(|found| type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
     let params = to_params(&doc, origin, text)?;
+    check_spatial_support(&params).map_err(|source| {
+        type_error(
+            source.key,
+            format!("{} is not taken by the spatial model yet", source.value),
+            &source.accepted,
+        )
+    })?;
     let spatial = SpatialParams {
         beam: SpatialBeamParams {
             lateral_bending_stiffness: values[0],
@@ -584,26 +582,23 @@ mod tests {
         for entry in std::fs::read_dir(dir).unwrap() {
             let p = entry.unwrap().path();
             if p.extension().is_some_and(|e| e == "toml") {
-                // Each file with the loader of its model: a planar file
-                // loads with the planar-only `load` to what `load_model`
-                // gives; a spatial one (named `spatial-*`) loads with
-                // `load_model` only, `load` refusing it.
+                // Each file in its model (a spatial one is named
+                // `spatial-*`), `load` and `load_model` agreeing, and a
+                // simulation made of it.
                 let name = p.file_name().unwrap().to_string_lossy().to_string();
                 let (c, model) = load_model(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
-                let c = match model {
-                    Model::Planar => {
-                        let planar = load(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
-                        assert_eq!(planar.params, c.params, "{name}");
-                        planar
-                    }
-                    Model::Spatial(s) => {
-                        assert!(name.starts_with("spatial-"), "{name}");
-                        assert!(load(Some(&p), &[]).is_err(), "{name}");
-                        assert_eq!(&s.gravity[..2], &c.params.environment.gravity[..], "{name}");
-                        spatial += 1;
-                        c
-                    }
-                };
+                let loaded = load(Some(&p), &[]).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(
+                    (&loaded.params, &loaded.model),
+                    (&c.params, &model),
+                    "{name}"
+                );
+                let sim = c.simulation().unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert_eq!(sim.is_spatial(), name.starts_with("spatial-"), "{name}");
+                if let Model::Spatial(s) = model {
+                    assert_eq!(&s.gravity[..2], &c.params.environment.gravity[..], "{name}");
+                    spatial += 1;
+                }
                 // The paper's beam is undamped.
                 if name.starts_with("paper-") {
                     assert_eq!(c.params.beam.damping_time, 0.0, "{}", p.display());
@@ -642,10 +637,10 @@ mod tests {
     ];
 
     /// A spatial configuration loads its keys; the planar parameters get x
-    /// and y of the three-component gravity; the planar-only loader refuses
-    /// it, naming `solver.model`.
+    /// and y of the three-component gravity; `from_toml_str` gives the same
+    /// model.
     #[test]
-    fn spatial_model_keys_load_and_the_planar_loader_refuses_them() {
+    fn spatial_model_keys_load_in_either_loader() {
         let (c, model) = from_toml_str_model(DEFAULT_TOML, "d", &sets(&SPATIAL_SETS)).unwrap();
         let Model::Spatial(s) = model else {
             panic!("{model:?}")
@@ -658,8 +653,8 @@ mod tests {
         let again = from_toml_str_model(&c.toml_text, "again", &[]).unwrap();
         assert_eq!(again.1, Model::Spatial(s));
         assert_eq!(again.0.params, c.params);
-        let e = from_toml_str(DEFAULT_TOML, "d", &sets(&SPATIAL_SETS)).unwrap_err();
-        assert!(e.to_string().contains("`solver.model`"), "{e}");
+        let c = from_toml_str(DEFAULT_TOML, "d", &sets(&SPATIAL_SETS)).unwrap();
+        assert_eq!(c.model, Model::Spatial(s));
         // "planar" said out loud is the default.
         let planar = from_toml_str(DEFAULT_TOML, "d", &sets(&["solver.model=planar"])).unwrap();
         assert_eq!(planar.params, load(None, &[]).unwrap().params);

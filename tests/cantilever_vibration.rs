@@ -38,7 +38,7 @@ fn mode(beta: f64, x: f64) -> f64 {
 /// A beam started with transverse velocity `amplitude * shape(x)`.
 fn excited(elements: usize, h: f64, amplitude: f64, beta: f64) -> Simulation {
     let mut sim = Simulation::new(params(elements, h)).unwrap();
-    let q = sim.configuration().to_vec();
+    let q = sim.configuration().unwrap().to_vec();
     let mut p = vec![0.0; q.len()];
     let l = 1.0 / elements as f64;
     for i in 0..=elements {
@@ -46,7 +46,7 @@ fn excited(elements: usize, h: f64, amplitude: f64, beta: f64) -> Simulation {
         p[3 * i + 1] = weight * amplitude * mode(beta, q[3 * i]);
     }
     p[1] = 0.0;
-    sim.set_state(&q, &p);
+    sim.set_state(&q, &p).unwrap();
     sim
 }
 
@@ -56,7 +56,7 @@ fn measured_period(elements: usize, h: f64, beta: f64, periods: f64) -> f64 {
     let steps = (periods * 2.0 * std::f64::consts::PI / omega / h) as usize;
     let l = 1.0 / elements as f64;
     let modal = |sim: &Simulation| -> f64 {
-        let q = sim.configuration();
+        let q = sim.configuration().unwrap();
         (0..=elements)
             .map(|i| {
                 let w = if i == 0 || i == elements { 0.5 * l } else { l };

@@ -59,18 +59,18 @@ fn weight(i: usize, elements: usize) -> f64 {
 fn excite_first_mode(sim: &mut Simulation, amplitude: f64) {
     let elements = sim.params().solver.elements;
     let rho = sim.params().beam.mass_per_length;
-    let q = sim.configuration().to_vec();
+    let q = sim.configuration().unwrap().to_vec();
     let mut p = vec![0.0; q.len()];
     for i in 0..=elements {
         p[3 * i + 1] = rho * weight(i, elements) * amplitude * mode1(q[3 * i]);
     }
-    sim.set_state(&q, &p);
+    sim.set_state(&q, &p).unwrap();
 }
 
 /// The projection of the transverse displacement on the first mode shape.
 fn modal_coordinate(sim: &Simulation) -> f64 {
     let elements = sim.params().solver.elements;
-    let q = sim.configuration();
+    let q = sim.configuration().unwrap();
     (0..=elements)
         .map(|i| weight(i, elements) * mode1(q[3 * i]) * q[3 * i + 1])
         .sum()
@@ -278,7 +278,7 @@ fn state_at_one_second(h: f64) -> Vec<f64> {
         assert_eq!(sim.step().unwrap().cuts, 0, "h = {h}");
     }
     assert!((sim.time() - 1.0).abs() < 1e-9);
-    sim.configuration().to_vec()
+    sim.configuration().unwrap().to_vec()
 }
 
 fn max_difference(a: &[f64], b: &[f64]) -> f64 {

@@ -365,7 +365,7 @@ fn free_swing(elements: usize, h: f64, amplitude: f64) -> Simulation {
         common::tight_solver(elements, h, TransportModel::RelativeToGrid),
     );
     let mut sim = Simulation::new(p).unwrap();
-    let q = sim.configuration().to_vec();
+    let q = sim.configuration().unwrap().to_vec();
     let mut p = vec![0.0; q.len()];
     let l = 1.0 / elements as f64;
     let beta = 1.875_104_068_711_961f64;
@@ -376,7 +376,7 @@ fn free_swing(elements: usize, h: f64, amplitude: f64) -> Simulation {
         let shape = b.cosh() - b.cos() - sigma * (b.sinh() - b.sin());
         p[3 * i + 1] = weight * amplitude * shape;
     }
-    sim.set_state(&q, &p);
+    sim.set_state(&q, &p).unwrap();
     sim
 }
 

@@ -107,7 +107,10 @@ fn random_commands(chi: Option<f64>, seconds: f64, seed: u64) -> Soak {
             let e = &snap.energy;
             if e.kinetic + e.strain > out.stub_energy {
                 out.stub_energy = e.kinetic + e.strain;
-                out.stub_state = (sim.configuration().to_vec(), sim.momenta().to_vec());
+                out.stub_state = (
+                    sim.configuration().unwrap().to_vec(),
+                    sim.momenta().unwrap().to_vec(),
+                );
             }
         }
         out.max_iterations = out.max_iterations.max(info.newton_iterations);
@@ -156,11 +159,11 @@ fn one_axial_mode_loses_energy_per_step_as_the_theta_method_analysis_says() {
             ];
             let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
             let mut sim = Simulation::new(default_boom(&sets)).unwrap();
-            let q = sim.configuration().to_vec();
+            let q = sim.configuration().unwrap().to_vec();
             let mut p = vec![0.0; 6];
             // The free node's momentum of a tip velocity u: rhoA l/3 u.
             p[3] = rho_a * l / 3.0 * 1.0;
-            sim.set_state(&q, &p);
+            sim.set_state(&q, &p).unwrap();
             let energy = |s: &Snapshot| s.energy.kinetic + s.energy.strain;
             let mut before = energy(&sim.snapshot());
             let start = before;
@@ -212,7 +215,10 @@ fn zero_dissipation_is_the_conserving_scheme_bit_for_bit() {
             sim.step().unwrap();
         }
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        (bits(sim.configuration()), bits(sim.momenta()))
+        (
+            bits(sim.configuration().unwrap()),
+            bits(sim.momenta().unwrap()),
+        )
     };
     let undamped = ["beam.damping_time=0", "deployment.speed=-0.2"];
     let a = run(&undamped);
@@ -404,7 +410,8 @@ fn random_commands_and_the_held_stub_with_and_without_dissipation() {
         }
         let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
         let mut sim = Simulation::new(default_boom(&sets)).unwrap();
-        sim.set_state(&today.stub_state.0, &today.stub_state.1);
+        sim.set_state(&today.stub_state.0, &today.stub_state.1)
+            .unwrap();
         let (mut iterations, mut cuts, mut worst) = (0u64, 0u64, 0.0f64);
         let steps = 2000;
         for _ in 0..steps {

@@ -204,6 +204,7 @@ fn spinning_beam(elements: usize, h: f64, radius: f64, rate: f64) -> Params {
 fn rotating_frame_deflection(sim: &Simulation) -> Vec<f64> {
     let (sin, cos) = sim.hub_angle().sin_cos();
     sim.configuration()
+        .unwrap()
         .chunks_exact(3)
         .map(|q| -sin * q[0] + cos * q[1])
         .collect()
@@ -247,8 +248,8 @@ fn measured_frequency(
     // The extra velocity amplitude * w(x) along y (the hub is at angle 0),
     // as consistent nodal momenta p = int N_i rho v dX (rhoA = 1), and the
     // section rate amplitude * w'(x) (rhoI = 1e-6).
-    let q = sim.configuration().to_vec();
-    let mut p = sim.momenta().to_vec();
+    let q = sim.configuration().unwrap().to_vec();
+    let mut p = sim.momenta().unwrap().to_vec();
     let rho_i = 1e-6;
     for i in 0..=elements {
         let (w, dw) = (shape[i].0 / norm, shape[i].1 / norm);
@@ -269,7 +270,7 @@ fn measured_frequency(
         p[3 * i + 1] += amplitude * m1w;
         p[3 * i + 2] += rho_i * amplitude * dw * weight;
     }
-    sim.set_state(&q, &p);
+    sim.set_state(&q, &p).unwrap();
     let periods = 6.0;
     let steps = (periods * period / h).ceil() as usize;
     let mut modal = Vec::with_capacity(steps);
@@ -468,8 +469,9 @@ fn fast_spin_up_stays_bounded_and_follows_the_stiffened_solution() {
 /// with the interpolated positions `r_h`, exactly.
 fn beam_angular_momentum(sim: &Simulation) -> f64 {
     sim.configuration()
+        .unwrap()
         .chunks_exact(3)
-        .zip(sim.momenta().chunks_exact(3))
+        .zip(sim.momenta().unwrap().chunks_exact(3))
         .map(|(q, p)| q[0] * p[1] - q[1] * p[0] + p[2])
         .sum()
 }
@@ -566,15 +568,15 @@ fn jacobi_integral_is_conserved_at_constant_rate() {
     let drift = |h: f64| -> (f64, f64) {
         let mut sim = Simulation::new(spinning_beam(24, h, 0.5, rate)).unwrap();
         // A large transverse kick: tip velocity of 30 % of its rotation speed.
-        let q = sim.configuration().to_vec();
-        let mut p = sim.momenta().to_vec();
+        let q = sim.configuration().unwrap().to_vec();
+        let mut p = sim.momenta().unwrap().to_vec();
         let n = 24;
         for i in 0..=n {
             let x = i as f64 / n as f64;
             let weight = if i == 0 || i == n { 0.5 } else { 1.0 } / n as f64;
             p[3 * i + 1] += 0.3 * rate * 1.5 * x * x * weight;
         }
-        sim.set_state(&q, &p);
+        sim.set_state(&q, &p).unwrap();
         let jacobi = |sim: &Simulation| {
             let s = sim.snapshot();
             s.energy.total() - rate * beam_angular_momentum(sim)

@@ -146,7 +146,7 @@ fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64) {
         );
         reached[0] |= rod.deployed_length() == 1.0;
         reached[1] |= rod.deployed_length() == 0.2;
-        let q = planar.configuration();
+        let q = planar.configuration().unwrap();
         let phase = usize::from(t >= 0.5) + usize::from(t >= 1.6);
         for i in 0..=n {
             let s = rod.node(i);

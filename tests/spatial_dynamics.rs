@@ -676,14 +676,14 @@ fn planar_and_spatial_tips(h: f64, rotary_inertia: f64) -> (f64, f64, f64) {
                 (0.0, 0.0),
                 "node {i} turned out of the plane"
             );
-            let q = planar.configuration();
+            let q = planar.configuration().unwrap();
             let d = ((s.position[0] - q[3 * i]).powi(2) + (s.position[1] - q[3 * i + 1]).powi(2))
                 .sqrt();
             worst = worst.max(d);
             amplitude = amplitude.max(s.position[1].abs());
         }
     }
-    let tip_difference = rod.node(n).position[1] - planar.configuration()[3 * n + 1];
+    let tip_difference = rod.node(n).position[1] - planar.configuration().unwrap()[3 * n + 1];
     (worst, amplitude, tip_difference)
 }
 

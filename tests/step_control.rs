@@ -156,7 +156,7 @@ fn a_nan_in_the_state_is_a_failure_not_a_converged_step() {
         } else {
             q[3 * node + dof] = f64::NAN;
         }
-        sim.set_state(&q, &mom);
+        sim.set_state(&q, &mom).unwrap();
         match sim.step() {
             Err(SolverError::NewtonFailure { .. }) => {}
             Ok(_) => panic!(
@@ -217,14 +217,14 @@ fn a_runaway_state_is_a_typed_error() {
         ],
     );
     let mut sim = Simulation::new(p).unwrap();
-    let mut q = sim.configuration().to_vec();
+    let mut q = sim.configuration().unwrap().to_vec();
     let n = q.len() / 3 - 1;
     let l = sim.deployed_length() / n as f64;
     for i in 0..=n {
         q[3 * i] = 3.0 * l * i as f64;
     }
     let mom = vec![0.0; q.len()];
-    sim.set_state(&q, &mom);
+    sim.set_state(&q, &mom).unwrap();
     match sim.step() {
         Err(e @ SolverError::Runaway { .. }) => {
             assert!(e.to_string().contains("ran away"), "{e}");

@@ -115,7 +115,7 @@ fn held_beam_with_tip(elements: usize, h: f64, mass: f64, jz: f64) -> Params {
 fn measured_period(elements: usize, h: f64, mu: f64, j: f64, lambda: f64) -> f64 {
     let mut sim = Simulation::new(held_beam_with_tip(elements, h, mu, j)).unwrap();
     let ratio = tip_conditions(lambda, mu, j).1;
-    let q = sim.configuration().to_vec();
+    let q = sim.configuration().unwrap().to_vec();
     let l = 1.0 / elements as f64;
     let weight = |i: usize| if i == 0 || i == elements { 0.5 * l } else { l };
     let amplitude = 1e-4;
@@ -126,11 +126,11 @@ fn measured_period(elements: usize, h: f64, mu: f64, j: f64, lambda: f64) -> f64
     let (tip_w, tip_slope) = mode(lambda, ratio, 1.0);
     p[3 * elements + 1] += mu * amplitude * tip_w;
     p[3 * elements + 2] += j * amplitude * tip_slope;
-    sim.set_state(&q, &p);
+    sim.set_state(&q, &p).unwrap();
     // The modal coordinate: the projection in the kinetic metric, beam and
     // body.
     let modal = |sim: &Simulation| -> f64 {
-        let q = sim.configuration();
+        let q = sim.configuration().unwrap();
         let beam: f64 = (0..=elements)
             .map(|i| weight(i) * mode(lambda, ratio, i as f64 * l).0 * q[3 * i + 1])
             .sum();
@@ -494,8 +494,9 @@ fn a_stiff_beam_on_a_free_hub_spins_down_with_the_body_as_a_point_mass_at_the_ti
 /// `sum_i (x_i p_y,i - y_i p_x,i + p_theta,i)`.
 fn angular_momentum(sim: &Simulation) -> f64 {
     sim.configuration()
+        .unwrap()
         .chunks_exact(3)
-        .zip(sim.momenta().chunks_exact(3))
+        .zip(sim.momenta().unwrap().chunks_exact(3))
         .map(|(q, p)| q[0] * p[1] - q[1] * p[0] + p[2])
         .sum()
 }

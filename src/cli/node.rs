@@ -94,7 +94,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     boomsim::node::settings::check_configuration(&loaded.params, &loaded.source)?;
     let params = loaded.params;
     let extra = boomsim::node::params::config_parameters(&params);
-    let sim = boomsim::core::Simulation::new(params.clone())
+    let sim = boomsim::core::Simulation::of_model(params.clone(), &loaded.model)
         .with_context(|| format!("configuration {}", loaded.source))?;
     // Opened before the network: an unwritable path fails first.
     let recorder = match &settings.record {

@@ -49,7 +49,7 @@ impl OfflineStart<'_> {
             .open(&cfg.toml_text, &cfg.source, self.stored_rate)
             .context("--out")?;
         let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handler")?;
-        let sim = Simulation::new(cfg.params.clone())?;
+        let sim = cfg.simulation()?;
         let rtf = self.live.real_time_factor();
         let (source_key, source) = &self.source;
         let live = self

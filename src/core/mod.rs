@@ -8,7 +8,9 @@
 //!   with the transport velocity actually used.
 //! * [`dynamics`]: Eqs. (43)-(47) with the discrete force, the energy
 //!   balance and the guide reaction of every step, events at the ends of
-//!   travel, step control that refuses dishonest steps.
+//!   travel, step control that refuses dishonest steps; and [`Simulation`],
+//!   one type for both models (`solver.model`), built by
+//!   [`Simulation::of_model`].
 //! * [`statics`]: the static reference shape by Newton with load stepping,
 //!   its stability from the inertia of the tangent stiffness, and the way
 //!   off an unstable equilibrium to a stable one.
@@ -16,7 +18,8 @@
 //!   the static solve of the clamped rod in three dimensions, its
 //!   energy- and momentum-conserving step at a fixed length, and the rod on
 //!   the moving grid (deployment, retraction, release, a tip body), which
-//!   calls the planar core's grid and drive. Not yet behind `Simulation`.
+//!   calls the planar core's grid and drive; behind `Simulation` as its
+//!   spatial variant ([`spatial::model`]).
 //! * [`linalg`]: the block-tridiagonal solve of the Newton step (and faer's
 //!   sparse LU, kept for comparison).
 //!
@@ -33,8 +36,8 @@ pub mod spatial;
 pub mod statics;
 
 pub use dynamics::{
-    BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation, SolverError, StepInfo,
-    MAX_ELEMENT_STRETCH, MIN_GOAL_SPEED,
+    BaseCommandError, CommandError, LengthGoal, LengthGoalError, PlanarOnly, PlanarSimulation,
+    Simulation, SolverError, StepInfo, MAX_ELEMENT_STRETCH, MIN_GOAL_SPEED,
 };
 pub use grid::TransportModel;
 pub use linalg::LinearSolverKind;

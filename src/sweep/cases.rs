@@ -109,7 +109,7 @@ fn configure_case(
     let mut sets = base.sets.clone();
     sets.extend(case.iter().map(|(k, v)| format!("{k}={}", toml_number(*v))));
     let cfg = crate::config::load(base.config.as_deref(), &sets)?;
-    let sim = Simulation::new(cfg.params.clone())?;
+    let sim = cfg.simulation()?;
     let steps = OfflineRun::steps_of_duration(&cfg.params)?;
     Ok((cfg, sim, steps))
 }

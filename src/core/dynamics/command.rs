@@ -86,6 +86,12 @@ pub enum LengthGoalError {
     },
     #[error("the root was released at full length: the drive no longer moves the beam")]
     Released,
+    #[error(
+        "length goal to {target} m refused: the spatial model (solver.model = \"spatial\") \
+         takes no length goals yet; accepted: deployment speed commands, or a goal to a run of \
+         the planar model"
+    )]
+    SpatialModel { target: f64 },
 }
 
 impl LengthGoal {

@@ -299,6 +299,7 @@ mod assembly;
 mod command;
 mod hub;
 pub(crate) mod observe;
+mod simulation;
 pub(crate) mod travel;
 
 use nalgebra::Vector2;
@@ -317,6 +318,7 @@ use observe::{gravitational_energy, strain_energy, Kinematics};
 use travel::{DriveCommand, DrivePlan, TravelEvent};
 
 pub use command::{CommandOutcome, LengthGoal, LengthGoalError, MIN_GOAL_SPEED};
+pub use simulation::{PlanarOnly, Simulation};
 
 /// An element whose chord is longer than this many element lengths (a
 /// strain of 100 %) marks a state that has run away: no elastic boom gets
@@ -364,6 +366,10 @@ pub enum SolverError {
         sub_step: f64,
         min_step: f64,
     },
+    /// A step of the spatial model refused by its step control (the state
+    /// is put back to where the step started).
+    #[error(transparent)]
+    Spatial(#[from] crate::core::spatial::SpatialDynamicsError),
 }
 
 /// A command that was refused; the previous command stays in force.
@@ -480,7 +486,7 @@ enum Predictor {
     /// `q2 = q1`.
     Hold,
     /// `q2` as left by the last solve (a free hub's next guess of its
-    /// angle, see [`Simulation::solve_free_hub_substep`]).
+    /// angle, see [`PlanarSimulation::solve_free_hub_substep`]).
     Current,
 }
 
@@ -517,9 +523,11 @@ struct Audit {
     root_impulse: [f64; 3],
 }
 
-/// A deploying beam integrated in time.
+/// The planar model's deploying beam integrated in time: the state and
+/// the step of the module docs. [`Simulation`] carries it as the planar
+/// variant.
 #[derive(Debug, Clone)]
-pub struct Simulation {
+pub struct PlanarSimulation {
     params: Params,
     stiffness: SectionStiffness,
     /// Density of each nodal field: (rhoA, rhoA, rhoI).
@@ -590,7 +598,7 @@ pub struct Simulation {
     linear: LinearSolver,
 }
 
-impl Simulation {
+impl PlanarSimulation {
     /// A beam of length `deployment.initial_length`, straight along x and
     /// moving with the phantom beam at the initial applied speed.
     pub fn new(params: Params) -> Result<Self, ParamError> {
@@ -780,7 +788,7 @@ impl Simulation {
     /// is the configured initial one again. A prescribed spin-up, being a
     /// function of the clock, continues where it is.
     pub fn restart_keeping_clock(&mut self) {
-        let mut fresh = Simulation::new(self.params.clone())
+        let mut fresh = PlanarSimulation::new(self.params.clone())
             .expect("the parameters were validated when this simulation was made");
         fresh.time = self.time;
         fresh.steps = self.steps;

@@ -128,6 +128,9 @@ use super::element::{ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
+/// The snapshot and the run-time settings `core::Simulation` reads and sets.
+mod observe;
+
 /// A uniform spatial rod deployed from a guide, and the settings of its
 /// time step.
 #[derive(Debug, Clone, PartialEq)]

@@ -137,6 +137,7 @@ pub mod dynamics;
 pub(crate) mod element;
 pub(crate) mod jet;
 pub(crate) mod linalg;
+pub mod model;
 pub mod params;
 pub(crate) mod rotation;
 pub mod statics;
@@ -149,6 +150,7 @@ pub use dynamics::{
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
+pub use model::{check_spatial_support, Model, SpatialSimulation};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{
     solve_spatial_static, SpatialElementForces, SpatialLoad, SpatialNodePose, SpatialStaticError,

@@ -1,0 +1,307 @@
+//! [`Simulation`]: one type for both models (`solver.model`), behind the
+//! same methods: the planar model's [`PlanarSimulation`] (the module docs
+//! of [`super`]) or the spatial model's
+//! [`SpatialSimulation`](crate::core::spatial::SpatialSimulation) (the
+//! Simo-Reissner rod on the same moving grid and drive,
+//! [`crate::core::spatial::deploy`]).
+//!
+//! Every method is one `match` on the variant and a call; the planar
+//! variant's numbers are those of [`PlanarSimulation`] bit for bit (its
+//! golden recordings replay unchanged). What the spatial model does not
+//! have yet is refused with a typed error naming what is accepted: a
+//! length goal ([`LengthGoalError::SpatialModel`]), a hub rate command
+//! (its base is fixed: [`BaseCommandError::FixedBase`]), the planar nodal
+//! vectors ([`PlanarOnly`]); the keys it does not take (`base.mode` other
+//! than `"fixed"`, `solver.high_frequency_dissipation > 0`,
+//! `solver.transport = "paper_literal"`) are refused when it is made
+//! ([`crate::core::spatial::check_spatial_support`]).
+
+use super::command::{CommandOutcome, LengthGoal, LengthGoalError};
+use super::{BaseCommandError, CommandError, PlanarSimulation, SolverError, StepInfo};
+use crate::core::linalg::LinearSolverKind;
+use crate::core::params::{ParamError, Params};
+use crate::core::snapshot::{Phase, Snapshot};
+use crate::core::spatial::{Model, SpatialSimulation};
+
+/// A request only the planar model answers, made of a spatial
+/// [`Simulation`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "`{what}` is a method of the planar model only (the nodal vectors (x, y, theta) per node); \
+     this simulation runs solver.model = \"spatial\": read its state from the snapshot \
+     (`write_snapshot`: positions, `out_of_plane` rotations, momenta) instead"
+)]
+pub struct PlanarOnly {
+    /// The method asked for.
+    pub what: &'static str,
+}
+
+#[derive(Debug, Clone)]
+enum Variant {
+    Planar(PlanarSimulation),
+    Spatial(Box<SpatialSimulation>),
+}
+
+/// A deploying beam integrated in time, in the model of its configuration
+/// (module docs).
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    model: Variant,
+}
+
+/// `match` on the variant, the same call on each.
+macro_rules! each {
+    ($self:expr, $sim:ident => $call:expr) => {
+        match &$self.model {
+            Variant::Planar($sim) => $call,
+            Variant::Spatial($sim) => $call,
+        }
+    };
+    (mut $self:expr, $sim:ident => $call:expr) => {
+        match &mut $self.model {
+            Variant::Planar($sim) => $call,
+            Variant::Spatial($sim) => $call,
+        }
+    };
+}
+
+impl Simulation {
+    /// The planar model's beam of length `deployment.initial_length`,
+    /// straight along x and moving with the phantom beam at the initial
+    /// applied speed ([`PlanarSimulation::new`]).
+    pub fn new(params: Params) -> Result<Self, ParamError> {
+        Ok(Self {
+            model: Variant::Planar(PlanarSimulation::new(params)?),
+        })
+    }
+
+    /// The simulation of a configuration in its model: `params` alone for
+    /// [`Model::Planar`] (as [`Self::new`]), `params` and the spatial keys
+    /// for [`Model::Spatial`], refused with the key named where the spatial
+    /// model does not take a setting yet.
+    pub fn of_model(params: Params, model: &Model) -> Result<Self, ParamError> {
+        match model {
+            Model::Planar => Self::new(params),
+            Model::Spatial(spatial) => Ok(Self {
+                model: Variant::Spatial(Box::new(SpatialSimulation::new(params, *spatial)?)),
+            }),
+        }
+    }
+
+    /// Whether this is the spatial model (`solver.model = "spatial"`).
+    pub fn is_spatial(&self) -> bool {
+        matches!(self.model, Variant::Spatial(_))
+    }
+
+    /// The spatial model's state, if this is it.
+    pub fn spatial(&self) -> Option<&SpatialSimulation> {
+        match &self.model {
+            Variant::Planar(_) => None,
+            Variant::Spatial(s) => Some(s),
+        }
+    }
+
+    /// Replaces the planar nodal configuration and momenta
+    /// ([`PlanarSimulation::set_state`]); refused in the spatial model.
+    pub fn set_state(&mut self, q: &[f64], p: &[f64]) -> Result<(), PlanarOnly> {
+        match &mut self.model {
+            Variant::Planar(sim) => {
+                sim.set_state(q, p);
+                Ok(())
+            }
+            Variant::Spatial(_) => Err(PlanarOnly { what: "set_state" }),
+        }
+    }
+
+    /// Chooses the planar model's linear solver
+    /// ([`PlanarSimulation::set_linear_solver`]). The spatial model always
+    /// solves its block-tridiagonal system by block elimination: it
+    /// accepts [`LinearSolverKind::BlockThomas`] and refuses another.
+    pub fn set_linear_solver(&mut self, kind: LinearSolverKind) -> Result<(), PlanarOnly> {
+        match &mut self.model {
+            Variant::Planar(sim) => {
+                sim.set_linear_solver(kind);
+                Ok(())
+            }
+            Variant::Spatial(_) if kind == LinearSolverKind::BlockThomas => Ok(()),
+            Variant::Spatial(_) => Err(PlanarOnly {
+                what: "set_linear_solver",
+            }),
+        }
+    }
+
+    pub fn linear_solver(&self) -> LinearSolverKind {
+        match &self.model {
+            Variant::Planar(sim) => sim.linear_solver(),
+            Variant::Spatial(_) => LinearSolverKind::BlockThomas,
+        }
+    }
+
+    /// Returns the beam, the drive and the hub to the initial state while
+    /// the clock goes on ([`PlanarSimulation::restart_keeping_clock`]; the
+    /// spatial model keeps the same: time, step count, command counts).
+    pub fn restart_keeping_clock(&mut self) {
+        each!(mut self, sim => sim.restart_keeping_clock())
+    }
+
+    /// The configuration's parameters (in the spatial model, those it
+    /// shares with the planar one: beam, drive, solver, x and y of gravity).
+    pub fn params(&self) -> &Params {
+        each!(self, sim => sim.params())
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        each!(self, sim => sim.time())
+    }
+
+    pub fn steps(&self) -> u64 {
+        each!(self, sim => sim.steps())
+    }
+
+    pub fn deployed_length(&self) -> f64 {
+        each!(self, sim => sim.deployed_length())
+    }
+
+    pub fn applied_speed(&self) -> f64 {
+        each!(self, sim => sim.applied_speed())
+    }
+
+    pub fn commanded_speed(&self) -> f64 {
+        each!(self, sim => sim.commanded_speed())
+    }
+
+    pub fn rejected_commands(&self) -> u64 {
+        each!(self, sim => sim.rejected_commands())
+    }
+
+    pub fn clamped_commands(&self) -> u64 {
+        each!(self, sim => sim.clamped_commands())
+    }
+
+    /// The planar nodal configuration `(x, y, theta)` per node, root
+    /// first; refused in the spatial model.
+    pub fn configuration(&self) -> Result<&[f64], PlanarOnly> {
+        match &self.model {
+            Variant::Planar(sim) => Ok(sim.configuration()),
+            Variant::Spatial(_) => Err(PlanarOnly {
+                what: "configuration",
+            }),
+        }
+    }
+
+    /// The planar nodal momenta per node, root first; refused in the
+    /// spatial model.
+    pub fn momenta(&self) -> Result<&[f64], PlanarOnly> {
+        match &self.model {
+            Variant::Planar(sim) => Ok(sim.momenta()),
+            Variant::Spatial(_) => Err(PlanarOnly { what: "momenta" }),
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        each!(self, sim => sim.phase())
+    }
+
+    /// Whether a deployment speed command is accepted (applied, or clamped
+    /// to `deployment.max_speed`) rather than refused: any finite value,
+    /// in both models ([`PlanarSimulation::accepts_speed_command`]).
+    pub fn accepts_speed_command(speed: f64) -> bool {
+        PlanarSimulation::accepts_speed_command(speed)
+    }
+
+    /// Changes the drive's limits from the next step on
+    /// ([`PlanarSimulation::set_drive_limits`]).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), ParamError> {
+        each!(mut self, sim => sim.set_drive_limits(max_speed, max_acceleration))
+    }
+
+    /// Sets the commanded deployment speed [m/s]
+    /// ([`PlanarSimulation::set_commanded_speed`]; the same rules in the
+    /// spatial model).
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
+        each!(mut self, sim => sim.set_commanded_speed(speed))
+    }
+
+    /// Drive to `target` [m] and stop there at rest
+    /// ([`PlanarSimulation::set_length_goal`]); refused in the spatial
+    /// model ([`LengthGoalError::SpatialModel`]).
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        match &mut self.model {
+            Variant::Planar(sim) => sim.set_length_goal(target, speed),
+            Variant::Spatial(_) => Err(LengthGoalError::SpatialModel { target }),
+        }
+    }
+
+    /// The length goal in force, if any (never one in the spatial model).
+    pub fn length_goal(&self) -> Option<LengthGoal> {
+        match &self.model {
+            Variant::Planar(sim) => sim.length_goal(),
+            Variant::Spatial(_) => None,
+        }
+    }
+
+    /// The hub's angle [rad] (0 for a fixed base, the spatial model's only).
+    pub fn hub_angle(&self) -> f64 {
+        match &self.model {
+            Variant::Planar(sim) => sim.hub_angle(),
+            Variant::Spatial(_) => 0.0,
+        }
+    }
+
+    /// The hub's applied rate [rad/s].
+    pub fn hub_rate(&self) -> f64 {
+        match &self.model {
+            Variant::Planar(sim) => sim.hub_rate(),
+            Variant::Spatial(_) => 0.0,
+        }
+    }
+
+    /// The hub rate in force [rad/s].
+    pub fn commanded_hub_rate(&self) -> f64 {
+        match &self.model {
+            Variant::Planar(sim) => sim.commanded_hub_rate(),
+            Variant::Spatial(_) => 0.0,
+        }
+    }
+
+    /// Sets the commanded hub rate [rad/s]
+    /// ([`PlanarSimulation::set_commanded_hub_rate`]); the spatial model's
+    /// base is fixed, so it refuses (and counts) every hub rate command as
+    /// a fixed base does.
+    pub fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, BaseCommandError> {
+        match &mut self.model {
+            Variant::Planar(sim) => sim.set_commanded_hub_rate(rate),
+            Variant::Spatial(sim) => Err(sim.refuse_hub_rate(rate)),
+        }
+    }
+
+    /// Advances the simulation by `solver.time_step`.
+    pub fn step(&mut self) -> Result<StepInfo, SolverError> {
+        each!(mut self, sim => sim.step())
+    }
+
+    /// The state after the last step.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut s = Snapshot::default();
+        self.write_snapshot(&mut s);
+        s
+    }
+
+    /// Writes the state after the last step into `out`, reusing its
+    /// buffers; the spatial model fills [`Snapshot::out_of_plane`] too.
+    pub fn write_snapshot(&self, out: &mut Snapshot) {
+        each!(self, sim => sim.write_snapshot(out))
+    }
+}

@@ -1,0 +1,263 @@
+//! The spatial model behind [`crate::core::Simulation`]: a configuration's
+//! parameters ([`Params`] and [`SpatialParams`]), its rod on the moving grid
+//! ([`SpatialDeployment`]) and the books of its last step, with the methods
+//! the planar model has (the step, the commands, the drive's limits, the
+//! restart, the snapshot).
+//!
+//! # What the snapshot holds ([`Snapshot`], written in `deploy::observe`)
+//!
+//! * Per node: `x`, `y` and (in [`Snapshot::out_of_plane`]) `z` and the
+//!   section's orientation as the unit quaternion the rod carries (turning
+//!   continuously, its sign not normalized). `theta` is the rotation about
+//!   z of the section normal's projection on the x-y plane, `atan2(n_y,
+//!   n_x)` in `(-pi, pi]` (for a rod in the plane: the planar angle).
+//! * Per node momenta: `px`, `py` the translational momenta (as the planar
+//!   ones); `ptheta` the z component of the node's spatial angular momentum
+//!   (the planar `ptheta` for a rod in the plane); z's momentum and the
+//!   other angular components are not in the snapshot.
+//! * Per element, in its section frame at the midpoint (the strains of
+//!   [`super::element`] on the current grid's element length): `C Gamma =
+//!   (axial_force, shear_force, lateral_shear_force)`, `D K =
+//!   (torsional_moment, lateral_bending_moment, bending_moment)`.
+//! * The tip: the tip node's pose, its material velocity (x, y) and the z
+//!   component of its spatial angular velocity.
+//! * The energies, the energy balance of the last step (its terms as the
+//!   planar ones; `hub_work` and `numerical_dissipation` are 0: the base is
+//!   fixed and the scheme conserving) and the guide's reaction: `(force x,
+//!   force y, moment z)` as the planar reaction, `(force z, moment x,
+//!   moment y)` in [`Snapshot::out_of_plane`].
+//!
+//! # Not yet in the spatial model
+//!
+//! A turning hub (`base.mode` other than `"fixed"`), the high-frequency
+//! dissipation (`solver.high_frequency_dissipation > 0`), the paper's
+//! literal transport (`solver.transport = "paper_literal"`): refused by
+//! [`check_spatial_support`] with the key named, when a configuration is
+//! loaded and when the simulation is made. Length goals: refused at the
+//! command (`LengthGoalError::SpatialModel`).
+
+use crate::core::dynamics::{
+    BaseCommandError, CommandError, CommandOutcome, SolverError, StepInfo,
+};
+use crate::core::grid::TransportModel;
+use crate::core::params::{BaseMode, ParamError, Params};
+use crate::core::snapshot::{Phase, Snapshot};
+
+use super::deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
+use super::dynamics::SpatialDynamicsError;
+use super::params::SpatialParams;
+
+/// The model a configuration asks for (`solver.model`, `"planar"` when
+/// absent).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Model {
+    /// The planar model: the configuration's [`Params`] are all there is.
+    Planar,
+    /// The spatial model: what it adds to the [`Params`].
+    Spatial(SpatialParams),
+}
+
+impl Model {
+    /// `solver.model`'s value: `"planar"` or `"spatial"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Model::Planar => "planar",
+            Model::Spatial(_) => "spatial",
+        }
+    }
+}
+
+/// Refuses, with the key named, a setting of `params` the spatial model
+/// does not take yet (module docs).
+pub fn check_spatial_support(params: &Params) -> Result<(), ParamError> {
+    let mode = params.base.mode;
+    if mode != BaseMode::Fixed {
+        return Err(ParamError {
+            key: "base.mode",
+            value: format!("\"{}\"", format!("{mode:?}").to_lowercase()),
+            accepted: "\"fixed\" with solver.model = \"spatial\" (a turning hub is in the \
+                       planar model only so far)"
+                .into(),
+        });
+    }
+    let chi = params.solver.high_frequency_dissipation;
+    if chi != 0.0 {
+        return Err(ParamError {
+            key: "solver.high_frequency_dissipation",
+            value: format!("{chi:?}"),
+            accepted: "0 (the conserving scheme) with solver.model = \"spatial\" (the \
+                       dissipative scheme is in the planar model only so far)"
+                .into(),
+        });
+    }
+    if params.solver.transport != TransportModel::RelativeToGrid {
+        return Err(ParamError {
+            key: "solver.transport",
+            value: "\"paper_literal\"".into(),
+            accepted: "\"relative_to_grid\" with solver.model = \"spatial\"".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The spatial model of a configuration, run in time (module docs).
+#[derive(Debug, Clone)]
+pub struct SpatialSimulation {
+    params: Params,
+    spatial: SpatialParams,
+    rod: SpatialDeployment,
+    /// The books of the last step (default before the first).
+    last: SpatialDeployStepInfo,
+}
+
+impl SpatialSimulation {
+    /// The rod of `deployment.initial_length` straight along the guide,
+    /// moving with the phantom beam at the initial applied speed.
+    pub fn new(params: Params, spatial: SpatialParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        spatial.validate()?;
+        check_spatial_support(&params)?;
+        let problem = SpatialDeploymentProblem::from_params(&params, &spatial);
+        let rod = SpatialDeployment::new(problem).map_err(invalid)?;
+        Ok(Self {
+            params,
+            spatial,
+            rod,
+            last: SpatialDeployStepInfo::default(),
+        })
+    }
+
+    /// The rod on the moving grid.
+    pub fn rod(&self) -> &SpatialDeployment {
+        &self.rod
+    }
+
+    pub fn spatial_params(&self) -> &SpatialParams {
+        &self.spatial
+    }
+
+    /// What the last step did (its energy balance, reaction, iterations).
+    pub fn last_step(&self) -> &SpatialDeployStepInfo {
+        &self.last
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn time(&self) -> f64 {
+        self.rod.time()
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.rod.steps()
+    }
+
+    pub fn deployed_length(&self) -> f64 {
+        self.rod.deployed_length()
+    }
+
+    pub fn applied_speed(&self) -> f64 {
+        self.rod.applied_speed()
+    }
+
+    pub fn commanded_speed(&self) -> f64 {
+        self.rod.commanded_speed()
+    }
+
+    pub fn rejected_commands(&self) -> u64 {
+        self.rod.rejected_commands()
+    }
+
+    pub fn clamped_commands(&self) -> u64 {
+        self.rod.clamped_commands()
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.rod.phase()
+    }
+
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
+        self.rod.set_commanded_speed(speed)
+    }
+
+    /// A hub rate command, refused and counted: the spatial model's base
+    /// is fixed.
+    pub(crate) fn refuse_hub_rate(&mut self, rate: f64) -> BaseCommandError {
+        self.rod.count_refused_command();
+        BaseCommandError::FixedBase { value: rate }
+    }
+
+    /// `deployment.max_speed`, `deployment.max_acceleration` from the next
+    /// step on, with the planar model's rules (refused with nothing changed
+    /// if the parameters would not validate).
+    pub fn set_drive_limits(
+        &mut self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        if let Some(v) = max_speed {
+            params.deployment.max_speed = v;
+        }
+        if let Some(a) = max_acceleration {
+            params.deployment.max_acceleration = a;
+        }
+        params.validate()?;
+        self.rod.set_drive(&params.deployment);
+        self.params = params;
+        Ok(())
+    }
+
+    /// The initial state again, the clock, the step count and the command
+    /// counts kept (as the planar model's).
+    pub fn restart_keeping_clock(&mut self) {
+        let problem = SpatialDeploymentProblem::from_params(&self.params, &self.spatial);
+        let mut fresh = SpatialDeployment::new(problem)
+            .expect("the parameters were validated when this simulation was made");
+        fresh.keep_clock_of(&self.rod);
+        self.rod = fresh;
+        self.last = SpatialDeployStepInfo::default();
+    }
+
+    /// Advances by `solver.time_step`; a refused step leaves the state
+    /// where it was.
+    pub fn step(&mut self) -> Result<StepInfo, SolverError> {
+        let info = self.rod.step()?;
+        self.last = info;
+        Ok(StepInfo {
+            newton_iterations: info.newton_iterations,
+            residual: info.residual,
+            sub_steps: info.sub_steps,
+            cuts: info.cuts,
+            released: info.released,
+            reached_target: false,
+        })
+    }
+
+    /// The state after the last step (module docs), reusing `out`'s buffers.
+    pub fn write_snapshot(&self, out: &mut Snapshot) {
+        self.rod.write_snapshot(&self.last, out);
+    }
+}
+
+/// The rod's refusal of a value the configuration's validation let pass,
+/// as a parameter error.
+fn invalid(e: SpatialDynamicsError) -> ParamError {
+    match e {
+        SpatialDynamicsError::Invalid {
+            what,
+            value,
+            accepted,
+        } => ParamError {
+            key: what,
+            value,
+            accepted: accepted.into(),
+        },
+        other => ParamError {
+            key: "solver.model",
+            value: "\"spatial\"".into(),
+            accepted: other.to_string(),
+        },
+    }
+}
