@@ -36,6 +36,10 @@ pub struct PlanarOnly {
     pub what: &'static str,
 }
 
+/// The planar state inline (its step reaches it through no further
+/// pointer), the spatial one boxed; a `Simulation` is made once per run and
+/// not moved in any loop, so the planar variant's size costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Variant {
     Planar(PlanarSimulation),
