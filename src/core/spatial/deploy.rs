@@ -107,8 +107,8 @@
 //! # Not here
 //!
 //! A turning hub, length goals, the high-frequency dissipation, the rotary
-//! transport term; the wiring into `Simulation`, the node and the outputs
-//! (`solver.model = "spatial"` stays refused there).
+//! transport term. (`core::Simulation` carries this rod as its spatial
+//! variant, [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
