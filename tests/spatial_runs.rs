@@ -154,8 +154,10 @@ fn simulate(config: &Path, name: &str, extra: &[&str]) -> (PathBuf, Vec<BoomStat
 
 /// The largest tip distance between the planar and the spatial recording
 /// of the in-plane boom at step `h` (every recorded state, the same
-/// times), and the largest tip sag.
-fn planar_against_spatial_recordings(h: f64) -> (f64, f64) {
+/// times), the largest tip sag, and the largest differences of the root
+/// element's bending moment and of the guide's reaction moment, each over
+/// its largest value (the in-plane resultants the two models share).
+fn planar_against_spatial_recordings(h: f64) -> (f64, f64, [f64; 2]) {
     let name = |model: &str| format!("in-plane-{model}-{}us", (h * 1e6).round());
     let planar_config = Boom::in_plane(false, h).write(&name("planar"));
     let spatial_config = Boom::in_plane(true, h).write(&name("spatial"));
@@ -164,7 +166,12 @@ fn planar_against_spatial_recordings(h: f64) -> (f64, f64) {
     assert_eq!(planar.len(), spatial.len(), "h = {h}");
     assert!(planar.len() as f64 >= 1.3 / h, "every step recorded");
     let (mut distance, mut sag) = (0.0f64, 0.0f64);
+    let (mut moment, mut reaction) = ([0.0f64; 2], [0.0f64; 2]);
     for (p, s) in planar.iter().zip(&spatial) {
+        moment[0] = moment[0].max((s.bending_moment[0] - p.bending_moment[0]).abs());
+        moment[1] = moment[1].max(p.bending_moment[0].abs());
+        reaction[0] = reaction[0].max((s.reaction_moment - p.reaction_moment).abs());
+        reaction[1] = reaction[1].max(p.reaction_moment.abs());
         assert_eq!(s.header.stamp, p.header.stamp);
         assert_eq!(
             s.deployed_length, p.deployed_length,
@@ -201,7 +208,11 @@ fn planar_against_spatial_recordings(h: f64) -> (f64, f64) {
         distance = distance.max(d);
         sag = sag.max(s.y[n].abs());
     }
-    (distance, sag)
+    (
+        distance,
+        sag,
+        [moment[0] / moment[1], reaction[0] / reaction[1]],
+    )
 }
 
 /// Planar in spatial, through `simulate --out`: the deployment from 0.5 m
@@ -216,7 +227,7 @@ fn planar_against_spatial_recordings(h: f64) -> (f64, f64) {
 /// and 3.88 per halving: second order), against a sag of 0.143 m.
 #[test]
 fn an_in_plane_spatial_recording_stays_in_the_plane_and_converges_to_the_planar_one() {
-    let runs: Vec<(f64, f64)> = [4e-3, 2e-3, 1e-3]
+    let runs: Vec<(f64, f64, [f64; 2])> = [4e-3, 2e-3, 1e-3]
         .iter()
         .map(|&h| planar_against_spatial_recordings(h))
         .collect();
@@ -231,6 +242,14 @@ fn an_in_plane_spatial_recording_stays_in_the_plane_and_converges_to_the_planar_
         "not converging at second order: {coarse:e}, {middle:e}, {fine:e}"
     );
     assert!(coarse < 1e-3 * sag, "{coarse:e} against a sag of {sag}");
+    // The snapshot's in-plane resultants mean what the planar ones mean
+    // (signs, axes): the root moment and the guide's reaction moment agree.
+    for (_, _, [moment, reaction]) in &runs {
+        assert!(
+            *moment < 1e-2 && *reaction < 1e-2,
+            "{moment:e} {reaction:e}"
+        );
+    }
 }
 
 /// The stiffer boom of the out-of-plane runs: EI_z = 100, EI_y = 60, GJ =
