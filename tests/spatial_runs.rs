@@ -224,7 +224,10 @@ fn planar_against_spatial_recordings(h: f64) -> (f64, f64, [f64; 2]) {
 /// tip paths' largest distance must fall at second order in the step: by
 /// 16 from 4 ms to 1 ms; more than 6 asserted (first order gives 4).
 /// Measured: 1.33e-6, 3.46e-7, 8.91e-8 m at h = 4, 2, 1 ms (ratios 3.83
-/// and 3.88 per halving: second order), against a sag of 0.143 m.
+/// and 3.88 per halving: second order), against a sag of 0.143 m; the root
+/// element's bending moment 1.0e-4, 2.8e-5, 7.4e-6 and the guide's
+/// reaction moment 1.7e-4, 8.0e-5, 2.4e-5 of their largest values (1e-3
+/// asserted: the snapshot's resultants carry the planar signs and axes).
 #[test]
 fn an_in_plane_spatial_recording_stays_in_the_plane_and_converges_to_the_planar_one() {
     let runs: Vec<(f64, f64, [f64; 2])> = [4e-3, 2e-3, 1e-3]
@@ -243,10 +246,11 @@ fn an_in_plane_spatial_recording_stays_in_the_plane_and_converges_to_the_planar_
     );
     assert!(coarse < 1e-3 * sag, "{coarse:e} against a sag of {sag}");
     // The snapshot's in-plane resultants mean what the planar ones mean
-    // (signs, axes): the root moment and the guide's reaction moment agree.
+    // (signs, axes): the root moment and the guide's reaction moment agree
+    // to the same discretization difference.
     for (_, _, [moment, reaction]) in &runs {
         assert!(
-            *moment < 1e-2 && *reaction < 1e-2,
+            *moment < 1e-3 && *reaction < 1e-3,
             "{moment:e} {reaction:e}"
         );
     }
