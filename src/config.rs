@@ -264,16 +264,22 @@ fn to_params_and_model(
             })?,
         };
     }
-    if doc.contains_key("tip") {
-        return Err(type_error(
-            "tip.mass",
-            "the spatial model carries no tip body yet".into(),
-            "no [tip] table with solver.model = \"spatial\" (the planar model carries one)",
-        ));
-    }
+    // The tip body turns about every axis here: its `[Jx, Jy, Jz]` are
+    // checked below, not by the planar rule (Jz only) of `Params`.
+    let tip = doc.remove("tip");
     let gravity = spatial_gravity(&mut doc)
         .map_err(|found| type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
-    let params = to_params(&doc, origin, text)?;
+    let mut params = to_params(&doc, origin, text)?;
+    if let Some(table) = tip {
+        let mut with_tip = toml::Table::new();
+        with_tip.insert("tip".into(), table);
+        let tip = to_params_tip(&with_tip, origin, text)?;
+        crate::core::spatial::check_spatial_tip(&tip).map_err(|source| ConfigError::Invalid {
+            origin: origin.to_string(),
+            source,
+        })?;
+        params.tip = Some(tip);
+    }
     check_spatial_support(&params).map_err(|source| {
         type_error(
             source.key,
@@ -340,31 +346,56 @@ fn spatial_gravity(doc: &mut toml::Table) -> Result<[f64; 3], String> {
     Ok([x, y, z])
 }
 
+/// The `[tip]` table of `doc` (a document holding only it) as
+/// [`crate::core::TipParams`], its type errors named as [`to_params`]'.
+fn to_params_tip(
+    doc: &toml::Table,
+    origin: &str,
+    text: Option<&str>,
+) -> Result<crate::core::TipParams, ConfigError> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct OnlyTip {
+        tip: crate::core::TipParams,
+    }
+    serde_path_to_error::deserialize(toml::Value::Table(doc.clone()))
+        .map(|only: OnlyTip| only.tip)
+        .map_err(|e| type_error_of(e, origin, text))
+}
+
+/// A deserialization error of a configuration document, naming the dotted
+/// key, what was found and what is accepted, and with `text` the line.
+fn type_error_of(
+    e: serde_path_to_error::Error<toml::de::Error>,
+    origin: &str,
+    text: Option<&str>,
+) -> ConfigError {
+    let key = e.path().to_string();
+    let message = quote_bounded(e.inner().message());
+    if key.is_empty() || key == "." {
+        return ConfigError::Schema {
+            origin: origin.to_string(),
+            message,
+        };
+    }
+    let where_ = text
+        .and_then(|t| line_of_key(t, &key))
+        .map(|line| format!(", line {line}"))
+        .unwrap_or_default();
+    ConfigError::Type {
+        origin: origin.to_string(),
+        where_,
+        accepted: accepted_for(&key).to_string(),
+        key,
+        message,
+    }
+}
+
 /// `doc` as [`Params`]; a type error names the dotted key, what was found
 /// and what is accepted, and with the file's `text` the line.
 fn to_params(doc: &toml::Table, origin: &str, text: Option<&str>) -> Result<Params, ConfigError> {
     let params: Params = serde_path_to_error::deserialize(toml::Value::Table(doc.clone()))
-        .map_err(|e| {
-            let key = e.path().to_string();
-            let message = quote_bounded(e.inner().message());
-            if key.is_empty() || key == "." {
-                return ConfigError::Schema {
-                    origin: origin.to_string(),
-                    message,
-                };
-            }
-            let where_ = text
-                .and_then(|t| line_of_key(t, &key))
-                .map(|line| format!(", line {line}"))
-                .unwrap_or_default();
-            ConfigError::Type {
-                origin: origin.to_string(),
-                where_,
-                accepted: accepted_for(&key).to_string(),
-                key,
-                message,
-            }
-        })?;
+        .map_err(|e| type_error_of(e, origin, text))?;
     params.validate().map_err(|source| ConfigError::Invalid {
         origin: origin.to_string(),
         source,
@@ -774,7 +805,7 @@ mod tests {
 
     /// `[tip]`: absent means no body and is not written out; the keys load
     /// from a file and by `--set`; bad values are refused naming the file
-    /// and the key; the spatial model refuses the table by name.
+    /// and the key; the spatial model takes `Jx`, `Jy` too.
     #[test]
     fn tip_body_keys_load_and_bad_values_are_refused_by_name() {
         let plain = load(None, &[]).unwrap();
@@ -827,14 +858,25 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("tip.mass"), "{e}");
+        // The spatial model takes Jx and Jy, and refuses what is not a
+        // finite number >= 0 by name.
         let mut spatial = SPATIAL_SETS.to_vec();
-        spatial.push("tip.mass=0.1");
-        let e = from_toml_str_model(DEFAULT_TOML, "d", &sets(&spatial)).unwrap_err();
-        let msg = e.to_string();
-        assert!(
-            msg.contains("`tip.mass`") && msg.contains("spatial model"),
-            "{msg}"
-        );
+        spatial.extend(["tip.mass=0.1", "tip.inertia=[1e-4, 2e-4, 3e-4]"]);
+        let c = from_toml_str(DEFAULT_TOML, "d", &sets(&spatial)).unwrap();
+        let tip = c.params.tip.unwrap();
+        assert_eq!((tip.mass, tip.inertia), (0.1, [1e-4, 2e-4, 3e-4]));
+        let again = from_toml_str(&c.toml_text, "again", &[]).unwrap();
+        assert_eq!((again.params, again.model), (c.params, c.model));
+        for (set, key) in [
+            ("tip.inertia=[-1e-4, 0.0, 0.0]", "tip.inertia"),
+            ("tip.mass=-1.0", "tip.mass"),
+            ("tip.mass=\"heavy\"", "tip.mass"),
+        ] {
+            let mut bad = spatial.clone();
+            bad.push(set);
+            let e = from_toml_str(DEFAULT_TOML, "d", &sets(&bad)).unwrap_err();
+            assert!(e.to_string().contains(key), "{set}: {e}");
+        }
     }
 
     #[test]

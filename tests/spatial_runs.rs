@@ -57,6 +57,8 @@ struct Boom {
     time_step: f64,
     duration: f64,
     newton_tolerance: f64,
+    /// A tip body: mass [kg], `[Jx, Jy, Jz]` [kg m^2].
+    tip: Option<(f64, [f64; 3])>,
 }
 
 impl Boom {
@@ -74,6 +76,7 @@ impl Boom {
             time_step,
             duration: 1.3,
             newton_tolerance: 1e-12,
+            tip: None,
         }
     }
 
@@ -112,6 +115,9 @@ impl Boom {
         );
         if self.spatial {
             text += "model = \"spatial\"\n";
+        }
+        if let Some((mass, [jx, jy, jz])) = self.tip {
+            text += &format!("[tip]\nmass = {mass:e}\ninertia = [{jx:e}, {jy:e}, {jz:e}]\n");
         }
         text
     }
@@ -280,6 +286,7 @@ fn out_of_plane_boom(time_step: f64) -> Boom {
         time_step,
         duration: 3.5,
         newton_tolerance: 1e-10,
+        tip: None,
     }
 }
 
@@ -496,4 +503,51 @@ fn what_the_spatial_model_does_not_take_yet_is_refused_by_name() {
     )
     .unwrap();
     assert!(sim.set_length_goal(0.8, None).is_ok());
+}
+
+/// A tip body (0.2 kg, `J = (1e-4, 2e-4, 3e-4)` kg m^2) on the
+/// out-of-plane boom: every recorded step's balance closes as without it,
+/// and the boom comes to rest where `boomsim static` puts it with the
+/// body's weight as a dead tip force (the static solver knows nothing of
+/// the body's dynamics). The body lowers the first lateral mode to about
+/// 20 rad/s, so the damping time is doubled to 20 ms (20 % of critical)
+/// for the stop's vibration to decay within the 1 s of hold as without the
+/// body (at 10 ms, 1.1e-3 of the deflection was left); measured 5.6e-5 of
+/// the deflection, 3e-4 asserted. The body's weight raises the droop as
+/// the linear cantilever says, by `1 + 8 m / (3 rhoA L) = 1.533` (a tip
+/// force's `F L^3 / 3 EI` over the weight's `w L^4 / 8 EI`): measured
+/// 1.532, 0.01 asserted.
+#[test]
+fn a_tip_body_out_of_the_plane_comes_to_rest_on_the_static_solution_with_its_weight() {
+    let mut boom = out_of_plane_boom(2e-3);
+    boom.tip = Some((0.2, [1e-4, 2e-4, 3e-4]));
+    boom.damping_time = 0.02;
+    let config = boom.write("tip-body");
+    let (_, states) = simulate(&config, "tip-body", &[]);
+    let (worst, held) = check_energy_balance(&states);
+    assert!(held > 400, "{held} held steps");
+    let last = states.last().unwrap();
+    let n = last.x.len() - 1;
+    let tip = [last.x[n], last.y[n], last.z[n]];
+    let reference = static_tip(&config);
+    let without = static_tip(&out_of_plane_boom(2e-3).write("tip-body-without"));
+    let deflection = (reference[1].powi(2) + reference[2].powi(2)).sqrt();
+    let distance = (0..3)
+        .map(|k| (tip[k] - reference[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    println!(
+        "tip body: worst step residual {worst:e}; tip {tip:?} against the static {reference:?} \
+         ({without:?} without the body): {:e} of the deflection",
+        distance / deflection
+    );
+    let ratio = reference[2] / without[2];
+    assert!(
+        (ratio - (1.0 + 8.0 * 0.2 / 3.0)).abs() < 0.01,
+        "the droop grew by {ratio}"
+    );
+    assert!(
+        distance < 3e-4 * deflection,
+        "{distance:e} m of {deflection:e} m"
+    );
 }

@@ -150,7 +150,7 @@ pub use dynamics::{
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
-pub use model::{check_spatial_support, Model, SpatialSimulation};
+pub use model::{check_spatial_support, check_spatial_tip, Model, SpatialSimulation};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{
     solve_spatial_static, SpatialElementForces, SpatialLoad, SpatialNodePose, SpatialStaticError,

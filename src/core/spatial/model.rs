@@ -35,12 +35,17 @@
 //! [`check_spatial_support`] with the key named, when a configuration is
 //! loaded and when the simulation is made. Length goals: refused at the
 //! command (`LengthGoalError::SpatialModel`).
+//!
+//! A tip body (`[tip]`: `mass`, `inertia = [Jx, Jy, Jz]` about the section
+//! axes at the tip) is carried by the rod's tip node
+//! ([`super::deploy`]); the static solve takes its weight as a dead tip
+//! force.
 
 use crate::core::dynamics::{
     BaseCommandError, CommandError, CommandOutcome, SolverError, StepInfo,
 };
 use crate::core::grid::TransportModel;
-use crate::core::params::{BaseMode, ParamError, Params};
+use crate::core::params::{BaseMode, ParamError, Params, TipParams};
 use crate::core::snapshot::{Phase, Snapshot};
 
 use super::deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
@@ -100,6 +105,39 @@ pub fn check_spatial_support(params: &Params) -> Result<(), ParamError> {
     Ok(())
 }
 
+/// Checks a tip body of the spatial model: `tip.mass` and each of
+/// `tip.inertia = [Jx, Jy, Jz]` finite and `>= 0` (the spatial rod turns
+/// the body about every axis; the planar rule, `Jz` only, does not apply).
+pub fn check_spatial_tip(tip: &TipParams) -> Result<(), ParamError> {
+    if !(tip.mass.is_finite() && tip.mass >= 0.0) {
+        return Err(ParamError {
+            key: "tip.mass",
+            value: format!("{:?}", tip.mass),
+            accepted: "a finite number >= 0 (kilograms)".into(),
+        });
+    }
+    if !tip.inertia.iter().all(|j| j.is_finite() && *j >= 0.0) {
+        return Err(ParamError {
+            key: "tip.inertia",
+            value: format!("{:?}", tip.inertia),
+            accepted: "[Jx, Jy, Jz], each a finite number >= 0 (kg m^2)".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Validates `params` of the spatial model: every shared key by the
+/// planar rules, the tip body by [`check_spatial_tip`], then what the
+/// spatial model does not take ([`check_spatial_support`]).
+fn validate_spatial(params: &Params) -> Result<(), ParamError> {
+    let mut shared = params.clone();
+    if let Some(tip) = shared.tip.take() {
+        check_spatial_tip(&tip)?;
+    }
+    shared.validate()?;
+    check_spatial_support(params)
+}
+
 /// The spatial model of a configuration, run in time (module docs).
 #[derive(Debug, Clone)]
 pub struct SpatialSimulation {
@@ -114,9 +152,8 @@ impl SpatialSimulation {
     /// The rod of `deployment.initial_length` straight along the guide,
     /// moving with the phantom beam at the initial applied speed.
     pub fn new(params: Params, spatial: SpatialParams) -> Result<Self, ParamError> {
-        params.validate()?;
+        validate_spatial(&params)?;
         spatial.validate()?;
-        check_spatial_support(&params)?;
         let problem = SpatialDeploymentProblem::from_params(&params, &spatial);
         let rod = SpatialDeployment::new(problem).map_err(invalid)?;
         Ok(Self {
@@ -203,7 +240,7 @@ impl SpatialSimulation {
         if let Some(a) = max_acceleration {
             params.deployment.max_acceleration = a;
         }
-        params.validate()?;
+        validate_spatial(&params)?;
         self.rod.set_drive(&params.deployment);
         self.params = params;
         Ok(())

@@ -100,7 +100,8 @@ impl SpatialParams {
 
 impl SpatialStaticProblem {
     /// The fully deployed spatial cantilever of a configuration under its
-    /// gravity (the counterpart of `StaticProblem::full_length`).
+    /// gravity, a tip body's weight as a dead tip force (the counterpart of
+    /// `StaticProblem::full_length`).
     pub fn full_length(params: &Params, spatial: &SpatialParams) -> Self {
         Self {
             section: spatial.section(&params.beam),
@@ -109,7 +110,9 @@ impl SpatialStaticProblem {
             elements: params.solver.elements,
             load: SpatialLoad {
                 gravity: spatial.gravity,
-                tip_force: [0.0; 3],
+                tip_force: params
+                    .tip
+                    .map_or([0.0; 3], |t| spatial.gravity.map(|g| t.mass * g)),
                 tip_moment: [0.0; 3],
             },
             tolerance: params.solver.newton_tolerance,
