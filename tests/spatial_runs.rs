@@ -20,16 +20,18 @@
 //!   where `boomsim static` (the static solver, an independent path)
 //!   puts it, `replay --check` re-simulates the recording bit for bit and
 //!   the CSV's `tip_z` is the recording's;
+//! * a length goal drives the spatial `Simulation` exactly as the planar
+//!   one (the same drive, called);
 //! * every setting the spatial model does not take yet is refused by the
 //!   command with the key named and what is accepted, and the planar-only
-//!   requests (a length goal, a hub rate, the planar nodal vectors) are
-//!   refused with typed errors.
+//!   requests (a hub rate, the planar nodal vectors) are refused with
+//!   typed errors.
 
 mod common;
 
 use std::path::{Path, PathBuf};
 
-use boomsim::core::{LengthGoalError, Simulation};
+use boomsim::core::LengthGoalError;
 use boomsim::record::{topic_names, Recording};
 use boomsim::wire::{BoomState, PoseStamped};
 use common::{boomsim, stderr, stdout, tmp_in};
@@ -452,8 +454,8 @@ fn assert_simulate_refuses(config: &Path, set: &str, key: &str, accepted: &str) 
 
 /// What the spatial model does not take yet: `base.mode` other than
 /// fixed, the high-frequency dissipation, the paper's literal transport
-/// (refused by the command, the key named); a length goal, a hub rate
-/// command, the planar nodal vectors (refused by the simulation with a
+/// (refused by the command, the key named); a hub rate command, the
+/// planar nodal vectors (refused by the simulation with a
 /// typed error; the hub rate counted as a refused command, as a fixed
 /// base's).
 #[test]
@@ -481,13 +483,6 @@ fn what_the_spatial_model_does_not_take_yet_is_refused_by_name() {
     let loaded = boomsim::config::load(Some(&config), &[]).unwrap();
     let mut sim = loaded.simulation().unwrap();
     assert!(sim.is_spatial());
-    let e = sim.set_length_goal(0.8, None).unwrap_err();
-    assert_eq!(e, LengthGoalError::SpatialModel { target: 0.8 });
-    assert!(
-        e.to_string().contains("spatial model") && e.to_string().contains("speed commands"),
-        "{e}"
-    );
-    assert_eq!(sim.length_goal(), None);
     let e = sim.set_commanded_hub_rate(0.5).unwrap_err();
     assert!(e.to_string().contains("base.mode"), "{e}");
     assert_eq!(sim.rejected_commands(), 1);
@@ -495,14 +490,65 @@ fn what_the_spatial_model_does_not_take_yet_is_refused_by_name() {
     assert!(e.to_string().contains("`configuration`"), "{e}");
     assert!(sim.momenta().is_err());
     assert!(sim.set_state(&[0.0; 39], &[0.0; 39]).is_err());
-    // The same configuration in the planar model takes the goal.
-    let planar = Boom::in_plane(false, 1e-3).write("refusals-planar");
-    let mut sim = Simulation::of_model(
-        boomsim::config::load(Some(&planar), &[]).unwrap().params,
-        &boomsim::config::Model::Planar,
-    )
-    .unwrap();
-    assert!(sim.set_length_goal(0.8, None).is_ok());
+}
+
+/// A length goal through `Simulation` in the spatial model: the drive is
+/// the planar model's (called, not copied), so the spatial run's lengths,
+/// applied and commanded speeds and the step of arrival are the planar
+/// run's of the same configuration bit for bit (the planar core, the
+/// oracle); a goal it cannot take is refused as the planar model refuses
+/// it, with the same error.
+#[test]
+fn a_length_goal_drives_the_spatial_simulation_as_the_planar_one() {
+    let load = |spatial: bool| {
+        let name = if spatial {
+            "goal-spatial"
+        } else {
+            "goal-planar"
+        };
+        let config = Boom::in_plane(spatial, 2e-3).write(name);
+        boomsim::config::load(Some(&config), &["deployment.speed=0.0".into()])
+            .unwrap()
+            .simulation()
+            .unwrap()
+    };
+    let (mut planar, mut spatial) = (load(false), load(true));
+    assert!(spatial.is_spatial() && !planar.is_spatial());
+    for sim in [&mut planar, &mut spatial] {
+        let e = sim.set_length_goal(2.0, None).unwrap_err();
+        assert!(matches!(e, LengthGoalError::OutsideTravel { .. }), "{e}");
+    }
+    let goals = [
+        planar.set_length_goal(0.8, Some(0.3)).unwrap(),
+        spatial.set_length_goal(0.8, Some(0.3)).unwrap(),
+    ];
+    assert_eq!(goals[0], goals[1]);
+    let mut arrived = None;
+    for step in 0..2000 {
+        let (a, b) = (planar.step().unwrap(), spatial.step().unwrap());
+        assert_eq!(a.reached_target, b.reached_target, "step {step}");
+        assert_eq!(
+            [
+                planar.deployed_length(),
+                planar.applied_speed(),
+                planar.commanded_speed()
+            ],
+            [
+                spatial.deployed_length(),
+                spatial.applied_speed(),
+                spatial.commanded_speed()
+            ],
+            "step {step}"
+        );
+        assert_eq!(planar.length_goal(), spatial.length_goal(), "step {step}");
+        if b.reached_target {
+            arrived = Some(step);
+            break;
+        }
+    }
+    assert!(arrived.is_some(), "the goal was not reached");
+    assert_eq!(spatial.deployed_length(), 0.8);
+    assert_eq!(spatial.length_goal(), None);
 }
 
 /// A tip body (0.2 kg, `J = (1e-4, 2e-4, 3e-4)` kg m^2) on the

@@ -86,15 +86,19 @@ pub enum LengthGoalError {
     },
     #[error("the root was released at full length: the drive no longer moves the beam")]
     Released,
-    #[error(
-        "length goal to {target} m refused: the spatial model (solver.model = \"spatial\") \
-         takes no length goals yet; accepted: deployment speed commands, or a goal to a run of \
-         the planar model"
-    )]
-    SpatialModel { target: f64 },
 }
 
 impl LengthGoal {
+    /// A goal of the given fields (the spatial model's, reported as this).
+    pub(crate) fn of_fields(target: f64, speed: f64, from_below: bool, passed_by: f64) -> Self {
+        LengthGoal {
+            target,
+            speed,
+            from_below,
+            passed_by,
+        }
+    }
+
     /// The speed the goal heads with from `length` [m/s]: its speed, signed
     /// toward the target (0 on it). Reported as the commanded speed.
     pub fn heading(&self, length: f64) -> f64 {
