@@ -10,10 +10,11 @@
 //! golden recordings replay unchanged). What the spatial model does not
 //! have yet is refused with a typed error naming what is accepted: a hub
 //! rate command (its base is fixed: [`BaseCommandError::FixedBase`]), the
-//! planar nodal vectors ([`PlanarOnly`]); the keys it does not take (`base.mode` other
-//! than `"fixed"`, `solver.high_frequency_dissipation > 0`,
-//! `solver.transport = "paper_literal"`) are refused when it is made
-//! ([`crate::core::spatial::check_spatial_support`]).
+//! planar nodal vectors ([`PlanarOnly`]); the keys it does not take
+//! (`base.mode` other than `"fixed"`, `solver.high_frequency_dissipation >
+//! 0`, `solver.transport = "paper_literal"`) are refused when it is made
+//! ([`crate::core::spatial::check_spatial_support`]). Length goals drive
+//! both models through the planar drive.
 
 use super::command::{CommandOutcome, LengthGoal, LengthGoalError};
 use super::{BaseCommandError, CommandError, PlanarSimulation, SolverError, StepInfo};
