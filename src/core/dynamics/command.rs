@@ -89,6 +89,16 @@ pub enum LengthGoalError {
 }
 
 impl LengthGoal {
+    /// A goal of the given fields (the spatial model's, reported as this).
+    pub(crate) fn of_fields(target: f64, speed: f64, from_below: bool, passed_by: f64) -> Self {
+        LengthGoal {
+            target,
+            speed,
+            from_below,
+            passed_by,
+        }
+    }
+
     /// The speed the goal heads with from `length` [m/s]: its speed, signed
     /// toward the target (0 on it). Reported as the commanded speed.
     pub fn heading(&self, length: f64) -> f64 {
