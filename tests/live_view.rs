@@ -32,7 +32,7 @@ use boomsim::core::{Simulation, Snapshot};
 use boomsim::live::{LiveOptions, LiveServer, BACKLOG};
 use boomsim::record::{RecordOptions, RunMetadata};
 use boomsim::run::{
-    CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
+    Command, CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
 };
 use boomsim::wire::{
     convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames, WireError,
@@ -46,8 +46,9 @@ struct ScriptedSink {
 }
 
 impl LiveSink for ScriptedSink {
-    fn command(&mut self, time: f64, target: CommandTarget, value: f64) {
-        self.recorded.push((time, target, value));
+    fn command(&mut self, time: f64, command: Command) {
+        self.recorded
+            .push((time, command.target(), command.value()));
     }
     fn wants_state(&self, _snap: &Snapshot, last: bool) -> bool {
         !last
@@ -60,13 +61,13 @@ impl LiveSink for ScriptedSink {
         // Once, before any state, with the one world -> boom_base transform.
         assert_eq!((self.step, time, msg.transforms.len()), (0, 0.0, 1));
     }
-    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>) {
+    fn received(&mut self, out: &mut Vec<Command>) {
         let step = self.step;
         out.extend(
             self.script
                 .iter()
                 .filter(|(at, _, _)| *at == step)
-                .map(|&(_, t, v)| (t, v)),
+                .map(|&(_, t, v)| Command::new(t, v)),
         );
     }
 }

@@ -2011,3 +2011,41 @@ fn set_parameters_atomically_sets_all_or_none() {
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
 }
+
+/// Issue 20: the node's range of a parameter that mirrors the
+/// configuration (`deployment.max_speed`, 0.001..10 m/s) was checked by
+/// `boomsim node`'s front end only, so a library call of
+/// `boomsim::node::run` with `--set deployment.max_speed=20` started a node
+/// whose own parameter services refuse that value. Refused now by the
+/// node's start, before any DDS participant is opened, naming the key and
+/// the accepted range (the oracle: the parameter table's row, the message
+/// `boomsim node` gives for the same configuration). Before the fix the
+/// call ran the node to its `stop_time` and returned a summary.
+#[test]
+fn a_library_node_run_refuses_a_configuration_beyond_the_nodes_range() {
+    if !in_private_netns("a_library_node_run_refuses_a_configuration_beyond_the_nodes_range") {
+        return;
+    }
+    let mut sets = sets(&[]);
+    sets.push("deployment.max_speed=20.0".to_owned());
+    let config = boomsim::config::load(None, &sets).unwrap();
+    let request = boomsim::node::NodeRequest {
+        stop_time: Some(0.01),
+        ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=refused".into()],
+        ..Default::default()
+    };
+    let env = |k: &str| (k == "ROS_DOMAIN_ID").then(|| DOMAIN.to_string());
+    let settings = boomsim::node::NodeSettings::resolve(&request, &env).unwrap();
+    let stop = boomsim::run::StopFlag::manual();
+    let refused = boomsim::node::run(&config, &settings, None, &stop);
+    let e = match refused {
+        Err(e) => boomsim::error_text(&e),
+        Ok(summary) => panic!("the node ran to t = {} s", summary.final_time),
+    };
+    assert!(
+        e.contains("deployment.max_speed")
+            && e.contains("from 0.001 to 10.0 m/s")
+            && e.contains("20.0"),
+        "{e}"
+    );
+}

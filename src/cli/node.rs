@@ -91,11 +91,11 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     // Everything that can be refused is checked before the network is touched.
     let settings = NodeSettings::resolve(&args.request(), &|k| std::env::var(k).ok())?;
     let loaded = args.config.load()?;
+    // Refused before the live view or the recording is opened (the node's
+    // start checks it again, for library callers).
     boomsim::node::settings::check_configuration(&loaded.params, &loaded.source)?;
-    let params = loaded.params;
-    let extra = boomsim::node::params::config_parameters(&params);
-    let sim = boomsim::core::Simulation::new(params.clone())
-        .with_context(|| format!("configuration {}", loaded.source))?;
+    let params = &loaded.params;
+    let extra = boomsim::node::params::config_parameters(params);
     // Opened before the network: an unwritable path fails first.
     let recorder = match &settings.record {
         Some(path) => Some(boomsim::run::CrashSafeRecorder::create_for_node(
@@ -123,7 +123,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
             super::live_args::config_parameters(&loaded.toml_text, Vec::new()),
         ),
     )?;
-    let summary = boomsim::node::run_with_live(sim, &settings, &extra, recorder, live, &stop)?;
+    let summary = boomsim::node::run_with_live(&loaded, &settings, recorder, live, &stop)?;
     super::note!(
         "boomsim node: stopped at t = {:.6} s after {} steps; {} commands received \
          ({} refused, {} clamped, {} watchdog stops){}",

@@ -12,8 +12,8 @@ use foxglove::websocket::{
     ServerListener, SetParametersResponder,
 };
 
-use super::{LiveCommand, MAX_PENDING_COMMANDS};
-use crate::run::CommandTarget;
+use super::MAX_PENDING_COMMANDS;
+use crate::run::{Command, CommandTarget};
 use crate::wire::{Float64, RosMessage, Topic, TopicNames};
 
 /// Why a client message was refused.
@@ -152,7 +152,7 @@ impl std::fmt::Display for LiveCounts {
 pub(super) struct Inbox {
     names: TopicNames,
     accept_commands: bool,
-    pending: Mutex<VecDeque<LiveCommand>>,
+    pending: Mutex<VecDeque<Command>>,
     received: AtomicU64,
     accepted: AtomicU64,
     refused: [AtomicU64; 6],
@@ -250,7 +250,7 @@ impl Inbox {
                 ),
             );
         }
-        pending.push_back(LiveCommand { target, value });
+        pending.push_back(Command::new(target, value));
         self.accepted.fetch_add(1, Ordering::Relaxed);
         Ok(())
     }
@@ -274,7 +274,7 @@ impl Inbox {
         }
     }
 
-    pub(super) fn drain_into(&self, out: &mut Vec<LiveCommand>) {
+    pub(super) fn drain_into(&self, out: &mut Vec<Command>) {
         let mut pending = self.pending.lock().unwrap_or_else(|p| p.into_inner());
         out.extend(pending.drain(..));
     }

@@ -99,7 +99,7 @@ use std::time::Duration;
 use foxglove::websocket::{Capability, Parameter, ParameterHandler};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
-use crate::run::CommandTarget;
+use crate::run::{Command, CommandTarget};
 use crate::wire::topics::{Topic, TopicNames, TOPICS};
 use crate::wire::{self, convert, StepEncoding, WireError};
 
@@ -171,14 +171,6 @@ pub enum LiveError {
     Bind { addr: SocketAddr, reason: String },
     #[error("live view: no channel for topic `{topic}`: {reason}")]
     Channel { topic: String, reason: String },
-}
-
-/// A command received from a client, in arrival order.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LiveCommand {
-    pub target: CommandTarget,
-    /// As received (NaN and over-limit values included: the core decides).
-    pub value: f64,
 }
 
 /// The running server (see the module docs).
@@ -380,26 +372,22 @@ impl LiveServer {
 
     /// Sends a command as the recording holds it (handed to the core at
     /// `log_time` [ns], raw value) on its topic.
-    pub fn publish_command(
-        &mut self,
-        log_time: u64,
-        target: CommandTarget,
-        value: f64,
-    ) -> Result<(), WireError> {
-        let topic = match target {
+    pub fn publish_command(&mut self, log_time: u64, command: Command) -> Result<(), WireError> {
+        let topic = match command.target() {
             CommandTarget::DeploySpeed => Topic::DeploySpeed,
             CommandTarget::HubRate => Topic::BaseRate,
         };
         if self.channels[topic.index()].has_sinks() {
-            wire::encode_into(&convert::float64_command(value), &mut self.buf)?;
+            wire::encode_into(&convert::float64_command(command.value()), &mut self.buf)?;
             self.send(topic, log_time, &self.buf);
         }
         Ok(())
     }
 
     /// Moves the commands received since the last call into `out`, in
-    /// arrival order.
-    pub fn take_commands(&self, out: &mut Vec<LiveCommand>) {
+    /// arrival order, raw as received (NaN and over-limit values included:
+    /// the core decides).
+    pub fn take_commands(&self, out: &mut Vec<Command>) {
         self.inbox.drain_into(out);
     }
 

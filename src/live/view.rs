@@ -9,10 +9,10 @@
 use crate::wire::Topic;
 use std::sync::{Arc, Mutex};
 
-use super::{LiveCommand, LiveCounts, LiveServer};
+use super::{LiveCounts, LiveServer};
 use crate::core::Snapshot;
 use crate::record::{RecordEvery, StateSampler};
-use crate::run::{CommandTarget, LiveSink};
+use crate::run::{Command, LiveSink};
 use crate::wire::{sim_time_nanos, StepEncoding, WireError};
 
 /// A live server fed by an offline run; shared so that the front end can
@@ -23,7 +23,6 @@ pub struct LiveView(Arc<Mutex<ViewInner>>);
 struct ViewInner {
     server: Option<LiveServer>,
     sampler: StateSampler,
-    commands: Vec<LiveCommand>,
     /// The first message that could not be encoded (it is then skipped).
     error: Option<String>,
 }
@@ -34,7 +33,6 @@ impl LiveView {
         LiveView(Arc::new(Mutex::new(ViewInner {
             server: Some(server),
             sampler: StateSampler::new(every),
-            commands: Vec::new(),
             error: None,
         })))
     }
@@ -71,11 +69,11 @@ impl LiveView {
 }
 
 impl LiveSink for LiveView {
-    fn command(&mut self, time: f64, target: CommandTarget, value: f64) {
+    fn command(&mut self, time: f64, command: Command) {
         let mut inner = self.inner();
         let ViewInner { server, error, .. } = &mut *inner;
         if let Some(s) = server.as_mut() {
-            if let Err(e) = s.publish_command(sim_time_nanos(time), target, value) {
+            if let Err(e) = s.publish_command(sim_time_nanos(time), command) {
                 error.get_or_insert(e.to_string());
             }
         }
@@ -121,14 +119,9 @@ impl LiveSink for LiveView {
         }
     }
 
-    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>) {
-        let mut inner = self.inner();
-        let ViewInner {
-            server, commands, ..
-        } = &mut *inner;
-        if let Some(s) = server.as_ref() {
-            s.take_commands(commands);
-            out.extend(commands.drain(..).map(|c| (c.target, c.value)));
+    fn received(&mut self, out: &mut Vec<Command>) {
+        if let Some(s) = self.inner().server.as_ref() {
+            s.take_commands(out);
         }
     }
 }

@@ -62,8 +62,6 @@ mod status;
 
 use std::time::{Duration, Instant};
 
-use ros2_client::ParameterValue;
-
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
@@ -74,7 +72,7 @@ use dds::{DdsSettings, RosIo};
 use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
-use crate::live::{LiveCommand, LiveServer};
+use crate::live::LiveServer;
 use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
@@ -87,6 +85,12 @@ pub enum NodeError {
     Dds(#[from] DdsError),
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
+    #[error("configuration {source_name}")]
+    Configuration {
+        source_name: String,
+        #[source]
+        error: crate::core::ParamError,
+    },
 }
 
 /// How a run ended.
@@ -125,29 +129,39 @@ enum Until {
     Resumed,
 }
 
-/// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
-/// long-running command uses) or `settings.stop_time`.
-/// `extra_parameters` are declared too (e.g. the boom's limits, read-only).
-pub fn run<S: Solver>(
-    sim: S,
+/// Runs the node on the boom of `config` until SIGINT/SIGTERM (`stop`,
+/// the [`StopFlag`] every long-running command uses) or
+/// `settings.stop_time`. The configuration is checked against the node's
+/// ranges of the parameters that mirror it
+/// ([`settings::check_configuration`]) before anything else, so that no
+/// caller can start a node the node's own parameter services would refuse;
+/// the boom's limits are declared as read-only parameters.
+pub fn run(
+    config: &crate::config::LoadedConfig,
     settings: &NodeSettings,
-    extra_parameters: &[(String, ParameterValue)],
     recorder: Option<CrashSafeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
-    run_with_live(sim, settings, extra_parameters, recorder, None, stop)
+    run_with_live(config, settings, recorder, None, stop)
 }
 
 /// As [`run`], serving the run to Foxglove on `live` as well (see the
 /// module docs); the server is stopped at the end.
-pub fn run_with_live<S: Solver>(
-    sim: S,
+pub fn run_with_live(
+    config: &crate::config::LoadedConfig,
     settings: &NodeSettings,
-    extra_parameters: &[(String, ParameterValue)],
     recorder: Option<CrashSafeRecorder>,
     live: Option<LiveServer>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
+    settings::check_configuration(&config.params, &config.source)?;
+    let extra_parameters = &params::config_parameters(&config.params);
+    let sim = crate::core::Simulation::new(config.params.clone()).map_err(|error| {
+        NodeError::Configuration {
+            source_name: config.source.clone(),
+            error,
+        }
+    })?;
     let time_step = sim.time_step();
     let io = RosIo::open(&DdsSettings {
         namespace: settings.namespace.clone(),
@@ -209,9 +223,8 @@ struct NodeLoop<'a, S: Solver> {
     /// Commands received (DDS, the live view) and not yet handed to the
     /// core.
     inbox: Inbox,
-    /// The live view, if any, and the commands taken from it.
+    /// The live view, if any.
     live: Option<LiveServer>,
-    live_commands: Vec<LiveCommand>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
     /// The pacing target in force (`real_time_factor`, settable).
@@ -259,7 +272,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             last_frozen_publish: start,
             inbox: Inbox::default(),
             live: None,
-            live_commands: Vec::new(),
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
@@ -285,12 +297,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
-        let Some(live) = self.live.as_ref() else {
-            return;
-        };
-        live.take_commands(&mut self.live_commands);
-        let commands = self.live_commands.drain(..);
-        (self.inbox.sink()).extend(commands.map(|c| Command::new(c.target, c.value)));
+        if let Some(live) = self.live.as_ref() {
+            live.take_commands(self.inbox.sink());
+        }
     }
 
     /// Takes in everything that came since the last call, whatever the
@@ -554,7 +563,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let mut handed = |command: Command| {
             recording.write(|r| r.command(boundary_time, command));
             if let Some(live) = live.as_mut() {
-                let _ = live.publish_command(t, command.target(), command.value());
+                let _ = live.publish_command(t, command);
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);

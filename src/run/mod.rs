@@ -167,7 +167,7 @@ impl RunObserver for () {
 pub trait LiveSink {
     /// A command handed to the core at simulated time `time` [s] (and
     /// recorded then), raw as handed over.
-    fn command(&mut self, time: f64, target: CommandTarget, value: f64);
+    fn command(&mut self, time: f64, command: Command);
     /// Whether the sink keeps the state `snap` (its rate asks for it; the
     /// first state always); `last`: the last state of the run, kept unless
     /// the sink has it already.
@@ -176,9 +176,9 @@ pub trait LiveSink {
     /// once for all its outputs (the bytes its recording holds), or the
     /// error that kept them from being encoded.
     fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>);
-    /// Moves the commands received since the last call into `out`, in
-    /// arrival order.
-    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>);
+    /// Moves the commands received since the last call into `out` (the
+    /// run's [`Inbox`]), in arrival order, raw as received.
+    fn received(&mut self, out: &mut Vec<Command>);
     /// The run's static transform (`/tf_static`), once at the start.
     fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage);
 }
@@ -257,9 +257,8 @@ pub struct OfflineRun {
     totals: RunTotals,
     live: Option<Box<dyn LiveSink>>,
     pacer: Option<Pacer>,
-    /// Commands taken from the live sink at a boundary (kept allocated),
-    /// waiting in the inbox until they are handed over.
-    incoming: Vec<(CommandTarget, f64)>,
+    /// Commands taken from the live sink at a boundary, waiting until
+    /// they are handed over.
     inbox: Inbox,
     /// The messages of the last state handed out and their encoding,
     /// refilled once per state for the recorder and the live sink.
@@ -282,7 +281,6 @@ impl OfflineRun {
             totals: RunTotals::default(),
             live: None,
             pacer: None,
-            incoming: Vec::new(),
             inbox: Inbox::default(),
             out: PublishedStep::default(),
         }
@@ -379,7 +377,7 @@ impl OfflineRun {
         if let Some(live) = self.live.as_mut() {
             live.static_frames(snap.time, &tf_static);
             for &(time, command) in &initial_commands {
-                live.command(time, command.target(), command.value());
+                live.command(time, command);
             }
         }
         self.hand_out_state(&snap, false)?;
@@ -463,7 +461,7 @@ impl OfflineRun {
                         }
                     }
                     if let Some(l) = live.as_mut() {
-                        l.command(now, command.command.target(), command.command.value());
+                        l.command(now, command.command);
                     }
                 }
                 observer.command(command, &outcome);
@@ -472,9 +470,7 @@ impl OfflineRun {
         let Some(live) = self.live.as_mut() else {
             return Ok(());
         };
-        live.received(&mut self.incoming);
-        let commands = self.incoming.drain(..);
-        (self.inbox.sink()).extend(commands.map(|(target, value)| Command::new(target, value)));
+        live.received(self.inbox.sink());
         let (recorder, totals) = (&mut self.recorder, &mut self.totals);
         let mut result = Ok(());
         self.inbox.hand_over(&mut self.sim, |command, outcome| {
@@ -484,7 +480,7 @@ impl OfflineRun {
             if let (Some(r), true) = (recorder.as_mut(), result.is_ok()) {
                 result = r.command(now, command);
             }
-            live.command(now, command.target(), command.value());
+            live.command(now, command);
             let scheduled = ScheduledCommand {
                 log_time: sim_time_nanos(now),
                 command,
