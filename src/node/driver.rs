@@ -23,53 +23,10 @@
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{LengthGoal, LengthGoalError, Snapshot, SolverError};
-use crate::run::{Command, CommandRefusal, CommandSink, Inbox};
+use crate::core::{LengthGoal, Snapshot, SolverError};
+use crate::run::{Command, CommandRefusal, Inbox, Solver};
 
 use super::args::LogLevel;
-
-/// What the driver needs from the solver core, besides taking commands
-/// ([`CommandSink`]: a speed applied, clamped or refused, the previous one
-/// staying; a hub rate likewise, refused by a base that takes none).
-pub trait Solver: CommandSink {
-    /// The commanded speed in force [m/s].
-    fn commanded_speed(&self) -> f64;
-    /// One fixed step, returning how many times it was cut; `Err` on a
-    /// failure step cutting could not fix, after which the state is the
-    /// last good one.
-    fn step(&mut self) -> Result<u32, SolverError>;
-    /// Simulated time [s].
-    fn time(&self) -> f64;
-    /// Steps completed.
-    fn steps(&self) -> u64;
-    /// Fixed step h [s].
-    fn time_step(&self) -> f64;
-    fn write_snapshot(&self, snap: &mut Snapshot);
-    /// Gravity in the model plane [m/s^2] (the orientation of
-    /// `/tf_static`, [`crate::wire::frames`]).
-    fn gravity(&self) -> [f64; 2];
-    /// Back to the initial state, the clock going on (`~/reset`).
-    fn restart_keeping_clock(&mut self);
-    /// New drive limits [m/s], [m/s^2] (a run-time parameter set); the
-    /// reason if the core refuses them.
-    fn set_drive_limits(
-        &mut self,
-        max_speed: Option<f64>,
-        max_acceleration: Option<f64>,
-    ) -> Result<(), String>;
-    /// Drive to a length and stop there (`~/deploy_to`); the core's rules.
-    fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError>;
-    /// Whether a length goal is in force.
-    fn has_length_goal(&self) -> bool;
-    /// Applied speed [m/s].
-    fn applied_speed(&self) -> f64;
-    /// Deployed length now [m].
-    fn deployed_length(&self) -> f64;
-}
 
 /// Counters of the command input since the start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -502,8 +459,8 @@ impl<S: Solver> Driver<S> {
             return Advance::Frozen;
         }
         match self.sim.step() {
-            Ok(cuts) => {
-                self.step_cuts += u64::from(cuts);
+            Ok(info) => {
+                self.step_cuts += u64::from(info.cuts);
                 let publish = self.sim.steps().is_multiple_of(self.settings.publish_every);
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
@@ -530,7 +487,8 @@ impl<S: Solver> Driver<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{BaseCommandError, CommandError};
+    use crate::core::{BaseCommandError, CommandError, LengthGoalError, StepInfo};
+    use crate::run::CommandSink;
 
     /// A kinematic stand-in: length grows with the commanded speed.
     struct Kinematic {
@@ -596,7 +554,7 @@ mod tests {
         fn commanded_speed(&self) -> f64 {
             self.commanded
         }
-        fn step(&mut self) -> Result<u32, SolverError> {
+        fn step(&mut self) -> Result<StepInfo, SolverError> {
             if self.fail_at == Some(self.step + 1) {
                 return Err(SolverError::NewtonFailure {
                     time: self.t,
@@ -609,7 +567,7 @@ mod tests {
             self.t += 0.01;
             self.step += 1;
             self.length += 0.01 * self.commanded;
-            Ok(0)
+            Ok(StepInfo::default())
         }
         fn time(&self) -> f64 {
             self.t

@@ -44,7 +44,6 @@
 //! clamped, counted and recorded as DDS commands are.
 
 pub mod args;
-mod core_impl;
 pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
@@ -62,10 +61,11 @@ mod status;
 
 use std::time::{Duration, Instant};
 
+pub use crate::run::Solver;
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
-pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
+pub use driver::{Advance, CommandStats, Driver, DriverSettings};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};

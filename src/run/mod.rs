@@ -105,6 +105,7 @@ pub mod pace;
 pub mod playlist;
 pub mod recording;
 pub mod schedule;
+pub mod solver;
 mod stop;
 
 use std::time::{Duration, Instant};
@@ -123,6 +124,7 @@ pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
 };
+pub use solver::Solver;
 pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
 
 /// Whether the loop goes on after an observer saw a state.
@@ -186,12 +188,8 @@ pub trait LiveSink {
 /// The static transform of an offline run (`/tf_static`: the default
 /// mount, `world` -> the position frame, see [`crate::wire::frames`]), what
 /// its recording and its live view carry.
-pub fn static_frames_of(sim: &Simulation, snap: &Snapshot) -> crate::wire::TFMessage {
-    static_frames(
-        &crate::wire::Mount::default(),
-        sim.params().environment.gravity,
-        snap,
-    )
+pub fn static_frames_of(sim: &impl Solver, snap: &Snapshot) -> crate::wire::TFMessage {
+    static_frames(&crate::wire::Mount::default(), sim.gravity(), snap)
 }
 
 /// The static transform of a run whose boom is mounted at `mount`, with
@@ -244,9 +242,11 @@ pub struct RunTotals {
     pub wall: Duration,
 }
 
-/// An offline run (see the module docs).
-pub struct OfflineRun {
-    sim: Simulation,
+/// An offline run (see the module docs) of the core `S` (the real
+/// [`Simulation`], or a stand-in of it through the run's view of the
+/// core, [`Solver`]).
+pub struct OfflineRun<S: Solver = Simulation> {
+    sim: S,
     schedule: CommandSchedule,
     recorder: Option<CrashSafeRecorder>,
     steps: u64,
@@ -268,9 +268,18 @@ pub struct OfflineRun {
 /// Steps between two progress reports of an [`OfflineRun`].
 pub const PROGRESS_EVERY: u64 = 256;
 
-impl OfflineRun {
+impl OfflineRun<Simulation> {
+    /// The steps `solver.duration` asks for: at least one, at most
+    /// [`crate::core::MAX_OFFLINE_STEPS`] (a run that cannot finish, or one
+    /// that runs nothing, is refused with both keys named).
+    pub fn steps_of_duration(params: &crate::core::Params) -> Result<u64, crate::core::ParamError> {
+        params.solver.offline_steps()
+    }
+}
+
+impl<S: Solver> OfflineRun<S> {
     /// A run of `steps` steps of `sim`, handed the commands of `schedule`.
-    pub fn new(sim: Simulation, schedule: CommandSchedule, steps: u64) -> OfflineRun {
+    pub fn new(sim: S, schedule: CommandSchedule, steps: u64) -> OfflineRun<S> {
         OfflineRun {
             sim,
             schedule,
@@ -287,39 +296,32 @@ impl OfflineRun {
     }
 
     /// Hands the run to `live` as well (see the module docs).
-    pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun {
+    pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun<S> {
         self.live = live;
         self
     }
 
     /// Paces the loop to `factor` times wall time (see the module docs);
     /// 0 runs as fast as it can (the default).
-    pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun {
+    pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun<S> {
         self.pacer = (factor > 0.0).then(|| Pacer::new(factor, 0.0, Instant::now()));
         self
     }
 
-    /// The steps `solver.duration` asks for: at least one, at most
-    /// [`crate::core::MAX_OFFLINE_STEPS`] (a run that cannot finish, or one
-    /// that runs nothing, is refused with both keys named).
-    pub fn steps_of_duration(params: &crate::core::Params) -> Result<u64, crate::core::ParamError> {
-        params.solver.offline_steps()
-    }
-
     /// Records the run (commands and states) with `recorder`.
-    pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun {
+    pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun<S> {
         self.recorder = recorder;
         self
     }
 
     /// Ends the loop (as [`RunEnd::Interrupted`]) once `stop` is raised.
-    pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun {
+    pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun<S> {
         self.stop = Some(stop);
         self
     }
 
     /// Reports the steps done to `progress` as the run goes.
-    pub fn with_progress(mut self, progress: impl FnMut(u64) + 'static) -> OfflineRun {
+    pub fn with_progress(mut self, progress: impl FnMut(u64) + 'static) -> OfflineRun<S> {
         self.progress = Some(Box::new(progress));
         self
     }
@@ -329,7 +331,7 @@ impl OfflineRun {
         self.steps
     }
 
-    pub fn sim(&self) -> &Simulation {
+    pub fn sim(&self) -> &S {
         &self.sim
     }
 
@@ -359,7 +361,8 @@ impl OfflineRun {
 
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
         let initial = self.schedule.initial();
-        let mut snap = self.sim.snapshot();
+        let mut snap = Snapshot::default();
+        self.sim.write_snapshot(&mut snap);
         let mut initial_commands: Vec<(f64, Command)> = Vec::new();
         if initial == 0 {
             initial_commands.push((0.0, Command::Speed(self.sim.commanded_speed())));
@@ -387,7 +390,7 @@ impl OfflineRun {
         if let Some(p) = self.pacer.as_mut() {
             *p = Pacer::new(p.factor(), self.sim.time(), Instant::now());
         }
-        let h = self.sim.params().solver.time_step;
+        let h = self.sim.time_step();
         for done in 0..self.steps {
             if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
                 return Ok(RunEnd::Interrupted);
@@ -525,8 +528,9 @@ impl OfflineRun {
 
     /// Finishes the recording (if any) with the final state; returns its
     /// counts and the simulation.
-    pub fn finish(mut self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
-        let last = self.sim.snapshot();
+    pub fn finish(mut self) -> Result<(S, Option<RecordSummary>), RecordError> {
+        let mut last = Snapshot::default();
+        self.sim.write_snapshot(&mut last);
         let recorded = self
             .recorder
             .as_ref()

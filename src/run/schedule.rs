@@ -28,11 +28,14 @@
 use std::path::PathBuf;
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{BaseCommandError, CommandError, LengthGoal, LengthGoalError, Simulation};
+use crate::core::{BaseCommandError, CommandError, LengthGoal, LengthGoalError};
 use crate::record::{ReadError, Recording};
 use crate::wire::{sim_time_nanos, Float64};
 
 use super::inbox::Command;
+use super::solver::Solver;
+#[cfg(doc)]
+use crate::core::Simulation;
 
 /// What a command sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -229,9 +232,9 @@ impl CommandSchedule {
     /// Hands to `sim` every length goal due before the step that starts
     /// now, in order, before [`CommandSchedule::apply_due`] hands over the
     /// commands of the same time; `on_goal` sees each with its outcome.
-    pub fn apply_due_goals(
+    pub fn apply_due_goals<S: Solver>(
         &mut self,
-        sim: &mut Simulation,
+        sim: &mut S,
         mut on_goal: impl FnMut(&ScheduledGoal, Result<LengthGoal, LengthGoalError>),
     ) {
         let now = sim_time_nanos(sim.time());
@@ -357,9 +360,9 @@ impl CommandSchedule {
     /// sees each with its index in the schedule and the outcome of
     /// `set_commanded_speed` or `set_commanded_hub_rate`. Call it before
     /// every [`Simulation::step`].
-    pub fn apply_due(
+    pub fn apply_due<S: Solver>(
         &mut self,
-        sim: &mut Simulation,
+        sim: &mut S,
         mut on_command: impl FnMut(usize, &ScheduledCommand, Result<CommandOutcome, CommandRefusal>),
     ) {
         let now = sim_time_nanos(sim.time());
@@ -380,6 +383,7 @@ mod tests {
     //! contract's own statement, not the schedule code).
     use super::*;
     use crate::config;
+    use crate::core::Simulation;
     use crate::wire::{convert, BoomState};
 
     fn sim() -> Simulation {
