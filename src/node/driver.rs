@@ -19,6 +19,15 @@
 //! ([`Inbox::hand_over`]) and reports what the core's [`CommandOutcome`]
 //! says; the commands it hands over at a boundary go, as it hands them
 //! over, to the recorder and the live view.
+//!
+//! It drives the core through the run's view of it ([`Solver`], the
+//! offline run's too). The watchdog and the verdicts' log lines stay here,
+//! with the node, because both are of the wall clock and of the transport:
+//! the watchdog stands in for a silent publisher (an offline run's commands
+//! come from a schedule or a GUI in simulated time, and nothing goes
+//! silent), and the lines go to `/rosout` at most once a wall second per
+//! kind; an offline run shows each verdict to its observer instead
+//! ([`crate::run::RunObserver::command`]).
 
 use std::time::{Duration, Instant};
 

@@ -1,6 +1,8 @@
 //! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
 //!
-//! [`OfflineRun`] owns the [`Simulation`], its [`CommandSchedule`], an
+//! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
+//! view of it, [`Solver`], which the node's driver uses too), its
+//! [`CommandSchedule`], an
 //! optional [`CrashSafeRecorder`] (the one recorder of every run, the
 //! node's too, [`recording`]: its flush policy is the run's clock's) and
 //! the number of steps to run. Its
