@@ -189,7 +189,7 @@ pub struct RosIo {
 /// counted by the core, as the refused NaN each becomes).
 #[derive(Debug, Default)]
 struct MalformedCommands {
-    log: super::driver::LogRateLimit,
+    log: crate::run::driver::LogRateLimit,
 }
 
 /// The ROS topic `name` of message type `M`, with the QoS of `which`.
@@ -507,7 +507,7 @@ impl RosIo {
                     "{topic} sample refused: {why} (accepted: {}); counted in \
                      rejected_commands{}",
                     wire::Float64Command::ACCEPTED,
-                    super::driver::suppressed_note(n)
+                    crate::run::driver::suppressed_note(n)
                 ),
             );
         }

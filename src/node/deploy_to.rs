@@ -72,9 +72,9 @@ use ros2_client::{ActionTypeName, Node, RmwRequestId};
 use serde::{Deserialize, Serialize};
 
 use super::args::LogLevel;
-use super::driver::Driver;
 use super::endpoint::{endpoint, topic_name, DdsError};
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
+use crate::run::driver::Driver;
 use crate::run::Solver;
 use crate::wire;
 

@@ -26,7 +26,7 @@
 //! * [`crate::settings`] (re-exported here with its `args`,
 //!   `param_table` and `params_file`): flags, `--ros-args`, `-p` and the
 //!   environment resolved into [`NodeSettings`], without DDS;
-//! * [`driver`]: commands, watchdog, stepping (no DDS);
+//! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the recording as the loop holds it (the run's
 //!   recorder and its first failure);
@@ -45,7 +45,6 @@
 pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
-pub mod driver;
 mod endpoint;
 pub mod params;
 pub mod recorder;
@@ -57,11 +56,11 @@ pub use crate::settings::{self, args, param_table, params_file};
 
 use std::time::{Duration, Instant};
 
+pub use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
 pub use crate::run::Solver;
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
-pub use driver::{Advance, CommandStats, Driver, DriverSettings};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};

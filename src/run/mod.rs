@@ -13,7 +13,7 @@
 //! is this loop's and the node's alike: both hand the commands that came
 //! from outside to the core, the recorder and the live view through the
 //! one [`Inbox::hand_over`] (the node through its
-//! [`crate::node::driver`]), and record with the one
+//! [`driver`]), and record with the one
 //! [`CrashSafeRecorder`].
 //!
 //! # The command contract
@@ -102,6 +102,7 @@
 //! DDS topics) waits in an [`Inbox`] until the next boundary.
 
 pub mod compare;
+pub mod driver;
 pub mod inbox;
 pub mod pace;
 pub mod playlist;

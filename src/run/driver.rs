@@ -1,6 +1,8 @@
-//! The node's clockwork, free of any transport: commands in, steps, what to
-//! publish when. The DDS layer ([`super::dds`]) feeds it received commands and
-//! publishes what it says; nothing here knows about ROS.
+//! The clockwork of a run on the wall clock (the node's), free of any
+//! transport: commands in, steps, what to publish when. The node's DDS
+//! layer (`crate::node::dds`) feeds it received commands and publishes
+//! what it says; nothing here knows about ROS, so it lives in the run's
+//! room, beside the offline loop, and builds without the `ros2` feature.
 //!
 //! Timing contract (what makes a run reproducible offline):
 //! * commands ([`Command`]: speeds and hub rates) received while step k
@@ -21,12 +23,12 @@
 //! over, to the recorder and the live view.
 //!
 //! It drives the core through the run's view of it ([`Solver`], the
-//! offline run's too). The watchdog and the verdicts' log lines stay here,
-//! with the node, because both are of the wall clock and of the transport:
-//! the watchdog stands in for a silent publisher (an offline run's commands
+//! offline run's too). The watchdog and the verdicts' rate-limited log
+//! lines are of the wall clock, so only the node's run uses them: the
+//! watchdog stands in for a silent publisher (an offline run's commands
 //! come from a schedule or a GUI in simulated time, and nothing goes
-//! silent), and the lines go to `/rosout` at most once a wall second per
-//! kind; an offline run shows each verdict to its observer instead
+//! silent), and the lines (for `/rosout`) come at most once a wall second
+//! per kind; an offline run shows each verdict to its observer instead
 //! ([`crate::run::RunObserver::command`]).
 
 use std::time::{Duration, Instant};
@@ -35,7 +37,7 @@ use crate::core::dynamics::CommandOutcome;
 use crate::core::{LengthGoal, Snapshot, SolverError};
 use crate::run::{Command, CommandRefusal, Inbox, Solver};
 
-use super::args::LogLevel;
+use crate::settings::args::LogLevel;
 
 /// Counters of the command input since the start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
