@@ -151,12 +151,12 @@ pub fn run_with_live(
 ) -> Result<RunSummary, NodeError> {
     settings::check_configuration(&config.params, &config.source)?;
     let extra_parameters = &params::config_parameters(&config.params);
-    let sim = crate::core::Simulation::new(config.params.clone()).map_err(|error| {
-        NodeError::Configuration {
+    let sim = config
+        .simulation()
+        .map_err(|error| NodeError::Configuration {
             source_name: config.source.clone(),
             error,
-        }
-    })?;
+        })?;
     let time_step = sim.time_step();
     let io = RosIo::open(&DdsSettings {
         namespace: settings.namespace.clone(),

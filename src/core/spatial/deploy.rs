@@ -212,9 +212,9 @@
 //!
 //! # Not here
 //!
-//! A turning hub, the high-frequency dissipation, the rotary
-//! transport term; the wiring into `Simulation`, the node and the outputs
-//! (`solver.model = "spatial"` stays refused there).
+//! A turning hub, the high-frequency dissipation, the rotary transport
+//! term. (`core::Simulation` carries this rod as its spatial variant,
+//! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
@@ -234,6 +234,9 @@ use super::element::{ElementState, SpatialSection};
 use super::goal::{self, SpatialLengthGoal};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
+
+/// The snapshot and the run-time settings `core::Simulation` reads and sets.
+mod observe;
 
 /// A uniform spatial rod deployed from a guide, and the settings of its
 /// time step.

@@ -138,6 +138,7 @@ pub(crate) mod element;
 pub mod goal;
 pub(crate) mod jet;
 pub(crate) mod linalg;
+pub mod model;
 pub mod params;
 pub(crate) mod rotation;
 pub mod statics;
@@ -151,6 +152,7 @@ pub use dynamics::{
 };
 pub use element::{SectionStrains, SpatialSection};
 pub use goal::SpatialLengthGoal;
+pub use model::{check_spatial_support, check_spatial_tip, Model, SpatialSimulation};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{
     solve_spatial_static, SpatialElementForces, SpatialLoad, SpatialNodePose, SpatialStaticError,
