@@ -26,7 +26,7 @@
 //! * [`crate::settings`] (re-exported here with its `args`,
 //!   `param_table` and `params_file`): flags, `--ros-args`, `-p` and the
 //!   environment resolved into [`NodeSettings`], without DDS;
-//! * [`driver`]: commands, watchdog, stepping (no DDS);
+//! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the recording as the loop holds it (the run's
 //!   recorder and its first failure);
@@ -42,11 +42,9 @@
 //! to the core at a boundary too; the commands a GUI sends are refused,
 //! clamped, counted and recorded as DDS commands are.
 
-mod core_impl;
 pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
-pub mod driver;
 mod endpoint;
 pub mod params;
 pub mod recorder;
@@ -58,19 +56,18 @@ pub use crate::settings::{self, args, param_table, params_file};
 
 use std::time::{Duration, Instant};
 
-use ros2_client::ParameterValue;
-
+pub use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
+pub use crate::run::Solver;
 pub use crate::wire::TopicNames;
 pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
-pub use driver::{Advance, CommandStats, Driver, DriverSettings, Solver};
 pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
 use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
-use crate::live::{LiveCommand, LiveServer};
+use crate::live::LiveServer;
 use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
@@ -83,6 +80,12 @@ pub enum NodeError {
     Dds(#[from] DdsError),
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
+    #[error("configuration {source_name}")]
+    Configuration {
+        source_name: String,
+        #[source]
+        error: crate::core::ParamError,
+    },
 }
 
 /// How a run ended.
@@ -121,29 +124,39 @@ enum Until {
     Resumed,
 }
 
-/// Runs the node until SIGINT/SIGTERM (`stop`, the [`StopFlag`] every
-/// long-running command uses) or `settings.stop_time`.
-/// `extra_parameters` are declared too (e.g. the boom's limits, read-only).
-pub fn run<S: Solver>(
-    sim: S,
+/// Runs the node on the boom of `config` until SIGINT/SIGTERM (`stop`,
+/// the [`StopFlag`] every long-running command uses) or
+/// `settings.stop_time`. The configuration is checked against the node's
+/// ranges of the parameters that mirror it
+/// ([`settings::check_configuration`]) before anything else, so that no
+/// caller can start a node the node's own parameter services would refuse;
+/// the boom's limits are declared as read-only parameters.
+pub fn run(
+    config: &crate::config::LoadedConfig,
     settings: &NodeSettings,
-    extra_parameters: &[(String, ParameterValue)],
     recorder: Option<CrashSafeRecorder>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
-    run_with_live(sim, settings, extra_parameters, recorder, None, stop)
+    run_with_live(config, settings, recorder, None, stop)
 }
 
 /// As [`run`], serving the run to Foxglove on `live` as well (see the
 /// module docs); the server is stopped at the end.
-pub fn run_with_live<S: Solver>(
-    sim: S,
+pub fn run_with_live(
+    config: &crate::config::LoadedConfig,
     settings: &NodeSettings,
-    extra_parameters: &[(String, ParameterValue)],
     recorder: Option<CrashSafeRecorder>,
     live: Option<LiveServer>,
     stop: &StopFlag,
 ) -> Result<RunSummary, NodeError> {
+    settings::check_configuration(&config.params, &config.source)?;
+    let extra_parameters = &params::config_parameters(&config.params);
+    let sim = config
+        .simulation()
+        .map_err(|error| NodeError::Configuration {
+            source_name: config.source.clone(),
+            error,
+        })?;
     let time_step = sim.time_step();
     let io = RosIo::open(&DdsSettings {
         namespace: settings.namespace.clone(),
@@ -205,9 +218,8 @@ struct NodeLoop<'a, S: Solver> {
     /// Commands received (DDS, the live view) and not yet handed to the
     /// core.
     inbox: Inbox,
-    /// The live view, if any, and the commands taken from it.
+    /// The live view, if any.
     live: Option<LiveServer>,
-    live_commands: Vec<LiveCommand>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
     /// The pacing target in force (`real_time_factor`, settable).
@@ -255,7 +267,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             last_frozen_publish: start,
             inbox: Inbox::default(),
             live: None,
-            live_commands: Vec::new(),
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
@@ -281,12 +292,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
-        let Some(live) = self.live.as_ref() else {
-            return;
-        };
-        live.take_commands(&mut self.live_commands);
-        let commands = self.live_commands.drain(..);
-        (self.inbox.sink()).extend(commands.map(|c| Command::new(c.target, c.value)));
+        if let Some(live) = self.live.as_ref() {
+            live.take_commands(self.inbox.sink());
+        }
     }
 
     /// Takes in everything that came since the last call, whatever the
@@ -550,7 +558,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let mut handed = |command: Command| {
             recording.write(|r| r.command(boundary_time, command));
             if let Some(live) = live.as_mut() {
-                let _ = live.publish_command(t, command.target(), command.value());
+                let _ = live.publish_command(t, command);
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);

@@ -1,6 +1,8 @@
 //! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
 //!
-//! [`OfflineRun`] owns the [`Simulation`], its [`CommandSchedule`], an
+//! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
+//! view of it, [`Solver`], which the node's driver uses too), its
+//! [`CommandSchedule`], an
 //! optional [`CrashSafeRecorder`] (the one recorder of every run, the
 //! node's too, [`recording`]: its flush policy is the run's clock's) and
 //! the number of steps to run. Its
@@ -11,7 +13,7 @@
 //! is this loop's and the node's alike: both hand the commands that came
 //! from outside to the core, the recorder and the live view through the
 //! one [`Inbox::hand_over`] (the node through its
-//! [`crate::node::driver`]), and record with the one
+//! [`driver`]), and record with the one
 //! [`CrashSafeRecorder`].
 //!
 //! # The command contract
@@ -100,11 +102,13 @@
 //! DDS topics) waits in an [`Inbox`] until the next boundary.
 
 pub mod compare;
+pub mod driver;
 pub mod inbox;
 pub mod pace;
 pub mod playlist;
 pub mod recording;
 pub mod schedule;
+pub mod solver;
 mod stop;
 
 use std::time::{Duration, Instant};
@@ -123,6 +127,7 @@ pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
 };
+pub use solver::Solver;
 pub use stop::{StopFlag, SECOND_SIGNAL_EXIT};
 
 /// Whether the loop goes on after an observer saw a state.
@@ -167,7 +172,7 @@ impl RunObserver for () {
 pub trait LiveSink {
     /// A command handed to the core at simulated time `time` [s] (and
     /// recorded then), raw as handed over.
-    fn command(&mut self, time: f64, target: CommandTarget, value: f64);
+    fn command(&mut self, time: f64, command: Command);
     /// Whether the sink keeps the state `snap` (its rate asks for it; the
     /// first state always); `last`: the last state of the run, kept unless
     /// the sink has it already.
@@ -176,9 +181,9 @@ pub trait LiveSink {
     /// once for all its outputs (the bytes its recording holds), or the
     /// error that kept them from being encoded.
     fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>);
-    /// Moves the commands received since the last call into `out`, in
-    /// arrival order.
-    fn received(&mut self, out: &mut Vec<(CommandTarget, f64)>);
+    /// Moves the commands received since the last call into `out` (the
+    /// run's [`Inbox`]), in arrival order, raw as received.
+    fn received(&mut self, out: &mut Vec<Command>);
     /// The run's static transform (`/tf_static`), once at the start.
     fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage);
 }
@@ -186,12 +191,8 @@ pub trait LiveSink {
 /// The static transform of an offline run (`/tf_static`: the default
 /// mount, `world` -> the position frame, see [`crate::wire::frames`]), what
 /// its recording and its live view carry.
-pub fn static_frames_of(sim: &Simulation, snap: &Snapshot) -> crate::wire::TFMessage {
-    static_frames(
-        &crate::wire::Mount::default(),
-        sim.params().environment.gravity,
-        snap,
-    )
+pub fn static_frames_of(sim: &impl Solver, snap: &Snapshot) -> crate::wire::TFMessage {
+    static_frames(&crate::wire::Mount::default(), sim.gravity(), snap)
 }
 
 /// The static transform of a run whose boom is mounted at `mount`, with
@@ -244,9 +245,11 @@ pub struct RunTotals {
     pub wall: Duration,
 }
 
-/// An offline run (see the module docs).
-pub struct OfflineRun {
-    sim: Simulation,
+/// An offline run (see the module docs) of the core `S` (the real
+/// [`Simulation`], or a stand-in of it through the run's view of the
+/// core, [`Solver`]).
+pub struct OfflineRun<S: Solver = Simulation> {
+    sim: S,
     schedule: CommandSchedule,
     recorder: Option<CrashSafeRecorder>,
     steps: u64,
@@ -257,9 +260,8 @@ pub struct OfflineRun {
     totals: RunTotals,
     live: Option<Box<dyn LiveSink>>,
     pacer: Option<Pacer>,
-    /// Commands taken from the live sink at a boundary (kept allocated),
-    /// waiting in the inbox until they are handed over.
-    incoming: Vec<(CommandTarget, f64)>,
+    /// Commands taken from the live sink at a boundary, waiting until
+    /// they are handed over.
     inbox: Inbox,
     /// The messages of the last state handed out and their encoding,
     /// refilled once per state for the recorder and the live sink.
@@ -269,9 +271,18 @@ pub struct OfflineRun {
 /// Steps between two progress reports of an [`OfflineRun`].
 pub const PROGRESS_EVERY: u64 = 256;
 
-impl OfflineRun {
+impl OfflineRun<Simulation> {
+    /// The steps `solver.duration` asks for: at least one, at most
+    /// [`crate::core::MAX_OFFLINE_STEPS`] (a run that cannot finish, or one
+    /// that runs nothing, is refused with both keys named).
+    pub fn steps_of_duration(params: &crate::core::Params) -> Result<u64, crate::core::ParamError> {
+        params.solver.offline_steps()
+    }
+}
+
+impl<S: Solver> OfflineRun<S> {
     /// A run of `steps` steps of `sim`, handed the commands of `schedule`.
-    pub fn new(sim: Simulation, schedule: CommandSchedule, steps: u64) -> OfflineRun {
+    pub fn new(sim: S, schedule: CommandSchedule, steps: u64) -> OfflineRun<S> {
         OfflineRun {
             sim,
             schedule,
@@ -282,46 +293,38 @@ impl OfflineRun {
             totals: RunTotals::default(),
             live: None,
             pacer: None,
-            incoming: Vec::new(),
             inbox: Inbox::default(),
             out: PublishedStep::default(),
         }
     }
 
     /// Hands the run to `live` as well (see the module docs).
-    pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun {
+    pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun<S> {
         self.live = live;
         self
     }
 
     /// Paces the loop to `factor` times wall time (see the module docs);
     /// 0 runs as fast as it can (the default).
-    pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun {
+    pub fn with_real_time_factor(mut self, factor: f64) -> OfflineRun<S> {
         self.pacer = (factor > 0.0).then(|| Pacer::new(factor, 0.0, Instant::now()));
         self
     }
 
-    /// The steps `solver.duration` asks for: at least one, at most
-    /// [`crate::core::MAX_OFFLINE_STEPS`] (a run that cannot finish, or one
-    /// that runs nothing, is refused with both keys named).
-    pub fn steps_of_duration(params: &crate::core::Params) -> Result<u64, crate::core::ParamError> {
-        params.solver.offline_steps()
-    }
-
     /// Records the run (commands and states) with `recorder`.
-    pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun {
+    pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun<S> {
         self.recorder = recorder;
         self
     }
 
     /// Ends the loop (as [`RunEnd::Interrupted`]) once `stop` is raised.
-    pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun {
+    pub fn with_stop(mut self, stop: StopFlag) -> OfflineRun<S> {
         self.stop = Some(stop);
         self
     }
 
     /// Reports the steps done to `progress` as the run goes.
-    pub fn with_progress(mut self, progress: impl FnMut(u64) + 'static) -> OfflineRun {
+    pub fn with_progress(mut self, progress: impl FnMut(u64) + 'static) -> OfflineRun<S> {
         self.progress = Some(Box::new(progress));
         self
     }
@@ -331,7 +334,7 @@ impl OfflineRun {
         self.steps
     }
 
-    pub fn sim(&self) -> &Simulation {
+    pub fn sim(&self) -> &S {
         &self.sim
     }
 
@@ -361,7 +364,8 @@ impl OfflineRun {
 
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
         let initial = self.schedule.initial();
-        let mut snap = self.sim.snapshot();
+        let mut snap = Snapshot::default();
+        self.sim.write_snapshot(&mut snap);
         let mut initial_commands: Vec<(f64, Command)> = Vec::new();
         if initial == 0 {
             initial_commands.push((0.0, Command::Speed(self.sim.commanded_speed())));
@@ -379,7 +383,7 @@ impl OfflineRun {
         if let Some(live) = self.live.as_mut() {
             live.static_frames(snap.time, &tf_static);
             for &(time, command) in &initial_commands {
-                live.command(time, command.target(), command.value());
+                live.command(time, command);
             }
         }
         self.hand_out_state(&snap, false)?;
@@ -389,7 +393,7 @@ impl OfflineRun {
         if let Some(p) = self.pacer.as_mut() {
             *p = Pacer::new(p.factor(), self.sim.time(), Instant::now());
         }
-        let h = self.sim.params().solver.time_step;
+        let h = self.sim.time_step();
         for done in 0..self.steps {
             if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
                 return Ok(RunEnd::Interrupted);
@@ -463,7 +467,7 @@ impl OfflineRun {
                         }
                     }
                     if let Some(l) = live.as_mut() {
-                        l.command(now, command.command.target(), command.command.value());
+                        l.command(now, command.command);
                     }
                 }
                 observer.command(command, &outcome);
@@ -472,9 +476,7 @@ impl OfflineRun {
         let Some(live) = self.live.as_mut() else {
             return Ok(());
         };
-        live.received(&mut self.incoming);
-        let commands = self.incoming.drain(..);
-        (self.inbox.sink()).extend(commands.map(|(target, value)| Command::new(target, value)));
+        live.received(self.inbox.sink());
         let (recorder, totals) = (&mut self.recorder, &mut self.totals);
         let mut result = Ok(());
         self.inbox.hand_over(&mut self.sim, |command, outcome| {
@@ -484,7 +486,7 @@ impl OfflineRun {
             if let (Some(r), true) = (recorder.as_mut(), result.is_ok()) {
                 result = r.command(now, command);
             }
-            live.command(now, command.target(), command.value());
+            live.command(now, command);
             let scheduled = ScheduledCommand {
                 log_time: sim_time_nanos(now),
                 command,
@@ -529,8 +531,9 @@ impl OfflineRun {
 
     /// Finishes the recording (if any) with the final state; returns its
     /// counts and the simulation.
-    pub fn finish(mut self) -> Result<(Simulation, Option<RecordSummary>), RecordError> {
-        let last = self.sim.snapshot();
+    pub fn finish(mut self) -> Result<(S, Option<RecordSummary>), RecordError> {
+        let mut last = Snapshot::default();
+        self.sim.write_snapshot(&mut last);
         let recorded = self
             .recorder
             .as_ref()

@@ -1,6 +1,8 @@
-//! The node's clockwork, free of any transport: commands in, steps, what to
-//! publish when. The DDS layer ([`super::dds`]) feeds it received commands and
-//! publishes what it says; nothing here knows about ROS.
+//! The clockwork of a run on the wall clock (the node's), free of any
+//! transport: commands in, steps, what to publish when. The node's DDS
+//! layer (`crate::node::dds`) feeds it received commands and publishes
+//! what it says; nothing here knows about ROS, so it lives in the run's
+//! room, beside the offline loop, and builds without the `ros2` feature.
 //!
 //! Timing contract (what makes a run reproducible offline):
 //! * commands ([`Command`]: speeds and hub rates) received while step k
@@ -19,57 +21,23 @@
 //! ([`Inbox::hand_over`]) and reports what the core's [`CommandOutcome`]
 //! says; the commands it hands over at a boundary go, as it hands them
 //! over, to the recorder and the live view.
+//!
+//! It drives the core through the run's view of it ([`Solver`], the
+//! offline run's too). The watchdog and the verdicts' rate-limited log
+//! lines are of the wall clock, so only the node's run uses them: the
+//! watchdog stands in for a silent publisher (an offline run's commands
+//! come from a schedule or a GUI in simulated time, and nothing goes
+//! silent), and the lines (for `/rosout`) come at most once a wall second
+//! per kind; an offline run shows each verdict to its observer instead
+//! ([`crate::run::RunObserver::command`]).
 
 use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
-use crate::core::{LengthGoal, LengthGoalError, Snapshot, SolverError};
-use crate::run::{Command, CommandRefusal, CommandSink, Inbox};
+use crate::core::{LengthGoal, Snapshot, SolverError};
+use crate::run::{Command, CommandRefusal, Inbox, Solver};
 
-use super::args::LogLevel;
-
-/// What the driver needs from the solver core, besides taking commands
-/// ([`CommandSink`]: a speed applied, clamped or refused, the previous one
-/// staying; a hub rate likewise, refused by a base that takes none).
-pub trait Solver: CommandSink {
-    /// The commanded speed in force [m/s].
-    fn commanded_speed(&self) -> f64;
-    /// One fixed step, returning how many times it was cut; `Err` on a
-    /// failure step cutting could not fix, after which the state is the
-    /// last good one.
-    fn step(&mut self) -> Result<u32, SolverError>;
-    /// Simulated time [s].
-    fn time(&self) -> f64;
-    /// Steps completed.
-    fn steps(&self) -> u64;
-    /// Fixed step h [s].
-    fn time_step(&self) -> f64;
-    fn write_snapshot(&self, snap: &mut Snapshot);
-    /// Gravity in the model plane [m/s^2] (the orientation of
-    /// `/tf_static`, [`crate::wire::frames`]).
-    fn gravity(&self) -> [f64; 2];
-    /// Back to the initial state, the clock going on (`~/reset`).
-    fn restart_keeping_clock(&mut self);
-    /// New drive limits [m/s], [m/s^2] (a run-time parameter set); the
-    /// reason if the core refuses them.
-    fn set_drive_limits(
-        &mut self,
-        max_speed: Option<f64>,
-        max_acceleration: Option<f64>,
-    ) -> Result<(), String>;
-    /// Drive to a length and stop there (`~/deploy_to`); the core's rules.
-    fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError>;
-    /// Whether a length goal is in force.
-    fn has_length_goal(&self) -> bool;
-    /// Applied speed [m/s].
-    fn applied_speed(&self) -> f64;
-    /// Deployed length now [m].
-    fn deployed_length(&self) -> f64;
-}
+use crate::settings::args::LogLevel;
 
 /// Counters of the command input since the start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -502,8 +470,8 @@ impl<S: Solver> Driver<S> {
             return Advance::Frozen;
         }
         match self.sim.step() {
-            Ok(cuts) => {
-                self.step_cuts += u64::from(cuts);
+            Ok(info) => {
+                self.step_cuts += u64::from(info.cuts);
                 let publish = self.sim.steps().is_multiple_of(self.settings.publish_every);
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
@@ -530,7 +498,8 @@ impl<S: Solver> Driver<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{BaseCommandError, CommandError};
+    use crate::core::{BaseCommandError, CommandError, LengthGoalError, StepInfo};
+    use crate::run::CommandSink;
 
     /// A kinematic stand-in: length grows with the commanded speed.
     struct Kinematic {
@@ -596,7 +565,7 @@ mod tests {
         fn commanded_speed(&self) -> f64 {
             self.commanded
         }
-        fn step(&mut self) -> Result<u32, SolverError> {
+        fn step(&mut self) -> Result<StepInfo, SolverError> {
             if self.fail_at == Some(self.step + 1) {
                 return Err(SolverError::NewtonFailure {
                     time: self.t,
@@ -609,7 +578,7 @@ mod tests {
             self.t += 0.01;
             self.step += 1;
             self.length += 0.01 * self.commanded;
-            Ok(0)
+            Ok(StepInfo::default())
         }
         fn time(&self) -> f64 {
             self.t
