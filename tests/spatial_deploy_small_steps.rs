@@ -1,21 +1,26 @@
 //! Two failures at small steps found while measuring the retraction
-//! (`tests/spatial_deploy_retraction.rs`), kept as ignored tests for the
-//! owners of the code they fail in: each must pass once its cause is
-//! fixed (run with `--ignored`; both fail today).
+//! (`tests/spatial_deploy_retraction.rs`).
 //!
 //! * The spatial deploying step refuses every step at `h = 1.25e-4` s and
 //!   below on a straight rod accelerating from rest: Newton stalls at a
 //!   scaled residual of 1e-12 to 1e-10 (tolerance 1e-12) in translation
 //!   rows, a floor that rises as `1/h` (module docs of
 //!   `core::spatial::deploy`, "Events and step control"), as the round-off
-//!   of the discrete force's `beta` term of (D6) would.
-//! * The planar `Simulation` refuses a step at `h = 2.5e-4` s when it
-//!   arrives at full length (t = 1.225 s): a sub-step of 3e-13 s fails its
-//!   energy audit (residual 2.3e-6 J against 2.25e-7 J allowed) and is
-//!   below `min_time_step`, so it cannot be cut.
+//!   of the discrete force's `beta` term of (D6) would. Still ignored.
+//! * Fixed: the planar `Simulation` refused a step at `h = 2.5e-4` s when
+//!   it arrived at full length (t = 1.225 s). The braking law's last
+//!   sub-step, `2 d / v`, ended 3.2e-13 s (1.3e-9 of the step) short of
+//!   the step's end by the rounding of the distance left, and the loop
+//!   integrated that remainder as a sub-step of its own: its rate
+//!   `(q2 - q1) / h` was the rounding of the positions over 3e-13 s, its
+//!   energy audit failed by 2.3e-6 J (2.25e-7 J allowed), and as it was
+//!   below `min_time_step` it could not be cut. Sub-steps below
+//!   `1e-6` of the step are no longer integrated (`core::dynamics::travel`,
+//!   `NEGLIGIBLE_SUB_STEP`, with the unit test of the mechanism).
 //!
 //! The oracle is that a conserving implicit step must succeed at every
-//! step smaller than one it succeeds at (1e-3 and 5e-4 s do here).
+//! step smaller than one it succeeds at (1e-3 and 5e-4 s do here), and
+//! arrive where the drive puts it (at rest at full length).
 
 #[path = "common/spatial_rod.rs"]
 mod spatial_rod;
@@ -53,7 +58,6 @@ fn spatial_deploying_step_succeeds_at_sub_steps_below_1e_4_s() {
 /// Deploy, stop, deploy to full length and hold (the schedule of
 /// `tests/spatial_deploy.rs` to 1.3 s) at 2.5e-4 s with the planar core.
 #[test]
-#[ignore = "fails: the planar step's audit on a 3e-13 s sub-step at full length (core::dynamics)"]
 fn planar_step_arrives_at_full_length_at_a_quarter_millisecond() {
     let h = 2.5e-4;
     let mut planar = Simulation::new(params(h)).unwrap();

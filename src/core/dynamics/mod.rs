@@ -1071,7 +1071,7 @@ impl Simulation {
                     self.commanded_rate,
                 )
             };
-            if plan.h <= 1e-9 * h_total {
+            if plan.h <= travel::NEGLIGIBLE_SUB_STEP * h_total {
                 // Already at the end of travel: apply the event, integrate nothing.
                 self.apply_event(plan.event, &mut info, &mut balance);
                 if plan.event == TravelEvent::None {

@@ -221,6 +221,28 @@ fn end_on_bound(l1: f64, v1: f64, acc: f64, h: f64, bound: f64, event: TravelEve
     }
 }
 
+/// The fraction of a step below which a sub-step is not integrated: its
+/// end event (if any) is applied at once, and a remainder without one ends
+/// the step.
+///
+/// Such a sub-step is round-off of the stop time, not a motion: the
+/// braking law's last sub-step ends at rest on the bound at `t = 2 d / v1`,
+/// which in exact arithmetic is the whole sub-step (the curve is built so
+/// that `v^2 = 2 a_max d` at every step's end) but is short of it by the
+/// rounding of `d`, a difference of lengths of a metre, relative to `d`
+/// (`a_max h^2 / 2`, under a micrometre): measured, 3.2e-13 s of a 2.5e-4 s
+/// step (1.3e-9 of it) was left after the stop at full length. The
+/// step's rate `(q2 - q1) / h` of so short a sub-step is the rounding of
+/// the positions over `h` (`2e-16 m / 3e-13 s`, 7e-4 m/s), and its
+/// momentum and kinetic energy with it: its energy audit failed by 2.3e-6
+/// J (10 times the tolerance, growing as `1/h`), and as it was below
+/// `min_time_step` it could not be cut, so the step was refused. Not
+/// integrating it moves the state by at most `|u| 1e-6 h`, far below the
+/// step's own error; the time still ends on the step's end. (The former
+/// threshold, `1e-9`, left exactly such remainders; steps with none in
+/// `(1e-9, 1e-6]` of the step are unchanged bit for bit.)
+pub(crate) const NEGLIGIBLE_SUB_STEP: f64 = 1e-6;
+
 /// The length round-off [m] allowed for when a goal's last sub-step
 /// stops on its target (see the stop in [`plan`]): far above the drift of
 /// the summed length (~1e-16 m a step), far below anything a drive or a
@@ -389,6 +411,55 @@ mod tests {
             }
         }
         assert_eq!(cases, 4 * 5 * 3 * 4);
+    }
+
+    /// Regression (the refused arrival at full length at h = 2.5e-4 s): the
+    /// braking law's stop sub-step `2 d / v1` falls short of the step by
+    /// the rounding of the distance left, and the remainder it leaves is
+    /// far too short to integrate (its rate `(q2 - q1)/h` is the rounding
+    /// of the positions). Driven as the core's step loop drives it (the
+    /// deploy, pause, deploy schedule of `tests/spatial_deploy_small_steps.rs`:
+    /// 20 m/s^2, 0.5 m/s, from 0.5 m to 1 m), the stop leaves a remainder
+    /// of 3.2e-13 s, 1.3e-9 of the step: above the former threshold of a
+    /// negligible sub-step (1e-9 of the step), within the present one.
+    #[test]
+    fn the_stop_at_full_length_leaves_only_a_negligible_remainder() {
+        let d = DeploymentParams {
+            initial_length: 0.5,
+            min_length: 0.2,
+            max_length: 1.0,
+            speed: 0.0,
+            max_speed: 0.5,
+            max_acceleration: 20.0,
+            at_full_length: AtFullLength::Hold,
+        };
+        let h: f64 = 2.5e-4;
+        let (mut l, mut v) = (d.initial_length, 0.0);
+        let mut leftover = None;
+        for k in 0..(1.3 / h).round() as usize {
+            let t = k as f64 * h;
+            let command = if (0.5..0.7).contains(&t) { 0.0 } else { 0.5 };
+            let mut remaining = h;
+            while remaining > 1e-12 * h {
+                let p = plan(&d, l, v, DriveCommand::Speed(command), remaining);
+                l += 0.5 * p.h * (v + p.end_speed);
+                v = p.end_speed;
+                remaining -= p.h;
+                if p.event == TravelEvent::ReachMax {
+                    (l, v) = (d.max_length, 0.0);
+                    leftover = Some(remaining);
+                }
+                if p.h <= NEGLIGIBLE_SUB_STEP * h {
+                    break;
+                }
+            }
+        }
+        let leftover = leftover.expect("never reached full length");
+        assert!(
+            leftover > 1e-9 * h && leftover <= NEGLIGIBLE_SUB_STEP * h,
+            "the stop left {leftover:e} s of a {h:e} s step"
+        );
+        assert_eq!((l, v), (d.max_length, 0.0));
     }
 
     /// On its target at rest, a goal ends at once, taking no time.
