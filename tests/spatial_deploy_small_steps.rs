@@ -1,12 +1,17 @@
 //! Two failures at small steps found while measuring the retraction
 //! (`tests/spatial_deploy_retraction.rs`).
 //!
-//! * The spatial deploying step refuses every step at `h = 1.25e-4` s and
-//!   below on a straight rod accelerating from rest: Newton stalls at a
-//!   scaled residual of 1e-12 to 1e-10 (tolerance 1e-12) in translation
-//!   rows, a floor that rises as `1/h` (module docs of
-//!   `core::spatial::deploy`, "Events and step control"), as the round-off
-//!   of the discrete force's `beta` term of (D6) would. Still ignored.
+//! * Fixed: the spatial deploying step refused every step at `h =
+//!   1.25e-4` s and below on a straight rod accelerating from rest: Newton
+//!   stalled at a scaled residual of 1e-12 to 1e-10 (tolerance 1e-12) in
+//!   translation rows, a floor that rose as `1/h`. The residual carried
+//!   the rounding of the discrete force's `beta` term of (D6), `W_2 -
+//!   W_1` (strains formed from a chord of positions rounded to `eps |r|`)
+//!   over the step's non-rigid increment, which falls with `h`; the
+//!   convergence test's fixed floor did not see it. Newton now measures
+//!   the residual against that round-off once its increments are small
+//!   (module docs of `core::spatial::deploy`, "The round-off floor of
+//!   Newton").
 //! * Fixed: the planar `Simulation` refused a step at `h = 2.5e-4` s when
 //!   it arrived at full length (t = 1.225 s). The braking law's last
 //!   sub-step, `2 d / v`, ended 3.2e-13 s (1.3e-9 of the step) short of
@@ -40,18 +45,40 @@ fn params(h: f64) -> Params {
 }
 
 /// 20 ms of deployment from rest at each step: the coarse ones succeed,
-/// the fine ones must too.
+/// the fine ones must too, uncut, with the energy audit closed at
+/// round-off.
 #[test]
-#[ignore = "fails: the spatial step's Newton floor at h <= 1.25e-4 s (core::spatial::discrete)"]
 fn spatial_deploying_step_succeeds_at_sub_steps_below_1e_4_s() {
     for h in [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5] {
         let mut rod = SpatialDeployment::new(spatial(&params(h), 0.0)).unwrap();
-        for k in 0..(0.02 / h).round() as usize {
+        let (mut worst, mut cuts, mut iterations, mut scale) = (0.0f64, 0, 0, 0.0f64);
+        let steps = (0.02 / h).round() as usize;
+        for k in 0..steps {
             rod.set_commanded_speed(0.5).unwrap();
-            if let Err(e) = rod.step() {
-                panic!("h = {h:e}, step {k}: {e:?}");
+            match rod.step() {
+                Ok(info) => {
+                    worst = worst.max(info.balance.residual.abs());
+                    cuts += info.cuts;
+                    iterations += info.newton_iterations;
+                }
+                Err(e) => panic!("h = {h:e}, step {k}: {e:?}"),
             }
+            let e = rod.energies();
+            scale = scale.max(e.kinetic + e.strain + e.gravity.abs());
         }
+        // Converged, not waved through: every step's energy balance closes
+        // at round-off (measured: at most 2.5e-14 of the energy scale at
+        // each h, against the step control's 1e-7), and no sub-step is cut
+        // (the stalled Newton cut every one at 1.25e-4 s and below).
+        assert!(
+            worst <= 1e-12 * scale,
+            "h = {h:e}: energy residual {worst:e} J against the scale {scale:e} J"
+        );
+        assert_eq!(cuts, 0, "h = {h:e}: {cuts} cut sub-steps");
+        assert!(
+            iterations as usize <= 4 * steps,
+            "h = {h:e}: {iterations} solves"
+        );
     }
 }
 

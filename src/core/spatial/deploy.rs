@@ -107,15 +107,45 @@
 //! released: it becomes free with the material momentum it carries and no
 //! spin, the grid stops, and the rod flies on with the tip body.
 //!
-//! The sub-step cannot be cut much below 1e-4 s (measured: Newton stalls
-//! at a scaled residual of 1e-12 to 1e-10, above its tolerance, from h =
-//! 1.25e-4 s down, on a straight rod accelerating from rest, n = 12,
-//! `EA = 1e4`): the stalled rows are translations, and their floor rose
-//! as `1/h` (2e-9 N at 1.25e-4 s to 1.5e-6 N at 5e-7 s), as the round-off
-//! of the `beta` term of (D6) (`core::spatial::discrete`) would: a
-//! difference of energies `W_2 - W_1 - g0 . P v` divided by the squared
-//! non-rigid part of the increment, which falls with `h` (not verified
-//! term by term).
+//! A remainder of a step shorter than `travel::NEGLIGIBLE_SUB_STEP` of it
+//! (the rounding of the braking law's stop time) is not integrated, as in
+//! the planar core.
+//!
+//! # The round-off floor of Newton
+//!
+//! The sub-step could not be cut below about 1e-4 s (measured: Newton
+//! stalled at a scaled residual of 1e-12 to 1e-10, above its tolerance,
+//! from h = 1.25e-4 s down, on a straight rod accelerating from rest, n =
+//! 12, `EA = 1e4`; the stalled rows were translations, their residual
+//! wandering by 2e-9 N from iteration to iteration at 1.25e-4 s against
+//! terms `2 a / h` of 25 N, and the floor rose as `1/h`). Not the
+//! cancellation of `a - p1` in (G1): its rounding is `eps` of `2 a / h`,
+//! 6e-15 N, and `2 a / h`, `2 p1 / h` are in the rows' scale. The cause is
+//! the `beta` term of (D6) (`core::spatial::discrete`): `beta = (W_2 - W_1
+//! - g0 . P v) / |P v|^2` carries the rounding of `W_2 - W_1`, and the
+//! strains are formed from the chord `r_b - r_a` of positions of size
+//! `|r|`, rounded to `eps |r|`, so `delta W = eps |r| S` (`S` the
+//! stress); over the non-rigid increment `|P v| = l_h |dE|` (`dE` the
+//! step's strain change, of order `h`) the force carries `delta W / (l_h
+//! |dE|)`, of order `1/h`: `2.2e-16 * 1 m * 10 N / (0.042 m * |dE|)`,
+//! the measured 2e-9 N for a strain change `|dE|` of 2.6e-5 in the step
+//! (0.2 /s; not measured term by term). The fixed floor of
+//! [`NewtonScale`] (`eps` times the stiffest section constant) does not
+//! see it. Hence, once Newton's increments have come within `1e3`
+//! tolerances, the translation rows' scale is raised to `64 / tolerance`
+//! times that round-off (`SpatialDeployment::beta_round_off`, at least
+//! `sqrt(eps)` of strain change assumed), and the step has converged when
+//! two successive residuals are within tolerance of it: the increment
+//! between them is then the solve of a residual at round-off, itself
+//! round-off (the increment test stalled with the residual, at 1e-12 to
+//! 2e-12). The test no longer asks of Newton more than the force can
+//! give, and it accepts nothing unconverged: the energy audit of every
+//! step still refuses a step beyond `energy_tolerance`, and on the rod
+//! above it closes at 2.5e-14 of the energy scale or better at every step
+//! from 1e-3 to 6.25e-5 s, uncut, in 2 to 3 solves a step
+//! (`tests/spatial_deploy_small_steps.rs`). A cleaner cure belongs in (D6)
+//! itself (`W_2 - W_1` formed from the strain increments, not as a
+//! difference of two totals).
 //!
 //! # Length goals
 //!
@@ -225,7 +255,7 @@ use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
-use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
+use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
 use super::dynamics::{
     nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
     RESIDUAL_HISTORY,
@@ -369,6 +399,9 @@ pub struct SpatialDeployment {
     kinetic: Vec<KineticMatrices>,
     start_force: Vec<SVector<f64, N>>,
     start_energy: Vec<f64>,
+    /// The largest terms of the translation and rotation rows of the last
+    /// assembly.
+    row_scale: [f64; 2],
     damping: Vec<KelvinVoigt>,
     spatial_inertia: Vec<Matrix3<f64>>,
     saved: Saved,
@@ -430,6 +463,7 @@ impl SpatialDeployment {
             ],
             start_force: vec![SVector::zeros(); n],
             start_energy: vec![0.0; n],
+            row_scale: [0.0; 2],
             damping: KelvinVoigt::buffers(n, problem.damping_time),
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             saved: Saved {
@@ -760,7 +794,7 @@ impl SpatialDeployment {
         while remaining > 1e-12 * h_total {
             let h_try = sub.min(remaining);
             let plan = self.plan_substep(h_try);
-            if plan.h <= 1e-9 * h_total {
+            if plan.h <= travel::NEGLIGIBLE_SUB_STEP * h_total {
                 // At the end of travel already: the event, no integration.
                 self.apply_event(plan.event, &mut info);
                 if plan.event == TravelEvent::None {
@@ -1024,6 +1058,7 @@ impl SpatialDeployment {
         let max_iterations = self.problem.max_newton_iterations;
         let mut increment = f64::INFINITY;
         let mut residual = f64::INFINITY;
+        let mut previous_above_round_off = f64::INFINITY;
         for iteration in 0..=max_iterations {
             residual = self.assemble(h, mid);
             if let Some(slot) = history.get_mut(iteration as usize) {
@@ -1035,6 +1070,19 @@ impl SpatialDeployment {
             if iteration > 0 && residual <= tol && increment <= tol {
                 return Ok((iteration, residual));
             }
+            // Within round-off's reach, the residual over the round-off of
+            // the discrete force (module docs, "The round-off floor of
+            // Newton"): converged when it and the one that produced the
+            // last increment are both within tolerance.
+            let above_round_off = if iteration > 0 && increment <= 1e3 * tol {
+                self.scaled_residual_above_round_off(h, mid.element_length())
+            } else {
+                f64::INFINITY
+            };
+            if above_round_off <= tol && previous_above_round_off <= tol {
+                return Ok((iteration, above_round_off));
+            }
+            previous_above_round_off = above_round_off;
             if iteration == max_iterations {
                 break;
             }
@@ -1168,7 +1216,63 @@ impl SpatialDeployment {
             }
             self.pi2[i] = spin2;
         }
+        self.row_scale = scale;
         self.scaled_residual(scale, lh, h)
+    }
+
+    /// The scaled residual of the last assembly with the translation rows'
+    /// scale raised to the round-off of the discrete force's `beta` term
+    /// (module docs, "The round-off floor of Newton"): at least `64 /
+    /// tolerance` times `max_e delta_W_e / (l_h |dE_e|)`, so that a residual
+    /// at that round-off is `tolerance / 64` of the scale, as for the
+    /// other floors ([`NewtonScale`]).
+    fn scaled_residual_above_round_off(&self, h: f64, lh: f64) -> f64 {
+        let floor = 64.0 / self.problem.newton_tolerance * self.beta_round_off(lh);
+        let scale = [self.row_scale[0].max(floor), self.row_scale[1]];
+        self.scaled_residual(scale, lh, h)
+    }
+
+    /// The round-off [N] of the `beta` term of (D6) in the translation rows
+    /// at the current iterate, the largest over the elements: `delta_W /
+    /// (l_h |dE|)`, with `delta_W = eps |r| |S|` the rounding of `W_2 - W_1`
+    /// (the strains are formed from the chord of positions of size `|r|`,
+    /// rounded to `eps |r|`: `delta Gamma = eps |r| / l_h`, times the
+    /// stress `S`, the largest of `C Gamma` and `D K / l_h` of both
+    /// states, times `l_h`) and `|dE|` the step's strain change, the
+    /// largest of `|dGamma|` and `l_h |dK|` (the non-rigid increment `P v`
+    /// is `l_h |dE|` long). `|dE|` is taken at least `sqrt(eps)`: a nearly
+    /// rigid increment does not lift the floor beyond `sqrt(eps)` of its
+    /// stress times `|r| / l_h`.
+    fn beta_round_off(&self, lh: f64) -> f64 {
+        let section = &self.problem.section;
+        let (c, d) = (section.force_stiffness(), section.moment_stiffness());
+        let mut worst = 0.0f64;
+        for e in 0..self.problem.elements {
+            let start = Self::element_of(&self.r, &self.q, e);
+            let end = end_state(&start, &self.element_unknowns(e));
+            let (s1, s2) = (start.strains(lh), end.strains(lh));
+            let (mut stress, mut change) = (0.0f64, 0.0f64);
+            for i in 0..3 {
+                stress = stress
+                    .max((c[i] * s1.gamma[i]).abs())
+                    .max((c[i] * s2.gamma[i]).abs())
+                    .max((d[i] * s1.kappa[i]).abs() / lh)
+                    .max((d[i] * s2.kappa[i]).abs() / lh);
+                change = change
+                    .max((s2.gamma[i] - s1.gamma[i]).abs())
+                    .max(lh * (s2.kappa[i] - s1.kappa[i]).abs());
+            }
+            let size = start
+                .ra
+                .iter()
+                .chain(&end.rb)
+                .chain(&end.ra)
+                .chain(&start.rb)
+                .fold(lh, |a, x| a.max(x.abs()));
+            let rounding = f64::EPSILON * size * stress;
+            worst = worst.max(rounding / (lh * change.max(f64::EPSILON.sqrt())));
+        }
+        worst
     }
 
     /// The largest residual of the free rows over its scale (as the
