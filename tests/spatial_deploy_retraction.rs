@@ -73,7 +73,7 @@ fn retraction(h: f64, rotary: f64) -> (f64, [f64; 2]) {
         planar.step().unwrap();
         rod.step().unwrap();
         assert_eq!(rod.deployed_length(), planar.deployed_length(), "step {k}");
-        let q = planar.configuration();
+        let q = planar.configuration().unwrap();
         for i in 0..=n {
             let s = rod.node(i);
             assert_eq!(s.position[2], 0.0, "step {k}: node {i} left the plane");
