@@ -121,8 +121,9 @@
 //! terms `2 a / h` of 25 N, and the floor rose as `1/h`). Not the
 //! cancellation of `a - p1` in (G1): its rounding is `eps` of `2 a / h`,
 //! 6e-15 N, and `2 a / h`, `2 p1 / h` are in the rows' scale. The cause is
-//! the `beta` term of (D6) (`core::spatial::discrete`): `beta = (W_2 - W_1
-//! - g0 . P v) / |P v|^2` carries the rounding of `W_2 - W_1`, and the
+//! the `beta` term of (D6) (`core::spatial::discrete`):
+//! `beta = (W_2 - W_1 - g0 . P v) / |P v|^2` carries the rounding of
+//! `W_2 - W_1`, and the
 //! strains are formed from the chord `r_b - r_a` of positions of size
 //! `|r|`, rounded to `eps |r|`, so `delta W = eps |r| S` (`S` the
 //! stress); over the non-rigid increment `|P v| = l_h |dE|` (`dE` the
