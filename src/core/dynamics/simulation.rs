@@ -8,13 +8,13 @@
 //! Every method is one `match` on the variant and a call; the planar
 //! variant's numbers are those of [`PlanarSimulation`] bit for bit (its
 //! golden recordings replay unchanged). What the spatial model does not
-//! have yet is refused with a typed error naming what is accepted: a
-//! length goal ([`LengthGoalError::SpatialModel`]), a hub rate command
-//! (its base is fixed: [`BaseCommandError::FixedBase`]), the planar nodal
-//! vectors ([`PlanarOnly`]); the keys it does not take (`base.mode` other
-//! than `"fixed"`, `solver.high_frequency_dissipation > 0`,
-//! `solver.transport = "paper_literal"`) are refused when it is made
-//! ([`crate::core::spatial::check_spatial_support`]).
+//! have yet is refused with a typed error naming what is accepted: a hub
+//! rate command (its base is fixed: [`BaseCommandError::FixedBase`]), the
+//! planar nodal vectors ([`PlanarOnly`]); the keys it does not take
+//! (`base.mode` other than `"fixed"`, `solver.high_frequency_dissipation >
+//! 0`, `solver.transport = "paper_literal"`) are refused when it is made
+//! ([`crate::core::spatial::check_spatial_support`]). Length goals drive
+//! both models through the planar drive.
 
 use super::command::{CommandOutcome, LengthGoal, LengthGoalError};
 use super::{BaseCommandError, CommandError, PlanarSimulation, SolverError, StepInfo};
@@ -232,8 +232,8 @@ impl Simulation {
     }
 
     /// Drive to `target` [m] and stop there at rest
-    /// ([`PlanarSimulation::set_length_goal`]); refused in the spatial
-    /// model ([`LengthGoalError::SpatialModel`]).
+    /// ([`PlanarSimulation::set_length_goal`]; the spatial model's
+    /// `SpatialDeployment::set_length_goal`, the same rules and drive).
     pub fn set_length_goal(
         &mut self,
         target: f64,
@@ -241,16 +241,13 @@ impl Simulation {
     ) -> Result<LengthGoal, LengthGoalError> {
         match &mut self.model {
             Variant::Planar(sim) => sim.set_length_goal(target, speed),
-            Variant::Spatial(_) => Err(LengthGoalError::SpatialModel { target }),
+            Variant::Spatial(sim) => sim.set_length_goal(target, speed),
         }
     }
 
-    /// The length goal in force, if any (never one in the spatial model).
+    /// The length goal in force, if any.
     pub fn length_goal(&self) -> Option<LengthGoal> {
-        match &self.model {
-            Variant::Planar(sim) => sim.length_goal(),
-            Variant::Spatial(_) => None,
-        }
+        each!(self, sim => sim.length_goal())
     }
 
     /// The hub's angle [rad] (0 for a fixed base, the spatial model's only).

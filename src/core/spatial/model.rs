@@ -33,8 +33,7 @@
 //! dissipation (`solver.high_frequency_dissipation > 0`), the paper's
 //! literal transport (`solver.transport = "paper_literal"`): refused by
 //! [`check_spatial_support`] with the key named, when a configuration is
-//! loaded and when the simulation is made. Length goals: refused at the
-//! command (`LengthGoalError::SpatialModel`).
+//! loaded and when the simulation is made.
 //!
 //! A tip body (`[tip]`: `mass`, `inertia = [Jx, Jy, Jz]` about the section
 //! axes at the tip) is carried by the rod's tip node
@@ -42,7 +41,8 @@
 //! force.
 
 use crate::core::dynamics::{
-    BaseCommandError, CommandError, CommandOutcome, SolverError, StepInfo,
+    BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError, SolverError,
+    StepInfo,
 };
 use crate::core::grid::TransportModel;
 use crate::core::params::{BaseMode, ParamError, Params, TipParams};
@@ -218,6 +218,25 @@ impl SpatialSimulation {
         self.rod.set_commanded_speed(speed)
     }
 
+    /// Drive to `target` [m] and stop there at rest
+    /// ([`SpatialDeployment::set_length_goal`]), reported as the planar
+    /// model's [`LengthGoal`].
+    pub fn set_length_goal(
+        &mut self,
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        self.rod.set_length_goal(target, speed)?;
+        Ok(self.length_goal().expect("the goal just accepted"))
+    }
+
+    /// The length goal in force, if any.
+    pub fn length_goal(&self) -> Option<LengthGoal> {
+        self.rod
+            .length_goal()
+            .map(|g| LengthGoal::of_fields(g.target, g.speed, g.from_below, g.passed_by))
+    }
+
     /// A hub rate command, refused and counted: the spatial model's base
     /// is fixed.
     pub(crate) fn refuse_hub_rate(&mut self, rate: f64) -> BaseCommandError {
@@ -268,7 +287,7 @@ impl SpatialSimulation {
             sub_steps: info.sub_steps,
             cuts: info.cuts,
             released: info.released,
-            reached_target: false,
+            reached_target: info.reached_target,
         })
     }
 
