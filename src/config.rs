@@ -271,14 +271,7 @@ fn to_params_and_model(
         .map_err(|found| type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
     let mut params = to_params(&doc, origin, text)?;
     if let Some(table) = tip {
-        let mut with_tip = toml::Table::new();
-        with_tip.insert("tip".into(), table);
-        let tip = to_params_tip(&with_tip, origin, text)?;
-        crate::core::spatial::check_spatial_tip(&tip).map_err(|source| ConfigError::Invalid {
-            origin: origin.to_string(),
-            source,
-        })?;
-        params.tip = Some(tip);
+        params.tip = Some(spatial_tip(table, origin, text)?);
     }
     check_spatial_support(&params).map_err(|source| {
         type_error(
@@ -302,6 +295,23 @@ fn to_params_and_model(
         source,
     })?;
     Ok((params, Model::Spatial(spatial)))
+}
+
+/// The spatial model's `[tip]`: read as the planar parameters' tip body,
+/// then checked by the spatial rule (its `[Jx, Jy, Jz]` about every axis).
+fn spatial_tip(
+    table: toml::Value,
+    origin: &str,
+    text: Option<&str>,
+) -> Result<crate::core::TipParams, ConfigError> {
+    let mut with_tip = toml::Table::new();
+    with_tip.insert("tip".into(), table);
+    let tip = to_params_tip(&with_tip, origin, text)?;
+    crate::core::spatial::check_spatial_tip(&tip).map_err(|source| ConfigError::Invalid {
+        origin: origin.to_string(),
+        source,
+    })?;
+    Ok(tip)
 }
 
 const ACCEPTED_SPATIAL_GRAVITY: &str =

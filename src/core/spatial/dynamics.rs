@@ -204,25 +204,26 @@
 //!
 //! Each Newton iteration evaluates the closed-form force and tangent per
 //! element at the end state ([`super::element`]), each step the force at
-//! the start state, and the projection of (D6) with its Jacobian in closed
-//! form (Eqs. J1-J6 of [`super::discrete`]; the dual numbers of (D7) are
-//! now the tests' oracle, and still differentiate the damping of (D8)) per
+//! the start state, and the projections of (D6) and of the damping (D8)
+//! with their Jacobians in closed form (Eqs. J1-J6 and K1-K3 of
+//! [`super::discrete`]; the dual numbers are the tests' oracle) per
 //! element: measured in `benches/spatial_step.rs` (the paper's example-1
-//! beam held at full length, 24 elements, callgrind) at 18,100
+//! beam held at full length, 24 elements, callgrind) at 16,470
 //! instructions per element per Newton iteration against the planar
-//! core's 1,950, 9.3 times (31,500 and 16 times with the dual-number
-//! projection), still above issue 21's bound of 3. Of the 18,100, the
-//! discrete force is 10,900 (3,650 of it the element's force and
-//! tangent, 7,300 the projection and its Jacobian, from 20,600) and the
-//! block solve 3,400; the rest is the assembly and the nodal bodies.
+//! core's 1,952, 8.4 times (22,400 and 11.5 times damped), still above
+//! issue 21's bound of 3. Of the 16,470, the discrete force is 9,835
+//! (3,625 of it the element's force and tangent, 3,754 the projection's
+//! Jacobian) and the block solve 2,935; the rest is the assembly, the
+//! nodal bodies and the audit.
 //!
 //! # Not here
 //!
 //! The moving grid (deployment, retraction, the ends of travel, release,
 //! a tip body) is [`super::deploy`], which reuses this step's nodal rigid
 //! bodies ([`nodal_rigid_body`]) and discrete force. A turning hub and the
-//! high-frequency dissipation are in neither; neither step is wired into
-//! `Simulation`, the node or the recordings.
+//! high-frequency dissipation are in neither. `core::Simulation` runs the
+//! deploying rod as its spatial model; this fixed-length step is run by
+//! the tests and benches.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 

@@ -107,11 +107,14 @@
 //! to Richardson-extrapolated central differences. Measured
 //! (`benches/spatial_step.rs`, callgrind): the element alone went from
 //! 68,700 to 3,700 instructions; the whole time step ([`dynamics`]) costs
-//! 18,100 instructions per element and Newton iteration (24 elements)
-//! against the planar core's 1,950: 9.3 times (16 with the projection of
-//! the discrete gradient in dual numbers, 53 with the jet's element), now
-//! that the projection's Jacobian is in closed form too ([`discrete`],
-//! J1-J6), 7,300 of it. Issue 21's bound of 3 is not reached. The
+//! 16,470 instructions per element and Newton iteration (24 elements,
+//! undamped) against the planar core's 1,952: 8.4 times (9.3 before the
+//! projection's kernel and the block solve were rewritten, 16 with the
+//! projection of the discrete gradient in dual numbers, 53 with the jet's
+//! element), 22,400 (11.5 times) damped, with the damping's projection in
+//! closed form too ([`discrete`], K1-K3). Issue 21's bound of 3 is not
+//! reached: the block solve and the assembly alone exceed it (the
+//! measured break-down is in [`discrete`]). The
 //! unit tests check `g` against central differences of `W` and `K_T`
 //! against central differences of `g` along `exp(eps dtheta) R`.
 //!
