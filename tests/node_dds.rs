@@ -167,12 +167,6 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let mut node = NodeProcess::start(&args);
 
     let mut got = Vec::new();
-    wait_for_first_state(&states, &mut got);
-    wait_for(
-        Duration::from_secs(10),
-        "the node to match the command publisher",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
     let (mut clock_msgs, mut pose_msgs) = (Vec::new(), Vec::new());
     // Returns the stamp of the last state [s].
     let mut poll = || {
@@ -181,6 +175,21 @@ fn node_follows_speed_commands_like_the_offline_core() {
         drain(&poses, &mut pose_msgs);
         got.last().map_or(-1.0, |s| stamp_s(&s.header.stamp))
     };
+    wait_for(Duration::from_secs(30), "the first /boom/state", || {
+        (poll() >= 0.0).then_some(())
+    });
+    // Taking the samples while waiting: the states of the steps meanwhile
+    // (200 a second) would overflow the reader's history, and the test
+    // asks for every one (it lost steps 18 to 197 once the match took 0.9
+    // s).
+    wait_for(
+        Duration::from_secs(10),
+        "the node to match the command publisher",
+        || {
+            poll();
+            (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
+        },
+    );
     let sent = [0.12, -0.05, 0.0];
     let mut n_sent = command_for(&cmd, sent[0], Duration::from_millis(700), &mut poll);
     n_sent += command_for(&cmd, sent[1], Duration::from_millis(500), &mut poll);
