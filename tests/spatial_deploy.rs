@@ -32,73 +32,29 @@
 
 #[path = "common/counting_alloc.rs"]
 mod counting_alloc;
+#[path = "common/spatial_rod.rs"]
+mod spatial_rod;
 
 use counting_alloc::allocations;
 
-use boomsim::core::spatial::{
-    SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialDynamicsError,
-    SpatialParams,
-};
-use boomsim::core::{
-    AtFullLength, BeamParams, DeploymentParams, EnvironmentParams, Params, Simulation,
-    SolverParams, TipParams, TransportModel,
-};
+use boomsim::core::spatial::{SpatialDeployment, SpatialDynamicsError};
+use boomsim::core::{AtFullLength, Params, Simulation, TipParams};
+use spatial_rod::{spatial, Rod};
 
 const EPS: f64 = f64::EPSILON;
 
-fn beam(rotary: f64) -> BeamParams {
-    BeamParams {
-        axial_stiffness: 1e4,
-        shear_stiffness: 1e4,
-        bending_stiffness: 1.0,
-        mass_per_length: 1.0,
-        rotary_inertia_per_length: rotary,
-        damping_time: 0.0,
-    }
-}
-
+/// The shared compared rod (`tests/common/spatial_rod.rs`: rho I = 1e-8,
+/// an acceleration limit of 1e4 m/s^2) with `gravity` in the plane.
 fn params(elements: usize, h: f64, gravity: [f64; 2], at_full: AtFullLength) -> Params {
-    Params {
-        beam: beam(1e-8),
-        deployment: DeploymentParams {
-            initial_length: 0.5,
-            min_length: 0.2,
-            max_length: 1.0,
-            speed: 0.0,
-            max_speed: 0.5,
-            max_acceleration: 1e4,
-            at_full_length: at_full,
-        },
-        environment: EnvironmentParams { gravity },
-        solver: SolverParams {
-            elements,
-            time_step: h,
-            duration: 0.0,
-            newton_tolerance: 1e-12,
-            max_newton_iterations: 25,
-            energy_tolerance: 1e-7,
-            min_time_step: None,
-            transport: TransportModel::RelativeToGrid,
-            high_frequency_dissipation: 0.0,
-        },
-        base: Default::default(),
-        tip: None,
-    }
-}
-
-fn spatial(p: &Params, gz: f64) -> SpatialDeploymentProblem {
-    let b = &p.beam;
-    let sp = SpatialParams {
-        beam: SpatialBeamParams {
-            lateral_bending_stiffness: 0.5 * b.bending_stiffness,
-            lateral_shear_stiffness: b.shear_stiffness,
-            torsional_stiffness: 0.3 * b.bending_stiffness,
-            lateral_rotary_inertia_per_length: b.rotary_inertia_per_length,
-            polar_inertia_per_length: 2.0 * b.rotary_inertia_per_length,
-        },
-        gravity: [p.environment.gravity[0], p.environment.gravity[1], gz],
-    };
-    SpatialDeploymentProblem::from_params(p, &sp)
+    let mut p = spatial_rod::params(&Rod {
+        elements,
+        time_step: h,
+        rotary_inertia: 1e-8,
+        max_acceleration: 1e4,
+        at_full_length: at_full,
+    });
+    p.environment.gravity = gravity;
+    p
 }
 
 /// The commanded speed at time `t` of the deploy / stop / deploy /

@@ -1,7 +1,6 @@
 //! Length goals on the spatial rod (`SpatialDeployment::set_length_goal`)
-//! against the planar `Simulation`, the independent, separately tested
-//! owner of the goal semantics (`tests/length_goal*.rs` hold it to the
-//! minimum-time profile):
+//! against the planar `Simulation`, the separately tested owner of the
+//! goal semantics (the drive's unit tests in `core::dynamics::travel`):
 //!
 //! * the drive is shared (the planar `travel::plan` with its `StopAt`
 //!   command), so under the same goals and commands the spatial rod's
@@ -10,7 +9,10 @@
 //!   the same step, exactly (`==`);
 //! * the refusals are the planar ones for the same requests (compared by
 //!   their full `Debug` text, the numbers in them included) and change
-//!   nothing; an accepted speed command ends a goal in both;
+//!   nothing; both models call the one `LengthGoal::accept`, so this holds
+//!   that the spatial rod hands it its own length, applied speed and
+//!   release as the planar one does; an accepted speed command ends a
+//!   goal in both;
 //! * a step the spatial rod refuses puts its drive back (length, speeds,
 //!   the goal in force) bit for bit.
 //!

@@ -608,6 +608,24 @@ impl SolverParams {
 }
 
 impl Params {
+    /// These parameters with the drive's limits `deployment.max_speed`
+    /// [m/s] and `deployment.max_acceleration` [m/s^2] changed where given
+    /// (not validated: the model that takes them does).
+    pub fn with_drive_limits(
+        &self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+    ) -> Params {
+        let mut params = self.clone();
+        if let Some(v) = max_speed {
+            params.deployment.max_speed = v;
+        }
+        if let Some(a) = max_acceleration {
+            params.deployment.max_acceleration = a;
+        }
+        params
+    }
+
     /// Checks every value against its accepted range; the first offending
     /// key is reported.
     pub fn validate(&self) -> Result<(), ParamError> {

@@ -48,6 +48,20 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// The phase of a drive at the applied `speed` [m/s], or of a
+    /// `released` root (both models' rule).
+    pub fn of_drive(released: bool, speed: f64) -> Phase {
+        if released {
+            Phase::Released
+        } else if speed > 0.0 {
+            Phase::Deploying
+        } else if speed < 0.0 {
+            Phase::Retracting
+        } else {
+            Phase::Holding
+        }
+    }
+
     /// Stable small integer used in wire messages.
     pub fn code(self) -> u8 {
         match self {

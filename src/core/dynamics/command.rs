@@ -3,6 +3,8 @@
 //! (refused when not finite, clamped to `deployment.max_speed`), so that a
 //! transport (the ROS 2 node) reports them without keeping its own copy.
 
+use crate::core::params::DeploymentParams;
+
 /// A command the core accepted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CommandOutcome {
@@ -38,7 +40,7 @@ pub struct LengthGoal {
     /// goal runs is obeyed too).
     pub speed: f64,
     /// The side the boom started on: `true` if it was shorter than the target.
-    pub(super) from_below: bool,
+    pub from_below: bool,
     /// How far past the target the boom has been [m]: 0 unless the
     /// acceleration limit was lowered under a goal below what its stop
     /// needed (the drive then passes the target, turns and comes back).
@@ -89,14 +91,72 @@ pub enum LengthGoalError {
 }
 
 impl LengthGoal {
-    /// A goal of the given fields (the spatial model's, reported as this).
-    pub(crate) fn of_fields(target: f64, speed: f64, from_below: bool, passed_by: f64) -> Self {
-        LengthGoal {
+    /// The goal `target` [m] at `speed` [m/s] (`None` or 0: `max_speed`;
+    /// above it: the limit) for a beam of `length` [m] moving at the
+    /// applied `applied` [m/s] under the drive `d`, or its refusal: a
+    /// target that is not finite or lies outside `[min_length,
+    /// max_length]`, a speed that is negative or not finite or below
+    /// [`MIN_GOAL_SPEED`] (a goal must finish), a `released` root, and a
+    /// target the drive cannot stop at without passing it (moving toward
+    /// it faster than `v^2 <= 2 a_max d` allows). The rule of both models.
+    pub(crate) fn accept(
+        d: &DeploymentParams,
+        (length, applied, released): (f64, f64, bool),
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        if !target.is_finite() {
+            return Err(LengthGoalError::NotFinite { target });
+        }
+        if target < d.min_length || target > d.max_length {
+            return Err(LengthGoalError::OutsideTravel {
+                target,
+                min: d.min_length,
+                max: d.max_length,
+            });
+        }
+        let speed = match speed {
+            None | Some(0.0) => d.max_speed,
+            Some(v) if v.is_finite() && v >= MIN_GOAL_SPEED => v.min(d.max_speed),
+            Some(v) if v.is_finite() && v > 0.0 => {
+                return Err(LengthGoalError::TooSlow {
+                    speed: v,
+                    min: MIN_GOAL_SPEED,
+                })
+            }
+            Some(v) => return Err(LengthGoalError::BadSpeed { speed: v }),
+        };
+        if released {
+            return Err(LengthGoalError::Released);
+        }
+        let gap = target - length;
+        let a = d.max_acceleration;
+        let stopping = applied * applied / (2.0 * a);
+        if applied * gap > 0.0 && stopping > gap.abs() * (1.0 + 1e-9) {
+            return Err(LengthGoalError::CannotStop {
+                target,
+                speed: applied,
+                stopping,
+                acceleration: a,
+                distance: gap.abs(),
+            });
+        }
+        Ok(LengthGoal {
             target,
             speed,
-            from_below,
-            passed_by,
-        }
+            from_below: gap > 0.0,
+            passed_by: 0.0,
+        })
+    }
+
+    /// Keeps `passed_by` after a sub-step that ended at `length` [m].
+    pub(crate) fn track(&mut self, length: f64) {
+        let past = if self.from_below {
+            length - self.target
+        } else {
+            self.target - length
+        };
+        self.passed_by = self.passed_by.max(past);
     }
 
     /// The speed the goal heads with from `length` [m/s]: its speed, signed

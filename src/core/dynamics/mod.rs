@@ -842,15 +842,7 @@ impl PlanarSimulation {
     }
 
     pub fn phase(&self) -> Phase {
-        if self.released {
-            Phase::Released
-        } else if self.speed > 0.0 {
-            Phase::Deploying
-        } else if self.speed < 0.0 {
-            Phase::Retracting
-        } else {
-            Phase::Holding
-        }
+        Phase::of_drive(self.released, self.speed)
     }
 
     /// Whether a deployment speed command is accepted (applied, or clamped
@@ -872,13 +864,7 @@ impl PlanarSimulation {
         max_speed: Option<f64>,
         max_acceleration: Option<f64>,
     ) -> Result<(), ParamError> {
-        let mut params = self.params.clone();
-        if let Some(v) = max_speed {
-            params.deployment.max_speed = v;
-        }
-        if let Some(a) = max_acceleration {
-            params.deployment.max_acceleration = a;
-        }
+        let params = self.params.with_drive_limits(max_speed, max_acceleration);
         params.validate()?;
         self.params = params;
         Ok(())
@@ -923,50 +909,8 @@ impl PlanarSimulation {
         target: f64,
         speed: Option<f64>,
     ) -> Result<LengthGoal, LengthGoalError> {
-        let d = &self.params.deployment;
-        if !target.is_finite() {
-            return Err(LengthGoalError::NotFinite { target });
-        }
-        if target < d.min_length || target > d.max_length {
-            return Err(LengthGoalError::OutsideTravel {
-                target,
-                min: d.min_length,
-                max: d.max_length,
-            });
-        }
-        let speed = match speed {
-            None => d.max_speed,
-            Some(0.0) => d.max_speed,
-            Some(v) if v.is_finite() && v >= MIN_GOAL_SPEED => v.min(d.max_speed),
-            Some(v) if v.is_finite() && v > 0.0 => {
-                return Err(LengthGoalError::TooSlow {
-                    speed: v,
-                    min: MIN_GOAL_SPEED,
-                })
-            }
-            Some(v) => return Err(LengthGoalError::BadSpeed { speed: v }),
-        };
-        if self.released {
-            return Err(LengthGoalError::Released);
-        }
-        let gap = target - self.length;
-        let a = d.max_acceleration;
-        let stopping = self.speed * self.speed / (2.0 * a);
-        if self.speed * gap > 0.0 && stopping > gap.abs() * (1.0 + 1e-9) {
-            return Err(LengthGoalError::CannotStop {
-                target,
-                speed: self.speed,
-                stopping,
-                acceleration: a,
-                distance: gap.abs(),
-            });
-        }
-        let goal = LengthGoal {
-            target,
-            speed,
-            from_below: gap > 0.0,
-            passed_by: 0.0,
-        };
+        let state = (self.length, self.speed, self.released);
+        let goal = LengthGoal::accept(&self.params.deployment, state, target, speed)?;
         self.length_goal = Some(goal);
         self.commanded_speed = goal.heading(self.length);
         Ok(goal)
@@ -1145,12 +1089,7 @@ impl PlanarSimulation {
     fn track_length_goal(&mut self) {
         let length = self.length;
         if let Some(goal) = self.length_goal.as_mut() {
-            let past = if goal.from_below {
-                length - goal.target
-            } else {
-                goal.target - length
-            };
-            goal.passed_by = goal.passed_by.max(past);
+            goal.track(length);
             self.commanded_speed = goal.heading(length);
         }
     }

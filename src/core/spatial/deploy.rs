@@ -151,7 +151,8 @@
 //! # Length goals
 //!
 //! [`SpatialDeployment::set_length_goal`] with the planar semantics: the
-//! planar drive's `StopAt` plan, the planar refusals ([`super::goal`]).
+//! planar drive's `StopAt` plan, the planar refusals
+//! (`LengthGoal::accept`, one rule for both models).
 //!
 //! # The retraction to the stub against the planar model (measured)
 //!
@@ -251,7 +252,7 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
-use crate::core::dynamics::{CommandError, CommandOutcome, LengthGoalError};
+use crate::core::dynamics::{CommandError, CommandOutcome, LengthGoal, LengthGoalError};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
@@ -262,7 +263,6 @@ use super::dynamics::{
     RESIDUAL_HISTORY,
 };
 use super::element::{ElementState, SpatialSection};
-use super::goal::{self, SpatialLengthGoal};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
@@ -350,7 +350,7 @@ struct Saved {
     length: f64,
     speed: f64,
     commanded_speed: f64,
-    length_goal: Option<SpatialLengthGoal>,
+    length_goal: Option<LengthGoal>,
     released: bool,
     energy: SpatialEnergies,
     energy_scale: f64,
@@ -370,7 +370,7 @@ pub struct SpatialDeployment {
     speed: f64,
     commanded_speed: f64,
     /// The length goal in force, if any (the drive stops at its target).
-    length_goal: Option<SpatialLengthGoal>,
+    length_goal: Option<LengthGoal>,
     released: bool,
     rejected_commands: u64,
     clamped_commands: u64,
@@ -582,8 +582,9 @@ impl SpatialDeployment {
     /// Drive to `target` [m] and stop there at rest, travelling at most
     /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
     /// limit), with the planar `Simulation::set_length_goal`'s semantics
-    /// ([`super::goal`]): the planar drive plans every sub-step toward the
-    /// target, the arrival puts the length on it exactly and ends the goal
+    /// (`LengthGoal::accept` checks it): the planar drive plans every
+    /// sub-step toward the target, the arrival puts the length on it
+    /// exactly and ends the goal
     /// with the commanded speed 0 ([`SpatialDeployStepInfo::reached_target`]);
     /// a later accepted speed command or goal replaces it. Refused, with
     /// nothing changed and nothing counted, as the planar ones: a target
@@ -594,16 +595,16 @@ impl SpatialDeployment {
         &mut self,
         target: f64,
         speed: Option<f64>,
-    ) -> Result<SpatialLengthGoal, LengthGoalError> {
+    ) -> Result<LengthGoal, LengthGoalError> {
         let state = (self.length, self.speed, self.released);
-        let goal = goal::accept(&self.problem.deployment, state, target, speed)?;
+        let goal = LengthGoal::accept(&self.problem.deployment, state, target, speed)?;
         self.length_goal = Some(goal);
         self.commanded_speed = goal.heading(self.length);
         Ok(goal)
     }
 
     /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<SpatialLengthGoal> {
+    pub fn length_goal(&self) -> Option<LengthGoal> {
         self.length_goal
     }
 

@@ -138,7 +138,6 @@ pub mod deploy;
 pub(crate) mod discrete;
 pub mod dynamics;
 pub(crate) mod element;
-pub mod goal;
 pub(crate) mod jet;
 pub(crate) mod linalg;
 pub mod model;
@@ -154,7 +153,6 @@ pub use dynamics::{
     SpatialRoot, SpatialStepInfo, MAX_STEP_CUTS, RESIDUAL_HISTORY,
 };
 pub use element::{SectionStrains, SpatialSection};
-pub use goal::SpatialLengthGoal;
 pub use model::{check_spatial_support, check_spatial_tip, Model, SpatialSimulation};
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{

@@ -232,9 +232,7 @@ impl SpatialSimulation {
 
     /// The length goal in force, if any.
     pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.rod
-            .length_goal()
-            .map(|g| LengthGoal::of_fields(g.target, g.speed, g.from_below, g.passed_by))
+        self.rod.length_goal()
     }
 
     /// A hub rate command, refused and counted: the spatial model's base
@@ -252,13 +250,7 @@ impl SpatialSimulation {
         max_speed: Option<f64>,
         max_acceleration: Option<f64>,
     ) -> Result<(), ParamError> {
-        let mut params = self.params.clone();
-        if let Some(v) = max_speed {
-            params.deployment.max_speed = v;
-        }
-        if let Some(a) = max_acceleration {
-            params.deployment.max_acceleration = a;
-        }
+        let params = self.params.with_drive_limits(max_speed, max_acceleration);
         validate_spatial(&params)?;
         self.rod.set_drive(&params.deployment);
         self.params = params;

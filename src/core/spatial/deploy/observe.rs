@@ -104,16 +104,7 @@ impl SpatialDeployment {
 
     /// The drive's phase (the planar model's rule).
     pub(crate) fn phase(&self) -> crate::core::Phase {
-        use crate::core::Phase;
-        if self.released {
-            Phase::Released
-        } else if self.speed > 0.0 {
-            Phase::Deploying
-        } else if self.speed < 0.0 {
-            Phase::Retracting
-        } else {
-            Phase::Holding
-        }
+        crate::core::Phase::of_drive(self.released, self.speed)
     }
 
     /// The drive's settings (its limits) from the next step on.
