@@ -10,18 +10,30 @@
 //! recording the node wrote holding the states it published. A setting
 //! the spatial model does not take is refused before the network is
 //! touched, naming the key.
+//!
+//! `~/deploy_to` on the spatial node: a ros2-client action client sends a
+//! length goal; the node's feedback follows the boom there, the goal
+//! succeeds with `final_length` the target exactly and the last state's
+//! deployed length the target exactly (`==`, as the planar goal tests:
+//! the drive is the planar one, shared, and it arrives on the target),
+//! and the recording replays bit for bit (`boomsim replay --check`: the
+//! goal recorded on `length_goal` and re-simulated offline).
 #![cfg(feature = "ros2")]
 
 mod common;
 
 use std::time::{Duration, Instant};
 
+use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
 use boomsim::wire;
 use common::dds::{
-    assert_refused, drain, in_private_netns, recorded_states, scratch, set_args, stamp_s,
+    assert_refused, drain, in_private_netns, recorded_states, scratch, set_args, stamp_s, wait_for,
     wait_for_first_state, NodeProcess, Peer,
 };
-use ros2_client::Subscription;
+use ros2_client::action::{ActionClient, ActionClientQosPolicies};
+use ros2_client::action_msgs::GoalStatusEnum;
+use ros2_client::qos::{Durability, History};
+use ros2_client::{ActionTypeName, Name, ServiceMapping, Subscription};
 
 #[test]
 fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
@@ -141,4 +153,157 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
         .find(|s| s.step == last.step)
         .expect("the last published state recorded");
     assert_eq!(same, last);
+}
+
+type GoalClient = ActionClient<DeployToGoal, DeployToResult, DeployToFeedback>;
+
+/// An action client of `/boom/deploy_to` (enhanced layout; the node's
+/// status QoS: transient local, depth 1).
+fn goal_client(peer: &mut Peer) -> GoalClient {
+    let qos = boomsim::node::TOPIC_QOS;
+    peer.node
+        .create_action_client(
+            ServiceMapping::Enhanced,
+            &Name::parse("/boom/deploy_to").unwrap(),
+            &ActionTypeName::new("boomsim_msgs", "DeployTo"),
+            ActionClientQosPolicies {
+                goal_service: qos.clone(),
+                result_service: qos.clone(),
+                cancel_service: qos.clone(),
+                feedback_subscription: qos.clone(),
+                status_subscription: qos
+                    .durability(Durability::TransientLocal)
+                    .history(History::KeepLast { depth: 1 }),
+            },
+        )
+        .unwrap()
+}
+
+#[test]
+fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_replays() {
+    if !in_private_netns(
+        "a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_replays",
+    ) {
+        return;
+    }
+    let config = common::root().join("config/spatial-stem-boom.toml");
+    let config = config.to_str().unwrap();
+    // At rest on its 0.05 m stub at the start, gravity out of the plane.
+    let sets: Vec<String> = [
+        "solver.elements=6",
+        "solver.time_step=0.002",
+        "solver.newton_tolerance=1e-8",
+        "deployment.speed=0",
+        "environment.gravity=[0.0, -6.0, -7.0]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let set_args = set_args(&sets);
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let goals = goal_client(&mut peer);
+    let record = scratch("spatial-node-goal.mcap");
+    let _ = std::fs::remove_file(&record);
+    let record_arg = record.display().to_string();
+    let stop_time = 3.0;
+    let stop = stop_time.to_string();
+    let mut args = vec![
+        "--config",
+        config,
+        "--record",
+        &record_arg,
+        "--real-time-factor",
+        "1",
+        "--publish-rate",
+        "500",
+        "--watchdog-timeout",
+        "0",
+        "--stop-time",
+        &stop,
+    ];
+    args.extend(set_args.iter().map(String::as_str));
+    let node = NodeProcess::start(&args);
+    let mut got = Vec::new();
+    wait_for_first_state(&states, &mut got);
+    // The node's endpoints are up together: once its state reaches the
+    // peer and its command reader has matched, so has the goal service.
+    wait_for(Duration::from_secs(10), "the node's command reader", || {
+        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
+    });
+    let (target, max_speed) = (0.15, 0.08);
+    let (request, id) = goals
+        .send_goal(DeployToGoal {
+            target_length: target,
+            max_speed,
+        })
+        .unwrap();
+    let answer = wait_for(Duration::from_secs(10), "the goal's answer", || {
+        goals.receive_goal_response(request).ok().flatten()
+    });
+    assert!(answer.accepted, "the goal to {target} m was rejected");
+    let result_request = goals.request_result(id).unwrap();
+    let mut feedback: Vec<DeployToFeedback> = Vec::new();
+    let (status, result) = wait_for(Duration::from_secs(30), "the goal's result", || {
+        while let Ok(Some(f)) = goals.receive_feedback(id) {
+            feedback.push(f);
+        }
+        goals.receive_result(result_request).ok().flatten()
+    });
+    while let Ok(Some(f)) = goals.receive_feedback(id) {
+        feedback.push(f);
+    }
+    // The boom stays on the target to the stop time.
+    wait_for(
+        Duration::from_secs(30),
+        "the state at the stop time",
+        || {
+            drain(&states, &mut got);
+            let last = got.last()?;
+            (stamp_s(&last.header.stamp) >= stop_time - 0.001).then_some(())
+        },
+    );
+    let exit = node.wait(Duration::from_secs(60));
+    assert!(exit.success(), "node exited with {exit}");
+
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
+    assert!(result.reached, "{result:?}");
+    assert_eq!(result.final_length, target, "reached exactly");
+    // Feedback followed the boom from the stub to the target, within the
+    // goal's speed, and with its 3-D tip pose (below the plane: gravity's
+    // z component).
+    println!(
+        "{} feedback messages; lengths {:.4} .. {:.4} m",
+        feedback.len(),
+        feedback.first().map_or(f64::NAN, |f| f.length),
+        feedback.last().map_or(f64::NAN, |f| f.length)
+    );
+    assert!(feedback.len() >= 10, "{} feedback messages", feedback.len());
+    for w in feedback.windows(2) {
+        assert!(w[1].length >= w[0].length, "{:?} then {:?}", w[0], w[1]);
+    }
+    assert!(feedback
+        .iter()
+        .all(|f| f.speed <= max_speed * (1.0 + 1e-12)));
+    assert!(feedback
+        .iter()
+        .any(|f| f.length > 0.05 && f.length < target));
+    let last_feedback = feedback.last().unwrap();
+    assert!(last_feedback.tip_pose.position.z < 0.0, "{last_feedback:?}");
+    let last = got.last().unwrap();
+    assert_eq!(last.deployed_length, target);
+    assert_eq!(last.applied_speed, 0.0);
+    // Re-simulated offline from the recording, bit for bit.
+    let check = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(["replay", "--check"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    assert!(
+        check.status.success() && stdout.contains("bit-identical"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }
