@@ -25,9 +25,9 @@
 //! `1e-12` of each row's terms, so a step's balance closes to about that
 //! fraction of the energies it moves (asserted: `1e-10` of the scale, the
 //! largest of the state's energy magnitudes and the balance's terms); the
-//! energy of a conserving step drifts by a few `eps` of each of its `6 (n
-//! + 1)` nodal terms per step, `N 6 (n + 1) eps S` after `N` steps, `S`
-//! the sum of the energy's term magnitudes. Each test keeps under about a
+//! energy of a conserving step drifts by a few `eps` of each of its
+//! `6 (n + 1)` nodal terms per step, `N 6 (n + 1) eps S` after `N` steps,
+//! `S` the sum of the energy's term magnitudes. Each test keeps under about a
 //! minute on one core at the test profile's opt-level 2; the simulated
 //! time covered is in each test's doc.
 
@@ -302,7 +302,7 @@ fn clamped_hold(steps: u64) {
     for i in 1..=n {
         let half = rotation * UnitQuaternion::from_scaled_axis(curvature * (0.5 * l));
         position += half * Vector3::x() * l;
-        rotation = rotation * UnitQuaternion::from_scaled_axis(curvature * l);
+        rotation *= UnitQuaternion::from_scaled_axis(curvature * l);
         let mut st = node(position, rotation);
         let s = i as f64 * l;
         st.velocity = [0.0, 0.5 * s * s, 3.0 * s * s];
