@@ -395,20 +395,32 @@ fn in_plane_loads_keep_the_spatial_rod_in_the_plane_and_match_the_planar_solve()
 
 /// A column standing up under its own weight (gravity along -x) has a
 /// straight equilibrium at any weight; it is stable below Greenhill's load
-/// `q L^3 / EI = 7.837` and unstable beyond it, in each plane whose bending
-/// stiffness is that low: 0, 1 (only the weak plane past it) and 2 negative
-/// eigenvalues at 40 elements (the discrete critical load, found by
-/// bisection on this count, is 0.12 % below the continuum's: 5 % away from
-/// it is far outside the discretization error).
+/// `q L^3 / EI = 7.837` (Greenhill 1881; Timoshenko & Gere, Theory of
+/// Elastic Stability, sec. 2.10) and unstable beyond it, in each plane
+/// whose bending stiffness is that low: 0, 1 (only the weak plane past it)
+/// and 2 negative eigenvalues at 40 elements (the discrete critical load,
+/// found by bisection on this count, is 0.12 % below the continuum's: 5 %
+/// away from it is far outside the discretization error). The load
+/// stepping follows the straight branch; beyond the critical load the
+/// solve leaves it along its unstable mode for a stable, bent
+/// equilibrium, and says which one it left: its count is the oracle's.
+/// The weak plane is x-z (`EI_y = 1 < EI_z = 2`): with one negative
+/// eigenvalue the column bends out of the plane only.
 #[test]
 fn self_weight_column_is_unstable_beyond_greenhills_length_in_each_slender_plane() {
     let greenhill = 7.837;
-    let cases = [(0.95, 0, 2.0), (1.05, 1, 2.0), (1.05, 2, 1.0)];
-    for (factor, expected, bending_y) in cases {
-        let q = factor * greenhill * 1.0; // EI_z = 1, L = 1: q = m g
+    let cases = [
+        (0.95, 0, 2.0),
+        (1.05, 1, 2.0),
+        (1.05, 2, 1.0),
+        (1.5, 1, 2.0),
+    ];
+    for (factor, expected, bending_z) in cases {
+        let q = factor * greenhill * 1.0; // EI_y = 1, L = 1: q = m g
         let p = SpatialStaticProblem {
             section: SpatialSection {
-                bending_y,
+                bending_y: 1.0,
+                bending_z,
                 ..section()
             },
             mass_per_length: q / 9.81,
@@ -423,16 +435,42 @@ fn self_weight_column_is_unstable_beyond_greenhills_length_in_each_slender_plane
             max_iterations: 30,
         };
         let sol = solve(&p);
-        assert!(sol
-            .nodes
-            .iter()
-            .all(|n| n.position[1] == 0.0 && n.position[2] == 0.0));
-        assert_eq!(
-            sol.negative_eigenvalues,
-            expected,
-            "q L^3/EI_z = {:.3}, EI_y = {bending_y}",
-            factor * greenhill
+        let what = format!("q L^3/EI_y = {:.3}, EI_z = {bending_z}", factor * greenhill);
+        assert!(sol.is_stable(), "{what}: {}", sol.negative_eigenvalues);
+        let tip = sol.tip().position;
+        println!(
+            "{what}: left {:?}, tip at {tip:?}",
+            sol.left_unstable.map(|u| u.negative_eigenvalues)
         );
+        if expected == 0 {
+            assert!(sol.left_unstable.is_none(), "{what}");
+            assert!(sol
+                .nodes
+                .iter()
+                .all(|n| n.position[1] == 0.0 && n.position[2] == 0.0));
+            continue;
+        }
+        let left = sol.left_unstable.expect("left the straight column");
+        assert_eq!(left.negative_eigenvalues, expected, "{what}");
+        assert_eq!(
+            left.tip.position[1..],
+            [0.0, 0.0],
+            "{what}: it was straight"
+        );
+        // Bent: the tip off the axis (the buckled shape's amplitude grows
+        // as sqrt(q / q_cr - 1): about 0.2 L at 5 % beyond), and lower.
+        let lateral = tip[1].hypot(tip[2]);
+        assert!(lateral > 0.05, "{what}: {tip:?}");
+        assert!(
+            tip[0] < left.tip.position[0],
+            "{what}: the tip sank: {tip:?}"
+        );
+        if expected == 1 {
+            assert!(
+                tip[1].abs() < 1e-6 * tip[2].abs(),
+                "{what}: in the weak plane only"
+            );
+        }
     }
 }
 
@@ -505,6 +543,66 @@ fn static_json_of_the_spatial_model_matches_the_planar_one_for_in_plane_gravity(
     assert_eq!(spatial["negative_eigenvalues"], 0);
 }
 
+/// `boomsim static --json` in the spatial model beyond Greenhill's load:
+/// the column of the library test above (`EI_y = 1` out of the plane,
+/// `EI_z = 2`, L = 1 m) stood upright under gravity along -x at 1.5 times
+/// `q L^3 / EI_y = 7.837`, with an imperfection of 1e-4 g along -z. The
+/// command says it left an unstable equilibrium (one negative eigenvalue:
+/// only the weak plane is past its critical load) and gives the stable
+/// buckled shape, bent with the imperfection in the weak plane.
+#[test]
+fn static_json_of_an_upright_spatial_column_beyond_greenhills_load_is_the_stable_buckled_shape() {
+    let q = 1.5 * 7.837;
+    let mass = format!("beam.mass_per_length={}", q / 9.81);
+    let sets = [
+        "solver.model=spatial",
+        "solver.elements=40",
+        "beam.axial_stiffness=1e4",
+        "beam.shear_stiffness=2e3",
+        "beam.lateral_shear_stiffness=3e3",
+        "beam.torsional_stiffness=0.8",
+        "beam.bending_stiffness=2.0",
+        "beam.lateral_bending_stiffness=1.0",
+        "beam.lateral_rotary_inertia_per_length=1.0e-7",
+        "beam.polar_inertia_per_length=2.0e-7",
+        &mass,
+        "deployment.initial_length=0.5",
+        "deployment.min_length=0.1",
+        "deployment.max_length=1.0",
+        "environment.gravity=[-9.81, 0.0, -9.81e-4]",
+    ];
+    let mut args = vec!["static", "--json"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(&args)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["stable"], serde_json::json!(true), "{json}");
+    assert_eq!(json["negative_eigenvalues"], serde_json::json!(0), "{json}");
+    assert_eq!(
+        json["left_unstable"]["negative_eigenvalues"].as_u64(),
+        Some(1),
+        "{json}"
+    );
+    let tip = &json["tip"];
+    let [x, y, z] = ["x", "y", "z"].map(|k| tip[k].as_f64().unwrap());
+    println!("tip ({x}, {y}, {z}); {stderr}");
+    assert!(
+        z < -0.5 && x < 0.5,
+        "bent over with the imperfection: tip ({x}, {y}, {z})"
+    );
+    assert!(
+        y.abs() < 1e-6 * z.abs(),
+        "in the weak plane: tip ({x}, {y}, {z})"
+    );
+    assert!(stderr.contains("was unstable"), "{stderr}");
+}
+
 /// Gravity with a z component bends the strip out of the plane, against
 /// the side of gravity, and the JSON is the library's solution of the same
 /// problem (the command line only carries the keys through).
@@ -544,20 +642,23 @@ fn static_json_of_the_spatial_model_carries_gravity_out_of_the_plane() {
 
 /// Lateral-torsional buckling: a strip on edge (`EI_z / EI_y = 1e5`)
 /// loaded at its tip, at the centroid, by a dead force in its stiff plane
-/// bends in that plane and stays there exactly; its straight-sided
-/// equilibrium loses stability at `P_cr = 4.0126 sqrt(EI_y GJ) / L^2`
-/// (Timoshenko & Gere, Theory of Elastic Stability, 2nd ed., sec. 6.5;
-/// Prandtl 1899), where the tangent gains one negative eigenvalue (a dead
-/// force has a potential, so the count is the stability verdict). At 40
+/// bends in that plane and stays there exactly below `P_cr = 4.0126
+/// sqrt(EI_y GJ) / L^2` (Timoshenko & Gere, Theory of Elastic Stability,
+/// 2nd ed., sec. 6.5; Prandtl 1899); there its in-plane equilibrium loses
+/// stability, the tangent gaining one negative eigenvalue (a dead force
+/// has a potential, so the count is the stability verdict). At 40
 /// elements the discrete critical load, bisected on this count, is 0.05 %
 /// above it (0.14 % at `EI_z / EI_y = 1e3`, the pre-buckling bending's
 /// share; the mesh error falls at second order: 0.29, 0.14, 0.10 % at 20,
-/// 40, 80 elements), so half a percent on either side decides.
+/// 40, 80 elements), so half a percent on either side decides. Beyond it
+/// the solve leaves the in-plane equilibrium (reported, with its count)
+/// for a stable one out of the plane: the strip bent sideways and twisted,
+/// a stationary point of lower potential.
 #[test]
 fn strip_on_edge_buckles_laterally_at_prandtls_tip_load() {
     let (bending_y, torsion): (f64, f64) = (1.0, 0.5);
     let critical = 4.0126 * (bending_y * torsion).sqrt();
-    for (factor, expected) in [(0.995, 0), (1.005, 1)] {
+    for (factor, expected) in [(0.995, 0), (1.005, 1), (1.3, 1)] {
         let p = SpatialStaticProblem {
             section: SpatialSection {
                 axial: 1e7,
@@ -575,12 +676,30 @@ fn strip_on_edge_buckles_laterally_at_prandtls_tip_load() {
             max_iterations: 30,
         };
         let sol = solve(&p);
-        assert!(sol.tip().position[1] < 0.0);
-        assert!(sol
-            .nodes
-            .iter()
-            .all(|n| n.position[2] == 0.0 && n.rotation[1] == 0.0 && n.rotation[2] == 0.0));
-        assert_eq!(sol.negative_eigenvalues, expected, "P / P_cr = {factor}");
+        let tip = sol.tip();
+        println!(
+            "P / P_cr = {factor}: left {:?}, tip at {:?}, rotation {:?}",
+            sol.left_unstable.map(|u| u.negative_eigenvalues),
+            tip.position,
+            tip.rotation
+        );
+        assert!(sol.is_stable(), "P / P_cr = {factor}");
+        assert!(tip.position[1] < 0.0);
+        if expected == 0 {
+            assert!(sol.left_unstable.is_none());
+            assert!(sol
+                .nodes
+                .iter()
+                .all(|n| n.position[2] == 0.0 && n.rotation[1] == 0.0 && n.rotation[2] == 0.0));
+            continue;
+        }
+        let left = sol.left_unstable.expect("left the in-plane equilibrium");
+        assert_eq!(left.negative_eigenvalues, expected, "P / P_cr = {factor}");
+        assert_eq!(left.tip.position[2], 0.0, "it was in the plane");
+        // Out of the plane and twisted: the tip moved sideways and the
+        // section turned about the rod's axis (the rotation's x component).
+        assert!(tip.position[2].abs() > 1e-3, "P / P_cr = {factor}: {tip:?}");
+        assert!(tip.rotation[1].abs() > 1e-3, "P / P_cr = {factor}: {tip:?}");
     }
 }
 

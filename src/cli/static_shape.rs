@@ -22,7 +22,7 @@ pub struct StaticArgs {
     /// theta}: the section's orientation as a unit quaternion and theta the
     /// angle about z of its axis projected on the x-y plane. The planar
     /// model gives z = 0 and the rotation about z by theta; in the spatial
-    /// model (solver.model = "spatial") qw >= 0 and "left_unstable" is null.
+    /// model (solver.model = "spatial") qw >= 0.
     #[arg(long)]
     pub json: bool,
 }
@@ -105,19 +105,34 @@ fn run_spatial(
     let problem = SpatialStaticProblem::full_length(&cfg.params, spatial);
     let sol = solve_spatial_static(&problem)?;
     let tip = sol.tip();
+    if let Some(left) = &sol.left_unstable {
+        let [x, y, z] = left.tip.position;
+        eprintln!(
+            "boomsim static: the equilibrium the load stepping reached was unstable ({} negative \
+             eigenvalue(s) of the tangent stiffness, tip at x = {x:.6} m, y = {y:.6} m, \
+             z = {z:.6} m); left along its unstable mode for the stable one below",
+            left.negative_eigenvalues
+        );
+    }
     if !sol.is_stable() {
         eprintln!(
             "boomsim static: warning: this equilibrium is UNSTABLE ({} negative eigenvalue(s) of \
-             the tangent stiffness); the spatial model does not yet look for a stable one",
+             the tangent stiffness) and no stable one was found from it",
             sol.negative_eigenvalues
         );
     }
+    let left_unstable = sol.left_unstable.map(|u| {
+        serde_json::json!({
+            "negative_eigenvalues": u.negative_eigenvalues,
+            "tip": spatial_pose_json(&u.tip),
+        })
+    });
     let json = shape_json(
         sol.length,
         spatial_pose_json(&tip),
         sol.nodes.iter().map(spatial_pose_json).collect(),
         sol.negative_eigenvalues,
-        None,
+        left_unstable,
     );
     let [x, y, z] = tip.position;
     let text = format!(

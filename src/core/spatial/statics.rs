@@ -1,6 +1,7 @@
 //! Static equilibrium of the clamped spatial rod at a fixed length: Newton
-//! with adaptive load stepping on the 6x6 block-tridiagonal system, and the
-//! stability of the solution from the inertia of the tangent.
+//! with adaptive load stepping on the 6x6 block-tridiagonal system, the
+//! stability of the solution from the inertia of the tangent, and the way
+//! from an unstable solution to a stable one.
 //!
 //! # Stability
 //!
@@ -12,18 +13,43 @@
 //! for them zero negative eigenvalues is a strict local minimum of the
 //! potential energy: stable. A dead moment in 3-D has no potential (its
 //! work along a path of rotations depends on the path; Ziegler's
-//! non-conservative moments): with one, the count is that of `H` along the
-//! exponential-map chart at the solution, not a verdict of Lyapunov
+//! non-conservative moments): with one, the count is that of `H` along
+//! the exponential-map chart at the solution, not a verdict of Lyapunov
 //! stability. A ring rolled up by a dead moment about z reports two (printed
-//! by `tests/spatial_statics.rs`); leaving an unstable equilibrium for a
-//! stable one, as the planar solve does, is not implemented here yet.
+//! by `tests/spatial_statics.rs`).
 //!
+//! # Leaving an unstable equilibrium
+//!
+//! Under gravity and a dead tip force (no tip moment: then there is no
+//! potential to descend on, and the solution is returned with its count),
+//! an unstable solution is left for a stable one as the planar solve does
+//! (`core::statics`, whose module docs give the reasons): along a
+//! direction `x` of negative curvature (`x^T H x < 0`: the eigenvector of
+//! the most negative eigenvalue of the pivot blocks of `H`'s block `LDL^T`
+//! factorization carried back through the factor), once on each side, by
+//! a doubling line search on the potential `Pi = sum W_e - f . r`, then a
+//! descent on `Pi` by Newton on `H + mu |diag H|` (Levenberg-Marquardt),
+//! every update through the exponential map; plain Newton is tried every
+//! eighth step and whenever `H` is definite. Of the stable equilibria
+//! found on the two sides the one of lower potential is kept, and the
+//! solution says which unstable one it left
+//! ([`SpatialStaticSolution::left_unstable`]). Checked against Greenhill's
+//! self-weight column and Prandtl's lateral-torsional buckling of a strip
+//! on edge (`tests/spatial_statics.rs`). Not yet reached: the default
+//! strip of issue 21 stood upright at 2.5 m (2.3 times its critical load
+//! in `q L^3`, `EA L^2 / EI` of 2e7): the descent finds points with no
+//! negative eigenvalue, but Newton from them leaves (increments above 10)
+//! within 2 or 3 iterations and the 2,000 descent steps run out on both
+//! sides; the solution is then returned unstable, with its count.
+
 //! Newton from the previous load step's equilibrium is a total-position
 //! Newton: its first increment is the linear solution, which stretches the
 //! stiff axis for large rotations (`EA L^2 / EI` of 10^4 and more) and
 //! takes up to about 20 iterations before the quadratic convergence sets in
 //! (the ring: about 23 per load step of pi/4); the load stepping keeps such
 //! steps, and grows its increment only after an easy one.
+
+use nalgebra::{Matrix6, SMatrix, Vector6};
 
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
@@ -104,6 +130,17 @@ pub struct SpatialStaticSolution {
     /// nodes: 0 for a stable equilibrium. A singular pivot block counts as
     /// one.
     pub negative_eigenvalues: usize,
+    /// The unstable equilibrium the load stepping reached first, when this
+    /// stable one was found by leaving it along its unstable mode.
+    pub left_unstable: Option<SpatialUnstableEquilibrium>,
+}
+
+/// An unstable equilibrium the spatial static solve left for a stable one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpatialUnstableEquilibrium {
+    /// Its number of negative eigenvalues of the symmetric tangent.
+    pub negative_eigenvalues: usize,
+    pub tip: SpatialNodePose,
 }
 
 impl SpatialStaticSolution {
@@ -169,16 +206,22 @@ pub fn solve_spatial_static(
         r: (0..=n).map(|i| [i as f64 * l, 0.0, 0.0]).collect(),
         q: vec![Quat::identity(); n + 1],
     };
-    let (load_steps, newton_iterations) = system.follow(&mut config)?;
-    system.load.copy_from_slice(&system.f_ext);
-    system.assemble(&config);
-    let negative_eigenvalues = system.jac.negative_eigenvalues(1);
-    let nodes = (0..=n)
-        .map(|i| SpatialNodePose {
-            position: config.r[i],
-            rotation: config.q[i].with_positive_scalar().to_array(),
-        })
-        .collect();
+    let (load_steps, mut newton_iterations) = system.follow(&mut config)?;
+    let mut negative_eigenvalues = system.inertia(&config).0;
+    let mut left_unstable = None;
+    let conservative = problem.load.tip_moment == [0.0; 3];
+    if negative_eigenvalues > 0 && conservative {
+        if let Some((stable, iterations)) = system.leave_for_a_stable_equilibrium(&config) {
+            left_unstable = Some(SpatialUnstableEquilibrium {
+                negative_eigenvalues,
+                tip: pose(&config, n),
+            });
+            newton_iterations += iterations;
+            negative_eigenvalues = 0;
+            config = stable;
+        }
+    }
+    let nodes = (0..=n).map(|i| pose(&config, i)).collect();
     let elements = (0..n)
         .map(|e| {
             let (force, moment) = config.element(e).strains(l).resultants(&problem.section);
@@ -196,7 +239,15 @@ pub fn solve_spatial_static(
         newton_iterations,
         strain_energy,
         negative_eigenvalues,
+        left_unstable,
     })
+}
+
+fn pose(config: &Configuration, i: usize) -> SpatialNodePose {
+    SpatialNodePose {
+        position: config.r[i],
+        rotation: config.q[i].with_positive_scalar().to_array(),
+    }
 }
 
 /// The discrete problem and the storage of its Newton iterations, allocated
@@ -209,6 +260,11 @@ struct System<'a> {
     /// The load of the current step.
     load: Vec<f64>,
     jac: SpatialTridiagonal,
+    /// The symmetric part of `jac` (the Hessian `H`), for the inertia, the
+    /// direction of negative curvature and the descent.
+    hessian: SymmetricBlocks,
+    /// A direction of negative curvature after [`Self::inertia`].
+    direction: Vec<f64>,
     /// The residual `S - load`, then Newton's increment.
     r: Vec<f64>,
     /// The configuration of a load step's Newton iterations.
@@ -239,6 +295,8 @@ impl<'a> System<'a> {
             f_ext,
             load: vec![0.0; dofs],
             jac: SpatialTridiagonal::new(n + 1),
+            hessian: SymmetricBlocks::new(n + 1),
+            direction: vec![0.0; dofs],
             r: vec![0.0; dofs],
             trial: Configuration {
                 r: vec![[0.0; 3]; n + 1],
@@ -339,6 +397,7 @@ impl<'a> System<'a> {
             .fold(0.0f64, |acc, v| acc.max(v.abs()))
             .max(roundoff * (self.problem.length / l) * stiffest);
         self.jac.clear();
+        self.hessian.clear();
         self.r.fill(0.0);
         let mut internal_scale: f64 = 0.0;
         for e in 0..self.problem.elements {
@@ -348,10 +407,296 @@ impl<'a> System<'a> {
                 internal_scale = internal_scale.max(t.force[i].abs());
             }
             self.jac.add_element(e, &t.hessian, [&t.skew_a, &t.skew_b]);
+            self.hessian.add_element(e, &t.hessian);
         }
         for (r, f) in self.r.iter_mut().zip(&self.load) {
             *r -= f;
         }
         self.r[6..].iter().fold(0.0f64, |acc, v| acc.max(v.abs())) / load_scale.max(internal_scale)
+    }
+}
+
+impl System<'_> {
+    /// The number of negative eigenvalues of `H` at `config` under the full
+    /// load, with a direction of negative curvature in `self.direction`
+    /// (and the scaled residual there). A singular pivot block counts as
+    /// one negative eigenvalue.
+    fn inertia(&mut self, config: &Configuration) -> (usize, f64) {
+        self.load.copy_from_slice(&self.f_ext);
+        let residual = self.assemble(config);
+        let negative = self.jac.negative_eigenvalues(1);
+        if negative > 0 && self.hessian.factor(0.0, &mut self.direction).is_none() {
+            // A singular pivot block: no direction to leave along.
+            self.direction.fill(0.0);
+        }
+        (negative, residual)
+    }
+
+    /// The potential energy `sum W_e - f . r` under the full load (gravity
+    /// and the tip force; a dead moment has none, see the module docs).
+    fn potential(&self, config: &Configuration) -> f64 {
+        self.strain_energy(config) - self.load_work(config).0
+    }
+
+    fn strain_energy(&self, config: &Configuration) -> f64 {
+        (0..self.problem.elements)
+            .map(|e| config.element(e).energy(&self.problem.section, self.l))
+            .sum()
+    }
+
+    /// `f . r` over the nodes, and the sum of its terms' magnitudes.
+    fn load_work(&self, config: &Configuration) -> (f64, f64) {
+        let (mut signed, mut absolute) = (0.0, 0.0);
+        for (i, r) in config.r.iter().enumerate() {
+            for (k, x) in r.iter().enumerate() {
+                let w = self.f_ext[6 * i + k] * x;
+                signed += w;
+                absolute += w.abs();
+            }
+        }
+        (signed, absolute)
+    }
+
+    /// Leaves the unstable equilibrium `saddle` of the full load along its
+    /// direction of negative curvature, once on each side, and descends on
+    /// the potential to a stable equilibrium (module docs); of the two, the
+    /// one of lower potential. Returns it with the Newton iterations it
+    /// took, or `None`.
+    fn leave_for_a_stable_equilibrium(
+        &mut self,
+        saddle: &Configuration,
+    ) -> Option<(Configuration, u32)> {
+        let mut best: Option<(Configuration, f64)> = None;
+        let mut iterations = 0;
+        for side in [1.0, -1.0] {
+            if let Some((config, n)) = self.descend(saddle, side) {
+                iterations += n;
+                let potential = self.potential(&config);
+                if best.as_ref().is_none_or(|(_, p)| potential < *p) {
+                    best = Some((config, potential));
+                }
+            }
+        }
+        best.map(|(config, _)| (config, iterations))
+    }
+
+    /// Descent steps before [`Self::leave_for_a_stable_equilibrium`] gives up.
+    const MAX_DESCENT_STEPS: u32 = 2000;
+
+    /// Leaves the saddle on the `side` (+1 or -1) of its direction of
+    /// negative curvature and descends on the potential: Newton on `H + mu
+    /// |diag H|` (Levenberg-Marquardt), plain Newton tried every eighth step
+    /// and whenever `H` is definite, as the planar solve does.
+    fn descend(&mut self, saddle: &Configuration, side: f64) -> Option<(Configuration, u32)> {
+        let tol = self.problem.tolerance;
+        let mut config = saddle.clone();
+        let mut trial = saddle.clone();
+        let mut step = vec![0.0; self.r.len()];
+        let mut shift: f64 = 1e-4;
+        let mut iterations = 0;
+        for descent in 1..=Self::MAX_DESCENT_STEPS {
+            let (negative, residual) = self.inertia(&config);
+            if !residual.is_finite() {
+                return None;
+            }
+            if negative > 0 && residual <= tol {
+                // A saddle: no gradient to follow.
+                self.leave_along_the_direction(&mut config, side)?;
+                continue;
+            }
+            if negative == 0 || descent % 8 == 0 {
+                trial.clone_from(&config);
+                if let Ok(n) = self.newton(&mut trial) {
+                    iterations += n;
+                    if self.inertia(&trial).0 == 0 {
+                        return Some((trial, iterations));
+                    }
+                }
+            }
+            let start = self.potential(&config);
+            let round_off =
+                64.0 * f64::EPSILON * (self.strain_energy(&config) + self.load_work(&config).1);
+            // `H` and the gradient at `config` (Newton's trial overwrote them).
+            self.inertia(&config);
+            loop {
+                for (s, r) in step.iter_mut().zip(&self.r) {
+                    *s = -r;
+                }
+                let definite = self.hessian.factor(shift, &mut self.direction) == Some(0);
+                if definite {
+                    self.hessian.solve_in_place(&mut step);
+                    trial.clone_from(&config);
+                    trial.update(&step);
+                    if self.potential(&trial) <= start + round_off {
+                        config.clone_from(&trial);
+                        shift *= 0.1;
+                        iterations += 1;
+                        break;
+                    }
+                }
+                shift *= 10.0;
+                if shift > 1e8 {
+                    return None;
+                }
+            }
+        }
+        None
+    }
+
+    /// Moves `config` along `side * self.direction` to where the potential
+    /// is lowest on a doubling search from a millionth of the length (or of
+    /// a radian) for the largest unknown.
+    fn leave_along_the_direction(&self, config: &mut Configuration, side: f64) -> Option<()> {
+        let length = self.problem.length;
+        let largest = self
+            .direction
+            .iter()
+            .enumerate()
+            .skip(6)
+            .map(|(i, d)| d.abs() / if i % 6 >= 3 { 1.0 } else { length })
+            .fold(0.0, f64::max);
+        let unit = 1e-6 / largest;
+        if !unit.is_finite() {
+            return None;
+        }
+        let mut best = (self.potential(config), 0.0);
+        let mut trial = config.clone();
+        let mut dx = self.direction.clone();
+        let mut t = unit;
+        for _ in 0..40 {
+            for (x, d) in dx.iter_mut().zip(&self.direction) {
+                *x = side * t * d;
+            }
+            trial.clone_from(config);
+            trial.update(&dx);
+            let p = self.potential(&trial);
+            if p >= best.0 {
+                break;
+            }
+            best = (p, side * t);
+            t *= 2.0;
+        }
+        if best.1 == 0.0 {
+            return None;
+        }
+        for (x, d) in dx.iter_mut().zip(&self.direction) {
+            *x = best.1 * d;
+        }
+        config.update(&dx);
+        Some(())
+    }
+}
+
+/// The symmetric block-tridiagonal Hessian `H` of the free nodes `1..`
+/// (6x6 blocks), its block `LDL^T` factorization `H = P D P^T`, `P^T = I +
+/// superdiag(W_i)`, `D = diag(D'_i)` (the block Thomas elimination of a
+/// symmetric matrix), and from it the inertia (Sylvester's law: the
+/// negative eigenvalues of the pivot blocks `D'_i`), a direction of
+/// negative curvature and the solve.
+struct SymmetricBlocks {
+    diag: Vec<Matrix6<f64>>,
+    /// `lower[i]` couples node `i` to `i - 1`.
+    lower: Vec<Matrix6<f64>>,
+    /// The factorization: the pivot blocks' LU and `W_i = D'_i^-1 U_i`.
+    pivots: Vec<nalgebra::LU<f64, nalgebra::Const<6>, nalgebra::Const<6>>>,
+    w: Vec<Matrix6<f64>>,
+}
+
+impl SymmetricBlocks {
+    fn new(nodes: usize) -> Self {
+        Self {
+            diag: vec![Matrix6::zeros(); nodes],
+            lower: vec![Matrix6::zeros(); nodes],
+            pivots: Vec::with_capacity(nodes),
+            w: vec![Matrix6::zeros(); nodes],
+        }
+    }
+
+    fn clear(&mut self) {
+        for m in self.diag.iter_mut().chain(&mut self.lower) {
+            m.fill(0.0);
+        }
+    }
+
+    fn add_element(&mut self, e: usize, hessian: &SMatrix<f64, 12, 12>) {
+        self.diag[e] += hessian.fixed_view::<6, 6>(0, 0);
+        self.lower[e + 1] += hessian.fixed_view::<6, 6>(6, 0);
+        self.diag[e + 1] += hessian.fixed_view::<6, 6>(6, 6);
+    }
+
+    /// Factors `H + shift |diag H|` on the nodes `1..`: the number of its
+    /// negative eigenvalues, `None` for a singular pivot block. Where there
+    /// are some, `direction` receives `x` with `P^T x = z`, `z` zero but for
+    /// the eigenvector `v` of the most negative eigenvalue `lambda` of the
+    /// pivot blocks, so that `x^T (H + shift |diag H|) x = lambda < 0`.
+    fn factor(&mut self, shift: f64, direction: &mut [f64]) -> Option<usize> {
+        let n = self.diag.len();
+        self.pivots.clear();
+        let (mut negative, mut most) = (0, (0.0, 0, Vector6::zeros()));
+        for i in 1..n {
+            let mut d = self.diag[i];
+            for j in 0..6 {
+                d[(j, j)] += shift * self.diag[i][(j, j)].abs();
+            }
+            if i > 1 {
+                d -= self.lower[i] * self.w[i - 1];
+            }
+            let d = (d + d.transpose()) * 0.5;
+            let eigen = d.symmetric_eigen();
+            for (k, &lambda) in eigen.eigenvalues.iter().enumerate() {
+                if lambda < 0.0 {
+                    negative += 1;
+                    if lambda < most.0 {
+                        most = (lambda, i, eigen.eigenvectors.column(k).into_owned());
+                    }
+                }
+            }
+            let lu = d.lu();
+            if !lu.is_invertible() {
+                return None;
+            }
+            if i + 1 < n {
+                self.w[i] = self.lower[i + 1].transpose();
+                lu.solve_mut(&mut self.w[i]);
+            }
+            self.pivots.push(lu);
+        }
+        direction.fill(0.0);
+        if negative > 0 {
+            let (_, k, v) = most;
+            direction[6 * k..6 * k + 6].copy_from_slice(v.as_slice());
+            for i in (1..k).rev() {
+                let next = Vector6::from_column_slice(&direction[6 * (i + 1)..6 * i + 12]);
+                let x = -(self.w[i] * next);
+                direction[6 * i..6 * i + 6].copy_from_slice(x.as_slice());
+            }
+        }
+        Some(negative)
+    }
+
+    /// Solves with the last factorization, in place, on the nodes `1..`
+    /// (the root's entries set to zero).
+    fn solve_in_place(&self, b: &mut [f64]) {
+        let n = self.diag.len();
+        b[..6].fill(0.0);
+        let mut previous = Vector6::zeros();
+        for i in 1..n {
+            let mut g = Vector6::from_column_slice(&b[6 * i..6 * i + 6]);
+            if i > 1 {
+                g -= self.lower[i] * previous;
+            }
+            self.pivots[i - 1].solve_mut(&mut g);
+            b[6 * i..6 * i + 6].copy_from_slice(g.as_slice());
+            previous = g;
+        }
+        let mut next = Vector6::zeros();
+        for i in (1..n).rev() {
+            let mut x = Vector6::from_column_slice(&b[6 * i..6 * i + 6]);
+            if i + 1 < n {
+                x -= self.w[i] * next;
+            }
+            b[6 * i..6 * i + 6].copy_from_slice(x.as_slice());
+            next = x;
+        }
     }
 }
