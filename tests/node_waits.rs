@@ -105,9 +105,7 @@ fn a_held_clock_reads_base_rate_answers_set_paused_and_applies_parameters() {
     );
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
-    wait_for(Duration::from_secs(10), "the base_rate subscriber", || {
-        (peer.node.subscription_count("/boom/base_rate") > 0).then_some(())
-    });
+    peer.wait_for_readers("/boom/base_rate");
     for _ in 0..BURST {
         rate.publish(wire::Float64 { data: f64::NAN }).unwrap();
         std::thread::sleep(Duration::from_millis(30));
@@ -144,6 +142,7 @@ fn a_held_clock_reads_base_rate_answers_set_paused_and_applies_parameters() {
         ticks.iter().all(|c| stamp_s(&c.clock) == 0.0),
         "the clock moved while held"
     );
+    peer.wait_for_readers("/boom/deploy_speed");
     speed.publish(wire::Float64 { data: 0.05 }).unwrap();
     let last = state_after(&states, &mut got, 0.1);
     assert_eq!(last.commanded_speed, 0.05);

@@ -226,15 +226,8 @@ fn record_a_run_with_every_stream(record: &Path, sets: &[String]) -> f64 {
         got: Vec::new(),
     };
     time.reach(0.0);
-    wait_for(
-        Duration::from_secs(10),
-        "the node's command readers",
-        || {
-            (peer.node.subscription_count("/boom/deploy_speed") > 0
-                && peer.node.subscription_count("/boom/base_rate") > 0)
-                .then_some(())
-        },
-    );
+    peer.wait_for_readers("/boom/deploy_speed");
+    peer.wait_for_readers("/boom/base_rate");
     time.reach(0.2);
     hub.publish(wire::Float64 { data: 1.0 }).unwrap();
     time.reach(0.4);

@@ -26,6 +26,8 @@
 #![allow(dead_code)]
 
 use std::{
+    cell::RefCell,
+    collections::{BTreeMap, BTreeSet},
     io::Write,
     path::{Path, PathBuf},
     process::{Child, Command, Stdio},
@@ -33,6 +35,9 @@ use std::{
 };
 
 use boomsim::wire;
+use ros2_client::dds::rustdds::{
+    DomainParticipantStatusEvent, DomainParticipantStatusListener, StatusEvented, GUID,
+};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -210,9 +215,20 @@ pub fn qos() -> ros2_client::QosProfile {
     boomsim::node::TOPIC_QOS.history(ros2_client::qos::History::KeepLast { depth: 5000 })
 }
 
+/// The test's own participant and node. No ros2-client `Spinner` runs (it
+/// would put a `builtin_interfaces/msg/Time` reader on `/clock`, which
+/// `clock_has_one_type_in_the_graph` counts), so what a writer has matched
+/// is read here from the participant's status events
+/// ([`Peer::wait_for_readers`]).
 pub struct Peer {
     pub context: Context,
     pub node: Node,
+    /// The participant's status events, drained by [`Peer::take_matches`].
+    status: DomainParticipantStatusListener,
+    /// Each writer this peer opened: (its topic, its GUID).
+    writers: RefCell<Vec<(String, GUID)>>,
+    /// Each of this peer's writers → the remote readers it has matched.
+    matched: RefCell<BTreeMap<GUID, BTreeSet<GUID>>>,
 }
 
 impl Peer {
@@ -224,7 +240,14 @@ impl Peer {
                 NodeOptions::new().enable_rosout(false),
             )
             .unwrap();
-        Peer { context, node }
+        let status = context.domain_participant().status_listener();
+        Peer {
+            context,
+            node,
+            status,
+            writers: RefCell::new(Vec::new()),
+            matched: RefCell::new(BTreeMap::new()),
+        }
     }
 
     pub fn subscribe<M: serde::de::DeserializeOwned + 'static>(
@@ -258,9 +281,88 @@ impl Peer {
                 &qos(),
             )
             .unwrap();
-        self.node
+        let publisher: Publisher<M> = self
+            .node
             .create_publisher(&t, Some(boomsim::node::TOPIC_QOS))
-            .unwrap()
+            .unwrap();
+        self.writers
+            .borrow_mut()
+            .push((topic.to_owned(), publisher.guid()));
+        publisher
+    }
+
+    /// Drains the participant's status events into [`Peer::matched`]: a
+    /// writer's match of a remote reader (sent by RustDDS once the reader's
+    /// proxy is in the writer, so that the next sample goes to it), a
+    /// reader or a participant lost.
+    fn take_matches(&self) {
+        let mut matched = self.matched.borrow_mut();
+        while let Some(event) = self.status.try_recv_status() {
+            match event {
+                DomainParticipantStatusEvent::RemoteReaderMatched {
+                    local_writer,
+                    remote_reader,
+                } => {
+                    matched
+                        .entry(local_writer)
+                        .or_default()
+                        .insert(remote_reader);
+                }
+                DomainParticipantStatusEvent::ReaderLost { guid, .. } => {
+                    matched.values_mut().for_each(|r| {
+                        r.remove(&guid);
+                    });
+                }
+                DomainParticipantStatusEvent::ParticipantLost { id, .. } => {
+                    matched
+                        .values_mut()
+                        .for_each(|r| r.retain(|g| g.prefix != id));
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// How many readers of other participants the peer's writer `writer`
+    /// has matched.
+    pub fn matched_readers(&self, writer: GUID) -> usize {
+        self.take_matches();
+        // (A writer's GUID starts with its participant's prefix.)
+        self.matched.borrow().get(&writer).map_or(0, |r| {
+            r.iter().filter(|g| g.prefix != writer.prefix).count()
+        })
+    }
+
+    /// Waits (10 s at most) until every writer this peer opened on `topic`
+    /// has matched a reader of another participant (the node's), so that
+    /// the sample it writes next is sent to that reader.
+    ///
+    /// The graph's reader count (`Node::subscription_count`, read off the
+    /// discovery data) is not enough: it counts the reader as soon as its
+    /// discovery data arrives, and the writer adds the reader's proxy only
+    /// afterwards, in the participant's event loop. A VOLATILE writer never
+    /// sends a reader the samples written before it matched it (it GAPs
+    /// them), so a command sent in between was lost (issue 20: 29 of 30
+    /// reached the core once under load).
+    pub fn wait_for_readers(&self, topic: &str) {
+        let writers: Vec<GUID> = self
+            .writers
+            .borrow()
+            .iter()
+            .filter(|(t, _)| t == topic)
+            .map(|&(_, g)| g)
+            .collect();
+        assert!(!writers.is_empty(), "the peer has no writer on {topic}");
+        wait_for(
+            Duration::from_secs(10),
+            &format!("the peer's {topic} writer to match the node's reader"),
+            || {
+                writers
+                    .iter()
+                    .all(|&w| self.matched_readers(w) > 0)
+                    .then_some(())
+            },
+        );
     }
 }
 
@@ -445,14 +547,11 @@ pub fn wait_for_first_state(
     });
 }
 
-/// Waits (10 s at most) until the node's command subscription matches the
-/// peer's publisher, so that a command sent next is not lost.
+/// Waits (10 s at most) until the peer's `/boom/deploy_speed` writers have
+/// matched the node's command subscription, so that a command sent next is
+/// not lost ([`Peer::wait_for_readers`]).
 pub fn wait_for_command_subscriber(peer: &Peer) {
-    wait_for(
-        Duration::from_secs(10),
-        "the command publisher to match",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
+    peer.wait_for_readers("/boom/deploy_speed");
 }
 
 pub fn scratch(name: &str) -> PathBuf {
