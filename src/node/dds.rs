@@ -303,16 +303,13 @@ fn participant(domain_id: u16, localhost_only: bool) -> Result<DomainParticipant
     })
 }
 
-/// A subscription to `M` on `name` with the QoS of `which`.
 /// A subscription of `M` on `name` with the QoS of `which`.
 pub(crate) fn subscription<M: RosMessage + 'static>(
     node: &mut Node,
     name: &str,
     which: Topic,
 ) -> Result<Subscription<M>, DdsError> {
-    let t = ros_topic::<M>(node, name, which)?;
-    node.create_subscription(&t, Some(qos_profile(which.qos())))
-        .map_err(endpoint("subscription", name))
+    subscription_read_as::<M, M>(node, name, which)
 }
 
 /// A command subscription on `name` (type `std_msgs/msg/Float64`), read
@@ -323,7 +320,17 @@ fn command_subscription(
     name: &str,
     which: Topic,
 ) -> Result<Subscription<wire::Float64Command>, DdsError> {
-    let t = ros_topic::<wire::Float64>(node, name, which)?;
+    subscription_read_as::<wire::Float64, _>(node, name, which)
+}
+
+/// A subscription on `name` of the topic type `T`, its samples read as
+/// `M`, with the QoS of `which`.
+fn subscription_read_as<T: RosMessage, M: serde::de::DeserializeOwned + 'static>(
+    node: &mut Node,
+    name: &str,
+    which: Topic,
+) -> Result<Subscription<M>, DdsError> {
+    let t = ros_topic::<T>(node, name, which)?;
     node.create_subscription(&t, Some(qos_profile(which.qos())))
         .map_err(endpoint("subscription", name))
 }
@@ -354,6 +361,66 @@ pub(crate) fn open_context(domain_id: u16, localhost_only: bool) -> Result<Conte
     })
 }
 
+/// The node's options: `/rosout` on; the built-in parameter services off
+/// (the node serves them in both layouts with descriptors,
+/// [`params::ParamServers`]); `parameters` declared; and the validator
+/// that judges every set, in either layout ([`params::check_set`]), and
+/// queues each accepted change in the list returned for the loop to apply.
+fn node_options(
+    parameters: &[(String, ParameterValue)],
+) -> (NodeOptions, Arc<Mutex<Vec<(String, f64)>>>) {
+    let current = Mutex::new(parameters.to_vec());
+    let parameter_changes = Arc::new(Mutex::new(Vec::new()));
+    let changes = Arc::clone(&parameter_changes);
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(false)
+        .allow_undeclared_parameters(false);
+    for (name, value) in parameters {
+        options = options.declare_parameter(name, value.clone());
+    }
+    let options = options.parameter_validator(Box::new(move |name, value| {
+        let mut current = current.lock().unwrap_or_else(|p| p.into_inner());
+        let slot = current.iter_mut().find(|(n, _)| n == name);
+        let verdict = params::check_set(name, value, slot.as_ref().map(|(_, v)| v))?;
+        if let (Some(v), Some((_, held))) = (verdict, slot) {
+            *held = value.clone();
+            changes
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push((name.to_owned(), v));
+        }
+        Ok(())
+    }));
+    (options, parameter_changes)
+}
+
+/// What opens the node's topics of the table: its node, its context and
+/// the topics' resolved names, so that each endpoint is named by its
+/// [`Topic`] alone.
+struct TableEndpoints<'a> {
+    node: &'a mut Node,
+    context: &'a Context,
+    names: &'a TopicNames,
+}
+
+impl TableEndpoints<'_> {
+    /// [`publisher`] of `M` on `which`.
+    fn publisher<M: RosMessage>(&mut self, which: Topic) -> Result<Publisher<M>, DdsError> {
+        publisher(self.node, self.context, &self.names[which], which)
+    }
+
+    /// [`encoded_publisher`] on `which`.
+    fn encoded(&mut self, which: Topic) -> Result<Publisher<CdrBody>, DdsError> {
+        encoded_publisher(self.node, self.context, &self.names[which], which)
+    }
+
+    /// [`command_subscription`] on `which`.
+    fn command(&mut self, which: Topic) -> Result<Subscription<wire::Float64Command>, DdsError> {
+        command_subscription(self.node, &self.names[which], which)
+    }
+}
+
 impl RosIo {
     pub fn open(s: &DdsSettings) -> Result<RosIo, DdsError> {
         let context = open_context(s.domain_id, s.localhost_only)?;
@@ -362,34 +429,7 @@ impl RosIo {
             reason: e.to_string(),
         })?;
         let fq_name = node_name.fully_qualified_name();
-
-        let current = Mutex::new(s.parameters.clone());
-        let parameter_changes = Arc::new(Mutex::new(Vec::new()));
-        let changes = Arc::clone(&parameter_changes);
-        // The built-in services are off: the node serves them in both
-        // layouts with descriptors (`params::ParamServers`).
-        let mut options = NodeOptions::new()
-            .enable_rosout(true)
-            .start_parameter_services(false)
-            .allow_undeclared_parameters(false);
-        for (name, value) in &s.parameters {
-            options = options.declare_parameter(name, value.clone());
-        }
-        // Every set, in either layout, is judged here (`params::check_set`);
-        // an accepted change is queued for the loop to apply.
-        let options = options.parameter_validator(Box::new(move |name, value| {
-            let mut current = current.lock().unwrap_or_else(|p| p.into_inner());
-            let slot = current.iter_mut().find(|(n, _)| n == name);
-            let verdict = params::check_set(name, value, slot.as_ref().map(|(_, v)| v))?;
-            if let (Some(v), Some((_, held))) = (verdict, slot) {
-                *held = value.clone();
-                changes
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .push((name.to_owned(), v));
-            }
-            Ok(())
-        }));
+        let (options, parameter_changes) = node_options(&s.parameters);
         let mut node = context
             .new_node(node_name, options)
             .map_err(|e| DdsError::Node {
@@ -397,29 +437,18 @@ impl RosIo {
                 reason: e.to_string(),
             })?;
 
-        let t = &s.topics;
+        let mut table = TableEndpoints {
+            node: &mut node,
+            context: &context,
+            names: &s.topics,
+        };
         let steps = Topic::streamed()
-            .map(|topic| {
-                Ok((
-                    topic,
-                    encoded_publisher(&mut node, &context, &t[topic], topic)?,
-                ))
-            })
+            .map(|topic| Ok((topic, table.encoded(topic)?)))
             .collect::<Result<Vec<_>, DdsError>>()?;
-        let tf_static = publisher::<wire::TFMessage>(
-            &mut node,
-            &context,
-            &t[Topic::TfStatic],
-            Topic::TfStatic,
-        )?;
-        let diagnostics = publisher::<wire::DiagnosticArray>(
-            &mut node,
-            &context,
-            &t[Topic::Diagnostics],
-            Topic::Diagnostics,
-        )?;
-        let commands = command_subscription(&mut node, &t[Topic::DeploySpeed], Topic::DeploySpeed)?;
-        let hub_rates = command_subscription(&mut node, &t[Topic::BaseRate], Topic::BaseRate)?;
+        let tf_static = table.publisher::<wire::TFMessage>(Topic::TfStatic)?;
+        let diagnostics = table.publisher::<wire::DiagnosticArray>(Topic::Diagnostics)?;
+        let commands = table.command(Topic::DeploySpeed)?;
+        let hub_rates = table.command(Topic::BaseRate)?;
 
         let param_servers = vec![
             ParamServers::open(&mut node, &fq_name, ros2_client::ServiceMapping::Enhanced)?,

@@ -1,9 +1,13 @@
-//! The errors of the node's DDS endpoints and the two helpers every
-//! module that opens one uses ([`super::dds`], [`super::deploy_to`],
-//! [`super::params`], [`super::services`], [`crate::publish::player`]): kept apart
-//! so that those modules need not import each other.
+//! The errors of the node's DDS endpoints and the helpers every module
+//! that opens one uses ([`super::dds`], [`super::deploy_to`],
+//! [`super::params`], [`super::services`], [`crate::publish::player`]):
+//! names, errors, the services' QoS and a server on it. Kept apart so that
+//! those modules need not import each other.
 
-use ros2_client::Name;
+use ros2_client::{
+    qos::{History, QosProfile, Reliability, WhenFull},
+    Message, Name, Node, Server, ServiceMapping, ServiceTypeName,
+};
 
 /// Why the DDS side could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -44,4 +48,32 @@ pub(crate) fn endpoint(
         topic,
         reason: e.to_string(),
     }
+}
+
+/// The QoS of the node's services (rmw's services default: reliable,
+/// volatile, keep last 10).
+pub(crate) fn service_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        })
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// A server of the service type `ty` on `name` in the request layout of
+/// `mapping`, with [`service_qos`]; `what` names it in the error.
+pub(crate) fn server<Req, Resp>(
+    node: &mut Node,
+    mapping: ServiceMapping,
+    name: &str,
+    ty: &ServiceTypeName,
+    what: &'static str,
+) -> Result<Server<Req, Resp>, DdsError>
+where
+    Req: Message + Clone + 'static,
+    Resp: Message + 'static,
+{
+    let qos = service_qos();
+    node.create_server(mapping, &topic_name(name)?, ty, qos.clone(), qos)
+        .map_err(endpoint(what, name))
 }

@@ -34,7 +34,6 @@
 
 use ros2_client::{
     parameters::raw,
-    qos::{History, QosProfile, Reliability, WhenFull},
     rcl_interfaces::{
         DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
         GetParameterTypesResponse, GetParametersRequest, GetParametersResponse,
@@ -45,7 +44,7 @@ use ros2_client::{
 };
 
 use super::args::ParamValue;
-use super::endpoint::{endpoint, topic_name, DdsError};
+use super::endpoint::{server, DdsError};
 use super::param_table::{self, Value, PARAMETERS};
 use super::settings::NodeSettings;
 use crate::live::LiveParameter;
@@ -397,31 +396,27 @@ impl ParamServers {
         fq_name: &str,
         mapping: ServiceMapping,
     ) -> Result<ParamServers, DdsError> {
-        let service_qos = QosProfile::publisher_default()
-            .reliability(Reliability::Reliable {
-                when_full: WhenFull::Fail,
-            })
-            .history(History::KeepLast { depth: 10 });
-        macro_rules! server {
-            ($svc:literal, $ty:literal) => {{
-                let name = format!("{}/{}", fq_name, $svc);
-                node.create_server(
+        macro_rules! parameter_service {
+            ($svc:literal, $ty:literal) => {
+                server(
+                    node,
                     mapping,
-                    &topic_name(&name)?,
+                    &format!("{fq_name}/{}", $svc),
                     &ServiceTypeName::new("rcl_interfaces", $ty),
-                    service_qos.clone(),
-                    service_qos.clone(),
-                )
-                .map_err(endpoint("parameter service", &name))?
-            }};
+                    "parameter service",
+                )?
+            };
         }
         Ok(ParamServers {
-            get: server!("get_parameters", "GetParameters"),
-            types: server!("get_parameter_types", "GetParameterTypes"),
-            list: server!("list_parameters", "ListParameters"),
-            describe: server!("describe_parameters", "DescribeParameters"),
-            set: server!("set_parameters", "SetParameters"),
-            set_atomically: server!("set_parameters_atomically", "SetParametersAtomically"),
+            get: parameter_service!("get_parameters", "GetParameters"),
+            types: parameter_service!("get_parameter_types", "GetParameterTypes"),
+            list: parameter_service!("list_parameters", "ListParameters"),
+            describe: parameter_service!("describe_parameters", "DescribeParameters"),
+            set: parameter_service!("set_parameters", "SetParameters"),
+            set_atomically: parameter_service!(
+                "set_parameters_atomically",
+                "SetParametersAtomically"
+            ),
         })
     }
 
@@ -431,6 +426,13 @@ impl ParamServers {
     /// [`MAX_PARAMETER_NAME_BYTES`] is no parameter (a set: refused with
     /// the reason). So no reply grows with what a client sends.
     pub fn serve(&self, node: &Node) {
+        self.serve_reads(node);
+        self.serve_sets(node);
+    }
+
+    /// Answers `get_parameters`, `get_parameter_types`, `list_parameters`
+    /// and `describe_parameters`.
+    fn serve_reads(&self, node: &Node) {
         // The names of a request, none if there are too many.
         fn bounded(names: &[String]) -> &[String] {
             match request_refusal(names.len()) {
@@ -473,9 +475,12 @@ impl ParamServers {
                 })
                 .collect(),
         });
-        // Sets go through the node's validator, as the built-in server
-        // does: a change is refused with the reason, an unchanged value
-        // accepted.
+    }
+
+    /// Answers `set_parameters` and `set_parameters_atomically`. Sets go
+    /// through the node's validator, as the built-in server does: a change
+    /// is refused with the reason, an unchanged value accepted.
+    fn serve_sets(&self, node: &Node) {
         answer(&self.set, |req| SetParametersResponse {
             results: match request_refusal(req.parameter.len()) {
                 Some(reason) => vec![raw::SetParametersResult {

@@ -32,13 +32,10 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use ros2_client::{
-    qos::{History, QosProfile, Reliability, WhenFull},
-    Node, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
-};
+use ros2_client::{Node, RmwRequestId, Server, ServiceMapping, ServiceTypeName};
 use serde::{Deserialize, Serialize};
 
-use super::endpoint::{endpoint, topic_name, DdsError};
+use super::endpoint::{server, DdsError};
 
 /// How long an enhanced-layout request is held to tell it from the shadow
 /// of a Cyclone-layout one (module docs).
@@ -171,45 +168,21 @@ pub(super) fn mapping(layout: Layout) -> ServiceMapping {
     }
 }
 
-/// The QoS of the node's services (rmw's services default: reliable,
-/// volatile, keep last 10).
-pub(crate) fn service_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Fail,
-        })
-        .history(History::KeepLast { depth: 10 })
-}
+// (Where the action server and the player take the services' QoS.)
+pub(crate) use super::endpoint::service_qos;
 
 impl NodeServices {
     /// `FQ_NAME/reset` and `FQ_NAME/set_paused` in both layouts.
     pub fn open(node: &mut Node, fq_name: &str) -> Result<NodeServices, DdsError> {
-        let qos = service_qos();
-        let reset_name = format!("{fq_name}/reset");
-        let pause_name = format!("{fq_name}/set_paused");
+        let (reset_name, paused) = (format!("{fq_name}/reset"), format!("{fq_name}/set_paused"));
+        let trigger = ServiceTypeName::new("std_srvs", "Trigger");
+        let set_bool = ServiceTypeName::new("std_srvs", "SetBool");
         let mut reset = Vec::new();
         let mut set_paused = Vec::new();
         for layout in LAYOUTS {
-            reset.push(
-                node.create_server(
-                    mapping(layout),
-                    &topic_name(&reset_name)?,
-                    &ServiceTypeName::new("std_srvs", "Trigger"),
-                    qos.clone(),
-                    qos.clone(),
-                )
-                .map_err(endpoint("reset service", &reset_name))?,
-            );
-            set_paused.push(
-                node.create_server(
-                    mapping(layout),
-                    &topic_name(&pause_name)?,
-                    &ServiceTypeName::new("std_srvs", "SetBool"),
-                    qos.clone(),
-                    qos.clone(),
-                )
-                .map_err(endpoint("set_paused service", &pause_name))?,
-            );
+            let m = mapping(layout);
+            reset.push(server(node, m, &reset_name, &trigger, "reset service")?);
+            set_paused.push(server(node, m, &paused, &set_bool, "set_paused service")?);
         }
         Ok(NodeServices {
             reset: two(reset),
