@@ -158,6 +158,10 @@ pub struct DdsSettings {
     pub log_level: LogLevel,
 }
 
+/// Run-time parameter changes (name, value) accepted by the validator and
+/// not yet applied by the loop.
+type ParameterChanges = Arc<Mutex<Vec<(String, f64)>>>;
+
 pub struct RosIo {
     node: Option<Node>,
     context: Option<Context>,
@@ -175,7 +179,7 @@ pub struct RosIo {
     /// Parameter servers, enhanced and Cyclone layouts.
     param_servers: Vec<ParamServers>,
     /// Run-time parameter changes accepted and not yet applied.
-    parameter_changes: Arc<Mutex<Vec<(String, f64)>>>,
+    parameter_changes: ParameterChanges,
     services: Option<NodeServices>,
     /// `~/deploy_to` in both layouts.
     deploy_to: Option<super::deploy_to::DeployToServer>,
@@ -366,9 +370,7 @@ pub(crate) fn open_context(domain_id: u16, localhost_only: bool) -> Result<Conte
 /// [`params::ParamServers`]); `parameters` declared; and the validator
 /// that judges every set, in either layout ([`params::check_set`]), and
 /// queues each accepted change in the list returned for the loop to apply.
-fn node_options(
-    parameters: &[(String, ParameterValue)],
-) -> (NodeOptions, Arc<Mutex<Vec<(String, f64)>>>) {
+fn node_options(parameters: &[(String, ParameterValue)]) -> (NodeOptions, ParameterChanges) {
     let current = Mutex::new(parameters.to_vec());
     let parameter_changes = Arc::new(Mutex::new(Vec::new()));
     let changes = Arc::clone(&parameter_changes);
