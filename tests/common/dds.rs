@@ -333,6 +333,38 @@ impl Peer {
         })
     }
 
+    /// Waits (10 s at most) until one of this peer's writers has matched a
+    /// reader of another participant on the DDS topic `dds_topic` (e.g.
+    /// `rq/boom/deploy_to/_action/send_goalRequest`): the wait of
+    /// [`Peer::wait_for_readers`] for the request writer of a service or
+    /// action client, which the client does not show. A request sent once
+    /// (a goal, a cancel) is lost as a command is if sent before.
+    pub fn wait_for_reader_on(&self, dds_topic: &str) {
+        let dp = self.context.domain_participant();
+        wait_for(
+            Duration::from_secs(10),
+            &format!("a writer of the peer to match the node's reader on {dds_topic}"),
+            || {
+                self.take_matches();
+                let readers: BTreeSet<GUID> = dp
+                    .discovered_readers()
+                    .iter()
+                    .filter(|r| r.subscription_topic_data.topic_name() == dds_topic)
+                    .map(|r| r.reader_proxy.remote_reader_guid)
+                    .collect();
+                self.matched
+                    .borrow()
+                    .iter()
+                    .any(|(w, matched)| {
+                        matched
+                            .iter()
+                            .any(|r| r.prefix != w.prefix && readers.contains(r))
+                    })
+                    .then_some(())
+            },
+        );
+    }
+
     /// Waits (10 s at most) until every writer this peer opened on `topic`
     /// has matched a reader of another participant (the node's), so that
     /// the sample it writes next is sent to that reader.
