@@ -227,11 +227,11 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
     let node = NodeProcess::start(&args);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
-    // The node's endpoints are up together: once its state reaches the
-    // peer and its command reader has matched, so has the goal service.
-    wait_for(Duration::from_secs(10), "the node's command reader", || {
-        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
-    });
+    // The goal and result requests are not lost: the peer's writers have
+    // matched the node's action readers.
+    for request in ["send_goal", "get_result"] {
+        peer.wait_for_reader_on(&format!("rq/boom/deploy_to/_action/{request}Request"));
+    }
     let (target, max_speed) = (0.15, 0.08);
     let (request, id) = goals
         .send_goal(DeployToGoal {
