@@ -148,6 +148,55 @@ pub struct StaticError {
     pub increment: f64,
 }
 
+/// Where load stepping gave up: the load factor reached, the last
+/// attempt's scaled residual and iterations, the increment cut to.
+pub(crate) struct LoadSteppingFailure {
+    pub load_factor: f64,
+    pub residual: f64,
+    pub iterations: u32,
+    pub increment: f64,
+}
+
+/// The load stepping of both models' static solves: the load factor goes
+/// from 0 to 1 in increments that grow by half after an easy step (at most
+/// 6 iterations) and are halved after a failed one; `newton_at(target)`
+/// solves at the load factor `target` from the last equilibrium and keeps
+/// the result only on success, returning its iterations or (residual,
+/// iterations). Returns the load steps and Newton iterations.
+pub(crate) fn follow_load(
+    mut newton_at: impl FnMut(f64) -> Result<u32, (f64, u32)>,
+) -> Result<(u32, u32), LoadSteppingFailure> {
+    let min_increment = 1e-7;
+    let mut lambda = 0.0;
+    let mut increment: f64 = 0.125;
+    let (mut load_steps, mut total_iterations) = (0, 0);
+    while lambda < 1.0 {
+        let target = (lambda + increment).min(1.0);
+        match newton_at(target) {
+            Ok(iterations) => {
+                lambda = target;
+                load_steps += 1;
+                total_iterations += iterations;
+                if iterations <= 6 {
+                    increment *= 1.5;
+                }
+            }
+            Err((residual, iterations)) => {
+                increment *= 0.5;
+                if increment < min_increment {
+                    return Err(LoadSteppingFailure {
+                        load_factor: lambda,
+                        residual,
+                        iterations,
+                        increment,
+                    });
+                }
+            }
+        }
+    }
+    Ok((load_steps, total_iterations))
+}
+
 /// Solves the static problem.
 pub fn solve_static(problem: &StaticProblem) -> Result<StaticSolution, StaticError> {
     let n = problem.elements;
@@ -255,22 +304,15 @@ impl<'a> System<'a> {
     }
 
     /// Follows the equilibrium `q` of the load `from` as the load goes
-    /// linearly to `to`, in increments that grow by half after an easy step
-    /// (at most 6 iterations) and are halved after a failed one, each step
-    /// starting from the previous equilibrium. Returns the load steps and
-    /// Newton iterations.
+    /// linearly to `to` ([`follow_load`]). Returns the load steps and Newton
+    /// iterations.
     fn follow(
         &mut self,
         q: &mut [f64],
         from: &[f64],
         to: &[f64],
     ) -> Result<(u32, u32), StaticError> {
-        let min_increment = 1e-7;
-        let mut lambda = 0.0;
-        let mut increment: f64 = 0.125;
-        let (mut load_steps, mut total_iterations) = (0, 0);
-        while lambda < 1.0 {
-            let target = (lambda + increment).min(1.0);
+        follow_load(|target| {
             for ((f, a), b) in self.load.iter_mut().zip(from).zip(to) {
                 *f = a + target * (b - a);
             }
@@ -278,30 +320,17 @@ impl<'a> System<'a> {
             trial.copy_from_slice(q);
             let outcome = self.newton(&mut trial);
             self.trial = trial;
-            match outcome {
-                Ok(iterations) => {
-                    q.copy_from_slice(&self.trial);
-                    lambda = target;
-                    load_steps += 1;
-                    total_iterations += iterations;
-                    if iterations <= 6 {
-                        increment *= 1.5;
-                    }
-                }
-                Err((residual, iterations)) => {
-                    increment *= 0.5;
-                    if increment < min_increment {
-                        return Err(StaticError {
-                            load_factor: lambda,
-                            residual,
-                            iterations,
-                            increment,
-                        });
-                    }
-                }
+            if outcome.is_ok() {
+                q.copy_from_slice(&self.trial);
             }
-        }
-        Ok((load_steps, total_iterations))
+            outcome
+        })
+        .map_err(|f| StaticError {
+            load_factor: f.load_factor,
+            residual: f.residual,
+            iterations: f.iterations,
+            increment: f.increment,
+        })
     }
 
     /// Newton on `S(q) - load = 0`; returns iterations or (residual,

@@ -54,6 +54,7 @@ use nalgebra::{Matrix6, SMatrix, Vector6};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
+use crate::core::statics::follow_load;
 
 /// Dead loads of a spatial static solve, multiplied together by the load
 /// factor; components in the axes of `boom_base` (x along the guide, y up,
@@ -305,16 +306,11 @@ impl<'a> System<'a> {
         }
     }
 
-    /// Follows the equilibrium from no load to the full load, in increments
-    /// that grow by half after an easy step (at most 6 iterations) and are
-    /// halved after a failed one, as the planar solve does. Returns the load
-    /// steps and Newton iterations.
+    /// Follows the equilibrium from no load to the full load, each load
+    /// step from the previous equilibrium (the planar solve's
+    /// [`follow_load`]). Returns the load steps and Newton iterations.
     fn follow(&mut self, config: &mut Configuration) -> Result<(u32, u32), SpatialStaticError> {
-        let min_increment = 1e-7;
-        let (mut lambda, mut increment) = (0.0, 0.125f64);
-        let (mut load_steps, mut total_iterations) = (0, 0);
-        while lambda < 1.0 {
-            let target = (lambda + increment).min(1.0);
+        follow_load(|target| {
             for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
                 *f = target * full;
             }
@@ -322,30 +318,17 @@ impl<'a> System<'a> {
             trial.clone_from(config);
             let outcome = self.newton(&mut trial);
             self.trial = trial;
-            match outcome {
-                Ok(iterations) => {
-                    config.clone_from(&self.trial);
-                    lambda = target;
-                    load_steps += 1;
-                    total_iterations += iterations;
-                    if iterations <= 6 {
-                        increment *= 1.5;
-                    }
-                }
-                Err((residual, iterations)) => {
-                    increment *= 0.5;
-                    if increment < min_increment {
-                        return Err(SpatialStaticError {
-                            load_factor: lambda,
-                            residual,
-                            iterations,
-                            increment,
-                        });
-                    }
-                }
+            if outcome.is_ok() {
+                config.clone_from(&self.trial);
             }
-        }
-        Ok((load_steps, total_iterations))
+            outcome
+        })
+        .map_err(|f| SpatialStaticError {
+            load_factor: f.load_factor,
+            residual: f.residual,
+            iterations: f.iterations,
+            increment: f.increment,
+        })
     }
 
     /// Newton on `S(config) - load = 0`; returns iterations or (residual,
