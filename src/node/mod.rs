@@ -46,6 +46,7 @@ pub mod dds;
 pub mod deploy_to;
 pub mod diagnostics;
 mod endpoint;
+pub mod matches;
 pub mod params;
 pub mod recorder;
 pub mod services;

@@ -19,9 +19,10 @@
 //!   positions in `boom_hub`, a fixed one in `boom_base`
 //!   ([`crate::wire::convert::position_frame`]).
 //!
-//! Whether the node is there is read off DDS discovery: a discovered
-//! reader on each command topic, the action's goal request reader and
-//! reply writer.
+//! Whether the node is there is read off DDS: a reader on each command
+//! topic matched by the player's writer (not only discovered: a command
+//! sent before the match is lost, [`crate::node::matches`]), the action's
+//! goal request reader matched and its reply writer discovered.
 //!
 //! No spinner is run, as for the node (see "No spinner" in
 //! [`crate::node::dds`]): ros2-client's `Spinner` would put a best-effort
@@ -29,8 +30,8 @@
 //! `rosgraph_msgs/msg/Clock` one, two types on one topic (issue 20). What
 //! the player used it for, the readers matched on its command topics
 //! (`Publisher::get_subscription_count`, kept by the spinner), is read
-//! from the participant's discovery data instead
-//! (`Node::subscription_count`), as the action server is.
+//! from the participant's status events instead
+//! ([`crate::node::matches::WriterMatches`]).
 
 use ros2_client::action::{ActionClient, ActionClientQosPolicies, GoalId};
 use ros2_client::{
@@ -40,6 +41,7 @@ use ros2_client::{
 
 use crate::node::dds::{leave_domain, open_context, publisher, subscription, topic_name, DdsError};
 use crate::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
+use crate::node::matches::WriterMatches;
 use crate::node::services::service_qos;
 use crate::settings::args::{resolve_name, RosArgs};
 use crate::settings::DEFAULT_NODE_NAME;
@@ -100,6 +102,8 @@ pub struct NodePlayer {
     clock: Subscription<wire::Clock>,
     tip_pose: Option<Subscription<wire::PoseStamped>>,
     names: PlayerNames,
+    /// The remote readers the player's writers have matched.
+    matches: WriterMatches,
 }
 
 /// A goal's answer from the node.
@@ -117,6 +121,7 @@ impl NodePlayer {
         needs: Needs,
     ) -> Result<NodePlayer, DdsError> {
         let context = open_context(domain_id, localhost_only)?;
+        let matches = WriterMatches::new(&context);
         let node_name = NodeName::new("/", "boomsim_publish").map_err(|e| DdsError::Name {
             name: "/boomsim_publish".into(),
             reason: e.to_string(),
@@ -153,6 +158,7 @@ impl NodePlayer {
             clock,
             tip_pose,
             names: names.clone(),
+            matches,
         })
     }
 
@@ -160,23 +166,27 @@ impl NodePlayer {
         &self.names
     }
 
-    /// Readers discovered on the speed topic (the node's).
+    /// The readers (the node's) the speed writer has matched: those the
+    /// next command goes to.
     pub fn speed_subscribers(&self) -> usize {
-        self.node
-            .as_ref()
-            .map_or(0, |n| n.subscription_count(&self.names.speed))
+        match self.node {
+            Some(_) => self.matches.remote_readers(self.speeds.guid()),
+            None => 0,
+        }
     }
 
-    /// Readers discovered on the hub rate topic (0 if it is not needed).
+    /// The readers the hub rate writer has matched (0 if it is not
+    /// needed).
     pub fn hub_rate_subscribers(&self) -> usize {
         match (self.node.as_ref(), self.hub_rates.as_ref()) {
-            (Some(n), Some(_)) => n.subscription_count(&self.names.hub_rate),
+            (Some(_), Some(w)) => self.matches.remote_readers(w.guid()),
             _ => 0,
         }
     }
 
-    /// Whether an action server was discovered for the goals: a reader of
-    /// the goal requests and a writer of the replies.
+    /// Whether an action server is there for the goals: a reader of the
+    /// goal requests matched by the player's request writer and a writer of
+    /// the replies discovered.
     pub fn action_server_seen(&self) -> bool {
         let Some(context) = self.context.as_ref() else {
             return false;
@@ -185,11 +195,7 @@ impl NodePlayer {
         let request = format!("rq/{base}/_action/send_goalRequest");
         let reply = format!("rr/{base}/_action/send_goalReply");
         let dp = context.domain_participant();
-        let readers = dp
-            .discovered_readers()
-            .iter()
-            .any(|r| r.subscription_topic_data.topic_name == request);
-        readers
+        self.matches.any_remote_reader_on(&dp, &request)
             && dp
                 .discovered_writers()
                 .iter()

@@ -27,17 +27,15 @@
 
 use std::{
     cell::RefCell,
-    collections::{BTreeMap, BTreeSet},
     io::Write,
     path::{Path, PathBuf},
     process::{Child, Command, Stdio},
     time::{Duration, Instant},
 };
 
+use boomsim::node::matches::WriterMatches;
 use boomsim::wire;
-use ros2_client::dds::rustdds::{
-    DomainParticipantStatusEvent, DomainParticipantStatusListener, StatusEvented, GUID,
-};
+use ros2_client::dds::rustdds::GUID;
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -218,17 +216,15 @@ pub fn qos() -> ros2_client::QosProfile {
 /// The test's own participant and node. No ros2-client `Spinner` runs (it
 /// would put a `builtin_interfaces/msg/Time` reader on `/clock`, which
 /// `clock_has_one_type_in_the_graph` counts), so what a writer has matched
-/// is read here from the participant's status events
-/// ([`Peer::wait_for_readers`]).
+/// is read from the participant's status events, as `boomsim publish`
+/// reads it ([`WriterMatches`], [`Peer::wait_for_readers`]).
 pub struct Peer {
     pub context: Context,
     pub node: Node,
-    /// The participant's status events, drained by [`Peer::take_matches`].
-    status: DomainParticipantStatusListener,
+    /// The remote readers this peer's writers have matched.
+    matches: WriterMatches,
     /// Each writer this peer opened: (its topic, its GUID).
     writers: RefCell<Vec<(String, GUID)>>,
-    /// Each of this peer's writers → the remote readers it has matched.
-    matched: RefCell<BTreeMap<GUID, BTreeSet<GUID>>>,
 }
 
 impl Peer {
@@ -240,13 +236,12 @@ impl Peer {
                 NodeOptions::new().enable_rosout(false),
             )
             .unwrap();
-        let status = context.domain_participant().status_listener();
+        let matches = WriterMatches::new(&context);
         Peer {
             context,
             node,
-            status,
+            matches,
             writers: RefCell::new(Vec::new()),
-            matched: RefCell::new(BTreeMap::new()),
         }
     }
 
@@ -291,46 +286,10 @@ impl Peer {
         publisher
     }
 
-    /// Drains the participant's status events into [`Peer::matched`]: a
-    /// writer's match of a remote reader (sent by RustDDS once the reader's
-    /// proxy is in the writer, so that the next sample goes to it), a
-    /// reader or a participant lost.
-    fn take_matches(&self) {
-        let mut matched = self.matched.borrow_mut();
-        while let Some(event) = self.status.try_recv_status() {
-            match event {
-                DomainParticipantStatusEvent::RemoteReaderMatched {
-                    local_writer,
-                    remote_reader,
-                } => {
-                    matched
-                        .entry(local_writer)
-                        .or_default()
-                        .insert(remote_reader);
-                }
-                DomainParticipantStatusEvent::ReaderLost { guid, .. } => {
-                    matched.values_mut().for_each(|r| {
-                        r.remove(&guid);
-                    });
-                }
-                DomainParticipantStatusEvent::ParticipantLost { id, .. } => {
-                    matched
-                        .values_mut()
-                        .for_each(|r| r.retain(|g| g.prefix != id));
-                }
-                _ => {}
-            }
-        }
-    }
-
     /// How many readers of other participants the peer's writer `writer`
     /// has matched.
     pub fn matched_readers(&self, writer: GUID) -> usize {
-        self.take_matches();
-        // (A writer's GUID starts with its participant's prefix.)
-        self.matched.borrow().get(&writer).map_or(0, |r| {
-            r.iter().filter(|g| g.prefix != writer.prefix).count()
-        })
+        self.matches.remote_readers(writer)
     }
 
     /// Waits (10 s at most) until one of this peer's writers has matched a
@@ -345,21 +304,8 @@ impl Peer {
             Duration::from_secs(10),
             &format!("a writer of the peer to match the node's reader on {dds_topic}"),
             || {
-                self.take_matches();
-                let readers: BTreeSet<GUID> = dp
-                    .discovered_readers()
-                    .iter()
-                    .filter(|r| r.subscription_topic_data.topic_name() == dds_topic)
-                    .map(|r| r.reader_proxy.remote_reader_guid)
-                    .collect();
-                self.matched
-                    .borrow()
-                    .iter()
-                    .any(|(w, matched)| {
-                        matched
-                            .iter()
-                            .any(|r| r.prefix != w.prefix && readers.contains(r))
-                    })
+                self.matches
+                    .any_remote_reader_on(&dp, dds_topic)
                     .then_some(())
             },
         );
