@@ -452,21 +452,19 @@ fn assert_simulate_refuses(config: &Path, set: &str, key: &str, accepted: &str) 
     assert!(!err.contains("panicked"), "{err}");
 }
 
-/// What the spatial model does not take yet: `base.mode` other than
-/// fixed, the high-frequency dissipation, the paper's literal transport
-/// (refused by the command, the key named); a hub rate command, the
-/// planar nodal vectors (refused by the simulation with a
-/// typed error; the hub rate counted as a refused command, as a fixed
-/// base's).
+/// What the spatial model does not take yet: a free hub, the
+/// high-frequency dissipation, the paper's literal transport (refused by
+/// the command, the key named); a hub rate command to its fixed base, the
+/// planar nodal vectors (refused by the simulation with a typed error;
+/// the hub rate counted as a refused command, as a fixed base's).
 #[test]
 fn what_the_spatial_model_does_not_take_yet_is_refused_by_name() {
     let config = Boom::in_plane(true, 1e-3).write("refusals");
-    assert_simulate_refuses(&config, "base.mode=prescribed", "base.mode", "\"fixed\"");
     assert_simulate_refuses(
         &config,
         "base.mode=free base.hub_inertia=1.0",
         "base.mode",
-        "\"fixed\"",
+        "\"fixed\" or \"prescribed\"",
     );
     assert_simulate_refuses(
         &config,

@@ -46,7 +46,7 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
 
     let mut refused: Vec<&str> = vec!["--config", config];
     refused.extend(set_args.iter().map(String::as_str));
-    refused.extend(["--set", "base.mode=prescribed"]);
+    refused.extend(["--set", "base.mode=free", "--set", "base.hub_inertia=1.0"]);
     assert_refused("node", &refused, "base.mode");
 
     let mut peer = Peer::new();

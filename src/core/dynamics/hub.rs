@@ -32,14 +32,14 @@ use crate::core::params::{BaseMode, BaseParams, SpinUp};
 
 /// The hub's angle [rad] and rate [rad/s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(super) struct HubState {
+pub(crate) struct HubState {
     pub angle: f64,
     pub rate: f64,
 }
 
 /// The hub's drive.
 #[derive(Debug, Clone)]
-pub(super) struct Hub {
+pub(crate) struct Hub {
     /// Whether the hub moves at all (`base.mode` other than fixed).
     pub moving: bool,
     /// A free hub's moment of inertia [kg m^2]; `None` for a fixed or

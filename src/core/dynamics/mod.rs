@@ -297,7 +297,7 @@
 
 mod assembly;
 mod command;
-mod hub;
+pub(crate) mod hub;
 pub(crate) mod observe;
 mod simulation;
 pub(crate) mod travel;

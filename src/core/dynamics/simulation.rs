@@ -8,11 +8,10 @@
 //! Every method is one `match` on the variant and a call; the planar
 //! variant's numbers are those of [`PlanarSimulation`] bit for bit (its
 //! golden recordings replay unchanged). What the spatial model does not
-//! have yet is refused with a typed error naming what is accepted: a hub
-//! rate command (its base is fixed: [`BaseCommandError::FixedBase`]), the
+//! have yet is refused with a typed error naming what is accepted: the
 //! planar nodal vectors ([`PlanarOnly`]); the keys it does not take
-//! (`base.mode` other than `"fixed"`, `solver.high_frequency_dissipation >
-//! 0`, `solver.transport = "paper_literal"`) are refused when it is made
+//! (`base.mode = "free"`, `solver.high_frequency_dissipation > 0`,
+//! `solver.transport = "paper_literal"`) are refused when it is made
 //! ([`crate::core::spatial::check_spatial_support`]). Length goals drive
 //! both models through the planar drive.
 
@@ -250,42 +249,29 @@ impl Simulation {
         each!(self, sim => sim.length_goal())
     }
 
-    /// The hub's angle [rad] (0 for a fixed base, the spatial model's only).
+    /// The hub's angle [rad] (0 for a fixed base).
     pub fn hub_angle(&self) -> f64 {
-        match &self.model {
-            Variant::Planar(sim) => sim.hub_angle(),
-            Variant::Spatial(_) => 0.0,
-        }
+        each!(self, sim => sim.hub_angle())
     }
 
     /// The hub's applied rate [rad/s].
     pub fn hub_rate(&self) -> f64 {
-        match &self.model {
-            Variant::Planar(sim) => sim.hub_rate(),
-            Variant::Spatial(_) => 0.0,
-        }
+        each!(self, sim => sim.hub_rate())
     }
 
     /// The hub rate in force [rad/s].
     pub fn commanded_hub_rate(&self) -> f64 {
-        match &self.model {
-            Variant::Planar(sim) => sim.commanded_hub_rate(),
-            Variant::Spatial(_) => 0.0,
-        }
+        each!(self, sim => sim.commanded_hub_rate())
     }
 
     /// Sets the commanded hub rate [rad/s]
-    /// ([`PlanarSimulation::set_commanded_hub_rate`]); the spatial model's
-    /// base is fixed, so it refuses (and counts) every hub rate command as
-    /// a fixed base does.
+    /// ([`PlanarSimulation::set_commanded_hub_rate`]; the spatial model's
+    /// has the same rules).
     pub fn set_commanded_hub_rate(
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        match &mut self.model {
-            Variant::Planar(sim) => sim.set_commanded_hub_rate(rate),
-            Variant::Spatial(sim) => Err(sim.refuse_hub_rate(rate)),
-        }
+        each!(mut self, sim => sim.set_commanded_hub_rate(rate))
     }
 
     /// Advances the simulation by `solver.time_step`.

@@ -94,6 +94,74 @@
 //! to `grid_strain`, as in the planar core) and the `residual`. Events (an end of travel, the release) change the grid
 //! at a fixed state; their jump goes into the grid terms.
 //!
+//! # A turning hub (`base.mode = "prescribed"`)
+//!
+//! The planar core's hub (`core::dynamics::hub`, called) turns the guide
+//! about the z axis: its rate follows the command through
+//! `base.max_angular_acceleration` or a `base.spin_up`, its angle by the
+//! trapezoidal rule. The unknowns stay inertial; the clamped root node
+//! sits where the hub puts it at both ends of every sub-step,
+//!
+//! ```text
+//!   r_0 = r e(psi),   R_0 = R_z(psi),   e(psi) = (cos psi, sin psi, 0),  (H1)
+//! ```
+//!
+//! so its increments are prescribed: `du_0 = r (e(psi_2) - e(psi_1))` and
+//! the Cayley vector `tau_0` with `cay(tau_0) R_0,1 = R_z(psi_2)`, that is
+//! `tau_0 = 2 tan((psi_2 - psi_1)/2) e3` (formed from the relative
+//! quaternion, so that the root's rotation stays on the hub's angle). The
+//! material leaves the guide with the guide's velocity `u_0 = r Omega
+//! e(psi)'` plus the transport `V r'` (the translations' root velocity of
+//! `Kinematics`, its z component 0), and the root's rigid body turns with
+//! the hub: `pi_0 = R J_0 R^T Omega e3 = J_0,z Omega e3` on its grid, its
+//! rotational energy `J_0,z(l) Omega^2 / 2` on any grid `l`. Nothing else
+//! changes: the centrifugal stiffening, the Coriolis and Euler forces, and
+//! out of the plane the coning of a spinning rod under gravity along z,
+//! are the inertia of the inertial motion. The rod starts turning rigidly
+//! with the hub at `base.initial_rate` (the planar core's start: `p_y =
+//! rhoA Omega M1 x`, `pi_i = J_i Omega e3`, the tip body's `m Omega x_n`).
+//!
+//! **The hub's work.** The frozen-grid argument of the energy balance
+//! with the root's rows kept gives, for the translations, the planar
+//! core's term (its module docs, "A turning hub"): the clamp's impulse
+//! `J = p_0(z_2, g_h) - p_0(z_1, g_h) - h b_0` on the root's step velocity,
+//! less the inertia the root's consistent mass drives through the
+//! difference of that step velocity and the mean of its end velocities,
+//!
+//! ```text
+//!   W_t = J . du_0 / h - kappa rhoA l_h eps . (u0_2 - u0_1),
+//!   eps = du_0 / h - (u0_1 + u0_2)/2.                                    (H2)
+//! ```
+//!
+//! For the root's rigid body: the discrete gradient gives `g . v = W_2 -
+//! W_1 + D` over all nodes' increments, the free nodes' rotation rows
+//! `(pi_2 - pi_1)/h + g_i = 0` turn their part into their rotational
+//! energy's change, and what is left of the root is its moment `g_0` (the
+//! element's, held by the clamp) on `tau_0` and its own spin's energy
+//! change at the midpoint inertia, `J_0,z(l_h) (Omega_2^2 - Omega_1^2)/2`.
+//! With the clamp's moment impulse `M = h g_0 + J_0,z(l_h) (Omega_2 -
+//! Omega_1) e3` that is
+//!
+//! ```text
+//!   W_r = M . tau_0 / h - J_0,z (Omega_2 - Omega_1) (tau_0,z / h - (Omega_1 + Omega_2)/2),  (H3)
+//! ```
+//!
+//! the work of the clamp's moment on the root's step rotation, less the
+//! difference of `tau_0 / h` (`2 tan(dpsi/2)/h`) and the trapezoidal mean
+//! rate, `O(h^2)`. `W_t + W_r` is booked as [`EnergyBalance::hub_work`],
+//! and the residual `change - grid terms + dissipation - hub_work`
+//! measures only what the solve failed to conserve, so the step control
+//! refuses a dishonest step on a turning hub as on a fixed one. The
+//! reaction is the clamp's impulse over the step (each state's root
+//! momentum on its own grid, the root's spin change included) in the
+//! guide's axes at the sub-step's mid angle, as the planar one. After a
+//! release the hub turns on (a prescribed hub keeps following its
+//! drive) and the rod flies off with the root's momentum and spin.
+//!
+//! A free hub (`base.mode = "free"`, the hub angle one more unknown with
+//! the hub inertia) is not here yet: refused by name
+//! ([`super::model::check_spatial_support`]).
+//!
 //! # Events and step control
 //!
 //! As the planar core: a sub-step that fails (Newton, a singular tangent,
@@ -104,8 +172,9 @@
 //! core, which keeps the sub-steps accepted before) the state, time and
 //! books are put back to where the step started. At `max_length` the
 //! speed is set to zero or (`at_full_length = "release"`) the root is
-//! released: it becomes free with the material momentum it carries and no
-//! spin, the grid stops, and the rod flies on with the tip body.
+//! released: it becomes free with the material momentum it carries and
+//! the spin of the hub (none on a fixed base), the grid stops, and the rod
+//! flies on with the tip body.
 //!
 //! A remainder of a step shorter than `travel::NEGLIGIBLE_SUB_STEP` of it
 //! (the rounding of the braking law's stop time) is not integrated, as in
@@ -244,17 +313,20 @@
 //!
 //! # Not here
 //!
-//! A turning hub, the high-frequency dissipation, the rotary transport
+//! A free hub, the high-frequency dissipation, the rotary transport
 //! term. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
+use crate::core::dynamics::hub::{Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
-use crate::core::dynamics::{CommandError, CommandOutcome, LengthGoal, LengthGoalError};
+use crate::core::dynamics::{
+    BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError,
+};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
-use crate::core::params::{AtFullLength, DeploymentParams, TipParams};
+use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
 use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
@@ -281,6 +353,9 @@ pub struct SpatialDeploymentProblem {
     pub elements: usize,
     /// The drive and the travel (the planar model's `[deployment]`).
     pub deployment: DeploymentParams,
+    /// The hub carrying the guide (the planar model's `[base]`; `"free"`
+    /// is not taken yet).
+    pub base: BaseParams,
     /// [m/s^2], x along the guide, y up, z out of the plane.
     pub gravity: [f64; 3],
     /// Kelvin-Voigt damping time [s] (0: none).
@@ -326,11 +401,13 @@ pub struct SpatialDeployStepInfo {
 }
 
 /// The reaction of the guide on the clamped root, averaged over a step, in
-/// the axes of `boom_base` (x along the guide): the clamp's impulse over
+/// the axes of `boom_base` (x along the guide; on a turning hub the guide's
+/// axes at each sub-step's mid angle): the clamp's impulse over
 /// the step divided by the step. The force is the root row's of (G1),
 /// `(p_root(t2) - p_root(t1))/h - b_root`, the momentum flux of the
 /// material pushed out (`rhoA V^2` along the guide) included; the moment is
-/// the element's internal moment on the root (whose rigid body is held at
+/// the element's internal moment on the root plus the change of the
+/// root's spin (zero on a fixed base, where its rigid body is held at
 /// rest).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SpatialGuideReaction {
@@ -356,6 +433,8 @@ struct Saved {
     energy_scale: f64,
     dissipated: f64,
     time: f64,
+    hub_state: HubState,
+    commanded_rate: f64,
 }
 
 /// The deploying spatial rod; all storage is allocated in [`Self::new`].
@@ -385,7 +464,13 @@ pub struct SpatialDeployment {
     energy_scale: f64,
     dissipated: f64,
     kinematics: Kinematics,
+    /// The hub carrying the guide, its state and its commanded rate.
+    hub: Hub,
+    hub_state: HubState,
+    commanded_rate: f64,
     // Workspace.
+    /// The hub at the end of the sub-step being solved.
+    hub_end: HubState,
     kinematics2: Kinematics,
     r2: Vec<f64>,
     q2: Vec<Quat<f64>>,
@@ -422,7 +507,8 @@ impl SpatialDeployment {
         let speed = d.speed.clamp(-d.max_speed, d.max_speed);
         let density = [problem.mass_per_length; 3];
         let tip = problem.tip.map(|t| [t.mass; 3]);
-        let energy_scale = characteristic_energy(&problem);
+        let (hub, hub_state) = Hub::new(&problem.base);
+        let energy_scale = characteristic_energy(&problem, &hub, hub_state);
         let unit = Quat::identity();
         let vec3 = vec![Vector3::zeros(); n + 1];
         let mut rod = Self {
@@ -445,6 +531,10 @@ impl SpatialDeployment {
             energy_scale,
             dissipated: 0.0,
             kinematics: Kinematics::new(n + 1, tip),
+            commanded_rate: hub.initial_command(hub_state),
+            hub,
+            hub_state,
+            hub_end: hub_state,
             kinematics2: Kinematics::new(n + 1, tip),
             r2: vec![0.0; 3 * (n + 1)],
             q2: vec![unit; n + 1],
@@ -484,20 +574,53 @@ impl SpatialDeployment {
                 energy_scale: 0.0,
                 dissipated: 0.0,
                 time: 0.0,
+                hub_state,
+                commanded_rate: 0.0,
             },
             problem,
         };
-        let l = rod.length / n as f64;
-        for i in 0..=n {
-            rod.r[3 * i] = i as f64 * l;
-            // p = int N_i rhoA v dX with v = V e1 (the planar core's start).
-            rod.p[3 * i] = rod.density[0] * speed * rod.share(i, l);
-        }
-        if let Some(t) = &rod.problem.tip {
-            rod.p[3 * n] += t.mass * speed;
-        }
+        rod.move_with_the_phantom(speed);
         rod.observe_state();
         Ok(rod)
+    }
+
+    /// The initial state of [`Self::new`]: straight along the guide (from
+    /// the hub's rim), moving with the phantom beam at `speed` and turning
+    /// rigidly with the hub (the planar core's start): `p_x = rhoA V int
+    /// N_i`, `p_y = rhoA Omega int N_i x` (the consistent `M1 x`, exact for
+    /// the linear `x`), `pi_i = J_i Omega e3`, the tip body with the tip
+    /// node.
+    fn move_with_the_phantom(&mut self, speed: f64) {
+        let n = self.problem.elements;
+        let l = self.length / n as f64;
+        let radius = if self.hub.moving {
+            self.hub.radius
+        } else {
+            0.0
+        };
+        let rate = self.hub_state.rate;
+        for i in 0..=n {
+            self.r[3 * i] = radius + i as f64 * l;
+            self.p[3 * i] = self.density[0] * speed * self.share(i, l);
+        }
+        if rate != 0.0 {
+            for i in 0..=n {
+                let x = self.r[3 * i];
+                let m1x = if i == 0 {
+                    l / 6.0 * (2.0 * x + self.r[3])
+                } else if i == n {
+                    l / 6.0 * (self.r[3 * n - 3] + 2.0 * x)
+                } else {
+                    l * x
+                };
+                self.p[3 * i + 1] = self.density[1] * rate * m1x;
+                self.pi[i] = Vector3::new(0.0, 0.0, self.body_inertia(i, l)[2] * rate);
+            }
+        }
+        if let Some(t) = &self.problem.tip {
+            self.p[3 * n] += t.mass * speed;
+            self.p[3 * n + 1] += t.mass * rate * self.r[3 * n];
+        }
     }
 
     pub fn problem(&self) -> &SpatialDeploymentProblem {
@@ -608,6 +731,60 @@ impl SpatialDeployment {
         self.length_goal
     }
 
+    /// The hub's angle [rad] (0 for a fixed base).
+    pub fn hub_angle(&self) -> f64 {
+        self.hub_state.angle
+    }
+
+    /// The hub's applied rate [rad/s].
+    pub fn hub_rate(&self) -> f64 {
+        self.hub_state.rate
+    }
+
+    /// The hub rate in force [rad/s].
+    pub fn commanded_hub_rate(&self) -> f64 {
+        self.commanded_rate
+    }
+
+    /// Sets the commanded hub rate [rad/s] with the planar
+    /// `Simulation::set_commanded_hub_rate`'s rules: refused and counted on
+    /// a fixed base and if not finite (the previous command stays), beyond
+    /// `base.max_rate` clamped and counted; during a `base.spin_up`
+    /// manoeuvre kept until it ends. The outcome's values are rates.
+    pub fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, BaseCommandError> {
+        let refusal = if !self.hub.moving {
+            Some(BaseCommandError::FixedBase { value: rate })
+        } else if self.hub.free_inertia.is_some() {
+            Some(BaseCommandError::FreeHub { value: rate })
+        } else if !rate.is_finite() {
+            Some(BaseCommandError::NotFinite {
+                value: rate,
+                previous: self.commanded_rate,
+            })
+        } else {
+            None
+        };
+        if let Some(refusal) = refusal {
+            self.rejected_commands += 1;
+            return Err(refusal);
+        }
+        let limit = self.hub.max_rate;
+        let outcome = if rate.abs() > limit {
+            self.clamped_commands += 1;
+            CommandOutcome::Clamped {
+                requested: rate,
+                applied: rate.clamp(-limit, limit),
+            }
+        } else {
+            CommandOutcome::Applied { speed: rate }
+        };
+        self.commanded_rate = outcome.applied();
+        Ok(outcome)
+    }
+
     /// The state of node `i`: position, rotation, the grid velocity (the
     /// velocity of the grid point, `u` of `core::grid`; the material's is
     /// `u + c r'`) and the spatial angular velocity `R W` of its rigid body.
@@ -624,7 +801,7 @@ impl SpatialDeployment {
             velocity: if i >= first {
                 [0, 1, 2].map(|k| self.kinematics.velocity(3 * i + k, &grid))
             } else {
-                [0.0; 3]
+                self.root_velocity(self.hub_state).unwrap_or([0.0; 3])
             },
             angular_velocity: self.q[i].rotate(&w),
         }
@@ -735,15 +912,69 @@ impl SpatialDeployment {
     }
 
     /// `1/2 sum W . J W` of the rotations `q`, momenta `pi` on elements of
-    /// length `l`.
-    fn rotational_energy(&self, q: &[Quat<f64>], pi: &[Vector3<f64>], l: f64) -> f64 {
+    /// length `l`; a root clamped to a turning hub turns at the hub's rate
+    /// `root_rate` about z on any grid, `1/2 J_0,z(l) Omega^2`.
+    fn rotational_energy(
+        &self,
+        q: &[Quat<f64>],
+        pi: &[Vector3<f64>],
+        l: f64,
+        root_rate: Option<f64>,
+    ) -> f64 {
         let mut sum = 0.0;
         for (i, (q, pi)) in q.iter().zip(pi).enumerate() {
-            let body = q.rotate_back(&(*pi).into());
             let j = self.body_inertia(i, l);
+            if let (0, Some(rate)) = (i, root_rate) {
+                sum += 0.5 * j[2] * rate * rate;
+                continue;
+            }
+            let body = q.rotate_back(&(*pi).into());
             sum += 0.5 * (0..3).map(|k| body[k] * body[k] / j[k]).sum::<f64>();
         }
         sum
+    }
+
+    /// The hub's rate if the root is clamped to a turning hub.
+    fn clamped_root_rate(&self, s: HubState) -> Option<f64> {
+        (self.hub.moving && !self.released).then_some(s.rate)
+    }
+
+    /// The translational velocity `u_0` of a root clamped to the hub in
+    /// state `s` (`None` for a fixed base).
+    fn root_velocity(&self, s: HubState) -> Option<[f64; 3]> {
+        self.hub.root_velocity(s).map(|[x, y, _]| [x, y, 0.0])
+    }
+
+    /// The spatial angular momentum `J_0,z(l) Omega e3` of a root clamped
+    /// to the hub in state `s`, on elements of length `l` (`R_z(psi)`
+    /// leaves `e3`, so `R J R^T e3 = J_z e3`).
+    fn root_spin(&self, s: HubState, l: f64) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, self.body_inertia(0, l)[2] * s.rate)
+    }
+
+    /// The root's increments to where the hub puts it at `hub_end`: the
+    /// position `r e(psi_2)` less the start's, and the Cayley vector `tau_0`
+    /// with `cay(tau_0) q_0 = R_z(psi_2)` (from the relative quaternion, so
+    /// that the root's rotation does not drift from the hub's angle).
+    fn prescribe_root(&mut self) {
+        let [x, y, _] = self.hub.root_pose(self.hub_end);
+        let target = [x, y, 0.0];
+        let (sin, cos) = (0.5 * self.hub_end.angle).sin_cos();
+        let turn = Quat {
+            w: cos,
+            v: [0.0, 0.0, sin],
+        } * self.q[0].conj();
+        let turn = turn.with_positive_scalar();
+        for (k, target) in target.into_iter().enumerate() {
+            self.z[k] = target - self.r[k];
+            self.z[3 + k] = 2.0 * turn.v[k] / turn.w;
+        }
+    }
+
+    /// Whether node `i` moves in the sub-step: free, or the root on a
+    /// turning hub.
+    fn moves(&self, i: usize) -> bool {
+        i >= self.first_free() || self.clamped_root_rate(self.hub_end).is_some()
     }
 
     fn strain_energy(&self, r: &[f64], q: &[Quat<f64>], l: f64) -> f64 {
@@ -767,16 +998,21 @@ impl SpatialDeployment {
     fn observe_state(&mut self) {
         let grid = self.grid();
         let first = self.first_free();
+        let root_velocity = self.root_velocity(self.hub_state);
         self.kinematics
-            .observe(&self.r, &self.p, &grid, &self.density, first, None);
+            .observe(&self.r, &self.p, &grid, &self.density, first, root_velocity);
+        let l = grid.element_length();
         if !self.released {
             let root = self.kinematics.root_momentum(&self.r, &grid, &self.density);
             self.p[..3].copy_from_slice(&root);
+            if self.hub.moving {
+                self.pi[0] = self.root_spin(self.hub_state, l);
+            }
         }
-        let l = grid.element_length();
+        let rate = self.clamped_root_rate(self.hub_state);
         self.energy = SpatialEnergies {
             kinetic: self.kinematics.energy(&grid).kinetic
-                + self.rotational_energy(&self.q, &self.pi, l),
+                + self.rotational_energy(&self.q, &self.pi, l, rate),
             strain: self.strain_energy(&self.r, &self.q, l),
             gravity: self.gravitational_energy(&self.r, l),
         };
@@ -799,6 +1035,9 @@ impl SpatialDeployment {
         while remaining > 1e-12 * h_total {
             let h_try = sub.min(remaining);
             let plan = self.plan_substep(h_try);
+            self.hub_end = self
+                .hub
+                .advance(self.hub_state, self.time, plan.h, self.commanded_rate);
             if plan.h <= travel::NEGLIGIBLE_SUB_STEP * h_total {
                 // At the end of travel already: the event, no integration.
                 self.apply_event(plan.event, &mut info);
@@ -950,15 +1189,25 @@ impl SpatialDeployment {
             Err(other) => return Err(other),
         };
         self.end_state();
+        let turning = self.clamped_root_rate(self.hub_end).is_some();
+        if turning {
+            self.pi2[0] = self.root_spin(self.hub_end, end.element_length());
+        }
         let (end_energy, balance) = self.audit(h, &mid, &end)?;
         // The root's row at the converged iterate (module docs of
         // [`SpatialGuideReaction`]): `b_0`, and the element's moment on it
-        // (the root's rotation rows hold only that while it is clamped).
+        // (the root's rotation rows hold only that while it is clamped),
+        // plus the change of a turning root's own spin.
         let root_b = [self.b[0], self.b[1], self.b[2]];
         let root_p = [self.p[0], self.p[1], self.p[2]];
         let mut impulse = SpatialGuideReaction::default();
         if !self.released {
             impulse.moment = [3, 4, 5].map(|k| h * self.res[k]);
+        }
+        if turning {
+            for k in 0..3 {
+                impulse.moment[k] += self.pi2[0][k] - self.pi[0][k];
+            }
         }
         // Commit.
         if !self.released {
@@ -977,6 +1226,12 @@ impl SpatialDeployment {
             self.p[..3].copy_from_slice(&root);
             impulse.force = [0, 1, 2].map(|k| root[k] - root_p[k] - h * root_b[k]);
         }
+        if self.hub.moving && !self.released {
+            let mid_angle = 0.5 * (self.hub_state.angle + self.hub_end.angle);
+            impulse.force = in_guide_frame(impulse.force, mid_angle);
+            impulse.moment = in_guide_frame(impulse.moment, mid_angle);
+        }
+        self.hub_state = self.hub_end;
         self.energy = end_energy;
         self.dissipated += balance.dissipation;
         let e = &end_energy;
@@ -1014,8 +1269,19 @@ impl SpatialDeployment {
 
     /// Newton's start `z`: `extrapolate`, the last sub-step's increments
     /// times `h / h_prev` (if there was one since the start, else `h (u,
-    /// omega)` from the start grid's velocities); otherwise zero.
+    /// omega)` from the start grid's velocities); otherwise zero. A root
+    /// clamped to a turning hub gets its prescribed increments
+    /// ([`Self::prescribe_root`]), which Newton leaves as they are.
     fn predict(&mut self, h: f64, start_grid: &GridInstant, extrapolate: bool) {
+        self.predict_free(h, start_grid, extrapolate);
+        if self.clamped_root_rate(self.hub_end).is_some() {
+            self.prescribe_root();
+        }
+    }
+
+    /// [`Self::predict`] of the free nodes; the clamped root's increments
+    /// zero.
+    fn predict_free(&mut self, h: f64, start_grid: &GridInstant, extrapolate: bool) {
         let first = self.first_free();
         if !extrapolate {
             self.z.fill(0.0);
@@ -1297,9 +1563,8 @@ impl SpatialDeployment {
     /// The converged end state's positions and rotations into `r2`, `q2`
     /// (`p2`, `pi2` are the last assembly's).
     fn end_state(&mut self) {
-        let first = self.first_free();
         for i in 0..self.q.len() {
-            let free = i >= first;
+            let free = self.moves(i);
             for k in 0..3 {
                 let dx = if free { self.z[6 * i + k] } else { 0.0 };
                 self.r2[3 * i + k] = self.r[3 * i + k] + dx;
@@ -1325,17 +1590,22 @@ impl SpatialDeployment {
     ) -> Result<(SpatialEnergies, EnergyBalance), SpatialDynamicsError> {
         let (lh, l2) = (mid.element_length(), end.element_length());
         let first = self.first_free();
+        let root_velocity = self.root_velocity(self.hub_end);
         self.kinematics2
-            .observe(&self.r2, &self.p2, end, &self.density, first, None);
+            .observe(&self.r2, &self.p2, end, &self.density, first, root_velocity);
+        let rates = (
+            self.clamped_root_rate(self.hub_state),
+            self.clamped_root_rate(self.hub_end),
+        );
         let (k1h, k2h, k2) = (
             self.kinematics.energy(mid),
             self.kinematics2.energy(mid),
             self.kinematics2.energy(end),
         );
         let rot = (
-            self.rotational_energy(&self.q, &self.pi, lh),
-            self.rotational_energy(&self.q2, &self.pi2, lh),
-            self.rotational_energy(&self.q2, &self.pi2, l2),
+            self.rotational_energy(&self.q, &self.pi, lh, rates.0),
+            self.rotational_energy(&self.q2, &self.pi2, lh, rates.1),
+            self.rotational_energy(&self.q2, &self.pi2, l2, rates.1),
         );
         let strain = (
             self.strain_energy(&self.r, &self.q, lh),
@@ -1370,13 +1640,19 @@ impl SpatialDeployment {
                 - (damping_work - dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravity),
             dissipation,
+            hub_work: if rates.1.is_some() {
+                self.hub_work(h, mid)
+            } else {
+                0.0
+            },
             ..EnergyBalance::default()
         };
         balance.residual =
             balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
-                + balance.dissipation;
+                + balance.dissipation
+                - balance.hub_work;
         let magnitude = end_energy.kinetic + end_energy.strain + end_energy.gravity.abs();
-        let grid = balance.grid_kinetic.abs() + balance.grid_strain.abs();
+        let grid = balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.hub_work.abs();
         let scale = self
             .energy_scale
             .max(magnitude)
@@ -1394,6 +1670,45 @@ impl SpatialDeployment {
         Ok((end_energy, balance))
     }
 
+    /// The work of the turning hub on the rod over a sub-step (module
+    /// docs, (H3)): the planar core's for the translations (the clamp's
+    /// impulse `J` on the root's step velocity, less `kappa rhoA l_h eps .
+    /// (u0_2 - u0_1)`, on the midpoint grid), and for the root's rigid body
+    /// the clamp's moment impulse `M` on its step rotation `tau_0 / h`, less
+    /// `J_0,z (Omega_2 - Omega_1) (tau_0,z / h - (Omega_1 + Omega_2)/2)`,
+    /// both at the midpoint inertia. `kinematics`, `kinematics2` hold the
+    /// start and end states; `res` the converged residual (the root's
+    /// rotation rows: the element's moment `g_0` on it).
+    fn hub_work(&self, h: f64, mid: &GridInstant) -> f64 {
+        let lh = mid.element_length();
+        let (p_start, p_end) = (
+            self.kinematics.root_momentum(&self.r, mid, &self.density),
+            self.kinematics2.root_momentum(&self.r2, mid, &self.density),
+        );
+        let u1 = self.root_velocity(self.hub_state).unwrap_or([0.0; 3]);
+        let u2 = self.root_velocity(self.hub_end).unwrap_or([0.0; 3]);
+        let translations: f64 = (0..3)
+            .map(|k| {
+                let impulse = (p_end[k] - p_start[k]) - h * self.b[k];
+                let kappa = self.kinematics.root_schur(k, mid);
+                let step_velocity = (self.r2[k] - self.r[k]) / h;
+                let eps = step_velocity - 0.5 * (u1[k] + u2[k]);
+                impulse * step_velocity - kappa * self.density[k] * lh * eps * (u2[k] - u1[k])
+            })
+            .sum();
+        let jz = self.body_inertia(0, lh)[2];
+        let (w1, w2) = (self.hub_state.rate, self.hub_end.rate);
+        let spin = jz * (w2 - w1);
+        let rotation: f64 = (0..3)
+            .map(|k| {
+                let moment = h * self.res[3 + k] + if k == 2 { spin } else { 0.0 };
+                moment * self.z[3 + k] / h
+            })
+            .sum::<f64>()
+            - spin * (self.z[5] / h - 0.5 * (w1 + w2));
+        translations + rotation
+    }
+
     fn save(&mut self) {
         let s = &mut self.saved;
         s.r.copy_from_slice(&self.r);
@@ -1409,6 +1724,8 @@ impl SpatialDeployment {
         s.energy_scale = self.energy_scale;
         s.dissipated = self.dissipated;
         s.time = self.time;
+        s.hub_state = self.hub_state;
+        s.commanded_rate = self.commanded_rate;
     }
 
     /// Puts back what [`Self::save`] kept and observes it again.
@@ -1425,6 +1742,8 @@ impl SpatialDeployment {
         self.released = s.released;
         self.dissipated = s.dissipated;
         self.time = s.time;
+        self.hub_state = s.hub_state;
+        self.commanded_rate = s.commanded_rate;
         self.prev_h = 0.0;
         let (energy, scale) = (s.energy, s.energy_scale);
         self.observe_state();
@@ -1435,8 +1754,10 @@ impl SpatialDeployment {
 
 /// The run's characteristic energy, the least energy scale of the audit
 /// (as the planar core's): `rhoA L (|g| L + V_max^2) + EI / L`, the
-/// stiffest bending, plus the tip body's `m (|g| L + V_max^2)`.
-fn characteristic_energy(problem: &SpatialDeploymentProblem) -> f64 {
+/// stiffest bending, plus the tip body's `m (|g| L + V_max^2)`, plus, on a
+/// turning hub, the kinetic energy of the rod and the tip body turning
+/// rigidly at the hub's design rate.
+fn characteristic_energy(problem: &SpatialDeploymentProblem, hub: &Hub, start: HubState) -> f64 {
     let d = &problem.deployment;
     let g = problem.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
     let s = &problem.section;
@@ -1447,7 +1768,21 @@ fn characteristic_energy(problem: &SpatialDeploymentProblem) -> f64 {
     if let Some(t) = &problem.tip {
         energy += t.mass * (g * length_max + v_max * v_max);
     }
+    if hub.moving {
+        let (reach, rate) = (hub.radius + length_max, hub.design_rate(start));
+        energy += problem.mass_per_length * length_max * (reach * rate).powi(2);
+        if let Some(t) = &problem.tip {
+            energy += t.mass * (reach * rate).powi(2) + t.inertia[2] * rate * rate;
+        }
+    }
     energy
+}
+
+/// The inertial vector `v` in the guide's axes at the hub angle `psi`
+/// (`R_z(psi)^T v`).
+fn in_guide_frame(v: [f64; 3], psi: f64) -> [f64; 3] {
+    let (sin, cos) = psi.sin_cos();
+    [cos * v[0] + sin * v[1], -sin * v[0] + cos * v[1], v[2]]
 }
 
 /// Adds the kinetic part of the tangent of (G1), `rhoA (2/h (M1/h + M2/2)
@@ -1473,6 +1808,7 @@ fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
     total.grid_strain += part.grid_strain;
     total.grid_gravity += part.grid_gravity;
     total.dissipation += part.dissipation;
+    total.hub_work += part.hub_work;
     total.residual += part.residual;
 }
 

@@ -22,18 +22,23 @@
 //! * The tip: the tip node's pose, its material velocity (x, y) and the z
 //!   component of its spatial angular velocity.
 //! * The energies, the energy balance of the last step (its terms as the
-//!   planar ones; `hub_work` and `numerical_dissipation` are 0: the base is
-//!   fixed and the scheme conserving) and the guide's reaction: `(force x,
-//!   force y, moment z)` as the planar reaction, `(force z, moment x,
-//!   moment y)` in [`Snapshot::out_of_plane`].
+//!   planar ones, `hub_work` the work of a turning hub (`deploy`, "A
+//!   turning hub"); `numerical_dissipation` is 0: the scheme is
+//!   conserving) and the guide's reaction: `(force x, force y, moment z)`
+//!   as the planar reaction (on a turning hub in the guide's axes at the
+//!   mid angle), `(force z, moment x, moment y)` in
+//!   [`Snapshot::out_of_plane`].
+//! * The hub: its angle, rate and commanded rate, as the planar model's.
 //!
 //! # Not yet in the spatial model
 //!
-//! A turning hub (`base.mode` other than `"fixed"`), the high-frequency
-//! dissipation (`solver.high_frequency_dissipation > 0`), the paper's
-//! literal transport (`solver.transport = "paper_literal"`): refused by
+//! A free hub (`base.mode = "free"`), the high-frequency dissipation
+//! (`solver.high_frequency_dissipation > 0`), the paper's literal
+//! transport (`solver.transport = "paper_literal"`): refused by
 //! [`check_spatial_support`] with the key named, when a configuration is
-//! loaded and when the simulation is made.
+//! loaded and when the simulation is made. A prescribed hub
+//! (`base.mode = "prescribed"`, its rate commands and `base.spin_up`)
+//! turns the rod's root as in the planar model.
 //!
 //! A tip body (`[tip]`: `mass`, `inertia = [Jx, Jy, Jz]` about the section
 //! axes at the tip) is carried by the rod's tip node
@@ -75,13 +80,12 @@ impl Model {
 /// Refuses, with the key named, a setting of `params` the spatial model
 /// does not take yet (module docs).
 pub fn check_spatial_support(params: &Params) -> Result<(), ParamError> {
-    let mode = params.base.mode;
-    if mode != BaseMode::Fixed {
+    if params.base.mode == BaseMode::Free {
         return Err(ParamError {
             key: "base.mode",
-            value: format!("\"{}\"", format!("{mode:?}").to_lowercase()),
-            accepted: "\"fixed\" with solver.model = \"spatial\" (a turning hub is in the \
-                       planar model only so far)"
+            value: "\"free\"".into(),
+            accepted: "\"fixed\" or \"prescribed\" with solver.model = \"spatial\" (a free \
+                       hub is in the planar model only so far)"
                 .into(),
         });
     }
@@ -235,11 +239,28 @@ impl SpatialSimulation {
         self.rod.length_goal()
     }
 
-    /// A hub rate command, refused and counted: the spatial model's base
-    /// is fixed.
-    pub(crate) fn refuse_hub_rate(&mut self, rate: f64) -> BaseCommandError {
-        self.rod.count_refused_command();
-        BaseCommandError::FixedBase { value: rate }
+    /// The hub's angle [rad] (0 for a fixed base).
+    pub fn hub_angle(&self) -> f64 {
+        self.rod.hub_angle()
+    }
+
+    /// The hub's applied rate [rad/s].
+    pub fn hub_rate(&self) -> f64 {
+        self.rod.hub_rate()
+    }
+
+    /// The hub rate in force [rad/s].
+    pub fn commanded_hub_rate(&self) -> f64 {
+        self.rod.commanded_hub_rate()
+    }
+
+    /// Sets the commanded hub rate [rad/s]
+    /// ([`SpatialDeployment::set_commanded_hub_rate`], the planar rules).
+    pub fn set_commanded_hub_rate(
+        &mut self,
+        rate: f64,
+    ) -> Result<CommandOutcome, BaseCommandError> {
+        self.rod.set_commanded_hub_rate(rate)
     }
 
     /// `deployment.max_speed`, `deployment.max_acceleration` from the next

@@ -136,6 +136,7 @@ impl SpatialDeploymentProblem {
             ],
             elements: s.elements,
             deployment: params.deployment.clone(),
+            base: params.base.clone(),
             gravity: spatial.gravity,
             damping_time: b.damping_time,
             tip: params.tip,

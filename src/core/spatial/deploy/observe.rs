@@ -90,7 +90,13 @@ impl SpatialDeployment {
             gravitational: self.energy.gravity,
         };
         out.energy_balance = last.balance;
-        out.hub = HubSnapshot::default();
+        out.hub = HubSnapshot {
+            turning: self.hub.moving,
+            radius: self.hub.radius,
+            angle: self.hub_state.angle,
+            rate: self.hub_state.rate,
+            commanded_rate: self.commanded_rate,
+        };
         let tip = self.node(n);
         out.tip = TipState {
             x: tip.position[0],
@@ -110,11 +116,6 @@ impl SpatialDeployment {
     /// The drive's settings (its limits) from the next step on.
     pub(crate) fn set_drive(&mut self, deployment: &DeploymentParams) {
         self.problem.deployment = deployment.clone();
-    }
-
-    /// Counts a refused command (a hub rate command to the fixed base).
-    pub(crate) fn count_refused_command(&mut self) {
-        self.rejected_commands += 1;
     }
 
     /// Takes over `old`'s clock, step count and command counts (a restart
