@@ -24,6 +24,11 @@
 //!   Wang 1982, J. Appl. Mech. 49, 197-202, Table 1; the formula is exact
 //!   to first order in `Omega^2`).
 //!
+//! * **a free hub** (`base.mode = "free"`): hub and rod keep their total
+//!   angular momentum about z through a deployment, a stop, a hold and a
+//!   retraction to the stub (to the second-order defect of the clamped
+//!   root's momentum, bounds in the test), and the hub rate converges to
+//!   the planar core's at second order;
 //! * **hub rate commands** through `core::Simulation` in the spatial
 //!   model: the planar model's rules (clamped beyond `base.max_rate` and
 //!   counted, a non-finite one refused and counted), and the hub of the
@@ -412,4 +417,121 @@ fn hub_rate_commands_drive_the_spatial_hub_as_the_planar_one() {
     let s = sim.snapshot();
     assert!(s.hub.turning && s.hub.radius == 0.3, "{:?}", s.hub);
     assert!((s.hub.rate - 2.0).abs() < 1e-9, "{:?}", s.hub);
+}
+
+/// The shared rod without gravity on a free hub of inertia 0.5 kg m^2 and
+/// radius 0.3 m turning at 1 rad/s at the start, deployed at 0.5 m/s from
+/// 0.5 m to full length, held, and retracted to the 0.2 m stub.
+fn free_hub(h: f64) -> Params {
+    let mut p = spatial_rod::params(&Rod {
+        elements: 12,
+        time_step: h,
+        rotary_inertia: 1e-8,
+        max_acceleration: 20.0,
+        at_full_length: AtFullLength::Hold,
+    });
+    p.environment.gravity = [0.0, 0.0];
+    p.deployment.speed = 0.5;
+    p.base = BaseParams {
+        mode: BaseMode::Free,
+        hub_radius: 0.3,
+        initial_rate: 1.0,
+        hub_inertia: 0.5,
+        ..BaseParams::default()
+    };
+    p
+}
+
+/// The commanded speed of the free hub's run at time `t`.
+fn deploy_hold_retract(t: f64) -> f64 {
+    if t < 1.2 {
+        0.5
+    } else if t < 1.5 {
+        0.0
+    } else {
+        -0.5
+    }
+}
+
+/// The free hub's run at step `h`: the largest change of the total
+/// angular momentum about z (hub plus rod) in a step with the length held
+/// and with the grid moving, and over the run, relative to its start, and the largest distance of the spatial hub
+/// rate from the planar one through the deployment, the stop and the hold
+/// (before the retraction).
+fn free_hub_run(h: f64) -> ([f64; 2], f64, f64) {
+    let p = free_hub(h);
+    let inertia = p.base.hub_inertia;
+    let mut planar = Simulation::new(p.clone()).unwrap();
+    let mut rod = SpatialDeployment::new(spatial(&p, 0.0)).unwrap();
+    let total = |rod: &SpatialDeployment| inertia * rod.hub_rate() + rod.angular_momentum()[2];
+    let h0 = total(&rod);
+    let steps = (3.2 / h).round() as usize;
+    let (mut held, mut moving, mut drift, mut apart) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let v = deploy_hold_retract(t);
+        planar.set_commanded_speed(v).unwrap();
+        rod.set_commanded_speed(v).unwrap();
+        planar.step().unwrap();
+        let (before, speed_before) = (total(&rod), rod.applied_speed());
+        let info = rod.step().unwrap();
+        assert!(residual_over_scale(&rod, &info.balance) < 1e-10, "step {k}");
+        let change = (total(&rod) - before).abs() / h0;
+        if rod.applied_speed() == 0.0 && speed_before == 0.0 {
+            held = held.max(change);
+        } else {
+            moving = moving.max(change);
+        }
+        drift = drift.max((total(&rod) - h0).abs() / h0);
+        if t < 1.5 {
+            apart = apart.max((rod.hub_rate() - planar.hub_rate()).abs());
+        }
+    }
+    assert_eq!(rod.deployed_length(), 0.2, "retracted to the stub");
+    assert!(rod.hub_rate() > 1.1, "the retraction spins the hub up");
+    ([held, moving], drift, apart)
+}
+
+/// A free hub and the rod exchange angular momentum through the clamp's
+/// torque: the hub's balance `J (Omega_2 - Omega_1) = -tau` is solved to
+/// `solver.newton_tolerance` (1e-12) of the angular momenta, and the free
+/// nodes' angular momentum changes by the moment of their forces about
+/// the midpoint positions, which the discrete gradient balances exactly.
+/// Not exact is the root: its momentum is the kinematic one of each state,
+/// not the midpoint relation's `M1 dq / h`, so the root's `dr_0 x (p_bar -
+/// a_0)` is a second-order defect of each step (the planar core's torque
+/// has the same lever arm and the same defect), and the total is
+/// conserved to second order, not to round-off. Measured (2 ms, 1 ms):
+/// the largest change in a step 1.0e-10, 2.2e-11 with the length held
+/// and 1.6e-9, 4.6e-10 with the grid moving (asserted to fall by more
+/// than 3 from 2 to 1 ms with the length held), 1.4e-9 and 6.8e-10 over
+/// the run of deployment, stop, hold and retraction to the stub
+/// (asserted below 1e-8; the planar core drifts by 6e-6 at 2 ms on the
+/// same run). Through the deployment, the stop and the hold the hub rate
+/// agrees with the planar core's (the independent oracle,
+/// `tests/rotating_base.rs`) to their discretization difference, falling
+/// at second order (by more than 3 from 2 to 1 ms, below 1e-5 rad/s at 1
+/// ms); the retraction onto the stub is not resolved at these steps in
+/// either model alone (the hub rates at the end differ by 3 % between 2
+/// and 1 ms in each, as the energies of `tests/spatial_deploy.rs`'
+/// retraction), so it is not compared.
+#[test]
+fn a_free_hub_and_the_rod_keep_their_angular_momentum() {
+    let runs: Vec<_> = [2e-3, 1e-3].iter().map(|&h| free_hub_run(h)).collect();
+    for (h, ([held, moving], drift, apart)) in [2e-3, 1e-3].iter().zip(&runs) {
+        println!(
+            "h = {h}: angular momentum change in a step {held:.2e} held, {moving:.2e} moving, \
+             over the run {drift:.2e} of the total; hub rate off the planar one by {apart:.2e} \
+             rad/s"
+        );
+        assert!(*drift < 1e-8, "h = {h}: {drift:e} over the run");
+    }
+    let (coarse, fine) = (runs[0].0[0], runs[1].0[0]);
+    assert!(coarse > 3.0 * fine, "held: {coarse:e}, {fine:e} in a step");
+    assert!(
+        runs[0].2 > 3.0 * runs[1].2 && runs[1].2 < 1e-5,
+        "hub rates against the planar core: {:e}, {:e}",
+        runs[0].2,
+        runs[1].2
+    );
 }

@@ -46,8 +46,8 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
 
     let mut refused: Vec<&str> = vec!["--config", config];
     refused.extend(set_args.iter().map(String::as_str));
-    refused.extend(["--set", "base.mode=free", "--set", "base.hub_inertia=1.0"]);
-    assert_refused("node", &refused, "base.mode");
+    refused.extend(["--set", "solver.high_frequency_dissipation=0.2"]);
+    assert_refused("node", &refused, "solver.high_frequency_dissipation");
 
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =

@@ -492,7 +492,7 @@ enum Predictor {
 
 /// The most solves a free hub's sub-step may take to balance the hub's
 /// angular momentum before the sub-step is cut.
-const MAX_HUB_ITERATIONS: u32 = 12;
+pub(crate) const MAX_HUB_ITERATIONS: u32 = 12;
 
 /// The energies of the current state on the current grid.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

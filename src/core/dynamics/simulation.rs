@@ -10,8 +10,8 @@
 //! golden recordings replay unchanged). What the spatial model does not
 //! have yet is refused with a typed error naming what is accepted: the
 //! planar nodal vectors ([`PlanarOnly`]); the keys it does not take
-//! (`base.mode = "free"`, `solver.high_frequency_dissipation > 0`,
-//! `solver.transport = "paper_literal"`) are refused when it is made
+//! (`solver.high_frequency_dissipation > 0`, `solver.transport =
+//! "paper_literal"`) are refused when it is made
 //! ([`crate::core::spatial::check_spatial_support`]). Length goals drive
 //! both models through the planar drive.
 

@@ -94,7 +94,7 @@
 //! to `grid_strain`, as in the planar core) and the `residual`. Events (an end of travel, the release) change the grid
 //! at a fixed state; their jump goes into the grid terms.
 //!
-//! # A turning hub (`base.mode = "prescribed"`)
+//! # A turning hub (`base.mode = "prescribed"` or `"free"`)
 //!
 //! The planar core's hub (`core::dynamics::hub`, called) turns the guide
 //! about the z axis: its rate follows the command through
@@ -158,9 +158,28 @@
 //! release the hub turns on (a prescribed hub keeps following its
 //! drive) and the rod flies off with the root's momentum and spin.
 //!
-//! A free hub (`base.mode = "free"`, the hub angle one more unknown with
-//! the hub inertia) is not here yet: refused by name
-//! ([`super::model::check_spatial_support`]).
+//! **A free hub** (`base.mode = "free"`) of inertia `J` is driven by the
+//! rod only, as the planar core's: its angular momentum changes by minus
+//! the clamp's torque impulse about the axis,
+//!
+//! ```text
+//!   J (Omega_2 - Omega_1) = -tau,   tau = M_z + (r0_bar x F)_z,
+//!   psi_2 = psi_1 + h (Omega_1 + Omega_2)/2,                             (H4)
+//! ```
+//!
+//! with the clamp's force and moment impulses `F`, `M` (the reaction's,
+//! each state's root momentum on its own grid, the root's spin change
+//! included) and the lever arm `r0_bar` at the midpoint of the root's
+//! positions. The end angle `psi_2` is one more unknown of the sub-step,
+//! coupled to the rod only through the root: found by the secant method
+//! on (H4), each evaluation one solve of the rod (warm started) with the
+//! root at `psi_2` ([`SpatialDeployment::solve_free_hub`]), so the cost
+//! stays linear in the element count. The free nodes' moments balance
+//! exactly about their midpoint positions (the discrete gradient); the
+//! root's kinematic momentum differs from the midpoint relation's `M1 dq /
+//! h` by `O(h^2)`, so hub and rod keep their total angular momentum to
+//! second order, the defect at the root (`tests/spatial_hub.rs`). After a
+//! release the free hub coasts at its rate.
 //!
 //! # Events and step control
 //!
@@ -313,8 +332,7 @@
 //!
 //! # Not here
 //!
-//! A free hub, the high-frequency dissipation, the rotary transport
-//! term. (`core::Simulation` carries this rod as its spatial variant,
+//! The high-frequency dissipation, the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
@@ -322,6 +340,7 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 use crate::core::dynamics::hub::{Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
+use crate::core::dynamics::MAX_HUB_ITERATIONS;
 use crate::core::dynamics::{
     BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError,
 };
@@ -353,8 +372,7 @@ pub struct SpatialDeploymentProblem {
     pub elements: usize,
     /// The drive and the travel (the planar model's `[deployment]`).
     pub deployment: DeploymentParams,
-    /// The hub carrying the guide (the planar model's `[base]`; `"free"`
-    /// is not taken yet).
+    /// The hub carrying the guide (the planar model's `[base]`).
     pub base: BaseParams,
     /// [m/s^2], x along the guide, y up, z out of the plane.
     pub gravity: [f64; 3],
@@ -471,6 +489,9 @@ pub struct SpatialDeployment {
     // Workspace.
     /// The hub at the end of the sub-step being solved.
     hub_end: HubState,
+    /// A free hub's last secant slope `dB/dpsi_2` of its momentum balance
+    /// (0: none yet).
+    hub_slope: f64,
     kinematics2: Kinematics,
     r2: Vec<f64>,
     q2: Vec<Quat<f64>>,
@@ -535,6 +556,7 @@ impl SpatialDeployment {
             hub,
             hub_state,
             hub_end: hub_state,
+            hub_slope: 0.0,
             kinematics2: Kinematics::new(n + 1, tip),
             r2: vec![0.0; 3 * (n + 1)],
             q2: vec![unit; n + 1],
@@ -1172,21 +1194,12 @@ impl SpatialDeployment {
         let mid = self.grid_at(0.5 * (l1 + l2), 0.5 * (v1 + v2));
         let end = self.grid_at(l2, v2);
         self.prepare(h, &mid, [start_grid.element_length(), end.element_length()]);
-        // Newton starts from the last sub-step's increments scaled to this
-        // one (the planar core's extrapolation), or from the velocities of
-        // the start; should that lie outside the basin of the solution
-        // (an unresolved mode reverses within the step), once more from
-        // the start state itself.
-        self.predict(h, &start_grid, true);
         *history = [0.0; RESIDUAL_HISTORY];
-        let (iterations, residual) = match self.newton(h, &mid, history) {
-            Ok(done) => done,
-            Err(SpatialDynamicsError::NewtonFailure { iterations, .. }) => {
-                self.predict(h, &start_grid, false);
-                let (more, residual) = self.newton(h, &mid, history)?;
-                (iterations + more, residual)
+        let (iterations, residual) = match self.hub.free_inertia {
+            Some(inertia) if !self.released => {
+                self.solve_free_hub(h, [&start_grid, &mid, &end], inertia, history)?
             }
-            Err(other) => return Err(other),
+            _ => self.solve_rod(h, &start_grid, &mid, history, true)?,
         };
         self.end_state();
         let turning = self.clamped_root_rate(self.hub_end).is_some();
@@ -1239,6 +1252,134 @@ impl SpatialDeployment {
             .energy_scale
             .max(e.kinetic + e.strain + e.gravity.abs());
         Ok((iterations, residual, balance, impulse))
+    }
+
+    /// Newton on the sub-step with the hub's end state `hub_end` given.
+    /// With `predict`, Newton starts from the last sub-step's increments
+    /// scaled to this one (the planar core's extrapolation), or from the
+    /// velocities of the start; otherwise from the increments it holds (a
+    /// free hub's next angle, the root's prescribed again). Should the
+    /// start lie outside the basin of the solution (an unresolved mode
+    /// reverses within the step), once more from the start state itself.
+    fn solve_rod(
+        &mut self,
+        h: f64,
+        start_grid: &GridInstant,
+        mid: &GridInstant,
+        history: &mut [f64; RESIDUAL_HISTORY],
+        predict: bool,
+    ) -> Result<(u32, f64), SpatialDynamicsError> {
+        if predict {
+            self.predict(h, start_grid, true);
+        } else if self.clamped_root_rate(self.hub_end).is_some() {
+            self.prescribe_root();
+        }
+        match self.newton(h, mid, history) {
+            Err(SpatialDynamicsError::NewtonFailure { iterations, .. }) => {
+                self.predict(h, start_grid, false);
+                let (more, residual) = self.newton(h, mid, history)?;
+                Ok((iterations + more, residual))
+            }
+            done => done,
+        }
+    }
+
+    /// A free hub's sub-step (module docs, "A free hub"): the end angle
+    /// `psi_2` is the root of the hub's angular momentum balance `B(psi_2) =
+    /// J (Omega_2 - Omega_1) + tau(psi_2)`, `Omega_2 = 2 (psi_2 - psi_1)/h -
+    /// Omega_1`, each evaluation a solve of the rod with its root at `psi_2`
+    /// (warm started), found by the secant method from the last sub-step's
+    /// slope (or `2 J / h`); accepted below `newton_tolerance` of the
+    /// angular momenta of the hub and the rod (or of the torque's terms),
+    /// as the planar core's.
+    fn solve_free_hub(
+        &mut self,
+        h: f64,
+        [start_grid, mid, end]: [&GridInstant; 3],
+        inertia: f64,
+        history: &mut [f64; RESIDUAL_HISTORY],
+    ) -> Result<(u32, f64), SpatialDynamicsError> {
+        let start = self.hub_state;
+        let tol = self.problem.newton_tolerance;
+        let mut scale = inertia * start.rate.abs();
+        for (i, pi) in self.pi.iter().enumerate() {
+            let (r, p) = (&self.r[3 * i..3 * i + 3], &self.p[3 * i..3 * i + 3]);
+            scale += (r[0] * p[1]).abs() + (r[1] * p[0]).abs() + pi[2].abs();
+        }
+        let tolerance = tol * scale.max(f64::MIN_POSITIVE);
+        let mut slope = if self.hub_slope > 0.0 {
+            self.hub_slope
+        } else {
+            2.0 * inertia / h
+        };
+        let mut angle = start.angle + h * start.rate;
+        let mut previous: Option<(f64, f64)> = None;
+        let (mut iterations, mut residual) = (0, f64::NAN);
+        for solve in 0..MAX_HUB_ITERATIONS {
+            self.hub_end = Hub::free_end(start, h, angle);
+            let (inner, last) = self.solve_rod(h, start_grid, mid, history, solve == 0)?;
+            iterations += inner;
+            residual = last;
+            let (torque, torque_scale) = self.hub_torque_impulse(h, end);
+            let balance = inertia * (self.hub_end.rate - start.rate) + torque;
+            if !balance.is_finite() {
+                break;
+            }
+            let allowed = tolerance.max(tol * torque_scale);
+            if let Some((angle0, balance0)) = previous {
+                let secant = (balance - balance0) / (angle - angle0);
+                if secant.is_finite() && secant != 0.0 {
+                    slope = secant;
+                }
+            }
+            let correction = balance / slope;
+            // Converged, or the correction below what the angle resolves.
+            if balance.abs() <= allowed
+                || correction.abs() <= 64.0 * f64::EPSILON * angle.abs().max(h * start.rate.abs())
+            {
+                self.hub_slope = slope;
+                return Ok((iterations, residual));
+            }
+            previous = Some((angle, balance));
+            angle -= correction;
+        }
+        Err(SpatialDynamicsError::NewtonFailure {
+            time: self.time,
+            residual,
+            iterations,
+            sub_step: h,
+            min_step: self.problem.min_time_step,
+        })
+    }
+
+    /// The torque impulse about the hub axis of the clamp on the rod over
+    /// the sub-step just solved, `M_z + r0_bar x F` (the clamp's moment and
+    /// force impulses, each state's root momenta on its own grid, the lever
+    /// arm `r0_bar` the midpoint of the root's positions), and the scale of
+    /// its terms. Leaves the end state in `r2`, `q2` and observed in
+    /// `kinematics2` on the `end` grid.
+    fn hub_torque_impulse(&mut self, h: f64, end: &GridInstant) -> (f64, f64) {
+        self.end_state();
+        let spin = self.root_spin(self.hub_end, end.element_length())[2];
+        let root_velocity = self.root_velocity(self.hub_end);
+        self.kinematics2
+            .observe(&self.r2, &self.p2, end, &self.density, 1, root_velocity);
+        let root = self.kinematics2.root_momentum(&self.r2, end, &self.density);
+        let force = [0, 1].map(|k| root[k] - self.p[k] - h * self.b[k]);
+        let moment = h * self.res[5] + spin - self.pi[0][2];
+        let (x, y) = (
+            0.5 * (self.r[0] + self.r2[0]),
+            0.5 * (self.r[1] + self.r2[1]),
+        );
+        let term = |k: usize| root[k].abs() + self.p[k].abs() + (h * self.b[k]).abs();
+        (
+            moment + x * force[1] - y * force[0],
+            (h * self.res[5]).abs()
+                + spin.abs()
+                + self.pi[0][2].abs()
+                + x.abs() * term(1)
+                + y.abs() * term(0),
+        )
     }
 
     /// The start state's element forces and energies and the damping on

@@ -4,8 +4,8 @@
 //! root clamped or free, conserving energy and linear and angular momentum
 //! exactly ([`dynamics`], with its discrete force in [`discrete`]), and on
 //! the Downer & Park moving grid: deployment, retraction, the ends of
-//! travel, release, a tip body and a prescribed turning hub, with the
-//! planar core's grid, drive and hub ([`deploy`]). The planar core ([`super::element`],
+//! travel, release, a tip body and a turning hub (prescribed or free),
+//! with the planar core's grid, drive and hub ([`deploy`]). The planar core ([`super::element`],
 //! [`super::statics`], [`super::dynamics`]) is untouched by it; the planar
 //! element is this one's special case (below).
 //!

@@ -32,13 +32,13 @@
 //!
 //! # Not yet in the spatial model
 //!
-//! A free hub (`base.mode = "free"`), the high-frequency dissipation
-//! (`solver.high_frequency_dissipation > 0`), the paper's literal
-//! transport (`solver.transport = "paper_literal"`): refused by
-//! [`check_spatial_support`] with the key named, when a configuration is
-//! loaded and when the simulation is made. A prescribed hub
-//! (`base.mode = "prescribed"`, its rate commands and `base.spin_up`)
-//! turns the rod's root as in the planar model.
+//! The high-frequency dissipation (`solver.high_frequency_dissipation >
+//! 0`), the paper's literal transport (`solver.transport =
+//! "paper_literal"`): refused by [`check_spatial_support`] with the key
+//! named, when a configuration is loaded and when the simulation is made.
+//! A turning hub (`base.mode = "prescribed"`, its rate commands and
+//! `base.spin_up`, or `"free"`) turns the rod's root as in the planar
+//! model.
 //!
 //! A tip body (`[tip]`: `mass`, `inertia = [Jx, Jy, Jz]` about the section
 //! axes at the tip) is carried by the rod's tip node
@@ -50,7 +50,7 @@ use crate::core::dynamics::{
     StepInfo,
 };
 use crate::core::grid::TransportModel;
-use crate::core::params::{BaseMode, ParamError, Params, TipParams};
+use crate::core::params::{ParamError, Params, TipParams};
 use crate::core::snapshot::{Phase, Snapshot};
 
 use super::deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
@@ -80,15 +80,6 @@ impl Model {
 /// Refuses, with the key named, a setting of `params` the spatial model
 /// does not take yet (module docs).
 pub fn check_spatial_support(params: &Params) -> Result<(), ParamError> {
-    if params.base.mode == BaseMode::Free {
-        return Err(ParamError {
-            key: "base.mode",
-            value: "\"free\"".into(),
-            accepted: "\"fixed\" or \"prescribed\" with solver.model = \"spatial\" (a free \
-                       hub is in the planar model only so far)"
-                .into(),
-        });
-    }
     let chi = params.solver.high_frequency_dissipation;
     if chi != 0.0 {
         return Err(ParamError {
