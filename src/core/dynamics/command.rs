@@ -28,6 +28,20 @@ impl CommandOutcome {
             CommandOutcome::Clamped { applied, .. } => applied,
         }
     }
+
+    /// An accepted command `value` within `±limit`: in force as given, or
+    /// clamped to the limit (both models' rule; the caller counts a
+    /// clamped one).
+    pub(crate) fn within(value: f64, limit: f64) -> Self {
+        if value.abs() > limit {
+            CommandOutcome::Clamped {
+                requested: value,
+                applied: value.clamp(-limit, limit),
+            }
+        } else {
+            CommandOutcome::Applied { speed: value }
+        }
+    }
 }
 
 /// A length goal in force ([`Simulation::set_length_goal`](super::Simulation::set_length_goal)):

@@ -28,6 +28,7 @@
 
 use std::f64::consts::TAU;
 
+use super::BaseCommandError;
 use crate::core::params::{BaseMode, BaseParams, SpinUp};
 
 /// The hub's angle [rad] and rate [rad/s].
@@ -76,6 +77,24 @@ impl Hub {
             return 0.0;
         }
         self.spin_up.map_or(start.rate, |s| s.rate)
+    }
+
+    /// Why a hub rate command `rate` is refused, if it is (both models'
+    /// rule): the base fixed, the hub free, or `rate` not finite
+    /// (`previous`, the command in force, stays).
+    pub fn refusal(&self, rate: f64, previous: f64) -> Option<BaseCommandError> {
+        if !self.moving {
+            Some(BaseCommandError::FixedBase { value: rate })
+        } else if self.free_inertia.is_some() {
+            Some(BaseCommandError::FreeHub { value: rate })
+        } else if !rate.is_finite() {
+            Some(BaseCommandError::NotFinite {
+                value: rate,
+                previous,
+            })
+        } else {
+            None
+        }
     }
 
     /// The largest rate the run is set up for (for its energy scale).

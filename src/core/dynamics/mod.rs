@@ -946,20 +946,9 @@ impl PlanarSimulation {
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        if !self.hub.moving {
+        if let Some(refusal) = self.hub.refusal(rate, self.commanded_rate) {
             self.rejected_commands += 1;
-            return Err(BaseCommandError::FixedBase { value: rate });
-        }
-        if self.hub.free_inertia.is_some() {
-            self.rejected_commands += 1;
-            return Err(BaseCommandError::FreeHub { value: rate });
-        }
-        if !rate.is_finite() {
-            self.rejected_commands += 1;
-            return Err(BaseCommandError::NotFinite {
-                value: rate,
-                previous: self.commanded_rate,
-            });
+            return Err(refusal);
         }
         let outcome = self.clamp_command(rate, self.hub.max_rate);
         self.commanded_rate = outcome.applied();
@@ -969,15 +958,11 @@ impl PlanarSimulation {
     /// An accepted command `value` within `±limit`: in force as given, or
     /// clamped to the limit and counted.
     fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
-        if value.abs() > limit {
+        let outcome = CommandOutcome::within(value, limit);
+        if matches!(outcome, CommandOutcome::Clamped { .. }) {
             self.clamped_commands += 1;
-            CommandOutcome::Clamped {
-                requested: value,
-                applied: value.clamp(-limit, limit),
-            }
-        } else {
-            CommandOutcome::Applied { speed: value }
         }
+        outcome
     }
 
     fn grid(&self) -> GridInstant {

@@ -710,16 +710,7 @@ impl SpatialDeployment {
             });
         }
         self.length_goal = None;
-        let limit = self.problem.deployment.max_speed;
-        let outcome = if speed.abs() > limit {
-            self.clamped_commands += 1;
-            CommandOutcome::Clamped {
-                requested: speed,
-                applied: speed.clamp(-limit, limit),
-            }
-        } else {
-            CommandOutcome::Applied { speed }
-        };
+        let outcome = self.clamp_command(speed, self.problem.deployment.max_speed);
         self.commanded_speed = outcome.applied();
         Ok(outcome)
     }
@@ -777,34 +768,23 @@ impl SpatialDeployment {
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        let refusal = if !self.hub.moving {
-            Some(BaseCommandError::FixedBase { value: rate })
-        } else if self.hub.free_inertia.is_some() {
-            Some(BaseCommandError::FreeHub { value: rate })
-        } else if !rate.is_finite() {
-            Some(BaseCommandError::NotFinite {
-                value: rate,
-                previous: self.commanded_rate,
-            })
-        } else {
-            None
-        };
-        if let Some(refusal) = refusal {
+        if let Some(refusal) = self.hub.refusal(rate, self.commanded_rate) {
             self.rejected_commands += 1;
             return Err(refusal);
         }
-        let limit = self.hub.max_rate;
-        let outcome = if rate.abs() > limit {
-            self.clamped_commands += 1;
-            CommandOutcome::Clamped {
-                requested: rate,
-                applied: rate.clamp(-limit, limit),
-            }
-        } else {
-            CommandOutcome::Applied { speed: rate }
-        };
+        let outcome = self.clamp_command(rate, self.hub.max_rate);
         self.commanded_rate = outcome.applied();
         Ok(outcome)
+    }
+
+    /// An accepted command `value` within `±limit`, a clamped one counted
+    /// (the planar rule, [`CommandOutcome::within`]).
+    fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
+        let outcome = CommandOutcome::within(value, limit);
+        if matches!(outcome, CommandOutcome::Clamped { .. }) {
+            self.clamped_commands += 1;
+        }
+        outcome
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the
