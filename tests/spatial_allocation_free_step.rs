@@ -40,15 +40,14 @@ fn rod(
         gravity: [0.0, -9.81, 0.0],
         damping_time,
         time_step,
-        // Damped, the free flight's Newton residual has a round-off floor
-        // of 1e-12 to 3e-12 from step 37 on (measured with the dual-number
-        // damping and with the closed form alike: the vibration has decayed
-        // and the ratios of (D6) and (D8) divide the strains' absolute
-        // round-off by a vanishing deformation increment); at 1e-12 the
-        // steps converged only when the noise dipped below it, after up to
-        // 24 iterations. `core::spatial::dynamics` (D8) asks 1e-10 of a
-        // damped run.
-        newton_tolerance: if damping_time > 0.0 { 1e-10 } else { 1e-12 },
+        // Damped too at 1e-12: the damped free flight's residual had a
+        // round-off floor of 1e-12 to 3e-12 from step 37 on (the end
+        // strains formed from the chord of the rounded end positions, the
+        // ratios of (D6) and (D8) dividing that rounding by a vanishing
+        // deformation increment; this test ran its damped rods at 1e-10).
+        // The chord is now formed from the increments and `W_2 - W_1`
+        // from the strain increments (`core::spatial::discrete`, D6').
+        newton_tolerance: 1e-12,
         max_newton_iterations,
         energy_tolerance: 1e-9,
     })

@@ -306,6 +306,48 @@ fn damped_free_flight_keeps_both_momenta_and_closes_its_energy_balance() {
     );
 }
 
+/// Regression, the Newton floor of the damped rod: the end state's strains
+/// were formed from the chord of the end positions `r + dx`, each rounded
+/// to `eps |r|`, and the ratio of (D6) (and of the damping's D8) divides
+/// that rounding by the step's deformation increment, so a damped rod's
+/// residual stalled at a few 1e-12 of its scale (Newton at 1e-12 took up
+/// to 24 iterations, `tests/spatial_allocation_free_step.rs`, and ran at
+/// 1e-10), the higher the farther the rod from the origin. With the chord
+/// formed from the increments and `W_2 - W_1` from the strain increments
+/// (D6', `core::spatial::discrete`) the tumbling, damped rod flying away
+/// at 20 m/s (200 m out after 10 s, 1,200 element lengths) converges at
+/// 1e-12 in every step, uncut, within the 25 iterations of the
+/// allocation test (a cut would show a sub-step that failed to; the
+/// damped Jacobian leaves out the second derivative of the strains, so
+/// Newton converges linearly here and needs more than the undamped rod).
+#[test]
+fn damped_free_flight_far_from_the_origin_converges_at_newton_tolerance_1e_12() {
+    let (n, h) = (6, 5e-3);
+    let mut p = problem(tumbling_section(), n, SpatialRoot::Free, h);
+    p.damping_time = 0.01;
+    assert_eq!((p.newton_tolerance, p.max_newton_iterations), (1e-12, 25));
+    let mut rod = SpatialRod::new(p).unwrap();
+    let mut state = tumbling_state(n, 1.2, 0.8, Vector3::new(1.5, 0.4, 2.5));
+    for node in &mut state {
+        node.velocity[0] += 20.0;
+        node.velocity[2] += 2.0;
+    }
+    rod.set_state(&state).unwrap();
+    let mut worst = 0;
+    let mut total = 0u64;
+    let steps = 2000;
+    for step in 0..steps {
+        let info = rod.step().unwrap_or_else(|e| panic!("step {step}: {e}"));
+        assert_eq!(info.cuts, 0, "step {step}: {info:?}");
+        worst = worst.max(info.newton_iterations);
+        total += u64::from(info.newton_iterations);
+    }
+    println!(
+        "damped, 200 m out: {:.2} Newton iterations per step, at most {worst}",
+        total as f64 / steps as f64
+    );
+}
+
 /// Newton with the exact tangent converges quadratically: from the
 /// predictor of a large, fast step (the tumbling rod at h = 0.02 s, four
 /// times the step of the flight above), each residual above round-off is

@@ -185,8 +185,8 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 #[cfg(test)]
 use super::element::strains_generic;
 use super::element::{
-    force_and_tangent, force_tangent_and_strains, strain_operator, ElementState, SpatialSection,
-    StrainOperator,
+    force_and_tangent, force_energy_and_strains, force_tangent_and_strains, strain_operator,
+    ElementState, SpatialSection, StrainOperator,
 };
 #[cfg(test)]
 use super::jet::atan_sqrt_ratio_derivatives;
@@ -390,20 +390,92 @@ pub(crate) fn end_state(start: &ElementState, inc: &[f64; N]) -> ElementState {
 /// round-off of the energy difference (module docs of [`super::dynamics`]).
 const RIGID_INCREMENT: f64 = 1e-28;
 
+/// The end state of an element as its force sees it, translated so that
+/// node a is at the origin: the chord `d_2 = d_1 + (dx_b - dx_a)` formed
+/// from the start chord and the increments, not as the difference of the
+/// end positions (each rounded to `eps |r|`, the element's distance from
+/// the origin, so that the strains of `r_1 + dx` carry a rounding that
+/// jumps with the increments: the Newton floor of the fixed-length and
+/// deploying steps, module docs of [`super::dynamics`], (D6)). The
+/// element's force, tangent and strains depend on the positions only
+/// through the chord.
+pub(crate) fn relative_end_state(start: &ElementState, inc: &[f64; N]) -> ElementState {
+    let t = |k: usize| [inc[k], inc[k + 1], inc[k + 2]];
+    let d1 = start.chord();
+    ElementState {
+        ra: [0.0; 3],
+        qa: (Quat::cayley(&t(3)) * start.qa).normalized(),
+        rb: [0, 1, 2].map(|k| d1[k] + (inc[6 + k] - inc[k])),
+        qb: (Quat::cayley(&t(9)) * start.qb).normalized(),
+    }
+}
+
+/// `W_2 - W_1` of an element from its strains `E = (Gamma, K)` at the two
+/// states: `W = l/2 (Gamma . C Gamma + K . D K)` is quadratic in them, so
+/// that exactly
+///
+/// ```text
+///   W_2 - W_1 = l/2 ((Gamma_2 - Gamma_1) . C (Gamma_1 + Gamma_2)
+///                    + (K_2 - K_1) . D (K_1 + K_2)),                       (D6')
+/// ```
+///
+/// free of the cancellation of two totals: its rounding is that of the
+/// strain increments times the mean stress, not `eps W` (the test
+/// `energy_change_from_the_strain_increments_*` measures it against a
+/// double-double evaluation).
+pub(crate) fn strain_energy_change(
+    section: &SpatialSection,
+    l: f64,
+    start: &[f64; 6],
+    end: &[f64; 6],
+) -> f64 {
+    let (c, d) = (section.force_stiffness(), section.moment_stiffness());
+    let stiffness = [c[0], c[1], c[2], d[0], d[1], d[2]];
+    let mut sum = 0.0;
+    for i in 0..6 {
+        sum += (end[i] - start[i]) * stiffness[i] * (start[i] + end[i]);
+    }
+    0.5 * l * sum
+}
+
+/// The strains `(Gamma, K)` of an element state, as the element's force
+/// computes them ([`super::element`], E1).
+pub(crate) fn start_strains(section: &SpatialSection, l: f64, start: &ElementState) -> [f64; 6] {
+    force_energy_and_strains(section, start, l).2
+}
+
 /// The discrete gradient of the element between the start state (whose
-/// force `start_force` and energy `start_energy` are given) and the end
-/// state reached by the increments `inc`, with its Jacobian (Eqs. J1-J6 of
-/// the module docs).
+/// force `start_force` is given) and the end state reached by the
+/// increments `inc`, with its Jacobian (Eqs. J1-J6 of the module docs).
+/// `W_2 - W_1` is formed from the strain increments (D6',
+/// [`strain_energy_change`]), so `_start_energy` is not read: the start
+/// strains are computed here from `start`; [`discrete_force_from_strains`]
+/// takes them from the caller.
 pub(crate) fn discrete_force(
     section: &SpatialSection,
     l: f64,
     start: &ElementState,
     start_force: &SVector<f64, N>,
-    start_energy: f64,
+    _start_energy: f64,
     damping: Option<&KelvinVoigt>,
     inc: &[f64; N],
 ) -> DiscreteForce {
-    let end = end_state(start, inc);
+    let strains = start_strains(section, l, start);
+    discrete_force_from_strains(section, l, start, start_force, &strains, damping, inc)
+}
+
+/// [`discrete_force`] with the start state's strains `start_strains`
+/// (computed once per step by the caller, [`start_strains`]).
+pub(crate) fn discrete_force_from_strains(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_strains: &[f64; 6],
+    damping: Option<&KelvinVoigt>,
+    inc: &[f64; N],
+) -> DiscreteForce {
+    let end = relative_end_state(start, inc);
     let (t2, strains) = if damping.is_some() {
         let (t2, strains) = force_tangent_and_strains(section, &end, l);
         (t2, Some(strains))
@@ -431,7 +503,7 @@ pub(crate) fn discrete_force(
     let ends = EndTerms {
         g0,
         half_tangent,
-        dw: t2.energy - start_energy,
+        dw: strain_energy_change(section, l, start_strains, &t2.strains),
         dw_row,
     };
     let p = Projector::new(l, start, inc);
@@ -801,10 +873,10 @@ fn discrete_force_by_duals(
     l: f64,
     start: &ElementState,
     start_force: &SVector<f64, N>,
-    start_energy: f64,
+    _start_energy: f64,
     inc: &[f64; N],
 ) -> DiscreteForce {
-    let end = end_state(start, inc);
+    let end = relative_end_state(start, inc);
     let t2 = force_and_tangent(section, &end, l);
     let mut map = SMatrix::<f64, N, N>::identity();
     for k in [3usize, 9] {
@@ -819,7 +891,7 @@ fn discrete_force_by_duals(
         g: std::array::from_fn(|j| 0.5 * k2[(i, j)]),
     });
     let dw = Dual {
-        v: t2.energy - start_energy,
+        v: strain_energy_change(section, l, &start_strains(section, l, start), &t2.strains),
         g: std::array::from_fn(|j| dw_row[j]),
     };
     let g = project(&Projection::new(l, start, &v), &g0, dw);
@@ -1033,7 +1105,7 @@ impl KelvinVoigt {
     /// strain change `dE` (equal at a fixed length; on a moving grid their
     /// difference is the damping's work on the grid's stretch).
     pub fn work_and_dissipation(&self, start: &ElementState, inc: &[f64; N], l: f64) -> (f64, f64) {
-        let end = end_state(start, inc).strains(l);
+        let end = relative_end_state(start, inc).strains(l);
         let e1 = start.strains(l);
         let six = |g: [f64; 3], k: [f64; 3]| [g[0], g[1], g[2], k[0], k[1], k[2]];
         let (e1, e2) = (six(e1.gamma, e1.kappa), six(end.gamma, end.kappa));
@@ -1648,5 +1720,224 @@ mod tests {
             assert!((ratio - 2.0).abs() < 0.1, "{misses:?}");
         }
         println!("relative distance to the differences: {misses:?}");
+    }
+
+    use crate::core::spatial::element::energy_generic;
+
+    /// A number carried as an unevaluated sum of two `f64` (double-double,
+    /// about 106 bits): the higher-precision oracle of (D6'). The error-free
+    /// transformations are Knuth's two-sum and the fused multiply-add's
+    /// two-product.
+    #[derive(Debug, Clone, Copy)]
+    struct Dd {
+        hi: f64,
+        lo: f64,
+    }
+
+    impl Dd {
+        fn two_sum(a: f64, b: f64) -> Self {
+            let s = a + b;
+            let bb = s - a;
+            Self {
+                hi: s,
+                lo: (a - (s - bb)) + (b - bb),
+            }
+        }
+        fn renormalized(hi: f64, lo: f64) -> Self {
+            let s = hi + lo;
+            Self {
+                hi: s,
+                lo: lo - (s - hi),
+            }
+        }
+    }
+
+    impl Add for Dd {
+        type Output = Self;
+        fn add(self, b: Self) -> Self {
+            let s = Self::two_sum(self.hi, b.hi);
+            let t = Self::two_sum(self.lo, b.lo);
+            let r = Self::renormalized(s.hi, s.lo + t.hi);
+            Self::renormalized(r.hi, r.lo + t.lo)
+        }
+    }
+
+    impl Neg for Dd {
+        type Output = Self;
+        fn neg(self) -> Self {
+            Self {
+                hi: -self.hi,
+                lo: -self.lo,
+            }
+        }
+    }
+
+    impl Sub for Dd {
+        type Output = Self;
+        fn sub(self, b: Self) -> Self {
+            self + (-b)
+        }
+    }
+
+    impl Mul for Dd {
+        type Output = Self;
+        fn mul(self, b: Self) -> Self {
+            let p = self.hi * b.hi;
+            let e = self.hi.mul_add(b.hi, -p);
+            Self::renormalized(p, e + (self.hi * b.lo + self.lo * b.hi))
+        }
+    }
+
+    impl Div for Dd {
+        type Output = Self;
+        /// Long division, three quotient digits.
+        fn div(self, b: Self) -> Self {
+            let q1 = self.hi / b.hi;
+            let r = self - b * Dd::constant(q1);
+            let q2 = r.hi / b.hi;
+            let r = r - b * Dd::constant(q2);
+            let q3 = r.hi / b.hi;
+            Dd::renormalized(q1, q2) + Dd::constant(q3)
+        }
+    }
+
+    impl Add<f64> for Dd {
+        type Output = Self;
+        fn add(self, b: f64) -> Self {
+            self + Dd::constant(b)
+        }
+    }
+
+    impl Mul<f64> for Dd {
+        type Output = Self;
+        fn mul(self, b: f64) -> Self {
+            self * Dd::constant(b)
+        }
+    }
+
+    impl Real for Dd {
+        fn constant(v: f64) -> Self {
+            Self { hi: v, lo: 0.0 }
+        }
+        fn value(&self) -> f64 {
+            self.hi
+        }
+        /// One Newton step from the `f64` root doubles its digits.
+        fn sqrt(self) -> Self {
+            let x = Dd::constant(self.hi.sqrt());
+            x + (self - x * x) / (x * 2.0)
+        }
+        /// `sum (-u)^k / (2k + 1)`, 24 terms: for `u < 1e-2` the truncation
+        /// is below `1e-48`.
+        fn atan_sqrt_ratio(self) -> Self {
+            assert!(self.hi < 1e-2, "the oracle's series needs u < 1e-2");
+            let mut f = Dd::constant(0.0);
+            for k in (0..24).rev() {
+                let term = Dd::constant(if k % 2 == 0 { 1.0 } else { -1.0 })
+                    / Dd::constant(2.0 * k as f64 + 1.0);
+                f = f * self + term;
+            }
+            f
+        }
+    }
+
+    /// `W` of the chord `d` (given exactly as double-doubles) and the
+    /// nodal quaternions (their `f64` values taken as exact), in
+    /// double-double arithmetic.
+    fn energy_dd(sec: &SpatialSection, l: f64, d: &[Dd; 3], qa: &Quat<f64>, qb: &Quat<f64>) -> Dd {
+        let lift = |q: &Quat<f64>| Quat {
+            w: Dd::constant(q.w),
+            v: q.v.map(Dd::constant),
+        };
+        energy_generic(sec, d, &lift(qa), &lift(qb), l)
+    }
+
+    /// (D6') against a double-double evaluation of `W_2 - W_1` of the
+    /// exact end state (chord `r_b + dx_b - r_a - dx_a` in exact
+    /// arithmetic), at random states of an element of `l = 0.01` placed
+    /// from `0.01` to `100` from the origin, relative rotations below
+    /// 0.002 and 0.2 (the oracle's series needs them below about 0.2),
+    /// stretch and shear up to 1e-2, increments from `1e-3` to `1e-7`: its
+    /// error stays within `16 eps l S` (`S` the largest stress `C |Gamma|`,
+    /// `D |K| / l` of the two states: the strains' own absolute rounding `eps`
+    /// times the stress), whatever the distance. The difference of the two
+    /// totals with the end chord formed from the rounded end positions (the
+    /// former evaluation) errs by `eps |r| |N|` (`N` the chord's force):
+    /// for the nearly straight element at 100 m, where the stretch and
+    /// shear carry the stress, tens of times that bound (where bending
+    /// carries it, the rotations' own rounding `eps |M|` is of the same
+    /// order as `eps |r| |N|`). That rounding, divided by the deformation
+    /// increment in (D6), set the Newton floor of the damped rods
+    /// (`tests/spatial_allocation_free_step.rs`).
+    #[test]
+    fn energy_change_from_the_strain_increments_is_free_of_the_positions_rounding() {
+        // The allocation test's section: stiff in stretch and shear.
+        let sec = SpatialSection {
+            axial: 1e3,
+            shear_y: 5e2,
+            shear_z: 4e2,
+            torsion: 1.0,
+            bending_y: 2.0,
+            bending_z: 1.5,
+        };
+        let l = 0.01;
+        let mut rng = Numbers(0x6a09_e667_f3bc_c909);
+        let mut worst_new = 0.0f64;
+        let mut worst_former_far = 0.0f64;
+        for trial in 0..72 {
+            let distance = [0.01, 1.0, 100.0][trial % 3];
+            let size = [1e-3, 1e-5, 1e-7][(trial / 3) % 3];
+            let bend = [1e-3, 0.1][(trial / 9) % 2];
+            let ra = rng.three(distance);
+            let qa = Quat::exp(&rng.three(3.0));
+            let qb = (Quat::exp(&rng.three(bend)) * qa).normalized();
+            let chord = qa.rotate(&[l, 0.0, 0.0]);
+            let shear = rng.three(0.01 * l);
+            let s = ElementState {
+                ra,
+                qa,
+                rb: [0, 1, 2].map(|k| ra[k] + chord[k] + shear[k]),
+                qb,
+            };
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * size * if i % 6 < 3 { l } else { 1.0 });
+            let end = relative_end_state(&s, &inc);
+            let exact_chord = |st: &ElementState, dx: [f64; 2]| -> [Dd; 3] {
+                std::array::from_fn(|k| {
+                    let (a, b) = (Dd::constant(st.ra[k]), Dd::constant(st.rb[k]));
+                    (b + Dd::constant(dx[1] * inc[6 + k])) - (a + Dd::constant(dx[0] * inc[k]))
+                })
+            };
+            let w1 = energy_dd(&sec, l, &exact_chord(&s, [0.0, 0.0]), &s.qa, &s.qb);
+            let w2 = energy_dd(&sec, l, &exact_chord(&s, [1.0, 1.0]), &end.qa, &end.qb);
+            let exact = (w2 - w1).hi;
+            let (_, _, e1) = force_energy_and_strains(&sec, &s, l);
+            let t2 = force_and_tangent(&sec, &end, l);
+            let new = strain_energy_change(&sec, l, &e1, &t2.strains);
+            let former = force_and_tangent(&sec, &end_state(&s, &inc), l).energy
+                - force_energy_and_strains(&sec, &s, l).1;
+            let (c, d) = (sec.force_stiffness(), sec.moment_stiffness());
+            let stress = (0..6).fold(0.0f64, |m, i| {
+                // The moments per length, `D K / l`, are commensurate.
+                let k = if i < 3 { c[i] } else { d[i - 3] / l };
+                m.max((k * e1[i]).abs()).max((k * t2.strains[i]).abs())
+            });
+            let bound = 16.0 * f64::EPSILON * l * stress;
+            let err = (new - exact).abs();
+            worst_new = worst_new.max(err / bound);
+            if distance == 100.0 && bend < 0.01 {
+                worst_former_far = worst_former_far.max((former - exact).abs() / bound);
+            }
+            assert!(
+                err <= bound,
+                "trial {trial}, {distance} m, size {size:e}: {err:e} against {bound:e} \
+                 (W_2 - W_1 = {exact:e})"
+            );
+        }
+        println!(
+            "worst error over 16 eps l S: (D6') {worst_new:.3}, \
+             the former difference at 100 m {worst_former_far:.1}"
+        );
+        assert!(worst_former_far > 20.0, "{worst_former_far}");
     }
 }

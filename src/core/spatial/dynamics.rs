@@ -125,6 +125,32 @@
 //! round-off) the ratio is not formed (`g = P^T g0`); its numerator is
 //! then of the order of the round-off of `W_2 - W_1`.
 //!
+//! **Round-off (D6').** The ratio divides the rounding of `W_2 - W_1` by
+//! `|P v|`, the step's deformation increment (of order `h`), so that
+//! rounding, not Newton, set the floor of the residual (a damped rod's at
+//! a few 1e-12 of its scale). Its source was the end state's chord: the
+//! end positions `r + dx` are rounded to `eps |r|`, `|r|` the element's
+//! distance from the origin, and their difference carried that rounding,
+//! jumping with the iterate, into the strains. The element's force sees
+//! the positions only through the chord, so the end state is taken with
+//! the chord `d_1 + (dx_b - dx_a)` formed from the increments
+//! ([`super::discrete::relative_end_state`]), and the energy change from
+//! the strain increments, exactly in exact arithmetic (the energy is
+//! quadratic in the strains),
+//!
+//! ```text
+//!   W_2 - W_1 = l/2 ((Gamma_2 - Gamma_1) . C (Gamma_1 + Gamma_2)
+//!                    + (K_2 - K_1) . D (K_1 + K_2)),                       (D6')
+//! ```
+//!
+//! with no cancellation of two totals. What rounding is left is the
+//! strains' own (absolute, `eps`: `R_m^T d / l - e1` and the quaternions),
+//! times the stress: `eps l |S|` whatever the distance from the origin,
+//! measured against a double-double evaluation in
+//! [`super::discrete`]'s tests. (Rounding relative to `W_2 - W_1` itself
+//! would need the increments of the midpoint frame and of the relative
+//! rotation's logarithm formed from `tau_a`, `tau_b` too; not done.)
+//!
 //! (Simo, Tarnow & Doblare 1995 and Romero & Armero 2002 reach exact
 //! energy with a strain operator that is linear in the increments; for the
 //! relative-rotation interpolation of [`super::element`], whose curvature
@@ -164,9 +190,13 @@
 //! carries every derivative except that of `B_2` (the second derivative of
 //! the strains), a relative error of the order of the strain increment:
 //! Newton then converges linearly at that rate (measured: residuals 1e-3,
-//! 3e-8, 2e-12), and the damped residual has a round-off floor of a few
-//! 1e-12 of its scale (its source, somewhere in the ratio of (D8), is not
-//! pinned down), so a damped run wants `newton_tolerance` of 1e-10 or more.
+//! 3e-8, 2e-12). The damped residual had a round-off floor of a few
+//! 1e-12 of its scale, so damped runs asked `newton_tolerance` of 1e-10:
+//! the rounding of the end positions in the strains, divided by the
+//! deformation increment in the ratios of (D6) and (D8) (see (D6')). With
+//! the chord formed from the increments a damped rod converges at 1e-12
+//! (`tests/spatial_dynamics.rs`: the tumbling rod flying 200 m out,
+//! residuals 1e-4, 3e-10, 2e-12, 4e-13 in a late step).
 //!
 //! # The energy audit, step control and errors
 //!
@@ -225,10 +255,10 @@
 //! deploying rod as its spatial model; this fixed-length step is run by
 //! the tests and benches.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SVector, Vector3};
 
-use super::discrete::{discrete_force, force_and_energy, KelvinVoigt, N};
-use super::element::{ElementState, SpatialSection};
+use super::discrete::{discrete_force_from_strains, KelvinVoigt, N};
+use super::element::{force_energy_and_strains, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::{cayley_spatial_differential, Quat};
 
@@ -393,7 +423,8 @@ pub struct SpatialRod {
     res: Vec<f64>,
     jac: SpatialTridiagonal,
     start_force: Vec<SVector<f64, N>>,
-    start_energy: Vec<f64>,
+    /// The start state's strains `(Gamma, K)` per element (D6').
+    start_strains: Vec<[f64; 6]>,
     /// The damping of each element over the step (empty without damping).
     damping: Vec<KelvinVoigt>,
     /// The energy dissipated by damping since the start [J].
@@ -445,7 +476,7 @@ impl SpatialRod {
             res: vec![0.0; 6 * (n + 1)],
             jac: SpatialTridiagonal::new(n + 1),
             start_force: vec![SVector::zeros(); n],
-            start_energy: vec![0.0; n],
+            start_strains: vec![[0.0; 6]; n],
             damping: KelvinVoigt::buffers(n, problem.damping_time),
             dissipated: 0.0,
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
@@ -737,9 +768,10 @@ impl SpatialRod {
     /// spins, and the predictor `z = h (v, omega)`.
     fn prepare(&mut self, h: f64) {
         for e in 0..self.problem.elements {
-            let (force, energy) = force_and_energy(&self.problem.section, self.l, &self.element(e));
+            let (force, _, strains) =
+                force_energy_and_strains(&self.problem.section, &self.element(e), self.l);
             self.start_force[e] = force;
-            self.start_energy[e] = energy;
+            self.start_strains[e] = strains;
         }
         let weight = self.l * self.problem.damping_time / h;
         for e in 0..self.damping.len() {
@@ -846,28 +878,20 @@ impl SpatialRod {
         self.jac.clear();
         self.res.fill(0.0);
         let mut scale = [0.0f64; 2];
-        let mass_block =
-            |c: f64| SMatrix::<f64, 6, 6>::from_fn(|i, j| if i == j && i < 3 { c } else { 0.0 });
-        let zero = Matrix3::zeros();
         for e in 0..self.problem.elements {
             let inc = self.element_unknowns(e);
             let start = self.element(e);
-            let d = discrete_force(
+            let d = discrete_force_from_strains(
                 &self.problem.section,
                 l,
                 &start,
                 &self.start_force[e],
-                self.start_energy[e],
+                &self.start_strains[e],
                 self.damping.get(e),
                 &inc,
             );
-            let mut k = d.jacobian;
             let (c3, c6) = (2.0 * m * l / (3.0 * h * h), m * l / (3.0 * h * h));
-            for (i, j, c) in [(0, 0, c3), (6, 6, c3), (0, 6, c6), (6, 0, c6)] {
-                let mut view = k.fixed_view_mut::<6, 6>(i, j);
-                view += mass_block(c);
-            }
-            self.jac.add_element(e, &k, [&zero, &zero]);
+            self.jac.add_element_with_mass(e, &d.jacobian, c3, c6);
             for (node, other, off) in [(e, e + 1, 0usize), (e + 1, e, 6usize)] {
                 for c in 0..3 {
                     let own = 2.0 * self.z[6 * node + c] / h - 2.0 * self.v[node][c];

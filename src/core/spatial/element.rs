@@ -254,6 +254,8 @@ impl ElementState {
 pub(crate) struct ElementTangent {
     /// The energy `W` (the jet's value).
     pub energy: f64,
+    /// The strains `(Gamma, K)` in the section frame (E1).
+    pub strains: [f64; 6],
     pub force: SVector<f64, 12>,
     pub hessian: SMatrix<f64, 12, 12>,
     pub skew_a: Matrix3<f64>,
@@ -435,6 +437,12 @@ impl Kinematics {
         0.5 * l * (self.gamma.dot(&n) + self.kappa.dot(&m))
     }
 
+    /// `(Gamma, K)`.
+    fn strains(&self) -> [f64; 6] {
+        let (g, k) = (self.gamma, self.kappa);
+        [g[0], g[1], g[2], k[0], k[1], k[2]]
+    }
+
     /// `S = rho I + kappa psi psi^T`.
     fn s_matrix(&self) -> Matrix3<f64> {
         let sc = &self.scalars;
@@ -476,6 +484,17 @@ pub(crate) fn force_and_energy(
     (k.nodal_force(&k.s_matrix()), k.energy(l))
 }
 
+/// The element's internal force, energy and strains `(Gamma, K)` in closed
+/// form (Eqs. E1-E6), from one evaluation of its kinematics.
+pub(crate) fn force_energy_and_strains(
+    section: &SpatialSection,
+    state: &ElementState,
+    l: f64,
+) -> (SVector<f64, 12>, f64, [f64; 6]) {
+    let k = Kinematics::new(section, state, l);
+    (k.nodal_force(&k.s_matrix()), k.energy(l), k.strains())
+}
+
 /// The strains `E = (Gamma, K)` of an element state and their derivative
 /// along the nodal variations `(du_a, dtheta_a, du_b, dtheta_b)` (Eq. E5):
 ///
@@ -506,9 +525,8 @@ impl StrainOperator {
         let chord = k.rm.transpose() * inv_l;
         let tau_x = (k.psi * k.scalars.t).cross_matrix();
         let d_x = chord * k.d.cross_matrix();
-        let (g, kk) = (k.gamma, k.kappa);
         Self {
-            strains: [g[0], g[1], g[2], kk[0], kk[1], kk[2]],
+            strains: k.strains(),
             chord,
             shear_a: (d_x + d_x * tau_x) * 0.5,
             shear_b: (d_x - d_x * tau_x) * 0.5,
@@ -646,6 +664,7 @@ fn tangent_of(
     }
     ElementTangent {
         energy: k.energy(l),
+        strains: k.strains(),
         force,
         hessian,
         skew_a: cross(&ga) * -0.5,
@@ -690,8 +709,16 @@ pub(crate) fn force_and_tangent_by_jet(
     let h = SMatrix::<f64, VARS, VARS>::from_fn(|i, j| w.hessian(i, j));
     let force = p.transpose() * g;
     let hessian = p.transpose() * h * p;
+    let strains = state.strains(l);
     ElementTangent {
         energy: w.v,
+        strains: [0, 1, 2, 3, 4, 5].map(|i| {
+            if i < 3 {
+                strains.gamma[i]
+            } else {
+                strains.kappa[i - 3]
+            }
+        }),
         force,
         hessian,
         skew_a: half_negative_cross(&[w.g[3], w.g[4], w.g[5]]),

@@ -77,6 +77,32 @@ impl SpatialTridiagonal {
         }
     }
 
+    /// [`Self::add_element`] of `k` plus a translational mass: `own` on the
+    /// translation diagonal of both nodes' blocks, `coupling` on that of
+    /// the blocks between them (the fixed-length rod's consistent mass
+    /// over `h^2`), added to `k` entry by entry before `k` is added to the
+    /// blocks, as the sum `k + mass` would be, with no 12x12 copy.
+    pub fn add_element_with_mass(
+        &mut self,
+        e: usize,
+        k: &SMatrix<f64, 12, 12>,
+        own: f64,
+        coupling: f64,
+    ) {
+        let add = |block: &mut Matrix6<f64>, r: usize, c: usize, mass: f64| {
+            for j in 0..6 {
+                for i in 0..6 {
+                    let m = if i == j && i < 3 { mass } else { 0.0 };
+                    block[(i, j)] += k[(r + i, c + j)] + m;
+                }
+            }
+        };
+        add(&mut self.diag[e], 0, 0, own);
+        add(&mut self.upper[e], 0, 6, coupling);
+        add(&mut self.lower[e + 1], 6, 0, coupling);
+        add(&mut self.diag[e + 1], 6, 6, own);
+    }
+
     /// Adds `block` to the rotation rows and columns of node `node`'s
     /// diagonal block (the nodal rigid body's part of the dynamics'
     /// tangent; no symmetry assumed).
