@@ -135,6 +135,17 @@
 //!   total                             18,059   16,470   planar core 1,952: 9.25x -> 8.44x
 //! ```
 //!
+//! Re-measured after (D6') of [`super::dynamics`] (the chord of the end
+//! state from the increments, `W_2 - W_1` from the strain increments) and
+//! the fixed-length rod's assembly straight into the block storage:
+//! 16,376 instructions per element and Newton iteration (discrete force
+//! 9,910: the element's force and tangent 3,654, the Jacobian (J4)-(J6)
+//! 3,732, the translation-invariant end state 182; block solve 3,074;
+//! 24 elements, 3 iterations per step), 8.39x the planar core's 1,952
+//! (unchanged: 8.4x); damped 22,446, 11.5x. (D6') costs about what the
+//! copies saved. A hand-written 6x6 LU with partial pivoting in place of
+//! nalgebra's took the solve from 2,935-3,074 to 3,349 and was dropped.
+//!
 //! Issue 21 asks at most 3x (5,856): the block solve and the assembly
 //! alone are above it, so the bound needs work outside this module too:
 //! the assembly adding the element's blocks in place of copying 12x12
@@ -166,6 +177,16 @@
 //! solve above, no Jacobian at the converged check, and the elements
 //! assembled on both cores. At today's cost about 85 elements hold real
 //! time at h = 1 ms (scaling linearly).
+//!
+//! After (D6') the deploying step is 67.8 million instructions (2.8
+//! Newton iterations, 3.8 assemblies; callgrind), 17,780 per element and
+//! assembly: [`discrete_force`] forms the start strains in every assembly
+//! (1,233 of them, [`start_strains`]), since the deploying step's
+//! `prepare` does not keep them yet; kept per step, as the fixed-length
+//! rod keeps them ([`discrete_force_from_strains`]), it would be about
+//! 16,500. Real time at 1,000 elements (about 1 ms, at the measured
+//! 5.3e9 instructions per second) needs about 1,400 per element and
+//! assembly, twelve times less.
 //!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve

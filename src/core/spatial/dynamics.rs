@@ -238,13 +238,15 @@
 //! with their Jacobians in closed form (Eqs. J1-J6 and K1-K3 of
 //! [`super::discrete`]; the dual numbers are the tests' oracle) per
 //! element: measured in `benches/spatial_step.rs` (the paper's example-1
-//! beam held at full length, 24 elements, callgrind) at 16,470
+//! beam held at full length, 24 elements, callgrind) at 16,376
 //! instructions per element per Newton iteration against the planar
-//! core's 1,952, 8.4 times (22,400 and 11.5 times damped), still above
-//! issue 21's bound of 3. Of the 16,470, the discrete force is 9,835
-//! (3,625 of it the element's force and tangent, 3,754 the projection's
-//! Jacobian) and the block solve 2,935; the rest is the assembly, the
-//! nodal bodies and the audit.
+//! core's 1,952, 8.4 times (22,446 and 11.5 times damped), still above
+//! issue 21's bound of 3. Of the 16,376, the discrete force is 9,910
+//! (3,654 of it the element's force and tangent, 3,732 the projection's
+//! Jacobian) and the block solve 3,074; the rest is the assembly, the
+//! nodal bodies and the audit. The start strains of (D6') are formed once
+//! per step (`prepare`), and the element matrices are added into the
+//! block storage with their masses, without a 12x12 copy.
 //!
 //! # Not here
 //!

@@ -107,14 +107,18 @@
 //! to Richardson-extrapolated central differences. Measured
 //! (`benches/spatial_step.rs`, callgrind): the element alone went from
 //! 68,700 to 3,700 instructions; the whole time step ([`dynamics`]) costs
-//! 16,470 instructions per element and Newton iteration (24 elements,
-//! undamped) against the planar core's 1,952: 8.4 times (9.3 before the
-//! projection's kernel and the block solve were rewritten, 16 with the
+//! 16,376 instructions per element and Newton iteration (24 elements,
+//! undamped; 16,470 before its energy change was formed from the strain
+//! increments, (D6') of [`dynamics`], and its element matrices added
+//! without copies) against the planar core's 1,952: 8.4 times (9.3 before
+//! the projection's kernel and the block solve were rewritten, 16 with the
 //! projection of the discrete gradient in dual numbers, 53 with the jet's
-//! element), 22,400 (11.5 times) damped, with the damping's projection in
+//! element), 22,446 (11.5 times) damped, with the damping's projection in
 //! closed form too ([`discrete`], K1-K3). Issue 21's bound of 3 is not
-//! reached: the block solve and the assembly alone exceed it (the
-//! measured break-down is in [`discrete`]). The
+//! reached: the block solve (3,074) and the element's force and tangent
+//! (3,654) alone exceed it (the measured break-down is in [`discrete`]).
+//! One deploying step of the STEM boom at 1,000 elements, h = 1 ms, is
+//! about 11.6 times too long for real time (figures in [`discrete`]). The
 //! unit tests check `g` against central differences of `W` and `K_T`
 //! against central differences of `g` along `exp(eps dtheta) R`.
 //!
