@@ -269,3 +269,274 @@ fn a_duration_for_a_replay_is_refused_and_a_closed_stdout_is_no_panic() {
         assert!(out.status.success(), "{args:?}: {} {err}", out.status);
     }
 }
+
+// The commands in the spatial model (issue 21, "Outputs"): a STEM boom
+// soft out of the plane under gravity with a component along -z, so that
+// its tip path leaves the x-y plane by several centimetres. Every check
+// holds what a command prints or draws against the recording's own
+// states, read through `boomsim::record` (not through the command's
+// printing or plotting code): /boom/state's per-node z, while `plot`
+// draws /boom/tip_pose.
+
+/// The spatial run of these tests: `config/spatial-stem-boom.toml`, 8
+/// elements, 0.9 m out, released into a gravity of (0, -2, -9.80665) m/s^2
+/// with the lateral bending stiffness cut to 0.5 N m^2 (the tip swings
+/// down along -z), 0.4 s at h = 2 ms.
+const SPATIAL_SETS: [&str; 6] = [
+    "solver.elements=8",
+    "deployment.initial_length=0.9",
+    "solver.time_step=2e-3",
+    "solver.duration=0.4",
+    "environment.gravity=[0.0, -2.0, -9.80665]",
+    "beam.lateral_bending_stiffness=0.5",
+];
+
+/// Full length of the spatial run (`deployment.max_length`) [m].
+const SPATIAL_FULL_LENGTH: f64 = 1.0;
+
+/// `boomsim simulate` of the spatial run into `name`.mcap; its stdout.
+fn simulate_spatial(name: &str) -> (std::path::PathBuf, String) {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-spatial");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join(format!("{name}.mcap"));
+    let mut args = vec!["simulate", "--config", "config/spatial-stem-boom.toml"];
+    for set in &SPATIAL_SETS {
+        args.extend(["--set", set]);
+    }
+    args.extend(["--out", out.to_str().unwrap()]);
+    let (ok, stdout, err) = boomsim(&args);
+    assert!(ok, "{err}");
+    (out, stdout)
+}
+
+/// The tip's z [m] of every recorded state, in order.
+fn recorded_tip_z(path: &std::path::Path) -> Vec<f64> {
+    use boomsim::record::{topic_names, Recording};
+    use boomsim::wire::BoomState;
+    Recording::open(path)
+        .unwrap()
+        .decode::<BoomState>(topic_names::STATE)
+        .unwrap()
+        .into_iter()
+        .map(|(_, s)| *s.z.last().expect("a node"))
+        .collect()
+}
+
+/// The number after `key` in `text` (up to a space, comma or parenthesis).
+fn number_after(text: &str, key: &str) -> f64 {
+    let at = text
+        .find(key)
+        .unwrap_or_else(|| panic!("no `{key}` in {text}"))
+        + key.len();
+    let rest = &text[at..];
+    let end = rest.find([' ', ',', ')']).unwrap_or(rest.len());
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|e| panic!("`{}` after `{key}`: {e}", &rest[..end]))
+}
+
+/// `simulate` in the spatial model prints the tip's z on its final line;
+/// the oracle is the last state it recorded. The planar final line has no z.
+#[test]
+fn simulate_prints_the_tip_z_in_the_spatial_model() {
+    let (file, out) = simulate_spatial("simulate");
+    let last = out.lines().last().unwrap();
+    let z = *recorded_tip_z(&file).last().unwrap();
+    assert!(z < -0.01, "the tip left the plane: {z}");
+    // Printed with 5 decimals.
+    assert!(
+        (number_after(last, "z = ") - z).abs() <= 5e-6,
+        "{last} vs {z}"
+    );
+    let (ok, planar, err) = boomsim(&["simulate", "--set", "solver.duration=0.05"]);
+    assert!(ok, "{err}");
+    let planar_last = planar.lines().last().unwrap();
+    assert!(
+        planar_last.contains("y = ") && !planar_last.contains("z = "),
+        "{planar_last}"
+    );
+}
+
+/// `info` of a spatial recording names the model and gives the tip's final
+/// z and its largest |z| over the run, both against the recorded states;
+/// a planar recording says planar and has no out-of-plane lines.
+#[test]
+fn info_names_the_spatial_model_and_gives_the_tip_z() {
+    let (file, _) = simulate_spatial("info");
+    let (ok, out, err) = boomsim(&["info", "--no-config", file.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("model:     spatial (solver.model"), "{out}");
+    let zs = recorded_tip_z(&file);
+    let peak = zs.iter().fold(0.0_f64, |m, z| m.max(z.abs()));
+    let tip = out
+        .lines()
+        .find(|l| l.starts_with("tip:"))
+        .expect("a tip line");
+    // Printed with 6 decimals.
+    assert!(
+        (number_after(tip, "z = ") - zs.last().unwrap()).abs() <= 5e-7,
+        "{tip}"
+    );
+    assert!(
+        (number_after(tip, "of the run ") - peak).abs() <= 5e-7,
+        "{tip}"
+    );
+    assert!(peak > 0.05, "{peak}");
+    assert!(out.contains("reaction out of the plane:"), "{out}");
+
+    let (ok, planar, err) = boomsim(&["info", "tests/data/paper-ex1-nu100.mcap"]);
+    assert!(ok, "{err}");
+    assert!(planar.contains("model:     planar"), "{planar}");
+    assert!(
+        !planar.contains("tip:") && !planar.contains("out of the plane"),
+        "{planar}"
+    );
+}
+
+/// The `<text ...>` elements of an SVG: (x, y, content).
+fn svg_texts(svg: &str) -> Vec<(f64, f64, String)> {
+    let attr = |tag: &str, name: &str| -> f64 {
+        let key = format!(" {name}=\"");
+        let at = tag.find(&key).unwrap() + key.len();
+        tag[at..at + tag[at..].find('"').unwrap()].parse().unwrap()
+    };
+    svg.split("<text")
+        .skip(1)
+        .map(|part| {
+            let (tag, rest) = part.split_once('>').unwrap();
+            let content = rest.split("</text>").next().unwrap().trim().to_string();
+            (attr(tag, "x"), attr(tag, "y"), content)
+        })
+        .collect()
+}
+
+/// The pixel points of the SVG's polylines stroked in `color` with more
+/// than two points (the legend's sample line has two).
+fn svg_curves(svg: &str, color: &str) -> Vec<Vec<(f64, f64)>> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter(|p| p.contains(&format!("stroke=\"{color}\"")))
+        .map(|p| {
+            let at = p.find("points=\"").unwrap() + 8;
+            p[at..at + p[at..].find('"').unwrap()]
+                .split_whitespace()
+                .map(|xy| {
+                    let (x, y) = xy.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect::<Vec<(f64, f64)>>()
+        })
+        .filter(|c| c.len() > 2)
+        .collect()
+}
+
+/// `plot --kind orbit` of a spatial recording draws two panels, the x-y
+/// view above the x-z view, and the x-z view's curve spans the recorded
+/// tip z. The test reads the image as a reader of the figure would: the
+/// axis titles, and the vertical axis of the lower panel calibrated from
+/// its own tick labels (a least-squares line through (pixel, value));
+/// the drawn curve's lowest and highest pixel, so converted, must be the
+/// recording's smallest and largest z_tip / L within a pixel and a half
+/// (pixel coordinates are whole numbers). A planar recording keeps its one
+/// view (its image is unchanged, checked by hand against the plot of the
+/// build before this change).
+#[test]
+fn a_spatial_orbit_plot_has_an_x_y_and_an_x_z_view_spanning_the_recorded_tip_z() {
+    let (file, _) = simulate_spatial("plot");
+    let svg_path = file.with_extension("svg");
+    // The default canvas (--height 750 px): two panels of 375 px.
+    let height = 750.0;
+    let (ok, _, err) = boomsim(&[
+        "plot",
+        file.to_str().unwrap(),
+        "--out",
+        svg_path.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    let texts = svg_texts(&svg);
+    let at = |content: &str| -> Vec<f64> {
+        texts
+            .iter()
+            .filter(|t| t.2 == content)
+            .map(|t| t.1)
+            .collect()
+    };
+    let mid = height / 2.0;
+    assert!(
+        at("Tip orbit, x-y view").iter().all(|&y| y < mid),
+        "{texts:?}"
+    );
+    assert!(
+        at("Tip orbit, x-z view").iter().all(|&y| y > mid),
+        "{texts:?}"
+    );
+    assert_eq!(at("y_tip / L [-]").len(), 1);
+    assert!(at("y_tip / L [-]")[0] < mid && at("z_tip / L [-]")[0] > mid);
+    assert_eq!(at("x_tip / L [-]").len(), 2, "one x axis per panel");
+
+    // The lower panel's vertical ticks: right-aligned numbers left of the
+    // plot area, below the middle.
+    let ticks: Vec<(f64, f64)> = texts
+        .iter()
+        .filter(|t| t.0 < 100.0 && t.1 > mid)
+        .filter_map(|t| t.2.parse::<f64>().ok().map(|v| (t.1, v)))
+        .collect();
+    assert!(ticks.len() >= 3, "{ticks:?}");
+    let n = ticks.len() as f64;
+    let (mp, mv) = (
+        ticks.iter().map(|t| t.0).sum::<f64>() / n,
+        ticks.iter().map(|t| t.1).sum::<f64>() / n,
+    );
+    let slope = ticks.iter().map(|t| (t.0 - mp) * (t.1 - mv)).sum::<f64>()
+        / ticks.iter().map(|t| (t.0 - mp).powi(2)).sum::<f64>();
+    let value_of = |pixel: f64| mv + slope * (pixel - mp);
+
+    // The run's colour is the first of the palette; its lower curve.
+    let curves = svg_curves(&svg, "#1F77B4");
+    assert_eq!(curves.len(), 2, "one curve per view");
+    let side = curves.iter().find(|c| c.iter().all(|p| p.1 > mid)).unwrap();
+    let pixels = side.iter().map(|p| p.1);
+    let (low_px, high_px) = pixels.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    let zs: Vec<f64> = recorded_tip_z(&file)
+        .iter()
+        .map(|z| z / SPATIAL_FULL_LENGTH)
+        .collect();
+    let (z_min, z_max) = zs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| {
+            (a.min(z), b.max(z))
+        });
+    assert!(
+        z_max - z_min > 0.05,
+        "the tip path leaves the plane: {z_min}..{z_max}"
+    );
+    let pixel = slope.abs();
+    // Pixels grow downwards: the highest z is at the smallest pixel.
+    assert!(
+        (value_of(low_px) - z_max).abs() <= 1.5 * pixel,
+        "{} vs {z_max}",
+        value_of(low_px)
+    );
+    assert!(
+        (value_of(high_px) - z_min).abs() <= 1.5 * pixel,
+        "{} vs {z_min}",
+        value_of(high_px)
+    );
+
+    let planar_svg = svg_path.with_file_name("planar.svg");
+    let (ok, _, err) = boomsim(&[
+        "plot",
+        "tests/data/paper-ex1-nu100.mcap",
+        "--out",
+        planar_svg.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let planar = svg_texts(&std::fs::read_to_string(&planar_svg).unwrap());
+    assert!(planar.iter().any(|t| t.2 == "Tip orbit"));
+    assert!(!planar
+        .iter()
+        .any(|t| t.2.contains("z_tip") || t.2.contains("view")));
+}

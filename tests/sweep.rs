@@ -575,3 +575,68 @@ fn an_offline_recording_and_a_case_file_are_the_same_bytes_when_rerun() {
     assert!(a.len() > 1 << 20, "{} bytes", a.len());
     assert!(a == b, "{} and {} bytes", a.len(), b.len());
 }
+
+/// Issue 21: a sweep's summary gives each case's largest |tip z|
+/// (`peak_tip_z`). Oracle: the case's own recording, every state of which
+/// is recorded, read through `boomsim::record`: the largest |z| of its tip
+/// node, to the last bit (the summary prints the shortest text that reads
+/// back as the same f64). A spatial STEM boom soft out of the plane under
+/// a gravity with a -z component leaves the plane; the planar case's is 0.
+#[test]
+fn a_sweep_summary_gives_each_cases_peak_tip_z() {
+    use boomsim::wire::BoomState;
+    let out = fresh_dir("sweep-peak-tip-z");
+    let o = boomsim(&[
+        "sweep",
+        "--config",
+        "config/spatial-stem-boom.toml",
+        "--set",
+        "solver.elements=6",
+        "--set",
+        "deployment.initial_length=0.9",
+        "--set",
+        "solver.time_step=2e-3",
+        "--set",
+        "solver.duration=0.2",
+        "--set",
+        "beam.lateral_bending_stiffness=0.5",
+        "--set",
+        "environment.gravity=[0.0, -2.0, -9.80665]",
+        "--vary",
+        "deployment.speed=0.0:0.02:2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let lines: Vec<&str> = summary.lines().collect();
+    let column = lines[0].split(',').position(|c| c == "peak_tip_z").unwrap();
+    assert_eq!(column, lines[0].split(',').count() - 1, "appended last");
+    for (case, line) in lines[1..].iter().enumerate() {
+        let printed: f64 = line.split(',').nth(column).unwrap().parse().unwrap();
+        let file = out.join(format!("case-{case:05}.mcap"));
+        let recorded = Recording::open(&file)
+            .unwrap()
+            .decode::<BoomState>(topic_names::STATE)
+            .unwrap()
+            .into_iter()
+            .map(|(_, s)| s.z.last().unwrap().abs())
+            .fold(0.0_f64, f64::max);
+        assert_eq!(printed, recorded, "case {case}: {line}");
+        assert!(printed > 0.01, "case {case} leaves the plane: {printed}");
+    }
+    // The planar cases of another sweep: 0.
+    let planar = fresh_dir("sweep-peak-tip-z-planar");
+    let mut args = sweep_args(&planar);
+    args[4] = "solver.duration=0.005".into();
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = boomsim(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(planar.join("summary.csv")).unwrap();
+    assert!(
+        summary.lines().skip(1).all(|l| l.ends_with(",0")),
+        "{summary}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&planar);
+}

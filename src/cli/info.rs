@@ -1,11 +1,15 @@
-//! `boomsim info run.mcap`: topics, message counts, time span, the stored
-//! configuration and a summary of the last state (where the boom is, its
-//! energies and last energy balance, the guide's reaction). The file is
-//! read as a stream: only the first and last states are kept.
+//! `boomsim info run.mcap`: topics, message counts, time span, the model
+//! (planar or spatial), the stored configuration and a summary of the last
+//! state (where the boom is, its energies and last energy balance, the
+//! guide's reaction; in the spatial model also the tip's z and section
+//! orientation, the largest |tip z| of the run and the reaction out of the
+//! plane). The file is read as a stream: only the first and last states
+//! are kept.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use boomsim::core::spatial::Model;
 use boomsim::core::Phase;
 use boomsim::record::{
     run_keys, topic_names, Keep, ReadError, Recording, RecordingStream, TopicStream,
@@ -62,11 +66,22 @@ struct StateSummary {
     first: Option<BoomState>,
     last: Option<BoomState>,
     hub_turned: bool,
+    /// The largest |z| of the tip [m] over the states.
+    peak_tip_z: f64,
+    /// Whether a node ever left the x-y plane or its section turned about
+    /// another axis than z.
+    left_the_plane: bool,
 }
 
 impl StateSummary {
     fn add(&mut self, state: BoomState) {
         self.hub_turned |= state.hub_angle != 0.0 || state.hub_rate != 0.0;
+        if let Some(z) = state.z.last() {
+            self.peak_tip_z = self.peak_tip_z.max(z.abs());
+        }
+        self.left_the_plane |= [&state.z, &state.qx, &state.qy]
+            .iter()
+            .any(|values| values.iter().any(|&v| v != 0.0));
         if self.first.is_none() {
             self.first = Some(state);
         } else {
@@ -105,12 +120,16 @@ pub fn report(args: &InfoArgs) -> Result<InfoReport, ReadError> {
         .map(|d| format!("{}: {d}", args.file.display()));
     let mut out = String::new();
     write_contents(&mut out, &args.file, &rec);
+    let spatial = write_model(&mut out, &rec, &summary);
     if !args.no_config {
         write_configuration(&mut out, &rec);
     }
     if summary_error.is_none() {
         if let Some(last) = summary.last() {
             write_last_state(&mut out, last, summary.hub_turned, summary.first.as_ref());
+            if spatial {
+                write_out_of_plane(&mut out, last, summary.peak_tip_z);
+            }
         }
     }
     Ok(InfoReport {
@@ -165,6 +184,54 @@ fn write_contents(out: &mut String, file: &std::path::Path, rec: &Recording) {
             s.topic, s.type_name, s.count
         );
     }
+}
+
+/// The model of the run: `solver.model` of the stored configuration, else
+/// what the states show; returns whether it is the spatial one.
+fn write_model(out: &mut String, rec: &Recording, states: &StateSummary) -> bool {
+    let stored = rec.config_toml().ok().and_then(|text| {
+        boomsim::config::from_toml_str(text, "the stored configuration", &[]).ok()
+    });
+    let (spatial, how) = match stored {
+        Some(c) => (
+            matches!(c.model, Model::Spatial(_)),
+            "solver.model of the stored configuration",
+        ),
+        None if states.left_the_plane => (
+            true,
+            "no stored configuration; the states leave the x-y plane",
+        ),
+        None => (
+            false,
+            "no stored configuration; the states stay in the x-y plane",
+        ),
+    };
+    let name = if spatial { "spatial" } else { "planar" };
+    let _ = writeln!(out, "model:     {name} ({how})");
+    spatial
+}
+
+/// The spatial model's part of the last state: the tip's z and section
+/// orientation, the largest |tip z| of the run, the reaction out of the
+/// plane.
+fn write_out_of_plane(out: &mut String, last: &BoomState, peak_tip_z: f64) {
+    let tip = |values: &[f64]| values.last().copied().unwrap_or(f64::NAN);
+    let _ = writeln!(
+        out,
+        "tip:       z = {:.6} m (largest |z| of the run {:.6} m), section orientation \
+         (qw, qx, qy, qz) = ({:.6}, {:.6}, {:.6}, {:.6})",
+        tip(&last.z),
+        peak_tip_z,
+        tip(&last.qw),
+        tip(&last.qx),
+        tip(&last.qy),
+        tip(&last.qz)
+    );
+    let _ = writeln!(
+        out,
+        "reaction out of the plane: lateral {:.4e} N, torsional moment {:.4e} N m, lateral moment {:.4e} N m",
+        last.reaction_lateral_force, last.reaction_torsional_moment, last.reaction_lateral_moment
+    );
 }
 
 /// The stored configuration, with where it came from, or why there is none.

@@ -3,7 +3,8 @@
 //! The figures of Downer & Park's paper, from recordings:
 //! * `orbit`: the tip path (x_tip/L, y_tip/L), normalized by the full
 //!   length L (`deployment.max_length` of the stored configuration), as in
-//!   Figs. 5 and 8;
+//!   Figs. 5 and 8; a spatial run (`solver.model = "spatial"`) adds a
+//!   second view below, (x_tip/L, z_tip/L): the path seen along -y;
 //! * `snapshots`: the beam shape (node positions of `/boom/shape`) at a
 //!   fixed interval of simulated time, as in Figs. 6, 7 and 9;
 //! * `tip`: the tip deflection y_tip against time, as in Fig. 10;
@@ -14,8 +15,8 @@
 //! deployment speeds can be compared. The orbit plot also draws, in black,
 //! the static deflection of the fully deployed cantilever under gravity
 //! (the paper's reference curve), re-solved from each file's stored
-//! configuration with the core's static solver (once per distinct
-//! configuration of beam, length, mesh and gravity).
+//! configuration with the core's static solver of its model (once per
+//! distinct configuration of beam, length, mesh and gravity).
 //!
 //! Recordings are read as streams ([`TopicStream`]), one message at a time,
 //! and every curve goes through a [`Decimated`] series: up to
@@ -34,6 +35,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use boomsim::core::spatial::{solve_spatial_static, Model, SpatialStaticProblem};
 use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topic_names, ReadError, Recording, TopicStream};
 use boomsim::wire::{BoomState, NavPath, PoseStamped, RosMessage};
@@ -327,11 +329,11 @@ fn run_label(path: &Path) -> String {
 }
 
 /// The stored configuration of a run, if it has a valid one.
-fn stored_params(rec: &Recording) -> Option<Params> {
+fn stored_config(rec: &Recording) -> Option<boomsim::config::LoadedConfig> {
     let text = rec.config_toml().ok()?;
     let origin = format!("configuration stored in {}", rec.path.display());
     match boomsim::config::from_toml_str(text, &origin, &[]) {
-        Ok(c) => Some(c.params),
+        Ok(c) => Some(c),
         Err(e) => {
             super::note!("warning: {e}");
             None
@@ -359,43 +361,108 @@ fn full_length(rec: &Recording, params: Option<&Params>) -> Result<f64, PlotErro
     }
 }
 
-/// The static reference problem of a run: its full-length cantilever, with
-/// at most [`MAX_STATIC_ELEMENTS`] elements (a stored configuration of a
-/// million elements made `plot` run for ever).
-fn reference_problem(params: &Params) -> StaticProblem {
-    let mut problem = StaticProblem::full_length(params);
-    problem.elements = problem.elements.min(MAX_STATIC_ELEMENTS);
-    problem
+/// The static reference problem of a run, in its model: its full-length
+/// cantilever, with at most [`MAX_STATIC_ELEMENTS`] elements (a stored
+/// configuration of a million elements made `plot` run for ever).
+#[derive(Debug, Clone, PartialEq)]
+enum Reference {
+    Planar(StaticProblem),
+    Spatial(SpatialStaticProblem),
 }
 
-fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
-    let mut series = Vec::new();
-    let mut statics: Vec<StaticProblem> = Vec::new();
+impl Reference {
+    fn of(params: &Params, model: &Model) -> Reference {
+        match model {
+            Model::Planar => {
+                let mut problem = StaticProblem::full_length(params);
+                problem.elements = problem.elements.min(MAX_STATIC_ELEMENTS);
+                Reference::Planar(problem)
+            }
+            Model::Spatial(spatial) => {
+                let mut problem = SpatialStaticProblem::full_length(params, spatial);
+                problem.elements = problem.elements.min(MAX_STATIC_ELEMENTS);
+                Reference::Spatial(problem)
+            }
+        }
+    }
+
+    fn elements(&self) -> usize {
+        match self {
+            Reference::Planar(p) => p.elements,
+            Reference::Spatial(p) => p.elements,
+        }
+    }
+
+    /// The solved shape's length [m] and node positions [m] (z = 0 in the
+    /// planar model).
+    fn solve(&self) -> Result<(f64, Vec<[f64; 3]>), String> {
+        match self {
+            Reference::Planar(p) => solve_static(p)
+                .map(|sol| {
+                    (
+                        sol.length,
+                        sol.nodes.iter().map(|n| [n.x, n.y, 0.0]).collect(),
+                    )
+                })
+                .map_err(|e| e.to_string()),
+            Reference::Spatial(p) => solve_spatial_static(p)
+                .map(|sol| (sol.length, sol.nodes.iter().map(|n| n.position).collect()))
+                .map_err(|e| e.to_string()),
+        }
+    }
+}
+
+/// One run's tip path, as seen from +z (x-y) and from -y (x-z), and
+/// whether it leaves the plane.
+#[derive(Debug, Default)]
+struct TipPath {
+    top: Decimated,
+    side: Decimated,
+    out_of_plane: bool,
+}
+
+/// The orbit figure: one panel (x-y) for planar runs; two (x-y above
+/// x-z) as soon as one run is spatial (its stored `solver.model`, or,
+/// without a stored configuration, a tip that leaves the plane).
+fn orbit_figures(files: &[PathBuf]) -> Result<Vec<Figure>, PlotError> {
+    let (mut top, mut side) = (Vec::new(), Vec::new());
+    let mut any_spatial = false;
+    let mut statics: Vec<Reference> = Vec::new();
     for (i, f) in files.iter().enumerate() {
         // Decimated before the normalization: the extremes of a bucket are
         // the same after a division by L > 0.
-        let mut tip = Decimated::default();
+        let mut tip = TipPath::default();
         let rec = stream_topic::<PoseStamped>(f, topic_names::TIP_POSE, true, |p| {
-            tip.push((p.pose.position.x, p.pose.position.y))
+            let r = p.pose.position;
+            tip.top.push((r.x, r.y));
+            tip.side.push((r.x, r.z));
+            tip.out_of_plane |= r.z != 0.0;
         })?;
-        let params = stored_params(&rec);
-        let l = full_length(&rec, params.as_ref())?;
-        series.push(Series {
-            label: Some(format!("{} (L = {l} m)", run_label(f))),
+        let config = stored_config(&rec);
+        any_spatial |= match &config {
+            Some(c) => matches!(c.model, Model::Spatial(_)),
+            None => tip.out_of_plane,
+        };
+        let l = full_length(&rec, config.as_ref().map(|c| &c.params))?;
+        let label = Some(format!("{} (L = {l} m)", run_label(f)));
+        let series = |points: &Decimated, label: Option<String>| Series {
+            label,
             color: Some(i),
-            points: tip.scaled(1.0 / l, 1.0 / l),
-        });
-        match params {
+            points: points.scaled(1.0 / l, 1.0 / l),
+        };
+        top.push(series(&tip.top, label.clone()));
+        side.push(series(&tip.side, label));
+        match config {
             // A turning hub has no static reference shape to compare with.
-            Some(p) if p.base.mode != boomsim::core::BaseMode::Fixed => {}
-            Some(p) => {
-                let problem = reference_problem(&p);
-                if problem.elements < p.solver.elements {
+            Some(c) if c.params.base.mode != boomsim::core::BaseMode::Fixed => {}
+            Some(c) => {
+                let problem = Reference::of(&c.params, &c.model);
+                if problem.elements() < c.params.solver.elements {
                     super::note!(
                         "note: {}: the static shape for comparison is solved with \
                          {MAX_STATIC_ELEMENTS} elements (MAX_STATIC_ELEMENTS), not the run's {}",
                         f.display(),
-                        p.solver.elements
+                        c.params.solver.elements
                     );
                 }
                 if !statics.contains(&problem) {
@@ -410,29 +477,41 @@ fn orbit_figure(files: &[PathBuf]) -> Result<Figure, PlotError> {
     }
     let several = statics.len() > 1;
     for problem in &statics {
-        match solve_static(problem) {
-            Ok(sol) => series.push(Series {
-                label: Some(if several {
-                    format!("static shape, L = {} m", sol.length)
+        match problem.solve() {
+            Ok((length, nodes)) => {
+                let label = Some(if several {
+                    format!("static shape, L = {length} m")
                 } else {
                     "static shape at full length".to_string()
-                }),
-                color: None,
-                points: sol
-                    .nodes
-                    .iter()
-                    .map(|n| (n.x / sol.length, n.y / sol.length))
-                    .collect(),
-            }),
+                });
+                let series = |k: usize| Series {
+                    label: label.clone(),
+                    color: None,
+                    points: nodes
+                        .iter()
+                        .map(|r| (r[0] / length, r[k] / length))
+                        .collect(),
+                };
+                top.push(series(1));
+                side.push(series(2));
+            }
             Err(e) => super::note!("warning: no static shape for comparison: {e}"),
         }
     }
-    Ok(Figure {
-        title: "Tip orbit".into(),
+    let figure = |title: &str, y_label: &str, series| Figure {
+        title: title.into(),
         x_label: "x_tip / L [-]".into(),
-        y_label: "y_tip / L [-]".into(),
+        y_label: y_label.into(),
         series,
         equal_aspect: true,
+    };
+    Ok(if any_spatial {
+        vec![
+            figure("Tip orbit, x-y view", "y_tip / L [-]", top),
+            figure("Tip orbit, x-z view", "z_tip / L [-]", side),
+        ]
+    } else {
+        vec![figure("Tip orbit", "y_tip / L [-]", top)]
     })
 }
 
@@ -623,16 +702,39 @@ fn tick_label(value: f64, span: f64) -> String {
     text
 }
 
+/// Draws `panels` on `root` of `width` x `height` px, stacked top to
+/// bottom in equal parts (one panel fills the image).
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
-    fig: &Figure,
+    panels: &[Figure],
     width: u32,
     height: u32,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
+    if let [fig] = panels {
+        draw_panel(&root, fig, width, height)?;
+    } else {
+        let rows = panels.len().max(1);
+        let panel_height = height / rows as u32;
+        for (area, fig) in root.split_evenly((rows, 1)).iter().zip(panels) {
+            draw_panel(area, fig, width, panel_height)?;
+        }
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Draws one figure on `area` of `width` x `height` px.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    width: u32,
+    height: u32,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let ((x0, x1), (y0, y1)) = bounds(fig, width, height);
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(area)
         .caption(&fig.title, ("sans-serif", 24))
         .margin(15)
         .x_label_area_size(45)
@@ -679,7 +781,6 @@ fn draw<DB: DrawingBackend>(
             .draw()
             .map_err(e)?;
     }
-    root.present().map_err(e)?;
     Ok(())
 }
 
@@ -716,7 +817,7 @@ fn register_font() -> Result<(), PlotError> {
     result.clone().map_err(|tried| PlotError::NoFont { tried })
 }
 
-/// Makes the plot; returns the number of curves drawn.
+/// Makes the plot; returns the number of curves drawn (over all panels).
 pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
     let format = format_of(&args.out)?;
     // Never write over an input (creating the output truncates it).
@@ -737,23 +838,23 @@ pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
         source,
     })?;
     register_font()?;
-    let fig = match args.kind {
-        PlotKind::Orbit => orbit_figure(&args.files)?,
-        PlotKind::Snapshots => snapshots_figure(&args.files, args.interval)?,
-        PlotKind::Tip => tip_figure(&args.files)?,
-        PlotKind::Hub => hub_figure(&args.files)?,
+    let panels = match args.kind {
+        PlotKind::Orbit => orbit_figures(&args.files)?,
+        PlotKind::Snapshots => vec![snapshots_figure(&args.files, args.interval)?],
+        PlotKind::Tip => vec![tip_figure(&args.files)?],
+        PlotKind::Hub => vec![hub_figure(&args.files)?],
     };
     let size = (args.width.max(200), args.height.max(150));
     let drawn = match format {
         Format::Svg => draw(
             SVGBackend::new(&args.out, size).into_drawing_area(),
-            &fig,
+            &panels,
             size.0,
             size.1,
         ),
         Format::Png => draw(
             BitMapBackend::new(&args.out, size).into_drawing_area(),
-            &fig,
+            &panels,
             size.0,
             size.1,
         ),
@@ -762,7 +863,7 @@ pub fn run(args: &PlotArgs) -> Result<usize, PlotError> {
         path: args.out.clone(),
         reason,
     })?;
-    Ok(fig.series.len())
+    Ok(panels.iter().map(|p| p.series.len()).sum())
 }
 
 #[cfg(test)]
@@ -841,9 +942,12 @@ mod tests {
     fn static_reference_of_a_huge_mesh_is_bounded() {
         let mut params = boomsim::config::load(None, &[]).unwrap().params;
         params.solver.elements = 1_000_000;
-        assert_eq!(reference_problem(&params).elements, MAX_STATIC_ELEMENTS);
+        assert_eq!(
+            Reference::of(&params, &Model::Planar).elements(),
+            MAX_STATIC_ELEMENTS
+        );
         params.solver.elements = 24;
-        assert_eq!(reference_problem(&params).elements, 24);
+        assert_eq!(Reference::of(&params, &Model::Planar).elements(), 24);
     }
 
     /// Hardening: `--out` naming an input recording used to truncate it
@@ -973,7 +1077,9 @@ mod tests {
 
     #[test]
     fn orbit_is_normalized_by_the_full_length_with_the_static_shape() {
-        let fig = orbit_figure(&[fixture()]).unwrap();
+        let panels = orbit_figures(&[fixture()]).unwrap();
+        assert_eq!(panels.len(), 1, "a planar run has one view");
+        let fig = &panels[0];
         assert_eq!(fig.series.len(), 2);
         let (run, stat) = (&fig.series[0], &fig.series[1]);
         assert_eq!(stat.color, None, "the static shape is the black reference");

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use boomsim::core::spatial::Model;
 use boomsim::core::{Simulation, Snapshot, StepInfo};
 use boomsim::live::{LiveCounts, LiveView};
 use boomsim::run::{CommandSchedule, Flow, OfflineRun, RunEnd, RunObserver, RunTotals};
@@ -208,27 +209,39 @@ fn report_run(
         totals.newton_iterations as f64 / sim.steps().max(1) as f64,
         totals.step_cuts
     )?;
+    let spatial = matches!(cfg.model, Model::Spatial(_));
     if let Some(r) = release {
+        let [x, y, z] = r.tip_position();
+        let l = r.deployed_length;
+        let (z_at, z_over_l) = if spatial {
+            (format!(", z = {z:.5} m"), format!(", z/L = {:.4}", z / l))
+        } else {
+            (String::new(), String::new())
+        };
         writeln!(
             stdout,
-            "released at t = {:.4} s: tip x = {:.5} m, y = {:.5} m (x/L = {:.4}, y/L = {:.4})",
+            "released at t = {:.4} s: tip x = {x:.5} m, y = {y:.5} m{z_at} (x/L = {:.4}, y/L = {:.4}{z_over_l})",
             r.time,
-            r.tip.x,
-            r.tip.y,
-            r.tip.x / r.deployed_length,
-            r.tip.y / r.deployed_length
+            x / l,
+            y / l
         )?;
     }
     let fin = sim.snapshot();
+    let [x, y, z] = fin.tip_position();
+    // The spatial model's tip leaves the plane: its z too (theta is then
+    // the rotation about z of the projected section axis).
+    let z_at = if spatial {
+        format!(", z = {z:.5} m")
+    } else {
+        String::new()
+    };
     writeln!(
         stdout,
-        "t = {:.4} s: {}, length {:.4} m, speed {:.4} m/s, tip x = {:.5} m, y = {:.5} m, theta = {:.2} deg",
+        "t = {:.4} s: {}, length {:.4} m, speed {:.4} m/s, tip x = {x:.5} m, y = {y:.5} m{z_at}, theta = {:.2} deg",
         fin.time,
         fin.phase.name(),
         fin.deployed_length,
         fin.applied_speed,
-        fin.tip.x,
-        fin.tip.y,
         fin.tip.theta.to_degrees()
     )
 }

@@ -34,6 +34,9 @@ pub struct CaseOutcome {
     pub dissipated_energy: f64,
     /// Largest |energy residual| of a step over the run [J].
     pub max_energy_residual: f64,
+    /// Largest |z of the tip| over the run [m]: how far the tip leaves the
+    /// x-y plane (0 in the planar model).
+    pub peak_tip_z: f64,
     pub newton_iterations: u64,
     pub step_cuts: u64,
     pub newton_failures: u64,
@@ -62,6 +65,7 @@ impl RunObserver for CaseObserver<'_> {
         let b = &snap.energy_balance;
         o.dissipated_energy += b.dissipation;
         o.max_energy_residual = o.max_energy_residual.max(b.residual.abs());
+        o.peak_tip_z = o.peak_tip_z.max(snap.tip_position()[2].abs());
         let at_full = info.released
             || (snap.phase != Phase::Deploying
                 && (snap.deployed_length - self.max_length).abs() <= 1e-12 * self.max_length);
@@ -85,6 +89,7 @@ impl CaseOutcome {
             peak_reaction_transverse: 0.0,
             dissipated_energy: 0.0,
             max_energy_residual: 0.0,
+            peak_tip_z: 0.0,
             newton_iterations: 0,
             step_cuts: 0,
             newton_failures: 0,

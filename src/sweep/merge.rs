@@ -51,7 +51,7 @@ enum Column {
     Message,
 }
 
-const COLUMNS_AFTER_VALUES: [Column; 12] = [
+const COLUMNS_AFTER_VALUES: [Column; 13] = [
     Column::OptionalFloat, // tip_x_at_full_length
     Column::OptionalFloat, // tip_y_at_full_length
     Column::Float,         // peak_root_moment
@@ -64,6 +64,7 @@ const COLUMNS_AFTER_VALUES: [Column; 12] = [
     Column::Float, // peak_reaction_transverse
     Column::Float, // dissipated_energy
     Column::Float, // max_energy_residual
+    Column::Float, // peak_tip_z
 ];
 
 /// A shard summary found in a directory, its rows checked.

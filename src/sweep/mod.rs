@@ -247,7 +247,8 @@ mod tests {
         assert!(lines[0].starts_with("case,status,solver.elements,deployment.speed,"));
         assert!(lines[0].ends_with(
             ",peak_root_moment,newton_iterations,step_cuts,newton_failures,mcap,message,\
-             peak_reaction_axial,peak_reaction_transverse,dissipated_energy,max_energy_residual"
+             peak_reaction_axial,peak_reaction_transverse,dissipated_energy,max_energy_residual,\
+             peak_tip_z"
         ));
         // The ok case has an empty message: no quoted commas, one value a column.
         assert_eq!(

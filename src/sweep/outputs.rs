@@ -34,6 +34,7 @@ pub(crate) fn summary_header(vary: &[Vary]) -> String {
             "peak_reaction_transverse",
             "dissipated_energy",
             "max_energy_residual",
+            "peak_tip_z",
         ]
         .map(String::from),
     );
@@ -65,6 +66,7 @@ pub(crate) fn summary_row(o: &CaseOutcome) -> String {
     cols.push(format!("{}", o.peak_reaction_transverse));
     cols.push(format!("{}", o.dissipated_energy));
     cols.push(format!("{}", o.max_energy_residual));
+    cols.push(format!("{}", o.peak_tip_z));
     cols.join(",")
 }
 
