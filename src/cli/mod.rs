@@ -30,6 +30,7 @@ pub mod plot;
 pub mod publish;
 pub mod record_args;
 pub mod replay;
+pub mod ros_args;
 pub mod simulate;
 pub mod static_shape;
 pub mod sweep;

@@ -42,20 +42,10 @@ pub struct NodeArgs {
     pub start_paused: bool,
     /// Keep DDS on the loopback interface (as ROS_LOCALHOST_ONLY=1 or
     /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST do). This is the default.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "network")]
     pub localhost_only: bool,
-    /// Let DDS discover peers on the network, not only on loopback (as
-    /// ROS_LOCALHOST_ONLY=0 or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET do).
-    #[arg(long, conflicts_with = "localhost_only")]
-    pub network: bool,
-    /// ROS arguments: `--ros-args -r __ns:=/sat1 -r __node:=boom2 -p NAME:=VALUE`.
-    #[arg(
-        value_name = "ROS_ARGS",
-        trailing_var_arg = true,
-        allow_hyphen_values = true,
-        num_args = 0..
-    )]
-    pub ros_args: Vec<String>,
+    #[command(flatten)]
+    pub ros: super::ros_args::RosGraphArgs,
     /// Serve the node's run live to Foxglove over its WebSocket protocol at
     /// ADDR (HOST:PORT, default 127.0.0.1:8765, loopback), speed commands
     /// from the GUI included. Give it before --ros-args.
@@ -81,8 +71,8 @@ impl NodeArgs {
             stop_time: self.stop_time,
             start_paused: self.start_paused,
             localhost_only: self.localhost_only,
-            network: self.network,
-            ros_args: self.ros_args.clone(),
+            network: self.ros.network,
+            ros_args: self.ros.ros_args.clone(),
         }
     }
 }
@@ -172,7 +162,7 @@ mod tests {
         .unwrap();
         assert_eq!(cli.node.real_time_factor, Some(0.0));
         assert_eq!(
-            cli.node.ros_args,
+            cli.node.ros.ros_args,
             ["--ros-args", "-r", "__ns:=/sat1", "-p", "publish_rate:=10"]
         );
     }

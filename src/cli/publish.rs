@@ -87,21 +87,8 @@ pub struct LiveNodeArgs {
     /// server and tip pose as needed, and its first /clock sample).
     #[arg(long, value_name = "SECONDS", default_value_t = 20.0, value_parser = parse_wait)]
     pub wait: f64,
-    /// Let DDS discover the node on the network, not only on loopback
-    /// (as for `boomsim node --network`; ROS_DOMAIN_ID, ROS_LOCALHOST_ONLY
-    /// and ROS_AUTOMATIC_DISCOVERY_RANGE are honoured the same way).
-    #[arg(long)]
-    pub network: bool,
-    /// `--ros-args -r __ns:=/sat1 [-r __node:=NAME] [-r FROM:=TO]..`: the
-    /// node's namespace, name and remaps, as given to `boomsim node`
-    /// (after the other options).
-    #[arg(
-        value_name = "ROS_ARGS",
-        trailing_var_arg = true,
-        allow_hyphen_values = true,
-        num_args = 0..
-    )]
-    pub ros_args: Vec<String>,
+    #[command(flatten)]
+    pub ros: super::ros_args::RosGraphArgs,
 }
 
 impl Default for LiveNodeArgs {
@@ -112,8 +99,7 @@ impl Default for LiveNodeArgs {
             clock_topic: None,
             wall_clock: false,
             wait: 20.0,
-            network: false,
-            ros_args: Vec::new(),
+            ros: Default::default(),
         }
     }
 }
@@ -145,7 +131,7 @@ fn parse_wait(text: &str) -> Result<f64, String> {
 /// Everything after the file and the options must be a `--ros-args`
 /// section (clap takes any word there as the node's ROS arguments).
 fn unexpected_before_ros_args(args: &PublishArgs) -> anyhow::Result<()> {
-    match args.node.ros_args.first() {
+    match args.node.ros.ros_args.first() {
         Some(word) if word != "--ros-args" => bail!(
             "unexpected argument `{word}`: publish takes FILE.mcap and its options, then the \
              node's `--ros-args -r __ns:=NS ..`; `{word}` is not one of them (`replay` without \
@@ -218,7 +204,7 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
 /// The node's names from `--ros-args`, with the two topic overrides.
 #[cfg(feature = "ros2")]
 fn node_names(args: &PublishArgs) -> anyhow::Result<PlayerNames> {
-    let ros = RosArgs::parse(&args.node.ros_args)?;
+    let ros = RosArgs::parse(&args.node.ros.ros_args)?;
     if let Some((what, _)) = [
         ("-p", !ros.params.is_empty()),
         ("--params-file", !ros.params_files.is_empty()),
@@ -298,7 +284,7 @@ pub fn run(args: &PublishArgs) -> anyhow::Result<()> {
     unexpected_before_ros_args(args)?;
     let (list, step) = read_playlist(args)?;
     let names = node_names(args)?;
-    let discovery = Discovery::resolve(false, args.node.network, &|k| std::env::var(k).ok())?;
+    let discovery = Discovery::resolve(false, args.node.ros.network, &|k| std::env::var(k).ok())?;
     let pacing = Pacing {
         wall_clock: args.node.wall_clock,
         wait: Duration::from_secs_f64(args.node.wait),
@@ -372,8 +358,7 @@ mod tests {
                 clock_topic: None,
                 wall_clock: true,
                 wait: 20.0,
-                network: false,
-                ros_args: vec![],
+                ros: Default::default(),
             },
         };
         let options = ["--publish-topic", "/sat1/boom/deploy_speed", "--wall-clock"];
@@ -474,7 +459,7 @@ mod tests {
             assert_eq!(p.file, PathBuf::from("run.mcap"));
             assert_eq!(p.node.wait, 5.0);
             assert_eq!(
-                p.node.ros_args,
+                p.node.ros.ros_args,
                 ["--ros-args", "-r", "__ns:=/sat1", "-r", "__node:=boom2"]
             );
         }
