@@ -199,6 +199,100 @@ pub fn from_toml_str_model(
     Ok((loaded, model))
 }
 
+/// Where a configuration document came from, to name a key in an error:
+/// its origin and, if known, its text (for the key's line).
+#[derive(Clone, Copy)]
+struct DocumentOrigin<'a> {
+    origin: &'a str,
+    text: Option<&'a str>,
+}
+
+impl DocumentOrigin<'_> {
+    /// [`ConfigError::Type`] for `key`, with its line where the text has it.
+    fn type_error(&self, key: &str, message: String, accepted: &str) -> ConfigError {
+        ConfigError::Type {
+            origin: self.origin.to_string(),
+            where_: self
+                .text
+                .and_then(|t| line_of_key(t, key))
+                .map(|line| format!(", line {line}"))
+                .unwrap_or_default(),
+            key: key.to_string(),
+            message,
+            accepted: accepted.to_string(),
+        }
+    }
+}
+
+/// `solver.model`, taken out of `doc`: whether it is `"spatial"` (absent
+/// or `"planar"`: the planar model).
+fn take_model_is_spatial(doc: &mut toml::Table, at: DocumentOrigin) -> Result<bool, ConfigError> {
+    match take_key(doc, "solver", "model") {
+        None => Ok(false),
+        Some(v) => match v.as_str() {
+            Some("planar") => Ok(false),
+            Some("spatial") => Ok(true),
+            _ => Err(at.type_error(
+                "solver.model",
+                format!("unknown model {}", quote_bounded(&v.to_string())),
+                "\"planar\" (the default) or \"spatial\"",
+            )),
+        },
+    }
+}
+
+/// Refuses, by name, the first key of the spatial model's `[beam]` in a
+/// planar document.
+fn refuse_spatial_beam_keys(doc: &mut toml::Table, at: DocumentOrigin) -> Result<(), ConfigError> {
+    match SPATIAL_BEAM_KEYS
+        .iter()
+        .find(|name| take_key(doc, "beam", name).is_some())
+    {
+        Some(name) => Err(at.type_error(
+            &format!("beam.{name}"),
+            "a key of the spatial model only".into(),
+            "no such key in the planar model (solver.model = \"planar\", the default); \
+             set solver.model = \"spatial\" to use it",
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The spatial model's `[beam]` keys ([`SPATIAL_BEAM_KEYS`]), taken out of
+/// `doc`: each required, each a number.
+fn take_spatial_beam(
+    doc: &mut toml::Table,
+    at: DocumentOrigin,
+) -> Result<SpatialBeamParams, ConfigError> {
+    let mut values = [0.0; 5];
+    for (value, name) in values.iter_mut().zip(SPATIAL_BEAM_KEYS) {
+        let key = format!("beam.{name}");
+        *value = match take_key(doc, "beam", name) {
+            None => {
+                return Err(at.type_error(
+                    &key,
+                    "missing: the spatial model requires it".into(),
+                    accepted_for(&key),
+                ))
+            }
+            Some(v) => number(&v).ok_or_else(|| {
+                at.type_error(
+                    &key,
+                    format!("found {}", quote_bounded(&v.to_string())),
+                    accepted_for(&key),
+                )
+            })?,
+        };
+    }
+    Ok(SpatialBeamParams {
+        lateral_bending_stiffness: values[0],
+        lateral_shear_stiffness: values[1],
+        torsional_stiffness: values[2],
+        lateral_rotary_inertia_per_length: values[3],
+        polar_inertia_per_length: values[4],
+    })
+}
+
 /// `doc` as [`Params`] and its [`Model`]: `solver.model` and the keys of
 /// the spatial model are taken out of (a copy of) the document, checked,
 /// and the rest read as the planar parameters.
@@ -208,88 +302,29 @@ fn to_params_and_model(
     text: Option<&str>,
 ) -> Result<(Params, Model), ConfigError> {
     let mut doc = doc.clone();
-    let type_error = |key: &str, message: String, accepted: &str| ConfigError::Type {
-        origin: origin.to_string(),
-        where_: text
-            .and_then(|t| line_of_key(t, key))
-            .map(|line| format!(", line {line}"))
-            .unwrap_or_default(),
-        key: key.to_string(),
-        message,
-        accepted: accepted.to_string(),
-    };
-    let model = take_key(&mut doc, "solver", "model");
-    let spatial = match model.as_ref().map(|v| (v.as_str(), v)) {
-        None | Some((Some("planar"), _)) => false,
-        Some((Some("spatial"), _)) => true,
-        Some((_, v)) => {
-            return Err(type_error(
-                "solver.model",
-                format!("unknown model {}", quote_bounded(&v.to_string())),
-                "\"planar\" (the default) or \"spatial\"",
-            ))
-        }
-    };
-    if !spatial {
-        if let Some(name) = SPATIAL_BEAM_KEYS
-            .iter()
-            .find(|name| take_key(&mut doc, "beam", name).is_some())
-        {
-            return Err(type_error(
-                &format!("beam.{name}"),
-                "a key of the spatial model only".into(),
-                "no such key in the planar model (solver.model = \"planar\", the default); \
-                 set solver.model = \"spatial\" to use it",
-            ));
-        }
+    let at = DocumentOrigin { origin, text };
+    if !take_model_is_spatial(&mut doc, at)? {
+        refuse_spatial_beam_keys(&mut doc, at)?;
         return Ok((to_params(&doc, origin, text)?, Model::Planar));
     }
-    let mut values = [0.0; 5];
-    for (value, name) in values.iter_mut().zip(SPATIAL_BEAM_KEYS) {
-        let key = format!("beam.{name}");
-        *value = match take_key(&mut doc, "beam", name) {
-            None => {
-                return Err(type_error(
-                    &key,
-                    "missing: the spatial model requires it".into(),
-                    accepted_for(&key),
-                ))
-            }
-            Some(v) => number(&v).ok_or_else(|| {
-                type_error(
-                    &key,
-                    format!("found {}", quote_bounded(&v.to_string())),
-                    accepted_for(&key),
-                )
-            })?,
-        };
-    }
+    let beam = take_spatial_beam(&mut doc, at)?;
     // The tip body turns about every axis here: its `[Jx, Jy, Jz]` are
     // checked below, not by the planar rule (Jz only) of `Params`.
     let tip = doc.remove("tip");
     let gravity = spatial_gravity(&mut doc)
-        .map_err(|found| type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
+        .map_err(|found| at.type_error("environment.gravity", found, ACCEPTED_SPATIAL_GRAVITY))?;
     let mut params = to_params(&doc, origin, text)?;
     if let Some(table) = tip {
         params.tip = Some(spatial_tip(table, origin, text)?);
     }
     check_spatial_support(&params).map_err(|source| {
-        type_error(
+        at.type_error(
             source.key,
             format!("{} is not taken by the spatial model yet", source.value),
             &source.accepted,
         )
     })?;
-    let spatial = SpatialParams {
-        beam: SpatialBeamParams {
-            lateral_bending_stiffness: values[0],
-            lateral_shear_stiffness: values[1],
-            torsional_stiffness: values[2],
-            lateral_rotary_inertia_per_length: values[3],
-            polar_inertia_per_length: values[4],
-        },
-        gravity,
-    };
+    let spatial = SpatialParams { beam, gravity };
     spatial.validate().map_err(|source| ConfigError::Invalid {
         origin: origin.to_string(),
         source,
@@ -388,17 +423,7 @@ fn type_error_of(
             message,
         };
     }
-    let where_ = text
-        .and_then(|t| line_of_key(t, &key))
-        .map(|line| format!(", line {line}"))
-        .unwrap_or_default();
-    ConfigError::Type {
-        origin: origin.to_string(),
-        where_,
-        accepted: accepted_for(&key).to_string(),
-        key,
-        message,
-    }
+    DocumentOrigin { origin, text }.type_error(&key, message, accepted_for(&key))
 }
 
 /// `doc` as [`Params`]; a type error names the dotted key, what was found
