@@ -421,6 +421,36 @@ struct TipPath {
     out_of_plane: bool,
 }
 
+/// The static shapes of `statics` normalized by their length, in black,
+/// as seen in the x-y and the x-z views.
+fn static_shapes(statics: &[Reference]) -> (Vec<Series>, Vec<Series>) {
+    let (mut top, mut side) = (Vec::new(), Vec::new());
+    let several = statics.len() > 1;
+    for problem in statics {
+        match problem.solve() {
+            Ok((length, nodes)) => {
+                let label = Some(if several {
+                    format!("static shape, L = {length} m")
+                } else {
+                    "static shape at full length".to_string()
+                });
+                let series = |k: usize| Series {
+                    label: label.clone(),
+                    color: None,
+                    points: nodes
+                        .iter()
+                        .map(|r| (r[0] / length, r[k] / length))
+                        .collect(),
+                };
+                top.push(series(1));
+                side.push(series(2));
+            }
+            Err(e) => super::note!("warning: no static shape for comparison: {e}"),
+        }
+    }
+    (top, side)
+}
+
 /// The orbit figure: one panel (x-y) for planar runs; two (x-y above
 /// x-z) as soon as one run is spatial (its stored `solver.model`, or,
 /// without a stored configuration, a tip that leaves the plane).
@@ -475,29 +505,9 @@ fn orbit_figures(files: &[PathBuf]) -> Result<Vec<Figure>, PlotError> {
             ),
         }
     }
-    let several = statics.len() > 1;
-    for problem in &statics {
-        match problem.solve() {
-            Ok((length, nodes)) => {
-                let label = Some(if several {
-                    format!("static shape, L = {length} m")
-                } else {
-                    "static shape at full length".to_string()
-                });
-                let series = |k: usize| Series {
-                    label: label.clone(),
-                    color: None,
-                    points: nodes
-                        .iter()
-                        .map(|r| (r[0] / length, r[k] / length))
-                        .collect(),
-                };
-                top.push(series(1));
-                side.push(series(2));
-            }
-            Err(e) => super::note!("warning: no static shape for comparison: {e}"),
-        }
-    }
+    let (top_shapes, side_shapes) = static_shapes(&statics);
+    top.extend(top_shapes);
+    side.extend(side_shapes);
     let figure = |title: &str, y_label: &str, series| Figure {
         title: title.into(),
         x_label: "x_tip / L [-]".into(),
