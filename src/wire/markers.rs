@@ -100,6 +100,17 @@ fn set_text(dst: &mut String, text: &str) {
     }
 }
 
+/// A colour from its red, green, blue and alpha in [0, 1].
+const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
+    ColorRGBA { r, g, b, a }
+}
+
+/// Sets a marker's scale (its meaning depends on the type) and colour.
+fn set_look(m: &mut Marker, [x, y, z]: [f64; 3], color: ColorRGBA) {
+    m.scale = Vector3 { x, y, z };
+    m.color = color;
+}
+
 fn set_header(m: &mut Marker, stamp: Time, frame: &str, id: i32, kind: i32) {
     m.header.stamp = stamp;
     set_text(&mut m.header.frame_id, frame);
@@ -122,12 +133,8 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
 
     set_header(beam, stamp, frame, 0, Marker::LINE_STRIP);
     beam.pose = Default::default();
-    beam.scale = Vector3 {
-        x: w,
-        y: 0.0,
-        z: 0.0,
-    };
-    beam.color = moment_colour(0.0);
+    // A LINE_STRIP's scale.x is its width.
+    set_look(beam, [w, 0.0, 0.0], moment_colour(0.0));
     beam.points.clear();
     beam.points.extend((0..snap.nodes.len()).map(|i| {
         let [x, y, z] = snap.node_position(i);
@@ -160,31 +167,15 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
         let normal = rotation.axis(0);
         pose([0, 1, 2].map(|k| root[k] - 2.0 * w * normal[k]), rotation)
     };
-    guide.scale = Vector3 {
-        x: 4.0 * w,
-        y: 2.0 * w,
-        z: 2.0 * w,
-    };
-    guide.color = ColorRGBA {
-        r: 0.3,
-        g: 0.3,
-        b: 0.35,
-        a: 0.8,
-    };
+    set_look(
+        guide,
+        [4.0 * w, 2.0 * w, 2.0 * w],
+        rgba(0.3, 0.3, 0.35, 0.8),
+    );
 
     set_header(tip, stamp, frame, 2, Marker::ARROW);
     tip.pose = tip_section_pose(snap);
-    tip.scale = Vector3 {
-        x: 4.0 * w,
-        y: 0.5 * w,
-        z: w,
-    };
-    tip.color = ColorRGBA {
-        r: 0.95,
-        g: 0.65,
-        b: 0.1,
-        a: 1.0,
-    };
+    set_look(tip, [4.0 * w, 0.5 * w, w], rgba(0.95, 0.65, 0.1, 1.0));
 
     set_header(ribbon, stamp, frame, 3, Marker::TRIANGLE_LIST);
     fill_ribbon(snap, w, ribbon);
@@ -195,15 +186,11 @@ pub fn fill_markers(snap: &Snapshot, style: &MarkerStyle, out: &mut MarkerArray)
 fn fill_ribbon(snap: &Snapshot, w: f64, ribbon: &mut Marker) {
     ribbon.pose = Default::default();
     // A TRIANGLE_LIST's scale multiplies its points: 1 keeps them.
-    ribbon.scale = Vector3 {
-        x: 1.0,
-        y: 1.0,
-        z: 1.0,
-    };
-    ribbon.color = ColorRGBA {
+    let colour = ColorRGBA {
         a: 0.6,
         ..moment_colour(0.0)
     };
+    set_look(ribbon, [1.0, 1.0, 1.0], colour);
     ribbon.points.clear();
     ribbon.colors.clear();
     let edges = |i: usize| {
