@@ -24,7 +24,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Simulation;
-use boomsim::node::{Advance, Driver, DriverSettings, LogLevel};
+use boomsim::run::driver::{Advance, Driver, DriverSettings};
+use boomsim::settings::args::LogLevel;
 use boomsim::wire::PublishedStep;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 

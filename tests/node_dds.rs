@@ -2038,13 +2038,13 @@ fn a_library_node_run_refuses_a_configuration_beyond_the_nodes_range() {
     let mut sets = sets(&[]);
     sets.push("deployment.max_speed=20.0".to_owned());
     let config = boomsim::config::load(None, &sets).unwrap();
-    let request = boomsim::node::NodeRequest {
+    let request = boomsim::settings::NodeRequest {
         stop_time: Some(0.01),
         ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=refused".into()],
         ..Default::default()
     };
     let env = |k: &str| (k == "ROS_DOMAIN_ID").then(|| DOMAIN.to_string());
-    let settings = boomsim::node::NodeSettings::resolve(&request, &env).unwrap();
+    let settings = boomsim::settings::NodeSettings::resolve(&request, &env).unwrap();
     let stop = boomsim::run::StopFlag::manual();
     let refused = boomsim::node::run(&config, &settings, None, &stop);
     let e = match refused {

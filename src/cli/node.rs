@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 
-use boomsim::node::{NodeRequest, NodeSettings};
+use boomsim::settings::{NodeRequest, NodeSettings};
 
 use super::ConfigArgs;
 
@@ -93,7 +93,7 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
     // Refused before the live view or the recording is opened (the node's
     // start checks it again, for library callers).
-    boomsim::node::settings::check_configuration(&loaded.params, &loaded.source)?;
+    boomsim::settings::check_configuration(&loaded.params, &loaded.source)?;
     let params = &loaded.params;
     let extra = boomsim::node::params::config_parameters(params);
     // Opened before the network: an unwritable path fails first.

@@ -107,7 +107,7 @@ use ros2_client::{
     Subscription,
 };
 
-use super::args::LogLevel;
+use crate::settings::args::LogLevel;
 // (Re-exported for the player, which opens its endpoints with this
 // module's helpers; the servers import them from `endpoint`.)
 pub use super::endpoint::DdsError;

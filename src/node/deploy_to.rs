@@ -71,11 +71,12 @@ use ros2_client::qos::{Durability, History};
 use ros2_client::{ActionTypeName, Node, RmwRequestId};
 use serde::{Deserialize, Serialize};
 
-use super::args::LogLevel;
 use super::endpoint::{endpoint, topic_name, DdsError};
+use super::recorder::NodeRecording;
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
 use crate::run::driver::Driver;
 use crate::run::Solver;
+use crate::settings::args::LogLevel;
 use crate::wire;
 
 /// Terminal goals kept for status and result requests.
@@ -428,6 +429,16 @@ pub(super) trait ActionIo {
     fn log(&self, level: LogLevel, msg: &str);
 }
 
+/// What the goals watch across one step boundary (see
+/// [`GoalDesk::boundary_begins`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BoundaryWatch {
+    /// The core had a length goal before the boundary's commands.
+    had_goal: bool,
+    /// The boundary's commands ended an executing goal.
+    taken_over: bool,
+}
+
 /// The node's `~/deploy_to` goals (the rules of the module docs): the goal
 /// book, the result requests waiting for their goal, the goal running as
 /// it was sent, and the goal a cancel is braking until its brake is handed
@@ -446,14 +457,15 @@ impl GoalDesk {
         self.book.active()
     }
 
-    /// Acts on the requests that are due and answers them; `record` gets
-    /// each goal handed to the core, with the simulated time.
+    /// Acts on the requests that are due and answers them; each goal
+    /// handed to the core is recorded at the simulated time it was handed
+    /// over.
     pub(super) fn serve<S: Solver>(
         &mut self,
         io: &mut impl ActionIo,
         driver: &mut Driver<S>,
         now: Instant,
-        record: &mut dyn FnMut(f64, &wire::LengthGoal),
+        recording: &mut NodeRecording,
     ) {
         let due = match io.server() {
             Some(server) => {
@@ -464,7 +476,7 @@ impl GoalDesk {
         };
         for (request, to) in due {
             match request {
-                ActionRequest::Goal(id, goal) => self.take(io, driver, id, goal, to, record),
+                ActionRequest::Goal(id, goal) => self.take(io, driver, id, goal, to, recording),
                 ActionRequest::Cancel(info) => self.cancel(io, driver, &info, to),
                 ActionRequest::Result(id) => match self.book.result(&id) {
                     ResultLookup::Done(status, result) => {
@@ -523,7 +535,7 @@ impl GoalDesk {
         id: GoalId,
         goal: DeployToGoal,
         to: ActionReplyTo,
-        record: &mut dyn FnMut(f64, &wire::LengthGoal),
+        recording: &mut NodeRecording,
     ) {
         let t = driver.time();
         let stamp = RosTime::from_nanos(wire::sim_time_nanos(t) as i64);
@@ -581,7 +593,7 @@ impl GoalDesk {
         self.cancelled = None;
         // Recorded as handed over, before this boundary's commands (the
         // replay contract of `crate::run`).
-        record(t, &recorded);
+        recording.write(|r| r.length_goal(t, &recorded));
         io.log(
             LogLevel::Info,
             &format!(
@@ -645,34 +657,63 @@ impl GoalDesk {
         }
     }
 
-    /// Whether the commands just handed over ended an executing goal (an
-    /// accepted speed command takes over; `had_goal`: the core had a goal
-    /// before them).
-    pub(super) fn taken_over<S: Solver>(&self, had_goal: bool, driver: &Driver<S>) -> bool {
-        had_goal
-            && !driver.sim().has_length_goal()
-            && matches!(self.book.active(), Some((_, GoalStatusEnum::Executing)))
+    /// Before a boundary's commands are handed over: what the goals watch
+    /// across it ([`GoalDesk::commands_handed_over`]).
+    pub(super) fn boundary_begins<S: Solver>(&self, driver: &Driver<S>) -> BoundaryWatch {
+        BoundaryWatch {
+            had_goal: driver.sim().has_length_goal(),
+            taken_over: false,
+        }
     }
 
-    /// The cancel to record after the commands just handed over, if they
-    /// end with its brake: naming the goal, for `boomsim publish` to play
-    /// as a cancel (the core had only the 0 m/s command).
-    pub(super) fn cancel_handed_over<S: Solver>(
+    /// After the commands of a boundary at simulated time `time` were
+    /// handed over: whether they ended an executing goal (an accepted
+    /// speed command takes over; ended after the step,
+    /// [`GoalDesk::step_taken`]), and, if they end with a cancel's brake,
+    /// the cancel recorded after it, naming the goal, for `boomsim
+    /// publish` to play as a cancel (the core had only the 0 m/s command).
+    pub(super) fn commands_handed_over<S: Solver>(
         &mut self,
+        mut watch: BoundaryWatch,
         driver: &Driver<S>,
-    ) -> Option<wire::GoalCancel> {
-        if !driver.stop_handed_over() {
-            return None;
+        time: f64,
+        recording: &mut NodeRecording,
+    ) -> BoundaryWatch {
+        watch.taken_over = watch.had_goal
+            && !driver.sim().has_length_goal()
+            && matches!(self.book.active(), Some((_, GoalStatusEnum::Executing)));
+        if driver.stop_handed_over() {
+            if let Some(goal) = self.cancelled.take() {
+                let cancel = wire::GoalCancel {
+                    target_length: goal.target_length,
+                    max_speed: goal.max_speed,
+                };
+                recording.write(|r| r.goal_cancel(time, &cancel));
+            }
         }
-        self.cancelled.take().map(|goal| wire::GoalCancel {
-            target_length: goal.target_length,
-            max_speed: goal.max_speed,
-        })
+        watch
+    }
+
+    /// After the step of a boundary: a goal a speed command on
+    /// `speed_topic` took over ends aborted, then the running goal is
+    /// followed ([`GoalDesk::follow`]).
+    pub(super) fn step_taken<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &Driver<S>,
+        watch: BoundaryWatch,
+        speed_topic: &str,
+    ) {
+        if watch.taken_over {
+            let reason = format!("a speed command on {speed_topic} took over");
+            self.end(io, driver, GoalStatusEnum::Aborted, false, reason);
+        }
+        self.follow(io, driver);
     }
 
     /// After a step: the running goal reached, stopped (cancelled) or
     /// ended by a solver failure.
-    pub(super) fn follow<S: Solver>(&mut self, io: &mut impl ActionIo, driver: &Driver<S>) {
+    fn follow<S: Solver>(&mut self, io: &mut impl ActionIo, driver: &Driver<S>) {
         let Some((_, status)) = self.book.active() else {
             return;
         };

@@ -23,9 +23,9 @@
 //! subset, so a held node left `~/set_paused` unanswered and a paused one
 //! turned a GUI's commands away when its inbox filled).
 //!
-//! * [`crate::settings`] (re-exported here with its `args`,
-//!   `param_table` and `params_file`): flags, `--ros-args`, `-p` and the
-//!   environment resolved into [`NodeSettings`], without DDS;
+//! * [`crate::settings`]: flags, `--ros-args`, `-p` and the environment
+//!   resolved into [`NodeSettings`], without DDS (imported from there by
+//!   every caller);
 //! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
 //! * [`recorder`]: the recording as the loop holds it (the run's
@@ -51,17 +51,14 @@ pub mod recorder;
 pub mod services;
 mod status;
 
-// The settings room under the names the node's modules use.
-pub use crate::settings::{self, args, param_table, params_file};
-
 use std::time::{Duration, Instant};
 
-pub use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
-pub use crate::run::Solver;
-pub use crate::wire::TopicNames;
-pub use args::{LogLevel, ParamValue, RosArgs, RosArgsError};
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
-pub use settings::{Discovery, NodeRequest, NodeSettings, SettingsError};
+
+use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
+use crate::run::Solver;
+use crate::settings::args::LogLevel;
+use crate::settings::{self, param_table, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
 use ros2_client::action::GoalStatusEnum;
@@ -275,21 +272,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Acts on the `~/deploy_to` requests that are due (the rules of
-    /// [`deploy_to`]), each goal handed to the core recorded.
-    fn serve_deploy_to(&mut self, now: Instant) {
-        let recording = &mut self.recording;
-        let mut record = |t: f64, goal: &crate::wire::LengthGoal| {
-            recording.write(|r| r.length_goal(t, goal));
-        };
-        (self.goals).serve(&mut self.io, &mut self.driver, now, &mut record);
-    }
-
-    /// Ends the running goal, if any (see [`deploy_to::GoalDesk::end`]).
-    fn end_goal(&mut self, status: GoalStatusEnum, reached: bool, reason: String) {
-        (self.goals).end(&mut self.io, &self.driver, status, reached, reason);
-    }
-
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
         if let Some(live) = self.live.as_ref() {
@@ -482,10 +464,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             let (success, message) = match request {
                 services::ServiceRequest::Reset => {
                     self.driver.reset(now);
-                    self.end_goal(
+                    let reason = format!("reset (~/reset) at t = {t:.6} s");
+                    (self.goals).end(
+                        &mut self.io,
+                        &self.driver,
                         GoalStatusEnum::Aborted,
                         false,
-                        format!("reset (~/reset) at t = {t:.6} s"),
+                        reason,
                     );
                     let msg = format!(
                         "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
@@ -524,7 +509,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             };
             self.io.answer_service(request, to, success, message);
         }
-        self.serve_deploy_to(now);
+        // `~/deploy_to` (the rules of [`deploy_to`]), each goal handed to
+        // the core recorded.
+        (self.goals).serve(&mut self.io, &mut self.driver, now, &mut self.recording);
     }
 
     /// `~/set_paused(true)` taken: says so ([`Until::Resumed`] holds it).
@@ -551,7 +538,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             io.log(level, &msg);
             status.print(&format!("[{level:?}] {msg}"));
         };
-        let had_goal = self.driver.sim().has_length_goal();
+        let watch = self.goals.boundary_begins(&self.driver);
         let (recording, live) = (&mut self.recording, &mut self.live);
         let t = sim_time_nanos(boundary_time);
         // Each command as handed to the core: recorded, then shown live.
@@ -562,23 +549,17 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
-        // (Ended after the step: `log` holds the status line till then.)
-        let taken_over = self.goals.taken_over(had_goal, &self.driver);
-        // A cancel's brake handed over: the cancel recorded after it.
-        let cancelled = self.goals.cancel_handed_over(&self.driver);
-        if let Some(cancel) = cancelled {
-            self.recording
-                .write(|r| r.goal_cancel(boundary_time, &cancel));
-        }
+        // (A goal taken over ends after the step: `log` holds the status
+        // line till then.)
+        let watch = (self.goals).commands_handed_over(
+            watch,
+            &self.driver,
+            boundary_time,
+            &mut self.recording,
+        );
         let advanced = self.driver.advance(&mut log);
-        if taken_over {
-            let reason = format!(
-                "a speed command on {} took over",
-                &self.settings.topics[crate::wire::Topic::DeploySpeed]
-            );
-            self.end_goal(GoalStatusEnum::Aborted, false, reason);
-        }
-        self.goals.follow(&mut self.io, &self.driver);
+        let speed_topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
+        (self.goals).step_taken(&mut self.io, &self.driver, watch, speed_topic);
         match advanced {
             Advance::Stepped { publish } => publish,
             // Frozen after a solver failure: keep the state visible, once a

@@ -1,5 +1,5 @@
 //! The node's parameter services, answering from the one parameter table
-//! ([`super::param_table`]), in both request layouts.
+//! ([`crate::settings::param_table`]), in both request layouts.
 //!
 //! Five parameters can be set while the node runs (`ros2 param set`),
 //! the rows of the table that apply at run time, each within what its row
@@ -44,11 +44,11 @@ use ros2_client::{
     Node, ParameterValue, Server, ServiceMapping, ServiceTypeName,
 };
 
-use super::args::ParamValue;
 use super::endpoint::{endpoint, topic_name, DdsError};
-use super::param_table::{self, Value, PARAMETERS};
-use super::settings::NodeSettings;
 use crate::live::LiveParameter;
+use crate::settings::args::ParamValue;
+use crate::settings::param_table::{self, Value, PARAMETERS};
+use crate::settings::NodeSettings;
 
 /// The longest parameter name a request may carry [bytes]. The node's own
 /// names are at most 27 bytes (ROS 2 sets no limit); a reply echoes the
@@ -529,10 +529,8 @@ fn set_one(node: &Node, p: raw::Parameter) -> raw::SetParametersResult {
 
 #[cfg(test)]
 mod tests {
-    use super::super::settings::{
-        MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE, REAL_TIME_FACTOR_RANGE,
-    };
     use super::*;
+    use crate::settings::{MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE, REAL_TIME_FACTOR_RANGE};
 
     /// Issue 22: what ros2-client's store takes before the node's
     /// validator is refused here, with a reason that names what would be
@@ -757,7 +755,7 @@ mod tests {
         ] {
             assert_eq!(set(name, good), Ok(Some(good)), "{name} = {good}");
             // and the same value is accepted at start
-            let r = super::super::settings::NodeRequest {
+            let r = crate::settings::NodeRequest {
                 ros_args: vec![
                     "--ros-args".into(),
                     "-p".into(),
