@@ -50,7 +50,7 @@ fn driver(sim: Simulation) -> Driver<Simulation> {
 fn period(driver: &mut Driver<Simulation>, out: &mut PublishedStep) -> usize {
     let mut log = |_: LogLevel, msg: String| panic!("the loop logged: {msg}");
     let mut sent = 0;
-    let mut inbox = boomsim::run::Inbox::default();
+    let mut inbox = boomsim::run::Inbox::<()>::default();
     for _ in 0..STEPS_PER_PUBLISH {
         driver.apply_commands(&mut inbox, Instant::now(), &mut log, &mut |_| {});
         match driver.advance(&mut log) {

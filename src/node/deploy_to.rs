@@ -72,9 +72,9 @@ use ros2_client::{ActionTypeName, Node, RmwRequestId};
 use serde::{Deserialize, Serialize};
 
 use super::endpoint::{endpoint, topic_name, DdsError};
-use super::recorder::NodeRecording;
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
 use crate::run::driver::Driver;
+use crate::run::recording::TolerantRecording;
 use crate::run::Solver;
 use crate::settings::args::LogLevel;
 use crate::wire;
@@ -429,13 +429,11 @@ pub(super) trait ActionIo {
     fn log(&self, level: LogLevel, msg: &str);
 }
 
-/// What the goals watch across one step boundary (see
-/// [`GoalDesk::boundary_begins`]).
+/// Across one step boundary: the core had a length goal before its
+/// commands, and they ended an executing goal.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct BoundaryWatch {
-    /// The core had a length goal before the boundary's commands.
     had_goal: bool,
-    /// The boundary's commands ended an executing goal.
     taken_over: bool,
 }
 
@@ -465,7 +463,7 @@ impl GoalDesk {
         io: &mut impl ActionIo,
         driver: &mut Driver<S>,
         now: Instant,
-        recording: &mut NodeRecording,
+        recording: &mut TolerantRecording,
     ) {
         let due = match io.server() {
             Some(server) => {
@@ -535,7 +533,7 @@ impl GoalDesk {
         id: GoalId,
         goal: DeployToGoal,
         to: ActionReplyTo,
-        recording: &mut NodeRecording,
+        recording: &mut TolerantRecording,
     ) {
         let t = driver.time();
         let stamp = RosTime::from_nanos(wire::sim_time_nanos(t) as i64);
@@ -677,7 +675,7 @@ impl GoalDesk {
         mut watch: BoundaryWatch,
         driver: &Driver<S>,
         time: f64,
-        recording: &mut NodeRecording,
+        recording: &mut TolerantRecording,
     ) -> BoundaryWatch {
         watch.taken_over = watch.had_goal
             && !driver.sim().has_length_goal()
@@ -694,9 +692,8 @@ impl GoalDesk {
         watch
     }
 
-    /// After the step of a boundary: a goal a speed command on
-    /// `speed_topic` took over ends aborted, then the running goal is
-    /// followed ([`GoalDesk::follow`]).
+    /// After the step: a goal a speed command on `speed_topic` took over
+    /// ends aborted, then the running goal is followed.
     pub(super) fn step_taken<S: Solver>(
         &mut self,
         io: &mut impl ActionIo,

@@ -28,8 +28,8 @@
 //!   every caller);
 //! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
-//! * [`recorder`]: the recording as the loop holds it (the run's
-//!   recorder and its first failure);
+//! * [`crate::run::recording::TolerantRecording`]: the recording as the
+//!   loop holds it (the run's recorder and its first failure);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
@@ -47,7 +47,6 @@ pub mod deploy_to;
 pub mod diagnostics;
 mod endpoint;
 pub mod params;
-pub mod recorder;
 pub mod services;
 mod status;
 
@@ -58,14 +57,16 @@ pub use dds::{qos_profile, DdsError, TOPIC_QOS};
 use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
 use crate::run::Solver;
 use crate::settings::args::LogLevel;
-use crate::settings::{self, param_table, NodeSettings, SettingsError};
+use crate::settings::param_table::ParameterChange;
+use crate::settings::{self, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
 use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
 use crate::live::LiveServer;
-use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, StopFlag};
+use crate::run::recording::TolerantRecording;
+use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, RunRequest, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
@@ -210,11 +211,12 @@ struct NodeLoop<'a, S: Solver> {
     pacer: Pacer,
     status: StatusLine,
     /// The recording, if any, its first failure and its flushes.
-    recording: recorder::NodeRecording,
+    recording: TolerantRecording,
     last_frozen_publish: Instant,
     /// Commands received (DDS, the live view) and not yet handed to the
-    /// core.
-    inbox: Inbox,
+    /// core, and the requests to the run (`~/reset`, `~/set_paused`,
+    /// parameter sets) with their service replies, not yet acted on.
+    inbox: Inbox<services::ReplyTo>,
     /// The live view, if any.
     live: Option<LiveServer>,
     /// Held by `~/set_paused` (no steps until it is released).
@@ -253,7 +255,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
             status: StatusLine::new(start, driver.snapshot().time),
             driver,
-            recording: recorder::NodeRecording::new(
+            recording: TolerantRecording::new(
                 recorder,
                 settings
                     .record
@@ -288,9 +290,19 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.io.drain_commands(self.inbox.sink());
         self.drain_live_commands();
         self.io.serve_parameters();
-        self.apply_parameter_changes(now);
+        for (name, value) in self.io.take_parameter_changes() {
+            self.inbox.request(RunRequest::parameter(name, value), None);
+        }
+        self.io.poll_services(now);
+        for (service, to) in self.io.due_services(now) {
+            let request = match service {
+                services::ServiceRequest::Reset => RunRequest::Reset,
+                services::ServiceRequest::SetPaused(pause) => RunRequest::SetPaused(pause),
+            };
+            self.inbox.request(request, Some(to));
+        }
+        self.act_on_requests(now);
         self.publish_diagnostics(now);
-        self.serve_requests(now);
     }
 
     /// The recording's flush when its policy says so, after every step
@@ -455,63 +467,86 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             .print(&format!("clock held until the first command on {topic}"));
     }
 
-    /// Acts on the `~/reset` and `~/set_paused` requests that are due (at a
-    /// step boundary or while paused) and answers them.
-    fn serve_requests(&mut self, now: Instant) {
-        self.io.poll_services(now);
-        for (request, to) in self.io.due_services(now) {
-            let t = self.driver.time();
-            let (success, message) = match request {
-                services::ServiceRequest::Reset => {
-                    self.driver.reset(now);
-                    let reason = format!("reset (~/reset) at t = {t:.6} s");
-                    (self.goals).end(
-                        &mut self.io,
-                        &self.driver,
-                        GoalStatusEnum::Aborted,
-                        false,
-                        reason,
-                    );
-                    let msg = format!(
-                        "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
-                        self.driver.snapshot().deployed_length
-                    );
-                    self.io.log(LogLevel::Info, &msg);
-                    self.refill();
-                    self.record_and_publish();
-                    (true, msg)
-                }
-                services::ServiceRequest::SetPaused(pause) => {
-                    let msg = match (pause, self.paused) {
-                        (true, false) => format!("paused at t = {t:.6} s"),
-                        (false, true) => format!("resumed at t = {t:.6} s"),
-                        (true, true) => format!("already paused at t = {t:.6} s"),
-                        (false, false) => format!("not paused (t = {t:.6} s)"),
-                    };
-                    if pause != self.paused {
-                        self.io.log(LogLevel::Info, &msg);
-                    }
-                    if pause && !self.paused && self.driver.failure().is_none() {
-                        // The held state is this one, not the last tick's:
-                        // published, not recorded. A pause computes
-                        // nothing, so the recording holds what the run
-                        // computed on its publication grid and no more (a
-                        // recorded held state repeated the step of the tick
-                        // before it whenever no step came between: issue 22,
-                        // a burst of toggles made the file unreplayable).
-                        self.driver.refresh_snapshot();
-                        self.refill();
-                        self.publish_unrecorded();
-                    }
-                    self.paused = pause;
-                    (true, msg)
+    /// The one match of the requests to the run ([`RunRequest`]: `~/reset`,
+    /// `~/set_paused`, run-time parameter sets), taken from the inbox in
+    /// arrival order wherever the loop polls (a step boundary, a held or
+    /// paused clock), each service request answered once acted on; then
+    /// the `~/deploy_to` requests that are due (the rules of
+    /// [`deploy_to`]), each goal handed to the core recorded.
+    fn act_on_requests(&mut self, now: Instant) {
+        for (request, reply) in self.inbox.take_requests() {
+            let (service, message) = match request {
+                RunRequest::Reset => (services::ServiceRequest::Reset, self.reset(now)),
+                RunRequest::SetPaused(pause) => (
+                    services::ServiceRequest::SetPaused(pause),
+                    self.set_paused(pause),
+                ),
+                RunRequest::Parameter {
+                    name,
+                    value,
+                    change,
+                } => {
+                    self.apply_parameter_change(&name, value, change, now);
+                    continue;
                 }
             };
-            self.io.answer_service(request, to, success, message);
+            if let Some(to) = reply {
+                self.io.answer_service(service, to, true, message);
+            }
         }
-        // `~/deploy_to` (the rules of [`deploy_to`]), each goal handed to
-        // the core recorded.
         (self.goals).serve(&mut self.io, &mut self.driver, now, &mut self.recording);
+    }
+
+    /// `~/reset`: the core back to its initial state, the clock going on,
+    /// a running goal aborted; the state recorded and published. Returns
+    /// the service's answer.
+    fn reset(&mut self, now: Instant) -> String {
+        let t = self.driver.time();
+        self.driver.reset(now);
+        let reason = format!("reset (~/reset) at t = {t:.6} s");
+        (self.goals).end(
+            &mut self.io,
+            &self.driver,
+            GoalStatusEnum::Aborted,
+            false,
+            reason,
+        );
+        let msg = format!(
+            "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
+            self.driver.snapshot().deployed_length
+        );
+        self.io.log(LogLevel::Info, &msg);
+        self.refill();
+        self.record_and_publish();
+        msg
+    }
+
+    /// `~/set_paused(pause)`: the clock held or released ([`Until::Resumed`]
+    /// holds it). Returns the service's answer.
+    fn set_paused(&mut self, pause: bool) -> String {
+        let t = self.driver.time();
+        let msg = match (pause, self.paused) {
+            (true, false) => format!("paused at t = {t:.6} s"),
+            (false, true) => format!("resumed at t = {t:.6} s"),
+            (true, true) => format!("already paused at t = {t:.6} s"),
+            (false, false) => format!("not paused (t = {t:.6} s)"),
+        };
+        if pause != self.paused {
+            self.io.log(LogLevel::Info, &msg);
+        }
+        if pause && !self.paused && self.driver.failure().is_none() {
+            // The held state is this one, not the last tick's: published,
+            // not recorded. A pause computes nothing, so the recording
+            // holds what the run computed on its publication grid and no
+            // more (a recorded held state repeated the step of the tick
+            // before it whenever no step came between: issue 22, a burst of
+            // toggles made the file unreplayable).
+            self.driver.refresh_snapshot();
+            self.refill();
+            self.publish_unrecorded();
+        }
+        self.paused = pause;
+        msg
     }
 
     /// `~/set_paused(true)` taken: says so ([`Until::Resumed`] holds it).
@@ -616,49 +651,41 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         self.io.publish_diagnostics(msg);
     }
 
-    /// Applies the run-time parameter sets accepted since the last call
-    /// (checked already, [`params::check_set`]): each is the typed change
-    /// of its row of [`param_table`], one lookup.
-    fn apply_parameter_changes(&mut self, now: Instant) {
-        use param_table::ParameterChange as Change;
-        for (name, value) in self.io.take_parameter_changes() {
-            let applied = match param_table::change(&name, value) {
-                Some(Change::PublishRate(rate)) => {
-                    let every = settings::publish_every(rate, self.driver.sim().time_step());
-                    self.driver.set_publish_every(every);
-                    Ok(())
-                }
-                Some(Change::RealTimeFactor(factor)) => {
-                    self.real_time_factor = factor;
-                    self.pacer = Pacer::new(factor, self.driver.sim().time(), now);
-                    Ok(())
-                }
-                Some(Change::WatchdogTimeout(timeout)) => {
-                    let timeout = (timeout > 0.0).then(|| Duration::from_secs_f64(timeout));
-                    self.driver.set_watchdog(timeout, now);
-                    Ok(())
-                }
-                Some(Change::MaxSpeed(v)) => self.driver.set_drive_limits(Some(v), None),
-                Some(Change::MaxAcceleration(a)) => self.driver.set_drive_limits(None, Some(a)),
-                None => Err(format!("`{name}` is not a run-time parameter")),
-            };
-            let t = self.driver.time();
-            match applied {
-                Ok(()) => {
-                    // The live view lists what DDS declares: the new value too.
-                    if let Some(live) = self.live.as_ref() {
-                        live.update_parameter(&name, &crate::live::LiveParameter::Float(value));
-                    }
-                    self.io.log(
-                        LogLevel::Info,
-                        &format!("parameter {name} set to {value} at t = {t:.6} s"),
-                    )
-                }
-                Err(e) => self.io.log(
-                    LogLevel::Error,
-                    &format!("parameter {name} = {value} accepted but not applied: {e}"),
-                ),
+    /// Applies a run-time parameter set accepted (checked already,
+    /// [`params::check_set`]): `change` is the typed change of its row of
+    /// [`crate::settings::param_table`] ([`RunRequest::parameter`]).
+    fn apply_parameter_change(
+        &mut self,
+        name: &str,
+        value: f64,
+        change: Option<ParameterChange>,
+        now: Instant,
+    ) {
+        let applied = match change {
+            Some(ParameterChange::RealTimeFactor(factor)) => {
+                self.real_time_factor = factor;
+                self.pacer = Pacer::new(factor, self.driver.sim().time(), now);
+                Ok(())
             }
+            Some(change) => self.driver.apply_change(change, now),
+            None => Err(format!("`{name}` is not a run-time parameter")),
+        };
+        let t = self.driver.time();
+        match applied {
+            Ok(()) => {
+                // The live view lists what DDS declares: the new value too.
+                if let Some(live) = self.live.as_ref() {
+                    live.update_parameter(name, &crate::live::LiveParameter::Float(value));
+                }
+                self.io.log(
+                    LogLevel::Info,
+                    &format!("parameter {name} set to {value} at t = {t:.6} s"),
+                )
+            }
+            Err(e) => self.io.log(
+                LogLevel::Error,
+                &format!("parameter {name} = {value} accepted but not applied: {e}"),
+            ),
         }
     }
 

@@ -38,6 +38,7 @@ use crate::core::{LengthGoal, Snapshot, SolverError};
 use crate::run::{Command, CommandRefusal, Inbox, Solver};
 
 use crate::settings::args::LogLevel;
+use crate::settings::param_table::ParameterChange;
 
 /// Counters of the command input since the start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -319,26 +320,30 @@ impl<S: Solver> Driver<S> {
         (self.settings.watchdog, !self.verdicts.watchdog_armed)
     }
 
-    /// Publishes every this many steps from now on (a run-time
-    /// `publish_rate`).
-    pub fn set_publish_every(&mut self, steps: u64) {
-        self.settings.publish_every = steps.max(1);
-    }
-
-    /// A new watchdog timeout (`None`: off), counted from `now`.
-    pub fn set_watchdog(&mut self, watchdog: Option<Duration>, now: Instant) {
-        self.settings.watchdog = watchdog;
-        self.verdicts.last_command = now;
-        self.verdicts.watchdog_armed = true;
-    }
-
-    /// New drive limits, passed to the core (see [`Solver::set_drive_limits`]).
-    pub fn set_drive_limits(
-        &mut self,
-        max_speed: Option<f64>,
-        max_acceleration: Option<f64>,
-    ) -> Result<(), String> {
-        self.sim.set_drive_limits(max_speed, max_acceleration)
+    /// A run-time parameter change at wall time `now` (checked already):
+    /// the publication grid (every `round(1 / (rate h))` steps, at least
+    /// 1), the watchdog's timeout (0: off; counted from `now`), the core's
+    /// drive limits ([`Solver::set_drive_limits`], the reason if it
+    /// refuses them). The pace (`real_time_factor`) is the wall clock's,
+    /// not the driver's: refused here.
+    pub fn apply_change(&mut self, change: ParameterChange, now: Instant) -> Result<(), String> {
+        match change {
+            ParameterChange::PublishRate(rate) => {
+                let every = crate::settings::publish_every(rate, self.sim.time_step());
+                self.settings.publish_every = every.max(1);
+            }
+            ParameterChange::WatchdogTimeout(timeout) => {
+                self.settings.watchdog = (timeout > 0.0).then(|| Duration::from_secs_f64(timeout));
+                self.verdicts.last_command = now;
+                self.verdicts.watchdog_armed = true;
+            }
+            ParameterChange::MaxSpeed(v) => return self.sim.set_drive_limits(Some(v), None),
+            ParameterChange::MaxAcceleration(a) => return self.sim.set_drive_limits(None, Some(a)),
+            ParameterChange::RealTimeFactor(_) => {
+                return Err("the pace is the node's, not the driver's".to_owned())
+            }
+        }
+        Ok(())
     }
 
     /// Writes the snapshot of the current state now (between publication
@@ -398,9 +403,9 @@ impl<S: Solver> Driver<S> {
     /// the core was handed, as handed over (what the recorder and the live
     /// view get: the replay contract of [`crate::run`]); `log` gets the
     /// lines for /rosout.
-    pub fn apply_commands(
+    pub fn apply_commands<R>(
         &mut self,
-        inbox: &mut Inbox,
+        inbox: &mut Inbox<R>,
         now: Instant,
         log: &mut dyn FnMut(LogLevel, String),
         handed: &mut dyn FnMut(Command),
@@ -523,7 +528,7 @@ mod tests {
         now: Instant,
         log: &mut dyn FnMut(LogLevel, String),
     ) -> Vec<Command> {
-        let mut inbox = Inbox::default();
+        let mut inbox = Inbox::<()>::default();
         for &c in commands {
             inbox.push(c);
         }
@@ -733,6 +738,39 @@ mod tests {
             "{:?}",
             &lines[..4]
         );
+    }
+
+    /// A run-time `publish_rate` of 25 Hz at h = 0.01 s puts the
+    /// publication on every 4th step (1 / (25 Hz * 0.01 s), the README's
+    /// rule); a timeout of 0 turns the watchdog off; the core's refusal of
+    /// drive limits comes back as the reason, and the pace is not the
+    /// driver's.
+    #[test]
+    fn a_parameter_change_moves_the_publication_grid_and_the_watchdog() {
+        let t0 = Instant::now();
+        let mut d = Driver::new(kinematic(), settings(Some(0.5)), t0);
+        d.apply_change(ParameterChange::PublishRate(25.0), t0)
+            .unwrap();
+        let published: Vec<bool> = (0..8)
+            .map(|_| d.advance(&mut |_, _| {}) == Advance::Stepped { publish: true })
+            .collect();
+        assert_eq!(
+            published,
+            [false, false, false, true, false, false, false, true]
+        );
+        d.apply_change(ParameterChange::WatchdogTimeout(0.0), t0)
+            .unwrap();
+        assert_eq!(d.watchdog_state(), (None, false));
+        let handed = apply(&mut d, &[], t0 + Duration::from_secs(60), &mut |_, _| {});
+        assert!(handed.is_empty(), "a watchdog turned off acted");
+        let refused = d.apply_change(ParameterChange::MaxSpeed(0.2), t0);
+        assert_eq!(
+            refused,
+            Err("the kinematic stand-in has fixed limits".into())
+        );
+        assert!(d
+            .apply_change(ParameterChange::RealTimeFactor(2.0), t0)
+            .is_err());
     }
 
     #[test]

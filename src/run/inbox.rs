@@ -9,11 +9,20 @@
 //! setter) and to the recorder and the live view as the same value: what
 //! is recorded is what was handed to the core (the replay contract of
 //! [`crate::run`]).
+//!
+//! Beside the commands the inbox carries the requests to the run itself
+//! ([`RunRequest`]: a reset, a pause, a run-time parameter set), each with
+//! the reply its source waits for (`R`: a service's reply address, `()`
+//! where nobody waits). They are taken in arrival order wherever the run
+//! takes its inputs, at a step boundary and in every wait of a held or
+//! paused clock ([`Inbox::take_requests`]), and acted on by one match, so
+//! that no wait can leave one of them unserved.
 
 use crate::core::dynamics::CommandOutcome;
 use crate::core::Simulation;
 
 use super::schedule::{CommandRefusal, CommandTarget};
+use crate::settings::param_table::ParameterChange;
 
 /// One command for the core, raw as received (refused and over-limit
 /// values included: the core refuses, clamps and counts them).
@@ -87,13 +96,69 @@ impl CommandSink for Simulation {
     }
 }
 
-/// The commands received and not yet handed over, in arrival order.
-#[derive(Debug, Default)]
-pub struct Inbox {
-    waiting: Vec<Command>,
+/// A request to the run itself, beside the core's commands (see the
+/// module docs): what the node's `~/reset`, `~/set_paused` and accepted
+/// run-time parameter sets become.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunRequest {
+    /// Back to the initial state, the clock going on (`~/reset`).
+    Reset,
+    /// Hold (`true`) or release (`false`) the clock (`~/set_paused`).
+    SetPaused(bool),
+    /// A parameter set accepted (checked already): its name, its value and
+    /// its typed change (`None`: not a run-time parameter, refused when
+    /// acted on).
+    Parameter {
+        name: String,
+        value: f64,
+        change: Option<ParameterChange>,
+    },
 }
 
-impl Inbox {
+impl RunRequest {
+    /// The request a set of the parameter `name` to `value` makes (its row
+    /// of [`crate::settings::param_table`], one lookup).
+    pub fn parameter(name: String, value: f64) -> RunRequest {
+        let change = crate::settings::param_table::change(&name, value);
+        RunRequest::Parameter {
+            name,
+            value,
+            change,
+        }
+    }
+}
+
+/// The commands received and not yet handed over, and the requests to
+/// the run not yet acted on (each with the reply `R` its source waits
+/// for, if it waits), both in arrival order.
+#[derive(Debug)]
+pub struct Inbox<R = ()> {
+    waiting: Vec<Command>,
+    requests: Vec<(RunRequest, Option<R>)>,
+}
+
+impl<R> Default for Inbox<R> {
+    fn default() -> Self {
+        Inbox {
+            waiting: Vec::new(),
+            requests: Vec::new(),
+        }
+    }
+}
+
+impl<R> Inbox<R> {
+    /// A request received now; `reply`: where its answer goes, if its
+    /// source waits for one.
+    pub fn request(&mut self, request: RunRequest, reply: Option<R>) {
+        self.requests.push((request, reply));
+    }
+
+    /// The requests waiting, oldest first, taken out of the inbox (see
+    /// the module docs).
+    pub fn take_requests(&mut self) -> Vec<(RunRequest, Option<R>)> {
+        std::mem::take(&mut self.requests)
+    }
+
     /// A command received now.
     pub fn push(&mut self, command: Command) {
         self.waiting.push(command);
@@ -173,9 +238,50 @@ mod tests {
         assert_eq!(sim.commanded_speed(), oracle.commanded_speed());
     }
 
+    /// Requests keep their arrival order and their replies, apart from
+    /// the commands; a parameter set carries its row's typed change (the
+    /// oracle: the table's own lookup), a read-only one none.
+    #[test]
+    fn requests_wait_beside_the_commands_in_arrival_order_with_their_replies() {
+        let mut inbox = Inbox::<u32>::default();
+        inbox.push(Command::Speed(0.01));
+        inbox.request(RunRequest::SetPaused(true), Some(7));
+        inbox.request(RunRequest::parameter("real_time_factor".into(), 2.0), None);
+        inbox.request(RunRequest::Reset, Some(8));
+        inbox.request(RunRequest::parameter("time_step".into(), 9.0), None);
+        let taken = inbox.take_requests();
+        assert_eq!(inbox.waiting(), [Command::Speed(0.01)]);
+        assert!(inbox.take_requests().is_empty());
+        let rtf = crate::settings::param_table::change("real_time_factor", 2.0);
+        assert!(rtf.is_some());
+        assert_eq!(
+            taken,
+            [
+                (RunRequest::SetPaused(true), Some(7)),
+                (
+                    RunRequest::Parameter {
+                        name: "real_time_factor".into(),
+                        value: 2.0,
+                        change: rtf
+                    },
+                    None
+                ),
+                (RunRequest::Reset, Some(8)),
+                (
+                    RunRequest::Parameter {
+                        name: "time_step".into(),
+                        value: 9.0,
+                        change: None
+                    },
+                    None
+                ),
+            ]
+        );
+    }
+
     #[test]
     fn only_an_accepted_speed_starts_a_held_clock() {
-        let mut inbox = Inbox::default();
+        let mut inbox = Inbox::<()>::default();
         inbox.push(Command::Speed(f64::NAN));
         inbox.push(Command::HubRate(0.1));
         assert!(!inbox.has_accepted_speed());

@@ -120,7 +120,7 @@ use crate::record::{ReadError, RecordError, RecordSummary, Recording};
 use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
-pub use inbox::{Command, CommandSink, Inbox};
+pub use inbox::{Command, CommandSink, Inbox, RunRequest};
 pub use pace::Pacer;
 pub use recording::{CrashSafeRecorder, FlushPolicy, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
 pub use schedule::{

@@ -18,6 +18,9 @@
 //! * the node, paced to wall time and driven from outside, closes it every
 //!   [`FLUSH_WALL_TIME`] of wall time (its file is not reproducible byte
 //!   for byte anyway: what arrives when is not).
+//!
+//! A run that goes on when its recording fails (the node) holds its
+//! recorder in a [`TolerantRecording`].
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
@@ -309,6 +312,76 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
 /// The states a reader finds in the recording at `path`, finished or
 /// not (what a crash keeps: channels are written in the chunk of their
 /// first message, so a file with no closed chunk has none).
+/// The recording of a run that goes on without it after its first
+/// failure (the node's: it keeps publishing): the run's recorder while it
+/// works and why it stopped. The recorder poisons itself after a failed
+/// write; the first failure is kept, said once by
+/// [`TolerantRecording::housekeeping`] and again in the run's summary.
+/// (An offline run ends with the error instead.)
+pub struct TolerantRecording {
+    recorder: Option<CrashSafeRecorder>,
+    error: Option<RecordError>,
+    /// The file, as the failure names it.
+    path: String,
+    /// Why the recording stopped before the end, with the time it did.
+    failure: Option<String>,
+}
+
+impl TolerantRecording {
+    pub fn new(recorder: Option<CrashSafeRecorder>, path: String) -> Self {
+        TolerantRecording {
+            recorder,
+            error: None,
+            path,
+            failure: None,
+        }
+    }
+
+    /// Writes with the recorder, if there still is one; the first failure
+    /// is kept for [`TolerantRecording::housekeeping`].
+    pub fn write(&mut self, write: impl FnOnce(&mut CrashSafeRecorder) -> Result<(), RecordError>) {
+        if let Some(r) = self.recorder.as_mut() {
+            if let Err(e) = write(r) {
+                self.error.get_or_insert(e);
+            }
+        }
+    }
+
+    /// A step of `elements` elements was run: the flush, when its policy
+    /// says so; after a failure (at simulated time `time`, about), the
+    /// recorder dropped and what to say about it.
+    pub fn housekeeping(&mut self, elements: usize, time: f64) -> Option<String> {
+        self.write(|r| r.worked(elements.max(1) as u64));
+        let failure = self.take_failure(time)?;
+        self.recorder = None;
+        Some(failure)
+    }
+
+    /// The failure kept, said as the summary says it (and kept for it).
+    fn take_failure(&mut self, time: f64) -> Option<String> {
+        let e = self.error.take()?;
+        let failure = format!(
+            "recording to {} stopped at t = {time:.6} s: {}",
+            self.path,
+            crate::error_text(&e)
+        );
+        self.failure.get_or_insert(failure.clone());
+        Some(failure)
+    }
+
+    /// Finishes the recording: the messages in it (0 without one) and why
+    /// it stopped before the end, if it did.
+    pub fn finish(mut self, time: f64) -> Result<(u64, Option<String>), RecordError> {
+        let messages = match self.recorder.take() {
+            Some(r) => r.finish(None)?.message_count,
+            None => 0,
+        };
+        // A failure at the last boundaries, after the last housekeeping.
+        let _ = self.take_failure(time);
+        Ok((messages, self.failure))
+    }
+}
+
 #[cfg(test)]
 pub(super) fn states_on_disk(path: &std::path::Path) -> usize {
     let rec = crate::record::Recording::open(path).unwrap();
