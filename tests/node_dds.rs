@@ -1571,35 +1571,18 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     if !in_private_netns("pause_and_reset_answer_enhanced_layout_clients") {
         return;
     }
-    use boomsim::node::services::{
-        SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse,
-    };
-    use ros2_client::{ServiceMapping, ServiceTypeName};
+    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
     let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
-    let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
-    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let node = start_resettable_node();
     let mut got = Vec::new();
     wait_for(Duration::from_secs(30), "/boom/state", || {
         drain(&states, &mut got);
         (got.len() >= 3).then_some(())
     });
-    let qos = boomsim::node::TOPIC_QOS;
-    let pause = peer
-        .node
-        .create_client::<SetBoolRequest, SetBoolResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_paused").unwrap(),
-            &ServiceTypeName::new("std_srvs", "SetBool"),
-            qos.clone(),
-            qos.clone(),
-        )
-        .unwrap();
+    let (pause, reset) = pause_and_reset_clients(&mut peer);
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
     assert!(
         reply.success && reply.message.contains("paused"),
@@ -1634,16 +1617,6 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         "{}",
         before.deployed_length
     );
-    let reset = peer
-        .node
-        .create_client::<TriggerRequest, TriggerResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/reset").unwrap(),
-            &ServiceTypeName::new("std_srvs", "Trigger"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap();
     let reply = call(&reset, "reset", TriggerRequest::default);
     assert!(
         reply.success && reply.message.contains("reset"),
@@ -1708,6 +1681,225 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     );
     let status = node.terminate();
     assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+/// Issue 20: the requests to the run (`~/reset`, a run-time parameter
+/// set) wait in the node's inbox beside the commands and are acted on by
+/// one match wherever the node polls, its pause included. A paused node
+/// answers a reset and publishes the initial state at once (its length
+/// the configured `deployment.initial_length`, 0.2 m, with `/clock`
+/// still held), and says a parameter set applied on `/rosout` at the held
+/// time; neither moves the clock. The oracles are the configuration's
+/// value, the service's answer and `/rosout`, all outside the loop. A
+/// goal sent while paused is accepted at the held time too, and reached
+/// exactly (`final_length` the target) once the node is resumed.
+#[test]
+fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held() {
+    if !in_private_netns(
+        "a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held",
+    ) {
+        return;
+    }
+    use boomsim::node::deploy_to::DeployToGoal;
+    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
+    use ros2_client::action_msgs::GoalStatusEnum;
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let node = start_resettable_node();
+    let mut got = Vec::new();
+    wait_for(
+        Duration::from_secs(30),
+        "the boom deployed past 0.21 m",
+        || {
+            drain(&states, &mut got);
+            (got.last()?.deployed_length > 0.21).then_some(())
+        },
+    );
+    let (pause, reset) = pause_and_reset_clients(&mut peer);
+    // (Made now: discovered by the time the goal is sent.)
+    let goals = goal_client(&mut peer);
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
+    assert!(
+        reply.success && reply.message.contains("paused"),
+        "{reply:?}"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let mut ticks = Vec::new();
+    drain(&clocks, &mut ticks);
+    let held = stamp_s(&ticks.last().expect("a /clock sample").clock);
+    got.clear();
+    let reply = call(&reset, "reset", TriggerRequest::default);
+    assert!(
+        reply.success && reply.message.contains("reset"),
+        "{reply:?}"
+    );
+    let initial = wait_for(Duration::from_secs(10), "the reset state", || {
+        drain(&states, &mut got);
+        got.iter().find(|s| s.deployed_length == 0.2).cloned()
+    });
+    assert_eq!(
+        stamp_s(&initial.header.stamp),
+        held,
+        "the reset moved the clock"
+    );
+    let params = peer.set_parameters_client("/boom");
+    let reply = set_double(&params, "real_time_factor", 2.0);
+    assert!(reply.results[0].successful, "{reply:?}");
+    let said = format!("parameter real_time_factor set to 2 at t = {held:.6} s");
+    let mut logs = Vec::new();
+    wait_for(
+        Duration::from_secs(10),
+        "the set applied while paused",
+        || {
+            drain(&rosout, &mut logs);
+            logs.iter().any(|l| l.msg.contains(&said)).then_some(())
+        },
+    );
+    // A goal while paused: accepted at once (at the held time), reached
+    // exactly once resumed.
+    wait_for(Duration::from_secs(10), "the action server", || {
+        action_server_seen(&peer).then_some(())
+    });
+    let (request, id) = goals
+        .send_goal(DeployToGoal {
+            target_length: 0.4,
+            max_speed: 0.0,
+        })
+        .unwrap();
+    let answer = wait_for(Duration::from_secs(10), "the goal's answer", || {
+        goals.receive_goal_response(request).ok().flatten()
+    });
+    assert!(
+        answer.accepted,
+        "the goal to 0.4 m was rejected while paused"
+    );
+    let at = format!(" m/s, t = {held:.6} s");
+    let taken =
+        |l: &ros2_client::Log| l.msg.contains("from 0.2 m to 0.4 m") && l.msg.ends_with(&at);
+    wait_for(
+        Duration::from_secs(10),
+        "the goal taken while paused",
+        || {
+            drain(&rosout, &mut logs);
+            logs.iter().any(taken).then_some(())
+        },
+    );
+    ticks.clear();
+    std::thread::sleep(Duration::from_millis(500));
+    drain(&clocks, &mut ticks);
+    assert!(
+        ticks.iter().all(|c| stamp_s(&c.clock) == held),
+        "/clock moved while paused: {:?}",
+        ticks.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
+    );
+    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
+    assert!(
+        reply.success && reply.message.contains("resumed"),
+        "{reply:?}"
+    );
+    let request = goals.request_result(id).unwrap();
+    let (status, result) = wait_for(Duration::from_secs(30), "the goal's result", || {
+        goals.receive_result(request).ok().flatten()
+    });
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
+    assert_eq!(result.final_length, 0.4, "{result:?}");
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status} after SIGTERM");
+}
+
+/// A node deploying at 0.1 m/s from 0.2 m (what a reset returns to),
+/// without a watchdog.
+fn start_resettable_node() -> NodeProcess {
+    let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
+    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
+    let set_args = set_args(&sets);
+    args.extend(set_args.iter().map(String::as_str));
+    NodeProcess::start(&args)
+}
+
+type PauseClient = ros2_client::Client<
+    boomsim::node::services::SetBoolRequest,
+    boomsim::node::services::SetBoolResponse,
+>;
+type ResetClient = ros2_client::Client<
+    boomsim::node::services::TriggerRequest,
+    boomsim::node::services::TriggerResponse,
+>;
+
+/// `~/set_paused` and `~/reset` clients of the node `/boom` (enhanced
+/// layout).
+fn pause_and_reset_clients(peer: &mut Peer) -> (PauseClient, ResetClient) {
+    use ros2_client::{ServiceMapping, ServiceTypeName};
+    let qos = boomsim::node::TOPIC_QOS;
+    let name = |n: &str| Name::parse(n).unwrap();
+    let pause = peer
+        .node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &name("/boom/set_paused"),
+            &ServiceTypeName::new("std_srvs", "SetBool"),
+            qos.clone(),
+            qos.clone(),
+        )
+        .unwrap();
+    let reset = peer
+        .node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &name("/boom/reset"),
+            &ServiceTypeName::new("std_srvs", "Trigger"),
+            qos.clone(),
+            qos,
+        )
+        .unwrap();
+    (pause, reset)
+}
+
+/// Whether the peer discovered the node's `~/deploy_to` goal service: a
+/// reader of its requests and a writer of its replies.
+fn action_server_seen(peer: &Peer) -> bool {
+    let dp = peer.context.domain_participant();
+    let request = "rq/boom/deploy_to/_action/send_goalRequest";
+    let reply = "rr/boom/deploy_to/_action/send_goalReply";
+    dp.discovered_readers()
+        .iter()
+        .any(|r| r.subscription_topic_data.topic_name == request)
+        && dp
+            .discovered_writers()
+            .iter()
+            .any(|w| w.publication_topic_data.topic_name == reply)
+}
+
+/// A `~/deploy_to` action client of the node `/boom` (the node's QoS;
+/// its status topic transient local, depth 1, as the node offers it).
+fn goal_client(
+    peer: &mut Peer,
+) -> ros2_client::action::ActionClient<
+    boomsim::node::deploy_to::DeployToGoal,
+    boomsim::node::deploy_to::DeployToResult,
+    boomsim::node::deploy_to::DeployToFeedback,
+> {
+    use ros2_client::qos::{Durability, History};
+    let qos = boomsim::node::TOPIC_QOS;
+    peer.node
+        .create_action_client(
+            ros2_client::ServiceMapping::Enhanced,
+            &Name::parse("/boom/deploy_to").unwrap(),
+            &ros2_client::ActionTypeName::new("boomsim_msgs", "DeployTo"),
+            ros2_client::action::ActionClientQosPolicies {
+                goal_service: qos.clone(),
+                result_service: qos.clone(),
+                cancel_service: qos.clone(),
+                feedback_subscription: qos.clone(),
+                status_subscription: qos
+                    .durability(Durability::TransientLocal)
+                    .history(History::KeepLast { depth: 1 }),
+            },
+        )
+        .unwrap()
 }
 
 /// Issue 22: 200 `~/set_paused` toggles sent quickly made the recording

@@ -647,6 +647,17 @@ impl GoalDesk {
         self.publish_status(io);
     }
 
+    /// Ends the running goal, if any, aborted for `reason` (a reset, a
+    /// speed command taking over, a solver failure, the node's end).
+    pub(super) fn abort<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &Driver<S>,
+        reason: String,
+    ) {
+        self.end(io, driver, GoalStatusEnum::Aborted, false, reason);
+    }
+
     /// The goals' status array (transient local: late clients get it).
     fn publish_status(&self, io: &mut impl ActionIo) {
         let statuses = self.book.status_array();
@@ -703,7 +714,7 @@ impl GoalDesk {
     ) {
         if watch.taken_over {
             let reason = format!("a speed command on {speed_topic} took over");
-            self.end(io, driver, GoalStatusEnum::Aborted, false, reason);
+            self.abort(io, driver, reason);
         }
         self.follow(io, driver);
     }
@@ -716,7 +727,7 @@ impl GoalDesk {
         };
         if let Some(f) = driver.failure() {
             let reason = format!("solver failure: {f}");
-            self.end(io, driver, GoalStatusEnum::Aborted, false, reason);
+            self.abort(io, driver, reason);
             return;
         }
         let sim = driver.sim();

@@ -61,7 +61,6 @@ use crate::settings::param_table::ParameterChange;
 use crate::settings::{self, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
-use ros2_client::action::GoalStatusEnum;
 use status::StatusLine;
 
 use crate::live::LiveServer;
@@ -504,13 +503,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         let t = self.driver.time();
         self.driver.reset(now);
         let reason = format!("reset (~/reset) at t = {t:.6} s");
-        (self.goals).end(
-            &mut self.io,
-            &self.driver,
-            GoalStatusEnum::Aborted,
-            false,
-            reason,
-        );
+        (self.goals).abort(&mut self.io, &self.driver, reason);
         let msg = format!(
             "reset to the initial state at t = {t:.6} s (length {} m); the clock goes on",
             self.driver.snapshot().deployed_length
@@ -724,13 +717,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         // requests answered before the participant leaves.
         let why = if interrupted { "a signal" } else { "stop_time" };
         let reason = format!("the node stopped ({why})");
-        (self.goals).end(
-            &mut self.io,
-            &self.driver,
-            GoalStatusEnum::Aborted,
-            false,
-            reason,
-        );
+        (self.goals).abort(&mut self.io, &self.driver, reason);
         let dropped = self.io.dropped();
         if let Some(live) = self.live.take() {
             self.io
