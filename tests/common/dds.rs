@@ -26,13 +26,16 @@
 #![allow(dead_code)]
 
 use std::{
+    cell::RefCell,
     io::Write,
     path::{Path, PathBuf},
     process::{Child, Command, Stdio},
     time::{Duration, Instant},
 };
 
+use boomsim::node::matches::WriterMatches;
 use boomsim::wire;
+use ros2_client::dds::rustdds::GUID;
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     Subscription,
@@ -210,9 +213,18 @@ pub fn qos() -> ros2_client::QosProfile {
     boomsim::node::TOPIC_QOS.history(ros2_client::qos::History::KeepLast { depth: 5000 })
 }
 
+/// The test's own participant and node. No ros2-client `Spinner` runs (it
+/// would put a `builtin_interfaces/msg/Time` reader on `/clock`, which
+/// `clock_has_one_type_in_the_graph` counts), so what a writer has matched
+/// is read from the participant's status events, as `boomsim publish`
+/// reads it ([`WriterMatches`], [`Peer::wait_for_readers`]).
 pub struct Peer {
     pub context: Context,
     pub node: Node,
+    /// The remote readers this peer's writers have matched.
+    matches: WriterMatches,
+    /// Each writer this peer opened: (its topic, its GUID).
+    writers: RefCell<Vec<(String, GUID)>>,
 }
 
 impl Peer {
@@ -224,7 +236,13 @@ impl Peer {
                 NodeOptions::new().enable_rosout(false),
             )
             .unwrap();
-        Peer { context, node }
+        let matches = WriterMatches::new(&context);
+        Peer {
+            context,
+            node,
+            matches,
+            writers: RefCell::new(Vec::new()),
+        }
     }
 
     pub fn subscribe<M: serde::de::DeserializeOwned + 'static>(
@@ -258,9 +276,71 @@ impl Peer {
                 &qos(),
             )
             .unwrap();
-        self.node
+        let publisher: Publisher<M> = self
+            .node
             .create_publisher(&t, Some(boomsim::node::TOPIC_QOS))
-            .unwrap()
+            .unwrap();
+        self.writers
+            .borrow_mut()
+            .push((topic.to_owned(), publisher.guid()));
+        publisher
+    }
+
+    /// How many readers of other participants the peer's writer `writer`
+    /// has matched.
+    pub fn matched_readers(&self, writer: GUID) -> usize {
+        self.matches.remote_readers(writer)
+    }
+
+    /// Waits (10 s at most) until one of this peer's writers has matched a
+    /// reader of another participant on the DDS topic `dds_topic` (e.g.
+    /// `rq/boom/deploy_to/_action/send_goalRequest`): the wait of
+    /// [`Peer::wait_for_readers`] for the request writer of a service or
+    /// action client, which the client does not show. A request sent once
+    /// (a goal, a cancel) is lost as a command is if sent before.
+    pub fn wait_for_reader_on(&self, dds_topic: &str) {
+        let dp = self.context.domain_participant();
+        wait_for(
+            Duration::from_secs(10),
+            &format!("a writer of the peer to match the node's reader on {dds_topic}"),
+            || {
+                self.matches
+                    .any_remote_reader_on(&dp, dds_topic)
+                    .then_some(())
+            },
+        );
+    }
+
+    /// Waits (10 s at most) until every writer this peer opened on `topic`
+    /// has matched a reader of another participant (the node's), so that
+    /// the sample it writes next is sent to that reader.
+    ///
+    /// The graph's reader count (`Node::subscription_count`, read off the
+    /// discovery data) is not enough: it counts the reader as soon as its
+    /// discovery data arrives, and the writer adds the reader's proxy only
+    /// afterwards, in the participant's event loop. A VOLATILE writer never
+    /// sends a reader the samples written before it matched it (it GAPs
+    /// them), so a command sent in between was lost (issue 20: 29 of 30
+    /// reached the core once under load).
+    pub fn wait_for_readers(&self, topic: &str) {
+        let writers: Vec<GUID> = self
+            .writers
+            .borrow()
+            .iter()
+            .filter(|(t, _)| t == topic)
+            .map(|&(_, g)| g)
+            .collect();
+        assert!(!writers.is_empty(), "the peer has no writer on {topic}");
+        wait_for(
+            Duration::from_secs(10),
+            &format!("the peer's {topic} writer to match the node's reader"),
+            || {
+                writers
+                    .iter()
+                    .all(|&w| self.matched_readers(w) > 0)
+                    .then_some(())
+            },
+        );
     }
 }
 
@@ -445,14 +525,11 @@ pub fn wait_for_first_state(
     });
 }
 
-/// Waits (10 s at most) until the node's command subscription matches the
-/// peer's publisher, so that a command sent next is not lost.
+/// Waits (10 s at most) until the peer's `/boom/deploy_speed` writers have
+/// matched the node's command subscription, so that a command sent next is
+/// not lost ([`Peer::wait_for_readers`]).
 pub fn wait_for_command_subscriber(peer: &Peer) {
-    wait_for(
-        Duration::from_secs(10),
-        "the command publisher to match",
-        || (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(()),
-    );
+    peer.wait_for_readers("/boom/deploy_speed");
 }
 
 pub fn scratch(name: &str) -> PathBuf {

@@ -297,7 +297,7 @@
 
 mod assembly;
 mod command;
-mod hub;
+pub(crate) mod hub;
 pub(crate) mod observe;
 mod simulation;
 pub(crate) mod travel;
@@ -492,7 +492,7 @@ enum Predictor {
 
 /// The most solves a free hub's sub-step may take to balance the hub's
 /// angular momentum before the sub-step is cut.
-const MAX_HUB_ITERATIONS: u32 = 12;
+pub(crate) const MAX_HUB_ITERATIONS: u32 = 12;
 
 /// The energies of the current state on the current grid.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -946,20 +946,9 @@ impl PlanarSimulation {
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        if !self.hub.moving {
+        if let Some(refusal) = self.hub.refusal(rate, self.commanded_rate) {
             self.rejected_commands += 1;
-            return Err(BaseCommandError::FixedBase { value: rate });
-        }
-        if self.hub.free_inertia.is_some() {
-            self.rejected_commands += 1;
-            return Err(BaseCommandError::FreeHub { value: rate });
-        }
-        if !rate.is_finite() {
-            self.rejected_commands += 1;
-            return Err(BaseCommandError::NotFinite {
-                value: rate,
-                previous: self.commanded_rate,
-            });
+            return Err(refusal);
         }
         let outcome = self.clamp_command(rate, self.hub.max_rate);
         self.commanded_rate = outcome.applied();
@@ -969,15 +958,11 @@ impl PlanarSimulation {
     /// An accepted command `value` within `±limit`: in force as given, or
     /// clamped to the limit and counted.
     fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
-        if value.abs() > limit {
+        let outcome = CommandOutcome::within(value, limit);
+        if matches!(outcome, CommandOutcome::Clamped { .. }) {
             self.clamped_commands += 1;
-            CommandOutcome::Clamped {
-                requested: value,
-                applied: value.clamp(-limit, limit),
-            }
-        } else {
-            CommandOutcome::Applied { speed: value }
         }
+        outcome
     }
 
     fn grid(&self) -> GridInstant {
