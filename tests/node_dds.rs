@@ -178,16 +178,15 @@ fn node_follows_speed_commands_like_the_offline_core() {
     wait_for(Duration::from_secs(30), "the first /boom/state", || {
         (poll() >= 0.0).then_some(())
     });
-    // Taking the samples while waiting: the states of the steps meanwhile
-    // (200 a second) would overflow the reader's history, and the test
-    // asks for every one (it lost steps 18 to 197 once the match took 0.9
-    // s).
+    // Taking the samples while waiting for the command writer's match (not
+    // the graph's reader count: a command sent before the match is lost,
+    // `Peer::wait_for_readers`): the test asks for every state.
     wait_for(
         Duration::from_secs(10),
         "the node to match the command publisher",
         || {
             poll();
-            (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
+            (peer.matched_readers(cmd.guid()) > 0).then_some(())
         },
     );
     let sent = [0.12, -0.05, 0.0];
@@ -722,8 +721,7 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
         "the command publisher to match",
         || {
             drain(&states, &mut got);
-            (peer.node.subscription_count("/boom/deploy_speed") > 0 && !got.is_empty())
-                .then_some(())
+            (peer.matched_readers(cmd.guid()) > 0 && !got.is_empty()).then_some(())
         },
     );
     cmd.publish(wire::Float64 { data: 0.1 }).unwrap();
@@ -1305,7 +1303,7 @@ fn replay_publish_reproduces_a_node_recording() {
         (!got.is_empty()).then_some(())
     });
     wait_for(Duration::from_secs(10), "the node to match", || {
-        (peer.node.subscription_count("/boom/deploy_speed") > 0).then_some(())
+        (peer.matched_readers(cmd.guid()) > 0).then_some(())
     });
     let mut poll = || 0.0;
     command_for(&cmd, 0.2, Duration::from_millis(400), &mut poll);
@@ -1387,7 +1385,7 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
         "the rate publisher to match",
         || {
             drain(&states, &mut got);
-            (peer.node.subscription_count("/boom/base_rate") > 0 && !got.is_empty()).then_some(())
+            (peer.matched_readers(rate_cmd.guid()) > 0 && !got.is_empty()).then_some(())
         },
     );
     rate_cmd.publish(wire::Float64 { data: 1.5 }).unwrap();

@@ -135,8 +135,15 @@ fn skip_without_a_namespace(test_name: &str, why: &str) {
 /// share it among themselves.
 static MACHINE: std::sync::RwLock<()> = std::sync::RwLock::new(());
 
-/// The tests that hold [`MACHINE`] alone.
-const LOADS_THE_MACHINE: &[&str] = &["a_stalled_reliable_reader_leaves_the_node_memory_flat"];
+/// The tests that hold [`MACHINE`] alone: the one that loads it, and the
+/// one that asks for every one of 200 states a second through the node's
+/// depth-10 writer history (it lost steps 13..194 in 3 of 6 runs on a
+/// machine loaded by builds; it need not share the machine with the other
+/// DDS tests too).
+const LOADS_THE_MACHINE: &[&str] = &[
+    "a_stalled_reliable_reader_leaves_the_node_memory_flat",
+    "node_follows_speed_commands_like_the_offline_core",
+];
 
 /// A hold on [`MACHINE`] (kept alive until the test's child ends).
 enum Machine {
