@@ -232,9 +232,12 @@
 //! step still refuses a step beyond `energy_tolerance`, and on the rod
 //! above it closes at 2.5e-14 of the energy scale or better at every step
 //! from 1e-3 to 6.25e-5 s, uncut, in 2 to 3 solves a step
-//! (`tests/spatial_deploy_small_steps.rs`). A cleaner cure belongs in (D6)
-//! itself (`W_2 - W_1` formed from the strain increments, not as a
-//! difference of two totals).
+//! (`tests/spatial_deploy_small_steps.rs`). The cure in the
+//! discrete gradient itself is now there: (D6') of `core::spatial::discrete`
+//! forms `W_2 - W_1` from the strain increments, not as a difference of two
+//! totals (the start strains formed once per sub-step in `prepare`), and the
+//! end chord from the start chord and the increments
+//! (`relative_end_state`); the raised scale above is kept as a guard.
 //!
 //! # Length goals
 //!
@@ -348,12 +351,12 @@ use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
-use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
+use super::discrete::{discrete_force_from_strains, end_state, KelvinVoigt, N};
 use super::dynamics::{
     nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
     RESIDUAL_HISTORY,
 };
-use super::element::{ElementState, SpatialSection};
+use super::element::{force_energy_and_strains, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
@@ -508,7 +511,9 @@ pub struct SpatialDeployment {
     jac: SpatialTridiagonal,
     kinetic: Vec<KineticMatrices>,
     start_force: Vec<SVector<f64, N>>,
-    start_energy: Vec<f64>,
+    /// The start state's strains `(Gamma, K)` per element, formed once per
+    /// sub-step in `prepare` for (D6') of every assembly.
+    start_strains: Vec<[f64; 6]>,
     /// The largest terms of the translation and rotation rows of the last
     /// assembly.
     row_scale: [f64; 2],
@@ -578,7 +583,7 @@ impl SpatialDeployment {
                 n
             ],
             start_force: vec![SVector::zeros(); n],
-            start_energy: vec![0.0; n],
+            start_strains: vec![[0.0; 6]; n],
             row_scale: [0.0; 2],
             damping: KelvinVoigt::buffers(n, problem.damping_time),
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
@@ -1372,9 +1377,9 @@ impl SpatialDeployment {
         let weight = lh * self.problem.damping_time / h;
         for e in 0..n {
             let start = Self::element_of(&self.r, &self.q, e);
-            let (force, energy) = force_and_energy(&self.problem.section, lh, &start);
+            let (force, _, strains) = force_energy_and_strains(&self.problem.section, &start, lh);
             self.start_force[e] = force;
-            self.start_energy[e] = energy;
+            self.start_strains[e] = strains;
             self.kinetic[e] = mid.element_kinetic(e);
             if let Some(kv) = self.damping.get_mut(e) {
                 *kv = KelvinVoigt::at_start(&self.problem.section, lh, &start, weight)
@@ -1533,12 +1538,12 @@ impl SpatialDeployment {
         for e in 0..n {
             let inc = self.element_unknowns(e);
             let start = Self::element_of(&self.r, &self.q, e);
-            let d = discrete_force(
+            let d = discrete_force_from_strains(
                 &self.problem.section,
                 lh,
                 &start,
                 &self.start_force[e],
-                self.start_energy[e],
+                &self.start_strains[e],
                 self.damping.get(e),
                 &inc,
             );

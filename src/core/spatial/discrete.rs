@@ -203,12 +203,12 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-#[cfg(test)]
-use super::element::strains_generic;
 use super::element::{
-    force_and_tangent, force_energy_and_strains, force_tangent_and_strains, strain_operator,
-    ElementState, SpatialSection, StrainOperator,
+    force_and_tangent, force_tangent_and_strains, strain_operator, ElementState, SpatialSection,
+    StrainOperator,
 };
+#[cfg(test)]
+use super::element::{force_energy_and_strains, strains_generic};
 #[cfg(test)]
 use super::jet::atan_sqrt_ratio_derivatives;
 use super::jet::Real;
@@ -459,12 +459,14 @@ pub(crate) fn strain_energy_change(
     0.5 * l * sum
 }
 
+#[cfg(test)]
 /// The strains `(Gamma, K)` of an element state, as the element's force
 /// computes them ([`super::element`], E1).
 pub(crate) fn start_strains(section: &SpatialSection, l: f64, start: &ElementState) -> [f64; 6] {
     force_energy_and_strains(section, start, l).2
 }
 
+#[cfg(test)]
 /// The discrete gradient of the element between the start state (whose
 /// force `start_force` is given) and the end state reached by the
 /// increments `inc`, with its Jacobian (Eqs. J1-J6 of the module docs).
@@ -1199,6 +1201,7 @@ fn strains_of_increment(start: &ElementState, l: f64, inc: &[f64; N]) -> [Dual; 
     [gamma[0], gamma[1], gamma[2], kappa[0], kappa[1], kappa[2]]
 }
 
+#[cfg(test)]
 /// The continuous force and the energy of an element state, in the closed
 /// form of [`super::element`]: the same evaluation as the end state's in
 /// [`force_and_tangent`], so that `W_2 - W_1` in (D6) carries no round-off

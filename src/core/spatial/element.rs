@@ -473,6 +473,7 @@ fn spatial_stiffness(r: &Matrix3<f64>, c: [f64; 3]) -> Matrix3<f64> {
     rc * r.transpose()
 }
 
+#[cfg(test)]
 /// The element's internal force and energy in closed form (Eqs. E1-E6 of the
 /// module docs), without the tangent.
 pub(crate) fn force_and_energy(
