@@ -333,9 +333,75 @@
 //! for a nonlinear `K`. Not done here; its size is bounded by the
 //! `rhoI`-dependence above.
 //!
+//! # The high-frequency dissipation (not implemented: what it takes)
+//!
+//! `solver.high_frequency_dissipation = chi > 0` is refused in this model
+//! ([`super::model`]). The planar core's scheme (its module docs, "High-
+//! frequency dissipation") has two terms, and neither carries over alone:
+//!
+//! * *The stress term alone* (a Kelvin-Voigt stress of damping time `chi h
+//!   / 2`, which this model's closed-form damping, `core::spatial::discrete`
+//!   K1-K3, would carry with its momenta exact) leaves an unresolved mode's
+//!   velocity undamped. On one mode `x'' + c x' + omega^2 x = 0`, `c = chi h
+//!   omega^2 / 2`, the midpoint rule multiplies the two eigen-solutions
+//!   `s` of `s^2 + c s + omega^2 = 0` by `(1 + h s/2) / (1 - h s/2)`; for
+//!   `W = omega h -> inf`, `h s_1 -> -chi W^2 / 2` and `h s_2 -> -2 / chi`:
+//!
+//!   ```text
+//!     lambda_1 = (1 - chi W^2/4) / (1 + chi W^2/4) -> -1,
+//!     lambda_2 -> -(1 - chi) / (1 + chi),                                (X1)
+//!   ```
+//!
+//!   so at the stub's `W = 80` and `chi = 1`, `|lambda_1| = 0.99875`: the
+//!   mode is not dissipated. The velocity term is what makes the pair the
+//!   theta method (`rho_inf = (1 - chi)/(1 + chi)` for both).
+//!
+//! * *The velocity term* breaks the angular momentum, whatever is done to
+//!   the rotations' velocity relation. In free flight (`M2 = M3 = 0`) the
+//!   translations' relation becomes `M1 dq / h = p_1 + theta dp`, `theta =
+//!   (1 + chi)/2`, and the balances (D3 of [`super::dynamics`]) stay, so
+//!   with the momentum identity of [`super::dynamics`] ("Momenta")
+//!
+//!   ```text
+//!     L_2 - L_1 = sum_i dq_i x (p_1 + p_2)_i / 2 + rbar_i x dp_i + dpi_i
+//!               = -chi/2 sum_i dq_i x dp_i,                               (X2)
+//!   ```
+//!
+//!   the rest cancelling as in the conserving step (`M1` symmetric with
+//!   scalar blocks; the discrete gradient balances its moments about
+//!   `rbar`). The rotations enter `L` only through `dpi_i = -h m_i`, which
+//!   a dissipative relation between `tau_i` and `pi_i` leaves as it is: it
+//!   cannot cancel (X2). For a tumbling rod `dp_i` is centripetal and `dq_i`
+//!   tangential, so (X2) is of first order and of one sign (the planar
+//!   core measured 1.1e-3 of `L` in 2 s at `chi = 1`, `h = 1e-4`).
+//!   Booking `+chi/2 dq_i x dp_i` on the rotation rows, `dpi_i = -h m_i +
+//!   chi/2 dq_i x dp_i`, makes `L` exact, but that moment works on the
+//!   rotations by `chi/(2h) tau_i . (dq_i x dp_i)`, of the order of the
+//!   translations' dissipation `chi/2 dp . M1^-1 dp` on a rigid tumble and
+//!   of either sign: the step would no longer dissipate a sum of squares.
+//!
+//! What keeps both: the velocity term `w = dw - M1 Y beta` in place of
+//! `dw = dp` (`M1 dq / h = p_1 + dp/2 + chi/2 w`), with `Y = [y_1 y_2
+//! y_3]`, `(y_k)_i = e_k x dq_i`, and the 3-vector `beta` from
+//! `(Y^T M1 Y) beta = Y^T dw`, so that `Y^T w = 0`. Since `e_k . sum_i dq_i
+//! x w_i = y_k . w`, (X2) with `w` in place of `dp` vanishes; and the
+//! kinetic energy changes by `dq . dp / h - chi/2 dp . M1^-1 w`, where
+//! `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//!
+//! ```text
+//!   D_chi,kin = chi/2 w . M1^-1 w >= 0.                                   (X3)
+//! ```
+//!
+//! `beta` couples all nodes: a rank-3 term of the tangent,
+//! solved by the block-tridiagonal factorization with three more
+//! right-hand sides (Sherman-Morrison-Woodbury), still linear in the
+//! elements; on the moving grid `M2 dq` joins `dw` as in the planar
+//! scheme, and the audit books `chi/2 du . M1 du` of the projected term
+//! plus the stress term's `l_h chi/(2h) dE . diag(C, D) dE`. Not done here.
+//!
 //! # Not here
 //!
-//! The high-frequency dissipation, the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
+//! The high-frequency dissipation (above), the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
