@@ -24,7 +24,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Simulation;
-use boomsim::node::{Advance, Driver, DriverSettings, LogLevel};
+use boomsim::run::driver::{Advance, Driver, DriverSettings};
+use boomsim::settings::args::LogLevel;
 use boomsim::wire::PublishedStep;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
@@ -49,7 +50,7 @@ fn driver(sim: Simulation) -> Driver<Simulation> {
 fn period(driver: &mut Driver<Simulation>, out: &mut PublishedStep) -> usize {
     let mut log = |_: LogLevel, msg: String| panic!("the loop logged: {msg}");
     let mut sent = 0;
-    let mut inbox = boomsim::run::Inbox::default();
+    let mut inbox = boomsim::run::Inbox::<()>::default();
     for _ in 0..STEPS_PER_PUBLISH {
         driver.apply_commands(&mut inbox, Instant::now(), &mut log, &mut |_| {});
         match driver.advance(&mut log) {
