@@ -232,9 +232,12 @@
 //! step still refuses a step beyond `energy_tolerance`, and on the rod
 //! above it closes at 2.5e-14 of the energy scale or better at every step
 //! from 1e-3 to 6.25e-5 s, uncut, in 2 to 3 solves a step
-//! (`tests/spatial_deploy_small_steps.rs`). A cleaner cure belongs in (D6)
-//! itself (`W_2 - W_1` formed from the strain increments, not as a
-//! difference of two totals).
+//! (`tests/spatial_deploy_small_steps.rs`). The cure in the
+//! discrete gradient itself is now there: (D6') of `core::spatial::discrete`
+//! forms `W_2 - W_1` from the strain increments, not as a difference of two
+//! totals (the start strains formed once per sub-step in `prepare`), and the
+//! end chord from the start chord and the increments
+//! (`relative_end_state`); the raised scale above is kept as a guard.
 //!
 //! # Length goals
 //!
@@ -330,9 +333,75 @@
 //! for a nonlinear `K`. Not done here; its size is bounded by the
 //! `rhoI`-dependence above.
 //!
+//! # The high-frequency dissipation (not implemented: what it takes)
+//!
+//! `solver.high_frequency_dissipation = chi > 0` is refused in this model
+//! ([`super::model`]). The planar core's scheme (its module docs, "High-
+//! frequency dissipation") has two terms, and neither carries over alone:
+//!
+//! * *The stress term alone* (a Kelvin-Voigt stress of damping time `chi h
+//!   / 2`, which this model's closed-form damping, `core::spatial::discrete`
+//!   K1-K3, would carry with its momenta exact) leaves an unresolved mode's
+//!   velocity undamped. On one mode `x'' + c x' + omega^2 x = 0`, `c = chi h
+//!   omega^2 / 2`, the midpoint rule multiplies the two eigen-solutions
+//!   `s` of `s^2 + c s + omega^2 = 0` by `(1 + h s/2) / (1 - h s/2)`; for
+//!   `W = omega h -> inf`, `h s_1 -> -chi W^2 / 2` and `h s_2 -> -2 / chi`:
+//!
+//!   ```text
+//!     lambda_1 = (1 - chi W^2/4) / (1 + chi W^2/4) -> -1,
+//!     lambda_2 -> -(1 - chi) / (1 + chi),                                (X1)
+//!   ```
+//!
+//!   so at the stub's `W = 80` and `chi = 1`, `|lambda_1| = 0.99875`: the
+//!   mode is not dissipated. The velocity term is what makes the pair the
+//!   theta method (`rho_inf = (1 - chi)/(1 + chi)` for both).
+//!
+//! * *The velocity term* breaks the angular momentum, whatever is done to
+//!   the rotations' velocity relation. In free flight (`M2 = M3 = 0`) the
+//!   translations' relation becomes `M1 dq / h = p_1 + theta dp`, `theta =
+//!   (1 + chi)/2`, and the balances (D3 of [`super::dynamics`]) stay, so
+//!   with the momentum identity of [`super::dynamics`] ("Momenta")
+//!
+//!   ```text
+//!     L_2 - L_1 = sum_i dq_i x (p_1 + p_2)_i / 2 + rbar_i x dp_i + dpi_i
+//!               = -chi/2 sum_i dq_i x dp_i,                               (X2)
+//!   ```
+//!
+//!   the rest cancelling as in the conserving step (`M1` symmetric with
+//!   scalar blocks; the discrete gradient balances its moments about
+//!   `rbar`). The rotations enter `L` only through `dpi_i = -h m_i`, which
+//!   a dissipative relation between `tau_i` and `pi_i` leaves as it is: it
+//!   cannot cancel (X2). For a tumbling rod `dp_i` is centripetal and `dq_i`
+//!   tangential, so (X2) is of first order and of one sign (the planar
+//!   core measured 1.1e-3 of `L` in 2 s at `chi = 1`, `h = 1e-4`).
+//!   Booking `+chi/2 dq_i x dp_i` on the rotation rows, `dpi_i = -h m_i +
+//!   chi/2 dq_i x dp_i`, makes `L` exact, but that moment works on the
+//!   rotations by `chi/(2h) tau_i . (dq_i x dp_i)`, of the order of the
+//!   translations' dissipation `chi/2 dp . M1^-1 dp` on a rigid tumble and
+//!   of either sign: the step would no longer dissipate a sum of squares.
+//!
+//! What keeps both: the velocity term `w = dw - M1 Y beta` in place of
+//! `dw = dp` (`M1 dq / h = p_1 + dp/2 + chi/2 w`), with `Y = [y_1 y_2
+//! y_3]`, `(y_k)_i = e_k x dq_i`, and the 3-vector `beta` from
+//! `(Y^T M1 Y) beta = Y^T dw`, so that `Y^T w = 0`. Since `e_k . sum_i dq_i
+//! x w_i = y_k . w`, (X2) with `w` in place of `dp` vanishes; and the
+//! kinetic energy changes by `dq . dp / h - chi/2 dp . M1^-1 w`, where
+//! `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//!
+//! ```text
+//!   D_chi,kin = chi/2 w . M1^-1 w >= 0.                                   (X3)
+//! ```
+//!
+//! `beta` couples all nodes: a rank-3 term of the tangent,
+//! solved by the block-tridiagonal factorization with three more
+//! right-hand sides (Sherman-Morrison-Woodbury), still linear in the
+//! elements; on the moving grid `M2 dq` joins `dw` as in the planar
+//! scheme, and the audit books `chi/2 du . M1 du` of the projected term
+//! plus the stress term's `l_h chi/(2h) dE . diag(C, D) dE`. Not done here.
+//!
 //! # Not here
 //!
-//! The high-frequency dissipation, the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
+//! The high-frequency dissipation (above), the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
@@ -348,12 +417,12 @@ use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
-use super::discrete::{discrete_force, end_state, force_and_energy, KelvinVoigt, N};
+use super::discrete::{discrete_force_from_strains, end_state, KelvinVoigt, N};
 use super::dynamics::{
     nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
     RESIDUAL_HISTORY,
 };
-use super::element::{ElementState, SpatialSection};
+use super::element::{force_energy_and_strains, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
 
@@ -508,7 +577,9 @@ pub struct SpatialDeployment {
     jac: SpatialTridiagonal,
     kinetic: Vec<KineticMatrices>,
     start_force: Vec<SVector<f64, N>>,
-    start_energy: Vec<f64>,
+    /// The start state's strains `(Gamma, K)` per element, formed once per
+    /// sub-step in `prepare` for (D6') of every assembly.
+    start_strains: Vec<[f64; 6]>,
     /// The largest terms of the translation and rotation rows of the last
     /// assembly.
     row_scale: [f64; 2],
@@ -578,7 +649,7 @@ impl SpatialDeployment {
                 n
             ],
             start_force: vec![SVector::zeros(); n],
-            start_energy: vec![0.0; n],
+            start_strains: vec![[0.0; 6]; n],
             row_scale: [0.0; 2],
             damping: KelvinVoigt::buffers(n, problem.damping_time),
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
@@ -1372,9 +1443,9 @@ impl SpatialDeployment {
         let weight = lh * self.problem.damping_time / h;
         for e in 0..n {
             let start = Self::element_of(&self.r, &self.q, e);
-            let (force, energy) = force_and_energy(&self.problem.section, lh, &start);
+            let (force, _, strains) = force_energy_and_strains(&self.problem.section, &start, lh);
             self.start_force[e] = force;
-            self.start_energy[e] = energy;
+            self.start_strains[e] = strains;
             self.kinetic[e] = mid.element_kinetic(e);
             if let Some(kv) = self.damping.get_mut(e) {
                 *kv = KelvinVoigt::at_start(&self.problem.section, lh, &start, weight)
@@ -1533,12 +1604,12 @@ impl SpatialDeployment {
         for e in 0..n {
             let inc = self.element_unknowns(e);
             let start = Self::element_of(&self.r, &self.q, e);
-            let d = discrete_force(
+            let d = discrete_force_from_strains(
                 &self.problem.section,
                 lh,
                 &start,
                 &self.start_force[e],
-                self.start_energy[e],
+                &self.start_strains[e],
                 self.damping.get(e),
                 &inc,
             );
