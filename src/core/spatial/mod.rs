@@ -129,8 +129,10 @@
 //! the planar solve), a dead tip force and a dead tip moment; Newton with
 //! the planar solve's adaptive load stepping on the block-tridiagonal system
 //! of 6x6 blocks ([`linalg`]); the number of negative eigenvalues of the
-//! symmetric tangent reported with the solution. Leaving an unstable
-//! equilibrium (as the planar solve does) is not implemented here yet.
+//! symmetric tangent reported with the solution. An unstable solution is
+//! left along its direction of negative curvature to a stable equilibrium,
+//! as the planar solve does ([`statics`]: lateral-torsional buckling and
+//! Greenhill's self-weight buckling in its tests).
 //!
 //! # What the rod does not cover
 //!
@@ -161,5 +163,5 @@ pub use model::{check_spatial_support, check_spatial_tip, Model, SpatialSimulati
 pub use params::{SpatialBeamParams, SpatialParams, SPATIAL_BEAM_KEYS};
 pub use statics::{
     solve_spatial_static, SpatialElementForces, SpatialLoad, SpatialNodePose, SpatialStaticError,
-    SpatialStaticProblem, SpatialStaticSolution,
+    SpatialStaticProblem, SpatialStaticSolution, SpatialUnstableEquilibrium,
 };
