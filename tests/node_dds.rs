@@ -1718,7 +1718,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     );
     let (pause, reset) = pause_and_reset_clients(&mut peer);
     // (Made now: discovered by the time the goal is sent.)
-    let goals = goal_client(&mut peer);
+    let goals = peer.goal_client("/boom/deploy_to");
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
     assert!(
         reply.success && reply.message.contains("paused"),
@@ -1869,35 +1869,6 @@ fn action_server_seen(peer: &Peer) -> bool {
             .discovered_writers()
             .iter()
             .any(|w| w.publication_topic_data.topic_name == reply)
-}
-
-/// A `~/deploy_to` action client of the node `/boom` (the node's QoS;
-/// its status topic transient local, depth 1, as the node offers it).
-fn goal_client(
-    peer: &mut Peer,
-) -> ros2_client::action::ActionClient<
-    boomsim::node::deploy_to::DeployToGoal,
-    boomsim::node::deploy_to::DeployToResult,
-    boomsim::node::deploy_to::DeployToFeedback,
-> {
-    use ros2_client::qos::{Durability, History};
-    let qos = boomsim::node::TOPIC_QOS;
-    peer.node
-        .create_action_client(
-            ros2_client::ServiceMapping::Enhanced,
-            &Name::parse("/boom/deploy_to").unwrap(),
-            &ros2_client::ActionTypeName::new("boomsim_msgs", "DeployTo"),
-            ros2_client::action::ActionClientQosPolicies {
-                goal_service: qos.clone(),
-                result_service: qos.clone(),
-                cancel_service: qos.clone(),
-                feedback_subscription: qos.clone(),
-                status_subscription: qos
-                    .durability(Durability::TransientLocal)
-                    .history(History::KeepLast { depth: 1 }),
-            },
-        )
-        .unwrap()
 }
 
 /// Issue 22: 200 `~/set_paused` toggles sent quickly made the recording

@@ -46,12 +46,12 @@ use std::{
     time::{Duration, Instant},
 };
 
-use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
+use boomsim::node::deploy_to::DeployToGoal;
 use boomsim::wire;
-use ros2_client::action::{ActionClient, ActionClientQosPolicies, GoalId};
+use common::dds::GoalClient;
+use ros2_client::action::GoalId;
 use ros2_client::action_msgs::GoalStatusEnum;
-use ros2_client::qos::{Durability, History};
-use ros2_client::{ActionTypeName, Name, Publisher, ServiceMapping, Subscription};
+use ros2_client::{Publisher, Subscription};
 
 mod common;
 
@@ -67,8 +67,6 @@ const HUB: [&str; 4] = [
 
 /// Simulated seconds each node runs.
 const END: f64 = 3.0;
-
-type GoalClient = ActionClient<DeployToGoal, DeployToResult, DeployToFeedback>;
 
 /// The arguments of a node recording to `record`, publishing every step,
 /// without a watchdog, stopping at [`END`]; then `extra`, then `ros`.
@@ -95,27 +93,6 @@ fn node_args(record: &Path, sets: &[String], extra: &[&str], ros: &[&str]) -> Ve
     args.extend(extra.iter().map(|s| s.to_string()));
     args.extend(ros.iter().map(|s| s.to_string()));
     args
-}
-
-fn goal_client(peer: &mut Peer, action: &str) -> GoalClient {
-    let qos = boomsim::node::TOPIC_QOS;
-    peer.node
-        .create_action_client(
-            ServiceMapping::Enhanced,
-            &Name::parse(action).unwrap(),
-            &ActionTypeName::new("boomsim_msgs", "DeployTo"),
-            ActionClientQosPolicies {
-                goal_service: qos.clone(),
-                result_service: qos.clone(),
-                cancel_service: qos.clone(),
-                feedback_subscription: qos.clone(),
-                // (The node's status QoS: a late client gets the latest.)
-                status_subscription: qos
-                    .durability(Durability::TransientLocal)
-                    .history(History::KeepLast { depth: 1 }),
-            },
-        )
-        .unwrap()
 }
 
 /// Sends a goal and waits for the node to accept it.
@@ -218,7 +195,7 @@ fn record_a_run_with_every_stream(record: &Path, sets: &[String]) -> f64 {
     let speed: Publisher<wire::Float64> =
         peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
     let hub: Publisher<wire::Float64> = peer.publisher("/boom/base_rate", "std_msgs", "Float64");
-    let goals = goal_client(&mut peer, "/boom/deploy_to");
+    let goals = peer.goal_client("/boom/deploy_to");
     let args = node_args(record, sets, &[], &[]);
     let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let mut time = NodeTime {
@@ -359,7 +336,7 @@ fn publish_plays_speeds_hub_rates_and_goals_into_a_node_that_records_the_same_ru
     let second = scratch("publish-every-stream-2.mcap");
     let ros = ["--ros-args", "-r", "__ns:=/sat1"];
     let mut peer = Peer::new();
-    let live_goals = goal_client(&mut peer, "/sat1/boom/deploy_to");
+    let live_goals = peer.goal_client("/sat1/boom/deploy_to");
     let mut attempt = 0;
     let replayed = loop {
         attempt += 1;

@@ -24,16 +24,14 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal, DeployToResult};
+use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal};
 use boomsim::wire;
 use common::dds::{
     assert_refused, drain, in_private_netns, recorded_states, scratch, set_args, stamp_s, wait_for,
     wait_for_first_state, NodeProcess, Peer,
 };
-use ros2_client::action::{ActionClient, ActionClientQosPolicies};
 use ros2_client::action_msgs::GoalStatusEnum;
-use ros2_client::qos::{Durability, History};
-use ros2_client::{ActionTypeName, Name, ServiceMapping, Subscription};
+use ros2_client::Subscription;
 
 #[test]
 fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
@@ -155,30 +153,6 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
     assert_eq!(same, last);
 }
 
-type GoalClient = ActionClient<DeployToGoal, DeployToResult, DeployToFeedback>;
-
-/// An action client of `/boom/deploy_to` (enhanced layout; the node's
-/// status QoS: transient local, depth 1).
-fn goal_client(peer: &mut Peer) -> GoalClient {
-    let qos = boomsim::node::TOPIC_QOS;
-    peer.node
-        .create_action_client(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/deploy_to").unwrap(),
-            &ActionTypeName::new("boomsim_msgs", "DeployTo"),
-            ActionClientQosPolicies {
-                goal_service: qos.clone(),
-                result_service: qos.clone(),
-                cancel_service: qos.clone(),
-                feedback_subscription: qos.clone(),
-                status_subscription: qos
-                    .durability(Durability::TransientLocal)
-                    .history(History::KeepLast { depth: 1 }),
-            },
-        )
-        .unwrap()
-}
-
 #[test]
 fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_replays() {
     if !in_private_netns(
@@ -203,7 +177,7 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let goals = goal_client(&mut peer);
+    let goals = peer.goal_client("/boom/deploy_to");
     let record = scratch("spatial-node-goal.mcap");
     let _ = std::fs::remove_file(&record);
     let record_arg = record.display().to_string();

@@ -234,6 +234,13 @@ pub struct Peer {
     writers: RefCell<Vec<(String, GUID)>>,
 }
 
+/// A `~/deploy_to` action client.
+pub type GoalClient = ros2_client::action::ActionClient<
+    boomsim::node::deploy_to::DeployToGoal,
+    boomsim::node::deploy_to::DeployToResult,
+    boomsim::node::deploy_to::DeployToFeedback,
+>;
+
 impl Peer {
     pub fn new() -> Peer {
         let context = Context::with_options(ContextOptions::new().domain_id(DOMAIN)).unwrap();
@@ -291,6 +298,31 @@ impl Peer {
             .borrow_mut()
             .push((topic.to_owned(), publisher.guid()));
         publisher
+    }
+
+    /// An action client of the `~/deploy_to` action `action` (e.g.
+    /// `/boom/deploy_to`; enhanced layout, the node's QoS; its status topic
+    /// transient local, depth 1, as the node offers it: a late client gets
+    /// the latest).
+    pub fn goal_client(&mut self, action: &str) -> GoalClient {
+        use ros2_client::qos::{Durability, History};
+        let qos = boomsim::node::TOPIC_QOS;
+        self.node
+            .create_action_client(
+                ros2_client::ServiceMapping::Enhanced,
+                &Name::parse(action).unwrap(),
+                &ros2_client::ActionTypeName::new("boomsim_msgs", "DeployTo"),
+                ros2_client::action::ActionClientQosPolicies {
+                    goal_service: qos.clone(),
+                    result_service: qos.clone(),
+                    cancel_service: qos.clone(),
+                    feedback_subscription: qos.clone(),
+                    status_subscription: qos
+                        .durability(Durability::TransientLocal)
+                        .history(History::KeepLast { depth: 1 }),
+                },
+            )
+            .unwrap()
     }
 
     /// How many readers of other participants the peer's writer `writer`
