@@ -225,18 +225,7 @@ fn out_of_plane_balance(h: f64, damping_time: f64) -> (f64, f64, f64, f64) {
             momentum_checks += 1;
         }
         let b = info.balance;
-        let scale = [
-            b.change,
-            b.grid_kinetic,
-            b.grid_strain,
-            b.grid_gravity,
-            b.dissipation,
-        ]
-        .iter()
-        .fold(
-            after.kinetic + after.strain + after.gravity.abs(),
-            |a, x| a.max(x.abs()),
-        );
+        let scale = spatial_rod::balance_scale(&b, &after);
         // The balance adds up: `change` is the energy's change.
         assert_eq!(b.change, after.total() - before.total());
         worst = worst.max(b.residual.abs() / scale);

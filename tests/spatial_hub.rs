@@ -139,20 +139,7 @@ fn in_plane_on_a_turning_hub_the_rod_stays_in_the_plane_and_converges_to_the_pla
 /// The largest step residual over its scale (the largest of the state's
 /// energy magnitude and the balance's terms).
 fn residual_over_scale(rod: &SpatialDeployment, b: &boomsim::core::EnergyBalance) -> f64 {
-    let e = rod.energies();
-    let scale = [
-        b.change,
-        b.grid_kinetic,
-        b.grid_strain,
-        b.grid_gravity,
-        b.dissipation,
-        b.hub_work,
-    ]
-    .iter()
-    .fold(e.kinetic + e.strain + e.gravity.abs(), |a, x| {
-        a.max(x.abs())
-    });
-    b.residual.abs() / scale
+    b.residual.abs() / spatial_rod::balance_scale(b, &rod.energies())
 }
 
 /// The spin-up with gravity out of the plane and a tip body at step `h`

@@ -158,18 +158,7 @@ fn jog(h: f64, seconds: f64, seed: u64) -> Jog {
             .unwrap_or_else(|e| panic!("h = {h}, step {k} (t = {t:.3} s): {e}"));
         let after = rod.energies();
         let b = info.balance;
-        let scale = [
-            b.change,
-            b.grid_kinetic,
-            b.grid_strain,
-            b.grid_gravity,
-            b.dissipation,
-        ]
-        .iter()
-        .fold(
-            after.kinetic + after.strain + after.gravity.abs(),
-            |a, x| a.max(x.abs()),
-        );
+        let scale = spatial_rod::balance_scale(&b, &after);
         assert_eq!(b.change, after.total() - before.total(), "step {k}");
         jog.worst = jog.worst.max(b.residual.abs() / scale);
         if l1 == rod.deployed_length() && v1 == 0.0 && rod.applied_speed() == 0.0 {

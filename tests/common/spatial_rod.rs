@@ -75,3 +75,25 @@ pub fn spatial(p: &Params, gz: f64) -> SpatialDeploymentProblem {
     };
     SpatialDeploymentProblem::from_params(p, &sp)
 }
+
+/// The energy scale of a step's balance: the largest of the end state's
+/// kinetic + strain + |gravitational| energy and each term of the balance
+/// (the measure the spatial deployment tests hold the residual to).
+#[allow(dead_code)] // (not every test that includes this file audits a balance)
+pub fn balance_scale(
+    b: &boomsim::core::EnergyBalance,
+    end: &boomsim::core::spatial::SpatialEnergies,
+) -> f64 {
+    [
+        b.change,
+        b.grid_kinetic,
+        b.grid_strain,
+        b.grid_gravity,
+        b.dissipation,
+        b.hub_work,
+    ]
+    .iter()
+    .fold(end.kinetic + end.strain + end.gravity.abs(), |a, x| {
+        a.max(x.abs())
+    })
+}
