@@ -1,9 +1,147 @@
-//! What [`Simulation::set_commanded_speed`](super::Simulation::set_commanded_speed)
-//! did with a command: the one statement of the core's rules for commands
-//! (refused when not finite, clamped to `deployment.max_speed`), so that a
-//! transport (the ROS 2 node) reports them without keeping its own copy.
+//! The commands in force and the one statement of the core's rules for
+//! them, for both models: what
+//! [`Simulation::set_commanded_speed`](super::Simulation::set_commanded_speed)
+//! did with a command (refused when not finite, clamped to
+//! `deployment.max_speed`), so that a transport (the ROS 2 node) reports
+//! them without keeping its own copy; the length goal; the hub rate; the
+//! counts of refused and clamped commands. [`DriveCommands`] holds them;
+//! the planar simulation and the spatial rod each hold one and keep their
+//! integration state (length, applied speed, hub state) themselves, handing
+//! it to the setters that check against it.
 
+use super::hub::Hub;
+use super::travel::DriveCommand;
+use super::{BaseCommandError, CommandError};
 use crate::core::params::DeploymentParams;
+
+/// The commands in force and the counts of the refused and clamped ones,
+/// with the rules of both models' setters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DriveCommands {
+    /// The commanded deployment speed [m/s] (under a goal: its heading).
+    pub speed: f64,
+    /// The length goal in force, if any (the drive stops at its target).
+    pub goal: Option<LengthGoal>,
+    /// The commanded hub rate [rad/s].
+    pub hub_rate: f64,
+    /// Commands refused (not finite, or a hub rate on a fixed or free hub).
+    pub rejected: u64,
+    /// Commands clamped to their limit.
+    pub clamped: u64,
+}
+
+impl DriveCommands {
+    /// The commands at the start: `speed` [m/s] (`deployment.speed`) and
+    /// `hub_rate` [rad/s] (`Hub::initial_command`), no goal, nothing counted.
+    pub fn new(speed: f64, hub_rate: f64) -> Self {
+        Self {
+            speed,
+            goal: None,
+            hub_rate,
+            rejected: 0,
+            clamped: 0,
+        }
+    }
+
+    /// Whether a speed command is accepted (applied or clamped) rather than
+    /// refused: any finite value. The one statement of the rule.
+    pub fn accepts_speed(speed: f64) -> bool {
+        speed.is_finite()
+    }
+
+    /// Sets the commanded speed: beyond `max_speed` [m/s] clamped and
+    /// counted, not finite refused and counted (the previous command
+    /// stays). An accepted command replaces a goal in force; a refused one
+    /// leaves it.
+    pub fn set_speed(
+        &mut self,
+        speed: f64,
+        max_speed: f64,
+    ) -> Result<CommandOutcome, CommandError> {
+        if !Self::accepts_speed(speed) {
+            self.rejected += 1;
+            return Err(CommandError {
+                value: speed,
+                previous: self.speed,
+            });
+        }
+        self.goal = None;
+        let outcome = self.clamp(speed, max_speed);
+        self.speed = outcome.applied();
+        Ok(outcome)
+    }
+
+    /// Sets the length goal `target` at `speed` ([`LengthGoal::accept`]
+    /// checks it against the drive `d` and the beam's `(length, applied
+    /// speed, released)` in `state`); the commanded speed becomes its
+    /// heading. A refusal changes and counts nothing.
+    pub fn set_length_goal(
+        &mut self,
+        d: &DeploymentParams,
+        state: (f64, f64, bool),
+        target: f64,
+        speed: Option<f64>,
+    ) -> Result<LengthGoal, LengthGoalError> {
+        let goal = LengthGoal::accept(d, state, target, speed)?;
+        self.goal = Some(goal);
+        self.speed = goal.heading(state.0);
+        Ok(goal)
+    }
+
+    /// Sets the commanded hub rate [rad/s]: refused and counted as `hub`
+    /// refuses it ([`Hub::refusal`]), beyond `hub.max_rate` clamped and
+    /// counted (the same counters as the speed).
+    pub fn set_hub_rate(
+        &mut self,
+        hub: &Hub,
+        rate: f64,
+    ) -> Result<CommandOutcome, BaseCommandError> {
+        if let Some(refusal) = hub.refusal(rate, self.hub_rate) {
+            self.rejected += 1;
+            return Err(refusal);
+        }
+        let outcome = self.clamp(rate, hub.max_rate);
+        self.hub_rate = outcome.applied();
+        Ok(outcome)
+    }
+
+    /// An accepted command `value` within `±limit`: in force as given, or
+    /// clamped to the limit and counted.
+    fn clamp(&mut self, value: f64, limit: f64) -> CommandOutcome {
+        let outcome = CommandOutcome::within(value, limit);
+        if matches!(outcome, CommandOutcome::Clamped { .. }) {
+            self.clamped += 1;
+        }
+        outcome
+    }
+
+    /// What the drive follows: the goal in force, else the commanded speed.
+    pub fn drive(&self) -> DriveCommand {
+        match self.goal {
+            Some(goal) => DriveCommand::StopAt {
+                target: goal.target,
+                speed: goal.speed,
+            },
+            None => DriveCommand::Speed(self.speed),
+        }
+    }
+
+    /// Keeps a goal's `passed_by` and the heading it reports as the
+    /// commanded speed, after a sub-step that ended at `length` [m].
+    pub fn track_goal(&mut self, length: f64) {
+        if let Some(goal) = self.goal.as_mut() {
+            goal.track(length);
+            self.speed = goal.heading(length);
+        }
+    }
+
+    /// The goal's arrival: the goal ends with the commanded speed 0; its
+    /// target [m], the length to put the beam on, if a goal was in force.
+    pub fn reach_target(&mut self) -> Option<f64> {
+        self.speed = 0.0;
+        self.goal.take().map(|goal| goal.target)
+    }
+}
 
 /// A command the core accepted.
 #[derive(Debug, Clone, Copy, PartialEq)]

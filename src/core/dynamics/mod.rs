@@ -296,7 +296,7 @@
 //! converging.
 
 mod assembly;
-mod command;
+pub(crate) mod command;
 pub(crate) mod hub;
 pub(crate) mod observe;
 mod simulation;
@@ -313,9 +313,10 @@ use super::snapshot::{
     Phase, Snapshot, TipState,
 };
 use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem, TipLoad};
+use command::DriveCommands;
 use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
-use travel::{DriveCommand, DrivePlan, TravelEvent};
+use travel::{DrivePlan, TravelEvent};
 
 pub use command::{CommandOutcome, LengthGoal, LengthGoalError, MIN_GOAL_SPEED};
 pub use simulation::{PlanarOnly, Simulation};
@@ -541,17 +542,14 @@ pub struct PlanarSimulation {
     steps: u64,
     length: f64,
     speed: f64,
-    commanded_speed: f64,
-    length_goal: Option<LengthGoal>,
     released: bool,
-    rejected_commands: u64,
-    clamped_commands: u64,
+    /// The commands in force (speed, goal, hub rate) and their counts.
+    commands: DriveCommands,
     last: StepInfo,
 
-    /// The hub carrying the guide, its state and its commanded rate.
+    /// The hub carrying the guide and its state.
     hub: Hub,
     hub_state: HubState,
-    commanded_rate: f64,
     /// The hub at the end of the sub-step being solved.
     hub_end: HubState,
     /// A free hub's last secant slope `dR/dpsi_2` of its momentum balance
@@ -626,13 +624,9 @@ impl PlanarSimulation {
             steps: 0,
             length: d.initial_length,
             speed,
-            commanded_speed: d.speed,
-            length_goal: None,
             released: false,
-            rejected_commands: 0,
-            clamped_commands: 0,
+            commands: DriveCommands::new(d.speed, hub.initial_command(hub_state)),
             last: StepInfo::default(),
-            commanded_rate: hub.initial_command(hub_state),
             hub,
             hub_state,
             hub_end: hub_state,
@@ -792,8 +786,8 @@ impl PlanarSimulation {
             .expect("the parameters were validated when this simulation was made");
         fresh.time = self.time;
         fresh.steps = self.steps;
-        fresh.rejected_commands = self.rejected_commands;
-        fresh.clamped_commands = self.clamped_commands;
+        fresh.commands.rejected = self.commands.rejected;
+        fresh.commands.clamped = self.commands.clamped;
         fresh.set_linear_solver(self.linear.kind());
         *self = fresh;
     }
@@ -820,15 +814,15 @@ impl PlanarSimulation {
     }
 
     pub fn commanded_speed(&self) -> f64 {
-        self.commanded_speed
+        self.commands.speed
     }
 
     pub fn rejected_commands(&self) -> u64 {
-        self.rejected_commands
+        self.commands.rejected
     }
 
     pub fn clamped_commands(&self) -> u64 {
-        self.clamped_commands
+        self.commands.clamped
     }
 
     /// Nodal configuration `(x, y, theta)` per node, root first.
@@ -850,7 +844,7 @@ impl PlanarSimulation {
     /// The one statement of the rule; the node's held clock
     /// (`--start-paused`) starts only on a command that passes it.
     pub fn accepts_speed_command(speed: f64) -> bool {
-        speed.is_finite()
+        DriveCommands::accepts_speed(speed)
     }
 
     /// Changes the drive's limits `deployment.max_speed` [m/s] and
@@ -876,19 +870,8 @@ impl PlanarSimulation {
     /// The outcome says which happened. An accepted command replaces a
     /// length goal in force; a refused one leaves it.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        if Self::accepts_speed_command(speed) {
-            self.length_goal = None;
-            let limit = self.params.deployment.max_speed;
-            let outcome = self.clamp_command(speed, limit);
-            self.commanded_speed = outcome.applied();
-            Ok(outcome)
-        } else {
-            self.rejected_commands += 1;
-            Err(CommandError {
-                value: speed,
-                previous: self.commanded_speed,
-            })
-        }
+        let limit = self.params.deployment.max_speed;
+        self.commands.set_speed(speed, limit)
     }
 
     /// Drive to `target` [m] and stop there at rest, travelling at most
@@ -910,15 +893,13 @@ impl PlanarSimulation {
         speed: Option<f64>,
     ) -> Result<LengthGoal, LengthGoalError> {
         let state = (self.length, self.speed, self.released);
-        let goal = LengthGoal::accept(&self.params.deployment, state, target, speed)?;
-        self.length_goal = Some(goal);
-        self.commanded_speed = goal.heading(self.length);
-        Ok(goal)
+        let d = &self.params.deployment;
+        self.commands.set_length_goal(d, state, target, speed)
     }
 
     /// The length goal in force, if any.
     pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.length_goal
+        self.commands.goal
     }
 
     /// The hub's angle [rad] (0 for a fixed base).
@@ -933,7 +914,7 @@ impl PlanarSimulation {
 
     /// The hub rate in force [rad/s].
     pub fn commanded_hub_rate(&self) -> f64 {
-        self.commanded_rate
+        self.commands.hub_rate
     }
 
     /// Sets the commanded hub rate [rad/s] (`base.mode = "prescribed"`),
@@ -946,23 +927,7 @@ impl PlanarSimulation {
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        if let Some(refusal) = self.hub.refusal(rate, self.commanded_rate) {
-            self.rejected_commands += 1;
-            return Err(refusal);
-        }
-        let outcome = self.clamp_command(rate, self.hub.max_rate);
-        self.commanded_rate = outcome.applied();
-        Ok(outcome)
-    }
-
-    /// An accepted command `value` within `±limit`: in force as given, or
-    /// clamped to the limit and counted.
-    fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
-        let outcome = CommandOutcome::within(value, limit);
-        if matches!(outcome, CommandOutcome::Clamped { .. }) {
-            self.clamped_commands += 1;
-        }
-        outcome
+        self.commands.set_hub_rate(&self.hub, rate)
     }
 
     fn grid(&self) -> GridInstant {
@@ -1005,7 +970,7 @@ impl PlanarSimulation {
                     self.hub_state,
                     self.time + elapsed,
                     plan.h,
-                    self.commanded_rate,
+                    self.commands.hub_rate,
                 )
             };
             if plan.h <= travel::NEGLIGIBLE_SUB_STEP * h_total {
@@ -1072,11 +1037,7 @@ impl PlanarSimulation {
     /// Keeps a length goal's `passed_by` and the heading it reports as the
     /// commanded speed, after a sub-step.
     fn track_length_goal(&mut self) {
-        let length = self.length;
-        if let Some(goal) = self.length_goal.as_mut() {
-            goal.track(length);
-            self.commanded_speed = goal.heading(length);
-        }
+        self.commands.track_goal(self.length);
     }
 
     /// The drive's plan for a sub-step of at most `h`.
@@ -1088,13 +1049,7 @@ impl PlanarSimulation {
                 event: TravelEvent::None,
             };
         }
-        let command = match self.length_goal {
-            Some(goal) => DriveCommand::StopAt {
-                target: goal.target,
-                speed: goal.speed,
-            },
-            None => DriveCommand::Speed(self.commanded_speed),
-        };
+        let command = self.commands.drive();
         travel::plan(&self.params.deployment, self.length, self.speed, command, h)
     }
 
@@ -1127,11 +1082,10 @@ impl PlanarSimulation {
                 self.speed = 0.0;
             }
             TravelEvent::ReachTarget => {
-                if let Some(goal) = self.length_goal.take() {
-                    self.length = goal.target;
+                if let Some(target) = self.commands.reach_target() {
+                    self.length = target;
                 }
                 self.speed = 0.0;
-                self.commanded_speed = 0.0;
                 info.reached_target = true;
             }
         }
@@ -1792,12 +1746,12 @@ impl PlanarSimulation {
         out.step = self.steps;
         out.deployed_length = self.length;
         out.applied_speed = self.speed;
-        out.commanded_speed = self.commanded_speed;
+        out.commanded_speed = self.commands.speed;
         out.phase = self.phase();
         out.newton_iterations = self.last.newton_iterations;
         out.newton_residual = self.last.residual;
-        out.rejected_commands = self.rejected_commands;
-        out.clamped_commands = self.clamped_commands;
+        out.rejected_commands = self.commands.rejected;
+        out.clamped_commands = self.commands.clamped;
         out.nodes.clear();
         out.momenta.clear();
         for i in 0..=n {
@@ -1834,7 +1788,7 @@ impl PlanarSimulation {
             radius: self.hub.radius,
             angle: self.hub_state.angle,
             rate: self.hub_state.rate,
-            commanded_rate: self.commanded_rate,
+            commanded_rate: self.commands.hub_rate,
         };
         let tip = out.nodes[n];
         let [vx, vy, omega] = self.kinematics.tip_velocity(&self.q, &grid);

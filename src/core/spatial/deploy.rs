@@ -406,9 +406,10 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
+use crate::core::dynamics::command::DriveCommands;
 use crate::core::dynamics::hub::{Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
-use crate::core::dynamics::travel::{self, DriveCommand, DrivePlan, TravelEvent};
+use crate::core::dynamics::travel::{self, DrivePlan, TravelEvent};
 use crate::core::dynamics::MAX_HUB_ITERATIONS;
 use crate::core::dynamics::{
     BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError,
@@ -513,15 +514,13 @@ struct Saved {
     pi: Vec<Vector3<f64>>,
     length: f64,
     speed: f64,
-    commanded_speed: f64,
-    length_goal: Option<LengthGoal>,
+    commands: DriveCommands,
     released: bool,
     energy: SpatialEnergies,
     energy_scale: f64,
     dissipated: f64,
     time: f64,
     hub_state: HubState,
-    commanded_rate: f64,
 }
 
 /// The deploying spatial rod; all storage is allocated in [`Self::new`].
@@ -534,12 +533,9 @@ pub struct SpatialDeployment {
     cuts: u64,
     length: f64,
     speed: f64,
-    commanded_speed: f64,
-    /// The length goal in force, if any (the drive stops at its target).
-    length_goal: Option<LengthGoal>,
+    /// The commands in force (speed, goal, hub rate) and their counts.
+    commands: DriveCommands,
     released: bool,
-    rejected_commands: u64,
-    clamped_commands: u64,
     /// Positions, 3 per node.
     r: Vec<f64>,
     q: Vec<Quat<f64>>,
@@ -551,10 +547,9 @@ pub struct SpatialDeployment {
     energy_scale: f64,
     dissipated: f64,
     kinematics: Kinematics,
-    /// The hub carrying the guide, its state and its commanded rate.
+    /// The hub carrying the guide and its state.
     hub: Hub,
     hub_state: HubState,
-    commanded_rate: f64,
     // Workspace.
     /// The hub at the end of the sub-step being solved.
     hub_end: HubState,
@@ -610,11 +605,8 @@ impl SpatialDeployment {
             cuts: 0,
             length: d.initial_length,
             speed,
-            commanded_speed: d.speed,
-            length_goal: None,
+            commands: DriveCommands::new(d.speed, hub.initial_command(hub_state)),
             released: false,
-            rejected_commands: 0,
-            clamped_commands: 0,
             r: vec![0.0; 3 * (n + 1)],
             q: vec![unit; n + 1],
             p: vec![0.0; 3 * (n + 1)],
@@ -623,7 +615,6 @@ impl SpatialDeployment {
             energy_scale,
             dissipated: 0.0,
             kinematics: Kinematics::new(n + 1, tip),
-            commanded_rate: hub.initial_command(hub_state),
             hub,
             hub_state,
             hub_end: hub_state,
@@ -660,15 +651,13 @@ impl SpatialDeployment {
                 pi: vec3,
                 length: 0.0,
                 speed: 0.0,
-                commanded_speed: 0.0,
-                length_goal: None,
+                commands: DriveCommands::new(0.0, 0.0),
                 released: false,
                 energy: SpatialEnergies::default(),
                 energy_scale: 0.0,
                 dissipated: 0.0,
                 time: 0.0,
                 hub_state,
-                commanded_rate: 0.0,
             },
             problem,
         };
@@ -742,7 +731,7 @@ impl SpatialDeployment {
     }
 
     pub fn commanded_speed(&self) -> f64 {
-        self.commanded_speed
+        self.commands.speed
     }
 
     pub fn released(&self) -> bool {
@@ -750,11 +739,11 @@ impl SpatialDeployment {
     }
 
     pub fn rejected_commands(&self) -> u64 {
-        self.rejected_commands
+        self.commands.rejected
     }
 
     pub fn clamped_commands(&self) -> u64 {
-        self.clamped_commands
+        self.commands.clamped
     }
 
     pub fn nodes(&self) -> usize {
@@ -773,17 +762,8 @@ impl SpatialDeployment {
     /// accepted command replaces a length goal in force; a refused one
     /// leaves it.
     pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        if !speed.is_finite() {
-            self.rejected_commands += 1;
-            return Err(CommandError {
-                value: speed,
-                previous: self.commanded_speed,
-            });
-        }
-        self.length_goal = None;
-        let outcome = self.clamp_command(speed, self.problem.deployment.max_speed);
-        self.commanded_speed = outcome.applied();
-        Ok(outcome)
+        let limit = self.problem.deployment.max_speed;
+        self.commands.set_speed(speed, limit)
     }
 
     /// Drive to `target` [m] and stop there at rest, travelling at most
@@ -804,15 +784,13 @@ impl SpatialDeployment {
         speed: Option<f64>,
     ) -> Result<LengthGoal, LengthGoalError> {
         let state = (self.length, self.speed, self.released);
-        let goal = LengthGoal::accept(&self.problem.deployment, state, target, speed)?;
-        self.length_goal = Some(goal);
-        self.commanded_speed = goal.heading(self.length);
-        Ok(goal)
+        let d = &self.problem.deployment;
+        self.commands.set_length_goal(d, state, target, speed)
     }
 
     /// The length goal in force, if any.
     pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.length_goal
+        self.commands.goal
     }
 
     /// The hub's angle [rad] (0 for a fixed base).
@@ -827,7 +805,7 @@ impl SpatialDeployment {
 
     /// The hub rate in force [rad/s].
     pub fn commanded_hub_rate(&self) -> f64 {
-        self.commanded_rate
+        self.commands.hub_rate
     }
 
     /// Sets the commanded hub rate [rad/s] with the planar
@@ -839,23 +817,7 @@ impl SpatialDeployment {
         &mut self,
         rate: f64,
     ) -> Result<CommandOutcome, BaseCommandError> {
-        if let Some(refusal) = self.hub.refusal(rate, self.commanded_rate) {
-            self.rejected_commands += 1;
-            return Err(refusal);
-        }
-        let outcome = self.clamp_command(rate, self.hub.max_rate);
-        self.commanded_rate = outcome.applied();
-        Ok(outcome)
-    }
-
-    /// An accepted command `value` within `±limit`, a clamped one counted
-    /// (the planar rule, [`CommandOutcome::within`]).
-    fn clamp_command(&mut self, value: f64, limit: f64) -> CommandOutcome {
-        let outcome = CommandOutcome::within(value, limit);
-        if matches!(outcome, CommandOutcome::Clamped { .. }) {
-            self.clamped_commands += 1;
-        }
-        outcome
+        self.commands.set_hub_rate(&self.hub, rate)
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the
@@ -1108,9 +1070,9 @@ impl SpatialDeployment {
         while remaining > 1e-12 * h_total {
             let h_try = sub.min(remaining);
             let plan = self.plan_substep(h_try);
-            self.hub_end = self
-                .hub
-                .advance(self.hub_state, self.time, plan.h, self.commanded_rate);
+            self.hub_end =
+                self.hub
+                    .advance(self.hub_state, self.time, plan.h, self.commands.hub_rate);
             if plan.h <= travel::NEGLIGIBLE_SUB_STEP * h_total {
                 // At the end of travel already: the event, no integration.
                 self.apply_event(plan.event, &mut info);
@@ -1166,13 +1128,7 @@ impl SpatialDeployment {
                 event: TravelEvent::None,
             };
         }
-        let command = match self.length_goal {
-            Some(goal) => DriveCommand::StopAt {
-                target: goal.target,
-                speed: goal.speed,
-            },
-            None => DriveCommand::Speed(self.commanded_speed),
-        };
+        let command = self.commands.drive();
         travel::plan(
             &self.problem.deployment,
             self.length,
@@ -1185,11 +1141,7 @@ impl SpatialDeployment {
     /// Keeps a length goal's `passed_by` and the heading it reports as the
     /// commanded speed, after a sub-step (the planar core's rule).
     fn track_length_goal(&mut self) {
-        let length = self.length;
-        if let Some(goal) = self.length_goal.as_mut() {
-            goal.track(length);
-            self.commanded_speed = goal.heading(length);
-        }
+        self.commands.track_goal(self.length);
     }
 
     /// Applies an end-of-travel event or a goal's arrival; the energy jump of the grid change
@@ -1200,10 +1152,9 @@ impl SpatialDeployment {
         match event {
             TravelEvent::None => return,
             TravelEvent::ReachTarget => {
-                if let Some(goal) = self.length_goal.take() {
-                    self.length = goal.target;
+                if let Some(target) = self.commands.reach_target() {
+                    self.length = target;
                 }
-                self.commanded_speed = 0.0;
                 info.reached_target = true;
             }
             TravelEvent::ReachMax => {
@@ -1909,15 +1860,13 @@ impl SpatialDeployment {
         s.pi.copy_from_slice(&self.pi);
         s.length = self.length;
         s.speed = self.speed;
-        s.commanded_speed = self.commanded_speed;
-        s.length_goal = self.length_goal;
+        s.commands = self.commands;
         s.released = self.released;
         s.energy = self.energy;
         s.energy_scale = self.energy_scale;
         s.dissipated = self.dissipated;
         s.time = self.time;
         s.hub_state = self.hub_state;
-        s.commanded_rate = self.commanded_rate;
     }
 
     /// Puts back what [`Self::save`] kept and observes it again.
@@ -1929,13 +1878,11 @@ impl SpatialDeployment {
         self.pi.copy_from_slice(&s.pi);
         self.length = s.length;
         self.speed = s.speed;
-        self.commanded_speed = s.commanded_speed;
-        self.length_goal = s.length_goal;
+        self.commands = s.commands;
         self.released = s.released;
         self.dissipated = s.dissipated;
         self.time = s.time;
         self.hub_state = s.hub_state;
-        self.commanded_rate = s.commanded_rate;
         self.prev_h = 0.0;
         let (energy, scale) = (s.energy, s.energy_scale);
         self.observe_state();

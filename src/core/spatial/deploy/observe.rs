@@ -24,12 +24,12 @@ impl SpatialDeployment {
         out.step = self.steps;
         out.deployed_length = self.length;
         out.applied_speed = self.speed;
-        out.commanded_speed = self.commanded_speed;
+        out.commanded_speed = self.commands.speed;
         out.phase = self.phase();
         out.newton_iterations = last.newton_iterations;
         out.newton_residual = last.residual;
-        out.rejected_commands = self.rejected_commands;
-        out.clamped_commands = self.clamped_commands;
+        out.rejected_commands = self.commands.rejected;
+        out.clamped_commands = self.commands.clamped;
         let spatial = out.out_of_plane.get_or_insert_with(OutOfPlane::default);
         out.nodes.clear();
         out.momenta.clear();
@@ -95,7 +95,7 @@ impl SpatialDeployment {
             radius: self.hub.radius,
             angle: self.hub_state.angle,
             rate: self.hub_state.rate,
-            commanded_rate: self.commanded_rate,
+            commanded_rate: self.commands.hub_rate,
         };
         let tip = self.node(n);
         out.tip = TipState {
@@ -124,7 +124,7 @@ impl SpatialDeployment {
         self.time = old.time;
         self.steps = old.steps;
         self.cuts = old.cuts;
-        self.rejected_commands = old.rejected_commands;
-        self.clamped_commands = old.clamped_commands;
+        self.commands.rejected = old.commands.rejected;
+        self.commands.clamped = old.commands.clamped;
     }
 }
