@@ -197,6 +197,241 @@ pub(crate) fn follow_load(
     Ok((load_steps, total_iterations))
 }
 
+/// A discretized static problem as both models' solves see it: its
+/// unknowns (`State`), Newton's steps on them, the inertia of the tangent
+/// and the potential. The load stepping ([`follow`]), Newton ([`newton`])
+/// and the way from an unstable equilibrium to a stable one
+/// ([`leave_for_a_stable_equilibrium`], module docs) are written once over
+/// it; the planar solve's unknowns are `(x, y, theta)` per node, the
+/// spatial one's positions and rotations updated through the exponential
+/// map.
+pub(crate) trait StaticSystem {
+    type State: Clone;
+
+    /// Newton's relative tolerance on residual and increment, and its
+    /// iteration limit.
+    fn newton_limits(&self) -> (f64, u32);
+
+    /// Puts the load at `factor` times the full load.
+    fn set_load_factor(&mut self, factor: f64);
+
+    /// Puts the full load on.
+    fn set_full_load(&mut self);
+
+    /// Assembles the tangent and the residual `S(state) - load`; returns
+    /// the residual scaled by the load or the internal force.
+    fn assemble(&mut self, state: &Self::State) -> f64;
+
+    /// After [`Self::assemble`]: solves for Newton's increment, applies it
+    /// to `state` and returns its largest entry (positions relative to
+    /// the length, angles in radians); `None` for a singular tangent.
+    fn newton_update(&mut self, state: &mut Self::State) -> Option<f64>;
+
+    /// The inertia of the tangent at `state` under the full load: its
+    /// number of negative eigenvalues on the free nodes and the scaled
+    /// residual, a direction of negative curvature kept for
+    /// [`Self::displace`]; `None` where the residual is not finite or no
+    /// inertia can be had.
+    fn descent_inertia(&mut self, state: &Self::State) -> Option<(usize, f64)>;
+
+    /// The number of negative eigenvalues of the tangent at `state` (a
+    /// singular pivot counts as one).
+    fn negative_eigenvalues(&mut self, state: &Self::State) -> usize;
+
+    /// The potential energy under the full load.
+    fn potential(&self, state: &Self::State) -> f64;
+
+    /// The round-off level of [`Self::potential`] at `state`.
+    fn potential_round_off(&self, state: &Self::State) -> f64;
+
+    /// Prepares the shifted steps of the descent at `state`.
+    fn begin_shifted(&mut self, state: &Self::State);
+
+    /// `trial` = `state` moved by the Newton step of `K + shift |diag K|`
+    /// if that matrix is definite (`Some(true)`); `Some(false)` if it is
+    /// not, `None` to give up.
+    fn shifted_step(
+        &mut self,
+        state: &Self::State,
+        shift: f64,
+        trial: &mut Self::State,
+    ) -> Option<bool>;
+
+    /// The largest entry of the direction of negative curvature
+    /// (positions relative to the length, angles in radians).
+    fn direction_size(&self) -> f64;
+
+    /// `trial` = `state` moved by `t` times the direction of negative
+    /// curvature.
+    fn displace(&mut self, state: &Self::State, t: f64, trial: &mut Self::State);
+}
+
+/// The largest Newton increment (relative to the length, or in radians)
+/// before Newton is taken to have left the basin of the solution.
+const MAX_NEWTON_INCREMENT: f64 = 10.0;
+
+/// Newton on `S(state) - load = 0` from `state`; returns its iterations or
+/// (scaled residual, iterations). `state` is left where Newton stopped.
+pub(crate) fn newton<S: StaticSystem>(
+    system: &mut S,
+    state: &mut S::State,
+) -> Result<u32, (f64, u32)> {
+    let (tol, max_iterations) = system.newton_limits();
+    let mut residual = f64::INFINITY;
+    for iteration in 1..=max_iterations {
+        residual = system.assemble(state);
+        if !residual.is_finite() {
+            return Err((residual, iteration));
+        }
+        let Some(increment) = system.newton_update(state) else {
+            return Err((f64::NAN, iteration));
+        };
+        if !increment.is_finite() || increment > MAX_NEWTON_INCREMENT {
+            return Err((residual, iteration));
+        }
+        if residual <= tol && increment <= tol {
+            return Ok(iteration);
+        }
+    }
+    Err((residual, max_iterations))
+}
+
+/// Follows the equilibrium `state` of no load to the full load
+/// ([`follow_load`]), each load step by [`newton`] from the last
+/// equilibrium. Returns the load steps and Newton iterations.
+pub(crate) fn follow<S: StaticSystem>(
+    system: &mut S,
+    state: &mut S::State,
+) -> Result<(u32, u32), LoadSteppingFailure> {
+    let mut trial = state.clone();
+    follow_load(|target| {
+        system.set_load_factor(target);
+        trial.clone_from(state);
+        let outcome = newton(system, &mut trial);
+        if outcome.is_ok() {
+            state.clone_from(&trial);
+        }
+        outcome
+    })
+}
+
+/// Leaves the unstable equilibrium `saddle` of the full load along its
+/// direction of negative curvature, once on each side, and descends on
+/// the potential to a stable equilibrium (module docs); of the two, the
+/// one of lower potential. Returns it with the Newton iterations it took,
+/// or `None`.
+pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
+    system: &mut S,
+    saddle: &S::State,
+) -> Option<(S::State, u32)> {
+    let mut best: Option<(S::State, f64)> = None;
+    let mut iterations = 0;
+    for side in [1.0, -1.0] {
+        if let Some((state, n)) = descend(system, saddle, side) {
+            iterations += n;
+            let potential = system.potential(&state);
+            if best.as_ref().is_none_or(|(_, p)| potential < *p) {
+                best = Some((state, potential));
+            }
+        }
+    }
+    best.map(|(state, _)| (state, iterations))
+}
+
+/// Descent steps before [`leave_for_a_stable_equilibrium`] gives up on a
+/// side.
+const MAX_DESCENT_STEPS: u32 = 2000;
+
+/// Leaves the saddle on the `side` (+1 or -1) of its direction of
+/// negative curvature and descends on the potential: Newton on `K + mu
+/// |diag K|` (Levenberg-Marquardt), plain Newton tried every eighth step
+/// and whenever `K` is definite (module docs).
+fn descend<S: StaticSystem>(
+    system: &mut S,
+    saddle: &S::State,
+    side: f64,
+) -> Option<(S::State, u32)> {
+    let (tol, _) = system.newton_limits();
+    system.set_full_load();
+    let mut state = saddle.clone();
+    let mut trial = saddle.clone();
+    // The shift, relative to each unknown's own diagonal entry.
+    let mut shift: f64 = 1e-4;
+    let mut iterations = 0;
+    for descent in 1..=MAX_DESCENT_STEPS {
+        let (negative, residual) = system.descent_inertia(&state)?;
+        if negative > 0 && residual <= tol {
+            // A saddle: no gradient to follow.
+            leave_along_the_direction(system, &mut state, &mut trial, side)?;
+            continue;
+        }
+        // Every few steps, and as soon as K is definite, try Newton from
+        // here: in the stable equilibrium's basin it gets there at once.
+        if negative == 0 || descent % 8 == 0 {
+            trial.clone_from(&state);
+            if let Ok(n) = newton(system, &mut trial) {
+                iterations += n;
+                if system.negative_eigenvalues(&trial) == 0 {
+                    return Some((trial, iterations));
+                }
+            }
+        }
+        // Newton on K + shift |diag K|: the shift raised tenfold until the
+        // matrix has no negative pivot and the step lowers the potential,
+        // lowered tenfold after each step taken.
+        let start = system.potential(&state);
+        let round_off = system.potential_round_off(&state);
+        system.begin_shifted(&state);
+        loop {
+            if system.shifted_step(&state, shift, &mut trial)?
+                && system.potential(&trial) <= start + round_off
+            {
+                state.clone_from(&trial);
+                shift *= 0.1;
+                iterations += 1;
+                break;
+            }
+            shift *= 10.0;
+            if shift > 1e8 {
+                return None;
+            }
+        }
+    }
+    None
+}
+
+/// Moves `state` along `side` times the direction of negative curvature
+/// to where the potential is lowest on a doubling search from a millionth
+/// of the length (or of a radian) for the largest unknown.
+fn leave_along_the_direction<S: StaticSystem>(
+    system: &mut S,
+    state: &mut S::State,
+    trial: &mut S::State,
+    side: f64,
+) -> Option<()> {
+    let unit = 1e-6 / system.direction_size();
+    if !unit.is_finite() {
+        return None;
+    }
+    let mut best = (system.potential(state), 0.0);
+    let mut t = unit;
+    for _ in 0..40 {
+        system.displace(state, side * t, trial);
+        let p = system.potential(trial);
+        if p >= best.0 {
+            break;
+        }
+        best = (p, side * t);
+        t *= 2.0;
+    }
+    if best.1 == 0.0 {
+        return None;
+    }
+    system.displace(state, best.1, trial);
+    state.clone_from(trial);
+    Some(())
+}
+
 /// Solves the static problem.
 pub fn solve_static(problem: &StaticProblem) -> Result<StaticSolution, StaticError> {
     let n = problem.elements;
@@ -205,14 +440,18 @@ pub fn solve_static(problem: &StaticProblem) -> Result<StaticSolution, StaticErr
     let mut q: Vec<f64> = (0..3 * (n + 1))
         .map(|i| if i % 3 == 0 { (i / 3) as f64 * l } else { 0.0 })
         .collect();
-    let no_load = vec![0.0; q.len()];
-    let full_load = system.f_ext.clone();
-    let (load_steps, mut newton_iterations) = system.follow(&mut q, &no_load, &full_load)?;
+    let (load_steps, mut newton_iterations) =
+        follow(&mut system, &mut q).map_err(|f| StaticError {
+            load_factor: f.load_factor,
+            residual: f.residual,
+            iterations: f.iterations,
+            increment: f.increment,
+        })?;
 
     let mut negative_eigenvalues = system.inertia(&q).negative;
     let mut left_unstable = None;
     if negative_eigenvalues > 0 {
-        if let Some((stable, iterations)) = system.leave_for_a_stable_equilibrium(&q) {
+        if let Some((stable, iterations)) = leave_for_a_stable_equilibrium(&mut system, &q) {
             left_unstable = Some(UnstableEquilibrium {
                 negative_eigenvalues,
                 tip: node_pose(&q, n),
@@ -269,9 +508,10 @@ struct System<'a> {
     r: Vec<f64>,
     /// The load of the current step.
     load: Vec<f64>,
-    trial: Vec<f64>,
     /// A direction of negative curvature after [`Self::inertia`].
     direction: Vec<f64>,
+    /// The step of the descent.
+    step: Vec<f64>,
 }
 
 impl<'a> System<'a> {
@@ -298,71 +538,9 @@ impl<'a> System<'a> {
             jac: BlockTridiagonal::new(n + 1),
             r: vec![0.0; dofs],
             load: vec![0.0; dofs],
-            trial: vec![0.0; dofs],
             direction: vec![0.0; dofs],
+            step: vec![0.0; dofs],
         }
-    }
-
-    /// Follows the equilibrium `q` of the load `from` as the load goes
-    /// linearly to `to` ([`follow_load`]). Returns the load steps and Newton
-    /// iterations.
-    fn follow(
-        &mut self,
-        q: &mut [f64],
-        from: &[f64],
-        to: &[f64],
-    ) -> Result<(u32, u32), StaticError> {
-        follow_load(|target| {
-            for ((f, a), b) in self.load.iter_mut().zip(from).zip(to) {
-                *f = a + target * (b - a);
-            }
-            let mut trial = std::mem::take(&mut self.trial);
-            trial.copy_from_slice(q);
-            let outcome = self.newton(&mut trial);
-            self.trial = trial;
-            if outcome.is_ok() {
-                q.copy_from_slice(&self.trial);
-            }
-            outcome
-        })
-        .map_err(|f| StaticError {
-            load_factor: f.load_factor,
-            residual: f.residual,
-            iterations: f.iterations,
-            increment: f.increment,
-        })
-    }
-
-    /// Newton on `S(q) - load = 0`; returns iterations or (residual,
-    /// iterations).
-    fn newton(&mut self, q: &mut [f64]) -> Result<u32, (f64, u32)> {
-        let tol = self.problem.tolerance;
-        let mut residual = f64::INFINITY;
-        for iteration in 1..=self.problem.max_iterations {
-            residual = self.assemble(q);
-            if !residual.is_finite() {
-                return Err((residual, iteration));
-            }
-            for v in self.r.iter_mut() {
-                *v = -*v;
-            }
-            if self.jac.solve_in_place(1, &mut self.r).is_err() {
-                return Err((f64::NAN, iteration));
-            }
-            let mut inc: f64 = 0.0;
-            for (i, (x, dx)) in q.iter_mut().zip(&self.r).enumerate().skip(3) {
-                *x += dx;
-                let scale = if i % 3 == 2 { 1.0 } else { self.problem.length };
-                inc = inc.max(dx.abs() / scale);
-            }
-            if !inc.is_finite() || inc > 10.0 {
-                return Err((residual, iteration));
-            }
-            if residual <= tol && inc <= tol {
-                return Ok(iteration);
-            }
-        }
-        Err((residual, self.problem.max_iterations))
     }
 
     /// Assembles the tangent `K` into `jac` and `r = S(q) - load`; returns
@@ -427,137 +605,6 @@ impl<'a> System<'a> {
         strain - self.f_ext.iter().zip(q).map(|(f, x)| f * x).sum::<f64>()
     }
 
-    /// Leaves the unstable equilibrium `saddle` of the full load along its
-    /// direction of negative curvature and descends on the potential to a
-    /// stable equilibrium (see the module docs). Returns it with the Newton
-    /// iterations it took, or `None`.
-    fn leave_for_a_stable_equilibrium(&mut self, saddle: &[f64]) -> Option<(Vec<f64>, u32)> {
-        let mut best: Option<(Vec<f64>, f64)> = None;
-        let mut iterations = 0;
-        for side in [1.0, -1.0] {
-            if let Some((q, n)) = self.descend(saddle, side) {
-                iterations += n;
-                let potential = self.potential(&q);
-                if best.as_ref().is_none_or(|(_, p)| potential < *p) {
-                    best = Some((q, potential));
-                }
-            }
-        }
-        best.map(|(q, _)| (q, iterations))
-    }
-
-    /// Leaves the saddle on the `side` (+1 or -1) of its direction of
-    /// negative curvature and descends (see the module docs).
-    fn descend(&mut self, saddle: &[f64], side: f64) -> Option<(Vec<f64>, u32)> {
-        let tol = self.problem.tolerance;
-        self.load.copy_from_slice(&self.f_ext);
-        let mut q = saddle.to_vec();
-        let mut trial = q.clone();
-        let mut step = vec![0.0; q.len()];
-        // The shift, relative to each unknown's own diagonal entry.
-        let mut shift: f64 = 1e-4;
-        let mut iterations = 0;
-        for descent in 1..=Self::MAX_DESCENT_STEPS {
-            let residual = self.assemble(&q);
-            if !residual.is_finite() {
-                return None;
-            }
-            let inertia = self.jac.inertia(1, &mut self.direction).ok()?;
-            if inertia.negative > 0 && residual <= tol {
-                // A saddle: no gradient to follow.
-                self.leave_along_the_direction(&mut q, &mut trial, side)?;
-                continue;
-            }
-            // Every few steps, and as soon as K is definite, try Newton from
-            // here: in the stable equilibrium's basin it gets there at once.
-            if inertia.negative == 0 || descent % 8 == 0 {
-                trial.copy_from_slice(&q);
-                let newton = self.newton(&mut trial);
-                if let Ok(n) = newton {
-                    iterations += n;
-                    if self.inertia(&trial).negative == 0 {
-                        return Some((trial, iterations));
-                    }
-                }
-            }
-            // Newton on K + shift |diag K|: the shift raised tenfold until the
-            // matrix has no negative pivot and the step lowers the potential,
-            // lowered tenfold after each step taken.
-            let start = self.potential(&q);
-            let round_off = 64.0 * f64::EPSILON * self.potential_scale(&q);
-            loop {
-                self.assemble(&q);
-                self.jac.shift_diagonal(1, shift);
-                let definite = self
-                    .jac
-                    .inertia(1, &mut self.direction)
-                    .is_ok_and(|i| i.negative == 0);
-                if definite {
-                    for (s, r) in step.iter_mut().zip(&self.r) {
-                        *s = -r;
-                    }
-                    self.jac.solve_in_place(1, &mut step).ok()?;
-                    for ((x, q0), dq) in trial.iter_mut().zip(&q).zip(&step).skip(3) {
-                        *x = q0 + dq;
-                    }
-                    if self.potential(&trial) <= start + round_off {
-                        q.copy_from_slice(&trial);
-                        shift *= 0.1;
-                        iterations += 1;
-                        break;
-                    }
-                }
-                shift *= 10.0;
-                if shift > 1e8 {
-                    return None;
-                }
-            }
-        }
-        None
-    }
-
-    /// Descent steps before [`Self::leave_for_a_stable_equilibrium`] gives up.
-    const MAX_DESCENT_STEPS: u32 = 2000;
-
-    /// Moves `q` along `side * self.direction` to where the potential is
-    /// lowest on a doubling search from a millionth of the length (or of a
-    /// radian) for the largest unknown.
-    fn leave_along_the_direction(&self, q: &mut [f64], trial: &mut [f64], side: f64) -> Option<()> {
-        let length = self.problem.length;
-        let largest = self
-            .direction
-            .iter()
-            .enumerate()
-            .skip(3)
-            .map(|(i, d)| d.abs() / if i % 3 == 2 { 1.0 } else { length })
-            .fold(0.0, f64::max);
-        let unit = 1e-6 / largest;
-        if !unit.is_finite() {
-            return None;
-        }
-        let start = self.potential(q);
-        let mut best = (start, 0.0);
-        let mut t = unit;
-        for _ in 0..40 {
-            for ((x, d), q0) in trial.iter_mut().zip(&self.direction).zip(q.iter()) {
-                *x = q0 + side * t * d;
-            }
-            let p = self.potential(trial);
-            if p >= best.0 {
-                break;
-            }
-            best = (p, side * t);
-            t *= 2.0;
-        }
-        if best.1 == 0.0 {
-            return None;
-        }
-        for (x, d) in q.iter_mut().zip(&self.direction) {
-            *x += best.1 * d;
-        }
-        Some(())
-    }
-
     /// The size of the potential's terms at `q` (the strain energy plus the
     /// load's work term by term, in absolute value): the scale of its
     /// round-off.
@@ -566,5 +613,100 @@ impl<'a> System<'a> {
         let signed: f64 = work.clone().map(|(f, x)| f * x).sum();
         let absolute: f64 = work.map(|(f, x)| (f * x).abs()).sum();
         self.potential(q) + signed + absolute
+    }
+}
+
+impl StaticSystem for System<'_> {
+    type State = Vec<f64>;
+
+    fn newton_limits(&self) -> (f64, u32) {
+        (self.problem.tolerance, self.problem.max_iterations)
+    }
+
+    fn set_load_factor(&mut self, factor: f64) {
+        for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
+            *f = factor * full;
+        }
+    }
+
+    fn set_full_load(&mut self) {
+        self.load.copy_from_slice(&self.f_ext);
+    }
+
+    fn assemble(&mut self, q: &Vec<f64>) -> f64 {
+        System::assemble(self, q)
+    }
+
+    fn newton_update(&mut self, q: &mut Vec<f64>) -> Option<f64> {
+        for v in self.r.iter_mut() {
+            *v = -*v;
+        }
+        self.jac.solve_in_place(1, &mut self.r).ok()?;
+        let mut inc: f64 = 0.0;
+        for (i, (x, dx)) in q.iter_mut().zip(&self.r).enumerate().skip(3) {
+            *x += dx;
+            let scale = if i % 3 == 2 { 1.0 } else { self.problem.length };
+            inc = inc.max(dx.abs() / scale);
+        }
+        Some(inc)
+    }
+
+    fn descent_inertia(&mut self, q: &Vec<f64>) -> Option<(usize, f64)> {
+        let residual = System::assemble(self, q);
+        if !residual.is_finite() {
+            return None;
+        }
+        let inertia = self.jac.inertia(1, &mut self.direction).ok()?;
+        Some((inertia.negative, residual))
+    }
+
+    fn negative_eigenvalues(&mut self, q: &Vec<f64>) -> usize {
+        self.inertia(q).negative
+    }
+
+    fn potential(&self, q: &Vec<f64>) -> f64 {
+        System::potential(self, q)
+    }
+
+    fn potential_round_off(&self, q: &Vec<f64>) -> f64 {
+        64.0 * f64::EPSILON * self.potential_scale(q)
+    }
+
+    fn begin_shifted(&mut self, _: &Vec<f64>) {}
+
+    fn shifted_step(&mut self, q: &Vec<f64>, shift: f64, trial: &mut Vec<f64>) -> Option<bool> {
+        System::assemble(self, q);
+        self.jac.shift_diagonal(1, shift);
+        let definite = self
+            .jac
+            .inertia(1, &mut self.direction)
+            .is_ok_and(|i| i.negative == 0);
+        if !definite {
+            return Some(false);
+        }
+        for (s, r) in self.step.iter_mut().zip(&self.r) {
+            *s = -r;
+        }
+        self.jac.solve_in_place(1, &mut self.step).ok()?;
+        for ((x, q0), dq) in trial.iter_mut().zip(q).zip(&self.step).skip(3) {
+            *x = q0 + dq;
+        }
+        Some(true)
+    }
+
+    fn direction_size(&self) -> f64 {
+        let length = self.problem.length;
+        self.direction
+            .iter()
+            .enumerate()
+            .skip(3)
+            .map(|(i, d)| d.abs() / if i % 3 == 2 { 1.0 } else { length })
+            .fold(0.0, f64::max)
+    }
+
+    fn displace(&mut self, q: &Vec<f64>, t: f64, trial: &mut Vec<f64>) {
+        for ((x, d), q0) in trial.iter_mut().zip(&self.direction).zip(q) {
+            *x = q0 + t * d;
+        }
     }
 }

@@ -22,8 +22,10 @@
 //!
 //! Under gravity and a dead tip force (no tip moment: then there is no
 //! potential to descend on, and the solution is returned with its count),
-//! an unstable solution is left for a stable one as the planar solve does
-//! (`core::statics`, whose module docs give the reasons): along a
+//! an unstable solution is left for a stable one by the planar solve's own
+//! descent (`core::statics`, whose module docs give the reasons; the load
+//! stepping, Newton and the descent are written once there, over the
+//! unknowns of either model): along a
 //! direction `x` of negative curvature (`x^T H x < 0`: the eigenvector of
 //! the most negative eigenvalue of the pivot blocks of `H`'s block `LDL^T`
 //! factorization carried back through the factor), once on each side, by
@@ -54,7 +56,7 @@ use nalgebra::{Matrix6, SMatrix, Vector6};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
-use crate::core::statics::follow_load;
+use crate::core::statics::{follow, leave_for_a_stable_equilibrium, StaticSystem};
 
 /// Dead loads of a spatial static solve, multiplied together by the load
 /// factor; components in the axes of `boom_base` (x along the guide, y up,
@@ -184,13 +186,13 @@ impl Configuration {
         }
     }
 
-    /// `r += dr`, `R -> exp(dtheta) R` for the nodes `1..`.
-    fn update(&mut self, dx: &[f64]) {
+    /// `r += t dr`, `R -> exp(t dtheta) R` for the nodes `1..`.
+    fn update(&mut self, dx: &[f64], t: f64) {
         for i in 1..self.r.len() {
             for k in 0..3 {
-                self.r[i][k] += dx[6 * i + k];
+                self.r[i][k] += t * dx[6 * i + k];
             }
-            let dtheta = [dx[6 * i + 3], dx[6 * i + 4], dx[6 * i + 5]];
+            let dtheta = [6 * i + 3, 6 * i + 4, 6 * i + 5].map(|j| t * dx[j]);
             self.q[i] = (Quat::exp(&dtheta) * self.q[i]).normalized();
         }
     }
@@ -207,12 +209,18 @@ pub fn solve_spatial_static(
         r: (0..=n).map(|i| [i as f64 * l, 0.0, 0.0]).collect(),
         q: vec![Quat::identity(); n + 1],
     };
-    let (load_steps, mut newton_iterations) = system.follow(&mut config)?;
+    let (load_steps, mut newton_iterations) =
+        follow(&mut system, &mut config).map_err(|f| SpatialStaticError {
+            load_factor: f.load_factor,
+            residual: f.residual,
+            iterations: f.iterations,
+            increment: f.increment,
+        })?;
     let mut negative_eigenvalues = system.inertia(&config).0;
     let mut left_unstable = None;
     let conservative = problem.load.tip_moment == [0.0; 3];
     if negative_eigenvalues > 0 && conservative {
-        if let Some((stable, iterations)) = system.leave_for_a_stable_equilibrium(&config) {
+        if let Some((stable, iterations)) = leave_for_a_stable_equilibrium(&mut system, &config) {
             left_unstable = Some(SpatialUnstableEquilibrium {
                 negative_eigenvalues,
                 tip: pose(&config, n),
@@ -268,8 +276,8 @@ struct System<'a> {
     direction: Vec<f64>,
     /// The residual `S - load`, then Newton's increment.
     r: Vec<f64>,
-    /// The configuration of a load step's Newton iterations.
-    trial: Configuration,
+    /// The step of the descent.
+    step: Vec<f64>,
 }
 
 impl<'a> System<'a> {
@@ -299,68 +307,8 @@ impl<'a> System<'a> {
             hessian: SymmetricBlocks::new(n + 1),
             direction: vec![0.0; dofs],
             r: vec![0.0; dofs],
-            trial: Configuration {
-                r: vec![[0.0; 3]; n + 1],
-                q: vec![Quat::identity(); n + 1],
-            },
+            step: vec![0.0; dofs],
         }
-    }
-
-    /// Follows the equilibrium from no load to the full load, each load
-    /// step from the previous equilibrium (the planar solve's
-    /// [`follow_load`]). Returns the load steps and Newton iterations.
-    fn follow(&mut self, config: &mut Configuration) -> Result<(u32, u32), SpatialStaticError> {
-        follow_load(|target| {
-            for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
-                *f = target * full;
-            }
-            let mut trial = std::mem::take(&mut self.trial);
-            trial.clone_from(config);
-            let outcome = self.newton(&mut trial);
-            self.trial = trial;
-            if outcome.is_ok() {
-                config.clone_from(&self.trial);
-            }
-            outcome
-        })
-        .map_err(|f| SpatialStaticError {
-            load_factor: f.load_factor,
-            residual: f.residual,
-            iterations: f.iterations,
-            increment: f.increment,
-        })
-    }
-
-    /// Newton on `S(config) - load = 0`; returns iterations or (residual,
-    /// iterations).
-    fn newton(&mut self, config: &mut Configuration) -> Result<u32, (f64, u32)> {
-        let tol = self.problem.tolerance;
-        let mut residual = f64::INFINITY;
-        for iteration in 1..=self.problem.max_iterations {
-            residual = self.assemble(config);
-            if !residual.is_finite() {
-                return Err((residual, iteration));
-            }
-            for v in self.r.iter_mut() {
-                *v = -*v;
-            }
-            if self.jac.solve_in_place(1, &mut self.r).is_err() {
-                return Err((f64::NAN, iteration));
-            }
-            let mut inc: f64 = 0.0;
-            for (i, dx) in self.r.iter().enumerate().skip(6) {
-                let scale = if i % 6 >= 3 { 1.0 } else { self.problem.length };
-                inc = inc.max(dx.abs() / scale);
-            }
-            if !inc.is_finite() || inc > 10.0 {
-                return Err((residual, iteration));
-            }
-            config.update(&self.r);
-            if residual <= tol && inc <= tol {
-                return Ok(iteration);
-            }
-        }
-        Err((residual, self.problem.max_iterations))
     }
 
     /// Assembles the tangent into `jac` and `r = S - load`; returns the
@@ -439,134 +387,96 @@ impl System<'_> {
         }
         (signed, absolute)
     }
+}
 
-    /// Leaves the unstable equilibrium `saddle` of the full load along its
-    /// direction of negative curvature, once on each side, and descends on
-    /// the potential to a stable equilibrium (module docs); of the two, the
-    /// one of lower potential. Returns it with the Newton iterations it
-    /// took, or `None`.
-    fn leave_for_a_stable_equilibrium(
+impl StaticSystem for System<'_> {
+    type State = Configuration;
+
+    fn newton_limits(&self) -> (f64, u32) {
+        (self.problem.tolerance, self.problem.max_iterations)
+    }
+
+    fn set_load_factor(&mut self, factor: f64) {
+        for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
+            *f = factor * full;
+        }
+    }
+
+    fn set_full_load(&mut self) {
+        self.load.copy_from_slice(&self.f_ext);
+    }
+
+    fn assemble(&mut self, config: &Configuration) -> f64 {
+        System::assemble(self, config)
+    }
+
+    fn newton_update(&mut self, config: &mut Configuration) -> Option<f64> {
+        for v in self.r.iter_mut() {
+            *v = -*v;
+        }
+        self.jac.solve_in_place(1, &mut self.r).ok()?;
+        let mut inc: f64 = 0.0;
+        for (i, dx) in self.r.iter().enumerate().skip(6) {
+            let scale = if i % 6 >= 3 { 1.0 } else { self.problem.length };
+            inc = inc.max(dx.abs() / scale);
+        }
+        config.update(&self.r, 1.0);
+        Some(inc)
+    }
+
+    fn descent_inertia(&mut self, config: &Configuration) -> Option<(usize, f64)> {
+        let (negative, residual) = self.inertia(config);
+        residual.is_finite().then_some((negative, residual))
+    }
+
+    fn negative_eigenvalues(&mut self, config: &Configuration) -> usize {
+        self.inertia(config).0
+    }
+
+    fn potential(&self, config: &Configuration) -> f64 {
+        System::potential(self, config)
+    }
+
+    fn potential_round_off(&self, config: &Configuration) -> f64 {
+        64.0 * f64::EPSILON * (self.strain_energy(config) + self.load_work(config).1)
+    }
+
+    /// `H` and the gradient at `config` (a Newton trial overwrote them).
+    fn begin_shifted(&mut self, config: &Configuration) {
+        self.inertia(config);
+    }
+
+    fn shifted_step(
         &mut self,
-        saddle: &Configuration,
-    ) -> Option<(Configuration, u32)> {
-        let mut best: Option<(Configuration, f64)> = None;
-        let mut iterations = 0;
-        for side in [1.0, -1.0] {
-            if let Some((config, n)) = self.descend(saddle, side) {
-                iterations += n;
-                let potential = self.potential(&config);
-                if best.as_ref().is_none_or(|(_, p)| potential < *p) {
-                    best = Some((config, potential));
-                }
-            }
+        config: &Configuration,
+        shift: f64,
+        trial: &mut Configuration,
+    ) -> Option<bool> {
+        for (s, r) in self.step.iter_mut().zip(&self.r) {
+            *s = -r;
         }
-        best.map(|(config, _)| (config, iterations))
+        if self.hessian.factor(shift, &mut self.direction) != Some(0) {
+            return Some(false);
+        }
+        self.hessian.solve_in_place(&mut self.step);
+        trial.clone_from(config);
+        trial.update(&self.step, 1.0);
+        Some(true)
     }
 
-    /// Descent steps before [`Self::leave_for_a_stable_equilibrium`] gives up.
-    const MAX_DESCENT_STEPS: u32 = 2000;
-
-    /// Leaves the saddle on the `side` (+1 or -1) of its direction of
-    /// negative curvature and descends on the potential: Newton on `H + mu
-    /// |diag H|` (Levenberg-Marquardt), plain Newton tried every eighth step
-    /// and whenever `H` is definite, as the planar solve does.
-    fn descend(&mut self, saddle: &Configuration, side: f64) -> Option<(Configuration, u32)> {
-        let tol = self.problem.tolerance;
-        let mut config = saddle.clone();
-        let mut trial = saddle.clone();
-        let mut step = vec![0.0; self.r.len()];
-        let mut shift: f64 = 1e-4;
-        let mut iterations = 0;
-        for descent in 1..=Self::MAX_DESCENT_STEPS {
-            let (negative, residual) = self.inertia(&config);
-            if !residual.is_finite() {
-                return None;
-            }
-            if negative > 0 && residual <= tol {
-                // A saddle: no gradient to follow.
-                self.leave_along_the_direction(&mut config, side)?;
-                continue;
-            }
-            if negative == 0 || descent % 8 == 0 {
-                trial.clone_from(&config);
-                if let Ok(n) = self.newton(&mut trial) {
-                    iterations += n;
-                    if self.inertia(&trial).0 == 0 {
-                        return Some((trial, iterations));
-                    }
-                }
-            }
-            let start = self.potential(&config);
-            let round_off =
-                64.0 * f64::EPSILON * (self.strain_energy(&config) + self.load_work(&config).1);
-            // `H` and the gradient at `config` (Newton's trial overwrote them).
-            self.inertia(&config);
-            loop {
-                for (s, r) in step.iter_mut().zip(&self.r) {
-                    *s = -r;
-                }
-                let definite = self.hessian.factor(shift, &mut self.direction) == Some(0);
-                if definite {
-                    self.hessian.solve_in_place(&mut step);
-                    trial.clone_from(&config);
-                    trial.update(&step);
-                    if self.potential(&trial) <= start + round_off {
-                        config.clone_from(&trial);
-                        shift *= 0.1;
-                        iterations += 1;
-                        break;
-                    }
-                }
-                shift *= 10.0;
-                if shift > 1e8 {
-                    return None;
-                }
-            }
-        }
-        None
-    }
-
-    /// Moves `config` along `side * self.direction` to where the potential
-    /// is lowest on a doubling search from a millionth of the length (or of
-    /// a radian) for the largest unknown.
-    fn leave_along_the_direction(&self, config: &mut Configuration, side: f64) -> Option<()> {
+    fn direction_size(&self) -> f64 {
         let length = self.problem.length;
-        let largest = self
-            .direction
+        self.direction
             .iter()
             .enumerate()
             .skip(6)
             .map(|(i, d)| d.abs() / if i % 6 >= 3 { 1.0 } else { length })
-            .fold(0.0, f64::max);
-        let unit = 1e-6 / largest;
-        if !unit.is_finite() {
-            return None;
-        }
-        let mut best = (self.potential(config), 0.0);
-        let mut trial = config.clone();
-        let mut dx = self.direction.clone();
-        let mut t = unit;
-        for _ in 0..40 {
-            for (x, d) in dx.iter_mut().zip(&self.direction) {
-                *x = side * t * d;
-            }
-            trial.clone_from(config);
-            trial.update(&dx);
-            let p = self.potential(&trial);
-            if p >= best.0 {
-                break;
-            }
-            best = (p, side * t);
-            t *= 2.0;
-        }
-        if best.1 == 0.0 {
-            return None;
-        }
-        for (x, d) in dx.iter_mut().zip(&self.direction) {
-            *x = best.1 * d;
-        }
-        config.update(&dx);
-        Some(())
+            .fold(0.0, f64::max)
+    }
+
+    fn displace(&mut self, config: &Configuration, t: f64, trial: &mut Configuration) {
+        trial.clone_from(config);
+        trial.update(&self.direction, t);
     }
 }
 
