@@ -255,7 +255,9 @@ impl BaseParams {
         *self == Self::default()
     }
 
-    fn validate(&self) -> Result<(), ParamError> {
+    /// Checks the base's values against each other; the first offending
+    /// key is named (both models' rule).
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         let radius = self.hub_radius;
         require(
             radius.is_finite() && radius >= 0.0,

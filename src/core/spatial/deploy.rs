@@ -2029,6 +2029,9 @@ fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
             "three finite numbers [m/s^2]",
         );
     }
+    // The hub's radius, rate limits and mode: the planar model's rules and
+    // messages.
+    p.base.validate()?;
     if let Some(t) = &p.tip {
         let all = std::iter::once(t.mass).chain(t.inertia);
         if !all.into_iter().all(|x| x.is_finite() && x >= 0.0) {

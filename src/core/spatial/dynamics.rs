@@ -366,6 +366,10 @@ pub enum SpatialDynamicsError {
         value: String,
         accepted: &'static str,
     },
+    /// A value the planar model's validation refuses too (the `[base]`),
+    /// with its message naming the key.
+    #[error("spatial rod: {0}")]
+    Parameter(#[from] crate::core::params::ParamError),
     #[error(
         "spatial rod: Newton-Raphson did not converge at t = {time:.6} s: scaled residual \
          {residual:.3e} after {iterations} iterations with the sub-step cut to {sub_step:.3e} s \

@@ -314,6 +314,7 @@ fn invalid(e: SpatialDynamicsError) -> ParamError {
             value,
             accepted: accepted.into(),
         },
+        SpatialDynamicsError::Parameter(e) => e,
         other => ParamError {
             key: "solver.model",
             value: "\"spatial\"".into(),
