@@ -835,3 +835,95 @@ fn stem_boom_example_droops_as_the_linear_cantilever_and_twists_as_an_open_secti
         assert!(ratio < 1.0 / 50.0, "GJ / EI = {ratio}");
     }
 }
+
+/// `boomsim static --json` of the default strip stood upright at `length`
+/// [m] (gravity along -x) with an imperfection of 1e-4 g along -y (in the
+/// plane), in the planar model and, with [`SPATIAL_KEYS`], in the spatial
+/// one.
+fn upright_default_strip(length: f64, spatial: bool) -> serde_json::Value {
+    let max_length = format!("deployment.max_length={length}");
+    let mut sets = vec![max_length.as_str()];
+    if spatial {
+        sets.extend(SPATIAL_KEYS);
+        sets.push("environment.gravity=[-9.80665, -9.80665e-4, 0.0]");
+    } else {
+        sets.push("environment.gravity=[-9.80665, -9.80665e-4]");
+    }
+    static_json(&sets)
+}
+
+/// Greenhill's length of the default strip in its plane: `q L^3 / EI_z =
+/// 7.837` with `q = rhoA g` (`beam.bending_stiffness = 3.3333`,
+/// `beam.mass_per_length = 0.3925` of `config/default.toml`), 1.893 m;
+/// out of the plane (`EI_y = 4.0` of [`SPATIAL_KEYS`]) 2.012 m.
+fn default_strip_greenhill_length(bending_stiffness: f64) -> f64 {
+    (7.837 * bending_stiffness / (0.3925 * 9.80665)).cbrt()
+}
+
+/// Issue 21's own example in the spatial model: the default strip stood
+/// upright at 2.5 m, beyond Greenhill's length in both planes (the
+/// straight solution has two negative eigenvalues), with the imperfection
+/// in the plane. The spatial solve used to return the straight strip
+/// UNSTABLE with a warning (its descent was cut at 2,000 steps; it needs
+/// about 2,600 on each side, `core::spatial::statics` docs); now it
+/// leaves it for the stable buckled shape, and that shape is the planar
+/// model's stable buckled shape of the same strip, the oracle: node by
+/// node to 1e-12 (the spatial element in the plane is the planar one,
+/// both at their Newton tolerance, as in the in-plane test above), out of
+/// the plane exactly nothing but round-off.
+#[test]
+fn upright_default_strip_in_the_spatial_model_is_the_planar_stable_buckled_shape() {
+    assert!(default_strip_greenhill_length(3.3333) < 2.5);
+    assert!(default_strip_greenhill_length(4.0) < 2.5);
+    let planar = upright_default_strip(2.5, false);
+    let spatial = upright_default_strip(2.5, true);
+    for json in [&planar, &spatial] {
+        assert_eq!(json["stable"], serde_json::json!(true), "{json}");
+        assert_eq!(json["negative_eigenvalues"], serde_json::json!(0));
+    }
+    assert_eq!(
+        spatial["left_unstable"]["negative_eigenvalues"].as_u64(),
+        Some(2),
+        "unstable in both planes: {spatial}"
+    );
+    let (pn, sn) = (
+        planar["nodes"].as_array().unwrap(),
+        spatial["nodes"].as_array().unwrap(),
+    );
+    assert_eq!(pn.len(), sn.len());
+    for (p, s) in pn.iter().zip(sn) {
+        for key in ["x", "y", "theta", "z", "qx", "qy"] {
+            let (a, b) = (p[key].as_f64().unwrap(), s[key].as_f64().unwrap());
+            assert!((a - b).abs() < 1e-12, "{key}: planar {a}, spatial {b}");
+        }
+    }
+    let tip = &spatial["tip"];
+    let (x, y) = (tip["x"].as_f64().unwrap(), tip["y"].as_f64().unwrap());
+    let distance_from_straight = (x - 2.5).hypot(y) / 2.5;
+    assert!(
+        (0.8..=1.6).contains(&distance_from_straight) && y < 0.0,
+        "bent over with the imperfection: tip ({x}, {y})"
+    );
+}
+
+/// The same strip below Greenhill's length in both planes (1.8 m: 0.95
+/// of the in-plane one, `q L^3 / EI_z = 6.7`) stands: stable where the
+/// load stepping ends, nothing left, the tip within 1 % of L of the
+/// straight line (the imperfection's linear response, amplified by `1 /
+/// (1 - 6.7 / 7.837)` of about 7, is 1e-3 m), as in the planar model.
+#[test]
+fn upright_default_strip_below_greenhills_length_stands_in_the_spatial_model() {
+    let length = 1.8;
+    assert!(length < default_strip_greenhill_length(3.3333));
+    for spatial in [false, true] {
+        let json = upright_default_strip(length, spatial);
+        assert_eq!(json["stable"], serde_json::json!(true), "{json}");
+        assert_eq!(json["left_unstable"], serde_json::Value::Null, "{json}");
+        let tip = &json["tip"];
+        let (x, y) = (tip["x"].as_f64().unwrap(), tip["y"].as_f64().unwrap());
+        assert!(
+            (x - length).hypot(y) < 0.01 * length && y < 0.0,
+            "spatial {spatial}: tip ({x}, {y})"
+        );
+    }
+}

@@ -339,8 +339,11 @@ pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
 }
 
 /// Descent steps before [`leave_for_a_stable_equilibrium`] gives up on a
-/// side.
-const MAX_DESCENT_STEPS: u32 = 2000;
+/// side. The planar upright default strip (2.3 times Greenhill's load)
+/// needs 540 and 630, the spatial one (unstable in both planes) about
+/// 2,600 on each side (module docs of `core::spatial::statics`); 2,000 was
+/// too few for it.
+const MAX_DESCENT_STEPS: u32 = 8000;
 
 /// Leaves the saddle on the `side` (+1 or -1) of its direction of
 /// negative curvature and descends on the potential: Newton on `K + mu

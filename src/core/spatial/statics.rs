@@ -37,12 +37,22 @@
 //! solution says which unstable one it left
 //! ([`SpatialStaticSolution::left_unstable`]). Checked against Greenhill's
 //! self-weight column and Prandtl's lateral-torsional buckling of a strip
-//! on edge (`tests/spatial_statics.rs`). Not yet reached: the default
-//! strip of issue 21 stood upright at 2.5 m (2.3 times its critical load
-//! in `q L^3`, `EA L^2 / EI` of 2e7): the descent finds points with no
-//! negative eigenvalue, but Newton from them leaves (increments above 10)
-//! within 2 or 3 iterations and the 2,000 descent steps run out on both
-//! sides; the solution is then returned unstable, with its count.
+//! on edge (`tests/spatial_statics.rs`).
+//!
+//! The default strip of issue 21 stood upright at 2.5 m (`EA L^2 / EI` of
+//! 2e7) is past its critical load in both planes (2.3 times `q L^3 / EI_z
+//! = 7.837` in the plane, 1.9 times out of it): the straight solution has
+//! two negative eigenvalues, and the descent needs about 2,600 steps on
+//! each side where the planar one needs 540 and 630 (measured). The
+//! second unstable mode keeps the shift of the descent ten times the
+//! planar one (1e-6 to 1e-7 against 1e-7 to 1e-8), and the Newton tries
+//! on the way leave: from points a little out of the plane (1e-4 to 1e-3
+//! in `z` and the rotations about x and y), their first increments out of
+//! the plane are 10 to 5,000 where those in the plane are 0.04 to 0.3 (the
+//! out-of-plane tangent is near singular there). The descent was cut at
+//! 2,000 steps and returned the straight strip unstable; with the longer
+//! cut of `core::statics` both sides end on the in-plane buckled shape,
+//! the planar model's to round-off (`tests/spatial_statics.rs`).
 
 //! Newton from the previous load step's equilibrium is a total-position
 //! Newton: its first increment is the linear solution, which stretches the
