@@ -35,7 +35,7 @@ mod counting_alloc;
 use counting_alloc::allocations;
 
 use boomsim::core::{Phase, Simulation};
-use boomsim::wire::{sim_time_nanos, PublishedStep, StepMessages, TopicNames, TOPICS};
+use boomsim::wire::{sim_time_nanos, PublishedStep, StepMessages, Topic, TopicNames};
 
 /// Steps `sim` once and returns the allocations the step made and its phase
 /// after the step.
@@ -202,7 +202,8 @@ fn turning_and_free_hubs_allocate_nothing() {
 
 /// A bare mcap writer given what `Recorder::new` and `add_topics` write
 /// (header, run metadata, a schema per type and a channel per row of the
-/// topic table, in table order), for the oracle of the recorder.
+/// topic table registered up front, in table order), for the oracle of the
+/// recorder.
 fn bare_mcap(chunk_size: u64) -> (mcap::Writer<std::io::Cursor<Vec<u8>>>, Vec<u16>) {
     use boomsim::record::{run_keys, solver_version, RecordEvery, RUN_METADATA};
     let mut w = mcap::WriteOptions::new()
@@ -229,7 +230,7 @@ fn bare_mcap(chunk_size: u64) -> (mcap::Writer<std::io::Cursor<Vec<u8>>>, Vec<u1
     .unwrap();
     let mut schemas = std::collections::HashMap::new();
     let mut channels = Vec::new();
-    for spec in &TOPICS {
+    for spec in Topic::registered_up_front().map(Topic::spec) {
         let schema = *schemas.entry(spec.type_name).or_insert_with(|| {
             let text = boomsim::wire::schema::ros2msg_schema(spec.type_name).unwrap();
             w.add_schema(spec.type_name, "ros2msg", text.as_bytes())

@@ -213,7 +213,10 @@ fn subscribed_client_with_topics(
                 .enumerate()
                 .map(|(i, c)| serde_json::json!({"id": i, "channelId": c["id"]}))
                 .collect();
-            assert_eq!(subs.len(), boomsim::wire::TOPICS.len());
+            assert_eq!(
+                subs.len(),
+                boomsim::wire::Topic::registered_up_front().count()
+            );
             ws.send(tungstenite::Message::text(
                 serde_json::json!({"op": "subscribe", "subscriptions": subs}).to_string(),
             ))

@@ -3,7 +3,9 @@
 //!
 //! # What it serves
 //!
-//! One channel per row of the topic table ([`crate::wire::topics::TOPICS`]),
+//! One channel per row of the topic table ([`crate::wire::topics::TOPICS`])
+//! registered up front (all but the `~/deploy_to` goals and cancels, which
+//! a recording registers on first write and the live view never writes),
 //! under the run's topic names, with the schema and encodings the recorder
 //! writes: schema name `pkg/msg/Type`, schema encoding `ros2msg` (the text
 //! of [`crate::wire::schema::ros2msg_schema`]), message encoding `cdr`, and
@@ -100,7 +102,7 @@ use foxglove::websocket::{Capability, Parameter, ParameterHandler};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
 use crate::run::{Command, CommandTarget};
-use crate::wire::topics::{Topic, TopicNames, TOPICS};
+use crate::wire::topics::{Topic, TopicNames};
 use crate::wire::{self, convert, StepEncoding, WireError};
 
 pub use gate::{
@@ -180,8 +182,8 @@ pub struct LiveServer {
     /// server (see [`gate`]).
     gate: Option<gate::Gate>,
     addr: SocketAddr,
-    /// The channel of each topic, by table row.
-    channels: [Arc<RawChannel>; Topic::COUNT],
+    /// The channel of each topic registered up front, by table row.
+    channels: [Option<Arc<RawChannel>>; Topic::COUNT],
     inbox: Arc<Inbox>,
     buf: Vec<u8>,
     /// `/tf_static` as last sent (log time [ns], bytes), latched.
@@ -196,8 +198,8 @@ impl LiveServer {
     /// Binds `options.addr` and advertises the channels of the table.
     pub fn start(options: &LiveOptions) -> Result<LiveServer, LiveError> {
         let context = Context::new();
-        let mut channels = Vec::with_capacity(Topic::COUNT);
-        for spec in &TOPICS {
+        let mut channels = [const { None }; Topic::COUNT];
+        for spec in Topic::registered_up_front().map(Topic::spec) {
             let topic = options.names.name(spec.topic).to_string();
             let fail = |reason: String| LiveError::Channel {
                 topic: topic.clone(),
@@ -218,11 +220,8 @@ impl LiveServer {
                 .add_metadata("topic_type_hash", &hash)
                 .build_raw()
                 .map_err(|e| fail(e.to_string()))?;
-            channels.push(channel);
+            channels[spec.topic.index()] = Some(channel);
         }
-        let channels: [Arc<RawChannel>; Topic::COUNT] = channels
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("one channel per row"));
         let inbox = Arc::new(Inbox::new(&options.names, options.accept_commands));
         let parameters = Arc::new(ReadOnlyParameters::new(
             options
@@ -314,7 +313,9 @@ impl LiveServer {
 
     /// Sends `bytes` on `topic`'s channel if a client subscribes to it.
     fn send(&self, topic: Topic, log_time: u64, bytes: &[u8]) {
-        let channel = &self.channels[topic.index()];
+        let Some(channel) = &self.channels[topic.index()] else {
+            return;
+        };
         if channel.has_sinks() {
             channel.log_with_meta(
                 bytes,
@@ -362,12 +363,14 @@ impl LiveServer {
         let Some((log_time, bytes)) = self.latched.as_ref() else {
             return;
         };
-        self.channels[Topic::TfStatic.index()].log_with_meta(
-            bytes,
-            PartialMetadata {
-                log_time: Some(*log_time),
-            },
-        );
+        if let Some(channel) = &self.channels[Topic::TfStatic.index()] {
+            channel.log_with_meta(
+                bytes,
+                PartialMetadata {
+                    log_time: Some(*log_time),
+                },
+            );
+        }
     }
 
     /// Sends a command as the recording holds it (handed to the core at
@@ -377,7 +380,10 @@ impl LiveServer {
             CommandTarget::DeploySpeed => Topic::DeploySpeed,
             CommandTarget::HubRate => Topic::BaseRate,
         };
-        if self.channels[topic.index()].has_sinks() {
+        if self.channels[topic.index()]
+            .as_ref()
+            .is_some_and(|c| c.has_sinks())
+        {
             wire::encode_into(&convert::float64_command(command.value()), &mut self.buf)?;
             self.send(topic, log_time, &self.buf);
         }

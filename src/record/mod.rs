@@ -65,6 +65,12 @@ pub mod topic_names {
     pub const MARKERS: &str = Topic::Markers.default_name();
     /// `diagnostic_msgs/msg/DiagnosticArray` (the node's recordings only).
     pub const DIAGNOSTICS: &str = Topic::Diagnostics.default_name();
+    /// `boomsim_msgs/msg/LengthGoal`: `~/deploy_to` goals handed to the
+    /// core (only if a goal was taken).
+    pub const LENGTH_GOAL: &str = Topic::LengthGoal.default_name();
+    /// `boomsim_msgs/msg/GoalCancel`: `~/deploy_to` cancels that braked a
+    /// goal (only if one did).
+    pub const GOAL_CANCEL: &str = Topic::GoalCancel.default_name();
 }
 
 /// Name of the metadata record describing the run.
@@ -266,7 +272,8 @@ struct Channel {
     sequence: u32,
 }
 
-/// A registered channel of a topic outside the table (goals, cancels).
+/// A registered channel of a topic outside the table (a file written by
+/// hand, by a test or a tool, on topics of its own).
 struct OtherChannel {
     channel: Channel,
     type_name: String,
@@ -287,10 +294,12 @@ pub struct RecordSummary {
 /// ([`crate::run::CrashSafeRecorder`]).
 ///
 /// A topic of the table ([`Topic`]) has its channel by row: registered on
-/// first use (or up front, [`Recorder::add_topics`]) under the recorder's
-/// [`TopicNames`], then written to by its id (mcap's
+/// first use (or up front, [`Recorder::add_topics`], but the rows
+/// registered on first write: the `~/deploy_to` goals and cancels) under
+/// the recorder's [`TopicNames`], then written to by its id (mcap's
 /// `write_to_known_channel`), with no name formatted or looked up per
-/// message. Other topics (the goals beside the commands) are found by name.
+/// message. Topics outside the table ([`Recorder::write`] on a name of its
+/// own) are found by name.
 pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     writer: mcap::Writer<W>,
     file: String,
@@ -426,13 +435,15 @@ impl<W: Write + Seek> Recorder<W> {
         })
     }
 
-    /// Registers every topic of the table under `names`, with the table's
-    /// QoS, in table order (the node registers its remapped names up
-    /// front). Call it before writing: a table topic already registered
-    /// keeps its channel.
+    /// Takes `names` for the table's topics and registers those of them
+    /// registered up front ([`table::Registration::UpFront`]: all but the goals
+    /// and cancels, which come on first write) with the table's QoS, in
+    /// table order (the node registers its remapped names up front). Call
+    /// it before writing: a table topic already registered keeps its
+    /// channel.
     pub fn add_topics(&mut self, names: &TopicNames) -> Result<(), RecordError> {
         self.names = names.clone();
-        for topic in Topic::ALL {
+        for topic in Topic::registered_up_front() {
             self.table_channel(topic)?;
         }
         Ok(())
@@ -683,39 +694,28 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Records a `~/deploy_to` goal handed to the core at simulated time
-    /// `time` [s] (before the commands of that boundary), on the topic
-    /// beside the speed command's ([`table::length_goal_topic`]).
+    /// `time` [s] (before the commands of that boundary) on
+    /// [`Topic::LengthGoal`] (beside the speed command topic), registered
+    /// with the first goal.
     pub fn write_length_goal(
         &mut self,
         time: f64,
         goal: &crate::wire::LengthGoal,
     ) -> Result<(), RecordError> {
-        self.write_beside_speed(table::length_goal_topic, time, goal)
+        self.write_topic(Topic::LengthGoal, sim_time_nanos(time), goal)
     }
 
     /// Records a `~/deploy_to` cancel that braked the running goal, at
     /// the simulated time `time` [s] of the boundary where its brake (a 0
     /// m/s command, recorded with [`Recorder::write_command`]) was handed
-    /// over, on [`table::goal_cancel_topic`]; the core is handed nothing
-    /// more than that command.
+    /// over, on [`Topic::GoalCancel`] (beside the goals), registered with
+    /// the first cancel; the core is handed nothing more than that command.
     pub fn write_goal_cancel(
         &mut self,
         time: f64,
         cancel: &crate::wire::GoalCancel,
     ) -> Result<(), RecordError> {
-        self.write_beside_speed(table::goal_cancel_topic, time, cancel)
-    }
-
-    /// Writes `msg` at simulated time `time` [s] on the topic `beside`
-    /// names after the run's speed command topic.
-    fn write_beside_speed<T: RosMessage>(
-        &mut self,
-        beside: fn(&str) -> String,
-        time: f64,
-        msg: &T,
-    ) -> Result<(), RecordError> {
-        let topic = beside(&self.names[Topic::DeploySpeed]);
-        self.write(&topic, sim_time_nanos(time), msg)
+        self.write_topic(Topic::GoalCancel, sim_time_nanos(time), cancel)
     }
 
     fn write_command_on(&mut self, topic: Topic, time: f64, value: f64) -> Result<(), RecordError> {
@@ -790,6 +790,82 @@ mod tests {
         ] {
             assert!(bad.parse::<RecordEvery>().is_err(), "{bad}");
         }
+    }
+
+    /// The channels of a finished in-memory recording, in id order, as the
+    /// mcap crate's own reader lists them: (topic, schema name).
+    fn channels_of(file: &[u8]) -> Vec<(String, String)> {
+        let summary = mcap::Summary::read(file).unwrap().expect("a summary");
+        let mut channels: Vec<_> = summary.channels.values().collect();
+        channels.sort_by_key(|c| c.id);
+        channels
+            .iter()
+            .map(|c| {
+                let schema = c.schema.as_ref().expect("a schema");
+                (c.topic.clone(), schema.name.clone())
+            })
+            .collect()
+    }
+
+    /// A node's recording (remapped names registered up front), with
+    /// `goals` goals each followed by a cancel.
+    fn node_recording(goals: usize) -> Vec<(String, String)> {
+        let mut rec = Recorder::new(
+            std::io::Cursor::new(Vec::new()),
+            "in memory".into(),
+            &RecordOptions::default(),
+            &RunMetadata::default(),
+        )
+        .unwrap();
+        let names = TopicNames::from_table(|spec| match spec.topic {
+            Topic::DeploySpeed => "/sat1/cmd".to_owned(),
+            _ => format!("/sat1{}", spec.name),
+        });
+        rec.add_topics(&names).unwrap();
+        rec.write_command(0.1, 0.05).unwrap();
+        for k in 0..goals {
+            let goal = crate::wire::LengthGoal {
+                target_length: 0.3 + 0.1 * k as f64,
+                max_speed: 0.0,
+            };
+            rec.write_length_goal(0.2 + k as f64, &goal).unwrap();
+            let cancel = crate::wire::GoalCancel {
+                target_length: goal.target_length,
+                max_speed: goal.max_speed,
+            };
+            rec.write_goal_cancel(0.3 + k as f64, &cancel).unwrap();
+        }
+        let (_, file) = rec.finish_into_inner().unwrap();
+        channels_of(file.get_ref())
+    }
+
+    /// The goal and cancel topics are rows registered on first write: a
+    /// recording without a goal has neither; with goals they come after
+    /// every topic registered up front, beside the (remapped) speed topic,
+    /// once each however many goals were written.
+    #[test]
+    fn goal_topics_are_registered_on_first_write_beside_the_speed_topic() {
+        let up_front: Vec<(String, String)> = Topic::registered_up_front()
+            .map(|t| {
+                let name = match t {
+                    Topic::DeploySpeed => "/sat1/cmd".to_owned(),
+                    _ => format!("/sat1{}", t.spec().name),
+                };
+                (name, t.spec().type_name.to_owned())
+            })
+            .collect();
+        assert_eq!(node_recording(0), up_front);
+        let mut with_goals = up_front;
+        with_goals.push((
+            "/sat1/length_goal".into(),
+            "boomsim_msgs/msg/LengthGoal".into(),
+        ));
+        with_goals.push((
+            "/sat1/length_goal_cancel".into(),
+            "boomsim_msgs/msg/GoalCancel".into(),
+        ));
+        assert_eq!(node_recording(1), with_goals);
+        assert_eq!(node_recording(3), with_goals);
     }
 
     #[test]

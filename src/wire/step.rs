@@ -120,10 +120,13 @@ impl StepMessages {
             Topic::JointStates => encode_into(&self.joint_states, out)?,
             Topic::Markers => encode_into(&self.markers, out)?,
             // Not a step's: the static frames are sent once, diagnostics
-            // once a second by the node, commands come in.
-            Topic::TfStatic | Topic::Diagnostics | Topic::DeploySpeed | Topic::BaseRate => {
-                return Ok(false)
-            }
+            // once a second by the node, commands and goals come in.
+            Topic::TfStatic
+            | Topic::Diagnostics
+            | Topic::DeploySpeed
+            | Topic::BaseRate
+            | Topic::LengthGoal
+            | Topic::GoalCancel => return Ok(false),
         }
         Ok(true)
     }
