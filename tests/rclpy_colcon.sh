@@ -18,7 +18,9 @@
 #                      builder's /opt/python/cp311-cp311 include folders
 #                      (rewritten to this Python's and this numpy's), and
 #                      AMENT_PREFIX_PATH must name the venv (set for colcon);
-#   rclpy-colcon-ws    the colcon build and install of msg/.
+#   rclpy-colcon-ws    the colcon build and install of msg/, and its log, which
+#                      must not hold CMake's deprecation warning (a
+#                      cmake_minimum_required below 3.10 draws it on CMake 4).
 # Then, inside ONE private network namespace that has only `lo`, starts the
 # node (recording) and the rclpy peer; after the node stopped, compares the
 # recording's type hashes with rosidl's. No DDS packet can leave the machine.
@@ -107,6 +109,19 @@ if [ -z "${BOOMSIM_NETNS:-}" ]; then
             exit 1
         fi
         printf '%s' "$key" > "$ws/.boomsim-key"
+    fi
+    # CMake 4 warns that a cmake_minimum_required below 3.10 will stop
+    # working (`CMake Warning (deprecated) at CMakeLists.txt:1
+    # (cmake_minimum_required): Compatibility with CMake < 3.10 will be
+    # removed ...` on CMake 4.4; `CMake Deprecation Warning` on others):
+    # msg/CMakeLists.txt was raised from 3.8 for it (issue 20), and the
+    # build log of msg/ (kept with the cached build) must not say so.
+    if grep -qE 'CMake Deprecation Warning|Compatibility with CMake <' "$ws/colcon.log"; then
+        grep -E -B1 -A1 'CMake Deprecation Warning|Compatibility with CMake <' "$ws/colcon.log" >&2
+        echo "rclpy_colcon.sh: FAIL: the colcon build of msg/ drew CMake's deprecation" \
+            "warning (log: $ws/colcon.log); msg/CMakeLists.txt needs" \
+            "cmake_minimum_required(VERSION 3.10) or later" >&2
+        exit 1
     fi
     if [ -z "$bin" ]; then
         (cd "$root" && cargo build --profile test --bin boomsim)
