@@ -1759,7 +1759,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     // A goal while paused: accepted at once (at the held time), reached
     // exactly once resumed.
     wait_for(Duration::from_secs(10), "the action server", || {
-        action_server_seen(&peer).then_some(())
+        peer.action_server_seen("/boom/deploy_to").then_some(())
     });
     let (request, id) = goals
         .send_goal(DeployToGoal {
@@ -1854,21 +1854,6 @@ fn pause_and_reset_clients(peer: &mut Peer) -> (PauseClient, ResetClient) {
         )
         .unwrap();
     (pause, reset)
-}
-
-/// Whether the peer discovered the node's `~/deploy_to` goal service: a
-/// reader of its requests and a writer of its replies.
-fn action_server_seen(peer: &Peer) -> bool {
-    let dp = peer.context.domain_participant();
-    let request = "rq/boom/deploy_to/_action/send_goalRequest";
-    let reply = "rr/boom/deploy_to/_action/send_goalReply";
-    dp.discovered_readers()
-        .iter()
-        .any(|r| r.subscription_topic_data.topic_name == request)
-        && dp
-            .discovered_writers()
-            .iter()
-            .any(|w| w.publication_topic_data.topic_name == reply)
 }
 
 /// Issue 22: 200 `~/set_paused` toggles sent quickly made the recording

@@ -205,9 +205,10 @@ fn record_a_run_with_every_stream(record: &Path, sets: &[String]) -> f64 {
     time.reach(0.0);
     peer.wait_for_readers("/boom/deploy_speed");
     peer.wait_for_readers("/boom/base_rate");
-    for request in ["send_goal", "cancel_goal", "get_result"] {
-        peer.wait_for_reader_on(&format!("rq/boom/deploy_to/_action/{request}Request"));
-    }
+    peer.wait_for_action_readers(
+        "/boom/deploy_to",
+        &["send_goal", "cancel_goal", "get_result"],
+    );
     time.reach(0.2);
     hub.publish(wire::Float64 { data: 1.0 }).unwrap();
     time.reach(0.4);

@@ -22,6 +22,7 @@
 
 mod common;
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal};
@@ -33,45 +34,41 @@ use common::dds::{
 use ros2_client::action_msgs::GoalStatusEnum;
 use ros2_client::Subscription;
 
-#[test]
-fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
-    if !in_private_netns("the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane") {
-        return;
-    }
+/// The spatial STEM boom's configuration file.
+fn spatial_config() -> String {
     let config = common::root().join("config/spatial-stem-boom.toml");
-    let config = config.to_str().unwrap();
-    // Small and quick enough for real time on a loaded machine; deploying
-    // from the start at 0.1 m/s under gravity along -z.
-    let sets: Vec<String> = [
+    config.to_str().unwrap().to_owned()
+}
+
+/// The settings of a spatial run small and quick enough for real time on a
+/// loaded machine (six elements, h = 2 ms), then `extra`.
+fn spatial_sets(extra: &[&str]) -> Vec<String> {
+    [
         "solver.elements=6",
         "solver.time_step=0.002",
         "solver.newton_tolerance=1e-8",
-        "deployment.speed=0.1",
-        "environment.gravity=[0.0, 0.0, -9.80665]",
     ]
     .iter()
+    .chain(extra)
     .map(|s| s.to_string())
-    .collect();
-    let set_args = set_args(&sets);
+    .collect()
+}
 
-    let mut refused: Vec<&str> = vec!["--config", config];
-    refused.extend(set_args.iter().map(String::as_str));
-    refused.extend(["--set", "solver.high_frequency_dissipation=0.2"]);
-    assert_refused("node", &refused, "solver.high_frequency_dissipation");
-
-    let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let poses: Subscription<wire::PoseStamped> =
-        peer.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped");
-    let record = scratch("spatial-node.mcap");
+/// Starts the spatial node with `sets`, in real time, publishing at
+/// 500 Hz, with no watchdog, to `stop_time` [s], recording to the scratch
+/// file `record_name` (removed first), which it returns.
+fn start_spatial_node(
+    sets: &[String],
+    record_name: &str,
+    stop_time: f64,
+) -> (NodeProcess, PathBuf) {
+    let (config, set_args) = (spatial_config(), set_args(sets));
+    let record = scratch(record_name);
     let _ = std::fs::remove_file(&record);
-    let record_arg = record.display().to_string();
-    let stop_time = 2.0;
-    let stop = stop_time.to_string();
+    let (record_arg, stop) = (record.display().to_string(), stop_time.to_string());
     let mut args = vec![
         "--config",
-        config,
+        &config,
         "--record",
         &record_arg,
         "--real-time-factor",
@@ -84,7 +81,34 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
         &stop,
     ];
     args.extend(set_args.iter().map(String::as_str));
-    let mut node = NodeProcess::start(&args);
+    (NodeProcess::start(&args), record)
+}
+
+#[test]
+fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
+    if !in_private_netns("the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane") {
+        return;
+    }
+    let config = spatial_config();
+    // Deploying from the start at 0.1 m/s under gravity along -z.
+    let sets = spatial_sets(&[
+        "deployment.speed=0.1",
+        "environment.gravity=[0.0, 0.0, -9.80665]",
+    ]);
+    let set_args = set_args(&sets);
+
+    let mut refused: Vec<&str> = vec!["--config", &config];
+    refused.extend(set_args.iter().map(String::as_str));
+    refused.extend(["--set", "solver.high_frequency_dissipation=0.2"]);
+    assert_refused("node", &refused, "solver.high_frequency_dissipation");
+
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let poses: Subscription<wire::PoseStamped> =
+        peer.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped");
+    let stop_time = 2.0;
+    let (mut node, record) = start_spatial_node(&sets, "spatial-node.mcap", stop_time);
     let (mut got, mut pose_msgs) = (Vec::new(), Vec::new());
     wait_for_first_state(&states, &mut got);
     let t0 = Instant::now();
@@ -117,7 +141,7 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
     // omega h = 1.9: measured 1.1e-4 off the closed form, 1 % asserted;
     // at h = 5 ms, omega h = 4.6, the ringing the start leaves in it made
     // it 2.6 %), the section turned about y.
-    let doc: toml::Table = toml::from_str(&std::fs::read_to_string(config).unwrap()).unwrap();
+    let doc: toml::Table = toml::from_str(&std::fs::read_to_string(&config).unwrap()).unwrap();
     let beam = |k: &str| doc["beam"][k].as_float().unwrap();
     let (w, l) = (beam("mass_per_length") * 9.80665, last.deployed_length);
     let droop = w * l.powi(4) / (8.0 * beam("lateral_bending_stiffness"))
@@ -160,52 +184,22 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
     ) {
         return;
     }
-    let config = common::root().join("config/spatial-stem-boom.toml");
-    let config = config.to_str().unwrap();
     // At rest on its 0.05 m stub at the start, gravity out of the plane.
-    let sets: Vec<String> = [
-        "solver.elements=6",
-        "solver.time_step=0.002",
-        "solver.newton_tolerance=1e-8",
+    let sets = spatial_sets(&[
         "deployment.speed=0",
         "environment.gravity=[0.0, -6.0, -7.0]",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let set_args = set_args(&sets);
+    ]);
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
         peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
     let goals = peer.goal_client("/boom/deploy_to");
-    let record = scratch("spatial-node-goal.mcap");
-    let _ = std::fs::remove_file(&record);
-    let record_arg = record.display().to_string();
     let stop_time = 3.0;
-    let stop = stop_time.to_string();
-    let mut args = vec![
-        "--config",
-        config,
-        "--record",
-        &record_arg,
-        "--real-time-factor",
-        "1",
-        "--publish-rate",
-        "500",
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &stop,
-    ];
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let (node, record) = start_spatial_node(&sets, "spatial-node-goal.mcap", stop_time);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     // The goal and result requests are not lost: the peer's writers have
     // matched the node's action readers.
-    for request in ["send_goal", "get_result"] {
-        peer.wait_for_reader_on(&format!("rq/boom/deploy_to/_action/{request}Request"));
-    }
+    peer.wait_for_action_readers("/boom/deploy_to", &["send_goal", "get_result"]);
     let (target, max_speed) = (0.15, 0.08);
     let (request, id) = goals
         .send_goal(DeployToGoal {

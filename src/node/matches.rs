@@ -103,4 +103,49 @@ impl WriterMatches {
                 .any(|r| r.prefix != w.prefix && readers.contains(r))
         })
     }
+
+    /// Whether an action server of another participant is there for the
+    /// goals of an action client of this one on `action` (e.g.
+    /// `/boom/deploy_to`): its goal request reader matched by one of the
+    /// local writers (a goal sent now reaches it) and its reply writer
+    /// discovered. What `boomsim publish` and the DDS tests wait for before
+    /// the first goal.
+    pub fn action_server_matched(&self, dp: &DomainParticipant, action: &str) -> bool {
+        let reply = action_dds_topic("rr", action, "send_goal", "Reply");
+        self.any_remote_reader_on(dp, &action_request_topic(action, "send_goal"))
+            && dp
+                .discovered_writers()
+                .iter()
+                .any(|w| w.publication_topic_data.topic_name == reply)
+    }
+}
+
+/// The DDS topic of the requests to the service `service` (`send_goal`,
+/// `cancel_goal`, `get_result`) of the action `action` (e.g.
+/// `/boom/deploy_to` gives `rq/boom/deploy_to/_action/send_goalRequest`).
+pub fn action_request_topic(action: &str, service: &str) -> String {
+    action_dds_topic("rq", action, service, "Request")
+}
+
+fn action_dds_topic(prefix: &str, action: &str, service: &str, suffix: &str) -> String {
+    let base = action.trim_start_matches('/');
+    format!("{prefix}/{base}/_action/{service}{suffix}")
+}
+
+#[cfg(test)]
+mod tests {
+    /// The names rmw gives an action's service topics (the DDS names
+    /// rclpy's and rclcpp's action servers use, as the peers in
+    /// tests/node_dds.rs see them).
+    #[test]
+    fn action_service_topics_are_named_as_rmw_names_them() {
+        assert_eq!(
+            super::action_request_topic("/boom/deploy_to", "send_goal"),
+            "rq/boom/deploy_to/_action/send_goalRequest"
+        );
+        assert_eq!(
+            super::action_dds_topic("rr", "/sat1/boom/deploy_to", "send_goal", "Reply"),
+            "rr/sat1/boom/deploy_to/_action/send_goalReply"
+        );
+    }
 }

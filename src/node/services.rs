@@ -270,17 +270,17 @@ mod tests {
     #[test]
     fn the_shadow_of_a_cyclone_request_is_dropped_either_way() {
         let t0 = Instant::now();
-        let mut q = ShadowQueue::new();
-        q.take(1, Layout::Cyclone, t0);
-        q.take(2, Layout::Enhanced, t0 + 5 * MS);
-        assert_eq!(q.due(t0 + 5 * MS), [(1, Layout::Cyclone)]);
-        assert!(q.due(t0 + 500 * MS).is_empty());
-
-        let mut q = ShadowQueue::new();
-        q.take(3, Layout::Enhanced, t0);
-        q.take(4, Layout::Cyclone, t0 + 10 * MS);
-        assert_eq!(q.due(t0 + 10 * MS), [(4, Layout::Cyclone)]);
-        assert!(q.due(t0 + 500 * MS).is_empty());
+        // (first, second, when the second comes [ms], the Cyclone one)
+        for (first, second, later, cyclone) in [
+            ((1, Layout::Cyclone), (2, Layout::Enhanced), 5, 1),
+            ((3, Layout::Enhanced), (4, Layout::Cyclone), 10, 4),
+        ] {
+            let mut q = ShadowQueue::new();
+            q.take(first.0, first.1, t0);
+            q.take(second.0, second.1, t0 + later * MS);
+            assert_eq!(q.due(t0 + later * MS), [(cyclone, Layout::Cyclone)]);
+            assert!(q.due(t0 + 500 * MS).is_empty());
+        }
     }
 
     /// Requests of the two layouts well apart are all answered, in order.

@@ -191,15 +191,8 @@ impl NodePlayer {
         let Some(context) = self.context.as_ref() else {
             return false;
         };
-        let base = self.names.action.trim_start_matches('/');
-        let request = format!("rq/{base}/_action/send_goalRequest");
-        let reply = format!("rr/{base}/_action/send_goalReply");
-        let dp = context.domain_participant();
-        self.matches.any_remote_reader_on(&dp, &request)
-            && dp
-                .discovered_writers()
-                .iter()
-                .any(|w| w.publication_topic_data.topic_name == reply)
+        self.matches
+            .action_server_matched(&context.domain_participant(), &self.names.action)
     }
 
     /// The frame of the node's latest tip pose received, if any.

@@ -350,6 +350,27 @@ impl Peer {
         );
     }
 
+    /// Whether the node's action server `action` (e.g. `/boom/deploy_to`)
+    /// is there for this peer's goals: its goal request reader matched by
+    /// the peer's request writer and its reply writer discovered (what
+    /// `boomsim publish` waits for, [`WriterMatches::action_server_matched`]).
+    pub fn action_server_seen(&self, action: &str) -> bool {
+        self.matches
+            .action_server_matched(&self.context.domain_participant(), action)
+    }
+
+    /// Waits (10 s at most for each) until the peer's request writers of
+    /// the action `action` (e.g. `/boom/deploy_to`) have matched the node's
+    /// readers of the `services` (`send_goal`, `cancel_goal`,
+    /// `get_result`), as [`Peer::wait_for_reader_on`].
+    pub fn wait_for_action_readers(&self, action: &str, services: &[&str]) {
+        for service in services {
+            self.wait_for_reader_on(&boomsim::node::matches::action_request_topic(
+                action, service,
+            ));
+        }
+    }
+
     /// Waits (10 s at most) until every writer this peer opened on `topic`
     /// has matched a reader of another participant (the node's), so that
     /// the sample it writes next is sent to that reader.
