@@ -8,7 +8,10 @@
 //! view, [`crate::wire::encoded`]; `/tf_static` and `/diagnostics`),
 //! `/rosout`, the parameter services, `~/reset` and `~/set_paused`
 //! ([`super::services`]) and `~/deploy_to` ([`super::deploy_to`]). The
-//! player of `boomsim publish` is [`crate::publish::player`], on the same helpers.
+//! table's goal and cancel rows (`length_goal`, `length_goal_cancel`) have
+//! no DDS endpoint: goals come in through `~/deploy_to`, and the rows are
+//! what the recording holds of them. The player of `boomsim publish` is
+//! [`crate::publish::player`], on the same helpers.
 //!
 //! # QoS
 //! Every endpoint is set explicitly to the QoS of its topic in the table of
@@ -136,9 +139,9 @@ pub const fn qos_profile(qos: Qos) -> QosProfile {
     })
 }
 
-/// The profile of the ROS default topic QoS, [`Qos::DEFAULT`] (every topic
-/// of the table has it but `/tf_static`; what a peer's endpoints and
-/// service clients use).
+/// The profile of the ROS default topic QoS, [`Qos::DEFAULT`]: that of
+/// every row of the table but `/tf_static` (transient local, depth 1), and
+/// what a peer's endpoints and service clients use.
 pub const TOPIC_QOS: QosProfile = qos_profile(Qos::DEFAULT);
 
 /// How long the DDS side stays up after the last write before it leaves

@@ -276,7 +276,10 @@ struct Channel {
 /// hand, by a test or a tool, on topics of its own).
 struct OtherChannel {
     channel: Channel,
+    /// `pkg/msg/Type`, formatted once, for errors.
     type_name: String,
+    /// The package and type within it, compared per message.
+    type_parts: (&'static str, &'static str),
 }
 
 /// Counts of a finished recording of a run.
@@ -520,6 +523,17 @@ impl<W: Write + Seek> Recorder<W> {
     /// by its readers, say) it is a topic of its own, unless the table
     /// topic has its channel already.
     pub fn add_topic<T: RosMessage>(&mut self, topic: &str, qos: Qos) -> Result<u16, RecordError> {
+        self.add_topic_with::<T>(topic, || qos)
+    }
+
+    /// [`Recorder::add_topic`] with the QoS asked for only when a channel
+    /// is registered (no type name formatted, no QoS looked up, for a
+    /// topic registered already).
+    fn add_topic_with<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: impl FnOnce() -> Qos,
+    ) -> Result<u16, RecordError> {
         self.check()?;
         if let Some(t) = self.names.topic_named(topic) {
             if t.spec().carries::<T>() || self.table[t.index()].is_some() {
@@ -527,17 +541,24 @@ impl<W: Write + Seek> Recorder<W> {
                 return Ok(self.table_channel(t)?.id);
             }
         }
-        let type_name = T::type_name();
         if let Some(ch) = self.others.get(topic) {
-            return if ch.type_name == type_name {
+            return if ch.type_parts == (T::PACKAGE, T::NAME) {
                 Ok(ch.channel.id)
             } else {
-                Err(self.type_error(topic, &ch.type_name, type_name))
+                Err(self.type_error(topic, &ch.type_name, T::type_name()))
             };
         }
-        let channel = self.add_channel(topic, &type_name, qos)?;
-        self.others
-            .insert(topic.to_string(), OtherChannel { channel, type_name });
+        let type_name = T::type_name();
+        let channel = self.add_channel(topic, &type_name, qos())?;
+        let type_parts = (T::PACKAGE, T::NAME);
+        self.others.insert(
+            topic.to_string(),
+            OtherChannel {
+                channel,
+                type_name,
+                type_parts,
+            },
+        );
         Ok(channel.id)
     }
 
@@ -632,7 +653,7 @@ impl<W: Write + Seek> Recorder<W> {
                 return self.write_topic(t, log_time, msg);
             }
         }
-        self.add_topic::<T>(topic, table::qos_of(topic))?;
+        self.add_topic_with::<T>(topic, || table::qos_of(topic))?;
         wire::encode_into(msg, &mut self.buf).map_err(|source| RecordError::Encode {
             file: self.file.clone(),
             topic: topic.to_string(),
