@@ -13,13 +13,17 @@
 //!   interfaces, the topic table, the core's snapshots turned into
 //!   messages, their CDR encoding and `ros2msg` schemas.
 //! * [`record`]: MCAP recording in rosbag2 form (mcap) and reading back.
-//! * [`run`]: a run of the simulation (the offline step loop, the command
-//!   schedule, the typed commands and their one hand-over to the core, the
-//!   replay contract, the crash-safe recorder and its flush policy, the
-//!   pacer, the stop flag; the node still steps through its own driver),
-//!   the comparison of a re-run with its recording, and the play list that
-//!   `boomsim publish` sends; `simulate`, `replay` and `sweep` are front
-//!   ends of it.
+//! * [`run`]: a run of the simulation, offline or the node's, without
+//!   DDS: the offline step loop and the replay contract, the command
+//!   schedule, the inbox (the typed commands of every source and their one
+//!   hand-over to the core at a step boundary, a cancelled goal's brake,
+//!   and the requests to the run: reset, pause, parameter sets, length
+//!   goals and cancels), the node's wall-clock clockwork (`driver`: the
+//!   watchdog, the verdicts, stepping; the node still runs its own loop
+//!   over it), the crash-safe recorder and its flush policy, the pacer, the
+//!   stop flag, the comparison of a re-run with its recording, and the play
+//!   list that `boomsim publish` sends; `simulate`, `replay` and `sweep`
+//!   are front ends of it.
 //! * [`live`]: the live view, a Foxglove WebSocket server on the same
 //!   messages (and a source of commands from the GUI), for offline runs
 //!   and the node alike.
@@ -31,9 +35,12 @@
 //!   table, and the node's flags, parameters and environment resolved
 //!   into its settings; read by the node and by `boomsim publish`.
 //! * [`node`], behind the `ros2` cargo feature (ros2-client): the ROS 2
-//!   node, a transport shell over the run: its loop, driver, DDS
-//!   endpoints, parameter services, `~/reset`, `~/set_paused` and the
-//!   `~/deploy_to` action.
+//!   node over the run: its loop (one wait polling every input into the
+//!   run's inbox, one match of the requests, each step through the run's
+//!   driver), DDS endpoints, parameter services, `~/reset`,
+//!   `~/set_paused` and the `~/deploy_to` action (its endpoints and the
+//!   goals' bookkeeping; goals and cancels reach the core through the
+//!   inbox).
 //! * [`publish`], behind the `ros2` cargo feature: `boomsim publish`, a
 //!   second DDS application (a player of recordings, no simulation) that
 //!   plays a recording's commands into a running node, paced by its

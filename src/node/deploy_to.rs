@@ -39,9 +39,15 @@
 //! for a running goal is answered when it ends; for an unknown goal at
 //! once with status UNKNOWN.
 //!
-//! The rules are kept by `GoalDesk`, between the action's endpoints
-//! ([`DeployToServer`], through `ActionIo`) and the node's driver; the
-//! node's loop calls it at its step boundaries and in its waits.
+//! The rules are kept by `GoalDesk`, the goals' bookkeeping (the goal
+//! book, status, feedback, results), between the action's endpoints
+//! ([`DeployToServer`], through `ActionIo`) and the run. It has no path of
+//! its own to the core: a goal and a cancel become requests in the run's
+//! inbox ([`RunRequest::LengthGoal`], [`RunRequest::CancelGoal`]), taken
+//! wherever the run takes its inputs (its step boundaries, a held or
+//! paused clock) and acted on by the node's one match of requests, which
+//! hands the goal to the core (and records it) or asks the inbox for the
+//! cancel's brake, then tells the desk how it went.
 //!
 //! # Two layouts
 //! As the node's other services ([`super::services`]), each of the three
@@ -73,23 +79,20 @@ use serde::{Deserialize, Serialize};
 
 use super::endpoint::{endpoint, topic_name, DdsError};
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
+use crate::core::LengthGoal;
 use crate::run::driver::Driver;
 use crate::run::recording::TolerantRecording;
-use crate::run::Solver;
+use crate::run::{RunRequest, Solver};
 use crate::settings::args::LogLevel;
 use crate::wire;
 
 /// Terminal goals kept for status and result requests.
 pub const KEPT_GOALS: usize = 32;
 
-/// `DeployTo` goal.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct DeployToGoal {
-    /// [m]
-    pub target_length: f64,
-    /// [m/s]; 0: `deployment.max_speed`.
-    pub max_speed: f64,
-}
+/// `DeployTo` goal (`target_length` [m], `max_speed` [m/s], 0 for
+/// `deployment.max_speed`): the fields, in order, of the recorded
+/// `boomsim_msgs/msg/LengthGoal`, so one struct serves both.
+pub type DeployToGoal = wire::LengthGoal;
 
 /// `DeployTo` result.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -418,7 +421,7 @@ pub fn id_text(id: &GoalId) -> String {
 
 // ---------------------------------------------------------------------------
 // The goal desk: the rules above, between the action's endpoints and the
-// driver (the node's loop calls it at its step boundaries and waits).
+// run (whose one match of requests hands goals to the core).
 
 /// What the goal desk needs of the node's DDS side: the action's
 /// endpoints and `/rosout` (implemented by [`super::dds::RosIo`]).
@@ -437,6 +440,21 @@ pub(super) struct BoundaryWatch {
     taken_over: bool,
 }
 
+/// Who asked the run for a goal or a cancel (`~/deploy_to`) and where the
+/// answer goes: what the run's inbox carries beside the request.
+#[derive(Debug, Clone)]
+pub(super) enum GoalAsker {
+    /// A goal with this id.
+    Goal(GoalId, ActionReplyTo),
+    /// A cancel naming these goals (by id, by time, or all).
+    Cancel(GoalInfo, ActionReplyTo),
+}
+
+/// A goal response's stamp: the simulated time now.
+fn stamp_now<S: Solver>(driver: &Driver<S>) -> RosTime {
+    RosTime::from_nanos(wire::sim_time_nanos(driver.time()) as i64)
+}
+
 /// The node's `~/deploy_to` goals (the rules of the module docs): the goal
 /// book, the result requests waiting for their goal, the goal running as
 /// it was sent, and the goal a cancel is braking until its brake is handed
@@ -445,6 +463,8 @@ pub(super) struct BoundaryWatch {
 pub(super) struct GoalDesk {
     book: GoalBook,
     pending_results: Vec<(GoalId, ActionReplyTo)>,
+    /// Result requests taken by [`GoalDesk::due`], not yet looked up.
+    result_requests: Vec<(GoalId, ActionReplyTo)>,
     running: Option<wire::LengthGoal>,
     cancelled: Option<wire::LengthGoal>,
 }
@@ -455,56 +475,77 @@ impl GoalDesk {
         self.book.active()
     }
 
-    /// Acts on the requests that are due and answers them; each goal
-    /// handed to the core is recorded at the simulated time it was handed
-    /// over.
-    pub(super) fn serve<S: Solver>(
+    /// The action's requests that are due, in arrival order: goals and
+    /// cancels returned as requests to the run with who asked, for the
+    /// run's inbox (the node's one match hands a goal to the core, or
+    /// brakes for a cancel, then comes back here: [`GoalDesk::accepted`],
+    /// [`GoalDesk::rejected`], [`GoalDesk::cancel`]); result requests kept
+    /// for [`GoalDesk::answer_result_requests`].
+    pub(super) fn due(
         &mut self,
         io: &mut impl ActionIo,
-        driver: &mut Driver<S>,
         now: Instant,
-        recording: &mut TolerantRecording,
-    ) {
+    ) -> Vec<(RunRequest, GoalAsker)> {
         let due = match io.server() {
             Some(server) => {
                 server.poll(now);
                 server.due(now)
             }
-            None => return,
+            None => return Vec::new(),
         };
+        let mut requests = Vec::new();
         for (request, to) in due {
             match request {
-                ActionRequest::Goal(id, goal) => self.take(io, driver, id, goal, to, recording),
-                ActionRequest::Cancel(info) => self.cancel(io, driver, &info, to),
-                ActionRequest::Result(id) => match self.book.result(&id) {
-                    ResultLookup::Done(status, result) => {
-                        if let Some(s) = io.server() {
-                            s.answer_result(to, status, result);
-                        }
-                    }
-                    ResultLookup::Pending => self.pending_results.push((id, to)),
-                    ResultLookup::Unknown => {
-                        if let Some(s) = io.server() {
-                            s.answer_result(to, GoalStatusEnum::Unknown, Default::default());
-                        }
-                    }
-                },
+                ActionRequest::Goal(id, goal) => {
+                    requests.push((RunRequest::LengthGoal(goal), GoalAsker::Goal(id, to)))
+                }
+                ActionRequest::Cancel(info) => {
+                    requests.push((RunRequest::CancelGoal, GoalAsker::Cancel(info, to)))
+                }
+                ActionRequest::Result(id) => self.result_requests.push((id, to)),
+            }
+        }
+        requests
+    }
+
+    /// The result requests of the last [`GoalDesk::due`], once the run has
+    /// acted on the goals and cancels that came with them (a goal's result
+    /// asked right after the goal finds it): answered now if their goal has
+    /// ended (UNKNOWN if no such goal is kept), else when it ends.
+    pub(super) fn answer_result_requests(&mut self, io: &mut impl ActionIo) {
+        for (id, to) in std::mem::take(&mut self.result_requests) {
+            let (status, result) = match self.book.result(&id) {
+                ResultLookup::Done(status, result) => (status, result),
+                ResultLookup::Pending => {
+                    self.pending_results.push((id, to));
+                    continue;
+                }
+                ResultLookup::Unknown => (GoalStatusEnum::Unknown, Default::default()),
+            };
+            if let Some(s) = io.server() {
+                s.answer_result(to, status, result);
             }
         }
     }
 
-    /// A cancel request: the running goal braked to a stop (a 0 m/s
-    /// command at the next boundary), CANCELING until the boom is at rest.
-    fn cancel<S: Solver>(
+    /// Whether a goal of this id is known (a new goal with it is refused).
+    pub(super) fn knows(&self, id: &GoalId) -> bool {
+        self.book.knows(id)
+    }
+
+    /// A cancel request: the goals it names CANCELING until the boom is at
+    /// rest, answered; returns whether it cancelled one (then the run
+    /// brakes: [`crate::run::Inbox::brake`]).
+    pub(super) fn cancel<S: Solver>(
         &mut self,
         io: &mut impl ActionIo,
-        driver: &mut Driver<S>,
+        driver: &Driver<S>,
         info: &GoalInfo,
         to: ActionReplyTo,
-    ) {
+    ) -> bool {
         let (code, canceling) = self.book.cancel(info);
-        if !canceling.is_empty() {
-            driver.request_stop();
+        let braking = !canceling.is_empty();
+        if braking {
             self.cancelled = self.running;
             for g in &canceling {
                 io.log(
@@ -522,45 +563,43 @@ impl GoalDesk {
         if let Some(s) = io.server() {
             s.answer_cancel(to, code, canceling);
         }
+        braking
     }
 
-    /// A goal: accepted if the core takes it (ending the running goal,
-    /// preempted), rejected with the reason on `/rosout`.
-    fn take<S: Solver>(
+    /// A goal the core refused (or whose id is in use), with the reason:
+    /// rejected, the reason on `/rosout`.
+    pub(super) fn rejected<S: Solver>(
         &mut self,
         io: &mut impl ActionIo,
-        driver: &mut Driver<S>,
-        id: GoalId,
-        goal: DeployToGoal,
+        driver: &Driver<S>,
+        (id, goal): (GoalId, &wire::LengthGoal),
+        reason: &str,
         to: ActionReplyTo,
-        recording: &mut TolerantRecording,
+    ) {
+        if let Some(s) = io.server() {
+            s.answer_goal(to, false, stamp_now(driver));
+        }
+        let msg = format!(
+            "deploy_to goal {} to {} m rejected: {reason}",
+            id_text(&id),
+            goal.target_length
+        );
+        io.log(LogLevel::Warn, &msg);
+    }
+
+    /// A goal the core took (`taken`; the boom was at `from` [m]): the
+    /// running goal ends (preempted, or cancelled if a cancel was under
+    /// way), the new one executes, accepted and said.
+    pub(super) fn accepted<S: Solver>(
+        &mut self,
+        io: &mut impl ActionIo,
+        driver: &Driver<S>,
+        (id, goal): (GoalId, &wire::LengthGoal),
+        (taken, from): (LengthGoal, f64),
+        to: ActionReplyTo,
     ) {
         let t = driver.time();
-        let stamp = RosTime::from_nanos(wire::sim_time_nanos(t) as i64);
-        let speed = (goal.max_speed != 0.0).then_some(goal.max_speed);
-        let from = driver.sim().deployed_length();
-        let taken = if self.book.knows(&id) {
-            Err("its goal id is already in use".to_owned())
-        } else {
-            driver.set_length_goal(goal.target_length, speed)
-        };
-        let accepted = match taken {
-            Ok(accepted) => accepted,
-            Err(reason) => {
-                if let Some(s) = io.server() {
-                    s.answer_goal(to, false, stamp);
-                }
-                let msg = format!(
-                    "deploy_to goal {} to {} m rejected: {reason}",
-                    id_text(&id),
-                    goal.target_length
-                );
-                io.log(LogLevel::Warn, &msg);
-                return;
-            }
-        };
-        // The running goal ends: preempted, or cancelled if a cancel was
-        // under way.
+        let stamp = stamp_now(driver);
         match self.book.active() {
             Some((_, GoalStatusEnum::Canceling)) => self.end(
                 io,
@@ -582,23 +621,16 @@ impl GoalDesk {
         if let Some(s) = io.server() {
             s.answer_goal(to, true, stamp);
         }
-        let recorded = wire::LengthGoal {
-            target_length: goal.target_length,
-            max_speed: goal.max_speed,
-        };
-        // (A stop asked for the goal this one preempts is void.)
-        self.running = Some(recorded);
+        // (A brake asked for the goal this one preempts is void.)
+        self.running = Some(*goal);
         self.cancelled = None;
-        // Recorded as handed over, before this boundary's commands (the
-        // replay contract of `crate::run`).
-        recording.write(|r| r.length_goal(t, &recorded));
         io.log(
             LogLevel::Info,
             &format!(
                 "deploy_to goal {}: from {from} m to {} m at up to {} m/s, t = {t:.6} s",
                 id_text(&id),
-                accepted.target,
-                accepted.speed
+                taken.target,
+                taken.speed
             ),
         );
         self.publish_status(io);

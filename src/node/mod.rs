@@ -23,6 +23,17 @@
 //! subset, so a held node left `~/set_paused` unanswered and a paused one
 //! turned a GUI's commands away when its inbox filled).
 //!
+//! The requests to the run (`~/reset`, `~/set_paused`, accepted parameter
+//! sets, `~/deploy_to` goals and cancels) wait in the same inbox as
+//! [`RunRequest`]s, each with who asked (`Asker`: a service's or the
+//! action's reply address), and are acted on by one match, the only path
+//! from a request to the core: a goal handed to the core there is
+//! recorded at that time, a cancel that cancels asks the inbox for a brake
+//! (0 m/s after the commands of the next boundary, recorded with the
+//! cancel marker beside it); [`deploy_to`]'s `GoalDesk` keeps the goals'
+//! bookkeeping. (The node still has a step loop of its own, `NodeLoop`,
+//! beside the offline one: issue 20.)
+//!
 //! * [`crate::settings`]: flags, `--ros-args`, `-p` and the environment
 //!   resolved into [`NodeSettings`], without DDS (imported from there by
 //!   every caller);
@@ -34,7 +45,10 @@
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
 //! * [`deploy_to`]: the `~/deploy_to` action (a length goal of the core),
-//!   its rules, its goal book and its servers in both layouts.
+//!   its rules, its goal book and its servers in both layouts;
+//! * [`params`]: the parameter services in both request layouts;
+//! * [`matches`]: the writers' matched readers;
+//! * [`diagnostics`]: `/diagnostics`; `status`: the status line.
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
@@ -62,6 +76,8 @@ use crate::settings::param_table::ParameterChange;
 use crate::settings::{self, NodeSettings, SettingsError};
 
 use dds::{DdsSettings, RosIo};
+use deploy_to::{ActionReplyTo, GoalAsker};
+use ros2_client::action_msgs::GoalId;
 use status::StatusLine;
 
 use crate::live::LiveServer;
@@ -109,6 +125,16 @@ impl deploy_to::ActionIo for RosIo {
     fn log(&self, level: LogLevel, msg: &str) {
         RosIo::log(self, level, msg)
     }
+}
+
+/// Who asked the run for something (beside a request in the inbox) and
+/// where its answer goes.
+#[derive(Debug, Clone)]
+enum Asker {
+    /// `~/reset`, `~/set_paused`.
+    Service(services::ReplyTo),
+    /// `~/deploy_to`: a goal or a cancel.
+    Action(deploy_to::GoalAsker),
 }
 
 /// What [`NodeLoop::wait`] waits for.
@@ -214,9 +240,10 @@ struct NodeLoop<'a, S: Solver> {
     recording: TolerantRecording,
     last_frozen_publish: Instant,
     /// Commands received (DDS, the live view) and not yet handed to the
-    /// core, and the requests to the run (`~/reset`, `~/set_paused`,
-    /// parameter sets) with their service replies, not yet acted on.
-    inbox: Inbox<services::ReplyTo>,
+    /// core, a cancel's brake, and the requests to the run (`~/reset`,
+    /// `~/set_paused`, parameter sets, `~/deploy_to` goals and cancels)
+    /// with who asked, not yet acted on.
+    inbox: Inbox<Asker>,
     /// The live view, if any.
     live: Option<LiveServer>,
     /// Held by `~/set_paused` (no steps until it is released).
@@ -299,9 +326,13 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                 services::ServiceRequest::Reset => RunRequest::Reset,
                 services::ServiceRequest::SetPaused(pause) => RunRequest::SetPaused(pause),
             };
-            self.inbox.request(request, Some(to));
+            self.inbox.request(request, Some(Asker::Service(to)));
+        }
+        for (request, asker) in self.goals.due(&mut self.io, now) {
+            self.inbox.request(request, Some(Asker::Action(asker)));
         }
         self.act_on_requests(now);
+        self.goals.answer_result_requests(&mut self.io);
         self.publish_diagnostics(now);
     }
 
@@ -468,41 +499,82 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     }
 
     /// The one match of the requests to the run ([`RunRequest`]: `~/reset`,
-    /// `~/set_paused`, run-time parameter sets), taken from the inbox in
-    /// arrival order wherever the loop polls (a step boundary, a held or
-    /// paused clock), each service request answered once acted on; then
-    /// the `~/deploy_to` requests that are due (the rules of
-    /// [`deploy_to`]), each goal handed to the core recorded.
+    /// `~/set_paused`, run-time parameter sets, `~/deploy_to` goals and
+    /// cancels), taken from the inbox in arrival order wherever the loop
+    /// polls (a step boundary, a held or paused clock), each answered once
+    /// acted on: a goal handed to the core is recorded, a cancel that
+    /// cancels brakes at the next boundary (the rules of [`deploy_to`]).
     fn act_on_requests(&mut self, now: Instant) {
-        for (request, reply) in self.inbox.take_requests() {
-            let (service, message) = match request {
-                RunRequest::Reset => (services::ServiceRequest::Reset, self.reset(now)),
-                RunRequest::SetPaused(pause) => (
-                    services::ServiceRequest::SetPaused(pause),
-                    self.set_paused(pause),
-                ),
-                RunRequest::Parameter {
-                    name,
-                    value,
-                    change,
-                } => {
-                    self.apply_parameter_change(&name, value, change, now);
-                    continue;
+        for (request, asker) in self.inbox.take_requests() {
+            match (request, asker) {
+                (RunRequest::Reset, asker) => {
+                    let message = self.reset(now);
+                    self.answer(services::ServiceRequest::Reset, asker, message);
                 }
-            };
-            if let Some(to) = reply {
-                self.io.answer_service(service, to, true, message);
+                (RunRequest::SetPaused(pause), asker) => {
+                    let message = self.set_paused(pause);
+                    let service = services::ServiceRequest::SetPaused(pause);
+                    self.answer(service, asker, message);
+                }
+                (
+                    RunRequest::Parameter {
+                        name,
+                        value,
+                        change,
+                    },
+                    _,
+                ) => self.apply_parameter_change(&name, value, change, now),
+                (RunRequest::LengthGoal(goal), Some(Asker::Action(GoalAsker::Goal(id, to)))) => {
+                    self.take_goal(id, &goal, to)
+                }
+                (RunRequest::CancelGoal, Some(Asker::Action(GoalAsker::Cancel(info, to)))) => {
+                    if (self.goals).cancel(&mut self.io, &self.driver, &info, to) {
+                        self.inbox.brake();
+                    }
+                }
+                // (A goal or a cancel comes from the action, with its id.)
+                (RunRequest::LengthGoal(_) | RunRequest::CancelGoal, _) => {}
             }
         }
-        (self.goals).serve(&mut self.io, &mut self.driver, now, &mut self.recording);
+    }
+
+    /// A service's answer, if a service asked.
+    fn answer(&self, service: services::ServiceRequest, asker: Option<Asker>, message: String) {
+        if let Some(Asker::Service(to)) = asker {
+            self.io.answer_service(service, to, true, message);
+        }
+    }
+
+    /// A `~/deploy_to` goal with id `id`, as sent: handed to the core
+    /// unless its id is in use, recorded as handed over (before this
+    /// boundary's commands: the replay contract of [`crate::run`]), a brake
+    /// asked for the goal it preempts voided; the desk told how it went.
+    fn take_goal(&mut self, id: GoalId, goal: &crate::wire::LengthGoal, to: ActionReplyTo) {
+        let from = self.driver.sim().deployed_length();
+        let taken = match self.goals.knows(&id) {
+            true => Err("its goal id is already in use".to_owned()),
+            false => self.driver.set_length_goal(goal),
+        };
+        let asked = (id, goal);
+        match taken {
+            Ok(taken) => {
+                self.inbox.release_brake();
+                let t = self.driver.time();
+                self.recording.write(|r| r.length_goal(t, goal));
+                let (io, driver) = (&mut self.io, &self.driver);
+                (self.goals).accepted(io, driver, asked, (taken, from), to);
+            }
+            Err(reason) => (self.goals).rejected(&mut self.io, &self.driver, asked, &reason, to),
+        }
     }
 
     /// `~/reset`: the core back to its initial state, the clock going on,
-    /// a running goal aborted; the state recorded and published. Returns
-    /// the service's answer.
+    /// a running goal aborted (a cancel's brake void); the state recorded
+    /// and published. Returns the service's answer.
     fn reset(&mut self, now: Instant) -> String {
         let t = self.driver.time();
         self.driver.reset(now);
+        self.inbox.release_brake();
         let reason = format!("reset (~/reset) at t = {t:.6} s");
         (self.goals).abort(&mut self.io, &self.driver, reason);
         let msg = format!(

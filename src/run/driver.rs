@@ -241,9 +241,8 @@ pub struct Driver<S: Solver> {
     failure: Option<SolverError>,
     /// Step cuts since the start.
     step_cuts: u64,
-    /// A stop (0 m/s) to hand over at the next boundary (a cancelled goal).
-    stop_requested: bool,
-    /// The last boundary's handed-over commands end with a stop's 0 m/s.
+    /// The last boundary's handed-over commands end with a brake's 0 m/s
+    /// ([`Inbox::brake`]).
     stop_handed_over: bool,
 }
 
@@ -266,35 +265,26 @@ impl<S: Solver> Driver<S> {
             },
             failure: None,
             step_cuts: 0,
-            stop_requested: false,
             stop_handed_over: false,
         }
     }
 
-    /// A length goal for the core (`~/deploy_to`), refused after a solver
-    /// failure; the reason if refused.
+    /// A length goal for the core (`~/deploy_to`, as sent: `max_speed` 0
+    /// for `deployment.max_speed`), refused after a solver failure; the
+    /// goal the core took, or the reason if refused. (A brake asked for
+    /// the goal this one preempts is the inbox's to void,
+    /// [`Inbox::release_brake`].)
     pub fn set_length_goal(
         &mut self,
-        target: f64,
-        speed: Option<f64>,
+        goal: &crate::wire::LengthGoal,
     ) -> Result<LengthGoal, String> {
         if let Some(f) = &self.failure {
             return Err(format!("the solver has stopped: {f}"));
         }
-        let goal = self
-            .sim
-            .set_length_goal(target, speed)
-            .map_err(|e| e.to_string())?;
-        // A stop asked for a goal this one preempts is void.
-        self.stop_requested = false;
-        Ok(goal)
-    }
-
-    /// Brakes to a stop: a command of 0 m/s handed over at the next
-    /// boundary, after the commands received (recorded like the
-    /// watchdog's zero).
-    pub fn request_stop(&mut self) {
-        self.stop_requested = true;
+        let speed = (goal.max_speed != 0.0).then_some(goal.max_speed);
+        self.sim
+            .set_length_goal(goal.target_length, speed)
+            .map_err(|e| e.to_string())
     }
 
     /// `~/reset`: the solver back to its initial state with the clock
@@ -303,7 +293,6 @@ impl<S: Solver> Driver<S> {
     pub fn reset(&mut self, now: Instant) {
         self.sim.restart_keeping_clock();
         self.failure = None;
-        self.stop_requested = false;
         self.verdicts.last_command = now;
         self.verdicts.watchdog_armed = true;
         self.sim.write_snapshot(&mut self.snapshot);
@@ -390,16 +379,17 @@ impl<S: Solver> Driver<S> {
     }
 
     /// Whether the last command the last boundary handed over is the 0 m/s
-    /// of a stop asked with [`Driver::request_stop`] (a cancel's brake).
+    /// of a brake asked with [`Inbox::brake`] (a cancel's).
     pub fn stop_handed_over(&self) -> bool {
         self.stop_handed_over
     }
 
     /// Hands the commands received since the last boundary to the core,
     /// in arrival order ([`Inbox::hand_over`], the one hand-over of every
-    /// run), then a requested stop and the watchdog's zero (which watches
-    /// only the deployment speed), and empties `inbox`; after a solver
-    /// failure they are counted and dropped. `handed` sees every command
+    /// run), then the inbox's brake ([`Inbox::take_brake`]) and the
+    /// watchdog's zero (which watches only the deployment speed), and
+    /// empties `inbox`; after a solver failure they are counted and
+    /// dropped. `handed` sees every command
     /// the core was handed, as handed over (what the recorder and the live
     /// view get: the replay contract of [`crate::run`]); `log` gets the
     /// lines for /rosout.
@@ -421,7 +411,7 @@ impl<S: Solver> Driver<S> {
                 handed(command);
             });
         }
-        if std::mem::take(&mut self.stop_requested) && self.failure.is_none() {
+        if inbox.take_brake() {
             // Zero is finite and within any limit: the core applies it.
             let _ = Command::Speed(0.0).hand_to(&mut self.sim);
             handed(Command::Speed(0.0));
@@ -532,9 +522,20 @@ mod tests {
         for &c in commands {
             inbox.push(c);
         }
+        hand_over(d, &mut inbox, now, log)
+    }
+
+    /// The boundary at `now` with the inbox `inbox`: what was handed to
+    /// the core, in order; the inbox emptied.
+    fn hand_over<S: Solver>(
+        d: &mut Driver<S>,
+        inbox: &mut Inbox,
+        now: Instant,
+        log: &mut dyn FnMut(LogLevel, String),
+    ) -> Vec<Command> {
         let mut handed = Vec::new();
-        d.apply_commands(&mut inbox, now, log, &mut |c| handed.push(c));
-        assert!(inbox.waiting().is_empty());
+        d.apply_commands(inbox, now, log, &mut |c| handed.push(c));
+        assert!(inbox.waiting().is_empty() && !inbox.take_brake());
         handed
     }
 
@@ -839,10 +840,11 @@ mod tests {
 
     /// Under a length goal the watchdog stays quiet however long no
     /// command comes (the goal is the command), and counts from the goal's
-    /// end; a requested stop is handed over, and recorded, as a 0 m/s
-    /// command after those received. The real core, a coarse default boom.
+    /// end; the inbox's brake is handed over, and recorded, as a 0 m/s
+    /// command after those received, one brake however often it was asked
+    /// for, none once released. The real core, a coarse default boom.
     #[test]
-    fn a_goal_holds_off_the_watchdog_and_a_stop_is_handed_over_as_zero() {
+    fn a_goal_holds_off_the_watchdog_and_a_brake_is_handed_over_as_zero() {
         let p = crate::config::load(None, &["solver.elements=6".to_owned()])
             .expect("the embedded default")
             .params;
@@ -851,7 +853,11 @@ mod tests {
         let t0 = Instant::now();
         let mut d = Driver::new(sim, settings(Some(0.05)), t0);
         let target = d.sim().deployed_length() + 0.05;
-        d.set_length_goal(target, None).unwrap();
+        let goal = |target_length| crate::wire::LengthGoal {
+            target_length,
+            max_speed: 0.0,
+        };
+        d.set_length_goal(&goal(target)).unwrap();
         let mut log = |_: LogLevel, m: String| panic!("nothing to log: {m}");
         let mut wall = t0;
         for _ in 0..100_000 {
@@ -865,20 +871,25 @@ mod tests {
         }
         assert_eq!(d.sim().deployed_length(), target);
         assert_eq!(d.stats().watchdog_trips, 0);
-        // A stop asked for: 0 handed over after the commands received.
-        d.set_length_goal(target + 0.05, None).unwrap();
-        d.request_stop();
-        let handed = apply(&mut d, &speeds(&[0.01]), wall, &mut |_, _| {});
+        // A brake asked for (twice): one 0 after the commands received,
+        // although the command came after the brake.
+        d.set_length_goal(&goal(target + 0.05)).unwrap();
+        let mut inbox = Inbox::default();
+        inbox.brake();
+        inbox.push(Command::Speed(0.01));
+        inbox.brake();
+        let handed = hand_over(&mut d, &mut inbox, wall, &mut |_, _| {});
         assert_eq!(handed, speeds(&[0.01, 0.0]));
-        assert!(d.stop_handed_over(), "the last 0 is the stop's");
+        assert!(d.stop_handed_over(), "the last 0 is the brake's");
         assert!(!d.sim().has_length_goal());
-        // A goal accepted after the request voids it.
-        d.request_stop();
-        d.set_length_goal(target, None).unwrap();
-        let handed = apply(&mut d, &[], wall, &mut |_, _| {});
+        // A brake released (a goal accepted after the cancel) is void.
+        inbox.brake();
+        d.set_length_goal(&goal(target)).unwrap();
+        inbox.release_brake();
+        let handed = hand_over(&mut d, &mut inbox, wall, &mut |_, _| {});
         assert!(handed.is_empty() && d.sim().has_length_goal());
         assert!(!d.stop_handed_over());
-        // A 0 m/s received is not a stop's.
+        // A 0 m/s received is not a brake's.
         let handed = apply(&mut d, &speeds(&[0.0]), wall, &mut |_, _| {});
         assert_eq!(handed, [Command::Speed(0.0)]);
         assert!(!d.stop_handed_over());
@@ -900,6 +911,11 @@ mod tests {
         assert!(d.failure().is_some());
         apply(&mut d, &speeds(&[0.01]), t0, &mut log);
         assert_eq!(d.stats().received, 1);
+        // A brake is dropped with the commands: nothing reaches the core.
+        let mut inbox = Inbox::default();
+        inbox.brake();
+        assert!(hand_over(&mut d, &mut inbox, t0, &mut log).is_empty());
+        assert!(!d.stop_handed_over());
         assert_eq!(errors, 1);
     }
 }

@@ -11,12 +11,20 @@
 //! [`crate::run`]).
 //!
 //! Beside the commands the inbox carries the requests to the run itself
-//! ([`RunRequest`]: a reset, a pause, a run-time parameter set), each with
-//! the reply its source waits for (`R`: a service's reply address, `()`
-//! where nobody waits). They are taken in arrival order wherever the run
-//! takes its inputs, at a step boundary and in every wait of a held or
-//! paused clock ([`Inbox::take_requests`]), and acted on by one match, so
-//! that no wait can leave one of them unserved.
+//! ([`RunRequest`]: a reset, a pause, a run-time parameter set, a length
+//! goal and a goal's cancel), each with the reply its source waits for
+//! (`R`: who asked and where the answer goes, a service's reply address or
+//! an action's goal id and reply address, `()` where nobody waits). They
+//! are taken in arrival order wherever the run takes its inputs, at a step
+//! boundary and in every wait of a held or paused clock
+//! ([`Inbox::take_requests`]), and acted on by one match, so that no wait
+//! can leave one of them unserved and no source has a path of its own to
+//! the core.
+//!
+//! A cancelled goal's brake waits in the inbox too ([`Inbox::brake`]): a
+//! command of 0 m/s handed over at the next boundary after the commands
+//! received, unless a goal accepted or a reset before it voids it
+//! ([`Inbox::release_brake`]).
 
 use crate::core::dynamics::CommandOutcome;
 use crate::core::Simulation;
@@ -113,6 +121,14 @@ pub enum RunRequest {
         value: f64,
         change: Option<ParameterChange>,
     },
+    /// A length goal for the core (`~/deploy_to`, as sent: `max_speed` 0
+    /// for `deployment.max_speed`), handed to it when acted on and
+    /// recorded then.
+    LengthGoal(crate::wire::LengthGoal),
+    /// A cancel of the running goal (`~/deploy_to`; the reply names the
+    /// goals it asks for): when it cancels one, the run brakes
+    /// ([`Inbox::brake`]).
+    CancelGoal,
 }
 
 impl RunRequest {
@@ -135,6 +151,8 @@ impl RunRequest {
 pub struct Inbox<R = ()> {
     waiting: Vec<Command>,
     requests: Vec<(RunRequest, Option<R>)>,
+    /// A cancelled goal's brake, due at the next boundary.
+    brake: bool,
 }
 
 impl<R> Default for Inbox<R> {
@@ -142,6 +160,7 @@ impl<R> Default for Inbox<R> {
         Inbox {
             waiting: Vec::new(),
             requests: Vec::new(),
+            brake: false,
         }
     }
 }
@@ -183,10 +202,30 @@ impl<R> Inbox<R> {
         })
     }
 
-    /// Empties the inbox without handing its commands over (a frozen
-    /// run's boundary).
+    /// Empties the inbox without handing its commands (and its brake)
+    /// over (a frozen run's boundary).
     pub fn clear(&mut self) {
         self.waiting.clear();
+        self.brake = false;
+    }
+
+    /// Asks for a brake to a stop (a cancelled goal's): a command of 0 m/s
+    /// handed over at the next boundary, after the commands received
+    /// ([`Inbox::take_brake`]).
+    pub fn brake(&mut self) {
+        self.brake = true;
+    }
+
+    /// Voids a brake asked for and not yet handed over (a goal accepted
+    /// after the cancel, a reset).
+    pub fn release_brake(&mut self) {
+        self.brake = false;
+    }
+
+    /// Whether a brake is due at this boundary, taken out of the inbox
+    /// (hand it over after [`Inbox::hand_over`]).
+    pub fn take_brake(&mut self) -> bool {
+        std::mem::take(&mut self.brake)
     }
 
     /// The hand-over of a step boundary, the one of every run (offline and
@@ -277,6 +316,44 @@ mod tests {
                 ),
             ]
         );
+    }
+
+    /// A goal and a cancel wait as requests, in arrival order among the
+    /// others; a brake is one however often asked, voided once released,
+    /// cleared with the commands, and apart from them (the oracle: the
+    /// order the requests were made in).
+    #[test]
+    fn goals_cancels_and_the_brake_wait_in_the_inbox() {
+        let mut inbox = Inbox::<u32>::default();
+        let goal = crate::wire::LengthGoal {
+            target_length: 1.5,
+            max_speed: 0.0,
+        };
+        inbox.request(RunRequest::LengthGoal(goal), Some(1));
+        inbox.request(RunRequest::Reset, Some(2));
+        inbox.request(RunRequest::CancelGoal, Some(3));
+        let taken = inbox.take_requests();
+        assert_eq!(
+            taken,
+            [
+                (RunRequest::LengthGoal(goal), Some(1)),
+                (RunRequest::Reset, Some(2)),
+                (RunRequest::CancelGoal, Some(3)),
+            ]
+        );
+        assert!(!inbox.take_brake());
+        inbox.brake();
+        inbox.brake();
+        assert!(inbox.waiting().is_empty() && inbox.take_requests().is_empty());
+        assert!(inbox.take_brake());
+        assert!(!inbox.take_brake());
+        inbox.brake();
+        inbox.release_brake();
+        assert!(!inbox.take_brake());
+        inbox.brake();
+        inbox.push(Command::Speed(0.1));
+        inbox.clear();
+        assert!(!inbox.take_brake() && inbox.waiting().is_empty());
     }
 
     #[test]
