@@ -479,7 +479,7 @@ fn accepted_for(key: &str) -> &'static str {
     }
 }
 
-/// `text` with any quoted value longer than [`MAX_QUOTED_CHARS`] cut.
+/// `text` with any quoted value longer than `MAX_QUOTED_CHARS` (80 characters) cut.
 pub fn quote_bounded(text: &str) -> String {
     if text.chars().count() <= 2 * MAX_QUOTED_CHARS {
         return text.to_string();

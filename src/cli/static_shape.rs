@@ -44,24 +44,8 @@ pub fn run(args: &StaticArgs) -> anyhow::Result<()> {
             left.negative_eigenvalues, left.tip.x, left.tip.y
         );
     }
-    if !sol.is_stable() {
-        eprintln!(
-            "boomsim static: warning: this equilibrium is UNSTABLE ({} negative eigenvalue(s) of \
-             the tangent stiffness) and no stable one was found from it",
-            sol.negative_eigenvalues
-        );
-    }
-    let pose = planar_pose_json;
-    let left_unstable = sol.left_unstable.map(|u| {
-        serde_json::json!({"negative_eigenvalues": u.negative_eigenvalues, "tip": pose(&u.tip)})
-    });
-    let json = shape_json(
-        sol.length,
-        pose(&tip),
-        sol.nodes.iter().map(pose).collect(),
-        sol.negative_eigenvalues,
-        left_unstable,
-    );
+    warn_if_unstable(sol.is_stable(), sol.negative_eigenvalues);
+    let json = shape_json(shape_solution!(sol), planar_pose_json);
     let text = format!(
         "static shape of {} ({} elements, L = {:.4} m): tip at x = {:.6} m, y = {:.6} m, \
          theta = {:.2} deg (x/L = {:.4}, y/L = {:.4}); {}",
@@ -114,26 +98,8 @@ fn run_spatial(
             left.negative_eigenvalues
         );
     }
-    if !sol.is_stable() {
-        eprintln!(
-            "boomsim static: warning: this equilibrium is UNSTABLE ({} negative eigenvalue(s) of \
-             the tangent stiffness) and no stable one was found from it",
-            sol.negative_eigenvalues
-        );
-    }
-    let left_unstable = sol.left_unstable.map(|u| {
-        serde_json::json!({
-            "negative_eigenvalues": u.negative_eigenvalues,
-            "tip": spatial_pose_json(&u.tip),
-        })
-    });
-    let json = shape_json(
-        sol.length,
-        spatial_pose_json(&tip),
-        sol.nodes.iter().map(spatial_pose_json).collect(),
-        sol.negative_eigenvalues,
-        left_unstable,
-    );
+    warn_if_unstable(sol.is_stable(), sol.negative_eigenvalues);
+    let json = shape_json(shape_solution!(sol), spatial_pose_json);
     let [x, y, z] = tip.position;
     let text = format!(
         "static shape of {} (spatial model, {} elements, L = {:.4} m): tip at x = {x:.6} m, \
@@ -172,20 +138,61 @@ fn spatial_pose_json(n: &SpatialNodePose) -> serde_json::Value {
     })
 }
 
-/// The JSON of a static shape, either model.
-fn shape_json(
+/// What the JSON of a static shape is made of, either model's (`P`: its
+/// node pose).
+struct ShapeSolution<'a, P> {
     length: f64,
-    tip: serde_json::Value,
-    nodes: Vec<serde_json::Value>,
+    /// Base to tip.
+    nodes: &'a [P],
     negative_eigenvalues: usize,
-    left_unstable: Option<serde_json::Value>,
+    /// The unstable equilibrium left: its negative eigenvalues and tip.
+    left_unstable: Option<(usize, &'a P)>,
+}
+
+/// The [`ShapeSolution`] of a static solution of either model
+/// (`StaticSolution`, `SpatialStaticSolution`: their fields have the same
+/// names and meanings).
+macro_rules! shape_solution {
+    ($sol:expr) => {
+        ShapeSolution {
+            length: $sol.length,
+            nodes: &$sol.nodes,
+            negative_eigenvalues: $sol.negative_eigenvalues,
+            left_unstable: $sol
+                .left_unstable
+                .as_ref()
+                .map(|u| (u.negative_eigenvalues, &u.tip)),
+        }
+    };
+}
+use shape_solution;
+
+/// The JSON of a static shape, each pose written by `pose`.
+fn shape_json<P>(
+    shape: ShapeSolution<'_, P>,
+    pose: impl Fn(&P) -> serde_json::Value,
 ) -> serde_json::Value {
+    let left_unstable = shape.left_unstable.map(|(negative_eigenvalues, tip)| {
+        serde_json::json!({"negative_eigenvalues": negative_eigenvalues, "tip": pose(tip)})
+    });
+    let nodes: Vec<serde_json::Value> = shape.nodes.iter().map(&pose).collect();
     serde_json::json!({
-        "length": length,
-        "tip": tip,
+        "length": shape.length,
+        "tip": shape.nodes.last().map(&pose),
         "nodes": nodes,
-        "stable": negative_eigenvalues == 0,
-        "negative_eigenvalues": negative_eigenvalues,
+        "stable": shape.negative_eigenvalues == 0,
+        "negative_eigenvalues": shape.negative_eigenvalues,
         "left_unstable": left_unstable,
     })
+}
+
+/// Warns on stderr of an equilibrium that is unstable (no stable one was
+/// found from it), either model's.
+fn warn_if_unstable(stable: bool, negative_eigenvalues: usize) {
+    if !stable {
+        eprintln!(
+            "boomsim static: warning: this equilibrium is UNSTABLE ({negative_eigenvalues} \
+             negative eigenvalue(s) of the tangent stiffness) and no stable one was found from it"
+        );
+    }
 }

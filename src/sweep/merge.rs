@@ -19,7 +19,7 @@
 //! cases without a row, and cases that ran but failed. A merge with cases
 //! missing does not write its `--out` (by default `summary.csv`, the file
 //! an unsharded sweep writes): the rows it has go to `NAME-partial.csv`
-//! beside it. The exit status ([`SweepExit`]) says which of these it was.
+//! beside it. The exit status ([`super::SweepExit`]) says which of these it was.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

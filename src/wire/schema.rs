@@ -55,6 +55,18 @@ macro_rules! std_interface {
     };
 }
 
+/// A type of the crate's own ROS 2 interface package, `boomsim_msgs`, its
+/// text straight from `msg/msg/`.
+macro_rules! boomsim_interface {
+    ($name:literal) => {
+        Interface {
+            package: "boomsim_msgs",
+            name: $name,
+            text: include_str!(concat!("../../msg/msg/", $name, ".msg")),
+        }
+    };
+}
+
 /// All message definitions the crate knows.
 pub const INTERFACES: &[Interface] = &[
     std_interface!("builtin_interfaces", "Time"),
@@ -81,21 +93,9 @@ pub const INTERFACES: &[Interface] = &[
     std_interface!("diagnostic_msgs", "KeyValue"),
     std_interface!("diagnostic_msgs", "DiagnosticStatus"),
     std_interface!("diagnostic_msgs", "DiagnosticArray"),
-    Interface {
-        package: "boomsim_msgs",
-        name: "BoomState",
-        text: include_str!("../../msg/msg/BoomState.msg"),
-    },
-    Interface {
-        package: "boomsim_msgs",
-        name: "LengthGoal",
-        text: include_str!("../../msg/msg/LengthGoal.msg"),
-    },
-    Interface {
-        package: "boomsim_msgs",
-        name: "GoalCancel",
-        text: include_str!("../../msg/msg/GoalCancel.msg"),
-    },
+    boomsim_interface!("BoomState"),
+    boomsim_interface!("LengthGoal"),
+    boomsim_interface!("GoalCancel"),
 ];
 
 /// The `.msg` primitive types (ROS 2 interface definition rules).
