@@ -189,9 +189,7 @@ fn write_contents(out: &mut String, file: &std::path::Path, rec: &Recording) {
 /// The model of the run: `solver.model` of the stored configuration, else
 /// what the states show; returns whether it is the spatial one.
 fn write_model(out: &mut String, rec: &Recording, states: &StateSummary) -> bool {
-    let stored = rec.config_toml().ok().and_then(|text| {
-        boomsim::config::from_toml_str(text, "the stored configuration", &[]).ok()
-    });
+    let stored = boomsim::run::stored_config(rec, &[]).ok();
     let (spatial, how) = match stored {
         Some(c) => (
             matches!(c.model, Model::Spatial(_)),

@@ -38,6 +38,7 @@ use plotters::prelude::*;
 use boomsim::core::spatial::{solve_spatial_static, Model, SpatialStaticProblem};
 use boomsim::core::{solve_static, Params, StaticProblem};
 use boomsim::record::{topic_names, ReadError, Recording, TopicStream};
+use boomsim::run::StoredConfigError;
 use boomsim::wire::{BoomState, NavPath, PoseStamped, RosMessage};
 
 /// The largest image side [px]: a 16384 x 16384 bitmap is 805 MB; the
@@ -328,13 +329,13 @@ fn run_label(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
-/// The stored configuration of a run, if it has a valid one.
+/// The stored configuration of a run, if it has a valid one (an invalid
+/// one is warned of; a run without one is plotted from its states).
 fn stored_config(rec: &Recording) -> Option<boomsim::config::LoadedConfig> {
-    let text = rec.config_toml().ok()?;
-    let origin = format!("configuration stored in {}", rec.path.display());
-    match boomsim::config::from_toml_str(text, &origin, &[]) {
+    match boomsim::run::stored_config(rec, &[]) {
         Ok(c) => Some(c),
-        Err(e) => {
+        Err(StoredConfigError::Missing(_)) => None,
+        Err(StoredConfigError::Invalid(e)) => {
             super::note!("warning: {e}");
             None
         }
