@@ -216,7 +216,7 @@ impl NodePlayer {
     /// call, oldest first.
     pub fn drain_clock(&self, out: &mut Vec<f64>) {
         while let Ok(Some((c, _))) = self.clock.take() {
-            out.push(f64::from(c.clock.sec) + 1e-9 * f64::from(c.clock.nanosec));
+            out.push(c.clock.to_seconds());
         }
     }
 
