@@ -15,9 +15,9 @@
 //! * `held_step/spatial_damped/N`: the same spatial rod with Kelvin-Voigt
 //!   damping, `damping_time` = h (its cost: the strain operators and
 //!   (D8) of `src/core/spatial/discrete.rs`).
-//! * `deploy_step/spatial/1000` and `deploy_step/planar/1000`: one step of
-//!   h = 1 ms of the STEM boom (`config/spatial-stem-boom.toml`, its
-//!   handbook section) deploying at 0.02 m/s, 1,000 elements, from the
+//! * `deploy_step/spatial/N` and `deploy_step/planar/N` (N = 24, 1000):
+//!   one step of h = 1 ms of the STEM boom (`config/spatial-stem-boom.toml`,
+//!   its handbook section) deploying at 0.02 m/s, N elements, from the
 //!   state 0.45 m out (started at 0.45 m, 30 steps in); the planar one the
 //!   same boom in the planar model (its in-plane keys), for the ratio.
 //!   Issue 21 asks the node to hold real time with at least 1,000 spatial
@@ -50,7 +50,7 @@ use boomsim::core::spatial::{
 use boomsim::core::{Params, Simulation};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
-const SIZES: [usize; 4] = [6, 24, 96, 384];
+const SIZES: [usize; 5] = [6, 24, 96, 384, 1000];
 /// Kelvin-Voigt damping of `held_step/spatial_damped` [s]: the step's
 /// length, the paper beam's other parameters as they are.
 const DAMPING_TIME: f64 = 1e-4;
@@ -187,46 +187,49 @@ fn stem_boom(elements: usize) -> (Params, boomsim::core::spatial::SpatialParams)
     }
 }
 
-const DEPLOY_ELEMENTS: usize = 1000;
+/// The deploying step's element counts: the held step's smallest usual
+/// size and the node's real-time target.
+const DEPLOY_ELEMENTS: [usize; 2] = [24, 1000];
 
 fn deploy_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("deploy_step");
     group.sample_size(10);
-    let n = DEPLOY_ELEMENTS;
-    let mut spatial: Option<SpatialDeployment> = None;
-    group.bench_function(BenchmarkId::new("spatial", n), |b| {
-        let rod = spatial.get_or_insert_with(|| {
-            let (params, sp) = stem_boom(n);
-            let problem = SpatialDeploymentProblem::from_params(&params, &sp);
-            let rod = SpatialDeployment::new(problem).expect("valid spatial problem");
-            let (rod, iterations) = warmed(rod, |r| {
-                r.step().expect("spatial deploying step").newton_iterations
+    for n in DEPLOY_ELEMENTS {
+        let mut spatial: Option<SpatialDeployment> = None;
+        group.bench_function(BenchmarkId::new("spatial", n), |b| {
+            let rod = spatial.get_or_insert_with(|| {
+                let (params, sp) = stem_boom(n);
+                let problem = SpatialDeploymentProblem::from_params(&params, &sp);
+                let rod = SpatialDeployment::new(problem).expect("valid spatial problem");
+                let (rod, iterations) = warmed(rod, |r| {
+                    r.step().expect("spatial deploying step").newton_iterations
+                });
+                println!("deploy_step/spatial/{n}: {iterations:.2} Newton iterations per step");
+                rod
             });
-            println!("deploy_step/spatial/{n}: {iterations:.2} Newton iterations per step");
-            rod
+            b.iter_batched(
+                || rod.clone(),
+                |mut rod| black_box(rod.step().expect("spatial deploying step")),
+                BatchSize::LargeInput,
+            )
         });
-        b.iter_batched(
-            || rod.clone(),
-            |mut rod| black_box(rod.step().expect("spatial deploying step")),
-            BatchSize::LargeInput,
-        )
-    });
-    let mut planar: Option<Simulation> = None;
-    group.bench_function(BenchmarkId::new("planar", n), |b| {
-        let sim = planar.get_or_insert_with(|| {
-            let (params, _) = stem_boom(n);
-            let sim = Simulation::new(params).expect("valid parameters");
-            let (sim, iterations) =
-                warmed(sim, |s| s.step().expect("planar step").newton_iterations);
-            println!("deploy_step/planar/{n}: {iterations:.2} Newton iterations per step");
-            sim
+        let mut planar: Option<Simulation> = None;
+        group.bench_function(BenchmarkId::new("planar", n), |b| {
+            let sim = planar.get_or_insert_with(|| {
+                let (params, _) = stem_boom(n);
+                let sim = Simulation::new(params).expect("valid parameters");
+                let (sim, iterations) =
+                    warmed(sim, |s| s.step().expect("planar step").newton_iterations);
+                println!("deploy_step/planar/{n}: {iterations:.2} Newton iterations per step");
+                sim
+            });
+            b.iter_batched(
+                || sim.clone(),
+                |mut sim| black_box(sim.step().expect("planar step")),
+                BatchSize::LargeInput,
+            )
         });
-        b.iter_batched(
-            || sim.clone(),
-            |mut sim| black_box(sim.step().expect("planar step")),
-            BatchSize::LargeInput,
-        )
-    });
+    }
     group.finish();
 }
 

@@ -34,7 +34,7 @@
 //! bandwidth is 5 blocks, and needs the matrix stored; the block solve
 //! stays the default ([`LinearSolverKind::BlockThomas`]).
 
-use nalgebra::{Matrix3, Matrix6, Vector3};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 
 #[cfg(feature = "faer-lu")]
 pub use faer_lu::FaerSparseLu;
@@ -93,6 +93,14 @@ pub struct SingularPivot {
     pub node: usize,
 }
 
+/// Sets every block of the lists `blocks` to zero (a block-tridiagonal
+/// matrix's storage before an assembly).
+pub(crate) fn zero_blocks<const D: usize>(blocks: &mut [&mut Vec<SMatrix<f64, D, D>>]) {
+    for m in blocks.iter_mut().flat_map(|list| list.iter_mut()) {
+        m.fill(0.0);
+    }
+}
+
 /// Block-tridiagonal matrix over `nodes` nodes with 3x3 blocks.
 #[derive(Debug, Clone)]
 pub struct BlockTridiagonal {
@@ -121,14 +129,7 @@ impl BlockTridiagonal {
     }
 
     pub fn clear(&mut self) {
-        for m in self
-            .diag
-            .iter_mut()
-            .chain(self.lower.iter_mut())
-            .chain(self.upper.iter_mut())
-        {
-            m.fill(0.0);
-        }
+        zero_blocks(&mut [&mut self.diag, &mut self.lower, &mut self.upper]);
     }
 
     /// Adds the 6x6 matrix of the element joining nodes `e` and `e + 1`.

@@ -199,7 +199,7 @@
 //! not from the quaternion formulas in duals).
 
 #[cfg(test)]
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::ops::{Add, Mul};
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -209,9 +209,9 @@ use super::element::{
 };
 #[cfg(test)]
 use super::element::{force_energy_and_strains, strains_generic};
-#[cfg(test)]
-use super::jet::atan_sqrt_ratio_derivatives;
 use super::jet::Real;
+#[cfg(test)]
+use super::jet::{atan_sqrt_ratio_derivatives, derived_ops};
 use super::rotation::{cayley_spatial_differential, Quat};
 
 /// The unknowns of one element in a step: `(dx_a, tau_a, dx_b, tau_b)`.
@@ -259,28 +259,6 @@ impl Add for Dual {
 }
 
 #[cfg(test)]
-impl Sub for Dual {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(mut self, b: Self) -> Self {
-        self.v -= b.v;
-        for i in 0..N {
-            self.g[i] -= b.g[i];
-        }
-        self
-    }
-}
-
-#[cfg(test)]
-impl Neg for Dual {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        self * -1.0
-    }
-}
-
-#[cfg(test)]
 impl Mul for Dual {
     type Output = Self;
     #[inline(always)]
@@ -294,23 +272,7 @@ impl Mul for Dual {
 }
 
 #[cfg(test)]
-impl Add<f64> for Dual {
-    type Output = Self;
-    #[inline(always)]
-    fn add(mut self, b: f64) -> Self {
-        self.v += b;
-        self
-    }
-}
-
-#[cfg(test)]
-impl Div for Dual {
-    type Output = Self;
-    #[inline(always)]
-    fn div(self, b: Self) -> Self {
-        b.recip().mul(self)
-    }
-}
+derived_ops!(Dual);
 
 #[cfg(test)]
 impl Mul<f64> for Dual {
@@ -505,10 +467,17 @@ pub(crate) fn discrete_force_from_strains(
     } else {
         (force_and_tangent(section, &end, l), None)
     };
+    // The Jacobian is formed in place in `out.jacobian`, from the end
+    // tangent to (J4)-(J6), with no copy of a 12x12 matrix.
+    let mut out = DiscreteForce {
+        force: t2.force,
+        jacobian: t2.hessian,
+    };
     // (J1): half the end tangent and dW_2 along the unknowns, blockwise.
     let cayley =
         [3usize, 9].map(|k| cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]));
-    let mut half_tangent = t2.hessian * 0.5;
+    let half_tangent = &mut out.jacobian;
+    half_tangent.scale_mut(0.5);
     for (k, skew) in [(3, &t2.skew_a), (9, &t2.skew_b)] {
         let mut block = half_tangent.fixed_view_mut::<3, 3>(k, k);
         block += skew * 0.5;
@@ -523,31 +492,29 @@ pub(crate) fn discrete_force_from_strains(
         dw_row.fixed_rows_mut::<3>(k).copy_from(&row);
     }
     let g0 = (start_force + t2.force) * 0.5;
-    let ends = EndTerms {
+    let mut ends = EndTerms {
         g0,
-        half_tangent,
         dw: strain_energy_change(section, l, start_strains, &t2.strains),
         dw_row,
     };
     let p = Projector::new(l, start, inc);
     let v = V12::from_column_slice(inc);
     let (mut force, projected) = projected_force(&p, &ends, &v);
-    let jacobian = match (damping, strains) {
-        (Some(kv), Some(strains)) => {
-            let terms = DampingTerms::new(kv, &strains, &cayley);
-            force += terms.force(&p, &projected);
-            projected_jacobian(&p, &terms.with_elastic(ends), &projected, &v)
-        }
-        _ => projected_jacobian(&p, &ends, &projected, &v),
-    };
-    DiscreteForce { force, jacobian }
+    if let (Some(kv), Some(strains)) = (damping, strains) {
+        let terms = DampingTerms::new(kv, &strains, &cayley);
+        force += terms.force(&p, &projected);
+        terms.add_to_elastic(&mut ends, &mut out.jacobian);
+    }
+    projected_jacobian(&p, &ends, &projected, &v, &mut out.jacobian);
+    out.force = force;
+    out
 }
 
-/// What (D6) takes from the two states: `g0`, `dg0/dv` (half the end
-/// tangent along the unknowns), `W_2 - W_1` and `dW_2/dv`.
+/// What (D6) takes from the two states besides `dg0/dv` (half the end
+/// tangent along the unknowns, kept in the Jacobian's storage): `g0`, `W_2
+/// - W_1` and `dW_2/dv`.
 struct EndTerms {
     g0: SVector<f64, N>,
-    half_tangent: SMatrix<f64, N, N>,
     dw: f64,
     dw_row: SVector<f64, N>,
 }
@@ -747,14 +714,16 @@ fn projected_force(p: &Projector, ends: &EndTerms, v: &V12) -> (V12, ProjectedIn
     (force, projected)
 }
 
-/// The Jacobian (J4-J6) of (D6) formed from the end terms `ends` at the
-/// projected increment `pi` of `v`.
+/// The Jacobian (J4-J6) of (D6) formed in place from `dg0/dv` in
+/// `jacobian` and the end terms `ends` at the projected increment `pi` of
+/// `v`.
 fn projected_jacobian(
     p: &Projector,
     ends: &EndTerms,
     pi: &ProjectedIncrement,
     v: &V12,
-) -> SMatrix<f64, N, N> {
+    jacobian: &mut SMatrix<f64, N, N>,
+) {
     let (pv, gpv) = (&pi.pv, &pi.gpv);
     let (ptg, gamma_r) = p.transpose_apply(&ends.g0);
     let inv_norm = 1.0 / pi.norm;
@@ -763,12 +732,21 @@ fn projected_jacobian(
     } else {
         (ends.dw - ends.g0.dot(pv)) * inv_norm
     };
-    // (J4): P^T (dg0/dv + beta G), blockwise.
-    let mut jacobian = ends.half_tangent;
-    for i in 0..N {
-        jacobian[(i, i)] += beta * p.metric(i);
+    // (J6) needs `(dg0/dv)^T P v` before `jacobian` is overwritten.
+    let tangent_pv = if pi.rigid {
+        V12::zeros()
+    } else {
+        jacobian.tr_mul(pv)
+    };
+    // (J4): P^T (dg0/dv + beta G), blockwise (`G` is `1/l^2` on the
+    // translations, 1 on the rotations).
+    for k in 0..3 {
+        jacobian[(k, k)] += beta * p.inv_l2;
+        jacobian[(3 + k, 3 + k)] += beta;
+        jacobian[(6 + k, 6 + k)] += beta * p.inv_l2;
+        jacobian[(9 + k, 9 + k)] += beta;
     }
-    p.transpose_apply_columns(&mut jacobian);
+    p.transpose_apply_columns(jacobian);
     // (J5): the motion of the midpoint chord, du/dv = (-I, 0, I, 0)/4.
     let mut chord_row = [0.0; 3];
     for (k, chord) in chord_row.iter_mut().enumerate() {
@@ -783,16 +761,19 @@ fn projected_jacobian(
         at_b += &quarter;
     }
     if !pi.rigid {
-        // (J6): G P v times the gradient of beta.
-        let mut dbeta =
-            (ends.dw_row - ends.half_tangent.tr_mul(pv) - ptg - gpv * (2.0 * beta)) * inv_norm;
+        // (J6): G P v times the gradient of beta, added in place.
+        let mut dbeta = (ends.dw_row - tangent_pv - ptg - gpv * (2.0 * beta)) * inv_norm;
         for k in 0..3 {
             dbeta[k] += 0.25 * chord_row[k] * inv_norm;
             dbeta[6 + k] -= 0.25 * chord_row[k] * inv_norm;
         }
-        jacobian += gpv * dbeta.transpose();
+        for (j, column) in jacobian.column_iter_mut().enumerate() {
+            let d = dbeta[j];
+            for (x, g) in column.into_iter().zip(gpv.iter()) {
+                *x += g * d;
+            }
+        }
     }
-    jacobian
 }
 
 /// Kelvin-Voigt damping over one step (Eq. D8) in closed form (Eqs.
@@ -854,22 +835,20 @@ impl DampingTerms {
         g * self.weight
     }
 
-    /// The end terms of (D6) with the damping's added (K2, K3): (D8) has
-    /// the form of (D6) with `g0 -> l eta/h B_m^T y` and `W_2 - W_1 -> l
-    /// eta/h dE . y`, and (J4)-(J6) are linear in these terms.
-    fn with_elastic(&self, ends: EndTerms) -> EndTerms {
+    /// Adds the damping's terms to the end terms of (D6) and to `dg0/dv`
+    /// in `half_tangent` (K2, K3): (D8) has the form of (D6) with `g0 -> l
+    /// eta/h B_m^T y` and `W_2 - W_1 -> l eta/h dE . y`, and (J4)-(J6) are
+    /// linear in these terms.
+    fn add_to_elastic(&self, ends: &mut EndTerms, half_tangent: &mut SMatrix<f64, N, N>) {
         let w = self.weight;
         let dy =
             SMatrix::<f64, 6, N>::from_fn(|r, j| self.stiffness[r] * self.end_operator[(r, j)]);
-        let dg = self.mean_operator.tr_mul(&dy) * w;
+        *half_tangent += self.mean_operator.tr_mul(&dy) * w;
         let z = nalgebra::Vector6::from_fn(|r, _| self.y[r] + self.stiffness[r] * self.de[r]);
         let de_y: f64 = (0..6).map(|r| self.de[r] * self.y[r]).sum();
-        EndTerms {
-            g0: ends.g0 + self.bty * w,
-            half_tangent: ends.half_tangent + dg,
-            dw: ends.dw + w * de_y,
-            dw_row: ends.dw_row + self.end_operator.tr_mul(&z) * w,
-        }
+        ends.g0 += self.bty * w;
+        ends.dw += w * de_y;
+        ends.dw_row += self.end_operator.tr_mul(&z) * w;
     }
 }
 
@@ -1255,27 +1234,10 @@ fn damping_force(
 
 #[cfg(test)]
 mod tests {
+    use std::ops::{Div, Neg, Sub};
+
+    use super::super::element::tests::{deformed as start, section};
     use super::*;
-
-    fn section() -> SpatialSection {
-        SpatialSection {
-            axial: 50.0,
-            shear_y: 20.0,
-            shear_z: 30.0,
-            torsion: 0.7,
-            bending_y: 1.3,
-            bending_z: 0.9,
-        }
-    }
-
-    fn start() -> ElementState {
-        ElementState {
-            ra: [0.1, -0.2, 0.05],
-            qa: Quat::exp(&[0.3, -0.5, 0.8]),
-            rb: [0.35, 0.02, -0.11],
-            qb: Quat::exp(&[-0.2, 0.4, 1.6]),
-        }
-    }
 
     fn force_of(inc: &[f64; N]) -> DiscreteForce {
         let (sec, s, l) = (section(), start(), 0.3);
@@ -1303,6 +1265,19 @@ mod tests {
         assert!(torque.amax() < 1e-14 * scale, "{torque:?}");
     }
 
+    /// The work `g . INC` of `force` and the strain energy change `W_2 -
+    /// W_1` of the increment `INC` from `s`, each evaluated directly.
+    fn work_and_energy_change(
+        force: &SVector<f64, N>,
+        sec: &SpatialSection,
+        s: &ElementState,
+        l: f64,
+    ) -> (f64, f64) {
+        let work: f64 = (0..N).map(|i| force[i] * INC[i]).sum();
+        let change = end_state(s, &INC).energy(sec, l) - s.energy(sec, l);
+        (work, change)
+    }
+
     /// The three conservation properties, for a large increment (rotations
     /// of 0.3-0.4 rad): `g . v = W2 - W1`, `sum f = 0`, `sum rbar x f + m =
     /// 0`, each to round-off of its terms.
@@ -1310,15 +1285,9 @@ mod tests {
     fn discrete_force_does_the_energy_change_and_balances() {
         let (sec, s, l) = (section(), start(), 0.3);
         let d = force_of(&INC);
-        let w2 = end_state(&s, &INC).energy(&sec, l);
-        let w1 = s.energy(&sec, l);
-        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let (work, change) = work_and_energy_change(&d.force, &sec, &s, l);
         let scale = d.force.amax() * 0.5;
-        assert!(
-            (work - (w2 - w1)).abs() < 1e-14 * scale,
-            "{work} {}",
-            w2 - w1
-        );
+        assert!((work - change).abs() < 1e-14 * scale, "{work} {change}");
         assert_balanced(&d.force, &s, d.force.amax());
     }
 
@@ -1332,15 +1301,12 @@ mod tests {
         let d = discrete_force(&sec, l, &s, &t1.force, t1.energy, Some(&kv), &INC);
         let v: [Dual; N] = std::array::from_fn(|i| Dual::variable(i, INC[i]));
         let (_, dissipation) = damping_force(&Projection::new(l, &s, &v), &kv, &s, l, &INC);
-        let w2 = end_state(&s, &INC).energy(&sec, l);
-        let w1 = s.energy(&sec, l);
-        let work: f64 = (0..N).map(|i| d.force[i] * INC[i]).sum();
+        let (work, change) = work_and_energy_change(&d.force, &sec, &s, l);
         let scale = d.force.amax();
-        assert!(dissipation > 0.1 * (w2 - w1).abs(), "{dissipation}");
+        assert!(dissipation > 0.1 * change.abs(), "{dissipation}");
         assert!(
-            (work - (w2 - w1) - dissipation).abs() < 1e-14 * scale,
-            "{work} {} {dissipation}",
-            w2 - w1
+            (work - change - dissipation).abs() < 1e-14 * scale,
+            "{work} {change} {dissipation}"
         );
         assert_balanced(&d.force, &s, d.force.amax());
     }

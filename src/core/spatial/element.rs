@@ -605,22 +605,28 @@ fn tangent_of(
     let (psi, n, m) = (&k.psi, &k.force, &k.moment);
     let tau = psi * sc.t;
     let f = n.cross(&k.d);
-    // (E4) omega = Omega_a dtheta_a + Omega_b dtheta_b.
+    // (E4) omega = Omega_a dtheta_a + Omega_b dtheta_b, Omega_a = (I +
+    // [tau]x)/2, Omega_b = (I - [tau]x)/2, never formed: the products with
+    // them come from one product with `[tau]x`, `X Omega_a = (X + X
+    // [tau]x)/2`, `X Omega_b = (X - X [tau]x)/2` (and on the left alike).
     let tau_x = cross(&tau);
-    let omega_a = (Matrix3::identity() + tau_x) * 0.5;
-    let omega_b = (Matrix3::identity() - tau_x) * 0.5;
     // (E5) delta psi = Psi_a dtheta_a + Psi_b dtheta_b.
+    let by_omegas = |x: &Matrix3<f64>| {
+        let xt = x * tau_x;
+        ((x + xt) * 0.5, (x - xt) * 0.5)
+    };
     let psi_x = cross(psi);
-    let psi_a = -psi_x * omega_a - s;
-    let psi_b = -psi_x * omega_b + s;
+    let (psi_xa, psi_xb) = by_omegas(&psi_x);
+    let psi_a = -psi_xa - s;
+    let psi_b = -psi_xb + s;
     // (E7) delta N = N_d dd + N_a dtheta_a + N_b dtheta_b.
     let n_d = spatial_stiffness(&k.rm, section.force_stiffness()) * inv_l;
     let a = n_d * cross(&k.d) - cross(n);
-    let (n_a, n_b) = (a * omega_a, a * omega_b);
+    let (n_a, n_b) = by_omegas(&a);
     // delta M = M_a dtheta_a + M_b dtheta_b.
     let ds = spatial_stiffness(&k.rm, section.moment_stiffness()) * s * inv_l;
-    let m_x = cross(m);
-    let (m_a, m_b) = (-m_x * omega_a - ds, -m_x * omega_b + ds);
+    let (m_xa, m_xb) = by_omegas(&cross(m));
+    let (m_a, m_b) = (-m_xa - ds, -m_xb + ds);
     // (E8) delta f = f_d dd + f_a dtheta_a + f_b dtheta_b (f_d, which
     // makes the rotation rows' chord columns, is not formed: the Hessian's
     // symmetry gives those blocks).
@@ -641,9 +647,10 @@ fn tangent_of(
     let half_f = cross(&f) * 0.5;
     let ga = force.fixed_rows::<3>(3).into_owned();
     let gb = force.fixed_rows::<3>(9).into_owned();
-    let h_aa = omega_b * f_a + half_f * t_a - q_a + cross(&ga) * 0.5;
-    let h_ab = omega_b * f_b + half_f * t_b - q_b;
-    let h_bb = omega_a * f_b - half_f * t_b + q_b + cross(&gb) * 0.5;
+    let tf_b = tau_x * f_b;
+    let h_aa = (f_a - tau_x * f_a) * 0.5 + half_f * t_a - q_a + cross(&ga) * 0.5;
+    let h_ab = (f_b - tf_b) * 0.5 + half_f * t_b - q_b;
+    let h_bb = (f_b + tf_b) * 0.5 - half_f * t_b + q_b + cross(&gb) * 0.5;
     let h_dd = sym(&n_d);
     let (h_da, h_db) = (n_a, n_b);
     let blocks = [
@@ -728,10 +735,12 @@ pub(crate) fn force_and_tangent_by_jet(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn section() -> SpatialSection {
+    /// A section with six different stiffnesses (also the fixture of the
+    /// discrete force's tests, [`super::super::discrete`]).
+    pub(crate) fn section() -> SpatialSection {
         SpatialSection {
             axial: 50.0,
             shear_y: 20.0,
@@ -743,7 +752,7 @@ mod tests {
     }
 
     /// A generally deformed element: stretched, sheared, twisted and bent.
-    fn deformed() -> ElementState {
+    pub(crate) fn deformed() -> ElementState {
         ElementState {
             ra: [0.1, -0.2, 0.05],
             qa: Quat::exp(&[0.3, -0.5, 0.8]),

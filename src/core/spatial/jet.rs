@@ -173,6 +173,53 @@ impl Real for Jet {
     }
 }
 
+/// The operations a forward-mode number `$t` (with a value `v`) derives
+/// from its own `+`, `*`, `* f64` and `recip`: `a - b = a + (-b)`, `-a =
+/// a * -1`, `a / b = recip(b) * a`, and `a + c` moving the value only
+/// (each the same bits as the direct evaluation: negation is exact).
+#[cfg(test)]
+macro_rules! derived_ops {
+    ($t:ty) => {
+        impl std::ops::Sub for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, b: Self) -> Self {
+                self + (-b)
+            }
+        }
+
+        impl std::ops::Neg for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                self * -1.0
+            }
+        }
+
+        impl std::ops::Div for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, b: Self) -> Self {
+                b.recip() * self
+            }
+        }
+
+        impl std::ops::Add<f64> for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn add(mut self, b: f64) -> Self {
+                self.v += b;
+                self
+            }
+        }
+    };
+}
+#[cfg(test)]
+pub(crate) use derived_ops;
+
+#[cfg(test)]
+derived_ops!(Jet);
+
 #[cfg(test)]
 impl Add for Jet {
     type Output = Self;
@@ -186,24 +233,6 @@ impl Add for Jet {
             }
         }
         self
-    }
-}
-
-#[cfg(test)]
-impl Sub for Jet {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, b: Self) -> Self {
-        self + (-b)
-    }
-}
-
-#[cfg(test)]
-impl Neg for Jet {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        self * -1.0
     }
 }
 
@@ -223,25 +252,6 @@ impl Mul for Jet {
             }
         }
         out
-    }
-}
-
-#[cfg(test)]
-impl Div for Jet {
-    type Output = Self;
-    #[inline(always)]
-    fn div(self, b: Self) -> Self {
-        b.recip().mul(self)
-    }
-}
-
-#[cfg(test)]
-impl Add<f64> for Jet {
-    type Output = Self;
-    #[inline(always)]
-    fn add(mut self, b: f64) -> Self {
-        self.v += b;
-        self
     }
 }
 

@@ -13,7 +13,7 @@
 
 use nalgebra::{Matrix6, SMatrix, Vector6};
 
-use crate::core::linalg::SingularPivot;
+use crate::core::linalg::{zero_blocks, SingularPivot};
 
 /// A block-tridiagonal matrix of 6x6 blocks: the symmetric part (the
 /// Hessian of the energy) and a skew part on the diagonal blocks (the
@@ -48,15 +48,12 @@ impl SpatialTridiagonal {
     }
 
     pub fn clear(&mut self) {
-        for m in self
-            .diag
-            .iter_mut()
-            .chain(&mut self.skew)
-            .chain(&mut self.lower)
-            .chain(&mut self.upper)
-        {
-            m.fill(0.0);
-        }
+        zero_blocks(&mut [
+            &mut self.diag,
+            &mut self.skew,
+            &mut self.lower,
+            &mut self.upper,
+        ]);
     }
 
     /// Adds the 12x12 matrix of the element between nodes `e` and `e + 1`,
@@ -197,6 +194,68 @@ mod tests {
         assert_eq!(err.node, 2, "the last node has no element of its own");
     }
 
+    /// Adds the element matrix `h` between nodes `e` and `e + 1`, with a
+    /// fixed skew block on both nodes' rotations, to `a` and to its dense
+    /// copy `dense`.
+    fn add_to_both(
+        a: &mut SpatialTridiagonal,
+        dense: &mut nalgebra::DMatrix<f64>,
+        e: usize,
+        h: &SMatrix<f64, 12, 12>,
+    ) {
+        let s = nalgebra::Matrix3::new(0.0, 0.1, -0.2, -0.1, 0.0, 0.3, 0.2, -0.3, 0.0);
+        a.add_element(e, h, [&s, &s]);
+        let mut view = dense.view_mut((6 * e, 6 * e), (12, 12));
+        view += h;
+        for node in [e, e + 1] {
+            let mut v = dense.view_mut((6 * node + 3, 6 * node + 3), (3, 3));
+            v += s;
+        }
+    }
+
+    /// Pivot blocks whose diagonal entries are zero or tiny (blocks that
+    /// elimination without row exchanges cannot factor, or factors with
+    /// large growth) are solved through the row exchanges of the blocks'
+    /// LU: the solution is nalgebra's dense LU of the same matrix to
+    /// round-off. (A guard for any faster block solve: a 6x6 elimination
+    /// without pivoting would fail here.)
+    #[test]
+    fn pivot_blocks_needing_row_exchanges_agree_with_a_dense_solve() {
+        let nodes = 3;
+        let mut a = SpatialTridiagonal::new(nodes);
+        let mut dense = nalgebra::DMatrix::<f64>::zeros(6 * nodes, 6 * nodes);
+        for e in 0..nodes - 1 {
+            // Unknowns exchanged in pairs (2k, 2k + 1), plus a small
+            // symmetric part: every diagonal entry is 1e-12 or 0, the
+            // eigenvalues about +-3 per element.
+            let h = SMatrix::<f64, 12, 12>::from_fn(|i, j| {
+                let exchange = if i / 2 == j / 2 && i != j { 3.0 } else { 0.0 };
+                let small = 0.01 * (((i + j + e) * 7) % 5) as f64;
+                exchange + if i == j { 1e-12 } else { small }
+            });
+            add_to_both(&mut a, &mut dense, e, &h);
+        }
+        let b: Vec<f64> = (0..6 * nodes).map(|k| (k as f64 * 0.7).sin()).collect();
+        let mut x = b.clone();
+        a.solve_in_place(0, &mut x).unwrap();
+        let exact = dense
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&b))
+            .unwrap();
+        let residual = &dense * nalgebra::DVector::from_column_slice(&x)
+            - nalgebra::DVector::from_column_slice(&b);
+        assert!(residual.amax() < 1e-12, "residual {}", residual.amax());
+        for k in 0..exact.len() {
+            assert!(
+                (x[k] - exact[k]).abs() < 1e-10 * (1.0 + exact[k].abs()),
+                "{k}: {} against {}",
+                x[k],
+                exact[k]
+            );
+        }
+    }
+
     /// A random diagonally dominant block-tridiagonal system: the block
     /// Thomas solve agrees with nalgebra's dense LU of the same matrix, and
     /// the inertia of a shifted symmetric matrix with nalgebra's dense
@@ -220,14 +279,7 @@ mod tests {
                 for k in 0..12 {
                     h[(k, k)] += shift + 1.0;
                 }
-                let s = nalgebra::Matrix3::new(0.0, 0.1, -0.2, -0.1, 0.0, 0.3, 0.2, -0.3, 0.0);
-                a.add_element(e, &h, [&s, &s]);
-                let mut view = dense.view_mut((6 * e, 6 * e), (12, 12));
-                view += h;
-                for node in [e, e + 1] {
-                    let mut v = dense.view_mut((6 * node + 3, 6 * node + 3), (3, 3));
-                    v += s;
-                }
+                add_to_both(&mut a, &mut dense, e, &h);
             }
             let sym_free = {
                 let d = dense
