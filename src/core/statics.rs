@@ -315,6 +315,33 @@ pub(crate) fn follow<S: StaticSystem>(
     })
 }
 
+/// An unstable equilibrium left for a stable one ([`leave_if_unstable`]).
+pub(crate) struct LeftUnstable<S> {
+    pub negative_eigenvalues: usize,
+    pub saddle: S,
+    /// The Newton iterations the way to the stable one took.
+    pub iterations: u32,
+}
+
+/// Where the equilibrium `state` is unstable (`negative` eigenvalues) and
+/// a stable one is found from it ([`leave_for_a_stable_equilibrium`]),
+/// `state` becomes the stable one and the unstable one is returned.
+pub(crate) fn leave_if_unstable<S: StaticSystem>(
+    system: &mut S,
+    state: &mut S::State,
+    negative: usize,
+) -> Option<LeftUnstable<S::State>> {
+    if negative == 0 {
+        return None;
+    }
+    let (stable, iterations) = leave_for_a_stable_equilibrium(system, state)?;
+    Some(LeftUnstable {
+        negative_eigenvalues: negative,
+        saddle: std::mem::replace(state, stable),
+        iterations,
+    })
+}
+
 /// Leaves the unstable equilibrium `saddle` of the full load along its
 /// direction of negative curvature, once on each side, and descends on
 /// the potential to a stable equilibrium (module docs); of the two, the
@@ -452,18 +479,15 @@ pub fn solve_static(problem: &StaticProblem) -> Result<StaticSolution, StaticErr
         })?;
 
     let mut negative_eigenvalues = system.inertia(&q).negative;
-    let mut left_unstable = None;
-    if negative_eigenvalues > 0 {
-        if let Some((stable, iterations)) = leave_for_a_stable_equilibrium(&mut system, &q) {
-            left_unstable = Some(UnstableEquilibrium {
-                negative_eigenvalues,
-                tip: node_pose(&q, n),
-            });
-            newton_iterations += iterations;
-            negative_eigenvalues = 0;
-            q = stable;
+    let left = leave_if_unstable(&mut system, &mut q, negative_eigenvalues);
+    let left_unstable = left.map(|left| {
+        newton_iterations += left.iterations;
+        negative_eigenvalues = 0;
+        UnstableEquilibrium {
+            negative_eigenvalues: left.negative_eigenvalues,
+            tip: node_pose(&left.saddle, n),
         }
-    }
+    });
 
     let nodes = (0..=n).map(|i| node_pose(&q, i)).collect();
     let elements = (0..n)

@@ -30,6 +30,7 @@ use std::f64::consts::TAU;
 
 use super::BaseCommandError;
 use crate::core::params::{BaseMode, BaseParams, SpinUp};
+use crate::core::snapshot::HubSnapshot;
 
 /// The hub's angle [rad] and rate [rad/s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -77,6 +78,17 @@ impl Hub {
             return 0.0;
         }
         self.spin_up.map_or(start.rate, |s| s.rate)
+    }
+
+    /// The hub of a snapshot: in `state`, under `commanded_rate` [rad/s].
+    pub fn snapshot(&self, state: HubState, commanded_rate: f64) -> HubSnapshot {
+        HubSnapshot {
+            turning: self.moving,
+            radius: self.radius,
+            angle: state.angle,
+            rate: state.rate,
+            commanded_rate,
+        }
     }
 
     /// Why a hub rate command `rate` is refused, if it is (both models'

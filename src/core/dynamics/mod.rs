@@ -309,8 +309,8 @@ use super::grid::GridInstant;
 use super::linalg::{LinearSolver, LinearSolverKind, SingularPivot};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{
-    ElementForces, Energies, EnergyBalance, GuideReaction, HubSnapshot, NodeMomentum, NodePose,
-    Phase, Snapshot, TipState,
+    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
+    TipState,
 };
 use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem, TipLoad};
 use command::DriveCommands;
@@ -1783,13 +1783,7 @@ impl PlanarSimulation {
         };
         out.energy_balance = self.balance;
         out.reaction = self.reaction;
-        out.hub = HubSnapshot {
-            turning: self.hub.moving,
-            radius: self.hub.radius,
-            angle: self.hub_state.angle,
-            rate: self.hub_state.rate,
-            commanded_rate: self.commands.hub_rate,
-        };
+        out.hub = self.hub.snapshot(self.hub_state, self.commands.hub_rate);
         let tip = out.nodes[n];
         let [vx, vy, omega] = self.kinematics.tip_velocity(&self.q, &grid);
         out.tip = TipState {

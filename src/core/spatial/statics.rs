@@ -66,7 +66,7 @@ use nalgebra::{Matrix6, SMatrix, Vector6};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
-use crate::core::statics::{follow, leave_for_a_stable_equilibrium, StaticSystem};
+use crate::core::statics::{follow, leave_if_unstable, StaticSystem};
 
 /// Dead loads of a spatial static solve, multiplied together by the load
 /// factor; components in the axes of `boom_base` (x along the guide, y up,
@@ -227,19 +227,19 @@ pub fn solve_spatial_static(
             increment: f.increment,
         })?;
     let mut negative_eigenvalues = system.inertia(&config).0;
-    let mut left_unstable = None;
+    // A dead moment has no potential to descend on (module docs).
     let conservative = problem.load.tip_moment == [0.0; 3];
-    if negative_eigenvalues > 0 && conservative {
-        if let Some((stable, iterations)) = leave_for_a_stable_equilibrium(&mut system, &config) {
-            left_unstable = Some(SpatialUnstableEquilibrium {
-                negative_eigenvalues,
-                tip: pose(&config, n),
-            });
-            newton_iterations += iterations;
-            negative_eigenvalues = 0;
-            config = stable;
+    let left = conservative
+        .then(|| leave_if_unstable(&mut system, &mut config, negative_eigenvalues))
+        .flatten();
+    let left_unstable = left.map(|left| {
+        newton_iterations += left.iterations;
+        negative_eigenvalues = 0;
+        SpatialUnstableEquilibrium {
+            negative_eigenvalues: left.negative_eigenvalues,
+            tip: pose(&left.saddle, n),
         }
-    }
+    });
     let nodes = (0..=n).map(|i| pose(&config, i)).collect();
     let elements = (0..n)
         .map(|e| {

@@ -8,8 +8,8 @@
 
 use crate::core::params::DeploymentParams;
 use crate::core::snapshot::{
-    ElementForces, ElementOutOfPlane, Energies, GuideReaction, HubSnapshot, NodeMomentum,
-    NodeOutOfPlane, NodePose, OutOfPlane, ReactionOutOfPlane, SectionRotation, Snapshot, TipState,
+    ElementForces, ElementOutOfPlane, Energies, GuideReaction, NodeMomentum, NodeOutOfPlane,
+    NodePose, OutOfPlane, ReactionOutOfPlane, SectionRotation, Snapshot, TipState,
 };
 
 use super::{SpatialDeployStepInfo, SpatialDeployment};
@@ -90,13 +90,7 @@ impl SpatialDeployment {
             gravitational: self.energy.gravity,
         };
         out.energy_balance = last.balance;
-        out.hub = HubSnapshot {
-            turning: self.hub.moving,
-            radius: self.hub.radius,
-            angle: self.hub_state.angle,
-            rate: self.hub_state.rate,
-            commanded_rate: self.commands.hub_rate,
-        };
+        out.hub = self.hub.snapshot(self.hub_state, self.commands.hub_rate);
         let tip = self.node(n);
         out.tip = TipState {
             x: tip.position[0],
