@@ -452,20 +452,14 @@ fn assert_simulate_refuses(config: &Path, set: &str, key: &str, accepted: &str) 
     assert!(!err.contains("panicked"), "{err}");
 }
 
-/// What the spatial model does not take yet: the high-frequency
-/// dissipation, the paper's literal transport (refused by
+/// What the spatial model does not take yet: the paper's literal
+/// transport (refused by
 /// the command, the key named); a hub rate command to its fixed base, the
 /// planar nodal vectors (refused by the simulation with a typed error;
 /// the hub rate counted as a refused command, as a fixed base's).
 #[test]
 fn what_the_spatial_model_does_not_take_yet_is_refused_by_name() {
     let config = Boom::in_plane(true, 1e-3).write("refusals");
-    assert_simulate_refuses(
-        &config,
-        "solver.high_frequency_dissipation=0.2",
-        "solver.high_frequency_dissipation",
-        "0 (the conserving scheme)",
-    );
     assert_simulate_refuses(
         &config,
         "solver.transport=paper_literal",

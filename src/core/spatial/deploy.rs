@@ -333,19 +333,19 @@
 //! for a nonlinear `K`. Not done here; its size is bounded by the
 //! `rhoI`-dependence above.
 //!
-//! # The high-frequency dissipation (not implemented: what it takes)
+//! # The high-frequency dissipation (`solver.high_frequency_dissipation`)
 //!
-//! `solver.high_frequency_dissipation = chi > 0` is refused in this model
-//! ([`super::model`]). The planar core's scheme (its module docs, "High-
-//! frequency dissipation") has two terms, and neither carries over alone:
+//! `chi` in [0, 1] (0: the conserving scheme above, its numbers bit for
+//! bit: every term below is skipped, not added as a zero). The planar
+//! core's scheme (its module docs, "High-frequency dissipation") has two
+//! terms, and neither carries over alone:
 //!
-//! * *The stress term alone* (a Kelvin-Voigt stress of damping time `chi h
-//!   / 2`, which this model's closed-form damping, `core::spatial::discrete`
-//!   K1-K3, would carry with its momenta exact) leaves an unresolved mode's
-//!   velocity undamped. On one mode `x'' + c x' + omega^2 x = 0`, `c = chi h
-//!   omega^2 / 2`, the midpoint rule multiplies the two eigen-solutions
-//!   `s` of `s^2 + c s + omega^2 = 0` by `(1 + h s/2) / (1 - h s/2)`; for
-//!   `W = omega h -> inf`, `h s_1 -> -chi W^2 / 2` and `h s_2 -> -2 / chi`:
+//! * *The stress term alone* (a Kelvin-Voigt stress of damping time
+//!   `chi h / 2`) leaves an unresolved mode's velocity undamped. On one
+//!   mode `x'' + c x' + omega^2 x = 0`, `c = chi h omega^2 / 2`, the
+//!   midpoint rule multiplies the two eigen-solutions `s` of `s^2 + c s +
+//!   omega^2 = 0` by `(1 + h s/2) / (1 - h s/2)`; for `W = omega h -> inf`,
+//!   `h s_1 -> -chi W^2 / 2` and `h s_2 -> -2 / chi`:
 //!
 //!   ```text
 //!     lambda_1 = (1 - chi W^2/4) / (1 + chi W^2/4) -> -1,
@@ -356,11 +356,12 @@
 //!   mode is not dissipated. The velocity term is what makes the pair the
 //!   theta method (`rho_inf = (1 - chi)/(1 + chi)` for both).
 //!
-//! * *The velocity term* breaks the angular momentum, whatever is done to
-//!   the rotations' velocity relation. In free flight (`M2 = M3 = 0`) the
-//!   translations' relation becomes `M1 dq / h = p_1 + theta dp`, `theta =
-//!   (1 + chi)/2`, and the balances (D3 of [`super::dynamics`]) stay, so
-//!   with the momentum identity of [`super::dynamics`] ("Momenta")
+//! * *The velocity term* `dw = dp` alone breaks the angular momentum,
+//!   whatever is done to the rotations' velocity relation. In free flight
+//!   (`M2 = M3 = 0`) the translations' relation becomes `M1 dq / h = p_1 +
+//!   theta dp`, `theta = (1 + chi)/2`, and the balances (D3 of
+//!   [`super::dynamics`]) stay, so with the momentum identity of
+//!   [`super::dynamics`] ("Momenta")
 //!
 //!   ```text
 //!     L_2 - L_1 = sum_i dq_i x (p_1 + p_2)_i / 2 + rbar_i x dp_i + dpi_i
@@ -372,36 +373,101 @@
 //!   `rbar`). The rotations enter `L` only through `dpi_i = -h m_i`, which
 //!   a dissipative relation between `tau_i` and `pi_i` leaves as it is: it
 //!   cannot cancel (X2). For a tumbling rod `dp_i` is centripetal and `dq_i`
-//!   tangential, so (X2) is of first order and of one sign (the planar
-//!   core measured 1.1e-3 of `L` in 2 s at `chi = 1`, `h = 1e-4`).
-//!   Booking `+chi/2 dq_i x dp_i` on the rotation rows, `dpi_i = -h m_i +
-//!   chi/2 dq_i x dp_i`, makes `L` exact, but that moment works on the
-//!   rotations by `chi/(2h) tau_i . (dq_i x dp_i)`, of the order of the
-//!   translations' dissipation `chi/2 dp . M1^-1 dp` on a rigid tumble and
-//!   of either sign: the step would no longer dissipate a sum of squares.
+//!   tangential, so (X2) is of first order and of one sign: the planar
+//!   core, which has this term, measured 1.1e-3 of `L` in 2 s at `chi = 1`,
+//!   `h = 1e-4` (`tests/high_frequency_dissipation.rs`).
 //!
-//! What keeps both: the velocity term `w = dw - M1 Y beta` in place of
-//! `dw = dp` (`M1 dq / h = p_1 + dp/2 + chi/2 w`), with `Y = [y_1 y_2
-//! y_3]`, `(y_k)_i = e_k x dq_i`, and the 3-vector `beta` from
-//! `(Y^T M1 Y) beta = Y^T dw`, so that `Y^T w = 0`. Since `e_k . sum_i dq_i
-//! x w_i = y_k . w`, (X2) with `w` in place of `dp` vanishes; and the
-//! kinetic energy changes by `dq . dp / h - chi/2 dp . M1^-1 w`, where
-//! `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//! **What is here.** The stress term, carried by the closed-form damping
+//! of [`super::discrete`] (K1-K3, its momenta exact) with the damping time
+//! `beam.damping_time + chi h / 2` (so it follows the grid as the physical
+//! damping does), and the translations' relation (G1) with a velocity term
+//! `w`:
 //!
 //! ```text
-//!   D_chi,kin = chi/2 w . M1^-1 w >= 0.                                   (X3)
+//!   2/h (a - p1) - b - chi/h w = 0,    p2 = p1 + h b,
+//!   i.e.  a = p1 + h b/2 + chi/2 w,    dw = h b - M2 dq,
 //! ```
 //!
-//! `beta` couples all nodes: a rank-3 term of the tangent,
-//! solved by the block-tridiagonal factorization with three more
-//! right-hand sides (Sherman-Morrison-Woodbury), still linear in the
-//! elements; on the moving grid `M2 dq` joins `dw` as in the planar
-//! scheme, and the audit books `chi/2 du . M1 du` of the projected term
-//! plus the stress term's `l_h chi/(2h) dE . diag(C, D) dE`. Not done here.
+//! so that the momentum still changes by `h b` exactly. With the root
+//! clamped (`L` is not conserved there) `w = dw`, the planar core's term;
+//! in free flight `w` is `dw` projected off the rigid rotations of the
+//! increments,
+//!
+//! ```text
+//!   w = dw - M1 Y beta,   Y = [y_1 y_2 y_3],   (y_k)_i = e_k x dq_i,
+//!   G beta = Y^T dw,      G = Y^T M1 Y = tr(S) I - S,   S = sum_i dq_i (M1 dq)_i^T,   (X3)
+//! ```
+//!
+//! so that `Y^T w = 0`. Since `(Y beta)_i = beta x dq_i` and `M1` has scalar
+//! blocks, `M1 Y beta = beta x (M1 dq)` node by node, and `Y^T v = sum_i dq_i
+//! x v_i`: (X2) with `w` in place of `dp` is `-chi/2 Y^T w = 0`, the angular
+//! momentum exact, and the linear momentum is untouched (`p2 = p1 + h b`).
+//! The energy: on the midpoint grid `dw = M1 du`, `du` the change of the
+//! grid velocities, and `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic
+//! energy of the translations changes by `dq . dp / h - chi/2 dp . M1^-1
+//! w`, where `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//!
+//! ```text
+//!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta   (w = dw: x = du).
+//! ```
+//!
+//! (The rotations' relation stays the Cayley midpoint rule: torsion and
+//! the nodal rigid bodies get the stress term only, (X1); their high
+//! modes are damped at `|lambda_1|` above, the translations' at the theta
+//! method's `rho`.) `G` is singular for collinear increments (a straight
+//! rod moving along itself: no rotation to project off about that line, and
+//! `Y^T dw` has no component along it); `G + 2 eps tr(S) I` keeps `beta`
+//! bounded (X4), at the cost of `Y^T w = 2 eps tr(S) beta`, round-off.
+//! `dq = 0` gives `beta = 0`.
+//!
+//! **The tangent.** Besides the local terms (the translation rows of the
+//! discrete force's Jacobian and of `M2^T/h + M3/2` times `1 + chi`, `+
+//! chi/h M2`, and in free flight `chi/h M1 [beta]x`), `beta` depends on
+//! every node's increments: `d beta = G^-1 C^T dz` with
+//!
+//! ```text
+//!   C^T dz = d(Y^T dw) - dG beta
+//!          = sum_i dq_i x (h db - M2 ddq)_i + sum_i A_i ddq_i,
+//!   A_i = -[dw_i]x - 2 beta v_i^T + (v_i . beta) I + v_i beta^T,   v = M1 dq,   (X5)
+//! ```
+//!
+//! (`(1 + 2 eps)` on the trace term with (X4)), and the residual's part
+//! `chi/h beta x v_i` changes by `-chi/h [v_i]x d beta`: the tangent is
+//! the block-tridiagonal `K` plus `U C^T`, `U = -chi/h [v]x G^-1`, of rank 3,
+//! solved by the block factorization with three more right-hand sides and
+//! a 3x3 capacitance (Sherman-Morrison-Woodbury,
+//! [`SpatialTridiagonal::solve_with_rank3_update`]), still linear in the
+//! elements.
+//!
+//! **The audit** books [`EnergyBalance::numerical_dissipation`]: the
+//! stress term's share `chi h / (2 eta)` of the Kelvin-Voigt dissipation
+//! (`eta` its whole damping time; the dissipation is linear in it) plus
+//! `D_chi,kin` from the two states (`du` from their momenta on the midpoint
+//! grid; in free flight `beta` from `G beta = Y^T M1 du` with the step's
+//! `dq`), both sums of squares; the stress term's work on the grid's
+//! stretch goes to `grid_strain` with the physical damping's. The residual
+//! then measures only what the solve failed to satisfy (at round-off:
+//! `tests/spatial_high_frequency_dissipation.rs`). A turning hub with `chi
+//! > 0` is refused by name, as in the planar model (the balance of its
+//! work with the dissipation is not derived). The fixed-length rod
+//! ([`super::dynamics`]) has no such setting.
+//!
+//! **Measured** (h = 1 ms, the undamped default strip in the spatial
+//! model, `tests/spatial_high_frequency_dissipation.rs`): on the 0.1 m
+//! stub excited to 4.03 J (an abrupt stop of a 2 m/s retraction plus the
+//! first axial mode's shape at 20 m/s), held 2 s: `chi = 0` takes 7.14
+//! Newton iterations a step, `chi = 1` 3.02, neither cuts; `chi = 1` leaves
+//! 1.5e-4 J, the 4.0345 J it booked as dissipated closing the balance to
+//! 1.4e-11 J. The spectral radius per step of one element's axial mode is
+//! the theta method's and of its torsional mode the midpoint rule's with
+//! the stress term's damping, to 1e-11, at `omega h` from 0.5 to 40; a
+//! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
+//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1.
 //!
 //! # Not here
 //!
-//! The high-frequency dissipation (above), the rotary transport term. (`core::Simulation` carries this rod as its spatial variant,
+//! The rotary transport term (above); the high-frequency dissipation on a
+//! turning hub. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
@@ -429,6 +495,13 @@ use super::rotation::Quat;
 /// The snapshot and the run-time settings `core::Simulation` reads and sets.
 mod observe;
 
+/// The high-frequency dissipation's velocity term, its tangent and its
+/// booking (module docs).
+mod dissipation;
+
+/// Setting the state of a rod at rest on its grid.
+mod state;
+
 /// A uniform spatial rod deployed from a guide, and the settings of its
 /// time step.
 #[derive(Debug, Clone, PartialEq)]
@@ -447,6 +520,9 @@ pub struct SpatialDeploymentProblem {
     pub gravity: [f64; 3],
     /// Kelvin-Voigt damping time [s] (0: none).
     pub damping_time: f64,
+    /// `chi` in [0, 1] of the high-frequency dissipation (module docs; 0:
+    /// the conserving scheme).
+    pub high_frequency_dissipation: f64,
     /// The tip body (`[tip]`: mass, `[Jx, Jy, Jz]` about the section axes
     /// at the tip), if any.
     pub tip: Option<TipParams>,
@@ -586,6 +662,8 @@ pub struct SpatialDeployment {
     damping: Vec<KelvinVoigt>,
     spatial_inertia: Vec<Matrix3<f64>>,
     saved: Saved,
+    /// The high-frequency dissipation's workspace (empty at `chi = 0`).
+    hfd: dissipation::Workspace,
 }
 
 impl SpatialDeployment {
@@ -651,7 +729,12 @@ impl SpatialDeployment {
             start_force: vec![SVector::zeros(); n],
             start_strains: vec![[0.0; 6]; n],
             row_scale: [0.0; 2],
-            damping: KelvinVoigt::buffers(n, problem.damping_time),
+            // Buffers for any Kelvin-Voigt stress: the physical one or the
+            // dissipation's stress term.
+            damping: KelvinVoigt::buffers(
+                n,
+                problem.damping_time + problem.high_frequency_dissipation,
+            ),
             spatial_inertia: vec![Matrix3::zeros(); n + 1],
             saved: Saved {
                 r: vec![0.0; 3 * (n + 1)],
@@ -670,6 +753,7 @@ impl SpatialDeployment {
                 hub_state,
                 commanded_rate: 0.0,
             },
+            hfd: dissipation::Workspace::new(n, problem.high_frequency_dissipation),
             problem,
         };
         rod.move_with_the_phantom(speed);
@@ -1440,7 +1524,7 @@ impl SpatialDeployment {
     fn prepare(&mut self, h: f64, mid: &GridInstant, [l1, l2]: [f64; 2]) {
         let n = self.problem.elements;
         let lh = mid.element_length();
-        let weight = lh * self.problem.damping_time / h;
+        let weight = lh * self.stress_damping_time(h) / h;
         for e in 0..n {
             let start = Self::element_of(&self.r, &self.q, e);
             let (force, _, strains) = force_energy_and_strains(&self.problem.section, &start, lh);
@@ -1552,7 +1636,14 @@ impl SpatialDeployment {
             for x in self.res.iter_mut() {
                 *x = -*x;
             }
-            if let Err(e) = self.jac.solve_in_place(first, &mut self.res) {
+            let solved = if self.hfd.rank3 {
+                let hfd = &mut self.hfd;
+                self.jac
+                    .solve_with_rank3_update(first, &mut self.res, &mut hfd.u, &hfd.c)
+            } else {
+                self.jac.solve_in_place(first, &mut self.res)
+            };
+            if let Err(e) = solved {
                 return Err(SpatialDynamicsError::SingularTangent {
                     time: self.time,
                     node: e.node,
@@ -1601,6 +1692,8 @@ impl SpatialDeployment {
         let mut scale = [0.0f64; 2];
         let zero = Matrix3::zeros();
         let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        let chi = self.problem.high_frequency_dissipation;
+        self.hfd.clear();
         for e in 0..n {
             let inc = self.element_unknowns(e);
             let start = Self::element_of(&self.r, &self.q, e);
@@ -1614,8 +1707,7 @@ impl SpatialDeployment {
                 &inc,
             );
             let km = self.kinetic[e];
-            let mut k = d.jacobian;
-            add_kinetic_tangent(&mut k, &km, mu, h);
+            let mut k = self.element_tangent(e, &d.jacobian, h);
             if e + 1 == n && tip_mass > 0.0 {
                 for c in 0..3 {
                     k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
@@ -1630,6 +1722,9 @@ impl SpatialDeployment {
                 for side in 0..2 {
                     let node = e + side;
                     let (m1, m2, m3) = (&km.m1, &km.m2, &km.m3);
+                    if chi > 0.0 {
+                        self.hfd.add_products(3 * node + c, mu, [m1, m2], side, dq);
+                    }
                     self.a[3 * node + c] += mu
                         * (m1[(side, 0)] * qdot[0]
                             + m1[(side, 1)] * qdot[1]
@@ -1665,6 +1760,9 @@ impl SpatialDeployment {
                     }
                 }
             }
+        }
+        if chi > 0.0 {
+            self.add_velocity_term(h, first);
         }
         self.pi2[0] = self.pi[0];
         for i in first..=n {
@@ -1746,7 +1844,7 @@ impl SpatialDeployment {
             element_length: l,
             elements: self.problem.elements as f64,
             tolerance: self.problem.newton_tolerance,
-            damping_time: self.problem.damping_time,
+            damping_time: self.stress_damping_time(h),
             h,
         };
         newton.scaled_residual(&self.res, self.first_free(), scale)
@@ -1810,12 +1908,18 @@ impl SpatialDeployment {
             self.gravitational_energy(&self.r2, l2),
         );
         let (mut damping_work, mut dissipation) = (0.0, 0.0);
+        // (`dissipation`: what all of the Kelvin-Voigt stress dissipates.)
         for (e, kv) in self.damping.iter().enumerate() {
             let start = Self::element_of(&self.r, &self.q, e);
             let (work, d) = kv.work_and_dissipation(&start, &self.element_unknowns(e), lh);
             damping_work += work;
             dissipation += d;
         }
+        // The high-frequency dissipation's share (module docs): its stress
+        // term's part of the Kelvin-Voigt dissipation (linear in the damping
+        // time) and its velocity term's sum of squares.
+        let chi = self.problem.high_frequency_dissipation;
+        let (physical, numerical_dissipation) = self.split_dissipation(h, mid, dissipation);
         let start = self.energy;
         let end_energy = SpatialEnergies {
             kinetic: k2.kinetic + rot.2,
@@ -1831,18 +1935,22 @@ impl SpatialDeployment {
             grid_strain: (strain.2 - strain.1) + (strain.0 - start.strain)
                 - (damping_work - dissipation),
             grid_gravity: (gravity.2 - gravity.1) + (gravity.0 - start.gravity),
-            dissipation,
+            dissipation: physical,
             hub_work: if rates.1.is_some() {
                 self.hub_work(h, mid)
             } else {
                 0.0
             },
+            numerical_dissipation,
             ..EnergyBalance::default()
         };
         balance.residual =
             balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
                 + balance.dissipation
                 - balance.hub_work;
+        if chi > 0.0 {
+            balance.residual += balance.numerical_dissipation;
+        }
         let magnitude = end_energy.kinetic + end_energy.strain + end_energy.gravity.abs();
         let grid = balance.grid_kinetic.abs() + balance.grid_strain.abs() + balance.hub_work.abs();
         let scale = self
@@ -2001,6 +2109,7 @@ fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
     total.grid_gravity += part.grid_gravity;
     total.dissipation += part.dissipation;
     total.hub_work += part.hub_work;
+    total.numerical_dissipation += part.numerical_dissipation;
     total.residual += part.residual;
 }
 
@@ -2068,6 +2177,7 @@ fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
             "a finite number >= 0 [s]",
         );
     }
+    dissipation::validate(p)?;
     if p.elements == 0 || p.max_newton_iterations == 0 {
         return invalid(
             "elements, max_newton_iterations",

@@ -181,6 +181,104 @@ impl SpatialTridiagonal {
     }
 }
 
+impl SpatialTridiagonal {
+    /// Solves `(A + U C^T) x = b` in place for the nodes `first..`, `A` the
+    /// block-tridiagonal matrix, `U` and `C` of three columns each (column
+    /// `k` at `[6 n k, 6 n (k + 1))` of `u` and `c`, `n` the nodes; their
+    /// entries before node `first` ignored): the Sherman-Morrison-Woodbury
+    /// formula on the block factorization with three more right-hand sides,
+    ///
+    /// ```text
+    ///   Z = A^-1 U,   x0 = A^-1 b,   (I + C^T Z) t = C^T x0,   x = x0 - Z t,
+    /// ```
+    ///
+    /// linear in the nodes. `u` is overwritten with `Z`. A singular 3x3
+    /// capacitance `I + C^T Z` is refused as a singular pivot at node `n`
+    /// (one past the last: the rank-3 coupling of all nodes).
+    pub fn solve_with_rank3_update(
+        &mut self,
+        first: usize,
+        b: &mut [f64],
+        u: &mut [f64],
+        c: &[f64],
+    ) -> Result<(), SingularPivot> {
+        let n = self.nodes();
+        let dofs = 6 * n;
+        debug_assert_eq!(b.len(), dofs);
+        debug_assert_eq!(u.len(), 3 * dofs);
+        debug_assert_eq!(c.len(), 3 * dofs);
+        let load = |b: &[f64], u: &[f64], i: usize| {
+            SMatrix::<f64, 6, 4>::from_fn(|r, k| {
+                if k == 0 {
+                    b[6 * i + r]
+                } else {
+                    u[(k - 1) * dofs + 6 * i + r]
+                }
+            })
+        };
+        let store = |b: &mut [f64], u: &mut [f64], i: usize, x: &SMatrix<f64, 6, 4>| {
+            for r in 0..6 {
+                b[6 * i + r] = x[(r, 0)];
+                for k in 1..4 {
+                    u[(k - 1) * dofs + 6 * i + r] = x[(r, k)];
+                }
+            }
+        };
+        // Forward elimination, the intermediate `g_i` of all four columns
+        // kept in place of `b` and `u`.
+        let mut previous = SMatrix::<f64, 6, 4>::zeros();
+        for i in first..n {
+            let mut d = self.diag[i] + self.skew[i];
+            let mut rhs = load(b, u, i);
+            if i > first {
+                d -= self.lower[i] * self.w[i - 1];
+                rhs -= self.lower[i] * previous;
+            }
+            let lu = d.lu();
+            if !lu.is_invertible() {
+                return Err(SingularPivot { node: i });
+            }
+            if i + 1 < n {
+                self.w[i] = self.upper[i];
+                lu.solve_mut(&mut self.w[i]);
+            }
+            lu.solve_mut(&mut rhs);
+            store(b, u, i, &rhs);
+            previous = rhs;
+        }
+        let mut next = SMatrix::<f64, 6, 4>::zeros();
+        for i in (first..n).rev() {
+            let mut x = load(b, u, i);
+            if i + 1 < n {
+                x -= self.w[i] * next;
+            }
+            store(b, u, i, &x);
+            next = x;
+        }
+        let mut capacitance = nalgebra::Matrix3::<f64>::identity();
+        let mut projected = nalgebra::Vector3::<f64>::zeros();
+        for k in 0..3 {
+            let ck = &c[k * dofs + 6 * first..(k + 1) * dofs];
+            projected[k] = ck.iter().zip(&b[6 * first..]).map(|(a, x)| a * x).sum();
+            for l in 0..3 {
+                let zl = &u[l * dofs + 6 * first..(l + 1) * dofs];
+                capacitance[(k, l)] += ck.iter().zip(zl).map(|(a, z)| a * z).sum::<f64>();
+            }
+        }
+        let lu = capacitance.lu();
+        if !lu.is_invertible() {
+            return Err(SingularPivot { node: n });
+        }
+        let Some(t) = lu.solve(&projected) else {
+            return Err(SingularPivot { node: n });
+        };
+        for j in 6 * first..dofs {
+            b[j] -= (0..3).map(|l| u[l * dofs + j] * t[l]).sum::<f64>();
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,6 +352,69 @@ mod tests {
                 for k in 0..exact.len() {
                     assert!((x[6 + k] - exact[k]).abs() < 1e-12, "{k}");
                 }
+            }
+        }
+    }
+
+    /// The rank-3 update: `(A + U C^T) x = b` by Sherman-Morrison-Woodbury
+    /// on the block factorization agrees with nalgebra's dense LU of the
+    /// assembled matrix `A + U C^T` (an independent solve).
+    #[test]
+    fn rank3_update_solve_agrees_with_a_dense_solve() {
+        let nodes = 6;
+        let dofs = 6 * nodes;
+        let mut seed = 987654321u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for first in [0, 1] {
+            let mut a = SpatialTridiagonal::new(nodes);
+            let mut dense = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
+            for e in 0..nodes - 1 {
+                let mut k = SMatrix::<f64, 12, 12>::from_fn(|_, _| rnd());
+                for d in 0..12 {
+                    k[(d, d)] += 8.0;
+                }
+                let s = nalgebra::Matrix3::new(0.0, 0.1, -0.2, -0.1, 0.0, 0.3, 0.2, -0.3, 0.0);
+                a.add_element(e, &k, [&s, &s]);
+                let mut view = dense.view_mut((6 * e, 6 * e), (12, 12));
+                view += k;
+                for node in [e, e + 1] {
+                    let mut v = dense.view_mut((6 * node + 3, 6 * node + 3), (3, 3));
+                    v += s;
+                }
+            }
+            let mut u: Vec<f64> = (0..3 * dofs).map(|_| rnd()).collect();
+            let c: Vec<f64> = (0..3 * dofs).map(|_| rnd()).collect();
+            let b: Vec<f64> = (0..dofs).map(|_| rnd()).collect();
+            let free = dofs - 6 * first;
+            let mut full = dense
+                .view((6 * first, 6 * first), (free, free))
+                .into_owned();
+            for r in 0..free {
+                for col in 0..free {
+                    full[(r, col)] += (0..3)
+                        .map(|k| u[k * dofs + 6 * first + r] * c[k * dofs + 6 * first + col])
+                        .sum::<f64>();
+                }
+            }
+            let exact = full
+                .lu()
+                .solve(&nalgebra::DVector::from_column_slice(&b[6 * first..]))
+                .unwrap();
+            let mut x = b.clone();
+            a.solve_with_rank3_update(first, &mut x, &mut u, &c)
+                .unwrap();
+            for k in 0..free {
+                assert!(
+                    (x[6 * first + k] - exact[k]).abs() < 1e-12 * (1.0 + exact[k].abs()),
+                    "first {first}, dof {k}: {} against {}",
+                    x[6 * first + k],
+                    exact[k]
+                );
             }
         }
     }

@@ -23,8 +23,9 @@
 //!   component of its spatial angular velocity.
 //! * The energies, the energy balance of the last step (its terms as the
 //!   planar ones, `hub_work` the work of a turning hub (`deploy`, "A
-//!   turning hub"); `numerical_dissipation` is 0: the scheme is
-//!   conserving) and the guide's reaction: `(force x, force y, moment z)`
+//!   turning hub"); `numerical_dissipation` what the high-frequency
+//!   dissipation took, `deploy`, "The high-frequency dissipation", 0 at
+//!   `solver.high_frequency_dissipation = 0`) and the guide's reaction: `(force x, force y, moment z)`
 //!   as the planar reaction (on a turning hub in the guide's axes at the
 //!   mid angle), `(force z, moment x, moment y)` in
 //!   [`Snapshot::out_of_plane`].
@@ -32,10 +33,11 @@
 //!
 //! # Not yet in the spatial model
 //!
-//! The high-frequency dissipation (`solver.high_frequency_dissipation >
-//! 0`), the paper's literal transport (`solver.transport =
-//! "paper_literal"`): refused by [`check_spatial_support`] with the key
-//! named, when a configuration is loaded and when the simulation is made.
+//! The paper's literal transport (`solver.transport = "paper_literal"`):
+//! refused by [`check_spatial_support`] with the key named, when a
+//! configuration is loaded and when the simulation is made. The
+//! high-frequency dissipation (`solver.high_frequency_dissipation` in [0,
+//! 1]) is the spatial rod's own ([`super::deploy`]).
 //! A turning hub (`base.mode = "prescribed"`, its rate commands and
 //! `base.spin_up`, or `"free"`) turns the rod's root as in the planar
 //! model.
@@ -80,16 +82,6 @@ impl Model {
 /// Refuses, with the key named, a setting of `params` the spatial model
 /// does not take yet (module docs).
 pub fn check_spatial_support(params: &Params) -> Result<(), ParamError> {
-    let chi = params.solver.high_frequency_dissipation;
-    if chi != 0.0 {
-        return Err(ParamError {
-            key: "solver.high_frequency_dissipation",
-            value: format!("{chi:?}"),
-            accepted: "0 (the conserving scheme) with solver.model = \"spatial\" (the \
-                       dissipative scheme is in the planar model only so far)"
-                .into(),
-        });
-    }
     if params.solver.transport != TransportModel::RelativeToGrid {
         return Err(ParamError {
             key: "solver.transport",

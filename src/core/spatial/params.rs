@@ -139,6 +139,7 @@ impl SpatialDeploymentProblem {
             base: params.base.clone(),
             gravity: spatial.gravity,
             damping_time: b.damping_time,
+            high_frequency_dissipation: s.high_frequency_dissipation,
             tip: params.tip,
             time_step: s.time_step,
             min_time_step: s.min_time_step(),

@@ -1,0 +1,390 @@
+//! The high-frequency dissipation of the deploying spatial rod (the module
+//! docs of [`super`], "The high-frequency dissipation"): the velocity term
+//! of the translations' relation, `w = dw` on a clamped rod and `w = dw -
+//! M1 Y beta` (projected off the rigid rotations) in free flight, its
+//! tangent (the projection's rank-3 part solved by
+//! [`SpatialTridiagonal::solve_with_rank3_update`]), and its dissipation
+//! for the energy audit. A child module of [`super`], so that it reads the
+//! rod's fields without widening them.
+
+use nalgebra::{Matrix2, Matrix3, SMatrix, Vector3};
+
+use crate::core::grid::{GridInstant, KineticMatrices};
+use crate::core::params::BaseMode;
+
+use super::super::discrete::N;
+use super::super::dynamics::SpatialDynamicsError;
+#[cfg(doc)]
+use super::super::linalg::SpatialTridiagonal;
+use super::{add_kinetic_tangent, SpatialDeployment, SpatialDeploymentProblem};
+
+/// Refuses `chi` outside [0, 1], and `chi > 0` on a turning hub (as the
+/// planar model: the balance of the hub's work with the dissipation is not
+/// derived), naming `high_frequency_dissipation`.
+pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
+    let chi = p.high_frequency_dissipation;
+    if !(0.0..=1.0).contains(&chi) {
+        return Err(SpatialDynamicsError::Invalid {
+            what: "high_frequency_dissipation",
+            value: format!("{chi:?}"),
+            accepted: "a number in [0, 1] (0: the conserving scheme)",
+        });
+    }
+    if chi > 0.0 && p.base.mode != BaseMode::Fixed {
+        return Err(SpatialDynamicsError::Invalid {
+            what: "high_frequency_dissipation",
+            value: format!("{chi:?} with base.mode {:?}", p.base.mode),
+            accepted: "0 on a turning hub (its balance with the dissipation is not derived, \
+                       as in the planar model); any value in [0, 1] on base.mode = \"fixed\"",
+        });
+    }
+    Ok(())
+}
+
+/// The regularization of the projection's 3x3 matrix `G = Y^T M1 Y`:
+/// `G + 2 eps tr(S) I` (module docs of [`super`], (X4)), so that the
+/// collinear increments of a straight rod (a singular `G`) still give a
+/// bounded `beta`.
+const REGULARIZATION: f64 = 2.0 * f64::EPSILON;
+
+/// The workspace of the dissipation's velocity term, allocated once.
+#[derive(Debug, Clone)]
+pub(super) struct Workspace {
+    /// `M1 dq` and `M2 dq` of the iterate, 3 per node (the tip body's mass
+    /// in `M1`).
+    pub m1dq: Vec<f64>,
+    pub m2dq: Vec<f64>,
+    /// The audit's grid velocity change, 3 per node.
+    du: Vec<f64>,
+    /// The rank-3 part of the tangent, `U G^-1` and `C` (module docs of
+    /// [`super`], (X5)), three columns of `6 (n + 1)` each.
+    pub u: Vec<f64>,
+    pub c: Vec<f64>,
+    /// The projection's `beta` of the iterate.
+    beta: Vector3<f64>,
+    /// The last assembly has the rank-3 part in its tangent.
+    pub rank3: bool,
+}
+
+impl Workspace {
+    /// Empty at `chi = 0` (the conserving scheme uses none of it).
+    pub fn new(elements: usize, chi: f64) -> Self {
+        let nodes = if chi > 0.0 { elements + 1 } else { 0 };
+        Self {
+            m1dq: vec![0.0; 3 * nodes],
+            m2dq: vec![0.0; 3 * nodes],
+            du: vec![0.0; 3 * nodes],
+            u: vec![0.0; 18 * nodes],
+            c: vec![0.0; 18 * nodes],
+            beta: Vector3::zeros(),
+            rank3: false,
+        }
+    }
+
+    /// Zeroes the iterate's terms (nothing to do at `chi = 0`).
+    pub fn clear(&mut self) {
+        self.m1dq.fill(0.0);
+        self.m2dq.fill(0.0);
+        self.c.fill(0.0);
+        self.beta = Vector3::zeros();
+        self.rank3 = false;
+    }
+
+    /// Adds an element side's row of `rhoA M1 dq` and `rhoA M2 dq` to the
+    /// translation `dof` (`dq` the element's two increments of it).
+    #[inline]
+    pub fn add_products(
+        &mut self,
+        dof: usize,
+        mu: f64,
+        [m1, m2]: [&Matrix2<f64>; 2],
+        side: usize,
+        dq: [f64; 2],
+    ) {
+        self.m1dq[dof] += mu * (m1[(side, 0)] * dq[0] + m1[(side, 1)] * dq[1]);
+        self.m2dq[dof] += mu * (m2[(side, 0)] * dq[0] + m2[(side, 1)] * dq[1]);
+    }
+}
+
+fn node_vector(x: &[f64], i: usize) -> Vector3<f64> {
+    Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2])
+}
+
+/// The projection's `beta` from `S = sum_i dq_i (M1 dq)_i^T` and `s = sum_i
+/// dq_i x dw_i`: `G beta = s` with the regularized `G = (1 + 2 eps) tr(S) I
+/// - S` (= `Y^T M1 Y + 2 eps tr(S) I`), and `G^-1`; `None` for increments
+///   all zero (no rotation to project off).
+fn projection_rate(s_mat: &Matrix3<f64>, s: &Vector3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+    let trace = s_mat.trace();
+    if !(trace > 0.0 && trace.is_finite()) {
+        return None;
+    }
+    let sym = (s_mat + s_mat.transpose()) * 0.5;
+    let g = Matrix3::identity() * ((1.0 + REGULARIZATION) * trace) - sym;
+    let inverse = g.try_inverse()?;
+    Some((inverse * s, inverse))
+}
+
+/// `y = rhoA M1 x` (plus the tip body's `m x_n`) on the elements'
+/// kinetic matrices, 3 per node.
+fn mass_times(kinetic: &[KineticMatrices], mu: f64, tip_mass: f64, x: &[f64], y: &mut [f64]) {
+    y.fill(0.0);
+    for (e, km) in kinetic.iter().enumerate() {
+        for side in 0..2 {
+            for c in 0..3 {
+                let (xa, xb) = (x[3 * e + c], x[3 * e + 3 + c]);
+                y[3 * (e + side) + c] += mu * (km.m1[(side, 0)] * xa + km.m1[(side, 1)] * xb);
+            }
+        }
+    }
+    let n = kinetic.len();
+    for c in 0..3 {
+        y[3 * n + c] += tip_mass * x[3 * n + c];
+    }
+}
+
+/// The kinetic part of the dissipative tangent of the translation rows,
+/// `rhoA (2/h (M1/h + M2/2) - (1 + chi)(M2^T/h + M3/2) + chi/h M2)` per
+/// component, added to an element's 12x12 tangent whose translation rows
+/// of the discrete force's Jacobian are scaled by `1 + chi` here (the rows
+/// `-(1 + chi) b`).
+pub(super) fn add_dissipative_kinetic_tangent(
+    k: &mut SMatrix<f64, N, N>,
+    km: &KineticMatrices,
+    mu: f64,
+    h: f64,
+    chi: f64,
+) {
+    for row in [0, 1, 2, 6, 7, 8] {
+        for col in 0..N {
+            k[(row, col)] *= 1.0 + chi;
+        }
+    }
+    for i in 0..2 {
+        for j in 0..2 {
+            let c = mu
+                * (2.0 / h * (km.m1[(i, j)] / h + 0.5 * km.m2[(i, j)])
+                    - (1.0 + chi) * (km.m2[(j, i)] / h + 0.5 * km.m3[(i, j)])
+                    + chi / h * km.m2[(i, j)]);
+            for comp in 0..3 {
+                k[(6 * i + comp, 6 * j + comp)] += c;
+            }
+        }
+    }
+}
+
+impl SpatialDeployment {
+    /// An element's 12x12 tangent from the discrete force's Jacobian `jac`:
+    /// plus the kinetic part of (G1), with `chi > 0` its dissipative form
+    /// (and, in free flight, the element's part of the projection's `C`).
+    pub(super) fn element_tangent(
+        &mut self,
+        e: usize,
+        jac: &SMatrix<f64, N, N>,
+        h: f64,
+    ) -> SMatrix<f64, N, N> {
+        let (km, mu) = (self.kinetic[e], self.density[0]);
+        let chi = self.problem.high_frequency_dissipation;
+        let mut k = *jac;
+        if chi > 0.0 {
+            if self.released {
+                self.add_projection_columns(e, &km, jac, h);
+            }
+            add_dissipative_kinetic_tangent(&mut k, &km, mu, h, chi);
+        } else {
+            add_kinetic_tangent(&mut k, &km, mu, h);
+        }
+        k
+    }
+
+    /// The Kelvin-Voigt `dissipation` of a sub-step split into the physical
+    /// damping's and the numerical dissipation (the stress term's share
+    /// `chi h / (2 eta)` of it, linear in the damping time, plus the
+    /// velocity term's [`Self::kinematic_dissipation`]); `(dissipation, 0)`
+    /// at `chi = 0`.
+    pub(super) fn split_dissipation(
+        &mut self,
+        h: f64,
+        mid: &GridInstant,
+        dissipation: f64,
+    ) -> (f64, f64) {
+        let chi = self.problem.high_frequency_dissipation;
+        if chi > 0.0 {
+            let share = 0.5 * chi * h / self.stress_damping_time(h);
+            let stress = share * dissipation;
+            (
+                dissipation - stress,
+                stress + self.kinematic_dissipation(mid),
+            )
+        } else {
+            (dissipation, 0.0)
+        }
+    }
+
+    /// The Kelvin-Voigt damping time of the sub-step `h`: `beam.damping_time`
+    /// plus the dissipation's stress term `chi h / 2` (exactly the former
+    /// at `chi = 0`).
+    pub(super) fn stress_damping_time(&self, h: f64) -> f64 {
+        self.problem.damping_time + 0.5 * self.problem.high_frequency_dissipation * h
+    }
+
+    /// Adds the element `e`'s part of `ds = d(Y^T dw)` to the rank-3
+    /// part's `C` (module docs, (X5)): `sum_side [dq]x ddw` with `ddw =
+    /// (M2^T + h/2 M3 - M2) ddq - h df` of its translation rows, `jac` the
+    /// discrete force's Jacobian (unscaled).
+    pub(super) fn add_projection_columns(
+        &mut self,
+        e: usize,
+        km: &KineticMatrices,
+        jac: &SMatrix<f64, N, N>,
+        h: f64,
+    ) {
+        let mu = self.density[0];
+        let dofs = 6 * (self.problem.elements + 1);
+        for side in 0..2 {
+            let node = e + side;
+            let dq = Vector3::new(self.z[6 * node], self.z[6 * node + 1], self.z[6 * node + 2]);
+            for col in 0..N {
+                let (j, comp) = (col / 6, col % 6);
+                let mut ddw = Vector3::new(
+                    -h * jac[(6 * side, col)],
+                    -h * jac[(6 * side + 1, col)],
+                    -h * jac[(6 * side + 2, col)],
+                );
+                if comp < 3 {
+                    ddw[comp] +=
+                        mu * (km.m2[(j, side)] + 0.5 * h * km.m3[(side, j)] - km.m2[(side, j)]);
+                }
+                let t = dq.cross(&ddw);
+                for k in 0..3 {
+                    self.hfd.c[k * dofs + 6 * e + col] += t[k];
+                }
+            }
+        }
+    }
+
+    /// Adds the velocity term `-chi/h w` to the translation rows of the
+    /// free nodes (module docs, (X3)), `b`, `M1 dq` and `M2 dq` of the
+    /// iterate assembled (the tip body's mass added here); in free flight with the projection `w = dw - M1 Y
+    /// beta` and its tangent's local and rank-3 parts.
+    pub(super) fn add_velocity_term(&mut self, h: f64, first: usize) {
+        let chi = self.problem.high_frequency_dissipation;
+        let n = self.problem.elements;
+        // The tip body's part of `M1 dq`.
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        for c in 0..3 {
+            self.hfd.m1dq[3 * n + c] += tip_mass * self.z[6 * n + c];
+        }
+        if self.released {
+            self.projection(h);
+        }
+        let beta = self.hfd.beta;
+        for i in first..=self.problem.elements {
+            let rotation = beta.cross(&node_vector(&self.hfd.m1dq, i));
+            for c in 0..3 {
+                let dof = 3 * i + c;
+                self.res[6 * i + c] +=
+                    chi * (self.hfd.m2dq[dof] / h - self.b[dof]) + chi / h * rotation[c];
+            }
+        }
+    }
+
+    /// The projection of the iterate (module docs, (X3)-(X5)): `beta`, the
+    /// node part of `C`, `U G^-1`, and the local tangent `chi/h M1 [beta]x`.
+    fn projection(&mut self, h: f64) {
+        let chi = self.problem.high_frequency_dissipation;
+        let n = self.problem.elements;
+        let dofs = 6 * (n + 1);
+        let (mut s_mat, mut s) = (Matrix3::zeros(), Vector3::zeros());
+        for i in 0..=n {
+            let dq = Vector3::new(self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]);
+            let dw = node_vector(&self.b, i) * h - node_vector(&self.hfd.m2dq, i);
+            s_mat += dq * node_vector(&self.hfd.m1dq, i).transpose();
+            s += dq.cross(&dw);
+        }
+        let Some((beta, inverse)) = projection_rate(&s_mat, &s) else {
+            return;
+        };
+        self.hfd.beta = beta;
+        self.hfd.rank3 = true;
+        for i in 0..=n {
+            let v = node_vector(&self.hfd.m1dq, i);
+            let dw = node_vector(&self.b, i) * h - node_vector(&self.hfd.m2dq, i);
+            let u = v.cross_matrix() * inverse * (-chi / h);
+            let a = -dw.cross_matrix() - beta * v.transpose() * (2.0 * (1.0 + REGULARIZATION))
+                + Matrix3::identity() * v.dot(&beta)
+                + v * beta.transpose();
+            for k in 0..3 {
+                for c in 0..3 {
+                    self.hfd.u[k * dofs + 6 * i + c] = u[(c, k)];
+                    self.hfd.u[k * dofs + 6 * i + 3 + c] = 0.0;
+                    self.hfd.c[k * dofs + 6 * i + c] += a[(k, c)];
+                }
+            }
+        }
+        let cross = beta.cross_matrix() * (chi / h);
+        let mu = self.density[0];
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        let zero = Matrix3::zeros();
+        for e in 0..n {
+            let m1 = self.kinetic[e].m1;
+            let mut k = SMatrix::<f64, N, N>::zeros();
+            for a in 0..2 {
+                for b in 0..2 {
+                    let mut block = k.fixed_view_mut::<3, 3>(6 * a, 6 * b);
+                    block += cross * (mu * m1[(a, b)]);
+                }
+            }
+            if e + 1 == n {
+                let mut block = k.fixed_view_mut::<3, 3>(6, 6);
+                block += cross * tip_mass;
+            }
+            self.jac.add_element(e, &k, [&zero, &zero]);
+        }
+    }
+
+    /// The velocity term's dissipation over the converged sub-step (module
+    /// docs, (X3)), from the two states: `chi/2 du . M1 du` with `du` the
+    /// change of the grid velocities on the midpoint grid (zero at a root
+    /// clamped to a fixed base), in free flight `chi/2 x . M1 x` with `x =
+    /// du - Y beta` and `beta` from `G beta = Y^T M1 du`, `dq` the step's
+    /// increments. `kinematics`, `kinematics2` hold the start and end
+    /// states.
+    pub(super) fn kinematic_dissipation(&mut self, mid: &GridInstant) -> f64 {
+        let chi = self.problem.high_frequency_dissipation;
+        let n = self.problem.elements;
+        let mu = self.density[0];
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        for dof in 0..3 * (n + 1) {
+            self.hfd.du[dof] =
+                self.kinematics2.velocity(dof, mid) - self.kinematics.velocity(dof, mid);
+        }
+        let hfd = &mut self.hfd;
+        if self.released {
+            for (dq, (r2, r1)) in hfd.m2dq.iter_mut().zip(self.r2.iter().zip(&self.r)) {
+                *dq = r2 - r1;
+            }
+            mass_times(&self.kinetic, mu, tip_mass, &hfd.m2dq, &mut hfd.m1dq);
+            let (mut s_mat, mut s) = (Matrix3::zeros(), Vector3::zeros());
+            for i in 0..=n {
+                let dq = node_vector(&hfd.m2dq, i);
+                s_mat += dq * node_vector(&hfd.m1dq, i).transpose();
+            }
+            mass_times(&self.kinetic, mu, tip_mass, &hfd.du, &mut hfd.m1dq);
+            for i in 0..=n {
+                s += node_vector(&hfd.m2dq, i).cross(&node_vector(&hfd.m1dq, i));
+            }
+            if let Some((beta, _)) = projection_rate(&s_mat, &s) {
+                for i in 0..=n {
+                    let rigid = beta.cross(&node_vector(&hfd.m2dq, i));
+                    for c in 0..3 {
+                        hfd.du[3 * i + c] -= rigid[c];
+                    }
+                }
+            }
+        }
+        mass_times(&self.kinetic, mu, tip_mass, &hfd.du, &mut hfd.m1dq);
+        let square: f64 = hfd.du.iter().zip(&hfd.m1dq).map(|(x, y)| x * y).sum();
+        0.5 * chi * square
+    }
+}
