@@ -462,7 +462,11 @@
 //! the theta method's and of its torsional mode the midpoint rule's with
 //! the stress term's damping, to 1e-11, at `omega h` from 0.5 to 40; a
 //! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
-//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1.
+//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1. Issue 21's random
+//! speed commands on the undamped default boom at `chi = 1` keep the tip
+//! within 1.000000 L over 60 s and over 600 s (the conserving scheme's
+//! baseline, measured before: 8.0 Newton iterations a step, 2.2 % cut,
+//! the strip stretched by 0.2-0.4 %).
 //!
 //! # Not here
 //!

@@ -388,3 +388,147 @@ impl SpatialDeployment {
         0.5 * chi * square
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::super::element::SpatialSection;
+    use super::*;
+    use crate::core::params::{AtFullLength, BaseParams, DeploymentParams};
+    use crate::core::spatial::dynamics::SpatialNodeState;
+
+    /// A released rod of 6 elements, set bent, twisted and tumbling, with
+    /// `chi` = 1.
+    fn tumbling(chi: f64, damping_time: f64) -> SpatialDeployment {
+        let mut rod = SpatialDeployment::new(SpatialDeploymentProblem {
+            section: SpatialSection {
+                axial: 1e4,
+                shear_y: 5e3,
+                shear_z: 4e3,
+                torsion: 0.3,
+                bending_y: 0.5,
+                bending_z: 1.0,
+            },
+            mass_per_length: 1.0,
+            rotary_inertia_per_length: [2e-4, 1e-4, 1e-4],
+            elements: 6,
+            deployment: DeploymentParams {
+                initial_length: 0.99,
+                min_length: 0.2,
+                max_length: 1.0,
+                speed: 0.5,
+                max_speed: 0.5,
+                max_acceleration: 1.0,
+                at_full_length: AtFullLength::Release,
+            },
+            base: BaseParams::default(),
+            gravity: [0.0, -1.0, 0.3],
+            damping_time,
+            high_frequency_dissipation: chi,
+            tip: Some(crate::core::params::TipParams {
+                mass: 0.2,
+                inertia: [1e-4, 2e-4, 3e-4],
+            }),
+            time_step: 1e-3,
+            min_time_step: 1e-6,
+            newton_tolerance: 1e-12,
+            max_newton_iterations: 25,
+            energy_tolerance: 1e-9,
+        })
+        .unwrap();
+        while !rod.released {
+            rod.step().unwrap();
+        }
+        let n = rod.problem.elements;
+        let state: Vec<SpatialNodeState> = (0..=n)
+            .map(|i| {
+                let s = i as f64 / n as f64;
+                let (sz, cz) = (0.5 * s).sin_cos();
+                let (sx, cx) = (0.2 * s).sin_cos();
+                let r = [s.sin(), 1.0 - s.cos(), 0.0];
+                SpatialNodeState {
+                    position: r,
+                    rotation: [cz * cx, cz * sx, sz * sx, sz * cx],
+                    velocity: [-1.2 * r[1] + 0.1 * s, 1.2 * r[0], 0.5 * r[0] - 0.3 * s],
+                    angular_velocity: [0.4, -0.3, 1.2 + s],
+                }
+            })
+            .collect();
+        rod.set_state(&state).unwrap();
+        rod
+    }
+
+    /// The free-flight tangent with the projection's rank-3 part (chi = 1):
+    /// the solve `x = J^-1 v` of the assembled tangent against central
+    /// differences of the residual along `x` (which must give `v` back), at
+    /// an unconverged iterate. It misses by what the stress term's closed-
+    /// form Kelvin-Voigt tangent alone misses (measured at chi = 0 with the
+    /// same damping time `h / 2`: 1.40e-2 of `|v|`, 2.81e-2 here, the
+    /// translation rows carrying it twice), while without the rank-3 part
+    /// (the local terms only) the same check misses by 5.1: so the
+    /// velocity term's tangent, projection included, adds no miss.
+    #[test]
+    fn free_flight_tangent_with_the_rank3_part_matches_central_differences() {
+        let conserving = tangent_miss(&mut tumbling(0.0, 0.0), false);
+        let damped = tangent_miss(&mut tumbling(0.0, 0.5e-3), false);
+        let mut rod = tumbling(1.0, 0.0);
+        let with = tangent_miss(&mut rod, true);
+        let without = tangent_miss(&mut rod, false);
+        println!(
+            "tangent check: {with:.2e} with the rank-3 part, {without:.2e} without, \
+             {conserving:.2e} at chi = 0, {damped:.2e} at chi = 0 with the stress term's damping"
+        );
+        // What is left is the stress term's: the closed-form Kelvin-Voigt
+        // tangent drops the strains' second derivative
+        // (`core::spatial::discrete`), and the translation rows carry it
+        // `1 + chi` times; the central differences' own error is the
+        // conserving check's.
+        assert!(
+            with <= 2.0 * damped + 10.0 * conserving,
+            "{with:e} against {damped:e}, {conserving:e}"
+        );
+        assert!(without > 100.0 * with, "{without:e} against {with:e}");
+    }
+
+    /// The largest miss of the tangent's solve against central differences
+    /// of the residual (the test above), with or without the rank-3 part.
+    fn tangent_miss(rod: &mut SpatialDeployment, rank3: bool) -> f64 {
+        let h = rod.problem.time_step;
+        let grid = rod.grid();
+        let l = grid.element_length();
+        rod.prepare(h, &grid, [l, l]);
+        rod.predict(h, &grid, true);
+        for (k, z) in rod.z.iter_mut().enumerate() {
+            *z *= 1.0 + 0.05 * ((k as f64) * 0.7).sin();
+        }
+        let base = rod.z.clone();
+        let dofs = base.len();
+        let v: Vec<f64> = (0..dofs).map(|k| ((k as f64) * 1.3).cos()).collect();
+        {
+            rod.z.copy_from_slice(&base);
+            rod.assemble(h, &grid);
+            let mut x = v.clone();
+            if rank3 {
+                let hfd = &mut rod.hfd;
+                rod.jac
+                    .solve_with_rank3_update(0, &mut x, &mut hfd.u, &hfd.c)
+                    .unwrap();
+            } else {
+                rod.jac.solve_in_place(0, &mut x).unwrap();
+            }
+            let size = x.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let eps = 1e-5 / size;
+            let mut residual = |sign: f64| {
+                for (z, (b, x)) in rod.z.iter_mut().zip(base.iter().zip(&x)) {
+                    *z = b + sign * eps * x;
+                }
+                rod.assemble(h, &grid);
+                rod.res.clone()
+            };
+            let (plus, minus) = (residual(1.0), residual(-1.0));
+            let scale = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            (0..dofs)
+                .map(|k| ((plus[k] - minus[k]) / (2.0 * eps) - v[k]).abs() / scale)
+                .fold(0.0f64, f64::max)
+        }
+    }
+}
