@@ -464,9 +464,9 @@
 //! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
 //! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1. Issue 21's random
 //! speed commands on the undamped default boom at `chi = 1` keep the tip
-//! within 1.000000 L over 60 s and over 600 s (the conserving scheme's
-//! baseline, measured before: 8.0 Newton iterations a step, 2.2 % cut,
-//! the strip stretched by 0.2-0.4 %).
+//! within 1.000000 L over 60 s and over 600 s (at `chi = 0` the 600 s
+//! soak was measured before at 8.0 Newton iterations a step and 2.2 %
+//! cut).
 //!
 //! # Not here
 //!
