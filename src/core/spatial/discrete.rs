@@ -188,6 +188,33 @@
 //! 5.3e9 instructions per second) needs about 1,400 per element and
 //! assembly, twelve times less.
 //!
+//! Profiled again (callgrind, `held_step/spatial/24`, the same case; 3
+//! Newton iterations per step), per element and Newton iteration:
+//!
+//! ```text
+//!                                     before     now
+//!   SpatialRod::step                  16,148   15,106   planar 1,952: 8.27x -> 7.74x
+//!     discrete_force_from_strains      9,789    8,783
+//!       end tangent (tangent_of)       2,616    2,552   (Omega products from one [tau]x product)
+//!       kinematics (one per call)      1,038    1,037
+//!       Jacobian (J4)-(J6)             3,650       -    (now in place, inlined)
+//!     memcpy (12x12 copies), in all    1,045      468   (the Jacobian formed in place)
+//!     block solve (super::linalg)      2,966    2,966
+//!     the rest of the step             3,393    3,357   (super::dynamics: assembly, prepare, audit)
+//! ```
+//!
+//! A Gaussian elimination of each node's `[D' | U | b]` (6x13, partial
+//! pivoting, row-major) in place of nalgebra's LU and its seven solves
+//! took the block solve from 2,966 to 4,711 and was dropped: the second
+//! hand-written 6x6 factorization slower than nalgebra's. What the 3x
+//! bound (5,856) still needs, in the order of the terms: the reduced 9x9
+//! form (translation invariance: the rows of `f_a` are minus those of
+//! `f_b`, the columns of `dx_a` after the projection minus those of
+//! `dx_b`) through the end tangent, (J4)-(J6) and the assembly; the rest
+//! of the step (3,357 alone is 1.7 planar elements); and, in the
+//! deploying step, no Jacobian at the converged check (a residual-only
+//! assembly: the check is one of its 3.8 assemblies per step).
+//!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve
 //! unknowns carried through the projection and the ratio, and through the

@@ -200,7 +200,7 @@ macro_rules! derived_ops {
             type Output = Self;
             #[inline(always)]
             fn div(self, b: Self) -> Self {
-                b.recip() * self
+                std::ops::Mul::mul(b.recip(), self)
             }
         }
 
