@@ -99,8 +99,8 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
 
     let mut refused: Vec<&str> = vec!["--config", &config];
     refused.extend(set_args.iter().map(String::as_str));
-    refused.extend(["--set", "solver.high_frequency_dissipation=0.2"]);
-    assert_refused("node", &refused, "solver.high_frequency_dissipation");
+    refused.extend(["--set", "solver.transport=paper_literal"]);
+    assert_refused("node", &refused, "solver.transport");
 
     let mut peer = Peer::new();
     let states: Subscription<wire::BoomState> =
