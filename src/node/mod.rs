@@ -1,38 +1,31 @@
 //! The ROS 2 node (cargo feature `ros2`): a transport shell around the core.
 //!
-//! It turns `std_msgs/Float64` messages on `boom/deploy_speed` and
-//! `boom/base_rate` into typed [`Command`]s, which wait in one [`Inbox`]
-//! (with those a GUI sends through the live view, after them) until the
-//! next step boundary, where the [`Driver`] hands each to the core
-//! ([`crate::run::Inbox::hand_over`], the hand-over of the offline runs
-//! too) and the same values go to the recorder (the run's one
-//! [`crate::run::CrashSafeRecorder`], flushed by the wall clock) and the
-//! live view. It steps the solver in
-//! simulated time paced to a real-time factor ([`crate::run::Pacer`]) and
-//! turns snapshots into `/clock`, `boom/tip_pose`, `boom/shape`,
-//! `boom/state`, `/tf`, `joint_states` and `boom/markers` messages stamped
-//! with simulated time, after `/tf_static` once at the start, and
-//! `/diagnostics` once a wall second. No physics lives here. With
-//! `start_paused` the clock is held at its start until the first accepted
-//! speed command or goal (so that `boomsim replay --publish` meets the
-//! boom in its initial state).
-//!
-//! The loop has one wait (the pacing's, a held clock's, a pause's), and
-//! every wait polls every input: commands, parameter sets, `~/reset`,
-//! `~/set_paused`, `~/deploy_to` (issue 20: each wait used to poll another
-//! subset, so a held node left `~/set_paused` unanswered and a paused one
-//! turned a GUI's commands away when its inbox filled).
+//! `std_msgs/Float64` messages on `boom/deploy_speed` and `boom/base_rate`
+//! (and a GUI's, through the live view, after them) become typed
+//! [`Command`]s in one [`Inbox`]; at the next step boundary the [`Driver`]
+//! hands each to the core through [`crate::run::Inbox::hand_over`], the
+//! offline runs' hand-over, and the same values go to the run's one
+//! [`crate::run::CrashSafeRecorder`] (flushed by the wall clock) and the
+//! live view. The solver steps in simulated time paced by the one
+//! [`crate::run::Pacer`]; each published tick is `/clock`,
+//! `boom/tip_pose`, `boom/shape`, `boom/state`, `/tf`, `joint_states` and
+//! `boom/markers` stamped with simulated time (after `/tf_static` once),
+//! and `/diagnostics` goes out once a wall second. No physics lives here.
+//! With `start_paused` the clock is held until the first accepted speed
+//! command or goal (so that `boomsim replay --publish` meets the boom in
+//! its initial state).
 //!
 //! The requests to the run (`~/reset`, `~/set_paused`, accepted parameter
 //! sets, `~/deploy_to` goals and cancels) wait in the same inbox as
-//! [`RunRequest`]s, each with who asked (`Asker`: a service's or the
-//! action's reply address), and are acted on by one match, the only path
-//! from a request to the core: a goal handed to the core there is
-//! recorded at that time, a cancel that cancels asks the inbox for a brake
-//! (0 m/s after the commands of the next boundary, recorded with the
-//! cancel marker beside it); [`deploy_to`]'s `GoalDesk` keeps the goals'
-//! bookkeeping. (The node still has a step loop of its own, `NodeLoop`,
-//! beside the offline one: issue 20.)
+//! [`RunRequest`]s with who asked (`Asker`) and are acted on by one match,
+//! the only path from a request to the core: a goal is recorded when it is
+//! handed over, a cancel that cancels asks the inbox for a brake (0 m/s
+//! after the next boundary's commands, recorded with its cancel marker);
+//! [`deploy_to`]'s `GoalDesk` keeps the goals' bookkeeping. The loop has
+//! one wait (the pacing's, a held clock's, a pause's) and every wait polls
+//! every input (issue 20: each used to poll another subset). The node
+//! still steps through a loop of its own, `NodeLoop`, beside the offline
+//! one (issue 20).
 //!
 //! * [`crate::settings`]: flags, `--ros-args`, `-p` and the environment
 //!   resolved into [`NodeSettings`], without DDS (imported from there by
@@ -48,7 +41,7 @@
 //!   its rules, its goal book and its servers in both layouts;
 //! * [`params`]: the parameter services in both request layouts;
 //! * [`matches`]: the writers' matched readers;
-//! * [`diagnostics`]: `/diagnostics`; `status`: the status line.
+//! * [`diagnostics`]: `/diagnostics`; [`crate::run::status`]: the status line.
 //!
 //! With `--live` the node also serves its run to Foxglove
 //! ([`crate::live`]): each published tick goes to the live server after
@@ -63,7 +56,6 @@ mod endpoint;
 pub mod matches;
 pub mod params;
 pub mod services;
-mod status;
 
 use std::time::{Duration, Instant};
 
@@ -75,10 +67,10 @@ use crate::settings::args::LogLevel;
 use crate::settings::param_table::ParameterChange;
 use crate::settings::{self, NodeSettings, SettingsError};
 
+use crate::run::status::StatusLine;
 use dds::{DdsSettings, RosIo};
 use deploy_to::{ActionReplyTo, GoalAsker};
 use ros2_client::action_msgs::GoalId;
-use status::StatusLine;
 
 use crate::live::LiveServer;
 use crate::run::recording::TolerantRecording;

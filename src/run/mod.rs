@@ -109,6 +109,7 @@ pub mod playlist;
 pub mod recording;
 pub mod schedule;
 pub mod solver;
+pub mod status;
 mod stop;
 
 use std::time::{Duration, Instant};

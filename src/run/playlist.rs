@@ -419,7 +419,7 @@ mod tests {
                     PlayAction::Speed(v) => {
                         by_list.set_commanded_speed(v).unwrap();
                     }
-                    // The node's brake (`Driver::request_stop`).
+                    // The node's brake (`Inbox::brake`, handed over as 0 m/s).
                     PlayAction::Cancel(_) => {
                         by_list.set_commanded_speed(0.0).unwrap();
                     }

@@ -309,9 +309,6 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     }
 }
 
-/// The states a reader finds in the recording at `path`, finished or
-/// not (what a crash keeps: channels are written in the chunk of their
-/// first message, so a file with no closed chunk has none).
 /// The recording of a run that goes on without it after its first
 /// failure (the node's: it keeps publishing): the run's recorder while it
 /// works and why it stopped. The recorder poisons itself after a failed

@@ -1,5 +1,6 @@
-//! The status line on stderr: rewritten in place on a terminal, a plain
-//! line every few seconds otherwise (logs stay readable).
+//! The run's status line on stderr (the node's, which knows no DDS):
+//! rewritten in place on a terminal, a plain line every few seconds
+//! otherwise (logs stay readable).
 
 use std::{
     io::{IsTerminal, Write},
