@@ -15,9 +15,13 @@
 //!   dissipation;
 //! * free flight: the internal forces sum to zero and the dissipative terms
 //!   change no momentum sum, so the total linear momentum changes by
-//!   exactly `h M g` per step (to the Newton tolerance); the angular
-//!   momentum's drift, a known defect of the velocity term, is measured to
-//!   be of first order in the step (a convergence order, halving `h`);
+//!   exactly `h M g` per step (to the Newton tolerance); the velocity
+//!   term, projected off the rigid rotation in free flight, changes no
+//!   angular momentum either: about the centre of mass (the lumped weights
+//!   of the gravity load, so that gravity exerts no torque about it) it
+//!   stays at its start value to the Newton tolerance times the step
+//!   count, as the conserving scheme's does, at `chi` = 0.5 and 1; every
+//!   step's balance closes and its numerical dissipation is `>= 0`;
 //! * the assembled tangent with the dissipation against central
 //!   differences of the residual (unit test in `core::dynamics::assembly`);
 //! * `chi = 0` is the conserving scheme bit for bit: the golden recordings
@@ -276,29 +280,63 @@ fn a_turning_hub_with_the_dissipation_on_is_refused_by_name() {
 #[test]
 fn free_flight_keeps_linear_momentum_exactly_with_the_dissipation_on() {
     let drift = |chi: f64, h: f64| {
-        let (worst, drift) = free_flight(chi, h);
+        let (worst, drift, dissipated) = free_flight(chi, h);
         // Every step solved to the Newton tolerance (1e-12): the conserving
         // scheme measured 1e-10 over 60,000 steps (`tests/free_flight.rs`).
         assert!(worst < 1e-10, "chi {chi}, h {h}: {worst:e}");
-        drift
+        (drift, dissipated)
     };
-    // The angular momentum: the kinematic term's defect is of first order
-    // in the step (module docs of `core::dynamics`); the conserving
-    // scheme's, of second order, is at the Newton tolerance here.
-    let (coarse, fine) = (drift(1.0, 1e-4), drift(1.0, 5e-5));
-    let order = (coarse / fine).log2();
-    assert!(
-        (order - 1.0).abs() < 0.2,
-        "order {order} of the angular momentum drift ({coarse:e} at h, {fine:e} at h/2)"
-    );
-    let conserving = drift(0.0, 1e-4);
-    assert!(conserving < 1e-8, "{conserving:e}");
+    // The angular momentum to the Newton tolerance times the step count,
+    // the conserving scheme's and, with the projected velocity term, the
+    // dissipative one's, which still dissipates.
+    let h = 1e-4;
+    let bound = angular_bound(h);
+    let (conserving, _) = drift(0.0, h);
+    assert!(conserving < bound, "{conserving:e} against {bound:e}");
+    for chi in [0.5, 1.0] {
+        let (angular, dissipated) = drift(chi, h);
+        assert!(
+            angular < bound,
+            "chi {chi}: angular momentum drift {angular:e} against {bound:e}"
+        );
+        assert!(dissipated > 0.0, "chi {chi}: dissipated {dissipated:e} J");
+    }
 }
 
-/// The worst relative linear momentum error and the largest relative
-/// drift of the angular momentum about the centre of mass over 2 s of free
-/// flight of `paper-ex1-nu100` at `chi`, step `h`.
-fn free_flight(chi: f64, h: f64) -> (f64, f64) {
+/// issue 21: the velocity term of the dissipation changed the angular
+/// momentum of a free beam by `-chi/2 sum dq x dw` per step, a defect of
+/// first order in the step (before the projection). The beam of the test
+/// above at chi = 1 and a coarser step, where that defect is largest.
+#[test]
+fn angular_momentum_drift_of_the_velocity_term_in_free_flight() {
+    let h = 4e-4;
+    let (worst, angular, _) = free_flight(1.0, h);
+    assert!(worst < 1e-10, "{worst:e}");
+    let bound = angular_bound(h);
+    assert!(
+        angular < bound,
+        "angular momentum drift {angular:e} against {bound:e}"
+    );
+}
+
+/// The relative angular momentum error allowed over the 2 s of
+/// [`free_flight`] at step `h`: ten times the Newton tolerance (1e-12) per
+/// step, accumulated over the steps, for the conserving and the
+/// dissipative scheme alike. Measured over 20,000 steps: 2.0e-8
+/// (conserving), 1.1e-7 (chi = 0.5), 2.3e-8 (chi = 1); at a Newton
+/// tolerance of 1e-14 (the round-off floors) 5.1e-8, 6.4e-8, 3.3e-8: the
+/// same round-off. Without the projection the velocity term's defect was
+/// 4.8e-4 at chi = 0.5.
+fn angular_bound(h: f64) -> f64 {
+    10.0 * 1e-12 * (2.0 / h)
+}
+
+/// The worst relative linear momentum error, the largest relative drift
+/// of the angular momentum about the origin from its start value plus
+/// gravity's angular impulse, and the numerical
+/// dissipation over 2 s of free flight of `paper-ex1-nu100` at `chi`, step
+/// `h`; every step's balance closed and its dissipation `>= 0`.
+fn free_flight(chi: f64, h: f64) -> (f64, f64, f64) {
     let p = common::config(
         "paper-ex1-nu100",
         &[
@@ -318,8 +356,8 @@ fn free_flight(chi: f64, h: f64) -> (f64, f64) {
             .fold([0.0, 0.0], |acc, q| [acc[0] + q.px, acc[1] + q.py])
     };
     let mass = m * sim.deployed_length();
-    // The angular momentum about the centre of mass (lumped weights).
-    let angular = |s: &Snapshot| {
+    // The centre of mass of the lumped weights (those of the gravity load).
+    let centre = |s: &Snapshot| {
         let n = s.nodes.len() - 1;
         let w = |i: usize| {
             if i == 0 || i == n {
@@ -328,13 +366,18 @@ fn free_flight(chi: f64, h: f64) -> (f64, f64) {
                 1.0 / n as f64
             }
         };
-        let cm = (0..=n).fold([0.0, 0.0], |acc, i| {
+        (0..=n).fold([0.0, 0.0], |acc, i| {
             [acc[0] + w(i) * s.nodes[i].x, acc[1] + w(i) * s.nodes[i].y]
-        });
+        })
+    };
+    // The angular momentum about the origin; gravity's torque about it is
+    // that of the weight at the centre of mass, over a step the midpoint
+    // one: `h M c_bar x g`.
+    let angular = |s: &Snapshot| {
         s.nodes
             .iter()
             .zip(&s.momenta)
-            .map(|(r, q)| (r.x - cm[0]) * q.py - (r.y - cm[1]) * q.px + q.ptheta)
+            .map(|(r, q)| r.x * q.py - r.y * q.px + q.ptheta)
             .sum::<f64>()
     };
     let s0 = sim.snapshot();
@@ -343,12 +386,17 @@ fn free_flight(chi: f64, h: f64) -> (f64, f64) {
     let mut drift_j = 0.0f64;
     let scale = p0[0].abs() + p0[1].abs();
     let (mut worst, mut dissipated) = (0.0f64, 0.0);
+    let (mut torque_impulse, mut c_prev) = (0.0, centre(&s0));
     let steps = (2.0 / h).round() as usize;
     for k in 1..=steps {
         sim.step().unwrap();
         let s = sim.snapshot();
         let pk = total(&s);
-        drift_j = drift_j.max((angular(&s) - j0).abs() / j0.abs());
+        let c = centre(&s);
+        let mid = [0.5 * (c[0] + c_prev[0]), 0.5 * (c[1] + c_prev[1])];
+        torque_impulse += h * mass * (mid[0] * g[1] - mid[1] * g[0]);
+        c_prev = c;
+        drift_j = drift_j.max((angular(&s) - j0 - torque_impulse).abs() / j0.abs());
         let t = k as f64 * h;
         for i in 0..2 {
             let err = (pk[i] - p0[i] - mass * g[i] * t).abs() / (scale + mass * 9.80665 * t);
@@ -362,7 +410,7 @@ fn free_flight(chi: f64, h: f64) -> (f64, f64) {
         "2 s of free flight at chi = {chi}, h = {h:e}: linear momentum error {worst:.2e}, \
          relative angular momentum drift {drift_j:.3e}, dissipated {dissipated:.3e} J"
     );
-    (worst, drift_j)
+    (worst, drift_j, dissipated)
 }
 
 /// Issue 21's two runs. The undamped default boom under 600 s of random

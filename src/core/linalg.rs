@@ -279,6 +279,9 @@ pub struct BlockThomas {
     first: usize,
     /// `g` of the previous row.
     previous: Vector3<f64>,
+    /// `g` of the previous row of the second right-hand side
+    /// ([`Self::eliminate_with_second_rhs`]).
+    previous_second: Vector3<f64>,
     singular: Option<SingularPivot>,
 }
 
@@ -298,6 +301,7 @@ impl BlockThomas {
             w: vec![Matrix3::zeros(); nodes],
             first: 0,
             previous: Vector3::zeros(),
+            previous_second: Vector3::zeros(),
             singular: None,
         }
     }
@@ -343,6 +347,50 @@ impl BlockThomas {
             None => {
                 self.singular = Some(SingularPivot { node });
                 rhs
+            }
+        }
+    }
+
+    /// [`Self::eliminate`] of the same block row for two right-hand sides
+    /// at once, `rhs` and `second` (the second's `g` carried beside the
+    /// first's): returns both reduced right-hand sides; each is then
+    /// finished by its own [`Self::back_substitute`]. A row sequence must
+    /// use this function throughout or [`Self::eliminate`] throughout.
+    #[inline]
+    pub fn eliminate_with_second_rhs(
+        &mut self,
+        row: BlockRow,
+        rhs: Vector3<f64>,
+        second: Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let BlockRow {
+            node,
+            diag,
+            lower,
+            upper,
+        } = row;
+        if node < self.first || self.singular.is_some() {
+            return (rhs, second);
+        }
+        let mut d = *diag;
+        let (mut g, mut g2) = (rhs, second);
+        if node > self.first {
+            d -= lower * self.w[node - 1];
+            g -= lower * self.previous;
+            g2 -= lower * self.previous_second;
+        }
+        match inverse(&d) {
+            Some(inv) => {
+                if node + 1 < self.w.len() {
+                    self.w[node] = inv * upper;
+                }
+                self.previous = inv * g;
+                self.previous_second = inv * g2;
+                (self.previous, self.previous_second)
+            }
+            None => {
+                self.singular = Some(SingularPivot { node });
+                (rhs, second)
             }
         }
     }
@@ -632,6 +680,62 @@ mod tests {
             assert!((x[3 + i] - x_ref[i]).abs() < 1e-12);
         }
         assert_eq!(&x[..3], &b[..3]);
+    }
+
+    /// Two right-hand sides eliminated together, fed row by row as the
+    /// Newton assembly does, against two dense LU solves of the same
+    /// unsymmetric matrix (node 0 prescribed).
+    #[test]
+    fn two_right_hand_sides_eliminated_together_match_dense_lu() {
+        let nodes = 6;
+        let mut a = BlockTridiagonal::new(nodes);
+        let mut dense = DMatrix::<f64>::zeros(3 * nodes, 3 * nodes);
+        for e in 0..nodes - 1 {
+            let mut k =
+                Matrix6::from_fn(|i, j| (((i * 5 + j * 11 + 3 * e) % 7) as f64 * 0.7).cos());
+            k += Matrix6::identity() * 5.0;
+            a.add_element(e, &k);
+            for i in 0..6 {
+                for j in 0..6 {
+                    dense[(3 * e + i, 3 * e + j)] += k[(i, j)];
+                }
+            }
+        }
+        let b: Vec<f64> = (0..3 * nodes).map(|i| (0.9 * i as f64).sin()).collect();
+        let u: Vec<f64> = (0..3 * nodes).map(|i| (1.3 * i as f64).cos()).collect();
+        let mut thomas = BlockThomas::new(nodes);
+        thomas.begin(1);
+        let (mut x, mut z) = (b.clone(), u.clone());
+        for i in 0..nodes {
+            let row = BlockRow {
+                node: i,
+                diag: &a.diag[i],
+                lower: &a.lower[i],
+                upper: &a.upper[i],
+            };
+            let (g, g2) = thomas.eliminate_with_second_rhs(
+                row,
+                Vector3::from_column_slice(&b[3 * i..3 * i + 3]),
+                Vector3::from_column_slice(&u[3 * i..3 * i + 3]),
+            );
+            x[3 * i..3 * i + 3].copy_from_slice(g.as_slice());
+            z[3 * i..3 * i + 3].copy_from_slice(g2.as_slice());
+        }
+        thomas.back_substitute(&mut x).unwrap();
+        thomas.back_substitute(&mut z).unwrap();
+        let lu = dense
+            .view((3, 3), (3 * nodes - 3, 3 * nodes - 3))
+            .into_owned()
+            .lu();
+        for (solved, rhs) in [(&x, &b), (&z, &u)] {
+            let reference = lu
+                .solve(&nalgebra::DVector::from_column_slice(&rhs[3..]))
+                .unwrap();
+            for i in 0..reference.len() {
+                assert!((solved[3 + i] - reference[i]).abs() < 1e-12);
+            }
+            assert_eq!(&solved[..3], &rhs[..3]);
+        }
     }
 
     /// A symmetric block-tridiagonal matrix with `negative` eigenvalues

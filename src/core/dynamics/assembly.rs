@@ -82,6 +82,19 @@ pub(super) trait TangentSink {
     /// Whether the tangent is wanted at all.
     const WANTS_TANGENT: bool;
     fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64>;
+    /// [`Self::row`] with a second right-hand side `second` (the
+    /// projection's column `u`, module docs of [`super`]): returns what to
+    /// keep of each. A sink that stores the matrix keeps `second` as it
+    /// is, to be solved with the matrix afterwards.
+    #[inline]
+    fn row_with_second(
+        &mut self,
+        row: BlockRow,
+        residual: Vector3<f64>,
+        second: Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        (self.row(row, residual), second)
+    }
 }
 
 /// A residual-only assembly: `r` keeps the residual.
@@ -101,6 +114,15 @@ impl TangentSink for BlockThomas {
     #[inline]
     fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64> {
         self.eliminate(row, -residual)
+    }
+    #[inline]
+    fn row_with_second(
+        &mut self,
+        row: BlockRow,
+        residual: Vector3<f64>,
+        second: Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        self.eliminate_with_second_rhs(row, -residual, second)
     }
 }
 
@@ -123,6 +145,26 @@ pub(super) struct TipLoad {
     pub inertia: [f64; 3],
     /// Its weight `m g` [N].
     pub weight: Vector2<f64>,
+}
+
+/// The projection of the velocity term off the rigid rotation in free
+/// flight (module docs of [`super`], (P1)-(P4)).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Projection<'a> {
+    /// `M1 dq` of the iterate's translations, 3 per node (the rotation's
+    /// entry unused), the tip body's mass included.
+    pub m1dq: &'a [f64],
+    /// `beta` of the iterate.
+    pub beta: f64,
+}
+
+/// Where a projected assembly puts the rank-1 part of its tangent, both 3
+/// per node: `u` holds the column `u` on entry and what the sink keeps of
+/// it on return; `c` receives the row `c` (module docs of [`super`],
+/// (P4)).
+pub(super) struct RankOne<'a> {
+    pub u: &'a mut [f64],
+    pub c: &'a mut [f64],
 }
 
 /// The data of one sub-step's Newton system (Eqs. 43-46).
@@ -148,6 +190,8 @@ pub(super) struct StepSystem<'a> {
     /// `chi/2` of the high-frequency dissipation (0: conserving).
     pub half_chi: f64,
     pub first: usize,
+    /// The projection in free flight with `chi > 0` (`None`: none).
+    pub projection: Option<Projection<'a>>,
 }
 
 /// What an assembly measured: over the free nodes, the largest residual
@@ -159,6 +203,9 @@ pub(super) struct Assembled {
     pub norm: [f64; 3],
     pub scale: [f64; 2],
     pub root_residual: [f64; 3],
+    /// `y . dw = sum_i (J dq_i) . dw_i` over all nodes (module docs of
+    /// [`super`], (P2)); zero unless dissipative.
+    pub rotation_rate: f64,
 }
 
 /// `acc.max(x)` for an accumulator that is never NaN (a NaN `x` is ignored,
@@ -192,21 +239,41 @@ impl StepSystem<'_> {
     ) -> Assembled {
         // The conserving scheme's pass carries none of the dissipative
         // terms (its own instance, so that its cost does not change).
+        let mut none = RankOne {
+            u: &mut [],
+            c: &mut [],
+        };
         if self.half_chi > 0.0 {
-            self.assemble_pass::<S, true>(r, p2, sink)
+            self.assemble_pass::<S, true, false>(r, p2, sink, &mut none)
         } else {
-            self.assemble_pass::<S, false>(r, p2, sink)
+            self.assemble_pass::<S, false, false>(r, p2, sink, &mut none)
         }
     }
 
-    /// [`Self::assemble`], with the high-frequency dissipation's terms
-    /// (`DISSIPATIVE`) or without.
-    #[inline(always)]
-    fn assemble_pass<S: TangentSink, const DISSIPATIVE: bool>(
+    /// [`Self::assemble`] with the projection `self.projection` (which
+    /// must be set) in the residual and, with the tangent, its local part
+    /// in the blocks and its rank-1 part in `rank_one`.
+    #[inline]
+    pub fn assemble_projected<S: TangentSink>(
         &self,
         r: &mut [f64],
         p2: &mut [f64],
         sink: &mut S,
+        rank_one: &mut RankOne,
+    ) -> Assembled {
+        assert!(self.projection.is_some() && self.half_chi > 0.0);
+        self.assemble_pass::<S, true, true>(r, p2, sink, rank_one)
+    }
+
+    /// [`Self::assemble`], with the high-frequency dissipation's terms
+    /// (`DISSIPATIVE`) or without, and with its projection (`PROJECTED`).
+    #[inline(always)]
+    fn assemble_pass<S: TangentSink, const DISSIPATIVE: bool, const PROJECTED: bool>(
+        &self,
+        r: &mut [f64],
+        p2: &mut [f64],
+        sink: &mut S,
+        rank_one: &mut RankOne,
     ) -> Assembled {
         let nodes = self.kinetics.len() + 1;
         assert!(
@@ -221,11 +288,13 @@ impl StepSystem<'_> {
             norm: [0.0; 3],
             scale: [0.0; 2],
             root_residual: [0.0; 3],
+            rotation_rate: 0.0,
         };
         let mut output = RowOutput {
             r,
             p2,
             out: &mut out,
+            rank_one,
         };
         // The sums of the node shared with the previous element, and its
         // diagonal and lower blocks.
@@ -241,7 +310,12 @@ impl StepSystem<'_> {
             self.add_kinetic_terms::<DISSIPATIVE>(kin, q1, q2, &mut sums);
             let discrete = element::discrete_force(self.stiffness, s1, s2, self.weights);
             let [diag_a, upper, lower, diag_b] = if S::WANTS_TANGENT {
-                element_tangent(&discrete, kin, self.density, self.theta_h, carry_diag)
+                let mut blocks =
+                    element_tangent(&discrete, kin, self.density, self.theta_h, carry_diag);
+                if PROJECTED {
+                    self.add_projection_tangent(e, &discrete, &mut blocks, output.rank_one);
+                }
+                blocks
             } else {
                 [
                     carry_diag,
@@ -258,12 +332,15 @@ impl StepSystem<'_> {
                 lower: &carry_lower,
                 upper: &upper,
             };
-            sums[0].finish::<S, DISSIPATIVE>(self, row, &mut output, sink);
+            sums[0].finish::<S, DISSIPATIVE, PROJECTED>(self, row, &mut output, sink);
             carry = sums[1];
             (carry_diag, carry_lower) = (diag_b, lower);
         }
         if let Some(tip) = &self.tip {
             self.add_tip_body::<S>(tip, &mut carry, &mut carry_diag);
+            if PROJECTED && S::WANTS_TANGENT {
+                add_rotation_block(&mut carry_diag, self.local_projection(tip.inertia[0]));
+            }
         }
         let row = BlockRow {
             node: nodes - 1,
@@ -271,8 +348,62 @@ impl StepSystem<'_> {
             lower: &carry_lower,
             upper: &Matrix3::zeros(),
         };
-        carry.finish::<S, DISSIPATIVE>(self, row, &mut output, sink);
+        carry.finish::<S, DISSIPATIVE, PROJECTED>(self, row, &mut output, sink);
         out
+    }
+
+    /// `-chi/2 beta m`: the local part of the projection's tangent
+    /// (module docs of [`super`], (P4)) per unit of `J` for a mass `m`
+    /// coupling two nodes.
+    #[inline(always)]
+    fn local_projection(&self, mass: f64) -> f64 {
+        let beta = self.projection.map_or(0.0, |p| p.beta);
+        -self.half_chi * beta * mass
+    }
+
+    /// `J dq` of node `i` (the rotation's entry zero): the rigid rotation's
+    /// field at the iterate.
+    #[inline(always)]
+    fn rotation_field(&self, i: usize) -> Vector3<f64> {
+        let b = 3 * i;
+        Vector3::new(
+            -(self.q2[b + 1] - self.q1[b + 1]),
+            self.q2[b] - self.q1[b],
+            0.0,
+        )
+    }
+
+    /// Element `e`'s part of the projection's tangent (module docs of
+    /// [`super`], (P4)): the local `-chi/2 beta M1 J` in its `blocks`
+    /// `(aa, ab, ba, bb)` and its part `y^T h db/dq2` of the row `c`.
+    #[inline(always)]
+    fn add_projection_tangent(
+        &self,
+        e: usize,
+        discrete: &element::DiscreteForce,
+        blocks: &mut [Matrix3<f64>; 4],
+        rank_one: &mut RankOne,
+    ) {
+        let l = self.element_length;
+        let mu = self.density[0];
+        let (same, other) = (
+            self.local_projection(mu * l / 3.0),
+            self.local_projection(mu * l / 6.0),
+        );
+        let [aa, ab, ba, bb] = blocks;
+        add_rotation_block(aa, same);
+        add_rotation_block(bb, same);
+        add_rotation_block(ab, other);
+        add_rotation_block(ba, other);
+        // h db/dq2 = -h df/dq2 (b carries -f; no transport in free flight).
+        let [faa, fab, fba, fbb] = discrete.jacobian.blocks(-self.h);
+        let (ya, yb) = (self.rotation_field(e), self.rotation_field(e + 1));
+        let ca = faa.tr_mul(&ya) + fba.tr_mul(&yb);
+        let cb = fab.tr_mul(&ya) + fbb.tr_mul(&yb);
+        for k in 0..3 {
+            rank_one.c[3 * e + k] += ca[k];
+            rank_one.c[3 * e + 3 + k] += cb[k];
+        }
     }
 
     /// Adds the kinetic terms of element `kin` between the states `q1`,
@@ -350,6 +481,13 @@ impl StepSystem<'_> {
     }
 }
 
+/// Adds `k J`, `J = [0 -1; 1 0]`, to the translations of `block`.
+#[inline(always)]
+fn add_rotation_block(block: &mut Matrix3<f64>, k: f64) {
+    block[(0, 1)] -= k;
+    block[(1, 0)] += k;
+}
+
 /// One element's blocks `(aa, ab, ba, bb)` of the tangent `E = A12 -
 /// theta h df/dq2` (Eq. 46 with the discrete force; `theta h = h/2` for the
 /// conserving scheme): the force Jacobian scaled by `-theta h` and the
@@ -387,17 +525,19 @@ struct NodeSums {
 
 /// Where the assembly writes: the residual (or what the sink keeps of
 /// it), `p2`, and the norms.
-struct RowOutput<'a> {
+struct RowOutput<'a, 'b> {
     r: &'a mut [f64],
     p2: &'a mut [f64],
     out: &'a mut Assembled,
+    /// The rank-1 part of a projected assembly (empty otherwise).
+    rank_one: &'a mut RankOne<'b>,
 }
 
 impl NodeSums {
     /// With the node complete: writes its residual and `p2`, updates the
     /// residual norm and scale, and hands its block row to `sink`.
     #[inline(always)]
-    fn finish<S: TangentSink, const DISSIPATIVE: bool>(
+    fn finish<S: TangentSink, const DISSIPATIVE: bool, const PROJECTED: bool>(
         &self,
         system: &StepSystem,
         row: BlockRow,
@@ -422,6 +562,16 @@ impl NodeSums {
                 p2[k] += kinematic;
             }
         }
+        if DISSIPATIVE {
+            let (rate, rank_one) = (&mut output.out.rotation_rate, &mut *output.rank_one);
+            self.add_projection::<S, PROJECTED>(
+                system,
+                row.node,
+                (&mut residual, p2),
+                rate,
+                rank_one,
+            );
+        }
         let out = &mut *output.out;
         if row.node >= system.first {
             for k in 0..3 {
@@ -437,8 +587,57 @@ impl NodeSums {
         } else if row.node == 0 {
             out.root_residual = [residual[0], residual[1], residual[2]];
         }
-        let kept = sink.row(row, residual);
+        let kept = if PROJECTED {
+            let u: &mut [f64] = &mut output.rank_one.u[base..base + 3];
+            let (kept, kept_u) = sink.row_with_second(row, residual, Vector3::from_column_slice(u));
+            u.copy_from_slice(kept_u.as_slice());
+            kept
+        } else {
+            sink.row(row, residual)
+        };
         output.r[base..base + 3].copy_from_slice(kept.as_slice());
+    }
+
+    /// The dissipative node's share of `y . dw` (module docs of [`super`],
+    /// (P2)) and, `PROJECTED`, the projection `-chi/2 beta M1 y` in its
+    /// residual and `p2` and its share of the row `c` (P4).
+    #[inline(always)]
+    fn add_projection<S: TangentSink, const PROJECTED: bool>(
+        &self,
+        system: &StepSystem,
+        node: usize,
+        (residual, p2): (&mut Vector3<f64>, &mut [f64; 3]),
+        rate: &mut f64,
+        rank_one: &mut RankOne,
+    ) {
+        let dw = [
+            system.h * self.b[0] - self.m2_change[0],
+            system.h * self.b[1] - self.m2_change[1],
+        ];
+        let y = system.rotation_field(node);
+        *rate += y[0] * dw[0] + y[1] * dw[1];
+        if !PROJECTED {
+            return;
+        }
+        let Some(projection) = system.projection else {
+            return;
+        };
+        let base = 3 * node;
+        let (m1dq_x, m1dq_y) = (projection.m1dq[base], projection.m1dq[base + 1]);
+        // M1 y = J M1 dq (M1 is the same for both translations).
+        let scale = system.half_chi * projection.beta;
+        let term = [-m1dq_y * scale, m1dq_x * scale];
+        for k in 0..2 {
+            residual[k] -= term[k];
+            p2[k] += term[k];
+        }
+        if S::WANTS_TANGENT {
+            // d(y . dw) by dq gives J^T dw; d(y^T M1 y) gives 2 M1 dq.
+            let beta = projection.beta;
+            let c = &mut rank_one.c[base..base + 2];
+            c[0] += dw[1] - 2.0 * beta * m1dq_x;
+            c[1] += -dw[0] - 2.0 * beta * m1dq_y;
+        }
     }
 }
 
@@ -528,6 +727,7 @@ mod tests {
                     theta_h: 0.5 * (1.0 + chi) * h,
                     half_chi: 0.5 * chi,
                     first: 0,
+                    projection: None,
                 };
                 let (mut r, mut p2) = (vec![0.0; q1.len()], vec![0.0; q1.len()]);
                 let mut rows = Rows(vec![[Matrix3::zeros(); 3]; n + 1]);

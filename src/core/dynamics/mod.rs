@@ -178,7 +178,8 @@
 //! ```
 //!
 //! `du` the change of the grid velocities between the two states, both on
-//! the midpoint grid (`du = M1^-1 dw` there; zero at a clamped root). The
+//! the midpoint grid (`du = M1^-1 dw` there; zero at a clamped root; in
+//! free flight projected off the rigid rotation, (P3) below). The
 //! audit computes `D_chi` from the two states and books it as
 //! [`EnergyBalance::numerical_dissipation`], so the residual still
 //! measures only what the solve failed to satisfy and the step control
@@ -236,22 +237,84 @@
 //! left for later. Its price, stated above, is the damping of resolved
 //! modes at `chi omega h / 2`.
 //!
-//! **Angular momentum.** The velocity term changes the angular momentum
-//! by `-chi/2 sum_i dq_i x dw_i` per step (positions' rows; `dw_i` is
-//! radial for a beam turning rigidly, `dq_i` tangential): a defect of
-//! first order in the step, larger than the conserving scheme's second-order
-//! one (free flight at `chi = 1`: 1.1e-3 of the angular momentum in 2 s at
-//! `h = 1e-4`, halving with `h`; the conserving scheme: 1e-9). Removing it
-//! takes the projection of `dw` off the rotation field `J u_step` in the
-//! `M1^-1` metric, `dw - beta M1 y` with `y = J dq` and `beta = (y . dw) /
-//! (y^T M1 y)`: the dissipation stays a square (Cauchy-Schwarz) and `y`
-//! sees no torque. But `beta` couples all nodes, a rank-one term of the
-//! tangent that the block tridiagonal solve needs as a Sherman-Morrison
-//! update with a second right-hand side. Tried with `beta` taken from the
-//! previous iterate instead, Newton converged on it only by fixed point
-//! (the stub of the soak below: 3.1 iterations a step instead of 1.1, and
-//! cuts) and the balance closed only to 4e-5 J; so it is not done. For the same reason a turning hub
-//! (`base.mode` other than `"fixed"`), whose work the balance computes from
+//! **Angular momentum: the projection in free flight.** With `p_bar =
+//! a - chi/2 dw` the step changes the angular momentum `L = sum_i q_i x
+//! p_i + p_theta_i` by
+//!
+//! ```text
+//!   dL = sum_i (q_bar_i x dp_i + dp_theta_i) + sum_i dq_i x p_bar_i
+//!      = h (torque of the loads) + (1/h) sum_ij M1_ij dq_i x dq_j - chi/2 sum_i dq_i x dw_i
+//! ```
+//!
+//! (free flight: `a = M1 dq / h`, no transport). The first sum is the
+//! conserving scheme's exact torque balance (the internal forces exert
+//! none); the second is zero (`M1` symmetric, the cross product
+//! antisymmetric); the rotations' rows enter only through `dp_theta = h
+//! b_theta`, the same with or without the velocity term, so the theta
+//! field's `dw` stays as it is. What is left, `-chi/2 sum_i dq_i x dw_i =
+//! -chi/2 y . dw` with the rotation field of the increments `y_i = J dq_i
+//! = (-dq_y, dq_x)`, is a defect of first order in the step (free flight of
+//! `paper-ex1-nu100`, angular momentum about the origin against gravity's
+//! angular impulse, 2 s: 2.2e-2 of it at `chi = 0.5`, `h = 1e-4`; the
+//! conserving scheme 2e-8). After release the translations' velocity term
+//! is therefore projected off `y` in the `M1^-1` metric:
+//!
+//! ```text
+//!   (P1)  w = dw - beta M1 y   (translations),   w_theta = dw_theta
+//!   (P2)  beta = (y . dw) / g,   g = y^T M1 y = dq^T M1 dq   (so y . w = 0)
+//!         r(q2) = p1 - a + h/2 b + chi/2 w = 0,   p2 = p1 + h b
+//! ```
+//!
+//! (`M1 y = J M1 dq`: the mass acts alike on both translations; the tip
+//! body's mass is part of `M1`). Then `dL` is the loads' torque exactly:
+//! the same test measures 1.1e-7 over 20,000 steps at `chi = 0.5`, the
+//! conserving scheme's round-off (5e-8 for both at a Newton tolerance of
+//! 1e-14). The linear momentum is unchanged (`p2 = p1 + h b`), and `g > 0`
+//! unless every increment is zero (then nothing is projected): the one
+//! rotation of the plane never makes `g` singular, so the spatial model's
+//! regularization of its 3x3 `G` (a straight rod's collinear increments)
+//! has no counterpart here. The velocity term's share of the energy
+//! argument becomes `chi/2 (M1^-1 w) . dw = chi/2 w . M1^-1 w + chi/2 beta
+//! y . w`, and `y . w = 0`:
+//!
+//! ```text
+//!   (P3)  D_kin = chi/2 x^T M1 x >= 0,   x = du - beta y,   beta = (y^T M1 du) / g,
+//! ```
+//!
+//! `du` the change of the grid velocities on the midpoint grid as above
+//! (`M1 du = dw`, hence the same `beta` and `x = M1^-1 w`), computed from
+//! the two states by the audit. `beta` couples all nodes, so its tangent
+//! has a rank-1 part; with `E0` the block-tridiagonal tangent of the
+//! unprojected residual,
+//!
+//! ```text
+//!   (P4)  dr/dq2 = E0 - chi/2 beta M1 J + u c^T,   u = -chi/(2 g) M1 y,
+//!         c = J^T dw + h (db/dq2)^T y - 2 beta M1 dq   (c^T ddq = d(y . dw) - beta dg)
+//! ```
+//!
+//! The local part `-chi/2 beta M1 J` is block tridiagonal and joins `E0`
+//! element by element (`E0'`); the rank-1 part is solved by Sherman and
+//! Morrison, `x = x0 - z (c . x0) / (1 + c . z)` with `x0 = E0'^-1 (-r)`
+//! and `z = E0'^-1 u`, the block Thomas elimination carrying `u` as a
+//! second right-hand side
+//! ([`super::linalg::BlockThomas::eliminate_with_second_rhs`]). Since
+//! `beta` needs `b` of every node before any row can be finished, a
+//! projected assembly is two passes: a residual pass for `y . dw` (`b`
+//! does not depend on `beta`), then the pass with the projection and the
+//! tangent. Clamped runs (before release) and `chi = 0` never take this
+//! path and keep their numbers bit for bit.
+//!
+//! What (P1) does not make exact is the angular momentum about the
+//! *centre of mass*: `sum_i w_i` is not zero (`h M g - beta J M dc`, `dc`
+//! the step of the lumped centre of mass), so the centre of mass does not
+//! move exactly with `P_bar / M`, and `L_c = L - c x P` keeps a drift of
+//! `chi/2 dc x sum_i w_i` per step, of first order (measured about the
+//! lumped centre of mass: 4.8e-4 in 2 s at `chi = 0.5`, `h = 1e-4`, as
+//! large as before the projection). Removing it would take projecting off
+//! the two rigid translations as well (a rank-3 part); not done.
+//!
+//! A turning hub (`base.mode` other than `"fixed"`), whose work the
+//! balance computes from
 //! the clamp's impulse with the conserving velocity relation, is refused
 //! with `chi > 0` until its balance is derived.
 //!
@@ -312,7 +375,9 @@ use super::snapshot::{
     ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
     TipState,
 };
-use assembly::{max_into, Assembled, ElementKinetics, NoTangent, StepSystem, TipLoad};
+use assembly::{
+    max_into, Assembled, ElementKinetics, NoTangent, Projection, RankOne, StepSystem, TipLoad,
+};
 use command::DriveCommands;
 use hub::{Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
@@ -594,6 +659,34 @@ pub struct PlanarSimulation {
     /// Element shapes of the candidate end state `q2` (audit).
     shapes2: Vec<ElementShape>,
     linear: LinearSolver,
+    /// The projection of the high-frequency dissipation in free flight.
+    projection: ProjectionWork,
+}
+
+/// The workspace of the projection off the rigid rotation (module docs,
+/// (P1)-(P4)), 3 entries per node, allocated once (empty at `chi = 0`).
+#[derive(Debug, Clone)]
+struct ProjectionWork {
+    /// `M1 dq` of the iterate's translations (tip body included).
+    m1dq: Vec<f64>,
+    /// The rank-1 part of the tangent, `u c^T`: the column `u` (after the
+    /// solve `E0^-1 u`) and the row `c`.
+    u: Vec<f64>,
+    c: Vec<f64>,
+    /// The last assembly's tangent has the rank-1 part.
+    active: bool,
+}
+
+impl ProjectionWork {
+    fn new(dofs: usize, chi: f64) -> Self {
+        let len = if chi > 0.0 { dofs } else { 0 };
+        Self {
+            m1dq: vec![0.0; len],
+            u: vec![0.0; len],
+            c: vec![0.0; len],
+            active: false,
+        }
+    }
 }
 
 impl PlanarSimulation {
@@ -649,6 +742,7 @@ impl PlanarSimulation {
             kinetics: vec![ElementKinetics::default(); n],
             shapes2: vec![ElementShape::default(); n],
             linear: LinearSolver::new(LinearSolverKind::BlockThomas, n + 1),
+            projection: ProjectionWork::new(dofs, params.solver.high_frequency_dissipation),
             params,
         };
         sim.move_with_the_phantom(speed);
@@ -1283,35 +1377,69 @@ impl PlanarSimulation {
     }
 
     /// The kinematic term of the high-frequency dissipation over the
-    /// sub-step (module docs), `chi/2 du^T M1 du >= 0` with `du` the change
-    /// of the grid velocities between the start and the candidate end
-    /// state, both taken on the midpoint grid `mid` of the step's frozen
-    /// matrices (`du = M1^-1 (dp - M2 dq)` there). `kinematics` and
-    /// `kinematics2` must hold the start and end states.
+    /// sub-step (module docs), `chi/2 x^T M1 x >= 0` with `x = du` the
+    /// change of the grid velocities between the start and the candidate
+    /// end state, both taken on the midpoint grid `mid` of the step's
+    /// frozen matrices (`du = M1^-1 (dp - M2 dq)` there), and in free
+    /// flight `x = du - beta y` projected off the rigid rotation `y = J dq`
+    /// of the step's increments, `beta = y^T M1 du / y^T M1 y` (module
+    /// docs, (P3)). `kinematics` and `kinematics2` must hold the start and
+    /// end states.
     fn kinematic_dissipation(&self, chi: f64, mid: &GridInstant) -> f64 {
         let l = mid.element_length();
         let change =
             |dof: usize| self.kinematics2.velocity(dof, mid) - self.kinematics.velocity(dof, mid);
+        // y = J dq per translation dof (zero on the rotations).
+        let rotation = |dof: usize| {
+            let base = dof - dof % 3;
+            match dof % 3 {
+                0 => -(self.q2[base + 1] - self.q[base + 1]),
+                1 => self.q2[base] - self.q[base],
+                _ => 0.0,
+            }
+        };
+        let product = |x: &dyn Fn(usize) -> f64, z: &dyn Fn(usize) -> f64| {
+            let (beam, tip) = self.mass_product(x, z);
+            l / 3.0 * beam + tip
+        };
+        let beta = if self.released {
+            let (num, den) = (product(&rotation, &change), product(&rotation, &rotation));
+            if den > 0.0 && den.is_finite() {
+                num / den
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        };
+        let projected = |dof: usize| change(dof) - beta * rotation(dof);
+        let (beam, tip) = self.mass_product(&projected, &projected);
+        let beam = 0.5 * chi * l / 3.0 * beam;
+        match self.tip {
+            None => beam,
+            Some(_) => beam + 0.5 * chi * tip,
+        }
+    }
+
+    /// `x^T M1 z` of two grid velocity fields given per dof: the beam's
+    /// part over `l/3` and the tip body's part (`x^T M1 x >= 0`: each
+    /// element's `x_a^2 + x_a x_b + x_b^2` is a positive form).
+    fn mass_product(&self, x: &dyn Fn(usize) -> f64, z: &dyn Fn(usize) -> f64) -> (f64, f64) {
         let mut sum = 0.0;
         for e in 0..self.elements {
             for (k, mu) in self.density.iter().enumerate() {
-                let (du_a, du_b) = (change(3 * e + k), change(3 * e + 3 + k));
-                sum += mu * (du_a * du_a + du_a * du_b + du_b * du_b);
+                let (xa, xb) = (x(3 * e + k), x(3 * e + 3 + k));
+                let (za, zb) = (z(3 * e + k), z(3 * e + 3 + k));
+                sum += mu * (xa * za + 0.5 * (xa * zb + xb * za) + xb * zb);
             }
         }
-        let beam = 0.5 * chi * l / 3.0 * sum;
-        match self.tip {
-            None => beam,
-            // The tip body's share of `du^T M1 du`.
-            Some(inertia) => {
-                let n = self.elements;
-                beam + 0.5
-                    * chi
-                    * (0..3)
-                        .map(|k| inertia[k] * change(3 * n + k).powi(2))
-                        .sum::<f64>()
-            }
-        }
+        let tip = self.tip.map_or(0.0, |inertia| {
+            let n = self.elements;
+            (0..3)
+                .map(|k| inertia[k] * (x(3 * n + k) * z(3 * n + k)))
+                .sum::<f64>()
+        });
+        (sum, tip)
     }
 
     /// The work of the turning guide on the beam over a sub-step (module
@@ -1633,9 +1761,10 @@ impl PlanarSimulation {
 
     /// Assembles the residual `r` of Eq. (43) and `p2` (Eq. 44) at the
     /// current iterate `q2` and, with `with_jacobian`, hands the tangent `E`
-    /// to the linear solver. Returns the scaled residual norm over the free
-    /// dofs: translational and rotational rows are scaled separately by the
-    /// largest of the terms that make them up.
+    /// to the linear solver (in free flight with `chi > 0` with the
+    /// projection of (P1)-(P4), module docs). Returns the scaled residual
+    /// norm over the free dofs: translational and rotational rows are
+    /// scaled separately by the largest of the terms that make them up.
     #[allow(clippy::too_many_arguments)]
     fn assemble(
         &mut self,
@@ -1648,7 +1777,13 @@ impl PlanarSimulation {
     ) -> f64 {
         let l = mid.element_length();
         let chi = self.params.solver.high_frequency_dissipation;
-        let system = StepSystem {
+        self.projection.active = false;
+        let rotation_norm = if chi > 0.0 && self.released {
+            self.rigid_rotation_norm(l)
+        } else {
+            None
+        };
+        let mut system = StepSystem {
             q1: &self.q,
             q2: &self.q2,
             p1: &self.p,
@@ -1667,31 +1802,96 @@ impl PlanarSimulation {
             theta_h: 0.5 * (1.0 + chi) * h,
             half_chi: 0.5 * chi,
             first,
+            projection: None,
         };
         let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
-        let Assembled {
-            norm,
-            mut scale,
-            root_residual,
-        } = match (with_jacobian, &mut self.linear) {
-            (false, _) => system.assemble(r, p2, &mut NoTangent),
-            (true, LinearSolver::BlockThomas(thomas)) => {
-                thomas.begin(first);
-                system.assemble(r, p2, thomas)
+        let assembled = if let Some(norm) = rotation_norm {
+            // (P2): beta from a residual pass (b does not depend on it),
+            // then the projected pass.
+            let rate = system.assemble(r, p2, &mut NoTangent).rotation_rate;
+            let ProjectionWork { m1dq, u, c, active } = &mut self.projection;
+            let beta = rate / norm;
+            system.projection = Some(Projection {
+                m1dq: &m1dq[..],
+                beta,
+            });
+            // (P4): u = -chi/(2 g) M1 y, M1 y = J M1 dq.
+            let scale = -0.5 * chi / norm;
+            for ((u, m), c) in u
+                .chunks_exact_mut(3)
+                .zip(m1dq.chunks_exact(3))
+                .zip(c.chunks_exact_mut(3))
+            {
+                u.copy_from_slice(&[-m[1] * scale, m[0] * scale, 0.0]);
+                c.fill(0.0);
             }
-            #[cfg(feature = "faer-lu")]
-            (true, LinearSolver::FaerSparseLu(_, blocks)) => system.assemble(r, p2, blocks),
+            let rank_one = &mut RankOne { u, c };
+            *active = with_jacobian;
+            match (with_jacobian, &mut self.linear) {
+                (false, _) => system.assemble_projected(r, p2, &mut NoTangent, rank_one),
+                (true, LinearSolver::BlockThomas(thomas)) => {
+                    thomas.begin(first);
+                    system.assemble_projected(r, p2, thomas, rank_one)
+                }
+                #[cfg(feature = "faer-lu")]
+                (true, LinearSolver::FaerSparseLu(_, blocks)) => {
+                    system.assemble_projected(r, p2, blocks, rank_one)
+                }
+            }
+        } else {
+            match (with_jacobian, &mut self.linear) {
+                (false, _) => system.assemble(r, p2, &mut NoTangent),
+                (true, LinearSolver::BlockThomas(thomas)) => {
+                    thomas.begin(first);
+                    system.assemble(r, p2, thomas)
+                }
+                #[cfg(feature = "faer-lu")]
+                (true, LinearSolver::FaerSparseLu(_, blocks)) => system.assemble(r, p2, blocks),
+            }
         };
-        self.root_residual = root_residual;
-        // Round-off floors of the scales, so that no tolerance asks for more
-        // than double precision can give: an inertia term of a displacement
-        // of the state's size per step, and a stiffness term of strain R / l
-        // (the relative round-off of positions of size R over elements of
-        // size l), each known to about 64 machine epsilons. The stresses of
-        // the step weigh the end state's strains by 1/2 + eta/h (damping),
-        // so the stiffness terms' round-off grows with h/2 + eta, not h/2: a
-        // short sub-step of a damped beam (at an end of travel, or cut)
-        // otherwise stalled Newton just above the tolerance.
+        self.root_residual = assembled.root_residual;
+        self.scaled_norm(&assembled, h, l, first, length_scale)
+    }
+
+    /// `M1 dq` of the iterate's translations into the projection's
+    /// workspace (elements of length `l`, the tip body's mass on the tip),
+    /// and `g = y^T M1 y = dq^T M1 dq` (module docs, (P2)); `None` for
+    /// increments all zero (no rotation to project off).
+    fn rigid_rotation_norm(&mut self, l: f64) -> Option<f64> {
+        let m1dq = &mut self.projection.m1dq;
+        m1dq.fill(0.0);
+        let mu = self.density[0];
+        let (l3, l6) = (mu * l / 3.0, mu * l / 6.0);
+        let dq = |i: usize| self.q2[i] - self.q[i];
+        for e in 0..self.elements {
+            for k in 0..2 {
+                let (a, b) = (dq(3 * e + k), dq(3 * e + 3 + k));
+                m1dq[3 * e + k] += l3 * a + l6 * b;
+                m1dq[3 * e + 3 + k] += l6 * a + l3 * b;
+            }
+        }
+        if let Some(inertia) = self.tip {
+            let n = self.elements;
+            for k in 0..2 {
+                m1dq[3 * n + k] += inertia[0] * dq(3 * n + k);
+            }
+        }
+        let norm: f64 = (0..=self.elements)
+            .map(|i| dq(3 * i) * m1dq[3 * i] + dq(3 * i + 1) * m1dq[3 * i + 1])
+            .sum();
+        (norm > 0.0 && norm.is_finite()).then_some(norm)
+    }
+
+    /// The residual norm of an assembly, scaled (see [`Self::assemble`]).
+    fn scaled_norm(
+        &self,
+        assembled: &Assembled,
+        h: f64,
+        l: f64,
+        first: usize,
+        length_scale: f64,
+    ) -> f64 {
+        let (norm, mut scale) = (assembled.norm, assembled.scale);
         let inv_h = 1.0 / h;
         let beam = &self.params.beam;
         let roundoff = 64.0 * f64::EPSILON / self.params.solver.newton_tolerance;
@@ -1723,11 +1923,36 @@ impl PlanarSimulation {
         &mut self,
         #[cfg_attr(not(feature = "faer-lu"), allow(unused_variables))] first: usize,
     ) -> Result<(), SingularPivot> {
+        let work = &mut self.projection;
         match &mut self.linear {
-            LinearSolver::BlockThomas(thomas) => thomas.back_substitute(&mut self.r),
+            LinearSolver::BlockThomas(thomas) => {
+                thomas.back_substitute(&mut self.r)?;
+                if work.active {
+                    thomas.back_substitute(&mut work.u)?;
+                }
+            }
             #[cfg(feature = "faer-lu")]
-            LinearSolver::FaerSparseLu(lu, blocks) => lu.solve_in_place(blocks, first, &mut self.r),
+            LinearSolver::FaerSparseLu(lu, blocks) => {
+                lu.solve_in_place(blocks, first, &mut self.r)?;
+                if work.active {
+                    lu.solve_in_place(blocks, first, &mut work.u)?;
+                }
+            }
         }
+        if work.active {
+            // (P4): Sherman-Morrison, x = x0 - z (c . x0) / (1 + c . z)
+            // with x0 = E0^-1 (-r), z = E0^-1 u (free flight: all nodes).
+            let dot = |x: &[f64]| x.iter().zip(&work.c).map(|(x, c)| x * c).sum::<f64>();
+            let (cx, denominator) = (dot(&self.r), 1.0 + dot(&work.u));
+            let factor = cx / denominator;
+            if !factor.is_finite() {
+                return Err(SingularPivot { node: 0 });
+            }
+            for (x, z) in self.r.iter_mut().zip(&work.u) {
+                *x -= z * factor;
+            }
+        }
+        Ok(())
     }
 
     /// The state after the last step.
