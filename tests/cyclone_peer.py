@@ -868,10 +868,17 @@ def main():
     after = [s for s in states.samples if stamp_s(s.header.stamp) > t_before]
     shortest = min(after, key=lambda s: s.deployed_length)
     # Back to the initial length, then at most the configured initial
-    # speed (0.05 m/s, the speed a reset commands) for the time since.
-    check(abs(shortest.deployed_length - args.initial_length) <= 0.05 * 0.2,
-          f"after the reset the shortest length is {shortest.deployed_length}, "
-          f"initial {args.initial_length} (was {before.deployed_length})")
+    # speed (0.05 m/s, the speed a reset commands) for the time since the
+    # reset, which came after `before`: bounded by the state's stamp, not
+    # by one publication interval, since a loaded machine may drop the
+    # first state after the reset (seen once: 0.3175 m, 0.35 s after).
+    since = stamp_s(shortest.header.stamp) - t_before
+    grown = shortest.deployed_length - args.initial_length
+    check(-1e-9 <= grown <= 0.05 * since + 1e-9
+          and shortest.deployed_length < before.deployed_length,
+          f"after the reset the shortest length is {shortest.deployed_length} "
+          f"{since:.3f} s after the last state before it, initial "
+          f"{args.initial_length} (was {before.deployed_length})")
     stamps = [stamp_s(s.header.stamp) for s in states.samples]
     check(all(b >= a for a, b in zip(stamps, stamps[1:])), "/boom/state stamps went back in time")
     print(f"cyclone_peer: reset: {reply.message}; length {before.deployed_length:.4f} -> "
