@@ -321,34 +321,16 @@ impl BlockThomas {
     /// rows are skipped and the back substitution reports it.
     #[inline]
     pub fn eliminate(&mut self, row: BlockRow, rhs: Vector3<f64>) -> Vector3<f64> {
-        let BlockRow {
-            node,
-            diag,
-            lower,
-            upper,
-        } = row;
-        if node < self.first || self.singular.is_some() {
+        let Some((inv, carried)) = self.reduce_pivot(&row) else {
             return rhs;
-        }
-        let mut d = *diag;
-        let mut g = rhs;
-        if node > self.first {
-            d -= lower * self.w[node - 1];
-            g -= lower * self.previous;
-        }
-        match inverse(&d) {
-            Some(inv) => {
-                if node + 1 < self.w.len() {
-                    self.w[node] = inv * upper;
-                }
-                self.previous = inv * g;
-                self.previous
-            }
-            None => {
-                self.singular = Some(SingularPivot { node });
-                rhs
-            }
-        }
+        };
+        let g = if carried {
+            rhs - row.lower * self.previous
+        } else {
+            rhs
+        };
+        self.previous = inv * g;
+        self.previous
     }
 
     /// [`Self::eliminate`] of the same block row for two right-hand sides
@@ -363,34 +345,47 @@ impl BlockThomas {
         rhs: Vector3<f64>,
         second: Vector3<f64>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let BlockRow {
-            node,
-            diag,
-            lower,
-            upper,
-        } = row;
-        if node < self.first || self.singular.is_some() {
+        let Some((inv, carried)) = self.reduce_pivot(&row) else {
             return (rhs, second);
+        };
+        let (g, g2) = if carried {
+            (
+                rhs - row.lower * self.previous,
+                second - row.lower * self.previous_second,
+            )
+        } else {
+            (rhs, second)
+        };
+        self.previous = inv * g;
+        self.previous_second = inv * g2;
+        (self.previous, self.previous_second)
+    }
+
+    /// The pivot of a block row, shared by both eliminations: `None` for a
+    /// row skipped (before `first`, or after a singular pivot, which it
+    /// records); else the inverse of `diag - lower w_{node-1}` (with
+    /// `w_node` stored) and whether the previous row's `g` is carried in.
+    #[inline]
+    fn reduce_pivot(&mut self, row: &BlockRow) -> Option<(Matrix3<f64>, bool)> {
+        let node = row.node;
+        if node < self.first || self.singular.is_some() {
+            return None;
         }
-        let mut d = *diag;
-        let (mut g, mut g2) = (rhs, second);
-        if node > self.first {
-            d -= lower * self.w[node - 1];
-            g -= lower * self.previous;
-            g2 -= lower * self.previous_second;
+        let carried = node > self.first;
+        let mut d = *row.diag;
+        if carried {
+            d -= row.lower * self.w[node - 1];
         }
         match inverse(&d) {
             Some(inv) => {
                 if node + 1 < self.w.len() {
-                    self.w[node] = inv * upper;
+                    self.w[node] = inv * row.upper;
                 }
-                self.previous = inv * g;
-                self.previous_second = inv * g2;
-                (self.previous, self.previous_second)
+                Some((inv, carried))
             }
             None => {
                 self.singular = Some(SingularPivot { node });
-                (rhs, second)
+                None
             }
         }
     }
