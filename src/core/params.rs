@@ -628,6 +628,20 @@ impl Params {
         params
     }
 
+    /// These parameters with the drive's limits changed where given
+    /// ([`Self::with_drive_limits`]) if `validate`, the validation of the
+    /// model that takes them, passes them; its refusal otherwise.
+    pub(crate) fn with_valid_drive_limits(
+        &self,
+        max_speed: Option<f64>,
+        max_acceleration: Option<f64>,
+        validate: impl FnOnce(&Params) -> Result<(), ParamError>,
+    ) -> Result<Params, ParamError> {
+        let params = self.with_drive_limits(max_speed, max_acceleration);
+        validate(&params)?;
+        Ok(params)
+    }
+
     /// Checks every value against its accepted range; the first offending
     /// key is reported.
     pub fn validate(&self) -> Result<(), ParamError> {

@@ -8,6 +8,14 @@
 //! the planar simulation and the spatial rod each hold one and keep their
 //! integration state (length, applied speed, hub state) themselves, handing
 //! it to the setters that check against it.
+//!
+//! The public methods that read and set the drive, the commands and the
+//! hub (`drive_methods!`: the lengths, speeds and counts, the length
+//! goal, the hub's angle and rates, the three setters, the drive's part of
+//! the snapshot) are written once here, with their docs, and stated in
+//! both models' types (`PlanarSimulation` and `SpatialDeployment`), which
+//! hold the same fields for them: an inherent method on each, so that a
+//! caller of either needs no trait in scope.
 
 use super::hub::Hub;
 use super::travel::DriveCommand;
@@ -142,6 +150,148 @@ impl DriveCommands {
         self.goal.take().map(|goal| goal.target)
     }
 }
+
+/// The drive's public methods, stated once for both models' types (module
+/// docs). The type stating them holds `length` [m], `speed` [m/s] (the
+/// applied deployment speed), `released`, `commands: DriveCommands`, `hub:
+/// Hub` and `hub_state: HubState`; `deployment` names the field path of
+/// its `DeploymentParams` (the drive's limits in force).
+macro_rules! drive_methods {
+    (deployment: $($deployment:ident).+) => {
+        /// The deployed length L [m].
+        pub fn deployed_length(&self) -> f64 {
+            self.length
+        }
+
+        /// The speed the drive applies, after its limits [m/s].
+        pub fn applied_speed(&self) -> f64 {
+            self.speed
+        }
+
+        /// The commanded deployment speed [m/s] (under a length goal: its
+        /// heading, the goal's speed signed toward its target).
+        pub fn commanded_speed(&self) -> f64 {
+            self.commands.speed
+        }
+
+        /// Whether the root has been released at full length
+        /// (`deployment.at_full_length = "release"`): free flight.
+        pub fn released(&self) -> bool {
+            self.released
+        }
+
+        /// Commands refused since the start (not finite, or a hub rate on
+        /// a fixed or free hub).
+        pub fn rejected_commands(&self) -> u64 {
+            self.commands.rejected
+        }
+
+        /// Commands clamped to their limit since the start.
+        pub fn clamped_commands(&self) -> u64 {
+            self.commands.clamped
+        }
+
+        /// The phase of the drive: deploying, retracting, holding or
+        /// released.
+        pub fn phase(&self) -> $crate::core::snapshot::Phase {
+            $crate::core::snapshot::Phase::of_drive(self.released, self.speed)
+        }
+
+        /// Sets the commanded deployment speed [m/s]. Values beyond
+        /// `deployment.max_speed` are clamped to it and counted; non-finite
+        /// values are refused and counted, and the previous command stays.
+        /// The outcome says which happened. The drive follows the command
+        /// within its acceleration limit. An accepted command replaces a
+        /// length goal in force; a refused one leaves it.
+        pub fn set_commanded_speed(
+            &mut self,
+            speed: f64,
+        ) -> Result<$crate::core::dynamics::CommandOutcome, $crate::core::dynamics::CommandError>
+        {
+            let limit = self.$($deployment).+.max_speed;
+            self.commands.set_speed(speed, limit)
+        }
+
+        /// Drive to `target` [m] and stop there at rest, travelling at most
+        /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it:
+        /// the limit), within the drive's acceleration limit
+        /// (`core::dynamics::travel`). Replaces the command in force (speed
+        /// or goal) from the next step on; a later accepted speed command
+        /// or goal replaces it, and reaching the target puts the length on
+        /// it exactly and ends the goal with the commanded speed 0 (the
+        /// step's `reached_target`).
+        ///
+        /// Refused, with nothing changed and nothing counted
+        /// ([`LengthGoalError`](crate::core::dynamics::LengthGoalError)): a
+        /// target that is not finite or lies outside `[min_length,
+        /// max_length]`, a speed that is negative or not finite or below
+        /// [`MIN_GOAL_SPEED`](crate::core::dynamics::MIN_GOAL_SPEED) (a
+        /// goal must finish), a released root, and a target the drive
+        /// cannot stop at without passing it (moving toward it faster than
+        /// `v^2 <= 2 a_max d` allows).
+        pub fn set_length_goal(
+            &mut self,
+            target: f64,
+            speed: Option<f64>,
+        ) -> Result<$crate::core::dynamics::LengthGoal, $crate::core::dynamics::LengthGoalError>
+        {
+            let state = (self.length, self.speed, self.released);
+            let d = &self.$($deployment).+;
+            self.commands.set_length_goal(d, state, target, speed)
+        }
+
+        /// The length goal in force, if any.
+        pub fn length_goal(&self) -> Option<$crate::core::dynamics::LengthGoal> {
+            self.commands.goal
+        }
+
+        /// The hub's angle [rad] (0 for a fixed base).
+        pub fn hub_angle(&self) -> f64 {
+            self.hub_state.angle
+        }
+
+        /// The hub's applied rate [rad/s].
+        pub fn hub_rate(&self) -> f64 {
+            self.hub_state.rate
+        }
+
+        /// The hub rate in force [rad/s].
+        pub fn commanded_hub_rate(&self) -> f64 {
+            self.commands.hub_rate
+        }
+
+        /// Sets the commanded hub rate [rad/s] (`base.mode =
+        /// "prescribed"`), with the rules of the speed command: refused and
+        /// counted on a fixed or free base and if not finite (the previous
+        /// command stays), beyond `base.max_rate` clamped and counted (in
+        /// the same counters). During a `base.spin_up` manoeuvre the
+        /// command is kept and takes over when the manoeuvre ends. The
+        /// outcome's values are rates [rad/s].
+        pub fn set_commanded_hub_rate(
+            &mut self,
+            rate: f64,
+        ) -> Result<
+            $crate::core::dynamics::CommandOutcome,
+            $crate::core::dynamics::BaseCommandError,
+        > {
+            self.commands.set_hub_rate(&self.hub, rate)
+        }
+
+        /// Writes the drive's part of a snapshot into `out`: the length,
+        /// the applied and commanded speeds, the phase, the command counts
+        /// and the hub.
+        pub(crate) fn write_drive(&self, out: &mut $crate::core::snapshot::Snapshot) {
+            out.deployed_length = self.length;
+            out.applied_speed = self.speed;
+            out.commanded_speed = self.commands.speed;
+            out.phase = self.phase();
+            out.rejected_commands = self.commands.rejected;
+            out.clamped_commands = self.commands.clamped;
+            out.hub = self.hub.snapshot(self.hub_state, self.commands.hub_rate);
+        }
+    };
+}
+pub(crate) use drive_methods;
 
 /// A command the core accepted.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -372,7 +372,7 @@ use super::grid::GridInstant;
 use super::linalg::{LinearSolver, LinearSolverKind, SingularPivot};
 use super::params::{AtFullLength, ParamError, Params};
 use super::snapshot::{
-    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Phase, Snapshot,
+    ElementForces, Energies, EnergyBalance, GuideReaction, NodeMomentum, NodePose, Snapshot,
     TipState,
 };
 use assembly::{
@@ -899,26 +899,6 @@ impl PlanarSimulation {
         self.steps
     }
 
-    pub fn deployed_length(&self) -> f64 {
-        self.length
-    }
-
-    pub fn applied_speed(&self) -> f64 {
-        self.speed
-    }
-
-    pub fn commanded_speed(&self) -> f64 {
-        self.commands.speed
-    }
-
-    pub fn rejected_commands(&self) -> u64 {
-        self.commands.rejected
-    }
-
-    pub fn clamped_commands(&self) -> u64 {
-        self.commands.clamped
-    }
-
     /// Nodal configuration `(x, y, theta)` per node, root first.
     pub fn configuration(&self) -> &[f64] {
         &self.q
@@ -927,10 +907,6 @@ impl PlanarSimulation {
     /// Nodal momenta per node, root first.
     pub fn momenta(&self) -> &[f64] {
         &self.p
-    }
-
-    pub fn phase(&self) -> Phase {
-        Phase::of_drive(self.released, self.speed)
     }
 
     /// Whether a deployment speed command is accepted (applied, or clamped
@@ -952,77 +928,13 @@ impl PlanarSimulation {
         max_speed: Option<f64>,
         max_acceleration: Option<f64>,
     ) -> Result<(), ParamError> {
-        let params = self.params.with_drive_limits(max_speed, max_acceleration);
-        params.validate()?;
-        self.params = params;
+        self.params =
+            self.params
+                .with_valid_drive_limits(max_speed, max_acceleration, Params::validate)?;
         Ok(())
     }
 
-    /// Sets the commanded deployment speed [m/s]. Values beyond
-    /// `deployment.max_speed` are clamped to it and counted; non-finite
-    /// values are refused and counted, and the previous command stays.
-    /// The outcome says which happened. An accepted command replaces a
-    /// length goal in force; a refused one leaves it.
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        let limit = self.params.deployment.max_speed;
-        self.commands.set_speed(speed, limit)
-    }
-
-    /// Drive to `target` [m] and stop there at rest, travelling at most
-    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
-    /// limit), within the drive's acceleration limit ([`travel`]). Replaces
-    /// the command in force (speed or goal) from the next step on; a later
-    /// accepted speed command or goal replaces it, and reaching the target
-    /// ends it with the commanded speed 0 ([`StepInfo::reached_target`]).
-    ///
-    /// Refused, with nothing changed: a target that is not finite or lies
-    /// outside `[min_length, max_length]`, a speed that is negative or not
-    /// finite or below [`MIN_GOAL_SPEED`] (a goal must finish), a released
-    /// root, and a target the drive cannot stop at
-    /// without passing it (moving toward it faster than
-    /// `v^2 <= 2 a_max d` allows). Refusals are not counted as commands.
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        let state = (self.length, self.speed, self.released);
-        let d = &self.params.deployment;
-        self.commands.set_length_goal(d, state, target, speed)
-    }
-
-    /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.commands.goal
-    }
-
-    /// The hub's angle [rad] (0 for a fixed base).
-    pub fn hub_angle(&self) -> f64 {
-        self.hub_state.angle
-    }
-
-    /// The hub's applied rate [rad/s].
-    pub fn hub_rate(&self) -> f64 {
-        self.hub_state.rate
-    }
-
-    /// The hub rate in force [rad/s].
-    pub fn commanded_hub_rate(&self) -> f64 {
-        self.commands.hub_rate
-    }
-
-    /// Sets the commanded hub rate [rad/s] (`base.mode = "prescribed"`),
-    /// with the rules of [`Self::set_commanded_speed`]: beyond
-    /// `base.max_rate` clamped and counted, non-finite refused and counted
-    /// (in the same counters). During a `base.spin_up` manoeuvre the
-    /// command is kept and takes over when the manoeuvre ends.
-    /// The outcome's values are rates [rad/s].
-    pub fn set_commanded_hub_rate(
-        &mut self,
-        rate: f64,
-    ) -> Result<CommandOutcome, BaseCommandError> {
-        self.commands.set_hub_rate(&self.hub, rate)
-    }
+    command::drive_methods!(deployment: params.deployment);
 
     fn grid(&self) -> GridInstant {
         self.grid_at(self.length, self.speed)
@@ -1969,14 +1881,9 @@ impl PlanarSimulation {
         let l = grid.element_length();
         out.time = self.time;
         out.step = self.steps;
-        out.deployed_length = self.length;
-        out.applied_speed = self.speed;
-        out.commanded_speed = self.commands.speed;
-        out.phase = self.phase();
+        self.write_drive(out);
         out.newton_iterations = self.last.newton_iterations;
         out.newton_residual = self.last.residual;
-        out.rejected_commands = self.commands.rejected;
-        out.clamped_commands = self.commands.clamped;
         out.nodes.clear();
         out.momenta.clear();
         for i in 0..=n {
@@ -2008,7 +1915,6 @@ impl PlanarSimulation {
         };
         out.energy_balance = self.balance;
         out.reaction = self.reaction;
-        out.hub = self.hub.snapshot(self.hub_state, self.commands.hub_rate);
         let tip = out.nodes[n];
         let [vx, vy, omega] = self.kinematics.tip_velocity(&self.q, &grid);
         out.tip = TipState {

@@ -66,6 +66,48 @@ macro_rules! each {
             Variant::Spatial($sim) => $call,
         }
     };
+    // The same call on the type that holds the clock, the drive and the
+    // hub: the planar simulation, the spatial model's rod.
+    (drive $self:expr, $sim:ident => $call:expr) => {
+        match &$self.model {
+            Variant::Planar($sim) => $call,
+            Variant::Spatial(spatial) => {
+                let $sim = spatial.rod();
+                $call
+            }
+        }
+    };
+    (drive mut $self:expr, $sim:ident => $call:expr) => {
+        match &mut $self.model {
+            Variant::Planar($sim) => $call,
+            Variant::Spatial(spatial) => {
+                let $sim = spatial.rod_mut();
+                $call
+            }
+        }
+    };
+}
+
+/// Methods of `Simulation` that are the same method of the type holding
+/// the clock and the drive (`each!(drive ..)`), with their arguments:
+/// `read` ones take `&self`, `write` ones `&mut self`.
+macro_rules! forward_to_drive {
+    (read: $($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) -> $ret:ty;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(&self, $($arg: $ty),*) -> $ret {
+                each!(drive self, sim => sim.$name($($arg),*))
+            }
+        )*
+    };
+    (write: $($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) -> $ret:ty;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(&mut self, $($arg: $ty),*) -> $ret {
+                each!(drive mut self, sim => sim.$name($($arg),*))
+            }
+        )*
+    };
 }
 
 impl Simulation {
@@ -153,33 +195,48 @@ impl Simulation {
         each!(self, sim => sim.params())
     }
 
-    /// Simulated time [s].
-    pub fn time(&self) -> f64 {
-        each!(self, sim => sim.time())
+    forward_to_drive! { read:
+        /// Simulated time [s].
+        fn time() -> f64;
+        /// Steps completed.
+        fn steps() -> u64;
+        /// The deployed length L [m].
+        fn deployed_length() -> f64;
+        /// The speed the drive applies, after its limits [m/s].
+        fn applied_speed() -> f64;
+        /// The commanded deployment speed [m/s] (under a length goal: its
+        /// heading).
+        fn commanded_speed() -> f64;
+        /// Commands refused since the start.
+        fn rejected_commands() -> u64;
+        /// Commands clamped to their limit since the start.
+        fn clamped_commands() -> u64;
+        /// The phase of the drive.
+        fn phase() -> Phase;
+        /// The length goal in force, if any.
+        fn length_goal() -> Option<LengthGoal>;
+        /// The hub's angle [rad] (0 for a fixed base).
+        fn hub_angle() -> f64;
+        /// The hub's applied rate [rad/s].
+        fn hub_rate() -> f64;
+        /// The hub rate in force [rad/s].
+        fn commanded_hub_rate() -> f64;
     }
 
-    pub fn steps(&self) -> u64 {
-        each!(self, sim => sim.steps())
-    }
-
-    pub fn deployed_length(&self) -> f64 {
-        each!(self, sim => sim.deployed_length())
-    }
-
-    pub fn applied_speed(&self) -> f64 {
-        each!(self, sim => sim.applied_speed())
-    }
-
-    pub fn commanded_speed(&self) -> f64 {
-        each!(self, sim => sim.commanded_speed())
-    }
-
-    pub fn rejected_commands(&self) -> u64 {
-        each!(self, sim => sim.rejected_commands())
-    }
-
-    pub fn clamped_commands(&self) -> u64 {
-        each!(self, sim => sim.clamped_commands())
+    forward_to_drive! { write:
+        /// Sets the commanded deployment speed [m/s]: clamped to
+        /// `deployment.max_speed` and counted, refused and counted when not
+        /// finite; the rules of both models (`drive_methods` of
+        /// [`super::command`], as [`PlanarSimulation::set_commanded_speed`]).
+        fn set_commanded_speed(speed: f64) -> Result<CommandOutcome, CommandError>;
+        /// Drive to `target` [m] and stop there at rest, at most `speed`
+        /// [m/s] ([`PlanarSimulation::set_length_goal`]: the rules and the
+        /// drive of both models).
+        fn set_length_goal(target: f64, speed: Option<f64>) -> Result<LengthGoal, LengthGoalError>;
+        /// Sets the commanded hub rate [rad/s]
+        /// ([`PlanarSimulation::set_commanded_hub_rate`]: the rules of both
+        /// models).
+        fn set_commanded_hub_rate(rate: f64) -> Result<CommandOutcome, BaseCommandError>;
     }
 
     /// The planar nodal configuration `(x, y, theta)` per node, root
@@ -202,10 +259,6 @@ impl Simulation {
         }
     }
 
-    pub fn phase(&self) -> Phase {
-        each!(self, sim => sim.phase())
-    }
-
     /// Whether a deployment speed command is accepted (applied, or clamped
     /// to `deployment.max_speed`) rather than refused: any finite value,
     /// in both models ([`PlanarSimulation::accepts_speed_command`]).
@@ -221,57 +274,6 @@ impl Simulation {
         max_acceleration: Option<f64>,
     ) -> Result<(), ParamError> {
         each!(mut self, sim => sim.set_drive_limits(max_speed, max_acceleration))
-    }
-
-    /// Sets the commanded deployment speed [m/s]
-    /// ([`PlanarSimulation::set_commanded_speed`]; the same rules in the
-    /// spatial model).
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        each!(mut self, sim => sim.set_commanded_speed(speed))
-    }
-
-    /// Drive to `target` [m] and stop there at rest
-    /// ([`PlanarSimulation::set_length_goal`]; the spatial model's
-    /// `SpatialDeployment::set_length_goal`, the same rules and drive).
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        match &mut self.model {
-            Variant::Planar(sim) => sim.set_length_goal(target, speed),
-            Variant::Spatial(sim) => sim.set_length_goal(target, speed),
-        }
-    }
-
-    /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<LengthGoal> {
-        each!(self, sim => sim.length_goal())
-    }
-
-    /// The hub's angle [rad] (0 for a fixed base).
-    pub fn hub_angle(&self) -> f64 {
-        each!(self, sim => sim.hub_angle())
-    }
-
-    /// The hub's applied rate [rad/s].
-    pub fn hub_rate(&self) -> f64 {
-        each!(self, sim => sim.hub_rate())
-    }
-
-    /// The hub rate in force [rad/s].
-    pub fn commanded_hub_rate(&self) -> f64 {
-        each!(self, sim => sim.commanded_hub_rate())
-    }
-
-    /// Sets the commanded hub rate [rad/s]
-    /// ([`PlanarSimulation::set_commanded_hub_rate`]; the spatial model's
-    /// has the same rules).
-    pub fn set_commanded_hub_rate(
-        &mut self,
-        rate: f64,
-    ) -> Result<CommandOutcome, BaseCommandError> {
-        each!(mut self, sim => sim.set_commanded_hub_rate(rate))
     }
 
     /// Advances the simulation by `solver.time_step`.

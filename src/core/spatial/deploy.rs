@@ -481,9 +481,6 @@ use crate::core::dynamics::hub::{Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
 use crate::core::dynamics::travel::{self, DrivePlan, TravelEvent};
 use crate::core::dynamics::MAX_HUB_ITERATIONS;
-use crate::core::dynamics::{
-    BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError,
-};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
@@ -810,30 +807,6 @@ impl SpatialDeployment {
         self.cuts
     }
 
-    pub fn deployed_length(&self) -> f64 {
-        self.length
-    }
-
-    pub fn applied_speed(&self) -> f64 {
-        self.speed
-    }
-
-    pub fn commanded_speed(&self) -> f64 {
-        self.commands.speed
-    }
-
-    pub fn released(&self) -> bool {
-        self.released
-    }
-
-    pub fn rejected_commands(&self) -> u64 {
-        self.commands.rejected
-    }
-
-    pub fn clamped_commands(&self) -> u64 {
-        self.commands.clamped
-    }
-
     pub fn nodes(&self) -> usize {
         self.q.len()
     }
@@ -841,71 +814,6 @@ impl SpatialDeployment {
     /// The energy dissipated by the Kelvin-Voigt damping since the start [J].
     pub fn dissipated_energy(&self) -> f64 {
         self.dissipated
-    }
-
-    /// Sets the commanded deployment speed [m/s] with the planar
-    /// `Simulation`'s rules: beyond `deployment.max_speed` clamped and
-    /// counted, not finite refused and counted (the previous command
-    /// stays); the drive follows it within the acceleration limit. An
-    /// accepted command replaces a length goal in force; a refused one
-    /// leaves it.
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        let limit = self.problem.deployment.max_speed;
-        self.commands.set_speed(speed, limit)
-    }
-
-    /// Drive to `target` [m] and stop there at rest, travelling at most
-    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
-    /// limit), with the planar `Simulation::set_length_goal`'s semantics
-    /// (`LengthGoal::accept` checks it): the planar drive plans every
-    /// sub-step toward the target, the arrival puts the length on it
-    /// exactly and ends the goal
-    /// with the commanded speed 0 ([`SpatialDeployStepInfo::reached_target`]);
-    /// a later accepted speed command or goal replaces it. Refused, with
-    /// nothing changed and nothing counted, as the planar ones: a target
-    /// not finite or outside `[min_length, max_length]`, a speed negative,
-    /// not finite or below `MIN_GOAL_SPEED`, a released root, a target the
-    /// drive cannot stop at without passing it.
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        let state = (self.length, self.speed, self.released);
-        let d = &self.problem.deployment;
-        self.commands.set_length_goal(d, state, target, speed)
-    }
-
-    /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.commands.goal
-    }
-
-    /// The hub's angle [rad] (0 for a fixed base).
-    pub fn hub_angle(&self) -> f64 {
-        self.hub_state.angle
-    }
-
-    /// The hub's applied rate [rad/s].
-    pub fn hub_rate(&self) -> f64 {
-        self.hub_state.rate
-    }
-
-    /// The hub rate in force [rad/s].
-    pub fn commanded_hub_rate(&self) -> f64 {
-        self.commands.hub_rate
-    }
-
-    /// Sets the commanded hub rate [rad/s] with the planar
-    /// `Simulation::set_commanded_hub_rate`'s rules: refused and counted on
-    /// a fixed base and if not finite (the previous command stays), beyond
-    /// `base.max_rate` clamped and counted; during a `base.spin_up`
-    /// manoeuvre kept until it ends. The outcome's values are rates.
-    pub fn set_commanded_hub_rate(
-        &mut self,
-        rate: f64,
-    ) -> Result<CommandOutcome, BaseCommandError> {
-        self.commands.set_hub_rate(&self.hub, rate)
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the

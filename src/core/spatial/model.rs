@@ -47,13 +47,10 @@
 //! ([`super::deploy`]); the static solve takes its weight as a dead tip
 //! force.
 
-use crate::core::dynamics::{
-    BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError, SolverError,
-    StepInfo,
-};
+use crate::core::dynamics::{SolverError, StepInfo};
 use crate::core::grid::TransportModel;
 use crate::core::params::{ParamError, Params, TipParams};
-use crate::core::snapshot::{Phase, Snapshot};
+use crate::core::snapshot::Snapshot;
 
 use super::deploy::{SpatialDeployStepInfo, SpatialDeployment, SpatialDeploymentProblem};
 use super::dynamics::SpatialDynamicsError;
@@ -169,81 +166,11 @@ impl SpatialSimulation {
         &self.params
     }
 
-    pub fn time(&self) -> f64 {
-        self.rod.time()
-    }
-
-    pub fn steps(&self) -> u64 {
-        self.rod.steps()
-    }
-
-    pub fn deployed_length(&self) -> f64 {
-        self.rod.deployed_length()
-    }
-
-    pub fn applied_speed(&self) -> f64 {
-        self.rod.applied_speed()
-    }
-
-    pub fn commanded_speed(&self) -> f64 {
-        self.rod.commanded_speed()
-    }
-
-    pub fn rejected_commands(&self) -> u64 {
-        self.rod.rejected_commands()
-    }
-
-    pub fn clamped_commands(&self) -> u64 {
-        self.rod.clamped_commands()
-    }
-
-    pub fn phase(&self) -> Phase {
-        self.rod.phase()
-    }
-
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        self.rod.set_commanded_speed(speed)
-    }
-
-    /// Drive to `target` [m] and stop there at rest
-    /// ([`SpatialDeployment::set_length_goal`]), reported as the planar
-    /// model's [`LengthGoal`].
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        self.rod.set_length_goal(target, speed)?;
-        Ok(self.length_goal().expect("the goal just accepted"))
-    }
-
-    /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.rod.length_goal()
-    }
-
-    /// The hub's angle [rad] (0 for a fixed base).
-    pub fn hub_angle(&self) -> f64 {
-        self.rod.hub_angle()
-    }
-
-    /// The hub's applied rate [rad/s].
-    pub fn hub_rate(&self) -> f64 {
-        self.rod.hub_rate()
-    }
-
-    /// The hub rate in force [rad/s].
-    pub fn commanded_hub_rate(&self) -> f64 {
-        self.rod.commanded_hub_rate()
-    }
-
-    /// Sets the commanded hub rate [rad/s]
-    /// ([`SpatialDeployment::set_commanded_hub_rate`], the planar rules).
-    pub fn set_commanded_hub_rate(
-        &mut self,
-        rate: f64,
-    ) -> Result<CommandOutcome, BaseCommandError> {
-        self.rod.set_commanded_hub_rate(rate)
+    /// The rod, to read and set its drive, commands and hub (its
+    /// `drive_methods`, [`crate::core::dynamics::command`]); its drive's
+    /// limits change only through [`Self::set_drive_limits`].
+    pub(crate) fn rod_mut(&mut self) -> &mut SpatialDeployment {
+        &mut self.rod
     }
 
     /// `deployment.max_speed`, `deployment.max_acceleration` from the next
@@ -254,8 +181,9 @@ impl SpatialSimulation {
         max_speed: Option<f64>,
         max_acceleration: Option<f64>,
     ) -> Result<(), ParamError> {
-        let params = self.params.with_drive_limits(max_speed, max_acceleration);
-        validate_spatial(&params)?;
+        let params =
+            self.params
+                .with_valid_drive_limits(max_speed, max_acceleration, validate_spatial)?;
         self.rod.set_drive(&params.deployment);
         self.params = params;
         Ok(())

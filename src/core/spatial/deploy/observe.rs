@@ -13,6 +13,13 @@ use crate::core::snapshot::{
 };
 
 use super::{SpatialDeployStepInfo, SpatialDeployment};
+use crate::core::dynamics::command::drive_methods;
+
+/// The drive, the commands and the hub, with the planar model's methods
+/// and rules (written once, [`crate::core::dynamics::command`]).
+impl SpatialDeployment {
+    drive_methods!(deployment: problem.deployment);
+}
 
 impl SpatialDeployment {
     /// The state after the last step into `out` (reusing its buffers),
@@ -22,14 +29,9 @@ impl SpatialDeployment {
         let l = self.length / n as f64;
         out.time = self.time;
         out.step = self.steps;
-        out.deployed_length = self.length;
-        out.applied_speed = self.speed;
-        out.commanded_speed = self.commands.speed;
-        out.phase = self.phase();
+        self.write_drive(out);
         out.newton_iterations = last.newton_iterations;
         out.newton_residual = last.residual;
-        out.rejected_commands = self.commands.rejected;
-        out.clamped_commands = self.commands.clamped;
         let spatial = out.out_of_plane.get_or_insert_with(OutOfPlane::default);
         out.nodes.clear();
         out.momenta.clear();
@@ -90,7 +92,6 @@ impl SpatialDeployment {
             gravitational: self.energy.gravity,
         };
         out.energy_balance = last.balance;
-        out.hub = self.hub.snapshot(self.hub_state, self.commands.hub_rate);
         let tip = self.node(n);
         out.tip = TipState {
             x: tip.position[0],
@@ -100,11 +101,6 @@ impl SpatialDeployment {
             vy: tip.velocity[1],
             omega: tip.angular_velocity[2],
         };
-    }
-
-    /// The drive's phase (the planar model's rule).
-    pub(crate) fn phase(&self) -> crate::core::Phase {
-        crate::core::Phase::of_drive(self.released, self.speed)
     }
 
     /// The drive's settings (its limits) from the next step on.
