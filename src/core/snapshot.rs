@@ -307,6 +307,22 @@ pub struct EnergyBalance {
     pub residual: f64,
 }
 
+impl EnergyBalance {
+    /// Adds `part`, the balance of a sub-step, term by term: the balance
+    /// of a step is the sum of its sub-steps' (both models).
+    pub(crate) fn add(&mut self, part: &EnergyBalance) {
+        self.change += part.change;
+        self.gravity_work += part.gravity_work;
+        self.grid_kinetic += part.grid_kinetic;
+        self.grid_strain += part.grid_strain;
+        self.grid_gravity += part.grid_gravity;
+        self.dissipation += part.dissipation;
+        self.hub_work += part.hub_work;
+        self.numerical_dissipation += part.numerical_dissipation;
+        self.residual += part.residual;
+    }
+}
+
 /// The reaction of the guide on the beam at the exit (the constraint force
 /// and moment on the clamped root node, averaged over the last step), in
 /// the guide frame: x along the guide. Zero after release.

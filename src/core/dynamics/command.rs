@@ -277,6 +277,34 @@ macro_rules! drive_methods {
             self.commands.set_hub_rate(&self.hub, rate)
         }
 
+        /// The grid of the drive's length and applied speed now
+        /// (`grid_at`, the model's own: its element count and transport).
+        pub(super) fn grid(&self) -> $crate::core::grid::GridInstant {
+            self.grid_at(self.length, self.speed)
+        }
+
+        /// The drive's plan for a sub-step of at most `h` [s]: toward the
+        /// command in force within the drive's limits
+        /// (`core::dynamics::travel::plan`); once released, the length held.
+        pub(super) fn plan_substep(&self, h: f64) -> $crate::core::dynamics::travel::DrivePlan {
+            if self.released {
+                return $crate::core::dynamics::travel::DrivePlan {
+                    h,
+                    end_speed: 0.0,
+                    event: $crate::core::dynamics::travel::TravelEvent::None,
+                };
+            }
+            let command = self.commands.drive();
+            let d = &self.$($deployment).+;
+            $crate::core::dynamics::travel::plan(d, self.length, self.speed, command, h)
+        }
+
+        /// Keeps a length goal's `passed_by` and the heading it reports as
+        /// the commanded speed, after a sub-step.
+        pub(super) fn track_length_goal(&mut self) {
+            self.commands.track_goal(self.length);
+        }
+
         /// Writes the drive's part of a snapshot into `out`: the length,
         /// the applied and commanded speeds, the phase, the command counts
         /// and the hub.

@@ -198,6 +198,79 @@ fn spin_up_state(spin: SpinUp, t: f64) -> HubState {
     }
 }
 
+/// `int N_i x dX`, the consistent first moment `M1 x` of node `i` of a
+/// straight beam of `n` elements of length `l` whose node `j` stands at
+/// `x(j)` (linear along it): `l x_i` inside, `l/6 (2 x_0 + x_1)` and
+/// `l/6 (x_{n-1} + 2 x_n)` at the ends. A beam turning rigidly with the
+/// hub at the rate `Omega` has the y momenta `p_y = rhoA Omega M1 x`
+/// exactly (both models' start).
+pub(crate) fn consistent_first_moment(i: usize, n: usize, l: f64, x: impl Fn(usize) -> f64) -> f64 {
+    if i == 0 {
+        l / 6.0 * (2.0 * x(0) + x(1))
+    } else if i == n {
+        l / 6.0 * (x(n - 1) + 2.0 * x(n))
+    } else {
+        l * x(i)
+    }
+}
+
+/// The secant search for a free hub's end angle `psi_2` over a sub-step,
+/// the root of the hub's angular momentum balance `B(psi_2) = J (Omega_2 -
+/// Omega_1) + tau(psi_2)` (both models; each evaluation of `B` a solve of
+/// the beam with its root at `psi_2`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FreeHubSecant {
+    /// The angle to evaluate the balance at next [rad].
+    pub angle: f64,
+    slope: f64,
+    previous: Option<(f64, f64)>,
+    /// `h |Omega_1|` [rad]: with the angle, the scale of the smallest
+    /// correction the angle resolves.
+    turn: f64,
+}
+
+impl FreeHubSecant {
+    /// Starts at `psi_1 + h Omega_1` from `start` over a sub-step of `h`
+    /// [s], with `last_slope`, the slope the last sub-step ended with, or
+    /// (0: none yet) `2 J / h`, the hub's own inertia `inertia` [kg m^2].
+    pub fn start(start: HubState, h: f64, inertia: f64, last_slope: f64) -> Self {
+        let slope = if last_slope > 0.0 {
+            last_slope
+        } else {
+            2.0 * inertia / h
+        };
+        Self {
+            angle: start.angle + h * start.rate,
+            slope,
+            previous: None,
+            turn: h * start.rate.abs(),
+        }
+    }
+
+    /// Takes the balance `balance` at [`Self::angle`], accepted below
+    /// `allowed`: the slope to keep for the next sub-step if the search
+    /// has converged (the balance accepted, or the correction below what
+    /// the angle can resolve: the balance is then at the noise of the
+    /// solve); else `None`, with the angle moved by the secant step.
+    pub fn converged(&mut self, balance: f64, allowed: f64) -> Option<f64> {
+        if let Some((angle0, balance0)) = self.previous {
+            let secant = (balance - balance0) / (self.angle - angle0);
+            if secant.is_finite() && secant != 0.0 {
+                self.slope = secant;
+            }
+        }
+        let correction = balance / self.slope;
+        if balance.abs() <= allowed
+            || correction.abs() <= 64.0 * f64::EPSILON * self.angle.abs().max(self.turn)
+        {
+            return Some(self.slope);
+        }
+        self.previous = Some((self.angle, balance));
+        self.angle -= correction;
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,5 +299,85 @@ mod tests {
         assert_eq!((start.angle, start.rate), (0.0, 0.0));
         let end = spin_up_state(spin, 15.0 - 1e-9);
         assert!((end.rate - 4.0).abs() < 1e-8 && (end.angle - 30.0).abs() < 1e-7);
+    }
+
+    /// The consistent first moment of each node against the integral of
+    /// its hat function times x, by two-point Gauss quadrature on each
+    /// element (exact for the quadratic integrand), written here from the
+    /// hat functions: a straight beam off the origin, and at the ends any
+    /// x linear on the end element.
+    #[test]
+    fn consistent_first_moment_is_the_integral_of_the_hat_function_times_x() {
+        let (n, l) = (5, 0.3);
+        let gauss = [0.5 - 0.5 / 3f64.sqrt(), 0.5 + 0.5 / 3f64.sqrt()];
+        let integral = |i: usize, x: &dyn Fn(usize) -> f64| {
+            let mut sum = 0.0;
+            for e in i.saturating_sub(1)..(i + 1).min(n) {
+                for s in gauss {
+                    let hat = if e == i { 1.0 - s } else { s };
+                    sum += 0.5 * l * hat * (x(e) * (1.0 - s) + x(e + 1) * s);
+                }
+            }
+            sum
+        };
+        let straight = |j: usize| 0.2 + l * j as f64;
+        for i in 0..=n {
+            let exact = integral(i, &straight);
+            let m1x = consistent_first_moment(i, n, l, straight);
+            assert!(
+                (m1x - exact).abs() <= 4.0 * f64::EPSILON * exact,
+                "node {i}: {m1x} vs {exact}"
+            );
+        }
+        let uneven = |j: usize| 0.7 + 0.3 * j as f64 + 0.01 * (j * j) as f64;
+        for i in [0, n] {
+            let exact = integral(i, &uneven);
+            let m1x = consistent_first_moment(i, n, l, uneven);
+            assert!(
+                (m1x - exact).abs() <= 4.0 * f64::EPSILON * exact,
+                "end {i}: {m1x} vs {exact}"
+            );
+        }
+    }
+
+    /// The secant search finds the root of a smooth monotone balance (a
+    /// cubic with its root known, `B(psi) = k (psi - psi*) + c (psi -
+    /// psi*)^3`) to the accepted balance, and keeps the slope it ended
+    /// with: started from that slope, the next search of the same balance
+    /// converges at once.
+    #[test]
+    fn free_hub_secant_finds_the_root_of_the_balance_and_keeps_its_slope() {
+        let (k, c, root) = (3.0, 40.0, 0.0123);
+        let balance = |psi: f64| k * (psi - root) + c * (psi - root).powi(3);
+        let start = HubState {
+            angle: 0.0,
+            rate: 2.0,
+        };
+        let (h, inertia) = (0.01, 0.05);
+        let mut search = FreeHubSecant::start(start, h, inertia, 0.0);
+        assert_eq!(search.angle, 0.02);
+        let allowed = 1e-12;
+        let mut slope = None;
+        for _ in 0..30 {
+            slope = search.converged(balance(search.angle), allowed);
+            if slope.is_some() {
+                break;
+            }
+        }
+        let slope = slope.expect("the secant search converges");
+        assert!(balance(search.angle).abs() <= allowed);
+        assert!((search.angle - root).abs() <= allowed / k);
+        // The secant slope near the root is the derivative there, k.
+        assert!((slope - k).abs() < 1e-3 * k, "slope {slope}");
+        let mut again = FreeHubSecant::start(
+            HubState {
+                angle: search.angle - h * start.rate,
+                ..start
+            },
+            h,
+            inertia,
+            slope,
+        );
+        assert_eq!(again.converged(balance(again.angle), allowed), Some(slope));
     }
 }

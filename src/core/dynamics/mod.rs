@@ -379,9 +379,9 @@ use assembly::{
     max_into, Assembled, ElementKinetics, NoTangent, Projection, RankOne, StepSystem, TipLoad,
 };
 use command::DriveCommands;
-use hub::{Hub, HubState};
+use hub::{FreeHubSecant, Hub, HubState};
 use observe::{gravitational_energy, strain_energy, Kinematics};
-use travel::{DrivePlan, TravelEvent};
+use travel::TravelEvent;
 
 pub use command::{CommandOutcome, LengthGoal, LengthGoalError, MIN_GOAL_SPEED};
 pub use simulation::{PlanarOnly, Simulation};
@@ -773,17 +773,8 @@ impl PlanarSimulation {
             // (the x velocity profile is linear, so the consistent M1 gives
             // it exactly), p_theta = rhoI Omega int N_i dX.
             for i in 0..=n {
-                let x = self.q[3 * i];
                 let weight = if i == 0 || i == n { 0.5 * l } else { l };
-                // M1 x = int N_i x dX: l x_i inside (x is linear), and
-                // l/6 (2 x_0 + x_1), l/6 (x_{n-1} + 2 x_n) at the ends.
-                let m1x = if i == 0 {
-                    l / 6.0 * (2.0 * x + self.q[3])
-                } else if i == n {
-                    l / 6.0 * (self.q[3 * n - 3] + 2.0 * x)
-                } else {
-                    weight * x
-                };
+                let m1x = hub::consistent_first_moment(i, n, l, |j| self.q[3 * j]);
                 self.p[3 * i + 1] = self.density[1] * rate * m1x;
                 self.p[3 * i + 2] = self.density[2] * rate * weight;
             }
@@ -936,10 +927,6 @@ impl PlanarSimulation {
 
     command::drive_methods!(deployment: params.deployment);
 
-    fn grid(&self) -> GridInstant {
-        self.grid_at(self.length, self.speed)
-    }
-
     fn grid_at(&self, length: f64, speed: f64) -> GridInstant {
         GridInstant {
             length,
@@ -1004,7 +991,7 @@ impl PlanarSimulation {
             match outcome {
                 Ok(((iterations, residual), audit)) => {
                     self.commit_substep(plan.h, plan.end_speed, &audit);
-                    add_balance(&mut balance, &audit.balance);
+                    balance.add(&audit.balance);
                     for (total, part) in impulse.iter_mut().zip(audit.root_impulse) {
                         *total += part;
                     }
@@ -1038,25 +1025,6 @@ impl PlanarSimulation {
             moment: impulse[2] / h_total,
         };
         Ok(info)
-    }
-
-    /// Keeps a length goal's `passed_by` and the heading it reports as the
-    /// commanded speed, after a sub-step.
-    fn track_length_goal(&mut self) {
-        self.commands.track_goal(self.length);
-    }
-
-    /// The drive's plan for a sub-step of at most `h`.
-    fn plan_substep(&self, h: f64) -> DrivePlan {
-        if self.released {
-            return DrivePlan {
-                h,
-                end_speed: 0.0,
-                event: TravelEvent::None,
-            };
-        }
-        let command = self.commands.drive();
-        travel::plan(&self.params.deployment, self.length, self.speed, command, h)
     }
 
     /// Applies an end-of-travel event; the energy jump of the grid change at
@@ -1453,18 +1421,12 @@ impl PlanarSimulation {
                 .map(|(q, p)| (q[0] * p[1]).abs() + (q[1] * p[0]).abs() + p[2].abs())
                 .sum::<f64>();
         let tolerance = self.params.solver.newton_tolerance * scale.max(f64::MIN_POSITIVE);
-        let mut slope = if self.hub_slope > 0.0 {
-            self.hub_slope
-        } else {
-            2.0 * inertia / h
-        };
-        let mut angle = start.angle + h * start.rate;
-        let mut previous: Option<(f64, f64)> = None;
+        let mut secant = FreeHubSecant::start(start, h, inertia, self.hub_slope);
         let mut predictor = predictor;
         let mut iterations = 0;
         let mut last_residual = f64::NAN;
         for _ in 0..MAX_HUB_ITERATIONS {
-            self.hub_end = Hub::free_end(start, h, angle);
+            self.hub_end = Hub::free_end(start, h, secant.angle);
             let (inner, newton_residual) =
                 self.solve_substep(h, v2, predictor)
                     .map_err(|refusal| match refusal {
@@ -1488,23 +1450,10 @@ impl PlanarSimulation {
             // The torque is known to the accuracy of the beam's solve: the
             // Newton tolerance of the terms it is made of.
             let allowed = tolerance.max(self.params.solver.newton_tolerance * torque_scale);
-            if let Some((angle0, balance0)) = previous {
-                let secant = (balance - balance0) / (angle - angle0);
-                if secant.is_finite() && secant != 0.0 {
-                    slope = secant;
-                }
-            }
-            let correction = balance / slope;
-            // Converged, or the correction is below what the angle can
-            // resolve (the balance is then at the noise of the solve).
-            if balance.abs() <= allowed
-                || correction.abs() <= 64.0 * f64::EPSILON * angle.abs().max(h * start.rate.abs())
-            {
+            if let Some(slope) = secant.converged(balance, allowed) {
                 self.hub_slope = slope;
                 return Ok((iterations, newton_residual));
             }
-            previous = Some((angle, balance));
-            angle -= correction;
         }
         Err(Refusal::Newton {
             residual: last_residual,
@@ -1978,16 +1927,4 @@ fn exact_shapes(q: &[f64], shapes: &mut [ElementShape]) {
         let qe: &[f64; 6] = q[3 * e..3 * e + 6].try_into().unwrap();
         *shape = ElementShape::of(qe);
     }
-}
-
-fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
-    total.change += part.change;
-    total.gravity_work += part.gravity_work;
-    total.grid_kinetic += part.grid_kinetic;
-    total.grid_strain += part.grid_strain;
-    total.grid_gravity += part.grid_gravity;
-    total.dissipation += part.dissipation;
-    total.hub_work += part.hub_work;
-    total.numerical_dissipation += part.numerical_dissipation;
-    total.residual += part.residual;
 }

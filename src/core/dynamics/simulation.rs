@@ -7,13 +7,15 @@
 //!
 //! Every method is one `match` on the variant and a call; the planar
 //! variant's numbers are those of [`PlanarSimulation`] bit for bit (its
-//! golden recordings replay unchanged). What the spatial model does not
-//! have yet is refused with a typed error naming what is accepted: the
-//! planar nodal vectors ([`PlanarOnly`]); the keys it does not take
-//! (`solver.high_frequency_dissipation > 0`, `solver.transport =
-//! "paper_literal"`) are refused when it is made
-//! ([`crate::core::spatial::check_spatial_support`]). Length goals drive
-//! both models through the planar drive.
+//! golden recordings replay unchanged). The clock, the drive, the commands
+//! and the hub are read and set on the type that holds them, the planar
+//! simulation or the spatial model's rod, by the same methods with the
+//! same rules (`drive_methods` of [`super::command`]). What the spatial
+//! model does not have yet is refused with a typed error naming what is
+//! accepted: the planar nodal vectors ([`PlanarOnly`]); the key it does
+//! not take (`solver.transport = "paper_literal"`) is refused when it is
+//! made ([`crate::core::spatial::check_spatial_support`]). Length goals
+//! drive both models through the planar drive.
 
 use super::command::{CommandOutcome, LengthGoal, LengthGoalError};
 use super::{BaseCommandError, CommandError, PlanarSimulation, SolverError, StepInfo};

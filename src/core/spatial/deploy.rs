@@ -477,9 +477,9 @@
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::core::dynamics::command::DriveCommands;
-use crate::core::dynamics::hub::{Hub, HubState};
+use crate::core::dynamics::hub::{consistent_first_moment, FreeHubSecant, Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
-use crate::core::dynamics::travel::{self, DrivePlan, TravelEvent};
+use crate::core::dynamics::travel::{self, TravelEvent};
 use crate::core::dynamics::MAX_HUB_ITERATIONS;
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
@@ -772,14 +772,7 @@ impl SpatialDeployment {
         }
         if rate != 0.0 {
             for i in 0..=n {
-                let x = self.r[3 * i];
-                let m1x = if i == 0 {
-                    l / 6.0 * (2.0 * x + self.r[3])
-                } else if i == n {
-                    l / 6.0 * (self.r[3 * n - 3] + 2.0 * x)
-                } else {
-                    l * x
-                };
+                let m1x = consistent_first_moment(i, n, l, |j| self.r[3 * j]);
                 self.p[3 * i + 1] = self.density[1] * rate * m1x;
                 self.pi[i] = Vector3::new(0.0, 0.0, self.body_inertia(i, l)[2] * rate);
             }
@@ -918,10 +911,6 @@ impl SpatialDeployment {
 
     fn first_free(&self) -> usize {
         usize::from(!self.released)
-    }
-
-    fn grid(&self) -> GridInstant {
-        self.grid_at(self.length, self.speed)
     }
 
     fn grid_at(&self, length: f64, speed: f64) -> GridInstant {
@@ -1079,7 +1068,7 @@ impl SpatialDeployment {
             }
             match self.sub_step(plan.h, plan.end_speed, &mut info.residual_history) {
                 Ok((iterations, residual, balance, impulse)) => {
-                    add_balance(&mut info.balance, &balance);
+                    info.balance.add(&balance);
                     for k in 0..3 {
                         info.reaction.force[k] += impulse.force[k];
                         info.reaction.moment[k] += impulse.moment[k];
@@ -1115,31 +1104,6 @@ impl SpatialDeployment {
 }
 
 impl SpatialDeployment {
-    /// The drive's plan for a sub-step of at most `h` (the planar core's).
-    fn plan_substep(&self, h: f64) -> DrivePlan {
-        if self.released {
-            return DrivePlan {
-                h,
-                end_speed: 0.0,
-                event: TravelEvent::None,
-            };
-        }
-        let command = self.commands.drive();
-        travel::plan(
-            &self.problem.deployment,
-            self.length,
-            self.speed,
-            command,
-            h,
-        )
-    }
-
-    /// Keeps a length goal's `passed_by` and the heading it reports as the
-    /// commanded speed, after a sub-step (the planar core's rule).
-    fn track_length_goal(&mut self) {
-        self.commands.track_goal(self.length);
-    }
-
     /// Applies an end-of-travel event or a goal's arrival; the energy jump of the grid change
     /// at the fixed state goes into the grid terms.
     fn apply_event(&mut self, event: TravelEvent, info: &mut SpatialDeployStepInfo) {
@@ -1305,16 +1269,10 @@ impl SpatialDeployment {
             scale += (r[0] * p[1]).abs() + (r[1] * p[0]).abs() + pi[2].abs();
         }
         let tolerance = tol * scale.max(f64::MIN_POSITIVE);
-        let mut slope = if self.hub_slope > 0.0 {
-            self.hub_slope
-        } else {
-            2.0 * inertia / h
-        };
-        let mut angle = start.angle + h * start.rate;
-        let mut previous: Option<(f64, f64)> = None;
+        let mut secant = FreeHubSecant::start(start, h, inertia, self.hub_slope);
         let (mut iterations, mut residual) = (0, f64::NAN);
         for solve in 0..MAX_HUB_ITERATIONS {
-            self.hub_end = Hub::free_end(start, h, angle);
+            self.hub_end = Hub::free_end(start, h, secant.angle);
             let (inner, last) = self.solve_rod(h, start_grid, mid, history, solve == 0)?;
             iterations += inner;
             residual = last;
@@ -1324,22 +1282,10 @@ impl SpatialDeployment {
                 break;
             }
             let allowed = tolerance.max(tol * torque_scale);
-            if let Some((angle0, balance0)) = previous {
-                let secant = (balance - balance0) / (angle - angle0);
-                if secant.is_finite() && secant != 0.0 {
-                    slope = secant;
-                }
-            }
-            let correction = balance / slope;
-            // Converged, or the correction below what the angle resolves.
-            if balance.abs() <= allowed
-                || correction.abs() <= 64.0 * f64::EPSILON * angle.abs().max(h * start.rate.abs())
-            {
+            if let Some(slope) = secant.converged(balance, allowed) {
                 self.hub_slope = slope;
                 return Ok((iterations, residual));
             }
-            previous = Some((angle, balance));
-            angle -= correction;
         }
         Err(SpatialDynamicsError::NewtonFailure {
             time: self.time,
@@ -1958,18 +1904,6 @@ fn add_kinetic_tangent(k: &mut SMatrix<f64, N, N>, km: &KineticMatrices, mu: f64
             }
         }
     }
-}
-
-fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
-    total.change += part.change;
-    total.gravity_work += part.gravity_work;
-    total.grid_kinetic += part.grid_kinetic;
-    total.grid_strain += part.grid_strain;
-    total.grid_gravity += part.grid_gravity;
-    total.dissipation += part.dissipation;
-    total.hub_work += part.hub_work;
-    total.numerical_dissipation += part.numerical_dissipation;
-    total.residual += part.residual;
 }
 
 fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {

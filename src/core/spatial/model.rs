@@ -1,8 +1,11 @@
 //! The spatial model behind [`crate::core::Simulation`]: a configuration's
 //! parameters ([`Params`] and [`SpatialParams`]), its rod on the moving grid
-//! ([`SpatialDeployment`]) and the books of its last step, with the methods
-//! the planar model has (the step, the commands, the drive's limits, the
-//! restart, the snapshot).
+//! ([`SpatialDeployment`]) and the books of its last step: the step, the
+//! drive's limits, the restart and the snapshot. The clock, the drive, the
+//! commands and the hub are the rod's, with the planar model's methods and
+//! rules written once for both (`drive_methods` of
+//! [`crate::core::dynamics::command`]); [`crate::core::Simulation`] reads
+//! and sets them on the rod.
 //!
 //! # What the snapshot holds ([`Snapshot`], written in `deploy::observe`)
 //!

@@ -1,5 +1,7 @@
 //! What the spatial model's [`crate::core::Simulation`] reads and sets of a
-//! [`SpatialDeployment`] beyond its public methods: the whole
+//! [`SpatialDeployment`]: the drive, the commands and the hub (the methods
+//! both models share, `drive_methods` of
+//! [`crate::core::dynamics::command`], stated here for the rod), the whole
 //! [`Snapshot`] of its state (the layout is documented in
 //! [`crate::core::spatial::model`]), the drive's limits changed at run
 //! time, and the clock kept through a restart. A child module of
