@@ -23,6 +23,7 @@
 mod common;
 
 use boomsim::core::Simulation;
+use common::xorshift::Xorshift64;
 
 fn soak(damped: bool) {
     let mut sets = vec!["solver.time_step=1e-3".to_string()];
@@ -31,20 +32,15 @@ fn soak(damped: bool) {
     }
     let p = boomsim::config::load(None, &sets).unwrap().params;
     let mut sim = Simulation::new(p).unwrap();
-    // xorshift64: a fixed, reproducible command sequence.
-    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
-    let mut uniform = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    // A fixed, reproducible command sequence (tests/common/xorshift.rs).
+    let mut random = Xorshift64::new(0x2545_f491_4f6c_dd1d);
     let mut snap = sim.snapshot();
     let (mut reach, mut kinetic, mut residual, mut iterations) = (0.0f64, 0.0f64, 0.0f64, 0);
     let (mut shortest, mut longest) = (f64::INFINITY, 0.0f64);
     for step in 0..600_000u32 {
         if step % 100 == 0 {
-            sim.set_commanded_speed(-0.1 + 0.25 * uniform()).unwrap();
+            sim.set_commanded_speed(-0.1 + 0.25 * random.uniform())
+                .unwrap();
         }
         let info = sim
             .step()

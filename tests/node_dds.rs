@@ -32,7 +32,7 @@ use std::{
 };
 
 use boomsim::wire;
-use ros2_client::{Name, Publisher, Subscription};
+use ros2_client::{Publisher, Subscription};
 
 mod common;
 
@@ -138,33 +138,15 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let h = cfg.params.solver.time_step;
     let stop_time = 2.5;
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
-    let poses: Subscription<wire::PoseStamped> =
-        peer.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let states = peer.states();
+    let clocks = peer.clocks();
+    let poses = peer.tip_poses();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
 
-    let rate = (1.0 / h).to_string();
-    let stop = stop_time.to_string();
-    let record = scratch("follow.mcap");
-    let _ = std::fs::remove_file(&record);
-    let record_arg = record.display().to_string();
-    let mut args = vec![
-        "--record",
-        &record_arg,
-        "--real-time-factor",
-        "1",
-        "--publish-rate",
-        &rate,
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &stop,
-    ];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let mut node = NodeProcess::start(&args);
+    let record = fresh_scratch("follow.mcap");
+    let mut args = recording_node_args(&record, &sets, stop_time);
+    args.extend(["--real-time-factor".to_owned(), "1".to_owned()]);
+    let node = NodeProcess::start(&args);
 
     let mut got = Vec::new();
     let (mut clock_msgs, mut pose_msgs) = (Vec::new(), Vec::new());
@@ -193,15 +175,7 @@ fn node_follows_speed_commands_like_the_offline_core() {
     let mut n_sent = command_for(&cmd, sent[0], Duration::from_millis(700), &mut poll);
     n_sent += command_for(&cmd, sent[1], Duration::from_millis(500), &mut poll);
     n_sent += command_for(&cmd, sent[2], Duration::from_millis(300), &mut poll);
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(60) {
-        if poll() >= stop_time - 0.5 * h || node.has_exited() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let status = node.wait(Duration::from_secs(30));
-    assert!(status.success(), "node exited with {status}");
+    node.run_to_its_stop_time(|| poll() >= stop_time - 0.5 * h);
     poll();
 
     let first = got[0].step;
@@ -382,15 +356,12 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let states = peer.states();
+    let rosout = peer.rosout();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let mut args = vec!["--real-time-factor", "1", "--watchdog-timeout", "0"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = vec!["--real-time-factor", "1", "--watchdog-timeout", "0"];
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     wait_for_command_subscriber(&peer);
@@ -398,13 +369,12 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
     for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
         cmd.publish(wire::Float64 { data: v }).unwrap();
     }
-    wait_for(
+    wait_for_last_state(
+        &states,
+        &mut got,
         Duration::from_secs(10),
         "4 rejected commands in the state",
-        || {
-            drain(&states, &mut got);
-            (got.last().unwrap().rejected_commands == 4).then_some(())
-        },
+        |s| s.rejected_commands == 4,
     );
     assert_eq!(
         got.last().unwrap().commanded_speed,
@@ -414,10 +384,13 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
     for _ in 0..50 {
         cmd.publish(wire::Float64 { data: 3.0 }).unwrap();
     }
-    wait_for(Duration::from_secs(10), "the clamped command", || {
-        drain(&states, &mut got);
-        (got.last().unwrap().commanded_speed == 0.2).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the clamped command",
+        |s| s.commanded_speed == 0.2,
+    );
     std::thread::sleep(Duration::from_millis(1500));
     drain(&states, &mut got);
     // Counted in the state; a keep-last-10 reader may drop some of a burst.
@@ -426,21 +399,14 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
         (1..=50).contains(&clamped_in_state),
         "clamped_commands = {clamped_in_state}"
     );
-    let mut logs = Vec::new();
-    drain(&rosout, &mut logs);
-    let refused = logs
-        .iter()
-        .filter(|l| l.msg.contains("refused: not a finite"))
-        .count();
-    let clamped = logs.iter().filter(|l| l.msg.contains("clamped to")).count();
+    let lines = rosout_lines(&rosout);
+    let said = |what: &str| lines.iter().filter(|l| l.contains(what)).count();
     assert_eq!(
-        (refused, clamped),
+        (said("refused: not a finite"), said("clamped to")),
         (1, 1),
-        "rosout: {:?}",
-        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+        "rosout: {lines:?}"
     );
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
 }
 
 /// Issue 12: a `std_msgs/String` sent under Float64's type name used to
@@ -461,18 +427,16 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
         data: String,
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
-    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let states = peer.states();
+    let clocks = peer.clocks();
+    let rosout = peer.rosout();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
     let impostor: Publisher<StringMsg> =
         peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
-    let record = scratch("malformed.mcap");
-    let _ = std::fs::remove_file(&record);
+    let record = fresh_scratch("malformed.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let mut args = vec![
+    let args = vec![
         "--start-paused",
         "--record",
         &record_arg,
@@ -481,9 +445,7 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
         "--watchdog-timeout",
         "0",
     ];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     wait_for_command_subscriber(&peer);
@@ -507,27 +469,26 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
         ticks.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
     );
     cmd.publish(wire::Float64 { data: 0.05 }).unwrap();
-    wait_for(Duration::from_secs(10), "the good command applied", || {
-        drain(&states, &mut got);
-        let s = got.last().unwrap();
-        (s.commanded_speed == 0.05 && stamp_s(&s.header.stamp) > 0.2).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the good command applied",
+        |s| s.commanded_speed == 0.05 && stamp_s(&s.header.stamp) > 0.2,
+    );
     let last = got.last().unwrap();
     assert_eq!(last.rejected_commands, 2, "both bad samples counted");
     // the boom never moved faster than the good command allows
     assert!(got.iter().all(|s| s.applied_speed.abs() <= 0.05 + 1e-12));
     std::thread::sleep(Duration::from_millis(300));
-    let mut logs = Vec::new();
-    drain(&rosout, &mut logs);
+    let lines = rosout_lines(&rosout);
     assert!(
-        logs.iter().any(|l| l.msg.contains(
+        lines.iter().any(|l| l.contains(
             "deploy_speed sample refused: more than 8 bytes after the encapsulation header"
         )),
-        "rosout: {:?}",
-        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+        "rosout: {lines:?}"
     );
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status}");
+    node.terminate_cleanly();
     let commands = recorded_commands(&record, "/boom/deploy_speed");
     assert_eq!(commands.len(), 3, "{commands:?}");
     assert!(commands[..2].iter().all(|&(t, v)| t == 0.0 && v.is_nan()));
@@ -544,16 +505,12 @@ fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
-    let record = scratch("sighup.mcap");
-    let _ = std::fs::remove_file(&record);
+    let states = peer.states();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
+    let record = fresh_scratch("sighup.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let mut args = vec!["--record", &record_arg, "--real-time-factor", "1"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
+    let args = node_args(&["--record", &record_arg, "--real-time-factor", "1"], &sets);
     let mut node = NodeProcess::start_with_stderr(&args, std::process::Stdio::piped());
     drop(node.take_stderr());
     let mut got = Vec::new();
@@ -563,10 +520,13 @@ fn sighup_and_a_closed_stderr_leave_the_node_and_its_recording_whole() {
     for v in [f64::NAN, 5.0, 0.02] {
         cmd.publish(wire::Float64 { data: v }).unwrap();
     }
-    wait_for(Duration::from_secs(10), "the commands applied", || {
-        drain(&states, &mut got);
-        (got.last().unwrap().commanded_speed == 0.02).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the commands applied",
+        |s| s.commanded_speed == 0.02,
+    );
     std::thread::sleep(Duration::from_millis(500));
     assert!(!node.has_exited(), "the node died on its closed stderr");
     let status = node.signal("-HUP");
@@ -590,16 +550,12 @@ fn a_node_killed_while_its_clock_is_held_keeps_what_it_recorded() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let record = scratch("held-kill.mcap");
-    let _ = std::fs::remove_file(&record);
+    let states = peer.states();
+    let record = fresh_scratch("held-kill.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let mut args = vec!["--record", &record_arg, "--start-paused"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = vec!["--record", &record_arg, "--start-paused"];
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     // /diagnostics once a wall second, then a flush within 0.5 s.
@@ -630,24 +586,24 @@ fn a_recording_on_a_full_disk_is_said_at_once_and_at_exit_and_fails_the_run() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states();
     let disk = scratch("full-disk");
     std::fs::create_dir_all(&disk).unwrap();
     let record = disk.join("run.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let mut args = vec![
-        "node",
-        "--record",
-        &record_arg,
-        "--real-time-factor",
-        "1",
-        "--stop-time",
-        "4",
-    ];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
+    let args = node_args(
+        &[
+            "node",
+            "--record",
+            &record_arg,
+            "--real-time-factor",
+            "1",
+            "--stop-time",
+            "4",
+        ],
+        &sets,
+    );
     let child = Command::new("unshare")
         .args([
             "--mount",
@@ -706,37 +662,30 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let states = peer.states();
+    let rosout = peer.rosout();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let mut args = vec!["--watchdog-timeout", "0.3"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = vec!["--watchdog-timeout", "0.3"];
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
-    wait_for(
-        Duration::from_secs(30),
-        "the command publisher to match",
-        || {
-            drain(&states, &mut got);
-            (peer.matched_readers(cmd.guid()) > 0 && !got.is_empty()).then_some(())
-        },
-    );
+    wait_for_first_state(&states, &mut got);
+    wait_for_command_subscriber(&peer);
     cmd.publish(wire::Float64 { data: 0.1 }).unwrap();
-    wait_for(Duration::from_secs(10), "the command to be applied", || {
-        drain(&states, &mut got);
-        (got.last().unwrap().commanded_speed == 0.1).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the command to be applied",
+        |s| s.commanded_speed == 0.1,
+    );
     let applied_at = Instant::now();
-    wait_for(
+    wait_for_last_state(
+        &states,
+        &mut got,
         Duration::from_secs(10),
         "the watchdog to zero the command",
-        || {
-            drain(&states, &mut got);
-            (got.last().unwrap().commanded_speed == 0.0).then_some(())
-        },
+        |s| s.commanded_speed == 0.0,
     );
     let waited = applied_at.elapsed();
     assert!(
@@ -744,20 +693,8 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
         "watchdog fired after {waited:?}"
     );
     std::thread::sleep(Duration::from_millis(1000));
-    let mut logs = Vec::new();
-    drain(&rosout, &mut logs);
-    let trips = logs
-        .iter()
-        .filter(|l| l.msg.starts_with("watchdog:"))
-        .count();
-    assert_eq!(
-        trips,
-        1,
-        "rosout: {:?}",
-        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
-    );
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    assert_said_once(&rosout, "watchdog:");
+    node.terminate_cleanly();
 }
 
 #[test]
@@ -766,48 +703,40 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/sat1/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states_on("/sat1/boom/state");
     let sets = sets(&[]);
-    let record = scratch("remapped.mcap");
-    let _ = std::fs::remove_file(&record);
+    let record = fresh_scratch("remapped.mcap");
     let record_arg = record.display().to_string();
-    let mut args: Vec<&str> = vec!["--record", &record_arg];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    args.extend([
-        "--ros-args",
-        "-r",
-        "__ns:=/sat1",
-        "-r",
-        "__node:=boom2",
-        "-p",
-        "publish_rate:=10",
-    ]);
+    let mut args = node_args(&["--record", &record_arg], &sets);
+    args.extend(
+        [
+            "--ros-args",
+            "-r",
+            "__ns:=/sat1",
+            "-r",
+            "__node:=boom2",
+            "-p",
+            "publish_rate:=10",
+        ]
+        .map(String::from),
+    );
     let node = NodeProcess::start(&args);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "/sat1/boom/state", || {
-        drain(&states, &mut got);
-        (got.len() >= 3).then_some(())
-    });
+    wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(30),
+        "/sat1/boom/state",
+        |got| (got.len() >= 3).then_some(()),
+    );
     // 10 Hz of simulated time at a real-time factor of 1.
     let dt = stamp_s(&got[2].header.stamp) - stamp_s(&got[1].header.stamp);
     assert!((dt - 0.1).abs() < 1e-6, "publication interval {dt} s");
 
     // The built-in (enhanced-mapping) parameter service, as a Fast DDS
     // client would call it.
-    use ros2_client::{rcl_interfaces::*, ServiceMapping, ServiceTypeName};
-    let service_qos = boomsim::node::TOPIC_QOS;
-    let client = peer
-        .node
-        .create_client::<GetParametersRequest, GetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/sat1/boom2/get_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-            service_qos.clone(),
-            service_qos,
-        )
-        .unwrap();
+    use ros2_client::rcl_interfaces::*;
+    let client = peer.get_parameters_client("/sat1/boom2");
     let names = vec![
         "publish_rate".to_owned(),
         "watchdog_timeout".to_owned(),
@@ -851,16 +780,11 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
         "{too_fast:?}"
     );
     // The descriptor gives the range, in this (enhanced) layout too.
-    let client = peer
-        .node
-        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/sat1/boom2/describe_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "DescribeParameters"),
-            boomsim::node::TOPIC_QOS,
-            boomsim::node::TOPIC_QOS,
-        )
-        .unwrap();
+    let client = peer.service_client::<DescribeParametersRequest, DescribeParametersResponse>(
+        "/sat1/boom2/describe_parameters",
+        "rcl_interfaces",
+        "DescribeParameters",
+    );
     let reply = call(&client, "describe_parameters", || {
         DescribeParametersRequest {
             names: vec!["deployment.max_speed".into(), "time_step".into()],
@@ -880,8 +804,7 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     // SIGTERM: the recording is finished and the node leaves the domain
     // (its writers disappear from discovery well before any lease expires).
     assert!(peer.node.publisher_count("/sat1/boom/state") > 0);
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
     wait_for(
         Duration::from_secs(5),
         "the node's writers to leave",
@@ -897,18 +820,7 @@ fn remapped_node_publishes_under_its_namespace_and_serves_parameters() {
     // The namespaced run replays bit for bit, given its state topic: the
     // command topic is the one under the same namespace (issue 22: the
     // README's example lacked `--topic` and failed).
-    let check = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .args(["replay", "--check"])
-        .args(["--state-topic", "/sat1/boom/state"])
-        .arg(&record)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&check.stdout);
-    assert!(
-        check.status.success() && stdout.contains("bit-identical"),
-        "{stdout}{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
+    assert_replays_bit_for_bit(&record, &["--state-topic", "/sat1/boom/state"]);
 }
 
 #[test]
@@ -917,9 +829,8 @@ fn solver_failure_stops_deployment_and_keeps_the_node_up() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let states = peer.states();
+    let rosout = peer.rosout();
     // One Newton iteration allowed, a tolerance no iterate meets, no step
     // cutting: the first step cannot converge.
     let node = NodeProcess::start(&[
@@ -935,30 +846,21 @@ fn solver_failure_stops_deployment_and_keeps_the_node_up() {
         "solver.newton_tolerance=1e-15",
     ]);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "two states a second apart", || {
-        drain(&states, &mut got);
-        (got.len() >= 3).then_some(())
-    });
+    wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(30),
+        "two states a second apart",
+        |got| (got.len() >= 3).then_some(()),
+    );
     assert!(
         got.iter().all(|s| s.step == 0),
         "steps {:?}",
         got.iter().map(|s| s.step).collect::<Vec<_>>()
     );
     std::thread::sleep(Duration::from_millis(200));
-    let mut logs = Vec::new();
-    drain(&rosout, &mut logs);
-    let failures = logs
-        .iter()
-        .filter(|l| l.msg.starts_with("solver failure"))
-        .count();
-    assert_eq!(
-        failures,
-        1,
-        "rosout: {:?}",
-        logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
-    );
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    assert_said_once(&rosout, "solver failure");
+    node.terminate_cleanly();
 }
 
 #[test]
@@ -1038,34 +940,6 @@ fn replay_publish_by_wall_clock_drives_a_live_node_too() {
     publish_into_a_live_node("wall", &["--wall-clock"], -0.1..=0.1);
 }
 
-/// Arguments of a node that records to `record`, publishes every step of
-/// `h`, has no watchdog and stops at `end` (plus `--start-paused` if
-/// `paused`), with the `--set` arguments `set_args`.
-fn recording_node_args(
-    record: &Path,
-    h: f64,
-    end: f64,
-    set_args: &[String],
-    paused: bool,
-) -> Vec<String> {
-    let flags = [
-        "--record".to_owned(),
-        record.display().to_string(),
-        "--publish-rate".to_owned(),
-        (1.0 / h).to_string(),
-        "--watchdog-timeout".to_owned(),
-        "0".to_owned(),
-        "--stop-time".to_owned(),
-        end.to_string(),
-    ];
-    paused
-        .then(|| "--start-paused".to_owned())
-        .into_iter()
-        .chain(flags)
-        .chain(set_args.iter().cloned())
-        .collect()
-}
-
 /// Starts a node held with `--start-paused` (recording to `node_rec`,
 /// stopping at `end` s, watchdog off, publishing every step), runs
 /// `boomsim replay --publish FILE` into it, waits for the node to stop;
@@ -1073,19 +947,14 @@ fn recording_node_args(
 fn publish_into_paused_node(
     file: &Path,
     node_rec: &Path,
-    set_args: &[String],
+    sets: &[String],
     end: f64,
     pacing: &[&str],
 ) -> String {
     let _ = std::fs::remove_file(node_rec);
-    let sets: Vec<String> = set_args.iter().filter(|a| *a != "--set").cloned().collect();
-    let h = boomsim::config::load(None, &sets)
-        .unwrap()
-        .params
-        .solver
-        .time_step;
-    let args = recording_node_args(node_rec, h, end, set_args, true);
-    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut args = recording_node_args(node_rec, sets, end);
+    args.push("--start-paused".to_owned());
+    let node = NodeProcess::start(&args);
     let replay = Command::new(env!("CARGO_BIN_EXE_boomsim"))
         .args(["replay", "--publish", "--wait", "60"])
         .args(pacing)
@@ -1107,33 +976,28 @@ fn publish_into_paused_node(
 }
 
 fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::RangeInclusive<f64>) {
-    let bin = env!("CARGO_BIN_EXE_boomsim");
     let sets = sets(&["deployment.max_acceleration=0.5"]);
-    let set_args = set_args(&sets);
     let (v, t_extend, t_stop, t_retract, end) = (0.2, 0.0, 0.8, 1.4, 3.0);
     let drive = boomsim::config::load(None, &sets)
         .unwrap()
         .params
         .deployment;
     let max_acceleration = drive.max_acceleration;
-    let recorded = scratch(&format!("publish-source-{tag}.mcap"));
-    let _ = std::fs::remove_file(&recorded);
-    let out = Command::new(bin)
-        .arg("simulate")
-        .args(&set_args)
-        .args(["--set", &format!("solver.duration={end}")])
-        .args(["--command", &format!("{t_extend}={v}")])
-        .args(["--command", &format!("{t_stop}=0")])
-        .args(["--command", &format!("{t_retract}=-{v}")])
-        .args(["--record-every", "1", "--out"])
-        .arg(&recorded)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let recorded = fresh_scratch(&format!("publish-source-{tag}.mcap"));
+    let mut args = set_args(&sets);
+    args.extend([
+        "--set".to_owned(),
+        format!("solver.duration={end}"),
+        "--command".to_owned(),
+        format!("{t_extend}={v}"),
+        "--command".to_owned(),
+        format!("{t_stop}=0"),
+        "--command".to_owned(),
+        format!("{t_retract}=-{v}"),
+        "--record-every".to_owned(),
+        "1".to_owned(),
+    ]);
+    simulate_to(&recorded, &args);
     // The recording opens with the configured initial speed at t = 0,
     // then the profile.
     let source = recorded_commands(&recorded, "/boom/deploy_speed");
@@ -1145,7 +1009,7 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     };
 
     let node_rec = scratch(&format!("publish-node-{tag}.mcap"));
-    let replay_out = publish_into_paused_node(&recorded, &node_rec, &set_args, end, pacing);
+    let replay_out = publish_into_paused_node(&recorded, &node_rec, &sets, end, pacing);
     assert!(
         replay_out.contains("published 4 speed commands"),
         "{replay_out}"
@@ -1178,17 +1042,7 @@ fn publish_into_a_live_node(tag: &str, pacing: &[&str], lateness: std::ops::Rang
     }
 
     // (2) The node's run is the offline solver's response to them.
-    let check = Command::new(bin)
-        .args(["replay", "--check"])
-        .arg(&node_rec)
-        .output()
-        .unwrap();
-    assert!(
-        check.status.success(),
-        "replay --check of the node's recording: {}{}",
-        String::from_utf8_lossy(&check.stdout),
-        String::from_utf8_lossy(&check.stderr)
-    );
+    assert_replays_bit_for_bit(&node_rec, &[]);
 
     // (3) Kinematics: the plateau between the stop and the retraction, and
     // the end at the minimum length.
@@ -1285,26 +1139,21 @@ fn replay_publish_reproduces_a_node_recording() {
         return;
     }
     let sets = sets(&[]);
-    let set_args = set_args(&sets);
-    let params = boomsim::config::load(None, &sets).unwrap().params;
-    let (h, initial) = (params.solver.time_step, params.deployment.speed);
+    let initial = boomsim::config::load(None, &sets)
+        .unwrap()
+        .params
+        .deployment
+        .speed;
     let end = 2.0;
-    let first_rec = scratch("node-run-1.mcap");
-    let _ = std::fs::remove_file(&first_rec);
-    let args = recording_node_args(&first_rec, h, end, &set_args, false);
+    let first_rec = fresh_scratch("node-run-1.mcap");
+    let args = recording_node_args(&first_rec, &sets, end);
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let cmd: Publisher<wire::Float64> = peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
-    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let states = peer.states();
+    let cmd = peer.command_publisher("/boom/deploy_speed");
+    let node = NodeProcess::start(&args);
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "the first node's state", || {
-        drain(&states, &mut got);
-        (!got.is_empty()).then_some(())
-    });
-    wait_for(Duration::from_secs(10), "the node to match", || {
-        (peer.matched_readers(cmd.guid()) > 0).then_some(())
-    });
+    wait_for_first_state(&states, &mut got);
+    wait_for_command_subscriber(&peer);
     let mut poll = || 0.0;
     command_for(&cmd, 0.2, Duration::from_millis(400), &mut poll);
     command_for(&cmd, 0.0, Duration::from_millis(200), &mut poll);
@@ -1313,7 +1162,7 @@ fn replay_publish_reproduces_a_node_recording() {
     let first = recorded_commands(&first_rec, "/boom/deploy_speed");
     assert!(first[0].0 > 0.0, "the first run's first command is at 0");
     let second_rec = scratch("node-run-2.mcap");
-    publish_into_paused_node(&first_rec, &second_rec, &set_args, end, &[]);
+    publish_into_paused_node(&first_rec, &second_rec, &sets, end, &[]);
     let second = recorded_commands(&second_rec, "/boom/deploy_speed");
     assert_eq!(
         second[0],
@@ -1362,68 +1211,47 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let rate_cmd: Publisher<wire::Float64> =
-        peer.publisher("/boom/base_rate", "std_msgs", "Float64");
+    let states = peer.states();
+    let rate_cmd = peer.command_publisher("/boom/base_rate");
     let sets = sets(&[
         "base.mode=prescribed",
         "base.hub_radius=0.2",
         "base.max_rate=3",
         "base.max_angular_acceleration=5",
     ]);
-    let record = scratch("hub.mcap");
-    let _ = std::fs::remove_file(&record);
+    let record = fresh_scratch("hub.mcap");
     let record_arg = record.display().to_string();
-    let mut args = vec!["--record", &record_arg, "--watchdog-timeout", "0"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = vec!["--record", &record_arg, "--watchdog-timeout", "0"];
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
-    wait_for(
-        Duration::from_secs(30),
-        "the rate publisher to match",
-        || {
-            drain(&states, &mut got);
-            (peer.matched_readers(rate_cmd.guid()) > 0 && !got.is_empty()).then_some(())
-        },
-    );
+    wait_for_first_state(&states, &mut got);
+    peer.wait_for_readers("/boom/base_rate");
     rate_cmd.publish(wire::Float64 { data: 1.5 }).unwrap();
-    wait_for(
+    wait_for_last_state(
+        &states,
+        &mut got,
         Duration::from_secs(10),
         "the hub to reach 1.5 rad/s",
-        || {
-            drain(&states, &mut got);
-            let s = got.last().unwrap();
-            (s.commanded_hub_rate == 1.5 && s.hub_rate == 1.5).then_some(())
-        },
+        |s| s.commanded_hub_rate == 1.5 && s.hub_rate == 1.5,
     );
     rate_cmd.publish(wire::Float64 { data: f64::NAN }).unwrap();
     rate_cmd.publish(wire::Float64 { data: 50.0 }).unwrap();
-    wait_for(Duration::from_secs(10), "the clamped rate", || {
-        drain(&states, &mut got);
-        let s = got.last().unwrap();
-        (s.commanded_hub_rate == 3.0 && s.hub_rate == 3.0).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the clamped rate",
+        |s| s.commanded_hub_rate == 3.0 && s.hub_rate == 3.0,
+    );
     let last = got.last().unwrap().clone();
     assert_eq!((last.rejected_commands, last.clamped_commands), (1, 1));
     assert!(last.hub_angle > 0.5, "{last:?}");
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
     let rates = recorded_commands(&record, "/boom/base_rate");
     let values: Vec<f64> = rates.iter().map(|&(_, v)| v).collect();
     assert_eq!(values.len(), 3, "{rates:?}");
     assert!(values[0] == 1.5 && values[1].is_nan() && values[2] == 50.0);
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .args(["replay", "--check", &record_arg])
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_replays_bit_for_bit(&record, &[]);
 }
 
 /// Not a test of its own: the stalled reader of
@@ -1442,8 +1270,7 @@ fn stalled_reader_process() {
         return;
     }
     let mut peer = Peer::new();
-    let _states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let _states = peer.states();
     let _shape: Subscription<wire::NavPath> = peer.subscribe("/boom/shape", "nav_msgs", "Path");
     println!("STALLED_READER_SUBSCRIBED");
     loop {
@@ -1482,7 +1309,7 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
     let elements_set = format!("solver.elements={elements}");
     let sets = sets(&[&elements_set]);
     let rate_arg = rate.to_string();
-    let mut args = vec![
+    let args = vec![
         "--real-time-factor",
         "1",
         "--publish-rate",
@@ -1490,9 +1317,7 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
         "--watchdog-timeout",
         "0",
     ];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let node_pid = node.pid();
     let mut reader = Command::new(std::env::current_exe().unwrap())
         .args([
@@ -1554,8 +1379,7 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
         bound >> 20,
         minute_of_traffic >> 20
     );
-    let status = node.terminate();
-    assert!(status.success(), "{status}");
+    node.terminate_cleanly();
 }
 
 /// `~/set_paused` and `~/reset` through the enhanced (rmw_fastrtps)
@@ -1571,15 +1395,17 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     }
     use boomsim::node::services::{SetBoolRequest, TriggerRequest};
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
+    let states = peer.states();
+    let clocks = peer.clocks();
     let node = start_resettable_node();
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(30), "/boom/state", || {
-        drain(&states, &mut got);
-        (got.len() >= 3).then_some(())
-    });
+    wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(30),
+        "/boom/state",
+        |got| (got.len() >= 3).then_some(()),
+    );
     let (pause, reset) = pause_and_reset_clients(&mut peer);
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
     assert!(
@@ -1621,10 +1447,13 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         "{reply:?}"
     );
     let t_before = stamp_s(&before.header.stamp);
-    wait_for(Duration::from_secs(10), "a state after the reset", || {
-        drain(&states, &mut got);
-        (stamp_s(&got.last()?.header.stamp) > t_before + 0.3).then_some(())
-    });
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "a state after the reset",
+        |s| stamp_s(&s.header.stamp) > t_before + 0.3,
+    );
     let after: Vec<_> = got
         .iter()
         .filter(|s| stamp_s(&s.header.stamp) > t_before)
@@ -1646,8 +1475,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     let client = peer.set_parameters_client("/boom");
     let reply = set_double(&client, "deployment.max_speed", 0.05);
     assert!(reply.results[0].successful, "{reply:?}");
-    let commands: Publisher<wire::Float64> =
-        peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
+    let commands = peer.command_publisher("/boom/deploy_speed");
     let n = got.len();
     wait_for(
         Duration::from_secs(10),
@@ -1677,8 +1505,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         "{}",
         last.applied_speed
     );
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
 }
 
 /// Issue 20: the requests to the run (`~/reset`, a run-time parameter
@@ -1702,19 +1529,17 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     use boomsim::node::services::{SetBoolRequest, TriggerRequest};
     use ros2_client::action_msgs::GoalStatusEnum;
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let clocks: Subscription<wire::Clock> = peer.subscribe("/clock", "rosgraph_msgs", "Clock");
-    let rosout: Subscription<ros2_client::Log> = peer.subscribe("/rosout", "rcl_interfaces", "Log");
+    let states = peer.states();
+    let clocks = peer.clocks();
+    let rosout = peer.rosout();
     let node = start_resettable_node();
     let mut got = Vec::new();
-    wait_for(
+    wait_for_last_state(
+        &states,
+        &mut got,
         Duration::from_secs(30),
         "the boom deployed past 0.21 m",
-        || {
-            drain(&states, &mut got);
-            (got.last()?.deployed_length > 0.21).then_some(())
-        },
+        |s| s.deployed_length > 0.21,
     );
     let (pause, reset) = pause_and_reset_clients(&mut peer);
     // (Made now: discovered by the time the goal is sent.)
@@ -1734,10 +1559,13 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
         reply.success && reply.message.contains("reset"),
         "{reply:?}"
     );
-    let initial = wait_for(Duration::from_secs(10), "the reset state", || {
-        drain(&states, &mut got);
-        got.iter().find(|s| s.deployed_length == 0.2).cloned()
-    });
+    let initial = wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "the reset state",
+        |got| got.iter().find(|s| s.deployed_length == 0.2).cloned(),
+    );
     assert_eq!(
         stamp_s(&initial.header.stamp),
         held,
@@ -1804,56 +1632,20 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     });
     assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
     assert_eq!(result.final_length, 0.4, "{result:?}");
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
 }
 
 /// A node deploying at 0.1 m/s from 0.2 m (what a reset returns to),
 /// without a watchdog.
 fn start_resettable_node() -> NodeProcess {
     let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
-    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    NodeProcess::start(&args)
+    NodeProcess::start_with_sets(&["--watchdog-timeout", "0"], &sets)
 }
-
-type PauseClient = ros2_client::Client<
-    boomsim::node::services::SetBoolRequest,
-    boomsim::node::services::SetBoolResponse,
->;
-type ResetClient = ros2_client::Client<
-    boomsim::node::services::TriggerRequest,
-    boomsim::node::services::TriggerResponse,
->;
 
 /// `~/set_paused` and `~/reset` clients of the node `/boom` (enhanced
 /// layout).
-fn pause_and_reset_clients(peer: &mut Peer) -> (PauseClient, ResetClient) {
-    use ros2_client::{ServiceMapping, ServiceTypeName};
-    let qos = boomsim::node::TOPIC_QOS;
-    let name = |n: &str| Name::parse(n).unwrap();
-    let pause = peer
-        .node
-        .create_client(
-            ServiceMapping::Enhanced,
-            &name("/boom/set_paused"),
-            &ServiceTypeName::new("std_srvs", "SetBool"),
-            qos.clone(),
-            qos.clone(),
-        )
-        .unwrap();
-    let reset = peer
-        .node
-        .create_client(
-            ServiceMapping::Enhanced,
-            &name("/boom/reset"),
-            &ServiceTypeName::new("std_srvs", "Trigger"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap();
-    (pause, reset)
+fn pause_and_reset_clients(peer: &mut Peer) -> (SetPausedClient, ResetClient) {
+    (peer.set_paused_client("/boom"), peer.reset_client("/boom"))
 }
 
 /// Issue 22: 200 `~/set_paused` toggles sent quickly made the recording
@@ -1871,16 +1663,13 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
     ) {
         return;
     }
-    use boomsim::node::services::{SetBoolRequest, SetBoolResponse};
-    use ros2_client::{ServiceMapping, ServiceTypeName};
+    use boomsim::node::services::SetBoolRequest;
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let record = scratch("pause_burst.mcap");
-    let _ = std::fs::remove_file(&record);
+    let states = peer.states();
+    let record = fresh_scratch("pause_burst.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&["deployment.speed=0.05"]);
-    let mut args: Vec<&str> = vec![
+    let args = vec![
         "--watchdog-timeout",
         "0",
         "--publish-rate",
@@ -1888,22 +1677,10 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
         "--record",
         &record_arg,
     ];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
-    let qos = boomsim::node::TOPIC_QOS;
-    let pause = peer
-        .node
-        .create_client::<SetBoolRequest, SetBoolResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_paused").unwrap(),
-            &ServiceTypeName::new("std_srvs", "SetBool"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap();
+    let pause = peer.set_paused_client("/boom");
     // One call first, so that the service is matched before the burst.
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
     assert!(reply.success, "{reply:?}");
@@ -1927,12 +1704,14 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
     // The last toggle resumed: the run goes on.
     drain(&states, &mut got);
     let n = got.len();
-    wait_for(Duration::from_secs(10), "states after the burst", || {
-        drain(&states, &mut got);
-        (got.len() > n + 10).then_some(())
-    });
-    let status = node.terminate();
-    assert!(status.success(), "{status}");
+    wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "states after the burst",
+        |got| (got.len() > n + 10).then_some(()),
+    );
+    node.terminate_cleanly();
 
     let steps: Vec<u64> = recorded_states(&record).iter().map(|s| s.step).collect();
     assert!(steps.len() > 20, "{} states recorded", steps.len());
@@ -1942,17 +1721,7 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
         "recorded states off the publication grid (step pairs): {:?}",
         &off_grid[..off_grid.len().min(10)]
     );
-    let check = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .args(["replay", "--check"])
-        .arg(&record)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&check.stdout);
-    assert!(
-        check.status.success() && stdout.contains("bit-identical"),
-        "{stdout}{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
+    assert_replays_bit_for_bit(&record, &[]);
 }
 
 /// Issue 22: two sets ros2-client's parameter store took before the
@@ -1969,29 +1738,16 @@ fn use_sim_time_and_an_over_long_parameter_name_are_refused_and_replies_go_on() 
     ) {
         return;
     }
-    use ros2_client::{rcl_interfaces::*, ServiceMapping, ServiceTypeName};
+    use ros2_client::rcl_interfaces::*;
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states();
     let sets = sets(&[]);
-    let mut args: Vec<&str> = vec!["--watchdog-timeout", "0"];
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    let node = NodeProcess::start(&args);
+    let args = vec!["--watchdog-timeout", "0"];
+    let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
-    let qos = boomsim::node::TOPIC_QOS;
     let set = peer.set_parameters_client("/boom");
-    let get = peer
-        .node
-        .create_client::<GetParametersRequest, GetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/get_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap();
+    let get = peer.get_parameters_client("/boom");
     let one = |name: &str, value: ros2_client::ParameterValue| SetParametersRequest {
         parameter: vec![ros2_client::parameters::raw::Parameter {
             name: name.into(),
@@ -2029,8 +1785,7 @@ fn use_sim_time_and_an_over_long_parameter_name_are_refused_and_replies_go_on() 
         one("watchdog_timeout", ros2_client::ParameterValue::Double(0.0))
     });
     assert!(reply.results[0].successful, "{reply:?}");
-    let status = node.terminate();
-    assert!(status.success(), "{status}");
+    node.terminate_cleanly();
 }
 
 /// Issue 20: ros2-client's spinner put a best-effort reader of type
@@ -2045,8 +1800,7 @@ fn clock_has_one_type_in_the_graph() {
         return;
     }
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states();
     let node = NodeProcess::start(&["--watchdog-timeout", "0"]);
     wait_for_first_state(&states, &mut Vec::new());
     let dp = peer.context.domain_participant();
@@ -2072,8 +1826,7 @@ fn clock_has_one_type_in_the_graph() {
         .collect();
     assert_eq!(writers, ["rosgraph_msgs::msg::dds_::Clock_"]);
     assert_eq!(readers, Vec::<String>::new(), "readers on /clock");
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    node.terminate_cleanly();
 }
 
 /// Issue 20: `~/set_parameters_atomically` was not served (rclpy's
@@ -2087,33 +1840,17 @@ fn set_parameters_atomically_sets_all_or_none() {
     if !in_private_netns("set_parameters_atomically_sets_all_or_none") {
         return;
     }
-    use ros2_client::{parameters::raw, rcl_interfaces::*, ServiceMapping, ServiceTypeName};
+    use ros2_client::{parameters::raw, rcl_interfaces::*};
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states();
     let node = NodeProcess::start(&["--watchdog-timeout", "0", "--publish-rate", "20"]);
     wait_for_first_state(&states, &mut Vec::new());
-    let qos = boomsim::node::TOPIC_QOS;
-    let atomic = peer
-        .node
-        .create_client::<SetParametersRequest, SetParametersAtomicallyResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_parameters_atomically").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "SetParametersAtomically"),
-            qos.clone(),
-            qos.clone(),
-        )
-        .unwrap();
-    let get = peer
-        .node
-        .create_client::<GetParametersRequest, GetParametersResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/get_parameters").unwrap(),
-            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap();
+    let atomic = peer.service_client::<SetParametersRequest, SetParametersAtomicallyResponse>(
+        "/boom/set_parameters_atomically",
+        "rcl_interfaces",
+        "SetParametersAtomically",
+    );
+    let get = peer.get_parameters_client("/boom");
     let values = || -> Vec<f64> {
         call(&get, "get_parameters", || GetParametersRequest {
             names: vec!["publish_rate".into(), "deployment.max_speed".into()],
@@ -2155,16 +1892,21 @@ fn set_parameters_atomically_sets_all_or_none() {
     assert_eq!(values(), [10.0, 0.05]);
     // And the loop applied them: the state comes at 10 Hz.
     let mut got = Vec::new();
-    wait_for(Duration::from_secs(10), "states at 10 Hz", || {
-        drain(&states, &mut got);
-        let n = got.len();
-        (n >= 3
-            && (stamp_s(&got[n - 1].header.stamp) - stamp_s(&got[n - 2].header.stamp) - 0.1).abs()
-                < 1e-6)
-            .then_some(())
-    });
-    let status = node.terminate();
-    assert!(status.success(), "node exited with {status} after SIGTERM");
+    wait_for_states(
+        &states,
+        &mut got,
+        Duration::from_secs(10),
+        "states at 10 Hz",
+        |got| {
+            let n = got.len();
+            (n >= 3
+                && (stamp_s(&got[n - 1].header.stamp) - stamp_s(&got[n - 2].header.stamp) - 0.1)
+                    .abs()
+                    < 1e-6)
+                .then_some(())
+        },
+    );
+    node.terminate_cleanly();
 }
 
 /// Issue 20: the node's range of a parameter that mirrors the

@@ -51,7 +51,7 @@ use boomsim::wire;
 use common::dds::GoalClient;
 use ros2_client::action::GoalId;
 use ros2_client::action_msgs::GoalStatusEnum;
-use ros2_client::{Publisher, Subscription};
+use ros2_client::Subscription;
 
 mod common;
 
@@ -70,26 +70,8 @@ const END: f64 = 3.0;
 
 /// The arguments of a node recording to `record`, publishing every step,
 /// without a watchdog, stopping at [`END`]; then `extra`, then `ros`.
-fn node_args(record: &Path, sets: &[String], extra: &[&str], ros: &[&str]) -> Vec<String> {
-    let h = boomsim::config::load(None, sets)
-        .unwrap()
-        .params
-        .solver
-        .time_step;
-    let mut args: Vec<String> = [
-        "--record",
-        &record.display().to_string(),
-        "--publish-rate",
-        &(1.0 / h).to_string(),
-        "--watchdog-timeout",
-        "0",
-        "--stop-time",
-        &END.to_string(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    args.extend(set_args(sets));
+fn publish_node_args(record: &Path, sets: &[String], extra: &[&str], ros: &[&str]) -> Vec<String> {
+    let mut args = recording_node_args(record, sets, END);
     args.extend(extra.iter().map(|s| s.to_string()));
     args.extend(ros.iter().map(|s| s.to_string()));
     args
@@ -130,11 +112,13 @@ impl NodeTime<'_> {
     /// Waits (wall time, 30 s at most) until the node's time reaches `t`;
     /// returns the latest state.
     fn reach(&mut self, t: f64) -> wire::BoomState {
-        wait_for(Duration::from_secs(30), &format!("node time {t} s"), || {
-            drain(self.states, &mut self.got);
-            let s = self.got.last()?;
-            (stamp_s(&s.header.stamp) >= t).then(|| s.clone())
-        })
+        wait_for_last_state(
+            self.states,
+            &mut self.got,
+            Duration::from_secs(30),
+            &format!("node time {t} s"),
+            |s| stamp_s(&s.header.stamp) >= t,
+        )
     }
 }
 
@@ -190,14 +174,12 @@ fn states(path: &Path, prefix: &str) -> Vec<wire::BoomState> {
 fn record_a_run_with_every_stream(record: &Path, sets: &[String]) -> f64 {
     let _ = std::fs::remove_file(record);
     let mut peer = Peer::new();
-    let state_sub: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let speed: Publisher<wire::Float64> =
-        peer.publisher("/boom/deploy_speed", "std_msgs", "Float64");
-    let hub: Publisher<wire::Float64> = peer.publisher("/boom/base_rate", "std_msgs", "Float64");
+    let state_sub = peer.states();
+    let speed = peer.command_publisher("/boom/deploy_speed");
+    let hub = peer.command_publisher("/boom/base_rate");
     let goals = peer.goal_client("/boom/deploy_to");
-    let args = node_args(record, sets, &[], &[]);
-    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let args = publish_node_args(record, sets, &[], &[]);
+    let node = NodeProcess::start(&args);
     let mut time = NodeTime {
         states: &state_sub,
         got: Vec::new(),
@@ -258,13 +240,13 @@ fn publish_into_held_node(
     after: impl FnOnce(),
 ) -> std::process::Output {
     let _ = std::fs::remove_file(record);
-    let args = node_args(
+    let args = publish_node_args(
         record,
         sets,
         &["--start-paused", "--real-time-factor", "0.25"],
         ros,
     );
-    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let node = NodeProcess::start(&args);
     let out = publish(source, ros);
     let status = if out.status.success() {
         after();
@@ -278,21 +260,9 @@ fn publish_into_held_node(
 
 /// `boomsim replay --check` of `path` (states and commands under
 /// `prefix`) passes: the recording is re-simulated bit for bit.
-fn assert_replays_bit_for_bit(path: &Path, prefix: &str) {
-    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .args(["replay", "--check"])
-        .args(["--topic", &format!("{prefix}/deploy_speed")])
-        .args(["--state-topic", &format!("{prefix}/state")])
-        .arg(path)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "replay --check {}: {stdout}{}",
-        path.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+fn assert_replays_under(path: &Path, prefix: &str) {
+    let (speeds, states) = (format!("{prefix}/deploy_speed"), format!("{prefix}/state"));
+    let stdout = assert_replays_bit_for_bit(path, &["--topic", &speeds, "--state-topic", &states]);
     println!("replay --check {}: {stdout}", path.display());
 }
 
@@ -327,7 +297,7 @@ fn publish_plays_speeds_hub_rates_and_goals_into_a_node_that_records_the_same_ru
     );
     let hub_rates: Vec<f64> = recorded.hub_rates.iter().map(|c| c.1).collect();
     assert_eq!(hub_rates, vec![1.0, -0.5]);
-    assert_replays_bit_for_bit(&first, "/boom");
+    assert_replays_under(&first, "/boom");
 
     let initial = boomsim::config::load(None, &sets)
         .unwrap()
@@ -406,7 +376,7 @@ fn publish_plays_speeds_hub_rates_and_goals_into_a_node_that_records_the_same_ru
     };
     assert_eq!(replayed, recorded);
     // (3) The live run is the offline run of its recording.
-    assert_replays_bit_for_bit(&second, "/sat1/boom");
+    assert_replays_under(&second, "/sat1/boom");
     // (4) The same states, step by step, to the last bit.
     let (a, b) = (states(&first, "/boom"), states(&second, "/sat1/boom"));
     assert_eq!(a.len(), b.len(), "states recorded");
@@ -436,27 +406,25 @@ fn publish_refuses_hub_rates_for_a_fixed_base_naming_the_stream_and_sends_nothin
     }
     let hub_sets = sets(&HUB);
     let source = scratch("publish-hub-source.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .arg("simulate")
-        .args(set_args(&hub_sets))
-        .args(["--set", "solver.duration=1"])
-        .args(["--command", "0.2=0.1", "--base-command", "0.3=1.5"])
-        .arg("--out")
-        .arg(&source)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let mut args = set_args(&hub_sets);
+    args.extend(
+        [
+            "--set",
+            "solver.duration=1",
+            "--command",
+            "0.2=0.1",
+            "--base-command",
+            "0.3=1.5",
+        ]
+        .map(String::from),
     );
+    simulate_to(&source, &args);
 
     let fixed = sets(&[]);
-    let record = scratch("publish-fixed-base.mcap");
-    let _ = std::fs::remove_file(&record);
+    let record = fresh_scratch("publish-fixed-base.mcap");
     let ros = ["--ros-args", "-r", "__ns:=/sat2"];
-    let args = node_args(&record, &fixed, &["--start-paused"], &ros);
-    let node = NodeProcess::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let args = publish_node_args(&record, &fixed, &["--start-paused"], &ros);
+    let node = NodeProcess::start(&args);
     let t0 = Instant::now();
     let out = publish(&source, &ros);
     let err = String::from_utf8_lossy(&out.stderr);

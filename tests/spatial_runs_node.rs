@@ -23,16 +23,15 @@
 mod common;
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use boomsim::node::deploy_to::{DeployToFeedback, DeployToGoal};
-use boomsim::wire;
 use common::dds::{
-    assert_refused, drain, in_private_netns, recorded_states, scratch, set_args, stamp_s, wait_for,
-    wait_for_first_state, NodeProcess, Peer,
+    assert_refused, assert_replays_bit_for_bit, drain, fresh_scratch, in_private_netns,
+    recorded_states, set_args, stamp_s, wait_for, wait_for_first_state, wait_for_last_state,
+    NodeProcess, Peer,
 };
 use ros2_client::action_msgs::GoalStatusEnum;
-use ros2_client::Subscription;
 
 /// The spatial STEM boom's configuration file.
 fn spatial_config() -> String {
@@ -62,11 +61,10 @@ fn start_spatial_node(
     record_name: &str,
     stop_time: f64,
 ) -> (NodeProcess, PathBuf) {
-    let (config, set_args) = (spatial_config(), set_args(sets));
-    let record = scratch(record_name);
-    let _ = std::fs::remove_file(&record);
+    let config = spatial_config();
+    let record = fresh_scratch(record_name);
     let (record_arg, stop) = (record.display().to_string(), stop_time.to_string());
-    let mut args = vec![
+    let args = [
         "--config",
         &config,
         "--record",
@@ -80,8 +78,7 @@ fn start_spatial_node(
         "--stop-time",
         &stop,
     ];
-    args.extend(set_args.iter().map(String::as_str));
-    (NodeProcess::start(&args), record)
+    (NodeProcess::start_with_sets(&args, sets), record)
 }
 
 #[test]
@@ -103,28 +100,19 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
     assert_refused("node", &refused, "solver.transport");
 
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
-    let poses: Subscription<wire::PoseStamped> =
-        peer.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped");
+    let states = peer.states();
+    let poses = peer.tip_poses();
     let stop_time = 2.0;
-    let (mut node, record) = start_spatial_node(&sets, "spatial-node.mcap", stop_time);
+    let (node, record) = start_spatial_node(&sets, "spatial-node.mcap", stop_time);
     let (mut got, mut pose_msgs) = (Vec::new(), Vec::new());
     wait_for_first_state(&states, &mut got);
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(60) {
+    let mut poll = || {
         drain(&states, &mut got);
         drain(&poses, &mut pose_msgs);
-        let last = got.last().map_or(-1.0, |s| stamp_s(&s.header.stamp));
-        if last >= stop_time - 0.001 || node.has_exited() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let status = node.wait(Duration::from_secs(30));
-    assert!(status.success(), "node exited with {status}");
-    drain(&states, &mut got);
-    drain(&poses, &mut pose_msgs);
+        got.last().map_or(-1.0, |s| stamp_s(&s.header.stamp))
+    };
+    node.run_to_its_stop_time(|| poll() >= stop_time - 0.001);
+    poll();
 
     let last = got.last().unwrap();
     let n = last.x.len() - 1;
@@ -190,8 +178,7 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
         "environment.gravity=[0.0, -6.0, -7.0]",
     ]);
     let mut peer = Peer::new();
-    let states: Subscription<wire::BoomState> =
-        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let states = peer.states();
     let goals = peer.goal_client("/boom/deploy_to");
     let stop_time = 3.0;
     let (node, record) = start_spatial_node(&sets, "spatial-node-goal.mcap", stop_time);
@@ -223,14 +210,12 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
         feedback.push(f);
     }
     // The boom stays on the target to the stop time.
-    wait_for(
+    wait_for_last_state(
+        &states,
+        &mut got,
         Duration::from_secs(30),
         "the state at the stop time",
-        || {
-            drain(&states, &mut got);
-            let last = got.last()?;
-            (stamp_s(&last.header.stamp) >= stop_time - 0.001).then_some(())
-        },
+        |last| stamp_s(&last.header.stamp) >= stop_time - 0.001,
     );
     let exit = node.wait(Duration::from_secs(60));
     assert!(exit.success(), "node exited with {exit}");
@@ -263,15 +248,5 @@ fn a_length_goal_sent_to_a_spatial_node_is_reached_exactly_with_feedback_and_rep
     assert_eq!(last.deployed_length, target);
     assert_eq!(last.applied_speed, 0.0);
     // Re-simulated offline from the recording, bit for bit.
-    let check = std::process::Command::new(env!("CARGO_BIN_EXE_boomsim"))
-        .args(["replay", "--check"])
-        .arg(&record)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&check.stdout);
-    assert!(
-        check.status.success() && stdout.contains("bit-identical"),
-        "{stdout}{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
+    assert_replays_bit_for_bit(&record, &[]);
 }

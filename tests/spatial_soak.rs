@@ -33,6 +33,8 @@
 
 #[path = "common/spatial_rod.rs"]
 mod spatial_rod;
+#[path = "common/xorshift.rs"]
+mod xorshift;
 
 use boomsim::core::spatial::{
     SpatialDeployment, SpatialDynamicsProblem, SpatialNodeState, SpatialRod, SpatialRoot,
@@ -41,20 +43,9 @@ use boomsim::core::spatial::{
 use boomsim::core::{AtFullLength, Params, TipParams};
 use nalgebra::{UnitQuaternion, Vector3};
 use spatial_rod::{spatial, Rod};
+use xorshift::Xorshift64;
 
 const EPS: f64 = f64::EPSILON;
-
-/// xorshift64: a fixed, reproducible sequence in [0, 1).
-struct Uniform(u64);
-
-impl Uniform {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// The shared compared rod (`tests/common/spatial_rod.rs`: EA = GA = 1e4,
 /// EI_z = 1, EI_y = 0.5, GJ = 0.3, rhoA = 1, travel 0.2-1.0 m at up to
@@ -120,7 +111,7 @@ fn jog(h: f64, seconds: f64, seed: u64) -> Jog {
     p.environment.gravity = [gravity[0], gravity[1]];
     let max_speed = p.deployment.max_speed;
     let mut rod = SpatialDeployment::new(spatial(&p, gravity[2])).unwrap();
-    let mut random = Uniform(seed);
+    let mut random = Xorshift64::new(seed);
     let steps = (seconds / h).round() as usize;
     let mut next_command = 0.0;
     let mut jog = Jog {
@@ -143,13 +134,13 @@ fn jog(h: f64, seconds: f64, seed: u64) -> Jog {
         } else if t >= seconds - 2.0 {
             rod.set_commanded_speed(-max_speed).unwrap();
         } else if t >= next_command {
-            let v = if random.next() < 0.2 {
+            let v = if random.uniform() < 0.2 {
                 0.0
             } else {
-                max_speed * (2.0 * random.next() - 1.0)
+                max_speed * (2.0 * random.uniform() - 1.0)
             };
             rod.set_commanded_speed(v).unwrap();
-            next_command = t + 0.05 + 0.45 * random.next();
+            next_command = t + 0.05 + 0.45 * random.uniform();
         }
         let before = rod.energies();
         let (l1, v1) = (rod.deployed_length(), rod.applied_speed());

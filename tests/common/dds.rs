@@ -1,6 +1,15 @@
-//! The DDS harness of `tests/node_dds.rs`: the private network namespace
-//! every DDS test re-runs itself in, the peer participant, the node
-//! process, and the wait and recording helpers. No oracle lives here.
+//! The DDS harness of `tests/node_dds.rs`, `tests/node_waits.rs`,
+//! `tests/spatial_runs_node.rs` and `tests/publish_dds.rs`: the private
+//! network namespace every DDS test re-runs itself in, the peer
+//! participant with the node's topics and service clients
+//! ([`Peer::states`], [`Peer::command_publisher`], [`Peer::service_client`]
+//! ...), the node process started with the test's settings
+//! ([`NodeProcess::start_with_sets`], [`recording_node_args`]) and run to
+//! its stop time or terminated cleanly, the waits on what the node
+//! publishes ([`wait_for_states`], [`wait_for_last_state`]), `/rosout`
+//! ([`rosout_lines`], [`assert_said_once`]) and the recording helpers
+//! ([`assert_replays_bit_for_bit`], [`recorded_states`]). No oracle lives
+//! here: each test file states its own.
 //!
 //! # Nothing leaves loopback
 //! DDS discovers peers by UDP multicast. Every test that opens a DDS
@@ -259,21 +268,80 @@ impl Peer {
         }
     }
 
+    /// The node's `BoomState` on `topic` (`/boom/state`, or the name under
+    /// a remapped namespace).
+    pub fn states_on(&mut self, topic: &str) -> Subscription<wire::BoomState> {
+        self.subscribe(topic, "boomsim_msgs", "BoomState")
+    }
+
+    /// The node's `/boom/state`.
+    pub fn states(&mut self) -> Subscription<wire::BoomState> {
+        self.states_on("/boom/state")
+    }
+
+    /// The node's `/clock`.
+    pub fn clocks(&mut self) -> Subscription<wire::Clock> {
+        self.subscribe("/clock", "rosgraph_msgs", "Clock")
+    }
+
+    /// `/rosout`, where the node says what it refused, clamped or did.
+    pub fn rosout(&mut self) -> Subscription<ros2_client::Log> {
+        self.subscribe("/rosout", "rcl_interfaces", "Log")
+    }
+
+    /// The node's `/boom/tip_pose`.
+    pub fn tip_poses(&mut self) -> Subscription<wire::PoseStamped> {
+        self.subscribe("/boom/tip_pose", "geometry_msgs", "PoseStamped")
+    }
+
+    /// A `std_msgs/Float64` command writer on `topic` (`/boom/deploy_speed`,
+    /// `/boom/base_rate`).
+    pub fn command_publisher(&mut self, topic: &str) -> Publisher<wire::Float64> {
+        self.publisher(topic, "std_msgs", "Float64")
+    }
+
+    /// A client of the service `service` (e.g. `/boom/set_paused`) of type
+    /// `pkg/ty` in the enhanced (rmw_fastrtps) request layout, the node's
+    /// QoS both ways.
+    pub fn service_client<
+        Req: ros2_client::Message + Clone + 'static,
+        Resp: ros2_client::Message + 'static,
+    >(
+        &mut self,
+        service: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> ros2_client::Client<Req, Resp> {
+        self.node
+            .create_client(
+                ros2_client::ServiceMapping::Enhanced,
+                &Name::parse(service).unwrap(),
+                &ros2_client::ServiceTypeName::new(pkg, ty),
+                boomsim::node::TOPIC_QOS,
+                boomsim::node::TOPIC_QOS,
+            )
+            .unwrap()
+    }
+
     pub fn subscribe<M: serde::de::DeserializeOwned + 'static>(
         &mut self,
         topic: &str,
         pkg: &str,
         ty: &str,
     ) -> Subscription<M> {
-        let t = self
-            .node
+        let t = self.topic(topic, pkg, ty);
+        self.node.create_subscription(&t, Some(qos())).unwrap()
+    }
+
+    /// The DDS topic of the ROS topic `topic`, of type `pkg/ty`.
+    fn topic(&mut self, topic: &str, pkg: &str, ty: &str) -> ros2_client::dds::rustdds::Topic {
+        self.node
             .create_topic(
                 &Name::parse(topic).unwrap(),
                 MessageTypeName::new(pkg, ty),
                 &qos(),
             )
-            .unwrap();
-        self.node.create_subscription(&t, Some(qos())).unwrap()
+            .unwrap()
     }
 
     pub fn publisher<M: serde::Serialize>(
@@ -282,14 +350,7 @@ impl Peer {
         pkg: &str,
         ty: &str,
     ) -> Publisher<M> {
-        let t = self
-            .node
-            .create_topic(
-                &Name::parse(topic).unwrap(),
-                MessageTypeName::new(pkg, ty),
-                &qos(),
-            )
-            .unwrap();
+        let t = self.topic(topic, pkg, ty);
         let publisher: Publisher<M> = self
             .node
             .create_publisher(&t, Some(boomsim::node::TOPIC_QOS))
@@ -416,13 +477,20 @@ pub struct NodeProcess {
 }
 
 impl NodeProcess {
-    pub fn start(args: &[&str]) -> NodeProcess {
+    /// `boomsim node ARGS` on the test's domain.
+    pub fn start<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> NodeProcess {
         Self::start_with_stderr(args, Stdio::inherit())
+    }
+
+    /// `boomsim node FLAGS --set S ..` for the settings `sets` (e.g.
+    /// [`sets`]`(&[])`).
+    pub fn start_with_sets(flags: &[&str], sets: &[String]) -> NodeProcess {
+        Self::start(&node_args(flags, sets))
     }
 
     /// As [`NodeProcess::start`], with stderr going to `stderr` (e.g.
     /// `Stdio::piped()`, taken with [`NodeProcess::take_stderr`]).
-    pub fn start_with_stderr(args: &[&str], stderr: Stdio) -> NodeProcess {
+    pub fn start_with_stderr<S: AsRef<std::ffi::OsStr>>(args: &[S], stderr: Stdio) -> NodeProcess {
         let child = Command::new(env!("CARGO_BIN_EXE_boomsim"))
             .arg("node")
             .args(args)
@@ -475,6 +543,27 @@ impl NodeProcess {
         self.signal("-TERM")
     }
 
+    /// SIGTERM, and the node exits with status 0.
+    pub fn terminate_cleanly(self) {
+        let status = self.terminate();
+        assert!(status.success(), "node exited with {status} after SIGTERM");
+    }
+
+    /// Calls `poll` every 5 ms until it says the node's stop time was
+    /// reached or the node exits (60 s of wall time at most), then waits
+    /// for the node to exit by itself (30 s) with status 0.
+    pub fn run_to_its_stop_time(mut self, mut poll: impl FnMut() -> bool) {
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(60) {
+            if poll() || self.has_exited() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let status = self.wait(Duration::from_secs(30));
+        assert!(status.success(), "node exited with {status}");
+    }
+
     /// Sends `signal` (e.g. `-HUP`) and waits for the exit.
     pub fn signal(self, signal: &str) -> std::process::ExitStatus {
         let pid = self.child.as_ref().unwrap().id();
@@ -520,17 +609,50 @@ pub type SetParametersClient = ros2_client::Client<
 impl Peer {
     /// A client of `NODE/set_parameters` (enhanced layout).
     pub fn set_parameters_client(&mut self, node: &str) -> SetParametersClient {
-        self.node
-            .create_client(
-                ros2_client::ServiceMapping::Enhanced,
-                &Name::parse(&format!("{node}/set_parameters")).unwrap(),
-                &ros2_client::ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-                boomsim::node::TOPIC_QOS,
-                boomsim::node::TOPIC_QOS,
-            )
-            .unwrap()
+        self.service_client(
+            &format!("{node}/set_parameters"),
+            "rcl_interfaces",
+            "SetParameters",
+        )
+    }
+
+    /// A client of `NODE/get_parameters` (enhanced layout).
+    pub fn get_parameters_client(&mut self, node: &str) -> GetParametersClient {
+        self.service_client(
+            &format!("{node}/get_parameters"),
+            "rcl_interfaces",
+            "GetParameters",
+        )
+    }
+
+    /// A client of `NODE/set_paused` (`std_srvs/SetBool`, enhanced layout).
+    pub fn set_paused_client(&mut self, node: &str) -> SetPausedClient {
+        self.service_client(&format!("{node}/set_paused"), "std_srvs", "SetBool")
+    }
+
+    /// A client of `NODE/reset` (`std_srvs/Trigger`, enhanced layout).
+    pub fn reset_client(&mut self, node: &str) -> ResetClient {
+        self.service_client(&format!("{node}/reset"), "std_srvs", "Trigger")
     }
 }
+
+/// The rcl_interfaces parameter-get service of a node (enhanced layout).
+pub type GetParametersClient = ros2_client::Client<
+    ros2_client::rcl_interfaces::GetParametersRequest,
+    ros2_client::rcl_interfaces::GetParametersResponse,
+>;
+
+/// The node's `~/set_paused` service.
+pub type SetPausedClient = ros2_client::Client<
+    boomsim::node::services::SetBoolRequest,
+    boomsim::node::services::SetBoolResponse,
+>;
+
+/// The node's `~/reset` service.
+pub type ResetClient = ros2_client::Client<
+    boomsim::node::services::TriggerRequest,
+    boomsim::node::services::TriggerResponse,
+>;
 
 /// One double-valued parameter of a set request.
 pub fn double_parameter(name: &str, value: f64) -> ros2_client::parameters::raw::Parameter {
@@ -574,15 +696,63 @@ pub fn call<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 's
     })
 }
 
+/// Drains `states` into `got` until `done` finds what it waits for in all
+/// received so far (`timeout` at most; `what` names it when it does not
+/// come); returns what `done` found.
+pub fn wait_for_states<T>(
+    states: &Subscription<wire::BoomState>,
+    got: &mut Vec<wire::BoomState>,
+    timeout: Duration,
+    what: &str,
+    mut done: impl FnMut(&[wire::BoomState]) -> Option<T>,
+) -> T {
+    wait_for(timeout, what, || {
+        drain(states, got);
+        done(got)
+    })
+}
+
 /// Waits (30 s at most) for the node's first `/boom/state` into `got`.
 pub fn wait_for_first_state(
     states: &Subscription<wire::BoomState>,
     got: &mut Vec<wire::BoomState>,
 ) {
-    wait_for(Duration::from_secs(30), "the first /boom/state", || {
-        drain(states, got);
-        (!got.is_empty()).then_some(())
-    });
+    wait_for_states(
+        states,
+        got,
+        Duration::from_secs(30),
+        "the first /boom/state",
+        |got| (!got.is_empty()).then_some(()),
+    );
+}
+
+/// Waits (`timeout` at most) until the last state received has
+/// `done(last)`; returns it.
+pub fn wait_for_last_state(
+    states: &Subscription<wire::BoomState>,
+    got: &mut Vec<wire::BoomState>,
+    timeout: Duration,
+    what: &str,
+    mut done: impl FnMut(&wire::BoomState) -> bool,
+) -> wire::BoomState {
+    wait_for_states(states, got, timeout, what, |got| {
+        got.last().filter(|s| done(s)).cloned()
+    })
+}
+
+/// The texts of the `/rosout` lines received since the last call.
+pub fn rosout_lines(rosout: &Subscription<ros2_client::Log>) -> Vec<String> {
+    let mut logs = Vec::new();
+    drain(rosout, &mut logs);
+    logs.into_iter().map(|l| l.msg).collect()
+}
+
+/// Exactly one of the `/rosout` lines received since the last call starts
+/// with `start`.
+pub fn assert_said_once(rosout: &Subscription<ros2_client::Log>, start: &str) {
+    let lines = rosout_lines(rosout);
+    let said = lines.iter().filter(|l| l.starts_with(start)).count();
+    assert_eq!(said, 1, "rosout: {lines:?}");
 }
 
 /// Waits (10 s at most) until the peer's `/boom/deploy_speed` writers have
@@ -596,6 +766,13 @@ pub fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("node_dds");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
+}
+
+/// [`scratch`]`(name)`, the file of an earlier run removed.
+pub fn fresh_scratch(name: &str) -> PathBuf {
+    let path = scratch(name);
+    let _ = std::fs::remove_file(&path);
+    path
 }
 
 pub fn sets(extra: &[&str]) -> Vec<String> {
@@ -615,6 +792,44 @@ pub fn set_args(sets: &[String]) -> Vec<String> {
     sets.iter()
         .flat_map(|s| ["--set".to_owned(), s.clone()])
         .collect()
+}
+
+/// `flags`, then `--set S` for each of `sets`.
+pub fn node_args(flags: &[&str], sets: &[String]) -> Vec<String> {
+    flags
+        .iter()
+        .map(|f| f.to_string())
+        .chain(set_args(sets))
+        .collect()
+}
+
+/// The arguments of a node that records to `record`, publishes every step
+/// (of the time step `sets` give), has no watchdog and stops at
+/// `stop_time` [s], with `sets`.
+pub fn recording_node_args(record: &Path, sets: &[String], stop_time: f64) -> Vec<String> {
+    let h = boomsim::config::load(None, sets)
+        .unwrap()
+        .params
+        .solver
+        .time_step;
+    let (record, rate, stop) = (
+        record.display().to_string(),
+        (1.0 / h).to_string(),
+        stop_time.to_string(),
+    );
+    node_args(
+        &[
+            "--record",
+            &record,
+            "--publish-rate",
+            &rate,
+            "--watchdog-timeout",
+            "0",
+            "--stop-time",
+            &stop,
+        ],
+        sets,
+    )
 }
 
 pub fn stamp_s(t: &wire::Time) -> f64 {
@@ -668,6 +883,24 @@ pub fn assert_refused<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
     assert!(!err.contains("panicked"), "{subcommand} {args:?}: {err}");
 }
 
+/// `boomsim simulate ARGS --out OUT` succeeds (its stderr said if not):
+/// the offline recording a test plays into a node.
+pub fn simulate_to<S: AsRef<std::ffi::OsStr>>(out: &Path, args: &[S]) {
+    let run = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .arg("simulate")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "simulate {}: {}",
+        out.display(),
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 /// Commands of `topic` in a recording: (log time [s], speed), file order.
 pub fn recorded_commands(path: &Path, topic: &str) -> Vec<(f64, f64)> {
     let rec = boomsim::record::Recording::open(path).unwrap();
@@ -676,6 +909,26 @@ pub fn recorded_commands(path: &Path, topic: &str) -> Vec<(f64, f64)> {
         .into_iter()
         .map(|(t, m)| (t as f64 * 1e-9, m.data))
         .collect()
+}
+
+/// `boomsim replay --check ARGS RECORDING` re-simulates the recording
+/// `path` bit for bit (exit 0 and the check's own words for every state
+/// bit-identical, not the tolerance's pass); returns its stdout.
+pub fn assert_replays_bit_for_bit(path: &Path, args: &[&str]) -> String {
+    let check = Command::new(env!("CARGO_BIN_EXE_boomsim"))
+        .args(["replay", "--check"])
+        .args(args)
+        .arg(path)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&check.stdout).into_owned();
+    assert!(
+        check.status.success() && stdout.contains("are bit-identical to the re-simulation"),
+        "replay --check {}: {stdout}{}",
+        path.display(),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    stdout
 }
 
 pub fn recorded_states(path: &Path) -> Vec<wire::BoomState> {

@@ -8,6 +8,9 @@ use boomsim::core::Params;
 #[cfg(feature = "ros2")]
 pub mod dds;
 
+/// The tests' one pseudo-random generator (xorshift64, seeded).
+pub mod xorshift;
+
 /// A shipped configuration file with `--set`-style overrides.
 pub fn config(name: &str, sets: &[&str]) -> Params {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
