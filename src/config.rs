@@ -21,7 +21,7 @@ pub use crate::core::spatial::Model;
 /// The embedded default configuration (`config/default.toml`).
 pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
 
-/// The largest configuration file read [bytes]: a configuration is a few
+/// The largest configuration file read \[bytes\]: a configuration is a few
 /// kilobytes; anything beyond this (`--config /dev/zero`, a log file given
 /// by mistake) is refused before it is read into memory.
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;

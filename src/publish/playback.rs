@@ -57,7 +57,7 @@ const MIN_RATE_WINDOW: Duration = Duration::from_millis(20);
 /// The node's simulated time as seen through its `/clock` samples.
 #[derive(Debug, Clone, Default)]
 pub struct NodeClock {
-    /// Latest sample: simulated time [s] and when it was received.
+    /// Latest sample: simulated time \[s\] and when it was received.
     last: Option<(f64, Instant)>,
     /// First sample of the current advancing stretch (the rate's base).
     advancing_since: Option<(f64, Instant)>,
@@ -118,14 +118,14 @@ impl NodeClock {
         Some(sim + self.rate.unwrap_or(0.0) * ahead.as_secs_f64())
     }
 
-    /// The latest sample [s], as received (not extrapolated).
+    /// The latest sample \[s\], as received (not extrapolated).
     pub fn last_sample(&self) -> Option<f64> {
         self.last.map(|(sim, _)| sim)
     }
 
     /// Whether the item due at node time `target` may go out now, at
     /// extrapolated node time `now`. When the samples come every step of
-    /// `step` [s] (or more often), it waits for the sample that reaches
+    /// `step` \[s\] (or more often), it waits for the sample that reaches
     /// `target`: the node publishes it after it has taken the commands of
     /// the boundary before, so the item cannot land a step early, as an
     /// extrapolation past a node that fell behind its pace would make it
@@ -179,7 +179,7 @@ pub struct Pacing {
     pub wait: Duration,
     /// Where DDS looks, e.g. `ROS domain 17, loopback only` (for messages).
     pub domain: String,
-    /// The recorded run's time step [s], if known ([`NodeClock::is_due`]).
+    /// The recorded run's time step \[s\], if known ([`NodeClock::is_due`]).
     pub step: Option<f64>,
 }
 
@@ -251,9 +251,9 @@ pub struct PlaybackReport {
     pub published: StreamCounts,
     /// The node's time at the first item (paced by its clock).
     pub anchor: Option<f64>,
-    /// Recorded time of the last item [s].
+    /// Recorded time of the last item \[s\].
     pub span: f64,
-    /// Largest lateness of an item [s] (simulated time by the node's
+    /// Largest lateness of an item \[s\] (simulated time by the node's
     /// clock, or wall time).
     pub max_late: f64,
     /// The node's speed subscriber was gone at the end.

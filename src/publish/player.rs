@@ -205,7 +205,7 @@ impl NodePlayer {
         frame
     }
 
-    /// Simulated times [s] of the `/clock` samples received since the last
+    /// Simulated times \[s\] of the `/clock` samples received since the last
     /// call, oldest first.
     pub fn drain_clock(&self, out: &mut Vec<f64>) {
         while let Ok(Some((c, _))) = self.clock.take() {
@@ -213,13 +213,13 @@ impl NodePlayer {
         }
     }
 
-    /// Publishes a speed command [m/s].
+    /// Publishes a speed command \[m/s\].
     pub fn speed(&self, speed: f64) -> Result<(), DdsError> {
         let publish = self.speeds.publish(wire::float64_command(speed));
         publish.map_err(|e| failed(&self.names.speed, e))
     }
 
-    /// Publishes a hub rate command [rad/s].
+    /// Publishes a hub rate command \[rad/s\].
     pub fn hub_rate(&self, rate: f64) -> Result<(), DdsError> {
         let topic = &self.names.hub_rate;
         let p = self

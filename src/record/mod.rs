@@ -53,9 +53,9 @@ pub mod topic_names {
     pub const TF: &str = Topic::Tf.default_name();
     /// `rosgraph_msgs/msg/Clock`
     pub const CLOCK: &str = Topic::Clock.default_name();
-    /// `std_msgs/msg/Float64`: deployment speed commands actually applied [m/s].
+    /// `std_msgs/msg/Float64`: deployment speed commands actually applied \[m/s\].
     pub const DEPLOY_SPEED: &str = Topic::DeploySpeed.default_name();
-    /// `std_msgs/msg/Float64`: hub rate commands actually applied [rad/s].
+    /// `std_msgs/msg/Float64`: hub rate commands actually applied \[rad/s\].
     pub const BASE_RATE: &str = Topic::BaseRate.default_name();
     /// `tf2_msgs/msg/TFMessage`, once at the start (transient local).
     pub const TF_STATIC: &str = Topic::TfStatic.default_name();
@@ -98,7 +98,7 @@ pub fn solver_version() -> String {
 pub enum RecordEvery {
     /// Every k-th step (k >= 1), counting from step 0.
     Steps(u64),
-    /// At most once per this much simulated time [s] (> 0): the first
+    /// At most once per this much simulated time \[s\] (> 0): the first
     /// snapshot at or after each multiple of it.
     SimSeconds(f64),
 }
@@ -202,7 +202,7 @@ impl StateSampler {
 pub struct RecordOptions {
     /// Default: every step.
     pub every: RecordEvery,
-    /// Target uncompressed chunk size [bytes]; a chunk is closed when it
+    /// Target uncompressed chunk size \[bytes\]; a chunk is closed when it
     /// grows past it. Default: 1 MiB (the mcap crate's default).
     pub chunk_size: u64,
 }
@@ -605,7 +605,7 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Writes the encoded message `data` (encapsulation header + CDR body,
     /// see [`crate::wire::encode`]) on the table topic `topic` at
-    /// `log_time` [ns].
+    /// `log_time` \[ns\].
     pub fn write_encoded(
         &mut self,
         topic: Topic,
@@ -619,7 +619,7 @@ impl<W: Write + Seek> Recorder<W> {
         self.write_on(channel, log_time, data)
     }
 
-    /// Writes one message on the table topic `topic` at `log_time` [ns]
+    /// Writes one message on the table topic `topic` at `log_time` \[ns\]
     /// (also its publish time).
     pub fn write_topic<T: RosMessage>(
         &mut self,
@@ -640,7 +640,7 @@ impl<W: Write + Seek> Recorder<W> {
         result
     }
 
-    /// Writes one message on `topic` at `log_time` [ns] (also its publish
+    /// Writes one message on `topic` at `log_time` \[ns\] (also its publish
     /// time): a table topic by its name here, or any other topic.
     pub fn write<T: RosMessage>(
         &mut self,
@@ -681,7 +681,7 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Writes one step's encoded messages ([`StepEncoding`]) on their
-    /// topics, in the table's order, at `log_time` [ns]: the node's
+    /// topics, in the table's order, at `log_time` \[ns\]: the node's
     /// recording of what it published, the bytes it published.
     pub fn write_step_encoding(
         &mut self,
@@ -695,27 +695,27 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Records the static transform of the run (`/tf_static`, see
-    /// [`crate::wire::frames`]) at simulated time `time` [s]: once, before
+    /// [`crate::wire::frames`]) at simulated time `time` \[s\]: once, before
     /// the first state.
     pub fn write_tf_static(&mut self, time: f64, msg: &TFMessage) -> Result<(), RecordError> {
         self.write_topic(Topic::TfStatic, sim_time_nanos(time), msg)
     }
 
-    /// Records a deployment speed command [m/s] handed to the core at
-    /// simulated time `time` [s] (before the step that starts then) on
+    /// Records a deployment speed command \[m/s\] handed to the core at
+    /// simulated time `time` \[s\] (before the step that starts then) on
     /// `/boom/deploy_speed`; see [`crate::run`] for the contract.
     pub fn write_command(&mut self, time: f64, speed: f64) -> Result<(), RecordError> {
         self.write_command_on(Topic::DeploySpeed, time, speed)
     }
 
-    /// Records a hub rate command [rad/s] handed to the core at simulated
-    /// time `time` [s] on `/boom/base_rate`, by the same contract.
+    /// Records a hub rate command \[rad/s\] handed to the core at simulated
+    /// time `time` \[s\] on `/boom/base_rate`, by the same contract.
     pub fn write_hub_rate_command(&mut self, time: f64, rate: f64) -> Result<(), RecordError> {
         self.write_command_on(Topic::BaseRate, time, rate)
     }
 
     /// Records a `~/deploy_to` goal handed to the core at simulated time
-    /// `time` [s] (before the commands of that boundary) on
+    /// `time` \[s\] (before the commands of that boundary) on
     /// [`Topic::LengthGoal`] (beside the speed command topic), registered
     /// with the first goal.
     pub fn write_length_goal(
@@ -727,7 +727,7 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Records a `~/deploy_to` cancel that braked the running goal, at
-    /// the simulated time `time` [s] of the boundary where its brake (a 0
+    /// the simulated time `time` \[s\] of the boundary where its brake (a 0
     /// m/s command, recorded with [`Recorder::write_command`]) was handed
     /// over, on [`Topic::GoalCancel`] (beside the goals), registered with
     /// the first cancel; the core is handed nothing more than that command.

@@ -52,7 +52,7 @@ use crate::wire::{self, RosMessage, WireError};
 
 use super::{run_keys, RUN_METADATA};
 
-/// Largest record or chunk accepted, compressed or decompressed [bytes]:
+/// Largest record or chunk accepted, compressed or decompressed \[bytes\]:
 /// the most memory the reader itself holds at once. boomsim closes a chunk
 /// once it passes 1 MiB, so a chunk is at most 1 MiB plus one message; the
 /// largest message is the `/boom/shape` path of a step, about 80 MB at the
@@ -77,7 +77,7 @@ pub const MAX_RECORD_BYTES: usize = 256 << 20;
 pub const MAX_EXPANSION_RATIO: u64 = 2000;
 
 /// Decompressed bytes a file may have beyond `MAX_EXPANSION_RATIO` times
-/// its size [bytes], so that a small file is not judged by its first
+/// its size \[bytes\], so that a small file is not judged by its first
 /// chunk's ratio alone: 64 MiB (a quarter of [`MAX_RECORD_BYTES`]).
 pub const DECOMPRESSED_BYTES_SLACK: u64 = 64 << 20;
 
@@ -176,9 +176,9 @@ pub struct ChannelInfo {
 pub struct StoredMessage {
     pub channel_id: u16,
     pub sequence: u32,
-    /// [ns]
+    /// \[ns\]
     pub log_time: u64,
-    /// [ns]
+    /// \[ns\]
     pub publish_time: u64,
     pub data: Vec<u8>,
 }
@@ -189,13 +189,13 @@ pub struct TopicStats {
     pub topic: String,
     pub type_name: String,
     pub count: u64,
-    /// [ns]
+    /// \[ns\]
     pub first_log_time: Option<u64>,
-    /// [ns]
+    /// \[ns\]
     pub last_log_time: Option<u64>,
 }
 
-/// Message count and log-time span [ns] of one channel.
+/// Message count and log-time span \[ns\] of one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ChannelCount {
     pub count: u64,
@@ -654,7 +654,7 @@ impl<R: Read> RecordingStream<R> {
 }
 
 /// The messages of one topic of a [`RecordingStream`], decoded as `T`
-/// with their log time [ns], in file order. The topic's channel is checked
+/// with their log time \[ns\], in file order. The topic's channel is checked
 /// to carry `T` (type name, encoding, field layout) when its first message
 /// arrives; at the end, a topic that never appeared is
 /// [`ReadError::MissingTopic`] (and, with [`TopicStream::nonempty`], one
@@ -847,7 +847,7 @@ impl Recording {
         self.counts.values().map(|c| c.count).sum()
     }
 
-    /// Log-time span of all messages [ns].
+    /// Log-time span of all messages \[ns\].
     pub fn time_span(&self) -> Option<(u64, u64)> {
         let first = self.counts.values().map(|c| c.first_log_time).min()?;
         let last = self.counts.values().map(|c| c.last_log_time).max()?;
@@ -897,7 +897,7 @@ impl Recording {
         Ok(ch)
     }
 
-    /// Decodes every message on `topic` as `T`, with its log time [ns], in
+    /// Decodes every message on `topic` as `T`, with its log time \[ns\], in
     /// file order.
     pub fn decode<T: RosMessage>(&self, topic: &str) -> Result<Vec<(u64, T)>, ReadError> {
         let id = self.typed_channel::<T>(topic)?.id;

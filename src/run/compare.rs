@@ -184,7 +184,7 @@ impl FieldDeviation {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Divergence {
     pub step: u64,
-    /// [s]
+    /// \[s\]
     pub time: f64,
     pub field: &'static str,
     /// Array index (node or element), if the field is an array.

@@ -7,9 +7,9 @@
 //! (the contract of [`crate::run`]; in a node, what its
 //! [`crate::run::recording::TolerantRecording`] writes):
 //!
-//! * speed commands (`std_msgs/msg/Float64` [m/s] on the speed topic,
+//! * speed commands (`std_msgs/msg/Float64` \[m/s\] on the speed topic,
 //!   `/boom/deploy_speed`);
-//! * hub rate commands of a turning base (`std_msgs/msg/Float64` [rad/s] on
+//! * hub rate commands of a turning base (`std_msgs/msg/Float64` \[rad/s\] on
 //!   `base_rate` beside it);
 //! * accepted `~/deploy_to` goals (`boomsim_msgs/msg/LengthGoal` on
 //!   `length_goal` beside it).
@@ -45,9 +45,9 @@ use super::schedule::{CommandSchedule, Offset, ScheduleError, ScheduledCommand};
 pub enum PlayAction {
     /// A `~/deploy_to` goal.
     Goal(LengthGoal),
-    /// A hub rate command [rad/s].
+    /// A hub rate command \[rad/s\].
     HubRate(f64),
-    /// A speed command [m/s].
+    /// A speed command \[m/s\].
     Speed(f64),
     /// A `~/deploy_to` cancel of the goal in force (it names that goal as
     /// it was sent), in place of its brake's 0 m/s speed command.
@@ -87,7 +87,7 @@ impl std::fmt::Display for PlayAction {
     }
 }
 
-/// One item: its log time [ns] (simulated time from the run's start, or
+/// One item: its log time \[ns\] (simulated time from the run's start, or
 /// offset, see [`Offset`]) and what it does.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlayItem {

@@ -57,7 +57,7 @@ pub struct NodeSettings {
     pub domain_id: u16,
     pub localhost_only: bool,
     pub topics: TopicNames,
-    /// Publication rate in simulated time [Hz].
+    /// Publication rate in simulated time \[Hz\].
     pub publish_rate: f64,
     /// Simulated seconds per wall second; 0 = as fast as possible.
     pub real_time_factor: f64,
@@ -125,7 +125,7 @@ pub use param_table::{MAX_WATCHDOG_TIMEOUT, PUBLISH_RATE_RANGE};
 pub const DEFAULT_NODE_NAME: &str = "boom";
 
 /// Publish after every this many steps of `time_step` at `publish_rate`
-/// [Hz]: the rate rounded to a whole number of steps (at least one), at
+/// \[Hz\]: the rate rounded to a whole number of steps (at least one), at
 /// start and after a run-time set alike.
 pub fn publish_every(publish_rate: f64, time_step: f64) -> u64 {
     ((1.0 / (publish_rate * time_step)).round() as u64).max(1)

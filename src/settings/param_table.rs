@@ -41,13 +41,13 @@ pub const PUBLISH_RATE_RANGE: (f64, f64) = (0.01, 1.0e4);
 /// no watchdog; 0 says so.
 pub const MAX_WATCHDOG_TIMEOUT: f64 = 86_400.0;
 
-/// The fastest `deployment.max_speed` the node accepts [m/s]: the upper
+/// The fastest `deployment.max_speed` the node accepts \[m/s\]: the upper
 /// end `describe_parameters` has stated since the limit became settable.
 /// Every shipped configuration lies within it (the fastest, the paper's
 /// examples, at 5 m/s).
 pub const MAX_DRIVE_SPEED: f64 = 10.0;
 
-/// The slowest `deployment.max_acceleration` the node accepts [m/s^2]. A
+/// The slowest `deployment.max_acceleration` the node accepts \[m/s^2\]. A
 /// cancelled goal brakes at it: from [`MAX_DRIVE_SPEED`] it stops within
 /// three hours, the bound [`MIN_GOAL_SPEED`] puts on a goal. There is no
 /// upper end but the configuration's (finite): the paper's examples
@@ -200,9 +200,9 @@ pub enum ParameterChange {
     RealTimeFactor(f64),
     /// `watchdog_timeout` [s of wall time] (0: off).
     WatchdogTimeout(f64),
-    /// `deployment.max_speed` [m/s].
+    /// `deployment.max_speed` \[m/s\].
     MaxSpeed(f64),
-    /// `deployment.max_acceleration` [m/s^2].
+    /// `deployment.max_acceleration` \[m/s^2\].
     MaxAcceleration(f64),
 }
 

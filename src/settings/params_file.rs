@@ -225,7 +225,7 @@ fn node_matches(key: &str, namespace: &str, node_name: &str) -> bool {
     }
 }
 
-/// The largest parameter file read [bytes]. A parameter file of the node
+/// The largest parameter file read \[bytes\]. A parameter file of the node
 /// is under a kilobyte (19 parameters); `--params-file /dev/zero` read
 /// until the machine ran out of memory (issue 22). As
 /// [`crate::config::MAX_CONFIG_BYTES`].

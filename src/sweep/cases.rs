@@ -21,20 +21,20 @@ pub struct CaseOutcome {
     /// `ok`, `newton_failure`, `invalid_parameter`, `record_error` or
     /// `interrupted` (never in a summary: an interrupted sweep writes none).
     pub status: &'static str,
-    /// Tip position when the beam first reached full length [m].
+    /// Tip position when the beam first reached full length \[m\].
     pub tip_at_full_length: Option<[f64; 2]>,
     /// Largest |moment of the guide on the beam| (`reaction.moment`) over
-    /// the run [N m].
+    /// the run \[N m\].
     pub peak_root_moment: f64,
-    /// Largest |axial force of the guide on the beam| over the run [N].
+    /// Largest |axial force of the guide on the beam| over the run \[N\].
     pub peak_reaction_axial: f64,
-    /// Largest |transverse force of the guide on the beam| over the run [N].
+    /// Largest |transverse force of the guide on the beam| over the run \[N\].
     pub peak_reaction_transverse: f64,
-    /// Energy dissipated by the damping over the run [J].
+    /// Energy dissipated by the damping over the run \[J\].
     pub dissipated_energy: f64,
-    /// Largest |energy residual| of a step over the run [J].
+    /// Largest |energy residual| of a step over the run \[J\].
     pub max_energy_residual: f64,
-    /// Largest |z of the tip| over the run [m]: how far the tip leaves the
+    /// Largest |z of the tip| over the run \[m\]: how far the tip leaves the
     /// x-y plane (0 in the planar model).
     pub peak_tip_z: f64,
     pub newton_iterations: u64,

@@ -72,7 +72,7 @@ impl From<SectionRotation> for Quaternion {
     }
 }
 
-/// The pose at `position` [m] turned by `rotation`.
+/// The pose at `position` \[m\] turned by `rotation`.
 pub(crate) fn pose(position: [f64; 3], rotation: SectionRotation) -> Pose {
     let [x, y, z] = position;
     Pose {
@@ -258,7 +258,7 @@ pub fn clock(snap: &Snapshot) -> Clock {
 }
 
 /// A command value as its `std_msgs/msg/Float64`: a deployment speed
-/// [m/s] on `/boom/deploy_speed`, a hub rate [rad/s] on `/boom/base_rate`.
+/// \[m/s\] on `/boom/deploy_speed`, a hub rate \[rad/s\] on `/boom/base_rate`.
 pub fn float64_command(value: f64) -> Float64 {
     Float64 { data: value }
 }

@@ -4,10 +4,10 @@
 //! Scripts read the columns by name, so columns are only ever appended:
 //! the first ten are the original ones; the energy balance, the guide's
 //! reaction and a turning hub followed; then the tip's position out of
-//! the plane and its section quaternion (`tip_z` [m], `tip_qw, tip_qx,
+//! the plane and its section quaternion (`tip_z` \[m\], `tip_qw, tip_qx,
 //! tip_qy, tip_qz`: the planar model's z = 0 and rotation about z by
 //! `tip_theta`, through the snapshot's model-neutral accessors as in
-//! `BoomState`) and the scheme's `numerical_dissipation` [J] of the step
+//! `BoomState`) and the scheme's `numerical_dissipation` \[J\] of the step
 //! (a term of the energy balance, subtracted like `dissipation`).
 
 use crate::core::Snapshot;

@@ -38,7 +38,7 @@
 //! * `R_z(yaw)` is the mount's heading about the parent's vertical, and the
 //!   translation is the mount's position: neither changes where gravity
 //!   points (the mount pose, ROS parameters `parent_frame`, `mount_x`,
-//!   `mount_y`, `mount_z` [m] and `mount_yaw` [rad]).
+//!   `mount_y`, `mount_z` \[m\] and `mount_yaw` \[rad\]).
 //!
 //! The child is the frame positions are given in: `boom_base`, or
 //! `boom_hub` on a turning base (whose `/tf` then carries `boom_hub` ->
@@ -56,9 +56,9 @@ pub const DEFAULT_PARENT_FRAME: &str = "world";
 pub struct Mount {
     /// The parent frame of the static transform.
     pub parent_frame: String,
-    /// The guide exit in the parent frame [m].
+    /// The guide exit in the parent frame \[m\].
     pub position: [f64; 3],
-    /// Heading of the deploy direction about the parent's z [rad].
+    /// Heading of the deploy direction about the parent's z \[rad\].
     pub yaw: f64,
 }
 
@@ -84,7 +84,7 @@ fn compose(a: Quaternion, b: Quaternion) -> Quaternion {
 }
 
 /// The orientation of the model plane's frame in the parent frame (see the
-/// module docs), for gravity `(g_x, g_y)` [m/s^2] in the model plane.
+/// module docs), for gravity `(g_x, g_y)` \[m/s^2\] in the model plane.
 pub fn plane_orientation(gravity: [f64; 2], yaw: f64) -> Quaternion {
     let [gx, gy] = gravity;
     let phi = if gx == 0.0 && gy == 0.0 {

@@ -39,9 +39,9 @@
 //! Foxglove plots give the values).
 //!
 //! # Joint state
-//! One prismatic joint `boom_deploy`: position = deployed length [m],
-//! velocity = applied speed [m/s], effort = the axial drive force at the
-//! guide [N] (`GuideReaction::axial_force`, the guide's force on the beam
+//! One prismatic joint `boom_deploy`: position = deployed length \[m\],
+//! velocity = applied speed \[m/s\], effort = the axial drive force at the
+//! guide \[N\] (`GuideReaction::axial_force`, the guide's force on the beam
 //! along the guide averaged over the last step: positive pushes the boom
 //! out; it includes the momentum flux of the material pushed out, zero
 //! after release). Header frame empty, as `joint_state_publisher` leaves it.
@@ -55,13 +55,13 @@ use super::msgs::{ColorRGBA, JointState, Marker, MarkerArray, Point, Time, Vecto
 pub const DEPLOY_JOINT: &str = "boom_deploy";
 /// The marker namespace.
 pub const MARKER_NS: &str = "boom";
-/// The default section width [m]: the 25 mm strip of `config/default.toml`.
+/// The default section width \[m\]: the 25 mm strip of `config/default.toml`.
 pub const DEFAULT_SECTION_WIDTH: f64 = 0.025;
 
 /// How the markers are drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarkerStyle {
-    /// The width of the beam's section [m]: the line width of the beam and
+    /// The width of the beam's section \[m\]: the line width of the beam and
     /// the size unit of the guide and tip markers.
     pub section_width: f64,
 }

@@ -25,9 +25,9 @@ macro_rules! ros_message {
 /// `builtin_interfaces/msg/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Time {
-    /// [s]
+    /// \[s\]
     pub sec: i32,
-    /// [ns], 0 <= nanosec < 10^9.
+    /// \[ns\], 0 <= nanosec < 10^9.
     pub nanosec: u32,
 }
 ros_message!(Time, "builtin_interfaces", "Time");
@@ -43,7 +43,7 @@ impl Time {
         }
     }
 
-    /// Simulated time [s] to a stamp; see [`sim_time_nanos`].
+    /// Simulated time \[s\] to a stamp; see [`sim_time_nanos`].
     pub fn from_seconds(seconds: f64) -> Time {
         Time::from_nanos(sim_time_nanos(seconds))
     }
@@ -62,7 +62,7 @@ impl Time {
     }
 }
 
-/// Simulated time [s] as integer nanoseconds, rounded to nearest; NaN and
+/// Simulated time \[s\] as integer nanoseconds, rounded to nearest; NaN and
 /// negative times give 0. Message stamps and MCAP log times both use this,
 /// so they agree to the nanosecond.
 pub fn sim_time_nanos(seconds: f64) -> u64 {
@@ -93,9 +93,9 @@ ros_message!(Float64, "std_msgs", "Float64");
 /// (`msg/msg/LengthGoal.msg`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LengthGoal {
-    /// [m]
+    /// \[m\]
     pub target_length: f64,
-    /// [m/s], 0: `deployment.max_speed`.
+    /// \[m/s\], 0: `deployment.max_speed`.
     pub max_speed: f64,
 }
 ros_message!(LengthGoal, "boomsim_msgs", "LengthGoal");
@@ -105,14 +105,14 @@ ros_message!(LengthGoal, "boomsim_msgs", "LengthGoal");
 /// (`msg/msg/GoalCancel.msg`); it names the goal cancelled, as sent.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GoalCancel {
-    /// [m]
+    /// \[m\]
     pub target_length: f64,
-    /// [m/s], 0: `deployment.max_speed`.
+    /// \[m/s\], 0: `deployment.max_speed`.
     pub max_speed: f64,
 }
 ros_message!(GoalCancel, "boomsim_msgs", "GoalCancel");
 
-/// `geometry_msgs/msg/Point` [m].
+/// `geometry_msgs/msg/Point` \[m\].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point {
     pub x: f64,
@@ -144,7 +144,7 @@ impl Default for Quaternion {
 }
 
 impl Quaternion {
-    /// Rotation by `angle` [rad] about the z axis (the plane of motion is
+    /// Rotation by `angle` \[rad\] about the z axis (the plane of motion is
     /// x-y, so a cross-section rotation theta is this).
     pub fn from_yaw(angle: f64) -> Quaternion {
         let half = 0.5 * angle;
@@ -190,7 +190,7 @@ ros_message!(Vector3, "geometry_msgs", "Vector3");
 /// `geometry_msgs/msg/Transform`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Transform {
-    /// [m]
+    /// \[m\]
     pub translation: Vector3,
     pub rotation: Quaternion,
 }
@@ -385,9 +385,9 @@ impl BoomState {
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Duration {
-    /// [s]
+    /// \[s\]
     pub sec: i32,
-    /// [ns], 0 <= nanosec < 10^9.
+    /// \[ns\], 0 <= nanosec < 10^9.
     pub nanosec: u32,
 }
 ros_message!(Duration, "builtin_interfaces", "Duration");
@@ -407,11 +407,11 @@ ros_message!(ColorRGBA, "std_msgs", "ColorRGBA");
 pub struct JointState {
     pub header: Header,
     pub name: Vec<String>,
-    /// [m] for a prismatic joint.
+    /// \[m\] for a prismatic joint.
     pub position: Vec<f64>,
-    /// [m/s]
+    /// \[m/s\]
     pub velocity: Vec<f64>,
-    /// [N]
+    /// \[N\]
     pub effort: Vec<f64>,
 }
 ros_message!(JointState, "sensor_msgs", "JointState");
@@ -453,7 +453,7 @@ pub struct Marker {
     pub r#type: i32,
     pub action: i32,
     pub pose: Pose,
-    /// [m]; its meaning depends on the type.
+    /// \[m\]; its meaning depends on the type.
     pub scale: Vector3,
     pub color: ColorRGBA,
     pub lifetime: Duration,

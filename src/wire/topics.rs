@@ -49,9 +49,9 @@ pub enum Topic {
     Tf,
     /// `rosgraph_msgs/msg/Clock`: the simulated time.
     Clock,
-    /// `std_msgs/msg/Float64`: deployment speed commands [m/s].
+    /// `std_msgs/msg/Float64`: deployment speed commands \[m/s\].
     DeploySpeed,
-    /// `std_msgs/msg/Float64`: hub rate commands [rad/s] (a turning base).
+    /// `std_msgs/msg/Float64`: hub rate commands \[rad/s\] (a turning base).
     BaseRate,
     /// `tf2_msgs/msg/TFMessage`: the parent frame -> the position frame,
     /// once at the start (see [`super::frames`]).
