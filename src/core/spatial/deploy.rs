@@ -239,6 +239,21 @@
 //! end chord from the start chord and the increments
 //! (`relative_end_state`); the raised scale above is kept as a guard.
 //!
+//! # The converged check
+//!
+//! Newton's last assembly of a sub-step only finds its residual within
+//! tolerance; its tangent would never be used. So where one of the two
+//! convergence tests can pass (the last increment within tolerance, or
+//! within `1e3` tolerances with the last residual over its round-off
+//! within tolerance; elsewhere neither can), the residual is assembled alone
+//! (`SpatialDeployment::assemble_with` without the tangent, the element's
+//! force by `discrete::discrete_force_residual`: the same operations as
+//! the full evaluation's force, so the same residual bit for bit); should
+//! the test fail after all, the residual is assembled again with its
+//! tangent, the same numbers, before the solve. The iterates and the
+//! Newton counts are those of the full assembly in every iteration
+//! (`deploy/converged_check.rs` steps both side by side).
+//!
 //! # Length goals
 //!
 //! [`SpatialDeployment::set_length_goal`] with the planar semantics: the
@@ -488,7 +503,9 @@ use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
-use super::discrete::{discrete_force_from_strains, end_state, KelvinVoigt, N};
+use super::discrete::{
+    discrete_force_from_strains, discrete_force_residual, end_state, KelvinVoigt, N,
+};
 use super::dynamics::{
     nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
     RESIDUAL_HISTORY,
@@ -506,6 +523,10 @@ mod dissipation;
 
 /// Setting the state of a rod at rest on its grid.
 mod state;
+
+/// The converged check's residual alone against the full assembly (tests).
+#[cfg(test)]
+mod converged_check;
 
 /// A uniform spatial rod deployed from a guide, and the settings of its
 /// time step.
@@ -663,6 +684,10 @@ pub struct SpatialDeployment {
     saved: Saved,
     /// The high-frequency dissipation's workspace (empty at `chi = 0`).
     hfd: dissipation::Workspace,
+    /// Test builds: the converged checks' counts, and the full assembly at
+    /// every check on demand (module docs, "The converged check").
+    #[cfg(test)]
+    check: converged_check::Probe,
 }
 
 impl SpatialDeployment {
@@ -747,6 +772,8 @@ impl SpatialDeployment {
                 hub_state,
             },
             hfd: dissipation::Workspace::new(n, problem.high_frequency_dissipation),
+            #[cfg(test)]
+            check: converged_check::Probe::default(),
             problem,
         };
         rod.move_with_the_phantom(speed);
@@ -1562,7 +1589,15 @@ impl SpatialDeployment {
         let mut residual = f64::INFINITY;
         let mut previous_above_round_off = f64::INFINITY;
         for iteration in 0..=max_iterations {
-            residual = self.assemble(h, mid);
+            // Where one of the two tests below can pass, the residual
+            // alone: the tangent is formed only if it fails (module docs,
+            // "The converged check").
+            let check = iteration > 0
+                && (increment <= tol
+                    || (increment <= 1e3 * tol && previous_above_round_off <= tol));
+            #[cfg(test)]
+            let check = self.check.count(check);
+            residual = self.assemble_with(h, mid, !check);
             if let Some(slot) = history.get_mut(iteration as usize) {
                 *slot = residual;
             }
@@ -1587,6 +1622,14 @@ impl SpatialDeployment {
             previous_above_round_off = above_round_off;
             if iteration == max_iterations {
                 break;
+            }
+            if check {
+                // The same residual again, bit for bit, with its tangent.
+                #[cfg(test)]
+                {
+                    self.check.misses += 1;
+                }
+                self.assemble_with(h, mid, true);
             }
             for x in self.res.iter_mut() {
                 *x = -*x;
@@ -1635,40 +1678,35 @@ impl SpatialDeployment {
     /// its tangent into `jac`, `p2` and `pi2` of the iterate; returns the
     /// largest residual of the free nodes, translations and rotations each
     /// scaled by the largest of their terms.
+    #[cfg(test)]
     fn assemble(&mut self, h: f64, mid: &GridInstant) -> f64 {
+        self.assemble_with(h, mid, true)
+    }
+
+    /// [`Self::assemble`], with the tangent only if `tangent`: without it
+    /// the residual, `p2`, `pi2` and the returned scaled residual are the
+    /// same bit for bit (the element's force by
+    /// [`discrete_force_residual`]), and `jac` (and the high-frequency
+    /// dissipation's rank-3 part) hold nothing usable until the next
+    /// assembly with the tangent.
+    fn assemble_with(&mut self, h: f64, mid: &GridInstant, tangent: bool) -> f64 {
         let n = self.problem.elements;
         let mu = self.density[0];
         let lh = mid.element_length();
         let first = self.first_free();
-        self.jac.clear();
+        if tangent {
+            self.jac.clear();
+        }
         self.res.fill(0.0);
         self.a.fill(0.0);
         self.b.fill(0.0);
         let mut scale = [0.0f64; 2];
-        let zero = Matrix3::zeros();
         let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
         let chi = self.problem.high_frequency_dissipation;
         self.hfd.clear();
         for e in 0..n {
-            let inc = self.element_unknowns(e);
-            let start = Self::element_of(&self.r, &self.q, e);
-            let d = discrete_force_from_strains(
-                &self.problem.section,
-                lh,
-                &start,
-                &self.start_force[e],
-                &self.start_strains[e],
-                self.damping.get(e),
-                &inc,
-            );
+            let force = self.element_force(e, h, lh, tangent);
             let km = self.kinetic[e];
-            let mut k = self.element_tangent(e, &d.jacobian, h);
-            if e + 1 == n && tip_mass > 0.0 {
-                for c in 0..3 {
-                    k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
-                }
-            }
-            self.jac.add_element(e, &k, [&zero, &zero]);
             for c in 0..3 {
                 let q1 = [self.r[3 * e + c], self.r[3 * e + 3 + c]];
                 let dq = [self.z[6 * e + c], self.z[6 * e + 6 + c]];
@@ -1690,11 +1728,11 @@ impl SpatialDeployment {
                             + m2[(1, side)] * qdot[1]
                             + m3[(side, 0)] * qbar[0]
                             + m3[(side, 1)] * qbar[1])
-                        - d.force[6 * side + c];
-                    self.res[6 * node + 3 + c] += d.force[6 * side + 3 + c];
+                        - force[6 * side + c];
+                    self.res[6 * node + 3 + c] += force[6 * side + 3 + c];
                     if node >= first {
-                        scale[0] = scale[0].max(d.force[6 * side + c].abs());
-                        scale[1] = scale[1].max(d.force[6 * side + 3 + c].abs());
+                        scale[0] = scale[0].max(force[6 * side + c].abs());
+                        scale[1] = scale[1].max(force[6 * side + 3 + c].abs());
                     }
                 }
             }
@@ -1723,7 +1761,9 @@ impl SpatialDeployment {
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
             let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h);
-            self.jac.add_rotation_block(i, &jr);
+            if tangent {
+                self.jac.add_rotation_block(i, &jr);
+            }
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.pi[i][c]) / h;
                 scale[1] = scale[1]
@@ -1734,6 +1774,46 @@ impl SpatialDeployment {
         }
         self.row_scale = scale;
         self.scaled_residual(scale, lh, h)
+    }
+
+    /// Element `e`'s discrete force at the iterate on the midpoint grid
+    /// (element length `lh`); with `tangent`, its Jacobian with the
+    /// kinetic part (and a tip body's mass) added into `jac`.
+    fn element_force(&mut self, e: usize, h: f64, lh: f64, tangent: bool) -> SVector<f64, N> {
+        let inc = self.element_unknowns(e);
+        let start = Self::element_of(&self.r, &self.q, e);
+        let (section, damping) = (&self.problem.section, self.damping.get(e));
+        let (start_force, start_strains) = (&self.start_force[e], &self.start_strains[e]);
+        if !tangent {
+            return discrete_force_residual(
+                section,
+                lh,
+                &start,
+                start_force,
+                start_strains,
+                damping,
+                &inc,
+            );
+        }
+        let d = discrete_force_from_strains(
+            section,
+            lh,
+            &start,
+            start_force,
+            start_strains,
+            damping,
+            &inc,
+        );
+        let mut k = self.element_tangent(e, &d.jacobian, h);
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        if e + 1 == self.problem.elements && tip_mass > 0.0 {
+            for c in 0..3 {
+                k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
+            }
+        }
+        let zero = Matrix3::zeros();
+        self.jac.add_element(e, &k, [&zero, &zero]);
+        d.force
     }
 
     /// The scaled residual of the last assembly with the translation rows'

@@ -231,8 +231,8 @@ use std::ops::{Add, Mul};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::element::{
-    force_and_tangent, force_tangent_and_strains, strain_operator, ElementState, SpatialSection,
-    StrainOperator,
+    force_and_strain_operator, force_and_strains, force_and_tangent, force_tangent_and_strains,
+    strain_operator, ElementState, SpatialSection, StrainOperator,
 };
 #[cfg(test)]
 use super::element::{force_energy_and_strains, strains_generic};
@@ -526,7 +526,7 @@ pub(crate) fn discrete_force_from_strains(
     };
     let p = Projector::new(l, start, inc);
     let v = V12::from_column_slice(inc);
-    let (mut force, projected) = projected_force(&p, &ends, &v);
+    let (mut force, projected) = projected_force(&p, &ends.g0, ends.dw, &v);
     if let (Some(kv), Some(strains)) = (damping, strains) {
         let terms = DampingTerms::new(kv, &strains, &cayley);
         force += terms.force(&p, &projected);
@@ -535,6 +535,39 @@ pub(crate) fn discrete_force_from_strains(
     projected_jacobian(&p, &ends, &projected, &v, &mut out.jacobian);
     out.force = force;
     out
+}
+
+/// The force of [`discrete_force_from_strains`] alone, bit for bit (the
+/// same operations in the same order), without its Jacobian: the end
+/// state's force and strains without its tangent ([`force_and_strains`]),
+/// no `dW_2/dv`, no (J4)-(J6). The residual of a Newton iteration that only
+/// checks convergence (`SpatialDeployment::newton`): about a third of the
+/// full evaluation's instructions.
+pub(crate) fn discrete_force_residual(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_strains: &[f64; 6],
+    damping: Option<&KelvinVoigt>,
+    inc: &[f64; N],
+) -> SVector<f64, N> {
+    let end = relative_end_state(start, inc);
+    let p = Projector::new(l, start, inc);
+    let v = V12::from_column_slice(inc);
+    let Some(kv) = damping else {
+        let (end_force, strains) = force_and_strains(section, &end, l);
+        let g0 = (start_force + end_force) * 0.5;
+        let dw = strain_energy_change(section, l, start_strains, &strains);
+        return projected_force(&p, &g0, dw, &v).0;
+    };
+    let (end_force, operator) = force_and_strain_operator(section, &end, l);
+    let cayley =
+        [3usize, 9].map(|k| cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]));
+    let g0 = (start_force + end_force) * 0.5;
+    let dw = strain_energy_change(section, l, start_strains, &operator.strains);
+    let (force, projected) = projected_force(&p, &g0, dw, &v);
+    force + DampingTerms::new(kv, &operator, &cayley).force(&p, &projected)
 }
 
 /// What (D6) takes from the two states besides `dg0/dv` (half the end
@@ -718,17 +751,17 @@ struct ProjectedIncrement {
 
 /// The force of (D6) from the end terms at the increment `v`, and the
 /// projected increment.
-fn projected_force(p: &Projector, ends: &EndTerms, v: &V12) -> (V12, ProjectedIncrement) {
+fn projected_force(p: &Projector, g0: &V12, dw: f64, v: &V12) -> (V12, ProjectedIncrement) {
     let (pv, alpha_r) = p.apply(v);
-    let (ptg, _) = p.transpose_apply(&ends.g0);
+    let (ptg, _) = p.transpose_apply(g0);
     let gpv = V12::from_fn(|i, _| pv[i] * p.metric(i));
     let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
     let rigid = norm <= RIGID_INCREMENT;
     let force = if rigid {
         ptg
     } else {
-        let g0_pv = (0..N).fold(0.0, |acc, i| acc + ends.g0[i] * pv[i]);
-        let beta = (ends.dw - g0_pv) * (1.0 / norm);
+        let g0_pv = (0..N).fold(0.0, |acc, i| acc + g0[i] * pv[i]);
+        let beta = (dw - g0_pv) * (1.0 / norm);
         V12::from_fn(|i, _| ptg[i] + beta * pv[i] * p.metric(i))
     };
     let projected = ProjectedIncrement {
@@ -1703,6 +1736,43 @@ mod tests {
                 "{:e}: {jac_err:e} against {jac_tol:e}",
                 inc[0]
             );
+        }
+    }
+
+    /// The residual-only evaluation ([`discrete_force_residual`], the
+    /// converged check of the deploying step) is the full evaluation's
+    /// force bit for bit, undamped and damped, at a fixed length and on a
+    /// moving grid, at random states and increments from large to below
+    /// the rigid-increment guard: Newton's iterates and counts cannot
+    /// depend on which of the two formed a residual.
+    #[test]
+    fn residual_alone_is_the_full_evaluations_force_bit_for_bit() {
+        let (sec, l) = (section(), 0.3);
+        let mut rng = Numbers(0x2545_f491_4f6c_dd1d);
+        for trial in 0..48 {
+            let s = rng.state(l);
+            let size = [1.0, 1e-3, 1e-9, 1e-15][trial % 4];
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * size * if i % 6 < 3 { 0.1 } else { 1.0 });
+            let (start_force, _, strains) = force_energy_and_strains(&sec, &s, l);
+            let ratios = [1.0 + 0.02 * rng.next(), 1.0 + 0.02 * rng.next()];
+            let kv = KelvinVoigt::at_start(&sec, l, &s, l * 0.05 / 0.01).on_moving_grid(ratios);
+            for damping in [None, Some(&kv)] {
+                let full =
+                    discrete_force_from_strains(&sec, l, &s, &start_force, &strains, damping, &inc);
+                let alone =
+                    discrete_force_residual(&sec, l, &s, &start_force, &strains, damping, &inc);
+                for i in 0..N {
+                    assert_eq!(
+                        full.force[i].to_bits(),
+                        alone[i].to_bits(),
+                        "trial {trial}, damped {}, row {i}: {} against {}",
+                        damping.is_some(),
+                        full.force[i],
+                        alone[i]
+                    );
+                }
+            }
         }
     }
 

@@ -496,6 +496,32 @@ pub(crate) fn force_energy_and_strains(
     (k.nodal_force(&k.s_matrix()), k.energy(l), k.strains())
 }
 
+/// The element's internal force and strains `(Gamma, K)` (Eqs. E1-E6), the
+/// numbers [`force_and_tangent`] gives for them, bit for bit, without the
+/// tangent: the residual alone of a Newton iteration that only checks
+/// convergence ([`super::discrete::discrete_force_residual`]).
+pub(crate) fn force_and_strains(
+    section: &SpatialSection,
+    state: &ElementState,
+    l: f64,
+) -> (SVector<f64, 12>, [f64; 6]) {
+    let k = Kinematics::new(section, state, l);
+    (k.nodal_force(&k.s_matrix()), k.strains())
+}
+
+/// [`force_and_strains`] and the [`StrainOperator`] of the same state (the
+/// force of [`force_tangent_and_strains`] without the tangent), from one
+/// evaluation of its kinematics.
+pub(crate) fn force_and_strain_operator(
+    section: &SpatialSection,
+    state: &ElementState,
+    l: f64,
+) -> (SVector<f64, 12>, StrainOperator) {
+    let k = Kinematics::new(section, state, l);
+    let s = k.s_matrix();
+    (k.nodal_force(&s), StrainOperator::new(&k, &s, l))
+}
+
 /// The strains `E = (Gamma, K)` of an element state and their derivative
 /// along the nodal variations `(du_a, dtheta_a, du_b, dtheta_b)` (Eq. E5):
 ///
