@@ -22,6 +22,12 @@
 //!   same boom in the planar model (its in-plane keys), for the ratio.
 //!   Issue 21 asks the node to hold real time with at least 1,000 spatial
 //!   elements at 1 ms steps: the spatial figure is to be under 1 ms.
+//!   Callgrind, the mean of the 40 warm-up steps: 51.86 million
+//!   instructions a step (59.97 million with the tangent formed at the
+//!   converged check, before `SpatialDeployment::newton` took the residual
+//!   alone there), 18,520 per element and Newton iteration against the
+//!   planar one's 1,771 (10.5x); the figures and what the rest would take
+//!   are in the docs of `src/core/spatial/discrete.rs` ("Cost").
 //!
 //! Each prints the Newton iterations per step of the next ten steps, so
 //! that the cost per element per Newton iteration is `time / (iterations *

@@ -254,6 +254,18 @@
 //! Newton counts are those of the full assembly in every iteration
 //! (`deploy/converged_check.rs` steps both side by side).
 //!
+//! Measured (callgrind, `benches/spatial_step.rs`, `deploy_step/spatial`:
+//! the STEM boom deploying at 0.02 m/s, h = 1 ms, 2.8 Newton iterations
+//! and 3.8 assemblies a step, the mean of the 40 warm-up steps): at 1,000
+//! elements 59.97 million instructions a step with the tangent at the
+//! check, 51.86 million with the residual alone (-13.5 %); at 24 elements
+//! 1.496 and 1.301 million (-13.0 %). The element's residual alone costs
+//! 2,018 instructions against the full evaluation's 9,054. In the tests'
+//! 240 steps of the STEM boom (deploying, stopped, retracting, deploying
+//! again) and 400 of a damped rod with the high-frequency dissipation
+//! through its release into free flight, every check converged: none
+//! needed the second assembly.
+//!
 //! # Length goals
 //!
 //! [`SpatialDeployment::set_length_goal`] with the planar semantics: the

@@ -215,6 +215,49 @@
 //! deploying step, no Jacobian at the converged check (a residual-only
 //! assembly: the check is one of its 3.8 assemblies per step).
 //!
+//! The converged check now takes the residual alone
+//! ([`discrete_force_residual`], 2,018 instructions per element against
+//! 9,054 for the force with its Jacobian; module docs of
+//! [`super::deploy`], "The converged check"). Measured again (callgrind,
+//! the same bench binary, per element and Newton iteration):
+//!
+//! ```text
+//!                                          spatial   planar   ratio
+//!   held_step/24 (SpatialRod)               15,427    1,975    7.8x   (unchanged: no check assembly)
+//!   deploy_step/1000, tangent at the check  21,420    1,771   12.1x
+//!   deploy_step/1000, residual alone        18,520    1,771   10.5x   (51.9 M a step, was 60.0 M)
+//! ```
+//!
+//! The floor of the block solve, counted: the block Thomas step of a node
+//! is a 6x6 LU (72 multiply-adds), the solve of `W = D'^-1 U` (six
+//! right-hand sides, 216), `L W` (216), and the three 6-vector products
+//! and solves (108): about 610 multiply-adds, measured 2,875 to 3,145
+//! instructions per node (nalgebra's LU, scalar code); the planar 3x3 step
+//! has about 90, measured 297 instructions. So
+//! the spatial solve alone is 1.46 planar elements (1,975), half of the 3x
+//! bound (5,925), leaving 3,050 for the element's force, Jacobian and
+//! assembly, which cost about 12,500 now: the bound needs the element
+//! four times cheaper, the reduced 9x9 form above and more. Real time at
+//! 1,000 elements (1 ms, about 5.3 million instructions a step at 2.8
+//! iterations: 1,890 per element and iteration) is out of reach of this
+//! block solve on one core: the solve alone is 8.8 million instructions
+//! a step at 1,000 elements. (The planar core's own deploying step at
+//! 1,000 elements takes 1.79 ms.)
+//!
+//! The element loop on both cores (rayon) was not taken: a parallel
+//! region entered from the stepping thread (not a rayon worker) injects
+//! its job into the pool's global queue (`rayon-core` 1.13
+//! `Registry::in_worker_cold` and `inject`, a `crossbeam-deque` 0.8
+//! `Injector`), which allocates a new block of 63 slots every 63 pushes:
+//! one allocation per 63 steps on the stepping thread, so the step would
+//! no longer be allocation-free (`tests/spatial_allocation_free_step.rs`
+//! counts that thread's allocations). The assembly (72 % of a deploying
+//! step) would also have to write each element's 12x12 Jacobian to its
+//! own slot before a serial sum (the neighbours share a node block), and
+//! on two cores shared with other work it could at best halve that part:
+//! the step would stay about six times too slow for real time at 1,000
+//! elements.
+//!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve
 //! unknowns carried through the projection and the ratio, and through the
