@@ -110,6 +110,7 @@ pub mod recording;
 pub mod schedule;
 pub mod solver;
 pub mod status;
+pub mod step_loop;
 mod stop;
 
 use std::time::{Duration, Instant};
@@ -364,9 +365,26 @@ impl<S: Solver> OfflineRun<S> {
     }
 
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
+        let stop = self.stop.clone();
+        let mut hooks = OfflineSteps {
+            run: self,
+            observer,
+            done: 0,
+            snap: Snapshot::default(),
+            info: StepInfo::default(),
+        };
+        step_loop::run_steps(&mut hooks, stop.as_ref())
+    }
+
+    /// The start of the loop: `/tf_static`, the initial commands and state
+    /// 0, in the order of the module docs.
+    fn start(
+        &mut self,
+        snap: &mut Snapshot,
+        observer: &mut impl RunObserver,
+    ) -> Result<Flow, RecordError> {
         let initial = self.schedule.initial();
-        let mut snap = Snapshot::default();
-        self.sim.write_snapshot(&mut snap);
+        self.sim.write_snapshot(snap);
         let mut initial_commands: Vec<(f64, Command)> = Vec::new();
         if initial == 0 {
             initial_commands.push((0.0, Command::Speed(self.sim.commanded_speed())));
@@ -374,7 +392,7 @@ impl<S: Solver> OfflineRun<S> {
         for c in &self.schedule.commands()[..initial] {
             initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
-        let tf_static = static_frames_of(&self.sim, &snap);
+        let tf_static = static_frames_of(&self.sim, snap);
         if let Some(r) = self.recorder.as_mut() {
             r.static_frames(snap.time, &tf_static)?;
             for &(time, command) in &initial_commands {
@@ -387,45 +405,14 @@ impl<S: Solver> OfflineRun<S> {
                 live.command(time, command);
             }
         }
-        self.hand_out_state(&snap, false)?;
-        if observer.state(&snap, None) == Flow::Stop {
-            return Ok(RunEnd::Stopped);
+        self.hand_out_state(snap, false)?;
+        if observer.state(snap, None) == Flow::Stop {
+            return Ok(Flow::Stop);
         }
         if let Some(p) = self.pacer.as_mut() {
             *p = Pacer::new(p.factor(), self.sim.time(), Instant::now());
         }
-        let h = self.sim.time_step();
-        for done in 0..self.steps {
-            if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
-                return Ok(RunEnd::Interrupted);
-            }
-            if done % PROGRESS_EVERY == 0 {
-                if let Some(progress) = self.progress.as_mut() {
-                    progress(done);
-                }
-            }
-            if let Some(p) = self.pacer.as_mut() {
-                if p.wait_until_due(self.sim.time() + h, self.stop.as_ref()) {
-                    return Ok(RunEnd::Interrupted);
-                }
-            }
-            self.hand_over_due_commands(observer)?;
-            let info = match self.sim.step() {
-                Ok(info) => info,
-                Err(e) => return Ok(RunEnd::SolverFailed(e)),
-            };
-            self.totals.newton_iterations += u64::from(info.newton_iterations);
-            self.totals.step_cuts += u64::from(info.cuts);
-            if self.recorder.is_none() && self.live.is_none() && !observer.wants_state(&info) {
-                continue;
-            }
-            self.sim.write_snapshot(&mut snap);
-            self.hand_out_state(&snap, false)?;
-            if observer.state(&snap, Some(&info)) == Flow::Stop {
-                return Ok(RunEnd::Stopped);
-            }
-        }
-        Ok(RunEnd::Completed)
+        Ok(Flow::Continue)
     }
 
     /// The schedule's commands due before the step that starts now, each
@@ -545,6 +532,72 @@ impl<S: Solver> OfflineRun<S> {
             None => None,
         };
         Ok((self.sim, summary))
+    }
+}
+
+/// An offline run's hooks into the one step loop ([`step_loop`]): its
+/// schedule and live sink at the boundary, its recorder, live sink and
+/// observer at each publication tick (a state one of them keeps: the
+/// recorder's grid is its sampler's), the run ended by a failed step.
+struct OfflineSteps<'a, S: Solver, O: RunObserver> {
+    run: &'a mut OfflineRun<S>,
+    observer: &'a mut O,
+    /// Steps done in this loop.
+    done: u64,
+    /// The state handed out last.
+    snap: Snapshot,
+    /// What the last step took.
+    info: StepInfo,
+}
+
+impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> {
+    type Error = RecordError;
+
+    fn failure_policy(&self) -> step_loop::FailurePolicy {
+        step_loop::FailurePolicy::EndRun
+    }
+
+    fn start(&mut self) -> Result<Flow, RecordError> {
+        self.run.start(&mut self.snap, self.observer)
+    }
+
+    fn at_end(&self) -> bool {
+        self.done >= self.run.steps
+    }
+
+    fn step_due_in(&mut self, now: Instant) -> Option<Duration> {
+        let next = self.run.sim.time() + self.run.sim.time_step();
+        self.run.pacer.as_mut()?.wait_before(next, now)
+    }
+
+    fn boundary(&mut self, _now: Instant) -> Result<(), RecordError> {
+        if self.done % PROGRESS_EVERY == 0 {
+            if let Some(progress) = self.run.progress.as_mut() {
+                progress(self.done);
+            }
+        }
+        self.run.hand_over_due_commands(self.observer)
+    }
+
+    fn step(&mut self) -> Result<step_loop::Stepped, RecordError> {
+        let run = &mut *self.run;
+        let info = match run.sim.step() {
+            Ok(info) => info,
+            Err(e) => return Ok(step_loop::Stepped::Failed(e)),
+        };
+        self.done += 1;
+        run.totals.newton_iterations += u64::from(info.newton_iterations);
+        run.totals.step_cuts += u64::from(info.cuts);
+        let publish =
+            run.recorder.is_some() || run.live.is_some() || self.observer.wants_state(&info);
+        self.info = info;
+        Ok(step_loop::Stepped::Step { publish })
+    }
+
+    fn publish(&mut self) -> Result<Flow, RecordError> {
+        self.run.sim.write_snapshot(&mut self.snap);
+        self.run.hand_out_state(&self.snap, false)?;
+        Ok(self.observer.state(&self.snap, Some(&self.info)))
     }
 }
 

@@ -1,0 +1,270 @@
+//! The one step loop of every run: `simulate`, `replay`, `sweep`, the live
+//! view of an offline run, and the ROS 2 node.
+//!
+//! [`run_steps`] is the loop; what differs between the runs comes in
+//! through [`StepHooks`], one implementation per kind of run: the offline
+//! run's (`OfflineRun`'s: its schedule, its observer, its recorder and
+//! live sink) and the node's (`crate::node`: DDS, its services, parameters
+//! and action, its driver). The loop is, for both:
+//!
+//! ```text
+//! start                  /tf_static, the initial commands, state 0 handed out
+//! loop:
+//!   stop raised?         -> RunEnd::Interrupted
+//!   at the end?          -> RunEnd::Completed (the steps asked for, stop_time)
+//!   held?                -> the held wait (below), then round again
+//!   the pacing's wait    polling the hooks' inputs, until the next step is due
+//!   poll                 everything that came in; held now? -> housekeeping, round again
+//!   boundary             the due commands handed to the core (the replay contract)
+//!   step                 a failure: the run's FailurePolicy
+//!   publication tick?    the state filled and encoded once, handed to every output
+//!   housekeeping         the recorder's flush policy, status
+//! ```
+//!
+//! # The replay contract
+//!
+//! The solver is deterministic: the same parameters and the same commands
+//! handed over between the same two steps give bit-identical states (same
+//! binary, same platform). So every run, offline or the node's, keeps one
+//! rule at its boundary: **a command with log time `t` is applied before
+//! the first step that starts at or after `t`**, and **what is recorded is
+//! what was handed to the core**, raw (refused and clamped values
+//! included, so that a replay refuses, clamps and counts them again), at
+//! the simulated time of the boundary it was handed over at. An offline
+//! run's boundary hands over its schedule's due commands (by log time),
+//! then its inbox's (a live view's); the node's hands over its inbox's
+//! (DDS, the live view, a cancel's brake, the watchdog). The details of
+//! each (message order, initial commands) are in [`crate::run`].
+//!
+//! # One state-recording rule
+//!
+//! The recorder records the publication ticks: the states the loop hands
+//! out at [`StepHooks::publish`]. An offline run's publication grid is its
+//! recorder's (its [`crate::record::StateSampler`], `--record-every` or
+//! `--record-interval`, the first and last state always), so its files are
+//! the bytes they were; the node's is its `publish_rate` grid (every
+//! `publish_every`-th step, settable at run time), every tick of which it
+//! records, so that its recording replays bit for bit. A held clock's
+//! republication (below) is not a tick: it computes nothing, and nothing
+//! of it is recorded.
+//!
+//! # One failure policy
+//!
+//! A step that fails ([`Stepped::Failed`]) ends an offline run
+//! ([`FailurePolicy::EndRun`]: [`RunEnd::SolverFailed`], the state the last
+//! accepted one); the node ([`FailurePolicy::Freeze`]) freezes at the last
+//! good state and keeps serving: the loop goes on polling, commands are
+//! counted and dropped, no step is taken, `/clock` does not advance, and
+//! the state is republished once a wall second ([`Republish::Frozen`])
+//! until a reset thaws it.
+//!
+//! # The waits
+//!
+//! The loop has two waits, both in short sleeps that poll the hooks'
+//! inputs after each ([`StepHooks::poll`]), so that no wait leaves an input
+//! unserved:
+//!
+//! * the pacing's: until the next step is due by the run's one
+//!   [`super::Pacer`] ([`StepHooks::step_due_in`]; an unpaced run never
+//!   waits), at most [`PACING_SLICE`] a sleep;
+//! * a held clock's ([`StepHooks::hold`]: the node's `start_paused` until
+//!   the first accepted command or goal, a `~/set_paused`): [`HELD_SLICE`]
+//!   a sleep, the housekeeping after each poll (a node killed while held
+//!   keeps its file), the state republished, not recorded, once a wall
+//!   second for late subscribers ([`Republish::Held`]), and at its end
+//!   [`StepHooks::resumed`] restarts what counts wall time (the pacing,
+//!   the watchdog, the status line, the rate meter), so that the held time
+//!   counts for none.
+
+use std::time::{Duration, Instant};
+
+use super::{Flow, RunEnd, StopFlag};
+use crate::core::SolverError;
+
+/// The longest sleep of the pacing's wait (a stop, an input is seen
+/// within it).
+pub const PACING_SLICE: Duration = Duration::from_millis(20);
+
+/// The sleep of a held clock's wait between two polls.
+pub const HELD_SLICE: Duration = Duration::from_millis(2);
+
+/// The sleep of a frozen run between two polls.
+pub const FROZEN_SLICE: Duration = Duration::from_millis(20);
+
+/// The wall time between two republications of a held or frozen state.
+pub const REPUBLISH_EVERY: Duration = Duration::from_secs(1);
+
+/// What a failed step does to the run (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FailurePolicy {
+    /// The run ends with [`RunEnd::SolverFailed`] (offline runs).
+    EndRun,
+    /// The run freezes at the last good state and keeps serving (the node).
+    Freeze,
+}
+
+/// Why the clock is held (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hold {
+    /// `start_paused`: until the first accepted speed command or goal.
+    FirstCommand,
+    /// `~/set_paused(true)`: until it is released.
+    Paused,
+}
+
+/// What is republished once a wall second while nothing is stepped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Republish {
+    /// A held clock's state, every message of a tick.
+    Held,
+    /// A frozen run's state only (no `/clock`, no `/tf`: time stands).
+    Frozen,
+}
+
+/// How the step of [`StepHooks::step`] went.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stepped {
+    /// A step was taken; `publish`: its state is a publication tick.
+    Step { publish: bool },
+    /// This step failed; the state is the last good one. The run's
+    /// [`FailurePolicy`] says what follows.
+    Failed(SolverError),
+    /// An earlier failure froze the run ([`FailurePolicy::Freeze`]).
+    Frozen,
+}
+
+/// What a kind of run plugs into the one loop (see the module docs). The
+/// hooks without a default are what every run has; the others are the
+/// node's (an offline run is never held and has nothing to poll between
+/// boundaries: its outside commands are taken at the boundary).
+pub trait StepHooks {
+    /// An error that ends the run (an offline recording's; the node goes
+    /// on without its recording).
+    type Error;
+    /// What a failed step does.
+    fn failure_policy(&self) -> FailurePolicy;
+    /// The start: `/tf_static`, the initial commands and state 0 handed
+    /// out; `Flow::Stop` ends the run as [`RunEnd::Stopped`].
+    fn start(&mut self) -> Result<Flow, Self::Error>;
+    /// Whether the run has reached its end (the steps asked for, the
+    /// node's `stop_time`).
+    fn at_end(&self) -> bool;
+    /// Why the clock is held now, if it is.
+    fn hold(&self) -> Option<Hold> {
+        None
+    }
+    /// A hold begins (said once per hold).
+    fn hold_begins(&mut self, _hold: Hold) {}
+    /// A hold ended at `now`: what counts wall time starts again from now.
+    fn resumed(&mut self, _now: Instant) {}
+    /// How long to wait at `now` before the next step is due (`None`: it
+    /// is due; the run's one pacer).
+    fn step_due_in(&mut self, now: Instant) -> Option<Duration>;
+    /// Takes in everything that came since the last poll (commands into
+    /// the inbox, requests acted on and answered).
+    fn poll(&mut self, _now: Instant) {}
+    /// The step boundary at `now`: the due commands handed to the core by
+    /// the one hand-over, each recorded and shown live as handed over.
+    fn boundary(&mut self, now: Instant) -> Result<(), Self::Error>;
+    /// One step of the core (none once frozen).
+    fn step(&mut self) -> Result<Stepped, Self::Error>;
+    /// A publication tick: the state filled and encoded once, handed to
+    /// the recorder, the live sink, the transport and the observer;
+    /// `Flow::Stop` ends the run as [`RunEnd::Stopped`].
+    fn publish(&mut self) -> Result<Flow, Self::Error>;
+    /// The state republished, not recorded (see [`Republish`]).
+    fn republish(&mut self, _why: Republish) {}
+    /// After each round and each poll of a held clock (`held`): the
+    /// recorder's flush policy, a failed recording said, the status line
+    /// (not while held: the hold's line stands).
+    fn housekeeping(&mut self, _now: Instant, _held: bool) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}
+
+/// Runs the one step loop over `hooks` until its end, a stop (`stop`
+/// raised), or a failure its policy ends on (see the module docs).
+pub fn run_steps<H: StepHooks>(hooks: &mut H, stop: Option<&StopFlag>) -> Result<RunEnd, H::Error> {
+    let stopped = || stop.is_some_and(StopFlag::is_raised);
+    if hooks.start()? == Flow::Stop {
+        return Ok(RunEnd::Stopped);
+    }
+    let mut last_frozen_republish = Instant::now();
+    loop {
+        if stopped() {
+            return Ok(RunEnd::Interrupted);
+        }
+        if hooks.at_end() {
+            return Ok(RunEnd::Completed);
+        }
+        if let Some(hold) = hooks.hold() {
+            hooks.hold_begins(hold);
+            wait_while_held(hooks, hold, &stopped)?;
+            hooks.resumed(Instant::now());
+            continue;
+        }
+        if wait_until_due(hooks, &stopped) {
+            return Ok(RunEnd::Interrupted);
+        }
+        let now = Instant::now();
+        hooks.poll(now);
+        if hooks.hold().is_none() {
+            hooks.boundary(now)?;
+            match hooks.step()? {
+                Stepped::Step { publish: true } => {
+                    if hooks.publish()? == Flow::Stop {
+                        return Ok(RunEnd::Stopped);
+                    }
+                }
+                Stepped::Step { publish: false } => {}
+                Stepped::Failed(e) if hooks.failure_policy() == FailurePolicy::EndRun => {
+                    return Ok(RunEnd::SolverFailed(e));
+                }
+                Stepped::Failed(_) | Stepped::Frozen => {
+                    std::thread::sleep(FROZEN_SLICE);
+                    if now.duration_since(last_frozen_republish) >= REPUBLISH_EVERY {
+                        last_frozen_republish = now;
+                        hooks.republish(Republish::Frozen);
+                    }
+                }
+            }
+        }
+        hooks.housekeeping(now, false)?;
+    }
+}
+
+/// The pacing's wait; true if `stopped` meanwhile. A hold that comes in
+/// ends it (the loop holds instead).
+fn wait_until_due<H: StepHooks>(hooks: &mut H, stopped: &impl Fn() -> bool) -> bool {
+    while let Some(wait) = hooks.step_due_in(Instant::now()) {
+        if stopped() {
+            return true;
+        }
+        std::thread::sleep(wait.min(PACING_SLICE));
+        hooks.poll(Instant::now());
+        if hooks.hold().is_some() {
+            break;
+        }
+    }
+    false
+}
+
+/// A held clock's wait, while `hooks` holds for `hold` and no stop came.
+fn wait_while_held<H: StepHooks>(
+    hooks: &mut H,
+    hold: Hold,
+    stopped: &impl Fn() -> bool,
+) -> Result<(), H::Error> {
+    let mut last_republish = Instant::now();
+    while hooks.hold() == Some(hold) && !stopped() {
+        std::thread::sleep(HELD_SLICE);
+        let now = Instant::now();
+        hooks.poll(now);
+        hooks.housekeeping(now, true)?;
+        if now.duration_since(last_republish) >= REPUBLISH_EVERY {
+            last_republish = now;
+            hooks.republish(Republish::Held);
+        }
+    }
+    Ok(())
+}
