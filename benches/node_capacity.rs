@@ -24,7 +24,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use boomsim::core::Simulation;
-use boomsim::run::driver::{Advance, Driver, DriverSettings};
+use boomsim::run::driver::{Driver, DriverSettings};
+use boomsim::run::step_loop::Stepped;
 use boomsim::settings::args::LogLevel;
 use boomsim::wire::PublishedStep;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
@@ -54,12 +55,13 @@ fn period(driver: &mut Driver<Simulation>, out: &mut PublishedStep) -> usize {
     for _ in 0..STEPS_PER_PUBLISH {
         driver.apply_commands(&mut inbox, Instant::now(), &mut log, &mut |_| {});
         match driver.advance(&mut log) {
-            Advance::Stepped { publish: false } => {}
-            Advance::Stepped { publish: true } => {
+            Stepped::Step { publish: false } => {}
+            Stepped::Step { publish: true } => {
                 out.fill(driver.snapshot()).expect("encode");
                 sent += out.encoding.iter().map(|(_, b)| b.len()).sum::<usize>();
             }
-            Advance::Frozen => panic!("solver failure: {:?}", driver.failure()),
+            Stepped::Failed(e) => panic!("solver failure: {e:?}"),
+            Stepped::Frozen => panic!("stepped after a solver failure"),
         }
     }
     sent

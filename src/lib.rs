@@ -14,13 +14,14 @@
 //!   messages, their CDR encoding and `ros2msg` schemas.
 //! * [`record`]: MCAP recording in rosbag2 form (mcap) and reading back.
 //! * [`run`]: a run of the simulation, offline or the node's, without
-//!   DDS: the offline step loop and the replay contract, the command
+//!   DDS: the one step loop of every run (`step_loop`: the node and the
+//!   offline runs plug into it as its hooks) with the replay contract, the
+//!   state-recording rule and the failure policy, the command
 //!   schedule, the inbox (the typed commands of every source and their one
 //!   hand-over to the core at a step boundary, a cancelled goal's brake,
 //!   and the requests to the run: reset, pause, parameter sets, length
 //!   goals and cancels), the node's wall-clock clockwork (`driver`: the
-//!   watchdog, the verdicts, stepping; the node still runs its own loop
-//!   over it), the crash-safe recorder and its flush policy, the pacer, the
+//!   watchdog, the verdicts, stepping), the crash-safe recorder and its flush policy, the pacer, the
 //!   stop flag, the comparison of a re-run with its recording, and the play
 //!   list that `boomsim publish` sends; `simulate`, `replay` and `sweep`
 //!   are front ends of it.
@@ -35,9 +36,9 @@
 //!   table, and the node's flags, parameters and environment resolved
 //!   into its settings; read by the node and by `boomsim publish`.
 //! * [`node`], behind the `ros2` cargo feature (ros2-client): the ROS 2
-//!   node over the run: its loop (one wait polling every input into the
-//!   run's inbox, one match of the requests, each step through the run's
-//!   driver), DDS endpoints, parameter services, `~/reset`,
+//!   node over the run: its hooks into the run's one step loop (every
+//!   input polled into the run's inbox in every wait, one match of the
+//!   requests, each step through the run's driver), DDS endpoints, parameter services, `~/reset`,
 //!   `~/set_paused` and the `~/deploy_to` action (its endpoints and the
 //!   goals' bookkeeping; goals and cancels reach the core through the
 //!   inbox).

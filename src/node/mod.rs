@@ -21,11 +21,18 @@
 //! the only path from a request to the core: a goal is recorded when it is
 //! handed over, a cancel that cancels asks the inbox for a brake (0 m/s
 //! after the next boundary's commands, recorded with its cancel marker);
-//! [`deploy_to`]'s `GoalDesk` keeps the goals' bookkeeping. The loop has
-//! one wait (the pacing's, a held clock's, a pause's) and every wait polls
-//! every input (issue 20: each used to poll another subset). The node
-//! still steps through a loop of its own, `NodeLoop`, beside the offline
-//! one (issue 20).
+//! [`deploy_to`]'s `GoalDesk` keeps the goals' bookkeeping.
+//!
+//! The node has no loop of its own: it runs the run's one step loop
+//! ([`crate::run::step_loop::run_steps`], the offline runs' too) and
+//! plugs into it what only it has, as the loop's hooks (`NodeHooks`):
+//! every input polled in every wait (DDS topics, services, parameters, the
+//! action, the live view; issue 20: each wait used to poll another
+//! subset), the clock held by `start_paused` and `~/set_paused`, the
+//! publication on DDS, and the failure policy
+//! [`crate::run::step_loop::FailurePolicy::Freeze`]: after a solver
+//! failure the node keeps serving and republishes the frozen state once a
+//! wall second without advancing `/clock`.
 //!
 //! * [`crate::settings`]: flags, `--ros-args`, `-p` and the environment
 //!   resolved into [`NodeSettings`], without DDS (imported from there by
@@ -61,7 +68,8 @@ use std::time::{Duration, Instant};
 
 pub use dds::{qos_profile, DdsError, TOPIC_QOS};
 
-use crate::run::driver::{Advance, CommandStats, Driver, DriverSettings};
+use crate::run::driver::{CommandStats, Driver, DriverSettings};
+use crate::run::step_loop::{self, FailurePolicy, Hold, Republish, StepHooks, Stepped};
 use crate::run::Solver;
 use crate::settings::args::LogLevel;
 use crate::settings::param_table::ParameterChange;
@@ -74,7 +82,7 @@ use ros2_client::action_msgs::GoalId;
 
 use crate::live::LiveServer;
 use crate::run::recording::TolerantRecording;
-use crate::run::{Command, CrashSafeRecorder, Inbox, Pacer, RunRequest, StopFlag};
+use crate::run::{Command, CrashSafeRecorder, Flow, Inbox, Pacer, RunEnd, RunRequest, StopFlag};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
@@ -129,17 +137,6 @@ enum Asker {
     Action(deploy_to::GoalAsker),
 }
 
-/// What [`NodeLoop::wait`] waits for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Until {
-    /// The pacing's due time of the next step (or a pause).
-    StepDue,
-    /// `start_paused`: an accepted speed command, or a `~/deploy_to` goal.
-    FirstCommand,
-    /// The end of a `~/set_paused(true)`.
-    Resumed,
-}
-
 /// Runs the node on the boom of `config` until SIGINT/SIGTERM (`stop`,
 /// the [`StopFlag`] every long-running command uses) or
 /// `settings.stop_time`. The configuration is checked against the node's
@@ -183,46 +180,23 @@ pub fn run_with_live(
         parameters: params::declared(settings, time_step, extra_parameters),
         log_level: settings.log_level,
     })?;
-    let mut node = NodeLoop::new(sim, settings, io, recorder);
+    let mut node = NodeHooks::new(sim, settings, io, recorder);
     node.live = live;
-    node.announce();
-    node.publish_first();
-    if settings.start_paused {
-        node.say_held();
-        node.wait(Until::FirstCommand, stop);
-    }
-    let interrupted = loop {
-        if stop.is_raised() {
-            break true;
-        }
-        if settings
-            .stop_time
-            .is_some_and(|t| node.driver.time() >= t - 0.5 * time_step)
-        {
-            break false;
-        }
-        if node.paused {
-            node.say_paused();
-            node.wait(Until::Resumed, stop);
-            continue;
-        }
-        node.wait(Until::StepDue, stop);
-        let now = Instant::now();
-        let publish = node.step_boundary(now);
-        if publish {
-            node.publish_tick();
-        }
-        node.housekeeping(now);
+    let end = match step_loop::run_steps(&mut node, Some(stop)) {
+        Ok(end) => end,
+        Err(never) => match never {},
     };
-    node.finish(interrupted)
+    node.finish(matches!(end, RunEnd::Interrupted))
 }
 
-/// The node's main loop, one method per part of a period: the start
-/// (announce, the first publication, the held clock of `start_paused`),
-/// then per step the pacing wait, the step boundary (commands to the core,
-/// recorded, one step), the publication tick, and housekeeping (parameter
-/// services, flushing, status, a failed recording).
-struct NodeLoop<'a, S: Solver> {
+/// The node's hooks into the run's one step loop ([`step_loop`]): the
+/// start (announce, `/tf_static` and the first publication), the held
+/// clock (`start_paused` until the first command, `~/set_paused`), the
+/// poll of every input, the step boundary (commands to the core through
+/// the driver, recorded, the goals watching), the step, the publication
+/// tick (recorded, live, DDS), and housekeeping (write errors, flushing,
+/// status, a failed recording). It has no loop of its own.
+struct NodeHooks<'a, S: Solver> {
     settings: &'a NodeSettings,
     io: RosIo,
     driver: Driver<S>,
@@ -230,7 +204,10 @@ struct NodeLoop<'a, S: Solver> {
     status: StatusLine,
     /// The recording, if any, its first failure and its flushes.
     recording: TolerantRecording,
-    last_frozen_publish: Instant,
+    /// `start_paused`, and no accepted command or goal yet.
+    awaiting_first_command: bool,
+    /// What the goals watch across the boundary being stepped.
+    watch: Option<deploy_to::BoundaryWatch>,
     /// Commands received (DDS, the live view) and not yet handed to the
     /// core, a cancel's brake, and the requests to the run (`~/reset`,
     /// `~/set_paused`, parameter sets, `~/deploy_to` goals and cancels)
@@ -251,7 +228,7 @@ struct NodeLoop<'a, S: Solver> {
     out: PublishedStep,
 }
 
-impl<'a, S: Solver> NodeLoop<'a, S> {
+impl<'a, S: Solver> NodeHooks<'a, S> {
     fn new(
         sim: S,
         settings: &'a NodeSettings,
@@ -268,7 +245,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             },
             start,
         );
-        NodeLoop {
+        NodeHooks {
             settings,
             io,
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
@@ -282,7 +259,8 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
                     .map(|p| p.display().to_string())
                     .unwrap_or_default(),
             ),
-            last_frozen_publish: start,
+            awaiting_first_command: settings.start_paused,
+            watch: None,
             inbox: Inbox::default(),
             live: None,
             paused: false,
@@ -344,58 +322,6 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
             self.status.print(&msg);
-        }
-    }
-
-    /// The one wait of the loop: until `until` (or a signal), in short
-    /// sleeps, polling every input after each ([`NodeLoop::poll_inputs`]).
-    /// While the clock is held (the first command, a pause) the state is
-    /// republished, not recorded, once a second for late subscribers, and
-    /// at the end the pacing, the watchdog, the status line and the rate
-    /// meter start again from now, so that the held time counts for none.
-    fn wait(&mut self, until: Until, stop: &StopFlag) {
-        let mut last_publish = Instant::now();
-        loop {
-            let now = Instant::now();
-            let slice = match until {
-                Until::StepDue if self.paused => break,
-                Until::StepDue => {
-                    let next_time = self.driver.time() + self.driver.sim().time_step();
-                    match self.pacer.wait_before(next_time, now) {
-                        Some(wait) => wait.min(Duration::from_millis(20)),
-                        None => break,
-                    }
-                }
-                Until::FirstCommand
-                    if self.inbox.has_accepted_speed() || self.goals.active().is_some() =>
-                {
-                    break
-                }
-                Until::Resumed if !self.paused => break,
-                Until::FirstCommand | Until::Resumed => Duration::from_millis(2),
-            };
-            if stop.is_raised() {
-                break;
-            }
-            std::thread::sleep(slice);
-            let now = Instant::now();
-            self.poll_inputs(now);
-            if until != Until::StepDue {
-                self.keep_recording();
-            }
-            if until != Until::StepDue && now.duration_since(last_publish) >= Duration::from_secs(1)
-            {
-                last_publish = now;
-                self.refill();
-                self.io.publish(&self.out.encoding);
-            }
-        }
-        if until != Until::StepDue {
-            let resumed = Instant::now();
-            self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), resumed);
-            self.driver.restart_watchdog(resumed);
-            self.status = StatusLine::new(resumed, self.driver.snapshot().time);
-            self.rate_meter = diagnostics::RateMeter::new(resumed, self.driver.time());
         }
     }
 
@@ -476,7 +402,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
     }
 
     /// `start_paused`: says that the clock is held at its start until an
-    /// accepted speed command arrives (or a goal: [`Until::FirstCommand`]).
+    /// accepted speed command arrives (or a goal: [`Hold::FirstCommand`]).
     fn say_held(&mut self) {
         let topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
         self.io.log(
@@ -539,7 +465,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
 
     /// A `~/deploy_to` goal with id `id`, as sent: handed to the core
     /// unless its id is in use, recorded as handed over (before this
-    /// boundary's commands: the replay contract of [`crate::run`]), a brake
+    /// boundary's commands: the replay contract of [`crate::run::step_loop`]), a brake
     /// asked for the goal it preempts voided; the desk told how it went.
     fn take_goal(&mut self, id: GoalId, goal: &crate::wire::LengthGoal, to: ActionReplyTo) {
         let from = self.driver.sim().deployed_length();
@@ -579,7 +505,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         msg
     }
 
-    /// `~/set_paused(pause)`: the clock held or released ([`Until::Resumed`]
+    /// `~/set_paused(pause)`: the clock held or released ([`Hold::Paused`]
     /// holds it). Returns the service's answer.
     fn set_paused(&mut self, pause: bool) -> String {
         let t = self.driver.time();
@@ -607,7 +533,7 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         msg
     }
 
-    /// `~/set_paused(true)` taken: says so ([`Until::Resumed`] holds it).
+    /// `~/set_paused(true)` taken: says so ([`Hold::Paused`] holds it).
     fn say_paused(&mut self) {
         let topic = self.settings.topics[crate::wire::Topic::State].to_owned();
         self.status.print(&format!(
@@ -615,15 +541,11 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         ));
     }
 
-    /// Hands the commands received since the last boundary to the core,
-    /// records what was handed over (raw values, the watchdog's zero
-    /// included: the replay contract of [`crate::run`]) and takes the step;
-    /// returns whether this step is published.
-    fn step_boundary(&mut self, now: Instant) -> bool {
-        self.poll_inputs(now);
-        if self.paused {
-            return false;
-        }
+    /// The step boundary: hands the commands received since the last one
+    /// to the core and records what was handed over (raw values, the
+    /// watchdog's zero included: the replay contract of [`crate::run::step_loop`]),
+    /// the goals watching across it.
+    fn hand_over(&mut self, now: Instant) {
         let boundary_time = self.driver.time();
         let io = &self.io;
         let status = &mut self.status;
@@ -644,29 +566,28 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
         // (A goal taken over ends after the step: `log` holds the status
         // line till then.)
-        let watch = (self.goals).commands_handed_over(
+        self.watch = Some((self.goals).commands_handed_over(
             watch,
             &self.driver,
             boundary_time,
             &mut self.recording,
-        );
-        let advanced = self.driver.advance(&mut log);
+        ));
+    }
+
+    /// The step (none once frozen), then the goals followed across it.
+    fn take_step(&mut self) -> Stepped {
+        let io = &self.io;
+        let status = &mut self.status;
+        let mut log = |level: LogLevel, msg: String| {
+            io.log(level, &msg);
+            status.print(&format!("[{level:?}] {msg}"));
+        };
+        let stepped = self.driver.advance(&mut log);
         let speed_topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
-        (self.goals).step_taken(&mut self.io, &self.driver, watch, speed_topic);
-        match advanced {
-            Advance::Stepped { publish } => publish,
-            // Frozen after a solver failure: keep the state visible, once a
-            // second, without advancing /clock or /tf.
-            Advance::Frozen => {
-                std::thread::sleep(Duration::from_millis(20));
-                if now.duration_since(self.last_frozen_publish) >= Duration::from_secs(1) {
-                    self.last_frozen_publish = now;
-                    self.refill();
-                    self.io.publish_state_only(&self.out.encoding);
-                }
-                false
-            }
+        if let Some(watch) = self.watch.take() {
+            (self.goals).step_taken(&mut self.io, &self.driver, watch, speed_topic);
         }
+        stepped
     }
 
     /// The messages of this step, encoded once, recorded and published.
@@ -747,9 +668,9 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
         }
     }
 
-    /// Write errors, the recording ([`NodeLoop::keep_recording`]), the
+    /// Write errors, the recording ([`NodeHooks::keep_recording`]), the
     /// status line.
-    fn housekeeping(&mut self, now: Instant) {
+    fn keep_up(&mut self, now: Instant) {
         if let Some(e) = self.io.take_write_error() {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
@@ -801,5 +722,89 @@ impl<'a, S: Solver> NodeLoop<'a, S> {
             recorded_messages,
             recording_failure,
         })
+    }
+}
+
+impl<S: Solver> StepHooks for NodeHooks<'_, S> {
+    /// The node goes on without a failed recording.
+    type Error = std::convert::Infallible;
+
+    fn failure_policy(&self) -> FailurePolicy {
+        FailurePolicy::Freeze
+    }
+
+    fn start(&mut self) -> Result<Flow, Self::Error> {
+        self.announce();
+        self.publish_first();
+        Ok(Flow::Continue)
+    }
+
+    fn at_end(&self) -> bool {
+        let half_step = 0.5 * self.driver.sim().time_step();
+        (self.settings.stop_time).is_some_and(|t| self.driver.time() >= t - half_step)
+    }
+
+    fn hold(&self) -> Option<Hold> {
+        let first_came = self.inbox.has_accepted_speed() || self.goals.active().is_some();
+        if self.awaiting_first_command && !first_came {
+            return Some(Hold::FirstCommand);
+        }
+        self.paused.then_some(Hold::Paused)
+    }
+
+    fn hold_begins(&mut self, hold: Hold) {
+        match hold {
+            Hold::FirstCommand => self.say_held(),
+            Hold::Paused => self.say_paused(),
+        }
+    }
+
+    /// The pacing, the watchdog, the status line and the rate meter start
+    /// again from `now`, so that the held time counts for none.
+    fn resumed(&mut self, now: Instant) {
+        self.awaiting_first_command = false;
+        self.pacer = Pacer::new(self.real_time_factor, self.driver.sim().time(), now);
+        self.driver.restart_watchdog(now);
+        self.status = StatusLine::new(now, self.driver.snapshot().time);
+        self.rate_meter = diagnostics::RateMeter::new(now, self.driver.time());
+    }
+
+    fn step_due_in(&mut self, now: Instant) -> Option<Duration> {
+        let next_time = self.driver.time() + self.driver.sim().time_step();
+        self.pacer.wait_before(next_time, now)
+    }
+
+    fn poll(&mut self, now: Instant) {
+        self.poll_inputs(now);
+    }
+
+    fn boundary(&mut self, now: Instant) -> Result<(), Self::Error> {
+        self.hand_over(now);
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<Stepped, Self::Error> {
+        Ok(self.take_step())
+    }
+
+    fn publish(&mut self) -> Result<Flow, Self::Error> {
+        self.publish_tick();
+        Ok(Flow::Continue)
+    }
+
+    fn republish(&mut self, why: Republish) {
+        self.refill();
+        match why {
+            Republish::Held => self.io.publish(&self.out.encoding),
+            Republish::Frozen => self.io.publish_state_only(&self.out.encoding),
+        }
+    }
+
+    fn housekeeping(&mut self, now: Instant, held: bool) -> Result<(), Self::Error> {
+        match held {
+            true => self.keep_recording(),
+            false => self.keep_up(now),
+        }
+        Ok(())
     }
 }

@@ -1,19 +1,19 @@
 //! The clockwork of a run on the wall clock (the node's), free of any
-//! transport: commands in, steps, what to publish when. The node's DDS
-//! layer (`crate::node::dds`) feeds it received commands and publishes
-//! what it says; nothing here knows about ROS, so it lives in the run's
-//! room, beside the offline loop, and builds without the `ros2` feature.
+//! transport: the node's commands handed over with the watchdog and the
+//! verdicts' log lines, its steps, its publication grid. The node's hooks
+//! into the run's one loop ([`crate::run::step_loop`]) call it at the
+//! boundary ([`Driver::apply_commands`]) and for the step
+//! ([`Driver::advance`]); nothing here knows about ROS, so it lives in
+//! the run's room and builds without the `ros2` feature.
 //!
-//! Timing contract (what makes a run reproducible offline):
-//! * commands ([`Command`]: speeds and hub rates) received while step k
-//!   runs are applied, in arrival order, at the boundary before step k+1
-//!   (one setter call per command, so the last valid one wins and each
-//!   refused one is counted by the core);
-//! * the watchdog acts at a boundary too, as a command of 0 m/s;
-//! * states are published after every `publish_every`-th step and at step 0.
-//!
-//! So an offline [`crate::core::Simulation`] that gets the same speeds before
-//! the same steps computes bit-identical states.
+//! At a boundary (the replay contract of [`crate::run::step_loop`]): the
+//! commands received while step k ran ([`Command`]: speeds and hub rates)
+//! are handed over in arrival order before step k+1, one setter call
+//! each, then a cancel's brake and the watchdog's zero; the publication
+//! ticks, which the node records, are state 0 and every
+//! `publish_every`-th step (settable at run time: the one state-recording
+//! rule of [`crate::run::step_loop`]). After a failed step the driver
+//! freezes ([`Stepped::Frozen`]: the failure policy of the node).
 //!
 //! The rules for a command (refused when not finite, clamped to
 //! `deployment.max_speed` or `base.max_rate`) are the core's alone: the
@@ -35,6 +35,7 @@ use std::time::{Duration, Instant};
 
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{LengthGoal, Snapshot, SolverError};
+use crate::run::step_loop::Stepped;
 use crate::run::{Command, CommandRefusal, Inbox, Solver};
 
 use crate::settings::args::LogLevel;
@@ -107,15 +108,6 @@ pub(crate) fn suppressed_note(n: u64) -> String {
     } else {
         format!(" ({n} more not logged since the last such line)")
     }
-}
-
-/// How the last [`Driver::advance`] went.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Advance {
-    /// A step was taken; `publish` if this step is on the publication grid.
-    Stepped { publish: bool },
-    /// The solver failed earlier; the state is frozen at the last good one.
-    Frozen,
 }
 
 /// Settings of the driver (all already validated).
@@ -391,7 +383,7 @@ impl<S: Solver> Driver<S> {
     /// empties `inbox`; after a solver failure they are counted and
     /// dropped. `handed` sees every command
     /// the core was handed, as handed over (what the recorder and the live
-    /// view get: the replay contract of [`crate::run`]); `log` gets the
+    /// view get: the replay contract of [`crate::run::step_loop`]); `log` gets the
     /// lines for /rosout.
     pub fn apply_commands<R>(
         &mut self,
@@ -459,10 +451,13 @@ impl<S: Solver> Driver<S> {
         handed(Command::Speed(0.0));
     }
 
-    /// Takes one step (unless frozen by an earlier failure).
-    pub fn advance(&mut self, log: &mut dyn FnMut(LogLevel, String)) -> Advance {
+    /// Takes one step (unless frozen by an earlier failure): whether it
+    /// is a publication tick (every `publish_every`-th step), or that it
+    /// failed (then the run freezes here: [`Stepped::Frozen`] from now on,
+    /// the loop's [`crate::run::step_loop::FailurePolicy::Freeze`]).
+    pub fn advance(&mut self, log: &mut dyn FnMut(LogLevel, String)) -> Stepped {
         if self.failure.is_some() {
-            return Advance::Frozen;
+            return Stepped::Frozen;
         }
         match self.sim.step() {
             Ok(info) => {
@@ -471,7 +466,7 @@ impl<S: Solver> Driver<S> {
                 if publish {
                     self.sim.write_snapshot(&mut self.snapshot);
                 }
-                Advance::Stepped { publish }
+                Stepped::Step { publish }
             }
             Err(e) => {
                 log(
@@ -483,8 +478,8 @@ impl<S: Solver> Driver<S> {
                     ),
                 );
                 self.sim.write_snapshot(&mut self.snapshot);
-                self.failure = Some(e);
-                Advance::Frozen
+                self.failure = Some(e.clone());
+                Stepped::Failed(e)
             }
         }
     }
@@ -658,8 +653,8 @@ mod tests {
         let mut flood: Vec<f64> = (0..5000).map(|i| f64::from(i) * 1e-5).collect();
         flood.extend([f64::NAN, f64::INFINITY, 0.5, -3.0, f64::NAN, 0.02]);
         apply(&mut d, &speeds(&flood), t0, &mut log);
-        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: false });
-        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
+        assert_eq!(d.advance(&mut log), Stepped::Step { publish: false });
+        assert_eq!(d.advance(&mut log), Stepped::Step { publish: true });
         let s = d.snapshot();
         assert_eq!(s.commanded_speed, 0.02);
         assert_eq!(s.rejected_commands, 3);
@@ -753,7 +748,7 @@ mod tests {
         d.apply_change(ParameterChange::PublishRate(25.0), t0)
             .unwrap();
         let published: Vec<bool> = (0..8)
-            .map(|_| d.advance(&mut |_, _| {}) == Advance::Stepped { publish: true })
+            .map(|_| d.advance(&mut |_, _| {}) == Stepped::Step { publish: true })
             .collect();
         assert_eq!(
             published,
@@ -903,10 +898,10 @@ mod tests {
         let mut d = Driver::new(sim, settings(None), t0);
         let mut errors = 0;
         let mut log = |l: LogLevel, _s: String| errors += usize::from(l == LogLevel::Error);
-        assert!(matches!(d.advance(&mut log), Advance::Stepped { .. }));
-        assert_eq!(d.advance(&mut log), Advance::Stepped { publish: true });
-        assert_eq!(d.advance(&mut log), Advance::Frozen);
-        assert_eq!(d.advance(&mut log), Advance::Frozen);
+        assert!(matches!(d.advance(&mut log), Stepped::Step { .. }));
+        assert_eq!(d.advance(&mut log), Stepped::Step { publish: true });
+        assert!(matches!(d.advance(&mut log), Stepped::Failed(_)));
+        assert_eq!(d.advance(&mut log), Stepped::Frozen);
         assert_eq!((d.snapshot().step, d.steps()), (2, 2));
         assert!(d.failure().is_some());
         apply(&mut d, &speeds(&[0.01]), t0, &mut log);

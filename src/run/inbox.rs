@@ -8,7 +8,7 @@
 //! [`Command::hand_to`] (the one match from a command to the core's
 //! setter) and to the recorder and the live view as the same value: what
 //! is recorded is what was handed to the core (the replay contract of
-//! [`crate::run`]).
+//! [`crate::run::step_loop`]).
 //!
 //! Beside the commands the inbox carries the requests to the run itself
 //! ([`RunRequest`]: a reset, a pause, a run-time parameter set, a length

@@ -1,49 +1,30 @@
-//! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
+//! A run of the simulation, offline or the node's, without DDS.
+//!
+//! Every run steps through one loop, [`step_loop::run_steps`]: the
+//! offline runs behind `simulate`, `replay` and `sweep` (and their live
+//! view) as [`OfflineRun`], the node (`crate::node`) through its own
+//! hooks. The loop, the replay contract it keeps at every boundary, the
+//! one state-recording rule and the one failure policy are written in
+//! [`step_loop`].
 //!
 //! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
 //! view of it, [`Solver`], which the node's driver uses too), its
-//! [`CommandSchedule`], an
-//! optional [`CrashSafeRecorder`] (the one recorder of every run, the
-//! node's too, [`recording`]: its flush policy is the run's clock's) and
-//! the number of steps to run. Its
+//! [`CommandSchedule`], an optional [`CrashSafeRecorder`] (the one
+//! recorder of every run, the node's too, [`recording`]: its flush policy
+//! is the run's clock's) and the number of steps to run; its hooks into
+//! the loop hand over the schedule's due commands and the live sink's at
+//! each boundary and hand out each state it keeps. Its
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
-//! `replay --check`, the peaks of a sweep case). The replay contract below
-//! is this loop's and the node's alike: both hand the commands that came
-//! from outside to the core, the recorder and the live view through the
-//! one [`Inbox::hand_over`] (the node through its
-//! [`driver`]), and record with the one
-//! [`CrashSafeRecorder`].
+//! `replay --check`, the peaks of a sweep case).
 //!
-//! # The command contract
+//! # The initial command
 //!
-//! The solver is deterministic: the same [`Params`](crate::core::Params)
-//! and the same sequence of [`Simulation::set_commanded_speed`] calls,
-//! each made between the same two steps, give bit-identical states (same
-//! binary, same platform). A recording is therefore replayable when its
-//! `/boom/deploy_speed` topic holds every command handed to the core and
-//! says before which step it was handed over. The contract, shared by the
-//! recorders (`simulate --out`, `sweep`, the node's `--record`) and the
-//! replay:
-//!
-//! * a message on `/boom/deploy_speed` (`std_msgs/msg/Float64`) holds
-//!   exactly the argument of one `set_commanded_speed` call, refused ones
-//!   (non-finite) and clamped ones (beyond `deployment.max_speed`, as
-//!   requested) included, so that the core refuses, clamps and counts them
-//!   again (`rejected_commands`, `clamped_commands` are part of the state);
-//! * its log time `t` [ns] is the simulated time at which it was handed
-//!   over; **a command with log time `t` is applied before the first step
-//!   that starts at or after `t`**, i.e. before step `k` where `k` is the
-//!   first step with `sim_time_nanos(t_k) >= t` (`t_k` the simulated time
-//!   at the start of step `k`, [`Simulation::time`] before the call, and
-//!   [`sim_time_nanos`](crate::wire::sim_time_nanos) the rounding the
-//!   recorder uses for every log time);
-//! * commands due at the same step are applied in file order (the last
-//!   valid one wins, each refused or clamped one is counted);
-//! * the initial command (`deployment.speed`, in force from the
-//!   construction of the simulation) is recorded at log time 0 before the
-//!   state of step 0; handing it over again before step 0 changes nothing.
+//! An offline run keeps the replay contract of [`step_loop`]; beside it,
+//! the initial command (`deployment.speed`, in force from the construction
+//! of the simulation) is recorded at log time 0 before the state of step
+//! 0; handing it over again before step 0 changes nothing.
 //!
 //! # Message order
 //!
@@ -82,15 +63,16 @@
 //! does) to the core in arrival order exactly as schedule commands are
 //! handed over (the core refuses, clamps and counts them), records each at
 //! the simulated time of that boundary, and shows it to the observer. By
-//! the contract above a replay of that recording applies each before the
+//! the replay contract ([`step_loop`]) a replay of that recording applies each before the
 //! same step: a run steered live replays bit for bit, as a node's does.
 //!
 //! [`OfflineRun::with_real_time_factor`] paces the loop: the step that
 //! ends at simulated time t starts no earlier than t / X of wall time
 //! after the run began (re-anchored when it falls more than
 //! [`pace::MAX_LAG`] behind, so that a slow stretch is not followed by a
-//! burst), checking the stop flag at least every 20 ms while it waits.
-//! The node paces its loop with the same [`Pacer`].
+//! burst), checking the stop flag at least every
+//! [`step_loop::PACING_SLICE`] while it waits (the loop's pacing wait).
+//! The node paces the same loop with the same [`Pacer`].
 //!
 //! # Commands as values
 //!

@@ -2,11 +2,10 @@
 //! runs (`simulate --live --real-time-factor X`, `replay --live`) and the
 //! node (its `real_time_factor`): the step that ends at simulated time t
 //! is due (t - t0) / X of wall time after the anchor (wall time, t0);
-//! factor 0 never waits.
+//! factor 0 never waits. The loop's pacing wait sleeps by it
+//! ([`super::step_loop`]).
 
 use std::time::{Duration, Instant};
-
-use super::StopFlag;
 
 /// The real-time factors accepted besides 0 (as fast as possible), by
 /// `simulate`/`replay --real-time-factor` and by the node (flag, `-p` and
@@ -25,9 +24,6 @@ pub fn accepts_real_time_factor(factor: f64) -> bool {
 /// A run more than this far behind its pace is re-anchored: the achieved
 /// factor drops instead of a burst of steps to catch up.
 pub const MAX_LAG: Duration = Duration::from_millis(250);
-
-/// The longest single sleep, so that a stop is seen within it.
-const SLICE: Duration = Duration::from_millis(20);
 
 /// Paces simulated time to wall time at a real-time factor.
 #[derive(Debug, Clone)]
@@ -74,18 +70,6 @@ impl Pacer {
         }
         None
     }
-
-    /// Sleeps until the step that ends at `sim_time` is due; true if
-    /// `stop` was raised meanwhile.
-    pub fn wait_until_due(&mut self, sim_time: f64, stop: Option<&StopFlag>) -> bool {
-        while let Some(wait) = self.wait_before(sim_time, Instant::now()) {
-            if stop.is_some_and(StopFlag::is_raised) {
-                return true;
-            }
-            std::thread::sleep(wait.min(SLICE));
-        }
-        false
-    }
 }
 
 #[cfg(test)]
@@ -107,13 +91,5 @@ mod tests {
         assert!((w.as_secs_f64() - 0.5).abs() < 1e-9);
         let mut fast = Pacer::new(0.0, 0.0, t0);
         assert_eq!(fast.wait_before(100.0, t0), None);
-    }
-
-    #[test]
-    fn a_raised_stop_ends_the_wait() {
-        let stop = StopFlag::manual();
-        stop.raise();
-        let mut p = Pacer::new(1e-6, 0.0, Instant::now());
-        assert!(p.wait_until_due(1.0, Some(&stop)));
     }
 }

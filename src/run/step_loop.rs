@@ -23,18 +23,37 @@
 //!
 //! # The replay contract
 //!
-//! The solver is deterministic: the same parameters and the same commands
-//! handed over between the same two steps give bit-identical states (same
-//! binary, same platform). So every run, offline or the node's, keeps one
-//! rule at its boundary: **a command with log time `t` is applied before
-//! the first step that starts at or after `t`**, and **what is recorded is
-//! what was handed to the core**, raw (refused and clamped values
-//! included, so that a replay refuses, clamps and counts them again), at
-//! the simulated time of the boundary it was handed over at. An offline
-//! run's boundary hands over its schedule's due commands (by log time),
-//! then its inbox's (a live view's); the node's hands over its inbox's
-//! (DDS, the live view, a cancel's brake, the watchdog). The details of
-//! each (message order, initial commands) are in [`crate::run`].
+//! Written here once, for every run. The solver is deterministic: the
+//! same [`Params`](crate::core::Params) and the same sequence of command
+//! calls (`set_commanded_speed`, `set_commanded_hub_rate`, length goals),
+//! each made between the same two steps, give bit-identical states (same
+//! binary, same platform). A recording is therefore replayable when it
+//! holds every command handed to the core and says before which step it
+//! was handed over. The contract, shared by the recorders (`simulate
+//! --out`, `sweep`, the node's `--record`) and the replay:
+//!
+//! * **what is recorded is what was handed to the core**: a message on
+//!   `/boom/deploy_speed` (`std_msgs/msg/Float64`; `/boom/base_rate`
+//!   likewise) holds exactly the argument of one setter call, refused ones
+//!   (non-finite) and clamped ones (beyond `deployment.max_speed`, as
+//!   requested) included, so that the core refuses, clamps and counts them
+//!   again (`rejected_commands`, `clamped_commands` are part of the state);
+//! * its log time `t` [ns] is the simulated time of the boundary at which
+//!   it was handed over; **a command with log time `t` is applied before
+//!   the first step that starts at or after `t`**, i.e. before step `k`
+//!   where `k` is the first step with `sim_time_nanos(t_k) >= t` (`t_k`
+//!   the simulated time at the start of step `k`, and
+//!   [`sim_time_nanos`](crate::wire::sim_time_nanos) the rounding the
+//!   recorder uses for every log time);
+//! * commands due at the same step are applied in the order they were
+//!   handed over (file order on replay: the last valid one wins, each
+//!   refused or clamped one is counted).
+//!
+//! An offline run's boundary hands over its schedule's due commands (by
+//! log time; goals first), then its inbox's (a live view's); the node's
+//! hands over its inbox's (goals as they are acted on, then DDS and the
+//! live view in arrival order, a cancel's brake, the watchdog's zero).
+//! The message order of a recording is in [`crate::run`].
 //!
 //! # One state-recording rule
 //!
@@ -267,4 +286,216 @@ fn wait_while_held<H: StepHooks>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! The loop against a scripted stand-in of a run that logs each hook
+    //! called: the oracle is the sequence the module docs state (start,
+    //! then per round poll, boundary, step, tick, housekeeping; held
+    //! rounds without boundary or step; a failure ended or frozen by the
+    //! policy), written out by hand.
+    use super::*;
+
+    /// A run of `steps` steps whose step number `fail_at` fails, held for
+    /// the polls `held_polls` (0-based count of polls), publishing every
+    /// `publish_every`-th step; raises `stop` after `stop_after_polls`.
+    struct Script {
+        log: Vec<String>,
+        steps: u64,
+        done: u64,
+        fail_at: Option<u64>,
+        frozen: bool,
+        policy: FailurePolicy,
+        publish_every: u64,
+        polls: u64,
+        held_polls: std::ops::Range<u64>,
+        /// Pacing waits before the next step is due.
+        waits: u32,
+        stop: StopFlag,
+        stop_after_polls: u64,
+    }
+
+    fn script(steps: u64) -> Script {
+        Script {
+            log: Vec::new(),
+            steps,
+            done: 0,
+            fail_at: None,
+            frozen: false,
+            policy: FailurePolicy::EndRun,
+            publish_every: 1,
+            polls: 0,
+            held_polls: 0..0,
+            waits: 0,
+            stop: StopFlag::manual(),
+            stop_after_polls: u64::MAX,
+        }
+    }
+
+    impl StepHooks for Script {
+        type Error = ();
+        fn failure_policy(&self) -> FailurePolicy {
+            self.policy
+        }
+        fn start(&mut self) -> Result<Flow, ()> {
+            self.log.push("start".into());
+            Ok(Flow::Continue)
+        }
+        fn at_end(&self) -> bool {
+            self.done >= self.steps
+        }
+        fn hold(&self) -> Option<Hold> {
+            self.held_polls
+                .contains(&self.polls)
+                .then_some(Hold::Paused)
+        }
+        fn hold_begins(&mut self, _: Hold) {
+            self.log.push("held".into());
+        }
+        fn resumed(&mut self, _: Instant) {
+            self.log.push("resumed".into());
+        }
+        fn step_due_in(&mut self, _: Instant) -> Option<Duration> {
+            // Due after `waits` sleeps of the wait, each followed by a poll.
+            self.waits = self.waits.checked_sub(1)?;
+            Some(Duration::from_millis(1))
+        }
+        fn poll(&mut self, _: Instant) {
+            self.polls += 1;
+            if self.polls >= self.stop_after_polls {
+                self.stop.raise();
+            }
+            self.log.push("poll".into());
+        }
+        fn boundary(&mut self, _: Instant) -> Result<(), ()> {
+            self.log.push("boundary".into());
+            Ok(())
+        }
+        fn step(&mut self) -> Result<Stepped, ()> {
+            if self.frozen {
+                return Ok(Stepped::Frozen);
+            }
+            if self.fail_at == Some(self.done + 1) {
+                self.frozen = true;
+                self.log.push("failed".into());
+                return Ok(Stepped::Failed(SolverError::NewtonFailure {
+                    time: 0.0,
+                    residual: 1.0,
+                    iterations: 20,
+                    sub_step: 1e-9,
+                    min_step: 1e-9,
+                }));
+            }
+            self.done += 1;
+            self.log.push(format!("step {}", self.done));
+            let publish = self.done.is_multiple_of(self.publish_every);
+            Ok(Stepped::Step { publish })
+        }
+        fn publish(&mut self) -> Result<Flow, ()> {
+            self.log.push(format!("tick {}", self.done));
+            Ok(Flow::Continue)
+        }
+        fn republish(&mut self, why: Republish) {
+            self.log.push(format!("republish {why:?}"));
+        }
+        fn housekeeping(&mut self, _: Instant, held: bool) -> Result<(), ()> {
+            self.log
+                .push(if held { "keep (held)" } else { "keep" }.into());
+            Ok(())
+        }
+    }
+
+    fn run(s: &mut Script) -> RunEnd {
+        let stop = s.stop.clone();
+        run_steps(s, Some(&stop)).unwrap()
+    }
+
+    #[test]
+    fn each_round_polls_hands_over_steps_publishes_on_its_grid_and_keeps_house() {
+        let mut s = script(3);
+        s.publish_every = 2;
+        assert!(matches!(run(&mut s), RunEnd::Completed));
+        let round = |k: u64| {
+            let mut r = vec!["poll".to_owned(), "boundary".into(), format!("step {k}")];
+            if k % 2 == 0 {
+                r.push(format!("tick {k}"));
+            }
+            r.push("keep".into());
+            r
+        };
+        let mut expected = vec!["start".to_owned()];
+        (1..=3).for_each(|k| expected.extend(round(k)));
+        assert_eq!(s.log, expected);
+    }
+
+    /// The pacing's wait polls the inputs while it waits; a hold that
+    /// comes in meanwhile (a `~/set_paused` polled in the wait) is taken
+    /// before the boundary: no step while held, the held polls followed
+    /// by the held housekeeping, then `resumed` once.
+    #[test]
+    fn a_hold_polled_in_the_pacing_wait_takes_no_step_until_released() {
+        let mut s = script(1);
+        s.waits = 1;
+        s.held_polls = 1..3;
+        assert!(matches!(run(&mut s), RunEnd::Completed));
+        let expected = [
+            "start",
+            "poll",
+            // (the wait's poll brought the hold: the round's poll, no step)
+            "poll",
+            "keep",
+            "held",
+            "poll",
+            "keep (held)",
+            "resumed",
+            "poll",
+            "boundary",
+            "step 1",
+            "tick 1",
+            "keep",
+        ];
+        assert_eq!(s.log, expected);
+    }
+
+    /// A failed step ends a run whose policy says so, as SolverFailed,
+    /// with nothing after it.
+    #[test]
+    fn a_failed_step_ends_a_run_whose_policy_ends_it() {
+        let mut s = script(5);
+        s.fail_at = Some(2);
+        assert!(matches!(run(&mut s), RunEnd::SolverFailed(_)));
+        let tail: Vec<_> = s.log.iter().rev().take(3).rev().cloned().collect();
+        assert_eq!(tail, ["poll", "boundary", "failed"]);
+    }
+
+    /// A frozen run keeps polling, handing over and keeping house, and
+    /// takes no step after the failure however long it is served; the
+    /// stop ends it as Interrupted.
+    #[test]
+    fn a_frozen_run_keeps_serving_without_a_step() {
+        let mut s = script(100);
+        s.policy = FailurePolicy::Freeze;
+        s.fail_at = Some(2);
+        s.stop_after_polls = 10;
+        assert!(matches!(run(&mut s), RunEnd::Interrupted));
+        let failed = s.log.iter().position(|l| l == "failed").unwrap();
+        let after = &s.log[failed + 1..];
+        assert!(!after
+            .iter()
+            .any(|l| l.starts_with("step") || l.starts_with("tick")));
+        assert_eq!(after.iter().filter(|l| *l == "poll").count(), 10 - 2);
+        assert!(after.iter().filter(|l| *l == "boundary").count() >= 7);
+    }
+
+    /// A stop raised while the pacing waits (here by the input polled in
+    /// the wait) ends the run before the boundary.
+    #[test]
+    fn a_stop_ends_the_pacing_wait() {
+        let mut s = script(5);
+        s.waits = 3;
+        s.stop_after_polls = 1;
+        assert!(matches!(run(&mut s), RunEnd::Interrupted));
+        assert_eq!(s.log, ["start", "poll"]);
+    }
 }
