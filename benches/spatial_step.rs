@@ -28,6 +28,7 @@
 //!   alone there), 18,520 per element and Newton iteration against the
 //!   planar one's 1,771 (10.5x); the figures and what the rest would take
 //!   are in the docs of `src/core/spatial/discrete.rs` ("Cost").
+//!   Criterion, one run: 14.8 ms against the planar 1.05 ms (14.1x).
 //!
 //! Each prints the Newton iterations per step of the next ten steps, so
 //! that the cost per element per Newton iteration is `time / (iterations *

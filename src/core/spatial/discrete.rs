@@ -241,8 +241,14 @@
 //! 1,000 elements (1 ms, about 5.3 million instructions a step at 2.8
 //! iterations: 1,890 per element and iteration) is out of reach of this
 //! block solve on one core: the solve alone is 8.8 million instructions
-//! a step at 1,000 elements. (The planar core's own deploying step at
-//! 1,000 elements takes 1.79 ms.)
+//! a step at 1,000 elements. Criterion (`--warm-up-time 1
+//! --measurement-time 3`, one run on two shared cores): the deploying
+//! step at 1,000 elements 14.8 ms against the planar core's 1.05 ms
+//! (14.1x; an earlier run measured 27 ms against 1.79 ms, 15.1x, with the
+//! tangent at the check), so not even the planar step holds real time
+//! there with room to spare; the held step at 24 elements 282.6 us against
+//! 18.96 us, 3.92 against 0.395 us per element and Newton iteration (9.9x
+//! in wall time, 7.8x in instructions).
 //!
 //! The element loop on both cores (rayon) was not taken: a parallel
 //! region entered from the stepping thread (not a rayon worker) injects
