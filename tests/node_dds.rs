@@ -360,7 +360,7 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
     let rosout = peer.rosout();
     let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let args = vec!["--real-time-factor", "1", "--watchdog-timeout", "0"];
+    let args = ["--real-time-factor", "1", "--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -436,7 +436,7 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
     let record = fresh_scratch("malformed.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let args = vec![
+    let args = [
         "--start-paused",
         "--record",
         &record_arg,
@@ -554,7 +554,7 @@ fn a_node_killed_while_its_clock_is_held_keeps_what_it_recorded() {
     let record = fresh_scratch("held-kill.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let args = vec!["--record", &record_arg, "--start-paused"];
+    let args = ["--record", &record_arg, "--start-paused"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -666,7 +666,7 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
     let rosout = peer.rosout();
     let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let args = vec!["--watchdog-timeout", "0.3"];
+    let args = ["--watchdog-timeout", "0.3"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -1221,7 +1221,7 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
     ]);
     let record = fresh_scratch("hub.mcap");
     let record_arg = record.display().to_string();
-    let args = vec!["--record", &record_arg, "--watchdog-timeout", "0"];
+    let args = ["--record", &record_arg, "--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -1309,7 +1309,7 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
     let elements_set = format!("solver.elements={elements}");
     let sets = sets(&[&elements_set]);
     let rate_arg = rate.to_string();
-    let args = vec![
+    let args = [
         "--real-time-factor",
         "1",
         "--publish-rate",
@@ -1669,7 +1669,7 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
     let record = fresh_scratch("pause_burst.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&["deployment.speed=0.05"]);
-    let args = vec![
+    let args = [
         "--watchdog-timeout",
         "0",
         "--publish-rate",
@@ -1742,7 +1742,7 @@ fn use_sim_time_and_an_over_long_parameter_name_are_refused_and_replies_go_on() 
     let mut peer = Peer::new();
     let states = peer.states();
     let sets = sets(&[]);
-    let args = vec!["--watchdog-timeout", "0"];
+    let args = ["--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
