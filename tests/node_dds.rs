@@ -1393,7 +1393,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     if !in_private_netns("pause_and_reset_answer_enhanced_layout_clients") {
         return;
     }
-    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
+    use boomsim::node::services::TriggerRequest;
     let mut peer = Peer::new();
     let states = peer.states();
     let clocks = peer.clocks();
@@ -1407,16 +1407,8 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         |got| (got.len() >= 3).then_some(()),
     );
     let (pause, reset) = pause_and_reset_clients(&mut peer);
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
-    assert!(
-        reply.success && reply.message.contains("paused"),
-        "{reply:?}"
-    );
-    std::thread::sleep(Duration::from_millis(300));
+    let held = pause_and_read_the_held_clock(&pause, &clocks);
     let mut seen = Vec::new();
-    drain(&clocks, &mut seen);
-    let held = stamp_s(&seen.last().expect("a /clock sample").clock);
-    seen.clear();
     std::thread::sleep(Duration::from_millis(2500));
     drain(&clocks, &mut seen);
     assert!(
@@ -1424,11 +1416,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         "/clock while paused: {:?}, expected it held at {held}",
         seen.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
     );
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
-    assert!(
-        reply.success && reply.message.contains("resumed"),
-        "{reply:?}"
-    );
+    set_paused(&pause, false, "resumed");
     wait_for(Duration::from_secs(10), "/clock to go on", || {
         drain(&clocks, &mut seen);
         (stamp_s(&seen.last()?.clock) > held + 0.2).then_some(())
@@ -1526,7 +1514,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
         return;
     }
     use boomsim::node::deploy_to::DeployToGoal;
-    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
+    use boomsim::node::services::TriggerRequest;
     use ros2_client::action_msgs::GoalStatusEnum;
     let mut peer = Peer::new();
     let states = peer.states();
@@ -1544,15 +1532,8 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     let (pause, reset) = pause_and_reset_clients(&mut peer);
     // (Made now: discovered by the time the goal is sent.)
     let goals = peer.goal_client("/boom/deploy_to");
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
-    assert!(
-        reply.success && reply.message.contains("paused"),
-        "{reply:?}"
-    );
-    std::thread::sleep(Duration::from_millis(300));
+    let held = pause_and_read_the_held_clock(&pause, &clocks);
     let mut ticks = Vec::new();
-    drain(&clocks, &mut ticks);
-    let held = stamp_s(&ticks.last().expect("a /clock sample").clock);
     got.clear();
     let reply = call(&reset, "reset", TriggerRequest::default);
     assert!(
@@ -1621,11 +1602,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
         "/clock moved while paused: {:?}",
         ticks.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
     );
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
-    assert!(
-        reply.success && reply.message.contains("resumed"),
-        "{reply:?}"
-    );
+    set_paused(&pause, false, "resumed");
     let request = goals.request_result(id).unwrap();
     let (status, result) = wait_for(Duration::from_secs(30), "the goal's result", || {
         goals.receive_result(request).ok().flatten()
@@ -1640,6 +1617,19 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
 fn start_resettable_node() -> NodeProcess {
     let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
     NodeProcess::start_with_sets(&["--watchdog-timeout", "0"], &sets)
+}
+
+/// Pauses the node through `pause` (the reply says "paused"); returns the
+/// simulated time its `/clock` holds (the last sample 300 ms later).
+fn pause_and_read_the_held_clock(
+    pause: &SetPausedClient,
+    clocks: &Subscription<wire::Clock>,
+) -> f64 {
+    set_paused(pause, true, "paused");
+    std::thread::sleep(Duration::from_millis(300));
+    let mut ticks = Vec::new();
+    drain(clocks, &mut ticks);
+    stamp_s(&ticks.last().expect("a /clock sample").clock)
 }
 
 /// `~/set_paused` and `~/reset` clients of the node `/boom` (enhanced

@@ -654,6 +654,19 @@ pub type ResetClient = ros2_client::Client<
     boomsim::node::services::TriggerResponse,
 >;
 
+/// Asks the node's `~/set_paused` (`client`) to pause (`paused`) or to
+/// resume it; the reply succeeded and says `said` (e.g. `paused`,
+/// `resumed`).
+pub fn set_paused(client: &SetPausedClient, paused: bool, said: &str) {
+    let reply = call(client, "set_paused", || {
+        boomsim::node::services::SetBoolRequest { data: paused }
+    });
+    assert!(
+        reply.success && reply.message.contains(said),
+        "set_paused {paused}: {reply:?}"
+    );
+}
+
 /// One double-valued parameter of a set request.
 pub fn double_parameter(name: &str, value: f64) -> ros2_client::parameters::raw::Parameter {
     ros2_client::parameters::raw::Parameter {
