@@ -215,6 +215,49 @@
 //! deploying step, no Jacobian at the converged check (a residual-only
 //! assembly: the check is one of its 3.8 assemblies per step).
 //!
+//! The converged check now takes the residual alone
+//! ([`discrete_force_residual`], 2,018 instructions per element against
+//! 9,054 for the force with its Jacobian; module docs of
+//! [`super::deploy`], "The converged check"). Measured again (callgrind,
+//! the same bench binary, per element and Newton iteration):
+//!
+//! ```text
+//!                                          spatial   planar   ratio
+//!   held_step/24 (SpatialRod)               15,427    1,975    7.8x   (unchanged: no check assembly)
+//!   deploy_step/1000, tangent at the check  21,420    1,771   12.1x
+//!   deploy_step/1000, residual alone        18,520    1,771   10.5x   (51.9 M a step, was 60.0 M)
+//! ```
+//!
+//! The floor of the block solve, counted: the block Thomas step of a node
+//! is a 6x6 LU (72 multiply-adds), the solve of `W = D'^-1 U` (six
+//! right-hand sides, 216), `L W` (216), and the three 6-vector products
+//! and solves (108): about 610 multiply-adds, measured 2,875 to 3,145
+//! instructions per node (nalgebra's LU, scalar code); the planar 3x3 step
+//! has about 90, measured 297 instructions. So
+//! the spatial solve alone is 1.46 planar elements (1,975), half of the 3x
+//! bound (5,925), leaving 3,050 for the element's force, Jacobian and
+//! assembly, which cost about 12,500 now: the bound needs the element
+//! four times cheaper, the reduced 9x9 form above and more. Real time at
+//! 1,000 elements (1 ms, about 5.3 million instructions a step at 2.8
+//! iterations: 1,890 per element and iteration) is out of reach of this
+//! block solve on one core: the solve alone is 8.8 million instructions
+//! a step at 1,000 elements. (The planar core's own deploying step at
+//! 1,000 elements takes 1.79 ms.)
+//!
+//! The element loop on both cores (rayon) was not taken: a parallel
+//! region entered from the stepping thread (not a rayon worker) injects
+//! its job into the pool's global queue (`rayon-core` 1.13
+//! `Registry::in_worker_cold` and `inject`, a `crossbeam-deque` 0.8
+//! `Injector`), which allocates a new block of 63 slots every 63 pushes:
+//! one allocation per 63 steps on the stepping thread, so the step would
+//! no longer be allocation-free (`tests/spatial_allocation_free_step.rs`
+//! counts that thread's allocations). The assembly (72 % of a deploying
+//! step) would also have to write each element's 12x12 Jacobian to its
+//! own slot before a serial sum (the neighbours share a node block), and
+//! on two cores shared with other work it could at best halve that part:
+//! the step would stay about six times too slow for real time at 1,000
+//! elements.
+//!
 //! The tests hold (J1)-(J6) and (K1)-(K3) to the former evaluation,
 //! first-order dual numbers ([`Dual`], test builds only) in the twelve
 //! unknowns carried through the projection and the ratio, and through the
@@ -231,8 +274,8 @@ use std::ops::{Add, Mul};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::element::{
-    force_and_tangent, force_tangent_and_strains, strain_operator, ElementState, SpatialSection,
-    StrainOperator,
+    force_and_strain_operator, force_and_strains, force_and_tangent, force_tangent_and_strains,
+    strain_operator, ElementState, SpatialSection, StrainOperator,
 };
 #[cfg(test)]
 use super::element::{force_energy_and_strains, strains_generic};
@@ -526,7 +569,7 @@ pub(crate) fn discrete_force_from_strains(
     };
     let p = Projector::new(l, start, inc);
     let v = V12::from_column_slice(inc);
-    let (mut force, projected) = projected_force(&p, &ends, &v);
+    let (mut force, projected) = projected_force(&p, &ends.g0, ends.dw, &v);
     if let (Some(kv), Some(strains)) = (damping, strains) {
         let terms = DampingTerms::new(kv, &strains, &cayley);
         force += terms.force(&p, &projected);
@@ -535,6 +578,39 @@ pub(crate) fn discrete_force_from_strains(
     projected_jacobian(&p, &ends, &projected, &v, &mut out.jacobian);
     out.force = force;
     out
+}
+
+/// The force of [`discrete_force_from_strains`] alone, bit for bit (the
+/// same operations in the same order), without its Jacobian: the end
+/// state's force and strains without its tangent ([`force_and_strains`]),
+/// no `dW_2/dv`, no (J4)-(J6). The residual of a Newton iteration that only
+/// checks convergence (`SpatialDeployment::newton`): about a third of the
+/// full evaluation's instructions.
+pub(crate) fn discrete_force_residual(
+    section: &SpatialSection,
+    l: f64,
+    start: &ElementState,
+    start_force: &SVector<f64, N>,
+    start_strains: &[f64; 6],
+    damping: Option<&KelvinVoigt>,
+    inc: &[f64; N],
+) -> SVector<f64, N> {
+    let end = relative_end_state(start, inc);
+    let p = Projector::new(l, start, inc);
+    let v = V12::from_column_slice(inc);
+    let Some(kv) = damping else {
+        let (end_force, strains) = force_and_strains(section, &end, l);
+        let g0 = (start_force + end_force) * 0.5;
+        let dw = strain_energy_change(section, l, start_strains, &strains);
+        return projected_force(&p, &g0, dw, &v).0;
+    };
+    let (end_force, operator) = force_and_strain_operator(section, &end, l);
+    let cayley =
+        [3usize, 9].map(|k| cayley_spatial_differential(&[inc[k], inc[k + 1], inc[k + 2]]));
+    let g0 = (start_force + end_force) * 0.5;
+    let dw = strain_energy_change(section, l, start_strains, &operator.strains);
+    let (force, projected) = projected_force(&p, &g0, dw, &v);
+    force + DampingTerms::new(kv, &operator, &cayley).force(&p, &projected)
 }
 
 /// What (D6) takes from the two states besides `dg0/dv` (half the end
@@ -718,17 +794,17 @@ struct ProjectedIncrement {
 
 /// The force of (D6) from the end terms at the increment `v`, and the
 /// projected increment.
-fn projected_force(p: &Projector, ends: &EndTerms, v: &V12) -> (V12, ProjectedIncrement) {
+fn projected_force(p: &Projector, g0: &V12, dw: f64, v: &V12) -> (V12, ProjectedIncrement) {
     let (pv, alpha_r) = p.apply(v);
-    let (ptg, _) = p.transpose_apply(&ends.g0);
+    let (ptg, _) = p.transpose_apply(g0);
     let gpv = V12::from_fn(|i, _| pv[i] * p.metric(i));
     let norm: f64 = (0..N).map(|i| pv[i] * pv[i] * p.metric(i)).sum();
     let rigid = norm <= RIGID_INCREMENT;
     let force = if rigid {
         ptg
     } else {
-        let g0_pv = (0..N).fold(0.0, |acc, i| acc + ends.g0[i] * pv[i]);
-        let beta = (ends.dw - g0_pv) * (1.0 / norm);
+        let g0_pv = (0..N).fold(0.0, |acc, i| acc + g0[i] * pv[i]);
+        let beta = (dw - g0_pv) * (1.0 / norm);
         V12::from_fn(|i, _| ptg[i] + beta * pv[i] * p.metric(i))
     };
     let projected = ProjectedIncrement {
@@ -1703,6 +1779,43 @@ mod tests {
                 "{:e}: {jac_err:e} against {jac_tol:e}",
                 inc[0]
             );
+        }
+    }
+
+    /// The residual-only evaluation ([`discrete_force_residual`], the
+    /// converged check of the deploying step) is the full evaluation's
+    /// force bit for bit, undamped and damped, at a fixed length and on a
+    /// moving grid, at random states and increments from large to below
+    /// the rigid-increment guard: Newton's iterates and counts cannot
+    /// depend on which of the two formed a residual.
+    #[test]
+    fn residual_alone_is_the_full_evaluations_force_bit_for_bit() {
+        let (sec, l) = (section(), 0.3);
+        let mut rng = Numbers(0x2545_f491_4f6c_dd1d);
+        for trial in 0..48 {
+            let s = rng.state(l);
+            let size = [1.0, 1e-3, 1e-9, 1e-15][trial % 4];
+            let inc: [f64; N] =
+                std::array::from_fn(|i| rng.next() * size * if i % 6 < 3 { 0.1 } else { 1.0 });
+            let (start_force, _, strains) = force_energy_and_strains(&sec, &s, l);
+            let ratios = [1.0 + 0.02 * rng.next(), 1.0 + 0.02 * rng.next()];
+            let kv = KelvinVoigt::at_start(&sec, l, &s, l * 0.05 / 0.01).on_moving_grid(ratios);
+            for damping in [None, Some(&kv)] {
+                let full =
+                    discrete_force_from_strains(&sec, l, &s, &start_force, &strains, damping, &inc);
+                let alone =
+                    discrete_force_residual(&sec, l, &s, &start_force, &strains, damping, &inc);
+                for i in 0..N {
+                    assert_eq!(
+                        full.force[i].to_bits(),
+                        alone[i].to_bits(),
+                        "trial {trial}, damped {}, row {i}: {} against {}",
+                        damping.is_some(),
+                        full.force[i],
+                        alone[i]
+                    );
+                }
+            }
         }
     }
 
