@@ -1154,6 +1154,17 @@ fn replay_publish_reproduces_a_node_recording() {
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     wait_for_command_subscriber(&peer);
+    // The node is stepping before the first command is sent, so that it
+    // is handed over after step 1 at the earliest: on a loaded machine the
+    // node was still at t = 0 when the writer matched, and the command was
+    // recorded at 0 (the assertion below).
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(30),
+        "a state after t = 0",
+        |s| stamp_s(&s.header.stamp) > 0.0,
+    );
     let mut poll = || 0.0;
     command_for(&cmd, 0.2, Duration::from_millis(400), &mut poll);
     command_for(&cmd, 0.0, Duration::from_millis(200), &mut poll);
