@@ -906,6 +906,32 @@ fn upright_default_strip_in_the_spatial_model_is_the_planar_stable_buckled_shape
     );
 }
 
+/// Regression: the descent from the upright strip's straight saddle left
+/// the plane by round-off. Loads and saddle are their own mirror image in
+/// the x-y plane, so in exact arithmetic the descent and the stable shape
+/// it ends on are too (the oracle: the symmetry, whatever the solver);
+/// the eigenvector of a pivot block carried round-off out of the plane,
+/// the out-of-plane unstable mode amplified it to 1e-4 to 1e-3 on the way
+/// (about 2,650 descent steps a side instead of the planar 541 and 631)
+/// and the stable shape kept 1e-25 of it in `z`. Now `z`, `qx` and `qy`
+/// are exactly zero at every node, and so are they at the saddle left.
+#[test]
+fn descent_of_the_upright_strip_stays_exactly_in_its_plane_of_symmetry() {
+    let spatial = upright_default_strip(2.5, true);
+    assert_eq!(
+        spatial["left_unstable"]["negative_eigenvalues"].as_u64(),
+        Some(2),
+        "{spatial}"
+    );
+    let saddle = &spatial["left_unstable"]["tip"];
+    let nodes = spatial["nodes"].as_array().unwrap();
+    for node in nodes.iter().chain([saddle]) {
+        for key in ["z", "qx", "qy"] {
+            assert_eq!(node[key].as_f64(), Some(0.0), "{key} of {node}");
+        }
+    }
+}
+
 /// The same strip below Greenhill's length in both planes (1.8 m: 0.95
 /// of the in-plane one, `q L^3 / EI_z = 6.7`) stands: stable where the
 /// load stepping ends, nothing left, the tip within 1 % of L of the

@@ -367,9 +367,11 @@ pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
 
 /// Descent steps before [`leave_for_a_stable_equilibrium`] gives up on a
 /// side. The planar upright default strip (2.3 times Greenhill's load)
-/// needs 540 and 630, the spatial one (unstable in both planes) about
-/// 2,600 on each side (module docs of `core::spatial::statics`); 2,000 was
-/// too few for it.
+/// needs 541 and 631, the spatial one (unstable in both planes) with the
+/// imperfection in the plane as many (560 and 485, its descent kept in the
+/// plane), with an imperfection out of the plane about 2,700 on each side
+/// (module docs of `core::spatial::statics`, "The symmetric descent");
+/// 2,000 was too few for that.
 const MAX_DESCENT_STEPS: u32 = 8000;
 
 /// Leaves the saddle on the `side` (+1 or -1) of its direction of

@@ -39,20 +39,54 @@
 //! self-weight column and Prandtl's lateral-torsional buckling of a strip
 //! on edge (`tests/spatial_statics.rs`).
 //!
+//! # The symmetric descent
+//!
 //! The default strip of issue 21 stood upright at 2.5 m (`EA L^2 / EI` of
 //! 2e7) is past its critical load in both planes (2.3 times `q L^3 / EI_z
 //! = 7.837` in the plane, 1.9 times out of it): the straight solution has
-//! two negative eigenvalues, and the descent needs about 2,600 steps on
-//! each side where the planar one needs 540 and 630 (measured). The
-//! second unstable mode keeps the shift of the descent ten times the
-//! planar one (1e-6 to 1e-7 against 1e-7 to 1e-8), and the Newton tries
-//! on the way leave: from points a little out of the plane (1e-4 to 1e-3
-//! in `z` and the rotations about x and y), their first increments out of
-//! the plane are 10 to 5,000 where those in the plane are 0.04 to 0.3 (the
-//! out-of-plane tangent is near singular there). The descent was cut at
-//! 2,000 steps and returned the straight strip unstable; with the longer
-//! cut of `core::statics` both sides end on the in-plane buckled shape,
-//! the planar model's to round-off (`tests/spatial_statics.rs`).
+//! two negative eigenvalues. With the imperfection in the plane the loads
+//! are their own mirror image in the x-y plane (`z -> -z`), and so is the
+//! saddle the load stepping reaches (`z`, `qx`, `qy` exact zeros). In
+//! exact arithmetic the descent from it stays in that plane: the gradient
+//! of a mirror-symmetric potential at a symmetric shape is symmetric, the
+//! Hessian maps symmetric vectors to symmetric ones, and an eigenvector of
+//! a simple eigenvalue is either symmetric or antisymmetric. In floating
+//! point it did not: the eigenvector of the pivot block
+//! (`symmetric_eigen` of a 6x6 block whose in-plane and out-of-plane
+//! unknowns interleave) carries round-off out of the plane, the
+//! out-of-plane mode, unstable along most of the in-plane path, amplified
+//! it step by step to 1e-4 to 1e-3 in `z` and the rotations about x and y,
+//! and the descent wandered between one, two and three negative
+//! eigenvalues: about 2,650 steps on each side (2,640 and 2,667; at 4 m,
+//! 4,059 and 4,103) where the planar solve needs 541 and 631 (1,320 at 4
+//! m without the imperfection), and the Newton tries on the way left from
+//! those points with first increments out of the plane of 10 to 5,000 (the
+//! out-of-plane tangent near singular). The descent is now kept in the fixed-point subspace of
+//! the symmetry, the way a symmetric bifurcation problem is solved on the
+//! subspace its symmetry group leaves fixed (Healey 1988, "A
+//! group-theoretic approach to computational bifurcation problems with
+//! symmetry", Comput. Methods Appl. Mech. Engrg. 67, 257-295): for each
+//! mirror plane through the rod's axis that leaves the loads unchanged
+//! (x-y when gravity, tip force and moment have no part that reverses
+//! under `z -> -z`; x-z likewise under `y -> -y`) and each shape that is
+//! exactly its own mirror image there, the direction of negative curvature
+//! is made exactly symmetric or exactly antisymmetric (whichever part is
+//! the larger: the other is round-off), and a descent step's reversed part
+//! is set to zero. Leaving along an antisymmetric direction breaks the
+//! symmetry, and from there on nothing is projected: only round-off is
+//! ever removed. Measured (the upright default strip of
+//! `tests/spatial_statics.rs`, the imperfection in the plane): 560 and 485
+//! steps at 2.5 m, 1,311 and 1,236 at 4 m, the planar solve's counts; the
+//! two descents' Newton iterations 5,557 before, 3,016 after at 2.5 m. The
+//! shape is the planar model's buckled shape to 1e-12 at every node, out
+//! of the plane exactly zero (before: 1e-25).
+//!
+//! Where no mirror plane leaves the loads unchanged (an imperfection out
+//! of the plane and in it, or one out of the plane only once the descent
+//! has left along the in-plane mode), the path is a spatial one and the
+//! descent still takes about 2,650 steps a side at 2.5 m (2,731 with the
+//! imperfection out of the plane, 2,624 and 2,621 with it in both): the
+//! descent step limit of `core::statics` stays where it is for them.
 
 //! Newton from the previous load step's equilibrium is a total-position
 //! Newton: its first increment is the linear solution, which stretches the
@@ -196,6 +230,17 @@ impl Configuration {
         }
     }
 
+    /// Whether the shape is its own mirror image in `reflection` exactly:
+    /// its components that the reflection reverses all zero.
+    fn is_mirror_symmetric(&self, reflection: Reflection) -> bool {
+        let [p, a, b] = reflection.reversed();
+        self.r.iter().all(|r| r[p] == 0.0)
+            && self.q.iter().all(|q| {
+                let v = q.to_array();
+                v[a - 2] == 0.0 && v[b - 2] == 0.0
+            })
+    }
+
     /// `r += t dr`, `R -> exp(t dtheta) R` for the nodes `1..`.
     fn update(&mut self, dx: &[f64], t: f64) {
         for i in 1..self.r.len() {
@@ -204,6 +249,70 @@ impl Configuration {
             }
             let dtheta = [6 * i + 3, 6 * i + 4, 6 * i + 5].map(|j| t * dx[j]);
             self.q[i] = (Quat::exp(&dtheta) * self.q[i]).normalized();
+        }
+    }
+}
+
+/// A mirror plane through the rod's straight axis (module docs, "The
+/// symmetric descent").
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Reflection {
+    /// `z -> -z`: the guide's x-y plane.
+    OutOfPlane,
+    /// `y -> -y`: the x-z plane.
+    InPlane,
+}
+
+impl Reflection {
+    /// The unknowns of a node (`dx, dy, dz, dtheta_x, dtheta_y, dtheta_z`)
+    /// that the reflection reverses: the position across the plane and
+    /// the two rotations about axes in it (a rotation's axial vector
+    /// reflects as `-S theta`).
+    fn reversed(self) -> [usize; 3] {
+        match self {
+            Self::OutOfPlane => [2, 3, 4],
+            Self::InPlane => [1, 3, 5],
+        }
+    }
+
+    /// The reflections that leave the loads unchanged (with a tip moment,
+    /// the components of the moment, an axial vector, as above).
+    fn of_load(load: &SpatialLoad) -> Vec<Self> {
+        let [g, f, m] = [load.gravity, load.tip_force, load.tip_moment];
+        let mut mirrors = Vec::new();
+        if g[2] == 0.0 && f[2] == 0.0 && m[0] == 0.0 && m[1] == 0.0 {
+            mirrors.push(Self::OutOfPlane);
+        }
+        if g[1] == 0.0 && f[1] == 0.0 && m[0] == 0.0 && m[2] == 0.0 {
+            mirrors.push(Self::InPlane);
+        }
+        mirrors
+    }
+
+    /// The larger entry of `v`'s part that the reflection reverses and of
+    /// the part it keeps (positions relative to `length`, angles in
+    /// radians), over the nodes `1..`.
+    fn parts(self, v: &[f64], length: f64) -> (f64, f64) {
+        let reversed = self.reversed();
+        let (mut odd, mut even) = (0.0f64, 0.0f64);
+        for (i, x) in v.iter().enumerate().skip(6) {
+            let size = x.abs() / if i % 6 >= 3 { 1.0 } else { length };
+            if reversed.contains(&(i % 6)) {
+                odd = odd.max(size);
+            } else {
+                even = even.max(size);
+            }
+        }
+        (odd, even)
+    }
+
+    /// Sets `v`'s reversed part (`odd`) or kept part to zero.
+    fn clear(self, v: &mut [f64], odd: bool) {
+        let reversed = self.reversed();
+        for (i, x) in v.iter_mut().enumerate() {
+            if reversed.contains(&(i % 6)) == odd {
+                *x = 0.0;
+            }
         }
     }
 }
@@ -288,6 +397,9 @@ struct System<'a> {
     r: Vec<f64>,
     /// The step of the descent.
     step: Vec<f64>,
+    /// The mirror planes of the loads (module docs, "The symmetric
+    /// descent").
+    mirrors: Vec<Reflection>,
 }
 
 impl<'a> System<'a> {
@@ -318,6 +430,7 @@ impl<'a> System<'a> {
             direction: vec![0.0; dofs],
             r: vec![0.0; dofs],
             step: vec![0.0; dofs],
+            mirrors: Reflection::of_load(&problem.load),
         }
     }
 
@@ -358,6 +471,30 @@ impl<'a> System<'a> {
 }
 
 impl System<'_> {
+    /// Keeps the descent's step from a mirror-symmetric shape symmetric: its
+    /// reversed part, round-off where the loads and the shape are mirror
+    /// symmetric, set to zero (module docs, "The symmetric descent").
+    fn keep_symmetric(&self, config: &Configuration, step: &mut [f64]) {
+        for &mirror in &self.mirrors {
+            if config.is_mirror_symmetric(mirror) {
+                mirror.clear(step, true);
+            }
+        }
+    }
+
+    /// The direction of negative curvature from a mirror-symmetric shape
+    /// made exactly symmetric or exactly antisymmetric, whichever part of
+    /// it is the larger (an eigenvector of the symmetric problem is one or
+    /// the other; the other part is round-off).
+    fn purify_direction(&mut self, config: &Configuration) {
+        for &mirror in &self.mirrors {
+            if config.is_mirror_symmetric(mirror) {
+                let (odd, even) = mirror.parts(&self.direction, self.problem.length);
+                mirror.clear(&mut self.direction, odd <= even);
+            }
+        }
+    }
+
     /// The number of negative eigenvalues of `H` at `config` under the full
     /// load, with a direction of negative curvature in `self.direction`
     /// (and the scaled residual there). A singular pivot block counts as
@@ -469,6 +606,9 @@ impl StaticSystem for System<'_> {
             return Some(false);
         }
         self.hessian.solve_in_place(&mut self.step);
+        let mut step = std::mem::take(&mut self.step);
+        self.keep_symmetric(config, &mut step);
+        self.step = step;
         trial.clone_from(config);
         trial.update(&self.step, 1.0);
         Some(true)
@@ -485,6 +625,7 @@ impl StaticSystem for System<'_> {
     }
 
     fn displace(&mut self, config: &Configuration, t: f64, trial: &mut Configuration) {
+        self.purify_direction(config);
         trial.clone_from(config);
         trial.update(&self.direction, t);
     }
