@@ -65,8 +65,11 @@
 //! the symmetry, the way a symmetric bifurcation problem is solved on the
 //! subspace its symmetry group leaves fixed (Healey 1988, "A
 //! group-theoretic approach to computational bifurcation problems with
-//! symmetry", Comput. Methods Appl. Mech. Engrg. 67, 257-295): for each
-//! mirror plane through the rod's axis that leaves the loads unchanged
+//! symmetry", Comput. Methods Appl. Mech. Engrg. 67, 257-295). The strain
+//! energy is mirror symmetric in both planes through the straight rod's
+//! axis and a section axis (the reflected shape `S r`, `S R S` has strains
+//! `S Gamma` and `-S K`, and the section's stiffnesses are diagonal in its
+//! axes); for each such plane that leaves the loads unchanged
 //! (x-y when gravity, tip force and moment have no part that reverses
 //! under `z -> -z`; x-z likewise under `y -> -y`) and each shape that is
 //! exactly its own mirror image there, the direction of negative curvature
