@@ -1,49 +1,30 @@
-//! An offline run: the one loop behind `simulate`, `replay` and `sweep`.
+//! A run of the simulation, offline or the node's, without DDS.
+//!
+//! Every run steps through one loop, [`step_loop::run_steps`]: the
+//! offline runs behind `simulate`, `replay` and `sweep` (and their live
+//! view) as [`OfflineRun`], the node (`crate::node`) through its own
+//! hooks. The loop, the replay contract it keeps at every boundary, the
+//! one state-recording rule and the one failure policy are written in
+//! [`step_loop`].
 //!
 //! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
 //! view of it, [`Solver`], which the node's driver uses too), its
-//! [`CommandSchedule`], an
-//! optional [`CrashSafeRecorder`] (the one recorder of every run, the
-//! node's too, [`recording`]: its flush policy is the run's clock's) and
-//! the number of steps to run. Its
+//! [`CommandSchedule`], an optional [`CrashSafeRecorder`] (the one
+//! recorder of every run, the node's too, [`recording`]: its flush policy
+//! is the run's clock's) and the number of steps to run; its hooks into
+//! the loop hand over the schedule's due commands and the live sink's at
+//! each boundary and hand out each state it keeps. Its
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
-//! `replay --check`, the peaks of a sweep case). The replay contract below
-//! is this loop's and the node's alike: both hand the commands that came
-//! from outside to the core, the recorder and the live view through the
-//! one [`Inbox::hand_over`] (the node through its
-//! [`driver`]), and record with the one
-//! [`CrashSafeRecorder`].
+//! `replay --check`, the peaks of a sweep case).
 //!
-//! # The command contract
+//! # The initial command
 //!
-//! The solver is deterministic: the same [`Params`](crate::core::Params)
-//! and the same sequence of [`Simulation::set_commanded_speed`] calls,
-//! each made between the same two steps, give bit-identical states (same
-//! binary, same platform). A recording is therefore replayable when its
-//! `/boom/deploy_speed` topic holds every command handed to the core and
-//! says before which step it was handed over. The contract, shared by the
-//! recorders (`simulate --out`, `sweep`, the node's `--record`) and the
-//! replay:
-//!
-//! * a message on `/boom/deploy_speed` (`std_msgs/msg/Float64`) holds
-//!   exactly the argument of one `set_commanded_speed` call, refused ones
-//!   (non-finite) and clamped ones (beyond `deployment.max_speed`, as
-//!   requested) included, so that the core refuses, clamps and counts them
-//!   again (`rejected_commands`, `clamped_commands` are part of the state);
-//! * its log time `t` [ns] is the simulated time at which it was handed
-//!   over; **a command with log time `t` is applied before the first step
-//!   that starts at or after `t`**, i.e. before step `k` where `k` is the
-//!   first step with `sim_time_nanos(t_k) >= t` (`t_k` the simulated time
-//!   at the start of step `k`, [`Simulation::time`] before the call, and
-//!   [`sim_time_nanos`](crate::wire::sim_time_nanos) the rounding the
-//!   recorder uses for every log time);
-//! * commands due at the same step are applied in file order (the last
-//!   valid one wins, each refused or clamped one is counted);
-//! * the initial command (`deployment.speed`, in force from the
-//!   construction of the simulation) is recorded at log time 0 before the
-//!   state of step 0; handing it over again before step 0 changes nothing.
+//! An offline run keeps the replay contract of [`step_loop`]; beside it,
+//! the initial command (`deployment.speed`, in force from the construction
+//! of the simulation) is recorded at log time 0 before the state of step
+//! 0; handing it over again before step 0 changes nothing.
 //!
 //! # Message order
 //!
@@ -82,15 +63,16 @@
 //! does) to the core in arrival order exactly as schedule commands are
 //! handed over (the core refuses, clamps and counts them), records each at
 //! the simulated time of that boundary, and shows it to the observer. By
-//! the contract above a replay of that recording applies each before the
+//! the replay contract ([`step_loop`]) a replay of that recording applies each before the
 //! same step: a run steered live replays bit for bit, as a node's does.
 //!
 //! [`OfflineRun::with_real_time_factor`] paces the loop: the step that
 //! ends at simulated time t starts no earlier than t / X of wall time
 //! after the run began (re-anchored when it falls more than
 //! [`pace::MAX_LAG`] behind, so that a slow stretch is not followed by a
-//! burst), checking the stop flag at least every 20 ms while it waits.
-//! The node paces its loop with the same [`Pacer`].
+//! burst), checking the stop flag at least every
+//! [`step_loop::PACING_SLICE`] while it waits (the loop's pacing wait).
+//! The node paces the same loop with the same [`Pacer`].
 //!
 //! # Commands as values
 //!
@@ -110,6 +92,7 @@ pub mod recording;
 pub mod schedule;
 pub mod solver;
 pub mod status;
+pub mod step_loop;
 mod stop;
 
 use std::time::{Duration, Instant};
@@ -364,9 +347,26 @@ impl<S: Solver> OfflineRun<S> {
     }
 
     fn run_loop(&mut self, observer: &mut impl RunObserver) -> Result<RunEnd, RecordError> {
+        let stop = self.stop.clone();
+        let mut hooks = OfflineSteps {
+            run: self,
+            observer,
+            done: 0,
+            snap: Snapshot::default(),
+            info: StepInfo::default(),
+        };
+        step_loop::run_steps(&mut hooks, stop.as_ref())
+    }
+
+    /// The start of the loop: `/tf_static`, the initial commands and state
+    /// 0, in the order of the module docs.
+    fn start(
+        &mut self,
+        snap: &mut Snapshot,
+        observer: &mut impl RunObserver,
+    ) -> Result<Flow, RecordError> {
         let initial = self.schedule.initial();
-        let mut snap = Snapshot::default();
-        self.sim.write_snapshot(&mut snap);
+        self.sim.write_snapshot(snap);
         let mut initial_commands: Vec<(f64, Command)> = Vec::new();
         if initial == 0 {
             initial_commands.push((0.0, Command::Speed(self.sim.commanded_speed())));
@@ -374,7 +374,7 @@ impl<S: Solver> OfflineRun<S> {
         for c in &self.schedule.commands()[..initial] {
             initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
-        let tf_static = static_frames_of(&self.sim, &snap);
+        let tf_static = static_frames_of(&self.sim, snap);
         if let Some(r) = self.recorder.as_mut() {
             r.static_frames(snap.time, &tf_static)?;
             for &(time, command) in &initial_commands {
@@ -387,45 +387,14 @@ impl<S: Solver> OfflineRun<S> {
                 live.command(time, command);
             }
         }
-        self.hand_out_state(&snap, false)?;
-        if observer.state(&snap, None) == Flow::Stop {
-            return Ok(RunEnd::Stopped);
+        self.hand_out_state(snap, false)?;
+        if observer.state(snap, None) == Flow::Stop {
+            return Ok(Flow::Stop);
         }
         if let Some(p) = self.pacer.as_mut() {
             *p = Pacer::new(p.factor(), self.sim.time(), Instant::now());
         }
-        let h = self.sim.time_step();
-        for done in 0..self.steps {
-            if self.stop.as_ref().is_some_and(StopFlag::is_raised) {
-                return Ok(RunEnd::Interrupted);
-            }
-            if done % PROGRESS_EVERY == 0 {
-                if let Some(progress) = self.progress.as_mut() {
-                    progress(done);
-                }
-            }
-            if let Some(p) = self.pacer.as_mut() {
-                if p.wait_until_due(self.sim.time() + h, self.stop.as_ref()) {
-                    return Ok(RunEnd::Interrupted);
-                }
-            }
-            self.hand_over_due_commands(observer)?;
-            let info = match self.sim.step() {
-                Ok(info) => info,
-                Err(e) => return Ok(RunEnd::SolverFailed(e)),
-            };
-            self.totals.newton_iterations += u64::from(info.newton_iterations);
-            self.totals.step_cuts += u64::from(info.cuts);
-            if self.recorder.is_none() && self.live.is_none() && !observer.wants_state(&info) {
-                continue;
-            }
-            self.sim.write_snapshot(&mut snap);
-            self.hand_out_state(&snap, false)?;
-            if observer.state(&snap, Some(&info)) == Flow::Stop {
-                return Ok(RunEnd::Stopped);
-            }
-        }
-        Ok(RunEnd::Completed)
+        Ok(Flow::Continue)
     }
 
     /// The schedule's commands due before the step that starts now, each
@@ -545,6 +514,72 @@ impl<S: Solver> OfflineRun<S> {
             None => None,
         };
         Ok((self.sim, summary))
+    }
+}
+
+/// An offline run's hooks into the one step loop ([`step_loop`]): its
+/// schedule and live sink at the boundary, its recorder, live sink and
+/// observer at each publication tick (a state one of them keeps: the
+/// recorder's grid is its sampler's), the run ended by a failed step.
+struct OfflineSteps<'a, S: Solver, O: RunObserver> {
+    run: &'a mut OfflineRun<S>,
+    observer: &'a mut O,
+    /// Steps done in this loop.
+    done: u64,
+    /// The state handed out last.
+    snap: Snapshot,
+    /// What the last step took.
+    info: StepInfo,
+}
+
+impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> {
+    type Error = RecordError;
+
+    fn failure_policy(&self) -> step_loop::FailurePolicy {
+        step_loop::FailurePolicy::EndRun
+    }
+
+    fn start(&mut self) -> Result<Flow, RecordError> {
+        self.run.start(&mut self.snap, self.observer)
+    }
+
+    fn at_end(&self) -> bool {
+        self.done >= self.run.steps
+    }
+
+    fn step_due_in(&mut self, now: Instant) -> Option<Duration> {
+        let next = self.run.sim.time() + self.run.sim.time_step();
+        self.run.pacer.as_mut()?.wait_before(next, now)
+    }
+
+    fn boundary(&mut self, _now: Instant) -> Result<(), RecordError> {
+        if self.done % PROGRESS_EVERY == 0 {
+            if let Some(progress) = self.run.progress.as_mut() {
+                progress(self.done);
+            }
+        }
+        self.run.hand_over_due_commands(self.observer)
+    }
+
+    fn step(&mut self) -> Result<step_loop::Stepped, RecordError> {
+        let run = &mut *self.run;
+        let info = match run.sim.step() {
+            Ok(info) => info,
+            Err(e) => return Ok(step_loop::Stepped::Failed(e)),
+        };
+        self.done += 1;
+        run.totals.newton_iterations += u64::from(info.newton_iterations);
+        run.totals.step_cuts += u64::from(info.cuts);
+        let publish =
+            run.recorder.is_some() || run.live.is_some() || self.observer.wants_state(&info);
+        self.info = info;
+        Ok(step_loop::Stepped::Step { publish })
+    }
+
+    fn publish(&mut self) -> Result<Flow, RecordError> {
+        self.run.sim.write_snapshot(&mut self.snap);
+        self.run.hand_out_state(&self.snap, false)?;
+        Ok(self.observer.state(&self.snap, Some(&self.info)))
     }
 }
 
