@@ -370,8 +370,8 @@ pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
 /// needs 541 and 631, the spatial one (unstable in both planes) with the
 /// imperfection in the plane as many (560 and 485, its descent kept in the
 /// plane), with an imperfection out of the plane about 2,700 on each side
-/// (module docs of `core::spatial::statics`, "The symmetric descent");
-/// 2,000 was too few for that.
+/// at 2.5 m and 4,150 at 4 m (module docs of `core::spatial::statics`,
+/// "The symmetric descent"); 2,000 was too few for that.
 const MAX_DESCENT_STEPS: u32 = 8000;
 
 /// Leaves the saddle on the `side` (+1 or -1) of its direction of

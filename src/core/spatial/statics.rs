@@ -88,8 +88,10 @@
 //! of the plane and in it, or one out of the plane only once the descent
 //! has left along the in-plane mode), the path is a spatial one and the
 //! descent still takes about 2,650 steps a side at 2.5 m (2,731 with the
-//! imperfection out of the plane, 2,624 and 2,621 with it in both): the
-//! descent step limit of `core::statics` stays where it is for them.
+//! imperfection out of the plane, 2,624 and 2,621 with it in both) and
+//! about 4,150 at 4 m (4,126; 4,095 and 4,188), ending near the in-plane
+//! buckled shape (`z` of the tip 3e-3 m at 2.5 m): the descent step limit
+//! of `core::statics` stays where it is for them.
 
 //! Newton from the previous load step's equilibrium is a total-position
 //! Newton: its first increment is the linear solution, which stretches the
