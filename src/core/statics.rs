@@ -266,6 +266,31 @@ pub(crate) trait StaticSystem {
     fn displace(&mut self, state: &Self::State, t: f64, trial: &mut Self::State);
 }
 
+/// The largest entry of the free nodes' unknowns in `v`, `per_node` to a
+/// node (the root's first), those from `first_angle` on in a node angles
+/// in radians, the others positions taken relative to `length`: the size
+/// of a Newton increment or of a direction of negative curvature for
+/// [`StaticSystem::newton_update`] and [`StaticSystem::direction_size`].
+pub(crate) fn largest_relative_entry(
+    v: &[f64],
+    per_node: usize,
+    first_angle: usize,
+    length: f64,
+) -> f64 {
+    v.iter()
+        .enumerate()
+        .skip(per_node)
+        .map(|(i, d)| {
+            d.abs()
+                / if i % per_node >= first_angle {
+                    1.0
+                } else {
+                    length
+                }
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The largest Newton increment (relative to the length, or in radians)
 /// before Newton is taken to have left the basin of the solution.
 const MAX_NEWTON_INCREMENT: f64 = 10.0;
@@ -671,13 +696,10 @@ impl StaticSystem for System<'_> {
             *v = -*v;
         }
         self.jac.solve_in_place(1, &mut self.r).ok()?;
-        let mut inc: f64 = 0.0;
-        for (i, (x, dx)) in q.iter_mut().zip(&self.r).enumerate().skip(3) {
+        for (x, dx) in q.iter_mut().zip(&self.r).skip(3) {
             *x += dx;
-            let scale = if i % 3 == 2 { 1.0 } else { self.problem.length };
-            inc = inc.max(dx.abs() / scale);
         }
-        Some(inc)
+        Some(largest_relative_entry(&self.r, 3, 2, self.problem.length))
     }
 
     fn descent_inertia(&mut self, q: &Vec<f64>) -> Option<(usize, f64)> {
@@ -724,13 +746,7 @@ impl StaticSystem for System<'_> {
     }
 
     fn direction_size(&self) -> f64 {
-        let length = self.problem.length;
-        self.direction
-            .iter()
-            .enumerate()
-            .skip(3)
-            .map(|(i, d)| d.abs() / if i % 3 == 2 { 1.0 } else { length })
-            .fold(0.0, f64::max)
+        largest_relative_entry(&self.direction, 3, 2, self.problem.length)
     }
 
     fn displace(&mut self, q: &Vec<f64>, t: f64, trial: &mut Vec<f64>) {

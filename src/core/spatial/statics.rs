@@ -105,7 +105,7 @@ use nalgebra::{Matrix6, SMatrix, Vector6};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
-use crate::core::statics::{follow, leave_if_unstable, StaticSystem};
+use crate::core::statics::{follow, largest_relative_entry, leave_if_unstable, StaticSystem};
 
 /// Dead loads of a spatial static solve, multiplied together by the load
 /// factor; components in the axes of `boom_base` (x along the guide, y up,
@@ -296,19 +296,14 @@ impl Reflection {
 
     /// The larger entry of `v`'s part that the reflection reverses and of
     /// the part it keeps (positions relative to `length`, angles in
-    /// radians), over the nodes `1..`.
-    fn parts(self, v: &[f64], length: f64) -> (f64, f64) {
-        let reversed = self.reversed();
-        let (mut odd, mut even) = (0.0f64, 0.0f64);
-        for (i, x) in v.iter().enumerate().skip(6) {
-            let size = x.abs() / if i % 6 >= 3 { 1.0 } else { length };
-            if reversed.contains(&(i % 6)) {
-                odd = odd.max(size);
-            } else {
-                even = even.max(size);
-            }
-        }
-        (odd, even)
+    /// radians), over the nodes `1..`; `scratch` is overwritten.
+    fn parts(self, v: &[f64], length: f64, scratch: &mut [f64]) -> (f64, f64) {
+        let mut part = |odd: bool| {
+            scratch.clone_from_slice(v);
+            self.clear(scratch, !odd);
+            largest_relative_entry(scratch, 6, 3, length)
+        };
+        (part(true), part(false))
     }
 
     /// Sets `v`'s reversed part (`odd`) or kept part to zero.
@@ -494,7 +489,8 @@ impl System<'_> {
     fn purify_direction(&mut self, config: &Configuration) {
         for &mirror in &self.mirrors {
             if config.is_mirror_symmetric(mirror) {
-                let (odd, even) = mirror.parts(&self.direction, self.problem.length);
+                let (odd, even) =
+                    mirror.parts(&self.direction, self.problem.length, &mut self.step);
                 mirror.clear(&mut self.direction, odd <= even);
             }
         }
@@ -567,13 +563,8 @@ impl StaticSystem for System<'_> {
             *v = -*v;
         }
         self.jac.solve_in_place(1, &mut self.r).ok()?;
-        let mut inc: f64 = 0.0;
-        for (i, dx) in self.r.iter().enumerate().skip(6) {
-            let scale = if i % 6 >= 3 { 1.0 } else { self.problem.length };
-            inc = inc.max(dx.abs() / scale);
-        }
         config.update(&self.r, 1.0);
-        Some(inc)
+        Some(largest_relative_entry(&self.r, 6, 3, self.problem.length))
     }
 
     fn descent_inertia(&mut self, config: &Configuration) -> Option<(usize, f64)> {
@@ -620,13 +611,7 @@ impl StaticSystem for System<'_> {
     }
 
     fn direction_size(&self) -> f64 {
-        let length = self.problem.length;
-        self.direction
-            .iter()
-            .enumerate()
-            .skip(6)
-            .map(|(i, d)| d.abs() / if i % 6 >= 3 { 1.0 } else { length })
-            .fold(0.0, f64::max)
+        largest_relative_entry(&self.direction, 6, 3, self.problem.length)
     }
 
     fn displace(&mut self, config: &Configuration, t: f64, trial: &mut Configuration) {
