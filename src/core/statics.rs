@@ -266,6 +266,31 @@ pub(crate) trait StaticSystem {
     fn displace(&mut self, state: &Self::State, t: f64, trial: &mut Self::State);
 }
 
+/// The largest entry of the free nodes' unknowns in `v`, `per_node` to a
+/// node (the root's first), those from `first_angle` on in a node angles
+/// in radians, the others positions taken relative to `length`: the size
+/// of a Newton increment or of a direction of negative curvature for
+/// [`StaticSystem::newton_update`] and [`StaticSystem::direction_size`].
+pub(crate) fn largest_relative_entry(
+    v: &[f64],
+    per_node: usize,
+    first_angle: usize,
+    length: f64,
+) -> f64 {
+    v.iter()
+        .enumerate()
+        .skip(per_node)
+        .map(|(i, d)| {
+            d.abs()
+                / if i % per_node >= first_angle {
+                    1.0
+                } else {
+                    length
+                }
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The largest Newton increment (relative to the length, or in radians)
 /// before Newton is taken to have left the basin of the solution.
 const MAX_NEWTON_INCREMENT: f64 = 10.0;
@@ -367,9 +392,11 @@ pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
 
 /// Descent steps before [`leave_for_a_stable_equilibrium`] gives up on a
 /// side. The planar upright default strip (2.3 times Greenhill's load)
-/// needs 540 and 630, the spatial one (unstable in both planes) about
-/// 2,600 on each side (module docs of `core::spatial::statics`); 2,000 was
-/// too few for it.
+/// needs 541 and 631, the spatial one (unstable in both planes) with the
+/// imperfection in the plane as many (560 and 485, its descent kept in the
+/// plane), with an imperfection out of the plane about 2,700 on each side
+/// at 2.5 m and 4,150 at 4 m (module docs of `core::spatial::statics`,
+/// "The symmetric descent"); 2,000 was too few for that.
 const MAX_DESCENT_STEPS: u32 = 8000;
 
 /// Leaves the saddle on the `side` (+1 or -1) of its direction of
@@ -669,13 +696,10 @@ impl StaticSystem for System<'_> {
             *v = -*v;
         }
         self.jac.solve_in_place(1, &mut self.r).ok()?;
-        let mut inc: f64 = 0.0;
-        for (i, (x, dx)) in q.iter_mut().zip(&self.r).enumerate().skip(3) {
+        for (x, dx) in q.iter_mut().zip(&self.r).skip(3) {
             *x += dx;
-            let scale = if i % 3 == 2 { 1.0 } else { self.problem.length };
-            inc = inc.max(dx.abs() / scale);
         }
-        Some(inc)
+        Some(largest_relative_entry(&self.r, 3, 2, self.problem.length))
     }
 
     fn descent_inertia(&mut self, q: &Vec<f64>) -> Option<(usize, f64)> {
@@ -722,13 +746,7 @@ impl StaticSystem for System<'_> {
     }
 
     fn direction_size(&self) -> f64 {
-        let length = self.problem.length;
-        self.direction
-            .iter()
-            .enumerate()
-            .skip(3)
-            .map(|(i, d)| d.abs() / if i % 3 == 2 { 1.0 } else { length })
-            .fold(0.0, f64::max)
+        largest_relative_entry(&self.direction, 3, 2, self.problem.length)
     }
 
     fn displace(&mut self, q: &Vec<f64>, t: f64, trial: &mut Vec<f64>) {
