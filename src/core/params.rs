@@ -38,7 +38,7 @@ pub struct Params {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TipParams {
-    /// m, the body's mass [kg], >= 0.
+    /// m, the body's mass \[kg\], >= 0.
     pub mass: f64,
     /// `[Jx, Jy, Jz]`, the body's moments of inertia about the section
     /// axes at the tip through the tip node [kg m^2] (x along the beam, z
@@ -90,9 +90,9 @@ impl TipParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BeamParams {
-    /// EA, axial stiffness [N].
+    /// EA, axial stiffness \[N\].
     pub axial_stiffness: f64,
-    /// GA, shear stiffness (shear correction included) [N].
+    /// GA, shear stiffness (shear correction included) \[N\].
     pub shear_stiffness: f64,
     /// EI, bending stiffness [N m^2].
     pub bending_stiffness: f64,
@@ -100,7 +100,7 @@ pub struct BeamParams {
     pub mass_per_length: f64,
     /// rhoI, rotary inertia of the cross section per unit length [kg m].
     pub rotary_inertia_per_length: f64,
-    /// eta, the Kelvin-Voigt damping time of the section strains [s]: the
+    /// eta, the Kelvin-Voigt damping time of the section strains \[s\]: the
     /// section stresses gain `eta C dGamma/dt`, which damps a mode of
     /// angular frequency omega at the ratio `zeta = eta omega / 2`.
     /// 0 (the default) is the undamped beam of the paper.
@@ -123,12 +123,12 @@ pub enum AtFullLength {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DeploymentParams {
-    /// L0, deployed length at t = 0 [m]. Must be > 0 (the paper's Eq. 40
+    /// L0, deployed length at t = 0 \[m\]. Must be > 0 (the paper's Eq. 40
     /// would give zero-length elements at t = 0).
     pub initial_length: f64,
-    /// Shortest length retraction may reach [m].
+    /// Shortest length retraction may reach \[m\].
     pub min_length: f64,
-    /// Full length [m].
+    /// Full length \[m\].
     pub max_length: f64,
     /// Commanded deployment speed at t = 0 [m/s]; positive deploys,
     /// negative retracts. The applied speed at t = 0 is this value limited
@@ -186,7 +186,7 @@ pub enum BaseMode {
 pub struct SpinUp {
     /// W, the final rate [rad/s].
     pub rate: f64,
-    /// T, the duration of the manoeuvre [s].
+    /// T, the duration of the manoeuvre \[s\].
     pub time: f64,
 }
 
@@ -202,7 +202,7 @@ pub struct BaseParams {
     #[serde(default)]
     pub mode: BaseMode,
     /// r, the radius of the hub: distance from the rotation axis to the
-    /// guide exit [m].
+    /// guide exit \[m\].
     #[serde(default)]
     pub hub_radius: f64,
     /// The commanded hub rate at t = 0 [rad/s], counter-clockwise positive;
@@ -354,9 +354,9 @@ impl BaseParams {
 pub struct SolverParams {
     /// Number of (variable-length) finite elements.
     pub elements: usize,
-    /// Time step h [s].
+    /// Time step h \[s\].
     pub time_step: f64,
-    /// Simulated time of an offline run [s].
+    /// Simulated time of an offline run \[s\].
     pub duration: f64,
     /// Relative tolerance on the Newton residual and increment.
     #[serde(default = "default_newton_tolerance")]
@@ -369,7 +369,7 @@ pub struct SolverParams {
     /// cut and retried, and refused at the smallest sub-step.
     #[serde(default = "default_energy_tolerance")]
     pub energy_tolerance: f64,
-    /// Smallest sub-step the step-size control may cut down to [s].
+    /// Smallest sub-step the step-size control may cut down to \[s\].
     /// Default: `time_step / 1024`.
     #[serde(default)]
     pub min_time_step: Option<f64>,

@@ -95,11 +95,11 @@ impl Phase {
 /// Position and cross-section rotation of a node.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct NodePose {
-    /// [m]
+    /// \[m\]
     pub x: f64,
-    /// [m]
+    /// \[m\]
     pub y: f64,
-    /// Cross-section rotation from the x axis, counter-clockwise [rad].
+    /// Cross-section rotation from the x axis, counter-clockwise \[rad\].
     pub theta: f64,
 }
 
@@ -128,7 +128,7 @@ impl Default for SectionRotation {
 }
 
 impl SectionRotation {
-    /// The rotation by `angle` [rad] about z, counter-clockwise:
+    /// The rotation by `angle` \[rad\] about z, counter-clockwise:
     /// `(cos(angle/2), 0, 0, sin(angle/2))`. The planar model's section
     /// rotation theta is this; the sign of `w` follows `angle` (no
     /// hemisphere is chosen), so the quaternion of a node turns
@@ -170,7 +170,7 @@ impl SectionRotation {
 /// What a node of the spatial model has beyond its [`NodePose`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct NodeOutOfPlane {
-    /// Position out of the plane [m].
+    /// Position out of the plane \[m\].
     pub z: f64,
     /// The section's full orientation.
     pub rotation: SectionRotation,
@@ -180,7 +180,7 @@ pub struct NodeOutOfPlane {
 /// in its section frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ElementOutOfPlane {
-    /// Shear force along the section's 3-axis [N].
+    /// Shear force along the section's 3-axis \[N\].
     pub lateral_shear_force: f64,
     /// Torque about the section normal [N m].
     pub torsional_moment: f64,
@@ -192,7 +192,7 @@ pub struct ElementOutOfPlane {
 /// frame (x along the guide, z out of the plane).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ReactionOutOfPlane {
-    /// Force along z [N].
+    /// Force along z \[N\].
     pub lateral_force: f64,
     /// Moment about x, the guide's axis [N m].
     pub torsional_moment: f64,
@@ -226,9 +226,9 @@ pub struct NodeMomentum {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ElementForces {
     /// Axial force along the section normal (Reissner's `N`), tension
-    /// positive [N].
+    /// positive \[N\].
     pub axial_force: f64,
-    /// Shear force across the section (Reissner's `Q`) [N].
+    /// Shear force across the section (Reissner's `Q`) \[N\].
     pub shear_force: f64,
     /// Bending moment [N m].
     pub bending_moment: f64,
@@ -247,7 +247,7 @@ pub struct TipState {
     pub omega: f64,
 }
 
-/// Mechanical energies [J].
+/// Mechanical energies \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Energies {
     /// 1/2 int (rhoA |v|^2 + rhoI omega^2) dX, with the material velocity
@@ -265,7 +265,7 @@ impl Energies {
     }
 }
 
-/// The energy balance of the last step [J], see `core::dynamics::observe`.
+/// The energy balance of the last step \[J\], see `core::dynamics::observe`.
 ///
 /// With `E = kinetic + strain + gravitational` at the ends of the step,
 ///
@@ -328,10 +328,10 @@ impl EnergyBalance {
 /// the guide frame: x along the guide. Zero after release.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GuideReaction {
-    /// Force along the guide [N]: the axial drive force the deployer
+    /// Force along the guide \[N\]: the axial drive force the deployer
     /// supplies (positive pushes the beam out).
     pub axial_force: f64,
-    /// Force across the guide [N].
+    /// Force across the guide \[N\].
     pub transverse_force: f64,
     /// Moment on the beam, counter-clockwise [N m].
     pub moment: f64,
@@ -344,10 +344,10 @@ pub struct HubSnapshot {
     /// are then in the hub's non-rotating frame, origin on its axis.
     #[serde(default)]
     pub turning: bool,
-    /// r, the hub radius [m].
+    /// r, the hub radius \[m\].
     #[serde(default)]
     pub radius: f64,
-    /// Hub angle psi, counter-clockwise from the x axis [rad]; the guide
+    /// Hub angle psi, counter-clockwise from the x axis \[rad\]; the guide
     /// points along it.
     pub angle: f64,
     /// Applied hub rate [rad/s].
@@ -359,11 +359,11 @@ pub struct HubSnapshot {
 /// The full state after a step.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Snapshot {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
     /// Number of completed steps.
     pub step: u64,
-    /// L(t) [m].
+    /// L(t) \[m\].
     pub deployed_length: f64,
     /// Speed applied by the mechanism, after limits [m/s].
     pub applied_speed: f64,
@@ -399,7 +399,7 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
-    /// The position of node `i` (root 0) [m].
+    /// The position of node `i` (root 0) \[m\].
     pub fn node_position(&self, i: usize) -> [f64; 3] {
         let n = self.nodes[i];
         [n.x, n.y, self.node_out_of_plane(i).map_or(0.0, |o| o.z)]
@@ -432,7 +432,7 @@ impl Snapshot {
             .unwrap_or_default()
     }
 
-    /// The tip's position [m]: `tip.x`, `tip.y` and the tip node's z.
+    /// The tip's position \[m\]: `tip.x`, `tip.y` and the tip node's z.
     pub fn tip_position(&self) -> [f64; 3] {
         let z = self.tip_out_of_plane().map_or(0.0, |o| o.z);
         [self.tip.x, self.tip.y, z]

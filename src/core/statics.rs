@@ -55,7 +55,7 @@ use super::snapshot::{ElementForces, NodePose};
 pub struct StaticLoad {
     /// Gravitational acceleration [m/s^2].
     pub gravity: [f64; 2],
-    /// Force applied at the tip node [N].
+    /// Force applied at the tip node \[N\].
     pub tip_force: [f64; 2],
     /// Moment applied at the tip node, counter-clockwise [N m].
     pub tip_moment: f64,

@@ -49,7 +49,7 @@ use crate::settings::args::ParamValue;
 use crate::settings::param_table::{self, Value, PARAMETERS};
 use crate::settings::NodeSettings;
 
-/// The longest parameter name a request may carry [bytes]. The node's own
+/// The longest parameter name a request may carry \[bytes\]. The node's own
 /// names are at most 27 bytes (ROS 2 sets no limit); a reply echoes the
 /// name (a set's reason, a descriptor), and a 100 kB name made a reply of
 /// about 100 kB that RustDDS 0.15.1 did not deliver: that client got no

@@ -158,7 +158,7 @@ impl DriveCommands {
 /// its `DeploymentParams` (the drive's limits in force).
 macro_rules! drive_methods {
     (deployment: $($deployment:ident).+) => {
-        /// The deployed length L [m].
+        /// The deployed length L \[m\].
         pub fn deployed_length(&self) -> f64 {
             self.length
         }
@@ -212,7 +212,7 @@ macro_rules! drive_methods {
             self.commands.set_speed(speed, limit)
         }
 
-        /// Drive to `target` [m] and stop there at rest, travelling at most
+        /// Drive to `target` \[m\] and stop there at rest, travelling at most
         /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it:
         /// the limit), within the drive's acceleration limit
         /// (`core::dynamics::travel`). Replaces the command in force (speed
@@ -245,7 +245,7 @@ macro_rules! drive_methods {
             self.commands.goal
         }
 
-        /// The hub's angle [rad] (0 for a fixed base).
+        /// The hub's angle \[rad\] (0 for a fixed base).
         pub fn hub_angle(&self) -> f64 {
             self.hub_state.angle
         }
@@ -364,14 +364,14 @@ impl CommandOutcome {
 /// the drive heads for `target` at up to `speed` and stops there at rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LengthGoal {
-    /// [m], within `[deployment.min_length, deployment.max_length]`.
+    /// \[m\], within `[deployment.min_length, deployment.max_length]`.
     pub target: f64,
     /// [m/s], at most `deployment.max_speed` (a lower limit set while the
     /// goal runs is obeyed too).
     pub speed: f64,
     /// The side the boom started on: `true` if it was shorter than the target.
     pub from_below: bool,
-    /// How far past the target the boom has been [m]: 0 unless the
+    /// How far past the target the boom has been \[m\]: 0 unless the
     /// acceleration limit was lowered under a goal below what its stop
     /// needed (the drive then passes the target, turns and comes back).
     pub passed_by: f64,

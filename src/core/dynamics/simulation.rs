@@ -198,11 +198,11 @@ impl Simulation {
     }
 
     forward_to_drive! { read:
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         fn time() -> f64;
         /// Steps completed.
         fn steps() -> u64;
-        /// The deployed length L [m].
+        /// The deployed length L \[m\].
         fn deployed_length() -> f64;
         /// The speed the drive applies, after its limits [m/s].
         fn applied_speed() -> f64;
@@ -217,7 +217,7 @@ impl Simulation {
         fn phase() -> Phase;
         /// The length goal in force, if any.
         fn length_goal() -> Option<LengthGoal>;
-        /// The hub's angle [rad] (0 for a fixed base).
+        /// The hub's angle \[rad\] (0 for a fixed base).
         fn hub_angle() -> f64;
         /// The hub's applied rate [rad/s].
         fn hub_rate() -> f64;

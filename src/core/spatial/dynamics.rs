@@ -281,16 +281,16 @@ pub struct SpatialDynamicsProblem {
     pub mass_per_length: f64,
     /// `[rho J, rho I_y, rho I_z]` about the section axes [kg m].
     pub rotary_inertia_per_length: [f64; 3],
-    /// [m]
+    /// \[m\]
     pub length: f64,
     pub elements: usize,
     pub root: SpatialRoot,
     /// [m/s^2]
     pub gravity: [f64; 3],
-    /// Kelvin-Voigt damping time `eta` [s] (`beam.damping_time`; 0: none):
+    /// Kelvin-Voigt damping time `eta` \[s\] (`beam.damping_time`; 0: none):
     /// the section stresses gain `eta diag(C, D)` times the strain rate.
     pub damping_time: f64,
-    /// [s]
+    /// \[s\]
     pub time_step: f64,
     /// Relative Newton tolerance on residual and increment.
     pub newton_tolerance: f64,
@@ -303,7 +303,7 @@ pub struct SpatialDynamicsProblem {
 /// Position, orientation and velocities of one node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialNodeState {
-    /// [m]
+    /// \[m\]
     pub position: [f64; 3],
     /// Unit quaternion `[w, x, y, z]` of the section's rotation.
     pub rotation: [f64; 4],
@@ -313,7 +313,7 @@ pub struct SpatialNodeState {
     pub angular_velocity: [f64; 3],
 }
 
-/// The energies of a state [J].
+/// The energies of a state \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SpatialEnergies {
     pub kinetic: f64,
@@ -335,10 +335,10 @@ pub struct SpatialStepInfo {
     pub newton_iterations: u32,
     /// The scaled residual of the last Newton iteration.
     pub residual: f64,
-    /// `E_2 - E_1 + D` of the step [J], summed over its sub-steps (zero
+    /// `E_2 - E_1 + D` of the step \[J\], summed over its sub-steps (zero
     /// in exact arithmetic).
     pub energy_residual: f64,
-    /// `D`, the energy the Kelvin-Voigt damping dissipated in the step [J].
+    /// `D`, the energy the Kelvin-Voigt damping dissipated in the step \[J\].
     pub dissipated: f64,
     /// The scaled residual before each of the first
     /// [`RESIDUAL_HISTORY`] Newton updates of the last sub-step (0 beyond
@@ -674,7 +674,7 @@ impl SpatialRod {
     }
 
     /// The smallest sub-step the step control cuts down to, `time_step /
-    /// 2^MAX_STEP_CUTS` [s].
+    /// 2^MAX_STEP_CUTS` \[s\].
     pub fn min_time_step(&self) -> f64 {
         self.problem.time_step / f64::from(1u32 << MAX_STEP_CUTS)
     }
@@ -855,7 +855,7 @@ impl SpatialRod {
         })
     }
 
-    /// The energy dissipated by damping since the start [J].
+    /// The energy dissipated by damping since the start \[J\].
     pub fn dissipated_energy(&self) -> f64 {
         self.dissipated
     }

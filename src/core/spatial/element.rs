@@ -132,11 +132,11 @@ use super::rotation::{Quat, Vec3};
 /// (1 along the rod, 2 and 3 across it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialSection {
-    /// `EA` [N].
+    /// `EA` \[N\].
     pub axial: f64,
-    /// `GA_y`, shear along the section's y axis [N].
+    /// `GA_y`, shear along the section's y axis \[N\].
     pub shear_y: f64,
-    /// `GA_z`, shear along the section's z axis [N].
+    /// `GA_z`, shear along the section's z axis \[N\].
     pub shear_z: f64,
     /// `GJ` [N m^2].
     pub torsion: f64,

@@ -98,8 +98,8 @@
 //! **How `g` and `H` are computed.** In closed form ([`element`], its
 //! Eqs. E1-E10: the inverse tangent operator of the relative rotation
 //! composed with the half rotation is the symmetric `S = rho I + kappa psi
-//! psi^T`, and the midpoint frame turns by `(I + [tau]x) dtheta_a / 2 + (I
-//! - [tau]x) dtheta_b / 2` with `tau = tan(phi/4) n`), assembled from 3x3
+//! psi^T`, and the midpoint frame turns by `(I + \[tau\]x) dtheta_a / 2 + (I
+//! - \[tau\]x) dtheta_b / 2` with `tau = tan(phi/4) n`), assembled from 3x3
 //! blocks. The energy is also written once generic over the scalar and
 //! evaluated in second-order jets in the nine variables that matter
 //! (`jet`, test builds only): the tests hold the closed form to it to

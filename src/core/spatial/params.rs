@@ -18,7 +18,7 @@ pub struct SpatialBeamParams {
     /// y axis, out of the x-y plane [N m^2].
     pub lateral_bending_stiffness: f64,
     /// `beam.lateral_shear_stiffness`: GA_z, shear along the section's z
-    /// axis (shear correction included) [N].
+    /// axis (shear correction included) \[N\].
     pub lateral_shear_stiffness: f64,
     /// `beam.torsional_stiffness`: GJ [N m^2].
     pub torsional_stiffness: f64,

@@ -114,7 +114,7 @@ use crate::core::statics::{follow, largest_relative_entry, leave_if_unstable, St
 pub struct SpatialLoad {
     /// Gravitational acceleration [m/s^2].
     pub gravity: [f64; 3],
-    /// Force at the tip node [N].
+    /// Force at the tip node \[N\].
     pub tip_force: [f64; 3],
     /// Moment at the tip node (a dead moment: its vector is fixed in
     /// space) [N m].
@@ -128,7 +128,7 @@ pub struct SpatialStaticProblem {
     pub section: SpatialSection,
     /// [kg/m]
     pub mass_per_length: f64,
-    /// [m]
+    /// \[m\]
     pub length: f64,
     pub elements: usize,
     pub load: SpatialLoad,
@@ -140,7 +140,7 @@ pub struct SpatialStaticProblem {
 /// Position and section orientation of one node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialNodePose {
-    /// `[x, y, z]` [m].
+    /// `[x, y, z]` \[m\].
     pub position: [f64; 3],
     /// The section's rotation from the axes of `boom_base` as a unit
     /// quaternion `[w, x, y, z]`, `w >= 0`.
@@ -160,7 +160,7 @@ impl SpatialNodePose {
 /// The stress resultants of one element in its section frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialElementForces {
-    /// `C Gamma`: normal force, shear along y, shear along z [N].
+    /// `C Gamma`: normal force, shear along y, shear along z \[N\].
     pub force: [f64; 3],
     /// `D K`: torque, bending moment about y, about z [N m].
     pub moment: [f64; 3],
@@ -175,7 +175,7 @@ pub struct SpatialStaticSolution {
     pub elements: Vec<SpatialElementForces>,
     pub load_steps: u32,
     pub newton_iterations: u32,
-    /// The strain energy `sum W_e` of the shape [J].
+    /// The strain energy `sum W_e` of the shape \[J\].
     pub strain_energy: f64,
     /// The number of negative eigenvalues of the symmetric tangent (the
     /// Hessian of the strain energy in the nodal increments) on the free
