@@ -278,34 +278,6 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         }
     }
 
-    /// Takes in everything that came since the last call, whatever the
-    /// loop is waiting for: commands (DDS, the live view) into the inbox,
-    /// parameter requests answered and accepted changes applied,
-    /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
-    /// `/diagnostics` once a second.
-    fn poll_inputs(&mut self, now: Instant) {
-        self.io.drain_commands(self.inbox.sink());
-        self.drain_live_commands();
-        self.io.serve_parameters();
-        for (name, value) in self.io.take_parameter_changes() {
-            self.inbox.request(RunRequest::parameter(name, value), None);
-        }
-        self.io.poll_services(now);
-        for (service, to) in self.io.due_services(now) {
-            let request = match service {
-                services::ServiceRequest::Reset => RunRequest::Reset,
-                services::ServiceRequest::SetPaused(pause) => RunRequest::SetPaused(pause),
-            };
-            self.inbox.request(request, Some(Asker::Service(to)));
-        }
-        for (request, asker) in self.goals.due(&mut self.io, now) {
-            self.inbox.request(request, Some(Asker::Action(asker)));
-        }
-        self.act_on_requests(now);
-        self.goals.answer_result_requests(&mut self.io);
-        self.publish_diagnostics(now);
-    }
-
     /// The recording's flush when its policy says so, after every step
     /// and at every poll of a held or paused clock (the recording of a node
     /// killed while held lost its `/tf_static`, its first state and every
@@ -541,62 +513,6 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         ));
     }
 
-    /// The step boundary: hands the commands received since the last one
-    /// to the core and records what was handed over (raw values, the
-    /// watchdog's zero included: the replay contract of [`crate::run::step_loop`]),
-    /// the goals watching across it.
-    fn hand_over(&mut self, now: Instant) {
-        let boundary_time = self.driver.time();
-        let io = &self.io;
-        let status = &mut self.status;
-        let mut log = |level: LogLevel, msg: String| {
-            io.log(level, &msg);
-            status.print(&format!("[{level:?}] {msg}"));
-        };
-        let watch = self.goals.boundary_begins(&self.driver);
-        let (recording, live) = (&mut self.recording, &mut self.live);
-        let t = sim_time_nanos(boundary_time);
-        // Each command as handed to the core: recorded, then shown live.
-        let mut handed = |command: Command| {
-            recording.write(|r| r.command(boundary_time, command));
-            if let Some(live) = live.as_mut() {
-                let _ = live.publish_command(t, command);
-            }
-        };
-        (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
-        // (A goal taken over ends after the step: `log` holds the status
-        // line till then.)
-        self.watch = Some((self.goals).commands_handed_over(
-            watch,
-            &self.driver,
-            boundary_time,
-            &mut self.recording,
-        ));
-    }
-
-    /// The step (none once frozen), then the goals followed across it.
-    fn take_step(&mut self) -> Stepped {
-        let io = &self.io;
-        let status = &mut self.status;
-        let mut log = |level: LogLevel, msg: String| {
-            io.log(level, &msg);
-            status.print(&format!("[{level:?}] {msg}"));
-        };
-        let stepped = self.driver.advance(&mut log);
-        let speed_topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
-        if let Some(watch) = self.watch.take() {
-            (self.goals).step_taken(&mut self.io, &self.driver, watch, speed_topic);
-        }
-        stepped
-    }
-
-    /// The messages of this step, encoded once, recorded and published.
-    fn publish_tick(&mut self) {
-        self.refill();
-        (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
-        self.record_and_publish();
-    }
-
     /// `/diagnostics`, once a wall second (recorded too).
     fn publish_diagnostics(&mut self, now: Instant) {
         let Some(achieved_rtf) = self.rate_meter.tick(now, self.driver.time()) else {
@@ -666,21 +582,6 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
                 &format!("parameter {name} = {value} accepted but not applied: {e}"),
             ),
         }
-    }
-
-    /// Write errors, the recording ([`NodeHooks::keep_recording`]), the
-    /// status line.
-    fn keep_up(&mut self, now: Instant) {
-        if let Some(e) = self.io.take_write_error() {
-            self.io
-                .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
-        }
-        self.keep_recording();
-        let note = match self.driver.failure() {
-            Some(_) => "  [SOLVER STOPPED]",
-            None => "",
-        };
-        self.status.update(now, self.driver.snapshot(), note);
     }
 
     /// Finishes the recording, leaves the DDS domain, sums up.
@@ -774,21 +675,78 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         self.pacer.wait_before(next_time, now)
     }
 
+    /// Takes in everything that came since the last call, whatever the
+    /// loop is waiting for: commands (DDS, the live view) into the inbox,
+    /// parameter requests answered and accepted changes applied,
+    /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
+    /// `/diagnostics` once a second.
     fn poll(&mut self, now: Instant) {
-        self.poll_inputs(now);
+        self.io.drain_commands(self.inbox.sink());
+        self.drain_live_commands();
+        self.io.serve_parameters();
+        for (name, value) in self.io.take_parameter_changes() {
+            self.inbox.request(RunRequest::parameter(name, value), None);
+        }
+        self.io.poll_services(now);
+        for (service, to) in self.io.due_services(now) {
+            let request = match service {
+                services::ServiceRequest::Reset => RunRequest::Reset,
+                services::ServiceRequest::SetPaused(pause) => RunRequest::SetPaused(pause),
+            };
+            self.inbox.request(request, Some(Asker::Service(to)));
+        }
+        for (request, asker) in self.goals.due(&mut self.io, now) {
+            self.inbox.request(request, Some(Asker::Action(asker)));
+        }
+        self.act_on_requests(now);
+        self.goals.answer_result_requests(&mut self.io);
+        self.publish_diagnostics(now);
     }
 
+    /// The step boundary: hands the commands received since the last one
+    /// to the core and records what was handed over (raw values, the
+    /// watchdog's zero included: the replay contract of
+    /// [`crate::run::step_loop`]), the goals watching across it.
     fn boundary(&mut self, now: Instant) -> Result<(), Self::Error> {
-        self.hand_over(now);
+        let boundary_time = self.driver.time();
+        let mut log = rosout_and_status(&self.io, &mut self.status);
+        let watch = self.goals.boundary_begins(&self.driver);
+        let (recording, live) = (&mut self.recording, &mut self.live);
+        let t = sim_time_nanos(boundary_time);
+        // Each command as handed to the core: recorded, then shown live.
+        let mut handed = |command: Command| {
+            recording.write(|r| r.command(boundary_time, command));
+            if let Some(live) = live.as_mut() {
+                let _ = live.publish_command(t, command);
+            }
+        };
+        (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
+        // (A goal taken over ends after the step: `log` holds the status
+        // line till then.)
+        self.watch = Some((self.goals).commands_handed_over(
+            watch,
+            &self.driver,
+            boundary_time,
+            &mut self.recording,
+        ));
         Ok(())
     }
 
+    /// The step (none once frozen), then the goals followed across it.
     fn step(&mut self) -> Result<Stepped, Self::Error> {
-        Ok(self.take_step())
+        let stepped = (self.driver).advance(&mut rosout_and_status(&self.io, &mut self.status));
+        let speed_topic = &self.settings.topics[crate::wire::Topic::DeploySpeed];
+        if let Some(watch) = self.watch.take() {
+            (self.goals).step_taken(&mut self.io, &self.driver, watch, speed_topic);
+        }
+        Ok(stepped)
     }
 
+    /// The messages of this step, encoded once, recorded and published.
     fn publish(&mut self) -> Result<Flow, Self::Error> {
-        self.publish_tick();
+        self.refill();
+        (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
+        self.record_and_publish();
         Ok(Flow::Continue)
     }
 
@@ -800,11 +758,33 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         }
     }
 
+    /// Write errors, the recording ([`NodeHooks::keep_recording`]), the
+    /// status line (not while held).
     fn housekeeping(&mut self, now: Instant, held: bool) -> Result<(), Self::Error> {
-        match held {
-            true => self.keep_recording(),
-            false => self.keep_up(now),
+        if let Some(e) = self.io.take_write_error() {
+            self.io
+                .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
+        self.keep_recording();
+        if held {
+            return Ok(());
+        }
+        let note = match self.driver.failure() {
+            Some(_) => "  [SOLVER STOPPED]",
+            None => "",
+        };
+        self.status.update(now, self.driver.snapshot(), note);
         Ok(())
+    }
+}
+
+/// A line for `/rosout` and the status line on stderr.
+fn rosout_and_status<'a>(
+    io: &'a RosIo,
+    status: &'a mut StatusLine,
+) -> impl FnMut(LogLevel, String) + 'a {
+    |level: LogLevel, msg: String| {
+        io.log(level, &msg);
+        status.print(&format!("[{level:?}] {msg}"));
     }
 }
