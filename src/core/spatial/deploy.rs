@@ -239,6 +239,33 @@
 //! end chord from the start chord and the increments
 //! (`relative_end_state`); the raised scale above is kept as a guard.
 //!
+//! # The converged check
+//!
+//! Newton's last assembly of a sub-step only finds its residual within
+//! tolerance; its tangent would never be used. So where one of the two
+//! convergence tests can pass (the last increment within tolerance, or
+//! within `1e3` tolerances with the last residual over its round-off
+//! within tolerance; elsewhere neither can), the residual is assembled alone
+//! (`SpatialDeployment::assemble_with` without the tangent, the element's
+//! force by `discrete::discrete_force_residual`: the same operations as
+//! the full evaluation's force, so the same residual bit for bit); should
+//! the test fail after all, the residual is assembled again with its
+//! tangent, the same numbers, before the solve. The iterates and the
+//! Newton counts are those of the full assembly in every iteration
+//! (`deploy/converged_check.rs` steps both side by side).
+//!
+//! Measured (callgrind, `benches/spatial_step.rs`, `deploy_step/spatial`:
+//! the STEM boom deploying at 0.02 m/s, h = 1 ms, 2.8 Newton iterations
+//! and 3.8 assemblies a step, the mean of the 40 warm-up steps): at 1,000
+//! elements 59.97 million instructions a step with the tangent at the
+//! check, 51.86 million with the residual alone (-13.5 %); at 24 elements
+//! 1.496 and 1.301 million (-13.0 %). The element's residual alone costs
+//! 2,018 instructions against the full evaluation's 9,054. In the tests'
+//! 240 steps of the STEM boom (deploying, stopped, retracting, deploying
+//! again) and 400 of a damped rod with the high-frequency dissipation
+//! through its release into free flight, every check converged: none
+//! needed the second assembly.
+//!
 //! # Length goals
 //!
 //! [`SpatialDeployment::set_length_goal`] with the planar semantics: the
@@ -477,18 +504,17 @@
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::core::dynamics::command::DriveCommands;
-use crate::core::dynamics::hub::{Hub, HubState};
+use crate::core::dynamics::hub::{consistent_first_moment, FreeHubSecant, Hub, HubState};
 use crate::core::dynamics::observe::Kinematics;
-use crate::core::dynamics::travel::{self, DrivePlan, TravelEvent};
+use crate::core::dynamics::travel::{self, TravelEvent};
 use crate::core::dynamics::MAX_HUB_ITERATIONS;
-use crate::core::dynamics::{
-    BaseCommandError, CommandError, CommandOutcome, LengthGoal, LengthGoalError,
-};
 use crate::core::grid::{GridInstant, KineticMatrices, TransportModel};
 use crate::core::params::{AtFullLength, BaseParams, DeploymentParams, TipParams};
 use crate::core::snapshot::EnergyBalance;
 
-use super::discrete::{discrete_force_from_strains, end_state, KelvinVoigt, N};
+use super::discrete::{
+    discrete_force_from_strains, discrete_force_residual, end_state, KelvinVoigt, N,
+};
 use super::dynamics::{
     nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
     RESIDUAL_HISTORY,
@@ -506,6 +532,10 @@ mod dissipation;
 
 /// Setting the state of a rod at rest on its grid.
 mod state;
+
+/// The converged check's residual alone against the full assembly (tests).
+#[cfg(test)]
+mod converged_check;
 
 /// A uniform spatial rod deployed from a guide, and the settings of its
 /// time step.
@@ -663,6 +693,10 @@ pub struct SpatialDeployment {
     saved: Saved,
     /// The high-frequency dissipation's workspace (empty at `chi = 0`).
     hfd: dissipation::Workspace,
+    /// Test builds: the converged checks' counts, and the full assembly at
+    /// every check on demand (module docs, "The converged check").
+    #[cfg(test)]
+    check: converged_check::Probe,
 }
 
 impl SpatialDeployment {
@@ -747,6 +781,8 @@ impl SpatialDeployment {
                 hub_state,
             },
             hfd: dissipation::Workspace::new(n, problem.high_frequency_dissipation),
+            #[cfg(test)]
+            check: converged_check::Probe::default(),
             problem,
         };
         rod.move_with_the_phantom(speed);
@@ -775,14 +811,7 @@ impl SpatialDeployment {
         }
         if rate != 0.0 {
             for i in 0..=n {
-                let x = self.r[3 * i];
-                let m1x = if i == 0 {
-                    l / 6.0 * (2.0 * x + self.r[3])
-                } else if i == n {
-                    l / 6.0 * (self.r[3 * n - 3] + 2.0 * x)
-                } else {
-                    l * x
-                };
+                let m1x = consistent_first_moment(i, n, l, |j| self.r[3 * j]);
                 self.p[3 * i + 1] = self.density[1] * rate * m1x;
                 self.pi[i] = Vector3::new(0.0, 0.0, self.body_inertia(i, l)[2] * rate);
             }
@@ -810,30 +839,6 @@ impl SpatialDeployment {
         self.cuts
     }
 
-    pub fn deployed_length(&self) -> f64 {
-        self.length
-    }
-
-    pub fn applied_speed(&self) -> f64 {
-        self.speed
-    }
-
-    pub fn commanded_speed(&self) -> f64 {
-        self.commands.speed
-    }
-
-    pub fn released(&self) -> bool {
-        self.released
-    }
-
-    pub fn rejected_commands(&self) -> u64 {
-        self.commands.rejected
-    }
-
-    pub fn clamped_commands(&self) -> u64 {
-        self.commands.clamped
-    }
-
     pub fn nodes(&self) -> usize {
         self.q.len()
     }
@@ -841,71 +846,6 @@ impl SpatialDeployment {
     /// The energy dissipated by the Kelvin-Voigt damping since the start [J].
     pub fn dissipated_energy(&self) -> f64 {
         self.dissipated
-    }
-
-    /// Sets the commanded deployment speed [m/s] with the planar
-    /// `Simulation`'s rules: beyond `deployment.max_speed` clamped and
-    /// counted, not finite refused and counted (the previous command
-    /// stays); the drive follows it within the acceleration limit. An
-    /// accepted command replaces a length goal in force; a refused one
-    /// leaves it.
-    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<CommandOutcome, CommandError> {
-        let limit = self.problem.deployment.max_speed;
-        self.commands.set_speed(speed, limit)
-    }
-
-    /// Drive to `target` [m] and stop there at rest, travelling at most
-    /// `speed` [m/s] (`None` or 0: `deployment.max_speed`; above it: the
-    /// limit), with the planar `Simulation::set_length_goal`'s semantics
-    /// (`LengthGoal::accept` checks it): the planar drive plans every
-    /// sub-step toward the target, the arrival puts the length on it
-    /// exactly and ends the goal
-    /// with the commanded speed 0 ([`SpatialDeployStepInfo::reached_target`]);
-    /// a later accepted speed command or goal replaces it. Refused, with
-    /// nothing changed and nothing counted, as the planar ones: a target
-    /// not finite or outside `[min_length, max_length]`, a speed negative,
-    /// not finite or below `MIN_GOAL_SPEED`, a released root, a target the
-    /// drive cannot stop at without passing it.
-    pub fn set_length_goal(
-        &mut self,
-        target: f64,
-        speed: Option<f64>,
-    ) -> Result<LengthGoal, LengthGoalError> {
-        let state = (self.length, self.speed, self.released);
-        let d = &self.problem.deployment;
-        self.commands.set_length_goal(d, state, target, speed)
-    }
-
-    /// The length goal in force, if any.
-    pub fn length_goal(&self) -> Option<LengthGoal> {
-        self.commands.goal
-    }
-
-    /// The hub's angle [rad] (0 for a fixed base).
-    pub fn hub_angle(&self) -> f64 {
-        self.hub_state.angle
-    }
-
-    /// The hub's applied rate [rad/s].
-    pub fn hub_rate(&self) -> f64 {
-        self.hub_state.rate
-    }
-
-    /// The hub rate in force [rad/s].
-    pub fn commanded_hub_rate(&self) -> f64 {
-        self.commands.hub_rate
-    }
-
-    /// Sets the commanded hub rate [rad/s] with the planar
-    /// `Simulation::set_commanded_hub_rate`'s rules: refused and counted on
-    /// a fixed base and if not finite (the previous command stays), beyond
-    /// `base.max_rate` clamped and counted; during a `base.spin_up`
-    /// manoeuvre kept until it ends. The outcome's values are rates.
-    pub fn set_commanded_hub_rate(
-        &mut self,
-        rate: f64,
-    ) -> Result<CommandOutcome, BaseCommandError> {
-        self.commands.set_hub_rate(&self.hub, rate)
     }
 
     /// The state of node `i`: position, rotation, the grid velocity (the
@@ -1010,10 +950,6 @@ impl SpatialDeployment {
 
     fn first_free(&self) -> usize {
         usize::from(!self.released)
-    }
-
-    fn grid(&self) -> GridInstant {
-        self.grid_at(self.length, self.speed)
     }
 
     fn grid_at(&self, length: f64, speed: f64) -> GridInstant {
@@ -1171,7 +1107,7 @@ impl SpatialDeployment {
             }
             match self.sub_step(plan.h, plan.end_speed, &mut info.residual_history) {
                 Ok((iterations, residual, balance, impulse)) => {
-                    add_balance(&mut info.balance, &balance);
+                    info.balance.add(&balance);
                     for k in 0..3 {
                         info.reaction.force[k] += impulse.force[k];
                         info.reaction.moment[k] += impulse.moment[k];
@@ -1207,31 +1143,6 @@ impl SpatialDeployment {
 }
 
 impl SpatialDeployment {
-    /// The drive's plan for a sub-step of at most `h` (the planar core's).
-    fn plan_substep(&self, h: f64) -> DrivePlan {
-        if self.released {
-            return DrivePlan {
-                h,
-                end_speed: 0.0,
-                event: TravelEvent::None,
-            };
-        }
-        let command = self.commands.drive();
-        travel::plan(
-            &self.problem.deployment,
-            self.length,
-            self.speed,
-            command,
-            h,
-        )
-    }
-
-    /// Keeps a length goal's `passed_by` and the heading it reports as the
-    /// commanded speed, after a sub-step (the planar core's rule).
-    fn track_length_goal(&mut self) {
-        self.commands.track_goal(self.length);
-    }
-
     /// Applies an end-of-travel event or a goal's arrival; the energy jump of the grid change
     /// at the fixed state goes into the grid terms.
     fn apply_event(&mut self, event: TravelEvent, info: &mut SpatialDeployStepInfo) {
@@ -1397,16 +1308,10 @@ impl SpatialDeployment {
             scale += (r[0] * p[1]).abs() + (r[1] * p[0]).abs() + pi[2].abs();
         }
         let tolerance = tol * scale.max(f64::MIN_POSITIVE);
-        let mut slope = if self.hub_slope > 0.0 {
-            self.hub_slope
-        } else {
-            2.0 * inertia / h
-        };
-        let mut angle = start.angle + h * start.rate;
-        let mut previous: Option<(f64, f64)> = None;
+        let mut secant = FreeHubSecant::start(start, h, inertia, self.hub_slope);
         let (mut iterations, mut residual) = (0, f64::NAN);
         for solve in 0..MAX_HUB_ITERATIONS {
-            self.hub_end = Hub::free_end(start, h, angle);
+            self.hub_end = Hub::free_end(start, h, secant.angle);
             let (inner, last) = self.solve_rod(h, start_grid, mid, history, solve == 0)?;
             iterations += inner;
             residual = last;
@@ -1416,22 +1321,10 @@ impl SpatialDeployment {
                 break;
             }
             let allowed = tolerance.max(tol * torque_scale);
-            if let Some((angle0, balance0)) = previous {
-                let secant = (balance - balance0) / (angle - angle0);
-                if secant.is_finite() && secant != 0.0 {
-                    slope = secant;
-                }
-            }
-            let correction = balance / slope;
-            // Converged, or the correction below what the angle resolves.
-            if balance.abs() <= allowed
-                || correction.abs() <= 64.0 * f64::EPSILON * angle.abs().max(h * start.rate.abs())
-            {
+            if let Some(slope) = secant.converged(balance, allowed) {
                 self.hub_slope = slope;
                 return Ok((iterations, residual));
             }
-            previous = Some((angle, balance));
-            angle -= correction;
         }
         Err(SpatialDynamicsError::NewtonFailure {
             time: self.time,
@@ -1562,7 +1455,15 @@ impl SpatialDeployment {
         let mut residual = f64::INFINITY;
         let mut previous_above_round_off = f64::INFINITY;
         for iteration in 0..=max_iterations {
-            residual = self.assemble(h, mid);
+            // Where one of the two tests below can pass, the residual
+            // alone: the tangent is formed only if it fails (module docs,
+            // "The converged check").
+            let check = iteration > 0
+                && (increment <= tol
+                    || (increment <= 1e3 * tol && previous_above_round_off <= tol));
+            #[cfg(test)]
+            let check = self.check.count(check);
+            residual = self.assemble_with(h, mid, !check);
             if let Some(slot) = history.get_mut(iteration as usize) {
                 *slot = residual;
             }
@@ -1587,6 +1488,14 @@ impl SpatialDeployment {
             previous_above_round_off = above_round_off;
             if iteration == max_iterations {
                 break;
+            }
+            if check {
+                // The same residual again, bit for bit, with its tangent.
+                #[cfg(test)]
+                {
+                    self.check.misses += 1;
+                }
+                self.assemble_with(h, mid, true);
             }
             for x in self.res.iter_mut() {
                 *x = -*x;
@@ -1635,40 +1544,35 @@ impl SpatialDeployment {
     /// its tangent into `jac`, `p2` and `pi2` of the iterate; returns the
     /// largest residual of the free nodes, translations and rotations each
     /// scaled by the largest of their terms.
+    #[cfg(test)]
     fn assemble(&mut self, h: f64, mid: &GridInstant) -> f64 {
+        self.assemble_with(h, mid, true)
+    }
+
+    /// [`Self::assemble`], with the tangent only if `tangent`: without it
+    /// the residual, `p2`, `pi2` and the returned scaled residual are the
+    /// same bit for bit (the element's force by
+    /// [`discrete_force_residual`]), and `jac` (and the high-frequency
+    /// dissipation's rank-3 part) hold nothing usable until the next
+    /// assembly with the tangent.
+    fn assemble_with(&mut self, h: f64, mid: &GridInstant, tangent: bool) -> f64 {
         let n = self.problem.elements;
         let mu = self.density[0];
         let lh = mid.element_length();
         let first = self.first_free();
-        self.jac.clear();
+        if tangent {
+            self.jac.clear();
+        }
         self.res.fill(0.0);
         self.a.fill(0.0);
         self.b.fill(0.0);
         let mut scale = [0.0f64; 2];
-        let zero = Matrix3::zeros();
         let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
         let chi = self.problem.high_frequency_dissipation;
         self.hfd.clear();
         for e in 0..n {
-            let inc = self.element_unknowns(e);
-            let start = Self::element_of(&self.r, &self.q, e);
-            let d = discrete_force_from_strains(
-                &self.problem.section,
-                lh,
-                &start,
-                &self.start_force[e],
-                &self.start_strains[e],
-                self.damping.get(e),
-                &inc,
-            );
+            let force = self.element_force(e, h, lh, tangent);
             let km = self.kinetic[e];
-            let mut k = self.element_tangent(e, &d.jacobian, h);
-            if e + 1 == n && tip_mass > 0.0 {
-                for c in 0..3 {
-                    k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
-                }
-            }
-            self.jac.add_element(e, &k, [&zero, &zero]);
             for c in 0..3 {
                 let q1 = [self.r[3 * e + c], self.r[3 * e + 3 + c]];
                 let dq = [self.z[6 * e + c], self.z[6 * e + 6 + c]];
@@ -1690,11 +1594,11 @@ impl SpatialDeployment {
                             + m2[(1, side)] * qdot[1]
                             + m3[(side, 0)] * qbar[0]
                             + m3[(side, 1)] * qbar[1])
-                        - d.force[6 * side + c];
-                    self.res[6 * node + 3 + c] += d.force[6 * side + 3 + c];
+                        - force[6 * side + c];
+                    self.res[6 * node + 3 + c] += force[6 * side + 3 + c];
                     if node >= first {
-                        scale[0] = scale[0].max(d.force[6 * side + c].abs());
-                        scale[1] = scale[1].max(d.force[6 * side + 3 + c].abs());
+                        scale[0] = scale[0].max(force[6 * side + c].abs());
+                        scale[1] = scale[1].max(force[6 * side + 3 + c].abs());
                     }
                 }
             }
@@ -1723,7 +1627,9 @@ impl SpatialDeployment {
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
             let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h);
-            self.jac.add_rotation_block(i, &jr);
+            if tangent {
+                self.jac.add_rotation_block(i, &jr);
+            }
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.pi[i][c]) / h;
                 scale[1] = scale[1]
@@ -1734,6 +1640,46 @@ impl SpatialDeployment {
         }
         self.row_scale = scale;
         self.scaled_residual(scale, lh, h)
+    }
+
+    /// Element `e`'s discrete force at the iterate on the midpoint grid
+    /// (element length `lh`); with `tangent`, its Jacobian with the
+    /// kinetic part (and a tip body's mass) added into `jac`.
+    fn element_force(&mut self, e: usize, h: f64, lh: f64, tangent: bool) -> SVector<f64, N> {
+        let inc = self.element_unknowns(e);
+        let start = Self::element_of(&self.r, &self.q, e);
+        let (section, damping) = (&self.problem.section, self.damping.get(e));
+        let (start_force, start_strains) = (&self.start_force[e], &self.start_strains[e]);
+        if !tangent {
+            return discrete_force_residual(
+                section,
+                lh,
+                &start,
+                start_force,
+                start_strains,
+                damping,
+                &inc,
+            );
+        }
+        let d = discrete_force_from_strains(
+            section,
+            lh,
+            &start,
+            start_force,
+            start_strains,
+            damping,
+            &inc,
+        );
+        let mut k = self.element_tangent(e, &d.jacobian, h);
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        if e + 1 == self.problem.elements && tip_mass > 0.0 {
+            for c in 0..3 {
+                k[(6 + c, 6 + c)] += 2.0 * tip_mass / (h * h);
+            }
+        }
+        let zero = Matrix3::zeros();
+        self.jac.add_element(e, &k, [&zero, &zero]);
+        d.force
     }
 
     /// The scaled residual of the last assembly with the translation rows'
@@ -2050,18 +1996,6 @@ fn add_kinetic_tangent(k: &mut SMatrix<f64, N, N>, km: &KineticMatrices, mu: f64
             }
         }
     }
-}
-
-fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
-    total.change += part.change;
-    total.gravity_work += part.gravity_work;
-    total.grid_kinetic += part.grid_kinetic;
-    total.grid_strain += part.grid_strain;
-    total.grid_gravity += part.grid_gravity;
-    total.dissipation += part.dissipation;
-    total.hub_work += part.hub_work;
-    total.numerical_dissipation += part.numerical_dissipation;
-    total.residual += part.residual;
 }
 
 fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
