@@ -347,7 +347,7 @@ impl<S: Solver> Driver<S> {
         &self.snapshot
     }
 
-    /// Simulated time after the last step [s].
+    /// Simulated time after the last step \[s\].
     pub fn time(&self) -> f64 {
         self.sim.time()
     }

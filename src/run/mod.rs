@@ -154,7 +154,7 @@ impl RunObserver for () {
 /// The second sink of a run and its source of outside commands (see the
 /// module docs): the live view.
 pub trait LiveSink {
-    /// A command handed to the core at simulated time `time` [s] (and
+    /// A command handed to the core at simulated time `time` \[s\] (and
     /// recorded then), raw as handed over.
     fn command(&mut self, time: f64, command: Command);
     /// Whether the sink keeps the state `snap` (its rate asks for it; the
@@ -553,7 +553,7 @@ impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> 
     }
 
     fn boundary(&mut self, _now: Instant) -> Result<(), RecordError> {
-        if self.done % PROGRESS_EVERY == 0 {
+        if self.done.is_multiple_of(PROGRESS_EVERY) {
             if let Some(progress) = self.run.progress.as_mut() {
                 progress(self.done);
             }

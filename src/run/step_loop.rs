@@ -38,7 +38,7 @@
 //!   (non-finite) and clamped ones (beyond `deployment.max_speed`, as
 //!   requested) included, so that the core refuses, clamps and counts them
 //!   again (`rejected_commands`, `clamped_commands` are part of the state);
-//! * its log time `t` [ns] is the simulated time of the boundary at which
+//! * its log time `t` \[ns\] is the simulated time of the boundary at which
 //!   it was handed over; **a command with log time `t` is applied before
 //!   the first step that starts at or after `t`**, i.e. before step `k`
 //!   where `k` is the first step with `sim_time_nanos(t_k) >= t` (`t_k`
@@ -418,7 +418,7 @@ mod tests {
         assert!(matches!(run(&mut s), RunEnd::Completed));
         let round = |k: u64| {
             let mut r = vec!["poll".to_owned(), "boundary".into(), format!("step {k}")];
-            if k % 2 == 0 {
+            if k.is_multiple_of(2) {
                 r.push(format!("tick {k}"));
             }
             r.push("keep".into());
