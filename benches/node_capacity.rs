@@ -1,10 +1,11 @@
-//! Real-time capacity of the node's loop without DDS (criterion,
+//! Real-time capacity of the node's steps without DDS (criterion,
 //! `harness = false`; needs the `ros2` feature, on by default).
 //!
-//! `node_period/N` is one 10 ms publish period of the node's own loop with
-//! N elements: the node's [`Driver`] (commands, watchdog, stepping) takes
-//! ten 1 ms steps of the default boom (`config/default.toml`, deploying),
-//! then the period's messages are refilled and CDR-encoded once, as the
+//! `node_period/N` is one 10 ms publish period of the node's steps with N
+//! elements, as its hooks into the run's one step loop take them
+//! (`boomsim::run::step_loop`): the node's [`Driver`] (commands, watchdog,
+//! stepping) takes ten 1 ms steps of the default boom
+//! (`config/default.toml`, deploying), then the period's messages are refilled and CDR-encoded once, as the
 //! node does ([`PublishedStep::fill`]; the node draws its markers in its
 //! configured style, this the default one, at the same cost), i.e.
 //! everything but the recording, the copy into the DDS writers and the
