@@ -413,6 +413,129 @@ fn free_flight(chi: f64, h: f64) -> (f64, f64, f64) {
     (worst, drift_j, dissipated)
 }
 
+/// The centre of mass of a snapshot, `sum_i m_i r_i / M` with `m_i = rhoA
+/// l_i` (the node's share of the element lengths; the config has no tip
+/// body): the exact centre of mass of the beam whose positions are linear
+/// in each element.
+fn centre_of_mass(s: &Snapshot) -> [f64; 2] {
+    let n = s.nodes.len() - 1;
+    let w = |i: usize| if i == 0 || i == n { 0.5 } else { 1.0 } / n as f64;
+    (0..=n).fold([0.0, 0.0], |acc, i| {
+        [acc[0] + w(i) * s.nodes[i].x, acc[1] + w(i) * s.nodes[i].y]
+    })
+}
+
+/// The worst errors over 2 s of free flight of `paper-ex1-nu100` after
+/// release, set bent (an arc of 1 rad), tumbling, drifting and vibrating,
+/// at `chi`, step `h`, under `gravity`,
+/// against the closed forms of a free body in a uniform field: the centre
+/// of mass's distance from `c0 + v0 t + g t^2/2` (`v0 = P0 / M`) over the
+/// beam's length, and the angular momentum about the centre of mass, `L -
+/// c x P` (gravity exerts no torque about it), from its start value over
+/// `|L_c0| + L |P0|`.
+fn centre_of_mass_flight(chi: f64, h: f64, gravity: [f64; 2]) -> (f64, f64) {
+    let p = common::config(
+        "paper-ex1-nu100",
+        &[
+            "solver.newton_tolerance=1e-12",
+            &format!("solver.time_step={h}"),
+            &format!("solver.high_frequency_dissipation={chi}"),
+            &format!("environment.gravity=[{:?}, {:?}]", gravity[0], gravity[1]),
+        ],
+    );
+    let (m, rho_i) = (p.beam.mass_per_length, p.beam.rotary_inertia_per_length);
+    assert!(p.tip.is_none());
+    let mut sim = Simulation::new(p).unwrap();
+    while sim.phase() != Phase::Released {
+        sim.step().unwrap();
+    }
+    let length = sim.deployed_length();
+    let mass = m * length;
+    let n = sim.snapshot().nodes.len() - 1;
+    let (spin, drift) = (2.0, [0.3, 0.5]);
+    let (mut q, mut p) = (vec![0.0; 3 * (n + 1)], vec![0.0; 3 * (n + 1)]);
+    for i in 0..=n {
+        let s = i as f64 / n as f64;
+        let share = if i == 0 || i == n { 0.5 } else { 1.0 } * length / n as f64;
+        let r = [length * s.sin(), length * (1.0 - s.cos())];
+        let wobble = 0.05 * (3.0 * s).sin();
+        q[3 * i..3 * i + 3].copy_from_slice(&[r[0], r[1], s]);
+        p[3 * i..3 * i + 3].copy_from_slice(&[
+            m * share * (drift[0] - spin * r[1]),
+            m * share * (drift[1] + spin * r[0] + wobble),
+            rho_i * share * spin,
+        ]);
+    }
+    sim.set_state(&q, &p).unwrap();
+    let momentum = |s: &Snapshot| {
+        s.momenta
+            .iter()
+            .fold([0.0, 0.0], |acc, q| [acc[0] + q.px, acc[1] + q.py])
+    };
+    let about_centre = |s: &Snapshot| {
+        let (c, p) = (centre_of_mass(s), momentum(s));
+        let origin: f64 = s
+            .nodes
+            .iter()
+            .zip(&s.momenta)
+            .map(|(r, q)| r.x * q.py - r.y * q.px + q.ptheta)
+            .sum();
+        origin - (c[0] * p[1] - c[1] * p[0])
+    };
+    let s0 = sim.snapshot();
+    let (c0, p0, lc0) = (centre_of_mass(&s0), momentum(&s0), about_centre(&s0));
+    let v0 = [p0[0] / mass, p0[1] / mass];
+    let l_scale = lc0.abs() + length * (p0[0].abs() + p0[1].abs());
+    let (mut worst_c, mut worst_l) = (0.0f64, 0.0f64);
+    let steps = (2.0 / h).round() as usize;
+    for k in 1..=steps {
+        sim.step().unwrap();
+        let s = sim.snapshot();
+        let t = k as f64 * h;
+        let c = centre_of_mass(&s);
+        for i in 0..2 {
+            let expected = c0[i] + v0[i] * t + 0.5 * gravity[i] * t * t;
+            worst_c = worst_c.max((c[i] - expected).abs() / length);
+        }
+        worst_l = worst_l.max((about_centre(&s) - lc0).abs() / l_scale);
+        assert!(s.energy_balance.numerical_dissipation >= 0.0);
+        assert!(s.energy_balance.residual.abs() < 1e-9 * s0.energy.kinetic);
+    }
+    println!(
+        "2 s of free flight at chi = {chi}, h = {h:e}, g = {gravity:?}: centre of mass off \
+         its closed form by {worst_c:.2e} L, angular momentum about it by {worst_l:.2e}"
+    );
+    (worst_c, worst_l)
+}
+
+/// issue 21: with the velocity term projected off the rigid rotation only,
+/// `sum_i w_i` was not zero, so the centre of mass did not move with `P /
+/// M` and the angular momentum about it drifted at first order (4.8e-4 in
+/// 2 s at chi = 0.5, h = 1e-4). Projected off the two translations too,
+/// the centre of mass follows the closed form of a free body and the
+/// angular momentum about it stays, at chi = 0.5 and 1, with and without
+/// gravity, to the Newton tolerance (1e-12) per step times ten, over the
+/// step count (the bound of [`angular_bound`]; the positions' round-off,
+/// 1e-16 of `L` per step, is below it).
+#[test]
+fn centre_of_mass_drift_of_the_rotation_only_projection() {
+    let h = 4e-4;
+    let bound = angular_bound(h);
+    for gravity in [[0.0, 0.0], [0.0, -9.80665], [3.0, -9.80665]] {
+        for chi in [0.5, 1.0] {
+            let (centre, angular) = centre_of_mass_flight(chi, h, gravity);
+            assert!(
+                centre < bound,
+                "chi {chi}, g {gravity:?}: centre of mass {centre:e} against {bound:e}"
+            );
+            assert!(
+                angular < bound,
+                "chi {chi}, g {gravity:?}: angular momentum about it {angular:e} against {bound:e}"
+            );
+        }
+    }
+}
+
 /// Issue 21's two runs. The undamped default boom under 600 s of random
 /// speed commands (today: its energy on the 0.1 m stub climbs to tens of
 /// joules and the strip ends stretched), then held on the stub from the

@@ -209,10 +209,11 @@ fn spectral_radius_per_mode_follows_the_schemes_analysis() {
     }
 }
 
-/// A released rod of the default strip, 12 elements of 1 m, no gravity,
-/// set bent (a circular arc of 1 rad in x-y), twisted, tumbling about an
-/// oblique axis (so that it leaves the plane) and vibrating.
-fn tumbling_rod(chi: f64, h: f64) -> SpatialDeployment {
+/// A released rod of the default strip, 12 elements of 1 m, under
+/// `gravity`, set bent (a circular arc of 1 rad in x-y), twisted, tumbling
+/// about an oblique axis (so that it leaves the plane), vibrating, and
+/// its centre of mass drifting.
+fn tumbling_rod(chi: f64, h: f64, gravity: [f64; 3]) -> SpatialDeployment {
     let chi_set = format!("solver.high_frequency_dissipation={chi}");
     let h_set = format!("solver.time_step={h}");
     let mut p = problem(&[
@@ -226,7 +227,7 @@ fn tumbling_rod(chi: f64, h: f64) -> SpatialDeployment {
         &chi_set,
         &h_set,
     ]);
-    p.gravity = [0.0; 3];
+    p.gravity = gravity;
     assert_eq!(p.deployment.at_full_length, AtFullLength::Release);
     let mut rod = SpatialDeployment::new(p).unwrap();
     while !rod.released() {
@@ -275,7 +276,7 @@ fn tumbling_rod(chi: f64, h: f64) -> SpatialDeployment {
 fn free_flight_keeps_linear_and_angular_momentum_with_the_dissipation_on() {
     for chi in [0.5, 1.0] {
         let h = 1e-3;
-        let mut rod = tumbling_rod(chi, h);
+        let mut rod = tumbling_rod(chi, h, [0.0; 3]);
         let (p0, l0) = (rod.linear_momentum(), rod.angular_momentum());
         let scale: f64 = (0..rod.nodes())
             .map(|i| {
@@ -316,6 +317,119 @@ fn free_flight_keeps_linear_and_angular_momentum_with_the_dissipation_on() {
             worst_residual < 1e-9 * e0,
             "chi {chi}: {worst_residual:e} of {e0:e}"
         );
+    }
+}
+
+/// The centre of mass of the released rod's state, `sum_i m_i r_i / M`
+/// with `m_i = rhoA l_i` (the node's share of the element lengths): the
+/// exact centre of mass of the rod whose positions are linear in each
+/// element (`int rhoA r ds` element by element); and its mass `M`.
+fn centre_of_mass(rod: &SpatialDeployment, mass_per_length: f64) -> ([f64; 3], f64) {
+    let n = rod.nodes() - 1;
+    let l = 1.0 / n as f64;
+    let (mut c, mut total) = ([0.0; 3], 0.0);
+    for i in 0..=n {
+        let m = mass_per_length * if i == 0 || i == n { 0.5 * l } else { l };
+        let r = rod.node(i).position;
+        for k in 0..3 {
+            c[k] += m * r[k];
+        }
+        total += m;
+    }
+    (c.map(|x| x / total), total)
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Free flight of the tumbling rod with the dissipation on (chi = 0.5 and
+/// 1), without and with gravity (oblique: along -y and +z), against the
+/// closed forms of a free body under a uniform field: the centre of mass
+/// at `c0 + v0 t + g t^2/2` (`v0 = P0 / M`), the linear momentum at `P0 +
+/// M g t`, the angular momentum about the origin at `L0 + M (c0 t + v0
+/// t^2/2) x g` (gravity's torque `M c(t) x g` integrated; the trapezoidal
+/// rule of the step is exact on it, `c x g` being linear in `t`) and about
+/// the centre of mass, `L - c x P`, constant. Each to round-off times the
+/// step count (`steps * (64 eps + Newton's tolerance)` of its scale: `L`
+/// the scale of the momenta's test above, the centre of mass the rod's
+/// length plus the distance flown). Before the projection took the rigid
+/// translations off too (rotations only), `sum_i w_i` was `-beta x M dc`
+/// and the centre of mass did not move with `P / M` ([`free_flight_keeps_linear_and_angular_momentum_with_the_dissipation_on`]
+/// holds either way); this test is the regression test of that drift.
+#[test]
+fn centre_of_mass_drift_of_the_rotations_only_projection_is_gone() {
+    let h = 1e-3;
+    let steps = 2000;
+    let rho_a = problem(&[]).mass_per_length;
+    for gravity in [[0.0; 3], [0.0, -9.81, 2.0]] {
+        for chi in [0.5, 1.0] {
+            let mut rod = tumbling_rod(chi, h, gravity);
+            let (c0, m) = centre_of_mass(&rod, rho_a);
+            let (p0, l0) = (rod.linear_momentum(), rod.angular_momentum());
+            let v0 = p0.map(|p| p / m);
+            let l_scale: f64 = (0..rod.nodes())
+                .map(|i| {
+                    let s = rod.node(i);
+                    let r = s.position.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    let v = s.velocity.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    r * v * rho_a
+                })
+                .sum::<f64>()
+                + l0.iter().map(|x| x.abs()).sum::<f64>();
+            let (mut worst_c, mut worst_p, mut worst_l, mut worst_lc) =
+                (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            let (mut c_scale, mut p_scale) = (1.0f64, p0.iter().map(|x| x.abs()).sum::<f64>());
+            let lc0 = {
+                let a = cross(c0, p0);
+                [0, 1, 2].map(|k| l0[k] - a[k])
+            };
+            for step in 1..=steps {
+                rod.step().unwrap();
+                let t = step as f64 * h;
+                let (c, _) = centre_of_mass(&rod, rho_a);
+                let (p, l) = (rod.linear_momentum(), rod.angular_momentum());
+                let expected_c = [0, 1, 2].map(|k| c0[k] + v0[k] * t + 0.5 * gravity[k] * t * t);
+                let arm = [0, 1, 2].map(|k| m * (c0[k] * t + 0.5 * v0[k] * t * t));
+                let torque_impulse = cross(arm, gravity);
+                let about_centre = cross(c, p);
+                c_scale = c_scale.max(expected_c.iter().map(|x| x.abs()).sum::<f64>() + 1.0);
+                p_scale = p_scale.max(p.iter().map(|x| x.abs()).sum::<f64>());
+                for k in 0..3 {
+                    worst_c = worst_c.max((c[k] - expected_c[k]).abs());
+                    worst_p = worst_p.max((p[k] - p0[k] - m * gravity[k] * t).abs());
+                    worst_l = worst_l.max((l[k] - l0[k] - torque_impulse[k]).abs());
+                    worst_lc = worst_lc.max((l[k] - about_centre[k] - lc0[k]).abs());
+                }
+            }
+            println!(
+                "free flight, chi {chi}, g {gravity:?}: {steps} steps, |dc| {worst_c:.2e} m \
+                 (scale {c_scale:.2}), |dP| {worst_p:.2e}, |dL| {worst_l:.2e}, |dL_c| \
+                 {worst_lc:.2e} kg m^2/s (scale {l_scale:.3e})"
+            );
+            let per_step = steps as f64 * (64.0 * f64::EPSILON + 1e-12);
+            let l_bound = per_step * (l_scale + c_scale * p_scale);
+            assert!(
+                worst_c < per_step * c_scale,
+                "chi {chi}, g {gravity:?}: centre of mass {worst_c:e}"
+            );
+            assert!(
+                worst_p < per_step * p_scale.max(1.0),
+                "chi {chi}, g {gravity:?}: P {worst_p:e}"
+            );
+            assert!(
+                worst_l < l_bound,
+                "chi {chi}, g {gravity:?}: L {worst_l:e} against {l_bound:e}"
+            );
+            assert!(
+                worst_lc < l_bound,
+                "chi {chi}, g {gravity:?}: L_c {worst_lc:e} against {l_bound:e}"
+            );
+        }
     }
 }
 
@@ -521,7 +635,7 @@ fn the_dissipative_step_allocates_nothing() {
         rod.step().unwrap();
     }
     assert_eq!(counting_alloc::allocations() - before, 0, "clamped");
-    let mut free = tumbling_rod(0.5, 1e-3);
+    let mut free = tumbling_rod(0.5, 1e-3, [0.0; 3]);
     free.step().unwrap();
     let before = counting_alloc::allocations();
     for _ in 0..50 {

@@ -279,9 +279,9 @@ pub struct BlockThomas {
     first: usize,
     /// `g` of the previous row.
     previous: Vector3<f64>,
-    /// `g` of the previous row of the second right-hand side
-    /// ([`Self::eliminate_with_second_rhs`]).
-    previous_second: Vector3<f64>,
+    /// `g` of the previous row of the three more right-hand sides
+    /// ([`Self::eliminate_with_columns`]).
+    previous_columns: Matrix3<f64>,
     singular: Option<SingularPivot>,
 }
 
@@ -301,7 +301,7 @@ impl BlockThomas {
             w: vec![Matrix3::zeros(); nodes],
             first: 0,
             previous: Vector3::zeros(),
-            previous_second: Vector3::zeros(),
+            previous_columns: Matrix3::zeros(),
             singular: None,
         }
     }
@@ -333,32 +333,33 @@ impl BlockThomas {
         self.previous
     }
 
-    /// [`Self::eliminate`] of the same block row for two right-hand sides
-    /// at once, `rhs` and `second` (the second's `g` carried beside the
-    /// first's): returns both reduced right-hand sides; each is then
-    /// finished by its own [`Self::back_substitute`]. A row sequence must
-    /// use this function throughout or [`Self::eliminate`] throughout.
+    /// [`Self::eliminate`] of the same block row for four right-hand sides
+    /// at once, `rhs` and the three `columns` of a low-rank update (their
+    /// `g` carried beside the first's): returns the reduced right-hand
+    /// sides; each column is then finished by its own
+    /// [`Self::back_substitute`]. A row sequence must use this function
+    /// throughout or [`Self::eliminate`] throughout.
     #[inline]
-    pub fn eliminate_with_second_rhs(
+    pub fn eliminate_with_columns(
         &mut self,
         row: BlockRow,
         rhs: Vector3<f64>,
-        second: Vector3<f64>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
+        columns: Matrix3<f64>,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
         let Some((inv, carried)) = self.reduce_pivot(&row) else {
-            return (rhs, second);
+            return (rhs, columns);
         };
         let (g, g2) = if carried {
             (
                 rhs - row.lower * self.previous,
-                second - row.lower * self.previous_second,
+                columns - row.lower * self.previous_columns,
             )
         } else {
-            (rhs, second)
+            (rhs, columns)
         };
         self.previous = inv * g;
-        self.previous_second = inv * g2;
-        (self.previous, self.previous_second)
+        self.previous_columns = inv * g2;
+        (self.previous, self.previous_columns)
     }
 
     /// The pivot of a block row, shared by both eliminations: `None` for a
@@ -677,11 +678,11 @@ mod tests {
         assert_eq!(&x[..3], &b[..3]);
     }
 
-    /// Two right-hand sides eliminated together, fed row by row as the
-    /// Newton assembly does, against two dense LU solves of the same
-    /// unsymmetric matrix (node 0 prescribed).
+    /// A right-hand side and three more columns eliminated together, fed
+    /// row by row as the Newton assembly does, against four dense LU
+    /// solves of the same unsymmetric matrix (node 0 prescribed).
     #[test]
-    fn two_right_hand_sides_eliminated_together_match_dense_lu() {
+    fn four_right_hand_sides_eliminated_together_match_dense_lu() {
         let nodes = 6;
         let mut a = BlockTridiagonal::new(nodes);
         let mut dense = DMatrix::<f64>::zeros(3 * nodes, 3 * nodes);
@@ -697,7 +698,14 @@ mod tests {
             }
         }
         let b: Vec<f64> = (0..3 * nodes).map(|i| (0.9 * i as f64).sin()).collect();
-        let u: Vec<f64> = (0..3 * nodes).map(|i| (1.3 * i as f64).cos()).collect();
+        let dofs = 3 * nodes;
+        let u: Vec<Vec<f64>> = (0..3)
+            .map(|k| {
+                (0..dofs)
+                    .map(|i| (1.3 * i as f64 + k as f64).cos())
+                    .collect()
+            })
+            .collect();
         let mut thomas = BlockThomas::new(nodes);
         thomas.begin(1);
         let (mut x, mut z) = (b.clone(), u.clone());
@@ -708,21 +716,27 @@ mod tests {
                 lower: &a.lower[i],
                 upper: &a.upper[i],
             };
-            let (g, g2) = thomas.eliminate_with_second_rhs(
+            let (g, g2) = thomas.eliminate_with_columns(
                 row,
                 Vector3::from_column_slice(&b[3 * i..3 * i + 3]),
-                Vector3::from_column_slice(&u[3 * i..3 * i + 3]),
+                Matrix3::from_fn(|r, k| u[k][3 * i + r]),
             );
             x[3 * i..3 * i + 3].copy_from_slice(g.as_slice());
-            z[3 * i..3 * i + 3].copy_from_slice(g2.as_slice());
+            for (k, column) in z.iter_mut().enumerate() {
+                for r in 0..3 {
+                    column[3 * i + r] = g2[(r, k)];
+                }
+            }
         }
         thomas.back_substitute(&mut x).unwrap();
-        thomas.back_substitute(&mut z).unwrap();
+        for column in z.iter_mut() {
+            thomas.back_substitute(column).unwrap();
+        }
         let lu = dense
             .view((3, 3), (3 * nodes - 3, 3 * nodes - 3))
             .into_owned()
             .lu();
-        for (solved, rhs) in [(&x, &b), (&z, &u)] {
+        for (solved, rhs) in [(&x, &b), (&z[0], &u[0]), (&z[1], &u[1]), (&z[2], &u[2])] {
             let reference = lu
                 .solve(&nalgebra::DVector::from_column_slice(&rhs[3..]))
                 .unwrap();

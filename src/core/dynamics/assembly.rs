@@ -82,18 +82,18 @@ pub(super) trait TangentSink {
     /// Whether the tangent is wanted at all.
     const WANTS_TANGENT: bool;
     fn row(&mut self, row: BlockRow, residual: Vector3<f64>) -> Vector3<f64>;
-    /// [`Self::row`] with a second right-hand side `second` (the
-    /// projection's column `u`, module docs of [`super`]): returns what to
-    /// keep of each. A sink that stores the matrix keeps `second` as it
-    /// is, to be solved with the matrix afterwards.
+    /// [`Self::row`] with three more right-hand sides `columns` (the
+    /// projection's columns `U`, module docs of [`super`]): returns what to
+    /// keep of each. A sink that stores the matrix keeps `columns` as they
+    /// are, to be solved with the matrix afterwards.
     #[inline]
-    fn row_with_second(
+    fn row_with_columns(
         &mut self,
         row: BlockRow,
         residual: Vector3<f64>,
-        second: Vector3<f64>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
-        (self.row(row, residual), second)
+        columns: Matrix3<f64>,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
+        (self.row(row, residual), columns)
     }
 }
 
@@ -116,13 +116,13 @@ impl TangentSink for BlockThomas {
         self.eliminate(row, -residual)
     }
     #[inline]
-    fn row_with_second(
+    fn row_with_columns(
         &mut self,
         row: BlockRow,
         residual: Vector3<f64>,
-        second: Vector3<f64>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
-        self.eliminate_with_second_rhs(row, -residual, second)
+        columns: Matrix3<f64>,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
+        self.eliminate_with_columns(row, -residual, columns)
     }
 }
 
@@ -147,24 +147,31 @@ pub(super) struct TipLoad {
     pub weight: Vector2<f64>,
 }
 
-/// The projection of the velocity term off the rigid rotation in free
+/// The projection of the velocity term off the rigid motions in free
 /// flight (module docs of [`super`], (P1)-(P4)).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Projection<'a> {
     /// `M1 dq` of the iterate's translations, 3 per node (the rotation's
     /// entry unused), the tip body's mass included.
     pub m1dq: &'a [f64],
-    /// `beta` of the iterate.
+    /// The lumped masses `m_i` (rows of `M1` summed), 1 per node.
+    pub mass: &'a [f64],
+    /// The centre of mass's step `dc` of the iterate.
+    pub centre: Vector2<f64>,
+    /// The translations' rate `t = sum_i dw_i / M` of the iterate.
+    pub translation: Vector2<f64>,
+    /// The rotation's `beta` of the iterate (0 for increments all equal).
     pub beta: f64,
 }
 
-/// Where a projected assembly puts the rank-1 part of its tangent, both 3
-/// per node: `u` holds the column `u` on entry and what the sink keeps of
-/// it on return; `c` receives the row `c` (module docs of [`super`],
-/// (P4)).
-pub(super) struct RankOne<'a> {
+/// Where a projected assembly puts the rank-3 part of its tangent, three
+/// columns of `dofs` (3 per node) each, the rotation's first: `u` holds the
+/// columns of `U` on entry and what the sink keeps of them on return; `c`
+/// receives the columns of `C` (module docs of [`super`], (P4)).
+pub(super) struct LowRank<'a> {
     pub u: &'a mut [f64],
     pub c: &'a mut [f64],
+    pub dofs: usize,
 }
 
 /// The data of one sub-step's Newton system (Eqs. 43-46).
@@ -203,9 +210,10 @@ pub(super) struct Assembled {
     pub norm: [f64; 3],
     pub scale: [f64; 2],
     pub root_residual: [f64; 3],
-    /// `y . dw = sum_i (J dq_i) . dw_i` over all nodes (module docs of
-    /// [`super`], (P2)); zero unless dissipative.
+    /// `y . dw = sum_i (J dq_i) . dw_i` and `W = sum_i dw_i` over all
+    /// nodes (module docs of [`super`], (P2)); zero unless dissipative.
     pub rotation_rate: f64,
+    pub momentum_change: Vector2<f64>,
 }
 
 /// `acc.max(x)` for an accumulator that is never NaN (a NaN `x` is ignored,
@@ -239,9 +247,10 @@ impl StepSystem<'_> {
     ) -> Assembled {
         // The conserving scheme's pass carries none of the dissipative
         // terms (its own instance, so that its cost does not change).
-        let mut none = RankOne {
+        let mut none = LowRank {
             u: &mut [],
             c: &mut [],
+            dofs: 0,
         };
         if self.half_chi > 0.0 {
             self.assemble_pass::<S, true, false>(r, p2, sink, &mut none)
@@ -252,17 +261,17 @@ impl StepSystem<'_> {
 
     /// [`Self::assemble`] with the projection `self.projection` (which
     /// must be set) in the residual and, with the tangent, its local part
-    /// in the blocks and its rank-1 part in `rank_one`.
+    /// in the blocks and its rank-3 part in `low_rank`.
     #[inline]
     pub fn assemble_projected<S: TangentSink>(
         &self,
         r: &mut [f64],
         p2: &mut [f64],
         sink: &mut S,
-        rank_one: &mut RankOne,
+        low_rank: &mut LowRank,
     ) -> Assembled {
         assert!(self.projection.is_some() && self.half_chi > 0.0);
-        self.assemble_pass::<S, true, true>(r, p2, sink, rank_one)
+        self.assemble_pass::<S, true, true>(r, p2, sink, low_rank)
     }
 
     /// [`Self::assemble`], with the high-frequency dissipation's terms
@@ -273,7 +282,7 @@ impl StepSystem<'_> {
         r: &mut [f64],
         p2: &mut [f64],
         sink: &mut S,
-        rank_one: &mut RankOne,
+        low_rank: &mut LowRank,
     ) -> Assembled {
         let nodes = self.kinetics.len() + 1;
         assert!(
@@ -289,12 +298,13 @@ impl StepSystem<'_> {
             scale: [0.0; 2],
             root_residual: [0.0; 3],
             rotation_rate: 0.0,
+            momentum_change: Vector2::zeros(),
         };
         let mut output = RowOutput {
             r,
             p2,
             out: &mut out,
-            rank_one,
+            low_rank,
         };
         // The sums of the node shared with the previous element, and its
         // diagonal and lower blocks.
@@ -313,7 +323,7 @@ impl StepSystem<'_> {
                 let mut blocks =
                     element_tangent(&discrete, kin, self.density, self.theta_h, carry_diag);
                 if PROJECTED {
-                    self.add_projection_tangent(e, &discrete, &mut blocks, output.rank_one);
+                    self.add_projection_tangent(e, &discrete, &mut blocks, output.low_rank);
                 }
                 blocks
             } else {
@@ -373,16 +383,25 @@ impl StepSystem<'_> {
         )
     }
 
+    /// `J (dq_i - dc)` of node `i`: the rigid rotation's field about the
+    /// centre of mass (`J dq` without a projection).
+    #[inline(always)]
+    fn relative_rotation_field(&self, i: usize) -> Vector3<f64> {
+        let dc = self.projection.map_or(Vector2::zeros(), |p| p.centre);
+        self.rotation_field(i) - Vector3::new(-dc.y, dc.x, 0.0)
+    }
+
     /// Element `e`'s part of the projection's tangent (module docs of
     /// [`super`], (P4)): the local `-chi/2 beta M1 J` in its `blocks`
-    /// `(aa, ab, ba, bb)` and its part `y^T h db/dq2` of the row `c`.
+    /// `(aa, ab, ba, bb)`, its part `y'^T h db/dq2` of the rotation's
+    /// column of `C` and `h d(sum_i b_i)/dq2` of the translations'.
     #[inline(always)]
     fn add_projection_tangent(
         &self,
         e: usize,
         discrete: &element::DiscreteForce,
         blocks: &mut [Matrix3<f64>; 4],
-        rank_one: &mut RankOne,
+        low_rank: &mut LowRank,
     ) {
         let l = self.element_length;
         let mu = self.density[0];
@@ -397,12 +416,22 @@ impl StepSystem<'_> {
         add_rotation_block(ba, other);
         // h db/dq2 = -h df/dq2 (b carries -f; no transport in free flight).
         let [faa, fab, fba, fbb] = discrete.jacobian.blocks(-self.h);
-        let (ya, yb) = (self.rotation_field(e), self.rotation_field(e + 1));
+        let (ya, yb) = (
+            self.relative_rotation_field(e),
+            self.relative_rotation_field(e + 1),
+        );
         let ca = faa.tr_mul(&ya) + fba.tr_mul(&yb);
         let cb = fab.tr_mul(&ya) + fbb.tr_mul(&yb);
+        let dofs = low_rank.dofs;
+        let c = &mut *low_rank.c;
         for k in 0..3 {
-            rank_one.c[3 * e + k] += ca[k];
-            rank_one.c[3 * e + 3 + k] += cb[k];
+            c[3 * e + k] += ca[k];
+            c[3 * e + 3 + k] += cb[k];
+            for t in 0..2 {
+                let column = (1 + t) * dofs;
+                c[column + 3 * e + k] += faa[(t, k)] + fba[(t, k)];
+                c[column + 3 * e + 3 + k] += fab[(t, k)] + fbb[(t, k)];
+            }
         }
     }
 
@@ -529,8 +558,8 @@ struct RowOutput<'a, 'b> {
     r: &'a mut [f64],
     p2: &'a mut [f64],
     out: &'a mut Assembled,
-    /// The rank-1 part of a projected assembly (empty otherwise).
-    rank_one: &'a mut RankOne<'b>,
+    /// The rank-3 part of a projected assembly (empty otherwise).
+    low_rank: &'a mut LowRank<'b>,
 }
 
 impl NodeSums {
@@ -563,13 +592,13 @@ impl NodeSums {
             }
         }
         if DISSIPATIVE {
-            let (rate, rank_one) = (&mut output.out.rotation_rate, &mut *output.rank_one);
+            let (out, low_rank) = (&mut *output.out, &mut *output.low_rank);
             self.add_projection::<S, PROJECTED>(
                 system,
                 row.node,
                 (&mut residual, p2),
-                rate,
-                rank_one,
+                out,
+                low_rank,
             );
         }
         let out = &mut *output.out;
@@ -588,9 +617,14 @@ impl NodeSums {
             out.root_residual = [residual[0], residual[1], residual[2]];
         }
         let kept = if PROJECTED {
-            let u: &mut [f64] = &mut output.rank_one.u[base..base + 3];
-            let (kept, kept_u) = sink.row_with_second(row, residual, Vector3::from_column_slice(u));
-            u.copy_from_slice(kept_u.as_slice());
+            let (u, dofs) = (&mut *output.low_rank.u, output.low_rank.dofs);
+            let columns = Matrix3::from_fn(|r, k| u[k * dofs + base + r]);
+            let (kept, kept_u) = sink.row_with_columns(row, residual, columns);
+            for k in 0..3 {
+                for r in 0..3 {
+                    u[k * dofs + base + r] = kept_u[(r, k)];
+                }
+            }
             kept
         } else {
             sink.row(row, residual)
@@ -598,24 +632,26 @@ impl NodeSums {
         output.r[base..base + 3].copy_from_slice(kept.as_slice());
     }
 
-    /// The dissipative node's share of `y . dw` (module docs of [`super`],
-    /// (P2)) and, `PROJECTED`, the projection `-chi/2 beta M1 y` in its
-    /// residual and `p2` and its share of the row `c` (P4).
+    /// The dissipative node's share of `y . dw` and `W` (module docs of
+    /// [`super`], (P2)) and, `PROJECTED`, the projection `-chi/2 (beta M1 y'
+    /// + m_i t)` in its residual and `p2` and its share of the columns of
+    /// `C` (P4).
     #[inline(always)]
     fn add_projection<S: TangentSink, const PROJECTED: bool>(
         &self,
         system: &StepSystem,
         node: usize,
         (residual, p2): (&mut Vector3<f64>, &mut [f64; 3]),
-        rate: &mut f64,
-        rank_one: &mut RankOne,
+        out: &mut Assembled,
+        low_rank: &mut LowRank,
     ) {
         let dw = [
             system.h * self.b[0] - self.m2_change[0],
             system.h * self.b[1] - self.m2_change[1],
         ];
         let y = system.rotation_field(node);
-        *rate += y[0] * dw[0] + y[1] * dw[1];
+        out.rotation_rate += y[0] * dw[0] + y[1] * dw[1];
+        out.momentum_change += Vector2::new(dw[0], dw[1]);
         if !PROJECTED {
             return;
         }
@@ -623,20 +659,32 @@ impl NodeSums {
             return;
         };
         let base = 3 * node;
-        let (m1dq_x, m1dq_y) = (projection.m1dq[base], projection.m1dq[base + 1]);
-        // M1 y = J M1 dq (M1 is the same for both translations).
+        let m = projection.mass[node];
+        let (dc, t) = (projection.centre, projection.translation);
+        // v' = M1 dq' = M1 dq - m dc; M1 y' = J v' (M1 is the same for
+        // both translations).
+        let v = [
+            projection.m1dq[base] - m * dc.x,
+            projection.m1dq[base + 1] - m * dc.y,
+        ];
         let scale = system.half_chi * projection.beta;
-        let term = [-m1dq_y * scale, m1dq_x * scale];
+        let term = [
+            -v[1] * scale + system.half_chi * m * t.x,
+            v[0] * scale + system.half_chi * m * t.y,
+        ];
         for k in 0..2 {
             residual[k] -= term[k];
             p2[k] += term[k];
         }
         if S::WANTS_TANGENT {
-            // d(y . dw) by dq gives J^T dw; d(y^T M1 y) gives 2 M1 dq.
-            let beta = projection.beta;
-            let c = &mut rank_one.c[base..base + 2];
-            c[0] += dw[1] - 2.0 * beta * m1dq_x;
-            c[1] += -dw[0] - 2.0 * beta * m1dq_y;
+            // The rotation's column: d(y' . dw) by dq gives J^T (dw - m t),
+            // d(y'^T M1 y') gives 2 v'; the translations': -beta m J.
+            let (beta, dofs) = (projection.beta, low_rank.dofs);
+            let c = &mut *low_rank.c;
+            c[base] += (dw[1] - m * t.y) - 2.0 * beta * v[0];
+            c[base + 1] += -(dw[0] - m * t.x) - 2.0 * beta * v[1];
+            c[dofs + base + 1] += beta * m;
+            c[2 * dofs + base] -= beta * m;
         }
     }
 }

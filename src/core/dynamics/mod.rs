@@ -256,62 +256,87 @@
 //! = (-dq_y, dq_x)`, is a defect of first order in the step (free flight of
 //! `paper-ex1-nu100`, angular momentum about the origin against gravity's
 //! angular impulse, 2 s: 2.2e-2 of it at `chi = 0.5`, `h = 1e-4`; the
-//! conserving scheme 2e-8). After release the translations' velocity term
-//! is therefore projected off `y` in the `M1^-1` metric:
+//! conserving scheme 2e-8). Projecting the rotation alone off leaves a
+//! second defect: `sum_i w_i` is not zero, so the centre of mass does not
+//! move with the mean momentum and the angular momentum about it, `L_c =
+//! L - c x P`, drifts by `chi/2 dc x sum_i w_i` a step (measured: 4.8e-4
+//! of it in 2 s at `chi = 0.5`, `h = 1e-4`). After release the
+//! translations' velocity term is therefore projected off the three rigid
+//! motions of the plane in the `M1^-1` metric, the rotation about the
+//! centre of mass's step and the two translations:
 //!
 //! ```text
-//!   (P1)  w = dw - beta M1 y   (translations),   w_theta = dw_theta
-//!   (P2)  beta = (y . dw) / g,   g = y^T M1 y = dq^T M1 dq   (so y . w = 0)
+//!   (P1)  w = dw - beta M1 y' - m t   (translations),   w_theta = dw_theta
+//!         y'_i = J dq'_i,   dq'_i = dq_i - dc,   dc = sum_i m_i dq_i / M,   (m t)_i = m_i t
+//!   (P2)  beta = (y' . dw) / g',   g' = y'^T M1 y' = dq'^T M1 dq',   t = W / M,   W = sum_i dw_i
+//!         (so y' . w = 0 and sum_i w_i = 0)
 //!         r(q2) = p1 - a + h/2 b + chi/2 w = 0,   p2 = p1 + h b
 //! ```
 //!
-//! (`M1 y = J M1 dq`: the mass acts alike on both translations; the tip
-//! body's mass is part of `M1`). Then `dL` is the loads' torque exactly:
-//! the same test measures 1.1e-7 over 20,000 steps at `chi = 0.5`, the
-//! conserving scheme's round-off (5e-8 for both at a Newton tolerance of
-//! 1e-14). The linear momentum is unchanged (`p2 = p1 + h b`), and `g > 0`
-//! unless every increment is zero (then nothing is projected): the one
-//! rotation of the plane never makes `g` singular, so the spatial model's
-//! regularization of its 3x3 `G` (a straight rod's collinear increments)
-//! has no counterpart here. The velocity term's share of the energy
-//! argument becomes `chi/2 (M1^-1 w) . dw = chi/2 w . M1^-1 w + chi/2 beta
-//! y . w`, and `y . w = 0`:
+//! (`m_i = sum_j (M1)_ij` the lumped masses, the tip body's mass on the
+//! tip, `M` their sum; `sum_i m_i q_i` is `int rhoA r ds` for positions
+//! linear in each element, so `dc` is the step of the centre of mass. `M1 y'
+//! = J M1 dq'`: the mass acts alike on both translations. The two families
+//! are `M1`-orthogonal, `sum_i m_i J dq'_i = J (M dc - M dc) = 0`, so
+//! `beta` and `t` are found apart.) `y' . dw = y . dw - (J dc) . W`, from
+//! the residual pass's `y . dw` and `W`. Then `sum_i dq_i x w_i = sum_i
+//! dq'_i x w_i + dc x sum_i w_i = 0`: `dL` is the loads' torque exactly (the
+//! same test measures 1.1e-7 over 20,000 steps at `chi = 0.5`, the
+//! conserving scheme's round-off, 5e-8 for both at a Newton tolerance of
+//! 1e-14); and summing the translations' relation over the nodes (free
+//! flight: `a = M1 dq / h`, `sum_i (M1 dq)_i = M dc`),
 //!
 //! ```text
-//!   (P3)  D_kin = chi/2 x^T M1 x >= 0,   x = du - beta y,   beta = (y^T M1 du) / g,
+//!   M dc / h = (P_1 + P_2) / 2,
+//! ```
+//!
+//! the trapezoidal rule on `c' = P / M`: under gravity `c(t) = c_0 + v_0 t
+//! + g t^2/2` exactly (the internal forces sum to zero, `P_2 = P_1 + h M
+//! g`), and `L_c` changes by `dL - dc x P_bar - c_bar x dP = 0`. The linear
+//! momentum is unchanged (`p2 = p1 + h b`). `g' > 0` unless the increments
+//! are all equal (a pure translation: no rotation to project off, `beta =
+//! 0`, the translations' part stays): the one rotation of the plane never
+//! makes it singular otherwise, so the spatial model's regularization of
+//! its 3x3 `G'` (a straight rod's collinear increments) has no counterpart
+//! here. The velocity term's share of the energy argument becomes `chi/2
+//! (M1^-1 w) . dw = chi/2 w . M1^-1 w + chi/2 (beta y' . w + t . sum_i
+//! w_i)`, and both are zero:
+//!
+//! ```text
+//!   (P3)  D_kin = chi/2 x^T M1 x >= 0,   x = du - beta y' - t,
+//!         beta = (y'^T M1 du) / g',   t = sum_i (M1 du)_i / M,
 //! ```
 //!
 //! `du` the change of the grid velocities on the midpoint grid as above
-//! (`M1 du = dw`, hence the same `beta` and `x = M1^-1 w`), computed from
-//! the two states by the audit. `beta` couples all nodes, so its tangent
-//! has a rank-1 part; with `E0` the block-tridiagonal tangent of the
-//! unprojected residual,
+//! (`M1 du = dw`, hence the same `beta`, `t` and `x = M1^-1 w`), computed
+//! from the two states by the audit. `beta`, `t` and `dc` couple all
+//! nodes, so the tangent has a rank-3 part; with `E0` the
+//! block-tridiagonal tangent of the unprojected residual and `-chi/2
+//! (beta J v'_i + m_i t)` the residual's projection (`v' = M1 dq'`),
 //!
 //! ```text
-//!   (P4)  dr/dq2 = E0 - chi/2 beta M1 J + u c^T,   u = -chi/(2 g) M1 y,
-//!         c = J^T dw + h (db/dq2)^T y - 2 beta M1 dq   (c^T ddq = d(y . dw) - beta dg)
+//!   (P4)  dr/dq2 = E0 - chi/2 beta M1 J + U C^T,
+//!         U = -chi/2 [M1 y' / g',  m e_x / M,  m e_y / M],
+//!         c_r^T ddq = d(y' . dw) - beta dg'
+//!                   = sum_i (J^T (dw_i - m_i t) - 2 beta v'_i) . ddq_i + h y'^T (db/dq2) ddq,
+//!         c_t^T ddq = dW - beta J sum_i m_i ddq_i,   dW = h sum_i (db_i/dq2) ddq
 //! ```
 //!
-//! The local part `-chi/2 beta M1 J` is block tridiagonal and joins `E0`
-//! element by element (`E0'`); the rank-1 part is solved by Sherman and
-//! Morrison, `x = x0 - z (c . x0) / (1 + c . z)` with `x0 = E0'^-1 (-r)`
-//! and `z = E0'^-1 u`, the block Thomas elimination carrying `u` as a
-//! second right-hand side
-//! ([`super::linalg::BlockThomas::eliminate_with_second_rhs`]). Since
-//! `beta` needs `b` of every node before any row can be finished, a
-//! projected assembly is two passes: a residual pass for `y . dw` (`b`
-//! does not depend on `beta`), then the pass with the projection and the
-//! tangent. Clamped runs (before release) and `chi = 0` never take this
-//! path and keep their numbers bit for bit.
-//!
-//! What (P1) does not make exact is the angular momentum about the
-//! *centre of mass*: `sum_i w_i` is not zero (`h M g - beta J M dc`, `dc`
-//! the step of the lumped centre of mass), so the centre of mass does not
-//! move exactly with `P_bar / M`, and `L_c = L - c x P` keeps a drift of
-//! `chi/2 dc x sum_i w_i` per step, of first order (measured about the
-//! lumped centre of mass: 4.8e-4 in 2 s at `chi = 0.5`, `h = 1e-4`, as
-//! large as before the projection). Removing it would take projecting off
-//! the two rigid translations as well (a rank-3 part); not done.
+//! (`d dq'_i = ddq_i - d dc` gives the `m_i t` of `c_r`, `dg' = 2 v' .
+//! ddq` since `sum_i v'_i = 0`, and `-chi/2 beta J dv'_i` the local part
+//! and `c_t`'s `-beta J` term; `dW = 0` in free flight, the internal
+//! forces summing to zero at every state, formed anyway.) The local part
+//! `-chi/2 beta M1 J` is block tridiagonal and joins `E0` element by
+//! element (`E0'`); the rank-3 part is solved by Sherman, Morrison and
+//! Woodbury, `x = x0 - Z (I + C^T Z)^-1 C^T x0` with `x0 = E0'^-1 (-r)` and
+//! `Z = E0'^-1 U`, the block Thomas elimination carrying the three
+//! columns of `U` beside the right-hand side
+//! ([`super::linalg::BlockThomas::eliminate_with_columns`]). Since `beta`
+//! and `t` need `b` of every node before any row can be finished, a
+//! projected assembly is two passes: a residual pass for `y . dw` and `W`
+//! (`b` does not depend on them), then the pass with the projection and
+//! the tangent. Clamped runs (before release) and `chi = 0` never take
+//! this path and keep their numbers bit for bit.
 //!
 //! A turning hub (`base.mode` other than `"fixed"`), whose work the
 //! balance computes from
@@ -365,7 +390,7 @@ pub(crate) mod observe;
 mod simulation;
 pub(crate) mod travel;
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::element::{self, ElementShape, SectionStiffness, StressWeights};
 use super::grid::GridInstant;
@@ -376,7 +401,7 @@ use super::snapshot::{
     TipState,
 };
 use assembly::{
-    max_into, Assembled, ElementKinetics, NoTangent, Projection, RankOne, StepSystem, TipLoad,
+    max_into, Assembled, ElementKinetics, LowRank, NoTangent, Projection, StepSystem, TipLoad,
 };
 use command::DriveCommands;
 use hub::{Hub, HubState};
@@ -663,17 +688,20 @@ pub struct PlanarSimulation {
     projection: ProjectionWork,
 }
 
-/// The workspace of the projection off the rigid rotation (module docs,
-/// (P1)-(P4)), 3 entries per node, allocated once (empty at `chi = 0`).
+/// The workspace of the projection off the rigid motions (module docs,
+/// (P1)-(P4)), 3 entries per node (the rank-3 part 3 columns of them),
+/// allocated once (empty at `chi = 0`).
 #[derive(Debug, Clone)]
 struct ProjectionWork {
     /// `M1 dq` of the iterate's translations (tip body included).
     m1dq: Vec<f64>,
-    /// The rank-1 part of the tangent, `u c^T`: the column `u` (after the
-    /// solve `E0^-1 u`) and the row `c`.
+    /// The lumped masses `m_i`, 1 per node (tip body included).
+    mass: Vec<f64>,
+    /// The rank-3 part of the tangent, `U C^T`: the columns of `U` (after
+    /// the solve `E0'^-1 U`) and of `C`, the rotation's first.
     u: Vec<f64>,
     c: Vec<f64>,
-    /// The last assembly's tangent has the rank-1 part.
+    /// The last assembly's tangent has the rank-3 part.
     active: bool,
 }
 
@@ -682,10 +710,59 @@ impl ProjectionWork {
         let len = if chi > 0.0 { dofs } else { 0 };
         Self {
             m1dq: vec![0.0; len],
-            u: vec![0.0; len],
-            c: vec![0.0; len],
+            mass: vec![0.0; len / 3],
+            u: vec![0.0; 3 * len],
+            c: vec![0.0; 3 * len],
             active: false,
         }
+    }
+}
+
+/// The rigid motions of the iterate's increments (module docs, (P2)):
+/// the mass `M`, the centre of mass's step `dc` and `g' = dq'^T M1 dq'`
+/// of the increments relative to it.
+#[derive(Debug, Clone, Copy)]
+struct RigidMotions {
+    total_mass: f64,
+    centre: Vector2<f64>,
+    rotation_norm: f64,
+}
+
+/// (P4): the columns `U = -chi/2 [M1 y' / g', m e_x / M, m e_y / M]` into
+/// `u` (3 columns of `m1dq.len()`), `M1 y' = J v'`, `v' = M1 dq - m dc`,
+/// `rotation_scale = -chi/(2 g')`.
+fn projection_columns(
+    u: &mut [f64],
+    m1dq: &[f64],
+    mass: &[f64],
+    rigid: RigidMotions,
+    rotation_scale: f64,
+    chi: f64,
+) {
+    let dofs = m1dq.len();
+    let (dc, half_chi) = (rigid.centre, 0.5 * chi);
+    for (i, (m1dq, m)) in m1dq.chunks_exact(3).zip(mass.iter()).enumerate() {
+        let v = [m1dq[0] - m * dc.x, m1dq[1] - m * dc.y];
+        let share = -half_chi * m / rigid.total_mass;
+        u[3 * i..3 * i + 3].copy_from_slice(&[-v[1] * rotation_scale, v[0] * rotation_scale, 0.0]);
+        u[dofs + 3 * i..dofs + 3 * i + 3].copy_from_slice(&[share, 0.0, 0.0]);
+        u[2 * dofs + 3 * i..2 * dofs + 3 * i + 3].copy_from_slice(&[0.0, share, 0.0]);
+    }
+}
+
+/// (P2) from the residual pass's `y . dw` and `W`: `beta = y' . dw / g'`
+/// with `y' . dw = y . dw - (J dc) . W` and `g' = dq'^T M1 dq'` (`beta = 0`
+/// for increments all equal, `g' = 0`), `t = W / M`, and the scale
+/// `-chi/(2 g')` of the rotation's column of `U` (0 with `beta`).
+fn projection_rates(pass: &Assembled, rigid: RigidMotions, chi: f64) -> (f64, Vector2<f64>, f64) {
+    let (dc, w) = (rigid.centre, pass.momentum_change);
+    let rate = pass.rotation_rate - (-dc.y * w.x + dc.x * w.y);
+    let norm = rigid.rotation_norm;
+    let translation = w / rigid.total_mass;
+    if norm > 0.0 && norm.is_finite() {
+        (rate / norm, translation, -0.5 * chi / norm)
+    } else {
+        (0.0, translation, 0.0)
     }
 }
 
@@ -1381,26 +1458,40 @@ impl PlanarSimulation {
     /// change of the grid velocities between the start and the candidate
     /// end state, both taken on the midpoint grid `mid` of the step's
     /// frozen matrices (`du = M1^-1 (dp - M2 dq)` there), and in free
-    /// flight `x = du - beta y` projected off the rigid rotation `y = J dq`
-    /// of the step's increments, `beta = y^T M1 du / y^T M1 y` (module
-    /// docs, (P3)). `kinematics` and `kinematics2` must hold the start and
-    /// end states.
+    /// flight `x = du - beta y' - t` projected off the rigid motions: the
+    /// rotation `y' = J (dq - dc)` of the step's increments about the
+    /// centre of mass's step `dc`, `beta = y'^T M1 du / y'^T M1 y'`, and
+    /// the translations `t = sum_i (M1 du)_i / M` (module docs, (P3)).
+    /// `kinematics` and `kinematics2` must hold the start and end states.
     fn kinematic_dissipation(&self, chi: f64, mid: &GridInstant) -> f64 {
         let l = mid.element_length();
         let change =
             |dof: usize| self.kinematics2.velocity(dof, mid) - self.kinematics.velocity(dof, mid);
-        // y = J dq per translation dof (zero on the rotations).
-        let rotation = |dof: usize| {
-            let base = dof - dof % 3;
-            match dof % 3 {
-                0 => -(self.q2[base + 1] - self.q[base + 1]),
-                1 => self.q2[base] - self.q[base],
-                _ => 0.0,
-            }
-        };
+        let step = |dof: usize| self.q2[dof] - self.q[dof];
         let product = |x: &dyn Fn(usize) -> f64, z: &dyn Fn(usize) -> f64| {
             let (beam, tip) = self.mass_product(x, z);
             l / 3.0 * beam + tip
+        };
+        // `M1` applied to a rigid translation along x, y: `sum_i m_i z_i`.
+        let unit = |k: usize| move |dof: usize| f64::from(u8::from(dof % 3 == k));
+        let (centre, translation) = if self.released {
+            let total = product(&unit(0), &unit(0));
+            let along = |k: usize, z: &dyn Fn(usize) -> f64| product(&unit(k), z) / total;
+            (
+                [along(0, &step), along(1, &step)],
+                [along(0, &change), along(1, &change)],
+            )
+        } else {
+            ([0.0; 2], [0.0; 2])
+        };
+        // y' = J (dq - dc) per translation dof (zero on the rotations).
+        let rotation = |dof: usize| {
+            let base = dof - dof % 3;
+            match dof % 3 {
+                0 => -(step(base + 1) - centre[1]),
+                1 => step(base) - centre[0],
+                _ => 0.0,
+            }
         };
         let beta = if self.released {
             let (num, den) = (product(&rotation, &change), product(&rotation, &rotation));
@@ -1412,7 +1503,10 @@ impl PlanarSimulation {
         } else {
             0.0
         };
-        let projected = |dof: usize| change(dof) - beta * rotation(dof);
+        let projected = |dof: usize| {
+            let rigid = translation.get(dof % 3).copied().unwrap_or(0.0);
+            change(dof) - beta * rotation(dof) - rigid
+        };
         let (beam, tip) = self.mass_product(&projected, &projected);
         let beam = 0.5 * chi * l / 3.0 * beam;
         match self.tip {
@@ -1778,8 +1872,8 @@ impl PlanarSimulation {
         let l = mid.element_length();
         let chi = self.params.solver.high_frequency_dissipation;
         self.projection.active = false;
-        let rotation_norm = if chi > 0.0 && self.released {
-            self.rigid_rotation_norm(l)
+        let rigid = if chi > 0.0 && self.released {
+            Some(self.rigid_motions(l))
         } else {
             None
         };
@@ -1805,37 +1899,39 @@ impl PlanarSimulation {
             projection: None,
         };
         let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
-        let assembled = if let Some(norm) = rotation_norm {
-            // (P2): beta from a residual pass (b does not depend on it),
-            // then the projected pass.
-            let rate = system.assemble(r, p2, &mut NoTangent).rotation_rate;
-            let ProjectionWork { m1dq, u, c, active } = &mut self.projection;
-            let beta = rate / norm;
+        let assembled = if let Some(rigid) = rigid {
+            // (P2): beta and t from a residual pass (b does not depend on
+            // them), then the projected pass.
+            let first_pass = system.assemble(r, p2, &mut NoTangent);
+            let ProjectionWork {
+                m1dq,
+                mass,
+                u,
+                c,
+                active,
+            } = &mut self.projection;
+            let (beta, translation, rotation_scale) = projection_rates(&first_pass, rigid, chi);
             system.projection = Some(Projection {
                 m1dq: &m1dq[..],
+                mass: &mass[..],
+                centre: rigid.centre,
+                translation,
                 beta,
             });
-            // (P4): u = -chi/(2 g) M1 y, M1 y = J M1 dq.
-            let scale = -0.5 * chi / norm;
-            for ((u, m), c) in u
-                .chunks_exact_mut(3)
-                .zip(m1dq.chunks_exact(3))
-                .zip(c.chunks_exact_mut(3))
-            {
-                u.copy_from_slice(&[-m[1] * scale, m[0] * scale, 0.0]);
-                c.fill(0.0);
-            }
-            let rank_one = &mut RankOne { u, c };
+            let dofs = m1dq.len();
+            projection_columns(u, m1dq, mass, rigid, rotation_scale, chi);
+            c.fill(0.0);
+            let low_rank = &mut LowRank { u, c, dofs };
             *active = with_jacobian;
             match (with_jacobian, &mut self.linear) {
-                (false, _) => system.assemble_projected(r, p2, &mut NoTangent, rank_one),
+                (false, _) => system.assemble_projected(r, p2, &mut NoTangent, low_rank),
                 (true, LinearSolver::BlockThomas(thomas)) => {
                     thomas.begin(first);
-                    system.assemble_projected(r, p2, thomas, rank_one)
+                    system.assemble_projected(r, p2, thomas, low_rank)
                 }
                 #[cfg(feature = "faer-lu")]
                 (true, LinearSolver::FaerSparseLu(_, blocks)) => {
-                    system.assemble_projected(r, p2, blocks, rank_one)
+                    system.assemble_projected(r, p2, blocks, low_rank)
                 }
             }
         } else {
@@ -1853,13 +1949,14 @@ impl PlanarSimulation {
         self.scaled_norm(&assembled, h, l, first, length_scale)
     }
 
-    /// `M1 dq` of the iterate's translations into the projection's
-    /// workspace (elements of length `l`, the tip body's mass on the tip),
-    /// and `g = y^T M1 y = dq^T M1 dq` (module docs, (P2)); `None` for
-    /// increments all zero (no rotation to project off).
-    fn rigid_rotation_norm(&mut self, l: f64) -> Option<f64> {
-        let m1dq = &mut self.projection.m1dq;
+    /// `M1 dq` of the iterate's translations and the lumped masses into the
+    /// projection's workspace (elements of length `l`, the tip body's mass
+    /// on the tip), and the mass and the centre of mass's step (module
+    /// docs, (P2)).
+    fn rigid_motions(&mut self, l: f64) -> RigidMotions {
+        let ProjectionWork { m1dq, mass, .. } = &mut self.projection;
         m1dq.fill(0.0);
+        mass.fill(0.0);
         let mu = self.density[0];
         let (l3, l6) = (mu * l / 3.0, mu * l / 6.0);
         let dq = |i: usize| self.q2[i] - self.q[i];
@@ -1869,17 +1966,34 @@ impl PlanarSimulation {
                 m1dq[3 * e + k] += l3 * a + l6 * b;
                 m1dq[3 * e + 3 + k] += l6 * a + l3 * b;
             }
+            mass[e] += 0.5 * mu * l;
+            mass[e + 1] += 0.5 * mu * l;
         }
         if let Some(inertia) = self.tip {
             let n = self.elements;
             for k in 0..2 {
                 m1dq[3 * n + k] += inertia[0] * dq(3 * n + k);
             }
+            mass[n] += inertia[0];
         }
-        let norm: f64 = (0..=self.elements)
-            .map(|i| dq(3 * i) * m1dq[3 * i] + dq(3 * i + 1) * m1dq[3 * i + 1])
+        let total_mass: f64 = mass.iter().sum();
+        let mut centre = Vector2::zeros();
+        for (i, m) in mass.iter().enumerate() {
+            centre += Vector2::new(dq(3 * i), dq(3 * i + 1)) * *m;
+        }
+        centre /= total_mass;
+        let relative = |i: usize| Vector2::new(dq(3 * i), dq(3 * i + 1)) - centre;
+        let rotation_norm = (0..=self.elements)
+            .map(|i| {
+                let v = Vector2::new(m1dq[3 * i], m1dq[3 * i + 1]) - centre * mass[i];
+                relative(i).dot(&v)
+            })
             .sum();
-        (norm > 0.0 && norm.is_finite()).then_some(norm)
+        RigidMotions {
+            total_mass,
+            centre,
+            rotation_norm,
+        }
     }
 
     /// The residual norm of an assembly, scaled (see [`Self::assemble`]).
@@ -1924,32 +2038,47 @@ impl PlanarSimulation {
         #[cfg_attr(not(feature = "faer-lu"), allow(unused_variables))] first: usize,
     ) -> Result<(), SingularPivot> {
         let work = &mut self.projection;
+        let dofs = self.r.len();
         match &mut self.linear {
             LinearSolver::BlockThomas(thomas) => {
                 thomas.back_substitute(&mut self.r)?;
                 if work.active {
-                    thomas.back_substitute(&mut work.u)?;
+                    for column in work.u.chunks_exact_mut(dofs) {
+                        thomas.back_substitute(column)?;
+                    }
                 }
             }
             #[cfg(feature = "faer-lu")]
             LinearSolver::FaerSparseLu(lu, blocks) => {
                 lu.solve_in_place(blocks, first, &mut self.r)?;
                 if work.active {
-                    lu.solve_in_place(blocks, first, &mut work.u)?;
+                    for column in work.u.chunks_exact_mut(dofs) {
+                        lu.solve_in_place(blocks, first, column)?;
+                    }
                 }
             }
         }
         if work.active {
-            // (P4): Sherman-Morrison, x = x0 - z (c . x0) / (1 + c . z)
-            // with x0 = E0^-1 (-r), z = E0^-1 u (free flight: all nodes).
-            let dot = |x: &[f64]| x.iter().zip(&work.c).map(|(x, c)| x * c).sum::<f64>();
-            let (cx, denominator) = (dot(&self.r), 1.0 + dot(&work.u));
-            let factor = cx / denominator;
-            if !factor.is_finite() {
-                return Err(SingularPivot { node: 0 });
-            }
-            for (x, z) in self.r.iter_mut().zip(&work.u) {
-                *x -= z * factor;
+            // (P4): Sherman-Morrison-Woodbury, x = x0 - Z (I + C^T Z)^-1
+            // C^T x0 with x0 = E0'^-1 (-r), Z = E0'^-1 U (free flight: all
+            // nodes).
+            let dot = |x: &[f64], k: usize| {
+                let c = &work.c[k * dofs..(k + 1) * dofs];
+                x.iter().zip(c).map(|(x, c)| x * c).sum::<f64>()
+            };
+            let column = |l: usize| &work.u[l * dofs..(l + 1) * dofs];
+            let capacitance =
+                Matrix3::from_fn(|k, l| f64::from(u8::from(k == l)) + dot(column(l), k));
+            let projected = Vector3::from_fn(|k, _| dot(&self.r, k));
+            let factor = capacitance
+                .try_inverse()
+                .map(|inverse| inverse * projected)
+                .filter(|t| t.iter().all(|x| x.is_finite()))
+                .ok_or(SingularPivot { node: 0 })?;
+            for (j, x) in self.r.iter_mut().enumerate() {
+                *x -= (0..3)
+                    .map(|l| work.u[l * dofs + j] * factor[l])
+                    .sum::<f64>();
             }
         }
         Ok(())
@@ -2084,4 +2213,111 @@ fn add_balance(total: &mut EnergyBalance, part: &EnergyBalance) {
     total.hub_work += part.hub_work;
     total.numerical_dissipation += part.numerical_dissipation;
     total.residual += part.residual;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A released `paper-ex1-nu100` beam with the dissipation at `chi`, set
+    /// bent (an arc of 1 rad), tumbling and drifting under gravity.
+    fn tumbling(chi: f64) -> PlanarSimulation {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-ex1-nu100.toml");
+        let sets = [format!("solver.high_frequency_dissipation={chi}")];
+        let params = crate::config::load(Some(&path), &sets).unwrap().params;
+        let (m, rho_i) = (
+            params.beam.mass_per_length,
+            params.beam.rotary_inertia_per_length,
+        );
+        let mut sim = PlanarSimulation::new(params).unwrap();
+        while !sim.released {
+            sim.step().unwrap();
+        }
+        let (n, length) = (sim.elements, sim.length);
+        let (mut q, mut p) = (vec![0.0; 3 * (n + 1)], vec![0.0; 3 * (n + 1)]);
+        for i in 0..=n {
+            let s = i as f64 / n as f64;
+            let share = if i == 0 || i == n { 0.5 } else { 1.0 } * length / n as f64;
+            let r = [length * s.sin(), length * (1.0 - s.cos())];
+            q[3 * i..3 * i + 3].copy_from_slice(&[r[0], r[1], s]);
+            p[3 * i..3 * i + 3].copy_from_slice(&[
+                m * share * (0.3 - 2.0 * r[1]),
+                m * share * (0.5 + 2.0 * r[0] + 0.05 * (3.0 * s).sin()),
+                rho_i * share * 2.0,
+            ]);
+        }
+        sim.set_state(&q, &p);
+        sim
+    }
+
+    /// The largest miss, over `|r|`, of the Newton increment `x` (the
+    /// solve of the assembled tangent, with or without its rank-3 part)
+    /// against central differences of the residual along it, which must
+    /// give `-r` back; at an unconverged iterate of a free-flight step.
+    fn tangent_miss(sim: &mut PlanarSimulation, low_rank: bool) -> f64 {
+        let h = sim.params.solver.time_step;
+        let mid = sim.grid_at(sim.length, 0.0);
+        let chi = sim.params.solver.high_frequency_dissipation;
+        ElementKinetics::of_grid(&mut sim.kinetics, h, &mid, 0.5 * (1.0 + chi));
+        let l = mid.element_length();
+        let weights = StressWeights::new(sim.stress_damping_time(h), h, [l, l, l]);
+        let dofs = sim.q.len();
+        for k in 0..dofs {
+            sim.q2[k] = sim.q[k] + 1e-3 * ((k as f64) * 0.7).sin();
+        }
+        let base = sim.q2.clone();
+        let residual = |sim: &mut PlanarSimulation, q2: &[f64]| {
+            sim.q2.copy_from_slice(q2);
+            sim.assemble(h, &mid, weights, 0, 1.0, false);
+            sim.r.clone()
+        };
+        let r0 = residual(sim, &base);
+        sim.q2.copy_from_slice(&base);
+        sim.assemble(h, &mid, weights, 0, 1.0, true);
+        sim.projection.active &= low_rank;
+        sim.solve_assembled(0).unwrap();
+        let x = sim.r.clone();
+        let size = x.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let eps = 1e-6 / size;
+        let shifted = |sign: f64| -> Vec<f64> {
+            base.iter()
+                .zip(&x)
+                .map(|(b, x)| b + sign * eps * x)
+                .collect()
+        };
+        let (plus, minus) = (shifted(1.0), shifted(-1.0));
+        let (rp, rm) = (residual(sim, &plus), residual(sim, &minus));
+        let scale = r0.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+        (0..dofs)
+            .map(|k| ((rp[k] - rm[k]) / (2.0 * eps) + r0[k]).abs() / scale)
+            .fold(0.0f64, f64::max)
+    }
+
+    /// The projected free-flight tangent (P4) against central differences
+    /// of the residual (an oracle independent of the hand-derived rank-3
+    /// part): with the rank-3 part the Newton increment reproduces the
+    /// residual to the differences' own error (the conserving scheme's
+    /// check, chi = 0, bounds it), without it (the local terms only) it
+    /// misses by orders of magnitude more.
+    #[test]
+    fn projected_free_flight_tangent_matches_central_differences() {
+        let conserving = tangent_miss(&mut tumbling(0.0), false);
+        for chi in [0.5, 1.0] {
+            let with = tangent_miss(&mut tumbling(chi), true);
+            let without = tangent_miss(&mut tumbling(chi), false);
+            println!(
+                "chi {chi}: tangent miss {with:.2e} with the rank-3 part, {without:.2e} \
+                 without, {conserving:.2e} at chi = 0"
+            );
+            assert!(
+                with <= 10.0 * conserving.max(1e-9),
+                "chi {chi}: {with:e} against {conserving:e}"
+            );
+            assert!(
+                without > 100.0 * with,
+                "chi {chi}: {without:e} against {with:e}"
+            );
+        }
+    }
 }

@@ -390,61 +390,103 @@
 //!
 //! so that the momentum still changes by `h b` exactly. With the root
 //! clamped (`L` is not conserved there) `w = dw`, the planar core's term;
-//! in free flight `w` is `dw` projected off the rigid rotations of the
-//! increments,
+//! in free flight `w` is `dw` projected off the six rigid motions of the
+//! increments in the `M1^-1` metric: the three rotations about the centre
+//! of mass's step and the three translations,
 //!
 //! ```text
-//!   w = dw - M1 Y beta,   Y = [y_1 y_2 y_3],   (y_k)_i = e_k x dq_i,
-//!   G beta = Y^T dw,      G = Y^T M1 Y = tr(S) I - S,   S = sum_i dq_i (M1 dq)_i^T,   (X3)
+//!   w = dw - M1 Y beta - M1 T t,   (Y beta)_i = beta x dq'_i,   (T t)_i = t,
+//!   dq'_i = dq_i - dc,   dc = sum_i m_i dq_i / M,   m_i = sum_j (M1)_ij,   M = sum_i m_i,
+//!   G' beta = s',   G' = Y^T M1 Y = tr(S') I - S',   S' = sum_i dq'_i v'_i^T,
+//!   s' = sum_i dq'_i x dw_i,   v' = M1 dq',   t = W / M,   W = sum_i dw_i,           (X3)
 //! ```
 //!
-//! so that `Y^T w = 0`. Since `(Y beta)_i = beta x dq_i` and `M1` has scalar
-//! blocks, `M1 Y beta = beta x (M1 dq)` node by node, and `Y^T v = sum_i dq_i
-//! x v_i`: (X2) with `w` in place of `dp` is `-chi/2 Y^T w = 0`, the angular
-//! momentum exact, and the linear momentum is untouched (`p2 = p1 + h b`).
-//! The energy: on the midpoint grid `dw = M1 du`, `du` the change of the
-//! grid velocities, and `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic
-//! energy of the translations changes by `dq . dp / h - chi/2 dp . M1^-1
-//! w`, where `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//! (`m_i` the lumped masses, the tip body's on the tip node; `dc` the step
+//! of the centre of mass, exactly so: `sum_i m_i r_i` is `int rhoA r ds`
+//! for positions linear in each element.) The two families are
+//! `M1`-orthogonal, `T^T M1 Y beta = beta x sum_i m_i dq'_i = 0`, so the
+//! projection splits into the 3x3 `G'` and `t`; `M1 Y beta = beta x v'_i`
+//! node by node (`M1` has scalar blocks) and `M1 T t = m_i t`. Then
 //!
 //! ```text
-//!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta   (w = dw: x = du).
+//!   sum_i w_i = W - beta x sum_i v'_i - M t = 0          (sum_i v'_i = 0),
+//!   sum_i dq_i x w_i = sum_i dq'_i x w_i = s' - G' beta = 0,
+//! ```
+//!
+//! the first because `sum_i v'_i = sum_j m_j dq'_j = 0`, the second with
+//! `dq' x (beta x v') = beta (dq' . v') - v' (dq' . beta)` summed. The
+//! second is (X2) with `w` in place of `dp`: the angular momentum about
+//! the origin changes exactly by the loads' torque. The first makes the
+//! centre of mass move with the mean momentum: in free flight (`M2 = M3 =
+//! 0`) `a = M1 dq / h`, and summing the relation over the nodes, `sum_i
+//! (M1 dq)_i = M dc`,
+//!
+//! ```text
+//!   M dc / h = sum_i (p1 + h b/2 + chi/2 w)_i = (P_1 + P_2) / 2,
+//! ```
+//!
+//! the trapezoidal rule on `c' = P / M` with `P_2 = P_1 + h sum_i b_i`
+//! (the internal forces sum to zero): under a uniform gravity `c(t) = c_0 +
+//! v_0 t + g t^2/2` exactly, and the angular momentum about the centre of
+//! mass, `L_c = L - c x P`, changes by `dL - dc x P_bar - c_bar x dP = 0`
+//! (gravity's torque about the origin is `h c_bar x M g`). With the
+//! rotations alone projected off, `sum_i w_i = -beta x M dc`, and `L_c`
+//! drifted by `chi/2 dc x sum_i w_i` a step, of first order (the planar
+//! core measured 4.8e-4 of `L_c` in 2 s at `chi = 0.5`, `h = 1e-4`). The
+//! linear momentum is untouched (`p2 = p1 + h b`). The energy: on the
+//! midpoint grid `dw = M1 du`, `du` the change of the grid velocities, and
+//! `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic energy of the
+//! translations changes by `dq . dp / h - chi/2 dp . M1^-1 w`, where `dp
+//! . M1^-1 w = w . M1^-1 w + beta . Y^T w + t . T^T w = w . M1^-1 w`:
+//!
+//! ```text
+//!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta - T t   (w = dw: x = du).
 //! ```
 //!
 //! (The rotations' relation stays the Cayley midpoint rule: torsion and
 //! the nodal rigid bodies get the stress term only, (X1); their high
 //! modes are damped at `|lambda_1|` above, the translations' at the theta
-//! method's `rho`.) `G` is singular for collinear increments (a straight
-//! rod moving along itself: no rotation to project off about that line, and
-//! `Y^T dw` has no component along it); `G + 2 eps tr(S) I` keeps `beta`
-//! bounded (X4), at the cost of `Y^T w = 2 eps tr(S) beta`, round-off.
-//! `dq = 0` gives `beta = 0`.
+//! method's `rho`.) `G'` is singular for collinear relative increments (a
+//! straight rod stretching or turning about its own line: no rotation to
+//! project off about that line, and `s'` has no component along it); `G' +
+//! 2 eps tr(S') I` keeps `beta` bounded (X4), at the cost of `Y^T w = 2
+//! eps tr(S') beta`, round-off. Increments all equal (`dq' = 0`) give
+//! `beta = 0`; the translations' part stays.
 //!
 //! **The tangent.** Besides the local terms (the translation rows of the
 //! discrete force's Jacobian and of `M2^T/h + M3/2` times `1 + chi`, `+
-//! chi/h M2`, and in free flight `chi/h M1 [beta]x`), `beta` depends on
-//! every node's increments: `d beta = G^-1 C^T dz` with
+//! chi/h M2`, and in free flight `chi/h M1 [beta]x`), `beta`, `t` and `dc`
+//! depend on every node's increments. The residual's part `chi/h (beta x
+//! v'_i + m_i t)` changes by `-chi/h [v'_i]x d beta + chi/h m_i (dW/M -
+//! [beta]x d dc)` besides the local term, with `d dc = sum_j m_j ddq_j / M`
+//! and `d beta = G'^-1 C_r^T dz`,
 //!
 //! ```text
-//!   C^T dz = d(Y^T dw) - dG beta
-//!          = sum_i dq_i x (h db - M2 ddq)_i + sum_i A_i ddq_i,
-//!   A_i = -[dw_i]x - 2 beta v_i^T + (v_i . beta) I + v_i beta^T,   v = M1 dq,   (X5)
+//!   C_r^T dz = d s' - dG' beta
+//!            = sum_i dq'_i x ddw_i + sum_j A_j ddq_j,
+//!   A_j = -[dw_j - m_j W / M]x - 2 beta v'_j^T + (v'_j . beta) I + v'_j beta^T,
+//!   C_t^T dz = dW - [beta]x sum_j m_j ddq_j,   ddw = h db - M2 ddq,          (X5)
 //! ```
 //!
-//! (`(1 + 2 eps)` on the trace term with (X4)), and the residual's part
-//! `chi/h beta x v_i` changes by `-chi/h [v_i]x d beta`: the tangent is
-//! the block-tridiagonal `K` plus `U C^T`, `U = -chi/h [v]x G^-1`, of rank 3,
-//! solved by the block factorization with three more right-hand sides and
-//! a 3x3 capacitance (Sherman-Morrison-Woodbury,
-//! [`SpatialTridiagonal::solve_with_rank3_update`]), still linear in the
-//! elements.
+//! (`(1 + 2 eps)` on the trace term with (X4); `dS' = sum_j (ddq_j v'_j^T
+//! + v'_j ddq_j^T)` since `sum_j v'_j = 0` takes the `d dc` terms out,
+//! and `-d dc x W` of `d s'` gives the `m_j W / M` of `A_j`.) The tangent
+//! is the block-tridiagonal `K` plus `U C^T` of rank 6, `U = [-chi/h [v']x
+//! G'^-1, chi/h m_i / M I]`, `C = [C_r, C_t]`, solved by the block
+//! factorization with six more right-hand sides in the same sweep and a
+//! 6x6 capacitance (Sherman-Morrison-Woodbury,
+//! [`SpatialTridiagonal::solve_with_low_rank_update`]), still linear in
+//! the elements. The elements leave `sum_i dq_i x ddw_i` and `dW` in the
+//! columns of `C`; `- dc x dW` turns the first into `sum_i dq'_i x ddw_i`.
+//! In free flight `dW = 0` (the discrete force's translation invariance:
+//! its nodal forces sum to zero at every state), formed anyway.
 //!
 //! **The audit** books [`EnergyBalance::numerical_dissipation`]: the
 //! stress term's share `chi h / (2 eta)` of the Kelvin-Voigt dissipation
 //! (`eta` its whole damping time; the dissipation is linear in it) plus
 //! `D_chi,kin` from the two states (`du` from their momenta on the midpoint
-//! grid; in free flight `beta` from `G beta = Y^T M1 du` with the step's
-//! `dq`), both sums of squares; the stress term's work on the grid's
+//! grid; in free flight `beta` from `G' beta = sum_i dq'_i x (M1 du)_i` and
+//! `t = sum_i (M1 du)_i / M` with the step's `dq`), both sums of squares; the stress term's work on the grid's
 //! stretch goes to `grid_strain` with the physical damping's. The residual
 //! then measures only what the solve failed to satisfy (at round-off:
 //! `tests/spatial_high_frequency_dissipation.rs`). A turning hub with `chi
@@ -462,7 +504,10 @@
 //! the theta method's and of its torsional mode the midpoint rule's with
 //! the stress term's damping, to 1e-11, at `omega h` from 0.5 to 40; a
 //! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
-//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1. Issue 21's random
+//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1, about the origin
+//! and about the centre of mass, and (with and without an oblique
+//! gravity) its centre of mass on `c_0 + v_0 t + g t^2/2` to 1.1e-14 m
+//! over 2 s and 24 m. Issue 21's random
 //! speed commands on the undamped default boom at `chi = 1` keep the tip
 //! within 1.000000 L over 60 s and over 600 s (at `chi = 0` the 600 s
 //! soak was measured before at 8.0 Newton iterations a step and 2.2 %
@@ -1591,10 +1636,10 @@ impl SpatialDeployment {
             for x in self.res.iter_mut() {
                 *x = -*x;
             }
-            let solved = if self.hfd.rank3 {
+            let solved = if self.hfd.low_rank {
                 let hfd = &mut self.hfd;
                 self.jac
-                    .solve_with_rank3_update(first, &mut self.res, &mut hfd.u, &hfd.c)
+                    .solve_with_low_rank_update(first, &mut self.res, &mut hfd.u, &hfd.c)
             } else {
                 self.jac.solve_in_place(first, &mut self.res)
             };

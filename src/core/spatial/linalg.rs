@@ -11,7 +11,7 @@
 //!
 //! All storage is allocated once, in [`SpatialTridiagonal::new`].
 
-use nalgebra::{Matrix6, SMatrix, Vector6};
+use nalgebra::{Matrix6, SMatrix, SVector};
 
 use crate::core::linalg::{zero_blocks, SingularPivot};
 
@@ -27,7 +27,6 @@ pub struct SpatialTridiagonal {
     /// `upper[i]` couples node `i` to `i + 1`.
     upper: Vec<Matrix6<f64>>,
     w: Vec<Matrix6<f64>>,
-    g: Vec<Vector6<f64>>,
 }
 
 impl SpatialTridiagonal {
@@ -39,7 +38,6 @@ impl SpatialTridiagonal {
             lower: z.clone(),
             upper: z.clone(),
             w: z,
-            g: vec![Vector6::zeros(); nodes],
         }
     }
 
@@ -112,14 +110,33 @@ impl SpatialTridiagonal {
     /// entries of the nodes before `first` are ignored and left as they
     /// are), with `A` the full (consistent, nonsymmetric) matrix.
     pub fn solve_in_place(&mut self, first: usize, b: &mut [f64]) -> Result<(), SingularPivot> {
+        debug_assert_eq!(b.len(), 6 * self.nodes());
+        let mut columns = Columns {
+            b,
+            u: &mut [],
+            dofs: 0,
+        };
+        self.solve_columns::<1>(first, &mut columns)
+    }
+
+    /// The block Thomas elimination and back substitution of [`Self::solve_in_place`]
+    /// on `K` right-hand sides at once (`b` and the first `K - 1` columns of
+    /// `u`), each solved in place: the one sweep of both solves.
+    fn solve_columns<const K: usize>(
+        &mut self,
+        first: usize,
+        columns: &mut Columns,
+    ) -> Result<(), SingularPivot> {
         let n = self.nodes();
-        debug_assert_eq!(b.len(), 6 * n);
+        // Forward elimination, the intermediate `g_i` kept in place of the
+        // right-hand sides.
+        let mut previous = SMatrix::<f64, 6, K>::zeros();
         for i in first..n {
             let mut d = self.diag[i] + self.skew[i];
-            let mut rhs = Vector6::from_column_slice(&b[6 * i..6 * i + 6]);
+            let mut rhs = columns.load::<K>(i);
             if i > first {
                 d -= self.lower[i] * self.w[i - 1];
-                rhs -= self.lower[i] * self.g[i - 1];
+                rhs -= self.lower[i] * previous;
             }
             // Forward and back substitution with the LU factors, not the
             // inverse: half the work of forming `D'^-1` and multiplying.
@@ -132,16 +149,16 @@ impl SpatialTridiagonal {
                 lu.solve_mut(&mut self.w[i]);
             }
             lu.solve_mut(&mut rhs);
-            self.g[i] = rhs;
+            columns.store(i, &rhs);
+            previous = rhs;
         }
-        let mut next = Vector6::zeros();
+        let mut next = SMatrix::<f64, 6, K>::zeros();
         for i in (first..n).rev() {
-            let x = if i + 1 < n {
-                self.g[i] - self.w[i] * next
-            } else {
-                self.g[i]
-            };
-            b[6 * i..6 * i + 6].copy_from_slice(x.as_slice());
+            let mut x = columns.load::<K>(i);
+            if i + 1 < n {
+                x -= self.w[i] * next;
+            }
+            columns.store(i, &x);
             next = x;
         }
         Ok(())
@@ -178,86 +195,76 @@ impl SpatialTridiagonal {
     }
 }
 
+/// The right-hand sides of one sweep: `b` and the columns of `u` (column
+/// `k` at `[dofs k, dofs (k + 1))`).
+struct Columns<'a> {
+    b: &'a mut [f64],
+    u: &'a mut [f64],
+    dofs: usize,
+}
+
+impl Columns<'_> {
+    fn load<const K: usize>(&self, i: usize) -> SMatrix<f64, 6, K> {
+        SMatrix::<f64, 6, K>::from_fn(|r, k| {
+            if k == 0 {
+                self.b[6 * i + r]
+            } else {
+                self.u[(k - 1) * self.dofs + 6 * i + r]
+            }
+        })
+    }
+
+    fn store<const K: usize>(&mut self, i: usize, x: &SMatrix<f64, 6, K>) {
+        for r in 0..6 {
+            self.b[6 * i + r] = x[(r, 0)];
+            for k in 1..K {
+                self.u[(k - 1) * self.dofs + 6 * i + r] = x[(r, k)];
+            }
+        }
+    }
+}
+
+/// The rank of the update [`SpatialTridiagonal::solve_with_low_rank_update`]
+/// takes: the six rigid motions of the rod (three rotations, three
+/// translations) the high-frequency dissipation's velocity term is
+/// projected off in free flight.
+pub const LOW_RANK: usize = 6;
+
 impl SpatialTridiagonal {
     /// Solves `(A + U C^T) x = b` in place for the nodes `first..`, `A` the
-    /// block-tridiagonal matrix, `U` and `C` of three columns each (column
-    /// `k` at `[6 n k, 6 n (k + 1))` of `u` and `c`, `n` the nodes; their
-    /// entries before node `first` ignored): the Sherman-Morrison-Woodbury
-    /// formula on the block factorization with three more right-hand sides,
+    /// block-tridiagonal matrix, `U` and `C` of [`LOW_RANK`] columns each
+    /// (column `k` at `[6 n k, 6 n (k + 1))` of `u` and `c`, `n` the nodes;
+    /// their entries before node `first` ignored): the
+    /// Sherman-Morrison-Woodbury formula on the block factorization with
+    /// the columns of `U` as more right-hand sides of the same sweep,
     ///
     /// ```text
     ///   Z = A^-1 U,   x0 = A^-1 b,   (I + C^T Z) t = C^T x0,   x = x0 - Z t,
     /// ```
     ///
-    /// linear in the nodes. `u` is overwritten with `Z`. A singular 3x3
+    /// linear in the nodes. `u` is overwritten with `Z`. A singular
     /// capacitance `I + C^T Z` is refused as a singular pivot at node `n`
-    /// (one past the last: the rank-3 coupling of all nodes).
-    pub fn solve_with_rank3_update(
+    /// (one past the last: the low-rank coupling of all nodes).
+    pub fn solve_with_low_rank_update(
         &mut self,
         first: usize,
         b: &mut [f64],
         u: &mut [f64],
         c: &[f64],
     ) -> Result<(), SingularPivot> {
+        const COLUMNS: usize = LOW_RANK + 1;
         let n = self.nodes();
         let dofs = 6 * n;
         debug_assert_eq!(b.len(), dofs);
-        debug_assert_eq!(u.len(), 3 * dofs);
-        debug_assert_eq!(c.len(), 3 * dofs);
-        let load = |b: &[f64], u: &[f64], i: usize| {
-            SMatrix::<f64, 6, 4>::from_fn(|r, k| {
-                if k == 0 {
-                    b[6 * i + r]
-                } else {
-                    u[(k - 1) * dofs + 6 * i + r]
-                }
-            })
-        };
-        let store = |b: &mut [f64], u: &mut [f64], i: usize, x: &SMatrix<f64, 6, 4>| {
-            for r in 0..6 {
-                b[6 * i + r] = x[(r, 0)];
-                for k in 1..4 {
-                    u[(k - 1) * dofs + 6 * i + r] = x[(r, k)];
-                }
-            }
-        };
-        // Forward elimination, the intermediate `g_i` of all four columns
-        // kept in place of `b` and `u`.
-        let mut previous = SMatrix::<f64, 6, 4>::zeros();
-        for i in first..n {
-            let mut d = self.diag[i] + self.skew[i];
-            let mut rhs = load(b, u, i);
-            if i > first {
-                d -= self.lower[i] * self.w[i - 1];
-                rhs -= self.lower[i] * previous;
-            }
-            let lu = d.lu();
-            if !lu.is_invertible() {
-                return Err(SingularPivot { node: i });
-            }
-            if i + 1 < n {
-                self.w[i] = self.upper[i];
-                lu.solve_mut(&mut self.w[i]);
-            }
-            lu.solve_mut(&mut rhs);
-            store(b, u, i, &rhs);
-            previous = rhs;
-        }
-        let mut next = SMatrix::<f64, 6, 4>::zeros();
-        for i in (first..n).rev() {
-            let mut x = load(b, u, i);
-            if i + 1 < n {
-                x -= self.w[i] * next;
-            }
-            store(b, u, i, &x);
-            next = x;
-        }
-        let mut capacitance = nalgebra::Matrix3::<f64>::identity();
-        let mut projected = nalgebra::Vector3::<f64>::zeros();
-        for k in 0..3 {
+        debug_assert_eq!(u.len(), LOW_RANK * dofs);
+        debug_assert_eq!(c.len(), LOW_RANK * dofs);
+        self.solve_columns::<COLUMNS>(first, &mut Columns { b, u, dofs })?;
+        let mut capacitance = SMatrix::<f64, LOW_RANK, LOW_RANK>::identity();
+        let mut projected = SVector::<f64, LOW_RANK>::zeros();
+        for k in 0..LOW_RANK {
             let ck = &c[k * dofs + 6 * first..(k + 1) * dofs];
             projected[k] = ck.iter().zip(&b[6 * first..]).map(|(a, x)| a * x).sum();
-            for l in 0..3 {
+            for l in 0..LOW_RANK {
                 let zl = &u[l * dofs + 6 * first..(l + 1) * dofs];
                 capacitance[(k, l)] += ck.iter().zip(zl).map(|(a, z)| a * z).sum::<f64>();
             }
@@ -270,7 +277,7 @@ impl SpatialTridiagonal {
             return Err(SingularPivot { node: n });
         };
         for j in 6 * first..dofs {
-            b[j] -= (0..3).map(|l| u[l * dofs + j] * t[l]).sum::<f64>();
+            b[j] -= (0..LOW_RANK).map(|l| u[l * dofs + j] * t[l]).sum::<f64>();
         }
         Ok(())
     }
@@ -408,11 +415,11 @@ mod tests {
         }
     }
 
-    /// The rank-3 update: `(A + U C^T) x = b` by Sherman-Morrison-Woodbury
+    /// The low-rank update: `(A + U C^T) x = b` by Sherman-Morrison-Woodbury
     /// on the block factorization agrees with nalgebra's dense LU of the
     /// assembled matrix `A + U C^T` (an independent solve).
     #[test]
-    fn rank3_update_solve_agrees_with_a_dense_solve() {
+    fn low_rank_update_solve_agrees_with_a_dense_solve() {
         let nodes = 6;
         let dofs = 6 * nodes;
         let mut seed = 987654321u64;
@@ -439,8 +446,8 @@ mod tests {
                     v += s;
                 }
             }
-            let mut u: Vec<f64> = (0..3 * dofs).map(|_| rnd()).collect();
-            let c: Vec<f64> = (0..3 * dofs).map(|_| rnd()).collect();
+            let mut u: Vec<f64> = (0..LOW_RANK * dofs).map(|_| rnd()).collect();
+            let c: Vec<f64> = (0..LOW_RANK * dofs).map(|_| rnd()).collect();
             let b: Vec<f64> = (0..dofs).map(|_| rnd()).collect();
             let free = dofs - 6 * first;
             let mut full = dense
@@ -448,7 +455,7 @@ mod tests {
                 .into_owned();
             for r in 0..free {
                 for col in 0..free {
-                    full[(r, col)] += (0..3)
+                    full[(r, col)] += (0..LOW_RANK)
                         .map(|k| u[k * dofs + 6 * first + r] * c[k * dofs + 6 * first + col])
                         .sum::<f64>();
                 }
@@ -458,7 +465,7 @@ mod tests {
                 .solve(&nalgebra::DVector::from_column_slice(&b[6 * first..]))
                 .unwrap();
             let mut x = b.clone();
-            a.solve_with_rank3_update(first, &mut x, &mut u, &c)
+            a.solve_with_low_rank_update(first, &mut x, &mut u, &c)
                 .unwrap();
             for k in 0..free {
                 assert!(

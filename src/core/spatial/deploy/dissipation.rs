@@ -1,9 +1,9 @@
 //! The high-frequency dissipation of the deploying spatial rod (the module
 //! docs of [`super`], "The high-frequency dissipation"): the velocity term
 //! of the translations' relation, `w = dw` on a clamped rod and `w = dw -
-//! M1 Y beta` (projected off the rigid rotations) in free flight, its
-//! tangent (the projection's rank-3 part solved by
-//! [`SpatialTridiagonal::solve_with_rank3_update`]), and its dissipation
+//! M1 Y beta` (projected off the six rigid motions) in free flight, its
+//! tangent (the projection's rank-6 part solved by
+//! [`SpatialTridiagonal::solve_with_low_rank_update`]), and its dissipation
 //! for the energy audit. A child module of [`super`], so that it reads the
 //! rod's fields without widening them.
 
@@ -16,6 +16,7 @@ use super::super::discrete::N;
 use super::super::dynamics::SpatialDynamicsError;
 #[cfg(doc)]
 use super::super::linalg::SpatialTridiagonal;
+use super::super::linalg::LOW_RANK;
 use super::{add_kinetic_tangent, SpatialDeployment, SpatialDeploymentProblem};
 
 /// Refuses `chi` outside [0, 1], and `chi > 0` on a turning hub (as the
@@ -41,9 +42,9 @@ pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynami
     Ok(())
 }
 
-/// The regularization of the projection's 3x3 matrix `G = Y^T M1 Y`:
-/// `G + 2 eps tr(S) I` (module docs of [`super`], (X4)), so that the
-/// collinear increments of a straight rod (a singular `G`) still give a
+/// The regularization of the rotations' 3x3 matrix `G' = Y'^T M1 Y'`:
+/// `G' + 2 eps tr(S') I` (module docs of [`super`], (X4)), so that the
+/// collinear increments of a straight rod (a singular `G'`) still give a
 /// bounded `beta`.
 const REGULARIZATION: f64 = 2.0 * f64::EPSILON;
 
@@ -56,14 +57,22 @@ pub(super) struct Workspace {
     pub m2dq: Vec<f64>,
     /// The audit's grid velocity change, 3 per node.
     du: Vec<f64>,
-    /// The rank-3 part of the tangent, `U G^-1` and `C` (module docs of
-    /// [`super`], (X5)), three columns of `6 (n + 1)` each.
+    /// The rank-6 part of the tangent, `U` and `C` (module docs of
+    /// [`super`], (X5)), [`LOW_RANK`] columns of `6 (n + 1)` each: the
+    /// rotations' three (`-chi/h [v']x G'^-1`, `C_r`), then the
+    /// translations' three (`chi/h m_i / M`, `C_t`).
     pub u: Vec<f64>,
     pub c: Vec<f64>,
-    /// The projection's `beta` of the iterate.
+    /// The lumped masses `m_i` (the rows of `rhoA M1` summed, the tip
+    /// body's on the tip node), 1 per node.
+    mass: Vec<f64>,
+    /// The rotations' `beta`, the translations' `t` and the centre of
+    /// mass's step `dc` of the iterate.
     beta: Vector3<f64>,
-    /// The last assembly has the rank-3 part in its tangent.
-    pub rank3: bool,
+    translation: Vector3<f64>,
+    centre: Vector3<f64>,
+    /// The last assembly has the rank-6 part in its tangent.
+    pub low_rank: bool,
 }
 
 impl Workspace {
@@ -74,10 +83,13 @@ impl Workspace {
             m1dq: vec![0.0; 3 * nodes],
             m2dq: vec![0.0; 3 * nodes],
             du: vec![0.0; 3 * nodes],
-            u: vec![0.0; 18 * nodes],
-            c: vec![0.0; 18 * nodes],
+            u: vec![0.0; 6 * LOW_RANK * nodes],
+            c: vec![0.0; 6 * LOW_RANK * nodes],
+            mass: vec![0.0; nodes],
             beta: Vector3::zeros(),
-            rank3: false,
+            translation: Vector3::zeros(),
+            centre: Vector3::zeros(),
+            low_rank: false,
         }
     }
 
@@ -87,7 +99,9 @@ impl Workspace {
         self.m2dq.fill(0.0);
         self.c.fill(0.0);
         self.beta = Vector3::zeros();
-        self.rank3 = false;
+        self.translation = Vector3::zeros();
+        self.centre = Vector3::zeros();
+        self.low_rank = false;
     }
 
     /// Adds an element side's row of `rhoA M1 dq` and `rhoA M2 dq` to the
@@ -110,10 +124,11 @@ fn node_vector(x: &[f64], i: usize) -> Vector3<f64> {
     Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2])
 }
 
-/// The projection's `beta` from `S = sum_i dq_i (M1 dq)_i^T` and `s = sum_i
-/// dq_i x dw_i`: `G beta = s` with the regularized `G = (1 + 2 eps) tr(S) I
-/// - S` (= `Y^T M1 Y + 2 eps tr(S) I`), and `G^-1`; `None` for increments
-///   all zero (no rotation to project off).
+/// The rotations' `beta` from `S' = sum_i dq'_i (M1 dq')_i^T` and `s' =
+/// sum_i dq'_i x dw_i` (`dq'` the increments relative to the centre of
+/// mass's): `G' beta = s'` with the regularized `G' = (1 + 2 eps) tr(S') I
+/// - S'` (= `Y'^T M1 Y' + 2 eps tr(S') I`), and `G'^-1`; `None` for
+///   increments all equal (no rotation to project off).
 fn projection_rate(s_mat: &Matrix3<f64>, s: &Vector3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)> {
     let trace = s_mat.trace();
     if !(trace > 0.0 && trace.is_finite()) {
@@ -141,6 +156,19 @@ fn mass_times(kinetic: &[KineticMatrices], mu: f64, tip_mass: f64, x: &[f64], y:
     for c in 0..3 {
         y[3 * n + c] += tip_mass * x[3 * n + c];
     }
+}
+
+/// The lumped masses `m_i = sum_j (rhoA M1)_ij` (plus the tip body's `m`
+/// on the tip node): `M1` applied to a rigid translation, so that `sum_i
+/// m_i dq_i / M` is the step of the centre of mass.
+fn lumped_masses(kinetic: &[KineticMatrices], mu: f64, tip_mass: f64, mass: &mut [f64]) {
+    mass.fill(0.0);
+    for (e, km) in kinetic.iter().enumerate() {
+        for side in 0..2 {
+            mass[e + side] += mu * (km.m1[(side, 0)] + km.m1[(side, 1)]);
+        }
+    }
+    mass[kinetic.len()] += tip_mass;
 }
 
 /// The kinetic part of the dissipative tangent of the translation rows,
@@ -228,10 +256,12 @@ impl SpatialDeployment {
         self.problem.damping_time + 0.5 * self.problem.high_frequency_dissipation * h
     }
 
-    /// Adds the element `e`'s part of `ds = d(Y^T dw)` to the rank-3
-    /// part's `C` (module docs, (X5)): `sum_side [dq]x ddw` with `ddw =
-    /// (M2^T + h/2 M3 - M2) ddq - h df` of its translation rows, `jac` the
-    /// discrete force's Jacobian (unscaled).
+    /// Adds the element `e`'s part of `d(sum_i dq_i x dw_i)` and of `dW =
+    /// d(sum_i dw_i)` to the rank-6 part's `C` (module docs, (X5)): `sum_side
+    /// [dq]x ddw` to the rotations' columns and `sum_side ddw` to the
+    /// translations', with `ddw = (M2^T + h/2 M3 - M2) ddq - h df` of its
+    /// translation rows, `jac` the discrete force's Jacobian (unscaled).
+    /// [`Self::projection`] turns the former into `d(sum_i dq'_i x dw_i)`.
     pub(super) fn add_projection_columns(
         &mut self,
         e: usize,
@@ -258,6 +288,7 @@ impl SpatialDeployment {
                 let t = dq.cross(&ddw);
                 for k in 0..3 {
                     self.hfd.c[k * dofs + 6 * e + col] += t[k];
+                    self.hfd.c[(3 + k) * dofs + 6 * e + col] += ddw[k];
                 }
             }
         }
@@ -265,8 +296,9 @@ impl SpatialDeployment {
 
     /// Adds the velocity term `-chi/h w` to the translation rows of the
     /// free nodes (module docs, (X3)), `b`, `M1 dq` and `M2 dq` of the
-    /// iterate assembled (the tip body's mass added here); in free flight with the projection `w = dw - M1 Y
-    /// beta` and its tangent's local and rank-3 parts.
+    /// iterate assembled (the tip body's mass added here); in free flight
+    /// with the projection `w_i = dw_i - beta x v'_i - m_i t` and its
+    /// tangent's local and rank-6 parts.
     pub(super) fn add_velocity_term(&mut self, h: f64, first: usize) {
         let chi = self.problem.high_frequency_dissipation;
         let n = self.problem.elements;
@@ -278,53 +310,96 @@ impl SpatialDeployment {
         if self.released {
             self.projection(h);
         }
-        let beta = self.hfd.beta;
+        let (beta, translation, centre) = (self.hfd.beta, self.hfd.translation, self.hfd.centre);
         for i in first..=self.problem.elements {
-            let rotation = beta.cross(&node_vector(&self.hfd.m1dq, i));
+            // `M1 Y beta + m_i t` (zero on a clamped rod).
+            let rigid = if self.released {
+                let v = node_vector(&self.hfd.m1dq, i) - centre * self.hfd.mass[i];
+                beta.cross(&v) + translation * self.hfd.mass[i]
+            } else {
+                Vector3::zeros()
+            };
             for c in 0..3 {
                 let dof = 3 * i + c;
                 self.res[6 * i + c] +=
-                    chi * (self.hfd.m2dq[dof] / h - self.b[dof]) + chi / h * rotation[c];
+                    chi * (self.hfd.m2dq[dof] / h - self.b[dof]) + chi / h * rigid[c];
             }
         }
     }
 
-    /// The projection of the iterate (module docs, (X3)-(X5)): `beta`, the
-    /// node part of `C`, `U G^-1`, and the local tangent `chi/h M1 [beta]x`.
+    /// The projection of the iterate (module docs, (X3)-(X5)): the lumped
+    /// masses, the centre of mass's step `dc`, `beta` and `t`, `U`, the
+    /// node parts of `C` (the rotations' columns made relative to the
+    /// centre of mass), and the local tangent `chi/h M1 [beta]x`.
     fn projection(&mut self, h: f64) {
         let chi = self.problem.high_frequency_dissipation;
         let n = self.problem.elements;
         let dofs = 6 * (n + 1);
+        let mu = self.density[0];
+        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
+        let hfd = &mut self.hfd;
+        lumped_masses(&self.kinetic, mu, tip_mass, &mut hfd.mass);
+        let total: f64 = hfd.mass.iter().sum();
+        let increment =
+            |i: usize| Vector3::new(self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]);
+        let dw = |i: usize| node_vector(&self.b, i) * h - node_vector(&hfd.m2dq, i);
+        let (mut centre, mut dw_sum) = (Vector3::zeros(), Vector3::zeros());
+        for i in 0..=n {
+            centre += increment(i) * hfd.mass[i];
+            dw_sum += dw(i);
+        }
+        centre /= total;
+        hfd.centre = centre;
+        // `v'_i = (M1 dq')_i`, `S'`, `s'` relative to the centre of mass.
+        let relative = |i: usize| node_vector(&hfd.m1dq, i) - centre * hfd.mass[i];
         let (mut s_mat, mut s) = (Matrix3::zeros(), Vector3::zeros());
         for i in 0..=n {
-            let dq = Vector3::new(self.z[6 * i], self.z[6 * i + 1], self.z[6 * i + 2]);
-            let dw = node_vector(&self.b, i) * h - node_vector(&self.hfd.m2dq, i);
-            s_mat += dq * node_vector(&self.hfd.m1dq, i).transpose();
-            s += dq.cross(&dw);
+            let dq = increment(i) - centre;
+            s_mat += dq * relative(i).transpose();
+            s += dq.cross(&dw(i));
         }
-        let Some((beta, inverse)) = projection_rate(&s_mat, &s) else {
-            return;
-        };
-        self.hfd.beta = beta;
-        self.hfd.rank3 = true;
+        let translation = dw_sum / total;
+        let rotation = projection_rate(&s_mat, &s);
+        let (beta, inverse) = rotation.unwrap_or((Vector3::zeros(), Matrix3::zeros()));
+        hfd.beta = beta;
+        hfd.translation = translation;
+        hfd.low_rank = true;
+        // The rotations' columns of `C` from the elements hold `d(sum dq_i x
+        // dw_i)`; relative to the centre of mass less `dc x dW`, `dW` the
+        // translations' columns as the elements left them.
+        for j in 0..dofs {
+            let dw_column = Vector3::new(
+                hfd.c[3 * dofs + j],
+                hfd.c[4 * dofs + j],
+                hfd.c[5 * dofs + j],
+            );
+            let correction = centre.cross(&dw_column);
+            for k in 0..3 {
+                hfd.c[k * dofs + j] -= correction[k];
+            }
+        }
+        hfd.u.fill(0.0);
         for i in 0..=n {
-            let v = node_vector(&self.hfd.m1dq, i);
-            let dw = node_vector(&self.b, i) * h - node_vector(&self.hfd.m2dq, i);
+            let v = relative(i);
+            let m = hfd.mass[i];
             let u = v.cross_matrix() * inverse * (-chi / h);
-            let a = -dw.cross_matrix() - beta * v.transpose() * (2.0 * (1.0 + REGULARIZATION))
+            let a = -(dw(i) - dw_sum * (m / total)).cross_matrix()
+                - beta * v.transpose() * (2.0 * (1.0 + REGULARIZATION))
                 + Matrix3::identity() * v.dot(&beta)
                 + v * beta.transpose();
+            let translation_rows = -beta.cross_matrix() * m;
             for k in 0..3 {
+                hfd.u[(3 + k) * dofs + 6 * i + k] = chi / h * m / total;
                 for c in 0..3 {
-                    self.hfd.u[k * dofs + 6 * i + c] = u[(c, k)];
-                    self.hfd.u[k * dofs + 6 * i + 3 + c] = 0.0;
-                    self.hfd.c[k * dofs + 6 * i + c] += a[(k, c)];
+                    hfd.u[k * dofs + 6 * i + c] = u[(c, k)];
+                    if rotation.is_some() {
+                        hfd.c[k * dofs + 6 * i + c] += a[(k, c)];
+                    }
+                    hfd.c[(3 + k) * dofs + 6 * i + c] += translation_rows[(k, c)];
                 }
             }
         }
         let cross = beta.cross_matrix() * (chi / h);
-        let mu = self.density[0];
-        let tip_mass = self.problem.tip.map_or(0.0, |t| t.mass);
         let zero = Matrix3::zeros();
         for e in 0..n {
             let m1 = self.kinetic[e].m1;
@@ -346,10 +421,11 @@ impl SpatialDeployment {
     /// The velocity term's dissipation over the converged sub-step (module
     /// docs, (X3)), from the two states: `chi/2 du . M1 du` with `du` the
     /// change of the grid velocities on the midpoint grid (zero at a root
-    /// clamped to a fixed base), in free flight `chi/2 x . M1 x` with `x =
-    /// du - Y beta` and `beta` from `G beta = Y^T M1 du`, `dq` the step's
-    /// increments. `kinematics`, `kinematics2` hold the start and end
-    /// states.
+    /// clamped to a fixed base), in free flight `chi/2 x . M1 x` with
+    /// `x_i = du_i - beta x dq'_i - t` projected off the six rigid motions
+    /// (`G' beta = sum_i dq'_i x (M1 du)_i`, `t = sum_i (M1 du)_i / M`,
+    /// `dq'` the step's increments relative to the centre of mass's).
+    /// `kinematics`, `kinematics2` hold the start and end states.
     pub(super) fn kinematic_dissipation(&mut self, mid: &GridInstant) -> f64 {
         let chi = self.problem.high_frequency_dissipation;
         let n = self.problem.elements;
@@ -361,11 +437,24 @@ impl SpatialDeployment {
         }
         let hfd = &mut self.hfd;
         if self.released {
-            for (dq, (r2, r1)) in hfd.m2dq.iter_mut().zip(self.r2.iter().zip(&self.r)) {
-                *dq = r2 - r1;
+            lumped_masses(&self.kinetic, mu, tip_mass, &mut hfd.mass);
+            let total: f64 = hfd.mass.iter().sum();
+            let mut centre = Vector3::zeros();
+            for (i, (r2, r1)) in self.r2.chunks(3).zip(self.r.chunks(3)).enumerate() {
+                let dq = Vector3::new(r2[0] - r1[0], r2[1] - r1[1], r2[2] - r1[2]);
+                centre += dq * hfd.mass[i];
+                hfd.m2dq[3 * i..3 * i + 3].copy_from_slice(dq.as_slice());
             }
+            centre /= total;
+            for i in 0..=n {
+                for c in 0..3 {
+                    hfd.m2dq[3 * i + c] -= centre[c];
+                }
+            }
+            // `m2dq` holds `dq'`, `m1dq` first `M1 dq'`, then `M1 du`.
             mass_times(&self.kinetic, mu, tip_mass, &hfd.m2dq, &mut hfd.m1dq);
-            let (mut s_mat, mut s) = (Matrix3::zeros(), Vector3::zeros());
+            let (mut s_mat, mut s, mut momentum) =
+                (Matrix3::zeros(), Vector3::zeros(), Vector3::zeros());
             for i in 0..=n {
                 let dq = node_vector(&hfd.m2dq, i);
                 s_mat += dq * node_vector(&hfd.m1dq, i).transpose();
@@ -373,13 +462,14 @@ impl SpatialDeployment {
             mass_times(&self.kinetic, mu, tip_mass, &hfd.du, &mut hfd.m1dq);
             for i in 0..=n {
                 s += node_vector(&hfd.m2dq, i).cross(&node_vector(&hfd.m1dq, i));
+                momentum += node_vector(&hfd.m1dq, i);
             }
-            if let Some((beta, _)) = projection_rate(&s_mat, &s) {
-                for i in 0..=n {
-                    let rigid = beta.cross(&node_vector(&hfd.m2dq, i));
-                    for c in 0..3 {
-                        hfd.du[3 * i + c] -= rigid[c];
-                    }
+            let translation = momentum / total;
+            let beta = projection_rate(&s_mat, &s).map_or(Vector3::zeros(), |(beta, _)| beta);
+            for i in 0..=n {
+                let rigid = beta.cross(&node_vector(&hfd.m2dq, i)) + translation;
+                for c in 0..3 {
+                    hfd.du[3 * i + c] -= rigid[c];
                 }
             }
         }
@@ -457,24 +547,24 @@ mod tests {
         rod
     }
 
-    /// The free-flight tangent with the projection's rank-3 part (chi = 1):
+    /// The free-flight tangent with the projection's rank-6 part (chi = 1):
     /// the solve `x = J^-1 v` of the assembled tangent against central
     /// differences of the residual along `x` (which must give `v` back), at
     /// an unconverged iterate. It misses by what the stress term's closed-
     /// form Kelvin-Voigt tangent alone misses (measured at chi = 0 with the
     /// same damping time `h / 2`: 1.40e-2 of `|v|`, 2.81e-2 here, the
-    /// translation rows carrying it twice), while without the rank-3 part
-    /// (the local terms only) the same check misses by 5.1: so the
+    /// translation rows carrying it twice), while without the rank-6 part
+    /// (the local terms only) the same check misses by 5.25: so the
     /// velocity term's tangent, projection included, adds no miss.
     #[test]
-    fn free_flight_tangent_with_the_rank3_part_matches_central_differences() {
+    fn free_flight_tangent_with_the_rank6_part_matches_central_differences() {
         let conserving = tangent_miss(&mut tumbling(0.0, 0.0), false);
         let damped = tangent_miss(&mut tumbling(0.0, 0.5e-3), false);
         let mut rod = tumbling(1.0, 0.0);
         let with = tangent_miss(&mut rod, true);
         let without = tangent_miss(&mut rod, false);
         println!(
-            "tangent check: {with:.2e} with the rank-3 part, {without:.2e} without, \
+            "tangent check: {with:.2e} with the rank-6 part, {without:.2e} without, \
              {conserving:.2e} at chi = 0, {damped:.2e} at chi = 0 with the stress term's damping"
         );
         // What is left is the stress term's: the closed-form Kelvin-Voigt
@@ -490,8 +580,8 @@ mod tests {
     }
 
     /// The largest miss of the tangent's solve against central differences
-    /// of the residual (the test above), with or without the rank-3 part.
-    fn tangent_miss(rod: &mut SpatialDeployment, rank3: bool) -> f64 {
+    /// of the residual (the test above), with or without the rank-6 part.
+    fn tangent_miss(rod: &mut SpatialDeployment, low_rank: bool) -> f64 {
         let h = rod.problem.time_step;
         let grid = rod.grid();
         let l = grid.element_length();
@@ -507,10 +597,10 @@ mod tests {
             rod.z.copy_from_slice(&base);
             rod.assemble(h, &grid);
             let mut x = v.clone();
-            if rank3 {
+            if low_rank {
                 let hfd = &mut rod.hfd;
                 rod.jac
-                    .solve_with_rank3_update(0, &mut x, &mut hfd.u, &hfd.c)
+                    .solve_with_low_rank_update(0, &mut x, &mut hfd.u, &hfd.c)
                     .unwrap();
             } else {
                 rod.jac.solve_in_place(0, &mut x).unwrap();
