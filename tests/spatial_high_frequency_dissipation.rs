@@ -8,12 +8,14 @@
 //!   along the axis is exactly the linear oscillator `m u'' + k u = 0`, `m =
 //!   rhoA l/3` (the free node's consistent mass), `k = EA/l`, on which the
 //!   step is the theta method, `theta = (1 + chi)/2`; its tip twisting is
-//!   the oscillator `J psi'' + c J psi' + k psi = 0`, `J = rho J l/2` (the
-//!   lumped share), `k = GJ/l`, on which the step is the midpoint rule with
-//!   the stress term's Kelvin-Voigt damping `c = chi h omega^2 / 2` (the
-//!   velocity term is in the translations only). The amplification matrix
-//!   of a step, measured from three consecutive states, has the spectral
-//!   radius the closed forms written here give, at three `omega h` each;
+//!   the oscillator `J psi'' + k psi = 0`, `J = rho J l/2` (the lumped
+//!   share), `k = GJ/l`, on which the step (the stress term and the nodal
+//!   rigid body's velocity term, (X6)) is the theta method too. The
+//!   amplification matrix of a step, measured from three consecutive
+//!   states, has the spectral radius the closed form written here gives,
+//!   at three `omega h` each (without the rotations' velocity term the
+//!   torsional mode was the midpoint rule's with the stress term's damping,
+//!   `|lambda| -> 1` for large `omega h`: 0.99875 at 80 at `chi = 1`);
 //! * free flight of a bent, twisted, tumbling rod (no gravity): the linear
 //!   and the angular momentum are conservation laws of the continuum that
 //!   the projected velocity term keeps (the planar scheme's unprojected
@@ -100,26 +102,6 @@ fn theta_method_radius(chi: f64, w: f64) -> f64 {
     ((1.0 + (1.0 - theta).powi(2) * w * w) / (1.0 + theta * theta * w * w)).sqrt()
 }
 
-/// The midpoint rule's spectral radius on `x'' + c x' + omega^2 x = 0`,
-/// `c = chi h omega^2 / 2`: the larger `|(1 + h s/2)/(1 - h s/2)|` over
-/// the roots `s` of `s^2 + c s + omega^2` (in units of `1/h`: `hs` roots
-/// of `z^2 + (chi W^2/2) z + W^2`).
-fn midpoint_damped_radius(chi: f64, w: f64) -> f64 {
-    let b = 0.5 * chi * w * w;
-    let disc = 0.25 * b * b - w * w;
-    let modulus = |re: f64, im: f64| {
-        let (nr, ni) = (1.0 + 0.5 * re, 0.5 * im);
-        let (dr, di) = (1.0 - 0.5 * re, -0.5 * im);
-        ((nr * nr + ni * ni) / (dr * dr + di * di)).sqrt()
-    };
-    if disc >= 0.0 {
-        let root = disc.sqrt();
-        modulus(-0.5 * b + root, 0.0).max(modulus(-0.5 * b - root, 0.0))
-    } else {
-        modulus(-0.5 * b, (-disc).sqrt())
-    }
-}
-
 /// One clamped element of the default strip held at its 0.1 m stub, no
 /// gravity, at step `h`, its tip given the velocity `v` and the angular
 /// velocity `omega`; the next three states' tip axial `(u, u')` and twist
@@ -165,9 +147,11 @@ fn one_element(chi: f64, h: f64, v: [f64; 3], omega: [f64; 3]) -> [[[f64; 2]; 3]
 }
 
 /// The axial and the torsional mode of one clamped element: the measured
-/// spectral radius per step against the theta method (axial) and the
-/// midpoint rule with the stress term's damping (torsional), at three
-/// `omega h` each and `chi` = 0.3 and 1. The tolerance, `5e-11 / rho^2`:
+/// spectral radius per step against the theta method's, at three `omega
+/// h` each and `chi` = 0.3 and 1 (issue 21: the torsional mode's high
+/// frequencies were left undamped by the rotations' conserving relation;
+/// at `chi = 1`, `omega h = 30` the midpoint rule with the stress term's
+/// damping gives 0.9911, the theta method 0.0333). The tolerance, `5e-11 / rho^2`:
 /// the third state is `rho^2` of the first, and the states are known to
 /// 5e-11 of the first: the twist read from a unit quaternion (its
 /// components rounded to 1.1e-16 against the twist's half-angle 5e-6 rad:
@@ -199,7 +183,7 @@ fn spectral_radius_per_mode_follows_the_schemes_analysis() {
             let amplitude = 1e-5 * omega_torsion;
             let x = one_element(chi, h, [0.0; 3], [amplitude, 0.0, 0.0]);
             let measured = spectral_radius(amplification(x[1]));
-            let expected = midpoint_damped_radius(chi, w);
+            let expected = theta_method_radius(chi, w);
             println!("torsional, chi {chi}, W {w}: rho {measured:.12} against {expected:.12}");
             assert!(
                 (measured - expected).abs() < 5e-11 / (expected * expected),

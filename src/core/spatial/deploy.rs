@@ -443,10 +443,7 @@
 //!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta - T t   (w = dw: x = du).
 //! ```
 //!
-//! (The rotations' relation stays the Cayley midpoint rule: torsion and
-//! the nodal rigid bodies get the stress term only, (X1); their high
-//! modes are damped at `|lambda_1|` above, the translations' at the theta
-//! method's `rho`.) `G'` is singular for collinear relative increments (a
+//! `G'` is singular for collinear relative increments (a
 //! straight rod stretching or turning about its own line: no rotation to
 //! project off about that line, and `s'` has no component along it); `G' +
 //! 2 eps tr(S') I` keeps `beta` bounded (X4), at the cost of `Y^T w = 2
@@ -481,10 +478,49 @@
 //! In free flight `dW = 0` (the discrete force's translation invariance:
 //! its nodal forces sum to zero at every state), formed anyway.
 //!
+//! **The rotations' velocity term.** With the Cayley midpoint rule alone
+//! torsion and the nodal rigid bodies would get the stress term only,
+//! (X1): their high modes damped at `|lambda_1|` above. The nodal rigid
+//! body's relation (D4 of [`super::dynamics`]) is, in the body frame
+//! (`Pi = R^T pi`, `Tau = R_1^T tau`; `R_2^T pi_2 = R_1^T cay(tau)^T
+//! pi_2`), the midpoint rule `J Tau / h = (Pi_1 + Pi_2)/2`; the velocity
+//! term makes it the theta method,
+//!
+//! ```text
+//!   J Tau / h = Pi_1 + theta dPi,   dPi = Pi_2 - Pi_1,   theta = (1 + chi)/2,
+//!   i.e.  pi_2 = cay(tau) (I tau / (theta h) - (1 - theta)/theta pi_1),     (X6)
+//! ```
+//!
+//! `I = R_1 J R_1^T` the midpoint inertia, so that with the stress term a
+//! torsional mode's step is the theta method, as the axial one is. The
+//! balance `(pi_2 - pi_1)/h + m = 0` is untouched, so the angular momentum
+//! is exact as before: the rotations enter `L` only through `dpi_i = -h
+//! m_i`, whatever relates `tau_i` to `pi_i` (the discrete gradient
+//! balances its moments about `rbar` for any increments), and nothing has
+//! to be projected off for it. The energy: `tau . pi = Tau . Pi` for
+//! either state (`cay(tau) tau = tau`), so `tau . dpi / h = Tau . dPi / h`,
+//! and at the midpoint inertia
+//!
+//! ```text
+//!   T_rot,2 - T_rot,1 = dPi . J^-1 (Pi_1 + Pi_2)/2 = Tau . dPi / h - D_chi,rot,
+//!   D_chi,rot = chi/2 sum_i dPi_i . J_i^-1 dPi_i >= 0,
+//! ```
+//!
+//! booked with the translations' `D_chi,kin`. Its price: a rigid rotation
+//! whose nodal body angular momenta change (a rod tumbling about an axis
+//! that is not a principal one of its nodal bodies: `dPi = h Pi x W` by
+//! Euler's equations) loses `chi h^2/2 |Pi x W|^2_J^-1` a step, of the
+//! order of the nodal rotary inertia (1e-5 of the translations' for a
+//! boom); the translations' projection has no counterpart here, because
+//! `L` needs none. With the rod's own torque the nodal body's relation is
+//! (X6) with `pi'_1 = (1 - theta)/theta pi_1`, `I' = I/(2 theta)` in the
+//! conserving form, so its tangent is the conserving one's
+//! (`dissipation::dissipative_rigid_body`).
+//!
 //! **The audit** books [`EnergyBalance::numerical_dissipation`]: the
 //! stress term's share `chi h / (2 eta)` of the Kelvin-Voigt dissipation
 //! (`eta` its whole damping time; the dissipation is linear in it) plus
-//! `D_chi,kin` from the two states (`du` from their momenta on the midpoint
+//! `D_chi,kin` and `D_chi,rot` from the two states (`du` from their momenta on the midpoint
 //! grid; in free flight `beta` from `G' beta = sum_i dq'_i x (M1 du)_i` and
 //! `t = sum_i (M1 du)_i / M` with the step's `dq`), both sums of squares; the stress term's work on the grid's
 //! stretch goes to `grid_strain` with the physical damping's. The residual
@@ -498,11 +534,14 @@
 //! model, `tests/spatial_high_frequency_dissipation.rs`): on the 0.1 m
 //! stub excited to 4.03 J (an abrupt stop of a 2 m/s retraction plus the
 //! first axial mode's shape at 20 m/s), held 2 s: `chi = 0` takes 7.14
-//! Newton iterations a step, `chi = 1` 3.02, neither cuts; `chi = 1` leaves
-//! 1.5e-4 J, the 4.0345 J it booked as dissipated closing the balance to
-//! 1.4e-11 J. The spectral radius per step of one element's axial mode is
-//! the theta method's and of its torsional mode the midpoint rule's with
-//! the stress term's damping, to 1e-11, at `omega h` from 0.5 to 40; a
+//! Newton iterations a step, `chi = 1` 1.25 (3.02 before (X6): the
+//! twist's and the nodal bodies' high modes were left ringing), neither
+//! cuts; `chi = 1` leaves -1.1e-6 J (the static sag's energy, below the
+//! straight stub's zero; 1.5e-4 J before (X6)), the 4.0346 J it booked as
+//! dissipated closing the balance to 1.3e-11 J. The spectral radius per step of one element's axial and
+//! torsional modes is the theta method's at `omega h` from 0.5 to 40
+//! (the torsional one the midpoint rule's with the stress term's damping
+//! before (X6): 0.99875 at `omega h = 80`, `chi = 1`); a
 //! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
 //! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1, about the origin
 //! and about the centre of mass, and (with and without an oblique
@@ -1767,7 +1806,17 @@ impl SpatialDeployment {
         self.pi2[0] = self.pi[0];
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h);
+            let (spin2, jr) = if chi > 0.0 {
+                dissipation::dissipative_rigid_body(
+                    &tau,
+                    &self.spatial_inertia[i],
+                    &self.pi[i],
+                    h,
+                    chi,
+                )
+            } else {
+                nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h)
+            };
             self.jac.add_rotation_block(i, &jr);
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.pi[i][c]) / h;

@@ -3,8 +3,9 @@
 //! of the translations' relation, `w = dw` on a clamped rod and `w = dw -
 //! M1 Y beta` (projected off the six rigid motions) in free flight, its
 //! tangent (the projection's rank-6 part solved by
-//! [`SpatialTridiagonal::solve_with_low_rank_update`]), and its dissipation
-//! for the energy audit. A child module of [`super`], so that it reads the
+//! [`SpatialTridiagonal::solve_with_low_rank_update`]), the nodal rigid
+//! bodies' velocity term (X6), and their dissipation for the energy
+//! audit. A child module of [`super`], so that it reads the
 //! rod's fields without widening them.
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, Vector3};
@@ -13,7 +14,7 @@ use crate::core::grid::{GridInstant, KineticMatrices};
 use crate::core::params::BaseMode;
 
 use super::super::discrete::N;
-use super::super::dynamics::SpatialDynamicsError;
+use super::super::dynamics::{nodal_rigid_body, SpatialDynamicsError};
 #[cfg(doc)]
 use super::super::linalg::SpatialTridiagonal;
 use super::super::linalg::LOW_RANK;
@@ -169,6 +170,28 @@ fn lumped_masses(kinetic: &[KineticMatrices], mu: f64, tip_mass: f64, mass: &mut
         }
     }
     mass[kinetic.len()] += tip_mass;
+}
+
+/// The nodal rigid body's relation with the velocity term (module docs of
+/// [`super`], (X6)): in the body frame `J Tau / h = Pi_1 + theta dPi`,
+/// `theta = (1 + chi)/2`, i.e. `pi_2 = cay(tau) (I tau / (theta h) - (1 -
+/// theta)/theta pi_1)`: the conserving relation's `cay(tau) (2 I' tau / h -
+/// pi'_1)` with `I' = I / (2 theta)`, `pi'_1 = (1 - theta)/theta pi_1`, so
+/// the conserving function gives it with its tangent.
+pub(super) fn dissipative_rigid_body(
+    tau: &[f64; 3],
+    inertia: &Matrix3<f64>,
+    spin: &Vector3<f64>,
+    h: f64,
+    chi: f64,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let theta = 0.5 * (1.0 + chi);
+    nodal_rigid_body(
+        tau,
+        &(inertia / (2.0 * theta)),
+        &(spin * ((1.0 - theta) / theta)),
+        h,
+    )
 }
 
 /// The kinetic part of the dissipative tangent of the translation rows,
@@ -475,7 +498,28 @@ impl SpatialDeployment {
         }
         mass_times(&self.kinetic, mu, tip_mass, &hfd.du, &mut hfd.m1dq);
         let square: f64 = hfd.du.iter().zip(&hfd.m1dq).map(|(x, y)| x * y).sum();
-        0.5 * chi * square
+        0.5 * chi * square + self.rotational_dissipation(mid)
+    }
+
+    /// The rotations' velocity term's dissipation over the converged
+    /// sub-step (module docs, (X6)): `chi/2 sum_i dPi_i . J_i^-1 dPi_i` over
+    /// the free nodes, `dPi_i = R_i2^T pi_i2 - R_i1^T pi_i1` the change of
+    /// the body angular momentum and `J_i` the body inertia on the midpoint
+    /// grid.
+    fn rotational_dissipation(&self, mid: &GridInstant) -> f64 {
+        let chi = self.problem.high_frequency_dissipation;
+        let l = mid.element_length();
+        (self.first_free()..=self.problem.elements)
+            .map(|i| {
+                let end = self.q2[i].rotate_back(&self.pi2[i].into());
+                let start = self.q[i].rotate_back(&self.pi[i].into());
+                let j = self.body_inertia(i, l);
+                (0..3)
+                    .map(|k| (end[k] - start[k]).powi(2) / j[k])
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            * (0.5 * chi)
     }
 }
 
@@ -552,10 +596,18 @@ mod tests {
     /// differences of the residual along `x` (which must give `v` back), at
     /// an unconverged iterate. It misses by what the stress term's closed-
     /// form Kelvin-Voigt tangent alone misses (measured at chi = 0 with the
-    /// same damping time `h / 2`: 1.40e-2 of `|v|`, 2.81e-2 here, the
-    /// translation rows carrying it twice), while without the rank-6 part
-    /// (the local terms only) the same check misses by 5.25: so the
-    /// velocity term's tangent, projection included, adds no miss.
+    /// same damping time `h / 2`: 1.40e-2 of `|v|`), weighted by the rows:
+    /// the translation rows carry the force's Jacobian `1 + chi` times, and
+    /// the rotation rows (X6) carry it against a kinetic part `1/(2 theta)`
+    /// as large, so that their `x`, and the miss, are up to `2 theta` times
+    /// larger: at most `(1 + chi) 2 theta = 4` times the chi = 0 miss
+    /// (measured 5.08e-2 here; 2.81e-2 before (X6), translations only),
+    /// while without the rank-6 part (the local terms only) the same check
+    /// misses by 5.10: so the velocity term's tangent, projection
+    /// included, adds no miss of its own. (A weak oracle for the rank-6
+    /// part: the planar model's exact tangent,
+    /// `core::dynamics::tests::projected_free_flight_tangent_matches_central_differences`,
+    /// checks the planar counterpart of this algebra to 1e-11.)
     #[test]
     fn free_flight_tangent_with_the_rank6_part_matches_central_differences() {
         let conserving = tangent_miss(&mut tumbling(0.0, 0.0), false);
@@ -569,14 +621,15 @@ mod tests {
         );
         // What is left is the stress term's: the closed-form Kelvin-Voigt
         // tangent drops the strains' second derivative
-        // (`core::spatial::discrete`), and the translation rows carry it
-        // `1 + chi` times; the central differences' own error is the
-        // conserving check's.
+        // (`core::spatial::discrete`), carried `(1 + chi) 2 theta` times
+        // (above); the central differences' own error is the conserving
+        // check's.
+        let (chi, theta) = (1.0, 1.0);
         assert!(
-            with <= 2.0 * damped + 10.0 * conserving,
+            with <= (1.0 + chi) * 2.0 * theta * damped + 10.0 * conserving,
             "{with:e} against {damped:e}, {conserving:e}"
         );
-        assert!(without > 100.0 * with, "{without:e} against {with:e}");
+        assert!(without > 50.0 * with, "{without:e} against {with:e}");
     }
 
     /// The largest miss of the tangent's solve against central differences
