@@ -511,7 +511,8 @@ fn centre_of_mass_flight(chi: f64, h: f64, gravity: [f64; 2]) -> (f64, f64) {
 /// issue 21: with the velocity term projected off the rigid rotation only,
 /// `sum_i w_i` was not zero, so the centre of mass did not move with `P /
 /// M` and the angular momentum about it drifted at first order (4.8e-4 in
-/// 2 s at chi = 0.5, h = 1e-4). Projected off the two translations too,
+/// 2 s at chi = 0.5, h = 1e-4; on this test's beam 1.4e-4 L of the centre
+/// of mass and 1.1e-4 of `L_c` at chi = 0.5 without gravity). Projected off the two translations too,
 /// the centre of mass follows the closed form of a free body and the
 /// angular momentum about it stays, at chi = 0.5 and 1, with and without
 /// gravity, to the Newton tolerance (1e-12) per step times ten, over the

@@ -344,7 +344,9 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// length plus the distance flown). Before the projection took the rigid
 /// translations off too (rotations only), `sum_i w_i` was `-beta x M dc`
 /// and the centre of mass did not move with `P / M` ([`free_flight_keeps_linear_and_angular_momentum_with_the_dissipation_on`]
-/// holds either way); this test is the regression test of that drift.
+/// holds either way: measured with the old projection, the centre of mass
+/// 2.5e-4 m off its closed form and `L_c` off by 6.0e-5 kg m^2/s at chi =
+/// 0.5 without gravity); this test is the regression test of that drift.
 #[test]
 fn centre_of_mass_drift_of_the_rotations_only_projection_is_gone() {
     let h = 1e-3;

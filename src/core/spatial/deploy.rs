@@ -431,8 +431,10 @@
 //! mass, `L_c = L - c x P`, changes by `dL - dc x P_bar - c_bar x dP = 0`
 //! (gravity's torque about the origin is `h c_bar x M g`). With the
 //! rotations alone projected off, `sum_i w_i = -beta x M dc`, and `L_c`
-//! drifted by `chi/2 dc x sum_i w_i` a step, of first order (the planar
-//! core measured 4.8e-4 of `L_c` in 2 s at `chi = 0.5`, `h = 1e-4`). The
+//! drifted by `chi/2 dc x sum_i w_i` a step, of first order (measured on
+//! the tumbling rod of `tests/spatial_high_frequency_dissipation.rs`, 2 s
+//! at `chi = 0.5`, `h = 1e-3`: the centre of mass 2.5e-4 m off its closed
+//! form, `L_c` off by 6.0e-5 of 2.3 kg m^2/s; now 1e-15 m and 1e-11). The
 //! linear momentum is untouched (`p2 = p1 + h b`). The energy: on the
 //! midpoint grid `dw = M1 du`, `du` the change of the grid velocities, and
 //! `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic energy of the
@@ -515,14 +517,15 @@
 //! `L` needs none. With the rod's own torque the nodal body's relation is
 //! (X6) with `pi'_1 = (1 - theta)/theta pi_1`, `I' = I/(2 theta)` in the
 //! conserving form, so its tangent is the conserving one's
-//! (`dissipation::dissipative_rigid_body`).
+//! (`SpatialDeployment::rigid_body`).
 //!
 //! **The audit** books [`EnergyBalance::numerical_dissipation`]: the
 //! stress term's share `chi h / (2 eta)` of the Kelvin-Voigt dissipation
 //! (`eta` its whole damping time; the dissipation is linear in it) plus
-//! `D_chi,kin` and `D_chi,rot` from the two states (`du` from their momenta on the midpoint
-//! grid; in free flight `beta` from `G' beta = sum_i dq'_i x (M1 du)_i` and
-//! `t = sum_i (M1 du)_i / M` with the step's `dq`), both sums of squares; the stress term's work on the grid's
+//! `D_chi,kin` and `D_chi,rot` from the two states (`du` from their
+//! momenta on the midpoint grid; in free flight `beta` from `G' beta =
+//! sum_i dq'_i x (M1 du)_i` and `t = sum_i (M1 du)_i / M` with the step's
+//! `dq`), all sums of squares; the stress term's work on the grid's
 //! stretch goes to `grid_strain` with the physical damping's. The residual
 //! then measures only what the solve failed to satisfy (at round-off:
 //! `tests/spatial_high_frequency_dissipation.rs`). A turning hub with `chi
@@ -574,8 +577,7 @@ use crate::core::snapshot::EnergyBalance;
 
 use super::discrete::{discrete_force_from_strains, end_state, KelvinVoigt, N};
 use super::dynamics::{
-    nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
-    RESIDUAL_HISTORY,
+    NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState, RESIDUAL_HISTORY,
 };
 use super::element::{force_energy_and_strains, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
@@ -1806,17 +1808,7 @@ impl SpatialDeployment {
         self.pi2[0] = self.pi[0];
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let (spin2, jr) = if chi > 0.0 {
-                dissipation::dissipative_rigid_body(
-                    &tau,
-                    &self.spatial_inertia[i],
-                    &self.pi[i],
-                    h,
-                    chi,
-                )
-            } else {
-                nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h)
-            };
+            let (spin2, jr) = self.rigid_body(i, &tau, h);
             self.jac.add_rotation_block(i, &jr);
             for c in 0..3 {
                 self.res[6 * i + 3 + c] += (spin2[c] - self.pi[i][c]) / h;

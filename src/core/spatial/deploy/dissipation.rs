@@ -178,7 +178,7 @@ fn lumped_masses(kinetic: &[KineticMatrices], mu: f64, tip_mass: f64, mass: &mut
 /// theta)/theta pi_1)`: the conserving relation's `cay(tau) (2 I' tau / h -
 /// pi'_1)` with `I' = I / (2 theta)`, `pi'_1 = (1 - theta)/theta pi_1`, so
 /// the conserving function gives it with its tangent.
-pub(super) fn dissipative_rigid_body(
+fn dissipative_rigid_body(
     tau: &[f64; 3],
     inertia: &Matrix3<f64>,
     spin: &Vector3<f64>,
@@ -225,6 +225,25 @@ pub(super) fn add_dissipative_kinetic_tangent(
 }
 
 impl SpatialDeployment {
+    /// Node `i`'s rigid body at the Cayley increment `tau`: its end angular
+    /// momentum `pi_2` and the tangent of its rows, by the conserving
+    /// relation (D4 of [`super::super::dynamics`]) at `chi = 0` and by (X6)
+    /// otherwise.
+    pub(super) fn rigid_body(
+        &self,
+        i: usize,
+        tau: &[f64; 3],
+        h: f64,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
+        let (inertia, spin) = (&self.spatial_inertia[i], &self.pi[i]);
+        let chi = self.problem.high_frequency_dissipation;
+        if chi > 0.0 {
+            dissipative_rigid_body(tau, inertia, spin, h, chi)
+        } else {
+            nodal_rigid_body(tau, inertia, spin, h)
+        }
+    }
+
     /// An element's 12x12 tangent from the discrete force's Jacobian `jac`:
     /// plus the kinetic part of (G1), with `chi > 0` its dissipative form
     /// (and, in free flight, the element's part of the projection's `C`).
