@@ -603,7 +603,7 @@ fn ten_minutes_of_random_commands_keep_the_tip_within_its_length() {
 }
 
 /// The dissipative step allocates nothing, clamped (deploying, retracting
-/// and held) and in free flight (the rank-3 solve), counted by the
+/// and held) and in free flight (the rank-6 solve), counted by the
 /// counting allocator on the test's thread.
 #[test]
 fn the_dissipative_step_allocates_nothing() {

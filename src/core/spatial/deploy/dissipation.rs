@@ -339,9 +339,9 @@ impl SpatialDeployment {
     /// Adds the velocity term `-chi/h w` to the translation rows of the
     /// free nodes (module docs, (X3)), `b`, `M1 dq` and `M2 dq` of the
     /// iterate assembled (the tip body's mass added here); in free flight
-    /// with the projection `w_i = dw_i - beta x v'_i - m_i t` and its
-    /// tangent's local and rank-6 parts.
-    pub(super) fn add_velocity_term(&mut self, h: f64, first: usize) {
+    /// with the projection `w_i = dw_i - beta x v'_i - m_i t` and, with
+    /// `tangent`, its tangent's local and rank-6 parts.
+    pub(super) fn add_velocity_term(&mut self, h: f64, first: usize, tangent: bool) {
         let chi = self.problem.high_frequency_dissipation;
         let n = self.problem.elements;
         // The tip body's part of `M1 dq`.
@@ -350,7 +350,7 @@ impl SpatialDeployment {
             self.hfd.m1dq[3 * n + c] += tip_mass * self.z[6 * n + c];
         }
         if self.released {
-            self.projection(h);
+            self.projection(h, tangent);
         }
         let (beta, translation, centre) = (self.hfd.beta, self.hfd.translation, self.hfd.centre);
         for i in first..=self.problem.elements {
@@ -372,8 +372,9 @@ impl SpatialDeployment {
     /// The projection of the iterate (module docs, (X3)-(X5)): the lumped
     /// masses, the centre of mass's step `dc`, `beta` and `t`, `U`, the
     /// node parts of `C` (the rotations' columns made relative to the
-    /// centre of mass), and the local tangent `chi/h M1 [beta]x`.
-    fn projection(&mut self, h: f64) {
+    /// centre of mass), and the local tangent `chi/h M1 [beta]x` (the last
+    /// three only with `tangent`).
+    fn projection(&mut self, h: f64, tangent: bool) {
         let chi = self.problem.high_frequency_dissipation;
         let n = self.problem.elements;
         let dofs = 6 * (n + 1);
@@ -405,6 +406,9 @@ impl SpatialDeployment {
         let (beta, inverse) = rotation.unwrap_or((Vector3::zeros(), Matrix3::zeros()));
         hfd.beta = beta;
         hfd.translation = translation;
+        if !tangent {
+            return;
+        }
         hfd.low_rank = true;
         // The rotations' columns of `C` from the elements hold `d(sum dq_i x
         // dw_i)`; relative to the centre of mass less `dc x dW`, `dW` the
