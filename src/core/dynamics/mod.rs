@@ -290,10 +290,10 @@
 //!   M dc / h = (P_1 + P_2) / 2,
 //! ```
 //!
-//! the trapezoidal rule on `c' = P / M`: under gravity `c(t) = c_0 + v_0 t
-//! + g t^2/2` exactly (the internal forces sum to zero, `P_2 = P_1 + h M
-//! g`), and `L_c` changes by `dL - dc x P_bar - c_bar x dP = 0`. The linear
-//! momentum is unchanged (`p2 = p1 + h b`). `g' > 0` unless the increments
+//! the trapezoidal rule on `c' = P / M`: under gravity
+//! `c(t) = c_0 + v_0 t + g t^2/2` exactly (the internal forces sum to
+//! zero, `P_2 = P_1 + h M g`), and `L_c` changes by `dL - dc x P_bar -
+//! c_bar x dP = 0`. The linear momentum is unchanged (`p2 = p1 + h b`). `g' > 0` unless the increments
 //! are all equal (a pure translation: no rotation to project off, `beta =
 //! 0`, the translations' part stays): the one rotation of the plane never
 //! makes it singular otherwise, so the spatial model's regularization of

@@ -494,9 +494,9 @@
 //!   C_t^T dz = dW - [beta]x sum_j m_j ddq_j,   ddw = h db - M2 ddq,          (X5)
 //! ```
 //!
-//! (`(1 + 2 eps)` on the trace term with (X4); `dS' = sum_j (ddq_j v'_j^T
-//! + v'_j ddq_j^T)` since `sum_j v'_j = 0` takes the `d dc` terms out,
-//! and `-d dc x W` of `d s'` gives the `m_j W / M` of `A_j`.) The tangent
+//! (`(1 + 2 eps)` on the trace term with (X4);
+//! `dS' = sum_j (ddq_j v'_j^T + v'_j ddq_j^T)` since `sum_j v'_j = 0`
+//! takes the `d dc` terms out, and `-d dc x W` of `d s'` gives the `m_j W / M` of `A_j`.) The tangent
 //! is the block-tridiagonal `K` plus `U C^T` of rank 6, `U = [-chi/h [v']x
 //! G'^-1, chi/h m_i / M I]`, `C = [C_r, C_t]`, solved by the block
 //! factorization with six more right-hand sides in the same sweep and a
