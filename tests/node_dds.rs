@@ -360,7 +360,7 @@ fn bad_commands_are_refused_or_clamped_counted_and_logged_at_most_once_a_second(
     let rosout = peer.rosout();
     let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let args = vec!["--real-time-factor", "1", "--watchdog-timeout", "0"];
+    let args = ["--real-time-factor", "1", "--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -436,7 +436,7 @@ fn malformed_payloads_and_a_refused_nan_neither_move_nor_start_a_paused_boom() {
     let record = fresh_scratch("malformed.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let args = vec![
+    let args = [
         "--start-paused",
         "--record",
         &record_arg,
@@ -554,7 +554,7 @@ fn a_node_killed_while_its_clock_is_held_keeps_what_it_recorded() {
     let record = fresh_scratch("held-kill.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&[]);
-    let args = vec!["--record", &record_arg, "--start-paused"];
+    let args = ["--record", &record_arg, "--start-paused"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -666,7 +666,7 @@ fn watchdog_zeroes_the_command_and_says_so_once() {
     let rosout = peer.rosout();
     let cmd = peer.command_publisher("/boom/deploy_speed");
     let sets = sets(&[]);
-    let args = vec!["--watchdog-timeout", "0.3"];
+    let args = ["--watchdog-timeout", "0.3"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -1154,6 +1154,17 @@ fn replay_publish_reproduces_a_node_recording() {
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     wait_for_command_subscriber(&peer);
+    // The node is stepping before the first command is sent, so that it
+    // is handed over after step 1 at the earliest: on a loaded machine the
+    // node was still at t = 0 when the writer matched, and the command was
+    // recorded at 0 (the assertion below).
+    wait_for_last_state(
+        &states,
+        &mut got,
+        Duration::from_secs(30),
+        "a state after t = 0",
+        |s| stamp_s(&s.header.stamp) > 0.0,
+    );
     let mut poll = || 0.0;
     command_for(&cmd, 0.2, Duration::from_millis(400), &mut poll);
     command_for(&cmd, 0.0, Duration::from_millis(200), &mut poll);
@@ -1221,7 +1232,7 @@ fn node_turns_its_hub_on_base_rate_commands_and_replays() {
     ]);
     let record = fresh_scratch("hub.mcap");
     let record_arg = record.display().to_string();
-    let args = vec!["--record", &record_arg, "--watchdog-timeout", "0"];
+    let args = ["--record", &record_arg, "--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
@@ -1309,7 +1320,7 @@ fn a_stalled_reliable_reader_leaves_the_node_memory_flat() {
     let elements_set = format!("solver.elements={elements}");
     let sets = sets(&[&elements_set]);
     let rate_arg = rate.to_string();
-    let args = vec![
+    let args = [
         "--real-time-factor",
         "1",
         "--publish-rate",
@@ -1393,7 +1404,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
     if !in_private_netns("pause_and_reset_answer_enhanced_layout_clients") {
         return;
     }
-    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
+    use boomsim::node::services::TriggerRequest;
     let mut peer = Peer::new();
     let states = peer.states();
     let clocks = peer.clocks();
@@ -1407,16 +1418,8 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         |got| (got.len() >= 3).then_some(()),
     );
     let (pause, reset) = pause_and_reset_clients(&mut peer);
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
-    assert!(
-        reply.success && reply.message.contains("paused"),
-        "{reply:?}"
-    );
-    std::thread::sleep(Duration::from_millis(300));
+    let held = pause_and_read_the_held_clock(&pause, &clocks);
     let mut seen = Vec::new();
-    drain(&clocks, &mut seen);
-    let held = stamp_s(&seen.last().expect("a /clock sample").clock);
-    seen.clear();
     std::thread::sleep(Duration::from_millis(2500));
     drain(&clocks, &mut seen);
     assert!(
@@ -1424,11 +1427,7 @@ fn pause_and_reset_answer_enhanced_layout_clients() {
         "/clock while paused: {:?}, expected it held at {held}",
         seen.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
     );
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
-    assert!(
-        reply.success && reply.message.contains("resumed"),
-        "{reply:?}"
-    );
+    set_paused(&pause, false, "resumed");
     wait_for(Duration::from_secs(10), "/clock to go on", || {
         drain(&clocks, &mut seen);
         (stamp_s(&seen.last()?.clock) > held + 0.2).then_some(())
@@ -1526,7 +1525,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
         return;
     }
     use boomsim::node::deploy_to::DeployToGoal;
-    use boomsim::node::services::{SetBoolRequest, TriggerRequest};
+    use boomsim::node::services::TriggerRequest;
     use ros2_client::action_msgs::GoalStatusEnum;
     let mut peer = Peer::new();
     let states = peer.states();
@@ -1544,15 +1543,8 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
     let (pause, reset) = pause_and_reset_clients(&mut peer);
     // (Made now: discovered by the time the goal is sent.)
     let goals = peer.goal_client("/boom/deploy_to");
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
-    assert!(
-        reply.success && reply.message.contains("paused"),
-        "{reply:?}"
-    );
-    std::thread::sleep(Duration::from_millis(300));
+    let held = pause_and_read_the_held_clock(&pause, &clocks);
     let mut ticks = Vec::new();
-    drain(&clocks, &mut ticks);
-    let held = stamp_s(&ticks.last().expect("a /clock sample").clock);
     got.clear();
     let reply = call(&reset, "reset", TriggerRequest::default);
     assert!(
@@ -1621,11 +1613,7 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
         "/clock moved while paused: {:?}",
         ticks.iter().map(|c| stamp_s(&c.clock)).collect::<Vec<_>>()
     );
-    let reply = call(&pause, "set_paused", || SetBoolRequest { data: false });
-    assert!(
-        reply.success && reply.message.contains("resumed"),
-        "{reply:?}"
-    );
+    set_paused(&pause, false, "resumed");
     let request = goals.request_result(id).unwrap();
     let (status, result) = wait_for(Duration::from_secs(30), "the goal's result", || {
         goals.receive_result(request).ok().flatten()
@@ -1640,6 +1628,19 @@ fn a_paused_node_acts_on_a_reset_a_parameter_set_and_a_goal_with_its_clock_held(
 fn start_resettable_node() -> NodeProcess {
     let sets = sets(&["deployment.initial_length=0.2", "deployment.speed=0.1"]);
     NodeProcess::start_with_sets(&["--watchdog-timeout", "0"], &sets)
+}
+
+/// Pauses the node through `pause` (the reply says "paused"); returns the
+/// simulated time its `/clock` holds (the last sample 300 ms later).
+fn pause_and_read_the_held_clock(
+    pause: &SetPausedClient,
+    clocks: &Subscription<wire::Clock>,
+) -> f64 {
+    set_paused(pause, true, "paused");
+    std::thread::sleep(Duration::from_millis(300));
+    let mut ticks = Vec::new();
+    drain(clocks, &mut ticks);
+    stamp_s(&ticks.last().expect("a /clock sample").clock)
 }
 
 /// `~/set_paused` and `~/reset` clients of the node `/boom` (enhanced
@@ -1669,7 +1670,7 @@ fn a_burst_of_set_paused_toggles_leaves_the_recording_on_its_grid_and_replayable
     let record = fresh_scratch("pause_burst.mcap");
     let record_arg = record.display().to_string();
     let sets = sets(&["deployment.speed=0.05"]);
-    let args = vec![
+    let args = [
         "--watchdog-timeout",
         "0",
         "--publish-rate",
@@ -1742,7 +1743,7 @@ fn use_sim_time_and_an_over_long_parameter_name_are_refused_and_replies_go_on() 
     let mut peer = Peer::new();
     let states = peer.states();
     let sets = sets(&[]);
-    let args = vec!["--watchdog-timeout", "0"];
+    let args = ["--watchdog-timeout", "0"];
     let node = NodeProcess::start_with_sets(&args, &sets);
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
