@@ -417,61 +417,142 @@
 //!
 //! so that the momentum still changes by `h b` exactly. With the root
 //! clamped (`L` is not conserved there) `w = dw`, the planar core's term;
-//! in free flight `w` is `dw` projected off the rigid rotations of the
-//! increments,
+//! in free flight `w` is `dw` projected off the six rigid motions of the
+//! increments in the `M1^-1` metric: the three rotations about the centre
+//! of mass's step and the three translations,
 //!
 //! ```text
-//!   w = dw - M1 Y beta,   Y = [y_1 y_2 y_3],   (y_k)_i = e_k x dq_i,
-//!   G beta = Y^T dw,      G = Y^T M1 Y = tr(S) I - S,   S = sum_i dq_i (M1 dq)_i^T,   (X3)
+//!   w = dw - M1 Y beta - M1 T t,   (Y beta)_i = beta x dq'_i,   (T t)_i = t,
+//!   dq'_i = dq_i - dc,   dc = sum_i m_i dq_i / M,   m_i = sum_j (M1)_ij,   M = sum_i m_i,
+//!   G' beta = s',   G' = Y^T M1 Y = tr(S') I - S',   S' = sum_i dq'_i v'_i^T,
+//!   s' = sum_i dq'_i x dw_i,   v' = M1 dq',   t = W / M,   W = sum_i dw_i,           (X3)
 //! ```
 //!
-//! so that `Y^T w = 0`. Since `(Y beta)_i = beta x dq_i` and `M1` has scalar
-//! blocks, `M1 Y beta = beta x (M1 dq)` node by node, and `Y^T v = sum_i dq_i
-//! x v_i`: (X2) with `w` in place of `dp` is `-chi/2 Y^T w = 0`, the angular
-//! momentum exact, and the linear momentum is untouched (`p2 = p1 + h b`).
-//! The energy: on the midpoint grid `dw = M1 du`, `du` the change of the
-//! grid velocities, and `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic
-//! energy of the translations changes by `dq . dp / h - chi/2 dp . M1^-1
-//! w`, where `dp . M1^-1 w = w . M1^-1 w + beta . Y^T w = w . M1^-1 w`:
+//! (`m_i` the lumped masses, the tip body's on the tip node; `dc` the step
+//! of the centre of mass, exactly so: `sum_i m_i r_i` is `int rhoA r ds`
+//! for positions linear in each element.) The two families are
+//! `M1`-orthogonal, `T^T M1 Y beta = beta x sum_i m_i dq'_i = 0`, so the
+//! projection splits into the 3x3 `G'` and `t`; `M1 Y beta = beta x v'_i`
+//! node by node (`M1` has scalar blocks) and `M1 T t = m_i t`. Then
 //!
 //! ```text
-//!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta   (w = dw: x = du).
+//!   sum_i w_i = W - beta x sum_i v'_i - M t = 0          (sum_i v'_i = 0),
+//!   sum_i dq_i x w_i = sum_i dq'_i x w_i = s' - G' beta = 0,
 //! ```
 //!
-//! (The rotations' relation stays the Cayley midpoint rule: torsion and
-//! the nodal rigid bodies get the stress term only, (X1); their high
-//! modes are damped at `|lambda_1|` above, the translations' at the theta
-//! method's `rho`.) `G` is singular for collinear increments (a straight
-//! rod moving along itself: no rotation to project off about that line, and
-//! `Y^T dw` has no component along it); `G + 2 eps tr(S) I` keeps `beta`
-//! bounded (X4), at the cost of `Y^T w = 2 eps tr(S) beta`, round-off.
-//! `dq = 0` gives `beta = 0`.
+//! the first because `sum_i v'_i = sum_j m_j dq'_j = 0`, the second with
+//! `dq' x (beta x v') = beta (dq' . v') - v' (dq' . beta)` summed. The
+//! second is (X2) with `w` in place of `dp`: the angular momentum about
+//! the origin changes exactly by the loads' torque. The first makes the
+//! centre of mass move with the mean momentum: in free flight (`M2 = M3 =
+//! 0`) `a = M1 dq / h`, and summing the relation over the nodes, `sum_i
+//! (M1 dq)_i = M dc`,
+//!
+//! ```text
+//!   M dc / h = sum_i (p1 + h b/2 + chi/2 w)_i = (P_1 + P_2) / 2,
+//! ```
+//!
+//! the trapezoidal rule on `c' = P / M` with `P_2 = P_1 + h sum_i b_i`
+//! (the internal forces sum to zero): under a uniform gravity `c(t) = c_0 +
+//! v_0 t + g t^2/2` exactly, and the angular momentum about the centre of
+//! mass, `L_c = L - c x P`, changes by `dL - dc x P_bar - c_bar x dP = 0`
+//! (gravity's torque about the origin is `h c_bar x M g`). With the
+//! rotations alone projected off, `sum_i w_i = -beta x M dc`, and `L_c`
+//! drifted by `chi/2 dc x sum_i w_i` a step, of first order (measured on
+//! the tumbling rod of `tests/spatial_high_frequency_dissipation.rs`, 2 s
+//! at `chi = 0.5`, `h = 1e-3`: the centre of mass 2.5e-4 m off its closed
+//! form, `L_c` off by 6.0e-5 of 2.3 kg m^2/s; now 1e-15 m and 1e-11). The
+//! linear momentum is untouched (`p2 = p1 + h b`). The energy: on the
+//! midpoint grid `dw = M1 du`, `du` the change of the grid velocities, and
+//! `dq / h = u_bar + chi/2 M1^-1 w`, so the kinetic energy of the
+//! translations changes by `dq . dp / h - chi/2 dp . M1^-1 w`, where `dp
+//! . M1^-1 w = w . M1^-1 w + beta . Y^T w + t . T^T w = w . M1^-1 w`:
+//!
+//! ```text
+//!   D_chi,kin = chi/2 w . M1^-1 w = chi/2 x . M1 x >= 0,   x = du - Y beta - T t   (w = dw: x = du).
+//! ```
+//!
+//! `G'` is singular for collinear relative increments (a
+//! straight rod stretching or turning about its own line: no rotation to
+//! project off about that line, and `s'` has no component along it); `G' +
+//! 2 eps tr(S') I` keeps `beta` bounded (X4), at the cost of `Y^T w = 2
+//! eps tr(S') beta`, round-off. Increments all equal (`dq' = 0`) give
+//! `beta = 0`; the translations' part stays.
 //!
 //! **The tangent.** Besides the local terms (the translation rows of the
 //! discrete force's Jacobian and of `M2^T/h + M3/2` times `1 + chi`, `+
-//! chi/h M2`, and in free flight `chi/h M1 [beta]x`), `beta` depends on
-//! every node's increments: `d beta = G^-1 C^T dz` with
+//! chi/h M2`, and in free flight `chi/h M1 [beta]x`), `beta`, `t` and `dc`
+//! depend on every node's increments. The residual's part `chi/h (beta x
+//! v'_i + m_i t)` changes by `-chi/h [v'_i]x d beta + chi/h m_i (dW/M -
+//! [beta]x d dc)` besides the local term, with `d dc = sum_j m_j ddq_j / M`
+//! and `d beta = G'^-1 C_r^T dz`,
 //!
 //! ```text
-//!   C^T dz = d(Y^T dw) - dG beta
-//!          = sum_i dq_i x (h db - M2 ddq)_i + sum_i A_i ddq_i,
-//!   A_i = -[dw_i]x - 2 beta v_i^T + (v_i . beta) I + v_i beta^T,   v = M1 dq,   (X5)
+//!   C_r^T dz = d s' - dG' beta
+//!            = sum_i dq'_i x ddw_i + sum_j A_j ddq_j,
+//!   A_j = -[dw_j - m_j W / M]x - 2 beta v'_j^T + (v'_j . beta) I + v'_j beta^T,
+//!   C_t^T dz = dW - [beta]x sum_j m_j ddq_j,   ddw = h db - M2 ddq,          (X5)
 //! ```
 //!
-//! (`(1 + 2 eps)` on the trace term with (X4)), and the residual's part
-//! `chi/h beta x v_i` changes by `-chi/h [v_i]x d beta`: the tangent is
-//! the block-tridiagonal `K` plus `U C^T`, `U = -chi/h [v]x G^-1`, of rank 3,
-//! solved by the block factorization with three more right-hand sides and
-//! a 3x3 capacitance (Sherman-Morrison-Woodbury,
-//! [`SpatialTridiagonal::solve_with_rank3_update`]), still linear in the
-//! elements.
+//! (`(1 + 2 eps)` on the trace term with (X4);
+//! `dS' = sum_j (ddq_j v'_j^T + v'_j ddq_j^T)` since `sum_j v'_j = 0`
+//! takes the `d dc` terms out, and `-d dc x W` of `d s'` gives the `m_j W / M` of `A_j`.) The tangent
+//! is the block-tridiagonal `K` plus `U C^T` of rank 6, `U = [-chi/h [v']x
+//! G'^-1, chi/h m_i / M I]`, `C = [C_r, C_t]`, solved by the block
+//! factorization with six more right-hand sides in the same sweep and a
+//! 6x6 capacitance (Sherman-Morrison-Woodbury,
+//! [`SpatialTridiagonal::solve_with_low_rank_update`]), still linear in
+//! the elements. The elements leave `sum_i dq_i x ddw_i` and `dW` in the
+//! columns of `C`; `- dc x dW` turns the first into `sum_i dq'_i x ddw_i`.
+//! In free flight `dW = 0` (the discrete force's translation invariance:
+//! its nodal forces sum to zero at every state), formed anyway.
+//!
+//! **The rotations' velocity term.** With the Cayley midpoint rule alone
+//! torsion and the nodal rigid bodies would get the stress term only,
+//! (X1): their high modes damped at `|lambda_1|` above. The nodal rigid
+//! body's relation (D4 of [`super::dynamics`]) is, in the body frame
+//! (`Pi = R^T pi`, `Tau = R_1^T tau`; `R_2^T pi_2 = R_1^T cay(tau)^T
+//! pi_2`), the midpoint rule `J Tau / h = (Pi_1 + Pi_2)/2`; the velocity
+//! term makes it the theta method,
+//!
+//! ```text
+//!   J Tau / h = Pi_1 + theta dPi,   dPi = Pi_2 - Pi_1,   theta = (1 + chi)/2,
+//!   i.e.  pi_2 = cay(tau) (I tau / (theta h) - (1 - theta)/theta pi_1),     (X6)
+//! ```
+//!
+//! `I = R_1 J R_1^T` the midpoint inertia, so that with the stress term a
+//! torsional mode's step is the theta method, as the axial one is. The
+//! balance `(pi_2 - pi_1)/h + m = 0` is untouched, so the angular momentum
+//! is exact as before: the rotations enter `L` only through `dpi_i = -h
+//! m_i`, whatever relates `tau_i` to `pi_i` (the discrete gradient
+//! balances its moments about `rbar` for any increments), and nothing has
+//! to be projected off for it. The energy: `tau . pi = Tau . Pi` for
+//! either state (`cay(tau) tau = tau`), so `tau . dpi / h = Tau . dPi / h`,
+//! and at the midpoint inertia
+//!
+//! ```text
+//!   T_rot,2 - T_rot,1 = dPi . J^-1 (Pi_1 + Pi_2)/2 = Tau . dPi / h - D_chi,rot,
+//!   D_chi,rot = chi/2 sum_i dPi_i . J_i^-1 dPi_i >= 0,
+//! ```
+//!
+//! booked with the translations' `D_chi,kin`. Its price: a rigid rotation
+//! whose nodal body angular momenta change (a rod tumbling about an axis
+//! that is not a principal one of its nodal bodies: `dPi = h Pi x W` by
+//! Euler's equations) loses `chi h^2/2 |Pi x W|^2_J^-1` a step, of the
+//! order of the nodal rotary inertia (1e-5 of the translations' for a
+//! boom); the translations' projection has no counterpart here, because
+//! `L` needs none. With the rod's own torque the nodal body's relation is
+//! (X6) with `pi'_1 = (1 - theta)/theta pi_1`, `I' = I/(2 theta)` in the
+//! conserving form, so its tangent is the conserving one's
+//! (`SpatialDeployment::rigid_body`).
 //!
 //! **The audit** books [`EnergyBalance::numerical_dissipation`]: the
 //! stress term's share `chi h / (2 eta)` of the Kelvin-Voigt dissipation
 //! (`eta` its whole damping time; the dissipation is linear in it) plus
-//! `D_chi,kin` from the two states (`du` from their momenta on the midpoint
-//! grid; in free flight `beta` from `G beta = Y^T M1 du` with the step's
-//! `dq`), both sums of squares; the stress term's work on the grid's
+//! `D_chi,kin` and `D_chi,rot` from the two states (`du` from their
+//! momenta on the midpoint grid; in free flight `beta` from `G' beta =
+//! sum_i dq'_i x (M1 du)_i` and `t = sum_i (M1 du)_i / M` with the step's
+//! `dq`), all sums of squares; the stress term's work on the grid's
 //! stretch goes to `grid_strain` with the physical damping's. The residual
 //! then measures only what the solve failed to satisfy (at round-off:
 //! `tests/spatial_high_frequency_dissipation.rs`). A turning hub with `chi
@@ -483,13 +564,19 @@
 //! model, `tests/spatial_high_frequency_dissipation.rs`): on the 0.1 m
 //! stub excited to 4.03 J (an abrupt stop of a 2 m/s retraction plus the
 //! first axial mode's shape at 20 m/s), held 2 s: `chi = 0` takes 7.14
-//! Newton iterations a step, `chi = 1` 3.02, neither cuts; `chi = 1` leaves
-//! 1.5e-4 J, the 4.0345 J it booked as dissipated closing the balance to
-//! 1.4e-11 J. The spectral radius per step of one element's axial mode is
-//! the theta method's and of its torsional mode the midpoint rule's with
-//! the stress term's damping, to 1e-11, at `omega h` from 0.5 to 40; a
+//! Newton iterations a step, `chi = 1` 1.25 (3.02 before (X6): the
+//! twist's and the nodal bodies' high modes were left ringing), neither
+//! cuts; `chi = 1` leaves -1.1e-6 J (the static sag's energy, below the
+//! straight stub's zero; 1.5e-4 J before (X6)), the 4.0346 J it booked as
+//! dissipated closing the balance to 1.3e-11 J. The spectral radius per step of one element's axial and
+//! torsional modes is the theta method's at `omega h` from 0.5 to 40
+//! (the torsional one the midpoint rule's with the stress term's damping
+//! before (X6): 0.99875 at `omega h = 80`, `chi = 1`); a
 //! tumbling bent rod in free flight keeps its angular momentum to 1.6e-11
-//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1. Issue 21's random
+//! of 2.3 kg m^2/s over 2000 steps at `chi` = 0.5 and 1, about the origin
+//! and about the centre of mass, and (with and without an oblique
+//! gravity) its centre of mass on `c_0 + v_0 t + g t^2/2` to 1.1e-14 m
+//! over 2 s and 24 m. Issue 21's random
 //! speed commands on the undamped default boom at `chi = 1` keep the tip
 //! within 1.000000 L over 60 s and over 600 s (at `chi = 0` the 600 s
 //! soak was measured before at 8.0 Newton iterations a step and 2.2 %
@@ -516,8 +603,7 @@ use super::discrete::{
     discrete_force_from_strains, discrete_force_residual, end_state, KelvinVoigt, N,
 };
 use super::dynamics::{
-    nodal_rigid_body, NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState,
-    RESIDUAL_HISTORY,
+    NewtonScale, SpatialDynamicsError, SpatialEnergies, SpatialNodeState, RESIDUAL_HISTORY,
 };
 use super::element::{force_energy_and_strains, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
@@ -1500,10 +1586,10 @@ impl SpatialDeployment {
             for x in self.res.iter_mut() {
                 *x = -*x;
             }
-            let solved = if self.hfd.rank3 {
+            let solved = if self.hfd.low_rank {
                 let hfd = &mut self.hfd;
                 self.jac
-                    .solve_with_rank3_update(first, &mut self.res, &mut hfd.u, &hfd.c)
+                    .solve_with_low_rank_update(first, &mut self.res, &mut hfd.u, &hfd.c)
             } else {
                 self.jac.solve_in_place(first, &mut self.res)
             };
@@ -1553,7 +1639,7 @@ impl SpatialDeployment {
     /// the residual, `p2`, `pi2` and the returned scaled residual are the
     /// same bit for bit (the element's force by
     /// [`discrete_force_residual`]), and `jac` (and the high-frequency
-    /// dissipation's rank-3 part) hold nothing usable until the next
+    /// dissipation's rank-6 part) hold nothing usable until the next
     /// assembly with the tangent.
     fn assemble_with(&mut self, h: f64, mid: &GridInstant, tangent: bool) -> f64 {
         let n = self.problem.elements;
@@ -1621,12 +1707,12 @@ impl SpatialDeployment {
             }
         }
         if chi > 0.0 {
-            self.add_velocity_term(h, first);
+            self.add_velocity_term(h, first, tangent);
         }
         self.pi2[0] = self.pi[0];
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let (spin2, jr) = nodal_rigid_body(&tau, &self.spatial_inertia[i], &self.pi[i], h);
+            let (spin2, jr) = self.rigid_body(i, &tau, h);
             if tangent {
                 self.jac.add_rotation_block(i, &jr);
             }
