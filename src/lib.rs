@@ -50,6 +50,13 @@
 //! The command line (clap) is the binary's (`src/cli/`), thinly over these;
 //! [`error_text`] is how each of them turns an error into a user's text.
 
+// The module docs carry the derivations and the map of the rooms for the
+// maintainers, and they link into the rooms' private items on purpose (the
+// element, the grid, the discrete gradient): `cargo doc --document-private-items`
+// renders those targets. Every other rustdoc warning is an error in CI
+// (`.ci/run`); unit brackets in doc comments are written `\[m\]`.
+#![allow(rustdoc::private_intra_doc_links)]
+
 pub mod config;
 pub mod core;
 pub mod live;

@@ -20,7 +20,7 @@
 //! and (in the node) DDS, by the node's loop or by the offline run
 //! ([`crate::run`]; [`LiveServer::publish_step`] encodes nothing itself),
 //! 4-byte CDR little-endian encapsulation header, then the CDR body, with
-//! the simulated time of the step [ns] as its log time. The protocol's
+//! the simulated time of the step \[ns\] as its log time. The protocol's
 //! time capability broadcasts that time after each step, so Foxglove's
 //! clock follows the simulation.
 //!
@@ -297,7 +297,7 @@ impl LiveServer {
         self.handle.as_ref().map_or(0, |h| h.client_count())
     }
 
-    /// Sends the messages of a step at `log_time` [ns] (the simulated time
+    /// Sends the messages of a step at `log_time` \[ns\] (the simulated time
     /// of the step), as encoded once for every output ([`StepEncoding`]),
     /// in table order, to the clients subscribed to them, then broadcasts
     /// that time.
@@ -326,7 +326,7 @@ impl LiveServer {
         }
     }
 
-    /// Sends `msg` on `topic` at `log_time` [ns]: the messages that are not
+    /// Sends `msg` on `topic` at `log_time` \[ns\]: the messages that are not
     /// a step's (`/tf_static` once at the start, the node's `/diagnostics`).
     /// `/tf_static` is latched, as a transient-local DDS writer keeps it for
     /// late readers: kept, and sent again (with its own log time) to the
@@ -374,7 +374,7 @@ impl LiveServer {
     }
 
     /// Sends a command as the recording holds it (handed to the core at
-    /// `log_time` [ns], raw value) on its topic.
+    /// `log_time` \[ns\], raw value) on its topic.
     pub fn publish_command(&mut self, log_time: u64, command: Command) -> Result<(), WireError> {
         let topic = match command.target() {
             CommandTarget::DeploySpeed => Topic::DeploySpeed,

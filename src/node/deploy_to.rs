@@ -2,7 +2,7 @@
 //! `msg/action/DeployTo.action`): drive the boom to a length and stop there.
 //!
 //! # The rules
-//! * **A goal** (`target_length` [m], `max_speed` [m/s], 0 for
+//! * **A goal** (`target_length` \[m\], `max_speed` [m/s], 0 for
 //!   `deployment.max_speed`) becomes the core's length goal
 //!   ([`crate::core::Simulation::set_length_goal`]) at the next step
 //!   boundary. The drive heads for the target and brakes by its
@@ -89,7 +89,7 @@ use crate::wire;
 /// Terminal goals kept for status and result requests.
 pub const KEPT_GOALS: usize = 32;
 
-/// `DeployTo` goal (`target_length` [m], `max_speed` [m/s], 0 for
+/// `DeployTo` goal (`target_length` \[m\], `max_speed` [m/s], 0 for
 /// `deployment.max_speed`): the fields, in order, of the recorded
 /// `boomsim_msgs/msg/LengthGoal`, so one struct serves both.
 pub type DeployToGoal = wire::LengthGoal;
@@ -97,7 +97,7 @@ pub type DeployToGoal = wire::LengthGoal;
 /// `DeployTo` result.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct DeployToResult {
-    /// [m]
+    /// \[m\]
     pub final_length: f64,
     pub reached: bool,
     /// Why not reached ("" if reached).
@@ -107,7 +107,7 @@ pub struct DeployToResult {
 /// `DeployTo` feedback.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeployToFeedback {
-    /// [m]
+    /// \[m\]
     pub length: f64,
     /// Applied speed [m/s].
     pub speed: f64,

@@ -47,7 +47,7 @@
 //! * [`deploy_to`]: the `~/deploy_to` action (a length goal of the core),
 //!   its rules, its goal book and its servers in both layouts;
 //! * [`params`]: the parameter services in both request layouts;
-//! * [`matches`]: the writers' matched readers;
+//! * [`mod@matches`]: the writers' matched readers;
 //! * [`diagnostics`]: `/diagnostics`; [`crate::run::status`]: the status line.
 //!
 //! With `--live` the node also serves its run to Foxglove

@@ -146,7 +146,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
         self
     }
 
-    /// Records a command handed to the core at simulated time `time` [s],
+    /// Records a command handed to the core at simulated time `time` \[s\],
     /// raw as handed over, on its topic.
     pub fn command(&mut self, time: f64, command: Command) -> Result<(), RecordError> {
         match command {
@@ -156,7 +156,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     }
 
     /// Records a length goal (`~/deploy_to`) handed to the core at
-    /// simulated time `time` [s].
+    /// simulated time `time` \[s\].
     pub fn length_goal(
         &mut self,
         time: f64,
@@ -167,7 +167,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
 
     /// Records a `~/deploy_to` cancel whose brake (a 0 m/s command,
     /// recorded with [`CrashSafeRecorder::command`]) was handed to the core
-    /// at simulated time `time` [s].
+    /// at simulated time `time` \[s\].
     pub fn goal_cancel(
         &mut self,
         time: f64,
@@ -177,7 +177,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     }
 
     /// Records the run's static transform ([`super::static_frames`]) at
-    /// simulated time `time` [s].
+    /// simulated time `time` \[s\].
     pub fn static_frames(
         &mut self,
         time: f64,
@@ -186,7 +186,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
         self.recorder.write_tf_static(time, msg)
     }
 
-    /// Records a `/diagnostics` message at simulated time `time` [s].
+    /// Records a `/diagnostics` message at simulated time `time` \[s\].
     pub fn diagnostics(
         &mut self,
         time: f64,
@@ -287,7 +287,7 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
         Ok((summary, writer))
     }
 
-    /// Writes `msg` on `topic` at `log_time` [ns], a topic of the table or
+    /// Writes `msg` on `topic` at `log_time` \[ns\], a topic of the table or
     /// any other ([`Recorder::write`]).
     pub fn write<T: crate::wire::RosMessage>(
         &mut self,

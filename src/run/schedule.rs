@@ -53,13 +53,13 @@ pub enum CommandTarget {
 /// value as handed to the core) and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduledCommand {
-    /// [ns], already offset (see [`Offset`]).
+    /// \[ns\], already offset (see [`Offset`]).
     pub log_time: u64,
     pub command: Command,
 }
 
 impl ScheduledCommand {
-    /// The command setting `target` to `value` at `log_time` [ns].
+    /// The command setting `target` to `value` at `log_time` \[ns\].
     pub fn new(log_time: u64, target: CommandTarget, value: f64) -> ScheduledCommand {
         ScheduledCommand {
             log_time,
@@ -133,9 +133,9 @@ pub enum ScheduleError {
 /// the node handed it over before the commands of that boundary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduledGoal {
-    /// [ns]
+    /// \[ns\]
     pub log_time: u64,
-    /// [m]
+    /// \[m\]
     pub target_length: f64,
     /// [m/s], 0: `deployment.max_speed`.
     pub max_speed: f64,
@@ -166,7 +166,7 @@ impl CommandSchedule {
     }
 
     /// The commands given on the command line (`simulate --command
-    /// T=SPEED`, `--base-command T=RATE`): times [s] rounded to ns as log
+    /// T=SPEED`, `--base-command T=RATE`): times \[s\] rounded to ns as log
     /// times are.
     pub fn from_pairs(commands: &[(f64, f64)]) -> CommandSchedule {
         CommandSchedule::from_targeted_pairs(commands, &[])

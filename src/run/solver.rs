@@ -19,11 +19,11 @@ pub trait Solver: CommandSink {
     /// One fixed step and what it took; `Err` on a failure step cutting
     /// could not fix, after which the state is the last good one.
     fn step(&mut self) -> Result<StepInfo, SolverError>;
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     fn time(&self) -> f64;
     /// Steps completed.
     fn steps(&self) -> u64;
-    /// Fixed step h [s].
+    /// Fixed step h \[s\].
     fn time_step(&self) -> f64;
     /// Writes the full state into `snap` (reusing its buffers).
     fn write_snapshot(&self, snap: &mut Snapshot);
@@ -50,7 +50,7 @@ pub trait Solver: CommandSink {
     fn has_length_goal(&self) -> bool;
     /// Applied speed [m/s].
     fn applied_speed(&self) -> f64;
-    /// Deployed length now [m].
+    /// Deployed length now \[m\].
     fn deployed_length(&self) -> f64;
 }
 

@@ -958,7 +958,7 @@ impl PlanarSimulation {
         &self.params
     }
 
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }

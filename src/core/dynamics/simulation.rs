@@ -231,8 +231,8 @@ impl Simulation {
         /// finite; the rules of both models (`drive_methods` of
         /// [`super::command`], as [`PlanarSimulation::set_commanded_speed`]).
         fn set_commanded_speed(speed: f64) -> Result<CommandOutcome, CommandError>;
-        /// Drive to `target` [m] and stop there at rest, at most `speed`
-        /// [m/s] ([`PlanarSimulation::set_length_goal`]: the rules and the
+        /// Drive to `target` \[m\] and stop there at rest, at most `speed`
+        /// \[m/s\] ([`PlanarSimulation::set_length_goal`]: the rules and the
         /// drive of both models).
         fn set_length_goal(target: f64, speed: Option<f64>) -> Result<LengthGoal, LengthGoalError>;
         /// Sets the commanded hub rate [rad/s]

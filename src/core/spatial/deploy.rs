@@ -639,7 +639,7 @@ pub struct SpatialDeploymentProblem {
     pub base: BaseParams,
     /// [m/s^2], x along the guide, y up, z out of the plane.
     pub gravity: [f64; 3],
-    /// Kelvin-Voigt damping time [s] (0: none).
+    /// Kelvin-Voigt damping time \[s\] (0: none).
     pub damping_time: f64,
     /// `chi` in [0, 1] of the high-frequency dissipation (module docs; 0:
     /// the conserving scheme).
@@ -647,9 +647,9 @@ pub struct SpatialDeploymentProblem {
     /// The tip body (`[tip]`: mass, `[Jx, Jy, Jz]` about the section axes
     /// at the tip), if any.
     pub tip: Option<TipParams>,
-    /// [s]
+    /// \[s\]
     pub time_step: f64,
-    /// The smallest sub-step the step control cuts down to [s].
+    /// The smallest sub-step the step control cuts down to \[s\].
     pub min_time_step: f64,
     /// Relative Newton tolerance on residual and increment.
     pub newton_tolerance: f64,
@@ -929,7 +929,7 @@ impl SpatialDeployment {
         self.q.len()
     }
 
-    /// The energy dissipated by the Kelvin-Voigt damping since the start [J].
+    /// The energy dissipated by the Kelvin-Voigt damping since the start \[J\].
     pub fn dissipated_energy(&self) -> f64 {
         self.dissipated
     }
@@ -965,7 +965,7 @@ impl SpatialDeployment {
     }
 
     /// Kinetic (translations and rotations, the tip body's included),
-    /// strain and gravitational energy of the state on its grid [J].
+    /// strain and gravitational energy of the state on its grid \[J\].
     pub fn energies(&self) -> SpatialEnergies {
         self.energy
     }
