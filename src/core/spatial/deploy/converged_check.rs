@@ -122,7 +122,7 @@ fn deploying_stem_boom_with_the_residual_alone_at_the_check_is_the_full_assembly
 
 /// Damped, with the high-frequency dissipation, a tip body and gravity
 /// out of the plane, deployed into its release and flying free (the
-/// rank-3 part of the tangent in free flight).
+/// rank-6 part of the tangent in free flight).
 #[test]
 fn damped_dissipative_rod_through_its_release_with_the_residual_alone_is_the_full_assembly() {
     let deployment = DeploymentParams {
