@@ -22,6 +22,10 @@
 //!   stays at its start value to the Newton tolerance times the step
 //!   count, as the conserving scheme's does, at `chi` = 0.5 and 1; every
 //!   step's balance closes and its numerical dissipation is `>= 0`;
+//! * a prescribed turning hub: the energy balance with the hub's work and
+//!   the scheme's dissipation (the conservation law) closes at round-off
+//!   every step of a spinning deployment and of the spin-up manoeuvre, at
+//!   `chi` = 0.5 and 1, the dissipation `>= 0` every step;
 //! * the assembled tangent with the dissipation against central
 //!   differences of the residual (unit test in `core::dynamics::assembly`);
 //! * `chi = 0` is the conserving scheme bit for bit: the golden recordings
@@ -262,16 +266,70 @@ fn out_of_range_values_are_refused_by_name() {
     }
 }
 
-/// A turning hub with the dissipation on is refused by name (its energy
-/// balance is not derived; module docs of `core::dynamics`).
+/// A free hub with the dissipation on is refused by name (the velocity
+/// term is not yet projected off the rigid rotation about the hub axis;
+/// module docs of `core::dynamics`, (P5)).
 #[test]
-fn a_turning_hub_with_the_dissipation_on_is_refused_by_name() {
-    for config in ["spin-up", "spinning-deploy"] {
-        let e = refusal(Some(config), "0.2");
-        assert!(
-            e.contains("solver.high_frequency_dissipation") && e.contains("base.mode"),
-            "{config}: {e}"
-        );
+fn a_free_hub_with_the_dissipation_on_is_refused_by_name() {
+    let e = refusal(Some("spinning-deploy"), "0.2");
+    assert!(
+        e.contains("solver.high_frequency_dissipation") && e.contains("base.mode"),
+        "{e}"
+    );
+}
+
+/// Runs `seconds` of `config` with `sets` and returns the worst energy
+/// residual of a step relative to the energy scale (the largest kinetic
+/// or strain energy of the run), the smallest numerical dissipation
+/// of a step, their sum over the run and the hub work's.
+fn turning_hub_balance(config: &str, sets: &[&str], seconds: f64) -> (f64, f64, f64, f64) {
+    let p = common::config(config, sets);
+    let mut sim = Simulation::new(p).unwrap();
+    let (mut worst, mut least, mut dissipated, mut work, mut scale) =
+        (0.0f64, f64::INFINITY, 0.0, 0.0, 0.0f64);
+    while sim.time() < seconds {
+        sim.step().unwrap();
+        let s = sim.snapshot();
+        let b = &s.energy_balance;
+        scale = scale.max(s.energy.kinetic).max(s.energy.strain);
+        worst = worst.max(b.residual.abs());
+        least = least.min(b.numerical_dissipation);
+        dissipated += b.numerical_dissipation;
+        work += b.hub_work;
+    }
+    (worst / scale, least, dissipated, work)
+}
+
+/// issue 21: a prescribed turning hub with the dissipation on. The root
+/// clamped to the moving hub drives the inertia of its Schur complement;
+/// the audit's kinematic term counted it as dissipation, so the balance
+/// stayed open by `chi/2 kappa rho l_h du_0^2` a step. The spinning
+/// deployment of `config/spinning-deploy.toml` driven by a prescribed hub
+/// (at its rate, then spun up and down by commands) and the spin-up
+/// manoeuvre of `config/spin-up.toml`: every step's balance closes at
+/// round-off (the conservation law with the hub's work and the scheme's
+/// dissipation), the dissipation is `>= 0` every step and the hub does
+/// work.
+#[test]
+fn prescribed_hub_balance_closes_with_the_dissipation_on() {
+    for chi in ["0.5", "1"] {
+        let chi_set = format!("solver.high_frequency_dissipation={chi}");
+        let deploy = [
+            "base.mode=\"prescribed\"",
+            "base.hub_inertia=0",
+            "beam.damping_time=0",
+            &chi_set,
+        ];
+        let spin = ["beam.damping_time=0", &chi_set];
+        for (config, sets, seconds) in [
+            ("spinning-deploy", &deploy[..], 6.0),
+            ("spin-up", &spin[..], 6.0),
+        ] {
+            let (worst, least, dissipated, work) = turning_hub_balance(config, sets, seconds);
+            assert!(worst < 1e-9, "{config}, chi {chi}: residual {worst:e}");
+            assert!(least >= 0.0, "{config}, chi {chi}: dissipation {least:e}");
+            assert!(dissipated > 0.0 && work != 0.0, "{config}, chi {chi}");
+        }
     }
 }
 

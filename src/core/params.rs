@@ -587,13 +587,13 @@ impl SolverParams {
             || "a number in [0, 1] (0 = the energy-conserving scheme)".into(),
         )?;
         require(
-            chi == 0.0 || base == BaseMode::Fixed,
+            chi == 0.0 || base != BaseMode::Free,
             "solver.high_frequency_dissipation",
             chi,
             || {
-                "0 with base.mode = \"prescribed\" or \"free\" (the dissipative \
-                 scheme's energy balance on a turning hub is not derived yet); any \
-                 value in [0, 1] with base.mode = \"fixed\""
+                "0 with base.mode = \"free\" (the dissipative scheme's velocity \
+                 term does not keep the angular momentum of beam and hub yet); any \
+                 value in [0, 1] with base.mode = \"fixed\" or \"prescribed\""
                     .into()
             },
         )?;

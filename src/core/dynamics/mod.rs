@@ -338,10 +338,56 @@
 //! the tangent. Clamped runs (before release) and `chi = 0` never take
 //! this path and keep their numbers bit for bit.
 //!
-//! A turning hub (`base.mode` other than `"fixed"`), whose work the
-//! balance computes from
-//! the clamp's impulse with the conserving velocity relation, is refused
-//! with `chi > 0` until its balance is derived.
+//! **A prescribed turning hub (`base.mode = "prescribed"`).** The root is
+//! clamped to the hub, so the velocity term is the clamped one, `w = dw`
+//! on the free rows, no projection (the hub exerts whatever torque keeps
+//! its rate, so no angular momentum is to be kept). What changes is that
+//! the root's grid velocity `u_0` now changes over the step, and the
+//! clamp does work. Repeating the argument of "A turning hub" above with
+//! the velocity term (frozen matrices of the midpoint grid, `M = M1`
+//! there, `d = u_bar - u_step`, the root's rows kept): `dH = h b . d + J
+//! u_bar_0 - D_stress = du^T M d + J . u_step_0 - D_stress`, with `d_0 =
+//! -eps` prescribed and the free rows' velocity relation `(M (d + chi/2
+//! du))_f = 0` (`dw_f = (M du)_f`). With `s = -M_ff^-1 M_f0` (the free grid
+//! velocities' response to a unit root velocity, `d` of
+//! [`observe::Kinematics`]) and the Schur complement `S = M_00 + M_0f s =
+//! kappa rho l_h`, `d_f = s d_0 - chi/2 M_ff^-1 (M du)_f`, hence `(M d)_0 =
+//! -S eps + chi/2 s^T (M du)_f` and
+//!
+//! ```text
+//!   du^T M d = -chi/2 x_f^T M_ff x_f - S eps du_0,     x_f = du_f - s du_0,
+//!   (P5)  dH = hub_work - D - D_chi,
+//!         D_kin = chi/2 x^T M1 x = chi/2 (du^T M1 du - S du_0^2) >= 0   (per field x, y, theta),
+//! ```
+//!
+//! (`(M du)_f = M_ff x_f`; `x = du - S_v du_0` with `S_v = (1, s)`, `x_0 =
+//! 0`, and `x^T M S_v = 0`, `S_v^T M S_v = S`, give the second form). The
+//! hub's work is the same expression as without the dissipation (the
+//! clamp's impulse `J` is the root row's `dp - h b`, which the velocity
+//! term does not enter), and `D_kin` is a sum of squares in the frame of
+//! the root's motion: the velocity change relative to the field `S_v du_0`
+//! the consistent mass drags along with the root, which is what the beam
+//! does not follow. At a fixed root (`du_0 = 0`) it is the clamped `D_kin`
+//! above, bit for bit; the part `chi/2 S du_0^2` that the audit counted
+//! before this was inertia the hub drives, not dissipation, and left the
+//! balance open by it every step (`tests/high_frequency_dissipation.rs`:
+//! 4.8e-8 of the energy scale on the prescribed spinning deployment,
+//! 6e-11 with it, the conserving scheme's 2.3e-11 on the same moving
+//! grid, and 1e-14 on the spin-up manoeuvre at full length).
+//!
+//! **A free hub (`base.mode = "free"`)** is still refused with `chi > 0`.
+//! Its energy balance is (P5) with the hub's kinetic energy in place of
+//! the hub's work, but the velocity term changes the angular momentum of
+//! beam and hub about the axis by `-chi/2 sum_i dq_i x dw_i` over the free
+//! nodes (the free-flight argument above repeated with the root's row
+//! kept; the clamp's torque passes between beam and hub unchanged; derived,
+//! not measured). Conserving it takes the projection of `w` off the rigid
+//! rotation about the hub axis, `w = dw - beta M1 y` with `y_i = J dq_i`
+//! and `beta` chosen so that `sum_i dq_i x w_i = 0`, whose energy share
+//! must then be shown to vanish or be booked with the root's motion
+//! (`y_0 = J dq_0` is the hub's own rotation), and a rank-one part of the
+//! tangent coupled to the hub's secant iteration. That is neither derived
+//! to the end nor built yet.
 //!
 //! # The tip body (`[tip]`)
 //!
@@ -1341,7 +1387,9 @@ impl PlanarSimulation {
     /// flight `x = du - beta y' - t` projected off the rigid motions: the
     /// rotation `y' = J (dq - dc)` of the step's increments about the
     /// centre of mass's step `dc`, `beta = y'^T M1 du / y'^T M1 y'`, and
-    /// the translations `t = sum_i (M1 du)_i / M` (module docs, (P3)).
+    /// the translations `t = sum_i (M1 du)_i / M` (module docs, (P3)); on
+    /// a prescribed turning hub less `chi/2 S du_0^2`, the inertia of the
+    /// Schur complement `S` the moving root drives (module docs, (P5)).
     /// `kinematics` and `kinematics2` must hold the start and end states.
     fn kinematic_dissipation(&self, chi: f64, mid: &GridInstant) -> f64 {
         let l = mid.element_length();
@@ -1389,9 +1437,22 @@ impl PlanarSimulation {
         };
         let (beam, tip) = self.mass_product(&projected, &projected);
         let beam = 0.5 * chi * l / 3.0 * beam;
-        match self.tip {
+        let squares = match self.tip {
             None => beam,
             Some(_) => beam + 0.5 * chi * tip,
+        };
+        // (P5): a root moving with a turning hub drives the inertia of its
+        // Schur complement; that part of `du^T M1 du` is no dissipation.
+        if self.hub.moving && !self.released {
+            let root: f64 = (0..3)
+                .map(|k| {
+                    let schur = self.kinematics.root_schur(k, mid) * self.density[k] * l;
+                    schur * change(k) * change(k)
+                })
+                .sum();
+            squares - 0.5 * chi * root
+        } else {
+            squares
         }
     }
 
