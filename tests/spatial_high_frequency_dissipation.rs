@@ -630,10 +630,10 @@ fn the_dissipative_step_allocates_nothing() {
     assert_eq!(counting_alloc::allocations() - before, 0, "free flight");
 }
 
-/// `chi` outside [0, 1], and `chi > 0` on a turning hub (as in the planar
+/// `chi` outside [0, 1], and `chi > 0` on a free hub (as in the planar
 /// model), are refused with the setting named; no panic.
 #[test]
-fn out_of_range_values_and_a_turning_hub_are_refused_by_name() {
+fn out_of_range_values_and_a_free_hub_are_refused_by_name() {
     for chi in [-0.1, 1.5, f64::NAN] {
         let mut p = problem(&[]);
         p.high_frequency_dissipation = chi;
@@ -645,7 +645,8 @@ fn out_of_range_values_and_a_turning_hub_are_refused_by_name() {
     }
     let mut p = problem(&[]);
     p.high_frequency_dissipation = 0.2;
-    p.base.mode = boomsim::core::BaseMode::Prescribed;
+    p.base.mode = boomsim::core::BaseMode::Free;
+    p.base.hub_inertia = 1.0;
     let e = SpatialDeployment::new(p).unwrap_err().to_string();
     assert!(
         e.contains("high_frequency_dissipation") && e.contains("base.mode"),

@@ -230,6 +230,52 @@ fn a_spin_up_books_the_work_of_the_hub_torque_and_the_balance_closes() {
     );
 }
 
+/// The spin-up of [`spin_up_work`] (gravity out of the plane, a tip body)
+/// deploying at 0.5 m/s on 12 elements at 1 ms with the high-frequency
+/// dissipation `chi`: the largest residual over its scale, the smallest
+/// numerical dissipation of a step, their sum and the hub's work.
+fn dissipative_spin_up(chi: f64) -> (f64, f64, f64, f64) {
+    let mut p = spinning(12, 1e-3);
+    p.deployment.speed = 0.5;
+    p.solver.high_frequency_dissipation = chi;
+    p.tip = Some(TipParams {
+        mass: 0.1,
+        inertia: [1e-4, 2e-4, 1e-4],
+    });
+    let mut rod = SpatialDeployment::new(spatial(&p, -0.5)).unwrap();
+    let (mut worst, mut least, mut dissipated, mut work) = (0.0f64, f64::INFINITY, 0.0, 0.0);
+    for _ in 0..900 {
+        let b = rod.step().unwrap().balance;
+        worst = worst.max(residual_over_scale(&rod, &b));
+        least = least.min(b.numerical_dissipation);
+        dissipated += b.numerical_dissipation;
+        work += b.hub_work;
+    }
+    (worst, least, dissipated, work)
+}
+
+/// issue 21: the high-frequency dissipation on a prescribed turning hub.
+/// The audit's kinematic term counted the inertia the root moving with the
+/// hub drives (`chi/2 S du_0^2`, module docs of `core::spatial::deploy`,
+/// (X7)) as dissipation, which left the balance open every step. Every
+/// step's balance (the conservation law with the hub's work and the
+/// scheme's dissipation) closes at round-off (1e-10 of the scale, as the
+/// conserving scheme's above) at `chi` = 0.5 and 1, the dissipation is
+/// `>= 0` every step, and the hub works.
+#[test]
+fn a_dissipative_spin_up_closes_its_balance_with_the_hub_work() {
+    for chi in [0.5, 1.0] {
+        let (worst, least, dissipated, work) = dissipative_spin_up(chi);
+        println!(
+            "chi {chi}: largest residual {worst:.2e} of the scale, least dissipation {least:.2e} J, \
+             dissipated {dissipated:.3e} J, hub work {work:.6} J"
+        );
+        assert!(worst < 1e-10, "chi {chi}: residual {worst:e}");
+        assert!(least >= 0.0, "chi {chi}: dissipation {least:e}");
+        assert!(dissipated > 0.0 && work > 0.5, "chi {chi}");
+    }
+}
+
 /// The clamped-free Euler-Bernoulli fundamental `beta_1 L`.
 const BETA_L: f64 = 1.875_104_068_711_961;
 

@@ -555,10 +555,42 @@
 //! `dq`), all sums of squares; the stress term's work on the grid's
 //! stretch goes to `grid_strain` with the physical damping's. The residual
 //! then measures only what the solve failed to satisfy (at round-off:
-//! `tests/spatial_high_frequency_dissipation.rs`). A turning hub with `chi
-//! > 0` is refused by name, as in the planar model (the balance of its
-//! work with the dissipation is not derived). The fixed-length rod
+//! `tests/spatial_high_frequency_dissipation.rs`). The fixed-length rod
 //! ([`super::dynamics`]) has no such setting.
+//!
+//! **A prescribed turning hub (X7).** The root is clamped to the hub, so
+//! the velocity term is the clamped rod's, `w = dw` on the free nodes'
+//! translations and (X6) on the free nodal bodies (the root's body is the
+//! hub's: its rotation and `pi_0` are prescribed, its rows not solved).
+//! The translations' relation is the planar core's, component by
+//! component, with the same consistent mass `M1`, so the planar argument
+//! (its module docs, (P5)) carries over unchanged: with the root's grid
+//! velocity `u_0` prescribed and changing by `du_0` over the step, `dw_f =
+//! (M1 du)_f`, the Schur complement `S = kappa rhoA l_h` of `M1` at the
+//! root (with the tip body's correction, `Kinematics::root_schur`) and
+//! `x = du - S_v du_0` (`S_v` the field the consistent mass drags along
+//! with a unit root velocity, `x_0 = 0`),
+//!
+//! ```text
+//!   dH = hub_work - D - D_chi,
+//!   D_chi,kin = chi/2 x^T M1 x = chi/2 (du^T M1 du - sum_k S du_0,k^2) >= 0,    (X7)
+//! ```
+//!
+//! the hub's work (H3) the same expression as without the dissipation
+//! (the clamp's impulse is the root rows' `dp - h b`, which the velocity
+//! term does not enter; the root body's moment likewise), `D_chi,rot` the
+//! free nodes' (X6) sum as on a fixed base. Counting `chi/2 S du_0^2` as
+//! dissipation left the balance open by it every step (3.0e-8 of the
+//! scale on the deploying spin-up of `tests/spatial_hub.rs` at `chi =
+//! 0.5`; 6e-15 with (X7)).
+//!
+//! **A free hub** (`base.mode = "free"`) is still refused with `chi > 0`,
+//! as in the planar model: the velocity term changes the angular momentum
+//! of rod and hub about the axis by the z component of the free-flight
+//! defect `-chi/2 sum_i dq_i x w_i` over the free nodes (derived as in the
+//! planar model, not measured), and projecting it off the rotation about
+//! the hub axis, with its energy share and the tangent's rank-one part coupled
+//! to the hub's secant iteration, is not derived to the end nor built.
 //!
 //! **Measured** (h = 1 ms, the undamped default strip in the spatial
 //! model, `tests/spatial_high_frequency_dissipation.rs`): on the 0.1 m

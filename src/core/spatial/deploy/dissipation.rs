@@ -20,9 +20,10 @@ use super::super::linalg::SpatialTridiagonal;
 use super::super::linalg::LOW_RANK;
 use super::{add_kinetic_tangent, SpatialDeployment, SpatialDeploymentProblem};
 
-/// Refuses `chi` outside [0, 1], and `chi > 0` on a turning hub (as the
-/// planar model: the balance of the hub's work with the dissipation is not
-/// derived), naming `high_frequency_dissipation`.
+/// Refuses `chi` outside [0, 1], and `chi > 0` on a free hub (as the
+/// planar model: the velocity term is not projected off the rotation about
+/// the hub axis, module docs of [`super`], (X7)), naming
+/// `high_frequency_dissipation`.
 pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
     let chi = p.high_frequency_dissipation;
     if !(0.0..=1.0).contains(&chi) {
@@ -32,12 +33,13 @@ pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynami
             accepted: "a number in [0, 1] (0: the conserving scheme)",
         });
     }
-    if chi > 0.0 && p.base.mode != BaseMode::Fixed {
+    if chi > 0.0 && p.base.mode == BaseMode::Free {
         return Err(SpatialDynamicsError::Invalid {
             what: "high_frequency_dissipation",
             value: format!("{chi:?} with base.mode {:?}", p.base.mode),
-            accepted: "0 on a turning hub (its balance with the dissipation is not derived, \
-                       as in the planar model); any value in [0, 1] on base.mode = \"fixed\"",
+            accepted: "0 on a free hub (the velocity term does not keep the angular momentum \
+                       of rod and hub yet, as in the planar model); any value in [0, 1] on \
+                       base.mode = \"fixed\" or \"prescribed\"",
         });
     }
     Ok(())
@@ -470,7 +472,9 @@ impl SpatialDeployment {
     /// clamped to a fixed base), in free flight `chi/2 x . M1 x` with
     /// `x_i = du_i - beta x dq'_i - t` projected off the six rigid motions
     /// (`G' beta = sum_i dq'_i x (M1 du)_i`, `t = sum_i (M1 du)_i / M`,
-    /// `dq'` the step's increments relative to the centre of mass's).
+    /// `dq'` the step's increments relative to the centre of mass's); on a
+    /// prescribed turning hub less `chi/2 S du_0^2`, the inertia of the
+    /// root's Schur complement `S` (module docs, (X7)).
     /// `kinematics`, `kinematics2` hold the start and end states.
     pub(super) fn kinematic_dissipation(&mut self, mid: &GridInstant) -> f64 {
         let chi = self.problem.high_frequency_dissipation;
@@ -520,7 +524,18 @@ impl SpatialDeployment {
             }
         }
         mass_times(&self.kinetic, mu, tip_mass, &hfd.du, &mut hfd.m1dq);
-        let square: f64 = hfd.du.iter().zip(&hfd.m1dq).map(|(x, y)| x * y).sum();
+        let mut square: f64 = hfd.du.iter().zip(&hfd.m1dq).map(|(x, y)| x * y).sum();
+        if self.hub.moving && !self.released {
+            // (X7): the inertia `S du_0^2` the root moving with the hub
+            // drives is no dissipation.
+            let lh = mid.element_length();
+            square -= (0..3)
+                .map(|k| {
+                    let schur = self.kinematics.root_schur(k, mid) * self.density[k] * lh;
+                    schur * hfd.du[k] * hfd.du[k]
+                })
+                .sum::<f64>();
+        }
         0.5 * chi * square + self.rotational_dissipation(mid)
     }
 
