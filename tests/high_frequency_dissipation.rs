@@ -25,7 +25,10 @@
 //! * a prescribed turning hub: the energy balance with the hub's work and
 //!   the scheme's dissipation (the conservation law) closes at round-off
 //!   every step of a spinning deployment and of the spin-up manoeuvre, at
-//!   `chi` = 0.5 and 1, the dissipation `>= 0` every step;
+//!   `chi` = 0.5 and 1, the dissipation `>= 0` every step; and the
+//!   unresolved axial mode on a slowly turning hub has the non-rotating
+//!   closed form's energy ratio per step in the limit, approached at
+//!   second order in the rate (the mirror symmetry makes it even);
 //! * the assembled tangent with the dissipation against central
 //!   differences of the residual (unit test in `core::dynamics::assembly`);
 //! * `chi = 0` is the conserving scheme bit for bit: the golden recordings
@@ -212,6 +215,56 @@ fn one_axial_mode_loses_energy_per_step_as_the_theta_method_analysis_says() {
     }
 }
 
+/// The axial mode of [`one_axial_mode_loses_energy_per_step_as_the_theta_method_analysis_says`]
+/// on a prescribed hub turning at `rate` (radius 0): the energy of the
+/// vibration per step, as the difference of the energies of the kicked
+/// element and of the same element turning without the kick (the rigid
+/// rotation and its centrifugal stretch cancel), over the last step's.
+fn rotating_axial_mode_ratios(chi: f64, w: f64, rate: f64) -> Vec<f64> {
+    let base = default_boom(&[]);
+    let (ea, rho_a, l) = (
+        base.beam.axial_stiffness,
+        base.beam.mass_per_length,
+        base.deployment.min_length,
+    );
+    let omega = (3.0 * ea / (rho_a * l * l)).sqrt();
+    let h = w / omega;
+    let sets = [
+        "solver.elements=1".to_string(),
+        "deployment.speed=0".to_string(),
+        "beam.damping_time=0".to_string(),
+        "environment.gravity=[0.0, 0.0]".to_string(),
+        "solver.newton_tolerance=1e-12".to_string(),
+        "base.mode=\"prescribed\"".to_string(),
+        format!("base.initial_rate={rate:e}"),
+        format!("solver.time_step={h:e}"),
+        format!("solver.high_frequency_dissipation={chi}"),
+    ];
+    let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+    let mut kicked = Simulation::new(default_boom(&sets)).unwrap();
+    let mut rigid = Simulation::new(default_boom(&sets)).unwrap();
+    let q = kicked.configuration().unwrap().to_vec();
+    let mut p = kicked.momenta().unwrap().to_vec();
+    p[3] += rho_a * l / 3.0 * 1.0;
+    kicked.set_state(&q, &p).unwrap();
+    let energy = |s: &Snapshot| s.energy.kinetic + s.energy.strain;
+    let vibration = |a: &Simulation, b: &Simulation| energy(&a.snapshot()) - energy(&b.snapshot());
+    let mut before = vibration(&kicked, &rigid);
+    let start = before;
+    let mut ratios = Vec::new();
+    for _ in 0..12 {
+        kicked.step().unwrap();
+        rigid.step().unwrap();
+        let after = vibration(&kicked, &rigid);
+        if before < 1e-5 * start {
+            break;
+        }
+        ratios.push(after / before);
+        before = after;
+    }
+    ratios
+}
+
 /// The key absent and set to 0 give the same run to the last bit (the
 /// conserving scheme's code path; the golden recordings of
 /// `tests/replay.rs` check it against the recorded runs).
@@ -263,6 +316,47 @@ fn out_of_range_values_are_refused_by_name() {
             e.contains("solver.high_frequency_dissipation") && e.contains("[0, 1]"),
             "{bad}: {e}"
         );
+    }
+}
+
+/// The unresolved axial mode on a turning hub: as the hub's rate `Omega`
+/// goes to 0 against `omega`, the vibration's energy ratio per step tends
+/// to the non-rotating closed form `|lambda|^2` of the theta method. Its
+/// departure is even in `Omega` (turning the other way is the mirror image
+/// of the same motion, with the same energies) and smooth, hence of second
+/// order: it falls by 100 from 0.01 to 0.001 rad/s (90 to 110 asserted),
+/// is the same for `-Omega`, and at 0.001 rad/s is below 1e-4 of
+/// `|lambda|^2` (measured: 1e-7 to 3e-5 of it; at 1 rad/s the Coriolis and
+/// centrifugal coupling of the one element already moves it by 1e-2 to
+/// 1e-1), from `omega h = 2` to the stub's 87.4 at `chi` = 0.5 and 1.
+#[test]
+fn an_axial_mode_on_a_slowly_turning_hub_tends_to_the_non_rotating_radius() {
+    for chi in [0.5, 1.0] {
+        for w in [2.0, 10.0, 87.4] {
+            let expected = energy_ratio_per_step(chi, w);
+            let off = |rate: f64| {
+                let ratios = rotating_axial_mode_ratios(chi, w, rate);
+                assert!(ratios.len() >= 2, "chi {chi}, omega h {w}: {ratios:?}");
+                ratios
+                    .iter()
+                    .map(|r| (r - expected).abs())
+                    .fold(0.0f64, f64::max)
+            };
+            let (coarse, fine, mirrored) = (off(1e-2), off(1e-3), off(-1e-2));
+            let order = coarse / fine;
+            assert!(
+                (90.0..110.0).contains(&order),
+                "chi {chi}, omega h {w}: {coarse:e} at 0.01 rad/s, {fine:e} at 0.001"
+            );
+            assert!(
+                (mirrored - coarse).abs() < 1e-6 * coarse,
+                "chi {chi}, omega h {w}: {mirrored:e} turning back, {coarse:e}"
+            );
+            assert!(
+                fine < 1e-4 * expected,
+                "chi {chi}, omega h {w}: {fine:e} off |lambda|^2 = {expected:e}"
+            );
+        }
     }
 }
 
