@@ -603,7 +603,8 @@ fn ten_minutes_of_random_commands_keep_the_tip_within_its_length() {
 }
 
 /// The dissipative step allocates nothing, clamped (deploying, retracting
-/// and held) and in free flight (the rank-6 solve), counted by the
+/// and held), in free flight (the rank-6 solve) and on a prescribed
+/// turning hub, counted by the
 /// counting allocator on the test's thread.
 #[test]
 fn the_dissipative_step_allocates_nothing() {
@@ -628,6 +629,16 @@ fn the_dissipative_step_allocates_nothing() {
         free.step().unwrap();
     }
     assert_eq!(counting_alloc::allocations() - before, 0, "free flight");
+    let mut turning = problem(&["solver.high_frequency_dissipation=0.5", "solver.elements=8"]);
+    turning.base.mode = boomsim::core::BaseMode::Prescribed;
+    turning.base.initial_rate = 1.0;
+    let mut hub = SpatialDeployment::new(turning).unwrap();
+    hub.step().unwrap();
+    let before = counting_alloc::allocations();
+    for _ in 0..100 {
+        hub.step().unwrap();
+    }
+    assert_eq!(counting_alloc::allocations() - before, 0, "turning hub");
 }
 
 /// `chi` outside [0, 1], and `chi > 0` on a free hub (as in the planar
