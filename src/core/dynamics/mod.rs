@@ -380,8 +380,13 @@
 //! the hub's work, but the velocity term changes the angular momentum of
 //! beam and hub about the axis by `-chi/2 sum_i dq_i x dw_i` over the free
 //! nodes (the free-flight argument above repeated with the root's row
-//! kept; the clamp's torque passes between beam and hub unchanged; derived,
-//! not measured). Conserving it takes the projection of `w` off the rigid
+//! kept; the clamp's torque passes between beam and hub unchanged).
+//! Measured with the refusal lifted by hand on the free-hub deployment of
+//! `tests/rotating_base.rs` (r = 0.3, J = 0.5): the balance with (P5)
+//! closes as the conserving scheme's (6e-11 J against 4e-11 J) with
+//! `D_chi >= 0` every step, but the total angular momentum drifts by
+//! 3.5e-4, 1.8e-4 of it at `chi = 0.5`, h = 2 ms, 1 ms (first order; the
+//! conserving scheme 3.2e-8, 9.5e-9). Conserving it takes the projection of `w` off the rigid
 //! rotation about the hub axis, `w = dw - beta M1 y` with `y_i = J dq_i`
 //! and `beta` chosen so that `sum_i dq_i x w_i = 0`, whose energy share
 //! must then be shown to vanish or be booked with the root's motion
