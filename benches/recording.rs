@@ -1,6 +1,6 @@
 //! Recording throughput (criterion, `harness = false`): states per second
 //! filled and encoded once (`PublishedStep::fill`) and written to MCAP by
-//! the run's recorder (`CrashSafeRecorder::write_state`; all state topics:
+//! the run's recorder (`CrashSafeRecorder::tick`; all state topics:
 //! boom state, tip pose, shape path, tf, clock, joint states, markers;
 //! CDR-encoded, zstd chunks of the
 //! default 1 MiB) for a beam of N elements. The output goes to a sink that
@@ -28,7 +28,7 @@ use boomsim::core::{Simulation, Snapshot};
 use boomsim::record::{
     topic_names, Keep, RecordOptions, Recording, RecordingStream, RunMetadata, TopicStream,
 };
-use boomsim::run::CrashSafeRecorder;
+use boomsim::run::{CrashSafeRecorder, Tick};
 use boomsim::wire::{BoomState, PublishedStep};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -62,7 +62,9 @@ fn recording(c: &mut Criterion) {
                 snap.step += 1;
                 snap.time += 1e-4;
                 out.fill(black_box(&snap)).expect("encode");
-                recorder.write_state(&snap, &out.encoding).expect("write")
+                recorder
+                    .tick(&snap, Tick::Sampled, Ok(&out.encoding))
+                    .expect("write")
             })
         });
     }
@@ -84,9 +86,11 @@ fn recorded(elements: usize, steps: u64) -> Vec<u8> {
         snap.step += 1;
         snap.time += 1e-4;
         out.fill(&snap).expect("encode");
-        recorder.write_state(&snap, &out.encoding).expect("write");
+        recorder
+            .tick(&snap, Tick::Sampled, Ok(&out.encoding))
+            .expect("write");
     }
-    let (_, cursor) = recorder.finish_into_inner(None).expect("finish");
+    let (_, cursor) = recorder.finish_into_inner().expect("finish");
     cursor.into_inner()
 }
 

@@ -390,7 +390,8 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
         ..Default::default()
     };
     out.fill(&snap).unwrap();
-    rec.write_state(&snap, &out.encoding).unwrap();
+    rec.tick(&snap, boomsim::run::Tick::Sampled, Ok(&out.encoding))
+        .unwrap();
     snap.time = 0.5;
     snap.step = 1;
     snap.energy_balance.change = 1.25e-3;
@@ -400,7 +401,9 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
     snap.reaction.transverse_force = -0.75;
     snap.reaction.moment = 0.125;
     out.fill(&snap).unwrap();
-    rec.finish(Some((&snap, &out.encoding))).unwrap();
+    rec.tick(&snap, boomsim::run::Tick::Last, Ok(&out.encoding))
+        .unwrap();
+    rec.finish().unwrap();
     let o = boomsim(&["info", "--no-config", path.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);

@@ -17,7 +17,7 @@ use boomsim::record::{
     run_keys, topic_names, ReadError, RecordError, RecordEvery, RecordOptions, Recorder, Recording,
     RunMetadata, RUN_METADATA,
 };
-use boomsim::run::{Command, CrashSafeRecorder};
+use boomsim::run::{Command, CrashSafeRecorder, Tick};
 use boomsim::wire::{
     self, BoomState, Clock, Float64, NavPath, PoseStamped, PublishedStep, TFMessage,
 };
@@ -31,12 +31,12 @@ fn record_state<W: Write + Seek>(
     s: &Snapshot,
     last: bool,
 ) -> bool {
-    if !rec.wants_state(s, last) {
+    let tick = if last { Tick::Last } else { Tick::Sampled };
+    if !rec.wants(s, tick) {
         return false;
     }
     out.fill(s).unwrap();
-    rec.write_state(s, &out.encoding).unwrap();
-    true
+    rec.tick(s, tick, Ok(&out.encoding)).unwrap()
 }
 
 /// A made-up but varied state: a curling beam of `n` elements at step k.
@@ -204,7 +204,7 @@ fn record(steps: u64, every: RecordEvery, chunk_size: u64) -> (Vec<u8>, Expected
     if record_state(&mut rec, &mut out, &last, true) {
         expected.add(&last);
     }
-    let (summary, cursor) = rec.finish_into_inner(None).unwrap();
+    let (summary, cursor) = rec.finish_into_inner().unwrap();
     assert_eq!(summary.states_recorded as usize, expected.states.len());
     (cursor.into_inner(), expected)
 }

@@ -10,7 +10,11 @@
 //! [`crate::run::Pacer`]; each published tick is `/clock`,
 //! `boom/tip_pose`, `boom/shape`, `boom/state`, `/tf`, `joint_states` and
 //! `boom/markers` stamped with simulated time (after `/tf_static` once),
-//! and `/diagnostics` goes out once a wall second. No physics lives here.
+//! and `/diagnostics` goes out once a wall second. Each tick is recorded
+//! through the recorder's one call, as an offline run's state is
+//! ([`crate::run::CrashSafeRecorder::tick`]; a `~/reset`'s state forced,
+//! since it may have the step number of the tick before it). No physics
+//! lives here.
 //! With `start_paused` the clock is held until the first accepted speed
 //! command or goal (so that `boomsim replay --publish` meets the boom in
 //! its initial state).
@@ -82,7 +86,9 @@ use ros2_client::action_msgs::GoalId;
 
 use crate::live::LiveServer;
 use crate::run::recording::TolerantRecording;
-use crate::run::{Command, CrashSafeRecorder, Flow, Inbox, Pacer, RunEnd, RunRequest, StopFlag};
+use crate::run::{
+    Command, CrashSafeRecorder, Flow, Inbox, Pacer, RunEnd, RunRequest, StopFlag, Tick,
+};
 use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
@@ -323,11 +329,14 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         );
     }
 
-    /// Records this tick's messages, then publishes them.
-    fn record_and_publish(&mut self) {
+    /// Records this tick's messages as `tick` (the recorder's one call:
+    /// every tick of the node's grid, [`Tick::Sampled`] by a sampler that
+    /// keeps every step; a reset's state [`Tick::Forced`]), then publishes
+    /// them.
+    fn record_and_publish(&mut self, tick: Tick) {
         let snap = self.driver.snapshot();
-        self.recording
-            .write(|r| r.write_state(snap, &self.out.encoding));
+        let step = Ok(&self.out.encoding);
+        self.recording.write(|r| r.tick(snap, tick, step).map(drop));
         self.publish_unrecorded();
     }
 
@@ -361,7 +370,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         }
         self.io.publish_tf_static(tf_static);
         self.refill();
-        self.record_and_publish();
+        self.record_and_publish(Tick::Sampled);
     }
 
     /// Refills this tick's messages from the driver's snapshot, markers in
@@ -473,7 +482,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         );
         self.io.log(LogLevel::Info, &msg);
         self.refill();
-        self.record_and_publish();
+        // A new state, at the step number of the tick before it when no
+        // step came between: forced, or the sampler drops it as kept.
+        self.record_and_publish(Tick::Forced);
         msg
     }
 
@@ -746,7 +757,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     fn publish(&mut self) -> Result<Flow, Self::Error> {
         self.refill();
         (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
-        self.record_and_publish();
+        self.record_and_publish(Tick::Sampled);
         Ok(Flow::Continue)
     }
 

@@ -106,7 +106,7 @@ use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox, RunRequest};
 pub use pace::Pacer;
-pub use recording::{CrashSafeRecorder, FlushPolicy, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
+pub use recording::{CrashSafeRecorder, FlushPolicy, Tick, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
@@ -468,14 +468,13 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Hands the state `snap` (`last`: the run's last) to the live sink
     /// and the recorder, each if it keeps it, its messages filled and
-    /// encoded once for both (see the module docs); a step's state goes to
-    /// the recorder in any case, for its flush policy. The last state is
-    /// recorded by [`OfflineRun::finish`], with the same encoding.
+    /// encoded once for both (see the module docs): the recorder's one
+    /// call, [`CrashSafeRecorder::tick`], on its sampler's grid
+    /// ([`Tick::Sampled`], [`Tick::Last`]); a step's state counts its work
+    /// for the flush policy in any case.
     fn hand_out_state(&mut self, snap: &Snapshot, last: bool) -> Result<(), RecordError> {
-        let recorded = self
-            .recorder
-            .as_ref()
-            .is_some_and(|r| r.wants_state(snap, last));
+        let tick = if last { Tick::Last } else { Tick::Sampled };
+        let recorded = self.recorder.as_ref().is_some_and(|r| r.wants(snap, tick));
         let live = self
             .live
             .as_ref()
@@ -490,13 +489,11 @@ impl<S: Solver> OfflineRun<S> {
         let Some(r) = self.recorder.as_mut() else {
             return Ok(());
         };
-        if let (true, Err(e)) = (recorded, encoded) {
-            return Err(r.encode_error(e));
-        }
+        r.tick(snap, tick, encoded.map(|()| &self.out.encoding))?;
         if last {
             return Ok(());
         }
-        r.state(snap, recorded.then_some(&self.out.encoding))
+        r.worked(snap.elements.len().max(1) as u64)
     }
 
     /// Finishes the recording (if any) with the final state; returns its
@@ -504,13 +501,9 @@ impl<S: Solver> OfflineRun<S> {
     pub fn finish(mut self) -> Result<(S, Option<RecordSummary>), RecordError> {
         let mut last = Snapshot::default();
         self.sim.write_snapshot(&mut last);
-        let recorded = self
-            .recorder
-            .as_ref()
-            .is_some_and(|r| r.wants_state(&last, true));
         self.hand_out_state(&last, true)?;
         let summary = match self.recorder {
-            Some(r) => Some(r.finish(recorded.then_some((&last, &self.out.encoding)))?),
+            Some(r) => Some(r.finish()?),
             None => None,
         };
         Ok((self.sim, summary))

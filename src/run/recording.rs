@@ -5,7 +5,10 @@
 //! needs of it: which states it keeps (its own [`StateSampler`]), the
 //! commands, goals and cancels as handed to the core (one argument order:
 //! the simulated time, then what was handed over), and when it closes its
-//! open chunk, so that a killed run loses at most that stretch.
+//! open chunk, so that a killed run loses at most that stretch. A state
+//! comes to it through one call of every run, [`CrashSafeRecorder::tick`],
+//! which keeps it by how it came ([`Tick`]: on the sampler's grid, the
+//! run's last, or forced, a node's reset).
 //!
 //! When it flushes is a [`FlushPolicy`], a value the run's clock chooses:
 //!
@@ -65,6 +68,25 @@ impl FlushPolicy {
     pub const SIMULATED: FlushPolicy = FlushPolicy::ElementSteps(FLUSH_ELEMENT_STEPS);
     /// The policy of the node.
     pub const WALL_CLOCK: FlushPolicy = FlushPolicy::WallClock(FLUSH_WALL_TIME);
+}
+
+/// How a state comes to the recorder at a publication tick
+/// ([`CrashSafeRecorder::tick`]): the one state-recording rule of every
+/// run ([`super::step_loop`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tick {
+    /// A state of the run's publication grid, kept when the recorder's
+    /// [`StateSampler`] asks for it (the first state always, a step already
+    /// kept never): an offline run's states, thinned by `--record-every`
+    /// or `--record-interval`; the node's ticks, every one of them (its
+    /// sampler keeps every step).
+    Sampled,
+    /// The last state of a run: kept unless its step was.
+    Last,
+    /// A state kept whatever its step number: the node's `~/reset`, a new
+    /// state at the step number of the tick before it when no step came
+    /// between (the clock goes on), which the sampler would drop as kept.
+    Forced,
 }
 
 /// Where a [`FlushPolicy`] stands since the last flush.
@@ -196,30 +218,38 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
             .write_topic(Topic::Diagnostics, sim_time_nanos(time), msg)
     }
 
-    /// Whether the recording keeps the state `snap`: `last` (the last
-    /// state of the run) unless its step was recorded already, any other
-    /// when the recording rate asks for it (the first state always).
-    pub fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
-        if last {
-            self.sampler.is_final_due(snap)
-        } else {
-            self.sampler.is_due(snap)
+    /// Whether the recording keeps the state `snap` handed out as `tick`
+    /// (the rule of [`Tick`]).
+    pub fn wants(&self, snap: &Snapshot, tick: Tick) -> bool {
+        match tick {
+            Tick::Sampled => self.sampler.is_due(snap),
+            Tick::Last => self.sampler.is_final_due(snap),
+            Tick::Forced => true,
         }
     }
 
-    /// A step was run and its state is `snap`: records it as `step` (its
-    /// messages, encoded) when [`CrashSafeRecorder::wants_state`] asked for
-    /// it (`None` otherwise), and counts the step's work for the flush
-    /// policy ([`CrashSafeRecorder::worked`]).
-    pub fn state(
+    /// The one state-recording call of every run, at each publication
+    /// tick ([`super::step_loop`]): records the state `snap`, its messages
+    /// encoded once as `step`, at its simulated time, when
+    /// [`CrashSafeRecorder::wants`] it as `tick`; a wanted state whose
+    /// messages could not be encoded is the recording's error. Whether
+    /// it was recorded. (The work of the step is counted apart, by
+    /// [`CrashSafeRecorder::worked`].)
+    pub fn tick(
         &mut self,
         snap: &Snapshot,
-        step: Option<&StepEncoding>,
-    ) -> Result<(), RecordError> {
-        if let Some(step) = step {
-            self.write_state(snap, step)?;
+        tick: Tick,
+        step: Result<&StepEncoding, WireError>,
+    ) -> Result<bool, RecordError> {
+        if !self.wants(snap, tick) {
+            return Ok(false);
         }
-        self.worked(snap.elements.len().max(1) as u64)
+        let step = step.map_err(|e| self.recorder.step_encode_error(e))?;
+        self.recorder
+            .write_step_encoding(sim_time_nanos(snap.time), step)?;
+        self.sampler.taken(snap);
+        self.states_recorded += 1;
+        Ok(true)
     }
 
     /// `element_steps` of work were done since the last call: closes the
@@ -245,40 +275,14 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
         self.recorder.flush()
     }
 
-    /// Writes the messages of the state `snap`, encoded as `step`, at its
-    /// simulated time, whatever the recording rate (the node records every
-    /// state it publishes).
-    pub fn write_state(&mut self, snap: &Snapshot, step: &StepEncoding) -> Result<(), RecordError> {
-        self.recorder
-            .write_step_encoding(sim_time_nanos(snap.time), step)?;
-        self.sampler.taken(snap);
-        self.states_recorded += 1;
-        Ok(())
-    }
-
-    /// The error of a state whose messages could not be encoded.
-    pub fn encode_error(&self, source: WireError) -> RecordError {
-        self.recorder.step_encode_error(source)
-    }
-
-    /// Records the last state `last` (encoded, when
-    /// [`CrashSafeRecorder::wants_state`] asked for it) and writes summary
-    /// and footer.
-    pub fn finish(
-        self,
-        last: Option<(&Snapshot, &StepEncoding)>,
-    ) -> Result<RecordSummary, RecordError> {
-        self.finish_into_inner(last).map(|(summary, _)| summary)
+    /// Writes summary and footer (the last state recorded before, by a
+    /// [`Tick::Last`]).
+    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+        self.finish_into_inner().map(|(summary, _)| summary)
     }
 
     /// As [`CrashSafeRecorder::finish`], handing back the writer.
-    pub fn finish_into_inner(
-        mut self,
-        last: Option<(&Snapshot, &StepEncoding)>,
-    ) -> Result<(RecordSummary, W), RecordError> {
-        if let Some((snap, step)) = last {
-            self.write_state(snap, step)?;
-        }
+    pub fn finish_into_inner(self) -> Result<(RecordSummary, W), RecordError> {
         let (message_count, writer) = self.recorder.finish_into_inner()?;
         let summary = RecordSummary {
             message_count,
@@ -370,7 +374,7 @@ impl TolerantRecording {
     /// it stopped before the end, if it did.
     pub fn finish(mut self, time: f64) -> Result<(u64, Option<String>), RecordError> {
         let messages = match self.recorder.take() {
-            Some(r) => r.finish(None)?.message_count,
+            Some(r) => r.finish()?.message_count,
             None => 0,
         };
         // A failure at the last boundaries, after the last housekeeping.
@@ -419,7 +423,9 @@ mod tests {
             sim.step().unwrap();
             let snap = sim.snapshot();
             out.fill(&snap).unwrap();
-            recorder.write_state(&snap, &out.encoding).unwrap();
+            recorder
+                .tick(&snap, Tick::Sampled, Ok(&out.encoding))
+                .unwrap();
             recorder.worked(4).unwrap();
         }
         let n = states_on_disk(&path);
@@ -441,5 +447,67 @@ mod tests {
         assert_eq!(states_kept_by_a_crash(never, 5, "wall1h.mcap"), 0);
         let work = FlushPolicy::ElementSteps(12);
         assert_eq!(states_kept_by_a_crash(work, 7, "work.mcap"), 6);
+    }
+
+    /// Regression guard for the merge of the node's state recording into
+    /// the recorder's one call ([`CrashSafeRecorder::tick`]): a `~/reset`
+    /// handed out before any step since the last tick is a new state at
+    /// that tick's step number (the clock goes on), which the sampler drops
+    /// as kept; forced, it is recorded. The oracles are outside the
+    /// recorder: the step count the core keeps across its restart, and the
+    /// configured `deployment.initial_length` the reset state is back at.
+    #[test]
+    fn a_reset_state_at_the_step_number_of_the_tick_before_it_is_recorded() {
+        let dir = std::env::temp_dir().join(format!("boomsim-recording-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("reset-same-step.mcap");
+        let cfg = crate::config::load(
+            None,
+            &["solver.elements=4".into(), "deployment.speed=0.1".into()],
+        )
+        .expect("the embedded default");
+        let initial_length = cfg.params.deployment.initial_length;
+        let mut sim = crate::core::Simulation::new(cfg.params).unwrap();
+        let mut recorder = CrashSafeRecorder::create_for_node(
+            &path,
+            &TopicNames::default(),
+            &RunMetadata::default(),
+        )
+        .unwrap();
+        let mut out = PublishedStep::default();
+        for _ in 0..3 {
+            sim.step().unwrap();
+        }
+        let ticked = sim.snapshot();
+        out.fill(&ticked).unwrap();
+        assert!(recorder
+            .tick(&ticked, Tick::Sampled, Ok(&out.encoding))
+            .unwrap());
+        sim.restart_keeping_clock();
+        let reset = sim.snapshot();
+        assert_eq!(reset.step, ticked.step, "the reset kept the step count");
+        assert_ne!(reset.deployed_length, ticked.deployed_length);
+        out.fill(&reset).unwrap();
+        // Sampled, the reset state is dropped as a step kept already ...
+        assert!(!recorder.wants(&reset, Tick::Sampled));
+        // ... forced, it is recorded.
+        assert!(recorder
+            .tick(&reset, Tick::Forced, Ok(&out.encoding))
+            .unwrap());
+        assert_eq!(recorder.finish().unwrap().states_recorded, 2);
+        let rec = crate::record::Recording::open(&path).unwrap();
+        let states = rec
+            .decode::<crate::wire::BoomState>(crate::record::topic_names::STATE)
+            .unwrap();
+        let _ = std::fs::remove_file(&path);
+        let got: Vec<(u64, f64)> = states
+            .iter()
+            .map(|(_, s)| (s.step, s.deployed_length))
+            .collect();
+        assert_eq!(
+            got,
+            [(3, ticked.deployed_length), (3, initial_length)],
+            "the tick, then the reset state at its step number"
+        );
     }
 }

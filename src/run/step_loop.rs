@@ -58,14 +58,31 @@
 //! # One state-recording rule
 //!
 //! The recorder records the publication ticks: the states the loop hands
-//! out at [`StepHooks::publish`]. An offline run's publication grid is its
-//! recorder's (its [`crate::record::StateSampler`], `--record-every` or
-//! `--record-interval`, the first and last state always), so its files are
-//! the bytes they were; the node's is its `publish_rate` grid (every
-//! `publish_every`-th step, settable at run time), every tick of which it
-//! records, so that its recording replays bit for bit. A held clock's
-//! republication (below) is not a tick: it computes nothing, and nothing
-//! of it is recorded.
+//! out at [`StepHooks::publish`], through one call of every run,
+//! [`CrashSafeRecorder::tick`](super::CrashSafeRecorder::tick), which
+//! keeps a state by how it came ([`Tick`](super::Tick)):
+//!
+//! * [`Tick::Sampled`](super::Tick::Sampled), a state of the run's
+//!   publication grid, kept when the recorder's
+//!   [`crate::record::StateSampler`] asks for it (the first state always,
+//!   a step already kept never). An offline run's sampler is its
+//!   `--record-every` or `--record-interval`, so its files are the bytes
+//!   they were; the node's keeps every step, so that every tick of its
+//!   `publish_rate` grid (every `publish_every`-th step, settable at run
+//!   time) is recorded and its recording replays bit for bit;
+//! * [`Tick::Last`](super::Tick::Last), an offline run's last state, kept
+//!   unless its step was;
+//! * [`Tick::Forced`](super::Tick::Forced), a state kept whatever its step
+//!   number: the node's `~/reset`, a new state that has the step number of
+//!   the tick before it when no step came between (the clock goes on), and
+//!   which the sampler would drop as kept.
+//!
+//! The two kinds of run differ only in what a failed write does: an
+//! offline run ends with the error; the node holds its recorder in a
+//! [`TolerantRecording`](super::recording::TolerantRecording), which says
+//! the first failure once and drops the recorder, the node going on
+//! without it. A held clock's republication (below) is not a tick: it
+//! computes nothing, and nothing of it is recorded.
 //!
 //! # One failure policy
 //!
