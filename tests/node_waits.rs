@@ -298,3 +298,55 @@ fn a_paused_node_takes_every_live_view_command() {
     let status = node.terminate();
     assert!(status.success(), "node exited with {status}");
 }
+
+/// Issue 20 (one recording path): a `~/reset` is a new state of the run,
+/// recorded even when no step came since the tick before it, though it
+/// has that tick's step number (the clock goes on). Held at its start
+/// (`--start-paused`), the node has recorded state 0; a reset then is a
+/// state at step 0 again, which the recorder's sampler alone would drop as
+/// a step kept already (the node records it as a forced tick). Oracles:
+/// the service's answer (the reset was acted on while held) and the
+/// recording read back: every state at step 0 and t = 0 (the clock never
+/// ran), the reset's beside state 0. (`call` may send the request again
+/// when an answer is slow: each reset acted on is one more state.)
+#[test]
+fn a_reset_while_held_is_recorded_at_the_step_number_of_the_state_before_it() {
+    if !in_private_netns("a_reset_while_held_is_recorded_at_the_step_number_of_the_state_before_it")
+    {
+        return;
+    }
+    let mut peer = Peer::new();
+    let states: Subscription<wire::BoomState> =
+        peer.subscribe("/boom/state", "boomsim_msgs", "BoomState");
+    let record = fresh_scratch("held_reset.mcap");
+    let record_arg = record.display().to_string();
+    let node = start(&["--start-paused", "--record", &record_arg], &[]);
+    let mut got = Vec::new();
+    wait_for_first_state(&states, &mut got);
+    let reset = peer.reset_client("/boom");
+    let reply = call(
+        &reset,
+        "reset",
+        boomsim::node::services::TriggerRequest::default,
+    );
+    assert!(
+        reply.success
+            && reply
+                .message
+                .contains("reset to the initial state at t = 0.000000 s"),
+        "{reply:?}"
+    );
+    let status = node.terminate();
+    assert!(status.success(), "node exited with {status}");
+    let rec = boomsim::record::Recording::open(&record).unwrap();
+    let recorded: Vec<(u64, u64)> = rec
+        .decode::<wire::BoomState>("/boom/state")
+        .unwrap()
+        .into_iter()
+        .map(|(t, s)| (t, s.step))
+        .collect();
+    assert!(
+        recorded.len() >= 2 && recorded.iter().all(|&r| r == (0, 0)),
+        "state 0 and the reset's, both at step 0 and t = 0: {recorded:?}"
+    );
+}
