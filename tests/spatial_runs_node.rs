@@ -146,15 +146,32 @@ fn the_node_runs_a_spatial_boom_and_publishes_its_pose_out_of_the_plane() {
         "tip y {}",
         last.y[n]
     );
-    // The tip pose published with each state carries the same 3-D pose.
-    let pose = pose_msgs
+    // The tip pose published with each state carries the same 3-D pose:
+    // every pose received against its state, the last one from the last
+    // second of the run. (Not necessarily the very last state's: the node
+    // leaves the domain after a linger, and on a loaded machine the last
+    // tick's pose once arrived after it left, while its state had come.)
+    let mut matched = 0;
+    for pose in &pose_msgs {
+        let Some(state) = got.iter().find(|s| s.header.stamp == pose.header.stamp) else {
+            continue;
+        };
+        let n = state.x.len() - 1;
+        assert_eq!(pose.pose.position.z, state.z[n]);
+        assert_eq!(
+            [pose.pose.orientation.w, pose.pose.orientation.y],
+            [state.qw[n], state.qy[n]]
+        );
+        matched += 1;
+    }
+    let last_matched = pose_msgs
         .iter()
-        .find(|p| p.header.stamp == last.header.stamp)
-        .expect("a tip pose with the last state's stamp");
-    assert_eq!(pose.pose.position.z, last.z[n]);
-    assert_eq!(
-        [pose.pose.orientation.w, pose.pose.orientation.y],
-        [last.qw[n], last.qy[n]]
+        .filter(|p| got.iter().any(|s| s.header.stamp == p.header.stamp))
+        .map(|p| stamp_s(&p.header.stamp))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        matched > 0 && last_matched >= stop_time - 1.0,
+        "{matched} tip poses matched a state, the last at {last_matched} s"
     );
     // What was published is what was recorded.
     let recorded = recorded_states(&record);
