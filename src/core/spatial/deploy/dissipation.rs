@@ -642,10 +642,12 @@ mod tests {
     /// (measured 5.08e-2 here; 2.81e-2 before (X6), translations only),
     /// while without the rank-6 part (the local terms only) the same check
     /// misses by 5.10: so the velocity term's tangent, projection
-    /// included, adds no miss of its own. (A weak oracle for the rank-6
-    /// part: the planar model's exact tangent,
-    /// `core::dynamics::tests::projected_free_flight_tangent_matches_central_differences`,
-    /// checks the planar counterpart of this algebra to 1e-11.)
+    /// included, adds no miss of its own. That bound is loose by nature
+    /// (the stress term's tangent is approximate), so the same check is run
+    /// with the stress term taken out as well: there the velocity terms'
+    /// tangent, rank-6 part included, is exact, and the miss is the central
+    /// differences' own (measured 2.5e-5 against the conserving check's
+    /// 7.6e-6; 4.7 without the rank-6 part).
     #[test]
     fn free_flight_tangent_with_the_rank6_part_matches_central_differences() {
         let conserving = tangent_miss(&mut tumbling(0.0, 0.0), false);
@@ -668,6 +670,24 @@ mod tests {
             "{with:e} against {damped:e}, {conserving:e}"
         );
         assert!(without > 50.0 * with, "{without:e} against {with:e}");
+        // The velocity terms' tangent alone, exact: the same rod with the
+        // stress term taken out (residual and tangent alike), so that the
+        // approximate Kelvin-Voigt tangent plays no part: the translations'
+        // projected term with its rank-6 part and the rotations' (X6) must
+        // miss by no more than the central differences' own error (the
+        // conserving check's), and by far more without the rank-6 part.
+        let mut rod = tumbling(1.0, 0.0);
+        rod.damping.clear();
+        let exact = tangent_miss(&mut rod, true);
+        let local_only = tangent_miss(&mut rod, false);
+        println!(
+            "velocity terms alone: {exact:.2e} with the rank-6 part, {local_only:.2e} without"
+        );
+        assert!(
+            exact <= 10.0 * conserving,
+            "{exact:e} against the conserving check's {conserving:e}"
+        );
+        assert!(local_only > 1e3 * exact, "{local_only:e} against {exact:e}");
     }
 
     /// The largest miss of the tangent's solve against central differences
