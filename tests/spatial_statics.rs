@@ -864,8 +864,8 @@ fn default_strip_greenhill_length(bending_stiffness: f64) -> f64 {
 /// upright at 2.5 m, beyond Greenhill's length in both planes (the
 /// straight solution has two negative eigenvalues), with the imperfection
 /// in the plane. The spatial solve used to return the straight strip
-/// UNSTABLE with a warning (its descent was cut at 2,000 steps; it needs
-/// about 2,600 on each side, `core::spatial::statics` docs); now it
+/// UNSTABLE with a warning (its descent was cut at 2,000 steps; it needed
+/// about 2,600 on each side then, `core::spatial::statics` docs); now it
 /// leaves it for the stable buckled shape, and that shape is the planar
 /// model's stable buckled shape of the same strip, the oracle: node by
 /// node to 1e-12 (the spatial element in the plane is the planar one,
@@ -952,4 +952,128 @@ fn upright_default_strip_below_greenhills_length_stands_in_the_spatial_model() {
             "spatial {spatial}: tip ({x}, {y})"
         );
     }
+}
+
+/// The default strip of [`SPATIAL_KEYS`] at `length` [m] under `gravity`,
+/// as the library sees `boomsim static` of it (the command line only
+/// carries the keys through: the out-of-plane gravity test above).
+fn default_spatial_strip(length: f64, gravity: [f64; 3]) -> SpatialStaticProblem {
+    let defaults = boomsim::config::load(None, &[]).unwrap().params;
+    SpatialStaticProblem {
+        section: SpatialSection {
+            axial: defaults.beam.axial_stiffness,
+            shear_y: defaults.beam.shear_stiffness,
+            shear_z: 3.2e6,
+            torsion: 0.05,
+            bending_y: 4.0,
+            bending_z: defaults.beam.bending_stiffness,
+        },
+        mass_per_length: defaults.beam.mass_per_length,
+        length,
+        elements: defaults.solver.elements,
+        load: SpatialLoad {
+            gravity,
+            tip_force: [0.0; 3],
+            tip_moment: [0.0; 3],
+        },
+        tolerance: defaults.solver.newton_tolerance,
+        max_iterations: defaults.solver.max_newton_iterations,
+    }
+}
+
+/// The upright default strip (gravity along -x) with an imperfection of
+/// 1e-4 g along -y and `out_of_plane` g along -z: no mirror plane leaves
+/// these loads unchanged.
+fn upright_strip_imperfect_in_both_planes(length: f64, out_of_plane: f64) -> SpatialStaticSolution {
+    let g = 9.80665;
+    solve(&default_spatial_strip(
+        length,
+        [-g, -1e-4 * g, -out_of_plane * g],
+    ))
+}
+
+/// Regression: the descent from the upright strip's saddle where no mirror
+/// symmetry holds (an imperfection out of the plane and in it) took about
+/// 2,650 Levenberg-Marquardt steps a side at 2.5 m and 4,150 at 4 m, its
+/// two sides 5,444 and 8,377 Newton iterations (`core::spatial::statics`
+/// docs), with a step limit of 8,000. With the proximal steps it takes
+/// under 300 and 460 steps a side, 2,766 and 4,492 iterations: the whole
+/// solve, load stepping included, now stays under 4,000 and 6,000 Newton
+/// iterations (a count, deterministic: no timing), and it still ends on a
+/// stable equilibrium under the lowered step limit of 1,000 at 4 m, the
+/// longest descent measured, having left the straight strip with its two
+/// and four negative eigenvalues (the discrete count of Greenhill's
+/// modes, 2.3 and 9.5 times the in-plane critical load: one and two per
+/// plane).
+#[test]
+fn descent_without_a_mirror_symmetry_takes_hundreds_not_thousands_of_steps() {
+    for (length, modes, bound) in [(2.5, 2, 4000), (4.0, 4, 6000)] {
+        let sol = upright_strip_imperfect_in_both_planes(length, 1e-4);
+        println!(
+            "L = {length}: {} load steps, {} Newton iterations, tip {:?}",
+            sol.load_steps,
+            sol.newton_iterations,
+            sol.tip().position
+        );
+        assert!(
+            sol.is_stable(),
+            "L = {length}: {}",
+            sol.negative_eigenvalues
+        );
+        assert_eq!(
+            sol.left_unstable.map(|u| u.negative_eigenvalues),
+            Some(modes),
+            "L = {length}"
+        );
+        assert!(
+            sol.newton_iterations < bound,
+            "L = {length}: {} Newton iterations",
+            sol.newton_iterations
+        );
+    }
+}
+
+/// The stable shape of the upright strip imperfect in both planes at 2.5
+/// m against the planar model's stable buckled shape (the imperfection in
+/// the plane only): the out-of-plane imperfection `e` is a perturbation of
+/// the planar shape, which is also the spatial one at `e = 0` (to 1e-12 at
+/// every node, the test above). Its out-of-plane response is odd in `e`
+/// (the mirror `z -> -z` maps the problem of `e` to that of `-e`), so `z`
+/// is of first order and the in-plane change of second: halving `e`
+/// halves the tip's `z` and quarters the largest in-plane difference from
+/// the planar shape, each to the next order's relative size, of order
+/// `(z / L)^2`, 1e-6 (10 % is far outside it, and far from a ratio of 1
+/// or 2 that a first-order or no change would give). The planar model is
+/// the oracle; the descent found the shape without a symmetry to keep it
+/// near the plane.
+#[test]
+fn upright_strip_imperfect_out_of_its_plane_is_the_planar_buckled_shape_to_second_order() {
+    let planar = upright_default_strip(2.5, false);
+    let pn = planar["nodes"].as_array().unwrap();
+    let response = |e: f64| {
+        let sol = upright_strip_imperfect_in_both_planes(2.5, e);
+        assert!(sol.is_stable());
+        assert_eq!(sol.nodes.len(), pn.len());
+        let in_plane = sol
+            .nodes
+            .iter()
+            .zip(pn)
+            .map(|(s, p)| {
+                let dx = s.position[0] - p["x"].as_f64().unwrap();
+                let dy = s.position[1] - p["y"].as_f64().unwrap();
+                dx.abs().max(dy.abs())
+            })
+            .fold(0.0, f64::max);
+        (sol.tip().position[2], in_plane)
+    };
+    let (z1, d1) = response(1e-4);
+    let (z2, d2) = response(0.5e-4);
+    println!("e = 1e-4: tip z {z1:.4e}, in-plane difference {d1:.3e}; e / 2: {z2:.4e}, {d2:.3e}");
+    assert!(z1 < 0.0 && z2 < 0.0, "with the imperfection: {z1}, {z2}");
+    assert!((z1 / z2 - 2.0).abs() < 0.1 * 2.0, "z ratio {}", z1 / z2);
+    assert!(
+        (d1 / d2 - 4.0).abs() < 0.1 * 4.0,
+        "in-plane ratio {}",
+        d1 / d2
+    );
 }

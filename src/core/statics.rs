@@ -25,17 +25,36 @@
 //! curvature (`x^T K x < 0`: the pivot block's eigenvector carried back
 //! through the factor) and the solve leaves the saddle along it, once on
 //! each side: a doubling line search on `Pi` along `+x` (or `-x`), then a
-//! descent on `Pi` by Newton on `K + mu |diag K|`, `mu` raised tenfold until
-//! the shifted matrix has no negative pivot and the step lowers `Pi`, and
-//! lowered tenfold after each step taken (Levenberg-Marquardt on the
-//! potential). Every eighth step, and whenever `K` itself is definite,
-//! plain Newton is tried from the current point: once in the basin of a
-//! stable equilibrium it gets there in a few iterations, where the descent
-//! alone, held back by the stiff axial coupling (`EA L^2 / EI` of order
-//! 10^7 in the default strip), would take thousands. Of the stable
-//! equilibria found on the two sides the one of lower potential is kept
-//! (with an imperfection, the shape that bends with it), and the solution
-//! says which unstable one it left ([`StaticSolution::left_unstable`]).
+//! descent on `Pi` by proximal steps, the backward Euler steps of the
+//! gradient flow `D x' = -grad Pi(x)` in a pseudo-time (implicit dynamic
+//! relaxation; the proximal point method, Rockafellar 1976, "Monotone
+//! operators and the proximal point algorithm", SIAM J. Control Optim.
+//! 14, 877-898; pseudo-transient continuation, Kelley & Keyes 1998,
+//! "Convergence analysis of pseudo-transient continuation", SIAM J.
+//! Numer. Anal. 35, 508-523, whose one Newton iteration per pseudo-time
+//! step is the Levenberg-Marquardt step this descent used before). A step
+//! from `x_k` solves `grad Pi(x) + mu D (x - x_k) = 0`, `D = |diag K(x_k)|`,
+//! by Newton with the matrix `K(x) + mu |diag K(x)|` (definite at every
+//! iteration, else the step fails), to an increment of 1e-8 of the length
+//! (or radian) within 10 iterations, and is taken if the potential did not
+//! rise; `mu` is raised fourfold after a failed step and lowered by 0.3
+//! after one that took at most 3 iterations. Its fixed point minimizes `Pi
+//! + mu/2 |x - x_k|_D^2` near `x_k`, so the step lowers `Pi` by a finite
+//! amount however curved the path is: the Newton iterations within it let
+//! the stiff axial unknowns (`EA L^2 / EI` of order 10^7 in the default
+//! strip) follow the large rotations, where the one linear step of
+//! Levenberg-Marquardt, straight in the unknowns, is good only over the
+//! short distance the path stays straight. Measured on the upright default
+//! strip (module docs of `core::spatial::statics`): 541 and 631 descent
+//! steps before, 49 and 49 now at 2.5 m (4 m: 1,387 and 1,342 before, 82
+//! and 82 now); each step costs 4 to 5 Newton iterations, the two sides
+//! together 659 at 2.5 m, 3,174 before. Every eighth step, and whenever
+//! `K` itself is definite, plain Newton is tried from the current point:
+//! once in the basin of a stable equilibrium it gets there in a few
+//! iterations. Of the stable equilibria found on the two sides the one of
+//! lower potential is kept (with an imperfection, the shape that bends
+//! with it), and the solution says which unstable one it left
+//! ([`StaticSolution::left_unstable`]).
 //! (Continuation with a perturbing load along `x`, put on and taken off
 //! again, was tried first: a small perturbation brings the column back to
 //! the same unstable branch, a large one meets a limit point that load
@@ -244,18 +263,17 @@ pub(crate) trait StaticSystem {
     /// The round-off level of [`Self::potential`] at `state`.
     fn potential_round_off(&self, state: &Self::State) -> f64;
 
-    /// Prepares the shifted steps of the descent at `state`.
-    fn begin_shifted(&mut self, state: &Self::State);
+    /// Starts a proximal step from `state`: keeps `|diag K(state)|` as
+    /// the step's metric `D` and sets the step's accumulated increment
+    /// `dx` to zero.
+    fn begin_proximal(&mut self, state: &Self::State);
 
-    /// `trial` = `state` moved by the Newton step of `K + shift |diag K|`
-    /// if that matrix is definite (`Some(true)`); `Some(false)` if it is
-    /// not, `None` to give up.
-    fn shifted_step(
-        &mut self,
-        state: &Self::State,
-        shift: f64,
-        trial: &mut Self::State,
-    ) -> Option<bool>;
+    /// One Newton iteration on the proximal problem `grad Pi(state) +
+    /// shift D dx = 0` (full load) with the matrix `K + shift |diag K|`:
+    /// applies the increment to `state` and `dx` and returns its largest
+    /// entry (as [`Self::newton_update`]); `Some(None)` where that matrix
+    /// is not definite, `None` to give up.
+    fn proximal_update(&mut self, state: &mut Self::State, shift: f64) -> Option<Option<f64>>;
 
     /// The largest entry of the direction of negative curvature
     /// (positions relative to the length, angles in radians).
@@ -391,24 +409,39 @@ pub(crate) fn leave_for_a_stable_equilibrium<S: StaticSystem>(
 }
 
 /// Descent steps before [`leave_for_a_stable_equilibrium`] gives up on a
-/// side. The planar upright default strip (2.3 times Greenhill's load)
-/// needs 541 and 631, the spatial one (unstable in both planes) with the
-/// imperfection in the plane as many (560 and 485, its descent kept in the
-/// plane), with an imperfection out of the plane about 2,700 on each side
-/// at 2.5 m and 4,150 at 4 m (module docs of `core::spatial::statics`,
-/// "The symmetric descent"); 2,000 was too few for that.
-const MAX_DESCENT_STEPS: u32 = 8000;
+/// side. The most any test or the measured cases of the module docs take
+/// is 452 (the spatial upright strip at 4 m with the imperfection out of
+/// the plane: module docs of `core::spatial::statics`); about twice that.
+/// It was 8,000 for the Levenberg-Marquardt descent (4,188).
+const MAX_DESCENT_STEPS: u32 = 1000;
+
+/// Newton iterations on one proximal step before it counts as failed
+/// (its shift then raised tenfold), and the largest increment (relative
+/// to the length, or in radians) at which they have converged.
+const PROXIMAL_ITERATIONS: u32 = 10;
+const PROXIMAL_TOLERANCE: f64 = 1e-8;
+
+/// A proximal step that converged within this many Newton iterations was
+/// easy: the next one is tried with the shift times `SHIFT_DOWN`; a failed
+/// one is tried again with it times `SHIFT_UP`. (Tenfold both ways, with
+/// four iterations easy, the shift went back and forth between two values
+/// with a failed try every other step: the strip on edge of
+/// `tests/spatial_statics.rs` at 1.3 times Prandtl's load took 967 steps
+/// on a side, 429 now.)
+const EASY_PROXIMAL_STEP: u32 = 3;
+const SHIFT_DOWN: f64 = 0.3;
+const SHIFT_UP: f64 = 4.0;
 
 /// Leaves the saddle on the `side` (+1 or -1) of its direction of
-/// negative curvature and descends on the potential: Newton on `K + mu
-/// |diag K|` (Levenberg-Marquardt), plain Newton tried every eighth step
-/// and whenever `K` is definite (module docs).
+/// negative curvature and descends on the potential by proximal steps,
+/// plain Newton tried every eighth step and whenever `K` is definite
+/// (module docs). Returns the stable equilibrium with the Newton
+/// iterations it took.
 fn descend<S: StaticSystem>(
     system: &mut S,
     saddle: &S::State,
     side: f64,
 ) -> Option<(S::State, u32)> {
-    let (tol, _) = system.newton_limits();
     system.set_full_load();
     let mut state = saddle.clone();
     let mut trial = saddle.clone();
@@ -417,7 +450,7 @@ fn descend<S: StaticSystem>(
     let mut iterations = 0;
     for descent in 1..=MAX_DESCENT_STEPS {
         let (negative, residual) = system.descent_inertia(&state)?;
-        if negative > 0 && residual <= tol {
+        if negative > 0 && residual <= system.newton_limits().0 {
             // A saddle: no gradient to follow.
             leave_along_the_direction(system, &mut state, &mut trial, side)?;
             continue;
@@ -433,28 +466,56 @@ fn descend<S: StaticSystem>(
                 }
             }
         }
-        // Newton on K + shift |diag K|: the shift raised tenfold until the
-        // matrix has no negative pivot and the step lowers the potential,
-        // lowered tenfold after each step taken.
-        let start = system.potential(&state);
-        let round_off = system.potential_round_off(&state);
-        system.begin_shifted(&state);
-        loop {
-            if system.shifted_step(&state, shift, &mut trial)?
-                && system.potential(&trial) <= start + round_off
-            {
-                state.clone_from(&trial);
-                shift *= 0.1;
-                iterations += 1;
-                break;
-            }
-            shift *= 10.0;
-            if shift > 1e8 {
-                return None;
-            }
-        }
+        shift = proximal_step(system, &mut state, &mut trial, shift, &mut iterations)?;
     }
     None
+}
+
+/// One proximal step of the descent from `state` (module docs): Newton on
+/// `grad Pi(x) + shift D (x - state) = 0`, the shift raised tenfold until
+/// it converges with `K + shift |diag K|` definite at every iteration and
+/// lowers the potential. Moves `state` there, adds the Newton iterations
+/// to `iterations` and returns the shift for the next step (a tenth of
+/// this one after an easy step); `None` where no shift up to 1e8 does.
+fn proximal_step<S: StaticSystem>(
+    system: &mut S,
+    state: &mut S::State,
+    trial: &mut S::State,
+    mut shift: f64,
+    iterations: &mut u32,
+) -> Option<f64> {
+    let start = system.potential(state);
+    let round_off = system.potential_round_off(state);
+    loop {
+        system.begin_proximal(state);
+        trial.clone_from(state);
+        let mut converged = None;
+        for inner in 1..=PROXIMAL_ITERATIONS {
+            *iterations += 1;
+            match system.proximal_update(trial, shift)? {
+                Some(size) if size <= PROXIMAL_TOLERANCE => {
+                    converged = Some(inner);
+                    break;
+                }
+                Some(size) if size <= MAX_NEWTON_INCREMENT => {}
+                _ => break,
+            }
+        }
+        if let Some(inner) = converged {
+            if system.potential(trial) <= start + round_off {
+                state.clone_from(trial);
+                return Some(if inner <= EASY_PROXIMAL_STEP {
+                    shift * SHIFT_DOWN
+                } else {
+                    shift
+                });
+            }
+        }
+        shift *= SHIFT_UP;
+        if shift > 1e8 {
+            return None;
+        }
+    }
 }
 
 /// Moves `state` along `side` times the direction of negative curvature
@@ -566,6 +627,9 @@ struct System<'a> {
     direction: Vec<f64>,
     /// The step of the descent.
     step: Vec<f64>,
+    /// The proximal step's metric `|diag K|` and accumulated increment.
+    metric: Vec<f64>,
+    offset: Vec<f64>,
 }
 
 impl<'a> System<'a> {
@@ -594,6 +658,8 @@ impl<'a> System<'a> {
             load: vec![0.0; dofs],
             direction: vec![0.0; dofs],
             step: vec![0.0; dofs],
+            metric: vec![0.0; dofs],
+            offset: vec![0.0; dofs],
         }
     }
 
@@ -723,26 +789,52 @@ impl StaticSystem for System<'_> {
         64.0 * f64::EPSILON * self.potential_scale(q)
     }
 
-    fn begin_shifted(&mut self, _: &Vec<f64>) {}
+    fn begin_proximal(&mut self, q: &Vec<f64>) {
+        self.metric.fill(0.0);
+        for e in 0..self.problem.elements {
+            let qe = Vector6::from_column_slice(&q[3 * e..3 * e + 6]);
+            let (_, kt) = element::internal_force_and_tangent(&self.k, &qe, self.l);
+            for i in 0..6 {
+                self.metric[3 * e + i] += kt[(i, i)];
+            }
+        }
+        for d in &mut self.metric {
+            *d = d.abs();
+        }
+        self.offset.fill(0.0);
+    }
 
-    fn shifted_step(&mut self, q: &Vec<f64>, shift: f64, trial: &mut Vec<f64>) -> Option<bool> {
-        System::assemble(self, q);
+    fn proximal_update(&mut self, q: &mut Vec<f64>, shift: f64) -> Option<Option<f64>> {
+        if !System::assemble(self, q).is_finite() {
+            return None;
+        }
         self.jac.shift_diagonal(1, shift);
         let definite = self
             .jac
             .inertia(1, &mut self.direction)
             .is_ok_and(|i| i.negative == 0);
         if !definite {
-            return Some(false);
+            return Some(None);
         }
-        for (s, r) in self.step.iter_mut().zip(&self.r) {
-            *s = -r;
+        for ((s, r), (d, x)) in self
+            .step
+            .iter_mut()
+            .zip(&self.r)
+            .zip(self.metric.iter().zip(&self.offset))
+        {
+            *s = -(r + shift * d * x);
         }
         self.jac.solve_in_place(1, &mut self.step).ok()?;
-        for ((x, q0), dq) in trial.iter_mut().zip(q).zip(&self.step).skip(3) {
-            *x = q0 + dq;
+        for ((x, o), dq) in q.iter_mut().zip(&mut self.offset).zip(&self.step).skip(3) {
+            *x += dq;
+            *o += dq;
         }
-        Some(true)
+        Some(Some(largest_relative_entry(
+            &self.step,
+            3,
+            2,
+            self.problem.length,
+        )))
     }
 
     fn direction_size(&self) -> f64 {

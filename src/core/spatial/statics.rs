@@ -30,9 +30,14 @@
 //! the most negative eigenvalue of the pivot blocks of `H`'s block `LDL^T`
 //! factorization carried back through the factor), once on each side, by
 //! a doubling line search on the potential `Pi = sum W_e - f . r`, then a
-//! descent on `Pi` by Newton on `H + mu |diag H|` (Levenberg-Marquardt),
-//! every update through the exponential map; plain Newton is tried every
-//! eighth step and whenever `H` is definite. Of the stable equilibria
+//! descent on `Pi` by proximal steps (backward Euler steps of the gradient
+//! flow, each solved by Newton: `core::statics`), here with the matrix `H
+//! + mu |diag H|`, the distance from the step's start `x - x_k` the sum of
+//! its Newton increments, every update through the exponential map (with
+//! the symmetric `H` in place of the consistent tangent the inner Newton
+//! converges linearly off equilibrium; the consistent one, tried, saved
+//! under a tenth of the steps); plain Newton is tried every eighth step
+//! and whenever `H` is definite. Of the stable equilibria
 //! found on the two sides the one of lower potential is kept, and the
 //! solution says which unstable one it left
 //! ([`SpatialStaticSolution::left_unstable`]). Checked against Greenhill's
@@ -80,18 +85,31 @@
 //! ever removed. Measured (the upright default strip of
 //! `tests/spatial_statics.rs`, the imperfection in the plane): 560 and 485
 //! steps at 2.5 m, 1,311 and 1,236 at 4 m, the planar solve's counts; the
-//! two descents' Newton iterations 5,557 before, 3,016 after at 2.5 m. The
+//! two descents' Newton iterations 5,557 before, 3,016 after at 2.5 m
+//! (with the proximal steps of `core::statics`: 176 and 168 steps at 2.5
+//! m, 272 and 269 at 4 m, the planar solve's 49 and 82; 1,895 Newton
+//! iterations at 2.5 m). The
 //! shape is the planar model's buckled shape to 1e-12 at every node, out
 //! of the plane exactly zero (before: 1e-25).
 //!
 //! Where no mirror plane leaves the loads unchanged (an imperfection out
 //! of the plane and in it, or one out of the plane only once the descent
-//! has left along the in-plane mode), the path is a spatial one and the
-//! descent still takes about 2,650 steps a side at 2.5 m (2,731 with the
-//! imperfection out of the plane, 2,624 and 2,621 with it in both) and
-//! about 4,150 at 4 m (4,126; 4,095 and 4,188), ending near the in-plane
-//! buckled shape (`z` of the tip 3e-3 m at 2.5 m): the descent step limit
-//! of `core::statics` stays where it is for them.
+//! has left along the in-plane mode), the path is a spatial one. With the
+//! Levenberg-Marquardt descent of before it took about 2,650 steps a side
+//! at 2.5 m (2,731 with the imperfection out of the plane, 2,624 and 2,621
+//! with it in both) and about 4,150 at 4 m (4,126; 4,095 and 4,188), the
+//! first out-of-plane Newton increments of its tries 10 to 5,000 (the
+//! out-of-plane tangent near singular along the way) against 0.04-0.3 in
+//! the plane, and a limit of 8,000 steps. With the proximal steps of
+//! `core::statics`: 283 a side at 2.5 m (283 and 283 out of the plane,
+//! 293 and 296 in both), 452 at 4 m (452; 451 and 448), at 4.7 to 5
+//! Newton iterations each (2.5 m, both: 2,766 iterations for the two
+//! sides, 5,444 before); the strip on edge at 1.3 times Prandtl's load,
+//! whose descent leaves the plane along its lateral-torsional mode, 429
+//! (628 before). The limit is now 1,000 steps a side. The stable shape
+//! is near the in-plane buckled one (`z` of the tip 3e-3 m at 2.5 m), its
+//! in-plane difference from the planar model's shape of second order in
+//! the imperfection out of the plane (`tests/spatial_statics.rs`).
 
 //! Newton from the previous load step's equilibrium is a total-position
 //! Newton: its first increment is the linear solution, which stretches the
@@ -400,6 +418,9 @@ struct System<'a> {
     /// The mirror planes of the loads (module docs, "The symmetric
     /// descent").
     mirrors: Vec<Reflection>,
+    /// The proximal step's metric `|diag H|` and accumulated increment.
+    metric: Vec<f64>,
+    offset: Vec<f64>,
 }
 
 impl<'a> System<'a> {
@@ -431,6 +452,8 @@ impl<'a> System<'a> {
             r: vec![0.0; dofs],
             step: vec![0.0; dofs],
             mirrors: Reflection::of_load(&problem.load),
+            metric: vec![0.0; dofs],
+            offset: vec![0.0; dofs],
         }
     }
 
@@ -584,30 +607,46 @@ impl StaticSystem for System<'_> {
         64.0 * f64::EPSILON * (self.strain_energy(config) + self.load_work(config).1)
     }
 
-    /// `H` and the gradient at `config` (a Newton trial overwrote them).
-    fn begin_shifted(&mut self, config: &Configuration) {
-        self.inertia(config);
+    fn begin_proximal(&mut self, config: &Configuration) {
+        self.load.copy_from_slice(&self.f_ext);
+        self.assemble(config);
+        for (i, d) in self.hessian.diag.iter().enumerate() {
+            for j in 0..6 {
+                self.metric[6 * i + j] = d[(j, j)].abs();
+            }
+        }
+        self.offset.fill(0.0);
     }
 
-    fn shifted_step(
-        &mut self,
-        config: &Configuration,
-        shift: f64,
-        trial: &mut Configuration,
-    ) -> Option<bool> {
-        for (s, r) in self.step.iter_mut().zip(&self.r) {
-            *s = -r;
+    fn proximal_update(&mut self, config: &mut Configuration, shift: f64) -> Option<Option<f64>> {
+        if !self.assemble(config).is_finite() {
+            return None;
+        }
+        for ((s, r), (d, x)) in self
+            .step
+            .iter_mut()
+            .zip(&self.r)
+            .zip(self.metric.iter().zip(&self.offset))
+        {
+            *s = -(r + shift * d * x);
         }
         if self.hessian.factor(shift, &mut self.direction) != Some(0) {
-            return Some(false);
+            return Some(None);
         }
         self.hessian.solve_in_place(&mut self.step);
         let mut step = std::mem::take(&mut self.step);
         self.keep_symmetric(config, &mut step);
         self.step = step;
-        trial.clone_from(config);
-        trial.update(&self.step, 1.0);
-        Some(true)
+        config.update(&self.step, 1.0);
+        for (o, d) in self.offset.iter_mut().zip(&self.step) {
+            *o += d;
+        }
+        Some(Some(largest_relative_entry(
+            &self.step,
+            6,
+            3,
+            self.problem.length,
+        )))
     }
 
     fn direction_size(&self) -> f64 {
