@@ -38,8 +38,8 @@
 //! iteration, else the step fails), to an increment of 1e-8 of the length
 //! (or radian) within 10 iterations, and is taken if the potential did not
 //! rise; `mu` is raised fourfold after a failed step and lowered by 0.3
-//! after one that took at most 3 iterations. Its fixed point minimizes `Pi
-//! + mu/2 |x - x_k|_D^2` near `x_k`, so the step lowers `Pi` by a finite
+//! after one that took at most 3 iterations. Its fixed point minimizes
+//! `Pi + mu/2 |x - x_k|_D^2` near `x_k`, so the step lowers `Pi` by a finite
 //! amount however curved the path is: the Newton iterations within it let
 //! the stiff axial unknowns (`EA L^2 / EI` of order 10^7 in the default
 //! strip) follow the large rotations, where the one linear step of

@@ -31,8 +31,8 @@
 //! factorization carried back through the factor), once on each side, by
 //! a doubling line search on the potential `Pi = sum W_e - f . r`, then a
 //! descent on `Pi` by proximal steps (backward Euler steps of the gradient
-//! flow, each solved by Newton: `core::statics`), here with the matrix `H
-//! + mu |diag H|`, the distance from the step's start `x - x_k` the sum of
+//! flow, each solved by Newton: `core::statics`), here with the matrix
+//! `H + mu |diag H|`, the distance from the step's start `x - x_k` the sum of
 //! its Newton increments, every update through the exponential map (with
 //! the symmetric `H` in place of the consistent tangent the inner Newton
 //! converges linearly off equilibrium; the consistent one, tried, saved
