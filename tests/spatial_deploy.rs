@@ -130,7 +130,7 @@ fn planar_against_spatial(h: f64, acceleration: f64) -> ([f64; 3], f64, [f64; 2]
 /// The two schemes share the drive, the grid, the translational kinetic
 /// terms and the elements' strains in the plane; they differ in their
 /// (both second-order) discrete gradients, in the rotary inertia (lumped
-/// and without its transport term here, consistent in the planar core:
+/// here with its transport on the nodal curvature, consistent in the planar core:
 /// `rhoI = 1e-8` makes that part negligible) and in Newton's start. So
 /// the difference must fall at second order in the step while the motion
 /// is resolved: by 16 from 4 ms to 1 ms, more than 6 asserted (first order
@@ -575,7 +575,10 @@ fn damping_does_not_see_the_grid_stretch_of_a_straight_deploying_rod() {
     assert!(worst <= 1e-12, "{worst:e} J");
 }
 
-/// The tangent is exact, transport terms included: while deploying and
+/// The tangent is exact, the translations' transport terms included (the
+/// rotary transport's are left out of it, module docs of
+/// `core::spatial::deploy`, (R4)-(R6): a relative error of the order of
+/// `rhoI`, 1e-8 here, below what this sees): while deploying and
 /// retracting out of the plane, Newton's scaled residual falls faster
 /// than linearly, `r_{k+1} <= max(r_k^1.5, tol)` (`tol = 1e-12`, about
 /// where the round-off floor of the scaled residual lies, 2e-14 to 5e-14

@@ -8,8 +8,9 @@
 //! from h = 4 to 1 ms. Measured since (module docs of
 //! `core::spatial::deploy`, "The retraction to the stub"): the difference
 //! does not depend on the rotary inertia (the same to 1 % for `rhoI`
-//! 1e-10 and 1e-8, so neither the lumped rotary inertia nor its missing
-//! transport term is the cause at the tests' `rhoI`); it grows as the rod
+//! 1e-10 and 1e-8, so neither the lumped rotary inertia nor its
+//! transport term, left out when this was measured, is the cause at the
+//! tests' `rhoI`); it grows as the rod
 //! gets shorter and with more elements; it is there without the stub
 //! event (it grows before the stub, and with the drive braking gently).
 //! Its cause is the energy the retraction puts into the vibration: after
@@ -121,11 +122,12 @@ fn retraction_to_the_stub_converges_to_the_planar_model_once_the_step_resolves_i
 
 /// Not the rotary inertia: the discrepancy on the stub at h = 0.5 ms is
 /// the same within 5 % for `rhoI` 1e-10 and 1e-8 (measured 1.775e-6 and
-/// 1.780e-6 m), while every rotary term, the transport one that the
-/// spatial model leaves out included, scales with `rhoI` (100 apart). At
-/// `rhoI = 1e-6` the rotary terms begin to show (3.6e-6 m measured: the
-/// lumped rotary inertia without its transport term against the planar
-/// consistent one).
+/// 1.780e-6 m, with the rotary transport left out, as it was then),
+/// while every rotary term, the transport one included, scales with
+/// `rhoI` (100 apart). At `rhoI = 1e-6` the rotary terms began to show
+/// (3.6e-6 m measured then: the lumped rotary inertia without its
+/// transport term against the planar consistent one; the heavy sections
+/// with it: `tests/spatial_rotary_transport.rs`).
 #[test]
 fn retraction_discrepancy_does_not_come_from_the_rotary_inertia() {
     let (small, _) = retraction(5e-4, 1e-10);

@@ -51,17 +51,13 @@
 //! state (as `p` is for the translations): the angular velocity of a state
 //! on a grid is `W_i = J_i(l)^-1 R_i^T pi_i`.
 //!
-//! **What is left out: the rotary transport.** The material angular
-//! velocity on the moving grid is `W = W_grid + c K` (`K` the curvature);
-//! the nodal rigid bodies carry `W_grid` only (see "The rotary transport"
-//! below for what carrying it takes). The term is of the order of the
-//! rotary inertia `rho I` against `rhoA l^2` (1e-6 and below for a boom);
-//! the planar core's consistent rotary inertia carries it. So the spatial
-//! run differs from the planar one, besides the different (both
-//! second-order) time steps, by this and the lumping of the rotary
-//! inertia, a difference of the two semi-discrete models that does not
-//! fall with the step: below the tests' other differences at `rhoI <=
-//! 1e-8`, as large as them at 1e-6 (`tests/spatial_deploy_retraction.rs`).
+//! **The rotary transport.** The material passing a grid node spins at
+//! `W + c K` (`K` the curvature): the nodal rigid bodies carry the
+//! material's momentum `pi_i = R_i J_i (W_i + c_i K_i)`, the elements a
+//! gyroscopic and a centrifugal term on their curvature, and the clamped
+//! root the spin of the material leaving the guide ("The rotary
+//! transport" below, (R1)-(R8)); where the grid stands (`c = 0`), after a
+//! release and on a turning hub every term of it is skipped.
 //!
 //! The unknowns of a sub-step are `(dx_i, tau_i)` per free node (the
 //! clamped root is the guide's: at the origin with the axes of
@@ -278,7 +274,7 @@
 //! in the deployment, the stop and the hold, and (from rest) in the
 //! retraction to the stub. After a deployment, an abrupt stop and a hold,
 //! the retraction did not converge at h = 4 to 0.5 ms. The cause is not
-//! the rotary inertia nor its missing transport term (the difference is
+//! the rotary inertia nor its transport term (left out then; the difference is
 //! the same to 1 % for `rhoI` 1e-10 and 1e-8), nor the stub event (it
 //! grows before the stub, also with the drive braking gently): the
 //! retraction multiplies the vibration energy (0.08 J at full length;
@@ -312,10 +308,15 @@
 //!    pi_2)/2 = J 2 tan(dtheta/2) / h`; the planar angle field steps
 //!    linearly, `(p_1 + p_2)/2 = M1 dtheta/h + M2 theta_bar`. The discrete
 //!    angular velocities differ by the factor `1 + dtheta^2/12`.
-//! 2. *The rotary inertia.* Lumped per node and without its transport
-//!    term here, consistent (`rhoI M1`, `M2`, `M3`) in the planar core: a
-//!    difference of the semi-discrete models, of order `rhoI`, that stays
-//!    as `h` falls.
+//! 2. *The rotary inertia.* Lumped per node here, with the nodal
+//!    curvature (R1) in its transport, consistent (`rhoI M1`, `M2`, `M3`)
+//!    in the planar core: a difference of the semi-discrete models of
+//!    order `rhoI l^2`, which falls with the mesh. Without the transport
+//!    (before (R1)-(R8)) it was of order `rhoI` and stayed: the tip of a
+//!    heavy section deploying at 1 m/s (`rhoI` 1e-4 and 1e-3, `(n, h)` from
+//!    (6, 4 ms) to (48, 0.5 ms)) stayed 4.4e-6 and 4.2e-5 m from the planar
+//!    one (halvings 1.3 and 1.5); with it 7.1e-7 and 7.1e-6 m, falling by
+//!    3.7 and 3.9 at the finest halving (`tests/spatial_rotary_transport.rs`).
 //! 3. *The discrete gradient.* Here (D6), `g = P^T g0 + beta G P v`;
 //!    in the planar core the averaged stress on the exact strain difference
 //!    `B_bar` (`core::element`). Both give `g . dq = W_2 - W_1` exactly and
@@ -337,28 +338,114 @@
 //! `tests/spatial_deploy_retraction.rs`), up to the model difference 2
 //! above.
 //!
-//! # The rotary transport (not implemented: what it takes)
+//! # The rotary transport
 //!
-//! With lumped nodal inertias `J_i` and a nodal curvature `K_i` (the mean
-//! of the two elements' `psi / l`), the rotational kinetic energy of the
-//! material and the momentum it carries through a grid node are
+//! The material point at `X` has the velocity `u + c r'` and the body
+//! angular velocity `W + c K` on the moving grid (`c(X) = V (1 - X/L)`, `R'
+//! = R [K]x`). With lumped nodal inertias `J_i` and the nodal curvature
 //!
 //! ```text
-//!   T_rot = 1/2 sum_i (W_i + c_i K_i) . J_i (W_i + c_i K_i),             (R1)
-//!   pi_i  = R_i J_i (W_i + c_i K_i),                                      (R2)
+//!   K_i = mean of psi_e / l over the node's elements (one at the root, two inside),   (R1)
 //! ```
 //!
-//! (at the root `W_0 = 0`: the material leaving through the guide takes
-//! `J_0 c_0 K_0` with it). On a frozen grid the Jacobi integral's
-//! rotational part is `1/2 W . J W - 1/2 c^2 K . J K` (R3): the `c^2`
-//! term is a negative bending stiffness `-c^2 J` on the curvature, which
-//! the element's discrete gradient could carry as `D - c^2 J` (W in
-//! (D6) is any quadratic form of the strains), and the term `c W . J K`,
-//! linear in the velocity, does no work there; the step must keep that
-//! exactly with `K` nonlinear in the rotations (a discrete gyroscopic
-//! force), which the midpoint rule of the translations' `M2` does not do
-//! for a nonlinear `K`. Not done here; its size is bounded by the
-//! `rhoI`-dependence above.
+//! (`psi_e = log(R_a^T R_b)` has the same components in the frames of both
+//! of its nodes, so `K_i` is the body frame's of node `i`; the element's
+//! own curvature `K_e = psi_e / l` is its strain, (E1) of
+//! [`super::element`]: no other interpolation is introduced, and at second
+//! order in `l` it is `K(X_i)`, as a nodal difference `log(R_i^T R_i+1)/l`
+//! one-sidedly would not be), the rotational kinetic energy and the
+//! material momentum of node `i` are
+//!
+//! ```text
+//!   T_rot = 1/2 sum_i (W_i + c_i K_i) . J_i (W_i + c_i K_i),
+//!   Pi_i  = J_i (W_i + c_i K_i),    pi_i = R_i Pi_i.                           (R2)
+//! ```
+//!
+//! The momenta stay the state: `T_rot = 1/2 sum Pi_i . J_i^-1 Pi_i` is what
+//! [`SpatialDeployment::energies`] books, unchanged. On a frozen grid the
+//! Jacobi integral's rotational part is
+//!
+//! ```text
+//!   H_rot = Pi . W - T_rot = 1/2 sum_i Pi_i . J_i^-1 Pi_i - c_i K_i . Pi_i
+//!         = 1/2 W . J W - 1/2 c^2 K . J K,      Phi_rot = sum_i c_i K_i . Pi_i,     (R3)
+//! ```
+//!
+//! the transport part `Phi_rot = T_rot - H_rot`, as `Phi` of the
+//! translations (`c r' . p`). The root clamped to a fixed base has `W_0 =
+//! 0`: its material momentum `Pi_0 = J_0 c_0 K_0` is kinematic (as the
+//! translations' root momentum), its energy `1/2 c_0^2 K_0 . J_0 K_0` and
+//! its part of `H` the centrifugal `-1/2 c_0^2 K_0 . J_0 K_0` on element 0's
+//! curvature.
+//!
+//! **The step.** The free node's velocity relation, in the body frame
+//! (`Tau = R_1^T tau`, `Pi_k = R_k^T pi_k`), with the two states' mean
+//! nodal curvature `Kbar_i = (K_i1 + K_i2)/2` (each state's on the
+//! midpoint grid `l_h`),
+//!
+//! ```text
+//!   J Tau / h = Pibar - c J Kbar,    i.e.   pi_2 = cay(tau) (2 I tau / h - pi_1 + 2 c R_1 J Kbar)   (R4)
+//! ```
+//!
+//! (with the high-frequency dissipation's (X6), `J (Tau/h + c Kbar) = Pi_1 +
+//! theta dPi`: the offset is `cay(tau) c R_1 J Kbar / theta`), so that
+//! `T0_2 - T0_1 = dPi . J^-1 Pibar = tau . dpi / h + c dPi . Kbar` (the
+//! identity of [`super::dynamics`], D5, plus the offset), and the balance
+//! `dpi = -h m` is untouched. Then `Delta H_rot = -sum_i tau_i . m_i - sum_i
+//! c_i (K_i2 - K_i1) . Pibar_i` (with `Kbar` the mean, `dPi . Kbar - Delta
+//! (K . Pi) = -(K_2 - K_1) . Pibar`), so the elements must carry a discrete
+//! gradient of the curvature functional
+//!
+//! ```text
+//!   U_e(K_e) = -Lambda_e . K_e - 1/2 K_e . Q_e K_e,
+//!   Lambda_e = sum_(free i in e) c_i Pibar_i / 2,    Q_0 = c_0^2 J_0 (the root), else 0,   (R5)
+//! ```
+//!
+//! (`sum_e Lambda_e . dK_e = sum_i c_i Pibar_i . dK_i` by (R1)), with
+//! `Lambda` held at its value of the iterate. Its continuous gradient at a
+//! state has only moments, `S R_m x / l` on node a and its opposite on b,
+//! `x = Lambda + Q K` (`delta K = R_m^T S Dtheta / l`, (E5) of
+//! [`super::element`]); it annihilates the rigid increments already (no
+//! force; equal and opposite moments), so the discrete gradient is its
+//! mean at the two states corrected along the relative increment `d =
+//! (tau_b - tau_a)/2` alone:
+//!
+//! ```text
+//!   m_e = mbar - beta d,   beta = (U_e2 - U_e1 + 2 mbar . d) / (2 |d|^2),
+//!   U_e2 - U_e1 = -Lambda . dK - 1/2 dK . Q (K_1 + K_2)  (exact: quadratic in K),   (R6)
+//! ```
+//!
+//! `m_e` on node a, `-m_e` on node b: `g . v = U_e2 - U_e1` exactly, no
+//! force and no net moment, so the linear and angular momentum balances
+//! are those of the step without it (exact in free flight, where the term
+//! is off anyway; with the root clamped the clamp's impulse takes the
+//! rest). At `|d|^2 < 1e-28` (a rigid relative increment to round-off)
+//! `beta` is not formed. `beta d` is `O(|v|^2)` as (D6)'s correction.
+//! Summing, `Delta H = 0` on the frozen grid exactly: the free nodes'
+//! `-sum c_i dK_i . Pibar_i` cancels `sum_e Lambda_e . dK_e`, the root's
+//! `-1/2 c_0^2 Delta (K_0 . J_0 K_0)` its `Q` term.
+//!
+//! **The audit** books, with the translations' `Phi`, `Phi_rot(z_2, g_h) -
+//! Phi_rot(z_1, g_h)` in `grid_kinetic` (the root's part `c_0^2 K_0 . J_0
+//! K_0`), and the root's kinematic spin energy in each state's kinetic
+//! energy on each grid (R7); the clamp's moment impulse gains the change
+//! of the root's kinematic spin, `pi_0,2 - pi_0,1` (R8), the spin flux the
+//! guide supplies. Measured (`tests/spatial_rotary_transport.rs`, `rhoI =
+//! 1e-3`, `rhoI / (rhoA l^2)` 0.6, abrupt stops at 1e4 m/s^2 and the
+//! retraction to the stub, h = 1 ms): the largest step residual 1.0e-13 of
+//! the scale in the plane, 9.3e-14 out of it, 2.2e-13 with `chi = 0.5`.
+//!
+//! **What is approximate:** the tangent. It carries the offset's
+//! dependence on `tau_i` through `cay(tau)` but not through `Kbar_i`, nor
+//! the elements' terms' derivatives (their `Lambda` depends on the nodal
+//! momenta of the iterate): Newton converges linearly at a rate of order
+//! `c h / l` and `rhoI c^2 / EI`, which the convergence tests and the
+//! audit do not see (the residual is exact). A turning hub (`base.mode`
+//! prescribed or free) does not carry the transport: its root spins with
+//! the hub, `W_0 = Omega e3`, and the term `c_0 W_0 . J_0 K_0` of the
+//! root's energy, driven by the hub's rate, would enter the hub's work
+//! (H3) and a free hub's balance (H4); not derived here, so there the rod
+//! is as before, `W_grid` only (a model difference of order `rhoI c^2 /
+//! EI`).
 //!
 //! # The high-frequency dissipation (`solver.high_frequency_dissipation`)
 //!
@@ -617,8 +704,8 @@
 //!
 //! # Not here
 //!
-//! The rotary transport term (above); the high-frequency dissipation on a
-//! turning hub. (`core::Simulation` carries this rod as its spatial variant,
+//! The rotary transport on a turning hub (above, "The rotary
+//! transport"); the high-frequency dissipation on a turning hub. (`core::Simulation` carries this rod as its spatial variant,
 //! [`super::model`]; the snapshot is written in `observe`.)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
@@ -651,6 +738,11 @@ mod dissipation;
 
 /// Setting the state of a rod at rest on its grid.
 mod state;
+
+/// The rotary transport: the nodal curvatures, the rigid bodies' offset,
+/// the elements' gyroscopic and centrifugal terms and the audit's flux
+/// (module docs, (R1)-(R8)).
+mod transport;
 
 /// The converged check's residual alone against the full assembly (tests).
 #[cfg(test)]
@@ -812,6 +904,8 @@ pub struct SpatialDeployment {
     saved: Saved,
     /// The high-frequency dissipation's workspace (empty at `chi = 0`).
     hfd: dissipation::Workspace,
+    /// The rotary transport's workspace.
+    transport: transport::Workspace,
     /// Test builds: the converged checks' counts, and the full assembly at
     /// every check on demand (module docs, "The converged check").
     #[cfg(test)]
@@ -900,6 +994,7 @@ impl SpatialDeployment {
                 hub_state,
             },
             hfd: dissipation::Workspace::new(n, problem.high_frequency_dissipation),
+            transport: transport::Workspace::new(n),
             #[cfg(test)]
             check: converged_check::Probe::default(),
             problem,
@@ -976,7 +1071,7 @@ impl SpatialDeployment {
         let first = self.first_free();
         let body = self.q[i].rotate_back(&self.pi[i].into());
         let j = self.body_inertia(i, l);
-        let w = [0, 1, 2].map(|k| body[k] / j[k]);
+        let w = self.grid_angular_velocity(i, [0, 1, 2].map(|k| body[k] / j[k]));
         SpatialNodeState {
             position: [self.r[3 * i], self.r[3 * i + 1], self.r[3 * i + 2]],
             rotation: self.q[i].with_positive_scalar().to_array(),
@@ -1106,6 +1201,11 @@ impl SpatialDeployment {
                 sum += 0.5 * j[2] * rate * rate;
                 continue;
             }
+            if i == 0 && !self.released && !self.hub.moving {
+                // Clamped to a fixed base: the material's spin there is
+                // kinematic (`root_transport_energy`).
+                continue;
+            }
             let body = q.rotate_back(&(*pi).into());
             sum += 0.5 * (0..3).map(|k| body[k] * body[k] / j[k]).sum::<f64>();
         }
@@ -1185,12 +1285,17 @@ impl SpatialDeployment {
             self.p[..3].copy_from_slice(&root);
             if self.hub.moving {
                 self.pi[0] = self.root_spin(self.hub_state, l);
+            } else if self.carries_transport(&grid) || self.pi[0] != Vector3::zeros() {
+                self.pi[0] = self.root_transport_momentum(&self.q, &grid);
             }
         }
         let rate = self.clamped_root_rate(self.hub_state);
+        let mut rotational = self.rotational_energy(&self.q, &self.pi, l, rate);
+        if let Some(root) = self.root_transport_energy(&self.q, &grid) {
+            rotational += root;
+        }
         self.energy = SpatialEnergies {
-            kinetic: self.kinematics.energy(&grid).kinetic
-                + self.rotational_energy(&self.q, &self.pi, l, rate),
+            kinetic: self.kinematics.energy(&grid).kinetic + rotational,
             strain: self.strain_energy(&self.r, &self.q, l),
             gravity: self.gravitational_energy(&self.r, l),
         };
@@ -1358,6 +1463,15 @@ impl SpatialDeployment {
             let root = self.kinematics.root_momentum(&self.r, &end, &self.density);
             self.p[..3].copy_from_slice(&root);
             impulse.force = [0, 1, 2].map(|k| root[k] - root_p[k] - h * root_b[k]);
+            if !turning && (self.carries_transport(&end) || self.pi[0] != Vector3::zeros()) {
+                // The material's spin at the clamped root, kinematic (R2):
+                // its change is the clamp's too.
+                let spin = self.root_transport_momentum(&self.q, &end);
+                for k in 0..3 {
+                    impulse.moment[k] += spin[k] - self.pi[0][k];
+                }
+                self.pi[0] = spin;
+            }
         }
         if self.hub.moving && !self.released {
             let mid_angle = 0.5 * (self.hub_state.angle + self.hub_end.angle);
@@ -1508,6 +1622,7 @@ impl SpatialDeployment {
             let j = Matrix3::from_diagonal(&Vector3::from(self.body_inertia(i, lh)));
             self.spatial_inertia[i] = rot * j * rot.transpose();
         }
+        self.prepare_transport(mid);
     }
 
     /// Newton's start `z`: `extrapolate`, the last sub-step's increments
@@ -1743,9 +1858,15 @@ impl SpatialDeployment {
             self.add_velocity_term(h, first, tangent);
         }
         self.pi2[0] = self.pi[0];
+        if self.transport.on {
+            self.transport_end_frames();
+        }
         for i in first..=n {
             let tau = [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
-            let (spin2, jr) = self.rigid_body(i, &tau, h);
+            let (mut spin2, mut jr) = self.rigid_body(i, &tau, h);
+            if self.transport.on {
+                self.add_transport_to_rigid_body(i, &tau, h, lh, (&mut spin2, &mut jr));
+            }
             if tangent {
                 self.jac.add_rotation_block(i, &jr);
             }
@@ -1756,6 +1877,9 @@ impl SpatialDeployment {
                     .max(self.pi[i][c].abs() / h);
             }
             self.pi2[i] = spin2;
+        }
+        if self.transport.on {
+            self.add_transport_moments(lh, &mut scale);
         }
         self.row_scale = scale;
         self.scaled_residual(scale, lh, h)
@@ -1912,11 +2036,12 @@ impl SpatialDeployment {
             self.kinematics2.energy(mid),
             self.kinematics2.energy(end),
         );
-        let rot = (
+        let mut rot = (
             self.rotational_energy(&self.q, &self.pi, lh, rates.0),
             self.rotational_energy(&self.q2, &self.pi2, lh, rates.1),
             self.rotational_energy(&self.q2, &self.pi2, l2, rates.1),
         );
+        self.add_root_transport_energies(&mut rot, mid, end);
         let strain = (
             self.strain_energy(&self.r, &self.q, lh),
             self.strain_energy(&self.r2, &self.q2, lh),
@@ -1964,6 +2089,7 @@ impl SpatialDeployment {
             numerical_dissipation,
             ..EnergyBalance::default()
         };
+        self.book_transport_flux(&mut balance, lh);
         balance.residual =
             balance.change - balance.grid_kinetic - balance.grid_strain - balance.grid_gravity
                 + balance.dissipation
