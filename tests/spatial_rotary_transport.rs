@@ -1,5 +1,5 @@
 //! The rotary transport of the spatial rod on the moving grid (module docs
-//! of `core::spatial::deploy`, "The rotary transport", (R1)-(R8)): the
+//! of `core::spatial::deploy`, "The rotary transport", (R1)-(R9)): the
 //! material passing a grid node spins at `W + c K`, so the nodal rigid
 //! bodies carry the material momentum `pi_i = R_i J_i (W_i + c_i K_i)`, the
 //! elements a gyroscopic and a centrifugal term on their curvature, and the
@@ -60,8 +60,8 @@ fn deployment_against_planar(elements: usize, h: f64, rotary: f64) -> (f64, [f64
     (worst, moments)
 }
 
-/// (a) In the plane, a heavy section (`rhoI / (rhoA l^2)` from 0.03 at 12
-/// elements of the 0.5 m start to 0.5 at 48 of the 0.95 m end, `rhoI` 1e-4;
+/// (a) In the plane, a heavy section (`rhoI / (rhoA l^2)` from 0.06 at 12
+/// elements of the 0.5 m start to 0.26 at 48 of the 0.95 m end, `rhoI` 1e-4;
 /// ten times that at 1e-3), the step and the mesh halved together
 /// (`(n, h)` = (6, 4 ms) to (48, 0.5 ms)): the two models are different
 /// second-order discretizations of the same equations, so their difference
@@ -160,5 +160,33 @@ fn energy_balance_closes_with_the_rotary_transport_through_abrupt_stops_and_retr
         );
         assert!(worst < 1e-10, "gz {gz}, chi {chi}: {worst:e}");
         assert_eq!(z > 0.01, gz != 0.0, "gz {gz}: |z| {z}");
+    }
+}
+
+/// The transport's terms in Newton's tangent (module docs of
+/// `core::spatial::deploy`, (R9)): the heavy section deploying at 1 m/s out
+/// of the plane (24 elements, h = 1 ms, 0.45 s) takes the iterations it
+/// takes without the transport, 3.00 a step measured; 3.98 (`rhoI` 1e-4)
+/// and 4.94 (1e-3) with the rotary transport left out of the tangent (the
+/// linear convergence of an inexact tangent). Asserted: at most 3.2 a
+/// step, no cut.
+#[test]
+fn newton_keeps_its_iterations_with_the_transport_in_the_tangent() {
+    for rotary in [1e-4, 1e-3] {
+        let h = 1e-3;
+        let p = heavy(24, h, rotary, 20.0);
+        let mut rod = SpatialDeployment::new(spatial(&p, 0.5)).unwrap();
+        let steps = (0.45 / h).round() as usize;
+        let (mut iterations, mut cuts) = (0, 0);
+        for _ in 0..steps {
+            rod.set_commanded_speed(1.0).unwrap();
+            let info = rod.step().unwrap();
+            iterations += info.newton_iterations;
+            cuts += info.cuts;
+        }
+        let per_step = f64::from(iterations) / steps as f64;
+        println!("rhoI {rotary:e}: {per_step:.3} Newton iterations a step, {cuts} cuts");
+        assert!(per_step <= 3.2, "rhoI {rotary:e}: {per_step}");
+        assert_eq!(cuts, 0);
     }
 }

@@ -56,7 +56,7 @@
 //! material's momentum `pi_i = R_i J_i (W_i + c_i K_i)`, the elements a
 //! gyroscopic and a centrifugal term on their curvature, and the clamped
 //! root the spin of the material leaving the guide ("The rotary
-//! transport" below, (R1)-(R8)); where the grid stands (`c = 0`), after a
+//! transport" below, (R1)-(R9)); where the grid stands (`c = 0`), after a
 //! release and on a turning hub every term of it is skipped.
 //!
 //! The unknowns of a sub-step are `(dx_i, tau_i)` per free node (the
@@ -312,7 +312,7 @@
 //!    curvature (R1) in its transport, consistent (`rhoI M1`, `M2`, `M3`)
 //!    in the planar core: a difference of the semi-discrete models of
 //!    order `rhoI l^2`, which falls with the mesh. Without the transport
-//!    (before (R1)-(R8)) it was of order `rhoI` and stayed: the tip of a
+//!    (before (R1)-(R9)) it was of order `rhoI` and stayed: the tip of a
 //!    heavy section deploying at 1 m/s (`rhoI` 1e-4 and 1e-3, `(n, h)` from
 //!    (6, 4 ms) to (48, 0.5 ms)) stayed 4.4e-6 and 4.2e-5 m from the planar
 //!    one (halvings 1.3 and 1.5); with it 7.1e-7 and 7.1e-6 m, falling by
@@ -431,16 +431,30 @@
 //! of the root's kinematic spin, `pi_0,2 - pi_0,1` (R8), the spin flux the
 //! guide supplies. Measured (`tests/spatial_rotary_transport.rs`, `rhoI =
 //! 1e-3`, `rhoI / (rhoA l^2)` 0.6, abrupt stops at 1e4 m/s^2 and the
-//! retraction to the stub, h = 1 ms): the largest step residual 1.0e-13 of
-//! the scale in the plane, 9.3e-14 out of it, 2.2e-13 with `chi = 0.5`.
+//! retraction to the stub, h = 1 ms): the largest step residual 8.2e-14 of
+//! the scale in the plane, 7.2e-14 out of it, 8.7e-14 with `chi = 0.5`.
 //!
-//! **What is approximate:** the tangent. It carries the offset's
-//! dependence on `tau_i` through `cay(tau)` but not through `Kbar_i`, nor
-//! the elements' terms' derivatives (their `Lambda` depends on the nodal
-//! momenta of the iterate): Newton converges linearly at a rate of order
-//! `c h / l` and `rhoI c^2 / EI`, which the convergence tests and the
-//! audit do not see (the residual is exact). A turning hub (`base.mode`
-//! prescribed or free) does not carry the transport: its root spins with
+//! **The tangent (R9)** carries the offset's dependence on `tau_i` through
+//! `cay(tau)` and through `Kbar_i` (the end curvatures of the node's
+//! elements, `dK_e2 = S_2 R_m2^T (A_b dtau_b - A_a dtau_a) / l`, (E5) of
+//! [`super::element`]), and the elements' moments' dependence on the nodal
+//! momenta through `Lambda_e` (`dPi_2 / dtau = k J R_1^T / h`, `k = 2 /
+//! (1 + chi)`), all within the block-tridiagonal pattern; it leaves out
+//! the elements' moments' own dependence on the curvature at fixed
+//! `Lambda` (of order `Lambda / l` against the stiffness `D / l`), so
+//! Newton converges linearly at that small rate; the residual and the
+//! audit are exact. Measured (the heavy section of the tests out of the
+//! plane, `rhoI` 1e-4
+//! and 1e-3, 24 elements, deploying at 1 m/s, h = 1 ms): 3.00 Newton
+//! iterations a step, as without the transport (3.98 and 4.94 before the
+//! tangent had these terms). The cost of a deploying step (callgrind, the
+//! STEM boom of `benches/spatial_step.rs` at 24 elements, 0.02 m/s, the
+//! test profile: 200 steps after 40): 2.56 million instructions against
+//! 2.15 million without the transport (+19 %; 2.34 million, +9 %, without
+//! its tangent), the same 2.775 Newton iterations a step.
+//!
+//! **A turning hub** (`base.mode` prescribed or free) does not carry the
+//! transport: its root spins with
 //! the hub, `W_0 = Omega e3`, and the term `c_0 W_0 . J_0 K_0` of the
 //! root's energy, driven by the hub's rate, would enter the hub's work
 //! (H3) and a free hub's balance (H4); not derived here, so there the rod
@@ -741,7 +755,7 @@ mod state;
 
 /// The rotary transport: the nodal curvatures, the rigid bodies' offset,
 /// the elements' gyroscopic and centrifugal terms and the audit's flux
-/// (module docs, (R1)-(R8)).
+/// (module docs, (R1)-(R9)).
 mod transport;
 
 /// The converged check's residual alone against the full assembly (tests).
@@ -1879,7 +1893,7 @@ impl SpatialDeployment {
             self.pi2[i] = spin2;
         }
         if self.transport.on {
-            self.add_transport_moments(lh, &mut scale);
+            self.add_transport_moments((h, lh), tangent, &mut scale);
         }
         self.row_scale = scale;
         self.scaled_residual(scale, lh, h)

@@ -1,14 +1,14 @@
 //! The rotary transport of the deploying spatial rod (the module docs of
-//! [`super`], "The rotary transport", (R1)-(R8)): the nodal curvatures,
+//! [`super`], "The rotary transport", (R1)-(R9)): the nodal curvatures,
 //! the transport offset of the nodal rigid bodies' velocity relation, the
 //! discrete gradient of the gyroscopic and centrifugal terms on the
 //! elements' curvatures, the clamped root's kinematic angular momentum and
-//! energy, and the flux `Phi_rot` the audit books. Every term is skipped
+//! energy, the flux `Phi_rot` the audit books and the tangent. Every term is skipped
 //! where the grid stands (`c = 0`), after a release and on a turning hub. A
 //! child module of [`super`], so that it reads the rod's fields without
 //! widening them.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::core::grid::GridInstant;
 use crate::core::snapshot::EnergyBalance;
@@ -65,6 +65,18 @@ impl Frame {
     fn curvature(&self, l: f64) -> [f64; 3] {
         let inv_l = 1.0 / l;
         self.psi.map(|p| p * inv_l)
+    }
+
+    /// The matrix of [`Self::moment`], `R_m S / l` (spatial from the
+    /// section frame).
+    fn moment_matrix(&self, l: f64) -> Matrix3<f64> {
+        self.mid.matrix() * self.section_s() / l
+    }
+
+    /// `S = rho I + kappa psi psi^T` in the section frame.
+    fn section_s(&self) -> Matrix3<f64> {
+        let p = Vector3::from(self.psi);
+        Matrix3::from_diagonal_element(self.rho) + self.kappa * p * p.transpose()
     }
 
     /// The moment on node a of the element energy `U(K)` whose gradient in
@@ -245,11 +257,10 @@ impl SpatialDeployment {
             (Quat::cayley(&tau) * self.q[i]).normalized()
         };
         let mut qa = end(0);
-        for e in 0..n {
+        for (e, frame) in frames.iter_mut().enumerate().take(n) {
             let qb = end(e + 1);
-            let frame = Frame::of(&qa, &qb);
+            *frame = Frame::of(&qa, &qb);
             qa = qb;
-            frames[e] = frame;
         }
         self.transport.end = frames;
     }
@@ -313,8 +324,8 @@ impl SpatialDeployment {
         let mut out = [0.0; 3];
         for i in [e, e + 1] {
             if i >= 1 && i < n {
-                for m in 0..3 {
-                    out[m] += 0.5 * t.speed[i] * t.mean_momentum[i][m];
+                for (o, pibar) in out.iter_mut().zip(t.mean_momentum[i].iter()) {
+                    *o += 0.5 * t.speed[i] * pibar;
                 }
             }
         }
@@ -325,7 +336,12 @@ impl SpatialDeployment {
     /// Q_e K_e` (R5, R6) into the rotation rows of `res` (the clamped
     /// root's too: the guide's reaction), the free rows' largest term into
     /// `scale[1]`.
-    pub(super) fn add_transport_moments(&mut self, lh: f64, scale: &mut [f64; 2]) {
+    pub(super) fn add_transport_moments(
+        &mut self,
+        (h, lh): (f64, f64),
+        tangent: bool,
+        scale: &mut [f64; 2],
+    ) {
         let n = self.problem.elements;
         let first = self.first_free();
         let root_q = {
@@ -356,6 +372,14 @@ impl SpatialDeployment {
             } else {
                 mean
             };
+            if tangent {
+                let dk = Vector3::from([0, 1, 2].map(|m| k2[m] - k1[m]));
+                let mut dm = 0.5 * (f1.moment_matrix(lh) + f2.moment_matrix(lh));
+                if d2 > RIGID_INCREMENT {
+                    dm -= d * (2.0 * dm.transpose() * d - dk).transpose() / (2.0 * d2);
+                }
+                self.add_transport_tangent(e, (h, lh), &dm);
+            }
             for (node, sign) in [(e, 1.0), (e + 1, -1.0)] {
                 for m in 0..3 {
                     self.res[6 * node + 3 + m] += sign * moment[m];
@@ -373,6 +397,47 @@ impl SpatialDeployment {
         if self.transport.on {
             balance.grid_kinetic += self.transport_flux_change(lh);
         }
+    }
+
+    /// Element `e`'s part of the transport's tangent (R9): the elements'
+    /// moments through `Lambda_e` of the nodes' momenta (`dm_e / dLambda_e =
+    /// dm`, `dLambda_e / dtau_i = k c_i J_i R_1,i^T / (4 h)`), and the
+    /// nodes' offsets through `Kbar_i` of the element's end curvature
+    /// (`dK_e2 = S_2 R_m2^T (A_b dtau_b - A_a dtau_a) / l`, (E5)); free
+    /// interior nodes only. The curvature's part in the elements' moments
+    /// (of order `Lambda / l` against the stiffness `D / l`) is left out.
+    fn add_transport_tangent(&mut self, e: usize, (h, lh): (f64, f64), dm: &Matrix3<f64>) {
+        let n = self.problem.elements;
+        let chi = self.problem.high_frequency_dissipation;
+        let k = 2.0 / (1.0 + chi);
+        let mut block = SMatrix::<f64, 12, 12>::zeros();
+        let tau = |i: usize| [self.z[6 * i + 3], self.z[6 * i + 4], self.z[6 * i + 5]];
+        let end = self.transport.end[e];
+        let dk_dtheta = end.section_s() * end.mid.matrix().transpose() / lh;
+        let diff = [
+            -(dk_dtheta * cayley_spatial_differential(&tau(e))),
+            dk_dtheta * cayley_spatial_differential(&tau(e + 1)),
+        ];
+        for (slot, i) in [(0, e), (1, e + 1)] {
+            if i == 0 || i >= n {
+                continue;
+            }
+            let c = self.transport.speed[i];
+            let j = Matrix3::from_diagonal(&Vector3::from(self.body_inertia(i, lh)));
+            let r1 = self.q[i].matrix();
+            let load = dm * (k * c / (4.0 * h)) * j * r1.transpose();
+            let offset = Quat::cayley(&tau(i)).matrix() * r1 * j * (k * c / (4.0 * h));
+            for (other, sign) in [(0, 1.0), (1, -1.0)] {
+                let mut view = block.fixed_view_mut::<3, 3>(6 * other + 3, 6 * slot + 3);
+                view += sign * load;
+            }
+            for (other, d) in diff.iter().enumerate() {
+                let mut view = block.fixed_view_mut::<3, 3>(6 * slot + 3, 6 * other + 3);
+                view += offset * d;
+            }
+        }
+        let zero = Matrix3::zeros();
+        self.jac.add_element(e, &block, [&zero, &zero]);
     }
 
     /// `Phi_rot(z_2, g_h) - Phi_rot(z_1, g_h)` of the sub-step just solved
