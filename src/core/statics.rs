@@ -216,6 +216,23 @@ pub(crate) fn follow_load(
     Ok((load_steps, total_iterations))
 }
 
+/// The nodal loads of a static solve: the full load, lumped at the nodes,
+/// and the load of the current step (a factor of it).
+pub(crate) struct LoadFactor {
+    pub full: Vec<f64>,
+    pub current: Vec<f64>,
+}
+
+impl LoadFactor {
+    /// `full` on, no load yet.
+    pub fn new(full: Vec<f64>) -> Self {
+        Self {
+            current: vec![0.0; full.len()],
+            full,
+        }
+    }
+}
+
 /// A discretized static problem as both models' solves see it: its
 /// unknowns (`State`), Newton's steps on them, the inertia of the tangent
 /// and the potential. The load stepping ([`follow`]), Newton ([`newton`])
@@ -231,11 +248,22 @@ pub(crate) trait StaticSystem {
     /// iteration limit.
     fn newton_limits(&self) -> (f64, u32);
 
+    /// The full load and the load of the current step.
+    fn loads(&mut self) -> &mut LoadFactor;
+
     /// Puts the load at `factor` times the full load.
-    fn set_load_factor(&mut self, factor: f64);
+    fn set_load_factor(&mut self, factor: f64) {
+        let loads = self.loads();
+        for (f, full) in loads.current.iter_mut().zip(&loads.full) {
+            *f = factor * full;
+        }
+    }
 
     /// Puts the full load on.
-    fn set_full_load(&mut self);
+    fn set_full_load(&mut self) {
+        let loads = self.loads();
+        loads.current.copy_from_slice(&loads.full);
+    }
 
     /// Assembles the tangent and the residual `S(state) - load`; returns
     /// the residual scaled by the load or the internal force.
@@ -616,13 +644,11 @@ struct System<'a> {
     k: SectionStiffness,
     /// Element length.
     l: f64,
-    /// The full load, lumped at the nodes.
-    f_ext: Vec<f64>,
+    /// The full load, lumped at the nodes, and the current step's.
+    loads: LoadFactor,
     jac: BlockTridiagonal,
     /// `S(q) - f` after [`Self::assemble`], then Newton's increment.
     r: Vec<f64>,
-    /// The load of the current step.
-    load: Vec<f64>,
     /// A direction of negative curvature after [`Self::inertia`].
     direction: Vec<f64>,
     /// The step of the descent.
@@ -652,10 +678,9 @@ impl<'a> System<'a> {
             problem,
             k: SectionStiffness::from(&problem.beam),
             l,
-            f_ext,
+            loads: LoadFactor::new(f_ext),
             jac: BlockTridiagonal::new(n + 1),
             r: vec![0.0; dofs],
-            load: vec![0.0; dofs],
             direction: vec![0.0; dofs],
             step: vec![0.0; dofs],
             metric: vec![0.0; dofs],
@@ -674,7 +699,8 @@ impl<'a> System<'a> {
         let (b, l) = (&self.problem.beam, self.l);
         let roundoff = 64.0 * f64::EPSILON / self.problem.tolerance;
         let load_scale = self
-            .load
+            .loads
+            .current
             .iter()
             .fold(0.0f64, |acc, v| acc.max(v.abs()))
             .max(
@@ -697,7 +723,7 @@ impl<'a> System<'a> {
             }
             self.jac.add_element(e, &kt);
         }
-        for (r, f) in self.r.iter_mut().zip(&self.load) {
+        for (r, f) in self.r.iter_mut().zip(&self.loads.current) {
             *r -= f;
         }
         self.r[3..].iter().fold(0.0f64, |acc, v| acc.max(v.abs())) / load_scale.max(internal_scale)
@@ -722,14 +748,21 @@ impl<'a> System<'a> {
                 self.l * element::section_strains(&qe, self.l).energy_density(&self.k)
             })
             .sum();
-        strain - self.f_ext.iter().zip(q).map(|(f, x)| f * x).sum::<f64>()
+        strain
+            - self
+                .loads
+                .full
+                .iter()
+                .zip(q)
+                .map(|(f, x)| f * x)
+                .sum::<f64>()
     }
 
     /// The size of the potential's terms at `q` (the strain energy plus the
     /// load's work term by term, in absolute value): the scale of its
     /// round-off.
     fn potential_scale(&self, q: &[f64]) -> f64 {
-        let work = self.f_ext.iter().zip(q);
+        let work = self.loads.full.iter().zip(q);
         let signed: f64 = work.clone().map(|(f, x)| f * x).sum();
         let absolute: f64 = work.map(|(f, x)| (f * x).abs()).sum();
         self.potential(q) + signed + absolute
@@ -743,14 +776,8 @@ impl StaticSystem for System<'_> {
         (self.problem.tolerance, self.problem.max_iterations)
     }
 
-    fn set_load_factor(&mut self, factor: f64) {
-        for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
-            *f = factor * full;
-        }
-    }
-
-    fn set_full_load(&mut self) {
-        self.load.copy_from_slice(&self.f_ext);
+    fn loads(&mut self) -> &mut LoadFactor {
+        &mut self.loads
     }
 
     fn assemble(&mut self, q: &Vec<f64>) -> f64 {

@@ -123,7 +123,9 @@ use nalgebra::{Matrix6, SMatrix, Vector6};
 use super::element::{force_and_tangent, ElementState, SpatialSection};
 use super::linalg::SpatialTridiagonal;
 use super::rotation::Quat;
-use crate::core::statics::{follow, largest_relative_entry, leave_if_unstable, StaticSystem};
+use crate::core::statics::{
+    follow, largest_relative_entry, leave_if_unstable, LoadFactor, StaticSystem,
+};
 
 /// Dead loads of a spatial static solve, multiplied together by the load
 /// factor; components in the axes of `boom_base` (x along the guide, y up,
@@ -401,10 +403,9 @@ fn pose(config: &Configuration, i: usize) -> SpatialNodePose {
 struct System<'a> {
     problem: &'a SpatialStaticProblem,
     l: f64,
-    /// The full load, lumped at the nodes (6 per node).
-    f_ext: Vec<f64>,
-    /// The load of the current step.
-    load: Vec<f64>,
+    /// The full load, lumped at the nodes (6 per node), and the current
+    /// step's.
+    loads: LoadFactor,
     jac: SpatialTridiagonal,
     /// The symmetric part of `jac` (the Hessian `H`), for the inertia, the
     /// direction of negative curvature and the descent.
@@ -444,8 +445,7 @@ impl<'a> System<'a> {
         Self {
             problem,
             l,
-            f_ext,
-            load: vec![0.0; dofs],
+            loads: LoadFactor::new(f_ext),
             jac: SpatialTridiagonal::new(n + 1),
             hessian: SymmetricBlocks::new(n + 1),
             direction: vec![0.0; dofs],
@@ -469,7 +469,8 @@ impl<'a> System<'a> {
             .max(s.shear_z)
             .max(s.torsion.max(s.bending_y).max(s.bending_z) / l);
         let load_scale = self
-            .load
+            .loads
+            .current
             .iter()
             .fold(0.0f64, |acc, v| acc.max(v.abs()))
             .max(roundoff * (self.problem.length / l) * stiffest);
@@ -486,7 +487,7 @@ impl<'a> System<'a> {
             self.jac.add_element(e, &t.hessian, [&t.skew_a, &t.skew_b]);
             self.hessian.add_element(e, &t.hessian);
         }
-        for (r, f) in self.r.iter_mut().zip(&self.load) {
+        for (r, f) in self.r.iter_mut().zip(&self.loads.current) {
             *r -= f;
         }
         self.r[6..].iter().fold(0.0f64, |acc, v| acc.max(v.abs())) / load_scale.max(internal_scale)
@@ -524,7 +525,7 @@ impl System<'_> {
     /// (and the scaled residual there). A singular pivot block counts as
     /// one negative eigenvalue.
     fn inertia(&mut self, config: &Configuration) -> (usize, f64) {
-        self.load.copy_from_slice(&self.f_ext);
+        self.set_full_load();
         let residual = self.assemble(config);
         let negative = self.jac.negative_eigenvalues(1);
         if negative > 0 && self.hessian.factor(0.0, &mut self.direction).is_none() {
@@ -551,7 +552,7 @@ impl System<'_> {
         let (mut signed, mut absolute) = (0.0, 0.0);
         for (i, r) in config.r.iter().enumerate() {
             for (k, x) in r.iter().enumerate() {
-                let w = self.f_ext[6 * i + k] * x;
+                let w = self.loads.full[6 * i + k] * x;
                 signed += w;
                 absolute += w.abs();
             }
@@ -567,14 +568,8 @@ impl StaticSystem for System<'_> {
         (self.problem.tolerance, self.problem.max_iterations)
     }
 
-    fn set_load_factor(&mut self, factor: f64) {
-        for (f, full) in self.load.iter_mut().zip(&self.f_ext) {
-            *f = factor * full;
-        }
-    }
-
-    fn set_full_load(&mut self) {
-        self.load.copy_from_slice(&self.f_ext);
+    fn loads(&mut self) -> &mut LoadFactor {
+        &mut self.loads
     }
 
     fn assemble(&mut self, config: &Configuration) -> f64 {
@@ -608,7 +603,7 @@ impl StaticSystem for System<'_> {
     }
 
     fn begin_proximal(&mut self, config: &Configuration) {
-        self.load.copy_from_slice(&self.f_ext);
+        self.set_full_load();
         self.assemble(config);
         for (i, d) in self.hessian.diag.iter().enumerate() {
             for j in 0..6 {
