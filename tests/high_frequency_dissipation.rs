@@ -29,6 +29,14 @@
 //!   unresolved axial mode on a slowly turning hub has the non-rotating
 //!   closed form's energy ratio per step in the limit, approached at
 //!   second order in the rate (the mirror symmetry makes it even);
+//! * a free hub (module docs of `core::dynamics`, (P6)): hub and beam
+//!   keep their total angular momentum about the axis, computed here from
+//!   the state (`J Omega + sum_i q_i x p_i + p_theta_i`), as the
+//!   conserving scheme does on the same free-hub deployment of
+//!   `tests/rotating_base.rs` (the projection taken out, the drift is four
+//!   orders larger); the balance closes at the conserving scheme's level
+//!   with the dissipation `>= 0` every step; and the held stub on a free
+//!   hub meets the same Newton and cut targets as on the fixed base;
 //! * the assembled tangent with the dissipation against central
 //!   differences of the residual (unit test in `core::dynamics::assembly`);
 //! * `chi = 0` is the conserving scheme bit for bit: the golden recordings
@@ -46,6 +54,7 @@
 mod common;
 
 use boomsim::core::{Params, Phase, Simulation, Snapshot};
+use common::xorshift::Xorshift64;
 
 fn default_boom(sets: &[&str]) -> Params {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -78,14 +87,9 @@ fn random_commands(chi: Option<f64>, seconds: f64, seed: u64) -> Soak {
     let p = default_boom(&sets);
     let (v_max, min_length) = (p.deployment.max_speed, p.deployment.min_length);
     let mut sim = Simulation::new(p).unwrap();
-    // xorshift64: a fixed, reproducible command sequence.
-    let mut state = seed;
-    let mut uniform = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    // A fixed, reproducible command sequence.
+    let mut random = Xorshift64::new(seed);
+    let mut uniform = || random.uniform();
     let mut snap = sim.snapshot();
     let mut out = Soak {
         reach: 0.0,
@@ -360,16 +364,143 @@ fn an_axial_mode_on_a_slowly_turning_hub_tends_to_the_non_rotating_radius() {
     }
 }
 
-/// A free hub with the dissipation on is refused by name (the velocity
-/// term is not yet projected off the rigid rotation about the hub axis;
-/// module docs of `core::dynamics`, (P5)).
+/// A free hub with the dissipation on is accepted (the velocity term is
+/// projected off the rotation about the hub axis, module docs of
+/// `core::dynamics`, (P6)): `config/spinning-deploy.toml` (a free hub)
+/// runs at `chi = 0.2`; out-of-range values on it are still refused by
+/// name, with the range.
 #[test]
-fn a_free_hub_with_the_dissipation_on_is_refused_by_name() {
-    let e = refusal(Some("spinning-deploy"), "0.2");
-    assert!(
-        e.contains("solver.high_frequency_dissipation") && e.contains("base.mode"),
-        "{e}"
-    );
+fn a_free_hub_with_the_dissipation_on_is_accepted() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/spinning-deploy.toml");
+    let sets = vec!["solver.high_frequency_dissipation=0.2".to_string()];
+    let p = boomsim::config::load(Some(&path), &sets).unwrap().params;
+    assert_eq!(p.base.mode, boomsim::core::BaseMode::Free);
+    let mut sim = Simulation::new(p).unwrap();
+    for _ in 0..100 {
+        sim.step().unwrap();
+    }
+    assert!(sim.snapshot().energy_balance.numerical_dissipation >= 0.0);
+    for bad in ["-0.1", "1.5"] {
+        let e = refusal(Some("spinning-deploy"), bad);
+        assert!(
+            e.contains("solver.high_frequency_dissipation") && e.contains("[0, 1]"),
+            "{bad}: {e}"
+        );
+    }
+}
+
+/// The angular momentum about the hub axis (the origin) of the hub and
+/// the beam, from the state: `J Omega + sum_i (x_i p_y,i - y_i p_x,i +
+/// p_theta,i)`.
+fn hub_and_beam_angular_momentum(sim: &Simulation, inertia: f64) -> f64 {
+    let beam: f64 = sim
+        .configuration()
+        .unwrap()
+        .chunks_exact(3)
+        .zip(sim.momenta().unwrap().chunks_exact(3))
+        .map(|(q, p)| q[0] * p[1] - q[1] * p[0] + p[2])
+        .sum();
+    inertia * sim.hub_rate() + beam
+}
+
+/// What the free-hub deployment of `tests/rotating_base.rs` measured.
+struct FreeHubRun {
+    steps: usize,
+    /// The largest change of the total angular momentum from its start.
+    momentum_drift: f64,
+    /// The largest energy residual of a step over the run's energy scale.
+    residual: f64,
+    /// The smallest numerical dissipation of a step, and their sum.
+    least: f64,
+    dissipated: f64,
+}
+
+/// [`common::stiff_beam_on_a_free_hub`] at `r = 0.3`, `J = 0.5`, deployed
+/// from 0.2 m to 1 m at step `h` with the dissipation at `chi`.
+fn free_hub_deployment(chi: f64, h: f64) -> FreeHubRun {
+    let inertia = 0.5;
+    let mut params = common::stiff_beam_on_a_free_hub(0.3, inertia, h);
+    params.solver.high_frequency_dissipation = chi;
+    let mut sim = Simulation::new(params).unwrap();
+    let start = hub_and_beam_angular_momentum(&sim, inertia);
+    let mut run = FreeHubRun {
+        steps: 0,
+        momentum_drift: 0.0,
+        residual: 0.0,
+        least: f64::INFINITY,
+        dissipated: 0.0,
+    };
+    let mut scale = 0.0f64;
+    while sim.deployed_length() < 1.0 - 1e-9 {
+        sim.step().unwrap();
+        run.steps += 1;
+        let drift = (hub_and_beam_angular_momentum(&sim, inertia) - start).abs();
+        run.momentum_drift = run.momentum_drift.max(drift);
+        let s = sim.snapshot();
+        let b = &s.energy_balance;
+        scale = scale.max(s.energy.kinetic).max(s.energy.strain);
+        run.residual = run.residual.max(b.residual.abs());
+        run.least = run.least.min(b.numerical_dissipation);
+        run.dissipated += b.numerical_dissipation;
+    }
+    run.momentum_drift /= start.abs();
+    run.residual /= scale;
+    run
+}
+
+/// issue 21, (P6): the free hub with the dissipation on keeps the angular
+/// momentum of hub and beam about the axis. On the free-hub deployment of
+/// `tests/rotating_base.rs` (r = 0.3, J = 0.5, 0.2 m to 1 m at 0.2 m/s,
+/// 2000 and 4000 steps) at `chi` = 0.5 and 1, h = 2 ms and 1 ms, the
+/// total angular momentum computed here from the state drifts no more
+/// than the conserving scheme's on the same run (whose drift, 3.2e-8 and
+/// 9.5e-9 of it, is the energy-conserving internal force's own
+/// second-order defect, `tests/rotating_base.rs`; the velocity term
+/// projected adds only round-off: asserted within twice the conserving
+/// drift plus 1e-13 per step). Without the projection the velocity term
+/// drifts by 3.5e-4, 1.8e-4 of it (measured with the projection taken
+/// out): four orders above the bound. Every step's energy balance, with
+/// the hub's kinetic energy through the clamp's work and the scheme's
+/// dissipation, closes at the conserving scheme's level (measured 2.6 to
+/// 2.7 times its residual on the same run, 1e-10 J at most, the ratio of
+/// the prescribed hub's case below; asserted within 4 times), and the
+/// dissipation is `>= 0` every step and positive over the run. (A
+/// projection of the free nodes' rotation `J dq_j` alone, without the
+/// root's drag `s_j dq_0`, left a first-order drift of 4.2e-7, 2.0e-7:
+/// also outside the bound.)
+#[test]
+fn free_hub_keeps_the_angular_momentum_with_the_dissipation_on() {
+    for h in [2e-3, 1e-3] {
+        let conserving = free_hub_deployment(0.0, h);
+        for chi in [0.5, 1.0] {
+            let run = free_hub_deployment(chi, h);
+            println!(
+                "h = {h}, chi = {chi}: {} steps, angular momentum drift {:.2e} (conserving \
+                 {:.2e}), energy residual {:.2e} of the scale, dissipation at least {:.2e} J \
+                 a step, {:.3e} J in all",
+                run.steps,
+                run.momentum_drift,
+                conserving.momentum_drift,
+                run.residual,
+                run.least,
+                run.dissipated
+            );
+            let bound = 2.0 * conserving.momentum_drift + 1e-13 * run.steps as f64;
+            assert!(
+                run.momentum_drift <= bound,
+                "h = {h}, chi = {chi}: drift {:e} against {bound:e}",
+                run.momentum_drift
+            );
+            assert!(
+                run.residual <= 4.0 * conserving.residual,
+                "h = {h}, chi = {chi}: residual {:e} against the conserving {:e}",
+                run.residual,
+                conserving.residual
+            );
+            assert!(run.least >= 0.0, "h = {h}, chi = {chi}: {:e}", run.least);
+            assert!(run.dissipated > 0.0, "h = {h}, chi = {chi}");
+        }
+    }
 }
 
 /// Runs `seconds` of `config` with `sets` and returns the worst energy
@@ -693,7 +824,9 @@ fn centre_of_mass_drift_of_the_rotation_only_projection() {
 /// speed commands (today: its energy on the 0.1 m stub climbs to tens of
 /// joules and the strip ends stretched), then held on the stub from the
 /// most energetic state that run left there (today: many Newton iterations
-/// and cut steps), both with the dissipation off and on.
+/// and cut steps), both with the dissipation off and on, on the fixed base
+/// and on a free hub (module docs of `core::dynamics`, (P6)): the same
+/// targets on both.
 #[test]
 fn random_commands_and_the_held_stub_with_and_without_dissipation() {
     let chi = 0.2;
@@ -723,14 +856,24 @@ fn random_commands_and_the_held_stub_with_and_without_dissipation() {
     assert!(on.reach <= 1.0005, "{}", on.reach);
     assert!(on.worst_residual < 1e-8, "{:e}", on.worst_residual);
 
-    // Held on the stub from the conserving run's most energetic state.
-    let hold = |chi: Option<f64>| {
+    // Held on the stub from the conserving run's most energetic state, on
+    // the fixed base and on a free hub at rest (its root at the axis,
+    // where the fixed base's is) of `tests/rotating_base.rs`'s 0.5 kg m^2.
+    // (Of 1e-3 kg m^2, 100 times the stub's inertia about the axis, the
+    // dissipative hold took 8.2 Newton iterations a step, summed over the
+    // hub's secant evaluations, and cut 0.25 %; the conserving 31.7 and
+    // 7.4 %.)
+    let hold = |chi: Option<f64>, free: bool| {
         let mut sets = vec![
             "beam.damping_time=0".to_string(),
             "deployment.speed=0".to_string(),
         ];
         if let Some(chi) = chi {
             sets.push(format!("solver.high_frequency_dissipation={chi}"));
+        }
+        if free {
+            sets.push("base.mode=\"free\"".to_string());
+            sets.push("base.hub_inertia=0.5".to_string());
         }
         let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
         let mut sim = Simulation::new(default_boom(&sets)).unwrap();
@@ -752,8 +895,13 @@ fn random_commands_and_the_held_stub_with_and_without_dissipation() {
             s.energy.kinetic + s.energy.strain,
         )
     };
-    for (name, chi) in [("conserving", None), ("dissipative", Some(chi))] {
-        let (iterations, cuts, worst, energy) = hold(chi);
+    for (name, chi, free) in [
+        ("conserving", None, false),
+        ("dissipative", Some(chi), false),
+        ("conserving, free hub", None, true),
+        ("dissipative, free hub", Some(chi), true),
+    ] {
+        let (iterations, cuts, worst, energy) = hold(chi, free);
         println!(
             "held on the stub for 2 s from {:.3e} J, {name}: {iterations:.2} Newton iterations \
              per step, {:.2} % cut, |energy residual| at most {worst:.2e} J, {energy:.3e} J left",

@@ -29,11 +29,14 @@
 
 #[path = "common/counting_alloc.rs"]
 mod counting_alloc;
+#[path = "common/xorshift.rs"]
+mod xorshift;
 
 use boomsim::core::spatial::{
     SpatialBeamParams, SpatialDeployment, SpatialDeploymentProblem, SpatialNodeState, SpatialParams,
 };
 use boomsim::core::{AtFullLength, Params};
+use xorshift::Xorshift64;
 
 /// The default boom (`config/default.toml`: a steel strip 25 mm x 2 mm,
 /// `EA = 1e7 N`, `EI = 3.3333 N m^2`, `rhoA = 0.3925 kg/m`) in the spatial
@@ -555,13 +558,8 @@ fn soak(seconds: f64, seed: u64) -> f64 {
     let p = problem(&["beam.damping_time=0", "solver.high_frequency_dissipation=1"]);
     let v_max = p.deployment.max_speed;
     let mut rod = SpatialDeployment::new(p).unwrap();
-    let mut state = seed;
-    let mut uniform = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut random = Xorshift64::new(seed);
+    let mut uniform = || random.uniform();
     let steps = (seconds / 1e-3).round() as u64;
     let (mut next, mut reach, mut worst) = (0u64, 0.0f64, 0.0f64);
     for step in 0..steps {
@@ -641,8 +639,9 @@ fn the_dissipative_step_allocates_nothing() {
     assert_eq!(counting_alloc::allocations() - before, 0, "turning hub");
 }
 
-/// `chi` outside [0, 1], and `chi > 0` on a free hub (as in the planar
-/// model), are refused with the setting named; no panic.
+/// `chi` outside [0, 1], and `chi > 0` on a free hub (which the planar
+/// model now accepts, its (P6), and the spatial model does not yet), are
+/// refused with the setting named; no panic.
 #[test]
 fn out_of_range_values_and_a_free_hub_are_refused_by_name() {
     for chi in [-0.1, 1.5, f64::NAN] {
@@ -660,7 +659,9 @@ fn out_of_range_values_and_a_free_hub_are_refused_by_name() {
     p.base.hub_inertia = 1.0;
     let e = SpatialDeployment::new(p).unwrap_err().to_string();
     assert!(
-        e.contains("high_frequency_dissipation") && e.contains("base.mode"),
+        e.contains("high_frequency_dissipation")
+            && e.contains("base.mode")
+            && e.contains("spatial model"),
         "{e}"
     );
 }

@@ -552,9 +552,8 @@ impl DeploymentParams {
 }
 
 impl SolverParams {
-    /// Checks the solver's values; `base` is the base they run with (the
-    /// high-frequency dissipation is refused on a turning hub).
-    fn validate(&self, base: BaseMode) -> Result<(), ParamError> {
+    /// Checks the solver's values.
+    fn validate(&self) -> Result<(), ParamError> {
         if self.elements == 0 || self.elements > 1_000_000 {
             return Err(ParamError {
                 key: "solver.elements",
@@ -585,17 +584,6 @@ impl SolverParams {
             "solver.high_frequency_dissipation",
             chi,
             || "a number in [0, 1] (0 = the energy-conserving scheme)".into(),
-        )?;
-        require(
-            chi == 0.0 || base != BaseMode::Free,
-            "solver.high_frequency_dissipation",
-            chi,
-            || {
-                "0 with base.mode = \"free\" (the dissipative scheme's velocity \
-                 term does not keep the angular momentum of beam and hub yet); any \
-                 value in [0, 1] with base.mode = \"fixed\" or \"prescribed\""
-                    .into()
-            },
         )?;
         if let Some(m) = self.min_time_step {
             require(
@@ -653,7 +641,7 @@ impl Params {
         }
         finite("environment.gravity[0]", self.environment.gravity[0])?;
         finite("environment.gravity[1]", self.environment.gravity[1])?;
-        self.solver.validate(self.base.mode)
+        self.solver.validate()
     }
 }
 

@@ -162,6 +162,15 @@ pub(super) struct Projection<'a> {
     pub translation: Vector2<f64>,
     /// The rotation's `beta` of the iterate (0 for increments all equal).
     pub beta: f64,
+    /// On a free hub: the rotation about the hub axis of the free nodes'
+    /// increments relative to the root's drag, `J (dq_j - s_j dq_0)`
+    /// (module docs of [`super`], (P6); `s` in [`StepSystem::drag`]):
+    /// `centre` and `translation` zero, `m1dq` of those increments, the
+    /// prescribed root's rows and entries left out, and the moving grid's
+    /// transport terms in the rotation's column of `C`.
+    pub about_axis: bool,
+    /// The root's step `dq_0` (free hub).
+    pub root_step: Vector2<f64>,
 }
 
 /// Where a projected assembly puts the rank-3 part of its tangent, three
@@ -197,7 +206,12 @@ pub(super) struct StepSystem<'a> {
     /// `chi/2` of the high-frequency dissipation (0: conserving).
     pub half_chi: f64,
     pub first: usize,
-    /// The projection in free flight with `chi > 0` (`None`: none).
+    /// On a free hub with `chi > 0`: the free grid velocities' response
+    /// to a unit root velocity, `s_j`, 1 per node (module docs of
+    /// [`super`], (P6)); empty otherwise.
+    pub drag: &'a [f64],
+    /// The projection in free flight or on a free hub with `chi > 0`
+    /// (`None`: none).
     pub projection: Option<Projection<'a>>,
 }
 
@@ -210,8 +224,9 @@ pub(super) struct Assembled {
     pub norm: [f64; 3],
     pub scale: [f64; 2],
     pub root_residual: [f64; 3],
-    /// `y . dw = sum_i (J dq_i) . dw_i` and `W = sum_i dw_i` over all
-    /// nodes (module docs of [`super`], (P2)); zero unless dissipative.
+    /// `y . dw = sum_i (J dq_i) . dw_i` and `W = sum_i dw_i` over the free
+    /// nodes (module docs of [`super`], (P2); on a free hub `W = sum_i s_i
+    /// dw_i`, (P6)); zero unless dissipative.
     pub rotation_rate: f64,
     pub momentum_change: Vector2<f64>,
 }
@@ -323,7 +338,7 @@ impl StepSystem<'_> {
                 let mut blocks =
                     element_tangent(&discrete, kin, self.density, self.theta_h, carry_diag);
                 if PROJECTED {
-                    self.add_projection_tangent(e, &discrete, &mut blocks, output.low_rank);
+                    self.add_projection_tangent(e, kin, &discrete, &mut blocks, output.low_rank);
                 }
                 blocks
             } else {
@@ -372,10 +387,14 @@ impl StepSystem<'_> {
     }
 
     /// `J dq` of node `i` (the rotation's entry zero): the rigid rotation's
-    /// field at the iterate.
+    /// field at the iterate (zero on a prescribed root: the free nodes'
+    /// field, (P6)).
     #[inline(always)]
     fn rotation_field(&self, i: usize) -> Vector3<f64> {
         let b = 3 * i;
+        if i < self.first {
+            return Vector3::zeros();
+        }
         Vector3::new(
             -(self.q2[b + 1] - self.q1[b + 1]),
             self.q2[b] - self.q1[b],
@@ -384,10 +403,20 @@ impl StepSystem<'_> {
     }
 
     /// `J (dq_i - dc)` of node `i`: the rigid rotation's field about the
-    /// centre of mass (`J dq` without a projection).
+    /// centre of mass (`J dq` without a projection); on a free hub `J (dq_i
+    /// - s_i dq_0)`, zero on the prescribed root (P6).
     #[inline(always)]
     fn relative_rotation_field(&self, i: usize) -> Vector3<f64> {
-        let dc = self.projection.map_or(Vector2::zeros(), |p| p.centre);
+        let dc = match self.projection {
+            None => Vector2::zeros(),
+            Some(p) if p.about_axis => {
+                if i < self.first {
+                    return Vector3::zeros();
+                }
+                p.root_step * self.drag[i]
+            }
+            Some(p) => p.centre,
+        };
         self.rotation_field(i) - Vector3::new(-dc.y, dc.x, 0.0)
     }
 
@@ -399,6 +428,7 @@ impl StepSystem<'_> {
     fn add_projection_tangent(
         &self,
         e: usize,
+        kin: &ElementKinetics,
         discrete: &element::DiscreteForce,
         blocks: &mut [Matrix3<f64>; 4],
         low_rank: &mut LowRank,
@@ -420,10 +450,29 @@ impl StepSystem<'_> {
             self.relative_rotation_field(e),
             self.relative_rotation_field(e + 1),
         );
-        let ca = faa.tr_mul(&ya) + fba.tr_mul(&yb);
-        let cb = fab.tr_mul(&ya) + fbb.tr_mul(&yb);
+        let mut ca = faa.tr_mul(&ya) + fba.tr_mul(&yb);
+        let mut cb = fab.tr_mul(&ya) + fbb.tr_mul(&yb);
         let dofs = low_rank.dofs;
         let c = &mut *low_rank.c;
+        if self.projection.is_some_and(|p| p.about_axis) {
+            // (P6): the moving grid's part of d(dw)/dq2 = M2^T - M2 + h/2
+            // M3 - h df/dq2 (the translations share one density), and no
+            // translations' columns; the prescribed root's entries stay 0.
+            let (mu, half_s3) = (self.density[0], 0.5 * self.h * kin.s3);
+            let (d_aa, d_ab) = (mu * half_s3, -mu * (kin.wa + kin.wb + half_s3));
+            let (d_ba, d_bb) = (mu * (kin.wa + kin.wb - half_s3), mu * half_s3);
+            for k in 0..2 {
+                ca[k] += ya[k] * d_aa + yb[k] * d_ba;
+                cb[k] += ya[k] * d_ab + yb[k] * d_bb;
+            }
+            for k in 0..3 {
+                if e >= self.first {
+                    c[3 * e + k] += ca[k];
+                }
+                c[3 * e + 3 + k] += cb[k];
+            }
+            return;
+        }
         for k in 0..3 {
             c[3 * e + k] += ca[k];
             c[3 * e + 3 + k] += cb[k];
@@ -649,9 +698,17 @@ impl NodeSums {
             system.h * self.b[0] - self.m2_change[0],
             system.h * self.b[1] - self.m2_change[1],
         ];
+        if node < system.first {
+            // A prescribed root keeps its row as it is (the clamp's
+            // impulse); the projection is of the free nodes (P6).
+            return;
+        }
         let y = system.rotation_field(node);
         out.rotation_rate += y[0] * dw[0] + y[1] * dw[1];
-        out.momentum_change += Vector2::new(dw[0], dw[1]);
+        match system.drag.get(node) {
+            None => out.momentum_change += Vector2::new(dw[0], dw[1]),
+            Some(s) => out.momentum_change += Vector2::new(dw[0], dw[1]) * *s,
+        }
         if !PROJECTED {
             return;
         }
@@ -683,8 +740,10 @@ impl NodeSums {
             let c = &mut *low_rank.c;
             c[base] += (dw[1] - m * t.y) - 2.0 * beta * v[0];
             c[base + 1] += -(dw[0] - m * t.x) - 2.0 * beta * v[1];
-            c[dofs + base + 1] += beta * m;
-            c[2 * dofs + base] -= beta * m;
+            if !projection.about_axis {
+                c[dofs + base + 1] += beta * m;
+                c[2 * dofs + base] -= beta * m;
+            }
         }
     }
 }
@@ -775,6 +834,7 @@ mod tests {
                     theta_h: 0.5 * (1.0 + chi) * h,
                     half_chi: 0.5 * chi,
                     first: 0,
+                    drag: &[],
                     projection: None,
                 };
                 let (mut r, mut p2) = (vec![0.0; q1.len()], vec![0.0; q1.len()]);

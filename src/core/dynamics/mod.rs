@@ -179,7 +179,8 @@
 //!
 //! `du` the change of the grid velocities between the two states, both on
 //! the midpoint grid (`du = M1^-1 dw` there; zero at a clamped root; in
-//! free flight projected off the rigid rotation, (P3) below). The
+//! free flight projected off the rigid rotation, (P3) below, on a free hub
+//! off the rotation about the hub axis, (P6)). The
 //! audit computes `D_chi` from the two states and books it as
 //! [`EnergyBalance::numerical_dissipation`], so the residual still
 //! measures only what the solve failed to satisfy and the step control
@@ -375,24 +376,94 @@
 //! 6e-11 with it, the conserving scheme's 2.3e-11 on the same moving
 //! grid, and 1e-14 on the spin-up manoeuvre at full length).
 //!
-//! **A free hub (`base.mode = "free"`)** is still refused with `chi > 0`.
-//! Its energy balance is (P5) with the hub's kinetic energy in place of
-//! the hub's work, but the velocity term changes the angular momentum of
-//! beam and hub about the axis by `-chi/2 sum_i dq_i x dw_i` over the free
-//! nodes (the free-flight argument above repeated with the root's row
-//! kept; the clamp's torque passes between beam and hub unchanged).
-//! Measured with the refusal lifted by hand on the free-hub deployment of
-//! `tests/rotating_base.rs` (r = 0.3, J = 0.5): the balance with (P5)
-//! closes as the conserving scheme's (6e-11 J against 4e-11 J) with
-//! `D_chi >= 0` every step, but the total angular momentum drifts by
-//! 3.5e-4, 1.8e-4 of it at `chi = 0.5`, h = 2 ms, 1 ms (first order; the
-//! conserving scheme 3.2e-8, 9.5e-9). Conserving it takes the projection of `w` off the rigid
-//! rotation about the hub axis, `w = dw - beta M1 y` with `y_i = J dq_i`
-//! and `beta` chosen so that `sum_i dq_i x w_i = 0`, whose energy share
-//! must then be shown to vanish or be booked with the root's motion
-//! (`y_0 = J dq_0` is the hub's own rotation), and a rank-one part of the
-//! tangent coupled to the hub's secant iteration. That is neither derived
-//! to the end nor built yet.
+//! **A free hub (`base.mode = "free"`).** The root is clamped to a hub
+//! that only the beam drives, so hub and beam together keep their angular
+//! momentum about the axis (the conserving scheme to its internal force's
+//! second-order defect, "A turning hub" above). The velocity term breaks
+//! that at first order: the free-flight argument above repeated with the
+//! root's row kept (the clamp's torque impulse `tau` passes between beam
+//! and hub unchanged, the hub's balance `J dOmega = -tau` is the same) and
+//! the root's mean momentum from the frozen-grid relation above, `(M1
+//! (u_bar - u_step))_0 = -S eps + chi/2 s^T w_f`, gives
+//!
+//! ```text
+//!   dL_hub + dL_beam = (conserving scheme's) - chi/2 sum_{j free} (y_j - s_j y_0) . w_j,
+//!   y_j = J dq_j,
+//! ```
+//!
+//! (measured with `w = dw`: 3.5e-4, 1.8e-4 of the angular momentum over
+//! the free-hub deployment of `tests/rotating_base.rs`, r = 0.3, J = 0.5,
+//! at `chi = 0.5`, h = 2 ms, 1 ms). The second part is the root's: its
+//! rotation `y_0` drags the free nodes' velocities along with `s` (the
+//! response of [`observe::Kinematics`], `s = -M1_ff^-1 M1_f0`). With the
+//! increments relative to that drag, `dq'_j = dq_j - s_j dq_0` (`dq'_0 =
+//! 0`, `s_0 = 1`), and `z_j = J dq'_j`, the velocity term of the free
+//! translations' rows is projected off `M1 z` (the rotation about the hub
+//! axis), and only that (the hub's bearing takes the linear momentum):
+//!
+//! ```text
+//!   (P6)  w_f = dw_f - beta (M1 y)_f = dw_f - beta M1_ff z_f,   w_theta = dw_theta,
+//!         beta = (z . dw) / g,   g = z^T M1 z = dq'^T M1 dq',
+//!         z . dw = y . dw - (J dq_0) . sum_j s_j dw_j   (free nodes; so z . w = 0)
+//!         r(q2) = p1 - a + h/2 b + chi/2 w = 0 (free rows),   p2 = p1 + h b
+//! ```
+//!
+//! (`M1_ff z_f = M1_ff y_f + M1_f0 y_0 = (M1 y)_f`: `w = dw - beta M1 y`
+//! with the full `y`, the hub's own rotation `y_0` included.)
+//! Then `sum_{j free} (y_j - s_j y_0) . w_j = z . w = 0`: hub and beam keep
+//! their angular momentum as the conserving scheme does
+//! (`tests/high_frequency_dissipation.rs`: 3.2e-8, 8.6e-9 at `chi = 0.5`,
+//! h = 2 ms, 1 ms, the conserving 3.2e-8, 9.5e-9; a projection off the
+//! free nodes' `y_j` alone, without the drag, left 4.2e-7, 2.0e-7). Its
+//! energy share, in (P5)'s argument with `(M1 d)_f = -chi/2 w_f` and
+//! `w_f = M1_ff x'`, `x' = x_f - beta z_f`:
+//!
+//! ```text
+//!   du^T M1 d = -S eps du_0 - chi/2 x_f^T M1_ff x' = -S eps du_0 - chi/2 x'^T M1_ff x'
+//!               (x_f^T M1_ff x' = x'^T M1_ff x' + beta z_f^T w_f, and z_f^T w_f = 0),
+//!   (P6') dH = hub_work - D - D_chi,
+//!         D_kin = chi/2 x'^T M1_ff x' = chi/2 (du^T M1 du - S du_0^2 - beta^2 g) >= 0,
+//!         beta = z^T M1 du / g   (z^T M1 du = z_f^T M1_ff x_f = z . dw)
+//! ```
+//!
+//! a sum of squares again: the projection's share vanishes because it is
+//! taken in the metric of `M1_ff` off a field, `z`, measured from the
+//! root's drag, so it is booked with the root's motion exactly as (P5)'s
+//! `S du_0^2` is (`hub_work` is the clamp's work on the beam, which the
+//! hub's kinetic energy gives back; the velocity term enters neither). The
+//! audit forms it from the two states with the same `s`. The balance
+//! closes at the conserving scheme's level (2.6 to 2.7 times its residual
+//! on the same run, 1e-10 J at most, the ratio of the prescribed hub's
+//! case above) with `D_chi >= 0` every step.
+//!
+//! The tangent on the free rows (the root, at `phi(psi_2)` of the hub's
+//! secant iterate, is prescribed: `ddq_0 = 0`, and `s` depends on the grid
+//! alone) has a rank-one part:
+//!
+//! ```text
+//!   dr/dq2 = E0 - chi/2 beta M1_ff J + u c^T,   u = -chi/2 J v / g,   v = M1 dq' (free rows),
+//!   c^T ddq = d(z . dw) - beta dg
+//!           = sum_j (J^T dw_j - 2 beta v_j) . ddq_j + z^T (d dw/dq2) ddq,
+//!   d dw/dq2 = M2^T - M2 + h/2 M3 - h df/dq2,
+//! ```
+//!
+//! the moving grid's kinetic part per element and field (`M2` of weights
+//! `wa, wb`, `M3` of `s3`, [`assembly::ElementKinetics`]):
+//! `d dw_a/dq_a = d dw_b/dq_b = mu h s3/2`, `d dw_a/dq_b = -mu (wa + wb +
+//! h s3/2)`, `d dw_b/dq_a = mu (wa + wb - h s3/2)`. It is the free-flight
+//! machinery with one column: the local part joins the blocks, the column
+//! `u` is carried through the block Thomas elimination beside the
+//! right-hand side and the solve is Sherman and Morrison's. The hub's
+//! secant iteration on `psi_2` is unchanged: each of its evaluations is a
+//! beam sub-step solved with this tangent, and the clamp's impulse it
+//! balances is the root row's `dp - h b`, which neither the velocity term
+//! nor its projection enters (the root's row is left as it is). `g > 0`
+//! unless the free increments are all the root's drag (then `beta = 0`).
+//! (The unit test `free_hub_tangent_matches_central_differences` checks
+//! the rank-one part against central differences of the residual on a
+//! moving grid; without the transport part of `c` it misses by 40 times
+//! the differences' own error.) After release the free-flight projection
+//! (P1)-(P4) takes over.
 //!
 //! # The tip body (`[tip]`)
 //!
@@ -754,6 +825,15 @@ struct ProjectionWork {
     c: Vec<f64>,
     /// The last assembly's tangent has the rank-3 part.
     active: bool,
+    /// How many of the columns are in use: 3 in free flight, 1 (the
+    /// rotation about the hub axis) on a free hub (module docs, (P6)).
+    rank: usize,
+    /// On a free hub: the free grid velocities' response to a unit root
+    /// velocity, `s = -M1_ff^-1 M1_f0` of the translations (`s_0 = 1`),
+    /// 1 per node, and the Thomas elimination's scratch (module docs,
+    /// (P6)).
+    drag: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl ProjectionWork {
@@ -765,6 +845,9 @@ impl ProjectionWork {
             u: vec![0.0; 3 * len],
             c: vec![0.0; 3 * len],
             active: false,
+            rank: 3,
+            drag: vec![0.0; len / 3],
+            scratch: vec![0.0; len / 3],
         }
     }
 }
@@ -777,6 +860,12 @@ struct RigidMotions {
     total_mass: f64,
     centre: Vector2<f64>,
     rotation_norm: f64,
+    /// On a free hub: the rotation about the hub axis alone, of the free
+    /// nodes' increments relative to what the root drags along (module
+    /// docs, (P6)): no centre, no translations.
+    about_axis: bool,
+    /// The root's step `dq_0` (free hub; zero otherwise).
+    root_step: Vector2<f64>,
 }
 
 /// (P4): the columns `U = -chi/2 [M1 y' / g', m e_x / M, m e_y / M]` into
@@ -794,8 +883,14 @@ fn projection_columns(
     let (dc, half_chi) = (rigid.centre, 0.5 * chi);
     for (i, (m1dq, m)) in m1dq.chunks_exact(3).zip(mass.iter()).enumerate() {
         let v = [m1dq[0] - m * dc.x, m1dq[1] - m * dc.y];
-        let share = -half_chi * m / rigid.total_mass;
-        u[3 * i..3 * i + 3].copy_from_slice(&[-v[1] * rotation_scale, v[0] * rotation_scale, 0.0]);
+        // (P6): the rotation's column alone, on the free nodes (the root,
+        // node 0, is prescribed).
+        let (share, scale) = match (rigid.about_axis, i) {
+            (true, 0) => (0.0, 0.0),
+            (true, _) => (0.0, rotation_scale),
+            (false, _) => (-half_chi * m / rigid.total_mass, rotation_scale),
+        };
+        u[3 * i..3 * i + 3].copy_from_slice(&[-v[1] * scale, v[0] * scale, 0.0]);
         u[dofs + 3 * i..dofs + 3 * i + 3].copy_from_slice(&[share, 0.0, 0.0]);
         u[2 * dofs + 3 * i..2 * dofs + 3 * i + 3].copy_from_slice(&[0.0, share, 0.0]);
     }
@@ -807,9 +902,22 @@ fn projection_columns(
 /// `-chi/(2 g')` of the rotation's column of `U` (0 with `beta`).
 fn projection_rates(pass: &Assembled, rigid: RigidMotions, chi: f64) -> (f64, Vector2<f64>, f64) {
     let (dc, w) = (rigid.centre, pass.momentum_change);
-    let rate = pass.rotation_rate - (-dc.y * w.x + dc.x * w.y);
     let norm = rigid.rotation_norm;
-    let translation = w / rigid.total_mass;
+    // (P6): about the hub axis, `z . dw = y . dw - (J dq_0) . sum_j s_j
+    // dw_j` over the free nodes (the pass summed `s_j dw_j`) and no
+    // translations (the hub's bearing takes the linear momentum).
+    let (rate, translation) = if rigid.about_axis {
+        let (d0, w) = (rigid.root_step, pass.momentum_change);
+        (
+            pass.rotation_rate - (-d0.y * w.x + d0.x * w.y),
+            Vector2::zeros(),
+        )
+    } else {
+        (
+            pass.rotation_rate - (-dc.y * w.x + dc.x * w.y),
+            w / rigid.total_mass,
+        )
+    };
     if norm > 0.0 && norm.is_finite() {
         (rate / norm, translation, -0.5 * chi / norm)
     } else {
@@ -1394,8 +1502,12 @@ impl PlanarSimulation {
     /// centre of mass's step `dc`, `beta = y'^T M1 du / y'^T M1 y'`, and
     /// the translations `t = sum_i (M1 du)_i / M` (module docs, (P3)); on
     /// a prescribed turning hub less `chi/2 S du_0^2`, the inertia of the
-    /// Schur complement `S` the moving root drives (module docs, (P5)).
-    /// `kinematics` and `kinematics2` must hold the start and end states.
+    /// Schur complement `S` the moving root drives (module docs, (P5)); on
+    /// a free hub projected besides off the rotation about the hub axis
+    /// relative to the root's drag, `x = du - beta z`, `z_j = J (dq_j - s_j
+    /// dq_0)` (module docs, (P6')). `kinematics` and `kinematics2` must
+    /// hold the start and end states, and the projection's `drag` the
+    /// sub-step's (its last assembly's).
     fn kinematic_dissipation(&self, chi: f64, mid: &GridInstant) -> f64 {
         let l = mid.element_length();
         let change =
@@ -1418,15 +1530,25 @@ impl PlanarSimulation {
             ([0.0; 2], [0.0; 2])
         };
         // y' = J (dq - dc) per translation dof (zero on the rotations).
+        // (P6): on a free hub, the rotation about the hub axis of the free
+        // nodes' increments relative to the root's drag, `z = J (dq_j - s_j
+        // dq_0)` (zero on the root: `s_0 = 1`).
+        let about_axis = !self.released && self.hub.free_inertia.is_some();
         let rotation = |dof: usize| {
             let base = dof - dof % 3;
+            let offset = if about_axis {
+                let s = self.projection.drag[base / 3];
+                [s * step(0), s * step(1)]
+            } else {
+                centre
+            };
             match dof % 3 {
-                0 => -(step(base + 1) - centre[1]),
-                1 => step(base) - centre[0],
+                0 => -(step(base + 1) - offset[1]),
+                1 => step(base) - offset[0],
                 _ => 0.0,
             }
         };
-        let beta = if self.released {
+        let beta = if self.released || about_axis {
             let (num, den) = (product(&rotation, &change), product(&rotation, &rotation));
             if den > 0.0 && den.is_finite() {
                 num / den
@@ -1799,10 +1921,25 @@ impl PlanarSimulation {
         let l = mid.element_length();
         let chi = self.params.solver.high_frequency_dissipation;
         self.projection.active = false;
-        let rigid = if chi > 0.0 && self.released {
+        let rigid = if chi > 0.0 && (self.released || self.hub.free_inertia.is_some()) {
             Some(self.rigid_motions(l))
         } else {
             None
+        };
+        let ProjectionWork {
+            m1dq,
+            mass,
+            u,
+            c,
+            active,
+            rank,
+            drag,
+            ..
+        } = &mut self.projection;
+        let drag = if rigid.is_some_and(|r| r.about_axis) {
+            &drag[..]
+        } else {
+            &[]
         };
         let mut system = StepSystem {
             q1: &self.q,
@@ -1823,20 +1960,15 @@ impl PlanarSimulation {
             theta_h: 0.5 * (1.0 + chi) * h,
             half_chi: 0.5 * chi,
             first,
+            drag,
             projection: None,
         };
         let (r, p2) = (&mut self.r[..], &mut self.p2[..]);
         let assembled = if let Some(rigid) = rigid {
-            // (P2): beta and t from a residual pass (b does not depend on
-            // them), then the projected pass.
+            // (P2), (P6): beta and t from a residual pass (b does not
+            // depend on them), then the projected pass.
             let first_pass = system.assemble(r, p2, &mut NoTangent);
-            let ProjectionWork {
-                m1dq,
-                mass,
-                u,
-                c,
-                active,
-            } = &mut self.projection;
+            *rank = if rigid.about_axis { 1 } else { 3 };
             let (beta, translation, rotation_scale) = projection_rates(&first_pass, rigid, chi);
             system.projection = Some(Projection {
                 m1dq: &m1dq[..],
@@ -1844,6 +1976,8 @@ impl PlanarSimulation {
                 centre: rigid.centre,
                 translation,
                 beta,
+                about_axis: rigid.about_axis,
+                root_step: rigid.root_step,
             });
             let dofs = m1dq.len();
             projection_columns(u, m1dq, mass, rigid, rotation_scale, chi);
@@ -1881,12 +2015,30 @@ impl PlanarSimulation {
     /// on the tip), and the mass and the centre of mass's step (module
     /// docs, (P2)).
     fn rigid_motions(&mut self, l: f64) -> RigidMotions {
-        let ProjectionWork { m1dq, mass, .. } = &mut self.projection;
+        // On a free hub (not released) the projection is about the hub
+        // axis, of the free nodes' increments relative to the root's drag,
+        // `dq'_j = dq_j - s_j dq_0` (`dq'_0 = 0`; module docs, (P6)).
+        let about_axis = !self.released;
+        if about_axis {
+            self.root_drag(l);
+        }
+        let ProjectionWork {
+            m1dq, mass, drag, ..
+        } = &mut self.projection;
         m1dq.fill(0.0);
         mass.fill(0.0);
         let mu = self.density[0];
         let (l3, l6) = (mu * l / 3.0, mu * l / 6.0);
-        let dq = |i: usize| self.q2[i] - self.q[i];
+        let (q, q2) = (&self.q, &self.q2);
+        let root_step = Vector2::new(q2[0] - q[0], q2[1] - q[1]);
+        let dq = |i: usize| {
+            let step = q2[i] - q[i];
+            if about_axis && i % 3 < 2 {
+                step - drag[i / 3] * root_step[i % 3]
+            } else {
+                step
+            }
+        };
         for e in 0..self.elements {
             for k in 0..2 {
                 let (a, b) = (dq(3 * e + k), dq(3 * e + 3 + k));
@@ -1905,10 +2057,12 @@ impl PlanarSimulation {
         }
         let total_mass: f64 = mass.iter().sum();
         let mut centre = Vector2::zeros();
-        for (i, m) in mass.iter().enumerate() {
-            centre += Vector2::new(dq(3 * i), dq(3 * i + 1)) * *m;
+        if !about_axis {
+            for (i, m) in mass.iter().enumerate() {
+                centre += Vector2::new(dq(3 * i), dq(3 * i + 1)) * *m;
+            }
+            centre /= total_mass;
         }
-        centre /= total_mass;
         let relative = |i: usize| Vector2::new(dq(3 * i), dq(3 * i + 1)) - centre;
         let rotation_norm = (0..=self.elements)
             .map(|i| {
@@ -1920,7 +2074,42 @@ impl PlanarSimulation {
             total_mass,
             centre,
             rotation_norm,
+            about_axis,
+            root_step: if about_axis {
+                root_step
+            } else {
+                Vector2::zeros()
+            },
         }
+    }
+
+    /// The free grid velocities' response to a unit root velocity on the
+    /// midpoint grid of elements of length `l`, `s = -M1_ff^-1 M1_f0` of
+    /// the translations (the tip body's mass on the tip's diagonal), into
+    /// the projection's `drag` with `s_0 = 1` (module docs, (P6)); the
+    /// Thomas algorithm on the tridiagonal `M1_ff`.
+    fn root_drag(&mut self, l: f64) {
+        let ProjectionWork { drag, scratch, .. } = &mut self.projection;
+        let n = self.elements;
+        let mu = self.density[0];
+        let (same, off) = (mu * l / 3.0, mu * l / 6.0);
+        let tip = self.tip.map_or(0.0, |inertia| inertia[0]);
+        let diagonal = |i: usize| if i == n { same + tip } else { 2.0 * same };
+        // Forward: scratch holds the eliminated superdiagonal, drag the
+        // eliminated right-hand side (-M1_f0 = -off e_1).
+        let mut previous = (0.0, 0.0);
+        for i in 1..=n {
+            let rhs = if i == 1 { -off } else { 0.0 };
+            let pivot = diagonal(i) - off * previous.0;
+            let upper = if i < n { off / pivot } else { 0.0 };
+            let value = (rhs - off * previous.1) / pivot;
+            (scratch[i], drag[i]) = (upper, value);
+            previous = (upper, value);
+        }
+        for i in (1..n).rev() {
+            drag[i] -= scratch[i] * drag[i + 1];
+        }
+        drag[0] = 1.0;
     }
 
     /// The residual norm of an assembly, scaled (see [`Self::assemble`]).
@@ -1970,7 +2159,7 @@ impl PlanarSimulation {
             LinearSolver::BlockThomas(thomas) => {
                 thomas.back_substitute(&mut self.r)?;
                 if work.active {
-                    for column in work.u.chunks_exact_mut(dofs) {
+                    for column in work.u.chunks_exact_mut(dofs).take(work.rank) {
                         thomas.back_substitute(column)?;
                     }
                 }
@@ -1979,7 +2168,7 @@ impl PlanarSimulation {
             LinearSolver::FaerSparseLu(lu, blocks) => {
                 lu.solve_in_place(blocks, first, &mut self.r)?;
                 if work.active {
-                    for column in work.u.chunks_exact_mut(dofs) {
+                    for column in work.u.chunks_exact_mut(dofs).take(work.rank) {
                         lu.solve_in_place(blocks, first, column)?;
                     }
                 }
@@ -2166,7 +2355,11 @@ mod tests {
     /// give `-r` back; at an unconverged iterate of a free-flight step.
     fn tangent_miss(sim: &mut PlanarSimulation, low_rank: bool) -> f64 {
         let h = sim.params.solver.time_step;
-        let mid = sim.grid_at(sim.length, 0.0);
+        // Free flight: all nodes free; on a free hub (P6) the root is
+        // prescribed (moved by the perturbation below, held along `x`)
+        // and the grid moves.
+        let first = sim.first_free_node();
+        let mid = sim.grid_at(sim.length, sim.speed);
         let chi = sim.params.solver.high_frequency_dissipation;
         ElementKinetics::of_grid(&mut sim.kinetics, h, &mid, 0.5 * (1.0 + chi));
         let l = mid.element_length();
@@ -2178,15 +2371,16 @@ mod tests {
         let base = sim.q2.clone();
         let residual = |sim: &mut PlanarSimulation, q2: &[f64]| {
             sim.q2.copy_from_slice(q2);
-            sim.assemble(h, &mid, weights, 0, 1.0, false);
+            sim.assemble(h, &mid, weights, first, 1.0, false);
             sim.r.clone()
         };
         let r0 = residual(sim, &base);
         sim.q2.copy_from_slice(&base);
-        sim.assemble(h, &mid, weights, 0, 1.0, true);
+        sim.assemble(h, &mid, weights, first, 1.0, true);
         sim.projection.active &= low_rank;
-        sim.solve_assembled(0).unwrap();
-        let x = sim.r.clone();
+        sim.solve_assembled(first).unwrap();
+        let mut x = sim.r.clone();
+        x[..3 * first].fill(0.0);
         let size = x.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let eps = 1e-6 / size;
         let shifted = |sign: f64| -> Vec<f64> {
@@ -2197,10 +2391,65 @@ mod tests {
         };
         let (plus, minus) = (shifted(1.0), shifted(-1.0));
         let (rp, rm) = (residual(sim, &plus), residual(sim, &minus));
-        let scale = r0.iter().fold(0.0f64, |a, r| a.max(r.abs()));
-        (0..dofs)
+        let scale = r0[3 * first..].iter().fold(0.0f64, |a, r| a.max(r.abs()));
+        (3 * first..dofs)
             .map(|k| ((rp[k] - rm[k]) / (2.0 * eps) + r0[k]).abs() / scale)
             .fold(0.0f64, f64::max)
+    }
+
+    /// `config/spinning-deploy.toml` (a free hub) with the dissipation at
+    /// `chi`, deploying at `speed`, after 50 steps; `soft`: its axial and
+    /// shear stiffness 1000 times lower (so that the central differences
+    /// of the elastic force do not hide the kinetic terms' part).
+    fn deploying_on_a_free_hub(chi: f64, speed: f64, soft: bool) -> PlanarSimulation {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/spinning-deploy.toml");
+        let mut sets = vec![
+            format!("solver.high_frequency_dissipation={chi}"),
+            format!("deployment.speed={speed}"),
+            format!("deployment.max_speed={speed}"),
+        ];
+        if soft {
+            sets.push("beam.axial_stiffness=5.107e2".into());
+            sets.push("beam.shear_stiffness=9.576e1".into());
+        }
+        let params = crate::config::load(Some(&path), &sets).unwrap().params;
+        let mut sim = PlanarSimulation::new(params).unwrap();
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+        assert!(!sim.released && sim.first_free_node() == 1);
+        sim
+    }
+
+    /// The free hub's tangent (P6) against central differences of the
+    /// residual, on the moving grid (its transport terms in the rank-one
+    /// part's column): with the rank-one part the Newton increment
+    /// reproduces the residual to the differences' own error (bounded by
+    /// the conserving scheme's, chi = 0), without it it misses by orders
+    /// of magnitude more.
+    #[test]
+    fn free_hub_tangent_matches_central_differences() {
+        for (speed, soft) in [(0.1, false), (2.0, false), (2.0, true)] {
+            let run = |chi| deploying_on_a_free_hub(chi, speed, soft);
+            let conserving = tangent_miss(&mut run(0.0), false);
+            for chi in [0.5, 1.0] {
+                let with = tangent_miss(&mut run(chi), true);
+                let without = tangent_miss(&mut run(chi), false);
+                println!(
+                    "V {speed}, soft {soft}, chi {chi}: tangent miss {with:.2e} with the \
+                     rank-one part, {without:.2e} without, {conserving:.2e} at chi = 0"
+                );
+                assert!(
+                    with <= 10.0 * conserving.max(1e-9),
+                    "V {speed}, chi {chi}: {with:e} against {conserving:e}"
+                );
+                assert!(
+                    without > 100.0 * with,
+                    "V {speed}, chi {chi}: {without:e} against {with:e}"
+                );
+            }
+        }
     }
 
     /// The projected free-flight tangent (P4) against central differences

@@ -584,14 +584,20 @@
 //! scale on the deploying spin-up of `tests/spatial_hub.rs` at `chi =
 //! 0.5`; 6e-15 with (X7)).
 //!
-//! **A free hub** (`base.mode = "free"`) is still refused with `chi > 0`,
-//! as in the planar model: the velocity term changes the angular momentum
-//! of rod and hub about the axis by the z component of the free-flight
-//! defect `-chi/2 sum_i dq_i x w_i` over the free nodes (derived as in the
-//! planar model, and measured there: a first-order drift of 1.8e-4 of it
-//! at `chi = 0.5`, h = 1 ms, on a free-hub deployment), and projecting it off the rotation about
-//! the hub axis, with its energy share and the tangent's rank-one part coupled
-//! to the hub's secant iteration, is not derived to the end nor built.
+//! **A free hub** (`base.mode = "free"`) is still refused with `chi > 0`
+//! here. The planar model keeps it now ((P6) of `core::dynamics`): the
+//! velocity term changes the angular momentum of beam and hub about the
+//! axis by `-chi/2 sum_j (y_j - s_j y_0) . w_j` over the free nodes, the
+//! free nodes' rotation `y_j = J dq_j` less the part `s_j y_0` the root's
+//! rotation drags along (`s = -M1_ff^-1 M1_f0`), and the projection of
+//! `w` off `M1 y` with that field keeps it (measured there: the drift of
+//! 1.8e-4 at `chi = 0.5`, h = 1 ms, goes to the conserving scheme's
+//! 9e-9), its energy share a sum of squares in the frame of the root's
+//! drag, its tangent one column carried beside the right-hand side. The
+//! same here is the z component: `y_j = e_z x dq_j` of the translations,
+//! `s` per translation field of the rod's `M1`, one column beside the six
+//! of (X3) (rank one on a hub not yet released), and the rotations' rows
+//! unprojected as in the planar model; it is not built yet.
 //!
 //! **Measured** (h = 1 ms, the undamped default strip in the spatial
 //! model, `tests/spatial_high_frequency_dissipation.rs`): on the 0.1 m

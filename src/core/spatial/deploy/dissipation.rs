@@ -20,10 +20,10 @@ use super::super::linalg::SpatialTridiagonal;
 use super::super::linalg::LOW_RANK;
 use super::{add_kinetic_tangent, SpatialDeployment, SpatialDeploymentProblem};
 
-/// Refuses `chi` outside [0, 1], and `chi > 0` on a free hub (as the
-/// planar model: the velocity term is not projected off the rotation about
-/// the hub axis, module docs of [`super`], (X7)), naming
-/// `high_frequency_dissipation`.
+/// Refuses `chi` outside [0, 1], and `chi > 0` on a free hub (unlike the
+/// planar model's (P6), the velocity term is not projected off the
+/// rotation about the hub axis here yet, module docs of [`super`], "A free
+/// hub"), naming `high_frequency_dissipation`.
 pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynamicsError> {
     let chi = p.high_frequency_dissipation;
     if !(0.0..=1.0).contains(&chi) {
@@ -37,9 +37,9 @@ pub(super) fn validate(p: &SpatialDeploymentProblem) -> Result<(), SpatialDynami
         return Err(SpatialDynamicsError::Invalid {
             what: "high_frequency_dissipation",
             value: format!("{chi:?} with base.mode {:?}", p.base.mode),
-            accepted: "0 on a free hub (the velocity term does not keep the angular momentum \
-                       of rod and hub yet, as in the planar model); any value in [0, 1] on \
-                       base.mode = \"fixed\" or \"prescribed\"",
+            accepted: "0 on a free hub in the spatial model (its velocity term does not keep \
+                       the angular momentum of rod and hub yet; the planar model's does); any \
+                       value in [0, 1] on base.mode = \"fixed\" or \"prescribed\"",
         });
     }
     Ok(())
