@@ -179,15 +179,19 @@ fn a_step_cut_after_newton_failure_allocates_nothing() {
 /// A turning hub allocates nothing either: the spin-up manoeuvre
 /// (prescribed), and a free hub spun down by a deploying boom, whose step
 /// solves the beam several times for the hub's balance, without and with
-/// a tip body.
+/// a tip body, and with the high-frequency dissipation's projection about
+/// the hub axis (`core::dynamics`, (P6)).
 #[test]
 fn turning_and_free_hubs_allocate_nothing() {
-    for (name, steps) in [
-        ("spin-up", 400),
-        ("spinning-deploy", 400),
-        ("tip-magnetometer", 400),
+    let chi = ["solver.high_frequency_dissipation=0.5"];
+    for (name, sets, steps) in [
+        ("spin-up", &[][..], 400),
+        ("spinning-deploy", &[][..], 400),
+        ("tip-magnetometer", &[][..], 400),
+        ("spinning-deploy", &chi[..], 400),
+        ("tip-magnetometer", &chi[..], 400),
     ] {
-        let mut sim = Simulation::new(common::config(name, &[])).unwrap();
+        let mut sim = Simulation::new(common::config(name, sets)).unwrap();
         sim.step().unwrap();
         for step in 1..steps {
             let (made, phase, _, _) = counted_step(&mut sim);

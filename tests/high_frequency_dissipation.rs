@@ -416,11 +416,13 @@ struct FreeHubRun {
 }
 
 /// [`common::stiff_beam_on_a_free_hub`] at `r = 0.3`, `J = 0.5`, deployed
-/// from 0.2 m to 1 m at step `h` with the dissipation at `chi`.
-fn free_hub_deployment(chi: f64, h: f64) -> FreeHubRun {
+/// from 0.2 m to 1 m at step `h` with the dissipation at `chi`, with a tip
+/// body `tip` if given.
+fn free_hub_deployment(chi: f64, h: f64, tip: Option<boomsim::core::TipParams>) -> FreeHubRun {
     let inertia = 0.5;
     let mut params = common::stiff_beam_on_a_free_hub(0.3, inertia, h);
     params.solver.high_frequency_dissipation = chi;
+    params.tip = tip;
     let mut sim = Simulation::new(params).unwrap();
     let start = hub_and_beam_angular_momentum(&sim, inertia);
     let mut run = FreeHubRun {
@@ -463,19 +465,32 @@ fn free_hub_deployment(chi: f64, h: f64) -> FreeHubRun {
 /// the hub's kinetic energy through the clamp's work and the scheme's
 /// dissipation, closes at the conserving scheme's level (measured 2.6 to
 /// 2.7 times its residual on the same run, 1e-10 J at most, the ratio of
-/// the prescribed hub's case below; asserted within 4 times), and the
+/// the prescribed hub's case below; asserted within 4 times it or 4e-9 of
+/// the scale, the prescribed hub's test's 1e-9 being the floor), and the
 /// dissipation is `>= 0` every step and positive over the run. (A
 /// projection of the free nodes' rotation `J dq_j` alone, without the
 /// root's drag `s_j dq_0`, left a first-order drift of 4.2e-7, 2.0e-7:
 /// also outside the bound.)
+///
+/// The same with a tip body of 0.2 kg and 1e-3 kg m^2 (its mass in the
+/// root's drag `s` and in the projection's metric), at h = 2 ms: drift
+/// 3.4e-8, 2.7e-8 at `chi` = 0.5, 1 (conserving 3.3e-8); the balance's
+/// worst step, 3.2e-9 of the scale at `chi = 1`, is the last one, shortened
+/// to end at the end of travel, where a prescribed hub's conserving scheme
+/// with the same body leaves 2.2e-9 of its scale.
 #[test]
 fn free_hub_keeps_the_angular_momentum_with_the_dissipation_on() {
-    for h in [2e-3, 1e-3] {
-        let conserving = free_hub_deployment(0.0, h);
+    let body = boomsim::core::TipParams {
+        mass: 0.2,
+        inertia: [0.0, 0.0, 1e-3],
+    };
+    for (h, tip) in [(2e-3, None), (1e-3, None), (2e-3, Some(body))] {
+        let conserving = free_hub_deployment(0.0, h, tip);
         for chi in [0.5, 1.0] {
-            let run = free_hub_deployment(chi, h);
+            let run = free_hub_deployment(chi, h, tip);
+            let tip = tip.is_some();
             println!(
-                "h = {h}, chi = {chi}: {} steps, angular momentum drift {:.2e} (conserving \
+                "h = {h}, tip body {tip}, chi = {chi}: {} steps, angular momentum drift {:.2e} (conserving \
                  {:.2e}), energy residual {:.2e} of the scale, dissipation at least {:.2e} J \
                  a step, {:.3e} J in all",
                 run.steps,
@@ -492,7 +507,7 @@ fn free_hub_keeps_the_angular_momentum_with_the_dissipation_on() {
                 run.momentum_drift
             );
             assert!(
-                run.residual <= 4.0 * conserving.residual,
+                run.residual <= 4.0 * conserving.residual.max(1e-9),
                 "h = {h}, chi = {chi}: residual {:e} against the conserving {:e}",
                 run.residual,
                 conserving.residual
