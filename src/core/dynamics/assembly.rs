@@ -148,7 +148,8 @@ pub(super) struct TipLoad {
 }
 
 /// The projection of the velocity term off the rigid motions in free
-/// flight (module docs of [`super`], (P1)-(P4)).
+/// flight (module docs of [`super`], (P1)-(P4)) or about the axis of a
+/// free hub ((P6)).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Projection<'a> {
     /// `M1 dq` of the iterate's translations, 3 per node (the rotation's

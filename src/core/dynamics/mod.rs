@@ -811,7 +811,8 @@ pub struct PlanarSimulation {
 }
 
 /// The workspace of the projection off the rigid motions (module docs,
-/// (P1)-(P4)), 3 entries per node (the rank-3 part 3 columns of them),
+/// (P1)-(P4), and on a free hub (P6)), 3 entries per node (the rank-3
+/// part 3 columns of them, 1 of them on a free hub),
 /// allocated once (empty at `chi = 0`).
 #[derive(Debug, Clone)]
 struct ProjectionWork {
@@ -1904,10 +1905,11 @@ impl PlanarSimulation {
 
     /// Assembles the residual `r` of Eq. (43) and `p2` (Eq. 44) at the
     /// current iterate `q2` and, with `with_jacobian`, hands the tangent `E`
-    /// to the linear solver (in free flight with `chi > 0` with the
-    /// projection of (P1)-(P4), module docs). Returns the scaled residual
-    /// norm over the free dofs: translational and rotational rows are
-    /// scaled separately by the largest of the terms that make them up.
+    /// to the linear solver (with `chi > 0` in free flight with the
+    /// projection of (P1)-(P4), on a free hub with (P6), module docs).
+    /// Returns the scaled residual norm over the free dofs: translational
+    /// and rotational rows are scaled separately by the largest of the
+    /// terms that make them up.
     #[allow(clippy::too_many_arguments)]
     fn assemble(
         &mut self,
