@@ -104,7 +104,7 @@ fn reading_client(port: u16, on_state: impl Fn(u64) + Send + 'static) {
 fn publish_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("live_publish_step");
     for elements in [24usize, 384] {
-        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements))).unwrap();
+        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements)));
         let mut idle = server();
         let mut t = 0u64;
         group.bench_with_input(BenchmarkId::new("no_client", elements), &step, |b, step| {
@@ -137,7 +137,7 @@ fn with_a_reading_client(_c: &mut Criterion) {
                 *slot = Some(Instant::now());
             }
         });
-        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements))).unwrap();
+        let step = StepEncoding::of(&StepMessages::of(&snapshot(elements)));
         let mut sent = Vec::with_capacity(steps);
         let mut cost_us = Vec::with_capacity(steps);
         for k in 0..steps {

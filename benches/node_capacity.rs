@@ -58,7 +58,7 @@ fn period(driver: &mut Driver<Simulation>, out: &mut PublishedStep) -> usize {
         match driver.advance(&mut log) {
             Stepped::Step { publish: false } => {}
             Stepped::Step { publish: true } => {
-                out.fill(driver.snapshot()).expect("encode");
+                out.fill(driver.snapshot());
                 sent += out.encoding.iter().map(|(_, b)| b.len()).sum::<usize>();
             }
             Stepped::Failed(e) => panic!("solver failure: {e:?}"),

@@ -112,7 +112,7 @@ fn output_path(c: &mut Criterion) {
         let mut rec = recorder();
         let mut live = live_server();
         let mut out = PublishedStep::default();
-        out.fill(&snap).expect("encode");
+        out.fill(&snap);
         let next = |snap: &mut Snapshot| {
             snap.step += 1;
             snap.time += 1e-3;
@@ -121,11 +121,7 @@ fn output_path(c: &mut Criterion) {
             b.iter(|| out.messages.fill(black_box(&snap)))
         });
         group.bench_function(BenchmarkId::new("encode", n), |b| {
-            b.iter(|| {
-                out.encoding
-                    .encode(black_box(&out.messages))
-                    .expect("encode")
-            })
+            b.iter(|| out.encoding.encode(black_box(&out.messages)))
         });
         group.bench_function(BenchmarkId::new("record", n), |b| {
             b.iter(|| {
@@ -146,7 +142,7 @@ fn output_path(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("total", n), |b| {
             b.iter(|| {
                 next(&mut snap);
-                out.fill(&snap).expect("encode");
+                out.fill(&snap);
                 let t = sim_time_nanos(snap.time);
                 rec.write_step_encoding(t, &out.encoding).expect("record");
                 live.publish_step(t, &out.encoding);

@@ -61,9 +61,9 @@ fn recording(c: &mut Criterion) {
             b.iter(|| {
                 snap.step += 1;
                 snap.time += 1e-4;
-                out.fill(black_box(&snap)).expect("encode");
+                out.fill(black_box(&snap));
                 recorder
-                    .tick(&snap, Tick::Sampled, Ok(&out.encoding))
+                    .tick(&snap, Tick::Sampled, &out.encoding)
                     .expect("write")
             })
         });
@@ -85,9 +85,9 @@ fn recorded(elements: usize, steps: u64) -> Vec<u8> {
     for _ in 0..steps {
         snap.step += 1;
         snap.time += 1e-4;
-        out.fill(&snap).expect("encode");
+        out.fill(&snap);
         recorder
-            .tick(&snap, Tick::Sampled, Ok(&out.encoding))
+            .tick(&snap, Tick::Sampled, &out.encoding)
             .expect("write");
     }
     let (_, cursor) = recorder.finish_into_inner().expect("finish");

@@ -262,7 +262,7 @@ fn a_published_step_s_output_path_allocates_nothing() {
     let mut sim = Simulation::new(common::config("paper-ex1-nu100", &[])).unwrap();
     let mut snap = sim.snapshot();
     let mut out = PublishedStep::default();
-    out.fill(&snap).unwrap(); // sized once
+    out.fill(&snap); // sized once
     let options = RecordOptions {
         chunk_size,
         ..RecordOptions::default()
@@ -291,7 +291,7 @@ fn a_published_step_s_output_path_allocates_nothing() {
         let log_time = sim_time_nanos(snap.time);
 
         let before = allocations();
-        out.fill(&snap).unwrap();
+        out.fill(&snap);
         let encoding = allocations() - before;
 
         let before = allocations();

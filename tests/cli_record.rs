@@ -389,8 +389,8 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
         elements: vec![Default::default(); 2],
         ..Default::default()
     };
-    out.fill(&snap).unwrap();
-    rec.tick(&snap, boomsim::run::Tick::Sampled, Ok(&out.encoding))
+    out.fill(&snap);
+    rec.tick(&snap, boomsim::run::Tick::Sampled, &out.encoding)
         .unwrap();
     snap.time = 0.5;
     snap.step = 1;
@@ -400,8 +400,8 @@ fn info_prints_the_last_energy_balance_and_guide_reaction() {
     snap.reaction.axial_force = 4.5;
     snap.reaction.transverse_force = -0.75;
     snap.reaction.moment = 0.125;
-    out.fill(&snap).unwrap();
-    rec.tick(&snap, boomsim::run::Tick::Last, Ok(&out.encoding))
+    out.fill(&snap);
+    rec.tick(&snap, boomsim::run::Tick::Last, &out.encoding)
         .unwrap();
     rec.finish().unwrap();
     let o = boomsim(&["info", "--no-config", path.to_str().unwrap()]);

@@ -34,9 +34,7 @@ use boomsim::record::{RecordOptions, RunMetadata};
 use boomsim::run::{
     Command, CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
 };
-use boomsim::wire::{
-    convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames, WireError,
-};
+use boomsim::wire::{convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames};
 
 /// Commands to hand over before given steps, as a GUI would send them.
 struct ScriptedSink {
@@ -53,8 +51,7 @@ impl LiveSink for ScriptedSink {
     fn wants_state(&self, _snap: &Snapshot, last: bool) -> bool {
         !last
     }
-    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>) {
-        assert!(step.is_ok(), "{snap:?}");
+    fn state(&mut self, snap: &Snapshot, _step: &StepEncoding) {
         self.step = snap.step;
     }
     fn static_frames(&mut self, time: f64, msg: &boomsim::wire::TFMessage) {
@@ -263,9 +260,8 @@ fn a_client_that_never_reads_or_vanishes_holds_up_nothing_and_costs_bounded_memo
     let mut step = StepMessages::default();
     step.shape.poses.resize_with(1000, PoseStamped::default);
     let mut shape = Vec::new();
-    step.encode_topic(boomsim::wire::Topic::Shape, &mut shape)
-        .unwrap();
-    let encoded = StepEncoding::of(&step).unwrap();
+    step.encode_topic(boomsim::wire::Topic::Shape, &mut shape);
+    let encoded = StepEncoding::of(&step);
     let before = peak_rss_kb();
     let steps = 9000u64;
     drop(vanishing);
@@ -417,7 +413,7 @@ fn a_client_over_the_channel_or_message_limits_is_closed_with_the_reason() {
     assert!(reason.contains("MAX_CLIENT_MESSAGE_BYTES"), "{reason}");
     // The bystander is still served: a time broadcast reaches it.
     let mut server = server;
-    let step = StepEncoding::of(&StepMessages::default()).unwrap();
+    let step = StepEncoding::of(&StepMessages::default());
     server.publish_step(7, &step);
     loop {
         if let tungstenite::Message::Binary(b) = bystander.read().unwrap() {

@@ -35,8 +35,8 @@ fn record_state<W: Write + Seek>(
     if !rec.wants(s, tick) {
         return false;
     }
-    out.fill(s).unwrap();
-    rec.tick(s, tick, Ok(&out.encoding)).unwrap()
+    out.fill(s);
+    rec.tick(s, tick, &out.encoding).unwrap()
 }
 
 /// A made-up but varied state: a curling beam of `n` elements at step k.

@@ -13,7 +13,7 @@ use super::{LiveCounts, LiveServer};
 use crate::core::Snapshot;
 use crate::record::{RecordEvery, StateSampler};
 use crate::run::{Command, LiveSink};
-use crate::wire::{sim_time_nanos, StepEncoding, WireError};
+use crate::wire::{sim_time_nanos, StepEncoding};
 
 /// A live server fed by an offline run; shared so that the front end can
 /// read its counts and stop it after the run.
@@ -89,23 +89,15 @@ impl LiveSink for LiveView {
             }
     }
 
-    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>) {
+    fn state(&mut self, snap: &Snapshot, step: &StepEncoding) {
         let mut inner = self.inner();
         let ViewInner {
-            server,
-            sampler,
-            error,
-            ..
+            server, sampler, ..
         } = &mut *inner;
         let Some(server) = server.as_mut() else {
             return;
         };
-        match step {
-            Ok(step) => server.publish_step(sim_time_nanos(snap.time), step),
-            Err(e) => {
-                error.get_or_insert(e.to_string());
-            }
-        }
+        server.publish_step(sim_time_nanos(snap.time), step);
         sampler.taken(snap);
     }
 

@@ -335,7 +335,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// them.
     fn record_and_publish(&mut self, tick: Tick) {
         let snap = self.driver.snapshot();
-        let step = Ok(&self.out.encoding);
+        let step = &self.out.encoding;
         self.recording.write(|r| r.tick(snap, tick, step).map(drop));
         self.publish_unrecorded();
     }
@@ -374,12 +374,10 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     }
 
     /// Refills this tick's messages from the driver's snapshot, markers in
-    /// the node's style, and encodes them once.
+    /// the node's style, and encodes them once (which cannot fail:
+    /// [`PublishedStep::fill`]).
     fn refill(&mut self) {
-        if let Err(e) = self.out.fill(self.driver.snapshot()) {
-            self.io
-                .log(LogLevel::Error, &format!("a step's message: {e}"));
-        }
+        self.out.fill(self.driver.snapshot());
     }
 
     /// `start_paused`: says that the clock is held at its start until an

@@ -671,15 +671,6 @@ impl<W: Write + Seek> Recorder<W> {
         result
     }
 
-    /// A message of a step that could not be encoded.
-    pub fn step_encode_error(&self, source: WireError) -> RecordError {
-        RecordError::Encode {
-            file: self.file.clone(),
-            topic: "a step's".to_owned(),
-            source,
-        }
-    }
-
     /// Writes one step's encoded messages ([`StepEncoding`]) on their
     /// topics, in the table's order, at `log_time` \[ns\]: the node's
     /// recording of what it published, the bytes it published.

@@ -101,7 +101,7 @@ use crate::config::{ConfigError, LoadedConfig};
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{ReadError, RecordError, RecordSummary, Recording};
-use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
+use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox, RunRequest};
@@ -162,9 +162,8 @@ pub trait LiveSink {
     /// the sink has it already.
     fn wants_state(&self, snap: &Snapshot, last: bool) -> bool;
     /// A state the sink wanted, with its messages as the run encoded them
-    /// once for all its outputs (the bytes its recording holds), or the
-    /// error that kept them from being encoded.
-    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>);
+    /// once for all its outputs (the bytes its recording holds).
+    fn state(&mut self, snap: &Snapshot, step: &StepEncoding);
     /// Moves the commands received since the last call into `out` (the
     /// run's [`Inbox`]), in arrival order, raw as received.
     fn received(&mut self, out: &mut Vec<Command>);
@@ -479,17 +478,16 @@ impl<S: Solver> OfflineRun<S> {
             .live
             .as_ref()
             .is_some_and(|l| l.wants_state(snap, last));
-        let mut encoded = Ok(());
         if recorded || live {
-            encoded = self.out.fill(snap);
+            self.out.fill(snap);
         }
         if let (Some(l), true) = (self.live.as_mut(), live) {
-            l.state(snap, encoded.as_ref().map(|()| &self.out.encoding));
+            l.state(snap, &self.out.encoding);
         }
         let Some(r) = self.recorder.as_mut() else {
             return Ok(());
         };
-        r.tick(snap, tick, encoded.map(|()| &self.out.encoding))?;
+        r.tick(snap, tick, &self.out.encoding)?;
         if last {
             return Ok(());
         }

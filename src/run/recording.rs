@@ -33,7 +33,7 @@ use crate::core::Snapshot;
 use crate::record::{
     RecordError, RecordOptions, RecordSummary, Recorder, RunMetadata, StateSampler,
 };
-use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames, WireError};
+use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames};
 
 use super::inbox::Command;
 
@@ -231,20 +231,17 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     /// The one state-recording call of every run, at each publication
     /// tick ([`super::step_loop`]): records the state `snap`, its messages
     /// encoded once as `step`, at its simulated time, when
-    /// [`CrashSafeRecorder::wants`] it as `tick`; a wanted state whose
-    /// messages could not be encoded is the recording's error. Whether
-    /// it was recorded. (The work of the step is counted apart, by
+    /// [`CrashSafeRecorder::wants`] it as `tick`. Whether it was recorded. (The work of the step is counted apart, by
     /// [`CrashSafeRecorder::worked`].)
     pub fn tick(
         &mut self,
         snap: &Snapshot,
         tick: Tick,
-        step: Result<&StepEncoding, WireError>,
+        step: &StepEncoding,
     ) -> Result<bool, RecordError> {
         if !self.wants(snap, tick) {
             return Ok(false);
         }
-        let step = step.map_err(|e| self.recorder.step_encode_error(e))?;
         self.recorder
             .write_step_encoding(sim_time_nanos(snap.time), step)?;
         self.sampler.taken(snap);
@@ -422,10 +419,8 @@ mod tests {
         for _ in 0..states {
             sim.step().unwrap();
             let snap = sim.snapshot();
-            out.fill(&snap).unwrap();
-            recorder
-                .tick(&snap, Tick::Sampled, Ok(&out.encoding))
-                .unwrap();
+            out.fill(&snap);
+            recorder.tick(&snap, Tick::Sampled, &out.encoding).unwrap();
             recorder.worked(4).unwrap();
         }
         let n = states_on_disk(&path);
@@ -479,21 +474,19 @@ mod tests {
             sim.step().unwrap();
         }
         let ticked = sim.snapshot();
-        out.fill(&ticked).unwrap();
+        out.fill(&ticked);
         assert!(recorder
-            .tick(&ticked, Tick::Sampled, Ok(&out.encoding))
+            .tick(&ticked, Tick::Sampled, &out.encoding)
             .unwrap());
         sim.restart_keeping_clock();
         let reset = sim.snapshot();
         assert_eq!(reset.step, ticked.step, "the reset kept the step count");
         assert_ne!(reset.deployed_length, ticked.deployed_length);
-        out.fill(&reset).unwrap();
+        out.fill(&reset);
         // Sampled, the reset state is dropped as a step kept already ...
         assert!(!recorder.wants(&reset, Tick::Sampled));
         // ... forced, it is recorded.
-        assert!(recorder
-            .tick(&reset, Tick::Forced, Ok(&out.encoding))
-            .unwrap());
+        assert!(recorder.tick(&reset, Tick::Forced, &out.encoding).unwrap());
         assert_eq!(recorder.finish().unwrap().states_recorded, 2);
         let rec = crate::record::Recording::open(&path).unwrap();
         let states = rec

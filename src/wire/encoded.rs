@@ -41,7 +41,7 @@ use crate::core::Snapshot;
 use super::markers::MarkerStyle;
 use super::step::StepMessages;
 use super::topics::Topic;
-use super::{WireError, CDR_LE_HEADER};
+use super::CDR_LE_HEADER;
 
 /// The CDR encoding of each message of one step (see the module docs).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -53,19 +53,19 @@ pub struct StepEncoding {
 
 impl StepEncoding {
     /// Encodes every message of `messages` (once each), reusing the
-    /// buffers.
-    pub fn encode(&mut self, messages: &StepMessages) -> Result<(), WireError> {
+    /// buffers. It cannot fail: CDR into a `Vec` of the step's messages has
+    /// no error to give ([`StepMessages::encode_topic`]).
+    pub fn encode(&mut self, messages: &StepMessages) {
         for topic in Topic::streamed() {
-            messages.encode_topic(topic, &mut self.bytes[topic.index()])?;
+            messages.encode_topic(topic, &mut self.bytes[topic.index()]);
         }
-        Ok(())
     }
 
     /// The encoding of `messages`.
-    pub fn of(messages: &StepMessages) -> Result<StepEncoding, WireError> {
+    pub fn of(messages: &StepMessages) -> StepEncoding {
         let mut e = StepEncoding::default();
-        e.encode(messages)?;
-        Ok(e)
+        e.encode(messages);
+        e
     }
 
     /// Encapsulation header + CDR body of the step's message on `topic`;
@@ -104,10 +104,11 @@ impl PublishedStep {
     }
 
     /// Refills the messages from `snap` and encodes them, reusing every
-    /// allocation.
-    pub fn fill(&mut self, snap: &Snapshot) -> Result<(), WireError> {
+    /// allocation. Infallible, as the encoding is
+    /// ([`StepEncoding::encode`]), so that every tick has its own bytes.
+    pub fn fill(&mut self, snap: &Snapshot) {
         self.messages.fill(snap);
-        self.encoding.encode(&self.messages)
+        self.encoding.encode(&self.messages);
     }
 }
 
@@ -193,7 +194,7 @@ mod tests {
         );
         let mut tails = std::collections::BTreeSet::new();
         for m in [&fixed, &turning] {
-            let e = StepEncoding::of(m).unwrap();
+            let e = StepEncoding::of(m);
             check(&e, Topic::State, &m.state);
             check(&e, Topic::TipPose, &m.tip_pose);
             check(&e, Topic::Shape, &m.shape);
@@ -214,13 +215,53 @@ mod tests {
         assert_eq!(dds_payload(&odd), odd.0);
     }
 
+    /// Regression test for a tick whose encoding failed (it was logged,
+    /// then the previous tick's bytes were recorded and published again
+    /// under the new time). The encoding cannot fail (see
+    /// `encode_step_message` in `step.rs`): a state of non-finite numbers
+    /// and an empty grid, filled over the buffers of a good one, has
+    /// bytes of its own. The oracle is the CDR deserializer: the state it
+    /// decodes from the new bytes is the new step's, not the old one's.
+    #[test]
+    fn a_tick_of_non_finite_values_and_no_nodes_has_its_own_bytes() {
+        let cfg = crate::config::from_toml_str(
+            crate::config::DEFAULT_TOML,
+            "default",
+            &["solver.elements=5".into()],
+        )
+        .unwrap();
+        let mut sim = crate::core::Simulation::new(cfg.params).unwrap();
+        sim.step().unwrap();
+        let good = sim.snapshot();
+        let mut out = PublishedStep::default();
+        out.fill(&good);
+        let mut odd = good.clone();
+        odd.step = good.step + 1;
+        odd.time = f64::INFINITY;
+        odd.deployed_length = f64::NAN;
+        odd.commanded_speed = f64::NEG_INFINITY;
+        odd.nodes.clear();
+        odd.momenta.clear();
+        odd.elements.clear();
+        out.fill(&odd);
+        let state: crate::wire::BoomState =
+            crate::wire::decode(out.encoding.bytes(Topic::State)).unwrap();
+        assert_eq!(state.step, odd.step);
+        assert!(state.deployed_length.is_nan());
+        assert_eq!(state.commanded_speed, f64::NEG_INFINITY);
+        let shape: crate::wire::NavPath =
+            crate::wire::decode(out.encoding.bytes(Topic::Shape)).unwrap();
+        assert!(shape.poses.is_empty());
+        assert_eq!(out.encoding, StepEncoding::of(&StepMessages::of(&odd)));
+    }
+
     /// A step re-encoded over another's buffers equals a fresh encoding.
     #[test]
     fn a_reencoded_step_equals_a_fresh_encoding() {
         let a = step_of(&["solver.elements=9"], 2);
         let b = step_of(&["solver.elements=4"], 5);
-        let mut e = StepEncoding::of(&a).unwrap();
-        e.encode(&b).unwrap();
-        assert_eq!(e, StepEncoding::of(&b).unwrap());
+        let mut e = StepEncoding::of(&a);
+        e.encode(&b);
+        assert_eq!(e, StepEncoding::of(&b));
     }
 }

@@ -11,13 +11,13 @@ use crate::core::Snapshot;
 
 use super::convert::position_frame;
 use super::convert::{self, BASE_FRAME, TIP_FRAME};
+use super::encode_into;
 use super::markers::{self, MarkerStyle};
 use super::msgs::{
     BoomState, Clock, JointState, MarkerArray, NavPath, PoseStamped, TFMessage, Time,
     TransformStamped,
 };
 use super::topics::Topic;
-use super::{encode_into, WireError};
 
 /// `/boom/state`, `/boom/tip_pose`, `/boom/shape`, `/tf`, `/clock`,
 /// `/joint_states` and `/boom/markers` of one step (the order of
@@ -106,19 +106,20 @@ impl StepMessages {
     }
 
     /// Encodes this step's message on `topic` into `out` (encapsulation
-    /// header + CDR body, what the recorder writes for it); `Ok(false)`
-    /// for a topic that is not a step's (the command topics).
+    /// header + CDR body, what the recorder writes for it); false for a
+    /// topic that is not a step's (the command topics).
     /// [`super::StepEncoding`] keeps them, once per step, for the
-    /// recorder, the live view and DDS.
-    pub fn encode_topic(&self, topic: Topic, out: &mut Vec<u8>) -> Result<bool, WireError> {
+    /// recorder, the live view and DDS. It cannot fail (see
+    /// [`encode_step_message`]).
+    pub fn encode_topic(&self, topic: Topic, out: &mut Vec<u8>) -> bool {
         match topic {
-            Topic::State => encode_into(&self.state, out)?,
-            Topic::TipPose => encode_into(&self.tip_pose, out)?,
-            Topic::Shape => encode_into(&self.shape, out)?,
-            Topic::Tf => encode_into(&self.tf, out)?,
-            Topic::Clock => encode_into(&self.clock, out)?,
-            Topic::JointStates => encode_into(&self.joint_states, out)?,
-            Topic::Markers => encode_into(&self.markers, out)?,
+            Topic::State => encode_step_message(&self.state, out),
+            Topic::TipPose => encode_step_message(&self.tip_pose, out),
+            Topic::Shape => encode_step_message(&self.shape, out),
+            Topic::Tf => encode_step_message(&self.tf, out),
+            Topic::Clock => encode_step_message(&self.clock, out),
+            Topic::JointStates => encode_step_message(&self.joint_states, out),
+            Topic::Markers => encode_step_message(&self.markers, out),
             // Not a step's: the static frames are sent once, diagnostics
             // once a second by the node, commands and goals come in.
             Topic::TfStatic
@@ -126,9 +127,28 @@ impl StepMessages {
             | Topic::DeploySpeed
             | Topic::BaseRate
             | Topic::LengthGoal
-            | Topic::GoalCancel => return Ok(false),
+            | Topic::GoalCancel => return false,
         }
-        Ok(true)
+        true
+    }
+}
+
+/// Encodes one message of a step into `out`, which cannot fail, so that a
+/// step's encoding has no error to hand on. `cdr-encoding` 0.11's
+/// serializer fails in three ways only (`Error` in its `error.rs`; its
+/// other variants are the deserializer's): a write error of the writer
+/// (`Io`), a sequence or map of unknown length (`SequenceLengthUnknown`)
+/// and an error a hand-written `Serialize` raises (`Message`). Here the
+/// writer is a `Vec<u8>`, whose `io::Write` never returns an error (it
+/// aborts when memory runs out, as any allocation does); and the step's
+/// messages ([`super::msgs`]) derive `Serialize` without attributes, over
+/// numbers, `bool`, `String`, fixed arrays and `Vec`s, whose
+/// serializations always give their lengths and never raise an error.
+/// (Until this was found, a failed encoding was logged and the last good
+/// tick's bytes recorded and published again under the new time.)
+fn encode_step_message<T: super::RosMessage>(msg: &T, out: &mut Vec<u8>) {
+    if let Err(e) = encode_into(msg, out) {
+        unreachable!("a step's message is CDR-encoded into a Vec, which cannot fail: {e}")
     }
 }
 
