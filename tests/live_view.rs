@@ -32,7 +32,7 @@ use boomsim::core::{Simulation, Snapshot};
 use boomsim::live::{LiveOptions, LiveServer, BACKLOG};
 use boomsim::record::{RecordOptions, RunMetadata};
 use boomsim::run::{
-    Command, CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd,
+    Command, CommandSchedule, CommandTarget, CrashSafeRecorder, LiveSink, OfflineRun, RunEnd, Tick,
 };
 use boomsim::wire::{convert, BoomState, PoseStamped, StepEncoding, StepMessages, TopicNames};
 
@@ -48,11 +48,13 @@ impl LiveSink for ScriptedSink {
         self.recorded
             .push((time, command.target(), command.value()));
     }
-    fn wants_state(&self, _snap: &Snapshot, last: bool) -> bool {
-        !last
+    fn wants(&self, _snap: &Snapshot, tick: Tick) -> bool {
+        tick != Tick::Last
     }
-    fn state(&mut self, snap: &Snapshot, _step: &StepEncoding) {
-        self.step = snap.step;
+    fn tick(&mut self, snap: &Snapshot, tick: Tick, _step: &StepEncoding) {
+        if self.wants(snap, tick) {
+            self.step = snap.step;
+        }
     }
     fn static_frames(&mut self, time: f64, msg: &boomsim::wire::TFMessage) {
         // Once, before any state, with the one world -> boom_base transform.

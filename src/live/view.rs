@@ -1,7 +1,10 @@
-//! The live view of an offline run: a [`LiveServer`] as the run's
-//! [`LiveSink`]. It keeps the states the run's recording rate keeps (the
-//! recorder's own [`StateSampler`]), so that the stream is the recording
-//! of the same run, message for message and in its order. It encodes no
+//! The live view of a run, offline or the node's: a [`LiveServer`] as the
+//! run's one [`LiveSink`]. It keeps the states the run's recording rate
+//! keeps (the recorder's own [`StateSampler`], by the same rule of
+//! [`Tick`]: the node's keeps every tick, its reset forced), so that the
+//! stream is the recording of the same run, message for message and in
+//! its order; the node's held state, not a tick, is shown whatever the
+//! rate ([`LiveSink::held`]). It encodes no
 //! state itself: the run fills and encodes each state's messages once
 //! ([`crate::wire::PublishedStep`]) and hands the same bytes to its
 //! recorder and here ([`LiveServer::publish_step`]).
@@ -9,14 +12,14 @@
 use crate::wire::Topic;
 use std::sync::{Arc, Mutex};
 
-use super::{LiveCounts, LiveServer};
+use super::{LiveCounts, LiveParameter, LiveServer};
 use crate::core::Snapshot;
 use crate::record::{RecordEvery, StateSampler};
-use crate::run::{Command, LiveSink};
+use crate::run::{Command, LiveSink, Tick};
 use crate::wire::{sim_time_nanos, StepEncoding};
 
-/// A live server fed by an offline run; shared so that the front end can
-/// read its counts and stop it after the run.
+/// A live server fed by a run; shared so that the front end (or the node)
+/// can read its counts and stop it after the run.
 #[derive(Clone)]
 pub struct LiveView(Arc<Mutex<ViewInner>>);
 
@@ -59,6 +62,18 @@ impl LiveView {
         self.inner().error.clone()
     }
 
+    /// Sends `msg` on `topic` at simulated time `time` \[s\] (a message
+    /// that is not a step's), the first failure kept.
+    fn message<M: crate::wire::RosMessage>(&self, topic: Topic, time: f64, msg: &M) {
+        let mut inner = self.inner();
+        let ViewInner { server, error, .. } = &mut *inner;
+        if let Some(s) = server.as_mut() {
+            if let Err(e) = s.publish_message(topic, sim_time_nanos(time), msg) {
+                error.get_or_insert(e.to_string());
+            }
+        }
+    }
+
     /// Stops the server (waiting at most `grace` for its tasks).
     pub fn stop(&self, grace: std::time::Duration) {
         let server = self.inner().server.take();
@@ -79,36 +94,48 @@ impl LiveSink for LiveView {
         }
     }
 
-    fn wants_state(&self, snap: &Snapshot, last: bool) -> bool {
+    fn wants(&self, snap: &Snapshot, tick: Tick) -> bool {
         let inner = self.inner();
         inner.server.is_some()
-            && if last {
-                inner.sampler.is_final_due(snap)
-            } else {
-                inner.sampler.is_due(snap)
+            && match tick {
+                Tick::Sampled => inner.sampler.is_due(snap),
+                Tick::Last => inner.sampler.is_final_due(snap),
+                Tick::Forced => true,
             }
     }
 
-    fn state(&mut self, snap: &Snapshot, step: &StepEncoding) {
+    fn tick(&mut self, snap: &Snapshot, tick: Tick, step: &StepEncoding) {
+        if !self.wants(snap, tick) {
+            return;
+        }
         let mut inner = self.inner();
         let ViewInner {
             server, sampler, ..
         } = &mut *inner;
-        let Some(server) = server.as_mut() else {
-            return;
-        };
-        server.publish_step(sim_time_nanos(snap.time), step);
-        sampler.taken(snap);
+        if let Some(server) = server.as_mut() {
+            server.publish_step(sim_time_nanos(snap.time), step);
+            sampler.taken(snap);
+        }
+    }
+
+    fn held(&mut self, snap: &Snapshot, step: &StepEncoding) {
+        if let Some(server) = self.inner().server.as_mut() {
+            server.publish_step(sim_time_nanos(snap.time), step);
+        }
+    }
+
+    fn diagnostics(&mut self, time: f64, msg: &crate::wire::DiagnosticArray) {
+        self.message(Topic::Diagnostics, time, msg);
+    }
+
+    fn parameter_set(&mut self, name: &str, value: f64) {
+        if let Some(server) = self.inner().server.as_ref() {
+            server.update_parameter(name, &LiveParameter::Float(value));
+        }
     }
 
     fn static_frames(&mut self, time: f64, msg: &crate::wire::TFMessage) {
-        let mut inner = self.inner();
-        let ViewInner { server, error, .. } = &mut *inner;
-        if let Some(s) = server.as_mut() {
-            if let Err(e) = s.publish_message(Topic::TfStatic, sim_time_nanos(time), msg) {
-                error.get_or_insert(e.to_string());
-            }
-        }
+        self.message(Topic::TfStatic, time, msg);
     }
 
     fn received(&mut self, out: &mut Vec<Command>) {

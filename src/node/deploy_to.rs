@@ -81,7 +81,6 @@ use super::endpoint::{endpoint, topic_name, DdsError};
 use super::services::{mapping, service_qos, two, Layout, ShadowQueue, LAYOUTS};
 use crate::core::LengthGoal;
 use crate::run::driver::Driver;
-use crate::run::recording::TolerantRecording;
 use crate::run::{RunRequest, Solver};
 use crate::settings::args::LogLevel;
 use crate::wire;
@@ -707,32 +706,28 @@ impl GoalDesk {
         }
     }
 
-    /// After the commands of a boundary at simulated time `time` were
-    /// handed over: whether they ended an executing goal (an accepted
-    /// speed command takes over; ended after the step,
-    /// [`GoalDesk::step_taken`]), and, if they end with a cancel's brake,
-    /// the cancel recorded after it, naming the goal, for `boomsim
+    /// After the commands of a boundary were handed over: whether they
+    /// ended an executing goal (an accepted speed command takes over;
+    /// ended after the step, [`GoalDesk::step_taken`]), and, if they end
+    /// with a cancel's brake, the cancel to record after it (through the
+    /// run's recording, by the caller), naming the goal, for `boomsim
     /// publish` to play as a cancel (the core had only the 0 m/s command).
     pub(super) fn commands_handed_over<S: Solver>(
         &mut self,
         mut watch: BoundaryWatch,
         driver: &Driver<S>,
-        time: f64,
-        recording: &mut TolerantRecording,
-    ) -> BoundaryWatch {
+    ) -> (BoundaryWatch, Option<wire::GoalCancel>) {
         watch.taken_over = watch.had_goal
             && !driver.sim().has_length_goal()
             && matches!(self.book.active(), Some((_, GoalStatusEnum::Executing)));
+        let mut cancel = None;
         if driver.stop_handed_over() {
-            if let Some(goal) = self.cancelled.take() {
-                let cancel = wire::GoalCancel {
-                    target_length: goal.target_length,
-                    max_speed: goal.max_speed,
-                };
-                recording.write(|r| r.goal_cancel(time, &cancel));
-            }
+            cancel = self.cancelled.take().map(|goal| wire::GoalCancel {
+                target_length: goal.target_length,
+                max_speed: goal.max_speed,
+            });
         }
-        watch
+        (watch, cancel)
     }
 
     /// After the step: a goal a speed command on `speed_topic` took over

@@ -43,8 +43,9 @@
 //!   every caller);
 //! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
-//! * [`crate::run::recording::TolerantRecording`]: the recording as the
-//!   loop holds it (the run's recorder and its first failure);
+//! * [`crate::run::RunRecording`]: the recording as the run holds it
+//!   (the run's recorder and its failure policy: said once, the node
+//!   going on without it);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
@@ -84,12 +85,13 @@ use dds::{DdsSettings, RosIo};
 use deploy_to::{ActionReplyTo, GoalAsker};
 use ros2_client::action_msgs::GoalId;
 
-use crate::live::LiveServer;
-use crate::run::recording::TolerantRecording;
+use crate::live::{LiveServer, LiveView};
+use crate::record::RecordError;
 use crate::run::{
-    Command, CrashSafeRecorder, Flow, Inbox, Pacer, RunEnd, RunRequest, StopFlag, Tick,
+    Command, CrashSafeRecorder, Flow, Inbox, LiveSink, OnRecordingFailure, Pacer, RunEnd,
+    RunRecording, RunRequest, StopFlag, Tick,
 };
-use crate::wire::{sim_time_nanos, PublishedStep};
+use crate::wire::PublishedStep;
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -187,11 +189,11 @@ pub fn run_with_live(
         log_level: settings.log_level,
     })?;
     let mut node = NodeHooks::new(sim, settings, io, recorder);
-    node.live = live;
-    let end = match step_loop::run_steps(&mut node, Some(stop)) {
-        Ok(end) => end,
-        Err(never) => match never {},
-    };
+    // Every tick shown (a reset's forced), as every tick is recorded.
+    node.live = live.map(|server| LiveView::new(server, crate::record::RecordEvery::default()));
+    // (The node's recording says a failure and goes on: no write error
+    // comes back.)
+    let end = step_loop::run_steps(&mut node, Some(stop))?;
     node.finish(matches!(end, RunEnd::Interrupted))
 }
 
@@ -208,8 +210,9 @@ struct NodeHooks<'a, S: Solver> {
     driver: Driver<S>,
     pacer: Pacer,
     status: StatusLine,
-    /// The recording, if any, its first failure and its flushes.
-    recording: TolerantRecording,
+    /// The recording, if any, its first failure and its flushes; a
+    /// failure is said once, the node going on without it.
+    recording: RunRecording,
     /// `start_paused`, and no accepted command or goal yet.
     awaiting_first_command: bool,
     /// What the goals watch across the boundary being stepped.
@@ -219,8 +222,8 @@ struct NodeHooks<'a, S: Solver> {
     /// `~/set_paused`, parameter sets, `~/deploy_to` goals and cancels)
     /// with who asked, not yet acted on.
     inbox: Inbox<Asker>,
-    /// The live view, if any.
-    live: Option<LiveServer>,
+    /// The live view, if any (every tick shown).
+    live: Option<LiveView>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
     /// The pacing target in force (`real_time_factor`, settable).
@@ -257,14 +260,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
             status: StatusLine::new(start, driver.snapshot().time),
             driver,
-            recording: TolerantRecording::new(
-                recorder,
-                settings
-                    .record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
-            ),
+            recording: RunRecording::new(recorder, OnRecordingFailure::SayOnceAndGoOn),
             awaiting_first_command: settings.start_paused,
             watch: None,
             inbox: Inbox::default(),
@@ -279,8 +275,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
 
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
-        if let Some(live) = self.live.as_ref() {
-            live.take_commands(self.inbox.sink());
+        if let Some(live) = self.live.as_mut() {
+            live.received(self.inbox.sink());
         }
     }
 
@@ -293,14 +289,15 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// that a command sent after state 0 was handed over before step 1, as
     /// `replay_publish_reproduces_a_node_recording` saw in two runs of
     /// three on a loaded machine.)
-    fn keep_recording(&mut self) {
-        let elements = self.driver.snapshot().elements.len();
-        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time()) {
+    fn keep_recording(&mut self) -> Result<(), RecordError> {
+        let elements = self.driver.snapshot().elements.len().max(1) as u64;
+        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time())? {
             // Said once; the node goes on without the recording.
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
             self.status.print(&msg);
         }
+        Ok(())
     }
 
     /// The line on /rosout that says the node is up and how it runs.
@@ -333,44 +330,42 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// every tick of the node's grid, [`Tick::Sampled`] by a sampler that
     /// keeps every step; a reset's state [`Tick::Forced`]), then publishes
     /// them.
-    fn record_and_publish(&mut self, tick: Tick) {
+    fn record_and_publish(&mut self, tick: Tick) -> Result<(), RecordError> {
         let snap = self.driver.snapshot();
         let step = &self.out.encoding;
-        self.recording.write(|r| r.tick(snap, tick, step).map(drop));
-        self.publish_unrecorded();
+        self.recording
+            .write(|r| r.tick(snap, tick, step).map(drop))?;
+        if let Some(live) = self.live.as_mut() {
+            // The bytes recorded.
+            live.tick(snap, tick, step);
+        }
+        self.io.publish(step);
+        Ok(())
     }
 
-    /// Publishes this tick's messages (DDS and the live view) without
+    /// Publishes this state's messages (DDS and the live view) without
     /// recording them: the state a pause holds, which is not a step of the
     /// run.
-    fn publish_unrecorded(&mut self) {
+    fn publish_held(&mut self) {
         if let Some(live) = self.live.as_mut() {
-            // The bytes recorded, if recorded.
-            live.publish_step(
-                sim_time_nanos(self.driver.snapshot().time),
-                &self.out.encoding,
-            );
+            live.held(self.driver.snapshot(), &self.out.encoding);
         }
         self.io.publish(&self.out.encoding);
     }
 
     /// The static transform and the initial state, recorded and published.
-    fn publish_first(&mut self) {
+    fn publish_first(&mut self) -> Result<(), RecordError> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
         self.recording
-            .write(|r| r.static_frames(snap.time, &tf_static));
+            .write(|r| r.static_frames(snap.time, &tf_static))?;
         if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_message(
-                crate::wire::Topic::TfStatic,
-                sim_time_nanos(snap.time),
-                &tf_static,
-            );
+            live.static_frames(snap.time, &tf_static);
         }
         self.io.publish_tf_static(tf_static);
         self.refill();
-        self.record_and_publish(Tick::Sampled);
+        self.record_and_publish(Tick::Sampled)
     }
 
     /// Refills this tick's messages from the driver's snapshot, markers in
@@ -401,11 +396,11 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// polls (a step boundary, a held or paused clock), each answered once
     /// acted on: a goal handed to the core is recorded, a cancel that
     /// cancels brakes at the next boundary (the rules of [`deploy_to`]).
-    fn act_on_requests(&mut self, now: Instant) {
+    fn act_on_requests(&mut self, now: Instant) -> Result<(), RecordError> {
         for (request, asker) in self.inbox.take_requests() {
             match (request, asker) {
                 (RunRequest::Reset, asker) => {
-                    let message = self.reset(now);
+                    let message = self.reset(now)?;
                     self.answer(services::ServiceRequest::Reset, asker, message);
                 }
                 (RunRequest::SetPaused(pause), asker) => {
@@ -422,7 +417,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
                     _,
                 ) => self.apply_parameter_change(&name, value, change, now),
                 (RunRequest::LengthGoal(goal), Some(Asker::Action(GoalAsker::Goal(id, to)))) => {
-                    self.take_goal(id, &goal, to)
+                    self.take_goal(id, &goal, to)?
                 }
                 (RunRequest::CancelGoal, Some(Asker::Action(GoalAsker::Cancel(info, to)))) => {
                     if (self.goals).cancel(&mut self.io, &self.driver, &info, to) {
@@ -433,6 +428,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
                 (RunRequest::LengthGoal(_) | RunRequest::CancelGoal, _) => {}
             }
         }
+        Ok(())
     }
 
     /// A service's answer, if a service asked.
@@ -446,7 +442,12 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// unless its id is in use, recorded as handed over (before this
     /// boundary's commands: the replay contract of [`crate::run::step_loop`]), a brake
     /// asked for the goal it preempts voided; the desk told how it went.
-    fn take_goal(&mut self, id: GoalId, goal: &crate::wire::LengthGoal, to: ActionReplyTo) {
+    fn take_goal(
+        &mut self,
+        id: GoalId,
+        goal: &crate::wire::LengthGoal,
+        to: ActionReplyTo,
+    ) -> Result<(), RecordError> {
         let from = self.driver.sim().deployed_length();
         let taken = match self.goals.knows(&id) {
             true => Err("its goal id is already in use".to_owned()),
@@ -457,18 +458,19 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             Ok(taken) => {
                 self.inbox.release_brake();
                 let t = self.driver.time();
-                self.recording.write(|r| r.length_goal(t, goal));
+                self.recording.write(|r| r.length_goal(t, goal))?;
                 let (io, driver) = (&mut self.io, &self.driver);
                 (self.goals).accepted(io, driver, asked, (taken, from), to);
             }
             Err(reason) => (self.goals).rejected(&mut self.io, &self.driver, asked, &reason, to),
         }
+        Ok(())
     }
 
     /// `~/reset`: the core back to its initial state, the clock going on,
     /// a running goal aborted (a cancel's brake void); the state recorded
     /// and published. Returns the service's answer.
-    fn reset(&mut self, now: Instant) -> String {
+    fn reset(&mut self, now: Instant) -> Result<String, RecordError> {
         let t = self.driver.time();
         self.driver.reset(now);
         self.inbox.release_brake();
@@ -482,8 +484,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         self.refill();
         // A new state, at the step number of the tick before it when no
         // step came between: forced, or the sampler drops it as kept.
-        self.record_and_publish(Tick::Forced);
-        msg
+        self.record_and_publish(Tick::Forced)?;
+        Ok(msg)
     }
 
     /// `~/set_paused(pause)`: the clock held or released ([`Hold::Paused`]
@@ -508,7 +510,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             // toggles made the file unreplayable).
             self.driver.refresh_snapshot();
             self.refill();
-            self.publish_unrecorded();
+            self.publish_held();
         }
         self.paused = pause;
         msg
@@ -523,9 +525,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     }
 
     /// `/diagnostics`, once a wall second (recorded too).
-    fn publish_diagnostics(&mut self, now: Instant) {
+    fn publish_diagnostics(&mut self, now: Instant) -> Result<(), RecordError> {
         let Some(achieved_rtf) = self.rate_meter.tick(now, self.driver.time()) else {
-            return;
+            return Ok(());
         };
         let snap = self.driver.snapshot();
         let (watchdog, watchdog_tripped) = self.driver.watchdog_state();
@@ -544,15 +546,12 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             failure: self.driver.failure().map(|e| e.to_string()),
         });
         let time = self.driver.time();
-        self.recording.write(|r| r.diagnostics(time, &msg));
+        self.recording.write(|r| r.diagnostics(time, &msg))?;
         if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_message(
-                crate::wire::Topic::Diagnostics,
-                sim_time_nanos(self.driver.time()),
-                &msg,
-            );
+            live.diagnostics(time, &msg);
         }
         self.io.publish_diagnostics(msg);
+        Ok(())
     }
 
     /// Applies a run-time parameter set accepted (checked already,
@@ -578,8 +577,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         match applied {
             Ok(()) => {
                 // The live view lists what DDS declares: the new value too.
-                if let Some(live) = self.live.as_ref() {
-                    live.update_parameter(name, &crate::live::LiveParameter::Float(value));
+                if let Some(live) = self.live.as_mut() {
+                    live.parameter_set(name, value);
                 }
                 self.io.log(
                     LogLevel::Info,
@@ -596,7 +595,11 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// Finishes the recording, leaves the DDS domain, sums up.
     fn finish(mut self, interrupted: bool) -> Result<RunSummary, NodeError> {
         self.status.finish();
-        let finish = self.recording.finish(self.driver.time());
+        let recording = std::mem::replace(
+            &mut self.recording,
+            RunRecording::new(None, OnRecordingFailure::SayOnceAndGoOn),
+        );
+        let finish = recording.finish(self.driver.time());
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -621,7 +624,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             live.stop(Duration::from_secs(1));
         }
         self.io.shutdown();
-        let (recorded_messages, recording_failure) = finish?;
+        let (summary, recording_failure) = finish?;
+        let recorded_messages = summary.map_or(0, |s| s.message_count);
         Ok(RunSummary {
             final_time: self.driver.time(),
             steps: self.driver.steps(),
@@ -636,8 +640,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
 }
 
 impl<S: Solver> StepHooks for NodeHooks<'_, S> {
-    /// The node goes on without a failed recording.
-    type Error = std::convert::Infallible;
+    /// None comes back: the node's recording says a failure once and the
+    /// node goes on without it ([`OnRecordingFailure::SayOnceAndGoOn`]).
+    type Error = RecordError;
 
     fn failure_policy(&self) -> FailurePolicy {
         FailurePolicy::Freeze
@@ -645,7 +650,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
 
     fn start(&mut self) -> Result<Flow, Self::Error> {
         self.announce();
-        self.publish_first();
+        self.publish_first()?;
         Ok(Flow::Continue)
     }
 
@@ -689,7 +694,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     /// parameter requests answered and accepted changes applied,
     /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
     /// `/diagnostics` once a second.
-    fn poll(&mut self, now: Instant) {
+    fn poll(&mut self, now: Instant) -> Result<(), RecordError> {
         self.io.drain_commands(self.inbox.sink());
         self.drain_live_commands();
         self.io.serve_parameters();
@@ -707,9 +712,9 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         for (request, asker) in self.goals.due(&mut self.io, now) {
             self.inbox.request(request, Some(Asker::Action(asker)));
         }
-        self.act_on_requests(now);
+        self.act_on_requests(now)?;
         self.goals.answer_result_requests(&mut self.io);
-        self.publish_diagnostics(now);
+        self.publish_diagnostics(now)
     }
 
     /// The step boundary: hands the commands received since the last one
@@ -721,23 +726,26 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         let mut log = rosout_and_status(&self.io, &mut self.status);
         let watch = self.goals.boundary_begins(&self.driver);
         let (recording, live) = (&mut self.recording, &mut self.live);
-        let t = sim_time_nanos(boundary_time);
+        let mut written = Ok(());
         // Each command as handed to the core: recorded, then shown live.
         let mut handed = |command: Command| {
-            recording.write(|r| r.command(boundary_time, command));
+            if written.is_ok() {
+                written = recording.write(|r| r.command(boundary_time, command));
+            }
             if let Some(live) = live.as_mut() {
-                let _ = live.publish_command(t, command);
+                live.command(boundary_time, command);
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
+        written?;
         // (A goal taken over ends after the step: `log` holds the status
         // line till then.)
-        self.watch = Some((self.goals).commands_handed_over(
-            watch,
-            &self.driver,
-            boundary_time,
-            &mut self.recording,
-        ));
+        let (watch, cancel) = (self.goals).commands_handed_over(watch, &self.driver);
+        self.watch = Some(watch);
+        if let Some(cancel) = cancel {
+            let recording = &mut self.recording;
+            recording.write(|r| r.goal_cancel(boundary_time, &cancel))?;
+        }
         Ok(())
     }
 
@@ -755,7 +763,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     fn publish(&mut self) -> Result<Flow, Self::Error> {
         self.refill();
         (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
-        self.record_and_publish(Tick::Sampled);
+        self.record_and_publish(Tick::Sampled)?;
         Ok(Flow::Continue)
     }
 
@@ -774,7 +782,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        self.keep_recording();
+        self.keep_recording()?;
         if held {
             return Ok(());
         }

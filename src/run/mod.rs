@@ -106,7 +106,10 @@ use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding};
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox, RunRequest};
 pub use pace::Pacer;
-pub use recording::{CrashSafeRecorder, FlushPolicy, Tick, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
+pub use recording::{
+    CrashSafeRecorder, FlushPolicy, OnRecordingFailure, RunRecording, Tick, FLUSH_ELEMENT_STEPS,
+    FLUSH_WALL_TIME,
+};
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
@@ -152,18 +155,30 @@ impl RunObserver for () {
 }
 
 /// The second sink of a run and its source of outside commands (see the
-/// module docs): the live view.
+/// module docs): the live view of an offline run or of the node, one
+/// [`crate::live::LiveView`] for both. It takes the states as the
+/// recorder does, by how they came ([`Tick`]), so that a reset's state at
+/// the step number of the tick before it is shown as it is recorded.
 pub trait LiveSink {
     /// A command handed to the core at simulated time `time` \[s\] (and
     /// recorded then), raw as handed over.
     fn command(&mut self, time: f64, command: Command);
-    /// Whether the sink keeps the state `snap` (its rate asks for it; the
-    /// first state always); `last`: the last state of the run, kept unless
-    /// the sink has it already.
-    fn wants_state(&self, snap: &Snapshot, last: bool) -> bool;
-    /// A state the sink wanted, with its messages as the run encoded them
-    /// once for all its outputs (the bytes its recording holds).
-    fn state(&mut self, snap: &Snapshot, step: &StepEncoding);
+    /// Whether the sink shows the state `snap` handed out as `tick` (the
+    /// rule of [`Tick`], by the sink's own rate).
+    fn wants(&self, snap: &Snapshot, tick: Tick) -> bool;
+    /// A state handed out as `tick`, with its messages as the run encoded
+    /// them once for all its outputs (the bytes its recording holds):
+    /// shown if the sink [`LiveSink::wants`] it.
+    fn tick(&mut self, snap: &Snapshot, tick: Tick, step: &StepEncoding);
+    /// A state shown that is not a tick and is not recorded (the node's
+    /// held clock, `~/set_paused`): shown whatever the rate. (This and the
+    /// two below are the node's only: an offline run is never held, has
+    /// no `/diagnostics` and no run-time parameters.)
+    fn held(&mut self, _snap: &Snapshot, _step: &StepEncoding) {}
+    /// The node's `/diagnostics` at simulated time `time` \[s\].
+    fn diagnostics(&mut self, _time: f64, _msg: &crate::wire::DiagnosticArray) {}
+    /// A run-time parameter set to `value` (the node's parameter list).
+    fn parameter_set(&mut self, _name: &str, _value: f64) {}
     /// Moves the commands received since the last call into `out` (the
     /// run's [`Inbox`]), in arrival order, raw as received.
     fn received(&mut self, out: &mut Vec<Command>);
@@ -234,7 +249,8 @@ pub struct RunTotals {
 pub struct OfflineRun<S: Solver = Simulation> {
     sim: S,
     schedule: CommandSchedule,
-    recorder: Option<CrashSafeRecorder>,
+    /// The recording, a failed write ending the run.
+    recording: RunRecording,
     steps: u64,
     stop: Option<StopFlag>,
     /// Called with the steps done every [`PROGRESS_EVERY`] steps (a
@@ -269,7 +285,7 @@ impl<S: Solver> OfflineRun<S> {
         OfflineRun {
             sim,
             schedule,
-            recorder: None,
+            recording: RunRecording::new(None, OnRecordingFailure::EndRun),
             steps,
             stop: None,
             progress: None,
@@ -296,7 +312,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Records the run (commands and states) with `recorder`.
     pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun<S> {
-        self.recorder = recorder;
+        self.recording = RunRecording::new(recorder, OnRecordingFailure::EndRun);
         self
     }
 
@@ -331,7 +347,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Whether the run is recorded.
     pub fn recording(&self) -> Option<&str> {
-        self.recorder.as_ref().map(CrashSafeRecorder::file)
+        self.recording.file()
     }
 
     /// Runs the loop: the initial state, then for each step the commands
@@ -374,11 +390,10 @@ impl<S: Solver> OfflineRun<S> {
             initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
         let tf_static = static_frames_of(&self.sim, snap);
-        if let Some(r) = self.recorder.as_mut() {
-            r.static_frames(snap.time, &tf_static)?;
-            for &(time, command) in &initial_commands {
-                r.command(time, command)?;
-            }
+        self.recording
+            .write(|r| r.static_frames(snap.time, &tf_static))?;
+        for &(time, command) in &initial_commands {
+            self.recording.write(|r| r.command(time, command))?;
         }
         if let Some(live) = self.live.as_mut() {
             live.static_frames(snap.time, &tf_static);
@@ -404,7 +419,7 @@ impl<S: Solver> OfflineRun<S> {
     ) -> Result<(), RecordError> {
         let now = self.sim.time();
         let initial = self.schedule.initial();
-        let mut recorder = self.recorder.as_mut();
+        let recording = &mut self.recording;
         let mut live = self.live.as_mut();
         let totals = &mut self.totals;
         let mut result = Ok(());
@@ -413,16 +428,12 @@ impl<S: Solver> OfflineRun<S> {
             .apply_due_goals(&mut self.sim, |goal, outcome| {
                 totals.goals_applied += 1;
                 totals.goals_refused += u64::from(outcome.is_err());
-                if let Some(r) = recorder.as_mut() {
-                    if result.is_ok() {
-                        result = r.length_goal(
-                            now,
-                            &crate::wire::LengthGoal {
-                                target_length: goal.target_length,
-                                max_speed: goal.max_speed,
-                            },
-                        );
-                    }
+                if result.is_ok() {
+                    let goal = crate::wire::LengthGoal {
+                        target_length: goal.target_length,
+                        max_speed: goal.max_speed,
+                    };
+                    result = recording.write(|r| r.length_goal(now, &goal));
                 }
             });
         self.schedule
@@ -430,10 +441,8 @@ impl<S: Solver> OfflineRun<S> {
                 totals.commands_applied += 1;
                 totals.commands_refused += u64::from(outcome.is_err());
                 if index >= initial {
-                    if let Some(r) = recorder.as_mut() {
-                        if result.is_ok() {
-                            result = r.command(now, command.command);
-                        }
+                    if result.is_ok() {
+                        result = recording.write(|r| r.command(now, command.command));
                     }
                     if let Some(l) = live.as_mut() {
                         l.command(now, command.command);
@@ -446,14 +455,14 @@ impl<S: Solver> OfflineRun<S> {
             return Ok(());
         };
         live.received(self.inbox.sink());
-        let (recorder, totals) = (&mut self.recorder, &mut self.totals);
+        let (recording, totals) = (&mut self.recording, &mut self.totals);
         let mut result = Ok(());
         self.inbox.hand_over(&mut self.sim, |command, outcome| {
             totals.commands_applied += 1;
             totals.live_commands += 1;
             totals.commands_refused += u64::from(outcome.is_err());
-            if let (Some(r), true) = (recorder.as_mut(), result.is_ok()) {
-                result = r.command(now, command);
+            if result.is_ok() {
+                result = recording.write(|r| r.command(now, command));
             }
             live.command(now, command);
             let scheduled = ScheduledCommand {
@@ -473,25 +482,22 @@ impl<S: Solver> OfflineRun<S> {
     /// for the flush policy in any case.
     fn hand_out_state(&mut self, snap: &Snapshot, last: bool) -> Result<(), RecordError> {
         let tick = if last { Tick::Last } else { Tick::Sampled };
-        let recorded = self.recorder.as_ref().is_some_and(|r| r.wants(snap, tick));
-        let live = self
-            .live
-            .as_ref()
-            .is_some_and(|l| l.wants_state(snap, last));
+        let recorded = self.recording.wants(snap, tick);
+        let live = self.live.as_ref().is_some_and(|l| l.wants(snap, tick));
         if recorded || live {
             self.out.fill(snap);
         }
         if let (Some(l), true) = (self.live.as_mut(), live) {
-            l.state(snap, &self.out.encoding);
+            l.tick(snap, tick, &self.out.encoding);
         }
-        let Some(r) = self.recorder.as_mut() else {
-            return Ok(());
-        };
-        r.tick(snap, tick, &self.out.encoding)?;
+        let step = &self.out.encoding;
+        self.recording
+            .write(|r| r.tick(snap, tick, step).map(drop))?;
         if last {
             return Ok(());
         }
-        r.worked(snap.elements.len().max(1) as u64)
+        let work = snap.elements.len().max(1) as u64;
+        self.recording.write(|r| r.worked(work))
     }
 
     /// Finishes the recording (if any) with the final state; returns its
@@ -500,10 +506,7 @@ impl<S: Solver> OfflineRun<S> {
         let mut last = Snapshot::default();
         self.sim.write_snapshot(&mut last);
         self.hand_out_state(&last, true)?;
-        let summary = match self.recorder {
-            Some(r) => Some(r.finish()?),
-            None => None,
-        };
+        let (summary, _) = self.recording.finish(last.time)?;
         Ok((self.sim, summary))
     }
 }
@@ -562,7 +565,7 @@ impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> 
         run.totals.newton_iterations += u64::from(info.newton_iterations);
         run.totals.step_cuts += u64::from(info.cuts);
         let publish =
-            run.recorder.is_some() || run.live.is_some() || self.observer.wants_state(&info);
+            run.recording.is_on() || run.live.is_some() || self.observer.wants_state(&info);
         self.info = info;
         Ok(step_loop::Stepped::Step { publish })
     }

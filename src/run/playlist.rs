@@ -5,7 +5,7 @@
 //! A node's recording holds three command streams, each at the simulated
 //! time of the step boundary where it was handed over
 //! (the contract of [`crate::run`]; in a node, what its
-//! [`crate::run::recording::TolerantRecording`] writes):
+//! [`crate::run::RunRecording`] writes):
 //!
 //! * speed commands (`std_msgs/msg/Float64` \[m/s\] on the speed topic,
 //!   `/boom/deploy_speed`);

@@ -22,8 +22,10 @@
 //!   [`FLUSH_WALL_TIME`] of wall time (its file is not reproducible byte
 //!   for byte anyway: what arrives when is not).
 //!
-//! A run that goes on when its recording fails (the node) holds its
-//! recorder in a [`TolerantRecording`].
+//! A run holds its recorder in a [`RunRecording`], with what a failed
+//! write does to the run as a value ([`OnRecordingFailure`]: an offline
+//! run ends with the error, the node says it once and goes on without
+//! the recording).
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
@@ -310,14 +312,29 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     }
 }
 
-/// The recording of a run that goes on without it after its first
-/// failure (the node's: it keeps publishing): the run's recorder while it
-/// works and why it stopped. The recorder poisons itself after a failed
-/// write; the first failure is kept, said once by
-/// [`TolerantRecording::housekeeping`] and again in the run's summary.
-/// (An offline run ends with the error instead.)
-pub struct TolerantRecording {
+/// What a failed write of the recording does to the run (see
+/// [`RunRecording`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnRecordingFailure {
+    /// The run ends with the error (offline runs: `simulate`, `replay`,
+    /// `sweep`); the recorder refuses further writes.
+    EndRun,
+    /// The failure is said once and the recorder dropped, the run going
+    /// on without it (the node: it keeps publishing).
+    SayOnceAndGoOn,
+}
+
+/// The recording of a run, if it has one, with what a failure does to
+/// the run as a value ([`OnRecordingFailure`]), so that every write of
+/// every run goes through one call ([`RunRecording::write`]) whose result
+/// the run hands on with `?`: with [`OnRecordingFailure::EndRun`] it is
+/// the write's error; with [`OnRecordingFailure::SayOnceAndGoOn`] always
+/// `Ok`, the first failure kept, said once by
+/// [`RunRecording::housekeeping`] (the recorder poisons itself after a
+/// failed write, and is dropped then) and again in the run's summary.
+pub struct RunRecording {
     recorder: Option<CrashSafeRecorder>,
+    on_failure: OnRecordingFailure,
     error: Option<RecordError>,
     /// The file, as the failure names it.
     path: String,
@@ -325,34 +342,73 @@ pub struct TolerantRecording {
     failure: Option<String>,
 }
 
-impl TolerantRecording {
-    pub fn new(recorder: Option<CrashSafeRecorder>, path: String) -> Self {
-        TolerantRecording {
+impl RunRecording {
+    /// The recording of a run by `recorder` (none: a run not recorded),
+    /// a failure doing `on_failure`.
+    pub fn new(recorder: Option<CrashSafeRecorder>, on_failure: OnRecordingFailure) -> Self {
+        RunRecording {
+            path: recorder
+                .as_ref()
+                .map(|r| r.file().to_owned())
+                .unwrap_or_default(),
             recorder,
+            on_failure,
             error: None,
-            path,
             failure: None,
         }
     }
 
-    /// Writes with the recorder, if there still is one; the first failure
-    /// is kept for [`TolerantRecording::housekeeping`].
-    pub fn write(&mut self, write: impl FnOnce(&mut CrashSafeRecorder) -> Result<(), RecordError>) {
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = write(r) {
+    /// The file recorded to, while there is a recorder.
+    pub fn file(&self) -> Option<&str> {
+        self.recorder.as_ref().map(CrashSafeRecorder::file)
+    }
+
+    /// Whether there is a recorder (still: a failed one of a run that goes
+    /// on is dropped by the housekeeping).
+    pub fn is_on(&self) -> bool {
+        self.recorder.is_some()
+    }
+
+    /// Whether the recording keeps the state `snap` handed out as `tick`
+    /// ([`CrashSafeRecorder::wants`]; false without a recorder).
+    pub fn wants(&self, snap: &Snapshot, tick: Tick) -> bool {
+        self.recorder.as_ref().is_some_and(|r| r.wants(snap, tick))
+    }
+
+    /// Writes with the recorder, if there is one: a failure is the run's
+    /// error or kept to be said, by the failure policy.
+    pub fn write(
+        &mut self,
+        write: impl FnOnce(&mut CrashSafeRecorder) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        let Some(r) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        match (write(r), self.on_failure) {
+            (Ok(()), _) => Ok(()),
+            (Err(e), OnRecordingFailure::EndRun) => Err(e),
+            (Err(e), OnRecordingFailure::SayOnceAndGoOn) => {
                 self.error.get_or_insert(e);
+                Ok(())
             }
         }
     }
 
-    /// A step of `elements` elements was run: the flush, when its policy
-    /// says so; after a failure (at simulated time `time`, about), the
-    /// recorder dropped and what to say about it.
-    pub fn housekeeping(&mut self, elements: usize, time: f64) -> Option<String> {
-        self.write(|r| r.worked(elements.max(1) as u64));
-        let failure = self.take_failure(time)?;
+    /// The flush, when its policy says so, `element_steps` of work having
+    /// been done since the last call; after a failure of a run that goes
+    /// on (at simulated time `time`, about), the recorder dropped and what
+    /// to say about it.
+    pub fn housekeeping(
+        &mut self,
+        element_steps: u64,
+        time: f64,
+    ) -> Result<Option<String>, RecordError> {
+        self.write(|r| r.worked(element_steps))?;
+        let Some(failure) = self.take_failure(time) else {
+            return Ok(None);
+        };
         self.recorder = None;
-        Some(failure)
+        Ok(Some(failure))
     }
 
     /// The failure kept, said as the summary says it (and kept for it).
@@ -367,16 +423,20 @@ impl TolerantRecording {
         Some(failure)
     }
 
-    /// Finishes the recording: the messages in it (0 without one) and why
-    /// it stopped before the end, if it did.
-    pub fn finish(mut self, time: f64) -> Result<(u64, Option<String>), RecordError> {
-        let messages = match self.recorder.take() {
-            Some(r) => r.finish()?.message_count,
-            None => 0,
+    /// Finishes the recording (the last state recorded before, by a
+    /// [`Tick::Last`]): its counts, if there was a recorder to the end,
+    /// and why it stopped before the end, if it did.
+    pub fn finish(
+        mut self,
+        time: f64,
+    ) -> Result<(Option<RecordSummary>, Option<String>), RecordError> {
+        let summary = match self.recorder.take() {
+            Some(r) => Some(r.finish()?),
+            None => None,
         };
         // A failure at the last boundaries, after the last housekeeping.
         let _ = self.take_failure(time);
-        Ok((messages, self.failure))
+        Ok((summary, self.failure))
     }
 }
 

@@ -77,11 +77,12 @@
 //!   the tick before it when no step came between (the clock goes on), and
 //!   which the sampler would drop as kept.
 //!
-//! The two kinds of run differ only in what a failed write does: an
-//! offline run ends with the error; the node holds its recorder in a
-//! [`TolerantRecording`](super::recording::TolerantRecording), which says
-//! the first failure once and drops the recorder, the node going on
-//! without it. A held clock's republication (below) is not a tick: it
+//! The two kinds of run differ only in what a failed write does, a value
+//! of the run's [`RunRecording`](super::RunRecording)
+//! ([`OnRecordingFailure`](super::OnRecordingFailure)): an offline run
+//! ends with the error; the node's says the first failure once and drops
+//! the recorder, the node going on without it (its hooks' error never
+//! comes back). A held clock's republication (below) is not a tick: it
 //! computes nothing, and nothing of it is recorded.
 //!
 //! # One failure policy
@@ -197,8 +198,11 @@ pub trait StepHooks {
     /// is due; the run's one pacer).
     fn step_due_in(&mut self, now: Instant) -> Option<Duration>;
     /// Takes in everything that came since the last poll (commands into
-    /// the inbox, requests acted on and answered).
-    fn poll(&mut self, _now: Instant) {}
+    /// the inbox, requests acted on and answered, what they hand out
+    /// recorded).
+    fn poll(&mut self, _now: Instant) -> Result<(), Self::Error> {
+        Ok(())
+    }
     /// The step boundary at `now`: the due commands handed to the core by
     /// the one hand-over, each recorded and shown live as handed over.
     fn boundary(&mut self, now: Instant) -> Result<(), Self::Error>;
@@ -239,11 +243,11 @@ pub fn run_steps<H: StepHooks>(hooks: &mut H, stop: Option<&StopFlag>) -> Result
             hooks.resumed(Instant::now());
             continue;
         }
-        if wait_until_due(hooks, &stopped) {
+        if wait_until_due(hooks, &stopped)? {
             return Ok(RunEnd::Interrupted);
         }
         let now = Instant::now();
-        hooks.poll(now);
+        hooks.poll(now)?;
         if hooks.hold().is_none() {
             hooks.boundary(now)?;
             match hooks.step()? {
@@ -271,18 +275,21 @@ pub fn run_steps<H: StepHooks>(hooks: &mut H, stop: Option<&StopFlag>) -> Result
 
 /// The pacing's wait; true if `stopped` meanwhile. A hold that comes in
 /// ends it (the loop holds instead).
-fn wait_until_due<H: StepHooks>(hooks: &mut H, stopped: &impl Fn() -> bool) -> bool {
+fn wait_until_due<H: StepHooks>(
+    hooks: &mut H,
+    stopped: &impl Fn() -> bool,
+) -> Result<bool, H::Error> {
     while let Some(wait) = hooks.step_due_in(Instant::now()) {
         if stopped() {
-            return true;
+            return Ok(true);
         }
         std::thread::sleep(wait.min(PACING_SLICE));
-        hooks.poll(Instant::now());
+        hooks.poll(Instant::now())?;
         if hooks.hold().is_some() {
             break;
         }
     }
-    false
+    Ok(false)
 }
 
 /// A held clock's wait, while `hooks` holds for `hold` and no stop came.
@@ -295,7 +302,7 @@ fn wait_while_held<H: StepHooks>(
     while hooks.hold() == Some(hold) && !stopped() {
         std::thread::sleep(HELD_SLICE);
         let now = Instant::now();
-        hooks.poll(now);
+        hooks.poll(now)?;
         hooks.housekeeping(now, true)?;
         if now.duration_since(last_republish) >= REPUBLISH_EVERY {
             last_republish = now;
@@ -378,12 +385,13 @@ mod tests {
             self.waits = self.waits.checked_sub(1)?;
             Some(Duration::from_millis(1))
         }
-        fn poll(&mut self, _: Instant) {
+        fn poll(&mut self, _: Instant) -> Result<(), ()> {
             self.polls += 1;
             if self.polls >= self.stop_after_polls {
                 self.stop.raise();
             }
             self.log.push("poll".into());
+            Ok(())
         }
         fn boundary(&mut self, _: Instant) -> Result<(), ()> {
             self.log.push("boundary".into());
