@@ -21,7 +21,10 @@
 //!   hand-over to the core at a step boundary, a cancelled goal's brake,
 //!   and the requests to the run: reset, pause, parameter sets, length
 //!   goals and cancels), the node's wall-clock clockwork (`driver`: the
-//!   watchdog, the verdicts, stepping), the crash-safe recorder and its flush policy, the pacer, the
+//!   watchdog, the verdicts, stepping), the outputs of every run
+//!   (`outputs`: the recording with its flush and failure policies, the
+//!   live sink, the one encoding of a tick, written once for both kinds),
+//!   the crash-safe recorder, the pacer, the
 //!   stop flag, the comparison of a re-run with its recording, and the play
 //!   list that `boomsim publish` sends; `simulate`, `replay` and `sweep`
 //!   are front ends of it.

@@ -4,15 +4,16 @@
 //! (and a GUI's, through the live view, after them) become typed
 //! [`Command`]s in one [`Inbox`]; at the next step boundary the [`Driver`]
 //! hands each to the core through [`crate::run::Inbox::hand_over`], the
-//! offline runs' hand-over, and the same values go to the run's one
+//! offline runs' hand-over, and the same values go to the run's outputs,
+//! [`crate::run::RunOutputs`] (the offline runs' too): its one
 //! [`crate::run::CrashSafeRecorder`] (flushed by the wall clock) and the
 //! live view. The solver steps in simulated time paced by the one
 //! [`crate::run::Pacer`]; each published tick is `/clock`,
 //! `boom/tip_pose`, `boom/shape`, `boom/state`, `/tf`, `joint_states` and
 //! `boom/markers` stamped with simulated time (after `/tf_static` once),
 //! and `/diagnostics` goes out once a wall second. Each tick is recorded
-//! through the recorder's one call, as an offline run's state is
-//! ([`crate::run::CrashSafeRecorder::tick`]; a `~/reset`'s state forced,
+//! and shown through the outputs' one hand-out, as an offline run's state
+//! is ([`crate::run::RunOutputs::hand_out`]; a `~/reset`'s state forced,
 //! since it may have the step number of the tick before it). No physics
 //! lives here.
 //! With `start_paused` the clock is held until the first accepted speed
@@ -56,8 +57,9 @@
 //! * [`diagnostics`]: `/diagnostics`; [`crate::run::status`]: the status line.
 //!
 //! With `--live` the node also serves its run to Foxglove
-//! ([`crate::live`]): each published tick goes to the live server after
-//! the recorder (the same bytes, [`PublishedStep`]), each command handed
+//! ([`crate::live`], the offline runs' [`crate::live::LiveView`], keeping
+//! every tick): each published tick goes to the live view after
+//! the recorder (the same bytes, [`crate::wire::PublishedStep`]), each command handed
 //! to the core at a boundary too; the commands a GUI sends are refused,
 //! clamped, counted and recorded as DDS commands are.
 
@@ -88,10 +90,9 @@ use ros2_client::action_msgs::GoalId;
 use crate::live::{LiveServer, LiveView};
 use crate::record::RecordError;
 use crate::run::{
-    Command, CrashSafeRecorder, Flow, Inbox, LiveSink, OnRecordingFailure, Pacer, RunEnd,
+    Command, CrashSafeRecorder, Flow, Inbox, OnRecordingFailure, Pacer, RunEnd, RunOutputs,
     RunRecording, RunRequest, StopFlag, Tick,
 };
-use crate::wire::PublishedStep;
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -188,9 +189,9 @@ pub fn run_with_live(
         parameters: params::declared(settings, time_step, extra_parameters),
         log_level: settings.log_level,
     })?;
-    let mut node = NodeHooks::new(sim, settings, io, recorder);
     // Every tick shown (a reset's forced), as every tick is recorded.
-    node.live = live.map(|server| LiveView::new(server, crate::record::RecordEvery::default()));
+    let live = live.map(|server| LiveView::new(server, crate::record::RecordEvery::default()));
+    let mut node = NodeHooks::new(sim, settings, io, recorder, live);
     // (The node's recording says a failure and goes on: no write error
     // comes back.)
     let end = step_loop::run_steps(&mut node, Some(stop))?;
@@ -210,9 +211,11 @@ struct NodeHooks<'a, S: Solver> {
     driver: Driver<S>,
     pacer: Pacer,
     status: StatusLine,
-    /// The recording, if any, its first failure and its flushes; a
-    /// failure is said once, the node going on without it.
-    recording: RunRecording,
+    /// The run's outputs: the recording (its first failure said once, the
+    /// node going on without it), the live view, and the messages of the
+    /// last tick with their encoding (the bytes recorded, served live and
+    /// published).
+    outputs: RunOutputs,
     /// `start_paused`, and no accepted command or goal yet.
     awaiting_first_command: bool,
     /// What the goals watch across the boundary being stepped.
@@ -222,7 +225,7 @@ struct NodeHooks<'a, S: Solver> {
     /// `~/set_paused`, parameter sets, `~/deploy_to` goals and cancels)
     /// with who asked, not yet acted on.
     inbox: Inbox<Asker>,
-    /// The live view, if any (every tick shown).
+    /// A handle on the live view, if any, for its counts and its stop.
     live: Option<LiveView>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
@@ -232,9 +235,6 @@ struct NodeHooks<'a, S: Solver> {
     rate_meter: diagnostics::RateMeter,
     /// `~/deploy_to` goals ([`deploy_to::GoalDesk`]).
     goals: deploy_to::GoalDesk,
-    /// The messages of the last tick and their encoding, refilled in place
-    /// (the bytes recorded, served live and published).
-    out: PublishedStep,
 }
 
 impl<'a, S: Solver> NodeHooks<'a, S> {
@@ -243,6 +243,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         settings: &'a NodeSettings,
         io: RosIo,
         recorder: Option<CrashSafeRecorder>,
+        live: Option<LiveView>,
     ) -> Self {
         let time_step = sim.time_step();
         let start = Instant::now();
@@ -260,24 +261,25 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
             status: StatusLine::new(start, driver.snapshot().time),
             driver,
-            recording: RunRecording::new(recorder, OnRecordingFailure::SayOnceAndGoOn),
+            outputs: RunOutputs::new(
+                RunRecording::new(recorder, OnRecordingFailure::SayOnceAndGoOn),
+                live.as_ref().map(LiveView::sink),
+                settings.marker_style,
+            ),
             awaiting_first_command: settings.start_paused,
             watch: None,
             inbox: Inbox::default(),
-            live: None,
+            live,
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
             goals: deploy_to::GoalDesk::default(),
-            out: PublishedStep::with_style(settings.marker_style),
         }
     }
 
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
-        if let Some(live) = self.live.as_mut() {
-            live.received(self.inbox.sink());
-        }
+        self.outputs.received(self.inbox.sink());
     }
 
     /// The recording's flush when its policy says so, after every step
@@ -291,7 +293,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// three on a loaded machine.)
     fn keep_recording(&mut self) -> Result<(), RecordError> {
         let elements = self.driver.snapshot().elements.len().max(1) as u64;
-        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time())? {
+        if let Some(failure) = self.outputs.housekeeping(elements, self.driver.time())? {
             // Said once; the node goes on without the recording.
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
@@ -331,15 +333,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// keeps every step; a reset's state [`Tick::Forced`]), then publishes
     /// them.
     fn record_and_publish(&mut self, tick: Tick) -> Result<(), RecordError> {
-        let snap = self.driver.snapshot();
-        let step = &self.out.encoding;
-        self.recording
-            .write(|r| r.tick(snap, tick, step).map(drop))?;
-        if let Some(live) = self.live.as_mut() {
-            // The bytes recorded.
-            live.tick(snap, tick, step);
-        }
-        self.io.publish(step);
+        (self.outputs).hand_out(self.driver.snapshot(), tick)?;
+        self.io.publish(self.outputs.encoding());
         Ok(())
     }
 
@@ -347,10 +342,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// recording them: the state a pause holds, which is not a step of the
     /// run.
     fn publish_held(&mut self) {
-        if let Some(live) = self.live.as_mut() {
-            live.held(self.driver.snapshot(), &self.out.encoding);
-        }
-        self.io.publish(&self.out.encoding);
+        self.outputs.show_held(self.driver.snapshot());
+        self.io.publish(self.outputs.encoding());
     }
 
     /// The static transform and the initial state, recorded and published.
@@ -358,11 +351,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
-        self.recording
-            .write(|r| r.static_frames(snap.time, &tf_static))?;
-        if let Some(live) = self.live.as_mut() {
-            live.static_frames(snap.time, &tf_static);
-        }
+        self.outputs.static_frames(snap.time, &tf_static)?;
         self.io.publish_tf_static(tf_static);
         self.refill();
         self.record_and_publish(Tick::Sampled)
@@ -370,9 +359,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
 
     /// Refills this tick's messages from the driver's snapshot, markers in
     /// the node's style, and encodes them once (which cannot fail:
-    /// [`PublishedStep::fill`]).
+    /// [`crate::wire::PublishedStep::fill`]).
     fn refill(&mut self) {
-        self.out.fill(self.driver.snapshot());
+        self.outputs.fill(self.driver.snapshot());
     }
 
     /// `start_paused`: says that the clock is held at its start until an
@@ -458,7 +447,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             Ok(taken) => {
                 self.inbox.release_brake();
                 let t = self.driver.time();
-                self.recording.write(|r| r.length_goal(t, goal))?;
+                self.outputs.length_goal(t, goal)?;
                 let (io, driver) = (&mut self.io, &self.driver);
                 (self.goals).accepted(io, driver, asked, (taken, from), to);
             }
@@ -546,10 +535,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             failure: self.driver.failure().map(|e| e.to_string()),
         });
         let time = self.driver.time();
-        self.recording.write(|r| r.diagnostics(time, &msg))?;
-        if let Some(live) = self.live.as_mut() {
-            live.diagnostics(time, &msg);
-        }
+        self.outputs.diagnostics(time, &msg)?;
         self.io.publish_diagnostics(msg);
         Ok(())
     }
@@ -577,9 +563,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         match applied {
             Ok(()) => {
                 // The live view lists what DDS declares: the new value too.
-                if let Some(live) = self.live.as_mut() {
-                    live.parameter_set(name, value);
-                }
+                self.outputs.parameter_set(name, value);
                 self.io.log(
                     LogLevel::Info,
                     &format!("parameter {name} set to {value} at t = {t:.6} s"),
@@ -595,11 +579,15 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// Finishes the recording, leaves the DDS domain, sums up.
     fn finish(mut self, interrupted: bool) -> Result<RunSummary, NodeError> {
         self.status.finish();
-        let recording = std::mem::replace(
-            &mut self.recording,
-            RunRecording::new(None, OnRecordingFailure::SayOnceAndGoOn),
+        let outputs = std::mem::replace(
+            &mut self.outputs,
+            RunOutputs::new(
+                RunRecording::new(None, OnRecordingFailure::SayOnceAndGoOn),
+                None,
+                self.settings.marker_style,
+            ),
         );
-        let finish = recording.finish(self.driver.time());
+        let finish = outputs.finish(self.driver.time());
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -725,15 +713,12 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         let boundary_time = self.driver.time();
         let mut log = rosout_and_status(&self.io, &mut self.status);
         let watch = self.goals.boundary_begins(&self.driver);
-        let (recording, live) = (&mut self.recording, &mut self.live);
+        let outputs = &mut self.outputs;
         let mut written = Ok(());
         // Each command as handed to the core: recorded, then shown live.
         let mut handed = |command: Command| {
             if written.is_ok() {
-                written = recording.write(|r| r.command(boundary_time, command));
-            }
-            if let Some(live) = live.as_mut() {
-                live.command(boundary_time, command);
+                written = outputs.command(boundary_time, command);
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
@@ -743,8 +728,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         let (watch, cancel) = (self.goals).commands_handed_over(watch, &self.driver);
         self.watch = Some(watch);
         if let Some(cancel) = cancel {
-            let recording = &mut self.recording;
-            recording.write(|r| r.goal_cancel(boundary_time, &cancel))?;
+            self.outputs.goal_cancel(boundary_time, &cancel)?;
         }
         Ok(())
     }
@@ -762,7 +746,11 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     /// The messages of this step, encoded once, recorded and published.
     fn publish(&mut self) -> Result<Flow, Self::Error> {
         self.refill();
-        (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
+        (self.goals).feedback(
+            &mut self.io,
+            self.outputs.messages(),
+            self.driver.snapshot(),
+        );
         self.record_and_publish(Tick::Sampled)?;
         Ok(Flow::Continue)
     }
@@ -770,8 +758,8 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     fn republish(&mut self, why: Republish) {
         self.refill();
         match why {
-            Republish::Held => self.io.publish(&self.out.encoding),
-            Republish::Frozen => self.io.publish_state_only(&self.out.encoding),
+            Republish::Held => self.io.publish(self.outputs.encoding()),
+            Republish::Frozen => self.io.publish_state_only(self.outputs.encoding()),
         }
     }
 

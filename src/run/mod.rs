@@ -9,11 +9,16 @@
 //!
 //! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
 //! view of it, [`Solver`], which the node's driver uses too), its
-//! [`CommandSchedule`], an optional [`CrashSafeRecorder`] (the one
-//! recorder of every run, the node's too, [`recording`]: its flush policy
-//! is the run's clock's) and the number of steps to run; its hooks into
-//! the loop hand over the schedule's due commands and the live sink's at
-//! each boundary and hand out each state it keeps. Its
+//! [`CommandSchedule`], its [`RunOutputs`] and the number of steps to
+//! run; its hooks into the loop hand over the schedule's due commands and
+//! the live sink's at each boundary and hand out each state it keeps.
+//! [`RunOutputs`] ([`outputs`]) is what goes out of every run, the node's
+//! too, written once for both: the recording ([`RunRecording`]: the one
+//! recorder, [`CrashSafeRecorder`], with its flush policy, the run's
+//! clock's, and its failure policy, [`OnRecordingFailure`]), the one live
+//! sink ([`LiveSink`]) and the messages of the last state with their one
+//! encoding; a publication tick is filled, recorded and shown there, and
+//! so is each command as handed over. Its
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
@@ -48,11 +53,12 @@
 //! per step the state), so that the live stream is the recording as it
 //! is written.
 //!
-//! Each state is encoded once: the run keeps one [`PublishedStep`] and,
-//! when the recorder or the sink keeps a state (each by its own rate, the
-//! same one in `simulate --live`: a [`crate::record::StateSampler`] each), refills it from
-//! the snapshot and hands the same bytes ([`StepEncoding`]) to both, as the
-//! node does for its recorder, live view and DDS writers. The recorder
+//! Each state is encoded once: the run's [`RunOutputs`] keeps one
+//! [`crate::wire::PublishedStep`] and, when the recorder or the sink keeps
+//! a state (each by its own rate, the same one in `simulate --live`: a
+//! [`crate::record::StateSampler`] each, by the rule of [`Tick`]), refills
+//! it from the snapshot and hands the same bytes ([`StepEncoding`]) to
+//! both, as the node does for its recorder, live view and DDS writers. The recorder
 //! writes them as they are (`Recorder::write_step_encoding`), so that a
 //! recording made with or without a live view is the same file.
 //!
@@ -86,6 +92,7 @@
 pub mod compare;
 pub mod driver;
 pub mod inbox;
+pub mod outputs;
 pub mod pace;
 pub mod playlist;
 pub mod recording;
@@ -101,10 +108,11 @@ use crate::config::{ConfigError, LoadedConfig};
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{ReadError, RecordError, RecordSummary, Recording};
-use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding};
+use crate::wire::{sim_time_nanos, StepEncoding};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox, RunRequest};
+pub use outputs::RunOutputs;
 pub use pace::Pacer;
 pub use recording::{
     CrashSafeRecorder, FlushPolicy, OnRecordingFailure, RunRecording, Tick, FLUSH_ELEMENT_STEPS,
@@ -249,22 +257,19 @@ pub struct RunTotals {
 pub struct OfflineRun<S: Solver = Simulation> {
     sim: S,
     schedule: CommandSchedule,
-    /// The recording, a failed write ending the run.
-    recording: RunRecording,
+    /// The recording (a failed write ends the run), the live sink and
+    /// the messages of the last state handed out.
+    outputs: RunOutputs,
     steps: u64,
     stop: Option<StopFlag>,
     /// Called with the steps done every [`PROGRESS_EVERY`] steps (a
     /// progress bar; the front end decides whether one is drawn).
     progress: Option<Box<dyn FnMut(u64)>>,
     totals: RunTotals,
-    live: Option<Box<dyn LiveSink>>,
     pacer: Option<Pacer>,
     /// Commands taken from the live sink at a boundary, waiting until
     /// they are handed over.
     inbox: Inbox,
-    /// The messages of the last state handed out and their encoding,
-    /// refilled once per state for the recorder and the live sink.
-    out: PublishedStep,
 }
 
 /// Steps between two progress reports of an [`OfflineRun`].
@@ -285,21 +290,23 @@ impl<S: Solver> OfflineRun<S> {
         OfflineRun {
             sim,
             schedule,
-            recording: RunRecording::new(None, OnRecordingFailure::EndRun),
+            outputs: RunOutputs::new(
+                RunRecording::new(None, OnRecordingFailure::EndRun),
+                None,
+                crate::wire::MarkerStyle::default(),
+            ),
             steps,
             stop: None,
             progress: None,
             totals: RunTotals::default(),
-            live: None,
             pacer: None,
             inbox: Inbox::default(),
-            out: PublishedStep::default(),
         }
     }
 
     /// Hands the run to `live` as well (see the module docs).
     pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun<S> {
-        self.live = live;
+        self.outputs.set_live(live);
         self
     }
 
@@ -312,7 +319,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Records the run (commands and states) with `recorder`.
     pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun<S> {
-        self.recording = RunRecording::new(recorder, OnRecordingFailure::EndRun);
+        (self.outputs).set_recording(RunRecording::new(recorder, OnRecordingFailure::EndRun));
         self
     }
 
@@ -347,7 +354,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Whether the run is recorded.
     pub fn recording(&self) -> Option<&str> {
-        self.recording.file()
+        self.outputs.file()
     }
 
     /// Runs the loop: the initial state, then for each step the commands
@@ -390,16 +397,9 @@ impl<S: Solver> OfflineRun<S> {
             initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
         let tf_static = static_frames_of(&self.sim, snap);
-        self.recording
-            .write(|r| r.static_frames(snap.time, &tf_static))?;
+        self.outputs.static_frames(snap.time, &tf_static)?;
         for &(time, command) in &initial_commands {
-            self.recording.write(|r| r.command(time, command))?;
-        }
-        if let Some(live) = self.live.as_mut() {
-            live.static_frames(snap.time, &tf_static);
-            for &(time, command) in &initial_commands {
-                live.command(time, command);
-            }
+            self.outputs.command(time, command)?;
         }
         self.hand_out_state(snap, false)?;
         if observer.state(snap, None) == Flow::Stop {
@@ -419,8 +419,7 @@ impl<S: Solver> OfflineRun<S> {
     ) -> Result<(), RecordError> {
         let now = self.sim.time();
         let initial = self.schedule.initial();
-        let recording = &mut self.recording;
-        let mut live = self.live.as_mut();
+        let outputs = &mut self.outputs;
         let totals = &mut self.totals;
         let mut result = Ok(());
         // Goals first: the node took them before the commands of a boundary.
@@ -433,38 +432,32 @@ impl<S: Solver> OfflineRun<S> {
                         target_length: goal.target_length,
                         max_speed: goal.max_speed,
                     };
-                    result = recording.write(|r| r.length_goal(now, &goal));
+                    result = outputs.length_goal(now, &goal);
                 }
             });
         self.schedule
             .apply_due(&mut self.sim, |index, command, outcome| {
                 totals.commands_applied += 1;
                 totals.commands_refused += u64::from(outcome.is_err());
-                if index >= initial {
-                    if result.is_ok() {
-                        result = recording.write(|r| r.command(now, command.command));
-                    }
-                    if let Some(l) = live.as_mut() {
-                        l.command(now, command.command);
-                    }
+                if index >= initial && result.is_ok() {
+                    result = outputs.command(now, command.command);
                 }
                 observer.command(command, &outcome);
             });
         result?;
-        let Some(live) = self.live.as_mut() else {
+        if !self.outputs.has_live() {
             return Ok(());
-        };
-        live.received(self.inbox.sink());
-        let (recording, totals) = (&mut self.recording, &mut self.totals);
+        }
+        self.outputs.received(self.inbox.sink());
+        let (outputs, totals) = (&mut self.outputs, &mut self.totals);
         let mut result = Ok(());
         self.inbox.hand_over(&mut self.sim, |command, outcome| {
             totals.commands_applied += 1;
             totals.live_commands += 1;
             totals.commands_refused += u64::from(outcome.is_err());
             if result.is_ok() {
-                result = recording.write(|r| r.command(now, command));
+                result = outputs.command(now, command);
             }
-            live.command(now, command);
             let scheduled = ScheduledCommand {
                 log_time: sim_time_nanos(now),
                 command,
@@ -474,30 +467,20 @@ impl<S: Solver> OfflineRun<S> {
         result
     }
 
-    /// Hands the state `snap` (`last`: the run's last) to the live sink
-    /// and the recorder, each if it keeps it, its messages filled and
-    /// encoded once for both (see the module docs): the recorder's one
-    /// call, [`CrashSafeRecorder::tick`], on its sampler's grid
-    /// ([`Tick::Sampled`], [`Tick::Last`]); a step's state counts its work
-    /// for the flush policy in any case.
+    /// Hands the state `snap` (`last`: the run's last) to the recorder and
+    /// the live sink, each if it keeps it, its messages filled and encoded
+    /// once for both (see the module docs): the run's one tick,
+    /// [`RunOutputs::tick`], on its sampler's grid ([`Tick::Sampled`],
+    /// [`Tick::Last`]); a step's state counts its work for the flush
+    /// policy in any case.
     fn hand_out_state(&mut self, snap: &Snapshot, last: bool) -> Result<(), RecordError> {
         let tick = if last { Tick::Last } else { Tick::Sampled };
-        let recorded = self.recording.wants(snap, tick);
-        let live = self.live.as_ref().is_some_and(|l| l.wants(snap, tick));
-        if recorded || live {
-            self.out.fill(snap);
-        }
-        if let (Some(l), true) = (self.live.as_mut(), live) {
-            l.tick(snap, tick, &self.out.encoding);
-        }
-        let step = &self.out.encoding;
-        self.recording
-            .write(|r| r.tick(snap, tick, step).map(drop))?;
+        self.outputs.tick(snap, tick)?;
         if last {
             return Ok(());
         }
         let work = snap.elements.len().max(1) as u64;
-        self.recording.write(|r| r.worked(work))
+        self.outputs.housekeeping(work, snap.time).map(drop)
     }
 
     /// Finishes the recording (if any) with the final state; returns its
@@ -506,7 +489,7 @@ impl<S: Solver> OfflineRun<S> {
         let mut last = Snapshot::default();
         self.sim.write_snapshot(&mut last);
         self.hand_out_state(&last, true)?;
-        let (summary, _) = self.recording.finish(last.time)?;
+        let (summary, _) = self.outputs.finish(last.time)?;
         Ok((self.sim, summary))
     }
 }
@@ -564,8 +547,7 @@ impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> 
         self.done += 1;
         run.totals.newton_iterations += u64::from(info.newton_iterations);
         run.totals.step_cuts += u64::from(info.cuts);
-        let publish =
-            run.recording.is_on() || run.live.is_some() || self.observer.wants_state(&info);
+        let publish = run.outputs.has_any() || self.observer.wants_state(&info);
         self.info = info;
         Ok(step_loop::Stepped::Step { publish })
     }

@@ -3,9 +3,11 @@
 //!
 //! [`run_steps`] is the loop; what differs between the runs comes in
 //! through [`StepHooks`], one implementation per kind of run: the offline
-//! run's (`OfflineRun`'s: its schedule, its observer, its recorder and
-//! live sink) and the node's (`crate::node`: DDS, its services, parameters
-//! and action, its driver). The loop is, for both:
+//! run's (`OfflineRun`'s: its schedule, its observer, its progress) and
+//! the node's (`crate::node`: DDS, its services, parameters and action,
+//! its driver). Both hold their outputs in one [`RunOutputs`](super::RunOutputs),
+//! where a tick's fill, record and hand-out and each handed-over command's
+//! record and show are written once. The loop is, for both:
 //!
 //! ```text
 //! start                  /tf_static, the initial commands, state 0 handed out
@@ -59,8 +61,11 @@
 //!
 //! The recorder records the publication ticks: the states the loop hands
 //! out at [`StepHooks::publish`], through one call of every run,
-//! [`CrashSafeRecorder::tick`](super::CrashSafeRecorder::tick), which
-//! keeps a state by how it came ([`Tick`](super::Tick)):
+//! [`RunOutputs::tick`](super::RunOutputs::tick) (the node's:
+//! [`RunOutputs::hand_out`](super::RunOutputs::hand_out) after its fill),
+//! into [`CrashSafeRecorder::tick`](super::CrashSafeRecorder::tick), which
+//! keeps a state by how it came ([`Tick`](super::Tick); the live sink
+//! keeps it by the same rule):
 //!
 //! * [`Tick::Sampled`](super::Tick::Sampled), a state of the run's
 //!   publication grid, kept when the recorder's
