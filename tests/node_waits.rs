@@ -26,9 +26,9 @@
 
 use std::time::Duration;
 
-use boomsim::node::services::{SetBoolRequest, SetBoolResponse};
+use boomsim::node::services::SetBoolRequest;
 use boomsim::wire;
-use ros2_client::{Name, Publisher, ServiceMapping, ServiceTypeName, Subscription};
+use ros2_client::{Publisher, Subscription};
 
 mod common;
 
@@ -37,25 +37,8 @@ use common::dds::*;
 /// Commands sent in a DDS test: more than a reader's keep-last depth (10).
 const BURST: usize = 30;
 
-fn set_paused_client(peer: &mut Peer) -> ros2_client::Client<SetBoolRequest, SetBoolResponse> {
-    let qos = boomsim::node::TOPIC_QOS;
-    peer.node
-        .create_client::<SetBoolRequest, SetBoolResponse>(
-            ServiceMapping::Enhanced,
-            &Name::parse("/boom/set_paused").unwrap(),
-            &ServiceTypeName::new("std_srvs", "SetBool"),
-            qos.clone(),
-            qos,
-        )
-        .unwrap()
-}
-
-fn start(extra: &[&str], sets: &[&str]) -> NodeProcess {
-    let sets = common::dds::sets(sets);
-    let mut args: Vec<&str> = extra.to_vec();
-    let set_args = set_args(&sets);
-    args.extend(set_args.iter().map(String::as_str));
-    NodeProcess::start(&args)
+fn start(flags: &[&str], extra_sets: &[&str]) -> NodeProcess {
+    NodeProcess::start_with_sets(flags, &sets(extra_sets))
 }
 
 /// Waits for a state after t = `after` [s]; returns the last one.
@@ -64,10 +47,9 @@ fn state_after(
     got: &mut Vec<wire::BoomState>,
     after: f64,
 ) -> wire::BoomState {
-    wait_for(Duration::from_secs(30), "a state after the wait", || {
-        drain(states, got);
-        let s = got.last()?;
-        (stamp_s(&s.header.stamp) > after).then(|| s.clone())
+    let what = "a state after the wait";
+    wait_for_last_state(states, got, Duration::from_secs(30), what, |s| {
+        stamp_s(&s.header.stamp) > after
     })
 }
 
@@ -111,7 +93,7 @@ fn a_held_clock_reads_base_rate_answers_set_paused_and_applies_parameters() {
         std::thread::sleep(Duration::from_millis(30));
     }
     // Answered while held (it used to wait for the first command).
-    let reply = call(&set_paused_client(&mut peer), "set_paused", || {
+    let reply = call(&peer.set_paused_client("/boom"), "set_paused", || {
         SetBoolRequest { data: false }
     });
     assert!(
@@ -195,7 +177,7 @@ fn a_node_between_two_slow_steps_answers_set_paused_and_keeps_every_command() {
         speed.publish(wire::Float64 { data: f64::NAN }).unwrap();
         std::thread::sleep(Duration::from_millis(20));
     }
-    let pause = set_paused_client(&mut peer);
+    let pause = peer.set_paused_client("/boom");
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
     assert!(
         reply.success && reply.message.contains("paused at t = 0.000000 s"),
@@ -271,7 +253,7 @@ fn a_paused_node_takes_every_live_view_command() {
     let mut got = Vec::new();
     wait_for_first_state(&states, &mut got);
     let mut ws = live_publisher(port);
-    let pause = set_paused_client(&mut peer);
+    let pause = peer.set_paused_client("/boom");
     let reply = call(&pause, "set_paused", || SetBoolRequest { data: true });
     assert!(reply.success, "{reply:?}");
     drain(&states, &mut got);
