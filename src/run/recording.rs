@@ -332,8 +332,8 @@ pub enum OnRecordingFailure {
 /// `Ok`, the first failure kept, said once by
 /// [`RunRecording::housekeeping`] (the recorder poisons itself after a
 /// failed write, and is dropped then) and again in the run's summary.
-pub struct RunRecording {
-    recorder: Option<CrashSafeRecorder>,
+pub struct RunRecording<W: Write + Seek = BufWriter<File>> {
+    recorder: Option<CrashSafeRecorder<W>>,
     on_failure: OnRecordingFailure,
     error: Option<RecordError>,
     /// The file, as the failure names it.
@@ -342,10 +342,10 @@ pub struct RunRecording {
     failure: Option<String>,
 }
 
-impl RunRecording {
+impl<W: Write + Seek> RunRecording<W> {
     /// The recording of a run by `recorder` (none: a run not recorded),
     /// a failure doing `on_failure`.
-    pub fn new(recorder: Option<CrashSafeRecorder>, on_failure: OnRecordingFailure) -> Self {
+    pub fn new(recorder: Option<CrashSafeRecorder<W>>, on_failure: OnRecordingFailure) -> Self {
         RunRecording {
             path: recorder
                 .as_ref()
@@ -379,7 +379,7 @@ impl RunRecording {
     /// error or kept to be said, by the failure policy.
     pub fn write(
         &mut self,
-        write: impl FnOnce(&mut CrashSafeRecorder) -> Result<(), RecordError>,
+        write: impl FnOnce(&mut CrashSafeRecorder<W>) -> Result<(), RecordError>,
     ) -> Result<(), RecordError> {
         let Some(r) = self.recorder.as_mut() else {
             return Ok(());
@@ -502,6 +502,88 @@ mod tests {
         assert_eq!(states_kept_by_a_crash(never, 5, "wall1h.mcap"), 0);
         let work = FlushPolicy::ElementSteps(12);
         assert_eq!(states_kept_by_a_crash(work, 7, "work.mcap"), 6);
+    }
+
+    /// The failure policy is a value of the recording: the same failed
+    /// write (the disk full once the header is written: a writer that
+    /// answers as `/dev/full` does, ENOSPC, outside the recorder) is the
+    /// run's error with [`OnRecordingFailure::EndRun`]; with
+    /// [`OnRecordingFailure::SayOnceAndGoOn`] it is said once, with the
+    /// file and the time, by the housekeeping, the recorder dropped, every
+    /// later write `Ok`, and the failure in the summary.
+    #[test]
+    fn a_failed_write_ends_the_run_or_is_said_once_by_the_policy() {
+        let open = |policy| {
+            let full = DiskThatFillsUp::default();
+            let recorder = CrashSafeRecorder::new(
+                full.clone(),
+                "/dev/full".to_owned(),
+                &RecordOptions::default(),
+                &RunMetadata::default(),
+            )
+            .expect("the disk has room yet")
+            .with_flush(FlushPolicy::ElementSteps(0));
+            let mut recording = RunRecording::new(Some(recorder), policy);
+            let command = recording.write(|r| r.command(0.25, Command::Speed(0.1)));
+            assert!(command.is_ok());
+            // The disk fills up with the command in the open chunk.
+            full.fill_up();
+            recording
+        };
+        let mut ends = open(OnRecordingFailure::EndRun);
+        assert!(
+            ends.housekeeping(1, 0.5).is_err(),
+            "the flush hits the disk"
+        );
+
+        let mut goes_on = open(OnRecordingFailure::SayOnceAndGoOn);
+        let said = goes_on.housekeeping(1, 0.5).unwrap();
+        let said = said.expect("the failure is said");
+        assert!(
+            said.contains("/dev/full") && said.contains("t = 0.500000"),
+            "{said}"
+        );
+        assert!(!goes_on.is_on(), "the recorder is dropped");
+        assert_eq!(goes_on.housekeeping(1, 1.0).unwrap(), None, "said once");
+        assert!(goes_on
+            .write(|r| r.command(1.0, Command::Speed(0.1)))
+            .is_ok());
+        let (summary, failure) = goes_on.finish(2.0).unwrap();
+        assert!(summary.is_none());
+        assert_eq!(failure.as_deref(), Some(said.as_str()));
+    }
+
+    /// A seekable writer that takes the bytes written until
+    /// [`DiskThatFillsUp::fill_up`], then answers every write as a full
+    /// disk does (`ENOSPC`, `StorageFull`), as `/dev/full` does.
+    #[derive(Clone, Default)]
+    struct DiskThatFillsUp {
+        bytes: std::rc::Rc<std::cell::RefCell<std::io::Cursor<Vec<u8>>>>,
+        full: std::rc::Rc<std::cell::Cell<bool>>,
+    }
+
+    impl DiskThatFillsUp {
+        fn fill_up(&self) {
+            self.full.set(true);
+        }
+    }
+
+    impl Write for DiskThatFillsUp {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.full.get() && !buf.is_empty() {
+                return Err(std::io::Error::from_raw_os_error(28));
+            }
+            self.bytes.borrow_mut().write(buf)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for DiskThatFillsUp {
+        fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+            self.bytes.borrow_mut().seek(pos)
+        }
     }
 
     /// Regression guard for the merge of the node's state recording into
