@@ -4,15 +4,16 @@
 //! (and a GUI's, through the live view, after them) become typed
 //! [`Command`]s in one [`Inbox`]; at the next step boundary the [`Driver`]
 //! hands each to the core through [`crate::run::Inbox::hand_over`], the
-//! offline runs' hand-over, and the same values go to the run's one
+//! offline runs' hand-over, and the same values go to the run's outputs,
+//! [`crate::run::RunOutputs`] (the offline runs' too): its one
 //! [`crate::run::CrashSafeRecorder`] (flushed by the wall clock) and the
 //! live view. The solver steps in simulated time paced by the one
 //! [`crate::run::Pacer`]; each published tick is `/clock`,
 //! `boom/tip_pose`, `boom/shape`, `boom/state`, `/tf`, `joint_states` and
 //! `boom/markers` stamped with simulated time (after `/tf_static` once),
 //! and `/diagnostics` goes out once a wall second. Each tick is recorded
-//! through the recorder's one call, as an offline run's state is
-//! ([`crate::run::CrashSafeRecorder::tick`]; a `~/reset`'s state forced,
+//! and shown through the outputs' one hand-out, as an offline run's state
+//! is ([`crate::run::RunOutputs::hand_out`]; a `~/reset`'s state forced,
 //! since it may have the step number of the tick before it). No physics
 //! lives here.
 //! With `start_paused` the clock is held until the first accepted speed
@@ -43,8 +44,9 @@
 //!   every caller);
 //! * [`crate::run::driver`]: commands, watchdog, stepping (no DDS);
 //! * [`crate::wire`]: snapshots to messages (shared with the recorder);
-//! * [`crate::run::recording::TolerantRecording`]: the recording as the
-//!   loop holds it (the run's recorder and its first failure);
+//! * [`crate::run::RunRecording`]: the recording as the run holds it
+//!   (the run's recorder and its failure policy: said once, the node
+//!   going on without it);
 //! * [`dds`]: ros2-client endpoints, QoS, `/rosout`, parameter services;
 //!   `endpoint`: the errors and helpers of every endpoint;
 //! * [`services`]: `~/reset` and `~/set_paused` in both request layouts;
@@ -55,8 +57,9 @@
 //! * [`diagnostics`]: `/diagnostics`; [`crate::run::status`]: the status line.
 //!
 //! With `--live` the node also serves its run to Foxglove
-//! ([`crate::live`]): each published tick goes to the live server after
-//! the recorder (the same bytes, [`PublishedStep`]), each command handed
+//! ([`crate::live`], the offline runs' [`crate::live::LiveView`], keeping
+//! every tick): each published tick goes to the live view after
+//! the recorder (the same bytes, [`crate::wire::PublishedStep`]), each command handed
 //! to the core at a boundary too; the commands a GUI sends are refused,
 //! clamped, counted and recorded as DDS commands are.
 
@@ -84,12 +87,12 @@ use dds::{DdsSettings, RosIo};
 use deploy_to::{ActionReplyTo, GoalAsker};
 use ros2_client::action_msgs::GoalId;
 
-use crate::live::LiveServer;
-use crate::run::recording::TolerantRecording;
+use crate::live::{LiveServer, LiveView};
+use crate::record::RecordError;
 use crate::run::{
-    Command, CrashSafeRecorder, Flow, Inbox, Pacer, RunEnd, RunRequest, StopFlag, Tick,
+    Command, CrashSafeRecorder, Flow, Inbox, OnRecordingFailure, Pacer, RunEnd, RunOutputs,
+    RunRecording, RunRequest, StopFlag, Tick,
 };
-use crate::wire::{sim_time_nanos, PublishedStep};
 
 /// Why a node run failed.
 #[derive(Debug, thiserror::Error)]
@@ -186,12 +189,12 @@ pub fn run_with_live(
         parameters: params::declared(settings, time_step, extra_parameters),
         log_level: settings.log_level,
     })?;
-    let mut node = NodeHooks::new(sim, settings, io, recorder);
-    node.live = live;
-    let end = match step_loop::run_steps(&mut node, Some(stop)) {
-        Ok(end) => end,
-        Err(never) => match never {},
-    };
+    // Every tick shown (a reset's forced), as every tick is recorded.
+    let live = live.map(|server| LiveView::new(server, crate::record::RecordEvery::default()));
+    let mut node = NodeHooks::new(sim, settings, io, recorder, live);
+    // (The node's recording says a failure and goes on: no write error
+    // comes back.)
+    let end = step_loop::run_steps(&mut node, Some(stop))?;
     node.finish(matches!(end, RunEnd::Interrupted))
 }
 
@@ -208,8 +211,11 @@ struct NodeHooks<'a, S: Solver> {
     driver: Driver<S>,
     pacer: Pacer,
     status: StatusLine,
-    /// The recording, if any, its first failure and its flushes.
-    recording: TolerantRecording,
+    /// The run's outputs: the recording (its first failure said once, the
+    /// node going on without it), the live view, and the messages of the
+    /// last tick with their encoding (the bytes recorded, served live and
+    /// published).
+    outputs: RunOutputs,
     /// `start_paused`, and no accepted command or goal yet.
     awaiting_first_command: bool,
     /// What the goals watch across the boundary being stepped.
@@ -219,8 +225,8 @@ struct NodeHooks<'a, S: Solver> {
     /// `~/set_paused`, parameter sets, `~/deploy_to` goals and cancels)
     /// with who asked, not yet acted on.
     inbox: Inbox<Asker>,
-    /// The live view, if any.
-    live: Option<LiveServer>,
+    /// A handle on the live view, if any, for its counts and its stop.
+    live: Option<LiveView>,
     /// Held by `~/set_paused` (no steps until it is released).
     paused: bool,
     /// The pacing target in force (`real_time_factor`, settable).
@@ -229,9 +235,6 @@ struct NodeHooks<'a, S: Solver> {
     rate_meter: diagnostics::RateMeter,
     /// `~/deploy_to` goals ([`deploy_to::GoalDesk`]).
     goals: deploy_to::GoalDesk,
-    /// The messages of the last tick and their encoding, refilled in place
-    /// (the bytes recorded, served live and published).
-    out: PublishedStep,
 }
 
 impl<'a, S: Solver> NodeHooks<'a, S> {
@@ -240,6 +243,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         settings: &'a NodeSettings,
         io: RosIo,
         recorder: Option<CrashSafeRecorder>,
+        live: Option<LiveView>,
     ) -> Self {
         let time_step = sim.time_step();
         let start = Instant::now();
@@ -257,31 +261,25 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             pacer: Pacer::new(settings.real_time_factor, driver.sim().time(), start),
             status: StatusLine::new(start, driver.snapshot().time),
             driver,
-            recording: TolerantRecording::new(
-                recorder,
-                settings
-                    .record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
+            outputs: RunOutputs::new(
+                RunRecording::new(recorder, OnRecordingFailure::SayOnceAndGoOn),
+                live.as_ref().map(LiveView::sink),
+                settings.marker_style,
             ),
             awaiting_first_command: settings.start_paused,
             watch: None,
             inbox: Inbox::default(),
-            live: None,
+            live,
             paused: false,
             real_time_factor: settings.real_time_factor,
             rate_meter: diagnostics::RateMeter::new(start, 0.0),
             goals: deploy_to::GoalDesk::default(),
-            out: PublishedStep::with_style(settings.marker_style),
         }
     }
 
     /// The commands a GUI sent since the last call, after the DDS ones.
     fn drain_live_commands(&mut self) {
-        if let Some(live) = self.live.as_ref() {
-            live.take_commands(self.inbox.sink());
-        }
+        self.outputs.received(self.inbox.sink());
     }
 
     /// The recording's flush when its policy says so, after every step
@@ -293,14 +291,15 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// that a command sent after state 0 was handed over before step 1, as
     /// `replay_publish_reproduces_a_node_recording` saw in two runs of
     /// three on a loaded machine.)
-    fn keep_recording(&mut self) {
-        let elements = self.driver.snapshot().elements.len();
-        if let Some(failure) = self.recording.housekeeping(elements, self.driver.time()) {
+    fn keep_recording(&mut self) -> Result<(), RecordError> {
+        let elements = self.driver.snapshot().elements.len().max(1) as u64;
+        if let Some(failure) = self.outputs.housekeeping(elements, self.driver.time())? {
             // Said once; the node goes on without the recording.
             let msg = format!("{failure}; the node goes on publishing without it");
             self.io.log(LogLevel::Error, &msg);
             self.status.print(&msg);
         }
+        Ok(())
     }
 
     /// The line on /rosout that says the node is up and how it runs.
@@ -333,53 +332,36 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// every tick of the node's grid, [`Tick::Sampled`] by a sampler that
     /// keeps every step; a reset's state [`Tick::Forced`]), then publishes
     /// them.
-    fn record_and_publish(&mut self, tick: Tick) {
-        let snap = self.driver.snapshot();
-        let step = Ok(&self.out.encoding);
-        self.recording.write(|r| r.tick(snap, tick, step).map(drop));
-        self.publish_unrecorded();
+    fn record_and_publish(&mut self, tick: Tick) -> Result<(), RecordError> {
+        (self.outputs).hand_out(self.driver.snapshot(), tick)?;
+        self.io.publish(self.outputs.encoding());
+        Ok(())
     }
 
-    /// Publishes this tick's messages (DDS and the live view) without
+    /// Publishes this state's messages (DDS and the live view) without
     /// recording them: the state a pause holds, which is not a step of the
     /// run.
-    fn publish_unrecorded(&mut self) {
-        if let Some(live) = self.live.as_mut() {
-            // The bytes recorded, if recorded.
-            live.publish_step(
-                sim_time_nanos(self.driver.snapshot().time),
-                &self.out.encoding,
-            );
-        }
-        self.io.publish(&self.out.encoding);
+    fn publish_held(&mut self) {
+        self.outputs.show_held(self.driver.snapshot());
+        self.io.publish(self.outputs.encoding());
     }
 
     /// The static transform and the initial state, recorded and published.
-    fn publish_first(&mut self) {
+    fn publish_first(&mut self) -> Result<(), RecordError> {
         let snap = self.driver.snapshot();
         let tf_static =
             crate::run::static_frames(&self.settings.mount, self.driver.sim().gravity(), snap);
-        self.recording
-            .write(|r| r.static_frames(snap.time, &tf_static));
-        if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_message(
-                crate::wire::Topic::TfStatic,
-                sim_time_nanos(snap.time),
-                &tf_static,
-            );
-        }
+        self.outputs.static_frames(snap.time, &tf_static)?;
         self.io.publish_tf_static(tf_static);
         self.refill();
-        self.record_and_publish(Tick::Sampled);
+        self.record_and_publish(Tick::Sampled)
     }
 
     /// Refills this tick's messages from the driver's snapshot, markers in
-    /// the node's style, and encodes them once.
+    /// the node's style, and encodes them once (which cannot fail:
+    /// [`crate::wire::PublishedStep::fill`]).
     fn refill(&mut self) {
-        if let Err(e) = self.out.fill(self.driver.snapshot()) {
-            self.io
-                .log(LogLevel::Error, &format!("a step's message: {e}"));
-        }
+        self.outputs.fill(self.driver.snapshot());
     }
 
     /// `start_paused`: says that the clock is held at its start until an
@@ -403,11 +385,11 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// polls (a step boundary, a held or paused clock), each answered once
     /// acted on: a goal handed to the core is recorded, a cancel that
     /// cancels brakes at the next boundary (the rules of [`deploy_to`]).
-    fn act_on_requests(&mut self, now: Instant) {
+    fn act_on_requests(&mut self, now: Instant) -> Result<(), RecordError> {
         for (request, asker) in self.inbox.take_requests() {
             match (request, asker) {
                 (RunRequest::Reset, asker) => {
-                    let message = self.reset(now);
+                    let message = self.reset(now)?;
                     self.answer(services::ServiceRequest::Reset, asker, message);
                 }
                 (RunRequest::SetPaused(pause), asker) => {
@@ -424,7 +406,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
                     _,
                 ) => self.apply_parameter_change(&name, value, change, now),
                 (RunRequest::LengthGoal(goal), Some(Asker::Action(GoalAsker::Goal(id, to)))) => {
-                    self.take_goal(id, &goal, to)
+                    self.take_goal(id, &goal, to)?
                 }
                 (RunRequest::CancelGoal, Some(Asker::Action(GoalAsker::Cancel(info, to)))) => {
                     if (self.goals).cancel(&mut self.io, &self.driver, &info, to) {
@@ -435,6 +417,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
                 (RunRequest::LengthGoal(_) | RunRequest::CancelGoal, _) => {}
             }
         }
+        Ok(())
     }
 
     /// A service's answer, if a service asked.
@@ -448,7 +431,12 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// unless its id is in use, recorded as handed over (before this
     /// boundary's commands: the replay contract of [`crate::run::step_loop`]), a brake
     /// asked for the goal it preempts voided; the desk told how it went.
-    fn take_goal(&mut self, id: GoalId, goal: &crate::wire::LengthGoal, to: ActionReplyTo) {
+    fn take_goal(
+        &mut self,
+        id: GoalId,
+        goal: &crate::wire::LengthGoal,
+        to: ActionReplyTo,
+    ) -> Result<(), RecordError> {
         let from = self.driver.sim().deployed_length();
         let taken = match self.goals.knows(&id) {
             true => Err("its goal id is already in use".to_owned()),
@@ -459,18 +447,19 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             Ok(taken) => {
                 self.inbox.release_brake();
                 let t = self.driver.time();
-                self.recording.write(|r| r.length_goal(t, goal));
+                self.outputs.length_goal(t, goal)?;
                 let (io, driver) = (&mut self.io, &self.driver);
                 (self.goals).accepted(io, driver, asked, (taken, from), to);
             }
             Err(reason) => (self.goals).rejected(&mut self.io, &self.driver, asked, &reason, to),
         }
+        Ok(())
     }
 
     /// `~/reset`: the core back to its initial state, the clock going on,
     /// a running goal aborted (a cancel's brake void); the state recorded
     /// and published. Returns the service's answer.
-    fn reset(&mut self, now: Instant) -> String {
+    fn reset(&mut self, now: Instant) -> Result<String, RecordError> {
         let t = self.driver.time();
         self.driver.reset(now);
         self.inbox.release_brake();
@@ -484,8 +473,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         self.refill();
         // A new state, at the step number of the tick before it when no
         // step came between: forced, or the sampler drops it as kept.
-        self.record_and_publish(Tick::Forced);
-        msg
+        self.record_and_publish(Tick::Forced)?;
+        Ok(msg)
     }
 
     /// `~/set_paused(pause)`: the clock held or released ([`Hold::Paused`]
@@ -510,7 +499,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             // toggles made the file unreplayable).
             self.driver.refresh_snapshot();
             self.refill();
-            self.publish_unrecorded();
+            self.publish_held();
         }
         self.paused = pause;
         msg
@@ -525,9 +514,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     }
 
     /// `/diagnostics`, once a wall second (recorded too).
-    fn publish_diagnostics(&mut self, now: Instant) {
+    fn publish_diagnostics(&mut self, now: Instant) -> Result<(), RecordError> {
         let Some(achieved_rtf) = self.rate_meter.tick(now, self.driver.time()) else {
-            return;
+            return Ok(());
         };
         let snap = self.driver.snapshot();
         let (watchdog, watchdog_tripped) = self.driver.watchdog_state();
@@ -546,15 +535,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             failure: self.driver.failure().map(|e| e.to_string()),
         });
         let time = self.driver.time();
-        self.recording.write(|r| r.diagnostics(time, &msg));
-        if let Some(live) = self.live.as_mut() {
-            let _ = live.publish_message(
-                crate::wire::Topic::Diagnostics,
-                sim_time_nanos(self.driver.time()),
-                &msg,
-            );
-        }
+        self.outputs.diagnostics(time, &msg)?;
         self.io.publish_diagnostics(msg);
+        Ok(())
     }
 
     /// Applies a run-time parameter set accepted (checked already,
@@ -580,9 +563,7 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
         match applied {
             Ok(()) => {
                 // The live view lists what DDS declares: the new value too.
-                if let Some(live) = self.live.as_ref() {
-                    live.update_parameter(name, &crate::live::LiveParameter::Float(value));
-                }
+                self.outputs.parameter_set(name, value);
                 self.io.log(
                     LogLevel::Info,
                     &format!("parameter {name} set to {value} at t = {t:.6} s"),
@@ -598,7 +579,15 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
     /// Finishes the recording, leaves the DDS domain, sums up.
     fn finish(mut self, interrupted: bool) -> Result<RunSummary, NodeError> {
         self.status.finish();
-        let finish = self.recording.finish(self.driver.time());
+        let outputs = std::mem::replace(
+            &mut self.outputs,
+            RunOutputs::new(
+                RunRecording::new(None, OnRecordingFailure::SayOnceAndGoOn),
+                None,
+                self.settings.marker_style,
+            ),
+        );
+        let finish = outputs.finish(self.driver.time());
         self.io.log(
             LogLevel::Info,
             &format!(
@@ -623,7 +612,8 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
             live.stop(Duration::from_secs(1));
         }
         self.io.shutdown();
-        let (recorded_messages, recording_failure) = finish?;
+        let (summary, recording_failure) = finish?;
+        let recorded_messages = summary.map_or(0, |s| s.message_count);
         Ok(RunSummary {
             final_time: self.driver.time(),
             steps: self.driver.steps(),
@@ -638,8 +628,9 @@ impl<'a, S: Solver> NodeHooks<'a, S> {
 }
 
 impl<S: Solver> StepHooks for NodeHooks<'_, S> {
-    /// The node goes on without a failed recording.
-    type Error = std::convert::Infallible;
+    /// None comes back: the node's recording says a failure once and the
+    /// node goes on without it ([`OnRecordingFailure::SayOnceAndGoOn`]).
+    type Error = RecordError;
 
     fn failure_policy(&self) -> FailurePolicy {
         FailurePolicy::Freeze
@@ -647,7 +638,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
 
     fn start(&mut self) -> Result<Flow, Self::Error> {
         self.announce();
-        self.publish_first();
+        self.publish_first()?;
         Ok(Flow::Continue)
     }
 
@@ -691,7 +682,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     /// parameter requests answered and accepted changes applied,
     /// `~/reset`, `~/set_paused` and `~/deploy_to` acted on and answered,
     /// `/diagnostics` once a second.
-    fn poll(&mut self, now: Instant) {
+    fn poll(&mut self, now: Instant) -> Result<(), RecordError> {
         self.io.drain_commands(self.inbox.sink());
         self.drain_live_commands();
         self.io.serve_parameters();
@@ -709,9 +700,9 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         for (request, asker) in self.goals.due(&mut self.io, now) {
             self.inbox.request(request, Some(Asker::Action(asker)));
         }
-        self.act_on_requests(now);
+        self.act_on_requests(now)?;
         self.goals.answer_result_requests(&mut self.io);
-        self.publish_diagnostics(now);
+        self.publish_diagnostics(now)
     }
 
     /// The step boundary: hands the commands received since the last one
@@ -722,24 +713,23 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
         let boundary_time = self.driver.time();
         let mut log = rosout_and_status(&self.io, &mut self.status);
         let watch = self.goals.boundary_begins(&self.driver);
-        let (recording, live) = (&mut self.recording, &mut self.live);
-        let t = sim_time_nanos(boundary_time);
+        let outputs = &mut self.outputs;
+        let mut written = Ok(());
         // Each command as handed to the core: recorded, then shown live.
         let mut handed = |command: Command| {
-            recording.write(|r| r.command(boundary_time, command));
-            if let Some(live) = live.as_mut() {
-                let _ = live.publish_command(t, command);
+            if written.is_ok() {
+                written = outputs.command(boundary_time, command);
             }
         };
         (self.driver).apply_commands(&mut self.inbox, now, &mut log, &mut handed);
+        written?;
         // (A goal taken over ends after the step: `log` holds the status
         // line till then.)
-        self.watch = Some((self.goals).commands_handed_over(
-            watch,
-            &self.driver,
-            boundary_time,
-            &mut self.recording,
-        ));
+        let (watch, cancel) = (self.goals).commands_handed_over(watch, &self.driver);
+        self.watch = Some(watch);
+        if let Some(cancel) = cancel {
+            self.outputs.goal_cancel(boundary_time, &cancel)?;
+        }
         Ok(())
     }
 
@@ -756,16 +746,20 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
     /// The messages of this step, encoded once, recorded and published.
     fn publish(&mut self) -> Result<Flow, Self::Error> {
         self.refill();
-        (self.goals).feedback(&mut self.io, &self.out.messages, self.driver.snapshot());
-        self.record_and_publish(Tick::Sampled);
+        (self.goals).feedback(
+            &mut self.io,
+            self.outputs.messages(),
+            self.driver.snapshot(),
+        );
+        self.record_and_publish(Tick::Sampled)?;
         Ok(Flow::Continue)
     }
 
     fn republish(&mut self, why: Republish) {
         self.refill();
         match why {
-            Republish::Held => self.io.publish(&self.out.encoding),
-            Republish::Frozen => self.io.publish_state_only(&self.out.encoding),
+            Republish::Held => self.io.publish(self.outputs.encoding()),
+            Republish::Frozen => self.io.publish_state_only(self.outputs.encoding()),
         }
     }
 
@@ -776,7 +770,7 @@ impl<S: Solver> StepHooks for NodeHooks<'_, S> {
             self.io
                 .log(LogLevel::Warn, &format!("a sample was not published: {e}"));
         }
-        self.keep_recording();
+        self.keep_recording()?;
         if held {
             return Ok(());
         }

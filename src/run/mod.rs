@@ -9,11 +9,16 @@
 //!
 //! [`OfflineRun`] owns the core (the [`Simulation`], through the run's
 //! view of it, [`Solver`], which the node's driver uses too), its
-//! [`CommandSchedule`], an optional [`CrashSafeRecorder`] (the one
-//! recorder of every run, the node's too, [`recording`]: its flush policy
-//! is the run's clock's) and the number of steps to run; its hooks into
-//! the loop hand over the schedule's due commands and the live sink's at
-//! each boundary and hand out each state it keeps. Its
+//! [`CommandSchedule`], its [`RunOutputs`] and the number of steps to
+//! run; its hooks into the loop hand over the schedule's due commands and
+//! the live sink's at each boundary and hand out each state it keeps.
+//! [`RunOutputs`] ([`outputs`]) is what goes out of every run, the node's
+//! too, written once for both: the recording ([`RunRecording`]: the one
+//! recorder, [`CrashSafeRecorder`], with its flush policy, the run's
+//! clock's, and its failure policy, [`OnRecordingFailure`]), the one live
+//! sink ([`LiveSink`]) and the messages of the last state with their one
+//! encoding; a publication tick is filled, recorded and shown there, and
+//! so is each command as handed over. Its
 //! [`OfflineRun::run`] hands a [`RunObserver`] each state with the step's
 //! [`StepInfo`] and each command with the core's verdict; the front ends
 //! are observers (CSV rows and the summary of `simulate`, the comparison of
@@ -48,11 +53,12 @@
 //! per step the state), so that the live stream is the recording as it
 //! is written.
 //!
-//! Each state is encoded once: the run keeps one [`PublishedStep`] and,
-//! when the recorder or the sink keeps a state (each by its own rate, the
-//! same one in `simulate --live`: a [`crate::record::StateSampler`] each), refills it from
-//! the snapshot and hands the same bytes ([`StepEncoding`]) to both, as the
-//! node does for its recorder, live view and DDS writers. The recorder
+//! Each state is encoded once: the run's [`RunOutputs`] keeps one
+//! [`crate::wire::PublishedStep`] and, when the recorder or the sink keeps
+//! a state (each by its own rate, the same one in `simulate --live`: a
+//! [`crate::record::StateSampler`] each, by the rule of [`Tick`]), refills
+//! it from the snapshot and hands the same bytes ([`StepEncoding`]) to
+//! both, as the node does for its recorder, live view and DDS writers. The recorder
 //! writes them as they are (`Recorder::write_step_encoding`), so that a
 //! recording made with or without a live view is the same file.
 //!
@@ -86,6 +92,7 @@
 pub mod compare;
 pub mod driver;
 pub mod inbox;
+pub mod outputs;
 pub mod pace;
 pub mod playlist;
 pub mod recording;
@@ -101,12 +108,16 @@ use crate::config::{ConfigError, LoadedConfig};
 use crate::core::dynamics::CommandOutcome;
 use crate::core::{Simulation, Snapshot, SolverError, StepInfo};
 use crate::record::{ReadError, RecordError, RecordSummary, Recording};
-use crate::wire::{sim_time_nanos, PublishedStep, StepEncoding, WireError};
+use crate::wire::{sim_time_nanos, StepEncoding};
 
 pub use compare::{Divergence, FieldDeviation, FieldKind, StateComparison, STATE_FIELDS};
 pub use inbox::{Command, CommandSink, Inbox, RunRequest};
+pub use outputs::RunOutputs;
 pub use pace::Pacer;
-pub use recording::{CrashSafeRecorder, FlushPolicy, Tick, FLUSH_ELEMENT_STEPS, FLUSH_WALL_TIME};
+pub use recording::{
+    CrashSafeRecorder, FlushPolicy, OnRecordingFailure, RunRecording, Tick, FLUSH_ELEMENT_STEPS,
+    FLUSH_WALL_TIME,
+};
 pub use schedule::{
     CommandRefusal, CommandSchedule, CommandTarget, Offset, ScheduleError, ScheduledCommand,
     ScheduledGoal,
@@ -152,19 +163,30 @@ impl RunObserver for () {
 }
 
 /// The second sink of a run and its source of outside commands (see the
-/// module docs): the live view.
+/// module docs): the live view of an offline run or of the node, one
+/// [`crate::live::LiveView`] for both. It takes the states as the
+/// recorder does, by how they came ([`Tick`]), so that a reset's state at
+/// the step number of the tick before it is shown as it is recorded.
 pub trait LiveSink {
     /// A command handed to the core at simulated time `time` \[s\] (and
     /// recorded then), raw as handed over.
     fn command(&mut self, time: f64, command: Command);
-    /// Whether the sink keeps the state `snap` (its rate asks for it; the
-    /// first state always); `last`: the last state of the run, kept unless
-    /// the sink has it already.
-    fn wants_state(&self, snap: &Snapshot, last: bool) -> bool;
-    /// A state the sink wanted, with its messages as the run encoded them
-    /// once for all its outputs (the bytes its recording holds), or the
-    /// error that kept them from being encoded.
-    fn state(&mut self, snap: &Snapshot, step: Result<&StepEncoding, &WireError>);
+    /// Whether the sink shows the state `snap` handed out as `tick` (the
+    /// rule of [`Tick`], by the sink's own rate).
+    fn wants(&self, snap: &Snapshot, tick: Tick) -> bool;
+    /// A state handed out as `tick`, with its messages as the run encoded
+    /// them once for all its outputs (the bytes its recording holds):
+    /// shown if the sink [`LiveSink::wants`] it.
+    fn tick(&mut self, snap: &Snapshot, tick: Tick, step: &StepEncoding);
+    /// A state shown that is not a tick and is not recorded (the node's
+    /// held clock, `~/set_paused`): shown whatever the rate. (This and the
+    /// two below are the node's only: an offline run is never held, has
+    /// no `/diagnostics` and no run-time parameters.)
+    fn held(&mut self, _snap: &Snapshot, _step: &StepEncoding) {}
+    /// The node's `/diagnostics` at simulated time `time` \[s\].
+    fn diagnostics(&mut self, _time: f64, _msg: &crate::wire::DiagnosticArray) {}
+    /// A run-time parameter set to `value` (the node's parameter list).
+    fn parameter_set(&mut self, _name: &str, _value: f64) {}
     /// Moves the commands received since the last call into `out` (the
     /// run's [`Inbox`]), in arrival order, raw as received.
     fn received(&mut self, out: &mut Vec<Command>);
@@ -235,21 +257,19 @@ pub struct RunTotals {
 pub struct OfflineRun<S: Solver = Simulation> {
     sim: S,
     schedule: CommandSchedule,
-    recorder: Option<CrashSafeRecorder>,
+    /// The recording (a failed write ends the run), the live sink and
+    /// the messages of the last state handed out.
+    outputs: RunOutputs,
     steps: u64,
     stop: Option<StopFlag>,
     /// Called with the steps done every [`PROGRESS_EVERY`] steps (a
     /// progress bar; the front end decides whether one is drawn).
     progress: Option<Box<dyn FnMut(u64)>>,
     totals: RunTotals,
-    live: Option<Box<dyn LiveSink>>,
     pacer: Option<Pacer>,
     /// Commands taken from the live sink at a boundary, waiting until
     /// they are handed over.
     inbox: Inbox,
-    /// The messages of the last state handed out and their encoding,
-    /// refilled once per state for the recorder and the live sink.
-    out: PublishedStep,
 }
 
 /// Steps between two progress reports of an [`OfflineRun`].
@@ -270,21 +290,23 @@ impl<S: Solver> OfflineRun<S> {
         OfflineRun {
             sim,
             schedule,
-            recorder: None,
+            outputs: RunOutputs::new(
+                RunRecording::new(None, OnRecordingFailure::EndRun),
+                None,
+                crate::wire::MarkerStyle::default(),
+            ),
             steps,
             stop: None,
             progress: None,
             totals: RunTotals::default(),
-            live: None,
             pacer: None,
             inbox: Inbox::default(),
-            out: PublishedStep::default(),
         }
     }
 
     /// Hands the run to `live` as well (see the module docs).
     pub fn with_live(mut self, live: Option<Box<dyn LiveSink>>) -> OfflineRun<S> {
-        self.live = live;
+        self.outputs.set_live(live);
         self
     }
 
@@ -297,7 +319,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Records the run (commands and states) with `recorder`.
     pub fn with_recorder(mut self, recorder: Option<CrashSafeRecorder>) -> OfflineRun<S> {
-        self.recorder = recorder;
+        (self.outputs).set_recording(RunRecording::new(recorder, OnRecordingFailure::EndRun));
         self
     }
 
@@ -332,7 +354,7 @@ impl<S: Solver> OfflineRun<S> {
 
     /// Whether the run is recorded.
     pub fn recording(&self) -> Option<&str> {
-        self.recorder.as_ref().map(CrashSafeRecorder::file)
+        self.outputs.file()
     }
 
     /// Runs the loop: the initial state, then for each step the commands
@@ -375,17 +397,9 @@ impl<S: Solver> OfflineRun<S> {
             initial_commands.push((c.log_time as f64 * 1e-9, c.command));
         }
         let tf_static = static_frames_of(&self.sim, snap);
-        if let Some(r) = self.recorder.as_mut() {
-            r.static_frames(snap.time, &tf_static)?;
-            for &(time, command) in &initial_commands {
-                r.command(time, command)?;
-            }
-        }
-        if let Some(live) = self.live.as_mut() {
-            live.static_frames(snap.time, &tf_static);
-            for &(time, command) in &initial_commands {
-                live.command(time, command);
-            }
+        self.outputs.static_frames(snap.time, &tf_static)?;
+        for &(time, command) in &initial_commands {
+            self.outputs.command(time, command)?;
         }
         self.hand_out_state(snap, false)?;
         if observer.state(snap, None) == Flow::Stop {
@@ -405,8 +419,7 @@ impl<S: Solver> OfflineRun<S> {
     ) -> Result<(), RecordError> {
         let now = self.sim.time();
         let initial = self.schedule.initial();
-        let mut recorder = self.recorder.as_mut();
-        let mut live = self.live.as_mut();
+        let outputs = &mut self.outputs;
         let totals = &mut self.totals;
         let mut result = Ok(());
         // Goals first: the node took them before the commands of a boundary.
@@ -414,49 +427,37 @@ impl<S: Solver> OfflineRun<S> {
             .apply_due_goals(&mut self.sim, |goal, outcome| {
                 totals.goals_applied += 1;
                 totals.goals_refused += u64::from(outcome.is_err());
-                if let Some(r) = recorder.as_mut() {
-                    if result.is_ok() {
-                        result = r.length_goal(
-                            now,
-                            &crate::wire::LengthGoal {
-                                target_length: goal.target_length,
-                                max_speed: goal.max_speed,
-                            },
-                        );
-                    }
+                if result.is_ok() {
+                    let goal = crate::wire::LengthGoal {
+                        target_length: goal.target_length,
+                        max_speed: goal.max_speed,
+                    };
+                    result = outputs.length_goal(now, &goal);
                 }
             });
         self.schedule
             .apply_due(&mut self.sim, |index, command, outcome| {
                 totals.commands_applied += 1;
                 totals.commands_refused += u64::from(outcome.is_err());
-                if index >= initial {
-                    if let Some(r) = recorder.as_mut() {
-                        if result.is_ok() {
-                            result = r.command(now, command.command);
-                        }
-                    }
-                    if let Some(l) = live.as_mut() {
-                        l.command(now, command.command);
-                    }
+                if index >= initial && result.is_ok() {
+                    result = outputs.command(now, command.command);
                 }
                 observer.command(command, &outcome);
             });
         result?;
-        let Some(live) = self.live.as_mut() else {
+        if !self.outputs.has_live() {
             return Ok(());
-        };
-        live.received(self.inbox.sink());
-        let (recorder, totals) = (&mut self.recorder, &mut self.totals);
+        }
+        self.outputs.received(self.inbox.sink());
+        let (outputs, totals) = (&mut self.outputs, &mut self.totals);
         let mut result = Ok(());
         self.inbox.hand_over(&mut self.sim, |command, outcome| {
             totals.commands_applied += 1;
             totals.live_commands += 1;
             totals.commands_refused += u64::from(outcome.is_err());
-            if let (Some(r), true) = (recorder.as_mut(), result.is_ok()) {
-                result = r.command(now, command);
+            if result.is_ok() {
+                result = outputs.command(now, command);
             }
-            live.command(now, command);
             let scheduled = ScheduledCommand {
                 log_time: sim_time_nanos(now),
                 command,
@@ -466,34 +467,20 @@ impl<S: Solver> OfflineRun<S> {
         result
     }
 
-    /// Hands the state `snap` (`last`: the run's last) to the live sink
-    /// and the recorder, each if it keeps it, its messages filled and
-    /// encoded once for both (see the module docs): the recorder's one
-    /// call, [`CrashSafeRecorder::tick`], on its sampler's grid
-    /// ([`Tick::Sampled`], [`Tick::Last`]); a step's state counts its work
-    /// for the flush policy in any case.
+    /// Hands the state `snap` (`last`: the run's last) to the recorder and
+    /// the live sink, each if it keeps it, its messages filled and encoded
+    /// once for both (see the module docs): the run's one tick,
+    /// [`RunOutputs::tick`], on its sampler's grid ([`Tick::Sampled`],
+    /// [`Tick::Last`]); a step's state counts its work for the flush
+    /// policy in any case.
     fn hand_out_state(&mut self, snap: &Snapshot, last: bool) -> Result<(), RecordError> {
         let tick = if last { Tick::Last } else { Tick::Sampled };
-        let recorded = self.recorder.as_ref().is_some_and(|r| r.wants(snap, tick));
-        let live = self
-            .live
-            .as_ref()
-            .is_some_and(|l| l.wants_state(snap, last));
-        let mut encoded = Ok(());
-        if recorded || live {
-            encoded = self.out.fill(snap);
-        }
-        if let (Some(l), true) = (self.live.as_mut(), live) {
-            l.state(snap, encoded.as_ref().map(|()| &self.out.encoding));
-        }
-        let Some(r) = self.recorder.as_mut() else {
-            return Ok(());
-        };
-        r.tick(snap, tick, encoded.map(|()| &self.out.encoding))?;
+        self.outputs.tick(snap, tick)?;
         if last {
             return Ok(());
         }
-        r.worked(snap.elements.len().max(1) as u64)
+        let work = snap.elements.len().max(1) as u64;
+        self.outputs.housekeeping(work, snap.time).map(drop)
     }
 
     /// Finishes the recording (if any) with the final state; returns its
@@ -502,10 +489,7 @@ impl<S: Solver> OfflineRun<S> {
         let mut last = Snapshot::default();
         self.sim.write_snapshot(&mut last);
         self.hand_out_state(&last, true)?;
-        let summary = match self.recorder {
-            Some(r) => Some(r.finish()?),
-            None => None,
-        };
+        let (summary, _) = self.outputs.finish(last.time)?;
         Ok((self.sim, summary))
     }
 }
@@ -563,8 +547,7 @@ impl<S: Solver, O: RunObserver> step_loop::StepHooks for OfflineSteps<'_, S, O> 
         self.done += 1;
         run.totals.newton_iterations += u64::from(info.newton_iterations);
         run.totals.step_cuts += u64::from(info.cuts);
-        let publish =
-            run.recorder.is_some() || run.live.is_some() || self.observer.wants_state(&info);
+        let publish = run.outputs.has_any() || self.observer.wants_state(&info);
         self.info = info;
         Ok(step_loop::Stepped::Step { publish })
     }

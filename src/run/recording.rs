@@ -22,8 +22,10 @@
 //!   [`FLUSH_WALL_TIME`] of wall time (its file is not reproducible byte
 //!   for byte anyway: what arrives when is not).
 //!
-//! A run that goes on when its recording fails (the node) holds its
-//! recorder in a [`TolerantRecording`].
+//! A run holds its recorder in a [`RunRecording`], with what a failed
+//! write does to the run as a value ([`OnRecordingFailure`]: an offline
+//! run ends with the error, the node says it once and goes on without
+//! the recording).
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
@@ -33,7 +35,7 @@ use crate::core::Snapshot;
 use crate::record::{
     RecordError, RecordOptions, RecordSummary, Recorder, RunMetadata, StateSampler,
 };
-use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames, WireError};
+use crate::wire::{sim_time_nanos, StepEncoding, Topic, TopicNames};
 
 use super::inbox::Command;
 
@@ -231,20 +233,17 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     /// The one state-recording call of every run, at each publication
     /// tick ([`super::step_loop`]): records the state `snap`, its messages
     /// encoded once as `step`, at its simulated time, when
-    /// [`CrashSafeRecorder::wants`] it as `tick`; a wanted state whose
-    /// messages could not be encoded is the recording's error. Whether
-    /// it was recorded. (The work of the step is counted apart, by
+    /// [`CrashSafeRecorder::wants`] it as `tick`. Whether it was recorded. (The work of the step is counted apart, by
     /// [`CrashSafeRecorder::worked`].)
     pub fn tick(
         &mut self,
         snap: &Snapshot,
         tick: Tick,
-        step: Result<&StepEncoding, WireError>,
+        step: &StepEncoding,
     ) -> Result<bool, RecordError> {
         if !self.wants(snap, tick) {
             return Ok(false);
         }
-        let step = step.map_err(|e| self.recorder.step_encode_error(e))?;
         self.recorder
             .write_step_encoding(sim_time_nanos(snap.time), step)?;
         self.sampler.taken(snap);
@@ -313,14 +312,29 @@ impl<W: Write + Seek> CrashSafeRecorder<W> {
     }
 }
 
-/// The recording of a run that goes on without it after its first
-/// failure (the node's: it keeps publishing): the run's recorder while it
-/// works and why it stopped. The recorder poisons itself after a failed
-/// write; the first failure is kept, said once by
-/// [`TolerantRecording::housekeeping`] and again in the run's summary.
-/// (An offline run ends with the error instead.)
-pub struct TolerantRecording {
-    recorder: Option<CrashSafeRecorder>,
+/// What a failed write of the recording does to the run (see
+/// [`RunRecording`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnRecordingFailure {
+    /// The run ends with the error (offline runs: `simulate`, `replay`,
+    /// `sweep`); the recorder refuses further writes.
+    EndRun,
+    /// The failure is said once and the recorder dropped, the run going
+    /// on without it (the node: it keeps publishing).
+    SayOnceAndGoOn,
+}
+
+/// The recording of a run, if it has one, with what a failure does to
+/// the run as a value ([`OnRecordingFailure`]), so that every write of
+/// every run goes through one call ([`RunRecording::write`]) whose result
+/// the run hands on with `?`: with [`OnRecordingFailure::EndRun`] it is
+/// the write's error; with [`OnRecordingFailure::SayOnceAndGoOn`] always
+/// `Ok`, the first failure kept, said once by
+/// [`RunRecording::housekeeping`] (the recorder poisons itself after a
+/// failed write, and is dropped then) and again in the run's summary.
+pub struct RunRecording<W: Write + Seek = BufWriter<File>> {
+    recorder: Option<CrashSafeRecorder<W>>,
+    on_failure: OnRecordingFailure,
     error: Option<RecordError>,
     /// The file, as the failure names it.
     path: String,
@@ -328,34 +342,73 @@ pub struct TolerantRecording {
     failure: Option<String>,
 }
 
-impl TolerantRecording {
-    pub fn new(recorder: Option<CrashSafeRecorder>, path: String) -> Self {
-        TolerantRecording {
+impl<W: Write + Seek> RunRecording<W> {
+    /// The recording of a run by `recorder` (none: a run not recorded),
+    /// a failure doing `on_failure`.
+    pub fn new(recorder: Option<CrashSafeRecorder<W>>, on_failure: OnRecordingFailure) -> Self {
+        RunRecording {
+            path: recorder
+                .as_ref()
+                .map(|r| r.file().to_owned())
+                .unwrap_or_default(),
             recorder,
+            on_failure,
             error: None,
-            path,
             failure: None,
         }
     }
 
-    /// Writes with the recorder, if there still is one; the first failure
-    /// is kept for [`TolerantRecording::housekeeping`].
-    pub fn write(&mut self, write: impl FnOnce(&mut CrashSafeRecorder) -> Result<(), RecordError>) {
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = write(r) {
+    /// The file recorded to, while there is a recorder.
+    pub fn file(&self) -> Option<&str> {
+        self.recorder.as_ref().map(CrashSafeRecorder::file)
+    }
+
+    /// Whether there is a recorder (still: a failed one of a run that goes
+    /// on is dropped by the housekeeping).
+    pub fn is_on(&self) -> bool {
+        self.recorder.is_some()
+    }
+
+    /// Whether the recording keeps the state `snap` handed out as `tick`
+    /// ([`CrashSafeRecorder::wants`]; false without a recorder).
+    pub fn wants(&self, snap: &Snapshot, tick: Tick) -> bool {
+        self.recorder.as_ref().is_some_and(|r| r.wants(snap, tick))
+    }
+
+    /// Writes with the recorder, if there is one: a failure is the run's
+    /// error or kept to be said, by the failure policy.
+    pub fn write(
+        &mut self,
+        write: impl FnOnce(&mut CrashSafeRecorder<W>) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        let Some(r) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        match (write(r), self.on_failure) {
+            (Ok(()), _) => Ok(()),
+            (Err(e), OnRecordingFailure::EndRun) => Err(e),
+            (Err(e), OnRecordingFailure::SayOnceAndGoOn) => {
                 self.error.get_or_insert(e);
+                Ok(())
             }
         }
     }
 
-    /// A step of `elements` elements was run: the flush, when its policy
-    /// says so; after a failure (at simulated time `time`, about), the
-    /// recorder dropped and what to say about it.
-    pub fn housekeeping(&mut self, elements: usize, time: f64) -> Option<String> {
-        self.write(|r| r.worked(elements.max(1) as u64));
-        let failure = self.take_failure(time)?;
+    /// The flush, when its policy says so, `element_steps` of work having
+    /// been done since the last call; after a failure of a run that goes
+    /// on (at simulated time `time`, about), the recorder dropped and what
+    /// to say about it.
+    pub fn housekeeping(
+        &mut self,
+        element_steps: u64,
+        time: f64,
+    ) -> Result<Option<String>, RecordError> {
+        self.write(|r| r.worked(element_steps))?;
+        let Some(failure) = self.take_failure(time) else {
+            return Ok(None);
+        };
         self.recorder = None;
-        Some(failure)
+        Ok(Some(failure))
     }
 
     /// The failure kept, said as the summary says it (and kept for it).
@@ -370,16 +423,20 @@ impl TolerantRecording {
         Some(failure)
     }
 
-    /// Finishes the recording: the messages in it (0 without one) and why
-    /// it stopped before the end, if it did.
-    pub fn finish(mut self, time: f64) -> Result<(u64, Option<String>), RecordError> {
-        let messages = match self.recorder.take() {
-            Some(r) => r.finish()?.message_count,
-            None => 0,
+    /// Finishes the recording (the last state recorded before, by a
+    /// [`Tick::Last`]): its counts, if there was a recorder to the end,
+    /// and why it stopped before the end, if it did.
+    pub fn finish(
+        mut self,
+        time: f64,
+    ) -> Result<(Option<RecordSummary>, Option<String>), RecordError> {
+        let summary = match self.recorder.take() {
+            Some(r) => Some(r.finish()?),
+            None => None,
         };
         // A failure at the last boundaries, after the last housekeeping.
         let _ = self.take_failure(time);
-        Ok((messages, self.failure))
+        Ok((summary, self.failure))
     }
 }
 
@@ -422,10 +479,8 @@ mod tests {
         for _ in 0..states {
             sim.step().unwrap();
             let snap = sim.snapshot();
-            out.fill(&snap).unwrap();
-            recorder
-                .tick(&snap, Tick::Sampled, Ok(&out.encoding))
-                .unwrap();
+            out.fill(&snap);
+            recorder.tick(&snap, Tick::Sampled, &out.encoding).unwrap();
             recorder.worked(4).unwrap();
         }
         let n = states_on_disk(&path);
@@ -447,6 +502,88 @@ mod tests {
         assert_eq!(states_kept_by_a_crash(never, 5, "wall1h.mcap"), 0);
         let work = FlushPolicy::ElementSteps(12);
         assert_eq!(states_kept_by_a_crash(work, 7, "work.mcap"), 6);
+    }
+
+    /// The failure policy is a value of the recording: the same failed
+    /// write (the disk full once the header is written: a writer that
+    /// answers as `/dev/full` does, ENOSPC, outside the recorder) is the
+    /// run's error with [`OnRecordingFailure::EndRun`]; with
+    /// [`OnRecordingFailure::SayOnceAndGoOn`] it is said once, with the
+    /// file and the time, by the housekeeping, the recorder dropped, every
+    /// later write `Ok`, and the failure in the summary.
+    #[test]
+    fn a_failed_write_ends_the_run_or_is_said_once_by_the_policy() {
+        let open = |policy| {
+            let full = DiskThatFillsUp::default();
+            let recorder = CrashSafeRecorder::new(
+                full.clone(),
+                "/dev/full".to_owned(),
+                &RecordOptions::default(),
+                &RunMetadata::default(),
+            )
+            .expect("the disk has room yet")
+            .with_flush(FlushPolicy::ElementSteps(0));
+            let mut recording = RunRecording::new(Some(recorder), policy);
+            let command = recording.write(|r| r.command(0.25, Command::Speed(0.1)));
+            assert!(command.is_ok());
+            // The disk fills up with the command in the open chunk.
+            full.fill_up();
+            recording
+        };
+        let mut ends = open(OnRecordingFailure::EndRun);
+        assert!(
+            ends.housekeeping(1, 0.5).is_err(),
+            "the flush hits the disk"
+        );
+
+        let mut goes_on = open(OnRecordingFailure::SayOnceAndGoOn);
+        let said = goes_on.housekeeping(1, 0.5).unwrap();
+        let said = said.expect("the failure is said");
+        assert!(
+            said.contains("/dev/full") && said.contains("t = 0.500000"),
+            "{said}"
+        );
+        assert!(!goes_on.is_on(), "the recorder is dropped");
+        assert_eq!(goes_on.housekeeping(1, 1.0).unwrap(), None, "said once");
+        assert!(goes_on
+            .write(|r| r.command(1.0, Command::Speed(0.1)))
+            .is_ok());
+        let (summary, failure) = goes_on.finish(2.0).unwrap();
+        assert!(summary.is_none());
+        assert_eq!(failure.as_deref(), Some(said.as_str()));
+    }
+
+    /// A seekable writer that takes the bytes written until
+    /// [`DiskThatFillsUp::fill_up`], then answers every write as a full
+    /// disk does (`ENOSPC`, `StorageFull`), as `/dev/full` does.
+    #[derive(Clone, Default)]
+    struct DiskThatFillsUp {
+        bytes: std::rc::Rc<std::cell::RefCell<std::io::Cursor<Vec<u8>>>>,
+        full: std::rc::Rc<std::cell::Cell<bool>>,
+    }
+
+    impl DiskThatFillsUp {
+        fn fill_up(&self) {
+            self.full.set(true);
+        }
+    }
+
+    impl Write for DiskThatFillsUp {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.full.get() && !buf.is_empty() {
+                return Err(std::io::Error::from_raw_os_error(28));
+            }
+            self.bytes.borrow_mut().write(buf)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for DiskThatFillsUp {
+        fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+            self.bytes.borrow_mut().seek(pos)
+        }
     }
 
     /// Regression guard for the merge of the node's state recording into
@@ -479,21 +616,19 @@ mod tests {
             sim.step().unwrap();
         }
         let ticked = sim.snapshot();
-        out.fill(&ticked).unwrap();
+        out.fill(&ticked);
         assert!(recorder
-            .tick(&ticked, Tick::Sampled, Ok(&out.encoding))
+            .tick(&ticked, Tick::Sampled, &out.encoding)
             .unwrap());
         sim.restart_keeping_clock();
         let reset = sim.snapshot();
         assert_eq!(reset.step, ticked.step, "the reset kept the step count");
         assert_ne!(reset.deployed_length, ticked.deployed_length);
-        out.fill(&reset).unwrap();
+        out.fill(&reset);
         // Sampled, the reset state is dropped as a step kept already ...
         assert!(!recorder.wants(&reset, Tick::Sampled));
         // ... forced, it is recorded.
-        assert!(recorder
-            .tick(&reset, Tick::Forced, Ok(&out.encoding))
-            .unwrap());
+        assert!(recorder.tick(&reset, Tick::Forced, &out.encoding).unwrap());
         assert_eq!(recorder.finish().unwrap().states_recorded, 2);
         let rec = crate::record::Recording::open(&path).unwrap();
         let states = rec
