@@ -153,13 +153,7 @@ fn energy_ratio_per_step(chi: f64, w: f64) -> f64 {
 /// one's, and the balance books the loss as the numerical dissipation.
 #[test]
 fn one_axial_mode_loses_energy_per_step_as_the_theta_method_analysis_says() {
-    let base = default_boom(&[]);
-    let (ea, rho_a, l) = (
-        base.beam.axial_stiffness,
-        base.beam.mass_per_length,
-        base.deployment.min_length,
-    );
-    let omega = (3.0 * ea / (rho_a * l * l)).sqrt();
+    let (rho_a, l, omega) = stub_axial_mode();
     for chi in [0.0, 0.1, 0.5, 1.0] {
         for w in [0.3, 2.0, 10.0, omega * 1e-3] {
             let h = w / omega;
@@ -225,13 +219,7 @@ fn one_axial_mode_loses_energy_per_step_as_the_theta_method_analysis_says() {
 /// element and of the same element turning without the kick (the rigid
 /// rotation and its centrifugal stretch cancel), over the last step's.
 fn rotating_axial_mode_ratios(chi: f64, w: f64, rate: f64) -> Vec<f64> {
-    let base = default_boom(&[]);
-    let (ea, rho_a, l) = (
-        base.beam.axial_stiffness,
-        base.beam.mass_per_length,
-        base.deployment.min_length,
-    );
-    let omega = (3.0 * ea / (rho_a * l * l)).sqrt();
+    let (rho_a, l, omega) = stub_axial_mode();
     let h = w / omega;
     let sets = [
         "solver.elements=1".to_string(),
@@ -987,4 +975,17 @@ fn a_broken_balance_is_refused_with_the_dissipation_on() {
         other => panic!("expected an energy-balance error, got {other:?}"),
     }
     assert_eq!(sim.snapshot(), before);
+}
+
+/// The default boom's one element at its stub: `(rhoA, l, omega)` with the
+/// axial mode of the clamped element, `omega = sqrt(3 EA / (rhoA l^2))`
+/// (the lumped free node `m = rhoA l / 3` on the spring `k = EA / l`).
+fn stub_axial_mode() -> (f64, f64, f64) {
+    let base = default_boom(&[]);
+    let (ea, rho_a, l) = (
+        base.beam.axial_stiffness,
+        base.beam.mass_per_length,
+        base.deployment.min_length,
+    );
+    (rho_a, l, (3.0 * ea / (rho_a * l * l)).sqrt())
 }

@@ -615,27 +615,10 @@ fn static_json_of_the_spatial_model_carries_gravity_out_of_the_plane() {
     let z = tip["z"].as_f64().unwrap();
     assert!(z < -0.05, "{tip}");
     let defaults = boomsim::config::load(None, &[]).unwrap().params;
-    let section = SpatialSection {
-        axial: defaults.beam.axial_stiffness,
-        shear_y: defaults.beam.shear_stiffness,
-        shear_z: 3.2e6,
-        torsion: 0.05,
-        bending_y: 4.0,
-        bending_z: defaults.beam.bending_stiffness,
-    };
-    let lib = solve(&SpatialStaticProblem {
-        section,
-        mass_per_length: defaults.beam.mass_per_length,
-        length: defaults.deployment.max_length,
-        elements: defaults.solver.elements,
-        load: SpatialLoad {
-            gravity: [0.0, -9.80665, -3.0],
-            tip_force: [0.0; 3],
-            tip_moment: [0.0; 3],
-        },
-        tolerance: defaults.solver.newton_tolerance,
-        max_iterations: defaults.solver.max_newton_iterations,
-    });
+    let lib = solve(&default_spatial_strip(
+        defaults.deployment.max_length,
+        [0.0, -9.80665, -3.0],
+    ));
     assert_eq!(z, lib.tip().position[2]);
     assert_eq!(tip["qw"].as_f64().unwrap(), lib.tip().rotation[0]);
 }
