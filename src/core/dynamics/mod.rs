@@ -1811,10 +1811,12 @@ impl PlanarSimulation {
             self.q2[..3].copy_from_slice(&root);
         }
 
-        // The grid of the sub-step, hence its kinetic coefficients and the
-        // stress weights, stays the same through the Newton iterations.
+        // The grid of the sub-step, hence its kinetic coefficients, the
+        // root's drag and the stress weights, stays the same through the
+        // Newton iterations.
         let chi = self.params.solver.high_frequency_dissipation;
         ElementKinetics::of_grid(&mut self.kinetics, h, &mid, 0.5 * (1.0 + chi));
+        self.prepare_root_drag(mid.element_length());
         let n = self.elements as f64;
         let weights = StressWeights::new(
             self.stress_damping_time(h),
@@ -2021,9 +2023,6 @@ impl PlanarSimulation {
         // axis, of the free nodes' increments relative to the root's drag,
         // `dq'_j = dq_j - s_j dq_0` (`dq'_0 = 0`; module docs, (P6)).
         let about_axis = !self.released;
-        if about_axis {
-            self.root_drag(l);
-        }
         let ProjectionWork {
             m1dq, mass, drag, ..
         } = &mut self.projection;
@@ -2082,6 +2081,16 @@ impl PlanarSimulation {
             } else {
                 Vector2::zeros()
             },
+        }
+    }
+
+    /// The root's drag of the sub-step on elements of length `l`, where
+    /// (P6) projects about the hub axis (a free hub, not released, with
+    /// `chi > 0`); the projection's assemblies and the audit read it.
+    fn prepare_root_drag(&mut self, l: f64) {
+        let chi = self.params.solver.high_frequency_dissipation;
+        if chi > 0.0 && !self.released && self.hub.free_inertia.is_some() {
+            self.root_drag(l);
         }
     }
 
@@ -2365,6 +2374,7 @@ mod tests {
         let chi = sim.params.solver.high_frequency_dissipation;
         ElementKinetics::of_grid(&mut sim.kinetics, h, &mid, 0.5 * (1.0 + chi));
         let l = mid.element_length();
+        sim.prepare_root_drag(l);
         let weights = StressWeights::new(sim.stress_damping_time(h), h, [l, l, l]);
         let dofs = sim.q.len();
         for k in 0..dofs {
